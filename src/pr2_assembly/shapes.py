@@ -1,0 +1,65 @@
+"""Decompose a part or obstacle mesh into primitive pieces shared by FCL and ODE.
+
+Furniture parts are mostly boards and blocks: a mesh whose connected components are boxes
+becomes exact boxes (fast, robust contacts in both FCL and ODE); any other component is kept
+as its convex hull, or as the raw triangles when it is not convex enough.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+BOX_VOLUME_TOLERANCE = 1e-3  # relative: a component is a box when it fills its OBB this well
+
+
+@dataclass(frozen=True, eq=False)
+class Piece:
+    """One primitive piece of a mesh, in the mesh's frame.
+
+    kind: ``"box"`` (``extents`` (3,) full side lengths, ``pose`` 4x4 centre frame),
+    ``"convex"`` or ``"mesh"`` (``mesh`` holds the triangles, ``pose`` is identity).
+    """
+
+    kind: str
+    pose: np.ndarray
+    extents: np.ndarray | None = None
+    mesh: trimesh.Trimesh | None = None
+
+
+def _box_piece(component: trimesh.Trimesh) -> Piece | None:
+    obb = component.bounding_box_oriented
+    if component.is_watertight and abs(component.volume - obb.volume) <= (
+        BOX_VOLUME_TOLERANCE * obb.volume
+    ):
+        return Piece("box", np.asarray(obb.primitive.transform), np.asarray(obb.primitive.extents))
+    return None
+
+
+def decompose(mesh: trimesh.Trimesh) -> list[Piece]:
+    """Split ``mesh`` into boxes / convex hulls / raw triangle pieces (mesh frame)."""
+    components = mesh.split(only_watertight=False) if len(mesh.faces) else []
+    pieces = []
+    for component in components:
+        box = _box_piece(component)
+        if box is not None:
+            pieces.append(box)
+        elif component.is_watertight and component.is_convex:
+            pieces.append(Piece("convex", np.eye(4), mesh=component))
+        else:
+            pieces.append(Piece("mesh", np.eye(4), mesh=component))
+    return pieces
+
+
+def box_mesh(extents, center=(0.0, 0.0, 0.0)) -> trimesh.Trimesh:
+    """An axis-aligned box mesh with full side lengths ``extents`` centred at ``center``."""
+    box = trimesh.creation.box(extents=np.asarray(extents, dtype=float))
+    box.apply_translation(np.asarray(center, dtype=float))
+    return box
+
+
+def boxes_mesh(boxes) -> trimesh.Trimesh:
+    """Concatenate disjoint boxes ``[(extents, center), ...]`` into one mesh (pieces stay boxes)."""
+    return trimesh.util.concatenate([box_mesh(e, c) for e, c in boxes])

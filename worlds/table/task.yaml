@@ -1,0 +1,176 @@
+name: table
+robot:
+  base_pose:
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+  torso_height: 0.2
+workspace:
+  lower:
+  - -0.2
+  - -1.0
+  - 0.0
+  upper:
+  - 1.2
+  - 1.0
+  - 1.6
+obstacles:
+- name: floor
+  mesh: meshes/floor.stl
+  pose:
+  - 0.5
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+- name: work_table
+  mesh: meshes/work_table.stl
+  pose:
+  - 0.7
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+- name: board_rack
+  mesh: meshes/board_rack.stl
+  pose:
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+  - 0.0
+parts:
+- name: pedestal
+  mesh: meshes/pedestal.stl
+  initial:
+  - 0.58
+  - 0.0
+  - 0.625
+  - 0.0
+  - 0.0
+  - 0.0
+  goal:
+  - 0.58
+  - 0.0
+  - 0.625
+  - 0.0
+  - 0.0
+  - 0.0
+  density: 700.0
+  grasps: []
+- name: leg_far_right
+  mesh: meshes/leg.stl
+  initial:
+  - 0.62
+  - -0.33
+  - 0.68
+  - 0.0
+  - 0.0
+  - 0.0
+  goal:
+  - 0.69
+  - -0.075
+  - 0.69
+  - 0.0
+  - 0.0
+  - 0.0
+  density: 600.0
+  grasps: &id001
+  - name: side
+    arm: any
+    pose:
+    - 0.0
+    - 0.0
+    - 0.055
+    - 0.0
+    - 0.0
+    - 0.0
+    width: 0.025
+- name: leg_far_left
+  mesh: meshes/leg.stl
+  initial:
+  - 0.62
+  - 0.33
+  - 0.68
+  - 0.0
+  - 0.0
+  - 0.0
+  goal:
+  - 0.69
+  - 0.075
+  - 0.69
+  - 0.0
+  - 0.0
+  - 0.0
+  density: 600.0
+  grasps: *id001
+- name: leg_near_right
+  mesh: meshes/leg.stl
+  initial:
+  - 0.48
+  - -0.33
+  - 0.68
+  - 0.0
+  - 0.0
+  - 0.0
+  goal:
+  - 0.47
+  - -0.075
+  - 0.69
+  - 0.0
+  - 0.0
+  - 0.0
+  density: 600.0
+  grasps: *id001
+- name: leg_near_left
+  mesh: meshes/leg.stl
+  initial:
+  - 0.48
+  - 0.33
+  - 0.68
+  - 0.0
+  - 0.0
+  - 0.0
+  goal:
+  - 0.47
+  - 0.075
+  - 0.69
+  - 0.0
+  - 0.0
+  - 0.0
+  density: 600.0
+  grasps: *id001
+- name: top_board
+  mesh: meshes/top_board.stl
+  initial:
+  - 0.55
+  - -0.45
+  - 0.73
+  - 1.570796327
+  - 1.570796327
+  - 0.0
+  goal:
+  - 0.58
+  - 0.0
+  - 0.7775
+  - 0.0
+  - 0.0
+  - 0.0
+  density: 600.0
+  grasps:
+  - name: front_edge
+    arm: right
+    pose:
+    - -0.11
+    - 0.0
+    - 0.0
+    - 1.570796327
+    - 0.0
+    - 0.0
+    width: 0.015
