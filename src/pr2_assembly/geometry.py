@@ -7,6 +7,7 @@ Strategy Library's 3D rigid bodies use. Quaternions are ROS order ``(x, y, z, w)
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -100,7 +101,7 @@ def interpolation_steps(pose_a, pose_b, max_step_m: float, max_step_rad: float) 
 def densify(poses: list[np.ndarray], max_step_m: float, max_step_rad: float) -> list[np.ndarray]:
     """Insert poses so that consecutive poses differ by at most the given steps."""
     out = [poses[0]]
-    for a, b in zip(poses[:-1], poses[1:]):
+    for a, b in itertools.pairwise(poses):
         n = interpolation_steps(a, b, max_step_m, max_step_rad)
         out.extend(interpolate(a, b, np.arange(1, n + 1) / n))
     return out

@@ -16,6 +16,7 @@ This is the same decomposition as OpenRAVE's PR2 example ``--freejoint=r_shoulde
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,22 +54,65 @@ class ArmGeometry:
         return self.lift_offset + self.upper_arm + self.forearm
 
 
-def _rot(axis: int, angles: np.ndarray) -> np.ndarray:
-    """Stack of rotations about a coordinate axis: (M,) rad -> (M, 3, 3)."""
-    c, s = np.cos(angles), np.sin(angles)
-    out = np.zeros((angles.size, 3, 3))
-    i, j = [(1, 2), (2, 0), (0, 1)][axis]
-    out[:, axis, axis] = 1.0
-    out[:, i, i] = c
-    out[:, j, j] = c
-    out[:, i, j] = -s
-    out[:, j, i] = s
-    return out
+def _clip(values: np.ndarray, lower: float, upper: float) -> np.ndarray:
+    """np.clip without its per-call overhead (this runs thousands of times per second)."""
+    return np.minimum(np.maximum(values, lower), upper)
+
+
+def _elbow_frames(q1, q2, q3, q4) -> tuple[np.ndarray, np.ndarray]:
+    """Rz(q1) Ry(q2) and Rx(q3) Ry(q4) as (M, 3, 3) stacks (the forearm frame is their product)."""
+    c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
+    c3, s3, c4, s4 = np.cos(q3), np.sin(q3), np.cos(q4), np.sin(q4)
+    pan_lift = np.zeros((q1.size, 3, 3))
+    pan_lift[:, 0, 0], pan_lift[:, 0, 1], pan_lift[:, 0, 2] = c1 * c2, -s1, c1 * s2
+    pan_lift[:, 1, 0], pan_lift[:, 1, 1], pan_lift[:, 1, 2] = s1 * c2, c1, s1 * s2
+    pan_lift[:, 2, 0], pan_lift[:, 2, 2] = -s2, c2
+    roll_elbow = np.zeros((q1.size, 3, 3))
+    roll_elbow[:, 0, 0], roll_elbow[:, 0, 2] = c4, s4
+    roll_elbow[:, 1, 0], roll_elbow[:, 1, 1], roll_elbow[:, 1, 2] = s3 * s4, c3, -s3 * c4
+    roll_elbow[:, 2, 0], roll_elbow[:, 2, 1], roll_elbow[:, 2, 2] = -c3 * s4, s3, c3 * c4
+    return pan_lift, roll_elbow
 
 
 def _excess(values: np.ndarray, lower: float, upper: float) -> np.ndarray:
     """Distance of each value outside [lower, upper] (0 inside)."""
-    return np.maximum(values - upper, 0.0) + np.maximum(lower - values, 0.0)
+    return np.maximum(np.maximum(values - upper, lower - values), 0.0)
+
+
+def _wrist_in_pan_frames(geom: ArmGeometry, target: np.ndarray, pans: np.ndarray):
+    """Wrist centre relative to the shoulder-lift point, in each pan frame: 3 x (N,)."""
+    centre = target[:3, 3] - geom.tool_offset * target[:3, 0] - geom.shoulder
+    c1, s1 = np.cos(pans), np.sin(pans)
+    wx = c1 * centre[0] + s1 * centre[1] - geom.lift_offset
+    wy = c1 * centre[1] - s1 * centre[0]
+    return wx, wy, float(centre[2])
+
+
+def _shoulder_and_elbow(geom, pans, target, lower, upper):
+    """Elbow flex, upper-arm roll, shoulder lift and violation, each (M,).
+
+    ``pans`` lists every pan twice: the first half takes the asin branch of the upper-arm
+    roll, the second half pi - asin.
+    """
+    l1, l2 = geom.upper_arm, geom.forearm
+    wx, wy, wz = _wrist_in_pan_frames(geom, target, pans)
+    c4 = (wx * wx + wy * wy + (wz * wz - l1 * l1 - l2 * l2)) / (2.0 * l1 * l2)
+    c4_lo, c4_hi = math.cos(lower[3]), math.cos(upper[3])
+    violation = _excess(c4, c4_lo, c4_hi)
+    q4 = -np.arccos(_clip(c4, c4_lo, c4_hi))
+    s4 = np.sin(q4)
+    s3 = wy / (l2 * s4)
+    violation += _excess(s3, -1.0, 1.0)
+    q3 = np.arcsin(_clip(s3, -1.0, 1.0))
+    half = pans.size // 2
+    q3[half:] = np.pi - q3[half:]
+    q3 = _wrap_into(q3, lower[2], upper[2])
+    vx, vz = l1 + l2 * c4, -l2 * s4 * np.cos(q3)
+    q2 = np.arctan2(vz, vx) - np.arctan2(wz, wx)
+    q2 = (q2 + np.pi) % TWO_PI - np.pi
+    violation += _excess(q2, lower[1], upper[1])
+    violation += _excess(q3, lower[2], upper[2])
+    return q2, q3, q4, violation
 
 
 def _wrap_into(values: np.ndarray, lower: float, upper: float) -> np.ndarray:
@@ -77,43 +121,11 @@ def _wrap_into(values: np.ndarray, lower: float, upper: float) -> np.ndarray:
     return values + TWO_PI * np.round((mid - values) / TWO_PI)
 
 
-def _wrist_in_pan_frames(geom: ArmGeometry, target: np.ndarray, pans: np.ndarray):
-    """Wrist centre relative to the shoulder-lift point, in each pan frame: 3 x (N,)."""
-    centre = target[:3, 3] - geom.tool_offset * target[:3, 0] - geom.shoulder
-    c1, s1 = np.cos(pans), np.sin(pans)
-    wx = c1 * centre[0] + s1 * centre[1] - geom.lift_offset
-    wy = -s1 * centre[0] + c1 * centre[1]
-    wz = np.full_like(pans, centre[2])
-    return wx, wy, wz
-
-
-def _shoulder_and_elbow(geom, wx, wy, wz, lower, upper):
-    """Elbow flex, roll branches and shoulder lift: arrays of shape (2N,) and violation (2N,)."""
-    l1, l2 = geom.upper_arm, geom.forearm
-    c4 = (wx * wx + wy * wy + wz * wz - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-    c4_lo, c4_hi = np.cos(lower[3]), np.cos(upper[3])
-    violation = _excess(c4, c4_lo, c4_hi)
-    q4 = -np.arccos(np.clip(c4, c4_lo, c4_hi))
-    s4 = np.sin(q4)
-    s3 = wy / (l2 * s4)
-    violation = violation + _excess(s3, -1.0, 1.0)
-    base = np.arcsin(np.clip(s3, -1.0, 1.0))
-    q3 = _wrap_into(np.concatenate([base, np.pi - base]), lower[2], upper[2])
-    q4, s4 = np.tile(q4, 2), np.tile(s4, 2)
-    wx, wz = np.tile(wx, 2), np.tile(wz, 2)
-    vx, vz = l1 + l2 * np.cos(q4), -l2 * s4 * np.cos(q3)
-    q2 = np.arctan2(vz, vx) - np.arctan2(wz, wx)
-    q2 = (q2 + np.pi) % TWO_PI - np.pi
-    violation = np.tile(violation, 2) + _excess(q2, lower[1], upper[1])
-    violation = violation + _excess(q3, lower[2], upper[2])
-    return q2, q3, q4, violation
-
-
 def _wrist(rot_target: np.ndarray, q1, q2, q3, q4):
     """Forearm roll, wrist flex, wrist roll (X-Y-X Euler angles, flex < 0): 3 x (M,)."""
-    elbow = _rot(2, q1) @ _rot(1, q2) @ _rot(0, q3) @ _rot(1, q4)
-    m = np.swapaxes(elbow, 1, 2) @ rot_target
-    q6 = -np.arccos(np.clip(m[:, 0, 0], -1.0, 1.0))
+    pan_lift, roll_elbow = _elbow_frames(q1, q2, q3, q4)
+    m = np.swapaxes(roll_elbow, 1, 2) @ (np.swapaxes(pan_lift, 1, 2) @ rot_target)
+    q6 = -np.arccos(_clip(m[:, 0, 0], -1.0, 1.0))
     # sin(q6) < 0, so divide the signs out: sin(q5) = m10 / s6, cos(q5) = -m20 / s6, ...
     q5 = np.arctan2(-m[:, 1, 0], m[:, 2, 0])
     q7 = np.arctan2(-m[:, 0, 1], -m[:, 0, 2])
@@ -147,12 +159,12 @@ def solve_for_pans(
         0 for exact candidates inside the limits, otherwise how far they are off (rad-ish).
     """
     pans = np.asarray(pans, dtype=float)
-    wx, wy, wz = _wrist_in_pan_frames(geom, target, pans)
-    q2, q3, q4, violation = _shoulder_and_elbow(geom, wx, wy, wz, lower, upper)
-    q1 = np.tile(pans, 2)
-    q5, q6, q7 = _wrist(target[:3, :3], q1, q2, q3, q4)
-    violation = violation + _excess(q6, lower[5], upper[5])
-    return np.stack([q1, q2, q3, q4, q5, q6, q7], axis=1), violation
+    q = np.empty((7, 2 * pans.size))  # joint-major: contiguous rows for the elementwise math
+    q[0] = np.concatenate([pans, pans])
+    q[1], q[2], q[3], violation = _shoulder_and_elbow(geom, q[0], target, lower, upper)
+    q[4], q[5], q[6] = _wrist(target[:3, :3], q[0], q[1], q[2], q[3])
+    violation += _excess(q[5], lower[5], upper[5])
+    return q.T, violation
 
 
 def unwrap_to_seed(q: np.ndarray, seed: np.ndarray, continuous: np.ndarray) -> np.ndarray:

@@ -39,7 +39,9 @@ def read_triangles(path: Path) -> trimesh.Trimesh:
         except ValueError:
             triangle = []
         if len(triangle) != 3 or any(len(p) != 3 for p in triangle):
-            raise TaskFileError(path.name, f"line {number}", "expected '(x,y,z) (x,y,z) (x,y,z)'", ErrorCode.INVALID_MESH)
+            raise TaskFileError(
+                path.name, f"line {number}", "expected '(x,y,z) (x,y,z) (x,y,z)'", ErrorCode.INVALID_MESH
+            )
         triangles.append(triangle)
     vertices = np.asarray(triangles, dtype=float).reshape(-1, 3)
     faces = np.arange(len(vertices)).reshape(-1, 3)
@@ -51,7 +53,12 @@ def read_state(path: Path) -> np.ndarray:
     """Parse ``6 x y z alpha beta gamma`` into a 4x4 pose."""
     tokens = path.read_text().split()
     if not tokens or tokens[0] != "6":
-        raise TaskFileError(path.name, "state", f"expected '6 x y z alpha beta gamma', got {' '.join(tokens)!r}", ErrorCode.INVALID_POSE)
+        raise TaskFileError(
+            path.name,
+            "state",
+            f"expected '6 x y z alpha beta gamma', got {' '.join(tokens)!r}",
+            ErrorCode.INVALID_POSE,
+        )
     return pose_from_xyzrpy(read_vector(tokens[1:], 6, path.name, "state"))
 
 
@@ -75,7 +82,7 @@ def write_folder(task: Task, folder: Path) -> None:
 
 
 def _part_suffixes(root: Path) -> list[str]:
-    return sorted(p.name[len("Robot"):] for p in root.glob("Robot*"))
+    return sorted(p.name[len("Robot") :] for p in root.glob("Robot*"))
 
 
 def load(root: Path) -> Task:

@@ -8,6 +8,7 @@ All parts are unions of disjoint boxes, so FCL and ODE see exact box pieces.
 
 from __future__ import annotations
 
+import itertools
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,8 +35,9 @@ def rpy(rotation: np.ndarray) -> list[float]:
     return [round(float(v), 9) for v in angles]
 
 
-def pose(xyz, rotation=np.eye(3)) -> list[float]:
-    """``[x, y, z, alpha, beta, gamma]`` list for task.yaml."""
+def pose(xyz, rotation=None) -> list[float]:
+    """``[x, y, z, alpha, beta, gamma]`` list for task.yaml (``rotation`` 3x3, default identity)."""
+    rotation = np.eye(3) if rotation is None else rotation
     return [round(float(v), 6) for v in xyz] + rpy(rotation)
 
 
@@ -59,7 +61,7 @@ class SceneBuilder:
         self.meshes[key] = boxes_mesh(shrink(boxes))
         return f"meshes/{key}.stl"
 
-    def obstacle(self, name: str, boxes, xyz, rotation=np.eye(3)) -> None:
+    def obstacle(self, name: str, boxes, xyz, rotation=None) -> None:
         self.obstacles.append({"name": name, "mesh": self.mesh(name, boxes), "pose": pose(xyz, rotation)})
 
     def part(self, name, mesh_key, boxes, initial, goal, grasps, density=600.0, pairs=None):
@@ -128,8 +130,14 @@ def three_blocks() -> SceneBuilder:
     size, z0 = 0.05, TABLE_TOP_Z + 0.025
     starts = [(0.48, -0.30), (0.62, -0.28), (0.50, 0.30)]
     for k, (name, (x, y)) in enumerate(zip(("block_a", "block_b", "block_c"), starts)):
-        scene.part(name, "block", [((size,) * 3, (0, 0, 0))], pose((x, y, z0)), pose((0.58, 0.0, z0 + k * size)),
-                   cube_grasps(size))
+        scene.part(
+            name,
+            "block",
+            [((size,) * 3, (0, 0, 0))],
+            pose((x, y, z0)),
+            pose((0.58, 0.0, z0 + k * size)),
+            cube_grasps(size),
+        )
     return scene
 
 
@@ -141,8 +149,14 @@ def stacked_blocks() -> SceneBuilder:
     names = ("block_a", "block_b", "block_c")
     for k, name in enumerate(names):
         initial = pose((0.58, 0.0, z0 + (2 - k) * size))
-        scene.part(name, "block", [((size,) * 3, (0, 0, 0))], initial, pose((0.58, 0.0, z0 + k * size)),
-                   cube_grasps(size))
+        scene.part(
+            name,
+            "block",
+            [((size,) * 3, (0, 0, 0))],
+            initial,
+            pose((0.58, 0.0, z0 + k * size)),
+            cube_grasps(size),
+        )
     scene.parking_lot = {"lower": [0.45, -0.45], "upper": [0.68, -0.22], "z": TABLE_TOP_Z}
     return scene
 
@@ -153,7 +167,7 @@ def _pedestal_boxes(length, width, height, holes, hole, floor):
     layer_h, layer_z = height - floor, floor / 2
     xs = sorted({x for x, _ in holes})
     edges = [-length / 2] + [v for x in xs for v in (x - hole / 2, x + hole / 2)] + [length / 2]
-    for k, (x0, x1) in enumerate(zip(edges[:-1], edges[1:])):
+    for k, (x0, x1) in enumerate(itertools.pairwise(edges)):
         if k % 2 == 0:  # a full strip between hole columns
             boxes.append(((x1 - x0, width, layer_h), ((x0 + x1) / 2, 0, layer_z)))
             continue
@@ -175,7 +189,12 @@ def table() -> SceneBuilder:
     leg_len, leg_w = 0.16, 0.025
     leg_z_goal = TABLE_TOP_Z + floor + leg_len / 2
     leg_grasp = [grasp("side", "any", (0, 0, leg_len / 2 - 0.025), np.eye(3), leg_w)]
-    names = {(1, -1): "leg_far_right", (1, 1): "leg_far_left", (-1, -1): "leg_near_right", (-1, 1): "leg_near_left"}
+    names = {
+        (1, -1): "leg_far_right",
+        (1, 1): "leg_far_left",
+        (-1, -1): "leg_near_right",
+        (-1, 1): "leg_near_left",
+    }
     for (sx, sy), name in names.items():
         start = (0.62 if sx > 0 else 0.48, sy * 0.33, TABLE_TOP_Z + leg_len / 2)
         goal = (base_xyz[0] + sx * 0.11, sy * 0.075, leg_z_goal)
@@ -184,8 +203,14 @@ def table() -> SceneBuilder:
     top_goal = (base_xyz[0], 0.0, TABLE_TOP_Z + floor + leg_len + thick / 2)
     top_start = (0.55, -0.45, TABLE_TOP_Z + depth / 2)
     edge_grasp = grasp("front_edge", "right", (-depth / 2 + 0.02, 0, 0), TOOL_FRONT_EDGE, thick)
-    scene.part("top_board", "top_board", [((depth, length, thick), (0, 0, 0))],
-               pose(top_start, STAND_EDGE_UP), pose(top_goal), [edge_grasp])
+    scene.part(
+        "top_board",
+        "top_board",
+        [((depth, length, thick), (0, 0, 0))],
+        pose(top_start, STAND_EDGE_UP),
+        pose(top_goal),
+        [edge_grasp],
+    )
     add_guides(scene, "board_rack", [(top_start[0], top_start[1], length, thick)])
     return scene
 
@@ -216,7 +241,9 @@ def _slotted_board(d: ShelfDims, length: float, board_h: float, slot_ys, slot_w,
     sign = 1 if slots_up else -1
     solid_h = board_h - slot_h
     boxes = [((d.depth, length, solid_h), (0, 0, -sign * slot_h / 2))]
-    edges = [-length / 2] + [v for y in sorted(slot_ys) for v in (y - slot_w / 2, y + slot_w / 2)] + [length / 2]
+    edges = (
+        [-length / 2] + [v for y in sorted(slot_ys) for v in (y - slot_w / 2, y + slot_w / 2)] + [length / 2]
+    )
     for y0, y1 in zip(edges[0::2], edges[1::2]):
         boxes.append(((d.depth, y1 - y0, slot_h), (0, (y0 + y1) / 2, sign * solid_h / 2)))
     return boxes
@@ -234,15 +261,23 @@ def bookshelf(n_shelves: int = 2, name: str = "bookshelf") -> SceneBuilder:
     height = shelf_zs[-1] - bottom_top + 0.13 + d.slot_depth
     slot_w, length = d.thick + 2 * d.clearance, d.inner + 2 * d.thick + 0.008
     bottom = _slotted_board(d, length, bottom_h, (-side_y, side_y), slot_w, d.slot_depth, True)
-    scene.part("bottom", "bottom", bottom, pose((d.x, 0, bottom_z)), pose((d.x, 0, bottom_z)), [], density=700.0)
+    scene.part(
+        "bottom", "bottom", bottom, pose((d.x, 0, bottom_z)), pose((d.x, 0, bottom_z)), [], density=700.0
+    )
     side_z = bottom_top - d.slot_depth + height / 2
     side_grasp = [grasp("top_edge", "any", (0, 0, height / 2 - 0.02), TOOL_TOP_DOWN_Y, d.thick)]
     racks = []
     for sy, side in ((-1, "right"), (1, "left")):
         ledges = [z - side_z for z in shelf_zs]
         start = (0.47, sy * 0.40, TABLE_TOP_Z + height / 2)
-        scene.part(f"side_{side}", f"side_{side}", _side_boxes(d, height, ledges, -sy), pose(start),
-                   pose((d.x, sy * side_y, side_z)), side_grasp)
+        scene.part(
+            f"side_{side}",
+            f"side_{side}",
+            _side_boxes(d, height, ledges, -sy),
+            pose(start),
+            pose((d.x, sy * side_y, side_z)),
+            side_grasp,
+        )
         racks.append((start[0], start[1], d.depth, d.thick))
     top_h, top_slot = 0.03, 0.015
     top_board = _slotted_board(d, length, top_h, (-side_y, side_y), slot_w, top_slot, False)
@@ -257,8 +292,14 @@ def bookshelf(n_shelves: int = 2, name: str = "bookshelf") -> SceneBuilder:
         sy = -1 if k % 2 == 0 else 1
         start = (0.56, sy * (0.47 + 0.07 * (k // 2)) + (0 if sy > 0 else -0.0), TABLE_TOP_Z + shelf_depth / 2)
         goal = (d.x - (d.depth - shelf_depth) / 2, 0.0, z + d.thick / 2)
-        scene.part(f"shelf_{k + 1}", "shelf", [((shelf_depth, shelf_len, d.thick), (0, 0, 0))],
-                   pose(start, STAND_EDGE_UP), pose(goal), shelf_grasp)
+        scene.part(
+            f"shelf_{k + 1}",
+            "shelf",
+            [((shelf_depth, shelf_len, d.thick), (0, 0, 0))],
+            pose(start, STAND_EDGE_UP),
+            pose(goal),
+            shelf_grasp,
+        )
         racks.append((start[0], start[1], shelf_len, d.thick))
     add_guides(scene, "board_rack", racks)
     return scene
@@ -281,8 +322,16 @@ def long_board() -> SceneBuilder:
         grasp("edge_left", "left", (edge_x, 0.2, 0), TOOL_FRONT_EDGE, thick),
         grasp("end_right", "right", (edge_x, -0.36, 0), TOOL_FRONT_EDGE, thick),
     ]
-    scene.part("long_board", "long_board", [((depth, length, thick), (0, 0, 0))], pose(start), pose(goal),
-               grasps, density=700.0, pairs=[["edge_right", "edge_left"]])
+    scene.part(
+        "long_board",
+        "long_board",
+        [((depth, length, thick), (0, 0, 0))],
+        pose(start),
+        pose(goal),
+        grasps,
+        density=700.0,
+        pairs=[["edge_right", "edge_left"]],
+    )
     return scene
 
 

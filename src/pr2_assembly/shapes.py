@@ -31,9 +31,7 @@ class Piece:
 
 def _box_piece(component: trimesh.Trimesh) -> Piece | None:
     obb = component.bounding_box_oriented
-    if component.is_watertight and abs(component.volume - obb.volume) <= (
-        BOX_VOLUME_TOLERANCE * obb.volume
-    ):
+    if component.is_watertight and abs(component.volume - obb.volume) <= (BOX_VOLUME_TOLERANCE * obb.volume):
         return Piece("box", np.asarray(obb.primitive.transform), np.asarray(obb.primitive.extents))
     return None
 

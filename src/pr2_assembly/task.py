@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
-import yaml
 
 from pr2_assembly.errors import ErrorCode, TaskFileError
 from pr2_assembly.geometry import pose_error, pose_from_xyzrpy
@@ -171,7 +170,8 @@ def load_mesh(path: Path, field_name: str) -> trimesh.Trimesh:
     try:
         mesh = trimesh.load(path, force="mesh")
     except Exception as exc:  # trimesh raises many types for a broken file
-        raise TaskFileError(path.name, field_name, f"unreadable mesh ({exc})", ErrorCode.INVALID_MESH)
+        problem = f"unreadable mesh ({exc})"
+        raise TaskFileError(path.name, field_name, problem, ErrorCode.INVALID_MESH) from None
     return check_mesh(mesh, path.name, field_name)
 
 
@@ -205,6 +205,22 @@ def load_task(folder) -> Task:
     elif msl_format.looks_like_msl(root):
         task = msl_format.load(root)
     else:
-        raise TaskFileError(str(root), None, "no task.yaml and no MSL files (Obst, Robot*, Qinit*)", ErrorCode.FILE_NOT_FOUND)
+        raise TaskFileError(
+            str(root), None, "no task.yaml and no MSL files (Obst, Robot*, Qinit*)", ErrorCode.FILE_NOT_FOUND
+        )
     validate(task)
     return task
+
+
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]
+
+
+def resolve_task_folder(spec: str | Path) -> Path:
+    """A task folder as given, else relative to the package root (``worlds/table`` works anywhere)."""
+    path = Path(spec).expanduser()
+    if not str(spec).strip():
+        raise TaskFileError("task_dir", None, "empty task folder name")
+    if path.is_dir() or path.is_absolute():
+        return path
+    candidate = PACKAGE_ROOT / path
+    return candidate if candidate.is_dir() else path

@@ -57,6 +57,8 @@ def _check_workspace(task: Task, state: str, file: str) -> None:
         position = getattr(part, state)[:3, 3]
         if np.any(position < lower) or np.any(position > upper):
             raise TaskFileError(
-                file, f"parts[{part.name}].{state}", f"position {position.round(3).tolist()} outside the workspace",
+                file,
+                f"parts[{part.name}].{state}",
+                f"position {position.round(3).tolist()} outside the workspace",
                 ErrorCode.INVALID_POSE,
             )

@@ -127,7 +127,9 @@ def _grasp_pairs(value, grasps, file: str, where: str) -> tuple[tuple[str, str],
     for i, pair in enumerate(value if isinstance(value, list) else [value]):
         field_name = f"{where}.grasp_pairs[{i}]"
         if not isinstance(pair, list) or len(pair) != 2 or not set(pair) <= names:
-            raise TaskFileError(file, field_name, f"expected [right_grasp, left_grasp] of this part, got {pair!r}")
+            raise TaskFileError(
+                file, field_name, f"expected [right_grasp, left_grasp] of this part, got {pair!r}"
+            )
         pairs.append((pair[0], pair[1]))
     return tuple(pairs)
 

@@ -1,0 +1,6 @@
+string part
+float64 position_error_m
+float64 orientation_error_rad
+bool slipped
+bool fell
+bool success

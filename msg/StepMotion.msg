@@ -1,0 +1,4 @@
+string part
+string[] arms
+string[] grasps
+pr2_assembly/MotionSegment[] segments

@@ -1,0 +1,136 @@
+"""Conversions between library types (4x4 numpy poses, dataclasses) and ROS messages, in one place."""
+
+from __future__ import annotations
+
+import numpy as np
+from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion, Transform, TransformStamped, Vector3
+
+from pr2_assembly import frames
+from pr2_assembly.errors import RequestError
+from pr2_assembly.geometry import is_finite_pose, pose_from_quat, quat_from_pose
+from pr2_assembly.plan_types import PartPath, Step
+
+
+def pose_to_msg(pose: np.ndarray) -> Pose:
+    """4x4 pose -> geometry_msgs/Pose."""
+    x, y, z = (float(v) for v in pose[:3, 3])
+    qx, qy, qz, qw = (float(v) for v in quat_from_pose(pose))
+    return Pose(position=Point(x, y, z), orientation=Quaternion(qx, qy, qz, qw))
+
+
+def msg_to_pose(msg: Pose, field: str = "pose") -> np.ndarray:
+    """geometry_msgs/Pose -> 4x4 pose; NaN or a zero quaternion raises RequestError naming ``field``."""
+    quat = np.array([msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w])
+    position = np.array([msg.position.x, msg.position.y, msg.position.z])
+    norm = np.linalg.norm(quat)
+    if not np.all(np.isfinite(position)) or not np.isfinite(norm) or norm < 1e-6:
+        raise RequestError(f"{field}: not a finite pose with a unit quaternion")
+    pose = pose_from_quat(position, quat / norm)
+    if not is_finite_pose(pose):
+        raise RequestError(f"{field}: not a rigid transform")
+    return pose
+
+
+def vector_to_msg(vec) -> Vector3:
+    """(3,) -> geometry_msgs/Vector3."""
+    return Vector3(*(float(v) for v in vec))
+
+
+def msg_to_vector(msg: Vector3, field: str) -> np.ndarray:
+    """geometry_msgs/Vector3 -> unit (3,) vector; zero or NaN raises RequestError naming ``field``."""
+    vec = np.array([msg.x, msg.y, msg.z], dtype=float)
+    norm = np.linalg.norm(vec)
+    if not np.isfinite(norm) or norm < 1e-9:
+        raise RequestError(f"{field}: expected a non-zero finite direction")
+    return vec / norm
+
+
+def transform_stamped(pose: np.ndarray, parent: str, child: str, stamp) -> TransformStamped:
+    """4x4 pose of ``child`` in ``parent`` -> geometry_msgs/TransformStamped."""
+    msg = TransformStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = parent
+    msg.child_frame_id = child
+    p = pose_to_msg(pose)
+    msg.transform = Transform(
+        translation=Vector3(p.position.x, p.position.y, p.position.z), rotation=p.orientation
+    )
+    return msg
+
+
+def step_to_msg(step: Step):
+    """Step -> pr2_assembly/TaskStep."""
+    from pr2_assembly.msg import TaskStep
+
+    return TaskStep(
+        part=step.part,
+        stage=step.stage,
+        start=pose_to_msg(step.start),
+        target=pose_to_msg(step.target),
+        depart=vector_to_msg(step.depart),
+        approach=vector_to_msg(step.approach),
+        reason=step.reason,
+    )
+
+
+def msg_to_step(msg, index: int) -> Step:
+    """pr2_assembly/TaskStep -> Step (validated; errors name ``steps[i].field``)."""
+    where = f"steps[{index}]"
+    if msg.stage not in ("prepare", "build"):
+        raise RequestError(f"{where}.stage: expected 'prepare' or 'build', got {msg.stage!r}")
+    return Step(
+        part=msg.part,
+        stage=msg.stage,
+        start=msg_to_pose(msg.start, f"{where}.start"),
+        target=msg_to_pose(msg.target, f"{where}.target"),
+        depart=msg_to_vector(msg.depart, f"{where}.depart"),
+        approach=msg_to_vector(msg.approach, f"{where}.approach"),
+        reason=msg.reason,
+    )
+
+
+def poses_to_pose_array(poses, stamp=None) -> PoseArray:
+    """(N, 4, 4) -> geometry_msgs/PoseArray in the world frame."""
+    msg = PoseArray(poses=[pose_to_msg(p) for p in poses])
+    msg.header.frame_id = frames.WORLD
+    if stamp is not None:
+        msg.header.stamp = stamp
+    return msg
+
+
+def path_to_msg(path: PartPath):
+    """PartPath -> pr2_assembly/PartPath."""
+    from pr2_assembly.msg import PartPath as PartPathMsg
+
+    return PartPathMsg(
+        part=path.part,
+        poses=poses_to_pose_array(path.poses),
+        phases=list(path.phases),
+        length_m=path.length_m,
+        rotation_rad=path.rotation_rad,
+        straight_length_m=path.straight_length_m,
+        straight_rotation_rad=path.straight_rotation_rad,
+        planner=path.planner,
+        planning_time_s=path.planning_time_s,
+    )
+
+
+def msg_to_path(msg, index: int) -> PartPath:
+    """pr2_assembly/PartPath -> PartPath (validated)."""
+    where = f"paths[{index}]"
+    poses = np.array([msg_to_pose(p, f"{where}.poses[{k}]") for k, p in enumerate(msg.poses.poses)])
+    if len(poses) < 2:
+        raise RequestError(f"{where}.poses: a path needs at least 2 poses")
+    if len(msg.phases) != len(poses):
+        raise RequestError(f"{where}.phases: {len(msg.phases)} labels for {len(poses)} poses")
+    return PartPath(
+        part=msg.part,
+        poses=poses,
+        phases=tuple(msg.phases),
+        length_m=msg.length_m,
+        rotation_rad=msg.rotation_rad,
+        straight_length_m=msg.straight_length_m,
+        straight_rotation_rad=msg.straight_rotation_rad,
+        planner=msg.planner,
+        planning_time_s=msg.planning_time_s,
+    )

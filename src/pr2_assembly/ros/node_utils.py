@@ -1,0 +1,58 @@
+"""Small pieces every node shares: logging bridged to rosout, ~param reading, a task cache."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import rospy
+
+from pr2_assembly.task import Task, load_task, resolve_task_folder
+
+
+class RosoutHandler(logging.Handler):
+    """Forward library ``logging`` records to rospy (and so to /rosout)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        message = self.format(record)
+        if record.levelno >= logging.ERROR:
+            rospy.logerr(message)
+        elif record.levelno >= logging.WARNING:
+            rospy.logwarn(message)
+        elif record.levelno >= logging.INFO:
+            rospy.loginfo(message)
+        else:
+            rospy.logdebug(message)
+
+
+def bridge_logging(level: int = logging.INFO) -> None:
+    """Send the ``pr2_assembly`` library loggers to rosout."""
+    logger = logging.getLogger("pr2_assembly")
+    logger.setLevel(level)
+    if not any(isinstance(h, RosoutHandler) for h in logger.handlers):
+        handler = RosoutHandler()
+        handler.setFormatter(logging.Formatter("%(name)s: %(message)s"))
+        logger.addHandler(handler)
+    logger.propagate = False
+
+
+def param(name: str, default):
+    """A private ``~name`` parameter, cast to the default's type."""
+    value = rospy.get_param(f"~{name}", default)
+    return type(default)(value) if default is not None else value
+
+
+class TaskCache:
+    """Loaded task folders, reloaded when task.yaml changes (meshes are slow to parse)."""
+
+    def __init__(self):
+        self._tasks: dict[Path, tuple[float, Task]] = {}
+
+    def load(self, spec: str) -> Task:
+        """The task in folder ``spec`` (raises TaskFileError for a bad folder)."""
+        folder = resolve_task_folder(spec).resolve()
+        stamp = max((p.stat().st_mtime for p in folder.glob("*") if p.is_file()), default=0.0)
+        cached = self._tasks.get(folder)
+        if cached is None or cached[0] != stamp:
+            self._tasks[folder] = (stamp, load_task(folder))
+        return self._tasks[folder][1]

@@ -1,0 +1,69 @@
+"""object_planner node: ``~plan_object_paths`` (PlanObjectPaths) and rviz markers of the paths."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import rospy
+from visualization_msgs.msg import MarkerArray
+
+from pr2_assembly import object_planner
+from pr2_assembly.ros.conversions import msg_to_step, path_to_msg
+from pr2_assembly.ros.markers import path_markers
+from pr2_assembly.ros.node_utils import TaskCache, bridge_logging, param
+from pr2_assembly.ros.responses import service_handler
+
+
+@dataclass(frozen=True)
+class Settings:
+    """~params: default planner, time budget per part (s)."""
+
+    planner: str = "RRTConnect"
+    time_budget_s: float = 5.0
+
+    @classmethod
+    def from_params(cls) -> Settings:
+        return cls(param("planner", cls.planner), param("time_budget_s", cls.time_budget_s))
+
+
+class ObjectPlannerNode:
+    def __init__(self, settings: Settings):
+        from pr2_assembly.srv import PlanObjectPaths, PlanObjectPathsResponse
+
+        self.settings = settings
+        self.tasks = TaskCache()
+        self.response_cls = PlanObjectPathsResponse
+        self.markers = rospy.Publisher("~paths", MarkerArray, queue_size=1, latch=True)
+        handler = service_handler(PlanObjectPathsResponse)(self._plan)
+        self.service = rospy.Service("~plan_object_paths", PlanObjectPaths, handler)
+
+    def _plan(self, request):
+        task = self.tasks.load(request.task_dir)
+        steps = [msg_to_step(s, i) for i, s in enumerate(request.steps)]
+        result = object_planner.plan(
+            task,
+            steps,
+            planner=request.planner or self.settings.planner,
+            time_budget_s=request.time_budget_s or self.settings.time_budget_s,
+            seed=request.seed,
+        )
+        rospy.loginfo("plan_object_paths %s: %s", task.name, result.message)
+        if result.paths:
+            self.markers.publish(path_markers(result.paths, rospy.Time.now()))
+        return self.response_cls(
+            paths=[path_to_msg(p) for p in result.paths],
+            failed_part=result.failed_part,
+            planning_time_s=result.planning_time_s,
+            success=result.success,
+            message=result.message,
+            error_code=int(result.error_code),
+        )
+
+
+def main() -> int:
+    rospy.init_node("object_planner")
+    bridge_logging()
+    ObjectPlannerNode(Settings.from_params())
+    rospy.loginfo("object_planner: serving %s", rospy.resolve_name("~plan_object_paths"))
+    rospy.spin()
+    return 0

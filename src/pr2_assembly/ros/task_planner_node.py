@@ -1,0 +1,59 @@
+"""task_planner node: ``~plan_task`` (pr2_assembly/PlanTask) backed by :mod:`pr2_assembly.task_planner`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import rospy
+
+from pr2_assembly import task_planner
+from pr2_assembly.ros.conversions import step_to_msg
+from pr2_assembly.ros.node_utils import TaskCache, bridge_logging, param
+from pr2_assembly.ros.responses import service_handler
+
+
+@dataclass(frozen=True)
+class Settings:
+    """~params: default ordering method and time budget (s)."""
+
+    method: str = "verified"
+    time_budget_s: float = 10.0
+
+    @classmethod
+    def from_params(cls) -> Settings:
+        return cls(param("method", cls.method), param("time_budget_s", cls.time_budget_s))
+
+
+class TaskPlannerNode:
+    def __init__(self, settings: Settings):
+        from pr2_assembly.srv import PlanTask, PlanTaskResponse
+
+        self.settings = settings
+        self.tasks = TaskCache()
+        self.response_cls = PlanTaskResponse
+        self.handle = service_handler(PlanTaskResponse)(self._plan_task)
+        self.service = rospy.Service("~plan_task", PlanTask, self.handle)
+
+    def _plan_task(self, request):
+        task = self.tasks.load(request.task_dir)
+        method = request.method or self.settings.method
+        result = task_planner.plan(task, method=method, time_budget_s=self.settings.time_budget_s)
+        rospy.loginfo("plan_task %s (%s): %s", task.name, method, result.message)
+        return self.response_cls(
+            steps=[step_to_msg(s) for s in result.steps],
+            heuristic_feasible=bool(result.heuristic_feasible),
+            notes=list(result.notes),
+            planning_time_s=result.planning_time_s,
+            success=result.success,
+            message=result.message,
+            error_code=int(result.error_code),
+        )
+
+
+def main() -> int:
+    rospy.init_node("task_planner")
+    bridge_logging()
+    TaskPlannerNode(Settings.from_params())
+    rospy.loginfo("task_planner: serving %s", rospy.resolve_name("~plan_task"))
+    rospy.spin()
+    return 0

@@ -1,0 +1,190 @@
+"""Task folders: every world loads; every broken input gives one line naming the file and field."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+from conftest import WORLD_NAMES, WORLDS
+
+from pr2_assembly import msl_format
+from pr2_assembly.cli import validate_task
+from pr2_assembly.errors import ErrorCode, TaskFileError
+from pr2_assembly.geometry import pose_from_xyzrpy, xyzrpy_from_pose
+from pr2_assembly.scenes import WORLDS as BUILDERS
+from pr2_assembly.task import GRIPPER_MAX_OPENING_M, load_task
+
+
+@pytest.mark.parametrize("name", WORLD_NAMES)
+def test_every_world_loads_and_is_physically_sane(name):
+    task = load_task(WORLDS / name)
+    assert task.parts and any(p.needs_move for p in task.parts)
+    for part in task.parts:
+        assert part.mass > 0 and part.mesh.is_watertight
+        assert all(g.width <= GRIPPER_MAX_OPENING_M for g in part.grasps)
+        assert part.grasps or not part.needs_move  # every moving part can be grasped
+        resting_on = part.initial[2, 3] - part.initial[:3, :3].dot(part.mesh.vertices.T)[2].ptp() / 2
+        assert resting_on > -1e-6  # nothing starts below the floor
+
+
+def test_committed_worlds_match_their_builders(tmp_path):
+    for name, builder in BUILDERS.items():
+        fresh = load_task(builder().write(tmp_path / name))
+        committed = load_task(WORLDS / name)
+        assert [p.name for p in fresh.parts] == [p.name for p in committed.parts]
+        for a, b in zip(fresh.parts, committed.parts):
+            assert np.allclose(a.initial, b.initial, atol=1e-6) and np.allclose(a.goal, b.goal, atol=1e-6)
+            assert np.allclose(a.mesh.bounds, b.mesh.bounds, atol=1e-6)
+
+
+def test_pose_convention_is_fixed_axis_rz_ry_rx():
+    alpha, beta, gamma = 0.3, -0.2, 1.1
+    pose = pose_from_xyzrpy([1, 2, 3, alpha, beta, gamma])
+
+    def rot(axis, a):
+        c, s = np.cos(a), np.sin(a)
+        return {
+            "x": np.array([[1, 0, 0], [0, c, -s], [0, s, c]]),
+            "y": np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]),
+            "z": np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]),
+        }[axis]
+
+    assert np.allclose(pose[:3, :3], rot("z", gamma) @ rot("y", beta) @ rot("x", alpha))
+    assert np.allclose(xyzrpy_from_pose(pose), [1, 2, 3, alpha, beta, gamma])
+
+
+def _set(data, path, value):
+    node = data
+    for key in path[:-1]:
+        node = node[key]
+    if value is KeyError:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+
+
+BROKEN = [
+    # (edit path, new value, expected field text in the message, error code)
+    (("parts", 0, "initial"), [0.5, 0.0, 0.7, 0.0, 0.0], "parts[block_a].initial", ErrorCode.INVALID_INPUT),
+    (("parts", 0, "goal", 2), float("nan"), "parts[block_a].goal", ErrorCode.INVALID_POSE),
+    (("parts", 0, "initial", 0), "far", "parts[block_a].initial", ErrorCode.INVALID_INPUT),
+    (("parts", 0, "mesh"), "meshes/missing.stl", "parts[block_a].mesh", ErrorCode.FILE_NOT_FOUND),
+    (("parts", 0, "mesh"), "../../etc/passwd", "parts[block_a].mesh", ErrorCode.INVALID_INPUT),
+    (("parts", 0, "colour"), "red", "parts[0].colour", ErrorCode.INVALID_INPUT),
+    (("parts", 1, "name"), "block_a", "parts", ErrorCode.INVALID_INPUT),
+    (("parts", 0, "grasps", 0, "width"), 0.12, "parts[block_a].grasps[top_y].width", ErrorCode.INVALID_INPUT),
+    (("parts", 0, "grasps", 0, "arm"), "third", "parts[block_a].grasps[0].arm", ErrorCode.INVALID_INPUT),
+    (("parts", 0, "density"), -5, "parts[block_a].density", ErrorCode.INVALID_INPUT),
+    (
+        ("parts", 1, "goal"),
+        [0.58, 0.0, 0.63, 0, 0, 0],
+        "].goal: interpenetrates",
+        ErrorCode.COLLISION_IN_INPUT,
+    ),
+    (
+        ("parts", 1, "initial"),
+        [0.48, -0.30, 0.625, 0, 0, 0],
+        "parts[block_a].initial",
+        ErrorCode.COLLISION_IN_INPUT,
+    ),
+    (
+        ("parts", 0, "initial"),
+        [0.48, -0.30, 0.60, 0, 0, 0],
+        "parts[block_a].initial",
+        ErrorCode.COLLISION_IN_INPUT,
+    ),
+    (("robot", "torso_height"), 0.5, "robot.torso_height", ErrorCode.INVALID_INPUT),
+    (("robot",), KeyError, "task.robot", ErrorCode.INVALID_INPUT),
+    (
+        ("parking_lot",),
+        {"lower": [0.5, 0.5], "upper": [0.4, 0.6], "z": 0.6},
+        "parking_lot.upper",
+        ErrorCode.INVALID_INPUT,
+    ),
+    (("parts", 0, "initial"), [5.0, 0.0, 0.625, 0, 0, 0], "parts[block_a].initial", ErrorCode.INVALID_POSE),
+]
+
+
+@pytest.mark.parametrize(("path", "value", "field", "code"), BROKEN)
+def test_broken_task_yaml_names_file_and_field(world_copy, path, value, field, code):
+    _, data, save = world_copy("three_blocks")
+    _set(data, path, value)
+    with pytest.raises(TaskFileError) as info:
+        load_task(save())
+    message = str(info.value)
+    assert "\n" not in message
+    assert field in message and "task.yaml" in message, message
+    assert info.value.code == code, message
+
+
+def test_not_yaml_and_missing_folder(world_copy, tmp_path):
+    folder, _, _ = world_copy("three_blocks")
+    (folder / "task.yaml").write_text("parts: [unclosed\n")
+    with pytest.raises(TaskFileError, match=r"task\.yaml.*not valid YAML"):
+        load_task(folder)
+    with pytest.raises(TaskFileError, match="task folder not found") as info:
+        load_task(tmp_path / "nowhere")
+    assert info.value.code == ErrorCode.FILE_NOT_FOUND
+
+
+@pytest.mark.parametrize(
+    ("content", "problem"),
+    [
+        (b"", "empty mesh|unreadable"),
+        (b"solid x\nendsolid x\n", "empty mesh|unreadable"),
+        (b"\x00garbage\x01" * 9, "unreadable|empty"),
+    ],
+)
+def test_broken_mesh_files(world_copy, content, problem):
+    folder, _, _ = world_copy("three_blocks")
+    (folder / "meshes" / "block.stl").write_bytes(content)
+    with pytest.raises(TaskFileError, match=problem) as info:
+        load_task(folder)
+    assert "block.stl" in str(info.value) and "parts[block_a].mesh" in str(info.value)
+
+
+def test_flat_mesh_is_degenerate(world_copy):
+    folder, _, _ = world_copy("three_blocks")
+    flat = trimesh.Trimesh(vertices=[[0, 0, 0], [0.05, 0, 0], [0, 0.05, 0]], faces=[[0, 1, 2]])
+    flat.export(folder / "meshes" / "block.stl")
+    with pytest.raises(TaskFileError, match="degenerate"):
+        load_task(folder)
+
+
+def test_msl_folder_round_trip(tmp_path):
+    task = load_task(WORLDS / "three_blocks")
+    msl_format.write_folder(task, tmp_path / "msl")
+    assert (tmp_path / "msl" / "Obst").read_text().startswith("(")
+    assert (tmp_path / "msl" / "Qinit0").read_text().startswith("6 ")
+    loaded = load_task(tmp_path / "msl")
+    assert len(loaded.parts) == len(task.parts)
+    for a, b in zip(task.parts, loaded.parts):
+        assert np.allclose(a.initial, b.initial, atol=1e-5) and np.allclose(a.goal, b.goal, atol=1e-5)
+        assert np.isclose(a.mesh.volume, b.mesh.volume, rtol=1e-4)
+
+
+@pytest.mark.parametrize(
+    ("file", "content", "field"),
+    [
+        ("Qinit0", "3 1 2 3\n", "Qinit0: state"),
+        ("Qgoal1", "6 0 0 nan 0 0 0\n", "Qgoal1: state"),
+        ("Robot0", "(0,0,0) (1,0,0)\n", "Robot0: line 1"),
+    ],
+)
+def test_broken_msl_files(tmp_path, file, content, field):
+    msl_format.write_folder(load_task(WORLDS / "three_blocks"), tmp_path)
+    (tmp_path / file).write_text(content)
+    with pytest.raises(TaskFileError) as info:
+        load_task(tmp_path)
+    assert field in str(info.value)
+
+
+def test_validate_task_cli(capsys, world_copy):
+    assert validate_task.main([str(WORLDS / "table")]) == 0
+    out = capsys.readouterr().out
+    assert "task table: 6 parts" in out and "leg_far_right" in out and "workspace" in out
+    _, data, save = world_copy("three_blocks")
+    data["parts"][0]["goal"][0] = float("inf")
+    assert validate_task.main([str(save())]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "parts[block_a].goal" in err[0]
