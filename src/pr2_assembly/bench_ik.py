@@ -3,12 +3,14 @@
 Protocol (TRAC-IK README, reference 2.1): ``n`` random reachable targets = FK of uniform random
 joint values inside the soft limits (continuous joints uniform in [-pi, pi]); every query seeded
 at the mid-range pose; a solve counts only if it returns within 5 ms with FK error <= 1e-5 m and
-<= 1e-4 rad (and, for our solver, inside the soft limits). Mean time includes failed solves.
+<= 1e-4 rad (and, for our solver, inside the soft limits). Mean time includes failed solves;
+KDL's time includes building its JntArray/Frame arguments (a few microseconds).
 Both solvers use the same URDF chain torso_lift_link -> {r,l}_gripper_tool_frame.
 """
 
 from __future__ import annotations
 
+import gc
 import logging
 import time
 
@@ -104,17 +106,26 @@ def sample_targets(arm: ArmKinematics, n: int, seed: int) -> list[np.ndarray]:
 
 
 def _score(arm, solve, targets, check_limits: bool) -> tuple[float, float]:
-    """(success rate, mean solve time ms) of ``solve(target, seed) -> q or None``."""
+    """(success rate, mean solve time ms) of ``solve(target, seed) -> q or None``.
+
+    The garbage collector is off while timing (as ``timeit`` does).
+    """
     successes, elapsed = 0, 0.0
-    for target in targets:
-        start = time.perf_counter()
-        q = solve(target, arm.mid)
-        took = time.perf_counter() - start
-        elapsed += took
-        if q is None or took > TIME_CAP_S or (check_limits and not arm.within_limits(q)):
-            continue
-        position, rotation = arm.pose_error(q, target)
-        successes += position <= POSITION_TOL_M and rotation <= ROTATION_TOL_RAD
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for target in targets:
+            start = time.perf_counter()
+            q = solve(target, arm.mid)
+            took = time.perf_counter() - start
+            elapsed += took
+            if q is None or took > TIME_CAP_S or (check_limits and not arm.within_limits(q)):
+                continue
+            position, rotation = arm.pose_error(q, target)
+            successes += position <= POSITION_TOL_M and rotation <= ROTATION_TOL_RAD
+    finally:
+        if gc_was_enabled:
+            gc.enable()
     return successes / len(targets), 1e3 * elapsed / len(targets)
 
 

@@ -1,0 +1,19 @@
+<launch>
+  <!-- The ODE simulator standing in for Gazebo: /clock, /joint_states, /tf (robot_state_publisher),
+       r_arm_controller/ and l_arm_controller/follow_joint_trajectory, grippers, part poses. -->
+  <arg name="task" default="worlds/table"/>
+  <arg name="real_time_factor" default="0.0"/>  <!-- 0 = as fast as possible -->
+  <arg name="sim_machine_address" default="localhost"/>
+  <arg name="env_loader" default="$(find pr2_assembly)/tools/env_loader.sh"/>
+  <machine name="sim_host" address="$(arg sim_machine_address)" env-loader="$(arg env_loader)"/>
+
+  <param name="use_sim_time" value="true"/>
+  <param name="robot_description" textfile="$(find pr2_assembly)/urdf/pr2.urdf"/>
+  <node machine="sim_host" pkg="pr2_assembly" type="simulator" name="simulator" output="screen">
+    <param name="task" value="$(arg task)"/>
+    <param name="real_time_factor" value="$(arg real_time_factor)"/>
+  </node>
+  <node machine="sim_host" pkg="robot_state_publisher" type="robot_state_publisher" name="robot_state_publisher">
+    <param name="publish_frequency" value="50.0"/>
+  </node>
+</launch>

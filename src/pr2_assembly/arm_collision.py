@@ -1,0 +1,295 @@
+"""FCL collision checks of the PR2 arms: simple link primitives, the robot body, an attached part.
+
+Arm links are spheres from pr2_moveit_config ``link_spheres.yaml`` (reference 1.6, right arm;
+mirrored in y for the left arm) for the shoulder, upper arm, forearm and wrist, and the URDF
+collision boxes for the palm and the fingers (tighter, so a gripper can reach a part lying on
+the table). The robot body (torso and base boxes from the URDF) and the arm that does not move
+are obstacles too. Contacts that are expected are ignored: fingers with the part being grasped
+or carried, the shoulder-pan sphere with the torso it is mounted on, and the carried part with
+the scene (the object planner already checked the part path, with its own contact tolerance).
+Poses are 4x4 arrays in the world frame; units m and rad.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from functools import lru_cache
+
+import fcl
+import numpy as np
+
+from pr2_assembly import robot_model
+from pr2_assembly.collision import CollisionBody, CollisionWorld
+from pr2_assembly.frames import ARM_PREFIX, ARMS
+from pr2_assembly.kinematic_tree import origin_matrix
+from pr2_assembly.kinematics import ArmKinematics
+
+_LOG = logging.getLogger(__name__)
+
+# link suffix -> ((x, y, z), radius), right arm, link frame (reference 1.6, link_spheres.yaml).
+LINK_SPHERES = {
+    "shoulder_pan_link": (((0.09, 0.0, 0.0), 0.18),),
+    "upper_arm_roll_link": (
+        ((0.18, 0.0, -0.015), 0.11), ((0.26, 0.0, -0.035), 0.08),
+        ((0.3275, 0.0, -0.035), 0.08), ((0.40, 0.0, 0.0), 0.105),
+    ),
+    "forearm_roll_link": (
+        ((0.13, 0.0, 0.005), 0.075), ((0.20, 0.025, -0.01), 0.055), ((0.20, -0.025, -0.01), 0.055),
+        ((0.265, 0.0275, -0.015), 0.05), ((0.265, -0.0275, -0.015), 0.05),
+        ((0.32, 0.0225, -0.005), 0.05), ((0.32, -0.0225, -0.005), 0.05),
+    ),
+    "wrist_roll_link": (((0.0725, 0.0175, 0.0), 0.04), ((0.0725, -0.0175, 0.0), 0.04), ((0.0925, 0.0, 0.0), 0.04)),
+}
+FINGER_SUFFIXES = ("gripper_l_finger_link", "gripper_r_finger_link",
+                   "gripper_l_finger_tip_link", "gripper_r_finger_tip_link")
+GRIPPER_SUFFIXES = ("gripper_palm_link",) + FINGER_SUFFIXES
+BODY_LINKS = ("torso_lift_link", "base_link")
+MAX_CONTACTS = 1000
+
+
+@dataclass(frozen=True, eq=False)
+class LinkShape:
+    """One collision primitive: ``link`` name, FCL ``geometry``, ``offset`` (4x4) in the link frame."""
+
+    link: str
+    geometry: object
+    offset: np.ndarray
+
+
+def _sphere_shapes(prefix: str) -> list[LinkShape]:
+    mirror = 1.0 if prefix == "r" else -1.0
+    shapes = []
+    for suffix, spheres in LINK_SPHERES.items():
+        for (x, y, z), radius in spheres:
+            offset = np.eye(4)
+            offset[:3, 3] = (x, mirror * y, z)
+            shapes.append(LinkShape(f"{prefix}_{suffix}", fcl.Sphere(radius), offset))
+    return shapes
+
+
+def urdf_shapes(link_name: str) -> list[LinkShape]:
+    """The URDF collision boxes, cylinders and spheres of one link, as FCL geometries."""
+    link = robot_model.robot_urdf().link_map[link_name]
+    shapes = []
+    for collision in link.collisions or []:
+        geometry = collision.geometry
+        kind = type(geometry).__name__
+        if kind == "Box":
+            fcl_geometry = fcl.Box(*geometry.size)
+        elif kind == "Cylinder":
+            fcl_geometry = fcl.Cylinder(geometry.radius, geometry.length)
+        elif kind == "Sphere":
+            fcl_geometry = fcl.Sphere(geometry.radius)
+        else:
+            _LOG.warning("link %s: collision geometry %s ignored", link_name, kind)
+            continue
+        shapes.append(LinkShape(link_name, fcl_geometry, origin_matrix(collision.origin)))
+    return shapes
+
+
+def arm_shapes(side: str) -> list[LinkShape]:
+    """Fresh primitives of one arm (spheres + gripper boxes); each call makes new geometries."""
+    prefix = ARM_PREFIX[side]
+    shapes = _sphere_shapes(prefix)
+    for suffix in GRIPPER_SUFFIXES:
+        shapes.extend(urdf_shapes(f"{prefix}_{suffix}"))
+    return shapes
+
+
+@lru_cache(maxsize=8)
+def _tool_from_links(gap: float) -> dict[str, np.ndarray]:
+    kin = ArmKinematics("right")
+    poses = kin.link_poses(np.zeros(7), gap)
+    tool_inv = np.linalg.inv(poses[kin.tool_link])
+    return {link: tool_inv @ pose for link, pose in poses.items()}
+
+
+def gripper_shapes_in_tool(gap: float) -> list[tuple[object, np.ndarray]]:
+    """The right gripper's palm, finger and wrist primitives posed in its tool frame.
+
+    Parameters
+    ----------
+    gap : float
+        Finger opening (m).
+
+    Returns
+    -------
+    list of (fcl geometry, (4, 4) ndarray)
+        Geometry and its pose in ``r_gripper_tool_frame`` (x = approach, y = closing axis).
+    """
+    in_tool = _tool_from_links(round(float(gap), 4))
+    shapes = [s for s in arm_shapes("right") if s.link.endswith(GRIPPER_SUFFIXES + ("wrist_roll_link",))]
+    return [(s.geometry, in_tool[s.link] @ s.offset) for s in shapes]
+
+
+def _fcl_transform(pose: np.ndarray) -> fcl.Transform:
+    return fcl.Transform(pose[:3, :3], pose[:3, 3])
+
+
+def _manager(objects) -> fcl.DynamicAABBTreeCollisionManager:
+    manager = fcl.DynamicAABBTreeCollisionManager()
+    manager.registerObjects(list(objects))
+    manager.setup()
+    return manager
+
+
+def _contacts(manager_a, manager_b) -> list[tuple[object, object]]:
+    request = fcl.CollisionRequest(num_max_contacts=MAX_CONTACTS, enable_contact=True)
+    data = fcl.CollisionData(request, fcl.CollisionResult())
+    manager_a.collide(manager_b, data, fcl.defaultCollisionCallback)
+    return [(c.o1, c.o2) for c in data.result.contacts]
+
+
+@dataclass(frozen=True, eq=False)
+class CarriedPart:
+    """A part held by the gripper(s) of ``holders`` at world ``pose`` (4x4)."""
+
+    name: str
+    pose: np.ndarray
+    holders: tuple[str, ...]
+
+
+class _ArmObjects:
+    """The FCL objects of one arm, posed from a joint configuration."""
+
+    def __init__(self, side: str, torso_pose: np.ndarray):
+        self.side = side
+        self.kin = ArmKinematics(side)
+        self.torso_pose = torso_pose
+        self.shapes = arm_shapes(side)
+        self.objects = [fcl.CollisionObject(s.geometry, fcl.Transform()) for s in self.shapes]
+        self.manager = _manager(self.objects)
+        self.placed: tuple | None = None
+
+    def place(self, q, gap: float) -> None:
+        key = (tuple(np.round(np.asarray(q, dtype=float), 12)), round(float(gap), 6))
+        if key == self.placed:
+            return
+        poses = self.kin.link_poses(q, gap)
+        for shape, obj in zip(self.shapes, self.objects):
+            obj.setTransform(_fcl_transform(self.torso_pose @ poses[shape.link] @ shape.offset))
+        self.manager.update()
+        self.placed = key
+
+
+class ArmCollisionChecker:
+    """Checks arm configurations against the scene, the robot body, the other arm and a held part.
+
+    Parameters
+    ----------
+    obstacles : sequence of (name, trimesh.Trimesh, (4, 4) pose)
+        Static obstacles, world frame.
+    parts : sequence of (name, trimesh.Trimesh, (4, 4) pose)
+        Parts at rest (their current poses); update with :meth:`set_part_pose`.
+    torso_pose, base_pose : (4, 4) ndarray
+        torso_lift_link and base_footprint in the world.
+    padding : float
+        Clearance (m) added to the box pieces of obstacles and resting parts.
+    """
+
+    def __init__(self, obstacles, parts, torso_pose, base_pose, padding: float = 0.0):
+        self.world = CollisionWorld()
+        for name, mesh, pose in list(obstacles) + list(parts):
+            self.world.add(name, mesh, pose, padding)
+        self._meshes = {name: mesh for name, mesh, _ in parts}
+        self._carried_bodies: dict[str, CollisionBody] = {}
+        self._scene_managers: dict[frozenset, object] = {}
+        self.arms = {side: _ArmObjects(side, torso_pose) for side in ARMS}
+        self.static: dict[str, tuple[np.ndarray, float]] = {}
+        self._label: dict[int, tuple[str, str]] = {}
+        for side, arm in self.arms.items():
+            self._label.update({id(s.geometry): (side, s.link) for s in arm.shapes})
+        self._body = self._body_manager(torso_pose, base_pose)
+        for name in self.world.names:
+            self._label.update({id(g): ("scene", name) for g in self.world.body(name).geometries})
+
+    def _body_manager(self, torso_pose, base_pose):
+        base_link = base_pose @ origin_matrix(robot_model.robot_urdf().joint_map["base_footprint_joint"].origin)
+        objects = []
+        for link, frame in zip(BODY_LINKS, (torso_pose, base_link)):
+            for shape in urdf_shapes(link):
+                self._label[id(shape.geometry)] = ("body", link)
+                objects.append(fcl.CollisionObject(shape.geometry, _fcl_transform(frame @ shape.offset)))
+        return _manager(objects)
+
+    def set_part_pose(self, name: str, pose: np.ndarray) -> None:
+        """Move resting part ``name`` (e.g. to its target after its step)."""
+        self.world.set_pose(name, pose)
+        self._scene_managers.clear()
+
+    def set_static_arm(self, side: str, q, gap: float = 0.0) -> None:
+        """Configuration (7,) and finger gap (m) of an arm that is not moving."""
+        self.static[side] = (np.asarray(q, dtype=float).copy(), float(gap))
+
+    def _scene(self, excluded: frozenset):
+        if excluded not in self._scene_managers:
+            objects = [o for n in self.world.names if n not in excluded for o in self.world.body(n).objects]
+            self._scene_managers[excluded] = _manager(objects)
+        return self._scene_managers[excluded]
+
+    def _carried(self, carried: CarriedPart):
+        if carried.name not in self._carried_bodies:
+            body = CollisionBody(self._meshes[carried.name])
+            self._label.update({id(g): ("carried", carried.name) for g in body.geometries})
+            self._carried_bodies[carried.name] = body
+        body = self._carried_bodies[carried.name]
+        body.set_pose(carried.pose)
+        return body.manager
+
+    def check(self, moving: dict, carried: CarriedPart | None = None, touching: str | None = None) -> str:
+        """First unexpected contact, as text (``""`` when the configuration is collision-free).
+
+        Parameters
+        ----------
+        moving : dict of str -> ((7,) array_like, float)
+            Side -> (arm configuration rad, finger gap m) of each arm that moves.
+        carried : CarriedPart, optional
+            The part held by the moving gripper(s); it leaves the scene while carried.
+        touching : str, optional
+            A resting part the fingers may touch (the part being grasped or released).
+        """
+        for side, (q, gap) in moving.items():
+            self.arms[side].place(q, gap)
+        for side, (q, gap) in self.static.items():
+            if side not in moving:
+                self.arms[side].place(q, gap)
+        pairs = self._candidate_pairs(moving, carried)
+        holders = carried.holders if carried is not None else ()
+        for o1, o2 in pairs:
+            reason = self._unexpected(self._label.get(id(o1)), self._label.get(id(o2)), touching, holders)
+            if reason:
+                return reason
+        return ""
+
+    def _candidate_pairs(self, moving: dict, carried: CarriedPart | None):
+        excluded = frozenset([carried.name]) if carried is not None else frozenset()
+        scene = self._scene(excluded)
+        sides = list(moving)
+        others = [s for s in self.static if s not in moving]
+        pairs = []
+        for side in sides:
+            manager = self.arms[side].manager
+            pairs += _contacts(scene, manager) + _contacts(self._body, manager)
+            pairs += [p for other in others for p in _contacts(self.arms[other].manager, manager)]
+        if len(sides) == 2:
+            pairs += _contacts(self.arms[sides[0]].manager, self.arms[sides[1]].manager)
+        if carried is not None:
+            part = self._carried(carried)
+            pairs += _contacts(self._body, part)
+            pairs += [p for side in sides + others for p in _contacts(self.arms[side].manager, part)]
+        return pairs
+
+    @staticmethod
+    def _unexpected(label_a, label_b, touching, holders) -> str:
+        """Text for a contact that counts as a collision, ``""`` for an expected one."""
+        if label_a is None or label_b is None:
+            return ""
+        for first, second in ((label_a, label_b), (label_b, label_a)):
+            kind, name = first
+            if kind in ARMS and name.endswith(FINGER_SUFFIXES):
+                if second == ("scene", touching) or (second[0] == "carried" and kind in holders):
+                    return ""
+            if kind == "body" and second[0] in ARMS and second[1].endswith("shoulder_pan_link"):
+                return ""
+        return f"{label_a[1]} hits {label_b[1]}"

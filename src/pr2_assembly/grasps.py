@@ -1,0 +1,284 @@
+"""Grasp transforms, parallel-jaw grasp proposals on part meshes, and one-arm holdability.
+
+A grasp is the PR2 ``gripper_tool_frame`` pose in the part frame (tool x = approach direction,
+fingers close along tool y). Along a part path, gripper pose = part pose @ grasp; the node's tf2
+static transforms part -> grasp carry the same matrix. The torso frame is where IK works:
+``T_torso = inv(T_world_torso) @ T_world_part @ tool_in_part``. Units: m, rad, kg, N.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import fcl
+import numpy as np
+
+from pr2_assembly import robot_model
+from pr2_assembly.geometry import invert
+from pr2_assembly.kinematic_tree import origin_matrix
+from pr2_assembly.task import Grasp, Part, Task
+
+_LOG = logging.getLogger(__name__)
+
+GRAVITY = 9.81
+MAX_PROPOSAL_WIDTH_M = 0.088
+"""Widest antipodal pair proposed (the gripper opens to 0.09 m; 2 mm margin)."""
+MIN_PROPOSAL_WIDTH_M = 0.004
+APPROACH_CLEARANCE_M = 0.02
+"""Fingers open this much wider than the part before the approach."""
+GRASP_DEPTH_M = 0.015
+"""Tool point this far inside the part from the face the fingers come over."""
+ANTIPODAL_COS = math.cos(math.radians(10.0))
+GRIPPER_SQUEEZE_N = 50.0
+"""Squeeze force of a closing PR2 gripper (``max_effort`` of the gripper command), N."""
+GRIPPER_FRICTION = 0.8
+"""Pad-to-wood friction coefficient assumed by the holdability check."""
+GRIPPER_PAD_RADIUS_M = 0.0125
+"""Effective radius of the pad contact patch (PR2 finger pads are about 2.5 cm wide)."""
+GRIPPER_TORQUE_CAPACITY_NM = 2.0 * GRIPPER_FRICTION * GRIPPER_SQUEEZE_N * GRIPPER_PAD_RADIUS_M
+"""Torque two pads resist before the part turns in the grip: 2 mu F r = 1.0 N m."""
+
+
+def torso_pose(task: Task) -> np.ndarray:
+    """torso_lift_link in the world (4x4): base pose, URDF joint origins, torso height.
+
+    ``base_footprint -> base_link -> torso_lift_link`` with the prismatic torso joint at
+    ``task.robot.torso_height`` (m); 0.790675 m + height above the footprint, 5 cm back.
+    """
+    joints = robot_model.robot_urdf().joint_map
+    lift = origin_matrix(joints["torso_lift_joint"].origin)
+    lift[:3, 3] += task.robot.torso_height * np.asarray(joints["torso_lift_joint"].axis, dtype=float)
+    return task.robot.base_pose @ origin_matrix(joints["base_footprint_joint"].origin) @ lift
+
+
+def gripper_poses(part_poses, grasp: Grasp) -> np.ndarray:
+    """World tool-frame poses (N, 4, 4) for part poses (N, 4, 4) or one pose (4, 4)."""
+    return np.asarray(part_poses, dtype=float) @ grasp.tool_in_part
+
+
+def gripper_poses_in_torso(task: Task, part_poses, grasp: Grasp) -> np.ndarray:
+    """Tool-frame poses in torso_lift_link (N, 4, 4): ``inv(T_world_torso) @ part @ grasp``."""
+    return invert(torso_pose(task)) @ gripper_poses(part_poses, grasp)
+
+
+def offset_along_approach(tool_poses, distance: float) -> np.ndarray:
+    """Tool poses moved ``distance`` (m) along their own -x (backed off from the grasp)."""
+    back = np.eye(4)
+    back[0, 3] = -distance
+    return np.asarray(tool_poses, dtype=float) @ back
+
+
+def open_width(grasp: Grasp) -> float:
+    """Finger opening (m) before closing on ``grasp``: width + clearance, within the gripper."""
+    return float(min(grasp.width + APPROACH_CLEARANCE_M, 0.09))
+
+
+# ----------------------------------------------------------------------------- holdability
+
+
+def gravity_torque(part: Part, grasp: Grasp, orientations=None) -> float:
+    """Largest gravity torque (N m) about the tool point over the part orientations.
+
+    Parameters
+    ----------
+    orientations : (N, 3, 3) array_like, optional
+        World rotations of the part; default: its initial and goal orientations.
+    """
+    if orientations is None:
+        orientations = np.stack([part.initial[:3, :3], part.goal[:3, :3]])
+    lever = np.asarray(part.mesh.center_mass) - grasp.tool_in_part[:3, 3]
+    world_levers = np.asarray(orientations) @ lever
+    horizontal = np.linalg.norm(world_levers[:, :2], axis=1)
+    return float(part.mass * GRAVITY * np.max(horizontal))
+
+
+def one_arm_can_hold(part: Part, grasp: Grasp, orientations=None) -> bool:
+    """True if one gripper holds the part without slipping (force and torque), see constants."""
+    friction_force = 2.0 * GRIPPER_FRICTION * GRIPPER_SQUEEZE_N
+    if part.mass * GRAVITY > friction_force:
+        return False
+    return gravity_torque(part, grasp, orientations) <= GRIPPER_TORQUE_CAPACITY_NM
+
+
+# ----------------------------------------------------------------------------- proposals
+
+
+def _ray_hits(triangles: np.ndarray, origin: np.ndarray, direction: np.ndarray):
+    """Distances (M,) and triangle indices of a ray's hits (Moller-Trumbore, both faces)."""
+    v0, e1, e2 = triangles[:, 0], triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]
+    p = np.cross(direction, e2)
+    det = np.einsum("ij,ij->i", e1, p)
+    ok = np.abs(det) > 1e-12
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = origin - v0
+    u = np.einsum("ij,ij->i", s, p) * inv
+    qv = np.cross(s, e1)
+    v = (qv @ direction) * inv
+    t = np.einsum("ij,ij->i", e2, qv) * inv
+    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-7)
+    index = np.nonzero(hit)[0]
+    return t[index], index
+
+
+def _first_hit(mesh, origin, direction):
+    """(distance, unit normal) of the first surface hit along a ray, or None."""
+    distances, index = _ray_hits(np.asarray(mesh.triangles), origin, direction)
+    if len(distances) == 0:
+        return None
+    k = int(np.argmin(distances))
+    return float(distances[k]), np.asarray(mesh.face_normals[index[k]])
+
+
+def _antipodal_width(mesh, centre, axis):
+    """Jaw width (m) and re-centred point for jaws closing along ``axis`` at ``centre``."""
+    hits = [_first_hit(mesh, centre, sign * axis) for sign in (1.0, -1.0)]
+    if any(h is None for h in hits):
+        return None
+    (d_pos, n_pos), (d_neg, n_neg) = hits
+    if n_pos @ axis < ANTIPODAL_COS or n_neg @ -axis < ANTIPODAL_COS:
+        return None
+    return d_pos + d_neg, centre + 0.5 * (d_pos - d_neg) * axis
+
+
+def _tool_frame(approach, closing, point) -> np.ndarray:
+    pose = np.eye(4)
+    pose[:3, 0], pose[:3, 1] = approach, closing
+    pose[:3, 2] = np.cross(approach, closing)
+    pose[:3, 3] = point
+    return pose
+
+
+def _candidate(mesh, centre, closing, approach):
+    """A tool frame (4x4) for one contact axis and approach direction, or None."""
+    entry = _first_hit(mesh, centre, -approach)
+    if entry is None:
+        return None
+    depth = min(GRASP_DEPTH_M, entry[0])
+    point = centre - (entry[0] - depth) * approach
+    found = _antipodal_width(mesh, point, closing)
+    if found is None or not (MIN_PROPOSAL_WIDTH_M <= found[0] <= MAX_PROPOSAL_WIDTH_M):
+        return None
+    return _tool_frame(approach, closing, found[1]), found[0]
+
+
+def _gripper_clear(mesh_object, tool_pose: np.ndarray, width: float) -> bool:
+    """True if the open gripper at ``tool_pose`` and 9 cm back along -x misses the part."""
+    from pr2_assembly.arm_collision import gripper_shapes_in_tool
+
+    shapes = gripper_shapes_in_tool(min(width + APPROACH_CLEARANCE_M, 0.09))
+    for back in (0.0, 0.045, 0.09):
+        pose = tool_pose.copy()
+        pose[:3, 3] -= back * tool_pose[:3, 0]
+        for geometry, in_tool in shapes:
+            frame = pose @ in_tool
+            obj = fcl.CollisionObject(geometry, fcl.Transform(frame[:3, :3], frame[:3, 3]))
+            if fcl.collide(obj, mesh_object, fcl.CollisionRequest(), fcl.CollisionResult()):
+                return False
+    return True
+
+
+def _mesh_object(mesh) -> fcl.CollisionObject:
+    model = fcl.BVHModel()
+    model.beginModel(len(mesh.vertices), len(mesh.faces))
+    model.addSubModel(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces))
+    model.endModel()
+    return fcl.CollisionObject(model, fcl.Transform())
+
+
+def _approaches(closing: np.ndarray, count: int) -> np.ndarray:
+    """``count`` unit approach directions perpendicular to ``closing`` (M, 3)."""
+    helper = np.eye(3)[int(np.argmin(np.abs(closing)))]
+    u = np.cross(closing, helper)
+    u /= np.linalg.norm(u)
+    w = np.cross(closing, u)
+    angles = np.arange(count) * 2.0 * np.pi / count
+    return np.cos(angles)[:, None] * u + np.sin(angles)[:, None] * w
+
+
+def _is_duplicate(pose: np.ndarray, chosen: list[np.ndarray]) -> bool:
+    for other in chosen:
+        if np.linalg.norm(pose[:3, 3] - other[:3, 3]) < 0.01 and pose[:3, 0] @ other[:3, 0] > 0.98:
+            if abs(pose[:3, 1] @ other[:3, 1]) > 0.98:
+                return True
+    return False
+
+
+def propose_grasps(mesh, *, up_in_part=None, samples: int = 200, approaches: int = 8,
+                   max_grasps: int = 8, seed: int = 0) -> tuple[Grasp, ...]:
+    """Parallel-jaw grasps on a mesh: antipodal pairs <= 0.088 m, approached from free space.
+
+    Surface samples are traced through the part along -normal; a pair of faces with opposite
+    normals (within 10 deg) becomes a closing axis. Approach directions around that axis keep the
+    tool point ``GRASP_DEPTH_M`` inside the entry face, and are kept when the open gripper, at the
+    grasp and backed off 9 cm, misses the part.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        Part geometry in the part frame (m).
+    up_in_part : (3,) array_like, optional
+        World up expressed in the part frame at pick-up; approaches from above rank first.
+    samples, approaches, max_grasps : int
+        Surface samples, approach directions per contact axis, grasps returned.
+    seed : int
+        Seed of the surface sampler.
+
+    Returns
+    -------
+    tuple of Grasp
+        Named ``auto_<k>``, arm ``"any"``; best first (from above, near the centre of mass).
+    """
+    rng = np.random.default_rng(seed)
+    points, faces = _sample_surface(mesh, samples, rng)
+    up = np.array([0.0, 0.0, 1.0]) if up_in_part is None else np.asarray(up_in_part, dtype=float)
+    part_object = _mesh_object(mesh)
+    found = []
+    for point, face in zip(points, faces):
+        normal = np.asarray(mesh.face_normals[face])
+        inner = _first_hit(mesh, point - 1e-6 * normal, -normal)
+        if inner is None or inner[0] > MAX_PROPOSAL_WIDTH_M or inner[1] @ normal > -ANTIPODAL_COS:
+            continue
+        centre = point - 0.5 * inner[0] * normal
+        for approach in _approaches(normal, approaches):
+            candidate = _candidate(mesh, centre, normal, approach)
+            if candidate is not None:
+                found.append(candidate)
+    return _rank(found, mesh, up, part_object, max_grasps)
+
+
+def _sample_surface(mesh, count: int, rng):
+    areas = np.asarray(mesh.area_faces)
+    faces = rng.choice(len(areas), size=count, p=areas / areas.sum())
+    r1, r2 = rng.random(count), rng.random(count)
+    flip = r1 + r2 > 1.0
+    r1[flip], r2[flip] = 1.0 - r1[flip], 1.0 - r2[flip]
+    tri = np.asarray(mesh.triangles)[faces]
+    points = tri[:, 0] + r1[:, None] * (tri[:, 1] - tri[:, 0]) + r2[:, None] * (tri[:, 2] - tri[:, 0])
+    return points, faces
+
+
+def _rank(found, mesh, up, part_object, max_grasps: int) -> tuple[Grasp, ...]:
+    com = np.asarray(mesh.center_mass)
+
+    def score(item):
+        pose, _ = item
+        return -(pose[:3, 0] @ -up) + 2.0 * np.linalg.norm(pose[:3, 3] - com)
+
+    chosen, grasps = [], []
+    for pose, width in sorted(found, key=score):
+        if len(grasps) >= max_grasps or _is_duplicate(pose, chosen):
+            continue
+        if _gripper_clear(part_object, pose, width):
+            chosen.append(pose)
+            grasps.append(Grasp(f"auto_{len(grasps)}", "any", pose, float(width)))
+    _LOG.debug("proposed %d grasps from %d candidates", len(grasps), len(found))
+    return tuple(grasps)
+
+
+def part_grasps(part: Part, seed: int = 0) -> tuple[Grasp, ...]:
+    """The grasps listed for a part, else proposals on its mesh (up taken at the initial pose)."""
+    if part.grasps:
+        return part.grasps
+    up = part.initial[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+    return propose_grasps(part.mesh, up_in_part=up, seed=seed)
