@@ -1,12 +1,14 @@
 """FCL collision checks of the PR2 arms: simple link primitives, the robot body, an attached part.
 
 Arm links are spheres from pr2_moveit_config ``link_spheres.yaml`` (reference 1.6, right arm;
-mirrored in y for the left arm) for the shoulder, upper arm, forearm and wrist, and the URDF
-collision boxes for the palm and the fingers (tighter, so a gripper can reach a part lying on
-the table). The robot body (torso and base boxes from the URDF) and the arm that does not move
-are obstacles too. Contacts that are expected are ignored: fingers with the part being grasped
-or carried, the shoulder-pan sphere with the torso it is mounted on, and the carried part with
-the scene (the object planner already checked the part path, with its own contact tolerance).
+mirrored in y for the left arm) for the upper arm, forearm and wrist, and the URDF collision
+primitives for the shoulder (cylinders: the 0.18 m shoulder sphere of the yaml file blocks
+carries past the shoulder) and for the palm and the fingers (boxes, tight enough for a gripper
+to reach a part lying on the table). The robot body (torso and base boxes from the URDF) and
+the arm that does not move are obstacles too. Expected contacts are ignored: the fingers with
+the part being grasped or carried, the shoulder with the torso it is mounted on, and the
+carried part with the scene (the object planner checked the part path, with its own contact
+tolerance).
 Poses are 4x4 arrays in the world frame; units m and rad.
 """
 
@@ -29,21 +31,37 @@ _LOG = logging.getLogger(__name__)
 
 # link suffix -> ((x, y, z), radius), right arm, link frame (reference 1.6, link_spheres.yaml).
 LINK_SPHERES = {
-    "shoulder_pan_link": (((0.09, 0.0, 0.0), 0.18),),
     "upper_arm_roll_link": (
-        ((0.18, 0.0, -0.015), 0.11), ((0.26, 0.0, -0.035), 0.08),
-        ((0.3275, 0.0, -0.035), 0.08), ((0.40, 0.0, 0.0), 0.105),
+        ((0.18, 0.0, -0.015), 0.11),
+        ((0.26, 0.0, -0.035), 0.08),
+        ((0.3275, 0.0, -0.035), 0.08),
+        ((0.40, 0.0, 0.0), 0.105),
     ),
     "forearm_roll_link": (
-        ((0.13, 0.0, 0.005), 0.075), ((0.20, 0.025, -0.01), 0.055), ((0.20, -0.025, -0.01), 0.055),
-        ((0.265, 0.0275, -0.015), 0.05), ((0.265, -0.0275, -0.015), 0.05),
-        ((0.32, 0.0225, -0.005), 0.05), ((0.32, -0.0225, -0.005), 0.05),
+        ((0.13, 0.0, 0.005), 0.075),
+        ((0.20, 0.025, -0.01), 0.055),
+        ((0.20, -0.025, -0.01), 0.055),
+        ((0.265, 0.0275, -0.015), 0.05),
+        ((0.265, -0.0275, -0.015), 0.05),
+        ((0.32, 0.0225, -0.005), 0.05),
+        ((0.32, -0.0225, -0.005), 0.05),
     ),
-    "wrist_roll_link": (((0.0725, 0.0175, 0.0), 0.04), ((0.0725, -0.0175, 0.0), 0.04), ((0.0925, 0.0, 0.0), 0.04)),
+    "wrist_roll_link": (
+        ((0.0725, 0.0175, 0.0), 0.04),
+        ((0.0725, -0.0175, 0.0), 0.04),
+        ((0.0925, 0.0, 0.0), 0.04),
+    ),
 }
-FINGER_SUFFIXES = ("gripper_l_finger_link", "gripper_r_finger_link",
-                   "gripper_l_finger_tip_link", "gripper_r_finger_tip_link")
-GRIPPER_SUFFIXES = ("gripper_palm_link",) + FINGER_SUFFIXES
+FINGER_SUFFIXES = (
+    "gripper_l_finger_link",
+    "gripper_r_finger_link",
+    "gripper_l_finger_tip_link",
+    "gripper_r_finger_tip_link",
+)
+GRIPPER_SUFFIXES = ("gripper_palm_link", *FINGER_SUFFIXES)
+URDF_SHAPE_SUFFIXES = ("shoulder_pan_link", "shoulder_lift_link", *GRIPPER_SUFFIXES)
+MOUNT_SUFFIXES = ("shoulder_pan_link", "shoulder_lift_link")
+"""Links that overlap the torso box they are mounted on: their contacts with the body are expected."""
 BODY_LINKS = ("torso_lift_link", "base_link")
 MAX_CONTACTS = 1000
 
@@ -92,7 +110,7 @@ def arm_shapes(side: str) -> list[LinkShape]:
     """Fresh primitives of one arm (spheres + gripper boxes); each call makes new geometries."""
     prefix = ARM_PREFIX[side]
     shapes = _sphere_shapes(prefix)
-    for suffix in GRIPPER_SUFFIXES:
+    for suffix in URDF_SHAPE_SUFFIXES:
         shapes.extend(urdf_shapes(f"{prefix}_{suffix}"))
     return shapes
 
@@ -119,7 +137,7 @@ def gripper_shapes_in_tool(gap: float) -> list[tuple[object, np.ndarray]]:
         Geometry and its pose in ``r_gripper_tool_frame`` (x = approach, y = closing axis).
     """
     in_tool = _tool_from_links(round(float(gap), 4))
-    shapes = [s for s in arm_shapes("right") if s.link.endswith(GRIPPER_SUFFIXES + ("wrist_roll_link",))]
+    shapes = [s for s in arm_shapes("right") if s.link.endswith((*GRIPPER_SUFFIXES, "wrist_roll_link"))]
     return [(s.geometry, in_tool[s.link] @ s.offset) for s in shapes]
 
 
@@ -205,7 +223,9 @@ class ArmCollisionChecker:
             self._label.update({id(g): ("scene", name) for g in self.world.body(name).geometries})
 
     def _body_manager(self, torso_pose, base_pose):
-        base_link = base_pose @ origin_matrix(robot_model.robot_urdf().joint_map["base_footprint_joint"].origin)
+        base_link = base_pose @ origin_matrix(
+            robot_model.robot_urdf().joint_map["base_footprint_joint"].origin
+        )
         objects = []
         for link, frame in zip(BODY_LINKS, (torso_pose, base_link)):
             for shape in urdf_shapes(link):
@@ -287,9 +307,9 @@ class ArmCollisionChecker:
             return ""
         for first, second in ((label_a, label_b), (label_b, label_a)):
             kind, name = first
-            if kind in ARMS and name.endswith(FINGER_SUFFIXES):
-                if second == ("scene", touching) or (second[0] == "carried" and kind in holders):
-                    return ""
-            if kind == "body" and second[0] in ARMS and second[1].endswith("shoulder_pan_link"):
+            allowed = second == ("scene", touching) or (second[0] == "carried" and kind in holders)
+            if kind in ARMS and name.endswith(FINGER_SUFFIXES) and allowed:
+                return ""
+            if kind == "body" and second[0] in ARMS and second[1].endswith(MOUNT_SUFFIXES):
                 return ""
         return f"{label_a[1]} hits {label_b[1]}"

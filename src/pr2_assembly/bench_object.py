@@ -25,7 +25,9 @@ _LOG = logging.getLogger(__name__)
 
 DEFAULT_PLANNERS = ("RRTConnect", "RRT", "KPIECE1")
 UP = np.array([0.0, 0.0, 1.0])
-APPROACHES = tuple(np.array(v, dtype=float) for v in ((0, 0, -1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0)))
+APPROACHES = tuple(
+    np.array(v, dtype=float) for v in ((0, 0, -1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0))
+)
 PARKING_GAP_M = 0.03
 
 
@@ -112,18 +114,19 @@ def _row(world: str, planner: str, plans: list) -> dict:
         "runs": len(plans),
         "success": len(ok),
         "median_s": statistics.median(p.planning_time_s for p in plans),
+        "max_s": max(p.planning_time_s for p in plans),
         "checks": checks,
         "ompl_s": ompl_s,
         "checks_per_s": checks / ompl_s if ompl_s > 0 else 0.0,
         "length_ratio": statistics.median(p.stats["length_ratio"] for p in ok) if ok else float("nan"),
-        "rotation_ratio": statistics.median(_rotation_ratio(p) for p in ok) if ok else float("nan"),
+        "extra_rotation_deg": statistics.median(_extra_rotation_deg(p) for p in ok) if ok else float("nan"),
         "failures": sorted({f"{p.failed_part}: {p.error_code.name}" for p in plans if not p.success}),
     }
 
 
-def _rotation_ratio(plan) -> float:
-    straight = plan.stats["straight_rotation_rad"]
-    return plan.stats["rotation_rad"] / straight if straight > 1e-6 else float("nan")
+def _extra_rotation_deg(plan) -> float:
+    """Total rotation beyond the straight-line bound, summed over the parts (deg)."""
+    return float(np.degrees(plan.stats["rotation_rad"] - plan.stats["straight_rotation_rad"]))
 
 
 def summary_line(rows: Sequence[dict], planner: str = "RRTConnect") -> str:
@@ -134,8 +137,9 @@ def summary_line(rows: Sequence[dict], planner: str = "RRTConnect") -> str:
     """
     mine = [r for r in rows if r["planner"] == planner]
     checks, ompl_s = sum(r["checks"] for r in mine), sum(r["ompl_s"] for r in mine)
+    success, runs = sum(r["success"] for r in mine), sum(r["runs"] for r in mine)
     return (
-        f"object: worlds={len(mine)} success={sum(r['success'] for r in mine)}/{sum(r['runs'] for r in mine)} "
+        f"object: worlds={len(mine)} success={success}/{runs} "
         f"median_s={max((r['median_s'] for r in mine), default=0.0):.3f} "
         f"checks_per_s={checks / ompl_s if ompl_s > 0 else 0.0:.0f}"
     )
@@ -154,7 +158,10 @@ def run(
         steps, source = task_steps(task)
         _LOG.info("%s: %d steps (%s)", task.name, len(steps), source)
         for planner in planners:
-            plans = [object_planner.plan(task, steps, planner=planner, time_budget_s=time_budget_s, seed=s) for s in seeds]
+            plans = [
+                object_planner.plan(task, steps, planner=planner, time_budget_s=time_budget_s, seed=s)
+                for s in seeds
+            ]
             rows.append(_row(task.name, planner, plans))
             _LOG.info(format_row(rows[-1]))
     return rows, summary_line(rows)
@@ -164,8 +171,8 @@ def format_row(row: dict) -> str:
     """One human-readable line of a result row."""
     return (
         f"{row['world']:<15} {row['planner']:<10} {row['success']:>2}/{row['runs']:<2} "
-        f"median {row['median_s']:.3f} s  {row['checks_per_s']:>7.0f} checks/s  "
-        f"length x{row['length_ratio']:.2f}  rotation x{row['rotation_ratio']:.2f}"
+        f"median {row['median_s']:.3f} s (max {row['max_s']:.3f})  {row['checks_per_s']:>7.0f} checks/s  "
+        f"length x{row['length_ratio']:.2f}  extra rotation {row['extra_rotation_deg']:.1f} deg"
         + (f"  failures: {'; '.join(row['failures'])}" if row["failures"] else "")
     )
 
@@ -173,13 +180,14 @@ def format_row(row: dict) -> str:
 def markdown_table(rows: Sequence[dict]) -> str:
     """The rows as a markdown table for ``bench/RESULTS.md``."""
     lines = [
-        "| world | planner | success | median s | checks/s | length ratio | rotation ratio |",
-        "|---|---|---|---|---|---|---|",
+        "| world | planner | success | median s | max s | checks/s | length ratio | extra rotation deg |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['world']} | {r['planner']} | {r['success']}/{r['runs']} | {r['median_s']:.3f} | "
-            f"{r['checks_per_s']:.0f} | {r['length_ratio']:.2f} | {r['rotation_ratio']:.2f} |"
+            f"{r['max_s']:.3f} | {r['checks_per_s']:.0f} | {r['length_ratio']:.2f} | "
+            f"{r['extra_rotation_deg']:.1f} |"
         )
     return "\n".join(lines)
 

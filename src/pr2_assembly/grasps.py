@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import logging
 import math
+from dataclasses import dataclass
 
 import fcl
 import numpy as np
 
 from pr2_assembly import robot_model
+from pr2_assembly.frames import ARMS
 from pr2_assembly.geometry import invert
 from pr2_assembly.kinematic_tree import origin_matrix
 from pr2_assembly.task import Grasp, Part, Task
@@ -22,6 +24,7 @@ from pr2_assembly.task import Grasp, Part, Task
 _LOG = logging.getLogger(__name__)
 
 GRAVITY = 9.81
+MAX_AUTO_PAIRS = 4
 MAX_PROPOSAL_WIDTH_M = 0.088
 """Widest antipodal pair proposed (the gripper opens to 0.09 m; 2 mm margin)."""
 MIN_PROPOSAL_WIDTH_M = 0.004
@@ -31,13 +34,14 @@ GRASP_DEPTH_M = 0.015
 """Tool point this far inside the part from the face the fingers come over."""
 ANTIPODAL_COS = math.cos(math.radians(10.0))
 GRIPPER_SQUEEZE_N = 50.0
-"""Squeeze force of a closing PR2 gripper (``max_effort`` of the gripper command), N."""
-GRIPPER_FRICTION = 0.8
-"""Pad-to-wood friction coefficient assumed by the holdability check."""
-GRIPPER_PAD_RADIUS_M = 0.0125
-"""Effective radius of the pad contact patch (PR2 finger pads are about 2.5 cm wide)."""
-GRIPPER_TORQUE_CAPACITY_NM = 2.0 * GRIPPER_FRICTION * GRIPPER_SQUEEZE_N * GRIPPER_PAD_RADIUS_M
-"""Torque two pads resist before the part turns in the grip: 2 mu F r = 1.0 N m."""
+"""Squeeze force of a closing PR2 gripper: the ``max_effort`` the planner commands, N."""
+GRIPPER_FRICTION = 1.0
+"""Pad friction coefficient (the simulator's ``SimSettings.pad_mu``)."""
+PAD_LENGTH_X_M = 0.04
+PAD_WIDTH_Z_M = 0.02
+"""Pad patch along tool x and tool z (the URDF finger-tip collision box, 0.04 x 0.02 m)."""
+HOLD_MARGIN = 0.8
+"""Largest static load ratio accepted for one arm (headroom for the accelerations of the carry)."""
 
 
 def torso_pose(task: Task) -> np.ndarray:
@@ -77,28 +81,44 @@ def open_width(grasp: Grasp) -> float:
 # ----------------------------------------------------------------------------- holdability
 
 
-def gravity_torque(part: Part, grasp: Grasp, orientations=None) -> float:
-    """Largest gravity torque (N m) about the tool point over the part orientations.
+def gravity_wrench(part: Part, grasp: Grasp, orientations=None) -> np.ndarray:
+    """Gravity wrench (M, 6) on the part at the tool point, tool frame: (Fx, Fy, Fz, Tx, Ty, Tz).
 
     Parameters
     ----------
-    orientations : (N, 3, 3) array_like, optional
+    orientations : (M, 3, 3) array_like, optional
         World rotations of the part; default: its initial and goal orientations.
     """
     if orientations is None:
         orientations = np.stack([part.initial[:3, :3], part.goal[:3, :3]])
-    lever = np.asarray(part.mesh.center_mass) - grasp.tool_in_part[:3, 3]
-    world_levers = np.asarray(orientations) @ lever
-    horizontal = np.linalg.norm(world_levers[:, :2], axis=1)
-    return float(part.mass * GRAVITY * np.max(horizontal))
+    rotations = np.asarray(orientations) @ grasp.tool_in_part[:3, :3]  # tool axes in the world
+    weight = np.array([0.0, 0.0, -part.mass * GRAVITY])
+    force = np.einsum("mji,j->mi", rotations, weight)
+    lever = grasp.tool_in_part[:3, :3].T @ (np.asarray(part.mesh.center_mass) - grasp.tool_in_part[:3, 3])
+    return np.hstack([force, np.cross(lever[None, :], force)])
+
+
+def grasp_utilisation(
+    part: Part, grasp: Grasp, orientations=None, squeeze_n: float = GRIPPER_SQUEEZE_N
+) -> float:
+    """Largest load ratio of one gripper holding the part still (> 1 slips), worst orientation.
+
+    The capacity model is the simulator's (:mod:`pr2_assembly.sim_grasp`): friction of two pads
+    (force ``2 mu F``, torsion ``2 mu F r_eff`` combined as an ellipse) and tilting out of the
+    pads (``|T_x| <= F L_z``, ``|T_z| <= F L_x``), with the full pad as the contact patch.
+    """
+    wrench = gravity_wrench(part, grasp, orientations)
+    fx, fz, tx, ty, tz = (np.abs(wrench[:, i]) for i in (0, 2, 3, 4, 5))
+    force = 2.0 * GRIPPER_FRICTION * squeeze_n
+    r_eff = math.sqrt((PAD_LENGTH_X_M**2 + PAD_WIDTH_Z_M**2) / 12.0)
+    friction = np.hypot(np.hypot(fx, fz) / force, ty / (force * r_eff))
+    tilt = np.maximum(tx / (squeeze_n * PAD_WIDTH_Z_M), tz / (squeeze_n * PAD_LENGTH_X_M))
+    return float(np.max(np.maximum(friction, tilt)))
 
 
 def one_arm_can_hold(part: Part, grasp: Grasp, orientations=None) -> bool:
-    """True if one gripper holds the part without slipping (force and torque), see constants."""
-    friction_force = 2.0 * GRIPPER_FRICTION * GRIPPER_SQUEEZE_N
-    if part.mass * GRAVITY > friction_force:
-        return False
-    return gravity_torque(part, grasp, orientations) <= GRIPPER_TORQUE_CAPACITY_NM
+    """True if one gripper holds the part over the orientations with :data:`HOLD_MARGIN` to spare."""
+    return grasp_utilisation(part, grasp, orientations) <= HOLD_MARGIN
 
 
 # ----------------------------------------------------------------------------- proposals
@@ -198,14 +218,15 @@ def _approaches(closing: np.ndarray, count: int) -> np.ndarray:
 
 def _is_duplicate(pose: np.ndarray, chosen: list[np.ndarray]) -> bool:
     for other in chosen:
-        if np.linalg.norm(pose[:3, 3] - other[:3, 3]) < 0.01 and pose[:3, 0] @ other[:3, 0] > 0.98:
-            if abs(pose[:3, 1] @ other[:3, 1]) > 0.98:
-                return True
+        close = np.linalg.norm(pose[:3, 3] - other[:3, 3]) < 0.01 and pose[:3, 0] @ other[:3, 0] > 0.98
+        if close and abs(pose[:3, 1] @ other[:3, 1]) > 0.98:
+            return True
     return False
 
 
-def propose_grasps(mesh, *, up_in_part=None, samples: int = 200, approaches: int = 8,
-                   max_grasps: int = 8, seed: int = 0) -> tuple[Grasp, ...]:
+def propose_grasps(
+    mesh, *, up_in_part=None, samples: int = 200, approaches: int = 8, max_grasps: int = 8, seed: int = 0
+) -> tuple[Grasp, ...]:
     """Parallel-jaw grasps on a mesh: antipodal pairs <= 0.088 m, approached from free space.
 
     Surface samples are traced through the part along -normal; a pair of faces with opposite
@@ -276,9 +297,71 @@ def _rank(found, mesh, up, part_object, max_grasps: int) -> tuple[Grasp, ...]:
     return tuple(grasps)
 
 
+def proposed_grasps(part: Part, pose: np.ndarray | None = None, seed: int = 0) -> tuple[Grasp, ...]:
+    """Proposals on a part's mesh, ranked for the part at ``pose`` (default: its initial pose)."""
+    pose = part.initial if pose is None else pose
+    up = pose[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+    return propose_grasps(part.mesh, up_in_part=up, seed=seed)
+
+
+# ----------------------------------------------------------------------------- grasp choice
+
+
+@dataclass(frozen=True, eq=False)
+class Candidate:
+    """Side -> grasp for one (``{"right": g}``) or two arms (right first)."""
+
+    grasps: dict
+
+    @property
+    def sides(self) -> tuple[str, ...]:
+        return tuple(s for s in ARMS if s in self.grasps)
+
+    @property
+    def label(self) -> str:
+        return "+".join(f"{s}/{self.grasps[s].name}" for s in self.sides)
+
+
+def _preferred_sides(task, part_pose: np.ndarray) -> tuple[str, str]:
+    y = (invert(task.robot.base_pose) @ part_pose)[1, 3]
+    return ("right", "left") if y < 0 else ("left", "right")
+
+
+def candidates(task, part, grasps, dense: np.ndarray) -> tuple[list[Candidate], list[str]]:
+    """Candidates in trial order, and notes on grasps one arm cannot hold."""
+    orientations = dense[:, :3, :3]
+    singles, notes = [], []
+    for side in _preferred_sides(task, dense[0]):
+        for grasp in grasps:
+            if grasp.arm not in (side, "any"):
+                continue
+            if one_arm_can_hold(part, grasp, orientations):
+                singles.append(Candidate({side: grasp}))
+            elif grasp.name not in notes:
+                notes.append(grasp.name)
+    by_name = {g.name: g for g in grasps}
+    pairs = [
+        Candidate({"right": by_name[right], "left": by_name[left]})
+        for right, left in part.grasp_pairs
+        if right in by_name and left in by_name
+    ]
+    return singles + (pairs or _auto_pairs(grasps, dense[0])), notes
+
+
+def _auto_pairs(grasps, part_pose: np.ndarray) -> list[Candidate]:
+    """Two-arm pairs from single grasps: the right hand on the right, tool points >= 15 cm apart."""
+    pairs = []
+    for a in grasps:
+        for b in grasps:
+            pa, pb = (part_pose @ a.tool_in_part)[:3, 3], (part_pose @ b.tool_in_part)[:3, 3]
+            if a is b or a.arm == "left" or b.arm == "right" or pa[1] >= pb[1]:
+                continue
+            if np.linalg.norm(pa - pb) >= 0.15:
+                pairs.append((np.linalg.norm(pa - pb), Candidate({"right": a, "left": b})))
+    pairs.sort(key=lambda item: -item[0])
+    return [c for _, c in pairs[:MAX_AUTO_PAIRS]]
+
+
 def part_grasps(part: Part, seed: int = 0) -> tuple[Grasp, ...]:
     """The grasps listed for a part, else proposals on its mesh (up taken at the initial pose)."""
-    if part.grasps:
-        return part.grasps
-    up = part.initial[:3, :3].T @ np.array([0.0, 0.0, 1.0])
-    return propose_grasps(part.mesh, up_in_part=up, seed=seed)
+    return part.grasps or proposed_grasps(part, seed=seed)

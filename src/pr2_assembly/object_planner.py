@@ -15,22 +15,21 @@ any point of the part, i.e. at most twice the margin). The final path is interpo
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
-import fcl
 import numpy as np
 
 from pr2_assembly import se3_planning
-from pr2_assembly.collision import CollisionBody, CollisionWorld
 from pr2_assembly.errors import ErrorCode, RequestError
-from pr2_assembly.geometry import densify, interpolate, pose_error, rotation_angle
+from pr2_assembly.geometry import densify, is_finite_pose, pose_error, rotation_angle
+from pr2_assembly.part_probe import Scene, StepProbes, segment_free
 from pr2_assembly.plan_types import ObjectPlan, PartPath, Step
 from pr2_assembly.se3_planning import PLANNERS, check_planner
-from pr2_assembly.shapes import decompose
 from pr2_assembly.task import Task
 
 _LOG = logging.getLogger(__name__)
@@ -48,85 +47,6 @@ LINE_EXTRA_M = 0.02  # beyond the first margin-clear pose, so OMPL starts with s
 MAX_LINE_M = 0.40
 WAYPOINT_STEP_M = 0.01
 WAYPOINT_STEP_RAD = math.radians(2.0)
-_REQUEST = fcl.CollisionRequest()
-
-
-def _stop_at_first_contact(o1, o2, hit: list) -> bool:
-    if fcl.collide(o1, o2, _REQUEST, fcl.CollisionResult()):
-        hit[0] = True
-    return hit[0]
-
-
-class PartProbe:
-    """The moving part's pieces grown by ``padding`` (m), queried against a fixed FCL manager."""
-
-    def __init__(self, pieces, padding: float, manager):
-        self.objects = CollisionBody(pieces, padding=padding).objects
-        self.rotations = [p.pose[:3, :3] for p in pieces]
-        self.offsets = [p.pose[:3, 3] for p in pieces]
-        self.manager = manager
-        self.padding = padding
-
-    def free_rt(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
-        """True when the part with rotation (3, 3) and translation (3,) touches nothing."""
-        hit = [False]
-        for obj, rot, offset in zip(self.objects, self.rotations, self.offsets):
-            obj.setTransform(fcl.Transform(rotation @ rot, rotation @ offset + translation))
-            self.manager.collide(obj, hit, _stop_at_first_contact)
-            if hit[0]:
-                return False
-        return True
-
-    def free(self, pose: np.ndarray) -> bool:
-        """True when the part at ``pose`` (4, 4) touches nothing."""
-        return self.free_rt(pose[:3, :3], pose[:3, 3])
-
-
-class Scene:
-    """A task's obstacle and part pieces, decomposed once (the slow step) for many queries."""
-
-    def __init__(self, task: Task):
-        self.task = task
-        self.obstacles = [(o.name, decompose(o.mesh), o.pose) for o in task.obstacles]
-        self.pieces = {p.name: decompose(p.mesh) for p in task.parts}
-        self.radius = {p.name: float(np.max(np.linalg.norm(p.mesh.vertices, axis=1))) for p in task.parts}
-
-    def world(self, world_poses: dict, moving: str) -> CollisionWorld:
-        """Obstacles plus every part except ``moving`` at ``world_poses`` (default: initial)."""
-        world = CollisionWorld()
-        for name, pieces, pose in self.obstacles:
-            world.add(name, pieces, pose)
-        for part in self.task.parts:
-            if part.name != moving:
-                world.add(part.name, self.pieces[part.name], world_poses.get(part.name, part.initial))
-        return world
-
-
-@dataclass
-class _Probes:
-    """The moving part against one step's world: margin, exact and contact-tolerant probes."""
-
-    world: CollisionWorld
-    pieces: list
-    radius: float
-    margin: PartProbe
-    exact: PartProbe
-    contact: PartProbe
-
-    @classmethod
-    def build(cls, scene: Scene, world_poses: dict, part: str, clearance_m: float) -> _Probes:
-        world = scene.world(world_poses, part)
-        manager = fcl.DynamicAABBTreeCollisionManager()
-        manager.registerObjects([o for name in world.names for o in world.body(name).objects])
-        manager.setup()
-        pieces = scene.pieces[part]
-        probes = [PartProbe(pieces, pad, manager) for pad in (clearance_m, 0.0, -CONTACT_TOLERANCE_M)]
-        return cls(world, pieces, scene.radius[part], *probes)
-
-    def blockers(self, pose: np.ndarray, padding: float) -> str:
-        """Comma-separated names of the bodies the part at ``pose`` touches with ``padding``."""
-        hits = self.world.colliding_with(CollisionBody(self.pieces, pose, padding))
-        return ", ".join(hits) or "nothing"
 
 
 @dataclass
@@ -136,7 +56,7 @@ class _StepStats:
     smoothed: bool = True
 
 
-class _Failure(Exception):
+class _FailureError(Exception):
     """An expected planning failure of one part (turned into a failed ObjectPlan)."""
 
     def __init__(self, code: ErrorCode, reason: str):
@@ -150,28 +70,28 @@ def _shifted(pose: np.ndarray, offset: np.ndarray) -> np.ndarray:
     return out
 
 
-def _straight_out(probes: _Probes, pose: np.ndarray, direction: np.ndarray, min_m: float, what: str):
+def _straight_out(probes: StepProbes, pose: np.ndarray, direction: np.ndarray, min_m: float, what: str):
     """Length (m) of the straight move from ``pose`` along ``direction`` that ends margin-clear.
 
     The line is sampled every ``LINE_STEP_M`` with the contact-tolerant probe; the end is the
     first margin-clear pose at least ``min_m`` and ``LINE_EXTRA_M`` beyond the first
-    margin-clear pose. Raises :class:`_Failure` when blocked or nothing clears in ``MAX_LINE_M``.
+    margin-clear pose. Raises :class:`_FailureError` when blocked or nothing clears in ``MAX_LINE_M``.
     """
     direction = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
     first_clear = None
-    for k in range(1, int(round(MAX_LINE_M / LINE_STEP_M)) + 1):
+    for k in range(1, round(MAX_LINE_M / LINE_STEP_M) + 1):
         length = k * LINE_STEP_M
         moved = _shifted(pose, length * direction)
         if not probes.contact.free(moved):
             blockers = probes.blockers(moved, -CONTACT_TOLERANCE_M)
-            raise _Failure(ErrorCode.NO_PATH, f"{what} along {_vec(direction)} blocked by {blockers} at {length:.3f} m")
+            reason = f"{what} along {_vec(direction)} blocked by {blockers} at {length:.3f} m"
+            raise _FailureError(ErrorCode.NO_PATH, reason)
         if probes.margin.free(moved):
             first_clear = length if first_clear is None else first_clear
             if length >= max(min_m, first_clear + LINE_EXTRA_M) - 1e-9:
                 return length
-    raise _Failure(
-        ErrorCode.NO_PATH, f"{what} along {_vec(direction)}: no pose within {MAX_LINE_M:.2f} m clears by the margin"
-    )
+    reason = f"{what} along {_vec(direction)}: no pose within {MAX_LINE_M:.2f} m clears by the margin"
+    raise _FailureError(ErrorCode.NO_PATH, reason)
 
 
 def approach_clear(
@@ -182,10 +102,10 @@ def approach_clear(
     The other parts stand at ``world_poses``; the line must end margin-clear within
     ``MAX_LINE_M``, exactly as the insert phase of :func:`plan_step` requires.
     """
-    probes = _Probes.build(scene or Scene(task), world_poses, part, CLEARANCE_M)
+    probes = StepProbes.build(scene or Scene(task), world_poses, part, CLEARANCE_M, CONTACT_TOLERANCE_M)
     try:
         _straight_out(probes, target, -np.asarray(approach, dtype=float), MIN_INSERT_M, "backing out")
-    except _Failure:
+    except _FailureError:
         return False
     return True
 
@@ -194,14 +114,7 @@ def _vec(direction: np.ndarray) -> str:
     return "[" + ", ".join(f"{v:+.2f}" for v in direction) + "]"
 
 
-def _segment_free(probe: PartProbe, a: np.ndarray, b: np.ndarray, radius: float, step: float) -> bool:
-    """True when every pose on a -> b (excluding a) with <= ``step`` point motion is free."""
-    dpos, drot = pose_error(a, b)
-    n = max(1, math.ceil((dpos + radius * drot) / step))
-    return all(probe.free(p) for p in interpolate(a, b, np.arange(1, n + 1) / n))
-
-
-def _path_free(probes: _Probes, poses: list, phases: list) -> bool:
+def _path_free(probes: StepProbes, poses: list, phases: list) -> bool:
     """Re-check every waypoint and segment: straight phases with contact tolerance, else exact."""
     if not probes.contact.free(poses[0]):
         return False
@@ -209,14 +122,17 @@ def _path_free(probes: _Probes, poses: list, phases: list) -> bool:
         straight = phases[i] == phases[i + 1] and phases[i] != "transfer"
         probe = probes.contact if straight else probes.exact
         step = LINE_STEP_M if straight else RECHECK_STEP_M
-        if not _segment_free(probe, poses[i], poses[i + 1], probes.radius, step):
+        if not segment_free(probe, poses[i], poses[i + 1], probes.radius, step):
             return False
     return True
 
 
 def _assemble(start, depart_end, transfer: list, pre_insert, target) -> tuple[list, list]:
     """Densified poses and phase labels of depart + transfer + insert."""
-    dense = [densify(seg, WAYPOINT_STEP_M, WAYPOINT_STEP_RAD) for seg in ([start, depart_end], transfer, [pre_insert, target])]
+    dense = [
+        densify(seg, WAYPOINT_STEP_M, WAYPOINT_STEP_RAD)
+        for seg in ([start, depart_end], transfer, [pre_insert, target])
+    ]
     depart, middle, insert = dense[0], dense[1][1:-1], dense[2]
     poses = depart + middle + insert
     phases = ["depart"] * len(depart) + ["transfer"] * len(middle) + ["insert"] * len(insert)
@@ -231,7 +147,7 @@ def path_length(poses) -> float:
 
 def path_rotation(poses) -> float:
     """Sum of the rotation angles (rad) between consecutive poses (N, 4, 4)."""
-    return float(sum(rotation_angle(a[:3, :3], b[:3, :3]) for a, b in zip(poses[:-1], poses[1:])))
+    return float(sum(rotation_angle(a[:3, :3], b[:3, :3]) for a, b in itertools.pairwise(poses)))
 
 
 def _check_inside(task: Task, poses: dict) -> None:
@@ -239,36 +155,53 @@ def _check_inside(task: Task, poses: dict) -> None:
     for what, pose in poses.items():
         position = pose[:3, 3]
         if np.any(position < lower - 1e-9) or np.any(position > upper + 1e-9):
-            raise _Failure(ErrorCode.OUT_OF_BOUNDS, f"{what} {np.round(position, 3).tolist()} is outside the workspace")
+            reason = f"{what} {np.round(position, 3).tolist()} is outside the workspace"
+            raise _FailureError(ErrorCode.OUT_OF_BOUNDS, reason)
 
 
-def _check_endpoints(probes: _Probes, step: Step) -> None:
-    for pose, what, code in ((step.start, "start", ErrorCode.START_IN_COLLISION), (step.target, "target", ErrorCode.GOAL_IN_COLLISION)):
+def _check_endpoints(probes: StepProbes, step: Step) -> None:
+    ends = (
+        (step.start, "start", ErrorCode.START_IN_COLLISION),
+        (step.target, "target", ErrorCode.GOAL_IN_COLLISION),
+    )
+    for pose, what, code in ends:
         if not probes.contact.free(pose):
             blockers = probes.blockers(pose, -CONTACT_TOLERANCE_M)
-            raise _Failure(code, f"{what} pose is in collision with {blockers}")
+            raise _FailureError(code, f"{what} pose is in collision with {blockers}")
 
 
-def _transfer(probes: _Probes, task: Task, ends, settings: dict, stats: _StepStats) -> se3_planning.TransferResult:
+def _transfer(
+    probes: StepProbes, task: Task, ends, settings: dict, stats: _StepStats
+) -> se3_planning.TransferResult:
     fraction = se3_planning.resolution_fraction(*task.workspace, CHECK_STEP_M, probes.radius)
-    result = se3_planning.plan_transfer(probes.margin.free_rt, ends[0], ends[1], task.workspace, fraction=fraction, **settings)
+    result = se3_planning.plan_transfer(
+        probes.margin.free_rt, ends[0], ends[1], task.workspace, fraction=fraction, **settings
+    )
     stats.checks += result.checks
     stats.ompl_s += result.ompl_s
-    if not result.solved:
-        code = ErrorCode.TIMEOUT if result.status in ("Timeout", "Approximate solution") else ErrorCode.NO_PATH
-        budget = settings["time_budget_s"]
-        raise _Failure(code, f"no path from lift-off to pre-insertion within {budget:.2f} s ({settings['planner']}: {result.status})")
+    if not result.solved:  # budget spent (RRT-style planners report an approximate path then)
+        timeout = result.status in ("Timeout", "Approximate solution")
+        budget, planner = settings["time_budget_s"], settings["planner"]
+        reason = f"no path from lift-off to pre-insertion within {budget:.2f} s ({planner}: {result.status})"
+        raise _FailureError(ErrorCode.TIMEOUT if timeout else ErrorCode.NO_PATH, reason)
     return result
 
 
-def _plan_part(task: Task, step: Step, probes: _Probes, settings: dict, stats: _StepStats) -> tuple[list, list]:
-    """Poses and phases of one step; raises :class:`_Failure`."""
+def _unit(vector) -> np.ndarray:
+    vector = np.asarray(vector, dtype=float)
+    return vector / np.linalg.norm(vector)
+
+
+def _plan_part(
+    task: Task, step: Step, probes: StepProbes, settings: dict, stats: _StepStats
+) -> tuple[list, list]:
+    """Poses and phases of one step; raises :class:`_FailureError`."""
     _check_inside(task, {"start": step.start, "target": step.target})
     _check_endpoints(probes, step)
-    lift = _straight_out(probes, step.start, step.depart, MIN_DEPART_M, "lifting out of the start")
-    back = _straight_out(probes, step.target, -np.asarray(step.approach, dtype=float), MIN_INSERT_M, "backing out of the target")
-    depart_end = _shifted(step.start, lift * np.asarray(step.depart, dtype=float) / np.linalg.norm(step.depart))
-    pre_insert = _shifted(step.target, -back * np.asarray(step.approach, dtype=float) / np.linalg.norm(step.approach))
+    depart, approach = _unit(step.depart), _unit(step.approach)
+    lift = _straight_out(probes, step.start, depart, MIN_DEPART_M, "lifting out of the start")
+    back = _straight_out(probes, step.target, -approach, MIN_INSERT_M, "backing out of the target")
+    depart_end, pre_insert = _shifted(step.start, lift * depart), _shifted(step.target, -back * approach)
     _check_inside(task, {"lift-off pose": depart_end, "pre-insertion pose": pre_insert})
     result = _transfer(probes, task, (depart_end, pre_insert), settings, stats)
     for transfer, smoothed in ((result.smoothed, True), (result.raw, False)):
@@ -277,7 +210,7 @@ def _plan_part(task: Task, step: Step, probes: _Probes, settings: dict, stats: _
             stats.smoothed = smoothed
             return poses, phases
         _LOG.warning("%s: %s path failed the re-check", step.part, "smoothed" if smoothed else "raw")
-    raise _Failure(ErrorCode.NO_PATH, "the planned path failed the final collision re-check")
+    raise _FailureError(ErrorCode.NO_PATH, "the planned path failed the final collision re-check")
 
 
 def _part_path(step: Step, poses: list, phases: list, planner: str, elapsed: float) -> PartPath:
@@ -303,16 +236,33 @@ def _check_settings(planner: str, time_budget_s: float, clearance_m: float) -> N
         raise RequestError(f"clearance_m must be in [0, 0.05] m, got {clearance_m!r}")
 
 
-def _plan_step(task, step, world_poses, settings: dict, scene: Scene) -> tuple[PartPath | ObjectPlan, _StepStats]:
+def _check_step(task: Task, step: Step) -> None:
+    """Raise :class:`RequestError` for a step that cannot be planned at all."""
+    if step.part not in {p.name for p in task.parts}:
+        raise RequestError(f"step moves {step.part!r}, which is not a part of task {task.name}")
+    for what in ("start", "target"):
+        if not is_finite_pose(np.asarray(getattr(step, what), dtype=float)):
+            raise RequestError(f"step {step.part}: {what} is not a finite rigid 4x4 pose")
+    for what in ("depart", "approach"):
+        vector = np.asarray(getattr(step, what), dtype=float)
+        if vector.shape != (3,) or not np.all(np.isfinite(vector)) or np.linalg.norm(vector) < 1e-9:
+            raise RequestError(f"step {step.part}: {what} must be a finite non-zero 3-vector")
+
+
+def _plan_step(
+    task, step, world_poses, settings: dict, scene: Scene
+) -> tuple[PartPath | ObjectPlan, _StepStats]:
     began, stats = time.perf_counter(), _StepStats()
     clearance = settings.pop("clearance_m")
     try:
-        probes = _Probes.build(scene, world_poses, step.part, clearance)
+        probes = StepProbes.build(scene, world_poses, step.part, clearance, CONTACT_TOLERANCE_M)
         poses, phases = _plan_part(task, step, probes, settings, stats)
-    except _Failure as failure:
+    except _FailureError as failure:
         message = f"{step.part}: {failure}"
         _LOG.warning("object planning failed: %s", message)
-        plan = ObjectPlan(False, message, failure.code, failed_part=step.part, planning_time_s=time.perf_counter() - began)
+        plan = ObjectPlan(
+            False, message, failure.code, failed_part=step.part, planning_time_s=time.perf_counter() - began
+        )
         return plan, stats
     return _part_path(step, poses, phases, settings["planner"], time.perf_counter() - began), stats
 
@@ -352,9 +302,10 @@ def plan_step(
     Raises
     ------
     RequestError
-        Unknown planner or unusable settings.
+        Unknown planner, unusable settings or a malformed step.
     """
     _check_settings(planner, time_budget_s, clearance_m)
+    _check_step(task, step)
     settings = {"planner": planner, "time_budget_s": time_budget_s, "seed": seed, "clearance_m": clearance_m}
     return _plan_step(task, step, world_poses, settings, scene or Scene(task))[0]
 
@@ -373,6 +324,10 @@ def _plan_stats(paths: Sequence[PartPath], step_stats: Sequence[_StepStats]) -> 
         "rotation_rad": sum(p.rotation_rad for p in paths),
         "straight_rotation_rad": sum(p.straight_rotation_rad for p in paths),
         "unsmoothed_paths": sum(not s.smoothed for s in step_stats[: len(paths)]),
+        "parts": [
+            {"part": p.part, "checks": s.checks, "ompl_time_s": s.ompl_s, "smoothed": s.smoothed}
+            for p, s in zip(paths, step_stats)
+        ],
     }
 
 
@@ -415,22 +370,37 @@ def plan(
     ObjectPlan
         ``paths`` in step order; on failure the paths planned so far, ``failed_part`` and an
         error code. ``stats`` holds validity checks, checks per second and length ratios.
+
+    Raises
+    ------
+    RequestError
+        Unknown planner, unusable settings or a malformed step.
     """
     _check_settings(planner, time_budget_s, clearance_m)
+    for step in steps:
+        _check_step(task, step)
     began, scene = time.perf_counter(), Scene(task)
     world_poses = {p.name: p.initial for p in task.parts}
     paths, step_stats = [], []
     for k, step in enumerate(steps):
         left = time_budget_s - (time.perf_counter() - began)
-        settings = {"planner": planner, "time_budget_s": max(left, 1e-3), "seed": seed * 1009 + k, "clearance_m": clearance_m}
+        settings = {
+            "planner": planner,
+            "time_budget_s": max(left, 1e-3),
+            "seed": seed * 1009 + k,
+            "clearance_m": clearance_m,
+        }
         result, stats = _plan_step(task, step, world_poses, settings, scene)
         step_stats.append(stats)
         if isinstance(result, ObjectPlan):
             elapsed = time.perf_counter() - began
-            return replace(result, paths=tuple(paths), planning_time_s=elapsed, stats=_plan_stats(paths, step_stats))
+            return replace(
+                result, paths=tuple(paths), planning_time_s=elapsed, stats=_plan_stats(paths, step_stats)
+            )
         _log_path(k + 1, len(steps), step, result)
         paths.append(result)
         world_poses[step.part] = step.target
     elapsed = time.perf_counter() - began
     message = f"{len(paths)} part paths in {elapsed:.2f} s ({planner})"
-    return ObjectPlan(True, message, ErrorCode.SUCCESS, tuple(paths), planning_time_s=elapsed, stats=_plan_stats(paths, step_stats))
+    stats = _plan_stats(paths, step_stats)
+    return ObjectPlan(True, message, ErrorCode.SUCCESS, tuple(paths), planning_time_s=elapsed, stats=stats)

@@ -188,6 +188,53 @@ def _path_poses(path) -> list[np.ndarray]:
     return [state_pose(path.getState(i)) for i in range(path.getStateCount())]
 
 
+def _slerp_targets(poses: list[np.ndarray]) -> np.ndarray:
+    """Rotations (N, 3, 3) slerped between the end rotations by fraction of translation length."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    steps = np.linalg.norm(np.diff([p[:3, 3] for p in poses], axis=0), axis=1)
+    fractions = np.clip(
+        np.concatenate([[0.0], np.cumsum(steps)]) / max(float(np.sum(steps)), 1e-12), 0.0, 1.0
+    )
+    ends = Rotation.from_matrix(np.stack([poses[0][:3, :3], poses[-1][:3, :3]]))
+    return Slerp([0.0, 1.0], ends)(fractions).as_matrix()
+
+
+def straighten_rotation(si, path) -> int:
+    """Give interior waypoints the slerped end orientation where both adjacent motions stay valid.
+
+    RRT-style paths keep the random orientations of their samples; shortcutting keeps some of
+    them when a straight connection is blocked. Waypoints are tried in order, each accepted
+    only if the motions to its neighbours are valid. Returns the number of waypoints changed.
+    """
+    count = path.getStateCount()
+    if count < 3:
+        return 0
+    targets = _slerp_targets(_path_poses(path))
+    changed = 0
+    for i in range(1, count - 1):
+        state = path.getState(i)
+        backup = state_pose(state)
+        pose = backup.copy()
+        pose[:3, :3] = targets[i]
+        set_state(state, pose)
+        if si.checkMotion(path.getState(i - 1), state) and si.checkMotion(state, path.getState(i + 1)):
+            changed += 1
+        else:
+            set_state(state, backup)
+    return changed
+
+
+def smooth_path(si, path) -> None:
+    """OMPL's ``simplifyMax`` (vertex reduction, shortcutting, B-spline), orientations straightened."""
+    _, geometric, _ = _ompl()
+    simplifier = geometric.PathSimplifier(si)
+    straighten_rotation(si, path)
+    simplifier.simplifyMax(path)
+    if straighten_rotation(si, path):
+        simplifier.simplifyMax(path)
+
+
 def plan_transfer(
     valid: ValidityFn,
     start: np.ndarray,
@@ -213,9 +260,9 @@ def plan_transfer(
     fraction : float
         State validity checking resolution (see :func:`resolution_fraction`).
     smooth : bool
-        Run ``PathSimplifier.simplifyMax`` (vertex reduction, shortcutting, B-spline smoothing).
+        Smooth with :func:`smooth_path` (OMPL's PathSimplifier plus orientation straightening).
     """
-    base, geometric, _ = _ompl()
+    base, _, _ = _ompl()
     seed_ompl(seed)  # before anything allocates an RNG
     space = make_space(*bounds)
     checker = CountingChecker(valid)
@@ -234,7 +281,7 @@ def plan_transfer(
         result.raw = _path_poses(path)
         began = time.perf_counter()
         if smooth:
-            geometric.PathSimplifier(setup.getSpaceInformation()).simplifyMax(path)
+            smooth_path(setup.getSpaceInformation(), path)
         result.simplify_s = time.perf_counter() - began
         result.smoothed = _path_poses(path)
     result.checks = checker.calls

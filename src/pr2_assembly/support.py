@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import fcl
 import numpy as np
+import trimesh
 
 from pr2_assembly.collision import CollisionBody
 from pr2_assembly.geometry import transform_points
@@ -32,7 +33,10 @@ CONTACT_GAP_M = 2e-3  # a top face this far below a bottom face carries it
 CONFINE_M = 3e-3  # lateral shift that a hole or slot wall must block
 HULL_MARGIN_M = 1e-3
 FCL_STEP_M = 4e-3  # narrow-phase step; <= half the thinnest piece of the worlds (8 mm ledges)
+ABOVE_GAP_M = 5e-3  # "directly above" (paper's inner test): a top this far under the lowest corner
+BESIDE_GAP_M = 5e-3  # "between parts": flanking pieces this far away
 _ALIGN_TOL = 1e-6
+_TOL = 5e-4
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,7 +118,9 @@ def _intervals(a_lo, a_hi, b_lo, b_hi, direction) -> tuple[np.ndarray, np.ndarra
     return enter, leave
 
 
-def sweep_hits(moving: Boxes, direction, distance: float, static: Boxes, ignore=(), *, exact_boxes=True) -> set:
+def sweep_hits(
+    moving: Boxes, direction, distance: float, static: Boxes, ignore=(), *, exact_boxes=True
+) -> set:
     """Owners of ``static`` that ``moving`` touches while translating along ``direction``.
 
     Parameters
@@ -164,6 +170,18 @@ def contact_rects(upper: Boxes, lower: Boxes) -> tuple[np.ndarray, np.ndarray]:
     A rectangle ``[x0, y0, x1, y1]`` is the xy overlap of a piece bottom of ``upper`` with a piece
     top of ``lower`` lying 0..``CONTACT_GAP_M`` below it (or ``CONTACT_TOLERANCE_M`` above).
     """
+    ok, (x0, y0, x1, y1) = _contacts(upper, lower)
+    i, j = np.nonzero(ok)
+    return lower.owner[j], np.stack([x0[i, j], y0[i, j], x1[i, j], y1[i, j]], axis=1).reshape(-1, 4)
+
+
+def resting_on(upper: Boxes, lower: Boxes) -> set:
+    """Owners of ``upper`` that ``lower`` carries (see :func:`contact_rects`)."""
+    ok, _ = _contacts(upper, lower)
+    return set(upper.owner[np.nonzero(ok.any(axis=1))[0]])
+
+
+def _contacts(upper: Boxes, lower: Boxes):
     gap = upper.lo[:, None, 2] - lower.hi[None, :, 2]
     x0 = np.maximum(upper.lo[:, None, 0], lower.lo[None, :, 0])
     x1 = np.minimum(upper.hi[:, None, 0], lower.hi[None, :, 0])
@@ -171,8 +189,7 @@ def contact_rects(upper: Boxes, lower: Boxes) -> tuple[np.ndarray, np.ndarray]:
     y1 = np.minimum(upper.hi[:, None, 1], lower.hi[None, :, 1])
     ok = (gap >= -CONTACT_TOLERANCE_M) & (gap <= CONTACT_GAP_M) & (x1 - x0 > 1e-6) & (y1 - y0 > 1e-6)
     ok &= upper.owner[:, None] != lower.owner[None, :]
-    i, j = np.nonzero(ok)
-    return lower.owner[j], np.stack([x0[i, j], y0[i, j], x1[i, j], y1[i, j]], axis=1).reshape(-1, 4)
+    return ok, (x0, y0, x1, y1)
 
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
@@ -249,10 +266,70 @@ def unsupported_reason(info: SupportInfo, present) -> str:
     corners = np.concatenate([rects[:, [0, 1]], rects[:, [2, 1]], rects[:, [2, 3]], rects[:, [0, 3]]])
     if inside_hull(info.com, convex_hull(corners)):
         return ""
-    held = {a: bool(info.confiners["+" + a] & present) and bool(info.confiners["-" + a] & present) for a in "xy"}
+    held = {
+        a: bool(info.confiners["+" + a] & present) and bool(info.confiners["-" + a] & present) for a in "xy"
+    }
     in_x = rects[:, 0].min() - HULL_MARGIN_M <= info.com[0] <= rects[:, 2].max() + HULL_MARGIN_M
     in_y = rects[:, 1].min() - HULL_MARGIN_M <= info.com[1] <= rects[:, 3].max() + HULL_MARGIN_M
     if (held["x"] and held["y"]) or (held["y"] and in_x) or (held["x"] and in_y):
         return ""
     carriers = ", ".join(sorted(set(info.owners[keep])))
     return f"centre of mass outside its support on {carriers}"
+
+
+# ----------------------------------------------------------------------------- the paper's inner test
+
+
+def lowest_corner(part) -> np.ndarray:
+    """(3,) lowest vertex of ``part`` at its goal (m); ties: smallest x, then smallest y."""
+    vertices = np.round(transform_points(part.goal, np.asarray(part.mesh.vertices)), 9)
+    low = vertices[vertices[:, 2] <= vertices[:, 2].min() + 1e-6]
+    return low[np.lexsort((low[:, 1], low[:, 0]))[0]]
+
+
+def directly_above(corner: np.ndarray, boxes: Boxes, name: str) -> bool:
+    """True when a piece of another body has its top within ``ABOVE_GAP_M`` under ``corner``."""
+    inside = np.all((boxes.lo[:, :2] - _TOL <= corner[:2]) & (corner[:2] <= boxes.hi[:, :2] + _TOL), axis=1)
+    close = (boxes.hi[:, 2] >= corner[2] - ABOVE_GAP_M) & (boxes.hi[:, 2] <= corner[2] + _TOL)
+    return bool(np.any(inside & close & (boxes.owner != name)))
+
+
+def between_parts(part: Boxes, others: Boxes) -> bool:
+    """True when pieces of ``others`` flank ``part`` within ``BESIDE_GAP_M`` both ways along x or y."""
+    lo, hi = part.bounds()
+    for axis, cross in ((0, 1), (1, 0)):
+        facing = np.ones(len(others.lo), bool)
+        for k in (cross, 2):
+            facing &= (others.lo[:, k] < hi[k] - _TOL) & (others.hi[:, k] > lo[k] + _TOL)
+        below = (
+            facing & (others.hi[:, axis] <= lo[axis] + _TOL) & (others.hi[:, axis] >= lo[axis] - BESIDE_GAP_M)
+        )
+        above = (
+            facing & (others.lo[:, axis] >= hi[axis] - _TOL) & (others.lo[:, axis] <= hi[axis] + BESIDE_GAP_M)
+        )
+        if below.any() and above.any():
+            return True
+    return False
+
+
+# ----------------------------------------------------------------------------- parking orientation
+
+
+def resting_rotation(part, pose: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation for parking: ``pose``'s if the part rests stably on its lowest face there,
+    else the one putting the largest convex-hull facet that carries the centre of mass down."""
+    rot = pose[:3, :3]
+    if _rests_stably(part.mesh, rot):
+        return rot
+    hull = part.mesh.convex_hull
+    for k in np.argsort(-np.round(hull.facets_area, 9), kind="stable"):
+        turned = trimesh.geometry.align_vectors(hull.facets_normal[k], [0.0, 0.0, -1.0])[:3, :3]
+        if _rests_stably(part.mesh, turned):
+            return turned
+    return rot
+
+
+def _rests_stably(mesh, rot: np.ndarray) -> bool:
+    vertices = np.asarray(mesh.vertices) @ rot.T
+    low = vertices[vertices[:, 2] <= vertices[:, 2].min() + 1e-3, :2]
+    return inside_hull((rot @ np.asarray(mesh.center_mass))[:2], convex_hull(low), margin=0.0)

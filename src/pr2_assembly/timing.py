@@ -61,7 +61,10 @@ class JointTrajectory:
         """The sub-trajectory of the joints ``names`` (same times)."""
         index = [self.joint_names.index(name) for name in names]
         return JointTrajectory(
-            tuple(names), self.times, self.positions[:, index], self.velocities[:, index],
+            tuple(names),
+            self.times,
+            self.positions[:, index],
+            self.velocities[:, index],
             self.accelerations[:, index],
         )
 

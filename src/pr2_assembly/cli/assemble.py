@@ -1,0 +1,104 @@
+"""``rosrun pr2_assembly assemble --task worlds/table --out out/table``: plan and simulate a task.
+
+Goes through the planners' ROS services when a ROS graph with them is up (or ``--ros``), in process
+otherwise. Writes ``<out>/report.json`` and ``<out>/plan.json`` atomically; exit 0 only when every
+part ends within tolerance (or, with ``--stop-after``, when that stage succeeded).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+from pr2_assembly.errors import AssemblyError
+from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
+from pr2_assembly.report_io import plan_dict, write_json_atomic
+from pr2_assembly.task import PACKAGE_ROOT, load_task, resolve_task_folder
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(prog="assemble", description=__doc__)
+    parser.add_argument("--task", required=True, help="task folder, e.g. worlds/table")
+    parser.add_argument("--out", default="", help="output folder (default out/<task>)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--planner", default="RRTConnect")
+    parser.add_argument("--method", default="verified", choices=("heuristic", "verified"))
+    parser.add_argument("--stop-after", choices=("task", "object", "arm"))
+    parser.add_argument("--no-sim", action="store_true", help="plan only")
+    parser.add_argument("--no-images", action="store_true")
+    parser.add_argument("--attempts", type=int, default=3, help="planning attempts with other seeds")
+    parser.add_argument("--ros", action="store_true", help="require the ROS graph (planner services, simulator)")
+    return parser.parse_args([a for a in argv if not a.startswith("__")])  # roslaunch adds __name:= etc.
+
+
+def _backend(args, task):
+    from_ros = args.ros
+    if not from_ros:
+        try:
+            import rosgraph
+
+            from_ros = rosgraph.is_master_online() and _services_up()
+        except ImportError:
+            from_ros = False
+    if not from_ros:
+        return InProcessBackend(task), None
+    from pr2_assembly.ros.ros_backend import RosBackend
+
+    backend = RosBackend(task, images=not args.no_images)
+    return backend, backend.capture
+
+
+def _services_up() -> bool:
+    import rosservice
+
+    return "/task_planner/plan_task" in (rosservice.get_service_list() or [])
+
+
+def _progress(started: float):
+    def say(message: str) -> None:
+        print(f"[{time.perf_counter() - started:7.1f} s] {message}", flush=True)
+
+    return say
+
+
+def _summary(report) -> str:
+    lines = [f"{'part':18s} {'stage':8s} {'arm':11s} {'executed':8s} {'slipped':7s} {'err_mm':>7s} {'err_deg':>7s}"]
+    for s in report.steps:
+        err = "" if s.position_error_m is None else f"{s.position_error_m * 1000:7.1f} {s.orientation_error_rad * 57.2958:7.2f}"
+        lines.append(f"{s.part:18s} {s.stage:8s} {s.arm:11s} {s.executed!s:8s} {s.slipped!s:7s} {err}")
+    times = ", ".join(f"{k} {v:.1f} s" for k, v in report.timings_s.items())
+    lines.append(f"{'SUCCESS' if report.success else 'FAILED'}: {report.message} ({times}; retries {report.retries})")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    started = time.perf_counter()
+    say = _progress(started)
+    task = load_task(resolve_task_folder(args.task))
+    out = Path(args.out) if args.out else PACKAGE_ROOT / "out" / task.name
+    settings = Settings(seed=args.seed, planner=args.planner, method=args.method, stop_after=args.stop_after,
+                        simulate=not args.no_sim, attempts=args.attempts)
+    backend, capture = _backend(args, task)
+    say(f"task {task.name}: {len(task.parts)} parts, backend {type(backend).__name__}, seed {args.seed}")
+    on_step = (lambda k, step: capture(out / "images" / f"step_{k:02d}_{step.part}.png")) if capture else None
+    report = assemble(task, settings, backend, progress=say, on_step=on_step)
+    write_json_atomic(out / "plan.json", plan_dict(report))
+    write_json_atomic(out / "report.json", report.as_dict())
+    if capture and report.steps and settings.simulate and not settings.stop_after:
+        backend.finish_images(out / "images")
+    print(_summary(report))
+    print(f"wrote {out / 'report.json'}")
+    return 0 if report.success else 1
+
+
+def main(argv=None) -> int:
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        return run(args)
+    except AssemblyError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2

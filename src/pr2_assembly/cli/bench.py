@@ -1,0 +1,105 @@
+"""``rosrun pr2_assembly bench task|object|ik|sim|all``: run a benchmark, print its table and its
+last line, and rewrite that benchmark's section of ``bench/RESULTS.md`` (atomically)."""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import platform
+import re
+import tempfile
+import time
+from pathlib import Path
+
+from pr2_assembly.task import PACKAGE_ROOT
+
+RESULTS = PACKAGE_ROOT / "bench" / "RESULTS.md"
+WORLDS = PACKAGE_ROOT / "worlds"
+
+
+def _machine() -> str:
+    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
+                if ln.startswith("model name")), platform.processor())
+    return f"{os.cpu_count()} cores ({cpu}), Python {platform.python_version()}, {platform.platform()}"
+
+
+def _cell(value) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def _table(rows: list[dict]) -> str:
+    if not rows:
+        return "(no rows)"
+    keys = list(rows[0])
+    lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    lines += ["| " + " | ".join(_cell(r.get(k, "")) for k in keys) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def write_section(name: str, body: str, path: Path = RESULTS) -> None:
+    """Replace (or append) the ``<!-- bench:name -->`` section of RESULTS.md, atomically."""
+    text = path.read_text() if path.exists() else "# Benchmark results\n\nWritten by `rosrun pr2_assembly bench`.\n"
+    block = f"<!-- bench:{name} -->\n{body.strip()}\n<!-- /bench:{name} -->"
+    pattern = re.compile(rf"<!-- bench:{name} -->.*?<!-- /bench:{name} -->", re.S)
+    text = pattern.sub(lambda _: block, text) if pattern.search(text) else text.rstrip() + "\n\n" + block + "\n"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as handle:
+        handle.write(text)
+    os.replace(handle.name, path)
+
+
+def _run_task(args):
+    from pr2_assembly import bench_task
+
+    return bench_task.run(WORLDS)
+
+
+def _run_object(args):
+    from pr2_assembly import bench_object
+
+    return bench_object.run(WORLDS, seeds=range(args.seeds))
+
+
+def _run_ik(args):
+    from pr2_assembly import bench_ik
+
+    result = bench_ik.run_ik_benchmark(n=args.ik_samples, seed=0)
+    rows = [{k: v for k, v in result.items() if not isinstance(v, (list, dict))}]
+    return rows, bench_ik.format_ik_line(result)
+
+
+def _run_sim(args):
+    from pr2_assembly import bench_sim
+
+    return bench_sim.run(WORLDS / "table")
+
+
+def _run_all(args):
+    from pr2_assembly import bench_all
+
+    return bench_all.run(WORLDS, seeds=range(args.seeds))
+
+
+BENCHES = {"task": _run_task, "object": _run_object, "ik": _run_ik, "sim": _run_sim, "all": _run_all}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="bench", description=__doc__)
+    parser.add_argument("which", choices=sorted(BENCHES))
+    parser.add_argument("--seeds", type=int, default=20, help="seeds per world (object, all)")
+    parser.add_argument("--ik-samples", type=int, default=10000)
+    parser.add_argument("--no-write", action="store_true", help="do not update bench/RESULTS.md")
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    rows, last_line = BENCHES[args.which](args)
+    elapsed = time.perf_counter() - started
+    table = _table(rows)
+    print(table)
+    print(last_line)
+    if not args.no_write:
+        stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        body = (f"## {args.which}\n\n{stamp}; {_machine()}; `rosrun pr2_assembly bench {args.which}` "
+                f"took {elapsed:.0f} s.\n\n{table}\n\n```\n{last_line}\n```")
+        write_section(args.which, body)
+    return 0

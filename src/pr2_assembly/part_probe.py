@@ -1,0 +1,120 @@
+"""Fast FCL queries of one moving part against the rest of a task (obstacles and other parts).
+
+The world of a step is fixed while its part moves, so it goes into one FCL broad-phase manager;
+the part is a few FCL objects whose transforms are set per query. A query stops at the first
+contact. Padding grows (+, clearance margin) or shrinks (-, contact tolerance) the part's box
+pieces, as in :mod:`pr2_assembly.collision`. Poses are 4x4 world arrays (m).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import fcl
+import numpy as np
+
+from pr2_assembly.collision import CollisionBody, CollisionWorld
+from pr2_assembly.geometry import interpolate, pose_error
+from pr2_assembly.shapes import decompose
+from pr2_assembly.task import Task
+
+_REQUEST = fcl.CollisionRequest()
+
+
+def _stop_at_first_contact(o1, o2, hit: list, collide=fcl.collide, result=fcl.CollisionResult) -> bool:
+    # Called by FCL's broad phase for every AABB-overlapping pair: kept minimal (bound globals).
+    if collide(o1, o2, _REQUEST, result()):
+        hit[0] = True
+    return hit[0]
+
+
+class PartProbe:
+    """The moving part's pieces grown by ``padding`` (m), queried against a fixed FCL manager."""
+
+    def __init__(self, pieces, padding: float, manager):
+        objects = CollisionBody(pieces, padding=padding).objects
+        # Pieces centred on the part frame (most boards and blocks) skip the composition.
+        self.pieces = [
+            (obj, None if np.allclose(p.pose, np.eye(4)) else (p.pose[:3, :3], p.pose[:3, 3]))
+            for obj, p in zip(objects, pieces)
+        ]
+        self.manager = manager
+        self.padding = padding
+
+    def free_rt(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
+        """True when the part with rotation (3, 3) and translation (3,) touches nothing."""
+        hit = [False]
+        for obj, local in self.pieces:
+            if local is None:
+                obj.setRotation(rotation)
+                obj.setTranslation(translation)
+            else:
+                obj.setTransform(fcl.Transform(rotation @ local[0], rotation @ local[1] + translation))
+            self.manager.collide(obj, hit, _stop_at_first_contact)
+            if hit[0]:
+                return False
+        return True
+
+    def free(self, pose: np.ndarray) -> bool:
+        """True when the part at ``pose`` (4, 4) touches nothing."""
+        return self.free_rt(pose[:3, :3], pose[:3, 3])
+
+
+class Scene:
+    """A task's obstacle and part pieces, decomposed once (the slow step) for many queries."""
+
+    def __init__(self, task: Task):
+        self.task = task
+        self.obstacles = [(o.name, decompose(o.mesh), o.pose) for o in task.obstacles]
+        self.pieces = {p.name: decompose(p.mesh) for p in task.parts}
+        self.radius = {p.name: float(np.max(np.linalg.norm(p.mesh.vertices, axis=1))) for p in task.parts}
+
+    def world(self, world_poses: dict, moving: str) -> CollisionWorld:
+        """Obstacles plus every part except ``moving`` at ``world_poses`` (default: initial)."""
+        world = CollisionWorld()
+        for name, pieces, pose in self.obstacles:
+            world.add(name, pieces, pose)
+        for part in self.task.parts:
+            if part.name != moving:
+                world.add(part.name, self.pieces[part.name], world_poses.get(part.name, part.initial))
+        return world
+
+
+@dataclass
+class StepProbes:
+    """One step's part against its world: ``margin``, ``exact`` and ``contact`` padded probes.
+
+    ``radius`` is the largest distance (m) of a part point from the part frame origin.
+    """
+
+    world: CollisionWorld
+    pieces: list
+    radius: float
+    margin: PartProbe
+    exact: PartProbe
+    contact: PartProbe
+
+    @classmethod
+    def build(cls, scene: Scene, world_poses: dict, part: str, clearance_m: float, tolerance_m: float):
+        """Probes padded by ``+clearance_m``, 0 and ``-tolerance_m`` (m)."""
+        world = scene.world(world_poses, part)
+        manager = fcl.DynamicAABBTreeCollisionManager()
+        manager.registerObjects([o for name in world.names for o in world.body(name).objects])
+        manager.setup()
+        pieces = scene.pieces[part]
+        probes = [PartProbe(pieces, pad, manager) for pad in (clearance_m, 0.0, -tolerance_m)]
+        return cls(world, pieces, scene.radius[part], *probes)
+
+    def blockers(self, pose: np.ndarray, padding: float) -> str:
+        """Comma-separated names of the bodies the part at ``pose`` touches with ``padding``."""
+        hits = self.world.colliding_with(CollisionBody(self.pieces, pose, padding))
+        return ", ".join(hits) or "nothing"
+
+
+def segment_free(probe: PartProbe, a: np.ndarray, b: np.ndarray, radius: float, step: float) -> bool:
+    """True when the poses on a -> b (excluding ``a``) are free, sampled so that no point of the
+    part (within ``radius`` m of its origin) moves more than ``step`` m between two samples."""
+    dpos, drot = pose_error(a, b)
+    n = max(1, math.ceil((dpos + radius * drot) / step))
+    return all(probe.free(p) for p in interpolate(a, b, np.arange(1, n + 1) / n))

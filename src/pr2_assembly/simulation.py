@@ -1,0 +1,394 @@
+"""ODE simulation of a task: the PR2 (from the URDF), the parts and the obstacles (no ROS).
+
+The world steps at a fixed ``step_s`` (1 ms) under gravity. Obstacles are static box geoms, each
+part is one dynamic body with the box pieces of :func:`shapes.decompose` (body frame at the centre
+of mass; reported poses are in the part's mesh frame); its mass is ``part.mass`` (mesh volume x
+density) spread over the pieces by volume. Non-box pieces fall back to their oriented bounding
+box (Debian's PyODE is built without trimesh support). The robot is :class:`sim_robot.SimRobot`,
+grasps are :mod:`sim_grasp`. Resting free parts are put to sleep (ODE disable) after
+``sleep_s`` below the sleep speeds; any contact with a moving body wakes them.
+
+Interface (what a PR2 in Gazebo offers; the ROS node wraps it): :meth:`Simulation.execute`
+(FollowJointTrajectory), :meth:`command_gripper` (Pr2GripperCommand), :meth:`joint_positions`,
+:meth:`link_poses`, :meth:`part_poses`, :attr:`time_s`, :meth:`reset`, :meth:`run_until_settled`
+and :meth:`evaluate`. Invalid requests raise :class:`errors.RequestError` before the world is
+touched. Units: m, rad, s, kg, N; poses are 4x4 world arrays.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import ode
+
+from pr2_assembly import sim_grasp
+from pr2_assembly import sim_robot as sr
+from pr2_assembly import sim_trajectory as st
+from pr2_assembly.errors import RequestError
+from pr2_assembly.geometry import pose_error, rotation_angle
+from pr2_assembly.shapes import decompose
+from pr2_assembly.sim_trajectory import ExecutionResult
+from pr2_assembly.task import Task
+
+__all__ = ["ExecutionResult", "PartResult", "SimSettings", "Simulation"]
+
+_LOG = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """Simulation parameters (SI units). Contact: ODE soft ERP/CFM, Coulomb pyramid ``mu``.
+
+    Grasp: pads of friction ``pad_mu`` squeezed with ``min(max_effort, gripper_max_force_n)``
+    (PR2 parallel gripper, rubber pads); load filter ``grasp_filter_s``.
+    """
+
+    step_s: float = 0.001
+    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    mu: float = 0.7
+    contact_erp: float = 0.2
+    contact_cfm: float = 1e-6
+    world_erp: float = 0.2
+    world_cfm: float = 1e-7
+    max_contacts: int = 6
+    surface_layer_m: float = 1e-4
+    max_correcting_vel: float = 0.5
+    gains: tuple = sr.ARM_GAINS
+    pad_mu: float = 1.0
+    gripper_max_force_n: float = 100.0
+    gripper_speed: float = 0.2
+    grasp_filter_s: float = 0.02
+    grasp_stiffness: float = 100.0
+    grasp_damping: float = 1.0
+    start_tolerance_rad: float = 0.05
+    path_tolerance_rad: float = 0.2
+    sleep_speed: tuple[float, float] = (0.002, 0.02)
+    sleep_s: float = 0.2
+    fall_drop_m: float = 0.03
+    fall_tilt_rad: float = 0.35
+    position_tolerance_m: float = 0.01
+    orientation_tolerance_rad: float = math.radians(3.0)
+    home: tuple = ()  # ((joint, rad), ...); empty: arm_types.HOME_POSITIONS
+
+
+@dataclass(frozen=True)
+class PartResult:
+    """A part's final pose against its goal and whether it slipped or fell (see ``evaluate``)."""
+
+    part: str
+    position_error_m: float
+    orientation_error_rad: float
+    slipped: bool
+    fell: bool
+    success: bool
+
+
+@dataclass(eq=False)
+class SimPart:
+    """One part in the world; ``com`` (3,) is the centre of mass in the part (mesh) frame."""
+
+    name: str
+    body: ode.Body
+    geoms: list
+    com: np.ndarray
+    goal: np.ndarray
+    reference: np.ndarray  # pose when last let go (or initial): the 'fell' reference
+    slipped: bool = False
+    idle_steps: int = 0
+    ignore_side: set = field(default_factory=set)  # grippers it does not touch (held / slipped)
+
+    def pose(self) -> np.ndarray:
+        """Pose (4x4) of the part's mesh frame."""
+        pose = sr.body_pose(self.body)
+        pose[:3, 3] -= pose[:3, :3] @ self.com
+        return pose
+
+
+def _boxes(mesh) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Box pieces ``(extents (3,), pose (4, 4) in the mesh frame)``; other pieces become their OBB."""
+    boxes = []
+    for piece in decompose(mesh):
+        if piece.kind == "box":
+            boxes.append((np.asarray(piece.extents, float), np.asarray(piece.pose, float)))
+        else:
+            obb = piece.mesh.bounding_box_oriented
+            boxes.append((np.asarray(obb.primitive.extents, float), np.asarray(obb.primitive.transform)))
+    return boxes
+
+
+def _part_mass(part) -> tuple[list, np.ndarray, np.ndarray]:
+    """Box pieces, centre of mass (3,) and inertia (3, 3) about it, part frame (mass by volume)."""
+    boxes = _boxes(part.mesh)
+    volumes = np.array([np.prod(e) for e, _p in boxes])
+    masses = part.mass * volumes / volumes.sum()
+    items = [
+        (m, p[:3, 3], p[:3, :3] @ sr.box_inertia(m, e) @ p[:3, :3].T) for m, (e, p) in zip(masses, boxes)
+    ]
+    _total, com, inertia = sr.rigid_mass(items)
+    return boxes, com, inertia
+
+
+class Simulation:
+    """The task world in ODE; see the module docstring.
+
+    Parameters
+    ----------
+    task : Task
+    settings : SimSettings
+    """
+
+    def __init__(self, task: Task, settings: SimSettings | None = None):
+        self.task = task
+        self.settings = settings or SimSettings()
+        self.observer = None  # optional callable(sim), called every observer_period_s of sim time
+        self.observer_period_s = 0.04
+        self.reset()
+
+    # ------------------------------------------------------------------ building
+    def reset(self, torso_height: float | None = None) -> None:
+        """Rebuild the world in the task's initial state: parts at their initial poses, arms home."""
+        s = self.settings
+        self.world = ode.World()
+        self.world.setGravity(s.gravity)
+        self.world.setERP(s.world_erp)
+        self.world.setCFM(s.world_cfm)
+        self.world.setContactSurfaceLayer(s.surface_layer_m)
+        self.world.setContactMaxCorrectingVel(s.max_correcting_vel)
+        self.space = ode.SimpleSpace()  # 6 us for ~60 geoms; HashSpace was 18 us
+        self.contacts = ode.JointGroup()
+        height = self.task.robot.torso_height if torso_height is None else torso_height
+        self.robot = sr.SimRobot(self.world, self.space, self.task.robot.base_pose, height, s.gains)
+        self.static_geoms = [g for obstacle in self.task.obstacles for g in self._obstacle_geoms(obstacle)]
+        self.parts = {part.name: self._make_part(part) for part in self.task.parts}
+        self.grasps: dict[str, sim_grasp.Grasp] = {}
+        self.slips: list[tuple[float, str, str]] = []  # (time s, part, side)
+        self.steps = 0
+        self._contact_mode = ode.ContactApprox1 | ode.ContactSoftERP | ode.ContactSoftCFM
+        self._sleep_steps = max(1, round(s.sleep_s / s.step_s))
+        for side in ("right", "left"):
+            self.robot.teleport(side, self._home(side))
+            self.robot.arms[side].set_gap(0.0)
+
+    def _home(self, side: str) -> np.ndarray:
+        from pr2_assembly.arm_types import HOME_POSITIONS
+
+        table = dict(self.settings.home) or HOME_POSITIONS
+        return np.array([table[name] for name in self.robot.arms[side].joint_names])
+
+    def _obstacle_geoms(self, obstacle) -> list:
+        geoms = []
+        for piece_extents, piece_pose in _boxes(obstacle.mesh):
+            geom = ode.GeomBox(self.space, tuple(piece_extents.tolist()))
+            pose = obstacle.pose @ piece_pose
+            geom.setPosition(pose[:3, 3].tolist())
+            geom.setRotation(pose[:3, :3].reshape(9).tolist())
+            geom.setCategoryBits(sr.CAT_STATIC)
+            geom.setCollideBits(sr.COLLIDE_BITS[sr.CAT_STATIC])
+            geom.owner = obstacle.name
+            geoms.append(geom)
+        return geoms
+
+    def _make_part(self, part) -> SimPart:
+        boxes, com, inertia = _part_mass(part)
+        body = ode.Body(self.world)
+        body.setMass(sr.ode_mass(part.mass, inertia))
+        frame = part.initial.copy()
+        frame[:3, 3] += frame[:3, :3] @ com
+        sr.set_body_pose(body, frame)
+        geoms = []
+        for extents, pose in boxes:
+            geom = ode.GeomBox(self.space, tuple(extents.tolist()))
+            geom.setBody(body)
+            offset = pose.copy()
+            offset[:3, 3] -= com
+            sr.place_geom_offset(geom, offset)
+            geom.setCategoryBits(sr.CAT_PART)
+            geom.setCollideBits(sr.COLLIDE_BITS[sr.CAT_PART])
+            geom.owner = part.name
+            geoms.append(geom)
+        return SimPart(part.name, body, geoms, com, part.goal, part.initial.copy())
+
+    # ------------------------------------------------------------------ stepping
+    @property
+    def time_s(self) -> float:
+        """Simulated time since the last reset (s)."""
+        return self.steps * self.settings.step_s
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` steps holding the current joint targets."""
+        zero = np.zeros(14)
+        for _ in range(int(n)):
+            self.robot.drive(self.robot.hold, zero)
+            self.physics_step()
+
+    def physics_step(self) -> None:
+        """One step: contacts, ODE step, joint readings, grasp loads, sleeping, observer (the joint
+        motors keep the speeds last set by :meth:`SimRobot.drive`)."""
+        self.space.collide(None, self._near)
+        self.world.step(self.settings.step_s)
+        self.contacts.empty()
+        self.steps += 1
+        self.robot.read()
+        if self.grasps:
+            self._check_grasps()
+        if self.steps % 20 == 0:
+            self._sleep_parts(20)
+        if (
+            self.observer is not None
+            and self.steps % max(1, round(self.observer_period_s / self.settings.step_s)) == 0
+        ):
+            self.observer(self)
+
+    def _near(self, _data, g1, g2) -> None:
+        b1, b2 = g1.getBody(), g2.getBody()
+        if (b1 is None or not b1.isEnabled()) and (b2 is None or not b2.isEnabled()):
+            return
+        side1, side2 = getattr(g1, "side", None), getattr(g2, "side", None)
+        if side1 or side2:  # robot link against a part: skip the grippers a part ignores
+            part = self.parts.get(getattr(g2 if side1 else g1, "owner", None))
+            if part is not None and (side1 or side2) in part.ignore_side:
+                return
+        s = self.settings
+        for contact in ode.collide(g1, g2)[: s.max_contacts]:
+            contact.setMode(self._contact_mode)
+            contact.setMu(s.mu)
+            contact.setSoftERP(s.contact_erp)
+            contact.setSoftCFM(s.contact_cfm)
+            ode.ContactJoint(self.world, self.contacts, contact).attach(b1, b2)
+
+    def _check_grasps(self) -> None:
+        for key, grasp in list(self.grasps.items()):
+            if grasp.update() > 1.0:
+                self._slip(key, grasp)
+
+    def _slip(self, key: str, grasp: sim_grasp.Grasp) -> None:
+        grasp.release()
+        del self.grasps[key]
+        part = self.parts[grasp.part]
+        part.slipped = True
+        part.reference = part.pose()
+        self.slips.append((self.time_s, grasp.part, grasp.side))
+        _LOG.info(
+            "t=%.3f s: %s slipped from the %s gripper (load %.2f x capacity)",
+            self.time_s,
+            grasp.part,
+            grasp.side,
+            grasp.utilisation,
+        )
+
+    def _sleep_parts(self, every: int) -> None:
+        lin_tol, ang_tol = self.settings.sleep_speed
+        held = {g.part for g in self.grasps.values()}
+        for part in self.parts.values():
+            body = part.body
+            if part.name in held or not body.isEnabled():
+                continue
+            slow = (
+                np.linalg.norm(body.getLinearVel()) < lin_tol
+                and np.linalg.norm(body.getAngularVel()) < ang_tol
+            )
+            part.idle_steps = part.idle_steps + every if slow else 0
+            if part.idle_steps >= self._sleep_steps:
+                body.disable()
+                part.idle_steps = 0
+
+    # ------------------------------------------------------------------ queries
+    def joint_positions(self) -> dict[str, float]:
+        """Joint name -> position (rad, m): arms, torso, gripper gaps and finger joints."""
+        out = dict(zip(self.robot.joint_names, self.robot.q.tolist()))
+        out[sr.TORSO_JOINT] = self.robot.torso_height
+        for arm in self.robot.arms.values():
+            out.update(arm.tree.finger_values(arm.gap))
+        return out
+
+    def joint_velocities(self) -> dict[str, float]:
+        """Arm joint name -> speed (rad/s); torso and grippers are at rest."""
+        return dict(zip(self.robot.joint_names, self.robot.velocities().tolist()))
+
+    def link_poses(self) -> dict[str, np.ndarray]:
+        """Robot link name -> world pose (4x4)."""
+        return self.robot.link_poses()
+
+    def part_poses(self) -> dict[str, np.ndarray]:
+        """Part name -> world pose (4x4) of its mesh frame."""
+        return {name: part.pose() for name, part in self.parts.items()}
+
+    def held_parts(self) -> dict[str, str]:
+        """Side -> name of the part its gripper holds."""
+        return {grasp.side: grasp.part for grasp in self.grasps.values()}
+
+    # ------------------------------------------------------------------ commands
+    def set_arm_positions(self, side: str, q) -> None:
+        """Teleport one arm to ``q`` (7,) rad at rest (tests, reset); a held part moves with it."""
+        q = np.asarray(q, float).reshape(-1)
+        if q.shape != (7,) or not np.all(np.isfinite(q)):
+            raise RequestError(f"set_arm_positions: expected 7 finite values, got {q.tolist()}")
+        side = "right" if sr.robot_model.side_prefix(side) == "r" else "left"
+        arm = self.robot.arms[side]
+        for name, value in zip(arm.joint_names, q):
+            st.check_limits(name, np.array([value]), None)
+        carried = [(g, g.part_in_tool(arm)) for g in self.grasps.values() if g.side == side]
+        self.robot.teleport(side, q)
+        for grasp, rel in carried:
+            sr.set_body_pose(grasp.part_body, arm.tool_pose() @ rel)
+
+    def execute(self, trajectory) -> ExecutionResult:
+        """Run one ``JointTrajectory`` (``timing.JointTrajectory`` or alike) to its end."""
+        return self.execute_many([trajectory])
+
+    def execute_many(self, trajectories) -> ExecutionResult:
+        """Run several trajectories (e.g. one per arm) at the same time from now; see
+        :func:`sim_trajectory.execute`.
+
+        Raises
+        ------
+        RequestError
+            Any invalid trajectory (nothing has been simulated then), or joints shared between two.
+        """
+        return st.execute(self, trajectories)
+
+    def command_gripper(
+        self, side: str, position_m: float, max_effort_n: float = -1.0
+    ) -> sim_grasp.GripperResult:
+        """Pr2GripperCommand: move the finger gap to ``position_m`` (m); see :func:`sim_grasp.command`."""
+        return sim_grasp.command(self, side, position_m, max_effort_n)
+
+    def run_until_settled(self, max_s: float = 2.0, lin_tol: float = 0.002, ang_tol: float = 0.02) -> float:
+        """Step (holding the arms) until every free part moves slower than the tolerances (m/s, rad/s)
+        for 0.1 s, or ``max_s`` passed; returns the simulated time spent (s)."""
+        start, calm, window = self.steps, 0, max(1, round(0.1 / self.settings.step_s))
+        held = set(self.held_parts().values())
+        while (self.steps - start) * self.settings.step_s < max_s and calm < window:
+            self.step(10)
+            moving = [
+                p
+                for n, p in self.parts.items()
+                if n not in held
+                and p.body.isEnabled()
+                and (
+                    np.linalg.norm(p.body.getLinearVel()) > lin_tol
+                    or np.linalg.norm(p.body.getAngularVel()) > ang_tol
+                )
+            ]
+            calm = 0 if moving else calm + 10
+        return (self.steps - start) * self.settings.step_s
+
+    def evaluate(self) -> list[PartResult]:
+        """Per part: pose error against the goal, slipped (a grasp broke), fell (dropped more than
+        ``fall_drop_m`` or tilted more than ``fall_tilt_rad`` since it was last let go, while not
+        held), success (within the tolerances and neither)."""
+        s, held = self.settings, set(self.held_parts().values())
+        out = []
+        for name, part in self.parts.items():
+            pose = part.pose()
+            dpos, drot = pose_error(pose, part.goal)
+            fell = name not in held and (
+                part.reference[2, 3] - pose[2, 3] > s.fall_drop_m
+                or rotation_angle(part.reference[:3, :3], pose[:3, :3]) > s.fall_tilt_rad
+            )
+            ok = dpos <= s.position_tolerance_m and drot <= s.orientation_tolerance_rad and not fell
+            out.append(PartResult(name, dpos, drot, part.slipped, fell, ok and not part.slipped))
+        return out

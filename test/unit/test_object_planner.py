@@ -1,0 +1,281 @@
+"""Object planning: every world's parts get paths that this test re-checks with its own FCL calls."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import fcl
+import numpy as np
+import pytest
+from conftest import WORLD_NAMES, WORLDS
+
+from pr2_assembly import msl_format, object_planner, se3_planning
+from pr2_assembly.bench_object import simple_steps, summary_line
+from pr2_assembly.errors import ErrorCode, RequestError
+from pr2_assembly.geometry import interpolate, pose_error, translation
+from pr2_assembly.plan_types import PartPath, Step
+from pr2_assembly.shapes import boxes_mesh, decompose
+from pr2_assembly.task import Obstacle, load_task
+
+PENETRATION_TOLERANCE_M = 5e-4  # resting contact and 0.5 mm hole clearances are not collisions
+SEGMENT_SAMPLE_M = 0.002
+
+
+def fcl_pieces(mesh, padding: float):
+    """(CollisionObject, local 4x4) per piece of ``mesh``, boxes grown by ``padding``."""
+    out = []
+    for piece in decompose(mesh):
+        if piece.kind == "box":
+            geometry = fcl.Box(*(piece.extents + 2.0 * padding))
+        else:
+            geometry = fcl.BVHModel()
+            geometry.beginModel(len(piece.mesh.vertices), len(piece.mesh.faces))
+            geometry.addSubModel(np.asarray(piece.mesh.vertices), np.asarray(piece.mesh.faces))
+            geometry.endModel()
+        out.append((fcl.CollisionObject(geometry, fcl.Transform()), piece.pose))
+    return out
+
+
+def place(pieces, pose):
+    for obj, local in pieces:
+        world = pose @ local
+        obj.setTransform(fcl.Transform(world[:3, :3], world[:3, 3]))
+    return [obj for obj, _ in pieces]
+
+
+class OwnChecker:
+    """The moving part against obstacles and the other parts at ``poses``, pair by pair."""
+
+    def __init__(self, task, moving: str, poses: dict):
+        self.static = [o for ob in task.obstacles for o in place(fcl_pieces(ob.mesh, 0.0), ob.pose)]
+        for part in task.parts:
+            if part.name != moving:
+                self.static += place(fcl_pieces(part.mesh, 0.0), poses[part.name])
+        self.moving = fcl_pieces(task.part(moving).mesh, -PENETRATION_TOLERANCE_M)
+        self.radius = float(np.max(np.linalg.norm(task.part(moving).mesh.vertices, axis=1)))
+        self.request = fcl.CollisionRequest()
+
+    def free(self, pose) -> bool:
+        for obj in place(self.moving, pose):
+            for other in self.static:
+                if fcl.collide(obj, other, self.request, fcl.CollisionResult()):
+                    return False
+        return True
+
+    def segment_free(self, a, b) -> bool:
+        dpos, drot = pose_error(a, b)
+        n = max(1, math.ceil((dpos + self.radius * drot) / SEGMENT_SAMPLE_M))
+        return all(self.free(p) for p in interpolate(a, b, np.arange(1, n + 1) / n))
+
+
+@pytest.fixture(scope="module")
+def world_plans():
+    """{world: (task, steps, plan)} for every world, seed 0, default planner."""
+    out = {}
+    for name in WORLD_NAMES:
+        task = load_task(WORLDS / name)
+        steps = simple_steps(task)
+        out[name] = (task, steps, object_planner.plan(task, steps, seed=0))
+    return out
+
+
+def assert_paths_recheck(task, steps, result):
+    """Every waypoint and every segment of every path is free, by this file's own FCL calls."""
+    assert result.success, result.message
+    assert result.error_code == ErrorCode.SUCCESS and len(result.paths) == len(steps)
+    poses = {p.name: p.initial for p in task.parts}
+    for step, path in zip(steps, result.paths):
+        assert path.part == step.part and path.poses.shape[1:] == (4, 4)
+        assert np.allclose(path.poses[0], step.start) and np.allclose(path.poses[-1], step.target)
+        checker = OwnChecker(task, step.part, poses)
+        assert not checker.free(translation(0, 0, -0.01) @ step.start)  # the checker sees the support
+        assert all(checker.free(p) for p in path.poses), f"{step.part}: a waypoint collides"
+        for i in range(len(path.poses) - 1):
+            assert checker.segment_free(path.poses[i], path.poses[i + 1]), f"{step.part}: segment {i}"
+        poses[step.part] = step.target
+
+
+@pytest.mark.parametrize("name", WORLD_NAMES)
+def test_every_world_gets_paths_that_pass_an_independent_recheck(world_plans, name):
+    assert_paths_recheck(*world_plans[name])
+
+
+def test_the_task_planners_bookshelf_order_plans_too():
+    """The task planner puts the top on before the shelves, which then slide into a closed frame."""
+    task_planner = pytest.importorskip("pr2_assembly.task_planner")
+    task = load_task(WORLDS / "bookshelf")
+    task_plan = task_planner.plan(task)
+    assert task_plan.success, task_plan.message
+    assert_paths_recheck(task, task_plan.steps, object_planner.plan(task, task_plan.steps, seed=5))
+
+
+@pytest.mark.parametrize("name", WORLD_NAMES)
+def test_paths_are_dense_and_report_length_against_the_straight_line(world_plans, name):
+    _, steps, result = world_plans[name]
+    for step, path in zip(steps, result.paths):
+        for a, b in zip(path.poses[:-1], path.poses[1:]):
+            dpos, drot = pose_error(a, b)
+            assert dpos <= 0.01 + 1e-9 and drot <= math.radians(2) + 1e-9
+        straight, turn = pose_error(step.start, step.target)
+        assert path.straight_length_m == pytest.approx(
+            straight
+        ) and path.straight_rotation_rad == pytest.approx(turn)
+        assert path.length_m >= straight - 1e-9 and path.rotation_rad >= turn - 1e-6
+        assert path.length_m == pytest.approx(
+            np.sum(np.linalg.norm(np.diff(path.poses[:, :3, 3], axis=0), axis=1))
+        )
+        assert path.rotation_rad <= turn + math.radians(60), f"{step.part}: needless rotation"
+    assert result.stats["validity_checks"] > 0 and result.stats["checks_per_s"] > 0
+
+
+def _straight_along(poses, direction) -> float:
+    """Length of a straight, rotation-free motion of ``poses`` along ``direction`` (asserted)."""
+    offsets = poses[:, :3, 3] - poses[0, :3, 3]
+    along = offsets @ direction
+    assert np.allclose(offsets, np.outer(along, direction), atol=1e-9)
+    assert all(pose_error(poses[0], p)[1] < 1e-9 for p in poses)
+    assert np.all(np.diff(along) >= -1e-12)
+    return float(along[-1])
+
+
+@pytest.mark.parametrize("name", ["table", "bookshelf"])
+def test_path_shape_is_lift_transfer_straight_insert(world_plans, name):
+    _, steps, result = world_plans[name]
+    for step, path in zip(steps, result.paths):
+        phases = np.array(path.phases)
+        assert phases[0] == "depart" and phases[-1] == "insert" and "transfer" in phases
+        assert list(phases) == sorted(phases, key=["depart", "transfer", "insert"].index)
+        lift = _straight_along(path.poses[phases == "depart"], np.asarray(step.depart))
+        insert = _straight_along(path.poses[phases == "insert"], np.asarray(step.approach))
+        assert lift >= object_planner.MIN_DEPART_M - 1e-9 and insert >= object_planner.MIN_INSERT_M - 1e-9
+    if name == "bookshelf":  # shelves slide in on their ledges; nothing else inserts sideways
+        approaches = {s.part: tuple(np.round(s.approach, 6)) for s in steps}
+        assert approaches["shelf_1"] == (1.0, 0.0, 0.0) and approaches["side_left"] == (0.0, 0.0, -1.0)
+
+
+def test_same_seed_gives_the_same_path():
+    task = load_task(WORLDS / "table")
+    steps = simple_steps(task)
+    first, second = (object_planner.plan(task, steps, seed=7) for _ in range(2))
+    assert first.success and second.success
+    for a, b in zip(first.paths, second.paths):
+        assert a.phases == b.phases and np.array_equal(a.poses, b.poses)
+
+
+def _with_cage(task, inner_height: float):
+    """``task`` with a closed box of 1 cm walls around block_a's goal (2 cm room on each side)."""
+    goal = task.part("block_a").goal[:3, 3]
+    bottom, half, wall = goal[2] - 0.025, 0.045, 0.01
+    top = bottom + inner_height
+    boxes = [((2 * half + 2 * wall, 2 * half + 2 * wall, wall), (0, 0, top + wall / 2))]
+    for sx, sy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        size = (wall, 2 * half, inner_height) if sx else (2 * half + 2 * wall, wall, inner_height)
+        boxes.append((size, (sx * (half + wall / 2), sy * (half + wall / 2), bottom + inner_height / 2)))
+    cage = Obstacle("cage", boxes_mesh(boxes), "cage.stl", translation(goal[0], goal[1], 0.0))
+    return dataclasses.replace(task, obstacles=(*task.obstacles, cage))
+
+
+def test_enclosed_goal_fails_clearly():
+    task = _with_cage(load_task(WORLDS / "three_blocks"), inner_height=0.06)
+    result = object_planner.plan(task, simple_steps(load_task(WORLDS / "three_blocks")), time_budget_s=1.0)
+    assert not result.success and result.failed_part == "block_a" and result.paths == ()
+    assert result.error_code == ErrorCode.NO_PATH
+    assert result.message.startswith("block_a:") and "cage" in result.message
+
+
+def test_goal_reachable_only_from_an_enclosure_times_out_within_the_budget():
+    task = _with_cage(load_task(WORLDS / "three_blocks"), inner_height=0.20)
+    steps = simple_steps(load_task(WORLDS / "three_blocks"))
+    result = object_planner.plan(task, steps, time_budget_s=0.3)
+    assert not result.success and result.failed_part == "block_a"
+    assert result.error_code == ErrorCode.TIMEOUT and "within" in result.message
+    assert result.planning_time_s < 1.0
+
+
+def _block_step(task, **changes) -> Step:
+    part = task.part("block_a")
+    fields = {
+        "start": part.initial,
+        "target": part.goal,
+        "depart": np.array([0.0, 0, 1]),
+        "approach": np.array([0.0, 0, -1]),
+    }
+    fields.update(changes)
+    return Step("block_a", "build", **fields)
+
+
+@pytest.mark.parametrize(
+    "where, z, code, words",
+    [
+        ("target", 0.60, ErrorCode.GOAL_IN_COLLISION, "work_table"),
+        ("start", 0.59, ErrorCode.START_IN_COLLISION, "work_table"),
+        ("target", 1.70, ErrorCode.OUT_OF_BOUNDS, "outside the workspace"),
+    ],
+)
+def test_bad_endpoints_fail_with_a_code_naming_the_part(where, z, code, words):
+    task = load_task(WORLDS / "three_blocks")
+    pose = task.part("block_a").goal.copy() if where == "target" else task.part("block_a").initial.copy()
+    pose[2, 3] = z
+    result = object_planner.plan(task, [_block_step(task, **{where: pose})])
+    assert not result.success and result.error_code == code and result.failed_part == "block_a"
+    assert result.message.startswith("block_a:") and words in result.message
+
+
+def test_unknown_planner_and_bad_settings_raise_request_error():
+    task = load_task(WORLDS / "three_blocks")
+    with pytest.raises(RequestError, match="RRTConnect"):
+        object_planner.plan(task, [_block_step(task)], planner="MSL-RRTExtExt")
+    with pytest.raises(RequestError):
+        object_planner.plan(task, [_block_step(task)], time_budget_s=0.0)
+
+
+@pytest.mark.parametrize("planner", se3_planning.PLANNERS)
+def test_every_planner_by_name_plans_a_block(planner):
+    task = load_task(WORLDS / "three_blocks")
+    poses = {p.name: p.initial for p in task.parts}
+    path = object_planner.plan_step(
+        task, _block_step(task), poses, planner=planner, time_budget_s=3.0, seed=1
+    )
+    assert isinstance(path, PartPath), path.message
+    assert path.planner == planner and np.allclose(path.poses[-1], task.part("block_a").goal)
+
+
+def test_msl_format_folder_loads_and_plans(tmp_path):
+    msl_format.write_folder(load_task(WORLDS / "three_blocks"), tmp_path / "msl")
+    task = load_task(tmp_path / "msl")
+    result = object_planner.plan(task, simple_steps(task), seed=2)
+    assert result.success, result.message
+    assert [p.part for p in result.paths] == ["part0", "part1", "part2"]
+
+
+def test_a_thin_leg_cannot_pass_through_a_board_between_two_checks():
+    """A 2 cm leg and a 1.5 cm wall across the whole workspace, no margin: no path may exist."""
+    leg = fcl_pieces(boxes_mesh([((0.02, 0.02, 0.16), (0, 0, 0))]), 0.0)[0][0]
+    wall = fcl.CollisionObject(fcl.Box(0.015, 4.0, 4.0), fcl.Transform(np.eye(3), np.array([0.5, 0.0, 1.0])))
+    request = fcl.CollisionRequest()
+
+    def valid(rotation, position):
+        leg.setTransform(fcl.Transform(rotation, position))
+        return not fcl.collide(leg, wall, request, fcl.CollisionResult())
+
+    bounds = (np.array([-0.2, -1.0, 0.0]), np.array([1.2, 1.0, 1.6]))
+    fraction = se3_planning.resolution_fraction(*bounds, object_planner.CHECK_STEP_M, 0.081)
+    result = se3_planning.plan_transfer(
+        valid,
+        translation(0.3, 0, 0.8),
+        translation(0.7, 0, 0.8),
+        bounds,
+        time_budget_s=0.3,
+        fraction=fraction,
+    )
+    assert not result.solved and result.checks > 1000
+
+
+def test_summary_line_format():
+    rows = [
+        {"planner": "RRTConnect", "runs": 20, "success": 20, "median_s": 0.4, "checks": 6000, "ompl_s": 0.1},
+        {"planner": "RRTConnect", "runs": 20, "success": 19, "median_s": 0.9, "checks": 4000, "ompl_s": 0.1},
+        {"planner": "RRT", "runs": 20, "success": 1, "median_s": 9.0, "checks": 1, "ompl_s": 1.0},
+    ]
+    assert summary_line(rows) == "object: worlds=2 success=39/40 median_s=0.900 checks_per_s=50000"
