@@ -48,8 +48,8 @@ from pr2_assembly.grasps import (
     torso_pose,
 )
 from pr2_assembly.kinematics import ArmKinematics
-from pr2_assembly.robot_model import arm_joint_names, moveit_joint_limits
-from pr2_assembly.timing import check_scaling, time_parameterize
+from pr2_assembly.robot_model import arm_joint_names
+from pr2_assembly.timing import check_scaling
 
 _LOG = logging.getLogger(__name__)
 
@@ -57,17 +57,6 @@ __all__ = ["HOME_POSITIONS", "make_planner", "plan", "plan_step"]
 
 CLOSE_INSIDE_M = 0.01
 """The close command aims this far inside the part so the fingers squeeze it."""
-
-
-@dataclass(frozen=True)
-class Failure:
-    """Why a candidate failed: code, text, phase and waypoint index into the part path."""
-
-    code: ErrorCode
-    reason: str
-    phase: str
-    waypoint: int
-    label: str = ""
 
 
 @dataclass(eq=False)
@@ -87,27 +76,9 @@ class _Planner:
 # ----------------------------------------------------------------------------- segments
 
 
-def _trajectory(planner: _Planner, sides, path: np.ndarray):
-    names = tuple(n for s in sides for n in arm_joint_names(s))
-    limits = np.array([moveit_joint_limits(n) for n in names])
-    return time_parameterize(
-        path,
-        limits[:, 0],
-        limits[:, 1],
-        velocity_scaling=planner.velocity_scaling,
-        acceleration_scaling=planner.acceleration_scaling,
-        joint_names=names,
-    )
-
-
 def _motion(planner: _Planner, kind: str, sides, path: np.ndarray, gripper=()) -> MotionSegment:
-    trajectory = _trajectory(planner, sides, path)
-    return MotionSegment(kind, tuple(sides), trajectory, tuple(gripper), trajectory.duration)
-
-
-def _gripper(kind: str, commands) -> MotionSegment:
-    commands = tuple(commands)
-    return MotionSegment(kind, tuple(c.side for c in commands), None, commands, GRIPPER_ACTION_S)
+    scaling = (planner.velocity_scaling, planner.acceleration_scaling)
+    return timed_segment(kind, sides, path, scaling, gripper)
 
 
 def _stack(q: dict, sides) -> np.ndarray:
@@ -149,15 +120,18 @@ def _park_idle(planner: _Planner, sides) -> list[MotionSegment] | Failure:
 # ----------------------------------------------------------------------------- one candidate
 
 
-def _escape(planner: _Planner, tool: dict, start: dict, gaps: dict, touching: str) -> Follow:
-    """Cartesian path from the grasp out to the pre-grasp: back along -tool x, else straight up."""
+def _escape(planner: _Planner, tool: dict, start: dict, gaps: dict) -> Follow:
+    """Cartesian path from the grasp out to the pre-grasp: back along -tool x, else straight up.
+
+    The open fingers (width + 2 cm) must miss the part too: no contact is exempt here.
+    """
     distances = np.linspace(0.0, PRE_GRASP_DISTANCE_M, round(PRE_GRASP_DISTANCE_M / CARTESIAN_STEP_M) + 1)
     back = {s: np.stack([offset_along_approach(tool[s], d) for d in distances]) for s in tool}
-    result = arm_paths.follow(planner.ctx, back, start, gaps, touching=touching)
+    result = arm_paths.follow(planner.ctx, back, start, gaps)
     if result.success:
         return result
     up = {s: np.stack([_raised(tool[s], d, planner.torso) for d in distances]) for s in tool}
-    lifted = arm_paths.follow(planner.ctx, up, start, gaps, touching=touching)
+    lifted = arm_paths.follow(planner.ctx, up, start, gaps)
     return lifted if lifted.success else result
 
 
@@ -180,47 +154,71 @@ def _carry(planner: _Planner, part, dense, cand: Candidate) -> Follow:
     return arm_paths.follow_from_seeds(planner.ctx, targets, seeds, gaps, carried)
 
 
+def _carry_and_approach(planner: _Planner, part, dense, source, cand: Candidate):
+    """(carry, approach) joint paths per side, the approach ending at the grasp; or a Failure."""
+    carry = _carry(planner, part, dense, cand)
+    if not carry.success:
+        return Failure(carry.code, carry.reason, "carry", int(source[carry.fail_index]), cand.label)
+    first = {s: gripper_poses_in_torso(planner.task, dense[0], cand.grasps[s]) for s in cand.sides}
+    start = {s: carry.q[s][0] for s in cand.sides}
+    approach = _escape(planner, first, start, {s: open_width(cand.grasps[s]) for s in cand.sides})
+    if not approach.success:
+        return Failure(approach.code, f"approach: {approach.reason}", "approach", 0, cand.label)
+    return carry.q, {s: approach.q[s][::-1] for s in cand.sides}
+
+
+def _retreat(planner: _Planner, part, dense, source, cand: Candidate, carry_q: dict):
+    """Retreat joint paths per side with the part left at its target, or a Failure."""
+    planner.ctx.checker.set_part_pose(part.name, dense[-1])
+    last = {s: gripper_poses_in_torso(planner.task, dense[-1], cand.grasps[s]) for s in cand.sides}
+    start = {s: carry_q[s][-1] for s in cand.sides}
+    retreat = _escape(planner, last, start, {s: open_width(cand.grasps[s]) for s in cand.sides})
+    if retreat.success:
+        return retreat.q
+    planner.ctx.checker.set_part_pose(part.name, dense[0])
+    return Failure(retreat.code, f"retreat: {retreat.reason}", "retreat", int(source[-1]), cand.label)
+
+
+def _gripper_commands(cand: Candidate) -> tuple[list, list]:
+    """(open, close) commands: open to width + clearance, close 1 cm inside the part."""
+    opened = [GripperCommand(s, open_width(g), GRIPPER_SQUEEZE_N) for s, g in cand.grasps.items()]
+    closed = [
+        GripperCommand(s, max(0.0, g.width - CLOSE_INSIDE_M), GRIPPER_SQUEEZE_N)
+        for s, g in cand.grasps.items()
+    ]
+    return opened, closed
+
+
 def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate) -> list | Failure:
-    """The segments of one step with this candidate, or why it fails."""
-    sides, checker = cand.sides, planner.ctx.checker
+    """The segments of one step with this candidate (updates the arm state), or why it fails."""
+    sides = cand.sides
     parking = _park_idle(planner, sides)
     if isinstance(parking, Failure):
         return dataclasses.replace(parking, label=cand.label)
     _set_static(planner, sides)
-    carry = _carry(planner, part, dense, cand)
-    if not carry.success:
-        return Failure(carry.code, carry.reason, "carry", int(source[carry.fail_index]), cand.label)
-    opened = {s: open_width(cand.grasps[s]) for s in sides}
-    first = {s: gripper_poses_in_torso(planner.task, dense[0], cand.grasps[s]) for s in sides}
-    approach = _escape(planner, first, {s: carry.q[s][0] for s in sides}, opened, part.name)
-    if not approach.success:
-        return Failure(approach.code, f"approach: {approach.reason}", "approach", 0, cand.label)
-    approach_q = {s: approach.q[s][::-1] for s in sides}
-    gripper_open = [GripperCommand(s, opened[s], GRIPPER_SQUEEZE_N) for s in sides]
-    move = _joint_segment(planner, sides, {s: approach_q[s][0] for s in sides}, opened, gripper_open)
+    found = _carry_and_approach(planner, part, dense, source, cand)
+    if isinstance(found, Failure):
+        return found
+    carry_q, approach_q = found
+    opened, closed = _gripper_commands(cand)
+    gaps = {c.side: c.position_m for c in opened}
+    move = _joint_segment(planner, sides, {s: approach_q[s][0] for s in sides}, gaps, opened)
     if isinstance(move, Failure):
         return dataclasses.replace(move, label=cand.label)
-    checker.set_part_pose(part.name, dense[-1])
-    last = {s: gripper_poses_in_torso(planner.task, dense[-1], cand.grasps[s]) for s in sides}
-    retreat = _escape(planner, last, {s: carry.q[s][-1] for s in sides}, opened, part.name)
-    if not retreat.success:
-        checker.set_part_pose(part.name, dense[0])
-        return Failure(retreat.code, f"retreat: {retreat.reason}", "retreat", int(source[-1]), cand.label)
-    close = [
-        GripperCommand(s, max(0.0, cand.grasps[s].width - CLOSE_INSIDE_M), GRIPPER_SQUEEZE_N) for s in sides
-    ]
-    segments = [
+    retreat_q = _retreat(planner, part, dense, source, cand, carry_q)
+    if isinstance(retreat_q, Failure):
+        return retreat_q
+    for s in sides:
+        planner.q[s], planner.gap[s] = retreat_q[s][-1].copy(), gaps[s]
+    return [
         *parking,
         move,
         _motion(planner, "approach", sides, _stack(approach_q, sides)),
-        _gripper("grasp", close),
-        _motion(planner, "carry", sides, _stack(carry.q, sides)),
-        _gripper("release", gripper_open),
-        _motion(planner, "retreat", sides, _stack(retreat.q, sides)),
+        gripper_segment("grasp", closed),
+        _motion(planner, "carry", sides, _stack(carry_q, sides)),
+        gripper_segment("release", opened),
+        _motion(planner, "retreat", sides, _stack(retreat_q, sides)),
     ]
-    for s in sides:
-        planner.q[s], planner.gap[s] = retreat.q[s][-1].copy(), opened[s]
-    return segments
 
 
 # ----------------------------------------------------------------------------- steps and plans

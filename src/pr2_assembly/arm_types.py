@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pr2_assembly.errors import ErrorCode
-from pr2_assembly.robot_model import arm_joint_names
-from pr2_assembly.timing import JointTrajectory
+from pr2_assembly.robot_model import arm_joint_names, moveit_joint_limits
+from pr2_assembly.timing import JointTrajectory, time_parameterize
 
 SEGMENT_KINDS = ("move", "approach", "grasp", "carry", "release", "retreat")
 
@@ -124,3 +124,34 @@ class ArmPlan:
     failed_waypoint: int = -1
     planning_time_s: float = 0.0
     final_positions: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Failure:
+    """Why a candidate failed: code, text, phase and waypoint index into the part path."""
+
+    code: ErrorCode
+    reason: str
+    phase: str
+    waypoint: int
+    label: str = ""
+
+
+def timed_segment(kind: str, sides, path: np.ndarray, scaling=(1.0, 1.0), gripper=()) -> MotionSegment:
+    """A segment whose joint path (N, 7 * sides) is timed inside the MoveIt PR2 limits.
+
+    ``scaling`` is (velocity, acceleration) in (0, 1]; gripper commands run before the motion.
+    """
+    names = tuple(n for s in sides for n in arm_joint_names(s))
+    limits = np.array([moveit_joint_limits(n) for n in names])
+    trajectory = time_parameterize(
+        path, limits[:, 0], limits[:, 1], velocity_scaling=scaling[0], acceleration_scaling=scaling[1],
+        joint_names=names,
+    )
+    return MotionSegment(kind, tuple(sides), trajectory, tuple(gripper), trajectory.duration)
+
+
+def gripper_segment(kind: str, commands) -> MotionSegment:
+    """A gripper-only segment ('grasp' or 'release') lasting :data:`GRIPPER_ACTION_S`."""
+    commands = tuple(commands)
+    return MotionSegment(kind, tuple(c.side for c in commands), None, commands, GRIPPER_ACTION_S)

@@ -98,7 +98,9 @@ class InProcessBackend:
         return object_planner.plan(self.task, steps, planner=planner, time_budget_s=budget_s, seed=seed)
 
     def plan_arm_motion(self, steps, paths, seed: int, vel: float, acc: float) -> ArmPlan:
-        return arm_planner.plan(self.task, steps, paths, seed=seed, velocity_scaling=vel, acceleration_scaling=acc)
+        return arm_planner.plan(
+            self.task, steps, paths, seed=seed, velocity_scaling=vel, acceleration_scaling=acc
+        )
 
     def reset(self) -> None:
         from pr2_assembly.simulation import Simulation
@@ -145,16 +147,26 @@ def _plan_motion(backend, report: AssemblyReport, settings: Settings, steps, pro
     for attempt in range(max(1, settings.attempts)):
         seed = settings.seed + 1000 * attempt
         report.retries = attempt
-        objects = _timed(report, "object", lambda s=seed: backend.plan_object_paths(
-            steps, settings.planner, s, settings.object_time_budget_s))
+        objects = _timed(
+            report,
+            "object",
+            lambda s=seed: backend.plan_object_paths(
+                steps, settings.planner, s, settings.object_time_budget_s
+            ),
+        )
         report.object_plan = objects
         progress(f"object planning (seed {seed}): {objects.message}")
         if not objects.success:
             continue
         if settings.stop_after == "object":
             return True
-        arms = _timed(report, "arm", lambda s=seed: backend.plan_arm_motion(
-            steps, objects.paths, s, settings.velocity_scaling, settings.acceleration_scaling))
+        arms = _timed(
+            report,
+            "arm",
+            lambda s=seed, paths=objects.paths: backend.plan_arm_motion(
+                steps, paths, s, settings.velocity_scaling, settings.acceleration_scaling
+            ),
+        )
         report.arm_plan = arms
         progress(f"arm planning (seed {seed}): {arms.message}")
         if arms.success:
@@ -181,16 +193,19 @@ def _execute(backend, report: AssemblyReport, steps, progress, on_step) -> None:
         step_report.executed, step_report.message = ok, message
         step_report.slipped = step.part in slipped
         step_report.position_error_m, step_report.orientation_error_rad = round(pos, 5), round(rot, 5)
-        progress(f"[{k}/{len(steps)}] {step.part} ({step.stage}, {step_report.arm}): {message}, "
-                 f"error {pos * 1000:.1f} mm / {np.degrees(rot):.2f} deg, {time.perf_counter() - started:.1f} s")
+        progress(
+            f"[{k}/{len(steps)}] {step.part} ({step.stage}, {step_report.arm}): {message}, "
+            f"error {pos * 1000:.1f} mm / {np.degrees(rot):.2f} deg, {time.perf_counter() - started:.1f} s"
+        )
         if on_step:
             on_step(k, step)
-    for motion in motions[len(steps):]:  # the return home after the last step
+    for motion in motions[len(steps) :]:  # the return home after the last step
         _timed(report, "sim", lambda m=motion: backend.execute_motion(m))
 
 
-def assemble(task: Task, settings: Settings, backend, progress: Callable = log.info,
-             on_step: Callable | None = None) -> AssemblyReport:
+def assemble(
+    task: Task, settings: Settings, backend, progress: Callable = log.info, on_step: Callable | None = None
+) -> AssemblyReport:
     """Plan the order, the part paths and the arm motions, then execute them in simulation."""
     report = AssemblyReport(task=task.name, seed=settings.seed)
     order = _timed(report, "task", lambda: backend.plan_task(settings.method))
@@ -205,10 +220,15 @@ def assemble(task: Task, settings: Settings, backend, progress: Callable = log.i
         return replace(report, success=True, message="stopped after task planning")
     if not _plan_motion(backend, report, settings, steps, progress):
         failed = report.arm_plan if report.arm_plan and report.object_plan.success else report.object_plan
-        return _fail(report, f"planning failed after {settings.attempts} attempts: {failed.message}", failed.error_code)
+        return _fail(
+            report, f"planning failed after {settings.attempts} attempts: {failed.message}", failed.error_code
+        )
     _record_plan(report)
     if settings.stop_after in ("object", "arm") or not settings.simulate:
-        report.success, report.message = True, f"planned; stopped after {settings.stop_after or 'arm'} planning"
+        report.success, report.message = (
+            True,
+            f"planned; stopped after {settings.stop_after or 'arm'} planning",
+        )
         return report
     _execute(backend, report, steps, progress, on_step)
     return _finish(report, backend, settings)

@@ -48,25 +48,51 @@ def plan_dict(report) -> dict:
 
 
 def _step(step) -> dict:
-    return {"part": step.part, "stage": step.stage, "start": pose_list(step.start), "target": pose_list(step.target),
-            "depart": np.round(step.depart, 6).tolist(), "approach": np.round(step.approach, 6).tolist(),
-            "reason": step.reason}
+    return {
+        "part": step.part,
+        "stage": step.stage,
+        "start": pose_list(step.start),
+        "target": pose_list(step.target),
+        "depart": np.round(step.depart, 6).tolist(),
+        "approach": np.round(step.approach, 6).tolist(),
+        "reason": step.reason,
+    }
 
 
 def _path(path) -> dict:
-    return {"part": path.part, "planner": path.planner, "length_m": path.length_m, "rotation_rad": path.rotation_rad,
-            "straight_length_m": path.straight_length_m, "straight_rotation_rad": path.straight_rotation_rad,
-            "poses": [pose_list(p) for p in path.poses], "phases": list(path.phases)}
+    return {
+        "part": path.part,
+        "planner": path.planner,
+        "length_m": path.length_m,
+        "rotation_rad": path.rotation_rad,
+        "straight_length_m": path.straight_length_m,
+        "straight_rotation_rad": path.straight_rotation_rad,
+        "poses": [pose_list(p) for p in path.poses],
+        "phases": list(path.phases),
+    }
 
 
 def _motion(motion) -> dict:
     segments = []
     for seg in motion.segments:
-        entry = {"kind": seg.kind, "arms": list(seg.arms),
-                 "gripper": [{"arm": g.side, "position": g.position_m, "max_effort": g.max_effort_n} for g in seg.gripper]}
+        entry = {
+            "kind": seg.kind,
+            "arms": list(seg.arms),
+            "gripper": [
+                {"arm": g.side, "position": g.position_m, "max_effort": g.max_effort_n} for g in seg.gripper
+            ],
+        }
         if seg.trajectory is not None:
             traj = seg.trajectory
-            entry.update(joint_names=list(traj.joint_names), times=np.round(traj.times, 4).tolist(),
-                         positions=np.round(traj.positions, 5).tolist())
+            entry.update(
+                joint_names=list(traj.joint_names),
+                times=np.round(traj.times, 4).tolist(),
+                positions=np.round(traj.positions, 5).tolist(),
+            )
         segments.append(entry)
-    return {"part": motion.part, "arms": list(motion.arms), "grasps": list(motion.grasp_names), "segments": segments}
+    return {
+        "part": motion.part,
+        "arms": list(motion.arms),
+        "grasps": list(motion.grasp_names),
+        "segments": segments,
+    }

@@ -109,8 +109,7 @@ def replay(task, steps, paths, plan):
                     for pose in poses:  # every arm's IK holds the part where the path has it
                         assert np.min(np.linalg.norm(dense[:, :3, 3] - pose[:3, 3], axis=1)) < 1e-4
                     carried = CarriedPart(step.part, poses[0], segment.arms)
-                touching = step.part if segment.kind in ("approach", "retreat") else None
-                assert checker.check(moving, carried, touching) == "", (motion.part, segment.kind, k)
+                assert checker.check(moving, carried) == "", (motion.part, segment.kind, k)
 
 
 @pytest.fixture(scope="module")

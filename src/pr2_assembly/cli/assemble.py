@@ -30,7 +30,9 @@ def parse_args(argv):
     parser.add_argument("--no-sim", action="store_true", help="plan only")
     parser.add_argument("--no-images", action="store_true")
     parser.add_argument("--attempts", type=int, default=3, help="planning attempts with other seeds")
-    parser.add_argument("--ros", action="store_true", help="require the ROS graph (planner services, simulator)")
+    parser.add_argument(
+        "--ros", action="store_true", help="require the ROS graph (planner services, simulator)"
+    )
     return parser.parse_args([a for a in argv if not a.startswith("__")])  # roslaunch adds __name:= etc.
 
 
@@ -65,12 +67,20 @@ def _progress(started: float):
 
 
 def _summary(report) -> str:
-    lines = [f"{'part':18s} {'stage':8s} {'arm':11s} {'executed':8s} {'slipped':7s} {'err_mm':>7s} {'err_deg':>7s}"]
+    lines = [
+        f"{'part':18s} {'stage':8s} {'arm':11s} {'executed':8s} {'slipped':7s} {'err_mm':>7s} {'err_deg':>7s}"
+    ]
     for s in report.steps:
-        err = "" if s.position_error_m is None else f"{s.position_error_m * 1000:7.1f} {s.orientation_error_rad * 57.2958:7.2f}"
+        err = (
+            ""
+            if s.position_error_m is None
+            else f"{s.position_error_m * 1000:7.1f} {s.orientation_error_rad * 57.2958:7.2f}"
+        )
         lines.append(f"{s.part:18s} {s.stage:8s} {s.arm:11s} {s.executed!s:8s} {s.slipped!s:7s} {err}")
     times = ", ".join(f"{k} {v:.1f} s" for k, v in report.timings_s.items())
-    lines.append(f"{'SUCCESS' if report.success else 'FAILED'}: {report.message} ({times}; retries {report.retries})")
+    lines.append(
+        f"{'SUCCESS' if report.success else 'FAILED'}: {report.message} ({times}; retries {report.retries})"
+    )
     return "\n".join(lines)
 
 
@@ -79,8 +89,14 @@ def run(args) -> int:
     say = _progress(started)
     task = load_task(resolve_task_folder(args.task))
     out = Path(args.out) if args.out else PACKAGE_ROOT / "out" / task.name
-    settings = Settings(seed=args.seed, planner=args.planner, method=args.method, stop_after=args.stop_after,
-                        simulate=not args.no_sim, attempts=args.attempts)
+    settings = Settings(
+        seed=args.seed,
+        planner=args.planner,
+        method=args.method,
+        stop_after=args.stop_after,
+        simulate=not args.no_sim,
+        attempts=args.attempts,
+    )
     backend, capture = _backend(args, task)
     say(f"task {task.name}: {len(task.parts)} parts, backend {type(backend).__name__}, seed {args.seed}")
     on_step = (lambda k, step: capture(out / "images" / f"step_{k:02d}_{step.part}.png")) if capture else None

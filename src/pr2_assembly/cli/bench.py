@@ -19,8 +19,14 @@ WORLDS = PACKAGE_ROOT / "worlds"
 
 
 def _machine() -> str:
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")), platform.processor())
+    cpu = next(
+        (
+            ln.split(":", 1)[1].strip()
+            for ln in Path("/proc/cpuinfo").read_text().splitlines()
+            if ln.startswith("model name")
+        ),
+        platform.processor(),
+    )
     return f"{os.cpu_count()} cores ({cpu}), Python {platform.python_version()}, {platform.platform()}"
 
 
@@ -39,10 +45,16 @@ def _table(rows: list[dict]) -> str:
 
 def write_section(name: str, body: str, path: Path = RESULTS) -> None:
     """Replace (or append) the ``<!-- bench:name -->`` section of RESULTS.md, atomically."""
-    text = path.read_text() if path.exists() else "# Benchmark results\n\nWritten by `rosrun pr2_assembly bench`.\n"
+    text = (
+        path.read_text()
+        if path.exists()
+        else "# Benchmark results\n\nWritten by `rosrun pr2_assembly bench`.\n"
+    )
     block = f"<!-- bench:{name} -->\n{body.strip()}\n<!-- /bench:{name} -->"
     pattern = re.compile(rf"<!-- bench:{name} -->.*?<!-- /bench:{name} -->", re.S)
-    text = pattern.sub(lambda _: block, text) if pattern.search(text) else text.rstrip() + "\n\n" + block + "\n"
+    text = (
+        pattern.sub(lambda _: block, text) if pattern.search(text) else text.rstrip() + "\n\n" + block + "\n"
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as handle:
         handle.write(text)
@@ -98,8 +110,10 @@ def main(argv=None) -> int:
     print(table)
     print(last_line)
     if not args.no_write:
-        stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-        body = (f"## {args.which}\n\n{stamp}; {_machine()}; `rosrun pr2_assembly bench {args.which}` "
-                f"took {elapsed:.0f} s.\n\n{table}\n\n```\n{last_line}\n```")
+        stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+        body = (
+            f"## {args.which}\n\n{stamp}; {_machine()}; `rosrun pr2_assembly bench {args.which}` "
+            f"took {elapsed:.0f} s.\n\n{table}\n\n```\n{last_line}\n```"
+        )
         write_section(args.which, body)
     return 0

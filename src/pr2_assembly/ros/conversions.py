@@ -134,3 +134,77 @@ def msg_to_path(msg, index: int) -> PartPath:
         planner=msg.planner,
         planning_time_s=msg.planning_time_s,
     )
+
+
+def trajectory_to_msg(traj, stamp=None):
+    """timing.JointTrajectory -> trajectory_msgs/JointTrajectory (positions, velocities, accelerations)."""
+    import rospy
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    msg = JointTrajectory(joint_names=list(traj.joint_names))
+    if stamp is not None:
+        msg.header.stamp = stamp
+    for k, t in enumerate(traj.times):
+        msg.points.append(
+            JointTrajectoryPoint(
+                positions=traj.positions[k].tolist(),
+                velocities=traj.velocities[k].tolist(),
+                accelerations=traj.accelerations[k].tolist(),
+                time_from_start=rospy.Duration.from_sec(float(t)),
+            )
+        )
+    return msg
+
+
+def msg_to_trajectory(msg, field: str = "trajectory"):
+    """trajectory_msgs/JointTrajectory -> timing.JointTrajectory (validated shapes, finite values)."""
+    from pr2_assembly.timing import JointTrajectory
+
+    names, points = tuple(msg.joint_names), msg.points
+    if not names or not points:
+        raise RequestError(f"{field}: needs joint_names and at least one point")
+    arrays = {}
+    for key in ("positions", "velocities", "accelerations"):
+        rows = [list(getattr(p, key)) or ([0.0] * len(names) if key != "positions" else []) for p in points]
+        if any(len(r) != len(names) for r in rows):
+            raise RequestError(f"{field}.points[].{key}: expected {len(names)} values per point")
+        arrays[key] = np.array(rows, dtype=float)
+        if not np.all(np.isfinite(arrays[key])):
+            raise RequestError(f"{field}.points[].{key}: NaN or inf")
+    times = np.array([p.time_from_start.to_sec() for p in points])
+    return JointTrajectory(names, times, arrays["positions"], arrays["velocities"], arrays["accelerations"])
+
+
+def motion_to_msg(motion):
+    """arm_types.StepMotion -> pr2_assembly/StepMotion."""
+    from trajectory_msgs.msg import JointTrajectory
+
+    from pr2_assembly.msg import GripperCommand, MotionSegment, StepMotion
+
+    segments = []
+    for seg in motion.segments:
+        traj = trajectory_to_msg(seg.trajectory) if seg.trajectory is not None else JointTrajectory()
+        gripper = [
+            GripperCommand(arm=g.side, position=g.position_m, max_effort=g.max_effort_n) for g in seg.gripper
+        ]
+        segments.append(MotionSegment(kind=seg.kind, arms=list(seg.arms), trajectory=traj, gripper=gripper))
+    return StepMotion(
+        part=motion.part, arms=list(motion.arms), grasps=list(motion.grasp_names), segments=segments
+    )
+
+
+def msg_to_motion(msg):
+    """pr2_assembly/StepMotion -> arm_types.StepMotion (segment durations from the trajectories)."""
+    from pr2_assembly.arm_types import GRIPPER_ACTION_S, GripperCommand, MotionSegment, StepMotion
+
+    segments = []
+    for k, seg in enumerate(msg.segments):
+        traj = (
+            msg_to_trajectory(seg.trajectory, f"segments[{k}].trajectory") if seg.trajectory.points else None
+        )
+        gripper = tuple(GripperCommand(g.arm, g.position, g.max_effort) for g in seg.gripper)
+        duration = traj.duration if traj is not None else GRIPPER_ACTION_S
+        segments.append(MotionSegment(seg.kind, tuple(seg.arms), traj, gripper, duration))
+    carry = next((s for s in segments if s.kind == "carry" and s.trajectory is not None), None)
+    count = len(carry.trajectory.times) if carry else 0
+    return StepMotion(msg.part, tuple(msg.arms), tuple(msg.grasps), tuple(segments), count)

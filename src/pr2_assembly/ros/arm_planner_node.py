@@ -1,0 +1,88 @@
+"""arm_planner node: ``~plan_arm_motion`` (PlanArmMotion) and part->grasp frames as tf2 static transforms."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import rospy
+import tf2_ros
+
+from pr2_assembly import arm_planner, frames
+from pr2_assembly.errors import RequestError
+from pr2_assembly.ros.conversions import motion_to_msg, msg_to_path, msg_to_step, transform_stamped
+from pr2_assembly.ros.node_utils import TaskCache, bridge_logging, param
+from pr2_assembly.ros.responses import service_handler
+
+
+@dataclass(frozen=True)
+class Settings:
+    """~params: joint-space OMPL time budget per query (s), default scaling factors."""
+
+    time_budget_s: float = 2.0
+    velocity_scaling: float = 1.0
+    acceleration_scaling: float = 1.0
+
+    @classmethod
+    def from_params(cls) -> Settings:
+        return cls(
+            *(
+                param(name, getattr(cls, name))
+                for name in ("time_budget_s", "velocity_scaling", "acceleration_scaling")
+            )
+        )
+
+
+def grasp_transforms(task, extra=()) -> list:
+    """part -> grasp static transforms of every listed grasp plus ``extra`` (part, Grasp) pairs."""
+    stamp = rospy.Time.now()
+    pairs = [(part.name, grasp) for part in task.parts for grasp in part.grasps] + list(extra)
+    return [
+        transform_stamped(g.tool_in_part, frames.part_frame(p), frames.grasp_frame(p, g.name), stamp)
+        for p, g in pairs
+    ]
+
+
+class ArmPlannerNode:
+    def __init__(self, settings: Settings):
+        from pr2_assembly.srv import PlanArmMotion, PlanArmMotionResponse
+
+        self.settings = settings
+        self.tasks = TaskCache()
+        self.response_cls = PlanArmMotionResponse
+        self.static_tf = tf2_ros.StaticTransformBroadcaster()
+        handler = service_handler(PlanArmMotionResponse)(self._plan)
+        self.service = rospy.Service("~plan_arm_motion", PlanArmMotion, handler)
+
+    def _plan(self, request):
+        task = self.tasks.load(request.task_dir)
+        if not request.paths:
+            raise RequestError("paths: empty (one PartPath per step is needed)")
+        steps = [msg_to_step(s, i) for i, s in enumerate(request.steps)]
+        paths = [msg_to_path(p, i) for i, p in enumerate(request.paths)]
+        scaling = {
+            "velocity_scaling": request.velocity_scaling or self.settings.velocity_scaling,
+            "acceleration_scaling": request.acceleration_scaling or self.settings.acceleration_scaling,
+        }
+        result = arm_planner.plan(
+            task, steps, paths, seed=request.seed, time_budget_s=self.settings.time_budget_s, **scaling
+        )
+        rospy.loginfo("plan_arm_motion %s: %s", task.name, result.message)
+        used = [(m.part, g) for m in result.motions for g in m.grasps]
+        self.static_tf.sendTransform(grasp_transforms(task, used))
+        return self.response_cls(
+            motions=[motion_to_msg(m) for m in result.motions],
+            failed_part=result.failed_part,
+            failed_waypoint=int(result.failed_waypoint),
+            success=result.success,
+            message=result.message,
+            error_code=int(result.error_code),
+        )
+
+
+def main() -> int:
+    rospy.init_node("arm_planner")
+    bridge_logging()
+    ArmPlannerNode(Settings.from_params())
+    rospy.loginfo("arm_planner: serving %s", rospy.resolve_name("~plan_arm_motion"))
+    rospy.spin()
+    return 0

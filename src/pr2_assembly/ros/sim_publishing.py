@@ -1,0 +1,66 @@
+"""What the simulator node publishes: /clock, /joint_states, part tf frames, scene markers."""
+
+from __future__ import annotations
+
+import numpy as np
+import rospy
+import tf2_ros
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
+
+from pr2_assembly import frames
+from pr2_assembly.ros.conversions import transform_stamped
+from pr2_assembly.ros.markers import goal_markers, mesh_marker, part_color, task_markers
+
+
+class SimPublisher:
+    """Publishes the simulation state stamped with sim time."""
+
+    def __init__(self, task):
+        self.task = task
+        self.clock = rospy.Publisher("/clock", Clock, queue_size=10)
+        self.joints = rospy.Publisher("/joint_states", JointState, queue_size=10)
+        self.tf = tf2_ros.TransformBroadcaster()
+        self.static_tf = tf2_ros.StaticTransformBroadcaster()
+        self.scene = rospy.Publisher("~scene_markers", MarkerArray, queue_size=1, latch=True)
+        self.goals = rospy.Publisher("~goal_markers", MarkerArray, queue_size=1, latch=True)
+
+    def latch_scene(self, stamp) -> None:
+        """Robot base in the world (static tf), obstacles, parts locked to their tf frames, goals."""
+        self.static_tf.sendTransform(
+            transform_stamped(self.task.robot.base_pose, frames.WORLD, frames.BASE_FOOTPRINT, stamp)
+        )
+        scene = task_markers(self.task, {}, stamp)
+        scene.markers = [m for m in scene.markers if m.ns == "obstacles"] + self._part_markers(stamp)
+        self.scene.publish(scene)
+        self.goals.publish(goal_markers(self.task, stamp))
+
+    def _part_markers(self, stamp) -> list:
+        markers = []
+        for k, part in enumerate(self.task.parts):
+            path = self.task.root.resolve() / part.mesh_file
+            marker = mesh_marker("parts", k, path, np.eye(4), part_color(k), stamp)
+            marker.header.frame_id = frames.part_frame(part.name)
+            marker.frame_locked = True  # rviz re-reads the part's tf frame every frame
+            markers.append(marker)
+        return markers
+
+    def publish(self, sim) -> None:
+        """Clock, joint states and part frames at the current sim time."""
+        stamp = rospy.Time.from_sec(sim.time_s)
+        self.clock.publish(Clock(clock=stamp))
+        positions = sim.joint_positions()
+        velocities = sim.joint_velocities()
+        state = JointState(
+            name=list(positions),
+            position=list(positions.values()),
+            velocity=[velocities.get(n, 0.0) for n in positions],
+        )
+        state.header.stamp = stamp
+        self.joints.publish(state)
+        transforms = [
+            transform_stamped(pose, frames.WORLD, frames.part_frame(name), stamp)
+            for name, pose in sim.part_poses().items()
+        ]
+        self.tf.sendTransform(transforms)

@@ -1,0 +1,133 @@
+"""Simulator node handlers: FollowJointTrajectory goals and the services, each a job on the physics thread."""
+
+from __future__ import annotations
+
+import math
+
+import rospy
+
+from pr2_assembly import robot_model
+from pr2_assembly.errors import AssemblyError, ErrorCode, RequestError
+from pr2_assembly.ros.conversions import msg_to_trajectory, pose_to_msg
+from pr2_assembly.ros.responses import service_handler
+from pr2_assembly.sim_trajectory import check_trajectory
+
+
+def advertise(node) -> None:
+    """The node's ~services (kept here so the node module stays small)."""
+    from pr2_assembly import srv
+
+    handlers = {
+        "command_gripper": (srv.CommandGripper, srv.CommandGripperResponse, _command_gripper),
+        "get_part_poses": (srv.GetPartPoses, srv.GetPartPosesResponse, _get_part_poses),
+        "run_until_settled": (srv.RunUntilSettled, srv.RunUntilSettledResponse, _run_until_settled),
+        "evaluate": (srv.EvaluateParts, srv.EvaluatePartsResponse, _evaluate),
+    }
+    node.services = []
+    for name, (srv_type, response_cls, fn) in handlers.items():
+        handler = service_handler(response_cls)(lambda req, f=fn, r=response_cls: f(node, req, r))
+        node.services.append(rospy.Service(f"~{name}", srv_type, handler))
+
+
+def _command_gripper(node, request, response_cls):
+    command = request.command
+    if command.arm not in ("right", "left"):
+        raise RequestError(f"command.arm: expected 'right' or 'left', got {command.arm!r}")
+    result = node.run(lambda sim: sim.command_gripper(command.arm, command.position, command.max_effort))
+    held = node.run(lambda sim: sim.held_parts()).get(command.arm, "")
+    return response_cls(
+        position=result.position,
+        holding=bool(held),
+        held_part=held,
+        success=True,
+        message=f"{command.arm} gripper at {result.position * 1000:.1f} mm"
+        + (f", holding {held}" if held else ""),
+        error_code=0,
+    )
+
+
+def _get_part_poses(node, _request, response_cls):
+    poses = node.run(lambda sim: sim.part_poses())
+    return response_cls(
+        parts=list(poses),
+        poses=[pose_to_msg(p) for p in poses.values()],
+        success=True,
+        message=f"{len(poses)} parts",
+        error_code=0,
+    )
+
+
+def _run_until_settled(node, request, response_cls):
+    limit = request.max_duration_s or 2.0
+    if not (math.isfinite(limit) and limit > 0):
+        raise RequestError(f"max_duration_s: expected a positive duration, got {limit}")
+    after = node.run(lambda sim: sim.run_until_settled(max_s=limit))
+    settled = after < limit
+    return response_cls(
+        settled_after_s=after,
+        settled=settled,
+        success=True,
+        message=f"settled after {after:.2f} s" if settled else f"still moving after {limit} s",
+        error_code=0,
+    )
+
+
+def _evaluate(node, request, response_cls):
+    from pr2_assembly.msg import PartResult
+
+    pos_tol = request.position_tolerance_m or node.sim.settings.position_tolerance_m
+    rot_tol = request.orientation_tolerance_rad or node.sim.settings.orientation_tolerance_rad
+    msgs = [PartResult(**vars(r)) for r in node.run(lambda sim: sim.evaluate())]
+    for msg in msgs:  # the request's tolerances, not the simulator defaults
+        within = msg.position_error_m <= pos_tol and msg.orientation_error_rad <= rot_tol
+        msg.success = within and not msg.slipped and not msg.fell
+    bad = [m.part for m in msgs if not m.success]
+    message = f"out of tolerance: {', '.join(bad)}" if bad else f"all {len(msgs)} parts within tolerance"
+    return response_cls(
+        results=msgs,
+        success=not bad,
+        message=message,
+        error_code=int(ErrorCode.OUT_OF_TOLERANCE if bad else ErrorCode.SUCCESS),
+    )
+
+
+def _invalid(server, result_cls, code: int, text: str) -> None:
+    rospy.logwarn("follow_joint_trajectory rejected: %s", text)
+    server.set_aborted(result_cls(error_code=code, error_string=text), text)
+
+
+def follow(node, side: str, goal) -> None:
+    """Execute a FollowJointTrajectory goal at ``trajectory.header.stamp`` (zero: now)."""
+    from pr2_assembly.msg import FollowJointTrajectoryResult as Result
+    from pr2_assembly.ros.simulator_node import Job
+
+    server = node.servers[side]
+    arm_joints = set(robot_model.arm_joint_names(side))
+    unknown = [n for n in goal.trajectory.joint_names if n not in arm_joints]
+    if unknown or not goal.trajectory.joint_names:
+        return _invalid(
+            server, Result, Result.INVALID_JOINTS, f"joints not on the {side} arm: {unknown or '(none)'}"
+        )
+    try:
+        trajectory = msg_to_trajectory(goal.trajectory)
+        node.run(lambda sim: check_trajectory(trajectory, sim.robot, sim.settings.start_tolerance_rad))
+    except AssemblyError as exc:
+        return _invalid(server, Result, Result.INVALID_GOAL, str(exc))
+    job = Job(trajectory, start_s=goal.trajectory.header.stamp.to_sec(), group="trajectory")
+    node.jobs.put(job)
+    job.done.wait()
+    if job.error is not None:
+        return _invalid(server, Result, Result.INVALID_GOAL, str(job.error))
+    _report(server, Result, job.result)
+
+
+def _report(server, result_cls, result) -> None:
+    fields = {
+        "max_tracking_error_rad": result.max_tracking_error_rad,
+        "slipped_parts": list(result.slipped_parts),
+    }
+    if result.success:
+        server.set_succeeded(result_cls(error_code=result_cls.SUCCESSFUL, error_string="", **fields))
+    else:
+        code = result_cls.PATH_TOLERANCE_VIOLATED
+        server.set_aborted(result_cls(error_code=code, error_string=result.message, **fields), result.message)

@@ -1,0 +1,174 @@
+"""simulator node: the ODE world standing in for Gazebo.
+
+Interfaces (like a PR2 in Gazebo): ``r_arm_controller/follow_joint_trajectory`` and
+``l_arm_controller/follow_joint_trajectory`` (pr2_assembly/FollowJointTrajectory, mirroring
+control_msgs; ``trajectory.header.stamp`` is the start time, so two goals with one stamp run
+together), ``~command_gripper``, ``~reset`` (std_srvs/Trigger), ``~get_part_poses``,
+``~run_until_settled``, ``~evaluate``; publishes /clock, /joint_states, part tf frames and markers.
+All ODE access happens on one physics thread; handlers hand it jobs and wait.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from dataclasses import dataclass
+
+import actionlib
+import rospy
+from std_srvs.srv import Trigger, TriggerResponse
+
+from pr2_assembly.errors import AssemblyError, ErrorCode
+from pr2_assembly.ros import sim_services
+from pr2_assembly.ros.node_utils import bridge_logging, param
+from pr2_assembly.ros.sim_publishing import SimPublisher
+from pr2_assembly.simulation import SimSettings, Simulation
+from pr2_assembly.task import load_task, resolve_task_folder
+
+CONTROLLERS = {"right": "r_arm_controller", "left": "l_arm_controller"}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """~params: task folder, real-time factor (0 = as fast as possible while executing), rate (Hz)."""
+
+    task: str = "worlds/table"
+    real_time_factor: float = 0.0
+    publish_rate_hz: float = 25.0
+
+    @classmethod
+    def from_params(cls) -> Settings:
+        return cls(
+            param("task", cls.task),
+            param("real_time_factor", cls.real_time_factor),
+            param("publish_rate_hz", cls.publish_rate_hz),
+        )
+
+
+class Job:
+    """A function to run on the physics thread, and its result for the waiting handler."""
+
+    def __init__(self, fn, start_s: float = 0.0, group: str = ""):
+        self.fn, self.start_s, self.group = fn, start_s, group
+        self.done = threading.Event()
+        self.result = self.error = None
+
+    def finish(self, result=None, error=None) -> None:
+        self.result, self.error = result, error
+        self.done.set()
+
+
+class SimulatorNode:
+    def __init__(self, settings: Settings):
+        self.settings = settings
+        self.task = load_task(resolve_task_folder(settings.task))
+        self.sim = Simulation(self.task, SimSettings())
+        self.sim.observer_period_s = 1.0 / settings.publish_rate_hz
+        self.publisher = SimPublisher(self.task)
+        self.sim.observer = self._observe
+        self.jobs: queue.Queue[Job] = queue.Queue()
+        self.trajectories: list[Job] = []  # goals waiting for their start time
+        self._wall_start, self._sim_start = time.monotonic(), 0.0
+        self.publisher.publish(self.sim)
+        self.publisher.latch_scene(rospy.Time.from_sec(self.sim.time_s))
+        self.servers = {side: self._action_server(side) for side in CONTROLLERS}
+        sim_services.advertise(self)
+        rospy.Service("~reset", Trigger, self._reset)
+        threading.Thread(target=self._physics_loop, name="physics", daemon=True).start()
+
+    # ---------------------------------------------------------------- physics thread
+    def run(self, fn, timeout_s: float = 600.0):
+        """Run ``fn(sim)`` on the physics thread and return its result (re-raises its error)."""
+        job = Job(fn)
+        self.jobs.put(job)
+        if not job.done.wait(timeout_s):
+            raise AssemblyError("simulator busy: timed out", ErrorCode.TIMEOUT)
+        if job.error is not None:
+            raise job.error
+        return job.result
+
+    def _physics_loop(self) -> None:
+        while not rospy.is_shutdown():
+            self._take_jobs()
+            due = [j for j in self.trajectories if j.start_s <= self.sim.time_s + 1e-9]
+            if due:
+                self.trajectories = [j for j in self.trajectories if j not in due]
+                self._execute_together(due)
+            else:
+                self._idle()
+
+    def _take_jobs(self) -> None:
+        while True:
+            try:
+                job = self.jobs.get_nowait()
+            except queue.Empty:
+                return
+            if job.group == "trajectory":
+                self.trajectories.append(job)
+                continue
+            try:
+                job.finish(job.fn(self.sim))
+            except Exception as exc:  # handed back to the waiting handler
+                job.finish(error=exc)
+
+    def _execute_together(self, jobs: list[Job]) -> None:
+        try:
+            result = self.sim.execute_many([j.fn for j in jobs])
+            for job in jobs:
+                job.finish(result)
+        except Exception as exc:
+            for job in jobs:
+                job.finish(error=exc)
+        self._resync()
+
+    def _idle(self) -> None:
+        steps = max(1, round(1.0 / (self.settings.publish_rate_hz * self.sim.settings.step_s)))
+        self.sim.step(steps)
+        self._pace(max(self.settings.real_time_factor, 1.0) if self.settings.real_time_factor else 1.0)
+
+    def _observe(self, sim) -> None:
+        self.publisher.publish(sim)
+        if self.settings.real_time_factor > 0:
+            self._pace(self.settings.real_time_factor)
+
+    def _pace(self, factor: float) -> None:
+        ahead = (self.sim.time_s - self._sim_start) / factor - (time.monotonic() - self._wall_start)
+        if ahead > 0:
+            time.sleep(ahead)
+        elif ahead < -0.5:
+            self._resync()
+
+    def _resync(self) -> None:
+        self._wall_start, self._sim_start = time.monotonic(), self.sim.time_s
+
+    # ---------------------------------------------------------------- interfaces
+    def _action_server(self, side: str):
+        from pr2_assembly.msg import FollowJointTrajectoryAction
+
+        name = f"{CONTROLLERS[side]}/follow_joint_trajectory"
+        server = actionlib.SimpleActionServer(
+            name,
+            FollowJointTrajectoryAction,
+            execute_cb=lambda goal: sim_services.follow(self, side, goal),
+            auto_start=False,
+        )
+        server.start()
+        return server
+
+    def _reset(self, _request):
+        try:
+            self.run(lambda sim: sim.reset())
+            self.publisher.publish(self.sim)
+            return TriggerResponse(success=True, message=f"reset {self.task.name} to its initial state")
+        except AssemblyError as exc:
+            return TriggerResponse(success=False, message=str(exc))
+
+
+def main() -> int:
+    rospy.init_node("simulator")
+    bridge_logging()
+    node = SimulatorNode(Settings.from_params())
+    rospy.loginfo("simulator: %s ready (%d parts)", node.task.name, len(node.task.parts))
+    rospy.spin()
+    return 0
