@@ -19,9 +19,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from pr2_assembly.arm_collision import ArmCollisionChecker, CarriedPart
-from pr2_assembly.arm_types import CARTESIAN_STEP_M, CARTESIAN_STEP_RAD, JOINT_CHECK_STEP_RAD
+from pr2_assembly.arm_types import (
+    CARTESIAN_STEP_M,
+    CARTESIAN_STEP_RAD,
+    JOINT_CHECK_STEP_RAD,
+    PRE_GRASP_DISTANCE_M,
+)
 from pr2_assembly.errors import ErrorCode
 from pr2_assembly.geometry import interpolate, interpolation_steps
+from pr2_assembly.grasps import offset_along_approach
 from pr2_assembly.kinematics import ArmKinematics
 
 _LOG = logging.getLogger(__name__)
@@ -159,6 +165,37 @@ def follow_from_seeds(
         if best is None or result.fail_index > best.fail_index:
             best = result
     return best
+
+
+def escape(ctx: ArmContext, tool: dict, start: dict, gaps: dict, torso: np.ndarray) -> Follow:
+    """Cartesian path from a grasp out to its pre-grasp, 1 cm steps: back along -tool x, else up.
+
+    Parameters
+    ----------
+    tool : dict of str -> (4, 4) ndarray
+        Side -> tool pose at the grasp, torso_lift_link.
+    start : dict of str -> (7,) ndarray
+        Side -> configuration at the grasp.
+    gaps : dict of str -> float
+        Open finger gaps (m); the fingers must miss the part (no contact is exempt).
+    torso : (4, 4) ndarray
+        torso_lift_link in the world ("up" is world +z).
+    """
+    count = round(PRE_GRASP_DISTANCE_M / CARTESIAN_STEP_M) + 1
+    distances = np.linspace(0.0, PRE_GRASP_DISTANCE_M, count)
+    back = {s: np.stack([offset_along_approach(tool[s], d) for d in distances]) for s in tool}
+    result = follow(ctx, back, start, gaps)
+    if result.success:
+        return result
+    up = {s: np.stack([_raised(tool[s], d, torso) for d in distances]) for s in tool}
+    lifted = follow(ctx, up, start, gaps)
+    return lifted if lifted.success else result
+
+
+def _raised(tool_in_torso: np.ndarray, height: float, torso: np.ndarray) -> np.ndarray:
+    shift = np.eye(4)
+    shift[:3, 3] = torso[:3, :3].T @ np.array([0.0, 0.0, height])
+    return shift @ tool_in_torso
 
 
 # ----------------------------------------------------------------------------- joint-space moves

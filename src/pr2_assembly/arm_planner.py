@@ -24,16 +24,16 @@ from pr2_assembly import arm_paths
 from pr2_assembly.arm_collision import ArmCollisionChecker
 from pr2_assembly.arm_paths import ArmContext, Follow, densify_path
 from pr2_assembly.arm_types import (
-    CARTESIAN_STEP_M,
     DEFAULT_MAX_JOINT_STEP_RAD,
-    GRIPPER_ACTION_S,
     HOME_POSITIONS,
-    PRE_GRASP_DISTANCE_M,
     ArmPlan,
+    Failure,
     GripperCommand,
     MotionSegment,
     StepMotion,
+    gripper_segment,
     home,
+    timed_segment,
 )
 from pr2_assembly.errors import ErrorCode, RequestError
 from pr2_assembly.frames import ARMS
@@ -42,7 +42,6 @@ from pr2_assembly.grasps import (
     Candidate,
     candidates,
     gripper_poses_in_torso,
-    offset_along_approach,
     open_width,
     proposed_grasps,
     torso_pose,
@@ -120,27 +119,6 @@ def _park_idle(planner: _Planner, sides) -> list[MotionSegment] | Failure:
 # ----------------------------------------------------------------------------- one candidate
 
 
-def _escape(planner: _Planner, tool: dict, start: dict, gaps: dict) -> Follow:
-    """Cartesian path from the grasp out to the pre-grasp: back along -tool x, else straight up.
-
-    The open fingers (width + 2 cm) must miss the part too: no contact is exempt here.
-    """
-    distances = np.linspace(0.0, PRE_GRASP_DISTANCE_M, round(PRE_GRASP_DISTANCE_M / CARTESIAN_STEP_M) + 1)
-    back = {s: np.stack([offset_along_approach(tool[s], d) for d in distances]) for s in tool}
-    result = arm_paths.follow(planner.ctx, back, start, gaps)
-    if result.success:
-        return result
-    up = {s: np.stack([_raised(tool[s], d, planner.torso) for d in distances]) for s in tool}
-    lifted = arm_paths.follow(planner.ctx, up, start, gaps)
-    return lifted if lifted.success else result
-
-
-def _raised(tool_in_torso: np.ndarray, height: float, torso: np.ndarray) -> np.ndarray:
-    shift = np.eye(4)
-    shift[:3, 3] = torso[:3, :3].T @ np.array([0.0, 0.0, height])
-    return shift @ tool_in_torso
-
-
 def _carry(planner: _Planner, part, dense, cand: Candidate) -> Follow:
     task, sides = planner.task, cand.sides
     targets = {s: gripper_poses_in_torso(task, dense, cand.grasps[s]) for s in sides}
@@ -161,7 +139,9 @@ def _carry_and_approach(planner: _Planner, part, dense, source, cand: Candidate)
         return Failure(carry.code, carry.reason, "carry", int(source[carry.fail_index]), cand.label)
     first = {s: gripper_poses_in_torso(planner.task, dense[0], cand.grasps[s]) for s in cand.sides}
     start = {s: carry.q[s][0] for s in cand.sides}
-    approach = _escape(planner, first, start, {s: open_width(cand.grasps[s]) for s in cand.sides})
+    approach = arm_paths.escape(
+        planner.ctx, first, start, {s: open_width(cand.grasps[s]) for s in cand.sides}, planner.torso
+    )
     if not approach.success:
         return Failure(approach.code, f"approach: {approach.reason}", "approach", 0, cand.label)
     return carry.q, {s: approach.q[s][::-1] for s in cand.sides}
@@ -172,7 +152,9 @@ def _retreat(planner: _Planner, part, dense, source, cand: Candidate, carry_q: d
     planner.ctx.checker.set_part_pose(part.name, dense[-1])
     last = {s: gripper_poses_in_torso(planner.task, dense[-1], cand.grasps[s]) for s in cand.sides}
     start = {s: carry_q[s][-1] for s in cand.sides}
-    retreat = _escape(planner, last, start, {s: open_width(cand.grasps[s]) for s in cand.sides})
+    retreat = arm_paths.escape(
+        planner.ctx, last, start, {s: open_width(cand.grasps[s]) for s in cand.sides}, planner.torso
+    )
     if retreat.success:
         return retreat.q
     planner.ctx.checker.set_part_pose(part.name, dense[0])

@@ -145,7 +145,11 @@ def timed_segment(kind: str, sides, path: np.ndarray, scaling=(1.0, 1.0), grippe
     names = tuple(n for s in sides for n in arm_joint_names(s))
     limits = np.array([moveit_joint_limits(n) for n in names])
     trajectory = time_parameterize(
-        path, limits[:, 0], limits[:, 1], velocity_scaling=scaling[0], acceleration_scaling=scaling[1],
+        path,
+        limits[:, 0],
+        limits[:, 1],
+        velocity_scaling=scaling[0],
+        acceleration_scaling=scaling[1],
         joint_names=names,
     )
     return MotionSegment(kind, tuple(sides), trajectory, tuple(gripper), trajectory.duration)

@@ -32,6 +32,7 @@ APPROACH_CLEARANCE_M = 0.02
 """Fingers open this much wider than the part before the approach."""
 GRASP_DEPTH_M = 0.015
 """Tool point this far inside the part from the face the fingers come over."""
+SEAM_GAP_M = 0.001
 ANTIPODAL_COS = math.cos(math.radians(10.0))
 GRIPPER_SQUEEZE_N = 50.0
 """Squeeze force of a closing PR2 gripper: the ``max_effort`` the planner commands, N."""
@@ -142,12 +143,26 @@ def _ray_hits(triangles: np.ndarray, origin: np.ndarray, direction: np.ndarray):
 
 
 def _first_hit(mesh, origin, direction):
-    """(distance, unit normal) of the first surface hit along a ray, or None."""
+    """(distance, unit normal) where a ray from inside the part leaves it, or None.
+
+    Parts are unions of boxes kept apart by sub-millimetre seams; a gap narrower than
+    :data:`SEAM_GAP_M` between an exit and the next entry counts as solid.
+    """
     distances, index = _ray_hits(np.asarray(mesh.triangles), origin, direction)
     if len(distances) == 0:
         return None
-    k = int(np.argmin(distances))
+    order = np.argsort(distances)
+    distances, index = distances[order], index[order]
+    k = 0
+    while k + 2 < len(distances) and distances[k + 1] - distances[k] < SEAM_GAP_M:
+        k += 2
     return float(distances[k]), np.asarray(mesh.face_normals[index[k]])
+
+
+def _on_seam(mesh, point, normal) -> bool:
+    """True for a surface point facing another piece across a seam (an inner face)."""
+    distances, _ = _ray_hits(np.asarray(mesh.triangles), point + 1e-7 * normal, normal)
+    return bool(np.any(distances < SEAM_GAP_M))
 
 
 def _antipodal_width(mesh, centre, axis):
@@ -169,13 +184,17 @@ def _tool_frame(approach, closing, point) -> np.ndarray:
     return pose
 
 
-def _candidate(mesh, centre, closing, approach):
-    """A tool frame (4x4) for one contact axis and approach direction, or None."""
-    entry = _first_hit(mesh, centre, -approach)
+def _candidate(mesh, centre, closing, approach, width):
+    """A tool frame (4x4) for one contact axis and approach direction, or None.
+
+    Rays start off the mid-plane between the jaws (where a seam between two pieces may lie).
+    """
+    probe = centre + 0.2 * width * closing
+    entry = _first_hit(mesh, probe, -approach)
     if entry is None:
         return None
     depth = min(GRASP_DEPTH_M, entry[0])
-    point = centre - (entry[0] - depth) * approach
+    point = probe - (entry[0] - depth) * approach
     found = _antipodal_width(mesh, point, closing)
     if found is None or not (MIN_PROPOSAL_WIDTH_M <= found[0] <= MAX_PROPOSAL_WIDTH_M):
         return None
@@ -257,12 +276,14 @@ def propose_grasps(
     found = []
     for point, face in zip(points, faces):
         normal = np.asarray(mesh.face_normals[face])
+        if _on_seam(mesh, point, normal):
+            continue
         inner = _first_hit(mesh, point - 1e-6 * normal, -normal)
         if inner is None or inner[0] > MAX_PROPOSAL_WIDTH_M or inner[1] @ normal > -ANTIPODAL_COS:
             continue
         centre = point - 0.5 * inner[0] * normal
         for approach in _approaches(normal, approaches):
-            candidate = _candidate(mesh, centre, normal, approach)
+            candidate = _candidate(mesh, centre, normal, approach, inner[0])
             if candidate is not None:
                 found.append(candidate)
     return _rank(found, mesh, up, part_object, max_grasps)

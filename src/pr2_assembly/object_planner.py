@@ -43,7 +43,8 @@ RECHECK_STEP_M = 0.0025  # own re-check of the final path
 LINE_STEP_M = 0.001  # sampling of the straight depart / insert lines
 MIN_DEPART_M = 0.03
 MIN_INSERT_M = 0.05
-LINE_EXTRA_M = 0.02  # beyond the first margin-clear pose, so OMPL starts with some room
+ROOM_M = 0.02  # the straight lines end where the part has this much room on every side
+LINE_EXTRA_M = 0.02  # ... or, where it never has, this far beyond the first margin-clear pose
 MAX_LINE_M = 0.40
 WAYPOINT_STEP_M = 0.01
 WAYPOINT_STEP_RAD = math.radians(2.0)
@@ -71,25 +72,33 @@ def _shifted(pose: np.ndarray, offset: np.ndarray) -> np.ndarray:
 
 
 def _straight_out(probes: StepProbes, pose: np.ndarray, direction: np.ndarray, min_m: float, what: str):
-    """Length (m) of the straight move from ``pose`` along ``direction`` that ends margin-clear.
+    """Length (m) of the straight move from ``pose`` along unit ``direction`` that ends in the open.
 
-    The line is sampled every ``LINE_STEP_M`` with the contact-tolerant probe; the end is the
-    first margin-clear pose at least ``min_m`` and ``LINE_EXTRA_M`` beyond the first
-    margin-clear pose. Raises :class:`_FailureError` when blocked or nothing clears in ``MAX_LINE_M``.
+    The line is sampled every ``LINE_STEP_M`` with the contact-tolerant probe. It ends at the
+    first pose, at least ``min_m`` out, with ``ROOM_M`` of room on every side, so that the
+    planner starts in the open (a block lifted from between parked blocks must clear their
+    tops). Where there is never that much room, it ends ``LINE_EXTRA_M`` beyond the first
+    margin-clear pose. Raises :class:`_FailureError` when blocked before either.
     """
-    direction = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
-    first_clear = None
+    first_clear = fallback = None
     for k in range(1, round(MAX_LINE_M / LINE_STEP_M) + 1):
         length = k * LINE_STEP_M
         moved = _shifted(pose, length * direction)
         if not probes.contact.free(moved):
+            if fallback is not None:
+                return fallback
             blockers = probes.blockers(moved, -CONTACT_TOLERANCE_M)
             reason = f"{what} along {_vec(direction)} blocked by {blockers} at {length:.3f} m"
             raise _FailureError(ErrorCode.NO_PATH, reason)
-        if probes.margin.free(moved):
-            first_clear = length if first_clear is None else first_clear
-            if length >= max(min_m, first_clear + LINE_EXTRA_M) - 1e-9:
-                return length
+        if not probes.margin.free(moved):
+            continue
+        first_clear = length if first_clear is None else first_clear
+        if length >= min_m - 1e-9 and probes.room.free(moved):
+            return length
+        if fallback is None and length >= max(min_m, first_clear + LINE_EXTRA_M) - 1e-9:
+            fallback = length
+    if fallback is not None:
+        return fallback
     reason = f"{what} along {_vec(direction)}: no pose within {MAX_LINE_M:.2f} m clears by the margin"
     raise _FailureError(ErrorCode.NO_PATH, reason)
 
@@ -102,9 +111,11 @@ def approach_clear(
     The other parts stand at ``world_poses``; the line must end margin-clear within
     ``MAX_LINE_M``, exactly as the insert phase of :func:`plan_step` requires.
     """
-    probes = StepProbes.build(scene or Scene(task), world_poses, part, CLEARANCE_M, CONTACT_TOLERANCE_M)
+    probes = StepProbes.build(
+        scene or Scene(task), world_poses, part, (CLEARANCE_M, CONTACT_TOLERANCE_M, ROOM_M)
+    )
     try:
-        _straight_out(probes, target, -np.asarray(approach, dtype=float), MIN_INSERT_M, "backing out")
+        _straight_out(probes, target, -_unit(approach), MIN_INSERT_M, "backing out")
     except _FailureError:
         return False
     return True
@@ -255,7 +266,7 @@ def _plan_step(
     began, stats = time.perf_counter(), _StepStats()
     clearance = settings.pop("clearance_m")
     try:
-        probes = StepProbes.build(scene, world_poses, step.part, clearance, CONTACT_TOLERANCE_M)
+        probes = StepProbes.build(scene, world_poses, step.part, (clearance, CONTACT_TOLERANCE_M, ROOM_M))
         poses, phases = _plan_part(task, step, probes, settings, stats)
     except _FailureError as failure:
         message = f"{step.part}: {failure}"

@@ -83,8 +83,10 @@ class Scene:
 
 @dataclass
 class StepProbes:
-    """One step's part against its world: ``margin``, ``exact`` and ``contact`` padded probes.
+    """One step's part against its world, padded four ways.
 
+    ``margin`` by the clearance, ``exact`` not at all, ``contact`` shrunk by the contact
+    tolerance, ``room`` grown by the room wanted around the ends of straight moves.
     ``radius`` is the largest distance (m) of a part point from the part frame origin.
     """
 
@@ -94,16 +96,18 @@ class StepProbes:
     margin: PartProbe
     exact: PartProbe
     contact: PartProbe
+    room: PartProbe
 
     @classmethod
-    def build(cls, scene: Scene, world_poses: dict, part: str, clearance_m: float, tolerance_m: float):
-        """Probes padded by ``+clearance_m``, 0 and ``-tolerance_m`` (m)."""
+    def build(cls, scene: Scene, world_poses: dict, part: str, paddings: tuple[float, float, float]):
+        """Probes for ``paddings = (clearance_m, tolerance_m, room_m)`` (m)."""
         world = scene.world(world_poses, part)
         manager = fcl.DynamicAABBTreeCollisionManager()
         manager.registerObjects([o for name in world.names for o in world.body(name).objects])
         manager.setup()
         pieces = scene.pieces[part]
-        probes = [PartProbe(pieces, pad, manager) for pad in (clearance_m, 0.0, -tolerance_m)]
+        clearance, tolerance, room = paddings
+        probes = [PartProbe(pieces, pad, manager) for pad in (clearance, 0.0, -tolerance, room)]
         return cls(world, pieces, scene.radius[part], *probes)
 
     def blockers(self, pose: np.ndarray, padding: float) -> str:

@@ -25,6 +25,8 @@ SEAM = 1e-4  # gap between touching boxes of one mesh, so they stay separate pie
 STAND_EDGE_UP = np.array([[0, 0, -1], [1, 0, 0], [0, -1, 0]], dtype=float).T  # part -x edge up
 TOOL_TOP_DOWN_Y = np.array([[0, 0, -1], [0, 1, 0], [1, 0, 0]], dtype=float).T  # approach -z
 TOOL_FRONT_EDGE = np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], dtype=float).T  # approach +x
+TOOL_RIGHT_EDGE = np.array([[0, 1, 0], [0, 0, 1], [1, 0, 0]], dtype=float).T  # approach +y
+STAND_RIGHT_EDGE_UP = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], dtype=float).T  # Rx(-90): part -y edge up
 
 
 def rpy(rotation: np.ndarray) -> list[float]:
@@ -199,19 +201,21 @@ def table() -> SceneBuilder:
         start = (0.62 if sx > 0 else 0.48, sy * 0.33, TABLE_TOP_Z + leg_len / 2)
         goal = (base_xyz[0] + sx * 0.11, sy * 0.075, leg_z_goal)
         scene.part(name, "leg", [((leg_w, leg_w, leg_len), (0, 0, 0))], pose(start), pose(goal), leg_grasp)
+    # The right arm holds the top board by its right-hand edge: top-down while it stands in the
+    # rack, horizontal (approach +y) when it lies on the legs; the wrist rolls about the board.
     depth, length, thick = 0.26, 0.32, 0.015
     top_goal = (base_xyz[0], 0.0, TABLE_TOP_Z + floor + leg_len + thick / 2)
-    top_start = (0.55, -0.45, TABLE_TOP_Z + depth / 2)
-    edge_grasp = grasp("front_edge", "right", (-depth / 2 + 0.02, 0, 0), TOOL_FRONT_EDGE, thick)
+    top_start = (0.55, -0.45, TABLE_TOP_Z + length / 2)
+    edge_grasp = grasp("right_edge", "right", (0, -length / 2 + 0.02, 0), TOOL_RIGHT_EDGE, thick)
     scene.part(
         "top_board",
         "top_board",
         [((depth, length, thick), (0, 0, 0))],
-        pose(top_start, STAND_EDGE_UP),
+        pose(top_start, STAND_RIGHT_EDGE_UP),
         pose(top_goal),
         [edge_grasp],
     )
-    add_guides(scene, "board_rack", [(top_start[0], top_start[1], length, thick)])
+    add_guides(scene, "board_rack", [(top_start[0], top_start[1], depth, thick)])
     return scene
 
 
@@ -225,7 +229,7 @@ class ShelfDims:
     slot_depth: float = 0.025
     clearance: float = 0.0005
     shelf_gap: float = 0.11
-    x: float = 0.58
+    x: float = 0.64
 
 
 def _side_boxes(d: ShelfDims, height: float, ledge_zs, inward: int):

@@ -94,8 +94,8 @@ def long_board_task() -> Task:
     task = load_task(WORLDS / "long_board")
     rails = next(o for o in task.obstacles if o.name == "rails_start")
     mesh = boxes_mesh([((0.10, 0.06, 0.04), (0.0, sy * 0.27, 0.02)) for sy in (-1, 1)])
-    obstacles = tuple(o for o in task.obstacles if o is not rails) + (Obstacle("supports", mesh, "", rails.pose),)
-    return dataclasses.replace(task, obstacles=obstacles)
+    kept = tuple(o for o in task.obstacles if o is not rails)
+    return dataclasses.replace(task, obstacles=(*kept, Obstacle("supports", mesh, "", rails.pose)))
 
 
 def _state(sim: Simulation):
@@ -210,7 +210,7 @@ def _bad_trajectories(sim):
     beyond[1, 3] = 0.5  # elbow flex soft upper limit is -0.15
     far = q + 0.5
     return {
-        "unknown joint": (names[:-1] + ("r_wrist_twist_joint",), times, q),
+        "unknown joint": ((*names[:-1], "r_wrist_twist_joint"), times, q),
         "NaN": (names, times, nan),
         "beyond limits": (names, times, beyond),
         "times not increasing": (names, np.array([0.0, 0.0]), q),
@@ -220,8 +220,15 @@ def _bad_trajectories(sim):
     }
 
 
-BAD_CASES = ("unknown joint", "NaN", "beyond limits", "times not increasing", "wrong shape",
-             "start away from the current state", "moving torso")
+BAD_CASES = (
+    "unknown joint",
+    "NaN",
+    "beyond limits",
+    "times not increasing",
+    "wrong shape",
+    "start away from the current state",
+    "moving torso",
+)
 
 
 @pytest.mark.parametrize("case", BAD_CASES)
@@ -237,7 +244,9 @@ def test_bad_trajectories_raise_and_leave_the_world_alone(case):
     assert all(np.array_equal(after[2][n], before[2][n]) for n in before[2])
 
 
-@pytest.mark.parametrize("position, effort", [(0.2, 50.0), (-0.01, 50.0), (float("nan"), 50.0), (0.05, float("inf"))])
+@pytest.mark.parametrize(
+    "position, effort", [(0.2, 50.0), (-0.01, 50.0), (float("nan"), 50.0), (0.05, float("inf"))]
+)
 def test_bad_gripper_commands_raise(position, effort):
     sim = Simulation(load_task(WORLDS / "three_blocks"))
     before = _state(sim)

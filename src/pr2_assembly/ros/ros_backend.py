@@ -1,0 +1,149 @@
+"""The pipeline backend that goes through the ROS graph: planner services, simulator actions/services.
+
+Two-arm segments send both FollowJointTrajectory goals with the same ``header.stamp`` (a little in
+the future), so the simulator starts them on the same physics step.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import actionlib
+import rospy
+from visualization_msgs.msg import MarkerArray
+
+from pr2_assembly.arm_types import ArmPlan
+from pr2_assembly.errors import ErrorCode
+from pr2_assembly.plan_types import ObjectPlan, TaskPlan
+from pr2_assembly.ros.conversions import (
+    msg_to_motion,
+    msg_to_path,
+    msg_to_pose,
+    msg_to_step,
+    path_to_msg,
+    step_to_msg,
+    trajectory_to_msg,
+)
+from pr2_assembly.ros.markers import path_markers
+from pr2_assembly.ros.simulator_node import CONTROLLERS
+
+SERVICE_WAIT_S = 60.0
+START_DELAY_S = 0.3  # sim seconds between sending goals and their common start
+RENDER_WAIT_S = 1.5  # wall seconds for rviz to draw the latest state before a screenshot
+
+
+class RosBackend:
+    """Pipeline backend over ROS; ``capture``/``finish_images`` dump rviz frames (under Xvfb)."""
+
+    def __init__(self, task, images: bool = True):
+        from pr2_assembly import srv
+        from pr2_assembly.msg import FollowJointTrajectoryAction
+
+        if not rospy.core.is_initialized():
+            rospy.init_node("assemble", anonymous=False)
+        self.task, self.task_dir, self.images = task, str(task.root.resolve()), images
+        self.proxies = {name: self._proxy(name, cls) for name, cls in (
+            ("/task_planner/plan_task", srv.PlanTask), ("/object_planner/plan_object_paths", srv.PlanObjectPaths),
+            ("/arm_planner/plan_arm_motion", srv.PlanArmMotion), ("/simulator/command_gripper", srv.CommandGripper),
+            ("/simulator/get_part_poses", srv.GetPartPoses), ("/simulator/run_until_settled", srv.RunUntilSettled),
+            ("/simulator/evaluate", srv.EvaluateParts))}
+        from std_srvs.srv import Trigger
+
+        self.proxies["/simulator/reset"] = self._proxy("/simulator/reset", Trigger)
+        self.arms = {side: actionlib.SimpleActionClient(f"{ns}/follow_joint_trajectory", FollowJointTrajectoryAction)
+                     for side, ns in CONTROLLERS.items()}
+        for client in self.arms.values():
+            client.wait_for_server(rospy.Duration(SERVICE_WAIT_S))
+        self.paths_pub = rospy.Publisher("/assemble/paths", MarkerArray, queue_size=1, latch=True)
+
+    @staticmethod
+    def _proxy(name, cls):
+        rospy.wait_for_service(name, timeout=SERVICE_WAIT_S)
+        return rospy.ServiceProxy(name, cls)
+
+    # ------------------------------------------------------------------ planning
+    def plan_task(self, method: str) -> TaskPlan:
+        r = self.proxies["/task_planner/plan_task"](task_dir=self.task_dir, method=method)
+        steps = tuple(msg_to_step(s, i) for i, s in enumerate(r.steps))
+        return TaskPlan(r.success, r.message, ErrorCode(r.error_code), steps, method, r.heuristic_feasible,
+                        tuple(r.notes), r.planning_time_s)
+
+    def plan_object_paths(self, steps, planner: str, seed: int, budget_s: float) -> ObjectPlan:
+        r = self.proxies["/object_planner/plan_object_paths"](
+            task_dir=self.task_dir, steps=[step_to_msg(s) for s in steps], planner=planner, time_budget_s=budget_s,
+            seed=seed)
+        paths = tuple(msg_to_path(p, i) for i, p in enumerate(r.paths))
+        if paths:
+            self.paths_pub.publish(path_markers(paths, rospy.Time.now()))
+        return ObjectPlan(r.success, r.message, ErrorCode(r.error_code), paths, r.failed_part, r.planning_time_s)
+
+    def plan_arm_motion(self, steps, paths, seed: int, vel: float, acc: float) -> ArmPlan:
+        r = self.proxies["/arm_planner/plan_arm_motion"](
+            task_dir=self.task_dir, steps=[step_to_msg(s) for s in steps], paths=[path_to_msg(p) for p in paths],
+            seed=seed, velocity_scaling=vel, acceleration_scaling=acc)
+        motions = tuple(msg_to_motion(m) for m in r.motions)
+        return ArmPlan(r.success, r.message, ErrorCode(r.error_code), motions, r.failed_part, r.failed_waypoint)
+
+    # ------------------------------------------------------------------ execution
+    def reset(self) -> None:
+        self.proxies["/simulator/reset"]()
+
+    def execute_motion(self, motion) -> tuple[bool, str, tuple[str, ...]]:
+        """Each segment: gripper commands, then all its arms' trajectories from one start stamp."""
+        from pr2_assembly.msg import FollowJointTrajectoryGoal, GripperCommand
+
+        for segment in motion.segments:
+            for g in segment.gripper:
+                self.proxies["/simulator/command_gripper"](
+                    command=GripperCommand(arm=g.side, position=g.position_m, max_effort=g.max_effort_n))
+            per_arm = segment.per_arm()
+            if not per_arm:
+                continue
+            start = rospy.Time.now() + rospy.Duration.from_sec(START_DELAY_S)
+            for side, traj in per_arm.items():
+                self.arms[side].send_goal(FollowJointTrajectoryGoal(trajectory=trajectory_to_msg(traj, start)))
+            slipped, failures = set(), []
+            for side in per_arm:
+                self.arms[side].wait_for_result()
+                result = self.arms[side].get_result()
+                slipped.update(result.slipped_parts if result else ())
+                if result is None or result.error_code != 0:
+                    failures.append(f"{side}: {result.error_string if result else 'no result'}")
+            if failures:
+                return False, f"{segment.kind}: {'; '.join(failures)}", tuple(sorted(slipped))
+        return True, "executed", ()
+
+    def settle(self) -> None:
+        self.proxies["/simulator/run_until_settled"](max_duration_s=2.0)
+
+    def part_poses(self) -> dict:
+        r = self.proxies["/simulator/get_part_poses"]()
+        return {name: msg_to_pose(p) for name, p in zip(r.parts, r.poses)}
+
+    def evaluate(self) -> list:
+        r = self.proxies["/simulator/evaluate"](position_tolerance_m=0.0, orientation_tolerance_rad=0.0)
+        keys = ("part", "position_error_m", "orientation_error_rad", "slipped", "fell", "success")
+        return [{k: getattr(m, k) for k in keys} for m in r.results]
+
+    # ------------------------------------------------------------------ images
+    def capture(self, path: Path) -> None:
+        """Screenshot of the X display rviz draws on (needs DISPLAY, ImageMagick's import)."""
+        if not self.images or not os.environ.get("DISPLAY"):
+            return
+        path.parent.mkdir(parents=True, exist_ok=True)
+        time.sleep(RENDER_WAIT_S)
+        subprocess.run(["import", "-window", "root", str(path)], check=False, timeout=30)
+
+    def finish_images(self, folder: Path) -> None:
+        """A final frame, a contact sheet and a GIF of the step images."""
+        if not self.images or not os.environ.get("DISPLAY"):
+            return
+        self.capture(folder / "final.png")
+        frames = sorted(str(p) for p in folder.glob("step_*.png")) + [str(folder / "final.png")]
+        subprocess.run(["montage", *frames, "-tile", "3x", "-geometry", "512x360+4+4", str(folder / "contact_sheet.png")],
+                       check=False, timeout=120)
+        subprocess.run(["convert", "-delay", "100", "-loop", "0", *frames, "-resize", "640x", str(folder / "assembly.gif")],
+                       check=False, timeout=120)
