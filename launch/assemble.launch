@@ -5,9 +5,15 @@
   <arg name="seed" default="0"/>
   <arg name="planner" default="RRTConnect"/>
   <arg name="method" default="verified"/>
-  <arg name="out" default="$(find pr2_assembly)/out"/>
+  <arg name="out" default=""/>  <!-- empty: out/<task name> in the package -->
   <arg name="headless" default="true"/>
   <arg name="images" default="false"/>
+
+  <arg name="extra" default=""/>  <!-- more assemble options, e.g. "stop-after arm, with two leading dashes" -->
+  <arg name="image_flag" value="--no-images" unless="$(arg images)"/>
+  <arg name="image_flag" value="" if="$(arg images)"/>
+  <arg name="out_flag" value="" if="$(eval out == '')"/>
+  <arg name="out_flag" value="--out $(arg out)" unless="$(eval out == '')"/>
 
   <include file="$(find pr2_assembly)/launch/planners.launch">
     <arg name="planner" value="$(arg planner)"/>
@@ -19,5 +25,5 @@
   <include unless="$(arg headless)" file="$(find pr2_assembly)/launch/rviz.launch"/>
 
   <node pkg="pr2_assembly" type="assemble" name="assemble" output="screen" required="true"
-        args="--task $(arg task) --seed $(arg seed) --planner $(arg planner) --method $(arg method) --out $(arg out) --ros $(eval '' if arg('images') else '--no-images')"/>
+        args="--ros --task $(arg task) --seed $(arg seed) --planner $(arg planner) --method $(arg method) $(arg out_flag) $(arg image_flag) $(arg extra)"/>
 </launch>

@@ -15,6 +15,7 @@ import itertools
 import logging
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -27,7 +28,7 @@ from pr2_assembly.arm_types import (
 )
 from pr2_assembly.errors import ErrorCode
 from pr2_assembly.geometry import interpolate, interpolation_steps
-from pr2_assembly.grasps import offset_along_approach
+from pr2_assembly.grasps import gripper_poses_in_torso, offset_along_approach
 from pr2_assembly.kinematics import ArmKinematics
 
 _LOG = logging.getLogger(__name__)
@@ -322,16 +323,21 @@ def carried_along(name: str, poses: np.ndarray, holders: tuple[str, ...]):
     return lambda k: CarriedPart(name, poses[k], holders)
 
 
-def reachable(kin: dict, tool_targets: dict) -> bool:
-    """True if some arm has an IK solution for its tool target (a cheap check for other planners).
+def part_pose_reachable(task, part_name: str, part_pose: np.ndarray) -> bool:
+    """True if a listed grasp of the part has an IK solution at ``part_pose`` (4x4, world).
 
-    Parameters
-    ----------
-    kin : dict of str -> ArmKinematics
-    tool_targets : dict of str -> list of (4, 4) ndarray
-        Side -> candidate tool poses in torso_lift_link (e.g. part pose @ each grasp that side
-        may use, from :func:`pr2_assembly.grasps.gripper_poses_in_torso`).
+    A necessary condition for arm planning, cheap enough (~1-2 ms per pose) for an object
+    planner to prune poses the arms cannot hold; grasp proposals are not tried.
     """
-    return any(
-        kin[side].ik(target, kin[side].mid).success for side in tool_targets for target in tool_targets[side]
-    )
+    kin = _kinematics()
+    for grasp in task.part(part_name).grasps:
+        target = gripper_poses_in_torso(task, part_pose, grasp)
+        for side in ("right", "left") if grasp.arm == "any" else (grasp.arm,):
+            if kin[side].ik(target, kin[side].mid).success:
+                return True
+    return False
+
+
+@lru_cache(maxsize=1)
+def _kinematics() -> dict:
+    return {side: ArmKinematics(side) for side in ("right", "left")}

@@ -22,7 +22,7 @@ import numpy as np
 
 from pr2_assembly import arm_paths
 from pr2_assembly.arm_collision import ArmCollisionChecker
-from pr2_assembly.arm_paths import ArmContext, Follow, densify_path
+from pr2_assembly.arm_paths import ArmContext, Follow, densify_path, part_pose_reachable
 from pr2_assembly.arm_types import (
     DEFAULT_MAX_JOINT_STEP_RAD,
     HOME_POSITIONS,
@@ -52,7 +52,7 @@ from pr2_assembly.timing import check_scaling
 
 _LOG = logging.getLogger(__name__)
 
-__all__ = ["HOME_POSITIONS", "make_planner", "plan", "plan_step"]
+__all__ = ["HOME_POSITIONS", "make_planner", "part_pose_reachable", "plan", "plan_step"]
 
 CLOSE_INSIDE_M = 0.01
 """The close command aims this far inside the part so the fingers squeeze it."""
@@ -380,9 +380,17 @@ def _finish(planner: _Planner, motions: list, started: float) -> ArmPlan:
     elapsed = time.monotonic() - started
     motion_s = sum(m.duration_s for m in motions)
     message = f"{len(motions)} step motion(s), {motion_s:.1f} s of motion, planned in {elapsed:.1f} s"
+    _log_summary(motions)
     return ArmPlan(
         True, message, ErrorCode.SUCCESS, tuple(motions), planning_time_s=elapsed, final_positions=final
     )
+
+
+def _log_summary(motions) -> None:
+    _LOG.info("%-16s %-11s %-26s %9s %9s", "part", "arms", "grasps", "motion s", "planned s")
+    for m in motions:
+        _LOG.info("%-16s %-11s %-26s %9.1f %9.2f", m.part, "+".join(m.arms), "+".join(m.grasp_names),
+                  m.duration_s, m.planning_time_s)  # fmt: skip
 
 
 def _check_inputs(steps, paths) -> None:

@@ -33,6 +33,8 @@ APPROACH_CLEARANCE_M = 0.02
 GRASP_DEPTH_M = 0.015
 """Tool point this far inside the part from the face the fingers come over."""
 SEAM_GAP_M = 0.001
+DISTINCT_M = 0.03
+"""Proposals closer than this (same axes) count as one."""
 ANTIPODAL_COS = math.cos(math.radians(10.0))
 GRIPPER_SQUEEZE_N = 50.0
 """Squeeze force of a closing PR2 gripper: the ``max_effort`` the planner commands, N."""
@@ -237,7 +239,7 @@ def _approaches(closing: np.ndarray, count: int) -> np.ndarray:
 
 def _is_duplicate(pose: np.ndarray, chosen: list[np.ndarray]) -> bool:
     for other in chosen:
-        close = np.linalg.norm(pose[:3, 3] - other[:3, 3]) < 0.01 and pose[:3, 0] @ other[:3, 0] > 0.98
+        close = np.linalg.norm(pose[:3, 3] - other[:3, 3]) < DISTINCT_M and pose[:3, 0] @ other[:3, 0] > 0.98
         if close and abs(pose[:3, 1] @ other[:3, 1]) > 0.98:
             return True
     return False

@@ -46,6 +46,7 @@ MIN_INSERT_M = 0.05
 ROOM_M = 0.02  # the straight lines end where the part has this much room on every side
 LINE_EXTRA_M = 0.02  # ... or, where it never has, this far beyond the first margin-clear pose
 MAX_LINE_M = 0.40
+MAX_LIFT_M = 0.25  # the depart rises to the pre-insertion level, at most this far
 WAYPOINT_STEP_M = 0.01
 WAYPOINT_STEP_RAD = math.radians(2.0)
 
@@ -71,15 +72,17 @@ def _shifted(pose: np.ndarray, offset: np.ndarray) -> np.ndarray:
     return out
 
 
-def _straight_out(probes: StepProbes, pose: np.ndarray, direction: np.ndarray, min_m: float, what: str):
+def _straight_out(probes: StepProbes, pose: np.ndarray, direction: np.ndarray, lengths, what: str) -> float:
     """Length (m) of the straight move from ``pose`` along unit ``direction`` that ends in the open.
 
-    The line is sampled every ``LINE_STEP_M`` with the contact-tolerant probe. It ends at the
-    first pose, at least ``min_m`` out, with ``ROOM_M`` of room on every side, so that the
-    planner starts in the open (a block lifted from between parked blocks must clear their
-    tops). Where there is never that much room, it ends ``LINE_EXTRA_M`` beyond the first
-    margin-clear pose. Raises :class:`_FailureError` when blocked before either.
+    ``lengths = (min_m, want_m)``. The line is sampled every ``LINE_STEP_M`` with the
+    contact-tolerant probe. It ends at the first pose at least ``want_m`` out with ``ROOM_M`` of
+    room on every side, so that the planner starts in the open (a block lifted from between
+    parked blocks must clear their tops); if the line is blocked first, at the last such pose
+    at least ``min_m`` out; where there is never that much room, ``LINE_EXTRA_M`` beyond the
+    first margin-clear pose. Raises :class:`_FailureError` when blocked before any of them.
     """
+    min_m, want_m = lengths
     first_clear = fallback = None
     for k in range(1, round(MAX_LINE_M / LINE_STEP_M) + 1):
         length = k * LINE_STEP_M
@@ -94,8 +97,10 @@ def _straight_out(probes: StepProbes, pose: np.ndarray, direction: np.ndarray, m
             continue
         first_clear = length if first_clear is None else first_clear
         if length >= min_m - 1e-9 and probes.room.free(moved):
-            return length
-        if fallback is None and length >= max(min_m, first_clear + LINE_EXTRA_M) - 1e-9:
+            if length >= want_m - 1e-9:
+                return length
+            fallback = length  # the best so far: in the open, though short of want_m
+        elif fallback is None and length >= max(min_m, first_clear + LINE_EXTRA_M) - 1e-9:
             fallback = length
     if fallback is not None:
         return fallback
@@ -115,7 +120,7 @@ def approach_clear(
         scene or Scene(task), world_poses, part, (CLEARANCE_M, CONTACT_TOLERANCE_M, ROOM_M)
     )
     try:
-        _straight_out(probes, target, -_unit(approach), MIN_INSERT_M, "backing out")
+        _straight_out(probes, target, -_unit(approach), (MIN_INSERT_M, MIN_INSERT_M), "backing out")
     except _FailureError:
         return False
     return True
@@ -186,7 +191,13 @@ def _transfer(
 ) -> se3_planning.TransferResult:
     fraction = se3_planning.resolution_fraction(*task.workspace, CHECK_STEP_M, probes.radius)
     result = se3_planning.plan_transfer(
-        probes.margin.free_rt, ends[0], ends[1], task.workspace, fraction=fraction, **settings
+        probes.margin.free_rt,
+        ends[0],
+        ends[1],
+        task.workspace,
+        fraction=fraction,
+        radius_m=probes.radius,
+        **settings,
     )
     stats.checks += result.checks
     stats.ompl_s += result.ompl_s
@@ -210,9 +221,12 @@ def _plan_part(
     _check_inside(task, {"start": step.start, "target": step.target})
     _check_endpoints(probes, step)
     depart, approach = _unit(step.depart), _unit(step.approach)
-    lift = _straight_out(probes, step.start, depart, MIN_DEPART_M, "lifting out of the start")
-    back = _straight_out(probes, step.target, -approach, MIN_INSERT_M, "backing out of the target")
-    depart_end, pre_insert = _shifted(step.start, lift * depart), _shifted(step.target, -back * approach)
+    back = _straight_out(probes, step.target, -approach, (MIN_INSERT_M,) * 2, "backing out of the target")
+    pre_insert = _shifted(step.target, -back * approach)
+    # Lift as high as the pre-insertion pose (along the depart axis), as a person would.
+    level = float(np.clip((pre_insert[:3, 3] - step.start[:3, 3]) @ depart, MIN_DEPART_M, MAX_LIFT_M))
+    lift = _straight_out(probes, step.start, depart, (MIN_DEPART_M, level), "lifting out of the start")
+    depart_end = _shifted(step.start, lift * depart)
     _check_inside(task, {"lift-off pose": depart_end, "pre-insertion pose": pre_insert})
     result = _transfer(probes, task, (depart_end, pre_insert), settings, stats)
     for transfer, smoothed in ((result.smoothed, True), (result.raw, False)):

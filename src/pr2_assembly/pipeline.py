@@ -17,7 +17,7 @@ import numpy as np
 
 from pr2_assembly import arm_planner, object_planner, task_planner
 from pr2_assembly.arm_types import ArmPlan, StepMotion
-from pr2_assembly.errors import ErrorCode
+from pr2_assembly.errors import AssemblyError, ErrorCode
 from pr2_assembly.geometry import pose_error
 from pr2_assembly.plan_types import ObjectPlan, TaskPlan
 from pr2_assembly.task import Task
@@ -110,13 +110,16 @@ class InProcessBackend:
 
     def execute_motion(self, motion: StepMotion) -> tuple[bool, str, tuple[str, ...]]:
         """Run a step's segments in order: gripper commands, then the trajectory of its arms."""
-        for segment in motion.segments:
-            for command in segment.gripper:
-                self.sim.command_gripper(command.side, command.position_m, command.max_effort_n)
-            if segment.trajectory is not None:
-                result = self.sim.execute_many(list(segment.per_arm().values()))
-                if not result.success:
-                    return False, f"{segment.kind}: {result.message}", result.slipped_parts
+        try:
+            for segment in motion.segments:
+                for command in segment.gripper:
+                    self.sim.command_gripper(command.side, command.position_m, command.max_effort_n)
+                if segment.trajectory is not None:
+                    result = self.sim.execute_many(list(segment.per_arm().values()))
+                    if not result.success:
+                        return False, f"{segment.kind}: {result.message}", result.slipped_parts
+        except AssemblyError as exc:  # the simulator refused a command (e.g. the arm is off its path)
+            return False, f"{segment.kind}: rejected by the simulator: {exc}", ()
         return True, "executed", ()
 
     def settle(self) -> None:
@@ -183,6 +186,7 @@ def _record_plan(report: AssemblyReport) -> None:
 
 
 def _execute(backend, report: AssemblyReport, steps, progress, on_step) -> None:
+    """Execute the steps in order; stop at the first that fails (the arms are then off the plan)."""
     backend.reset()
     motions = list(report.arm_plan.motions)
     for k, (step, motion, step_report) in enumerate(zip(steps, motions, report.steps), start=1):
@@ -193,14 +197,16 @@ def _execute(backend, report: AssemblyReport, steps, progress, on_step) -> None:
         step_report.executed, step_report.message = ok, message
         step_report.slipped = step.part in slipped
         step_report.position_error_m, step_report.orientation_error_rad = round(pos, 5), round(rot, 5)
+        elapsed = time.perf_counter() - started
         progress(
             f"[{k}/{len(steps)}] {step.part} ({step.stage}, {step_report.arm}): {message}, "
-            f"error {pos * 1000:.1f} mm / {np.degrees(rot):.2f} deg, {time.perf_counter() - started:.1f} s"
+            f"error {pos * 1000:.1f} mm / {np.degrees(rot):.2f} deg, {elapsed:.1f} s"
         )
         if on_step:
             on_step(k, step)
-    for motion in motions[len(steps) :]:  # the return home after the last step
-        _timed(report, "sim", lambda m=motion: backend.execute_motion(m))
+        if not ok:
+            progress(f"stopping: step {k} failed, {len(steps) - k} step(s) not executed")
+            return
 
 
 def assemble(

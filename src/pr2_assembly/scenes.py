@@ -198,7 +198,12 @@ def table() -> SceneBuilder:
         (-1, 1): "leg_near_left",
     }
     for (sx, sy), name in names.items():
-        start = (0.62 if sx > 0 else 0.48, sy * 0.33, TABLE_TOP_Z + leg_len / 2)
+        # staggered so that the side grasp (approach +x) of a far leg passes beside the near leg
+        start = (
+            (0.62, sy * 0.40, TABLE_TOP_Z + leg_len / 2)
+            if sx > 0
+            else (0.48, sy * 0.27, TABLE_TOP_Z + leg_len / 2)
+        )
         goal = (base_xyz[0] + sx * 0.11, sy * 0.075, leg_z_goal)
         scene.part(name, "leg", [((leg_w, leg_w, leg_len), (0, 0, 0))], pose(start), pose(goal), leg_grasp)
     # The right arm holds the top board by its right-hand edge: top-down while it stands in the

@@ -85,8 +85,11 @@ def seed_ompl(seed: int) -> None:
         util.setLogLevel(util.LOG_WARN)
 
 
-def make_space(lower, upper):
-    """An ``SE3StateSpace`` whose translation is bounded by ``lower``/``upper`` (3,) in m."""
+def make_space(lower, upper, rotation_weight: float = 1.0):
+    """An ``SE3StateSpace`` whose translation is bounded by ``lower``/``upper`` (3,) in m.
+
+    ``rotation_weight`` multiplies the SO(3) distance (half the rotation angle) in the metric.
+    """
     base, _, _ = _ompl()
     space = base.SE3StateSpace()
     bounds = base.RealVectorBounds(3)
@@ -94,6 +97,7 @@ def make_space(lower, upper):
         bounds.setLow(axis, float(lower[axis]))
         bounds.setHigh(axis, float(upper[axis]))
     space.setBounds(bounds)
+    space.setSubspaceWeight(1, float(rotation_weight))
     return space
 
 
@@ -245,6 +249,7 @@ def plan_transfer(
     time_budget_s: float = 1.0,
     seed: int = 0,
     fraction: float = 1e-3,
+    radius_m: float | None = None,
     smooth: bool = True,
 ) -> TransferResult:
     """Plan a free path of the part from ``start`` to ``goal`` (4x4) with OMPL.
@@ -259,12 +264,16 @@ def plan_transfer(
         Planner name (one of :data:`PLANNERS`), wall-time cap of ``solve`` (s), OMPL seed.
     fraction : float
         State validity checking resolution (see :func:`resolution_fraction`).
+    radius_m : float, optional
+        Part radius (m). When given, the metric weighs rotation by it (translation +
+        ``radius_m`` x angle bounds the motion of every part point), so that nearest-neighbour
+        queries of small parts are not dominated by orientation; default: OMPL's weight 1.
     smooth : bool
         Smooth with :func:`smooth_path` (OMPL's PathSimplifier plus orientation straightening).
     """
     base, _, _ = _ompl()
     seed_ompl(seed)  # before anything allocates an RNG
-    space = make_space(*bounds)
+    space = make_space(*bounds, rotation_weight=1.0 if radius_m is None else 2.0 * radius_m)
     checker = CountingChecker(valid)
     setup = _setup(space, checker, start, goal, planner, fraction)
     pdef = setup.getProblemDefinition()

@@ -264,7 +264,6 @@ class Grasp:
         """Remove the constraint."""
         self.ball.attach(None, None)
         self.motor.attach(None, None)
-        self.part_body.enable()
 
     def part_in_tool(self, arm: SimArm) -> np.ndarray:
         """Pose (4x4) of the part body frame in the tool frame (for teleporting with the arm)."""
@@ -337,6 +336,7 @@ def _open(sim, arm: SimArm, position_m: float) -> GripperResult:
         if grasp.side == arm.side:
             grasp.release()
             del sim.grasps[key]
+            sim.parts[grasp.part].wake()
             sim.parts[grasp.part].reference = sim.parts[grasp.part].pose()
     _move_fingers(sim, arm, position_m)
     for part in sim.parts.values():
@@ -352,6 +352,7 @@ def _close(sim, arm: SimArm, position_m: float, squeeze: float) -> GripperResult
     name, patch = found
     part = sim.parts[name]
     part.ignore_side.add(arm.side)  # the grasp constraint replaces the finger contacts
+    part.wake()
     _move_fingers(sim, arm, patch.closed_gap)
     s = sim.settings
     grasp = Grasp(

@@ -28,28 +28,32 @@ from pr2_assembly.kinematic_tree import ArmTree, origin_matrix
 _LOG = logging.getLogger(__name__)
 
 # Collision categories (ODE category/collide bits): robot-robot pairs are never tested.
-CAT_STATIC, CAT_PART, CAT_ARM, CAT_ROBOT_STATIC = 1, 2, 4, 8
+# A pair is tested if (cat1 & collide2) or (cat2 & collide1). Sleeping parts are tested only
+# against arms and awake parts (which wake them).
+CAT_STATIC, CAT_PART, CAT_ARM, CAT_ROBOT_STATIC, CAT_SLEEPING = 1, 2, 4, 8, 16
 COLLIDE_BITS = {
     CAT_STATIC: CAT_PART | CAT_ARM,
     CAT_PART: CAT_STATIC | CAT_PART | CAT_ARM | CAT_ROBOT_STATIC,
     CAT_ARM: CAT_STATIC | CAT_PART,
     CAT_ROBOT_STATIC: CAT_PART,
+    CAT_SLEEPING: CAT_ARM | CAT_PART,
 }
 TORSO_JOINT = "torso_lift_joint"
 
-# Arm position-controller gains: joint suffix -> (p in N m/rad, d in N m s/rad). p is Gazebo's PR2
-# arm controller (pr2_controller_configuration_gazebo, pr2_arm_controllers.yaml: 2400/18, 1200/10,
-# 1000/6, 700/4, 300/6, 300/4, 300/4; integral terms left out). d is raised on the big joints to
-# about critical damping of the counterbalanced arm (Gazebo's d alone rings at zeta ~ 0.1 there);
-# with the velocity feed-forward this costs no lag.
+# Arm position-controller gains: joint suffix -> (p in N m/rad, d in N m s/rad). Gazebo's PR2 arm
+# controllers (pr2_controller_configuration_gazebo, pr2_arm_controllers.yaml) use p = 2400, 1200,
+# 1000, 700, 300, 300, 300 with d = 18, 10, 6, 4, 6, 4, 4 plus integral terms. Without the integral
+# term the tracking error under acceleration is about I qdd / p (2 mrad, 1.6 mm at the tool), more
+# than the 0.5 mm clearance of a leg in its hole, so p here is 5x Gazebo's and d = p / 100 s
+# (position loop 100 /s, well damped; the implicit motor damping keeps it stable).
 ARM_GAINS = (
-    ("shoulder_pan_joint", 2400.0, 120.0),
-    ("shoulder_lift_joint", 1200.0, 80.0),
-    ("upper_arm_roll_joint", 1000.0, 15.0),
-    ("elbow_flex_joint", 700.0, 30.0),
-    ("forearm_roll_joint", 300.0, 6.0),
-    ("wrist_flex_joint", 300.0, 6.0),
-    ("wrist_roll_joint", 300.0, 4.0),
+    ("shoulder_pan_joint", 12000.0, 120.0),
+    ("shoulder_lift_joint", 6000.0, 60.0),
+    ("upper_arm_roll_joint", 5000.0, 50.0),
+    ("elbow_flex_joint", 3500.0, 35.0),
+    ("forearm_roll_joint", 1500.0, 15.0),
+    ("wrist_flex_joint", 1500.0, 15.0),
+    ("wrist_roll_joint", 1500.0, 15.0),
 )
 
 

@@ -100,11 +100,31 @@ class SimPart:
     idle_steps: int = 0
     ignore_side: set = field(default_factory=set)  # grippers it does not touch (held / slipped)
 
+    asleep: bool = False
+
     def pose(self) -> np.ndarray:
         """Pose (4x4) of the part's mesh frame."""
         pose = sr.body_pose(self.body)
         pose[:3, 3] -= pose[:3, :3] @ self.com
         return pose
+
+    def sleep(self) -> None:
+        """Freeze the body; its geoms then meet only arms and awake parts."""
+        self.body.disable()
+        self._categorise(sr.CAT_SLEEPING)
+        self.asleep, self.idle_steps = True, 0
+
+    def wake(self) -> None:
+        """Undo :meth:`sleep`."""
+        self.body.enable()
+        if self.asleep:
+            self._categorise(sr.CAT_PART)
+            self.asleep = False
+
+    def _categorise(self, category: int) -> None:
+        for geom in self.geoms:
+            geom.setCategoryBits(category)
+            geom.setCollideBits(sr.COLLIDE_BITS[category])
 
 
 def _boxes(mesh) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -166,6 +186,7 @@ class Simulation:
         self.grasps: dict[str, sim_grasp.Grasp] = {}
         self.slips: list[tuple[float, str, str]] = []  # (time s, part, side)
         self.steps = 0
+        self._to_wake: list[str] = []
         self._contact_mode = ode.ContactApprox1 | ode.ContactSoftERP | ode.ContactSoftCFM
         self._sleep_steps = max(1, round(s.sleep_s / s.step_s))
         for side in ("right", "left"):
@@ -228,6 +249,8 @@ class Simulation:
         """One step: contacts, ODE step, joint readings, grasp loads, sleeping, observer (the joint
         motors keep the speeds last set by :meth:`SimRobot.drive`)."""
         self.space.collide(None, self._near)
+        while self._to_wake:
+            self.parts[self._to_wake.pop()].wake()
         self.world.step(self.settings.step_s)
         self.contacts.empty()
         self.steps += 1
@@ -244,20 +267,37 @@ class Simulation:
 
     def _near(self, _data, g1, g2) -> None:
         b1, b2 = g1.getBody(), g2.getBody()
-        if (b1 is None or not b1.isEnabled()) and (b2 is None or not b2.isEnabled()):
+        awake1, awake2 = b1 is not None and b1.isEnabled(), b2 is not None and b2.isEnabled()
+        if not (awake1 or awake2):
             return
         side1, side2 = getattr(g1, "side", None), getattr(g2, "side", None)
-        if side1 or side2:  # robot link against a part: skip the grippers a part ignores
+        if side1 or side2:  # robot link against a part: skip the arms a part ignores
             part = self.parts.get(getattr(g2 if side1 else g1, "owner", None))
             if part is not None and (side1 or side2) in part.ignore_side:
                 return
         s = self.settings
-        for contact in ode.collide(g1, g2)[: s.max_contacts]:
+        contacts = ode.collide(g1, g2)[: s.max_contacts]
+        if contacts and not (awake1 and awake2) and b1 is not None and b2 is not None:
+            b1, b2 = self._touch_sleeper(g1, b1, awake1, g2, b2)
+        for contact in contacts:
             contact.setMode(self._contact_mode)
             contact.setMu(s.mu)
             contact.setSoftERP(s.contact_erp)
             contact.setSoftCFM(s.contact_cfm)
             ode.ContactJoint(self.world, self.contacts, contact).attach(b1, b2)
+
+    def _touch_sleeper(self, g1, b1, awake1: bool, g2, b2):
+        """An awake body touches a sleeping part: an arm or a moving part wakes it (after the
+        collide pass: the space is locked now); a slow part just leans on it as on a static body
+        (else two resting parts would keep waking each other)."""
+        mover, mover_geom, sleeper_geom = (b1, g1, g2) if awake1 else (b2, g2, g1)
+        lin_tol, ang_tol = self.settings.sleep_speed
+        if getattr(mover_geom, "side", None) or (
+            np.linalg.norm(mover.getLinearVel()) > lin_tol or np.linalg.norm(mover.getAngularVel()) > ang_tol
+        ):
+            self._to_wake.append(sleeper_geom.owner)
+            return b1, b2
+        return (b1, None) if awake1 else (None, b2)
 
     def _check_grasps(self) -> None:
         for key, grasp in list(self.grasps.items()):
@@ -268,6 +308,7 @@ class Simulation:
         grasp.release()
         del self.grasps[key]
         part = self.parts[grasp.part]
+        part.wake()
         part.slipped = True
         part.reference = part.pose()
         self.slips.append((self.time_s, grasp.part, grasp.side))
@@ -292,8 +333,7 @@ class Simulation:
             )
             part.idle_steps = part.idle_steps + every if slow else 0
             if part.idle_steps >= self._sleep_steps:
-                body.disable()
-                part.idle_steps = 0
+                part.sleep()
 
     # ------------------------------------------------------------------ queries
     def joint_positions(self) -> dict[str, float]:

@@ -246,3 +246,10 @@ def test_joint_move_goes_around_an_obstacle_with_rrtconnect():
     np.testing.assert_allclose(path[-1], q_b)
     assert np.abs(np.diff(path, axis=0)).max() <= 0.05 + 1e-9
     assert all(checker.check({"right": (q, 0.0)}) == "" for q in path)
+
+
+def test_part_pose_reachable():
+    task = load_task(WORLDS / "three_blocks")
+    part = task.part("block_a")
+    assert arm_planner.part_pose_reachable(task, "block_a", part.initial)
+    assert not arm_planner.part_pose_reachable(task, "block_a", translation(2.0, 0.0, 0.0) @ part.initial)

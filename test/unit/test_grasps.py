@@ -103,7 +103,7 @@ def test_one_arm_holdability(tasks):
     block = tasks["three_blocks"].part("block_a")
     assert all(gr.one_arm_can_hold(block, g) for g in block.grasps)
     top = tasks["table"].part("top_board")
-    assert gr.one_arm_can_hold(top, top.grasp("front_edge"))
+    assert all(gr.one_arm_can_hold(top, g) for g in top.grasps)  # the paper carries it with one arm
     assert gr.grasp_utilisation(board, board.grasp("end_right")) > 1.0  # it would slip
 
 

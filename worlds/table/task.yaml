@@ -68,7 +68,7 @@ parts:
   mesh: meshes/leg.stl
   initial:
   - 0.62
-  - -0.33
+  - -0.4
   - 0.68
   - 0.0
   - 0.0
@@ -96,7 +96,7 @@ parts:
   mesh: meshes/leg.stl
   initial:
   - 0.62
-  - 0.33
+  - 0.4
   - 0.68
   - 0.0
   - 0.0
@@ -114,7 +114,7 @@ parts:
   mesh: meshes/leg.stl
   initial:
   - 0.48
-  - -0.33
+  - -0.27
   - 0.68
   - 0.0
   - 0.0
@@ -132,7 +132,7 @@ parts:
   mesh: meshes/leg.stl
   initial:
   - 0.48
-  - 0.33
+  - 0.27
   - 0.68
   - 0.0
   - 0.0

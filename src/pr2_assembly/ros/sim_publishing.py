@@ -46,9 +46,10 @@ class SimPublisher:
             markers.append(marker)
         return markers
 
-    def publish(self, sim) -> None:
-        """Clock, joint states and part frames at the current sim time."""
-        stamp = rospy.Time.from_sec(sim.time_s)
+    def publish(self, node) -> None:
+        """Clock, joint states and part frames at the node's current time (physics thread only)."""
+        sim = node.sim
+        stamp = rospy.Time.from_sec(node.now_s())
         self.clock.publish(Clock(clock=stamp))
         positions = sim.joint_positions()
         velocities = sim.joint_velocities()

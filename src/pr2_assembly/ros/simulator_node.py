@@ -69,9 +69,10 @@ class SimulatorNode:
         self.sim.observer = self._observe
         self.jobs: queue.Queue[Job] = queue.Queue()
         self.trajectories: list[Job] = []  # goals waiting for their start time
+        self.clock_offset_s = 0.0
         self._wall_start, self._sim_start = time.monotonic(), 0.0
-        self.publisher.publish(self.sim)
-        self.publisher.latch_scene(rospy.Time.from_sec(self.sim.time_s))
+        self.publisher.publish(self)
+        self.publisher.latch_scene(rospy.Time.from_sec(self.now_s()))
         self.servers = {side: self._action_server(side) for side in CONTROLLERS}
         sim_services.advertise(self)
         rospy.Service("~reset", Trigger, self._reset)
@@ -91,7 +92,7 @@ class SimulatorNode:
     def _physics_loop(self) -> None:
         while not rospy.is_shutdown():
             self._take_jobs()
-            due = [j for j in self.trajectories if j.start_s <= self.sim.time_s + 1e-9]
+            due = [j for j in self.trajectories if j.start_s <= self.now_s() + 1e-9]
             if due:
                 self.trajectories = [j for j in self.trajectories if j not in due]
                 self._execute_together(due)
@@ -127,8 +128,8 @@ class SimulatorNode:
         self.sim.step(steps)
         self._pace(max(self.settings.real_time_factor, 1.0) if self.settings.real_time_factor else 1.0)
 
-    def _observe(self, sim) -> None:
-        self.publisher.publish(sim)
+    def _observe(self, _sim) -> None:
+        self.publisher.publish(self)
         if self.settings.real_time_factor > 0:
             self._pace(self.settings.real_time_factor)
 
@@ -141,6 +142,16 @@ class SimulatorNode:
 
     def _resync(self) -> None:
         self._wall_start, self._sim_start = time.monotonic(), self.sim.time_s
+
+    def now_s(self) -> float:
+        """Node time (s): sim time plus the time of earlier runs, so /clock never goes back on reset."""
+        return self.clock_offset_s + self.sim.time_s
+
+    def _reset_world(self, sim) -> None:
+        self.clock_offset_s += sim.time_s
+        sim.reset()
+        self.publisher.publish(self)
+        self._resync()
 
     # ---------------------------------------------------------------- interfaces
     def _action_server(self, side: str):
@@ -158,8 +169,7 @@ class SimulatorNode:
 
     def _reset(self, _request):
         try:
-            self.run(lambda sim: sim.reset())
-            self.publisher.publish(self.sim)
+            self.run(self._reset_world)
             return TriggerResponse(success=True, message=f"reset {self.task.name} to its initial state")
         except AssemblyError as exc:
             return TriggerResponse(success=False, message=str(exc))
