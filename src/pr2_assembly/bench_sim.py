@@ -1,11 +1,12 @@
 """Simulation benchmark: real-time factor and tracking error executing the table scene's motions.
 
-Source of the motions, in order of preference: ``trajectories`` given by the caller; the arm
-planner's plan of the task (``pipeline.assemble(..., stop_after="arm")``), executed segment by
-segment with its gripper commands; else a synthetic set: each arm, then both together, swept
-through joint-space waypoints clear of the table, timed at the pr2_moveit_config limits
-(about 20 s of simulated time). Only execution is timed (not planning or building the world).
-Last line: ``sim: rtf=<x> max_tracking_err_rad=<e>``.
+Motions: ``trajectories`` given by the caller, or the arm planner's plan of the task (task ->
+object -> arm planners in process; if a step cannot be planned, the steps before it), executed
+step by step as the pipeline does (gripper commands, trajectories, settling); then, as a second
+row, a synthetic set: each arm, then both together, swept through joint-space waypoints clear of
+the table at the pr2_moveit_config limits (30 s of simulated time). Only execution is timed (not
+planning or building the world). Last line, from the first row:
+``sim: rtf=<x> max_tracking_err_rad=<e>``.
 """
 
 from __future__ import annotations

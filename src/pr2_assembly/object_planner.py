@@ -1,7 +1,7 @@
 """Object planning (paper IV.C): a collision-free SE(3) path for each step of a task plan.
 
 Each path has the shape the paper found natural: a straight *depart* along the step's removal
-direction until the part clears everything by the margin, a free *transfer* planned by OMPL
+direction until the part has some room on every side, a free *transfer* planned by OMPL
 (:mod:`pr2_assembly.se3_planning`) and smoothed by its PathSimplifier, and a straight *insert*
 along the step's approach direction from a pre-insertion pose into the target. Obstacles are the
 scene's obstacles and every other part at its current pose (placed or not yet moved).
@@ -46,7 +46,6 @@ MIN_INSERT_M = 0.05
 ROOM_M = 0.02  # the straight lines end where the part has this much room on every side
 LINE_EXTRA_M = 0.02  # ... or, where it never has, this far beyond the first margin-clear pose
 MAX_LINE_M = 0.40
-MAX_LIFT_M = 0.25  # the depart rises to the pre-insertion level, at most this far
 WAYPOINT_STEP_M = 0.01
 WAYPOINT_STEP_RAD = math.radians(2.0)
 
@@ -66,46 +65,22 @@ class _FailureError(Exception):
         self.code = code
 
 
+def _paddings(clearance_m: float) -> tuple[float, float, float]:
+    return clearance_m, CONTACT_TOLERANCE_M, ROOM_M
+
+
 def _shifted(pose: np.ndarray, offset: np.ndarray) -> np.ndarray:
     out = pose.copy()
     out[:3, 3] += offset
     return out
 
 
-def _straight_out(probes: StepProbes, pose: np.ndarray, direction: np.ndarray, lengths, what: str) -> float:
-    """Length (m) of the straight move from ``pose`` along unit ``direction`` that ends in the open.
-
-    ``lengths = (min_m, want_m)``. The line is sampled every ``LINE_STEP_M`` with the
-    contact-tolerant probe. It ends at the first pose at least ``want_m`` out with ``ROOM_M`` of
-    room on every side, so that the planner starts in the open (a block lifted from between
-    parked blocks must clear their tops); if the line is blocked first, at the last such pose
-    at least ``min_m`` out; where there is never that much room, ``LINE_EXTRA_M`` beyond the
-    first margin-clear pose. Raises :class:`_FailureError` when blocked before any of them.
-    """
-    min_m, want_m = lengths
-    first_clear = fallback = None
-    for k in range(1, round(MAX_LINE_M / LINE_STEP_M) + 1):
-        length = k * LINE_STEP_M
-        moved = _shifted(pose, length * direction)
-        if not probes.contact.free(moved):
-            if fallback is not None:
-                return fallback
-            blockers = probes.blockers(moved, -CONTACT_TOLERANCE_M)
-            reason = f"{what} along {_vec(direction)} blocked by {blockers} at {length:.3f} m"
-            raise _FailureError(ErrorCode.NO_PATH, reason)
-        if not probes.margin.free(moved):
-            continue
-        first_clear = length if first_clear is None else first_clear
-        if length >= min_m - 1e-9 and probes.room.free(moved):
-            if length >= want_m - 1e-9:
-                return length
-            fallback = length  # the best so far: in the open, though short of want_m
-        elif fallback is None and length >= max(min_m, first_clear + LINE_EXTRA_M) - 1e-9:
-            fallback = length
-    if fallback is not None:
-        return fallback
-    reason = f"{what} along {_vec(direction)}: no pose within {MAX_LINE_M:.2f} m clears by the margin"
-    raise _FailureError(ErrorCode.NO_PATH, reason)
+def _straight_out(probes: StepProbes, pose: np.ndarray, direction: np.ndarray, min_m: float, what: str):
+    """Length (m) of the straight move out of ``pose`` (see :meth:`StepProbes.line_out`)."""
+    length, reason = probes.line_out(pose, direction, min_m, LINE_STEP_M, LINE_EXTRA_M, MAX_LINE_M)
+    if length is None:
+        raise _FailureError(ErrorCode.NO_PATH, f"{what} {reason}")
+    return length
 
 
 def approach_clear(
@@ -120,14 +95,10 @@ def approach_clear(
         scene or Scene(task), world_poses, part, (CLEARANCE_M, CONTACT_TOLERANCE_M, ROOM_M)
     )
     try:
-        _straight_out(probes, target, -_unit(approach), (MIN_INSERT_M, MIN_INSERT_M), "backing out")
+        _straight_out(probes, target, -_unit(approach), MIN_INSERT_M, "backing out")
     except _FailureError:
         return False
     return True
-
-
-def _vec(direction: np.ndarray) -> str:
-    return "[" + ", ".join(f"{v:+.2f}" for v in direction) + "]"
 
 
 def _path_free(probes: StepProbes, poses: list, phases: list) -> bool:
@@ -221,12 +192,9 @@ def _plan_part(
     _check_inside(task, {"start": step.start, "target": step.target})
     _check_endpoints(probes, step)
     depart, approach = _unit(step.depart), _unit(step.approach)
-    back = _straight_out(probes, step.target, -approach, (MIN_INSERT_M,) * 2, "backing out of the target")
-    pre_insert = _shifted(step.target, -back * approach)
-    # Lift as high as the pre-insertion pose (along the depart axis), as a person would.
-    level = float(np.clip((pre_insert[:3, 3] - step.start[:3, 3]) @ depart, MIN_DEPART_M, MAX_LIFT_M))
-    lift = _straight_out(probes, step.start, depart, (MIN_DEPART_M, level), "lifting out of the start")
-    depart_end = _shifted(step.start, lift * depart)
+    lift = _straight_out(probes, step.start, depart, MIN_DEPART_M, "lifting out of the start")
+    back = _straight_out(probes, step.target, -approach, MIN_INSERT_M, "backing out of the target")
+    depart_end, pre_insert = _shifted(step.start, lift * depart), _shifted(step.target, -back * approach)
     _check_inside(task, {"lift-off pose": depart_end, "pre-insertion pose": pre_insert})
     result = _transfer(probes, task, (depart_end, pre_insert), settings, stats)
     for transfer, smoothed in ((result.smoothed, True), (result.raw, False)):
@@ -280,7 +248,7 @@ def _plan_step(
     began, stats = time.perf_counter(), _StepStats()
     clearance = settings.pop("clearance_m")
     try:
-        probes = StepProbes.build(scene, world_poses, step.part, (clearance, CONTACT_TOLERANCE_M, ROOM_M))
+        probes = StepProbes.build(scene, world_poses, step.part, _paddings(clearance))
         poses, phases = _plan_part(task, step, probes, settings, stats)
     except _FailureError as failure:
         message = f"{step.part}: {failure}"

@@ -110,10 +110,45 @@ class StepProbes:
         probes = [PartProbe(pieces, pad, manager) for pad in (clearance, 0.0, -tolerance, room)]
         return cls(world, pieces, scene.radius[part], *probes)
 
+    def line_out(self, pose, direction, min_m: float, step_m: float, extra_m: float, max_m: float):
+        """Length (m) of a straight move of the part from ``pose`` along unit ``direction`` (3,).
+
+        The line is sampled every ``step_m`` with the ``contact`` probe. It ends at the first
+        pose, at least ``min_m`` out, with room on every side (``room`` probe free), so that a
+        planner starts in the open (a block lifted from between parked blocks must clear their
+        tops). Where there is never that much room, it ends ``extra_m`` beyond the first
+        ``margin``-free pose. Returns ``(length, "")``, or ``(None, reason)`` when the line is
+        blocked before either or nothing clears within ``max_m``.
+        """
+        first_clear = fallback = None
+        for k in range(1, round(max_m / step_m) + 1):
+            length = k * step_m
+            moved = pose.copy()
+            moved[:3, 3] += length * np.asarray(direction)
+            if not self.contact.free(moved):
+                if fallback is not None:
+                    return fallback, ""
+                blockers = self.blockers(moved, self.contact.padding)
+                return None, f"along {_vec(direction)} blocked by {blockers} at {length:.3f} m"
+            if not self.margin.free(moved):
+                continue
+            first_clear = length if first_clear is None else first_clear
+            if length >= min_m - 1e-9 and self.room.free(moved):
+                return length, ""
+            if fallback is None and length >= max(min_m, first_clear + extra_m) - 1e-9:
+                fallback = length
+        if fallback is not None:
+            return fallback, ""
+        return None, f"along {_vec(direction)}: no pose within {max_m:.2f} m clears by the margin"
+
     def blockers(self, pose: np.ndarray, padding: float) -> str:
         """Comma-separated names of the bodies the part at ``pose`` touches with ``padding``."""
         hits = self.world.colliding_with(CollisionBody(self.pieces, pose, padding))
         return ", ".join(hits) or "nothing"
+
+
+def _vec(direction) -> str:
+    return "[" + ", ".join(f"{v:+.2f}" for v in direction) + "]"
 
 
 def segment_free(probe: PartProbe, a: np.ndarray, b: np.ndarray, radius: float, step: float) -> bool:

@@ -321,7 +321,7 @@ def long_board() -> SceneBuilder:
     depth, length, thick = 0.12, 0.80, 0.02
     rail_h, goal_h = 0.04, 0.10
     for tag, x, h in (("rails_start", 0.47, rail_h), ("rails_goal", 0.62, goal_h)):
-        boxes = [((0.10, 0.06, h), (0, sy * 0.34, h / 2)) for sy in (-1, 1)]
+        boxes = [((0.10, 0.06, h), (0, sy * 0.28, h / 2)) for sy in (-1, 1)]  # clear of every grasp
         scene.obstacle(tag, boxes, (x, 0.0, TABLE_TOP_Z))
     start = (0.47, 0.0, TABLE_TOP_Z + rail_h + thick / 2)
     goal = (0.62, 0.0, TABLE_TOP_Z + goal_h + thick / 2)

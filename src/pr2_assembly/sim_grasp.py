@@ -1,22 +1,27 @@
 """Friction-limited grasps: find the part between the finger pads, hold it, break when overloaded.
 
-Model. Closing the gripper on a part (found by rays cast from both finger pads along the closing
-direction, tool y) stops the fingers on its surfaces and attaches the part to the wrist-roll body
-with an ODE ``FixedJoint`` with feedback. Each step the joint's wrench on the part, taken about
-the centre of the contact patch and expressed in the tool frame (x approach, y closing, z along
-the pads), is low-pass filtered and compared with what two pads squeezed with force ``F`` can hold:
+Closing. Rays cast from both finger pads along the closing direction (tool y) find the part
+between them; the fingers (kinematic, moving at the gripper speed) stop on its outer surfaces
+and the part is attached to the wrist-roll body: a ball joint at the centre of the contact patch
+(rigid; the arms give the translational compliance) plus a rotational spring (an Euler AMotor
+held at 0 by soft stops, ``stiffness`` N m/rad, the give of the rubber pads), both with feedback.
 
-- friction, both pads, limit surface approximated by an ellipse:
-  ``hypot(|F_x, F_z| / (2 mu F), |T_y| / (2 mu F r_eff)) <= 1`` with ``r_eff`` the RMS radius
-  of the patch, ``sqrt((L_x^2 + L_z^2) / 12)``;
-- tilting out of the pads (the pressure centre of each pad stays inside the patch):
+Holding. Each step their wrench on the part, taken about the patch centre in the tool frame
+(x approach, y closing, z along the pads), is low-pass filtered and compared with what two pads
+squeezed with force ``F`` hold:
+
+- friction of both pads, limit surface approximated by an ellipse:
+  ``hypot(|F_x, F_z| / (2 mu F), |T_y| / (2 mu F r_eff)) <= 1``, ``r_eff`` the RMS radius of the
+  patch, ``sqrt((L_x^2 + L_z^2) / 12)``;
+- tilting out of the pads (the pressure centre of each pad stays on the patch):
   ``|T_x| <= F L_z`` and ``|T_z| <= F L_x``.
 
-Normal force along tool y is carried by the pads directly (no limit). When the utilisation (the
-largest ratio) exceeds 1 the joint is removed: the part slipped and is free; it ignores contacts
-with that gripper until the gripper opens. Example: the 1.34 kg, 0.8 m long board held at one
-end (0.36 m lever) loads ``T_x`` = 4.7 N m against ``F L_z`` = 50 N x 0.02 m = 1.0 N m: it
-slips; two arms at +-0.2 m each carry ~0.2 N m: it holds.
+Force along tool y is carried by the pads directly. When the largest ratio (the utilisation)
+exceeds 1 the constraint is removed: the part slipped and falls or pivots freely; it ignores
+contacts with that arm until the gripper opens. Numbers (PR2 tip pads 0.04 x 0.02 m, mu 1,
+F = 50 N): the 1.34 kg, 0.8 m long board held at one end (0.36 m lever) needs ``T_x`` = 4.7 N m
+against ``F L_z`` = 1.0 N m and slips; two arms at +-0.2 m carry ~0.3 N m each and hold; the
+0.74 kg table top held 0.11 m from its centre needs 0.8 N m of ``T_z`` against ``F L_x`` = 2 N m.
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ import ode
 
 from pr2_assembly import robot_model
 from pr2_assembly.errors import RequestError
+from pr2_assembly.geometry import invert
 from pr2_assembly.sim_robot import PARAM, SimArm, body_pose
 
 RAY_MARGIN_M = 0.004  # rays start this far outside the pad faces
@@ -88,7 +94,7 @@ class Patch:
 
 def pads(arm: SimArm, gap: float) -> Pads:
     """Pad faces of the finger tips at opening ``gap`` (m), from the URDF tip collision boxes."""
-    inv_tool = np.linalg.inv(arm.member_in_gripper(arm.tool_link, gap))
+    inv_tool = invert(arm.member_in_gripper(arm.tool_link, gap))
     faces = {}
     for geom in arm.gripper.geoms:
         if not geom.link.endswith("finger_tip_link") or not isinstance(geom, ode.GeomBox):
@@ -219,13 +225,8 @@ class Grasp:
         spring: tuple[float, float],
         step_s: float,
     ):
-        self.side, self.part, self.part_body, self.patch, self.capacity = (
-            arm.side,
-            part,
-            part_body,
-            patch,
-            capacity,
-        )
+        self.side, self.part, self.part_body = arm.side, part, part_body
+        self.patch, self.capacity = patch, capacity
         self.body = arm.gripper.body
         tool = arm.tool_pose()
         centre = tool[:3, :3] @ patch.centre + tool[:3, 3]
@@ -267,7 +268,7 @@ class Grasp:
 
     def part_in_tool(self, arm: SimArm) -> np.ndarray:
         """Pose (4x4) of the part body frame in the tool frame (for teleporting with the arm)."""
-        return np.linalg.inv(arm.tool_pose()) @ body_pose(self.part_body)
+        return invert(arm.tool_pose()) @ body_pose(self.part_body)
 
 
 def _rotational_spring(world, body, part_body, tool: np.ndarray, spring, step_s: float):

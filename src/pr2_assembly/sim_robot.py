@@ -23,6 +23,7 @@ import numpy as np
 import ode
 
 from pr2_assembly import robot_model
+from pr2_assembly.geometry import invert
 from pr2_assembly.kinematic_tree import ArmTree, origin_matrix
 
 _LOG = logging.getLogger(__name__)
@@ -220,7 +221,7 @@ class SimArm:
     def _make_body(self, world, space, joint_name: str, poses) -> ArmBody:
         link = self._robot.joint_map[joint_name].child
         members = [name for name, owner in self._owner.items() if owner == link]
-        inv = np.linalg.inv(poses[link])
+        inv = invert(poses[link])
         items = []
         for name in members:
             rel = inv @ poses[name]
@@ -235,7 +236,7 @@ class SimArm:
         frame[:3, 3] += frame[:3, :3] @ com
         set_body_pose(body, frame)
         for name in members:
-            self._add_link_geoms(space, arm_body, name, np.linalg.inv(frame) @ poses[name])
+            self._add_link_geoms(space, arm_body, name, invert(frame) @ poses[name])
         return arm_body
 
     def _add_link_geoms(self, space, arm_body: ArmBody, name: str, link_in_body: np.ndarray) -> None:
@@ -280,7 +281,7 @@ class SimArm:
         self.gap = float(gap)
         link = self.gripper.link
         poses = self.tree.link_poses({**self.tree.finger_values(self.gap)})
-        inv = np.linalg.inv(poses[link])
+        inv = invert(poses[link])
         shift = np.eye(4)
         shift[:3, 3] = -self.gripper.com
         for geom in self._finger_geoms:
@@ -289,7 +290,7 @@ class SimArm:
     def member_in_gripper(self, link: str, gap: float | None = None) -> np.ndarray:
         """Pose (4x4) of a gripper-body member link in the wrist-roll link frame."""
         poses = self.tree.link_poses(self.tree.finger_values(self.gap if gap is None else gap))
-        return np.linalg.inv(poses[self.gripper.link]) @ poses[link]
+        return invert(poses[self.gripper.link]) @ poses[link]
 
     def link_poses(self) -> dict[str, np.ndarray]:
         """World poses (4x4) of every arm link from the body states."""
@@ -297,7 +298,7 @@ class SimArm:
         out = {}
         for arm_body in self.bodies:
             pose = arm_body.link_pose()
-            inv = np.linalg.inv(rel[arm_body.link])
+            inv = invert(rel[arm_body.link])
             for name in arm_body.members:
                 out[name] = pose @ inv @ rel[name]
         return out

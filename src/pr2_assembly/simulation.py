@@ -1,35 +1,36 @@
 """ODE simulation of a task: the PR2 (from the URDF), the parts and the obstacles (no ROS).
 
-The world steps at a fixed ``step_s`` (1 ms) under gravity. Obstacles are static box geoms, each
-part is one dynamic body with the box pieces of :func:`shapes.decompose` (body frame at the centre
-of mass; reported poses are in the part's mesh frame); its mass is ``part.mass`` (mesh volume x
-density) spread over the pieces by volume. Non-box pieces fall back to their oriented bounding
-box (Debian's PyODE is built without trimesh support). The robot is :class:`sim_robot.SimRobot`,
-grasps are :mod:`sim_grasp`. Resting free parts are put to sleep (ODE disable) after
-``sleep_s`` below the sleep speeds; any contact with a moving body wakes them.
+The world steps at a fixed ``step_s`` (1 ms) under gravity. Obstacles are static box geoms and
+each part one dynamic body (:mod:`sim_parts`); the robot is :class:`sim_robot.SimRobot` (fixed
+base and torso, two arms driven to the commanded trajectory within their effort limits); grasps
+are friction-limited constraints (:mod:`sim_grasp`); trajectories are checked and tracked by
+:mod:`sim_trajectory`. Robot links never collide with each other or with the base. Free parts
+that rest (below ``sleep_speed`` for ``sleep_s``) sleep: frozen, tested only against arms and
+awake parts; an arm or a moving part touching them wakes them.
 
-Interface (what a PR2 in Gazebo offers; the ROS node wraps it): :meth:`Simulation.execute`
-(FollowJointTrajectory), :meth:`command_gripper` (Pr2GripperCommand), :meth:`joint_positions`,
-:meth:`link_poses`, :meth:`part_poses`, :attr:`time_s`, :meth:`reset`, :meth:`run_until_settled`
-and :meth:`evaluate`. Invalid requests raise :class:`errors.RequestError` before the world is
-touched. Units: m, rad, s, kg, N; poses are 4x4 world arrays.
+Interface (what a PR2 in Gazebo offers; the ROS node wraps it): :meth:`Simulation.execute` and
+:meth:`execute_many` (FollowJointTrajectory), :meth:`command_gripper` (Pr2GripperCommand),
+:meth:`joint_positions`, :meth:`joint_velocities`, :meth:`link_poses`, :meth:`part_poses`,
+:attr:`time_s`, :meth:`reset`, :meth:`run_until_settled` and :meth:`evaluate`. Invalid requests
+raise :class:`errors.RequestError` before anything moves. Units: m, rad, s, kg, N; poses are
+4x4 world arrays.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import ode
 
 from pr2_assembly import sim_grasp
+from pr2_assembly import sim_parts as sp
 from pr2_assembly import sim_robot as sr
 from pr2_assembly import sim_trajectory as st
 from pr2_assembly.errors import RequestError
 from pr2_assembly.geometry import pose_error, rotation_angle
-from pr2_assembly.shapes import decompose
 from pr2_assembly.sim_trajectory import ExecutionResult
 from pr2_assembly.task import Task
 
@@ -40,10 +41,19 @@ _LOG = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class SimSettings:
-    """Simulation parameters (SI units). Contact: ODE soft ERP/CFM, Coulomb pyramid ``mu``.
+    """Simulation parameters (SI units).
 
-    Grasp: pads of friction ``pad_mu`` squeezed with ``min(max_effort, gripper_max_force_n)``
-    (PR2 parallel gripper, rubber pads); load filter ``grasp_filter_s``.
+    World: ``step_s``, ``gravity``, global ``world_erp``/``world_cfm`` (joints). Contacts: Coulomb
+    pyramid ``mu`` (wood on wood), soft ``contact_erp``/``contact_cfm``, at most ``max_contacts``
+    per geom pair, ``surface_layer_m``, ``max_correcting_vel`` (m/s). Arms: ``gains`` (see
+    :data:`sim_robot.ARM_GAINS`), ``home`` ((joint, rad) pairs; empty: arm_types.HOME_POSITIONS).
+    Grasp (:mod:`sim_grasp`): rubber pads of friction ``pad_mu``, squeeze
+    ``min(max_effort, gripper_max_force_n)``, finger speed ``gripper_speed`` (URDF 0.2 m/s), load
+    filter ``grasp_filter_s``, pad rotational spring ``grasp_stiffness`` (N m/rad) and
+    ``grasp_damping`` (N m s/rad). Trajectories: ``start_tolerance_rad`` (first point at t = 0 vs
+    the current targets), ``path_tolerance_rad`` (abort). Sleeping: ``sleep_speed`` (m/s, rad/s),
+    ``sleep_s``. Evaluation: ``fall_drop_m``, ``fall_tilt_rad``, ``position_tolerance_m``,
+    ``orientation_tolerance_rad``.
     """
 
     step_s: float = 0.001
@@ -86,71 +96,6 @@ class PartResult:
     success: bool
 
 
-@dataclass(eq=False)
-class SimPart:
-    """One part in the world; ``com`` (3,) is the centre of mass in the part (mesh) frame."""
-
-    name: str
-    body: ode.Body
-    geoms: list
-    com: np.ndarray
-    goal: np.ndarray
-    reference: np.ndarray  # pose when last let go (or initial): the 'fell' reference
-    slipped: bool = False
-    idle_steps: int = 0
-    ignore_side: set = field(default_factory=set)  # grippers it does not touch (held / slipped)
-
-    asleep: bool = False
-
-    def pose(self) -> np.ndarray:
-        """Pose (4x4) of the part's mesh frame."""
-        pose = sr.body_pose(self.body)
-        pose[:3, 3] -= pose[:3, :3] @ self.com
-        return pose
-
-    def sleep(self) -> None:
-        """Freeze the body; its geoms then meet only arms and awake parts."""
-        self.body.disable()
-        self._categorise(sr.CAT_SLEEPING)
-        self.asleep, self.idle_steps = True, 0
-
-    def wake(self) -> None:
-        """Undo :meth:`sleep`."""
-        self.body.enable()
-        if self.asleep:
-            self._categorise(sr.CAT_PART)
-            self.asleep = False
-
-    def _categorise(self, category: int) -> None:
-        for geom in self.geoms:
-            geom.setCategoryBits(category)
-            geom.setCollideBits(sr.COLLIDE_BITS[category])
-
-
-def _boxes(mesh) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Box pieces ``(extents (3,), pose (4, 4) in the mesh frame)``; other pieces become their OBB."""
-    boxes = []
-    for piece in decompose(mesh):
-        if piece.kind == "box":
-            boxes.append((np.asarray(piece.extents, float), np.asarray(piece.pose, float)))
-        else:
-            obb = piece.mesh.bounding_box_oriented
-            boxes.append((np.asarray(obb.primitive.extents, float), np.asarray(obb.primitive.transform)))
-    return boxes
-
-
-def _part_mass(part) -> tuple[list, np.ndarray, np.ndarray]:
-    """Box pieces, centre of mass (3,) and inertia (3, 3) about it, part frame (mass by volume)."""
-    boxes = _boxes(part.mesh)
-    volumes = np.array([np.prod(e) for e, _p in boxes])
-    masses = part.mass * volumes / volumes.sum()
-    items = [
-        (m, p[:3, 3], p[:3, :3] @ sr.box_inertia(m, e) @ p[:3, :3].T) for m, (e, p) in zip(masses, boxes)
-    ]
-    _total, com, inertia = sr.rigid_mass(items)
-    return boxes, com, inertia
-
-
 class Simulation:
     """The task world in ODE; see the module docstring.
 
@@ -158,6 +103,18 @@ class Simulation:
     ----------
     task : Task
     settings : SimSettings
+
+    Attributes
+    ----------
+    observer : callable(Simulation) or None
+        Called every ``observer_period_s`` of simulated time while stepping (e.g. to publish
+        joint states, tf and /clock from inside a long ``execute``).
+    robot : sim_robot.SimRobot
+    parts : dict of str -> sim_parts.SimPart
+    grasps : dict of "side:part" -> sim_grasp.Grasp
+        The grasps holding now.
+    slips : list of (time s, part, side)
+        Every grasp that broke since the reset.
     """
 
     def __init__(self, task: Task, settings: SimSettings | None = None):
@@ -181,8 +138,10 @@ class Simulation:
         self.contacts = ode.JointGroup()
         height = self.task.robot.torso_height if torso_height is None else torso_height
         self.robot = sr.SimRobot(self.world, self.space, self.task.robot.base_pose, height, s.gains)
-        self.static_geoms = [g for obstacle in self.task.obstacles for g in self._obstacle_geoms(obstacle)]
-        self.parts = {part.name: self._make_part(part) for part in self.task.parts}
+        self.static_geoms = [
+            g for obstacle in self.task.obstacles for g in sp.obstacle_geoms(self.space, obstacle)
+        ]
+        self.parts = {part.name: sp.make_part(self.world, self.space, part) for part in self.task.parts}
         self.grasps: dict[str, sim_grasp.Grasp] = {}
         self.slips: list[tuple[float, str, str]] = []  # (time s, part, side)
         self.steps = 0
@@ -198,39 +157,6 @@ class Simulation:
 
         table = dict(self.settings.home) or HOME_POSITIONS
         return np.array([table[name] for name in self.robot.arms[side].joint_names])
-
-    def _obstacle_geoms(self, obstacle) -> list:
-        geoms = []
-        for piece_extents, piece_pose in _boxes(obstacle.mesh):
-            geom = ode.GeomBox(self.space, tuple(piece_extents.tolist()))
-            pose = obstacle.pose @ piece_pose
-            geom.setPosition(pose[:3, 3].tolist())
-            geom.setRotation(pose[:3, :3].reshape(9).tolist())
-            geom.setCategoryBits(sr.CAT_STATIC)
-            geom.setCollideBits(sr.COLLIDE_BITS[sr.CAT_STATIC])
-            geom.owner = obstacle.name
-            geoms.append(geom)
-        return geoms
-
-    def _make_part(self, part) -> SimPart:
-        boxes, com, inertia = _part_mass(part)
-        body = ode.Body(self.world)
-        body.setMass(sr.ode_mass(part.mass, inertia))
-        frame = part.initial.copy()
-        frame[:3, 3] += frame[:3, :3] @ com
-        sr.set_body_pose(body, frame)
-        geoms = []
-        for extents, pose in boxes:
-            geom = ode.GeomBox(self.space, tuple(extents.tolist()))
-            geom.setBody(body)
-            offset = pose.copy()
-            offset[:3, 3] -= com
-            sr.place_geom_offset(geom, offset)
-            geom.setCategoryBits(sr.CAT_PART)
-            geom.setCollideBits(sr.COLLIDE_BITS[sr.CAT_PART])
-            geom.owner = part.name
-            geoms.append(geom)
-        return SimPart(part.name, body, geoms, com, part.goal, part.initial.copy())
 
     # ------------------------------------------------------------------ stepping
     @property

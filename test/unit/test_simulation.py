@@ -136,6 +136,18 @@ def test_commanded_trajectory_is_tracked_within_0_01_rad():
     assert max(abs(q[name] - value) for name, value in zip(ARM_JOINTS, start)) < 0.005
 
 
+def test_reset_restores_the_initial_state():
+    sim = Simulation(load_task(WORLDS / "three_blocks"))
+    start = _state(sim)
+    sim.set_arm_positions("right", home("right") + 0.2)
+    sim.command_gripper("right", 0.05)
+    sim.step(100)
+    sim.reset()
+    again = _state(sim)
+    assert again[0] == 0.0 and again[1] == start[1] and again[3] == start[3]
+    assert all(np.allclose(again[2][n], start[2][n]) for n in start[2])
+
+
 def test_link_poses_agree_with_forward_kinematics():
     sim = Simulation(load_task(WORLDS / "three_blocks"))
     q = home("right") + np.array([0.2, 0.3, -0.4, 0.5, 4.0, 0.2, -3.5])
