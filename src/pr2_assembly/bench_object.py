@@ -126,7 +126,8 @@ def _row(world: str, planner: str, plans: list) -> dict:
 
 def _extra_rotation_deg(plan) -> float:
     """Total rotation beyond the straight-line bound, summed over the parts (deg)."""
-    return float(np.degrees(plan.stats["rotation_rad"] - plan.stats["straight_rotation_rad"]))
+    extra = plan.stats["rotation_rad"] - plan.stats["straight_rotation_rad"]
+    return float(np.degrees(max(extra, 0.0)))  # never below the bound but for rounding
 
 
 def summary_line(rows: Sequence[dict], planner: str = "RRTConnect") -> str:

@@ -33,28 +33,31 @@ class PartProbe:
     """The moving part's pieces grown by ``padding`` (m), queried against a fixed FCL manager."""
 
     def __init__(self, pieces, padding: float, manager):
-        objects = CollisionBody(pieces, padding=padding).objects
+        body = CollisionBody(pieces, padding=padding)
         # Pieces centred on the part frame (most boards and blocks) skip the composition.
         self.pieces = [
             (obj, None if np.allclose(p.pose, np.eye(4)) else (p.pose[:3, :3], p.pose[:3, 3]))
-            for obj, p in zip(objects, pieces)
+            for obj, p in zip(body.objects, pieces)
         ]
+        # One broad-phase call per query: the single object, or the body's own manager.
+        self.query = body.objects[0] if len(pieces) == 1 else body.manager
+        self.body_manager = None if len(pieces) == 1 else body.manager
         self.manager = manager
         self.padding = padding
 
     def free_rt(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
         """True when the part with rotation (3, 3) and translation (3,) touches nothing."""
-        hit = [False]
         for obj, local in self.pieces:
             if local is None:
                 obj.setRotation(rotation)
                 obj.setTranslation(translation)
             else:
                 obj.setTransform(fcl.Transform(rotation @ local[0], rotation @ local[1] + translation))
-            self.manager.collide(obj, hit, _stop_at_first_contact)
-            if hit[0]:
-                return False
-        return True
+        if self.body_manager is not None:
+            self.body_manager.update()
+        hit = [False]
+        self.manager.collide(self.query, hit, _stop_at_first_contact)
+        return not hit[0]
 
     def free(self, pose: np.ndarray) -> bool:
         """True when the part at ``pose`` (4, 4) touches nothing."""
