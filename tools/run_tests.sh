@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The whole suite: ruff, pytest unit tests (no ROS master), rostest graphs. Usage: run_tests.sh [all|unit|rostest]
-set -uo pipefail
+set -o pipefail  # no -u: the catkin setup scripts read unset variables
 repo=$(cd "$(dirname "$0")/.." && pwd)
 cd "$repo"
 # shellcheck disable=SC1091

@@ -10,22 +10,33 @@ import numpy as np
 import rospy
 import rostest
 import tf2_ros
+from pr2_assembly.msg import (
+    FollowJointTrajectoryAction,
+    FollowJointTrajectoryGoal,
+    FollowJointTrajectoryResult,
+    GripperCommand,
+)
+from pr2_assembly.srv import CommandGripper, EvaluateParts, GetPartPoses, RunUntilSettled
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from pr2_assembly import frames
-from pr2_assembly.msg import FollowJointTrajectoryAction, FollowJointTrajectoryGoal, FollowJointTrajectoryResult
-from pr2_assembly.msg import GripperCommand
 from pr2_assembly.pipeline import Settings, assemble
 from pr2_assembly.robot_model import arm_joint_names
 from pr2_assembly.ros.conversions import msg_to_pose
 from pr2_assembly.ros.ros_backend import RosBackend
-from pr2_assembly.srv import CommandGripper, EvaluateParts, GetPartPoses, RunUntilSettled
 from pr2_assembly.task import load_task, resolve_task_folder
 
-SERVICES = ["/task_planner/plan_task", "/object_planner/plan_object_paths", "/arm_planner/plan_arm_motion",
-            "/simulator/command_gripper", "/simulator/get_part_poses", "/simulator/run_until_settled",
-            "/simulator/evaluate", "/simulator/reset"]
+SERVICES = [
+    "/task_planner/plan_task",
+    "/object_planner/plan_object_paths",
+    "/arm_planner/plan_arm_motion",
+    "/simulator/command_gripper",
+    "/simulator/get_part_poses",
+    "/simulator/run_until_settled",
+    "/simulator/evaluate",
+    "/simulator/reset",
+]
 
 
 def _transform_to_matrix(t):
@@ -43,7 +54,9 @@ class AssembleGraph(unittest.TestCase):
             rospy.wait_for_service(name, timeout=60.0)
         cls.task = load_task(resolve_task_folder("worlds/three_blocks"))
         cls.poses = rospy.ServiceProxy("/simulator/get_part_poses", GetPartPoses)
-        cls.right = actionlib.SimpleActionClient("r_arm_controller/follow_joint_trajectory", FollowJointTrajectoryAction)
+        cls.right = actionlib.SimpleActionClient(
+            "r_arm_controller/follow_joint_trajectory", FollowJointTrajectoryAction
+        )
         assert cls.right.wait_for_server(rospy.Duration(60.0))
 
     def _part_poses(self):
@@ -99,7 +112,9 @@ class AssembleGraph(unittest.TestCase):
         part = self.task.part("block_a")
         grasp = part.grasps[0]
         child = frames.grasp_frame(part.name, grasp.name)
-        static = buffer.lookup_transform(frames.part_frame(part.name), child, rospy.Time(0), rospy.Duration(10.0))
+        static = buffer.lookup_transform(
+            frames.part_frame(part.name), child, rospy.Time(0), rospy.Duration(10.0)
+        )
         np.testing.assert_allclose(_transform_to_matrix(static), grasp.tool_in_part, atol=1e-6)
         in_world = buffer.lookup_transform(frames.WORLD, child, rospy.Time(0), rospy.Duration(10.0))
         part_pose = self._part_poses()[part.name]

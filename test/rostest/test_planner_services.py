@@ -8,7 +8,6 @@ import unittest
 import numpy as np
 import rospy
 import rostest
-
 from pr2_assembly.msg import ErrorCodes
 from pr2_assembly.srv import PlanArmMotion, PlanObjectPaths, PlanTask
 
@@ -19,8 +18,11 @@ class PlannerServices(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node("planner_services_test")
-        names = {"task": "/task_planner/plan_task", "object": "/object_planner/plan_object_paths",
-                 "arm": "/arm_planner/plan_arm_motion"}
+        names = {
+            "task": "/task_planner/plan_task",
+            "object": "/object_planner/plan_object_paths",
+            "arm": "/arm_planner/plan_arm_motion",
+        }
         types = {"task": PlanTask, "object": PlanObjectPaths, "arm": PlanArmMotion}
         cls.proxies = {}
         for key, name in names.items():
@@ -31,15 +33,31 @@ class PlannerServices(unittest.TestCase):
         task = self.proxies["task"](task_dir="worlds/three_blocks", method="verified")
         self.assertTrue(task.success, task.message)
         self.assertEqual([s.part for s in task.steps], ["block_a", "block_b", "block_c"])
-        paths = self.proxies["object"](task_dir="worlds/three_blocks", steps=task.steps, planner="RRTConnect", seed=3)
+        paths = self.proxies["object"](
+            task_dir="worlds/three_blocks", steps=task.steps, planner="RRTConnect", seed=3
+        )
         self.assertTrue(paths.success, paths.message)
         self.assertEqual(len(paths.paths), 3)
         for step, path in zip(task.steps, paths.paths):
             end = path.poses.poses[-1].position
-            self.assertLess(np.linalg.norm([end.x - step.target.position.x, end.y - step.target.position.y,
-                                            end.z - step.target.position.z]), 1e-6)
-        arms = self.proxies["arm"](task_dir="worlds/three_blocks", steps=task.steps, paths=paths.paths, seed=3,
-                                   velocity_scaling=1.0, acceleration_scaling=1.0)
+            self.assertLess(
+                np.linalg.norm(
+                    [
+                        end.x - step.target.position.x,
+                        end.y - step.target.position.y,
+                        end.z - step.target.position.z,
+                    ]
+                ),
+                1e-6,
+            )
+        arms = self.proxies["arm"](
+            task_dir="worlds/three_blocks",
+            steps=task.steps,
+            paths=paths.paths,
+            seed=3,
+            velocity_scaling=1.0,
+            acceleration_scaling=1.0,
+        )
         self.assertTrue(arms.success, arms.message)
         self.assertEqual(len(arms.motions), 3)
         carry = [seg for seg in arms.motions[0].segments if seg.kind == "carry"]
@@ -60,7 +78,9 @@ class PlannerServices(unittest.TestCase):
         broken = self.proxies["object"](task_dir="worlds/three_blocks", steps=steps, planner="", seed=0)
         self.assertFalse(broken.success)
         self.assertIn("steps[0].target", broken.message)
-        unknown = self.proxies["object"](task_dir="worlds/three_blocks", steps=good.steps[1:], planner="Dijkstra")
+        unknown = self.proxies["object"](
+            task_dir="worlds/three_blocks", steps=good.steps[1:], planner="Dijkstra"
+        )
         self.assertFalse(unknown.success)
         self.assertIn("Dijkstra", unknown.message)
         no_paths = self.proxies["arm"](task_dir="worlds/three_blocks", steps=good.steps, paths=[], seed=0)

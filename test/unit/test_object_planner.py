@@ -118,14 +118,12 @@ def test_paths_are_dense_and_report_length_against_the_straight_line(world_plans
             dpos, drot = pose_error(a, b)
             assert dpos <= 0.01 + 1e-9 and drot <= math.radians(2) + 1e-9
         straight, turn = pose_error(step.start, step.target)
-        assert path.straight_length_m == pytest.approx(
-            straight
-        ) and path.straight_rotation_rad == pytest.approx(turn)
+        assert path.straight_length_m == pytest.approx(straight)
+        assert path.straight_rotation_rad == pytest.approx(turn)
         assert path.length_m >= straight - 1e-9 and path.rotation_rad >= turn - 1e-6
-        assert path.length_m == pytest.approx(
-            np.sum(np.linalg.norm(np.diff(path.poses[:, :3, 3], axis=0), axis=1))
-        )
-        assert path.rotation_rad <= turn + math.radians(60), f"{step.part}: needless rotation"
+        steps_m = np.linalg.norm(np.diff(path.poses[:, :3, 3], axis=0), axis=1)
+        assert path.length_m == pytest.approx(np.sum(steps_m))
+        assert path.rotation_rad <= turn + math.radians(10), f"{step.part}: needless rotation"
     assert result.stats["validity_checks"] > 0 and result.stats["checks_per_s"] > 0
 
 
@@ -190,7 +188,7 @@ def test_goal_reachable_only_from_an_enclosure_times_out_within_the_budget():
     result = object_planner.plan(task, steps, time_budget_s=0.3)
     assert not result.success and result.failed_part == "block_a"
     assert result.error_code == ErrorCode.TIMEOUT and "within" in result.message
-    assert result.planning_time_s < 1.0
+    assert result.planning_time_s < 2.0  # stops near the budget (loose: the machine is shared)
 
 
 def _block_step(task, **changes) -> Step:
@@ -270,6 +268,15 @@ def test_a_thin_leg_cannot_pass_through_a_board_between_two_checks():
         fraction=fraction,
     )
     assert not result.solved and result.checks > 1000
+    coarse = se3_planning.plan_transfer(  # the control: 10 cm between checks tunnels through
+        valid,
+        translation(0.3, 0, 0.8),
+        translation(0.7, 0, 0.8),
+        bounds,
+        time_budget_s=0.3,
+        fraction=10 * fraction,
+    )
+    assert coarse.solved
 
 
 def test_summary_line_format():

@@ -45,16 +45,25 @@ class RosBackend:
         if not rospy.core.is_initialized():
             rospy.init_node("assemble", anonymous=False)
         self.task, self.task_dir, self.images = task, str(task.root.resolve()), images
-        self.proxies = {name: self._proxy(name, cls) for name, cls in (
-            ("/task_planner/plan_task", srv.PlanTask), ("/object_planner/plan_object_paths", srv.PlanObjectPaths),
-            ("/arm_planner/plan_arm_motion", srv.PlanArmMotion), ("/simulator/command_gripper", srv.CommandGripper),
-            ("/simulator/get_part_poses", srv.GetPartPoses), ("/simulator/run_until_settled", srv.RunUntilSettled),
-            ("/simulator/evaluate", srv.EvaluateParts))}
+        self.proxies = {
+            name: self._proxy(name, cls)
+            for name, cls in (
+                ("/task_planner/plan_task", srv.PlanTask),
+                ("/object_planner/plan_object_paths", srv.PlanObjectPaths),
+                ("/arm_planner/plan_arm_motion", srv.PlanArmMotion),
+                ("/simulator/command_gripper", srv.CommandGripper),
+                ("/simulator/get_part_poses", srv.GetPartPoses),
+                ("/simulator/run_until_settled", srv.RunUntilSettled),
+                ("/simulator/evaluate", srv.EvaluateParts),
+            )
+        }
         from std_srvs.srv import Trigger
 
         self.proxies["/simulator/reset"] = self._proxy("/simulator/reset", Trigger)
-        self.arms = {side: actionlib.SimpleActionClient(f"{ns}/follow_joint_trajectory", FollowJointTrajectoryAction)
-                     for side, ns in CONTROLLERS.items()}
+        self.arms = {
+            side: actionlib.SimpleActionClient(f"{ns}/follow_joint_trajectory", FollowJointTrajectoryAction)
+            for side, ns in CONTROLLERS.items()
+        }
         for client in self.arms.values():
             client.wait_for_server(rospy.Duration(SERVICE_WAIT_S))
         self.paths_pub = rospy.Publisher("/assemble/paths", MarkerArray, queue_size=1, latch=True)
@@ -68,24 +77,45 @@ class RosBackend:
     def plan_task(self, method: str) -> TaskPlan:
         r = self.proxies["/task_planner/plan_task"](task_dir=self.task_dir, method=method)
         steps = tuple(msg_to_step(s, i) for i, s in enumerate(r.steps))
-        return TaskPlan(r.success, r.message, ErrorCode(r.error_code), steps, method, r.heuristic_feasible,
-                        tuple(r.notes), r.planning_time_s)
+        return TaskPlan(
+            r.success,
+            r.message,
+            ErrorCode(r.error_code),
+            steps,
+            method,
+            r.heuristic_feasible,
+            tuple(r.notes),
+            r.planning_time_s,
+        )
 
     def plan_object_paths(self, steps, planner: str, seed: int, budget_s: float) -> ObjectPlan:
         r = self.proxies["/object_planner/plan_object_paths"](
-            task_dir=self.task_dir, steps=[step_to_msg(s) for s in steps], planner=planner, time_budget_s=budget_s,
-            seed=seed)
+            task_dir=self.task_dir,
+            steps=[step_to_msg(s) for s in steps],
+            planner=planner,
+            time_budget_s=budget_s,
+            seed=seed,
+        )
         paths = tuple(msg_to_path(p, i) for i, p in enumerate(r.paths))
         if paths:
             self.paths_pub.publish(path_markers(paths, rospy.Time.now()))
-        return ObjectPlan(r.success, r.message, ErrorCode(r.error_code), paths, r.failed_part, r.planning_time_s)
+        return ObjectPlan(
+            r.success, r.message, ErrorCode(r.error_code), paths, r.failed_part, r.planning_time_s
+        )
 
     def plan_arm_motion(self, steps, paths, seed: int, vel: float, acc: float) -> ArmPlan:
         r = self.proxies["/arm_planner/plan_arm_motion"](
-            task_dir=self.task_dir, steps=[step_to_msg(s) for s in steps], paths=[path_to_msg(p) for p in paths],
-            seed=seed, velocity_scaling=vel, acceleration_scaling=acc)
+            task_dir=self.task_dir,
+            steps=[step_to_msg(s) for s in steps],
+            paths=[path_to_msg(p) for p in paths],
+            seed=seed,
+            velocity_scaling=vel,
+            acceleration_scaling=acc,
+        )
         motions = tuple(msg_to_motion(m) for m in r.motions)
-        return ArmPlan(r.success, r.message, ErrorCode(r.error_code), motions, r.failed_part, r.failed_waypoint)
+        return ArmPlan(
+            r.success, r.message, ErrorCode(r.error_code), motions, r.failed_part, r.failed_waypoint
+        )
 
     # ------------------------------------------------------------------ execution
     def reset(self) -> None:
@@ -98,13 +128,16 @@ class RosBackend:
         for segment in motion.segments:
             for g in segment.gripper:
                 self.proxies["/simulator/command_gripper"](
-                    command=GripperCommand(arm=g.side, position=g.position_m, max_effort=g.max_effort_n))
+                    command=GripperCommand(arm=g.side, position=g.position_m, max_effort=g.max_effort_n)
+                )
             per_arm = segment.per_arm()
             if not per_arm:
                 continue
             start = rospy.Time.now() + rospy.Duration.from_sec(START_DELAY_S)
             for side, traj in per_arm.items():
-                self.arms[side].send_goal(FollowJointTrajectoryGoal(trajectory=trajectory_to_msg(traj, start)))
+                self.arms[side].send_goal(
+                    FollowJointTrajectoryGoal(trajectory=trajectory_to_msg(traj, start))
+                )
             slipped, failures = set(), []
             for side in per_arm:
                 self.arms[side].wait_for_result()
@@ -142,8 +175,32 @@ class RosBackend:
         if not self.images or not os.environ.get("DISPLAY"):
             return
         self.capture(folder / "final.png")
-        frames = sorted(str(p) for p in folder.glob("step_*.png")) + [str(folder / "final.png")]
-        subprocess.run(["montage", *frames, "-tile", "3x", "-geometry", "512x360+4+4", str(folder / "contact_sheet.png")],
-                       check=False, timeout=120)
-        subprocess.run(["convert", "-delay", "100", "-loop", "0", *frames, "-resize", "640x", str(folder / "assembly.gif")],
-                       check=False, timeout=120)
+        frames = [*sorted(str(p) for p in folder.glob("step_*.png")), str(folder / "final.png")]
+        subprocess.run(
+            [
+                "montage",
+                *frames,
+                "-tile",
+                "3x",
+                "-geometry",
+                "512x360+4+4",
+                str(folder / "contact_sheet.png"),
+            ],
+            check=False,
+            timeout=120,
+        )
+        subprocess.run(
+            [
+                "convert",
+                "-delay",
+                "100",
+                "-loop",
+                "0",
+                *frames,
+                "-resize",
+                "640x",
+                str(folder / "assembly.gif"),
+            ],
+            check=False,
+            timeout=120,
+        )
