@@ -1,14 +1,17 @@
-"""FCL collision checks of the PR2 arms: simple link primitives, the robot body, an attached part.
+"""FCL collision checks of the PR2 arms: the simulator's link primitives, padded, plus a held part.
 
-Arm links are spheres from pr2_moveit_config ``link_spheres.yaml`` (reference 1.6, right arm;
-mirrored in y for the left arm) for the upper arm, forearm and wrist, and the URDF collision
-primitives for the shoulder (cylinders: the 0.18 m shoulder sphere of the yaml file blocks
-carries past the shoulder) and for the palm and the fingers (boxes, tight enough for a gripper
-to reach a part lying on the table). The robot body (torso and base boxes from the URDF) and
-the arm that does not move are obstacles too. Expected contacts are ignored: the fingers with
-the part being grasped or carried, the shoulder with the torso it is mounted on, and the
-carried part with the scene (the object planner checked the part path, with its own contact
-tolerance).
+Every arm link is checked with the URDF collision primitives the simulator builds its ODE geoms
+from (:func:`robot_model.collision_primitives`: cylinders for the arm links, boxes for the palm
+and the fingers, posed at the commanded finger gap), so whatever touches the simulated arm
+touches the planner's arm first. Against the world (obstacles, resting parts, the carried part)
+the primitives are grown by :data:`ARM_PADDING_M` (arm links) or :data:`GRIPPER_PADDING_M` (palm
+and fingers, which must pass 1 cm from the part they grasp), the margin for tracking error and
+for the joint-space interpolation between checked configurations. The simulator never collides
+robot links with each other or with the base, so self-collisions (arm-arm, arm-torso) use the
+unpadded primitives: they keep plans physically sensible without over-constraining them.
+Expected contacts are ignored: the fingers with the part being grasped or carried, the shoulder
+with the torso it is mounted on, and the carried part with the scene (the object planner checked
+the part path, with its own contact tolerance).
 Poses are 4x4 arrays in the world frame; units m and rad.
 """
 
@@ -29,29 +32,14 @@ from pr2_assembly.kinematics import ArmKinematics
 
 _LOG = logging.getLogger(__name__)
 
-# link suffix -> ((x, y, z), radius), right arm, link frame (reference 1.6, link_spheres.yaml).
-LINK_SPHERES = {
-    "upper_arm_roll_link": (
-        ((0.18, 0.0, -0.015), 0.11),
-        ((0.26, 0.0, -0.035), 0.08),
-        ((0.3275, 0.0, -0.035), 0.08),
-        ((0.40, 0.0, 0.0), 0.105),
-    ),
-    "forearm_roll_link": (
-        ((0.13, 0.0, 0.005), 0.075),
-        ((0.20, 0.025, -0.01), 0.055),
-        ((0.20, -0.025, -0.01), 0.055),
-        ((0.265, 0.0275, -0.015), 0.05),
-        ((0.265, -0.0275, -0.015), 0.05),
-        ((0.32, 0.0225, -0.005), 0.05),
-        ((0.32, -0.0225, -0.005), 0.05),
-    ),
-    "wrist_roll_link": (
-        ((0.0725, 0.0175, 0.0), 0.04),
-        ((0.0725, -0.0175, 0.0), 0.04),
-        ((0.0925, 0.0, 0.0), 0.04),
-    ),
-}
+ARM_PADDING_M = 0.01
+"""Growth of the arm-link primitives (shoulder to wrist) against the world."""
+GRIPPER_PADDING_M = 0.005
+"""Growth of the palm and finger primitives against the world. Tracking error at the tool is
+about 1 mm (sim_robot gains); the approach opens the fingers 1 cm wider than the part on each
+side (:data:`grasps.APPROACH_CLEARANCE_M`), so the margin must stay below that."""
+BODY_PADDING_M = 0.01
+"""Growth of the torso and base primitives against a carried part."""
 FINGER_SUFFIXES = (
     "gripper_l_finger_link",
     "gripper_r_finger_link",
@@ -59,7 +47,6 @@ FINGER_SUFFIXES = (
     "gripper_r_finger_tip_link",
 )
 GRIPPER_SUFFIXES = ("gripper_palm_link", *FINGER_SUFFIXES)
-URDF_SHAPE_SUFFIXES = ("shoulder_pan_link", "shoulder_lift_link", *GRIPPER_SUFFIXES)
 MOUNT_SUFFIXES = ("shoulder_pan_link", "shoulder_lift_link")
 """Links that overlap the torso box they are mounted on: their contacts with the body are expected."""
 BODY_LINKS = ("torso_lift_link", "base_link")
@@ -75,44 +62,38 @@ class LinkShape:
     offset: np.ndarray
 
 
-def _sphere_shapes(prefix: str) -> list[LinkShape]:
-    mirror = 1.0 if prefix == "r" else -1.0
-    shapes = []
-    for suffix, spheres in LINK_SPHERES.items():
-        for (x, y, z), radius in spheres:
-            offset = np.eye(4)
-            offset[:3, 3] = (x, mirror * y, z)
-            shapes.append(LinkShape(f"{prefix}_{suffix}", fcl.Sphere(radius), offset))
-    return shapes
+def fcl_geometry(primitive: robot_model.CollisionPrimitive):
+    """The FCL box, cylinder or sphere of a URDF collision primitive."""
+    if primitive.kind == "box":
+        return fcl.Box(*primitive.size)
+    if primitive.kind == "cylinder":
+        return fcl.Cylinder(*primitive.size)
+    return fcl.Sphere(primitive.size[0])
 
 
-def urdf_shapes(link_name: str) -> list[LinkShape]:
-    """The URDF collision boxes, cylinders and spheres of one link, as FCL geometries."""
-    link = robot_model.robot_urdf().link_map[link_name]
-    shapes = []
-    for collision in link.collisions or []:
-        geometry = collision.geometry
-        kind = type(geometry).__name__
-        if kind == "Box":
-            fcl_geometry = fcl.Box(*geometry.size)
-        elif kind == "Cylinder":
-            fcl_geometry = fcl.Cylinder(geometry.radius, geometry.length)
-        elif kind == "Sphere":
-            fcl_geometry = fcl.Sphere(geometry.radius)
-        else:
-            _LOG.warning("link %s: collision geometry %s ignored", link_name, kind)
-            continue
-        shapes.append(LinkShape(link_name, fcl_geometry, origin_matrix(collision.origin)))
-    return shapes
+def padding_of(link: str) -> float:
+    """World padding (m) of a link's primitives: gripper links get the smaller margin."""
+    return GRIPPER_PADDING_M if link.endswith(GRIPPER_SUFFIXES) else ARM_PADDING_M
 
 
-def arm_shapes(side: str) -> list[LinkShape]:
-    """Fresh primitives of one arm (spheres + gripper boxes); each call makes new geometries."""
+def link_shapes(link: str, padding: float = 0.0) -> list[LinkShape]:
+    """Fresh FCL shapes of one link's URDF collision primitives, grown by ``padding`` (m)."""
+    primitives = robot_model.collision_primitives(link)
+    return [LinkShape(link, fcl_geometry(p.padded(padding)), p.origin) for p in primitives]
+
+
+@lru_cache(maxsize=2)
+def arm_links(side: str) -> tuple[str, ...]:
+    """Links of one arm (shoulder pan to finger tips) that have collision primitives."""
+    names = ArmKinematics(side).link_poses(np.zeros(7)).keys()
+    return tuple(n for n in names if robot_model.collision_primitives(n))
+
+
+def arm_shapes(side: str, padded: bool = True) -> list[LinkShape]:
+    """Fresh primitives of one arm; ``padded``: grown by :func:`padding_of` (the world set)."""
     prefix = ARM_PREFIX[side]
-    shapes = _sphere_shapes(prefix)
-    for suffix in URDF_SHAPE_SUFFIXES:
-        shapes.extend(urdf_shapes(f"{prefix}_{suffix}"))
-    return shapes
+    links = [n for n in arm_links(side) if n.startswith(f"{prefix}_")]
+    return [s for n in links for s in link_shapes(n, padding_of(n) if padded else 0.0)]
 
 
 @lru_cache(maxsize=8)
@@ -123,13 +104,15 @@ def _tool_from_links(gap: float) -> dict[str, np.ndarray]:
     return {link: tool_inv @ pose for link, pose in poses.items()}
 
 
-def gripper_shapes_in_tool(gap: float) -> list[tuple[object, np.ndarray]]:
+def gripper_shapes_in_tool(gap: float, padded: bool = True) -> list[tuple[object, np.ndarray]]:
     """The right gripper's palm, finger and wrist primitives posed in its tool frame.
 
     Parameters
     ----------
     gap : float
         Finger opening (m).
+    padded : bool
+        Grown by the world padding (what the planner checks), else the simulator's primitives.
 
     Returns
     -------
@@ -137,7 +120,8 @@ def gripper_shapes_in_tool(gap: float) -> list[tuple[object, np.ndarray]]:
         Geometry and its pose in ``r_gripper_tool_frame`` (x = approach, y = closing axis).
     """
     in_tool = _tool_from_links(round(float(gap), 4))
-    shapes = [s for s in arm_shapes("right") if s.link.endswith((*GRIPPER_SUFFIXES, "wrist_roll_link"))]
+    suffixes = (*GRIPPER_SUFFIXES, "wrist_roll_link", "wrist_flex_link")
+    shapes = [s for s in arm_shapes("right", padded) if s.link.endswith(suffixes)]
     return [(s.geometry, in_tool[s.link] @ s.offset) for s in shapes]
 
 
@@ -168,26 +152,43 @@ class CarriedPart:
     holders: tuple[str, ...]
 
 
+class _ShapeSet:
+    """FCL objects of some link shapes, with a broad-phase manager."""
+
+    def __init__(self, shapes: list[LinkShape]):
+        self.shapes = shapes
+        self.objects = [fcl.CollisionObject(s.geometry, fcl.Transform()) for s in shapes]
+        self.manager = _manager(self.objects)
+
+    def place(self, frame: np.ndarray, link_poses: dict) -> None:
+        for shape, obj in zip(self.shapes, self.objects):
+            obj.setTransform(_fcl_transform(frame @ link_poses[shape.link] @ shape.offset))
+        self.manager.update()
+
+
 class _ArmObjects:
-    """The FCL objects of one arm, posed from a joint configuration."""
+    """The FCL objects of one arm, posed from a joint configuration: the padded set (against the
+    world) and the simulator's primitives (against the robot itself)."""
 
     def __init__(self, side: str, torso_pose: np.ndarray):
         self.side = side
         self.kin = ArmKinematics(side)
         self.torso_pose = torso_pose
-        self.shapes = arm_shapes(side)
-        self.objects = [fcl.CollisionObject(s.geometry, fcl.Transform()) for s in self.shapes]
-        self.manager = _manager(self.objects)
+        self.padded = _ShapeSet(arm_shapes(side, padded=True))
+        self.nominal = _ShapeSet(arm_shapes(side, padded=False))
         self.placed: tuple | None = None
+
+    @property
+    def shapes(self) -> list[LinkShape]:
+        return self.padded.shapes + self.nominal.shapes
 
     def place(self, q, gap: float) -> None:
         key = (tuple(np.round(np.asarray(q, dtype=float), 12)), round(float(gap), 6))
         if key == self.placed:
             return
         poses = self.kin.link_poses(q, gap)
-        for shape, obj in zip(self.shapes, self.objects):
-            obj.setTransform(_fcl_transform(self.torso_pose @ poses[shape.link] @ shape.offset))
-        self.manager.update()
+        self.padded.place(self.torso_pose, poses)
+        self.nominal.place(self.torso_pose, poses)
         self.placed = key
 
 
@@ -203,7 +204,8 @@ class ArmCollisionChecker:
     torso_pose, base_pose : (4, 4) ndarray
         torso_lift_link and base_footprint in the world.
     padding : float
-        Clearance (m) added to the box pieces of obstacles and resting parts.
+        Clearance (m) added to the box pieces of obstacles and resting parts (on top of the
+        arm's own padding).
     """
 
     def __init__(self, obstacles, parts, torso_pose, base_pose, padding: float = 0.0):
@@ -218,17 +220,18 @@ class ArmCollisionChecker:
         self._label: dict[int, tuple[str, str]] = {}
         for side, arm in self.arms.items():
             self._label.update({id(s.geometry): (side, s.link) for s in arm.shapes})
-        self._body = self._body_manager(torso_pose, base_pose)
+        self._body = self._body_manager(torso_pose, base_pose, 0.0)
+        self._padded_body = self._body_manager(torso_pose, base_pose, BODY_PADDING_M)
         for name in self.world.names:
             self._label.update({id(g): ("scene", name) for g in self.world.body(name).geometries})
 
-    def _body_manager(self, torso_pose, base_pose):
+    def _body_manager(self, torso_pose, base_pose, padding: float):
         base_link = base_pose @ origin_matrix(
             robot_model.robot_urdf().joint_map["base_footprint_joint"].origin
         )
         objects = []
         for link, frame in zip(BODY_LINKS, (torso_pose, base_link)):
-            for shape in urdf_shapes(link):
+            for shape in link_shapes(link, padding):
                 self._label[id(shape.geometry)] = ("body", link)
                 objects.append(fcl.CollisionObject(shape.geometry, _fcl_transform(frame @ shape.offset)))
         return _manager(objects)
@@ -289,15 +292,15 @@ class ArmCollisionChecker:
         others = [s for s in self.static if s not in moving]
         pairs = []
         for side in sides:
-            manager = self.arms[side].manager
-            pairs += _contacts(scene, manager) + _contacts(self._body, manager)
-            pairs += [p for other in others for p in _contacts(self.arms[other].manager, manager)]
+            arm = self.arms[side]
+            pairs += _contacts(scene, arm.padded.manager) + _contacts(self._body, arm.nominal.manager)
+            pairs += [p for o in others for p in _contacts(self.arms[o].nominal.manager, arm.nominal.manager)]
         if len(sides) == 2:
-            pairs += _contacts(self.arms[sides[0]].manager, self.arms[sides[1]].manager)
+            pairs += _contacts(self.arms[sides[0]].nominal.manager, self.arms[sides[1]].nominal.manager)
         if carried is not None:
             part = self._carried(carried)
-            pairs += _contacts(self._body, part)
-            pairs += [p for side in sides + others for p in _contacts(self.arms[side].manager, part)]
+            pairs += _contacts(self._padded_body, part)
+            pairs += [p for side in sides + others for p in _contacts(self.arms[side].padded.manager, part)]
         return pairs
 
     @staticmethod

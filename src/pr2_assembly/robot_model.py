@@ -14,8 +14,11 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
+
 from pr2_assembly.errors import AssemblyError
 from pr2_assembly.frames import ARM_PREFIX
+from pr2_assembly.kinematic_tree import origin_matrix
 
 _LOG = logging.getLogger(__name__)
 
@@ -227,6 +230,65 @@ def moveit_joint_limits(name: str) -> tuple[float, float]:
     if suffix in table:
         return table[suffix]
     return hard_joint_limits(name).velocity, DEFAULT_MAX_ACCELERATION
+
+
+@dataclass(frozen=True, eq=False)
+class CollisionPrimitive:
+    """One URDF ``<collision>`` primitive of a link: what the simulator and the planner both collide.
+
+    Attributes
+    ----------
+    link : str
+    kind : str
+        ``"box"``, ``"cylinder"`` (axis = local z) or ``"sphere"``.
+    size : tuple of float
+        Box extents (x, y, z); cylinder (radius, length); sphere (radius,). Metres.
+    origin : (4, 4) ndarray
+        Pose of the primitive in the link frame.
+    """
+
+    link: str
+    kind: str
+    size: tuple[float, ...]
+    origin: np.ndarray
+
+    def padded(self, margin: float) -> CollisionPrimitive:
+        """The primitive grown by ``margin`` (m) on every side; it contains every point within
+        ``margin`` of this one (the Minkowski sum with a ball)."""
+        if self.kind == "cylinder":
+            size = (self.size[0] + margin, self.size[1] + 2.0 * margin)
+        elif self.kind == "box":
+            size = tuple(v + 2.0 * margin for v in self.size)
+        else:
+            size = (self.size[0] + margin,)
+        return CollisionPrimitive(self.link, self.kind, size, self.origin)
+
+
+def _primitive(link_name: str, collision) -> CollisionPrimitive | None:
+    geometry = collision.geometry
+    kind = type(geometry).__name__.lower()
+    if kind == "box":
+        size = tuple(float(v) for v in geometry.size)
+    elif kind == "cylinder":
+        size = (float(geometry.radius), float(geometry.length))
+    elif kind == "sphere":
+        size = (float(geometry.radius),)
+    else:
+        _LOG.warning("link %s: %s collision geometry has no primitive; ignored", link_name, kind)
+        return None
+    return CollisionPrimitive(link_name, kind, size, origin_matrix(collision.origin))
+
+
+@lru_cache(maxsize=256)
+def collision_primitives(link_name: str) -> tuple[CollisionPrimitive, ...]:
+    """The URDF collision boxes, cylinders and spheres of one link (cached; meshes are skipped).
+
+    The one description of the robot's collision geometry: :mod:`sim_robot` builds its ODE geoms
+    from it and :mod:`arm_collision` its (padded) FCL shapes.
+    """
+    link = robot_urdf().link_map[link_name]
+    found = (_primitive(link_name, c) for c in link.collisions or [])
+    return tuple(p for p in found if p is not None)
 
 
 if __name__ == "__main__":

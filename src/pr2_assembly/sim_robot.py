@@ -131,18 +131,14 @@ def place_geom_offset(geom, offset: np.ndarray) -> None:
     geom.setOffsetRotation(offset[:3, :3].reshape(9).tolist())
 
 
-def make_geom(space, geometry, category: int):
-    """An ODE geom for a URDF box / cylinder / sphere, or None for other shapes."""
-    kind = type(geometry).__name__
-    if kind == "Box":
-        geom = ode.GeomBox(space, tuple(float(v) for v in geometry.size))
-    elif kind == "Cylinder":
-        geom = ode.GeomCylinder(space, float(geometry.radius), float(geometry.length))
-    elif kind == "Sphere":
-        geom = ode.GeomSphere(space, float(geometry.radius))
+def make_geom(space, primitive: robot_model.CollisionPrimitive, category: int):
+    """An ODE geom for a URDF collision primitive (box / cylinder / sphere)."""
+    if primitive.kind == "box":
+        geom = ode.GeomBox(space, primitive.size)
+    elif primitive.kind == "cylinder":
+        geom = ode.GeomCylinder(space, *primitive.size)
     else:
-        _LOG.warning("no ODE shape for URDF %s geometry; skipped", kind)
-        return None
+        geom = ode.GeomSphere(space, primitive.size[0])
     geom.setCategoryBits(category)
     geom.setCollideBits(COLLIDE_BITS[category])
     return geom
@@ -240,12 +236,10 @@ class SimArm:
         return arm_body
 
     def _add_link_geoms(self, space, arm_body: ArmBody, name: str, link_in_body: np.ndarray) -> None:
-        for collision in self._robot.link_map[name].collisions or []:
-            geom = make_geom(space, collision.geometry, CAT_ARM)
-            if geom is None:
-                continue
+        for primitive in robot_model.collision_primitives(name):
+            geom = make_geom(space, primitive, CAT_ARM)
             geom.setBody(arm_body.body)
-            geom.link, geom.origin, geom.side = name, origin_matrix(collision.origin), self.side
+            geom.link, geom.origin, geom.side = name, primitive.origin, self.side
             place_geom_offset(geom, link_in_body @ geom.origin)
             arm_body.geoms.append(geom)
 
@@ -355,14 +349,13 @@ class SimRobot:
     def _static_geoms(self, space, robot) -> list:
         geoms = []
         for name, pose in self.static_poses.items():
-            for collision in robot.link_map[name].collisions or []:
-                geom = make_geom(space, collision.geometry, CAT_ROBOT_STATIC)
-                if geom is not None:
-                    frame = pose @ origin_matrix(collision.origin)
-                    geom.setPosition(frame[:3, 3].tolist())
-                    geom.setRotation(frame[:3, :3].reshape(9).tolist())
-                    geom.link, geom.side = name, None
-                    geoms.append(geom)
+            for primitive in robot_model.collision_primitives(name):
+                geom = make_geom(space, primitive, CAT_ROBOT_STATIC)
+                frame = pose @ primitive.origin
+                geom.setPosition(frame[:3, 3].tolist())
+                geom.setRotation(frame[:3, :3].reshape(9).tolist())
+                geom.link, geom.side = name, None
+                geoms.append(geom)
         return geoms
 
     # ------------------------------------------------------------------ state

@@ -16,7 +16,7 @@ from pr2_assembly.ros.responses import service_handler
 
 @dataclass(frozen=True)
 class Settings:
-    """~params: default planner, time budget per part (s)."""
+    """~params: default planner, time budget for one whole call (s)."""
 
     planner: str = "RRTConnect"
     time_budget_s: float = 5.0
