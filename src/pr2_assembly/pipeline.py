@@ -145,36 +145,28 @@ def _fail(report: AssemblyReport, message: str, code) -> AssemblyReport:
     return report
 
 
-def _plan_motion(backend, report: AssemblyReport, settings: Settings, steps, progress) -> bool:
-    """Object then arm planning, retried with other seeds (other paths, grasps and arms)."""
-    for attempt in range(max(1, settings.attempts)):
-        seed = settings.seed + 1000 * attempt
-        report.retries = attempt
-        objects = _timed(
-            report,
-            "object",
-            lambda s=seed: backend.plan_object_paths(
-                steps, settings.planner, s, settings.object_time_budget_s
-            ),
-        )
-        report.object_plan = objects
-        progress(f"object planning (seed {seed}): {objects.message}")
-        if not objects.success:
-            continue
-        if settings.stop_after == "object":
-            return True
-        arms = _timed(
-            report,
-            "arm",
-            lambda s=seed, paths=objects.paths: backend.plan_arm_motion(
-                steps, paths, s, settings.velocity_scaling, settings.acceleration_scaling
-            ),
-        )
-        report.arm_plan = arms
-        progress(f"arm planning (seed {seed}): {arms.message}")
-        if arms.success:
-            return True
-    return False
+def _plan_motion(backend, report: AssemblyReport, settings: Settings, steps, seed: int, progress) -> bool:
+    """Object then arm planning with one seed (another seed: other paths, grasps and arms)."""
+    report.arm_plan = None
+    objects = _timed(
+        report,
+        "object",
+        lambda: backend.plan_object_paths(steps, settings.planner, seed, settings.object_time_budget_s),
+    )
+    report.object_plan = objects
+    progress(f"object planning (seed {seed}): {objects.message}")
+    if not objects.success or settings.stop_after == "object":
+        return objects.success
+    arms = _timed(
+        report,
+        "arm",
+        lambda: backend.plan_arm_motion(
+            steps, objects.paths, seed, settings.velocity_scaling, settings.acceleration_scaling
+        ),
+    )
+    report.arm_plan = arms
+    progress(f"arm planning (seed {seed}): {arms.message}")
+    return arms.success
 
 
 def _record_plan(report: AssemblyReport) -> None:
@@ -212,7 +204,11 @@ def _execute(backend, report: AssemblyReport, steps, progress, on_step) -> None:
 def assemble(
     task: Task, settings: Settings, backend, progress: Callable = log.info, on_step: Callable | None = None
 ) -> AssemblyReport:
-    """Plan the order, the part paths and the arm motions, then execute them in simulation."""
+    """Plan the order, the part paths and the arm motions, then execute them in simulation.
+
+    A failed attempt (no path, no arm motion, or a step that failed or ended out of tolerance in
+    simulation) is retried from the initial state with another seed, up to ``settings.attempts``.
+    """
     report = AssemblyReport(task=task.name, seed=settings.seed)
     order = _timed(report, "task", lambda: backend.plan_task(settings.method))
     report.task_plan = order
@@ -224,26 +220,47 @@ def assemble(
     report.steps = [StepReport(part=s.part, stage=s.stage) for s in steps]
     if settings.stop_after == "task":
         return replace(report, success=True, message="stopped after task planning")
-    if not _plan_motion(backend, report, settings, steps, progress):
-        failed = report.arm_plan if report.arm_plan and report.object_plan.success else report.object_plan
-        return _fail(
-            report, f"planning failed after {settings.attempts} attempts: {failed.message}", failed.error_code
-        )
+    for attempt in range(max(1, settings.attempts)):
+        report.retries = attempt
+        report.steps = [StepReport(part=s.part, stage=s.stage) for s in steps]
+        if _attempt(backend, report, settings, steps, settings.seed + 1000 * attempt, progress, on_step):
+            return report
+        if attempt + 1 < settings.attempts:
+            progress(f"attempt {attempt + 1} failed ({report.message}); retrying with another seed")
+    return report
+
+
+def _attempt(
+    backend, report: AssemblyReport, settings: Settings, steps, seed: int, progress, on_step
+) -> bool:
+    """One plan-and-execute attempt; fills ``report`` and returns its success."""
+    if not _plan_motion(backend, report, settings, steps, seed, progress):
+        failed = report.arm_plan if report.arm_plan is not None else report.object_plan
+        _fail(report, f"planning failed (seed {seed}): {failed.message}", failed.error_code)
+        return False
     _record_plan(report)
     if settings.stop_after in ("object", "arm") or not settings.simulate:
-        report.success, report.message = (
-            True,
-            f"planned; stopped after {settings.stop_after or 'arm'} planning",
-        )
-        return report
+        report.success = True
+        report.message = f"planned; stopped after {settings.stop_after or 'arm'} planning"
+        return True
     _execute(backend, report, steps, progress, on_step)
-    return _finish(report, backend, settings)
+    return _finish(report, backend).success
 
 
-def _finish(report: AssemblyReport, backend, settings: Settings) -> AssemblyReport:
+def _finish(report: AssemblyReport, backend) -> AssemblyReport:
     report.final = backend.evaluate()
     bad = [r["part"] for r in report.final if not r["success"]]
+    failed_step = next((s for s in report.steps if not s.executed), None)
     if bad:
-        return _fail(report, f"out of tolerance: {', '.join(bad)}", ErrorCode.OUT_OF_TOLERANCE)
-    report.success, report.message = True, f"all {len(report.final)} parts within tolerance"
+        detail = (
+            f" (step {failed_step.part}: {failed_step.message})"
+            if failed_step and failed_step.message
+            else ""
+        )
+        return _fail(report, f"out of tolerance: {', '.join(bad)}{detail}", ErrorCode.OUT_OF_TOLERANCE)
+    report.success, report.message, report.error_code = (
+        True,
+        f"all {len(report.final)} parts within tolerance",
+        0,
+    )
     return report

@@ -13,13 +13,27 @@ from pr2_assembly.geometry import quat_from_pose
 
 
 def write_json_atomic(path: Path, data) -> Path:
-    """Write ``data`` as JSON to ``path`` via a temporary file in the same folder and a rename."""
+    """Write ``data`` as JSON to ``path`` via a temporary file in the same folder and a rename.
+
+    On any error the temporary file is removed and an existing ``path`` is left as it was.
+    """
+    return write_text_atomic(path, json.dumps(data, indent=1, default=_plain))
+
+
+def write_text_atomic(path: Path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (temporary file + fsync + rename)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as handle:
-        json.dump(data, handle, indent=1, default=_plain)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(handle.name, path)
+    # not a with-block: the name must outlive the handle for the rename or the clean-up
+    handle = tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp")  # noqa: SIM115
+    try:
+        with handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(handle.name, path)
+    except BaseException:
+        Path(handle.name).unlink(missing_ok=True)
+        raise
     return path
 
 

@@ -8,10 +8,10 @@ import datetime
 import os
 import platform
 import re
-import tempfile
 import time
 from pathlib import Path
 
+from pr2_assembly.report_io import write_text_atomic
 from pr2_assembly.task import PACKAGE_ROOT
 
 RESULTS = PACKAGE_ROOT / "bench" / "RESULTS.md"
@@ -55,10 +55,7 @@ def write_section(name: str, body: str, path: Path = RESULTS) -> None:
     text = (
         pattern.sub(lambda _: block, text) if pattern.search(text) else text.rstrip() + "\n\n" + block + "\n"
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, delete=False, suffix=".tmp") as handle:
-        handle.write(text)
-    os.replace(handle.name, path)
+    write_text_atomic(path, text)
 
 
 def _run_task(args):

@@ -1,0 +1,87 @@
+"""The assemble command and the pipeline in process: stages, report contents, exit codes, atomic files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import WORLDS
+
+from pr2_assembly.cli import assemble
+from pr2_assembly.report_io import write_json_atomic
+
+
+def _run(tmp_path, *extra):
+    out = tmp_path / "out"
+    code = assemble.main(["--task", str(WORLDS / "three_blocks"), "--out", str(out), *extra])
+    return code, out
+
+
+def test_stop_after_task_writes_the_order(tmp_path):
+    code, out = _run(tmp_path, "--stop-after", "task")
+    report = json.loads((out / "report.json").read_text())
+    plan = json.loads((out / "plan.json").read_text())
+    assert code == 0 and report["success"]
+    assert report["order"] == ["block_a", "block_b", "block_c"]
+    assert [s["stage"] for s in plan["order"]] == ["build"] * 3
+    assert plan["order"][0]["approach"] == [0.0, 0.0, -1.0]
+
+
+def test_stop_after_arm_writes_paths_and_trajectories(tmp_path):
+    code, out = _run(tmp_path, "--stop-after", "arm", "--seed", "4")
+    plan = json.loads((out / "plan.json").read_text())
+    assert code == 0
+    assert [p["part"] for p in plan["paths"]] == ["block_a", "block_b", "block_c"]
+    carry = next(s for s in plan["motions"][0]["segments"] if s["kind"] == "carry")
+    assert len(carry["times"]) == len(carry["positions"]) >= 2
+    assert np.all(np.diff(carry["times"]) > 0)
+    end = plan["paths"][0]["poses"][-1]
+    assert np.allclose(end[:3], plan["order"][0]["target"][:3], atol=1e-6)
+
+
+def test_full_run_assembles_three_blocks_in_simulation(tmp_path, capsys):
+    code, out = _run(tmp_path, "--seed", "2")
+    report = json.loads((out / "report.json").read_text())
+    assert code == 0 and report["success"], report["message"]
+    assert {s["part"] for s in report["steps"]} == {"block_a", "block_b", "block_c"}
+    for step in report["steps"]:
+        assert step["planned"] and step["executed"] and not step["slipped"]
+        assert step["position_error_m"] < 0.005 and step["orientation_error_rad"] < np.radians(1)
+    assert all(r["success"] for r in report["final"])
+    assert set(report["timings_s"]) == {"task", "object", "arm", "sim"} and report["timings_s"]["sim"] > 0
+    printed = capsys.readouterr().out
+    assert "[1/3] block_a" in printed and "SUCCESS" in printed
+
+
+def test_bad_task_exits_non_zero_with_one_line_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "out"
+    code = assemble.main(["--task", str(tmp_path / "missing"), "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "task folder not found" in err[0]
+    assert not out.exists()
+
+
+def test_unreachable_goal_fails_with_exit_1_and_a_report(tmp_path, world_copy):
+    _, data, save = world_copy("three_blocks")
+    data["workspace"]["upper"][0] = 2.5
+    data["parts"][0]["goal"] = [2.0, 0.0, 0.625, 0.0, 0.0, 0.0]  # floats in the air 2 m away
+    out = tmp_path / "out"
+    code = assemble.main(["--task", str(save()), "--out", str(out), "--attempts", "1"])
+    report = json.loads((out / "report.json").read_text())
+    assert code == 1 and not report["success"]
+    assert report["message"].startswith(("task planning", "planning failed"))
+
+
+def test_atomic_write_keeps_the_old_file_when_serialisation_fails(tmp_path):
+    target = tmp_path / "report.json"
+    write_json_atomic(target, {"ok": True})
+
+    class Unserialisable:
+        def __str__(self):
+            raise RuntimeError("boom")
+
+    with pytest.raises(RuntimeError):
+        write_json_atomic(target, {"bad": Unserialisable()})
+    assert json.loads(target.read_text()) == {"ok": True}
+    assert [p.name for p in tmp_path.iterdir()] == ["report.json"]
