@@ -23,6 +23,7 @@ import numpy as np
 from pr2_assembly import arm_paths
 from pr2_assembly.arm_collision import ArmCollisionChecker
 from pr2_assembly.arm_paths import ArmContext, Follow, densify_path, part_pose_reachable
+from pr2_assembly.arm_verify import carried_by_fk, check_segment
 from pr2_assembly.arm_types import (
     DEFAULT_MAX_JOINT_STEP_RAD,
     HOME_POSITIONS,
@@ -99,7 +100,8 @@ def _joint_segment(planner: _Planner, sides, goal: dict, gaps: dict, gripper=())
         return Failure(
             ErrorCode.ARM_COLLISION, f"joint-space move of the {'+'.join(sides)} arm: {reason}", "move", -1
         )
-    return _motion(planner, "move", sides, path, gripper)
+    segment = _motion(planner, "move", sides, path, gripper)
+    return check_segment(planner.ctx, segment, gaps) or segment
 
 
 def _park_idle(planner: _Planner, sides) -> list[MotionSegment] | Failure:
@@ -171,6 +173,21 @@ def _gripper_commands(cand: Candidate) -> tuple[list, list]:
     return opened, closed
 
 
+def _timed_grasp_motions(planner: _Planner, part, cand: Candidate, found, opened) -> list | Failure:
+    """Approach and carry timed, and checked between their waypoints as the controller plays them."""
+    carry_q, approach_q = found
+    sides = cand.sides
+    approach = _motion(planner, "approach", sides, _stack(approach_q, sides))
+    carry = _motion(planner, "carry", sides, _stack(carry_q, sides))
+    holding = carried_by_fk(planner.ctx, part.name, planner.torso, cand.grasps, sides)
+    widths = {s: g.width for s, g in cand.grasps.items()}
+    return (
+        check_segment(planner.ctx, approach, {c.side: c.position_m for c in opened}, label=cand.label)
+        or check_segment(planner.ctx, carry, widths, holding, cand.label)
+        or [approach, carry]
+    )
+
+
 def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate) -> list | Failure:
     """The segments of one step with this candidate (updates the arm state), or why it fails."""
     sides = cand.sides
@@ -181,26 +198,26 @@ def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate) -> l
     found = _carry_and_approach(planner, part, dense, source, cand)
     if isinstance(found, Failure):
         return found
-    carry_q, approach_q = found
     opened, closed = _gripper_commands(cand)
     gaps = {c.side: c.position_m for c in opened}
-    move = _joint_segment(planner, sides, {s: approach_q[s][0] for s in sides}, gaps, opened)
+    timed = _timed_grasp_motions(planner, part, cand, found, opened)
+    if isinstance(timed, Failure):
+        return timed
+    move = _joint_segment(planner, sides, {s: found[1][s][0] for s in sides}, gaps, opened)
     if isinstance(move, Failure):
         return dataclasses.replace(move, label=cand.label)
-    retreat_q = _retreat(planner, part, dense, source, cand, carry_q)
+    retreat_q = _retreat(planner, part, dense, source, cand, found[0])
     if isinstance(retreat_q, Failure):
         return retreat_q
+    retreat = _motion(planner, "retreat", sides, _stack(retreat_q, sides))
+    failed = check_segment(planner.ctx, retreat, gaps, label=cand.label)
+    if failed:
+        planner.ctx.checker.set_part_pose(part.name, dense[0])
+        return failed
     for s in sides:
         planner.q[s], planner.gap[s] = retreat_q[s][-1].copy(), gaps[s]
-    return [
-        *parking,
-        move,
-        _motion(planner, "approach", sides, _stack(approach_q, sides)),
-        gripper_segment("grasp", closed),
-        _motion(planner, "carry", sides, _stack(carry_q, sides)),
-        gripper_segment("release", opened),
-        _motion(planner, "retreat", sides, _stack(retreat_q, sides)),
-    ]
+    grasp, release = gripper_segment("grasp", closed), gripper_segment("release", opened)
+    return [*parking, move, timed[0], grasp, timed[1], release, retreat]
 
 
 # ----------------------------------------------------------------------------- steps and plans

@@ -286,3 +286,43 @@ def concatenate(trajectories) -> JointTrajectory:
     times, pos = np.concatenate(times), np.vstack(pos)
     acc = finite_differences(times, pos)[1] if len(times) > 1 else np.vstack(acc)
     return JointTrajectory(first.joint_names, times, pos, np.vstack(vel), acc)
+
+
+def hermite_between(trajectory: JointTrajectory, max_step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Positions between the waypoints as a joint trajectory controller plays them.
+
+    Between waypoints ``k`` and ``k + 1`` the controller (and the simulator,
+    :func:`sim_trajectory.sample_plan`) follows the cubic Hermite spline through both positions
+    with the waypoint velocities, which bulges off the straight joint segment the planner
+    checked. Each segment is cut into pieces along which no joint moves more than ``max_step``:
+    on ``s`` in [0, 1] the spline's slope is at most ``1.5 |dq| + dt (|v_k| + |v_k+1|)``.
+
+    Parameters
+    ----------
+    trajectory : JointTrajectory
+    max_step : float
+        Largest joint change (rad, max over joints) between consecutive samples.
+
+    Returns
+    -------
+    positions : (M, J) ndarray
+        Interior samples in time order (waypoints excluded).
+    segment : (M,) int ndarray
+        Index ``k`` of the segment each sample lies on.
+    """
+    times, q, v = trajectory.times, trajectory.positions, trajectory.velocities
+    out, index = [], []
+    for k in range(len(times) - 1):
+        dt = times[k + 1] - times[k]
+        spread = np.max(1.5 * np.abs(q[k + 1] - q[k]) + dt * (np.abs(v[k]) + np.abs(v[k + 1])))
+        pieces = int(np.ceil(spread / max_step - 1e-9))
+        if pieces < 2:
+            continue
+        s = (np.arange(1, pieces) / pieces)[:, None]
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        out.append(h00 * q[k] + h10 * dt * v[k] + h01 * q[k + 1] + h11 * dt * v[k + 1])
+        index.append(np.full(pieces - 1, k))
+    if not out:
+        return np.zeros((0, q.shape[1])), np.zeros(0, dtype=int)
+    return np.vstack(out), np.concatenate(index)

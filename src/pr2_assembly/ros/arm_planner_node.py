@@ -10,7 +10,7 @@ import tf2_ros
 from pr2_assembly import arm_planner, frames
 from pr2_assembly.errors import RequestError
 from pr2_assembly.ros.conversions import motion_to_msg, msg_to_path, msg_to_step, transform_stamped
-from pr2_assembly.ros.node_utils import TaskCache, bridge_logging, param
+from pr2_assembly.ros.node_utils import TaskCache, spin_node
 from pr2_assembly.ros.responses import service_handler
 
 
@@ -21,15 +21,6 @@ class Settings:
     time_budget_s: float = 2.0
     velocity_scaling: float = 1.0
     acceleration_scaling: float = 1.0
-
-    @classmethod
-    def from_params(cls) -> Settings:
-        return cls(
-            *(
-                param(name, getattr(cls, name))
-                for name in ("time_budget_s", "velocity_scaling", "acceleration_scaling")
-            )
-        )
 
 
 def grasp_transforms(task, extra=()) -> list:
@@ -80,9 +71,4 @@ class ArmPlannerNode:
 
 
 def main() -> int:
-    rospy.init_node("arm_planner")
-    bridge_logging()
-    ArmPlannerNode(Settings.from_params())
-    rospy.loginfo("arm_planner: serving %s", rospy.resolve_name("~plan_arm_motion"))
-    rospy.spin()
-    return 0
+    return spin_node("arm_planner", ArmPlannerNode, Settings, "~plan_arm_motion")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from pathlib import Path
 
@@ -40,6 +41,21 @@ def param(name: str, default):
     """A private ``~name`` parameter, cast to the default's type."""
     value = rospy.get_param(f"~{name}", default)
     return type(default)(value) if default is not None else value
+
+
+def settings_from_params(settings_cls):
+    """A settings dataclass filled from the node's ``~<field>`` parameters (defaults otherwise)."""
+    return settings_cls(**{f.name: param(f.name, f.default) for f in dataclasses.fields(settings_cls)})
+
+
+def spin_node(name: str, make_node, settings_cls, service: str) -> int:
+    """init_node, logging bridge, build the node from its ~params, log what it serves, spin."""
+    rospy.init_node(name)
+    bridge_logging()
+    make_node(settings_from_params(settings_cls))
+    rospy.loginfo("%s: serving %s", name, rospy.resolve_name(service))
+    rospy.spin()
+    return 0
 
 
 class TaskCache:

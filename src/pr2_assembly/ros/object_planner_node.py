@@ -10,7 +10,7 @@ from visualization_msgs.msg import MarkerArray
 from pr2_assembly import object_planner
 from pr2_assembly.ros.conversions import msg_to_step, path_to_msg
 from pr2_assembly.ros.markers import path_markers
-from pr2_assembly.ros.node_utils import TaskCache, bridge_logging, param
+from pr2_assembly.ros.node_utils import TaskCache, spin_node
 from pr2_assembly.ros.responses import service_handler
 
 
@@ -20,10 +20,6 @@ class Settings:
 
     planner: str = "RRTConnect"
     time_budget_s: float = 5.0
-
-    @classmethod
-    def from_params(cls) -> Settings:
-        return cls(param("planner", cls.planner), param("time_budget_s", cls.time_budget_s))
 
 
 class ObjectPlannerNode:
@@ -61,9 +57,4 @@ class ObjectPlannerNode:
 
 
 def main() -> int:
-    rospy.init_node("object_planner")
-    bridge_logging()
-    ObjectPlannerNode(Settings.from_params())
-    rospy.loginfo("object_planner: serving %s", rospy.resolve_name("~plan_object_paths"))
-    rospy.spin()
-    return 0
+    return spin_node("object_planner", ObjectPlannerNode, Settings, "~plan_object_paths")

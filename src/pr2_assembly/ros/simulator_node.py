@@ -21,7 +21,7 @@ from std_srvs.srv import Trigger, TriggerResponse
 
 from pr2_assembly.errors import AssemblyError, ErrorCode
 from pr2_assembly.ros import sim_services
-from pr2_assembly.ros.node_utils import bridge_logging, param
+from pr2_assembly.ros.node_utils import bridge_logging, settings_from_params
 from pr2_assembly.ros.sim_publishing import SimPublisher
 from pr2_assembly.simulation import SimSettings, Simulation
 from pr2_assembly.task import load_task, resolve_task_folder
@@ -36,14 +36,6 @@ class Settings:
     task: str = "worlds/table"
     real_time_factor: float = 0.0
     publish_rate_hz: float = 25.0
-
-    @classmethod
-    def from_params(cls) -> Settings:
-        return cls(
-            param("task", cls.task),
-            param("real_time_factor", cls.real_time_factor),
-            param("publish_rate_hz", cls.publish_rate_hz),
-        )
 
 
 class Job:
@@ -178,7 +170,7 @@ class SimulatorNode:
 def main() -> int:
     rospy.init_node("simulator")
     bridge_logging()
-    node = SimulatorNode(Settings.from_params())
+    node = SimulatorNode(settings_from_params(Settings))
     rospy.loginfo("simulator: %s ready (%d parts)", node.task.name, len(node.task.parts))
     rospy.spin()
     return 0

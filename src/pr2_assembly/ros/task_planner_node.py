@@ -8,7 +8,7 @@ import rospy
 
 from pr2_assembly import task_planner
 from pr2_assembly.ros.conversions import step_to_msg
-from pr2_assembly.ros.node_utils import TaskCache, bridge_logging, param
+from pr2_assembly.ros.node_utils import TaskCache, spin_node
 from pr2_assembly.ros.responses import service_handler
 
 
@@ -18,10 +18,6 @@ class Settings:
 
     method: str = "verified"
     time_budget_s: float = 10.0
-
-    @classmethod
-    def from_params(cls) -> Settings:
-        return cls(param("method", cls.method), param("time_budget_s", cls.time_budget_s))
 
 
 class TaskPlannerNode:
@@ -51,9 +47,4 @@ class TaskPlannerNode:
 
 
 def main() -> int:
-    rospy.init_node("task_planner")
-    bridge_logging()
-    TaskPlannerNode(Settings.from_params())
-    rospy.loginfo("task_planner: serving %s", rospy.resolve_name("~plan_task"))
-    rospy.spin()
-    return 0
+    return spin_node("task_planner", TaskPlannerNode, Settings, "~plan_task")
