@@ -244,11 +244,18 @@ def _attempt(
         report.message = f"planned; stopped after {settings.stop_after or 'arm'} planning"
         return True
     _execute(backend, report, steps, progress, on_step)
-    return _finish(report, backend).success
+    return _finish(report, backend, settings).success
 
 
-def _finish(report: AssemblyReport, backend) -> AssemblyReport:
+def _finish(report: AssemblyReport, backend, settings: Settings) -> AssemblyReport:
+    """Judge every part against its goal with the run's tolerances (not the simulator's defaults)."""
     report.final = backend.evaluate()
+    for result in report.final:
+        within = (
+            result["position_error_m"] <= settings.position_tolerance_m
+            and result["orientation_error_rad"] <= settings.orientation_tolerance_rad
+        )
+        result["success"] = bool(within and not result["slipped"] and not result["fell"])
     bad = [r["part"] for r in report.final if not r["success"]]
     failed_step = next((s for s in report.steps if not s.executed), None)
     if bad:

@@ -164,7 +164,7 @@ def wrist_reach(side: str, step: float = JOINT_STEP_RAD) -> WristReach:
     cells = math.ceil(radius / BIN_M)
     grid = _dilate_theta(_dilate(_dilate(grid, 0, cells), 1, cells), radius)
     counts = np.zeros((n_rho, n_z, THETA_BINS + 1), dtype=np.int16)
-    counts[..., 1:] = np.cumsum(grid, axis=-1)
+    counts[..., 1:] = np.cumsum(grid, axis=-1, dtype=np.int16)
     return WristReach(
         kin.side, kin.geometry.shoulder.copy(), kin.geometry.tool_offset,
         float(kin.lower[0]), float(kin.upper[0]), counts, z_min,

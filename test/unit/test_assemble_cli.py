@@ -85,3 +85,12 @@ def test_atomic_write_keeps_the_old_file_when_serialisation_fails(tmp_path):
         write_json_atomic(target, {"bad": Unserialisable()})
     assert json.loads(target.read_text()) == {"ok": True}
     assert [p.name for p in tmp_path.iterdir()] == ["report.json"]
+
+
+@pytest.mark.parametrize(
+    ("flag", "value"),
+    [("--position-tolerance", "nan"), ("--orientation-tolerance", "-1"), ("--attempts", "0")],
+)
+def test_bad_options_exit_2_naming_the_option(tmp_path, capsys, flag, value):
+    code, out = _run(tmp_path, flag, value)
+    assert code == 2 and flag in capsys.readouterr().err and not out.exists()

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import sys
 import time
 from pathlib import Path
 
-from pr2_assembly.errors import AssemblyError
+from pr2_assembly.errors import AssemblyError, RequestError
 from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
 from pr2_assembly.report_io import plan_dict, write_json_atomic
 from pr2_assembly.task import PACKAGE_ROOT, load_task, resolve_task_folder
@@ -29,7 +30,9 @@ def parse_args(argv):
     parser.add_argument("--stop-after", choices=("task", "object", "arm"))
     parser.add_argument("--no-sim", action="store_true", help="plan only")
     parser.add_argument("--no-images", action="store_true")
-    parser.add_argument("--attempts", type=int, default=3, help="planning attempts with other seeds")
+    parser.add_argument("--attempts", type=int, default=3, help="plan-and-execute attempts with other seeds")
+    parser.add_argument("--position-tolerance", type=float, default=0.01, help="m (default 0.01)")
+    parser.add_argument("--orientation-tolerance", type=float, default=3.0, help="degrees (default 3)")
     parser.add_argument(
         "--ros", action="store_true", help="require the ROS graph (planner services, simulator)"
     )
@@ -84,7 +87,17 @@ def _summary(report) -> str:
     return "\n".join(lines)
 
 
+def _check(args) -> None:
+    for name in ("position_tolerance", "orientation_tolerance"):
+        value = getattr(args, name)
+        if not (math.isfinite(value) and value > 0):
+            raise RequestError(f"--{name.replace('_', '-')}: expected a positive number, got {value}")
+    if args.attempts < 1:
+        raise RequestError(f"--attempts: expected at least 1, got {args.attempts}")
+
+
 def run(args) -> int:
+    _check(args)
     started = time.perf_counter()
     say = _progress(started)
     task = load_task(resolve_task_folder(args.task))
@@ -96,6 +109,8 @@ def run(args) -> int:
         stop_after=args.stop_after,
         simulate=not args.no_sim,
         attempts=args.attempts,
+        position_tolerance_m=args.position_tolerance,
+        orientation_tolerance_rad=math.radians(args.orientation_tolerance),
     )
     backend, capture = _backend(args, task)
     say(f"task {task.name}: {len(task.parts)} parts, backend {type(backend).__name__}, seed {args.seed}")
