@@ -26,7 +26,7 @@ import numpy as np
 
 from pr2_assembly import robot_model
 from pr2_assembly.collision import CollisionBody, CollisionWorld
-from pr2_assembly.frames import ARM_PREFIX, ARMS
+from pr2_assembly.frames import ARMS
 from pr2_assembly.kinematic_tree import origin_matrix
 from pr2_assembly.kinematics import ArmKinematics
 
@@ -91,17 +91,20 @@ def arm_links(side: str) -> tuple[str, ...]:
 
 def arm_shapes(side: str, padded: bool = True) -> list[LinkShape]:
     """Fresh primitives of one arm; ``padded``: grown by :func:`padding_of` (the world set)."""
-    prefix = ARM_PREFIX[side]
-    links = [n for n in arm_links(side) if n.startswith(f"{prefix}_")]
-    return [s for n in links for s in link_shapes(n, padding_of(n) if padded else 0.0)]
+    return [s for n in arm_links(side) for s in link_shapes(n, padding_of(n) if padded else 0.0)]
 
 
-@lru_cache(maxsize=8)
+@lru_cache(maxsize=32)
 def _tool_from_links(gap: float) -> dict[str, np.ndarray]:
     kin = ArmKinematics("right")
     poses = kin.link_poses(np.zeros(7), gap)
     tool_inv = np.linalg.inv(poses[kin.tool_link])
     return {link: tool_inv @ pose for link, pose in poses.items()}
+
+
+def gripper_links_in_tool(gap: float) -> dict[str, np.ndarray]:
+    """Right-arm link poses (4x4) in ``r_gripper_tool_frame`` at finger opening ``gap`` (m)."""
+    return _tool_from_links(round(float(gap), 4))
 
 
 def gripper_shapes_in_tool(gap: float, padded: bool = True) -> list[tuple[object, np.ndarray]]:
@@ -119,7 +122,7 @@ def gripper_shapes_in_tool(gap: float, padded: bool = True) -> list[tuple[object
     list of (fcl geometry, (4, 4) ndarray)
         Geometry and its pose in ``r_gripper_tool_frame`` (x = approach, y = closing axis).
     """
-    in_tool = _tool_from_links(round(float(gap), 4))
+    in_tool = gripper_links_in_tool(gap)
     suffixes = (*GRIPPER_SUFFIXES, "wrist_roll_link", "wrist_flex_link")
     shapes = [s for s in arm_shapes("right", padded) if s.link.endswith(suffixes)]
     return [(s.geometry, in_tool[s.link] @ s.offset) for s in shapes]

@@ -6,9 +6,11 @@ the arm on the part's side, then the other arm, then two-arm grasp pairs; grasps
 gripper cannot hold (gravity torque, :func:`grasps.one_arm_can_hold`) go straight to pairs.
 A candidate works when IK holds at every waypoint with bounded joint steps and the arms (with
 the part attached) are collision-free; then the step is: joint-space move to the pre-grasp
-(gripper opening), Cartesian approach, close, carry, open, Cartesian retreat. Idle arms that
-are away from HOME are parked first, and after the last step every arm returns HOME.
-Failures are return values naming the part, the phase and the path waypoint.
+(gripper opening), Cartesian approach, close, carry, open, Cartesian retreat. Every timed
+segment is checked again between its waypoints as the controller interpolates them, and a
+one-arm carry is slowed until the grasp holds the part's accelerations (:mod:`arm_verify`).
+Idle arms that are away from HOME are parked first, and after the last step every arm returns
+HOME. Failures are return values naming the part, the phase and the path waypoint.
 """
 
 from __future__ import annotations
@@ -23,25 +25,23 @@ import numpy as np
 from pr2_assembly import arm_paths
 from pr2_assembly.arm_collision import ArmCollisionChecker
 from pr2_assembly.arm_paths import ArmContext, Follow, densify_path, part_pose_reachable
-from pr2_assembly.arm_verify import carried_by_fk, check_segment
 from pr2_assembly.arm_types import (
     DEFAULT_MAX_JOINT_STEP_RAD,
     HOME_POSITIONS,
     ArmPlan,
     Failure,
-    GripperCommand,
     MotionSegment,
     StepMotion,
     gripper_segment,
     home,
-    timed_segment,
 )
+from pr2_assembly.arm_verify import checked_motion, holdable_carry
 from pr2_assembly.errors import ErrorCode, RequestError
 from pr2_assembly.frames import ARMS
 from pr2_assembly.grasps import (
-    GRIPPER_SQUEEZE_N,
     Candidate,
     candidates,
+    gripper_commands,
     gripper_poses_in_torso,
     open_width,
     proposed_grasps,
@@ -54,9 +54,6 @@ from pr2_assembly.timing import check_scaling
 _LOG = logging.getLogger(__name__)
 
 __all__ = ["HOME_POSITIONS", "make_planner", "part_pose_reachable", "plan", "plan_step"]
-
-CLOSE_INSIDE_M = 0.01
-"""The close command aims this far inside the part so the fingers squeeze it."""
 
 
 @dataclass(eq=False)
@@ -76,9 +73,8 @@ class _Planner:
 # ----------------------------------------------------------------------------- segments
 
 
-def _motion(planner: _Planner, kind: str, sides, path: np.ndarray, gripper=()) -> MotionSegment:
-    scaling = (planner.velocity_scaling, planner.acceleration_scaling)
-    return timed_segment(kind, sides, path, scaling, gripper)
+def _scaling(planner: _Planner) -> tuple[float, float]:
+    return planner.velocity_scaling, planner.acceleration_scaling
 
 
 def _stack(q: dict, sides) -> np.ndarray:
@@ -92,16 +88,23 @@ def _set_static(planner: _Planner, moving) -> None:
             planner.ctx.checker.set_static_arm(side, planner.q[side], planner.gap[side])
 
 
-def _joint_segment(planner: _Planner, sides, goal: dict, gaps: dict, gripper=()):
-    """A 'move' segment of ``sides`` from the current state to ``goal``, or a Failure."""
+def _joint_segment(planner: _Planner, sides, goal: dict, gaps: dict, gripper=(), tries: int = 3):
+    """A 'move' segment of ``sides`` from the current state to ``goal``, or a Failure.
+
+    An RRT path whose timed spline cuts a corner into an obstacle is planned again (other seed).
+    """
     _set_static(planner, sides)
-    path, reason = arm_paths.joint_move(planner.ctx, {s: planner.q[s] for s in sides}, goal, gaps)
-    if path is None:
-        return Failure(
-            ErrorCode.ARM_COLLISION, f"joint-space move of the {'+'.join(sides)} arm: {reason}", "move", -1
-        )
-    segment = _motion(planner, "move", sides, path, gripper)
-    return check_segment(planner.ctx, segment, gaps) or segment
+    start = {s: planner.q[s] for s in sides}
+    for attempt in range(tries):
+        ctx = dataclasses.replace(planner.ctx, seed=planner.ctx.seed + 7919 * attempt)
+        path, reason = arm_paths.joint_move(ctx, start, goal, gaps)
+        if path is None:
+            reason = f"joint-space move of the {'+'.join(sides)} arm: {reason}"
+            return Failure(ErrorCode.ARM_COLLISION, reason, "move", -1)
+        segment = checked_motion(planner.ctx, "move", sides, path, _scaling(planner), gaps, gripper)
+        if not isinstance(segment, Failure):
+            return segment
+    return segment
 
 
 def _park_idle(planner: _Planner, sides) -> list[MotionSegment] | Failure:
@@ -163,29 +166,15 @@ def _retreat(planner: _Planner, part, dense, source, cand: Candidate, carry_q: d
     return Failure(retreat.code, f"retreat: {retreat.reason}", "retreat", int(source[-1]), cand.label)
 
 
-def _gripper_commands(cand: Candidate) -> tuple[list, list]:
-    """(open, close) commands: open to width + clearance, close 1 cm inside the part."""
-    opened = [GripperCommand(s, open_width(g), GRIPPER_SQUEEZE_N) for s, g in cand.grasps.items()]
-    closed = [
-        GripperCommand(s, max(0.0, g.width - CLOSE_INSIDE_M), GRIPPER_SQUEEZE_N)
-        for s, g in cand.grasps.items()
-    ]
-    return opened, closed
-
-
-def _timed_grasp_motions(planner: _Planner, part, cand: Candidate, found, opened) -> list | Failure:
+def _timed(planner: _Planner, part, cand: Candidate, found, gaps: dict) -> list | Failure:
     """Approach and carry timed, and checked between their waypoints as the controller plays them."""
     carry_q, approach_q = found
-    sides = cand.sides
-    approach = _motion(planner, "approach", sides, _stack(approach_q, sides))
-    carry = _motion(planner, "carry", sides, _stack(carry_q, sides))
-    holding = carried_by_fk(planner.ctx, part.name, planner.torso, cand.grasps, sides)
-    widths = {s: g.width for s, g in cand.grasps.items()}
-    return (
-        check_segment(planner.ctx, approach, {c.side: c.position_m for c in opened}, label=cand.label)
-        or check_segment(planner.ctx, carry, widths, holding, cand.label)
-        or [approach, carry]
-    )
+    sides, ctx = cand.sides, planner.ctx
+    approach = checked_motion(ctx, "approach", sides, _stack(approach_q, sides), _scaling(planner), gaps)
+    if isinstance(approach, Failure):
+        return dataclasses.replace(approach, label=cand.label)
+    carry = holdable_carry(ctx, planner.torso, part, cand, _stack(carry_q, sides), _scaling(planner))
+    return carry if isinstance(carry, Failure) else [approach, carry]
 
 
 def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate) -> list | Failure:
@@ -198,9 +187,9 @@ def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate) -> l
     found = _carry_and_approach(planner, part, dense, source, cand)
     if isinstance(found, Failure):
         return found
-    opened, closed = _gripper_commands(cand)
+    opened, closed = gripper_commands(cand.grasps)
     gaps = {c.side: c.position_m for c in opened}
-    timed = _timed_grasp_motions(planner, part, cand, found, opened)
+    timed = _timed(planner, part, cand, found, gaps)
     if isinstance(timed, Failure):
         return timed
     move = _joint_segment(planner, sides, {s: found[1][s][0] for s in sides}, gaps, opened)
@@ -209,11 +198,10 @@ def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate) -> l
     retreat_q = _retreat(planner, part, dense, source, cand, found[0])
     if isinstance(retreat_q, Failure):
         return retreat_q
-    retreat = _motion(planner, "retreat", sides, _stack(retreat_q, sides))
-    failed = check_segment(planner.ctx, retreat, gaps, label=cand.label)
-    if failed:
+    retreat = checked_motion(planner.ctx, "retreat", sides, _stack(retreat_q, sides), _scaling(planner), gaps)
+    if isinstance(retreat, Failure):
         planner.ctx.checker.set_part_pose(part.name, dense[0])
-        return failed
+        return dataclasses.replace(retreat, label=cand.label)
     for s in sides:
         planner.q[s], planner.gap[s] = retreat_q[s][-1].copy(), gaps[s]
     grasp, release = gripper_segment("grasp", closed), gripper_segment("release", opened)

@@ -5,7 +5,10 @@ The planner checks collisions at the waypoints of a joint path (and joint-space 
 :func:`sim_trajectory.sample_plan`, interpolates the timed waypoints with a cubic Hermite spline
 (positions and velocities), which leaves the straight segments in between. These functions
 sample that spline at the same resolution and check every sample with the planner's checker,
-the carried part posed by forward kinematics of the holding arm. Units: rad, m.
+the carried part posed by forward kinematics of the holding arm. A one-arm carry is also timed
+so that the simulator's grasp holds: the load of gravity and of the part's accelerations along
+the played trajectory stays within :data:`grasp_load.MAX_CARRY_UTILISATION` of what the pads
+hold, else the carry is slowed down. Units: rad, m, s.
 """
 
 from __future__ import annotations
@@ -13,10 +16,16 @@ from __future__ import annotations
 import numpy as np
 
 from pr2_assembly.arm_collision import CarriedPart
-from pr2_assembly.arm_types import JOINT_CHECK_STEP_RAD, Failure
+from pr2_assembly.arm_types import JOINT_CHECK_STEP_RAD, Failure, timed_segment
 from pr2_assembly.errors import ErrorCode
 from pr2_assembly.geometry import invert
-from pr2_assembly.timing import hermite_between
+from pr2_assembly.grasp_load import MAX_CARRY_UTILISATION, carry_utilisation
+from pr2_assembly.timing import hermite_between, sample_uniform
+
+LOAD_SAMPLE_S = 0.01
+"""Sampling of a carry for its accelerations (the simulator filters grasp loads over 0.02 s)."""
+SLOWER_CARRIES = (1.0, 0.5, 0.25)
+"""Acceleration scalings tried in turn for a carry that would overload its grasp."""
 
 
 def _split(x: np.ndarray, sides) -> dict:
@@ -61,3 +70,41 @@ def check_segment(ctx, segment, gaps: dict, carried=None, label: str = "") -> Fa
         return None
     reason = f"{segment.kind} as interpolated: {hit}"
     return Failure(ErrorCode.ARM_COLLISION, reason, segment.kind, -1, label)
+
+
+def checked_motion(ctx, kind: str, sides, path, scaling, gaps: dict, gripper=(), label: str = ""):
+    """The timed segment of a joint path (N, 7 * sides), or a Failure if it collides as played."""
+    segment = timed_segment(kind, sides, path, scaling, gripper)
+    return check_segment(ctx, segment, gaps, label=label) or segment
+
+
+def carry_load(ctx, part, grasp, side: str, torso: np.ndarray, segment) -> float:
+    """Largest grasp load ratio of a one-arm carry ``segment`` as the controller plays it."""
+    times, q = sample_uniform(segment.trajectory, LOAD_SAMPLE_S)
+    kin = ctx.kin[side]
+    tools = np.stack([torso @ kin.fk(x) for x in q[:, :7]])
+    return carry_utilisation(part, grasp, times, tools) if len(times) >= 3 else 0.0
+
+
+def holdable_carry(ctx, torso: np.ndarray, part, cand, path: np.ndarray, scaling):
+    """The timed carry, slowed until one gripper holds the part, and checked as played; or a Failure.
+
+    Parameters
+    ----------
+    cand : grasps.Candidate
+        Side -> grasp; two-arm carries share the load and keep ``scaling``.
+    path : (N, 7 * sides) ndarray
+    scaling : (float, float)
+        Velocity and acceleration scaling in (0, 1].
+    """
+    sides, load = cand.sides, 0.0
+    for factor in SLOWER_CARRIES if len(sides) == 1 else (1.0,):
+        segment = timed_segment("carry", sides, path, (scaling[0], scaling[1] * factor))
+        if len(sides) == 1:
+            load = carry_load(ctx, part, cand.grasps[sides[0]], sides[0], torso, segment)
+        if load <= MAX_CARRY_UTILISATION:
+            holding = carried_by_fk(ctx, part.name, torso, cand.grasps, sides)
+            widths = {s: g.width for s, g in cand.grasps.items()}
+            return check_segment(ctx, segment, widths, holding, cand.label) or segment
+    reason = f"grasp {cand.label} would slip: load {load:.2f} x what the pads hold, even slowed down"
+    return Failure(ErrorCode.SLIPPED, reason, "carry", -1, cand.label)

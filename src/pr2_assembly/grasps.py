@@ -1,4 +1,4 @@
-"""Grasp transforms, parallel-jaw grasp proposals on part meshes, and one-arm holdability.
+"""Grasp transforms, parallel-jaw grasp proposals on part meshes, and the grasp choice.
 
 A grasp is the PR2 ``gripper_tool_frame`` pose in the part frame (tool x = approach direction,
 fingers close along tool y). Along a part path, gripper pose = part pose @ grasp; the node's tf2
@@ -16,14 +16,19 @@ import fcl
 import numpy as np
 
 from pr2_assembly import robot_model
+from pr2_assembly.arm_types import GripperCommand
 from pr2_assembly.frames import ARMS
 from pr2_assembly.geometry import invert
+from pr2_assembly.grasp_load import GRIPPER_FRICTION as GRIPPER_FRICTION  # re-exported
+from pr2_assembly.grasp_load import GRIPPER_SQUEEZE_N as GRIPPER_SQUEEZE_N
+from pr2_assembly.grasp_load import HOLD_MARGIN as HOLD_MARGIN
+from pr2_assembly.grasp_load import grasp_utilisation as grasp_utilisation
+from pr2_assembly.grasp_load import one_arm_can_hold
 from pr2_assembly.kinematic_tree import origin_matrix
 from pr2_assembly.task import Grasp, Part, Task
 
 _LOG = logging.getLogger(__name__)
 
-GRAVITY = 9.81
 MAX_AUTO_PAIRS = 4
 MAX_PROPOSAL_WIDTH_M = 0.088
 """Widest antipodal pair proposed (the gripper opens to 0.09 m; 2 mm margin)."""
@@ -32,19 +37,12 @@ APPROACH_CLEARANCE_M = 0.02
 """Fingers open this much wider than the part before the approach."""
 GRASP_DEPTH_M = 0.015
 """Tool point this far inside the part from the face the fingers come over."""
+CLOSE_INSIDE_M = 0.01
+"""The close command aims this far inside the part so the fingers squeeze it."""
 SEAM_GAP_M = 0.001
 DISTINCT_M = 0.03
 """Proposals closer than this (same axes) count as one."""
 ANTIPODAL_COS = math.cos(math.radians(10.0))
-GRIPPER_SQUEEZE_N = 50.0
-"""Squeeze force of a closing PR2 gripper: the ``max_effort`` the planner commands, N."""
-GRIPPER_FRICTION = 1.0
-"""Pad friction coefficient (the simulator's ``SimSettings.pad_mu``)."""
-PAD_LENGTH_X_M = 0.04
-PAD_WIDTH_Z_M = 0.02
-"""Pad patch along tool x and tool z (the URDF finger-tip collision box, 0.04 x 0.02 m)."""
-HOLD_MARGIN = 0.8
-"""Largest static load ratio accepted for one arm (headroom for the accelerations of the carry)."""
 
 
 def torso_pose(task: Task) -> np.ndarray:
@@ -81,47 +79,13 @@ def open_width(grasp: Grasp) -> float:
     return float(min(grasp.width + APPROACH_CLEARANCE_M, 0.09))
 
 
-# ----------------------------------------------------------------------------- holdability
-
-
-def gravity_wrench(part: Part, grasp: Grasp, orientations=None) -> np.ndarray:
-    """Gravity wrench (M, 6) on the part at the tool point, tool frame: (Fx, Fy, Fz, Tx, Ty, Tz).
-
-    Parameters
-    ----------
-    orientations : (M, 3, 3) array_like, optional
-        World rotations of the part; default: its initial and goal orientations.
-    """
-    if orientations is None:
-        orientations = np.stack([part.initial[:3, :3], part.goal[:3, :3]])
-    rotations = np.asarray(orientations) @ grasp.tool_in_part[:3, :3]  # tool axes in the world
-    weight = np.array([0.0, 0.0, -part.mass * GRAVITY])
-    force = np.einsum("mji,j->mi", rotations, weight)
-    lever = grasp.tool_in_part[:3, :3].T @ (np.asarray(part.mesh.center_mass) - grasp.tool_in_part[:3, 3])
-    return np.hstack([force, np.cross(lever[None, :], force)])
-
-
-def grasp_utilisation(
-    part: Part, grasp: Grasp, orientations=None, squeeze_n: float = GRIPPER_SQUEEZE_N
-) -> float:
-    """Largest load ratio of one gripper holding the part still (> 1 slips), worst orientation.
-
-    The capacity model is the simulator's (:mod:`pr2_assembly.sim_grasp`): friction of two pads
-    (force ``2 mu F``, torsion ``2 mu F r_eff`` combined as an ellipse) and tilting out of the
-    pads (``|T_x| <= F L_z``, ``|T_z| <= F L_x``), with the full pad as the contact patch.
-    """
-    wrench = gravity_wrench(part, grasp, orientations)
-    fx, fz, tx, ty, tz = (np.abs(wrench[:, i]) for i in (0, 2, 3, 4, 5))
-    force = 2.0 * GRIPPER_FRICTION * squeeze_n
-    r_eff = math.sqrt((PAD_LENGTH_X_M**2 + PAD_WIDTH_Z_M**2) / 12.0)
-    friction = np.hypot(np.hypot(fx, fz) / force, ty / (force * r_eff))
-    tilt = np.maximum(tx / (squeeze_n * PAD_WIDTH_Z_M), tz / (squeeze_n * PAD_LENGTH_X_M))
-    return float(np.max(np.maximum(friction, tilt)))
-
-
-def one_arm_can_hold(part: Part, grasp: Grasp, orientations=None) -> bool:
-    """True if one gripper holds the part over the orientations with :data:`HOLD_MARGIN` to spare."""
-    return grasp_utilisation(part, grasp, orientations) <= HOLD_MARGIN
+def gripper_commands(grasps: dict) -> tuple[list, list]:
+    """(open, close) commands for side -> grasp: open to width + clearance, close 1 cm inside."""
+    opened = [GripperCommand(s, open_width(g), GRIPPER_SQUEEZE_N) for s, g in grasps.items()]
+    closed = [
+        GripperCommand(s, max(0.0, g.width - CLOSE_INSIDE_M), GRIPPER_SQUEEZE_N) for s, g in grasps.items()
+    ]
+    return opened, closed
 
 
 # ----------------------------------------------------------------------------- proposals

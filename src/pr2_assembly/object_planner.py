@@ -3,14 +3,21 @@
 Each path has the shape the paper found natural: a straight *depart* along the step's removal
 direction until the part has some room on every side, a free *transfer* planned by OMPL
 (:mod:`pr2_assembly.se3_planning`) and smoothed by its PathSimplifier, and a straight *insert*
-along the step's approach direction from a pre-insertion pose into the target. Obstacles are the
-scene's obstacles and every other part at its current pose (placed or not yet moved).
+along the step's approach direction from a pre-insertion pose into the target
+(:mod:`pr2_assembly.object_lines`). Obstacles are the scene's obstacles and every other part at
+its current pose (placed or not yet moved).
 
-The straight lines touch things (a board resting on the table, a leg in a hole with 0.5 mm
-clearance), so they are checked with a small contact tolerance; the transfer is planned with the
-clearance margin, which also covers the motion between two checks (at most ``CHECK_STEP_M`` of
-any point of the part, i.e. at most twice the margin). The final path is interpolated to 1 cm /
-2 deg and re-checked segment by segment against the unpadded geometry.
+The paths are planned for the robot (the paper's future work: couple the stages). For each
+grasp/arm choice that holds the part at the fixed poses, in the arm planner's order, the
+transfer keeps that arm's wrist inside its reach (:class:`reachability.CarryFilter`, a table
+lookup in the validity callback), and the finished path must pass exact IK along its whole
+length for that choice, as the arm planner will run it; else it is replanned (other seeds, then
+the next choice).
+
+The transfer is planned with the clearance margin, which also covers the motion between two
+checks (at most ``CHECK_STEP_M`` of any point of the part, i.e. at most twice the margin). The
+final path is interpolated to 1 cm / 2 deg and re-checked segment by segment against the
+unpadded geometry (the straight lines with a small contact tolerance).
 """
 
 from __future__ import annotations
@@ -20,67 +27,36 @@ import logging
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
-from pr2_assembly import se3_planning
 from pr2_assembly.errors import ErrorCode, RequestError
-from pr2_assembly.geometry import densify, is_finite_pose, pose_error, rotation_angle
-from pr2_assembly.part_probe import Scene, StepProbes, segment_free
+from pr2_assembly.geometry import is_finite_pose, pose_error, rotation_angle
+from pr2_assembly.object_lines import (
+    MIN_DEPART_M,
+    MIN_INSERT_M,
+    StepError,
+    plan_lines,
+    straight_out,
+    unit,
+)
+from pr2_assembly.object_transfer import CHECK_STEP_M, StepStats, carried_path, free_path
+from pr2_assembly.part_probe import Scene, StepProbes
 from pr2_assembly.plan_types import ObjectPlan, PartPath, Step
 from pr2_assembly.se3_planning import PLANNERS, check_planner
 from pr2_assembly.task import Task
 
 _LOG = logging.getLogger(__name__)
 
-__all__ = ["PLANNERS", "Scene", "approach_clear", "path_length", "path_rotation", "plan", "plan_step"]
+__all__ = [
+    "CHECK_STEP_M", "MIN_DEPART_M", "MIN_INSERT_M", "PLANNERS", "Scene",
+    "approach_clear", "path_length", "path_rotation", "plan", "plan_step",
+]  # fmt: skip
 
 CLEARANCE_M = 0.005  # margin of the transfer phase (on every side of the part's boxes)
 CONTACT_TOLERANCE_M = 3e-4  # straight lines: resting contact / fitted holes are not collisions
-CHECK_STEP_M = 0.01  # OMPL motion checks: largest motion of any part point between two checks
-RECHECK_STEP_M = 0.0025  # own re-check of the final path
-LINE_STEP_M = 0.001  # sampling of the straight depart / insert lines
-MIN_DEPART_M = 0.03
-MIN_INSERT_M = 0.05
 ROOM_M = 0.02  # the straight lines end where the part has this much room on every side
-LINE_EXTRA_M = 0.02  # ... or, where it never has, this far beyond the first margin-clear pose
-MAX_LINE_M = 0.40
-WAYPOINT_STEP_M = 0.01
-WAYPOINT_STEP_RAD = math.radians(2.0)
-
-
-@dataclass
-class _StepStats:
-    checks: int = 0
-    ompl_s: float = 0.0
-    smoothed: bool = True
-
-
-class _FailureError(Exception):
-    """An expected planning failure of one part (turned into a failed ObjectPlan)."""
-
-    def __init__(self, code: ErrorCode, reason: str):
-        super().__init__(reason)
-        self.code = code
-
-
-def _paddings(clearance_m: float) -> tuple[float, float, float]:
-    return clearance_m, CONTACT_TOLERANCE_M, ROOM_M
-
-
-def _shifted(pose: np.ndarray, offset: np.ndarray) -> np.ndarray:
-    out = pose.copy()
-    out[:3, 3] += offset
-    return out
-
-
-def _straight_out(probes: StepProbes, pose: np.ndarray, direction: np.ndarray, min_m: float, what: str):
-    """Length (m) of the straight move out of ``pose`` (see :meth:`StepProbes.line_out`)."""
-    length, reason = probes.line_out(pose, direction, min_m, LINE_STEP_M, LINE_EXTRA_M, MAX_LINE_M)
-    if length is None:
-        raise _FailureError(ErrorCode.NO_PATH, f"{what} {reason}")
-    return length
 
 
 def approach_clear(
@@ -88,42 +64,21 @@ def approach_clear(
 ) -> bool:
     """True when ``part`` can back out of ``target`` (4, 4) along ``-approach`` (3,) in a line.
 
-    The other parts stand at ``world_poses``; the line must end margin-clear within
-    ``MAX_LINE_M``, exactly as the insert phase of :func:`plan_step` requires.
+    The other parts stand at ``world_poses``; the line must end margin-clear within the
+    straight-line limit, exactly as the insert phase of :func:`plan_step` requires.
     """
     probes = StepProbes.build(
         scene or Scene(task), world_poses, part, (CLEARANCE_M, CONTACT_TOLERANCE_M, ROOM_M)
     )
     try:
-        _straight_out(probes, target, -_unit(approach), MIN_INSERT_M, "backing out")
-    except _FailureError:
+        straight_out(probes, target, -unit(approach), MIN_INSERT_M, "backing out")
+    except StepError:
         return False
     return True
 
 
-def _path_free(probes: StepProbes, poses: list, phases: list) -> bool:
-    """Re-check every waypoint and segment: straight phases with contact tolerance, else exact."""
-    if not probes.contact.free(poses[0]):
-        return False
-    for i in range(len(poses) - 1):
-        straight = phases[i] == phases[i + 1] and phases[i] != "transfer"
-        probe = probes.contact if straight else probes.exact
-        step = LINE_STEP_M if straight else RECHECK_STEP_M
-        if not segment_free(probe, poses[i], poses[i + 1], probes.radius, step):
-            return False
-    return True
-
-
-def _assemble(start, depart_end, transfer: list, pre_insert, target) -> tuple[list, list]:
-    """Densified poses and phase labels of depart + transfer + insert."""
-    dense = [
-        densify(seg, WAYPOINT_STEP_M, WAYPOINT_STEP_RAD)
-        for seg in ([start, depart_end], transfer, [pre_insert, target])
-    ]
-    depart, middle, insert = dense[0], dense[1][1:-1], dense[2]
-    poses = depart + middle + insert
-    phases = ["depart"] * len(depart) + ["transfer"] * len(middle) + ["insert"] * len(insert)
-    return poses, phases
+def _paddings(clearance_m: float) -> tuple[float, float, float]:
+    return clearance_m, CONTACT_TOLERANCE_M, ROOM_M
 
 
 def path_length(poses) -> float:
@@ -143,7 +98,7 @@ def _check_inside(task: Task, poses: dict) -> None:
         position = pose[:3, 3]
         if np.any(position < lower - 1e-9) or np.any(position > upper + 1e-9):
             reason = f"{what} {np.round(position, 3).tolist()} is outside the workspace"
-            raise _FailureError(ErrorCode.OUT_OF_BOUNDS, reason)
+            raise StepError(ErrorCode.OUT_OF_BOUNDS, reason)
 
 
 def _check_endpoints(probes: StepProbes, step: Step) -> None:
@@ -154,56 +109,20 @@ def _check_endpoints(probes: StepProbes, step: Step) -> None:
     for pose, what, code in ends:
         if not probes.contact.free(pose):
             blockers = probes.blockers(pose, -CONTACT_TOLERANCE_M)
-            raise _FailureError(code, f"{what} pose is in collision with {blockers}")
-
-
-def _transfer(
-    probes: StepProbes, task: Task, ends, settings: dict, stats: _StepStats
-) -> se3_planning.TransferResult:
-    fraction = se3_planning.resolution_fraction(*task.workspace, CHECK_STEP_M, probes.radius)
-    result = se3_planning.plan_transfer(
-        probes.margin.free_rt,
-        ends[0],
-        ends[1],
-        task.workspace,
-        fraction=fraction,
-        radius_m=probes.radius,
-        **settings,
-    )
-    stats.checks += result.checks
-    stats.ompl_s += result.ompl_s
-    if not result.solved:  # budget spent (RRT-style planners report an approximate path then)
-        timeout = result.status in ("Timeout", "Approximate solution")
-        budget, planner = settings["time_budget_s"], settings["planner"]
-        reason = f"no path from lift-off to pre-insertion within {budget:.2f} s ({planner}: {result.status})"
-        raise _FailureError(ErrorCode.TIMEOUT if timeout else ErrorCode.NO_PATH, reason)
-    return result
-
-
-def _unit(vector) -> np.ndarray:
-    vector = np.asarray(vector, dtype=float)
-    return vector / np.linalg.norm(vector)
+            raise StepError(code, f"{what} pose is in collision with {blockers}")
 
 
 def _plan_part(
-    task: Task, step: Step, probes: StepProbes, settings: dict, stats: _StepStats
+    task: Task, step: Step, probes: StepProbes, settings: dict, stats: StepStats
 ) -> tuple[list, list]:
-    """Poses and phases of one step; raises :class:`_FailureError`."""
+    """Poses and phases of one step; raises :class:`StepError`."""
     _check_inside(task, {"start": step.start, "target": step.target})
     _check_endpoints(probes, step)
-    depart, approach = _unit(step.depart), _unit(step.approach)
-    lift = _straight_out(probes, step.start, depart, MIN_DEPART_M, "lifting out of the start")
-    back = _straight_out(probes, step.target, -approach, MIN_INSERT_M, "backing out of the target")
-    depart_end, pre_insert = _shifted(step.start, lift * depart), _shifted(step.target, -back * approach)
-    _check_inside(task, {"lift-off pose": depart_end, "pre-insertion pose": pre_insert})
-    result = _transfer(probes, task, (depart_end, pre_insert), settings, stats)
-    for transfer, smoothed in ((result.smoothed, True), (result.raw, False)):
-        poses, phases = _assemble(step.start, depart_end, transfer, pre_insert, step.target)
-        if _path_free(probes, poses, phases):
-            stats.smoothed = smoothed
-            return poses, phases
-        _LOG.warning("%s: %s path failed the re-check", step.part, "smoothed" if smoothed else "raw")
-    raise _FailureError(ErrorCode.NO_PATH, "the planned path failed the final collision re-check")
+    lines = plan_lines(probes, step.start, step.target, step.depart, step.approach)
+    _check_inside(task, {"lift-off pose": lines.lift_off, "pre-insertion pose": lines.pre_insert})
+    if settings.pop("carry"):
+        return carried_path(task, step, probes, lines, settings, stats)
+    return free_path(task, step, probes, lines, settings, stats)
 
 
 def _part_path(step: Step, poses: list, phases: list, planner: str, elapsed: float) -> PartPath:
@@ -244,13 +163,13 @@ def _check_step(task: Task, step: Step) -> None:
 
 def _plan_step(
     task, step, world_poses, settings: dict, scene: Scene
-) -> tuple[PartPath | ObjectPlan, _StepStats]:
-    began, stats = time.perf_counter(), _StepStats()
+) -> tuple[PartPath | ObjectPlan, StepStats]:
+    began, stats = time.perf_counter(), StepStats()
     clearance = settings.pop("clearance_m")
     try:
         probes = StepProbes.build(scene, world_poses, step.part, _paddings(clearance))
         poses, phases = _plan_part(task, step, probes, settings, stats)
-    except _FailureError as failure:
+    except StepError as failure:
         message = f"{step.part}: {failure}"
         _LOG.warning("object planning failed: %s", message)
         plan = ObjectPlan(
@@ -270,6 +189,7 @@ def plan_step(
     seed: int = 0,
     clearance_m: float = CLEARANCE_M,
     scene: Scene | None = None,
+    carry: bool = True,
 ) -> PartPath | ObjectPlan:
     """Plan the path of one step's part among the obstacles and the other parts.
 
@@ -286,6 +206,8 @@ def plan_step(
         Margin (m) kept around the part during the transfer.
     scene : Scene, optional
         Pre-decomposed geometry of ``task`` (reused across the steps of one plan).
+    carry : bool
+        Keep the part where an arm can hold it (see :func:`plan`).
 
     Returns
     -------
@@ -300,10 +222,11 @@ def plan_step(
     _check_settings(planner, time_budget_s, clearance_m)
     _check_step(task, step)
     settings = {"planner": planner, "time_budget_s": time_budget_s, "seed": seed, "clearance_m": clearance_m}
+    settings["carry"] = carry
     return _plan_step(task, step, world_poses, settings, scene or Scene(task))[0]
 
 
-def _plan_stats(paths: Sequence[PartPath], step_stats: Sequence[_StepStats]) -> dict:
+def _plan_stats(paths: Sequence[PartPath], step_stats: Sequence[StepStats]) -> dict:
     checks = sum(s.checks for s in step_stats)
     ompl_s = sum(s.ompl_s for s in step_stats)
     straight = sum(p.straight_length_m for p in paths)
@@ -317,8 +240,15 @@ def _plan_stats(paths: Sequence[PartPath], step_stats: Sequence[_StepStats]) -> 
         "rotation_rad": sum(p.rotation_rad for p in paths),
         "straight_rotation_rad": sum(p.straight_rotation_rad for p in paths),
         "unsmoothed_paths": sum(not s.smoothed for s in step_stats[: len(paths)]),
+        "unverified_paths": sum(s.unverified for s in step_stats),
         "parts": [
-            {"part": p.part, "checks": s.checks, "ompl_time_s": s.ompl_s, "smoothed": s.smoothed}
+            {
+                "part": p.part,
+                "checks": s.checks,
+                "ompl_time_s": s.ompl_s,
+                "smoothed": s.smoothed,
+                "carrier": s.carrier,
+            }
             for p, s in zip(paths, step_stats)
         ],
     }
@@ -341,6 +271,7 @@ def plan(
     time_budget_s: float = 5.0,
     seed: int = 0,
     clearance_m: float = CLEARANCE_M,
+    carry: bool = True,
 ) -> ObjectPlan:
     """Plan the path of every step in order; each moved part stays at its target afterwards.
 
@@ -357,6 +288,12 @@ def plan(
         Seed of the call; step ``k`` seeds OMPL with a value derived from ``seed`` and ``k``.
     clearance_m : float
         Margin (m) kept around the moving part during the transfer.
+    carry : bool
+        Plan for the robot: the transfer keeps the wrist of a grasp/arm choice inside the arm's
+        reach (:class:`reachability.CarryFilter`), and the path must pass exact IK along its
+        whole length for that choice (:func:`reachability.follow_path`), else it is replanned
+        (other seeds, then the next choice). Without a verified path the step falls back to
+        planning without the arms.
 
     Returns
     -------
@@ -382,6 +319,7 @@ def plan(
             "time_budget_s": max(left, 1e-3),
             "seed": seed * 1009 + k,
             "clearance_m": clearance_m,
+            "carry": carry,
         }
         result, stats = _plan_step(task, step, world_poses, settings, scene)
         step_stats.append(stats)

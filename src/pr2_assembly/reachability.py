@@ -32,10 +32,19 @@ import numpy as np
 
 from pr2_assembly.arm_types import DEFAULT_MAX_JOINT_STEP_RAD, home
 from pr2_assembly.geometry import invert
-from pr2_assembly.grasps import gripper_poses_in_torso, torso_pose
+from pr2_assembly.grasps import candidates, gripper_poses_in_torso, proposed_grasps, torso_pose
 from pr2_assembly.kinematics import ArmKinematics
 
-__all__ = ["CarryFilter", "PathCheck", "WristReach", "follow_path", "wrist_reach"]
+__all__ = [
+    "PLANNING_MARGINS_M",
+    "Carrier",
+    "CarryFilter",
+    "PathCheck",
+    "WristReach",
+    "carriers",
+    "follow_path",
+    "wrist_reach",
+]
 
 BIN_M = 0.01
 THETA_BINS = 256
@@ -143,27 +152,45 @@ def _dilate(grid: np.ndarray, axis: int, cells: int) -> np.ndarray:
     return out
 
 
+def _grow(grid: np.ndarray, radius: float) -> np.ndarray:
+    """Every bin within ``radius`` (m) of a marked bin's points, in (rho, z, theta)."""
+    cells = math.ceil(radius / BIN_M - 1e-9)
+    return _dilate_theta(_dilate(_dilate(grid, 0, cells), 1, cells), radius)
+
+
 @lru_cache(maxsize=2)
-def wrist_reach(side: str, step: float = JOINT_STEP_RAD) -> WristReach:
-    """The :class:`WristReach` of one arm (built once per process, ~0.2 s)."""
+def _reachable_bins(side: str) -> tuple[np.ndarray, float]:
+    """Conservative (rho, z, theta) grid of one arm's wrist centres at pan 0, and its z_min."""
     kin = ArmKinematics(side)
-    points = _wrist_points(kin, step)
-    radius = _covering_radius(kin, step)
+    points = _wrist_points(kin, JOINT_STEP_RAD)
+    radius = _covering_radius(kin, JOINT_STEP_RAD)
     reach = kin.geometry.lift_offset + kin.geometry.upper_arm + kin.geometry.forearm + radius
-    n_rho, n_z = math.ceil(reach / BIN_M) + 1, 2 * math.ceil(reach / BIN_M) + 2
+    n_rho, n_z = math.ceil(reach / BIN_M) + 2, 2 * math.ceil(reach / BIN_M) + 4
     z_min = -(n_z // 2) * BIN_M
-    rho = np.hypot(points[:, 0], points[:, 1])
     theta = np.arctan2(points[:, 1], points[:, 0]) % TWO_PI
     grid = np.zeros((n_rho, n_z, THETA_BINS), dtype=bool)
     index = (
-        (rho / BIN_M).astype(int),
+        (np.hypot(points[:, 0], points[:, 1]) / BIN_M).astype(int),
         ((points[:, 2] - z_min) / BIN_M).astype(int),
         np.minimum((theta / TWO_PI * THETA_BINS).astype(int), THETA_BINS - 1),
     )
     grid[index] = True
-    cells = math.ceil(radius / BIN_M)
-    grid = _dilate_theta(_dilate(_dilate(grid, 0, cells), 1, cells), radius)
-    counts = np.zeros((n_rho, n_z, THETA_BINS + 1), dtype=np.int16)
+    return _grow(grid, radius), z_min
+
+
+@lru_cache(maxsize=8)
+def wrist_reach(side: str, margin_m: float = 0.0) -> WristReach:
+    """The :class:`WristReach` of one arm (built once per process, ~0.2 s).
+
+    ``margin_m`` > 0 shrinks the set: a bin is kept only if every bin within the margin is
+    reachable too. That version may reject reachable poses near the boundary of the reach; the
+    planner uses it to keep paths away from that boundary, as a clearance keeps them off obstacles.
+    """
+    kin = ArmKinematics(side)
+    grid, z_min = _reachable_bins(kin.side)
+    if margin_m > 0.0:
+        grid = grid & ~_grow(~grid, margin_m)
+    counts = np.zeros((*grid.shape[:2], THETA_BINS + 1), dtype=np.int16)
     counts[..., 1:] = np.cumsum(grid, axis=-1, dtype=np.int16)
     return WristReach(
         kin.side, kin.geometry.shoulder.copy(), kin.geometry.tool_offset,
@@ -183,14 +210,16 @@ class CarryFilter:
         Its robot base pose and torso height place the shoulders.
     grasps : dict of str -> Grasp
         Side -> grasp (tool frame in the part frame).
+    margin_m : float
+        Shrink the reach by this much (m; see :func:`wrist_reach`); 0 is conservative.
     """
 
-    def __init__(self, task, grasps: dict):
+    def __init__(self, task, grasps: dict, margin_m: float = 0.0):
         world_to_torso = invert(torso_pose(task))
         self._rotation = world_to_torso[:3, :3]
         self._arms = []
         for side, grasp in grasps.items():
-            reach = wrist_reach(side)
+            reach = wrist_reach(side, margin_m)
             tool = grasp.tool_in_part
             centre_in_part = tool[:3, 3] - reach.tool_offset * tool[:3, 0]
             offset = world_to_torso[:3, 3] - reach.shoulder
@@ -276,3 +305,60 @@ def follow_path(
         else:
             return best
     return PathCheck(True, q=joints)
+
+
+PLANNING_MARGINS_M = (0.02, 0.01, 0.0)
+"""Reach margins tried for planning, widest first (see :meth:`Carrier.planning_filter`)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Carrier:
+    """One way of carrying a part: a grasp per arm (side -> Grasp), named like the arm planner's."""
+
+    label: str
+    grasps: dict
+
+    def filter(self, task, margin_m: float = 0.0) -> CarryFilter:
+        """The :class:`CarryFilter` of these grasps."""
+        return CarryFilter(task, self.grasps, margin_m)
+
+    def planning_filter(self, task, fixed) -> CarryFilter | None:
+        """The filter with the widest of :data:`PLANNING_MARGINS_M` that passes all ``fixed`` poses.
+
+        None if even the conservative filter rejects one of them (the carrier cannot work).
+        """
+        for margin in PLANNING_MARGINS_M:
+            carry = self.filter(task, margin)
+            if all(carry.pose_ok(p) for p in fixed):
+                return carry
+        return None
+
+    def verify(self, task, poses: np.ndarray) -> PathCheck:
+        """:func:`follow_path` for this carrier's grasps along part poses (N, 4, 4)."""
+        return follow_path(task, poses, self.grasps)
+
+
+def _grasp_sets(part, pose: np.ndarray):
+    """The listed grasps, then proposals on the mesh (the arm planner's order)."""
+    if part.grasps:
+        yield part.grasps
+    yield proposed_grasps(part, pose)
+
+
+def carriers(task, part_name: str, poses) -> list[Carrier]:
+    """Grasp/arm choices in the arm planner's trial order whose filter passes at all ``poses``.
+
+    Parameters
+    ----------
+    poses : sequence of (4, 4) ndarray
+        Part poses every carrier must pass (start, lift-off, pre-insertion, target); the first
+        decides which arm is tried first and, with the last, which grasps one arm can hold.
+        Proposed grasps are considered only when no listed grasp passes.
+    """
+    part, poses = task.part(part_name), np.asarray(poses, dtype=float)
+    for grasps in _grasp_sets(part, poses[0]):
+        found = [Carrier(c.label, dict(c.grasps)) for c in candidates(task, part, grasps, poses)[0]]
+        found = [c for c in found if c.planning_filter(task, poses) is not None]
+        if found:
+            return found
+    return []

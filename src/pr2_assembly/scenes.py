@@ -190,7 +190,15 @@ def table() -> SceneBuilder:
     scene.part("pedestal", "pedestal", boxes, pose(base_xyz), pose(base_xyz), [], density=700.0)
     leg_len, leg_w = 0.16, 0.025
     leg_z_goal = TABLE_TOP_Z + floor + leg_len / 2
-    leg_grasp = [grasp("side", "any", (0, 0, leg_len / 2 - 0.025), np.eye(3), leg_w)]
+    # Top grasps first, as a peg is inserted: the side grasp (approach +x) at a near hole puts the
+    # wrist too close to the shoulder of the arm on the leg's side (elbow flex past its limit).
+    yaw = Rotation.from_euler("x", np.pi / 2).as_matrix()  # about the approach axis
+    top_z = leg_len / 2 - 0.015
+    leg_grasp = [
+        grasp("top_x", "any", (0, 0, top_z), TOOL_TOP_DOWN_Y @ yaw, leg_w),
+        grasp("top_y", "any", (0, 0, top_z), TOOL_TOP_DOWN_Y, leg_w),
+        grasp("side", "any", (0, 0, leg_len / 2 - 0.025), np.eye(3), leg_w),
+    ]
     names = {
         (1, -1): "leg_far_right",
         (1, 1): "leg_far_left",
@@ -198,9 +206,10 @@ def table() -> SceneBuilder:
         (-1, 1): "leg_near_left",
     }
     for (sx, sy), name in names.items():
-        # staggered so that the side grasp (approach +x) of a far leg passes beside the near leg
+        # staggered so that the side grasp (approach +x) of a far leg passes beside the near leg;
+        # the far legs stand 6 cm from the board in the rack, room for a wrist (r 3.5 cm) over them
         start = (
-            (0.62, sy * 0.40, TABLE_TOP_Z + leg_len / 2)
+            (0.62, sy * 0.38, TABLE_TOP_Z + leg_len / 2)
             if sx > 0
             else (0.48, sy * 0.27, TABLE_TOP_Z + leg_len / 2)
         )
@@ -258,10 +267,29 @@ def _slotted_board(d: ShelfDims, length: float, board_h: float, slot_ys, slot_w,
     return boxes
 
 
+RACK_PITCH_Y = 0.07
+"""Spacing of the upright boards in the racks beside the robot (room for the fingers)."""
+
+
+SHELF_RACK_Y = (-0.47, 0.47, -0.61, 0.54, 0.61)
+"""Rack y of the inner shelves that fit on the table (the top board stands at y = -0.54)."""
+
+
+def _rack_slots(n_shelves: int) -> list[float]:
+    """Rack y of each inner shelf; beyond five, alternately right and left past the table edge."""
+    extra = [s * (0.68 + RACK_PITCH_Y * (j // 2)) for j, s in zip(range(n_shelves), itertools.cycle((-1, 1)))]
+    return (list(SHELF_RACK_Y) + extra)[:n_shelves]
+
+
 def bookshelf(n_shelves: int = 2, name: str = "bookshelf") -> SceneBuilder:
-    """Two sides in a slotted bottom, a slotted top, and inner shelves slid in on ledges."""
+    """Two sides in a slotted bottom, a slotted top, and inner shelves slid in on ledges.
+
+    The torso is raised to 0.3 m: at 0.2 m the gripper holding the upper shelf by its front edge,
+    16 cm in front of its goal (where the slide-in starts), is closer to both shoulders than a
+    folded elbow reaches.
+    """
     d = ShelfDims()
-    scene = SceneBuilder(name, torso_height=0.2 if n_shelves <= 2 else 0.3)
+    scene = SceneBuilder(name, torso_height=0.3)
     add_room(scene)
     bottom_h, side_y = 0.03, d.inner / 2 + d.thick / 2
     bottom_z = TABLE_TOP_Z + bottom_h / 2
@@ -297,9 +325,8 @@ def bookshelf(n_shelves: int = 2, name: str = "bookshelf") -> SceneBuilder:
     racks.append((top_start[0], top_start[1], length, top_h))
     shelf_depth, shelf_len = 0.14, d.inner - 0.002
     shelf_grasp = [grasp("front_edge", "any", (-shelf_depth / 2 + 0.02, 0, 0), TOOL_FRONT_EDGE, d.thick)]
-    for k, z in enumerate(shelf_zs):
-        sy = -1 if k % 2 == 0 else 1
-        start = (0.56, sy * (0.47 + 0.07 * (k // 2)) + (0 if sy > 0 else -0.0), TABLE_TOP_Z + shelf_depth / 2)
+    for k, (z, y) in enumerate(zip(shelf_zs, _rack_slots(n_shelves))):
+        start = (0.56, y, TABLE_TOP_Z + shelf_depth / 2)
         goal = (d.x - (d.depth - shelf_depth) / 2, 0.0, z + d.thick / 2)
         scene.part(
             f"shelf_{k + 1}",
@@ -319,11 +346,14 @@ def long_board() -> SceneBuilder:
     scene = SceneBuilder("long_board")
     add_room(scene)
     depth, length, thick = 0.12, 0.80, 0.02
-    rail_h, goal_h = 0.04, 0.10
-    for tag, x, h in (("rails_start", 0.47, rail_h), ("rails_goal", 0.62, goal_h)):
+    # The palm reaches 5 cm below the board's mid-plane: on 6 cm rails it passes 2 cm above the
+    # table. The board starts 3 cm farther out than before so that its front edge, lifted, stays
+    # out of the folded-elbow limit of both arms.
+    rail_h, goal_h, start_x = 0.06, 0.10, 0.50
+    for tag, x, h in (("rails_start", start_x, rail_h), ("rails_goal", 0.62, goal_h)):
         boxes = [((0.10, 0.06, h), (0, sy * 0.28, h / 2)) for sy in (-1, 1)]  # clear of every grasp
         scene.obstacle(tag, boxes, (x, 0.0, TABLE_TOP_Z))
-    start = (0.47, 0.0, TABLE_TOP_Z + rail_h + thick / 2)
+    start = (start_x, 0.0, TABLE_TOP_Z + rail_h + thick / 2)
     goal = (0.62, 0.0, TABLE_TOP_Z + goal_h + thick / 2)
     edge_x = -depth / 2 + 0.02
     grasps = [

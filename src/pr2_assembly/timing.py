@@ -319,10 +319,30 @@ def hermite_between(trajectory: JointTrajectory, max_step: float) -> tuple[np.nd
         if pieces < 2:
             continue
         s = (np.arange(1, pieces) / pieces)[:, None]
-        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-        out.append(h00 * q[k] + h10 * dt * v[k] + h01 * q[k + 1] + h11 * dt * v[k + 1])
+        out.append(_hermite(q[k], q[k + 1], dt * v[k], dt * v[k + 1], s))
         index.append(np.full(pieces - 1, k))
     if not out:
         return np.zeros((0, q.shape[1])), np.zeros(0, dtype=int)
     return np.vstack(out), np.concatenate(index)
+
+
+def _hermite(q0, q1, m0, m1, s):
+    """Cubic Hermite at parameters ``s`` (M, 1) in [0, 1]; ``m`` are the end tangents (dt v)."""
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    return h00 * q0 + h10 * m0 + h01 * q1 + h11 * m1
+
+
+def sample_uniform(trajectory: JointTrajectory, step_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Times ``0, h, 2h, ...`` (M,) up to the end and the controller's positions (M, J) there.
+
+    The same cubic Hermite interpolation as :func:`hermite_between`.
+    """
+    times, q, v = trajectory.times, trajectory.positions, trajectory.velocities
+    t = np.arange(0.0, times[-1] + 1e-12, step_s)
+    if len(times) < 2:
+        return t, np.repeat(q[:1], len(t), axis=0)
+    k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+    dt = (times[k + 1] - times[k])[:, None]
+    s = (t - times[k])[:, None] / dt
+    return t, _hermite(q[k], q[k + 1], dt * v[k], dt * v[k + 1], s)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from conftest import WORLD_NAMES, WORLDS
 
-from pr2_assembly import msl_format, object_planner, se3_planning
+from pr2_assembly import msl_format, object_lines, object_planner, se3_planning
 from pr2_assembly.bench_object import simple_steps, summary_line
 from pr2_assembly.errors import ErrorCode, RequestError
 from pr2_assembly.geometry import interpolate, pose_error, translation
@@ -113,7 +113,7 @@ def test_the_task_planners_bookshelf_order_plans_too():
 @pytest.mark.parametrize("name", WORLD_NAMES)
 def test_paths_are_dense_and_report_length_against_the_straight_line(world_plans, name):
     _, steps, result = world_plans[name]
-    for step, path in zip(steps, result.paths):
+    for k, (step, path) in enumerate(zip(steps, result.paths)):
         for a, b in zip(path.poses[:-1], path.poses[1:]):
             dpos, drot = pose_error(a, b)
             assert dpos <= 0.01 + 1e-9 and drot <= math.radians(2) + 1e-9
@@ -123,7 +123,10 @@ def test_paths_are_dense_and_report_length_against_the_straight_line(world_plans
         assert path.length_m >= straight - 1e-9 and path.rotation_rad >= turn - 1e-6
         steps_m = np.linalg.norm(np.diff(path.poses[:, :3, 3], axis=0), axis=1)
         assert path.length_m == pytest.approx(np.sum(steps_m))
-        assert path.rotation_rad <= turn + math.radians(10), f"{step.part}: needless rotation"
+        # Kept within the arms' reach, a part may have to turn more than the straight line does.
+        carried = result.stats["parts"][k]["carrier"] != ""
+        extra = math.radians(180 if carried else 10)
+        assert path.rotation_rad <= turn + extra, f"{step.part}: needless rotation"
     assert result.stats["validity_checks"] > 0 and result.stats["checks_per_s"] > 0
 
 
@@ -137,19 +140,37 @@ def _straight_along(poses, direction) -> float:
     return float(along[-1])
 
 
+def _insert_shape(poses, approach) -> tuple[float, float]:
+    """(straight length along ``approach``, set-down height) of an insert phase (asserted).
+
+    A sideways insert ends a few millimetres above the target and sets the part straight down.
+    """
+    if abs(approach[2]) > 0.7:
+        return _straight_along(poses, approach), 0.0
+    above = np.all(np.abs(poses[:, :2, 3] - poses[-1, :2, 3]) < 1e-9, axis=1)
+    k = int(np.argmax(above))  # the first pose straight above the target ends the slide
+    assert np.all(above[k:]) and all(pose_error(p, poses[-1])[1] < 1e-9 for p in poses[k:])
+    assert np.all(np.diff(poses[k:, 2, 3]) <= 1e-12)
+    return _straight_along(poses[: k + 1], approach), float(poses[k, 2, 3] - poses[-1, 2, 3])
+
+
 @pytest.mark.parametrize("name", ["table", "bookshelf"])
 def test_path_shape_is_lift_transfer_straight_insert(world_plans, name):
     _, steps, result = world_plans[name]
+    heights = {}
     for step, path in zip(steps, result.paths):
         phases = np.array(path.phases)
         assert phases[0] == "depart" and phases[-1] == "insert" and "transfer" in phases
         assert list(phases) == sorted(phases, key=["depart", "transfer", "insert"].index)
         lift = _straight_along(path.poses[phases == "depart"], np.asarray(step.depart))
-        insert = _straight_along(path.poses[phases == "insert"], np.asarray(step.approach))
+        insert, heights[step.part] = _insert_shape(path.poses[phases == "insert"], np.asarray(step.approach))
         assert lift >= object_planner.MIN_DEPART_M - 1e-9 and insert >= object_planner.MIN_INSERT_M - 1e-9
-    if name == "bookshelf":  # shelves slide in on their ledges; nothing else inserts sideways
+        assert 0.0 <= heights[step.part] <= max(object_lines.HOVER_M) + 1e-9
+    if name == "bookshelf":  # shelves slide in above their ledges; nothing else inserts sideways
         approaches = {s.part: tuple(np.round(s.approach, 6)) for s in steps}
         assert approaches["shelf_1"] == (1.0, 0.0, 0.0) and approaches["side_left"] == (0.0, 0.0, -1.0)
+        assert heights["shelf_1"] == pytest.approx(max(object_lines.HOVER_M))
+        assert heights["side_left"] == 0.0
 
 
 def test_same_seed_gives_the_same_path():

@@ -93,7 +93,8 @@ def long_board_task() -> Task:
     (y = -0.36) puts the lower finger inside the rail."""
     task = load_task(WORLDS / "long_board")
     rails = next(o for o in task.obstacles if o.name == "rails_start")
-    mesh = boxes_mesh([((0.10, 0.06, 0.04), (0.0, sy * 0.27, 0.02)) for sy in (-1, 1)])
+    height = task.part("long_board").initial[2, 3] - 0.01 - rails.pose[2, 3]  # under the 2 cm board
+    mesh = boxes_mesh([((0.10, 0.06, height), (0.0, sy * 0.27, height / 2)) for sy in (-1, 1)])
     kept = tuple(o for o in task.obstacles if o is not rails)
     return dataclasses.replace(task, obstacles=(*kept, Obstacle("supports", mesh, "", rails.pose)))
 

@@ -7,7 +7,7 @@ robot:
   - 0.0
   - 0.0
   - 0.0
-  torso_height: 0.2
+  torso_height: 0.3
 workspace:
   lower:
   - -0.2

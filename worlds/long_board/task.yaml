@@ -39,7 +39,7 @@ obstacles:
 - name: rails_start
   mesh: meshes/rails_start.stl
   pose:
-  - 0.47
+  - 0.5
   - 0.0
   - 0.6
   - 0.0
@@ -58,9 +58,9 @@ parts:
 - name: long_board
   mesh: meshes/long_board.stl
   initial:
-  - 0.47
+  - 0.5
   - 0.0
-  - 0.65
+  - 0.67
   - 0.0
   - 0.0
   - 0.0

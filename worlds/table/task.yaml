@@ -68,7 +68,7 @@ parts:
   mesh: meshes/leg.stl
   initial:
   - 0.62
-  - -0.4
+  - -0.38
   - 0.68
   - 0.0
   - 0.0
@@ -82,6 +82,26 @@ parts:
   - 0.0
   density: 600.0
   grasps: &id001
+  - name: top_x
+    arm: any
+    pose:
+    - 0.0
+    - 0.0
+    - 0.065
+    - 1.570796327
+    - 1.570796327
+    - 0.0
+    width: 0.025
+  - name: top_y
+    arm: any
+    pose:
+    - 0.0
+    - 0.0
+    - 0.065
+    - -0.0
+    - 1.570796306
+    - 0.0
+    width: 0.025
   - name: side
     arm: any
     pose:
@@ -96,7 +116,7 @@ parts:
   mesh: meshes/leg.stl
   initial:
   - 0.62
-  - 0.4
+  - 0.38
   - 0.68
   - 0.0
   - 0.0
