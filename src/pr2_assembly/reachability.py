@@ -30,10 +30,11 @@ from functools import lru_cache
 
 import numpy as np
 
+from pr2_assembly import ik_closed_form as cf
 from pr2_assembly.arm_types import DEFAULT_MAX_JOINT_STEP_RAD, home
 from pr2_assembly.geometry import invert
 from pr2_assembly.grasps import candidates, gripper_poses_in_torso, proposed_grasps, torso_pose
-from pr2_assembly.kinematics import ArmKinematics
+from pr2_assembly.kinematics import ORIENTATION_TOLERANCE_RAD, POSITION_TOLERANCE_M, ArmKinematics
 
 __all__ = [
     "PLANNING_MARGINS_M",
@@ -51,6 +52,8 @@ THETA_BINS = 256
 JOINT_STEP_RAD = 0.02
 """Joint grid step of the filter's construction (covering radius ~1.4 cm)."""
 TWO_PI = 2.0 * math.pi
+FOLLOW_PAN_STEP_RAD = 0.01
+STEP_SAFETY = 0.9
 
 
 @dataclass(frozen=True, eq=False)
@@ -267,13 +270,36 @@ def _first_solutions(kin: ArmKinematics, target: np.ndarray, count: int = 4) -> 
     return found[:count]
 
 
+def _next_solution(kin: ArmKinematics, target: np.ndarray, seed: np.ndarray, max_step: float):
+    """The IK solution nearest ``seed`` if no joint moves more than ``max_step``; else a reason.
+
+    Only pans within ``max_step`` of the seed's can qualify, so only they are solved (a fine
+    grid, ~0.1 ms against ~0.8 ms for a full IK query); the step bound is tightened by
+    :data:`STEP_SAFETY` so that the arm planner's full-grid IK, which may land a grid step away,
+    never needs a larger step than this check accepted.
+    """
+    lo, hi = kin.lower[0], kin.upper[0]
+    pans = np.arange(seed[0] - max_step, seed[0] + max_step + 1e-9, FOLLOW_PAN_STEP_RAD)
+    pans = np.unique(np.clip(np.append(pans, seed[0]), lo, hi))
+    q, violation = cf.solve_for_pans(kin.geometry, target, pans, kin.lower, kin.upper)
+    q = cf.unwrap_to_seed(q[violation == 0.0], seed, kin.continuous)
+    for index in np.argsort(np.sum((q - seed) ** 2, axis=1))[:4]:
+        position, rotation = kin.pose_error(q[index], target)
+        if position > POSITION_TOLERANCE_M or rotation > ORIENTATION_TOLERANCE_RAD:
+            continue
+        step = float(np.max(np.abs(q[index] - seed)))
+        if step > STEP_SAFETY * max_step:
+            return None, f"{kin.side} arm: nearest IK solution needs a {step:.3f} rad joint step"
+        return q[index], ""
+    return None, f"{kin.side} arm: no IK solution within {max_step:.2f} rad of the previous one"
+
+
 def _follow_one(kin: ArmKinematics, targets: np.ndarray, start: np.ndarray, max_step: float) -> PathCheck:
     path, current = [start], start
     for k in range(1, len(targets)):
-        result = kin.ik(targets[k], current, max_joint_step=max_step)
-        if not result.success:
-            return PathCheck(False, k, result.message)
-        current = result.q
+        current, reason = _next_solution(kin, targets[k], current, max_step)
+        if current is None:
+            return PathCheck(False, k, reason)
         path.append(current)
     return PathCheck(True, q={kin.side: np.array(path)})
 

@@ -2,8 +2,9 @@
 
 The planner's arm shapes contain the simulator's link geoms (with the padding to spare) and see
 every obstacle those geoms touch; the planner samples trajectories as the simulator plays them;
-its grasp patch and load model are the simulator's; the table assembles on seeds that failed in
-execution before the planner checked the simulator's geometry.
+its grasp patch and load model are the simulator's, and a carry that would overload its grasp is
+slowed or refused; the table assembles on seeds that failed in execution before the planner
+checked the simulator's geometry.
 """
 
 from pathlib import Path
@@ -14,13 +15,15 @@ import ode
 import pytest
 
 from pr2_assembly import arm_collision as ac
-from pr2_assembly import grasp_load, sim_grasp
+from pr2_assembly import arm_verify, grasp_load, sim_grasp
 from pr2_assembly import sim_robot as sr
 from pr2_assembly.arm_paths import ArmContext
 from pr2_assembly.arm_types import home
 from pr2_assembly.arm_verify import carry_load
+from pr2_assembly.errors import ErrorCode
 from pr2_assembly.frames import ARMS
-from pr2_assembly.grasps import gripper_poses_in_torso, open_width, torso_pose
+from pr2_assembly.geometry import translation
+from pr2_assembly.grasps import Candidate, gripper_poses_in_torso, open_width, torso_pose
 from pr2_assembly.kinematics import ArmKinematics
 from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
 from pr2_assembly.shapes import box_mesh
@@ -234,3 +237,27 @@ def test_table_assembles_on_seeds_that_failed_in_execution(seed, monkeypatch):
     )
     assert predicted <= grasp_load.MAX_CARRY_UTILISATION
     assert predicted == pytest.approx(peaks["top_board"], rel=0.15)
+
+
+def test_a_carry_that_would_overload_its_grasp_is_slowed_then_refused(monkeypatch):
+    task = load_task(WORLDS / "table")
+    part, torso = task.part("top_board"), torso_pose(task)
+    grasp = part.grasp("right_edge")
+    checker = ac.ArmCollisionChecker([], [(part.name, part.mesh, part.initial)], torso, np.eye(4))
+    ctx = ArmContext(KIN, checker, 0.25)
+    q = [KIN["right"].ik(gripper_poses_in_torso(task, part.initial, grasp), home("right")).q]
+    for dz in np.linspace(0.01, 0.15, 15):  # a 15 cm lift
+        target = gripper_poses_in_torso(task, translation(0.0, 0.0, dz) @ part.initial, grasp)
+        q.append(KIN["right"].ik(target, q[-1]).q)
+    cand, path = Candidate({"right": grasp}), np.array(q)
+    fast = arm_verify.holdable_carry(ctx, torso, part, cand, path, (1.0, 1.0))
+    fast_load = carry_load(ctx, part, grasp, "right", torso, fast)
+    static = grasp_load.grasp_utilisation(part, grasp, part.initial[None, :3, :3])
+    assert fast_load > static
+    monkeypatch.setattr(arm_verify, "MAX_CARRY_UTILISATION", 0.5 * (static + fast_load))
+    slowed = arm_verify.holdable_carry(ctx, torso, part, cand, path, (1.0, 1.0))
+    assert slowed.duration_s > fast.duration_s
+    assert carry_load(ctx, part, grasp, "right", torso, slowed) <= 0.5 * (static + fast_load)
+    monkeypatch.setattr(arm_verify, "MAX_CARRY_UTILISATION", 0.9 * static)
+    refused = arm_verify.holdable_carry(ctx, torso, part, cand, path, (1.0, 1.0))
+    assert refused.code == ErrorCode.SLIPPED and "would slip" in refused.reason
