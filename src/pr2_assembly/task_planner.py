@@ -52,7 +52,9 @@ from pr2_assembly.support import (
 LOG = logging.getLogger(__name__)
 METHODS = ("verified", "heuristic")
 EQUAL_HEIGHT_M = 2e-3
-SLOT_CLEARANCE_M = 0.02  # free band around a parking slot (gripper fingers)
+# Free band around a parking slot: the open PR2 fingers reach ~3.2 cm past the faces of a part
+# they straddle, and the arm planner pads them by 5 mm, so neighbours must stay 4.5 cm away.
+SLOT_CLEARANCE_M = 0.045
 SLOT_GRID_M = 0.01
 DEPART_MARGIN_M = 0.02  # a depart sweep runs the part's own extent plus this
 _SEAM_M = 1e-4
