@@ -273,10 +273,11 @@ def _first_solutions(kin: ArmKinematics, target: np.ndarray, count: int = 4) -> 
 def _next_solution(kin: ArmKinematics, target: np.ndarray, seed: np.ndarray, max_step: float):
     """The IK solution nearest ``seed`` if no joint moves more than ``max_step``; else a reason.
 
-    Only pans within ``max_step`` of the seed's can qualify, so only they are solved (a fine
-    grid, ~0.1 ms against ~0.8 ms for a full IK query); the step bound is tightened by
-    :data:`STEP_SAFETY` so that the arm planner's full-grid IK, which may land a grid step away,
-    never needs a larger step than this check accepted.
+    Only pans within ``max_step`` of the seed's can qualify, so a fine grid of those is solved
+    first (~0.2 ms against ~0.8 ms for a full IK query), with the step bound tightened by
+    :data:`STEP_SAFETY` so that the arm planner's IK, which may land a grid step away, never
+    needs a larger step than this check accepted. When that finds nothing (a solution pressed
+    against a joint limit lives on a narrow pan interval), the arm planner's own query decides.
     """
     lo, hi = kin.lower[0], kin.upper[0]
     pans = np.arange(seed[0] - max_step, seed[0] + max_step + 1e-9, FOLLOW_PAN_STEP_RAD)
@@ -285,13 +286,12 @@ def _next_solution(kin: ArmKinematics, target: np.ndarray, seed: np.ndarray, max
     q = cf.unwrap_to_seed(q[violation == 0.0], seed, kin.continuous)
     for index in np.argsort(np.sum((q - seed) ** 2, axis=1))[:4]:
         position, rotation = kin.pose_error(q[index], target)
-        if position > POSITION_TOLERANCE_M or rotation > ORIENTATION_TOLERANCE_RAD:
-            continue
-        step = float(np.max(np.abs(q[index] - seed)))
-        if step > STEP_SAFETY * max_step:
-            return None, f"{kin.side} arm: nearest IK solution needs a {step:.3f} rad joint step"
-        return q[index], ""
-    return None, f"{kin.side} arm: no IK solution within {max_step:.2f} rad of the previous one"
+        if position <= POSITION_TOLERANCE_M and rotation <= ORIENTATION_TOLERANCE_RAD:
+            if np.max(np.abs(q[index] - seed)) <= STEP_SAFETY * max_step:
+                return q[index], ""
+            break
+    result = kin.ik(target, seed, max_joint_step=STEP_SAFETY * max_step)
+    return (result.q, "") if result.success else (None, result.message)
 
 
 def _follow_one(kin: ArmKinematics, targets: np.ndarray, start: np.ndarray, max_step: float) -> PathCheck:
