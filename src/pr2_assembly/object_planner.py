@@ -248,6 +248,7 @@ def _plan_stats(paths: Sequence[PartPath], step_stats: Sequence[StepStats]) -> d
                 "ompl_time_s": s.ompl_s,
                 "smoothed": s.smoothed,
                 "carrier": s.carrier,
+                "transfer": s.kind,
             }
             for p, s in zip(paths, step_stats)
         ],

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pr2_assembly import reachability, se3_planning
+from pr2_assembly import joint_transfer, reachability, se3_planning
 from pr2_assembly.errors import ErrorCode
 from pr2_assembly.geometry import pose_error, rotation_angle
 from pr2_assembly.object_lines import Lines, StepError, assemble, path_free
@@ -29,10 +29,10 @@ from pr2_assembly.task import Task
 _LOG = logging.getLogger(__name__)
 
 CHECK_STEP_M = 0.01  # OMPL motion checks: largest motion of any part point between two checks
-CARRY_ATTEMPTS = 3  # transfer plans per grasp/arm choice before the next choice
+SE3_ATTEMPTS = 3  # SE(3) transfers (each repaired if needed) per grasp/arm choice
 ATTEMPT_BUDGET_S = 1.0  # cap of one constrained OMPL query (the constraint may disconnect it)
-TABOO_M, TABOO_COS = 0.03, math.cos(math.radians(20.0))  # the neighbourhood of a failed pose
-EXTRA_ROTATION_RAD = math.radians(10.0)  # a verified path turning more is kept only if no other is
+EXTRA_ROTATION_RAD = math.radians(10.0)  # a verified path turning more than needed ...
+QUALITY_TRIES = 0  # ... makes way for this many more attempts, and the one turning least is kept
 
 
 @dataclass
@@ -44,6 +44,7 @@ class StepStats:
     smoothed: bool = True
     carrier: str = ""  # the grasp/arm choice whose IK the path passed ("" when not verified)
     unverified: int = 0  # planned paths that failed the exact IK check
+    kind: str = ""  # how the kept transfer was planned: "se3", or "repaired" in joint space
 
 
 def _transfer(
@@ -96,36 +97,26 @@ def _excess_rotation(poses: list, step) -> float:
     return turned - pose_error(step.start, step.target)[1]
 
 
-class _Taboo:
-    """Part poses near one where a carrier's IK failed; later attempts for the carrier avoid them."""
-
-    def __init__(self, carry):
-        self.carry = carry
-        self.points = np.empty((0, 3))
-        self.rotations = np.empty((0, 3, 3))
-
-    def add(self, pose: np.ndarray) -> None:
-        self.points = np.vstack([self.points, pose[None, :3, 3]])
-        self.rotations = np.concatenate([self.rotations, pose[None, :3, :3]])
-
-    def __call__(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
-        if not self.carry(rotation, translation):
-            return False
-        if len(self.points) == 0:
-            return True
-        near = np.sum((self.points - translation) ** 2, axis=1) < TABOO_M**2
-        if not near.any():
-            return True
-        cos = 0.5 * (np.einsum("nij,ij->n", self.rotations[near], rotation) - 1.0)
-        return not np.any(cos > TABOO_COS)
+def _repaired(task, step, probes, path: tuple, carrier, settings: dict) -> tuple[list, list]:
+    """The path with a joint-space bridge where the carrier's arm cannot follow it; raises StepError."""
+    (side, grasp), part = next(iter(carrier.grasps.items())), task.part(step.part)
+    found = joint_transfer.repair(
+        task, part, *path, side, grasp, probes.margin.free_rt,
+        (settings["time_budget_s"], settings["seed"], CHECK_STEP_M),
+    )  # fmt: skip
+    if found is None:
+        raise StepError(ErrorCode.NO_PATH, f"no joint-space bridge in {settings['time_budget_s']:.2f} s")
+    if not path_free(probes, *found):
+        raise StepError(ErrorCode.NO_PATH, "the joint-space bridge failed the collision re-check")
+    return found
 
 
 def _attempts(task, step, lines: Lines, settings: dict):
-    """(carrier, filter, settings) of each constrained OMPL query, while the budget lasts."""
+    """(carrier, filter, settings) of each SE(3) attempt, while the budget lasts."""
     began, budget = time.perf_counter(), settings["time_budget_s"]
     for carrier in _carriers(task, step, lines):
-        carry = _Taboo(carrier.planning_filter(task, lines.fixed))
-        for attempt in range(CARRY_ATTEMPTS):
+        carry = carrier.planning_filter(task, lines.fixed)
+        for attempt in range(SE3_ATTEMPTS):
             left = budget - (time.perf_counter() - began)
             if left <= 0.0:
                 return
@@ -133,37 +124,64 @@ def _attempts(task, step, lines: Lines, settings: dict):
             yield carrier, carry, {**tries, "seed": settings["seed"] + 7919 * attempt}
 
 
+def _verify(task, step, probes, carrier, poses: list) -> tuple[object, bool]:
+    """Exact IK along the path for the carrier, then its arm collisions, approach and retreat.
+
+    Returns the check and whether it got past the IK (a failure after it is the arm's).
+    """
+    check = carrier.verify(task, np.asarray(poses))
+    if not check.success or probes.scene is None:
+        return check, check.success
+    arms = probes.scene.arms()
+    arms.sync(probes.poses)
+    return arms.check(step.part, np.asarray(poses), carrier.grasps, check.q), True
+
+
+def _attempt(task, step, probes, lines, carrier, carry, tries: dict, stats):
+    """One attempt: an SE(3) path, repaired in joint space (one arm) if the IK cannot follow it.
+
+    Returns ``(poses, phases, kind, check)``; raises StepError.
+    """
+    poses, phases = free_path(task, step, probes, lines, tries, stats, carry)
+    check, followed = _verify(task, step, probes, carrier, poses)
+    if check.success or followed or len(carrier.grasps) > 1:  # a bridge only mends the IK
+        return poses, phases, "se3", check
+    stats.unverified += 1
+    _LOG.info(
+        "%s: %s fails IK at pose %d (%s); repairing", step.part, carrier.label, check.fail_index, check.reason
+    )
+    poses, phases = _repaired(task, step, probes, (poses, phases), carrier, tries)
+    return poses, phases, "repaired", _verify(task, step, probes, carrier, poses)[0]
+
+
 def carried_path(task, step, probes, lines: Lines, settings: dict, stats) -> tuple[list, list]:
-    """A path one carrier follows by exact IK: each carrier, a few seeds each, within the budget.
+    """A path one carrier follows by exact IK: each carrier's attempts, within the budget.
 
     The first verified path is kept unless it turns the part more than needed (then the
-    carrier's other attempts may find a better one). Falls back to a path planned without the
+    carrier's next attempt may find a better one). Falls back to a path planned without the
     arms (logged; ``stats.carrier`` stays empty) when nothing verifies in time.
     """
-    began, best = time.perf_counter(), None
+    began, best, verified = time.perf_counter(), None, 0
     why = "no grasp/arm choice reaches the fixed poses and follows the straight lines"
     for carrier, carry, tries in _attempts(task, step, lines, settings):
-        if best is not None and best[3] != carrier.label:
+        if best is not None and (best[3] != carrier.label or verified > QUALITY_TRIES):
             break
         try:
-            poses, phases = free_path(task, step, probes, lines, tries, stats, carry)
+            poses, phases, kind, check = _attempt(task, step, probes, lines, carrier, carry, tries, stats)
         except StepError as exc:
             why = f"{carrier.label}: {exc}"
             continue
-        check = carrier.verify(task, np.asarray(poses))
         if not check.success:
             stats.unverified += 1
-            why = f"{carrier.label} fails IK at pose {check.fail_index}: {check.reason}"
+            why = f"{carrier.label} ({kind}) fails IK at pose {check.fail_index}: {check.reason}"
             _LOG.info("%s: %s", step.part, why)
-            if phases[check.fail_index] == "transfer":
-                carry.add(poses[check.fail_index])
             continue
-        excess = _excess_rotation(poses, step)
-        best = min(best or (math.inf,), (excess, poses, phases, carrier.label), key=lambda b: b[0])
+        excess, verified = _excess_rotation(poses, step), verified + 1
+        best = min(best or (math.inf,), (excess, poses, phases, carrier.label, kind), key=lambda b: b[0])
         if excess <= EXTRA_ROTATION_RAD:
             break
     if best is not None:
-        stats.carrier = best[3]
+        stats.carrier, stats.kind = best[3], best[4]
         return best[1], best[2]
     _LOG.warning("%s: no arm-verified path (%s); planning without the arms", step.part, why)
     left = max(settings["time_budget_s"] - (time.perf_counter() - began), 1e-3)

@@ -9,7 +9,7 @@ pieces, as in :mod:`pr2_assembly.collision`. Poses are 4x4 world arrays (m).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import fcl
 import numpy as np
@@ -72,6 +72,15 @@ class Scene:
         self.obstacles = [(o.name, decompose(o.mesh), o.pose) for o in task.obstacles]
         self.pieces = {p.name: decompose(p.mesh) for p in task.parts}
         self.radius = {p.name: float(np.max(np.linalg.norm(p.mesh.vertices, axis=1))) for p in task.parts}
+        self._arms = None
+
+    def arms(self):
+        """The arm planner's collision scene of the task (:class:`carry_check.ArmScene`), built once."""
+        if self._arms is None:
+            from pr2_assembly.carry_check import ArmScene  # the arm model loads only when needed
+
+            self._arms = ArmScene(self.task)
+        return self._arms
 
     def world(self, world_poses: dict, moving: str) -> CollisionWorld:
         """Obstacles plus every part except ``moving`` at ``world_poses`` (default: initial)."""
@@ -90,7 +99,8 @@ class StepProbes:
 
     ``margin`` by the clearance, ``exact`` not at all, ``contact`` shrunk by the contact
     tolerance, ``room`` grown by the room wanted around the ends of straight moves.
-    ``radius`` is the largest distance (m) of a part point from the part frame origin.
+    ``radius`` is the largest distance (m) of a part point from the part frame origin;
+    ``scene`` and ``poses`` are the task geometry and every part's current pose (4, 4).
     """
 
     world: CollisionWorld
@@ -100,6 +110,8 @@ class StepProbes:
     exact: PartProbe
     contact: PartProbe
     room: PartProbe
+    scene: Scene | None = None
+    poses: dict = field(default_factory=dict)
 
     @classmethod
     def build(cls, scene: Scene, world_poses: dict, part: str, paddings: tuple[float, float, float]):
@@ -111,7 +123,7 @@ class StepProbes:
         pieces = scene.pieces[part]
         clearance, tolerance, room = paddings
         probes = [PartProbe(pieces, pad, manager) for pad in (clearance, 0.0, -tolerance, room)]
-        return cls(world, pieces, scene.radius[part], *probes)
+        return cls(world, pieces, scene.radius[part], *probes, scene, dict(world_poses))
 
     def line_out(self, pose, direction, min_m: float, step_m: float, extra_m: float, max_m: float):
         """Length (m) of a straight move of the part from ``pose`` along unit ``direction`` (3,).

@@ -1,0 +1,72 @@
+"""The arm's side of a carry, checked as the arm planner will run it: collisions, approach, retreat.
+
+Given the joint track of a carry (:func:`pr2_assembly.ik_follow.follow_path`), every waypoint
+is checked with the arm planner's :class:`ArmCollisionChecker` (the part attached, the idle arm
+at HOME, where the arm planner parks it), and the Cartesian approach to the grasp and the
+retreat after the release are computed with the arm planner's own :func:`arm_paths.escape`
+from the track's first and last configurations. Poses are world 4x4 arrays; units m, rad.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pr2_assembly import arm_paths
+from pr2_assembly.arm_collision import ArmCollisionChecker, CarriedPart
+from pr2_assembly.arm_types import DEFAULT_MAX_JOINT_STEP_RAD, home
+from pr2_assembly.frames import ARMS
+from pr2_assembly.grasps import gripper_poses_in_torso, open_width, torso_pose
+from pr2_assembly.ik_follow import PathCheck, kinematics
+
+ESCAPE_BUDGET_S = 0.5  # unused by escape (Cartesian only); the context requires a value
+
+
+class ArmScene:
+    """The arm planner's collision scene of a task, kept at the parts' current poses."""
+
+    def __init__(self, task):
+        self.task = task
+        self.torso = torso_pose(task)
+        self.checker = ArmCollisionChecker(
+            [(o.name, o.mesh, o.pose) for o in task.obstacles],
+            [(p.name, p.mesh, p.initial) for p in task.parts],
+            self.torso,
+            task.robot.base_pose,
+        )
+        self.ctx = arm_paths.ArmContext(
+            kinematics(), self.checker, DEFAULT_MAX_JOINT_STEP_RAD, 0, ESCAPE_BUDGET_S
+        )
+
+    def sync(self, world_poses: dict) -> None:
+        """Put every part at its current pose (4, 4)."""
+        for name, pose in world_poses.items():
+            self.checker.set_part_pose(name, pose)
+
+    def _escape(self, part: str, pose: np.ndarray, grasps: dict, start: dict) -> str:
+        """Why the gripper(s) cannot back out of the grasp with the part resting at ``pose``."""
+        self.checker.set_part_pose(part, pose)
+        tools = {s: gripper_poses_in_torso(self.task, pose, g) for s, g in grasps.items()}
+        gaps = {s: open_width(g) for s, g in grasps.items()}
+        found = arm_paths.escape(self.ctx, tools, start, gaps, self.torso)
+        return "" if found.success else found.reason
+
+    def check(self, part: str, poses: np.ndarray, grasps: dict, track: dict) -> PathCheck:
+        """Collisions along the carry ``track`` (side -> (N, 7)), then approach and retreat."""
+        sides = tuple(s for s in ARMS if s in grasps)
+        self.checker.static.clear()
+        for side in ARMS:
+            if side not in sides:
+                self.checker.set_static_arm(side, home(side))
+        for k, pose in enumerate(poses):
+            moving = {s: (track[s][k], grasps[s].width) for s in sides}
+            hit = self.checker.check(moving, CarriedPart(part, pose, sides))
+            if hit:
+                return PathCheck(False, k, hit)
+        ends = ((0, "approach"), (len(poses) - 1, "retreat"))
+        for index, what in ends:
+            reason = self._escape(part, poses[index], grasps, {s: track[s][index] for s in sides})
+            if reason:
+                self.checker.set_part_pose(part, poses[0])
+                return PathCheck(False, index, f"{what}: {reason}")
+        self.checker.set_part_pose(part, poses[0])
+        return PathCheck(True, q=track)

@@ -1,0 +1,138 @@
+"""Exact IK along a part path, as the arm planner runs it (no collision checks).
+
+Every IK is seeded with the previous solution and must keep every joint within
+``max_joint_step`` of it (no branch jumps), from one of a few first solutions (HOME and
+mid-range seeds, then other shoulder-pan branches). Poses are world 4x4 part poses; IK works in
+``torso_lift_link``. Units: m, rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from pr2_assembly import ik_closed_form as cf
+from pr2_assembly.arm_types import DEFAULT_MAX_JOINT_STEP_RAD, home
+from pr2_assembly.grasps import gripper_poses_in_torso
+from pr2_assembly.kinematics import ORIENTATION_TOLERANCE_RAD, POSITION_TOLERANCE_M, ArmKinematics
+
+__all__ = ["PathCheck", "first_solutions", "follow_path", "kinematics", "longest_track"]
+
+FOLLOW_PAN_STEP_RAD = 0.01
+STEP_SAFETY = 0.9
+"""The check accepts joint steps up to this fraction of the arm planner's bound."""
+
+
+@dataclass(frozen=True)
+class PathCheck:
+    """Outcome of a follow: success, the first failing pose and why, joint paths per side (the
+    prefix that was followed, on failure)."""
+
+    success: bool
+    fail_index: int = -1
+    reason: str = ""
+    q: dict | None = None
+
+
+@lru_cache(maxsize=1)
+def kinematics() -> dict:
+    """Side -> :class:`ArmKinematics`, built once."""
+    return {side: ArmKinematics(side) for side in ("right", "left")}
+
+
+def first_solutions(kin: ArmKinematics, target: np.ndarray, count: int = 4) -> list[np.ndarray]:
+    """Distinct IK solutions at the first pose: from HOME and mid-range seeds, then other pans."""
+    found = []
+    for seed in (home(kin.side), kin.mid):
+        result = kin.ik(target, seed)
+        if result.success:
+            found.append(result.q)
+    for q in kin.ik_all(target, home(kin.side), pan_step=0.1):
+        if len(found) >= count:
+            break
+        if all(np.max(np.abs(q - other)) > 0.5 for other in found):
+            found.append(q)
+    return found[:count]
+
+
+def _next_solution(kin: ArmKinematics, target: np.ndarray, seed: np.ndarray, max_step: float):
+    """The IK solution nearest ``seed`` if no joint moves more than ``max_step``; else a reason.
+
+    Only pans within ``max_step`` of the seed's can qualify, so a fine grid of those is solved
+    first (~0.2 ms against ~0.8 ms for a full IK query), with the step bound tightened by
+    :data:`STEP_SAFETY` so that the arm planner's IK, which may land a grid step away, never
+    needs a larger step than this check accepted. When that finds nothing (a solution pressed
+    against a joint limit lives on a narrow pan interval), the arm planner's own query decides.
+    """
+    lo, hi = kin.lower[0], kin.upper[0]
+    pans = np.arange(seed[0] - max_step, seed[0] + max_step + 1e-9, FOLLOW_PAN_STEP_RAD)
+    pans = np.unique(np.clip(np.append(pans, seed[0]), lo, hi))
+    q, violation = cf.solve_for_pans(kin.geometry, target, pans, kin.lower, kin.upper)
+    q = cf.unwrap_to_seed(q[violation == 0.0], seed, kin.continuous)
+    for index in np.argsort(np.sum((q - seed) ** 2, axis=1))[:4]:
+        position, rotation = kin.pose_error(q[index], target)
+        if position <= POSITION_TOLERANCE_M and rotation <= ORIENTATION_TOLERANCE_RAD:
+            if np.max(np.abs(q[index] - seed)) <= STEP_SAFETY * max_step:
+                return q[index], ""
+            break
+    result = kin.ik(target, seed, max_joint_step=STEP_SAFETY * max_step)
+    return (result.q, "") if result.success else (None, result.message)
+
+
+def _follow_one(kin: ArmKinematics, targets: np.ndarray, start: np.ndarray, max_step: float) -> PathCheck:
+    path, current = [start], start
+    for k in range(1, len(targets)):
+        current, reason = _next_solution(kin, targets[k], current, max_step)
+        if current is None:
+            return PathCheck(False, k, reason, {kin.side: np.array(path)})
+        path.append(current)
+    return PathCheck(True, q={kin.side: np.array(path)})
+
+
+def follow_path(
+    task, poses: np.ndarray, grasps: dict, max_joint_step: float = DEFAULT_MAX_JOINT_STEP_RAD
+) -> PathCheck:
+    """IK along part poses (N, 4, 4, world) for ``grasps`` (side -> Grasp), as the arm planner does.
+
+    Every arm must follow the whole path from one of its first solutions with joint steps of at
+    most ``max_joint_step`` (rad). The arms are independent here (no collision checks), so each
+    side is followed on its own. Returns the joint paths, or the latest first failure.
+    """
+    poses = np.asarray(poses, dtype=float)
+    joints = {}
+    for side, grasp in grasps.items():
+        kin = kinematics()[side]
+        targets = gripper_poses_in_torso(task, poses, grasp)
+        starts = first_solutions(kin, targets[0])
+        if not starts:
+            return PathCheck(False, 0, f"{side} arm: no IK solution at the first pose")
+        best = None
+        for start in starts:
+            result = _follow_one(kin, targets, start, max_joint_step)
+            if result.success:
+                joints.update(result.q)
+                break
+            best = result if best is None or result.fail_index > best.fail_index else best
+        else:
+            return best
+    return PathCheck(True, q=joints)
+
+
+def longest_track(
+    task, poses: np.ndarray, side: str, grasp, max_joint_step: float = DEFAULT_MAX_JOINT_STEP_RAD
+) -> np.ndarray:
+    """The longest prefix (M, 7) of part poses (N, 4, 4) one arm follows from a first solution.
+
+    M = N when the whole path is followed, 0 when the first pose has no IK solution.
+    """
+    kin = kinematics()[side]
+    targets = gripper_poses_in_torso(task, np.asarray(poses, dtype=float), grasp)
+    best = np.empty((0, 7))
+    for start in first_solutions(kin, targets[0]):
+        track = _follow_one(kin, targets, start, max_joint_step).q[side]
+        best = track if len(track) > len(best) else best
+        if len(best) == len(targets):
+            break
+    return best
