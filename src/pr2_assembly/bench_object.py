@@ -121,7 +121,14 @@ def _row(world: str, planner: str, plans: list) -> dict:
         "length_ratio": statistics.median(p.stats["length_ratio"] for p in ok) if ok else float("nan"),
         "extra_rotation_deg": statistics.median(_extra_rotation_deg(p) for p in ok) if ok else float("nan"),
         "failures": sorted({f"{p.failed_part}: {p.error_code.name}" for p in plans if not p.success}),
+        "arm_verified": _arm_verified(ok),
     }
+
+
+def _arm_verified(plans) -> float:
+    """Fraction of the planned part paths that passed the arm planner's checks (robot-aware)."""
+    parts = [part for p in plans for part in p.stats.get("parts", [])]
+    return sum(bool(part.get("carrier")) for part in parts) / len(parts) if parts else float("nan")
 
 
 def _extra_rotation_deg(plan) -> float:
@@ -173,7 +180,8 @@ def format_row(row: dict) -> str:
     return (
         f"{row['world']:<15} {row['planner']:<10} {row['success']:>2}/{row['runs']:<2} "
         f"median {row['median_s']:.3f} s (max {row['max_s']:.3f})  {row['checks_per_s']:>7.0f} checks/s  "
-        f"length x{row['length_ratio']:.2f}  extra rotation {row['extra_rotation_deg']:.1f} deg"
+        f"length x{row['length_ratio']:.2f}  extra rotation {row['extra_rotation_deg']:.1f} deg  "
+        f"arm-verified {row['arm_verified']:.0%}"
         + (f"  failures: {'; '.join(row['failures'])}" if row["failures"] else "")
     )
 
@@ -181,14 +189,15 @@ def format_row(row: dict) -> str:
 def markdown_table(rows: Sequence[dict]) -> str:
     """The rows as a markdown table for ``bench/RESULTS.md``."""
     lines = [
-        "| world | planner | success | median s | max s | checks/s | length ratio | extra rotation deg |",
-        "|---|---|---|---|---|---|---|---|",
+        "| world | planner | success | median s | max s | checks/s | length ratio | extra rotation deg"
+        " | arm-verified |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['world']} | {r['planner']} | {r['success']}/{r['runs']} | {r['median_s']:.3f} | "
             f"{r['max_s']:.3f} | {r['checks_per_s']:.0f} | {r['length_ratio']:.2f} | "
-            f"{r['extra_rotation_deg']:.1f} |"
+            f"{r['extra_rotation_deg']:.1f} | {r['arm_verified']:.0%} |"
         )
     return "\n".join(lines)
 

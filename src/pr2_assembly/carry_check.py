@@ -16,7 +16,7 @@ from pr2_assembly.arm_collision import ArmCollisionChecker, CarriedPart
 from pr2_assembly.arm_types import DEFAULT_MAX_JOINT_STEP_RAD, home
 from pr2_assembly.frames import ARMS
 from pr2_assembly.grasps import gripper_poses_in_torso, open_width, torso_pose
-from pr2_assembly.ik_follow import PathCheck, kinematics
+from pr2_assembly.ik_follow import PathCheck, first_solutions, kinematics
 
 ESCAPE_BUDGET_S = 0.5  # unused by escape (Cartesian only); the context requires a value
 
@@ -33,6 +33,8 @@ class ArmScene:
             self.torso,
             task.robot.base_pose,
         )
+        self.q = {side: home(side) for side in ARMS}  # where the arm planner leaves the arms
+        self.ends: dict = {}  # configurations after the retreat of the last successful check
         self.ctx = arm_paths.ArmContext(
             kinematics(), self.checker, DEFAULT_MAX_JOINT_STEP_RAD, 0, ESCAPE_BUDGET_S
         )
@@ -42,31 +44,50 @@ class ArmScene:
         for name, pose in world_poses.items():
             self.checker.set_part_pose(name, pose)
 
-    def _escape(self, part: str, pose: np.ndarray, grasps: dict, start: dict) -> str:
-        """Why the gripper(s) cannot back out of the grasp with the part resting at ``pose``."""
+    def commit(self, ends: dict) -> None:
+        """The step is done: its arms stay where they retreated to, the others are parked HOME."""
+        self.q = {side: np.asarray(ends[side]) if side in ends else home(side) for side in ARMS}
+
+    def _escape(self, part: str, pose: np.ndarray, grasps: dict, start: dict):
+        """The gripper(s) backing out of the grasp with the part resting at ``pose`` (a Follow)."""
         self.checker.set_part_pose(part, pose)
         tools = {s: gripper_poses_in_torso(self.task, pose, g) for s, g in grasps.items()}
         gaps = {s: open_width(g) for s, g in grasps.items()}
-        found = arm_paths.escape(self.ctx, tools, start, gaps, self.torso)
-        return "" if found.success else found.reason
+        return arm_paths.escape(self.ctx, tools, start, gaps, self.torso)
 
-    def check(self, part: str, poses: np.ndarray, grasps: dict, track: dict) -> PathCheck:
-        """Collisions along the carry ``track`` (side -> (N, 7)), then approach and retreat."""
-        sides = tuple(s for s in ARMS if s in grasps)
+    def retreat_starts(self, part: str, target: np.ndarray, side: str, grasp) -> list[np.ndarray]:
+        """IK solutions at the part's target (4, 4) from which the gripper can retreat."""
+        kin = kinematics()[side]
+        tool = gripper_poses_in_torso(self.task, target, grasp)
+        found = []
+        for q in first_solutions(kin, tool, self.q[side]):
+            if self._escape(part, target, {side: grasp}, {side: q}).success:
+                found.append(q)
+        self.checker.set_part_pose(part, target)
+        return found
+
+    def _park_idle(self, sides) -> None:
         self.checker.static.clear()
         for side in ARMS:
             if side not in sides:
                 self.checker.set_static_arm(side, home(side))
+
+    def check(self, part: str, poses: np.ndarray, grasps: dict, track: dict) -> PathCheck:
+        """Collisions along the carry ``track`` (side -> (N, 7)), then approach and retreat.
+
+        On success :attr:`ends` holds the configurations after the retreat (for :meth:`commit`).
+        """
+        sides = tuple(s for s in ARMS if s in grasps)
+        self._park_idle(sides)
         for k, pose in enumerate(poses):
             moving = {s: (track[s][k], grasps[s].width) for s in sides}
             hit = self.checker.check(moving, CarriedPart(part, pose, sides))
             if hit:
                 return PathCheck(False, k, hit)
-        ends = ((0, "approach"), (len(poses) - 1, "retreat"))
-        for index, what in ends:
-            reason = self._escape(part, poses[index], grasps, {s: track[s][index] for s in sides})
-            if reason:
-                self.checker.set_part_pose(part, poses[0])
-                return PathCheck(False, index, f"{what}: {reason}")
-        self.checker.set_part_pose(part, poses[0])
+        for index, what in ((0, "approach"), (len(poses) - 1, "retreat")):
+            found = self._escape(part, poses[index], grasps, {s: track[s][index] for s in sides})
+            self.checker.set_part_pose(part, poses[0])
+            if not found.success:
+                return PathCheck(False, index, f"{what}: {found.reason}")
+        self.ends = {s: found.q[s][-1] for s in sides}
         return PathCheck(True, q=track)

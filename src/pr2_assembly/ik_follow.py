@@ -42,19 +42,16 @@ def kinematics() -> dict:
     return {side: ArmKinematics(side) for side in ("right", "left")}
 
 
-def first_solutions(kin: ArmKinematics, target: np.ndarray, count: int = 4) -> list[np.ndarray]:
-    """Distinct IK solutions at the first pose: from HOME and mid-range seeds, then other pans."""
-    found = []
-    for seed in (home(kin.side), kin.mid):
-        result = kin.ik(target, seed)
-        if result.success:
-            found.append(result.q)
-    for q in kin.ik_all(target, home(kin.side), pan_step=0.1):
-        if len(found) >= count:
-            break
-        if all(np.max(np.abs(q - other)) > 0.5 for other in found):
-            found.append(q)
-    return found[:count]
+def first_solutions(kin: ArmKinematics, target: np.ndarray, current=None) -> list[np.ndarray]:
+    """The arm planner's first solutions at a carry's first pose, in its order of trial.
+
+    Seeds: the arm's ``current`` configuration (default HOME), HOME, mid-range; then other
+    shoulder-pan branches (:func:`arm_paths.first_solutions`).
+    """
+    from pr2_assembly.arm_paths import first_solutions as arm_planner_first_solutions
+
+    current = home(kin.side) if current is None else np.asarray(current, dtype=float)
+    return arm_planner_first_solutions(kin, target, [current, home(kin.side), kin.mid])
 
 
 def _next_solution(kin: ArmKinematics, target: np.ndarray, seed: np.ndarray, max_step: float):
@@ -81,36 +78,47 @@ def _next_solution(kin: ArmKinematics, target: np.ndarray, seed: np.ndarray, max
     return (result.q, "") if result.success else (None, result.message)
 
 
-def _follow_one(kin: ArmKinematics, targets: np.ndarray, start: np.ndarray, max_step: float) -> PathCheck:
+def _arm_planner_next(kin: ArmKinematics, target: np.ndarray, seed: np.ndarray, max_step: float):
+    """The arm planner's own step: full IK nearest the seed, at most ``max_step`` away."""
+    result = kin.ik(target, seed, max_joint_step=max_step)
+    return (result.q, "") if result.success else (None, result.message)
+
+
+def _follow_one(
+    kin, targets: np.ndarray, start: np.ndarray, max_step: float, exact: bool = False
+) -> PathCheck:
     path, current = [start], start
+    step = _arm_planner_next if exact else _next_solution
     for k in range(1, len(targets)):
-        current, reason = _next_solution(kin, targets[k], current, max_step)
+        current, reason = step(kin, targets[k], current, max_step)
         if current is None:
             return PathCheck(False, k, reason, {kin.side: np.array(path)})
         path.append(current)
     return PathCheck(True, q={kin.side: np.array(path)})
 
 
-def follow_path(
-    task, poses: np.ndarray, grasps: dict, max_joint_step: float = DEFAULT_MAX_JOINT_STEP_RAD
-) -> PathCheck:
+def follow_path(task, poses: np.ndarray, grasps: dict, current=None, exact: bool = False) -> PathCheck:
     """IK along part poses (N, 4, 4, world) for ``grasps`` (side -> Grasp), as the arm planner does.
 
     Every arm must follow the whole path from one of its first solutions with joint steps of at
-    most ``max_joint_step`` (rad). The arms are independent here (no collision checks), so each
-    side is followed on its own. Returns the joint paths, or the latest first failure.
+    most the arm planner's bound. ``exact``: each step is the arm planner's own IK query (~4x
+    slower than the default windowed solve, which is stricter by :data:`STEP_SAFETY`). The arms
+    are independent here (no collision checks), so each side is followed on its own, from its
+    first solutions in the arm planner's order (``current``: side -> (7,) configuration the arm
+    is in before the step; default HOME), and the first start that works is the one the arm
+    planner will use. Returns its joint paths, or the latest failure.
     """
     poses = np.asarray(poses, dtype=float)
     joints = {}
     for side, grasp in grasps.items():
         kin = kinematics()[side]
         targets = gripper_poses_in_torso(task, poses, grasp)
-        starts = first_solutions(kin, targets[0])
+        starts = first_solutions(kin, targets[0], (current or {}).get(side))
         if not starts:
             return PathCheck(False, 0, f"{side} arm: no IK solution at the first pose")
         best = None
         for start in starts:
-            result = _follow_one(kin, targets, start, max_joint_step)
+            result = _follow_one(kin, targets, start, DEFAULT_MAX_JOINT_STEP_RAD, exact)
             if result.success:
                 joints.update(result.q)
                 break
@@ -120,17 +128,18 @@ def follow_path(
     return PathCheck(True, q=joints)
 
 
-def longest_track(
-    task, poses: np.ndarray, side: str, grasp, max_joint_step: float = DEFAULT_MAX_JOINT_STEP_RAD
-) -> np.ndarray:
+def longest_track(task, poses: np.ndarray, side: str, grasp, current=None, starts=None) -> np.ndarray:
     """The longest prefix (M, 7) of part poses (N, 4, 4) one arm follows from a first solution.
 
-    M = N when the whole path is followed, 0 when the first pose has no IK solution.
+    M = N when the whole path is followed, 0 when the first pose has no IK solution. ``current``
+    is the arm's configuration before (the first IK seed, default HOME); ``starts`` replaces the
+    first solutions with given configurations at the first pose.
     """
+    max_joint_step = DEFAULT_MAX_JOINT_STEP_RAD
     kin = kinematics()[side]
     targets = gripper_poses_in_torso(task, np.asarray(poses, dtype=float), grasp)
     best = np.empty((0, 7))
-    for start in first_solutions(kin, targets[0]):
+    for start in first_solutions(kin, targets[0], current) if starts is None else starts:
         track = _follow_one(kin, targets, start, max_joint_step).q[side]
         best = track if len(track) > len(best) else best
         if len(best) == len(targets):

@@ -8,7 +8,9 @@ never inside the straight lines) a joint-space path is planned (RRTConnect, simp
 it every state is a configuration and every motion is continuous, so the repaired path passes
 the exact IK check by construction (up to its re-interpolation in SE(3), which is checked).
 
-The validity callback computes the part pose by FK and asks the part's collision probe. OMPL
+The validity callback computes the part pose by FK and asks ``free(q, pose)`` (the caller's
+part collision query; the arm itself is checked afterwards, with the whole path, since the
+arm's collision checks would make the joint-space search several times slower). OMPL
 works on joint angles scaled by lever arms (m per rad: the largest distance of a part point from
 each joint axis), so its motion resolution bounds the motion of every point of the part.
 """
@@ -21,7 +23,7 @@ import math
 import numpy as np
 
 from pr2_assembly import ik_follow, se3_planning
-from pr2_assembly.geometry import invert
+from pr2_assembly.geometry import densify, invert
 from pr2_assembly.grasps import torso_pose
 
 TOOL_LEVERS_M = np.array([1.001, 0.901, 0.501, 0.501, 0.18, 0.18, 0.0])
@@ -44,16 +46,47 @@ def _unwrapped(q: np.ndarray, reference: np.ndarray, continuous: np.ndarray) -> 
     return out
 
 
+def _rz(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _ry(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rx(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def tool_pose(geometry, q) -> np.ndarray:
+    """Tool pose (4, 4) in torso_lift_link for ``q`` (7,): the chain of :class:`ArmGeometry`
+    (pan z, lift y, roll x, elbow y, forearm roll x, wrist flex y, wrist roll x; offsets along x),
+    twice as fast as the general tree FK, which it matches to rounding."""
+    rotation = _rz(q[0])
+    point = geometry.shoulder + geometry.lift_offset * rotation[:, 0]
+    for (j, k), length in zip(
+        ((1, 2), (3, 4), (5, 6)), (geometry.upper_arm, geometry.forearm, geometry.tool_offset)
+    ):
+        rotation = rotation @ _ry(q[j]) @ _rx(q[k])
+        point = point + length * rotation[:, 0]
+    pose = np.eye(4)
+    pose[:3, :3], pose[:3, 3] = rotation, point
+    return pose
+
+
 class _PartByFK:
     """Joint vector (7,) -> the held part's world pose (4, 4)."""
 
     def __init__(self, task, kin, grasp):
-        self.kin = kin
+        self.geometry = kin.geometry
         self.torso = torso_pose(task)
         self.part_in_tool = invert(grasp.tool_in_part)
 
     def __call__(self, q: np.ndarray) -> np.ndarray:
-        return self.torso @ self.kin.fk(q) @ self.part_in_tool
+        return self.torso @ tool_pose(self.geometry, q) @ self.part_in_tool
 
 
 def _space(lower, upper):
@@ -125,7 +158,7 @@ def _bridge_ends(tracks, phases: list, slack: int) -> tuple[int, int] | None:
     return a, max(a, min(last, max(reached, from_end) + slack))
 
 
-def repair(task, part, poses: list, phases: list, side: str, grasp, free, settings: tuple):
+def repair(task, part, poses: list, phases: list, side: str, grasp, free, settings: tuple, arms=None):
     """``(poses, phases)`` with the stretch the arm cannot follow replaced by a bridge; or None.
 
     Parameters
@@ -135,17 +168,22 @@ def repair(task, part, poses: list, phases: list, side: str, grasp, free, settin
     side, grasp
         The carrying arm and its grasp.
     free : callable
-        ``free(rotation (3, 3), translation (3,)) -> bool``, the part's collision query.
+        ``free(q (7,), part pose (4, 4)) -> bool``: the part and the arm touch nothing.
     settings : (float, int, float)
         Wall-time cap (s) of the OMPL query, OMPL's seed, and the largest motion (m) of any
         part point between two collision checks.
+    arms : tuple, optional
+        The arm's configuration before the step (the arm planner's first IK seed; default HOME)
+        and the configurations at the target to follow the path back from (default: the first
+        solutions there).
     """
+    current, ends = arms or (None, None)
     budget_s, seed, step_m = settings
     if "transfer" not in phases:
         return None
     kin = ik_follow.kinematics()[side]
-    forward = ik_follow.longest_track(task, poses, side, grasp)
-    backward = ik_follow.longest_track(task, poses[::-1], side, grasp)[::-1]
+    forward = ik_follow.longest_track(task, poses, side, grasp, current)
+    backward = ik_follow.longest_track(task, poses[::-1], side, grasp, starts=ends)[::-1]
     ends = _bridge_ends((forward, backward), phases, BRIDGE_SLACK)
     if ends is None:
         return None
@@ -155,14 +193,13 @@ def repair(task, part, poses: list, phases: list, side: str, grasp, free, settin
     part_at, levers = _PartByFK(task, kin, grasp), _levers(part, grasp)
 
     def valid(q: np.ndarray) -> bool:
-        pose = part_at(q)
-        return free(pose[:3, :3], pose[:3, 3])
+        return free(q, part_at(q))
 
     se3_planning.seed_ompl(seed)
     joints = _solve(valid, levers, kin, (q_a, q_b), budget_s, step_m)
     if joints is None:
         return None
-    bridge = _part_poses(part_at, joints, levers, step_m)[1:-1]
+    bridge = densify(_part_poses(part_at, joints, levers, step_m), POSE_STEP_M, POSE_STEP_RAD)[1:-1]
     return (
         list(poses[: a + 1]) + bridge + list(poses[b:]),
         list(phases[: a + 1]) + ["transfer"] * len(bridge) + list(phases[b:]),

@@ -57,6 +57,7 @@ __all__ = [
 CLEARANCE_M = 0.005  # margin of the transfer phase (on every side of the part's boxes)
 CONTACT_TOLERANCE_M = 3e-4  # straight lines: resting contact / fitted holes are not collisions
 ROOM_M = 0.02  # the straight lines end where the part has this much room on every side
+SEARCH_SHARE = 2.0  # a step's robot-aware search may take this many fair shares of the time left
 
 
 def approach_clear(
@@ -120,8 +121,9 @@ def _plan_part(
     _check_endpoints(probes, step)
     lines = plan_lines(probes, step.start, step.target, step.depart, step.approach)
     _check_inside(task, {"lift-off pose": lines.lift_off, "pre-insertion pose": lines.pre_insert})
+    search_s = settings.pop("search_s", settings["time_budget_s"])
     if settings.pop("carry"):
-        return carried_path(task, step, probes, lines, settings, stats)
+        return carried_path(task, step, probes, lines, settings, stats, search_s)
     return free_path(task, step, probes, lines, settings, stats)
 
 
@@ -290,11 +292,12 @@ def plan(
     clearance_m : float
         Margin (m) kept around the moving part during the transfer.
     carry : bool
-        Plan for the robot: the transfer keeps the wrist of a grasp/arm choice inside the arm's
-        reach (:class:`reachability.CarryFilter`), and the path must pass exact IK along its
-        whole length for that choice (:func:`reachability.follow_path`), else it is replanned
-        (other seeds, then the next choice). Without a verified path the step falls back to
-        planning without the arms.
+        Plan for the robot (:mod:`pr2_assembly.object_transfer`): the transfer keeps the wrist
+        of a grasp/arm choice inside the arm's reach, and the path must pass the arm planner's
+        checks for that choice (IK along the whole path without branch jumps, arm collisions,
+        approach and retreat), else it is repaired or replanned. A step without such a path in
+        its share of the budget falls back to the plain path (``stats["parts"][k]["carrier"]``
+        is empty then). False: the plain object planner (no robot).
 
     Returns
     -------
@@ -321,6 +324,7 @@ def plan(
             "seed": seed * 1009 + k,
             "clearance_m": clearance_m,
             "carry": carry,
+            "search_s": SEARCH_SHARE * left / (len(steps) - k),  # leaves the later steps their time
         }
         result, stats = _plan_step(task, step, world_poses, settings, scene)
         step_stats.append(stats)

@@ -1,19 +1,24 @@
 """The transfer of one step: an OMPL query between the fixed lines, optionally for the robot.
 
 :func:`free_path` plans the transfer (collision-free with the clearance margin) and assembles
-the whole path. :func:`carried_path` plans it for the robot: for each grasp/arm choice that holds
-the part at the fixed poses and follows both straight lines by IK, in the arm planner's order,
-the validity callback also asks the choice's :class:`reachability.CarryFilter` (the arm's wrist
-stays inside its reach, with a margin when the fixed poses allow one), and the finished path must
-pass :func:`reachability.follow_path` (exact IK along the whole path, as the arm planner will
-run it); else it is replanned with other seeds, then with the next choice.
+the whole path. :func:`carried_path` plans it for the robot, for each grasp/arm choice (a
+:class:`reachability.Carrier`) that holds the part at the fixed poses and follows both straight
+lines by IK, in the arm planner's order:
+
+1. the SE(3) transfer's validity callback also asks the choice's
+   :class:`reachability.CarryFilter` (the arm's wrist stays inside its reach, with a margin when
+   the fixed poses allow one: a table lookup, ~3 us);
+2. the finished path must pass what the arm planner will run: IK along the whole path from the
+   arm planner's first solutions without branch jumps (:func:`ik_follow.follow_path`), then arm
+   collisions, approach and retreat (:class:`carry_check.ArmScene`);
+3. a one-arm path whose IK breaks off (or whose final branch cannot retreat) is repaired with a
+   joint-space bridge (:func:`joint_transfer.repair`) and checked again;
+4. else the next seed, then the next choice, within the step's share of the time budget.
 """
 
 from __future__ import annotations
 
-import itertools
 import logging
-import math
 import time
 from dataclasses import dataclass
 
@@ -21,7 +26,6 @@ import numpy as np
 
 from pr2_assembly import joint_transfer, reachability, se3_planning
 from pr2_assembly.errors import ErrorCode
-from pr2_assembly.geometry import pose_error, rotation_angle
 from pr2_assembly.object_lines import Lines, StepError, assemble, path_free
 from pr2_assembly.part_probe import StepProbes
 from pr2_assembly.task import Task
@@ -31,8 +35,8 @@ _LOG = logging.getLogger(__name__)
 CHECK_STEP_M = 0.01  # OMPL motion checks: largest motion of any part point between two checks
 SE3_ATTEMPTS = 3  # SE(3) transfers (each repaired if needed) per grasp/arm choice
 ATTEMPT_BUDGET_S = 1.0  # cap of one constrained OMPL query (the constraint may disconnect it)
-EXTRA_ROTATION_RAD = math.radians(10.0)  # a verified path turning more than needed ...
-QUALITY_TRIES = 0  # ... makes way for this many more attempts, and the one turning least is kept
+MIN_ATTEMPT_S = 0.15  # no attempt or repair starts with less time than this (smoothing alone ~0.1 s)
+FALLBACK_S = 0.4  # the search leaves this much of the step's budget to the plain transfer
 
 
 @dataclass
@@ -91,18 +95,18 @@ def _carriers(task, step, lines: Lines) -> list:
     return [c for c in found if all(c.verify(task, move).success for move in moves)]
 
 
-def _excess_rotation(poses: list, step) -> float:
-    """Rotation (rad) of the path beyond the straight-line rotation from start to target."""
-    turned = sum(rotation_angle(a[:3, :3], b[:3, :3]) for a, b in itertools.pairwise(poses))
-    return turned - pose_error(step.start, step.target)[1]
-
-
 def _repaired(task, step, probes, path: tuple, carrier, settings: dict) -> tuple[list, list]:
     """The path with a joint-space bridge where the carrier's arm cannot follow it; raises StepError."""
-    (side, grasp), part = next(iter(carrier.grasps.items())), task.part(step.part)
+    (side, grasp), part, arms = next(iter(carrier.grasps.items())), task.part(step.part), probes.scene.arms()
+    ends = arms.retreat_starts(step.part, step.target, side, grasp)
+    part_free = probes.margin.free
+
+    def free(_q: np.ndarray, pose: np.ndarray) -> bool:  # the arm is checked with the whole path
+        return part_free(pose)
+
     found = joint_transfer.repair(
-        task, part, *path, side, grasp, probes.margin.free_rt,
-        (settings["time_budget_s"], settings["seed"], CHECK_STEP_M),
+        task, part, *path, side, grasp, free,
+        (settings["time_budget_s"], settings["seed"], CHECK_STEP_M), (arms.q[side], ends or None),
     )  # fmt: skip
     if found is None:
         raise StepError(ErrorCode.NO_PATH, f"no joint-space bridge in {settings['time_budget_s']:.2f} s")
@@ -111,16 +115,19 @@ def _repaired(task, step, probes, path: tuple, carrier, settings: dict) -> tuple
     return found
 
 
-def _attempts(task, step, lines: Lines, settings: dict):
-    """(carrier, filter, settings) of each SE(3) attempt, while the budget lasts."""
-    began, budget = time.perf_counter(), settings["time_budget_s"]
+def _attempts(task, step, lines: Lines, settings: dict, budget: float):
+    """(carrier, filter, settings) of each SE(3) attempt, while the search ``budget`` (s) lasts.
+
+    ``settings["deadline"]`` is when the search ends (``time.perf_counter()`` seconds).
+    """
+    deadline = time.perf_counter() + budget
     for carrier in _carriers(task, step, lines):
         carry = carrier.planning_filter(task, lines.fixed)
         for attempt in range(SE3_ATTEMPTS):
-            left = budget - (time.perf_counter() - began)
-            if left <= 0.0:
+            left = deadline - time.perf_counter()
+            if left <= MIN_ATTEMPT_S:
                 return
-            tries = {**settings, "time_budget_s": min(left, ATTEMPT_BUDGET_S)}
+            tries = {**settings, "time_budget_s": min(left, ATTEMPT_BUDGET_S), "deadline": deadline}
             yield carrier, carry, {**tries, "seed": settings["seed"] + 7919 * attempt}
 
 
@@ -129,11 +136,11 @@ def _verify(task, step, probes, carrier, poses: list) -> tuple[object, bool]:
 
     Returns the check and whether it got past the IK (a failure after it is the arm's).
     """
-    check = carrier.verify(task, np.asarray(poses))
-    if not check.success or probes.scene is None:
-        return check, check.success
     arms = probes.scene.arms()
     arms.sync(probes.poses)
+    check = carrier.verify(task, np.asarray(poses), arms.q)  # windowed IK: fast, a little strict
+    if not check.success:
+        return check, False
     return arms.check(step.part, np.asarray(poses), carrier.grasps, check.q), True
 
 
@@ -142,47 +149,68 @@ def _attempt(task, step, probes, lines, carrier, carry, tries: dict, stats):
 
     Returns ``(poses, phases, kind, check)``; raises StepError.
     """
+    deadline = tries.pop("deadline")
     poses, phases = free_path(task, step, probes, lines, tries, stats, carry)
     check, followed = _verify(task, step, probes, carrier, poses)
-    if check.success or followed or len(carrier.grasps) > 1:  # a bridge only mends the IK
+    mendable = not followed or check.reason.startswith("retreat")  # IK or the final branch
+    if check.success or not mendable or len(carrier.grasps) > 1:
         return poses, phases, "se3", check
     stats.unverified += 1
     _LOG.info(
         "%s: %s fails IK at pose %d (%s); repairing", step.part, carrier.label, check.fail_index, check.reason
     )
-    poses, phases = _repaired(task, step, probes, (poses, phases), carrier, tries)
+    left = min(deadline - time.perf_counter(), ATTEMPT_BUDGET_S)
+    if left <= MIN_ATTEMPT_S:
+        raise StepError(ErrorCode.TIMEOUT, "no time left to repair the path")
+    poses, phases = _repaired(task, step, probes, (poses, phases), carrier, {**tries, "time_budget_s": left})
     return poses, phases, "repaired", _verify(task, step, probes, carrier, poses)[0]
 
 
-def carried_path(task, step, probes, lines: Lines, settings: dict, stats) -> tuple[list, list]:
-    """A path one carrier follows by exact IK: each carrier's attempts, within the budget.
+@dataclass
+class _Kept:
+    """A verified path: poses, phases, carrier label, kind, the arms' configurations after it."""
 
-    The first verified path is kept unless it turns the part more than needed (then the
-    carrier's next attempt may find a better one). Falls back to a path planned without the
-    arms (logged; ``stats.carrier`` stays empty) when nothing verifies in time.
-    """
-    began, best, verified = time.perf_counter(), None, 0
+    poses: list
+    phases: list
+    carrier: str
+    kind: str
+    ends: dict
+
+
+def _search(task, step, probes, lines: Lines, settings: dict, stats, budget: float):
+    """The first verified path (a :class:`_Kept`) or None, and the last failure's text."""
     why = "no grasp/arm choice reaches the fixed poses and follows the straight lines"
-    for carrier, carry, tries in _attempts(task, step, lines, settings):
-        if best is not None and (best[3] != carrier.label or verified > QUALITY_TRIES):
-            break
+    for carrier, carry, tries in _attempts(task, step, lines, settings, budget):
         try:
             poses, phases, kind, check = _attempt(task, step, probes, lines, carrier, carry, tries, stats)
         except StepError as exc:
             why = f"{carrier.label}: {exc}"
             continue
-        if not check.success:
-            stats.unverified += 1
-            why = f"{carrier.label} ({kind}) fails IK at pose {check.fail_index}: {check.reason}"
-            _LOG.info("%s: %s", step.part, why)
-            continue
-        excess, verified = _excess_rotation(poses, step), verified + 1
-        best = min(best or (math.inf,), (excess, poses, phases, carrier.label, kind), key=lambda b: b[0])
-        if excess <= EXTRA_ROTATION_RAD:
-            break
+        if check.success:
+            return _Kept(poses, phases, carrier.label, kind, probes.scene.arms().ends), ""
+        stats.unverified += 1
+        why = f"{carrier.label} ({kind}) fails at pose {check.fail_index}: {check.reason}"
+        _LOG.info("%s: %s", step.part, why)
+    return None, why
+
+
+def carried_path(
+    task, step, probes, lines: Lines, settings: dict, stats, search_s: float
+) -> tuple[list, list]:
+    """The first path a grasp/arm choice passes the arm planner's checks with (see the module).
+
+    The search takes at most ``search_s`` seconds; when nothing verifies by then, the step falls
+    back to a path planned without the arms (logged; ``stats.carrier`` stays empty) within the
+    rest of ``settings["time_budget_s"]``. The arms' state (as the arm planner will leave them)
+    moves on (HOME after a fallback: the arm planner's choice is unknown then).
+    """
+    began = time.perf_counter()
+    search_s = min(search_s, settings["time_budget_s"] - FALLBACK_S)
+    best, why = _search(task, step, probes, lines, settings, stats, search_s)
+    probes.scene.arms().commit(best.ends if best else {})
     if best is not None:
-        stats.carrier, stats.kind = best[3], best[4]
-        return best[1], best[2]
-    _LOG.warning("%s: no arm-verified path (%s); planning without the arms", step.part, why)
-    left = max(settings["time_budget_s"] - (time.perf_counter() - began), 1e-3)
+        stats.carrier, stats.kind = best.carrier, best.kind
+        return best.poses, best.phases
+    _LOG.warning("%s: no path the arms can carry (%s); planning without the arms", step.part, why)
+    left = max(settings["time_budget_s"] - (time.perf_counter() - began), MIN_ATTEMPT_S)
     return free_path(task, step, probes, lines, {**settings, "time_budget_s": left}, stats)

@@ -47,8 +47,8 @@ __all__ = [
 
 BIN_M = 0.01
 THETA_BINS = 256
-JOINT_STEP_RAD = 0.02
-"""Joint grid step of the filter's construction (covering radius ~1.4 cm)."""
+JOINT_STEP_RAD = 0.03
+"""Joint grid step of the filter's construction (covering radius ~2 cm)."""
 TWO_PI = 2.0 * math.pi
 
 
@@ -262,9 +262,12 @@ class Carrier:
                 return carry
         return None
 
-    def verify(self, task, poses: np.ndarray) -> PathCheck:
-        """:func:`follow_path` for this carrier's grasps along part poses (N, 4, 4)."""
-        return follow_path(task, poses, self.grasps)
+    def verify(self, task, poses: np.ndarray, current=None, exact: bool = False) -> PathCheck:
+        """:func:`follow_path` for this carrier's grasps along part poses (N, 4, 4).
+
+        ``current``: side -> (7,) configuration of each arm before the step (default HOME).
+        """
+        return follow_path(task, poses, self.grasps, current, exact)
 
 
 def _grasp_sets(part, pose: np.ndarray):

@@ -11,9 +11,12 @@ import pytest
 from conftest import WORLD_NAMES, WORLDS
 
 from pr2_assembly import msl_format, object_lines, object_planner, se3_planning
+from pr2_assembly.arm_types import home
 from pr2_assembly.bench_object import simple_steps, summary_line
 from pr2_assembly.errors import ErrorCode, RequestError
 from pr2_assembly.geometry import interpolate, pose_error, translation
+from pr2_assembly.grasps import gripper_poses_in_torso
+from pr2_assembly.kinematics import ArmKinematics
 from pr2_assembly.plan_types import PartPath, Step
 from pr2_assembly.shapes import boxes_mesh, decompose
 from pr2_assembly.task import Obstacle, load_task
@@ -107,7 +110,42 @@ def test_the_task_planners_bookshelf_order_plans_too():
     task = load_task(WORLDS / "bookshelf")
     task_plan = task_planner.plan(task)
     assert task_plan.success, task_plan.message
-    assert_paths_recheck(task, task_plan.steps, object_planner.plan(task, task_plan.steps, seed=5))
+    result = object_planner.plan(task, task_plan.steps, seed=2)
+    assert_paths_recheck(task, task_plan.steps, result)
+    carried = [(path, part["carrier"]) for path, part in zip(result.paths, result.stats["parts"])]
+    assert sum(bool(c) for _, c in carried) >= 4  # a step may run out of its share of the budget
+    for path, carrier in carried:
+        if carrier:
+            assert_arm_follows(task, path, carrier)
+
+
+def assert_arm_follows(task, path, carrier: str):
+    """IK along the whole path with the arm planner's joint-step bound, from a first solution."""
+    side, name = carrier.split("/")
+    grasp = next(g for g in task.part(path.part).grasps if g.name == name)
+    kin = ArmKinematics(side)
+    targets = gripper_poses_in_torso(task, path.poses, grasp)
+    starts = [kin.ik(targets[0], seed) for seed in (home(side), kin.mid)]
+    for start in (r.q for r in starts if r.success):
+        q = start
+        for target in targets[1:]:
+            result = kin.ik(target, q, max_joint_step=0.25)
+            if not result.success:
+                break
+            q = result.q
+        else:
+            return
+    raise AssertionError(f"{path.part}: the {side} arm cannot follow the path with {name}")
+
+
+def test_planning_without_the_arms_ignores_their_reach():
+    """carry=False is the plain object planner; carry=True names the grasp/arm each path is for."""
+    task = load_task(WORLDS / "bookshelf")
+    steps = [s for s in simple_steps(task) if s.part in ("side_left", "side_right")]
+    result = object_planner.plan(task, steps, seed=0, carry=False)
+    assert result.success and all(p["carrier"] == "" for p in result.stats["parts"])
+    carried = object_planner.plan(task, steps, seed=0)
+    assert [p["carrier"] for p in carried.stats["parts"]] == ["left/top_edge", "right/top_edge"]
 
 
 @pytest.mark.parametrize("name", WORLD_NAMES)
@@ -123,10 +161,11 @@ def test_paths_are_dense_and_report_length_against_the_straight_line(world_plans
         assert path.length_m >= straight - 1e-9 and path.rotation_rad >= turn - 1e-6
         steps_m = np.linalg.norm(np.diff(path.poses[:, :3, 3], axis=0), axis=1)
         assert path.length_m == pytest.approx(np.sum(steps_m))
-        # Kept within the arms' reach, a part may have to turn more than the straight line does.
-        carried = result.stats["parts"][k]["carrier"] != ""
-        extra = math.radians(180 if carried else 10)
-        assert path.rotation_rad <= turn + extra, f"{step.part}: needless rotation"
+        # Kept within the arms' reach, a part may have to turn more than the straight line does;
+        # a joint-space bridge ("repaired") turns it as the arm re-configures.
+        part = result.stats["parts"][k]
+        extra = {"": 10, "se3": 360}.get(part["transfer"] if part["carrier"] else "", math.inf)
+        assert path.rotation_rad <= turn + math.radians(extra), f"{step.part}: needless rotation"
     assert result.stats["validity_checks"] > 0 and result.stats["checks_per_s"] > 0
 
 

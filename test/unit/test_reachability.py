@@ -7,7 +7,7 @@ import pytest
 from conftest import WORLDS
 from scipy.spatial.transform import Rotation
 
-from pr2_assembly import ik_follow, reachability
+from pr2_assembly import ik_follow, joint_transfer, reachability
 from pr2_assembly.geometry import invert
 from pr2_assembly.grasps import torso_pose
 from pr2_assembly.kinematics import ArmKinematics
@@ -124,3 +124,28 @@ def test_carriers_follow_the_arm_planners_order_and_drop_unreachable_choices():
     far = side.goal.copy()
     far[:3, 3] = (0.6, -1.0, 1.5)
     assert reachability.carriers(task, "side_right", [side.initial, far]) == []  # proposals fail too
+
+
+@pytest.mark.parametrize("side", SIDES)
+def test_fast_tool_pose_matches_the_tree_fk(side):
+    kin = ArmKinematics(side)
+    for q in _random_q(kin, np.random.default_rng(5), 200):
+        assert np.allclose(joint_transfer.tool_pose(kin.geometry, q), kin.fk(q), atol=1e-12)
+
+
+PHASES = ["depart"] * 5 + ["transfer"] * 30 + ["insert"] * 5  # lift-off at 4, pre-insertion at 35
+
+
+@pytest.mark.parametrize(
+    "forward, backward, ends",
+    [
+        (20, 15, (11, 33)),  # a gap (poses 20-24 reached by neither): 8 poses of room each side
+        (30, 30, (4, 35)),  # the tracks overlap (branches differ): the whole overlap, clipped
+        (6, 34, (4, 14)),  # room is clipped at the lift-off pose
+        (3, 30, None),  # the arm cannot even follow the depart line
+        (20, 3, None),  # ... or the insert line
+    ],
+)
+def test_bridge_ends_stay_inside_the_tracks_and_off_the_straight_lines(forward, backward, ends):
+    tracks = (np.zeros((forward, 7)), np.zeros((backward, 7)))
+    assert joint_transfer._bridge_ends(tracks, PHASES, slack=8) == ends
