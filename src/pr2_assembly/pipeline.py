@@ -170,11 +170,11 @@ def _plan_motion(backend, report: AssemblyReport, settings: Settings, steps, see
 
 
 def _record_plan(report: AssemblyReport) -> None:
-    motions = {m.part: m for m in report.arm_plan.motions} if report.arm_plan else {}
-    for step_report in report.steps:
-        motion = motions.get(step_report.part)
+    """Mark the steps planned, with the arms of their motion (paired by index: a part can move twice)."""
+    motions = list(report.arm_plan.motions) if report.arm_plan else []
+    for k, step_report in enumerate(report.steps):
         step_report.planned = report.arm_plan is not None and report.arm_plan.success
-        step_report.arm = "+".join(motion.arms) if motion else ""
+        step_report.arm = "+".join(motions[k].arms) if k < len(motions) else ""
 
 
 def _execute(backend, report: AssemblyReport, steps, progress, on_step) -> None:
