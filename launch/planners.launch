@@ -3,7 +3,7 @@
        same ROS graph (that host needs this checkout set up; env_loader sources its env.sh). -->
   <arg name="planner" default="RRTConnect"/>
   <arg name="method" default="verified"/>
-  <arg name="object_time_budget_s" default="5.0"/>
+  <arg name="object_time_budget_s" default="8.0"/>
   <arg name="planner_machine_address" default="localhost"/>
   <arg name="env_loader" default="$(find pr2_assembly)/tools/env_loader.sh"/>
   <machine name="planning_host" address="$(arg planner_machine_address)" env-loader="$(arg env_loader)"/>

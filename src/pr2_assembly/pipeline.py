@@ -33,7 +33,7 @@ class Settings:
     seed: int = 0
     planner: str = "RRTConnect"
     method: str = "verified"
-    object_time_budget_s: float = 5.0
+    object_time_budget_s: float = 8.0  # whole call; the bookshelf needs up to ~6 s on 2 busy cores
     velocity_scaling: float = 1.0
     acceleration_scaling: float = 1.0
     attempts: int = 3

@@ -19,7 +19,7 @@ class Settings:
     """~params: default planner, time budget for one whole call (s)."""
 
     planner: str = "RRTConnect"
-    time_budget_s: float = 5.0
+    time_budget_s: float = 8.0
 
 
 class ObjectPlannerNode:
