@@ -211,6 +211,15 @@ class ArmCollisionChecker:
         arm's own padding).
     """
 
+    @classmethod
+    def for_task(cls, task) -> ArmCollisionChecker:
+        """The checker of a task's scene: its obstacles, every part at its initial pose, its robot."""
+        from pr2_assembly.grasps import torso_pose  # grasps imports this module
+
+        obstacles = [(o.name, o.mesh, o.pose) for o in task.obstacles]
+        parts = [(p.name, p.mesh, p.initial) for p in task.parts]
+        return cls(obstacles, parts, torso_pose(task), task.robot.base_pose)
+
     def __init__(self, obstacles, parts, torso_pose, base_pose, padding: float = 0.0):
         self.world = CollisionWorld()
         for name, mesh, pose in list(obstacles) + list(parts):

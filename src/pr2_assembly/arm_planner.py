@@ -291,12 +291,7 @@ def make_planner(
     if not max_joint_step_rad > 0:
         raise RequestError(f"max_joint_step_rad must be positive, got {max_joint_step_rad!r}")
     torso = torso_pose(task)
-    checker = ArmCollisionChecker(
-        [(o.name, o.mesh, o.pose) for o in task.obstacles],
-        [(p.name, p.mesh, p.initial) for p in task.parts],
-        torso,
-        task.robot.base_pose,
-    )
+    checker = ArmCollisionChecker.for_task(task)
     kin = {side: ArmKinematics(side) for side in ARMS}
     ctx = ArmContext(kin, checker, float(max_joint_step_rad), seed, time_budget_s)
     return _Planner(

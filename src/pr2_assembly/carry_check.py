@@ -27,12 +27,7 @@ class ArmScene:
     def __init__(self, task):
         self.task = task
         self.torso = torso_pose(task)
-        self.checker = ArmCollisionChecker(
-            [(o.name, o.mesh, o.pose) for o in task.obstacles],
-            [(p.name, p.mesh, p.initial) for p in task.parts],
-            self.torso,
-            task.robot.base_pose,
-        )
+        self.checker = ArmCollisionChecker.for_task(task)
         self.q = {side: home(side) for side in ARMS}  # where the arm planner leaves the arms
         self.ends: dict = {}  # configurations after the retreat of the last successful check
         self.ctx = arm_paths.ArmContext(

@@ -74,12 +74,7 @@ def check_segments(plan, max_step=DEFAULT_MAX_JOINT_STEP_RAD):
 def replay(task, steps, paths, plan):
     """Re-check every trajectory waypoint for collisions, with the carried part posed by FK."""
     torso = torso_pose(task)
-    checker = ArmCollisionChecker(
-        [(o.name, o.mesh, o.pose) for o in task.obstacles],
-        [(p.name, p.mesh, p.initial) for p in task.parts],
-        torso,
-        task.robot.base_pose,
-    )
+    checker = ArmCollisionChecker.for_task(task)
     q, gap = {s: home(s) for s in ARMS}, {s: 0.0 for s in ARMS}
     for step, path, motion in zip(steps, paths, plan.motions):
         checker.set_part_pose(step.part, path.poses[0])

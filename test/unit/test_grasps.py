@@ -23,12 +23,7 @@ def tasks():
 
 
 def checker_for(task):
-    return ArmCollisionChecker(
-        [(o.name, o.mesh, o.pose) for o in task.obstacles],
-        [(p.name, p.mesh, p.initial) for p in task.parts],
-        gr.torso_pose(task),
-        task.robot.base_pose,
-    )
+    return ArmCollisionChecker.for_task(task)
 
 
 def test_torso_pose_follows_urdf_and_torso_height(tasks):
