@@ -1,9 +1,10 @@
 """Joint paths of the arms: IK along tool-frame paths, and collision-free joint-space moves.
 
 Along a tool path every IK is seeded with the previous solution and keeps the nearest branch
-(continuous joints unwrapped toward the seed, so nothing jumps by 2 pi); a waypoint whose
-nearest solution moves a joint by more than ``max_step`` counts as unreachable, since with
-1 cm / 2 deg waypoints such a step is a branch jump. Each waypoint is collision-checked with the
+(continuous joints unwrapped toward the seed, so nothing jumps by 2 pi). A waypoint whose
+nearest solution moves a joint by more than ``max_step`` is approached in 1 mm / 0.2 deg parts
+(a near-singular wrist turns fast but continuously); if a part still needs such a step, the
+waypoint counts as unreachable, since that is a branch jump. Each waypoint is collision-checked with the
 carried part attached. Joint-space moves are straight lines when they are collision-free at
 :data:`JOINT_CHECK_STEP_RAD`, else OMPL RRTConnect in the 7-D (one arm) or 14-D (two arms)
 joint space. Joint arrays are (N, 7) per arm, in chain order; units rad, m, s.
@@ -29,7 +30,7 @@ from pr2_assembly.arm_types import (
 from pr2_assembly.errors import ErrorCode
 from pr2_assembly.geometry import interpolate, interpolation_steps
 from pr2_assembly.grasps import gripper_poses_in_torso, offset_along_approach
-from pr2_assembly.kinematics import ArmKinematics
+from pr2_assembly.kinematics import ArmKinematics, ik_refined
 
 _LOG = logging.getLogger(__name__)
 
@@ -126,23 +127,42 @@ def follow(ctx: ArmContext, targets: dict, start: dict, gaps: dict, carried=None
         Resting part the fingers may touch.
     """
     sides = list(targets)
-    count = len(targets[sides[0]])
-    paths = {side: np.empty((count, 7)) for side in sides}
-    current = {side: np.asarray(start[side], dtype=float) for side in sides}
-    for k in range(count):
+    paths = {side: [np.asarray(start[side], dtype=float)] for side in sides}
+    for k in range(len(targets[sides[0]])):
         if k > 0:
+            steps = _ik_step(ctx, targets, k, {side: paths[side][-1] for side in sides})
+            if isinstance(steps, str):
+                return Follow(False, {}, k, steps, ErrorCode.UNREACHABLE)
             for side in sides:
-                result = ctx.kin[side].ik(targets[side][k], current[side], max_joint_step=ctx.max_step)
-                if not result.success:
-                    return Follow(False, {}, k, result.message, ErrorCode.UNREACHABLE)
-                current[side] = result.q
-        moving = {side: (current[side], gaps[side]) for side in sides}
+                paths[side].extend(steps[side])
+        moving = {side: (paths[side][-1], gaps[side]) for side in sides}
         hit = ctx.checker.check(moving, carried(k) if carried else None, touching)
         if hit:
             return Follow(False, {}, k, hit, ErrorCode.ARM_COLLISION)
-        for side in sides:
-            paths[side][k] = current[side]
-    return Follow(True, paths)
+    return Follow(True, {side: np.array(paths[side]) for side in sides})
+
+
+def _ik_step(ctx: ArmContext, targets: dict, k: int, current: dict) -> dict | str:
+    """Side -> configurations from waypoint ``k - 1`` to ``k``: one, or refined ones for every arm.
+
+    A step too large for one arm is refined (:func:`kinematics.ik_refined`) for all of them,
+    so two arms keep the same waypoints; the carry between waypoints is checked as played.
+    Returns the reason instead when no continuous solution exists.
+    """
+    direct, why = {}, ""
+    for side, goals in targets.items():
+        result = ctx.kin[side].ik(goals[k], current[side], max_joint_step=ctx.max_step)
+        if not result.success and result.error_code != ErrorCode.LIMIT_VIOLATION:
+            return result.message
+        direct[side], why = ([result.q], why) if result.success else (None, why or result.message)
+    if not why:
+        return direct
+    refined = {}
+    for side, goals in targets.items():
+        refined[side] = ik_refined(ctx.kin[side], goals[k - 1], goals[k], current[side], ctx.max_step)
+        if refined[side] is None:
+            return why
+    return refined
 
 
 def follow_from_seeds(

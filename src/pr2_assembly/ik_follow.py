@@ -16,7 +16,12 @@ import numpy as np
 from pr2_assembly import ik_closed_form as cf
 from pr2_assembly.arm_types import DEFAULT_MAX_JOINT_STEP_RAD, home
 from pr2_assembly.grasps import gripper_poses_in_torso
-from pr2_assembly.kinematics import ORIENTATION_TOLERANCE_RAD, POSITION_TOLERANCE_M, ArmKinematics
+from pr2_assembly.kinematics import (
+    ORIENTATION_TOLERANCE_RAD,
+    POSITION_TOLERANCE_M,
+    ArmKinematics,
+    ik_refined,
+)
 
 __all__ = ["PathCheck", "first_solutions", "follow_path", "kinematics", "longest_track"]
 
@@ -90,9 +95,13 @@ def _follow_one(
     path, current = [start], start
     step = _arm_planner_next if exact else _next_solution
     for k in range(1, len(targets)):
-        current, reason = step(kin, targets[k], current, max_step)
-        if current is None:
-            return PathCheck(False, k, reason, {kin.side: np.array(path)})
+        following, reason = step(kin, targets[k], current, max_step)
+        if following is None:  # as the arm planner does: split the step (a near-singular wrist)
+            refined = ik_refined(kin, targets[k - 1], targets[k], current, STEP_SAFETY * max_step)
+            if refined is None:
+                return PathCheck(False, k, reason, {kin.side: np.array(path)})
+            following = refined[-1]
+        current = following
         path.append(current)
     return PathCheck(True, q={kin.side: np.array(path)})
 

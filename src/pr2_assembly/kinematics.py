@@ -19,6 +19,7 @@ import numpy as np
 from pr2_assembly import ik_closed_form as cf
 from pr2_assembly import robot_model
 from pr2_assembly.errors import AssemblyError, ErrorCode
+from pr2_assembly.geometry import interpolate
 from pr2_assembly.kinematic_tree import ArmTree, rotation_error
 
 _LOG = logging.getLogger(__name__)
@@ -311,3 +312,27 @@ class ArmKinematics:
     def _verified(self, q: np.ndarray, target: np.ndarray) -> bool:
         position, rotation = self.pose_error(q, target)
         return position <= POSITION_TOLERANCE_M and rotation <= ORIENTATION_TOLERANCE_RAD
+
+
+REFINE_PARTS = 10
+"""A tool step whose nearest IK solution moves a joint too far is retried in this many parts."""
+
+
+def ik_refined(
+    kin: ArmKinematics, previous: np.ndarray, target: np.ndarray, seed: np.ndarray, max_joint_step: float
+) -> np.ndarray | None:
+    """Configurations (REFINE_PARTS, 7) along the tool move ``previous`` -> ``target`` (4, 4).
+
+    Near a wrist singularity the arm turns fast but continuously: a 1 cm tool step may need a
+    0.4 rad joint step that 1 mm steps split into 0.05 rad ones. Each configuration is the IK
+    solution nearest the one before, within ``max_joint_step``; the last reaches ``target``.
+    None when a part still needs a larger step (a real branch change, e.g. at a joint limit).
+    """
+    path, current = [], np.asarray(seed, dtype=float)
+    for pose in interpolate(previous, target, np.arange(1, REFINE_PARTS + 1) / REFINE_PARTS):
+        result = kin.ik(pose, current, max_joint_step=max_joint_step)
+        if not result.success:
+            return None
+        current = result.q
+        path.append(current)
+    return np.array(path)

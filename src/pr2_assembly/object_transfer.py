@@ -88,11 +88,15 @@ def free_path(task, step, probes, lines: Lines, settings: dict, stats, carry=Non
     raise StepError(ErrorCode.NO_PATH, "the planned path failed the final collision re-check")
 
 
-def _carriers(task, step, lines: Lines) -> list:
-    """Grasp/arm choices that reach the fixed poses and follow both straight lines by IK."""
-    found = reachability.carriers(task, step.part, lines.fixed)
+def _carriers(task, step, lines: Lines):
+    """Grasp/arm choices that reach the fixed poses and follow both straight lines by IK.
+
+    A generator: the lines are followed for a choice only when the search gets to it.
+    """
     moves = [np.asarray(lines.depart()), np.asarray(lines.insert())]
-    return [c for c in found if all(c.verify(task, move).success for move in moves)]
+    for carrier in reachability.carriers(task, step.part, lines.fixed):
+        if all(carrier.verify(task, move).success for move in moves):
+            yield carrier
 
 
 def _repaired(task, step, probes, path: tuple, carrier, settings: dict) -> tuple[list, list]:
@@ -128,7 +132,7 @@ def _attempts(task, step, lines: Lines, settings: dict, budget: float):
             if left <= MIN_ATTEMPT_S:
                 return
             tries = {**settings, "time_budget_s": min(left, ATTEMPT_BUDGET_S), "deadline": deadline}
-            yield carrier, carry, {**tries, "seed": settings["seed"] + 7919 * attempt}
+            yield carrier, carry, {**tries, "seed": settings["seed"] + 7919 * attempt, "repair": attempt > 0}
 
 
 def _verify(task, step, probes, carrier, poses: list) -> tuple[object, bool]:
@@ -149,11 +153,11 @@ def _attempt(task, step, probes, lines, carrier, carry, tries: dict, stats):
 
     Returns ``(poses, phases, kind, check)``; raises StepError.
     """
-    deadline = tries.pop("deadline")
+    deadline, may_repair = tries.pop("deadline"), tries.pop("repair")
     poses, phases = free_path(task, step, probes, lines, tries, stats, carry)
     check, followed = _verify(task, step, probes, carrier, poses)
     mendable = not followed or check.reason.startswith("retreat")  # IK or the final branch
-    if check.success or not mendable or len(carrier.grasps) > 1:
+    if check.success or not mendable or not may_repair or len(carrier.grasps) > 1:
         return poses, phases, "se3", check
     stats.unverified += 1
     _LOG.info(

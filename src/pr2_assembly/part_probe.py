@@ -8,11 +8,13 @@ pieces, as in :mod:`pr2_assembly.collision`. Poses are 4x4 world arrays (m).
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 
 import fcl
 import numpy as np
+import trimesh
 
 from pr2_assembly.collision import CollisionBody, CollisionWorld
 from pr2_assembly.geometry import interpolate, pose_error
@@ -42,11 +44,24 @@ class PartProbe:
         # One broad-phase call per query: the single object, or the body's own manager.
         self.query = body.objects[0] if len(pieces) == 1 else body.manager
         self.body_manager = None if len(pieces) == 1 else body.manager
+        self.hull = None if len(pieces) == 1 else _hull(pieces, padding)
         self.manager = manager
         self.padding = padding
 
     def free_rt(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
-        """True when the part with rotation (3, 3) and translation (3,) touches nothing."""
+        """True when the part with rotation (3, 3) and translation (3,) touches nothing.
+
+        A part of several pieces is first checked as the one box that encloses them all: one
+        broad-phase pass where the pieces' overlapping AABBs would make several, and in the
+        open (most samples) the answer.
+        """
+        if self.hull is not None:
+            obj, (hull_rotation, hull_translation) = self.hull
+            obj.setTransform(fcl.Transform(rotation @ hull_rotation, rotation @ hull_translation + translation))
+            hit = [False]
+            self.manager.collide(obj, hit, _stop_at_first_contact)
+            if not hit[0]:
+                return True
         for obj, local in self.pieces:
             if local is None:
                 obj.setRotation(rotation)
@@ -62,6 +77,21 @@ class PartProbe:
     def free(self, pose: np.ndarray) -> bool:
         """True when the part at ``pose`` (4, 4) touches nothing."""
         return self.free_rt(pose[:3, :3], pose[:3, 3])
+
+
+def _hull(pieces, padding: float) -> tuple:
+    """FCL box enclosing the padded pieces, and its pose (rotation, translation) in the part frame."""
+    points = []
+    for piece in pieces:
+        if piece.kind == "box":
+            half = np.maximum(piece.extents / 2.0 + padding, 0.0)
+            corners = np.array(list(itertools.product(*((-h, h) for h in half))))
+            points.append(corners @ piece.pose[:3, :3].T + piece.pose[:3, 3])
+        else:
+            points.append(np.asarray(piece.mesh.vertices))
+    to_box, extents = trimesh.bounds.oriented_bounds(np.concatenate(points))
+    pose = np.linalg.inv(to_box)
+    return fcl.CollisionObject(fcl.Box(*np.maximum(extents, 1e-5))), (pose[:3, :3], pose[:3, 3])
 
 
 class Scene:

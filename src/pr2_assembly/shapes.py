@@ -7,6 +7,7 @@ as its convex hull, or as the raw triangles when it is not convex enough.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,8 +37,28 @@ def _box_piece(component: trimesh.Trimesh) -> Piece | None:
     return None
 
 
+_CACHE_SIZE = 256
+_decomposed: OrderedDict = OrderedDict()  # content key -> pieces; a task's meshes repeat per call
+
+
 def decompose(mesh: trimesh.Trimesh) -> list[Piece]:
-    """Split ``mesh`` into boxes / convex hulls / raw triangle pieces (mesh frame)."""
+    """Split ``mesh`` into boxes / convex hulls / raw triangle pieces (mesh frame).
+
+    Results are memoized by the mesh's content (trimesh's hash of vertices and faces), since
+    every planning call of a task decomposes the same meshes (~10 ms each).
+    """
+    key = (hash(mesh), len(mesh.vertices), len(mesh.faces))
+    if key in _decomposed:
+        _decomposed.move_to_end(key)
+        return list(_decomposed[key])
+    pieces = tuple(_decompose(mesh))
+    _decomposed[key] = pieces
+    if len(_decomposed) > _CACHE_SIZE:
+        _decomposed.popitem(last=False)
+    return list(pieces)
+
+
+def _decompose(mesh: trimesh.Trimesh) -> list[Piece]:
     components = mesh.split(only_watertight=False) if len(mesh.faces) else []
     pieces = []
     for component in components:

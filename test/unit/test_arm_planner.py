@@ -248,3 +248,21 @@ def test_part_pose_reachable():
     part = task.part("block_a")
     assert arm_planner.part_pose_reachable(task, "block_a", part.initial)
     assert not arm_planner.part_pose_reachable(task, "block_a", translation(2.0, 0.0, 0.0) @ part.initial)
+
+
+def test_follow_refines_a_near_singular_tool_step():
+    """A 1 cm step that needs a 0.36 rad joint step is followed in 1 mm parts, every one small."""
+    from pr2_assembly.arm_paths import ArmContext, follow
+
+    q0 = np.array([-0.785, 0.563, -0.022, -0.622, 2.111, -0.157, -2.166])  # wrist nearly straight
+    start = KIN["right"].fk(q0)
+    goal = start.copy()
+    goal[:3, 3] += 0.01 * np.array([0.5579, -0.4187, -0.7166])
+    checker = ArmCollisionChecker([], [], translation(-0.05, 0.0, 0.990675), np.eye(4))
+    ctx = ArmContext(KIN, checker, 0.25)
+    result = follow(ctx, {"right": np.stack([start, goal])}, {"right": q0}, {"right": 0.0})
+    assert result.success, result.reason
+    path = result.q["right"]
+    assert len(path) == 11 and np.abs(np.diff(path, axis=0)).max() <= 0.25
+    np.testing.assert_allclose(path[0], q0)
+    assert KIN["right"].pose_error(path[-1], goal)[0] < 1e-5

@@ -175,3 +175,39 @@ def test_kdl_chain_fk_agrees():
         kdl.fk.JntToCart(_jnt_array(q), frame)
         position = np.array([frame.p[i] for i in range(3)])
         assert position == pytest.approx(arm.fk(q)[:3, 3], abs=1e-12)
+
+
+# A right-arm configuration with the wrist nearly straight (flex -0.157 rad, the soft limit is
+# -0.1) from which a 1 cm tool step along NEAR_SINGULAR_STEP needs a 0.36 rad joint step.
+NEAR_SINGULAR_Q = np.array([-0.785, 0.563, -0.022, -0.622, 2.111, -0.157, -2.166])
+NEAR_SINGULAR_STEP = 0.01 * np.array([0.5579, -0.4187, -0.7166])
+
+
+def test_refined_step_crosses_a_near_singular_wrist_continuously():
+    from pr2_assembly.geometry import interpolate
+    from pr2_assembly.kinematics import REFINE_PARTS, ik_refined
+
+    arm = ArmKinematics("right")
+    start = arm.fk(NEAR_SINGULAR_Q)
+    goal = start.copy()
+    goal[:3, 3] += NEAR_SINGULAR_STEP
+    direct = arm.ik(goal, NEAR_SINGULAR_Q, max_joint_step=0.25)
+    assert not direct.success and direct.error_code == ErrorCode.LIMIT_VIOLATION
+    path = ik_refined(arm, start, goal, NEAR_SINGULAR_Q, 0.25)
+    assert path is not None and path.shape == (REFINE_PARTS, 7)
+    steps = np.abs(np.diff(np.vstack([NEAR_SINGULAR_Q, path]), axis=0))
+    assert steps.max() <= 0.25
+    wanted = interpolate(start, goal, np.arange(1, REFINE_PARTS + 1) / REFINE_PARTS)
+    for q, pose in zip(path, wanted):
+        position, rotation = arm.pose_error(q, pose)
+        assert position < 1e-5 and rotation < 1e-4
+    assert np.all(path >= arm.lower - 1e-9) and np.all(path <= arm.upper + 1e-9)
+
+
+def test_refined_step_fails_when_a_part_still_needs_too_large_a_step(arm):
+    from pr2_assembly.kinematics import ik_refined
+
+    q = arm.mid.copy()
+    start = arm.fk(q)
+    flipped = _rotate_about_tool_x(start, np.pi / 2)  # 0.16 rad of wrist roll per part
+    assert ik_refined(arm, start, flipped, q, 0.05) is None

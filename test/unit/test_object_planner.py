@@ -346,3 +346,39 @@ def test_summary_line_format():
         {"planner": "RRT", "runs": 20, "success": 1, "median_s": 9.0, "checks": 1, "ompl_s": 1.0},
     ]
     assert summary_line(rows) == "object: worlds=2 success=39/40 median_s=0.900 checks_per_s=50000"
+
+
+def test_enclosing_box_precheck_changes_no_answer():
+    """A part of several pieces is first checked as one enclosing box; the answers stay exact."""
+    from pr2_assembly.part_probe import Scene, StepProbes
+
+    task = load_task(WORLDS / "bookshelf")
+    scene = Scene(task)
+    poses = {p.name: p.goal for p in task.parts}  # the assembled shelf: a crowded scene
+    probes = StepProbes.build(scene, poses, "top", (0.005, 3e-4, 0.02))
+    probe = probes.margin
+    assert probe.hull is not None and len(probe.pieces) > 1
+    rng = np.random.default_rng(7)
+    goal, answers = task.part("top").goal, []
+    for _ in range(1500):
+        pose = goal.copy()
+        pose[:3, :3] = se3_planning.quat_matrix(*(q := rng.normal(size=4)) / np.linalg.norm(q))
+        pose[:3, 3] += rng.uniform(-0.25, 0.25, size=3)
+        with_hull = probe.free(pose)
+        hull, probe.hull = probe.hull, None
+        answers.append((with_hull, probe.free(pose)))
+        probe.hull = hull
+    assert all(a == b for a, b in answers)
+    assert 0.1 < np.mean([a for a, _ in answers]) < 0.9  # both answers occur
+
+
+def test_decomposition_is_memoized_by_content():
+    mesh = boxes_mesh([((0.1, 0.2, 0.3), (0.0, 0.0, 0.0)), ((0.05, 0.05, 0.05), (0.3, 0.0, 0.0))])
+    first, again = decompose(mesh), decompose(mesh.copy())
+    assert len(first) == 2 and [p.kind for p in first] == ["box", "box"]
+    assert all(a is b for a, b in zip(first, again))  # same content: the cached pieces
+    first.pop()  # callers get their own list
+    assert len(decompose(mesh)) == 2
+    moved = mesh.copy()
+    moved.apply_translation((1.0, 0.0, 0.0))
+    assert not np.allclose(decompose(moved)[0].pose, again[0].pose)
