@@ -56,8 +56,8 @@ class PartProbe:
         open (most samples) the answer.
         """
         if self.hull is not None:
-            obj, (hull_rotation, hull_translation) = self.hull
-            obj.setTransform(fcl.Transform(rotation @ hull_rotation, rotation @ hull_translation + translation))
+            obj, (box_rotation, box_centre) = self.hull
+            obj.setTransform(fcl.Transform(rotation @ box_rotation, rotation @ box_centre + translation))
             hit = [False]
             self.manager.collide(obj, hit, _stop_at_first_contact)
             if not hit[0]:
