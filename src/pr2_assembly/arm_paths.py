@@ -4,8 +4,8 @@ Along a tool path every IK is seeded with the previous solution and keeps the ne
 (continuous joints unwrapped toward the seed, so nothing jumps by 2 pi). A waypoint whose
 nearest solution moves a joint by more than ``max_step`` is approached in 1 mm / 0.2 deg parts
 (a near-singular wrist turns fast but continuously); if a part still needs such a step, the
-waypoint counts as unreachable, since that is a branch jump. Each waypoint is collision-checked with the
-carried part attached. Joint-space moves are straight lines when they are collision-free at
+waypoint counts as unreachable, since that is a branch jump. Each waypoint is collision-checked
+with the carried part attached. Joint-space moves are straight lines when they are collision-free at
 :data:`JOINT_CHECK_STEP_RAD`, else OMPL RRTConnect in the 7-D (one arm) or 14-D (two arms)
 joint space. Joint arrays are (N, 7) per arm, in chain order; units rad, m, s.
 """
@@ -152,9 +152,12 @@ def _ik_step(ctx: ArmContext, targets: dict, k: int, current: dict) -> dict | st
     direct, why = {}, ""
     for side, goals in targets.items():
         result = ctx.kin[side].ik(goals[k], current[side], max_joint_step=ctx.max_step)
-        if not result.success and result.error_code != ErrorCode.LIMIT_VIOLATION:
+        if result.success:
+            direct[side] = [result.q]
+        elif result.error_code == ErrorCode.LIMIT_VIOLATION:  # a step too large: refine it
+            why = why or result.message
+        else:  # no solution at the waypoint at all
             return result.message
-        direct[side], why = ([result.q], why) if result.success else (None, why or result.message)
     if not why:
         return direct
     refined = {}

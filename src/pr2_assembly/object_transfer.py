@@ -11,8 +11,9 @@ lines by IK, in the arm planner's order:
 2. the finished path must pass what the arm planner will run: IK along the whole path from the
    arm planner's first solutions without branch jumps (:func:`ik_follow.follow_path`), then arm
    collisions, approach and retreat (:class:`carry_check.ArmScene`);
-3. a one-arm path whose IK breaks off (or whose final branch cannot retreat) is repaired with a
-   joint-space bridge (:func:`joint_transfer.repair`) and checked again;
+3. from a choice's second attempt on (a fresh SE(3) query costs a fraction of a repair and
+   often passes), a one-arm path whose IK breaks off (or whose final branch cannot retreat) is
+   repaired with a joint-space bridge (:func:`joint_transfer.repair`) and checked again;
 4. else the next seed, then the next choice, within the step's share of the time budget.
 """
 

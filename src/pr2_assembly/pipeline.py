@@ -128,8 +128,8 @@ class InProcessBackend:
     def part_poses(self) -> dict:
         return self.sim.part_poses()
 
-    def evaluate(self) -> list:
-        return [vars(r) for r in self.sim.evaluate()]
+    def evaluate(self, position_tolerance_m: float, orientation_tolerance_rad: float) -> list:
+        return [vars(r) for r in self.sim.evaluate(position_tolerance_m, orientation_tolerance_rad)]
 
 
 def _timed(report: AssemblyReport, stage: str, call: Callable):
@@ -249,13 +249,7 @@ def _attempt(
 
 def _finish(report: AssemblyReport, backend, settings: Settings) -> AssemblyReport:
     """Judge every part against its goal with the run's tolerances (not the simulator's defaults)."""
-    report.final = backend.evaluate()
-    for result in report.final:
-        within = (
-            result["position_error_m"] <= settings.position_tolerance_m
-            and result["orientation_error_rad"] <= settings.orientation_tolerance_rad
-        )
-        result["success"] = bool(within and not result["slipped"] and not result["fell"])
+    report.final = backend.evaluate(settings.position_tolerance_m, settings.orientation_tolerance_rad)
     bad = [r["part"] for r in report.final if not r["success"]]
     failed_step = next((s for s in report.steps if not s.executed), None)
     if bad:

@@ -342,11 +342,18 @@ class Simulation:
             calm = 0 if moving else calm + 10
         return (self.steps - start) * self.settings.step_s
 
-    def evaluate(self) -> list[PartResult]:
+    def evaluate(
+        self, position_tolerance_m: float | None = None, orientation_tolerance_rad: float | None = None
+    ) -> list[PartResult]:
         """Per part: pose error against the goal, slipped (a grasp broke), fell (dropped more than
         ``fall_drop_m`` or tilted more than ``fall_tilt_rad`` since it was last let go, while not
-        held), success (within the tolerances and neither)."""
+        held), success (within the tolerances and neither).
+
+        This is the one rule that judges an assembly; the tolerances default to the settings'.
+        """
         s, held = self.settings, set(self.held_parts().values())
+        position_tolerance_m = position_tolerance_m or s.position_tolerance_m
+        orientation_tolerance_rad = orientation_tolerance_rad or s.orientation_tolerance_rad
         out = []
         for name, part in self.parts.items():
             pose = part.pose()
@@ -355,6 +362,6 @@ class Simulation:
                 part.reference[2, 3] - pose[2, 3] > s.fall_drop_m
                 or rotation_angle(part.reference[:3, :3], pose[:3, :3]) > s.fall_tilt_rad
             )
-            ok = dpos <= s.position_tolerance_m and drot <= s.orientation_tolerance_rad and not fell
+            ok = dpos <= position_tolerance_m and drot <= orientation_tolerance_rad and not fell
             out.append(PartResult(name, dpos, drot, part.slipped, fell, ok and not part.slipped))
         return out

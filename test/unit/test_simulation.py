@@ -175,6 +175,9 @@ def test_grasp_carry_release_puts_a_block_within_5_mm_of_its_goal():
     (report,) = [r for r in sim.evaluate() if r.part == "block_a"]
     assert report.position_error_m < 0.005 and report.success
     assert not report.slipped and not report.fell
+    tight = report.position_error_m / 2  # the caller's tolerances judge, not the settings'
+    (strict,) = [r for r in sim.evaluate(tight, 1.0) if r.part == "block_a"]
+    assert not strict.success and strict.position_error_m == report.position_error_m
 
 
 def test_one_arm_grasp_at_the_end_of_the_long_board_slips(long_board_task):

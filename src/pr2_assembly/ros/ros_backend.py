@@ -156,8 +156,10 @@ class RosBackend:
         r = self.proxies["/simulator/get_part_poses"]()
         return {name: msg_to_pose(p) for name, p in zip(r.parts, r.poses)}
 
-    def evaluate(self) -> list:
-        r = self.proxies["/simulator/evaluate"](position_tolerance_m=0.0, orientation_tolerance_rad=0.0)
+    def evaluate(self, position_tolerance_m: float, orientation_tolerance_rad: float) -> list:
+        r = self.proxies["/simulator/evaluate"](
+            position_tolerance_m=position_tolerance_m, orientation_tolerance_rad=orientation_tolerance_rad
+        )
         keys = ("part", "position_error_m", "orientation_error_rad", "slipped", "fell", "success")
         return [{k: getattr(m, k) for k in keys} for m in r.results]
 

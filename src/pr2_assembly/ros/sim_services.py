@@ -75,12 +75,8 @@ def _run_until_settled(node, request, response_cls):
 def _evaluate(node, request, response_cls):
     from pr2_assembly.msg import PartResult
 
-    pos_tol = request.position_tolerance_m or node.sim.settings.position_tolerance_m
-    rot_tol = request.orientation_tolerance_rad or node.sim.settings.orientation_tolerance_rad
-    msgs = [PartResult(**vars(r)) for r in node.run(lambda sim: sim.evaluate())]
-    for msg in msgs:  # the request's tolerances, not the simulator defaults
-        within = msg.position_error_m <= pos_tol and msg.orientation_error_rad <= rot_tol
-        msg.success = within and not msg.slipped and not msg.fell
+    tolerances = (request.position_tolerance_m, request.orientation_tolerance_rad)  # 0: the defaults
+    msgs = [PartResult(**vars(r)) for r in node.run(lambda sim: sim.evaluate(*tolerances))]
     bad = [m.part for m in msgs if not m.success]
     message = f"out of tolerance: {', '.join(bad)}" if bad else f"all {len(msgs)} parts within tolerance"
     return response_cls(
