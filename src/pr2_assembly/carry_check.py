@@ -67,11 +67,8 @@ class ArmScene:
             if side not in sides:
                 self.checker.set_static_arm(side, home(side))
 
-    def check(self, part: str, poses: np.ndarray, grasps: dict, track: dict) -> PathCheck:
-        """Collisions along the carry ``track`` (side -> (N, 7)), then approach and retreat.
-
-        On success :attr:`ends` holds the configurations after the retreat (for :meth:`commit`).
-        """
+    def collisions(self, part: str, poses: np.ndarray, grasps: dict, track: dict) -> PathCheck:
+        """Arm collisions at every waypoint of the carry ``track`` (side -> (N, 7)), part attached."""
         sides = tuple(s for s in ARMS if s in grasps)
         self._park_idle(sides)
         for k, pose in enumerate(poses):
@@ -79,6 +76,15 @@ class ArmScene:
             hit = self.checker.check(moving, CarriedPart(part, pose, sides))
             if hit:
                 return PathCheck(False, k, hit)
+        return PathCheck(True, q=track)
+
+    def escapes(self, part: str, poses: np.ndarray, grasps: dict, track: dict) -> PathCheck:
+        """The approach to the grasp and the retreat after the release, from the track's ends.
+
+        On success :attr:`ends` holds the configurations after the retreat (for :meth:`commit`).
+        """
+        sides = tuple(s for s in ARMS if s in grasps)
+        self._park_idle(sides)
         for index, what in ((0, "approach"), (len(poses) - 1, "retreat")):
             found = self._escape(part, poses[index], grasps, {s: track[s][index] for s in sides})
             self.checker.set_part_pose(part, poses[0])
@@ -86,3 +92,8 @@ class ArmScene:
                 return PathCheck(False, index, f"{what}: {found.reason}")
         self.ends = {s: found.q[s][-1] for s in sides}
         return PathCheck(True, q=track)
+
+    def check(self, part: str, poses: np.ndarray, grasps: dict, track: dict) -> PathCheck:
+        """:meth:`collisions` along the carry ``track``, then :meth:`escapes`."""
+        found = self.collisions(part, poses, grasps, track)
+        return self.escapes(part, poses, grasps, track) if found.success else found

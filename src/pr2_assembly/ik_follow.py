@@ -106,7 +106,9 @@ def _follow_one(
     return PathCheck(True, q={kin.side: np.array(path)})
 
 
-def follow_path(task, poses: np.ndarray, grasps: dict, current=None, exact: bool = False) -> PathCheck:
+def follow_path(
+    task, poses: np.ndarray, grasps: dict, current=None, exact: bool = False, accept=None
+) -> PathCheck:
     """IK along part poses (N, 4, 4, world) for ``grasps`` (side -> Grasp), as the arm planner does.
 
     Every arm must follow the whole path from one of its first solutions with joint steps of at
@@ -116,6 +118,10 @@ def follow_path(task, poses: np.ndarray, grasps: dict, current=None, exact: bool
     first solutions in the arm planner's order (``current``: side -> (7,) configuration the arm
     is in before the step; default HOME), and the first start that works is the one the arm
     planner will use. Returns its joint paths, or the latest failure.
+
+    ``accept(side, track (N, 7)) -> PathCheck`` (one arm): a track it rejects is passed over
+    for the next start, as the arm planner passes over a start whose carry collides; when it
+    rejects every track that IK follows, its last answer is returned.
     """
     poses = np.asarray(poses, dtype=float)
     joints = {}
@@ -125,15 +131,19 @@ def follow_path(task, poses: np.ndarray, grasps: dict, current=None, exact: bool
         starts = first_solutions(kin, targets[0], (current or {}).get(side))
         if not starts:
             return PathCheck(False, 0, f"{side} arm: no IK solution at the first pose")
-        best = None
+        best, rejected = None, None
         for start in starts:
             result = _follow_one(kin, targets, start, DEFAULT_MAX_JOINT_STEP_RAD, exact)
-            if result.success:
+            if result.success and accept is not None:
+                verdict = accept(side, result.q[side])
+                result, rejected = (result, rejected) if verdict.success else (None, verdict)
+            if result is not None and result.success:
                 joints.update(result.q)
                 break
-            best = result if best is None or result.fail_index > best.fail_index else best
+            if result is not None:
+                best = result if best is None or result.fail_index > best.fail_index else best
         else:
-            return best
+            return rejected or best
     return PathCheck(True, q=joints)
 
 

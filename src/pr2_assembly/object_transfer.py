@@ -139,14 +139,25 @@ def _attempts(task, step, lines: Lines, settings: dict, budget: float):
 def _verify(task, step, probes, carrier, poses: list) -> tuple[object, bool]:
     """Exact IK along the path for the carrier, then its arm collisions, approach and retreat.
 
-    Returns the check and whether it got past the IK (a failure after it is the arm's).
+    Like the arm planner, a one-arm carry takes the first start whose track IK follows and whose
+    carry is collision-free. Returns the check and whether it got past the IK (a failure after
+    it is the arm's).
     """
-    arms = probes.scene.arms()
+    arms, poses = probes.scene.arms(), np.asarray(poses)
     arms.sync(probes.poses)
-    check = carrier.verify(task, np.asarray(poses), arms.q)  # windowed IK: fast, a little strict
+    accept, collided = None, []
+    if len(carrier.grasps) == 1:
+
+        def accept(side: str, track: np.ndarray):
+            collided.append(arms.collisions(step.part, poses, carrier.grasps, {side: track}))
+            return collided[-1]
+
+    check = carrier.verify(task, poses, arms.q, accept=accept)  # windowed IK: fast, a little strict
     if not check.success:
-        return check, False
-    return arms.check(step.part, np.asarray(poses), carrier.grasps, check.q), True
+        return check, bool(collided)
+    if accept is None:
+        return arms.check(step.part, poses, carrier.grasps, check.q), True
+    return arms.escapes(step.part, poses, carrier.grasps, check.q), True
 
 
 def _attempt(task, step, probes, lines, carrier, carry, tries: dict, stats):

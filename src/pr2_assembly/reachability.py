@@ -262,12 +262,13 @@ class Carrier:
                 return carry
         return None
 
-    def verify(self, task, poses: np.ndarray, current=None, exact: bool = False) -> PathCheck:
+    def verify(self, task, poses: np.ndarray, current=None, exact: bool = False, accept=None) -> PathCheck:
         """:func:`follow_path` for this carrier's grasps along part poses (N, 4, 4).
 
-        ``current``: side -> (7,) configuration of each arm before the step (default HOME).
+        ``current``: side -> (7,) configuration of each arm before the step (default HOME);
+        ``accept``: see :func:`follow_path`.
         """
-        return follow_path(task, poses, self.grasps, current, exact)
+        return follow_path(task, poses, self.grasps, current, exact, accept)
 
 
 def _grasp_sets(part, pose: np.ndarray):

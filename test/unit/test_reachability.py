@@ -114,6 +114,20 @@ def test_follow_path_matches_ik_along_a_joint_space_line():
     broken[20:, 2, 3] += 1.0  # half the path lifted out of reach
     check = ik_follow.follow_path(task, broken, {"right": grasp})
     assert not check.success and check.fail_index == 20
+    # A track the caller rejects (the arm planner: its carry collides) passes to the next start.
+    seen = []
+
+    def reject_first(side, track):
+        seen.append(track)
+        return ik_follow.PathCheck(len(seen) > 1, 3, "" if len(seen) > 1 else "collides at 3")
+
+    check = ik_follow.follow_path(task, poses, {"right": grasp}, accept=reject_first)
+    assert len(seen) == 2 and check.success and check.q["right"] is seen[1]
+    assert np.max(np.abs(seen[0][0] - seen[1][0])) > 0.1  # another first solution
+    never = ik_follow.follow_path(
+        task, poses, {"right": grasp}, accept=lambda s, t: ik_follow.PathCheck(False, 5, "no")
+    )
+    assert not never.success and never.reason == "no" and never.fail_index == 5
 
 
 def test_carriers_follow_the_arm_planners_order_and_drop_unreachable_choices():
