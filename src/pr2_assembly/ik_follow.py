@@ -134,14 +134,14 @@ def follow_path(
         best, rejected = None, None
         for start in starts:
             result = _follow_one(kin, targets, start, DEFAULT_MAX_JOINT_STEP_RAD, exact)
-            if result.success and accept is not None:
-                verdict = accept(side, result.q[side])
-                result, rejected = (result, rejected) if verdict.success else (None, verdict)
-            if result is not None and result.success:
+            if not result.success:
+                best = result if best is None or result.fail_index > best.fail_index else best
+                continue
+            verdict = accept(side, result.q[side]) if accept else result
+            if verdict.success:
                 joints.update(result.q)
                 break
-            if result is not None:
-                best = result if best is None or result.fail_index > best.fail_index else best
+            rejected = verdict
         else:
             return rejected or best
     return PathCheck(True, q=joints)

@@ -7,6 +7,7 @@ as its convex hull, or as the raw triangles when it is not convex enough.
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -39,6 +40,7 @@ def _box_piece(component: trimesh.Trimesh) -> Piece | None:
 
 _CACHE_SIZE = 256
 _decomposed: OrderedDict = OrderedDict()  # content key -> pieces; a task's meshes repeat per call
+_decomposed_lock = threading.Lock()
 
 
 def decompose(mesh: trimesh.Trimesh) -> list[Piece]:
@@ -48,13 +50,15 @@ def decompose(mesh: trimesh.Trimesh) -> list[Piece]:
     every planning call of a task decomposes the same meshes (~10 ms each).
     """
     key = (hash(mesh), len(mesh.vertices), len(mesh.faces))
-    if key in _decomposed:
-        _decomposed.move_to_end(key)
-        return list(_decomposed[key])
+    with _decomposed_lock:  # service handlers of a node run in threads
+        if key in _decomposed:
+            _decomposed.move_to_end(key)
+            return list(_decomposed[key])
     pieces = tuple(_decompose(mesh))
-    _decomposed[key] = pieces
-    if len(_decomposed) > _CACHE_SIZE:
-        _decomposed.popitem(last=False)
+    with _decomposed_lock:
+        _decomposed[key] = pieces
+        if len(_decomposed) > _CACHE_SIZE:
+            _decomposed.popitem(last=False)
     return list(pieces)
 
 
