@@ -349,8 +349,15 @@ class Simulation:
         ``fall_drop_m`` or tilted more than ``fall_tilt_rad`` since it was last let go, while not
         held), success (within the tolerances and neither).
 
-        This is the one rule that judges an assembly; the tolerances default to the settings'.
+        This is the one rule that judges an assembly; the tolerances (m, rad) default to the
+        settings' when None or 0. Raises :class:`RequestError` for a negative or non-finite one.
         """
+        for field_name, value in (
+            ("position_tolerance_m", position_tolerance_m),
+            ("orientation_tolerance_rad", orientation_tolerance_rad),
+        ):
+            if value is not None and not (math.isfinite(value) and value >= 0.0):
+                raise RequestError(f"{field_name}: expected a finite tolerance >= 0, got {value}")
         s, held = self.settings, set(self.held_parts().values())
         position_tolerance_m = position_tolerance_m or s.position_tolerance_m
         orientation_tolerance_rad = orientation_tolerance_rad or s.orientation_tolerance_rad

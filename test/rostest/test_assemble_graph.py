@@ -88,6 +88,9 @@ class AssembleGraph(unittest.TestCase):
         self.assertFalse(too_wide.success)
         settle = rospy.ServiceProxy("/simulator/run_until_settled", RunUntilSettled)(max_duration_s=-1.0)
         self.assertFalse(settle.success)
+        judged = rospy.ServiceProxy("/simulator/evaluate", EvaluateParts)(float("nan"), 0.03)
+        self.assertFalse(judged.success)
+        self.assertIn("position_tolerance_m", judged.message)
         after = self._part_poses()
         for name, pose in before.items():
             self.assertLess(np.linalg.norm(after[name][:3, 3] - pose[:3, 3]), 1e-4, name)

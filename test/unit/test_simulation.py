@@ -13,7 +13,7 @@ import pytest
 
 from pr2_assembly import robot_model, timing
 from pr2_assembly.arm_types import home
-from pr2_assembly.errors import AssemblyError
+from pr2_assembly.errors import AssemblyError, RequestError
 from pr2_assembly.geometry import interpolate, pose_from_xyzrpy, translation
 from pr2_assembly.grasps import torso_pose
 from pr2_assembly.kinematics import ArmKinematics
@@ -178,6 +178,9 @@ def test_grasp_carry_release_puts_a_block_within_5_mm_of_its_goal():
     tight = report.position_error_m / 2  # the caller's tolerances judge, not the settings'
     (strict,) = [r for r in sim.evaluate(tight, 1.0) if r.part == "block_a"]
     assert not strict.success and strict.position_error_m == report.position_error_m
+    for bad in (float("nan"), -0.01, float("inf")):
+        with pytest.raises(RequestError, match="position_tolerance_m"):
+            sim.evaluate(bad, 0.05)
 
 
 def test_one_arm_grasp_at_the_end_of_the_long_board_slips(long_board_task):
