@@ -30,7 +30,7 @@ from pr2_assembly.arm_types import (
 from pr2_assembly.errors import ErrorCode
 from pr2_assembly.geometry import interpolate, interpolation_steps
 from pr2_assembly.grasps import gripper_poses_in_torso, offset_along_approach
-from pr2_assembly.kinematics import ArmKinematics, ik_refined
+from pr2_assembly.kinematics import REFINE_PARTS, ArmKinematics, ik_refined
 
 _LOG = logging.getLogger(__name__)
 
@@ -41,7 +41,12 @@ FIRST_SOLUTION_SPREAD_RAD = 0.5
 
 @dataclass(frozen=True, eq=False)
 class Follow:
-    """Outcome of following a tool path: joint paths per side, or the first failing waypoint."""
+    """Outcome of following a tool path: joint paths per side, or the first failing waypoint.
+
+    ``q`` maps side -> (M, 7) with M >= the number of waypoints: a refined step adds its parts,
+    so rows are not indexed by waypoint (the first and last are the path's ends).
+    ``fail_index`` is a waypoint index.
+    """
 
     success: bool
     q: dict
@@ -125,6 +130,9 @@ def follow(ctx: ArmContext, targets: dict, start: dict, gaps: dict, carried=None
         ``k -> CarriedPart`` (the held part at waypoint k) or None.
     touching : str, optional
         Resting part the fingers may touch.
+
+    Collisions are checked at the waypoints; between them (and at a refined step's parts) the
+    caller checks the timed motion as played (:mod:`pr2_assembly.arm_verify`).
     """
     sides = list(targets)
     paths = {side: [np.asarray(start[side], dtype=float)] for side in sides}
@@ -164,7 +172,7 @@ def _ik_step(ctx: ArmContext, targets: dict, k: int, current: dict) -> dict | st
     for side, goals in targets.items():
         refined[side] = ik_refined(ctx.kin[side], goals[k - 1], goals[k], current[side], ctx.max_step)
         if refined[side] is None:
-            return why
+            return f"{why}, also in {REFINE_PARTS} parts ({side} arm)"
     return refined
 
 

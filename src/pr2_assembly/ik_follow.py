@@ -2,8 +2,10 @@
 
 Every IK is seeded with the previous solution and must keep every joint within
 ``max_joint_step`` of it (no branch jumps), from one of a few first solutions (HOME and
-mid-range seeds, then other shoulder-pan branches). Poses are world 4x4 part poses; IK works in
-``torso_lift_link``. Units: m, rad.
+mid-range seeds, then other shoulder-pan branches). Where one step needs more, it is split into
+:data:`kinematics.REFINE_PARTS` parts that each must keep within the bound (a near-singular
+wrist), as the arm planner does; the track keeps one configuration per pose, so two rows may be
+further apart then. Poses are world 4x4 part poses; IK works in ``torso_lift_link``. Units: m, rad.
 """
 
 from __future__ import annotations
@@ -15,11 +17,14 @@ import numpy as np
 
 from pr2_assembly import ik_closed_form as cf
 from pr2_assembly.arm_types import DEFAULT_MAX_JOINT_STEP_RAD, home
+from pr2_assembly.errors import ErrorCode
 from pr2_assembly.grasps import gripper_poses_in_torso
 from pr2_assembly.kinematics import (
     ORIENTATION_TOLERANCE_RAD,
     POSITION_TOLERANCE_M,
+    REFINE_PARTS,
     ArmKinematics,
+    IKResult,
     ik_refined,
 )
 
@@ -77,16 +82,14 @@ def _next_solution(kin: ArmKinematics, target: np.ndarray, seed: np.ndarray, max
         position, rotation = kin.pose_error(q[index], target)
         if position <= POSITION_TOLERANCE_M and rotation <= ORIENTATION_TOLERANCE_RAD:
             if np.max(np.abs(q[index] - seed)) <= STEP_SAFETY * max_step:
-                return q[index], ""
+                return IKResult(True, q[index], "solved")
             break
-    result = kin.ik(target, seed, max_joint_step=STEP_SAFETY * max_step)
-    return (result.q, "") if result.success else (None, result.message)
+    return kin.ik(target, seed, max_joint_step=STEP_SAFETY * max_step)
 
 
 def _arm_planner_next(kin: ArmKinematics, target: np.ndarray, seed: np.ndarray, max_step: float):
     """The arm planner's own step: full IK nearest the seed, at most ``max_step`` away."""
-    result = kin.ik(target, seed, max_joint_step=max_step)
-    return (result.q, "") if result.success else (None, result.message)
+    return kin.ik(target, seed, max_joint_step=max_step)
 
 
 def _follow_one(
@@ -95,13 +98,17 @@ def _follow_one(
     path, current = [start], start
     step = _arm_planner_next if exact else _next_solution
     for k in range(1, len(targets)):
-        following, reason = step(kin, targets[k], current, max_step)
-        if following is None:  # as the arm planner does: split the step (a near-singular wrist)
+        result = step(kin, targets[k], current, max_step)
+        if result.success:
+            current = result.q
+        elif result.error_code == ErrorCode.LIMIT_VIOLATION:  # as the arm planner: split the step
             refined = ik_refined(kin, targets[k - 1], targets[k], current, STEP_SAFETY * max_step)
             if refined is None:
+                reason = f"{result.message}, also in {REFINE_PARTS} parts"
                 return PathCheck(False, k, reason, {kin.side: np.array(path)})
-            following = refined[-1]
-        current = following
+            current = refined[-1]
+        else:
+            return PathCheck(False, k, result.message, {kin.side: np.array(path)})
         path.append(current)
     return PathCheck(True, q={kin.side: np.array(path)})
 

@@ -155,9 +155,9 @@ def _verify(task, step, probes, carrier, poses: list) -> tuple[object, bool]:
     check = carrier.verify(task, poses, arms.q, accept=accept)  # windowed IK: fast, a little strict
     if not check.success:
         return check, bool(collided)
-    if accept is None:
-        return arms.check(step.part, poses, carrier.grasps, check.q), True
-    return arms.escapes(step.part, poses, carrier.grasps, check.q), True
+    if collided and collided[-1].success:  # the accepted track's carry is collision-free
+        return arms.escapes(step.part, poses, carrier.grasps, check.q), True
+    return arms.check(step.part, poses, carrier.grasps, check.q), True
 
 
 def _attempt(task, step, probes, lines, carrier, carry, tries: dict, stats):

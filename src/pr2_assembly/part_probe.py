@@ -84,7 +84,7 @@ def _hull(pieces, padding: float) -> tuple:
     points = []
     for piece in pieces:
         if piece.kind == "box":
-            half = np.maximum(piece.extents / 2.0 + padding, 0.0)
+            half = np.maximum(piece.extents + 2.0 * padding, 1e-5) / 2.0  # as collision._fcl_geometry
             corners = np.array(list(itertools.product(*((-h, h) for h in half))))
             points.append(corners @ piece.pose[:3, :3].T + piece.pose[:3, 3])
         else:

@@ -9,6 +9,7 @@ grasp/arm choices downstream), executes step by step, and returns an :class:`Ass
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -17,7 +18,7 @@ import numpy as np
 
 from pr2_assembly import arm_planner, object_planner, task_planner
 from pr2_assembly.arm_types import ArmPlan, StepMotion
-from pr2_assembly.errors import AssemblyError, ErrorCode
+from pr2_assembly.errors import AssemblyError, ErrorCode, RequestError
 from pr2_assembly.geometry import pose_error
 from pr2_assembly.plan_types import ObjectPlan, TaskPlan
 from pr2_assembly.task import Task
@@ -41,6 +42,12 @@ class Settings:
     simulate: bool = True
     position_tolerance_m: float = 0.01
     orientation_tolerance_rad: float = float(np.radians(3.0))
+
+    def __post_init__(self):
+        for name in ("position_tolerance_m", "orientation_tolerance_rad"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):  # checked before anything runs
+                raise RequestError(f"{name}: expected a positive tolerance, got {value}")
 
 
 @dataclass

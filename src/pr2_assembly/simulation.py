@@ -350,17 +350,19 @@ class Simulation:
         held), success (within the tolerances and neither).
 
         This is the one rule that judges an assembly; the tolerances (m, rad) default to the
-        settings' when None or 0. Raises :class:`RequestError` for a negative or non-finite one.
+        settings' when None. Raises :class:`RequestError` for one that is not a positive number.
         """
         for field_name, value in (
             ("position_tolerance_m", position_tolerance_m),
             ("orientation_tolerance_rad", orientation_tolerance_rad),
         ):
-            if value is not None and not (math.isfinite(value) and value >= 0.0):
-                raise RequestError(f"{field_name}: expected a finite tolerance >= 0, got {value}")
+            if value is not None and not (math.isfinite(value) and value > 0.0):
+                raise RequestError(f"{field_name}: expected a positive tolerance, got {value}")
         s, held = self.settings, set(self.held_parts().values())
-        position_tolerance_m = position_tolerance_m or s.position_tolerance_m
-        orientation_tolerance_rad = orientation_tolerance_rad or s.orientation_tolerance_rad
+        if position_tolerance_m is None:
+            position_tolerance_m = s.position_tolerance_m
+        if orientation_tolerance_rad is None:
+            orientation_tolerance_rad = s.orientation_tolerance_rad
         out = []
         for name, part in self.parts.items():
             pose = part.pose()

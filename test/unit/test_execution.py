@@ -261,3 +261,12 @@ def test_a_carry_that_would_overload_its_grasp_is_slowed_then_refused(monkeypatc
     monkeypatch.setattr(arm_verify, "MAX_CARRY_UTILISATION", 0.9 * static)
     refused = arm_verify.holdable_carry(ctx, torso, part, cand, path, (1.0, 1.0))
     assert refused.code == ErrorCode.SLIPPED and "would slip" in refused.reason
+
+
+@pytest.mark.parametrize("field_name", ["position_tolerance_m", "orientation_tolerance_rad"])
+@pytest.mark.parametrize("value", [0.0, -0.01, float("nan"), float("inf")])
+def test_settings_refuse_a_tolerance_that_is_not_positive(field_name, value):
+    from pr2_assembly.errors import RequestError
+
+    with pytest.raises(RequestError, match=field_name):
+        Settings(**{field_name: value})

@@ -356,20 +356,39 @@ def test_enclosing_box_precheck_changes_no_answer():
     scene = Scene(task)
     poses = {p.name: p.goal for p in task.parts}  # the assembled shelf: a crowded scene
     probes = StepProbes.build(scene, poses, "top", (0.005, 3e-4, 0.02))
-    probe = probes.margin
+    probe = probes.contact  # fitted onto the sides' tenons at its goal, the board touches nothing
     assert probe.hull is not None and len(probe.pieces) > 1
     rng = np.random.default_rng(7)
-    goal, answers = task.part("top").goal, []
-    for _ in range(1500):
+    goal, answers, box_decided = task.part("top").goal, [], 0
+    for k in range(1500):
         pose = goal.copy()
-        pose[:3, :3] = se3_planning.quat_matrix(*(q := rng.normal(size=4)) / np.linalg.norm(q))
-        pose[:3, 3] += rng.uniform(-0.25, 0.25, size=3)
+        if k % 2:  # anywhere around the shelf, any orientation
+            pose[:3, :3] = se3_planning.quat_matrix(*(q := rng.normal(size=4)) / np.linalg.norm(q))
+            pose[:3, 3] += rng.uniform(-0.25, 0.25, size=3)
+        else:  # lifted off its goal by up to 3 cm: the notches still straddle the tenons
+            pose[2, 3] += rng.uniform(0.0, 0.03)
         with_hull = probe.free(pose)
         hull, probe.hull = probe.hull, None
         answers.append((with_hull, probe.free(pose)))
         probe.hull = hull
+        box_decided += _box_free(probe, pose)
     assert all(a == b for a, b in answers)
-    assert 0.1 < np.mean([a for a, _ in answers]) < 0.9  # both answers occur
+    free = sum(a for a, _ in answers)
+    assert 0 < box_decided < free < len(answers)  # the box answers some free poses, pieces others
+
+
+def _box_free(probe, pose) -> bool:
+    """True when the enclosing box alone is free at ``pose`` (the pre-check decides)."""
+    obj, (rotation, centre) = probe.hull
+    obj.setTransform(fcl.Transform(pose[:3, :3] @ rotation, pose[:3, :3] @ centre + pose[:3, 3]))
+    hit = [False]
+
+    def first_contact(o1, o2, flag):
+        flag[0] = flag[0] or fcl.collide(o1, o2, fcl.CollisionRequest(), fcl.CollisionResult()) > 0
+        return flag[0]
+
+    probe.manager.collide(obj, hit, first_contact)
+    return not hit[0]
 
 
 def test_decomposition_is_memoized_by_content():
@@ -382,3 +401,17 @@ def test_decomposition_is_memoized_by_content():
     moved = mesh.copy()
     moved.apply_translation((1.0, 0.0, 0.0))
     assert not np.allclose(decompose(moved)[0].pose, again[0].pose)
+
+
+def test_carry_check_passes_a_colliding_start_to_the_next_first_solution():
+    """The table's first leg: the arm planner's first IK start puts the forearm into the standing
+    top board, the next one is free; the check must take it as the arm planner does."""
+    from pr2_assembly import task_planner
+
+    task = load_task(WORLDS / "table")
+    first = task_planner.plan(task).steps[0]
+    assert first.part == "leg_far_right"
+    plan = object_planner.plan(task, [first], seed=0)
+    assert plan.success, plan.message
+    assert plan.stats["parts"][0]["carrier"] == "right/top_x"
+    assert plan.stats["unverified_paths"] == 0

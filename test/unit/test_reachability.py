@@ -163,3 +163,18 @@ PHASES = ["depart"] * 5 + ["transfer"] * 30 + ["insert"] * 5  # lift-off at 4, p
 def test_bridge_ends_stay_inside_the_tracks_and_off_the_straight_lines(forward, backward, ends):
     tracks = (np.zeros((forward, 7)), np.zeros((backward, 7)))
     assert joint_transfer._bridge_ends(tracks, PHASES, slack=8) == ends
+
+
+def test_follow_path_splits_a_near_singular_step_as_the_arm_planner_does():
+    """A 1 cm step needing a 0.36 rad joint step is followed in parts; the track stays aligned."""
+    kin = ArmKinematics("right")
+    q0 = np.array([-0.785, 0.563, -0.022, -0.622, 2.111, -0.157, -2.166])  # wrist nearly straight
+    start = kin.fk(q0)
+    goal = start.copy()
+    goal[:3, 3] += 0.01 * np.array([0.5579, -0.4187, -0.7166])
+    check = ik_follow._follow_one(kin, np.stack([start, goal]), q0, 0.25)
+    assert check.success, check.reason
+    track = check.q["right"]
+    assert track.shape == (2, 7)  # one configuration per pose
+    assert kin.pose_error(track[-1], goal)[0] < 1e-5
+    assert np.max(np.abs(track[1] - track[0])) > 0.25  # more than one bounded step: it was split

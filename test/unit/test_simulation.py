@@ -178,7 +178,7 @@ def test_grasp_carry_release_puts_a_block_within_5_mm_of_its_goal():
     tight = report.position_error_m / 2  # the caller's tolerances judge, not the settings'
     (strict,) = [r for r in sim.evaluate(tight, 1.0) if r.part == "block_a"]
     assert not strict.success and strict.position_error_m == report.position_error_m
-    for bad in (float("nan"), -0.01, float("inf")):
+    for bad in (float("nan"), -0.01, 0.0, float("inf")):
         with pytest.raises(RequestError, match="position_tolerance_m"):
             sim.evaluate(bad, 0.05)
 

@@ -75,7 +75,8 @@ def _run_until_settled(node, request, response_cls):
 def _evaluate(node, request, response_cls):
     from pr2_assembly.msg import PartResult
 
-    tolerances = (request.position_tolerance_m, request.orientation_tolerance_rad)  # 0: the defaults
+    # 0 (a field left unset) asks for the simulator's default, as the srv file says
+    tolerances = tuple(t or None for t in (request.position_tolerance_m, request.orientation_tolerance_rad))
     msgs = [PartResult(**vars(r)) for r in node.run(lambda sim: sim.evaluate(*tolerances))]
     bad = [m.part for m in msgs if not m.success]
     message = f"out of tolerance: {', '.join(bad)}" if bad else f"all {len(msgs)} parts within tolerance"
