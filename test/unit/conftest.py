@@ -1,16 +1,23 @@
-"""Shared fixtures: the package root, the worlds, and a scratch copy of a world to break."""
+"""Shared fixtures: the package root, the worlds, a scratch copy of a world to break, and a
+near-singular arm configuration."""
 
 from __future__ import annotations
 
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 WORLDS = ROOT / "worlds"
 WORLD_NAMES = sorted(p.name for p in WORLDS.iterdir() if (p / "task.yaml").is_file())
+
+# A right-arm configuration with the wrist nearly straight (flex -0.157 rad, the soft limit is
+# -0.1) from which a 1 cm tool step along NEAR_SINGULAR_STEP needs a 0.36 rad joint step.
+NEAR_SINGULAR_Q = np.array([-0.785, 0.563, -0.022, -0.622, 2.111, -0.157, -2.166])
+NEAR_SINGULAR_STEP = 0.01 * np.array([0.5579, -0.4187, -0.7166])
 
 
 @pytest.fixture

@@ -4,6 +4,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import NEAR_SINGULAR_Q, NEAR_SINGULAR_STEP
 
 from pr2_assembly import arm_planner
 from pr2_assembly.arm_collision import ArmCollisionChecker, CarriedPart
@@ -254,10 +255,10 @@ def test_follow_refines_a_near_singular_tool_step():
     """A 1 cm step that needs a 0.36 rad joint step is followed in 1 mm parts, every one small."""
     from pr2_assembly.arm_paths import ArmContext, follow
 
-    q0 = np.array([-0.785, 0.563, -0.022, -0.622, 2.111, -0.157, -2.166])  # wrist nearly straight
+    q0 = NEAR_SINGULAR_Q
     start = KIN["right"].fk(q0)
     goal = start.copy()
-    goal[:3, 3] += 0.01 * np.array([0.5579, -0.4187, -0.7166])
+    goal[:3, 3] += NEAR_SINGULAR_STEP
     checker = ArmCollisionChecker([], [], translation(-0.05, 0.0, 0.990675), np.eye(4))
     ctx = ArmContext(KIN, checker, 0.25)
     result = follow(ctx, {"right": np.stack([start, goal])}, {"right": q0}, {"right": 0.0})

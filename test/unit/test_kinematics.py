@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import NEAR_SINGULAR_Q, NEAR_SINGULAR_STEP
 
 from pr2_assembly.errors import AssemblyError, ErrorCode
 from pr2_assembly.kinematic_tree import axis_rotation
@@ -175,12 +176,6 @@ def test_kdl_chain_fk_agrees():
         kdl.fk.JntToCart(_jnt_array(q), frame)
         position = np.array([frame.p[i] for i in range(3)])
         assert position == pytest.approx(arm.fk(q)[:3, 3], abs=1e-12)
-
-
-# A right-arm configuration with the wrist nearly straight (flex -0.157 rad, the soft limit is
-# -0.1) from which a 1 cm tool step along NEAR_SINGULAR_STEP needs a 0.36 rad joint step.
-NEAR_SINGULAR_Q = np.array([-0.785, 0.563, -0.022, -0.622, 2.111, -0.157, -2.166])
-NEAR_SINGULAR_STEP = 0.01 * np.array([0.5579, -0.4187, -0.7166])
 
 
 def test_refined_step_crosses_a_near_singular_wrist_continuously():

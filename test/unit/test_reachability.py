@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import WORLDS
+from conftest import NEAR_SINGULAR_Q, NEAR_SINGULAR_STEP, WORLDS
 from scipy.spatial.transform import Rotation
 
 from pr2_assembly import ik_follow, joint_transfer, reachability
@@ -168,10 +168,10 @@ def test_bridge_ends_stay_inside_the_tracks_and_off_the_straight_lines(forward, 
 def test_follow_path_splits_a_near_singular_step_as_the_arm_planner_does():
     """A 1 cm step needing a 0.36 rad joint step is followed in parts; the track stays aligned."""
     kin = ArmKinematics("right")
-    q0 = np.array([-0.785, 0.563, -0.022, -0.622, 2.111, -0.157, -2.166])  # wrist nearly straight
+    q0 = NEAR_SINGULAR_Q
     start = kin.fk(q0)
     goal = start.copy()
-    goal[:3, 3] += 0.01 * np.array([0.5579, -0.4187, -0.7166])
+    goal[:3, 3] += NEAR_SINGULAR_STEP
     check = ik_follow._follow_one(kin, np.stack([start, goal]), q0, 0.25)
     assert check.success, check.reason
     track = check.q["right"]
