@@ -83,12 +83,13 @@ def plan_path(
     radius_m: float,
     time_budget_s: float = 2.0,
     seed: int = 0,
+    check_step_m: float = CHECK_STEP_M,
 ) -> np.ndarray | None:
     """Straight-edge SE(2) path (M, 3) from ``start`` to ``goal`` (x, y, yaw), or None.
 
     ``valid(x, y, yaw)`` is one collision query of the robot body; ``radius_m`` is the body's
     largest distance from the base origin (it sets the checking resolution so that no point
-    moves more than :data:`CHECK_STEP_M` between checks); ``bounds_xy`` = (lower (2,), upper (2,)).
+    moves more than ``check_step_m`` between checks); ``bounds_xy`` = (lower (2,), upper (2,)).
     """
     base, geometric, util = _ompl()
     util.setLogLevel(util.LOG_NONE)
@@ -98,7 +99,7 @@ def plan_path(
     setup = geometric.SimpleSetup(space)
     setup.setStateValidityChecker(lambda s: bool(valid(s.getX(), s.getY(), s.getYaw())))
     extent = space.getMaximumExtent()
-    setup.getSpaceInformation().setStateValidityCheckingResolution(CHECK_STEP_M / (extent * (1 + radius_m)))
+    setup.getSpaceInformation().setStateValidityCheckingResolution(check_step_m / (extent * (1 + radius_m)))
     setup.setStartAndGoalStates(_state(space, start), _state(space, goal))
     setup.setPlanner(geometric.RRTConnect(setup.getSpaceInformation()))
     pdef = setup.getProblemDefinition()
@@ -156,10 +157,14 @@ def edge_duration(a, b, limits: BaseLimits = BASE_LIMITS) -> float:
     return need
 
 
-def time_parameterize(waypoints: np.ndarray, limits: BaseLimits = BASE_LIMITS) -> BaseTrajectory:
-    """Sample the straight-edge path (M, 3), each edge rest to rest, every :data:`SAMPLE_S`.
+def time_parameterize(
+    waypoints: np.ndarray, limits: BaseLimits = BASE_LIMITS, sample_s: float = SAMPLE_S
+) -> BaseTrajectory:
+    """Sample the straight-edge path (M, 3), each edge rest to rest, about every ``sample_s`` s.
 
     Each edge turns the short way round (the yaw of the samples is continuous from the first).
+    The simulator interpolates linearly between samples, so a drive holding a part is sampled
+    finely (the velocity steps at the samples are what the grasp feels).
     """
     waypoints = np.asarray(waypoints, dtype=float)
     waypoints = _unwrapped(waypoints, waypoints[0])
@@ -168,7 +173,7 @@ def time_parameterize(waypoints: np.ndarray, limits: BaseLimits = BASE_LIMITS) -
         total = edge_duration(a, b, limits)
         if total <= 1e-9:
             continue
-        count = max(2, math.ceil(total / SAMPLE_S))
+        count = max(2, math.ceil(total / sample_s))
         for k in range(1, count + 1):
             t = total * k / count
             s, rate = _fraction(t, total)

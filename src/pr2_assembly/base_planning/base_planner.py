@@ -7,8 +7,9 @@ then, with the arms at HOME and the torso at its old height (it moves after arri
 within the arms' reach from its start station plans no base move at all. Every station and
 every timed drive sample is measured against the scene: the plan carries the smallest clearance.
 
-The case where no single station reaches both the pick and the place of a step (pick, drive,
-place with the part in hand) is reported as a failure naming the step.
+A step whose pick and place no single station reaches is split (:mod:`.carry`): pick at one
+station, drive with the part in hand (the body with the holding arm and the part, the drive
+slowed until the grasp holds), place from another; the plan's ``steps`` then hold both halves.
 Poses are 4x4 world arrays, planar poses ``(x, y, yaw)`` in m and rad.
 """
 
@@ -21,12 +22,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pr2_assembly.base_planning import base_motion, placement
+from pr2_assembly.base_planning import base_motion, carry, placement
 from pr2_assembly.base_planning.robot_body import RobotBody
 from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.plan_types import Step
-from pr2_assembly.robot.base import BASE_LIMITS, BaseLimits, planar, planar_pose, torso_duration
+from pr2_assembly.robot.base import (
+    BASE_LIMITS,
+    BaseLimits,
+    planar,
+    planar_distance,
+    planar_pose,
+    torso_duration,
+)
 
 _LOG = logging.getLogger(__name__)
 
@@ -34,6 +42,9 @@ DRIVE_CLEARANCE_M = 0.03
 """Distance kept between the driving robot and everything else (on top of the check step)."""
 BODY_RADIUS_M = 1.0
 """Bound on the distance of any robot point (arms at HOME) from base_footprint's origin."""
+HELD_CHECK_STEP_M = 0.02
+"""Check step of a drive holding a part (its many FCL pieces make checks slow); the padding of
+:data:`DRIVE_CLEARANCE_M` covers what a point can cut between two checks."""
 MARGIN_M = 1.5
 """The drive may leave the part workspace by this much on every side."""
 
@@ -51,10 +62,15 @@ class BaseMove:
     trajectory: base_motion.BaseTrajectory | None
     torso_duration_s: float
     min_clearance_m: float
+    held: carry.HeldPart | None = None  # the part in hand during the drive (pick, drive, place)
 
     def as_dict(self) -> dict:
         traj = self.trajectory
-        return {
+        held = self.held
+        holding = (
+            {"holding": held.part, "grasp": held.label, "grasp_load": round(held.load, 3)} if held else {}
+        )
+        return holding | {
             "step": self.step,
             "part": self.part,
             "from": [round(v, 4) for v in self.start],
@@ -81,6 +97,7 @@ class BasePlan:
     failed_part: str = ""
     planning_time_s: float = 0.0
     start_clearance_m: float = float("inf")  # of the robot where it starts, before any move
+    steps: tuple[Step, ...] = ()  # the steps planned, a split step as its two halves
 
     def move_before(self, k: int) -> BaseMove | None:
         """The move made before step ``k``, if any."""
@@ -96,27 +113,44 @@ def _bounds(task: Task, *poses) -> tuple[np.ndarray, np.ndarray]:
 
 def _drive(task, world, current: RobotSetup, target: RobotSetup, seed: int, budget_s: float, limits):
     """Timed drive from ``current`` to ``target`` (torso at its old height), or None."""
-    body = RobotBody(current.torso_height, DRIVE_CLEARANCE_M)
+    path = _path(
+        task, world, RobotBody(current.torso_height, DRIVE_CLEARANCE_M), current, target, seed, budget_s
+    )
+    return None if path is None else base_motion.time_parameterize(path, limits)
+
+
+def held_drive(
+    task, world, held, current: RobotSetup, target: RobotSetup, seed: int, budget_s: float, limits
+):
+    """Timed drive holding ``held`` (a :class:`carry.HeldPart`, not in ``world``) that the grasp
+    holds: ``(trajectory, load)`` or None."""
+    body = held.body(current.torso_height, DRIVE_CLEARANCE_M)
+    reach = float(np.linalg.norm(held.part_in_base[:2, 3]) + np.linalg.norm(held.mesh.vertices, axis=1).max())
+    path = _path(
+        task, world, body, current, target, seed, budget_s, max(BODY_RADIUS_M, reach), HELD_CHECK_STEP_M
+    )
+    part = task.part(held.part)
+    return None if path is None else carry.timed_holding(part, held, current.torso_height, path, limits)
+
+
+def _path(
+    task, world, body, current, target, seed, budget_s, radius=BODY_RADIUS_M, step=base_motion.CHECK_STEP_M
+):
+    """Straight-edge SE(2) path (M, 3) of ``body`` among ``world``, or None."""
     start, goal = np.array(planar(current.base_pose)), np.array(planar(target.base_pose))
 
     def valid(x, y, yaw):
         return not body.set_pose(planar_pose(x, y, yaw)).collides(world)
 
-    path = base_motion.plan_path(
-        valid,
-        start,
-        goal,
-        _bounds(task, start, goal),
-        radius_m=BODY_RADIUS_M,
-        time_budget_s=budget_s,
-        seed=seed,
+    bounds = _bounds(task, start, goal)
+    return base_motion.plan_path(
+        valid, start, goal, bounds, radius_m=radius, time_budget_s=budget_s, seed=seed, check_step_m=step
     )
-    return None if path is None else base_motion.time_parameterize(path, limits)
 
 
-def drive_clearance(world, trajectory, torso_height: float) -> float:
-    """Smallest distance (m) of the unpadded robot to ``world`` over the drive's samples."""
-    body = RobotBody(torso_height)
+def drive_clearance(world, trajectory, torso_height: float, held=None) -> float:
+    """Smallest distance (m) of the unpadded robot (holding ``held``) to ``world`` over the drive."""
+    body = RobotBody(torso_height) if held is None else held.body(torso_height)
     return min(body.set_pose(planar_pose(*p)).clearance(world) for p in trajectory.positions)
 
 
@@ -158,7 +192,7 @@ def plan(
     """
     began = time.perf_counter()
     current, poses = task.robot, {p.name: p.initial for p in task.parts}
-    stations, moves = [], []
+    stations, moves, planned = [], [], []
     start = (
         RobotBody(current.torso_height)
         .set_pose(current.base_pose)
@@ -170,21 +204,30 @@ def plan(
         # station chosen here keeps the later steps it reaches with room (see placement)
         strict = current is not task.robot
         margin = placement.STATION_MARGIN_M if strict else None
+        entries = [(step, None, current)]
         if not placement.StepReach(task, step, poses=poses).label(task, current, margin, arms=strict):
-            result = _next_station(task, list(steps), k, current, poses, seed, time_budget_s, limits)
-            if isinstance(result, tuple):
+            entries = _next_station(
+                task, list(steps), k, len(planned), current, poses, seed, time_budget_s, limits
+            )
+            if isinstance(entries, tuple):
                 return BasePlan(
-                    False, f"step {k + 1} {step.part}: {result[0]}", result[1], tuple(stations), tuple(moves),
-                    clearance, step.part, time.perf_counter() - began, start,
+                    False, f"step {k + 1} {step.part}: {entries[0]}", entries[1], tuple(stations),
+                    tuple(moves), clearance, step.part, time.perf_counter() - began, start,
                 )  # fmt: skip
-            moves.append(result)
-            clearance = min(clearance, result.min_clearance_m)
-            current = station_after(result)
-        stations.append(current)
+        for planned_step, move, station in entries:
+            if move is not None:
+                moves.append(move)
+                clearance = min(clearance, move.min_clearance_m)
+            planned.append(planned_step)
+            stations.append(station)
+        current = stations[-1]
         poses[step.part] = step.target
+    split = len(planned) - len(steps)
     message = f"{len(moves)} base move(s) for {len(steps)} step(s), min clearance {clearance:.3f} m"
+    message += f", {split} step(s) picked, driven and placed" if split else ""
     return BasePlan(True, message, ErrorCode.SUCCESS, tuple(stations), tuple(moves), clearance,
-                    planning_time_s=time.perf_counter() - began, start_clearance_m=start)  # fmt: skip
+                    planning_time_s=time.perf_counter() - began, start_clearance_m=start,
+                    steps=tuple(planned))  # fmt: skip
 
 
 def station_after(move: BaseMove) -> RobotSetup:
@@ -192,17 +235,53 @@ def station_after(move: BaseMove) -> RobotSetup:
     return RobotSetup(planar_pose(*move.end), move.torso_end_m)
 
 
-def _next_station(task, steps, k, current, poses, seed, budget_s, limits) -> BaseMove | tuple:
-    """The move to a station that reaches step ``k``, or the reason there is none."""
+def _next_station(task, steps, k, j, current, poses, seed, budget_s, limits) -> list | tuple:
+    """``[(step, move, station)]`` for step ``k`` (planned as step ``j``): a move to a station that
+    reaches it, else its two halves (pick, drive, place); or ``(reason, code)``."""
     world = placement.base_world(task, poses)
     choice = placement.choose_station(task, steps, k, current, poses)
     if choice is None:
-        reason = "no base pose reaches both the pick and the place (pick, drive, place is not supported)"
-        return reason, ErrorCode.UNREACHABLE
+        return _split(task, steps[k], j, current, poses, seed, budget_s, limits)
     target, label = choice
-    move = _move(task, k, steps[k], world, current, target, seed * 1009 + k, budget_s, limits)
+    move = _move(task, j, steps[k], world, current, target, seed * 1009 + j, budget_s, limits)
     if move is None:
         where = np.round(planar(target.base_pose), 3).tolist()
         return f"no collision-free drive to the station at {where}", ErrorCode.NO_PATH
     _LOG.info("step %d %s: base move %s -> %s (%s)", k + 1, steps[k].part, move.start, move.end, label)
-    return move
+    return [(steps[k], move, target)]
+
+
+def _split(task, step, j, current, poses, seed, budget_s, limits) -> list | tuple:
+    """Pick, drive, place: the two halves of ``step`` with their moves, or ``(reason, code)``."""
+    world = placement.base_world(task, poses)
+    held_world = placement.base_world(task, poses)
+    held_world.remove(step.part)
+
+    def drive(held, a, b):
+        return held_drive(task, held_world, held, a, b, seed * 1009 + j + 1, budget_s, limits)
+
+    found = carry.choose_handoff(task, step, current, poses, drive)
+    if isinstance(found, str):
+        return f"no single station reaches the pick and the place, and {found}", ErrorCode.UNREACHABLE
+    handoff, trajectory = found
+    pick, place = handoff.pick_station, handoff.place_station
+    to_pick = None
+    if (
+        max(planar_distance(planar(current.base_pose), planar(pick.base_pose))) > 1e-4
+        or abs(current.torso_height - pick.torso_height) > 1e-6
+    ):
+        to_pick = _move(task, j, handoff.pick, world, current, pick, seed * 1009 + j, budget_s, limits)
+        if to_pick is None:
+            where = np.round(planar(pick.base_pose), 3).tolist()
+            return f"no collision-free drive to the pick station at {where}", ErrorCode.NO_PATH
+    clearance = min(
+        drive_clearance(held_world, trajectory, pick.torso_height, handoff.held),
+        handoff.held.body(place.torso_height).set_pose(place.base_pose).clearance(held_world),
+    )
+    held = BaseMove(
+        j + 1, step.part, planar(pick.base_pose), planar(place.base_pose), pick.torso_height,
+        place.torso_height, trajectory, 0.0, clearance, handoff.held,
+    )  # fmt: skip
+    _LOG.info("step %s: pick at %s, drive holding it (%s, load %.2f), place at %s", step.part, held.start,
+              handoff.held.label, handoff.held.load, held.end)  # fmt: skip
+    return [(handoff.pick, to_pick, pick), (handoff.place, held, place)]

@@ -141,10 +141,19 @@ class StepReach:
         """As :func:`reaches`; ``margin_m``: the reach filter must pass with this margin (m);
         ``arms``: the arm must also clear the scene (parts at ``poses``) along both lines, and
         approach the grasp and retreat from the release (the object planner's :class:`ArmScene`)."""
+        found = self.match(task, robot, margin_m, arms)
+        return found[0].label if found else ""
+
+    def match(self, task: Task, robot: RobotSetup, margin_m=None, arms: bool = False, only: str = ""):
+        """``(carrier, lift, insert)`` of the first choice that reaches (see :meth:`label`), or None.
+
+        ``lift`` and ``insert`` are the IK tracks (``PathCheck``, ``q[side]`` (N, 7) rad) of the
+        two straight lines; ``only``: the one carrier of that label (a part already in hand).
+        """
         if not self.near(robot):
-            return ""
+            return None
         station = replace(task, robot=robot)
-        for carrier in self.carriers:
+        for carrier in (c for c in self.carriers if not only or c.label == only):
             if margin_m is None and carrier.planning_filter(station, self.fixed) is None:
                 continue
             if margin_m is not None and not all(map(carrier.filter(station, margin_m).pose_ok, self.fixed)):
@@ -153,22 +162,29 @@ class StepReach:
             if (
                 lift.success
                 and insert.success
-                and (not arms or self._arms_clear(task, robot, carrier, lift, insert))
+                and (not arms or self._arms_clear(task, robot, carrier, lift, insert, bool(only)))
             ):
-                return carrier.label
-        return ""
+                return carrier, lift, insert
+        return None
 
-    def _arms_clear(self, task: Task, robot: RobotSetup, carrier: Carrier, lift, insert) -> bool:
+    def _arms_clear(self, task: Task, robot: RobotSetup, carrier: Carrier, lift, insert, held=False) -> bool:
+        """The arm clear along both lines, with its approach and retreat; ``held``: the part is
+        in hand already (pick, drive, place), so only the retreat from the release counts."""
         parts = tuple(replace(p, initial=self.poses.get(p.name, p.initial)) for p in task.parts)
         scene = ArmScene(replace(task, robot=robot, parts=parts))
         poses = np.concatenate([self.lift, self.insert])
         track = {s: np.vstack([lift.q[s], insert.q[s]]) for s in carrier.grasps}
-        return scene.check(self.step.part, poses, carrier.grasps, track).success
+        if not held:
+            return scene.check(self.step.part, poses, carrier.grasps, track).success
+        if not scene.collisions(self.step.part, poses, carrier.grasps, track).success:
+            return False
+        last = {s: q[-1:] for s, q in track.items()}  # the escape at the target only
+        return scene.escapes(self.step.part, poses[-1:], carrier.grasps, last).success
 
 
-def candidates(task: Task, step: Step, current: RobotSetup) -> list[RobotSetup]:
-    """Stations for ``step``: square in front of a surface under it first, then on rings facing it;
-    each set cheapest first from ``current``."""
+def candidates(task: Task, step: Step, current: RobotSetup, laterals=SQUARE_LATERALS_M) -> list[RobotSetup]:
+    """Stations for ``step``: square in front of a surface under it first (shifted sideways by
+    ``laterals``, m), then on rings facing it; each set cheapest first from ``current``."""
     centre = 0.5 * (step.start[:2, 3] + step.target[:2, 3])
     heights = sorted({round(current.torso_height, 4), *TORSO_HEIGHTS_M})
     square = [
@@ -176,7 +192,7 @@ def candidates(task: Task, step: Step, current: RobotSetup) -> list[RobotSetup]:
         for surface in task.surfaces
         if surface.holds(step.start[:3, 3]) or surface.holds(step.target[:3, 3])
         for normal, yaw in _edge_normals(surface, centre)
-        for depth, lateral, torso in itertools.product(SQUARE_DEPTHS_M, SQUARE_LATERALS_M, heights)
+        for depth, lateral, torso in itertools.product(SQUARE_DEPTHS_M, laterals, heights)
     ]
     ring = [
         _station(centre + radius * np.array((math.cos(a), math.sin(a))), a + math.pi + offset, torso)
@@ -232,17 +248,22 @@ def choose_station(
     return None
 
 
-def _reachers(task: Task, reach: StepReach, current: RobotSetup, world: CollisionWorld, margin) -> list:
-    """The first :data:`REACHERS` collision-free candidates that reach the step, cheapest first."""
+def _reachers(
+    task: Task, reach: StepReach, current: RobotSetup, world: CollisionWorld, margin, arms=True, **kw
+):
+    """The first :data:`REACHERS` collision-free candidates that reach the step, cheapest first
+    (``arms``: see :meth:`StepReach.label`; ``kw``: passed to :func:`candidates`)."""
     bodies: dict[float, RobotBody] = {}
     found = []
-    for robot in candidates(task, reach.step, current):
+    for robot in candidates(task, reach.step, current, **kw):
         if not reach.near(robot):
             continue
-        body = bodies.setdefault(robot.torso_height, RobotBody(robot.torso_height, STAND_CLEARANCE_M))
+        if robot.torso_height not in bodies:  # one body per torso height, re-posed
+            bodies[robot.torso_height] = RobotBody(robot.torso_height, STAND_CLEARANCE_M)
+        body = bodies[robot.torso_height]
         if body.set_pose(robot.base_pose).collides(world):
             continue
-        label = reach.label(task, robot, margin, arms=True)
+        label = reach.label(task, robot, margin, arms=arms)
         if label:
             found.append((robot, label))
             if len(found) == REACHERS:

@@ -4,6 +4,10 @@
 apart (their goals up to 1.5 m apart, their parts up to 1.1 m to the side of the start): no single
 base pose reaches both, so the robot drives along the table. Each copy is the ``table`` scene
 shifted along y, parts and rack alike; the work table's top is declared as a surface.
+``two_tables``: the paper's table again, its pedestal on the assembly table in front of the
+robot and its legs and top board (in their rack) on a side table 2 m to the robot's right (table
+centres 2 m apart, 0.8 m of floor between them): every part is picked at the side table, carried
+2 m in hand and placed at the assembly table (pick, drive, place).
 Frame and conventions as :mod:`.builders`.
 """
 
@@ -51,4 +55,34 @@ def wide_table() -> SceneBuilder:
     return scene
 
 
-MOBILE_WORLDS = {"wide_table": wide_table}
+SIDE_TABLE_Y_M = -2.0
+"""Centre of the side table (m, world y): 2 m from the assembly table's centre."""
+
+
+def two_tables() -> SceneBuilder:
+    """The paper's table with its loose parts on a side table 2 m away (see the module docstring)."""
+    scene = SceneBuilder("two_tables")
+    paper = table()
+    room = {o["name"] for o in paper.obstacles if o["name"] != "board_rack"}
+    scene.meshes.update({k: m for k, m in paper.meshes.items() if k not in room})
+    scene.obstacle("floor", [((4.0, 5.0, 0.02), (0.0, 0.0, -0.01))], (0.3, -1.0, 0.0))
+    top, leg_h = 0.04, TABLE_TOP_Z - 0.04
+    boxes = [((0.70, 1.20, top), (0.0, 0.0, TABLE_TOP_Z - top / 2))]
+    boxes += [((0.04, 0.04, leg_h), (sx * 0.31, sy * 0.55, leg_h / 2)) for sx in (-1, 1) for sy in (-1, 1)]
+    for name, y in (("work_table", 0.0), ("side_table", SIDE_TABLE_Y_M)):
+        scene.obstacle(name, boxes, (0.70, y, 0.0))
+    for part in paper.parts:
+        moved = part["name"] != "pedestal"  # the pedestal waits on the assembly table
+        entry = dict(part, initial=_shifted(part["initial"], SIDE_TABLE_Y_M) if moved else part["initial"])
+        scene.parts.append(entry)
+    rack = next(o for o in paper.obstacles if o["name"] == "board_rack")
+    scene.obstacles.append(dict(rack, pose=_shifted(rack["pose"], SIDE_TABLE_Y_M)))
+    scene.workspace = {"lower": [-0.6, -2.8, 0.0], "upper": [1.2, 0.8, 1.6]}
+    scene.surfaces = [
+        {"name": name, "lower": [0.35, y - 0.6], "upper": [1.05, y + 0.6], "z": TABLE_TOP_Z}
+        for name, y in (("work_table", 0.0), ("side_table", SIDE_TABLE_Y_M))
+    ]
+    return scene
+
+
+MOBILE_WORLDS = {"wide_table": wide_table, "two_tables": two_tables}

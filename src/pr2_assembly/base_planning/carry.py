@@ -1,0 +1,256 @@
+"""Pick, drive, place: a step no single station reaches, the part held while the base drives.
+
+The step is split at a *carry pose*: the part straight above its start (its orientation kept),
+its lowest point :data:`CARRY_LIFT_M` above everything standing near the pick and near the place.
+The *pick half* (start -> carry pose, ending with the part in hand) is served by a pick station
+whose arm reaches the lift-off and the rise into the carry pose; the arm then holds still, so the
+part rides in ``base_footprint`` (``part_in_base``) while the base drives. The *place half* (the
+carry pose as seen from the place station -> target) is served by a place station, at the same
+torso height, chosen so that the held part hovers over or next to the target and that carrier
+reaches the lift out of the carry pose and the insertion. The drive between them is an SE(2) path
+of the robot body with that arm and the part (FCL, :class:`RobotBody`), timed within the base
+limits and slowed until the grasp-load model says the gripper holds the part's accelerations.
+Poses are 4x4 world arrays; planar poses ``(x, y, yaw)``; units m, rad, s.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+import trimesh
+
+from pr2_assembly.arm_planning.grasp_load import MAX_CARRY_UTILISATION, carry_utilisation
+from pr2_assembly.base_planning import base_motion, placement
+from pr2_assembly.base_planning.robot_body import RobotBody
+from pr2_assembly.model import RobotSetup, Task
+from pr2_assembly.model.collision import CollisionBody
+from pr2_assembly.model.geometry import invert
+from pr2_assembly.model.plan_types import Step
+from pr2_assembly.robot.base import BASE_LIMITS, planar_pose, torso_in_footprint
+from pr2_assembly.robot.kinematics import ArmKinematics
+
+CARRY_LIFT_M = 0.08
+"""Height (m) of the carried part's lowest point above the highest thing near the pick or place."""
+NEAR_M = 0.3
+"""Things within this (m, on the floor plan, plus the part's radius) of the pick or place count."""
+PLACE_OFFSETS_M = ((0.0, 0.0), (-0.1, 0.0), (0.0, -0.1), (0.0, 0.1), (-0.2, 0.0), (0.1, 0.0))
+"""Where the held part may hover relative to the target (m, world x, y) at the place station."""
+PLACE_YAW_OFFSETS_RAD = (0.0, -0.3, 0.3)
+PLACE_TRIES = 40
+"""Collision-free place stations tried (cheapest first) per pick station."""
+PICK_LATERALS_M = (0.0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3, -0.4, 0.4)
+"""Sideways shifts (m) of a square pick station: a part near a side table's edge of parts may be
+reachable only from where its neighbours do not block the arm (as from the paper's start)."""
+SLOWER_DRIVES = (1.0, 0.5, 0.25)
+"""Acceleration scalings tried in turn for a drive that would overload the grasp."""
+LOAD_SAMPLE_S = 0.01
+UP = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True, eq=False)
+class HeldPart:
+    """A part in hand while the base drives: carrier (label, side -> Grasp), arms, pose in the base.
+
+    ``arms``: side -> (7,) rad of the holding arm(s); ``part_in_base`` (4, 4) in base_footprint.
+    """
+
+    part: str
+    label: str
+    grasps: dict
+    arms: dict
+    part_in_base: np.ndarray
+    mesh: trimesh.Trimesh
+    load: float = 0.0  # largest grasp load ratio along the timed drive (one-arm hold)
+
+    def body(self, torso_height: float, padding_m: float = 0.0) -> RobotBody:
+        """The robot body holding the part (the other arm at HOME)."""
+        arms = {s: (q, self.grasps[s].width) for s, q in self.arms.items()}
+        return RobotBody(torso_height, padding_m, arms, (self.mesh, self.part_in_base))
+
+
+@dataclass(frozen=True, eq=False)
+class Handoff:
+    """A split step: ``pick`` at ``pick_station``, ``place`` at ``place_station``, ``held`` between."""
+
+    pick: Step
+    place: Step
+    pick_station: RobotSetup
+    place_station: RobotSetup
+    held: HeldPart
+
+
+def top_near(world, xy, reach: float, ceiling: float = 3.0) -> float:
+    """Highest point (m, to 5 mm) of ``world`` above the square of half-side ``reach`` around ``xy``.
+
+    Found by bisection on the height of a box column that reaches up to ``ceiling``.
+    """
+    lo, hi = 0.0, ceiling
+
+    def above(z: float) -> bool:
+        column = trimesh.creation.box(extents=(2 * reach, 2 * reach, ceiling - z))
+        pose = np.eye(4)
+        pose[:3, 3] = xy[0], xy[1], 0.5 * (ceiling + z)
+        return world.collides(CollisionBody(column, pose))
+
+    if not above(lo):
+        return 0.0
+    while hi - lo > 0.005:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if above(mid) else (lo, mid)
+    return hi
+
+
+def carry_pose(task: Task, poses: dict, step: Step) -> np.ndarray:
+    """The part straight above ``step.start``, lowest point :data:`CARRY_LIFT_M` above its surroundings."""
+    part = task.part(step.part)
+    radius = float(np.linalg.norm(part.mesh.vertices[:, :2], axis=1).max())
+    world = placement.base_world(task, poses)
+    world.remove(step.part)
+    top = max(top_near(world, xy, radius + NEAR_M) for xy in (step.start[:2, 3], step.target[:2, 3]))
+    bottom = float((step.start[:3, :3] @ part.mesh.vertices.T)[2].min())  # lowest point below the origin
+    pose = step.start.copy()
+    pose[2, 3] = max(top + CARRY_LIFT_M - bottom, step.start[2, 3] + 0.1)
+    return pose
+
+
+def halves(step: Step, carry_at_pick: np.ndarray, carry_at_place: np.ndarray) -> tuple[Step, Step]:
+    """The pick half (rising into the carry pose) and the place half (lifting out of it)."""
+    note = "pick, drive, place"
+    pick = Step(step.part, step.stage, step.start, carry_at_pick, step.depart, UP, f"{note}: pick")
+    place = Step(step.part, step.stage, carry_at_place, step.target, UP, step.approach, f"{note}: place")
+    return pick, place
+
+
+def restrict_grasps(task: Task, part: str, grasps: dict) -> Task:
+    """``task`` with ``part``'s grasps replaced by ``grasps`` (side -> Grasp, each bound to its side)."""
+    bound = {s: replace(g, arm=s) for s, g in grasps.items()}
+    pairs = ((bound["right"].name, bound["left"].name),) if len(bound) == 2 else ()
+    parts = tuple(
+        replace(p, grasps=tuple(bound.values()), grasp_pairs=pairs) if p.name == part else p
+        for p in task.parts
+    )
+    return replace(task, parts=parts)
+
+
+def place_candidates(task: Task, step: Step, part_in_base: np.ndarray, pick: RobotSetup) -> list[RobotSetup]:
+    """Stations (torso of ``pick``) that put the held part near ``step.target``: facing the edge of
+    a surface under the target first, then from all round; each set cheapest first from ``pick``."""
+    centre = step.target[:2, 3]
+    facing = [
+        yaw
+        for s in task.surfaces
+        if s.holds(step.target[:3, 3])
+        for _, yaw in placement._edge_normals(s, centre)
+    ]
+    ring = list(np.arange(placement.DIRECTIONS) * 2.0 * math.pi / placement.DIRECTIONS)
+    return [
+        station
+        for yaws in (facing, ring)
+        for station in placement._cheapest(
+            [_holding_over(centre, part_in_base, y, pick) for y in _spread(yaws)], pick
+        )
+    ]
+
+
+def _spread(yaws) -> list[tuple[float, tuple[float, float]]]:
+    return list(itertools.product([y + d for y in yaws for d in PLACE_YAW_OFFSETS_RAD], PLACE_OFFSETS_M))
+
+
+def _holding_over(centre, part_in_base: np.ndarray, choice, pick: RobotSetup) -> RobotSetup:
+    """The station facing ``choice[0]`` (rad) whose held part hovers ``choice[1]`` (m) off ``centre``."""
+    yaw, offset = choice
+    c, s = math.cos(yaw), math.sin(yaw)
+    hx, hy = part_in_base[0, 3], part_in_base[1, 3]
+    xy = (centre[0] + offset[0] - (c * hx - s * hy), centre[1] + offset[1] - (s * hx + c * hy))
+    return placement._station(xy, yaw, pick.torso_height)
+
+
+def drive_load(part, held: HeldPart, torso_height: float, trajectory) -> float:
+    """Largest grasp load ratio of a one-arm hold along a timed drive (0 for two arms: shared)."""
+    if len(held.arms) != 1 or trajectory.times.size < 3:
+        return 0.0
+    ((side, q),) = held.arms.items()
+    times = np.arange(0.0, trajectory.duration_s + 1e-9, LOAD_SAMPLE_S)
+    if times.size < 3:
+        return 0.0
+    track = np.column_stack(
+        [np.interp(times, trajectory.times, trajectory.positions[:, j]) for j in range(3)]
+    )
+    tool = torso_in_footprint(torso_height) @ ArmKinematics(side).fk(q)
+    tools = np.stack([planar_pose(*p) @ tool for p in track])
+    return carry_utilisation(part, held.grasps[side], times, tools)
+
+
+def timed_holding(part, held: HeldPart, torso_height: float, path, limits=BASE_LIMITS):
+    """The drive along ``path`` (M, 3) timed so that the grasp holds: (trajectory, load) or None."""
+    load = math.inf
+    for factor in SLOWER_DRIVES:
+        trajectory = base_motion.time_parameterize(path, limits.scaled(1.0, factor), LOAD_SAMPLE_S)
+        load = drive_load(part, held, torso_height, trajectory)
+        if load <= MAX_CARRY_UTILISATION:
+            return trajectory, load
+    return None
+
+
+def held_part(task: Task, part: str, carrier, station: RobotSetup, carry: np.ndarray, insert) -> HeldPart:
+    """``part`` at ``carry`` in ``carrier``'s hand(s) at ``station`` (arms at the rise's last IK)."""
+    arms = {s: np.asarray(insert.q[s][-1], dtype=float) for s in carrier.grasps}
+    in_base = invert(station.base_pose) @ carry
+    return HeldPart(part, carrier.label, dict(carrier.grasps), arms, in_base, task.part(part).mesh)
+
+
+def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, drive) -> tuple | str:
+    """``(Handoff, trajectory)`` of the held drive for ``step``, or the reason there is none.
+
+    ``poses``: where every part is before the step (name -> (4, 4)); ``drive(held, start, goal)``
+    plans the drive holding the part between two stations: ``(trajectory, load)`` or None.
+    """
+    world = placement.base_world(task, poses)
+    carry = carry_pose(task, poses, step)
+    pick_step = halves(step, carry, carry)[0]
+    reason = f"no station reaches the pick and the rise to the carry pose at z {carry[2, 3]:.2f} m"
+    for proposals in (False, True):
+        reach = placement.StepReach(task, pick_step, proposals, poses)
+        for margin in (placement.STATION_MARGIN_M, None):
+            for pick, label in placement._reachers(
+                task, reach, current, world, margin, False, laterals=PICK_LATERALS_M
+            ):
+                carrier, _, insert = reach.match(task, pick, margin, False, label)
+                held = held_part(task, step.part, carrier, pick, carry, insert)
+                found = _place(task, step, held, pick, poses, drive)
+                if isinstance(found, str):
+                    reason = found
+                    continue
+                place, at_place, (trajectory, load) = found
+                pick_half, place_half = halves(step, carry, at_place)
+                return Handoff(pick_half, place_half, pick, place, replace(held, load=load)), trajectory
+    return reason
+
+
+def _place(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict, drive) -> tuple | str:
+    """``(place station, carry pose there, drive)`` for the held part, or the reason there is none."""
+    world = placement.base_world(task, poses)
+    world.remove(step.part)
+    body = held.body(pick.torso_height, placement.STAND_CLEARANCE_M)
+    only = restrict_grasps(task, step.part, held.grasps)
+    tried, reason = 0, f"no place station reaches {step.part}'s target holding it as picked ({held.label})"
+    for place in place_candidates(task, step, held.part_in_base, pick):
+        if tried >= PLACE_TRIES:
+            break
+        if body.set_pose(place.base_pose).collides(world):
+            continue
+        tried += 1
+        at_place = place.base_pose @ held.part_in_base
+        place_step = halves(step, at_place, at_place)[1]
+        reach = placement.StepReach(only, place_step, poses=dict(poses, **{step.part: at_place}))
+        if reach.match(only, place, None, True, held.label) is None:
+            continue
+        found = drive(held, pick, place)
+        if found is None:
+            reason = f"no collision-free drive holding {step.part} ({held.label}) that the grasp holds"
+            continue
+        return place, at_place, found
+    return reason
