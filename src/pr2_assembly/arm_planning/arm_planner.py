@@ -36,6 +36,10 @@ from pr2_assembly.arm_planning.arm_types import (
 from pr2_assembly.arm_planning.arm_verify import checked_motion, holdable_carry
 from pr2_assembly.arm_planning.grasp_clearance import grasp_sets, rejection_note
 from pr2_assembly.arm_planning.grasps import Candidate, candidates, gripper_commands
+from pr2_assembly.arm_planning.held_carry import held_step
+from pr2_assembly.arm_planning.held_carry import retreat as _retreat
+from pr2_assembly.arm_planning.held_carry import set_static as _set_static
+from pr2_assembly.arm_planning.held_carry import stack as _stack
 from pr2_assembly.arm_planning.timing import check_scaling
 from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.frames import ARMS
@@ -68,17 +72,6 @@ class _Planner:
 
 def _scaling(planner: _Planner) -> tuple[float, float]:
     return planner.velocity_scaling, planner.acceleration_scaling
-
-
-def _stack(q: dict, sides) -> np.ndarray:
-    return np.hstack([q[s] for s in sides])
-
-
-def _set_static(planner: _Planner, moving) -> None:
-    planner.ctx.checker.static.clear()
-    for side in ARMS:
-        if side not in moving:
-            planner.ctx.checker.set_static_arm(side, planner.q[side], planner.gap[side])
 
 
 def _joint_segment(planner: _Planner, sides, goal: dict, gaps: dict, gripper=(), tries: int = 3):
@@ -145,20 +138,6 @@ def _carry_and_approach(planner: _Planner, part, dense, source, cand: Candidate)
     return carry.q, {s: approach.q[s][::-1] for s in cand.sides}
 
 
-def _retreat(planner: _Planner, part, dense, source, cand: Candidate, carry_q: dict):
-    """Retreat joint paths per side with the part left at its target, or a Failure."""
-    planner.ctx.checker.set_part_pose(part.name, dense[-1])
-    last = {s: gripper_poses_in_torso(planner.task, dense[-1], cand.grasps[s]) for s in cand.sides}
-    start = {s: carry_q[s][-1] for s in cand.sides}
-    retreat = arm_paths.escape(
-        planner.ctx, last, start, {s: open_width(cand.grasps[s]) for s in cand.sides}, planner.torso
-    )
-    if retreat.success:
-        return retreat.q
-    planner.ctx.checker.set_part_pose(part.name, dense[0])
-    return Failure(retreat.code, f"retreat: {retreat.reason}", "retreat", int(source[-1]), cand.label)
-
-
 def _timed(planner: _Planner, part, cand: Candidate, found, gaps: dict) -> list | Failure:
     """Approach and carry timed, and checked between their waypoints as the controller plays them."""
     carry_q, approach_q = found
@@ -170,8 +149,9 @@ def _timed(planner: _Planner, part, cand: Candidate, found, gaps: dict) -> list 
     return carry if isinstance(carry, Failure) else [approach, carry]
 
 
-def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate) -> list | Failure:
-    """The segments of one step with this candidate (updates the arm state), or why it fails."""
+def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate, hold=False) -> list | Failure:
+    """The segments of one step with this candidate (updates the arm state), or why it fails;
+    ``hold``: stop after the carry, the part in hand (the pick half of pick, drive, place)."""
     sides = cand.sides
     parking = _park_idle(planner, sides)
     if isinstance(parking, Failure):
@@ -188,6 +168,10 @@ def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate) -> l
     move = _joint_segment(planner, sides, {s: found[1][s][0] for s in sides}, gaps, opened)
     if isinstance(move, Failure):
         return dataclasses.replace(move, label=cand.label)
+    if hold:
+        for s in sides:
+            planner.q[s], planner.gap[s] = found[0][s][-1].copy(), cand.grasps[s].width
+        return [*parking, move, timed[0], gripper_segment("grasp", closed), timed[1]]
     retreat_q = _retreat(planner, part, dense, source, cand, found[0])
     if isinstance(retreat_q, Failure):
         return retreat_q
@@ -204,8 +188,9 @@ def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate) -> l
 # ----------------------------------------------------------------------------- steps and plans
 
 
-def plan_step(planner: _Planner, step, path) -> StepMotion | Failure:
-    """The motion of one step (updates the planner's arm state), or the most advanced failure."""
+def plan_step(planner: _Planner, step, path, hold: bool = False) -> StepMotion | Failure:
+    """The motion of one step (updates the planner's arm state), or the most advanced failure;
+    ``hold``: it ends with the part in hand (see :func:`_try_candidate`)."""
     started = time.monotonic()
     part = planner.task.part(step.part)
     dense, source = densify_path(path.poses)
@@ -216,7 +201,7 @@ def plan_step(planner: _Planner, step, path) -> StepMotion | Failure:
         unholdable += notes
         for cand in trials:
             saved = ({s: q.copy() for s, q in planner.q.items()}, dict(planner.gap))
-            result = _try_candidate(planner, part, dense, source, cand)
+            result = _try_candidate(planner, part, dense, source, cand, hold)
             if not isinstance(result, Failure):
                 chosen = tuple(cand.grasps[s] for s in cand.sides)
                 return StepMotion(
@@ -305,7 +290,10 @@ def plan(task, steps, paths, **options) -> ArmPlan:
     **options
         ``seed``, ``velocity_scaling`` and ``acceleration_scaling`` in (0, 1],
         ``max_joint_step_rad``, ``start_q`` (dict joint -> rad), ``time_budget_s`` (per OMPL
-        query), as in :func:`make_planner`; ``call_budget_s``: no step starts after that long.
+        query), as in :func:`make_planner`; ``call_budget_s``: no step starts after that long;
+        ``held`` (side -> Grasp): the first step's part is in hand already, the arms at
+        ``start_q`` holding it; ``hold_last``: the last step ends with its part in hand (pick,
+        drive, place: :mod:`.held_carry`).
 
     Returns
     -------
@@ -319,12 +307,20 @@ def plan(task, steps, paths, **options) -> ArmPlan:
         Scaling outside (0, 1], mismatched steps and paths, unknown joints in ``start_q``.
     """
     started, budget = time.monotonic(), float(options.pop("call_budget_s", CALL_BUDGET_S))
+    held, hold_last = options.pop("held", None), bool(options.pop("hold_last", False))
     _check_inputs(steps, paths)
     planner = make_planner(task, **options)
     motions = []
     for k, (step, path) in enumerate(zip(steps, paths)):
         late = time.monotonic() - started > budget  # the budget bounds the call, not only one query
-        result = _spent(budget) if late else plan_step(planner, step, path)
+        last = hold_last and k == len(steps) - 1
+        result = (
+            _spent(budget)
+            if late
+            else held_step(planner, step, path, held)
+            if held and k == 0
+            else plan_step(planner, step, path, last)
+        )
         if isinstance(result, Failure):
             message = f"part {step.part} (step {k + 1}/{len(steps)}): {result.reason}"
             _LOG.warning(message)
@@ -335,16 +331,16 @@ def plan(task, steps, paths, **options) -> ArmPlan:
                   result.duration_s, result.planning_time_s)  # fmt: skip
         planner.ctx.checker.set_part_pose(step.part, path.poses[-1])
         motions.append(result)
-    return _finish(planner, motions, started)
+    return _finish(planner, motions, started, motions[-1].arms if hold_last and motions else ())
 
 
 def _spent(budget: float) -> Failure:
     return Failure(ErrorCode.TIMEOUT, f"the call's time budget of {budget:.0f} s was spent", "budget", 0)
 
 
-def _finish(planner: _Planner, motions: list, started: float) -> ArmPlan:
-    """Append the return HOME to the last motion and build the plan."""
-    away = tuple(s for s in ARMS if np.max(np.abs(planner.q[s] - home(s))) >= 1e-3)
+def _finish(planner: _Planner, motions: list, started: float, holding=()) -> ArmPlan:
+    """Append the return HOME (of the arms not ``holding`` a part) to the last motion; the plan."""
+    away = tuple(s for s in ARMS if s not in holding and np.max(np.abs(planner.q[s] - home(s))) >= 1e-3)
     if away and motions:
         segment = _joint_segment(planner, away, {s: home(s) for s in away}, {s: planner.gap[s] for s in away})
         if isinstance(segment, Failure):

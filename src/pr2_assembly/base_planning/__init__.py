@@ -5,10 +5,12 @@ and torso height, :class:`pr2_assembly.model.RobotSetup`) per step, kept while i
 (:mod:`.placement`: the object planner's carriers followed with exact IK), and for each change a
 collision-free, timed SE(2) drive (:mod:`.base_motion`, OMPL) of the robot body
 (:mod:`.robot_body`: base footprint, torso, arms at HOME). A task within reach plans no move.
+A step no station reaches whole is picked, driven in hand and placed (:mod:`.carry`).
 """
 
 from pr2_assembly.base_planning.base_motion import BaseTrajectory, time_parameterize
-from pr2_assembly.base_planning.base_planner import BaseMove, BasePlan, plan, station_after
+from pr2_assembly.base_planning.base_planner import BaseMove, BasePlan, plan, replan_held, station_after
+from pr2_assembly.base_planning.carry import HeldPart, restrict_grasps
 from pr2_assembly.base_planning.placement import base_world, reaches
 from pr2_assembly.base_planning.robot_body import RobotBody
 
@@ -16,10 +18,13 @@ __all__ = [
     "BaseMove",
     "BasePlan",
     "BaseTrajectory",
+    "HeldPart",
     "RobotBody",
     "base_world",
     "plan",
     "reaches",
+    "replan_held",
+    "restrict_grasps",
     "station_after",
     "time_parameterize",
 ]

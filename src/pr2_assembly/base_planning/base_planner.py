@@ -18,7 +18,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -42,9 +42,12 @@ DRIVE_CLEARANCE_M = 0.03
 """Distance kept between the driving robot and everything else (on top of the check step)."""
 BODY_RADIUS_M = 1.0
 """Bound on the distance of any robot point (arms at HOME) from base_footprint's origin."""
-HELD_CHECK_STEP_M = 0.02
-"""Check step of a drive holding a part (its many FCL pieces make checks slow); the padding of
-:data:`DRIVE_CLEARANCE_M` covers what a point can cut between two checks."""
+HELD_CLEARANCE_M = 0.01
+"""Distance kept while driving with a part in hand that stands nearer than DRIVE_CLEARANCE_M to
+something where it is picked or placed (a leg lifted beside its neighbour)."""
+HELD_CHECK_STEP_M = 0.01
+"""Check step of a drive holding a part (m; the smallest padding must cover what a point can cut
+between two checks)."""
 MARGIN_M = 1.5
 """The drive may leave the part workspace by this much on every side."""
 
@@ -123,14 +126,19 @@ def held_drive(
     task, world, held, current: RobotSetup, target: RobotSetup, seed: int, budget_s: float, limits
 ):
     """Timed drive holding ``held`` (a :class:`carry.HeldPart`, not in ``world``) that the grasp
-    holds: ``(trajectory, load)`` or None."""
-    body = held.body(current.torso_height, DRIVE_CLEARANCE_M)
+    holds: ``(trajectory, load)`` or None. The padding shrinks to :data:`HELD_CLEARANCE_M` when
+    the part was picked closer than :data:`DRIVE_CLEARANCE_M` to a neighbour or placed so."""
     reach = float(np.linalg.norm(held.part_in_base[:2, 3]) + np.linalg.norm(held.mesh.vertices, axis=1).max())
-    path = _path(
-        task, world, body, current, target, seed, budget_s, max(BODY_RADIUS_M, reach), HELD_CHECK_STEP_M
-    )
-    part = task.part(held.part)
-    return None if path is None else carry.timed_holding(part, held, current.torso_height, path, limits)
+    for padding in (DRIVE_CLEARANCE_M, HELD_CLEARANCE_M):
+        body = held.body(current.torso_height, padding)
+        if any(body.set_pose(s.base_pose).collides(world) for s in (current, target)):
+            continue
+        path = _path(
+            task, world, body, current, target, seed, budget_s, max(BODY_RADIUS_M, reach), HELD_CHECK_STEP_M
+        )
+        part = task.part(held.part)
+        return None if path is None else carry.timed_holding(part, held, current.torso_height, path, limits)
+    return None
 
 
 def _path(
@@ -285,3 +293,25 @@ def _split(task, step, j, current, poses, seed, budget_s, limits) -> list | tupl
     _LOG.info("step %s: pick at %s, drive holding it (%s, load %.2f), place at %s", step.part, held.start,
               handoff.held.label, handoff.held.load, held.end)  # fmt: skip
     return [(handoff.pick, to_pick, pick), (handoff.place, held, place)]
+
+
+def replan_held(
+    task, move: BaseMove, arms: dict, poses: dict, seed: int, budget_s: float, limits=BASE_LIMITS
+):
+    """``move`` (a drive holding a part) planned again with the holding arm(s) at ``arms`` (side ->
+    (7,) rad), the other parts at ``poses``; None when no drive is found."""
+    held = replace(move.held, arms=arms)
+    world = placement.base_world(task, poses)
+    world.remove(held.part)
+    start = RobotSetup(planar_pose(*move.start), move.torso_start_m)
+    goal = RobotSetup(planar_pose(*move.end), move.torso_end_m)
+    found = held_drive(task, world, held, start, goal, seed * 1009 + move.step, budget_s, limits)
+    if found is None:
+        return None
+    trajectory, load = found
+    held = replace(held, load=load)
+    clearance = min(
+        drive_clearance(world, trajectory, start.torso_height, held),
+        held.body(goal.torso_height).set_pose(goal.base_pose).clearance(world),
+    )
+    return replace(move, trajectory=trajectory, held=held, min_clearance_m=clearance)

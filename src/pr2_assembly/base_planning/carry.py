@@ -1,7 +1,8 @@
 """Pick, drive, place: a step no single station reaches, the part held while the base drives.
 
 The step is split at a *carry pose*: the part straight above its start (its orientation kept),
-its lowest point :data:`CARRY_LIFT_M` above everything standing near the pick and near the place.
+its lowest point :data:`CARRY_LIFT_M` above its start and above everything standing near the
+place (and clear of its neighbours at the pick).
 The *pick half* (start -> carry pose, ending with the part in hand) is served by a pick station
 whose arm reaches the lift-off and the rise into the carry pose; the arm then holds still, so the
 part rides in ``base_footprint`` (``part_in_base``) while the base drives. The *place half* (the
@@ -34,8 +35,9 @@ from pr2_assembly.robot.kinematics import ArmKinematics
 
 CARRY_LIFT_M = 0.08
 """Height (m) of the carried part's lowest point above the highest thing near the pick or place."""
-NEAR_M = 0.3
-"""Things within this (m, on the floor plan, plus the part's radius) of the pick or place count."""
+RISE_STEPS = 20
+NEAR_M = 0.05
+"""Things within this (m, on the floor plan, plus the part's radius) of the target count."""
 PLACE_OFFSETS_M = ((0.0, 0.0), (-0.1, 0.0), (0.0, -0.1), (0.0, 0.1), (-0.2, 0.0), (0.1, 0.0))
 """Where the held part may hover relative to the target (m, world x, y) at the place station."""
 PLACE_YAW_OFFSETS_RAD = (0.0, -0.3, 0.3)
@@ -104,15 +106,26 @@ def top_near(world, xy, reach: float, ceiling: float = 3.0) -> float:
 
 
 def carry_pose(task: Task, poses: dict, step: Step) -> np.ndarray:
-    """The part straight above ``step.start``, lowest point :data:`CARRY_LIFT_M` above its surroundings."""
+    """The part straight above ``step.start`` (see the module docstring), clear of the scene.
+
+    Its lowest point rises :data:`CARRY_LIFT_M` above its start and above everything near the
+    target (it hovers over the target's neighbours at the place station), then in 2 cm steps
+    until it touches nothing (a neighbour at the pick standing taller).
+    """
     part = task.part(step.part)
     radius = float(np.linalg.norm(part.mesh.vertices[:, :2], axis=1).max())
     world = placement.base_world(task, poses)
     world.remove(step.part)
-    top = max(top_near(world, xy, radius + NEAR_M) for xy in (step.start[:2, 3], step.target[:2, 3]))
     bottom = float((step.start[:3, :3] @ part.mesh.vertices.T)[2].min())  # lowest point below the origin
+    floor = max(top_near(world, step.target[:2, 3], radius + NEAR_M), step.start[2, 3] + bottom)
     pose = step.start.copy()
-    pose[2, 3] = max(top + CARRY_LIFT_M - bottom, step.start[2, 3] + 0.1)
+    pose[2, 3] = floor + CARRY_LIFT_M - bottom
+    body = CollisionBody(part.mesh, pose, CARRY_LIFT_M / 2)
+    for _ in range(RISE_STEPS):
+        if not world.collides(body):
+            break
+        pose[2, 3] += 0.02
+        body.set_pose(pose)
     return pose
 
 

@@ -48,6 +48,8 @@ SQUARE_DEPTHS_M = (0.6, 0.5, 0.7)
 """Distances of a square station behind the step's midpoint, facing a surface's nearest edge
 (the paper's layout: the robot squarely in front of the table, the work about 0.6 m ahead)."""
 SQUARE_LATERALS_M = (0.0, -0.1, 0.1, -0.2, 0.2)
+EDGE_SLACK_M = 0.1
+"""A surface edge this much (m) farther from the step than the nearest one is faced as well."""
 TORSO_HEIGHTS_M = (TORSO_SOFT_LIMITS_M[0], 0.1, 0.2, TORSO_SOFT_LIMITS_M[1])
 REACHERS = 4
 """Candidates that reach the step compared by how many later steps they also reach."""
@@ -208,7 +210,8 @@ def _station(xy, yaw: float, torso: float) -> RobotSetup:
 
 
 def _edge_normals(surface, centre) -> list[tuple[tuple[float, float], float]]:
-    """Inward normals (unit (2,)) and facing yaws of the surface edge nearest ``centre``."""
+    """Inward normals (unit (2,)) and facing yaws of the surface edges nearest ``centre`` (those
+    within :data:`EDGE_SLACK_M` of the nearest, nearest first: near a corner, both sides)."""
     (x0, y0), (x1, y1) = surface.lower, surface.upper
     edges = [
         (centre[0] - x0, (1.0, 0.0), 0.0),
@@ -216,8 +219,12 @@ def _edge_normals(surface, centre) -> list[tuple[tuple[float, float], float]]:
         (centre[1] - y0, (0.0, 1.0), math.pi / 2),
         (y1 - centre[1], (0.0, -1.0), -math.pi / 2),
     ]
-    _, normal, yaw = min(edges, key=lambda e: e[0])
-    return [(normal, yaw)]
+    nearest = min(e[0] for e in edges)
+    return [
+        (normal, yaw)
+        for gap, normal, yaw in sorted(edges, key=lambda e: e[0])
+        if gap <= nearest + EDGE_SLACK_M
+    ]
 
 
 def _cheapest(stations: list[RobotSetup], current: RobotSetup) -> list[RobotSetup]:

@@ -122,9 +122,18 @@ class InProcessBackend:
         task = task or self.task  # a station's view of the task (pipeline.stations)
         return object_planning.plan(task, steps, planner=planner, time_budget_s=budget_s, seed=seed)
 
-    def plan_arm_motion(self, steps, paths, seed: int, vel: float, acc: float, task=None) -> ArmPlan:
+    def plan_arm_motion(
+        self, steps, paths, seed: int, vel: float, acc: float, task=None, **options
+    ) -> ArmPlan:
+        """``options``: ``held``, ``hold_last``, ``start_q`` of :func:`arm_planning.plan`."""
         return arm_planning.plan(
-            task or self.task, steps, paths, seed=seed, velocity_scaling=vel, acceleration_scaling=acc
+            task or self.task,
+            steps,
+            paths,
+            seed=seed,
+            velocity_scaling=vel,
+            acceleration_scaling=acc,
+            **options,
         )
 
     def execute_base(self, request) -> tuple[bool, str, np.ndarray]:
@@ -324,7 +333,11 @@ def _attempt(
     backend, report: AssemblyReport, settings: Settings, steps, seed: int, progress, on_step
 ) -> bool:
     """One plan-and-execute attempt; fills ``report`` and returns its success."""
-    if not _plan_motion(backend, report, settings, steps, seed, progress):
+    planned = _plan_motion(backend, report, settings, steps, seed, progress)
+    if report.base_plan is not None and len(report.base_plan.steps) > len(steps):  # split steps
+        steps = list(report.base_plan.steps)
+        report.steps = [StepReport(part=s.part, stage=s.stage, message=s.reason) for s in steps]
+    if not planned:
         failed = next(p for p in (report.arm_plan, report.object_plan, report.base_plan) if p is not None)
         _fail(report, f"planning failed (seed {seed}): {failed.message}", failed.error_code)
         return False

@@ -8,6 +8,12 @@ which is how the robot drives. A task whose steps all share the start station is
 group, i.e. as before. Execution drives the base (and torso) before the first step of a group
 and measures the clearance of the simulated drive against the scene (FCL, robot body with the
 arms at HOME).
+
+Pick, drive, place: the base plan splits such a step in two halves at different stations. The
+group that ends with the pick half is arm-planned to end with the part in hand; the group that
+starts with the place half starts from those arm positions with the part in the same grasp (the
+part offers only that grasp in both groups' task). If the arm planner holds the part in another
+arm configuration than base planning assumed, the drive is planned again for the actual one.
 """
 
 from __future__ import annotations
@@ -19,7 +25,9 @@ import numpy as np
 
 from pr2_assembly import base_planning
 from pr2_assembly.model import Task
+from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.plan_types import ObjectPlan
+from pr2_assembly.robot import robot_model
 from pr2_assembly.robot.base import BASE_JOINTS, TORSO_JOINT, planar_pose
 
 
@@ -77,10 +85,14 @@ def _torso_ramp(start: float, end: float, times: np.ndarray) -> np.ndarray:
     return start + np.sign(end - start) * s
 
 
-def track_clearance(task: Task, part_poses: dict, track: np.ndarray, torso_height: float) -> float:
-    """Smallest distance (m) of the robot body to the scene over driven base poses (M, 3)."""
+def track_clearance(task: Task, part_poses: dict, track: np.ndarray, torso_height: float, held=None) -> float:
+    """Smallest distance (m) of the robot body (holding ``held``) to the scene over driven base
+    poses (M, 3)."""
     world = base_planning.base_world(task, part_poses)
     body = base_planning.RobotBody(torso_height)
+    if held is not None:
+        world.remove(held.part)
+        body = held.body(torso_height)
     return min(body.set_pose(planar_pose(*p)).clearance(world) for p in track)
 
 
@@ -123,26 +135,79 @@ def plan_motion(backend, report, settings, steps, seed: int, progress, timed) ->
         if not base.success:
             return False
     objects, arms = [], []
+    steps = list(base.steps) if base is not None and base.steps else steps
     for first, end in groups(base) if base is not None else [(0, len(steps))]:
-        task = _task_at(backend.task, base, steps, first) if base is not None and base.moves else None
+        task = _task_at(backend.task, base, steps, first, end) if base is not None and base.moves else None
+        options = _arm_options(base, first, end, arms)
         if not _plan_group(
-            backend, report, settings, steps[first:end], seed, task, objects, arms, progress, timed
+            backend, report, settings, steps[first:end], seed, task, objects, arms, progress, timed, options
         ):
+            return False
+        if "hold_last" in options and not _held_drive_for(backend, report, end, arms[-1], seed, settings):
             return False
     report.object_plan = merge_object_plans(objects)
     report.arm_plan = merge_arm_plans(arms) if arms else None
     return True
 
 
-def _task_at(task: Task, base, steps, first: int) -> Task:
-    """The task seen from the station of step ``first``: parts where the earlier steps put them."""
+def _task_at(task: Task, base, steps, first: int, end: int) -> Task:
+    """The task seen from the station of step ``first``: parts where the earlier steps put them
+    (a part in hand where the drive took it); a part carried into or out of the group offers
+    only the grasp it is held by."""
     poses = {p.name: p.initial for p in task.parts}
     for step in steps[:first]:
         poses[step.part] = step.target
-    return station_task(task, base.stations[first], poses)
+    seen = station_task(task, base.stations[first], poses)
+    for move in (base.move_before(first), base.move_before(end)):
+        if move is not None and move.held is not None:
+            if move.step == first:
+                seen = station_task(seen, seen.robot, {**poses, move.held.part: steps[first].start})
+            seen = base_planning.restrict_grasps(seen, move.held.part, move.held.grasps)
+    return seen
 
 
-def _plan_group(backend, report, settings, group, seed, task, objects, arms, progress, timed) -> bool:
+def _arm_options(base, first: int, end: int, arms: list) -> dict:
+    """Arm planner options of a group: it starts holding a part, or ends holding one."""
+    if base is None:
+        return {}
+    options = {}
+    before, after = base.move_before(first), base.move_before(end)
+    if before is not None and before.held is not None:
+        options.update(held=before.held.grasps, start_q=dict(arms[-1].final_positions))
+    if after is not None and after.held is not None:
+        options["hold_last"] = True
+    return options
+
+
+def _held_drive_for(backend, report, k: int, arm_plan, seed: int, settings) -> bool:
+    """Re-plan the drive before step ``k`` holding the part as the arm plan holds it, if it differs."""
+    move = report.base_plan.move_before(k)
+    names = robot_model.arm_joint_names
+    actual = {s: np.array([arm_plan.final_positions[n] for n in names(s)]) for s in move.held.arms}
+    if all(np.abs(actual[s] - q).max() < 1e-3 for s, q in move.held.arms.items()):
+        return True
+    poses = {p.name: p.initial for p in backend.task.parts}
+    for step in report.base_plan.steps[:k]:
+        poses[step.part] = step.target
+    poses.pop(move.held.part)
+    replanned = base_planning.replan_held(
+        backend.task, move, actual, poses, seed, settings.base_time_budget_s
+    )
+    if replanned is None:
+        report.base_plan = dataclasses.replace(
+            report.base_plan, success=False, error_code=ErrorCode.NO_PATH,
+            message=f"step {k + 1} {move.part}: no drive holding it as the arm plan does",
+        )  # fmt: skip
+        return False
+    moves = tuple(replanned if m is move else m for m in report.base_plan.moves)
+    report.base_plan = dataclasses.replace(report.base_plan, moves=moves)
+    report.base["moves"] = [m.as_dict() for m in moves]
+    return True
+
+
+def _plan_group(
+    backend, report, settings, group, seed, task, objects, arms, progress, timed, options
+) -> bool:
     """Object and arm planning of one station's steps; appends the plans, returns their success."""
     extra = {"task": task} if task is not None else {}
     budget = settings.object_time_budget_s
@@ -153,6 +218,7 @@ def _plan_group(backend, report, settings, group, seed, task, objects, arms, pro
         report.object_plan = merge_object_plans(objects)
         return plan.success
     vel, acc = settings.velocity_scaling, settings.acceleration_scaling
+    extra.update(options)
     motion = timed("arm", lambda: backend.plan_arm_motion(group, plan.paths, seed, vel, acc, **extra))
     arms.append(motion)
     progress(f"arm planning (seed {seed}): {motion.message}")
@@ -171,7 +237,7 @@ def drive_before(backend, report, k: int, step_report, progress, timed) -> tuple
     step_report.base_move = move.as_dict()
     if not ok:
         return False, message
-    clearance = track_clearance(backend.task, poses, track, move.torso_start_m)
+    clearance = track_clearance(backend.task, poses, track, move.torso_start_m, move.held)
     step_report.base_move["sim_min_clearance_m"] = round(clearance, 4)
     report.base["sim_min_clearance_m"] = min(report.base["sim_min_clearance_m"], clearance)
     start, end = (np.round(p, 3).tolist() for p in (move.start, move.end))
