@@ -137,6 +137,7 @@ def plan_motion(backend, report, settings, steps, seed: int, progress, timed) ->
     objects, arms = [], []
     steps = list(base.steps) if base is not None and base.steps else steps
     for first, end in groups(base) if base is not None else [(0, len(steps))]:
+        base = report.base_plan  # a drive holding a part may have been planned again
         task = _task_at(backend.task, base, steps, first, end) if base is not None and base.moves else None
         options = _arm_options(base, first, end, arms)
         if not _plan_group(
@@ -181,15 +182,21 @@ def _arm_options(base, first: int, end: int, arms: list) -> dict:
 
 def _held_drive_for(backend, report, k: int, arm_plan, seed: int, settings) -> bool:
     """Re-plan the drive before step ``k`` holding the part as the arm plan holds it, if it differs."""
-    move = report.base_plan.move_before(k)
+    move, motion = report.base_plan.move_before(k), arm_plan.motions[-1]
     names = robot_model.arm_joint_names
-    actual = {s: np.array([arm_plan.final_positions[n] for n in names(s)]) for s in move.held.arms}
-    if all(np.abs(actual[s] - q).max() < 1e-3 for s, q in move.held.arms.items()):
+    grasps = dict(zip(motion.arms, motion.grasps))  # the arm planner may have held it otherwise
+    actual = {s: np.array([arm_plan.final_positions[n] for n in names(s)]) for s in grasps}
+    same = set(actual) == set(move.held.arms) and all(
+        grasps[s].name == move.held.grasps[s].name for s in grasps
+    )
+    if same and all(np.abs(actual[s] - q).max() < 1e-3 for s, q in move.held.arms.items()):
         return True
     poses = {p.name: p.initial for p in backend.task.parts}
     for step in report.base_plan.steps[:k]:
         poses[step.part] = step.target
     poses.pop(move.held.part)
+    label = "+".join(f"{s}/{g.name}" for s, g in grasps.items())
+    move = dataclasses.replace(move, held=dataclasses.replace(move.held, grasps=grasps, label=label))
     replanned = base_planning.replan_held(
         backend.task, move, actual, poses, seed, settings.base_time_budget_s
     )
@@ -199,7 +206,7 @@ def _held_drive_for(backend, report, k: int, arm_plan, seed: int, settings) -> b
             message=f"step {k + 1} {move.part}: no drive holding it as the arm plan does",
         )  # fmt: skip
         return False
-    moves = tuple(replanned if m is move else m for m in report.base_plan.moves)
+    moves = tuple(replanned if m.step == k else m for m in report.base_plan.moves)
     report.base_plan = dataclasses.replace(report.base_plan, moves=moves)
     report.base["moves"] = [m.as_dict() for m in moves]
     return True
