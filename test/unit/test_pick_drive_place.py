@@ -89,7 +89,7 @@ def _body(part, pose):
 
 
 def test_a_step_beyond_one_station_is_picked_driven_and_placed(two_tables):
-    task, steps, plan = two_tables
+    _, steps, plan = two_tables
     assert plan.success, plan.message
     assert len(plan.steps) == 2 and [s.part for s in plan.steps] == [steps[0].part] * 2
     pick, place = plan.steps
@@ -107,7 +107,9 @@ def test_a_step_beyond_one_station_is_picked_driven_and_placed(two_tables):
     assert held_move.min_clearance_m > 0.0 and plan.min_clearance_m > 0.0
     assert held.load <= MAX_CARRY_UTILISATION
     drive = held_move.trajectory
-    assert np.allclose(drive.positions[0], held_move.start) and np.allclose(drive.positions[-1, :2], held_move.end[:2])
+    assert np.allclose(drive.positions[0], held_move.start) and np.allclose(
+        drive.positions[-1, :2], held_move.end[:2]
+    )
     speed = np.linalg.norm(drive.velocities[:, :2], axis=1)
     assert speed.max() <= BASE_LIMITS.linear_velocity + 1e-9
 
@@ -116,42 +118,64 @@ def test_a_drive_that_would_overload_the_grasp_is_slowed_down(two_tables):
     task, _, plan = two_tables
     move = plan.move_before(1)
     part = task.part(move.held.part)
-    heavy = replace(part, mass=part.mass * 60.0)  # ~6 kg: the base's 2 m/s^2 would tear it out
-    path = move.trajectory.waypoints
+    path, torso = move.trajectory.waypoints, move.torso_start_m
     full = base_planning.time_parameterize(path, BASE_LIMITS, carry.LOAD_SAMPLE_S)
-    assert carry.drive_load(heavy, move.held, move.torso_start_m, full) > carry.drive_load(
-        part, move.held, move.torso_start_m, full
-    )
-    found = carry.timed_holding(heavy, move.held, move.torso_start_m, path)
-    if found is None:  # even at a quarter of the acceleration: reported, never driven
-        return
+    crawl = base_planning.time_parameterize(path, BASE_LIMITS.scaled(0.05, 0.0025), carry.LOAD_SAMPLE_S)
+    moving, still = (carry.drive_load(part, move.held, torso, d) for d in (full, crawl))
+    assert moving > still > 0.0  # the base's accelerations load the grasp on top of gravity
+    # a part heavy enough that the full accelerations overload the grasp but gravity does not
+    heavy = replace(part, mass=part.mass * MAX_CARRY_UTILISATION / (0.5 * (moving + still)))
+    assert carry.drive_load(heavy, move.held, torso, full) > MAX_CARRY_UTILISATION
+    found = carry.timed_holding(heavy, move.held, torso, path)
+    assert found is not None
     slowed, load = found
     assert load <= MAX_CARRY_UTILISATION and slowed.duration_s > full.duration_s
+    accel = np.diff(slowed.velocities[:, :2], axis=0) / np.diff(slowed.times)[:, None]
+    assert np.linalg.norm(accel, axis=1).max() <= 0.5 * BASE_LIMITS.linear_acceleration * 1.01
+
+
+def _pick_and_replan(task, plan, seed: int):
+    """The pick half arm-planned holding, and the base plan re-planned for how it holds (as the
+    pipeline does); None when this seed's pick has no motion or its grasp no place."""
+    first = stations._task_at(task, plan, list(plan.steps), 0, 1)
+    paths = object_planning.plan(first, list(plan.steps[:1]), seed=seed).paths
+    pick = arm_planning.plan(first, list(plan.steps[:1]), paths, seed=seed, hold_last=True)
+    if not pick.success:
+        return None
+    motion = pick.motions[0]
+    side = motion.arms[0]
+    held_q = np.array([pick.final_positions[n] for n in arm_joint_names(side)])
+    label = f"{side}/{motion.grasps[0].name}"
+    held = replace(
+        plan.move_before(1).held, grasps={side: motion.grasps[0]}, label=label, arms={side: held_q}
+    )
+    others = {p.name: p.initial for p in task.parts if p.name != held.part}
+    again = base_planning.replan_held(task, plan, 1, held, others, seed, 5.0)
+    return None if again is None else (pick, held, again)
 
 
 def test_the_arm_plans_the_pick_holding_and_the_place_from_the_held_grasp(two_tables):
     task, _, plan = two_tables
-    first = stations._task_at(task, plan, list(plan.steps), 0, 1)
-    paths = object_planning.plan(first, list(plan.steps[:1]), seed=1).paths
-    pick = arm_planning.plan(first, list(plan.steps[:1]), paths, seed=1, hold_last=True)
-    if not pick.success:
-        pytest.skip(f"this seed's pick half has no arm motion: {pick.message}")
+    found = next(filter(None, (_pick_and_replan(task, plan, seed) for seed in (1, 2, 3, 4))), None)
+    if found is None:
+        pytest.skip("no seed of 1-4 picks in a grasp that has a place station")
+    pick, held, plan = found
     motion = pick.motions[0]
     assert motion.segments[-1].kind == "carry" and "release" not in [s.kind for s in motion.segments]
     (side,) = motion.arms
-    held_q = np.array([pick.final_positions[n] for n in arm_joint_names(side)])
-    assert np.abs(held_q - home(side)).max() > 0.1  # the holding arm stays where the carry ended
+    assert np.abs(held.arms[side] - home(side)).max() > 0.1  # the holding arm stays where the carry ended
+    assert plan.move_before(1).held.label == held.label
+    assert np.allclose(plan.stations[1].base_pose @ held.part_in_base, plan.steps[1].start)
     second = stations._task_at(task, plan, list(plan.steps), 1, 2)
     paths = object_planning.plan(second, list(plan.steps[1:]), seed=1).paths
-    grasps = {side: motion.grasps[0]}
     place = arm_planning.plan(
-        second, list(plan.steps[1:]), paths, seed=1, held=grasps, start_q=pick.final_positions
+        second, list(plan.steps[1:]), paths, seed=1, held=held.grasps, start_q=pick.final_positions
     )
     assert place.success, place.message
     kinds = [s.kind for s in place.motions[0].segments]
     assert kinds[:3] == ["carry", "release", "retreat"]  # no move, approach or closing
     carry_start = place.motions[0].segments[0].trajectory.positions[0]
-    assert np.allclose(carry_start[:7], held_q, atol=1e-6)
+    assert np.allclose(carry_start[:7], held.arms[side], atol=1e-6)
 
 
 def test_a_robot_that_does_not_hold_the_part_where_the_path_starts_is_refused(two_tables):

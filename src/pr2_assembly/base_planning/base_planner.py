@@ -296,22 +296,61 @@ def _split(task, step, j, current, poses, seed, budget_s, limits) -> list | tupl
 
 
 def replan_held(
-    task, move: BaseMove, arms: dict, poses: dict, seed: int, budget_s: float, limits=BASE_LIMITS
+    task, plan: BasePlan, k: int, held, poses: dict, seed: int, budget_s: float, limits=BASE_LIMITS
 ):
-    """``move`` (a drive holding a part) planned again with the holding arm(s) at ``arms`` (side ->
-    (7,) rad), the other parts at ``poses``; None when no drive is found."""
-    held = replace(move.held, arms=arms)
+    """``plan`` with the drive before step ``k`` holding ``held`` as the arm plan holds it (its
+    grasp and arm positions, a :class:`carry.HeldPart`); None when no drive is found.
+
+    Held in the planned grasp, the place station stays; in another grasp (the arm planner picked
+    with another), a place station is sought again for it, and the drive leaving that station
+    is planned again from the new one. ``poses``: the other parts before step ``k``.
+    """
+    move = plan.move_before(k)
     world = placement.base_world(task, poses)
     world.remove(held.part)
     start = RobotSetup(planar_pose(*move.start), move.torso_start_m)
-    goal = RobotSetup(planar_pose(*move.end), move.torso_end_m)
-    found = held_drive(task, world, held, start, goal, seed * 1009 + move.step, budget_s, limits)
+    place, at_place = plan.stations[k], plan.steps[k].start
+    if held.label == move.held.label:
+        found = held_drive(task, world, held, start, place, seed * 1009 + k, budget_s, limits)
+    else:
+        drive = lambda h, a, b: held_drive(task, world, h, a, b, seed * 1009 + k, budget_s, limits)  # noqa: E731
+        found = carry.place_for(task, plan.steps[k], held, start, poses, drive)
+        found = None if isinstance(found, str) else found
+        if found is not None:
+            place, at_place, found = found
     if found is None:
         return None
     trajectory, load = found
     held = replace(held, load=load)
     clearance = min(
         drive_clearance(world, trajectory, start.torso_height, held),
-        held.body(goal.torso_height).set_pose(goal.base_pose).clearance(world),
+        held.body(place.torso_height).set_pose(place.base_pose).clearance(world),
     )
-    return replace(move, trajectory=trajectory, held=held, min_clearance_m=clearance)
+    new = replace(
+        move, end=planar(place.base_pose), trajectory=trajectory, held=held, min_clearance_m=clearance
+    )
+    return _moved_place(task, plan, k, new, place, at_place, poses, seed, budget_s, limits)
+
+
+def _moved_place(
+    task, plan: BasePlan, k: int, move: BaseMove, place, at_place, poses, seed, budget_s, limits
+):
+    """``plan`` with ``move`` before step ``k`` ending at ``place`` (the part at ``at_place``)."""
+    steps = list(plan.steps)
+    steps[k] = replace(steps[k], start=at_place)
+    later = [m.step for m in plan.moves if m.step > k]
+    end = later[0] if later else len(steps)
+    stations = [*plan.stations[:k], *([place] * (end - k)), *plan.stations[end:]]
+    moves = [move if m.step == k else m for m in plan.moves]
+    after = plan.move_before(end)
+    if after is not None and planar(place.base_pose) != after.start:
+        placed = dict(poses, **{s.part: s.target for s in steps[k:end]})
+        again = _move(task, end, steps[end], placement.base_world(task, placed), place, plan.stations[end],
+                      seed * 1009 + end, budget_s, limits)  # fmt: skip
+        if again is None:
+            return None
+        moves = [again if m is after else m for m in moves]
+    clearance = min(plan.start_clearance_m, *(m.min_clearance_m for m in moves))
+    return replace(
+        plan, steps=tuple(steps), stations=tuple(stations), moves=tuple(moves), min_clearance_m=clearance
+    )

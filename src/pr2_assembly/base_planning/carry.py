@@ -233,7 +233,7 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
             ):
                 carrier, _, insert = reach.match(task, pick, margin, False, label)
                 held = held_part(task, step.part, carrier, pick, carry, insert)
-                found = _place(task, step, held, pick, poses, drive)
+                found = place_for(task, step, held, pick, poses, drive)
                 if isinstance(found, str):
                     reason = found
                     continue
@@ -243,8 +243,11 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
     return reason
 
 
-def _place(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict, drive) -> tuple | str:
-    """``(place station, carry pose there, drive)`` for the held part, or the reason there is none."""
+def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict, drive) -> tuple | str:
+    """``(place station, carry pose there, drive)`` for the held part, or the reason there is none.
+
+    ``step``: the whole step or its place half (its part, target and approach count).
+    """
     world = placement.base_world(task, poses)
     world.remove(step.part)
     body = held.body(pick.torso_height, placement.STAND_CLEARANCE_M)

@@ -137,7 +137,8 @@ def plan_motion(backend, report, settings, steps, seed: int, progress, timed) ->
     objects, arms = [], []
     steps = list(base.steps) if base is not None and base.steps else steps
     for first, end in groups(base) if base is not None else [(0, len(steps))]:
-        base = report.base_plan  # a drive holding a part may have been planned again
+        base = report.base_plan  # a drive holding a part (and its place) may have been planned again
+        steps = list(base.steps) if base is not None and base.steps else steps
         task = _task_at(backend.task, base, steps, first, end) if base is not None and base.moves else None
         options = _arm_options(base, first, end, arms)
         if not _plan_group(
@@ -196,19 +197,18 @@ def _held_drive_for(backend, report, k: int, arm_plan, seed: int, settings) -> b
         poses[step.part] = step.target
     poses.pop(move.held.part)
     label = "+".join(f"{s}/{g.name}" for s, g in grasps.items())
-    move = dataclasses.replace(move, held=dataclasses.replace(move.held, grasps=grasps, label=label))
-    replanned = base_planning.replan_held(
-        backend.task, move, actual, poses, seed, settings.base_time_budget_s
-    )
+    held = dataclasses.replace(move.held, grasps=grasps, label=label, arms=actual)
+    budget = settings.base_time_budget_s
+    replanned = base_planning.replan_held(backend.task, report.base_plan, k, held, poses, seed, budget)
     if replanned is None:
         report.base_plan = dataclasses.replace(
             report.base_plan, success=False, error_code=ErrorCode.NO_PATH,
-            message=f"step {k + 1} {move.part}: no drive holding it as the arm plan does",
+            message=f"step {k + 1} {move.part}: no drive and place holding it as the arm plan does",
         )  # fmt: skip
         return False
-    moves = tuple(replanned if m.step == k else m for m in report.base_plan.moves)
-    report.base_plan = dataclasses.replace(report.base_plan, moves=moves)
-    report.base["moves"] = [m.as_dict() for m in moves]
+    report.base_plan = replanned
+    report.base["moves"] = [m.as_dict() for m in replanned.moves]
+    report.base["planned_min_clearance_m"] = replanned.min_clearance_m
     return True
 
 
