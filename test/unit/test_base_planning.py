@@ -66,13 +66,14 @@ def test_drive_timing_stays_within_the_base_controller_limits():
     assert np.allclose(drive.velocities[-1], 0.0) and np.abs(np.diff(drive.positions[:, 2])).max() < 0.2
 
 
-def test_pick_and_place_too_far_apart_for_one_station_fails_naming_the_step(three_blocks):
+def test_a_place_beyond_every_station_fails_naming_the_step(three_blocks):
     task, steps = three_blocks
     target = steps[0].target.copy()
-    target[0, 3] += 3.0  # 3 m from the pick: no base pose has both within an arm's length
+    target[2, 3] += 2.0  # 2.6 m up: beyond the arms from any base pose, even picked and driven
     plan = base_planning.plan(task, [replace(steps[0], target=target)])
     assert not plan.success and plan.failed_part == "block_a"
-    assert plan.message.startswith("step 1 block_a: no base pose reaches both") and "\n" not in plan.message
+    assert plan.message.startswith("step 1 block_a: no single station reaches the pick and the place")
+    assert "no place station reaches block_a's target" in plan.message and "\n" not in plan.message
 
 
 def test_the_wide_table_needs_base_moves_and_each_station_reaches_its_steps():
