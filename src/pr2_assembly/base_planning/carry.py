@@ -46,6 +46,10 @@ PLACE_TRIES = 40
 PICK_LATERALS_M = (0.0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3, -0.4, 0.4)
 """Sideways shifts (m) of a square pick station: a part near a side table's edge of parts may be
 reachable only from where its neighbours do not block the arm (as from the paper's start)."""
+PICK_PASSES = ((True, True, None), (False, False, placement.STATION_MARGIN_M), (False, False, None))
+"""(grasps proposed on the mesh too, arm clear along the lines, reach margin) of the pick searches
+in turn: first a station whose arm track clears its neighbours (the arm planner then picks in
+that grasp), else one the IK reaches (the arm planner finds its own way, or another grasp)."""
 SLOWER_DRIVES = (1.0, 0.5, 0.25)
 """Acceleration scalings tried in turn for a drive that would overload the grasp."""
 LOAD_SAMPLE_S = 0.01
@@ -225,21 +229,22 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
     carry = carry_pose(task, poses, step)
     pick_step = halves(step, carry, carry)[0]
     reason = f"no station reaches the pick and the rise to the carry pose at z {carry[2, 3]:.2f} m"
-    for proposals in (False, True):
-        reach = placement.StepReach(task, pick_step, proposals, poses)
-        for margin in (placement.STATION_MARGIN_M, None):
-            for pick, label in placement._reachers(
-                task, reach, current, world, margin, False, laterals=PICK_LATERALS_M
-            ):
-                carrier, _, insert = reach.match(task, pick, margin, False, label)
-                held = held_part(task, step.part, carrier, pick, carry, insert)
-                found = place_for(task, step, held, pick, poses, drive)
-                if isinstance(found, str):
-                    reason = found
-                    continue
-                place, at_place, (trajectory, load) = found
-                pick_half, place_half = halves(step, carry, at_place)
-                return Handoff(pick_half, place_half, pick, place, replace(held, load=load)), trajectory
+    reaches: dict[bool, placement.StepReach] = {}
+    for proposals, arms, margin in PICK_PASSES:
+        if proposals not in reaches:  # the carriers, built once per grasp set
+            reaches[proposals] = placement.StepReach(task, pick_step, proposals, poses)
+        reach = reaches[proposals]
+        found = placement._reachers(task, reach, current, world, margin, arms, laterals=PICK_LATERALS_M)
+        for pick, label in found:
+            carrier, _, insert = reach.match(task, pick, margin, arms, label)
+            held = held_part(task, step.part, carrier, pick, carry, insert)
+            placed = place_for(task, step, held, pick, poses, drive)
+            if isinstance(placed, str):
+                reason = placed
+                continue
+            place, at_place, (trajectory, load) = placed
+            pick_half, place_half = halves(step, carry, at_place)
+            return Handoff(pick_half, place_half, pick, place, replace(held, load=load)), trajectory
     return reason
 
 
