@@ -20,7 +20,7 @@ from pr2_assembly.scenes.builders import (
     three_blocks,
 )
 from pr2_assembly.scenes.furniture_kit import KIT, KIT_BASE, KIT_SCENE, KIT_SEED, write_kit
-from pr2_assembly.scenes.mobile import MOBILE_WORLDS, wide_table
+from pr2_assembly.scenes.mobile import MOBILE_WORLDS, two_tables, wide_table
 from pr2_assembly.scenes.msl_problems import PROBLEMS as MSL_PROBLEMS
 from pr2_assembly.scenes.msl_problems import write as write_msl_problem
 from pr2_assembly.scenes.task_making import (
@@ -53,6 +53,7 @@ __all__ = [
     "stacked_blocks",
     "table",
     "three_blocks",
+    "two_tables",
     "wide_table",
     "write_kit",
     "write_msl_problem",
