@@ -63,3 +63,39 @@ def test_rendered_scene_shows_robot_and_parts(tmp_path):
     for rgb in render.PART_RGBS[: len(task.parts)]:
         hue = np.abs(pixels / 255.0 - np.array(rgb)).max(axis=-1) < 0.12
         assert hue.sum() > 20, rgb  # every part is visible in its colour
+
+
+def test_the_robot_is_drawn_at_the_station_the_base_drove_to():
+    task = load_task(WORLDS / "three_blocks")
+    at_start = render.robot_link_poses(task, render.RobotState())
+    moved = render.robot_link_poses(task, render.RobotState(base=(1.0, -0.5, np.pi / 2, 0.3)))
+    assert np.allclose(moved["base_link"][:2, 3], (1.0, -0.5)) and not np.allclose(
+        moved["base_link"], at_start["base_link"]
+    )
+    assert moved["base_link"][:3, 0] == pytest.approx((0.0, 1.0, 0.0), abs=1e-9)  # facing +y
+    lift = moved["torso_lift_link"][2, 3] - at_start["torso_lift_link"][2, 3]
+    assert lift == pytest.approx(0.3 - task.robot.torso_height, abs=1e-9)
+    # the arm rides on the torso: the same link offset in the base frame
+    offset = np.linalg.inv(moved["torso_lift_link"]) @ moved["r_gripper_palm_link"]
+    assert np.allclose(offset, np.linalg.inv(at_start["torso_lift_link"]) @ at_start["r_gripper_palm_link"])
+
+
+def test_a_step_after_a_base_move_gets_a_picture_of_the_base_first(tmp_path):
+    from pr2_assembly.model import RobotSetup
+    from pr2_assembly.robot.base import planar_pose
+
+    task = load_task(WORLDS / "three_blocks")
+    step = type("Step", (), {"part": "block_a", "start": task.part("block_a").initial})()
+    motion = StepMotion("block_a", ("right",), ("g",), (), 0)
+    images = step_images.StepImages(task, tmp_path, lambda: {})
+    try:
+        images.on_step(1, step, motion, task.robot)  # the start station: no base picture
+        images.on_step(2, step, motion, RobotSetup(planar_pose(-0.3, 0.2, 0.5), 0.25))
+        images.on_step(3, step, motion, RobotSetup(planar_pose(-0.3, 0.2, 0.5), 0.25))  # stays
+        frames = images.finish(True)
+    finally:
+        images.close()
+    names = [f.name for f in frames]
+    assert names == ["step_01_block_a.png", "step_02_block_a_0base.png", "step_02_block_a.png",
+                     "step_03_block_a.png", "final.png"]  # fmt: skip
+    assert images.state.base == pytest.approx((-0.3, 0.2, 0.5, 0.25))

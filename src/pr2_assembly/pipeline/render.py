@@ -11,15 +11,17 @@ a second a picture. Units: m, rad.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 import trimesh
 
+from pr2_assembly.model import RobotSetup
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.robot import link_meshes, robot_model
+from pr2_assembly.robot.base import planar_pose
 from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.robot.kinematic_tree import origin_matrix
 from pr2_assembly.robot.kinematics import ArmKinematics
@@ -47,10 +49,12 @@ BACKGROUND = (48, 48, 56)
 
 @dataclass
 class RobotState:
-    """Arm configurations (side -> (7,) rad) and finger gaps (side -> m) of both arms."""
+    """Arm configurations (side -> (7,) rad) and finger gaps (side -> m) of both arms; ``base``:
+    ``(x, y, yaw, torso)`` (m, rad, m) of a station the base drove to, None at the task's start."""
 
     q: dict = field(default_factory=lambda: {side: robot_model.home(side) for side in ARMS})
     gap: dict = field(default_factory=lambda: dict.fromkeys(ARMS, 0.0))
+    base: tuple | None = None
 
 
 @lru_cache(maxsize=64)
@@ -75,6 +79,9 @@ def _link_visuals(link: str) -> tuple:
 
 def robot_link_poses(task, state: RobotState) -> dict[str, np.ndarray]:
     """World poses (4x4) of the base, the torso and every arm link in ``state``."""
+    if state.base is not None:  # drawn where the base drove to
+        x, y, yaw, torso_height = state.base
+        task = replace(task, robot=RobotSetup(planar_pose(x, y, yaw), torso_height))
     torso = torso_pose(task)
     joint = robot_model.robot_urdf().joint_map["base_footprint_joint"]
     poses = {"base_link": task.robot.base_pose @ origin_matrix(joint.origin), "torso_lift_link": torso}

@@ -240,7 +240,8 @@ def _execute(backend, report: AssemblyReport, steps, progress, on_step) -> None:
             f"error {pos * 1000:.1f} mm / {np.degrees(rot):.2f} deg, {elapsed:.1f} s"
         )
         if on_step:
-            on_step(k, step, motion)
+            station = report.base_plan.stations[k - 1] if report.base_plan is not None else None
+            on_step(k, step, motion, station) if station is not None else on_step(k, step, motion)
         if not ok:
             progress(f"stopping: step {k} failed, {len(steps) - k} step(s) not executed")
             return
@@ -261,8 +262,9 @@ def assemble(
     a lost node (:class:`NodeLostError`) ends the run. ``report`` (filled in place, so a caller
     that is interrupted still has the steps done so far) defaults to a new one. A free-flying task
     (no robot) stops after object planning.
-    ``on_step(k, step, motion)`` is called after each executed step (k from 1; the step's
-    ``StepMotion``), e.g. to draw the step's picture.
+    ``on_step(k, step, motion[, station])`` is called after each executed step (k from 1; the
+    step's ``StepMotion``; the station it ran from when the robot has a base plan), e.g. to draw
+    the step's picture (and one of the base where it drove for the step).
     """
     if task.robot is None and settings.stop_after != "task":  # free-flying: object paths only
         settings = replace(settings, stop_after="object")

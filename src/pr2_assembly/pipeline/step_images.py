@@ -26,12 +26,12 @@ GIF_WIDTH_PX = 640
 GIF_FRAME_MS = 1000
 
 
-def _render_job(task_root: str, path: str, q: dict, gap: dict, poses: dict, title: str) -> str:
+def _render_job(task_root: str, path: str, q: dict, gap: dict, poses: dict, title: str, base=None) -> str:
     """Worker side: load the task (cached per process) and draw one picture."""
     from pr2_assembly.pipeline import render
 
     task = _task(task_root)
-    return str(render.render(Path(path), task, RobotState(q, gap), poses, title))
+    return str(render.render(Path(path), task, RobotState(q, gap, base), poses, title))
 
 
 _TASKS: dict = {}
@@ -54,7 +54,14 @@ def advance(state: RobotState, motion) -> RobotState:
             gap[command.side] = float(command.position_m)
         for side, trajectory in segment.per_arm().items():
             q[side] = np.array(trajectory.positions[-1], dtype=float)
-    return RobotState(q, gap)
+    return RobotState(q, gap, state.base)
+
+
+def station_base(station) -> tuple:
+    """``(x, y, yaw, torso)`` of a station (:class:`pr2_assembly.model.RobotSetup`)."""
+    from pr2_assembly.robot.base import planar
+
+    return (*planar(station.base_pose), float(station.torso_height))
 
 
 class StepImages:
@@ -81,20 +88,31 @@ class StepImages:
         context = multiprocessing.get_context("spawn")  # no fork of a process with rospy threads
         self.pool = ProcessPoolExecutor(max_workers=1, mp_context=context)
 
-    def _submit(self, name: str, title: str, poses: dict) -> None:
-        args = (str(self.task.root.resolve()), str(self.folder / name), self.state.q, self.state.gap)
-        self.jobs.append(self.pool.submit(_render_job, *args, poses, title))
+    def _submit(self, name: str, title: str, poses: dict, state: RobotState | None = None) -> None:
+        state = state or self.state
+        args = (str(self.task.root.resolve()), str(self.folder / name), state.q, state.gap)
+        self.jobs.append(self.pool.submit(_render_job, *args, poses, title, state.base))
 
     def start(self) -> None:
         """The scene before the first step."""
         self._submit("step_00_start.png", f"{self.task.name}: start", {})
 
-    def on_step(self, k: int, step, motion) -> None:
-        """After step ``k`` (1-based) of part ``step.part`` ran its ``motion``.
+    def on_step(self, k: int, step, motion, station=None) -> None:
+        """After step ``k`` (1-based) of part ``step.part`` ran its ``motion`` from ``station``.
 
         A retried attempt starts again from step 1 with the arms at home; its images replace the
-        failed attempt's."""
-        self.state = advance(RobotState() if k == 1 else self.state, motion)
+        failed attempt's. When the base drove to a new station for the step, a picture of the
+        robot there, before the step (the part where the step starts), comes first."""
+        before = RobotState() if k == 1 else self.state
+        base = station_base(station) if station is not None else before.base
+        start = station_base(self.task.robot) if self.task.robot is not None else None
+        if base is not None and not np.allclose(base, before.base or start, atol=1e-4):
+            arrived = RobotState(before.q, before.gap, base)
+            poses = {**self.part_poses(), step.part: step.start}
+            x, y, yaw, torso = base
+            title = f"{self.task.name}: base to ({x:.2f}, {y:.2f}, {yaw:.2f}), torso {torso:.2f} m"
+            self._submit(f"step_{k:02d}_{step.part}_0base.png", title, poses, arrived)
+        self.state = advance(RobotState(before.q, before.gap, base), motion)
         self.executed = k
         self._submit(
             f"step_{k:02d}_{step.part}.png", f"{self.task.name}: step {k} {step.part}", self.part_poses()
