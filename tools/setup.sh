@@ -55,11 +55,11 @@ fi
 # numba compiles the IK kernels on first use and caches them in src/.../robot/__pycache__; do it
 # here once (~15 s) so a node's or a test's first IK query does not. numba keys its cache on the
 # files' mtimes, so this stamp does too.
-kernels=(src/pr2_assembly/robot/ik_closed_form.py src/pr2_assembly/robot/ik_search.py)
+kernels=(src/pr2_assembly/robot/ik_closed_form.py src/pr2_assembly/robot/ik_search.py src/pr2_assembly/robot/fk_kernel.py)
 kernel_key=$(stat -c '%n %Y %s' "${kernels[@]}" requirements.txt | sha1sum | cut -c1-16)
 if ! stamp_ok kernels "$kernel_key"; then
   echo "setup: compiling the IK kernels (numba, cached) ..."
-  PYTHONPATH="$repo/src" .venv/bin/python -c 'from pr2_assembly.robot.kinematics import ArmKinematics as A; A("right")'
+  PYTHONPATH="$repo/src" .venv/bin/python -c 'from pr2_assembly.robot.kinematics import ArmKinematics as A; A("right").link_poses(A("right").mid)'
   echo "$kernel_key" > .stamps/kernels
 fi
 

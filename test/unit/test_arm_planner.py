@@ -1,5 +1,6 @@
 """Arm planning: joint steps and limits along trajectories, timing, collisions, failures, two arms."""
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -242,6 +243,49 @@ def test_joint_move_goes_around_an_obstacle_with_rrtconnect():
     np.testing.assert_allclose(path[-1], q_b)
     assert np.abs(np.diff(path, axis=0)).max() <= 0.05 + 1e-9
     assert all(checker.check({"right": (q, 0.0)}) == "" for q in path)
+
+
+def test_joint_move_chords_are_clear_at_the_fine_step_and_only_bulges_are_rechecked():
+    """The RRT path is searched at the coarse step, but every chord of the returned path is clear
+    at JOINT_CHECK_STEP_RAD (what the played spline's check skips); a straight timed move has no
+    sample off its chords, a corner has some, and those are the ones checked."""
+    from pr2_assembly.arm_planning import arm_paths, arm_verify
+    from pr2_assembly.arm_planning.arm_paths import ArmContext
+    from pr2_assembly.arm_planning.arm_types import JOINT_CHECK_STEP_RAD, timed_segment
+    from pr2_assembly.arm_planning.timing import hermite_between
+    from pr2_assembly.model.shapes import box_mesh
+
+    torso = translation(-0.05, 0.0, 0.990675)
+    q_a = home("right")
+    target = np.eye(4)
+    target[:3, :3] = np.array([[0, 0, -1], [0, 1, 0], [1, 0, 0]], dtype=float).T
+    target[:3, 3] = (0.6, -0.3, -0.2)
+    q_b = KIN["right"].ik(target, q_a).q
+    wrist = (torso @ KIN["right"].link_poses(0.5 * (q_a + q_b))["r_wrist_roll_link"])[:3, 3]
+    checker = ArmCollisionChecker(
+        [("box", box_mesh((0.1, 0.1, 0.1)), translation(*wrist))], [], torso, np.eye(4)
+    )
+    checker.set_static_arm("left", home("left"))
+    ctx = ArmContext(KIN, checker, 0.25, seed=5, time_budget_s=4.0)
+    path, reason = arm_paths.joint_move(ctx, {"right": q_a}, {"right": q_b}, {"right": 0.0})
+    assert path is not None, reason
+    for a, b in itertools.pairwise(path):
+        steps = max(1, int(np.ceil(np.max(np.abs(b - a)) / JOINT_CHECK_STEP_RAD)))
+        assert all(checker.check({"right": (a + (b - a) * k / steps, 0.0)}) == "" for k in range(steps + 1))
+
+    straight = np.linspace(q_a, q_a + 0.4, 9)
+    samples, segment = hermite_between(
+        timed_segment("move", ("right",), straight).trajectory, JOINT_CHECK_STEP_RAD
+    )
+    assert len(samples) > 0
+    assert not arm_verify._off_chord(samples, straight[segment], straight[segment + 1]).any()
+    pan, lift = np.eye(7)[0] * 0.4, np.eye(7)[1] * 0.4
+    corner = np.vstack([np.linspace(q_a, q_a + pan, 9), q_a + pan + lift])
+    traj = timed_segment("move", ("right",), corner).trajectory
+    samples, segment = hermite_between(traj, JOINT_CHECK_STEP_RAD)
+    off = arm_verify._off_chord(samples, corner[segment], corner[segment + 1])
+    assert off.any() and set(segment[off]) >= {len(corner) - 2}
+    assert arm_verify.interpolation_hit(ctx, traj, ("right",), {"right": 0.0}, chords_checked=True) == ""
 
 
 def test_part_pose_reachable():

@@ -53,6 +53,26 @@ def test_link_poses_cover_the_arm_and_match_fk(arm):
     assert tip_gap(opened) - tip_gap(closed) == pytest.approx(0.08, abs=2e-3)
 
 
+def test_compiled_link_poses_agree_with_the_joint_by_joint_product(arm):
+    """fk_kernel.tree_poses against the URDF tree multiplied out joint by joint in numpy."""
+    tree = arm._tree
+    rng = np.random.default_rng(3)
+    for q in _random_q(arm, rng, 50):
+        gap = float(rng.uniform(0.0, 0.09))
+        values = dict(zip(arm.joint_names, q))
+        values.update(tree.finger_values(gap))
+        expected = {tree.root: np.eye(4)}
+        for joint in tree.joints:
+            value = values.get(joint.name, 0.0)
+            if joint.mimic is not None:
+                value = joint.mimic[1] * values.get(joint.mimic[0], 0.0) + joint.mimic[2]
+            expected[joint.child] = expected[joint.parent] @ joint.origin @ joint.motion(value)
+        got = arm.link_poses(q, gap)
+        assert set(got) == set(expected) - {tree.root}
+        for link, pose in got.items():
+            np.testing.assert_allclose(pose, expected[link], atol=1e-12)
+
+
 def test_round_trip_200_random_poses(arm):
     rng = np.random.default_rng(7)
     for q in _random_q(arm, rng, 200):

@@ -298,15 +298,28 @@ def _bounds(ctx: ArmContext, sides, start, goal) -> tuple[np.ndarray, np.ndarray
     return np.minimum(lower, np.minimum(start, goal)), np.maximum(upper, np.maximum(start, goal))
 
 
-def _ompl_path(ctx: ArmContext, sides, start, goal, check, attempts: int = 2) -> np.ndarray | None:
-    """RRTConnect between two joint vectors; the simplified path, verified at fine resolution."""
+SEARCH_CHECK_STEP_RAD = 0.1
+"""Motion check step (rad) of the first RRTConnect search and its shortcuts. The padded arm keeps
+a margin, so a path found at this step nearly always passes the final check at
+:data:`JOINT_CHECK_STEP_RAD`; searching at the fine step took five times the collision checks
+(table: 8,000 of the arm planner's 18,000 checks went into two joint moves)."""
+
+
+def _ompl_path(ctx: ArmContext, sides, start, goal, check) -> np.ndarray | None:
+    """RRTConnect between two joint vectors; the shortened path, verified at fine resolution.
+
+    The first try searches and shortens with motions checked every :data:`SEARCH_CHECK_STEP_RAD`,
+    the second (when the first finds nothing or its path fails the fine check) every
+    :data:`JOINT_CHECK_STEP_RAD`; each gets half the time budget.
+    """
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
 
     lower, upper = _bounds(ctx, sides, start, goal)
     dim = len(start)
-    for attempt in range(attempts):
+    steps = (SEARCH_CHECK_STEP_RAD, JOINT_CHECK_STEP_RAD)
+    for attempt, step in enumerate(steps):
         _seed_ompl(ou, ctx.seed + 1 + attempt)
         space = ob.RealVectorStateSpace(dim)
         bounds = ob.RealVectorBounds(dim)
@@ -318,15 +331,21 @@ def _ompl_path(ctx: ArmContext, sides, start, goal, check, attempts: int = 2) ->
         setup.setStateValidityChecker(lambda state: bool(check(np.array([state[i] for i in range(dim)]))))
         setup.setStartAndGoalStates(_state(space, start), _state(space, goal))
         info = setup.getSpaceInformation()
-        info.setStateValidityCheckingResolution(JOINT_CHECK_STEP_RAD / space.getMaximumExtent())
+        info.setStateValidityCheckingResolution(step / space.getMaximumExtent())
         setup.setPlanner(og.RRTConnect(info))
-        if setup.solve(ctx.time_budget_s / attempts) and setup.haveExactSolutionPath():
-            setup.simplifySolution(0.5)
-            states = setup.getSolutionPath().getStates()
-            path = np.array([[s[i] for i in range(dim)] for s in states])
+        if setup.solve(ctx.time_budget_s / len(steps)) and setup.haveExactSolutionPath():
+            path = _shortened(og.PathSimplifier(info), setup.getSolutionPath(), dim)
             if all(_segment_clear(check, a, b) for a, b in itertools.pairwise(path)):
                 return path
     return None
+
+
+def _shortened(simplifier, path, dim: int) -> np.ndarray:
+    """OMPL's vertex reduction and rope shortcuts (no B-spline pass: the timing fits splines
+    through the waypoints anyway); as long a path as ``simplify`` gives at a third of its checks."""
+    simplifier.reduceVertices(path)
+    simplifier.ropeShortcutPath(path)
+    return np.array([[s[i] for i in range(dim)] for s in path.getStates()])
 
 
 def _seed_ompl(ou, seed: int) -> None:

@@ -94,7 +94,9 @@ def _joint_segment(planner: _Planner, sides, goal: dict, gaps: dict, gripper=(),
         if path is None:
             reason = f"joint-space move of the {'+'.join(sides)} arm: {reason}"
             return Failure(ErrorCode.ARM_COLLISION, reason, "move", -1)
-        segment = checked_motion(planner.ctx, "move", sides, path, _scaling(planner), gaps, gripper)
+        segment = checked_motion(
+            planner.ctx, "move", sides, path, _scaling(planner), gaps, gripper, chords_checked=True
+        )
         if not isinstance(segment, Failure):
             return segment
     return segment

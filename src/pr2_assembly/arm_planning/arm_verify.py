@@ -26,13 +26,17 @@ LOAD_SAMPLE_S = 0.01
 """Sampling of a carry for its accelerations (the simulator filters grasp loads over 0.02 s)."""
 SLOWER_CARRIES = (1.0, 0.5, 0.25)
 """Acceleration scalings tried in turn for a carry that would overload its grasp."""
+CHORD_TOLERANCE_RAD = 1e-3
+"""A spline sample this close (rad) to its segment's straight chord is on the chord, as checked."""
 
 
 def _split(x: np.ndarray, sides) -> dict:
     return {side: x[7 * i : 7 * (i + 1)] for i, side in enumerate(sides)}
 
 
-def interpolation_hit(ctx, trajectory, sides, gaps: dict, carried=None, max_step=JOINT_CHECK_STEP_RAD) -> str:
+def interpolation_hit(
+    ctx, trajectory, sides, gaps: dict, carried=None, max_step=JOINT_CHECK_STEP_RAD, chords_checked=False
+) -> str:
     """First collision on the spline between the waypoints of ``trajectory``, as text ("" if none).
 
     Parameters
@@ -45,14 +49,28 @@ def interpolation_hit(ctx, trajectory, sides, gaps: dict, carried=None, max_step
         Finger openings (m) during the segment.
     carried : callable, optional
         ``{side: (7,) q} -> CarriedPart`` for a carry.
+    chords_checked : bool
+        The straight segments between the waypoints were checked at ``max_step`` already (a
+        joint-space move): samples on them are skipped, only the bulges at corners are checked.
     """
     positions, segment = hermite_between(trajectory, max_step)
+    if chords_checked and len(positions):
+        off = _off_chord(positions, trajectory.positions[segment], trajectory.positions[segment + 1])
+        positions, segment = positions[off], segment[off]
     for x, k in zip(positions, segment):
         q = _split(x, sides)
         hit = ctx.checker.check({s: (q[s], gaps[s]) for s in sides}, carried(q) if carried else None)
         if hit:
             return f"{hit} between waypoints {k} and {k + 1}"
     return ""
+
+
+def _off_chord(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Mask (M,) of samples ``x`` (M, J) farther than :data:`CHORD_TOLERANCE_RAD` (max over joints)
+    from the straight segment ``a`` -> ``b`` (M, J each) they lie between."""
+    d = b - a
+    t = np.clip(np.sum((x - a) * d, axis=1) / np.maximum(np.sum(d * d, axis=1), 1e-300), 0.0, 1.0)
+    return np.max(np.abs(x - (a + t[:, None] * d)), axis=1) > CHORD_TOLERANCE_RAD
 
 
 def carried_by_fk(ctx, name: str, torso: np.ndarray, grasps: dict, sides) -> callable:
@@ -63,19 +81,28 @@ def carried_by_fk(ctx, name: str, torso: np.ndarray, grasps: dict, sides) -> cal
     return lambda q: CarriedPart(name, torso @ kin.fk(q[side]) @ part_in_tool, tuple(sides))
 
 
-def check_segment(ctx, segment, gaps: dict, carried=None, label: str = "") -> Failure | None:
+def check_segment(
+    ctx, segment, gaps: dict, carried=None, label: str = "", chords_checked: bool = False
+) -> Failure | None:
     """A Failure when the timed ``segment`` (arm_types.MotionSegment) collides between waypoints."""
-    hit = interpolation_hit(ctx, segment.trajectory, segment.arms, gaps, carried)
+    trajectory = segment.trajectory
+    hit = interpolation_hit(ctx, trajectory, segment.arms, gaps, carried, chords_checked=chords_checked)
     if not hit:
         return None
     reason = f"{segment.kind} as interpolated: {hit}"
     return Failure(ErrorCode.ARM_COLLISION, reason, segment.kind, -1, label)
 
 
-def checked_motion(ctx, kind: str, sides, path, scaling, gaps: dict, gripper=(), label: str = ""):
-    """The timed segment of a joint path (N, 7 * sides), or a Failure if it collides as played."""
+def checked_motion(
+    ctx, kind: str, sides, path, scaling, gaps: dict, gripper=(), label: str = "", chords_checked=False
+):
+    """The timed segment of a joint path (N, 7 * sides), or a Failure if it collides as played.
+
+    ``chords_checked``: the path's straight segments are collision-free at the check step (a
+    joint-space move from :func:`arm_paths.joint_move`).
+    """
     segment = timed_segment(kind, sides, path, scaling, gripper)
-    return check_segment(ctx, segment, gaps, label=label) or segment
+    return check_segment(ctx, segment, gaps, label=label, chords_checked=chords_checked) or segment
 
 
 def carry_load(ctx, part, grasp, side: str, torso: np.ndarray, segment) -> float:

@@ -216,8 +216,9 @@ class _ShapeSet:
         # one batched product for all shapes: the per-shape 4x4 products were a fifth of a check
         links = np.stack([link_poses[link] for link in self.links])
         poses = frame @ links[self.link_index] @ self.offsets
-        for obj, pose in zip(self.objects, poses):
-            obj.setTransform(fcl.Transform(pose[:3, :3], pose[:3, 3]))
+        for obj, pose in zip(self.objects, poses):  # a third faster than building fcl.Transform
+            obj.setRotation(pose[:3, :3])
+            obj.setTranslation(pose[:3, 3])
         self.manager.update()
 
 

@@ -1,17 +1,20 @@
 """One PR2 arm's kinematic tree (arm, palm, fingers) as read from a parsed URDF.
 
-Pure numpy: joint origins as 4x4 matrices, forward kinematics of the tool chain and of every
-link of the subtree. :mod:`kinematics` builds FK/IK on it. Units: m, rad.
+Joint origins as 4x4 matrices, forward kinematics of the tool chain and of every link of the
+subtree (all links in one compiled call, :mod:`.fk_kernel`). :mod:`kinematics` builds FK/IK on
+it. Units: m, rad.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from pr2_assembly.model.errors import AssemblyError
+from pr2_assembly.robot import fk_kernel
 from pr2_assembly.robot.ik_closed_form import ArmGeometry
 
 _EXPECTED_AXES = ("z", "y", "x", "y", "x", "y", "x")
@@ -93,6 +96,8 @@ class ArmTree:
         self._by_child = {j.child: j for j in joints}
         self._chains: dict[str, list[TreeJoint]] = {}
         self._folded: dict[str, tuple[list, np.ndarray]] = {}
+        self._arrays = _tree_arrays(root, joints)
+        self._fingers = lru_cache(maxsize=64)(self._finger_values)
 
     @classmethod
     def from_urdf(cls, robot, root: str, prefix: str) -> ArmTree:
@@ -150,29 +155,34 @@ class ArmTree:
 
     def link_poses(self, values: dict[str, float]) -> dict[str, np.ndarray]:
         """Pose (4, 4) of every link of the subtree; mimic joints follow their leader."""
-        poses = {self.root: np.eye(4)}
-        for joint in self.joints:
-            value = values.get(joint.name, 0.0)
+        parents, origins, axes, kinds = self._arrays
+        vector = np.empty(len(self.joints))
+        for k, joint in enumerate(self.joints):
             if joint.mimic is not None:
                 leader, multiplier, offset = joint.mimic
-                value = multiplier * values.get(leader, 0.0) + offset
-            poses[joint.child] = poses[joint.parent] @ joint.origin @ joint.motion(value)
-        del poses[self.root]
-        return poses
+                vector[k] = multiplier * values.get(leader, 0.0) + offset
+            else:
+                vector[k] = values.get(joint.name, 0.0)
+        poses = fk_kernel.tree_poses(parents, origins, axes, kinds, vector)
+        return {joint.child: poses[k] for k, joint in enumerate(self.joints)}
 
     def finger_values(self, gap: float) -> dict[str, float]:
         """Finger joint angle (rad) and gap joint value (m) for a finger opening ``gap`` (m).
 
         The fingers are parallel-link: the tip moves out by ``x sin(a) + y (cos(a) - 1)`` per
-        side, with (x, y) the finger -> tip offset from the URDF.
+        side, with (x, y) the finger -> tip offset from the URDF. Cached per gap (a check of the
+        arm asks for the same few openings thousands of times).
         """
+        return dict(self._fingers(float(gap)))
+
+    def _finger_values(self, gap: float) -> tuple:
         finger = self._by_child[f"{self.prefix}_gripper_l_finger_tip_link"]
         x, y = finger.origin[0, 3], finger.origin[1, 3]
         lead = self._by_child[f"{self.prefix}_gripper_l_finger_link"]
         angles = np.linspace(0.0, 0.548 if lead.kind == "revolute" else 0.0, 200)
         gaps = 2.0 * (x * np.sin(angles) + y * (np.cos(angles) - 1.0))
         angle = float(np.interp(gap, gaps, angles))
-        return {lead.name: angle, f"{self.prefix}_gripper_joint": float(gap)}
+        return ((lead.name, angle), (f"{self.prefix}_gripper_joint", float(gap)))
 
     def arm_geometry(self, joint_names, tool_link: str) -> ArmGeometry:
         """Link offsets for the closed-form IK; checks the chain has the PR2 arm layout."""
@@ -182,6 +192,18 @@ class ArmTree:
         _check_layout(movable, offsets, joint_names)
         x = [float(o[0, 3]) for o in offsets]
         return ArmGeometry(offsets[0][:3, 3].copy(), x[1], x[2] + x[3], x[4] + x[5], x[6] + x[7])
+
+
+def _tree_arrays(root: str, joints: list[TreeJoint]) -> tuple[np.ndarray, ...]:
+    """(parents, origins, axes, kinds) of parent-first ``joints`` for :func:`fk_kernel.tree_poses`."""
+    index = {joint.child: k for k, joint in enumerate(joints)}
+    parents = np.array([-1 if j.parent == root else index[j.parent] for j in joints], dtype=np.int64)
+    revolute, prismatic = fk_kernel.REVOLUTE, fk_kernel.PRISMATIC
+    codes = {"revolute": revolute, "continuous": revolute, "prismatic": prismatic}
+    kinds = np.array([codes.get(j.kind, fk_kernel.FIXED) for j in joints], dtype=np.int64)
+    origins = np.array([j.origin for j in joints], dtype=float).reshape(-1, 4, 4)
+    axes = np.array([j.axis for j in joints], dtype=float).reshape(-1, 3)
+    return parents, origins, axes, kinds
 
 
 def _check_layout(movable, offsets, joint_names) -> None:
