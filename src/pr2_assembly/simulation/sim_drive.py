@@ -24,6 +24,11 @@ def execute(sim, trajectory):
     """
     mount = sim.robot.mount
     plan = sim_base.check_request(trajectory.joint_names, trajectory.times, trajectory.positions, mount)
+    with sim.arm_sleep.driving(sim.robot.arms):  # the arms ride on the mount through their hinges
+        return _drive(sim, mount, plan)
+
+
+def _drive(sim, mount, plan):
     dt, zero = sim.settings.step_s, np.zeros(14)
     count, every = int(np.ceil(plan.times[-1] / dt - 1e-9)), max(1, round(RECORD_S / dt))
     slips_before, worst, track = len(sim.slips), 0.0, [mount.planar()]

@@ -316,12 +316,13 @@ def command(sim, side: str, position_m: float, max_effort_n: float = -1.0) -> Gr
     cap = sim.settings.gripper_max_force_n
     squeeze = cap if max_effort_n < 0 else min(max_effort_n, cap)
     held = [g for g in sim.grasps.values() if g.side == arm.side]
-    if position_m > arm.gap + 1e-9:
-        return _open(sim, arm, position_m)
-    if held:  # already stalled on a part: only the squeeze changes
+    if held and position_m <= arm.gap + 1e-9:  # already stalled on a part: only the squeeze changes
         held[0].capacity = Capacity.of(squeeze, sim.settings.pad_mu, held[0].patch)
         return GripperResult(arm.side, arm.gap, squeeze, True, False, held[0].part, f"holding {held[0].part}")
-    return _close(sim, arm, position_m, squeeze)
+    with sim.arm_sleep.driving([arm.side]):  # the fingers and a grasp act on a dynamic arm
+        if position_m > arm.gap + 1e-9:
+            return _open(sim, arm, position_m)
+        return _close(sim, arm, position_m, squeeze)
 
 
 def _move_fingers(sim, arm: SimArm, target: float) -> None:

@@ -245,7 +245,9 @@ def execute(sim, trajectories) -> ExecutionResult:
     used = np.concatenate([p.index for p in plans]) if plans else np.zeros(0, int)
     if used.size != np.unique(used).size:
         raise RequestError("execute_many: two trajectories command the same joint")
-    return _track(sim, Targets(plans, sim.robot.hold, sim.settings.step_s))
+    sides = {side for side, arm in sim.robot.arms.items() if sim.robot.index[arm.joint_names[0]] in used}
+    with sim.arm_sleep.driving(sides):  # a sleeping arm is kinematic: it must be dynamic to be driven
+        return _track(sim, Targets(plans, sim.robot.hold, sim.settings.step_s))
 
 
 def _track(sim, targets: Targets) -> ExecutionResult:

@@ -5,7 +5,7 @@ each part one dynamic body (:mod:`sim_parts`); the robot is :class:`sim_robot.Si
 kinematic base and torso, two arms driven within their effort limits); grasps are
 friction-limited constraints (:mod:`sim_grasp`); trajectories are checked and tracked by
 :mod:`sim_trajectory`. Robot links never collide with each other or with the base. Resting free
-parts sleep (frozen, tested only against arms and awake parts) until something touches them.
+parts and idle arms sleep until they are commanded or something touches them (:mod:`sim_sleep`).
 
 Interface (a PR2 in Gazebo; the ROS node wraps it): :meth:`Simulation.execute`, :meth:`execute_many`
 (FollowJointTrajectory), :meth:`execute_base` (base controller, torso), :meth:`command_gripper`,
@@ -26,7 +26,7 @@ from pr2_assembly.model import Task
 from pr2_assembly.model.errors import RequestError
 from pr2_assembly.model.fastening import fastened_partners
 from pr2_assembly.model.geometry import pose_error, rotation_angle
-from pr2_assembly.simulation import sim_drive, sim_grasp
+from pr2_assembly.simulation import sim_drive, sim_grasp, sim_sleep
 from pr2_assembly.simulation import sim_parts as sp
 from pr2_assembly.simulation import sim_robot as sr
 from pr2_assembly.simulation import sim_trajectory as st
@@ -158,6 +158,7 @@ class Simulation:
         for side in ("right", "left"):
             self.robot.teleport(side, self._home(side))
             self.robot.arms[side].set_gap(0.0)
+        self.arm_sleep = sim_sleep.ArmSleep(self)
 
     def _home(self, side: str) -> np.ndarray:
         from pr2_assembly.robot.robot_model import HOME_POSITIONS
@@ -184,6 +185,7 @@ class Simulation:
         self.space.collide(None, self._near)
         while self._to_wake:
             self.parts[self._to_wake.pop()].wake()
+        self.arm_sleep.wake_touched()
         self.world.step(self.settings.step_s)
         self.contacts.empty()
         self.steps += 1
@@ -191,7 +193,8 @@ class Simulation:
         if self.grasps:
             self._check_grasps()
         if self.steps % 20 == 0:
-            self._sleep_parts(20)
+            sim_sleep.sleep_resting_parts(self, 20)
+            self.arm_sleep.update(20)
         if (
             self.observer is not None
             and self.steps % max(1, round(self.observer_period_s / self.settings.step_s)) == 0
@@ -213,6 +216,8 @@ class Simulation:
             part = self.parts.get(getattr(g2 if side1 else g1, "owner", None))
             if part is not None and (side1 or side2) in part.ignore_side:
                 return
+            if part is not None and part.body.isEnabled() and not part.body.isKinematic():
+                self.arm_sleep.touched(side1 or side2)  # an awake part wakes a sleeping arm
         s = self.settings
         contacts = ode.collide(g1, g2)[: s.max_contacts]
         if contacts and not (awake1 and awake2) and b1 is not None and b2 is not None:
@@ -257,23 +262,6 @@ class Simulation:
             grasp.side,
             grasp.utilisation,
         )
-
-    def _sleep_parts(self, every: int) -> None:
-        lin_tol, ang_tol = self.settings.sleep_speed
-        held = {g.part for g in self.grasps.values()}
-        for part in self.parts.values():
-            body = part.body
-            # Fastened parts stay awake: ODE re-enables a disabled body jointed to an enabled one,
-            # which would leave it enabled with a sleeper's collide bits (falling through things).
-            if part.name in held or self.fastened.get(part.name) or not body.isEnabled():
-                continue
-            slow = (
-                np.linalg.norm(body.getLinearVel()) < lin_tol
-                and np.linalg.norm(body.getAngularVel()) < ang_tol
-            )
-            part.idle_steps = part.idle_steps + every if slow else 0
-            if part.idle_steps >= self._sleep_steps:
-                part.sleep()
 
     # ------------------------------------------------------------------ queries
     def joint_positions(self) -> dict[str, float]:
