@@ -13,6 +13,22 @@ from pr2_assembly.model import frames
 from pr2_assembly.ros.conversions import transform_stamped
 from pr2_assembly.ros.markers import goal_markers, mesh_marker, part_color, task_markers
 
+_OWN_CLOCK = [False]
+
+
+def own_clock() -> None:
+    """Stop this node hearing its own /clock: it is the clock's source and sets its rospy time
+    where it publishes (:meth:`SimPublisher.publish`), as gazebo_ros does in roscpp. Each message
+    it heard back cost a socket read, a deserialisation and a wake-up of every thread sleeping
+    on rospy time, on the physics thread's GIL (a sixth of the node's CPU in a profile)."""
+    from rospy.impl import simtime
+
+    subscriber = getattr(simtime, "_clock_sub", None)
+    if subscriber is not None:  # /use_sim_time is set (else rospy runs on the wall clock)
+        subscriber.unregister()
+        simtime._clock_sub = None
+        _OWN_CLOCK[0] = True
+
 
 class SimPublisher:
     """Publishes the simulation state stamped with sim time."""
@@ -51,6 +67,8 @@ class SimPublisher:
         sim = node.sim
         stamp = rospy.Time.from_sec(node.now_s())
         self.clock.publish(Clock(clock=stamp))
+        if _OWN_CLOCK[0]:
+            rospy.rostime._set_rostime(stamp)  # the clock source sets its own time (own_clock)
         if not state:
             return
         positions = sim.joint_positions()

@@ -12,6 +12,7 @@ All ODE access happens on one physics thread; handlers hand it jobs and wait.
 
 from __future__ import annotations
 
+import math
 import queue
 import threading
 import time
@@ -25,7 +26,7 @@ from pr2_assembly.model import load_task, resolve_task_folder
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
 from pr2_assembly.ros import sim_services
 from pr2_assembly.ros.node_utils import bridge_logging, settings_from_params
-from pr2_assembly.ros.sim_publishing import SimPublisher
+from pr2_assembly.ros.sim_publishing import SimPublisher, own_clock
 from pr2_assembly.ros.sim_services import Job
 from pr2_assembly.simulation import SimSettings, Simulation
 
@@ -38,13 +39,16 @@ class Settings:
     """~params: task folder, real-time factor (0 = as fast as possible while executing), rates (Hz
     of sim time): /clock always at ``publish_rate_hz``; joint states and part frames at it while
     someone listens to /tf (rviz, a tf listener), else at ``unwatched_rate_hz`` (nobody reads
-    them then, and every message costs the physics thread time); the largest
-    FollowJointTrajectory goal taken (s from its start, points)."""
+    them then, and every message costs the physics thread time); never more often than every
+    ``min_publish_interval_s`` of wall time (at 10x real time 25 Hz of sim time were 250
+    messages a wall second to every node on sim time); the largest FollowJointTrajectory goal
+    taken (s from its start, points)."""
 
     task: str = "worlds/table"
     real_time_factor: float = 0.0
     publish_rate_hz: float = 25.0
     unwatched_rate_hz: float = 2.0
+    min_publish_interval_s: float = 0.02
     max_trajectory_duration_s: float = SimSettings.max_trajectory_duration_s
     max_trajectory_points: int = SimSettings.max_trajectory_points
 
@@ -71,7 +75,7 @@ class SimulatorNode:
         self.sim.observer_period_s = 1.0 / settings.publish_rate_hz
         self.publisher = SimPublisher(self.task)
         self.sim.observer = self._observe
-        self._observed = 0
+        self._observed, self._published_at = 0, -math.inf
         self.jobs = JobQueue()
         self.trajectories: list[Job] = []  # goals waiting for their start time
         self.clock_offset_s = 0.0
@@ -142,12 +146,16 @@ class SimulatorNode:
             self._resync()
 
     def _observe(self, _sim) -> None:
+        if self.settings.real_time_factor > 0:
+            self._pace(self.settings.real_time_factor)
+        now = time.monotonic()
+        if now - self._published_at < self.settings.min_publish_interval_s:
+            return  # running faster than real time: nobody needs more than this many a wall second
+        self._published_at = now
         self._observed += 1
         every = max(1, round(self.settings.publish_rate_hz / max(self.settings.unwatched_rate_hz, 1e-3)))
         watched = self.publisher.tf.pub_tf.get_num_connections() > 0
         self.publisher.publish(self, state=watched or self._observed % every == 0)
-        if self.settings.real_time_factor > 0:
-            self._pace(self.settings.real_time_factor)
 
     def _pace(self, factor: float) -> None:
         ahead = (self.sim.time_s - self._sim_start) / factor - (time.monotonic() - self._wall_start)
@@ -194,6 +202,7 @@ class SimulatorNode:
 
 def main() -> int:
     rospy.init_node("simulator")
+    own_clock()
     bridge_logging()
     node = SimulatorNode(settings_from_params(Settings))
     rospy.loginfo("simulator: %s ready (%d parts)", node.task.name, len(node.task.parts))
