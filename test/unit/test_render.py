@@ -63,3 +63,22 @@ def test_rendered_scene_shows_robot_and_parts(tmp_path):
     for rgb in render.PART_RGBS[: len(task.parts)]:
         hue = np.abs(pixels / 255.0 - np.array(rgb)).max(axis=-1) < 0.12
         assert hue.sum() > 20, rgb  # every part is visible in its colour
+
+
+def test_the_final_frame_of_an_unchanged_state_is_the_last_picture_titled_anew(tmp_path, monkeypatch):
+    """The worker draws a state once: the final frame after the last step only gets a new title."""
+    task = load_task(WORLDS / "three_blocks")
+    drawn = []
+    real_draw = render.draw
+    monkeypatch.setattr(render, "draw", lambda *a: drawn.append(1) or real_draw(*a))
+    state, poses = render.RobotState(), {p.name: p.goal for p in task.parts}
+    root = str(task.root.resolve())
+    args = (state.q, state.gap, poses)
+    first = step_images._render_job(root, str(tmp_path / "step.png"), *args, "step 3")
+    final = step_images._render_job(root, str(tmp_path / "final.png"), *args, "assembled")
+    moved = {**poses, task.parts[0].name: task.parts[0].initial}
+    step_images._render_job(root, str(tmp_path / "other.png"), state.q, state.gap, moved, "other")
+    assert len(drawn) == 2
+    a, b = (np.asarray(Image.open(p).convert("RGB"), dtype=int) for p in (first, final))
+    below_title = slice(60, None)
+    assert np.array_equal(a[below_title], b[below_title]) and not np.array_equal(a, b)

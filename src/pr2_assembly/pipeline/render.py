@@ -144,6 +144,23 @@ def render(path: Path, task, state: RobotState, part_poses: dict, title: str = "
     Parts missing from ``part_poses`` are drawn at their initial pose; every goal is drawn as a
     translucent ghost on top. Returns ``path`` (an RGB PNG of :data:`IMAGE_SIZE_PX`).
     """
+    return save(draw(task, state, part_poses), path, title)
+
+
+def save(image, path: Path, title: str = "") -> Path:
+    """Write a :func:`draw` picture (a copy, titled) to the PNG ``path``; returns ``path``."""
+    from PIL import ImageDraw
+
+    image = image.copy()
+    if title:
+        _title(ImageDraw.Draw(image), title)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    image.save(path)
+    return path
+
+
+def draw(task, state: RobotState, part_poses: dict):
+    """The untitled picture (a PIL RGB image of :data:`IMAGE_SIZE_PX`) of :func:`render`."""
     from PIL import Image, ImageDraw
 
     camera = Camera.orbit()
@@ -159,12 +176,7 @@ def render(path: Path, task, state: RobotState, part_poses: dict, title: str = "
     overlay = Image.new("RGBA", size, (0, 0, 0, 0))
     _fill(ImageDraw.Draw(overlay), camera, triangles[~solid], colours[~solid], size)
     image = Image.alpha_composite(image.convert("RGBA"), overlay).convert("RGB")
-    image = image.resize(IMAGE_SIZE_PX, Image.LANCZOS)
-    if title:
-        _title(ImageDraw.Draw(image), title)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    image.save(path)
-    return path
+    return image.resize(IMAGE_SIZE_PX, Image.LANCZOS)
 
 
 @dataclass(frozen=True)

@@ -27,14 +27,26 @@ GIF_FRAME_MS = 1000
 
 
 def _render_job(task_root: str, path: str, q: dict, gap: dict, poses: dict, title: str) -> str:
-    """Worker side: load the task (cached per process) and draw one picture."""
+    """Worker side: load the task (cached per process) and draw one picture; a picture of the
+    state just drawn (the final frame after the last step) is the same one, titled anew."""
     from pr2_assembly.pipeline import render
 
     task = _task(task_root)
-    return str(render.render(Path(path), task, RobotState(q, gap), poses, title))
+    key = _state_key(task_root, q, gap, poses)
+    if _LAST[0] != key:
+        _LAST[:] = [key, render.draw(task, RobotState(q, gap), poses)]
+    return str(render.save(_LAST[1], Path(path), title))
+
+
+def _state_key(task_root: str, q: dict, gap: dict, poses: dict) -> tuple:
+    """What a picture shows, exactly (no rounding: only an unchanged state reuses one)."""
+    arrays = [np.asarray(q[s], dtype=float).tobytes() for s in sorted(q)]
+    arrays += [np.asarray(poses[n], dtype=float).tobytes() for n in sorted(poses)]
+    return (task_root, tuple(sorted(gap.items())), tuple(sorted(poses)), tuple(arrays))
 
 
 _TASKS: dict = {}
+_LAST: list = [None, None]  # (state key, untitled picture) of the worker's last drawing
 
 
 def _task(root: str):
