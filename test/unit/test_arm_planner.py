@@ -220,8 +220,9 @@ def test_every_world_through_the_pipeline(world):
     replay(task, steps[:done], paths[:done], plan)
 
 
-def test_joint_move_goes_around_an_obstacle_with_rrtconnect():
-    from pr2_assembly.arm_planning import arm_paths
+def _box_on_the_straight_line(seed: int):
+    """(ctx, q_a, q_b): HOME to a low reach of the right arm, a box where the straight joint
+    line between them puts the wrist."""
     from pr2_assembly.arm_planning.arm_paths import ArmContext
     from pr2_assembly.model.shapes import box_mesh
 
@@ -232,10 +233,17 @@ def test_joint_move_goes_around_an_obstacle_with_rrtconnect():
     target[:3, 3] = (0.6, -0.3, -0.2)
     q_b = KIN["right"].ik(target, q_a).q
     wrist = (torso @ KIN["right"].link_poses(0.5 * (q_a + q_b))["r_wrist_roll_link"])[:3, 3]
-    obstacles = [("box", box_mesh((0.1, 0.1, 0.1)), translation(*wrist))]  # on the straight line
+    obstacles = [("box", box_mesh((0.1, 0.1, 0.1)), translation(*wrist))]
     checker = ArmCollisionChecker(obstacles, [], torso, np.eye(4))
     checker.set_static_arm("left", home("left"))
-    ctx = ArmContext(KIN, checker, 0.25, seed=3, time_budget_s=4.0)
+    return ArmContext(KIN, checker, 0.25, seed=seed, time_budget_s=4.0), q_a, q_b
+
+
+def test_joint_move_goes_around_an_obstacle_with_rrtconnect():
+    from pr2_assembly.arm_planning import arm_paths
+
+    ctx, q_a, q_b = _box_on_the_straight_line(seed=3)
+    checker = ctx.checker
     assert checker.check({"right": (0.5 * (q_a + q_b), 0.0)})
     path, reason = arm_paths.joint_move(ctx, {"right": q_a}, {"right": q_b}, {"right": 0.0})
     assert path is not None, reason
@@ -250,23 +258,11 @@ def test_joint_move_chords_are_clear_at_the_fine_step_and_only_bulges_are_rechec
     at JOINT_CHECK_STEP_RAD (what the played spline's check skips); a straight timed move has no
     sample off its chords, a corner has some, and those are the ones checked."""
     from pr2_assembly.arm_planning import arm_paths, arm_verify
-    from pr2_assembly.arm_planning.arm_paths import ArmContext
     from pr2_assembly.arm_planning.arm_types import JOINT_CHECK_STEP_RAD, timed_segment
     from pr2_assembly.arm_planning.timing import hermite_between
-    from pr2_assembly.model.shapes import box_mesh
 
-    torso = translation(-0.05, 0.0, 0.990675)
-    q_a = home("right")
-    target = np.eye(4)
-    target[:3, :3] = np.array([[0, 0, -1], [0, 1, 0], [1, 0, 0]], dtype=float).T
-    target[:3, 3] = (0.6, -0.3, -0.2)
-    q_b = KIN["right"].ik(target, q_a).q
-    wrist = (torso @ KIN["right"].link_poses(0.5 * (q_a + q_b))["r_wrist_roll_link"])[:3, 3]
-    checker = ArmCollisionChecker(
-        [("box", box_mesh((0.1, 0.1, 0.1)), translation(*wrist))], [], torso, np.eye(4)
-    )
-    checker.set_static_arm("left", home("left"))
-    ctx = ArmContext(KIN, checker, 0.25, seed=5, time_budget_s=4.0)
+    ctx, q_a, q_b = _box_on_the_straight_line(seed=5)
+    checker = ctx.checker
     path, reason = arm_paths.joint_move(ctx, {"right": q_a}, {"right": q_b}, {"right": 0.0})
     assert path is not None, reason
     for a, b in itertools.pairwise(path):
