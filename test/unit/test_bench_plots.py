@@ -50,3 +50,13 @@ def test_every_figure_is_drawn_from_its_data(tmp_path):
 
 def test_missing_data_skips_its_figure(tmp_path):
     assert bench_plots.draw(data_dir=tmp_path, plots_dir=tmp_path / "plots") == []
+
+
+def test_the_bench_command_line_parses_every_bench_and_its_options():
+    """``rosrun pr2_assembly bench`` builds its parser (a duplicated option broke every bench)."""
+    from pr2_assembly.cli import bench
+
+    for which in bench.BENCHES:
+        assert bench.parser().parse_args([which]).which == which
+    args = bench.parser().parse_args(["all", "--seeds", "3", "--compare-seeds", "1", "--worlds", "table"])
+    assert (args.seeds, args.compare_seeds, args.worlds) == (3, 1, "table")

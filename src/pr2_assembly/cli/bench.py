@@ -148,21 +148,25 @@ BENCHES = {
 }
 
 
-def main(argv=None) -> int:
+def parser() -> argparse.ArgumentParser:
+    """The bench command line (``rosrun pr2_assembly bench WHICH [options]``)."""
     parser = argparse.ArgumentParser(prog="bench", description=__doc__)
     parser.add_argument("which", choices=sorted(BENCHES))
     parser.add_argument("--seeds", type=int, default=20, help="seeds per world (object, all)")
     parser.add_argument("--ik-samples", type=int, default=10000)
     parser.add_argument("--worlds", default="", help="all: only these worlds (comma-separated)")
-    parser.add_argument("--compare-seeds", type=int, default=5, help="all: seeds of the comparisons")
     parser.add_argument("--msl-seeds", type=int, default=10, help="seeds per MSL problem (msl)")
     parser.add_argument("--msl-budget", type=float, default=10.0, help="s per planning call (msl)")
     parser.add_argument(
         "--compare-seeds", type=int, default=5, help="seeds per world of the comparison configurations (all)"
     )
     parser.add_argument("--no-write", action="store_true", help="do not update bench/RESULTS.md")
+    return parser
+
+
+def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = parser.parse_args(argv)
+    args = parser().parse_args(argv)
     started, load_before = time.perf_counter(), os.getloadavg()[0]
     rows, last_line = BENCHES[args.which](args)
     elapsed = time.perf_counter() - started
