@@ -99,3 +99,22 @@ def test_a_step_after_a_base_move_gets_a_picture_of_the_base_first(tmp_path):
     assert names == ["step_01_block_a.png", "step_02_block_a_0base.png", "step_02_block_a.png",
                      "step_03_block_a.png", "final.png"]  # fmt: skip
     assert images.state.base == pytest.approx((-0.3, 0.2, 0.5, 0.25))
+
+
+def test_the_final_frame_of_an_unchanged_state_is_the_last_picture_titled_anew(tmp_path, monkeypatch):
+    """The worker draws a state once: the final frame after the last step only gets a new title."""
+    task = load_task(WORLDS / "three_blocks")
+    drawn = []
+    real_draw = render.draw
+    monkeypatch.setattr(render, "draw", lambda *a: drawn.append(1) or real_draw(*a))
+    state, poses = render.RobotState(), {p.name: p.goal for p in task.parts}
+    root = str(task.root.resolve())
+    args = (state.q, state.gap, poses)
+    first = step_images._render_job(root, str(tmp_path / "step.png"), *args, "step 3")
+    final = step_images._render_job(root, str(tmp_path / "final.png"), *args, "assembled")
+    moved = {**poses, task.parts[0].name: task.parts[0].initial}
+    step_images._render_job(root, str(tmp_path / "other.png"), state.q, state.gap, moved, "other")
+    assert len(drawn) == 2
+    a, b = (np.asarray(Image.open(p).convert("RGB"), dtype=int) for p in (first, final))
+    below_title = slice(60, None)
+    assert np.array_equal(a[below_title], b[below_title]) and not np.array_equal(a, b)
