@@ -11,7 +11,7 @@ import trimesh
 from conftest import WORLDS
 
 from pr2_assembly import arm_planning, base_planning, object_planning, task_planning
-from pr2_assembly.arm_planning.grasp_load import MAX_CARRY_UTILISATION
+from pr2_assembly.arm_planning import MAX_CARRY_UTILISATION
 from pr2_assembly.base_planning import carry, placement
 from pr2_assembly.model import RobotSetup, load_task
 from pr2_assembly.model.collision import CollisionWorld

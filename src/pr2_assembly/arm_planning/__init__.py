@@ -21,7 +21,7 @@ from pr2_assembly.arm_planning.arm_types import (
     MotionSegment,
     StepMotion,
 )
-from pr2_assembly.arm_planning.grasp_load import one_arm_can_hold
+from pr2_assembly.arm_planning.grasp_load import MAX_CARRY_UTILISATION, carry_utilisation, one_arm_can_hold
 from pr2_assembly.arm_planning.grasps import candidates, propose_grasps, proposed_grasps
 from pr2_assembly.arm_planning.ik_follow import (
     PathCheck,
@@ -36,6 +36,7 @@ __all__ = [
     "CALL_BUDGET_S",
     "DEFAULT_MAX_JOINT_STEP_RAD",
     "GRIPPER_ACTION_S",
+    "MAX_CARRY_UTILISATION",
     "ArmContext",
     "ArmPlan",
     "GripperCommand",
@@ -44,6 +45,7 @@ __all__ = [
     "PathCheck",
     "StepMotion",
     "candidates",
+    "carry_utilisation",
     "escape",
     "first_solutions",
     "follow_path",

@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import trimesh
 
-from pr2_assembly.arm_planning.grasp_load import MAX_CARRY_UTILISATION, carry_utilisation
+from pr2_assembly.arm_planning import MAX_CARRY_UTILISATION, carry_utilisation
 from pr2_assembly.base_planning import base_motion, placement
 from pr2_assembly.base_planning.robot_body import RobotBody
 from pr2_assembly.model import RobotSetup, Task
