@@ -220,6 +220,16 @@ def test_every_world_through_the_pipeline(world):
     replay(task, steps[:done], paths[:done], plan)
 
 
+@pytest.mark.parametrize("seed", [2, 4, 7])
+def test_the_tables_first_leg_beside_the_standing_board_has_a_grasp(seed):
+    """Seeds whose 8 best proposals all came from above, where the real-size forearm meets the
+    board rack (PLANNER_PROPOSALS): the first leg plans, and its grasp clears the board."""
+    task, steps, paths = _pipeline("table")
+    plan = arm_planner.plan(task, steps[:1], paths[:1], seed=seed)
+    assert plan.success, plan.message
+    check_segments(plan)
+
+
 def _box_on_the_straight_line(seed: int):
     """(ctx, q_a, q_b): HOME to a low reach of the right arm, a box where the straight joint
     line between them puts the wrist."""

@@ -230,11 +230,18 @@ def _rank(found, mesh, up, part_object, max_grasps: int) -> tuple[Grasp, ...]:
     return tuple(grasps)
 
 
+PLANNER_PROPOSALS = 16
+"""Proposals the arm planner gets a part. With 8 the table's first leg, beside the standing top
+board, had no grasp the real-size forearm could take on 3 of 8 seeds (the 8 best all come from
+above, where the forearm meets the board); with 16, 12 of 12 (seeds 0-11), at ~40 ms a proposal
+that fails at the pick."""
+
+
 def proposed_grasps(part: Part, pose: np.ndarray | None = None, seed: int = 0) -> tuple[Grasp, ...]:
     """Proposals on a part's mesh, ranked for the part at ``pose`` (default: its initial pose)."""
     pose = part.initial if pose is None else pose
     up = pose[:3, :3].T @ np.array([0.0, 0.0, 1.0])
-    return propose_grasps(part.mesh, up_in_part=up, seed=seed)
+    return propose_grasps(part.mesh, up_in_part=up, max_grasps=PLANNER_PROPOSALS, seed=seed)
 
 
 # ----------------------------------------------------------------------------- grasp choice
