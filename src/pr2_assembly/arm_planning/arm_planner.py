@@ -242,7 +242,10 @@ def plan_step(planner: _Planner, step, path) -> StepMotion | Failure:
 
 
 def _best_failure(failures: list[Failure], unholdable: list[str], rejected: str = "") -> Failure:
-    note = f"; one arm cannot hold grasp(s) {', '.join(unholdable)}" if unholdable else ""
+    singles = [n for n in unholdable if not n.startswith("pair ")]
+    pairs = [n.removeprefix("pair ") for n in unholdable if n.startswith("pair ")]
+    note = f"; one arm cannot hold grasp(s) {', '.join(singles)}" if singles else ""
+    note += f"; two arms cannot hold pair(s) {', '.join(pairs)}" if pairs else ""
     note += rejected
     if not failures:
         return Failure(ErrorCode.NO_GRASP, f"no usable grasp{note}", "grasp", -1)

@@ -65,7 +65,7 @@ def grasp_sets(part, dense: np.ndarray, seed: int, world, rejected: list):
 
 
 def rejection_note(rejected: list[str]) -> str:
-    """``"; N proposal(s) hit the scene (first: ...)"`` or ``""``."""
+    """``"; N proposal(s) rejected ... (best: ...)"`` (the best-ranked rejected one), or ``""``."""
     if not rejected:
         return ""
-    return f"; {len(rejected)} proposal(s) rejected against the scene (first: {rejected[0]})"
+    return f"; {len(rejected)} proposal(s) rejected against the scene (best: {rejected[0]})"

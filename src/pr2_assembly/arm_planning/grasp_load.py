@@ -164,3 +164,43 @@ def carry_utilisation(part, grasp, times, tool_poses) -> float:
     acc[1:-1] = (com[2:] - 2.0 * com[1:-1] + com[:-2]) / dt**2
     wrench = load_wrench(part, grasp, patch, poses[:, :3, :3], acc)
     return float(np.max(utilisation(patch, wrench)))
+
+
+def pair_utilisation(part, grasps: dict, orientations=None) -> float:
+    """Largest static load ratio of either gripper when two hold the part (> 1 slips).
+
+    The weight is shared by the lever rule along the line between the two contact patches (a
+    beam on two supports: each gripper carries the share of the weight its patch is nearer to),
+    and the moment of the weight about that line, which no force on it can balance, is split
+    equally between the two grippers as torques about their patches.
+
+    Parameters
+    ----------
+    grasps : dict
+        Side -> Grasp of the two arms.
+    orientations : (M, 3, 3) array_like, optional
+        World rotations of the part; default: its initial and goal orientations.
+    """
+    held = [(g, contact_patch(part.mesh, g)) for g in grasps.values()]
+    if len(held) != 2 or any(patch is None for _g, patch in held):
+        return math.inf
+    if orientations is None:
+        orientations = np.stack([part.initial[:3, :3], part.goal[:3, :3]])
+    weight = part.mass * GRAVITY * np.array([0.0, 0.0, 1.0])  # what the grippers apply, world
+    worst = 0.0
+    for rotation in np.asarray(orientations, dtype=float):
+        centres = [rotation @ (g.tool_in_part[:3, :3] @ p.centre + g.tool_in_part[:3, 3]) for g, p in held]
+        com = rotation @ np.asarray(part.mesh.center_mass)
+        span = centres[1] - centres[0]
+        t = float(np.clip((com - centres[0]) @ span / max(span @ span, 1e-12), 0.0, 1.0))
+        torque = 0.5 * np.cross(com - (centres[0] + t * span), weight)
+        for (grasp, patch), share in zip(held, (1.0 - t, t)):
+            tool = rotation @ grasp.tool_in_part[:3, :3]
+            wrench = np.hstack([tool.T @ (share * weight), tool.T @ torque])
+            worst = max(worst, float(utilisation(patch, wrench)[0]))
+    return worst
+
+
+def pair_can_hold(part, grasps: dict, orientations=None) -> bool:
+    """True if two grippers hold the part over the orientations with :data:`HOLD_MARGIN` to spare."""
+    return pair_utilisation(part, grasps, orientations) <= HOLD_MARGIN

@@ -20,7 +20,7 @@ from pr2_assembly.arm_planning.grasp_load import GRIPPER_FRICTION as GRIPPER_FRI
 from pr2_assembly.arm_planning.grasp_load import GRIPPER_SQUEEZE_N as GRIPPER_SQUEEZE_N
 from pr2_assembly.arm_planning.grasp_load import HOLD_MARGIN as HOLD_MARGIN
 from pr2_assembly.arm_planning.grasp_load import grasp_utilisation as grasp_utilisation
-from pr2_assembly.arm_planning.grasp_load import one_arm_can_hold
+from pr2_assembly.arm_planning.grasp_load import one_arm_can_hold, pair_can_hold
 from pr2_assembly.model import Grasp, Part
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.geometry import invert
@@ -40,6 +40,10 @@ SEAM_GAP_M = 0.001
 DISTINCT_M = 0.03
 """Proposals closer than this (same axes) count as one."""
 ANTIPODAL_COS = math.cos(math.radians(10.0))
+PAIR_GRASPS = 8
+"""Extra proposals placed for two-arm pairs (a panel too heavy for one gripper)."""
+PAIR_HALF_SPAN_M = 0.12
+"""Where pair proposals go: this far to either side of the centre of mass, across the approach."""
 
 
 def gripper_commands(grasps: dict) -> tuple[list, list]:
@@ -213,6 +217,8 @@ def _sample_surface(mesh, count: int, rng):
 
 
 def _rank(found, mesh, up, part_object, max_grasps: int) -> tuple[Grasp, ...]:
+    """Singles near the centre of mass (from above first), then for two-arm pairs the best
+    singles slid :data:`PAIR_HALF_SPAN_M` either way along their edge (:func:`_pair_poses`)."""
     com = np.asarray(mesh.center_mass)
 
     def score(item):
@@ -220,14 +226,38 @@ def _rank(found, mesh, up, part_object, max_grasps: int) -> tuple[Grasp, ...]:
         return -(pose[:3, 0] @ -up) + 2.0 * np.linalg.norm(pose[:3, 3] - com)
 
     chosen, grasps = [], []
-    for pose, width in sorted(found, key=score):
-        if len(grasps) >= max_grasps or _is_duplicate(pose, chosen):
-            continue
-        if _gripper_clear(part_object, pose, width):
+
+    def keep(pose, width) -> None:
+        if not _is_duplicate(pose, chosen) and _gripper_clear(part_object, pose, width):
             chosen.append(pose)
             grasps.append(Grasp(f"auto_{len(grasps)}", "any", pose, float(width)))
+
+    for pose, width in sorted(found, key=score):
+        if len(grasps) >= max_grasps:
+            break
+        keep(pose, width)
+    for pose, width in _pair_poses(found, list(grasps), PAIR_GRASPS):
+        keep(pose, width)
     _LOG.debug("proposed %d grasps from %d candidates", len(grasps), len(found))
     return tuple(grasps)
+
+
+def _pair_poses(found, singles: list[Grasp], count: int) -> list:
+    """Up to ``count`` candidates (pose, width): each single of a new approach direction, slid
+    :data:`PAIR_HALF_SPAN_M` to either side along its tool z (the edge the fingers are over)."""
+    picked, directions = [], []
+    for single in singles:
+        base = single.tool_in_part
+        if len(picked) >= count or any(base[:3, 0] @ d > 0.98 for d in directions):
+            continue
+        directions.append(base[:3, 0])
+        same = [(p, w) for p, w in found if p[:3, 0] @ base[:3, 0] > 0.98]
+        for sign in (1.0, -1.0):
+            offsets = [(p[:3, 3] - base[:3, 3]) @ base[:3, :3] for p, _w in same]
+            errors = [abs(d[2] - sign * PAIR_HALF_SPAN_M) + 2.0 * np.abs(d[:2]).sum() for d in offsets]
+            if errors and min(errors) < DISTINCT_M:
+                picked.append(same[int(np.argmin(errors))])
+    return picked[:count]
 
 
 def proposed_grasps(part: Part, pose: np.ndarray | None = None, seed: int = 0) -> tuple[Grasp, ...]:
@@ -261,7 +291,7 @@ def _preferred_sides(task, part_pose: np.ndarray) -> tuple[str, str]:
 
 
 def candidates(task, part, grasps, dense: np.ndarray) -> tuple[list[Candidate], list[str]]:
-    """Candidates in trial order, and notes on grasps one arm cannot hold."""
+    """Candidates in trial order, and notes on grasps (and automatic pairs) that do not hold."""
     orientations = dense[:, :3, :3]
     singles, notes = [], []
     for side in _preferred_sides(task, dense[0]):
@@ -278,21 +308,27 @@ def candidates(task, part, grasps, dense: np.ndarray) -> tuple[list[Candidate], 
         for right, left in part.grasp_pairs
         if right in by_name and left in by_name
     ]
-    return singles + (pairs or _auto_pairs(grasps, dense[0])), notes
+    if not pairs:
+        auto = _auto_pairs(grasps, dense[0])
+        pairs = [c for c in auto if pair_can_hold(part, c.grasps, orientations)]
+        notes += [f"pair {c.label}" for c in auto if c not in pairs]
+    return singles + pairs, notes
 
 
 def _auto_pairs(grasps, part_pose: np.ndarray) -> list[Candidate]:
-    """Two-arm pairs from single grasps: the right hand on the right, tool points >= 15 cm apart."""
+    """Two-arm pairs from single grasps: the right hand on the right, tool points >= 15 cm apart;
+    both hands from the same side first (along one edge of a panel), then the widest."""
     pairs = []
     for a in grasps:
         for b in grasps:
-            pa, pb = (part_pose @ a.tool_in_part)[:3, 3], (part_pose @ b.tool_in_part)[:3, 3]
-            if a is b or a.arm == "left" or b.arm == "right" or pa[1] >= pb[1]:
+            ta, tb = part_pose @ a.tool_in_part, part_pose @ b.tool_in_part
+            if a is b or a.arm == "left" or b.arm == "right" or ta[1, 3] >= tb[1, 3]:
                 continue
-            if np.linalg.norm(pa - pb) >= 0.15:
-                pairs.append((np.linalg.norm(pa - pb), Candidate({"right": a, "left": b})))
-    pairs.sort(key=lambda item: -item[0])
-    return [c for _, c in pairs[:MAX_AUTO_PAIRS]]
+            span = float(np.linalg.norm(ta[:3, 3] - tb[:3, 3]))
+            if span >= 0.15:
+                pairs.append((ta[:3, 0] @ tb[:3, 0] < 0.9, -span, Candidate({"right": a, "left": b})))
+    pairs.sort(key=lambda item: item[:2])
+    return [c for *_key, c in pairs[:MAX_AUTO_PAIRS]]
 
 
 def part_grasps(part: Part, seed: int = 0) -> tuple[Grasp, ...]:

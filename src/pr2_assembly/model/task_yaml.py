@@ -9,7 +9,7 @@ import yaml
 
 from pr2_assembly.model.connections import read_contacts
 from pr2_assembly.model.errors import TaskFileError
-from pr2_assembly.model.solids import solid_volume
+from pr2_assembly.model.solids import solid_centre, solid_volume
 from pr2_assembly.model.task import (
     ARM_CHOICES,
     DEFAULT_DENSITY,
@@ -124,6 +124,7 @@ def _part(meshes, file: str, item, index: int) -> Part:
     name = _name(item, file, where)
     where = f"parts[{name}]"
     mesh, mesh_file = meshes(item["mesh"], file, f"{where}.mesh")
+    mesh.center_mass = solid_centre(mesh)  # an open mesh's own centre is that of its surface
     grasps = tuple(_grasp(file, g, f"{where}.grasps[{i}]") for i, g in enumerate(item.get("grasps", [])))
     _check_unique([g.name for g in grasps], file, f"{where}.grasps")
     return Part(
