@@ -1,11 +1,11 @@
-"""Parts and obstacles in the ODE world: box geoms from the meshes, masses, sleeping.
+"""Parts and obstacles in the ODE world: geoms from the meshes, masses, sleeping.
 
 Every mesh is cut into the planners' solid pieces (:func:`pr2_assembly.model.solids.solid_pieces`:
 exact boxes, and the convex pieces of a CoACD decomposition for concave, open or hollow meshes);
-Debian's PyODE is built without trimesh or convex geoms, so each convex piece collides as its
-box (:func:`pr2_assembly.model.solids.fitted_box`). A hollow frame stays hollow, an L-shaped
-panel stays an L. A part is one body whose frame is at its centre of mass,
-with the part's axes; its mass (``part.mass``) is spread over the boxes by volume, and
+Debian's PyODE is built without trimesh or convex geoms, so each convex piece collides as the
+box or cylinder fitted to it (:mod:`sim_shapes`). A hollow frame stays hollow, an L-shaped
+panel stays an L, a round top is a disc. A part is one body whose frame is at its centre of mass,
+with the part's axes; its mass (``part.mass``) is spread over the primitives by volume, and
 :meth:`SimPart.pose` reports the mesh frame. Obstacles are static geoms.
 Units: m, kg; poses are 4x4 world arrays.
 """
@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import ode
 
-from pr2_assembly.model.solids import fitted_box, solid_pieces
 from pr2_assembly.simulation import sim_robot as sr
+from pr2_assembly.simulation.sim_shapes import primitives_of
 
 
 @dataclass(eq=False)
@@ -61,36 +61,22 @@ class SimPart:
             geom.setCollideBits(sr.COLLIDE_BITS[category])
 
 
-def boxes_of(mesh) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Box pieces ``(extents (3,), pose (4, 4) in the mesh frame)``; convex pieces become their OBB."""
-    boxes = []
-    for piece in solid_pieces(mesh):
-        if piece.kind == "box":
-            boxes.append((np.asarray(piece.extents, float), np.asarray(piece.pose, float)))
-        else:
-            box = fitted_box(piece.mesh)
-            boxes.append((np.asarray(box.extents, float), np.asarray(box.pose, float)))
-    return boxes
-
-
 def part_mass(part) -> tuple[list, np.ndarray, np.ndarray]:
-    """Box pieces, centre of mass (3,) and inertia (3, 3) about it, part frame (mass by volume)."""
-    boxes = boxes_of(part.mesh)
-    volumes = np.array([np.prod(e) for e, _p in boxes])
+    """Primitives, centre of mass (3,) and inertia (3, 3) about it, part frame (mass by volume)."""
+    shapes = primitives_of(part.mesh)
+    volumes = np.array([shape.volume for shape in shapes])
     masses = part.mass * volumes / volumes.sum()
-    items = [
-        (m, p[:3, 3], p[:3, :3] @ sr.box_inertia(m, e) @ p[:3, :3].T) for m, (e, p) in zip(masses, boxes)
-    ]
+    items = [(m, shape.pose[:3, 3], shape.inertia(m)) for m, shape in zip(masses, shapes)]
     _total, com, inertia = sr.rigid_mass(items)
-    return boxes, com, inertia
+    return shapes, com, inertia
 
 
 def obstacle_geoms(space, obstacle) -> list:
-    """Static box geoms of an obstacle (category ``CAT_STATIC``)."""
+    """Static geoms of an obstacle (category ``CAT_STATIC``)."""
     geoms = []
-    for piece_extents, piece_pose in boxes_of(obstacle.mesh):
-        geom = ode.GeomBox(space, tuple(piece_extents.tolist()))
-        pose = obstacle.pose @ piece_pose
+    for shape in primitives_of(obstacle.mesh):
+        geom = shape.geom(space)
+        pose = obstacle.pose @ shape.pose
         geom.setPosition(pose[:3, 3].tolist())
         geom.setRotation(pose[:3, :3].reshape(9).tolist())
         geom.setCategoryBits(sr.CAT_STATIC)
@@ -101,18 +87,18 @@ def obstacle_geoms(space, obstacle) -> list:
 
 
 def make_part(world, space, part) -> SimPart:
-    """A dynamic body with the part's box geoms, at its initial pose."""
-    boxes, com, inertia = part_mass(part)
+    """A dynamic body with the part's geoms, at its initial pose."""
+    shapes, com, inertia = part_mass(part)
     body = ode.Body(world)
     body.setMass(sr.ode_mass(part.mass, inertia))
     frame = part.initial.copy()
     frame[:3, 3] += frame[:3, :3] @ com
     sr.set_body_pose(body, frame)
     geoms = []
-    for extents, pose in boxes:
-        geom = ode.GeomBox(space, tuple(extents.tolist()))
+    for shape in shapes:
+        geom = shape.geom(space)
         geom.setBody(body)
-        offset = pose.copy()
+        offset = shape.pose.copy()
         offset[:3, 3] -= com
         sr.place_geom_offset(geom, offset)
         geom.setCategoryBits(sr.CAT_PART)
