@@ -27,11 +27,13 @@ CYLINDER_GAIN = 0.9
 @dataclass(frozen=True)
 class Primitive:
     """A box (``size`` = extents (3,)) or a cylinder (``size`` = (radius, length), axis local z);
-    ``pose`` (4, 4) places its centre and axes in the mesh frame."""
+    ``pose`` (4, 4) places its centre and axes in the mesh frame. ``fitted``: stands for a CoACD
+    convex piece (which may stick out of the CAD surface), not an exact box of the mesh."""
 
     kind: str
     pose: np.ndarray
     size: tuple[float, ...]
+    fitted: bool = True
 
     @property
     def volume(self) -> float:
@@ -53,10 +55,13 @@ class Primitive:
         return rotation @ local @ rotation.T
 
     def geom(self, space):
-        """An ODE geom of this shape (unplaced)."""
+        """An ODE geom of this shape (unplaced), marked ``fitted`` for :mod:`sim_contacts`."""
         if self.kind == "box":
-            return ode.GeomBox(space, tuple(float(v) for v in self.size))
-        return ode.GeomCylinder(space, float(self.size[0]), float(self.size[1]))
+            geom = ode.GeomBox(space, tuple(float(v) for v in self.size))
+        else:
+            geom = ode.GeomCylinder(space, float(self.size[0]), float(self.size[1]))
+        geom.fitted = self.fitted
+        return geom
 
 
 def primitives_of(mesh) -> list[Primitive]:
@@ -65,7 +70,7 @@ def primitives_of(mesh) -> list[Primitive]:
     for piece in solid_pieces(mesh):
         if piece.kind == "box":
             extents = tuple(np.asarray(piece.extents, float))
-            out.append(Primitive("box", np.asarray(piece.pose, float), extents))
+            out.append(Primitive("box", np.asarray(piece.pose, float), extents, fitted=False))
         else:
             out.append(fitted_primitive(piece.mesh))
     return out

@@ -7,6 +7,9 @@ friction-limited constraints (:mod:`sim_grasp`); trajectories are checked and tr
 :mod:`sim_trajectory`. Robot links never collide with each other or with the base. Resting free
 parts sleep (frozen, tested only against arms and awake parts) until something touches them.
 
+Contacts follow the task's rules (:mod:`sim_contacts`: mating parts overlap up to the contact
+tolerance, listed overlaps are ignored once seated, fastened pairs do not collide).
+
 Interface (a PR2 in Gazebo; the ROS node wraps it): :meth:`Simulation.execute`, :meth:`execute_many`
 (FollowJointTrajectory), :meth:`execute_base` (base controller, torso), :meth:`command_gripper`,
 joint/link/part states, :meth:`reset`, :meth:`run_until_settled` and :meth:`evaluate`. Invalid
@@ -26,7 +29,7 @@ from pr2_assembly.model import Task
 from pr2_assembly.model.errors import RequestError
 from pr2_assembly.model.fastening import fastened_partners
 from pr2_assembly.model.geometry import pose_error, rotation_angle
-from pr2_assembly.simulation import sim_drive, sim_grasp
+from pr2_assembly.simulation import sim_contacts, sim_drive, sim_grasp
 from pr2_assembly.simulation import sim_parts as sp
 from pr2_assembly.simulation import sim_robot as sr
 from pr2_assembly.simulation import sim_trajectory as st
@@ -126,6 +129,7 @@ class Simulation:
         self.observer = None  # optional callable(sim), called every observer_period_s of sim time
         self.observer_period_s = 0.04
         self.fasten_partners = fastened_partners(task)  # part -> parts it is fixed to when seated
+        self.contact_rules = sim_contacts.ContactRules(task)  # margins of mating parts, overlaps
         self.reset()
 
     # ------------------------------------------------------------------ building
@@ -152,8 +156,8 @@ class Simulation:
         self.fixed_pairs: set[frozenset] = set()  # {part, part} fixed together: no contacts
         self.slips: list[tuple[float, str, str]] = []  # (time s, part, side)
         self.steps = 0
-        self._to_wake: list[str] = []
-        self._contact_mode = ode.ContactApprox1 | ode.ContactSoftERP | ode.ContactSoftCFM
+        self.to_wake: list[str] = []  # sleeping parts touched during the collide pass (sim_contacts)
+        self.contact_mode = ode.ContactApprox1 | ode.ContactSoftERP | ode.ContactSoftCFM
         self._sleep_steps = max(1, round(s.sleep_s / s.step_s))
         for side in ("right", "left"):
             self.robot.teleport(side, self._home(side))
@@ -181,9 +185,9 @@ class Simulation:
     def physics_step(self) -> None:
         """One step: contacts, ODE step, joint readings, grasp loads, sleeping, observer (the joint
         motors keep the speeds last set by :meth:`SimRobot.drive`)."""
-        self.space.collide(None, self._near)
-        while self._to_wake:
-            self.parts[self._to_wake.pop()].wake()
+        self.space.collide(None, lambda _data, g1, g2: sim_contacts.near(self, g1, g2))
+        while self.to_wake:
+            self.parts[self.to_wake.pop()].wake()
         self.world.step(self.settings.step_s)
         self.contacts.empty()
         self.steps += 1
@@ -197,45 +201,6 @@ class Simulation:
             and self.steps % max(1, round(self.observer_period_s / self.settings.step_s)) == 0
         ):
             self.observer(self)
-
-    def _near(self, _data, g1, g2) -> None:
-        b1, b2 = g1.getBody(), g2.getBody()
-        awake1, awake2 = b1 is not None and b1.isEnabled(), b2 is not None and b2.isEnabled()
-        if not (awake1 or awake2):
-            return
-        if (
-            self.fixed_pairs
-            and frozenset((getattr(g1, "owner", None), getattr(g2, "owner", None))) in self.fixed_pairs
-        ):
-            return  # fastened together (sim_fasten; not ode.areConnected: contact joints count there)
-        side1, side2 = getattr(g1, "side", None), getattr(g2, "side", None)
-        if side1 or side2:  # robot link against a part: skip the arms a part ignores
-            part = self.parts.get(getattr(g2 if side1 else g1, "owner", None))
-            if part is not None and (side1 or side2) in part.ignore_side:
-                return
-        s = self.settings
-        contacts = ode.collide(g1, g2)[: s.max_contacts]
-        if contacts and not (awake1 and awake2) and b1 is not None and b2 is not None:
-            b1, b2 = self._touch_sleeper(g1, b1, awake1, g2, b2)
-        for contact in contacts:
-            contact.setMode(self._contact_mode)
-            contact.setMu(s.mu)
-            contact.setSoftERP(s.contact_erp)
-            contact.setSoftCFM(s.contact_cfm)
-            ode.ContactJoint(self.world, self.contacts, contact).attach(b1, b2)
-
-    def _touch_sleeper(self, g1, b1, awake1: bool, g2, b2):
-        """An awake body touches a sleeping part: an arm or a moving part wakes it (after the
-        collide pass: the space is locked now); a slow part just leans on it as on a static body
-        (else two resting parts would keep waking each other)."""
-        mover, mover_geom, sleeper_geom = (b1, g1, g2) if awake1 else (b2, g2, g1)
-        lin_tol, ang_tol = self.settings.sleep_speed
-        if getattr(mover_geom, "side", None) or (
-            np.linalg.norm(mover.getLinearVel()) > lin_tol or np.linalg.norm(mover.getAngularVel()) > ang_tol
-        ):
-            self._to_wake.append(sleeper_geom.owner)
-            return b1, b2
-        return (b1, None) if awake1 else (None, b2)
 
     def _check_grasps(self) -> None:
         for key, grasp in list(self.grasps.items()):

@@ -1,0 +1,104 @@
+"""Contacts in the ODE world: which geom pairs touch, and how, per pair of parts.
+
+The task's contact rules hold in the simulator as in the planners:
+
+- parts that touch at their goals (mating parts: a shelf on its pins, a dowel in its hole, a
+  panel in its groove) may overlap by ``contact_tolerance_m`` where one of the two ODE pieces is
+  fitted to a CoACD convex piece (those stick out of the CAD surface by a fraction of a
+  millimetre, so a zero-clearance fit would jam): such a contact pushes only past that depth,
+  and the insertion slides. Exact box pieces collide exactly (a stack does not sink), and a part
+  resting on a fitted piece of its partner may sink into it by up to the tolerance;
+- a pair listed under ``overlaps`` (a connector drawn solid through its partner) makes no
+  contacts once seated, i.e. within its overlap depth (plus the seat tolerance) of its relative
+  goal pose, so the final insertion and the seated parts are not pushed apart;
+- a fastened pair (:mod:`sim_fasten`) makes no contacts at all.
+
+Units: m, rad; poses are 4x4 world arrays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import ode
+
+from pr2_assembly.model.fastening import touching_at_goal
+from pr2_assembly.model.geometry import invert, pose_error
+from pr2_assembly.simulation.sim_fasten import SEAT_ORIENTATION_RAD, SEAT_POSITION_M
+
+
+class ContactRules:
+    """Per pair of part names (frozensets): the contact margin (m) and the listed overlaps."""
+
+    def __init__(self, task):
+        goals = {p.name: p.goal for p in task.parts}
+        tolerance = task.contact_tolerance_m
+        self.margins = {frozenset(pair): tolerance for pair in touching_at_goal(task)}
+        self.overlaps = {}  # pair -> (a, b, relative goal pose of b in a (4, 4), depth m)
+        for a, b, depth in task.contacts.overlaps:
+            self.overlaps[frozenset((a, b))] = (a, b, invert(goals[a]) @ goals[b], float(depth))
+
+    def seated_overlap(self, sim, pair: frozenset) -> bool:
+        """True for a listed overlap whose parts are within its depth of their relative goal."""
+        a, b, relative, depth = self.overlaps[pair]
+        now = invert(sim.parts[a].pose()) @ sim.parts[b].pose()
+        dpos, drot = pose_error(now, relative)
+        return dpos <= depth + SEAT_POSITION_M and drot <= SEAT_ORIENTATION_RAD
+
+
+def near(sim, g1, g2) -> None:
+    """ODE's near callback for ``sim`` (a :class:`simulation.Simulation`): contact joints for a
+    colliding geom pair, under the task's :class:`ContactRules`."""
+    b1, b2 = g1.getBody(), g2.getBody()
+    awake1, awake2 = b1 is not None and b1.isEnabled(), b2 is not None and b2.isEnabled()
+    if not (awake1 or awake2):
+        return
+    pair = frozenset((getattr(g1, "owner", None), getattr(g2, "owner", None)))
+    if pair in sim.fixed_pairs:
+        return  # fastened together (sim_fasten; not ode.areConnected: contact joints count there)
+    rules = sim.contact_rules
+    if pair in rules.overlaps and rules.seated_overlap(sim, pair):
+        return
+    side1, side2 = getattr(g1, "side", None), getattr(g2, "side", None)
+    if side1 or side2:  # robot link against a part: skip the arms a part ignores
+        part = sim.parts.get(getattr(g2 if side1 else g1, "owner", None))
+        if part is not None and (side1 or side2) in part.ignore_side:
+            return
+    s = sim.settings
+    fitted = getattr(g1, "fitted", False) or getattr(g2, "fitted", False)
+    margin = rules.margins.get(pair, 0.0) if fitted else 0.0
+    contacts = _within_margin(ode.collide(g1, g2)[: s.max_contacts], margin)
+    if contacts and not (awake1 and awake2) and b1 is not None and b2 is not None:
+        b1, b2 = _touch_sleeper(sim, g1, b1, awake1, g2, b2)
+    for contact in contacts:
+        contact.setMode(sim.contact_mode)
+        contact.setMu(s.mu)
+        contact.setSoftERP(s.contact_erp)
+        contact.setSoftCFM(s.contact_cfm)
+        ode.ContactJoint(sim.world, sim.contacts, contact).attach(b1, b2)
+
+
+def _within_margin(contacts: list, margin: float) -> list:
+    """The contacts deeper than ``margin`` (m), their depth reduced by it."""
+    if margin <= 0.0:
+        return contacts
+    kept = []
+    for contact in contacts:
+        position, normal, depth, geom1, geom2 = contact.getContactGeomParams()
+        if depth > margin:
+            contact.setContactGeomParams(position, normal, depth - margin, geom1, geom2)
+            kept.append(contact)
+    return kept
+
+
+def _touch_sleeper(sim, g1, b1, awake1: bool, g2, b2):
+    """An awake body touches a sleeping part: an arm or a moving part wakes it (after the
+    collide pass: the space is locked now); a slow part just leans on it as on a static body
+    (else two resting parts would keep waking each other)."""
+    mover, mover_geom, sleeper_geom = (b1, g1, g2) if awake1 else (b2, g2, g1)
+    lin_tol, ang_tol = sim.settings.sleep_speed
+    if getattr(mover_geom, "side", None) or (
+        np.linalg.norm(mover.getLinearVel()) > lin_tol or np.linalg.norm(mover.getAngularVel()) > ang_tol
+    ):
+        sim.to_wake.append(sleeper_geom.owner)
+        return b1, b2
+    return (b1, None) if awake1 else (None, b2)
