@@ -4,3 +4,4 @@ float64 orientation_error_rad
 bool slipped
 bool fell
 bool success
+string[] fastened_to  # the parts the simulator fixed this one to once seated (fasteners)

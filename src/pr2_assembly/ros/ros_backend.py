@@ -211,9 +211,10 @@ class RosBackend:
     def settle(self) -> None:
         self._sim("run_until_settled", max_duration_s=2.0)
 
-    def fastened_to(self, _part: str) -> tuple[str, ...]:
-        """Not reported by the simulator node's services yet (the in-process backend reports it)."""
-        return ()
+    def fastened_to(self, part: str) -> tuple[str, ...]:
+        """The parts the simulator fixed ``part`` to (its ``evaluate`` service reports them)."""
+        r = self._sim("evaluate", position_tolerance_m=0.0, orientation_tolerance_rad=0.0)
+        return next((tuple(m.fastened_to) for m in r.results if m.part == part), ())
 
     def part_poses(self) -> dict:
         r = self._sim("get_part_poses")

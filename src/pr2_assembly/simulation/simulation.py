@@ -90,7 +90,8 @@ class SimSettings:
 
 @dataclass(frozen=True)
 class PartResult:
-    """A part's final pose against its goal and whether it slipped or fell (see ``evaluate``)."""
+    """A part's final pose against its goal, whether it slipped or fell (see ``evaluate``), and
+    the parts it is fastened to (:mod:`sim_fasten`)."""
 
     part: str
     position_error_m: float
@@ -98,6 +99,7 @@ class PartResult:
     slipped: bool
     fell: bool
     success: bool
+    fastened_to: tuple[str, ...] = ()
 
 
 class Simulation:
@@ -361,5 +363,6 @@ class Simulation:
                 or rotation_angle(part.reference[:3, :3], pose[:3, :3]) > s.fall_tilt_rad
             )
             ok = dpos <= position_tolerance_m and drot <= orientation_tolerance_rad and not fell
-            out.append(PartResult(name, dpos, drot, part.slipped, fell, ok and not part.slipped))
+            ok = ok and not part.slipped
+            out.append(PartResult(name, dpos, drot, part.slipped, fell, ok, self.fastened.get(name, ())))
         return out
