@@ -13,6 +13,7 @@ from pr2_assembly.arm_planning.grasp_clearance import grasp_sets, scene_clearanc
 from pr2_assembly.arm_planning.grasp_load import HOLD_MARGIN, grasp_utilisation, pair_utilisation
 from pr2_assembly.model import Grasp, load_task
 from pr2_assembly.model.collision import CollisionWorld
+from pr2_assembly.model.geometry import pose_from_xyzrpy
 from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
 
 TABLE_FRONT_X = 0.35  # the work table of the shipped worlds spans x 0.35 .. 1.05, top at 0.6 m
@@ -108,7 +109,7 @@ def test_a_panel_too_heavy_for_one_gripper_gets_two_arm_pairs_that_hold(world_co
     assert all(grasp_utilisation(part, g, dense[:, :3, :3]) > HOLD_MARGIN for g in kept)
     trials, notes = gr.candidates(task, part, kept, dense)
     assert trials and all(len(c.sides) == 2 for c in trials)
-    assert set(notes) >= {g.name for g in kept}
+    assert set(notes) >= {g.name for g in kept if g.name.startswith("auto_")}
     for cand in trials:
         right, left = (part.initial @ cand.grasps[s].tool_in_part for s in ("right", "left"))
         assert right[1, 3] < left[1, 3] and np.linalg.norm(right[:3, 3] - left[:3, 3]) >= 0.15
@@ -137,3 +138,28 @@ def test_a_panel_flat_on_the_table_names_the_best_rejected_proposal(world_copy):
     assert not report.success
     assert "panel" in report.message and "rejected against the scene (best: auto_0 at pick" in report.message
     assert "the gripper hits work_table" in report.message
+
+
+def test_a_panel_tilted_onto_a_block_gets_grasps_over_its_raised_edge(world_copy):
+    task = panel_task(world_copy, (0.24, 0.40, 0.012))
+    tilt = np.radians(15.0)  # the near edge (towards the robot) raised onto a block
+    pose = pose_from_xyzrpy([0.55, -0.15, 0.0, 0.0, tilt, 0.0])
+    corners = pose @ np.array([[x, y, -0.006, 1.0] for x in (-0.12, 0.12) for y in (-0.2, 0.2)]).T
+    pose[2, 3] = TABLE_TOP_Z - corners[2].min()  # the far bottom edge on the table
+    block_x, normal = 0.52, pose[:3, 2]  # under the panel, 7 cm in from its raised edge
+    x_far = block_x + 0.02  # the block's top edge under the panel's bottom face, 0.5 mm clear
+    under = pose[2, 3] + (-0.006 - normal[0] * (x_far - pose[0, 3])) / normal[2] - 0.0005 - TABLE_TOP_Z
+    world = CollisionWorld()
+    for obstacle in task.obstacles:
+        world.add(obstacle.name, obstacle.mesh, obstacle.pose)
+    block = trimesh.creation.box((0.04, 0.3, under))
+    world.add("block", block, pose_from_xyzrpy([block_x, -0.15, TABLE_TOP_Z + under / 2, 0, 0, 0]))
+    part = task.part("panel")
+    rejected: list[str] = []
+    kept = list(grasp_sets(part, np.array([pose, part.goal]), 0, world, rejected))[-1]
+    assert kept
+    for grasp in kept:
+        tool = pose @ grasp.tool_in_part
+        assert tool[0, 3] < block_x, "over the raised near edge, not the one on the table"
+        assert abs(tool[:3, 1] @ normal) > 0.99, "across the panel's thickness"
+        assert not scene_clearance(world, "panel", grasp, [("pick", pose)]), "clear of table and block"

@@ -42,6 +42,8 @@ DISTINCT_M = 0.03
 ANTIPODAL_COS = math.cos(math.radians(10.0))
 PAIR_GRASPS = 8
 """Extra proposals placed for two-arm pairs (a panel too heavy for one gripper)."""
+PAIR_PREFIX = "pair"
+"""Name prefix of those proposals (``pair_<k>``)."""
 PAIR_HALF_SPAN_M = 0.12
 """Where pair proposals go: this far to either side of the centre of mass, across the approach."""
 
@@ -183,7 +185,9 @@ def propose_grasps(
     Returns
     -------
     tuple of Grasp
-        Named ``auto_<k>``, arm ``"any"``; best first (from above, near the centre of mass).
+        Named ``auto_<k>``, arm ``"any"``; best first (from above, near the centre of mass); then
+        ``pair_<k>``, proposals for the two hands of a pair (:func:`candidates` does not try
+        them alone).
     """
     rng = np.random.default_rng(seed)
     points, faces = _sample_surface(mesh, samples, rng)
@@ -227,17 +231,17 @@ def _rank(found, mesh, up, part_object, max_grasps: int) -> tuple[Grasp, ...]:
 
     chosen, grasps = [], []
 
-    def keep(pose, width) -> None:
+    def keep(pose, width, prefix: str) -> None:
         if not _is_duplicate(pose, chosen) and _gripper_clear(part_object, pose, width):
             chosen.append(pose)
-            grasps.append(Grasp(f"auto_{len(grasps)}", "any", pose, float(width)))
+            grasps.append(Grasp(f"{prefix}_{len(grasps)}", "any", pose, float(width)))
 
     for pose, width in sorted(found, key=score):
         if len(grasps) >= max_grasps:
             break
-        keep(pose, width)
+        keep(pose, width, "auto")
     for pose, width in _pair_poses(found, list(grasps), PAIR_GRASPS):
-        keep(pose, width)
+        keep(pose, width, PAIR_PREFIX)
     _LOG.debug("proposed %d grasps from %d candidates", len(grasps), len(found))
     return tuple(grasps)
 
@@ -291,12 +295,15 @@ def _preferred_sides(task, part_pose: np.ndarray) -> tuple[str, str]:
 
 
 def candidates(task, part, grasps, dense: np.ndarray) -> tuple[list[Candidate], list[str]]:
-    """Candidates in trial order, and notes on grasps (and automatic pairs) that do not hold."""
+    """Candidates in trial order, and notes on grasps (and automatic pairs) that do not hold.
+
+    Proposals made for pairs (``pair_<k>``, not listed in the task) are not tried alone.
+    """
     orientations = dense[:, :3, :3]
     singles, notes = [], []
     for side in _preferred_sides(task, dense[0]):
         for grasp in grasps:
-            if grasp.arm not in (side, "any"):
+            if grasp.arm not in (side, "any") or _pair_only(part, grasp):
                 continue
             if one_arm_can_hold(part, grasp, orientations):
                 singles.append(Candidate({side: grasp}))
@@ -313,6 +320,10 @@ def candidates(task, part, grasps, dense: np.ndarray) -> tuple[list[Candidate], 
         pairs = [c for c in auto if pair_can_hold(part, c.grasps, orientations)]
         notes += [f"pair {c.label}" for c in auto if c not in pairs]
     return singles + pairs, notes
+
+
+def _pair_only(part, grasp) -> bool:
+    return grasp.name.startswith(f"{PAIR_PREFIX}_") and grasp not in part.grasps
 
 
 def _auto_pairs(grasps, part_pose: np.ndarray) -> list[Candidate]:
