@@ -63,6 +63,8 @@ def near(sim, g1, g2) -> None:
         part = sim.parts.get(getattr(g2 if side1 else g1, "owner", None))
         if part is not None and (side1 or side2) in part.ignore_side:
             return
+        if part is not None and part.body.isEnabled() and not part.body.isKinematic():
+            sim.arm_sleep.touched(side1 or side2)  # an awake part wakes a sleeping arm
     s = sim.settings
     fitted = getattr(g1, "fitted", False) or getattr(g2, "fitted", False)
     margin = rules.margins.get(pair, 0.0) if fitted else 0.0

@@ -1,11 +1,11 @@
 """ODE simulation of a task: the PR2 (from the URDF), the parts and the obstacles (no ROS).
 
-The world steps at a fixed ``step_s`` (1 ms) under gravity. Obstacles are static box geoms and
+The world steps at a fixed ``step_s`` (1 ms) under gravity. Obstacles are static geoms and
 each part one dynamic body (:mod:`sim_parts`); the robot is :class:`sim_robot.SimRobot` (a
 kinematic base and torso, two arms driven within their effort limits); grasps are
 friction-limited constraints (:mod:`sim_grasp`); trajectories are checked and tracked by
 :mod:`sim_trajectory`. Robot links never collide with each other or with the base. Resting free
-parts sleep (frozen, tested only against arms and awake parts) until something touches them.
+parts and idle arms sleep until they are commanded or something touches them (:mod:`sim_sleep`).
 
 Contacts follow the task's rules (:mod:`sim_contacts`: mating parts overlap up to the contact
 tolerance, listed overlaps are ignored once seated, fastened pairs do not collide).
@@ -29,7 +29,7 @@ from pr2_assembly.model import Task
 from pr2_assembly.model.errors import RequestError
 from pr2_assembly.model.fastening import fastened_partners
 from pr2_assembly.model.geometry import pose_error, rotation_angle
-from pr2_assembly.simulation import sim_contacts, sim_drive, sim_grasp
+from pr2_assembly.simulation import sim_contacts, sim_drive, sim_grasp, sim_sleep
 from pr2_assembly.simulation import sim_parts as sp
 from pr2_assembly.simulation import sim_robot as sr
 from pr2_assembly.simulation import sim_trajectory as st
@@ -164,6 +164,7 @@ class Simulation:
         for side in ("right", "left"):
             self.robot.teleport(side, self._home(side))
             self.robot.arms[side].set_gap(0.0)
+        self.arm_sleep = sim_sleep.ArmSleep(self)
 
     def _home(self, side: str) -> np.ndarray:
         from pr2_assembly.robot.robot_model import HOME_POSITIONS
@@ -190,6 +191,7 @@ class Simulation:
         self.space.collide(None, lambda _data, g1, g2: sim_contacts.near(self, g1, g2))
         while self.to_wake:
             self.parts[self.to_wake.pop()].wake()
+        self.arm_sleep.wake_touched()
         self.world.step(self.settings.step_s)
         self.contacts.empty()
         self.steps += 1
@@ -197,7 +199,8 @@ class Simulation:
         if self.grasps:
             self._check_grasps()
         if self.steps % 20 == 0:
-            self._sleep_parts(20)
+            sim_sleep.sleep_resting_parts(self, 20)
+            self.arm_sleep.update(20)
         if (
             self.observer is not None
             and self.steps % max(1, round(self.observer_period_s / self.settings.step_s)) == 0
@@ -224,23 +227,6 @@ class Simulation:
             grasp.side,
             grasp.utilisation,
         )
-
-    def _sleep_parts(self, every: int) -> None:
-        lin_tol, ang_tol = self.settings.sleep_speed
-        held = {g.part for g in self.grasps.values()}
-        for part in self.parts.values():
-            body = part.body
-            # Fastened parts stay awake: ODE re-enables a disabled body jointed to an enabled one,
-            # which would leave it enabled with a sleeper's collide bits (falling through things).
-            if part.name in held or self.fastened.get(part.name) or not body.isEnabled():
-                continue
-            slow = (
-                np.linalg.norm(body.getLinearVel()) < lin_tol
-                and np.linalg.norm(body.getAngularVel()) < ang_tol
-            )
-            part.idle_steps = part.idle_steps + every if slow else 0
-            if part.idle_steps >= self._sleep_steps:
-                part.sleep()
 
     # ------------------------------------------------------------------ queries
     def joint_positions(self) -> dict[str, float]:
