@@ -4,10 +4,12 @@ a connector listed under ``overlaps`` stays seated through its partner."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import trimesh
+from conftest import WORLDS
 
 from pr2_assembly.model import load_task
-from pr2_assembly.simulation import Simulation
+from pr2_assembly.simulation import Simulation, sim_contacts
 
 
 def square_frame(outer: float, hole: float, height: float) -> trimesh.Trimesh:
@@ -77,3 +79,18 @@ def test_a_listed_overlap_is_not_pushed_apart_once_seated(world_copy):
     assert np.linalg.norm(kept["dowel"][:3, 3] - [0.6, 0.3, 0.62]) < 0.001
     pushed = _settle(task, 1000, overlaps={})
     assert pushed["dowel"][2, 3] > 0.63, "without the rule ODE pushes the dowel out of the board"
+
+
+def test_a_ctrl_c_in_the_contact_callback_is_not_dropped(monkeypatch):
+    # PyODE prints and drops what a collide callback raises; a Ctrl-C landing there was lost.
+    sim = Simulation(load_task(WORLDS / "three_blocks"))
+    calls = []
+
+    def interrupted(*_args):
+        calls.append(1)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sim_contacts, "near", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        sim.step(10)
+    assert calls and sim.steps == 0  # raised after the collide pass, before the world stepped

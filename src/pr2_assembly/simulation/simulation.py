@@ -188,7 +188,10 @@ class Simulation:
     def physics_step(self) -> None:
         """One step: contacts, ODE step, joint readings, grasp loads, sleeping, observer (the joint
         motors keep the speeds last set by :meth:`SimRobot.drive`)."""
-        self.space.collide(None, lambda _data, g1, g2: sim_contacts.near(self, g1, g2))
+        self._collide_error = None
+        self.space.collide(None, self._near)
+        if self._collide_error is not None:
+            raise self._collide_error
         while self.to_wake:
             self.parts[self.to_wake.pop()].wake()
         self.arm_sleep.wake_touched()
@@ -206,6 +209,12 @@ class Simulation:
             and self.steps % max(1, round(self.observer_period_s / self.settings.step_s)) == 0
         ):
             self.observer(self)
+
+    def _near(self, _data, g1, g2) -> None:
+        try:
+            sim_contacts.near(self, g1, g2)
+        except BaseException as exc:  # PyODE prints and drops what its callback raises, Ctrl-C too
+            self._collide_error = exc
 
     def _check_grasps(self) -> None:
         for key, grasp in list(self.grasps.items()):
