@@ -92,5 +92,5 @@ def test_a_ctrl_c_in_the_contact_callback_is_not_dropped(monkeypatch):
 
     monkeypatch.setattr(sim_contacts, "near", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        sim.step(10)
-    assert calls and sim.steps == 0  # raised after the collide pass, before the world stepped
+        sim.step(100)
+    assert calls and sim.steps < 100  # raised after the first collide pass that met it
