@@ -10,6 +10,7 @@ import trimesh
 from pr2_assembly.cli import validate_task
 from pr2_assembly.model import load_task
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
+from pr2_assembly.model.contact_depth import deepest_pair, triangle_depth
 from pr2_assembly.model.errors import ErrorCode, TaskFileError
 from pr2_assembly.model.shapes import decompose
 from pr2_assembly.model.solids import solid_pieces
@@ -180,3 +181,32 @@ def test_open_peg_slides_into_a_zero_clearance_open_cup(cad_world):
     assert np.allclose(path.poses[-1], part.goal) and path.phases[-1] == "insert"
     inserted = [p[2, 3] for p, phase in zip(path.poses, path.phases) if phase == "insert"]
     assert max(inserted) - min(inserted) >= 0.05  # the whole depth of the cup, along its walls
+
+
+def test_batched_pair_depth_matches_the_per_pair_depth():
+    """deepest_pair (one numpy batch, EPA only past the bound) = the max of triangle_depth."""
+    rng = np.random.default_rng(3)
+    tris_a = rng.uniform(-0.01, 0.01, (40, 3, 3))
+    tris_b = tris_a + rng.normal(0.0, 0.002, (40, 3, 3))
+    tris_b[:5] = tris_a[:5]  # coincident walls: depth 0
+    for enough in (0.0, 5e-4, 2e-3):
+        each = [triangle_depth(a, b, enough) for a, b in zip(tris_a, tris_b)]
+        assert deepest_pair(tris_a, tris_b, enough) == pytest.approx(max(each), abs=1e-12)
+        if max(each) > enough:
+            assert deepest_pair(tris_a, tris_b, enough, first=True) > enough
+    assert deepest_pair(tris_a[:5], tris_b[:5]) == pytest.approx(0.0, abs=1e-15)
+
+
+def test_panels_face_to_face_touch_and_an_overlap_is_measured():
+    """Two open panels lying face to face (many triangle pairs in one batch): 0 depth while they
+    touch, the overlap's depth when pushed 0.8 mm into each other."""
+    panel = trimesh.creation.box((0.3, 0.2, 0.012)).subdivide().subdivide()
+    panel = trimesh.Trimesh(panel.vertices, panel.faces[panel.face_normals[:, 0] > -0.5], process=False)
+    world = CollisionWorld()
+    world.add("lower", panel, np.eye(4))
+    for gap, depth in [(0.0, 0.0), (-8e-4, 8e-4)]:
+        pose = np.eye(4)
+        pose[:3, 3] = [0.05, 0.0, 0.012 + gap]
+        assert world.contact_depths(CollisionBody(panel, pose))["lower"] == pytest.approx(depth, abs=1e-9)
+        tolerant = CollisionBody(panel, pose, padding=-1e-3)
+        assert world.colliding_with(tolerant) == []

@@ -16,7 +16,7 @@ import fcl
 import numpy as np
 import trimesh
 
-from pr2_assembly.model.contact_depth import MAX_CONTACTS, contact_depth
+from pr2_assembly.model.contact_depth import MAX_CONTACTS, deepest_pair, world_triangles
 from pr2_assembly.model.shapes import Piece, decompose
 
 
@@ -149,23 +149,32 @@ class CollisionWorld:
         self._world_manager().collide(query.manager, data, fcl.defaultCollisionCallback)
         mine = {id(g): i for i, g in enumerate(query.geometries)}
         depths: dict[str, float] = {}
+        pairs: dict[tuple, tuple] = {}  # triangle piece pairs: measured together, one batch a pair
         skip = set(ignore)
         for contact in data.result.contacts:
             sides = self._sides(contact, query, mine)
             if sides is None or sides[0] in skip:
                 continue
             name, query_piece, world_side, query_side = sides
-            if only_beyond and query_piece.kind != "box":
-                if depths.get(name, 0.0) > only_beyond:
-                    continue  # already known to be too deep: no need to measure more pairs
-                depth = contact_depth(
-                    contact, *world_side_order(contact, world_side, query_side), only_beyond
-                )
-                if depth <= only_beyond:
-                    continue
-            else:
-                depth = contact_depth(contact, *world_side_order(contact, world_side, query_side))
-            depths[name] = max(depths.get(name, 0.0), depth)
+            enough = only_beyond if only_beyond and query_piece.kind != "box" else 0.0
+            first, second = world_side_order(contact, world_side, query_side)
+            if first[0].kind == "box" or second[0].kind == "box":
+                depth = max(float(contact.penetration_depth), 0.0)
+                if not enough or depth > enough:
+                    depths[name] = max(depths.get(name, 0.0), depth)
+                continue
+            key = (id(first[0]), id(second[0]))
+            entry = pairs.setdefault(key, (name, enough, first, second, [], []))
+            entry[4].append(contact.b1)
+            entry[5].append(contact.b2)
+        for name, enough, first, second, b1, b2 in pairs.values():
+            if enough and depths.get(name, 0.0) > enough:
+                continue  # already known to be too deep: no need to measure more pairs
+            tris_1 = world_triangles(*first, np.array(b1))
+            tris_2 = world_triangles(*second, np.array(b2))
+            depth = deepest_pair(tris_1, tris_2, enough, first=bool(enough))
+            if not enough or depth > enough:
+                depths[name] = max(depths.get(name, 0.0), depth)
         return depths
 
     def _sides(self, contact, query: CollisionBody, mine: dict):

@@ -33,11 +33,14 @@ def triangle_depth(tri_a: np.ndarray, tri_b: np.ndarray, enough: float = 0.0) ->
     bound = min(_normal_separation(tri_a, tri_b), _normal_separation(tri_b, tri_a))
     if bound <= enough:
         return bound
+    return min(_epa_depth(tri_a, tri_b), bound)
+
+
+def _epa_depth(tri_a: np.ndarray, tri_b: np.ndarray) -> float:
     result = fcl.CollisionResult()
     request = fcl.CollisionRequest(enable_contact=True)
     fcl.collide(_triangle_object(tri_a), _triangle_object(tri_b), request, result)
-    epa = max((float(c.penetration_depth) for c in result.contacts), default=0.0)
-    return min(epa, bound)
+    return max((float(c.penetration_depth) for c in result.contacts), default=0.0)
 
 
 def _normal_separation(tri_a: np.ndarray, tri_b: np.ndarray) -> float:
@@ -53,8 +56,46 @@ def _normal_separation(tri_a: np.ndarray, tri_b: np.ndarray) -> float:
 
 def world_triangle(piece, body_pose: np.ndarray, index: int) -> np.ndarray:
     """Corner ``(3, 3)`` array of triangle ``index`` of a mesh piece, in the world frame."""
+    return world_triangles(piece, body_pose, np.array([index]))[0]
+
+
+def world_triangles(piece, body_pose: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """Corners ``(N, 3, 3)`` of triangles ``indices`` (N,) of a mesh piece, in the world frame."""
     pose = body_pose @ piece.pose
-    return piece.mesh.triangles[index] @ pose[:3, :3].T + pose[:3, 3]
+    # vertices[faces] instead of mesh.triangles: that cached property re-hashes the mesh per access
+    corners = np.asarray(piece.mesh.vertices)[np.asarray(piece.mesh.faces)[indices]]
+    return corners @ pose[:3, :3].T + pose[:3, 3]
+
+
+def separation_bounds(tris_a: np.ndarray, tris_b: np.ndarray) -> np.ndarray:
+    """:func:`_normal_separation` both ways, the smaller, for ``(N, 3, 3)`` triangle pairs (N,)."""
+    return np.minimum(_normal_separations(tris_a, tris_b), _normal_separations(tris_b, tris_a))
+
+
+def _normal_separations(tris_a: np.ndarray, tris_b: np.ndarray) -> np.ndarray:
+    normal = np.cross(tris_a[:, 1] - tris_a[:, 0], tris_a[:, 2] - tris_a[:, 0])
+    length = np.linalg.norm(normal, axis=1)
+    unit = normal / np.where(length < 1e-15, 1.0, length)[:, None]
+    a = np.einsum("nkj,nj->nk", tris_a, unit)
+    b = np.einsum("nkj,nj->nk", tris_b, unit)
+    push = np.maximum(0.0, np.minimum(a.max(axis=1) - b.min(axis=1), b.max(axis=1) - a.min(axis=1)))
+    return np.where(length < 1e-15, np.inf, push)
+
+
+def deepest_pair(tris_a: np.ndarray, tris_b: np.ndarray, enough: float = 0.0, first: bool = False) -> float:
+    """The largest :func:`triangle_depth` of ``(N, 3, 3)`` triangle pairs (m).
+
+    The normal bounds are computed at once; EPA runs only for the pairs whose bound exceeds
+    ``enough``. With ``first``, the first pair measured deeper than ``enough`` ends the search
+    (the caller only asks whether any is).
+    """
+    bounds = separation_bounds(tris_a, tris_b)
+    deepest = float(bounds[bounds <= enough].max(initial=0.0))
+    for k in np.flatnonzero(bounds > enough):
+        deepest = max(deepest, min(float(bounds[k]), _epa_depth(tris_a[k], tris_b[k])))
+        if first and deepest > enough:
+            break
+    return deepest
 
 
 def contact_depth(contact, side_1, side_2, enough: float = 0.0) -> float:
