@@ -14,12 +14,14 @@ import pytest
 from pr2_assembly.arm_planning import timing
 from pr2_assembly.model import Obstacle, Part, RobotSetup, Task, load_task
 from pr2_assembly.model.errors import AssemblyError, RequestError
-from pr2_assembly.model.geometry import interpolate, pose_from_xyzrpy, translation
+from pr2_assembly.model.geometry import interpolate, pose_error, pose_from_xyzrpy, translation
 from pr2_assembly.model.shapes import boxes_mesh
+from pr2_assembly.model.solids import solid_boxes
 from pr2_assembly.robot import robot_model
 from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.robot.kinematics import ArmKinematics
 from pr2_assembly.robot.robot_model import home
+from pr2_assembly.scenes.kit_shapes import sheared_leg
 from pr2_assembly.simulation.sim_grasp import Capacity, Patch
 from pr2_assembly.simulation.simulation import Simulation
 
@@ -116,6 +118,22 @@ def test_box_dropped_on_the_floor_settles_at_its_half_height():
     pose = sim.part_poses()["box"]
     assert abs(pose[2, 3] - 0.03) < 1e-3
     assert abs(pose[2, 2]) > 0.999  # lies flat on its largest face
+
+
+def test_a_splayed_leg_stands_on_its_flat_end():
+    """A leg 7 degrees out (convex, its oriented box tilted) stands on its flat foot in ODE as it
+    does in the planners' exact mesh: slabs, not one tilted box standing on an edge and tipping."""
+    leg = sheared_leg((0.085, 0.0, 0.0), (0.07, 0.0, 0.12), 0.03)
+    boxes = solid_boxes(leg)
+    assert len(boxes) > 1 and all(np.allclose(b.pose[:3, :3], np.eye(3)) for b in boxes)
+    assert min(b.pose[2, 3] - b.extents[2] / 2 for b in boxes) == pytest.approx(0.0, abs=1e-9)
+    floor = Obstacle("floor", boxes_mesh([((3.0, 3.0, 0.02), (0.0, 0.0, -0.01))]), "", np.eye(4))
+    start = translation(1.0, 0.0, 0.0)
+    part = Part("leg", leg, "", start, start, mass=0.065)
+    sim = Simulation(Task("leg", WORLDS, (part,), (floor,), None, RobotSetup(np.eye(4), 0.2)))
+    sim.step(1500)
+    moved, turned = pose_error(sim.part_poses()["leg"], start)
+    assert moved < 1e-3 and turned < np.radians(0.5)
 
 
 def test_resting_parts_stay_put():

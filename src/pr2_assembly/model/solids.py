@@ -11,6 +11,7 @@ content (SHA-1 of vertices and faces) in memory and under ``~/.cache/pr2_assembl
 from __future__ import annotations
 
 import hashlib
+import itertools
 import logging
 import os
 import threading
@@ -27,6 +28,7 @@ COACD_SEED = 0  # CoACD's tree search is random: fixed so every node sees the sa
 COACD_OPTIONS = {"mcts_iterations": 60, "mcts_max_depth": 2, "mcts_nodes": 10, "preprocess_resolution": 40}
 CACHE_VERSION = "2"  # bump when the options change, so stale decompositions are not reused
 AABB_SLACK = 1.15  # an axis-aligned box this much larger than the oriented one is preferred
+MAX_SLABS = 6  # a slanted piece (a splayed leg) becomes at most this many axis-aligned slabs
 
 _memory: dict[str, list[Piece]] = {}
 _lock = threading.Lock()
@@ -83,9 +85,48 @@ def fitted_box(hull: trimesh.Trimesh) -> Piece:
     return Piece("box", np.asarray(obb.primitive.transform), np.asarray(obb.primitive.extents, float))
 
 
+def fitted_boxes(hull: trimesh.Trimesh) -> list[Piece]:
+    """Box pieces standing for a convex piece: :func:`fitted_box`, or, for a slanted piece whose
+    oriented box is tilted (a splayed leg, 7 degrees out), a stack of axis-aligned slabs.
+
+    A tilted box would stand on one edge of its end (the leg tips over on the table, and its end
+    misses the face it is screwed to); slabs cut across the longest mesh-frame axis keep the flat
+    ends where the mesh has them. The fewest slabs (up to :data:`MAX_SLABS`) whose boxes together
+    are within :data:`AABB_SLACK` of the oriented box's volume; else the single fitted box.
+    """
+    single = fitted_box(hull)
+    lo, hi = hull.bounds
+    if np.prod(hi - lo) <= AABB_SLACK * hull.bounding_box_oriented.volume:
+        return [single]
+    axis = int(np.argmax(hi - lo))
+    for count in range(2, MAX_SLABS + 1):
+        cuts = np.linspace(lo[axis], hi[axis], count + 1)
+        slabs = [_slab_bounds(hull, axis, a, b) for a, b in itertools.pairwise(cuts)]
+        volume = sum(float(np.prod(top - bottom)) for bottom, top in slabs)
+        if volume <= AABB_SLACK * hull.bounding_box_oriented.volume:
+            return [_box_between(bottom, top) for bottom, top in slabs]
+    return [single]
+
+
+def _slab_bounds(hull: trimesh.Trimesh, axis: int, low: float, high: float):
+    """(lower, upper) corners (3,) of the part of a convex hull between two planes across ``axis``."""
+    vertices = np.asarray(hull.vertices)
+    inside = vertices[(vertices[:, axis] >= low) & (vertices[:, axis] <= high)]
+    normal = np.eye(3)[axis]
+    sections = [trimesh.intersections.mesh_plane(hull, normal, normal * h) for h in (low, high)]
+    points = np.vstack([inside, *(np.reshape(s, (-1, 3)) for s in sections)])
+    return points.min(axis=0), points.max(axis=0)
+
+
+def _box_between(lower: np.ndarray, upper: np.ndarray) -> Piece:
+    centre = np.eye(4)
+    centre[:3, 3] = (lower + upper) / 2.0
+    return Piece("box", centre, upper - lower)
+
+
 def solid_boxes(mesh: trimesh.Trimesh) -> list[Piece]:
-    """:func:`solid_pieces` with every convex piece replaced by its :func:`fitted_box`."""
-    return [p if p.kind == "box" else fitted_box(p.mesh) for p in solid_pieces(mesh)]
+    """:func:`solid_pieces` with every convex piece replaced by its :func:`fitted_boxes`."""
+    return [b for p in solid_pieces(mesh) for b in ([p] if p.kind == "box" else fitted_boxes(p.mesh))]
 
 
 def solid_volume(mesh: trimesh.Trimesh) -> float:

@@ -3,8 +3,8 @@
 Every mesh is cut into the planners' solid pieces (:func:`pr2_assembly.model.solids.solid_pieces`:
 exact boxes, and the convex pieces of a CoACD decomposition for concave, open or hollow meshes);
 Debian's PyODE is built without trimesh or convex geoms, so each convex piece collides as its
-box (:func:`pr2_assembly.model.solids.fitted_box`). A hollow frame stays hollow, an L-shaped
-panel stays an L. A part is one body whose frame is at its centre of mass,
+box, or a slanted one as a few slabs (:func:`pr2_assembly.model.solids.fitted_boxes`). A hollow
+frame stays hollow, an L-shaped panel stays an L. A part is one body whose frame is at its centre of mass,
 with the part's axes; its mass (``part.mass``) is spread over the boxes by volume, and
 :meth:`SimPart.pose` reports the mesh frame. Obstacles are static geoms.
 Units: m, kg; poses are 4x4 world arrays.
@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import ode
 
-from pr2_assembly.model.solids import fitted_box, solid_pieces
+from pr2_assembly.model.solids import solid_boxes
 from pr2_assembly.simulation import sim_robot as sr
 
 
@@ -62,15 +62,8 @@ class SimPart:
 
 
 def boxes_of(mesh) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Box pieces ``(extents (3,), pose (4, 4) in the mesh frame)``; convex pieces become their OBB."""
-    boxes = []
-    for piece in solid_pieces(mesh):
-        if piece.kind == "box":
-            boxes.append((np.asarray(piece.extents, float), np.asarray(piece.pose, float)))
-        else:
-            box = fitted_box(piece.mesh)
-            boxes.append((np.asarray(box.extents, float), np.asarray(box.pose, float)))
-    return boxes
+    """Box pieces ``(extents (3,), pose (4, 4) in the mesh frame)`` (:func:`solid_boxes`)."""
+    return [(np.asarray(box.extents, float), np.asarray(box.pose, float)) for box in solid_boxes(mesh)]
 
 
 def part_mass(part) -> tuple[list, np.ndarray, np.ndarray]:
