@@ -7,13 +7,16 @@ import numpy as np
 import pytest
 import trimesh
 
+from pr2_assembly.arm_planning.grasp_load import grasp_utilisation
 from pr2_assembly.cli import validate_task
-from pr2_assembly.model import load_task
+from pr2_assembly.model import Grasp, Part, load_task
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.contact_depth import deepest_pair, triangle_depth
 from pr2_assembly.model.errors import ErrorCode, TaskFileError
+from pr2_assembly.model.geometry import pose_from_xyzrpy
 from pr2_assembly.model.shapes import decompose
-from pr2_assembly.model.solids import solid_pieces
+from pr2_assembly.model.solids import solid_centre_of_mass, solid_pieces
+from pr2_assembly.simulation.sim_parts import part_mass
 
 TABLE_TOP_Z = 0.6  # the work table of the shipped worlds
 
@@ -210,3 +213,20 @@ def test_panels_face_to_face_touch_and_an_overlap_is_measured():
         assert world.contact_depths(CollisionBody(panel, pose))["lower"] == pytest.approx(depth, abs=1e-9)
         tolerant = CollisionBody(panel, pose, padding=-1e-3)
         assert world.colliding_with(tolerant) == []
+
+
+def test_open_export_weighs_as_its_solid_in_the_grasp_load_model():
+    """A shelf exported without its back face: the planner's load model puts its centre of mass
+    where the simulator does (the board's centre), so a grasp near one edge is loaded as on the
+    closed board (trimesh's surface integral puts the open board's centre 3 cm off)."""
+    closed = trimesh.creation.box((0.13, 0.34, 0.014))
+    shelf = trimesh.Trimesh(closed.vertices, closed.faces[closed.face_normals[:, 0] > -0.5], process=False)
+    assert np.linalg.norm(shelf.center_mass) > 0.02  # the failure being fixed
+    assert np.allclose(solid_centre_of_mass(shelf), 0.0, atol=1e-6)
+    start = np.eye(4)
+    part = Part("shelf", shelf, "", start, start, mass=0.37)
+    assert np.allclose(part_mass(part)[1], solid_centre_of_mass(shelf), atol=1e-6)
+    tool = pose_from_xyzrpy([0.05, 0.0, 0.0, -np.pi / 2, 0.0, np.pi])  # across the thickness, near +x
+    grasp = Grasp("edge", "left", tool, 0.014)
+    solid = Part("shelf", closed, "", start, start, mass=0.37)
+    assert grasp_utilisation(part, grasp) == pytest.approx(grasp_utilisation(solid, grasp), rel=1e-6)

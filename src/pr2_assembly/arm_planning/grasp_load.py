@@ -10,7 +10,8 @@ about the patch centre, tool frame (x approach, y closing, z along the pads):
 - tilt out of the pads: ``|T_x| / (F L_z)`` and ``|T_z| / (F L_x)``.
 
 The largest ratio is the utilisation (> 1 slips). The load is what the gripper applies to the
-part, ``m (a - g)`` at the centre of mass, so a carry's accelerations count as well as gravity.
+part, ``m (a - g)`` at the centre of mass of its solid (an open CAD export closed first, as the
+simulator weighs it), so a carry's accelerations count as well as gravity.
 Units: m, kg, N, s.
 """
 
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pr2_assembly.model.geometry import invert
+from pr2_assembly.model.solids import solid_centre_of_mass
 from pr2_assembly.robot import robot_model
 from pr2_assembly.robot.arm_collision import gripper_links_in_tool
 from pr2_assembly.robot.gripper import open_width, ray_hits
@@ -118,7 +120,7 @@ def load_wrench(part, grasp, patch: Patch, tool_rotations, accelerations=None) -
     acc = np.zeros((len(rotations), 3)) if accelerations is None else np.asarray(accelerations, float)
     force_world = part.mass * (acc - np.array([0.0, 0.0, -GRAVITY]))
     force = np.einsum("mji,mj->mi", rotations, force_world)
-    com_in_tool = (invert(grasp.tool_in_part) @ np.append(part.mesh.center_mass, 1.0))[:3]
+    com_in_tool = (invert(grasp.tool_in_part) @ np.append(solid_centre_of_mass(part.mesh), 1.0))[:3]
     return np.hstack([force, np.cross((com_in_tool - patch.centre)[None, :], force)])
 
 
@@ -158,7 +160,7 @@ def carry_utilisation(part, grasp, times, tool_poses) -> float:
     if patch is None:
         return math.inf
     poses = np.asarray(tool_poses, dtype=float)
-    com = (poses @ (invert(grasp.tool_in_part) @ np.append(part.mesh.center_mass, 1.0)))[:, :3]
+    com = (poses @ (invert(grasp.tool_in_part) @ np.append(solid_centre_of_mass(part.mesh), 1.0)))[:, :3]
     dt = float(times[1] - times[0])
     acc = np.zeros_like(com)
     acc[1:-1] = (com[2:] - 2.0 * com[1:-1] + com[:-2]) / dt**2

@@ -31,6 +31,7 @@ AABB_SLACK = 1.15  # an axis-aligned box this much larger than the oriented one 
 MAX_SLABS = 6  # a slanted piece (a splayed leg) becomes at most this many axis-aligned slabs
 
 _memory: dict[str, list[Piece]] = {}
+_centres: dict[int, tuple] = {}  # id(mesh) -> (mesh, centre): the mesh kept so its id is not reused
 _lock = threading.Lock()
 
 
@@ -127,6 +128,40 @@ def _box_between(lower: np.ndarray, upper: np.ndarray) -> Piece:
 def solid_boxes(mesh: trimesh.Trimesh) -> list[Piece]:
     """:func:`solid_pieces` with every convex piece replaced by its :func:`fitted_boxes`."""
     return [b for p in solid_pieces(mesh) for b in ([p] if p.kind == "box" else fitted_boxes(p.mesh))]
+
+
+def solid_centre_of_mass(mesh: trimesh.Trimesh) -> np.ndarray:
+    """Centre of mass (3,), mesh frame (m), of the uniform solid that ``mesh`` bounds.
+
+    trimesh's ``center_mass`` of an open mesh (a CAD export with a face left out) integrates over
+    a surface that bounds nothing and lands centimetres off (a shelf's 3 cm towards its open
+    edge); here the open mesh is closed first, else its solid pieces are weighed by volume,
+    as the simulator weighs its boxes. Memoized per mesh object.
+    """
+    with _lock:
+        known = _centres.get(id(mesh))
+    if known is not None and known[0] is mesh:
+        return known[1].copy()
+    if mesh.is_volume:
+        centre = np.asarray(mesh.center_mass, dtype=float)
+    else:
+        closed = mesh.copy()
+        closed.fill_holes()
+        centre = np.asarray(closed.center_mass, float) if closed.is_volume else _pieces_centre(mesh)
+    with _lock:
+        _centres[id(mesh)] = (mesh, centre)
+    return centre.copy()
+
+
+def _pieces_centre(mesh: trimesh.Trimesh) -> np.ndarray:
+    weighted = []
+    for piece in solid_pieces(mesh):
+        if piece.kind == "box":
+            weighted.append((float(np.prod(piece.extents)), piece.pose[:3, 3]))
+        else:
+            weighted.append((abs(float(piece.mesh.volume)), np.asarray(piece.mesh.center_mass)))
+    volumes = np.array([v for v, _c in weighted])
+    return np.sum([v * c for v, c in weighted], axis=0) / volumes.sum()
 
 
 def solid_volume(mesh: trimesh.Trimesh) -> float:
