@@ -10,6 +10,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+import trimesh
 
 from pr2_assembly.arm_planning import timing
 from pr2_assembly.model import Obstacle, Part, RobotSetup, Task, load_task
@@ -21,7 +22,7 @@ from pr2_assembly.robot import robot_model
 from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.robot.kinematics import ArmKinematics
 from pr2_assembly.robot.robot_model import home
-from pr2_assembly.scenes.kit_shapes import sheared_leg
+from pr2_assembly.scenes.kit_shapes import round_part, sheared_leg
 from pr2_assembly.simulation.sim_grasp import Capacity, Patch
 from pr2_assembly.simulation.simulation import Simulation
 
@@ -134,6 +135,22 @@ def test_a_splayed_leg_stands_on_its_flat_end():
     sim.step(1500)
     moved, turned = pose_error(sim.part_poses()["leg"], start)
     assert moved < 1e-3 and turned < np.radians(0.5)
+
+
+def test_a_round_foot_is_about_its_diameter_across_at_every_angle():
+    """A turned foot (8 cm across) collides as turned boxes inscribed in its rim: across them, at
+    any angle the fingers close, the width is 0.92 to 1 diameter (one square box: up to 1.41,
+    wider than the PR2 gripper opens); a square board stays one box."""
+    foot = round_part([(0.04, 0.0), (0.04, 0.042), (0.032, 0.05)], 32)
+    boxes = solid_boxes(foot)
+    assert len(boxes) == 4 and all(b.extents[2] == pytest.approx(0.05) for b in boxes)
+    corners = np.array([[sx, sy, 0.0] for sx in (-0.5, 0.5) for sy in (-0.5, 0.5)])
+    points = np.vstack([(corners * b.extents) @ b.pose[:3, :3].T + b.pose[:3, 3] for b in boxes])
+    for angle in np.linspace(0.0, np.pi, 37):
+        direction = np.array([np.cos(angle), np.sin(angle), 0.0])
+        width = np.ptp(points @ direction)
+        assert 0.92 * 0.08 - 1e-9 <= width <= 0.08 + 1e-9
+    assert len(solid_boxes(trimesh.creation.box((0.2, 0.2, 0.02)))) == 1
 
 
 def test_resting_parts_stay_put():

@@ -29,6 +29,8 @@ COACD_OPTIONS = {"mcts_iterations": 60, "mcts_max_depth": 2, "mcts_nodes": 10, "
 CACHE_VERSION = "2"  # bump when the options change, so stale decompositions are not reused
 AABB_SLACK = 1.15  # an axis-aligned box this much larger than the oriented one is preferred
 MAX_SLABS = 6  # a slanted piece (a splayed leg) becomes at most this many axis-aligned slabs
+ROUND_BOXES = 4  # a round piece (a turned foot, a disc top) collides as this many rotated boxes
+ROUND_MIN_CORNERS = 12  # a cross-section with fewer rim corners is a polygon, not a circle
 
 _memory: dict[str, list[Piece]] = {}
 _centres: dict[int, tuple] = {}  # id(mesh) -> (mesh, centre): the mesh kept so its id is not reused
@@ -87,14 +89,18 @@ def fitted_box(hull: trimesh.Trimesh) -> Piece:
 
 
 def fitted_boxes(hull: trimesh.Trimesh) -> list[Piece]:
-    """Box pieces standing for a convex piece: :func:`fitted_box`, or, for a slanted piece whose
-    oriented box is tilted (a splayed leg, 7 degrees out), a stack of axis-aligned slabs.
+    """Box pieces standing for a convex piece: :func:`fitted_box`; turned boxes for a round piece
+    (:func:`_round_boxes`); for a slanted piece whose oriented box is tilted (a splayed leg,
+    7 degrees out), a stack of axis-aligned slabs.
 
     A tilted box would stand on one edge of its end (the leg tips over on the table, and its end
     misses the face it is screwed to); slabs cut across the longest mesh-frame axis keep the flat
     ends where the mesh has them. The fewest slabs (up to :data:`MAX_SLABS`) whose boxes together
     are within :data:`AABB_SLACK` of the oriented box's volume; else the single fitted box.
     """
+    round_axis = _round_axis(hull)
+    if round_axis is not None:
+        return _round_boxes(hull, round_axis)
     single = fitted_box(hull)
     lo, hi = hull.bounds
     if np.prod(hi - lo) <= AABB_SLACK * hull.bounding_box_oriented.volume:
@@ -107,6 +113,47 @@ def fitted_boxes(hull: trimesh.Trimesh) -> list[Piece]:
         if volume <= AABB_SLACK * hull.bounding_box_oriented.volume:
             return [_box_between(bottom, top) for bottom, top in slabs]
     return [single]
+
+
+def _round_axis(hull: trimesh.Trimesh) -> int | None:
+    """The mesh axis a piece is round about (its rim a circle: >= :data:`ROUND_MIN_CORNERS`
+    corners at the largest radius, no gap over 45 degrees between them), else None."""
+    lo, hi = hull.bounds
+    centre = (lo + hi) / 2.0
+    for axis in range(3):
+        plane = [i for i in range(3) if i != axis]
+        radial = np.asarray(hull.vertices)[:, plane] - centre[plane]
+        radius = np.linalg.norm(radial, axis=1)
+        rim = radial[radius > 0.98 * radius.max()]
+        angles = np.unique(np.round(np.arctan2(rim[:, 1], rim[:, 0]), 4))
+        if len(angles) < ROUND_MIN_CORNERS:
+            continue
+        gaps = np.diff(np.append(angles, angles[0] + 2.0 * np.pi))
+        extents = (hi - lo)[plane]
+        if gaps.max() <= np.pi / 4 and abs(extents[0] - extents[1]) <= 0.02 * extents.max():
+            return axis
+    return None
+
+
+def _round_boxes(hull: trimesh.Trimesh, axis: int) -> list[Piece]:
+    """:data:`ROUND_BOXES` boxes turned about ``axis`` by 180/N degrees each, every one inscribed
+    in the rim circle: their union is a 4N-cornered star between 0.92 and 1 times the radius,
+    so fingers closing across it at any angle meet about the diameter (a square box would be
+    1.41 times wider across its corners, more than the gripper opens on an 8 cm foot)."""
+    lo, hi = hull.bounds
+    centre = (lo + hi) / 2.0
+    plane = [i for i in range(3) if i != axis]
+    radius = float(np.linalg.norm(np.asarray(hull.vertices)[:, plane] - centre[plane], axis=1).max())
+    half_angle = np.pi / (2 * ROUND_BOXES)
+    extents = np.empty(3)
+    extents[axis] = hi[axis] - lo[axis]
+    extents[plane] = 2.0 * radius * np.array([np.cos(half_angle), np.sin(half_angle)])
+    boxes = []
+    for k in range(ROUND_BOXES):
+        pose = trimesh.transformations.rotation_matrix(2.0 * half_angle * k, np.eye(3)[axis])
+        pose[:3, 3] = centre
+        boxes.append(Piece("box", pose, extents.copy()))
+    return boxes
 
 
 def _slab_bounds(hull: trimesh.Trimesh, axis: int, low: float, high: float):
