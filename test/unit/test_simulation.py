@@ -7,6 +7,7 @@ block carried to its goal ends within 5 mm; a dropped box rests at its half heig
 from __future__ import annotations
 
 import dataclasses
+import types
 
 import numpy as np
 import pytest
@@ -23,6 +24,7 @@ from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.robot.kinematics import ArmKinematics
 from pr2_assembly.robot.robot_model import home
 from pr2_assembly.scenes.kit_shapes import round_part, sheared_leg
+from pr2_assembly.simulation import sim_parts as sp
 from pr2_assembly.simulation.sim_grasp import Capacity, Patch
 from pr2_assembly.simulation.simulation import Simulation
 
@@ -151,6 +153,27 @@ def test_a_round_foot_is_about_its_diameter_across_at_every_angle():
         width = np.ptp(points @ direction)
         assert 0.92 * 0.08 - 1e-9 <= width <= 0.08 + 1e-9
     assert len(solid_boxes(trimesh.creation.box((0.2, 0.2, 0.02)))) == 1
+
+
+@pytest.mark.parametrize(
+    "overlap, held, kept", [(5e-4, True, False), (5e-4, False, True), (2e-3, True, True)]
+)
+def test_a_held_part_slides_past_a_touching_neighbour_within_the_contact_tolerance(overlap, held, kept):
+    """Two boards pressed ``overlap`` into each other: the ODE contacts of a board in hand are
+    dropped up to the task's contact tolerance (1 mm, the planners' own), kept beyond it and
+    always between parts nobody holds."""
+    floor = Obstacle("floor", boxes_mesh([((3.0, 3.0, 0.02), (0.0, 0.0, -0.01))]), "", np.eye(4))
+    board = boxes_mesh([((0.1, 0.1, 0.02), (0.0, 0.0, 0.0))])
+    a, b = translation(1.0, 0.0, 0.3), translation(1.1 - overlap, 0.0, 0.3)
+    parts = (Part("a", board, "", a, a, mass=0.1), Part("b", board, "", b, b, mass=0.1))
+    sim = Simulation(Task("fit", WORLDS, parts, (floor,), None, RobotSetup(np.eye(4), 0.2)))
+    assert sim.task.contacts.tolerance_m == pytest.approx(1e-3)
+    if held:
+        sim.grasps["left"] = types.SimpleNamespace(part="a")
+    geoms = [(ga, gb) for ga in sim.parts["a"].geoms for gb in sim.parts["b"].geoms]
+    found = [c for ga, gb in geoms for c in sp.geom_contacts(sim, ga, gb)]
+    assert bool(found) == kept
+    sim.grasps.clear()
 
 
 def test_resting_parts_stay_put():

@@ -113,3 +113,22 @@ def make_part(world, space, part) -> SimPart:
         geom.owner = part.name
         geoms.append(geom)
     return SimPart(part.name, body, geoms, com, part.goal, part.initial.copy())
+
+
+def geom_contacts(sim, g1, g2) -> list:
+    """ODE contacts of two geoms (at most ``max_contacts``), the play of a joint in hand left out.
+
+    Between a held part and another part, contacts no deeper than the task's allowed depth for
+    the pair (``contact_tolerance_m``, or its listed overlap) are dropped, as the planners drop
+    them: a shelf cut to the exact gap between two panels (touching in the CAD model) slides in
+    with that much give, as a real one does between wooden panels; rigid, its millimetre of
+    tracking error wedged it and levered it out of the gripper. Once released it collides fully.
+    """
+    contacts = ode.collide(g1, g2)
+    owners = (getattr(g1, "owner", None), getattr(g2, "owner", None))
+    if contacts and all(o in sim.parts for o in owners) and sim.grasps:
+        held = {grasp.part for grasp in sim.grasps.values()}
+        if held.intersection(owners):
+            play = sim.task.contacts.allowed_depth(*owners)
+            contacts = [c for c in contacts if c.getContactGeomParams()[2] > play]
+    return contacts[: sim.settings.max_contacts]

@@ -214,7 +214,7 @@ class Simulation:
             if part is not None and (side1 or side2) in part.ignore_side:
                 return
         s = self.settings
-        contacts = ode.collide(g1, g2)[: s.max_contacts]
+        contacts = sp.geom_contacts(self, g1, g2)  # a held part's joints keep their play
         if contacts and not (awake1 and awake2) and b1 is not None and b2 is not None:
             b1, b2 = self._touch_sleeper(g1, b1, awake1, g2, b2)
         for contact in contacts:
