@@ -6,12 +6,17 @@ import numpy as np
 import pytest
 import trimesh
 import yaml
+from conftest import WORLDS
 
 from pr2_assembly.cli.make_task import main as make_task_cli
 from pr2_assembly.model import load_task
 from pr2_assembly.model.errors import AssemblyError
+from pr2_assembly.model.geometry import pose_from_xyzrpy
+from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.scenes import PlacementError, make_task
 from pr2_assembly.scenes.assembled_contacts import pair_contacts
+from pr2_assembly.scenes.carry_sweep import LIFT_M, arm_sweep, carry_poses
+from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel
 
 TABLE_TOP_Z = 0.60  # worlds/table's work surface
 
@@ -168,3 +173,42 @@ def test_written_task_reloads(side_table):
     root, task, _ = side_table
     again = load_task(root / "task")
     assert [p.name for p in again.parts] == [p.name for p in task.parts]
+
+
+def test_carry_poses_lift_cross_and_set_down():
+    pick = np.eye(4)
+    pick[:3, 3] = [0.4, 0.3, 0.62]
+    goal = np.eye(4)
+    goal[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    goal[:3, 3] = [0.6, 0.0, 0.7]
+    poses = carry_poses(pick, goal)
+    np.testing.assert_allclose(poses[0], pick)
+    np.testing.assert_allclose(poses[-1], goal)
+    assert poses[1, 2, 3] == pytest.approx(0.7 + LIFT_M) and poses[-2, 2, 3] == pytest.approx(0.7 + LIFT_M)
+    np.testing.assert_allclose(poses[1][:2, 3], pick[:2, 3])  # straight up, then across
+    np.testing.assert_allclose(poses[-2][:2, 3], goal[:2, 3])  # across, then straight down
+
+
+def test_a_panel_standing_in_front_blocks_the_carry_and_the_layout_keeps_clear(tmp_path):
+    """A desk: its side carried across the table sweeps the arm over a panel standing in its way
+    (the kit's old layout); make_task now leaves every carry's sweep clear of the other parts."""
+    task = load_task(WORLDS / "kit_desk")
+    reach = ReachModel(torso_pose(task))
+    side = task.part("side_left")
+    grasp = side.grasps[0]
+    arm = "left" if grasp.arm == "any" else grasp.arm
+    old_pick = pose_from_xyzrpy([0.385, 0.425, 0.72, np.pi, 0.0, np.pi / 2])  # where it lay before
+    panel = task.part("modesty_panel")
+    standing = pose_from_xyzrpy([0.385, 0.145, 0.78, -np.pi / 2, 0.0, 0.0])  # in front of the desk
+    sweep = arm_sweep(reach, arm, grasp, old_pick, side.goal)
+    assert sweep and Obstruction.of([(panel.mesh, standing)]).hits(sweep)
+    moving = [p for p in task.parts if not np.allclose(p.initial, p.goal)]
+    for part in moving:
+        first = part.grasps[0]
+        others = Obstruction.of([(p.mesh, p.initial) for p in moving if p is not part])
+        sweeps = [arm_sweep(reach, arm, first, part.initial, part.goal) for arm in _arms(first)]
+        assert any(s is not None and not others.hits(s) for s in sweeps), part.name
+
+
+def _arms(grasp) -> tuple[str, ...]:
+    return ("left", "right") if grasp.arm == "any" else (grasp.arm,)

@@ -44,6 +44,15 @@ class Obstruction:
         """From ``[(trimesh, (4, 4) pose), ...]``."""
         return cls([CollisionBody(mesh, pose) for mesh, pose in meshes_and_poses])
 
+    @classmethod
+    def of_objects(cls, objects) -> Obstruction:
+        """From posed FCL collision objects (an arm's sweep)."""
+        obstruction = cls()
+        obstruction.objects = list(objects)
+        obstruction.manager.registerObjects(obstruction.objects)
+        obstruction.manager.setup()
+        return obstruction
+
     def hits(self, objects) -> bool:
         """True if any FCL object of ``objects`` touches the obstruction."""
         if not self.objects:

@@ -10,18 +10,24 @@ and from the assembly. Units m, rad; poses 4x4.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
 import trimesh
 
 from pr2_assembly.model import Part
+from pr2_assembly.model.collision import CollisionBody
+from pr2_assembly.model.shapes import decompose
+from pr2_assembly.scenes.carry_sweep import arm_sweep
 from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel, grasp_proposals
 
+LOG = logging.getLogger(__name__)
 GRIPPER_ROOM_M = 0.035  # fingers and palm beside a part lying on the surface (palm ~8 cm wide)
 EDGE_MARGIN_M = 0.015  # part footprints stay this far inside the surface's edges
 GRID_M = 0.02  # spacing of the candidate positions on the surface
 MAX_STABLE_POSES = 6
+MAX_SWEPT_PICKS = 60  # picks whose carries are swept before the layout stops asking for clear ones
 YAWS = (0.0, np.pi / 2, np.pi, -np.pi / 2)
 
 
@@ -46,6 +52,7 @@ class Placement:
     pose: np.ndarray
     holds: list
     probability: float
+    sweep: list = field(default_factory=list)  # FCL objects of the first hold's carry (carry_sweep)
 
 
 @dataclass
@@ -55,6 +62,7 @@ class Layout:
     surface: Surface
     taken: list = field(default_factory=list)
     resting: list = field(default_factory=list)  # (mesh, pose) of the surface and laid-out parts
+    sweeps: list = field(default_factory=list)  # FCL objects where the laid-out parts' arms pass
 
     def free(self, lo: np.ndarray, hi: np.ndarray) -> bool:
         """True if the rectangle is on the surface and ``GRIPPER_ROOM_M`` from every taken one."""
@@ -120,12 +128,15 @@ def _flip_of(pose, other) -> bool:
     return pose[2] == other[2] and float(pose[3] @ other[3]) < -0.99
 
 
-def candidate_positions(surface: Surface, rng: np.random.Generator) -> np.ndarray:
-    """Grid points (N, 2) on the surface, nearest the front edge first, shuffled within rows."""
+def candidate_positions(surface: Surface, rng: np.random.Generator, toward_y: float = 0.0) -> np.ndarray:
+    """Grid points (N, 2) on the surface, nearest the front edge first; within a row in 10 cm
+    bands nearest ``toward_y`` first (the part's goal: a short carry keeps the arm in its middle
+    reach), shuffled (seeded) within a band."""
     xs = np.arange(surface.lower[0] + EDGE_MARGIN_M, surface.upper[0] - EDGE_MARGIN_M, GRID_M)
     ys = np.arange(surface.lower[1] + EDGE_MARGIN_M, surface.upper[1] - EDGE_MARGIN_M, GRID_M)
-    rows = [np.column_stack([np.full(ys.size, x), rng.permutation(ys)]) for x in xs]
-    return np.concatenate(rows)
+    ys = rng.permutation(ys)
+    ys = ys[np.argsort(np.round(np.abs(ys - toward_y), 1), kind="stable")]  # 10 cm bands
+    return np.concatenate([np.column_stack([np.full(ys.size, x), ys]) for x in xs])
 
 
 def pick_options(part: Part, goal: np.ndarray, surface: Surface, at_goal: Obstruction, reach: ReachModel):
@@ -159,24 +170,57 @@ def _downward(grasp, pick: np.ndarray, goal: np.ndarray) -> float:
     return min(float((pose[:3, :3] @ grasp.tool_in_part[:3, 0])[2] * -1.0) for pose in (pick, goal))
 
 
-def place_part(part: Part, options, layout: Layout, reach: ReachModel, rng) -> Placement | None:
+def place_part(part: Part, goal: np.ndarray, options, layout: Layout, reach: ReachModel, rng):
     """The first free position (nearest the robot first, a seeded shuffle within each row) where
-    one of the ``options`` (:func:`pick_options`) keeps an (arm, grasp) that works at the pick."""
+    one of the ``options`` (:func:`pick_options`) keeps an (arm, grasp) that works at the pick.
+
+    First only where the carry to ``goal`` keeps clear (:mod:`.carry_sweep`: the arm follows it
+    with IK, its sweep misses the parts laid out, the part misses their sweeps); where nowhere
+    is, anywhere the pick works.
+    """
+    order_seed = int(rng.integers(2**32))  # both passes try the positions in the same order
+    for swept in (True, False):
+        placement = _first_place(part, goal, options, layout, reach, np.random.default_rng(order_seed), swept)
+        if placement is not None:
+            if not swept:
+                LOG.warning("%s: no resting place keeps its carry clear; laid where picked", part.name)
+            return placement
+    return None
+
+
+def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, swept: bool):
     obstruction = Obstruction.of(layout.resting)
-    for xy in candidate_positions(layout.surface, rng):
+    sweeps = Obstruction.of_objects(layout.sweeps if swept else ())
+    body = CollisionBody(decompose(part.mesh))  # one body, moved: a BVH build per pose is slow
+    budget = MAX_SWEPT_PICKS
+    for xy in candidate_positions(layout.surface, rng, float(goal[1, 3])):
         for pose, lo, hi, holds, probability in options:
             if not layout.free(lo + xy, hi + xy):
                 continue
             pick = pose.copy()
             pick[:2, 3] += xy
+            if sweeps.objects:
+                body.set_pose(pick)
+                if sweeps.hits(body.objects):
+                    continue
             working = [(s, g) for s, g in holds if reach.works(s, pick, g, obstruction)]
-            if working:
+            if not working:
+                continue
+            if not swept:
                 return Placement(pick, working, probability)
+            budget -= 1
+            for k, (side, grasp) in enumerate(working):
+                sweep = arm_sweep(reach, side, grasp, pick, goal)
+                if sweep is not None and not obstruction.hits(sweep):
+                    return Placement(pick, [working[k], *working[:k], *working[k + 1 :]], probability, sweep)
+            if budget <= 0:
+                return None
     return None
 
 
-def take(layout: Layout, part: Part, pose: np.ndarray) -> None:
+def take(layout: Layout, part: Part, pose: np.ndarray, sweep=()) -> None:
     """Mark the part's footprint as taken and add it to what the next grippers must miss."""
     lo, hi, _ = footprint(part.mesh, pose)
     layout.taken.append((lo, hi))
     layout.resting.append((part.mesh, pose))
+    layout.sweeps.extend(sweep)

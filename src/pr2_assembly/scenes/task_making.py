@@ -227,13 +227,13 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
                 f"part {name}: no grasp of it in any stable resting pose works at its goal "
                 "(IK or the open gripper's clearance)"
             )
-        placement = place_part(part, options, layout, reach, rng)
+        placement = place_part(part, goals[name], options, layout, reach, rng)
         if placement is None:
             raise PlacementError(
                 f"part {name}: no free resting place on {surface.name} where an arm takes it and also "
                 f"reaches its goal (after {len(placed)} of {len(design_parts) - 1} parts were laid out)"
             )
-        take(layout, part, placement.pose)
+        take(layout, part, placement.pose, placement.sweep)
         placed[name] = placement
     return placed
 
