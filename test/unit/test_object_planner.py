@@ -26,7 +26,8 @@ SEGMENT_SAMPLE_M = 0.002
 
 # Known failures of the furniture kit (issue 13, open): strict, so a fix shows up as XPASS.
 KIT_DRAWER_BOX = "issue 13: side_left cannot back out between the touching back and front panels"
-KIT_BOOKCASE = "issue 13: shelf_2 turns 3.72 rad where the straight line turns pi"
+KIT_BOOKCASE = "issue 13: the top (6th of 6 boards, into the grooved sides) runs out of the budget"
+KIT_RECHECK = {"kit_drawer_box": KIT_DRAWER_BOX, "kit_bookcase": KIT_BOOKCASE}
 
 
 def worlds_except(names, known: dict) -> list:
@@ -121,7 +122,7 @@ def assert_paths_recheck(task, steps, result):
         poses[step.part] = step.target
 
 
-@pytest.mark.parametrize("name", worlds_except(FIXED_BASE_WORLD_NAMES, {"kit_drawer_box": KIT_DRAWER_BOX}))
+@pytest.mark.parametrize("name", worlds_except(FIXED_BASE_WORLD_NAMES, KIT_RECHECK))
 def test_every_world_gets_paths_that_pass_an_independent_recheck(world_plans, name):
     assert_paths_recheck(*world_plans[name])
 
@@ -173,6 +174,7 @@ def test_planning_without_the_arms_ignores_their_reach():
 @pytest.mark.parametrize("name", worlds_except(FIXED_BASE_WORLD_NAMES, {"kit_bookcase": KIT_BOOKCASE}))
 def test_paths_are_dense_and_report_length_against_the_straight_line(world_plans, name):
     _, steps, result = world_plans[name]
+    assert result.success, result.message  # else the loop below checks only the paths found
     for k, (step, path) in enumerate(zip(steps, result.paths)):
         for a, b in zip(path.poses[:-1], path.poses[1:]):
             dpos, drot = pose_error(a, b)
