@@ -5,7 +5,8 @@ is turned (:func:`orientations`: upright or upside down, then a yaw) and put dow
 lowest vertex lies exactly on the surface. The parts that move are laid in their convex hulls'
 stable resting poses (trimesh's quasi-static analysis), their lowest vertex exactly on the
 surface, footprints (bounding rectangles grown by :data:`GRIPPER_ROOM_M`) apart from each other
-and from the assembly. Units m, rad; poses 4x4.
+and from the assembly, and where the arm carrying a part to its goal sweeps past no part laid out
+(:mod:`.carry_sweep`). Units m, rad; poses 4x4.
 """
 
 from __future__ import annotations
