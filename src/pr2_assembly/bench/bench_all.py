@@ -9,6 +9,7 @@ names the world and seed of the run that finished last.
 
 from __future__ import annotations
 
+import re
 import statistics
 import sys
 from collections import Counter
@@ -88,7 +89,8 @@ def _summarise(runs: list[dict], world: str, method: str, planner: str) -> dict:
     row["min_clearance_mm"] = round(1000 * min((r["min_clearance_m"] for r in ok), default=float("nan")), 1)
     row["max_err_mm"] = round(1000 * max((r["max_err_m"] for r in ok), default=float("nan")), 2)
     row["max_err_deg"] = round(57.2958 * max((r["max_err_rad"] for r in ok), default=float("nan")), 2)
-    fails = Counter(r["message"][:80] for r in mine if not r["success"])
+    # without the attempt's seed, so that the same failure on other seeds counts as one
+    fails = Counter(re.sub(r" \(seed \d+\)", "", r["message"])[:80] for r in mine if not r["success"])
     row["commonest_failure"] = "; ".join(f"{n}x {m}" for m, n in fails.most_common(1))[:200]
     return row
 
