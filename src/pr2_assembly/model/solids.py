@@ -34,6 +34,7 @@ ROUND_MIN_CORNERS = 12  # a cross-section with fewer rim corners is a polygon, n
 
 _memory: dict[str, list[Piece]] = {}
 _centres: dict[int, tuple] = {}  # id(mesh) -> (mesh, centre): the mesh kept so its id is not reused
+MAX_CENTRES = 512
 _lock = threading.Lock()
 
 
@@ -196,6 +197,8 @@ def solid_centre_of_mass(mesh: trimesh.Trimesh) -> np.ndarray:
         closed.fill_holes()
         centre = np.asarray(closed.center_mass, float) if closed.is_volume else _pieces_centre(mesh)
     with _lock:
+        if len(_centres) >= MAX_CENTRES:  # a long-running node loads task after task
+            _centres.clear()
         _centres[id(mesh)] = (mesh, centre)
     return centre.copy()
 
