@@ -176,6 +176,25 @@ def test_a_held_part_slides_past_a_touching_neighbour_within_the_contact_toleran
     sim.grasps.clear()
 
 
+def test_a_ctrl_c_inside_the_contact_callback_reaches_the_caller(monkeypatch):
+    """PyODE prints and drops an exception raised in its collide callback: a Ctrl-C that lands
+    there (where the simulator spends much of its time) must still stop the run."""
+    sim = Simulation(load_task(WORLDS / "table"))
+    sim.reset()
+    for part in sim.parts.values():
+        part.wake()
+
+    def interrupted(*_args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sp, "geom_contacts", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        for _ in range(50):  # until an awake part meets a geom
+            sim.physics_step()
+    monkeypatch.undo()
+    sim.physics_step()  # the next step runs normally
+
+
 def test_resting_parts_stay_put():
     sim = Simulation(load_task(WORLDS / "stacked_blocks"))
     before = sim.part_poses()

@@ -182,7 +182,10 @@ class Simulation:
     def physics_step(self) -> None:
         """One step: contacts, ODE step, joint readings, grasp loads, sleeping, observer (the joint
         motors keep the speeds last set by :meth:`SimRobot.drive`)."""
+        self._raised = None
         self.space.collide(None, self._near)
+        if self._raised is not None:  # PyODE prints and drops a callback's exception (a Ctrl-C)
+            raise self._raised
         while self._to_wake:
             self.parts[self._to_wake.pop()].wake()
         self.arm_sleep.wake_touched()
@@ -201,7 +204,13 @@ class Simulation:
         ):
             self.observer(self)
 
-    def _near(self, _data, g1, g2) -> None:
+    def _near(self, data, g1, g2) -> None:
+        try:
+            self._near_pair(data, g1, g2)
+        except BaseException as exc:  # kept for physics_step to raise (a Ctrl-C too)
+            self._raised = self._raised or exc
+
+    def _near_pair(self, _data, g1, g2) -> None:
         b1, b2 = g1.getBody(), g2.getBody()
         awake1, awake2 = b1 is not None and b1.isEnabled(), b2 is not None and b2.isEnabled()
         if not (awake1 or awake2):
