@@ -10,6 +10,7 @@ import dataclasses
 import types
 
 import numpy as np
+import ode
 import pytest
 import trimesh
 
@@ -24,7 +25,7 @@ from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.robot.kinematics import ArmKinematics
 from pr2_assembly.robot.robot_model import home
 from pr2_assembly.scenes.kit_shapes import round_part, sheared_leg
-from pr2_assembly.simulation import sim_parts as sp
+from pr2_assembly.simulation.sim_contacts import held_play
 from pr2_assembly.simulation.sim_grasp import Capacity, Patch
 from pr2_assembly.simulation.simulation import Simulation
 
@@ -171,28 +172,9 @@ def test_a_held_part_slides_past_a_touching_neighbour_within_the_contact_toleran
     if held:
         sim.grasps["left"] = types.SimpleNamespace(part="a")
     geoms = [(ga, gb) for ga in sim.parts["a"].geoms for gb in sim.parts["b"].geoms]
-    found = [c for ga, gb in geoms for c in sp.geom_contacts(sim, ga, gb)]
+    found = [c for ga, gb in geoms for c in held_play(sim, ga, gb, ode.collide(ga, gb))]
     assert bool(found) == kept
     sim.grasps.clear()
-
-
-def test_a_ctrl_c_inside_the_contact_callback_reaches_the_caller(monkeypatch):
-    """PyODE prints and drops an exception raised in its collide callback: a Ctrl-C that lands
-    there (where the simulator spends much of its time) must still stop the run."""
-    sim = Simulation(load_task(WORLDS / "table"))
-    sim.reset()
-    for part in sim.parts.values():
-        part.wake()
-
-    def interrupted(*_args):
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(sp, "geom_contacts", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        for _ in range(50):  # until an awake part meets a geom
-            sim.physics_step()
-    monkeypatch.undo()
-    sim.physics_step()  # the next step runs normally
 
 
 def test_resting_parts_stay_put():

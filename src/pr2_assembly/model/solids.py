@@ -99,9 +99,9 @@ def fitted_boxes(hull: trimesh.Trimesh) -> list[Piece]:
     ends where the mesh has them. The fewest slabs (up to :data:`MAX_SLABS`) whose boxes together
     are within :data:`AABB_SLACK` of the oriented box's volume; else the single fitted box.
     """
-    round_axis = _round_axis(hull)
-    if round_axis is not None:
-        return _round_boxes(hull, round_axis)
+    axis = round_axis(hull)
+    if axis is not None:
+        return _round_boxes(hull, axis)
     single = fitted_box(hull)
     lo, hi = hull.bounds
     if np.prod(hi - lo) <= AABB_SLACK * hull.bounding_box_oriented.volume:
@@ -116,7 +116,7 @@ def fitted_boxes(hull: trimesh.Trimesh) -> list[Piece]:
     return [single]
 
 
-def _round_axis(hull: trimesh.Trimesh) -> int | None:
+def round_axis(hull: trimesh.Trimesh) -> int | None:
     """The mesh axis a piece is round about (its rim a circle: >= :data:`ROUND_MIN_CORNERS`
     corners at the largest radius, no gap over 45 degrees between them), else None."""
     lo, hi = hull.bounds
@@ -222,6 +222,25 @@ def solid_volume(mesh: trimesh.Trimesh) -> float:
     for piece in solid_pieces(mesh):
         total += float(np.prod(piece.extents)) if piece.kind == "box" else abs(float(piece.mesh.volume))
     return total
+
+
+def solid_centre(mesh: trimesh.Trimesh) -> np.ndarray:
+    """Centre of mass (3,) of the uniform solid ``mesh`` bounds, mesh frame (m).
+
+    trimesh's ``center_mass`` of an open mesh integrates a surface that bounds nothing (a board
+    exported without one face has its centre pulled off towards the missing face); the solid
+    pieces give the centre of what the mass was computed from.
+    """
+    if mesh.is_volume:
+        return np.asarray(mesh.center_mass, dtype=float)
+    weighted, total = np.zeros(3), 0.0
+    for piece in solid_pieces(mesh):
+        if piece.kind == "box":
+            volume, centre = float(np.prod(piece.extents)), np.asarray(piece.pose)[:3, 3]
+        else:
+            volume, centre = abs(float(piece.mesh.volume)), np.asarray(piece.mesh.center_mass)
+        weighted, total = weighted + volume * centre, total + volume
+    return weighted / total if total > 0 else np.asarray(mesh.centroid, dtype=float)
 
 
 def convex_pieces(mesh: trimesh.Trimesh) -> list[Piece]:

@@ -122,9 +122,18 @@ class InProcessBackend:
         task = task or self.task  # a station's view of the task (pipeline.stations)
         return object_planning.plan(task, steps, planner=planner, time_budget_s=budget_s, seed=seed)
 
-    def plan_arm_motion(self, steps, paths, seed: int, vel: float, acc: float, task=None) -> ArmPlan:
+    def plan_arm_motion(
+        self, steps, paths, seed: int, vel: float, acc: float, task=None, **options
+    ) -> ArmPlan:
+        """``options``: ``held``, ``hold_last``, ``start_q`` of :func:`arm_planning.plan`."""
         return arm_planning.plan(
-            task or self.task, steps, paths, seed=seed, velocity_scaling=vel, acceleration_scaling=acc
+            task or self.task,
+            steps,
+            paths,
+            seed=seed,
+            velocity_scaling=vel,
+            acceleration_scaling=acc,
+            **options,
         )
 
     def execute_base(self, request) -> tuple[bool, str, np.ndarray]:
@@ -231,7 +240,8 @@ def _execute(backend, report: AssemblyReport, steps, progress, on_step) -> None:
             f"error {pos * 1000:.1f} mm / {np.degrees(rot):.2f} deg, {elapsed:.1f} s"
         )
         if on_step:
-            on_step(k, step, motion)
+            station = report.base_plan.stations[k - 1] if report.base_plan is not None else None
+            on_step(k, step, motion, station) if station is not None else on_step(k, step, motion)
         if not ok:
             progress(f"stopping: step {k} failed, {len(steps) - k} step(s) not executed")
             return
@@ -252,8 +262,9 @@ def assemble(
     a lost node (:class:`NodeLostError`) ends the run. ``report`` (filled in place, so a caller
     that is interrupted still has the steps done so far) defaults to a new one. A free-flying task
     (no robot) stops after object planning.
-    ``on_step(k, step, motion)`` is called after each executed step (k from 1; the step's
-    ``StepMotion``), e.g. to draw the step's picture.
+    ``on_step(k, step, motion[, station])`` is called after each executed step (k from 1; the
+    step's ``StepMotion``; the station it ran from when the robot has a base plan), e.g. to draw
+    the step's picture (and one of the base where it drove for the step).
     """
     if task.robot is None and settings.stop_after != "task":  # free-flying: object paths only
         settings = replace(settings, stop_after="object")
@@ -324,7 +335,11 @@ def _attempt(
     backend, report: AssemblyReport, settings: Settings, steps, seed: int, progress, on_step
 ) -> bool:
     """One plan-and-execute attempt; fills ``report`` and returns its success."""
-    if not _plan_motion(backend, report, settings, steps, seed, progress):
+    planned = _plan_motion(backend, report, settings, steps, seed, progress)
+    if report.base_plan is not None and len(report.base_plan.steps) > len(steps):  # split steps
+        steps = list(report.base_plan.steps)
+        report.steps = [StepReport(part=s.part, stage=s.stage, message=s.reason) for s in steps]
+    if not planned:
         failed = next(p for p in (report.arm_plan, report.object_plan, report.base_plan) if p is not None)
         _fail(report, f"planning failed (seed {seed}): {failed.message}", failed.error_code)
         return False
