@@ -7,12 +7,16 @@ import numpy as np
 import pytest
 import trimesh
 
+from pr2_assembly.arm_planning.grasp_load import grasp_utilisation
 from pr2_assembly.cli import validate_task
-from pr2_assembly.model import load_task
+from pr2_assembly.model import Grasp, Part, load_task
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
+from pr2_assembly.model.contact_depth import deepest_pair, triangle_depth
 from pr2_assembly.model.errors import ErrorCode, TaskFileError
+from pr2_assembly.model.geometry import pose_from_xyzrpy
 from pr2_assembly.model.shapes import decompose
-from pr2_assembly.model.solids import solid_pieces
+from pr2_assembly.model.solids import solid_centre_of_mass, solid_pieces
+from pr2_assembly.simulation.sim_parts import part_mass
 
 TABLE_TOP_Z = 0.6  # the work table of the shipped worlds
 
@@ -180,3 +184,49 @@ def test_open_peg_slides_into_a_zero_clearance_open_cup(cad_world):
     assert np.allclose(path.poses[-1], part.goal) and path.phases[-1] == "insert"
     inserted = [p[2, 3] for p, phase in zip(path.poses, path.phases) if phase == "insert"]
     assert max(inserted) - min(inserted) >= 0.05  # the whole depth of the cup, along its walls
+
+
+def test_batched_pair_depth_matches_the_per_pair_depth():
+    """deepest_pair (one numpy batch, EPA only past the bound) = the max of triangle_depth."""
+    rng = np.random.default_rng(3)
+    tris_a = rng.uniform(-0.01, 0.01, (40, 3, 3))
+    tris_b = tris_a + rng.normal(0.0, 0.002, (40, 3, 3))
+    tris_b[:5] = tris_a[:5]  # coincident walls: depth 0
+    for enough in (0.0, 5e-4, 2e-3):
+        each = [triangle_depth(a, b, enough) for a, b in zip(tris_a, tris_b)]
+        assert deepest_pair(tris_a, tris_b, enough) == pytest.approx(max(each), abs=1e-12)
+        if max(each) > enough:
+            assert deepest_pair(tris_a, tris_b, enough, first=True) > enough
+    assert deepest_pair(tris_a[:5], tris_b[:5]) == pytest.approx(0.0, abs=1e-15)
+
+
+def test_panels_face_to_face_touch_and_an_overlap_is_measured():
+    """Two open panels lying face to face (many triangle pairs in one batch): 0 depth while they
+    touch, the overlap's depth when pushed 0.8 mm into each other."""
+    panel = trimesh.creation.box((0.3, 0.2, 0.012)).subdivide().subdivide()
+    panel = trimesh.Trimesh(panel.vertices, panel.faces[panel.face_normals[:, 0] > -0.5], process=False)
+    world = CollisionWorld()
+    world.add("lower", panel, np.eye(4))
+    for gap, depth in [(0.0, 0.0), (-8e-4, 8e-4)]:
+        pose = np.eye(4)
+        pose[:3, 3] = [0.05, 0.0, 0.012 + gap]
+        assert world.contact_depths(CollisionBody(panel, pose))["lower"] == pytest.approx(depth, abs=1e-9)
+        tolerant = CollisionBody(panel, pose, padding=-1e-3)
+        assert world.colliding_with(tolerant) == []
+
+
+def test_open_export_weighs_as_its_solid_in_the_grasp_load_model():
+    """A shelf exported without its back face: the planner's load model puts its centre of mass
+    where the simulator does (the board's centre), so a grasp near one edge is loaded as on the
+    closed board (trimesh's surface integral puts the open board's centre 3 cm off)."""
+    closed = trimesh.creation.box((0.13, 0.34, 0.014))
+    shelf = trimesh.Trimesh(closed.vertices, closed.faces[closed.face_normals[:, 0] > -0.5], process=False)
+    assert np.linalg.norm(shelf.center_mass) > 0.02  # the failure being fixed
+    assert np.allclose(solid_centre_of_mass(shelf), 0.0, atol=1e-6)
+    start = np.eye(4)
+    part = Part("shelf", shelf, "", start, start, mass=0.37)
+    assert np.allclose(part_mass(part)[1], solid_centre_of_mass(shelf), atol=1e-6)
+    tool = pose_from_xyzrpy([0.05, 0.0, 0.0, -np.pi / 2, 0.0, np.pi])  # across the thickness, near +x
+    grasp = Grasp("edge", "left", tool, 0.014)
+    solid = Part("shelf", closed, "", start, start, mass=0.37)
+    assert grasp_utilisation(part, grasp) == pytest.approx(grasp_utilisation(solid, grasp), rel=1e-6)

@@ -7,19 +7,25 @@ block carried to its goal ends within 5 mm; a dropped box rests at its half heig
 from __future__ import annotations
 
 import dataclasses
+import types
 
 import numpy as np
+import ode
 import pytest
+import trimesh
 
 from pr2_assembly.arm_planning import timing
 from pr2_assembly.model import Obstacle, Part, RobotSetup, Task, load_task
 from pr2_assembly.model.errors import AssemblyError, RequestError
-from pr2_assembly.model.geometry import interpolate, pose_from_xyzrpy, translation
+from pr2_assembly.model.geometry import interpolate, pose_error, pose_from_xyzrpy, translation
 from pr2_assembly.model.shapes import boxes_mesh
+from pr2_assembly.model.solids import solid_boxes
 from pr2_assembly.robot import robot_model
 from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.robot.kinematics import ArmKinematics
 from pr2_assembly.robot.robot_model import home
+from pr2_assembly.scenes.kit_shapes import round_part, sheared_leg
+from pr2_assembly.simulation.sim_contacts import held_play
 from pr2_assembly.simulation.sim_grasp import Capacity, Patch
 from pr2_assembly.simulation.simulation import Simulation
 
@@ -116,6 +122,59 @@ def test_box_dropped_on_the_floor_settles_at_its_half_height():
     pose = sim.part_poses()["box"]
     assert abs(pose[2, 3] - 0.03) < 1e-3
     assert abs(pose[2, 2]) > 0.999  # lies flat on its largest face
+
+
+def test_a_splayed_leg_stands_on_its_flat_end():
+    """A leg 7 degrees out (convex, its oriented box tilted) stands on its flat foot in ODE as it
+    does in the planners' exact mesh: slabs, not one tilted box standing on an edge and tipping."""
+    leg = sheared_leg((0.085, 0.0, 0.0), (0.07, 0.0, 0.12), 0.03)
+    boxes = solid_boxes(leg)
+    assert len(boxes) > 1 and all(np.allclose(b.pose[:3, :3], np.eye(3)) for b in boxes)
+    assert min(b.pose[2, 3] - b.extents[2] / 2 for b in boxes) == pytest.approx(0.0, abs=1e-9)
+    floor = Obstacle("floor", boxes_mesh([((3.0, 3.0, 0.02), (0.0, 0.0, -0.01))]), "", np.eye(4))
+    start = translation(1.0, 0.0, 0.0)
+    part = Part("leg", leg, "", start, start, mass=0.065)
+    sim = Simulation(Task("leg", WORLDS, (part,), (floor,), None, RobotSetup(np.eye(4), 0.2)))
+    sim.step(1500)
+    moved, turned = pose_error(sim.part_poses()["leg"], start)
+    assert moved < 1e-3 and turned < np.radians(0.5)
+
+
+def test_a_round_foot_is_about_its_diameter_across_at_every_angle():
+    """A turned foot (8 cm across) collides as turned boxes inscribed in its rim: across them, at
+    any angle the fingers close, the width is 0.92 to 1 diameter (one square box: up to 1.41,
+    wider than the PR2 gripper opens); a square board stays one box."""
+    foot = round_part([(0.04, 0.0), (0.04, 0.042), (0.032, 0.05)], 32)
+    boxes = solid_boxes(foot)
+    assert len(boxes) == 4 and all(b.extents[2] == pytest.approx(0.05) for b in boxes)
+    corners = np.array([[sx, sy, 0.0] for sx in (-0.5, 0.5) for sy in (-0.5, 0.5)])
+    points = np.vstack([(corners * b.extents) @ b.pose[:3, :3].T + b.pose[:3, 3] for b in boxes])
+    for angle in np.linspace(0.0, np.pi, 37):
+        direction = np.array([np.cos(angle), np.sin(angle), 0.0])
+        width = np.ptp(points @ direction)
+        assert 0.92 * 0.08 - 1e-9 <= width <= 0.08 + 1e-9
+    assert len(solid_boxes(trimesh.creation.box((0.2, 0.2, 0.02)))) == 1
+
+
+@pytest.mark.parametrize(
+    "overlap, held, kept", [(5e-4, True, False), (5e-4, False, True), (2e-3, True, True)]
+)
+def test_a_held_part_slides_past_a_touching_neighbour_within_the_contact_tolerance(overlap, held, kept):
+    """Two boards pressed ``overlap`` into each other: the ODE contacts of a board in hand are
+    dropped up to the task's contact tolerance (1 mm, the planners' own), kept beyond it and
+    always between parts nobody holds."""
+    floor = Obstacle("floor", boxes_mesh([((3.0, 3.0, 0.02), (0.0, 0.0, -0.01))]), "", np.eye(4))
+    board = boxes_mesh([((0.1, 0.1, 0.02), (0.0, 0.0, 0.0))])
+    a, b = translation(1.0, 0.0, 0.3), translation(1.1 - overlap, 0.0, 0.3)
+    parts = (Part("a", board, "", a, a, mass=0.1), Part("b", board, "", b, b, mass=0.1))
+    sim = Simulation(Task("fit", WORLDS, parts, (floor,), None, RobotSetup(np.eye(4), 0.2)))
+    assert sim.task.contacts.tolerance_m == pytest.approx(1e-3)
+    if held:
+        sim.grasps["left"] = types.SimpleNamespace(part="a")
+    geoms = [(ga, gb) for ga in sim.parts["a"].geoms for gb in sim.parts["b"].geoms]
+    found = [c for ga, gb in geoms for c in held_play(sim, ga, gb, ode.collide(ga, gb))]
+    assert bool(found) == kept
+    sim.grasps.clear()
 
 
 def test_resting_parts_stay_put():

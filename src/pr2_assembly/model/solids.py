@@ -11,6 +11,7 @@ content (SHA-1 of vertices and faces) in memory and under ``~/.cache/pr2_assembl
 from __future__ import annotations
 
 import hashlib
+import itertools
 import logging
 import os
 import threading
@@ -27,8 +28,13 @@ COACD_SEED = 0  # CoACD's tree search is random: fixed so every node sees the sa
 COACD_OPTIONS = {"mcts_iterations": 60, "mcts_max_depth": 2, "mcts_nodes": 10, "preprocess_resolution": 40}
 CACHE_VERSION = "2"  # bump when the options change, so stale decompositions are not reused
 AABB_SLACK = 1.15  # an axis-aligned box this much larger than the oriented one is preferred
+MAX_SLABS = 6  # a slanted piece (a splayed leg) becomes at most this many axis-aligned slabs
+ROUND_BOXES = 4  # a round piece (a turned foot, a disc top) collides as this many rotated boxes
+ROUND_MIN_CORNERS = 12  # a cross-section with fewer rim corners is a polygon, not a circle
 
 _memory: dict[str, list[Piece]] = {}
+_centres: dict[int, tuple] = {}  # id(mesh) -> (mesh, centre): the mesh kept so its id is not reused
+MAX_CENTRES = 512
 _lock = threading.Lock()
 
 
@@ -83,9 +89,129 @@ def fitted_box(hull: trimesh.Trimesh) -> Piece:
     return Piece("box", np.asarray(obb.primitive.transform), np.asarray(obb.primitive.extents, float))
 
 
+def fitted_boxes(hull: trimesh.Trimesh) -> list[Piece]:
+    """Box pieces standing for a convex piece: :func:`fitted_box`; turned boxes for a round piece
+    (:func:`_round_boxes`); for a slanted piece whose oriented box is tilted (a splayed leg,
+    7 degrees out), a stack of axis-aligned slabs.
+
+    A tilted box would stand on one edge of its end (the leg tips over on the table, and its end
+    misses the face it is screwed to); slabs cut across the longest mesh-frame axis keep the flat
+    ends where the mesh has them. The fewest slabs (up to :data:`MAX_SLABS`) whose boxes together
+    are within :data:`AABB_SLACK` of the oriented box's volume; else the single fitted box.
+    """
+    axis = round_axis(hull)
+    if axis is not None:
+        return _round_boxes(hull, axis)
+    single = fitted_box(hull)
+    lo, hi = hull.bounds
+    if np.prod(hi - lo) <= AABB_SLACK * hull.bounding_box_oriented.volume:
+        return [single]
+    axis = int(np.argmax(hi - lo))
+    for count in range(2, MAX_SLABS + 1):
+        cuts = np.linspace(lo[axis], hi[axis], count + 1)
+        slabs = [_slab_bounds(hull, axis, a, b) for a, b in itertools.pairwise(cuts)]
+        volume = sum(float(np.prod(top - bottom)) for bottom, top in slabs)
+        if volume <= AABB_SLACK * hull.bounding_box_oriented.volume:
+            return [_box_between(bottom, top) for bottom, top in slabs]
+    return [single]
+
+
+def round_axis(hull: trimesh.Trimesh) -> int | None:
+    """The mesh axis a piece is round about (its rim a circle: >= :data:`ROUND_MIN_CORNERS`
+    corners at the largest radius, no gap over 45 degrees between them), else None."""
+    lo, hi = hull.bounds
+    centre = (lo + hi) / 2.0
+    for axis in range(3):
+        plane = [i for i in range(3) if i != axis]
+        radial = np.asarray(hull.vertices)[:, plane] - centre[plane]
+        radius = np.linalg.norm(radial, axis=1)
+        rim = radial[radius > 0.98 * radius.max()]
+        angles = np.unique(np.round(np.arctan2(rim[:, 1], rim[:, 0]), 4))
+        if len(angles) < ROUND_MIN_CORNERS:
+            continue
+        gaps = np.diff(np.append(angles, angles[0] + 2.0 * np.pi))
+        extents = (hi - lo)[plane]
+        if gaps.max() <= np.pi / 4 and abs(extents[0] - extents[1]) <= 0.02 * extents.max():
+            return axis
+    return None
+
+
+def _round_boxes(hull: trimesh.Trimesh, axis: int) -> list[Piece]:
+    """:data:`ROUND_BOXES` boxes turned about ``axis`` by 180/N degrees each, every one inscribed
+    in the rim circle: their union is a 4N-cornered star between 0.92 and 1 times the radius,
+    so fingers closing across it at any angle meet about the diameter (a square box would be
+    1.41 times wider across its corners, more than the gripper opens on an 8 cm foot)."""
+    lo, hi = hull.bounds
+    centre = (lo + hi) / 2.0
+    plane = [i for i in range(3) if i != axis]
+    radius = float(np.linalg.norm(np.asarray(hull.vertices)[:, plane] - centre[plane], axis=1).max())
+    half_angle = np.pi / (2 * ROUND_BOXES)
+    extents = np.empty(3)
+    extents[axis] = hi[axis] - lo[axis]
+    extents[plane] = 2.0 * radius * np.array([np.cos(half_angle), np.sin(half_angle)])
+    boxes = []
+    for k in range(ROUND_BOXES):
+        pose = trimesh.transformations.rotation_matrix(2.0 * half_angle * k, np.eye(3)[axis])
+        pose[:3, 3] = centre
+        boxes.append(Piece("box", pose, extents.copy()))
+    return boxes
+
+
+def _slab_bounds(hull: trimesh.Trimesh, axis: int, low: float, high: float):
+    """(lower, upper) corners (3,) of the part of a convex hull between two planes across ``axis``."""
+    vertices = np.asarray(hull.vertices)
+    inside = vertices[(vertices[:, axis] >= low) & (vertices[:, axis] <= high)]
+    normal = np.eye(3)[axis]
+    sections = [trimesh.intersections.mesh_plane(hull, normal, normal * h) for h in (low, high)]
+    points = np.vstack([inside, *(np.reshape(s, (-1, 3)) for s in sections)])
+    return points.min(axis=0), points.max(axis=0)
+
+
+def _box_between(lower: np.ndarray, upper: np.ndarray) -> Piece:
+    centre = np.eye(4)
+    centre[:3, 3] = (lower + upper) / 2.0
+    return Piece("box", centre, upper - lower)
+
+
 def solid_boxes(mesh: trimesh.Trimesh) -> list[Piece]:
-    """:func:`solid_pieces` with every convex piece replaced by its :func:`fitted_box`."""
-    return [p if p.kind == "box" else fitted_box(p.mesh) for p in solid_pieces(mesh)]
+    """:func:`solid_pieces` with every convex piece replaced by its :func:`fitted_boxes`."""
+    return [b for p in solid_pieces(mesh) for b in ([p] if p.kind == "box" else fitted_boxes(p.mesh))]
+
+
+def solid_centre_of_mass(mesh: trimesh.Trimesh) -> np.ndarray:
+    """Centre of mass (3,), mesh frame (m), of the uniform solid that ``mesh`` bounds.
+
+    trimesh's ``center_mass`` of an open mesh (a CAD export with a face left out) integrates over
+    a surface that bounds nothing and lands centimetres off (a shelf's 3 cm towards its open
+    edge); here the open mesh is closed first, else its solid pieces are weighed by volume,
+    as the simulator weighs its boxes. Memoized per mesh object.
+    """
+    with _lock:
+        known = _centres.get(id(mesh))
+    if known is not None and known[0] is mesh:
+        return known[1].copy()
+    if mesh.is_volume:
+        centre = np.asarray(mesh.center_mass, dtype=float)
+    else:
+        closed = mesh.copy()
+        closed.fill_holes()
+        centre = np.asarray(closed.center_mass, float) if closed.is_volume else _pieces_centre(mesh)
+    with _lock:
+        if len(_centres) >= MAX_CENTRES:  # a long-running node loads task after task
+            _centres.clear()
+        _centres[id(mesh)] = (mesh, centre)
+    return centre.copy()
+
+
+def _pieces_centre(mesh: trimesh.Trimesh) -> np.ndarray:
+    weighted = []
+    for piece in solid_pieces(mesh):
+        if piece.kind == "box":
+            weighted.append((float(np.prod(piece.extents)), piece.pose[:3, 3]))
+        else:
+            weighted.append((abs(float(piece.mesh.volume)), np.asarray(piece.mesh.center_mass)))
+    volumes = np.array([v for v, _c in weighted])
+    return np.sum([v * c for v, c in weighted], axis=0) / volumes.sum()
 
 
 def solid_volume(mesh: trimesh.Trimesh) -> float:

@@ -68,7 +68,7 @@ def near(sim, g1, g2) -> None:
     s = sim.settings
     fitted = getattr(g1, "fitted", False) or getattr(g2, "fitted", False)
     margin = rules.margins.get(pair, 0.0) if fitted else 0.0
-    contacts = _within_margin(ode.collide(g1, g2)[: s.max_contacts], margin)
+    contacts = _within_margin(held_play(sim, g1, g2, ode.collide(g1, g2))[: s.max_contacts], margin)
     if contacts and not (awake1 and awake2) and b1 is not None and b2 is not None:
         b1, b2 = _touch_sleeper(sim, g1, b1, awake1, g2, b2)
     for contact in contacts:
@@ -104,3 +104,18 @@ def _touch_sleeper(sim, g1, b1, awake1: bool, g2, b2):
         sim.to_wake.append(sleeper_geom.owner)
         return b1, b2
     return (b1, None) if awake1 else (None, b2)
+
+
+def held_play(sim, g1, g2, contacts: list) -> list:
+    """``contacts`` without those of a held part against another part no deeper than the task's
+    allowed depth for the pair (``contact_tolerance_m``, or its listed overlap), as the planners
+    drop them: a shelf cut to the exact gap between two panels (touching in the CAD model) slides
+    in with that much give, as a real one does; rigid, its millimetre of tracking error wedged it
+    and levered it out of the gripper. Once released it collides fully."""
+    owners = (getattr(g1, "owner", None), getattr(g2, "owner", None))
+    if not (contacts and sim.grasps and all(o in sim.parts for o in owners)):
+        return contacts
+    if not {grasp.part for grasp in sim.grasps.values()}.intersection(owners):
+        return contacts
+    play = sim.task.contacts.allowed_depth(*owners)
+    return [c for c in contacts if c.getContactGeomParams()[2] > play]

@@ -18,7 +18,7 @@ import numpy as np
 import ode
 from trimesh.nsphere import minimum_nsphere
 
-from pr2_assembly.model.solids import fitted_box, solid_pieces
+from pr2_assembly.model.solids import fitted_box, fitted_boxes, round_axis, solid_pieces
 
 CYLINDER_GAIN = 0.9
 """A cylinder replaces the box only when it is this much smaller (round pieces, not prisms)."""
@@ -72,8 +72,17 @@ def primitives_of(mesh) -> list[Primitive]:
             extents = tuple(np.asarray(piece.extents, float))
             out.append(Primitive("box", np.asarray(piece.pose, float), extents, fitted=False))
         else:
-            out.append(fitted_primitive(piece.mesh))
+            best = fitted_primitive(piece.mesh)
+            slabs = fitted_boxes(piece.mesh) if best.kind == "box" else []
+            if len(slabs) > 1 and not _round(piece.mesh):  # a slanted leg: slabs keep its ends flat
+                out += [Primitive("box", b.pose, tuple(np.asarray(b.extents, float))) for b in slabs]
+            else:
+                out.append(best)
     return out
+
+
+def _round(hull) -> bool:
+    return round_axis(hull) is not None
 
 
 def fitted_primitive(hull) -> Primitive:
