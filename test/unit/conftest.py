@@ -38,3 +38,15 @@ def world_copy(tmp_path):
         return folder, data, save
 
     return make
+
+
+def scene_world(task):
+    """A CollisionWorld of the task's obstacles and every part at its initial pose (grasp screening)."""
+    from pr2_assembly.model.collision import CollisionWorld
+
+    world = CollisionWorld()
+    for obstacle in task.obstacles:
+        world.add(obstacle.name, obstacle.mesh, obstacle.pose)
+    for part in task.parts:
+        world.add(part.name, part.mesh, part.initial)
+    return world

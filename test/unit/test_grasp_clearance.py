@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import trimesh
+from conftest import scene_world
 
 from pr2_assembly.arm_planning.grasp_clearance import grasp_sets, rejection_note, scene_clearance
 from pr2_assembly.arm_planning.grasps import proposed_grasps
 from pr2_assembly.model import load_task
-from pr2_assembly.model.collision import CollisionWorld
 
 
 def _flat_panel_task(world_copy):
@@ -23,19 +23,10 @@ def _flat_panel_task(world_copy):
     return load_task(save())
 
 
-def _scene(task, moving: str) -> CollisionWorld:
-    world = CollisionWorld()
-    for obstacle in task.obstacles:
-        world.add(obstacle.name, obstacle.mesh, obstacle.pose)
-    for part in task.parts:
-        world.add(part.name, part.mesh, part.initial)
-    return world
-
-
 def test_flat_panel_proposals_into_the_table_are_dropped_with_a_reason(world_copy):
     task = _flat_panel_task(world_copy)
     part = task.part("block_a")
-    world = _scene(task, part.name)
+    world = scene_world(task)
     dense = np.array([part.initial, part.goal])
     proposals = proposed_grasps(part, part.initial)
     into_table = [g for g in proposals if scene_clearance(world, part.name, g, [("pick", part.initial)])]
@@ -51,5 +42,5 @@ def test_flat_panel_proposals_into_the_table_are_dropped_with_a_reason(world_cop
 def test_listed_grasps_are_not_screened(world_copy):
     task = load_task(world_copy("three_blocks")[2]())
     part = task.part("block_a")
-    sets = list(grasp_sets(part, np.array([part.initial]), 0, _scene(task, part.name), []))
+    sets = list(grasp_sets(part, np.array([part.initial]), 0, scene_world(task), []))
     assert sets[0] == part.grasps

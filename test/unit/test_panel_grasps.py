@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
+from conftest import scene_world
 
 from pr2_assembly.arm_planning import grasps as gr
 from pr2_assembly.arm_planning.grasp_clearance import grasp_sets, scene_clearance
@@ -51,19 +52,10 @@ def panel_task(world_copy, size, overhang: float = 0.06, robot_x: float = 0.0):
     return load_task(save())
 
 
-def _scene(task) -> CollisionWorld:
-    world = CollisionWorld()
-    for obstacle in task.obstacles:
-        world.add(obstacle.name, obstacle.mesh, obstacle.pose)
-    for part in task.parts:
-        world.add(part.name, part.mesh, part.initial)
-    return world
-
-
 def _screened(task):
     part = task.part("panel")
     rejected: list[str] = []
-    kept = list(grasp_sets(part, np.array([part.initial, part.goal]), 0, _scene(task), rejected))[-1]
+    kept = list(grasp_sets(part, np.array([part.initial, part.goal]), 0, scene_world(task), rejected))[-1]
     return part, kept, rejected
 
 
@@ -84,7 +76,7 @@ def test_a_flat_panel_gets_edge_grasps_over_the_overhang_and_none_into_the_table
         assert tool[0, 3] < TABLE_FRONT_X, "the fingers close over the edge that overhangs"
         assert abs(tool[:3, 1] @ [0, 0, 1]) > 0.99, "the fingers close across the panel's thickness"
         places = [("pick", part.initial), ("place", part.goal)]
-        assert not scene_clearance(_scene(task), "panel", grasp, places)
+        assert not scene_clearance(scene_world(task), "panel", grasp, places)
 
 
 @pytest.mark.parametrize(
@@ -98,7 +90,7 @@ def test_a_flat_panel_is_planned_and_placed_end_to_end(world_copy, size, robot_x
     (step,) = report.arm_plan.motions
     assert len(step.grasps) == arms
     for grasp in step.grasps:
-        assert not scene_clearance(_scene(task), "panel", grasp, [("pick", task.part("panel").initial)])
+        assert not scene_clearance(scene_world(task), "panel", grasp, [("pick", task.part("panel").initial)])
     assert report.steps[0].executed and report.steps[0].position_error_m < 0.01
 
 
