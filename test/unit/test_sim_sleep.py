@@ -79,14 +79,15 @@ def test_a_falling_part_wakes_the_arm_it_lands_on(sim):
 def test_sleeping_arms_change_nothing_the_physics_does(sim, monkeypatch):
     """The same swing of the right arm with the left asleep and with both always awake."""
     sim.step(400)
-    sim.execute(_swing(sim))
+    assert sim.execute(_swing(sim)).success
+    assert "left" in sim.arm_sleep.asleep  # the left arm slept through the swing
     sim.step(200)
     asleep = (sim.robot.q.copy(), sim.robot.arms["right"].tool_pose())
     monkeypatch.setattr(sim_sleep.ArmSleep, "update", lambda self, every: None)
     awake = Simulation(sim.task)
     awake.step(400)
     assert not awake.arm_sleep.asleep
-    awake.execute(_swing(awake))
+    assert awake.execute(_swing(awake)).success
     awake.step(200)
     np.testing.assert_allclose(awake.robot.q, asleep[0], atol=2e-3)
     np.testing.assert_allclose(awake.robot.arms["right"].tool_pose()[:3, 3], asleep[1][:3, 3], atol=1e-3)

@@ -104,14 +104,19 @@ def bookcase() -> dict:
     return parts
 
 
+def _panel_pair(prefix: str, panel, inner: float, thick: float, height: float) -> dict:
+    """``<prefix>_left`` and ``<prefix>_right``: ``panel`` standing on the floor on either side
+    of an ``inner`` gap (m) along y, ``thick`` thick, ``height`` tall."""
+    return {
+        f"{prefix}_{s}": ks.placed(panel, (0, sy * (inner / 2 + thick / 2), height / 2))
+        for s, sy in (("left", 1), ("right", -1))
+    }
+
+
 def tv_bench() -> dict:
     """A low, wide bench: two end panels, a top over them, a shelf between them, a divider."""
     depth, inner, thick, height = 0.13, 0.34, 0.016, 0.15
-    end = ks.chamfered_board((depth, thick, height), 0.003)
-    parts = {
-        f"end_{s}": ks.placed(end, (0, sy * (inner / 2 + thick / 2), height / 2))
-        for s, sy in (("left", 1), ("right", -1))
-    }
+    parts = _panel_pair("end", ks.chamfered_board((depth, thick, height), 0.003), inner, thick, height)
     parts["top"] = ks.placed(
         ks.chamfered_board((depth, inner + 2 * thick, 0.016), 0.006), (0, 0, height + 0.008)
     )
@@ -126,11 +131,7 @@ def tv_bench() -> dict:
 def desk() -> dict:
     """A top on two side panels, a modesty panel between them at the back."""
     depth, inner, thick, height = 0.20, 0.36, 0.018, 0.24
-    side = ks.chamfered_board((depth, thick, height), 0.004)
-    parts = {
-        f"side_{s}": ks.placed(side, (0, sy * (inner / 2 + thick / 2), height / 2))
-        for s, sy in (("left", 1), ("right", -1))
-    }
+    parts = _panel_pair("side", ks.chamfered_board((depth, thick, height), 0.004), inner, thick, height)
     parts["top"] = ks.placed(
         ks.chamfered_board((0.22, inner + 2 * thick, 0.018), 0.01), (-0.01, 0, height + 0.009)
     )

@@ -21,6 +21,11 @@ from contextlib import contextmanager
 import numpy as np
 
 
+def sleep_steps(settings) -> int:
+    """Steps a body must have rested before it sleeps (``sleep_s`` of ``settings``)."""
+    return max(1, round(settings.sleep_s / settings.step_s))
+
+
 def sleep_resting_parts(sim, every: int) -> None:
     """Called every ``every`` steps: disable the free parts that rested for ``sleep_s``."""
     lin_tol, ang_tol = sim.settings.sleep_speed
@@ -35,7 +40,7 @@ def sleep_resting_parts(sim, every: int) -> None:
             np.linalg.norm(body.getLinearVel()) < lin_tol and np.linalg.norm(body.getAngularVel()) < ang_tol
         )
         part.idle_steps = part.idle_steps + every if slow else 0
-        if part.idle_steps >= sim._sleep_steps:
+        if part.idle_steps >= sleep_steps(sim.settings):
             part.sleep()
 
 
@@ -97,7 +102,7 @@ class ArmSleep:
             speeds = np.fromiter((h.getAngleRate() for h in arm.hinges), float, len(arm.hinges))
             still = bool(np.all(np.abs(speeds) < ARM_SLEEP_SPEED_RAD_S))
             self._still_steps[side] = self._still_steps[side] + every if still else 0
-            if self._still_steps[side] >= sim._sleep_steps:
+            if self._still_steps[side] >= sleep_steps(sim.settings):
                 self._sleep(side)
 
     def _sleep(self, side: str) -> None:

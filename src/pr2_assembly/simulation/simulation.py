@@ -160,7 +160,6 @@ class Simulation:
         self.steps = 0
         self.to_wake: list[str] = []  # sleeping parts touched during the collide pass (sim_contacts)
         self.contact_mode = ode.ContactApprox1 | ode.ContactSoftERP | ode.ContactSoftCFM
-        self._sleep_steps = max(1, round(s.sleep_s / s.step_s))
         for side in ("right", "left"):
             self.robot.teleport(side, self._home(side))
             self.robot.arms[side].set_gap(0.0)
