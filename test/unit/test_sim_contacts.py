@@ -3,6 +3,8 @@ a connector listed under ``overlaps`` stays seated through its partner."""
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 import trimesh
@@ -94,3 +96,19 @@ def test_a_ctrl_c_in_the_contact_callback_is_not_dropped(monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         sim.step(100)
     assert calls and sim.steps < 100  # raised after the first collide pass that met it
+
+
+def test_a_ctrl_c_at_the_callbacks_first_instruction_is_raised_unprinted(monkeypatch, capsys):
+    # Python raises a pending Ctrl-C at a function's first instruction: in the callback itself,
+    # before any try in it. PyODE then printed a traceback and dropped it; the run went on.
+    sim = Simulation(load_task(WORLDS / "three_blocks"))
+    hooks = sys.excepthook, sys.unraisablehook
+
+    def interrupted(*_args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sim, "_near", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        sim.step(100)
+    assert sim.steps < 100 and "Traceback" not in capsys.readouterr().err
+    assert (sys.excepthook, sys.unraisablehook) == hooks  # restored
