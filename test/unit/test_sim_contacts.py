@@ -112,3 +112,4 @@ def test_a_ctrl_c_at_the_callbacks_first_instruction_is_raised_unprinted(monkeyp
         sim.step(100)
     assert sim.steps < 100 and "Traceback" not in capsys.readouterr().err
     assert (sys.excepthook, sys.unraisablehook) == hooks  # restored
+    assert getattr(sys, "last_value", None) is None  # nothing keeps the world alive

@@ -18,12 +18,17 @@ Units: m, rad; poses are 4x4 world arrays.
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import ode
 
 from pr2_assembly.model.fastening import touching_at_goal
 from pr2_assembly.model.geometry import invert, pose_error
 from pr2_assembly.simulation.sim_fasten import SEAT_ORIENTATION_RAD, SEAT_POSITION_M
+
+COLLIDE_CALLBACK = "ode.collide_callback"
+"""How PyODE names its collide callback to ``sys.unraisablehook``."""
 
 
 class ContactRules:
@@ -119,3 +124,48 @@ def held_play(sim, g1, g2, contacts: list) -> list:
         return contacts
     play = sim.task.contacts.allowed_depth(*owners)
     return [c for c in contacts if c.getContactGeomParams()[2] > play]
+
+
+def collide(space: ode.Space, callback) -> None:
+    """ODE's collide pass over ``space``, raising what ``callback`` raised.
+
+    PyODE drops what its callback raises: it prints it through ``sys.excepthook`` and hands it to
+    ``sys.unraisablehook``. A Ctrl-C raised at the callback's very first instruction, before any
+    ``try`` in it could catch it, was lost that way (a run interrupted then finished with exit 0).
+    For the pass both hooks keep the callback's exception instead; it is raised after. What else
+    is unraisable meanwhile (a finalizer run by the GC) goes to the usual hook: kept, it would
+    bring back the object being finalized.
+    """
+    dropped: list[BaseException] = []
+    hooks = sys.excepthook, sys.unraisablehook
+    sys.excepthook = lambda _type, value, _tb: dropped.append(value)
+    sys.unraisablehook = lambda unraisable: _keep_callback_error(unraisable, dropped, hooks[1])
+    try:
+        space.collide(None, callback)
+    finally:
+        sys.excepthook, sys.unraisablehook = hooks
+    if dropped:
+        _forget_printed(dropped)
+        error = dropped[0]
+        dropped.clear()
+        try:
+            raise error
+        finally:  # break error -> traceback -> this frame -> error: with that cycle (or with
+            del error  # sys.last_value) holding the space, the simulation tests crashed in the GC
+
+
+def _forget_printed(errors: list[BaseException]) -> None:
+    """Drop ``sys.last_*``, which PyODE's printing of one of ``errors`` set: held there, its
+    traceback kept the space to the end, and PyODE crashed when pytest's last GC pass freed it."""
+    if any(getattr(sys, "last_value", None) is error for error in errors):
+        for name in ("last_type", "last_value", "last_traceback", "last_exc"):
+            if hasattr(sys, name):
+                delattr(sys, name)
+
+
+def _keep_callback_error(unraisable, kept: list, usual_hook) -> None:
+    """``sys.unraisablehook`` during collide: keep what the collide callback raised, pass on the rest."""
+    if unraisable.object == COLLIDE_CALLBACK:
+        kept.append(unraisable.exc_value)
+    else:
+        usual_hook(unraisable)

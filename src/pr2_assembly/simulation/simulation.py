@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import logging
 import math
-import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -188,7 +187,7 @@ class Simulation:
     def physics_step(self) -> None:
         """One step: contacts, ODE step, joint readings, grasp loads, sleeping, observer (the joint
         motors keep the speeds last set by :meth:`SimRobot.drive`)."""
-        self._collide()
+        sim_contacts.collide(self.space, self._near)
         while self.to_wake:
             self.parts[self.to_wake.pop()].wake()
         self.arm_sleep.wake_touched()
@@ -206,25 +205,6 @@ class Simulation:
             and self.steps % max(1, round(self.observer_period_s / self.settings.step_s)) == 0
         ):
             self.observer(self)
-
-    def _collide(self) -> None:
-        """ODE's collide pass over the space, raising what the contact callback raised.
-
-        PyODE drops what its callback raises: it prints it through ``sys.excepthook`` and hands it
-        to ``sys.unraisablehook``. A Ctrl-C raised at the callback's very first instruction, before
-        any ``try`` in it could catch it, was lost that way (a run interrupted then finished with
-        exit 0). For the pass both hooks keep the first exception instead; it is raised after.
-        """
-        dropped: list[BaseException] = []
-        hooks = sys.excepthook, sys.unraisablehook
-        sys.excepthook = lambda _type, value, _tb: dropped.append(value)
-        sys.unraisablehook = lambda unraisable: dropped.append(unraisable.exc_value)
-        try:
-            self.space.collide(None, self._near)
-        finally:
-            sys.excepthook, sys.unraisablehook = hooks
-        if dropped:
-            raise dropped[0]
 
     def _near(self, _data, g1, g2) -> None:
         sim_contacts.near(self, g1, g2)
