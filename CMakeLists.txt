@@ -13,7 +13,10 @@ add_message_files(FILES
   GripperCommand.msg
   MotionSegment.msg
   StepMotion.msg
-  PartResult.msg)
+  PartResult.msg
+  HeldGrasp.msg
+  JointPositions.msg
+  StationView.msg)
 
 add_service_files(FILES
   PlanTask.srv

@@ -1,4 +1,8 @@
-"""arm_planner node: ``~plan_arm_motion`` (PlanArmMotion) and part->grasp frames as tf2 static transforms."""
+"""arm_planner node: ``~plan_arm_motion`` (PlanArmMotion) and part->grasp frames as tf2 static transforms.
+
+A request may plan from a base station (``station``), start from given arm joints with the first
+part in hand (``start_state``, ``start_held``) and end holding the last (``hold_last``): the
+pick, drive, place split of :mod:`pr2_assembly.pipeline.stations`."""
 
 from __future__ import annotations
 
@@ -11,7 +15,16 @@ from pr2_assembly import arm_planning
 from pr2_assembly.arm_planning import CALL_BUDGET_S
 from pr2_assembly.model import frames
 from pr2_assembly.model.errors import RequestError
-from pr2_assembly.ros.conversions import motion_to_msg, msg_to_path, msg_to_step, transform_stamped
+from pr2_assembly.ros.conversions import (
+    joints_to_msg,
+    motion_to_msg,
+    msg_to_grasp,
+    msg_to_joints,
+    msg_to_path,
+    msg_to_station,
+    msg_to_step,
+    transform_stamped,
+)
 from pr2_assembly.ros.node_utils import TaskCache, spin_node
 from pr2_assembly.ros.responses import service_handler
 
@@ -36,6 +49,25 @@ def grasp_transforms(task, extra=()) -> list:
     ]
 
 
+def _station_options(request, steps) -> dict:
+    """``start_q``, ``held`` and ``hold_last`` of :func:`arm_planning.plan` from the request."""
+    options = {"hold_last": bool(request.hold_last)}
+    if request.start_state.name or request.start_state.position:
+        options["start_q"] = msg_to_joints(request.start_state, "start_state")
+    held = {}
+    for k, item in enumerate(request.start_held):
+        part, side, grasp = msg_to_grasp(item, f"start_held[{k}]")
+        if not steps or part != steps[0].part:
+            first = steps[0].part if steps else "(no steps)"
+            raise RequestError(f"start_held[{k}].part: {part!r} is not the first step's part {first!r}")
+        if side in held:
+            raise RequestError(f"start_held[{k}].side: two grasps on the {side} arm")
+        held[side] = grasp
+    if held:
+        options["held"] = held
+    return options
+
+
 class ArmPlannerNode:
     def __init__(self, settings: Settings):
         from pr2_assembly.srv import PlanArmMotion, PlanArmMotionResponse
@@ -48,7 +80,7 @@ class ArmPlannerNode:
         self.service = rospy.Service("~plan_arm_motion", PlanArmMotion, handler)
 
     def _plan(self, request):
-        task = self.tasks.load(request.task_dir)
+        task = msg_to_station(self.tasks.load(request.task_dir), request.station)
         if task.robot is None:
             raise RequestError(f"task {task.name} has no robot (robot: none): no arm motion to plan")
         if not request.paths:
@@ -60,12 +92,14 @@ class ArmPlannerNode:
             "acceleration_scaling": request.acceleration_scaling or self.settings.acceleration_scaling,
         }
         budgets = {"time_budget_s": self.settings.time_budget_s, "call_budget_s": self.settings.call_budget_s}
-        result = arm_planning.plan(task, steps, paths, seed=request.seed, **budgets, **scaling)
+        options = _station_options(request, steps)
+        result = arm_planning.plan(task, steps, paths, seed=request.seed, **budgets, **scaling, **options)
         rospy.loginfo("plan_arm_motion %s: %s", task.name, result.message)
         used = [(m.part, g) for m in result.motions for g in m.grasps]
         self.static_tf.sendTransform(grasp_transforms(task, used))
         return self.response_cls(
             motions=[motion_to_msg(m) for m in result.motions],
+            final_state=joints_to_msg(result.final_positions),
             failed_part=result.failed_part,
             failed_waypoint=int(result.failed_waypoint),
             success=result.success,

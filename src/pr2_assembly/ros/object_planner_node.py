@@ -1,4 +1,7 @@
-"""object_planner node: ``~plan_object_paths`` (PlanObjectPaths) and rviz markers of the paths."""
+"""object_planner node: ``~plan_object_paths`` (PlanObjectPaths) and rviz markers of the paths.
+
+A request's ``station`` gives the task as seen from a base station (robot setup, parts where the
+earlier steps left them); empty, the task is planned as loaded from its folder."""
 
 from __future__ import annotations
 
@@ -8,7 +11,7 @@ import rospy
 from visualization_msgs.msg import MarkerArray
 
 from pr2_assembly import object_planning
-from pr2_assembly.ros.conversions import msg_to_step, path_to_msg
+from pr2_assembly.ros.conversions import msg_to_station, msg_to_step, path_to_msg
 from pr2_assembly.ros.markers import path_markers
 from pr2_assembly.ros.node_utils import TaskCache, spin_node
 from pr2_assembly.ros.responses import service_handler
@@ -34,7 +37,7 @@ class ObjectPlannerNode:
         self.service = rospy.Service("~plan_object_paths", PlanObjectPaths, handler)
 
     def _plan(self, request):
-        task = self.tasks.load(request.task_dir)
+        task = msg_to_station(self.tasks.load(request.task_dir), request.station)
         steps = [msg_to_step(s, i) for i, s in enumerate(request.steps)]
         result = object_planning.plan(
             task,

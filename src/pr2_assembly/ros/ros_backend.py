@@ -6,11 +6,18 @@ stamp (start now, as for control_msgs). Every call and action wait has a wall-cl
 (planners: from their budgets; motions: from their duration) and watches the serving node
 (:mod:`graph_watch`): a node that dies or hangs raises :class:`NodeLostError` naming it, which
 ends the run with a report.
+
+A base that must move (issue 16): base planning runs here, in process, as in the in-process
+backend; each station's object and arm planning goes to the planner nodes with the task seen from
+that station (``StationView``: robot setup, parts where the earlier steps left them, the grasp a
+carried part is held by; the arm state a pick-drive-place split starts from); the drives go to the
+simulator's ``base_controller/follow_joint_trajectory``, whose result has the base poses measured.
 """
 
 from __future__ import annotations
 
 import actionlib
+import numpy as np
 import rospy
 from actionlib import SimpleGoalState
 from visualization_msgs.msg import MarkerArray
@@ -19,17 +26,22 @@ from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
 from pr2_assembly.model.errors import ErrorCode, NodeLostError
 from pr2_assembly.model.plan_types import ObjectPlan, TaskPlan
 from pr2_assembly.ros.conversions import (
+    grasp_to_msg,
+    joints_to_msg,
+    msg_to_joints,
     msg_to_motion,
     msg_to_path,
     msg_to_pose,
     msg_to_step,
+    msg_to_track,
     path_to_msg,
+    station_to_msg,
     step_to_msg,
     trajectory_to_msg,
 )
 from pr2_assembly.ros.graph_watch import call_service, node_of, run_watched, wait_until
 from pr2_assembly.ros.markers import path_markers
-from pr2_assembly.ros.simulator_node import CONTROLLERS
+from pr2_assembly.ros.simulator_node import BASE_CONTROLLERS, CONTROLLERS
 
 SERVICE_WAIT_S = 60.0
 START_DELAY_S = 0.3  # sim seconds between sending two arms' goals and their common start (paced
@@ -72,12 +84,13 @@ class RosBackend:
         from std_srvs.srv import Trigger
 
         self.proxies["/simulator/reset"] = self._proxy("/simulator/reset", Trigger)
-        self.arms = {
+        controllers = {**CONTROLLERS, "base": BASE_CONTROLLERS["base"]}
+        self.controllers = {  # action clients: right, left, base
             side: actionlib.SimpleActionClient(f"{ns}/follow_joint_trajectory", FollowJointTrajectoryAction)
-            for side, ns in CONTROLLERS.items()
+            for side, ns in controllers.items()
         }
-        for side, client in self.arms.items():
-            what = f"{CONTROLLERS[side]}/follow_joint_trajectory"
+        for side, client in self.controllers.items():
+            what = f"{controllers[side]}/follow_joint_trajectory"
             up = run_watched(lambda c=client: c.wait_for_server(rospy.Duration(SERVICE_WAIT_S)), SIMULATOR,
                              what, SERVICE_WAIT_S)  # fmt: skip
             if not up:
@@ -112,19 +125,19 @@ class RosBackend:
         )
 
     def plan_base(self, steps, seed: int, budget_s: float):
-        """Base planning in process (a library call on the task); a plan that moves the base is
-        refused: the planner services take no station and the simulator node has no base action."""
-        from dataclasses import replace
-
+        """Base planning in process (a library call on the task, as the pipeline's re-planning of a
+        held drive is); the object and arm planner nodes then plan each station's steps."""
         from pr2_assembly import base_planning
 
-        plan = base_planning.plan(self.task, steps, seed=seed, time_budget_s=budget_s)
-        if plan.success and plan.moves:
-            message = f"{plan.message}; base moves run only in process (without a ROS master)"
-            return replace(plan, success=False, message=message, error_code=ErrorCode.UNREACHABLE)
-        return plan
+        return base_planning.plan(self.task, steps, seed=seed, time_budget_s=budget_s)
 
-    def plan_object_paths(self, steps, planner: str, seed: int, budget_s: float) -> ObjectPlan:
+    def _station(self, task):
+        """The StationView of ``task`` (a station's view of this task), or an empty one."""
+        from pr2_assembly.msg import StationView
+
+        return station_to_msg(task, self.task) if task is not None else StationView()
+
+    def plan_object_paths(self, steps, planner: str, seed: int, budget_s: float, task=None) -> ObjectPlan:
         r = call_service(
             self.proxies["/object_planner/plan_object_paths"],
             planner_timeout(budget_s),
@@ -133,6 +146,7 @@ class RosBackend:
             planner=planner,
             time_budget_s=budget_s,
             seed=seed,
+            station=self._station(task),
         )
         paths = tuple(msg_to_path(p, i) for i, p in enumerate(r.paths))
         if paths:
@@ -141,7 +155,12 @@ class RosBackend:
             r.success, r.message, ErrorCode(r.error_code), paths, r.failed_part, r.planning_time_s
         )
 
-    def plan_arm_motion(self, steps, paths, seed: int, vel: float, acc: float) -> ArmPlan:
+    def plan_arm_motion(
+        self, steps, paths, seed: int, vel: float, acc: float, task=None, held=None, start_q=None,
+        hold_last: bool = False,
+    ) -> ArmPlan:  # fmt: skip
+        """``task``: a station's view; ``held`` (side -> Grasp) with ``start_q`` (joint -> rad): the
+        first step's part is in hand; ``hold_last``: the last step ends holding its part."""
         budget = float(rospy.get_param("/arm_planner/call_budget_s", CALL_BUDGET_S))
         r = call_service(
             self.proxies["/arm_planner/plan_arm_motion"],
@@ -152,11 +171,17 @@ class RosBackend:
             seed=seed,
             velocity_scaling=vel,
             acceleration_scaling=acc,
+            station=self._station(task),
+            start_state=joints_to_msg(start_q or {}),
+            start_held=[grasp_to_msg(steps[0].part, s, g) for s, g in (held or {}).items()],
+            hold_last=hold_last,
         )
         motions = tuple(msg_to_motion(m) for m in r.motions)
+        final = msg_to_joints(r.final_state, "final_state")
         return ArmPlan(
-            r.success, r.message, ErrorCode(r.error_code), motions, r.failed_part, r.failed_waypoint
-        )
+            r.success, r.message, ErrorCode(r.error_code), motions, r.failed_part, r.failed_waypoint,
+            final_positions=final,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ execution
     def _sim(self, service: str, **request):
@@ -183,7 +208,7 @@ class RosBackend:
                 else rospy.Time()
             )
             for side, traj in per_arm.items():
-                self.arms[side].send_goal(
+                self.controllers[side].send_goal(
                     FollowJointTrajectoryGoal(trajectory=trajectory_to_msg(traj, start))
                 )
             slipped, failures = set(), []
@@ -197,9 +222,21 @@ class RosBackend:
                 return False, f"{segment.kind}: {'; '.join(failures)}", tuple(sorted(slipped))
         return True, "executed", ()
 
+    def execute_base(self, request) -> tuple[bool, str, np.ndarray]:
+        """Drive the base and torso (``base_controller``); the base poses (M, 3) it went through."""
+        from pr2_assembly.msg import FollowJointTrajectoryGoal
+
+        self.controllers["base"].send_goal(FollowJointTrajectoryGoal(trajectory=trajectory_to_msg(request)))
+        result = self._wait_result("base", "base drive", float(request.times[-1]))
+        if result is None:
+            return False, "base: no result", np.zeros((0, 3))
+        if result.error_code != 0:
+            return False, f"base: {result.error_string}", msg_to_track(result.executed)
+        return True, "executed", msg_to_track(result.executed)
+
     def _wait_result(self, side: str, what: str, duration_s: float):
         """The goal's result, waited for on the wall clock (sim time stops with the simulator)."""
-        client = self.arms[side]
+        client = self.controllers[side]
         try:
             wait_until(lambda: client.simple_state == SimpleGoalState.DONE, SIMULATOR, what,
                        MOTION_MARGIN_S + MOTION_SLOWDOWN * duration_s)  # fmt: skip

@@ -5,11 +5,12 @@ from __future__ import annotations
 import math
 import threading
 
+import numpy as np
 import rospy
 
 from pr2_assembly.model.errors import AssemblyError, ErrorCode, RequestError
 from pr2_assembly.robot import robot_model
-from pr2_assembly.ros.conversions import msg_to_trajectory, pose_to_msg
+from pr2_assembly.ros.conversions import msg_to_trajectory, pose_to_msg, track_to_msg
 from pr2_assembly.ros.responses import service_handler
 from pr2_assembly.simulation import check_for, check_point_count
 
@@ -145,28 +146,37 @@ def _start_time(node, stamp_s: float) -> float:
     return stamp_s
 
 
-def follow_base(node, _side: str, goal) -> None:
-    """Execute a base/torso FollowJointTrajectory goal now (joints odom_x, odom_y, odom_theta,
-    torso_lift_joint); the arms hold their targets while the base carries them."""
+BASE_TRACK_PERIOD_S = 0.01  # simulation.sim_drive records the base pose every 10 ms of sim time
+
+
+def follow_base(node, side: str, goal) -> None:
+    """Execute a base or torso FollowJointTrajectory goal now: ``base`` takes some of odom_x,
+    odom_y, odom_theta and torso_lift_joint, ``torso`` only torso_lift_joint; the arms hold their
+    targets while the base carries them. The result carries the base poses measured."""
     from pr2_assembly.msg import FollowJointTrajectoryResult as Result
     from pr2_assembly.robot.base import BASE_JOINTS, TORSO_JOINT
 
-    server = node.servers["base"]
-    unknown = [n for n in goal.trajectory.joint_names if n not in (*BASE_JOINTS, TORSO_JOINT)]
+    server = node.servers[side]
+    joints = (TORSO_JOINT,) if side == "torso" else (*BASE_JOINTS, TORSO_JOINT)
+    unknown = [n for n in goal.trajectory.joint_names if n not in joints]
     if unknown or not goal.trajectory.joint_names:
-        return _invalid(server, Result, Result.INVALID_JOINTS, f"not base joints: {unknown or '(none)'}")
+        text = f"joints not on the {side} controller (expected some of {list(joints)}): {unknown or '(none)'}"
+        return _invalid(server, Result, Result.INVALID_JOINTS, text)
     try:
+        check_point_count(len(goal.trajectory.points), node.sim.settings.max_trajectory_points)
         trajectory = msg_to_trajectory(goal.trajectory)
-        result, _track = node.run(lambda sim: sim.execute_base(trajectory))
+        result, track = node.run(lambda sim: sim.execute_base(trajectory))
     except AssemblyError as exc:
         return _invalid(server, Result, Result.INVALID_GOAL, str(exc))
-    _report(server, Result, result)
+    times = np.minimum(np.arange(len(track)) * BASE_TRACK_PERIOD_S, result.duration_s)
+    _report(server, Result, result, executed=track_to_msg(track, times))
 
 
-def _report(server, result_cls, result) -> None:
+def _report(server, result_cls, result, **extra) -> None:
     fields = {
         "max_tracking_error_rad": result.max_tracking_error_rad,
         "slipped_parts": list(result.slipped_parts),
+        **extra,
     }
     if result.success:
         server.set_succeeded(result_cls(error_code=result_cls.SUCCESSFUL, error_string="", **fields))

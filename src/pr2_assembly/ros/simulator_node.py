@@ -4,7 +4,8 @@ Interfaces (like a PR2 in Gazebo): ``r_arm_controller/follow_joint_trajectory`` 
 ``l_arm_controller/follow_joint_trajectory`` (pr2_assembly/FollowJointTrajectory, mirroring
 control_msgs; ``trajectory.header.stamp`` is the start time, so two goals with one stamp run
 together), ``base_controller/follow_joint_trajectory`` (virtual joints odom_x, odom_y,
-odom_theta and torso_lift_joint; run at once), ``~command_gripper``, ``~reset``
+odom_theta and torso_lift_joint; run at once; the result has the base poses measured),
+``torso_controller/follow_joint_trajectory`` (torso_lift_joint), ``~command_gripper``, ``~reset``
 (std_srvs/Trigger), ``~get_part_poses``, ``~run_until_settled``, ``~evaluate``; publishes
 /clock, /joint_states, tf (odom -> base_footprint, part frames) and markers.
 All ODE access happens on one physics thread; handlers hand it jobs and wait.
@@ -31,7 +32,9 @@ from pr2_assembly.ros.sim_services import Job
 from pr2_assembly.simulation import SimSettings, Simulation
 
 CONTROLLERS = {"right": "r_arm_controller", "left": "l_arm_controller"}
-BASE_CONTROLLER = "base_controller"  # odom_x, odom_y, odom_theta and torso_lift_joint
+BASE_CONTROLLERS = {"base": "base_controller", "torso": "torso_controller"}
+"""base: odom_x, odom_y, odom_theta (and torso_lift_joint, to drive and lift in one goal); torso:
+torso_lift_joint, as a PR2's ``torso_controller``."""
 
 
 @dataclass(frozen=True)
@@ -83,7 +86,7 @@ class SimulatorNode:
         self.publisher.publish(self)
         self.publisher.latch_scene(rospy.Time.from_sec(self.now_s()))
         self.servers = {side: self._action_server(side) for side in CONTROLLERS}
-        self.servers["base"] = self._action_server("base")
+        self.servers.update({side: self._action_server(side) for side in BASE_CONTROLLERS})
         sim_services.advertise(self)
         rospy.Service("~reset", Trigger, self._reset)
         threading.Thread(target=self._physics_loop, name="physics", daemon=True).start()
@@ -181,8 +184,8 @@ class SimulatorNode:
     def _action_server(self, side: str):
         from pr2_assembly.msg import FollowJointTrajectoryAction
 
-        controller = BASE_CONTROLLER if side == "base" else CONTROLLERS[side]
-        follow = sim_services.follow_base if side == "base" else sim_services.follow
+        controller = BASE_CONTROLLERS.get(side) or CONTROLLERS[side]
+        follow = sim_services.follow_base if side in BASE_CONTROLLERS else sim_services.follow
         server = actionlib.SimpleActionServer(
             f"{controller}/follow_joint_trajectory",
             FollowJointTrajectoryAction,
