@@ -19,7 +19,7 @@ from pr2_assembly.model.geometry import pose_from_xyzrpy
 from pr2_assembly.pipeline.stations import BaseRequest, station_task
 from pr2_assembly.robot.base import BASE_JOINTS, TORSO_JOINT, planar_pose
 from pr2_assembly.ros import conversions as conv
-from pr2_assembly.ros.arm_planner_node import _station_options
+from pr2_assembly.ros.planner_calls import arm_options
 
 
 @pytest.fixture(scope="module")
@@ -144,15 +144,15 @@ def test_the_arm_options_of_a_request(task):
     steps = _steps(task)
     grasp = task.part(steps[0].part).grasps[0]
     held = conv.grasp_to_msg(steps[0].part, "right", grasp)
-    options = _station_options(_arm_request([held], ["r_shoulder_pan_joint"], [0.1], True), steps)
+    options = arm_options(_arm_request([held], ["r_shoulder_pan_joint"], [0.1], True), steps)
     assert options["hold_last"] and options["start_q"] == {"r_shoulder_pan_joint": 0.1}
     assert set(options["held"]) == {"right"} and options["held"]["right"].name == grasp.name
-    assert _station_options(_arm_request(), steps) == {"hold_last": False}
+    assert arm_options(_arm_request(), steps) == {"hold_last": False}
     other = conv.grasp_to_msg(steps[1].part, "right", grasp)
     with pytest.raises(RequestError, match=r"start_held\[0\].part: .* is not the first step's part"):
-        _station_options(_arm_request([other]), steps)
+        arm_options(_arm_request([other]), steps)
     with pytest.raises(RequestError, match=r"start_held\[1\].side: two grasps on the right arm"):
-        _station_options(_arm_request([held, held]), steps)
+        arm_options(_arm_request([held, held]), steps)
 
 
 def test_a_base_request_and_a_measured_track_convert():

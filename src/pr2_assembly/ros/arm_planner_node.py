@@ -2,7 +2,8 @@
 
 A request may plan from a base station (``station``), start from given arm joints with the first
 part in hand (``start_state``, ``start_held``) and end holding the last (``hold_last``): the
-pick, drive, place split of :mod:`pr2_assembly.pipeline.stations`."""
+pick, drive, place split of :mod:`pr2_assembly.pipeline.stations` (:mod:`.planner_calls`
+answers it)."""
 
 from __future__ import annotations
 
@@ -11,21 +12,11 @@ from dataclasses import dataclass
 import rospy
 import tf2_ros
 
-from pr2_assembly import arm_planning
 from pr2_assembly.arm_planning import CALL_BUDGET_S
 from pr2_assembly.model import frames
-from pr2_assembly.model.errors import RequestError
-from pr2_assembly.ros.conversions import (
-    joints_to_msg,
-    motion_to_msg,
-    msg_to_grasp,
-    msg_to_joints,
-    msg_to_path,
-    msg_to_station,
-    msg_to_step,
-    transform_stamped,
-)
+from pr2_assembly.ros.conversions import transform_stamped
 from pr2_assembly.ros.node_utils import TaskCache, spin_node
+from pr2_assembly.ros.planner_calls import answer_arm_motion
 from pr2_assembly.ros.responses import service_handler
 
 
@@ -49,25 +40,6 @@ def grasp_transforms(task, extra=()) -> list:
     ]
 
 
-def _station_options(request, steps) -> dict:
-    """``start_q``, ``held`` and ``hold_last`` of :func:`arm_planning.plan` from the request."""
-    options = {"hold_last": bool(request.hold_last)}
-    if request.start_state.name or request.start_state.position:
-        options["start_q"] = msg_to_joints(request.start_state, "start_state")
-    held = {}
-    for k, item in enumerate(request.start_held):
-        part, side, grasp = msg_to_grasp(item, f"start_held[{k}]")
-        if not steps or part != steps[0].part:
-            first = steps[0].part if steps else "(no steps)"
-            raise RequestError(f"start_held[{k}].part: {part!r} is not the first step's part {first!r}")
-        if side in held:
-            raise RequestError(f"start_held[{k}].side: two grasps on the {side} arm")
-        held[side] = grasp
-    if held:
-        options["held"] = held
-    return options
-
-
 class ArmPlannerNode:
     def __init__(self, settings: Settings):
         from pr2_assembly.srv import PlanArmMotion, PlanArmMotionResponse
@@ -80,32 +52,12 @@ class ArmPlannerNode:
         self.service = rospy.Service("~plan_arm_motion", PlanArmMotion, handler)
 
     def _plan(self, request):
-        task = msg_to_station(self.tasks.load(request.task_dir), request.station)
-        if task.robot is None:
-            raise RequestError(f"task {task.name} has no robot (robot: none): no arm motion to plan")
-        if not request.paths:
-            raise RequestError("paths: empty (one PartPath per step is needed)")
-        steps = [msg_to_step(s, i) for i, s in enumerate(request.steps)]
-        paths = [msg_to_path(p, i) for i, p in enumerate(request.paths)]
-        scaling = {
-            "velocity_scaling": request.velocity_scaling or self.settings.velocity_scaling,
-            "acceleration_scaling": request.acceleration_scaling or self.settings.acceleration_scaling,
-        }
-        budgets = {"time_budget_s": self.settings.time_budget_s, "call_budget_s": self.settings.call_budget_s}
-        options = _station_options(request, steps)
-        result = arm_planning.plan(task, steps, paths, seed=request.seed, **budgets, **scaling, **options)
+        loaded = self.tasks.load(request.task_dir)
+        response, result, task = answer_arm_motion(loaded, request, self.settings, self.response_cls)
         rospy.loginfo("plan_arm_motion %s: %s", task.name, result.message)
         used = [(m.part, g) for m in result.motions for g in m.grasps]
         self.static_tf.sendTransform(grasp_transforms(task, used))
-        return self.response_cls(
-            motions=[motion_to_msg(m) for m in result.motions],
-            final_state=joints_to_msg(result.final_positions),
-            failed_part=result.failed_part,
-            failed_waypoint=int(result.failed_waypoint),
-            success=result.success,
-            message=result.message,
-            error_code=int(result.error_code),
-        )
+        return response
 
 
 def main() -> int:

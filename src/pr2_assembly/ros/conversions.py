@@ -193,7 +193,11 @@ def motion_to_msg(motion):
         ]
         segments.append(MotionSegment(kind=seg.kind, arms=list(seg.arms), trajectory=traj, gripper=gripper))
     return StepMotion(
-        part=motion.part, arms=list(motion.arms), grasps=list(motion.grasp_names), segments=segments
+        part=motion.part,
+        arms=list(motion.arms),
+        grasps=list(motion.grasp_names),
+        grasp_poses=[grasp_to_msg(motion.part, s, g) for s, g in zip(motion.arms, motion.grasps)],
+        segments=segments,
     )
 
 
@@ -216,7 +220,8 @@ def msg_to_motion(msg):
         segments.append(MotionSegment(seg.kind, tuple(seg.arms), traj, gripper, duration))
     carry = next((s for s in segments if s.kind == "carry" and s.trajectory is not None), None)
     count = len(carry.trajectory.times) if carry else 0
-    return StepMotion(msg.part, tuple(msg.arms), tuple(msg.grasps), tuple(segments), count)
+    grasps = tuple(msg_to_grasp(g, f"grasp_poses[{k}]")[2] for k, g in enumerate(msg.grasp_poses))
+    return StepMotion(msg.part, tuple(msg.arms), tuple(msg.grasps), tuple(segments), count, grasps=grasps)
 
 
 # ----------------------------------------------------------------------------- station view (issue 16)

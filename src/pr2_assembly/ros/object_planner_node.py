@@ -1,7 +1,8 @@
 """object_planner node: ``~plan_object_paths`` (PlanObjectPaths) and rviz markers of the paths.
 
 A request's ``station`` gives the task as seen from a base station (robot setup, parts where the
-earlier steps left them); empty, the task is planned as loaded from its folder."""
+earlier steps left them); empty, the task is planned as loaded from its folder
+(:mod:`.planner_calls` answers it)."""
 
 from __future__ import annotations
 
@@ -10,10 +11,9 @@ from dataclasses import dataclass
 import rospy
 from visualization_msgs.msg import MarkerArray
 
-from pr2_assembly import object_planning
-from pr2_assembly.ros.conversions import msg_to_station, msg_to_step, path_to_msg
 from pr2_assembly.ros.markers import path_markers
 from pr2_assembly.ros.node_utils import TaskCache, spin_node
+from pr2_assembly.ros.planner_calls import answer_object_paths
 from pr2_assembly.ros.responses import service_handler
 
 
@@ -37,26 +37,12 @@ class ObjectPlannerNode:
         self.service = rospy.Service("~plan_object_paths", PlanObjectPaths, handler)
 
     def _plan(self, request):
-        task = msg_to_station(self.tasks.load(request.task_dir), request.station)
-        steps = [msg_to_step(s, i) for i, s in enumerate(request.steps)]
-        result = object_planning.plan(
-            task,
-            steps,
-            planner=request.planner or self.settings.planner,
-            time_budget_s=request.time_budget_s or self.settings.time_budget_s,
-            seed=request.seed,
-        )
+        task = self.tasks.load(request.task_dir)
+        response, result = answer_object_paths(task, request, self.settings, self.response_cls)
         rospy.loginfo("plan_object_paths %s: %s", task.name, result.message)
         if result.paths:
             self.markers.publish(path_markers(result.paths, rospy.Time.now()))
-        return self.response_cls(
-            paths=[path_to_msg(p) for p in result.paths],
-            failed_part=result.failed_part,
-            planning_time_s=result.planning_time_s,
-            success=result.success,
-            message=result.message,
-            error_code=int(result.error_code),
-        )
+        return response
 
 
 def main() -> int:

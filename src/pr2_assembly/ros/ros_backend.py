@@ -25,20 +25,8 @@ from visualization_msgs.msg import MarkerArray
 from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
 from pr2_assembly.model.errors import ErrorCode, NodeLostError
 from pr2_assembly.model.plan_types import ObjectPlan, TaskPlan
-from pr2_assembly.ros.conversions import (
-    grasp_to_msg,
-    joints_to_msg,
-    msg_to_joints,
-    msg_to_motion,
-    msg_to_path,
-    msg_to_pose,
-    msg_to_step,
-    msg_to_track,
-    path_to_msg,
-    station_to_msg,
-    step_to_msg,
-    trajectory_to_msg,
-)
+from pr2_assembly.ros import planner_calls
+from pr2_assembly.ros.conversions import msg_to_pose, msg_to_step, msg_to_track, trajectory_to_msg
 from pr2_assembly.ros.graph_watch import call_service, node_of, run_watched, wait_until
 from pr2_assembly.ros.markers import path_markers
 from pr2_assembly.ros.simulator_node import BASE_CONTROLLERS, CONTROLLERS
@@ -131,57 +119,26 @@ class RosBackend:
 
         return base_planning.plan(self.task, steps, seed=seed, time_budget_s=budget_s)
 
-    def _station(self, task):
-        """The StationView of ``task`` (a station's view of this task), or an empty one."""
-        from pr2_assembly.msg import StationView
-
-        return station_to_msg(task, self.task) if task is not None else StationView()
-
     def plan_object_paths(self, steps, planner: str, seed: int, budget_s: float, task=None) -> ObjectPlan:
-        r = call_service(
-            self.proxies["/object_planner/plan_object_paths"],
-            planner_timeout(budget_s),
-            task_dir=self.task_dir,
-            steps=[step_to_msg(s) for s in steps],
-            planner=planner,
-            time_budget_s=budget_s,
-            seed=seed,
-            station=self._station(task),
-        )
-        paths = tuple(msg_to_path(p, i) for i, p in enumerate(r.paths))
-        if paths:
-            self.paths_pub.publish(path_markers(paths, rospy.Time.now()))
-        return ObjectPlan(
-            r.success, r.message, ErrorCode(r.error_code), paths, r.failed_part, r.planning_time_s
-        )
+        """``task``: a station's view of this task (``pipeline.stations``), None for the task as loaded."""
+        request = planner_calls.object_request(self.task, self.task_dir, steps, planner, seed, budget_s, task)
+        proxy = self.proxies["/object_planner/plan_object_paths"]
+        plan = planner_calls.object_plan(call_service(proxy, planner_timeout(budget_s), **request))
+        if plan.paths:
+            self.paths_pub.publish(path_markers(plan.paths, rospy.Time.now()))
+        return plan
 
     def plan_arm_motion(
-        self, steps, paths, seed: int, vel: float, acc: float, task=None, held=None, start_q=None,
-        hold_last: bool = False,
-    ) -> ArmPlan:  # fmt: skip
-        """``task``: a station's view; ``held`` (side -> Grasp) with ``start_q`` (joint -> rad): the
-        first step's part is in hand; ``hold_last``: the last step ends holding its part."""
+        self, steps, paths, seed: int, vel: float, acc: float, task=None, **options
+    ) -> ArmPlan:
+        """``task``: a station's view; ``options``: ``held`` (side -> Grasp) with ``start_q`` (joint
+        -> rad): the first step's part is in hand; ``hold_last``: the last step ends holding its part."""
         budget = float(rospy.get_param("/arm_planner/call_budget_s", CALL_BUDGET_S))
-        r = call_service(
-            self.proxies["/arm_planner/plan_arm_motion"],
-            planner_timeout(budget),
-            task_dir=self.task_dir,
-            steps=[step_to_msg(s) for s in steps],
-            paths=[path_to_msg(p) for p in paths],
-            seed=seed,
-            velocity_scaling=vel,
-            acceleration_scaling=acc,
-            station=self._station(task),
-            start_state=joints_to_msg(start_q or {}),
-            start_held=[grasp_to_msg(steps[0].part, s, g) for s, g in (held or {}).items()],
-            hold_last=hold_last,
+        request = planner_calls.arm_request(
+            self.task, self.task_dir, steps, paths, seed, (vel, acc), task, **options
         )
-        motions = tuple(msg_to_motion(m) for m in r.motions)
-        final = msg_to_joints(r.final_state, "final_state")
-        return ArmPlan(
-            r.success, r.message, ErrorCode(r.error_code), motions, r.failed_part, r.failed_waypoint,
-            final_positions=final,
-        )  # fmt: skip
+        proxy = self.proxies["/arm_planner/plan_arm_motion"]
+        return planner_calls.arm_plan(call_service(proxy, planner_timeout(budget), **request))
 
     # ------------------------------------------------------------------ execution
     def _sim(self, service: str, **request):
