@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
-"""rostest: the mobile base over ROS. A task whose start station reaches no block (three_blocks
-with the PR2 1.1 m away, built here) is assembled through the planner nodes and the simulator:
-one base move, planned by station and driven by ``base_controller``; the parts end at their
-goals; ``odom -> base_footprint`` on /tf is where the simulator measured the base. The base and
-torso controllers refuse malformed goals with a clear error and keep serving."""
+"""rostest: the mobile base over ROS. Tasks built here, whose start station reaches nothing, are
+assembled through the planner nodes and the simulator: three_blocks with the PR2 1.1 m away (one
+base move, planned by station and driven by ``base_controller``), and one leg of two_tables
+(picked on the side table, driven in hand, placed on the pedestal). The parts end at their goals;
+``odom -> base_footprint`` on /tf is where the base was driven. The base and torso controllers
+refuse malformed goals with a clear error and keep serving."""
 
 import math
 import shutil
@@ -45,15 +46,29 @@ OK, INVALID_GOAL, INVALID_JOINTS = (
 )
 
 
-def _far_three_blocks() -> Path:
-    """three_blocks copied to a scratch folder with the robot's start station out of reach."""
-    source = Path(rospkg.RosPack().get_path("pr2_assembly")) / "worlds" / "three_blocks"
-    folder = Path(tempfile.mkdtemp(prefix="mobile_base_")) / "far_three_blocks"
+def _task_copy(world: str, name: str, edit) -> Path:
+    """``worlds/<world>`` copied to a scratch folder as ``name``, its task.yaml changed by ``edit``."""
+    source = Path(rospkg.RosPack().get_path("pr2_assembly")) / "worlds" / world
+    folder = Path(tempfile.mkdtemp(prefix="mobile_base_")) / name
     shutil.copytree(source, folder)
     data = yaml.safe_load((folder / "task.yaml").read_text())
-    data["name"], data["robot"]["base_pose"] = "far_three_blocks", START
+    data["name"] = name
+    edit(data)
     (folder / "task.yaml").write_text(yaml.safe_dump(data))
     return folder
+
+
+def _far_three_blocks() -> Path:
+    """three_blocks with the robot's start station out of reach."""
+    return _task_copy("three_blocks", "far_three_blocks", lambda d: d["robot"].update(base_pose=START))
+
+
+def _one_side_table_leg() -> Path:
+    """two_tables with only the pedestal and the leg that lies on the side table, 2 m away."""
+    keep = ("pedestal", "leg_far_right")
+    return _task_copy(
+        "two_tables", "one_leg", lambda d: d.update(parts=[p for p in d["parts"] if p["name"] in keep])
+    )
 
 
 def _wait(client, timeout_s: float = 60.0) -> bool:
@@ -78,15 +93,11 @@ class MobileBaseGraph(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node("mobile_base_test")
-        cls.folder = _far_three_blocks()
-        cls.task = load_task(cls.folder)
-        rospy.set_param("/simulator/task", str(cls.folder))
         cls.launch = roslaunch.scriptapi.ROSLaunch()
         cls.launch.start()
-        cls.simulator = cls.launch.launch(
-            roslaunch.core.Node("pr2_assembly", "simulator", name="simulator", namespace="/", output="screen")
-        )
-        for name in ("/task_planner/plan_task", "/arm_planner/plan_arm_motion", "/simulator/reset"):
+        cls.simulator, cls.folders = None, []
+        cls._start_simulator(_far_three_blocks())
+        for name in ("/task_planner/plan_task", "/arm_planner/plan_arm_motion"):
             rospy.wait_for_service(name, timeout=60.0)
         cls.tf = tf2_ros.Buffer()
         cls.listener = tf2_ros.TransformListener(cls.tf)
@@ -99,10 +110,40 @@ class MobileBaseGraph(unittest.TestCase):
             cls.clients[name] = client
 
     @classmethod
+    def _start_simulator(cls, folder: Path) -> None:
+        """(Re)start the simulator node on the task in ``folder``."""
+        if cls.simulator is not None:
+            cls.simulator.stop()  # its clock starts again from 0 in the new one (tf2 clears its buffer)
+            while cls.simulator.is_alive():
+                time.sleep(0.1)
+        cls.folders.append(folder)
+        cls.task = load_task(folder)
+        rospy.set_param("/simulator/task", str(folder))
+        node = roslaunch.core.Node(
+            "pr2_assembly", "simulator", name="simulator", namespace="/", output="screen"
+        )
+        cls.simulator = cls.launch.launch(node)
+        rospy.wait_for_service("/simulator/reset", timeout=60.0)
+
+    @classmethod
     def tearDownClass(cls):
         cls.simulator.stop()
         cls.launch.stop()
-        shutil.rmtree(cls.folder.parent, ignore_errors=True)
+        for folder in cls.folders:
+            shutil.rmtree(folder.parent, ignore_errors=True)
+
+    def _assert_at_goals(self):
+        poses = rospy.ServiceProxy("/simulator/get_part_poses", GetPartPoses)()
+        for name, msg in zip(poses.parts, poses.poses):
+            position, rotation = pose_error(msg_to_pose(msg), self.task.part(name).goal)
+            self.assertLess(position, 0.01, name)
+            self.assertLess(rotation, math.radians(3.0), name)
+
+    def _assert_base_at(self, station: np.ndarray):
+        """odom -> base_footprint on /tf is ``station`` (4x4)."""
+        x, y, yaw = planar(self._base_in_odom())
+        np.testing.assert_allclose([x, y], station[:2, 3], atol=5e-3)
+        self.assertAlmostEqual(yaw, math.atan2(station[1, 0], station[0, 0]), delta=5e-3)
 
     def _base_in_odom(self) -> np.ndarray:
         """odom -> base_footprint from /tf (4x4), the newest after a wall second of publishing."""
@@ -131,17 +172,10 @@ class MobileBaseGraph(unittest.TestCase):
         self.assertGreater(report.base["sim_min_clearance_m"], 0.0)
         for step in report.steps:
             self.assertTrue(step.executed, step.message)
-        poses = rospy.ServiceProxy("/simulator/get_part_poses", GetPartPoses)()
-        for name, msg in zip(poses.parts, poses.poses):
-            position, rotation = pose_error(msg_to_pose(msg), self.task.part(name).goal)
-            self.assertLess(position, 0.01, name)
-            self.assertLess(rotation, math.radians(3.0), name)
+        self._assert_at_goals()
         # the base stands where it was driven: the tf frame, the plan's station, the drive's end
-        x, y, yaw = planar(self._base_in_odom())
-        station = report.base_plan.stations[-1].base_pose
-        np.testing.assert_allclose([x, y], station[:2, 3], atol=5e-3)
-        self.assertAlmostEqual(yaw, math.atan2(station[1, 0], station[0, 0]), delta=5e-3)
-        np.testing.assert_allclose([x, y, yaw], moves[0]["to"], atol=5e-3)
+        self._assert_base_at(report.base_plan.stations[-1].base_pose)
+        np.testing.assert_allclose(planar(self._base_in_odom()), moves[0]["to"], atol=5e-3)
 
     def test_2_the_base_controller_measures_its_drive_and_tf_follows(self):
         self.assertTrue(rospy.ServiceProxy("/simulator/reset", Trigger)().success)
@@ -201,6 +235,23 @@ class MobileBaseGraph(unittest.TestCase):
         result = self._send("base", _trajectory(BASE_JOINTS[:1], [(1.0, [here[0] + 0.05])]))
         self.assertEqual(result.error_code, OK, result.error_string)
         np.testing.assert_allclose(planar(self._base_in_odom()), [here[0] + 0.05, *here[1:]], atol=2e-3)
+
+    def test_4_a_leg_is_picked_driven_in_hand_and_placed(self):
+        self._start_simulator(_one_side_table_leg())
+        report = assemble(self.task, Settings(seed=1), RosBackend(self.task), progress=rospy.loginfo)
+        self.assertTrue(report.success, report.message)
+        self.assertEqual([s.part for s in report.steps], ["leg_far_right"] * 2)  # pick half, place half
+        moves = report.base["moves"]
+        self.assertEqual([m["step"] for m in moves], [0, 1])
+        self.assertNotIn("holding", moves[0])
+        self.assertEqual(moves[1]["holding"], "leg_far_right")  # driven 2 m with the leg in hand
+        self.assertGreater(moves[1]["drive_length_m"], 1.5)
+        for step in report.steps:
+            self.assertTrue(step.executed, step.message)
+            self.assertGreater(step.base_move["sim_min_clearance_m"], 0.0)
+        self.assertFalse(any(s.slipped for s in report.steps))
+        self._assert_at_goals()
+        self._assert_base_at(report.base_plan.stations[-1].base_pose)
 
 
 if __name__ == "__main__":
