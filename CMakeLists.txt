@@ -16,12 +16,14 @@ add_message_files(FILES
   PartResult.msg
   HeldGrasp.msg
   JointPositions.msg
-  StationView.msg)
+  StationView.msg
+  BaseMove.msg)
 
 add_service_files(FILES
   PlanTask.srv
   PlanObjectPaths.srv
   PlanArmMotion.srv
+  PlanBase.srv
   CommandGripper.srv
   GetPartPoses.srv
   RunUntilSettled.srv

@@ -1,9 +1,11 @@
 """The station-by-station planning through the planner services' messages, without a ROS master:
 requests built as RosBackend builds them, sent through the wire format, answered as the planner
-nodes answer them. A pick, drive and place of two_tables plans the same motions as in process."""
+nodes answer them. A pick, drive and place of two_tables plans the same base plan and the same
+motions as in process."""
 
 from __future__ import annotations
 
+import dataclasses
 import io
 
 import numpy as np
@@ -12,6 +14,8 @@ from conftest import WORLDS
 from pr2_assembly.srv import (
     PlanArmMotionRequest,
     PlanArmMotionResponse,
+    PlanBaseRequest,
+    PlanBaseResponse,
     PlanObjectPathsRequest,
     PlanObjectPathsResponse,
 )
@@ -20,7 +24,8 @@ from pr2_assembly import task_planning
 from pr2_assembly.model import load_task
 from pr2_assembly.pipeline import AssemblyReport, InProcessBackend, Settings
 from pr2_assembly.pipeline.stations import plan_motion
-from pr2_assembly.ros import arm_planner_node, object_planner_node, planner_calls
+from pr2_assembly.ros import arm_planner_node, object_planner_node, planner_calls, task_planner_node
+from pr2_assembly.ros.conversions import msg_to_base_plan
 from pr2_assembly.ros.responses import service_handler
 
 
@@ -32,7 +37,15 @@ def _wire(msg):
 
 
 class LoopbackBackend(InProcessBackend):
-    """In-process simulation and base planning; object and arm planning through the services' messages."""
+    """In-process simulation; base, object and arm planning through the services' messages."""
+
+    def plan_base(self, steps, seed, budget_s):
+        fields = planner_calls.base_request("", steps, seed, budget_s)
+        settings = task_planner_node.Settings()
+        answer = service_handler(PlanBaseResponse)(
+            lambda r: planner_calls.answer_plan_base(self.task, r, settings, PlanBaseResponse)[0]
+        )
+        return msg_to_base_plan(_wire(answer(_wire(PlanBaseRequest(**fields)))), self.task)
 
     def plan_object_paths(self, steps, planner, seed, budget_s, task=None):
         fields = planner_calls.object_request(self.task, "", steps, planner, seed, budget_s, task)
@@ -73,6 +86,12 @@ def test_a_pick_drive_place_plans_the_same_through_the_messages(two_tables_first
     ok, sent = _planned(LoopbackBackend(task), steps, seed=1)
     assert ok, sent.arm_plan.message if sent.arm_plan is not None else sent.object_plan.message
     assert [m.as_dict() for m in sent.base_plan.moves] == [m.as_dict() for m in direct.base_plan.moves]
+    for a, b in zip(sent.base_plan.moves, direct.base_plan.moves):
+        np.testing.assert_allclose(a.trajectory.positions, b.trajectory.positions, atol=1e-12)
+        np.testing.assert_allclose(a.trajectory.times, b.trajectory.times, atol=1e-9)
+    for a, b in zip(sent.base_plan.stations, direct.base_plan.stations):
+        np.testing.assert_allclose(a.base_pose, b.base_pose, atol=1e-12)
+    assert [s.part for s in sent.base_plan.steps] == [s.part for s in direct.base_plan.steps]
     assert len(sent.arm_plan.motions) == len(direct.arm_plan.motions) == 2
     for a, b in zip(sent.arm_plan.motions, direct.arm_plan.motions):
         assert (a.part, a.arms, a.grasp_names) == (b.part, b.arms, b.grasp_names)
@@ -84,3 +103,16 @@ def test_a_pick_drive_place_plans_the_same_through_the_messages(two_tables_first
                 np.testing.assert_allclose(s.trajectory.positions, t.trajectory.positions, atol=1e-6)
     final = direct.arm_plan.final_positions
     assert sent.arm_plan.final_positions == pytest.approx(final, abs=1e-9)
+
+
+def test_a_task_within_reach_plans_no_base_move_through_the_messages():
+    task = load_task(WORLDS / "three_blocks")
+    steps = list(task_planning.plan(task).steps)
+    plan = LoopbackBackend(task).plan_base(steps, seed=0, budget_s=5.0)
+    assert plan.success, plan.message
+    assert plan.moves == () and len(plan.stations) == len(steps)
+    for station in plan.stations:
+        np.testing.assert_allclose(station.base_pose, task.robot.base_pose, atol=1e-12)
+        assert station.torso_height == task.robot.torso_height
+    free = LoopbackBackend(dataclasses.replace(task, robot=None)).plan_base(steps, seed=0, budget_s=5.0)
+    assert not free.success and "no base to plan" in free.message

@@ -1,7 +1,8 @@
 """The planner services' requests and responses as the pipeline's calls and results (no ROS handles).
 
 :class:`~pr2_assembly.ros.ros_backend.RosBackend` sends these requests to the planner nodes, and
-the nodes answer them with :func:`answer_object_paths` and :func:`answer_arm_motion`; kept apart
+the nodes answer them with :func:`answer_plan_base`, :func:`answer_object_paths` and
+:func:`answer_arm_motion`; kept apart
 from the handles (services, publishers) so that a test can pass the messages through the wire
 format and the nodes' answers without a ROS master. A station's view of the task (base pose,
 torso, parts where earlier steps left them, the grasp a carried part is held by) travels as a
@@ -10,11 +11,12 @@ torso, parts where earlier steps left them, the grasp a carried part is held by)
 
 from __future__ import annotations
 
-from pr2_assembly import arm_planning, object_planning
+from pr2_assembly import arm_planning, base_planning, object_planning
 from pr2_assembly.arm_planning import ArmPlan
 from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.plan_types import ObjectPlan
 from pr2_assembly.ros.conversions import (
+    base_plan_fields,
     grasp_to_msg,
     joints_to_msg,
     motion_to_msg,
@@ -87,7 +89,27 @@ def arm_plan(response) -> ArmPlan:
     )  # fmt: skip
 
 
+def base_request(task_dir: str, steps, seed: int, budget_s: float) -> dict:
+    """PlanBase request fields (``budget_s``: OMPL time per drive)."""
+    return {
+        "task_dir": task_dir,
+        "steps": [step_to_msg(s) for s in steps],
+        "seed": seed,
+        "time_budget_s": budget_s,
+    }
+
+
 # ----------------------------------------------------------------------------- the nodes' side
+
+
+def answer_plan_base(task, request, settings, response_cls):
+    """(response, BasePlan) of a PlanBase request on ``task`` (its robot's start station)."""
+    if task.robot is None:
+        raise RequestError(f"task {task.name} has no robot (robot: none): no base to plan")
+    steps = [msg_to_step(s, i) for i, s in enumerate(request.steps)]
+    budget = request.time_budget_s or settings.base_time_budget_s
+    result = base_planning.plan(task, steps, seed=request.seed, time_budget_s=budget)
+    return response_cls(**base_plan_fields(result)), result
 
 
 def answer_object_paths(task, request, settings, response_cls):

@@ -7,11 +7,13 @@ stamp (start now, as for control_msgs). Every call and action wait has a wall-cl
 (:mod:`graph_watch`): a node that dies or hangs raises :class:`NodeLostError` naming it, which
 ends the run with a report.
 
-A base that must move (issue 16): base planning runs here, in process, as in the in-process
-backend; each station's object and arm planning goes to the planner nodes with the task seen from
-that station (``StationView``: robot setup, parts where the earlier steps left them, the grasp a
-carried part is held by; the arm state a pick-drive-place split starts from); the drives go to the
-simulator's ``base_controller/follow_joint_trajectory``, whose result has the base poses measured.
+A base that must move (issue 16): the task planner node's ``~plan_base`` gives the stations and
+drives (the pipeline re-plans a held drive in process when the arm planner holds the part
+otherwise than base planning assumed); each station's object and arm planning goes to the
+planner nodes with the task seen from that station (``StationView``: robot setup, parts where
+the earlier steps left them, the grasp a carried part is held by; the arm state a
+pick-drive-place split starts from); the drives go to the simulator's
+``base_controller/follow_joint_trajectory``, whose result has the base poses measured.
 """
 
 from __future__ import annotations
@@ -26,7 +28,13 @@ from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
 from pr2_assembly.model.errors import ErrorCode, NodeLostError
 from pr2_assembly.model.plan_types import ObjectPlan, TaskPlan
 from pr2_assembly.ros import planner_calls
-from pr2_assembly.ros.conversions import msg_to_pose, msg_to_step, msg_to_track, trajectory_to_msg
+from pr2_assembly.ros.conversions import (
+    msg_to_base_plan,
+    msg_to_pose,
+    msg_to_step,
+    msg_to_track,
+    trajectory_to_msg,
+)
 from pr2_assembly.ros.graph_watch import call_service, node_of, run_watched, wait_until
 from pr2_assembly.ros.markers import path_markers
 from pr2_assembly.ros.simulator_node import BASE_CONTROLLERS, CONTROLLERS
@@ -35,6 +43,7 @@ SERVICE_WAIT_S = 60.0
 START_DELAY_S = 0.3  # sim seconds between sending two arms' goals and their common start (paced
 # at real time: a single-arm goal starts at once, as waiting for it cost 1.2 s a step in the demo)
 SIMULATOR = "/simulator"
+BASE_CALL_S = 1200.0  # base planning has no call budget: two_tables took 150 to 430 s under load
 TASK_CALL_S = 120.0  # the verified order of the bookshelf takes ~0.01 s; sweeps of a big task more
 SIM_CALL_S = 60.0  # a simulator service (gripper, settle up to 2 sim s, poses, evaluation, reset)
 # wall time of a motion lasting d sim seconds: at most MARGIN + SLOWDOWN d (the simulator runs as
@@ -61,6 +70,7 @@ class RosBackend:
             name: self._proxy(name, cls)
             for name, cls in (
                 ("/task_planner/plan_task", srv.PlanTask),
+                ("/task_planner/plan_base", srv.PlanBase),
                 ("/object_planner/plan_object_paths", srv.PlanObjectPaths),
                 ("/arm_planner/plan_arm_motion", srv.PlanArmMotion),
                 ("/simulator/command_gripper", srv.CommandGripper),
@@ -113,11 +123,10 @@ class RosBackend:
         )
 
     def plan_base(self, steps, seed: int, budget_s: float):
-        """Base planning in process (a library call on the task, as the pipeline's re-planning of a
-        held drive is); the object and arm planner nodes then plan each station's steps."""
-        from pr2_assembly import base_planning
-
-        return base_planning.plan(self.task, steps, seed=seed, time_budget_s=budget_s)
+        """Stations and drives from the task planner node's ``~plan_base`` (``budget_s``: per drive)."""
+        request = planner_calls.base_request(self.task_dir, steps, seed, budget_s)
+        response = call_service(self.proxies["/task_planner/plan_base"], BASE_CALL_S, **request)
+        return msg_to_base_plan(response, self.task)
 
     def plan_object_paths(self, steps, planner: str, seed: int, budget_s: float, task=None) -> ObjectPlan:
         """``task``: a station's view of this task (``pipeline.stations``), None for the task as loaded."""

@@ -6,6 +6,8 @@ joint positions, grasps), :mod:`.station` (a station's view of the task, issue 1
 """
 
 from pr2_assembly.ros.conversions.base import (
+    base_plan_fields,
+    msg_to_base_plan,
     msg_to_track,
     track_to_msg,
 )
@@ -37,9 +39,11 @@ from pr2_assembly.ros.conversions.station import (
 )
 
 __all__ = [
+    "base_plan_fields",
     "grasp_to_msg",
     "joints_to_msg",
     "motion_to_msg",
+    "msg_to_base_plan",
     "msg_to_grasp",
     "msg_to_joints",
     "msg_to_motion",
