@@ -8,8 +8,8 @@ import unittest
 import numpy as np
 import rospy
 import rostest
-from pr2_assembly.msg import ErrorCodes
-from pr2_assembly.srv import PlanArmMotion, PlanObjectPaths, PlanTask
+from pr2_assembly.msg import ErrorCodes, StationView
+from pr2_assembly.srv import PlanArmMotion, PlanBase, PlanObjectPaths, PlanTask
 
 TIMEOUT_S = 60.0
 
@@ -22,8 +22,9 @@ class PlannerServices(unittest.TestCase):
             "task": "/task_planner/plan_task",
             "object": "/object_planner/plan_object_paths",
             "arm": "/arm_planner/plan_arm_motion",
+            "base": "/task_planner/plan_base",
         }
-        types = {"task": PlanTask, "object": PlanObjectPaths, "arm": PlanArmMotion}
+        types = {"task": PlanTask, "object": PlanObjectPaths, "arm": PlanArmMotion, "base": PlanBase}
         cls.proxies = {}
         for key, name in names.items():
             rospy.wait_for_service(name, timeout=TIMEOUT_S)
@@ -88,6 +89,27 @@ class PlannerServices(unittest.TestCase):
         self.assertIn("paths", no_paths.message)
         again = self.proxies["task"](task_dir="worlds/table", method="")
         self.assertTrue(again.success, again.message)
+
+    def test_plan_base_and_a_station_view(self):
+        task = self.proxies["task"](task_dir="worlds/three_blocks", method="heuristic")
+        base = self.proxies["base"](task_dir="worlds/three_blocks", steps=task.steps, seed=0)
+        self.assertTrue(base.success, base.message)
+        self.assertEqual(len(base.moves), 0)  # within reach from the start station
+        self.assertEqual(len(base.station_poses), len(task.steps))
+        self.assertEqual(list(base.station_torso_heights), [0.2] * len(task.steps))
+        broken = self.proxies["base"](task_dir="worlds/no_such_world", steps=task.steps, seed=0)
+        self.assertFalse(broken.success)
+        self.assertEqual(broken.error_code, ErrorCodes.FILE_NOT_FOUND)
+        station = StationView(base_pose=[base.station_poses[0]], torso_height=[0.9])
+        tall = self.proxies["object"](task_dir="worlds/three_blocks", steps=task.steps, station=station)
+        self.assertFalse(tall.success)
+        self.assertIn("station.torso_height[0]", tall.message)
+        station.torso_height = [0.25]  # a valid station: the paths are planned from it
+        paths = self.proxies["object"](
+            task_dir="worlds/three_blocks", steps=task.steps, seed=2, station=station
+        )
+        self.assertTrue(paths.success, paths.message)
+        self.assertEqual(len(paths.paths), len(task.steps))
 
 
 if __name__ == "__main__":
