@@ -196,9 +196,12 @@ class RosBackend:
         result = self._wait_result("base", "base drive", float(request.times[-1]))
         if result is None:
             return False, "base: no result", np.zeros((0, 3))
-        if result.error_code != 0:
-            return False, f"base: {result.error_string}", msg_to_track(result.executed)
-        return True, "executed", msg_to_track(result.executed)
+        track = msg_to_track(result.executed)
+        if result.error_code in (result.INVALID_GOAL, result.INVALID_JOINTS):  # nothing has moved
+            return False, f"base: rejected by the simulator: {result.error_string}", track
+        if result.error_code != result.SUCCESSFUL:  # driven, but a held part slipped (as in process)
+            return False, result.error_string, track
+        return True, "executed", track
 
     def _wait_result(self, side: str, what: str, duration_s: float):
         """The goal's result, waited for on the wall clock (sim time stops with the simulator)."""
