@@ -1,6 +1,8 @@
 <launch>
-  <!-- The ODE simulator standing in for Gazebo: /clock, /joint_states, /tf (robot_state_publisher),
-       r_arm_controller/ and l_arm_controller/follow_joint_trajectory, grippers, part poses. -->
+  <!-- The ODE simulator standing in for Gazebo: /clock, /joint_states, /tf (robot_state_publisher;
+       odom -> base_footprint and the parts from the simulator), r_arm_controller/,
+       l_arm_controller/, base_controller/ and torso_controller/follow_joint_trajectory, grippers,
+       part poses. -->
   <arg name="task" default="worlds/table"/>
   <arg name="real_time_factor" default="0.0"/>  <!-- 0 = as fast as possible -->
   <arg name="sim_machine_address" default="localhost"/>
