@@ -13,12 +13,17 @@ add_message_files(FILES
   GripperCommand.msg
   MotionSegment.msg
   StepMotion.msg
-  PartResult.msg)
+  PartResult.msg
+  HeldGrasp.msg
+  JointPositions.msg
+  StationView.msg
+  BaseMove.msg)
 
 add_service_files(FILES
   PlanTask.srv
   PlanObjectPaths.srv
   PlanArmMotion.srv
+  PlanBase.srv
   CommandGripper.srv
   GetPartPoses.srv
   RunUntilSettled.srv
@@ -50,4 +55,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/assemble.test)
   add_rostest(test/rostest/node_lost.test)
   add_rostest(test/rostest/fasten.test)
+  add_rostest(test/rostest/mobile_base.test)
 endif()

@@ -1,61 +1,18 @@
-"""Conversions between library types (4x4 numpy poses, dataclasses) and ROS messages, in one place."""
+"""Steps, part paths, joint trajectories, arm motions, joint positions, grasps <-> messages."""
 
 from __future__ import annotations
 
 import numpy as np
-from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion, Transform, TransformStamped, Vector3
 
-from pr2_assembly.model import frames
 from pr2_assembly.model.errors import RequestError
-from pr2_assembly.model.geometry import is_finite_pose, pose_from_quat, quat_from_pose
 from pr2_assembly.model.plan_types import PartPath, Step
-
-
-def pose_to_msg(pose: np.ndarray) -> Pose:
-    """4x4 pose -> geometry_msgs/Pose."""
-    x, y, z = (float(v) for v in pose[:3, 3])
-    qx, qy, qz, qw = (float(v) for v in quat_from_pose(pose))
-    return Pose(position=Point(x, y, z), orientation=Quaternion(qx, qy, qz, qw))
-
-
-def msg_to_pose(msg: Pose, field: str = "pose") -> np.ndarray:
-    """geometry_msgs/Pose -> 4x4 pose; NaN or a zero quaternion raises RequestError naming ``field``."""
-    quat = np.array([msg.orientation.x, msg.orientation.y, msg.orientation.z, msg.orientation.w])
-    position = np.array([msg.position.x, msg.position.y, msg.position.z])
-    norm = np.linalg.norm(quat)
-    if not np.all(np.isfinite(position)) or not np.isfinite(norm) or norm < 1e-6:
-        raise RequestError(f"{field}: not a finite pose with a unit quaternion")
-    pose = pose_from_quat(position, quat / norm)
-    if not is_finite_pose(pose):
-        raise RequestError(f"{field}: not a rigid transform")
-    return pose
-
-
-def vector_to_msg(vec) -> Vector3:
-    """(3,) -> geometry_msgs/Vector3."""
-    return Vector3(*(float(v) for v in vec))
-
-
-def msg_to_vector(msg: Vector3, field: str) -> np.ndarray:
-    """geometry_msgs/Vector3 -> unit (3,) vector; zero or NaN raises RequestError naming ``field``."""
-    vec = np.array([msg.x, msg.y, msg.z], dtype=float)
-    norm = np.linalg.norm(vec)
-    if not np.isfinite(norm) or norm < 1e-9:
-        raise RequestError(f"{field}: expected a non-zero finite direction")
-    return vec / norm
-
-
-def transform_stamped(pose: np.ndarray, parent: str, child: str, stamp) -> TransformStamped:
-    """4x4 pose of ``child`` in ``parent`` -> geometry_msgs/TransformStamped."""
-    msg = TransformStamped()
-    msg.header.stamp = stamp
-    msg.header.frame_id = parent
-    msg.child_frame_id = child
-    p = pose_to_msg(pose)
-    msg.transform = Transform(
-        translation=Vector3(p.position.x, p.position.y, p.position.z), rotation=p.orientation
-    )
-    return msg
+from pr2_assembly.ros.conversions.geometry import (
+    msg_to_pose,
+    msg_to_vector,
+    pose_to_msg,
+    poses_to_pose_array,
+    vector_to_msg,
+)
 
 
 def step_to_msg(step: Step):
@@ -87,15 +44,6 @@ def msg_to_step(msg, index: int) -> Step:
         approach=msg_to_vector(msg.approach, f"{where}.approach"),
         reason=msg.reason,
     )
-
-
-def poses_to_pose_array(poses, stamp=None) -> PoseArray:
-    """(N, 4, 4) -> geometry_msgs/PoseArray in the world frame."""
-    msg = PoseArray(poses=[pose_to_msg(p) for p in poses])
-    msg.header.frame_id = frames.WORLD
-    if stamp is not None:
-        msg.header.stamp = stamp
-    return msg
 
 
 def path_to_msg(path: PartPath):
@@ -137,19 +85,23 @@ def msg_to_path(msg, index: int) -> PartPath:
 
 
 def trajectory_to_msg(traj, stamp=None):
-    """timing.JointTrajectory -> trajectory_msgs/JointTrajectory (positions, velocities, accelerations)."""
+    """timing.JointTrajectory -> trajectory_msgs/JointTrajectory (positions, velocities,
+    accelerations); a base/torso request (``joint_names``, ``times``, ``positions`` only: the base
+    controller interpolates) -> one with positions only."""
     import rospy
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     msg = JointTrajectory(joint_names=list(traj.joint_names))
     if stamp is not None:
         msg.header.stamp = stamp
+    rates = [getattr(traj, key, None) for key in ("velocities", "accelerations")]
     for k, t in enumerate(traj.times):
+        velocities, accelerations = ([] if r is None else np.asarray(r[k], float).tolist() for r in rates)
         msg.points.append(
             JointTrajectoryPoint(
-                positions=traj.positions[k].tolist(),
-                velocities=traj.velocities[k].tolist(),
-                accelerations=traj.accelerations[k].tolist(),
+                positions=np.asarray(traj.positions[k], float).tolist(),
+                velocities=velocities,
+                accelerations=accelerations,
                 time_from_start=rospy.Duration.from_sec(float(t)),
             )
         )
@@ -189,7 +141,11 @@ def motion_to_msg(motion):
         ]
         segments.append(MotionSegment(kind=seg.kind, arms=list(seg.arms), trajectory=traj, gripper=gripper))
     return StepMotion(
-        part=motion.part, arms=list(motion.arms), grasps=list(motion.grasp_names), segments=segments
+        part=motion.part,
+        arms=list(motion.arms),
+        grasps=list(motion.grasp_names),
+        grasp_poses=[grasp_to_msg(motion.part, s, g) for s, g in zip(motion.arms, motion.grasps)],
+        segments=segments,
     )
 
 
@@ -212,4 +168,52 @@ def msg_to_motion(msg):
         segments.append(MotionSegment(seg.kind, tuple(seg.arms), traj, gripper, duration))
     carry = next((s for s in segments if s.kind == "carry" and s.trajectory is not None), None)
     count = len(carry.trajectory.times) if carry else 0
-    return StepMotion(msg.part, tuple(msg.arms), tuple(msg.grasps), tuple(segments), count)
+    grasps = tuple(msg_to_grasp(g, f"grasp_poses[{k}]")[2] for k, g in enumerate(msg.grasp_poses))
+    return StepMotion(msg.part, tuple(msg.arms), tuple(msg.grasps), tuple(segments), count, grasps=grasps)
+
+
+def joints_to_msg(positions: dict):
+    """dict joint -> rad (or m) -> pr2_assembly/JointPositions."""
+    from pr2_assembly.msg import JointPositions
+
+    return JointPositions(name=list(positions), position=[float(v) for v in positions.values()])
+
+
+def msg_to_joints(msg, field: str) -> dict:
+    """pr2_assembly/JointPositions -> dict joint -> value (mismatched lists or NaN raise RequestError)."""
+    if len(msg.name) != len(msg.position):
+        raise RequestError(f"{field}: {len(msg.name)} names for {len(msg.position)} positions")
+    if len(set(msg.name)) != len(msg.name):
+        raise RequestError(f"{field}.name: a joint is named twice")
+    if not all(np.isfinite(msg.position)):
+        raise RequestError(f"{field}.position: NaN or inf")
+    return {n: float(v) for n, v in zip(msg.name, msg.position)}
+
+
+def grasp_to_msg(part: str, side: str, grasp):
+    """A part's Grasp held (or offered) on arm ``side`` -> pr2_assembly/HeldGrasp."""
+    from pr2_assembly.msg import HeldGrasp
+
+    return HeldGrasp(
+        part=part,
+        side=side,
+        name=grasp.name,
+        arm=grasp.arm,
+        tool_in_part=pose_to_msg(grasp.tool_in_part),
+        width=float(grasp.width),
+    )
+
+
+def msg_to_grasp(msg, field: str):
+    """pr2_assembly/HeldGrasp -> (part, side, Grasp), validated (errors name ``field``)."""
+    from pr2_assembly.model import Grasp
+    from pr2_assembly.model.task import ARM_CHOICES, GRIPPER_MAX_OPENING_M
+
+    if msg.side not in ("right", "left"):
+        raise RequestError(f"{field}.side: expected 'right' or 'left', got {msg.side!r}")
+    if msg.arm not in ARM_CHOICES:
+        raise RequestError(f"{field}.arm: expected one of {list(ARM_CHOICES)}, got {msg.arm!r}")
+    if not (np.isfinite(msg.width) and 0.0 <= msg.width <= GRIPPER_MAX_OPENING_M):
+        raise RequestError(f"{field}.width: {msg.width} m outside [0, {GRIPPER_MAX_OPENING_M}]")
+    tool = msg_to_pose(msg.tool_in_part, f"{field}.tool_in_part")
+    return msg.part, msg.side, Grasp(msg.name, msg.arm, tool, float(msg.width))
