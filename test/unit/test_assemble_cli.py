@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import signal
 
 import numpy as np
 import pytest
@@ -116,3 +118,22 @@ def test_atomic_write_keeps_the_old_file_when_serialisation_fails(tmp_path):
 def test_bad_options_exit_2_naming_the_option(tmp_path, capsys, flag, value):
     code, out = _run(tmp_path, flag, value)
     assert code == 2 and flag in capsys.readouterr().err and not out.exists()
+
+
+def test_a_ctrl_c_dropped_by_a_callback_stops_the_run_at_the_next_message(tmp_path, monkeypatch):
+    # Code run from C (a PyODE or FCL callback, a finalizer) prints and drops a KeyboardInterrupt
+    # raised in it: the run went on and exited 0. The next progress message raises it again.
+    went_on = []
+
+    def dropped_ctrl_c(task, settings, backend, progress, **_kw):
+        with contextlib.suppress(KeyboardInterrupt):  # as a C callback drops it
+            signal.raise_signal(signal.SIGINT)  # the handler raises KeyboardInterrupt here
+        progress("[1/3] block_a: executed")
+        went_on.append(True)
+
+    monkeypatch.setattr(assemble, "assemble", dropped_ctrl_c)
+    code, out = _run(tmp_path, "--no-images")
+    report = json.loads((out / "report.json").read_text())
+    assert code == assemble.EXIT_INTERRUPTED and not went_on
+    assert report["message"] == "interrupted" and not report["success"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # Python's again

@@ -13,10 +13,12 @@ an MSL folder) stops after object planning: plan.json holds its paths.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import math
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -89,9 +91,43 @@ def _services_up() -> bool:
     return "/task_planner/plan_task" in (rosservice.get_service_list() or [])
 
 
-def _progress(started: float):
+class _CtrlC:
+    """SIGINT handler: raises KeyboardInterrupt, as Python's own, and remembers it was pressed.
+
+    Python raises a Ctrl-C wherever the main thread is; code run from C without a way back (a
+    PyODE or FCL callback, a finalizer, a gc callback) prints and drops it, and the run went on.
+    The progress messages, sent after every stage and step, raise it again there.
+    """
+
+    def __init__(self):
+        self.pressed = False
+
+    def __call__(self, _signum, _frame):
+        self.pressed = True
+        raise KeyboardInterrupt
+
+    def check(self) -> None:
+        if self.pressed:
+            raise KeyboardInterrupt
+
+    @contextlib.contextmanager
+    def installed(self):
+        """Handle SIGINT meanwhile, where Python's own handler would (the main thread, not ignored)."""
+        main = threading.current_thread() is threading.main_thread()
+        if not main or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+            yield
+            return
+        signal.signal(signal.SIGINT, self)
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def _progress(started: float, ctrl_c: _CtrlC):
     def say(message: str) -> None:
         print(f"[{time.perf_counter() - started:7.1f} s] {message}", flush=True)
+        ctrl_c.check()  # a dropped Ctrl-C stops the run here at the latest
 
     return say
 
@@ -142,7 +178,8 @@ def _check(args) -> None:
 
 def run(args) -> int:
     _check(args)
-    say = _progress(time.perf_counter())
+    ctrl_c = _CtrlC()
+    say = _progress(time.perf_counter(), ctrl_c)
     task = load_task(resolve_task_folder(args.task))
     out = Path(args.out) if args.out else PACKAGE_ROOT / "out" / task.name
     if task.robot is None and args.stop_after in ("arm", None):
@@ -161,7 +198,8 @@ def run(args) -> int:
     with OutputFolder(out) as folder:  # before any work: a bad or busy --out fails here
         report = AssemblyReport(task=task.name, seed=args.seed, run_id=folder.run_id)
         try:
-            return _assemble(args, task, settings, folder, report, say)
+            with ctrl_c.installed():
+                return _assemble(args, task, settings, folder, report, say)
         except KeyboardInterrupt:
             return _interrupted(folder, report)
 
