@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pr2_assembly.base_planning import base_motion, carry, placement
-from pr2_assembly.base_planning.robot_body import RobotBody
+from pr2_assembly.base_planning.robot_body import PlanarValidity, RobotBody
 from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.plan_types import Step
@@ -146,10 +146,7 @@ def _path(
 ):
     """Straight-edge SE(2) path (M, 3) of ``body`` among ``world``, or None."""
     start, goal = np.array(planar(current.base_pose)), np.array(planar(target.base_pose))
-
-    def valid(x, y, yaw):
-        return not body.set_pose(planar_pose(x, y, yaw)).collides(world)
-
+    valid = PlanarValidity(body, world)  # the collision query's answers, most without FCL
     bounds = _bounds(task, start, goal)
     return base_motion.plan_path(
         valid, start, goal, bounds, radius_m=radius, time_budget_s=budget_s, seed=seed, check_step_m=step

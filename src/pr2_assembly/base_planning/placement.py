@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections import OrderedDict
 from dataclasses import replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -77,9 +79,34 @@ def base_world(task: Task, poses: dict) -> CollisionWorld:
     return world
 
 
+@lru_cache(maxsize=64)
 def _SHOULDERS_IN_FOOTPRINT(torso_height: float) -> np.ndarray:  # noqa: N802
-    """Homogeneous shoulder-pan origins (4, 2) in base_footprint (torso_lift_link y = -+0.188)."""
-    return torso_in_footprint(torso_height) @ np.array([[0.0, 0.0], [-0.188, 0.188], [0.0, 0.0], [1.0, 1.0]])
+    """Homogeneous shoulder-pan origins (4, 2) in base_footprint (torso_lift_link y = -+0.188).
+
+    Cached per torso height (a handful of them): the URDF walk cost more than the reach bound
+    it serves. Read-only."""
+    shoulders = torso_in_footprint(torso_height) @ np.array(
+        [[0.0, 0.0], [-0.188, 0.188], [0.0, 0.0], [1.0, 1.0]]
+    )
+    shoulders.flags.writeable = False
+    return shoulders
+
+
+_PROPOSALS: OrderedDict = OrderedDict()
+PROPOSAL_CACHE = 32
+"""Grasp proposal sets kept (one per part and start pose; a base plan asks for each several times)."""
+
+
+def _proposed(part, pose: np.ndarray) -> tuple:
+    """:func:`proposed_grasps` of ``part`` at ``pose`` (4, 4), remembered: the proposals depend on
+    the mesh and the up direction only, and the station searches ask for them again and again."""
+    key = (part.name, id(part.mesh), np.asarray(pose, dtype=float).tobytes())
+    if key not in _PROPOSALS:
+        _PROPOSALS[key] = (part.mesh, proposed_grasps(part, pose))  # the mesh pins the id
+        while len(_PROPOSALS) > PROPOSAL_CACHE:
+            _PROPOSALS.popitem(last=False)
+    _PROPOSALS.move_to_end(key)
+    return _PROPOSALS[key][1]
 
 
 def _straight(pose: np.ndarray, direction, length: float, outward: bool) -> np.ndarray:
@@ -122,7 +149,7 @@ class StepReach:
         self.fixed = np.array([self.lift[0], self.lift[-1], self.insert[0], self.insert[-1]])
         sets = [part.grasps] if part.grasps else []
         if proposals or not part.grasps:
-            sets.append(proposed_grasps(part, step.start))
+            sets.append(_proposed(part, step.start))
         self.carriers = [
             Carrier(c.label, dict(c.grasps))
             for grasps in sets

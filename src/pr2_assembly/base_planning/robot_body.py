@@ -11,6 +11,7 @@ smallest distance to any of them. Poses are 4x4 world arrays; units m.
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import fcl
@@ -24,23 +25,43 @@ from pr2_assembly.robot.base import torso_in_footprint
 from pr2_assembly.robot.kinematics import ArmKinematics
 
 
-def _shapes(torso_height: float, padding_m: float, arms=None, held=None) -> list[tuple[object, np.ndarray]]:
-    """(FCL geometry, pose in base_footprint) of every piece of the body (see :class:`RobotBody`)."""
+def _shapes(torso_height: float, padding_m: float, arms=None, held=None) -> list[tuple]:
+    """(FCL geometry, pose in base_footprint, the piece's vertices (V, 3) or None for a primitive)
+    of every piece of the body (see :class:`RobotBody`)."""
     sx, sy, sz = base.BASE_SIZE_M
     # grown sideways only, 1 mm off the floor: standing on the floor is not a collision
-    shapes = [(fcl.Box(sx + 2 * padding_m, sy + 2 * padding_m, sz - 1e-3), _lift(sz / 2 + 5e-4))]
+    shapes = [(fcl.Box(sx + 2 * padding_m, sy + 2 * padding_m, sz - 1e-3), _lift(sz / 2 + 5e-4), None)]
     torso = torso_in_footprint(torso_height)
-    shapes += [(s.geometry, torso @ s.offset) for s in link_shapes("torso_lift_link", padding_m)]
+    shapes += [(s.geometry, torso @ s.offset, None) for s in link_shapes("torso_lift_link", padding_m)]
     for side in ARMS:
         q, gap = (arms or {}).get(side, (robot_model.home(side), 0.0))
         links = _kinematics(side).link_poses(np.asarray(q, dtype=float), gap)
         for shape in (s for link in arm_links(side) for s in link_shapes(link, padding_m)):
-            shapes.append((shape.geometry, torso @ links[shape.link] @ shape.offset))
+            shapes.append((shape.geometry, torso @ links[shape.link] @ shape.offset, None))
     if held is not None:
         mesh, in_footprint = held
         body = CollisionBody(mesh, padding=padding_m)
-        shapes += [(g, in_footprint @ p.pose) for g, p in zip(body.geometries, body.pieces)]
+        for geometry, piece in zip(body.geometries, body.pieces):
+            vertices = None if piece.kind == "box" else np.asarray(piece.mesh.vertices)
+            shapes.append((geometry, in_footprint @ piece.pose, vertices))
     return shapes
+
+
+def _horizontal_reach(geometry, pose: np.ndarray, vertices) -> float:
+    """Bound (m) on the horizontal distance from base_footprint's z axis of a piece's points:
+    its vertices, or its primitive's bounding sphere around its centre ``pose`` (4, 4)."""
+    if vertices is not None:
+        points = vertices @ pose[:3, :3].T + pose[:3, 3]
+        return float(np.linalg.norm(points[:, :2], axis=1).max())
+    if isinstance(geometry, fcl.Box):
+        sphere = 0.5 * float(np.linalg.norm(geometry.side))
+    elif isinstance(geometry, fcl.Cylinder):
+        sphere = math.hypot(geometry.radius, 0.5 * geometry.lz)
+    elif isinstance(geometry, fcl.Sphere):
+        sphere = float(geometry.radius)
+    else:
+        raise TypeError(f"no reach bound for {type(geometry).__name__}")
+    return float(np.linalg.norm(pose[:2, 3])) + sphere
 
 
 @lru_cache(maxsize=2)
@@ -74,17 +95,21 @@ class RobotBody:
     def __init__(self, torso_height: float, padding_m: float = 0.0, arms=None, held=None):
         self.torso_height = float(torso_height)
         shapes = _shapes(self.torso_height, padding_m, arms, held)
-        self._offsets = [offset for _, offset in shapes]
-        self.objects = [fcl.CollisionObject(g, fcl.Transform()) for g, _ in shapes]
+        self._offsets = np.stack([offset for _, offset, _ in shapes])
+        self.objects = [fcl.CollisionObject(g, fcl.Transform()) for g, _, _ in shapes]
+        self.reach_m = max(_horizontal_reach(*shape) for shape in shapes)
+        """Bound (m) on any point's horizontal distance from base_footprint's origin."""
         self.manager = fcl.DynamicAABBTreeCollisionManager()
         self.manager.registerObjects(self.objects)
         self.manager.setup()
 
     def set_pose(self, pose: np.ndarray) -> RobotBody:
         """Place base_footprint at ``pose`` (4, 4); returns self."""
-        for obj, offset in zip(self.objects, self._offsets):
-            frame = pose @ offset
-            obj.setTransform(fcl.Transform(frame[:3, :3], frame[:3, 3]))
+        # one batched product, and rotation and translation set directly: building an
+        # fcl.Transform per piece was most of a drive's validity check
+        for obj, frame in zip(self.objects, pose @ self._offsets):
+            obj.setRotation(frame[:3, :3])
+            obj.setTranslation(frame[:3, 3])
         self.manager.update()
         return self
 
@@ -99,3 +124,60 @@ class RobotBody:
         data = fcl.DistanceData()
         world.manager.distance(self.manager, data, fcl.defaultDistanceCallback)
         return float(data.result.min_distance)
+
+
+TRUSTED_DISTANCE_M = 1e-3
+"""A measured clearance above this (m) proves a pose free (FCL's distances are exact to far less);
+at or below it the collision query decides, as it always did."""
+FREE_POSES = 256
+"""Measured free poses remembered (the latest ones: an edge's checks lie close together)."""
+
+
+class PlanarValidity:
+    """``valid(x, y, yaw)``: does ``body`` at that planar pose keep off ``world``? Answers as the
+    collision query does, with fewer queries.
+
+    A pose measured ``d`` clear of the world stays free for every pose that moves no point of
+    the body by ``d`` or more: a planar move by ``(dx, dy, dyaw)`` moves no point farther than
+    ``hypot(dx, dy) + reach * |dyaw|`` (:attr:`RobotBody.reach_m`). Poses inside such a
+    neighbourhood of a remembered one are free without FCL; every other pose is measured (its
+    distance), and one measured within :data:`TRUSTED_DISTANCE_M` gets the collision query.
+    The edge checks of a drive (1 cm of body motion apart) mostly fall in such neighbourhoods.
+    """
+
+    def __init__(self, body: RobotBody, world: CollisionWorld, capacity: int = FREE_POSES):
+        self.body, self.world = body, world
+        self._free = np.full((capacity, 4), np.nan)  # x (m), y (m), yaw (rad), clearance (m)
+        self._next = 0
+        self._last: tuple | None = None
+        self.queries = self.measured = 0
+
+    def _covers(self, row, x: float, y: float, yaw: float) -> bool:
+        """Does the remembered free pose ``row`` (x, y, yaw, clearance) cover this one?"""
+        turn = abs((row[2] - yaw + math.pi) % (2.0 * math.pi) - math.pi)
+        moved = math.hypot(row[0] - x, row[1] - y) + self.body.reach_m * turn
+        return moved < row[3] - TRUSTED_DISTANCE_M
+
+    def _remembered(self, x: float, y: float, yaw: float) -> bool:
+        if self._last is not None and self._covers(self._last, x, y, yaw):
+            return True  # the last covering pose first, in plain floats: most queries stop here
+        free = self._free
+        turn = np.abs((free[:, 2] - yaw + math.pi) % (2.0 * math.pi) - math.pi)
+        moved = np.hypot(free[:, 0] - x, free[:, 1] - y) + self.body.reach_m * turn
+        hits = np.flatnonzero(moved < free[:, 3] - TRUSTED_DISTANCE_M)  # unused rows are NaN
+        if hits.size:
+            self._last = tuple(free[hits[0]].tolist())
+        return bool(hits.size)
+
+    def __call__(self, x: float, y: float, yaw: float) -> bool:
+        self.queries += 1
+        if self._remembered(x, y, yaw):
+            return True
+        self.measured += 1
+        self.body.set_pose(base.planar_pose(x, y, yaw))
+        clearance = self.body.clearance(self.world)
+        if clearance <= TRUSTED_DISTANCE_M:
+            return not self.body.collides(self.world)
+        self._free[self._next] = self._last = x, y, yaw, clearance
+        self._next = (self._next + 1) % len(self._free)
+        return True

@@ -118,22 +118,32 @@ def mesh_outside(link: str, padding: float) -> bool:
 
 
 def mesh_shape(link: str, padding: float = 0.0) -> list[LinkShape]:
-    """A fresh FCL BVH model of an arm link's PR2 collision mesh; empty if it has none or if it
-    lies inside the link's primitives grown by ``padding`` (:func:`mesh_outside`)."""
+    """The FCL BVH model of an arm link's PR2 collision mesh; empty if it has none or if it
+    lies inside the link's primitives grown by ``padding`` (:func:`mesh_outside`).
+
+    Built once per link and shared (read-only: FCL objects only point at their geometry); the
+    per-candidate scenes of base placement spent a third of their set-up building them."""
+    return list(_mesh_shape(link, round(float(padding), 9)))
+
+
+@lru_cache(maxsize=64)
+def _mesh_shape(link: str, padding: float) -> tuple[LinkShape, ...]:
     found = link_meshes.collision_mesh(link)
     if found is None or not mesh_outside(link, padding):
-        return []
+        return ()
     mesh, offset = found
     model = fcl.BVHModel()
     model.beginModel(len(mesh.vertices), len(mesh.faces))
     model.addSubModel(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces))
     model.endModel()
-    return [LinkShape(link, model, offset)]
+    offset = np.array(offset, dtype=float)
+    offset.flags.writeable = False
+    return (LinkShape(link, model, offset),)
 
 
 def arm_shapes(side: str, padded: bool = True, meshes: bool = True) -> list[LinkShape]:
-    """Fresh shapes of one arm: its primitives (``padded``: grown by :func:`padding_of`, the world
-    set) and, with ``meshes``, the PR2 collision meshes that reach outside them."""
+    """Shapes of one arm: fresh primitives (``padded``: grown by :func:`padding_of`, the world
+    set) and, with ``meshes``, the (shared) PR2 collision meshes that reach outside them."""
     pad = {n: padding_of(n) if padded else 0.0 for n in arm_links(side)}
     shapes = [s for n in arm_links(side) for s in link_shapes(n, pad[n])]
     return shapes + ([s for n in arm_links(side) for s in mesh_shape(n, pad[n])] if meshes else [])
