@@ -115,6 +115,9 @@ def test_remembered_grasp_proposals_are_the_proposals(two_tables):
     assert [g.name for g in first] == [g.name for g in fresh]
     assert all(np.array_equal(a.tool_in_part, b.tool_in_part) for a, b in zip(first, fresh))
     assert placement._proposed(part, part.initial) is first
+    legs = [task.part(n) for n in ("leg_far_right", "leg_near_left")]  # equal meshes, other objects
+    assert legs[0].mesh is not legs[1].mesh
+    assert placement._proposed(legs[0], legs[0].initial) is placement._proposed(legs[1], legs[1].initial)
     turned = part.initial @ np.diag([1.0, -1.0, -1.0, 1.0])  # upside down: another up direction
     assert placement._proposed(part, turned) is not first
 

@@ -16,6 +16,7 @@ Poses are 4x4 world arrays; planar poses ``(x, y, yaw)``; units m, rad.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import math
 from collections import OrderedDict
@@ -94,19 +95,23 @@ def _SHOULDERS_IN_FOOTPRINT(torso_height: float) -> np.ndarray:  # noqa: N802
 
 _PROPOSALS: OrderedDict = OrderedDict()
 PROPOSAL_CACHE = 32
-"""Grasp proposal sets kept (one per part and start pose; a base plan asks for each several times)."""
+"""Grasp proposal sets kept (a base plan asks for each part's several times; equal legs share one)."""
 
 
 def _proposed(part, pose: np.ndarray) -> tuple:
-    """:func:`proposed_grasps` of ``part`` at ``pose`` (4, 4), remembered: the proposals depend on
-    the mesh and the up direction only, and the station searches ask for them again and again."""
-    key = (part.name, id(part.mesh), np.asarray(pose, dtype=float).tobytes())
+    """:func:`proposed_grasps` of ``part`` at ``pose`` (4, 4), remembered: they depend only on the
+    mesh (its bytes) and the world's up in the part frame (computed as they compute it)."""
+    mesh = part.mesh
+    shape = hashlib.sha1(np.ascontiguousarray(mesh.vertices, dtype=float).tobytes())
+    shape.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    up = np.asarray(pose, dtype=float)[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+    key = (shape.hexdigest(), up.tobytes())
     if key not in _PROPOSALS:
-        _PROPOSALS[key] = (part.mesh, proposed_grasps(part, pose))  # the mesh pins the id
+        _PROPOSALS[key] = proposed_grasps(part, pose)
         while len(_PROPOSALS) > PROPOSAL_CACHE:
             _PROPOSALS.popitem(last=False)
     _PROPOSALS.move_to_end(key)
-    return _PROPOSALS[key][1]
+    return _PROPOSALS[key]
 
 
 def _straight(pose: np.ndarray, direction, length: float, outward: bool) -> np.ndarray:

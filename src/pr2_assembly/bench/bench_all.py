@@ -9,9 +9,11 @@ names the world and seed of the run that finished last.
 
 from __future__ import annotations
 
+import math
 import re
 import statistics
 import sys
+import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -31,6 +33,7 @@ def run_one(job: tuple[str, int, str, str]) -> dict:
     from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
 
     folder, seed, method, planner = job
+    began = time.process_time()  # this worker's CPU time: wall times swell when the cores are shared
     task = load_task(folder)
     report = assemble(
         task,
@@ -52,6 +55,7 @@ def run_one(job: tuple[str, int, str, str]) -> dict:
         "max_err_rad": max(angles),
         "base_moves": len(report.base.get("moves", [])),
         "min_clearance_m": report.base.get("sim_min_clearance_m") or float("nan"),
+        "cpu_s": round(time.process_time() - began, 3),
         **{f"{k}_s": v for k, v in report.timings_s.items()},
     }
 
@@ -81,6 +85,9 @@ def _summarise(runs: list[dict], world: str, method: str, planner: str) -> dict:
         "planner": planner,
         "success": f"{len(ok)}/{len(mine)}",
         "median_total_s": round(statistics.median(total), 2) if total else float("nan"),
+        "median_cpu_s": round(statistics.median(r.get("cpu_s", math.nan) for r in mine), 2)
+        if mine
+        else math.nan,
     }
     for stage in STAGES:
         row[f"median_{stage}_s"] = round(statistics.median(r[f"{stage}_s"] for r in mine), 3) if mine else 0
@@ -124,5 +131,7 @@ def run(
     ok = sum(r["success"] for r in main)
     totals = [sum(r[f"{k}_s"] for k in STAGES) for r in main]
     median = statistics.median(totals)
+    cpu = statistics.median(r["cpu_s"] for r in main)
     line = f"{label}: worlds={len(worlds)} success={ok}/{len(main)} median_total_s={median:.1f}"
+    line += f" median_cpu_s={cpu:.1f}"
     return rows, line
