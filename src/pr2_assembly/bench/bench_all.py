@@ -3,8 +3,9 @@
 Main table: verified ordering + RRTConnect, every world x ``seeds``. Comparisons on the first
 ``compare_seeds`` seeds: heuristic ordering, and two other OMPL planners. Runs use two worker
 processes (this machine has two cores); each run owns its task, planners and simulator. Every
-run's summary is saved to ``bench/data/all.json`` (:mod:`bench_data`); a progress bar on stderr
-names the world and seed of the run that finished last.
+run's summary, with its CPU time, is saved to ``bench/data/all.json`` (some worlds:
+``all-<worlds>.json``; :mod:`bench_data`); a progress bar on stderr names the world and seed of
+the run that finished last.
 """
 
 from __future__ import annotations
@@ -115,7 +116,8 @@ def run(
     ``<label>: worlds=<n> success=<k>/<m> median_total_s=<t>`` (main configuration only).
 
     ``prefix`` keeps the worlds whose folder name starts with it (``kit_``: the furniture kit);
-    ``names``: only these worlds (default: every folder of ``worlds_dir``).
+    ``names``: only these worlds (default: every folder of ``worlds_dir``), saved to
+    ``bench/data/<label>-<world>-....json`` instead of ``<label>.json``.
     """
     worlds = sorted(
         p for p in Path(worlds_dir).iterdir() if (p / "task.yaml").is_file() and p.name.startswith(prefix)
@@ -124,7 +126,9 @@ def run(
     jobs = [(str(w), s, *MAIN) for w in worlds for s in seeds]
     jobs += [(str(w), s, m, p) for w in worlds for s in list(seeds)[:compare_seeds] for m, p in COMPARISONS]
     runs = _run_jobs(jobs, workers)
-    bench_data.save(label, {"seeds": len(list(seeds)), "compare_seeds": compare_seeds, "runs": runs})
+    # a run on some worlds keeps its own file: the every-world runs behind the plots stay
+    data = label if names is None else "-".join([label, *(w.name for w in worlds)])
+    bench_data.save(data, {"seeds": len(list(seeds)), "compare_seeds": compare_seeds, "runs": runs})
     configs = [MAIN, *COMPARISONS] if compare_seeds else [MAIN]
     rows = [_summarise(runs, w.name, m, p) for m, p in configs for w in worlds]
     main = [r for r in runs if (r["method"], r["planner"]) == MAIN]
