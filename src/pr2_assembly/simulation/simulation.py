@@ -30,7 +30,7 @@ from pr2_assembly.model import Task
 from pr2_assembly.model.errors import RequestError
 from pr2_assembly.model.fastening import fastened_partners
 from pr2_assembly.model.geometry import pose_error, rotation_angle
-from pr2_assembly.simulation import sim_contacts, sim_drive, sim_grasp, sim_sleep
+from pr2_assembly.simulation import sim_contacts, sim_drive, sim_grasp, sim_lifetime, sim_sleep
 from pr2_assembly.simulation import sim_parts as sp
 from pr2_assembly.simulation import sim_robot as sr
 from pr2_assembly.simulation import sim_trajectory as st
@@ -147,6 +147,7 @@ class Simulation:
         self.world.setContactMaxCorrectingVel(s.max_correcting_vel)
         self.space = ode.SimpleSpace()  # 6 us for ~60 geoms; HashSpace was 18 us
         self.contacts = ode.JointGroup()
+        sim_lifetime.keep(self.world, self.space, self.contacts)  # outlive the bodies when collected
         height = self.task.robot.torso_height if torso_height is None else torso_height
         self.robot = sr.SimRobot(self.world, self.space, self.task.robot.base_pose, height, s.gains)
         self.static_geoms = [
