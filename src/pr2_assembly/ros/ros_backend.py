@@ -6,11 +6,20 @@ stamp (start now, as for control_msgs). Every call and action wait has a wall-cl
 (planners: from their budgets; motions: from their duration) and watches the serving node
 (:mod:`graph_watch`): a node that dies or hangs raises :class:`NodeLostError` naming it, which
 ends the run with a report.
+
+A base that must move (issue 16): the task planner node's ``~plan_base`` gives the stations and
+drives (the pipeline re-plans a held drive in process when the arm planner holds the part
+otherwise than base planning assumed); each station's object and arm planning goes to the
+planner nodes with the task seen from that station (``StationView``: robot setup, parts where
+the earlier steps left them, the grasp a carried part is held by; the arm state a
+pick-drive-place split starts from); the drives go to the simulator's
+``base_controller/follow_joint_trajectory``, whose result has the base poses measured.
 """
 
 from __future__ import annotations
 
 import actionlib
+import numpy as np
 import rospy
 from actionlib import SimpleGoalState
 from visualization_msgs.msg import MarkerArray
@@ -18,23 +27,23 @@ from visualization_msgs.msg import MarkerArray
 from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
 from pr2_assembly.model.errors import ErrorCode, NodeLostError
 from pr2_assembly.model.plan_types import ObjectPlan, TaskPlan
+from pr2_assembly.ros import planner_calls
 from pr2_assembly.ros.conversions import (
-    msg_to_motion,
-    msg_to_path,
+    msg_to_base_plan,
     msg_to_pose,
     msg_to_step,
-    path_to_msg,
-    step_to_msg,
+    msg_to_track,
     trajectory_to_msg,
 )
 from pr2_assembly.ros.graph_watch import call_service, node_of, run_watched, wait_until
 from pr2_assembly.ros.markers import path_markers
-from pr2_assembly.ros.simulator_node import CONTROLLERS
+from pr2_assembly.ros.simulator_node import BASE_CONTROLLERS, CONTROLLERS
 
 SERVICE_WAIT_S = 60.0
 START_DELAY_S = 0.3  # sim seconds between sending two arms' goals and their common start (paced
 # at real time: a single-arm goal starts at once, as waiting for it cost 1.2 s a step in the demo)
 SIMULATOR = "/simulator"
+BASE_CALL_S = 1200.0  # base planning has no call budget: two_tables took 150 to 430 s under load
 TASK_CALL_S = 120.0  # the verified order of the bookshelf takes ~0.01 s; sweeps of a big task more
 SIM_CALL_S = 60.0  # a simulator service (gripper, settle up to 2 sim s, poses, evaluation, reset)
 # wall time of a motion lasting d sim seconds: at most MARGIN + SLOWDOWN d (the simulator runs as
@@ -61,6 +70,7 @@ class RosBackend:
             name: self._proxy(name, cls)
             for name, cls in (
                 ("/task_planner/plan_task", srv.PlanTask),
+                ("/task_planner/plan_base", srv.PlanBase),
                 ("/object_planner/plan_object_paths", srv.PlanObjectPaths),
                 ("/arm_planner/plan_arm_motion", srv.PlanArmMotion),
                 ("/simulator/command_gripper", srv.CommandGripper),
@@ -72,12 +82,13 @@ class RosBackend:
         from std_srvs.srv import Trigger
 
         self.proxies["/simulator/reset"] = self._proxy("/simulator/reset", Trigger)
-        self.arms = {
+        controllers = {**CONTROLLERS, "base": BASE_CONTROLLERS["base"]}
+        self.controllers = {  # action clients: right, left, base
             side: actionlib.SimpleActionClient(f"{ns}/follow_joint_trajectory", FollowJointTrajectoryAction)
-            for side, ns in CONTROLLERS.items()
+            for side, ns in controllers.items()
         }
-        for side, client in self.arms.items():
-            what = f"{CONTROLLERS[side]}/follow_joint_trajectory"
+        for side, client in self.controllers.items():
+            what = f"{controllers[side]}/follow_joint_trajectory"
             up = run_watched(lambda c=client: c.wait_for_server(rospy.Duration(SERVICE_WAIT_S)), SIMULATOR,
                              what, SERVICE_WAIT_S)  # fmt: skip
             if not up:
@@ -112,51 +123,31 @@ class RosBackend:
         )
 
     def plan_base(self, steps, seed: int, budget_s: float):
-        """Base planning in process (a library call on the task); a plan that moves the base is
-        refused: the planner services take no station and the simulator node has no base action."""
-        from dataclasses import replace
+        """Stations and drives from the task planner node's ``~plan_base`` (``budget_s``: per drive)."""
+        request = planner_calls.base_request(self.task_dir, steps, seed, budget_s)
+        response = call_service(self.proxies["/task_planner/plan_base"], BASE_CALL_S, **request)
+        return msg_to_base_plan(response, self.task)
 
-        from pr2_assembly import base_planning
-
-        plan = base_planning.plan(self.task, steps, seed=seed, time_budget_s=budget_s)
-        if plan.success and plan.moves:
-            message = f"{plan.message}; base moves run only in process (without a ROS master)"
-            return replace(plan, success=False, message=message, error_code=ErrorCode.UNREACHABLE)
+    def plan_object_paths(self, steps, planner: str, seed: int, budget_s: float, task=None) -> ObjectPlan:
+        """``task``: a station's view of this task (``pipeline.stations``), None for the task as loaded."""
+        request = planner_calls.object_request(self.task, self.task_dir, steps, planner, seed, budget_s, task)
+        proxy = self.proxies["/object_planner/plan_object_paths"]
+        plan = planner_calls.object_plan(call_service(proxy, planner_timeout(budget_s), **request))
+        if plan.paths:
+            self.paths_pub.publish(path_markers(plan.paths, rospy.Time.now()))
         return plan
 
-    def plan_object_paths(self, steps, planner: str, seed: int, budget_s: float) -> ObjectPlan:
-        r = call_service(
-            self.proxies["/object_planner/plan_object_paths"],
-            planner_timeout(budget_s),
-            task_dir=self.task_dir,
-            steps=[step_to_msg(s) for s in steps],
-            planner=planner,
-            time_budget_s=budget_s,
-            seed=seed,
-        )
-        paths = tuple(msg_to_path(p, i) for i, p in enumerate(r.paths))
-        if paths:
-            self.paths_pub.publish(path_markers(paths, rospy.Time.now()))
-        return ObjectPlan(
-            r.success, r.message, ErrorCode(r.error_code), paths, r.failed_part, r.planning_time_s
-        )
-
-    def plan_arm_motion(self, steps, paths, seed: int, vel: float, acc: float) -> ArmPlan:
+    def plan_arm_motion(
+        self, steps, paths, seed: int, vel: float, acc: float, task=None, **options
+    ) -> ArmPlan:
+        """``task``: a station's view; ``options``: ``held`` (side -> Grasp) with ``start_q`` (joint
+        -> rad): the first step's part is in hand; ``hold_last``: the last step ends holding its part."""
         budget = float(rospy.get_param("/arm_planner/call_budget_s", CALL_BUDGET_S))
-        r = call_service(
-            self.proxies["/arm_planner/plan_arm_motion"],
-            planner_timeout(budget),
-            task_dir=self.task_dir,
-            steps=[step_to_msg(s) for s in steps],
-            paths=[path_to_msg(p) for p in paths],
-            seed=seed,
-            velocity_scaling=vel,
-            acceleration_scaling=acc,
+        request = planner_calls.arm_request(
+            self.task, self.task_dir, steps, paths, seed, (vel, acc), task, **options
         )
-        motions = tuple(msg_to_motion(m) for m in r.motions)
-        return ArmPlan(
-            r.success, r.message, ErrorCode(r.error_code), motions, r.failed_part, r.failed_waypoint
-        )
+        proxy = self.proxies["/arm_planner/plan_arm_motion"]
+        return planner_calls.arm_plan(call_service(proxy, planner_timeout(budget), **request))
 
     # ------------------------------------------------------------------ execution
     def _sim(self, service: str, **request):
@@ -183,7 +174,7 @@ class RosBackend:
                 else rospy.Time()
             )
             for side, traj in per_arm.items():
-                self.arms[side].send_goal(
+                self.controllers[side].send_goal(
                     FollowJointTrajectoryGoal(trajectory=trajectory_to_msg(traj, start))
                 )
             slipped, failures = set(), []
@@ -197,9 +188,24 @@ class RosBackend:
                 return False, f"{segment.kind}: {'; '.join(failures)}", tuple(sorted(slipped))
         return True, "executed", ()
 
+    def execute_base(self, request) -> tuple[bool, str, np.ndarray]:
+        """Drive the base and torso (``base_controller``); the base poses (M, 3) it went through."""
+        from pr2_assembly.msg import FollowJointTrajectoryGoal
+
+        self.controllers["base"].send_goal(FollowJointTrajectoryGoal(trajectory=trajectory_to_msg(request)))
+        result = self._wait_result("base", "base drive", float(request.times[-1]))
+        if result is None:
+            return False, "base: no result", np.zeros((0, 3))
+        track = msg_to_track(result.executed)
+        if result.error_code in (result.INVALID_GOAL, result.INVALID_JOINTS):  # nothing has moved
+            return False, f"base: rejected by the simulator: {result.error_string}", track
+        if result.error_code != result.SUCCESSFUL:  # driven, but a held part slipped (as in process)
+            return False, result.error_string, track
+        return True, "executed", track
+
     def _wait_result(self, side: str, what: str, duration_s: float):
         """The goal's result, waited for on the wall clock (sim time stops with the simulator)."""
-        client = self.arms[side]
+        client = self.controllers[side]
         try:
             wait_until(lambda: client.simple_state == SimpleGoalState.DONE, SIMULATOR, what,
                        MOTION_MARGIN_S + MOTION_SLOWDOWN * duration_s)  # fmt: skip
