@@ -16,9 +16,12 @@ Poses are 4x4 world arrays; planar poses ``(x, y, yaw)``; units m, rad.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import math
+from collections import OrderedDict
 from dataclasses import replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -77,9 +80,38 @@ def base_world(task: Task, poses: dict) -> CollisionWorld:
     return world
 
 
+@lru_cache(maxsize=64)
 def _SHOULDERS_IN_FOOTPRINT(torso_height: float) -> np.ndarray:  # noqa: N802
-    """Homogeneous shoulder-pan origins (4, 2) in base_footprint (torso_lift_link y = -+0.188)."""
-    return torso_in_footprint(torso_height) @ np.array([[0.0, 0.0], [-0.188, 0.188], [0.0, 0.0], [1.0, 1.0]])
+    """Homogeneous shoulder-pan origins (4, 2) in base_footprint (torso_lift_link y = -+0.188).
+
+    Cached per torso height (a handful of them): the URDF walk cost more than the reach bound
+    it serves. Read-only."""
+    shoulders = torso_in_footprint(torso_height) @ np.array(
+        [[0.0, 0.0], [-0.188, 0.188], [0.0, 0.0], [1.0, 1.0]]
+    )
+    shoulders.flags.writeable = False
+    return shoulders
+
+
+_PROPOSALS: OrderedDict = OrderedDict()
+PROPOSAL_CACHE = 32
+"""Grasp proposal sets kept (a base plan asks for each part's several times; equal legs share one)."""
+
+
+def _proposed(part, pose: np.ndarray) -> tuple:
+    """:func:`proposed_grasps` of ``part`` at ``pose`` (4, 4), remembered: they depend only on the
+    mesh (its bytes) and the world's up in the part frame (computed as they compute it)."""
+    mesh = part.mesh
+    shape = hashlib.sha1(np.ascontiguousarray(mesh.vertices, dtype=float).tobytes())
+    shape.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    up = np.asarray(pose, dtype=float)[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+    key = (shape.hexdigest(), up.tobytes())
+    if key not in _PROPOSALS:
+        _PROPOSALS[key] = proposed_grasps(part, pose)
+        while len(_PROPOSALS) > PROPOSAL_CACHE:
+            _PROPOSALS.popitem(last=False)
+    _PROPOSALS.move_to_end(key)
+    return _PROPOSALS[key]
 
 
 def _straight(pose: np.ndarray, direction, length: float, outward: bool) -> np.ndarray:
@@ -122,7 +154,7 @@ class StepReach:
         self.fixed = np.array([self.lift[0], self.lift[-1], self.insert[0], self.insert[-1]])
         sets = [part.grasps] if part.grasps else []
         if proposals or not part.grasps:
-            sets.append(proposed_grasps(part, step.start))
+            sets.append(_proposed(part, step.start))
         self.carriers = [
             Carrier(c.label, dict(c.grasps))
             for grasps in sets

@@ -3,15 +3,18 @@
 Main table: verified ordering + RRTConnect, every world x ``seeds``. Comparisons on the first
 ``compare_seeds`` seeds: heuristic ordering, and two other OMPL planners. Runs use two worker
 processes (this machine has two cores); each run owns its task, planners and simulator. Every
-run's summary is saved to ``bench/data/all.json`` (:mod:`bench_data`); a progress bar on stderr
-names the world and seed of the run that finished last.
+run's summary, with its CPU time, is saved to ``bench/data/all.json`` (some worlds:
+``all-<worlds>.json``; :mod:`bench_data`); a progress bar on stderr names the world and seed of
+the run that finished last.
 """
 
 from __future__ import annotations
 
+import math
 import re
 import statistics
 import sys
+import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -31,6 +34,7 @@ def run_one(job: tuple[str, int, str, str]) -> dict:
     from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
 
     folder, seed, method, planner = job
+    began = time.process_time()  # this worker's CPU time: wall times swell when the cores are shared
     task = load_task(folder)
     report = assemble(
         task,
@@ -52,6 +56,7 @@ def run_one(job: tuple[str, int, str, str]) -> dict:
         "max_err_rad": max(angles),
         "base_moves": len(report.base.get("moves", [])),
         "min_clearance_m": report.base.get("sim_min_clearance_m") or float("nan"),
+        "cpu_s": round(time.process_time() - began, 3),
         **{f"{k}_s": v for k, v in report.timings_s.items()},
     }
 
@@ -81,6 +86,9 @@ def _summarise(runs: list[dict], world: str, method: str, planner: str) -> dict:
         "planner": planner,
         "success": f"{len(ok)}/{len(mine)}",
         "median_total_s": round(statistics.median(total), 2) if total else float("nan"),
+        "median_cpu_s": round(statistics.median(r.get("cpu_s", math.nan) for r in mine), 2)
+        if mine
+        else math.nan,
     }
     for stage in STAGES:
         row[f"median_{stage}_s"] = round(statistics.median(r[f"{stage}_s"] for r in mine), 3) if mine else 0
@@ -108,7 +116,8 @@ def run(
     ``<label>: worlds=<n> success=<k>/<m> median_total_s=<t>`` (main configuration only).
 
     ``prefix`` keeps the worlds whose folder name starts with it (``kit_``: the furniture kit);
-    ``names``: only these worlds (default: every folder of ``worlds_dir``).
+    ``names``: only these worlds (default: every folder of ``worlds_dir``), saved to
+    ``bench/data/<label>-<world>-....json`` instead of ``<label>.json``.
     """
     worlds = sorted(
         p for p in Path(worlds_dir).iterdir() if (p / "task.yaml").is_file() and p.name.startswith(prefix)
@@ -117,12 +126,16 @@ def run(
     jobs = [(str(w), s, *MAIN) for w in worlds for s in seeds]
     jobs += [(str(w), s, m, p) for w in worlds for s in list(seeds)[:compare_seeds] for m, p in COMPARISONS]
     runs = _run_jobs(jobs, workers)
-    bench_data.save(label, {"seeds": len(list(seeds)), "compare_seeds": compare_seeds, "runs": runs})
+    # a run on some worlds keeps its own file: the every-world runs behind the plots stay
+    data = label if names is None else "-".join([label, *(w.name for w in worlds)])
+    bench_data.save(data, {"seeds": len(list(seeds)), "compare_seeds": compare_seeds, "runs": runs})
     configs = [MAIN, *COMPARISONS] if compare_seeds else [MAIN]
     rows = [_summarise(runs, w.name, m, p) for m, p in configs for w in worlds]
     main = [r for r in runs if (r["method"], r["planner"]) == MAIN]
     ok = sum(r["success"] for r in main)
     totals = [sum(r[f"{k}_s"] for k in STAGES) for r in main]
     median = statistics.median(totals)
+    cpu = statistics.median(r["cpu_s"] for r in main)
     line = f"{label}: worlds={len(worlds)} success={ok}/{len(main)} median_total_s={median:.1f}"
+    line += f" median_cpu_s={cpu:.1f}"
     return rows, line
