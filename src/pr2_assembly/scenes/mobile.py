@@ -19,14 +19,16 @@ WIDE_TABLE_SPACING_M = 1.3
 WIDE_TOP_Y_M = 2.6
 
 
-def add_wide_room(scene: SceneBuilder, width: float) -> None:
-    """Floor and a work table ``width`` m long (along y) in front of the robot."""
-    scene.obstacle("floor", [((4.0, 4.0, 0.02), (0.0, 0.0, -0.01))], (0.3, 0.0, 0.0))
+def add_wide_room(scene: SceneBuilder, width: float, centre_y: float = 0.0) -> None:
+    """Floor and a work table ``width`` m long (along y, centred at world y ``centre_y``) in front
+    of the robot; the floor reaches 0.7 m past the table's ends (at least 4 m)."""
+    floor = max(4.0, width + 1.4)
+    scene.obstacle("floor", [((4.0, floor, 0.02), (0.0, 0.0, -0.01))], (0.3, centre_y, 0.0))
     top, leg_h = 0.04, TABLE_TOP_Z - 0.04
     boxes = [((0.70, width, top), (0.0, 0.0, TABLE_TOP_Z - top / 2))]
     half = width / 2 - 0.05
     boxes += [((0.04, 0.04, leg_h), (sx * 0.31, sy * half, leg_h / 2)) for sx in (-1, 1) for sy in (-1, 1)]
-    scene.obstacle("work_table", boxes, (0.70, 0.0, 0.0))
+    scene.obstacle("work_table", boxes, (0.70, centre_y, 0.0))
 
 
 def _shifted(entry_pose: list, dy: float) -> list:

@@ -1,5 +1,5 @@
 """Every scene folder of ``worlds/``: the box worlds (:mod:`.builders`), the furniture built
-from CAD-like meshes (:mod:`.furniture`) and the worlds the base must move in (:mod:`.mobile`)."""
+from CAD-like meshes (:mod:`.furniture`) and the worlds the base must move in (:mod:`.mobile`, :mod:`.tall_shelf`)."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from pathlib import Path
 
 from pr2_assembly.scenes import builders, furniture
 from pr2_assembly.scenes.mobile import MOBILE_WORLDS
+from pr2_assembly.scenes.tall_shelf import tall_shelf
 
 WORLDS = {
     **builders.WORLDS,
@@ -15,6 +16,7 @@ WORLDS = {
     "pinned_shelf": furniture.pinned_shelf,
     "chair": furniture.chair,
     **MOBILE_WORLDS,
+    "tall_shelf": tall_shelf,
 }
 
 

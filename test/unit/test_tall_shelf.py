@@ -1,0 +1,94 @@
+"""``tall_shelf``: bench task's 10-board shelf lying on its back along a long table (issue 16)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import WORLDS
+
+from pr2_assembly import base_planning, task_planning
+from pr2_assembly.model import RobotSetup, load_task
+from pr2_assembly.model.geometry import invert, pose_from_xyzrpy
+from pr2_assembly.robot.base import planar_pose
+from pr2_assembly.scenes import bookshelf
+from pr2_assembly.simulation import Simulation
+
+SETTLE_S = 1.0
+STATION_YS = np.arange(-1.2, 2.31, 0.1)
+"""Stations squarely in front of the table (x = -0.03 m, facing +x) every 10 cm along it."""
+
+
+@pytest.fixture(scope="module")
+def task():
+    return load_task(WORLDS / "tall_shelf")
+
+
+@pytest.fixture(scope="module")
+def steps(task):
+    plan = task_planning.plan(task)
+    assert plan.success, plan.message
+    return plan.steps
+
+
+def test_it_is_bench_tasks_ten_board_shelf_turned_onto_its_back(task):
+    upright = bookshelf(n_shelves=10)
+    goals = {p["name"]: pose_from_xyzrpy(p["goal"]) for p in upright.parts}
+    meshes = {p["name"]: upright.meshes[Path(p["mesh"]).stem] for p in upright.parts}
+    assert sorted(goals) == sorted(p.name for p in task.parts)
+    assert sum(n.startswith("shelf_") for n in goals) == 10
+    turn = task.part("bottom").goal @ invert(goals["bottom"])  # one rigid motion for every part
+    for part in task.parts:
+        assert np.allclose(turn @ goals[part.name], part.goal, atol=1e-6), part.name
+        assert np.allclose(meshes[part.name].bounds, part.mesh.bounds, atol=1e-6), part.name  # same boards
+        assert meshes[part.name].volume == pytest.approx(part.mesh.volume, rel=1e-6)
+    assert turn[:3, :3] @ [0, 0, 1] == pytest.approx([0, -1, 0], abs=1e-6)  # its height runs along the table
+    assert turn[:3, :3] @ [1, 0, 0] == pytest.approx([0, 0, -1], abs=1e-6)  # its front faces up
+    top = task.part("top").goal
+    assert top[2, 3] < 0.7 and goals["top"][2, 3] > 1.8  # lying, the top goes on at 0.68 m, not 1.84
+
+
+def test_every_part_is_held_by_its_fit_and_its_fasteners(task):
+    pairs = {frozenset(c.parts) for c in task.contacts.connections}
+    for name in (p.name for p in task.parts if p.name.startswith("shelf_") or p.name == "top"):
+        assert {frozenset((name, "side_left")), frozenset((name, "side_right"))} <= pairs
+    assert {frozenset(("side_left", "bottom")), frozenset(("side_right", "bottom"))} <= pairs
+    assert task.part("bottom").initial.tolist() == task.part("bottom").goal.tolist()
+
+
+def test_the_parts_rest_where_they_start(task):
+    sim = Simulation(task)
+    before = sim.part_poses()
+    sim.step(round(SETTLE_S / sim.settings.step_s))
+    after = sim.part_poses()
+    for name, start in before.items():
+        moved = np.linalg.norm(after[name][:3, 3] - start[:3, 3])
+        assert moved < 0.001, f"{name} moved {moved * 1000:.2f} mm while settling"
+        assert np.allclose(after[name][:3, :3], start[:3, :3], atol=0.005), name
+
+
+def _stations(torso: float = 0.2):
+    return [RobotSetup(planar_pose(-0.03, float(y), 0.0), torso) for y in STATION_YS]
+
+
+def _goal_only(step):
+    """The step as if the part were already lifted from its goal: only the insertion counts."""
+    return replace(step, start=step.target, depart=-step.approach)
+
+
+def test_every_goal_is_reached_from_a_station_in_front_of_the_table(task, steps):
+    stations = _stations()
+    for step in steps:
+        goal = _goal_only(step)
+        assert any(base_planning.reaches(task, s, goal) for s in stations), step.part
+
+
+def test_no_single_base_pose_reaches_the_whole_shelf(task, steps):
+    assert not all(base_planning.reaches(task, task.robot, s) for s in steps)  # beyond the start
+    for station in _stations():
+        assert not all(base_planning.reaches(task, station, s) for s in steps)
+    table = next(o for o in task.obstacles if o.name == "work_table")
+    assert task.surfaces[0].upper[1] - task.surfaces[0].lower[1] > 3.0
+    assert table.mesh.bounds.ptp(axis=0)[1] == pytest.approx(3.75, abs=1e-3)
