@@ -10,6 +10,7 @@ import pytest
 from conftest import WORLDS
 
 from pr2_assembly import base_planning, task_planning
+from pr2_assembly.base_planning.placement import ARM_LENGTH_M
 from pr2_assembly.model import RobotSetup, load_task
 from pr2_assembly.model.geometry import invert, pose_from_xyzrpy
 from pr2_assembly.robot.base import planar_pose
@@ -17,8 +18,8 @@ from pr2_assembly.scenes import bookshelf
 from pr2_assembly.simulation import Simulation
 
 SETTLE_S = 1.0
-STATION_YS = np.arange(-1.2, 2.31, 0.1)
-"""Stations squarely in front of the table (x = -0.03 m, facing +x) every 10 cm along it."""
+OFFSETS_Y = (0.0, -0.15, 0.15, -0.3, 0.3)
+"""Stations squarely in front of the table (x = -0.03 m, facing +x) beside a goal (m along y)."""
 
 
 @pytest.fixture(scope="module")
@@ -69,26 +70,22 @@ def test_the_parts_rest_where_they_start(task):
         assert np.allclose(after[name][:3, :3], start[:3, :3], atol=0.005), name
 
 
-def _stations(torso: float = 0.2):
-    return [RobotSetup(planar_pose(-0.03, float(y), 0.0), torso) for y in STATION_YS]
-
-
 def _goal_only(step):
     """The step as if the part were already lifted from its goal: only the insertion counts."""
     return replace(step, start=step.target, depart=-step.approach)
 
 
 def test_every_goal_is_reached_from_a_station_in_front_of_the_table(task, steps):
-    stations = _stations()
     for step in steps:
-        goal = _goal_only(step)
-        assert any(base_planning.reaches(task, s, goal) for s in stations), step.part
+        y = step.target[1, 3]
+        stations = [RobotSetup(planar_pose(-0.03, y + dy, 0.0), 0.2) for dy in OFFSETS_Y]
+        assert any(base_planning.reaches(task, s, _goal_only(step)) for s in stations), step.part
 
 
 def test_no_single_base_pose_reaches_the_whole_shelf(task, steps):
     assert not all(base_planning.reaches(task, task.robot, s) for s in steps)  # beyond the start
-    for station in _stations():
-        assert not all(base_planning.reaches(task, station, s) for s in steps)
-    table = next(o for o in task.obstacles if o.name == "work_table")
-    assert task.surfaces[0].upper[1] - task.surfaces[0].lower[1] > 3.0
-    assert table.mesh.bounds.ptp(axis=0)[1] == pytest.approx(3.75, abs=1e-3)
+    # the grasps farthest apart along the table are farther apart than two stretched arms plus
+    # the shoulders' spacing: no base pose reaches both, whatever its yaw or torso height
+    grasps = [p.initial @ g.tool_in_part for p in task.parts for g in p.grasps]
+    ys = [g[1, 3] for g in grasps]
+    assert max(ys) - min(ys) > 2 * ARM_LENGTH_M + 2 * 0.188

@@ -54,8 +54,8 @@ obstacles:
   - 0.0
   - 0.0
   - 0.0
-- name: side_rack
-  mesh: meshes/side_rack.stl
+- name: side_stand
+  mesh: meshes/side_stand.stl
   pose:
   - 0.0
   - 0.0
@@ -79,9 +79,9 @@ parts:
 - name: side_right
   mesh: meshes/side_right.stl
   initial:
-  - 0.45
+  - 0.375
   - 1.7175
-  - 0.67995
+  - 0.82995
   - 1.570796327
   - 1.570796327
   - 0.0
@@ -97,7 +97,7 @@ parts:
   - name: front_edge
     arm: any
     pose:
-    - -0.06
+    - -0.035
     - 0.0
     - -0.0125
     - 0.0
@@ -107,9 +107,9 @@ parts:
 - name: side_left
   mesh: meshes/side_left.stl
   initial:
-  - 0.55
+  - 0.6875
   - 1.7175
-  - 0.67995
+  - 0.82995
   - 1.570796327
   - 1.570796327
   - 0.0
@@ -125,7 +125,7 @@ parts:
   - name: front_edge
     arm: any
     pose:
-    - -0.06
+    - -0.035
     - 0.0
     - -0.0125
     - 0.0

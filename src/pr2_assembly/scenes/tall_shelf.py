@@ -16,7 +16,7 @@ table, its bottom board at +y) about the back edge of the bottom board. Lying do
 
 - the bottom board (fixed: initial == goal) stands on its back edge, its slots facing -y;
 - the sides stand on their back edges (1.24 m long, 0.16 m tall), their ends in the bottom's
-  slots; their slots run vertically, so each side is lowered in from above;
+  slots, which run vertically lying down, so each side is lowered in from above;
 - the inner boards hang 2 cm above the table between the sides (flush with the front, as upright)
   and the top board stands on its back edge over the sides' far ends.
 
@@ -25,7 +25,8 @@ cam-locked to the bottom, every inner board and the top board to both sides, as 
 fixed shelves are. Every panel starts standing in a board rack on the table in the orientation
 it goes in (front edge up, grasped there from above): inner boards 1 to 5 in a rack past the
 bottom board, 6 to 10 and then the top board past the top end, the two sides (longer than the
-carcass's inside, so they cannot wait within its footprint) in a rack past boards 1 to 5, on a
+carcass's inside, so they cannot wait within its footprint) on a 15 cm panel stand past boards
+1 to 5, in line with their goals (see :data:`SIDE_STAND_H_M` for why they are raised), on a
 3.75 m table. No single base pose reaches both ends of those 3.7 m of parts (the arms reach
 about 0.8 m from a shoulder), so the robot drives along the shelf, and carries the sides in hand.
 Frame and conventions as :mod:`.builders`.
@@ -33,6 +34,7 @@ Frame and conventions as :mod:`.builders`.
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +55,7 @@ from pr2_assembly.scenes.mobile import add_wide_room
 N_SHELVES = 10
 TABLE_Y_M = (-1.35, 2.40)
 """World y of the work table's ends (m)."""
+TABLE_FRONT_X_M = 0.35
 LYING = STAND_EDGE_UP
 """Upright shelf frame -> lying (columns: world images of the shelf axes): the depth axis x
 (front at -x) points down, so the front faces up; the width axis y runs along world x (away from
@@ -63,11 +66,15 @@ its far side's front edge 0.69 m out: within a top-down reach)."""
 BOTTOM_Y_M = 0.6275
 """World y of the bottom board's outer face (the carcass spans y -0.6275 to 0.6275)."""
 RACK_GAP_M, RACK_PITCH_M = 0.10, 0.07
-SIDE_RACK_X_M = {"side_right": 0.45, "side_left": 0.55}
-"""World x of the sides in their rack (ledges facing each other, 8.5 cm of room for the fingers)."""
+SIDE_RACK_X_M = {"side_right": 0.375, "side_left": 0.6875}
+"""World x of the sides in their rack: in line with their goals (the near one 2.5 mm farther out,
+its outer guide on the table), so a side is carried along the table in the same hold and placed
+from the same distance to the table as it was picked (held 0.7 m ahead, the far side cannot be
+placed from a base pose nearer the table than where it was picked)."""
 SIDE_RACK_NEAR_END_M = 1.10
 """World y of the sides' nearer ends in their rack (past the guides of inner board 1)."""
 TOP_RACK_GAP_M = 0.55
+SIDE_GRASP_DEPTH_M = 0.045
 
 
 def lay_down(upright: list, d: ShelfDims) -> list:
@@ -80,23 +87,49 @@ def lay_down(upright: list, d: ShelfDims) -> list:
     return pose(xyz, LYING @ rotation)
 
 
-def add_guides_along_y(scene: SceneBuilder, name: str, boards) -> None:
-    """A board rack for boards standing along y: guide blocks on both faces of each board
-    ``[(x, y, thick_x, length_y)]`` near its ends (1 mm from its faces, as :func:`add_guides`)."""
-    boxes = []
+SIDE_STAND_H_M = 0.15
+"""Height of the panel stand the sides wait on (m), so that they are carried above the bottom
+board. Base planning carries a part from where it is picked only 8 cm up (the carry pose,
+:mod:`pr2_assembly.base_planning.carry`), and it looks for what stands near the target within
+the part's radius measured in the part frame (0.08 m for a side lying along the table, whose
+true reach is 0.62 m): picked off the table top, a side would hang 0.68 to 0.84 m high over its
+target, into the bottom board (0.76 m), and its insertion into the carry pose would run into its
+rack (the object planner wants 5 cm clear of it). On the stand, a side is carried with its
+lowest point at 0.83 m, over every board and rack on the table."""
+SIDE_GUIDE_H_M = 0.02
+"""Height of the guides on the stand (m): under the 3 cm that the insertion into the carry pose
+(5 cm, 5 mm margin) leaves of its 8 cm."""
+
+
+def add_side_stand(scene: SceneBuilder, name: str, boards) -> float:
+    """A panel stand on the table: a block :data:`SIDE_STAND_H_M` tall under the boards standing
+    along y ``[(x, y, thick_x, length_y)]``, with guide blocks on both faces of each board near its
+    ends, 1 mm from its faces (as :func:`.builders.add_guides`). Returns the stand's top z (m)."""
+    top = TABLE_TOP_Z + SIDE_STAND_H_M
+    xs = [x for x, *_ in boards]
+    ys = [(y - length / 2, y + length / 2) for _, y, _, length in boards]
+    lo = (max(min(xs) - 0.03, TABLE_FRONT_X_M), min(y for y, _ in ys) - 0.02)
+    hi = (max(xs) + 0.03, max(y for _, y in ys) + 0.02)
+    centre = ((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, TABLE_TOP_Z + SIDE_STAND_H_M / 2)
+    boxes = [((hi[0] - lo[0], hi[1] - lo[1], SIDE_STAND_H_M), centre)]
     for x, y, thick, length in boards:
         for sy in (-1, 1):
             for sx in (-1, 1):
-                cx = x + sx * (thick / 2 + 0.001 + 0.0075)
-                boxes.append(((0.015, 0.02, 0.04), (cx, y + sy * (length / 2 - 0.01), TABLE_TOP_Z + 0.02)))
+                at = (
+                    x + sx * (thick / 2 + 0.001 + 0.0075),
+                    y + sy * (length / 2 - 0.01),
+                    top + SIDE_GUIDE_H_M / 2,
+                )
+                boxes.append(((0.015, 0.02, SIDE_GUIDE_H_M), at))
     scene.obstacle(name, boxes, (0.0, 0.0, 0.0))
+    return top
 
 
-def _standing(goal: list, mesh, x: float, y: float) -> list:
-    """``goal`` moved to stand on the table at (x, y): its lying orientation, its lowest point (the
-    back edge; the inner boards are narrower than the frame) on the table top."""
+def _standing(goal: list, mesh, x: float, y: float, floor: float = TABLE_TOP_Z) -> list:
+    """``goal`` moved to stand at (x, y) on a top at z ``floor``: its lying orientation, its lowest
+    point (the back edge; the inner boards are narrower than the frame) on that top."""
     rotation = Rotation.from_euler("xyz", goal[3:]).as_matrix()
-    z = TABLE_TOP_Z - float((mesh.vertices @ rotation.T)[:, 2].min())
+    z = floor - float((mesh.vertices @ rotation.T)[:, 2].min())
     return [round(x, 6), round(y, 6), round(z, 6), *goal[3:]]
 
 
@@ -111,9 +144,11 @@ def _shelf_rack_y(k: int) -> float:
 
 def _side_grasp(d: ShelfDims, ledge_zs) -> dict:
     """Top-down on the side's front edge at its middle, between two ledges (fingers across its
-    thickness, part y): the one-arm hold of a 1.8 kg panel at its centre of mass."""
-    between = min(((a + b) / 2 for a, b in zip(ledge_zs, ledge_zs[1:])), key=abs)
-    return grasp("front_edge", "any", (-d.depth / 2 + 0.02, 0.0, between), np.eye(3), d.thick)
+    thickness, part y): the one-arm hold of a 1.8 kg panel at its centre of mass. The fingers
+    reach 4.5 cm down the edge (``SIDE_GRASP_DEPTH_M``), so that the far side, held 0.7 m out,
+    is let go and retreated from (9 cm up) within the arm's reach."""
+    between = min(((a + b) / 2 for a, b in itertools.pairwise(ledge_zs)), key=abs)
+    return grasp("front_edge", "any", (-d.depth / 2 + SIDE_GRASP_DEPTH_M, 0.0, between), np.eye(3), d.thick)
 
 
 def tall_shelf() -> SceneBuilder:
@@ -133,7 +168,7 @@ def tall_shelf() -> SceneBuilder:
             entry["initial"] = goal
         elif name.startswith("side_"):
             x, y = SIDE_RACK_X_M[name], SIDE_RACK_NEAR_END_M + _side_length(d) / 2
-            entry["initial"] = _standing(goal, mesh, x, y)
+            entry["initial"] = _standing(goal, mesh, x, y, TABLE_TOP_Z + SIDE_STAND_H_M)
             entry["grasps"] = [_side_grasp(d, _ledge_zs(d))]
             side_racks.append((x, y, d.thick, _side_length(d)))
         elif name == "top":
@@ -146,7 +181,7 @@ def tall_shelf() -> SceneBuilder:
             shelf_racks.append((CARCASS_X_M, y, d.inner - 0.002, d.thick))
         scene.parts.append(entry)
     add_guides(scene, "board_rack", shelf_racks)
-    add_guides_along_y(scene, "side_rack", side_racks)
+    add_side_stand(scene, "side_stand", side_racks)
     _finish(scene)
     return scene
 
@@ -171,4 +206,4 @@ def _finish(scene: SceneBuilder) -> None:
     ]
     (y0, y1), table = TABLE_Y_M, {"name": "work_table", "z": TABLE_TOP_Z}
     scene.workspace = {"lower": [-0.6, y0 - 0.2, 0.0], "upper": [1.2, y1 + 0.2, 1.6]}
-    scene.surfaces = [table | {"lower": [0.35, y0], "upper": [1.05, y1]}]
+    scene.surfaces = [table | {"lower": [TABLE_FRONT_X_M, y0], "upper": [1.05, y1]}]

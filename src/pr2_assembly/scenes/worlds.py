@@ -1,5 +1,6 @@
 """Every scene folder of ``worlds/``: the box worlds (:mod:`.builders`), the furniture built
-from CAD-like meshes (:mod:`.furniture`) and the worlds the base must move in (:mod:`.mobile`, :mod:`.tall_shelf`)."""
+from CAD-like meshes (:mod:`.furniture`) and the worlds the base must move in (:mod:`.mobile`,
+:mod:`.tall_shelf`)."""
 
 from __future__ import annotations
 
