@@ -8,8 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import WORLDS
+from scipy.spatial.transform import Rotation
 
 from pr2_assembly import base_planning, task_planning
+from pr2_assembly.arm_planning import grasp_load
 from pr2_assembly.base_planning.placement import ARM_LENGTH_M
 from pr2_assembly.model import RobotSetup, load_task
 from pr2_assembly.model.geometry import invert, pose_from_xyzrpy
@@ -89,3 +91,28 @@ def test_no_single_base_pose_reaches_the_whole_shelf(task, steps):
     grasps = [p.initial @ g.tool_in_part for p in task.parts for g in p.grasps]
     ys = [g[1, 3] for g in grasps]
     assert max(ys) - min(ys) > 2 * ARM_LENGTH_M + 2 * 0.188
+
+
+def _turned(tool: np.ndarray, angle: float, seconds: float):
+    """Sample times (M,) and tool poses (M, 4, 4) turning ``tool`` by ``angle`` rad about the
+    world vertical in ``seconds`` (a cosine ramp: at rest at both ends)."""
+    times = np.arange(0.0, seconds + 1e-9, 0.01)
+    yaws = angle * (1.0 - np.cos(np.pi * times / seconds)) / 2.0
+    poses = np.repeat(tool[None], len(times), axis=0)
+    poses[:, :3, :3] = Rotation.from_euler("z", yaws).as_matrix() @ tool[:3, :3]
+    return times, poses
+
+
+def test_turning_a_side_in_hand_loads_the_pads_by_its_inertia(task):
+    # a 1.24 m, 1.8 kg side held at its middle: turning it about the vertical takes a torque of
+    # I alpha (0.23 kg m^2 about that axis) that the pads resist only by tilt (F L_z = 1 N m)
+    side = task.part("side_left")
+    grasp = side.grasps[0]
+    tool = side.initial @ grasp.tool_in_part
+    still = grasp_load.carry_utilisation(side, grasp, *_turned(tool, 0.0, 1.0))
+    assert still == pytest.approx(grasp_load.grasp_utilisation(side, grasp), rel=1e-6)
+    inertia = side.mass * grasp_load.unit_inertia(side.mesh)
+    assert inertia[0, 0] == pytest.approx(side.mass * 1.235**2 / 12, rel=0.05)  # part x: the vertical
+    slow = grasp_load.carry_utilisation(side, grasp, *_turned(tool, 0.3, 1.0))
+    fast = grasp_load.carry_utilisation(side, grasp, *_turned(tool, 0.3, 0.4))
+    assert still < slow < fast and fast > 1.0  # turned in 0.4 s it would slip

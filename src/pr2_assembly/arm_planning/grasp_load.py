@@ -11,7 +11,8 @@ about the patch centre, tool frame (x approach, y closing, z along the pads):
 
 The largest ratio is the utilisation (> 1 slips). The load is what the gripper applies to the
 part, ``m (a - g)`` at the centre of mass of its solid (an open CAD export closed first, as the
-simulator weighs it), so a carry's accelerations count as well as gravity.
+simulator weighs it), so a carry's accelerations count as well as gravity; along a carry also
+the torque that turns the part, ``I alpha + omega x I omega`` (a long panel turned in hand).
 Units: m, kg, N, s.
 """
 
@@ -21,6 +22,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.model.solids import solid_centre_of_mass
@@ -106,7 +108,7 @@ def utilisation(patch: Patch, wrench, squeeze_n: float = GRIPPER_SQUEEZE_N, mu: 
     return np.maximum(friction, tilt)
 
 
-def load_wrench(part, grasp, patch: Patch, tool_rotations, accelerations=None) -> np.ndarray:
+def load_wrench(part, grasp, patch: Patch, tool_rotations, accelerations=None, torques=None) -> np.ndarray:
     """Wrenches (M, 6) the gripper applies to the part, about the patch centre in tool axes.
 
     Parameters
@@ -115,13 +117,39 @@ def load_wrench(part, grasp, patch: Patch, tool_rotations, accelerations=None) -
         World rotations of the tool frame.
     accelerations : (M, 3) array_like, optional
         World accelerations of the part's centre of mass (m/s^2); default at rest.
+    torques : (M, 3) array_like, optional
+        World torques (N m) about the centre of mass that turn the part; default none.
     """
     rotations = np.asarray(tool_rotations, dtype=float).reshape(-1, 3, 3)
     acc = np.zeros((len(rotations), 3)) if accelerations is None else np.asarray(accelerations, float)
     force_world = part.mass * (acc - np.array([0.0, 0.0, -GRAVITY]))
     force = np.einsum("mji,mj->mi", rotations, force_world)
     com_in_tool = (invert(grasp.tool_in_part) @ np.append(solid_centre_of_mass(part.mesh), 1.0))[:3]
-    return np.hstack([force, np.cross((com_in_tool - patch.centre)[None, :], force)])
+    torque = np.cross((com_in_tool - patch.centre)[None, :], force)
+    if torques is not None:
+        torque = torque + np.einsum("mji,mj->mi", rotations, np.asarray(torques, dtype=float))
+    return np.hstack([force, torque])
+
+
+def unit_inertia(mesh) -> np.ndarray:
+    """Inertia (3, 3) per kilogram (m^2) about the centre of mass, mesh axes: of the solid the
+    mesh bounds, or of its convex hull for an open export (the bound the planner can trust)."""
+    solid = mesh if mesh.is_volume else mesh.convex_hull
+    return np.asarray(solid.moment_inertia, dtype=float) / float(solid.mass)
+
+
+def turning_torques(part, grasp, tool_rotations, dt: float) -> np.ndarray:
+    """World torques (M, 3), N m, that turn the part held in ``grasp`` as the tool turns through
+    ``tool_rotations`` (M, 3, 3) sampled every ``dt`` s: ``I alpha + omega x I omega`` (central
+    differences; zero at both ends, where a timed segment is at rest)."""
+    rotations = np.asarray(tool_rotations, dtype=float) @ invert(grasp.tool_in_part)[:3, :3]
+    steps = Rotation.from_matrix(rotations[1:] @ np.swapaxes(rotations[:-1], 1, 2)).as_rotvec() / dt
+    omega, alpha = np.zeros((len(rotations), 3)), np.zeros((len(rotations), 3))
+    omega[1:-1] = 0.5 * (steps[1:] + steps[:-1])
+    alpha[1:-1] = (steps[1:] - steps[:-1]) / dt
+    inertia = part.mass * rotations @ unit_inertia(part.mesh) @ np.swapaxes(rotations, 1, 2)
+    spin = np.einsum("mij,mj->mi", inertia, omega)
+    return np.einsum("mij,mj->mi", inertia, alpha) + np.cross(omega, spin)
 
 
 def grasp_utilisation(part, grasp, orientations=None, squeeze_n: float = GRIPPER_SQUEEZE_N) -> float:
@@ -147,7 +175,8 @@ def one_arm_can_hold(part, grasp, orientations=None) -> bool:
 
 
 def carry_utilisation(part, grasp, times, tool_poses) -> float:
-    """Largest load ratio along a timed carry: gravity plus the accelerations of the part.
+    """Largest load ratio along a timed carry: gravity, the accelerations of the part and the
+    torques that turn it.
 
     Parameters
     ----------
@@ -164,7 +193,8 @@ def carry_utilisation(part, grasp, times, tool_poses) -> float:
     dt = float(times[1] - times[0])
     acc = np.zeros_like(com)
     acc[1:-1] = (com[2:] - 2.0 * com[1:-1] + com[:-2]) / dt**2
-    wrench = load_wrench(part, grasp, patch, poses[:, :3, :3], acc)
+    torques = turning_torques(part, grasp, poses[:, :3, :3], dt)
+    wrench = load_wrench(part, grasp, patch, poses[:, :3, :3], acc, torques)
     return float(np.max(utilisation(patch, wrench)))
 
 
