@@ -187,10 +187,7 @@ class Simulation:
     def physics_step(self) -> None:
         """One step: contacts, ODE step, joint readings, grasp loads, sleeping, observer (the joint
         motors keep the speeds last set by :meth:`SimRobot.drive`)."""
-        self._collide_error = None
-        self.space.collide(None, self._near)
-        if self._collide_error is not None:
-            raise self._collide_error
+        sim_contacts.collide(self.space, self._near)
         while self.to_wake:
             self.parts[self.to_wake.pop()].wake()
         self.arm_sleep.wake_touched()
@@ -210,10 +207,7 @@ class Simulation:
             self.observer(self)
 
     def _near(self, _data, g1, g2) -> None:
-        try:
-            sim_contacts.near(self, g1, g2)
-        except BaseException as exc:  # PyODE prints and drops what its callback raises, Ctrl-C too
-            self._collide_error = exc
+        sim_contacts.near(self, g1, g2)
 
     def _check_grasps(self) -> None:
         for key, grasp in list(self.grasps.items()):
