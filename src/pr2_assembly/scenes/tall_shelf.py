@@ -157,8 +157,8 @@ def tall_shelf() -> SceneBuilder:
     upright = bookshelf(n_shelves=N_SHELVES, name="tall_shelf")
     scene = SceneBuilder("tall_shelf", torso_height=0.2)
     add_wide_room(scene, TABLE_Y_M[1] - TABLE_Y_M[0], sum(TABLE_Y_M) / 2)
-    keep = {"floor", "work_table", "board_rack"}
-    scene.meshes.update({k: m for k, m in upright.meshes.items() if k not in keep})
+    room = {"floor", "work_table", "board_rack"}  # ours: a longer table, racks where the parts wait
+    scene.meshes.update({k: m for k, m in upright.meshes.items() if k not in room})
     side_racks, shelf_racks = [], []
     for part in upright.parts:
         entry = dict(part, goal=lay_down(part["goal"], d))
