@@ -30,7 +30,7 @@ from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.model.plan_types import Step
-from pr2_assembly.robot.base import BASE_LIMITS, planar_pose, torso_in_footprint
+from pr2_assembly.robot.base import BASE_LIMITS, planar_pose, torso_in_footprint, wrap_angle
 from pr2_assembly.robot.kinematics import ArmKinematics
 
 CARRY_LIFT_M = 0.08
@@ -41,6 +41,9 @@ NEAR_M = 0.05
 PLACE_OFFSETS_M = ((0.0, 0.0), (-0.1, 0.0), (0.0, -0.1), (0.0, 0.1), (-0.2, 0.0), (0.1, 0.0))
 """Where the held part may hover relative to the target (m, world x, y) at the place station."""
 PLACE_YAW_OFFSETS_RAD = (0.0, -0.3, 0.3)
+ARM_TURN_COST_M = 1.0
+"""Metres of drive one radian of the arm turning the held part relative to the base is worth:
+a long part turned in hand sweeps far and slips on insertion, driving a little farther does not."""
 PLACE_TRIES = 40
 """Collision-free place stations tried (cheapest first) per pick station."""
 PICK_LATERALS_M = (0.0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3, -0.4, 0.4)
@@ -109,6 +112,16 @@ def top_near(world, xy, reach: float, ceiling: float = 3.0) -> float:
     return hi
 
 
+def horizontal_radius(mesh: trimesh.Trimesh, pose: np.ndarray) -> float:
+    """Farthest reach (m) on the floor plan of ``mesh`` posed at ``pose`` (4, 4) from its origin.
+
+    Measured as the part lies in the world: a long side lying along the table reaches far
+    sideways however thin it is in its own frame's x-y plane (yaw does not change it).
+    """
+    tilted = pose[:3, :3] @ np.asarray(mesh.vertices, dtype=float).T  # (3, N) about the origin
+    return float(np.linalg.norm(tilted[:2], axis=0).max())
+
+
 def carry_pose(task: Task, poses: dict, step: Step) -> np.ndarray:
     """The part straight above ``step.start`` (see the module docstring), clear of the scene.
 
@@ -117,7 +130,7 @@ def carry_pose(task: Task, poses: dict, step: Step) -> np.ndarray:
     until it touches nothing (a neighbour at the pick standing taller).
     """
     part = task.part(step.part)
-    radius = float(np.linalg.norm(part.mesh.vertices[:, :2], axis=1).max())
+    radius = max(horizontal_radius(part.mesh, step.start), horizontal_radius(part.mesh, step.target))
     world = placement.base_world(task, poses)
     world.remove(step.part)
     bottom = float((step.start[:3, :3] @ part.mesh.vertices.T)[2].min())  # lowest point below the origin
@@ -153,8 +166,11 @@ def restrict_grasps(task: Task, part: str, grasps: dict) -> Task:
 
 
 def place_candidates(task: Task, step: Step, part_in_base: np.ndarray, pick: RobotSetup) -> list[RobotSetup]:
-    """Stations (torso of ``pick``) that put the held part near ``step.target``: facing the edge of
-    a surface under the target first, then from all round; each set cheapest first from ``pick``."""
+    """Stations (torso of ``pick``) that put the held part near ``step.target``: the yaw that
+    keeps the part's rotation in the base from the carry pose to the target (the arm need not
+    turn it) and those facing the edge of a surface under the target first, then from all
+    round; each set cheapest first from ``pick``, the arm's turn of the part counted
+    (:data:`ARM_TURN_COST_M`)."""
     centre = step.target[:2, 3]
     facing = [
         yaw
@@ -163,13 +179,34 @@ def place_candidates(task: Task, step: Step, part_in_base: np.ndarray, pick: Rob
         for _, yaw in placement._edge_normals(s, centre)
     ]
     ring = list(np.arange(placement.DIRECTIONS) * 2.0 * math.pi / placement.DIRECTIONS)
+    kept = kept_yaw(part_in_base, step.target)
+    facing = [y for y in facing if abs(wrap_angle(y - kept)) > 1e-6]  # the kept yaw once
+
+    def cost(station: RobotSetup) -> float:
+        return ARM_TURN_COST_M * arm_turn(station, part_in_base, step.target)
+
     return [
         station
-        for yaws in (facing, ring)
+        for yaws in ([kept, *facing], ring)
         for station in placement._cheapest(
-            [_holding_over(centre, part_in_base, y, pick) for y in _spread(yaws)], pick
+            [_holding_over(centre, part_in_base, y, pick) for y in _spread(yaws)], pick, cost
         )
     ]
+
+
+def kept_yaw(part_in_base: np.ndarray, target: np.ndarray) -> float:
+    """Base yaw (rad) whose held part, at ``part_in_base`` (4, 4), comes closest in rotation to
+    ``target`` (4, 4): the yaw maximising trace(Rz(yaw)^T M), M = R_target R_in_base^T."""
+    m = target[:3, :3] @ part_in_base[:3, :3].T
+    return math.atan2(m[1, 0] - m[0, 1], m[0, 0] + m[1, 1])
+
+
+def arm_turn(station: RobotSetup, part_in_base: np.ndarray, target: np.ndarray) -> float:
+    """Angle (rad) the arm turns the held part through, relative to the base, from the carry
+    pose at ``station`` to ``target``: 0 when the part sits in the base as it was carried."""
+    in_base = station.base_pose[:3, :3].T @ target[:3, :3]
+    cos = 0.5 * (np.trace(part_in_base[:3, :3].T @ in_base) - 1.0)
+    return math.acos(min(1.0, max(-1.0, cos)))
 
 
 def _spread(yaws) -> list[tuple[float, tuple[float, float]]]:

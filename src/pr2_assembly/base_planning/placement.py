@@ -259,12 +259,14 @@ def _edge_normals(surface, centre) -> list[tuple[tuple[float, float], float]]:
     ]
 
 
-def _cheapest(stations: list[RobotSetup], current: RobotSetup) -> list[RobotSetup]:
+def _cheapest(stations: list[RobotSetup], current: RobotSetup, extra=None) -> list[RobotSetup]:
+    """``stations`` by cost of getting there from ``current`` (m), plus ``extra(station)`` (m)."""
     here = planar(current.base_pose)
 
     def cost(robot: RobotSetup) -> float:
         travel, turn = planar_distance(here, planar(robot.base_pose))
-        return travel + YAW_COST_M * turn + TORSO_COST_M * abs(robot.torso_height - current.torso_height)
+        moved = travel + YAW_COST_M * turn + TORSO_COST_M * abs(robot.torso_height - current.torso_height)
+        return moved + (extra(robot) if extra else 0.0)
 
     return sorted(stations, key=cost)
 
