@@ -11,7 +11,7 @@ from conftest import WORLDS
 from scipy.spatial.transform import Rotation
 
 from pr2_assembly import task_planning
-from pr2_assembly.base_planning import carry
+from pr2_assembly.base_planning import carry, placement
 from pr2_assembly.model import RobotSetup, load_task
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.robot.base import planar_pose
@@ -85,3 +85,14 @@ def test_the_kept_yaw_is_the_best_yaw():
         best = carry.arm_turn(RobotSetup(planar_pose(0, 0, carry.kept_yaw(part_in_base, target)), 0.2),
                               part_in_base, target)  # fmt: skip
         assert best <= min(turns) + 1e-6
+
+
+def test_the_pick_half_keeps_the_part_in_hand_so_no_retreat_is_asked_at_the_carry_pose(shelf):
+    task, step, poses = shelf
+    pose = carry.carry_pose(task, poses, step)
+    pick_half = carry.halves(step, pose, pose)[0]
+    station = RobotSetup(planar_pose(-0.0125, 1.3175, 0.0), 0.2)  # seed 0's pick station
+    kept = placement.StepReach(task, pick_half, True, poses, kept=True)
+    assert kept.match(task, station, None, True, "left/front_edge") is not None  # the listed grasp
+    released = placement.StepReach(task, pick_half, True, poses)  # as if let go up there
+    assert released.match(task, station, None, True, "left/front_edge") is None

@@ -269,7 +269,7 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
     reaches: dict[bool, placement.StepReach] = {}
     for proposals, arms, margin in PICK_PASSES:
         if proposals not in reaches:  # the carriers, built once per grasp set
-            reaches[proposals] = placement.StepReach(task, pick_step, proposals, poses)
+            reaches[proposals] = placement.StepReach(task, pick_step, proposals, poses, kept=True)
         reach = reaches[proposals]
         found = placement._reachers(task, reach, current, world, margin, arms, laterals=PICK_LATERALS_M)
         for pick, label in found:

@@ -147,9 +147,12 @@ class StepReach:
     proposed on the mesh (slow to build; tried when the listed grasps reach from nowhere).
     """
 
-    def __init__(self, task: Task, step: Step, proposals: bool = False, poses: dict | None = None):
+    def __init__(
+        self, task: Task, step: Step, proposals: bool = False, poses: dict | None = None, kept: bool = False
+    ):
         self.step, self.lift, self.insert = step, *_ends(step)
         self.poses = poses or {}
+        self.kept = kept  # the part stays in hand at the target (the pick half of pick, drive, place)
         part = task.part(step.part)
         self.fixed = np.array([self.lift[0], self.lift[-1], self.insert[0], self.insert[-1]])
         sets = [part.grasps] if part.grasps else []
@@ -203,13 +206,20 @@ class StepReach:
 
     def _arms_clear(self, task: Task, robot: RobotSetup, carrier: Carrier, lift, insert, held=False) -> bool:
         """The arm clear along both lines, with its approach and retreat; ``held``: the part is
-        in hand already (pick, drive, place), so only the retreat from the release counts."""
+        in hand already (pick, drive, place), so only the retreat from the release counts;
+        :attr:`kept`: it stays in hand, so only the approach to the grasp counts."""
         parts = tuple(replace(p, initial=self.poses.get(p.name, p.initial)) for p in task.parts)
         scene = ArmScene(replace(task, robot=robot, parts=parts))
         poses = np.concatenate([self.lift, self.insert])
         track = {s: np.vstack([lift.q[s], insert.q[s]]) for s in carrier.grasps}
-        if not held:
+        if not held and not self.kept:
             return scene.check(self.step.part, poses, carrier.grasps, track).success
+        if self.kept:  # no release at the carry pose: only the approach to the grasp counts
+            first = {s: q[:1] for s, q in track.items()}
+            return bool(
+                scene.collisions(self.step.part, poses, carrier.grasps, track).success
+                and scene.escapes(self.step.part, poses[:1], carrier.grasps, first).success
+            )
         if not scene.collisions(self.step.part, poses, carrier.grasps, track).success:
             return False
         last = {s: q[-1:] for s, q in track.items()}  # the escape at the target only
