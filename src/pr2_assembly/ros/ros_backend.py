@@ -43,7 +43,7 @@ SERVICE_WAIT_S = 60.0
 START_DELAY_S = 0.3  # sim seconds between sending two arms' goals and their common start (paced
 # at real time: a single-arm goal starts at once, as waiting for it cost 1.2 s a step in the demo)
 SIMULATOR = "/simulator"
-BASE_CALL_S = 1200.0  # base planning has no call budget: two_tables took 150 to 430 s under load
+BASE_CALL_S = 1200.0  # base planning has no call budget: tall_shelf takes 150 to 180 s under load
 TASK_CALL_S = 120.0  # the verified order of the bookshelf takes ~0.01 s; sweeps of a big task more
 SIM_CALL_S = 60.0  # a simulator service (gripper, settle up to 2 sim s, poses, evaluation, reset)
 # wall time of a motion lasting d sim seconds: at most MARGIN + SLOWDOWN d (the simulator runs as
