@@ -54,8 +54,8 @@ obstacles:
   - 0.0
   - 0.0
   - 0.0
-- name: side_stand
-  mesh: meshes/side_stand.stl
+- name: side_guides
+  mesh: meshes/side_guides.stl
   pose:
   - 0.0
   - 0.0
@@ -81,7 +81,7 @@ parts:
   initial:
   - 0.375
   - 1.7175
-  - 0.82995
+  - 0.67995
   - 1.570796327
   - 1.570796327
   - 0.0
@@ -109,7 +109,7 @@ parts:
   initial:
   - 0.6875
   - 1.7175
-  - 0.82995
+  - 0.67995
   - 1.570796327
   - 1.570796327
   - 0.0

@@ -25,10 +25,10 @@ cam-locked to the bottom, every inner board and the top board to both sides, as 
 fixed shelves are. Every panel starts standing in a board rack on the table in the orientation
 it goes in (front edge up, grasped there from above): inner boards 1 to 5 in a rack past the
 bottom board, 6 to 10 and then the top board past the top end, the two sides (longer than the
-carcass's inside, so they cannot wait within its footprint) on a 15 cm panel stand past boards
-1 to 5, in line with their goals (see :data:`SIDE_STAND_H_M` for why they are raised), on a
-3.75 m table. No single base pose reaches both ends of those 3.7 m of parts (the arms reach
-about 0.8 m from a shoulder), so the robot drives along the shelf, and carries the sides in hand.
+carcass's inside, so they cannot wait within its footprint) between low guides past boards
+1 to 5, in line with their goals, on a 3.75 m table. No single base pose reaches both ends of
+those 3.7 m of parts (the arms reach about 0.8 m from a shoulder), so the robot drives along the
+shelf, and carries the sides in hand.
 Frame and conventions as :mod:`.builders`.
 """
 
@@ -87,42 +87,26 @@ def lay_down(upright: list, d: ShelfDims) -> list:
     return pose(xyz, LYING @ rotation)
 
 
-SIDE_STAND_H_M = 0.15
-"""Height of the panel stand the sides wait on (m), so that they are carried above the bottom
-board. Base planning carries a part from where it is picked only 8 cm up (the carry pose,
-:mod:`pr2_assembly.base_planning.carry`), and it looks for what stands near the target within
-the part's radius measured in the part frame (0.08 m for a side lying along the table, whose
-true reach is 0.62 m): picked off the table top, a side would hang 0.68 to 0.84 m high over its
-target, into the bottom board (0.76 m), and its insertion into the carry pose would run into its
-rack (the object planner wants 5 cm clear of it). On the stand, a side is carried with its
-lowest point at 0.83 m, over every board and rack on the table."""
 SIDE_GUIDE_H_M = 0.02
-"""Height of the guides on the stand (m): under the 3 cm that the insertion into the carry pose
-(5 cm, 5 mm margin) leaves of its 8 cm."""
+"""Height of the guides the sides stand between (m): under the 3 cm that the insertion into the
+carry pose (5 cm, 5 mm margin) leaves of its 8 cm."""
 
 
-def add_side_stand(scene: SceneBuilder, name: str, boards) -> float:
-    """A panel stand on the table: a block :data:`SIDE_STAND_H_M` tall under the boards standing
-    along y ``[(x, y, thick_x, length_y)]``, with guide blocks on both faces of each board near its
-    ends, 1 mm from its faces (as :func:`.builders.add_guides`). Returns the stand's top z (m)."""
-    top = TABLE_TOP_Z + SIDE_STAND_H_M
-    xs = [x for x, *_ in boards]
-    ys = [(y - length / 2, y + length / 2) for _, y, _, length in boards]
-    lo = (max(min(xs) - 0.03, TABLE_FRONT_X_M), min(y for y, _ in ys) - 0.02)
-    hi = (max(xs) + 0.03, max(y for _, y in ys) + 0.02)
-    centre = ((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, TABLE_TOP_Z + SIDE_STAND_H_M / 2)
-    boxes = [((hi[0] - lo[0], hi[1] - lo[1], SIDE_STAND_H_M), centre)]
+def add_side_guides(scene: SceneBuilder, name: str, boards) -> None:
+    """Guide blocks on the table top on both faces of each board standing along y
+    ``[(x, y, thick_x, length_y)]``, near its ends, 1 mm from its faces (as
+    :func:`.builders.add_guides`, lower: a side is lifted only so far before it is carried)."""
+    boxes = []
     for x, y, thick, length in boards:
         for sy in (-1, 1):
             for sx in (-1, 1):
                 at = (
                     x + sx * (thick / 2 + 0.001 + 0.0075),
                     y + sy * (length / 2 - 0.01),
-                    top + SIDE_GUIDE_H_M / 2,
+                    TABLE_TOP_Z + SIDE_GUIDE_H_M / 2,
                 )
                 boxes.append(((0.015, 0.02, SIDE_GUIDE_H_M), at))
     scene.obstacle(name, boxes, (0.0, 0.0, 0.0))
-    return top
 
 
 def _standing(goal: list, mesh, x: float, y: float, floor: float = TABLE_TOP_Z) -> list:
@@ -168,7 +152,7 @@ def tall_shelf() -> SceneBuilder:
             entry["initial"] = goal
         elif name.startswith("side_"):
             x, y = SIDE_RACK_X_M[name], SIDE_RACK_NEAR_END_M + _side_length(d) / 2
-            entry["initial"] = _standing(goal, mesh, x, y, TABLE_TOP_Z + SIDE_STAND_H_M)
+            entry["initial"] = _standing(goal, mesh, x, y)
             entry["grasps"] = [_side_grasp(d, _ledge_zs(d))]
             side_racks.append((x, y, d.thick, _side_length(d)))
         elif name == "top":
@@ -181,7 +165,7 @@ def tall_shelf() -> SceneBuilder:
             shelf_racks.append((CARCASS_X_M, y, d.inner - 0.002, d.thick))
         scene.parts.append(entry)
     add_guides(scene, "board_rack", shelf_racks)
-    add_side_stand(scene, "side_stand", side_racks)
+    add_side_guides(scene, "side_guides", side_racks)
     _finish(scene)
     return scene
 
