@@ -5,7 +5,9 @@ A path is *depart* (a straight move along the step's removal direction until the
 along the step's approach direction). A sideways insert (approach not mostly vertical) ends a
 few millimetres above the target and sets the part down from there: sliding at the resting
 height, a part that sags by a fraction of a millimetre in the gripper catches the front face of
-its support (a shelf on its ledges pushes the whole frame over).
+its support (a shelf on its ledges pushes the whole frame over). One that cannot hover there
+(its dowels already in their holes) is set down short of the target instead and slides the
+last millimetres (:func:`set_down_short`), when that is the shorter insert.
 
 The straight lines touch things (a board resting on the table, a leg in a hole with 0.5 mm
 clearance), so they are checked with the ``contact`` probe (shrunk by a small tolerance). Poses
@@ -128,7 +130,41 @@ def plan_lines(
         return Lines(start, lift_off, target, target, target, lengths.waypoint_step)
     hover = hover_pose(probes, target, approach)
     back = straight_out(probes, hover, -approach, lengths.min_insert, "backing out of the target")
-    return Lines(start, lift_off, shifted(hover, -back * approach), hover, target, lengths.waypoint_step)
+    pre_insert = shifted(hover, -back * approach)
+    if hover is target and abs(approach[2]) <= VERTICAL_COS:
+        pre_insert, hover = set_down_short(probes, target, approach, back) or (pre_insert, hover)
+    return Lines(start, lift_off, pre_insert, hover, target, lengths.waypoint_step)
+
+
+def set_down_short(probes: StepProbes, target: np.ndarray, approach: np.ndarray, back_m: float):
+    """``(pre_insert, engage)`` of an insert that comes down short of ``target`` and slides in the
+    rest along unit ``approach``; None when that is not shorter than backing out ``back_m``.
+
+    A part that stands on its support at the target and goes in sideways (a drawer side's dowels
+    into the back, a panel onto them) cannot hover above the target, and backing out along the
+    support it touches never has room: that line runs to the table's edge (35 cm for the drawer
+    box's sides) and the carry would drag the part along the table from beyond its edge, where
+    its lower face catches the edge. Instead the part is set down (straight down, from where it
+    has room above) at ``engage``, the first pose backed out along the approach from which it
+    can rise by the hover height, and slides the last few millimetres.
+    """
+    lengths = probes.lengths
+    up, rise = np.array([0.0, 0.0, 1.0]), lengths.hover[0]
+    for k in range(1, math.ceil(back_m / lengths.line_step)):
+        short = k * lengths.line_step
+        if short + lengths.min_insert >= back_m:
+            return None
+        engage = shifted(target, -short * approach)  # on the straight line backed out: free
+        if not segment_free(
+            probes.contact, engage, shifted(engage, rise * up), probes.radius, lengths.line_step
+        ):
+            continue
+        down, _ = probes.line_out(
+            engage, up, lengths.min_insert, lengths.line_step, lengths.line_extra, lengths.max_line
+        )
+        if down is not None and short + down < back_m:
+            return shifted(engage, down * up), engage
+    return None
 
 
 def assemble(lines: Lines, transfer: list) -> tuple[list, list]:

@@ -96,6 +96,16 @@ class ReachModel:
                 return False
         return True
 
+    def gripper_at(self, part_pose: np.ndarray, grasp: Grasp) -> list:
+        """FCL objects of the open, padded gripper at the grasp and at the pre-grasp."""
+        tool = part_pose @ grasp.tool_in_part
+        width = open_width(grasp)
+        return [
+            o
+            for pose in (tool, offset_along_approach(tool, PRE_GRASP_M))
+            for o in self._gripper_objects(pose, width)
+        ]
+
     def working(self, part_pose: np.ndarray, grasps, obstruction: Obstruction) -> list[tuple[str, Grasp]]:
         """Every (arm, grasp) of ``grasps`` that :meth:`works` at ``part_pose``."""
         return [(s, g) for g in grasps for s in self.kin if self.works(s, part_pose, g, obstruction)]

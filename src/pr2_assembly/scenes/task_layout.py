@@ -19,6 +19,7 @@ import trimesh
 
 from pr2_assembly.model import Part
 from pr2_assembly.model.collision import CollisionBody
+from pr2_assembly.model.geometry import rotation_angle
 from pr2_assembly.model.shapes import decompose
 from pr2_assembly.scenes.carry_sweep import arm_sweep
 from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel, grasp_proposals
@@ -30,6 +31,7 @@ GRID_M = 0.02  # spacing of the candidate positions on the surface
 MAX_STABLE_POSES = 6
 MAX_SWEPT_PICKS = 60  # picks whose carries are swept before the layout stops asking for clear ones
 YAWS = (0.0, np.pi / 2, np.pi, -np.pi / 2)
+TURN_TIER_RAD = np.pi / 4  # carries that turn a part within the same 45 degrees are equally good
 
 
 @dataclass(frozen=True)
@@ -175,18 +177,40 @@ def place_part(part: Part, goal: np.ndarray, options, layout: Layout, reach: Rea
     """The first free position (nearest the robot first, a seeded shuffle within each row) where
     one of the ``options`` (:func:`pick_options`) keeps an (arm, grasp) that works at the pick.
 
+    The options are tried in tiers (:func:`_tiers`: how straight down their best hold
+    approaches, then how far the carry turns the part), the best tier at every position before
+    the next: a panel that can stand as it stands at its goal, taken from above, is not laid on
+    its end with a slanted grasp (a carry that turns it by 120 degrees, through the IK's branch
+    changes) because that fits a row nearer the robot.
     First only where the carry to ``goal`` keeps clear (:mod:`.carry_sweep`: the arm follows it
     with IK, its sweep misses the parts laid out, the part misses their sweeps); where nowhere
     is, anywhere the pick works.
     """
-    order_seed = int(rng.integers(2**32))  # both passes try the positions in the same order
+    order_seed = int(rng.integers(2**32))  # every pass tries the positions in the same order
+    tiers = _tiers(options, goal)
     for swept in (True, False):
-        placement = _first_place(part, goal, options, layout, reach, np.random.default_rng(order_seed), swept)
-        if placement is not None:
-            if not swept:
-                LOG.warning("%s: no resting place keeps its carry clear; laid where picked", part.name)
-            return placement
+        for tier in tiers:
+            placement = _first_place(
+                part, goal, tier, layout, reach, np.random.default_rng(order_seed), swept
+            )
+            if placement is not None:
+                if not swept:
+                    LOG.warning("%s: no resting place keeps its carry clear; laid where picked", part.name)
+                return placement
     return None
+
+
+def _tiers(options, goal: np.ndarray) -> list[list]:
+    """``options`` grouped by the downward quality of their best hold (0.1 steps, best first),
+    then by how far the carry turns the part (:data:`TURN_TIER_RAD` steps, least first); each
+    group keeps the options' order."""
+    tiers: dict[tuple, list] = {}
+    for option in options:
+        pose, _, _, holds, _ = option
+        turn = rotation_angle(pose[:3, :3], goal[:3, :3])
+        key = (-round(_downward(holds[0][1], pose, goal), 1), round(turn / TURN_TIER_RAD))
+        tiers.setdefault(key, []).append(option)
+    return [tiers[key] for key in sorted(tiers)]
 
 
 def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, swept: bool):
@@ -213,6 +237,7 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
             for k, (side, grasp) in enumerate(working):
                 sweep = arm_sweep(reach, side, grasp, pick, goal)
                 if sweep is not None and not obstruction.hits(sweep):
+                    sweep += reach.gripper_at(pick, grasp)  # the parts laid later keep out of its way
                     return Placement(pick, [working[k], *working[:k], *working[k + 1 :]], probability, sweep)
             if budget <= 0:
                 return None
