@@ -24,19 +24,6 @@ from pr2_assembly.robot.robot_model import home
 PENETRATION_TOLERANCE_M = 5e-4  # resting contact and 0.5 mm hole clearances are not collisions
 SEGMENT_SAMPLE_M = 0.002
 
-# Known failures of the furniture kit (issue 13, open).
-KIT_DRAWER_BOX = "issue 13: side_left cannot back out between the touching back and front panels"
-KIT_BOOKCASE = "issue 13: the top (6th of 6 boards, into the grooved sides) runs out of the budget"
-KIT_RECHECK = {"kit_drawer_box": KIT_DRAWER_BOX, "kit_bookcase": KIT_BOOKCASE}
-"""Not strict: within the fixture's 20 s these plan on some runs of a loaded machine, not on others."""
-
-
-def worlds_except(names, known: dict, strict: bool = True) -> list:
-    """``names`` with the ``known`` failures (name -> reason) marked as xfails (strict: a fix
-    shows as XPASS; not strict where the outcome depends on the machine's load)."""
-    return [pytest.param(n, marks=pytest.mark.xfail(reason=known[n], strict=strict)) if n in known else n
-            for n in names]  # fmt: skip
-
 
 def fcl_pieces(mesh, padding: float):
     """(CollisionObject, local 4x4) per piece of ``mesh``, grown by ``padding`` (boxes exactly,
@@ -124,7 +111,7 @@ def assert_paths_recheck(task, steps, result):
         poses[step.part] = step.target
 
 
-@pytest.mark.parametrize("name", worlds_except(FIXED_BASE_WORLD_NAMES, KIT_RECHECK, strict=False))
+@pytest.mark.parametrize("name", FIXED_BASE_WORLD_NAMES)
 def test_every_world_gets_paths_that_pass_an_independent_recheck(world_plans, name):
     assert_paths_recheck(*world_plans[name])
 
@@ -173,7 +160,7 @@ def test_planning_without_the_arms_ignores_their_reach():
     assert [p["carrier"] for p in carried.stats["parts"]] == ["left/top_edge", "right/top_edge"]
 
 
-@pytest.mark.parametrize("name", worlds_except(FIXED_BASE_WORLD_NAMES, KIT_RECHECK, strict=False))
+@pytest.mark.parametrize("name", FIXED_BASE_WORLD_NAMES)
 def test_paths_are_dense_and_report_length_against_the_straight_line(world_plans, name):
     _, steps, result = world_plans[name]
     assert result.success, result.message  # else the loop below checks only the paths found
