@@ -225,6 +225,38 @@ def test_path_shape_is_lift_transfer_straight_insert(world_plans, name):
         assert heights["side_left"] == 0.0
 
 
+def test_a_doweled_panel_is_set_down_short_of_its_goal_and_slid_in():
+    """The drawer box's sides slide their dowels into the back's holes and the front onto them:
+    standing on the table, they cannot hover over their goals, and backing out along the table
+    used to run to its front edge (35 cm); each comes straight down a few millimetres short of
+    its goal and slides the rest, over the table all the way."""
+    from pr2_assembly.object_planning.part_probe import Scene, StepProbes
+    from pr2_assembly.task_planning import plan as plan_order
+
+    task = load_task(WORLDS / "kit_drawer_box")
+    scene, poses = Scene(task), {p.name: p.initial for p in task.parts}
+    table_front = next(o for o in task.obstacles if o.name == "work_table")
+    table_x = float(table_front.mesh.bounds[0][0] + table_front.pose[0, 3])
+    sideways = 0
+    for step in plan_order(task).steps:
+        probes = StepProbes.build(scene, poses, step.part, (0.005, 3e-4, 0.02))
+        lines = object_lines.plan_lines(probes, step.start, step.target, step.depart, step.approach)
+        poses[step.part] = step.target
+        approach = np.asarray(step.approach)
+        if abs(approach[2]) > 0.7:
+            continue
+        sideways += 1
+        short = lines.target[:3, 3] - lines.hover[:3, 3]
+        assert 0.0 < short @ approach <= 0.02 and np.allclose(short, (short @ approach) * approach)
+        drop = lines.pre_insert[:3, 3] - lines.hover[:3, 3]
+        assert drop[2] >= object_lines.MIN_INSERT_M - 1e-9 and np.allclose(drop[:2], 0.0)
+        mesh = task.part(step.part).mesh
+        for pose in lines.insert():  # the part stays over the table: nothing to catch its edge
+            assert (mesh.vertices @ pose[:3, :3].T + pose[:3, 3])[:, 0].min() > table_x
+        assert all(probes.contact.free(pose) for pose in lines.insert())
+    assert sideways == 3  # both sides and the front
+
+
 def test_same_seed_gives_the_same_path():
     task = load_task(WORLDS / "table")
     steps = simple_steps(task)
