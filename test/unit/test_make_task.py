@@ -11,7 +11,7 @@ from conftest import WORLDS
 from pr2_assembly.cli.make_task import main as make_task_cli
 from pr2_assembly.model import load_task
 from pr2_assembly.model.errors import AssemblyError
-from pr2_assembly.model.geometry import pose_from_xyzrpy
+from pr2_assembly.model.geometry import pose_from_xyzrpy, rotation_angle
 from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.scenes import PlacementError, make_task
 from pr2_assembly.scenes.assembled_contacts import pair_contacts
@@ -212,3 +212,43 @@ def test_a_panel_standing_in_front_blocks_the_carry_and_the_layout_keeps_clear(t
 
 def _arms(grasp) -> tuple[str, ...]:
     return ("left", "right") if grasp.arm == "any" else (grasp.arm,)
+
+
+def _turn(part) -> float:
+    return rotation_angle(part.initial[:3, :3], part.goal[:3, :3])
+
+
+def _down(part, pose) -> float:
+    return -float((pose[:3, :3] @ part.grasps[0].tool_in_part[:3, 0])[2])
+
+
+def test_panels_lie_as_they_stand_at_their_goals_taken_from_above():
+    """The drawer box's panels stand at their goals and can stand so on the table: they are laid
+    that way (the carry turns them by less than 45 degrees) and taken from above at both ends,
+    not on their dowel ends with a slanted grasp because that fitted a row nearer the robot."""
+    task = load_task(WORLDS / "kit_drawer_box")
+    moving = [p for p in task.parts if not np.allclose(p.initial, p.goal)]
+    assert {p.name for p in moving} == {"back", "front", "side_left", "side_right"}
+    for part in moving:
+        assert _turn(part) < np.pi / 4, part.name
+        assert min(_down(part, part.initial), _down(part, part.goal)) > 0.99, part.name
+
+
+def test_shelves_stand_on_a_long_edge_for_a_quarter_turn():
+    """A shelf lying flat has no grasp off the table; on its long edge, taken from above on the
+    front edge, the carry turns it by 90 degrees (not 120, as on its short edge)."""
+    task = load_task(WORLDS / "kit_bookcase")
+    for name in ("shelf_1", "shelf_2", "top"):
+        assert _turn(task.part(name)) == pytest.approx(np.pi / 2, abs=1e-6), name
+
+
+@pytest.mark.parametrize("world", ["kit_bookcase", "kit_drawer_box"])
+def test_no_part_is_laid_where_another_parts_gripper_goes(world):
+    """Each part's first grasp, open at the pick and at the pre-grasp, misses every other part
+    lying out: a part laid later keeps out of the grippers of those laid before it."""
+    task = load_task(WORLDS / world)
+    reach = ReachModel(torso_pose(task))
+    moving = [p for p in task.parts if not np.allclose(p.initial, p.goal)]
+    for part in moving:
+        others = Obstruction.of([(p.mesh, p.initial) for p in moving if p is not part])
+        assert not others.hits(reach.gripper_at(part.initial, part.grasps[0])), part.name
