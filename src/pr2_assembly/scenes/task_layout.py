@@ -6,7 +6,9 @@ lowest vertex lies exactly on the surface. The parts that move are laid in their
 stable resting poses (trimesh's quasi-static analysis), their lowest vertex exactly on the
 surface, footprints (bounding rectangles grown by :data:`GRIPPER_ROOM_M`) apart from each other
 and from the assembly, and where the arm carrying a part to its goal sweeps past no part laid out
-(:mod:`.carry_sweep`). Units m, rad; poses 4x4.
+(:mod:`.carry_sweep`) and the open gripper of no part laid out before it. Rests whose grasp comes
+straight down at both ends, then those the carry turns least (a panel standing as it stands at
+its goal), are tried at every position before the others. Units m, rad; poses 4x4.
 """
 
 from __future__ import annotations
