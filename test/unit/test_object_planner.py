@@ -87,10 +87,14 @@ class OwnChecker:
 def world_plans():
     """{world: (task, steps, plan)} for every world, seed 0, default planner, a budget that a
     loaded machine needs (it bounds the whole call; the bookshelf takes ~2 s unloaded)."""
+    from pr2_assembly.task_planning import plan as plan_order
+
     out = {}
     for name in FIXED_BASE_WORLD_NAMES:
         task = load_task(WORLDS / name)
-        steps = simple_steps(task)
+        # The kit's order is the task planner's: simple_steps' bottom-up name order puts the
+        # drawer box's back and front before its sides, which then have no straight way in.
+        steps = list(plan_order(task).steps) if name.startswith("kit_") else simple_steps(task)
         out[name] = (task, steps, object_planner.plan(task, steps, seed=0, time_budget_s=20.0))
     return out
 
