@@ -24,19 +24,6 @@ from pr2_assembly.robot.robot_model import home
 PENETRATION_TOLERANCE_M = 5e-4  # resting contact and 0.5 mm hole clearances are not collisions
 SEGMENT_SAMPLE_M = 0.002
 
-# Known failures of the furniture kit (issue 13, open).
-KIT_DRAWER_BOX = "issue 13: side_left cannot back out between the touching back and front panels"
-KIT_BOOKCASE = "issue 13: the top (6th of 6 boards, into the grooved sides) runs out of the budget"
-KIT_RECHECK = {"kit_drawer_box": KIT_DRAWER_BOX, "kit_bookcase": KIT_BOOKCASE}
-"""Not strict: within the fixture's 20 s these plan on some runs of a loaded machine, not on others."""
-
-
-def worlds_except(names, known: dict, strict: bool = True) -> list:
-    """``names`` with the ``known`` failures (name -> reason) marked as xfails (strict: a fix
-    shows as XPASS; not strict where the outcome depends on the machine's load)."""
-    return [pytest.param(n, marks=pytest.mark.xfail(reason=known[n], strict=strict)) if n in known else n
-            for n in names]  # fmt: skip
-
 
 def fcl_pieces(mesh, padding: float):
     """(CollisionObject, local 4x4) per piece of ``mesh``, grown by ``padding`` (boxes exactly,
@@ -100,10 +87,14 @@ class OwnChecker:
 def world_plans():
     """{world: (task, steps, plan)} for every world, seed 0, default planner, a budget that a
     loaded machine needs (it bounds the whole call; the bookshelf takes ~2 s unloaded)."""
+    from pr2_assembly.task_planning import plan as plan_order
+
     out = {}
     for name in FIXED_BASE_WORLD_NAMES:
         task = load_task(WORLDS / name)
-        steps = simple_steps(task)
+        # The kit's order is the task planner's: simple_steps' bottom-up name order puts the
+        # drawer box's back and front before its sides, which then have no straight way in.
+        steps = list(plan_order(task).steps) if name.startswith("kit_") else simple_steps(task)
         out[name] = (task, steps, object_planner.plan(task, steps, seed=0, time_budget_s=20.0))
     return out
 
@@ -124,7 +115,7 @@ def assert_paths_recheck(task, steps, result):
         poses[step.part] = step.target
 
 
-@pytest.mark.parametrize("name", worlds_except(FIXED_BASE_WORLD_NAMES, KIT_RECHECK, strict=False))
+@pytest.mark.parametrize("name", FIXED_BASE_WORLD_NAMES)
 def test_every_world_gets_paths_that_pass_an_independent_recheck(world_plans, name):
     assert_paths_recheck(*world_plans[name])
 
@@ -173,7 +164,7 @@ def test_planning_without_the_arms_ignores_their_reach():
     assert [p["carrier"] for p in carried.stats["parts"]] == ["left/top_edge", "right/top_edge"]
 
 
-@pytest.mark.parametrize("name", worlds_except(FIXED_BASE_WORLD_NAMES, KIT_RECHECK, strict=False))
+@pytest.mark.parametrize("name", FIXED_BASE_WORLD_NAMES)
 def test_paths_are_dense_and_report_length_against_the_straight_line(world_plans, name):
     _, steps, result = world_plans[name]
     assert result.success, result.message  # else the loop below checks only the paths found
@@ -236,6 +227,38 @@ def test_path_shape_is_lift_transfer_straight_insert(world_plans, name):
         assert approaches["shelf_1"] == (1.0, 0.0, 0.0) and approaches["side_left"] == (0.0, 0.0, -1.0)
         assert heights["shelf_1"] == pytest.approx(max(object_lines.HOVER_M))
         assert heights["side_left"] == 0.0
+
+
+def test_a_doweled_panel_is_set_down_short_of_its_goal_and_slid_in():
+    """The drawer box's sides slide their dowels into the back's holes and the front onto them:
+    standing on the table, they cannot hover over their goals, and backing out along the table
+    used to run to its front edge (35 cm); each comes straight down a few millimetres short of
+    its goal and slides the rest, over the table all the way."""
+    from pr2_assembly.object_planning.part_probe import Scene, StepProbes
+    from pr2_assembly.task_planning import plan as plan_order
+
+    task = load_task(WORLDS / "kit_drawer_box")
+    scene, poses = Scene(task), {p.name: p.initial for p in task.parts}
+    table_front = next(o for o in task.obstacles if o.name == "work_table")
+    table_x = float(table_front.mesh.bounds[0][0] + table_front.pose[0, 3])
+    sideways = 0
+    for step in plan_order(task).steps:
+        probes = StepProbes.build(scene, poses, step.part, (0.005, 3e-4, 0.02))
+        lines = object_lines.plan_lines(probes, step.start, step.target, step.depart, step.approach)
+        poses[step.part] = step.target
+        approach = np.asarray(step.approach)
+        if abs(approach[2]) > 0.7:
+            continue
+        sideways += 1
+        short = lines.target[:3, 3] - lines.hover[:3, 3]
+        assert 0.0 < short @ approach <= 0.02 and np.allclose(short, (short @ approach) * approach)
+        drop = lines.pre_insert[:3, 3] - lines.hover[:3, 3]
+        assert drop[2] >= object_lines.MIN_INSERT_M - 1e-9 and np.allclose(drop[:2], 0.0)
+        mesh = task.part(step.part).mesh
+        for pose in lines.insert():  # the part stays over the table: nothing to catch its edge
+            assert (mesh.vertices @ pose[:3, :3].T + pose[:3, 3])[:, 0].min() > table_x
+        assert all(probes.contact.free(pose) for pose in lines.insert())
+    assert sideways == 3  # both sides and the front
 
 
 def test_same_seed_gives_the_same_path():
