@@ -109,14 +109,20 @@ def add_room(scene: SceneBuilder) -> None:
     scene.obstacle("work_table", boxes, (0.70, 0.0, 0.0))
 
 
-def add_guides(scene: SceneBuilder, name: str, boards) -> None:
-    """A board rack: guide blocks on both faces of upright boards ``[(x, y, length_x, thick_y)]``."""
+def add_guides(scene: SceneBuilder, name: str, boards, height: float = 0.04, along: str = "x") -> None:
+    """A board rack: guide blocks ``height`` m tall on both faces of upright boards
+    ``[(x, y, length, thick)]`` standing lengthwise along world ``along`` ("x" or "y"), near
+    their ends, 1 mm from their faces."""
     boxes = []
     for x, y, length, thick in boards:
-        for sx in (-1, 1):
-            for sy in (-1, 1):
-                cy = y + sy * (thick / 2 + 0.001 + 0.0075)
-                boxes.append(((0.02, 0.015, 0.04), (x + sx * (length / 2 - 0.01), cy, TABLE_TOP_Z + 0.02)))
+        for s_length in (-1, 1):
+            for s_thick in (-1, 1):
+                d_length, d_thick = s_length * (length / 2 - 0.01), s_thick * (thick / 2 + 0.001 + 0.0075)
+                z = TABLE_TOP_Z + height / 2
+                if along == "x":
+                    boxes.append(((0.02, 0.015, height), (x + d_length, y + d_thick, z)))
+                else:
+                    boxes.append(((0.015, 0.02, height), (x + d_thick, y + d_length, z)))
     scene.obstacle(name, boxes, (0.0, 0.0, 0.0))
 
 

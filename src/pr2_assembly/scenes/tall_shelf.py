@@ -88,25 +88,8 @@ def lay_down(upright: list, d: ShelfDims) -> list:
 
 
 SIDE_GUIDE_H_M = 0.02
-"""Height of the guides the sides stand between (m): under the 3 cm that the insertion into the
-carry pose (5 cm, 5 mm margin) leaves of its 8 cm."""
-
-
-def add_side_guides(scene: SceneBuilder, name: str, boards) -> None:
-    """Guide blocks on the table top on both faces of each board standing along y
-    ``[(x, y, thick_x, length_y)]``, near its ends, 1 mm from its faces (as
-    :func:`.builders.add_guides`, lower: a side is lifted only so far before it is carried)."""
-    boxes = []
-    for x, y, thick, length in boards:
-        for sy in (-1, 1):
-            for sx in (-1, 1):
-                at = (
-                    x + sx * (thick / 2 + 0.001 + 0.0075),
-                    y + sy * (length / 2 - 0.01),
-                    TABLE_TOP_Z + SIDE_GUIDE_H_M / 2,
-                )
-                boxes.append(((0.015, 0.02, SIDE_GUIDE_H_M), at))
-    scene.obstacle(name, boxes, (0.0, 0.0, 0.0))
+"""Height of the guides the sides stand between (m), lower than a board rack's: under the 3 cm
+that the insertion into the carry pose (5 cm, 5 mm margin) leaves of its 8 cm."""
 
 
 def _standing(goal: list, mesh, x: float, y: float, floor: float = TABLE_TOP_Z) -> list:
@@ -154,7 +137,7 @@ def tall_shelf() -> SceneBuilder:
             x, y = SIDE_RACK_X_M[name], SIDE_RACK_NEAR_END_M + _side_length(d) / 2
             entry["initial"] = _standing(goal, mesh, x, y)
             entry["grasps"] = [_side_grasp(d, _ledge_zs(d))]
-            side_racks.append((x, y, d.thick, _side_length(d)))
+            side_racks.append((x, y, _side_length(d), d.thick))
         elif name == "top":
             y = -BOTTOM_Y_M - TOP_RACK_GAP_M
             entry["initial"] = _standing(goal, mesh, CARCASS_X_M, y)
@@ -165,7 +148,7 @@ def tall_shelf() -> SceneBuilder:
             shelf_racks.append((CARCASS_X_M, y, d.inner - 0.002, d.thick))
         scene.parts.append(entry)
     add_guides(scene, "board_rack", shelf_racks)
-    add_side_guides(scene, "side_guides", side_racks)
+    add_guides(scene, "side_guides", side_racks, SIDE_GUIDE_H_M, along="y")
     _finish(scene)
     return scene
 
