@@ -8,7 +8,7 @@ import yaml
 from conftest import WORLDS
 
 from pr2_assembly.model import load_task
-from pr2_assembly.scenes import KIT, KIT_BASE, KIT_SCENE, KIT_SEED, make_task
+from pr2_assembly.scenes import KIT, KIT_BASE, KIT_DENSITY, KIT_SCENE, KIT_SEED, make_task
 from pr2_assembly.scenes.assembled_contacts import pair_contacts
 from pr2_assembly.scenes.furniture_kit import write_assembled
 
@@ -35,12 +35,14 @@ def test_kit_has_open_exports_holes_and_hollow_parts():
 @pytest.mark.parametrize("model", sorted(KIT))
 def test_make_task_reproduces_each_kit_world(model, tmp_path):
     folder = WORLDS / f"kit_{model}"
-    source = write_assembled(KIT[model](), tmp_path / "assembled")
+    source = write_assembled(KIT[model](), tmp_path / "assembled", KIT_DENSITY.get(model))
+    committed = folder / "assembled" / source.relative_to(tmp_path / "assembled")
     for mesh_file in sorted((folder / "assembled").glob("*.stl")):  # the committed source is current
-        assert trimesh.load(mesh_file).vertices.shape == trimesh.load(source / mesh_file.name).vertices.shape
+        fresh = tmp_path / "assembled" / mesh_file.name
+        assert trimesh.load(mesh_file).vertices.shape == trimesh.load(fresh).vertices.shape
     out = tmp_path / f"kit_{model}"
     scene = WORLDS / KIT_SCENE.get(model, "table")
-    task, _ = make_task(folder / "assembled", out, scene=scene, base=KIT_BASE.get(model), seed=KIT_SEED)
+    task, _ = make_task(committed, out, scene=scene, base=KIT_BASE.get(model), seed=KIT_SEED)
     assert yaml.safe_load((out / "task.yaml").read_text()) == yaml.safe_load(
         (folder / "task.yaml").read_text()
     )

@@ -21,7 +21,12 @@ from pr2_assembly.arm_planning.arm_types import (
     MotionSegment,
     StepMotion,
 )
-from pr2_assembly.arm_planning.grasp_load import MAX_CARRY_UTILISATION, carry_utilisation, one_arm_can_hold
+from pr2_assembly.arm_planning.grasp_load import (
+    MAX_CARRY_UTILISATION,
+    carry_utilisation,
+    one_arm_can_hold,
+    pair_can_hold,
+)
 from pr2_assembly.arm_planning.grasps import candidates, propose_grasps, proposed_grasps
 from pr2_assembly.arm_planning.ik_follow import (
     PathCheck,
@@ -52,6 +57,7 @@ __all__ = [
     "kinematics",
     "longest_track",
     "one_arm_can_hold",
+    "pair_can_hold",
     "plan",
     "propose_grasps",
     "proposed_grasps",

@@ -19,7 +19,7 @@ from pr2_assembly.scenes.builders import (
     table,
     three_blocks,
 )
-from pr2_assembly.scenes.furniture_kit import KIT, KIT_BASE, KIT_SCENE, KIT_SEED, write_kit
+from pr2_assembly.scenes.furniture_kit import KIT, KIT_BASE, KIT_DENSITY, KIT_SCENE, KIT_SEED, write_kit
 from pr2_assembly.scenes.mobile import MOBILE_WORLDS, two_tables, wide_table
 from pr2_assembly.scenes.msl_problems import PROBLEMS as MSL_PROBLEMS
 from pr2_assembly.scenes.msl_problems import write as write_msl_problem
@@ -37,6 +37,7 @@ __all__ = [
     "DEFAULT_SCENE",
     "KIT",
     "KIT_BASE",
+    "KIT_DENSITY",
     "KIT_SCENE",
     "KIT_SEED",
     "MOBILE_WORLDS",

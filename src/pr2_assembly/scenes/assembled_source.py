@@ -7,7 +7,8 @@ Two shapes, as CAD exports come:
   assembled frame);
 - a YAML file ``parts: [{name, mesh, pose}]`` (or a bare list), ``mesh`` relative to the YAML's
   folder, ``pose`` ``[x, y, z, alpha, beta, gamma]`` (m, rad; URDF rpy) of the part frame in the
-  assembled frame.
+  assembled frame; an optional ``density`` (kg/m^3, the part's material as CAD has it: glass,
+  steel) replaces the task loader's default for that part.
 
 Meshes are loaded as they are (open, degenerate or hollow): what the task loader accepts is the
 loader's business, and the meshes are written out unchanged but for the re-centring.
@@ -23,7 +24,7 @@ import trimesh
 import yaml
 
 from pr2_assembly.model.errors import TaskFileError
-from pr2_assembly.model.task import check_keys, load_mesh, read_pose, resolve_inside
+from pr2_assembly.model.task import check_keys, load_mesh, read_number, read_pose, resolve_inside
 
 MESH_SUFFIXES = (".stl", ".obj", ".ply")
 
@@ -39,11 +40,14 @@ class SourcePart:
         Geometry in the part frame (m).
     assembled : (4, 4) ndarray
         Part frame in the assembled frame.
+    density : float or None
+        kg/m^3 when the source gives it, else None (the task loader's default).
     """
 
     name: str
     mesh: trimesh.Trimesh
     assembled: np.ndarray
+    density: float | None = None
 
     def world_mesh(self, frame: np.ndarray) -> trimesh.Trimesh:
         """The mesh posed at ``frame @ assembled`` (a copy)."""
@@ -100,10 +104,14 @@ def _from_yaml(file: Path) -> list[SourcePart]:
 
 def _yaml_part(file: Path, item, index: int) -> SourcePart:
     where = f"parts[{index}]"
-    check_keys(item, {"name", "mesh", "pose"}, {"name", "mesh", "pose"}, str(file), where)
+    check_keys(item, {"name", "mesh", "pose", "density"}, {"name", "mesh", "pose"}, str(file), where)
     name = item["name"]
     if not isinstance(name, str) or not name or "/" in name or " " in name:
         raise TaskFileError(str(file), f"{where}.name", f"expected a plain name, got {name!r}")
     mesh_path = resolve_inside(file.parent, item["mesh"], str(file), f"parts[{name}].mesh")
     mesh = load_mesh(mesh_path, f"parts[{name}].mesh")
-    return SourcePart(name, mesh, read_pose(item["pose"], str(file), f"parts[{name}].pose"))
+    pose = read_pose(item["pose"], str(file), f"parts[{name}].pose")
+    density = item.get("density")
+    if density is not None:
+        density = read_number(density, str(file), f"parts[{name}].density")
+    return SourcePart(name, mesh, pose, density)

@@ -64,3 +64,14 @@ def arm_sweep(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray) -> li
             placed = torso @ links[shape.link] @ shape.offset
             objects.append(fcl.CollisionObject(shape.geometry, fcl.Transform(placed[:3, :3], placed[:3, 3])))
     return objects
+
+
+def hold_sweep(reach, hold, pick: np.ndarray, goal: np.ndarray) -> list | None:
+    """:func:`arm_sweep` of every arm of a hold (both for a two-arm pair), or None if one fails."""
+    objects = []
+    for side, grasp in hold.grasps:
+        sweep = arm_sweep(reach, side, grasp, pick, goal)
+        if sweep is None:
+            return None
+        objects += sweep
+    return objects

@@ -3,7 +3,8 @@
 Each model is built in its assembled frame (z up, the furniture's floor at z = 0, its front
 towards -x), one mesh a part, and written as a folder of STL files
 (``worlds/kit_<model>/assembled/``); :func:`write_kit` then runs :func:`make_task` on it into
-``worlds/kit_<model>/`` (seed 0, scene ``worlds/table``). The PR2's base is fixed, so the
+``worlds/kit_<model>/`` (a ``model.yaml`` source where a part's material is not the default:
+the nightstand's oak top) (seed 0, scene ``worlds/table``). The PR2's base is fixed, so the
 furniture is at about 1:3 scale (a 55 cm side table is 22 cm wide here) to lie within arm's
 reach on the work table. Joints touch (screws, pins, grooves, dowels in holes stand for the
 hardware: ``fasten: contact``); some parts are written with a face left out (non-watertight
@@ -16,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+import yaml
 
 import pr2_assembly.scenes.kit_shapes as ks
 from pr2_assembly.scenes.builders import SEAM
@@ -26,10 +28,11 @@ KIT_SCENE = {"bookcase": "bookshelf"}
 """Scenes other than ``table`` (torso 0.2 m): the bookcase's top board, 0.9 m up, is taken by its
 front edge, which at torso 0.2 m puts the wrist too close to the shoulder (as for worlds/bookshelf,
 whose torso is at 0.3 m)."""
-KIT_BASE = {"bookcase": "bottom"}
+KIT_BASE = {"bookcase": "bottom", "nightstand": "shelf"}
 """Bases chosen by hand: the bookcase is built on its bottom board (a flat board between the sides
 has no grasp the PR2 can use: the fingers would go into the table), not on a side (the default:
-the sides touch the most parts)."""
+the sides touch the most parts); the nightstand on its bottom shelf, as it is built (the default
+would be the top, as heavy in contacts and larger)."""
 X, Y, Z = np.eye(3)
 
 
@@ -165,6 +168,20 @@ def drawer_box() -> dict:
     return parts
 
 
+def nightstand() -> dict:
+    """A bottom shelf, four legs doweled into it and a solid-oak top (:data:`KIT_DENSITY`): at
+    1.5 kg held by one edge the top slips out of one gripper, so two arms carry it by its sides."""
+    height, leg = 0.14, 0.03
+    parts = {"shelf": ks.chamfered_board((0.26, 0.26, 0.016), 0.004).apply_translation((0, 0, 0.008))}
+    for k, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
+        leg_mesh = trimesh.creation.box((leg, leg, height))
+        parts[f"leg_{k + 1}"] = ks.placed(leg_mesh, (sx * 0.1, sy * 0.1, 0.016 + height / 2))
+    parts["leg_3"] = ks.open_export(parts["leg_3"], Z)  # its top face left out
+    top = ks.chamfered_board((0.32, 0.32, 0.02), 0.006)
+    parts["top"] = ks.placed(top, (0, 0, 0.016 + height + 0.01))
+    return parts
+
+
 KIT = {
     "side_table": side_table,
     "round_table": round_table,
@@ -174,17 +191,33 @@ KIT = {
     "tv_bench": tv_bench,
     "desk": desk,
     "drawer_box": drawer_box,
+    "nightstand": nightstand,
 }
+KIT_DENSITY = {"nightstand": {"top": 750.0}}
+"""Materials other than the loader's 600 kg/m^3 board, given in the model's YAML source (oak)."""
 
 
-def write_assembled(parts: dict, folder: Path) -> Path:
-    """One STL a part, in the assembled frame."""
+def write_assembled(parts: dict, folder: Path, densities=None) -> Path:
+    """One STL a part, in the assembled frame; the folder is the source. With ``densities``
+    (name -> kg/m^3) each STL is centred and ``model.yaml`` lists the parts, their poses and
+    those densities; it is the source."""
     folder.mkdir(parents=True, exist_ok=True)
-    for stale in folder.glob("*.stl"):
+    for stale in [*folder.glob("*.stl"), *folder.glob("model.yaml")]:
         stale.unlink()
+    if densities is None:
+        for name, mesh in parts.items():
+            mesh.export(folder / f"{name}.stl")
+        return folder
+    entries = []
     for name, mesh in parts.items():
-        mesh.export(folder / f"{name}.stl")
-    return folder
+        centre = mesh.bounds.mean(axis=0)
+        mesh.copy().apply_translation(-centre).export(folder / f"{name}.stl")
+        entry = {"name": name, "mesh": f"{name}.stl", "pose": [*np.round(centre, 9).tolist(), 0.0, 0.0, 0.0]}
+        if name in densities:
+            entry["density"] = densities[name]
+        entries.append(entry)
+    (folder / "model.yaml").write_text(yaml.safe_dump({"parts": entries}, sort_keys=False))
+    return folder / "model.yaml"
 
 
 def write_kit(root: Path, models=None) -> list[Path]:
@@ -195,7 +228,7 @@ def write_kit(root: Path, models=None) -> list[Path]:
     folders = []
     for name in models or KIT:
         folder = Path(root) / f"kit_{name}"
-        source = write_assembled(KIT[name](), folder / "assembled")
+        source = write_assembled(KIT[name](), folder / "assembled", KIT_DENSITY.get(name))
         scene = Path(root) / KIT_SCENE.get(name, "table")
         make_task(source, folder, scene=scene, base=KIT_BASE.get(name), seed=KIT_SEED)
         folders.append(folder)

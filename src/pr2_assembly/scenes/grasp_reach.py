@@ -6,7 +6,8 @@ pose backed off :data:`PRE_GRASP_M` along the approach (the arm planner's approa
 gripper (the planner's padded palm, finger and wrist primitives) hits nothing there: not the
 work surface, not the parts already laid out, not the assembly's other parts at the goal. The
 same grasp and arm must work at the pick and at the place, as the arm planner keeps its grasp
-through a carry. Poses are 4x4 world arrays; units m, rad.
+through a carry. A two-arm hold (:mod:`.grasp_holds`) works when both arms do and their open
+grippers miss each other. Poses are 4x4 world arrays; units m, rad.
 """
 
 from __future__ import annotations
@@ -14,8 +15,7 @@ from __future__ import annotations
 import fcl
 import numpy as np
 
-from pr2_assembly.arm_planning import one_arm_can_hold, propose_grasps
-from pr2_assembly.model import Grasp, Part
+from pr2_assembly.model import Grasp
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.geometry import invert
@@ -24,10 +24,6 @@ from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
 from pr2_assembly.robot.gripper import offset_along_approach, open_width
 
 PRE_GRASP_M = 0.09  # arm_planning's PRE_GRASP_DISTANCE_M: where the approach starts
-MAX_GRASPS = 10  # tried at each pose, best ranked first
-MAX_PROPOSALS = 400  # all distinct proposals: they are re-ranked per pose
-_PROPOSALS: dict = {}  # mesh content -> proposals (identical legs share them; the grasps stay alive)
-_HOLDABLE: dict = {}
 
 
 class Obstruction:
@@ -106,50 +102,20 @@ class ReachModel:
             for o in self._gripper_objects(pose, width)
         ]
 
-    def working(self, part_pose: np.ndarray, grasps, obstruction: Obstruction) -> list[tuple[str, Grasp]]:
-        """Every (arm, grasp) of ``grasps`` that :meth:`works` at ``part_pose``."""
-        return [(s, g) for g in grasps for s in self.kin if self.works(s, part_pose, g, obstruction)]
+    def holds(self, hold, part_pose: np.ndarray, obstruction: Obstruction) -> bool:
+        """Every arm of a :class:`.grasp_holds.Hold` :meth:`works`, and a pair's two open grippers
+        miss each other."""
+        if not all(self.works(side, part_pose, g, obstruction) for side, g in hold.grasps):
+            return False
+        if not hold.is_pair:
+            return True
+        (_, right), (_, left) = hold.grasps
+        right_gripper = Obstruction.of_objects(self.gripper_at(part_pose, right))
+        return not right_gripper.hits(self.gripper_at(part_pose, left))
 
-
-def all_proposals(part: Part) -> tuple[Grasp, ...]:
-    """Every distinct proposal on the part's mesh (part frame), computed once a part.
-
-    Which grasps exist does not depend on how the part lies, only their ranking does, so the
-    (slow, ray-traced) proposals are made once and re-ranked per pose by :func:`grasp_proposals`.
-    """
-    key = _mesh_key(part.mesh)
-    if key not in _PROPOSALS:
-        _PROPOSALS[key] = propose_grasps(part.mesh, max_grasps=MAX_PROPOSALS, seed=0)
-    return _PROPOSALS[key]
-
-
-def _mesh_key(mesh) -> tuple:
-    return (hash(mesh), len(mesh.vertices), len(mesh.faces))
-
-
-def holdable(part: Part, grasp: Grasp, rotation: np.ndarray) -> bool:
-    """One gripper holds the part in ``grasp`` at the 3x3 ``rotation`` (memoized: parts repeat)."""
-    key = (_mesh_key(part.mesh), round(part.mass, 6), id(grasp), np.round(rotation, 6).tobytes())
-    if key not in _HOLDABLE:
-        _HOLDABLE[key] = one_arm_can_hold(part, grasp, rotation[None])
-    return _HOLDABLE[key]
-
-
-def grasp_proposals(part: Part, pose: np.ndarray) -> tuple[Grasp, ...]:
-    """The best :data:`MAX_GRASPS` holdable proposals for the part at ``pose``.
-
-    Ranked as the arm planner ranks them: approach from above first, then nearest the centre of
-    mass; kept when one gripper holds the part at that orientation (the grasp-load model).
-    """
-    down = pose[:3, :3].T @ np.array([0.0, 0.0, -1.0])
-    com = np.asarray(part.mesh.convex_hull.center_mass)
-
-    def score(grasp: Grasp) -> float:
-        tool = grasp.tool_in_part
-        return -(tool[:3, 0] @ down) + 2.0 * float(np.linalg.norm(tool[:3, 3] - com))
-
-    ranked = sorted(all_proposals(part), key=score)[:MAX_GRASPS]
-    return tuple(g for g in ranked if holdable(part, g, pose[:3, :3]))
+    def working(self, part_pose: np.ndarray, holds, obstruction: Obstruction) -> list:
+        """The holds of ``holds`` that work at ``part_pose`` (:meth:`holds`), in their order."""
+        return [h for h in holds if self.holds(h, part_pose, obstruction)]
 
 
 def _transform(pose: np.ndarray) -> fcl.Transform:

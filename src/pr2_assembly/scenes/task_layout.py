@@ -23,8 +23,9 @@ from pr2_assembly.model import Part
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.geometry import rotation_angle
 from pr2_assembly.model.shapes import decompose
-from pr2_assembly.scenes.carry_sweep import arm_sweep
-from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel, grasp_proposals
+from pr2_assembly.scenes.carry_sweep import hold_sweep
+from pr2_assembly.scenes.grasp_holds import pair_holds, single_holds
+from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel
 
 LOG = logging.getLogger(__name__)
 GRIPPER_ROOM_M = 0.035  # fingers and palm beside a part lying on the surface (palm ~8 cm wide)
@@ -34,6 +35,7 @@ MAX_STABLE_POSES = 6
 MAX_SWEPT_PICKS = 60  # picks whose carries are swept before the layout stops asking for clear ones
 YAWS = (0.0, np.pi / 2, np.pi, -np.pi / 2)
 TURN_TIER_RAD = np.pi / 4  # carries that turn a part within the same 45 degrees are equally good
+_SUPPORT: dict = {}  # mesh content -> support points
 
 
 @dataclass(frozen=True)
@@ -52,7 +54,8 @@ class Surface:
 
 @dataclass
 class Placement:
-    """Where a moving part waits: pose, the grasps that work, the stable pose's probability."""
+    """Where a moving part waits: pose, the holds that work (:class:`.grasp_holds.Hold`, best
+    first), the stable pose's probability."""
 
     pose: np.ndarray
     holds: list
@@ -86,9 +89,25 @@ def rotation(axis: str, angle: float) -> np.ndarray:
     return m
 
 
+def support_points(mesh: trimesh.Trimesh) -> np.ndarray:
+    """(N, 3) points of the part as the task checker and the simulator see it (mesh frame):
+    its vertices and the corners of its box pieces (:func:`pr2_assembly.model.shapes.decompose`
+    takes a board with small chamfers for its box, whose corners stand out of the chamfers)."""
+    key = (hash(mesh), len(mesh.vertices))
+    if key not in _SUPPORT:
+        corners = [
+            (piece.pose @ np.append((np.asarray(signs) * 2 - 1) * piece.extents / 2, 1.0))[:3]
+            for piece in decompose(mesh)
+            if piece.kind == "box"
+            for signs in np.ndindex(2, 2, 2)
+        ]
+        _SUPPORT[key] = np.vstack([mesh.vertices, *([np.asarray(corners)] if corners else [])])
+    return _SUPPORT[key]
+
+
 def footprint(mesh: trimesh.Trimesh, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """(x, y) lower and upper corners and lowest z of ``mesh`` at ``pose`` (from its vertices)."""
-    points = mesh.vertices @ pose[:3, :3].T + pose[:3, 3]
+    """(x, y) lower and upper corners and lowest z of ``mesh`` at ``pose`` (:func:`support_points`)."""
+    points = support_points(mesh) @ pose[:3, :3].T + pose[:3, 3]
     return points[:, :2].min(axis=0), points[:, :2].max(axis=0), float(points[:, 2].min())
 
 
@@ -109,7 +128,7 @@ def stable_rotations(part: Part) -> list[tuple[np.ndarray, float]]:
     match how it stands at its goal), then the rest by probability; so the rolls of a dowel lying
     down do not crowd out the dowel on its end.
     """
-    hull = part.mesh.convex_hull
+    hull = trimesh.convex.convex_hull(support_points(part.mesh))
     transforms, probabilities = trimesh.poses.compute_stable_poses(hull)
     poses = []
     for transform, probability in zip(transforms, probabilities):
@@ -147,32 +166,47 @@ def candidate_positions(surface: Surface, rng: np.random.Generator, toward_y: fl
 def pick_options(part: Part, goal: np.ndarray, surface: Surface, at_goal: Obstruction, reach: ReachModel):
     """Resting poses at the surface origin (stable rotation x yaw) with the holds that work at the goal.
 
-    Best first: by how straight down the best hold approaches at both poses (a leg taken from
-    above on the end that is up at its goal, rather than a slanted grasp whose wrist sweeps past
-    the neighbours), then by the rest's probability. Holds are sorted the same way.
+    Holds (:mod:`.grasp_holds`) are one arm's grasps that hold the part all along the carry;
+    only a part that has none in any resting pose gets two-arm pairs. Best first: by how
+    straight down the best hold approaches at both poses (a leg taken from above on the end
+    that is up at its goal, rather than a slanted grasp whose wrist sweeps past the
+    neighbours), then by the rest's probability. Holds are sorted the same way.
 
     Returns
     -------
     list of (pose (4, 4), lo (2,), hi (2,), holds, probability)
-        Only the options with at least one (arm, grasp) that works at ``goal``.
+        Only the options with at least one hold that works at ``goal``.
     """
+    singles = _options(part, goal, surface, at_goal, reach, lambda pose: single_holds(part, pose, goal))
+    if singles:
+        return singles
+    return _options(
+        part, goal, surface, at_goal, reach, lambda pose: pair_holds(part, pose, goal, reach.torso_inv)
+    )
+
+
+def _options(part: Part, goal: np.ndarray, surface: Surface, at_goal: Obstruction, reach, holds_of):
     options = []
     for rest, probability in stable_rotations(part):
         for yaw in YAWS:
             pose = on_surface(part.mesh, rotation("z", yaw) @ rest, surface, (0.0, 0.0))
-            holds = reach.working(goal, grasp_proposals(part, pose), at_goal)
+            holds = reach.working(goal, holds_of(pose), at_goal)
             if holds:
-                holds.sort(key=lambda hold: -_downward(hold[1], pose, goal))
+                holds.sort(key=lambda hold: -_downward(hold, pose, goal))
                 lo, hi, _ = footprint(part.mesh, pose)
-                quality = round(_downward(holds[0][1], pose, goal), 1)
+                quality = round(_downward(holds[0], pose, goal), 1)
                 options.append((quality, probability, (pose, lo, hi, holds, probability)))
     options.sort(key=lambda item: (-item[0], -item[1]))
     return [option for _, _, option in options]
 
 
-def _downward(grasp, pick: np.ndarray, goal: np.ndarray) -> float:
-    """How straight down (cosine) the grasp approaches, the worse of the pick and the goal."""
-    return min(float((pose[:3, :3] @ grasp.tool_in_part[:3, 0])[2] * -1.0) for pose in (pick, goal))
+def _downward(hold, pick: np.ndarray, goal: np.ndarray) -> float:
+    """How straight down (cosine) the hold's grasps approach, the worst at the pick and the goal."""
+    return min(
+        float((pose[:3, :3] @ grasp.tool_in_part[:3, 0])[2] * -1.0)
+        for pose in (pick, goal)
+        for _, grasp in hold.grasps
+    )
 
 
 def place_part(part: Part, goal: np.ndarray, options, layout: Layout, reach: ReachModel, rng):
@@ -186,7 +220,7 @@ def place_part(part: Part, goal: np.ndarray, options, layout: Layout, reach: Rea
     changes) because that fits a row nearer the robot.
     First only where the carry to ``goal`` keeps clear (:mod:`.carry_sweep`: the arm follows it
     with IK, its sweep misses the parts laid out, the part misses their sweeps); where nowhere
-    is, anywhere the pick works.
+    is, anywhere the pick works (a two-arm hold only where both arms follow the carry).
     """
     order_seed = int(rng.integers(2**32))  # every pass tries the positions in the same order
     tiers = _tiers(options, goal)
@@ -210,7 +244,7 @@ def _tiers(options, goal: np.ndarray) -> list[list]:
     for option in options:
         pose, _, _, holds, _ = option
         turn = rotation_angle(pose[:3, :3], goal[:3, :3])
-        key = (-round(_downward(holds[0][1], pose, goal), 1), round(turn / TURN_TIER_RAD))
+        key = (-round(_downward(holds[0], pose, goal), 1), round(turn / TURN_TIER_RAD))
         tiers.setdefault(key, []).append(option)
     return [tiers[key] for key in sorted(tiers)]
 
@@ -230,16 +264,19 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
                 body.set_pose(pick)
                 if sweeps.hits(body.objects):
                     continue
-            working = [(s, g) for s, g in holds if reach.works(s, pick, g, obstruction)]
+            working = reach.working(pick, holds, obstruction)
+            if not swept and working and working[0].is_pair:  # coupled arms: both must follow it
+                working = [h for h in working if hold_sweep(reach, h, pick, goal) is not None]
             if not working:
                 continue
             if not swept:
                 return Placement(pick, working, probability)
             budget -= 1
-            for k, (side, grasp) in enumerate(working):
-                sweep = arm_sweep(reach, side, grasp, pick, goal)
+            for k, hold in enumerate(working):
+                sweep = hold_sweep(reach, hold, pick, goal)
                 if sweep is not None and not obstruction.hits(sweep):
-                    sweep += reach.gripper_at(pick, grasp)  # the parts laid later keep out of its way
+                    for _, grasp in hold.grasps:  # the parts laid later keep out of its way
+                        sweep += reach.gripper_at(pick, grasp)
                     return Placement(pick, [working[k], *working[:k], *working[k + 1 :]], probability, sweep)
             if budget <= 0:
                 return None

@@ -24,7 +24,8 @@ from pr2_assembly.model.task import DEFAULT_DENSITY
 from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.scenes.assembled_contacts import pair_contacts
 from pr2_assembly.scenes.assembled_source import read_source
-from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel, grasp_proposals
+from pr2_assembly.scenes.grasp_holds import holds_at
+from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel
 from pr2_assembly.scenes.task_layout import (
     YAWS,
     Layout,
@@ -41,6 +42,7 @@ DEFAULT_TOLERANCE_M = 1e-3
 UPSIDE_DOWN_CHOICES = ("auto", "yes", "no")
 ASSEMBLY_STEP_M = 0.02
 ASSEMBLY_OFFSETS_Y = (0.0, -0.04, 0.04, -0.08, 0.08)
+MAX_LAYOUT_TRIES = 8  # assembly placements tried when the parts cannot be laid out around one
 
 
 class PlacementError(AssemblyError):
@@ -63,7 +65,8 @@ class Design:
     tolerance_m: float
     kept: list  # the scene's obstacles that stay (not on the surface)
     goals: dict  # name -> 4x4 goal pose
-    placed: dict  # name -> Placement (initial pose, working (arm, grasp) holds)
+    placed: dict  # name -> Placement (initial pose, working holds)
+    densities: dict  # name -> kg/m^3 the source gave (the others have the loader's default)
 
 
 def work_surface(scene: Task) -> tuple[Surface, list]:
@@ -84,9 +87,9 @@ def work_surface(scene: Task) -> tuple[Surface, list]:
     return Surface(name, float(z), np.asarray(lower), np.asarray(upper)), kept
 
 
-def _as_part(source, density: float = DEFAULT_DENSITY) -> Part:
+def _as_part(source) -> Part:
     eye = np.eye(4)
-    mass = density * solid_volume(source.mesh)
+    mass = (source.density or DEFAULT_DENSITY) * solid_volume(source.mesh)
     return Part(source.name, source.mesh, f"meshes/{source.name}.stl", eye, eye, mass)
 
 
@@ -150,13 +153,14 @@ def goal_obstruction(kept, parts: dict, goals: dict, name: str, tolerance: float
 def _reaches_goals(reach, kept, parts, goals, base, proposals: dict) -> str | None:
     """The first part (name) no arm reaches at its goal, or None when every one is reached.
 
-    ``proposals`` caches each part's grasps for one orientation of the assembly (name -> grasps).
+    ``proposals`` caches each part's holds for one orientation of the assembly (name -> holds):
+    one arm's, or two-arm pairs for a part no single grasp holds at its goal.
     """
     for name, part in parts.items():
         if name == base:
             continue
         if name not in proposals:
-            proposals[name] = grasp_proposals(part, goals[name])
+            proposals[name] = holds_at(part, goals[name], reach.torso_inv)
         if not reach.working(
             goals[name], proposals[name], goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M)
         ):
@@ -164,23 +168,29 @@ def _reaches_goals(reach, kept, parts, goals, base, proposals: dict) -> str | No
     return None
 
 
-def place_assembly(sources, parts, base, turn, surface, kept, reach) -> dict:
-    """Goals of the first placement (yaw x position, nearest the middle of reach first) that works.
+def place_assembly(sources, parts, base, turn, surface, kept, reach):
+    """Goals (name -> 4x4) of each placement (yaw x position, nearest the middle of reach first)
+    where an arm, or two, reaches every part's goal; a generator, best first.
 
     Raises
     ------
     PlacementError
-        Naming the part that was out of reach at most placements.
+        When none works: naming the part that was out of reach at most placements.
     """
     misses: dict[str, int] = {}
+    found = False
     for yaw in YAWS:
         turned, proposals = rotation("z", yaw) @ turn, {}
         for xy in _assembly_positions(sources, turned, surface):
             goals = assembled_goals(sources, turned, surface, xy)
             missing = _reaches_goals(reach, kept, parts, goals, base, proposals)
             if missing is None:
-                return goals
-            misses[missing] = misses.get(missing, 0) + 1
+                found = True
+                yield goals
+            else:
+                misses[missing] = misses.get(missing, 0) + 1
+    if found:
+        return
     if not misses:
         raise PlacementError(f"the assembly does not fit on {surface.name} at any yaw")
     worst = max(misses, key=misses.get)
@@ -238,6 +248,23 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
     return placed
 
 
+def _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed: int):
+    """The first of :data:`MAX_LAYOUT_TRIES` assembly placements whose parts can all be laid out.
+
+    A goal one arm reaches only from a slant (a board's front edge at the near end of reach) may
+    have no resting pose that the same grasp also takes; the next placement, farther out, can.
+    The error is the first placement's when every try fails.
+    """
+    first_error = None
+    placements = place_assembly(sources, parts, base, turn, surface, kept, reach)
+    for _, goals in zip(range(MAX_LAYOUT_TRIES), placements):
+        try:
+            return goals, lay_out(parts, base, goals, surface, kept, reach, np.random.default_rng(seed))
+        except PlacementError as error:
+            first_error = first_error or error
+    raise first_error
+
+
 def _assembly_footprint(parts: dict, goals: dict) -> tuple[np.ndarray, np.ndarray]:
     corners = [footprint(parts[n].mesh, goals[n]) for n in parts]
     return np.min([c[0] for c in corners], axis=0), np.max([c[1] for c in corners], axis=0)
@@ -288,8 +315,10 @@ def make_task(source, out, *, scene=DEFAULT_SCENE, base=None, upside_down="auto"
     turn = rotation("x", np.pi) if flip else np.eye(4)
     parts = {s.name: _as_part(s) for s in sources}
     reach = ReachModel(torso_pose(scene_task))
-    goals = place_assembly(sources, parts, base, turn, surface, kept, reach)
-    placed = lay_out(parts, base, goals, surface, kept, reach, np.random.default_rng(seed))
+    goals, placed = _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed)
     name = Path(out).name
-    design = Design(name, scene_task, surface, parts, base, flip, contacts, tolerance, kept, goals, placed)
+    densities = {s.name: s.density for s in sources if s.density is not None}
+    design = Design(
+        name, scene_task, surface, parts, base, flip, contacts, tolerance, kept, goals, placed, densities
+    )
     return load_task(write_task(design, Path(out))), design

@@ -19,6 +19,7 @@ import yaml
 from pr2_assembly.model.geometry import xyzrpy_from_pose
 
 MAX_GRASPS_WRITTEN = 4
+MAX_PAIRS_WRITTEN = 3
 OVERLAP_ROUND_M = 1e-4  # measured depths are written rounded up to this
 
 
@@ -30,21 +31,29 @@ def pose_list(pose: np.ndarray) -> list[float]:
     return [round(float(v), 9) for v in values]
 
 
-def grasp_entries(holds) -> list[dict]:
-    """task.yaml grasps of the (arm, grasp) holds: one entry a grasp, ``any`` when both arms work."""
+def grasp_entries(holds) -> tuple[list[dict], list[list[str]]]:
+    """task.yaml ``grasps`` and ``grasp_pairs`` of the holds (:class:`.grasp_holds.Hold`).
+
+    One entry a grasp (``any`` when both arms use it); the first :data:`MAX_GRASPS_WRITTEN`
+    grasps of single holds, or the grasps of the first :data:`MAX_PAIRS_WRITTEN` two-arm holds
+    with their pairs as ``[right, left]`` names.
+    """
+    pairs = [h for h in holds if h.is_pair][:MAX_PAIRS_WRITTEN]
+    uses = [(side, g) for h in pairs for side, g in h.grasps] if pairs else [h.grasps[0] for h in holds]
     arms: dict[int, set] = {}
     by_id = {}
-    for side, grasp in holds:
+    for side, grasp in uses:
         arms.setdefault(id(grasp), set()).add(side)
         by_id[id(grasp)] = grasp
-    entries = []
-    for key, grasp in list(by_id.items())[:MAX_GRASPS_WRITTEN]:
+    kept = list(by_id.items()) if pairs else list(by_id.items())[:MAX_GRASPS_WRITTEN]
+    entries, names = [], {}
+    for key, grasp in kept:
         arm = "any" if len(arms[key]) == 2 else next(iter(arms[key]))
-        name = f"g{len(entries)}"
+        names[key] = f"g{len(entries)}"
         entries.append(
-            {"name": name, "arm": arm, "pose": pose_list(grasp.tool_in_part), "width": grasp.width}
+            {"name": names[key], "arm": arm, "pose": pose_list(grasp.tool_in_part), "width": grasp.width}
         )
-    return entries
+    return entries, [[names[id(g)] for _, g in h.grasps] for h in pairs]
 
 
 def overlap_entries(contacts, tolerance: float) -> list[list]:
@@ -61,13 +70,15 @@ def task_data(design) -> dict:
     for name in design.parts:
         goal = pose_list(design.goals[name])
         entry = {"name": name, "mesh": f"meshes/{name}.stl"}
+        if name in design.densities:
+            entry["density"] = design.densities[name]
         if name == design.base:
             entry.update({"initial": goal, "goal": goal, "grasps": []})
         else:
-            initial = pose_list(design.placed[name].pose)
-            entry.update(
-                {"initial": initial, "goal": goal, "grasps": grasp_entries(design.placed[name].holds)}
-            )
+            grasps, pairs = grasp_entries(design.placed[name].holds)
+            entry.update({"initial": pose_list(design.placed[name].pose), "goal": goal, "grasps": grasps})
+            if pairs:
+                entry["grasp_pairs"] = pairs
         parts.append(entry)
     data = {
         "name": design.name,
@@ -115,11 +126,12 @@ def summary(design) -> str:
             lines.append(f"  {name:16s} stays at {goal}")
             continue
         placed = design.placed[name]
-        arms = sorted({side for side, _ in placed.holds})
+        arms = sorted({side for hold in placed.holds for side in hold.sides})
         start = placed.pose[:3, 3].round(3).tolist()
+        kind = "two-arm pairs" if placed.holds[0].is_pair else "holds"
+        held = f"{len(placed.holds)} {kind}"
         lines.append(
-            f"  {name:16s} {start} -> {goal}  arms {'+'.join(arms)}, {len(placed.holds)} holds, "
-            f"rest p={placed.probability:.2f}"
+            f"  {name:16s} {start} -> {goal}  arms {'+'.join(arms)}, {held}, rest p={placed.probability:.2f}"
         )
     joints = [c for c in design.contacts if c.depth_m <= design.tolerance_m]
     lines.append(f"  fasten: contact; {len(joints)} joints: " + ", ".join("-".join(c.parts) for c in joints))

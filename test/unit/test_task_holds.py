@@ -1,0 +1,123 @@
+"""make_task's holds: grasps that hold all along the carry, two-arm pairs, materials, support."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+import yaml
+from conftest import WORLDS
+
+from pr2_assembly.arm_planning import one_arm_can_hold, pair_can_hold
+from pr2_assembly.model import Part, load_task
+from pr2_assembly.model.errors import TaskFileError
+from pr2_assembly.model.solids import solid_volume
+from pr2_assembly.robot.gripper import torso_pose
+from pr2_assembly.scenes import KIT
+from pr2_assembly.scenes.assembled_source import read_source
+from pr2_assembly.scenes.grasp_holds import carry_rotations, single_grasps
+from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel
+from pr2_assembly.scenes.kit_shapes import chamfered_board
+from pr2_assembly.scenes.task_layout import (
+    Surface,
+    footprint,
+    on_surface,
+    rotation,
+    stable_rotations,
+    support_points,
+)
+
+TABLE = Surface("table", 0.6, np.array([0.35, -0.65]), np.array([1.05, 0.65]))
+
+
+def _ends(part):
+    return np.stack([part.initial[:3, :3], part.goal[:3, :3]])
+
+
+def test_the_oak_top_no_gripper_holds_alone_is_laid_out_for_two_arms():
+    """kit_nightstand's top (oak, 1.5 kg, held by an edge it slips): make_task writes (right,
+    left) pairs that hold it at the pick and at the goal, both arms reach both, and no single."""
+    task = load_task(WORLDS / "kit_nightstand")
+    top = task.part("top")
+    assert top.mass == pytest.approx(750.0 * solid_volume(top.mesh))
+    assert top.grasp_pairs
+    by_name = {g.name: g for g in top.grasps}
+    assert not any(one_arm_can_hold(top, g, _ends(top)) for g in top.grasps)
+    reach = ReachModel(torso_pose(task))
+    for right, left in top.grasp_pairs:
+        pair = {"right": by_name[right], "left": by_name[left]}
+        assert pair_can_hold(top, pair, _ends(top))
+        for pose in (top.initial, top.goal):
+            assert all(reach.works(side, pose, g, Obstruction()) for side, g in pair.items())
+            y = {side: (reach.torso_inv @ pose @ g.tool_in_part)[1, 3] for side, g in pair.items()}
+            assert y["right"] < y["left"]  # the arms do not cross
+    for part in task.parts:  # the legs and the shelf stay one-arm parts
+        assert part.name == "top" or not part.grasp_pairs
+
+
+@pytest.mark.parametrize("world", sorted(f"kit_{model}" for model in KIT))
+def test_every_single_grasp_written_holds_at_the_pick_and_at_the_goal(world):
+    task = load_task(WORLDS / world)
+    for part in task.parts:
+        if part.grasps and not part.grasp_pairs:
+            assert all(one_arm_can_hold(part, g, _ends(part)) for g in part.grasps), part.name
+
+
+def test_a_grasp_that_holds_a_standing_board_but_not_the_board_lying_flat_is_dropped():
+    """A 60 x 20 cm shelf standing on its long edge, carried to lie flat: grasps on its top
+    edge away from the middle hold it standing and slip once it is flat."""
+    mesh = trimesh.creation.box((0.20, 0.596, 0.018))
+    part = Part("top", mesh, "top.stl", np.eye(4), np.eye(4), 600.0 * solid_volume(mesh))
+    pick = on_surface(mesh, _standing_on_long_edge(), TABLE, (0.45, 0.0))
+    goal = np.eye(4)
+    goal[:3, 3] = (0.6, 0.0, 0.8)
+    at_pick = set(single_grasps(part, pick))
+    carried = set(single_grasps(part, pick, goal))
+    assert carried < at_pick  # some grasps that hold at the pick are dropped
+    rotations = carry_rotations(pick, goal)
+    assert all(one_arm_can_hold(part, g, rotations) for g in carried)
+    assert not any(one_arm_can_hold(part, g, rotations) for g in at_pick - carried)
+
+
+def _standing_on_long_edge() -> np.ndarray:
+    turn = np.eye(4)  # part -x points up: the front edge on top, the board's face along y-z
+    turn[:3, :3] = [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]
+    return turn
+
+
+def test_a_chamfered_board_rests_on_its_box_as_the_checker_sees_it():
+    """Small chamfers leave the board a box for the task checker and the simulator: its corners
+    count as support, so no rest stands on a chamfer face and the lowest point is the corner's."""
+    mesh = chamfered_board((0.32, 0.32, 0.02), 0.006)
+    points = support_points(mesh)
+    assert np.ptp(points, axis=0) == pytest.approx([0.32, 0.32, 0.02], abs=1e-6)
+    turned = rotation("z", np.pi / 4)
+    lowest = footprint(mesh, rotation("x", np.pi / 2) @ turned)[2]
+    assert lowest == pytest.approx(-0.16 * np.sqrt(2), abs=1e-6)  # a corner, not the chamfer
+    part = Part("top", mesh, "top.stl", np.eye(4), np.eye(4), 1.0)
+    for rest, _ in stable_rotations(part):
+        height = np.ptp(points @ rest[:3, :3].T, axis=0)[2]
+        assert min(abs(height - e) for e in (0.32, 0.02)) < 1e-6
+
+
+def _source(tmp_path, density):
+    folder = tmp_path / "model"
+    folder.mkdir()
+    for name, mesh in KIT["nightstand"]().items():
+        mesh.export(folder / f"{name}.stl")
+    parts = [{"name": n, "mesh": f"{n}.stl", "pose": [0, 0, 0, 0, 0, 0]} for n in KIT["nightstand"]()]
+    parts[-1]["density"] = density
+    (folder / "model.yaml").write_text(yaml.safe_dump({"parts": parts}))
+    return folder / "model.yaml"
+
+
+def test_a_yaml_source_gives_a_part_its_material(tmp_path):
+    sources = {s.name: s for s in read_source(_source(tmp_path, 750.0))}
+    assert sources["top"].density == 750.0 and sources["leg_1"].density is None
+
+
+@pytest.mark.parametrize("density", [-1.0, "oak", float("nan")])
+def test_a_bad_density_is_a_one_line_error_naming_the_field(tmp_path, density):
+    with pytest.raises(TaskFileError, match=r"model\.yaml: parts\[top\]\.density: expected") as error:
+        read_source(_source(tmp_path, density))
+    assert "\n" not in str(error.value)
