@@ -252,3 +252,12 @@ def test_no_part_is_laid_where_another_parts_gripper_goes(world):
     for part in moving:
         others = Obstruction.of([(p.mesh, p.initial) for p in moving if p is not part])
         assert not others.hits(reach.gripper_at(part.initial, part.grasps[0])), part.name
+
+
+def test_a_scene_the_base_drives_in_keeps_its_surfaces(side_table, tmp_path):
+    """Laid out in wide_table, the task keeps the scene's surfaces (where base stations face);
+    laid out in the fixed-base table scene, it has none."""
+    root, fixed, _ = side_table
+    task, _ = make_task(root / "assembled", tmp_path / "task", scene=WORLDS / "wide_table", seed=3)
+    scene = load_task(WORLDS / "wide_table")
+    assert task.surfaces == scene.surfaces and fixed.surfaces == ()

@@ -13,8 +13,9 @@ from pr2_assembly.model import Part, load_task
 from pr2_assembly.model.errors import TaskFileError
 from pr2_assembly.model.solids import solid_volume
 from pr2_assembly.robot.gripper import torso_pose
-from pr2_assembly.scenes import KIT
+from pr2_assembly.scenes import KIT, KIT_BASE, KIT_DENSITY, make_task, make_task_summary
 from pr2_assembly.scenes.assembled_source import read_source
+from pr2_assembly.scenes.furniture_kit import write_assembled
 from pr2_assembly.scenes.grasp_holds import carry_rotations, single_grasps
 from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel
 from pr2_assembly.scenes.kit_shapes import chamfered_board
@@ -121,3 +122,11 @@ def test_a_bad_density_is_a_one_line_error_naming_the_field(tmp_path, density):
     with pytest.raises(TaskFileError, match=r"model\.yaml: parts\[top\]\.density: expected") as error:
         read_source(_source(tmp_path, density))
     assert "\n" not in str(error.value)
+
+
+def test_the_summary_says_which_part_two_arms_carry(tmp_path):
+    source = write_assembled(KIT["nightstand"](), tmp_path / "assembled", KIT_DENSITY["nightstand"])
+    _, design = make_task(source, tmp_path / "task", base=KIT_BASE["nightstand"])
+    lines = {line.split()[0]: line for line in make_task_summary(design).splitlines()[1:-1]}
+    assert "arms left+right" in lines["top"] and "two-arm pairs" in lines["top"]
+    assert "two-arm" not in lines["leg_1"]

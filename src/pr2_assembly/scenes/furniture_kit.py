@@ -2,10 +2,10 @@
 
 Each model is built in its assembled frame (z up, the furniture's floor at z = 0, its front
 towards -x), one mesh a part, and written as a folder of STL files
-(``worlds/kit_<model>/assembled/``); :func:`write_kit` then runs :func:`make_task` on it into
-``worlds/kit_<model>/`` (a ``model.yaml`` source where a part's material is not the default:
-the nightstand's oak top) (seed 0, scene ``worlds/table``). The PR2's base is fixed, so the
-furniture is at about 1:3 scale (a 55 cm side table is 22 cm wide here) to lie within arm's
+(``worlds/kit_<model>/assembled/``, with a ``model.yaml`` where a part's material is not the
+default: the nightstand's oak top); :func:`write_kit` then runs :func:`make_task` on it into
+``worlds/kit_<model>/`` (seed 0, scene ``worlds/table``). make_task's reach model is the fixed
+base's, so the furniture is at about 1:3 scale (a 55 cm side table is 22 cm wide here) to lie within arm's
 reach on the work table. Joints touch (screws, pins, grooves, dowels in holes stand for the
 hardware: ``fasten: contact``); some parts are written with a face left out (non-watertight
 exports), tops are chamfered or round, chair frames are hollow.

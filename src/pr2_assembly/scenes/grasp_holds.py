@@ -27,8 +27,8 @@ MAX_PROPOSALS = 400  # all distinct proposals: they are re-ranked per pose
 PAIR_POOL = 60  # best-ranked proposals that pairs are made from
 MAX_PAIRS = 6  # pairs tried at each pose
 PAIR_SPAN_M = (0.15, 0.45)  # tool points apart: the arm planner's automatic pairs start at 0.15 m
-BALANCE_STEP_M = 0.02
-SAME_SIDE_COS = 0.95  # both hands approach along one edge, or towards each other
+BALANCE_STEP_M = 0.02  # pairs whose midpoints lie this near the centre of mass rank alike
+PARALLEL_COS = 0.95  # both hands approach along one edge, or towards each other
 _PROPOSALS: dict = {}  # mesh content -> proposals (identical legs share them; the grasps stay alive)
 _HELD: dict = {}
 
@@ -79,8 +79,8 @@ def single_grasps(part: Part, pick: np.ndarray, goal: np.ndarray | None = None) 
 def pair_grasps(part: Part, pick: np.ndarray, goal, torso_inv: np.ndarray) -> list[tuple[Grasp, Grasp]]:
     """Up to :data:`MAX_PAIRS` (right, left) grasp pairs that hold the part along the carry.
 
-    Made from the :data:`PAIR_POOL` best proposals at ``pick``: same or opposite approach, tool points
-    :data:`PAIR_SPAN_M` apart, the right one at lower y in the torso frame at both ends; best
+    Made from the :data:`PAIR_POOL` best proposals at ``pick``: same or opposite approach, tool
+    points :data:`PAIR_SPAN_M` apart, the right one at lower y in the torso frame at both ends; best
     first by how near their midpoint is to the centre of mass (:data:`BALANCE_STEP_M` steps: a
     pair on opposite sides through it shares the weight and no torque), then by their ranks.
     """
@@ -123,7 +123,7 @@ def holds_at(part: Part, pose: np.ndarray, torso_inv: np.ndarray) -> list[Hold]:
 
 def _right_left(a: Grasp, b: Grasp, ends, torso_inv: np.ndarray) -> tuple[Grasp, Grasp] | None:
     """``(right, left)`` of two grasps that can be a pair at every pose of ``ends``, or None."""
-    if abs(a.tool_in_part[:3, 0] @ b.tool_in_part[:3, 0]) < SAME_SIDE_COS:
+    if abs(a.tool_in_part[:3, 0] @ b.tool_in_part[:3, 0]) < PARALLEL_COS:
         return None  # neither along one edge nor across the part (a tray carried by its sides)
     span = float(np.linalg.norm(a.tool_in_part[:3, 3] - b.tool_in_part[:3, 3]))
     if not PAIR_SPAN_M[0] <= span <= PAIR_SPAN_M[1]:

@@ -87,6 +87,11 @@ def task_data(design) -> dict:
         "contact_tolerance_m": design.tolerance_m,
         "fasten": "contact",
     }
+    if design.scene.surfaces:  # a scene the base drives in: its stations face these tops
+        data["surfaces"] = [
+            {"name": s.name, "lower": list(s.lower), "upper": list(s.upper), "z": s.z}
+            for s in design.scene.surfaces
+        ]
     overlaps = overlap_entries(design.contacts, design.tolerance_m)
     if overlaps:
         data["overlaps"] = overlaps
