@@ -103,14 +103,22 @@ class SimulatorNode:
         return job.result
 
     def _physics_loop(self) -> None:
-        while not rospy.is_shutdown():
-            self._take_jobs()
-            due = [j for j in self.trajectories if j.start_s <= self.now_s() + 1e-9]
-            if due:
-                self.trajectories = [j for j in self.trajectories if j not in due]
-                self._execute_together(due)
-            else:
-                self._idle()
+        try:
+            while not rospy.is_shutdown():
+                self._physics_turn()
+        except rospy.ROSException:
+            if not rospy.is_shutdown():
+                raise
+            # shutting down: rospy closed the publishers under a physics step; nothing to publish
+
+    def _physics_turn(self) -> None:
+        self._take_jobs()
+        due = [j for j in self.trajectories if j.start_s <= self.now_s() + 1e-9]
+        if due:
+            self.trajectories = [j for j in self.trajectories if j not in due]
+            self._execute_together(due)
+        else:
+            self._idle()
 
     def _take_jobs(self) -> None:
         while True:
