@@ -242,7 +242,7 @@ def test_table_assembles_on_seeds_that_failed_in_execution(seed, monkeypatch):
     carry = next(s for s in motion.segments if s.kind == "carry")
     ctx = ArmContext(KIN, None, 0.25)
     predicted = carry_load(
-        ctx, task.part("top_board"), motion.grasps[0], motion.arms[0], torso_pose(task), carry
+        ctx, task.part("top_board"), {motion.arms[0]: motion.grasps[0]}, torso_pose(task), carry
     )
     assert predicted <= grasp_load.MAX_CARRY_UTILISATION
     assert predicted == pytest.approx(peaks["top_board"], rel=0.15)
@@ -260,16 +260,55 @@ def test_a_carry_that_would_overload_its_grasp_is_slowed_then_refused(monkeypatc
         q.append(KIN["right"].ik(target, q[-1]).q)
     cand, path = Candidate({"right": grasp}), np.array(q)
     fast = arm_verify.holdable_carry(ctx, torso, part, cand, path, (1.0, 1.0))
-    fast_load = carry_load(ctx, part, grasp, "right", torso, fast)
+    fast_load = carry_load(ctx, part, {"right": grasp}, torso, fast)
     static = grasp_load.grasp_utilisation(part, grasp, part.initial[None, :3, :3])
     assert fast_load > static
     monkeypatch.setattr(arm_verify, "MAX_CARRY_UTILISATION", 0.5 * (static + fast_load))
     slowed = arm_verify.holdable_carry(ctx, torso, part, cand, path, (1.0, 1.0))
     assert slowed.duration_s > fast.duration_s
-    assert carry_load(ctx, part, grasp, "right", torso, slowed) <= 0.5 * (static + fast_load)
+    assert carry_load(ctx, part, {"right": grasp}, torso, slowed) <= 0.5 * (static + fast_load)
     monkeypatch.setattr(arm_verify, "MAX_CARRY_UTILISATION", 0.9 * static)
     refused = arm_verify.holdable_carry(ctx, torso, part, cand, path, (1.0, 1.0))
     assert refused.code == ErrorCode.SLIPPED and "would slip" in refused.reason
+
+
+def test_a_two_arm_carry_that_would_overload_its_grasps_is_slowed_then_refused(monkeypatch):
+    """The long board lifted 10 cm by both arms: the played accelerations load the pads more
+    than the board at rest does; a tighter limit slows the carry, one below the static load
+    refuses it."""
+    task = load_task(WORLDS / "long_board")
+    part, torso = task.part("long_board"), torso_pose(task)
+    grasps = {"right": part.grasp("edge_right"), "left": part.grasp("edge_left")}
+    checker = ac.ArmCollisionChecker([], [(part.name, part.mesh, part.initial)], torso, np.eye(4))
+    ctx = ArmContext(KIN, checker, 0.25)
+    columns = []
+    for side, grasp in grasps.items():
+        q = [KIN[side].ik(gripper_poses_in_torso(task, part.initial, grasp), home(side)).q]
+        for dz in np.linspace(0.01, 0.10, 10):  # higher, the elbow folds past its limit
+            target = gripper_poses_in_torso(task, translation(0.0, 0.0, dz) @ part.initial, grasp)
+            q.append(KIN[side].ik(target, q[-1]).q)
+        columns.append(np.array(q))
+    cand, path = Candidate(grasps), np.hstack(columns)
+    fast = arm_verify.holdable_carry(ctx, torso, part, cand, path, (1.0, 1.0))
+    fast_load = carry_load(ctx, part, grasps, torso, fast)
+    static = grasp_load.pair_utilisation(part, grasps, part.initial[None, :3, :3])
+    assert fast_load > static > 0.0
+    monkeypatch.setattr(arm_verify, "MAX_CARRY_UTILISATION", 0.5 * (static + fast_load))
+    slowed = arm_verify.holdable_carry(ctx, torso, part, cand, path, (1.0, 1.0))
+    assert slowed.duration_s > fast.duration_s
+    assert carry_load(ctx, part, grasps, torso, slowed) <= 0.5 * (static + fast_load)
+    monkeypatch.setattr(arm_verify, "MAX_CARRY_UTILISATION", 0.9 * static)
+    refused = arm_verify.holdable_carry(ctx, torso, part, cand, path, (1.0, 1.0))
+    assert refused.code == ErrorCode.SLIPPED and "would slip" in refused.reason
+
+
+def test_the_timed_pair_load_at_rest_is_the_static_one():
+    task = load_task(WORLDS / "long_board")
+    part = task.part("long_board")
+    grasps = {"right": part.grasp("edge_right"), "left": part.grasp("edge_left")}
+    still = np.repeat(part.initial[None], 5, axis=0)
+    timed = grasp_load.pair_carry_utilisation(part, grasps, np.arange(5) * 0.01, still)
+    assert timed == pytest.approx(grasp_load.pair_utilisation(part, grasps, part.initial[None, :3, :3]))
 
 
 @pytest.mark.parametrize("field_name", ["position_tolerance_m", "orientation_tolerance_rad"])

@@ -8,7 +8,8 @@ sample that spline at the same resolution and check every sample with the planne
 the carried part posed by forward kinematics of the holding arm. A one-arm carry is also timed
 so that the simulator's grasp holds: the load of gravity and of the part's accelerations along
 the played trajectory stays within :data:`grasp_load.MAX_CARRY_UTILISATION` of what the pads
-hold, else the carry is slowed down. Units: rad, m, s.
+hold, else the carry is slowed down; a two-arm carry likewise, the load shared by the two
+grippers (:func:`grasp_load.pair_carry_utilisation`). Units: rad, m, s.
 """
 
 from __future__ import annotations
@@ -16,7 +17,11 @@ from __future__ import annotations
 import numpy as np
 
 from pr2_assembly.arm_planning.arm_types import JOINT_CHECK_STEP_RAD, Failure, timed_segment
-from pr2_assembly.arm_planning.grasp_load import MAX_CARRY_UTILISATION, carry_utilisation
+from pr2_assembly.arm_planning.grasp_load import (
+    MAX_CARRY_UTILISATION,
+    carry_utilisation,
+    pair_carry_utilisation,
+)
 from pr2_assembly.arm_planning.timing import hermite_between, sample_uniform
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.geometry import invert
@@ -105,12 +110,18 @@ def checked_motion(
     return check_segment(ctx, segment, gaps, label=label, chords_checked=chords_checked) or segment
 
 
-def carry_load(ctx, part, grasp, side: str, torso: np.ndarray, segment) -> float:
-    """Largest grasp load ratio of a one-arm carry ``segment`` as the controller plays it."""
+def carry_load(ctx, part, grasps: dict, torso: np.ndarray, segment) -> float:
+    """Largest grasp load ratio of a one- or two-arm carry ``segment`` as the controller plays
+    it (``grasps``: side -> grasp, right first; the part posed by the first arm's FK)."""
     times, q = sample_uniform(segment.trajectory, LOAD_SAMPLE_S)
+    if len(times) < 3:
+        return 0.0
+    side, grasp = next(iter(grasps.items()))
     kin = ctx.kin[side]
     tools = np.stack([torso @ kin.fk(x) for x in q[:, :7]])
-    return carry_utilisation(part, grasp, times, tools) if len(times) >= 3 else 0.0
+    if len(grasps) == 1:
+        return carry_utilisation(part, grasp, times, tools)
+    return pair_carry_utilisation(part, grasps, times, tools @ invert(grasp.tool_in_part))
 
 
 def holdable_carry(ctx, torso: np.ndarray, part, cand, path: np.ndarray, scaling):
@@ -119,16 +130,15 @@ def holdable_carry(ctx, torso: np.ndarray, part, cand, path: np.ndarray, scaling
     Parameters
     ----------
     cand : grasps.Candidate
-        Side -> grasp; two-arm carries share the load and keep ``scaling``.
+        Side -> grasp (right first); two arms share the load.
     path : (N, 7 * sides) ndarray
     scaling : (float, float)
         Velocity and acceleration scaling in (0, 1].
     """
-    sides, load = cand.sides, 0.0
-    for factor in SLOWER_CARRIES if len(sides) == 1 else (1.0,):
+    sides = cand.sides
+    for factor in SLOWER_CARRIES:
         segment = timed_segment("carry", sides, path, (scaling[0], scaling[1] * factor))
-        if len(sides) == 1:
-            load = carry_load(ctx, part, cand.grasps[sides[0]], sides[0], torso, segment)
+        load = carry_load(ctx, part, {s: cand.grasps[s] for s in sides}, torso, segment)
         if load <= MAX_CARRY_UTILISATION:
             holding = carried_by_fk(ctx, part.name, torso, cand.grasps, sides)
             widths = {s: g.width for s, g in cand.grasps.items()}

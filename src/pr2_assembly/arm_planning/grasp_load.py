@@ -218,17 +218,54 @@ def pair_utilisation(part, grasps: dict, orientations=None) -> float:
         return math.inf
     if orientations is None:
         orientations = np.stack([part.initial[:3, :3], part.goal[:3, :3]])
-    weight = part.mass * GRAVITY * np.array([0.0, 0.0, 1.0])  # what the grippers apply, world
+    rotations = np.asarray(orientations, dtype=float).reshape(-1, 3, 3)
+    forces = np.tile(part.mass * GRAVITY * np.array([0.0, 0.0, 1.0]), (len(rotations), 1))
+    return _pair_load(part, held, rotations, forces, np.zeros_like(forces))
+
+
+def pair_carry_utilisation(part, grasps: dict, times, part_poses) -> float:
+    """Largest load ratio of either gripper along a timed two-arm carry: gravity, the part's
+    accelerations and the torques that turn it, shared as :func:`pair_utilisation` shares the
+    weight (the turning torque split equally, as the moment about the line between the patches).
+
+    Parameters
+    ----------
+    grasps : dict
+        Side -> Grasp of the two arms.
+    times : (M,) array_like
+        Uniformly spaced sample times (s), M >= 3.
+    part_poses : (M, 4, 4) array_like
+        World poses of the part at those times.
+    """
+    held = [(g, contact_patch(part.mesh, g)) for g in grasps.values()]
+    if len(held) != 2 or any(patch is None for _g, patch in held):
+        return math.inf
+    poses = np.asarray(part_poses, dtype=float)
+    com = (poses @ np.append(solid_centre_of_mass(part.mesh), 1.0))[:, :3]
+    dt = float(times[1] - times[0])
+    acc = np.zeros_like(com)
+    acc[1:-1] = (com[2:] - 2.0 * com[1:-1] + com[:-2]) / dt**2
+    forces = part.mass * (acc - np.array([0.0, 0.0, -GRAVITY]))
+    any_grasp = held[0][0]
+    torques = turning_torques(part, any_grasp, poses[:, :3, :3] @ any_grasp.tool_in_part[:3, :3], dt)
+    return _pair_load(part, held, poses[:, :3, :3], forces, torques)
+
+
+def _pair_load(part, held, rotations: np.ndarray, forces: np.ndarray, torques: np.ndarray) -> float:
+    """Worst utilisation of two grippers whose patches share the world ``forces`` (M, 3) by the
+    lever rule along the line between them, and split equally the moment of the force about that
+    line plus the turning ``torques`` (M, 3), at the part's world ``rotations`` (M, 3, 3)."""
     worst = 0.0
-    for rotation in np.asarray(orientations, dtype=float):
+    com_in_part = np.asarray(part.mesh.center_mass)
+    for rotation, force, turning in zip(rotations, forces, torques):
         centres = [rotation @ (g.tool_in_part[:3, :3] @ p.centre + g.tool_in_part[:3, 3]) for g, p in held]
-        com = rotation @ np.asarray(part.mesh.center_mass)
+        com = rotation @ com_in_part
         span = centres[1] - centres[0]
         t = float(np.clip((com - centres[0]) @ span / max(span @ span, 1e-12), 0.0, 1.0))
-        torque = 0.5 * np.cross(com - (centres[0] + t * span), weight)
+        torque = 0.5 * (np.cross(com - (centres[0] + t * span), force) + turning)
         for (grasp, patch), share in zip(held, (1.0 - t, t)):
             tool = rotation @ grasp.tool_in_part[:3, :3]
-            wrench = np.hstack([tool.T @ (share * weight), tool.T @ torque])
+            wrench = np.hstack([tool.T @ (share * force), tool.T @ torque])
             worst = max(worst, float(utilisation(patch, wrench)[0]))
     return worst
 
