@@ -21,7 +21,9 @@ from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.robot import ArmKinematics
 from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
+from pr2_assembly.robot.base import planar_pose, torso_in_footprint
 from pr2_assembly.robot.gripper import offset_along_approach, open_width
+from pr2_assembly.scenes.grasp_holds import Hold
 
 PRE_GRASP_M = 0.09  # arm_planning's PRE_GRASP_DISTANCE_M: where the approach starts
 
@@ -81,16 +83,23 @@ class ReachModel:
             self._gripper[key] = gripper_shapes_in_tool(width)
         return [fcl.CollisionObject(g, _transform(tool @ offset)) for g, offset in self._gripper[key]]
 
+    fixed_base = True  # the layout models the carrying arm's sweep from this one torso
+
     def works(self, side: str, part_pose: np.ndarray, grasp: Grasp, obstruction: Obstruction) -> bool:
         """IK at the grasp and the pre-grasp, and the open gripper clear at both."""
+        return self.holds(Hold(((side, grasp),)), part_pose, obstruction)
+
+    def _clear(self, part_pose: np.ndarray, grasp: Grasp, obstruction: Obstruction) -> bool:
+        return not obstruction.hits(self.gripper_at(part_pose, grasp))
+
+    def _ik(self, torso_inv: np.ndarray, side: str, part_pose: np.ndarray, grasp: Grasp) -> bool:
         tool = part_pose @ grasp.tool_in_part
-        width = open_width(grasp)
-        for pose in (tool, offset_along_approach(tool, PRE_GRASP_M)):
-            if not self.kin[side].ik(self.torso_inv @ pose).success:
-                return False
-            if obstruction.hits(self._gripper_objects(pose, width)):
-                return False
-        return True
+        poses = (tool, offset_along_approach(tool, PRE_GRASP_M))
+        return all(self.kin[side].ik(torso_inv @ pose).success for pose in poses)
+
+    def torsos(self, part_pose: np.ndarray) -> list[np.ndarray]:
+        """Inverse torso frames (4, 4) the arms may work from at ``part_pose``: the one."""
+        return [self.torso_inv]
 
     def gripper_at(self, part_pose: np.ndarray, grasp: Grasp) -> list:
         """FCL objects of the open, padded gripper at the grasp and at the pre-grasp."""
@@ -103,9 +112,14 @@ class ReachModel:
         ]
 
     def holds(self, hold, part_pose: np.ndarray, obstruction: Obstruction) -> bool:
-        """Every arm of a :class:`.grasp_holds.Hold` :meth:`works`, and a pair's two open grippers
-        miss each other."""
-        if not all(self.works(side, part_pose, g, obstruction) for side, g in hold.grasps):
+        """Every arm of a :class:`.grasp_holds.Hold` reaches (IK at the grasp and the pre-grasp)
+        from one of :meth:`torsos`, its open gripper clear there, and a pair's two grippers miss
+        each other."""
+        reached = any(  # the compiled IK first: cheaper than the gripper's collision check
+            all(self._ik(torso_inv, side, part_pose, g) for side, g in hold.grasps)
+            for torso_inv in self.torsos(part_pose)
+        )
+        if not reached or not all(self._clear(part_pose, g, obstruction) for _, g in hold.grasps):
             return False
         if not hold.is_pair:
             return True
@@ -116,6 +130,61 @@ class ReachModel:
     def working(self, part_pose: np.ndarray, holds, obstruction: Obstruction) -> list:
         """The holds of ``holds`` that work at ``part_pose`` (:meth:`holds`), in their order."""
         return [h for h in holds if self.holds(h, part_pose, obstruction)]
+
+
+class StationReach(ReachModel):
+    """Reach of a robot that drives round a work surface: IK from stations facing its edges.
+
+    A station stands square to an edge the part is within :data:`STATION_EDGE_REACH_M` of, its
+    base origin :data:`STATION_STANDOFF_M` back from the edge (the PR2's base clear of the
+    table), level with the part along the edge or :data:`STATION_LATERALS_M` to either side, at
+    the torso heights :data:`STATION_TORSO_M`: stations the base planner also samples. The
+    start torso (``torso``) still orders a pair's hands.
+
+    Parameters
+    ----------
+    torso : (4, 4) ndarray
+        torso_lift_link at the robot's start.
+    lower, upper : (2,) array_like
+        The surface's (x, y) corners (m).
+    workspace : ((3,), (3,))
+        The task's workspace: stations whose base would leave it are not used.
+    """
+
+    fixed_base = False
+
+    def __init__(self, torso: np.ndarray, lower, upper, workspace):
+        super().__init__(torso)
+        self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
+        self.room = (np.asarray(workspace[0][:2]) + BASE_HALF_M, np.asarray(workspace[1][:2]) - BASE_HALF_M)
+        self._lifts = [torso_in_footprint(h) for h in STATION_TORSO_M]
+
+    def torsos(self, part_pose: np.ndarray) -> list[np.ndarray]:
+        x, y = part_pose[:2, 3]
+        edges = [  # (distance to the edge, base position at lateral 0, yaw facing the table)
+            (x - self.lower[0], (self.lower[0] - STATION_STANDOFF_M, y), 0.0),
+            (self.upper[0] - x, (self.upper[0] + STATION_STANDOFF_M, y), np.pi),
+            (y - self.lower[1], (x, self.lower[1] - STATION_STANDOFF_M), np.pi / 2),
+            (self.upper[1] - y, (x, self.upper[1] + STATION_STANDOFF_M), -np.pi / 2),
+        ]
+        found = []
+        for distance, (bx, by), yaw in sorted(edges, key=lambda e: e[0]):
+            if distance > STATION_EDGE_REACH_M:
+                continue
+            along = np.array([-np.sin(yaw), np.cos(yaw)])
+            for lateral in STATION_LATERALS_M:
+                xy = np.array([bx, by]) + lateral * along
+                if np.all(xy >= self.room[0]) and np.all(xy <= self.room[1]):
+                    base = planar_pose(xy[0], xy[1], yaw)
+                    found += [invert(base @ lift) for lift in self._lifts]
+        return found
+
+
+STATION_STANDOFF_M = 0.42  # base origin behind the edge: half the 0.67 m base, 5 cm, a margin
+STATION_EDGE_REACH_M = 0.55  # parts farther from an edge are not worked from it
+STATION_LATERALS_M = (0.0, -0.15, 0.15)
+STATION_TORSO_M = (0.1, 0.2, 0.3)
+BASE_HALF_M = 0.34  # half the PR2 base's 0.668 m side
 
 
 def _transform(pose: np.ndarray) -> fcl.Transform:

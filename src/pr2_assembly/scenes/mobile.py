@@ -8,12 +8,15 @@ shifted along y, parts and rack alike; the work table's top is declared as a sur
 robot and its legs and top board (in their rack) on a side table 2 m to the robot's right (table
 centres 2 m apart, 0.8 m of floor between them): every part is picked at the side table, carried
 2 m in hand and placed at the assembly table (pick, drive, place).
+``island_table``: a bare table with floor on every side, one block on it: the scene in which
+make_task lays out full-size furniture for a robot that walks round the work (the kit's
+``side_table_full``).
 Frame and conventions as :mod:`.builders`.
 """
 
 from __future__ import annotations
 
-from pr2_assembly.scenes.builders import TABLE_TOP_Z, SceneBuilder, table
+from pr2_assembly.scenes.builders import TABLE_TOP_Z, SceneBuilder, pose, table
 
 WIDE_TABLE_SPACING_M = 1.3
 WIDE_TOP_Y_M = 2.6
@@ -87,4 +90,36 @@ def two_tables() -> SceneBuilder:
     return scene
 
 
-MOBILE_WORLDS = {"wide_table": wide_table, "two_tables": two_tables}
+ISLAND_CENTRE_X_M = 0.8
+ISLAND_SIZE_M = (0.9, 1.4)  # x (depth, from the robot) by y (length)
+
+
+def island_table() -> SceneBuilder:
+    """A bare 0.9 x 1.4 m table free-standing in a room, floor on every side: a scene for
+    make_task where the robot walks around the work (no parts of its own but a block to pick)."""
+    scene = SceneBuilder("island_table")
+    scene.obstacle("floor", [((5.0, 5.0, 0.02), (0.0, 0.0, -0.01))], (ISLAND_CENTRE_X_M, 0.0, 0.0))
+    depth, length = ISLAND_SIZE_M
+    top, leg_h = 0.04, TABLE_TOP_Z - 0.04
+    boxes = [((depth, length, top), (0.0, 0.0, TABLE_TOP_Z - top / 2))]
+    boxes += [
+        ((0.04, 0.04, leg_h), (sx * (depth / 2 - 0.05), sy * (length / 2 - 0.05), leg_h / 2))
+        for sx in (-1, 1)
+        for sy in (-1, 1)
+    ]
+    scene.obstacle("work_table", boxes, (ISLAND_CENTRE_X_M, 0.0, 0.0))
+    block = [((0.04, 0.04, 0.04), (0, 0, 0))]
+    start = (ISLAND_CENTRE_X_M - depth / 2 + 0.1, 0.0, TABLE_TOP_Z + 0.02)
+    goal = (ISLAND_CENTRE_X_M - depth / 2 + 0.1, 0.1, TABLE_TOP_Z + 0.02)
+    scene.part("block", "block", block, pose(start), pose(goal), [])
+    scene.workspace = {"lower": [-1.0, -2.0, 0.0], "upper": [2.6, 2.0, 1.6]}
+    lower = [round(ISLAND_CENTRE_X_M - depth / 2, 6), -length / 2]
+    upper = [round(ISLAND_CENTRE_X_M + depth / 2, 6), length / 2]
+    scene.surfaces = [
+        {"name": "work_table", "lower": lower, "upper": upper,
+         "z": TABLE_TOP_Z},
+    ]  # fmt: skip
+    return scene
+
+
+MOBILE_WORLDS = {"wide_table": wide_table, "two_tables": two_tables, "island_table": island_table}

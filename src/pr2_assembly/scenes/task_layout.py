@@ -224,13 +224,13 @@ def place_part(part: Part, goal: np.ndarray, options, layout: Layout, reach: Rea
     """
     order_seed = int(rng.integers(2**32))  # every pass tries the positions in the same order
     tiers = _tiers(options, goal)
-    for swept in (True, False):
+    for swept in (True, False) if reach.fixed_base else (False,):  # a driving robot's arm: no sweep
         for tier in tiers:
             placement = _first_place(
                 part, goal, tier, layout, reach, np.random.default_rng(order_seed), swept
             )
             if placement is not None:
-                if not swept:
+                if not swept and reach.fixed_base:
                     LOG.warning("%s: no resting place keeps its carry clear; laid where picked", part.name)
                 return placement
     return None
@@ -265,7 +265,7 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
                 if sweeps.hits(body.objects):
                     continue
             working = reach.working(pick, holds, obstruction)
-            if not swept and working and working[0].is_pair:  # coupled arms: both must follow it
+            if not swept and working and working[0].is_pair and reach.fixed_base:  # coupled arms
                 working = [h for h in working if hold_sweep(reach, h, pick, goal) is not None]
             if not working:
                 continue

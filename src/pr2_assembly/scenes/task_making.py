@@ -25,7 +25,7 @@ from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.scenes.assembled_contacts import pair_contacts
 from pr2_assembly.scenes.assembled_source import read_source
 from pr2_assembly.scenes.grasp_holds import holds_at
-from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel
+from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel, StationReach
 from pr2_assembly.scenes.task_layout import (
     YAWS,
     Layout,
@@ -181,7 +181,8 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach):
     found = False
     for yaw in YAWS:
         turned, proposals = rotation("z", yaw) @ turn, {}
-        for xy in _assembly_positions(sources, turned, surface):
+        middle = (0.6, 0.0) if reach.fixed_base else (surface.lower + surface.upper) / 2
+        for xy in _assembly_positions(sources, turned, surface, middle):
             goals = assembled_goals(sources, turned, surface, xy)
             missing = _reaches_goals(reach, kept, parts, goals, base, proposals)
             if missing is None:
@@ -200,16 +201,17 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach):
     )
 
 
-def _assembly_positions(sources, turned, surface: Surface) -> list[tuple[float, float]]:
-    """Centres where the turned assembly fits on the surface, x nearest 0.6 m first."""
+def _assembly_positions(sources, turned, surface: Surface, middle) -> list[tuple[float, float]]:
+    """Centres where the turned assembly fits on the surface, x nearest ``middle`` first (the
+    fixed arm's middle reach, 0.6 m ahead; the surface's centre for a robot that drives)."""
     origin = assembled_goals(sources, turned, surface, (0.0, 0.0))
     corners = [footprint(s.mesh, origin[s.name]) for s in sources]
     half = (np.max([c[1] for c in corners], axis=0) - np.min([c[0] for c in corners], axis=0)) / 2
     xs = np.arange(surface.lower[0] + half[0], surface.upper[0] - half[0], ASSEMBLY_STEP_M)
-    xs = sorted(xs, key=lambda x: abs(x - 0.6))
+    xs = sorted(xs, key=lambda x: abs(x - middle[0]))
     found = []
     for x in xs:
-        for y in ASSEMBLY_OFFSETS_Y:
+        for y in (middle[1] + dy for dy in ASSEMBLY_OFFSETS_Y):
             if surface.holds(np.array([x, y]) - half, np.array([x, y]) + half):
                 found.append((float(x), y))
     return found
@@ -246,6 +248,14 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
         take(layout, part, placement.pose, placement.sweep)
         placed[name] = placement
     return placed
+
+
+def _reach_model(scene: Task, surface: Surface) -> ReachModel:
+    """The fixed base's reach, or for a scene the base drives in (``surfaces:``) the reach from
+    stations round the work surface (:class:`.grasp_reach.StationReach`)."""
+    if not scene.surfaces:
+        return ReachModel(torso_pose(scene))
+    return StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace)
 
 
 def _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed: int):
@@ -314,7 +324,7 @@ def make_task(source, out, *, scene=DEFAULT_SCENE, base=None, upside_down="auto"
     flip = choose_upside_down(sources, base, upside_down, tolerance)
     turn = rotation("x", np.pi) if flip else np.eye(4)
     parts = {s.name: _as_part(s) for s in sources}
-    reach = ReachModel(torso_pose(scene_task))
+    reach = _reach_model(scene_task, surface)
     goals, placed = _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed)
     name = Path(out).name
     densities = {s.name: s.density for s in sources if s.density is not None}
