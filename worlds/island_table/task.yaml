@@ -49,18 +49,38 @@ parts:
 - name: block
   mesh: meshes/block.stl
   initial:
-  - 0.45
-  - 0.0
-  - 0.62
+  - 0.48
+  - -0.1
+  - 0.625
   - 0.0
   - 0.0
   - 0.0
   goal:
-  - 0.45
+  - 0.48
   - 0.1
-  - 0.62
+  - 0.625
   - 0.0
   - 0.0
   - 0.0
   density: 600.0
-  grasps: []
+  grasps:
+  - name: top_y
+    arm: any
+    pose:
+    - 0.0
+    - 0.0
+    - 0.01
+    - -0.0
+    - 1.570796306
+    - 0.0
+    width: 0.05
+  - name: top_x
+    arm: any
+    pose:
+    - 0.0
+    - 0.0
+    - 0.01
+    - 1.570796327
+    - 1.570796327
+    - 0.0
+    width: 0.05

@@ -16,7 +16,7 @@ Frame and conventions as :mod:`.builders`.
 
 from __future__ import annotations
 
-from pr2_assembly.scenes.builders import TABLE_TOP_Z, SceneBuilder, pose, table
+from pr2_assembly.scenes.builders import TABLE_TOP_Z, SceneBuilder, cube_grasps, pose, table
 
 WIDE_TABLE_SPACING_M = 1.3
 WIDE_TOP_Y_M = 2.6
@@ -108,10 +108,10 @@ def island_table() -> SceneBuilder:
         for sy in (-1, 1)
     ]
     scene.obstacle("work_table", boxes, (ISLAND_CENTRE_X_M, 0.0, 0.0))
-    block = [((0.04, 0.04, 0.04), (0, 0, 0))]
-    start = (ISLAND_CENTRE_X_M - depth / 2 + 0.1, 0.0, TABLE_TOP_Z + 0.02)
-    goal = (ISLAND_CENTRE_X_M - depth / 2 + 0.1, 0.1, TABLE_TOP_Z + 0.02)
-    scene.part("block", "block", block, pose(start), pose(goal), [])
+    size = 0.05
+    start = (ISLAND_CENTRE_X_M - depth / 2 + 0.13, -0.1, TABLE_TOP_Z + size / 2)
+    goal = (ISLAND_CENTRE_X_M - depth / 2 + 0.13, 0.1, TABLE_TOP_Z + size / 2)
+    scene.part("block", "block", [((size,) * 3, (0, 0, 0))], pose(start), pose(goal), cube_grasps(size))
     scene.workspace = {"lower": [-1.0, -2.0, 0.0], "upper": [2.6, 2.0, 1.6]}
     lower = [round(ISLAND_CENTRE_X_M - depth / 2, 6), -length / 2]
     upper = [round(ISLAND_CENTRE_X_M + depth / 2, 6), length / 2]

@@ -1,0 +1,74 @@
+"""make_task for a robot that drives: stations round the work surface, full-size furniture."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import WORLDS
+
+from pr2_assembly.model import load_task
+from pr2_assembly.robot.gripper import torso_pose
+from pr2_assembly.scenes.grasp_holds import Hold
+from pr2_assembly.scenes.grasp_reach import (
+    STATION_STANDOFF_M,
+    Obstruction,
+    ReachModel,
+    StationReach,
+)
+from pr2_assembly.scenes.task_making import work_surface
+
+
+def _reach(world: str) -> StationReach:
+    scene = load_task(WORLDS / world)
+    surface, _ = work_surface(scene)
+    return StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace)
+
+
+def _bases(reach: StationReach, x: float, y: float) -> set[tuple]:
+    """(x, y, yaw) of the stations' bases (from their torso frames) for a part at (x, y)."""
+    pose = np.eye(4)
+    pose[:2, 3] = x, y
+    bases = set()
+    for torso_inv in reach.torsos(pose):
+        torso = np.linalg.inv(torso_inv)
+        yaw = np.arctan2(torso[1, 0], torso[0, 0])
+        back = torso[:2, 3] + 0.05 * np.array([np.cos(yaw), np.sin(yaw)])  # torso is 5 cm back
+        bases.add((round(back[0], 3), round(back[1], 3), round(yaw, 3)))
+    return bases
+
+
+def test_stations_stand_square_to_the_edges_a_part_is_near():
+    reach = _reach("island_table")  # table x 0.35..1.25, y -0.7..0.7, floor all round
+    front = _bases(reach, 0.45, 0.0)
+    assert (round(0.35 - STATION_STANDOFF_M, 3), 0.0, 0.0) in front
+    assert {yaw for *_xy, yaw in front} == {0.0}  # the back and the ends are too far
+    corner = {yaw for *_xy, yaw in _bases(reach, 1.15, 0.6)}
+    assert corner == {round(np.pi, 3), round(-np.pi / 2, 3)}  # the back edge and the left end
+    middle = {yaw for *_xy, yaw in _bases(reach, 0.8, 0.0)}
+    assert middle == {0.0, round(np.pi, 3)}  # 0.45 m from the front and the back, 0.7 from the ends
+
+
+def test_stations_keep_the_base_inside_the_workspace():
+    reach = _reach("wide_table")  # the table's back edge is 0.15 m from the workspace's
+    assert {yaw for *_xy, yaw in _bases(reach, 0.8, 0.0)} == {0.0}  # no station behind it
+
+
+def test_the_far_legs_of_the_full_size_side_table_are_reached_only_by_walking_round():
+    task = load_task(WORLDS / "kit_side_table_full")
+    scene = load_task(WORLDS / "island_table")
+    fixed = ReachModel(torso_pose(scene))
+    walking = _reach("island_table")
+    far = max((p for p in task.parts if p.needs_move), key=lambda p: p.goal[0, 3])
+    holds = [Hold(((side, g),)) for g in far.grasps for side in ("right", "left") if g.arm in (side, "any")]
+    assert not fixed.working(far.goal, holds, Obstruction())
+    assert walking.working(far.goal, holds, Obstruction())
+    assert task.surfaces and far.goal[0, 3] > 1.0  # 1 m from the robot's start
+
+
+@pytest.mark.parametrize("model", ["side_table_full"])
+def test_the_full_size_model_is_full_size(model):
+    task = load_task(WORLDS / f"kit_{model}")
+    top = task.part("top")
+    assert np.ptp(top.mesh.vertices, axis=0) == pytest.approx([0.55, 0.55, 0.05], abs=1e-6)
+    legs = [p for p in task.parts if p.name.startswith("leg_")]
+    assert len(legs) == 4 and all(max(np.ptp(p.mesh.vertices, axis=0)) == pytest.approx(0.40) for p in legs)
