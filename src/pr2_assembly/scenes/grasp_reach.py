@@ -7,7 +7,10 @@ gripper (the planner's padded palm, finger and wrist primitives) hits nothing th
 work surface, not the parts already laid out, not the assembly's other parts at the goal. The
 same grasp and arm must work at the pick and at the place, as the arm planner keeps its grasp
 through a carry. A two-arm hold (:mod:`.grasp_holds`) works when both arms do and their open
-grippers miss each other. Poses are 4x4 world arrays; units m, rad.
+grippers miss each other. :class:`ReachModel` works from the robot's one torso;
+:class:`StationReach`, for a robot that drives, from stations round the work surface (the pick
+and the goal each from its own: the base planner drives in between). Poses are 4x4 world
+arrays; units m, rad.
 """
 
 from __future__ import annotations
@@ -26,6 +29,11 @@ from pr2_assembly.robot.gripper import offset_along_approach, open_width
 from pr2_assembly.scenes.grasp_holds import Hold
 
 PRE_GRASP_M = 0.09  # arm_planning's PRE_GRASP_DISTANCE_M: where the approach starts
+STATION_STANDOFF_M = 0.42  # base origin behind the edge: half the 0.67 m base, 5 cm, a margin
+STATION_EDGE_REACH_M = 0.55  # parts farther from an edge are not worked from it
+STATION_LATERALS_M = (0.0, -0.15, 0.15)
+STATION_TORSO_M = (0.1, 0.2, 0.3)
+BASE_HALF_M = 0.34  # half the PR2 base's 0.668 m side
 
 
 class Obstruction:
@@ -72,6 +80,8 @@ class ReachModel:
         torso_lift_link in the world.
     """
 
+    fixed_base = True  # the layout models the carrying arm's sweep from this one torso
+
     def __init__(self, torso: np.ndarray):
         self.torso_inv = invert(torso)
         self.kin = {side: ArmKinematics(side) for side in ARMS}
@@ -82,8 +92,6 @@ class ReachModel:
         if key not in self._gripper:
             self._gripper[key] = gripper_shapes_in_tool(width)
         return [fcl.CollisionObject(g, _transform(tool @ offset)) for g, offset in self._gripper[key]]
-
-    fixed_base = True  # the layout models the carrying arm's sweep from this one torso
 
     def works(self, side: str, part_pose: np.ndarray, grasp: Grasp, obstruction: Obstruction) -> bool:
         """IK at the grasp and the pre-grasp, and the open gripper clear at both."""
@@ -178,13 +186,6 @@ class StationReach(ReachModel):
                     base = planar_pose(xy[0], xy[1], yaw)
                     found += [invert(base @ lift) for lift in self._lifts]
         return found
-
-
-STATION_STANDOFF_M = 0.42  # base origin behind the edge: half the 0.67 m base, 5 cm, a margin
-STATION_EDGE_REACH_M = 0.55  # parts farther from an edge are not worked from it
-STATION_LATERALS_M = (0.0, -0.15, 0.15)
-STATION_TORSO_M = (0.1, 0.2, 0.3)
-BASE_HALF_M = 0.34  # half the PR2 base's 0.668 m side
 
 
 def _transform(pose: np.ndarray) -> fcl.Transform:

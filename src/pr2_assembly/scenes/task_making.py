@@ -6,8 +6,10 @@ i.e. the one the others rest on or fasten to, else the largest), turns the assem
 base is at the bottom (upside down for a table whose legs go under its top), puts it on the
 scene's work surface where both the IK and the open gripper reach every other part's goal
 (:mod:`.grasp_reach`), and lays the other parts out in stable resting poses in reach of an arm
-that also reaches their goals (:mod:`.task_layout`). The folder is written by
-:mod:`.task_writer` and validated by the task loader before it is reported.
+that also reaches their goals (:mod:`.task_layout`). In a scene the base drives in
+(``surfaces:``) the reach is a robot that walks round the work surface
+(:class:`.grasp_reach.StationReach`) and the assembly goes to the surface's centre. The folder
+is written by :mod:`.task_writer` and validated by the task loader before it is reported.
 """
 
 from __future__ import annotations
