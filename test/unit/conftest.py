@@ -14,8 +14,14 @@ ROOT = Path(__file__).resolve().parents[2]
 WORLDS = ROOT / "worlds"
 WORLD_NAMES = sorted(p.name for p in WORLDS.iterdir() if (p / "task.yaml").is_file())
 # the worlds the base must move in: wide_table and two_tables (pr2_assembly.scenes.MOBILE_WORLDS,
-# whose island_table is a scene within reach), tall_shelf and the kit's full-size side table
-MOBILE_WORLD_NAMES = {"wide_table", "two_tables", "tall_shelf", "kit_side_table_full"}
+# whose island_table is a scene within reach), tall_shelf and the kit's full-size tables
+MOBILE_WORLD_NAMES = {
+    "wide_table",
+    "two_tables",
+    "tall_shelf",
+    "kit_side_table_full",
+    "kit_coffee_table_full",
+}
 FIXED_BASE_WORLD_NAMES = [n for n in WORLD_NAMES if n not in MOBILE_WORLD_NAMES]
 
 # A right-arm configuration with the wrist nearly straight (flex -0.157 rad, the soft limit is

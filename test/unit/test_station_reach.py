@@ -53,8 +53,9 @@ def test_stations_keep_the_base_inside_the_workspace():
     assert {yaw for *_xy, yaw in _bases(reach, 0.8, 0.0)} == {0.0}  # no station behind it
 
 
-def test_the_far_legs_of_the_full_size_side_table_are_reached_only_by_walking_round():
-    task = load_task(WORLDS / "kit_side_table_full")
+@pytest.mark.parametrize("model", ["side_table_full", "coffee_table_full"])
+def test_the_far_legs_of_a_full_size_table_are_reached_only_by_walking_round(model):
+    task = load_task(WORLDS / f"kit_{model}")
     scene = load_task(WORLDS / "island_table")
     fixed = ReachModel(torso_pose(scene))
     walking = _reach("island_table")
@@ -65,10 +66,10 @@ def test_the_far_legs_of_the_full_size_side_table_are_reached_only_by_walking_ro
     assert task.surfaces and far.goal[0, 3] > 1.0  # 1 m from the robot's start
 
 
-@pytest.mark.parametrize("model", ["side_table_full"])
-def test_the_full_size_model_is_full_size(model):
+@pytest.mark.parametrize(("model", "top_m"), [("side_table_full", 0.55), ("coffee_table_full", 0.90)])
+def test_the_full_size_models_are_full_size(model, top_m):
     task = load_task(WORLDS / f"kit_{model}")
     top = task.part("top")
-    assert np.ptp(top.mesh.vertices, axis=0) == pytest.approx([0.55, 0.55, 0.05], abs=1e-6)
+    assert sorted(np.ptp(top.mesh.vertices, axis=0)) == pytest.approx([0.05, 0.55, top_m], abs=1e-6)
     legs = [p for p in task.parts if p.name.startswith("leg_")]
     assert len(legs) == 4 and all(max(np.ptp(p.mesh.vertices, axis=0)) == pytest.approx(0.40) for p in legs)

@@ -1,4 +1,4 @@
-"""The furniture kit: ten IKEA-like models, assembled, then laid out as tasks by make_task.
+"""The furniture kit: eleven IKEA-like models, assembled, then laid out as tasks by make_task.
 
 Each model is built in its assembled frame (z up, the furniture's floor at z = 0, its front
 towards -x), one mesh a part, and written as a folder of STL files
@@ -6,8 +6,8 @@ towards -x), one mesh a part, and written as a folder of STL files
 default: the nightstand's oak top); :func:`write_kit` then runs :func:`make_task` on it into
 ``worlds/kit_<model>/`` (seed 0, scene ``worlds/table`` or :data:`KIT_SCENE`). In the
 fixed-base scenes the furniture is at about 1:3 scale (a 55 cm side table is 22 cm wide there)
-to lie within arm's reach on the work table; ``side_table_full`` is the side table at full size
-on ``island_table``, which the robot walks round. Joints touch (screws, pins, grooves, dowels
+to lie within arm's reach on the work table; ``side_table_full`` and ``coffee_table_full`` are
+full size, on ``island_table``, which the robot walks round. Joints touch (screws, pins, grooves, dowels
 in holes stand for the hardware: ``fasten: contact``); some parts are written with a face left
 out (non-watertight exports), tops are chamfered or round, chair frames are hollow.
 """
@@ -25,10 +25,10 @@ from pr2_assembly.scenes.builders import SEAM
 from pr2_assembly.scenes.task_making import make_task
 
 KIT_SEED = 0
-KIT_SCENE = {"bookcase": "bookshelf", "side_table_full": "island_table"}
+KIT_SCENE = {"bookcase": "bookshelf", "side_table_full": "island_table", "coffee_table_full": "island_table"}
 """Scenes other than ``table`` (torso 0.2 m): the bookcase's top board, 0.9 m up, is taken by its
 front edge, which at torso 0.2 m puts the wrist too close to the shoulder (as for worlds/bookshelf,
-whose torso is at 0.3 m); the full-size side table on a table the robot walks round."""
+whose torso is at 0.3 m); the full-size tables on a table the robot walks round."""
 KIT_BASE = {"bookcase": "bottom", "nightstand": "shelf"}
 """Bases chosen by hand: the bookcase is built on its bottom board (a flat board between the sides
 has no grasp the PR2 can use: the fingers would go into the table), not on a side (the default:
@@ -48,15 +48,27 @@ def side_table() -> dict:
     return parts
 
 
-def side_table_full() -> dict:
-    """The side table at full size (55 x 55 x 5 cm top, 5 x 5 x 40 cm legs, 45 cm tall): its
-    far legs are out of a fixed arm's reach, so it is laid out on ``island_table`` and built by
-    driving round it."""
-    top = ks.open_export(ks.chamfered_board((0.55, 0.55, 0.05), 0.004), X)  # side face left out
+def _full_size_table(depth: float, width: float) -> dict:
+    """A ``depth`` x ``width`` x 5 cm top on four 5 x 5 x 40 cm legs at its corners (45 cm tall)."""
+    top = ks.open_export(ks.chamfered_board((depth, width, 0.05), 0.004), X)  # side face left out
     parts = {"top": ks.placed(top, (0, 0, 0.425))}
     for k, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
         leg = ks.chamfered_board((0.05, 0.05, 0.40), 0.004)
-        parts[f"leg_{k + 1}"] = ks.placed(leg, (sx * 0.25, sy * 0.25, 0.20))
+        parts[f"leg_{k + 1}"] = ks.placed(leg, (sx * (depth / 2 - 0.025), sy * (width / 2 - 0.025), 0.20))
+    return parts
+
+
+def side_table_full() -> dict:
+    """The side table at full size (55 x 55 cm top, 40 cm legs): its far legs are out of a fixed
+    arm's reach, so it is laid out on ``island_table`` and built by driving round it."""
+    return _full_size_table(0.55, 0.55)
+
+
+def coffee_table_full() -> dict:
+    """A full-size coffee table of the same family: a 90 x 55 cm top, its long side along the
+    island table, on four 40 cm legs (one exported with its top face left out)."""
+    parts = _full_size_table(0.55, 0.90)
+    parts["leg_2"] = ks.open_export(parts["leg_2"], Z)
     return parts
 
 
@@ -206,6 +218,7 @@ KIT = {
     "drawer_box": drawer_box,
     "nightstand": nightstand,
     "side_table_full": side_table_full,
+    "coffee_table_full": coffee_table_full,
 }
 KIT_DENSITY = {"nightstand": {"top": 750.0}}
 """Materials other than the loader's 600 kg/m^3 board, given in the model's YAML source (oak)."""
