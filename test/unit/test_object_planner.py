@@ -341,8 +341,10 @@ def test_unknown_planner_and_bad_settings_raise_request_error():
 def test_every_planner_by_name_plans_a_block(planner):
     task = load_task(WORLDS / "three_blocks")
     poses = {p.name: p.initial for p in task.parts}
+    # 10 s of wall time: each planner stops at its first path (well under 1 s idle), but with three
+    # runs on the two cores LBKPIECE1's transfer was left 0.15 s of a 3 s budget
     path = object_planner.plan_step(
-        task, _block_step(task), poses, planner=planner, time_budget_s=3.0, seed=1
+        task, _block_step(task), poses, planner=planner, time_budget_s=10.0, seed=1
     )
     assert isinstance(path, PartPath), path.message
     assert path.planner == planner and np.allclose(path.poses[-1], task.part("block_a").goal)
