@@ -10,7 +10,7 @@ centres 2 m apart, 0.8 m of floor between them): every part is picked at the sid
 2 m in hand and placed at the assembly table (pick, drive, place).
 ``island_table``: a bare table with floor on every side, one block on it: the scene in which
 make_task lays out full-size furniture for a robot that walks round the work (the kit's
-``side_table_full``).
+``side_table_full`` and ``coffee_table_full``).
 Frame and conventions as :mod:`.builders`.
 """
 
@@ -115,10 +115,7 @@ def island_table() -> SceneBuilder:
     scene.workspace = {"lower": [-1.0, -2.0, 0.0], "upper": [2.6, 2.0, 1.6]}
     lower = [round(ISLAND_CENTRE_X_M - depth / 2, 6), -length / 2]
     upper = [round(ISLAND_CENTRE_X_M + depth / 2, 6), length / 2]
-    scene.surfaces = [
-        {"name": "work_table", "lower": lower, "upper": upper,
-         "z": TABLE_TOP_Z},
-    ]  # fmt: skip
+    scene.surfaces = [{"name": "work_table", "lower": lower, "upper": upper, "z": TABLE_TOP_Z}]
     return scene
 
 
