@@ -13,10 +13,18 @@ from pr2_assembly.model import Part, load_task
 from pr2_assembly.model.errors import TaskFileError
 from pr2_assembly.model.solids import solid_volume
 from pr2_assembly.robot.gripper import torso_pose
-from pr2_assembly.scenes import KIT, KIT_BASE, KIT_DENSITY, make_task, make_task_summary
+from pr2_assembly.scenes import (
+    KIT,
+    KIT_BASE,
+    KIT_DENSITY,
+    PlacementError,
+    make_task,
+    make_task_summary,
+    task_making,
+)
 from pr2_assembly.scenes.assembled_source import read_source
 from pr2_assembly.scenes.furniture_kit import write_assembled
-from pr2_assembly.scenes.grasp_holds import carry_rotations, single_grasps
+from pr2_assembly.scenes.grasp_holds import Hold, carry_rotations, single_grasps
 from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel
 from pr2_assembly.scenes.kit_shapes import chamfered_board
 from pr2_assembly.scenes.task_layout import (
@@ -49,7 +57,7 @@ def test_the_oak_top_no_gripper_holds_alone_is_laid_out_for_two_arms():
         pair = {"right": by_name[right], "left": by_name[left]}
         assert pair_can_hold(top, pair, _ends(top))
         for pose in (top.initial, top.goal):
-            assert all(reach.works(side, pose, g, Obstruction()) for side, g in pair.items())
+            assert reach.holds(Hold(tuple(pair.items())), pose, Obstruction())
             y = {side: (reach.torso_inv @ pose @ g.tool_in_part)[1, 3] for side, g in pair.items()}
             assert y["right"] < y["left"]  # the arms do not cross
     for part in task.parts:  # the legs and the shelf stay one-arm parts
@@ -130,3 +138,55 @@ def test_the_summary_says_which_part_two_arms_carry(tmp_path):
     lines = {line.split()[0]: line for line in make_task_summary(design).splitlines()[1:-1]}
     assert "arms left+right" in lines["top"] and "two-arm pairs" in lines["top"]
     assert "two-arm" not in lines["leg_1"]
+
+
+def _wall_shelf() -> dict:
+    """A 60 x 20 cm wall shelf: bottom, two sides standing on it at its ends, a top across them."""
+    depth, thick, height, inner = 0.20, 0.018, 0.22, 0.56
+    parts = {"bottom": trimesh.creation.box((depth, inner, thick)).apply_translation((0, 0, thick / 2))}
+    for name, sy in (("side_left", 1), ("side_right", -1)):
+        side = chamfered_board((depth, thick, height), 0.003)
+        parts[name] = side.apply_translation((0, sy * (inner / 2 + thick / 2), height / 2))
+    top = chamfered_board((depth, inner + 2 * thick, thick), 0.006)
+    parts["top"] = top.apply_translation((0, 0, height + thick / 2))
+    return parts
+
+
+def _spy_layouts(monkeypatch, fail=False) -> list:
+    """(outcome, base goal position) of every lay_out make_task calls (``fail``: all raise)."""
+    calls, real = [], task_making.lay_out
+
+    def spy(parts, base, goals, *rest):
+        where = goals[base][:3, 3].copy()
+        try:
+            if fail:
+                raise PlacementError(f"part top: no room (layout {len(calls) + 1})")
+            placed = real(parts, base, goals, *rest)
+        except PlacementError:
+            calls.append(("failed", where))
+            raise
+        calls.append(("laid", where))
+        return placed
+
+    monkeypatch.setattr(task_making, "lay_out", spy)
+    return calls
+
+
+def test_when_no_layout_fits_one_assembly_placement_the_next_is_tried(tmp_path, monkeypatch):
+    """The wall shelf's first placement in reach leaves its top only a slanted grasp at the goal
+    that no resting pose shares; the next placement is laid out, and that is the task."""
+    calls = _spy_layouts(monkeypatch)
+    source = write_assembled(_wall_shelf(), tmp_path / "assembled")
+    _, design = make_task(source, tmp_path / "task", base="bottom")
+    outcomes = [outcome for outcome, _ in calls]
+    assert outcomes[0] == "failed" and outcomes[-1] == "laid" and "laid" not in outcomes[:-1]
+    np.testing.assert_allclose(design.goals["bottom"][:3, 3], calls[-1][1])
+    assert not np.allclose(calls[0][1], calls[-1][1])
+
+
+def test_when_no_placement_can_be_laid_out_the_first_error_is_reported(tmp_path, monkeypatch):
+    calls = _spy_layouts(monkeypatch, fail=True)
+    source = write_assembled(_wall_shelf(), tmp_path / "assembled")
+    with pytest.raises(PlacementError, match=r"^part top: no room \(layout 1\)$"):
+        make_task(source, tmp_path / "task", base="bottom")
+    assert len(calls) == task_making.MAX_LAYOUT_TRIES

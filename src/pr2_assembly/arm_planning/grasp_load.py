@@ -189,10 +189,7 @@ def carry_utilisation(part, grasp, times, tool_poses) -> float:
     if patch is None:
         return math.inf
     poses = np.asarray(tool_poses, dtype=float)
-    com = (poses @ (invert(grasp.tool_in_part) @ np.append(solid_centre_of_mass(part.mesh), 1.0)))[:, :3]
-    dt = float(times[1] - times[0])
-    acc = np.zeros_like(com)
-    acc[1:-1] = (com[2:] - 2.0 * com[1:-1] + com[:-2]) / dt**2
+    acc, dt = _com_accelerations(part, poses @ invert(grasp.tool_in_part), times)
     torques = turning_torques(part, grasp, poses[:, :3, :3], dt)
     wrench = load_wrench(part, grasp, patch, poses[:, :3, :3], acc, torques)
     return float(np.max(utilisation(patch, wrench)))
@@ -241,14 +238,21 @@ def pair_carry_utilisation(part, grasps: dict, times, part_poses) -> float:
     if len(held) != 2 or any(patch is None for _g, patch in held):
         return math.inf
     poses = np.asarray(part_poses, dtype=float)
-    com = (poses @ np.append(solid_centre_of_mass(part.mesh), 1.0))[:, :3]
-    dt = float(times[1] - times[0])
-    acc = np.zeros_like(com)
-    acc[1:-1] = (com[2:] - 2.0 * com[1:-1] + com[:-2]) / dt**2
+    acc, dt = _com_accelerations(part, poses, times)
     forces = part.mass * (acc - np.array([0.0, 0.0, -GRAVITY]))
     any_grasp = held[0][0]
     torques = turning_torques(part, any_grasp, poses[:, :3, :3] @ any_grasp.tool_in_part[:3, :3], dt)
     return _pair_load(part, held, poses[:, :3, :3], forces, torques)
+
+
+def _com_accelerations(part, part_poses: np.ndarray, times) -> tuple[np.ndarray, float]:
+    """World accelerations (M, 3) of the solid's centre of mass at uniformly spaced ``times``
+    (central differences; zero at both ends, where a timed segment is at rest) and the step (s)."""
+    com = (part_poses @ np.append(solid_centre_of_mass(part.mesh), 1.0))[:, :3]
+    dt = float(times[1] - times[0])
+    acc = np.zeros_like(com)
+    acc[1:-1] = (com[2:] - 2.0 * com[1:-1] + com[:-2]) / dt**2
+    return acc, dt
 
 
 def _pair_load(part, held, rotations: np.ndarray, forces: np.ndarray, torques: np.ndarray) -> float:

@@ -26,7 +26,6 @@ from pr2_assembly.robot import ArmKinematics
 from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
 from pr2_assembly.robot.base import planar_pose, torso_in_footprint
 from pr2_assembly.robot.gripper import offset_along_approach, open_width
-from pr2_assembly.scenes.grasp_holds import Hold
 
 PRE_GRASP_M = 0.09  # arm_planning's PRE_GRASP_DISTANCE_M: where the approach starts
 STATION_STANDOFF_M = 0.42  # base origin behind the edge: half the 0.67 m base, 5 cm, a margin
@@ -93,10 +92,6 @@ class ReachModel:
             self._gripper[key] = gripper_shapes_in_tool(width)
         return [fcl.CollisionObject(g, _transform(tool @ offset)) for g, offset in self._gripper[key]]
 
-    def works(self, side: str, part_pose: np.ndarray, grasp: Grasp, obstruction: Obstruction) -> bool:
-        """IK at the grasp and the pre-grasp, and the open gripper clear at both."""
-        return self.holds(Hold(((side, grasp),)), part_pose, obstruction)
-
     def _clear(self, part_pose: np.ndarray, grasp: Grasp, obstruction: Obstruction) -> bool:
         return not obstruction.hits(self.gripper_at(part_pose, grasp))
 
@@ -119,13 +114,13 @@ class ReachModel:
             for o in self._gripper_objects(pose, width)
         ]
 
-    def holds(self, hold, part_pose: np.ndarray, obstruction: Obstruction) -> bool:
+    def holds(self, hold, part_pose: np.ndarray, obstruction: Obstruction, torsos=None) -> bool:
         """Every arm of a :class:`.grasp_holds.Hold` reaches (IK at the grasp and the pre-grasp)
-        from one of :meth:`torsos`, its open gripper clear there, and a pair's two grippers miss
-        each other."""
+        from one of ``torsos`` (default :meth:`torsos`), its open gripper clear there, and a
+        pair's two grippers miss each other."""
         reached = any(  # the compiled IK first: cheaper than the gripper's collision check
             all(self._ik(torso_inv, side, part_pose, g) for side, g in hold.grasps)
-            for torso_inv in self.torsos(part_pose)
+            for torso_inv in (self.torsos(part_pose) if torsos is None else torsos)
         )
         if not reached or not all(self._clear(part_pose, g, obstruction) for _, g in hold.grasps):
             return False
@@ -137,7 +132,8 @@ class ReachModel:
 
     def working(self, part_pose: np.ndarray, holds, obstruction: Obstruction) -> list:
         """The holds of ``holds`` that work at ``part_pose`` (:meth:`holds`), in their order."""
-        return [h for h in holds if self.holds(h, part_pose, obstruction)]
+        torsos = self.torsos(part_pose)  # once a pose: a station reach builds dozens
+        return [h for h in holds if self.holds(h, part_pose, obstruction, torsos)]
 
 
 class StationReach(ReachModel):
@@ -146,7 +142,8 @@ class StationReach(ReachModel):
     A station stands square to an edge the part is within :data:`STATION_EDGE_REACH_M` of, its
     base origin :data:`STATION_STANDOFF_M` back from the edge (the PR2's base clear of the
     table), level with the part along the edge or :data:`STATION_LATERALS_M` to either side, at
-    the torso heights :data:`STATION_TORSO_M`: stations the base planner also samples. The
+    the torso heights :data:`STATION_TORSO_M` (as the base planner's stations square to a
+    surface stand, at the torso heights it tries). The
     start torso (``torso``) still orders a pair's hands.
 
     Parameters

@@ -93,7 +93,7 @@ def support_points(mesh: trimesh.Trimesh) -> np.ndarray:
     """(N, 3) points of the part as the task checker and the simulator see it (mesh frame):
     its vertices and the corners of its box pieces (:func:`pr2_assembly.model.shapes.decompose`
     takes a board with small chamfers for its box, whose corners stand out of the chamfers)."""
-    key = (hash(mesh), len(mesh.vertices))
+    key = (hash(mesh), len(mesh.vertices), len(mesh.faces))  # shapes.decompose's content key
     if key not in _SUPPORT:
         corners = [
             (piece.pose @ np.append((np.asarray(signs) * 2 - 1) * piece.extents / 2, 1.0))[:3]

@@ -181,9 +181,9 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach):
     """
     misses: dict[str, int] = {}
     found = False
+    middle = (0.6, 0.0) if reach.fixed_base else (surface.lower + surface.upper) / 2
     for yaw in YAWS:
         turned, proposals = rotation("z", yaw) @ turn, {}
-        middle = (0.6, 0.0) if reach.fixed_base else (surface.lower + surface.upper) / 2
         for xy in _assembly_positions(sources, turned, surface, middle):
             goals = assembled_goals(sources, turned, surface, xy)
             missing = _reaches_goals(reach, kept, parts, goals, base, proposals)
@@ -193,7 +193,7 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach):
             else:
                 misses[missing] = misses.get(missing, 0) + 1
     if found:
-        return
+        return  # the caller laid out none of the placements it took
     if not misses:
         raise PlacementError(f"the assembly does not fit on {surface.name} at any yaw")
     worst = max(misses, key=misses.get)
