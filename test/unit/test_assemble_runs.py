@@ -18,7 +18,7 @@ from conftest import ROOT, WORLDS
 from pr2_assembly.cli import assemble as cli
 from pr2_assembly.model import load_task
 from pr2_assembly.model.errors import ErrorCode
-from pr2_assembly.pipeline import InProcessBackend, OutputFolder, Settings, assemble, out_folder, stages
+from pr2_assembly.pipeline import InProcessBackend, OutputFolder, Settings, assemble, backend, out_folder
 
 
 def _main(out: Path, *extra: str, world: str = "three_blocks") -> int:
@@ -32,7 +32,7 @@ def no_planning(monkeypatch):
     def plan(*_args, **_kwargs):
         raise AssertionError("planning started")
 
-    monkeypatch.setattr(stages.task_planning, "plan", plan)
+    monkeypatch.setattr(backend.task_planning, "plan", plan)
 
 
 @pytest.mark.parametrize("where", ["under_a_file", "proc"])
@@ -96,9 +96,9 @@ class FlakyBackend(InProcessBackend):
         super().__init__(task)
         self.fail, self.calls, self.executed = fail, 0, 0
 
-    def plan_object_paths(self, steps, planner, seed, budget_s):
+    def plan_object_paths(self, task, steps, planner, seed, budget_s):
         self.calls += 1
-        result = super().plan_object_paths(steps, planner, seed, budget_s)
+        result = super().plan_object_paths(task, steps, planner, seed, budget_s)
         if self.fail == "object" and self.calls == 1:
             message = f"{steps[2].part}: no path (test)"
             return replace(result, success=False, message=message, error_code=ErrorCode.NO_PATH,

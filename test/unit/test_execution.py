@@ -24,7 +24,7 @@ from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.geometry import translation
 from pr2_assembly.model.shapes import box_mesh
-from pr2_assembly.pipeline.stages import InProcessBackend, Settings, assemble
+from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
 from pr2_assembly.robot import arm_collision as ac
 from pr2_assembly.robot.gripper import gripper_poses_in_torso, open_width, torso_pose
 from pr2_assembly.robot.kinematics import ArmKinematics

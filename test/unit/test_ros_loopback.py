@@ -47,16 +47,18 @@ class LoopbackBackend(InProcessBackend):
         )
         return msg_to_base_plan(_wire(answer(_wire(PlanBaseRequest(**fields)))), self.task)
 
-    def plan_object_paths(self, steps, planner, seed, budget_s, task=None):
-        fields = planner_calls.object_request(self.task, "", steps, planner, seed, budget_s, task)
+    def plan_object_paths(self, task, steps, planner, seed, budget_s):
+        seen = None if task is self.task else task  # as RosBackend sends it
+        fields = planner_calls.object_request(self.task, "", steps, planner, seed, budget_s, seen)
         settings = object_planner_node.Settings()
         answer = service_handler(PlanObjectPathsResponse)(
             lambda r: planner_calls.answer_object_paths(self.task, r, settings, PlanObjectPathsResponse)[0]
         )
         return planner_calls.object_plan(_wire(answer(_wire(PlanObjectPathsRequest(**fields)))))
 
-    def plan_arm_motion(self, steps, paths, seed, vel, acc, task=None, **options):
-        fields = planner_calls.arm_request(self.task, "", steps, paths, seed, (vel, acc), task, **options)
+    def plan_arm_motion(self, task, steps, paths, seed, vel, acc, **options):
+        seen = None if task is self.task else task
+        fields = planner_calls.arm_request(self.task, "", steps, paths, seed, (vel, acc), seen, **options)
         settings = arm_planner_node.Settings()
         answer = service_handler(PlanArmMotionResponse)(
             lambda r: planner_calls.answer_arm_motion(self.task, r, settings, PlanArmMotionResponse)[0]

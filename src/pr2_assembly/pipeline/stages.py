@@ -1,9 +1,9 @@
-"""The three planning stages plus execution, behind a small backend interface.
+"""The orchestration: the planning stages plus execution, through a :class:`~.backend.Backend`.
 
-:class:`InProcessBackend` calls the library directly (no ROS master);
-``pr2_assembly.ros.ros_backend.RosBackend`` calls the planner services and the simulator node.
 :func:`assemble` runs the stages with retries (another seed means other paths and other
-grasp/arm choices downstream), executes step by step, and returns an :class:`AssemblyReport`.
+grasp/arm choices downstream), executes step by step, and returns an
+:class:`~.report.AssemblyReport`. The backends are in :mod:`.backend` (in process) and
+``pr2_assembly.ros.ros_backend`` (the ROS graph); the report types in :mod:`.report`.
 """
 
 from __future__ import annotations
@@ -12,20 +12,18 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pr2_assembly import arm_planning, base_planning, object_planning, task_planning
-from pr2_assembly.arm_planning import ArmPlan, StepMotion
 from pr2_assembly.model import Task
-from pr2_assembly.model.errors import AssemblyError, ErrorCode, NodeLostError, RequestError
+from pr2_assembly.model.errors import ErrorCode, NodeLostError, RequestError
 from pr2_assembly.model.geometry import pose_error
-from pr2_assembly.model.plan_types import ObjectPlan, TaskPlan
 from pr2_assembly.pipeline import stations
+from pr2_assembly.pipeline.backend import Backend
+from pr2_assembly.pipeline.report import AssemblyReport, StepReport, error_text, rounded_error
 
 log = logging.getLogger(__name__)
-STAGES = ("task", "base", "object", "arm", "sim")
 
 
 @dataclass(frozen=True)
@@ -50,131 +48,6 @@ class Settings:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):  # checked before anything runs
                 raise RequestError(f"{name}: expected a positive tolerance, got {value}")
-
-
-@dataclass
-class StepReport:
-    """What happened to one step (errors against the step's target after it was executed)."""
-
-    part: str
-    stage: str
-    planned: bool = False
-    executed: bool = False
-    arm: str = ""
-    slipped: bool = False
-    position_error_m: float | None = None
-    orientation_error_rad: float | None = None
-    message: str = ""
-    fastened_to: tuple[str, ...] = ()  # parts the simulator fixed this one to (connections)
-    base_move: dict | None = None  # the drive and torso change made before this step
-
-
-@dataclass
-class AssemblyReport:
-    """The run's outcome; :meth:`as_dict` is the report.json content.
-
-    ``steps`` are the last attempt's; ``attempts`` has one entry per attempt (see
-    :func:`attempt_entry`). ``run_id`` pairs the report with the run's plan.json.
-    """
-
-    task: str
-    seed: int
-    run_id: str = ""
-    success: bool = False
-    message: str = ""
-    error_code: int = 0
-    order: list = field(default_factory=list)
-    steps: list = field(default_factory=list)
-    timings_s: dict = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
-    retries: int = 0
-    final: list = field(default_factory=list)
-    attempts: list = field(default_factory=list)
-    base: dict = field(default_factory=dict)
-    task_plan: TaskPlan | None = None
-    base_plan: object = None
-    object_plan: ObjectPlan | None = None
-    arm_plan: ArmPlan | None = None
-
-    def as_dict(self) -> dict:
-        keys = ("run_id", "task", "seed", "success", "message", "error_code", "order", "retries", "final")
-        keys += ("base",)
-        out = {k: getattr(self, k) for k in keys}
-        out["steps"] = [vars(s) for s in self.steps]
-        out["attempts"] = list(self.attempts)
-        out["timings_s"] = {k: round(v, 3) for k, v in self.timings_s.items()}
-        return out
-
-
-class InProcessBackend:
-    """Planners and simulator called in this process (no ROS)."""
-
-    def __init__(self, task: Task):
-        self.task = task
-        self.sim = None
-
-    def plan_task(self, method: str) -> TaskPlan:
-        return task_planning.plan(self.task, method=method)
-
-    def plan_base(self, steps, seed: int, budget_s: float):
-        return base_planning.plan(self.task, steps, seed=seed, time_budget_s=budget_s)
-
-    def plan_object_paths(self, steps, planner: str, seed: int, budget_s: float, task=None) -> ObjectPlan:
-        task = task or self.task  # a station's view of the task (pipeline.stations)
-        return object_planning.plan(task, steps, planner=planner, time_budget_s=budget_s, seed=seed)
-
-    def plan_arm_motion(
-        self, steps, paths, seed: int, vel: float, acc: float, task=None, **options
-    ) -> ArmPlan:
-        """``options``: ``held``, ``hold_last``, ``start_q`` of :func:`arm_planning.plan`."""
-        return arm_planning.plan(
-            task or self.task,
-            steps,
-            paths,
-            seed=seed,
-            velocity_scaling=vel,
-            acceleration_scaling=acc,
-            **options,
-        )
-
-    def execute_base(self, request) -> tuple[bool, str, np.ndarray]:
-        """Drive the base and torso; the base poses (M, 3) it went through."""
-        try:
-            result, track = self.sim.execute_base(request)
-        except AssemblyError as exc:
-            return False, f"base: rejected by the simulator: {exc}", np.zeros((0, 3))
-        return result.success, result.message, track
-
-    def reset(self) -> None:
-        from pr2_assembly.simulation import Simulation
-
-        self.sim = Simulation(self.task) if self.sim is None else self.sim
-        self.sim.reset()
-
-    def execute_motion(self, motion: StepMotion) -> tuple[bool, str, tuple[str, ...]]:
-        """Run a step's segments in order: gripper commands, then the trajectory of its arms."""
-        try:
-            for segment in motion.segments:
-                for command in segment.gripper:
-                    self.sim.command_gripper(command.side, command.position_m, command.max_effort_n)
-                if segment.trajectory is not None:
-                    result = self.sim.execute_many(list(segment.per_arm().values()))
-                    if not result.success:
-                        return False, f"{segment.kind}: {result.message}", result.slipped_parts
-        except AssemblyError as exc:  # the simulator refused a command (e.g. the arm is off its path)
-            return False, f"{segment.kind}: rejected by the simulator: {exc}", ()
-        return True, "executed", ()
-
-    def settle(self) -> None:
-        self.sim.run_until_settled()
-
-    def fastened_to(self, part: str) -> tuple[str, ...]:
-        return self.sim.fastened.get(part, ())
-
-    def part_poses(self) -> dict:
-        return self.sim.part_poses()
-
-    def evaluate(self, position_tolerance_m: float, orientation_tolerance_rad: float) -> list:
-        return [vars(r) for r in self.sim.evaluate(position_tolerance_m, orientation_tolerance_rad)]
 
 
 def _timed(report: AssemblyReport, stage: str, call: Callable):
@@ -233,11 +106,11 @@ def _execute(backend, report: AssemblyReport, steps, progress, on_step) -> None:
         step_report.executed, step_report.message = ok, message
         step_report.slipped = step.part in slipped
         step_report.fastened_to = tuple(backend.fastened_to(step.part))
-        step_report.position_error_m, step_report.orientation_error_rad = round(pos, 5), round(rot, 5)
+        step_report.position_error_m, step_report.orientation_error_rad = rounded_error(pos, rot)
         elapsed = time.perf_counter() - started
         progress(
             f"[{k}/{len(steps)}] {step.part} ({step.stage}, {step_report.arm}): {message}, "
-            f"error {pos * 1000:.1f} mm / {np.degrees(rot):.2f} deg, {elapsed:.1f} s"
+            f"error {error_text(pos, rot)}, {elapsed:.1f} s"
         )
         if on_step:
             station = report.base_plan.stations[k - 1] if report.base_plan is not None else None
@@ -250,7 +123,7 @@ def _execute(backend, report: AssemblyReport, steps, progress, on_step) -> None:
 def assemble(
     task: Task,
     settings: Settings,
-    backend,
+    backend: Backend,
     progress: Callable = log.info,
     on_step: Callable | None = None,
     report: AssemblyReport | None = None,

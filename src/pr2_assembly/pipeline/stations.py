@@ -139,7 +139,8 @@ def plan_motion(backend, report, settings, steps, seed: int, progress, timed) ->
     for first, end in groups(base) if base is not None else [(0, len(steps))]:
         base = report.base_plan  # a drive holding a part (and its place) may have been planned again
         steps = list(base.steps) if base is not None and base.steps else steps
-        task = _task_at(backend.task, base, steps, first, end) if base is not None and base.moves else None
+        moves = base is not None and base.moves  # without a move every step sees the task as loaded
+        task = _task_at(backend.task, base, steps, first, end) if moves else backend.task
         options = _arm_options(base, first, end, arms)
         if not _plan_group(
             backend, report, settings, steps[first:end], seed, task, objects, arms, progress, timed, options
@@ -215,18 +216,17 @@ def _held_drive_for(backend, report, k: int, arm_plan, seed: int, settings) -> b
 def _plan_group(
     backend, report, settings, group, seed, task, objects, arms, progress, timed, options
 ) -> bool:
-    """Object and arm planning of one station's steps; appends the plans, returns their success."""
-    extra = {"task": task} if task is not None else {}
+    """Object and arm planning of one station's steps on ``task`` (the task seen from the
+    station); appends the plans, returns their success."""
     budget = settings.object_time_budget_s
-    plan = timed("object", lambda: backend.plan_object_paths(group, settings.planner, seed, budget, **extra))
+    plan = timed("object", lambda: backend.plan_object_paths(task, group, settings.planner, seed, budget))
     objects.append(plan)
     progress(f"object planning (seed {seed}): {plan.message}")
     if not plan.success or settings.stop_after == "object":
         report.object_plan = merge_object_plans(objects)
         return plan.success
     vel, acc = settings.velocity_scaling, settings.acceleration_scaling
-    extra.update(options)
-    motion = timed("arm", lambda: backend.plan_arm_motion(group, plan.paths, seed, vel, acc, **extra))
+    motion = timed("arm", lambda: backend.plan_arm_motion(task, group, plan.paths, seed, vel, acc, **options))
     arms.append(motion)
     progress(f"arm planning (seed {seed}): {motion.message}")
     if not motion.success:

@@ -128,9 +128,11 @@ class RosBackend:
         response = call_service(self.proxies["/task_planner/plan_base"], BASE_CALL_S, **request)
         return msg_to_base_plan(response, self.task)
 
-    def plan_object_paths(self, steps, planner: str, seed: int, budget_s: float, task=None) -> ObjectPlan:
-        """``task``: a station's view of this task (``pipeline.stations``), None for the task as loaded."""
-        request = planner_calls.object_request(self.task, self.task_dir, steps, planner, seed, budget_s, task)
+    def plan_object_paths(self, task, steps, planner: str, seed: int, budget_s: float) -> ObjectPlan:
+        """``task``: a station's view of this task (``pipeline.stations``), or :attr:`task` itself."""
+        request = planner_calls.object_request(
+            self.task, self.task_dir, steps, planner, seed, budget_s, self._station(task)
+        )
         proxy = self.proxies["/object_planner/plan_object_paths"]
         plan = planner_calls.object_plan(call_service(proxy, planner_timeout(budget_s), **request))
         if plan.paths:
@@ -138,16 +140,24 @@ class RosBackend:
         return plan
 
     def plan_arm_motion(
-        self, steps, paths, seed: int, vel: float, acc: float, task=None, **options
-    ) -> ArmPlan:
-        """``task``: a station's view; ``options``: ``held`` (side -> Grasp) with ``start_q`` (joint
-        -> rad): the first step's part is in hand; ``hold_last``: the last step ends holding its part."""
+        self, task, steps, paths, seed: int, vel: float, acc: float, *, held=None, start_q=None,
+        hold_last: bool = False,
+    ) -> ArmPlan:  # fmt: skip
+        """``task``: as for :meth:`plan_object_paths`; ``held`` (side -> Grasp) with ``start_q``
+        (joint -> rad): the first step's part is in hand; ``hold_last``: the last step ends
+        holding its part."""
         budget = float(rospy.get_param("/arm_planner/call_budget_s", CALL_BUDGET_S))
+        options = {"held": held, "start_q": start_q, "hold_last": hold_last}
         request = planner_calls.arm_request(
-            self.task, self.task_dir, steps, paths, seed, (vel, acc), task, **options
+            self.task, self.task_dir, steps, paths, seed, (vel, acc), self._station(task), **options
         )
         proxy = self.proxies["/arm_planner/plan_arm_motion"]
         return planner_calls.arm_plan(call_service(proxy, planner_timeout(budget), **request))
+
+    def _station(self, task):
+        """The view to send: None (an empty StationView, the node plans the task as it loads it
+        from ``task_dir``) for the task itself, else the station's view."""
+        return None if task is self.task else task
 
     # ------------------------------------------------------------------ execution
     def _sim(self, service: str, **request):

@@ -1,0 +1,148 @@
+"""The backend contract of the pipeline, and the backend that calls the library in process.
+
+:func:`pr2_assembly.pipeline.stages.assemble` talks to planners and a simulator only through a
+:class:`Backend`: four planning calls and seven execution calls. :class:`InProcessBackend`
+calls the library directly (no ROS master); ``pr2_assembly.ros.ros_backend.RosBackend`` calls
+the planner nodes' services and the simulator node. Both satisfy the Protocol structurally
+(``test_backend_contract.py`` calls every method on both and compares their signatures).
+
+Planning a station's steps takes the task *as seen from that station* (``pipeline.stations``:
+its robot setup, the parts where earlier steps left them); the caller always passes it, and a
+task without base moves passes the backend's own ``task``.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from pr2_assembly import arm_planning, base_planning, object_planning, task_planning
+from pr2_assembly.arm_planning import ArmPlan, StepMotion
+from pr2_assembly.model import Task
+from pr2_assembly.model.errors import AssemblyError
+from pr2_assembly.model.plan_types import ObjectPlan, TaskPlan
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """What the pipeline needs from planners and a simulator.
+
+    Expected failures come back as results (``success`` False, a message, an error code); a
+    node that is gone raises :class:`pr2_assembly.model.errors.NodeLostError`.
+    """
+
+    task: Task  # the task as loaded from its folder
+
+    def plan_task(self, method: str) -> TaskPlan:
+        """The order of moves (``method``: ``heuristic`` or ``verified``)."""
+
+    def plan_base(self, steps, seed: int, budget_s: float):
+        """A BasePlan: a station per step and the drives between (``budget_s``: OMPL s a drive)."""
+
+    def plan_object_paths(self, task: Task, steps, planner: str, seed: int, budget_s: float) -> ObjectPlan:
+        """Part paths for ``steps`` of ``task`` (a station's view of :attr:`task`, or it)."""
+
+    def plan_arm_motion(
+        self, task: Task, steps, paths, seed: int, vel: float, acc: float, *, held=None, start_q=None,
+        hold_last: bool = False,
+    ) -> ArmPlan:  # fmt: skip
+        """Arm motions along ``paths``; ``held`` (side -> Grasp) with ``start_q`` (joint -> rad):
+        the first step's part is in hand; ``hold_last``: the last step ends holding its part."""
+
+    def reset(self) -> None:
+        """Put the simulated world back to the task's initial state."""
+
+    def execute_base(self, request) -> tuple[bool, str, np.ndarray]:
+        """Drive the base and torso (``stations.BaseRequest``); (ok, message, base poses (M, 3))."""
+
+    def execute_motion(self, motion: StepMotion) -> tuple[bool, str, tuple[str, ...]]:
+        """Run a step's segments; (ok, message, the parts that slipped)."""
+
+    def settle(self) -> None:
+        """Let the parts come to rest (at most 2 s of simulated time)."""
+
+    def fastened_to(self, part: str) -> tuple[str, ...]:
+        """The parts the simulator fixed ``part`` to."""
+
+    def part_poses(self) -> dict:
+        """Part name -> 4x4 pose in the world frame (m)."""
+
+    def evaluate(self, position_tolerance_m: float, orientation_tolerance_rad: float) -> list:
+        """One dict a part: part, position_error_m, orientation_error_rad, slipped, fell, success."""
+
+
+def _arm_options(held, start_q, hold_last: bool) -> dict:
+    """The keywords :func:`arm_planning.plan` gets (only those given, so its defaults hold)."""
+    options = {"held": held, "start_q": start_q} if held else {}
+    return {**options, "hold_last": True} if hold_last else options
+
+
+class InProcessBackend:
+    """Planners and simulator called in this process (no ROS)."""
+
+    def __init__(self, task: Task):
+        self.task = task
+        self.sim = None
+
+    def plan_task(self, method: str) -> TaskPlan:
+        return task_planning.plan(self.task, method=method)
+
+    def plan_base(self, steps, seed: int, budget_s: float):
+        return base_planning.plan(self.task, steps, seed=seed, time_budget_s=budget_s)
+
+    def plan_object_paths(self, task: Task, steps, planner: str, seed: int, budget_s: float) -> ObjectPlan:
+        return object_planning.plan(task, steps, planner=planner, time_budget_s=budget_s, seed=seed)
+
+    def plan_arm_motion(
+        self, task: Task, steps, paths, seed: int, vel: float, acc: float, *, held=None, start_q=None,
+        hold_last: bool = False,
+    ) -> ArmPlan:  # fmt: skip
+        return arm_planning.plan(
+            task,
+            steps,
+            paths,
+            seed=seed,
+            velocity_scaling=vel,
+            acceleration_scaling=acc,
+            **_arm_options(held, start_q, hold_last),
+        )
+
+    def execute_base(self, request) -> tuple[bool, str, np.ndarray]:
+        try:
+            result, track = self.sim.execute_base(request)
+        except AssemblyError as exc:
+            return False, f"base: rejected by the simulator: {exc}", np.zeros((0, 3))
+        return result.success, result.message, track
+
+    def reset(self) -> None:
+        from pr2_assembly.simulation import Simulation
+
+        self.sim = Simulation(self.task) if self.sim is None else self.sim
+        self.sim.reset()
+
+    def execute_motion(self, motion: StepMotion) -> tuple[bool, str, tuple[str, ...]]:
+        """Each segment: its gripper commands, then the trajectory of its arms."""
+        try:
+            for segment in motion.segments:
+                for command in segment.gripper:
+                    self.sim.command_gripper(command.side, command.position_m, command.max_effort_n)
+                if segment.trajectory is not None:
+                    result = self.sim.execute_many(list(segment.per_arm().values()))
+                    if not result.success:
+                        return False, f"{segment.kind}: {result.message}", result.slipped_parts
+        except AssemblyError as exc:  # the simulator refused a command (e.g. the arm is off its path)
+            return False, f"{segment.kind}: rejected by the simulator: {exc}", ()
+        return True, "executed", ()
+
+    def settle(self) -> None:
+        self.sim.run_until_settled()
+
+    def fastened_to(self, part: str) -> tuple[str, ...]:
+        return self.sim.fastened.get(part, ())
+
+    def part_poses(self) -> dict:
+        return self.sim.part_poses()
+
+    def evaluate(self, position_tolerance_m: float, orientation_tolerance_rad: float) -> list:
+        return [vars(r) for r in self.sim.evaluate(position_tolerance_m, orientation_tolerance_rad)]
