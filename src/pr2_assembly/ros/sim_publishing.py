@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
 import rospy
 import tf2_ros
@@ -12,29 +15,41 @@ from visualization_msgs.msg import MarkerArray
 from pr2_assembly.model import frames
 from pr2_assembly.ros.conversions import transform_stamped
 from pr2_assembly.ros.markers import goal_markers, mesh_marker, part_color, task_markers
+from pr2_assembly.ros.sim_clock import SimClock
 
-_OWN_CLOCK = [False]
 
+@dataclass
+class PublishThrottle:
+    """How often the physics thread publishes: at most once every ``min_interval_s`` of wall
+    time (at 10x real time, 25 Hz of sim time were 250 messages a wall second to every node on
+    sim time), and with the joint states and part frames only while someone listens to /tf,
+    else one publication in ``rate_hz / unwatched_rate_hz`` (nobody reads them then)."""
 
-def own_clock() -> None:
-    """Stop this node hearing its own /clock: it is the clock's source and sets its rospy time
-    where it publishes (:meth:`SimPublisher.publish`), as gazebo_ros does in roscpp. Each message
-    it heard back cost a socket read, a deserialisation and a wake-up of every thread sleeping
-    on rospy time, on the physics thread's GIL (a sixth of the node's CPU in a profile)."""
-    from rospy.impl import simtime
+    rate_hz: float
+    unwatched_rate_hz: float
+    min_interval_s: float
+    published_at: float = -math.inf  # wall s (time.monotonic) of the last publication
+    count: int = 0  # publications so far
 
-    subscriber = getattr(simtime, "_clock_sub", None)
-    if subscriber is not None:  # /use_sim_time is set (else rospy runs on the wall clock)
-        subscriber.unregister()
-        simtime._clock_sub = None
-        _OWN_CLOCK[0] = True
+    def due(self, now_s: float) -> bool:
+        """Whether to publish at wall time ``now_s`` (s); counts the publication when it is."""
+        if now_s - self.published_at < self.min_interval_s:
+            return False
+        self.published_at, self.count = now_s, self.count + 1
+        return True
+
+    def with_state(self, watched: bool) -> bool:
+        """Whether the publication just counted carries joint states and part frames."""
+        every = max(1, round(self.rate_hz / max(self.unwatched_rate_hz, 1e-3)))
+        return watched or self.count % every == 0
 
 
 class SimPublisher:
-    """Publishes the simulation state stamped with sim time."""
+    """Publishes the simulation state stamped with sim time (``clock``: this node's, which
+    :meth:`publish` sets where it sends /clock)."""
 
-    def __init__(self, task):
-        self.task = task
+    def __init__(self, task, clock: SimClock):
+        self.task, self.own_clock = task, clock
         self.clock = rospy.Publisher("/clock", Clock, queue_size=10)
         self.joints = rospy.Publisher("/joint_states", JointState, queue_size=10)
         self.tf = tf2_ros.TransformBroadcaster()
@@ -67,8 +82,7 @@ class SimPublisher:
         sim = node.sim
         stamp = rospy.Time.from_sec(node.now_s())
         self.clock.publish(Clock(clock=stamp))
-        if _OWN_CLOCK[0]:
-            rospy.rostime._set_rostime(stamp)  # the clock source sets its own time (own_clock)
+        self.own_clock.set(stamp)  # the clock's source sets its own time (it does not hear /clock)
         if not state:
             return
         positions = sim.joint_positions()

@@ -13,7 +13,6 @@ All ODE access happens on one physics thread; handlers hand it jobs and wait.
 
 from __future__ import annotations
 
-import math
 import queue
 import threading
 import time
@@ -27,7 +26,8 @@ from pr2_assembly.model import load_task, resolve_task_folder
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
 from pr2_assembly.ros import sim_services
 from pr2_assembly.ros.node_utils import bridge_logging, settings_from_params
-from pr2_assembly.ros.sim_publishing import SimPublisher, own_clock
+from pr2_assembly.ros.sim_clock import SimClock
+from pr2_assembly.ros.sim_publishing import PublishThrottle, SimPublisher
 from pr2_assembly.ros.sim_services import Job
 from pr2_assembly.simulation import SimSettings, Simulation
 
@@ -70,15 +70,16 @@ class JobQueue(queue.Queue):
 
 
 class SimulatorNode:
-    def __init__(self, settings: Settings):
+    def __init__(self, settings: Settings, clock: SimClock):
         self.settings = settings
         self.task = load_task(resolve_task_folder(settings.task))
         limits = {k: getattr(settings, k) for k in ("max_trajectory_duration_s", "max_trajectory_points")}
         self.sim = Simulation(self.task, SimSettings(**limits))
         self.sim.observer_period_s = 1.0 / settings.publish_rate_hz
-        self.publisher = SimPublisher(self.task)
+        self.publisher = SimPublisher(self.task, clock)
         self.sim.observer = self._observe
-        self._observed, self._published_at = 0, -math.inf
+        rates = (settings.publish_rate_hz, settings.unwatched_rate_hz, settings.min_publish_interval_s)
+        self.throttle = PublishThrottle(*rates)
         self.jobs = JobQueue()
         self.trajectories: list[Job] = []  # goals waiting for their start time
         self.clock_offset_s = 0.0
@@ -159,14 +160,10 @@ class SimulatorNode:
     def _observe(self, _sim) -> None:
         if self.settings.real_time_factor > 0:
             self._pace(self.settings.real_time_factor)
-        now = time.monotonic()
-        if now - self._published_at < self.settings.min_publish_interval_s:
+        if not self.throttle.due(time.monotonic()):
             return  # running faster than real time: nobody needs more than this many a wall second
-        self._published_at = now
-        self._observed += 1
-        every = max(1, round(self.settings.publish_rate_hz / max(self.settings.unwatched_rate_hz, 1e-3)))
         watched = self.publisher.tf.pub_tf.get_num_connections() > 0
-        self.publisher.publish(self, state=watched or self._observed % every == 0)
+        self.publisher.publish(self, state=self.throttle.with_state(watched))
 
     def _pace(self, factor: float) -> None:
         ahead = (self.sim.time_s - self._sim_start) / factor - (time.monotonic() - self._wall_start)
@@ -213,9 +210,9 @@ class SimulatorNode:
 
 def main() -> int:
     rospy.init_node("simulator")
-    own_clock()
+    clock = SimClock.take_over()  # before anything sleeps on rospy time
     bridge_logging()
-    node = SimulatorNode(settings_from_params(Settings))
+    node = SimulatorNode(settings_from_params(Settings), clock)
     rospy.loginfo("simulator: %s ready (%d parts)", node.task.name, len(node.task.parts))
     rospy.spin()
     return 0
