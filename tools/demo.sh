@@ -27,11 +27,11 @@ python - "$out/report.json" "$out/plan.json" <<'PY'
 import json, sys
 report, plan = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
 print(f"demo: {report['task']}: {'SUCCESS' if report['success'] else 'FAILED'}: {report['message']}")
-# trajectory time only (no gripper waits, no settling): a lower bound of the physics' speed
+# arm trajectory time only (as arm planning's message names it: no gripper actions, no settling)
 motion_s = sum(s["times"][-1] for m in plan["motions"] for s in m["segments"] if s.get("times"))
 sim_s = report["timings_s"].get("sim", 0.0)
 if sim_s > 0:
-    print(f"demo: simulated {motion_s:.1f} s of trajectories in {sim_s:.1f} s: {motion_s / sim_s:.1f}x real time")
+    print(f"demo: simulated {motion_s:.1f} s of arm trajectories in {sim_s:.1f} s: {motion_s / sim_s:.1f}x real time")
 sys.exit(0 if report["success"] else 1)
 PY
 ls "$out/images" | sed 's/^/demo: image /'

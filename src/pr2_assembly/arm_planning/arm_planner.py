@@ -357,12 +357,21 @@ def _finish(planner: _Planner, motions: list, started: float, holding=()) -> Arm
             planner.q[side] = home(side)
     final = {n: float(v) for s in ARMS for n, v in zip(arm_joint_names(s), planner.q[s])}
     elapsed = time.monotonic() - started
-    motion_s = sum(m.duration_s for m in motions)
-    message = f"{len(motions)} step motion(s), {motion_s:.1f} s of motion, planned in {elapsed:.1f} s"
+    message = f"{len(motions)} step motion(s), {_motion_text(motions)}, planned in {elapsed:.1f} s"
     _log_summary(motions)
     return ArmPlan(
         True, message, ErrorCode.SUCCESS, tuple(motions), planning_time_s=elapsed, final_positions=final
     )
+
+
+def _motion_text(motions) -> str:
+    """``"58.9 s of motion (48.9 s of arm trajectories, 10 gripper actions)"``: the arms' share is
+    what a simulator runs as trajectories; a gripper action counts its planned time."""
+    segments = [seg for m in motions for seg in m.segments]
+    arm_s = sum(seg.duration_s for seg in segments if seg.trajectory is not None)
+    grips = sum(1 for seg in segments if seg.trajectory is None)
+    total_s = sum(m.duration_s for m in motions)
+    return f"{total_s:.1f} s of motion ({arm_s:.1f} s of arm trajectories, {grips} gripper actions)"
 
 
 def _log_summary(motions) -> None:

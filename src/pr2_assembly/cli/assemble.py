@@ -30,6 +30,7 @@ from pr2_assembly.pipeline import (
     OutputFolder,
     Settings,
     assemble,
+    error_mm_deg,
     plan_dict,
 )
 
@@ -141,7 +142,7 @@ def _summary(report) -> str:
         err = (
             ""
             if s.position_error_m is None
-            else f"{s.position_error_m * 1000:7.1f} {s.orientation_error_rad * 57.2958:7.2f}"
+            else "{:7.1f} {:7.2f}".format(*error_mm_deg(s.position_error_m, s.orientation_error_rad))
         )
         lines.append(
             f"{s.part:18s} {s.stage:8s} {s.arm:11s} {s.executed!s:8s} {s.slipped!s:7s} {err}{_base(s)}"
@@ -206,7 +207,7 @@ def run(args) -> int:
 
 def _assemble(args, task, settings: Settings, folder: OutputFolder, report: AssemblyReport, say) -> int:
     backend = _backend(args, task)
-    say(f"task {task.name}: {len(task.parts)} parts, backend {type(backend).__name__}, seed {args.seed}")
+    say(f"task {task.name}: {_parts_text(task)}, backend {type(backend).__name__}, seed {args.seed}")
     images = _step_images(args, settings, task, folder.path, backend)
     try:
         report = assemble(
@@ -223,6 +224,15 @@ def _assemble(args, task, settings: Settings, folder: OutputFolder, report: Asse
     print(_summary(report))
     print(f"wrote {written}")
     return 0 if report.success else 1
+
+
+def _parts_text(task) -> str:
+    """``"6 parts (pedestal already at its goal: it stays put)"``: why the plan has fewer steps."""
+    still = [p.name for p in task.parts if not p.needs_move]
+    if not still:
+        return f"{len(task.parts)} parts"
+    where = "its goal: it stays" if len(still) == 1 else "their goals: they stay"
+    return f"{len(task.parts)} parts ({', '.join(still)} already at {where} put)"
 
 
 def _interrupted(folder: OutputFolder, report: AssemblyReport) -> int:
