@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from conftest import NEAR_SINGULAR_Q, NEAR_SINGULAR_STEP
 
+from pr2_assembly import object_planning, task_planning
 from pr2_assembly.arm_planning import arm_planner
 from pr2_assembly.arm_planning.arm_paths import densify_path
 from pr2_assembly.arm_planning.arm_types import DEFAULT_MAX_JOINT_STEP_RAD
@@ -194,15 +195,11 @@ def test_long_board_uses_both_arms():
 
 
 def _pipeline(world):
-    task_planner = pytest.importorskip("pr2_assembly.task_planning.task_planner")
-    object_planner = pytest.importorskip("pr2_assembly.object_planning.object_planner")
     task = load_task(WORLDS / world)
-    task_plan = task_planner.plan(task)
-    if not task_plan.success:
-        pytest.skip(f"task planner: {task_plan.message}")
-    object_plan = object_planner.plan(task, task_plan.steps, time_budget_s=20.0, seed=0)
-    if not object_plan.success:
-        pytest.skip(f"object planner: {object_plan.message}")
+    task_plan = task_planning.plan(task)
+    assert task_plan.success, f"task planner: {task_plan.message}"
+    object_plan = object_planning.plan(task, task_plan.steps, time_budget_s=20.0, seed=0)
+    assert object_plan.success, f"object planner: {object_plan.message}"
     return task, task_plan.steps, object_plan.paths
 
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from conftest import FIXED_BASE_WORLD_NAMES, WORLDS
 
+from pr2_assembly import task_planning
 from pr2_assembly.bench.bench_object import simple_steps, summary_line
 from pr2_assembly.model import Obstacle, load_task, msl_format
 from pr2_assembly.model.errors import ErrorCode, RequestError
@@ -122,9 +123,8 @@ def test_every_world_gets_paths_that_pass_an_independent_recheck(world_plans, na
 
 def test_the_task_planners_bookshelf_order_plans_too():
     """The task planner puts the top on before the shelves, which then slide into a closed frame."""
-    task_planner = pytest.importorskip("pr2_assembly.task_planning.task_planner")
     task = load_task(WORLDS / "bookshelf")
-    task_plan = task_planner.plan(task)
+    task_plan = task_planning.plan(task)
     assert task_plan.success, task_plan.message
     result = object_planner.plan(task, task_plan.steps, seed=2, time_budget_s=20.0)
     assert_paths_recheck(task, task_plan.steps, result)

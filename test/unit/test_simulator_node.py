@@ -22,7 +22,8 @@ def test_the_physics_thread_ends_quietly_when_shutdown_closes_its_topics(monkeyp
     """rospy closes the publishers under a physics step: the thread ends, no traceback."""
     flags = iter([False, True])  # running at the loop's check, shutting down when the step fails
     monkeypatch.setattr(rospy, "is_shutdown", lambda: next(flags))
-    _node_whose_publishers_closed()._physics_loop()
+    assert _node_whose_publishers_closed()._physics_loop() is None  # returned: no error escaped
+    assert next(flags, "both read") == "both read"  # it stepped once, then saw the shutdown
 
 
 def test_a_closed_topic_while_running_is_an_error(monkeypatch):
