@@ -53,6 +53,14 @@ def parse_args(argv):
     parser.add_argument("--position-tolerance", type=float, default=0.01, help="m (default 0.01)")
     parser.add_argument("--orientation-tolerance", type=float, default=3.0, help="degrees (default 3)")
     parser.add_argument(
+        "--inject",
+        default="",
+        help="faults on purpose, comma-separated: slip@STEP, drop@STEP, push@STEP[:N], offset@STEP:MM",
+    )
+    parser.add_argument(
+        "--max-recoveries", type=int, default=3, help="replans from the simulated state per run (default 3)"
+    )
+    parser.add_argument(
         "--ros", action="store_true", help="require the ROS graph (planner services, simulator)"
     )
     return parser.parse_args([a for a in argv if not a.startswith("__")])  # roslaunch adds __name:= etc.
@@ -169,11 +177,22 @@ def _check(args) -> None:
         value = getattr(args, name)
         if not (math.isfinite(value) and value > 0):
             raise RequestError(f"--{name.replace('_', '-')}: expected a positive number, got {value}")
+    if args.max_recoveries < 0:
+        raise RequestError(f"--max-recoveries: expected 0 or more, got {args.max_recoveries}")
     if args.attempts < 1:
         raise RequestError(f"--attempts: expected at least 1, got {args.attempts}")
     budget = args.object_budget
     if not (math.isfinite(budget) and budget > 0):
         raise RequestError(f"--object-budget: expected a positive number of seconds, got {budget}")
+
+
+def _faults(text: str) -> tuple:
+    """``--inject``'s faults (checked before anything runs; the simulator is imported only then)."""
+    if not text:
+        return ()
+    from pr2_assembly.simulation import parse_faults
+
+    return parse_faults(text)
 
 
 def run(args) -> int:
@@ -194,6 +213,8 @@ def run(args) -> int:
         attempts=args.attempts,
         position_tolerance_m=args.position_tolerance,
         orientation_tolerance_rad=math.radians(args.orientation_tolerance),
+        max_recoveries=args.max_recoveries,
+        faults=_faults(args.inject),
     )
     with OutputFolder(out) as folder:  # before any work: a bad or busy --out fails here
         report = AssemblyReport(task=task.name, seed=args.seed, run_id=folder.run_id)

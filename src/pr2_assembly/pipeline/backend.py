@@ -73,8 +73,9 @@ class Backend(Protocol):
 
 
 def _arm_options(held, start_q, hold_last: bool) -> dict:
-    """The keywords :func:`arm_planning.plan` gets (only those given, so its defaults hold)."""
-    options = {"held": held, "start_q": start_q} if held else {}
+    """The keywords :func:`arm_planning.plan` gets (only those given, so its defaults hold);
+    ``start_q`` alone: the arms start there (a recovery replans from where they are)."""
+    options = {"held": held, "start_q": start_q} if held else {"start_q": start_q} if start_q else {}
     return {**options, "hold_last": True} if hold_last else options
 
 

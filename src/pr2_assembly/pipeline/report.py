@@ -72,6 +72,11 @@ class AssemblyReport:
     base_plan: object = None
     object_plan: ObjectPlan | None = None
     arm_plan: ArmPlan | None = None
+    events: list = field(default_factory=list)  # monitoring: one dict per deviation (pipeline.monitor)
+    recoveries: list = field(default_factory=list)  # {step, event, part, error_mm, replanned_s, outcome}
+    faults: list = field(default_factory=list)  # injected on purpose (simulation.faults), as applied
+    recovery_plans: list = field(default_factory=list)  # the replans, for plan.json
+    recovery_failure: str = ""  # why the last event could not be recovered from
 
     def as_dict(self) -> dict:
         keys = ("run_id", "task", "seed", "success", "message", "error_code", "order", "retries", "final")
@@ -79,5 +84,6 @@ class AssemblyReport:
         out = {k: getattr(self, k) for k in keys}
         out["steps"] = [vars(s) for s in self.steps]
         out["attempts"] = list(self.attempts)
+        out.update(events=list(self.events), recoveries=list(self.recoveries), faults=list(self.faults))
         out["timings_s"] = {k: round(v, 3) for k, v in self.timings_s.items()}
         return out

@@ -82,7 +82,18 @@ def plan_dict(report) -> dict:
         out["motions"] = [_motion(m) for m in report.arm_plan.motions]
     if getattr(report, "base_plan", None) is not None:
         out["base_moves"] = [_base_move(m) for m in report.base_plan.moves]
+    if getattr(report, "recovery_plans", None):  # only a run that recovered has them
+        out["recoveries"] = [_recovery(r) for r in report.recovery_plans]
     return out
+
+
+def _recovery(plan: dict) -> dict:
+    """A replan from the simulated state (:mod:`.recovery`): its steps, paths and motions."""
+    return {
+        "order": [_step(s) for s in plan["steps"]],
+        "paths": [_path(p) for p in plan["object_plan"].paths],
+        "motions": [_motion(m) for m in plan["arm_plan"].motions],
+    }
 
 
 def _base_move(move) -> dict:

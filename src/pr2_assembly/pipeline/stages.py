@@ -18,10 +18,9 @@ import numpy as np
 
 from pr2_assembly.model import Task
 from pr2_assembly.model.errors import ErrorCode, NodeLostError, RequestError
-from pr2_assembly.model.geometry import pose_error
-from pr2_assembly.pipeline import stations
+from pr2_assembly.pipeline import recovery, stations
 from pr2_assembly.pipeline.backend import Backend
-from pr2_assembly.pipeline.report import AssemblyReport, StepReport, error_text, rounded_error
+from pr2_assembly.pipeline.report import AssemblyReport, StepReport
 
 log = logging.getLogger(__name__)
 
@@ -42,8 +41,13 @@ class Settings:
     simulate: bool = True
     position_tolerance_m: float = 0.01
     orientation_tolerance_rad: float = float(np.radians(3.0))
+    max_recoveries: int = 3  # replans from the simulated state per run (pipeline.recovery)
+    run_time_limit_s: float = 900.0  # no recovery starts after this long
+    faults: tuple = ()  # simulation.Fault s injected on purpose (tests, bench recover)
 
     def __post_init__(self):
+        if self.max_recoveries < 0:
+            raise RequestError(f"max_recoveries: expected 0 or more, got {self.max_recoveries}")
         for name in ("position_tolerance_m", "orientation_tolerance_rad"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):  # checked before anything runs
@@ -82,42 +86,23 @@ def _record_plan(report: AssemblyReport) -> None:
         step_report.arm = "+".join(motions[k].arms) if k < len(motions) else ""
 
 
-def _execute(backend, report: AssemblyReport, steps, progress, on_step) -> None:
+def _execute(backend, report: AssemblyReport, settings: Settings, steps, seed: int, hooks) -> None:
     """Execute the steps in order, driving the base to a step's station first when it has a new
-    one; stop at the first that fails (the arms are then off the plan)."""
-    backend.reset()
-    motions = list(report.arm_plan.motions)
+    one, monitored after every segment and recovered from what went wrong (:mod:`.recovery`);
+    stop at the first step that fails otherwise (the arms are then off the plan). ``hooks``:
+    (progress, on_step, fault injector or None)."""
     timed = lambda stage, call: _timed(report, stage, call)  # noqa: E731
-    # measured: where the base starts (it stands there until its first drive), then every drive
-    report.base["sim_min_clearance_m"] = report.base_plan.start_clearance_m if report.base_plan else None
-    for k, (step, motion, step_report) in enumerate(zip(steps, motions, report.steps), start=1):
-        started = time.perf_counter()
-        try:
-            ok, message = stations.drive_before(backend, report, k - 1, step_report, progress, timed)
-            slipped = ()
-            if ok:
-                ok, message, slipped = _timed(report, "sim", lambda m=motion: backend.execute_motion(m))
-            _timed(report, "sim", backend.settle)
-            pos, rot = pose_error(backend.part_poses()[step.part], step.target)
-        except NodeLostError as exc:  # a step failure that ends the run
-            step_report.message = str(exc)
-            progress(f"[{k}/{len(steps)}] {step.part}: {exc}")
-            raise
-        step_report.executed, step_report.message = ok, message
-        step_report.slipped = step.part in slipped
-        step_report.fastened_to = tuple(backend.fastened_to(step.part))
-        step_report.position_error_m, step_report.orientation_error_rad = rounded_error(pos, rot)
-        elapsed = time.perf_counter() - started
-        progress(
-            f"[{k}/{len(steps)}] {step.part} ({step.stage}, {step_report.arm}): {message}, "
-            f"error {error_text(pos, rot)}, {elapsed:.1f} s"
-        )
-        if on_step:
-            station = report.base_plan.stations[k - 1] if report.base_plan is not None else None
-            on_step(k, step, motion, station) if station is not None else on_step(k, step, motion)
-        if not ok:
-            progress(f"stopping: step {k} failed, {len(steps) - k} step(s) not executed")
-            return
+    progress, on_step, injector = hooks
+    recovery.execute(recovery.Run(backend, report, settings, progress, on_step, timed, injector, seed), steps)
+
+
+def _injector(settings: Settings):
+    """The fault injector of a run with faults (one for all its attempts: a fault acts once)."""
+    if not settings.faults:
+        return None
+    from pr2_assembly.simulation import FaultInjector
+
+    return FaultInjector(settings.faults, settings.seed)
 
 
 def assemble(
@@ -155,11 +140,12 @@ def assemble(
     report.steps = [StepReport(part=s.part, stage=s.stage) for s in steps]
     if settings.stop_after == "task":
         return replace(report, success=True, message="stopped after task planning")
+    injector = _injector(settings)
     for attempt in range(max(1, settings.attempts)):
         seed = settings.seed + 1000 * attempt
         report.retries = attempt
         report.steps = [StepReport(part=s.part, stage=s.stage) for s in steps]
-        done = _attempt_recorded(backend, report, settings, steps, seed, (progress, on_step))
+        done = _attempt_recorded(backend, report, settings, steps, seed, (progress, on_step, injector))
         if done or report.error_code == ErrorCode.NODE_LOST:
             return report
         if attempt + 1 < settings.attempts:
@@ -171,7 +157,7 @@ def _attempt_recorded(backend, report: AssemblyReport, settings: Settings, steps
     """:func:`_attempt`, with its entry appended to ``report.attempts`` however it ends."""
     report.object_plan = report.arm_plan = report.base_plan = None
     try:
-        ok = _attempt(backend, report, settings, steps, seed, *hooks)
+        ok = _attempt(backend, report, settings, steps, seed, hooks)
     except NodeLostError as exc:  # no retry: the graph cannot serve another attempt
         _fail(report, str(exc), exc.code)
         ok = False
@@ -204,10 +190,10 @@ def attempt_entry(report: AssemblyReport, seed: int, settings: Settings, message
     }
 
 
-def _attempt(
-    backend, report: AssemblyReport, settings: Settings, steps, seed: int, progress, on_step
-) -> bool:
-    """One plan-and-execute attempt; fills ``report`` and returns its success."""
+def _attempt(backend, report: AssemblyReport, settings: Settings, steps, seed: int, hooks) -> bool:
+    """One plan-and-execute attempt; fills ``report`` and returns its success. ``hooks``:
+    (progress, on_step, fault injector or None)."""
+    progress = hooks[0]
     planned = _plan_motion(backend, report, settings, steps, seed, progress)
     if report.base_plan is not None and len(report.base_plan.steps) > len(steps):  # split steps
         steps = list(report.base_plan.steps)
@@ -221,7 +207,10 @@ def _attempt(
         report.success = True
         report.message = f"planned; stopped after {settings.stop_after or 'arm'} planning"
         return True
-    _execute(backend, report, steps, progress, on_step)
+    report.recovery_failure, report.recovery_plans = "", []  # this attempt's only
+    _execute(backend, report, settings, steps, seed, hooks)
+    if hooks[2] is not None:
+        report.faults = list(hooks[2].applied)
     return _finish(report, backend, settings).success
 
 
@@ -236,6 +225,8 @@ def _finish(report: AssemblyReport, backend, settings: Settings) -> AssemblyRepo
             if failed_step and failed_step.message
             else ""
         )
+        if report.recovery_failure:  # the reason no recovery could fix it comes first
+            detail = f" ({report.recovery_failure})"
         return _fail(report, f"out of tolerance: {', '.join(bad)}{detail}", ErrorCode.OUT_OF_TOLERANCE)
     report.success, report.message, report.error_code = (
         True,

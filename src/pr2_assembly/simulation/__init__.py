@@ -5,8 +5,10 @@ parts and obstacles (:mod:`.sim_parts`), friction-limited grasps (:mod:`.sim_gra
 trajectories validated before anything moves and played as a controller would
 (:mod:`.sim_trajectory`, :func:`check_trajectory`; :func:`check_for` adds the simulator's limits
 on duration and points, sampled 1,000 steps at a time); ``evaluate`` reports each part's final error.
+:class:`FaultInjector` (:mod:`.faults`) injects faults on purpose (slip, drop, push, offset).
 """
 
+from pr2_assembly.simulation.faults import Fault, FaultInjector, parse_faults
 from pr2_assembly.simulation.sim_trajectory import (
     ExecutionResult,
     check_for,
@@ -17,10 +19,13 @@ from pr2_assembly.simulation.simulation import PartResult, SimSettings, Simulati
 
 __all__ = [
     "ExecutionResult",
+    "Fault",
+    "FaultInjector",
     "PartResult",
     "SimSettings",
     "Simulation",
     "check_for",
     "check_point_count",
     "check_trajectory",
+    "parse_faults",
 ]

@@ -1,0 +1,227 @@
+"""Faults on purpose: physical causes injected into a :class:`~.simulation.Simulation` run.
+
+``assemble --inject slip@2,push@3:1`` gives a list of :class:`Fault`; a :class:`FaultInjector`
+applies each one once, in the step it names (1-based, in execution order), at a time of that
+step drawn from its own seeded generator:
+
+* ``slip@STEP`` - the finger pads of the carrying gripper lose their friction (``SLIP_MU``) at a
+  random time of the step's carry: the grasp then breaks by the simulator's own load check.
+* ``drop@STEP`` - the carrying gripper opens at a random time of the carry (the constraint goes
+  and the fingers move apart): the part falls where it is.
+* ``push@STEP[:N]`` - a horizontal impulse (``PUSH_SPEED_M_S`` times the part's mass, random
+  direction) on the part placed by step N (default: the step before STEP), at a random time of
+  step STEP, as an arm knocking it would.
+* ``offset@STEP:MM`` - the hand lets the part go MM mm off its planned release pose (random
+  horizontal direction): the part is moved by that much as the release begins, then falls and
+  settles by physics.
+
+None of them edits where a part ends: the simulation decides that. Units: m, s, kg.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from pr2_assembly.model.errors import RequestError
+
+LOG = logging.getLogger(__name__)
+
+KINDS = ("slip", "drop", "push", "offset")
+SLIP_MU = 1e-3  # greased pads: the squeeze holds almost nothing
+PUSH_SPEED_M_S = 0.8  # a block on wood (mu 0.7) slides ~5 cm
+OPEN_GAP_STEP_M = 0.01  # how far the fingers move apart when a drop opens them
+RELEASE_LIFT_M = 0.001  # an offset release starts this far up, so nothing starts interpenetrated
+_SPEC = re.compile(r"^(slip|drop|push|offset)@(\d+)(?::(\d+(?:\.\d+)?))?$")
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One injected fault: ``kind`` (:data:`KINDS`), ``step`` (1-based) and ``value`` (push: the
+    step whose part is pushed, 0 for the step before; offset: mm)."""
+
+    kind: str
+    step: int
+    value: float = 0.0
+
+    @property
+    def label(self) -> str:
+        return f"{self.kind}@{self.step}" + (f":{self.value:g}" if self.value else "")
+
+
+def parse_faults(text: str) -> tuple[Fault, ...]:
+    """``"slip@2,offset@3:20"`` -> Faults; raises :class:`RequestError` naming the bad item."""
+    faults = []
+    for item in filter(None, (s.strip() for s in text.split(","))):
+        match = _SPEC.match(item)
+        if match is None:
+            raise RequestError(
+                f"--inject: {item!r} is not slip@STEP, drop@STEP, push@STEP[:N] or offset@STEP:MM"
+            )
+        kind, step, value = match.group(1), int(match.group(2)), float(match.group(3) or 0.0)
+        if step < 1 or (kind == "offset" and value <= 0) or (kind in ("slip", "drop") and value):
+            raise RequestError(f"--inject: {item!r}: steps count from 1; offset needs MM > 0")
+        if kind == "push" and value and (value != int(value) or value >= step):
+            raise RequestError(f"--inject: {item!r}: N must be an earlier step than {step}")
+        faults.append(Fault(kind, step, value))
+    return tuple(faults)
+
+
+@dataclass
+class _Armed:
+    fault: Fault
+    segment: int  # index in the step's segments
+    at_fraction: float  # of that segment's duration
+    target: str  # the part it acts on
+    trigger_s: float = -1.0  # simulated time, set when the segment starts
+
+
+class FaultInjector:
+    """Applies :class:`Fault` s to a simulation, each once; ``applied`` records what happened.
+
+    The pipeline calls :meth:`start_step` before a step and :meth:`start_segment` before each
+    of its segments; the timed faults fire from the simulation's observer (chained with any
+    observer already set, e.g. the ROS node's publisher).
+    """
+
+    def __init__(self, faults, seed: int):
+        self.faults = tuple(faults)
+        self.seed = int(seed)
+        self.sim = None
+        self.armed: list[_Armed] = []
+        self.applied: list[dict] = []
+        self.used: set[Fault] = set()
+        self._chained = None
+
+    def attach(self, sim) -> None:
+        """Use ``sim`` (after its reset); its observer keeps running."""
+        if self.sim is not sim:
+            self.sim, self._chained = sim, sim.observer
+            sim.observer = self._observe
+
+    def start_step(self, k: int, motion, placed: dict) -> None:
+        """Step ``k`` (1-based) runs ``motion`` (its segments); ``placed``: step number -> part
+        of the steps done so far."""
+        self.armed = []
+        for index, fault in enumerate(self.faults):
+            if fault.step != k or fault in self.used:
+                continue
+            rng = np.random.default_rng([self.seed, k, index])
+            armed = _arm(fault, motion, placed, rng, k)
+            if isinstance(armed, str):
+                self._record(fault, k, False, armed)
+            else:
+                self.armed.append(armed)
+
+    def start_segment(self, index: int, segment) -> None:
+        """Segment ``index`` of the step starts now: time its faults (an offset acts at once)."""
+        for armed in self.armed:
+            if armed.segment == index:
+                armed.trigger_s = self.sim.time_s + armed.at_fraction * segment.duration_s
+                if armed.fault.kind == "offset":
+                    self._fire(armed)
+
+    def _observe(self, sim) -> None:
+        if self._chained is not None:
+            self._chained(sim)
+        for armed in list(self.armed):
+            if 0.0 <= armed.trigger_s <= sim.time_s:
+                self._fire(armed)
+
+    def _fire(self, armed: _Armed) -> None:
+        self.armed.remove(armed)
+        rng = np.random.default_rng([self.seed, armed.fault.step, 7])
+        ok, detail = _APPLY[armed.fault.kind](self.sim, armed, rng)
+        self._record(armed.fault, armed.fault.step, ok, detail)
+
+    def _record(self, fault: Fault, k: int, ok: bool, detail: str) -> None:
+        self.used.add(fault)
+        time_s = round(self.sim.time_s, 3) if self.sim is not None else 0.0
+        entry = {"fault": fault.label, "step": k, "applied": ok, "time_s": time_s, "detail": detail}
+        self.applied.append(entry)
+        LOG.info("fault %s: %s", fault.label, detail)
+
+
+def _arm(fault: Fault, motion, placed: dict, rng, k: int) -> _Armed | str:
+    """Where in step ``k`` the fault acts, or why it cannot."""
+    kinds = [s.kind for s in motion.segments]
+    if fault.kind in ("slip", "drop"):
+        carries = [i for i, kind in enumerate(kinds) if kind == "carry"]
+        if not carries:
+            return f"step {k} carries nothing"
+        return _Armed(
+            fault, carries[int(rng.integers(len(carries)))], float(rng.uniform(0.2, 0.8)), motion.part
+        )
+    if fault.kind == "offset":
+        releases = [i for i, kind in enumerate(kinds) if kind == "release"]
+        return _Armed(fault, releases[-1], 0.0, motion.part) if releases else f"step {k} releases nothing"
+    source = int(fault.value) or k - 1
+    if source not in placed:
+        return f"no part placed by step {source} to push in step {k}"
+    timed = [i for i, s in enumerate(motion.segments) if s.duration_s > 0]
+    return _Armed(fault, timed[int(rng.integers(len(timed)))], float(rng.uniform(0.1, 0.9)), placed[source])
+
+
+def _grasp_of(sim, part: str):
+    return next(((key, g) for key, g in sim.grasps.items() if g.part == part), (None, None))
+
+
+def _slip(sim, armed: _Armed, _rng) -> tuple[bool, str]:
+    from pr2_assembly.simulation.sim_grasp import Capacity
+
+    _key, grasp = _grasp_of(sim, armed.target)
+    if grasp is None:
+        return False, f"{armed.target} was not in hand"
+    squeeze = grasp.capacity.force / (2.0 * sim.settings.pad_mu)
+    grasp.capacity = Capacity.of(squeeze, SLIP_MU, grasp.patch)
+    return True, f"t={sim.time_s:.3f} s: {armed.target}: pad friction {sim.settings.pad_mu} -> {SLIP_MU}"
+
+
+def _drop(sim, armed: _Armed, _rng) -> tuple[bool, str]:
+    key, grasp = _grasp_of(sim, armed.target)
+    if grasp is None:
+        return False, f"{armed.target} was not in hand"
+    grasp.release()
+    del sim.grasps[key]
+    part = sim.parts[armed.target]
+    part.wake()
+    part.reference = part.pose()
+    arm = sim.robot.arms[grasp.side]
+    arm.set_gap(arm.gap + OPEN_GAP_STEP_M)
+    return True, f"t={sim.time_s:.3f} s: the {grasp.side} gripper opened on {armed.target}"
+
+
+def _push(sim, armed: _Armed, rng) -> tuple[bool, str]:
+    body = sim.parts[armed.target].body
+    angle = float(rng.uniform(0.0, 2.0 * np.pi))
+    direction = np.array([np.cos(angle), np.sin(angle), 0.0])
+    sim.parts[armed.target].wake()
+    body.setLinearVel(tuple(np.asarray(body.getLinearVel()) + PUSH_SPEED_M_S * direction))
+    impulse = body.getMass().mass * PUSH_SPEED_M_S
+    heading = np.round(direction[:2], 2).tolist()
+    return True, f"t={sim.time_s:.3f} s: {armed.target} pushed, {impulse:.3f} N s towards {heading}"
+
+
+def _offset(sim, armed: _Armed, rng) -> tuple[bool, str]:
+    key, grasp = _grasp_of(sim, armed.target)
+    if grasp is None:
+        return False, f"{armed.target} was not in hand"
+    grasp.release()
+    del sim.grasps[key]
+    angle = float(rng.uniform(0.0, 2.0 * np.pi))
+    shift = np.array([np.cos(angle), np.sin(angle), 0.0]) * armed.fault.value / 1000.0
+    part = sim.parts[armed.target]
+    position = np.asarray(part.body.getPosition()) + shift + [0.0, 0.0, RELEASE_LIFT_M]
+    part.body.setPosition(tuple(position))
+    part.body.setLinearVel((0.0, 0.0, 0.0))
+    part.body.setAngularVel((0.0, 0.0, 0.0))
+    part.wake()
+    part.reference = part.pose()
+    heading = np.round(shift[:2] * 1000.0, 1).tolist()
+    return True, f"t={sim.time_s:.3f} s: {armed.target} released {heading} mm off"
+
+
+_APPLY = {"slip": _slip, "drop": _drop, "push": _push, "offset": _offset}
