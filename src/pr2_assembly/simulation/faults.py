@@ -152,9 +152,8 @@ def _arm(fault: Fault, motion, placed: dict, rng, k: int) -> _Armed | str:
         carries = [i for i, kind in enumerate(kinds) if kind == "carry"]
         if not carries:
             return f"step {k} carries nothing"
-        return _Armed(
-            fault, carries[int(rng.integers(len(carries)))], float(rng.uniform(0.2, 0.8)), motion.part
-        )
+        fraction = float(rng.uniform(0.1, 0.5))  # in the transfer, before the insertion
+        return _Armed(fault, carries[int(rng.integers(len(carries)))], fraction, motion.part)
     if fault.kind == "offset":
         releases = [i for i, kind in enumerate(kinds) if kind == "release"]
         return _Armed(fault, releases[-1], 0.0, motion.part) if releases else f"step {k} releases nothing"

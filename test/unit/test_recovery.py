@@ -1,0 +1,155 @@
+"""Monitoring, fault injection and recovery (issue 26): typed events, replanning from the
+simulated state, the bounds, and what report.json / plan.json keep."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from conftest import WORLDS
+
+from pr2_assembly.cli import assemble as cli
+from pr2_assembly.model.errors import RequestError
+from pr2_assembly.pipeline.monitor import Monitor
+from pr2_assembly.pipeline.recovery import remaining_steps
+from pr2_assembly.simulation import Fault, parse_faults
+
+
+@pytest.mark.parametrize(
+    ("text", "faults"),
+    [
+        ("slip@2", (Fault("slip", 2),)),
+        ("drop@1, push@3:1", (Fault("drop", 1), Fault("push", 3, 1.0))),
+        ("offset@2:12.5", (Fault("offset", 2, 12.5),)),
+        ("", ()),
+    ],
+)
+def test_fault_specs_parse(text, faults):
+    assert parse_faults(text) == faults
+
+
+@pytest.mark.parametrize("text", ["slip", "slip@0", "offset@2", "push@2:2", "melt@1", "slip@2:3"])
+def test_a_bad_fault_spec_is_one_line_naming_it(text):
+    with pytest.raises(RequestError, match="--inject: ") as caught:
+        parse_faults(text)
+    assert "\n" not in str(caught.value)
+
+
+# ----------------------------------------------------------------------------- the monitor
+@dataclass
+class _Seg:
+    kind: str
+
+
+@dataclass
+class _Motion:
+    segments: tuple
+
+
+@dataclass
+class _Step:
+    part: str
+    target: np.ndarray
+    stage: str = "build"
+
+
+def _at(x: float, tilt: float = 0.0) -> np.ndarray:
+    pose = np.eye(4)
+    pose[0, 3] = x
+    c, s = np.cos(tilt), np.sin(tilt)
+    pose[1:3, 1:3] = [[c, -s], [s, c]]
+    return pose
+
+
+MOTION = _Motion(tuple(_Seg(k) for k in ("move", "approach", "grasp", "carry", "release", "retreat")))
+TOLERANCES = (0.01, np.radians(3.0))
+
+
+def _check(index, carried_x, other_x=0.5, slipped=(), tilt=0.0, other_tilt=0.0):
+    monitor = Monitor({"a": _at(0.0), "b": _at(0.5)}, TOLERANCES)
+    poses = {"a": _at(carried_x, tilt), "b": _at(other_x, other_tilt)}
+    return [
+        (e.kind, e.part, e.error_mm)
+        for e in monitor.check(2, _Step("a", _at(1.0)), MOTION, index, poses, slipped)
+    ]
+
+
+@pytest.mark.parametrize(
+    ("case", "expected"),
+    [
+        (dict(index=3, carried_x=1.0), []),  # carried to its target, nothing else moved
+        (dict(index=3, carried_x=0.7, slipped=("a",)), [("slipped", "a", 300.0)]),
+        (dict(index=3, carried_x=0.7), [("dropped", "a", 300.0)]),
+        (dict(index=1, carried_x=0.3), []),  # mid-step: the carried part is not judged yet
+        (dict(index=4, carried_x=1.02), [("misplaced", "a", 20.0)]),
+        (dict(index=5, carried_x=1.0, tilt=1.2), [("toppled", "a", 0.0)]),
+        (dict(index=0, carried_x=0.0, other_x=0.53), [("knocked", "b", 30.0)]),
+        (dict(index=0, carried_x=0.0, other_tilt=1.5), [("toppled", "b", 0.0)]),
+    ],
+)
+def test_the_monitor_types_each_deviation_with_its_error(case, expected):
+    assert _check(**case) == expected
+
+
+def test_a_placed_part_is_then_expected_at_its_target():
+    monitor = Monitor({"a": _at(0.0), "b": _at(0.5)}, TOLERANCES)
+    monitor.placed(_Step("b", _at(0.8)))
+    events = monitor.check(3, _Step("a", _at(1.0)), MOTION, 0, {"a": _at(0.0), "b": _at(0.5)})
+    assert [(e.kind, e.part, e.error_mm) for e in events] == [("knocked", "b", 300.0)]
+
+
+def test_remaining_steps_drop_parts_at_their_goal_unless_taken_off_again():
+    steps = [
+        _Step("a", _at(1.0), "prepare"),
+        _Step("b", _at(0.5)),
+        _Step("a", _at(0.0)),
+        _Step("c", _at(2.0)),
+    ]
+    poses = {"a": _at(0.0), "b": _at(0.5), "c": _at(1.0)}
+    kept = remaining_steps(steps, poses, TOLERANCES)
+    assert [(s.part, s.stage) for s in kept] == [("a", "prepare"), ("a", "build"), ("c", "build")]
+
+
+# ----------------------------------------------------------------------------- whole runs
+def _run(tmp_path, *extra) -> tuple[int, dict, dict]:
+    out = tmp_path / "out"
+    code = cli.main(["--task", str(WORLDS / "three_blocks"), "--out", str(out), "--no-images", *extra])
+    return code, json.loads((out / "report.json").read_text()), json.loads((out / "plan.json").read_text())
+
+
+def test_a_slip_is_detected_replanned_from_where_the_block_fell_and_recovered(tmp_path):
+    code, report, plan = _run(tmp_path, "--inject", "slip@2", "--attempts", "1")
+    assert code == 0 and report["success"], report["message"]
+    assert [f["fault"] for f in report["faults"] if f["applied"]] == ["slip@2"]
+    (event,) = report["events"]
+    assert (event["event"], event["part"], event["step"], event["segment"]) == (
+        "slipped",
+        "block_b",
+        2,
+        "carry",
+    )
+    assert event["error_mm"] > 50.0  # it fell out of the hand, far from its target
+    (recovery,) = report["recoveries"]
+    assert recovery["outcome"] == "recovered" and recovery["replanned_s"] > 0.0
+    assert recovery["steps"][0] == "block_b"  # re-grasped where it lies, then the rest
+    executed = [(s["part"], s["executed"]) for s in report["steps"]]
+    assert executed == [("block_a", True), ("block_b", False), ("block_b", True), ("block_c", True)]
+    assert all(p["position_error_m"] < 0.01 for p in report["final"])
+    (replan,) = plan["recoveries"]  # plan.json keeps the replan; it starts where block_b lay
+    start = np.array(replan["order"][0]["start"])
+    assert np.linalg.norm(start[:3] - np.array(plan["order"][1]["target"])[:3]) > 0.05
+
+
+def test_with_no_recoveries_left_a_misplaced_part_ends_the_run_saying_so(tmp_path):
+    code, report, _plan = _run(
+        tmp_path, "--inject", "offset@2:25", "--max-recoveries", "0", "--attempts", "1"
+    )
+    assert code == 1 and not report["success"]
+    (event,) = report["events"]
+    assert event["event"] == "misplaced" and event["part"] == "block_b" and 15.0 < event["error_mm"] < 40.0
+    (recovery,) = report["recoveries"]
+    assert recovery["outcome"].startswith("not recovered: the run's 0 recoveries are spent")
+    assert "recoveries are spent" in report["message"]
+    assert [s["part"] for s in report["steps"]] == ["block_a", "block_b"]  # what ran stays reported
