@@ -1,4 +1,4 @@
-"""``rosrun pr2_assembly bench task|object|ik|sim|msl|all|kit|plots``: run a benchmark, print its
+"""``rosrun pr2_assembly bench task|object|ik|sim|msl|all|kit|plots|recover``: run a benchmark, print its
 table and its last line, and rewrite that benchmark's section of ``bench/RESULTS.md`` (atomically).
 Benches save their raw data under ``bench/data/``; ``plots`` (and every bench after its run)
 redraws the figures in ``bench/plots/`` from it and rewrites the plots section that links them."""
@@ -136,6 +136,14 @@ def _run_kit(args):
     return bench_all.run(WORLDS, seeds=range(args.seeds), compare_seeds=0, prefix="kit_", label="kit")
 
 
+def _run_recover(args):
+    """Faults injected on purpose, one a run: how many are detected and recovered from."""
+    from pr2_assembly.bench import bench_recover
+
+    names = args.worlds.split(",") if args.worlds else None
+    return bench_recover.run(WORLDS, seeds=range(args.seeds), names=names)
+
+
 BENCHES = {
     "kit": _run_kit,
     "task": _run_task,
@@ -145,6 +153,7 @@ BENCHES = {
     "msl": _run_msl,
     "all": _run_all,
     "plots": _run_plots,
+    "recover": _run_recover,
 }
 
 
@@ -154,7 +163,7 @@ def parser() -> argparse.ArgumentParser:
     parser.add_argument("which", choices=sorted(BENCHES))
     parser.add_argument("--seeds", type=int, default=20, help="seeds per world (object, all)")
     parser.add_argument("--ik-samples", type=int, default=10000)
-    parser.add_argument("--worlds", default="", help="all: only these worlds (comma-separated)")
+    parser.add_argument("--worlds", default="", help="all, recover: only these worlds (comma-separated)")
     parser.add_argument("--msl-seeds", type=int, default=10, help="seeds per MSL problem (msl)")
     parser.add_argument("--msl-budget", type=float, default=10.0, help="s per planning call (msl)")
     parser.add_argument(

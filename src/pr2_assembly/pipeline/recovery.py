@@ -6,7 +6,8 @@ state with the plan. On an event the step's remaining segments still run (the ar
 plan put them), the parts settle, and :func:`replan` plans the rest again from the simulator's
 state through the same stages: the task planner on the task whose parts start where they lie
 (a part that has to be taken off again, e.g. one resting on a part to re-seat, is parked by it),
-minus the parts already at their goal, then object and arm planning with the arms starting
+minus the parts already at their goal (a task without a parking lot may park where the parts
+lay at the start: :func:`with_parking`), then object and arm planning with the arms starting
 where they are. Execution goes on with the new plan.
 
 Bounded: at most ``Settings.max_recoveries`` per run, none after ``Settings.run_time_limit_s``,
@@ -23,7 +24,9 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import trimesh
 
+from pr2_assembly.model.task import ParkingLot
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.pipeline import stations
 from pr2_assembly.pipeline.monitor import Monitor
@@ -121,19 +124,21 @@ def _run_step(run: Run, monitor: Monitor, k: int, step, motion, step_report) -> 
         f"[{k}/{total}] {step.part} ({step.stage}, {step_report.arm}): {step_report.message}, "
         f"error {error_text(pos, rot)}, {time.perf_counter() - started:.1f} s"
     )
-    _draw(run, k, step, motion)
+    _draw(run, k, step, motion, step_report.message if events else "")
     return events, ok
 
 
-def _draw(run: Run, k: int, step, motion) -> None:
-    """The step's picture (``on_step``), from its station when the robot has a base plan."""
+def _draw(run: Run, k: int, step, motion, note: str) -> None:
+    """The step's picture (``on_step``), from its station when the robot has a base plan, its
+    title naming the events seen in the step (``note``)."""
     if not run.on_step:
         return
     plan = run.report.base_plan
+    extra = {"note": note} if note else {}
     if plan is None:
-        run.on_step(k, step, motion)
+        run.on_step(k, step, motion, **extra)
         return
-    run.on_step(k, step, motion, plan.stations[min(k, len(plan.stations)) - 1])
+    run.on_step(k, step, motion, plan.stations[min(k, len(plan.stations)) - 1], **extra)
 
 
 def _segments(run: Run, monitor: Monitor, k: int, step, motion) -> tuple:
@@ -244,7 +249,7 @@ def replan(run: Run, seed: int):
     """Task, object and arm plans of the rest from the simulated state; (steps, motions) or why not."""
     backend, settings, report = run.backend, run.settings, run.report
     poses = backend.part_poses()
-    current = stations.station_task(backend.task, backend.task.robot, poses)
+    current = stations.station_task(with_parking(backend.task), backend.task.robot, poses)
     order = run.timed("task", lambda: _plan_task_from(backend, current, settings.method))
     if not order.success:
         return f"task planning from the current state: {order.message}"
@@ -271,6 +276,18 @@ def replan(run: Run, seed: int):
         return _unreachable(arms, poses, "no arm motion")
     report.recovery_plans.append({"steps": steps, "object_plan": paths, "arm_plan": arms})
     return steps, list(arms.motions)
+
+
+def with_parking(task):
+    """``task`` as a recovery plans it: without a parking lot of its own, parts to take off
+    again may be set down where the parts lay at the start (the rectangle of their initial
+    footprints, on the height of their lowest point), which the assembly has cleared."""
+    if task.parking_lot is not None:
+        return task
+    points = np.vstack([trimesh.transform_points(p.mesh.vertices, p.initial) for p in task.parts])
+    lower, upper = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
+    lot = ParkingLot(tuple(lower.tolist()), tuple(upper.tolist()), float(points[:, 2].min()))
+    return dataclasses.replace(task, parking_lot=lot)
 
 
 def _plan_task_from(backend, current, method: str):

@@ -109,12 +109,13 @@ class StepImages:
         """The scene before the first step."""
         self._submit("step_00_start.png", f"{self.task.name}: start", {})
 
-    def on_step(self, k: int, step, motion, station=None) -> None:
+    def on_step(self, k: int, step, motion, station=None, note: str = "") -> None:
         """After step ``k`` (1-based) of part ``step.part`` ran its ``motion`` from ``station``.
 
         A retried attempt starts again from step 1 with the arms at home; its images replace the
         failed attempt's. When the base drove to a new station for the step, a picture of the
-        robot there, before the step (the part where the step starts), comes first."""
+        robot there, before the step (the part where the step starts), comes first. ``note``
+        (e.g. what monitoring saw: ``slipped block_b 256.3 mm``) ends the picture's title."""
         before = RobotState() if k == 1 else self.state
         base = station_base(station) if station is not None else before.base
         start = station_base(self.task.robot) if self.task.robot is not None else None
@@ -127,7 +128,9 @@ class StepImages:
         self.state = advance(RobotState(before.q, before.gap, base), motion)
         self.executed = k
         self._submit(
-            f"step_{k:02d}_{step.part}.png", f"{self.task.name}: step {k} {step.part}", self.part_poses()
+            f"step_{k:02d}_{step.part}.png",
+            f"{self.task.name}: step {k} {step.part}" + (f" - {note}" if note else ""),
+            self.part_poses(),
         )
 
     def finish(self, success: bool) -> list[Path]:

@@ -1,0 +1,111 @@
+"""``bench recover``: inject each fault kind at a random step and count detections and recoveries.
+
+For every world x seed x fault kind (:data:`KINDS`), one in-process run with one fault
+(``slip@k``, ``drop@k``, ``push@k``, ``offset@k:20``; ``k`` drawn from the world's steps with
+the seed, a push from the second step on) and one attempt, so a recovery is not confused with a
+retry from the start. A fault is *detected* when it was applied and monitoring reported an
+event; *recovered* when the run then ends with every part within tolerance. Runs are in one
+process after another (the machine is shared). Raw runs go to ``bench/data/recover*.json``.
+Last line: ``recover: faults=N detected=D recovered=K rate=K/N median_replan_s=S``.
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pr2_assembly.bench import bench_data
+
+KINDS = ("slip", "drop", "push", "offset")
+OFFSET_MM = 20
+
+
+def fault_spec(kind: str, steps: int, seed: int) -> str:
+    """The ``--inject`` text of a fault of ``kind`` at a step drawn with ``seed`` (1-based)."""
+    rng = np.random.default_rng([seed, KINDS.index(kind)])
+    first = 2 if kind == "push" else 1  # a push needs a part placed before
+    step = int(rng.integers(first, steps + 1)) if steps >= first else first
+    return f"{kind}@{step}" + (f":{OFFSET_MM}" if kind == "offset" else "")
+
+
+def run_one(folder: Path, seed: int, kind: str) -> dict:
+    """One run with one fault of ``kind``; its summary."""
+    from pr2_assembly import task_planning
+    from pr2_assembly.model import load_task
+    from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
+    from pr2_assembly.simulation import parse_faults
+
+    task = load_task(folder)
+    steps = len(task_planning.plan(task).steps)
+    spec = fault_spec(kind, steps, seed)
+    began = time.process_time()
+    settings = Settings(seed=seed, attempts=1, faults=parse_faults(spec))
+    report = assemble(task, settings, InProcessBackend(task), progress=lambda _m: None)
+    applied = any(f["applied"] for f in report.faults)
+    recoveries = report.recoveries
+    return {
+        "world": task.name,
+        "seed": seed,
+        "fault": spec,
+        "kind": kind,
+        "applied": applied,
+        "detected": applied and bool(report.events),
+        "events": [e["event"] for e in report.events],
+        "recovered": applied and bool(report.events) and report.success,
+        "success": report.success,
+        "replanned_s": [r["replanned_s"] for r in recoveries],
+        "outcome": recoveries[-1]["outcome"] if recoveries else "",
+        "message": report.message,
+        "cpu_s": round(time.process_time() - began, 3),
+    }
+
+
+def _row(kind: str, runs: list[dict]) -> dict:
+    mine = [r for r in runs if r["kind"] == kind or kind == "all"]
+    applied = [r for r in mine if r["applied"]]
+    detected = [r for r in applied if r["detected"]]
+    recovered = [r for r in detected if r["recovered"]]
+    replans = [s for r in mine for s in r["replanned_s"]]
+    failed = [
+        f"{r['world']} {r['fault']}: {r['outcome'] or r['message']}"[:120]
+        for r in applied
+        if not r["recovered"]
+    ]
+    return {
+        "kind": kind,
+        "faults": len(applied),
+        "not_applied": len(mine) - len(applied),
+        "detected": len(detected),
+        "recovered": len(recovered),
+        "rate": f"{len(recovered)}/{len(applied)}",
+        "median_replan_s": round(statistics.median(replans), 2) if replans else float("nan"),
+        "not_recovered": "; ".join(failed),
+    }
+
+
+def run(worlds_dir: Path, seeds=range(5), names=None) -> tuple[list[dict], str]:
+    """Rows (one a fault kind, then all) and the last line (see the module docstring)."""
+    worlds = sorted(p for p in Path(worlds_dir).iterdir() if (p / "task.yaml").is_file())
+    worlds = [w for w in worlds if names is None or w.name in names]
+    runs = []
+    for world in worlds:
+        for seed in seeds:
+            for kind in KINDS:
+                runs.append(run_one(world, seed, kind))
+                print(
+                    f"recover: {world.name} seed {seed} {runs[-1]['fault']}: {runs[-1]['outcome']}",
+                    file=sys.stderr,
+                )
+    label = "recover" if names is None else "-".join(["recover", *(w.name for w in worlds)])
+    bench_data.save(label, {"seeds": len(list(seeds)), "runs": runs})
+    rows = [_row(kind, runs) for kind in (*KINDS, "all")]
+    total = rows[-1]
+    line = (
+        f"recover: faults={total['faults']} detected={total['detected']} recovered={total['recovered']} "
+        f"rate={total['rate']} median_replan_s={total['median_replan_s']:.2f}"
+    )
+    return rows, line
