@@ -153,3 +153,47 @@ def test_with_no_recoveries_left_a_misplaced_part_ends_the_run_saying_so(tmp_pat
     assert recovery["outcome"].startswith("not recovered: the run's 0 recoveries are spent")
     assert "recoveries are spent" in report["message"]
     assert [s["part"] for s in report["steps"]] == ["block_a", "block_b"]  # what ran stays reported
+
+
+def test_a_task_without_a_parking_lot_parks_where_its_parts_lay_during_a_recovery():
+    from pr2_assembly.model import load_task
+    from pr2_assembly.pipeline.recovery import with_parking
+
+    task = load_task(WORLDS / "three_blocks")
+    assert task.parking_lot is None
+    lot = with_parking(task).parking_lot
+    starts = np.array([p.initial[:3, 3] for p in task.parts])
+    assert np.all(starts[:, :2] > np.array(lot.lower)) and np.all(starts[:, :2] < np.array(lot.upper))
+    assert lot.z == pytest.approx(min(p.mesh.bounds[0][2] + p.initial[2, 3] for p in task.parts), abs=1e-6)
+
+
+@pytest.mark.parametrize("kind", ["slip", "drop", "push", "offset"])
+def test_bench_faults_fall_on_a_step_of_the_world_the_same_for_a_seed(kind):
+    from pr2_assembly.bench.bench_recover import fault_spec
+
+    specs = [fault_spec(kind, 4, seed) for seed in range(20)]
+    assert specs == [fault_spec(kind, 4, seed) for seed in range(20)]
+    steps = [parse_faults(s)[0].step for s in specs]
+    assert min(steps) >= (2 if kind == "push" else 1) and max(steps) <= 4
+
+
+def test_the_orchestrator_recovers_through_the_planner_services_messages():
+    """Object and arm planning of the replan go through the services' messages (the current
+    part poses as a station view, the arms' joints as ``start_q``), as RosBackend sends them."""
+    from test_ros_loopback import LoopbackBackend
+
+    from pr2_assembly.model import load_task
+    from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
+
+    task = load_task(WORLDS / "three_blocks")
+    settings = Settings(attempts=1, faults=parse_faults("slip@2"))
+    sent = assemble(task, settings, LoopbackBackend(task), progress=lambda _m: None)
+    direct = assemble(task, settings, InProcessBackend(task), progress=lambda _m: None)
+    assert sent.success and [r["outcome"] for r in sent.recoveries] == ["recovered"], sent.message
+    (a,), (b,) = sent.recovery_plans, direct.recovery_plans
+    assert [s.part for s in a["steps"]] == [s.part for s in b["steps"]] == ["block_b", "block_c"]
+    for m, n in zip(a["arm_plan"].motions, b["arm_plan"].motions):
+        assert (m.arms, m.grasp_names) == (n.arms, n.grasp_names)
+        first = next(s for s in m.segments if s.trajectory is not None)
+        other = next(s for s in n.segments if s.trajectory is not None)
+        np.testing.assert_allclose(first.trajectory.positions, other.trajectory.positions, atol=1e-6)

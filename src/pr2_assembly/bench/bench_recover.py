@@ -3,8 +3,10 @@
 For every world x seed x fault kind (:data:`KINDS`), one in-process run with one fault
 (``slip@k``, ``drop@k``, ``push@k``, ``offset@k:20``; ``k`` drawn from the world's steps with
 the seed, a push from the second step on) and one attempt, so a recovery is not confused with a
-retry from the start. A fault is *detected* when it was applied and monitoring reported an
-event; *recovered* when the run then ends with every part within tolerance. Runs are in one
+retry from the start. A fault is *harmless* when it was applied but nothing deviated (no event,
+every part within tolerance: e.g. a leg pushed back into its socket by the contacts); the
+others count: *detected* when monitoring reported an event, *recovered* when the run then
+ended with every part within tolerance. Runs are in one
 process after another (the machine is shared). Raw runs go to ``bench/data/recover*.json``.
 Last line: ``recover: faults=N detected=D recovered=K rate=K/N median_replan_s=S``.
 """
@@ -66,7 +68,8 @@ def run_one(folder: Path, seed: int, kind: str) -> dict:
 
 def _row(kind: str, runs: list[dict]) -> dict:
     mine = [r for r in runs if r["kind"] == kind or kind == "all"]
-    applied = [r for r in mine if r["applied"]]
+    harmless = [r for r in mine if r["applied"] and not r["events"] and r["success"]]
+    applied = [r for r in mine if r["applied"] and r not in harmless]
     detected = [r for r in applied if r["detected"]]
     recovered = [r for r in detected if r["recovered"]]
     replans = [s for r in mine for s in r["replanned_s"]]
@@ -78,7 +81,8 @@ def _row(kind: str, runs: list[dict]) -> dict:
     return {
         "kind": kind,
         "faults": len(applied),
-        "not_applied": len(mine) - len(applied),
+        "harmless": len(harmless),
+        "not_applied": len(mine) - len(applied) - len(harmless),
         "detected": len(detected),
         "recovered": len(recovered),
         "rate": f"{len(recovered)}/{len(applied)}",

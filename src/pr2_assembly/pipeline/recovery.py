@@ -26,8 +26,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import trimesh
 
-from pr2_assembly.model.task import ParkingLot
+from pr2_assembly import task_planning
 from pr2_assembly.model.geometry import pose_error
+from pr2_assembly.model.task import ParkingLot
 from pr2_assembly.pipeline import stations
 from pr2_assembly.pipeline.monitor import Monitor
 from pr2_assembly.pipeline.report import StepReport, error_text, rounded_error
@@ -250,7 +251,7 @@ def replan(run: Run, seed: int):
     backend, settings, report = run.backend, run.settings, run.report
     poses = backend.part_poses()
     current = stations.station_task(with_parking(backend.task), backend.task.robot, poses)
-    order = run.timed("task", lambda: _plan_task_from(backend, current, settings.method))
+    order = run.timed("task", lambda: _plan_task_from(current, settings.method))
     if not order.success:
         return f"task planning from the current state: {order.message}"
     tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
@@ -290,14 +291,11 @@ def with_parking(task):
     return dataclasses.replace(task, parking_lot=lot)
 
 
-def _plan_task_from(backend, current, method: str):
-    """The backend's task planner on ``current`` (the backend plans the task it holds)."""
-    loaded = backend.task
-    backend.task = current
-    try:
-        return backend.plan_task(method)
-    finally:
-        backend.task = loaded
+def _plan_task_from(current, method: str):
+    """The task planner on ``current``, in this process with either backend: it is
+    deterministic and cheap, and the PlanTask service plans the task folder as loaded (the
+    object and arm services take the current state: a station view and ``start_q``)."""
+    return task_planning.plan(current, method=method)
 
 
 def remaining_steps(steps, poses: dict, tolerances: tuple[float, float]) -> list:
