@@ -27,7 +27,8 @@ add_service_files(FILES
   CommandGripper.srv
   GetPartPoses.srv
   RunUntilSettled.srv
-  EvaluateParts.srv)
+  EvaluateParts.srv
+  InjectFault.srv)
 
 add_action_files(FILES FollowJointTrajectory.action)
 

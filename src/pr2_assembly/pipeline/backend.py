@@ -85,6 +85,7 @@ class InProcessBackend:
     def __init__(self, task: Task):
         self.task = task
         self.sim = None
+        self.faults = None  # a simulation.FaultSchedule once a fault was injected
 
     def plan_task(self, method: str) -> TaskPlan:
         return task_planning.plan(self.task, method=method)
@@ -147,3 +148,12 @@ class InProcessBackend:
 
     def evaluate(self, position_tolerance_m: float, orientation_tolerance_rad: float) -> list:
         return [vars(r) for r in self.sim.evaluate(position_tolerance_m, orientation_tolerance_rad)]
+
+    def inject_fault(self, kind: str, part: str, value: float, delay_s: float, seed: int, label: str = ""):
+        """A fault on purpose after ``delay_s`` s of simulated time (``simulation.FaultSchedule``;
+        not in the Protocol: only tests and ``bench recover`` inject); (ok, message)."""
+        from pr2_assembly.simulation import FaultSchedule
+
+        self.faults = self.faults or FaultSchedule()
+        self.faults.attach(self.sim)
+        return self.faults.schedule(kind, part, value, delay_s, seed, label)

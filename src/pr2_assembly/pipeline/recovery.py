@@ -49,7 +49,6 @@ class Run:
     timed: object
     injector: object = None
     seed: int = 0
-    started: float = field(default_factory=time.perf_counter)
     arm_q: dict = field(default_factory=lambda: dict(HOME_POSITIONS))  # where the arms are (rad)
     placed: dict = field(default_factory=dict)  # step number -> part, for the push fault
     seen: set = field(default_factory=set)  # (event kind, part) recovered from already
@@ -60,8 +59,8 @@ def execute(run: Run, steps) -> None:
     """Execute ``steps`` (with ``report.arm_plan``'s motions), recovering from events."""
     backend, report = run.backend, run.report
     backend.reset()
-    if run.injector is not None and getattr(backend, "sim", None) is not None:
-        run.injector.attach(backend.sim)
+    if run.injector is not None:  # a backend without inject_fault: the faults are not applied
+        run.injector.send = getattr(backend, "inject_fault", None)
     # measured: where the base starts (it stands there until its first drive), then every drive
     report.base["sim_min_clearance_m"] = report.base_plan.start_clearance_m if report.base_plan else None
     tolerances = (run.settings.position_tolerance_m, run.settings.orientation_tolerance_rad)
@@ -77,6 +76,9 @@ def execute(run: Run, steps) -> None:
         steps, motions = replanned
         monitor = Monitor(backend.part_poses(), tolerances)
     _judge_recoveries(run)
+    if run.injector is not None:
+        schedule = getattr(backend, "faults", None)  # in process: what the simulator applied
+        report.faults = run.injector.entries(schedule.log if schedule is not None else ())
 
 
 def _run_steps(run: Run, monitor: Monitor, steps, motions, done: int) -> tuple[list, int]:
@@ -147,11 +149,11 @@ def _segments(run: Run, monitor: Monitor, k: int, step, motion) -> tuple:
 
     After an event the rest of the step's segments run unchecked, so the arms end where the
     plan put them (the start of the replanned motion)."""
-    injector = run.injector
-    if injector is not None and injector.sim is not None:
+    injector = run.injector if run.injector is not None and run.injector.send is not None else None
+    if injector is not None:
         injector.start_step(k, motion, run.placed)
     for index, segment in enumerate(motion.segments):
-        if injector is not None and injector.sim is not None:
+        if injector is not None:
             injector.start_segment(index, segment)
         ok, message, slipped = _one_segment(run, motion, segment)
         events = monitor.check(k, step, motion, index, run.backend.part_poses(), slipped)
@@ -233,7 +235,7 @@ def _why_not(run: Run, events) -> str:
     repeated = [e for e in events if (e.kind, e.part) in run.seen]
     if repeated:
         return f"{repeated[0].kind} of {repeated[0].part} again after recovering from it"
-    if time.perf_counter() - run.started > settings.run_time_limit_s:
+    if sum(report.timings_s.values()) > settings.run_time_limit_s:  # planning and simulation so far
         return f"the run's time limit of {settings.run_time_limit_s:.0f} s is spent"
     if report.base_plan is not None and report.base_plan.moves:
         return "recovering a plan that drives the base is not supported"

@@ -209,8 +209,6 @@ def _attempt(backend, report: AssemblyReport, settings: Settings, steps, seed: i
         return True
     report.recovery_failure, report.recovery_plans = "", []  # this attempt's only
     _execute(backend, report, settings, steps, seed, hooks)
-    if hooks[2] is not None:
-        report.faults = list(hooks[2].applied)
     return _finish(report, backend, settings).success
 
 

@@ -77,6 +77,7 @@ class RosBackend:
                 ("/simulator/get_part_poses", srv.GetPartPoses),
                 ("/simulator/run_until_settled", srv.RunUntilSettled),
                 ("/simulator/evaluate", srv.EvaluateParts),
+                ("/simulator/inject_fault", srv.InjectFault),
             )
         }
         from std_srvs.srv import Trigger
@@ -231,6 +232,12 @@ class RosBackend:
         """The parts the simulator fixed ``part`` to (its ``evaluate`` service reports them)."""
         r = self._sim("evaluate", position_tolerance_m=0.0, orientation_tolerance_rad=0.0)
         return next((tuple(m.fastened_to) for m in r.results if m.part == part), ())
+
+    def inject_fault(self, kind: str, part: str, value: float, delay_s: float, seed: int, label: str = ""):
+        """The simulator node's ``~inject_fault`` (tests, bench recover); (ok, message)."""
+        fields = dict(kind=kind, part=part, value=value, delay_s=delay_s, seed=seed, label=label)
+        r = self._sim("inject_fault", **fields)
+        return r.success, r.message
 
     def part_poses(self) -> dict:
         r = self._sim("get_part_poses")

@@ -37,6 +37,7 @@ def advertise(node) -> None:
         "get_part_poses": (srv.GetPartPoses, srv.GetPartPosesResponse, _get_part_poses),
         "run_until_settled": (srv.RunUntilSettled, srv.RunUntilSettledResponse, _run_until_settled),
         "evaluate": (srv.EvaluateParts, srv.EvaluatePartsResponse, _evaluate),
+        "inject_fault": (srv.InjectFault, srv.InjectFaultResponse, _inject_fault),
     }
     node.services = []
     for name, (srv_type, response_cls, fn) in handlers.items():
@@ -101,6 +102,23 @@ def _evaluate(node, request, response_cls):
         message=message,
         error_code=int(ErrorCode.OUT_OF_TOLERANCE if bad else ErrorCode.SUCCESS),
     )
+
+
+def _inject_fault(node, request, response_cls):
+    """A fault on purpose (``simulation.FaultSchedule``), applied on the physics thread."""
+    from pr2_assembly.simulation import FaultSchedule
+
+    r = request
+    args = (r.kind, r.part, r.value, r.delay_s, r.seed, r.label)
+
+    def schedule(sim):
+        node.faults = getattr(node, "faults", None) or FaultSchedule()
+        node.faults.attach(sim)
+        return node.faults.schedule(*args)
+
+    ok, message = node.run(schedule)
+    rospy.loginfo("inject_fault %s: %s", r.label or r.kind, message)
+    return response_cls(success=ok, message=message, error_code=0 if ok else int(ErrorCode.EXECUTION_FAILED))
 
 
 def _invalid(server, result_cls, code: int, text: str) -> None:

@@ -8,7 +8,7 @@ on duration and points, sampled 1,000 steps at a time); ``evaluate`` reports eac
 :class:`FaultInjector` (:mod:`.faults`) injects faults on purpose (slip, drop, push, offset).
 """
 
-from pr2_assembly.simulation.faults import Fault, FaultInjector, parse_faults
+from pr2_assembly.simulation.faults import Fault, FaultInjector, FaultSchedule, parse_faults
 from pr2_assembly.simulation.sim_trajectory import (
     ExecutionResult,
     check_for,
@@ -21,6 +21,7 @@ __all__ = [
     "ExecutionResult",
     "Fault",
     "FaultInjector",
+    "FaultSchedule",
     "PartResult",
     "SimSettings",
     "Simulation",

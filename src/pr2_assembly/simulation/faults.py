@@ -1,8 +1,9 @@
 """Faults on purpose: physical causes injected into a :class:`~.simulation.Simulation` run.
 
 ``assemble --inject slip@2,push@3:1`` gives a list of :class:`Fault`; a :class:`FaultInjector`
-applies each one once, in the step it names (1-based, in execution order), at a time of that
-step drawn from its own seeded generator:
+(the pipeline's side) sends each one once, in the step it names (1-based, in execution order),
+at a time of that step drawn from its own seeded generator, to a :class:`FaultSchedule` on the
+simulator's side (in process, or the simulator node's ``~inject_fault`` service):
 
 * ``slip@STEP`` - the finger pads of the carrying gripper lose their friction (``SLIP_MU``) at a
   random time of the step's carry: the grasp then breaks by the simulator's own load check.
@@ -76,31 +77,25 @@ class _Armed:
     segment: int  # index in the step's segments
     at_fraction: float  # of that segment's duration
     target: str  # the part it acts on
-    trigger_s: float = -1.0  # simulated time, set when the segment starts
 
 
 class FaultInjector:
-    """Applies :class:`Fault` s to a simulation, each once; ``applied`` records what happened.
+    """Which fault acts when (the pipeline's side); each :class:`Fault` acts once.
 
     The pipeline calls :meth:`start_step` before a step and :meth:`start_segment` before each
-    of its segments; the timed faults fire from the simulation's observer (chained with any
-    observer already set, e.g. the ROS node's publisher).
+    of its segments; at the segment a fault falls in, it is sent with its delay into the
+    segment to ``send(kind, part, value, delay_s, seed, label) -> (ok, message)``: a backend's
+    ``inject_fault``, which a :class:`FaultSchedule` on the simulator's side applies.
+    ``sent`` has one entry a fault: ``{fault, step, applied, detail}``.
     """
 
     def __init__(self, faults, seed: int):
         self.faults = tuple(faults)
         self.seed = int(seed)
-        self.sim = None
+        self.send = None
         self.armed: list[_Armed] = []
-        self.applied: list[dict] = []
+        self.sent: list[dict] = []
         self.used: set[Fault] = set()
-        self._chained = None
-
-    def attach(self, sim) -> None:
-        """Use ``sim`` (after its reset); its observer keeps running."""
-        if self.sim is not sim:
-            self.sim, self._chained = sim, sim.observer
-            sim.observer = self._observe
 
     def start_step(self, k: int, motion, placed: dict) -> None:
         """Step ``k`` (1-based) runs ``motion`` (its segments); ``placed``: step number -> part
@@ -112,37 +107,102 @@ class FaultInjector:
             rng = np.random.default_rng([self.seed, k, index])
             armed = _arm(fault, motion, placed, rng, k)
             if isinstance(armed, str):
-                self._record(fault, k, False, armed)
+                self._record(fault, False, armed)
             else:
                 self.armed.append(armed)
 
     def start_segment(self, index: int, segment) -> None:
-        """Segment ``index`` of the step starts now: time its faults (an offset acts at once)."""
-        for armed in self.armed:
-            if armed.segment == index:
-                armed.trigger_s = self.sim.time_s + armed.at_fraction * segment.duration_s
-                if armed.fault.kind == "offset":
-                    self._fire(armed)
+        """Segment ``index`` of the step starts now: send its faults (an offset acts at once)."""
+        for armed in [a for a in self.armed if a.segment == index]:
+            self.armed.remove(armed)
+            fault = armed.fault
+            delay = 0.0 if fault.kind == "offset" else armed.at_fraction * segment.duration_s
+            seed = self.seed + fault.step
+            ok, detail = self.send(fault.kind, armed.target, fault.value, delay, seed, fault.label)
+            self._record(fault, ok, detail)
+
+    def entries(self, applied=()) -> list[dict]:
+        """``sent``, each completed by what the simulator logged applying it (``applied``:
+        :attr:`FaultSchedule.log`, when the simulator is in this process)."""
+        done = {entry["label"]: entry for entry in applied}
+        out = []
+        for entry in self.sent:
+            log = done.get(entry["fault"])
+            out.append({**entry, **({"applied": log["applied"], "detail": log["detail"]} if log else {})})
+        return out
+
+    def _record(self, fault: Fault, ok: bool, detail: str) -> None:
+        self.used.add(fault)
+        self.sent.append({"fault": fault.label, "step": fault.step, "applied": ok, "detail": detail})
+        LOG.info("fault %s: %s", fault.label, detail)
+
+
+@dataclass
+class _Pending:
+    kind: str
+    part: str
+    value: float
+    at_s: float  # simulated time it acts at
+    seed: int
+    label: str
+
+
+class FaultSchedule:
+    """The simulator's side: faults applied to ``sim`` after a delay of simulated time.
+
+    :meth:`schedule` fires a fault without delay at once, the others from the simulation's
+    observer (chained with one already set, e.g. the ROS node's publisher). ``log`` has one
+    entry a fault applied: ``{label, kind, part, applied, time_s, detail}``. A reset of the
+    simulation (its clock goes back) drops the faults still pending.
+    """
+
+    def __init__(self):
+        self.sim = None
+        self.pending: list[_Pending] = []
+        self.log: list[dict] = []
+        self._chained = None
+        self._last_s = 0.0
+
+    def attach(self, sim) -> None:
+        """Act on ``sim``; its observer keeps running."""
+        if self.sim is not sim:
+            self.sim, self._chained = sim, sim.observer
+            sim.observer = self._observe
+
+    def schedule(self, kind: str, part: str, value: float, delay_s: float, seed: int, label: str = ""):
+        """Apply fault ``kind`` to ``part`` after ``delay_s`` s; (ok, message). Raises
+        :class:`RequestError` for an unknown kind or part or a bad delay (nothing scheduled)."""
+        if kind not in KINDS or part not in self.sim.parts:
+            raise RequestError(f"inject fault: unknown kind {kind!r} or part {part!r}")
+        if not (np.isfinite(delay_s) and delay_s >= 0.0 and np.isfinite(value)):
+            raise RequestError(
+                f"inject fault: delay_s {delay_s} and value {value} must be finite, delay >= 0"
+            )
+        pending = _Pending(kind, part, float(value), self.sim.time_s + delay_s, int(seed), label or kind)
+        if delay_s <= 0.0:
+            return self._fire(pending)
+        self.pending.append(pending)
+        return True, f"{pending.label} on {part} scheduled at t={pending.at_s:.3f} s"
 
     def _observe(self, sim) -> None:
         if self._chained is not None:
             self._chained(sim)
-        for armed in list(self.armed):
-            if 0.0 <= armed.trigger_s <= sim.time_s:
-                self._fire(armed)
+        if sim.time_s < self._last_s:  # reset: the faults were for the run before
+            self.pending.clear()
+        self._last_s = sim.time_s
+        for pending in [p for p in self.pending if p.at_s <= sim.time_s]:
+            self._fire(pending)
 
-    def _fire(self, armed: _Armed) -> None:
-        self.armed.remove(armed)
-        rng = np.random.default_rng([self.seed, armed.fault.step, 7])
-        ok, detail = _APPLY[armed.fault.kind](self.sim, armed, rng)
-        self._record(armed.fault, armed.fault.step, ok, detail)
-
-    def _record(self, fault: Fault, k: int, ok: bool, detail: str) -> None:
-        self.used.add(fault)
-        time_s = round(self.sim.time_s, 3) if self.sim is not None else 0.0
-        entry = {"fault": fault.label, "step": k, "applied": ok, "time_s": time_s, "detail": detail}
-        self.applied.append(entry)
-        LOG.info("fault %s: %s", fault.label, detail)
+    def _fire(self, pending: _Pending) -> tuple[bool, str]:
+        if pending in self.pending:
+            self.pending.remove(pending)
+        rng = np.random.default_rng([pending.seed, KINDS.index(pending.kind)])
+        ok, detail = _APPLY[pending.kind](self.sim, pending.part, pending.value, rng)
+        time_s = round(self.sim.time_s, 3)
+        entry = {"label": pending.label, "kind": pending.kind, "part": pending.part}
+        self.log.append({**entry, "applied": ok, "time_s": time_s, "detail": detail})
+        LOG.info("fault %s: %s", pending.label, detail)
+        return ok, detail
 
 
 def _arm(fault: Fault, motion, placed: dict, rng, k: int) -> _Armed | str:
@@ -168,59 +228,59 @@ def _grasp_of(sim, part: str):
     return next(((key, g) for key, g in sim.grasps.items() if g.part == part), (None, None))
 
 
-def _slip(sim, armed: _Armed, _rng) -> tuple[bool, str]:
+def _slip(sim, part: str, _value: float, _rng) -> tuple[bool, str]:
     from pr2_assembly.simulation.sim_grasp import Capacity
 
-    _key, grasp = _grasp_of(sim, armed.target)
+    _key, grasp = _grasp_of(sim, part)
     if grasp is None:
-        return False, f"{armed.target} was not in hand"
+        return False, f"{part} was not in hand"
     squeeze = grasp.capacity.force / (2.0 * sim.settings.pad_mu)
     grasp.capacity = Capacity.of(squeeze, SLIP_MU, grasp.patch)
-    return True, f"t={sim.time_s:.3f} s: {armed.target}: pad friction {sim.settings.pad_mu} -> {SLIP_MU}"
+    return True, f"t={sim.time_s:.3f} s: {part}: pad friction {sim.settings.pad_mu} -> {SLIP_MU}"
 
 
-def _drop(sim, armed: _Armed, _rng) -> tuple[bool, str]:
-    key, grasp = _grasp_of(sim, armed.target)
+def _drop(sim, part: str, _value: float, _rng) -> tuple[bool, str]:
+    key, grasp = _grasp_of(sim, part)
     if grasp is None:
-        return False, f"{armed.target} was not in hand"
+        return False, f"{part} was not in hand"
     grasp.release()
     del sim.grasps[key]
-    part = sim.parts[armed.target]
-    part.wake()
-    part.reference = part.pose()
+    body = sim.parts[part]
+    body.wake()
+    body.reference = body.pose()
     arm = sim.robot.arms[grasp.side]
     arm.set_gap(arm.gap + OPEN_GAP_STEP_M)
-    return True, f"t={sim.time_s:.3f} s: the {grasp.side} gripper opened on {armed.target}"
+    return True, f"t={sim.time_s:.3f} s: the {grasp.side} gripper opened on {part}"
 
 
-def _push(sim, armed: _Armed, rng) -> tuple[bool, str]:
-    body = sim.parts[armed.target].body
+def _push(sim, part: str, _value: float, rng) -> tuple[bool, str]:
+    body = sim.parts[part].body
     angle = float(rng.uniform(0.0, 2.0 * np.pi))
     direction = np.array([np.cos(angle), np.sin(angle), 0.0])
-    sim.parts[armed.target].wake()
+    sim.parts[part].wake()
     body.setLinearVel(tuple(np.asarray(body.getLinearVel()) + PUSH_SPEED_M_S * direction))
     impulse = body.getMass().mass * PUSH_SPEED_M_S
     heading = np.round(direction[:2], 2).tolist()
-    return True, f"t={sim.time_s:.3f} s: {armed.target} pushed, {impulse:.3f} N s towards {heading}"
+    return True, f"t={sim.time_s:.3f} s: {part} pushed, {impulse:.3f} N s towards {heading}"
 
 
-def _offset(sim, armed: _Armed, rng) -> tuple[bool, str]:
-    key, grasp = _grasp_of(sim, armed.target)
+def _offset(sim, part: str, value: float, rng) -> tuple[bool, str]:
+    key, grasp = _grasp_of(sim, part)
     if grasp is None:
-        return False, f"{armed.target} was not in hand"
+        return False, f"{part} was not in hand"
     grasp.release()
     del sim.grasps[key]
     angle = float(rng.uniform(0.0, 2.0 * np.pi))
-    shift = np.array([np.cos(angle), np.sin(angle), 0.0]) * armed.fault.value / 1000.0
-    part = sim.parts[armed.target]
-    position = np.asarray(part.body.getPosition()) + shift + [0.0, 0.0, RELEASE_LIFT_M]
-    part.body.setPosition(tuple(position))
-    part.body.setLinearVel((0.0, 0.0, 0.0))
-    part.body.setAngularVel((0.0, 0.0, 0.0))
-    part.wake()
-    part.reference = part.pose()
+    shift = np.array([np.cos(angle), np.sin(angle), 0.0]) * value / 1000.0
+    moved = sim.parts[part]
+    position = np.asarray(moved.body.getPosition()) + shift + [0.0, 0.0, RELEASE_LIFT_M]
+    moved.body.setPosition(tuple(position))
+    moved.body.setLinearVel((0.0, 0.0, 0.0))
+    moved.body.setAngularVel((0.0, 0.0, 0.0))
+    moved.wake()
+    moved.reference = moved.pose()
     heading = np.round(shift[:2] * 1000.0, 1).tolist()
-    return True, f"t={sim.time_s:.3f} s: {armed.target} released {heading} mm off"
+    return True, f"t={sim.time_s:.3f} s: {part} released {heading} mm off"
 
 
 _APPLY = {"slip": _slip, "drop": _drop, "push": _push, "offset": _offset}
