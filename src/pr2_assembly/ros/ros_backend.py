@@ -77,7 +77,6 @@ class RosBackend:
                 ("/simulator/get_part_poses", srv.GetPartPoses),
                 ("/simulator/run_until_settled", srv.RunUntilSettled),
                 ("/simulator/evaluate", srv.EvaluateParts),
-                ("/simulator/inject_fault", srv.InjectFault),
             )
         }
         from std_srvs.srv import Trigger
@@ -236,6 +235,11 @@ class RosBackend:
     def inject_fault(self, kind: str, part: str, value: float, delay_s: float, seed: int, label: str = ""):
         """The simulator node's ``~inject_fault`` (tests, bench recover); (ok, message)."""
         fields = dict(kind=kind, part=part, value=value, delay_s=delay_s, seed=seed, label=label)
+        name = f"{SIMULATOR}/inject_fault"
+        if name not in self.proxies:  # asked for only by a run with faults
+            from pr2_assembly import srv
+
+            self.proxies[name] = self._proxy(name, srv.InjectFault)
         r = self._sim("inject_fault", **fields)
         return r.success, r.message
 
