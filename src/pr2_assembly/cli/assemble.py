@@ -158,6 +158,10 @@ def _summary(report) -> str:
     clearance = report.base.get("sim_min_clearance_m")
     if clearance is not None:
         lines.append(f"base: {len(report.base['moves'])} move(s), min clearance {clearance * 1000:.0f} mm")
+    for r in report.recoveries:
+        lines.append(
+            f"recovery: step {r['step']} {r['event']} {r['part']} {r['error_mm']:.1f} mm: {r['outcome']}"
+        )
     lines.append(
         f"{'SUCCESS' if report.success else 'FAILED'}: {report.message} ({times}; retries {report.retries})"
     )
