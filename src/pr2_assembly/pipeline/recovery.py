@@ -252,11 +252,14 @@ def replan(run: Run, seed: int):
     """Task, object and arm plans of the rest from the simulated state; (steps, motions) or why not."""
     backend, settings, report = run.backend, run.settings, run.report
     poses = backend.part_poses()
-    current = stations.station_task(with_parking(backend.task), backend.task.robot, poses)
-    order = run.timed("task", lambda: _plan_task_from(current, settings.method))
+    tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
+    current = stations.station_task(backend.task, backend.task.robot, poses)
+    ordering = stations.station_task(
+        with_parking(backend.task), current.robot, _done_at_goal(current, tolerances)
+    )
+    order = run.timed("task", lambda: _plan_task_from(ordering, settings.method))
     if not order.success:
         return f"task planning from the current state: {order.message}"
-    tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
     steps = remaining_steps(order.steps, poses, tolerances)
     if not steps:
         return [], []
@@ -279,6 +282,16 @@ def replan(run: Run, seed: int):
         return _unreachable(arms, poses, "no arm motion")
     report.recovery_plans.append({"steps": steps, "object_plan": paths, "arm_plan": arms})
     return steps, list(arms.motions)
+
+
+def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:
+    """The part poses the order is planned from: a part within the run's tolerances of its goal
+    is done, so it starts at its goal (the task planner moves a part more than 1 mm off, and one
+    seated in a slot cannot leave it); the others where they lie."""
+    return {
+        p.name: p.goal if _within(pose_error(p.initial, p.goal), tolerances) else p.initial
+        for p in task.parts
+    }
 
 
 def with_parking(task):
