@@ -197,3 +197,21 @@ def test_the_orchestrator_recovers_through_the_planner_services_messages():
         first = next(s for s in m.segments if s.trajectory is not None)
         other = next(s for s in n.segments if s.trajectory is not None)
         np.testing.assert_allclose(first.trajectory.positions, other.trajectory.positions, atol=1e-6)
+
+
+def test_the_order_is_replanned_with_parts_within_tolerance_done_at_their_goal():
+    from pr2_assembly.model import load_task
+    from pr2_assembly.pipeline import stations
+    from pr2_assembly.pipeline.recovery import _done_at_goal
+
+    task = load_task(WORLDS / "three_blocks")
+    a, b, c = (p.name for p in task.parts)
+    poses = {p.name: p.initial for p in task.parts}
+    poses[a] = task.part(a).goal.copy()
+    poses[a][0, 3] += 0.005  # seated 5 mm off: done
+    poses[b] = task.part(b).goal.copy()
+    poses[b][0, 3] += 0.02  # 20 mm off: to redo from where it lies
+    planned = _done_at_goal(stations.station_task(task, task.robot, poses), TOLERANCES)
+    np.testing.assert_array_equal(planned[a], task.part(a).goal)
+    np.testing.assert_array_equal(planned[b], poses[b])
+    np.testing.assert_array_equal(planned[c], task.part(c).initial)
