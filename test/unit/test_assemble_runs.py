@@ -94,7 +94,7 @@ class FlakyBackend(InProcessBackend):
 
     def __init__(self, task, fail: str):
         super().__init__(task)
-        self.fail, self.calls, self.executed = fail, 0, 0
+        self.fail, self.calls, self.parts = fail, 0, []
 
     def plan_object_paths(self, task, steps, planner, seed, budget_s):
         self.calls += 1
@@ -105,9 +105,10 @@ class FlakyBackend(InProcessBackend):
                            paths=result.paths[:2], failed_part=steps[2].part)  # fmt: skip
         return result
 
-    def execute_motion(self, motion):
-        self.executed += 1
-        if self.fail == "sim" and self.calls == 1 and self.executed == 2:
+    def execute_motion(self, motion):  # called a segment at a time: the step is the part's motion
+        if motion.part not in self.parts:
+            self.parts.append(motion.part)
+        if self.fail == "sim" and self.calls == 1 and len(self.parts) == 2:
             return False, "carry: path tolerance violated (test)", ()
         return super().execute_motion(motion)
 

@@ -27,6 +27,7 @@ import numpy as np
 import trimesh
 
 from pr2_assembly import task_planning
+from pr2_assembly.model.errors import NodeLostError
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.model.task import ParkingLot
 from pr2_assembly.pipeline import stations
@@ -104,12 +105,12 @@ def _run_steps(run: Run, monitor: Monitor, steps, motions, done: int) -> tuple[l
 def _run_step(run: Run, monitor: Monitor, k: int, step, motion, step_report) -> tuple[list, bool]:
     """Drive if the step has a new station, run the motion, settle, check; (events, ok)."""
     started, backend = time.perf_counter(), run.backend
-    ok, message = stations.drive_before(backend, run.report, k - 1, step_report, run.progress, run.timed)
-    slipped, events = (), []
-    if ok:
-        ok, message, slipped, events = _segments(run, monitor, k, step, motion)
-    run.timed("sim", backend.settle)
-    poses = backend.part_poses()
+    try:
+        ok, message, slipped, events, poses = _drive_run_settle(run, monitor, k, step, motion, step_report)
+    except NodeLostError as exc:  # a step failure that ends the run
+        step_report.message = str(exc)
+        run.progress(f"[{k}/{len(run.report.steps)}] {step.part}: {exc}")
+        raise
     if ok and not events:
         last = len(motion.segments) - 1
         events = monitor.check(k, step, motion, last, poses, label="settle")
@@ -129,6 +130,17 @@ def _run_step(run: Run, monitor: Monitor, k: int, step, motion, step_report) -> 
     )
     _draw(run, k, step, motion, step_report.message if events else "")
     return events, ok
+
+
+def _drive_run_settle(run: Run, monitor: Monitor, k: int, step, motion, step_report) -> tuple:
+    """(ok, message, slipped parts, events, part poses after the parts settled)."""
+    backend = run.backend
+    ok, message = stations.drive_before(backend, run.report, k - 1, step_report, run.progress, run.timed)
+    slipped, events = (), []
+    if ok:
+        ok, message, slipped, events = _segments(run, monitor, k, step, motion)
+    run.timed("sim", backend.settle)
+    return ok, message, slipped, events, backend.part_poses()
 
 
 def _draw(run: Run, k: int, step, motion, note: str) -> None:
