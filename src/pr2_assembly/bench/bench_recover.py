@@ -8,7 +8,8 @@ every part within tolerance: e.g. a leg pushed back into its socket by the conta
 others count: *detected* when monitoring reported an event, *recovered* when the run then
 ended with every part within tolerance. Runs are in one
 process after another (the machine is shared). Raw runs go to ``bench/data/recover*.json``.
-Last line: ``recover: faults=N detected=D recovered=K rate=K/N median_replan_s=S``.
+Last line: ``recover: faults=N detected=D recovered=K rate=K/N median_replan_s=S``; a bar plot
+a fault kind in ``bench/plots/recover*.png``.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pr2_assembly.bench import bench_data
+from pr2_assembly.bench import bench_data, bench_plots
 
 KINDS = ("slip", "drop", "push", "offset")
 OFFSET_MM = 20
@@ -91,6 +92,21 @@ def _row(kind: str, runs: list[dict]) -> dict:
     }
 
 
+def plot(rows: list[dict], path: Path) -> Path:
+    """Bars a fault kind: faults that changed something, detected, recovered, and harmless."""
+    plt = bench_plots._pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.2))
+    x = np.arange(len(rows))
+    for offset, key in enumerate(("faults", "detected", "recovered", "harmless")):
+        values = [r[key] for r in rows]
+        bars = ax.bar(x + (offset - 1.5) * 0.2, values, width=0.2, label=key)
+        ax.bar_label(bars, fontsize=8)
+    ax.set_xticks(x, [r["kind"] for r in rows])
+    ax.set(ylabel="runs (one fault each)", title="bench recover: faults detected and recovered")
+    ax.legend()
+    return bench_plots._save(fig, path)
+
+
 def run(worlds_dir: Path, seeds=range(5), names=None) -> tuple[list[dict], str]:
     """Rows (one a fault kind, then all) and the last line (see the module docstring)."""
     worlds = sorted(p for p in Path(worlds_dir).iterdir() if (p / "task.yaml").is_file())
@@ -107,6 +123,7 @@ def run(worlds_dir: Path, seeds=range(5), names=None) -> tuple[list[dict], str]:
     label = "recover" if names is None else "-".join(["recover", *(w.name for w in worlds)])
     bench_data.save(label, {"seeds": len(list(seeds)), "runs": runs})
     rows = [_row(kind, runs) for kind in (*KINDS, "all")]
+    plot(rows, bench_plots.PLOTS_DIR / f"{label}.png")
     total = rows[-1]
     line = (
         f"recover: faults={total['faults']} detected={total['detected']} recovered={total['recovered']} "
