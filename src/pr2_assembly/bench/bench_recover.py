@@ -1,6 +1,7 @@
 """``bench recover``: inject each fault kind at a random step and count detections and recoveries.
 
-For every world x seed x fault kind (:data:`KINDS`), one in-process run with one fault
+For every fixed-base world (the kit's included) x seed x fault kind (:data:`KINDS`), one
+in-process run with one fault
 (``slip@k``, ``drop@k``, ``push@k``, ``offset@k:20``; ``k`` drawn from the world's steps with
 the seed, a push from the second step on) and one attempt, so a recovery is not confused with a
 retry from the start. A fault is *harmless* when it was applied but nothing deviated (no event,
@@ -107,10 +108,26 @@ def plot(rows: list[dict], path: Path) -> Path:
     return bench_plots._save(fig, path)
 
 
+def fixed_base(folder: Path) -> bool:
+    """The world's robot does every step from where it stands (a recovery replans no drive)."""
+    from pr2_assembly import base_planning, task_planning
+    from pr2_assembly.model import load_task
+
+    task = load_task(folder)
+    if task.robot is None:
+        return False
+    order = task_planning.plan(task)
+    if not order.success:
+        return False
+    base = base_planning.plan(task, order.steps, seed=0)
+    return base.success and not base.moves
+
+
 def run(worlds_dir: Path, seeds=range(5), names=None) -> tuple[list[dict], str]:
-    """Rows (one a fault kind, then all) and the last line (see the module docstring)."""
+    """Rows (one a fault kind, then all) and the last line (see the module docstring); every
+    fixed-base world (:func:`fixed_base`) unless ``names`` are given."""
     worlds = sorted(p for p in Path(worlds_dir).iterdir() if (p / "task.yaml").is_file())
-    worlds = [w for w in worlds if names is None or w.name in names]
+    worlds = [w for w in worlds if w.name in names] if names is not None else list(filter(fixed_base, worlds))
     runs = []
     for world in worlds:
         for seed in seeds:

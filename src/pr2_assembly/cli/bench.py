@@ -161,7 +161,9 @@ def parser() -> argparse.ArgumentParser:
     """The bench command line (``rosrun pr2_assembly bench WHICH [options]``)."""
     parser = argparse.ArgumentParser(prog="bench", description=__doc__)
     parser.add_argument("which", choices=sorted(BENCHES))
-    parser.add_argument("--seeds", type=int, default=20, help="seeds per world (object, all)")
+    parser.add_argument(
+        "--seeds", type=int, default=None, help="seeds per world (object, all, kit: 20; recover: 5)"
+    )
     parser.add_argument("--ik-samples", type=int, default=10000)
     parser.add_argument("--worlds", default="", help="all, recover: only these worlds (comma-separated)")
     parser.add_argument("--msl-seeds", type=int, default=10, help="seeds per MSL problem (msl)")
@@ -176,6 +178,8 @@ def parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parser().parse_args(argv)
+    if args.seeds is None:  # a recover seed is 4 runs a world (one a fault kind)
+        args.seeds = 5 if args.which == "recover" else 20
     started, load_before = time.perf_counter(), os.getloadavg()[0]
     rows, last_line = BENCHES[args.which](args)
     elapsed = time.perf_counter() - started
