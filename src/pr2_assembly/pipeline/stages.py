@@ -42,7 +42,7 @@ class Settings:
     position_tolerance_m: float = 0.01
     orientation_tolerance_rad: float = float(np.radians(3.0))
     max_recoveries: int = 3  # replans from the simulated state per run (pipeline.recovery)
-    run_time_limit_s: float = 900.0  # no recovery starts after this long
+    run_time_limit_s: float = 900.0  # no recovery starts after this much planning and simulation
     faults: tuple = ()  # simulation.Fault s injected on purpose (tests, bench recover)
 
     def __post_init__(self):
