@@ -27,7 +27,8 @@ add_service_files(FILES
   CommandGripper.srv
   GetPartPoses.srv
   RunUntilSettled.srv
-  EvaluateParts.srv)
+  EvaluateParts.srv
+  InjectFault.srv)
 
 add_action_files(FILES FollowJointTrajectory.action)
 
@@ -56,4 +57,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/node_lost.test)
   add_rostest(test/rostest/fasten.test)
   add_rostest(test/rostest/mobile_base.test)
+  add_rostest(test/rostest/recovery.test)
 endif()

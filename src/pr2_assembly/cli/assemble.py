@@ -54,6 +54,14 @@ def parse_args(argv):
     parser.add_argument("--position-tolerance", type=float, default=0.01, help="m (default 0.01)")
     parser.add_argument("--orientation-tolerance", type=float, default=3.0, help="degrees (default 3)")
     parser.add_argument(
+        "--inject",
+        default="",
+        help="faults on purpose, comma-separated: slip@STEP, drop@STEP, push@STEP[:N], offset@STEP:MM",
+    )
+    parser.add_argument(
+        "--max-recoveries", type=int, default=3, help="replans from the simulated state per run (default 3)"
+    )
+    parser.add_argument(
         "--ros", action="store_true", help="require the ROS graph (planner services, simulator)"
     )
     return parser.parse_args([a for a in argv if not a.startswith("__")])  # roslaunch adds __name:= etc.
@@ -151,6 +159,10 @@ def _summary(report) -> str:
     clearance = report.base.get("sim_min_clearance_m")
     if clearance is not None:
         lines.append(f"base: {len(report.base['moves'])} move(s), min clearance {clearance * 1000:.0f} mm")
+    for r in report.recoveries:
+        lines.append(
+            f"recovery: step {r['step']} {r['event']} {r['part']} {r['error_mm']:.1f} mm: {r['outcome']}"
+        )
     lines.append(
         f"{'SUCCESS' if report.success else 'FAILED'}: {report.message} ({times}; retries {report.retries})"
     )
@@ -170,11 +182,22 @@ def _check(args) -> None:
         value = getattr(args, name)
         if not (math.isfinite(value) and value > 0):
             raise RequestError(f"--{name.replace('_', '-')}: expected a positive number, got {value}")
+    if args.max_recoveries < 0:
+        raise RequestError(f"--max-recoveries: expected 0 or more, got {args.max_recoveries}")
     if args.attempts < 1:
         raise RequestError(f"--attempts: expected at least 1, got {args.attempts}")
     budget = args.object_budget
     if not (math.isfinite(budget) and budget > 0):
         raise RequestError(f"--object-budget: expected a positive number of seconds, got {budget}")
+
+
+def _faults(text: str) -> tuple:
+    """``--inject``'s faults (checked before anything runs; the simulator is imported only then)."""
+    if not text:
+        return ()
+    from pr2_assembly.simulation import parse_faults
+
+    return parse_faults(text)
 
 
 def run(args) -> int:
@@ -195,6 +218,8 @@ def run(args) -> int:
         attempts=args.attempts,
         position_tolerance_m=args.position_tolerance,
         orientation_tolerance_rad=math.radians(args.orientation_tolerance),
+        max_recoveries=args.max_recoveries,
+        faults=_faults(args.inject),
     )
     with OutputFolder(out) as folder:  # before any work: a bad or busy --out fails here
         report = AssemblyReport(task=task.name, seed=args.seed, run_id=folder.run_id)

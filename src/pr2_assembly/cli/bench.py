@@ -1,4 +1,4 @@
-"""``rosrun pr2_assembly bench task|object|ik|sim|msl|all|kit|plots``: run a benchmark, print its
+"""``rosrun pr2_assembly bench task|object|ik|sim|msl|all|kit|plots|recover``: run a benchmark, print its
 table and its last line, and rewrite that benchmark's section of ``bench/RESULTS.md`` (atomically).
 Benches save their raw data under ``bench/data/``; ``plots`` (and every bench after its run)
 redraws the figures in ``bench/plots/`` from it and rewrites the plots section that links them."""
@@ -136,6 +136,14 @@ def _run_kit(args):
     return bench_all.run(WORLDS, seeds=range(args.seeds), compare_seeds=0, prefix="kit_", label="kit")
 
 
+def _run_recover(args):
+    """Faults injected on purpose, one a run: how many are detected and recovered from."""
+    from pr2_assembly.bench import bench_recover
+
+    names = args.worlds.split(",") if args.worlds else None
+    return bench_recover.run(WORLDS, seeds=range(args.seeds), names=names)
+
+
 BENCHES = {
     "kit": _run_kit,
     "task": _run_task,
@@ -145,6 +153,7 @@ BENCHES = {
     "msl": _run_msl,
     "all": _run_all,
     "plots": _run_plots,
+    "recover": _run_recover,
 }
 
 
@@ -152,9 +161,11 @@ def parser() -> argparse.ArgumentParser:
     """The bench command line (``rosrun pr2_assembly bench WHICH [options]``)."""
     parser = argparse.ArgumentParser(prog="bench", description=__doc__)
     parser.add_argument("which", choices=sorted(BENCHES))
-    parser.add_argument("--seeds", type=int, default=20, help="seeds per world (object, all)")
+    parser.add_argument(
+        "--seeds", type=int, default=None, help="seeds per world (object, all, kit: 20; recover: 5)"
+    )
     parser.add_argument("--ik-samples", type=int, default=10000)
-    parser.add_argument("--worlds", default="", help="all: only these worlds (comma-separated)")
+    parser.add_argument("--worlds", default="", help="all, recover: only these worlds (comma-separated)")
     parser.add_argument("--msl-seeds", type=int, default=10, help="seeds per MSL problem (msl)")
     parser.add_argument("--msl-budget", type=float, default=10.0, help="s per planning call (msl)")
     parser.add_argument(
@@ -167,6 +178,8 @@ def parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parser().parse_args(argv)
+    if args.seeds is None:  # a recover seed is 4 runs a world (one a fault kind)
+        args.seeds = 5 if args.which == "recover" else 20
     started, load_before = time.perf_counter(), os.getloadavg()[0]
     rows, last_line = BENCHES[args.which](args)
     elapsed = time.perf_counter() - started

@@ -232,6 +232,17 @@ class RosBackend:
         r = self._sim("evaluate", position_tolerance_m=0.0, orientation_tolerance_rad=0.0)
         return next((tuple(m.fastened_to) for m in r.results if m.part == part), ())
 
+    def inject_fault(self, kind: str, part: str, value: float, delay_s: float, seed: int, label: str = ""):
+        """The simulator node's ``~inject_fault`` (tests, bench recover); (ok, message)."""
+        fields = dict(kind=kind, part=part, value=value, delay_s=delay_s, seed=seed, label=label)
+        name = f"{SIMULATOR}/inject_fault"
+        if name not in self.proxies:  # asked for only by a run with faults
+            from pr2_assembly import srv
+
+            self.proxies[name] = self._proxy(name, srv.InjectFault)
+        r = self._sim("inject_fault", **fields)
+        return r.success, r.message
+
     def part_poses(self) -> dict:
         r = self._sim("get_part_poses")
         return {name: msg_to_pose(p) for name, p in zip(r.parts, r.poses)}
