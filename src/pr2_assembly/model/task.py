@@ -19,6 +19,16 @@ import trimesh
 from pr2_assembly.model.connections import Contacts
 from pr2_assembly.model.errors import ErrorCode, TaskFileError
 from pr2_assembly.model.geometry import pose_error, pose_from_xyzrpy
+from pr2_assembly.model.input_limits import (
+    MAX_NUMBER,
+    check_lengths,
+    check_mesh_file,
+    check_not_soup,
+    check_pose_vector,
+    check_text,
+    check_vertices,
+    short_repr,
+)
 
 GRIPPER_MAX_OPENING_M = 0.09  # r_gripper_joint upper limit, pr2_description gripper.urdf.xacro
 MAX_TRIANGLES_PER_MESH = 200_000  # default; a task raises it with limits.max_triangles_per_mesh
@@ -163,32 +173,40 @@ class Task:
 
 
 def read_vector(value, length: int, file: str, field_name: str) -> np.ndarray:
-    """A finite float vector of exactly ``length`` entries, else a one-line TaskFileError."""
+    """A finite float vector of exactly ``length`` entries, each within 1 km, else a one-line
+    TaskFileError."""
     if not isinstance(value, (list, tuple)) or len(value) != length:
-        raise TaskFileError(file, field_name, f"expected a list of {length} numbers, got {value!r}")
+        raise TaskFileError(file, field_name, f"expected a list of {length} numbers, got {short_repr(value)}")
     if any(isinstance(v, bool) for v in value):  # float(True) == 1.0: a YAML typo, not a number
-        raise TaskFileError(file, field_name, f"a boolean is not a number in {value!r}")
+        raise TaskFileError(file, field_name, f"a boolean is not a number in {short_repr(value)}")
     try:
         vec = np.array([float(v) for v in value])
-    except (TypeError, ValueError):
-        raise TaskFileError(file, field_name, f"not a number in {value!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise TaskFileError(file, field_name, f"not a number in {short_repr(value)}") from None
     if not np.all(np.isfinite(vec)):
-        raise TaskFileError(file, field_name, f"NaN or inf in {value!r}", ErrorCode.INVALID_POSE)
+        raise TaskFileError(file, field_name, f"NaN or inf in {short_repr(value)}", ErrorCode.INVALID_POSE)
+    check_lengths(vec, file, field_name)
     return vec
 
 
 def read_pose(value, file: str, field_name: str) -> np.ndarray:
-    """``[x, y, z, alpha, beta, gamma]`` -> 4x4 pose, validated."""
-    return pose_from_xyzrpy(read_vector(value, 6, file, field_name))
+    """``[x, y, z, alpha, beta, gamma]`` -> 4x4 pose, validated (see :mod:`.input_limits`)."""
+    vec = read_vector(value, 6, file, field_name)
+    check_pose_vector(vec, file, field_name)
+    return pose_from_xyzrpy(vec)
 
 
-def read_number(value, file: str, field_name: str, positive: bool = True) -> float:
-    """A finite (positive) float."""
+def read_number(value, file: str, field_name: str, positive: bool = True, limit: float = MAX_NUMBER) -> float:
+    """A finite (positive) float no larger than ``limit`` in size."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise TaskFileError(file, field_name, f"expected a number, got {value!r}")
-    number = float(value)
+        raise TaskFileError(file, field_name, f"expected a number, got {short_repr(value)}")
+    try:
+        number = float(value)
+    except OverflowError:  # a YAML integer of 400 digits
+        number = math.inf
     if not math.isfinite(number) or (positive and number <= 0.0):
-        raise TaskFileError(file, field_name, f"expected a finite positive number, got {value!r}")
+        raise TaskFileError(file, field_name, f"expected a finite positive number, got {short_repr(value)}")
+    check_lengths(np.array([number]), file, field_name, limit)
     return number
 
 
@@ -196,7 +214,7 @@ def check_keys(mapping, allowed: set[str], required: set[str], file: str, where:
     """Reject unknown keys and missing required keys of a YAML mapping."""
     if not isinstance(mapping, dict):
         raise TaskFileError(file, where, f"expected a mapping, got {type(mapping).__name__}")
-    unknown = sorted(set(mapping) - allowed)
+    unknown = sorted(short_repr(k, quote=False) for k in set(mapping) - allowed)  # keys of any type
     if unknown:
         raise TaskFileError(file, f"{where}.{unknown[0]}", "unknown key")
     missing = sorted(required - set(mapping))
@@ -207,7 +225,8 @@ def check_keys(mapping, allowed: set[str], required: set[str], file: str, where:
 def resolve_inside(root: Path, relative, file: str, field_name: str) -> Path:
     """``root / relative`` if it stays inside the task folder and exists."""
     if not isinstance(relative, str) or not relative:
-        raise TaskFileError(file, field_name, f"expected a file name, got {relative!r}")
+        raise TaskFileError(file, field_name, f"expected a file name, got {short_repr(relative)}")
+    check_text(relative, file, field_name)
     path = (root / relative).resolve()
     if not path.is_relative_to(root.resolve()):
         raise TaskFileError(file, field_name, f"path {relative!r} escapes the task folder")
@@ -222,22 +241,30 @@ def load_mesh(
     """Read a mesh file; reject unreadable, empty, degenerate, non-finite or too large meshes.
 
     Errors name ``path`` relative to the task folder ``root`` (as task.yaml names it). A mesh of
-    more than ``max_triangles`` triangles is refused (a binary STL from its header, before
-    parsing): planning time and memory grow with it.
+    more than ``max_triangles`` triangles is refused before parsing, from its size and its
+    counted triangles (:func:`.input_limits.check_mesh_file`): planning time and memory grow
+    with it. NaN or inf corners are counted as written (trimesh would drop their triangles).
     """
     name = _relative_name(path, root)
-    _check_stl_size(path, name, field_name, max_triangles)
+    check_mesh_file(path, name, field_name, max_triangles)
+    raw = _read_mesh(path, name, field_name, process=False)  # as written: NaN corners not yet dropped
+    if isinstance(raw, trimesh.Trimesh):
+        check_vertices(raw.vertices, name, field_name)
+    mesh = _read_mesh(path, name, field_name, process=True)
+    mesh = check_mesh(mesh, name, field_name)
+    _check_triangles(len(mesh.faces), name, field_name, max_triangles)
+    return mesh
+
+
+def _read_mesh(path: Path, name: str, field_name: str, process: bool):
     try:
-        mesh = trimesh.load(path, force="mesh")
+        return trimesh.load(path, force="mesh", process=process)
     except ImportError as exc:  # trimesh imports some readers late: the mesh itself may be fine
         problem = f"cannot read meshes: missing Python dependency {exc.name or exc} (see requirements.txt)"
         raise TaskFileError(name, field_name, problem, ErrorCode.INTERNAL) from None
     except Exception as exc:  # trimesh raises many types for a broken file
         problem = f"unreadable mesh ({exc})"
         raise TaskFileError(name, field_name, problem, ErrorCode.INVALID_MESH) from None
-    mesh = check_mesh(mesh, name, field_name)
-    _check_triangles(len(mesh.faces), name, field_name, max_triangles)
-    return mesh
 
 
 def _relative_name(path: Path, root: Path | None) -> str:
@@ -252,24 +279,12 @@ def _check_triangles(count: int, name: str, field_name: str, limit: int) -> None
         raise TaskFileError(name, field_name, problem, ErrorCode.INVALID_MESH)
 
 
-def _check_stl_size(path: Path, name: str, field_name: str, limit: int) -> None:
-    """A binary STL states its triangle count in bytes 80-84 (and is 84 + 50 n bytes long)."""
-    if path.suffix.lower() != ".stl":
-        return
-    with open(path, "rb") as handle:
-        header = handle.read(84)
-    if len(header) == 84:
-        count = int(np.frombuffer(header[80:], dtype="<u4")[0])
-        if path.stat().st_size == 84 + 50 * count:
-            _check_triangles(count, name, field_name, limit)
-
-
 def check_mesh(mesh, file: str, field_name: str) -> trimesh.Trimesh:
-    """Reject empty, non-finite or zero-volume meshes."""
+    """Reject empty, non-finite, far-out, soup-like or zero-volume meshes."""
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise TaskFileError(file, field_name, "empty mesh (no triangles)", ErrorCode.INVALID_MESH)
-    if not np.all(np.isfinite(mesh.vertices)):
-        raise TaskFileError(file, field_name, "NaN or inf vertex", ErrorCode.INVALID_MESH)
+    check_vertices(mesh.vertices, file, field_name)
+    check_not_soup(mesh.faces, mesh.vertices, file, field_name)
     if np.min(mesh.extents) < 1e-4 or mesh.area < 1e-8:
         raise TaskFileError(file, field_name, "degenerate mesh (flat or zero-size)", ErrorCode.INVALID_MESH)
     return mesh

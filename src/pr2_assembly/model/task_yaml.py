@@ -5,10 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from pr2_assembly.model import safe_yaml
 from pr2_assembly.model.connections import read_contacts
 from pr2_assembly.model.errors import TaskFileError
+from pr2_assembly.model.input_limits import MAX_LENGTH_M, check_text, short_repr
 from pr2_assembly.model.solids import solid_centre, solid_volume
 from pr2_assembly.model.task import (
     ARM_CHOICES,
@@ -45,17 +46,17 @@ TOP_KEYS |= {"contact_tolerance_m", "overlaps", "connections", "fasten"}
 LIMIT_KEYS = {"max_triangles_per_mesh"}
 PART_KEYS = {"name", "mesh", "initial", "goal", "mass", "density", "grasps", "grasp_pairs"}
 GRASP_KEYS = {"name", "arm", "pose", "width"}
+MAX_NAME_CHARS = 200
 
 
 def load(root: Path) -> Task:
     """Parse ``root/task.yaml`` (safe loader) and the meshes it names."""
-    try:
-        data = yaml.safe_load((root / FILE).read_text())
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise TaskFileError(str(root / FILE), None, f"not valid YAML ({exc})") from None
+    data = safe_yaml.load_file(root / FILE)
     file = str(root / FILE)
     check_keys(data, TOP_KEYS, {"name", "robot", "parts"}, file, "task")
     meshes = _mesh_reader(root, _max_triangles(data.get("limits", {}), file))
+    if not _list(data, "parts", file):
+        raise TaskFileError(file, "parts", "no parts: a task needs at least one part to assemble")
     parts = [_part(meshes, file, p, i) for i, p in enumerate(_list(data, "parts", file))]
     obstacles = [_obstacle(meshes, file, o, i) for i, o in enumerate(_list(data, "obstacles", file))]
     for kind, items in (("parts", parts), ("obstacles", obstacles)):
@@ -63,7 +64,7 @@ def load(root: Path) -> Task:
     _check_unique([x.name for x in parts + obstacles], file, "parts/obstacles")
     robot = _robot(data["robot"], file)
     return Task(
-        name=str(data["name"]),
+        name=_task_name(data["name"], file),
         root=root,
         parts=tuple(parts),
         obstacles=tuple(obstacles),
@@ -74,6 +75,15 @@ def load(root: Path) -> Task:
         **({"workspace": _workspace(data["workspace"], file)} if "workspace" in data else {}),
         gravity=_gravity(data.get("gravity"), robot, file),
     )
+
+
+def _task_name(value, file: str) -> str:
+    """The task's name: a string (or a number, as YAML reads ``name: 2024``) of up to 200 characters."""
+    text = short_repr(value, quote=False) if isinstance(value, (int, float)) else value
+    if isinstance(value, bool) or not isinstance(text, str) or not text.strip() or len(text) > MAX_NAME_CHARS:
+        problem = f"expected a name of 1 to {MAX_NAME_CHARS} characters, got {short_repr(value)}"
+        raise TaskFileError(file, "name", problem)
+    return check_text(text, file, "name")
 
 
 def _max_triangles(limits, file: str) -> int:
@@ -113,9 +123,9 @@ def _check_unique(names: list[str], file: str, field_name: str) -> None:
 
 def _name(item: dict, file: str, where: str) -> str:
     name = item.get("name")
-    if not isinstance(name, str) or not name or "/" in name or " " in name:
-        raise TaskFileError(file, f"{where}.name", f"expected a plain name, got {name!r}")
-    return name
+    if not isinstance(name, str) or not name or "/" in name or " " in name or len(name) > MAX_NAME_CHARS:
+        raise TaskFileError(file, f"{where}.name", f"expected a plain name, got {short_repr(name)}")
+    return check_text(name, file, f"{where}.name")
 
 
 def _part(meshes, file: str, item, index: int) -> Part:
@@ -218,7 +228,7 @@ def _parking_lot(item, file: str) -> ParkingLot | None:
     upper = read_vector(item["upper"], 2, file, "parking_lot.upper")
     if np.any(upper <= lower):
         raise TaskFileError(file, "parking_lot.upper", "must exceed parking_lot.lower in x and y")
-    z = read_number(item["z"], file, "parking_lot.z", positive=False)
+    z = read_number(item["z"], file, "parking_lot.z", positive=False, limit=MAX_LENGTH_M)
     return ParkingLot(tuple(lower), tuple(upper), z)
 
 
@@ -234,7 +244,7 @@ def _surfaces(items: list, file: str) -> tuple[Surface, ...]:
         upper = read_vector(item["upper"], 2, file, f"{where}.upper")
         if np.any(upper <= lower):
             raise TaskFileError(file, f"{where}.upper", f"must exceed {where}.lower in x and y")
-        z = read_number(item["z"], file, f"{where}.z", positive=False)
+        z = read_number(item["z"], file, f"{where}.z", positive=False, limit=MAX_LENGTH_M)
         surfaces.append(Surface(name, tuple(lower.tolist()), tuple(upper.tolist()), z))
     _check_unique([s.name for s in surfaces], file, "surfaces")
     return tuple(surfaces)
