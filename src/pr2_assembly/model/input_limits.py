@@ -24,6 +24,7 @@ from pr2_assembly.model.errors import ErrorCode, TaskFileError
 MAX_LENGTH_M = 1000.0  # 1 km: any position, bound or vertex (task units for MSL folders)
 MAX_ANGLE_RAD = 4.0 * math.pi  # a pose angle; larger ones are typos (or 1e308)
 MAX_NUMBER = 1e6  # any other number (mass kg, density kg/m^3, a width)
+MAX_FILE_BYTES = 64 << 20  # a text file of MSL triangles or vectors (64 MiB, ~250,000 triangles)
 BYTES_PER_TRIANGLE = 1024  # a text mesh format needs at most ~250 bytes a triangle
 SOUP_MIN_TRIANGLES = 64  # below this a few loose triangles are allowed (a test fixture)
 SOUP_FRACTION = 0.5  # more loose triangles than this fraction: a soup
@@ -113,13 +114,14 @@ def check_mesh_file(path: Path, name: str, field_name: str, max_triangles: int) 
         )
         raise TaskFileError(name, field_name, problem, ErrorCode.INVALID_MESH)
     counter = _COUNTERS.get(path.suffix.lower())
-    count = counter(path, max_triangles) if counter else 0
+    count, exact = counter(path, max_triangles) if counter else (0, True)
     if count > max_triangles:
-        problem = f"{count:,} triangles, more than limits.max_triangles_per_mesh ({max_triangles:,})"
+        counted = f"{count:,}" if exact else f"at least {count:,}"
+        problem = f"{counted} triangles, more than limits.max_triangles_per_mesh ({max_triangles:,})"
         raise TaskFileError(name, field_name, problem, ErrorCode.INVALID_MESH)
 
 
-def _count_stl(path: Path, limit: int) -> int:
+def _count_stl(path: Path, limit: int) -> tuple[int, bool]:
     """A binary STL states its count in bytes 80-84 (and is 84 + 50 n bytes long); an ASCII
     one is counted by its ``endfacet`` lines, streaming, up to just past ``limit``."""
     with open(path, "rb") as handle:
@@ -127,33 +129,35 @@ def _count_stl(path: Path, limit: int) -> int:
     if len(header) == 84:
         count = int(np.frombuffer(header[80:], dtype="<u4")[0])
         if path.stat().st_size == 84 + 50 * count:
-            return count
+            return count, True
     return _count_token(path, b"endfacet", limit)
 
 
-def _count_obj(path: Path, limit: int) -> int:
+def _count_obj(path: Path, limit: int) -> tuple[int, bool]:
     """Face lines of an OBJ (each at least one triangle), streaming, up to just past ``limit``."""
     return _count_token(path, b"\nf ", limit)
 
 
-def _count_ply(path: Path, limit: int) -> int:
+def _count_ply(path: Path, limit: int) -> tuple[int, bool]:
     """The face count a PLY header states (``element face N``); a header that states none is 0."""
     with open(path, "rb") as handle:
         header = handle.read(4096)
     header = header.split(b"end_header", 1)[0]
     match = re.search(rb"element\s+face\s+(\d+)", header)
-    return int(match.group(1)) if match else 0
+    return (int(match.group(1)) if match else 0), True
 
 
-def _count_token(path: Path, token: bytes, limit: int) -> int:
-    """Occurrences of ``token`` in a file read in 1 MB chunks, stopping once past ``limit``."""
+def _count_token(path: Path, token: bytes, limit: int) -> tuple[int, bool]:
+    """Occurrences of ``token`` in a file read in 1 MB chunks, stopping once past ``limit``
+    (then the count is a lower bound: ``(count, exact)``)."""
     count, tail = 0, b""
     with open(path, "rb") as handle:
         while count <= limit and (chunk := handle.read(_CHUNK)):
             block = tail + chunk
             count += block.count(token)
             tail = block[1 - len(token) :]  # shorter than the token: never counted twice
-    return count
+        exact = not handle.read(1)
+    return count, exact
 
 
 _COUNTERS = {".stl": _count_stl, ".obj": _count_obj, ".ply": _count_ply}

@@ -17,6 +17,7 @@ import numpy as np
 import trimesh
 
 from pr2_assembly.model.errors import ErrorCode, TaskFileError
+from pr2_assembly.model.input_limits import MAX_FILE_BYTES, check_lengths, check_pose_vector, check_vertices
 from pr2_assembly.model.task import check_mesh
 
 _LOG = logging.getLogger(__name__)
@@ -32,7 +33,7 @@ POSE_LENGTH = 6
 def read_triangles(path: Path) -> trimesh.Trimesh:
     """Parse an MSL triangle file into a mesh (duplicate vertices merged)."""
     triangles = []
-    for number, line in enumerate(path.read_text().splitlines(), start=1):
+    for number, line in enumerate(read_text(path).splitlines(), start=1):
         if not line.strip():
             continue
         points = _TRIANGLE.findall(line)
@@ -48,6 +49,7 @@ def read_triangles(path: Path) -> trimesh.Trimesh:
     if not triangles:
         raise TaskFileError(path.name, "triangles", "empty mesh (no triangles)", ErrorCode.INVALID_MESH)
     vertices = np.asarray(triangles, dtype=float).reshape(-1, 3)
+    check_vertices(vertices, path.name, "triangles")  # before trimesh drops NaN triangles
     faces = np.arange(len(vertices)).reshape(-1, 3)
     mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=True)
     return check_mesh(mesh, path.name, "triangles")
@@ -55,7 +57,7 @@ def read_triangles(path: Path) -> trimesh.Trimesh:
 
 def read_msl_vector(path: Path, min_length: int) -> np.ndarray:
     """An MSL vector file: ``n v_1 ... v_n`` with ``n >= min_length``, all finite."""
-    tokens = path.read_text().split()
+    tokens = read_text(path).split()
     shape = f"expected a count then that many numbers (at least {min_length})"
     try:
         count = int(tokens[0])
@@ -66,6 +68,7 @@ def read_msl_vector(path: Path, min_length: int) -> np.ndarray:
         raise TaskFileError(path.name, "vector", f"{shape}, got {' '.join(tokens)[:60]!r}")
     if not np.all(np.isfinite(values)):
         raise TaskFileError(path.name, "vector", "NaN or inf", ErrorCode.INVALID_POSE)
+    check_lengths(values, path.name, "vector")
     return values
 
 
@@ -78,6 +81,7 @@ def read_state(path: Path) -> np.ndarray:
     values = read_msl_vector(path, POSE_LENGTH)
     if len(values) > POSE_LENGTH:
         _LOG.warning("%s: %d numbers; using the pose (the first 6)", path.name, len(values))
+    check_pose_vector(values[:POSE_LENGTH], path.name, "vector")
     return values[:POSE_LENGTH]
 
 
@@ -87,19 +91,34 @@ def read_states(path: Path, bodies: int) -> list[np.ndarray]:
     if len(values) != POSE_LENGTH * bodies:
         wanted = f"expected {POSE_LENGTH * bodies} numbers ({bodies} bodies), got {len(values)}"
         raise TaskFileError(path.name, "vector", wanted)
-    return [values[k : k + POSE_LENGTH] for k in range(0, len(values), POSE_LENGTH)]
+    poses = [values[k : k + POSE_LENGTH] for k in range(0, len(values), POSE_LENGTH)]
+    for pose in poses:
+        check_pose_vector(pose, path.name, "vector")
+    return poses
 
 
 def read_scalar(path: Path) -> float:
     """A positive finite number (``PlannerDeltaT``)."""
-    text = path.read_text().split()
+    text = read_text(path).split()
     try:
         value = float(text[0]) if len(text) == 1 else math.nan
     except ValueError:
         value = math.nan
     if not (math.isfinite(value) and value > 0.0):
         raise TaskFileError(path.name, "value", f"expected one positive number, got {' '.join(text)[:40]!r}")
+    check_lengths(np.array([value]), path.name, "value")
     return value
+
+
+def read_text(path: Path) -> str:
+    """The text of an MSL file, at most :data:`MAX_FILE_BYTES` of UTF-8, else one line."""
+    size = path.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise TaskFileError(path.name, None, f"{size:,} bytes, more than the limit of {MAX_FILE_BYTES:,}")
+    try:
+        return path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise TaskFileError(path.name, None, f"not a text file ({exc.reason} at byte {exc.start})") from None
 
 
 def read_bounds(root: Path, lower: str, upper: str) -> tuple[np.ndarray, np.ndarray] | None:
