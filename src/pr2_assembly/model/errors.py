@@ -33,6 +33,7 @@ class ErrorCode(IntEnum):
     OUT_OF_TOLERANCE = 32
     NODE_LOST = 40
     INTERRUPTED = 41
+    BUSY = 42  # a node's call queue is full: try again later
     INTERNAL = 99
 
 

@@ -17,7 +17,7 @@ from pr2_assembly.model import frames
 from pr2_assembly.ros.conversions import transform_stamped
 from pr2_assembly.ros.node_utils import TaskCache, spin_node
 from pr2_assembly.ros.planner_calls import answer_arm_motion
-from pr2_assembly.ros.responses import service_handler
+from pr2_assembly.ros.responses import CallGate, service_handler
 
 
 @dataclass(frozen=True)
@@ -28,6 +28,8 @@ class Settings:
     call_budget_s: float = CALL_BUDGET_S
     velocity_scaling: float = 1.0
     acceleration_scaling: float = 1.0
+    max_active_calls: int = 2  # calls planned at once (the machine has 2 cores)
+    max_queued_calls: int = 8  # calls waiting; any more are answered BUSY at once
 
 
 def grasp_transforms(task, extra=()) -> list:
@@ -45,10 +47,11 @@ class ArmPlannerNode:
         from pr2_assembly.srv import PlanArmMotion, PlanArmMotionResponse
 
         self.settings = settings
+        self.gate = CallGate(settings.max_active_calls, settings.max_queued_calls)
         self.tasks = TaskCache()
         self.response_cls = PlanArmMotionResponse
         self.static_tf = tf2_ros.StaticTransformBroadcaster()
-        handler = service_handler(PlanArmMotionResponse)(self._plan)
+        handler = service_handler(PlanArmMotionResponse, self.gate)(self._plan)
         self.service = rospy.Service("~plan_arm_motion", PlanArmMotion, handler)
 
     def _plan(self, request):

@@ -14,15 +14,17 @@ from visualization_msgs.msg import MarkerArray
 from pr2_assembly.ros.markers import path_markers
 from pr2_assembly.ros.node_utils import TaskCache, spin_node
 from pr2_assembly.ros.planner_calls import answer_object_paths
-from pr2_assembly.ros.responses import service_handler
+from pr2_assembly.ros.responses import CallGate, service_handler
 
 
 @dataclass(frozen=True)
 class Settings:
-    """~params: default planner, time budget for one whole call (s)."""
+    """~params: default planner, time budget for one whole call (s), call queue bounds."""
 
     planner: str = "RRTConnect"
     time_budget_s: float = 8.0
+    max_active_calls: int = 2  # calls planned at once (the machine has 2 cores)
+    max_queued_calls: int = 8  # calls waiting; any more are answered BUSY at once
 
 
 class ObjectPlannerNode:
@@ -30,10 +32,11 @@ class ObjectPlannerNode:
         from pr2_assembly.srv import PlanObjectPaths, PlanObjectPathsResponse
 
         self.settings = settings
+        self.gate = CallGate(settings.max_active_calls, settings.max_queued_calls)
         self.tasks = TaskCache()
         self.response_cls = PlanObjectPathsResponse
         self.markers = rospy.Publisher("~paths", MarkerArray, queue_size=1, latch=True)
-        handler = service_handler(PlanObjectPathsResponse)(self._plan)
+        handler = service_handler(PlanObjectPathsResponse, self.gate)(self._plan)
         self.service = rospy.Service("~plan_object_paths", PlanObjectPaths, handler)
 
     def _plan(self, request):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import threading
 import traceback
 
 from pr2_assembly.model.errors import AssemblyError, ErrorCode, RequestError
@@ -58,25 +59,74 @@ def _check_value(value, field: str) -> None:
         check_request_size(value, field)
 
 
-def service_handler(response_cls):
-    """Decorator: oversized request or AssemblyError -> failure response; any other exception ->
-    INTERNAL failure, logged."""
+class CallGate:
+    """A node's bound on concurrent calls: ``max_active`` run, ``max_queued`` more wait; any
+    call beyond those is answered at once with BUSY (rospy gives every call its own thread, so
+    without a bound 100 callers plan at once and hold 100 tasks' worth of memory)."""
+
+    def __init__(self, max_active: int, max_queued: int):
+        self.max_active, self.max_queued = max(int(max_active), 1), max(int(max_queued), 0)
+        self._running = threading.BoundedSemaphore(self.max_active)
+        self._lock = threading.Lock()
+        self._admitted = 0
+
+    def admit(self) -> bool:
+        """Count a call in, or return False when the node is full."""
+        with self._lock:
+            if self._admitted >= self.max_active + self.max_queued:
+                return False
+            self._admitted += 1
+            return True
+
+    def run(self, handler, request):
+        """Run an admitted call once a slot is free; always counts it out."""
+        try:
+            with self._running:
+                return handler(request)
+        finally:
+            with self._lock:
+                self._admitted -= 1
+
+    def busy_message(self) -> str:
+        return (
+            f"busy: {self.max_active} call(s) running and {self.max_queued} queued"
+            " (~max_active_calls, ~max_queued_calls); try again later"
+        )
+
+
+def service_handler(response_cls, gate: CallGate | None = None):
+    """Decorator: a call beyond ``gate`` -> BUSY at once; oversized request or AssemblyError ->
+    failure response; any other exception -> INTERNAL failure, logged."""
 
     def wrap(handler):
+        checked = _checked(response_cls, handler)
+
         @functools.wraps(handler)
         def run(request):
-            try:
-                check_request_size(request)
-                return handler(request)
-            except AssemblyError as exc:
-                log.warning("%s: %s", handler.__name__, one_line(str(exc)))
-                return failure(response_cls, str(exc), exc.code)
-            except Exception as exc:  # a bug: report it, keep serving
-                log.error("%s crashed: %s", handler.__name__, traceback.format_exc())
-                return failure(
-                    response_cls, f"internal error: {type(exc).__name__}: {exc}", ErrorCode.INTERNAL
-                )
+            if gate is None:
+                return checked(request)
+            if not gate.admit():
+                return failure(response_cls, gate.busy_message(), ErrorCode.BUSY)
+            return gate.run(checked, request)
 
         return run
 
     return wrap
+
+
+def _checked(response_cls, handler):
+    """``handler`` with its request size checked and its exceptions turned into failures."""
+
+    @functools.wraps(handler)
+    def run(request):
+        try:
+            check_request_size(request)
+            return handler(request)
+        except AssemblyError as exc:
+            log.warning("%s: %s", handler.__name__, one_line(str(exc)))
+            return failure(response_cls, str(exc), exc.code)
+        except Exception as exc:  # a bug: report it, keep serving
+            log.error("%s crashed: %s", handler.__name__, traceback.format_exc())
+            return failure(response_cls, f"internal error: {type(exc).__name__}: {exc}", ErrorCode.INTERNAL)
+
+    return run

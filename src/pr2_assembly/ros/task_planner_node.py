@@ -12,7 +12,7 @@ from pr2_assembly import task_planning
 from pr2_assembly.ros.conversions import step_to_msg
 from pr2_assembly.ros.node_utils import TaskCache, spin_node
 from pr2_assembly.ros.planner_calls import answer_plan_base
-from pr2_assembly.ros.responses import service_handler
+from pr2_assembly.ros.responses import CallGate, service_handler
 
 
 @dataclass(frozen=True)
@@ -22,6 +22,8 @@ class Settings:
     method: str = "verified"
     time_budget_s: float = 10.0
     base_time_budget_s: float = 5.0
+    max_active_calls: int = 2  # calls planned at once (the machine has 2 cores)
+    max_queued_calls: int = 8  # calls waiting; any more are answered BUSY at once
 
 
 class TaskPlannerNode:
@@ -29,12 +31,13 @@ class TaskPlannerNode:
         from pr2_assembly.srv import PlanBase, PlanBaseResponse, PlanTask, PlanTaskResponse
 
         self.settings = settings
+        self.gate = CallGate(settings.max_active_calls, settings.max_queued_calls)
         self.tasks = TaskCache()
         self.response_cls = PlanTaskResponse
-        self.handle = service_handler(PlanTaskResponse)(self._plan_task)
+        self.handle = service_handler(PlanTaskResponse, self.gate)(self._plan_task)
         self.service = rospy.Service("~plan_task", PlanTask, self.handle)
         self.base_response_cls = PlanBaseResponse
-        base_handle = service_handler(PlanBaseResponse)(self._plan_base)
+        base_handle = service_handler(PlanBaseResponse, self.gate)(self._plan_base)
         self.base_service = rospy.Service("~plan_base", PlanBase, base_handle)
 
     def _plan_base(self, request):
