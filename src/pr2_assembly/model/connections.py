@@ -78,7 +78,7 @@ def _pair(value, part_names: set[str], file: str, where: str) -> tuple[str, str]
     if not isinstance(value, list) or len(value) != 2 or value[0] == value[1]:
         raise TaskFileError(file, where, f"expected two different part names, got {value!r}")
     for name in value:
-        if name not in part_names:
+        if not isinstance(name, str) or name not in part_names:
             raise TaskFileError(file, where, f"{name!r} is not a part of this task")
     return value[0], value[1]
 

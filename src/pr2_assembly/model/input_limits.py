@@ -70,7 +70,10 @@ def check_pose_vector(vec: np.ndarray, file: str, field_name: str) -> None:
 
 def check_vertices(vertices: np.ndarray, file: str, field_name: str) -> None:
     """Refuse NaN/inf vertices (naming how many) and vertices beyond :data:`MAX_LENGTH_M`."""
-    vertices = np.asarray(vertices, dtype=float).reshape(-1, 3)
+    vertices = np.asarray(vertices, dtype=float)
+    if vertices.ndim != 2 or vertices.shape[1] != 3:  # a reader's garbage from a broken file
+        problem = f"vertices of shape {vertices.shape}, not (N, 3)"
+        raise TaskFileError(file, field_name, problem, ErrorCode.INVALID_MESH)
     bad = int(np.count_nonzero(~np.all(np.isfinite(vertices), axis=1)))
     if bad:
         problem = f"{bad:,} of {len(vertices):,} vertices are NaN or inf"

@@ -48,10 +48,19 @@ def _box_piece(component: trimesh.Trimesh) -> Piece | None:
     return None
 
 
-def _encloses(outer: trimesh.Trimesh, inner: trimesh.Trimesh) -> bool:
-    """True when ``inner`` lies inside ``outer``'s bounds: ``outer`` is then a wall, not a solid."""
-    lo, hi = outer.bounds + np.array([[MIN_SOLID_EXTENT_M], [-MIN_SOLID_EXTENT_M]])
-    return bool(np.all(inner.bounds[0] > lo) and np.all(inner.bounds[1] < hi))
+def _enclosing(components: list[trimesh.Trimesh], chunk: int = 256) -> np.ndarray:
+    """(N,) True where another component lies inside the component's bounds: it is then a
+    wall, not a solid. Vectorized in row chunks: a CAD export whose normals split it into
+    18,000 components was 3e8 Python calls (hours) one pair at a time."""
+    bounds = np.array([c.bounds for c in components], dtype=float).reshape(-1, 2, 3)
+    lower, upper = bounds[:, 0], bounds[:, 1]
+    found = np.zeros(len(components), dtype=bool)
+    for start in range(0, len(components), chunk):
+        lo = lower[start : start + chunk, None] + MIN_SOLID_EXTENT_M  # a component never holds itself
+        hi = upper[start : start + chunk, None] - MIN_SOLID_EXTENT_M
+        inside = np.all(lower[None] > lo, axis=2) & np.all(upper[None] < hi, axis=2)
+        found[start : start + chunk] = inside.any(axis=1)
+    return found
 
 
 def clean(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
@@ -91,9 +100,9 @@ def _decompose(mesh: trimesh.Trimesh) -> list[Piece]:
     # repair=False: trimesh would otherwise fill the holes of an open component (a missing face)
     components = mesh.split(only_watertight=False, repair=False) if len(mesh.faces) else []
     pieces = []
+    nested = _enclosing(components) if components else []
     for i, component in enumerate(components):
-        nested = any(_encloses(component, other) for j, other in enumerate(components) if j != i)
-        solid = _is_solid(component) and not nested
+        solid = _is_solid(component) and not nested[i]
         box = _box_piece(component) if solid else None
         if box is not None:
             pieces.append(box)

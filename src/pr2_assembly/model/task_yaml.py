@@ -106,10 +106,12 @@ def _mesh_reader(root: Path, max_triangles: int):
     return read
 
 
-def _list(data: dict, key: str, file: str) -> list:
+def _list(data: dict, key: str, file: str, where: str = "") -> list:
     value = data.get(key, [])
     if not isinstance(value, list):
-        raise TaskFileError(file, key, "expected a list")
+        raise TaskFileError(
+            file, f"{where}.{key}" if where else key, f"expected a list, got {short_repr(value)}"
+        )
     return value
 
 
@@ -135,7 +137,8 @@ def _part(meshes, file: str, item, index: int) -> Part:
     where = f"parts[{name}]"
     mesh, mesh_file = meshes(item["mesh"], file, f"{where}.mesh")
     mesh.center_mass = solid_centre(mesh)  # an open mesh's own centre is that of its surface
-    grasps = tuple(_grasp(file, g, f"{where}.grasps[{i}]") for i, g in enumerate(item.get("grasps", [])))
+    listed = _list(item, "grasps", file, where)
+    grasps = tuple(_grasp(file, g, f"{where}.grasps[{i}]") for i, g in enumerate(listed))
     _check_unique([g.name for g in grasps], file, f"{where}.grasps")
     return Part(
         name=name,
@@ -176,7 +179,11 @@ def _grasp_pairs(value, grasps, file: str, where: str) -> tuple[tuple[str, str],
     pairs = []
     for i, pair in enumerate(value if isinstance(value, list) else [value]):
         field_name = f"{where}.grasp_pairs[{i}]"
-        if not isinstance(pair, list) or len(pair) != 2 or not set(pair) <= names:
+        if (
+            not isinstance(pair, list)
+            or len(pair) != 2
+            or not all(isinstance(g, str) and g in names for g in pair)
+        ):
             raise TaskFileError(
                 file, field_name, f"expected [right_grasp, left_grasp] of this part, got {pair!r}"
             )
