@@ -277,3 +277,57 @@ def test_aliases_that_share_a_list_still_load(world_copy):
     assert "&id" in (folder / "task.yaml").read_text()
     task = load_task(folder)
     assert all(np.allclose(p.grasps[0].tool_in_part[:3, 3], [0, 0, 0.01]) for p in task.parts)
+
+
+# ----------------------------------------------------------------------------- work limits
+
+
+def random_strip(count: int, seed: int) -> np.ndarray:
+    """``count`` triangles (N, 3, 3) of a strip through random points: each shares an edge with
+    the next, so it is no soup, but its surface is a tangle that CoACD cuts for a long time."""
+    points = np.random.default_rng(seed).uniform(-0.03, 0.03, (count + 2, 3))
+    return np.stack([points[:-2], points[1:-1], points[2:]], axis=1).astype("<f4")
+
+
+def test_a_decomposition_past_its_deadline_is_killed_and_names_the_part(world_copy, monkeypatch, tmp_path):
+    import multiprocessing
+
+    from pr2_assembly.model import solids
+
+    folder, data, save = world_copy("three_blocks")
+    binary_stl(folder / "meshes" / "strip.stl", random_strip(600, seed=7))
+    data["parts"][0]["mesh"] = "meshes/strip.stl"
+    monkeypatch.setattr(solids, "COACD_DEADLINE_S", 0.3)
+    monkeypatch.setenv("PR2_ASSEMBLY_CACHE", str(tmp_path / "cache"))  # nothing decomposed before
+    start = time.monotonic()
+    with pytest.raises(TaskFileError) as info:
+        load_task(save())
+    assert time.monotonic() - start < 5.0
+    message = str(info.value)
+    assert message.startswith("meshes/strip.stl: parts[block_a].mesh: convex decomposition of a "), message
+    assert message.endswith("-triangle piece ran past 0.3 s") and info.value.code == ErrorCode.INVALID_MESH
+    assert multiprocessing.active_children() == []  # the child is killed and reaped
+
+
+def test_the_decomposition_runs_in_a_child_and_returns_its_pieces(monkeypatch):
+    """CoACD itself is patched (the fork inherits the patch): its pieces come back unchanged,
+    computed in another process."""
+    import os
+
+    import coacd
+
+    from pr2_assembly.model import solids
+
+    def fake_coacd(mesh, **options):
+        assert options["seed"] == solids.COACD_SEED and options["threshold"] == solids.COACD_THRESHOLD
+        corners = np.asarray(mesh.vertices)[:4] + os.getpid()  # marks the process that ran it
+        return [(corners, np.array([[0, 1, 2], [0, 2, 3]]))]
+
+    monkeypatch.setattr(coacd, "run_coacd", fake_coacd)
+    vertices = np.random.default_rng(3).uniform(size=(8, 3))
+    parts = solids._coacd_within_deadline(vertices, np.array([[0, 1, 2]] * 4))
+    ((corners, faces),) = parts
+    assert faces.tolist() == [[0, 1, 2], [0, 2, 3]]
+    child_pid = corners[0, 0] - vertices[0, 0]
+    assert round(child_pid) != os.getpid()
+    np.testing.assert_allclose(corners - round(child_pid), vertices[:4], atol=1e-9)

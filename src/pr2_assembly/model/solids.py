@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import logging
+import multiprocessing
 import os
 import threading
 from pathlib import Path
@@ -20,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from pr2_assembly.model.errors import AssemblyError, ErrorCode
 from pr2_assembly.model.shapes import Piece, decompose
 
 LOG = logging.getLogger(__name__)
@@ -31,6 +33,7 @@ AABB_SLACK = 1.15  # an axis-aligned box this much larger than the oriented one 
 MAX_SLABS = 6  # a slanted piece (a splayed leg) becomes at most this many axis-aligned slabs
 ROUND_BOXES = 4  # a round piece (a turned foot, a disc top) collides as this many rotated boxes
 ROUND_MIN_CORNERS = 12  # a cross-section with fewer rim corners is a polygon, not a circle
+COACD_DEADLINE_S = 120.0  # one decomposition; real pieces take 0.1-10 s, a porous tangle forever
 
 _memory: dict[str, list[Piece]] = {}
 _centres: dict[int, tuple] = {}  # id(mesh) -> (mesh, centre): the mesh kept so its id is not reused
@@ -260,22 +263,53 @@ def convex_pieces(mesh: trimesh.Trimesh) -> list[Piece]:
 
 
 def _run_coacd(mesh: trimesh.Trimesh) -> list[trimesh.Trimesh]:
-    import coacd  # heavy native module: only loaded when a non-convex piece needs it
-
-    coacd.set_log_level("error")
     LOG.info("convex decomposition of a %d-triangle piece (CoACD) ...", len(mesh.faces))
-    parts = coacd.run_coacd(
-        coacd.Mesh(np.asarray(mesh.vertices), np.asarray(mesh.faces)),
-        threshold=COACD_THRESHOLD,
-        seed=COACD_SEED,
-        **COACD_OPTIONS,
-    )
+    parts = _coacd_within_deadline(np.asarray(mesh.vertices, float), np.asarray(mesh.faces))
     # CoACD remeshes an open input on a voxel grid, which grows it by up to a voxel (~1 mm):
     # the solid cannot reach beyond the surface's bounds, so the hulls are clamped into them.
     lo, hi = mesh.bounds
     hulls = [_hull(np.clip(np.asarray(v, float), lo, hi)) for v, _f in parts]
     # An open sheet (a single-sided panel face) has no volume to decompose: keep its hull.
     return [h for h in hulls if len(h.faces)] or [mesh.convex_hull]
+
+
+def _coacd_within_deadline(vertices: np.ndarray, faces: np.ndarray) -> list:
+    """CoACD's ``[(vertices, faces), ...]``, run in a forked child that is killed after
+    :data:`COACD_DEADLINE_S`: CoACD is native code that no Python signal interrupts, and its
+    search has no bound of its own (a porous tangle of triangles keeps it busy for hours)."""
+    import coacd  # heavy native module: only loaded when a non-convex piece needs it
+
+    coacd.set_log_level("error")
+    context = multiprocessing.get_context("fork")  # the child needs only the arrays, no imports
+    receive, send = context.Pipe(duplex=False)
+    child = context.Process(target=_coacd_child, args=(vertices, faces, send))
+    child.start()
+    send.close()
+    try:
+        if not receive.poll(COACD_DEADLINE_S):
+            problem = (
+                f"convex decomposition of a {len(faces):,}-triangle piece ran past {COACD_DEADLINE_S:g} s"
+            )
+            raise AssemblyError(problem, ErrorCode.INVALID_MESH)
+        try:
+            parts = receive.recv()
+        except EOFError:  # the child died (CoACD crashed on this input)
+            raise AssemblyError(f"convex decomposition of a {len(faces):,}-triangle piece crashed") from None
+    finally:
+        child.kill()
+        child.join()
+        receive.close()
+    return parts
+
+
+def _coacd_child(vertices: np.ndarray, faces: np.ndarray, send) -> None:
+    import coacd
+
+    parts = coacd.run_coacd(
+        coacd.Mesh(vertices, faces), threshold=COACD_THRESHOLD, seed=COACD_SEED, **COACD_OPTIONS
+    )
+    send.send([(np.asarray(v, float), np.asarray(f)) for v, f in parts])
+    send.close()
 
 
 def _hull(points: np.ndarray) -> trimesh.Trimesh:

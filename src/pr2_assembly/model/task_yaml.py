@@ -8,7 +8,7 @@ import numpy as np
 
 from pr2_assembly.model import safe_yaml
 from pr2_assembly.model.connections import read_contacts
-from pr2_assembly.model.errors import TaskFileError
+from pr2_assembly.model.errors import AssemblyError, TaskFileError
 from pr2_assembly.model.input_limits import MAX_LENGTH_M, check_text, short_repr
 from pr2_assembly.model.solids import solid_centre, solid_volume
 from pr2_assembly.model.task import (
@@ -136,7 +136,13 @@ def _part(meshes, file: str, item, index: int) -> Part:
     name = _name(item, file, where)
     where = f"parts[{name}]"
     mesh, mesh_file = meshes(item["mesh"], file, f"{where}.mesh")
-    mesh.center_mass = solid_centre(mesh)  # an open mesh's own centre is that of its surface
+    try:
+        mesh.center_mass = solid_centre(mesh)  # an open mesh's own centre is that of its surface
+        mass = _mass(item, mesh, file, where)
+    except TaskFileError:
+        raise
+    except AssemblyError as exc:  # the decomposition's work limit: name the part's mesh
+        raise TaskFileError(mesh_file, f"{where}.mesh", str(exc), exc.code) from None
     listed = _list(item, "grasps", file, where)
     grasps = tuple(_grasp(file, g, f"{where}.grasps[{i}]") for i, g in enumerate(listed))
     _check_unique([g.name for g in grasps], file, f"{where}.grasps")
@@ -146,7 +152,7 @@ def _part(meshes, file: str, item, index: int) -> Part:
         mesh_file=mesh_file,
         initial=read_pose(item["initial"], file, f"{where}.initial"),
         goal=read_pose(item["goal"], file, f"{where}.goal"),
-        mass=_mass(item, mesh, file, where),
+        mass=mass,
         grasps=grasps,
         grasp_pairs=_grasp_pairs(item.get("grasp_pairs", []), grasps, file, where),
     )
