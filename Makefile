@@ -1,5 +1,5 @@
 # Newcomer entry points; each runs tools/setup.sh first (apt, .venv, catkin build; idempotent).
-.PHONY: setup test unit rostest demo bench lint format worlds clean
+.PHONY: setup test unit rostest demo bench lint format worlds clean fuzz
 
 setup:
 	@bash tools/setup.sh
@@ -15,6 +15,10 @@ rostest: setup
 
 demo: setup
 	@bash tools/demo.sh
+
+# the front-door fuzzer (test/unit/fuzz_front_door.py) from random seeds, 21,000 examples, in 1 GiB
+fuzz: setup
+	@bash -c 'source env.sh && ulimit -v 1048576 && HYPOTHESIS_PROFILE=fuzz python -m pytest test/unit/fuzz_front_door.py -q -p no:cacheprovider --hypothesis-show-statistics'
 
 bench: setup
 	@bash -c 'source env.sh && rosrun pr2_assembly bench all'

@@ -76,7 +76,14 @@ class BusyPlanner(unittest.TestCase):
         self.assertGreaterEqual(len(planned), 1)
         self.assertGreaterEqual(len(busy), CALLS // 2)  # 3 admitted at a time; plans take seconds
         self.assertLess(statistics.median(t for _r, t in busy), statistics.median(planned))
-        self.assertLess(node_peak_kb("/object_planner"), PEAK_LIMIT_KB)
+        peak_kb = node_peak_kb("/object_planner")
+        print(
+            f"burst of {CALLS}: {len(planned)} planned (median {statistics.median(planned):.2f} s),"
+            f" {len(busy)} busy (median {statistics.median(t for _r, t in busy):.3f} s),"
+            f" node peak {peak_kb / 1024:.0f} MB",
+            flush=True,
+        )
+        self.assertLess(peak_kb, PEAK_LIMIT_KB)
         after, _t = self._call(seed=1)
         self.assertTrue(after.success, after.message)
 

@@ -88,24 +88,26 @@ def mutated_task(draw):
     holder = {"root": copy.deepcopy(BASE)}  # so that the whole document can be replaced too
     for _ in range(draw(st.integers(1, 4))):
         node, key = _pick(draw, holder)
-        action = draw(st.sampled_from(["replace", "number", "number", "number", "drop", "add"]))
+        action = draw(st.sampled_from(["replace", "number", "number", "leaf", "leaf", "drop", "add"]))
+        if action == "leaf":  # a number deep in a pose, a bound or a width: the structure stays
+            node, key = _pick(draw, holder, to_leaf=True)
         if node is holder:
             action = "replace"  # the whole document: only replaced, never dropped
         if action == "drop" and isinstance(node, dict):
             node.pop(key, None)
         elif action == "add" and isinstance(node, dict):
             node[draw(st.sampled_from(KEYS) | TEXT)] = draw(VALUES)
-        elif action == "number":
+        elif action in ("number", "leaf"):
             node[key] = draw(NUMBERS)
         else:
             node[key] = draw(VALUES | st.sampled_from(["meshes/block.stl", "../x.stl", "meshes"]))
     return holder["root"]
 
 
-def _pick(draw, holder):
-    """A (container, key) pair found by walking down from the top, 0-6 levels."""
+def _pick(draw, holder, to_leaf: bool = False):
+    """A (container, key) pair found by walking down from the top, 0-6 levels (to a scalar)."""
     node, key = holder, "root"
-    for _ in range(draw(st.integers(0, 6))):
+    for _ in range(12 if to_leaf else draw(st.integers(0, 6))):
         child = node[key]
         if isinstance(child, dict) and child:
             node, key = child, draw(st.sampled_from(sorted(child, key=str)))
