@@ -331,3 +331,13 @@ def test_the_decomposition_runs_in_a_child_and_returns_its_pieces(monkeypatch):
     child_pid = corners[0, 0] - vertices[0, 0]
     assert round(child_pid) != os.getpid()
     np.testing.assert_allclose(corners - round(child_pid), vertices[:4], atol=1e-9)
+
+
+@pytest.mark.parametrize("spec", ["worlds/three\x00blocks", "worlds/\nthree_blocks"])
+def test_a_task_folder_name_with_a_control_character_is_one_line(spec):
+    from pr2_assembly.model import resolve_task_folder
+
+    for load in (resolve_task_folder, load_task):
+        with pytest.raises(TaskFileError, match=r"^task_dir: control character") as info:
+            load(spec)
+        assert "\n" not in str(info.value)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from pr2_assembly.model import msl_format, task_yaml
 from pr2_assembly.model.errors import ErrorCode, TaskFileError
+from pr2_assembly.model.input_limits import check_text
 from pr2_assembly.model.task import Task
 from pr2_assembly.model.task_checks import validate
 
@@ -22,7 +23,7 @@ def load_task(folder) -> Task:
     TaskFileError
         One line naming the file and the field, for any unusable input.
     """
-    root = Path(folder)
+    root = Path(check_text(str(folder), "task_dir", None))  # a NUL byte would be a ValueError
     if not root.is_dir():
         raise TaskFileError(str(folder), None, "task folder not found", ErrorCode.FILE_NOT_FOUND)
     if (root / "task.yaml").is_file():
@@ -45,9 +46,9 @@ PACKAGE_ROOT = Path(__file__).resolve().parents[3]
 
 def resolve_task_folder(spec: str | Path) -> Path:
     """A task folder as given, else relative to the package root (``worlds/table`` works anywhere)."""
-    path = Path(spec).expanduser()
     if not str(spec).strip():
         raise TaskFileError("task_dir", None, "empty task folder name")
+    path = Path(check_text(str(spec), "task_dir", None)).expanduser()
     if path.is_dir() or path.is_absolute():
         return path
     candidate = PACKAGE_ROOT / path
