@@ -341,3 +341,34 @@ def test_a_task_folder_name_with_a_control_character_is_one_line(spec):
         with pytest.raises(TaskFileError, match=r"^task_dir: control character") as info:
             load(spec)
         assert "\n" not in str(info.value)
+
+
+def _alias_bomb_text() -> str:
+    lines = ['a0: &a0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    lines += [f"a{k}: &a{k} [{', '.join([f'*a{k - 1}'] * 9)}]" for k in range(1, 9)]
+    return "\n".join(lines) + "\nparts: *a8\n"
+
+
+@pytest.mark.parametrize(
+    ("source", "expected"),
+    [
+        (_alias_bomb_text(), r"expands to [\d,]+ values \(aliases\)"),
+        ('parts:\n- {name: "leg\\0", mesh: leg.stl, pose: [0, 0, 0, 0, 0, 0]}\n', r"control character"),
+        ("parts:\n- {name: leg, mesh: leg.stl, pose: [1e308, 0, 0, 0, 0, 0]}\n", r"1e\+308 is beyond"),
+    ],
+)
+def test_make_task_refuses_a_hostile_assembled_yaml_and_writes_nothing(tmp_path, source, expected):
+    (tmp_path / "model.yaml").write_text(source)
+    binary_stl(tmp_path / "leg.stl", block_triangles())
+    out = tmp_path / "out"
+    code = "import sys; from pr2_assembly.cli.make_task import main; sys.exit(main(sys.argv[1:]))"
+    run = subprocess.run(
+        [sys.executable, "-c", code, "--assembled", str(tmp_path / "model.yaml"), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        preexec_fn=_limit_memory,
+    )
+    assert run.returncode == 1 and "Traceback" not in run.stderr, run.stderr[-2000:]
+    assert len(run.stderr.splitlines()) == 1 and re.search(expected, run.stderr), run.stderr
+    assert not out.exists()

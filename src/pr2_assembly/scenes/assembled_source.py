@@ -21,9 +21,10 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
-import yaml
 
+from pr2_assembly.model import safe_yaml
 from pr2_assembly.model.errors import TaskFileError
+from pr2_assembly.model.input_limits import check_text, short_repr
 from pr2_assembly.model.task import check_keys, load_mesh, read_number, read_pose, resolve_inside
 
 MESH_SUFFIXES = (".stl", ".obj", ".ply")
@@ -92,10 +93,7 @@ def _from_folder(folder: Path) -> list[SourcePart]:
 
 
 def _from_yaml(file: Path) -> list[SourcePart]:
-    try:
-        data = yaml.safe_load(file.read_text())
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise TaskFileError(str(file), None, f"not valid YAML ({exc})") from None
+    data = safe_yaml.load_file(file)  # size, nesting and alias expansion capped
     items = data.get("parts") if isinstance(data, dict) else data
     if not isinstance(items, list):
         raise TaskFileError(str(file), "parts", "expected a list of {name, mesh, pose}")
@@ -107,7 +105,8 @@ def _yaml_part(file: Path, item, index: int) -> SourcePart:
     check_keys(item, {"name", "mesh", "pose", "density"}, {"name", "mesh", "pose"}, str(file), where)
     name = item["name"]
     if not isinstance(name, str) or not name or "/" in name or " " in name:
-        raise TaskFileError(str(file), f"{where}.name", f"expected a plain name, got {name!r}")
+        raise TaskFileError(str(file), f"{where}.name", f"expected a plain name, got {short_repr(name)}")
+    check_text(name, str(file), f"{where}.name")
     mesh_path = resolve_inside(file.parent, item["mesh"], str(file), f"parts[{name}].mesh")
     mesh = load_mesh(mesh_path, f"parts[{name}].mesh")
     pose = read_pose(item["pose"], str(file), f"parts[{name}].pose")
