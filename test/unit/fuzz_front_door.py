@@ -5,7 +5,7 @@ other exception, and each example within 5 s (Hypothesis' deadline).
 
 Not collected by pytest itself (no ``test_`` prefix): ``test_fuzz_front_door.py`` runs it in a
 child limited to 1 GiB, so that a memory blow-up is a MemoryError here, not a swapped machine.
-``HYPOTHESIS_PROFILE=ci`` (the default) is derandomized, with 2,100 examples in all;
+``HYPOTHESIS_PROFILE=ci`` (the default) is derandomized, with 2,400 examples in all;
 ``HYPOTHESIS_PROFILE=fuzz`` (``make fuzz``) runs ten times as many from random seeds.
 """
 
@@ -306,4 +306,17 @@ def test_msl_folder(msl_folder, files):
     for name, data in files.items():
         (msl_folder / name).write_bytes(data)
     result = check_outcome(lambda: load_task(msl_folder))
+    assert result is None or isinstance(result, Task)
+
+
+@settings(max_examples=300 * SCALE)
+@given(mesh=st.one_of(stl_binary(), stl_ascii(), obj_text(), ply_file()), x=st.floats(0.3, 0.7))
+def test_mesh_bytes_as_an_obstacle(yaml_folder, mesh, x):
+    """A fuzzed mesh through the whole load: decomposition, FCL world, penetration checks."""
+    suffix, data = mesh
+    (yaml_folder / "meshes" / f"fuzz{suffix}").write_bytes(data)
+    task = copy.deepcopy(BASE)
+    task["obstacles"].append({"name": "fuzz", "mesh": f"meshes/fuzz{suffix}", "pose": [x, 0.5, 0.6, 0, 0, 0]})
+    (yaml_folder / "task.yaml").write_text(yaml.safe_dump(task))
+    result = check_outcome(lambda: load_task(yaml_folder))
     assert result is None or isinstance(result, Task)

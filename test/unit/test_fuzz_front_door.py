@@ -1,4 +1,4 @@
-"""The front-door fuzzer (``fuzz_front_door.py``, 2,100 derandomized examples) in a child limited
+"""The front-door fuzzer (``fuzz_front_door.py``, 2,400 derandomized examples) in a child limited
 to 1 GiB of address space: a blow-up there is a MemoryError, a failure, not a swapped machine."""
 
 from __future__ import annotations
@@ -38,4 +38,4 @@ def test_the_front_door_fuzzer_finds_nothing_within_1_gib():
         preexec_fn=_limit_memory,
     )
     assert run.returncode == 0, run.stdout[-6000:] + run.stderr[-2000:]
-    assert "3 passed" in run.stdout, run.stdout[-2000:]
+    assert "4 passed" in run.stdout, run.stdout[-2000:]
