@@ -372,3 +372,21 @@ def test_make_task_refuses_a_hostile_assembled_yaml_and_writes_nothing(tmp_path,
     assert run.returncode == 1 and "Traceback" not in run.stderr, run.stderr[-2000:]
     assert len(run.stderr.splitlines()) == 1 and re.search(expected, run.stderr), run.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize("case", ["goal_1e308", "no_parts"])  # segfaulted; a 43-line traceback
+def test_assemble_refuses_a_hostile_folder_before_writing_anything(hostile_folders, tmp_path, case):
+    """assemble's exit for unusable input is 2 (README; 1 is a run that failed)."""
+    out = tmp_path / "out"
+    code = "import sys; from pr2_assembly.cli.assemble import main; sys.exit(main(sys.argv[1:]))"
+    run = subprocess.run(
+        [sys.executable, "-c", code, "--task", str(hostile_folders[case]), "--out", str(out), "--no-images"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        preexec_fn=_limit_memory,
+    )
+    assert run.returncode == 2 and "Traceback" not in run.stderr, run.stderr[-2000:]
+    errors = [line for line in run.stderr.splitlines() if line.strip()]
+    assert len(errors) == 1 and re.search(CASES[case][1], errors[0]), run.stderr
+    assert not out.exists()
