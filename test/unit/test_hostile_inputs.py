@@ -157,6 +157,22 @@ def _random_soup(folder, data):
     binary_stl(folder / "meshes" / "block.stl", rng.uniform(-0.03, 0.03, (5000, 3, 3)).astype("<f4"))
 
 
+def _cubes(count: int) -> np.ndarray:
+    """``count`` separate 2 mm cubes on a grid (N * 12, 3, 3): closed components, no soup."""
+    cube = trimesh.creation.box((0.002, 0.002, 0.002)).triangles
+    grid = np.stack(np.meshgrid(*[np.arange(7)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)[:count]
+    return (cube[None] + 0.004 * grid[:, None, None, :]).reshape(-1, 3, 3).astype("<f4")
+
+
+def _many_closed_components(folder, data):
+    binary_stl(folder / "meshes" / "block.stl", _cubes(300))
+
+
+def _obstacle_of_many_components(folder, data):
+    binary_stl(folder / "meshes" / "cubes.stl", _cubes(300))
+    data["obstacles"].append({"name": "cubes", "mesh": "meshes/cubes.stl", "pose": [0.6, 0.5, 0.6, 0, 0, 0]})
+
+
 CASES = {
     "goal_1e308": (_goal_1e308, r"task\.yaml: parts\[block_a\]\.goal: 1e\+308 is beyond the limit of 1000"),
     "obstacle_1e308": (_obstacle_1e308, r"task\.yaml: obstacles\[work_table\]\.pose: 1e\+308 is beyond"),
@@ -182,6 +198,14 @@ CASES = {
     "ply_header_lies": (
         _ply_header_lies,
         r"meshes/big\.ply: parts\[block_a\]\.mesh: 4,000,000,000 triangles",
+    ),
+    "many_closed_components": (
+        _many_closed_components,
+        r"meshes/block\.stl: parts\[block_a\]\.mesh: 300 closed components, more than the limit of 256",
+    ),
+    "obstacle_of_many_components": (
+        _obstacle_of_many_components,
+        r"meshes/cubes\.stl: obstacles\[cubes\]\.mesh: 300 closed components, more than the limit",
     ),
     "random_soup": (
         _random_soup,

@@ -16,8 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from pr2_assembly.model.errors import AssemblyError, ErrorCode
+
 BOX_VOLUME_TOLERANCE = 1e-3  # relative: a component is a box when it fills its OBB this well
 MIN_SOLID_EXTENT_M = 1e-6  # thinner than this a closed component is a sheet, not a solid
+MAX_SOLID_COMPONENTS = 256  # closed components of one mesh; the shipped worlds have up to 44
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,8 +104,11 @@ def _decompose(mesh: trimesh.Trimesh) -> list[Piece]:
     components = mesh.split(only_watertight=False, repair=False) if len(mesh.faces) else []
     pieces = []
     nested = _enclosing(components) if components else []
-    for i, component in enumerate(components):
-        solid = _is_solid(component) and not nested[i]
+    solids = [_is_solid(c) and not nested[i] for i, c in enumerate(components)]
+    if sum(solids) > MAX_SOLID_COMPONENTS:  # each is fitted on its own (~10 ms): a bound on the work
+        problem = f"{sum(solids):,} closed components, more than the limit of {MAX_SOLID_COMPONENTS:,}"
+        raise AssemblyError(problem, ErrorCode.INVALID_MESH)
+    for component, solid in zip(components, solids):
         box = _box_piece(component) if solid else None
         if box is not None:
             pieces.append(box)

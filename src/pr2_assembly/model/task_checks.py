@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
-from pr2_assembly.model.errors import ErrorCode, TaskFileError
+from pr2_assembly.model.errors import AssemblyError, ErrorCode, TaskFileError
 from pr2_assembly.model.task import GRIPPER_MAX_OPENING_M, Task
 
 
@@ -34,10 +34,14 @@ def validate(task: Task) -> None:
 def state_world(task: Task, state: str) -> CollisionWorld:
     """Obstacles plus every part at its ``state`` pose (``"initial"`` or ``"goal"``)."""
     world = CollisionWorld()
-    for obstacle in task.obstacles:
-        world.add(obstacle.name, obstacle.mesh, obstacle.pose)
-    for part in task.parts:
-        world.add(part.name, part.mesh, getattr(part, state))
+    bodies = [("obstacles", o, o.pose) for o in task.obstacles]
+    bodies += [("parts", p, getattr(p, state)) for p in task.parts]
+    for kind, body, pose in bodies:
+        try:
+            world.add(body.name, body.mesh, pose)
+        except AssemblyError as exc:  # a decomposition's work limit (shapes.MAX_SOLID_COMPONENTS)
+            field_name = f"{kind}[{body.name}].mesh"
+            raise TaskFileError(body.mesh_file, field_name, str(exc), exc.code) from None
     return world
 
 
