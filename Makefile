@@ -16,7 +16,7 @@ rostest: setup
 demo: setup
 	@bash tools/demo.sh
 
-# the front-door fuzzer (test/unit/fuzz_front_door.py) from random seeds, 24,000 examples, in 1 GiB
+# the front-door fuzzer (test/unit/fuzz_front_door.py) from random seeds, 20,000 examples, in 1 GiB
 fuzz: setup
 	@bash -c 'source env.sh && ulimit -v 1048576 && HYPOTHESIS_PROFILE=fuzz python -m pytest test/unit/fuzz_front_door.py -q -p no:cacheprovider --hypothesis-show-statistics'
 

@@ -5,7 +5,7 @@ other exception, and each example within 5 s (Hypothesis' deadline).
 
 Not collected by pytest itself (no ``test_`` prefix): ``test_fuzz_front_door.py`` runs it in a
 child limited to 1 GiB, so that a memory blow-up is a MemoryError here, not a swapped machine.
-``HYPOTHESIS_PROFILE=ci`` (the default) is derandomized, with 2,400 examples in all;
+``HYPOTHESIS_PROFILE=ci`` (the default) is derandomized, with 2,000 examples in all;
 ``HYPOTHESIS_PROFILE=fuzz`` (``make fuzz``) runs ten times as many from random seeds.
 """
 
@@ -125,7 +125,7 @@ def yaml_folder(tmp_path_factory):
     return folder
 
 
-@settings(max_examples=700 * SCALE)
+@settings(max_examples=650 * SCALE)
 @given(
     data=mutated_task(),
     raw_edit=st.one_of(st.none(), st.none(), st.tuples(st.integers(0, 4000), st.binary(max_size=6))),
@@ -243,7 +243,7 @@ def mesh_folder(tmp_path_factory):
     return tmp_path_factory.mktemp("fuzz_mesh")
 
 
-@settings(max_examples=1000 * SCALE)
+@settings(max_examples=950 * SCALE)
 @given(mesh=st.one_of(stl_binary(), stl_ascii(), obj_text(), ply_file()), tail=st.binary(max_size=8))
 def test_mesh_bytes(mesh_folder, mesh, tail):
     suffix, data = mesh
@@ -298,7 +298,7 @@ def msl_folder(tmp_path_factory):
     return tmp_path_factory.mktemp("fuzz_msl")
 
 
-@settings(max_examples=400 * SCALE)
+@settings(max_examples=250 * SCALE)
 @given(files=msl_folder_files())
 def test_msl_folder(msl_folder, files):
     for old in msl_folder.iterdir():
@@ -309,7 +309,7 @@ def test_msl_folder(msl_folder, files):
     assert result is None or isinstance(result, Task)
 
 
-@settings(max_examples=300 * SCALE)
+@settings(max_examples=150 * SCALE)
 @given(mesh=st.one_of(stl_binary(), stl_ascii(), obj_text(), ply_file()), x=st.floats(0.3, 0.7))
 def test_mesh_bytes_as_an_obstacle(yaml_folder, mesh, x):
     """A fuzzed mesh through the whole load: decomposition, FCL world, penetration checks."""

@@ -1,4 +1,4 @@
-"""The front-door fuzzer (``fuzz_front_door.py``, 2,400 derandomized examples) in a child limited
+"""The front-door fuzzer (``fuzz_front_door.py``, 2,000 derandomized examples) in a child limited
 to 1 GiB of address space: a blow-up there is a MemoryError, a failure, not a swapped machine."""
 
 from __future__ import annotations
