@@ -414,3 +414,40 @@ def test_assemble_refuses_a_hostile_folder_before_writing_anything(hostile_folde
     errors = [line for line in run.stderr.splitlines() if line.strip()]
     assert len(errors) == 1 and re.search(CASES[case][1], errors[0]), run.stderr
     assert not out.exists()
+
+
+# ----------------------------------------------------------------------------- busy nodes
+
+
+def test_a_call_beyond_the_queue_is_answered_busy_at_once_and_the_gate_reopens():
+    """1 running + 1 queued: a third call gets BUSY without waiting; once both end, calls run."""
+    import threading
+
+    from pr2_assembly.srv import PlanTaskResponse
+
+    from pr2_assembly.ros.responses import CallGate, service_handler
+
+    release, started = threading.Event(), threading.Semaphore(0)
+
+    def plan(request):
+        started.release()
+        release.wait(10.0)
+        return PlanTaskResponse(success=True, message="planned")
+
+    handle = service_handler(PlanTaskResponse, CallGate(max_active=1, max_queued=1))(plan)
+    answers = []
+    threads = [threading.Thread(target=lambda: answers.append(handle(None))) for _ in range(2)]
+    for thread in threads:
+        thread.start()
+    assert started.acquire(timeout=5.0)  # one runs, the other waits for its slot
+    start = time.monotonic()
+    busy = handle(None)
+    assert time.monotonic() - start < 0.5
+    assert (
+        not busy.success and busy.error_code == ErrorCode.BUSY and busy.message.startswith("busy: 1 call(s)")
+    )
+    release.set()
+    for thread in threads:
+        thread.join(5.0)
+    assert [a.success for a in answers] == [True, True]
+    assert handle(None).success
