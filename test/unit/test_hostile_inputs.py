@@ -301,3 +301,52 @@ def test_aliases_that_share_a_list_still_load(world_copy):
     assert "&id" in (folder / "task.yaml").read_text()
     task = load_task(folder)
     assert all(np.allclose(p.grasps[0].tool_in_part[:3, 3], [0, 0, 0.01]) for p in task.parts)
+
+
+@pytest.fixture
+def msl_copy(tmp_path):
+    """three_blocks written as an MSL folder (Robot<k>, InitialState<k>, ... Obst)."""
+    from conftest import WORLDS
+
+    from pr2_assembly.model.msl_format import write_folder
+
+    return write_folder(load_task(WORLDS / "three_blocks"), tmp_path / "msl")
+
+
+@pytest.mark.parametrize(
+    ("file", "text", "expected"),
+    [
+        (
+            "InitialState0",
+            "6 1e308 0 0.6 0 0 0\n",
+            r"^InitialState0: vector: 1e\+308 is beyond the limit of 1e\+06",
+        ),
+        ("GoalState1", "6 0.5 0 0.7 0 100 0\n", r"^GoalState1: vector: angle 100 rad is beyond"),
+        ("Robot2", "(1e30,0,0) (0,0.05,0) (0,0,0.05)\n", r"^Robot2: triangles vertex: 1e\+30 is beyond"),
+        (
+            "Obst",
+            "(nan,0,0) (0,1,0) (0,0,1)\n(0,0,0) (1,0,0) (0,1,0)\n",
+            r"^Obst: triangles: 1 of 6 vertices are NaN",
+        ),
+        ("Robot0", "\xff\xfe binary", r"^Robot0: not a text file"),
+    ],
+)
+def test_a_hostile_msl_file_is_refused_in_one_line(msl_copy, file, text, expected):
+    (msl_copy / file).write_bytes(text.encode("latin-1"))
+    with pytest.raises(TaskFileError) as info:
+        load_task(msl_copy)
+    assert "\n" not in str(info.value) and re.search(expected, str(info.value)), str(info.value)
+
+
+def test_an_msl_folder_far_out_in_its_own_units_still_loads(msl_copy):
+    """MSL has no unit: 5,000 units away is allowed (the limit is 1e6), unlike 5 km in task.yaml."""
+    for name in ("InitialState0", "GoalState0"):
+        values = (msl_copy / name).read_text().split()
+        values[1] = str(float(values[1]) + 5000.0)
+        (msl_copy / name).write_text(" ".join(values) + "\n")
+    for name in ("LowerState", "UpperState"):
+        values = (msl_copy / name).read_text().split()
+        values[1] = str(float(values[1]) + (5000.0 if name == "UpperState" else 0.0))
+        (msl_copy / name).write_text(" ".join(values) + "\n")
+    task = load_task(msl_copy)
+    assert task.part("part0").initial[0, 3] > 5000.0

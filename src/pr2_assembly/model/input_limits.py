@@ -21,7 +21,8 @@ import numpy as np
 
 from pr2_assembly.model.errors import ErrorCode, TaskFileError
 
-MAX_LENGTH_M = 1000.0  # 1 km: any position, bound or vertex (task units for MSL folders)
+MAX_LENGTH_M = 1000.0  # 1 km: any position, bound or vertex of a task.yaml folder
+MAX_MSL_COORDINATE = 1e6  # MSL problems have no unit; FCL and OMPL stay exact far beyond this
 MAX_ANGLE_RAD = 4.0 * math.pi  # a pose angle; larger ones are typos (or 1e308)
 MAX_NUMBER = 1e6  # any other number (mass kg, density kg/m^3, a width)
 MAX_FILE_BYTES = 64 << 20  # a text file of MSL triangles or vectors (64 MiB, ~250,000 triangles)
@@ -59,17 +60,17 @@ def check_lengths(values: np.ndarray, file: str, field_name: str, limit: float =
         raise TaskFileError(file, field_name, problem, ErrorCode.INVALID_POSE)
 
 
-def check_pose_vector(vec: np.ndarray, file: str, field_name: str) -> None:
-    """``[x, y, z, alpha, beta, gamma]``: positions within 1 km, angles within 4 pi rad."""
-    check_lengths(vec[:3], file, field_name)
+def check_pose_vector(vec: np.ndarray, file: str, field_name: str, limit: float = MAX_LENGTH_M) -> None:
+    """``[x, y, z, alpha, beta, gamma]``: positions within ``limit`` (1 km), angles within 4 pi rad."""
+    check_lengths(vec[:3], file, field_name, limit)
     worst = float(np.max(np.abs(vec[3:])))
     if worst > MAX_ANGLE_RAD:
         problem = f"angle {worst:.6g} rad is beyond the limit of {MAX_ANGLE_RAD:.4f} rad (4 pi)"
         raise TaskFileError(file, field_name, problem, ErrorCode.INVALID_POSE)
 
 
-def check_vertices(vertices: np.ndarray, file: str, field_name: str) -> None:
-    """Refuse NaN/inf vertices (naming how many) and vertices beyond :data:`MAX_LENGTH_M`."""
+def check_vertices(vertices: np.ndarray, file: str, field_name: str, limit: float = MAX_LENGTH_M) -> None:
+    """Refuse NaN/inf vertices (naming how many) and vertices beyond ``limit`` (1 km)."""
     vertices = np.asarray(vertices, dtype=float)
     if vertices.ndim != 2 or vertices.shape[1] != 3:  # a reader's garbage from a broken file
         problem = f"vertices of shape {vertices.shape}, not (N, 3)"
@@ -78,7 +79,7 @@ def check_vertices(vertices: np.ndarray, file: str, field_name: str) -> None:
     if bad:
         problem = f"{bad:,} of {len(vertices):,} vertices are NaN or inf"
         raise TaskFileError(file, field_name, problem, ErrorCode.INVALID_MESH)
-    check_lengths(vertices, file, f"{field_name} vertex")
+    check_lengths(vertices, file, f"{field_name} vertex", limit)
 
 
 def check_not_soup(faces: np.ndarray, vertices: np.ndarray, file: str, field_name: str) -> None:

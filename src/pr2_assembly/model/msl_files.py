@@ -17,7 +17,13 @@ import numpy as np
 import trimesh
 
 from pr2_assembly.model.errors import ErrorCode, TaskFileError
-from pr2_assembly.model.input_limits import MAX_FILE_BYTES, check_lengths, check_pose_vector, check_vertices
+from pr2_assembly.model.input_limits import (
+    MAX_FILE_BYTES,
+    MAX_MSL_COORDINATE,
+    check_lengths,
+    check_pose_vector,
+    check_vertices,
+)
 from pr2_assembly.model.task import check_mesh
 
 _LOG = logging.getLogger(__name__)
@@ -49,10 +55,10 @@ def read_triangles(path: Path) -> trimesh.Trimesh:
     if not triangles:
         raise TaskFileError(path.name, "triangles", "empty mesh (no triangles)", ErrorCode.INVALID_MESH)
     vertices = np.asarray(triangles, dtype=float).reshape(-1, 3)
-    check_vertices(vertices, path.name, "triangles")  # before trimesh drops NaN triangles
+    check_vertices(vertices, path.name, "triangles", MAX_MSL_COORDINATE)  # before trimesh drops NaNs
     faces = np.arange(len(vertices)).reshape(-1, 3)
     mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=True)
-    return check_mesh(mesh, path.name, "triangles")
+    return check_mesh(mesh, path.name, "triangles", MAX_MSL_COORDINATE)
 
 
 def read_msl_vector(path: Path, min_length: int) -> np.ndarray:
@@ -68,7 +74,7 @@ def read_msl_vector(path: Path, min_length: int) -> np.ndarray:
         raise TaskFileError(path.name, "vector", f"{shape}, got {' '.join(tokens)[:60]!r}")
     if not np.all(np.isfinite(values)):
         raise TaskFileError(path.name, "vector", "NaN or inf", ErrorCode.INVALID_POSE)
-    check_lengths(values, path.name, "vector")
+    check_lengths(values, path.name, "vector", MAX_MSL_COORDINATE)
     return values
 
 
@@ -81,7 +87,7 @@ def read_state(path: Path) -> np.ndarray:
     values = read_msl_vector(path, POSE_LENGTH)
     if len(values) > POSE_LENGTH:
         _LOG.warning("%s: %d numbers; using the pose (the first 6)", path.name, len(values))
-    check_pose_vector(values[:POSE_LENGTH], path.name, "vector")
+    check_pose_vector(values[:POSE_LENGTH], path.name, "vector", MAX_MSL_COORDINATE)
     return values[:POSE_LENGTH]
 
 
@@ -93,7 +99,7 @@ def read_states(path: Path, bodies: int) -> list[np.ndarray]:
         raise TaskFileError(path.name, "vector", wanted)
     poses = [values[k : k + POSE_LENGTH] for k in range(0, len(values), POSE_LENGTH)]
     for pose in poses:
-        check_pose_vector(pose, path.name, "vector")
+        check_pose_vector(pose, path.name, "vector", MAX_MSL_COORDINATE)
     return poses
 
 
@@ -106,7 +112,7 @@ def read_scalar(path: Path) -> float:
         value = math.nan
     if not (math.isfinite(value) and value > 0.0):
         raise TaskFileError(path.name, "value", f"expected one positive number, got {' '.join(text)[:40]!r}")
-    check_lengths(np.array([value]), path.name, "value")
+    check_lengths(np.array([value]), path.name, "value", MAX_MSL_COORDINATE)
     return value
 
 

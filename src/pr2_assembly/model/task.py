@@ -20,6 +20,7 @@ from pr2_assembly.model.connections import Contacts
 from pr2_assembly.model.errors import ErrorCode, TaskFileError
 from pr2_assembly.model.geometry import pose_error, pose_from_xyzrpy
 from pr2_assembly.model.input_limits import (
+    MAX_LENGTH_M,
     MAX_NUMBER,
     check_lengths,
     check_mesh_file,
@@ -279,11 +280,11 @@ def _check_triangles(count: int, name: str, field_name: str, limit: int) -> None
         raise TaskFileError(name, field_name, problem, ErrorCode.INVALID_MESH)
 
 
-def check_mesh(mesh, file: str, field_name: str) -> trimesh.Trimesh:
-    """Reject empty, non-finite, far-out, soup-like or zero-volume meshes."""
+def check_mesh(mesh, file: str, field_name: str, limit: float = MAX_LENGTH_M) -> trimesh.Trimesh:
+    """Reject empty, non-finite, far-out (beyond ``limit``), soup-like or zero-volume meshes."""
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise TaskFileError(file, field_name, "empty mesh (no triangles)", ErrorCode.INVALID_MESH)
-    check_vertices(mesh.vertices, file, field_name)
+    check_vertices(mesh.vertices, file, field_name, limit)
     check_not_soup(mesh.faces, mesh.vertices, file, field_name)
     if np.min(mesh.extents) < 1e-4 or mesh.area < 1e-8:
         raise TaskFileError(file, field_name, "degenerate mesh (flat or zero-size)", ErrorCode.INVALID_MESH)
