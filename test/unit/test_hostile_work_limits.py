@@ -167,3 +167,19 @@ def test_a_call_beyond_the_queue_is_answered_busy_at_once_and_the_gate_reopens()
         thread.join(5.0)
     assert [a.success for a in answers] == [True, True]
     assert handle(None).success
+
+
+def test_a_node_keeps_only_its_most_recent_tasks(world_copy):
+    """A node asked for task after task keeps the last ``size`` loaded, not every one."""
+    from pr2_assembly.ros.node_utils import TaskCache
+
+    folders = []
+    for k in range(3):
+        folder, _data, _save = world_copy("three_blocks")
+        folders.append(folder.rename(folder.with_name(f"copy{k}")))
+    cache = TaskCache(size=2)
+    first = cache.load(str(folders[0]))
+    assert cache.load(str(folders[0])) is first  # cached
+    cache.load(str(folders[1]))
+    cache.load(str(folders[2]))
+    assert len(cache._tasks) == 2 and cache.load(str(folders[0])) is not first  # dropped, loaded anew

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import threading
+from collections import OrderedDict
 from pathlib import Path
 
 import rospy
@@ -59,16 +61,25 @@ def spin_node(name: str, make_node, settings_cls, service: str) -> int:
 
 
 class TaskCache:
-    """Loaded task folders, reloaded when task.yaml changes (meshes are slow to parse)."""
+    """Loaded task folders, reloaded when task.yaml changes (meshes are slow to parse); the
+    ``size`` most recently used are kept, so a node asked for task after task stays bounded."""
 
-    def __init__(self):
-        self._tasks: dict[Path, tuple[float, Task]] = {}
+    def __init__(self, size: int = 8):
+        self._tasks: OrderedDict[Path, tuple[float, Task]] = OrderedDict()
+        self._size = size
+        self._lock = threading.Lock()  # calls run in their own threads
 
     def load(self, spec: str) -> Task:
         """The task in folder ``spec`` (raises TaskFileError for a bad folder)."""
         folder = resolve_task_folder(spec).resolve()
         stamp = max((p.stat().st_mtime for p in folder.glob("*") if p.is_file()), default=0.0)
-        cached = self._tasks.get(folder)
+        with self._lock:
+            cached = self._tasks.get(folder)
         if cached is None or cached[0] != stamp:
-            self._tasks[folder] = (stamp, load_task(folder))
-        return self._tasks[folder][1]
+            cached = (stamp, load_task(folder))
+        with self._lock:
+            self._tasks[folder] = cached
+            self._tasks.move_to_end(folder)
+            while len(self._tasks) > self._size:
+                self._tasks.popitem(last=False)
+        return cached[1]
