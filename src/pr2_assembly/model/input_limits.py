@@ -56,7 +56,7 @@ def check_lengths(values: np.ndarray, file: str, field_name: str, limit: float =
     """Refuse any entry of ``values`` farther than ``limit`` from 0 (values already finite)."""
     worst = float(np.max(np.abs(values), initial=0.0))
     if worst > limit:
-        problem = f"{worst:.6g} is beyond the limit of {limit:g} (m, or task units)"
+        problem = f"{worst:.6g} is beyond the limit of {limit:g}"
         raise TaskFileError(file, field_name, problem, ErrorCode.INVALID_POSE)
 
 
