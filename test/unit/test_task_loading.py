@@ -187,7 +187,8 @@ def test_msl_folder_round_trip(tmp_path):
     task = load_task(WORLDS / "three_blocks")
     msl_format.write_folder(task, tmp_path / "msl")
     assert (tmp_path / "msl" / "Obst").read_text().startswith("(")
-    assert (tmp_path / "msl" / "InitialState0").read_text().startswith("6 ")
+    assert (tmp_path / "msl" / "InitialState").read_text().startswith("18 ")  # MSL: one 6n state
+    assert (tmp_path / "msl" / "NumBodies").read_text().split() == ["3"]
     loaded = load_task(tmp_path / "msl")
     assert len(loaded.parts) == len(task.parts) and loaded.free_flying and not loaded.gravity
     for a, b in zip(task.parts, loaded.parts):
@@ -215,11 +216,13 @@ def test_msl_folder_with_msl_names_and_units(tmp_path):
     names = {p.name for p in folder.iterdir()}
     assert {"Robot", "Obst", "InitialState", "GoalState", "LowerState", "UpperState"} <= names
     assert {"PlannerDeltaT", "Model3DRigid", "GeomPQP3DRigid", "Holonomic"} <= names
-    (folder / "LowerWorld").write_text("3 -45 -50 -50\n")
+    assert {"GeomDim", "GapError", "GlobalCameraPosition", "RRTConCon.gz", "README", "ModelDeltaT"} <= names
+    (folder / "LowerWorld").write_text("3 -45 -50 -50\n")  # MSL's rendering box: not the planner's
     (folder / "UpperWorld").write_text("3 50 50 45\n")
     task = load_task(folder)
     assert [p.name for p in task.parts] == ["part0"] and task.robot is None and task.step_m == 0.5
-    assert np.allclose(task.workspace[0], [-45, -50, -50]) and np.allclose(task.workspace[1], [50, 50, 45])
+    assert np.allclose(task.workspace[0], -50) and np.allclose(task.workspace[1], 50)
+    assert task.unit == "" and task.length_text(0.11217) == "0.1122"
     assert np.allclose(task.parts[0].goal[:3, 3], [20, 20, 20])
     assert validate_task.main([str(folder)]) == 0
 
@@ -240,29 +243,32 @@ def test_msl_paper_naming_still_loads(tmp_path):
     assert np.allclose(load_task(folder).parts[0].initial[:3, 3], [-20, -20, -20])
 
 
-def test_msl_multi_body_states_in_one_file(tmp_path):
+def test_msl_multi_body_states_per_body_files_still_load(tmp_path):
     msl_format.write_folder(load_task(WORLDS / "three_blocks"), tmp_path)
-    states = {}
     for name in ("InitialState", "GoalState"):
-        numbers = [(tmp_path / f"{name}{k}").read_text().split()[1:] for k in range(3)]
+        values = (tmp_path / name).read_text().split()[1:]
+        (tmp_path / name).unlink()
         for k in range(3):
-            (tmp_path / f"{name}{k}").unlink()
-        states[name] = [v for block in numbers for v in block]
-        (tmp_path / name).write_text("18 " + " ".join(states[name]) + "\n")
+            (tmp_path / f"{name}{k}").write_text("6 " + " ".join(values[6 * k : 6 * k + 6]) + "\n")
     task = load_task(tmp_path)
-    assert np.allclose(task.parts[2].goal[:3, 3], np.array(states["GoalState"][12:15], dtype=float))
+    goal = (tmp_path / "GoalState2").read_text().split()[1:4]
+    assert np.allclose(task.parts[2].goal[:3, 3], np.array(goal, dtype=float))
 
 
 @pytest.mark.parametrize(
     ("file", "content", "field"),
     [
-        ("InitialState0", "3 1 2 3\n", "InitialState0: vector"),
-        ("GoalState1", "6 0 0 nan 0 0 0\n", "GoalState1: vector"),
+        ("InitialState", "3 1 2 3\n", "InitialState: vector"),
+        ("GoalState", "18 0 0 nan" + " 0" * 15 + "\n", "GoalState: vector"),
         ("Robot0", "(0,0,0) (1,0,0)\n", "Robot0: line 1"),
         ("PlannerDeltaT", "-1\n", "PlannerDeltaT: value"),
-        ("UpperState", "6 -9 -9 -9 0 0 0\n", "UpperState: vector: must exceed LowerState"),
-        ("Model2DRigid", "", "Model2DRigid: MSL model Model2DRigid is not a 3D rigid body"),
-        ("GeomPQP2DRigid", "", "GeomPQP2DRigid: MSL geometry"),
+        ("UpperState", "18" + " -9 -9 -9 0 0 0" * 3 + "\n", "UpperState: vector: must exceed LowerState"),
+        ("Model2DRigid", "", "Model2DRigid: MSL model Model2DRigid is a 2D or point model"),
+        ("Model3DRigidChain", "", "Model3DRigidChain: MSL model Model3DRigidChain is a kinematic chain"),
+        ("NumBodies", "4\n", "NumBodies: value: 4 bodies, but Robot3 is missing"),
+        ("NumBodies", "two\n", "NumBodies: value: expected one positive integer"),
+        ("CollisionPairs", "2 0 1\n2 0 3\n", "CollisionPairs: pair 2: bodies 0 and 3"),
+        ("CollisionPairs", "0 1\n", "CollisionPairs: pair 1: expected '2 i j'"),
     ],
 )
 def test_broken_msl_files(tmp_path, file, content, field):
@@ -304,3 +310,58 @@ def test_validate_task_cli(capsys, world_copy):
     assert validate_task.main([str(save())]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "parts[block_a].goal" in err[0]
+
+
+def _msl_multi(folder):
+    """Three blocks as MSL's Model3DRigidMulti folder, with every file MSL's folders hold."""
+    msl_format.write_folder(load_task(WORLDS / "three_blocks"), folder)
+    (folder / "StateDim").write_text("18\n")  # chain-model files: never read for rigid bodies
+    (folder / "StateIndices").write_text("1 2 3\n")
+    (folder / "DH").write_text("4 0 0 0 0\n")
+    return folder
+
+
+def test_msl_multi_folder_with_every_file_loads(tmp_path):
+    folder = _msl_multi(tmp_path / "msl")
+    names = {p.name for p in folder.iterdir()}
+    expected = {"Model3DRigidMulti", "GeomPQP3DRigidMulti", "GeomDim", "Holonomic", "RRTConCon.gz"}
+    assert expected | {"NumBodies", "CollisionPairs", "GapError", "GlobalCameraPosition", "README"} <= names
+    task = load_task(folder)
+    assert [p.name for p in task.parts] == ["part0", "part1", "part2"] and task.unit == ""
+    assert task.collision_pairs == {("part0", "part1"), ("part0", "part2"), ("part1", "part2")}
+    assert task.step_m == 1.0  # no PlannerDeltaT: MSL's default
+
+
+def test_msl_collision_pairs_decide_which_bodies_collide(tmp_path):
+    folder = _msl_multi(tmp_path / "msl")
+    states = (folder / "InitialState").read_text().split()
+    states[7:13] = states[1:7]  # body 1 starts where body 0 does
+    (folder / "InitialState").write_text(" ".join(states) + "\n")
+    (folder / "CollisionPairs").write_text("2 1 2\n")  # 0 and 1 pass through each other
+    task = load_task(folder)
+    assert not task.collides("part0", "part1") and task.collides("part2", "part1")
+    (folder / "CollisionPairs").write_text("2 1 0\n")
+    with pytest.raises(TaskFileError, match=r"part0 and part1 interpenetrate by [0-9.]+ \(measured\)"):
+        load_task(folder)
+    (folder / "CollisionPairs").unlink()  # MSL: no file, no body-body checks
+    assert load_task(folder).collision_pairs == frozenset()
+
+
+def test_msl_multi_needs_num_bodies(tmp_path):
+    folder = _msl_multi(tmp_path / "msl")
+    (folder / "NumBodies").unlink()
+    with pytest.raises(TaskFileError, match=r"^NumBodies: file not found"):
+        load_task(folder)
+
+
+def test_msl_missing_states_take_msl_defaults(tmp_path):
+    folder = _msl_single(tmp_path / "msl")
+    (folder / "InitialState").write_text("6 -20 -20 -20 0 0 0\n")
+    (folder / "GoalState").unlink()
+    (folder / "LowerState").write_text("6 20 20 20 0 0 0\n")  # MSL's GoalState default: LowerState
+    (folder / "UpperState").write_text("6 50 50 50 6.28 6.28 6.28\n")
+    with pytest.raises(TaskFileError, match="outside the workspace"):  # -20 is below LowerState
+        load_task(folder)
+    (folder / "InitialState").unlink()  # MSL's default: the middle of the bounds
+    task = load_task(folder)
+    assert np.allclose(task.parts[0].initial[:3, 3], 35) and np.allclose(task.parts[0].goal[:3, 3], 20)

@@ -24,7 +24,7 @@ _TRIANGLE = re.compile(r"\(([^)]*)\)")
 
 RIGID_MODELS = ("Model3DRigid", "Model3DRigidMulti")
 """MSL models this package plans: free-flying 3D rigid bodies (one, or several as Robot<k>)."""
-RIGID_GEOMS = ("GeomPQP3DRigid", "GeomPQP3DRigidMulti")
+RIGID_GEOMS = ("GeomPQP3DRigid", "GeomPQP3DRigidMulti")  # what those models use (never checked)
 NOT_A_MODEL = ("ModelDeltaT",)  # an MSL parameter file (integration step), not a model class
 POSE_LENGTH = 6
 
@@ -127,19 +127,65 @@ def _translations(values: np.ndarray) -> np.ndarray:
     return values[:3].reshape(1, 3)
 
 
-def check_classes(root: Path) -> None:
-    """Refuse a folder whose MSL model or geometry class is not a 3D rigid body, in one line."""
-    for path in sorted(root.glob("Model*")):
-        if path.name not in RIGID_MODELS + NOT_A_MODEL:
+def read_count(path: Path) -> int:
+    """A positive integer (``NumBodies``)."""
+    text = path.read_text().split()
+    if len(text) != 1 or not text[0].isdigit() or int(text[0]) < 1:
+        raise TaskFileError(path.name, "value", f"expected one positive integer, got {' '.join(text)[:40]!r}")
+    return int(text[0])
+
+
+def read_collision_pairs(path: Path, bodies: int) -> frozenset[tuple[int, int]]:
+    """Body index pairs (0-based, ``i < j``) of an MSL ``CollisionPairs`` file.
+
+    MSL reads it as a list of MSL vectors (``2 i j`` each, any whitespace) and checks exactly
+    those body pairs against each other; every body is checked against ``Obst`` anyway.
+    """
+    tokens, pairs, k = path.read_text().split(), set(), 0
+    while k < len(tokens):
+        block = tokens[k : k + 3]
+        if len(block) != 3 or block[0] != "2" or not all(t.isdigit() for t in block[1:]):
             raise TaskFileError(
-                path.name,
-                None,
-                f"MSL model {path.name} is not a 3D rigid body (planned: {', '.join(RIGID_MODELS)})",
+                path.name, f"pair {len(pairs) + 1}", f"expected '2 i j', got {' '.join(block)!r}"
             )
-    for path in sorted(root.glob("Geom*")):
-        if path.name not in RIGID_GEOMS:
+        i, j = int(block[1]), int(block[2])
+        if i == j or max(i, j) >= bodies:
             raise TaskFileError(
-                path.name,
-                None,
-                f"MSL geometry {path.name} is not a 3D rigid body (planned: {', '.join(RIGID_GEOMS)})",
+                path.name, f"pair {len(pairs) + 1}", f"bodies {i} and {j}: expected two of 0..{bodies - 1}"
             )
+        pairs.add((min(i, j), max(i, j)))
+        k += 3
+    return frozenset(pairs)
+
+
+def model_class(root: Path) -> str | None:
+    """The folder's MSL model class (None without a ``Model*`` class file); refuses the others.
+
+    Only the model class decides (MSL builds the geometry the model asks for): a 2D model, a
+    car, dynamics or a kinematic chain/tree is refused in one line naming it. ``ModelDeltaT``
+    is a parameter, not a class; ``Geom*`` files (the geometry class, ``GeomDim``) are read by
+    the model's geometry and never refuse a folder.
+    """
+    found = sorted(p.name for p in root.glob("Model*") if p.is_file() and p.name not in NOT_A_MODEL)
+    for name in found:
+        if name not in RIGID_MODELS:
+            raise TaskFileError(
+                name,
+                None,
+                f"MSL model {name} is {_kind(name)}, not a 3D rigid body"
+                f" (planned: {', '.join(RIGID_MODELS)})",
+            )
+    if len(found) > 1:
+        raise TaskFileError(found[1], None, f"two MSL model classes ({', '.join(found)}); keep one")
+    return found[0] if found else None
+
+
+def _kind(name: str) -> str:
+    for words, kind in (
+        (("Chain", "Tree"), "a kinematic chain"),
+        (("Car", "Dyn", "Acc", "Force", "Pend", "Lunar", "Satellite"), "a dynamic or car model"),
+        (("2D", "1D", "Linear", "Nintegrator"), "a 2D or point model"),
+    ):
+        if any(w in name for w in words):
+            return kind
+    return "another model"

@@ -146,6 +146,20 @@ class Task:
         return str(self.files.get(field_name, self.root / "task.yaml"))
 
     surfaces: tuple[Surface, ...] = ()
+    unit: str = "m"  # length unit of the task's numbers; "" for an MSL folder (MSL has no unit)
+    collision_pairs: frozenset | None = None  # part-name pairs that collide; None: every pair
+
+    def length_text(self, value: float) -> str:
+        """A length (task units) for a message: mm for a task in metres, else the bare number."""
+        if self.unit == "m":
+            return f"{value * 1000:.2f} mm"
+        return f"{value:.4g}" + (f" {self.unit}" if self.unit else "")
+
+    def collides(self, a: str, b: str) -> bool:
+        """True when parts ``a`` and ``b`` must not overlap (MSL's ``CollisionPairs``)."""
+        return (
+            self.collision_pairs is None or (a, b) in self.collision_pairs or (b, a) in self.collision_pairs
+        )
 
     def surface_at(self, position) -> str:
         """Name of the first surface under ``position`` (3,), ``""`` when none is."""

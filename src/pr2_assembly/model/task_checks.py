@@ -46,10 +46,11 @@ def penetrations(task: Task, world: CollisionWorld, part: str, pose: np.ndarray)
     the task allows for that pair (its contact tolerance or its ``overlaps`` entry)."""
     pieces = world.body(part).pieces
     tolerance = task.contact_tolerance_m
-    suspects = world.colliding_with(CollisionBody(pieces, pose, -tolerance), ignore=[part])
+    ignore = [part] + [p.name for p in task.parts if not task.collides(part, p.name)]
+    suspects = world.colliding_with(CollisionBody(pieces, pose, -tolerance), ignore=ignore)
     if not suspects:
         return {}
-    depths = world.contact_depths(CollisionBody(pieces, pose), ignore=[part])
+    depths = world.contact_depths(CollisionBody(pieces, pose), ignore=ignore)
     return {
         name: depths.get(name, tolerance)
         for name in suspects
@@ -67,8 +68,8 @@ def _check_state(task: Task, state: str) -> None:
             raise TaskFileError(
                 task.file_for(f"parts[{part.name}].{state}"),
                 f"parts[{part.name}].{state}",
-                f"{part.name} and {name} interpenetrate by {depth * 1000:.2f} mm (measured), more than"
-                f" the {allowed * 1000:.2f} mm allowed (contact_tolerance_m / overlaps)",
+                f"{part.name} and {name} interpenetrate by {task.length_text(depth)} (measured), more"
+                f" than the {task.length_text(allowed)} allowed (contact_tolerance_m / overlaps)",
                 ErrorCode.COLLISION_IN_INPUT,
             )
 

@@ -139,12 +139,16 @@ class Scene:
         return self._arms
 
     def world(self, world_poses: dict, moving: str) -> CollisionWorld:
-        """Obstacles plus every part except ``moving`` at ``world_poses`` (default: initial)."""
+        """Obstacles plus every part ``moving`` may collide with, at ``world_poses`` (default: initial).
+
+        An MSL multi-body folder names the body pairs that collide (``CollisionPairs``); the others
+        pass through each other, as in MSL.
+        """
         world = CollisionWorld()
         for name, pieces, pose in self.obstacles:
             world.add(name, pieces, pose)
         for part in self.task.parts:
-            if part.name != moving:
+            if part.name != moving and self.task.collides(moving, part.name):
                 world.add(part.name, self.pieces[part.name], world_poses.get(part.name, part.initial))
         return world
 
@@ -218,7 +222,7 @@ class StepProbes:
                 if fallback is not None:
                     return fallback, ""
                 blockers = self.blockers(moved, self.contact.padding)
-                return None, f"along {_vec(direction)} blocked by {blockers} at {length:.3f} m"
+                return None, f"along {_vec(direction)} blocked by {blockers} at {self._length(length, 3)}"
             if not self.margin.free(moved):
                 continue
             first_clear = length if first_clear is None else first_clear
@@ -228,7 +232,12 @@ class StepProbes:
                 fallback = length
         if fallback is not None:
             return fallback, ""
-        return None, f"along {_vec(direction)}: no pose within {max_m:.2f} m clears by the margin"
+        return None, f"along {_vec(direction)}: no pose within {self._length(max_m, 2)} clears by the margin"
+
+    def _length(self, value: float, digits: int) -> str:
+        """A length in the task's unit (none for an MSL folder)."""
+        unit = self.scene.task.unit if self.scene is not None else "m"
+        return f"{value:.{digits}f}" + (f" {unit}" if unit else "")
 
     def blockers(self, pose: np.ndarray, padding: float) -> str:
         """Comma-separated names of the bodies the part at ``pose`` touches with ``padding``."""
