@@ -2,8 +2,13 @@
 
 What a user would write from OMPL's Python demos: an ``SE3StateSpace`` with the task's bounds, a
 plain Python callable as the validity checker (``fcl.collide`` of the body's triangles against
-the obstacles' triangles, both ``BVHModel``), the same check resolution as the project's planner
-(the task's step for any point of the body), ``solve`` with a time budget, no simplification.
+the obstacles' triangles, both ``BVHModel``), ``solve`` with a time budget, no simplification.
+
+Fair to the project's planner: the same planner (RRTConnect), the same metric (rotation weighed
+by twice the body's radius, :func:`pr2_assembly.object_planning.make_space`) and the same check
+resolution, the task's step for the largest motion of any body point
+(:func:`pr2_assembly.object_planning.resolution_fraction`; OMPL 2.0's SE(3) motion check splits
+translation and rotation by the fraction alone, the subspace weight does not enter it).
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import fcl
 import numpy as np
 
 from pr2_assembly.object_planning import quat_matrix, resolution_fraction
+from pr2_assembly.object_planning.se3_planning import make_space
 
 
 def _bvh(mesh, pose: np.ndarray) -> fcl.CollisionObject:
@@ -38,7 +44,7 @@ def _state(space, pose: np.ndarray):
 
 def plan(task, step: float, *, time_budget_s: float, seed: int) -> tuple[bool, float]:
     """Solve the task's first part from its initial to its goal pose: (solved, wall seconds)."""
-    from ompl import base, geometric, util
+    from ompl import geometric, util
 
     began = time.perf_counter()
     util.setLogLevel(util.LOG_NONE)
@@ -55,15 +61,10 @@ def plan(task, step: float, *, time_budget_s: float, seed: int) -> tuple[bool, f
         )
         return not any(fcl.collide(body, o, request, fcl.CollisionResult()) for o in obstacles)
 
-    space = base.SE3StateSpace()
-    bounds = base.RealVectorBounds(3)
-    for axis in range(3):
-        bounds.setLow(axis, float(task.workspace[0][axis]))
-        bounds.setHigh(axis, float(task.workspace[1][axis]))
-    space.setBounds(bounds)
+    radius = float(np.max(np.linalg.norm(part.mesh.vertices, axis=1)))
+    space = make_space(*task.workspace, rotation_weight=2.0 * radius)
     setup = geometric.SimpleSetup(space)
     setup.setStateValidityChecker(valid)
-    radius = float(np.max(np.linalg.norm(part.mesh.vertices, axis=1)))
     setup.getSpaceInformation().setStateValidityCheckingResolution(
         resolution_fraction(*task.workspace, step, radius)
     )

@@ -68,6 +68,8 @@ class PartPath:
     straight_rotation_rad: float
     planner: str = "RRTConnect"
     planning_time_s: float = 0.0
+    clearance: float = float("nan")  # least distance (task units) of the part to its world on the path
+    margin: float = float("nan")  # clearance margin (task units) the transfer was planned with
 
 
 @dataclass(frozen=True, eq=False)

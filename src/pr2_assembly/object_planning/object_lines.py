@@ -118,15 +118,16 @@ def plan_lines(
 ) -> Lines:
     """The depart and insert moves of a step; raises :class:`StepError` when one is blocked.
 
-    ``free`` (a free-flying task): no line out of an end that already has room on every side.
+    ``free`` (a free-flying task): no line out of an end that is free with the margin (nothing
+    has to be lifted out of a hole; a body in a narrow corridor starts its search there).
     """
     depart, approach, lengths = unit(depart), unit(approach), probes.lengths
-    if free and probes.room.free(start):
+    if free and probes.margin.free(start):
         lift_off = start
     else:
         lift = straight_out(probes, start, depart, lengths.min_depart, "lifting out of the start")
         lift_off = shifted(start, lift * depart)
-    if free and probes.room.free(target):
+    if free and probes.margin.free(target):
         return Lines(start, lift_off, target, target, target, lengths.waypoint_step)
     hover = hover_pose(probes, target, approach)
     back = straight_out(probes, hover, -approach, lengths.min_insert, "backing out of the target")

@@ -41,7 +41,7 @@ from pr2_assembly.model.geometry import is_finite_pose, pose_error, rotation_ang
 from pr2_assembly.model.plan_types import ObjectPlan, PartPath, Step
 from pr2_assembly.object_planning.object_lines import StepError, plan_lines, straight_out, unit
 from pr2_assembly.object_planning.object_transfer import StepStats, carried_path, free_path
-from pr2_assembly.object_planning.part_probe import Scene, StepProbes
+from pr2_assembly.object_planning.part_probe import Scene, StepProbes, least_clearance
 from pr2_assembly.object_planning.scale import (
     CHECK_STEP_M,
     CLEARANCE_M,
@@ -61,6 +61,8 @@ __all__ = [
 ]  # fmt: skip
 
 SEARCH_SHARE = 2.0  # a step's robot-aware search may take this many fair shares of the time left
+MARGIN_FRACTIONS = (1.0, 0.0)  # of the task's clearance, tried in turn (free-flying tasks)
+MARGIN_SHARE = 0.15  # a margin that is not the last one may take this share of the step's time
 
 
 def approach_clear(
@@ -181,14 +183,52 @@ def _check_step(task: Task, step: Step) -> None:
             raise RequestError(f"step {step.part}: {what} must be a finite non-zero 3-vector")
 
 
+def margins(task: Task, clearance: float) -> tuple[float, ...]:
+    """The clearance margins a step tries in turn: a free-flying task falls back to the exact check.
+
+    The margin keeps a free-flying body off the obstacles where there is room; where the search
+    with it fails (a passage narrower than the body plus twice the margin), or where an end is
+    closer to something than the margin, the path is planned with none (exact geometry,
+    re-checked finely), so a free path that exists is found. An intermediate margin cost the
+    narrow problems a whole extra search share in ``bench msl`` and saved none. A PR2 task keeps
+    its margin (the arms' carry relies on it).
+    """
+    if task.robot is not None or clearance <= 0.0:
+        return (clearance,)
+    return tuple(clearance * f for f in MARGIN_FRACTIONS)
+
+
+def _plan_margins(task, step, world_poses, settings: dict, scene: Scene, stats) -> tuple:
+    """``(poses, phases, probes, margin)`` of the first margin that plans; raises StepError."""
+    ladder = margins(task, settings.pop("clearance_m"))
+    end = time.perf_counter() + settings["time_budget_s"]
+    for k, clearance in enumerate(ladder):
+        left = end - time.perf_counter()
+        last = k == len(ladder) - 1
+        tries = {**settings, "time_budget_s": max(left if last else MARGIN_SHARE * left, 1e-3)}
+        probes = StepProbes.build(scene, world_poses, step.part, _paddings(task, clearance, scene.lengths))
+        if not last and not (probes.margin.free(step.start) and probes.margin.free(step.target)):
+            _LOG.info(
+                "%s: an end is closer than the margin %.4g; trying %.4g", step.part, clearance, ladder[k + 1]
+            )
+            continue  # a body in a narrow place: its search starts there with the smaller margin
+        try:
+            return (*_plan_part(task, step, probes, tries, stats), probes, clearance)
+        except StepError as failure:
+            if last or failure.code not in (ErrorCode.NO_PATH, ErrorCode.TIMEOUT):
+                raise
+            _LOG.info(
+                "%s: margin %.4g failed (%s); trying %.4g", step.part, clearance, failure, ladder[k + 1]
+            )
+    raise AssertionError("unreachable: the last margin returns or raises")
+
+
 def _plan_step(
     task, step, world_poses, settings: dict, scene: Scene
 ) -> tuple[PartPath | ObjectPlan, StepStats]:
     began, stats = time.perf_counter(), StepStats()
-    clearance = settings.pop("clearance_m")
     try:
-        probes = StepProbes.build(scene, world_poses, step.part, _paddings(task, clearance, scene.lengths))
-        poses, phases = _plan_part(task, step, probes, settings, stats)
+        poses, phases, probes, margin = _plan_margins(task, step, world_poses, settings, scene, stats)
     except StepError as failure:
         message = f"{step.part}: {failure}"
         _LOG.warning("object planning failed: %s", message)
@@ -196,7 +236,10 @@ def _plan_step(
             False, message, failure.code, failed_part=step.part, planning_time_s=time.perf_counter() - began
         )
         return plan, stats
-    return _part_path(step, poses, phases, settings["planner"], time.perf_counter() - began), stats
+    path = _part_path(step, poses, phases, settings["planner"], time.perf_counter() - began)
+    stats.clearance = margin
+    clearance = least_clearance(probes.exact, poses) if task.robot is None else math.nan
+    return replace(path, clearance=clearance, margin=margin), stats
 
 
 def plan_step(
@@ -254,6 +297,9 @@ def _plan_stats(paths: Sequence[PartPath], step_stats: Sequence[StepStats]) -> d
     return {
         "validity_checks": checks,
         "ompl_time_s": ompl_s,
+        "search_time_s": sum(s.search_s for s in step_stats),
+        "smooth_time_s": sum(s.smooth_s for s in step_stats),
+        "least_clearance": min((p.clearance for p in paths), default=math.nan),
         "checks_per_s": checks / ompl_s if ompl_s > 0 else 0.0,
         "length_m": sum(p.length_m for p in paths),
         "straight_length_m": straight,
@@ -270,6 +316,8 @@ def _plan_stats(paths: Sequence[PartPath], step_stats: Sequence[StepStats]) -> d
                 "smoothed": s.smoothed,
                 "carrier": s.carrier,
                 "transfer": s.kind,
+                "margin": p.margin,
+                "clearance": p.clearance,
             }
             for p, s in zip(paths, step_stats)
         ],

@@ -38,6 +38,8 @@ SE3_ATTEMPTS = 3  # SE(3) transfers (each repaired if needed) per grasp/arm choi
 ATTEMPT_BUDGET_S = 1.0  # cap of one constrained OMPL query (the constraint may disconnect it)
 MIN_ATTEMPT_S = 0.15  # no attempt or repair starts with less time than this (smoothing alone ~0.1 s)
 FALLBACK_S = 0.4  # the search leaves this much of the step's budget to the plain transfer
+SMOOTH_SHARE = 0.1  # a free-flying transfer's smoothing may take this share of its budget ...
+RECHECK_SHARE = 0.03  # ... and its re-check and densification the last share
 
 
 @dataclass
@@ -50,6 +52,9 @@ class StepStats:
     carrier: str = ""  # the grasp/arm choice whose IK the path passed ("" when not verified)
     unverified: int = 0  # planned paths that failed the exact IK check
     kind: str = ""  # how the kept transfer was planned: "se3", or "repaired" in joint space
+    search_s: float = 0.0  # OMPL solve time
+    smooth_s: float = 0.0  # smoothing time
+    clearance: float = float("nan")  # margin (task units) the kept path was planned with
 
 
 def _transfer(
@@ -71,6 +76,8 @@ def _transfer(
     )
     stats.checks += result.checks
     stats.ompl_s += result.ompl_s
+    stats.search_s += result.solve_s
+    stats.smooth_s += result.simplify_s
     if not result.solved:  # budget spent (RRT-style planners report an approximate path then)
         timeout = result.status in ("Timeout", "Approximate solution")
         budget, planner = settings["time_budget_s"], settings["planner"]
@@ -79,9 +86,24 @@ def _transfer(
     return result
 
 
+def _budget_shares(task, settings: dict) -> dict:
+    """A free-flying transfer's settings: the search, then the smoothing, end within the budget.
+
+    The search gets what the smoothing and re-check shares leave; the smoothing at most
+    :data:`SMOOTH_SHARE` of the budget and never past the re-check's share. A path the PR2 must
+    carry keeps its full search and thorough smoothing (its attempts bound themselves).
+    """
+    if task.robot is not None:
+        return settings
+    budget = settings["time_budget_s"]
+    search = max(budget * (1.0 - SMOOTH_SHARE - RECHECK_SHARE), 1e-3)
+    deadline = time.perf_counter() + budget * (1.0 - RECHECK_SHARE)
+    return {**settings, "time_budget_s": search, "deadline": deadline, "smooth_s": SMOOTH_SHARE * budget}
+
+
 def free_path(task, step, probes, lines: Lines, settings: dict, stats, carry=None) -> tuple[list, list]:
     """Depart + OMPL transfer (smoothed, else raw) + insert, re-checked; raises StepError."""
-    result = _transfer(probes, task, lines, settings, stats, carry)
+    result = _transfer(probes, task, lines, _budget_shares(task, settings), stats, carry)
     for transfer, smoothed in ((result.smoothed, True), (result.raw, False)):
         poses, phases = assemble(lines, transfer)
         if path_free(probes, poses, phases, planned=True):

@@ -269,3 +269,22 @@ def segment_free(probe: PartProbe, a: np.ndarray, b: np.ndarray, radius: float, 
     dpos, drot = pose_error(a, b)
     n = max(1, math.ceil((dpos + radius * drot) / step))
     return all(probe.free(p) for p in interpolate(a, b, np.arange(1, n + 1) / n))
+
+
+def least_clearance(probe: PartProbe, poses) -> float:
+    """Least distance (task units) of the probe's pieces to its world over ``poses`` (N, 4, 4).
+
+    FCL's broad-phase distance, piece by piece; 0 where they touch.
+    """
+    best = math.inf
+    for pose in poses:
+        rotation, translation = pose[:3, :3], pose[:3, 3]
+        for obj, local in probe.pieces:
+            if local is None:
+                obj.setTransform(fcl.Transform(rotation, translation))
+            else:
+                obj.setTransform(fcl.Transform(rotation @ local[0], rotation @ local[1] + translation))
+            data = fcl.DistanceData()
+            probe.manager.distance(obj, data, fcl.defaultDistanceCallback)
+            best = min(best, max(float(data.result.min_distance), 0.0))
+    return best

@@ -28,7 +28,8 @@ _LOG = logging.getLogger(__name__)
 PLANNERS = ("RRTConnect", "RRT", "KPIECE1", "BKPIECE1", "LBKPIECE1", "PRM", "RRTstar", "BITstar")
 """OMPL geometric planners accepted by name; RRTConnect is the nearest relative of MSL's RRTExtExt."""
 
-SMOOTHING_ROUNDS = 3  # rounds of (straighten, reduce, shortcut); most paths stop changing after 2
+SHORTCUT_BATCH = 5  # shortcut attempts between two looks at the clock
+IDLE_BATCHES = 4  # shortcutting stops after this many batches in a row that change nothing
 ValidityFn = Callable[[np.ndarray, np.ndarray], bool]
 
 
@@ -205,12 +206,13 @@ def _slerp_targets(poses: list[np.ndarray]) -> np.ndarray:
     return Slerp([0.0, 1.0], ends)(fractions).as_matrix()
 
 
-def straighten_rotation(si, path) -> int:
+def straighten_rotation(si, path, deadline: float = math.inf) -> int:
     """Give interior waypoints the slerped end orientation where both adjacent motions stay valid.
 
     RRT-style paths keep the random orientations of their samples; shortcutting keeps some of
     them when a straight connection is blocked. Waypoints are tried in order, each accepted
-    only if the motions to its neighbours are valid. Returns the number of waypoints changed.
+    only if the motions to its neighbours are valid, until ``deadline``. Returns the number of
+    waypoints changed.
     """
     count = path.getStateCount()
     if count < 3:
@@ -218,6 +220,8 @@ def straighten_rotation(si, path) -> int:
     targets = _slerp_targets(_path_poses(path))
     changed = 0
     for i in range(1, count - 1):
+        if time.perf_counter() >= deadline:
+            break
         state = path.getState(i)
         backup = state_pose(state)
         pose = backup.copy()
@@ -237,48 +241,51 @@ def _simplify_until(simplifier, path, deadline: float) -> None:
         simplifier.simplify(path, left)
 
 
-def smooth_path(
-    si, path, deadline: float = math.inf, rope: tuple[float, float] = (1.0, 0.1), thorough: bool = False
-) -> None:
-    """OMPL's PathSimplifier (vertex reduction, partial and rope shortcuts), orientations straightened.
+def shortcut_path(si, path, deadline: float) -> int:
+    """Shortcut the path with the search's own motion checker, in small batches, until ``deadline``.
 
-    ``simplifyMax`` repeats reduction, shortcuts and B-spline smoothing until nothing improves:
-    up to 10 times the search on the MSL problems, for a path that the densification and the
-    straight orientation blend make as smooth. At most :data:`SMOOTHING_ROUNDS` rounds of
-    straightening, reduction, partial and rope shortcuts, in a fixed order, keep the result
-    deterministic for a seed; an operation starts only before ``deadline``
-    (``time.perf_counter()`` seconds), so the simplification never overruns the call's budget.
-    ``rope`` is the rope shortcut's step and equivalence tolerance (state-space distance: OMPL's
-    defaults for metres, scaled with the task).
-
-    ``thorough`` (a path the PR2 must carry): OMPL's full ``simplify`` until nothing improves,
-    before and after the orientation straightening, still ending by ``deadline``. The smoother
-    path passes the arm planner's IK check more often, which saves whole attempts (bookshelf:
-    0.95 of the paths verified against 0.8, two thirds of the CPU time).
+    Each batch is :data:`SHORTCUT_BATCH` attempts of OMPL's vertex reduction and partial
+    shortcuts (one ``checkMotion`` each), so the clock is read every few milliseconds; it stops
+    after :data:`IDLE_BATCHES` batches in a row that change nothing. Returns the batches run.
     """
     _, geometric, _ = _ompl()
     simplifier = geometric.PathSimplifier(si)
+    batches = idle = 0
+    while idle < IDLE_BATCHES and time.perf_counter() < deadline:
+        changed = simplifier.reduceVertices(path, SHORTCUT_BATCH, SHORTCUT_BATCH)
+        if time.perf_counter() < deadline:
+            changed = simplifier.partialShortcutPath(path, SHORTCUT_BATCH, SHORTCUT_BATCH) or changed
+        idle = 0 if changed else idle + 1
+        batches += 1
+    return batches
+
+
+def smooth_path(
+    si, path, deadline: float = math.inf, rope: tuple[float, float] = (1.0, 0.1), thorough: bool = False
+) -> None:
+    """Shortcut the path and straighten its orientations, by ``deadline`` (``time.perf_counter()``).
+
+    Default: orientation straightening, :func:`shortcut_path`, straightening again, each
+    looking at the clock between checks, so the smoothing ends by ``deadline`` (the free-flying
+    paths: the bench found OMPL's full ``simplify`` costing up to 10 times the search).
+
+    ``thorough`` (a path the PR2 must carry): OMPL's full ``simplify`` until nothing improves
+    (``rope``: kept for callers, OMPL's defaults are used), before and after the orientation
+    straightening, still ending by ``deadline``. The smoother path passes the arm planner's IK
+    check more often, which saves whole attempts (bookshelf: 0.95 of the paths verified against
+    0.8, two thirds of the CPU time).
+    """
+    _, geometric, _ = _ompl()
     if thorough:
-        straighten_rotation(si, path)
+        simplifier = geometric.PathSimplifier(si)
+        straighten_rotation(si, path, deadline)
         _simplify_until(simplifier, path, deadline)
-        if straighten_rotation(si, path):
+        if straighten_rotation(si, path, deadline):
             _simplify_until(simplifier, path, deadline)
         return
-    operations = (
-        lambda: straighten_rotation(si, path) > 0,
-        lambda: simplifier.reduceVertices(path),
-        lambda: simplifier.partialShortcutPath(path),
-        lambda: simplifier.ropeShortcutPath(path, *rope),
-    )
-    for _ in range(SMOOTHING_ROUNDS):
-        changed = False
-        for operation in operations:
-            if time.perf_counter() >= deadline:
-                return
-            changed = bool(operation()) or changed
-        if not changed:
-            return
-    straighten_rotation(si, path)
+    straighten_rotation(si, path, deadline)
+    shortcut_path(si, path, deadline)
+    straighten_rotation(si, path, deadline)
 
 
 def plan_transfer(
@@ -296,6 +303,7 @@ def plan_transfer(
     deadline: float | None = None,
     rope: tuple[float, float] = (1.0, 0.1),
     thorough: bool = False,
+    smooth_s: float = math.inf,
 ) -> TransferResult:
     """Plan a free path of the part from ``start`` to ``goal`` (4x4) with OMPL.
 
@@ -322,6 +330,8 @@ def plan_transfer(
         Step and tolerance of the rope shortcut (see :func:`smooth_path`).
     thorough : bool
         Smooth until nothing improves (a path the PR2 must carry, see :func:`smooth_path`).
+    smooth_s : float
+        Most seconds the smoothing may take after the search (still ending by ``deadline``).
     """
     deadline = time.perf_counter() + float(time_budget_s) if deadline is None else deadline
     base, _, _ = _ompl()
@@ -343,7 +353,7 @@ def plan_transfer(
         result.raw = _path_poses(path)
         began = time.perf_counter()
         if smooth:
-            smooth_path(setup.getSpaceInformation(), path, deadline, rope, thorough)
+            smooth_path(setup.getSpaceInformation(), path, min(deadline, began + smooth_s), rope, thorough)
         result.simplify_s = time.perf_counter() - began
         result.smoothed = _path_poses(path)
     result.checks = checker.calls

@@ -3,12 +3,15 @@
 Each builder returns a free-flying :class:`pr2_assembly.model.task.Task` that
 :func:`write` exports as an MSL problem folder (``Robot``, ``Obst``, ``InitialState``,
 ``GoalState``, ``LowerState``/``UpperState``, ``PlannerDeltaT``, ``Model3DRigid``,
-``GeomPQP3DRigid``, ``Holonomic``), which the bench then loads back as a user's folder would be:
+``GeomPQP3DRigid``, ``Holonomic`` and the parameter files MSL's folders also hold: ``GeomDim``,
+``GapError``, the camera and world box, a saved ``RRTConCon.gz`` graph...), which the bench then
+loads back as a user's folder would be:
 
 * ``slot``: a plate through a narrow slot in a wall (it must turn flat to fit);
 * ``cage``: a twisted cross out of a cage of bars (it must turn through a window);
 * ``corner``: an L-shaped piece around the corner of a closed corridor;
-* ``bar_gap``: a long bar, parallel to a wall, through a small square hole in it (a rotation).
+* ``bar_gap``: a long bar, parallel to a wall, through a small square hole in it (a rotation);
+* ``grid``: a cube through one of a grid of windows barely wider than it (a narrow passage).
 
 Obstacles are boxes that overlap instead of touching, as CAD exports of walls often are; the L
 is one closed non-convex prism. Poses are ``[x, y, z, alpha, beta, gamma]`` (units, rad).
@@ -111,7 +114,24 @@ def bar_gap() -> Task:
                  ([-28, -20, -20], [28, 20, 20]))  # fmt: skip
 
 
-PROBLEMS = {"slot": slot, "cage": cage, "corner": corner, "bar_gap": bar_gap}
+def grid() -> Task:
+    """A cube through a wall with a 3 x 3 grid of square windows 0.45 wider than the cube.
+
+    The passage (0.225 on each side) is narrower than the clearance margin at this step (0.25
+    a side): only a smaller margin or the exact check finds the free path.
+    """
+    cube, window, pitch, half = 1.0, 1.45, 2.5, 4.0
+    edges = [-half, *(c + s * window / 2 for c in (-pitch, 0.0, pitch) for s in (-1, 1)), half]
+    bars = []  # solid strips between the windows; horizontal and vertical strips cross
+    for k in range(0, len(edges) - 1, 2):
+        z0, z1 = edges[k], edges[k + 1]
+        bars.append(((1.0, 2 * half, z1 - z0), (0.0, 0.0, (z0 + z1) / 2)))
+        bars.append(((1.0, z1 - z0, 2 * half), (0.0, (z0 + z1) / 2, 0.0)))
+    return _task("grid", box_mesh((cube, cube, cube)), boxes_mesh(bars), [-4.0, 0.0, 0.0, 0.4, 0.3, 0.2],
+                 [4.0, 0.0, 0.0, -0.3, 0.2, 0.5], ([-6, -half, -half], [6, half, half]))  # fmt: skip
+
+
+PROBLEMS = {"slot": slot, "cage": cage, "corner": corner, "bar_gap": bar_gap, "grid": grid}
 
 
 def write(name: str, root: Path) -> Path:
