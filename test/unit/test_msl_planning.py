@@ -171,3 +171,67 @@ def test_a_free_flying_task_is_not_simulated(msl_root):
 
     with pytest.raises(RequestError, match="no robot"):
         Simulation(load_task(msl_root["cage"]))
+
+
+def _exactly_free(task, path) -> bool:
+    """Every pose of the path, densified to a quarter step, free of the obstacles' real triangles."""
+    scene = part_probe.Scene(task)
+    probes = part_probe.StepProbes.build(scene, {}, path.part, (0.0, 0.0, 0.0))
+    step = scene.lengths.recheck_step
+    return all(
+        part_probe.segment_free(probes.exact, a, b, probes.radius, step)
+        for a, b in zip(path.poses[:-1], path.poses[1:])
+    )
+
+
+@pytest.mark.parametrize("name", ["grid", "corner"])
+def test_narrow_problems_fall_back_to_the_exact_check(msl_root, name):
+    task = load_task(msl_root[name])
+    steps = task_planner.plan(task).steps
+    plan = object_planner.plan(task, steps, time_budget_s=20.0, seed=0)
+    assert plan.success and plan.error_code == ErrorCode.SUCCESS, plan.message
+    path = plan.paths[0]
+    margin = scale.lengths_for(task).clearance
+    assert path.margin == 0.0 and 0.0 < path.clearance < margin  # narrower than the margin
+    assert plan.stats["least_clearance"] == path.clearance
+    assert _exactly_free(task, path)
+
+
+def test_a_roomy_problem_keeps_its_margin(msl_root):
+    task = load_task(msl_root["cage"])
+    plan = object_planner.plan(task, task_planner.plan(task).steps, time_budget_s=20.0, seed=0)
+    margin = scale.lengths_for(task).clearance
+    assert plan.success and plan.paths[0].margin == margin and plan.paths[0].clearance >= margin
+
+
+def test_shortcutting_stops_at_its_deadline(msl_root):
+    from ompl import base
+
+    from pr2_assembly.object_planning import se3_planning
+
+    task = load_task(msl_root["cage"])
+    space = se3_planning.make_space(*task.workspace)
+    si = base.SpaceInformation(space)
+    si.setStateValidityChecker(lambda state: True)
+    si.setup()
+    assert se3_planning.shortcut_path(si, None, deadline=time.perf_counter() - 1.0) == 0
+
+
+def test_a_run_time_limit_shrinks_the_next_attempt():
+    from pr2_assembly.pipeline import stages
+
+    settings = stages.Settings(object_time_budget_s=8.0, time_limit_s=10.0)
+    began = time.perf_counter() - 7.0
+    assert stages._within_limit(settings, began).object_time_budget_s <= 3.0
+    assert stages._within_limit(settings, time.perf_counter() - 11.0) is None
+    unlimited = replace(settings, time_limit_s=None)
+    assert stages._within_limit(unlimited, began) is unlimited
+
+
+def test_a_blocked_line_speaks_in_the_task_units(msl_root):
+    task = load_task(msl_root["corner"])
+    scene = part_probe.Scene(task)
+    probes = part_probe.StepProbes.build(scene, {}, "part0", (scene.lengths.clearance, 0.0, 1.0))
+    up = np.array([0.0, 0.0, 1.0])
+    length, reason = probes.line_out(task.parts[0].initial, up, 1.0, 0.05, 1.0, 10.0)
+    assert length is None and reason.endswith("blocked by Obst at 2.200")  # no unit, no "m"

@@ -50,6 +50,9 @@ def parse_args(argv):
     parser.add_argument(
         "--object-budget", type=float, default=8.0, help="s, whole object-planning call (default 8)"
     )
+    parser.add_argument(
+        "--time-limit", type=float, default=None, help="s, shared by all attempts of the run (default none)"
+    )
     parser.add_argument("--position-tolerance", type=float, default=0.01, help="m (default 0.01)")
     parser.add_argument("--orientation-tolerance", type=float, default=3.0, help="degrees (default 3)")
     parser.add_argument(
@@ -174,6 +177,9 @@ def _check(args) -> None:
     budget = args.object_budget
     if not (math.isfinite(budget) and budget > 0):
         raise RequestError(f"--object-budget: expected a positive number of seconds, got {budget}")
+    limit = args.time_limit
+    if limit is not None and not (math.isfinite(limit) and limit > 0):
+        raise RequestError(f"--time-limit: expected a positive number of seconds, got {limit}")
 
 
 def run(args) -> int:
@@ -192,6 +198,7 @@ def run(args) -> int:
         stop_after=args.stop_after,
         simulate=not args.no_sim,
         attempts=args.attempts,
+        time_limit_s=args.time_limit,
         position_tolerance_m=args.position_tolerance,
         orientation_tolerance_rad=math.radians(args.orientation_tolerance),
     )

@@ -40,6 +40,7 @@ class Settings:
     velocity_scaling: float = 1.0
     acceleration_scaling: float = 1.0
     attempts: int = 3
+    time_limit_s: float | None = None  # wall time the run's attempts share (object budgets shrink to it)
     stop_after: str | None = None
     simulate: bool = True
     position_tolerance_m: float = 0.01
@@ -282,16 +283,32 @@ def assemble(
     report.steps = [StepReport(part=s.part, stage=s.stage) for s in steps]
     if settings.stop_after == "task":
         return replace(report, success=True, message="stopped after task planning")
+    began = time.perf_counter()
     for attempt in range(max(1, settings.attempts)):
         seed = settings.seed + 1000 * attempt
+        tried = _within_limit(settings, began)
+        if tried is None:
+            return _fail(
+                report, f"the time limit of {settings.time_limit_s:g} s was spent", ErrorCode.TIMEOUT
+            )
         report.retries = attempt
         report.steps = [StepReport(part=s.part, stage=s.stage) for s in steps]
-        done = _attempt_recorded(backend, report, settings, steps, seed, (progress, on_step))
+        done = _attempt_recorded(backend, report, tried, steps, seed, (progress, on_step))
         if done or report.error_code == ErrorCode.NODE_LOST:
             return report
         if attempt + 1 < settings.attempts:
             progress(f"attempt {attempt + 1} failed ({report.message}); retrying with another seed")
     return report
+
+
+def _within_limit(settings: Settings, began: float) -> Settings | None:
+    """The settings of the next attempt within the run's time limit (None once it is spent)."""
+    if settings.time_limit_s is None:
+        return settings
+    left = settings.time_limit_s - (time.perf_counter() - began)
+    if left <= 0.0:
+        return None
+    return replace(settings, object_time_budget_s=min(settings.object_time_budget_s, left))
 
 
 def _attempt_recorded(backend, report: AssemblyReport, settings: Settings, steps, seed: int, hooks) -> bool:
@@ -345,7 +362,7 @@ def _attempt(
         return False
     _record_plan(report)
     if settings.stop_after in ("object", "arm") or not settings.simulate:
-        report.success = True
+        report.success, report.error_code = True, int(ErrorCode.SUCCESS)  # a retry's success
         report.message = f"planned; stopped after {settings.stop_after or 'arm'} planning"
         return True
     _execute(backend, report, steps, progress, on_step)
