@@ -26,6 +26,7 @@ robot, and without straight lines at ends that have room. Every length above is 
 
 from __future__ import annotations
 
+import functools
 import itertools
 import logging
 import math
@@ -62,7 +63,6 @@ __all__ = [
 
 SEARCH_SHARE = 2.0  # a step's robot-aware search may take this many fair shares of the time left
 MARGIN_FRACTIONS = (1.0, 0.0)  # of the task's clearance, tried in turn (free-flying tasks)
-MARGIN_SHARE = 0.15  # a margin that is not the last one may take this share of the step's time
 
 
 def approach_clear(
@@ -187,11 +187,11 @@ def margins(task: Task, clearance: float) -> tuple[float, ...]:
     """The clearance margins a step tries in turn: a free-flying task falls back to the exact check.
 
     The margin keeps a free-flying body off the obstacles where there is room; where the search
-    with it fails (a passage narrower than the body plus twice the margin), or where an end is
-    closer to something than the margin, the path is planned with none (exact geometry,
-    re-checked finely), so a free path that exists is found. An intermediate margin cost the
-    narrow problems a whole extra search share in ``bench msl`` and saved none. A PR2 task keeps
-    its margin (the arms' carry relies on it).
+    with it finds nothing in its share of the time (a passage narrower than the body plus twice
+    the margin), or where an end is closer to something than the margin, the search goes on with
+    none (exact geometry, re-checked finely), so a free path that exists is found. An
+    intermediate margin cost the narrow problems time in ``bench msl`` and saved none. A PR2
+    task keeps its margin (the arms' carry relies on it).
     """
     if task.robot is not None or clearance <= 0.0:
         return (clearance,)
@@ -199,28 +199,26 @@ def margins(task: Task, clearance: float) -> tuple[float, ...]:
 
 
 def _plan_margins(task, step, world_poses, settings: dict, scene: Scene, stats) -> tuple:
-    """``(poses, phases, probes, margin)`` of the first margin that plans; raises StepError."""
-    ladder = margins(task, settings.pop("clearance_m"))
-    end = time.perf_counter() + settings["time_budget_s"]
-    for k, clearance in enumerate(ladder):
-        left = end - time.perf_counter()
-        last = k == len(ladder) - 1
-        tries = {**settings, "time_budget_s": max(left if last else MARGIN_SHARE * left, 1e-3)}
-        probes = StepProbes.build(scene, world_poses, step.part, _paddings(task, clearance, scene.lengths))
-        if not last and not (probes.margin.free(step.start) and probes.margin.free(step.target)):
-            _LOG.info(
-                "%s: an end is closer than the margin %.4g; trying %.4g", step.part, clearance, ladder[k + 1]
-            )
-            continue  # a body in a narrow place: its search starts there with the smaller margin
-        try:
-            return (*_plan_part(task, step, probes, tries, stats), probes, clearance)
-        except StepError as failure:
-            if last or failure.code not in (ErrorCode.NO_PATH, ErrorCode.TIMEOUT):
-                raise
-            _LOG.info(
-                "%s: margin %.4g failed (%s); trying %.4g", step.part, clearance, failure, ladder[k + 1]
-            )
-    raise AssertionError("unreachable: the last margin returns or raises")
+    """``(poses, phases, probes, margin)`` of the step, planned with the margin, else with none.
+
+    One search: with the margin first, going on with the exact check (the same trees) after a
+    share of the time (:func:`object_transfer.free_path`); with the exact check from the start
+    when an end is closer than the margin to something. Raises StepError.
+    """
+    ladder = list(margins(task, settings.pop("clearance_m")))
+    built = [_probes_once(scene, world_poses, step.part, _paddings(task, c, scene.lengths)) for c in ladder]
+    if len(built) > 1 and not (built[0]().margin.free(step.start) and built[0]().margin.free(step.target)):
+        _LOG.info("%s: an end is closer than the margin %.4g; planning with %.4g", step.part, *ladder)
+        built, ladder = built[1:], ladder[1:]
+    settings = {**settings, "fallback": built[1]} if len(built) > 1 else settings
+    poses, phases = _plan_part(task, step, built[0](), settings, stats)
+    used = 1 if stats.relaxed else 0
+    return poses, phases, built[used](), ladder[used]
+
+
+def _probes_once(scene: Scene, world_poses: dict, part: str, paddings: tuple):
+    """A function building the StepProbes on its first call and returning the same ones after."""
+    return functools.cache(lambda: StepProbes.build(scene, world_poses, part, paddings))
 
 
 def _plan_step(

@@ -38,6 +38,7 @@ SE3_ATTEMPTS = 3  # SE(3) transfers (each repaired if needed) per grasp/arm choi
 ATTEMPT_BUDGET_S = 1.0  # cap of one constrained OMPL query (the constraint may disconnect it)
 MIN_ATTEMPT_S = 0.15  # no attempt or repair starts with less time than this (smoothing alone ~0.1 s)
 FALLBACK_S = 0.4  # the search leaves this much of the step's budget to the plain transfer
+MARGIN_SHARE = 0.05  # a search with a fallback margin relaxes to it after this share of its time
 SMOOTH_SHARE = 0.1  # a free-flying transfer's smoothing may take this share of its budget ...
 RECHECK_SHARE = 0.03  # ... and its re-check and densification the last share
 
@@ -55,14 +56,21 @@ class StepStats:
     search_s: float = 0.0  # OMPL solve time
     smooth_s: float = 0.0  # smoothing time
     clearance: float = float("nan")  # margin (task units) the kept path was planned with
+    relaxed: bool = False  # the search went on with the fallback margin
 
 
 def _transfer(
-    probes: StepProbes, task: Task, lines: Lines, settings: dict, stats: StepStats, carry=None
+    probes: StepProbes, task: Task, lines: Lines, settings: dict, stats: StepStats, carry=None, fallback=None
 ) -> se3_planning.TransferResult:
     fraction = se3_planning.resolution_fraction(*task.workspace, probes.lengths.check_step, probes.radius)
     free = probes.margin.free_rt
     valid = free if carry is None else (lambda rotation, t: carry(rotation, t) and free(rotation, t))
+    if fallback is not None:  # the margin's search goes on with the fallback's after its share
+
+        def looser(rotation, t) -> bool:
+            return fallback().margin.free_rt(rotation, t)
+
+        settings = {**settings, "relaxed": (looser, MARGIN_SHARE * settings["time_budget_s"])}
     result = se3_planning.plan_transfer(
         valid,
         lines.lift_off,
@@ -102,8 +110,18 @@ def _budget_shares(task, settings: dict) -> dict:
 
 
 def free_path(task, step, probes, lines: Lines, settings: dict, stats, carry=None) -> tuple[list, list]:
-    """Depart + OMPL transfer (smoothed, else raw) + insert, re-checked; raises StepError."""
-    result = _transfer(probes, task, lines, _budget_shares(task, settings), stats, carry)
+    """Depart + OMPL transfer (smoothed, else raw) + insert, re-checked; raises StepError.
+
+    ``settings["fallback"]`` (optional): a function returning StepProbes with a smaller margin
+    (built on first use, the same object every call). Where the search with the margin finds
+    nothing in :data:`MARGIN_SHARE` of the time, it goes on with the smaller one
+    (``stats.relaxed``), and the path is re-checked with those probes.
+    """
+    settings = dict(settings)
+    fallback = settings.pop("fallback", None)
+    result = _transfer(probes, task, lines, _budget_shares(task, settings), stats, carry, fallback)
+    stats.relaxed = result.relaxed
+    probes = fallback() if result.relaxed else probes
     for transfer, smoothed in ((result.smoothed, True), (result.raw, False)):
         poses, phases = assemble(lines, transfer)
         if path_free(probes, poses, phases, planned=True):

@@ -24,6 +24,7 @@ from pr2_assembly.model.solids import solid_boxes
 from pr2_assembly.object_planning.scale import PR2, Lengths, lengths_for
 
 _REQUEST = fcl.CollisionRequest()
+SMALL_WORLD_PAIRS = 12  # up to this many (piece, world object) pairs are checked one by one
 
 
 def _stop_at_first_contact(o1, o2, hit: list, collide=fcl.collide, result=fcl.CollisionResult) -> bool:
@@ -56,6 +57,11 @@ class PartProbe:
         self.manager = manager
         self.padding = padding
         self.source = pieces
+        # A small world is checked pair by pair: the broad phase's Python callback per candidate
+        # pair cost twice that on the MSL problems (4 to 8 boxes of walls and bars).
+        world = manager.getObjects()
+        small = len(world) * len(self.pieces) <= SMALL_WORLD_PAIRS
+        self.direct = world if small else None
 
     def free_rt(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
         """True when the part with rotation (3, 3) and translation (3,) touches nothing.
@@ -64,6 +70,8 @@ class PartProbe:
         broad-phase pass where the pieces' overlapping AABBs would make several, and in the
         open (most samples) the answer.
         """
+        if self.direct is not None:
+            return self._free_direct(rotation, translation)
         if self.hull is not None:
             obj, (box_rotation, box_centre) = self.hull
             obj.setTransform(fcl.Transform(rotation @ box_rotation, rotation @ box_centre + translation))
@@ -84,6 +92,22 @@ class PartProbe:
         if hit[0] and self.measured is not None:
             return self._within_tolerance(rotation, translation)
         return not hit[0]
+
+    def _free_direct(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
+        """:meth:`free_rt` by one narrow-phase query per (piece, world object) pair."""
+        collide, result = fcl.collide, fcl.CollisionResult
+        for obj, local in self.pieces:
+            if local is None:
+                obj.setRotation(rotation)
+                obj.setTranslation(translation)
+            else:
+                obj.setTransform(fcl.Transform(rotation @ local[0], rotation @ local[1] + translation))
+            for other in self.direct:
+                if collide(obj, other, _REQUEST, result()):
+                    if self.measured is not None:
+                        return self._within_tolerance(rotation, translation)
+                    return False
+        return True
 
     def _within_tolerance(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
         world, allowed = self.measured

@@ -29,7 +29,8 @@ PLANNERS = ("RRTConnect", "RRT", "KPIECE1", "BKPIECE1", "LBKPIECE1", "PRM", "RRT
 """OMPL geometric planners accepted by name; RRTConnect is the nearest relative of MSL's RRTExtExt."""
 
 SHORTCUT_BATCH = 5  # shortcut attempts between two looks at the clock
-IDLE_BATCHES = 4  # shortcutting stops after this many batches in a row that change nothing
+IDLE_BATCHES = 2  # shortcutting stops after this many batches in a row that change nothing
+BATCHES_PER_STATE = 2  # ... or after this many batches per state of the path it started from
 ValidityFn = Callable[[np.ndarray, np.ndarray], bool]
 
 
@@ -49,6 +50,7 @@ class TransferResult:
     checks: int = 0
     solve_s: float = 0.0
     simplify_s: float = 0.0
+    relaxed: bool = False  # the search went on with the looser check (see plan_transfer)
 
     @property
     def ompl_s(self) -> float:
@@ -246,12 +248,17 @@ def shortcut_path(si, path, deadline: float) -> int:
 
     Each batch is :data:`SHORTCUT_BATCH` attempts of OMPL's vertex reduction and partial
     shortcuts (one ``checkMotion`` each), so the clock is read every few milliseconds; it stops
-    after :data:`IDLE_BATCHES` batches in a row that change nothing. Returns the batches run.
+    after :data:`IDLE_BATCHES` batches in a row that change nothing or
+    :data:`BATCHES_PER_STATE` per state of the path (a count, so the same seed smooths the same
+    way on any machine unless the deadline comes first). Returns the batches run.
     """
+    if time.perf_counter() >= deadline:
+        return 0
     _, geometric, _ = _ompl()
     simplifier = geometric.PathSimplifier(si)
     batches = idle = 0
-    while idle < IDLE_BATCHES and time.perf_counter() < deadline:
+    most = BATCHES_PER_STATE * path.getStateCount()
+    while idle < IDLE_BATCHES and batches < most and time.perf_counter() < deadline:
         changed = simplifier.reduceVertices(path, SHORTCUT_BATCH, SHORTCUT_BATCH)
         if time.perf_counter() < deadline:
             changed = simplifier.partialShortcutPath(path, SHORTCUT_BATCH, SHORTCUT_BATCH) or changed
@@ -288,6 +295,15 @@ def smooth_path(
     straighten_rotation(si, path, deadline)
 
 
+def _until_solved(setup, seconds: float):
+    """Stop at the first exact solution or after ``seconds``."""
+    base, _, _ = _ompl()
+    return base.plannerOrTerminationCondition(
+        base.timedPlannerTerminationCondition(max(seconds, 1e-3)),
+        base.exactSolnPlannerTerminationCondition(setup.getProblemDefinition()),
+    )
+
+
 def plan_transfer(
     valid: ValidityFn,
     start: np.ndarray,
@@ -304,6 +320,7 @@ def plan_transfer(
     rope: tuple[float, float] = (1.0, 0.1),
     thorough: bool = False,
     smooth_s: float = math.inf,
+    relaxed: tuple[ValidityFn, float] | None = None,
 ) -> TransferResult:
     """Plan a free path of the part from ``start`` to ``goal`` (4x4) with OMPL.
 
@@ -332,21 +349,26 @@ def plan_transfer(
         Smooth until nothing improves (a path the PR2 must carry, see :func:`smooth_path`).
     smooth_s : float
         Most seconds the smoothing may take after the search (still ending by ``deadline``).
+    relaxed : (callable, float), optional
+        ``(valid, after_s)``: when the search has no path after ``after_s`` seconds, the same
+        search (its trees: every state and motion valid for ``valid`` already) goes on with the
+        looser ``valid`` (a smaller margin) for the rest of ``time_budget_s``;
+        ``result.relaxed`` says so. The smoothing then uses the looser check too.
     """
     deadline = time.perf_counter() + float(time_budget_s) if deadline is None else deadline
-    base, _, _ = _ompl()
     seed_ompl(seed)  # before anything allocates an RNG
     space = make_space(*bounds, rotation_weight=1.0 if radius_m is None else 2.0 * radius_m)
     checker = CountingChecker(valid)
     setup = _setup(space, checker, start, goal, planner, fraction)
-    pdef = setup.getProblemDefinition()
-    ptc = base.plannerOrTerminationCondition(
-        base.timedPlannerTerminationCondition(max(float(time_budget_s), 1e-3)),
-        base.exactSolnPlannerTerminationCondition(pdef),
-    )
     began = time.perf_counter()
-    status = setup.solve(ptc)
+    first_s = float(time_budget_s) if relaxed is None else min(relaxed[1], float(time_budget_s))
+    status = setup.solve(_until_solved(setup, first_s))
+    relax = relaxed is not None and not setup.haveExactSolutionPath()
+    if relax:  # the same trees grow on with the looser check
+        checker.valid = relaxed[0]
+        status = setup.solve(_until_solved(setup, float(time_budget_s) - (time.perf_counter() - began)))
     result = TransferResult(solved=bool(setup.haveExactSolutionPath()), status=status.asString())
+    result.relaxed = relax
     result.solve_s = time.perf_counter() - began
     if result.solved:
         path = setup.getSolutionPath()
