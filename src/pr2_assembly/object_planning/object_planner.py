@@ -225,6 +225,7 @@ def _plan_step(
     task, step, world_poses, settings: dict, scene: Scene
 ) -> tuple[PartPath | ObjectPlan, StepStats]:
     began, stats = time.perf_counter(), StepStats()
+    deadline = began + settings["time_budget_s"]
     try:
         poses, phases, probes, margin = _plan_margins(task, step, world_poses, settings, scene, stats)
     except StepError as failure:
@@ -236,7 +237,7 @@ def _plan_step(
         return plan, stats
     path = _part_path(step, poses, phases, settings["planner"], time.perf_counter() - began)
     stats.clearance = margin
-    clearance = least_clearance(probes.exact, poses) if task.robot is None else math.nan
+    clearance = least_clearance(probes.exact, poses, deadline) if task.robot is None else math.nan
     return replace(path, clearance=clearance, margin=margin), stats
 
 

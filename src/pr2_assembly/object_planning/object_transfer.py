@@ -40,7 +40,8 @@ MIN_ATTEMPT_S = 0.15  # no attempt or repair starts with less time than this (sm
 FALLBACK_S = 0.4  # the search leaves this much of the step's budget to the plain transfer
 MARGIN_SHARE = 0.05  # a search with a fallback margin relaxes to it after this share of its time
 SMOOTH_SHARE = 0.1  # a free-flying transfer's smoothing may take this share of its budget ...
-RECHECK_SHARE = 0.03  # ... and its re-check and densification the last share
+RECHECK_SHARE = 0.03  # ... and its re-check, densification and clearance the last share,
+RECHECK_MIN_S = 0.1  # at least this long (an exact re-check of a long path: ~0.1 s)
 
 
 @dataclass
@@ -104,8 +105,9 @@ def _budget_shares(task, settings: dict) -> dict:
     if task.robot is not None:
         return settings
     budget = settings["time_budget_s"]
-    search = max(budget * (1.0 - SMOOTH_SHARE - RECHECK_SHARE), 1e-3)
-    deadline = time.perf_counter() + budget * (1.0 - RECHECK_SHARE)
+    recheck = min(max(RECHECK_SHARE * budget, RECHECK_MIN_S), 0.5 * budget)
+    search = max(budget * (1.0 - SMOOTH_SHARE) - recheck, 1e-3)
+    deadline = time.perf_counter() + budget - recheck
     return {**settings, "time_budget_s": search, "deadline": deadline, "smooth_s": SMOOTH_SHARE * budget}
 
 

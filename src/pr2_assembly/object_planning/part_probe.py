@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from dataclasses import dataclass, field
 
 import fcl
@@ -295,20 +296,33 @@ def segment_free(probe: PartProbe, a: np.ndarray, b: np.ndarray, radius: float, 
     return all(probe.free(p) for p in interpolate(a, b, np.arange(1, n + 1) / n))
 
 
-def least_clearance(probe: PartProbe, poses) -> float:
+def least_clearance(probe: PartProbe, poses, deadline: float = math.inf) -> float:
     """Least distance (task units) of the probe's pieces to its world over ``poses`` (N, 4, 4).
 
-    FCL's broad-phase distance, piece by piece; 0 where they touch.
+    FCL's broad-phase distance, piece by piece; 0 where they touch. The poses are visited
+    coarse to fine (every 16th, then the ones between...), so that where ``deadline``
+    (``time.perf_counter()``) comes first, the poses measured are spread over the whole path
+    (NaN when none was).
     """
-    best = math.inf
-    for pose in poses:
-        rotation, translation = pose[:3, :3], pose[:3, 3]
-        for obj, local in probe.pieces:
-            if local is None:
-                obj.setTransform(fcl.Transform(rotation, translation))
-            else:
-                obj.setTransform(fcl.Transform(rotation @ local[0], rotation @ local[1] + translation))
-            data = fcl.DistanceData()
-            probe.manager.distance(obj, data, fcl.defaultDistanceCallback)
-            best = min(best, max(float(data.result.min_distance), 0.0))
+    poses = np.asarray(poses)
+    best, seen = math.inf, np.zeros(len(poses), dtype=bool)
+    for stride in (16, 8, 4, 2, 1):
+        for k in np.flatnonzero(~seen[::stride]) * stride:
+            if time.perf_counter() >= deadline:
+                return best if seen.any() else math.nan
+            seen[k] = True
+            best = min(best, _distance(probe, poses[k]))
+    return best
+
+
+def _distance(probe: PartProbe, pose: np.ndarray) -> float:
+    rotation, translation, best = pose[:3, :3], pose[:3, 3], math.inf
+    for obj, local in probe.pieces:
+        if local is None:
+            obj.setTransform(fcl.Transform(rotation, translation))
+        else:
+            obj.setTransform(fcl.Transform(rotation @ local[0], rotation @ local[1] + translation))
+        data = fcl.DistanceData()
+        probe.manager.distance(obj, data, fcl.defaultDistanceCallback)
+        best = min(best, max(float(data.result.min_distance), 0.0))
     return best
