@@ -76,8 +76,8 @@ def _row(name: str, budget: float, project: list[dict], reference: list) -> dict
         "over_budget": sum(r["over_budget"] for r in project),
         "budget_s": budget,
         "least_clearance": min((r["clearance"] for r in won), default=math.nan),
-        "margins": sorted({r["margin"] for r in won}),
-        "failures": sorted({r["message"] for r in project if not r["ok"]}),
+        "margins": " ".join(f"{m:g}" for m in sorted({r["margin"] for r in won})),
+        "failure": statistics.mode([r["message"] for r in project if not r["ok"]] or [""])[:80],
     }
 
 
