@@ -36,6 +36,7 @@ from pr2_assembly.object_planning.scale import (  # noqa: F401 (the PR2's values
     RECHECK_STEP_M,
     WAYPOINT_STEP_M,
 )
+from pr2_assembly.object_planning.triangle_probe import TriangleProbe
 
 VERTICAL_COS = 0.7  # an approach with |z| above this is vertical: it sets the part down itself
 WAYPOINT_STEP_RAD = math.radians(2.0)
@@ -182,18 +183,22 @@ def path_free(probes: StepProbes, poses: list, phases: list, planned: bool = Fal
     ``planned``: the path is :func:`assemble`'s, from lines built here and a transfer whose every
     motion OMPL validated with the margin. Then the lines (built with the same probe and step)
     are not checked again, nor the transfer where the margin covers the motion between its
-    checks (:meth:`StepProbes.margin_covers`).
+    checks (:meth:`StepProbes.margin_covers`); a transfer searched with triangles
+    (:class:`TriangleProbe`) is then re-checked with the solid pieces at the check step only.
     """
     lengths = probes.lengths
     if not probes.contact.free(poses[0]):
         return False
-    skip_transfer = planned and probes.margin_covers()
+    covered = planned and probes.margin_covers()
+    triangles = isinstance(probes.margin, TriangleProbe)  # blind to a body inside another
     for i in range(len(poses) - 1):
         straight = phases[i] == phases[i + 1] and phases[i] != "transfer"
-        if planned and (straight or skip_transfer):
+        if planned and (straight or (covered and not triangles)):
             continue
         probe = probes.contact if straight else probes.exact
         step = lengths.line_step if straight else lengths.recheck_step
+        if covered and not straight:  # the margin covers between checks: solids at the check step
+            step = lengths.check_step
         if not segment_free(probe, poses[i], poses[i + 1], probes.radius, step):
             return False
     return True

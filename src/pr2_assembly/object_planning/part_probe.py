@@ -23,6 +23,7 @@ from pr2_assembly.model.geometry import interpolate, pose_error
 from pr2_assembly.model.shapes import decompose
 from pr2_assembly.model.solids import solid_boxes
 from pr2_assembly.object_planning.scale import PR2, Lengths, lengths_for
+from pr2_assembly.object_planning.triangle_probe import TriangleProbe
 
 _REQUEST = fcl.CollisionRequest()
 SMALL_WORLD_PAIRS = 12  # up to this many (piece, world object) pairs are checked one by one
@@ -54,7 +55,7 @@ class PartProbe:
         # One broad-phase call per query: the single object, or the body's own manager.
         self.query = body.objects[0] if len(pieces) == 1 else body.manager
         self.body_manager = None if len(pieces) == 1 else body.manager
-        self.hull = None if len(pieces) == 1 else _hull(pieces, padding)
+        self.hull = None if len(pieces) == 1 else _cached_hull(pieces, padding)
         self.manager = manager
         self.padding = padding
         self.source = pieces
@@ -122,8 +123,23 @@ class PartProbe:
         return self.free_rt(pose[:3, :3], pose[:3, 3])
 
 
+_HULLS: dict = {}  # (id(pieces), padding) -> (pieces, hull): the Scene's pieces live as long
+
+
+def _cached_hull(pieces, padding: float) -> tuple:
+    """:func:`_hull`, computed once for the same pieces and padding (an oriented box fit: ~6 ms)."""
+    key = (id(pieces), round(padding, 12))
+    kept = _HULLS.get(key)
+    if kept is None or kept[0] is not pieces:
+        if len(_HULLS) > 256:
+            _HULLS.clear()
+        kept = _HULLS[key] = (pieces, _hull(pieces, padding))
+    geometry, pose = kept[1]
+    return fcl.CollisionObject(geometry), pose
+
+
 def _hull(pieces, padding: float) -> tuple:
-    """FCL box enclosing the padded pieces, and its pose (rotation, translation) in the part frame."""
+    """FCL box geometry around the padded pieces, and its pose (rotation, translation) in the part frame."""
     points = []
     for piece in pieces:
         if piece.kind == "box":
@@ -134,7 +150,7 @@ def _hull(pieces, padding: float) -> tuple:
             points.append(np.asarray(piece.mesh.vertices))
     to_box, extents = trimesh.bounds.oriented_bounds(np.concatenate(points))
     pose = np.linalg.inv(to_box)
-    return fcl.CollisionObject(fcl.Box(*np.maximum(extents, 1e-5))), (pose[:3, :3], pose[:3, 3])
+    return fcl.Box(*np.maximum(extents, 1e-5)), (pose[:3, :3], pose[:3, 3])
 
 
 class Scene:
@@ -191,7 +207,7 @@ class StepProbes:
     world: CollisionWorld
     pieces: list
     radius: float
-    margin: PartProbe
+    margin: PartProbe | TriangleProbe
     exact: PartProbe
     contact: PartProbe
     room: PartProbe
@@ -209,6 +225,8 @@ class StepProbes:
         clearance, tolerance, room = paddings
         grown = scene.grown[part]
         margin, roomy = (PartProbe(grown, pad, manager) for pad in (clearance, room))
+        if scene.task.robot is None:  # a free-flying body searches as MSL checks: triangles
+            margin = TriangleProbe(grown, clearance, world)
         exact = PartProbe(pieces, 0.0, manager)
         contact = PartProbe(pieces, -tolerance, manager, _measured(scene.task, world, part, pieces))
         return cls(world, pieces, scene.radius[part], margin, exact, contact, roomy, scene, dict(world_poses))
