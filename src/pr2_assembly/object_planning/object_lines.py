@@ -184,7 +184,8 @@ def path_free(probes: StepProbes, poses: list, phases: list, planned: bool = Fal
     motion OMPL validated with the margin. Then the lines (built with the same probe and step)
     are not checked again, nor the transfer where the margin covers the motion between its
     checks (:meth:`StepProbes.margin_covers`); a transfer searched with triangles
-    (:class:`TriangleProbe`) is then re-checked with the solid pieces at the check step only.
+    (:class:`TriangleProbe`) is then re-checked with the solid pieces at its densified poses
+    only (the waypoint step, about the check step), for a body wholly inside another.
     """
     lengths = probes.lengths
     if not probes.contact.free(poses[0]):
@@ -195,10 +196,12 @@ def path_free(probes: StepProbes, poses: list, phases: list, planned: bool = Fal
         straight = phases[i] == phases[i + 1] and phases[i] != "transfer"
         if planned and (straight or (covered and not triangles)):
             continue
+        if covered and not straight:  # the margin covers between checks: the solids at each pose
+            if not probes.exact.free(poses[i + 1]):  # (densified to about the check step)
+                return False
+            continue
         probe = probes.contact if straight else probes.exact
         step = lengths.line_step if straight else lengths.recheck_step
-        if covered and not straight:  # the margin covers between checks: solids at the check step
-            step = lengths.check_step
         if not segment_free(probe, poses[i], poses[i + 1], probes.radius, step):
             return False
     return True

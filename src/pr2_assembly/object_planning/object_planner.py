@@ -385,7 +385,7 @@ def plan(
     RequestError
         Unknown planner, unusable settings or a malformed step.
     """
-    began, scene = time.perf_counter(), Scene(task)
+    began, scene = time.perf_counter(), Scene.of(task)
     clearance_m = _check_settings(planner, time_budget_s, clearance_m, scene.lengths)
     for step in steps:
         _check_step(task, step)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+import weakref
 from dataclasses import dataclass, field
 
 import fcl
@@ -153,6 +154,9 @@ def _hull(pieces, padding: float) -> tuple:
     return fcl.Box(*np.maximum(extents, 1e-5)), (pose[:3, :3], pose[:3, 3])
 
 
+_SCENES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # free-flying task -> Scene
+
+
 class Scene:
     """A task's obstacle and part pieces, decomposed once (the slow step) for many queries."""
 
@@ -168,6 +172,28 @@ class Scene:
         self.radius = {p.name: float(np.max(np.linalg.norm(p.mesh.vertices, axis=1))) for p in task.parts}
         self.lengths = lengths_for(task)
         self._arms = None
+        self._triangles: dict = {}  # (part, padding, world poses) -> TriangleProbe (free-flying)
+
+    @classmethod
+    def of(cls, task: Task) -> Scene:
+        """The scene of ``task``: kept for a free-flying task (no arm state), so that repeated
+        plans of one problem decompose it and fit its probes once; new for a task with a robot."""
+        if task.robot is not None:
+            return cls(task)
+        scene = _SCENES.get(task)
+        if scene is None:
+            scene = _SCENES[task] = cls(task)
+        return scene
+
+    def triangle_probe(self, world: CollisionWorld, part: str, padding: float):
+        """A :class:`TriangleProbe` of ``part`` grown by ``padding`` in ``world``, built once."""
+        poses = tuple((n, world.body(n).pose.round(9).tobytes()) for n in world.names)
+        key = (part, round(padding, 12), poses)
+        if key not in self._triangles:
+            if len(self._triangles) > 64:
+                self._triangles.clear()
+            self._triangles[key] = TriangleProbe(self.grown[part], padding, world)
+        return self._triangles[key]
 
     def arms(self):
         """The arm planner's collision scene of the task (:class:`carry_check.ArmScene`), built once."""
@@ -226,7 +252,7 @@ class StepProbes:
         grown = scene.grown[part]
         margin, roomy = (PartProbe(grown, pad, manager) for pad in (clearance, room))
         if scene.task.robot is None:  # a free-flying body searches as MSL checks: triangles
-            margin = TriangleProbe(grown, clearance, world)
+            margin = scene.triangle_probe(world, part, clearance)
         exact = PartProbe(pieces, 0.0, manager)
         contact = PartProbe(pieces, -tolerance, manager, _measured(scene.task, world, part, pieces))
         return cls(world, pieces, scene.radius[part], margin, exact, contact, roomy, scene, dict(world_poses))
