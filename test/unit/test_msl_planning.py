@@ -235,3 +235,33 @@ def test_a_blocked_line_speaks_in_the_task_units(msl_root):
     up = np.array([0.0, 0.0, 1.0])
     length, reason = probes.line_out(task.parts[0].initial, up, 1.0, 0.05, 1.0, 10.0)
     assert length is None and reason.endswith("blocked by Obst at 2.200")  # no unit, no "m"
+
+
+def test_the_triangle_search_check_and_its_containment_re_check(msl_root):
+    from pr2_assembly.object_planning import object_lines
+    from pr2_assembly.object_planning.triangle_probe import TriangleProbe
+
+    task = load_task(msl_root["corner"])
+    scene = part_probe.Scene(task)
+    probes = part_probe.StepProbes.build(scene, {}, "part0", (scene.lengths.clearance, 0.0, 1.0))
+    assert isinstance(probes.margin, TriangleProbe)
+    start = task.parts[0].initial
+    rng = np.random.default_rng(0)
+    for _ in range(200):  # outside the obstacles both checks agree
+        pose = start.copy()
+        pose[:3, 3] += rng.uniform(-1.0, 1.0, 3) * [1.0, 3.0, 1.0]
+        grown = part_probe.PartProbe(scene.grown["part0"], scene.lengths.clearance, probes.exact.manager)
+        assert probes.margin.free(pose) == grown.free(pose)
+    inside = np.eye(4)
+    inside[:3, 3] = (18.0, -18.0, 0.0)  # deep in the inner block: no triangle crosses
+    assert probes.margin.free(inside) and not probes.exact.free(inside)
+    task = load_task(msl_root["slot"])  # a box body: the margin covers, the solids re-check
+    scene = part_probe.Scene(task)
+    probes = part_probe.StepProbes.build(scene, {}, "part0", (scene.lengths.clearance, 0.0, 1.0))
+    assert probes.margin_covers()
+    in_wall = np.eye(4)
+    in_wall[:3, 3] = (0.0, 0.0, 15.0)  # in the wall above the hole: the re-check must look
+    assert not probes.exact.free(in_wall)
+    poses = [task.parts[0].initial, in_wall, task.parts[0].goal]
+    assert not object_lines.path_free(probes, poses, ["transfer"] * 3, planned=True)
+    assert object_lines.path_free(probes, poses[::2], ["transfer"] * 2, planned=True)  # not looked at
