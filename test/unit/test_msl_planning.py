@@ -143,6 +143,7 @@ def test_assemble_takes_an_msl_folder_end_to_end(msl_root, tmp_path, capsys):
     assert code == 0 and report["success"], report["message"]
     assert "stopping after object planning" in printed and plan["motions"] == []
     assert [p["part"] for p in plan["paths"]] == ["part0"] and report["steps"][0]["planned"]
+    assert plan["paths"][0]["clearance"] > 0.0 and report["error_code"] == 0
     paths = read_paths(out / "plan.json")
     task = load_task(msl_root["cage"])
     frames = list(replay_frames(task, paths, stride=10))

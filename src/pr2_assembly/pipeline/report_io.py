@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 from pathlib import Path
@@ -110,6 +111,8 @@ def _path(path) -> dict:
         "rotation_rad": path.rotation_rad,
         "straight_length_m": path.straight_length_m,
         "straight_rotation_rad": path.straight_rotation_rad,
+        "clearance": None if math.isnan(path.clearance) else path.clearance,  # task units; None: not measured
+        "margin": None if math.isnan(path.margin) else path.margin,
         "poses": [pose_list(p) for p in path.poses],
         "phases": list(path.phases),
     }
