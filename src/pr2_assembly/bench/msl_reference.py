@@ -18,8 +18,7 @@ import time
 import fcl
 import numpy as np
 
-from pr2_assembly.object_planning import quat_matrix, resolution_fraction
-from pr2_assembly.object_planning.se3_planning import make_space
+from pr2_assembly.object_planning import make_space, quat_matrix, resolution_fraction
 
 
 def _bvh(mesh, pose: np.ndarray) -> fcl.CollisionObject:

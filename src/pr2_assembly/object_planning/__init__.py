@@ -15,7 +15,7 @@ from pr2_assembly.object_planning.object_lines import MIN_DEPART_M, MIN_INSERT_M
 from pr2_assembly.object_planning.object_planner import Scene, approach_clear, plan
 from pr2_assembly.object_planning.reachability import Carrier, carriers
 from pr2_assembly.object_planning.scale import Lengths, lengths_for
-from pr2_assembly.object_planning.se3_planning import quat_matrix, resolution_fraction
+from pr2_assembly.object_planning.se3_planning import make_space, quat_matrix, resolution_fraction
 
 __all__ = [
     "MIN_DEPART_M",
@@ -27,6 +27,7 @@ __all__ = [
     "approach_clear",
     "carriers",
     "lengths_for",
+    "make_space",
     "plan",
     "quat_matrix",
     "resolution_fraction",
