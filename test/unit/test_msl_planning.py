@@ -266,3 +266,14 @@ def test_the_triangle_search_check_and_its_containment_re_check(msl_root):
     poses = [task.parts[0].initial, in_wall, task.parts[0].goal]
     assert not object_lines.path_free(probes, poses, ["transfer"] * 3, planned=True)
     assert object_lines.path_free(probes, poses[::2], ["transfer"] * 2, planned=True)  # not looked at
+
+
+def test_collision_pairs_decide_each_bodys_world(tmp_path):
+    folder = msl_format.write_folder(load_task(WORLDS / "three_blocks"), tmp_path / "m", step=0.01)
+    (folder / "CollisionPairs").write_text("2 1 2\n")
+    task = load_task(folder)
+    scene = part_probe.Scene(task)
+    assert "part1" not in scene.world({}, "part0").names and "part2" not in scene.world({}, "part0").names
+    assert "part2" in scene.world({}, "part1").names and "part0" not in scene.world({}, "part1").names
+    plan = object_planner.plan(task, task_planner.plan(task).steps, time_budget_s=20.0, seed=0)
+    assert plan.success and [p.part for p in plan.paths] == ["part0", "part1", "part2"], plan.message
