@@ -211,7 +211,8 @@ def write_folder(task: Task, folder: Path, step: float | None = None, shipped: b
     One part: ``Model3DRigid`` with ``Robot``, ``InitialState``, ``GoalState``; several:
     ``Model3DRigidMulti`` with ``Robot0..Robot<n-1>``, ``NumBodies``, one ``InitialState`` /
     ``GoalState`` of ``6 n`` numbers and ``CollisionPairs`` (the pairs ``task.collides``).
-    ``step`` (else ``task.step_m``) goes to ``PlannerDeltaT``. ``shipped``: also the parameter
+    ``step`` (else ``task.step_m``) goes to ``PlannerDeltaT``; with neither, the folder has no
+    ``PlannerDeltaT`` and reads back with MSL's default 1.0. ``shipped``: also the parameter
     files MSL's folders hold (``GeomDim``, ``GapError``, the camera and world box, a saved
     ``RRTConCon.gz`` graph...), as a user's folder would. Returns ``folder``.
     """
