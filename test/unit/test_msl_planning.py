@@ -143,6 +143,7 @@ def test_assemble_takes_an_msl_folder_end_to_end(msl_root, tmp_path, capsys):
     assert code == 0 and report["success"], report["message"]
     assert "stopping after object planning" in printed and plan["motions"] == []
     assert [p["part"] for p in plan["paths"]] == ["part0"] and report["steps"][0]["planned"]
+    assert plan["paths"][0]["clearance"] > 0.0 and report["error_code"] == 0
     paths = read_paths(out / "plan.json")
     task = load_task(msl_root["cage"])
     frames = list(replay_frames(task, paths, stride=10))
@@ -171,3 +172,108 @@ def test_a_free_flying_task_is_not_simulated(msl_root):
 
     with pytest.raises(RequestError, match="no robot"):
         Simulation(load_task(msl_root["cage"]))
+
+
+def _exactly_free(task, path) -> bool:
+    """Every pose of the path, densified to a quarter step, free of the obstacles' real triangles."""
+    scene = part_probe.Scene(task)
+    probes = part_probe.StepProbes.build(scene, {}, path.part, (0.0, 0.0, 0.0))
+    step = scene.lengths.recheck_step
+    return all(
+        part_probe.segment_free(probes.exact, a, b, probes.radius, step)
+        for a, b in zip(path.poses[:-1], path.poses[1:])
+    )
+
+
+@pytest.mark.parametrize("name", ["grid", "corner"])
+def test_narrow_problems_fall_back_to_the_exact_check(msl_root, name):
+    task = load_task(msl_root[name])
+    steps = task_planner.plan(task).steps
+    plan = object_planner.plan(task, steps, time_budget_s=20.0, seed=0)
+    assert plan.success and plan.error_code == ErrorCode.SUCCESS, plan.message
+    path = plan.paths[0]
+    margin = scale.lengths_for(task).clearance
+    assert path.margin == 0.0 and 0.0 < path.clearance < margin  # narrower than the margin
+    assert plan.stats["least_clearance"] == path.clearance
+    assert _exactly_free(task, path)
+
+
+def test_a_roomy_problem_keeps_its_margin(msl_root):
+    task = load_task(msl_root["cage"])
+    plan = object_planner.plan(task, task_planner.plan(task).steps, time_budget_s=20.0, seed=0)
+    margin = scale.lengths_for(task).clearance
+    assert plan.success and plan.paths[0].margin == margin and plan.paths[0].clearance >= margin
+
+
+def test_shortcutting_stops_at_its_deadline(msl_root):
+    from ompl import base
+
+    from pr2_assembly.object_planning import se3_planning
+
+    task = load_task(msl_root["cage"])
+    space = se3_planning.make_space(*task.workspace)
+    si = base.SpaceInformation(space)
+    si.setStateValidityChecker(lambda state: True)
+    si.setup()
+    assert se3_planning.shortcut_path(si, None, deadline=time.perf_counter() - 1.0) == 0
+
+
+def test_a_run_time_limit_shrinks_the_next_attempt():
+    from pr2_assembly.pipeline import stages
+
+    settings = stages.Settings(object_time_budget_s=8.0, time_limit_s=10.0)
+    began = time.perf_counter() - 7.0
+    assert stages._within_limit(settings, began).object_time_budget_s <= 3.0
+    assert stages._within_limit(settings, time.perf_counter() - 11.0) is None
+    unlimited = replace(settings, time_limit_s=None)
+    assert stages._within_limit(unlimited, began) is unlimited
+
+
+def test_a_blocked_line_speaks_in_the_task_units(msl_root):
+    task = load_task(msl_root["corner"])
+    scene = part_probe.Scene(task)
+    probes = part_probe.StepProbes.build(scene, {}, "part0", (scene.lengths.clearance, 0.0, 1.0))
+    up = np.array([0.0, 0.0, 1.0])
+    length, reason = probes.line_out(task.parts[0].initial, up, 1.0, 0.05, 1.0, 10.0)
+    assert length is None and reason.endswith("blocked by Obst at 2.200")  # no unit, no "m"
+
+
+def test_the_triangle_search_check_and_its_containment_re_check(msl_root):
+    from pr2_assembly.object_planning import object_lines
+    from pr2_assembly.object_planning.triangle_probe import TriangleProbe
+
+    task = load_task(msl_root["corner"])
+    scene = part_probe.Scene(task)
+    probes = part_probe.StepProbes.build(scene, {}, "part0", (scene.lengths.clearance, 0.0, 1.0))
+    assert isinstance(probes.margin, TriangleProbe)
+    start = task.parts[0].initial
+    rng = np.random.default_rng(0)
+    for _ in range(200):  # outside the obstacles both checks agree
+        pose = start.copy()
+        pose[:3, 3] += rng.uniform(-1.0, 1.0, 3) * [1.0, 3.0, 1.0]
+        grown = part_probe.PartProbe(scene.grown["part0"], scene.lengths.clearance, probes.exact.manager)
+        assert probes.margin.free(pose) == grown.free(pose)
+    inside = np.eye(4)
+    inside[:3, 3] = (18.0, -18.0, 0.0)  # deep in the inner block: no triangle crosses
+    assert probes.margin.free(inside) and not probes.exact.free(inside)
+    task = load_task(msl_root["slot"])  # a box body: the margin covers, the solids re-check
+    scene = part_probe.Scene(task)
+    probes = part_probe.StepProbes.build(scene, {}, "part0", (scene.lengths.clearance, 0.0, 1.0))
+    assert probes.margin_covers()
+    in_wall = np.eye(4)
+    in_wall[:3, 3] = (0.0, 0.0, 15.0)  # in the wall above the hole: the re-check must look
+    assert not probes.exact.free(in_wall)
+    poses = [task.parts[0].initial, in_wall, task.parts[0].goal]
+    assert not object_lines.path_free(probes, poses, ["transfer"] * 3, planned=True)
+    assert object_lines.path_free(probes, poses[::2], ["transfer"] * 2, planned=True)  # not looked at
+
+
+def test_collision_pairs_decide_each_bodys_world(tmp_path):
+    folder = msl_format.write_folder(load_task(WORLDS / "three_blocks"), tmp_path / "m", step=0.01)
+    (folder / "CollisionPairs").write_text("2 1 2\n")
+    task = load_task(folder)
+    scene = part_probe.Scene(task)
+    assert "part1" not in scene.world({}, "part0").names and "part2" not in scene.world({}, "part0").names
+    assert "part2" in scene.world({}, "part1").names and "part0" not in scene.world({}, "part1").names
+    plan = object_planner.plan(task, task_planner.plan(task).steps, time_budget_s=20.0, seed=0)
+    assert plan.success and [p.part for p in plan.paths] == ["part0", "part1", "part2"], plan.message

@@ -36,6 +36,7 @@ from pr2_assembly.object_planning.scale import (  # noqa: F401 (the PR2's values
     RECHECK_STEP_M,
     WAYPOINT_STEP_M,
 )
+from pr2_assembly.object_planning.triangle_probe import TriangleProbe
 
 VERTICAL_COS = 0.7  # an approach with |z| above this is vertical: it sets the part down itself
 WAYPOINT_STEP_RAD = math.radians(2.0)
@@ -118,15 +119,16 @@ def plan_lines(
 ) -> Lines:
     """The depart and insert moves of a step; raises :class:`StepError` when one is blocked.
 
-    ``free`` (a free-flying task): no line out of an end that already has room on every side.
+    ``free`` (a free-flying task): no line out of an end that is free with the margin (nothing
+    has to be lifted out of a hole; a body in a narrow corridor starts its search there).
     """
     depart, approach, lengths = unit(depart), unit(approach), probes.lengths
-    if free and probes.room.free(start):
+    if free and probes.margin.free(start):
         lift_off = start
     else:
         lift = straight_out(probes, start, depart, lengths.min_depart, "lifting out of the start")
         lift_off = shifted(start, lift * depart)
-    if free and probes.room.free(target):
+    if free and probes.margin.free(target):
         return Lines(start, lift_off, target, target, target, lengths.waypoint_step)
     hover = hover_pose(probes, target, approach)
     back = straight_out(probes, hover, -approach, lengths.min_insert, "backing out of the target")
@@ -181,15 +183,22 @@ def path_free(probes: StepProbes, poses: list, phases: list, planned: bool = Fal
     ``planned``: the path is :func:`assemble`'s, from lines built here and a transfer whose every
     motion OMPL validated with the margin. Then the lines (built with the same probe and step)
     are not checked again, nor the transfer where the margin covers the motion between its
-    checks (:meth:`StepProbes.margin_covers`).
+    checks (:meth:`StepProbes.margin_covers`); a transfer searched with triangles
+    (:class:`TriangleProbe`) is then re-checked with the solid pieces at its densified poses
+    only (the waypoint step, about the check step), for a body wholly inside another.
     """
     lengths = probes.lengths
     if not probes.contact.free(poses[0]):
         return False
-    skip_transfer = planned and probes.margin_covers()
+    covered = planned and probes.margin_covers()
+    triangles = isinstance(probes.margin, TriangleProbe)  # blind to a body inside another
     for i in range(len(poses) - 1):
         straight = phases[i] == phases[i + 1] and phases[i] != "transfer"
-        if planned and (straight or skip_transfer):
+        if planned and (straight or (covered and not triangles)):
+            continue
+        if covered and not straight:  # the margin covers between checks: the solids at each pose
+            if not probes.exact.free(poses[i + 1]):  # (densified to about the check step)
+                return False
             continue
         probe = probes.contact if straight else probes.exact
         step = lengths.line_step if straight else lengths.recheck_step

@@ -26,6 +26,7 @@ robot, and without straight lines at ends that have room. Every length above is 
 
 from __future__ import annotations
 
+import functools
 import itertools
 import logging
 import math
@@ -41,7 +42,7 @@ from pr2_assembly.model.geometry import is_finite_pose, pose_error, rotation_ang
 from pr2_assembly.model.plan_types import ObjectPlan, PartPath, Step
 from pr2_assembly.object_planning.object_lines import StepError, plan_lines, straight_out, unit
 from pr2_assembly.object_planning.object_transfer import StepStats, carried_path, free_path
-from pr2_assembly.object_planning.part_probe import Scene, StepProbes
+from pr2_assembly.object_planning.part_probe import Scene, StepProbes, least_clearance
 from pr2_assembly.object_planning.scale import (
     CHECK_STEP_M,
     CLEARANCE_M,
@@ -61,6 +62,7 @@ __all__ = [
 ]  # fmt: skip
 
 SEARCH_SHARE = 2.0  # a step's robot-aware search may take this many fair shares of the time left
+MARGIN_FRACTIONS = (1.0, 0.0)  # of the task's clearance, tried in turn (free-flying tasks)
 
 
 def approach_clear(
@@ -181,14 +183,51 @@ def _check_step(task: Task, step: Step) -> None:
             raise RequestError(f"step {step.part}: {what} must be a finite non-zero 3-vector")
 
 
+def margins(task: Task, clearance: float) -> tuple[float, ...]:
+    """The clearance margins a step tries in turn: a free-flying task falls back to the exact check.
+
+    The margin keeps a free-flying body off the obstacles where there is room; where the search
+    with it finds nothing in its share of the time (a passage narrower than the body plus twice
+    the margin), or where an end is closer to something than the margin, the search goes on with
+    none (exact geometry, re-checked finely), so a free path that exists is found. An
+    intermediate margin cost the narrow problems time in ``bench msl`` and saved none. A PR2
+    task keeps its margin (the arms' carry relies on it).
+    """
+    if task.robot is not None or clearance <= 0.0:
+        return (clearance,)
+    return tuple(clearance * f for f in MARGIN_FRACTIONS)
+
+
+def _plan_margins(task, step, world_poses, settings: dict, scene: Scene, stats) -> tuple:
+    """``(poses, phases, probes, margin)`` of the step, planned with the margin, else with none.
+
+    One search: with the margin first, going on with the exact check (the same trees) after a
+    share of the time (:func:`object_transfer.free_path`); with the exact check from the start
+    when an end is closer than the margin to something. Raises StepError.
+    """
+    ladder = list(margins(task, settings.pop("clearance_m")))
+    built = [_probes_once(scene, world_poses, step.part, _paddings(task, c, scene.lengths)) for c in ladder]
+    if len(built) > 1 and not (built[0]().margin.free(step.start) and built[0]().margin.free(step.target)):
+        _LOG.info("%s: an end is closer than the margin %.4g; planning with %.4g", step.part, *ladder)
+        built, ladder = built[1:], ladder[1:]
+    settings = {**settings, "fallback": built[1]} if len(built) > 1 else settings
+    poses, phases = _plan_part(task, step, built[0](), settings, stats)
+    used = 1 if stats.relaxed else 0
+    return poses, phases, built[used](), ladder[used]
+
+
+def _probes_once(scene: Scene, world_poses: dict, part: str, paddings: tuple):
+    """A function building the StepProbes on its first call and returning the same ones after."""
+    return functools.cache(lambda: StepProbes.build(scene, world_poses, part, paddings))
+
+
 def _plan_step(
     task, step, world_poses, settings: dict, scene: Scene
 ) -> tuple[PartPath | ObjectPlan, StepStats]:
     began, stats = time.perf_counter(), StepStats()
-    clearance = settings.pop("clearance_m")
+    deadline = began + settings["time_budget_s"]
     try:
-        probes = StepProbes.build(scene, world_poses, step.part, _paddings(task, clearance, scene.lengths))
-        poses, phases = _plan_part(task, step, probes, settings, stats)
+        poses, phases, probes, margin = _plan_margins(task, step, world_poses, settings, scene, stats)
     except StepError as failure:
         message = f"{step.part}: {failure}"
         _LOG.warning("object planning failed: %s", message)
@@ -196,7 +235,10 @@ def _plan_step(
             False, message, failure.code, failed_part=step.part, planning_time_s=time.perf_counter() - began
         )
         return plan, stats
-    return _part_path(step, poses, phases, settings["planner"], time.perf_counter() - began), stats
+    path = _part_path(step, poses, phases, settings["planner"], time.perf_counter() - began)
+    stats.clearance = margin
+    clearance = least_clearance(probes.exact, poses, deadline) if task.robot is None else math.nan
+    return replace(path, clearance=clearance, margin=margin), stats
 
 
 def plan_step(
@@ -254,6 +296,9 @@ def _plan_stats(paths: Sequence[PartPath], step_stats: Sequence[StepStats]) -> d
     return {
         "validity_checks": checks,
         "ompl_time_s": ompl_s,
+        "search_time_s": sum(s.search_s for s in step_stats),
+        "smooth_time_s": sum(s.smooth_s for s in step_stats),
+        "least_clearance": min((p.clearance for p in paths), default=math.nan),
         "checks_per_s": checks / ompl_s if ompl_s > 0 else 0.0,
         "length_m": sum(p.length_m for p in paths),
         "straight_length_m": straight,
@@ -270,6 +315,8 @@ def _plan_stats(paths: Sequence[PartPath], step_stats: Sequence[StepStats]) -> d
                 "smoothed": s.smoothed,
                 "carrier": s.carrier,
                 "transfer": s.kind,
+                "margin": p.margin,
+                "clearance": p.clearance,
             }
             for p, s in zip(paths, step_stats)
         ],
@@ -338,7 +385,7 @@ def plan(
     RequestError
         Unknown planner, unusable settings or a malformed step.
     """
-    began, scene = time.perf_counter(), Scene(task)
+    began, scene = time.perf_counter(), Scene.of(task)
     clearance_m = _check_settings(planner, time_budget_s, clearance_m, scene.lengths)
     for step in steps:
         _check_step(task, step)

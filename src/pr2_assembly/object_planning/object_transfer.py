@@ -38,6 +38,10 @@ SE3_ATTEMPTS = 3  # SE(3) transfers (each repaired if needed) per grasp/arm choi
 ATTEMPT_BUDGET_S = 1.0  # cap of one constrained OMPL query (the constraint may disconnect it)
 MIN_ATTEMPT_S = 0.15  # no attempt or repair starts with less time than this (smoothing alone ~0.1 s)
 FALLBACK_S = 0.4  # the search leaves this much of the step's budget to the plain transfer
+MARGIN_SHARE = 0.05  # a search with a fallback margin relaxes to it after this share of its time
+SMOOTH_SHARE = 0.1  # a free-flying transfer's smoothing may take this share of its budget ...
+RECHECK_SHARE = 0.03  # ... and its re-check, densification and clearance the last share,
+RECHECK_MIN_S = 0.1  # at least this long (an exact re-check of a long path: ~0.1 s)
 
 
 @dataclass
@@ -50,14 +54,24 @@ class StepStats:
     carrier: str = ""  # the grasp/arm choice whose IK the path passed ("" when not verified)
     unverified: int = 0  # planned paths that failed the exact IK check
     kind: str = ""  # how the kept transfer was planned: "se3", or "repaired" in joint space
+    search_s: float = 0.0  # OMPL solve time
+    smooth_s: float = 0.0  # smoothing time
+    clearance: float = float("nan")  # margin (task units) the kept path was planned with
+    relaxed: bool = False  # the search went on with the fallback margin
 
 
 def _transfer(
-    probes: StepProbes, task: Task, lines: Lines, settings: dict, stats: StepStats, carry=None
+    probes: StepProbes, task: Task, lines: Lines, settings: dict, stats: StepStats, carry=None, fallback=None
 ) -> se3_planning.TransferResult:
     fraction = se3_planning.resolution_fraction(*task.workspace, probes.lengths.check_step, probes.radius)
     free = probes.margin.free_rt
     valid = free if carry is None else (lambda rotation, t: carry(rotation, t) and free(rotation, t))
+    if fallback is not None:  # the margin's search goes on with the fallback's after its share
+
+        def looser(rotation, t) -> bool:
+            return fallback().margin.free_rt(rotation, t)
+
+        settings = {**settings, "relaxed": (looser, MARGIN_SHARE * settings["time_budget_s"])}
     result = se3_planning.plan_transfer(
         valid,
         lines.lift_off,
@@ -71,6 +85,8 @@ def _transfer(
     )
     stats.checks += result.checks
     stats.ompl_s += result.ompl_s
+    stats.search_s += result.solve_s
+    stats.smooth_s += result.simplify_s
     if not result.solved:  # budget spent (RRT-style planners report an approximate path then)
         timeout = result.status in ("Timeout", "Approximate solution")
         budget, planner = settings["time_budget_s"], settings["planner"]
@@ -79,9 +95,35 @@ def _transfer(
     return result
 
 
+def _budget_shares(task, settings: dict) -> dict:
+    """A free-flying transfer's settings: the search, then the smoothing, end within the budget.
+
+    The search gets what the smoothing and re-check shares leave; the smoothing at most
+    :data:`SMOOTH_SHARE` of the budget and never past the re-check's share. A path the PR2 must
+    carry keeps its full search and thorough smoothing (its attempts bound themselves).
+    """
+    if task.robot is not None:
+        return settings
+    budget = settings["time_budget_s"]
+    recheck = min(max(RECHECK_SHARE * budget, RECHECK_MIN_S), 0.5 * budget)
+    search = max(budget * (1.0 - SMOOTH_SHARE) - recheck, 1e-3)
+    deadline = time.perf_counter() + budget - recheck
+    return {**settings, "time_budget_s": search, "deadline": deadline, "smooth_s": SMOOTH_SHARE * budget}
+
+
 def free_path(task, step, probes, lines: Lines, settings: dict, stats, carry=None) -> tuple[list, list]:
-    """Depart + OMPL transfer (smoothed, else raw) + insert, re-checked; raises StepError."""
-    result = _transfer(probes, task, lines, settings, stats, carry)
+    """Depart + OMPL transfer (smoothed, else raw) + insert, re-checked; raises StepError.
+
+    ``settings["fallback"]`` (optional): a function returning StepProbes with a smaller margin
+    (built on first use, the same object every call). Where the search with the margin finds
+    nothing in :data:`MARGIN_SHARE` of the time, it goes on with the smaller one
+    (``stats.relaxed``), and the path is re-checked with those probes.
+    """
+    settings = dict(settings)
+    fallback = settings.pop("fallback", None)
+    result = _transfer(probes, task, lines, _budget_shares(task, settings), stats, carry, fallback)
+    stats.relaxed = result.relaxed
+    probes = fallback() if result.relaxed else probes
     for transfer, smoothed in ((result.smoothed, True), (result.raw, False)):
         poses, phases = assemble(lines, transfer)
         if path_free(probes, poses, phases, planned=True):

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
+import weakref
 from dataclasses import dataclass, field
 
 import fcl
@@ -22,8 +24,10 @@ from pr2_assembly.model.geometry import interpolate, pose_error
 from pr2_assembly.model.shapes import decompose
 from pr2_assembly.model.solids import solid_boxes
 from pr2_assembly.object_planning.scale import PR2, Lengths, lengths_for
+from pr2_assembly.object_planning.triangle_probe import TriangleProbe
 
 _REQUEST = fcl.CollisionRequest()
+SMALL_WORLD_PAIRS = 12  # up to this many (piece, world object) pairs are checked one by one
 
 
 def _stop_at_first_contact(o1, o2, hit: list, collide=fcl.collide, result=fcl.CollisionResult) -> bool:
@@ -52,10 +56,15 @@ class PartProbe:
         # One broad-phase call per query: the single object, or the body's own manager.
         self.query = body.objects[0] if len(pieces) == 1 else body.manager
         self.body_manager = None if len(pieces) == 1 else body.manager
-        self.hull = None if len(pieces) == 1 else _hull(pieces, padding)
+        self.hull = None if len(pieces) == 1 else _cached_hull(pieces, padding)
         self.manager = manager
         self.padding = padding
         self.source = pieces
+        # A small world is checked pair by pair: the broad phase's Python callback per candidate
+        # pair cost twice that on the MSL problems (4 to 8 boxes of walls and bars).
+        world = manager.getObjects()
+        small = len(world) * len(self.pieces) <= SMALL_WORLD_PAIRS
+        self.direct = world if small else None
 
     def free_rt(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
         """True when the part with rotation (3, 3) and translation (3,) touches nothing.
@@ -64,6 +73,8 @@ class PartProbe:
         broad-phase pass where the pieces' overlapping AABBs would make several, and in the
         open (most samples) the answer.
         """
+        if self.direct is not None:
+            return self._free_direct(rotation, translation)
         if self.hull is not None:
             obj, (box_rotation, box_centre) = self.hull
             obj.setTransform(fcl.Transform(rotation @ box_rotation, rotation @ box_centre + translation))
@@ -85,6 +96,22 @@ class PartProbe:
             return self._within_tolerance(rotation, translation)
         return not hit[0]
 
+    def _free_direct(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
+        """:meth:`free_rt` by one narrow-phase query per (piece, world object) pair."""
+        collide, result = fcl.collide, fcl.CollisionResult
+        for obj, local in self.pieces:
+            if local is None:
+                obj.setRotation(rotation)
+                obj.setTranslation(translation)
+            else:
+                obj.setTransform(fcl.Transform(rotation @ local[0], rotation @ local[1] + translation))
+            for other in self.direct:
+                if collide(obj, other, _REQUEST, result()):
+                    if self.measured is not None:
+                        return self._within_tolerance(rotation, translation)
+                    return False
+        return True
+
     def _within_tolerance(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
         world, allowed = self.measured
         pose = np.eye(4)
@@ -97,8 +124,23 @@ class PartProbe:
         return self.free_rt(pose[:3, :3], pose[:3, 3])
 
 
+_HULLS: dict = {}  # (id(pieces), padding) -> (pieces, hull): the Scene's pieces live as long
+
+
+def _cached_hull(pieces, padding: float) -> tuple:
+    """:func:`_hull`, computed once for the same pieces and padding (an oriented box fit: ~6 ms)."""
+    key = (id(pieces), round(padding, 12))
+    kept = _HULLS.get(key)
+    if kept is None or kept[0] is not pieces:
+        if len(_HULLS) > 256:
+            _HULLS.clear()
+        kept = _HULLS[key] = (pieces, _hull(pieces, padding))
+    geometry, pose = kept[1]
+    return fcl.CollisionObject(geometry), pose
+
+
 def _hull(pieces, padding: float) -> tuple:
-    """FCL box enclosing the padded pieces, and its pose (rotation, translation) in the part frame."""
+    """FCL box geometry around the padded pieces, and its pose (rotation, translation) in the part frame."""
     points = []
     for piece in pieces:
         if piece.kind == "box":
@@ -109,7 +151,10 @@ def _hull(pieces, padding: float) -> tuple:
             points.append(np.asarray(piece.mesh.vertices))
     to_box, extents = trimesh.bounds.oriented_bounds(np.concatenate(points))
     pose = np.linalg.inv(to_box)
-    return fcl.CollisionObject(fcl.Box(*np.maximum(extents, 1e-5))), (pose[:3, :3], pose[:3, 3])
+    return fcl.Box(*np.maximum(extents, 1e-5)), (pose[:3, :3], pose[:3, 3])
+
+
+_SCENES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # free-flying task -> Scene
 
 
 class Scene:
@@ -127,6 +172,28 @@ class Scene:
         self.radius = {p.name: float(np.max(np.linalg.norm(p.mesh.vertices, axis=1))) for p in task.parts}
         self.lengths = lengths_for(task)
         self._arms = None
+        self._triangles: dict = {}  # (part, padding, world poses) -> TriangleProbe (free-flying)
+
+    @classmethod
+    def of(cls, task: Task) -> Scene:
+        """The scene of ``task``: kept for a free-flying task (no arm state), so that repeated
+        plans of one problem decompose it and fit its probes once; new for a task with a robot."""
+        if task.robot is not None:
+            return cls(task)
+        scene = _SCENES.get(task)
+        if scene is None:
+            scene = _SCENES[task] = cls(task)
+        return scene
+
+    def triangle_probe(self, world: CollisionWorld, part: str, padding: float):
+        """A :class:`TriangleProbe` of ``part`` grown by ``padding`` in ``world``, built once."""
+        poses = tuple((n, world.body(n).pose.round(9).tobytes()) for n in world.names)
+        key = (part, round(padding, 12), poses)
+        if key not in self._triangles:
+            if len(self._triangles) > 64:
+                self._triangles.clear()
+            self._triangles[key] = TriangleProbe(self.grown[part], padding, world)
+        return self._triangles[key]
 
     def arms(self):
         """The arm planner's collision scene of the task (:class:`carry_check.ArmScene`), built once."""
@@ -139,12 +206,16 @@ class Scene:
         return self._arms
 
     def world(self, world_poses: dict, moving: str) -> CollisionWorld:
-        """Obstacles plus every part except ``moving`` at ``world_poses`` (default: initial)."""
+        """Obstacles plus every part ``moving`` may collide with, at ``world_poses`` (default: initial).
+
+        An MSL multi-body folder names the body pairs that collide (``CollisionPairs``); the others
+        pass through each other, as in MSL.
+        """
         world = CollisionWorld()
         for name, pieces, pose in self.obstacles:
             world.add(name, pieces, pose)
         for part in self.task.parts:
-            if part.name != moving:
+            if part.name != moving and self.task.collides(moving, part.name):
                 world.add(part.name, self.pieces[part.name], world_poses.get(part.name, part.initial))
         return world
 
@@ -162,7 +233,7 @@ class StepProbes:
     world: CollisionWorld
     pieces: list
     radius: float
-    margin: PartProbe
+    margin: PartProbe | TriangleProbe
     exact: PartProbe
     contact: PartProbe
     room: PartProbe
@@ -180,6 +251,8 @@ class StepProbes:
         clearance, tolerance, room = paddings
         grown = scene.grown[part]
         margin, roomy = (PartProbe(grown, pad, manager) for pad in (clearance, room))
+        if scene.task.robot is None:  # a free-flying body searches as MSL checks: triangles
+            margin = scene.triangle_probe(world, part, clearance)
         exact = PartProbe(pieces, 0.0, manager)
         contact = PartProbe(pieces, -tolerance, manager, _measured(scene.task, world, part, pieces))
         return cls(world, pieces, scene.radius[part], margin, exact, contact, roomy, scene, dict(world_poses))
@@ -218,7 +291,7 @@ class StepProbes:
                 if fallback is not None:
                     return fallback, ""
                 blockers = self.blockers(moved, self.contact.padding)
-                return None, f"along {_vec(direction)} blocked by {blockers} at {length:.3f} m"
+                return None, f"along {_vec(direction)} blocked by {blockers} at {self._length(length, 3)}"
             if not self.margin.free(moved):
                 continue
             first_clear = length if first_clear is None else first_clear
@@ -228,7 +301,12 @@ class StepProbes:
                 fallback = length
         if fallback is not None:
             return fallback, ""
-        return None, f"along {_vec(direction)}: no pose within {max_m:.2f} m clears by the margin"
+        return None, f"along {_vec(direction)}: no pose within {self._length(max_m, 2)} clears by the margin"
+
+    def _length(self, value: float, digits: int) -> str:
+        """A length in the task's unit (none for an MSL folder)."""
+        unit = self.scene.task.unit if self.scene is not None else "m"
+        return f"{value:.{digits}f}" + (f" {unit}" if unit else "")
 
     def blockers(self, pose: np.ndarray, padding: float) -> str:
         """Comma-separated names of the bodies the part at ``pose`` touches with ``padding``."""
@@ -260,3 +338,35 @@ def segment_free(probe: PartProbe, a: np.ndarray, b: np.ndarray, radius: float, 
     dpos, drot = pose_error(a, b)
     n = max(1, math.ceil((dpos + radius * drot) / step))
     return all(probe.free(p) for p in interpolate(a, b, np.arange(1, n + 1) / n))
+
+
+def least_clearance(probe: PartProbe, poses, deadline: float = math.inf) -> float:
+    """Least distance (task units) of the probe's pieces to its world over ``poses`` (N, 4, 4).
+
+    FCL's broad-phase distance, piece by piece; 0 where they touch. The poses are visited
+    coarse to fine (every 16th, then the ones between...), so that where ``deadline``
+    (``time.perf_counter()``) comes first, the poses measured are spread over the whole path
+    (NaN when none was).
+    """
+    poses = np.asarray(poses)
+    best, seen = math.inf, np.zeros(len(poses), dtype=bool)
+    for stride in (16, 8, 4, 2, 1):
+        for k in np.flatnonzero(~seen[::stride]) * stride:
+            if time.perf_counter() >= deadline:
+                return best if seen.any() else math.nan
+            seen[k] = True
+            best = min(best, _distance(probe, poses[k]))
+    return best
+
+
+def _distance(probe: PartProbe, pose: np.ndarray) -> float:
+    rotation, translation, best = pose[:3, :3], pose[:3, 3], math.inf
+    for obj, local in probe.pieces:
+        if local is None:
+            obj.setTransform(fcl.Transform(rotation, translation))
+        else:
+            obj.setTransform(fcl.Transform(rotation @ local[0], rotation @ local[1] + translation))
+        data = fcl.DistanceData()
+        probe.manager.distance(obj, data, fcl.defaultDistanceCallback)
+        best = min(best, max(float(data.result.min_distance), 0.0))
+    return best

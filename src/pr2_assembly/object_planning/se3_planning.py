@@ -28,7 +28,9 @@ _LOG = logging.getLogger(__name__)
 PLANNERS = ("RRTConnect", "RRT", "KPIECE1", "BKPIECE1", "LBKPIECE1", "PRM", "RRTstar", "BITstar")
 """OMPL geometric planners accepted by name; RRTConnect is the nearest relative of MSL's RRTExtExt."""
 
-SMOOTHING_ROUNDS = 3  # rounds of (straighten, reduce, shortcut); most paths stop changing after 2
+SHORTCUT_BATCH = 5  # shortcut attempts between two looks at the clock
+IDLE_BATCHES = 2  # shortcutting stops after this many batches in a row that change nothing
+BATCHES_PER_STATE = 2  # ... or after this many batches per state of the path it started from
 ValidityFn = Callable[[np.ndarray, np.ndarray], bool]
 
 
@@ -48,6 +50,7 @@ class TransferResult:
     checks: int = 0
     solve_s: float = 0.0
     simplify_s: float = 0.0
+    relaxed: bool = False  # the search went on with the looser check (see plan_transfer)
 
     @property
     def ompl_s(self) -> float:
@@ -205,12 +208,13 @@ def _slerp_targets(poses: list[np.ndarray]) -> np.ndarray:
     return Slerp([0.0, 1.0], ends)(fractions).as_matrix()
 
 
-def straighten_rotation(si, path) -> int:
+def straighten_rotation(si, path, deadline: float = math.inf) -> int:
     """Give interior waypoints the slerped end orientation where both adjacent motions stay valid.
 
     RRT-style paths keep the random orientations of their samples; shortcutting keeps some of
     them when a straight connection is blocked. Waypoints are tried in order, each accepted
-    only if the motions to its neighbours are valid. Returns the number of waypoints changed.
+    only if the motions to its neighbours are valid, until ``deadline``. Returns the number of
+    waypoints changed.
     """
     count = path.getStateCount()
     if count < 3:
@@ -218,6 +222,8 @@ def straighten_rotation(si, path) -> int:
     targets = _slerp_targets(_path_poses(path))
     changed = 0
     for i in range(1, count - 1):
+        if time.perf_counter() >= deadline:
+            break
         state = path.getState(i)
         backup = state_pose(state)
         pose = backup.copy()
@@ -237,48 +243,65 @@ def _simplify_until(simplifier, path, deadline: float) -> None:
         simplifier.simplify(path, left)
 
 
+def shortcut_path(si, path, deadline: float) -> int:
+    """Shortcut the path with the search's own motion checker, in small batches, until ``deadline``.
+
+    Each batch is :data:`SHORTCUT_BATCH` attempts of OMPL's vertex reduction and partial
+    shortcuts (one ``checkMotion`` each), so the clock is read every few milliseconds; it stops
+    after :data:`IDLE_BATCHES` batches in a row that change nothing or
+    :data:`BATCHES_PER_STATE` per state of the path (a count, so the same seed smooths the same
+    way on any machine unless the deadline comes first). Returns the batches run.
+    """
+    if time.perf_counter() >= deadline:
+        return 0
+    _, geometric, _ = _ompl()
+    simplifier = geometric.PathSimplifier(si)
+    batches = idle = 0
+    most = BATCHES_PER_STATE * path.getStateCount()
+    while idle < IDLE_BATCHES and batches < most and time.perf_counter() < deadline:
+        changed = simplifier.reduceVertices(path, SHORTCUT_BATCH, SHORTCUT_BATCH)
+        if time.perf_counter() < deadline:
+            changed = simplifier.partialShortcutPath(path, SHORTCUT_BATCH, SHORTCUT_BATCH) or changed
+        idle = 0 if changed else idle + 1
+        batches += 1
+    return batches
+
+
 def smooth_path(
     si, path, deadline: float = math.inf, rope: tuple[float, float] = (1.0, 0.1), thorough: bool = False
 ) -> None:
-    """OMPL's PathSimplifier (vertex reduction, partial and rope shortcuts), orientations straightened.
+    """Shortcut the path and straighten its orientations, by ``deadline`` (``time.perf_counter()``).
 
-    ``simplifyMax`` repeats reduction, shortcuts and B-spline smoothing until nothing improves:
-    up to 10 times the search on the MSL problems, for a path that the densification and the
-    straight orientation blend make as smooth. At most :data:`SMOOTHING_ROUNDS` rounds of
-    straightening, reduction, partial and rope shortcuts, in a fixed order, keep the result
-    deterministic for a seed; an operation starts only before ``deadline``
-    (``time.perf_counter()`` seconds), so the simplification never overruns the call's budget.
-    ``rope`` is the rope shortcut's step and equivalence tolerance (state-space distance: OMPL's
-    defaults for metres, scaled with the task).
+    Default: orientation straightening, :func:`shortcut_path`, straightening again, each
+    looking at the clock between checks, so the smoothing ends by ``deadline`` (the free-flying
+    paths: the bench found OMPL's full ``simplify`` costing up to 10 times the search).
 
-    ``thorough`` (a path the PR2 must carry): OMPL's full ``simplify`` until nothing improves,
-    before and after the orientation straightening, still ending by ``deadline``. The smoother
-    path passes the arm planner's IK check more often, which saves whole attempts (bookshelf:
-    0.95 of the paths verified against 0.8, two thirds of the CPU time).
+    ``thorough`` (a path the PR2 must carry): OMPL's full ``simplify`` until nothing improves
+    (``rope``: kept for callers, OMPL's defaults are used), before and after the orientation
+    straightening, still ending by ``deadline``. The smoother path passes the arm planner's IK
+    check more often, which saves whole attempts (bookshelf: 0.95 of the paths verified against
+    0.8, two thirds of the CPU time).
     """
     _, geometric, _ = _ompl()
-    simplifier = geometric.PathSimplifier(si)
     if thorough:
-        straighten_rotation(si, path)
+        simplifier = geometric.PathSimplifier(si)
+        straighten_rotation(si, path, deadline)
         _simplify_until(simplifier, path, deadline)
-        if straighten_rotation(si, path):
+        if straighten_rotation(si, path, deadline):
             _simplify_until(simplifier, path, deadline)
         return
-    operations = (
-        lambda: straighten_rotation(si, path) > 0,
-        lambda: simplifier.reduceVertices(path),
-        lambda: simplifier.partialShortcutPath(path),
-        lambda: simplifier.ropeShortcutPath(path, *rope),
+    straighten_rotation(si, path, deadline)
+    shortcut_path(si, path, deadline)
+    straighten_rotation(si, path, deadline)
+
+
+def _until_solved(setup, seconds: float):
+    """Stop at the first exact solution or after ``seconds``."""
+    base, _, _ = _ompl()
+    return base.plannerOrTerminationCondition(
+        base.timedPlannerTerminationCondition(max(seconds, 1e-3)),
+        base.exactSolnPlannerTerminationCondition(setup.getProblemDefinition()),
     )
-    for _ in range(SMOOTHING_ROUNDS):
-        changed = False
-        for operation in operations:
-            if time.perf_counter() >= deadline:
-                return
-            changed = bool(operation()) or changed
-        if not changed:
-            return
-    straighten_rotation(si, path)
 
 
 def plan_transfer(
@@ -296,6 +319,8 @@ def plan_transfer(
     deadline: float | None = None,
     rope: tuple[float, float] = (1.0, 0.1),
     thorough: bool = False,
+    smooth_s: float = math.inf,
+    relaxed: tuple[ValidityFn, float] | None = None,
 ) -> TransferResult:
     """Plan a free path of the part from ``start`` to ``goal`` (4x4) with OMPL.
 
@@ -322,28 +347,35 @@ def plan_transfer(
         Step and tolerance of the rope shortcut (see :func:`smooth_path`).
     thorough : bool
         Smooth until nothing improves (a path the PR2 must carry, see :func:`smooth_path`).
+    smooth_s : float
+        Most seconds the smoothing may take after the search (still ending by ``deadline``).
+    relaxed : (callable, float), optional
+        ``(valid, after_s)``: when the search has no path after ``after_s`` seconds, the same
+        search (its trees: every state and motion valid for ``valid`` already) goes on with the
+        looser ``valid`` (a smaller margin) for the rest of ``time_budget_s``;
+        ``result.relaxed`` says so. The smoothing then uses the looser check too.
     """
     deadline = time.perf_counter() + float(time_budget_s) if deadline is None else deadline
-    base, _, _ = _ompl()
     seed_ompl(seed)  # before anything allocates an RNG
     space = make_space(*bounds, rotation_weight=1.0 if radius_m is None else 2.0 * radius_m)
     checker = CountingChecker(valid)
     setup = _setup(space, checker, start, goal, planner, fraction)
-    pdef = setup.getProblemDefinition()
-    ptc = base.plannerOrTerminationCondition(
-        base.timedPlannerTerminationCondition(max(float(time_budget_s), 1e-3)),
-        base.exactSolnPlannerTerminationCondition(pdef),
-    )
     began = time.perf_counter()
-    status = setup.solve(ptc)
+    first_s = float(time_budget_s) if relaxed is None else min(relaxed[1], float(time_budget_s))
+    status = setup.solve(_until_solved(setup, first_s))
+    relax = relaxed is not None and not setup.haveExactSolutionPath()
+    if relax:  # the same trees grow on with the looser check
+        checker.valid = relaxed[0]
+        status = setup.solve(_until_solved(setup, float(time_budget_s) - (time.perf_counter() - began)))
     result = TransferResult(solved=bool(setup.haveExactSolutionPath()), status=status.asString())
+    result.relaxed = relax
     result.solve_s = time.perf_counter() - began
     if result.solved:
         path = setup.getSolutionPath()
         result.raw = _path_poses(path)
         began = time.perf_counter()
         if smooth:
-            smooth_path(setup.getSpaceInformation(), path, deadline, rope, thorough)
+            smooth_path(setup.getSpaceInformation(), path, min(deadline, began + smooth_s), rope, thorough)
         result.simplify_s = time.perf_counter() - began
         result.smoothed = _path_poses(path)
     result.checks = checker.calls

@@ -247,8 +247,9 @@ def _why_not(run: Run, events) -> str:
     repeated = [e for e in events if (e.kind, e.part) in run.seen]
     if repeated:
         return f"{repeated[0].kind} of {repeated[0].part} again after recovering from it"
-    if sum(report.timings_s.values()) > settings.run_time_limit_s:  # planning and simulation so far
-        return f"the run's time limit of {settings.run_time_limit_s:.0f} s is spent"
+    limit = settings.run_time_limit_s if settings.time_limit_s is None else settings.time_limit_s
+    if sum(report.timings_s.values()) > limit:  # planning and simulation so far (--time-limit)
+        return f"the run's time limit of {limit:.0f} s is spent"
     if report.base_plan is not None and report.base_plan.moves:
         return "recovering a plan that drives the base is not supported"
     return ""
