@@ -305,7 +305,7 @@ def test_aliases_that_share_a_list_still_load(world_copy):
 
 @pytest.fixture
 def msl_copy(tmp_path):
-    """three_blocks written as an MSL folder (Robot<k>, InitialState<k>, ... Obst)."""
+    """three_blocks written as an MSL folder (Robot<k>, one InitialState of 6 numbers a body, ... Obst)."""
     from conftest import WORLDS
 
     from pr2_assembly.model.msl_format import write_folder
@@ -317,11 +317,15 @@ def msl_copy(tmp_path):
     ("file", "text", "expected"),
     [
         (
-            "InitialState0",
-            "6 1e308 0 0.6 0 0 0\n",
-            r"^InitialState0: vector: 1e\+308 is beyond the limit of 1e\+06",
+            "InitialState",
+            "18 1e308 0 0.6 0 0 0 0.6 -0.3 0.6 0 0 0 0.5 0.3 0.6 0 0 0\n",
+            r"^InitialState: vector: 1e\+308 is beyond the limit of 1e\+06",
         ),
-        ("GoalState1", "6 0.5 0 0.7 0 100 0\n", r"^GoalState1: vector: angle 100 rad is beyond"),
+        (
+            "GoalState",
+            "18 0.5 0 0.7 0 0 0 0.6 -0.3 0.7 0 100 0 0.5 0.3 0.7 0 0 0\n",
+            r"^GoalState: vector: angle 100 rad is beyond",
+        ),
         ("Robot2", "(1e30,0,0) (0,0.05,0) (0,0,0.05)\n", r"^Robot2: triangles vertex: 1e\+30 is beyond"),
         (
             "Obst",
@@ -340,7 +344,7 @@ def test_a_hostile_msl_file_is_refused_in_one_line(msl_copy, file, text, expecte
 
 def test_an_msl_folder_far_out_in_its_own_units_still_loads(msl_copy):
     """MSL has no unit: 5,000 units away is allowed (the limit is 1e6), unlike 5 km in task.yaml."""
-    for name in ("InitialState0", "GoalState0"):
+    for name in ("InitialState", "GoalState"):  # body 0's x, after the count
         values = (msl_copy / name).read_text().split()
         values[1] = str(float(values[1]) + 5000.0)
         (msl_copy / name).write_text(" ".join(values) + "\n")
