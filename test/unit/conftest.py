@@ -4,6 +4,7 @@ near-singular arm configuration."""
 from __future__ import annotations
 
 import shutil
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,23 @@ FIXED_BASE_WORLD_NAMES = [n for n in WORLD_NAMES if n not in MOBILE_WORLD_NAMES]
 # -0.1) from which a 1 cm tool step along NEAR_SINGULAR_STEP needs a 0.36 rad joint step.
 NEAR_SINGULAR_Q = np.array([-0.785, 0.563, -0.022, -0.622, 2.111, -0.157, -2.166])
 NEAR_SINGULAR_STEP = 0.01 * np.array([0.5579, -0.4187, -0.7166])
+
+
+def default_sigint() -> None:
+    """``preexec_fn`` of a child that is sent SIGINT: SIGINT back to its default, so the child's
+    Python raises KeyboardInterrupt. A suite started with SIGINT ignored (under nohup, or with
+    ``&`` from a script) passes the ignore on to every child, and ``restore_signals`` does not
+    restore SIGINT."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.fixture
+def python_sigint():
+    """Python's own SIGINT handler (KeyboardInterrupt) during the test, as in an interactive run,
+    also when the suite was started with SIGINT ignored; the inherited handler after it."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
 
 
 @pytest.fixture

@@ -120,16 +120,18 @@ def test_bad_options_exit_2_naming_the_option(tmp_path, capsys, flag, value):
     assert code == 2 and flag in capsys.readouterr().err and not out.exists()
 
 
+@pytest.mark.usefixtures("python_sigint")
 def test_a_ctrl_c_dropped_by_a_callback_stops_the_run_at_the_next_message(tmp_path, monkeypatch):
     # Code run from C (a PyODE or FCL callback, a finalizer) prints and drops a KeyboardInterrupt
     # raised in it: the run went on and exited 0. The next progress message raises it again.
     went_on = []
 
-    def dropped_ctrl_c(task, settings, backend, progress, **_kw):
+    def dropped_ctrl_c(task, settings, backend, progress, report, **_kw):
         with contextlib.suppress(KeyboardInterrupt):  # as a C callback drops it
             signal.raise_signal(signal.SIGINT)  # the handler raises KeyboardInterrupt here
         progress("[1/3] block_a: executed")
         went_on.append(True)
+        return report
 
     monkeypatch.setattr(assemble, "assemble", dropped_ctrl_c)
     code, out = _run(tmp_path, "--no-images")
@@ -137,3 +139,11 @@ def test_a_ctrl_c_dropped_by_a_callback_stops_the_run_at_the_next_message(tmp_pa
     assert code == assemble.EXIT_INTERRUPTED and not went_on
     assert report["message"] == "interrupted" and not report["success"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # Python's again
+
+
+def test_plan_dict_of_a_run_interrupted_before_it_planned_anything():
+    from pr2_assembly.pipeline import AssemblyReport, plan_dict
+
+    empty = {"order": [], "paths": [], "motions": []}
+    assert plan_dict(AssemblyReport(task="three_blocks", seed=0)) == empty  # no task plan yet
+    assert plan_dict(None) == empty  # no report yet

@@ -13,7 +13,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, WORLDS
+from conftest import ROOT, WORLDS, default_sigint
 
 from pr2_assembly.cli import assemble as cli
 from pr2_assembly.model import load_task
@@ -166,7 +166,13 @@ def test_ctrl_c_stops_at_once_with_a_report_and_exit_130(tmp_path):
     command = [sys.executable, str(ROOT / "scripts" / "assemble"), "--task", str(WORLDS / "table"),
                "--out", str(out), "--no-images"]  # fmt: skip
     child = subprocess.Popen(
-        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True
+        command,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+        preexec_fn=default_sigint,  # a Ctrl-C, also when this suite runs with SIGINT ignored
     )
     try:
         for line in child.stdout:  # wait until the first step has been executed

@@ -73,12 +73,17 @@ def pose_list(pose: np.ndarray) -> list[float]:
 
 
 def plan_dict(report) -> dict:
-    """The plan itself: order (steps), part paths and arm trajectories."""
-    steps = report.task_plan.steps if report.task_plan else ()
+    """The plan itself: order (steps), part paths and arm trajectories.
+
+    Whatever was planned before the run stopped: a run interrupted before it planned anything
+    (no report yet, or no task plan) has an empty plan.
+    """
+    task_plan = getattr(report, "task_plan", None)
+    steps = task_plan.steps if task_plan else ()
     out = {"order": [_step(s) for s in steps], "paths": [], "motions": []}
-    if report.object_plan is not None:
+    if getattr(report, "object_plan", None) is not None:
         out["paths"] = [_path(p) for p in report.object_plan.paths]
-    if report.arm_plan is not None:
+    if getattr(report, "arm_plan", None) is not None:
         out["motions"] = [_motion(m) for m in report.arm_plan.motions]
     if getattr(report, "base_plan", None) is not None:
         out["base_moves"] = [_base_move(m) for m in report.base_plan.moves]
