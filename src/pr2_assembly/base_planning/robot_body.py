@@ -19,6 +19,7 @@ import numpy as np
 
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.frames import ARMS
+from pr2_assembly.model.interrupts import c_callback_call
 from pr2_assembly.robot import base, robot_model
 from pr2_assembly.robot.arm_collision import arm_links, link_shapes
 from pr2_assembly.robot.base import torso_in_footprint
@@ -116,13 +117,13 @@ class RobotBody:
     def collides(self, world: CollisionWorld) -> bool:
         """True when the body touches a body of ``world``."""
         data = fcl.CollisionData(fcl.CollisionRequest(), fcl.CollisionResult())
-        world.manager.collide(self.manager, data, fcl.defaultCollisionCallback)
+        c_callback_call(world.manager.collide, self.manager, data, fcl.defaultCollisionCallback)
         return bool(data.result.is_collision)
 
     def clearance(self, world: CollisionWorld) -> float:
         """Smallest distance (m) from the body to ``world`` (0 or less when touching)."""
         data = fcl.DistanceData()
-        world.manager.distance(self.manager, data, fcl.defaultDistanceCallback)
+        c_callback_call(world.manager.distance, self.manager, data, fcl.defaultDistanceCallback)
         return float(data.result.min_distance)
 
 

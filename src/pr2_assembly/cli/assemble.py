@@ -16,6 +16,7 @@ import argparse
 import contextlib
 import logging
 import math
+import os
 import signal
 import sys
 import threading
@@ -248,3 +249,19 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:  # before the output folder was taken: nothing to report
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+
+
+def command() -> None:
+    """The ``assemble`` command (scripts/assemble): :func:`main`, then exit with its code.
+
+    After a Ctrl-C the report is written and the user wants the prompt back: the process ends
+    without the interpreter's teardown, which frees every mesh, BVH and cache one by one (0.4 s
+    for the table, more for a large task).
+    """
+    code = main()
+    if code == EXIT_INTERRUPTED:
+        logging.shutdown()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    raise SystemExit(code)

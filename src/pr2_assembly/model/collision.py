@@ -17,6 +17,7 @@ import numpy as np
 import trimesh
 
 from pr2_assembly.model.contact_depth import MAX_CONTACTS, deepest_pair, world_triangles
+from pr2_assembly.model.interrupts import c_callback_call
 from pr2_assembly.model.shapes import Piece, decompose
 
 
@@ -127,7 +128,7 @@ class CollisionWorld:
     def collides(self, query: CollisionBody) -> bool:
         """True when ``query`` (at its current pose) touches any body of the world."""
         data = fcl.CollisionData(fcl.CollisionRequest(), fcl.CollisionResult())
-        self._world_manager().collide(query.manager, data, fcl.defaultCollisionCallback)
+        c_callback_call(self._world_manager().collide, query.manager, data, fcl.defaultCollisionCallback)
         return bool(data.result.is_collision)
 
     def colliding_with(self, query: CollisionBody, ignore: Iterable[str] = ()) -> list[str]:
@@ -146,7 +147,7 @@ class CollisionWorld:
         """
         request = fcl.CollisionRequest(num_max_contacts=MAX_CONTACTS, enable_contact=True)
         data = fcl.CollisionData(request, fcl.CollisionResult())
-        self._world_manager().collide(query.manager, data, fcl.defaultCollisionCallback)
+        c_callback_call(self._world_manager().collide, query.manager, data, fcl.defaultCollisionCallback)
         mine = {id(g): i for i, g in enumerate(query.geometries)}
         depths: dict[str, float] = {}
         pairs: dict[tuple, tuple] = {}  # triangle piece pairs: measured together, one batch a pair

@@ -36,6 +36,7 @@ import trimesh
 
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.frames import ARMS
+from pr2_assembly.model.interrupts import c_callback_call
 from pr2_assembly.robot import link_meshes, robot_model
 from pr2_assembly.robot.kinematic_tree import origin_matrix
 from pr2_assembly.robot.kinematics import ArmKinematics
@@ -197,7 +198,7 @@ def _manager(objects) -> fcl.DynamicAABBTreeCollisionManager:
 def _contacts(manager_a, manager_b) -> list[tuple[object, object]]:
     request = fcl.CollisionRequest(num_max_contacts=MAX_CONTACTS, enable_contact=True)
     data = fcl.CollisionData(request, fcl.CollisionResult())
-    manager_a.collide(manager_b, data, fcl.defaultCollisionCallback)
+    c_callback_call(manager_a.collide, manager_b, data, fcl.defaultCollisionCallback)
     return [(c.o1, c.o2) for c in data.result.contacts]
 
 

@@ -22,6 +22,8 @@ from pr2_assembly.model import Grasp
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.geometry import invert
+from pr2_assembly.model.interrupts import c_callback_call
+from pr2_assembly.model.ordering import quantised
 from pr2_assembly.robot import ArmKinematics
 from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
 from pr2_assembly.robot.base import planar_pose, torso_in_footprint
@@ -66,7 +68,7 @@ class Obstruction:
         other.registerObjects(objects)
         other.setup()
         data = fcl.CollisionData()
-        self.manager.collide(other, data, fcl.defaultCollisionCallback)
+        c_callback_call(self.manager.collide, other, data, fcl.defaultCollisionCallback)
         return bool(data.result.is_collision)
 
 
@@ -173,7 +175,7 @@ class StationReach(ReachModel):
             (self.upper[1] - y, (x, self.upper[1] + STATION_STANDOFF_M), -np.pi / 2),
         ]
         found = []
-        for distance, (bx, by), yaw in sorted(edges, key=lambda e: e[0]):
+        for distance, (bx, by), yaw in sorted(edges, key=lambda e: quantised(e[0])):
             if distance > STATION_EDGE_REACH_M:
                 continue
             along = np.array([-np.sin(yaw), np.cos(yaw)])
