@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 import trimesh
-import yaml
 from conftest import WORLDS
+from world_meaning import assert_same_world
 
 from pr2_assembly.model import load_task
 from pr2_assembly.scenes import KIT, KIT_BASE, KIT_DENSITY, KIT_SCENE, KIT_SEED, make_task
@@ -43,7 +43,5 @@ def test_make_task_reproduces_each_kit_world(model, tmp_path):
     out = tmp_path / f"kit_{model}"
     scene = WORLDS / KIT_SCENE.get(model, "table")
     task, _ = make_task(committed, out, scene=scene, base=KIT_BASE.get(model), seed=KIT_SEED)
-    assert yaml.safe_load((out / "task.yaml").read_text()) == yaml.safe_load(
-        (folder / "task.yaml").read_text()
-    )
+    assert_same_world(out, folder, with_name=True)  # by meaning: another CPU's float noise passes
     assert {p.name for p in load_task(folder).parts} == {p.name for p in task.parts}

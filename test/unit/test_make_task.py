@@ -7,6 +7,7 @@ import pytest
 import trimesh
 import yaml
 from conftest import WORLDS
+from world_meaning import assert_same_world, read_world, world_differences
 
 from pr2_assembly.cli.make_task import main as make_task_cli
 from pr2_assembly.model import load_task
@@ -88,13 +89,8 @@ def test_same_seed_same_task_other_seed_other_layout(side_table, tmp_path):
     make_task(root / "assembled", tmp_path / "again", seed=3)
     make_task(root / "assembled", tmp_path / "other", seed=4)
 
-    def data(folder):
-        loaded = yaml.safe_load((folder / "task.yaml").read_text())
-        return {k: v for k, v in loaded.items() if k != "name"}  # the name is the folder's
-
-    first = data(root / "task")
-    assert data(tmp_path / "again") == first
-    assert data(tmp_path / "other")["parts"] != first["parts"]
+    assert_same_world(tmp_path / "again", root / "task")  # the name is the folder's
+    assert world_differences(read_world(tmp_path / "other"), read_world(root / "task"))
 
 
 def test_yaml_source_with_a_dowel_through_a_solid_panel_lists_the_overlap(tmp_path):

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import trimesh
 from conftest import WORLD_NAMES, WORLDS
+from world_meaning import assert_same_world
 
 from pr2_assembly.cli import validate_task
 from pr2_assembly.model import load_task, msl_format
@@ -32,11 +33,9 @@ def test_every_world_loads_and_is_physically_sane(name):
 
 def test_committed_worlds_match_their_builders(tmp_path):
     for name, builder in BUILDERS.items():
-        fresh = load_task(builder().write(tmp_path / name))
-        committed = load_task(WORLDS / name)
-        assert [p.name for p in fresh.parts] == [p.name for p in committed.parts]
-        for a, b in zip(fresh.parts, committed.parts):
-            assert np.allclose(a.initial, b.initial, atol=1e-6) and np.allclose(a.goal, b.goal, atol=1e-6)
+        fresh = builder().write(tmp_path / name)
+        assert_same_world(fresh, WORLDS / name, with_name=True)  # by meaning (world_meaning.py)
+        for a, b in zip(load_task(fresh).parts, load_task(WORLDS / name).parts):
             assert np.allclose(a.mesh.bounds, b.mesh.bounds, atol=1e-6)
 
 
