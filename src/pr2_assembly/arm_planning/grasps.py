@@ -24,6 +24,7 @@ from pr2_assembly.arm_planning.grasp_load import one_arm_can_hold, pair_can_hold
 from pr2_assembly.model import Grasp, Part
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.geometry import invert
+from pr2_assembly.model.ordering import quantised
 from pr2_assembly.robot.gripper import APPROACH_CLEARANCE_M, open_width, ray_hits
 
 _LOG = logging.getLogger(__name__)
@@ -69,7 +70,7 @@ def _first_hit(mesh, origin, direction):
     distances, index = ray_hits(np.asarray(mesh.triangles), origin, direction)
     if len(distances) == 0:
         return None
-    order = np.argsort(distances)
+    order = np.lexsort((index, np.rint(distances / 1e-9)))  # a ray through an edge: the lower face
     distances, index = distances[order], index[order]
     k = 0
     while k + 2 < len(distances) and distances[k + 1] - distances[k] < SEAM_GAP_M:
@@ -145,7 +146,7 @@ def _mesh_object(mesh) -> fcl.CollisionObject:
 
 def _approaches(closing: np.ndarray, count: int) -> np.ndarray:
     """``count`` unit approach directions perpendicular to ``closing`` (M, 3)."""
-    helper = np.eye(3)[int(np.argmin(np.abs(closing)))]
+    helper = np.eye(3)[int(np.argmin(quantised(np.abs(closing))))]  # the first of tied axes
     u = np.cross(closing, helper)
     u /= np.linalg.norm(u)
     w = np.cross(closing, u)
@@ -225,9 +226,9 @@ def _rank(found, mesh, up, part_object, max_grasps: int) -> tuple[Grasp, ...]:
     singles slid :data:`PAIR_HALF_SPAN_M` either way along their edge (:func:`_pair_poses`)."""
     com = np.asarray(mesh.center_mass)
 
-    def score(item):
+    def score(item) -> int:  # a symmetric part's mirror grasps tie: kept in the order found
         pose, _ = item
-        return -(pose[:3, 0] @ -up) + 2.0 * np.linalg.norm(pose[:3, 3] - com)
+        return quantised(-(pose[:3, 0] @ -up) + 2.0 * np.linalg.norm(pose[:3, 3] - com))
 
     chosen, grasps = [], []
 
@@ -259,7 +260,8 @@ def _pair_poses(found, singles: list[Grasp], count: int) -> list:
         for sign in (1.0, -1.0):
             offsets = [(p[:3, 3] - base[:3, 3]) @ base[:3, :3] for p, _w in same]
             errors = [abs(d[2] - sign * PAIR_HALF_SPAN_M) + 2.0 * np.abs(d[:2]).sum() for d in offsets]
-            if errors and min(errors) < DISTINCT_M:
+            errors = [quantised(e) for e in errors]  # equal errors: the first found
+            if errors and min(errors) < quantised(DISTINCT_M):
                 picked.append(same[int(np.argmin(errors))])
     return picked[:count]
 
@@ -297,7 +299,7 @@ class Candidate:
 
 
 def _preferred_sides(task, part_pose: np.ndarray) -> tuple[str, str]:
-    y = (invert(task.robot.base_pose) @ part_pose)[1, 3]
+    y = quantised((invert(task.robot.base_pose) @ part_pose)[1, 3])  # a part on the middle: left first
     return ("right", "left") if y < 0 else ("left", "right")
 
 
@@ -340,10 +342,10 @@ def _auto_pairs(grasps, part_pose: np.ndarray) -> list[Candidate]:
     for a in grasps:
         for b in grasps:
             ta, tb = part_pose @ a.tool_in_part, part_pose @ b.tool_in_part
-            if a is b or a.arm == "left" or b.arm == "right" or ta[1, 3] >= tb[1, 3]:
+            if a is b or a.arm == "left" or b.arm == "right" or quantised(ta[1, 3]) >= quantised(tb[1, 3]):
                 continue
-            span = float(np.linalg.norm(ta[:3, 3] - tb[:3, 3]))
-            if span >= 0.15:
+            span = quantised(np.linalg.norm(ta[:3, 3] - tb[:3, 3]))
+            if span >= quantised(0.15):
                 pairs.append((ta[:3, 0] @ tb[:3, 0] < 0.9, -span, Candidate({"right": a, "left": b})))
     pairs.sort(key=lambda item: item[:2])
     return [c for *_key, c in pairs[:MAX_AUTO_PAIRS]]

@@ -20,6 +20,7 @@ import numpy as np
 from pr2_assembly.arm_planning import one_arm_can_hold, pair_can_hold, propose_grasps
 from pr2_assembly.model import Grasp, Part
 from pr2_assembly.model.frames import ARMS
+from pr2_assembly.model.ordering import banded, quantised
 from pr2_assembly.scenes.carry_sweep import carry_poses
 
 MAX_GRASPS = 10  # single grasps tried at each pose, best ranked first
@@ -95,8 +96,8 @@ def pair_grasps(part: Part, pick: np.ndarray, goal, torso_inv: np.ndarray) -> li
             if pair is None:
                 continue
             middle = (pair[0].tool_in_part[:3, 3] + pair[1].tool_in_part[:3, 3]) / 2
-            scored.append((i + j, float(np.linalg.norm(middle - com)), pair))
-    scored.sort(key=lambda item: (round(item[1] / BALANCE_STEP_M), item[0]))
+            scored.append((banded(np.linalg.norm(middle - com), BALANCE_STEP_M), i + j, i, pair))
+    scored.sort(key=lambda item: item[:3])
     pairs = []
     for *_key, pair in scored:
         if _held(part, pair, rotations):
@@ -128,7 +129,7 @@ def _right_left(a: Grasp, b: Grasp, ends, torso_inv: np.ndarray) -> tuple[Grasp,
     span = float(np.linalg.norm(a.tool_in_part[:3, 3] - b.tool_in_part[:3, 3]))
     if not PAIR_SPAN_M[0] <= span <= PAIR_SPAN_M[1]:
         return None
-    y = [(torso_inv @ pose @ g.tool_in_part)[1, 3] for pose in ends for g in (a, b)]
+    y = [quantised((torso_inv @ pose @ g.tool_in_part)[1, 3]) for pose in ends for g in (a, b)]
     a_right = [ya < yb for ya, yb in zip(y[0::2], y[1::2])]
     if all(a_right):
         return a, b
@@ -141,9 +142,9 @@ def _ranked(part: Part, pose: np.ndarray) -> list[Grasp]:
     down = pose[:3, :3].T @ np.array([0.0, 0.0, -1.0])
     com = np.asarray(part.mesh.convex_hull.center_mass)
 
-    def score(grasp: Grasp) -> float:
+    def score(grasp: Grasp) -> int:  # ties keep the proposals' (canonical) order
         tool = grasp.tool_in_part
-        return -(tool[:3, 0] @ down) + 2.0 * float(np.linalg.norm(tool[:3, 3] - com))
+        return quantised(-(tool[:3, 0] @ down) + 2.0 * float(np.linalg.norm(tool[:3, 3] - com)))
 
     return sorted(all_proposals(part), key=score)
 

@@ -22,6 +22,7 @@ import trimesh
 from pr2_assembly.model import Part
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.geometry import rotation_angle
+from pr2_assembly.model.ordering import banded, quantised
 from pr2_assembly.model.shapes import decompose
 from pr2_assembly.scenes.carry_sweep import hold_sweep
 from pr2_assembly.scenes.grasp_holds import pair_holds, single_holds
@@ -129,11 +130,8 @@ def stable_rotations(part: Part) -> list[tuple[np.ndarray, float]]:
     down do not crowd out the dowel on its end.
     """
     hull = trimesh.convex.convex_hull(support_points(part.mesh))
-    transforms, probabilities = trimesh.poses.compute_stable_poses(hull)
     poses = []
-    for transform, probability in zip(transforms, probabilities):
-        rest = np.eye(4)
-        rest[:3, :3] = transform[:3, :3]
+    for rest, probability in _canonical_stable_poses(hull):
         extents = np.ptp(hull.vertices @ rest[:3, :3].T, axis=0)
         look = (round(extents[2], 3), round(extents[0] * extents[1], 6))
         poses.append((rest, float(probability), look, rest[2, :3]))  # row 2: world up in the part frame
@@ -148,6 +146,32 @@ def stable_rotations(part: Part) -> list[tuple[np.ndarray, float]]:
     return [poses[i][:2] for i in order[:MAX_STABLE_POSES]]
 
 
+def _canonical_stable_poses(hull: trimesh.Trimesh) -> list[tuple[np.ndarray, float]]:
+    """trimesh's stable poses as :func:`_level_rotation` of their up direction, most likely
+    first, equally likely ones (a box's opposite faces, whose probabilities differ in the last
+    bits from one CPU to another) by their rotation."""
+    transforms, probabilities = trimesh.poses.compute_stable_poses(hull)
+    poses = [(_level_rotation(t[2, :3]), float(p)) for t, p in zip(transforms, probabilities)]
+    return sorted(poses, key=lambda p: (-quantised(p[1], 1e-6), quantised(p[0][:3, :3], 1e-6)))
+
+
+def _level_rotation(up: np.ndarray) -> np.ndarray:
+    """The rotation (4x4) that turns part-frame direction ``up`` to world up, with the part axis
+    most nearly level (the first of equals) along world x.
+
+    trimesh's own stable transforms turn a part about the vertical by whatever its analysis of
+    the resting face gives: for a leg on its square end, a degenerate choice that swung by 17 or
+    88 degrees when the vertices moved by 1e-14 m. The layout tries its own yaws from this one.
+    """
+    up = np.asarray(up, dtype=float) / np.linalg.norm(up)
+    axis = np.eye(3)[int(np.argmin(quantised(np.abs(up))))]
+    x = axis - (axis @ up) * up
+    x /= np.linalg.norm(x)
+    rest = np.eye(4)
+    rest[:3, :3] = np.vstack([x, np.cross(up, x), up])  # rows: the world axes in the part frame
+    return rest
+
+
 def _flip_of(pose, other) -> bool:
     return pose[2] == other[2] and float(pose[3] @ other[3]) < -0.99
 
@@ -159,7 +183,8 @@ def candidate_positions(surface: Surface, rng: np.random.Generator, toward_y: fl
     xs = np.arange(surface.lower[0] + EDGE_MARGIN_M, surface.upper[0] - EDGE_MARGIN_M, GRID_M)
     ys = np.arange(surface.lower[1] + EDGE_MARGIN_M, surface.upper[1] - EDGE_MARGIN_M, GRID_M)
     ys = rng.permutation(ys)
-    ys = ys[np.argsort(np.round(np.abs(ys - toward_y), 1), kind="stable")]  # 10 cm bands
+    bands = [banded(abs(y - toward_y), 0.1) for y in ys]  # 10 cm bands
+    ys = ys[np.argsort(bands, kind="stable")]
     return np.concatenate([np.column_stack([np.full(ys.size, x), ys]) for x in xs])
 
 
@@ -192,10 +217,10 @@ def _options(part: Part, goal: np.ndarray, surface: Surface, at_goal: Obstructio
             pose = on_surface(part.mesh, rotation("z", yaw) @ rest, surface, (0.0, 0.0))
             holds = reach.working(goal, holds_of(pose), at_goal)
             if holds:
-                holds.sort(key=lambda hold: -_downward(hold, pose, goal))
+                holds.sort(key=lambda hold: -quantised(_downward(hold, pose, goal)))
                 lo, hi, _ = footprint(part.mesh, pose)
-                quality = round(_downward(holds[0], pose, goal), 1)
-                options.append((quality, probability, (pose, lo, hi, holds, probability)))
+                quality = banded(_downward(holds[0], pose, goal), 0.1)
+                options.append((quality, quantised(probability, 1e-6), (pose, lo, hi, holds, probability)))
     options.sort(key=lambda item: (-item[0], -item[1]))
     return [option for _, _, option in options]
 
@@ -244,7 +269,7 @@ def _tiers(options, goal: np.ndarray) -> list[list]:
     for option in options:
         pose, _, _, holds, _ = option
         turn = rotation_angle(pose[:3, :3], goal[:3, :3])
-        key = (-round(_downward(holds[0], pose, goal), 1), round(turn / TURN_TIER_RAD))
+        key = (-banded(_downward(holds[0], pose, goal), 0.1), banded(turn, TURN_TIER_RAD))
         tiers.setdefault(key, []).append(option)
     return [tiers[key] for key in sorted(tiers)]
 

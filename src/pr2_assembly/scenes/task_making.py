@@ -21,6 +21,7 @@ import numpy as np
 
 from pr2_assembly.model import Part, Task, load_task, resolve_task_folder
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
+from pr2_assembly.model.ordering import quantised
 from pr2_assembly.model.solids import solid_volume
 from pr2_assembly.model.task import DEFAULT_DENSITY
 from pr2_assembly.robot.gripper import torso_pose
@@ -84,7 +85,7 @@ def work_surface(scene: Task) -> tuple[Surface, list]:
             tops.append(((hi[0] - lo[0]) * (hi[1] - lo[1]), obstacle.name, hi[2], lo[:2], hi[:2]))
     if not tops:
         raise AssemblyError(f"scene {scene.root}: no work surface (an obstacle with a top at 0.2..1.2 m)")
-    _, name, z, lower, upper = max(tops, key=lambda t: t[0])
+    _, name, z, lower, upper = max(tops, key=lambda t: quantised(t[0]))  # the first of equals
     kept = [o for o in scene.obstacles if o.mesh.copy().apply_transform(o.pose).bounds[1][2] <= z + 1e-9]
     return Surface(name, float(z), np.asarray(lower), np.asarray(upper)), kept
 
@@ -105,7 +106,7 @@ def choose_base(sources, contacts, base: str | None, tolerance: float) -> str:
             raise AssemblyError(f"--base: no part {base!r} in the model (parts: {', '.join(names)})")
         return base
     count = {n: sum(n in c.parts for c in contacts) for n in names}
-    volume = {s.name: s.mesh.convex_hull.volume for s in sources}
+    volume = {s.name: quantised(s.mesh.convex_hull.volume) for s in sources}  # equal legs tie
     bottom = [n for n in names if any(_at_bottom(sources, n, turn, tolerance) for turn in _TURNS)]
     return max(bottom or names, key=lambda n: (count[n], volume[n]))
 
@@ -210,7 +211,7 @@ def _assembly_positions(sources, turned, surface: Surface, middle) -> list[tuple
     corners = [footprint(s.mesh, origin[s.name]) for s in sources]
     half = (np.max([c[1] for c in corners], axis=0) - np.min([c[0] for c in corners], axis=0)) / 2
     xs = np.arange(surface.lower[0] + half[0], surface.upper[0] - half[0], ASSEMBLY_STEP_M)
-    xs = sorted(xs, key=lambda x: abs(x - middle[0]))
+    xs = sorted(xs, key=lambda x: quantised(abs(x - middle[0])))  # a tie: the nearer first
     found = []
     for x in xs:
         for y in (middle[1] + dy for dy in ASSEMBLY_OFFSETS_Y):
@@ -232,7 +233,8 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
     layout.taken.append((lo, hi))
     layout.resting.append((design_parts[base].mesh, goals[base]))
     placed = {}
-    for name in sorted((n for n in design_parts if n != base), key=lambda n: -_area(design_parts[n])):
+    moving = [n for n in design_parts if n != base]
+    for name in sorted(moving, key=lambda n: -quantised(_area(design_parts[n]))):  # equal: in order
         part = design_parts[name]
         at_goal = goal_obstruction(kept, design_parts, goals, name, DEFAULT_TOLERANCE_M)
         options = pick_options(part, goals[name], surface, at_goal, reach)

@@ -17,6 +17,7 @@ import numpy as np
 import yaml
 
 from pr2_assembly.model.geometry import xyzrpy_from_pose
+from pr2_assembly.model.ordering import clean
 
 MAX_GRASPS_WRITTEN = 4
 MAX_PAIRS_WRITTEN = 3
@@ -28,7 +29,8 @@ def pose_list(pose: np.ndarray) -> list[float]:
     with warnings.catch_warnings():  # gimbal lock is exact here (a part on its side), not an error
         warnings.simplefilter("ignore", UserWarning)
         values = xyzrpy_from_pose(pose)
-    return [round(float(v), 9) for v in values]
+    angles = [math.pi if clean(a) == clean(-math.pi) else a for a in values[3:]]  # one sign for pi
+    return [clean(v) for v in [*values[:3], *angles]]
 
 
 def grasp_entries(holds) -> tuple[list[dict], list[list[str]]]:
@@ -51,7 +53,12 @@ def grasp_entries(holds) -> tuple[list[dict], list[list[str]]]:
         arm = "any" if len(arms[key]) == 2 else next(iter(arms[key]))
         names[key] = f"g{len(entries)}"
         entries.append(
-            {"name": names[key], "arm": arm, "pose": pose_list(grasp.tool_in_part), "width": grasp.width}
+            {
+                "name": names[key],
+                "arm": arm,
+                "pose": pose_list(grasp.tool_in_part),
+                "width": clean(grasp.width),
+            }
         )
     return entries, [[names[id(g)] for _, g in h.grasps] for h in pairs]
 

@@ -29,6 +29,7 @@ from functools import partial
 import numpy as np
 
 from pr2_assembly.model.errors import ErrorCode, RequestError
+from pr2_assembly.model.ordering import quantised
 from pr2_assembly.model.plan_types import STAGE_BUILD, STAGE_PREPARE, Step, TaskPlan
 from pr2_assembly.task_planning import free_flying
 from pr2_assembly.task_planning.disassembly import (
@@ -82,7 +83,8 @@ def heuristic_order(model: AssemblyModel) -> tuple[list[str], set]:
     corners = {p.name: lowest_corner(p) for p in model.task.parts}
     order = []
     for group_inner in (False, True):
-        names = sorted((n for n in corners if (n in inner) == group_inner), key=lambda n: corners[n][2])
+        group = [n for n in corners if (n in inner) == group_inner]
+        names = sorted(group, key=lambda n: (quantised(corners[n][2]), n))  # equal heights: by name
         while names:
             level = [n for n in names if corners[n][2] <= corners[names[0]][2] + EQUAL_HEIGHT_M]
             far = {n: round(float(np.linalg.norm(corners[n][:2] - base)), 3) for n in level}
@@ -248,7 +250,7 @@ def _prepare(state: _State, park: dict) -> list[Step]:
         raise PrepareError(f"{', '.join(sorted(park))} must be parked but the task has no parking lot")
     steps, remaining = [], set(park)
     while remaining:
-        for name in sorted(remaining, key=lambda n: (-state.boxes(n).bounds()[0][2], n)):
+        for name in sorted(remaining, key=lambda n: (-quantised(state.boxes(n).bounds()[0][2]), n)):
             depart = None if state.resting_on(name) else state.depart(name)[0]
             if depart is not None:
                 break
