@@ -211,7 +211,7 @@ def _assembly_positions(sources, turned, surface: Surface, middle) -> list[tuple
     corners = [footprint(s.mesh, origin[s.name]) for s in sources]
     half = (np.max([c[1] for c in corners], axis=0) - np.min([c[0] for c in corners], axis=0)) / 2
     xs = np.arange(surface.lower[0] + half[0], surface.upper[0] - half[0], ASSEMBLY_STEP_M)
-    xs = sorted(xs, key=lambda x: quantised(abs(x - middle[0])))  # a tie: the nearer first
+    xs = sorted(xs, key=lambda x: quantised(abs(x - middle[0])))  # equally near: the lower x first
     found = []
     for x in xs:
         for y in (middle[1] + dy for dy in ASSEMBLY_OFFSETS_Y):
