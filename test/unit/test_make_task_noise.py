@@ -1,16 +1,16 @@
 """make_task's choices do not hang on float noise: the quantised sort keys, and a kit model whose
-every vertex is moved by up to 1e-14 m (another CPU's rounding, far below what matters) giving the
-same world."""
+every vertex is moved by up to 1e-14 m (another CPU's rounding, far below what matters) giving its
+committed world."""
 
 from __future__ import annotations
 
 import numpy as np
-import yaml
+import trimesh
 from conftest import WORLDS
 from world_meaning import assert_same_world
 
 from pr2_assembly.model.ordering import banded, clean, quantised
-from pr2_assembly.scenes import KIT, KIT_BASE, KIT_DENSITY, KIT_SCENE, KIT_SEED, make_task
+from pr2_assembly.scenes import KIT_BASE, KIT_SCENE, KIT_SEED, make_task
 from pr2_assembly.scenes.task_writer import pose_list
 
 NOISE_M = 1e-14
@@ -40,29 +40,24 @@ def test_written_numbers_have_no_negative_zero_and_one_sign_for_pi():
         assert pose_list(pose)[3] == round(np.pi, 9)
 
 
-def _write_source(parts: dict, folder, densities: dict, noise: float):
-    """A model.yaml source with one OBJ (full double precision) a part, every vertex moved by a
-    seeded random offset of up to ``noise`` (m)."""
+def _noisy_copy(assembled, folder, noise: float):
+    """The assembled model's meshes as OBJ files (full double precision) in ``folder``, every
+    vertex moved by a seeded random offset of up to ``noise`` (m)."""
     folder.mkdir(parents=True)
     rng = np.random.default_rng(7)
-    entries = []
-    for name, mesh in parts.items():
+    for path in sorted(assembled.glob("*.stl")):
+        mesh = trimesh.load(path)
         vertices = mesh.vertices + rng.uniform(-noise, noise, mesh.vertices.shape)
         lines = [f"v {float(x)!r} {float(y)!r} {float(z)!r}" for x, y, z in vertices]
         lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in mesh.faces]
-        (folder / f"{name}.obj").write_text("\n".join(lines) + "\n")
-        entry = {"name": name, "mesh": f"{name}.obj", "pose": [0.0] * 6}
-        if name in densities:
-            entry["density"] = densities[name]
-        entries.append(entry)
-    (folder / "model.yaml").write_text(yaml.safe_dump({"parts": entries}, sort_keys=False))
-    return folder / "model.yaml"
+        (folder / f"{path.stem}.obj").write_text("\n".join(lines) + "\n")
+    return folder
 
 
-def test_a_kit_model_moved_by_float_noise_gives_the_same_world(tmp_path):
+def test_a_kit_model_moved_by_float_noise_gives_its_committed_world(tmp_path):
     model = "side_table"  # four equal legs standing on square ends, mirror grasps (both failed)
+    committed = WORLDS / f"kit_{model}"
+    source = _noisy_copy(committed / "assembled", tmp_path / "assembled", NOISE_M)
     scene, base = WORLDS / KIT_SCENE.get(model, "table"), KIT_BASE.get(model)
-    for name, noise in (("exact", 0.0), ("noisy", NOISE_M)):
-        source = _write_source(KIT[model](), tmp_path / f"{name}_source", KIT_DENSITY.get(model, {}), noise)
-        make_task(source, tmp_path / name, scene=scene, base=base, seed=KIT_SEED)
-    assert_same_world(tmp_path / "noisy", tmp_path / "exact")
+    make_task(source, tmp_path / committed.name, scene=scene, base=base, seed=KIT_SEED)
+    assert_same_world(tmp_path / committed.name, committed, with_name=True)
