@@ -13,6 +13,7 @@ an MSL folder) stops after object planning: plan.json holds its paths.
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
 import logging
 import math
@@ -255,12 +256,13 @@ def command() -> None:
     """The ``assemble`` command (scripts/assemble): :func:`main`, then exit with its code.
 
     After a Ctrl-C the report is written and the user wants the prompt back: the process ends
+    after its exit handlers (logging, multiprocessing's semaphores of the image workers) but
     without the interpreter's teardown, which frees every mesh, BVH and cache one by one (0.4 s
     for the table, more for a large task).
     """
     code = main()
     if code == EXIT_INTERRUPTED:
-        logging.shutdown()
+        atexit._run_exitfuncs()
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(code)
