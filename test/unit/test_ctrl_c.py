@@ -14,6 +14,7 @@ import fcl
 import pytest
 from conftest import ROOT, WORLDS, default_sigint
 
+from pr2_assembly.cli import assemble as cli
 from pr2_assembly.model.interrupts import c_callback_call
 
 
@@ -149,3 +150,31 @@ def test_a_run_started_with_sigint_ignored_keeps_ignoring_it(tmp_path):
     finally:
         child.kill()
     assert code == 0 and json.loads((out / "report.json").read_text())["success"]
+
+
+@pytest.mark.usefixtures("python_sigint")
+def test_a_ctrl_c_that_numba_turned_into_a_system_error_is_a_ctrl_c(tmp_path, monkeypatch, capsys):
+    # A Ctrl-C while a numba-compiled IK query ran Python code (unpickling a constant) came out
+    # as "SystemError: CPUDispatcher(...) returned a result with an exception set" and exit 1.
+    def numba_dropped_it(*_args, **_kwargs):
+        try:
+            signal.raise_signal(signal.SIGINT)
+        except KeyboardInterrupt as ctrl_c:
+            raise SystemError(
+                "CPUDispatcher(<function query>) returned a result with an exception set"
+            ) from ctrl_c
+
+    monkeypatch.setattr(cli, "assemble", numba_dropped_it)
+    out = tmp_path / "out"
+    code = cli.main(["--task", str(WORLDS / "three_blocks"), "--out", str(out), "--no-images"])
+    assert code == cli.EXIT_INTERRUPTED and capsys.readouterr().err.startswith("interrupted: wrote")
+    assert json.loads((out / "report.json").read_text())["message"] == "interrupted"
+
+
+def test_other_system_errors_are_not_taken_for_a_ctrl_c(tmp_path, monkeypatch):
+    def broken(*_args, **_kwargs):
+        raise SystemError("a bug")
+
+    monkeypatch.setattr(cli, "assemble", broken)
+    with pytest.raises(SystemError, match="a bug"):
+        cli.main(["--task", str(WORLDS / "three_blocks"), "--out", str(tmp_path / "out"), "--no-images"])

@@ -204,6 +204,23 @@ def run(args) -> int:
                 return _assemble(args, task, settings, folder, report, say)
         except KeyboardInterrupt:
             return _interrupted(folder, report)
+        except SystemError as error:
+            if not _from_ctrl_c(error):
+                raise
+            return _interrupted(folder, report)
+
+
+def _from_ctrl_c(error: BaseException) -> bool:
+    """True for an error a Ctrl-C caused: numba's dispatcher turns a KeyboardInterrupt raised
+    while its compiled code runs Python (unpickling a constant) into ``SystemError: CPUDispatcher
+    (...) returned a result with an exception set``, raised from the KeyboardInterrupt."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return True
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return False
 
 
 def _assemble(args, task, settings: Settings, folder: OutputFolder, report: AssemblyReport, say) -> int:
