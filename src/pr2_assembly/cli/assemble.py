@@ -13,9 +13,11 @@ an MSL folder) stops after object planning: plan.json holds its paths.
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
 import logging
 import math
+import os
 import signal
 import sys
 import threading
@@ -235,6 +237,23 @@ def run(args) -> int:
                 return _assemble(args, task, settings, folder, report, say)
         except KeyboardInterrupt:
             return _interrupted(folder, report)
+        except SystemError as error:
+            if not _from_ctrl_c(error):
+                raise
+            return _interrupted(folder, report)
+
+
+def _from_ctrl_c(error: BaseException) -> bool:
+    """True for an error a Ctrl-C caused: numba's dispatcher turns a KeyboardInterrupt raised
+    while its compiled code runs Python (unpickling a constant) into ``SystemError: CPUDispatcher
+    (...) returned a result with an exception set``, raised from the KeyboardInterrupt."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return True
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return False
 
 
 def _assemble(args, task, settings: Settings, folder: OutputFolder, report: AssemblyReport, say) -> int:
@@ -290,3 +309,20 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:  # before the output folder was taken: nothing to report
         print("interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+
+
+def command() -> None:
+    """The ``assemble`` command (scripts/assemble): :func:`main`, then exit with its code.
+
+    After a Ctrl-C the report is written and the user wants the prompt back: the process ends
+    after its exit handlers (logging, multiprocessing's semaphores of the image workers) but
+    without the interpreter's teardown, which frees every mesh, BVH and cache one by one (0.4 s
+    for the table, more for a large task).
+    """
+    code = main()
+    if code == EXIT_INTERRUPTED:
+        atexit._run_exitfuncs()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    raise SystemExit(code)
