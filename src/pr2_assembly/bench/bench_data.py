@@ -5,6 +5,9 @@ to the runs behind it and redrawn without re-running anything. Files written her
 
 * ``all.json``: ``{"runs": [{world, seed, method, planner, success, task_s, object_s, arm_s,
   sim_s, ...}]}`` (``bench all``, one entry a pipeline run);
+* ``all.db``, ``kit.db`` (and ``all-<worlds>.db``): the same runs in OMPL's benchmark database
+  (:mod:`ompl_db`); :func:`load` prefers it to the JSON for the runs, so that tables and plots
+  are drawn from the database;
 * ``object.json``: ``{"plans": [{world, planner, seed, parts, success, planning_time_s}]}``
   (``bench object``, one entry a whole-world object plan);
 * ``ik_times.json`` and ``ik_times_wall.json``: ``{solver: [ms, ...]}``, solvers ``closed_form``
@@ -47,6 +50,13 @@ def save(name: str, data: dict, folder: Path = DATA_DIR) -> Path:
 
 
 def load(name: str, folder: Path = DATA_DIR) -> dict | None:
-    """The data of ``<folder>/<name>.json``, or None when that bench has not saved any."""
+    """The data of ``<folder>/<name>.json``, or None when that bench has not saved any; its
+    ``runs`` come from ``<name>.db`` when that OMPL database exists."""
     path = Path(folder) / f"{name}.json"
-    return json.loads(path.read_text()) if path.is_file() else None
+    data = json.loads(path.read_text()) if path.is_file() else None
+    database = path.with_suffix(".db")
+    if data is not None and database.is_file():
+        from pr2_assembly.bench import ompl_db
+
+        data["runs"] = ompl_db.load_runs(database)
+    return data

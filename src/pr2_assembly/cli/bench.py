@@ -100,11 +100,21 @@ def _run_msl(args):
     return bench_msl.run(seeds=range(args.msl_seeds), time_budget_s=args.msl_budget)
 
 
+def _options(args):
+    """Where the runs of a sweep go (``--workers``, ``--scheduler``, ``--out``)."""
+    from pr2_assembly.bench import sweep
+
+    command = "rosrun pr2_assembly bench " + " ".join(args.argv)
+    out_dir = Path(args.out) if args.out else None
+    return sweep.Options(args.workers, args.scheduler, out_dir, DATA, command, _machine())
+
+
 def _run_all(args):
     from pr2_assembly.bench import bench_all
 
     names = args.worlds.split(",") if args.worlds else None
-    return bench_all.run(WORLDS, seeds=range(args.seeds), compare_seeds=args.compare_seeds, names=names)
+    seeds = range(args.seeds)
+    return bench_all.run(WORLDS, seeds, args.compare_seeds, names=names, options=_options(args))
 
 
 def _run_plots(args):
@@ -133,7 +143,8 @@ def _run_kit(args):
     """The furniture kit alone (``kit_*`` worlds, main configuration): a row a model."""
     from pr2_assembly.bench import bench_all
 
-    return bench_all.run(WORLDS, seeds=range(args.seeds), compare_seeds=0, prefix="kit_", label="kit")
+    options = _options(args)
+    return bench_all.run(WORLDS, range(args.seeds), 0, prefix="kit_", label="kit", options=options)
 
 
 BENCHES = {
@@ -161,12 +172,20 @@ def parser() -> argparse.ArgumentParser:
         "--compare-seeds", type=int, default=5, help="seeds per world of the comparison configurations (all)"
     )
     parser.add_argument("--no-write", action="store_true", help="do not update bench/RESULTS.md")
+    parser.add_argument(
+        "--workers", type=int, default=None, help="parallel worker processes (default: one a core)"
+    )
+    parser.add_argument(
+        "--scheduler", default="", help="Dask scheduler, e.g. tcp://HOST:8786 (runs go to its workers)"
+    )
+    parser.add_argument("--out", default="", help="output folder of the runs (default out/bench/<data>)")
     return parser
 
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parser().parse_args(argv)
+    args.argv = argv
     started, load_before = time.perf_counter(), os.getloadavg()[0]
     rows, last_line = BENCHES[args.which](args)
     elapsed = time.perf_counter() - started

@@ -1,0 +1,185 @@
+"""Bench runs in OMPL's benchmark format: log files, and the SQLite database Planner Arena reads.
+
+:func:`write_logs` writes one OMPL benchmark log a (world, method + planner): the experiment is
+the world, the one planner configuration is ``<method>_<planner>`` and every run of a seed is a
+row with the run's stages as properties (``time`` = the pipeline's total seconds and
+``solved`` = success, the two columns Planner Arena ranks by; then the stage times, path length,
+validity checks, retries, errors, ...: :data:`PROPERTIES`). :func:`build_database` converts the
+logs with the OMPL wheel's own ``ompl_benchmark_statistics.py``, and :func:`load_runs` reads the
+runs back as the dicts the benches produced, so RESULTS.md's tables are drawn from the database.
+
+The log format is the one ``ompl::tools::Benchmark::saveResultsToStream`` writes and
+``ompl/_benchmark_statistics.py:readBenchmarkLog`` parses: values of a run are ``"; "``
+separated, ``nan``/``inf``/empty become NULL.
+"""
+
+from __future__ import annotations
+
+import datetime
+import math
+import os
+import platform
+import re
+import sqlite3
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+VERSION = "0.1.0"  # package.xml's version: Planner Arena shows "pr2_assembly 0.1.0"
+
+# (database column, SQL type, key of a bench run dict); "time" and "solved" come first (OMPL's).
+PROPERTIES = (
+    ("time", "REAL", "total_s"),
+    ("solved", "BOOLEAN", "success"),
+    ("seed", "INTEGER", "seed"),
+    ("task_time", "REAL", "task_s"),
+    ("base_time", "REAL", "base_s"),
+    ("object_time", "REAL", "object_s"),
+    ("arm_time", "REAL", "arm_s"),
+    ("sim_time", "REAL", "sim_s"),
+    ("cpu_time", "REAL", "cpu_s"),
+    ("length", "REAL", "length_m"),
+    ("checks", "INTEGER", "checks"),
+    ("retries", "INTEGER", "retries"),
+    ("error_code", "INTEGER", "error_code"),
+    ("max_position_error", "REAL", "max_err_m"),
+    ("max_orientation_error", "REAL", "max_err_rad"),
+    ("base_moves", "INTEGER", "base_moves"),
+    ("min_clearance", "REAL", "min_clearance_m"),
+    ("message", "VARCHAR(512)", "message"),
+    ("host", "VARCHAR(256)", "host"),
+    ("plan_sha256", "VARCHAR(64)", "plan_sha256"),
+)
+STAGES = ("task", "base", "object", "arm", "sim")
+
+
+def _value(value, sql_type: str) -> str:
+    """One run value as the log writes it (booleans 0/1; text without the "; " separator)."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "nan" if sql_type == "REAL" else ""
+    if sql_type == "BOOLEAN":
+        return str(int(bool(value)))
+    if sql_type.startswith("VARCHAR"):
+        return re.sub(r"[;\r\n]+", ",", str(value)).strip()
+    return repr(float(value)) if sql_type == "REAL" else str(int(value))
+
+
+def total_s(run: dict) -> float:
+    """The pipeline's total seconds of a run: the sum of its stage times."""
+    return sum(run.get(f"{stage}_s") or 0.0 for stage in STAGES)
+
+
+def _run_line(run: dict) -> str:
+    values = {**run, "total_s": total_s(run)}
+    return "".join(_value(values.get(key), sql) + "; " for _, sql, key in PROPERTIES)
+
+
+def _log_text(world: str, config: tuple[str, str], runs: list[dict], setup: dict) -> str:
+    method, planner = config
+    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M:%S")
+    lines = [
+        f"pr2_assembly version {VERSION}",
+        f"Experiment {world}",
+        "2 experiment properties",
+        f"sweep VARCHAR(128) = {setup.get('sweep', '')}",
+        f"seeds_per_world INTEGER = {len(runs)}",
+        f"Running on {platform.node() or 'localhost'}",
+        f"Starting at {stamp}",
+        "<<<|",
+        f"task folder {world}; pipeline: task, base, object, arm planning, then simulation",
+        f"method {method}; planner {planner}; {setup.get('command', '')}",
+        "|>>>",
+        "<<<|",
+        setup.get("machine", platform.processor()),
+        "|>>>",
+        f"{min((r['seed'] for r in runs), default=0)} is the random seed",
+        f"{setup.get('time_limit_s', 0.0)} seconds per run",
+        "0 MB per run",
+        f"{len(runs)} runs per planner",
+        f"{sum(total_s(r) for r in runs)} seconds spent to collect the data",
+        "0 enum types",
+        "1 planners",
+        f"{method}_{planner}",
+        "2 common properties",
+        f"method = {method}",
+        f"planner = {planner}",
+        f"{len(PROPERTIES)} properties for each run",
+        *(f"{name} {sql}" for name, sql, _ in PROPERTIES),
+        f"{len(runs)} runs",
+        *(_run_line(r) for r in sorted(runs, key=lambda r: r["seed"])),
+        ".",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def write_logs(runs: list[dict], folder: Path, setup: dict) -> list[Path]:
+    """One OMPL benchmark log per (world, method, planner) of ``runs`` into ``folder``.
+
+    ``setup``: ``sweep`` (its name), ``command``, ``machine`` and ``time_limit_s`` (per run).
+    """
+    groups = defaultdict(list)
+    for run in runs:
+        groups[run["world"], run["method"], run["planner"]].append(run)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for (world, method, planner), mine in sorted(groups.items()):
+        path = folder / f"{world}.{method}_{planner}.log"
+        path.write_text(_log_text(world, (method, planner), mine, setup))
+        paths.append(path)
+    return paths
+
+
+def converter() -> list[str]:
+    """The command of the OMPL wheel's ``ompl_benchmark_statistics.py`` under this Python."""
+    return [sys.executable, "-m", "ompl.ompl_benchmark_statistics"]
+
+
+def build_database(logs: list[Path], database: Path) -> Path:
+    """Convert ``logs`` with OMPL's own script into ``database`` (replaced atomically)."""
+    database = Path(database)
+    database.parent.mkdir(parents=True, exist_ok=True)
+    temp = database.with_name(f".{database.name}.{os.getpid()}.tmp")
+    temp.unlink(missing_ok=True)
+    try:
+        done = subprocess.run(
+            [*converter(), "-d", str(temp), *map(str, logs)], capture_output=True, text=True, check=False
+        )
+        if done.returncode != 0:
+            last = (done.stderr.strip().splitlines() or ["no output"])[-1]
+            raise RuntimeError(f"ompl_benchmark_statistics failed on {len(logs)} logs: {last}")
+        temp.chmod(0o644)
+        os.replace(temp, database)
+    finally:
+        temp.unlink(missing_ok=True)
+    return database
+
+
+_QUERY = """SELECT experiments.name AS world, plannerConfigs.name AS config, runs.*
+FROM runs JOIN experiments ON runs.experimentid = experiments.id
+JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id ORDER BY runs.id"""
+
+
+def load_runs(database: Path) -> list[dict]:
+    """The runs of ``database`` as bench run dicts (``world, seed, method, planner, success,
+    task_s, ...``, NULL numbers as NaN, NULL text as "")."""
+    with sqlite3.connect(f"file:{database}?mode=ro", uri=True) as connection:
+        connection.row_factory = sqlite3.Row
+        rows = connection.execute(_QUERY).fetchall()
+    return [_run_dict(dict(row)) for row in rows]
+
+
+def _run_dict(row: dict) -> dict:
+    method, planner = row["config"].split("_", 1)
+    run = {"world": row["world"], "method": method, "planner": planner}
+    for name, sql, key in PROPERTIES:
+        value = row.get(name)
+        if sql == "BOOLEAN":
+            value = bool(value)
+        elif sql.startswith("VARCHAR"):
+            value = "" if value is None else str(value)
+        elif value is None:
+            value = math.nan if sql == "REAL" else 0
+        run[key] = value
+    return run

@@ -1,0 +1,181 @@
+"""Run a bench's runs in parallel: local worker processes, or a Dask distributed cluster.
+
+:func:`run_sweep` maps one picklable function over a list of jobs and returns the results in
+job order, whichever process or machine ran them, under one tqdm progress bar for the whole
+sweep. ``workers=1`` runs the jobs one after the other in this process (the serial reference).
+
+Isolation of a run:
+
+* every run gets its own ROS master port in ``ROS_MASTER_URI`` (``ROS_PORT_BASE`` + its index),
+  so a run that starts or asks a ROS graph never meets another run's master (the benches run
+  the pipeline in process today, so no run starts one);
+* the caches shared between processes are safe: the CoACD decompositions
+  (``~/.cache/pr2_assembly/coacd``) are content-addressed and written atomically, numba's
+  machine code (``__pycache__``) is written atomically by numba, the other caches live in memory;
+* output folders are the caller's (one a run: :mod:`bench_all`).
+
+On a cluster a run's task folder travels with the job as a :class:`TaskBundle` (the folder's
+files, tar.gz), unpacked once per worker machine into a content-addressed folder, so workers
+need ``pr2_assembly`` installed but no copy of the worlds.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import sys
+import tarfile
+import tempfile
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+from pr2_assembly.bench.bench_data import DATA_DIR
+
+ROS_PORT_BASE = 11411  # above roscore's default 11311, which a user's own graph may hold
+
+
+@dataclass(frozen=True)
+class TaskBundle:
+    """A task folder's files (tar.gz ``data``) and their SHA-256 ``digest``, to ship with a job."""
+
+    name: str
+    digest: str
+    data: bytes
+
+
+def bundle(folder: Path) -> TaskBundle:
+    """Pack ``folder`` (a task folder) into a :class:`TaskBundle`; the digest ignores file times."""
+    folder = Path(folder)
+    files = sorted(p for p in folder.rglob("*") if p.is_file())
+    digest = hashlib.sha256()
+    buffer = io.BytesIO()
+    with tarfile.open(fileobj=buffer, mode="w:gz") as tar:
+        for path in files:
+            relative = path.relative_to(folder).as_posix()
+            digest.update(relative.encode() + b"\0" + path.read_bytes())
+            tar.add(path, arcname=relative)
+    return TaskBundle(folder.name, digest.hexdigest()[:16], buffer.getvalue())
+
+
+def unpack(task: TaskBundle, root: Path | None = None) -> Path:
+    """The folder of ``task`` on this machine, unpacked once (atomically: first writer wins)."""
+    root = Path(root or Path(tempfile.gettempdir()) / "pr2_assembly-tasks")
+    target = root / task.digest / task.name
+    if target.is_dir():
+        return target
+    target.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{task.name}.", dir=target.parent))
+    with tarfile.open(fileobj=io.BytesIO(task.data), mode="r:gz") as tar:
+        tar.extractall(staging, members=_safe_members(tar))
+    try:
+        staging.rename(target)
+    except OSError:  # another worker unpacked the same digest first: identical content
+        _remove_tree(staging)
+    return target
+
+
+def _safe_members(tar: tarfile.TarFile) -> list[tarfile.TarInfo]:
+    """The bundle's regular files and folders; a path leaving the folder is refused (this
+    Python's tarfile predates ``filter="data"``)."""
+    members = []
+    for member in tar.getmembers():
+        parts = Path(member.name).parts
+        if Path(member.name).is_absolute() or ".." in parts or not (member.isfile() or member.isdir()):
+            raise ValueError(f"task bundle: refusing member {member.name!r}")
+        members.append(member)
+    return members
+
+
+def _remove_tree(folder: Path) -> None:
+    import shutil
+
+    shutil.rmtree(folder, ignore_errors=True)
+
+
+def isolated_call(fn: Callable, job, index: int):
+    """``fn(job)`` with this run's own ROS master port (see the module docstring)."""
+    os.environ["ROS_MASTER_URI"] = f"http://localhost:{ROS_PORT_BASE + index}"
+    return fn(job)
+
+
+@dataclass(frozen=True)
+class Options:
+    """How and where a bench sweep runs: ``workers`` local processes (None: one a core) or a
+    Dask ``scheduler`` (an address or a ``distributed.Client``); ``out_dir`` for the runs'
+    output folders (None: ``out/bench/<data>``), ``data_dir`` for the saved data; ``command``
+    and ``machine`` describe the sweep in its OMPL logs."""
+
+    workers: int | None = None
+    scheduler: object = ""
+    out_dir: Path | None = None
+    data_dir: Path = DATA_DIR
+    command: str = ""
+    machine: str = ""
+
+    def engine(self) -> dict:
+        """The keyword arguments of :func:`run_sweep` that choose where the runs go."""
+        return {"workers": self.workers, "scheduler": self.scheduler}
+
+
+def default_workers() -> int:
+    """Worker processes when ``--workers`` is not given: the cores of this machine."""
+    return os.cpu_count() or 1
+
+
+def run_sweep(
+    fn: Callable,
+    jobs: Sequence,
+    *,
+    workers: int | None = None,
+    scheduler: str = "",
+    desc: str = "bench",
+    describe: Callable = str,
+) -> list:
+    """``[fn(job) for job in jobs]``, run on ``workers`` local processes or on ``scheduler``.
+
+    ``scheduler`` is a Dask scheduler address (``tcp://HOST:8786``) or a
+    ``distributed.Client``; ``describe(job)`` names a finished job on the progress bar.
+    """
+    with tqdm(total=len(jobs), desc=desc, unit="run", file=sys.stderr) as bar:
+
+        def done(k: int, result):
+            results[k] = result
+            bar.set_postfix_str(describe(jobs[k]))
+            bar.update()
+
+        results: list = [None] * len(jobs)
+        if scheduler:
+            _run_dask(fn, jobs, scheduler, done)
+        elif (workers or default_workers()) <= 1:
+            for k, job in enumerate(jobs):
+                done(k, isolated_call(fn, job, k))
+        else:
+            _run_local(fn, jobs, workers or default_workers(), done)
+    return results
+
+
+def _run_local(fn: Callable, jobs: Sequence, workers: int, done: Callable) -> None:
+    with ProcessPoolExecutor(max_workers=min(workers, max(len(jobs), 1))) as pool:
+        futures = {pool.submit(isolated_call, fn, job, k): k for k, job in enumerate(jobs)}
+        for future in as_completed(futures):
+            done(futures[future], future.result())
+
+
+def _run_dask(fn: Callable, jobs: Sequence, scheduler, done: Callable) -> None:
+    from distributed import Client, as_completed
+
+    client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+    try:
+        # pure=False: two jobs with equal arguments are still two runs
+        futures = [client.submit(isolated_call, fn, job, k, pure=False) for k, job in enumerate(jobs)]
+        index = {future.key: k for k, future in enumerate(futures)}
+        for future in as_completed(futures):
+            done(index[future.key], future.result())
+    finally:
+        if client is not scheduler:
+            client.close()
