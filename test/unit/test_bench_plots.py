@@ -60,3 +60,6 @@ def test_the_bench_command_line_parses_every_bench_and_its_options():
         assert bench.parser().parse_args([which]).which == which
     args = bench.parser().parse_args(["all", "--seeds", "3", "--compare-seeds", "1", "--worlds", "table"])
     assert (args.seeds, args.compare_seeds, args.worlds) == (3, 1, "table")
+    args = bench.parser().parse_args(["kit", "--workers", "2", "--scheduler", "tcp://node:8786", "--out", "o"])
+    assert (args.workers, args.scheduler, args.out) == (2, "tcp://node:8786", "o")
+    assert bench.parser().parse_args(["all"]).workers is None  # None: one worker a core

@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import io
 import os
+import shutil
 import sys
 import tarfile
 import tempfile
@@ -70,12 +71,15 @@ def unpack(task: TaskBundle, root: Path | None = None) -> Path:
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{task.name}.", dir=target.parent))
-    with tarfile.open(fileobj=io.BytesIO(task.data), mode="r:gz") as tar:
-        tar.extractall(staging, members=_safe_members(tar))
     try:
+        with tarfile.open(fileobj=io.BytesIO(task.data), mode="r:gz") as tar:
+            tar.extractall(staging, members=_safe_members(tar))
         staging.rename(target)
     except OSError:  # another worker unpacked the same digest first: identical content
-        _remove_tree(staging)
+        if not target.is_dir():
+            raise
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
     return target
 
 
@@ -91,16 +95,18 @@ def _safe_members(tar: tarfile.TarFile) -> list[tarfile.TarInfo]:
     return members
 
 
-def _remove_tree(folder: Path) -> None:
-    import shutil
-
-    shutil.rmtree(folder, ignore_errors=True)
-
-
 def isolated_call(fn: Callable, job, index: int):
-    """``fn(job)`` with this run's own ROS master port (see the module docstring)."""
+    """``fn(job)`` with this run's own ROS master port (see the module docstring); the
+    process's own ``ROS_MASTER_URI`` is back afterwards (a serial sweep runs in the caller's)."""
+    before = os.environ.get("ROS_MASTER_URI")
     os.environ["ROS_MASTER_URI"] = f"http://localhost:{ROS_PORT_BASE + index}"
-    return fn(job)
+    try:
+        return fn(job)
+    finally:
+        if before is None:
+            os.environ.pop("ROS_MASTER_URI", None)
+        else:
+            os.environ["ROS_MASTER_URI"] = before
 
 
 @dataclass(frozen=True)

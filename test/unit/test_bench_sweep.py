@@ -1,0 +1,100 @@
+"""Parallel and distributed bench sweeps give the serial sweep's plans, gathered in one database.
+
+A tiny ``bench all`` (two worlds x one seed, main configuration) runs serially, on two local
+worker processes and on a two-worker Dask ``LocalCluster``; every run's plan.json must hash the
+same, and the OMPL database of each sweep must hold its runs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sqlite3
+import tarfile
+
+import pytest
+
+from pr2_assembly.bench import bench_all, ompl_db, sweep
+from pr2_assembly.model import PACKAGE_ROOT
+
+WORLDS = PACKAGE_ROOT / "worlds"
+NAMES = ["three_blocks", "stacked_blocks"]
+DATA = "all-stacked_blocks-three_blocks"
+
+
+def _sweep(folder, **engine) -> dict:
+    options = sweep.Options(out_dir=folder / "out", data_dir=folder, **engine)
+    rows, line = bench_all.run(WORLDS, range(1), 0, names=NAMES, options=options)
+    plans = {
+        str(p.relative_to(folder / "out")): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in (folder / "out").rglob("plan.json")
+    }
+    success = {(r["world"], r["success"]) for r in rows}
+    return {"plans": plans, "success": success, "line": line, "db": folder / f"{DATA}.db"}
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    return _sweep(tmp_path_factory.mktemp("serial"), workers=1)
+
+
+def test_serial_sweep_writes_a_plan_a_run_and_its_database(serial):
+    assert sorted(serial["plans"]) == [f"{w}/verified_RRTConnect/seed_0/plan.json" for w in sorted(NAMES)]
+    assert serial["success"] == {("stacked_blocks", "1/1"), ("three_blocks", "1/1")}
+    with sqlite3.connect(serial["db"]) as db:
+        rows = db.execute(
+            "SELECT experiments.name, plannerConfigs.name, runs.solved, runs.plan_sha256 FROM runs"
+            " JOIN experiments ON runs.experimentid = experiments.id"
+            " JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id"
+        ).fetchall()
+    hashes = {f"{w}/verified_RRTConnect/seed_0/plan.json": h for w, _, _, h in rows}
+    assert hashes == serial["plans"]
+    assert {(w, c, s) for w, c, s, _ in rows} == {(w, "verified_RRTConnect", 1) for w in NAMES}
+
+
+def test_two_worker_processes_plan_what_the_serial_sweep_plans(serial, tmp_path):
+    parallel = _sweep(tmp_path, workers=2)
+    assert parallel["plans"] == serial["plans"]
+    assert parallel["success"] == serial["success"]
+
+
+def test_a_two_worker_dask_cluster_gathers_the_same_runs(serial, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, dashboard_address=None, processes=True
+    ) as cluster:
+        gathered = _sweep(tmp_path, scheduler=cluster.scheduler_address)
+    assert gathered["plans"] == serial["plans"]
+    assert gathered["success"] == serial["success"]
+    runs = ompl_db.load_runs(gathered["db"])
+    assert len(runs) == len(NAMES)
+    # ran in the cluster's worker processes, from the task folders shipped with the jobs
+    assert all(not r["host"].endswith(f":{os.getpid()}") for r in runs)
+
+
+def test_a_task_bundle_unpacks_to_the_same_files(tmp_path):
+    task = sweep.bundle(WORLDS / "three_blocks")
+    folder = sweep.unpack(task, tmp_path)
+    assert sweep.unpack(task, tmp_path) == folder  # unpacked once per machine
+    source = sorted(p.relative_to(WORLDS / "three_blocks") for p in (WORLDS / "three_blocks").rglob("*"))
+    assert sorted(p.relative_to(folder) for p in folder.rglob("*")) == source
+    assert (folder / "task.yaml").read_bytes() == (WORLDS / "three_blocks" / "task.yaml").read_bytes()
+    assert sweep.bundle(folder).digest == task.digest
+
+
+def test_a_bundle_leaving_its_folder_is_refused(tmp_path):
+    (tmp_path / "evil").write_text("x")
+    archive = tmp_path / "evil.tar.gz"
+    with tarfile.open(archive, "w:gz") as tar:
+        tar.add(tmp_path / "evil", arcname="../evil")
+    task = sweep.TaskBundle("evil", "0" * 16, archive.read_bytes())
+    with pytest.raises(ValueError, match=r"refusing member '\.\./evil'"):
+        sweep.unpack(task, tmp_path / "root")
+    assert not [p for p in (tmp_path / "root").rglob("*") if p.is_file()]  # nothing left behind
+
+
+def test_each_run_gets_its_own_ros_master_port(monkeypatch):
+    monkeypatch.setenv("ROS_MASTER_URI", "http://localhost:11311")
+    ports = [sweep.isolated_call(lambda _: os.environ["ROS_MASTER_URI"], None, k) for k in range(3)]
+    assert ports == [f"http://localhost:{sweep.ROS_PORT_BASE + k}" for k in range(3)]
+    assert os.environ["ROS_MASTER_URI"] == "http://localhost:11311"  # the caller's is back
