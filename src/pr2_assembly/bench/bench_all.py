@@ -75,7 +75,7 @@ def run_one(job: tuple) -> dict:
 
 def save_plan(run: dict, out_dir: Path) -> dict:
     """Write the run's plan to its own folder; the run without the plan, with its SHA-256."""
-    from pr2_assembly.pipeline.report_io import write_json_atomic
+    from pr2_assembly.pipeline import write_json_atomic
 
     run = dict(run)
     folder = Path(out_dir) / run["world"] / f"{run['method']}_{run['planner']}" / f"seed_{run['seed']}"
