@@ -98,3 +98,18 @@ def test_each_run_gets_its_own_ros_master_port(monkeypatch):
     ports = [sweep.isolated_call(lambda _: os.environ["ROS_MASTER_URI"], None, k) for k in range(3)]
     assert ports == [f"http://localhost:{sweep.ROS_PORT_BASE + k}" for k in range(3)]
     assert os.environ["ROS_MASTER_URI"] == "http://localhost:11311"  # the caller's is back
+
+
+def test_the_object_bench_on_two_workers_plans_the_serial_paths(tmp_path):
+    from pr2_assembly.bench import bench_object
+
+    (tmp_path / "worlds").mkdir()
+    (tmp_path / "worlds" / "three_blocks").symlink_to(WORLDS / "three_blocks")
+    lengths = {}
+    for workers in (1, 2):
+        options = sweep.Options(workers=workers, out_dir=tmp_path / "out", data_dir=tmp_path / str(workers))
+        bench_object.run(tmp_path / "worlds", range(2), ("RRTConnect",), options=options)
+        runs = ompl_db.load_runs(tmp_path / str(workers) / "object.db", bench_object.OMPL_PROPERTIES)
+        lengths[workers] = sorted((r["seed"], r["success"], round(r["length_m"], 9)) for r in runs)
+    assert lengths[1] == lengths[2] and [s for s, _, _ in lengths[1]] == [0, 1]
+    assert all(ok for _, ok, _ in lengths[1])

@@ -86,8 +86,7 @@ def save_plan(run: dict, out_dir: Path) -> dict:
 
 def _describe(job: tuple) -> str:
     folder, seed, method, planner = job
-    name = folder.name if isinstance(folder, sweep.TaskBundle) else Path(folder).name
-    return f"{name} seed {seed} {method}/{planner}"
+    return f"{sweep.folder_name(folder)} seed {seed} {method}/{planner}"
 
 
 def _summarise(runs: list[dict], world: str, method: str, planner: str) -> dict:

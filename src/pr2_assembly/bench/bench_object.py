@@ -12,16 +12,15 @@ from __future__ import annotations
 
 import logging
 import statistics
-import sys
 from collections.abc import Sequence
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from pr2_assembly import object_planning
-from pr2_assembly.bench import bench_data
-from pr2_assembly.model import Task, load_task
+from pr2_assembly.bench import bench_data, ompl_db, sweep
+from pr2_assembly.model import PACKAGE_ROOT, Task, load_task
 from pr2_assembly.model.geometry import transform_points
 from pr2_assembly.model.plan_types import STAGE_BUILD, STAGE_PREPARE, Step
 
@@ -157,39 +156,84 @@ def summary_line(rows: Sequence[dict], planner: str = "RRTConnect") -> str:
     )
 
 
+OMPL_PROPERTIES = (  # (database column, SQL type, key of a raw plan): "time" and "solved" first
+    ("time", "REAL", "planning_time_s"),
+    ("solved", "BOOLEAN", "success"),
+    ("seed", "INTEGER", "seed"),
+    ("parts", "INTEGER", "parts"),
+    ("checks", "INTEGER", "checks"),
+    ("ompl_time", "REAL", "ompl_time_s"),
+    ("length", "REAL", "length_m"),
+    ("length_ratio", "REAL", "length_ratio"),
+    ("error_code", "INTEGER", "error_code"),
+    ("failed_part", "VARCHAR(128)", "failed_part"),
+)
+
+
+@lru_cache(maxsize=8)
+def _world(folder: str) -> tuple[Task, tuple[Step, ...]]:
+    """A world's task and steps, once per worker process (outside the timing)."""
+    task = load_task(folder)
+    steps, source = task_steps(task)
+    _LOG.info("%s: %d steps (%s)", task.name, len(steps), source)
+    return task, tuple(steps)
+
+
+def plan_world(job: tuple):
+    """One whole-world plan: (task folder or bundle, planner, seed, budget s) -> ObjectPlan."""
+    folder, planner, seed, budget = job
+    if isinstance(folder, sweep.TaskBundle):
+        folder = sweep.unpack(folder)
+    task, steps = _world(str(folder))
+    return object_planning.plan(task, list(steps), planner=planner, time_budget_s=budget, seed=seed)
+
+
 def run(
     worlds_dir: Path,
     seeds: Sequence[int] = range(20),
     planners: Sequence[str] = DEFAULT_PLANNERS,
     time_budget_s: float = 5.0,
+    options: sweep.Options | None = None,
 ) -> tuple[list[dict], str]:
-    """Benchmark every world folder under ``worlds_dir``; returns (rows, summary line)."""
-    rows, raw = [], []
+    """Benchmark every world folder under ``worlds_dir``; returns (rows, summary line).
+
+    The plans run through :func:`sweep.run_sweep` (``options``: workers or a Dask scheduler);
+    times are wall-clock, so workers that share cores make them longer.
+    """
+    options = options or sweep.Options(workers=1)
     folders = sorted(p for p in Path(worlds_dir).iterdir() if (p / "task.yaml").is_file())
-    with tqdm(total=len(folders) * len(planners) * len(seeds), desc="bench object", file=sys.stderr) as bar:
-        for folder in folders:
-            task = load_task(folder)
-            steps, source = task_steps(task)
-            _LOG.info("%s: %d steps (%s)", task.name, len(steps), source)
-            for planner in planners:
-                plans = []
-                for s in seeds:
-                    bar.set_postfix_str(f"{task.name} seed {s} {planner}")
-                    plans.append(
-                        object_planning.plan(
-                            task, steps, planner=planner, time_budget_s=time_budget_s, seed=s
-                        )
-                    )
-                    raw.append(_raw(task.name, planner, s, len(steps), plans[-1]))
-                    bar.update()
-                rows.append(_row(task.name, planner, plans))
-                _LOG.info(format_row(rows[-1]))
-    bench_data.save("object", {"time_budget_s": time_budget_s, "plans": raw})
+    where = {f: sweep.bundle(f) if options.scheduler else str(f) for f in folders}
+    jobs = [(where[f], planner, s, time_budget_s) for f in folders for planner in planners for s in seeds]
+    plans = sweep.run_sweep(plan_world, jobs, **options.engine(), desc="bench object", describe=_describe)
+    rows, raw = [], []
+    for k, folder in enumerate(folders):
+        world, parts = load_task(folder).name, len(_world(str(folder))[1])
+        for j, planner in enumerate(planners):
+            mine = plans[(k * len(planners) + j) * len(seeds) :][: len(seeds)]
+            raw += [_raw(world, planner, s, parts, plan) for s, plan in zip(seeds, mine)]
+            rows.append(_row(world, planner, mine))
+            _LOG.info(format_row(rows[-1]))
+    bench_data.save("object", {"time_budget_s": time_budget_s, "plans": raw}, options.data_dir)
+    _to_database(raw, options, time_budget_s)
     return rows, summary_line(rows)
 
 
+def _describe(job: tuple) -> str:
+    folder, planner, seed, _ = job
+    return f"{sweep.folder_name(folder)} seed {seed} {planner}"
+
+
+def _to_database(raw: list[dict], options: sweep.Options, budget: float) -> Path:
+    """The plans as OMPL benchmark logs (``out/bench/object/ompl_logs``) -> ``object.db``."""
+    setup = {"sweep": "object", "command": options.command, "machine": options.machine}
+    setup |= {"time_limit_s": budget, "description": "whole-world object planning (every part, in order)"}
+    out_dir = options.out_dir or PACKAGE_ROOT / "out" / "bench" / "object"
+    logs = ompl_db.write_logs(raw, Path(out_dir) / "ompl_logs", setup, OMPL_PROPERTIES)
+    return ompl_db.build_database(logs, Path(options.data_dir) / "object.db")
+
+
 def _raw(world: str, planner: str, seed: int, parts: int, plan) -> dict:
-    """One whole-world plan as saved in ``bench/data/object.json``."""
+    """One whole-world plan as saved in ``bench/data/object.json`` (and ``object.db``)."""
     return {
         "world": world,
         "planner": planner,
@@ -197,6 +241,12 @@ def _raw(world: str, planner: str, seed: int, parts: int, plan) -> dict:
         "parts": parts,
         "success": plan.success,
         "planning_time_s": plan.planning_time_s,
+        "checks": plan.stats.get("validity_checks", 0),
+        "ompl_time_s": plan.stats.get("ompl_time_s", float("nan")),
+        "length_m": plan.stats.get("length_m", float("nan")),
+        "length_ratio": plan.stats.get("length_ratio", float("nan")),
+        "error_code": int(plan.error_code),
+        "failed_part": plan.failed_part or "",
     }
 
 

@@ -28,7 +28,8 @@ from pathlib import Path
 
 VERSION = "0.1.0"  # package.xml's version: Planner Arena shows "pr2_assembly 0.1.0"
 
-# (database column, SQL type, key of a bench run dict); "time" and "solved" come first (OMPL's).
+# (database column, SQL type, key of a bench run dict) of a ``bench all`` run; "time" and
+# "solved" come first (OMPL's). ``total_s`` is computed: the sum of the stage times.
 PROPERTIES = (
     ("time", "REAL", "total_s"),
     ("solved", "BOOLEAN", "success"),
@@ -70,63 +71,77 @@ def total_s(run: dict) -> float:
     return sum(run.get(f"{stage}_s") or 0.0 for stage in STAGES)
 
 
-def _run_line(run: dict) -> str:
-    values = {**run, "total_s": total_s(run)}
-    return "".join(_value(values.get(key), sql) + "; " for _, sql, key in PROPERTIES)
+def _values(run: dict) -> dict:
+    return {"total_s": total_s(run), **run}
 
 
-def _log_text(world: str, config: tuple[str, str], runs: list[dict], setup: dict) -> str:
-    method, planner = config
+def _run_line(run: dict, properties) -> str:
+    values = _values(run)
+    return "".join(_value(values.get(key), sql) + "; " for _, sql, key in properties)
+
+
+def config_name(run: dict) -> str:
+    """The planner configuration of a run: ``<method>_<planner>``, or the planner alone."""
+    return f"{run['method']}_{run['planner']}" if run.get("method") else run["planner"]
+
+
+def _log_text(world: str, runs: list[dict], setup: dict, properties) -> str:
+    config, first = config_name(runs[0]), runs[0]
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M:%S")
+    common = [f"{key} = {first[key]}" for key in ("method", "planner") if first.get(key)]
     lines = [
         f"pr2_assembly version {VERSION}",
         f"Experiment {world}",
         "2 experiment properties",
-        f"sweep VARCHAR(128) = {setup.get('sweep', '')}",
+        f"sweep VARCHAR(128) = {setup.get('sweep') or 'bench'}",
         f"seeds_per_world INTEGER = {len(runs)}",
         f"Running on {platform.node() or 'localhost'}",
         f"Starting at {stamp}",
         "<<<|",
-        f"task folder {world}; pipeline: task, base, object, arm planning, then simulation",
-        f"method {method}; planner {planner}; {setup.get('command', '')}",
+        f"task folder {world}; {setup.get('description', 'the whole pipeline, in process')}",
+        f"configuration {config}; {setup.get('command', '')}",
         "|>>>",
         "<<<|",
-        setup.get("machine", platform.processor()),
+        setup.get("machine") or platform.processor() or "unknown",
         "|>>>",
         f"{min((r['seed'] for r in runs), default=0)} is the random seed",
         f"{setup.get('time_limit_s', 0.0)} seconds per run",
         "0 MB per run",
         f"{len(runs)} runs per planner",
-        f"{sum(total_s(r) for r in runs)} seconds spent to collect the data",
+        f"{sum(_number(_values(r).get(properties[0][2])) for r in runs)} seconds spent to collect the data",
         "0 enum types",
         "1 planners",
-        f"{method}_{planner}",
-        "2 common properties",
-        f"method = {method}",
-        f"planner = {planner}",
-        f"{len(PROPERTIES)} properties for each run",
-        *(f"{name} {sql}" for name, sql, _ in PROPERTIES),
+        config,
+        f"{len(common)} common properties",
+        *common,
+        f"{len(properties)} properties for each run",
+        *(f"{name} {sql}" for name, sql, _ in properties),
         f"{len(runs)} runs",
-        *(_run_line(r) for r in sorted(runs, key=lambda r: r["seed"])),
+        *(_run_line(r, properties) for r in sorted(runs, key=lambda r: r["seed"])),
         ".",
     ]
     return "\n".join(lines) + "\n"
 
 
-def write_logs(runs: list[dict], folder: Path, setup: dict) -> list[Path]:
-    """One OMPL benchmark log per (world, method, planner) of ``runs`` into ``folder``.
+def _number(value) -> float:
+    return value if isinstance(value, (int, float)) and math.isfinite(value) else 0.0
 
-    ``setup``: ``sweep`` (its name), ``command``, ``machine`` and ``time_limit_s`` (per run).
+
+def write_logs(runs: list[dict], folder: Path, setup: dict, properties=PROPERTIES) -> list[Path]:
+    """One OMPL benchmark log per (world, configuration) of ``runs`` into ``folder``.
+
+    ``setup``: ``sweep`` (its name), ``command``, ``machine``, ``description`` (what a run
+    does) and ``time_limit_s`` (per run); ``properties``: (column, SQL type, run key) of a run.
     """
     groups = defaultdict(list)
     for run in runs:
-        groups[run["world"], run["method"], run["planner"]].append(run)
+        groups[run["world"], config_name(run)].append(run)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    for (world, method, planner), mine in sorted(groups.items()):
-        path = folder / f"{world}.{method}_{planner}.log"
-        path.write_text(_log_text(world, (method, planner), mine, setup))
+    for (world, config), mine in sorted(groups.items()):
+        path = folder / f"{world}.{config}.log"
+        path.write_text(_log_text(world, mine, setup, properties))
         paths.append(path)
     return paths
 
@@ -161,19 +176,19 @@ FROM runs JOIN experiments ON runs.experimentid = experiments.id
 JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id ORDER BY runs.id"""
 
 
-def load_runs(database: Path) -> list[dict]:
+def load_runs(database: Path, properties=PROPERTIES) -> list[dict]:
     """The runs of ``database`` as bench run dicts (``world, seed, method, planner, success,
     task_s, ...``, NULL numbers as NaN, NULL text as "")."""
     with sqlite3.connect(f"file:{database}?mode=ro", uri=True) as connection:
         connection.row_factory = sqlite3.Row
         rows = connection.execute(_QUERY).fetchall()
-    return [_run_dict(dict(row)) for row in rows]
+    return [_run_dict(dict(row), properties) for row in rows]
 
 
-def _run_dict(row: dict) -> dict:
-    method, planner = row["config"].split("_", 1)
+def _run_dict(row: dict, properties) -> dict:
+    method, _, planner = row["config"].rpartition("_")
     run = {"world": row["world"], "method": method, "planner": planner}
-    for name, sql, key in PROPERTIES:
+    for name, sql, key in properties:
         value = row.get(name)
         if sql == "BOOLEAN":
             value = bool(value)

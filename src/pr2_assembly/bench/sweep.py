@@ -95,6 +95,11 @@ def _safe_members(tar: tarfile.TarFile) -> list[tarfile.TarInfo]:
     return members
 
 
+def folder_name(folder) -> str:
+    """The world name of a job's task folder (a path or a :class:`TaskBundle`)."""
+    return folder.name if isinstance(folder, TaskBundle) else Path(folder).name
+
+
 def isolated_call(fn: Callable, job, index: int):
     """``fn(job)`` with this run's own ROS master port (see the module docstring); the
     process's own ``ROS_MASTER_URI`` is back afterwards (a serial sweep runs in the caller's)."""

@@ -76,7 +76,7 @@ def _run_task(args):
 def _run_object(args):
     from pr2_assembly.bench import bench_object
 
-    return bench_object.run(WORLDS, seeds=range(args.seeds))
+    return bench_object.run(WORLDS, seeds=range(args.seeds), options=_options(args))
 
 
 def _run_ik(args):
