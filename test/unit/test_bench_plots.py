@@ -38,6 +38,9 @@ def test_every_figure_is_drawn_from_its_data(tmp_path):
     bench_data.save("object", {"plans": plans}, tmp_path)
     times = {key: rng.lognormal(math.log(0.1), 0.5, 500).tolist() for key, _ in bench_plots.IK_SOLVERS}
     (tmp_path / "ik_times.json").write_text(json.dumps(times))
+    sizes = [{"n": n, "parts": n + 4, **{f"{s}_s": 0.5 * (n + 4) for s in ("make_task", "task", "base")}}
+             for n in (2, 4, 8)]  # fmt: skip
+    bench_data.save("scale", {"runs": sizes}, tmp_path)
     paths = bench_plots.draw(data_dir=tmp_path, plots_dir=tmp_path / "plots")
     assert sorted(p.name for p in paths) == sorted(name for name, _ in bench_plots.PLOTS.values())
     for path in paths:
@@ -45,7 +48,7 @@ def test_every_figure_is_drawn_from_its_data(tmp_path):
             assert image.width > 500 and image.height > 300
             assert len(np.unique(np.asarray(image.convert("RGB")).reshape(-1, 3), axis=0)) > 20
     links = bench_plots.markdown(paths, tmp_path)
-    assert links.count("](plots/") == 3
+    assert links.count("](plots/") == len(bench_plots.PLOTS)
 
 
 def test_missing_data_skips_its_figure(tmp_path):
@@ -60,6 +63,7 @@ def test_the_bench_command_line_parses_every_bench_and_its_options():
         assert bench.parser().parse_args([which]).which == which
     args = bench.parser().parse_args(["all", "--seeds", "3", "--compare-seeds", "1", "--worlds", "table"])
     assert (args.seeds, args.compare_seeds, args.worlds) == (3, 1, "table")
-    args = bench.parser().parse_args(["kit", "--workers", "2", "--scheduler", "tcp://node:8786", "--out", "o"])
+    argv = ["kit", "--workers", "2", "--scheduler", "tcp://node:8786", "--out", "o"]
+    args = bench.parser().parse_args(argv)
     assert (args.workers, args.scheduler, args.out) == (2, "tcp://node:8786", "o")
     assert bench.parser().parse_args(["all"]).workers is None  # None: one worker a core

@@ -111,8 +111,29 @@ def plot_object(data: dict, path: Path) -> Path:
     return _save(fig, path)
 
 
+def plot_scale(data: dict, path: Path) -> Path:
+    """Seconds of each planning stage against the parts of the shelf (log-log), ``bench scale``."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.2))
+    runs = sorted(data["runs"], key=lambda r: r["parts"])
+    parts = np.array([r["parts"] for r in runs], dtype=float)
+    for stage in ("make_task", "task", "base", "object", "arm"):
+        seconds = np.array([r.get(f"{stage}_s") or np.nan for r in runs], dtype=float)
+        if np.isfinite(seconds).any():
+            ax.plot(parts, seconds, marker="o", label=stage)
+    if parts.size:  # what linear growth from the smallest size's total would look like
+        first = sum(runs[0].get(f"{s}_s") or 0.0 for s in ("make_task", "task", "base", "object", "arm"))
+        ax.plot(parts, first * parts / parts[0], "k--", linewidth=1, label="linear (total)")
+    ax.set(
+        xscale="log", yscale="log", xlabel="parts", ylabel="seconds", title="bench scale: stage time vs parts"
+    )
+    ax.legend()
+    return _save(fig, path)
+
+
 PLOTS = {
     "all": ("all_success_and_stages.png", plot_all),
+    "scale": ("scale_stage_time_vs_parts.png", plot_scale),
     "ik_times": ("ik_times.png", plot_ik),
     "object": ("object_time_vs_parts.png", plot_object),
 }

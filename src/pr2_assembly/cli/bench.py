@@ -1,4 +1,4 @@
-"""``rosrun pr2_assembly bench task|object|ik|sim|msl|all|kit|plots``: run a benchmark, print its
+"""``rosrun pr2_assembly bench task|object|ik|sim|msl|all|kit|scale|plots``: run a benchmark, print its
 table and its last line, and rewrite that benchmark's section of ``bench/RESULTS.md`` (atomically).
 Benches save their raw data under ``bench/data/``; ``plots`` (and every bench after its run)
 redraws the figures in ``bench/plots/`` from it and rewrites the plots section that links them."""
@@ -147,7 +147,15 @@ def _run_kit(args):
     return bench_all.run(WORLDS, range(args.seeds), 0, prefix="kit_", label="kit", options=options)
 
 
+def _run_scale(args):
+    from pr2_assembly.bench import bench_scale
+
+    sizes = tuple(int(n) for n in args.sizes.split(","))
+    return bench_scale.run(sizes, options=_options(args))
+
+
 BENCHES = {
+    "scale": _run_scale,
     "kit": _run_kit,
     "task": _run_task,
     "object": _run_object,
@@ -171,6 +179,7 @@ def parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--compare-seeds", type=int, default=5, help="seeds per world of the comparison configurations (all)"
     )
+    parser.add_argument("--sizes", default="2,4,8,16,32", help="scale: inner shelves of each shelf")
     parser.add_argument("--no-write", action="store_true", help="do not update bench/RESULTS.md")
     parser.add_argument(
         "--workers", type=int, default=None, help="parallel worker processes (default: one a core)"

@@ -1,0 +1,52 @@
+"""``bench scale``: the assembled shelves it hands to make_task, and the growth it reports."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+import yaml
+
+from pr2_assembly.bench import bench_scale, sweep
+from pr2_assembly.model.geometry import pose_from_xyzrpy, transform_points
+from pr2_assembly.scenes.assembled_source import read_source
+
+
+@pytest.mark.parametrize("n", [2, 8])
+def test_the_assembled_shelf_has_every_part_at_its_goal(tmp_path, n):
+    path = bench_scale.write_assembled(n, tmp_path)
+    parts = read_source(path)
+    assert len(parts) == n + bench_scale.FIXED_PARTS
+    task = yaml.safe_load((path.parent / "task.yaml").read_text())["parts"]
+    assert [p.name for p in parts] == [p["name"] for p in task]
+    for part, entry in zip(parts, task):  # the read mesh, assembled, is the task's mesh at its goal
+        mesh = trimesh.load(path.parent / entry["mesh"], force="mesh")
+        at_goal = transform_points(pose_from_xyzrpy(entry["goal"]), mesh.vertices)
+        assembled = part.world_mesh(np.eye(4)).vertices
+        assert np.allclose(np.sort(assembled, axis=0), np.sort(at_goal, axis=0), atol=1e-6), part.name
+
+
+@pytest.mark.parametrize(("power", "expected"), [(1.0, 1.0), (2.0, 2.0), (0.5, 0.5)])
+def test_the_growth_exponent_is_the_log_log_slope(power, expected):
+    parts = [6, 8, 12, 20, 36]
+    assert bench_scale.growth_exponent(parts, [0.3 * p**power for p in parts]) == pytest.approx(expected)
+
+
+def test_a_stage_that_never_ran_has_no_exponent():
+    assert math.isnan(bench_scale.growth_exponent([6, 8], [math.nan, math.nan]))
+
+
+def test_the_scale_line_names_every_size_and_stage(tmp_path, monkeypatch):
+    def fake(job):  # the stages' seconds of a linear pipeline: 1 s a part each
+        n, seed = job
+        parts = n + bench_scale.FIXED_PARTS
+        return {"n": n, "parts": parts, "seed": seed, "success": True, "message": "",
+                **{f"{s}_s": float(parts) for s in bench_scale.STAGES}}  # fmt: skip
+
+    monkeypatch.setattr(bench_scale, "run_size", fake)
+    rows, line = bench_scale.run((2, 4), options=sweep.Options(workers=1, data_dir=tmp_path))
+    assert line.startswith("scale: n=2,4 make_task_s_per_part=1.00,1.00 task_s_per_part=1.00,1.00")
+    assert "base_s_per_part=1.00,1.00" in line and "exponent make_task=1.00" in line
+    assert [r["N"] for r in rows] == [2, 4] and (tmp_path / "scale.json").is_file()
