@@ -107,3 +107,25 @@ def test_a_log_the_converter_rejects_is_a_one_line_error(tmp_path):
     with pytest.raises(RuntimeError, match="ompl_benchmark_statistics failed on 1 logs"):
         ompl_db.build_database([bad], tmp_path / "bad.db")
     assert not list(tmp_path.glob("*.db")) and not list(tmp_path.glob(".*.tmp"))
+
+
+def test_bench_msl_writes_both_planners_of_every_seed(tmp_path, monkeypatch):
+    from pr2_assembly import scenes
+    from pr2_assembly.bench import bench_msl, sweep
+
+    def fake(job):  # (project ok, s, poses), (reference ok, s): the planners themselves are not run
+        _folder, seed, _budget = job
+        return (True, 0.5 + seed, 40), (seed != 1, 2.0)
+
+    monkeypatch.setattr(bench_msl, "run_seed", fake)
+    name = sorted(scenes.MSL_PROBLEMS)[0]
+    options = sweep.Options(workers=1, out_dir=tmp_path / "out", data_dir=tmp_path)
+    rows, _line = bench_msl.run(range(3), 1.0, (name,), options=options)
+    with sqlite3.connect(tmp_path / "msl.db") as db:
+        runs = db.execute(
+            "SELECT plannerConfigs.name, runs.seed, runs.solved, runs.time FROM runs"
+            " JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id ORDER BY 1, 2"
+        ).fetchall()
+    project = [("project", s, 1, 0.5 + s) for s in range(3)]
+    assert runs == project + [("reference", s, int(s != 1), 2.0) for s in range(3)]
+    assert (rows[0]["project_success"], rows[0]["reference_success"]) == (3, 2)

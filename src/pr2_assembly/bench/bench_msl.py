@@ -20,11 +20,12 @@ import statistics
 import tempfile
 import time
 from collections.abc import Sequence
+from functools import lru_cache
 from pathlib import Path
 
 from pr2_assembly import object_planning, scenes, task_planning
-from pr2_assembly.bench import msl_reference
-from pr2_assembly.model import load_task
+from pr2_assembly.bench import msl_reference, ompl_db, sweep
+from pr2_assembly.model import PACKAGE_ROOT, load_task
 
 _LOG = logging.getLogger(__name__)
 
@@ -53,16 +54,29 @@ def _row(name: str, project: list, reference: list) -> dict:
     }
 
 
+@lru_cache(maxsize=8)
+def _problem(folder: str):
+    """A problem's task and free-flying task plan, once per worker process (outside the timing)."""
+    task = load_task(folder)
+    return task, task_planning.plan(task).steps
+
+
+def run_seed(job: tuple) -> tuple[tuple[bool, float, int], tuple[bool, float]]:
+    """(problem folder or bundle, seed, budget s) -> (project (ok, s, poses), reference (ok, s))."""
+    folder, seed, budget = job
+    if isinstance(folder, sweep.TaskBundle):
+        folder = sweep.unpack(folder)
+    task, steps = _problem(str(folder))
+    reference = msl_reference.plan(task, task.step_m, time_budget_s=budget, seed=seed)
+    project = _project(task, steps, budget, seed)
+    _LOG.info("%s seed %d: project %s, reference %s", task.name, seed, project[:2], reference)
+    return project, reference
+
+
 def run_problem(folder: Path, seeds: Sequence[int], budget: float) -> dict:
     """One problem folder, every seed, both planners; returns the result row."""
-    task = load_task(folder)
-    steps = task_planning.plan(task).steps
-    project, reference = [], []
-    for seed in seeds:
-        reference.append(msl_reference.plan(task, task.step_m, time_budget_s=budget, seed=seed))
-        project.append(_project(task, steps, budget, seed))
-        _LOG.info("%s seed %d: project %s, reference %s", task.name, seed, project[-1][:2], reference[-1])
-    return _row(task.name, project, reference)
+    results = [run_seed((folder, seed, budget)) for seed in seeds]
+    return _row(_problem(str(folder))[0].name, [p for p, _ in results], [r for _, r in results])
 
 
 def summary_line(rows: Sequence[dict]) -> str:
@@ -77,15 +91,50 @@ def summary_line(rows: Sequence[dict]) -> str:
     )
 
 
+OMPL_PROPERTIES = (
+    ("time", "REAL", "time_s"),
+    ("solved", "BOOLEAN", "success"),
+    ("seed", "INTEGER", "seed"),
+    ("path_poses", "INTEGER", "path_poses"),
+)
+
+
+def _raw(name: str, seeds: Sequence[int], results: list) -> list[dict]:
+    """The runs of one problem as OMPL benchmark runs: planner ``project`` or ``reference``."""
+    runs = []
+    for seed, ((ok, seconds, poses), (ref_ok, ref_seconds)) in zip(seeds, results):
+        runs.append({"world": name, "planner": "project", "seed": seed, "success": ok, "time_s": seconds})
+        runs[-1]["path_poses"] = poses
+        runs.append({"world": name, "planner": "reference", "seed": seed, "success": ref_ok})
+        runs[-1].update(time_s=ref_seconds, path_poses=None)
+    return runs
+
+
 def run(
     seeds: Sequence[int] = range(10),
     time_budget_s: float = 10.0,
     problems: Sequence[str] = tuple(scenes.MSL_PROBLEMS),
+    options: sweep.Options | None = None,
 ) -> tuple[list[dict], str]:
-    """Every problem x seed; returns (rows, summary line)."""
-    rows = []
+    """Every problem x seed (one sweep job each: ``options``); returns (rows, summary line).
+    The runs also go to ``bench/data/msl.db`` (OMPL's benchmark database)."""
+    options = options or sweep.Options(workers=1)
+    rows, raw = [], []
     with tempfile.TemporaryDirectory(prefix="bench_msl_") as root:
-        for name in problems:
-            rows.append(run_problem(scenes.write_msl_problem(name, Path(root)), seeds, time_budget_s))
+        folders = [scenes.write_msl_problem(name, Path(root)) for name in problems]
+        where = {f: sweep.bundle(f) if options.scheduler else str(f) for f in folders}
+        jobs = [(where[f], seed, time_budget_s) for f in folders for seed in seeds]
+        describe = lambda job: f"{sweep.folder_name(job[0])} seed {job[1]}"  # noqa: E731
+        results = sweep.run_sweep(run_seed, jobs, **options.engine(), desc="bench msl", describe=describe)
+        for k, folder in enumerate(folders):
+            mine = results[k * len(seeds) : (k + 1) * len(seeds)]
+            name = _problem(str(folder))[0].name
+            rows.append(_row(name, [p for p, _ in mine], [r for _, r in mine]))
+            raw += _raw(name, seeds, mine)
             _LOG.info("%s", rows[-1])
+    setup = {"sweep": "msl", "command": options.command, "machine": options.machine}
+    setup |= {"time_limit_s": time_budget_s, "description": "free-flying MSL problem, whole object plan"}
+    out_dir = options.out_dir or PACKAGE_ROOT / "out" / "bench" / "msl"
+    logs = ompl_db.write_logs(raw, Path(out_dir) / "ompl_logs", setup, OMPL_PROPERTIES)
+    ompl_db.build_database(logs, Path(options.data_dir) / "msl.db")
     return rows, summary_line(rows)

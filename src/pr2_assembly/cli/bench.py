@@ -97,7 +97,7 @@ def _run_sim(args):
 def _run_msl(args):
     from pr2_assembly.bench import bench_msl
 
-    return bench_msl.run(seeds=range(args.msl_seeds), time_budget_s=args.msl_budget)
+    return bench_msl.run(range(args.msl_seeds), args.msl_budget, options=_options(args))
 
 
 def _options(args):
