@@ -4,7 +4,9 @@ For each size N, a bookshelf with N inner shelves (N + 4 parts: bottom, two side
 shelves; :func:`bench_task.write_shelf`) is handed to ``make_task`` as a new user would hand an
 assembled model: a YAML of ``{name, mesh, pose}`` with every part at its assembled pose. The task
 folder make_task writes is then planned by the pipeline up to the arm stage (one attempt, no
-simulation). Per size: make_task, task, base, object and arm planning seconds, each divided by
+simulation). make_task lays the shelf out on ``worlds/island_table`` (floor on every side, the
+scene of the kit's full-size furniture), so that a shelf taller than a fixed base's reach is still
+a task. Per size: make_task, task, base, object and arm planning seconds, each divided by
 the number of parts, saved to ``bench/data/scale.json`` and drawn on a log-log plot
 (:func:`bench_plots.plot_scale`). The sizes run through :func:`sweep.run_sweep`.
 """
@@ -24,6 +26,7 @@ from pr2_assembly.bench import bench_data, sweep
 SIZES = (2, 4, 8, 16, 32)
 STAGES = ("make_task", "task", "base", "object", "arm")
 FIXED_PARTS = 4  # bottom, two sides, top
+SCENE = "worlds/island_table"  # floor all round the table: the base walks round a tall shelf
 
 
 def write_assembled(n: int, folder: Path) -> Path:
@@ -50,9 +53,14 @@ def run_size(job: tuple[int, int]) -> dict:
     with tempfile.TemporaryDirectory(prefix=f"bench_scale_{n}_") as tmp:
         began = time.perf_counter()
         try:
-            make_task(write_assembled(n, Path(tmp)), Path(tmp) / "task", seed=seed)
-        except AssemblyError as exc:
-            return {**row, "success": False, "message": f"make_task: {exc}"}
+            make_task(write_assembled(n, Path(tmp)), Path(tmp) / "task", scene=SCENE, seed=seed)
+        except AssemblyError as exc:  # its time still counts: a user waited that long for it
+            return {
+                **row,
+                "make_task_s": time.perf_counter() - began,
+                "success": False,
+                "message": f"make_task: {exc}",
+            }
         row["make_task_s"] = time.perf_counter() - began
         task = load_task(Path(tmp) / "task")
         settings = Settings(seed=seed, stop_after="arm", attempts=1, simulate=False)

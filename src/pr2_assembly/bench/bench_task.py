@@ -20,7 +20,8 @@ from pathlib import Path
 import yaml
 
 from pr2_assembly import scenes, task_planning
-from pr2_assembly.model import load_task
+from pr2_assembly.bench import ompl_db, sweep
+from pr2_assembly.model import PACKAGE_ROOT, load_task
 
 _LOG = logging.getLogger(__name__)
 METHODS = ("verified", "heuristic")
@@ -45,7 +46,8 @@ def write_shelf(n: int, folder: Path) -> Path:
 
 
 def time_plan(task, method: str, repeats: int) -> dict:
-    """One table row: success, step counts and median planning time (s) of ``repeats`` runs."""
+    """One table row: success, step counts and median planning time (s) of ``repeats`` runs
+    (``times_s``: every run's time)."""
     results = [task_planning.plan(task, method=method) for _ in range(repeats)]
     plan = results[-1]
     return {
@@ -56,10 +58,46 @@ def time_plan(task, method: str, repeats: int) -> dict:
         "prepare": sum(s.stage == "prepare" for s in plan.steps),
         "heuristic_feasible": plan.heuristic_feasible,
         "time_s": statistics.median(r.planning_time_s for r in results),
+        "times_s": [r.planning_time_s for r in results],
     }
 
 
-def run(worlds_dir: Path, sizes=(2, 5, 10, 20, 40), repeats: int = 3) -> tuple[list[dict], str]:
+def time_world(job: tuple) -> list[dict]:
+    """(task folder, bundle or shelf size N, repeats) -> the rows of both methods."""
+    source, repeats = job
+    with tempfile.TemporaryDirectory(prefix="bench_task_") as tmp:
+        if isinstance(source, int):  # a generated shelf, written where the job runs
+            folder = write_shelf(source, Path(tmp) / f"shelf_n{source}")
+        else:
+            folder = sweep.unpack(source) if isinstance(source, sweep.TaskBundle) else source
+        task = load_task(folder)
+        rows = [time_plan(task, method, repeats) for method in METHODS]
+    _LOG.info("task bench %s: %s", task.name, ", ".join(f"{r['method']} {r['time_s']:.3f} s" for r in rows))
+    return rows
+
+
+OMPL_PROPERTIES = (
+    ("time", "REAL", "time_s"),
+    ("solved", "BOOLEAN", "success"),
+    ("seed", "INTEGER", "seed"),
+    ("steps", "INTEGER", "steps"),
+    ("prepare_steps", "INTEGER", "prepare"),
+)
+
+
+def _ompl_runs(rows: list[dict]) -> list[dict]:
+    """One OMPL run a timed call (``seed``: the repeat's index; the planner is the method)."""
+    keys = ("world", "success", "steps", "prepare")
+    return [
+        {**{k: r[k] for k in keys}, "planner": r["method"], "seed": k, "time_s": t}
+        for r in rows
+        for k, t in enumerate(r["times_s"])
+    ]
+
+
+def run(
+    worlds_dir: Path, sizes=(2, 5, 10, 20, 40), repeats: int = 3, options: sweep.Options | None = None
+) -> tuple[list[dict], str]:
     """Benchmark every world folder under ``worlds_dir`` and the generated shelves.
 
     Returns
@@ -70,25 +108,32 @@ def run(worlds_dir: Path, sizes=(2, 5, 10, 20, 40), repeats: int = 3) -> tuple[l
         ``task: worlds=<n> ok=<n> max_s=<t> n40_s=<t>``: worlds planned, worlds where both
         methods succeed, slowest world plan (s), verified time of the largest shelf (s).
     """
-    rows, ok = [], 0
+    options = options or sweep.Options(workers=1)
     folders = sorted(p for p in Path(worlds_dir).iterdir() if (p / "task.yaml").is_file())
-    for folder in folders:
-        task = load_task(folder)
-        world_rows = [time_plan(task, method, repeats) for method in METHODS]
-        ok += all(r["success"] for r in world_rows)
-        rows += world_rows
-        _LOG.info(
-            "task bench %s: %s",
-            task.name,
-            ", ".join(f"{r['method']} {r['time_s']:.3f} s" for r in world_rows),
-        )
-    max_s = max((r["time_s"] for r in rows), default=0.0)
+    sources = [sweep.bundle(f) if options.scheduler else str(f) for f in folders] + list(sizes)
+    describe = lambda job: str(job[0]) if isinstance(job[0], int) else sweep.folder_name(job[0])  # noqa: E731
+    jobs = [(source, repeats) for source in sources]
+    results = sweep.run_sweep(time_world, jobs, **options.engine(), desc="bench task", describe=describe)
+    rows = [row for world_rows in results for row in world_rows]
+    _to_database(rows, options)
+    for row in rows:
+        row.pop("times_s")
+    world_rows = results[: len(folders)]
+    ok = sum(all(r["success"] for r in pair) for pair in world_rows)
+    max_s = max((r["time_s"] for pair in world_rows for r in pair), default=0.0)
     largest = float("nan")
-    with tempfile.TemporaryDirectory() as tmp:
-        for n in sizes:
-            task = load_task(write_shelf(n, Path(tmp) / f"shelf_n{n}"))
-            shelf_rows = [time_plan(task, method, repeats) for method in METHODS]
-            rows += shelf_rows
-            largest = shelf_rows[0]["time_s"] if shelf_rows[0]["success"] else float("inf")
-            _LOG.info("task bench shelf N=%d: verified %.3f s", n, largest)
-    return rows, f"task: worlds={len(folders)} ok={ok} max_s={max_s:.3f} n40_s={largest:.3f}"
+    if sizes:
+        verified = results[-1][0]
+        largest = verified["time_s"] if verified["success"] else float("inf")
+    return (
+        rows,
+        f"task: worlds={len(folders)} ok={ok} max_s={max_s:.3f} n40_s={largest:.3f}",
+    )
+
+
+def _to_database(rows: list[dict], options: sweep.Options) -> Path:
+    setup = {"sweep": "task", "command": options.command, "machine": options.machine}
+    setup["description"] = "task planning (order of moves) of the whole task, one call a run"
+    out_dir = options.out_dir or PACKAGE_ROOT / "out" / "bench" / "task"
+    logs = ompl_db.write_logs(_ompl_runs(rows), Path(out_dir) / "ompl_logs", setup, OMPL_PROPERTIES)
+    return ompl_db.build_database(logs, Path(options.data_dir) / "task.db")

@@ -70,7 +70,7 @@ def write_section(name: str, body: str, path: Path = RESULTS) -> None:
 def _run_task(args):
     from pr2_assembly.bench import bench_task
 
-    return bench_task.run(WORLDS)
+    return bench_task.run(WORLDS, options=_options(args))
 
 
 def _run_object(args):
