@@ -129,3 +129,15 @@ def test_bench_msl_writes_both_planners_of_every_seed(tmp_path, monkeypatch):
     project = [("project", s, 1, 0.5 + s) for s in range(3)]
     assert runs == project + [("reference", s, int(s != 1), 2.0) for s in range(3)]
     assert (rows[0]["project_success"], rows[0]["reference_success"]) == (3, 2)
+
+
+def test_ompl_tooling_reopens_the_database(database, tmp_path):
+    """The converter's other modes (views again, MySQL dump for Planner Arena's server) run on it."""
+    import shutil
+    import subprocess
+
+    copy = shutil.copy(database, tmp_path / "all.db")
+    done = subprocess.run([*ompl_db.converter(), "-d", str(copy), "-v", "-m"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    dump = (tmp_path / "all.mysql").read_text()
+    assert "CREATE TABLE IF NOT EXISTS runs" in dump and dump.count("INSERT INTO runs") == len(_runs())
