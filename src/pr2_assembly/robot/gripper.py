@@ -6,6 +6,8 @@ fingers close along tool y). Part and tool poses are 4x4 world arrays; units m, 
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from pr2_assembly.model import Grasp, Task
@@ -23,10 +25,22 @@ def torso_pose(task: Task) -> np.ndarray:
     ``base_footprint -> base_link -> torso_lift_link`` with the prismatic torso joint at
     ``task.robot.torso_height`` (m); 0.790675 m + height above the footprint, 5 cm back.
     """
+    footprint, lift = _torso_chain(float(task.robot.torso_height))
+    return task.robot.base_pose @ footprint @ lift  # the same products, in the same order, as uncached
+
+
+@lru_cache(maxsize=16)
+def _torso_chain(torso_height: float) -> tuple[np.ndarray, np.ndarray]:
+    """``base_footprint -> base_link`` and ``base_link -> torso_lift_link`` (read-only 4x4s).
+
+    Cached: base planning builds a reach filter for every candidate station and grasp (over
+    100,000 for a six-part shelf), and parsing the URDF origins was a third of its time."""
     joints = robot_model.robot_urdf().joint_map
     lift = origin_matrix(joints["torso_lift_joint"].origin)
-    lift[:3, 3] += task.robot.torso_height * np.asarray(joints["torso_lift_joint"].axis, dtype=float)
-    return task.robot.base_pose @ origin_matrix(joints["base_footprint_joint"].origin) @ lift
+    lift[:3, 3] += torso_height * np.asarray(joints["torso_lift_joint"].axis, dtype=float)
+    footprint = origin_matrix(joints["base_footprint_joint"].origin)
+    footprint.flags.writeable = lift.flags.writeable = False
+    return footprint, lift
 
 
 def gripper_poses(part_poses, grasp: Grasp) -> np.ndarray:
