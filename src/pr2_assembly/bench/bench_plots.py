@@ -121,12 +121,19 @@ def plot_scale(data: dict, path: Path) -> Path:
         seconds = np.array([r.get(f"{stage}_s") or np.nan for r in runs], dtype=float)
         if np.isfinite(seconds).any():
             ax.plot(parts, seconds, marker="o", label=stage)
+    failed = np.array([r.get("message", "").startswith("make_task") for r in runs], dtype=bool)
+    if failed.any():  # the time make_task took to give up: a user waited that long too
+        seconds = np.array([r.get("make_task_s") or np.nan for r in runs], dtype=float)
+        ax.scatter(
+            parts[failed], seconds[failed], marker="x", s=80, color="red", label="make_task failed", zorder=3
+        )
     if parts.size:  # what linear growth from the smallest size's total would look like
         first = sum(runs[0].get(f"{s}_s") or 0.0 for s in ("make_task", "task", "base", "object", "arm"))
         ax.plot(parts, first * parts / parts[0], "k--", linewidth=1, label="linear (total)")
-    ax.set(
-        xscale="log", yscale="log", xlabel="parts", ylabel="seconds", title="bench scale: stage time vs parts"
-    )
+    ax.set(xscale="log", yscale="log", xlabel="parts", ylabel="seconds")
+    ax.set_xticks(parts, [str(int(p)) for p in parts], minor=False)
+    ax.xaxis.set_minor_formatter(_pyplot().NullFormatter())
+    ax.set_title("bench scale: stage time vs parts (one attempt, seed 0)")
     ax.legend()
     return _save(fig, path)
 
