@@ -58,18 +58,38 @@ def test_two_worker_processes_plan_what_the_serial_sweep_plans(serial, tmp_path)
     assert parallel["success"] == serial["success"]
 
 
-def test_a_two_worker_dask_cluster_gathers_the_same_runs(serial, tmp_path):
+@pytest.fixture(scope="module")
+def cluster():
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, dashboard_address=None, processes=True
-    ) as cluster:
-        gathered = _sweep(tmp_path, scheduler=cluster.scheduler_address)
+    ) as local:
+        yield local
+
+
+def test_a_two_worker_dask_cluster_gathers_the_same_runs(serial, cluster, tmp_path):
+    gathered = _sweep(tmp_path, scheduler=cluster.scheduler_address)
     assert gathered["plans"] == serial["plans"]
     assert gathered["success"] == serial["success"]
     runs = ompl_db.load_runs(gathered["db"])
     assert len(runs) == len(NAMES)
     # ran in the cluster's worker processes, from the task folders shipped with the jobs
     assert all(not r["host"].endswith(f":{os.getpid()}") for r in runs)
+
+
+def test_bench_kit_with_two_seeds_on_a_local_cluster(cluster, tmp_path):
+    """``bench kit --seeds 2`` on the cluster, for the kit's quickest model (the stool)."""
+    options = sweep.Options(scheduler=cluster.scheduler_address, out_dir=tmp_path / "out", data_dir=tmp_path)
+    rows, line = bench_all.run(
+        WORLDS, range(2), 0, prefix="kit_", label="kit", names=["kit_stool"], options=options
+    )
+    assert line.startswith("kit: worlds=1 success=2/2")
+    assert [(r["world"], r["success"]) for r in rows] == [("kit_stool", "2/2")]
+    with sqlite3.connect(tmp_path / "kit-kit_stool.db") as db:
+        solved = db.execute("SELECT seed, solved, max_position_error FROM runs ORDER BY seed").fetchall()
+    assert [(seed, ok) for seed, ok, _ in solved] == [(0, 1), (1, 1)]
+    assert all(error < 0.01 for _, _, error in solved)  # within 1 cm of the goal, as the report says
+    assert len(list((tmp_path / "out").rglob("plan.json"))) == 2
 
 
 def test_a_task_bundle_unpacks_to_the_same_files(tmp_path):
