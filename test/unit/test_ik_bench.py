@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+import sqlite3
 
 import numpy as np
 import pr2_ikfast as ikfast  # a hard import: make setup installs it (requirements.txt)
@@ -60,6 +61,13 @@ def test_benchmark_reports_three_solvers_and_writes_raw_times(tmp_path):
     cpu = json.loads(cpu_path.read_text())
     assert sorted(cpu) == sorted(bench_ik.SOLVERS) and all(len(v) == 30 for v in cpu.values())
     assert len(json.loads(wall_path.read_text())["kdl"]) == 30
+    database = bench_ik.write_database(result, tmp_path / "logs", tmp_path / "ik.db", {"machine": "test"})
+    with sqlite3.connect(database) as db:
+        per_solver = dict(db.execute(
+            "SELECT plannerConfigs.name, AVG(runs.solved) FROM runs"
+            " JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id GROUP BY plannerConfigs.name"
+        ).fetchall())  # fmt: skip
+    assert per_solver == pytest.approx({r["solver"]: r["rate"] for r in rows})  # OMPL's rate is the bench's
 
 
 def test_cpu_cap_not_wall_cap_decides_a_miss(arm, monkeypatch):

@@ -93,7 +93,8 @@ def score(arm, solve, targets, check_limits: bool) -> dict:
     -------
     dict
         ``rate`` (5 ms CPU cap), ``rate_wall`` (5 ms wall cap), ``mean_ms``, ``median_ms``
-        (wall), ``cpu_mean_ms``, ``cpu_median_ms``, and the raw ``wall_ms``, ``cpu_ms`` (n,).
+        (wall), ``cpu_mean_ms``, ``cpu_median_ms``, and the raw ``wall_ms``, ``cpu_ms`` (n,) and
+        ``correct`` (n,) bool.
     """
     answers, wall, cpu = time_solves(solve, targets, arm.mid)
     ok = correct(arm, answers, targets, check_limits)
@@ -106,6 +107,7 @@ def score(arm, solve, targets, check_limits: bool) -> dict:
         "cpu_median_ms": 1e3 * float(np.median(cpu)),
         "wall_ms": 1e3 * wall,
         "cpu_ms": 1e3 * cpu,
+        "correct": ok,
     }
 
 
@@ -182,6 +184,38 @@ def write_times(result: dict, folder: Path) -> list[Path]:
         path.write_text(json.dumps(data, separators=(",", ":")) + "\n")
         paths.append(path)
     return paths
+
+
+OMPL_PROPERTIES = (  # "time" is CPU time, the figure the machine's load does not inflate
+    ("time", "REAL", "time_s"),
+    ("solved", "BOOLEAN", "success"),
+    ("seed", "INTEGER", "seed"),
+    ("wall_time", "REAL", "wall_s"),
+    ("correct", "BOOLEAN", "correct"),
+)
+
+
+def ompl_runs(result: dict) -> list[dict]:
+    """Every solve as an OMPL benchmark run: experiment ``ik_<side>``, planner = solver, seed =
+    the target's index; solved = a correct answer within the 5 ms CPU cap."""
+    runs = []
+    for name, found in result["solvers"].items():
+        for k, (cpu, wall, ok) in enumerate(zip(found["cpu_ms"], found["wall_ms"], found["correct"])):
+            run = {"world": f"ik_{result['side']}", "planner": name, "seed": k, "correct": bool(ok)}
+            runs.append(
+                run
+                | {"time_s": cpu / 1e3, "wall_s": wall / 1e3, "success": bool(ok) and cpu <= 1e3 * TIME_CAP_S}
+            )
+    return runs
+
+
+def write_database(result: dict, log_dir: Path, database: Path, setup: dict) -> Path:
+    """The solves as OMPL logs in ``log_dir``, converted into ``database`` (:mod:`ompl_db`)."""
+    from pr2_assembly.bench import ompl_db
+
+    setup = {**setup, "sweep": "ik", "time_limit_s": TIME_CAP_S, "description": "one IK solve a run"}
+    logs = ompl_db.write_logs(ompl_runs(result), log_dir, setup, OMPL_PROPERTIES)
+    return ompl_db.build_database(logs, database)
 
 
 def format_ik_line(result: dict) -> str:

@@ -83,8 +83,13 @@ def _run_ik(args):
     from pr2_assembly.bench import bench_ik
 
     result = bench_ik.run_ik_benchmark(n=args.ik_samples, seed=0)
-    if not args.no_write:  # raw per-solve times for plots: bench/data/ik_times*.json
+    if not args.no_write:  # raw per-solve times for plots: bench/data/ik_times*.json, ik.db
         bench_ik.write_times(result, DATA)
+        options = _options(args)
+        log_dir = Path(args.out or PACKAGE_ROOT / "out" / "bench" / "ik") / "ompl_logs"
+        bench_ik.write_database(
+            result, log_dir, DATA / "ik.db", {"command": options.command, "machine": _machine()}
+        )
     return bench_ik.summary_rows(result), bench_ik.format_ik_line(result)
 
 
