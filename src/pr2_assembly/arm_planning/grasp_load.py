@@ -74,9 +74,26 @@ def _first_distance(triangles, origin, direction) -> float | None:
     return float(distances.min()) if len(distances) else None
 
 
+_PATCHES: dict = {}
+_PATCH_CACHE_SIZE = 4096
+
+
 def contact_patch(mesh, grasp) -> Patch | None:
     """Where the pads of ``grasp`` meet the part, probed as the simulator does when the gripper,
-    opened for the approach, starts to close."""
+    opened for the approach, starts to close.
+
+    Cached by the mesh's content and the grasp's frame and width (all the probe depends on):
+    base planning asks again for every candidate station, 578 times for a six-part shelf."""
+    tool = np.asarray(grasp.tool_in_part, dtype=float)
+    key = (hash(mesh), len(mesh.vertices), len(mesh.faces), tool.tobytes(), open_width(grasp))
+    if key not in _PATCHES:
+        if len(_PATCHES) >= _PATCH_CACHE_SIZE:
+            _PATCHES.clear()
+        _PATCHES[key] = _probe_patch(mesh, grasp)
+    return _PATCHES[key]
+
+
+def _probe_patch(mesh, grasp) -> Patch | None:
     x0, x1, z0, z1, y_left, y_right = pad_faces(open_width(grasp))
     tool = grasp.tool_in_part
     triangles = np.asarray(mesh.triangles)
@@ -95,6 +112,7 @@ def contact_patch(mesh, grasp) -> Patch | None:
     lo_x, hi_x = max(x0, h[:, 0].min() - dx), min(x1, h[:, 0].max() + dx)
     lo_z, hi_z = max(z0, h[:, 1].min() - dz), min(z1, h[:, 1].max() + dz)
     centre = np.array([(lo_x + hi_x) / 2.0, (h[:, 2].max() + h[:, 3].min()) / 2.0, (lo_z + hi_z) / 2.0])
+    centre.flags.writeable = False  # shared by every caller of the cache
     return Patch(centre, float(hi_x - lo_x), float(hi_z - lo_z))
 
 
