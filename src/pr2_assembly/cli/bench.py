@@ -86,10 +86,9 @@ def _run_ik(args):
     if not args.no_write:  # raw per-solve times for plots: bench/data/ik_times*.json, ik.db
         bench_ik.write_times(result, DATA)
         options = _options(args)
-        log_dir = Path(args.out or PACKAGE_ROOT / "out" / "bench" / "ik") / "ompl_logs"
-        bench_ik.write_database(
-            result, log_dir, DATA / "ik.db", {"command": options.command, "machine": _machine()}
-        )
+        log_dir = (options.out_dir or PACKAGE_ROOT / "out" / "bench" / "ik") / "ompl_logs"
+        setup = {"command": options.command, "machine": options.machine}
+        bench_ik.write_database(result, log_dir, DATA / "ik.db", setup)
     return bench_ik.summary_rows(result), bench_ik.format_ik_line(result)
 
 
