@@ -6,6 +6,7 @@ import json
 import math
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from pr2_assembly.bench import bench_data, bench_plots
@@ -67,3 +68,13 @@ def test_the_bench_command_line_parses_every_bench_and_its_options():
     args = bench.parser().parse_args(argv)
     assert (args.workers, args.scheduler, args.out) == (2, "tcp://node:8786", "o")
     assert bench.parser().parse_args(["all"]).workers is None  # None: one worker a core
+
+
+def test_no_workers_is_a_one_line_error(capsys):
+    from pr2_assembly.cli import bench
+
+    with pytest.raises(SystemExit) as stop:
+        bench.main(["all", "--workers", "0", "--no-write"])
+    assert stop.value.code == 2
+    last = capsys.readouterr().err.strip().splitlines()[-1]
+    assert last == "bench: error: --workers: expected at least 1, got 0"

@@ -198,6 +198,8 @@ def parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parser().parse_args(argv)
+    if args.workers is not None and args.workers < 1:
+        parser().error(f"--workers: expected at least 1, got {args.workers}")  # one line, exit 2
     args.argv = argv
     started, load_before = time.perf_counter(), os.getloadavg()[0]
     rows, last_line = BENCHES[args.which](args)
