@@ -39,8 +39,9 @@ def test_every_figure_is_drawn_from_its_data(tmp_path):
     bench_data.save("object", {"plans": plans}, tmp_path)
     times = {key: rng.lognormal(math.log(0.1), 0.5, 500).tolist() for key, _ in bench_plots.IK_SOLVERS}
     (tmp_path / "ik_times.json").write_text(json.dumps(times))
-    sizes = [{"n": n, "parts": n + 4, **{f"{s}_s": 0.5 * (n + 4) for s in ("make_task", "task", "base")}}
-             for n in (2, 4, 8)]  # fmt: skip
+    sizes = [{"kind": kind, "n": n, "parts": n + 4, "message": "",
+              **{f"{s}_s": 0.5 * (n + 4) for s in ("make_task", "task", "base")}}
+             for kind in ("shelf", "table") for n in (2, 4, 8)]  # fmt: skip
     bench_data.save("scale", {"runs": sizes}, tmp_path)
     paths = bench_plots.draw(data_dir=tmp_path, plots_dir=tmp_path / "plots")
     assert sorted(p.name for p in paths) == sorted(name for name, _ in bench_plots.PLOTS.values())

@@ -40,13 +40,31 @@ def test_a_stage_that_never_ran_has_no_exponent():
 
 def test_the_scale_line_names_every_size_and_stage(tmp_path, monkeypatch):
     def fake(job):  # the stages' seconds of a linear pipeline: 1 s a part each
-        n, seed = job
-        parts = n + bench_scale.FIXED_PARTS
-        return {"n": n, "parts": parts, "seed": seed, "success": True, "message": "",
+        kind, n, seed = job
+        parts = bench_scale.ASSEMBLIES[kind][1](n)
+        return {"kind": kind, "n": n, "parts": parts, "seed": seed, "success": True, "message": "",
                 **{f"{s}_s": float(parts) for s in bench_scale.STAGES}}  # fmt: skip
 
     monkeypatch.setattr(bench_scale, "run_size", fake)
     rows, line = bench_scale.run((2, 4), options=sweep.Options(workers=1, data_dir=tmp_path))
-    assert line.startswith("scale: n=2,4 make_task_s_per_part=1.00,1.00 task_s_per_part=1.00,1.00")
-    assert "base_s_per_part=1.00,1.00" in line and "exponent make_task=1.00" in line
-    assert [r["N"] for r in rows] == [2, 4] and (tmp_path / "scale.json").is_file()
+    shelf, table = line.removeprefix("scale: ").split("; ")
+    assert shelf.startswith("shelf: n=2,4 make_task_s_per_part=1.00,1.00 task_s_per_part=1.00,1.00")
+    assert table.startswith("table: n=2,4 make_task_s_per_part=1.00,1.00")
+    assert "base_s_per_part=1.00,1.00" in shelf and "exponent make_task=1.00" in table
+    assert [(r["kind"], r["N"]) for r in rows] == [("shelf", 2), ("shelf", 4), ("table", 2), ("table", 4)]
+    assert (tmp_path / "scale.json").is_file()
+
+
+@pytest.mark.parametrize("n", [2, 5, 32])
+def test_a_table_of_n_parts_has_its_legs_under_the_top(tmp_path, n):
+    parts = {p.name: p for p in read_source(bench_scale.write_table(n, tmp_path))}
+    assert len(parts) == n and "top" in parts
+    top = parts.pop("top").world_mesh(np.eye(4)).bounds
+    centres = []
+    for leg in parts.values():
+        low, high = leg.world_mesh(np.eye(4)).bounds
+        assert high[2] == pytest.approx(top[0][2]) and low[2] == pytest.approx(0.0)  # touches, no overlap
+        assert np.all(low[:2] >= top[0][:2]) and np.all(high[:2] <= top[1][:2])  # under the top
+        centres.append((low + high)[:2] / 2)
+    gaps = [np.linalg.norm(a - b) for i, a in enumerate(centres) for b in centres[i + 1 :]]
+    assert min(gaps, default=1.0) > bench_scale.TABLE_LEG_M[0]  # legs never overlap each other

@@ -111,30 +111,36 @@ def plot_object(data: dict, path: Path) -> Path:
     return _save(fig, path)
 
 
+SCALE_STAGES = ("make_task", "task", "base", "object", "arm")
+
+
 def plot_scale(data: dict, path: Path) -> Path:
-    """Seconds of each planning stage against the parts of the shelf (log-log), ``bench scale``."""
+    """Seconds of each planning stage against the parts (log-log), a line style a kind of
+    assembly (``bench scale``: shelves, tables); a red x where make_task gave up."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.2))
-    runs = sorted(data["runs"], key=lambda r: r["parts"])
-    parts = np.array([r["parts"] for r in runs], dtype=float)
-    for stage in ("make_task", "task", "base", "object", "arm"):
-        seconds = np.array([r.get(f"{stage}_s") or np.nan for r in runs], dtype=float)
-        if np.isfinite(seconds).any():
-            ax.plot(parts, seconds, marker="o", label=stage)
-    failed = np.array([r.get("message", "").startswith("make_task") for r in runs], dtype=bool)
-    if failed.any():  # the time make_task took to give up: a user waited that long too
-        seconds = np.array([r.get("make_task_s") or np.nan for r in runs], dtype=float)
-        ax.scatter(
-            parts[failed], seconds[failed], marker="x", s=80, color="red", label="make_task failed", zorder=3
-        )
-    if parts.size:  # what linear growth from the smallest size's total would look like
-        first = sum(runs[0].get(f"{s}_s") or 0.0 for s in ("make_task", "task", "base", "object", "arm"))
-        ax.plot(parts, first * parts / parts[0], "k--", linewidth=1, label="linear (total)")
+    colours = dict(zip(SCALE_STAGES, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
+    every = sorted({r["parts"] for r in data["runs"]})
+    for kind, style in (("shelf", "-"), ("table", ":")):
+        runs = sorted((r for r in data["runs"] if r.get("kind", "shelf") == kind), key=lambda r: r["parts"])
+        parts = np.array([r["parts"] for r in runs], dtype=float)
+        for stage in SCALE_STAGES:
+            seconds = np.array([r.get(f"{stage}_s") or np.nan for r in runs], dtype=float)
+            if np.isfinite(seconds).any():
+                ax.plot(parts, seconds, style, marker="o", color=colours[stage], label=f"{kind} {stage}")
+        failed = np.array([r.get("message", "").startswith("make_task") for r in runs], dtype=bool)
+        if failed.any():  # the time make_task took to give up: a user waited that long too
+            seconds = np.array([r.get("make_task_s") or np.nan for r in runs], dtype=float)
+            ax.scatter(parts[failed], seconds[failed], marker="x", s=80, color="red", zorder=3)
+    if every:  # slope 1 through the first point: what linear growth would look like
+        first = min(data["runs"], key=lambda r: r["parts"])
+        total = sum(first.get(f"{s}_s") or 0.0 for s in SCALE_STAGES)
+        ax.plot(every, [total * p / every[0] for p in every], "k--", linewidth=1, label="linear")
+        ax.set_xticks(every, [str(p) for p in every], minor=False)
     ax.set(xscale="log", yscale="log", xlabel="parts", ylabel="seconds")
-    ax.set_xticks(parts, [str(int(p)) for p in parts], minor=False)
-    ax.xaxis.set_minor_formatter(_pyplot().NullFormatter())
-    ax.set_title("bench scale: stage time vs parts (one attempt, seed 0)")
-    ax.legend()
+    ax.xaxis.set_minor_formatter(plt.NullFormatter())
+    ax.set_title("bench scale: stage time vs parts (one attempt, seed 0; x: make_task gave up)")
+    ax.legend(fontsize=7, ncol=2)
     return _save(fig, path)
 
 

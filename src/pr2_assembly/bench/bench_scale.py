@@ -1,7 +1,8 @@
 """``bench scale``: how the planning stages grow with the size of the furniture.
 
 For each size N, a bookshelf with N inner shelves (N + 4 parts: bottom, two sides, top and the
-shelves; :func:`bench_task.write_shelf`) is handed to ``make_task`` as a new user would hand an
+shelves; :func:`bench_task.write_shelf`) and a table of N parts (a top and N - 1 legs spread
+round its rim: :func:`write_table`) are handed to ``make_task`` as a new user would hand an
 assembled model: a YAML of ``{name, mesh, pose}`` with every part at its assembled pose. The task
 folder make_task writes is then planned by the pipeline up to the arm stage (one attempt, no
 simulation). make_task lays the shelf out on ``worlds/island_table`` (floor on every side, the
@@ -41,19 +42,73 @@ def write_assembled(n: int, folder: Path) -> Path:
     return path
 
 
-def run_size(job: tuple[int, int]) -> dict:
-    """(N, seed) -> seconds of each stage for the shelf with N inner shelves (see module doc)."""
+TABLE_TOP_M = (0.6, 0.4, 0.025)  # x, y, z extents of the generated tables' top
+TABLE_LEG_M = (0.03, 0.03, 0.25)
+LEG_INSET_M = 0.035  # leg centres this far inside the top's edge
+
+
+def _leg_positions(count: int) -> list[tuple[float, float]]:
+    """``count`` (x, y) leg centres spread evenly round a rectangle inside the top's edge."""
+    half = np.array(TABLE_TOP_M[:2]) / 2.0 - LEG_INSET_M
+    corners = [(-half[0], -half[1]), (half[0], -half[1]), (half[0], half[1]), (-half[0], half[1])]
+    sides = [(np.array(corners[k]), np.array(corners[(k + 1) % 4])) for k in range(4)]
+    perimeter = 4.0 * (half[0] + half[1])
+    positions = []
+    for k in range(count):  # arc length from the first corner, so that one leg is always there
+        t = perimeter * k / count
+        for a, b in sides:
+            length = float(np.linalg.norm(b - a))
+            if t <= length + 1e-12:
+                positions.append(tuple(np.round(a + (b - a) * t / length, 6)))
+                break
+            t -= length
+    return positions
+
+
+def write_table(n: int, folder: Path) -> Path:
+    """An assembled table of ``n`` parts (a top and ``n - 1`` legs round its rim) as
+    ``folder/table_n<n>/assembled.yaml`` with one box mesh a part."""
+    import trimesh
+
+    root = Path(folder) / f"table_n{n}"
+    (root / "meshes").mkdir(parents=True, exist_ok=True)
+    trimesh.creation.box(TABLE_TOP_M).export(root / "meshes" / "top.stl")
+    trimesh.creation.box(TABLE_LEG_M).export(root / "meshes" / "leg.stl")
+    top_z = TABLE_LEG_M[2] + TABLE_TOP_M[2] / 2.0
+    entries = [{"name": "top", "mesh": "meshes/top.stl", "pose": [0.0, 0.0, top_z, 0.0, 0.0, 0.0]}]
+    entries += [
+        {
+            "name": f"leg_{k + 1}",
+            "mesh": "meshes/leg.stl",
+            "pose": [float(x), float(y), TABLE_LEG_M[2] / 2, 0, 0, 0],
+        }
+        for k, (x, y) in enumerate(_leg_positions(n - 1))
+    ]
+    path = root / "assembled.yaml"
+    path.write_text(yaml.safe_dump({"parts": entries}, sort_keys=False))
+    return path
+
+
+ASSEMBLIES = {  # kind -> (writer of the assembled model, parts of size N)
+    "shelf": (write_assembled, lambda n: n + FIXED_PARTS),
+    "table": (write_table, lambda n: n),
+}
+
+
+def run_size(job: tuple[str, int, int]) -> dict:
+    """(kind, N, seed) -> seconds of each stage for that assembly of size N (see module doc)."""
     from pr2_assembly.model import load_task
     from pr2_assembly.model.errors import AssemblyError
     from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
     from pr2_assembly.scenes import make_task
 
-    n, seed = job
-    row = {"n": n, "parts": n + FIXED_PARTS, "seed": seed, **{f"{s}_s": math.nan for s in STAGES}}
-    with tempfile.TemporaryDirectory(prefix=f"bench_scale_{n}_") as tmp:
+    kind, n, seed = job
+    write, parts = ASSEMBLIES[kind]
+    row = {"kind": kind, "n": n, "parts": parts(n), "seed": seed, **{f"{s}_s": math.nan for s in STAGES}}
+    with tempfile.TemporaryDirectory(prefix=f"bench_scale_{kind}_{n}_") as tmp:
         began = time.perf_counter()
         try:
-            make_task(write_assembled(n, Path(tmp)), Path(tmp) / "task", scene=SCENE, seed=seed)
+            make_task(write(n, Path(tmp)), Path(tmp) / "task", scene=SCENE, seed=seed)
         except AssemblyError as exc:  # its time still counts: a user waited that long for it
             return {
                 **row,
@@ -82,26 +137,32 @@ def _per_part(rows: list[dict], stage: str) -> str:
     return ",".join(f"{r[f'{stage}_s'] / r['parts']:.2f}" for r in rows)
 
 
-def run(sizes=SIZES, seed: int = 0, options: sweep.Options | None = None) -> tuple[list[dict], str]:
-    """Rows (one a size, seconds per part) and the line ``scale: n=... make_task_s_per_part=...
-    task_s_per_part=... base_s_per_part=...``."""
+def _line(kind: str, runs: list[dict]) -> str:
+    """``<kind>: n=... make_task_s_per_part=... task_s_per_part=... base_s_per_part=...
+    exponent make_task=... ...`` for the runs of one kind of assembly."""
+    mine = [r for r in runs if r["kind"] == kind]
+    per_part = " ".join(f"{s}_s_per_part={_per_part(mine, s)}" for s in ("make_task", "task", "base"))
+    exponents = {s: growth_exponent([r["parts"] for r in mine], [r[f"{s}_s"] for r in mine]) for s in STAGES}
+    text = f"{kind}: n={','.join(str(r['n']) for r in mine)} {per_part} exponent "
+    return text + " ".join(f"{s}={e:.2f}" for s, e in exponents.items())
+
+
+def run(
+    sizes=SIZES, seed: int = 0, options: sweep.Options | None = None, kinds=tuple(ASSEMBLIES)
+) -> tuple[list[dict], str]:
+    """Rows (one a kind and size, seconds per part) and the line
+    ``scale: shelf: n=... make_task_s_per_part=... task_s_per_part=... base_s_per_part=... exponent
+    ...; table: n=...``."""
     options = options or sweep.Options()
-    jobs = [(n, seed) for n in sizes]
-    runs = sweep.run_sweep(
-        run_size, jobs, **options.engine(), desc="bench scale", describe=lambda j: f"N={j[0]}"
-    )
+    jobs = [(kind, n, seed) for kind in kinds for n in sizes]
+    describe = lambda job: f"{job[0]} N={job[1]}"  # noqa: E731
+    runs = sweep.run_sweep(run_size, jobs, **options.engine(), desc="bench scale", describe=describe)
     bench_data.save("scale", {"seed": seed, "runs": runs}, options.data_dir)
-    rows = [_row(r) for r in runs]
-    exponents = {s: growth_exponent([r["parts"] for r in runs], [r[f"{s}_s"] for r in runs]) for s in STAGES}
-    line = f"scale: n={','.join(str(n) for n in sizes)} " + " ".join(
-        f"{s}_s_per_part={_per_part(runs, s)}" for s in ("make_task", "task", "base")
-    )
-    line += " exponent " + " ".join(f"{s}={e:.2f}" for s, e in exponents.items())
-    return rows, line
+    return [_row(r) for r in runs], "scale: " + "; ".join(_line(kind, runs) for kind in kinds)
 
 
 def _row(run: dict) -> dict:
-    row = {"N": run["n"], "parts": run["parts"], "success": run["success"]}
+    row = {"kind": run.get("kind", "shelf"), "N": run["n"], "parts": run["parts"], "success": run["success"]}
     row.update({f"{s}_s_per_part": round(run[f"{s}_s"] / run["parts"], 3) for s in STAGES})
     row["message"] = run["message"][:120]
     return row

@@ -183,7 +183,7 @@ def parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--compare-seeds", type=int, default=5, help="seeds per world of the comparison configurations (all)"
     )
-    parser.add_argument("--sizes", default="2,4,8,16,32", help="scale: inner shelves of each shelf")
+    parser.add_argument("--sizes", default="2,4,8,16,32", help="scale: sizes N (inner shelves; table parts)")
     parser.add_argument("--no-write", action="store_true", help="do not update bench/RESULTS.md")
     parser.add_argument(
         "--workers", type=int, default=None, help="parallel worker processes (default: one a core)"
