@@ -136,8 +136,8 @@ def plot_scale(data: dict, path: Path) -> Path:
         first = min(data["runs"], key=lambda r: r["parts"])
         total = sum(first.get(f"{s}_s") or 0.0 for s in SCALE_STAGES)
         ax.plot(every, [total * p / every[0] for p in every], "k--", linewidth=1, label="linear")
-        ax.set_xticks(every, [str(p) for p in every], minor=False)
     ax.set(xscale="log", yscale="log", xlabel="parts", ylabel="seconds")
+    ax.set_xticks(every, [str(p) for p in every], minor=False)  # after the log scale, which resets them
     ax.xaxis.set_minor_formatter(plt.NullFormatter())
     ax.set_title("bench scale: stage time vs parts (one attempt, seed 0; x: make_task gave up)")
     ax.legend(fontsize=7, ncol=2)
