@@ -1,5 +1,6 @@
-"""``rosrun pr2_assembly bench task|object|ik|sim|msl|all|kit|plots|recover``: run a benchmark, print its
-table and its last line, and rewrite that benchmark's section of ``bench/RESULTS.md`` (atomically).
+"""``rosrun pr2_assembly bench task|object|ik|sim|msl|all|kit|scale|recover|plots``: run a
+benchmark, print its table and its last line, and rewrite that benchmark's section of
+``bench/RESULTS.md`` (atomically).
 Benches save their raw data under ``bench/data/``; ``plots`` (and every bench after its run)
 redraws the figures in ``bench/plots/`` from it and rewrites the plots section that links them."""
 
@@ -70,21 +71,25 @@ def write_section(name: str, body: str, path: Path = RESULTS) -> None:
 def _run_task(args):
     from pr2_assembly.bench import bench_task
 
-    return bench_task.run(WORLDS)
+    return bench_task.run(WORLDS, options=_options(args))
 
 
 def _run_object(args):
     from pr2_assembly.bench import bench_object
 
-    return bench_object.run(WORLDS, seeds=range(args.seeds))
+    return bench_object.run(WORLDS, seeds=range(args.seeds), options=_options(args))
 
 
 def _run_ik(args):
     from pr2_assembly.bench import bench_ik
 
     result = bench_ik.run_ik_benchmark(n=args.ik_samples, seed=0)
-    if not args.no_write:  # raw per-solve times for plots: bench/data/ik_times*.json
+    if not args.no_write:  # raw per-solve times for plots: bench/data/ik_times*.json, ik.db
         bench_ik.write_times(result, DATA)
+        options = _options(args)
+        log_dir = (options.out_dir or PACKAGE_ROOT / "out" / "bench" / "ik") / "ompl_logs"
+        setup = {"command": options.command, "machine": options.machine}
+        bench_ik.write_database(result, log_dir, DATA / "ik.db", setup)
     return bench_ik.summary_rows(result), bench_ik.format_ik_line(result)
 
 
@@ -97,14 +102,24 @@ def _run_sim(args):
 def _run_msl(args):
     from pr2_assembly.bench import bench_msl
 
-    return bench_msl.run(seeds=range(args.msl_seeds), time_budget_s=args.msl_budget)
+    return bench_msl.run(range(args.msl_seeds), args.msl_budget, options=_options(args))
+
+
+def _options(args):
+    """Where the runs of a sweep go (``--workers``, ``--scheduler``, ``--out``)."""
+    from pr2_assembly.bench import sweep
+
+    command = "rosrun pr2_assembly bench " + " ".join(args.argv)
+    out_dir = Path(args.out) if args.out else None
+    return sweep.Options(args.workers, args.scheduler, out_dir, DATA, command, _machine())
 
 
 def _run_all(args):
     from pr2_assembly.bench import bench_all
 
     names = args.worlds.split(",") if args.worlds else None
-    return bench_all.run(WORLDS, seeds=range(args.seeds), compare_seeds=args.compare_seeds, names=names)
+    seeds = range(args.seeds)
+    return bench_all.run(WORLDS, seeds, args.compare_seeds, names=names, options=_options(args))
 
 
 def _run_plots(args):
@@ -133,7 +148,15 @@ def _run_kit(args):
     """The furniture kit alone (``kit_*`` worlds, main configuration): a row a model."""
     from pr2_assembly.bench import bench_all
 
-    return bench_all.run(WORLDS, seeds=range(args.seeds), compare_seeds=0, prefix="kit_", label="kit")
+    options = _options(args)
+    return bench_all.run(WORLDS, range(args.seeds), 0, prefix="kit_", label="kit", options=options)
+
+
+def _run_scale(args):
+    from pr2_assembly.bench import bench_scale
+
+    sizes = tuple(int(n) for n in args.sizes.split(","))
+    return bench_scale.run(sizes, options=_options(args))
 
 
 def _run_recover(args):
@@ -145,6 +168,7 @@ def _run_recover(args):
 
 
 BENCHES = {
+    "scale": _run_scale,
     "kit": _run_kit,
     "task": _run_task,
     "object": _run_object,
@@ -171,7 +195,15 @@ def parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--compare-seeds", type=int, default=5, help="seeds per world of the comparison configurations (all)"
     )
+    parser.add_argument("--sizes", default="2,4,8,16,32", help="scale: sizes N (inner shelves; table parts)")
     parser.add_argument("--no-write", action="store_true", help="do not update bench/RESULTS.md")
+    parser.add_argument(
+        "--workers", type=int, default=None, help="parallel worker processes (default: one a core)"
+    )
+    parser.add_argument(
+        "--scheduler", default="", help="Dask scheduler, e.g. tcp://HOST:8786 (runs go to its workers)"
+    )
+    parser.add_argument("--out", default="", help="output folder of the runs (default out/bench/<data>)")
     return parser
 
 
@@ -180,6 +212,9 @@ def main(argv=None) -> int:
     args = parser().parse_args(argv)
     if args.seeds is None:  # a recover seed is 4 runs a world (one a fault kind)
         args.seeds = 5 if args.which == "recover" else 20
+    if args.workers is not None and args.workers < 1:
+        parser().error(f"--workers: expected at least 1, got {args.workers}")  # one line, exit 2
+    args.argv = argv
     started, load_before = time.perf_counter(), os.getloadavg()[0]
     rows, last_line = BENCHES[args.which](args)
     elapsed = time.perf_counter() - started
