@@ -1,4 +1,4 @@
-"""The simulator's parts collide as the planners' solid pieces, each a fitted box or cylinder:
+"""The simulator's parts collide as the shared solid pieces, each a fitted box or cylinder:
 a round top is a disc in ODE, not its bounding box; pins are cylinders; boxes stay boxes."""
 
 from __future__ import annotations
@@ -11,7 +11,8 @@ from conftest import WORLDS
 
 from pr2_assembly.model import load_task
 from pr2_assembly.simulation import sim_parts as sp
-from pr2_assembly.simulation.sim_shapes import fitted_primitive, primitives_of
+from pr2_assembly.model.solid_fit import fitted_primitive
+from pr2_assembly.model.solids import solid_shapes
 
 
 @pytest.fixture(scope="module")
@@ -39,9 +40,9 @@ def test_a_round_top_collides_in_ode_as_a_disc_not_its_bounding_box(round_top):
 
 
 def test_the_disc_keeps_the_mass_and_spin_inertia_of_a_disc(round_top):
-    (shape,) = primitives_of(round_top.mesh)
+    (shape,) = solid_shapes(round_top.mesh)
     assert shape.kind == "cylinder" and abs(shape.pose[:3, 2] @ [0, 0, 1]) > 0.999
-    radius, length = shape.size
+    radius, length = shape.extents[0] / 2.0, shape.extents[2]
     assert radius == pytest.approx(0.15, abs=1e-4) and length == pytest.approx(0.018, abs=1e-4)
     _shapes, com, inertia = sp.part_mass(round_top)
     np.testing.assert_allclose(com, 0.0, atol=1e-6)
@@ -50,7 +51,7 @@ def test_the_disc_keeps_the_mass_and_spin_inertia_of_a_disc(round_top):
 
 def test_pins_are_cylinders_and_panels_stay_boxes():
     carcass = load_task(WORLDS / "pinned_shelf").part("carcass")
-    kinds = [s.kind for s in primitives_of(carcass.mesh)]
+    kinds = [s.kind for s in solid_shapes(carcass.mesh)]
     assert kinds.count("box") == 4 and kinds.count("cylinder") == 8  # two sides, top, bottom; 8 pins
     prism = trimesh.creation.box((0.3, 0.2, 0.1))
     assert fitted_primitive(prism).kind == "box"  # a square prism is no cylinder
@@ -63,6 +64,6 @@ def test_a_cylinder_is_fitted_along_its_own_axis(axis):
     mesh.apply_transform(turn)
     shape = fitted_primitive(mesh)
     assert shape.kind == "cylinder"
-    assert shape.size == pytest.approx((0.04, 0.3), abs=1e-4)
+    assert shape.extents == pytest.approx((0.08, 0.08, 0.3), abs=2e-4)
     assert abs(shape.pose[:3, 2] @ turn[:3, 2]) > 0.999
     assert np.all(np.abs(mesh.vertices @ shape.pose[:3, :2]) <= 0.04 + 1e-9)

@@ -19,7 +19,7 @@ from pr2_assembly.model import Obstacle, Part, RobotSetup, Task, load_task
 from pr2_assembly.model.errors import AssemblyError, RequestError
 from pr2_assembly.model.geometry import interpolate, pose_error, pose_from_xyzrpy, translation
 from pr2_assembly.model.shapes import boxes_mesh
-from pr2_assembly.model.solids import solid_boxes
+from pr2_assembly.model.solids import solid_boxes, solid_shapes
 from pr2_assembly.robot import robot_model
 from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.robot.kinematics import ArmKinematics
@@ -141,18 +141,21 @@ def test_a_splayed_leg_stands_on_its_flat_end():
 
 
 def test_a_round_foot_is_about_its_diameter_across_at_every_angle():
-    """A turned foot (8 cm across) collides as turned boxes inscribed in its rim: across them, at
-    any angle the fingers close, the width is 0.92 to 1 diameter (one square box: up to 1.41,
-    wider than the PR2 gripper opens); a square board stays one box."""
+    """A turned foot (8 cm across) is one cylinder in the shared solid; as boxes (the planners'
+    grown probes) it is turned boxes that contain it: across them, at any angle, the width is 1
+    to 1.08 diameter (one square box: up to 1.41); a square board stays one box."""
     foot = round_part([(0.04, 0.0), (0.04, 0.042), (0.032, 0.05)], 32)
+    (cylinder,) = solid_shapes(foot)
+    assert cylinder.kind == "cylinder" and cylinder.extents[0] == pytest.approx(0.08, abs=1e-4)
     boxes = solid_boxes(foot)
     assert len(boxes) == 4 and all(b.extents[2] == pytest.approx(0.05) for b in boxes)
     corners = np.array([[sx, sy, 0.0] for sx in (-0.5, 0.5) for sy in (-0.5, 0.5)])
     points = np.vstack([(corners * b.extents) @ b.pose[:3, :3].T + b.pose[:3, 3] for b in boxes])
+    diameter = cylinder.extents[0]
     for angle in np.linspace(0.0, np.pi, 37):
         direction = np.array([np.cos(angle), np.sin(angle), 0.0])
         width = np.ptp(points @ direction)
-        assert 0.92 * 0.08 - 1e-9 <= width <= 0.08 + 1e-9
+        assert diameter - 1e-9 <= width <= diameter / np.cos(np.pi / 8) + 1e-9
     assert len(solid_boxes(trimesh.creation.box((0.2, 0.2, 0.02)))) == 1
 
 

@@ -19,11 +19,16 @@ import trimesh
 from pr2_assembly.model.contact_depth import MAX_CONTACTS, deepest_pair, world_triangles
 from pr2_assembly.model.shapes import Piece, decompose
 
+PRIMITIVES = ("box", "cylinder")  # pieces FCL holds as primitives: padded, depths from GJK/EPA
+
 
 def _fcl_geometry(piece: Piece, padding: float):
     if piece.kind == "box":
         extents = np.maximum(piece.extents + 2.0 * padding, 1e-5)
         return fcl.Box(*extents)
+    if piece.kind == "cylinder":  # a solid_shapes piece: radius and both ends padded
+        radius, length = piece.extents[0] / 2.0 + padding, piece.extents[2] + 2.0 * padding
+        return fcl.Cylinder(max(radius, 1e-5), max(length, 1e-5))
     model = fcl.BVHModel()
     model.beginModel(len(piece.mesh.vertices), len(piece.mesh.faces))
     model.addSubModel(np.asarray(piece.mesh.vertices), np.asarray(piece.mesh.faces))
@@ -45,7 +50,7 @@ class CollisionBody:
     pose : (4, 4) array
         Body pose in the world.
     padding : float
-        Grow (+) or shrink (-) the box pieces by this many metres on every side.
+        Grow (+) or shrink (-) the box and cylinder pieces by this many metres on every side.
     """
 
     def __init__(self, mesh, pose: np.ndarray | None = None, padding: float = 0.0):
@@ -156,9 +161,9 @@ class CollisionWorld:
             if sides is None or sides[0] in skip:
                 continue
             name, query_piece, world_side, query_side = sides
-            enough = only_beyond if only_beyond and query_piece.kind != "box" else 0.0
+            enough = only_beyond if only_beyond and query_piece.kind not in PRIMITIVES else 0.0
             first, second = world_side_order(contact, world_side, query_side)
-            if first[0].kind == "box" or second[0].kind == "box":
+            if first[0].kind in PRIMITIVES or second[0].kind in PRIMITIVES:
                 depth = max(float(contact.penetration_depth), 0.0)
                 if not enough or depth > enough:
                     depths[name] = max(depths.get(name, 0.0), depth)

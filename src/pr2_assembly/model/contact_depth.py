@@ -103,7 +103,7 @@ def contact_depth(contact, side_1, side_2, enough: float = 0.0) -> float:
     (``enough``: see :func:`triangle_depth`)."""
     piece_1, pose_1 = side_1
     piece_2, pose_2 = side_2
-    if piece_1.kind == "box" or piece_2.kind == "box":
+    if piece_1.kind in ("box", "cylinder") or piece_2.kind in ("box", "cylinder"):  # GJK/EPA depth
         return max(float(contact.penetration_depth), 0.0)
     tri_1 = world_triangle(piece_1, pose_1, contact.b1)
     tri_2 = world_triangle(piece_2, pose_2, contact.b2)

@@ -28,13 +28,30 @@ class Piece:
     """One primitive piece of a mesh, in the mesh's frame.
 
     kind: ``"box"`` (``extents`` (3,) full side lengths, ``pose`` 4x4 centre frame),
+    ``"cylinder"`` (``extents`` = (2 r, 2 r, length), its axis ``pose``'s local z),
     ``"convex"`` or ``"mesh"`` (``mesh`` holds the triangles, ``pose`` is identity).
+    A box or cylinder fitted to a convex piece (:mod:`pr2_assembly.model.solid_fit`) keeps that
+    convex hull in ``mesh``: it is ``fitted`` (it may stick out of the CAD surface a little).
     """
 
     kind: str
     pose: np.ndarray
     extents: np.ndarray | None = None
     mesh: trimesh.Trimesh | None = None
+
+    @property
+    def fitted(self) -> bool:
+        """True for a primitive fitted to a convex piece, False for an exact box of the mesh."""
+        return self.kind in ("box", "cylinder") and self.mesh is not None
+
+    @property
+    def volume(self) -> float:
+        """Volume (m^3) of the solid piece."""
+        if self.kind == "box":
+            return float(np.prod(self.extents))
+        if self.kind == "cylinder":
+            return float(np.pi / 4.0 * self.extents[0] ** 2 * self.extents[2])
+        return abs(float(self.mesh.volume))
 
 
 def _is_solid(component: trimesh.Trimesh) -> bool:

@@ -6,12 +6,15 @@ pre-checks), a triangle piece that is not a closed convex shape is replaced by t
 of a CoACD decomposition (Wei et al., SIGGRAPH 2022), which keeps holes and cavities: a hollow
 frame becomes its walls, not a filled block. CoACD takes seconds, so results are cached per mesh
 content (SHA-1 of vertices and faces) in memory and under ``~/.cache/pr2_assembly/coacd/``.
+
+:func:`solid_shapes` is the one shape model of a solid: those pieces, each convex one as the box
+or cylinder fitted to it. The simulator's ODE geoms are exactly these pieces; the planners'
+grown probes read them as boxes that contain them (:func:`solid_boxes`).
 """
 
 from __future__ import annotations
 
 import hashlib
-import itertools
 import logging
 import multiprocessing
 import os
@@ -23,19 +26,18 @@ import trimesh
 
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
 from pr2_assembly.model.shapes import Piece, decompose
+from pr2_assembly.model.solid_fit import enclosing_boxes, fitted_primitives
 
 LOG = logging.getLogger(__name__)
 COACD_THRESHOLD = 0.05  # CoACD concavity bound, fraction of the piece's bounding-box diagonal
 COACD_SEED = 0  # CoACD's tree search is random: fixed so every node sees the same pieces
 COACD_OPTIONS = {"mcts_iterations": 60, "mcts_max_depth": 2, "mcts_nodes": 10, "preprocess_resolution": 40}
 CACHE_VERSION = "2"  # bump when the options change, so stale decompositions are not reused
-AABB_SLACK = 1.15  # an axis-aligned box this much larger than the oriented one is preferred
-MAX_SLABS = 6  # a slanted piece (a splayed leg) becomes at most this many axis-aligned slabs
-ROUND_BOXES = 4  # a round piece (a turned foot, a disc top) collides as this many rotated boxes
-ROUND_MIN_CORNERS = 12  # a cross-section with fewer rim corners is a polygon, not a circle
 COACD_DEADLINE_S = 120.0  # one decomposition; real pieces take 0.1-10 s, a porous tangle forever
 
 _memory: dict[str, list[Piece]] = {}
+_shapes: dict[str, tuple[Piece, ...]] = {}  # content key -> solid_shapes
+MAX_SHAPES = 512
 _centres: dict[int, tuple] = {}  # id(mesh) -> (mesh, centre): the mesh kept so its id is not reused
 MAX_CENTRES = 512
 _lock = threading.Lock()
@@ -76,109 +78,35 @@ def solid_pieces(mesh: trimesh.Trimesh) -> list[Piece]:
     return solids + (convex_pieces(trimesh.util.concatenate(triangles)) if triangles else [])
 
 
-def fitted_box(hull: trimesh.Trimesh) -> Piece:
-    """The box piece standing for a convex piece where only boxes will do (ODE, grown probes).
+def solid_shapes(mesh: trimesh.Trimesh) -> list[Piece]:
+    """The one solid model of ``mesh`` (mesh frame) that the planners and the simulator share.
 
-    The mesh-frame AABB when it is nearly as tight as the oriented box (furniture is built along
-    its axes, and a slightly tilted OBB of a clamped CoACD hull would stand on one edge and tip
-    the part over in ODE), else the OBB. Always encloses the hull.
+    :func:`solid_pieces`, with every convex piece replaced by its box or cylinder pieces
+    (:func:`pr2_assembly.model.solid_fit.fitted_primitives`, each keeping its convex hull in
+    ``mesh``): exact boxes stay exact boxes, a hollow frame stays its walls, a round top is one
+    cylinder. The simulator collides it as it is (:mod:`pr2_assembly.simulation.sim_shapes`); a
+    stage that takes only boxes reads :func:`solid_boxes`. Cached by mesh content.
     """
-    obb = hull.bounding_box_oriented
-    lo, hi = hull.bounds
-    if np.prod(hi - lo) <= AABB_SLACK * obb.volume:
-        centre = np.eye(4)
-        centre[:3, 3] = (lo + hi) / 2.0
-        return Piece("box", centre, hi - lo)
-    return Piece("box", np.asarray(obb.primitive.transform), np.asarray(obb.primitive.extents, float))
-
-
-def fitted_boxes(hull: trimesh.Trimesh) -> list[Piece]:
-    """Box pieces standing for a convex piece: :func:`fitted_box`; turned boxes for a round piece
-    (:func:`_round_boxes`); for a slanted piece whose oriented box is tilted (a splayed leg,
-    7 degrees out), a stack of axis-aligned slabs.
-
-    A tilted box would stand on one edge of its end (the leg tips over on the table, and its end
-    misses the face it is screwed to); slabs cut across the longest mesh-frame axis keep the flat
-    ends where the mesh has them. The fewest slabs (up to :data:`MAX_SLABS`) whose boxes together
-    are within :data:`AABB_SLACK` of the oriented box's volume; else the single fitted box.
-    """
-    axis = round_axis(hull)
-    if axis is not None:
-        return _round_boxes(hull, axis)
-    single = fitted_box(hull)
-    lo, hi = hull.bounds
-    if np.prod(hi - lo) <= AABB_SLACK * hull.bounding_box_oriented.volume:
-        return [single]
-    axis = int(np.argmax(hi - lo))
-    for count in range(2, MAX_SLABS + 1):
-        cuts = np.linspace(lo[axis], hi[axis], count + 1)
-        slabs = [_slab_bounds(hull, axis, a, b) for a, b in itertools.pairwise(cuts)]
-        volume = sum(float(np.prod(top - bottom)) for bottom, top in slabs)
-        if volume <= AABB_SLACK * hull.bounding_box_oriented.volume:
-            return [_box_between(bottom, top) for bottom, top in slabs]
-    return [single]
-
-
-def round_axis(hull: trimesh.Trimesh) -> int | None:
-    """The mesh axis a piece is round about (its rim a circle: >= :data:`ROUND_MIN_CORNERS`
-    corners at the largest radius, no gap over 45 degrees between them), else None."""
-    lo, hi = hull.bounds
-    centre = (lo + hi) / 2.0
-    for axis in range(3):
-        plane = [i for i in range(3) if i != axis]
-        radial = np.asarray(hull.vertices)[:, plane] - centre[plane]
-        radius = np.linalg.norm(radial, axis=1)
-        rim = radial[radius > 0.98 * radius.max()]
-        angles = np.unique(np.round(np.arctan2(rim[:, 1], rim[:, 0]), 4))
-        if len(angles) < ROUND_MIN_CORNERS:
-            continue
-        gaps = np.diff(np.append(angles, angles[0] + 2.0 * np.pi))
-        extents = (hi - lo)[plane]
-        if gaps.max() <= np.pi / 4 and abs(extents[0] - extents[1]) <= 0.02 * extents.max():
-            return axis
-    return None
-
-
-def _round_boxes(hull: trimesh.Trimesh, axis: int) -> list[Piece]:
-    """:data:`ROUND_BOXES` boxes turned about ``axis`` by 180/N degrees each, every one inscribed
-    in the rim circle: their union is a 4N-cornered star between 0.92 and 1 times the radius,
-    so fingers closing across it at any angle meet about the diameter (a square box would be
-    1.41 times wider across its corners, more than the gripper opens on an 8 cm foot)."""
-    lo, hi = hull.bounds
-    centre = (lo + hi) / 2.0
-    plane = [i for i in range(3) if i != axis]
-    radius = float(np.linalg.norm(np.asarray(hull.vertices)[:, plane] - centre[plane], axis=1).max())
-    half_angle = np.pi / (2 * ROUND_BOXES)
-    extents = np.empty(3)
-    extents[axis] = hi[axis] - lo[axis]
-    extents[plane] = 2.0 * radius * np.array([np.cos(half_angle), np.sin(half_angle)])
-    boxes = []
-    for k in range(ROUND_BOXES):
-        pose = trimesh.transformations.rotation_matrix(2.0 * half_angle * k, np.eye(3)[axis])
-        pose[:3, 3] = centre
-        boxes.append(Piece("box", pose, extents.copy()))
-    return boxes
-
-
-def _slab_bounds(hull: trimesh.Trimesh, axis: int, low: float, high: float):
-    """(lower, upper) corners (3,) of the part of a convex hull between two planes across ``axis``."""
-    vertices = np.asarray(hull.vertices)
-    inside = vertices[(vertices[:, axis] >= low) & (vertices[:, axis] <= high)]
-    normal = np.eye(3)[axis]
-    sections = [trimesh.intersections.mesh_plane(hull, normal, normal * h) for h in (low, high)]
-    points = np.vstack([inside, *(np.reshape(s, (-1, 3)) for s in sections)])
-    return points.min(axis=0), points.max(axis=0)
-
-
-def _box_between(lower: np.ndarray, upper: np.ndarray) -> Piece:
-    centre = np.eye(4)
-    centre[:3, 3] = (lower + upper) / 2.0
-    return Piece("box", centre, upper - lower)
+    key = content_key(mesh)
+    with _lock:
+        known = _shapes.get(key)
+    if known is not None:
+        return list(known)
+    shapes = []
+    for piece in solid_pieces(mesh):
+        shapes += [piece] if piece.kind == "box" else fitted_primitives(piece.mesh)
+    with _lock:
+        if len(_shapes) >= MAX_SHAPES:  # a long-running node loads task after task
+            _shapes.clear()
+        _shapes[key] = tuple(shapes)
+    return shapes
 
 
 def solid_boxes(mesh: trimesh.Trimesh) -> list[Piece]:
-    """:func:`solid_pieces` with every convex piece replaced by its :func:`fitted_boxes`."""
-    return [b for p in solid_pieces(mesh) for b in ([p] if p.kind == "box" else fitted_boxes(p.mesh))]
+    """:func:`solid_shapes` as boxes only: the one place a cylinder becomes boxes, and only boxes
+    that contain it (:func:`pr2_assembly.model.solid_fit.enclosing_boxes`), so a box-only
+    consumer (the planners' grown probes) sees the same solid, never less of it."""
+    return [box for piece in solid_shapes(mesh) for box in enclosing_boxes(piece)]
 
 
 def solid_centre_of_mass(mesh: trimesh.Trimesh) -> np.ndarray:

@@ -119,7 +119,8 @@ class Scene:
         self.task = task
         self.obstacles = [(o.name, decompose(o.mesh), o.pose) for o in task.obstacles]
         self.pieces = {p.name: decompose(p.mesh) for p in task.parts}
-        # Triangle pieces cannot grow by a margin: the grown probes use boxes around the solid.
+        # Triangle pieces cannot grow by a margin: the grown probes use the shared solid as boxes
+        # that contain it (solids.solid_boxes), the same solid the simulator collides.
         self.grown = {
             name: pieces if all(x.kind == "box" for x in pieces) else solid_boxes(task.part(name).mesh)
             for name, pieces in self.pieces.items()

@@ -1,11 +1,11 @@
 """Parts and obstacles in the ODE world: geoms from the meshes, masses, sleeping.
 
-Every mesh is cut into the planners' solid pieces (:func:`pr2_assembly.model.solids.solid_pieces`:
-exact boxes, and the convex pieces of a CoACD decomposition for concave, open or hollow meshes);
-Debian's PyODE is built without trimesh or convex geoms, so each convex piece collides as the
-box or cylinder fitted to it (:mod:`sim_shapes`). A hollow frame stays hollow, an L-shaped
-panel stays an L, a round top is a disc. A part is one body whose frame is at its centre of mass,
-with the part's axes; its mass (``part.mass``) is spread over the primitives by volume, and
+Every mesh collides as the solid pieces the planners read too
+(:func:`pr2_assembly.model.solids.solid_shapes`: exact boxes, and a box or cylinder fitted to each
+convex piece of a CoACD decomposition of a concave, open or hollow mesh), mapped to ODE geoms by
+:mod:`sim_shapes`. A hollow frame stays hollow, an L-shaped panel stays an L, a round top is a
+disc. A part is one body whose frame is at its centre of mass, with the part's axes; its mass
+(``part.mass``) is spread over the pieces by volume, and
 :meth:`SimPart.pose` reports the mesh frame. Obstacles are static geoms.
 Units: m, kg; poses are 4x4 world arrays.
 """
@@ -17,8 +17,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import ode
 
+from pr2_assembly.model.solids import solid_shapes
 from pr2_assembly.simulation import sim_robot as sr
-from pr2_assembly.simulation.sim_shapes import primitives_of
+from pr2_assembly.simulation import sim_shapes
 
 
 @dataclass(eq=False)
@@ -62,11 +63,11 @@ class SimPart:
 
 
 def part_mass(part) -> tuple[list, np.ndarray, np.ndarray]:
-    """Primitives, centre of mass (3,) and inertia (3, 3) about it, part frame (mass by volume)."""
-    shapes = primitives_of(part.mesh)
+    """Solid pieces, centre of mass (3,) and inertia (3, 3) about it, part frame (mass by volume)."""
+    shapes = solid_shapes(part.mesh)
     volumes = np.array([shape.volume for shape in shapes])
     masses = part.mass * volumes / volumes.sum()
-    items = [(m, shape.pose[:3, 3], shape.inertia(m)) for m, shape in zip(masses, shapes)]
+    items = [(m, shape.pose[:3, 3], sim_shapes.inertia(shape, m)) for m, shape in zip(masses, shapes)]
     _total, com, inertia = sr.rigid_mass(items)
     return shapes, com, inertia
 
@@ -74,8 +75,8 @@ def part_mass(part) -> tuple[list, np.ndarray, np.ndarray]:
 def obstacle_geoms(space, obstacle) -> list:
     """Static geoms of an obstacle (category ``CAT_STATIC``)."""
     geoms = []
-    for shape in primitives_of(obstacle.mesh):
-        geom = shape.geom(space)
+    for shape in solid_shapes(obstacle.mesh):
+        geom = sim_shapes.geom(shape, space)
         pose = obstacle.pose @ shape.pose
         geom.setPosition(pose[:3, 3].tolist())
         geom.setRotation(pose[:3, :3].reshape(9).tolist())
@@ -96,7 +97,7 @@ def make_part(world, space, part) -> SimPart:
     sr.set_body_pose(body, frame)
     geoms = []
     for shape in shapes:
-        geom = shape.geom(space)
+        geom = sim_shapes.geom(shape, space)
         geom.setBody(body)
         offset = shape.pose.copy()
         offset[:3, 3] -= com
