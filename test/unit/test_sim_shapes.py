@@ -10,9 +10,9 @@ import trimesh
 from conftest import WORLDS
 
 from pr2_assembly.model import load_task
-from pr2_assembly.simulation import sim_parts as sp
 from pr2_assembly.model.solid_fit import fitted_primitive
 from pr2_assembly.model.solids import solid_shapes
+from pr2_assembly.simulation import sim_parts as sp
 
 
 @pytest.fixture(scope="module")
