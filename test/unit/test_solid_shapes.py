@@ -18,7 +18,9 @@ import trimesh
 from conftest import WORLDS
 
 from pr2_assembly.model import Part, RobotSetup, Task, load_task
+from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.geometry import pose_from_xyzrpy
+from pr2_assembly.model.shapes import boxes_mesh
 from pr2_assembly.model.solids import solid_shapes
 from pr2_assembly.object_planning.part_probe import Scene
 from pr2_assembly.simulation import sim_parts
@@ -138,3 +140,20 @@ def test_the_solid_model_is_cached_per_mesh_content():
     first = solid_shapes(part.mesh)
     again = solid_shapes(part.mesh.copy())  # another mesh object with the same content
     assert len(first) == len(again) and all(a is b for a, b in zip(first, again))
+
+
+def test_fcl_takes_the_cylinder_pieces_padded():
+    """A body of solid_shapes pieces in FCL: the round top is a disc there too, grown by padding."""
+    (disc,) = solid_shapes(load_task(WORLDS / "round_table").part("top").mesh)
+    radius = disc.extents[0] / 2.0
+    cases = [
+        ((0.85, 0.0), 0.0, True),  # inside the disc
+        ((0.8, 0.8), 0.0, False),  # 1.13 r out: inside the bounding box, outside the disc
+        ((1.02, 0.0), 0.0, False),  # just beyond the rim ...
+        ((1.02, 0.0), 0.01, True),  # ... within the padding
+    ]
+    for (x, y), padding, hit in cases:
+        world = CollisionWorld()
+        world.add("top", [disc], np.eye(4), padding=padding)
+        probe = CollisionBody(boxes_mesh([((0.002,) * 3, (x * radius, y * radius, 0.0))]))
+        assert world.collides(probe) == hit, ((x, y), padding)
