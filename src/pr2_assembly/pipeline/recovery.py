@@ -30,7 +30,7 @@ from pr2_assembly import task_planning
 from pr2_assembly.model.errors import NodeLostError
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.model.task import ParkingLot
-from pr2_assembly.pipeline import stations
+from pr2_assembly.pipeline import regrasp, stations
 from pr2_assembly.pipeline.monitor import Monitor
 from pr2_assembly.pipeline.report import StepReport, error_text, rounded_error
 from pr2_assembly.robot.robot_model import HOME_POSITIONS
@@ -279,21 +279,53 @@ def replan(run: Run, seed: int):
     if fastened:
         partners = ", ".join(backend.fastened_to(fastened[0]))
         return f"{fastened[0]} is fastened to {partners}: taking it off again is not supported"
+    paths, arms, why = _plan_motions(run, current, steps, seed)
+    if why:
+        paths, arms, steps, why = _regrasp_retry(run, current, steps, seed, (paths, why))
+    if why:
+        return why
+    report.recovery_plans.append({"steps": steps, "object_plan": paths, "arm_plan": arms})
+    return steps, list(arms.motions)
+
+
+def _plan_motions(run: Run, current, steps, seed: int):
+    """Object and arm plans of ``steps`` from ``current``: (paths, arms, ''), or (failed plan,
+    None, why not)."""
+    backend, settings = run.backend, run.settings
+    poses = backend.part_poses()
     budget = settings.object_time_budget_s
     paths = run.timed(
         "object", lambda: backend.plan_object_paths(current, steps, settings.planner, seed, budget)
     )
     if not paths.success:
-        return _unreachable(paths, poses, "no part path")
+        return paths, None, _unreachable(paths, poses, "no part path")
     vel, acc = settings.velocity_scaling, settings.acceleration_scaling
     arms = run.timed(
         "arm",
         lambda: backend.plan_arm_motion(current, steps, paths.paths, seed, vel, acc, start_q=dict(run.arm_q)),
     )
     if not arms.success:
-        return _unreachable(arms, poses, "no arm motion")
-    report.recovery_plans.append({"steps": steps, "object_plan": paths, "arm_plan": arms})
-    return steps, list(arms.motions)
+        return arms, None, _unreachable(arms, poses, "no arm motion")
+    return paths, arms, ""
+
+
+def _regrasp_retry(run: Run, current, steps, seed: int, failed: tuple):
+    """After ``failed`` (the failed plan, why) from where the parts lie: the plan with the part
+    it failed on first set down where it started (:mod:`.regrasp`); (paths, arms, steps, '') or
+    (..., why)."""
+    plan, why = failed
+    part, settings = plan.failed_part, run.settings
+    tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
+    poses = run.backend.part_poses()
+    initial = next((p.initial for p in run.backend.task.parts if p.name == part), None)
+    if initial is None or not regrasp.regrasp_needed(part, poses, initial, tolerances):
+        return None, None, steps, why
+    first_steps = run.report.task_plan.steps if run.report.task_plan else ()
+    depart = regrasp.first_depart(first_steps, part, initial)
+    retried = regrasp.with_regrasp(list(steps), part, poses[part], initial, depart)
+    run.progress(f"{why}; trying to set {part} down where it started first")
+    paths, arms, again = _plan_motions(run, current, retried, seed)
+    return paths, arms, retried, (f"{why}; set down where it started first: {again}" if again else "")
 
 
 def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:

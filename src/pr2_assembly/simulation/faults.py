@@ -13,8 +13,9 @@ simulator's side (in process, or the simulator node's ``~inject_fault`` service)
   direction) on the part placed by step N (default: the step before STEP), at a random time of
   step STEP, as an arm knocking it would.
 * ``offset@STEP:MM`` - the hand lets the part go MM mm off its planned release pose (random
-  horizontal direction): the part is moved by that much as the release begins, then falls and
-  settles by physics.
+  horizontal direction): the part is moved by that much as the release begins (less, or a
+  little higher, where that would put it into a neighbour or a finger: :func:`free_release`),
+  then falls and settles by physics.
 
 None of them edits where a part ends: the simulation decides that. Units: m, s, kg.
 """
@@ -26,6 +27,7 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
+import ode
 
 from pr2_assembly.model.errors import RequestError
 
@@ -36,6 +38,10 @@ SLIP_MU = 1e-3  # greased pads: the squeeze holds almost nothing
 PUSH_SPEED_M_S = 0.8  # a block on wood (mu 0.7) slides ~5 cm
 OPEN_GAP_STEP_M = 0.01  # how far the fingers move apart when a drop opens them
 RELEASE_LIFT_M = 0.001  # an offset release starts this far up, so nothing starts interpenetrated
+OFFSET_FRACTIONS = (1.0, 0.75, 0.5, 0.25, 0.0)  # of the asked shift, tried longest first
+OFFSET_TURNS = (0.0, np.pi / 2, np.pi, 3 * np.pi / 2)  # of its direction (a finger may block one)
+OFFSET_LIFTS_M = (RELEASE_LIFT_M, 0.005, 0.01, 0.02, 0.04, 0.08)  # heights a release is tried at
+OFFSET_OVERLAP_M = 0.001  # deeper overlap than at the planned release than this is a teleport
 _SPEC = re.compile(r"^(slip|drop|push|offset)@(\d+)(?::(\d+(?:\.\d+)?))?$")
 
 
@@ -273,14 +279,55 @@ def _offset(sim, part: str, value: float, rng) -> tuple[bool, str]:
     angle = float(rng.uniform(0.0, 2.0 * np.pi))
     shift = np.array([np.cos(angle), np.sin(angle), 0.0]) * value / 1000.0
     moved = sim.parts[part]
-    position = np.asarray(moved.body.getPosition()) + shift + [0.0, 0.0, RELEASE_LIFT_M]
+    start = np.asarray(moved.body.getPosition())
+    position = free_release(sim, part, start, shift, grasp.side)
+    moved.released_off = grasp.side  # that hand's fingers do not touch it until they close again
     moved.body.setPosition(tuple(position))
     moved.body.setLinearVel((0.0, 0.0, 0.0))
     moved.body.setAngularVel((0.0, 0.0, 0.0))
     moved.wake()
     moved.reference = moved.pose()
-    heading = np.round(shift[:2] * 1000.0, 1).tolist()
-    return True, f"t={sim.time_s:.3f} s: {part} released {heading} mm off"
+    heading = np.round((position - start)[:2] * 1000.0, 1).tolist()
+    return True, f"t={sim.time_s:.3f} s: {part} released {heading} mm off (asked {value:g} mm)"
+
+
+def free_release(sim, part: str, start: np.ndarray, shift: np.ndarray, side: str = "") -> np.ndarray:
+    """Where an offset release puts the part's body: ``start + shift`` (lifted
+    ``RELEASE_LIFT_M``), or the longest fraction of ``shift`` (in its direction or turned by
+    :data:`OFFSET_TURNS`, at the least lift of :data:`OFFSET_LIFTS_M`) at which no geom pair
+    overlaps more than at ``start`` plus ``OFFSET_OVERLAP_M``. A teleport into a neighbour, a
+    socket's wall or a finger pad let ODE push the part out at tens of m/s (the table's leg
+    once ended 42 m away); a hand that lets go off target does not pass through what is there."""
+    body = sim.parts[part].body
+    baseline = _overlaps(sim, part)
+    for fraction in OFFSET_FRACTIONS:
+        for turn in OFFSET_TURNS:
+            cos, sin = np.cos(turn), np.sin(turn)
+            turned = np.array([cos * shift[0] - sin * shift[1], sin * shift[0] + cos * shift[1], 0.0])
+            for lift in OFFSET_LIFTS_M:
+                position = start + fraction * turned + np.array([0.0, 0.0, lift])
+                body.setPosition(tuple(position))
+                depths = _overlaps(sim, part, side)
+                if all(d <= baseline.get(g, 0.0) + OFFSET_OVERLAP_M for g, d in depths.items()):
+                    return position
+    return start + np.array([0.0, 0.0, RELEASE_LIFT_M])
+
+
+def _overlaps(sim, part: str, side: str = "") -> dict:
+    """Deepest overlap (m) of the part's geoms with each other geom in the space (but those of
+    the arm ``side``), by geom id."""
+    own = sim.parts[part].geoms
+    own_ids = {id(g) for g in own}
+    depths = {}
+    for index in range(sim.space.getNumGeoms()):
+        other = sim.space.getGeom(index)
+        if id(other) in own_ids or (side and getattr(other, "side", None) == side):
+            continue
+        for geom in own:
+            for contact in ode.collide(geom, other):
+                depth = contact.getContactGeomParams()[2]
+                depths[id(other)] = max(depths.get(id(other), 0.0), depth)
+    return depths
 
 
 _APPLY = {"slip": _slip, "drop": _drop, "push": _push, "offset": _offset}

@@ -344,11 +344,16 @@ def _open(sim, arm: SimArm, position_m: float) -> GripperResult:
             sim.parts[grasp.part].reference = sim.parts[grasp.part].pose()
     _move_fingers(sim, arm, position_m)
     for part in sim.parts.values():
-        part.ignore_side.discard(arm.side)
+        if part.released_off != arm.side:  # an offset fault moved it into the open fingers
+            part.ignore_side.discard(arm.side)
     return GripperResult(arm.side, arm.gap, 0.0, False, True, "", "opened")
 
 
 def _close(sim, arm: SimArm, position_m: float, squeeze: float) -> GripperResult:
+    for part in sim.parts.values():
+        if part.released_off == arm.side:
+            part.released_off = ""
+            part.ignore_side.discard(arm.side)
     found = probe(arm, {name: part.geoms for name, part in sim.parts.items()}, arm.gap)
     if found is None or found[1].closed_gap <= position_m:
         _move_fingers(sim, arm, position_m)

@@ -34,6 +34,7 @@ class SimPart:
     slipped: bool = False
     idle_steps: int = 0
     ignore_side: set = field(default_factory=set)  # arms it does not touch (held / slipped)
+    released_off: str = ""  # the arm an offset fault let it go from: ignored until it closes again
     asleep: bool = False
 
     def pose(self) -> np.ndarray:
