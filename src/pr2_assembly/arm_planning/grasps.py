@@ -34,6 +34,9 @@ MAX_PROPOSAL_WIDTH_M = 0.088
 MIN_PROPOSAL_WIDTH_M = 0.004
 GRASP_DEPTH_M = 0.015
 """Tool point this far inside the part from the face the fingers come over."""
+WIDTH_PROBE_M = 0.005
+"""The jaw width is measured at least this far inside the entry face (a shallower or negative
+depth, the tool point above the face, still closes on the part below it)."""
 CLOSE_INSIDE_M = 0.01
 """The close command aims this far inside the part so the fingers squeeze it."""
 SEAM_GAP_M = 0.001
@@ -102,7 +105,7 @@ def _tool_frame(approach, closing, point) -> np.ndarray:
     return pose
 
 
-def _candidate(mesh, centre, closing, approach, width):
+def _candidate(mesh, centre, closing, approach, width, grasp_depth: float = GRASP_DEPTH_M):
     """A tool frame (4x4) for one contact axis and approach direction, or None.
 
     Rays start off the mid-plane between the jaws (where a seam between two pieces may lie).
@@ -111,12 +114,13 @@ def _candidate(mesh, centre, closing, approach, width):
     entry = _first_hit(mesh, probe, -approach)
     if entry is None:
         return None
-    depth = min(GRASP_DEPTH_M, entry[0])
+    depth = min(grasp_depth, entry[0])
     point = probe - (entry[0] - depth) * approach
-    found = _antipodal_width(mesh, point, closing)
+    inside = max(0.0, WIDTH_PROBE_M - depth)  # a tool point above the face: measure further in
+    found = _antipodal_width(mesh, point + inside * approach if inside else point, closing)
     if found is None or not (MIN_PROPOSAL_WIDTH_M <= found[0] <= MAX_PROPOSAL_WIDTH_M):
         return None
-    return _tool_frame(approach, closing, found[1]), found[0]
+    return _tool_frame(approach, closing, found[1] - inside * approach if inside else found[1]), found[0]
 
 
 def _gripper_clear(mesh_object, tool_pose: np.ndarray, width: float) -> bool:
@@ -162,7 +166,14 @@ def _is_duplicate(pose: np.ndarray, chosen: list[np.ndarray]) -> bool:
 
 
 def propose_grasps(
-    mesh, *, up_in_part=None, samples: int = 200, approaches: int = 8, max_grasps: int = 8, seed: int = 0
+    mesh,
+    *,
+    up_in_part=None,
+    samples: int = 200,
+    approaches: int = 8,
+    max_grasps: int = 8,
+    seed: int = 0,
+    depth: float = GRASP_DEPTH_M,
 ) -> tuple[Grasp, ...]:
     """Parallel-jaw grasps on a mesh: antipodal pairs <= 0.088 m, approached from free space.
 
@@ -181,6 +192,10 @@ def propose_grasps(
         Surface samples, approach directions per contact axis, grasps returned.
     seed : int
         Seed of the surface sampler.
+    depth : float
+        How far inside the entry face the tool point goes (m; negative: above it, the finger
+        pads reaching 2.6 cm past it; a recovery asks that for a part lying on its side, whose
+        fingertips would otherwise reach the table).
 
     Returns
     -------
@@ -203,7 +218,7 @@ def propose_grasps(
             continue
         centre = point - 0.5 * inner[0] * normal
         for approach in _approaches(normal, approaches):
-            candidate = _candidate(mesh, centre, normal, approach, inner[0])
+            candidate = _candidate(mesh, centre, normal, approach, inner[0], depth)
             if candidate is not None:
                 found.append(candidate)
     return _rank(found, mesh, up, part_object, max_grasps)

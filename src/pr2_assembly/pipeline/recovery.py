@@ -24,17 +24,17 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import trimesh
 
 from pr2_assembly import task_planning
 from pr2_assembly.model.errors import NodeLostError
 from pr2_assembly.model.geometry import pose_error
-from pr2_assembly.model.task import ParkingLot
 from pr2_assembly.pipeline import regrasp, stations
 from pr2_assembly.pipeline.monitor import Monitor
+from pr2_assembly.pipeline.parking import fallback_lots, with_parking
 from pr2_assembly.pipeline.report import StepReport, error_text, rounded_error
 from pr2_assembly.robot.robot_model import HOME_POSITIONS
 
+NO_SLOT = "no free parking slot"  # the task planner's message when its lot is full
 RECOVERY_SEED_STRIDE = 100  # recovery n plans with seed + 100 n (other paths than the attempt's)
 
 
@@ -270,6 +270,12 @@ def replan(run: Run, seed: int):
         with_parking(backend.task), current.robot, _done_at_goal(current, tolerances)
     )
     order = run.timed("task", lambda: _plan_task_from(ordering, settings.method))
+    for lot in fallback_lots(backend.task) if NO_SLOT in order.message else ():
+        if order.success or NO_SLOT not in order.message:
+            break
+        wider = dataclasses.replace(ordering, parking_lot=lot)
+        run.progress(f"task planning from the current state: {order.message}; parking on {lot}")
+        order = run.timed("task", lambda wider=wider: _plan_task_from(wider, settings.method))
     if not order.success:
         return f"task planning from the current state: {order.message}"
     steps = remaining_steps(order.steps, poses, tolerances)
@@ -310,9 +316,9 @@ def _plan_motions(run: Run, current, steps, seed: int):
 
 
 def _regrasp_retry(run: Run, current, steps, seed: int, failed: tuple):
-    """After ``failed`` (the failed plan, why) from where the parts lie: the plan with the part
-    it failed on first set down where it started (:mod:`.regrasp`); (paths, arms, steps, '') or
-    (..., why)."""
+    """After ``failed`` (the failed plan, why) from where the parts lie, for the part it failed
+    on (:mod:`.regrasp`): grasps for the face it lies on, then also a set-down where it started
+    first; (paths, arms, steps, '') or (..., why)."""
     plan, why = failed
     part, settings = plan.failed_part, run.settings
     tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
@@ -320,11 +326,17 @@ def _regrasp_retry(run: Run, current, steps, seed: int, failed: tuple):
     initial = next((p.initial for p in run.backend.task.parts if p.name == part), None)
     if initial is None or not regrasp.regrasp_needed(part, poses, initial, tolerances):
         return None, None, steps, why
+    regrasping = regrasp.with_fallen_grasps(current, part, poses[part], initial, seed)
+    if regrasping is not current:
+        run.progress(f"{why}; trying grasps for the face {part} lies on")
+        paths, arms, again = _plan_motions(run, regrasping, steps, seed)
+        if not again:
+            return paths, arms, steps, ""
     first_steps = run.report.task_plan.steps if run.report.task_plan else ()
     depart = regrasp.first_depart(first_steps, part, initial)
     retried = regrasp.with_regrasp(list(steps), part, poses[part], initial, depart)
     run.progress(f"{why}; trying to set {part} down where it started first")
-    paths, arms, again = _plan_motions(run, current, retried, seed)
+    paths, arms, again = _plan_motions(run, regrasping, retried, seed)
     return paths, arms, retried, (f"{why}; set down where it started first: {again}" if again else "")
 
 
@@ -336,18 +348,6 @@ def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:
         p.name: p.goal if _within(pose_error(p.initial, p.goal), tolerances) else p.initial
         for p in task.parts
     }
-
-
-def with_parking(task):
-    """``task`` as a recovery plans it: without a parking lot of its own, parts to take off
-    again may be set down where the parts lay at the start (the rectangle of their initial
-    footprints, on the height of their lowest point), which the assembly has cleared."""
-    if task.parking_lot is not None:
-        return task
-    points = np.vstack([trimesh.transform_points(p.mesh.vertices, p.initial) for p in task.parts])
-    lower, upper = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
-    lot = ParkingLot(tuple(lower.tolist()), tuple(upper.tolist()), float(points[:, 2].min()))
-    return dataclasses.replace(task, parking_lot=lot)
 
 
 def _plan_task_from(current, method: str):

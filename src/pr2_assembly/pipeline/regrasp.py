@@ -18,11 +18,48 @@ import dataclasses
 
 import numpy as np
 
+from pr2_assembly.arm_planning import propose_grasps
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.model.plan_types import Step
 
 UP = np.array([0.0, 0.0, 1.0])
 REGRASP_REASON = "re-grasp: set down where it started, to be picked up as first planned"
+FALLEN_DEPTH_M = -0.008  # tool point above the top face: padded fingertips clear the table
+# under a 25 mm leg on its side, 18 mm of pad still on it
+FALLEN_GRASPS = 24  # of them, ranked from above at the pose it lies in
+FALLEN_TILT_RAD = 0.35  # up in the part's frame turned more than this: it lies on another face
+FALLEN_PREFIX = "fallen"
+
+
+def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int) -> tuple:
+    """Grasps for ``part`` lying at ``lying`` on another face than at ``initial``: proposals on
+    its mesh ranked from above there, the tool point :data:`FALLEN_DEPTH_M` inside (the task's
+    grasps and the planner's usual proposals, 15 mm in, put a fingertip into the table under a
+    leg on its side); () when it lies the way it started."""
+    up_now = lying[:3, :3].T @ UP
+    up_then = initial[:3, :3].T @ UP
+    if rotation_angle_between(up_now, up_then) <= FALLEN_TILT_RAD:
+        return ()
+    found = propose_grasps(
+        part.mesh, up_in_part=up_now, max_grasps=FALLEN_GRASPS, seed=seed, depth=FALLEN_DEPTH_M
+    )
+    return tuple(dataclasses.replace(g, name=f"{FALLEN_PREFIX}_{k}") for k, g in enumerate(found))
+
+
+def rotation_angle_between(a, b) -> float:
+    """Angle (rad) between two unit vectors."""
+    return float(np.arccos(np.clip(np.dot(a, b), -1.0, 1.0)))
+
+
+def with_fallen_grasps(task, part: str, lying: np.ndarray, initial: np.ndarray, seed: int):
+    """``task`` with ``part``'s listed grasps followed by :func:`fallen_grasps` (the same task
+    if none)."""
+    moved = next(p for p in task.parts if p.name == part)
+    extra = fallen_grasps(moved, lying, initial, seed)
+    if not extra:
+        return task
+    parts = tuple(dataclasses.replace(p, grasps=(*p.grasps, *extra)) if p is moved else p for p in task.parts)
+    return dataclasses.replace(task, parts=parts)
 
 
 def regrasp_needed(part: str, poses: dict, initial: np.ndarray, tolerances: tuple[float, float]) -> bool:
