@@ -293,19 +293,19 @@ def _offset(sim, part: str, value: float, rng) -> tuple[bool, str]:
 
 def free_release(sim, part: str, start: np.ndarray, shift: np.ndarray, side: str = "") -> np.ndarray:
     """Where an offset release puts the part's body: ``start + shift`` (lifted
-    ``RELEASE_LIFT_M``), or the longest fraction of ``shift`` (in its direction or turned by
-    :data:`OFFSET_TURNS`, at the least lift of :data:`OFFSET_LIFTS_M`) at which no geom pair
+    ``RELEASE_LIFT_M``), or the longest fraction of ``shift``, at the least lift of
+    :data:`OFFSET_LIFTS_M`, in its direction or turned by :data:`OFFSET_TURNS`, at which no geom pair
     overlaps more than at ``start`` plus ``OFFSET_OVERLAP_M``. A teleport into a neighbour, a
     socket's wall or a finger pad let ODE push the part out at tens of m/s (the table's leg
     once ended 42 m away); a hand that lets go off target does not pass through what is there."""
     body = sim.parts[part].body
     baseline = _overlaps(sim, part)
+    turns = [(np.cos(t), np.sin(t)) for t in OFFSET_TURNS]
+    turned = [np.array([c * shift[0] - s * shift[1], s * shift[0] + c * shift[1], 0.0]) for c, s in turns]
     for fraction in OFFSET_FRACTIONS:
-        for turn in OFFSET_TURNS:
-            cos, sin = np.cos(turn), np.sin(turn)
-            turned = np.array([cos * shift[0] - sin * shift[1], sin * shift[0] + cos * shift[1], 0.0])
-            for lift in OFFSET_LIFTS_M:
-                position = start + fraction * turned + np.array([0.0, 0.0, lift])
+        for lift in OFFSET_LIFTS_M:
+            for direction in turned:
+                position = start + fraction * direction + np.array([0.0, 0.0, lift])
                 body.setPosition(tuple(position))
                 depths = _overlaps(sim, part, side)
                 if all(d <= baseline.get(g, 0.0) + OFFSET_OVERLAP_M for g, d in depths.items()):

@@ -1,0 +1,158 @@
+"""The recovery's general rules (issue 26): a safe offset release, grasps for the face a
+fallen part lies on, a set-down where it started, and the parking lots a recovery falls back on."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from conftest import WORLDS
+
+from pr2_assembly.cli import assemble as cli
+from pr2_assembly.model import load_task
+from pr2_assembly.model.geometry import pose_error
+from pr2_assembly.pipeline import parking, regrasp
+from pr2_assembly.simulation import Simulation
+from pr2_assembly.simulation.faults import OFFSET_LIFTS_M, OFFSET_OVERLAP_M, _overlaps, free_release
+
+FINGERTIP_REACH_M = 0.031  # padded fingertips reach this far past the tool point (arm_collision)
+
+
+@pytest.fixture(scope="module")
+def task():
+    return load_task(WORLDS / "three_blocks")
+
+
+def _rot_x(angle: float, position) -> np.ndarray:
+    pose = np.eye(4)
+    c, s = np.cos(angle), np.sin(angle)
+    pose[:3, :3] = [[1, 0, 0], [0, c, -s], [0, s, c]]
+    pose[:3, 3] = position
+    return pose
+
+
+# ----------------------------------------------------------------------------- offset release
+def _two_blocks_side_by_side(task):
+    """A simulation with block_b 1 cm to the +x side of block_a, both on the table."""
+    sim = Simulation(task)
+    a = np.asarray(sim.parts["block_a"].body.getPosition())
+    sim.parts["block_b"].body.setPosition(tuple(a + np.array([0.06, 0.0, 0.0])))
+    return sim, a
+
+
+def test_an_offset_into_a_neighbour_is_turned_or_shortened_never_into_it(task):
+    sim, start = _two_blocks_side_by_side(task)
+    position = free_release(sim, "block_a", start, np.array([0.03, 0.0, 0.0]))
+    assert position[0] - start[0] < 0.01 + 1e-9  # not 2 cm into block_b
+    assert np.linalg.norm(position[:2] - start[:2]) <= 0.03 + 1e-9
+    assert 0.0 < position[2] - start[2] <= max(OFFSET_LIFTS_M) + 1e-9
+    sim.parts["block_a"].body.setPosition(tuple(position))
+    assert all(d <= OFFSET_OVERLAP_M for d in _overlaps(sim, "block_a").values())
+
+
+def test_an_offset_into_free_space_is_applied_in_full(task):
+    sim, start = _two_blocks_side_by_side(task)
+    position = free_release(sim, "block_a", start, np.array([-0.03, 0.0, 0.0]))
+    np.testing.assert_allclose(position - start, [-0.03, 0.0, OFFSET_LIFTS_M[0]], atol=1e-9)
+
+
+def test_an_offset_release_moves_the_part_by_what_was_asked_not_metres(tmp_path):
+    out = tmp_path / "out"
+    args = ["--task", str(WORLDS / "three_blocks"), "--out", str(out), "--no-images"]
+    cli.main([*args, "--inject", "offset@2:20", "--attempts", "1", "--max-recoveries", "0"])
+    report = json.loads((out / "report.json").read_text())
+    (event,) = report["events"]
+    assert event["part"] == "block_b" and event["error_mm"] < 20.0 + 80.0  # shift + lift at most
+    errors = {p["part"]: p["position_error_m"] for p in report["final"]}
+    assert errors["block_b"] < 0.1  # 20 mm off its target, not launched
+    assert max(errors.values()) < 1.0  # block_c, not placed, where it started
+
+
+# ----------------------------------------------------------------------------- fallen parts
+def test_a_part_lying_as_it_started_gets_no_extra_grasps(task):
+    part = task.part("block_a")
+    assert regrasp.fallen_grasps(part, part.initial, part.initial, seed=0) == ()
+
+
+def test_a_toppled_part_gets_grasps_from_above_whose_fingertips_clear_its_support(task):
+    part = task.part("block_a")
+    lying = _rot_x(np.pi / 2, part.initial[:3, 3])  # on its side, same place
+    grasps = regrasp.fallen_grasps(part, lying, part.initial, seed=0)
+    assert grasps and all(g.name.startswith(f"{regrasp.FALLEN_PREFIX}_") for g in grasps)
+    bottom = min(np.asarray(part.mesh.vertices) @ lying[:3, :3].T[:, 2]) + lying[2, 3]
+    best = lying @ grasps[0].tool_in_part
+    assert best[:3, 0] @ [0, 0, -1] > 0.99  # from above
+    assert best[2, 3] + FINGERTIP_REACH_M * best[2, 0] > bottom  # the fingertips stop above it
+
+
+def test_fallen_grasps_are_added_to_the_listed_ones_of_that_part_only(task):
+    lying = _rot_x(np.pi / 2, task.part("block_a").initial[:3, 3])
+    more = regrasp.with_fallen_grasps(task, "block_a", lying, task.part("block_a").initial, seed=0)
+    assert more.part("block_a").grasps[: len(task.part("block_a").grasps)] == task.part("block_a").grasps
+    assert len(more.part("block_a").grasps) > len(task.part("block_a").grasps)
+    assert more.part("block_b") is task.part("block_b")
+    same = regrasp.with_fallen_grasps(
+        task, "block_a", task.part("block_a").initial, task.part("block_a").initial, 0
+    )
+    assert same is task
+
+
+@dataclass(frozen=True)
+class _Step:
+    part: str
+    stage: str
+    start: np.ndarray
+    target: np.ndarray
+    depart: np.ndarray
+    approach: np.ndarray
+    reason: str = ""
+
+
+def test_a_set_down_where_it_started_goes_before_the_parts_move_which_then_starts_there():
+    up, down = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0])
+    lying, initial, goal = _rot_x(1.2, [0.5, 0.2, 0.61]), _rot_x(0.0, [0.4, 0.3, 0.62]), np.eye(4)
+    rack_out = np.array([1.0, 0.0, 0.0])
+    first_plan = [_Step("a", "build", initial, goal, rack_out, down)]
+    depart = regrasp.first_depart(first_plan, "a", initial)
+    np.testing.assert_array_equal(depart, rack_out)  # out of its slot as first planned
+    steps = [_Step("b", "build", np.eye(4), goal, up, down), _Step("a", "build", lying, goal, up, down)]
+    planned = regrasp.with_regrasp(steps, "a", lying, initial, depart)
+    assert [(s.part, s.stage) for s in planned] == [("b", "build"), ("a", "prepare"), ("a", "build")]
+    set_down, moved = planned[1], planned[2]
+    assert pose_error(set_down.start, lying) == (0.0, 0.0) and pose_error(set_down.target, initial) == (
+        0.0,
+        0.0,
+    )
+    np.testing.assert_array_equal(set_down.approach, -rack_out)  # back in the way it came out
+    assert pose_error(moved.start, initial) == (0.0, 0.0)
+    np.testing.assert_array_equal(moved.depart, rack_out)
+    np.testing.assert_array_equal(moved.target, goal)
+
+
+def test_regrasp_only_for_a_part_off_where_it_started():
+    initial = _rot_x(0.0, [0.4, 0.3, 0.62])
+    assert not regrasp.regrasp_needed("a", {"a": initial}, initial, (0.01, 0.1))
+    assert regrasp.regrasp_needed("a", {"a": _rot_x(0.5, [0.4, 0.3, 0.62])}, initial, (0.01, 0.1))
+
+
+# ----------------------------------------------------------------------------- parking
+def test_the_surface_lot_is_the_table_top_the_parts_started_on_within_reach(task):
+    lot = parking.surface_lot(task)
+    table = next(o for o in task.obstacles if o.name == "work_table")
+    top = float(np.max(np.asarray(table.mesh.vertices) @ table.pose[:3, :3].T[:, 2] + table.pose[2, 3]))
+    assert lot.z == pytest.approx(top, abs=1e-6)
+    base = task.robot.base_pose[:2, 3]
+    assert np.all(np.array(lot.lower) >= base - parking.REACH_M - 1e-9)
+    assert np.all(np.array(lot.upper) <= base + parking.REACH_M + 1e-9)
+    starts = np.array([p.initial[:2, 3] for p in task.parts])
+    assert np.all(starts > np.array(lot.lower)) and np.all(starts < np.array(lot.upper))
+
+
+def test_the_fallback_lots_are_the_footprints_only_after_a_lot_of_its_own(task):
+    assert parking.fallback_lots(task) == [parking.surface_lot(task)]  # no lot: footprints come first
+    import dataclasses
+
+    own = dataclasses.replace(task, parking_lot=parking.footprint_lot(task))
+    assert parking.fallback_lots(own) == [parking.footprint_lot(task), parking.surface_lot(task)]
