@@ -156,3 +156,19 @@ def test_the_fallback_lots_are_the_footprints_only_after_a_lot_of_its_own(task):
 
     own = dataclasses.replace(task, parking_lot=parking.footprint_lot(task))
     assert parking.fallback_lots(own) == [parking.footprint_lot(task), parking.surface_lot(task)]
+
+
+def test_set_down_spots_are_where_it_started_then_nearer_its_goal_resting_as_at_the_goal(task):
+    part = task.part("block_a")
+    lying = _rot_x(0.3, [0.40, -0.40, 0.63])  # tilted, leaning on something
+    spots = regrasp.set_down_spots((), part, lying, part.initial, part.goal)
+    assert spots[0][0] == "where it started"
+    assert pose_error(spots[0][1], part.initial) == (0.0, 0.0)
+    vertices = np.asarray(part.mesh.vertices)
+    lowest_now = (vertices @ lying[:3, :3].T)[:, 2].min() + lying[2, 3]
+    for share, (_where, pose, depart) in zip(regrasp.NEARER_SHARES, spots[1:]):
+        np.testing.assert_allclose(pose[:3, :3], part.goal[:3, :3])
+        np.testing.assert_allclose(pose[:2, 3], lying[:2, 3] + share * (part.goal[:2, 3] - lying[:2, 3]))
+        lowest = (vertices @ pose[:3, :3].T)[:, 2].min() + pose[2, 3]
+        assert lowest == pytest.approx(lowest_now + regrasp.NEARER_LIFT_M)
+        np.testing.assert_array_equal(depart, [0.0, 0.0, 1.0])

@@ -317,8 +317,8 @@ def _plan_motions(run: Run, current, steps, seed: int):
 
 def _regrasp_retry(run: Run, current, steps, seed: int, failed: tuple):
     """After ``failed`` (the failed plan, why) from where the parts lie, for the part it failed
-    on (:mod:`.regrasp`): grasps for the face it lies on, then also a set-down where it started
-    first; (paths, arms, steps, '') or (..., why)."""
+    on (:mod:`.regrasp`): grasps for the face it lies on, then also a set-down first (where it
+    started, or nearer its goal); (paths, arms, steps, '') or (..., why)."""
     plan, why = failed
     part, settings = plan.failed_part, run.settings
     tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
@@ -333,11 +333,16 @@ def _regrasp_retry(run: Run, current, steps, seed: int, failed: tuple):
         if not again:
             return paths, arms, steps, ""
     first_steps = run.report.task_plan.steps if run.report.task_plan else ()
-    depart = regrasp.first_depart(first_steps, part, initial)
-    retried = regrasp.with_regrasp(list(steps), part, poses[part], initial, depart)
-    run.progress(f"{why}; trying to set {part} down where it started first")
-    paths, arms, again = _plan_motions(run, regrasping, retried, seed)
-    return paths, arms, retried, (f"{why}; set down where it started first: {again}" if again else "")
+    goal = next(s.target for s in reversed(steps) if s.part == part)
+    tried, moved = [], run.backend.task.part(part)
+    for where, spot, depart in regrasp.set_down_spots(first_steps, moved, poses[part], initial, goal):
+        retried = regrasp.with_regrasp(list(steps), part, poses[part], spot, depart)
+        run.progress(f"{why}; trying to set {part} down {where} first")
+        paths, arms, again = _plan_motions(run, regrasping, retried, seed)
+        if not again:
+            return paths, arms, retried, ""
+        tried.append(f"set down {where} first: {again}")
+    return None, None, steps, "; ".join([why, *tried])
 
 
 def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:

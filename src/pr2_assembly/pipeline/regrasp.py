@@ -7,7 +7,8 @@ planned rest, and often none of them works from where it lies now. A person woul
 in a better way first. :func:`with_regrasp` does the same with a general rule: one extra
 ``prepare`` move of the part from where it lies to its initial pose (free: the part left it,
 the first plan picked it there, so its depart is known), and its next move then starts there
-again, with the depart of the first plan. The part's grasps then only have to work at two
+again, with the depart of the first plan; failing that, to where it lies moved part of the way to
+its goal (:func:`set_down_spots`). The part's grasps then only have to work at two
 poses at a time (where it lies and its initial pose, in the open), not at where it lies and
 its goal. Only a recovery uses this, after the plan from where the part lies failed.
 """
@@ -29,6 +30,8 @@ FALLEN_DEPTH_M = -0.008  # tool point above the top face: padded fingertips clea
 FALLEN_GRASPS = 24  # of them, ranked from above at the pose it lies in
 FALLEN_TILT_RAD = 0.35  # up in the part's frame turned more than this: it lies on another face
 FALLEN_PREFIX = "fallen"
+NEARER_SHARES = (0.5, 0.25)  # a set-down nearer the goal goes these shares of the way there
+NEARER_LIFT_M = 0.01  # set down from this high over the surface (the planners pad contacts)
 
 
 def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int) -> tuple:
@@ -75,6 +78,24 @@ def first_depart(first_steps, part: str, initial: np.ndarray) -> np.ndarray:
         if step.part == part and pose_error(step.start, initial)[0] < 1e-6:
             return np.asarray(step.depart, dtype=float)
     return UP.copy()
+
+
+def set_down_spots(first_steps, part, lying: np.ndarray, initial: np.ndarray, goal: np.ndarray):
+    """Where a re-grasp may set ``part`` (a :class:`~pr2_assembly.model.Part`) down, in the
+    order tried, as (where, pose, depart of the move after it): its initial pose (departing as
+    first planned), then part of the way from where it lies to its goal (:data:`NEARER_SHARES`; a
+    part that fell at the table's edge, out of the arms' reach for the carry), turned as at its
+    goal and resting on the height its lowest point lies at now, departing up."""
+    spots = [("where it started", initial, first_depart(first_steps, part.name, initial))]
+    vertices = np.asarray(part.mesh.vertices)
+    lowest_now = float((vertices @ lying[:3, :3].T)[:, 2].min() + lying[2, 3])
+    for share in NEARER_SHARES:
+        nearer = np.asarray(goal, dtype=float).copy()
+        nearer[:2, 3] = lying[:2, 3] + share * (goal[:2, 3] - lying[:2, 3])
+        lowest_turned = float((vertices @ nearer[:3, :3].T)[:, 2].min())
+        nearer[2, 3] = lowest_now - lowest_turned + NEARER_LIFT_M
+        spots.append((f"{share:.0%} of the way to its goal", nearer, UP.copy()))
+    return spots
 
 
 def with_regrasp(steps: list, part: str, lying: np.ndarray, initial: np.ndarray, depart) -> list:
