@@ -172,3 +172,22 @@ def test_set_down_spots_are_where_it_started_then_nearer_its_goal_resting_as_at_
         lowest = (vertices @ pose[:3, :3].T)[:, 2].min() + pose[2, 3]
         assert lowest == pytest.approx(lowest_now + regrasp.NEARER_LIFT_M)
         np.testing.assert_array_equal(depart, [0.0, 0.0, 1.0])
+
+
+def _from_above(name: str, y: float):
+    from pr2_assembly.model import Grasp
+
+    tool = np.eye(4)
+    tool[:3, :3] = [[0, 1, 0], [0, 0, 1], [-1, 0, 0]]  # x (approach) down, y (closing) along world x
+    tool[:3, 3] = [0.0, y, 0.0]
+    return Grasp(name, "any", tool, 0.03)
+
+
+def test_fallen_pairs_pair_parallel_grasps_far_enough_apart_right_hand_right():
+    grasps = (_from_above("f0", 0.1), _from_above("f1", -0.1), _from_above("f2", 0.0))
+    assert regrasp.fallen_pairs(grasps, np.eye(4)) == (("f1", "f0"),)  # 0.1 m spans are too short
+    flipped = _rot_x(np.pi, [0.0, 0.0, 0.0])  # the part turned over: y mirrored
+    assert regrasp.fallen_pairs(grasps, flipped) == (("f0", "f1"),)  # the right hand at lower y
+    across = _from_above("f3", -0.1)
+    across.tool_in_part[:3, 0] *= -1.0  # approaching from the other side
+    assert regrasp.fallen_pairs((grasps[0], across), np.eye(4)) == ()

@@ -30,6 +30,9 @@ FALLEN_DEPTH_M = -0.008  # tool point above the top face: padded fingertips clea
 FALLEN_GRASPS = 24  # of them, ranked from above at the pose it lies in
 FALLEN_TILT_RAD = 0.35  # up in the part's frame turned more than this: it lies on another face
 FALLEN_PREFIX = "fallen"
+FALLEN_PAIRS = 4  # two-arm pairs of fallen grasps tried
+PAIR_SPAN_M = 0.15  # their tool points at least this far apart (as the arm planner's own pairs)
+PAIR_PARALLEL_COS = 0.9  # both hands from about the same side
 NEARER_SHARES = (0.5, 0.25)  # a set-down nearer the goal goes these shares of the way there
 NEARER_LIFT_M = 0.01  # set down from this high over the surface (the planners pad contacts)
 
@@ -55,14 +58,30 @@ def rotation_angle_between(a, b) -> float:
 
 
 def with_fallen_grasps(task, part: str, lying: np.ndarray, initial: np.ndarray, seed: int):
-    """``task`` with ``part``'s listed grasps followed by :func:`fallen_grasps` (the same task
-    if none)."""
+    """``task`` with ``part``'s listed grasps followed by :func:`fallen_grasps`, and its listed
+    pairs (if any) by :func:`fallen_pairs` (the same task if there are no fallen grasps)."""
     moved = next(p for p in task.parts if p.name == part)
     extra = fallen_grasps(moved, lying, initial, seed)
     if not extra:
         return task
-    parts = tuple(dataclasses.replace(p, grasps=(*p.grasps, *extra)) if p is moved else p for p in task.parts)
-    return dataclasses.replace(task, parts=parts)
+    pairs = (*moved.grasp_pairs, *fallen_pairs(extra, lying)) if moved.grasp_pairs else ()
+    grown = dataclasses.replace(moved, grasps=(*moved.grasps, *extra), grasp_pairs=pairs)
+    return dataclasses.replace(task, parts=tuple(grown if p is moved else p for p in task.parts))
+
+
+def fallen_pairs(grasps, lying: np.ndarray) -> tuple:
+    """(right, left) name pairs of fallen grasps for a part the task carries with two arms (its
+    listed pairs are for its planned rest; without listed pairs the arm planner pairs them
+    itself): approaches within :data:`PAIR_PARALLEL_COS`, tool points at least
+    :data:`PAIR_SPAN_M` apart, the right hand at the lower y; the :data:`FALLEN_PAIRS` widest."""
+    tools = [lying @ g.tool_in_part for g in grasps]
+    found = []
+    for a, ta in zip(grasps, tools):
+        for b, tb in zip(grasps, tools):
+            span = float(np.linalg.norm(ta[:3, 3] - tb[:3, 3]))
+            if ta[1, 3] < tb[1, 3] and ta[:3, 0] @ tb[:3, 0] > PAIR_PARALLEL_COS and span >= PAIR_SPAN_M:
+                found.append((-round(span, 6), a.name, b.name))
+    return tuple((right, left) for _span, right, left in sorted(found)[:FALLEN_PAIRS])
 
 
 def regrasp_needed(part: str, poses: dict, initial: np.ndarray, tolerances: tuple[float, float]) -> bool:
