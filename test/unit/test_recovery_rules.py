@@ -191,3 +191,11 @@ def test_fallen_pairs_pair_parallel_grasps_far_enough_apart_right_hand_right():
     across = _from_above("f3", -0.1)
     across.tool_in_part[:3, 0] *= -1.0  # approaching from the other side
     assert regrasp.fallen_pairs((grasps[0], across), np.eye(4)) == ()
+
+
+def test_no_regrasp_is_tried_for_a_part_that_fell_off_the_table(task):
+    on_table = task.part("block_a").initial
+    assert regrasp.below_surface(task, "block_a", on_table) == ""
+    on_floor = on_table.copy()
+    on_floor[2, 3] = 0.03
+    assert "fell off the work surface" in regrasp.below_surface(task, "block_a", on_floor)

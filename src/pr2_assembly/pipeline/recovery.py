@@ -326,6 +326,9 @@ def _regrasp_retry(run: Run, current, steps, seed: int, failed: tuple):
     initial = next((p.initial for p in run.backend.task.parts if p.name == part), None)
     if initial is None or not regrasp.regrasp_needed(part, poses, initial, tolerances):
         return None, None, steps, why
+    below = regrasp.below_surface(run.backend.task, part, poses[part])
+    if below:
+        return None, None, steps, f"{why}; {below}"
     regrasping = regrasp.with_fallen_grasps(current, part, poses[part], initial, seed)
     if regrasping is not current:
         run.progress(f"{why}; trying grasps for the face {part} lies on")

@@ -22,6 +22,7 @@ import numpy as np
 from pr2_assembly.arm_planning import propose_grasps
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.model.plan_types import Step
+from pr2_assembly.pipeline.parking import surface_lot
 
 UP = np.array([0.0, 0.0, 1.0])
 REGRASP_REASON = "re-grasp: set down where it started, to be picked up as first planned"
@@ -30,6 +31,7 @@ FALLEN_DEPTH_M = -0.008  # tool point above the top face: padded fingertips clea
 FALLEN_GRASPS = 24  # of them, ranked from above at the pose it lies in
 FALLEN_TILT_RAD = 0.35  # up in the part's frame turned more than this: it lies on another face
 FALLEN_PREFIX = "fallen"
+OFF_SURFACE_M = 0.05  # a part whose top lies this far under the work surface fell off it
 FALLEN_PAIRS = 4  # two-arm pairs of fallen grasps tried
 PAIR_SPAN_M = 0.15  # their tool points at least this far apart (as the arm planner's own pairs)
 PAIR_PARALLEL_COS = 0.9  # both hands from about the same side
@@ -97,6 +99,18 @@ def first_depart(first_steps, part: str, initial: np.ndarray) -> np.ndarray:
         if step.part == part and pose_error(step.start, initial)[0] < 1e-6:
             return np.asarray(step.depart, dtype=float)
     return UP.copy()
+
+
+def below_surface(task, part: str, lying: np.ndarray) -> str:
+    """Why no re-grasp is tried for a part that fell off the work surface (its highest point
+    :data:`OFF_SURFACE_M` under the top the parts started on: on the floor, out of a fixed
+    base's reach), else ''."""
+    surface = surface_lot(task)
+    vertices = np.asarray(task.part(part).mesh.vertices)
+    highest = float((vertices @ lying[:3, :3].T)[:, 2].max() + lying[2, 3])
+    if surface is None or highest > surface.z - OFF_SURFACE_M:
+        return ""
+    return f"it fell off the work surface (top {highest:.3f} m, under the surface at {surface.z:.3f} m)"
 
 
 def set_down_spots(first_steps, part, lying: np.ndarray, initial: np.ndarray, goal: np.ndarray):
