@@ -26,8 +26,10 @@ from pr2_assembly.pipeline.parking import surface_lot
 
 UP = np.array([0.0, 0.0, 1.0])
 REGRASP_REASON = "re-grasp: set down where it started, to be picked up as first planned"
-FALLEN_DEPTH_M = -0.008  # tool point above the top face: padded fingertips clear the table
-# under a 25 mm leg on its side, 18 mm of pad still on it
+FALLEN_DEPTH_M = -0.008  # tool point above the top face at most this deep (m), and so high
+# that the fingertips end FINGERTIP_CLEAR_M over the part's bottom (a 24 mm leg: -12 mm)
+FINGERTIP_REACH_M = 0.031  # the arm checker's padded fingertips reach past the tool point
+FINGERTIP_CLEAR_M = 0.005  # the fingertips of a fallen part's grasp end this far over its bottom
 FALLEN_GRASPS = 24  # of them, ranked from above at the pose it lies in
 FALLEN_TILT_RAD = 0.35  # up in the part's frame turned more than this: it lies on another face
 FALLEN_PREFIX = "fallen"
@@ -41,16 +43,18 @@ NEARER_LIFT_M = 0.01  # set down from this high over the surface (the planners p
 
 def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int) -> tuple:
     """Grasps for ``part`` lying at ``lying`` on another face than at ``initial``: proposals on
-    its mesh ranked from above there, the tool point :data:`FALLEN_DEPTH_M` inside (the task's
-    grasps and the planner's usual proposals, 15 mm in, put a fingertip into the table under a
-    leg on its side); () when it lies the way it started."""
+    its mesh ranked from above there, the tool point at most :data:`FALLEN_DEPTH_M` deep and
+    high enough that the padded fingertips end over the part's bottom (the task's grasps and
+    the planner's usual proposals, 15 mm in, put a fingertip into the table under a leg on its
+    side); () when it lies the way it started."""
     up_now = lying[:3, :3].T @ UP
     up_then = initial[:3, :3].T @ UP
     if rotation_angle_between(up_now, up_then) <= FALLEN_TILT_RAD:
         return ()
-    found = propose_grasps(
-        part.mesh, up_in_part=up_now, max_grasps=FALLEN_GRASPS, seed=seed, depth=FALLEN_DEPTH_M
-    )
+    vertices = np.asarray(part.mesh.vertices)
+    height = float(np.ptp(vertices @ up_now))  # of the part as it lies, along world up
+    depth = min(FALLEN_DEPTH_M, height - FINGERTIP_REACH_M - FINGERTIP_CLEAR_M)
+    found = propose_grasps(part.mesh, up_in_part=up_now, max_grasps=FALLEN_GRASPS, seed=seed, depth=depth)
     return tuple(dataclasses.replace(g, name=f"{FALLEN_PREFIX}_{k}") for k, g in enumerate(found))
 
 
