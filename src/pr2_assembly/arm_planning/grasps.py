@@ -116,7 +116,7 @@ def _candidate(mesh, centre, closing, approach, width, grasp_depth: float = GRAS
         return None
     depth = min(grasp_depth, entry[0])
     point = probe - (entry[0] - depth) * approach
-    inside = max(0.0, WIDTH_PROBE_M - depth)  # a tool point above the face: measure further in
+    inside = max(0.0, WIDTH_PROBE_M - grasp_depth)  # a tool point asked above the face: measure in
     found = _antipodal_width(mesh, point + inside * approach if inside else point, closing)
     if found is None or not (MIN_PROPOSAL_WIDTH_M <= found[0] <= MAX_PROPOSAL_WIDTH_M):
         return None
