@@ -7,8 +7,10 @@ plan put them), the parts settle, and :func:`replan` plans the rest again from t
 state through the same stages: the task planner on the task whose parts start where they lie
 (a part that has to be taken off again, e.g. one resting on a part to re-seat, is parked by it),
 minus the parts already at their goal (a task without a parking lot may park where the parts
-lay at the start: :func:`with_parking`), then object and arm planning with the arms starting
-where they are. Execution goes on with the new plan.
+lay at the start: :func:`with_parking`; when a lot is full, :mod:`.parking`'s fallbacks), then
+object and arm planning with the arms starting where they are; when those find no motion for a
+fallen part, again with the re-grasp rules of :mod:`.regrasp`. Execution goes on with the new
+plan.
 
 Bounded: at most ``Settings.max_recoveries`` per run, none after ``Settings.run_time_limit_s``,
 and never twice for the same event (kind and part). Each recovery is a
