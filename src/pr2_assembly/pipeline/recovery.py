@@ -7,8 +7,10 @@ plan put them), the parts settle, and :func:`replan` plans the rest again from t
 state through the same stages: the task planner on the task whose parts start where they lie
 (a part that has to be taken off again, e.g. one resting on a part to re-seat, is parked by it),
 minus the parts already at their goal (a task without a parking lot may park where the parts
-lay at the start: :func:`with_parking`), then object and arm planning with the arms starting
-where they are. Execution goes on with the new plan.
+lay at the start: :func:`with_parking`; when a lot is full, :mod:`.parking`'s fallbacks), then
+object and arm planning with the arms starting where they are; when those find no motion for a
+fallen part, again with the re-grasp rules of :mod:`.regrasp`. Execution goes on with the new
+plan.
 
 Bounded: at most ``Settings.max_recoveries`` per run, none after ``Settings.run_time_limit_s``,
 and never twice for the same event (kind and part). Each recovery is a
@@ -24,17 +26,17 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import trimesh
 
 from pr2_assembly import task_planning
 from pr2_assembly.model.errors import NodeLostError
 from pr2_assembly.model.geometry import pose_error
-from pr2_assembly.model.task import ParkingLot
-from pr2_assembly.pipeline import stations
+from pr2_assembly.pipeline import regrasp, stations
 from pr2_assembly.pipeline.monitor import Monitor
+from pr2_assembly.pipeline.parking import fallback_lots, with_parking
 from pr2_assembly.pipeline.report import StepReport, error_text, rounded_error
 from pr2_assembly.robot.robot_model import HOME_POSITIONS
 
+NO_SLOT = "no free parking slot"  # the task planner's message when its lot is full
 RECOVERY_SEED_STRIDE = 100  # recovery n plans with seed + 100 n (other paths than the attempt's)
 
 
@@ -271,6 +273,12 @@ def replan(run: Run, seed: int):
         with_parking(backend.task), current.robot, _done_at_goal(current, tolerances)
     )
     order = run.timed("task", lambda: _plan_task_from(ordering, settings.method))
+    for lot in fallback_lots(backend.task) if NO_SLOT in order.message else ():
+        if order.success or NO_SLOT not in order.message:
+            break
+        wider = dataclasses.replace(ordering, parking_lot=lot)
+        run.progress(f"task planning from the current state: {order.message}; parking on {lot}")
+        order = run.timed("task", lambda wider=wider: _plan_task_from(wider, settings.method))
     if not order.success:
         return f"task planning from the current state: {order.message}"
     steps = remaining_steps(order.steps, poses, tolerances)
@@ -280,21 +288,67 @@ def replan(run: Run, seed: int):
     if fastened:
         partners = ", ".join(backend.fastened_to(fastened[0]))
         return f"{fastened[0]} is fastened to {partners}: taking it off again is not supported"
+    paths, arms, why = _plan_motions(run, current, steps, seed)
+    if why:
+        paths, arms, steps, why = _regrasp_retry(run, current, steps, seed, (paths, why))
+    if why:
+        return why
+    report.recovery_plans.append({"steps": steps, "object_plan": paths, "arm_plan": arms})
+    return steps, list(arms.motions)
+
+
+def _plan_motions(run: Run, current, steps, seed: int):
+    """Object and arm plans of ``steps`` from ``current``: (paths, arms, ''), or (failed plan,
+    None, why not)."""
+    backend, settings = run.backend, run.settings
+    poses = backend.part_poses()
     budget = settings.object_time_budget_s
     paths = run.timed(
         "object", lambda: backend.plan_object_paths(current, steps, settings.planner, seed, budget)
     )
     if not paths.success:
-        return _unreachable(paths, poses, "no part path")
+        return paths, None, _unreachable(paths, poses, "no part path")
     vel, acc = settings.velocity_scaling, settings.acceleration_scaling
     arms = run.timed(
         "arm",
         lambda: backend.plan_arm_motion(current, steps, paths.paths, seed, vel, acc, start_q=dict(run.arm_q)),
     )
     if not arms.success:
-        return _unreachable(arms, poses, "no arm motion")
-    report.recovery_plans.append({"steps": steps, "object_plan": paths, "arm_plan": arms})
-    return steps, list(arms.motions)
+        return arms, None, _unreachable(arms, poses, "no arm motion")
+    return paths, arms, ""
+
+
+def _regrasp_retry(run: Run, current, steps, seed: int, failed: tuple):
+    """After ``failed`` (the failed plan, why) from where the parts lie, for the part it failed
+    on (:mod:`.regrasp`): grasps for the face it lies on, then also a set-down first (where it
+    started, or nearer its goal); (paths, arms, steps, '') or (..., why)."""
+    plan, why = failed
+    part, settings = plan.failed_part, run.settings
+    tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
+    poses = run.backend.part_poses()
+    initial = next((p.initial for p in run.backend.task.parts if p.name == part), None)
+    if initial is None or not regrasp.regrasp_needed(part, poses, initial, tolerances):
+        return None, None, steps, why
+    below = regrasp.below_surface(run.backend.task, part, poses[part])
+    if below:
+        return None, None, steps, f"{why}; {below}"
+    regrasping = regrasp.with_fallen_grasps(current, part, poses[part], initial, seed)
+    if regrasping is not current:
+        run.progress(f"{why}; trying grasps for the face {part} lies on")
+        paths, arms, again = _plan_motions(run, regrasping, steps, seed)
+        if not again:
+            return paths, arms, steps, ""
+    first_steps = run.report.task_plan.steps if run.report.task_plan else ()
+    goal = next(s.target for s in reversed(steps) if s.part == part)
+    tried, moved = [], run.backend.task.part(part)
+    for where, spot, depart in regrasp.set_down_spots(first_steps, moved, poses[part], initial, goal):
+        retried = regrasp.with_regrasp(list(steps), part, poses[part], spot, depart)
+        run.progress(f"{why}; trying to set {part} down {where} first")
+        paths, arms, again = _plan_motions(run, regrasping, retried, seed)
+        if not again:
+            return paths, arms, retried, ""
+        tried.append(f"set down {where} first: {again}")
+    return None, None, steps, "; ".join([why, *tried])
 
 
 def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:
@@ -305,18 +359,6 @@ def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:
         p.name: p.goal if _within(pose_error(p.initial, p.goal), tolerances) else p.initial
         for p in task.parts
     }
-
-
-def with_parking(task):
-    """``task`` as a recovery plans it: without a parking lot of its own, parts to take off
-    again may be set down where the parts lay at the start (the rectangle of their initial
-    footprints, on the height of their lowest point), which the assembly has cleared."""
-    if task.parking_lot is not None:
-        return task
-    points = np.vstack([trimesh.transform_points(p.mesh.vertices, p.initial) for p in task.parts])
-    lower, upper = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
-    lot = ParkingLot(tuple(lower.tolist()), tuple(upper.tolist()), float(points[:, 2].min()))
-    return dataclasses.replace(task, parking_lot=lot)
 
 
 def _plan_task_from(current, method: str):

@@ -1,0 +1,154 @@
+"""Re-grasp in a recovery: set a part down where it started, then carry it on as first planned.
+
+A part that slipped, dropped or was let go off target lies where the physics left it: on its
+side, at the table's edge, against a neighbour. The grasps written in the task (and the
+planner's proposals that clear the scene both there and at the goal) were made for the part's
+planned rest, and often none of them works from where it lies now. A person would put it down
+in a better way first. :func:`with_regrasp` does the same with a general rule: one extra
+``prepare`` move of the part from where it lies to its initial pose (free: the part left it,
+the first plan picked it there, so its depart is known), and its next move then starts there
+again, with the depart of the first plan; failing that, to where it lies moved part of the way to
+its goal (:func:`set_down_spots`). The part's grasps then only have to work at two
+poses at a time (where it lies and its initial pose, in the open), not at where it lies and
+its goal. Only a recovery uses this, after the plan from where the part lies failed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from pr2_assembly.arm_planning import propose_grasps
+from pr2_assembly.model.geometry import pose_error
+from pr2_assembly.model.plan_types import Step
+from pr2_assembly.pipeline.parking import surface_lot
+
+UP = np.array([0.0, 0.0, 1.0])
+REGRASP_REASON = "re-grasp: set down where it started, to be picked up as first planned"
+FALLEN_DEPTH_M = -0.008  # tool point above the top face at most this deep (m), and so high
+# that the fingertips end FINGERTIP_CLEAR_M over the part's bottom (a 24 mm leg: -12 mm)
+FINGERTIP_REACH_M = 0.031  # the arm checker's padded fingertips reach past the tool point
+FINGERTIP_CLEAR_M = 0.005  # the fingertips of a fallen part's grasp end this far over its bottom
+FALLEN_GRASPS = 24  # of them, ranked from above at the pose it lies in
+FALLEN_TILT_RAD = 0.35  # up in the part's frame turned more than this: it lies on another face
+FALLEN_PREFIX = "fallen"
+OFF_SURFACE_M = 0.05  # a part whose top lies this far under the work surface fell off it
+FALLEN_PAIRS = 4  # two-arm pairs of fallen grasps tried
+PAIR_SPAN_M = 0.15  # their tool points at least this far apart (as the arm planner's own pairs)
+PAIR_PARALLEL_COS = 0.9  # both hands from about the same side
+NEARER_SHARES = (0.5, 0.25)  # a set-down nearer the goal goes these shares of the way there
+NEARER_LIFT_M = 0.01  # set down from this high over the surface (the planners pad contacts)
+
+
+def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int) -> tuple:
+    """Grasps for ``part`` lying at ``lying`` on another face than at ``initial``: proposals on
+    its mesh ranked from above there, the tool point at most :data:`FALLEN_DEPTH_M` deep and
+    high enough that the padded fingertips end over the part's bottom (the task's grasps and
+    the planner's usual proposals, 15 mm in, put a fingertip into the table under a leg on its
+    side); () when it lies the way it started."""
+    up_now = lying[:3, :3].T @ UP
+    up_then = initial[:3, :3].T @ UP
+    if rotation_angle_between(up_now, up_then) <= FALLEN_TILT_RAD:
+        return ()
+    vertices = np.asarray(part.mesh.vertices)
+    height = float(np.ptp(vertices @ up_now))  # of the part as it lies, along world up
+    depth = min(FALLEN_DEPTH_M, height - FINGERTIP_REACH_M - FINGERTIP_CLEAR_M)
+    found = propose_grasps(part.mesh, up_in_part=up_now, max_grasps=FALLEN_GRASPS, seed=seed, depth=depth)
+    return tuple(dataclasses.replace(g, name=f"{FALLEN_PREFIX}_{k}") for k, g in enumerate(found))
+
+
+def rotation_angle_between(a, b) -> float:
+    """Angle (rad) between two unit vectors."""
+    return float(np.arccos(np.clip(np.dot(a, b), -1.0, 1.0)))
+
+
+def with_fallen_grasps(task, part: str, lying: np.ndarray, initial: np.ndarray, seed: int):
+    """``task`` with ``part``'s listed grasps followed by :func:`fallen_grasps`, and its listed
+    pairs (if any) by :func:`fallen_pairs` (the same task if there are no fallen grasps)."""
+    moved = next(p for p in task.parts if p.name == part)
+    extra = fallen_grasps(moved, lying, initial, seed)
+    if not extra:
+        return task
+    pairs = (*moved.grasp_pairs, *fallen_pairs(extra, lying)) if moved.grasp_pairs else ()
+    grown = dataclasses.replace(moved, grasps=(*moved.grasps, *extra), grasp_pairs=pairs)
+    return dataclasses.replace(task, parts=tuple(grown if p is moved else p for p in task.parts))
+
+
+def fallen_pairs(grasps, lying: np.ndarray) -> tuple:
+    """(right, left) name pairs of fallen grasps for a part the task carries with two arms (its
+    listed pairs are for its planned rest; without listed pairs the arm planner pairs them
+    itself): approaches within :data:`PAIR_PARALLEL_COS`, tool points at least
+    :data:`PAIR_SPAN_M` apart, the right hand at the lower y; the :data:`FALLEN_PAIRS` widest."""
+    tools = [lying @ g.tool_in_part for g in grasps]
+    found = []
+    for a, ta in zip(grasps, tools):
+        for b, tb in zip(grasps, tools):
+            span = float(np.linalg.norm(ta[:3, 3] - tb[:3, 3]))
+            if ta[1, 3] < tb[1, 3] and ta[:3, 0] @ tb[:3, 0] > PAIR_PARALLEL_COS and span >= PAIR_SPAN_M:
+                found.append((-round(span, 6), a.name, b.name))
+    return tuple((right, left) for _span, right, left in sorted(found)[:FALLEN_PAIRS])
+
+
+def regrasp_needed(part: str, poses: dict, initial: np.ndarray, tolerances: tuple[float, float]) -> bool:
+    """True when ``part`` lies off its initial pose by more than the run's tolerances."""
+    position, rotation = pose_error(poses[part], initial)
+    return position > tolerances[0] or rotation > tolerances[1]
+
+
+def first_depart(first_steps, part: str, initial: np.ndarray) -> np.ndarray:
+    """The depart of the first plan's move of ``part`` out of ``initial`` (e.g. up out of a
+    rack's slot), else straight up."""
+    for step in first_steps:
+        if step.part == part and pose_error(step.start, initial)[0] < 1e-6:
+            return np.asarray(step.depart, dtype=float)
+    return UP.copy()
+
+
+def below_surface(task, part: str, lying: np.ndarray) -> str:
+    """Why no re-grasp is tried for a part that fell off the work surface (its highest point
+    :data:`OFF_SURFACE_M` under the top the parts started on: on the floor, out of a fixed
+    base's reach), else ''."""
+    surface = surface_lot(task)
+    vertices = np.asarray(task.part(part).mesh.vertices)
+    highest = float((vertices @ lying[:3, :3].T)[:, 2].max() + lying[2, 3])
+    if surface is None or highest > surface.z - OFF_SURFACE_M:
+        return ""
+    return f"it fell off the work surface (top {highest:.3f} m, under the surface at {surface.z:.3f} m)"
+
+
+def set_down_spots(first_steps, part, lying: np.ndarray, initial: np.ndarray, goal: np.ndarray):
+    """Where a re-grasp may set ``part`` (a :class:`~pr2_assembly.model.Part`) down, in the
+    order tried, as (where, pose, depart of the move after it): its initial pose (departing as
+    first planned), then part of the way from where it lies to its goal (:data:`NEARER_SHARES`; a
+    part that fell at the table's edge, out of the arms' reach for the carry), turned as at its
+    goal and resting on the height its lowest point lies at now, departing up."""
+    spots = [("where it started", initial, first_depart(first_steps, part.name, initial))]
+    vertices = np.asarray(part.mesh.vertices)
+    lowest_now = float((vertices @ lying[:3, :3].T)[:, 2].min() + lying[2, 3])
+    for share in NEARER_SHARES:
+        nearer = np.asarray(goal, dtype=float).copy()
+        nearer[:2, 3] = lying[:2, 3] + share * (goal[:2, 3] - lying[:2, 3])
+        lowest_turned = float((vertices @ nearer[:3, :3].T)[:, 2].min())
+        nearer[2, 3] = lowest_now - lowest_turned + NEARER_LIFT_M
+        spots.append((f"{share:.0%} of the way to its goal", nearer, UP.copy()))
+    return spots
+
+
+def with_regrasp(steps: list, part: str, lying: np.ndarray, initial: np.ndarray, depart) -> list:
+    """``steps`` with a move of ``part`` from ``lying`` to ``initial`` before its first move,
+    which then starts at ``initial`` and departs along ``depart`` (the way it goes back in,
+    reversed, is the approach of the set-down)."""
+    depart = np.asarray(depart, dtype=float)
+    first = next(i for i, s in enumerate(steps) if s.part == part)
+    set_down = Step(
+        part=part,
+        stage="prepare",
+        start=lying,
+        target=initial,
+        depart=UP.copy(),
+        approach=-depart,
+        reason=REGRASP_REASON,
+    )
+    moved = dataclasses.replace(steps[first], start=initial, depart=depart)
+    return [*steps[:first], set_down, moved, *steps[first + 1 :]]
