@@ -63,6 +63,9 @@ if ! stamp_ok kernels "$kernel_key"; then
   echo "$kernel_key" > .stamps/kernels
 fi
 
+# FurnitureBench's meshes and assembled poses (pinned wheel, sha256-checked; stamped).
+bash tools/fetch_furniture_bench.sh
+
 cat > env.sh.tmp <<ENV
 # Written by tools/setup.sh: source it for rosrun/roslaunch/rostest with the venv and messages.
 source "$ws/devel/setup.bash"

@@ -1,7 +1,9 @@
 """``rosrun pr2_assembly make_task --assembled SRC --out DIR``: a task folder from an assembled model.
 
 SRC is a folder of meshes in the assembled frame (one file a part) or a YAML of
-``{name, mesh, pose}``. Prints a one-screen summary; exits 1 with a one-line error naming the
+``{name, mesh, pose}``; ``--furniture-bench MODEL [--scale S]`` reads one of FurnitureBench's
+eight models instead (fetched by ``make setup``; see docs/furniture_bench.md).
+Prints a one-screen summary; exits 1 with a one-line error naming the
 file, field or part (a part that cannot be placed in reach) otherwise.
 """
 
@@ -12,12 +14,16 @@ import sys
 
 from pr2_assembly.model.errors import AssemblyError
 from pr2_assembly.scenes import DEFAULT_SCENE, UPSIDE_DOWN_CHOICES, make_task, make_task_summary
+from pr2_assembly.scenes.furniture_bench import MODELS, furniture_bench_source
 
 
 def parser() -> argparse.ArgumentParser:
     """The command's arguments."""
     p = argparse.ArgumentParser(prog="make_task", description=__doc__)
-    p.add_argument("--assembled", required=True, help="folder of meshes or YAML of {name, mesh, pose}")
+    source = p.add_mutually_exclusive_group(required=True)
+    source.add_argument("--assembled", help="folder of meshes or YAML of {name, mesh, pose}")
+    source.add_argument("--furniture-bench", metavar="MODEL", choices=MODELS, help="a FurnitureBench model")
+    p.add_argument("--scale", type=float, default=1.0, help="size factor of a FurnitureBench model")
     p.add_argument("--out", required=True, help="task folder to write")
     p.add_argument("--scene", default=DEFAULT_SCENE, help=f"robot and work surface (default {DEFAULT_SCENE})")
     p.add_argument("--base", help="the part that stays put (default: most contacts, then largest)")
@@ -30,8 +36,11 @@ def parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
     try:
+        source = args.assembled
+        if args.furniture_bench:
+            source = furniture_bench_source(args.furniture_bench, args.scale)
         _task, design = make_task(
-            args.assembled,
+            source,
             args.out,
             scene=args.scene,
             base=args.base,

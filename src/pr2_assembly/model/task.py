@@ -235,7 +235,7 @@ def load_mesh(
     except Exception as exc:  # trimesh raises many types for a broken file
         problem = f"unreadable mesh ({exc})"
         raise TaskFileError(name, field_name, problem, ErrorCode.INVALID_MESH) from None
-    mesh = check_mesh(mesh, name, field_name)
+    mesh = check_mesh(_geometry_only(mesh), name, field_name)
     _check_triangles(len(mesh.faces), name, field_name, max_triangles)
     return mesh
 
@@ -262,6 +262,15 @@ def _check_stl_size(path: Path, name: str, field_name: str, limit: int) -> None:
         count = int(np.frombuffer(header[80:], dtype="<u4")[0])
         if path.stat().st_size == 84 + 50 * count:
             _check_triangles(count, name, field_name, limit)
+
+
+def _geometry_only(mesh):
+    """The triangles with vertices merged by position: an OBJ's texture seams and per-face
+    normals split its vertices, which makes a closed mesh look open (every triangle its own
+    component). Colours and UVs are not used here."""
+    if not isinstance(mesh, trimesh.Trimesh) or len(np.unique(mesh.vertices, axis=0)) == len(mesh.vertices):
+        return mesh
+    return trimesh.Trimesh(mesh.vertices, mesh.faces)
 
 
 def check_mesh(mesh, file: str, field_name: str) -> trimesh.Trimesh:

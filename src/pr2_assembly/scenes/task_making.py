@@ -292,8 +292,9 @@ def make_task(source, out, *, scene=DEFAULT_SCENE, base=None, upside_down="auto"
 
     Parameters
     ----------
-    source : path
-        Folder of meshes in the assembled frame, or a YAML ``parts: [{name, mesh, pose}]``.
+    source : path or list of SourcePart
+        Folder of meshes in the assembled frame, a YAML ``parts: [{name, mesh, pose}]``, or the
+        parts already read (:func:`.furniture_bench.furniture_bench_source`).
     out : path
         Task folder to (re)write.
     scene : path
@@ -318,7 +319,7 @@ def make_task(source, out, *, scene=DEFAULT_SCENE, base=None, upside_down="auto"
     from pr2_assembly.scenes.task_writer import write_task
 
     tolerance = DEFAULT_TOLERANCE_M if tolerance is None else float(tolerance)
-    sources = read_source(source)
+    sources = list(source) if isinstance(source, (list, tuple)) else read_source(source)
     scene_task = load_task(resolve_task_folder(scene))
     surface, kept = work_surface(scene_task)
     contacts = pair_contacts({s.name: s.world_mesh(np.eye(4)) for s in sources}, tolerance)

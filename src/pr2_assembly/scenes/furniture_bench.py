@@ -1,0 +1,126 @@
+"""FurnitureBench (PyPI ``furniture-bench==0.1``, MIT) models as assembled sources for make_task.
+
+``tools/fetch_furniture_bench.sh`` (run by ``make setup``) puts the wheel's meshes, URDFs and
+pose files under ``~/.cache/pr2_assembly/furniture_bench-0.1/files/`` (``PR2_ASSEMBLY_FURNITURE_BENCH``
+overrides the folder). :func:`furniture_bench_source` reads one model (:mod:`.fb_files`, no code
+of the package is imported) and returns its parts in the z-up assembled frame:
+
+- part 0's frame is the assembled frame; part k sits at ``assembled_rel_poses[(0, k)]``, or at a
+  chain ``(0, j) @ (j, k)`` when only ``(j, k)`` is given;
+- alternatives (alike parts share a list of slots) are assigned so that no two parts take the same
+  slot: a depth-first search over the parts in index order, alternatives in file order (the first
+  complete assignment; deterministic);
+- FurnitureBench's frames are y-up, ours z-up: the whole model is turned by +90 deg about x
+  (y -> z), then scaled by ``scale`` about the origin (meshes and positions alike).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from pr2_assembly.model.errors import TaskFileError
+from pr2_assembly.model.task import load_mesh
+from pr2_assembly.scenes.assembled_source import SourcePart
+from pr2_assembly.scenes.fb_files import asset_files, read_model_file, rotation_order, urdf_mesh
+
+VERSION = "0.1"
+MODELS = ("cabinet", "chair", "desk", "drawer", "lamp", "round_table", "square_table", "stool")
+SLOT_TOLERANCE_M = 1e-3  # two alternatives whose frames are this close are one slot
+Y_UP_TO_Z_UP = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
+
+
+def files_root() -> Path:
+    """Folder holding ``furniture_bench/`` as extracted by ``tools/fetch_furniture_bench.sh``."""
+    override = os.environ.get("PR2_ASSEMBLY_FURNITURE_BENCH")
+    base = Path(override) if override else _cache_base() / f"furniture_bench-{VERSION}"
+    return base / "files"
+
+
+def _cache_base() -> Path:
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "pr2_assembly"
+
+
+def _package(root: Path | None) -> Path:
+    package = (root or files_root()) / "furniture_bench"
+    if not (package / "config.py").is_file():
+        raise TaskFileError(str(package), None, "FurnitureBench files missing: run `make setup`")
+    return package
+
+
+def relative_slots(poses: dict, count: int, file: str) -> dict[int, list[np.ndarray]]:
+    """``{k: [4x4 of part k in part 0's frame]}`` for k = 1..count-1, chains composed."""
+    slots: dict[int, list[np.ndarray]] = {0: [np.eye(4)]}
+    pending = dict(poses)
+    while pending:
+        ready = [(a, b) for a, b in pending if a in slots]
+        if not ready:
+            raise TaskFileError(file, "assembled_rel_poses", f"pairs {sorted(pending)} do not chain to part 0")
+        for a, b in ready:
+            slots[b] = [base @ rel for base in slots[a][:1] for rel in pending.pop((a, b))]
+    missing = sorted(set(range(count)) - set(slots))
+    if missing:
+        raise TaskFileError(file, "assembled_rel_poses", f"no assembled pose for parts {missing}")
+    return slots
+
+
+def assign_slots(slots: dict[int, list[np.ndarray]]) -> dict[int, np.ndarray]:
+    """One alternative a part such that no two parts' frames coincide (depth-first, index order)."""
+    order = sorted(slots)
+
+    def search(k: int, chosen: list):
+        if k == len(order):
+            return chosen
+        for pose in slots[order[k]]:
+            if all(np.linalg.norm(pose[:3, 3] - other[:3, 3]) > SLOT_TOLERANCE_M for other in chosen):
+                found = search(k + 1, [*chosen, pose])
+                if found is not None:
+                    return found
+        return None
+
+    chosen = search(0, [])
+    if chosen is None:
+        raise TaskFileError("assembled_rel_poses", None, "no assignment puts every part in its own slot")
+    return dict(zip(order, chosen))
+
+
+def furniture_bench_source(model: str, scale: float = 1.0, root: Path | None = None) -> list[SourcePart]:
+    """The parts of FurnitureBench ``model`` (one of :data:`MODELS`), z-up, scaled, in index order.
+
+    Raises
+    ------
+    TaskFileError
+        Unknown model, files missing (``make setup`` fetches them) or a pose file not of the
+        shapes :mod:`.fb_files` reads.
+    """
+    if model not in MODELS:
+        raise TaskFileError("--furniture-bench", None, f"unknown model {model!r} (one of {', '.join(MODELS)})")
+    if not scale > 0.0:
+        raise TaskFileError("--scale", None, f"expected a positive factor, got {scale}")
+    package = _package(root)
+    file = package / "furniture" / f"{model}.py"
+    conf, parts, poses = read_model_file(file, rotation_order(package / "utils" / "pose.py"))
+    assets = asset_files(package / "config.py", conf)
+    chosen = assign_slots(relative_slots(poses, len(parts), str(file)))
+    scaling = np.diag([scale, scale, scale, 1.0])
+    out = []
+    for index in sorted(parts):
+        key = parts[index]
+        if key not in assets:
+            raise TaskFileError(str(package / "config.py"), f"furniture.{conf}.{key}.asset_file", "missing")
+        mesh_file = urdf_mesh(package / "assets" / assets[key], package / "assets")
+        mesh = load_mesh(mesh_file, f"{model}.{key}")
+        frame = scaling @ Y_UP_TO_Z_UP @ chosen[index]
+        out.append(_part(mesh_file.stem, mesh, frame, scale))
+    return out
+
+
+def _part(name: str, mesh: trimesh.Trimesh, frame: np.ndarray, scale: float) -> SourcePart:
+    """The part with its mesh scaled in its own frame, its frame rigid (rotation kept, position
+    scaled)."""
+    rigid = frame.copy()
+    rigid[:3, :3] /= scale
+    return SourcePart(name, mesh.copy().apply_scale(scale), rigid)
