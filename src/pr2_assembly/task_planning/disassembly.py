@@ -130,10 +130,18 @@ class AssemblyModel:
         dirs = candidate_directions(part.mesh, part.goal)
         lo, hi = moving.bounds()
         parts, obstacles = [], []
+        contacts = self.task.contacts
+        allowed = {n: contacts.allowed_depth(part.name, n) for n in set(self.goal_all.owner)}
         for direction in dirs:
             distance = clear_distance(lo, hi, self.bounds, direction)
             hits = sweep_hits(
-                moving, direction, distance, self.goal_all, [part.name], exact_boxes=self.exact_boxes
+                moving,
+                direction,
+                distance,
+                self.goal_all,
+                [part.name],
+                exact_boxes=self.exact_boxes,
+                allowed=allowed,
             )
             parts.append(frozenset(hits - self.obstacle_names))
             obstacles.append(frozenset(hits & self.obstacle_names))

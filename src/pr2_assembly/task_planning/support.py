@@ -25,7 +25,7 @@ import fcl
 import numpy as np
 import trimesh
 
-from pr2_assembly.model.collision import CollisionBody, CollisionWorld
+from pr2_assembly.model.contact_depth import MAX_CONTACTS, contact_depth
 from pr2_assembly.model.geometry import transform_points
 
 CONTACT_TOLERANCE_M = 5e-4  # moving boxes shrink by this: resting contact (0.1 mm seams) never blocks
@@ -119,7 +119,7 @@ def _intervals(a_lo, a_hi, b_lo, b_hi, direction) -> tuple[np.ndarray, np.ndarra
 
 
 def sweep_hits(
-    moving: Boxes, direction, distance: float, static: Boxes, ignore=(), *, exact_boxes=True
+    moving: Boxes, direction, distance: float, static: Boxes, ignore=(), *, exact_boxes=True, allowed=None
 ) -> set:
     """Owners of ``static`` that ``moving`` touches while translating along ``direction``.
 
@@ -132,6 +132,9 @@ def sweep_hits(
     ignore : owners of ``static`` to skip.
     exact_boxes : bool
         Decide aligned box pairs from their AABBs (exact); False sends every pair to FCL.
+    allowed : dict, optional
+        ``{owner: depth (m)}`` a contact with that owner may deepen by before it blocks (the
+        task's contact tolerance or listed overlap); default ``CONTACT_TOLERANCE_M``.
     """
     direction = np.asarray(direction, dtype=float)
     keep = ~np.isin(static.owner, list(ignore)) if len(ignore) else np.ones(len(static.owner), bool)
@@ -140,31 +143,83 @@ def sweep_hits(
     active = (enter < distance) & (leave > 0.0) & (enter < leave) & keep[None, :]
     exact = moving.aligned[:, None] & static.aligned[None, :] & exact_boxes
     hits = set(static.owner[np.nonzero((active & exact).any(axis=0))[0]])
+    allowed = allowed or {}
+    groups: dict = {}  # (moving piece, owner) -> ([static pieces], start, end of the span)
     for i, j in zip(*np.nonzero(active & ~exact)):
-        if static.owner[j] not in hits:
-            t0, t1 = max(enter[i, j], 0.0), min(leave[i, j], distance)
-            if _fcl_touch(moving.items[i], static.items[j], direction, t0, t1):
-                hits.add(static.owner[j])
+        items, t0, t1 = groups.get((i, static.owner[j]), ([], np.inf, 0.0))
+        groups[(i, static.owner[j])] = ([*items, static.items[j]], min(t0, enter[i, j]), max(t1, leave[i, j]))
+    for (i, owner), (items, t0, t1) in groups.items():
+        if owner not in hits:
+            span = (max(t0, 0.0), min(t1, distance))
+            if deepens(moving.items[i], items, direction, span, allowed.get(owner, CONTACT_TOLERANCE_M)):
+                hits.add(owner)
     return hits
 
 
-def _fcl_touch(item_a, item_b, direction, t0: float, t1: float) -> bool:
-    """FCL narrow phase of one moving piece (padded by -tolerance) at steps inside (t0, t1)."""
-    (piece_a, pose_a), (piece_b, pose_b) = item_a, item_b
-    body_a = CollisionBody([piece_a], pose_a, padding=-CONTACT_TOLERANCE_M)
-    body_b = CollisionBody([piece_b], pose_b)
-    measured = None
-    if piece_a.kind != "box":  # triangles cannot shrink: measure the depth of their contacts
-        measured = CollisionWorld()
-        measured.add("b", [piece_b], pose_b)
+def piece_depth(piece_a, pose_a: np.ndarray, piece_b, pose_b: np.ndarray) -> float:
+    """Penetration depth (m) of two pieces at body poses ``pose_a``, ``pose_b``; 0 when apart.
+
+    Solid pieces (boxes, convex hulls) get GJK/EPA's depth of the solids; a raw triangle piece is
+    measured on its triangles exactly as the task loader measures contact
+    (:func:`pr2_assembly.model.contact_depth.contact_depth`).
+    """
+    objects = [fcl.CollisionObject(_solid_geometry(p), fcl.Transform()) for p in (piece_a, piece_b)]
+    for obj, piece, pose in zip(objects, (piece_a, piece_b), (pose_a, pose_b)):
+        world = pose @ piece.pose
+        obj.setTransform(fcl.Transform(world[:3, :3], world[:3, 3]))
+    solid = piece_a.kind != "mesh" and piece_b.kind != "mesh"
+    request = fcl.CollisionRequest(num_max_contacts=1 if solid else MAX_CONTACTS, enable_contact=True)
+    result = fcl.CollisionResult()
+    if not fcl.collide(objects[0], objects[1], request, result):
+        return 0.0
+    if solid:
+        return max((max(float(c.penetration_depth), 0.0) for c in result.contacts), default=0.0)
+    sides = ((piece_a, pose_a), (piece_b, pose_b))  # FCL reports o1 of the first object
+    return max(contact_depth(c, *sides) for c in result.contacts)
+
+
+_SOLIDS: dict = {}  # id(piece) -> (piece, FCL geometry): convex hulls built once
+
+
+def _solid_geometry(piece):
+    if piece.kind == "box":
+        return fcl.Box(*piece.extents)
+    if id(piece) not in _SOLIDS:
+        mesh = piece.mesh
+        if piece.kind == "convex":
+            faces = np.column_stack([np.full(len(mesh.faces), 3), mesh.faces]).ravel()
+            geometry = fcl.Convex(np.asarray(mesh.vertices, float), len(mesh.faces), faces)
+        else:
+            geometry = fcl.BVHModel()
+            geometry.beginModel(len(mesh.vertices), len(mesh.faces))
+            geometry.addSubModel(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int32))
+            geometry.endModel()
+        _SOLIDS[id(piece)] = (piece, geometry)
+    return _SOLIDS[id(piece)][1]
+
+
+def deepens(item, body, direction, span, allowance: float) -> bool:
+    """True when moving piece ``item`` = (piece, pose) along ``direction`` over ``span`` = (t0, t1)
+    (m) takes its contact with ``body`` (the (piece, pose) items of one static body) deeper than it
+    is at the start by more than ``allowance`` (m).
+
+    The contact model of docs/furniture_bench.md: a touch or a listed overlap does not block a
+    motion that separates the two or slides along their contact, only one that deepens it. The
+    depth is the body's (its deepest piece), so that a solid split into convex pieces is judged
+    as one solid.
+    """
+    piece, pose = item
+
+    def depth(at: np.ndarray) -> float:
+        return max(piece_depth(piece, at, other, other_pose) for other, other_pose in body)
+
+    start = depth(pose)
+    t0, t1 = span
     n = max(1, math.ceil((t1 - t0) / FCL_STEP_M))
     for t in t0 + (np.arange(n) + 0.5) * (t1 - t0) / n:
-        shifted = pose_a.copy()
+        shifted = pose.copy()
         shifted[:3, 3] += t * direction
-        body_a.set_pose(shifted)
-        result = fcl.CollisionResult()
-        touching = fcl.collide(body_a.objects[0], body_b.objects[0], fcl.CollisionRequest(), result)
-        if touching and (measured is None or measured.colliding_with(body_a)):
+        if depth(shifted) > start + allowance:
             return True
     return False
 
