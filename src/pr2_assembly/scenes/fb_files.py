@@ -146,7 +146,8 @@ def asset_files(config_py: Path, model: str) -> dict[str, str]:
         if isinstance(node, ast.Dict):
             for key, value in zip(node.keys, node.values):
                 name = key.value if isinstance(key, ast.Constant) else None
-                if name == "asset_file" and isinstance(value, ast.Constant) and path[-3:-1] == ["furniture", model]:
+                in_model = path[-3:-1] == ["furniture", model]
+                if name == "asset_file" and isinstance(value, ast.Constant) and in_model:
                     found[path[-1]] = value.value
                 walk(value, [*path, name])
         else:

@@ -58,7 +58,8 @@ def relative_slots(poses: dict, count: int, file: str) -> dict[int, list[np.ndar
     while pending:
         ready = [(a, b) for a, b in pending if a in slots]
         if not ready:
-            raise TaskFileError(file, "assembled_rel_poses", f"pairs {sorted(pending)} do not chain to part 0")
+            problem = f"pairs {sorted(pending)} do not chain to part 0"
+            raise TaskFileError(file, "assembled_rel_poses", problem)
         for a, b in ready:
             slots[b] = [base @ rel for base in slots[a][:1] for rel in pending.pop((a, b))]
     missing = sorted(set(range(count)) - set(slots))
@@ -97,7 +98,8 @@ def furniture_bench_source(model: str, scale: float = 1.0, root: Path | None = N
         shapes :mod:`.fb_files` reads.
     """
     if model not in MODELS:
-        raise TaskFileError("--furniture-bench", None, f"unknown model {model!r} (one of {', '.join(MODELS)})")
+        problem = f"unknown model {model!r} (one of {', '.join(MODELS)})"
+        raise TaskFileError("--furniture-bench", None, problem)
     if not scale > 0.0:
         raise TaskFileError("--scale", None, f"expected a positive factor, got {scale}")
     package = _package(root)

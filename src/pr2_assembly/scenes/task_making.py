@@ -9,7 +9,8 @@ scene's work surface where both the IK and the open gripper reach every other pa
 that also reaches their goals (:mod:`.task_layout`). In a scene the base drives in
 (``surfaces:``) the reach is a robot that walks round the work surface
 (:class:`.grasp_reach.StationReach`) and the assembly goes to the surface's centre. The folder
-is written by :mod:`.task_writer` and validated by the task loader before it is reported.
+is written by :mod:`.task_writer`, only once task planning orders it (:mod:`.order_check`), and
+validated by the task loader before it is reported.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from pr2_assembly.scenes.assembled_contacts import pair_contacts
 from pr2_assembly.scenes.assembled_source import read_source
 from pr2_assembly.scenes.grasp_holds import holds_at
 from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel, StationReach
+from pr2_assembly.scenes.order_check import check_order, design_task, order_task
 from pr2_assembly.scenes.task_layout import (
     YAWS,
     Layout,
@@ -90,9 +92,13 @@ def work_surface(scene: Task) -> tuple[Surface, list]:
 
 
 def _as_part(source) -> Part:
+    """The part as the task folder will hold it: vertices rounded to the STL's float32, so that
+    what is checked here is what the loader reads (and decompositions are cached once)."""
     eye = np.eye(4)
-    mass = (source.density or DEFAULT_DENSITY) * solid_volume(source.mesh)
-    return Part(source.name, source.mesh, f"meshes/{source.name}.stl", eye, eye, mass)
+    mesh = source.mesh.copy()
+    mesh.vertices = np.asarray(mesh.vertices, np.float32).astype(float)
+    mass = (source.density or DEFAULT_DENSITY) * solid_volume(mesh)
+    return Part(source.name, mesh, f"meshes/{source.name}.stl", eye, eye, mass)
 
 
 def choose_base(sources, contacts, base: str | None, tolerance: float) -> str:
@@ -287,6 +293,46 @@ def _area(part: Part) -> float:
     return float(extents[1] * extents[2])
 
 
+@dataclass
+class AssembledModel:
+    """What make_task decides before placing anything: surface, contacts, base, turn, parts."""
+
+    scene: Task
+    surface: Surface
+    kept: list
+    contacts: list
+    tolerance: float
+    overlaps: list  # [a, b, depth] as written under overlaps
+    base: str
+    flip: bool
+    turn: np.ndarray
+    parts: dict
+    sources: list
+
+    def goal_task(self, root: Path) -> Task:
+        """The assembly at its goal in the middle of the work surface (parts start there too)."""
+        goals = assembled_goals(
+            self.sources, self.turn, self.surface, (self.surface.lower + self.surface.upper) / 2
+        )
+        return order_task(self.scene, self.parts, goals, {}, self.kept, root, self.tolerance, self.overlaps)
+
+
+def assembled_model(sources, scene_task: Task, base, upside_down: str, tolerance: float) -> AssembledModel:
+    """Contacts, base and build orientation of ``sources`` on ``scene_task``'s work surface."""
+    from pr2_assembly.scenes.task_writer import overlap_entries
+
+    surface, kept = work_surface(scene_task)
+    contacts = pair_contacts({s.name: s.world_mesh(np.eye(4)) for s in sources}, tolerance)
+    base = choose_base(sources, contacts, base, tolerance)
+    flip = choose_upside_down(sources, base, upside_down, tolerance)
+    turn = rotation("x", np.pi) if flip else np.eye(4)
+    parts = {s.name: _as_part(s) for s in sources}
+    overlaps = overlap_entries(contacts, tolerance)
+    return AssembledModel(
+        scene_task, surface, kept, contacts, tolerance, overlaps, base, flip, turn, parts, sources
+    )
+
+
 def make_task(source, out, *, scene=DEFAULT_SCENE, base=None, upside_down="auto", seed=0, tolerance=None):
     """Write a task folder for an assembled model; return the loaded task and the design.
 
@@ -314,19 +360,26 @@ def make_task(source, out, *, scene=DEFAULT_SCENE, base=None, upside_down="auto"
     Raises
     ------
     AssemblyError
-        One line: an unreadable source or scene, or (:class:`PlacementError`) a part out of reach.
+        One line: an unreadable source or scene, (:class:`PlacementError`) a part out of reach,
+        or (:class:`.order_check.NoOrderError`) a model task planning cannot order.
     """
     from pr2_assembly.scenes.task_writer import write_task
 
     tolerance = DEFAULT_TOLERANCE_M if tolerance is None else float(tolerance)
     sources = list(source) if isinstance(source, (list, tuple)) else read_source(source)
     scene_task = load_task(resolve_task_folder(scene))
-    surface, kept = work_surface(scene_task)
-    contacts = pair_contacts({s.name: s.world_mesh(np.eye(4)) for s in sources}, tolerance)
-    base = choose_base(sources, contacts, base, tolerance)
-    flip = choose_upside_down(sources, base, upside_down, tolerance)
-    turn = rotation("x", np.pi) if flip else np.eye(4)
-    parts = {s.name: _as_part(s) for s in sources}
+    model = assembled_model(sources, scene_task, base, upside_down, tolerance)
+    check_order(model.goal_task(Path(out)))  # fail fast, before the slow layout
+    surface, kept, contacts, base, flip, turn, parts, overlaps = (
+        model.surface,
+        model.kept,
+        model.contacts,
+        model.base,
+        model.flip,
+        model.turn,
+        model.parts,
+        model.overlaps,
+    )
     reach = _reach_model(scene_task, surface)
     goals, placed = _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed)
     name = Path(out).name
@@ -334,4 +387,5 @@ def make_task(source, out, *, scene=DEFAULT_SCENE, base=None, upside_down="auto"
     design = Design(
         name, scene_task, surface, parts, base, flip, contacts, tolerance, kept, goals, placed, densities
     )
+    check_order(design_task(design, Path(out), overlaps))  # the laid-out task, or nothing is written
     return load_task(write_task(design, Path(out))), design

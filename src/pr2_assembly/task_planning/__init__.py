@@ -5,6 +5,7 @@ bottom-to-top heuristic with "inner" parts, or (default) that order verified by 
 FCL sweeps and gravity support (:mod:`.disassembly`, :mod:`.support`).
 """
 
+from pr2_assembly.task_planning.order_diagnosis import explain_no_order
 from pr2_assembly.task_planning.task_planner import METHODS, plan
 
-__all__ = ["METHODS", "plan"]
+__all__ = ["METHODS", "explain_no_order", "plan"]

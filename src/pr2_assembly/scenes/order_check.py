@@ -1,0 +1,72 @@
+"""make_task's last check: task planning orders the task it is about to write, or nothing is written.
+
+The task is built in memory from the design (the same parts, poses and contact settings the
+writer puts into ``task.yaml``) and given to the task planner. A model without an order is a
+one-line :class:`NoOrderError` naming the pair, the direction tried and the measured depth
+(:func:`pr2_assembly.task_planning.explain_no_order`).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import replace
+from pathlib import Path
+
+from pr2_assembly.model import Task
+from pr2_assembly.model.connections import Contacts
+from pr2_assembly.model.errors import AssemblyError, ErrorCode
+from pr2_assembly.task_planning import explain_no_order, plan
+
+ORDER_BUDGET_S = 30.0  # task planning's own budget is 10 s; a first run also decomposes the meshes
+
+
+class NoOrderError(AssemblyError):
+    """The model has no assembly order (the message names the pair, direction and depth)."""
+
+    code = ErrorCode.NO_ORDER
+
+
+def design_task(design, root: Path, overlaps) -> Task:
+    """The task a design describes (what :func:`.task_writer.write_task` would write)."""
+    initials = {n: design.placed[n].pose for n in design.parts if n != design.base}
+    return order_task(
+        design.scene, design.parts, design.goals, initials, design.kept, root, design.tolerance_m, overlaps
+    )
+
+
+def order_task(
+    scene, parts: dict, goals: dict, initials: dict, kept, root: Path, tolerance: float, overlaps
+) -> Task:
+    """A task of ``parts`` (name -> Part) at ``goals``, starting at ``initials`` (name -> 4x4; a
+    part left out starts at its goal), with the scene's robot and the obstacles ``kept``;
+    ``fasten: contact`` and ``overlaps`` ``[a, b, depth]`` as make_task writes them."""
+    posed = [replace(p, initial=initials.get(n, goals[n]), goal=goals[n]) for n, p in parts.items()]
+    contacts = Contacts(tolerance, tuple(tuple(o) for o in overlaps), (), "contact")
+    return Task(
+        Path(root).name,
+        Path(root),
+        tuple(posed),
+        tuple(kept),
+        scene.parking_lot,
+        scene.robot,
+        scene.workspace,
+        contacts=contacts,
+        surfaces=scene.surfaces,
+    )
+
+
+def check_order(task: Task, time_budget_s: float = ORDER_BUDGET_S) -> None:
+    """Raise :class:`NoOrderError` unless task planning orders ``task``."""
+    result = plan(task, time_budget_s=time_budget_s)
+    if result.success:
+        return
+    if result.error_code != ErrorCode.NO_ORDER:
+        raise NoOrderError(f"task planning of {task.name} failed: {result.message}")
+    stuck = _stuck_parts(result.message)
+    raise NoOrderError(f"no assembly order for {task.name}: {explain_no_order(task, stuck)}")
+
+
+def _stuck_parts(message: str) -> list[str] | None:
+    """The parts the planner's message names before 'cannot', if any."""
+    found = re.match(r"no assembly order: (.+?) cannot", message)
+    return [n.strip() for n in found.group(1).split(",")] if found else None

@@ -1,0 +1,74 @@
+"""Why a goal assembly has no removal order, in one line: the pair, the direction, the depth.
+
+Used by ``make_task`` (which must never write a task that task planning rejects) to say what in
+the model blocks: the part whose best removal direction is blocked by the fewest bodies, that
+direction, the first blocker, and the contact depth of the pair measured the way the removal sweeps
+measure it (:func:`.support.piece_depth`: GJK/EPA on solid pieces, the loader's triangle depth on
+raw triangles) at the goal and where the move first deepens it past the allowed depth.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pr2_assembly.task_planning.disassembly import AssemblyModel, clear_distance
+from pr2_assembly.task_planning.support import FCL_STEP_M, piece_depth
+
+
+def direction_name(vector) -> str:
+    """``+z``, ``-x`` for an axis, else the rounded vector."""
+    vector = np.asarray(vector, float)
+    axis = int(np.argmax(np.abs(vector)))
+    if abs(vector[axis]) > 0.999:
+        return ("+" if vector[axis] > 0 else "-") + "xyz"[axis]
+    return str(np.round(vector, 2).tolist())
+
+
+def first_deepening(model: AssemblyModel, name: str, other: str, direction) -> tuple[float, float, float]:
+    """``(travel, start depth, depth)`` (m) where moving ``name`` along ``direction`` first takes
+    one of its pieces deeper into body ``other`` than the allowed depth past its start depth
+    (the sweeps' measure, :func:`.support.deepens`); ``(nan, 0, 0)`` when it never does."""
+    allowance = model.task.contacts.allowed_depth(name, other)
+    body = [item for item, owner in zip(model.goal_all.items, model.goal_all.owner) if owner == other]
+    moving = model.goal[name]
+    lo, hi = moving.bounds()
+    distance = clear_distance(lo, hi, model.bounds, np.asarray(direction, float))
+    starts = [_depth(item, item[1], body) for item in moving.items]
+    for t in np.arange(1, int(distance / FCL_STEP_M) + 2) * FCL_STEP_M / 2:
+        for item, start in zip(moving.items, starts):
+            shifted = item[1].copy()
+            shifted[:3, 3] += t * np.asarray(direction, float)
+            depth = _depth(item, shifted, body)
+            if depth > start + allowance:
+                return float(t), start, depth
+    return float("nan"), 0.0, 0.0
+
+
+def _depth(item, pose, body) -> float:
+    return max((piece_depth(item[0], pose, piece, at) for piece, at in body), default=0.0)
+
+
+def explain_no_order(task, stuck=None) -> str:
+    """One line naming the most nearly free part of ``stuck`` (default every part), its best
+    direction, the blocker along it and their measured depths."""
+    model = AssemblyModel(task).build()
+    names = sorted(stuck or model.directions)
+    everyone = set(model.directions)
+    best = None
+    for name in names:
+        for k, direction in enumerate(model.directions[name]):
+            blockers = sorted(
+                (model.block_parts[name][k] & (everyone - {name})) | model.block_obstacles[name][k]
+            )
+            if blockers and (best is None or len(blockers) < len(best[2])):
+                best = (name, direction, blockers)
+    if best is None:
+        return "every part leaves along some direction; the order fails on support (see the planner)"
+    name, direction, blockers = best
+    travel, start, depth = first_deepening(model, name, blockers[0], direction)
+    allowed = task.contacts.allowed_depth(name, blockers[0])
+    return (
+        f"{name} and {blockers[0]}: along {direction_name(direction)} (its freest direction) the contact "
+        f"deepens from {start * 1000:.2f} to {depth * 1000:.2f} mm after {travel * 1000:.0f} mm "
+        f"(allowed {allowed * 1000:.2f} mm more; blocked by {', '.join(blockers)})"
+    )
