@@ -16,7 +16,16 @@ from pr2_assembly.scenes.assembled_contacts import pair_contacts
 from pr2_assembly.scenes.fb_files import PoseReader, rotation_order
 from pr2_assembly.scenes.furniture_bench import MODELS, assign_slots, files_root, furniture_bench_source
 
-PARTS = {"cabinet": 4, "chair": 6, "desk": 5, "drawer": 3, "lamp": 3, "round_table": 3, "square_table": 5, "stool": 4}
+PARTS = {
+    "cabinet": 4,
+    "chair": 6,
+    "desk": 5,
+    "drawer": 3,
+    "lamp": 3,
+    "round_table": 3,
+    "square_table": 5,
+    "stool": 4,
+}
 
 pytestmark = pytest.mark.skipif(
     not (files_root() / "furniture_bench" / "config.py").is_file(),

@@ -1,0 +1,60 @@
+"""make_task never writes a task that task planning rejects: every world and every FurnitureBench
+import orders, and a model without an order is a one-line error and no folder."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+import trimesh
+from conftest import WORLD_NAMES, WORLDS
+
+from pr2_assembly.model import load_task
+from pr2_assembly.scenes import make_task
+from pr2_assembly.scenes.furniture_bench import MODELS, files_root, furniture_bench_source
+from pr2_assembly.scenes.order_check import NoOrderError, check_order
+from pr2_assembly.scenes.task_making import assembled_model
+
+FETCHED = (files_root() / "furniture_bench" / "config.py").is_file()
+
+
+@pytest.mark.parametrize("name", WORLD_NAMES)
+def test_every_world_passes_the_order_check(name):
+    check_order(load_task(WORLDS / name))
+
+
+@pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
+@pytest.mark.parametrize("model", MODELS)
+def test_every_furniture_bench_import_orders_at_its_goal(model, tmp_path):
+    assembled = assembled_model(
+        furniture_bench_source(model), load_task(WORLDS / "table"), None, "auto", 1e-3
+    )
+    check_order(assembled.goal_task(tmp_path / model))
+
+
+def _caged_cube(folder):
+    """A closed box of six walls with a cube resting on its floor inside: no way out."""
+    folder.mkdir()
+    walls = []
+    for axis in range(3):  # six separate boards meeting at their edges (a flat-pack box)
+        for side in (-1, 1):
+            extents = np.array([0.2 - 0.02 * (k > axis) for k in range(3)])
+            extents[axis] = 0.01
+            centre = np.zeros(3)
+            centre[axis] = side * 0.095
+            walls.append(trimesh.creation.box(extents).apply_translation(centre))
+    trimesh.util.concatenate(walls).export(folder / "cage.stl")
+    trimesh.creation.box((0.05, 0.05, 0.05)).apply_translation((0, 0, -0.065)).export(folder / "cube.stl")
+    return folder
+
+
+def test_a_model_without_an_order_is_a_one_line_error_and_no_folder(tmp_path):
+    out = tmp_path / "task"
+    with pytest.raises(NoOrderError) as error:
+        make_task(_caged_cube(tmp_path / "assembled"), out)
+    message = str(error.value)
+    assert "\n" not in message
+    assert re.search(r"(cube and cage|cage and cube): along \+z", message)  # the pair, the direction
+    assert "deepens from 0.00 to " in message and " mm after " in message  # the measured depth
+    assert not out.exists()
