@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.fastening import fastened_partners
 from pr2_assembly.model.solids import solid_pieces
 from pr2_assembly.task_planning.support import Boxes, body_boxes, support_info, sweep_hits, unsupported_reason
@@ -89,6 +90,7 @@ class AssemblyModel:
     block_obstacles: dict = field(default_factory=dict)
     fastened: dict = field(default_factory=dict)  # part -> parts it is fastened to once seated
     _cache: dict = field(default_factory=dict)
+    _surfaces: dict | None = None  # body name -> (mesh, pose at the goal): the exact triangles
 
     def build(self, deadline: float = np.inf) -> AssemblyModel:
         """Decompose the meshes, sweep every part at its goal; returns ``self``."""
@@ -142,12 +144,42 @@ class AssemblyModel:
                 [part.name],
                 exact_boxes=self.exact_boxes,
                 allowed=allowed,
+                surfaces=self._surface_check(part, direction, allowed),
             )
             parts.append(frozenset(hits - self.obstacle_names))
             obstacles.append(frozenset(hits & self.obstacle_names))
         self.directions[part.name] = dirs
         self.block_parts[part.name] = parts
         self.block_obstacles[part.name] = obstacles
+
+    def _surface_check(self, part, direction, allowed: dict):
+        """``check(owner, t)``: does ``part``'s mesh, moved ``t`` (m) along ``direction`` from its
+        goal, penetrate body ``owner`` deeper than ``allowed[owner]``, measured on the exact
+        triangles as the task loader measures it? Steps are rounded to 1 mm and remembered."""
+        if self._surfaces is None:
+            bodies = [(p.name, p.mesh, p.goal) for p in self.task.parts]
+            self._surfaces = {n: (m, pose) for n, m, pose in bodies}
+            self._surfaces.update({o.name: (o.mesh, o.pose) for o in self.task.obstacles})
+        probe, seen, worlds = CollisionBody(part.mesh, part.goal), {}, {}
+        listed = self.task.contacts.overlap_pairs()
+
+        def check(owner: str, t: float) -> bool:
+            key = (owner, round(t, 3))
+            if key not in seen:
+                if owner not in worlds:
+                    worlds[owner] = CollisionWorld()
+                    worlds[owner].add(owner, *self._surfaces[owner])
+                pose = part.goal.copy()
+                pose[:3, 3] += key[1] * np.asarray(direction, float)
+                probe.set_pose(pose)
+                allowance = allowed.get(owner, 0.0)
+                if frozenset((part.name, owner)) in listed:  # a listed depth is a measurement too
+                    allowance += self.task.contacts.tolerance_m
+                depths = worlds[owner].contact_depths(probe, only_beyond=allowance)  # stops once deeper
+                seen[key] = any(depth > allowance for depth in depths.values())
+            return seen[key]
+
+        return check
 
     def free_direction(self, name: str, present) -> int | None:
         """Index of the first direction along which ``name`` leaves while ``present`` parts stay."""

@@ -119,7 +119,15 @@ def _intervals(a_lo, a_hi, b_lo, b_hi, direction) -> tuple[np.ndarray, np.ndarra
 
 
 def sweep_hits(
-    moving: Boxes, direction, distance: float, static: Boxes, ignore=(), *, exact_boxes=True, allowed=None
+    moving: Boxes,
+    direction,
+    distance: float,
+    static: Boxes,
+    ignore=(),
+    *,
+    exact_boxes=True,
+    allowed=None,
+    surfaces=None,
 ) -> set:
     """Owners of ``static`` that ``moving`` touches while translating along ``direction``.
 
@@ -135,6 +143,11 @@ def sweep_hits(
     allowed : dict, optional
         ``{owner: depth (m)}`` a contact with that owner may deepen by before it blocks (the
         task's contact tolerance or listed overlap); default ``CONTACT_TOLERANCE_M``.
+    surfaces : callable, optional
+        ``surfaces(owner, t) -> bool``: do the exact surfaces of the moving body, moved by
+        ``t * direction``, penetrate ``owner`` deeper than allowed (the loader's measure)? A
+        solid piece that deepens blocks only where they do: convex pieces fill grooves and
+        thread roots, so their depth alone is not the part's.
     """
     direction = np.asarray(direction, dtype=float)
     keep = ~np.isin(static.owner, list(ignore)) if len(ignore) else np.ones(len(static.owner), bool)
@@ -151,7 +164,10 @@ def sweep_hits(
     for (i, owner), (items, t0, t1) in groups.items():
         if owner not in hits:
             span = (max(t0, 0.0), min(t1, distance))
-            if deepens(moving.items[i], items, direction, span, allowed.get(owner, CONTACT_TOLERANCE_M)):
+            confirm = (lambda t, owner=owner: surfaces(owner, t)) if surfaces else None
+            if deepens(
+                moving.items[i], items, direction, span, allowed.get(owner, CONTACT_TOLERANCE_M), confirm
+            ):
                 hits.add(owner)
     return hits
 
@@ -198,7 +214,7 @@ def _solid_geometry(piece):
     return _SOLIDS[id(piece)][1]
 
 
-def deepens(item, body, direction, span, allowance: float) -> bool:
+def deepens(item, body, direction, span, allowance: float, confirm=None) -> bool:
     """True when moving piece ``item`` = (piece, pose) along ``direction`` over ``span`` = (t0, t1)
     (m) takes its contact with ``body`` (the (piece, pose) items of one static body) deeper than it
     is at the start by more than ``allowance`` (m).
@@ -206,7 +222,8 @@ def deepens(item, body, direction, span, allowance: float) -> bool:
     The contact model of docs/furniture_bench.md: a touch or a listed overlap does not block a
     motion that separates the two or slides along their contact, only one that deepens it. The
     depth is the body's (its deepest piece), so that a solid split into convex pieces is judged
-    as one solid.
+    as one solid. ``confirm(t)``, when given, must also hold at that travel (see
+    :func:`sweep_hits`'s ``surfaces``).
     """
     piece, pose = item
 
@@ -219,7 +236,7 @@ def deepens(item, body, direction, span, allowance: float) -> bool:
     for t in t0 + (np.arange(n) + 0.5) * (t1 - t0) / n:
         shifted = pose.copy()
         shifted[:3, 3] += t * direction
-        if depth(shifted) > start + allowance:
+        if depth(shifted) > start + allowance and (confirm is None or confirm(float(t))):
             return True
     return False
 
