@@ -11,9 +11,11 @@ import trimesh
 from conftest import WORLD_NAMES, WORLDS
 
 from pr2_assembly.model import load_task
+from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.scenes import make_task
 from pr2_assembly.scenes.furniture_bench import MODELS, files_root, furniture_bench_source
 from pr2_assembly.scenes.order_check import NoOrderError, check_order
+from pr2_assembly.scenes.progress import TimeLimitError
 from pr2_assembly.scenes.task_making import assembled_model
 
 FETCHED = (files_root() / "furniture_bench" / "config.py").is_file()
@@ -70,3 +72,14 @@ def test_a_model_without_an_order_is_a_one_line_error_and_no_folder(tmp_path):
     assert re.search(r"(cube and cage|cage and cube): along \+z", message)  # the pair, the direction
     assert "deepens from 0.00 to " in message and " mm after " in message  # the measured depth
     assert not out.exists()
+
+
+def test_progress_names_each_stage_and_the_time_limit_names_the_one_it_stopped_in(tmp_path, caplog):
+    source = _caged_cube(tmp_path / "assembled")
+    with caplog.at_level("INFO", logger="pr2_assembly.make_task"), pytest.raises(NoOrderError):
+        make_task(source, tmp_path / "task")
+    stages = [r.getMessage().split("] ", 1)[1] for r in caplog.records if "] " in r.getMessage()]
+    assert stages[:3] == ["reading the model", "measuring contacts", "task planning the goal assembly"]
+    with pytest.raises(TimeLimitError, match=r"time limit of 0 s reached while reading the model") as error:
+        make_task(source, tmp_path / "task", time_limit_s=0.0)
+    assert error.value.code == ErrorCode.TIMEOUT and not (tmp_path / "task").exists()

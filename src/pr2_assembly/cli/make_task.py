@@ -10,11 +10,13 @@ file, field or part (a part that cannot be placed in reach) otherwise.
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 
 from pr2_assembly.model.errors import AssemblyError
 from pr2_assembly.scenes import DEFAULT_SCENE, UPSIDE_DOWN_CHOICES, make_task, make_task_summary
 from pr2_assembly.scenes.furniture_bench import MODELS, furniture_bench_source
+from pr2_assembly.scenes.progress import DEFAULT_TIME_LIMIT_S
 
 
 def parser() -> argparse.ArgumentParser:
@@ -30,11 +32,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--upside-down", default="auto", choices=UPSIDE_DOWN_CHOICES)
     p.add_argument("--seed", type=int, default=0, help="seed of the layout")
     p.add_argument("--contact-tolerance", type=float, help="m (default 0.001)")
+    p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT_S, help="s (default 120)")
     return p
 
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="make_task: %(message)s")
     try:
         source = args.assembled
         if args.furniture_bench:
@@ -47,6 +51,7 @@ def main(argv=None) -> int:
             upside_down=args.upside_down,
             seed=args.seed,
             tolerance=args.contact_tolerance,
+            time_limit_s=args.time_limit,
         )
     except AssemblyError as exc:
         print(f"error: make_task: {exc}", file=sys.stderr)

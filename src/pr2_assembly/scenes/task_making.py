@@ -30,6 +30,7 @@ from pr2_assembly.scenes.assembled_source import read_source
 from pr2_assembly.scenes.grasp_holds import holds_at
 from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel, StationReach
 from pr2_assembly.scenes.order_check import check_order, design_task, order_task
+from pr2_assembly.scenes.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
 from pr2_assembly.scenes.task_layout import (
     YAWS,
     Layout,
@@ -92,13 +93,9 @@ def work_surface(scene: Task) -> tuple[Surface, list]:
 
 
 def _as_part(source) -> Part:
-    """The part as the task folder will hold it: vertices rounded to the STL's float32, so that
-    what is checked here is what the loader reads (and decompositions are cached once)."""
     eye = np.eye(4)
-    mesh = source.mesh.copy()
-    mesh.vertices = np.asarray(mesh.vertices, np.float32).astype(float)
-    mass = (source.density or DEFAULT_DENSITY) * solid_volume(mesh)
-    return Part(source.name, mesh, f"meshes/{source.name}.stl", eye, eye, mass)
+    mass = (source.density or DEFAULT_DENSITY) * solid_volume(source.mesh)
+    return Part(source.name, source.mesh, f"meshes/{source.name}.stl", eye, eye, mass)
 
 
 def choose_base(sources, contacts, base: str | None, tolerance: float) -> str:
@@ -188,9 +185,12 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach):
     misses: dict[str, int] = {}
     found = False
     middle = (0.6, 0.0) if reach.fixed_base else (surface.lower + surface.upper) / 2
+    progress = current()
     for yaw in YAWS:
         turned, proposals = rotation("z", yaw) @ turn, {}
+        progress.stage(f"placing the assembly: yaw {np.degrees(yaw):.0f} deg ({sum(misses.values())} tried)")
         for xy in _assembly_positions(sources, turned, surface, middle):
+            progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
             goals = assembled_goals(sources, turned, surface, xy)
             missing = _reaches_goals(reach, kept, parts, goals, base, proposals)
             if missing is None:
@@ -239,6 +239,7 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
     layout.resting.append((design_parts[base].mesh, goals[base]))
     placed = {}
     for name in sorted((n for n in design_parts if n != base), key=lambda n: -_area(design_parts[n])):
+        current().stage(f"laying out part {name} ({len(placed) + 1}/{len(design_parts) - 1})")
         part = design_parts[name]
         at_goal = goal_obstruction(kept, design_parts, goals, name, DEFAULT_TOLERANCE_M)
         options = pick_options(part, goals[name], surface, at_goal, reach)
@@ -333,7 +334,17 @@ def assembled_model(sources, scene_task: Task, base, upside_down: str, tolerance
     )
 
 
-def make_task(source, out, *, scene=DEFAULT_SCENE, base=None, upside_down="auto", seed=0, tolerance=None):
+def make_task(
+    source,
+    out,
+    *,
+    scene=DEFAULT_SCENE,
+    base=None,
+    upside_down="auto",
+    seed=0,
+    tolerance=None,
+    time_limit_s=DEFAULT_TIME_LIMIT_S,
+):
     """Write a task folder for an assembled model; return the loaded task and the design.
 
     Parameters
@@ -352,6 +363,9 @@ def make_task(source, out, *, scene=DEFAULT_SCENE, base=None, upside_down="auto"
         Seed of the layout (the order in which positions are tried).
     tolerance : float, optional
         Contact tolerance (m) for detecting connections and overlaps (default 1 mm).
+    time_limit_s : float or None
+        Wall-clock limit (s); past it a :class:`.progress.TimeLimitError` names the stage.
+        Progress lines go to the ``pr2_assembly.make_task`` logger (INFO).
 
     Returns
     -------
@@ -366,26 +380,37 @@ def make_task(source, out, *, scene=DEFAULT_SCENE, base=None, upside_down="auto"
     from pr2_assembly.scenes.task_writer import write_task
 
     tolerance = DEFAULT_TOLERANCE_M if tolerance is None else float(tolerance)
-    sources = list(source) if isinstance(source, (list, tuple)) else read_source(source)
-    scene_task = load_task(resolve_task_folder(scene))
-    model = assembled_model(sources, scene_task, base, upside_down, tolerance)
-    check_order(model.goal_task(Path(out)))  # fail fast, before the slow layout
-    surface, kept, contacts, base, flip, turn, parts, overlaps = (
-        model.surface,
-        model.kept,
-        model.contacts,
-        model.base,
-        model.flip,
-        model.turn,
-        model.parts,
-        model.overlaps,
-    )
-    reach = _reach_model(scene_task, surface)
-    goals, placed = _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed)
-    name = Path(out).name
-    densities = {s.name: s.density for s in sources if s.density is not None}
-    design = Design(
-        name, scene_task, surface, parts, base, flip, contacts, tolerance, kept, goals, placed, densities
-    )
-    check_order(design_task(design, Path(out), overlaps))  # the laid-out task, or nothing is written
-    return load_task(write_task(design, Path(out))), design
+    progress = Progress(time_limit_s)
+    token = running(progress)
+    try:
+        progress.stage("reading the model")
+        sources = list(source) if isinstance(source, (list, tuple)) else read_source(source)
+        scene_task = load_task(resolve_task_folder(scene))
+        progress.stage("measuring contacts")
+        model = assembled_model(sources, scene_task, base, upside_down, tolerance)
+        progress.stage("task planning the goal assembly")
+        check_order(model.goal_task(Path(out)))  # fail fast, before the slow layout
+        reach = _reach_model(scene_task, model.surface)
+        m = model
+        goals, placed = _goals_and_layout(sources, m.parts, m.base, m.turn, m.surface, m.kept, reach, seed)
+        densities = {s.name: s.density for s in sources if s.density is not None}
+        design = Design(
+            Path(out).name,
+            scene_task,
+            m.surface,
+            m.parts,
+            m.base,
+            m.flip,
+            m.contacts,
+            tolerance,
+            m.kept,
+            goals,
+            placed,
+            densities,
+        )
+        progress.stage("task planning the laid-out task")
+        check_order(design_task(design, Path(out), m.overlaps))  # the laid-out task, or nothing is written
+        progress.stage("writing the task")
+        return load_task(write_task(design, Path(out))), design
+    finally:
+        finished(token)

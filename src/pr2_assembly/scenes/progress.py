@@ -1,0 +1,74 @@
+"""make_task's progress and time limit: one log line per stage, part and placement tier, a
+heartbeat at least every :data:`HEARTBEAT_S`, and a :class:`TimeLimitError` naming the stage."""
+
+from __future__ import annotations
+
+import logging
+import time
+from contextvars import ContextVar
+
+from pr2_assembly.model.errors import AssemblyError, ErrorCode
+
+LOG = logging.getLogger("pr2_assembly.make_task")
+HEARTBEAT_S = 5.0
+DEFAULT_TIME_LIMIT_S = 120.0
+
+
+class TimeLimitError(AssemblyError):
+    """make_task ran past its time limit (the message names the stage)."""
+
+    code = ErrorCode.TIMEOUT
+
+
+class Progress:
+    """Wall-clock budget and progress lines of one make_task run (``limit_s`` None: no limit)."""
+
+    def __init__(self, limit_s: float | None = DEFAULT_TIME_LIMIT_S):
+        self.limit_s = limit_s
+        self.start = self.last = time.perf_counter()
+        self.stage_name = "starting"
+
+    @property
+    def elapsed_s(self) -> float:
+        return time.perf_counter() - self.start
+
+    def stage(self, name: str) -> None:
+        """Enter stage ``name``: one line, and the time limit checked."""
+        self.stage_name = name
+        self.check()
+        self._line(name)
+
+    def tick(self, detail: str) -> None:
+        """Inside a stage: the time limit checked, a line when none came for ``HEARTBEAT_S``."""
+        self.check()
+        if time.perf_counter() - self.last >= HEARTBEAT_S:
+            self._line(f"{self.stage_name}: {detail}")
+
+    def check(self) -> None:
+        """Raise :class:`TimeLimitError` once the limit is spent."""
+        if self.limit_s is not None and self.elapsed_s > self.limit_s:
+            raise TimeLimitError(
+                f"time limit of {self.limit_s:.0f} s reached while {self.stage_name} "
+                f"(--time-limit; {self.elapsed_s:.0f} s)"
+            )
+
+    def _line(self, text: str) -> None:
+        self.last = time.perf_counter()
+        LOG.info("[%5.1f s] %s", self.elapsed_s, text)
+
+
+_CURRENT: ContextVar[Progress | None] = ContextVar("make_task_progress", default=None)
+
+
+def current() -> Progress:
+    """The running make_task's progress (a limitless one outside make_task)."""
+    return _CURRENT.get() or Progress(None)
+
+
+def running(progress: Progress):
+    """Make ``progress`` the current one; returns the token for :func:`finished`."""
+    return _CURRENT.set(progress)
+
+
+def finished(token) -> None:
+    _CURRENT.reset(token)
