@@ -1,5 +1,6 @@
-"""``rosrun pr2_assembly bench task|object|ik|sim|msl|all|kit|plots``: run a benchmark, print its
-table and its last line, and rewrite that benchmark's section of ``bench/RESULTS.md`` (atomically).
+"""``rosrun pr2_assembly bench task|object|ik|sim|msl|all|kit|furniture-bench|plots``: run a
+benchmark, print its table and its last line, and rewrite that benchmark's section of
+``bench/RESULTS.md`` (atomically).
 Benches save their raw data under ``bench/data/``; ``plots`` (and every bench after its run)
 redraws the figures in ``bench/plots/`` from it and rewrites the plots section that links them."""
 
@@ -136,7 +137,15 @@ def _run_kit(args):
     return bench_all.run(WORLDS, seeds=range(args.seeds), compare_seeds=0, prefix="kit_", label="kit")
 
 
+def _run_furniture_bench(args):
+    """FurnitureBench's eight models: make_task, then the pipeline on each seed."""
+    from pr2_assembly.bench import bench_furniture_bench
+
+    return bench_furniture_bench.run(range(args.seeds), scale=args.scale)
+
+
 BENCHES = {
+    "furniture-bench": _run_furniture_bench,
     "kit": _run_kit,
     "task": _run_task,
     "object": _run_object,
@@ -160,6 +169,7 @@ def parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--compare-seeds", type=int, default=5, help="seeds per world of the comparison configurations (all)"
     )
+    parser.add_argument("--scale", type=float, default=1.0, help="size factor (furniture-bench)")
     parser.add_argument("--no-write", action="store_true", help="do not update bench/RESULTS.md")
     return parser
 

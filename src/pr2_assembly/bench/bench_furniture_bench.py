@@ -1,0 +1,94 @@
+"""``bench furniture-bench``: FurnitureBench's eight models through make_task and the pipeline.
+
+Each model is imported (:mod:`pr2_assembly.scenes.furniture_bench`) at ``scale`` and given to
+make_task on ``worlds/table`` (scale 1, the kit's real size) or ``worlds/island_table`` (larger
+scales, a base that walks round the table); every task made is assembled on each seed. The raw
+runs go to ``bench/data/furniture_bench.json``; :func:`plot` draws the per-model success.
+"""
+
+from __future__ import annotations
+
+import logging
+import tempfile
+from collections import Counter
+from pathlib import Path
+
+from pr2_assembly.bench import bench_data
+from pr2_assembly.bench.bench_all import run_one
+from pr2_assembly.model import PACKAGE_ROOT
+from pr2_assembly.model.errors import AssemblyError
+
+LOG = logging.getLogger(__name__)
+PLOT = PACKAGE_ROOT / "bench" / "plots" / "furniture_bench.png"
+
+
+def scene_for(scale: float) -> Path:
+    """worlds/table at the kit's size, worlds/island_table when the models are scaled up."""
+    return PACKAGE_ROOT / "worlds" / ("table" if scale <= 1.0 else "island_table")
+
+
+def _make(model: str, scale: float, out: Path) -> str:
+    """'' when make_task wrote the task, else its one-line error."""
+    from pr2_assembly.scenes import make_task
+    from pr2_assembly.scenes.furniture_bench import furniture_bench_source
+
+    try:
+        make_task(furniture_bench_source(model, scale), out, scene=scene_for(scale))
+    except AssemblyError as error:
+        return str(error)
+    return ""
+
+
+def _reason(message: str) -> str:
+    """A failure message cut to its kind (the words before the first colon or parenthesis)."""
+    return message.split(":")[0].split("(")[0].strip()[:60] or "?"
+
+
+def run(seeds, scale: float = 1.0) -> tuple[list[dict], str]:
+    """Rows (one a model) and the summary line."""
+    from pr2_assembly.scenes.furniture_bench import MODELS
+
+    rows, runs = [], []
+    with tempfile.TemporaryDirectory(prefix="furniture_bench_") as folder:
+        for model in MODELS:
+            out = Path(folder) / model
+            LOG.warning("furniture_bench: make_task %s (scale %g)", model, scale)
+            error = _make(model, scale, out)
+            mine = [] if error else [run_one((str(out), seed, "verified", "RRTConnect")) for seed in seeds]
+            runs += [{**r, "model": model} for r in mine]
+            rows.append(_row(model, error, mine))
+    bench_data.save("furniture_bench", {"scale": scale, "seeds": list(seeds), "rows": rows, "runs": runs})
+    plot(rows, scale)
+    made = sum(r["task"] == "made" for r in rows)
+    ok = sum(r["assembled"] for r in rows)
+    line = f"furniture_bench: models={len(rows)} tasks={made} assembled_runs={ok}/{len(runs)} scale={scale:g}"
+    return rows, line
+
+
+def _row(model: str, error: str, runs: list[dict]) -> dict:
+    failures = Counter(_reason(r["message"]) for r in runs if not r["success"])
+    errors = [r["max_err_m"] for r in runs if r["success"]]
+    return {
+        "model": model,
+        "task": "made" if not error else f"no: {error[:90]}",
+        "assembled": sum(bool(r["success"]) for r in runs),
+        "runs": len(runs),
+        "worst_err_mm": round(1000 * max(errors), 2) if errors else float("nan"),
+        "failures": "; ".join(f"{k} x{n}" for k, n in failures.most_common()) or "-",
+    }
+
+
+def plot(rows: list[dict], scale: float) -> Path:
+    """Bar chart: runs assembled per model (a missing task drawn as an empty bar, labelled)."""
+    from pr2_assembly.bench.bench_plots import _pyplot, _save
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(9, 3.8))
+    names = [r["model"] for r in rows]
+    bars = ax.bar(names, [r["assembled"] for r in rows], color="#4c78a8")
+    for bar, row in zip(bars, rows):
+        label = f"{row['assembled']}/{row['runs']}" if row["task"] == "made" else "no task"
+        ax.text(bar.get_x() + bar.get_width() / 2, bar.get_height() + 0.05, label, ha="center")
+    ax.set(ylabel="runs assembled", title=f"FurnitureBench models, scale {scale:g}")
+    ax.tick_params(axis="x", rotation=20)
+    return _save(fig, PLOT)
