@@ -29,8 +29,7 @@ def scene_for(scale: float) -> Path:
 
 def _make(model: str, scale: float, out: Path) -> str:
     """'' when make_task wrote the task, else its one-line error."""
-    from pr2_assembly.scenes import make_task
-    from pr2_assembly.scenes.furniture_bench import furniture_bench_source
+    from pr2_assembly.scenes import furniture_bench_source, make_task
 
     try:
         make_task(furniture_bench_source(model, scale), out, scene=scene_for(scale))
@@ -46,7 +45,7 @@ def _reason(message: str) -> str:
 
 def run(seeds, scale: float = 1.0) -> tuple[list[dict], str]:
     """Rows (one a model) and the summary line."""
-    from pr2_assembly.scenes.furniture_bench import MODELS
+    from pr2_assembly.scenes import FURNITURE_BENCH_MODELS as MODELS
 
     rows, runs = [], []
     with tempfile.TemporaryDirectory(prefix="furniture_bench_") as folder:

@@ -14,9 +14,15 @@ import logging
 import sys
 
 from pr2_assembly.model.errors import AssemblyError
-from pr2_assembly.scenes import DEFAULT_SCENE, UPSIDE_DOWN_CHOICES, make_task, make_task_summary
-from pr2_assembly.scenes.furniture_bench import MODELS, furniture_bench_source
-from pr2_assembly.scenes.progress import DEFAULT_TIME_LIMIT_S
+from pr2_assembly.scenes import (
+    DEFAULT_SCENE,
+    DEFAULT_TIME_LIMIT_S,
+    FURNITURE_BENCH_MODELS,
+    UPSIDE_DOWN_CHOICES,
+    furniture_bench_source,
+    make_task,
+    make_task_summary,
+)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -24,7 +30,9 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="make_task", description=__doc__)
     source = p.add_mutually_exclusive_group(required=True)
     source.add_argument("--assembled", help="folder of meshes or YAML of {name, mesh, pose}")
-    source.add_argument("--furniture-bench", metavar="MODEL", choices=MODELS, help="a FurnitureBench model")
+    source.add_argument(
+        "--furniture-bench", metavar="MODEL", choices=FURNITURE_BENCH_MODELS, help="a FurnitureBench model"
+    )
     p.add_argument("--scale", type=float, default=1.0, help="size factor of a FurnitureBench model")
     p.add_argument("--out", required=True, help="task folder to write")
     p.add_argument("--scene", default=DEFAULT_SCENE, help=f"robot and work surface (default {DEFAULT_SCENE})")

@@ -19,10 +19,13 @@ from pr2_assembly.scenes.builders import (
     table,
     three_blocks,
 )
+from pr2_assembly.scenes.furniture_bench import MODELS as FURNITURE_BENCH_MODELS
+from pr2_assembly.scenes.furniture_bench import furniture_bench_source
 from pr2_assembly.scenes.furniture_kit import KIT, KIT_BASE, KIT_DENSITY, KIT_SCENE, KIT_SEED, write_kit
 from pr2_assembly.scenes.mobile import MOBILE_WORLDS, two_tables, wide_table
 from pr2_assembly.scenes.msl_problems import PROBLEMS as MSL_PROBLEMS
 from pr2_assembly.scenes.msl_problems import write as write_msl_problem
+from pr2_assembly.scenes.progress import DEFAULT_TIME_LIMIT_S
 from pr2_assembly.scenes.task_making import (
     DEFAULT_SCENE,
     UPSIDE_DOWN_CHOICES,
@@ -35,6 +38,8 @@ from pr2_assembly.scenes.worlds import WORLDS, write_worlds
 
 __all__ = [
     "DEFAULT_SCENE",
+    "DEFAULT_TIME_LIMIT_S",
+    "FURNITURE_BENCH_MODELS",
     "KIT",
     "KIT_BASE",
     "KIT_DENSITY",
@@ -48,6 +53,7 @@ __all__ = [
     "PlacementError",
     "SceneBuilder",
     "bookshelf",
+    "furniture_bench_source",
     "long_board",
     "make_task",
     "make_task_summary",
