@@ -77,7 +77,7 @@ def _row(model: str, error: str, runs: list[dict]) -> dict:
     }
 
 
-def plot(rows: list[dict], scale: float) -> Path:
+def plot(rows: list[dict], scale: float, path: Path = PLOT) -> Path:
     """Bar chart: runs assembled per model (a missing task drawn as an empty bar, labelled)."""
     from pr2_assembly.bench.bench_plots import _pyplot, _save
 
@@ -90,4 +90,4 @@ def plot(rows: list[dict], scale: float) -> Path:
         ax.text(bar.get_x() + bar.get_width() / 2, bar.get_height() + 0.05, label, ha="center")
     ax.set(ylabel="runs assembled", title=f"FurnitureBench models, scale {scale:g}")
     ax.tick_params(axis="x", rotation=20)
-    return _save(fig, PLOT)
+    return _save(fig, path)
