@@ -1,7 +1,7 @@
 """make_task's last check: task planning orders the task it is about to write, or nothing is written.
 
-The task is built in memory from the design (the same parts, poses and contact settings the
-writer puts into ``task.yaml``) and given to the task planner. A model without an order is a
+make_task plans the assembly at its goal in memory (:func:`order_task`) before the slow layout,
+and the written task, loaded from a staging folder, before moving it into place. A model without an order is a
 one-line :class:`NoOrderError` naming the pair, the direction tried and the measured depth
 (:func:`pr2_assembly.task_planning.explain_no_order`).
 """
@@ -24,14 +24,6 @@ class NoOrderError(AssemblyError):
     """The model has no assembly order (the message names the pair, direction and depth)."""
 
     code = ErrorCode.NO_ORDER
-
-
-def design_task(design, root: Path, overlaps) -> Task:
-    """The task a design describes (what :func:`.task_writer.write_task` would write)."""
-    initials = {n: design.placed[n].pose for n in design.parts if n != design.base}
-    return order_task(
-        design.scene, design.parts, design.goals, initials, design.kept, root, design.tolerance_m, overlaps
-    )
 
 
 def order_task(

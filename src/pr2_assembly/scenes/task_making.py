@@ -15,6 +15,7 @@ validated by the task loader before it is reported.
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,7 +30,7 @@ from pr2_assembly.scenes.assembled_contacts import pair_contacts
 from pr2_assembly.scenes.assembled_source import read_source
 from pr2_assembly.scenes.grasp_holds import holds_at
 from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel, StationReach
-from pr2_assembly.scenes.order_check import check_order, design_task, order_task
+from pr2_assembly.scenes.order_check import check_order, order_task
 from pr2_assembly.scenes.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
 from pr2_assembly.scenes.task_layout import (
     YAWS,
@@ -334,6 +335,30 @@ def assembled_model(sources, scene_task: Task, base, upside_down: str, tolerance
     )
 
 
+def write_checked(design: Design, out: Path) -> Task:
+    """Write the task beside ``out``, load it and task-plan it as it was written (which also
+    decomposes its meshes once, for the pipeline), then move it to ``out``; on failure nothing
+    is left behind and ``out`` is untouched."""
+    from pr2_assembly.scenes.task_writer import write_task
+
+    staging = out.parent / f".{out.name}.writing"
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
+    try:
+        check_order(load_task(write_task(design, staging)))
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    if not out.is_dir():
+        staging.rename(out)
+        return load_task(out)
+    shutil.rmtree(out / "meshes", ignore_errors=True)  # only what the writer owns is replaced
+    (staging / "meshes").rename(out / "meshes")
+    (staging / "task.yaml").replace(out / "task.yaml")
+    staging.rmdir()
+    return load_task(out)
+
+
 def make_task(
     source,
     out,
@@ -377,8 +402,6 @@ def make_task(
         One line: an unreadable source or scene, (:class:`PlacementError`) a part out of reach,
         or (:class:`.order_check.NoOrderError`) a model task planning cannot order.
     """
-    from pr2_assembly.scenes.task_writer import write_task
-
     tolerance = DEFAULT_TOLERANCE_M if tolerance is None else float(tolerance)
     progress = Progress(time_limit_s)
     token = running(progress)
@@ -408,9 +431,7 @@ def make_task(
             placed,
             densities,
         )
-        progress.stage("task planning the laid-out task")
-        check_order(design_task(design, Path(out), m.overlaps))  # the laid-out task, or nothing is written
-        progress.stage("writing the task")
-        return load_task(write_task(design, Path(out))), design
+        progress.stage("writing and task planning the laid-out task")
+        return write_checked(design, Path(out)), design
     finally:
         finished(token)
