@@ -88,6 +88,7 @@ def plot(rows: list[dict], scale: float, path: Path = PLOT) -> Path:
     for bar, row in zip(bars, rows):
         label = f"{row['assembled']}/{row['runs']}" if row["task"] == "made" else "no task"
         ax.text(bar.get_x() + bar.get_width() / 2, bar.get_height() + 0.05, label, ha="center")
-    ax.set(ylabel="runs assembled", title=f"FurnitureBench models, scale {scale:g}")
+    top = max([1, *(r["runs"] for r in rows)]) * 1.15
+    ax.set(ylim=(0, top), ylabel="runs assembled", title=f"FurnitureBench models, scale {scale:g}")
     ax.tick_params(axis="x", rotation=20)
     return _save(fig, path)
