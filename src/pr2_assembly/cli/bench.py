@@ -1,5 +1,5 @@
-"""``rosrun pr2_assembly bench task|object|ik|sim|msl|all|kit|scale|recover|plots``: run a
-benchmark, print its table and its last line, and rewrite that benchmark's section of
+"""``rosrun pr2_assembly bench task|object|ik|sim|msl|all|kit|scale|recover|furniture-bench|plots``:
+run a benchmark, print its table and its last line, and rewrite that benchmark's section of
 ``bench/RESULTS.md`` (atomically).
 Benches save their raw data under ``bench/data/``; ``plots`` (and every bench after its run)
 redraws the figures in ``bench/plots/`` from it and rewrites the plots section that links them."""
@@ -167,8 +167,16 @@ def _run_recover(args):
     return bench_recover.run(WORLDS, seeds=range(args.seeds), names=names)
 
 
+def _run_furniture_bench(args):
+    """FurnitureBench's eight models: make_task, then the pipeline on each seed."""
+    from pr2_assembly.bench import bench_furniture_bench
+
+    return bench_furniture_bench.run(range(args.seeds), scale=args.scale)
+
+
 BENCHES = {
     "scale": _run_scale,
+    "furniture-bench": _run_furniture_bench,
     "kit": _run_kit,
     "task": _run_task,
     "object": _run_object,
@@ -196,6 +204,7 @@ def parser() -> argparse.ArgumentParser:
         "--compare-seeds", type=int, default=5, help="seeds per world of the comparison configurations (all)"
     )
     parser.add_argument("--sizes", default="2,4,8,16,32", help="scale: sizes N (inner shelves; table parts)")
+    parser.add_argument("--scale", type=float, default=1.0, help="size factor (furniture-bench)")
     parser.add_argument("--no-write", action="store_true", help="do not update bench/RESULTS.md")
     parser.add_argument(
         "--workers", type=int, default=None, help="parallel worker processes (default: one a core)"

@@ -266,7 +266,7 @@ def load_mesh(
     if isinstance(raw, trimesh.Trimesh):
         check_vertices(raw.vertices, name, field_name)
     mesh = _read_mesh(path, name, field_name, process=True)
-    mesh = check_mesh(mesh, name, field_name)
+    mesh = check_mesh(_geometry_only(mesh), name, field_name)
     _check_triangles(len(mesh.faces), name, field_name, max_triangles)
     return mesh
 
@@ -292,6 +292,15 @@ def _check_triangles(count: int, name: str, field_name: str, limit: int) -> None
     if count > limit:
         problem = f"{count:,} triangles, more than limits.max_triangles_per_mesh ({limit:,})"
         raise TaskFileError(name, field_name, problem, ErrorCode.INVALID_MESH)
+
+
+def _geometry_only(mesh):
+    """The triangles with vertices merged by position: an OBJ's texture seams and per-face
+    normals split its vertices, which makes a closed mesh look open (every triangle its own
+    component). Colours and UVs are not used here."""
+    if not isinstance(mesh, trimesh.Trimesh) or len(np.unique(mesh.vertices, axis=0)) == len(mesh.vertices):
+        return mesh
+    return trimesh.Trimesh(mesh.vertices, mesh.faces)
 
 
 def check_mesh(mesh, file: str, field_name: str, limit: float = MAX_LENGTH_M) -> trimesh.Trimesh:

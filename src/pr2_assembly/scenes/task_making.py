@@ -9,11 +9,13 @@ scene's work surface where both the IK and the open gripper reach every other pa
 that also reaches their goals (:mod:`.task_layout`). In a scene the base drives in
 (``surfaces:``) the reach is a robot that walks round the work surface
 (:class:`.grasp_reach.StationReach`) and the assembly goes to the surface's centre. The folder
-is written by :mod:`.task_writer` and validated by the task loader before it is reported.
+is written by :mod:`.task_writer`, only once task planning orders it (:mod:`.order_check`), and
+validated by the task loader before it is reported.
 """
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,6 +31,8 @@ from pr2_assembly.scenes.assembled_contacts import pair_contacts
 from pr2_assembly.scenes.assembled_source import read_source
 from pr2_assembly.scenes.grasp_holds import holds_at
 from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel, StationReach
+from pr2_assembly.scenes.order_check import check_order, order_task
+from pr2_assembly.scenes.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
 from pr2_assembly.scenes.task_layout import (
     YAWS,
     Layout,
@@ -183,9 +187,12 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach):
     misses: dict[str, int] = {}
     found = False
     middle = (0.6, 0.0) if reach.fixed_base else (surface.lower + surface.upper) / 2
+    progress = current()
     for yaw in YAWS:
         turned, proposals = rotation("z", yaw) @ turn, {}
+        progress.stage(f"placing the assembly: yaw {np.degrees(yaw):.0f} deg ({sum(misses.values())} tried)")
         for xy in _assembly_positions(sources, turned, surface, middle):
+            progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
             goals = assembled_goals(sources, turned, surface, xy)
             missing = _reaches_goals(reach, kept, parts, goals, base, proposals)
             if missing is None:
@@ -235,6 +242,7 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
     placed = {}
     moving = [n for n in design_parts if n != base]
     for name in sorted(moving, key=lambda n: -quantised(_area(design_parts[n]))):  # equal: in order
+        current().stage(f"laying out part {name} ({len(placed) + 1}/{len(design_parts) - 1})")
         part = design_parts[name]
         at_goal = goal_obstruction(kept, design_parts, goals, name, DEFAULT_TOLERANCE_M)
         options = pick_options(part, goals[name], surface, at_goal, reach)
@@ -289,13 +297,88 @@ def _area(part: Part) -> float:
     return float(extents[1] * extents[2])
 
 
-def make_task(source, out, *, scene=DEFAULT_SCENE, base=None, upside_down="auto", seed=0, tolerance=None):
+@dataclass
+class AssembledModel:
+    """What make_task decides before placing anything: surface, contacts, base, turn, parts."""
+
+    scene: Task
+    surface: Surface
+    kept: list
+    contacts: list
+    tolerance: float
+    overlaps: list  # [a, b, depth] as written under overlaps
+    base: str
+    flip: bool
+    turn: np.ndarray
+    parts: dict
+    sources: list
+
+    def goal_task(self, root: Path) -> Task:
+        """The assembly at its goal in the middle of the work surface (parts start there too)."""
+        goals = assembled_goals(
+            self.sources, self.turn, self.surface, (self.surface.lower + self.surface.upper) / 2
+        )
+        return order_task(self.scene, self.parts, goals, {}, self.kept, root, self.tolerance, self.overlaps)
+
+
+def assembled_model(sources, scene_task: Task, base, upside_down: str, tolerance: float) -> AssembledModel:
+    """Contacts, base and build orientation of ``sources`` on ``scene_task``'s work surface."""
+    from pr2_assembly.scenes.task_writer import overlap_entries
+
+    surface, kept = work_surface(scene_task)
+    contacts = pair_contacts({s.name: s.world_mesh(np.eye(4)) for s in sources}, tolerance)
+    base = choose_base(sources, contacts, base, tolerance)
+    flip = choose_upside_down(sources, base, upside_down, tolerance)
+    turn = rotation("x", np.pi) if flip else np.eye(4)
+    parts = {s.name: _as_part(s) for s in sources}
+    overlaps = overlap_entries(contacts, tolerance)
+    return AssembledModel(
+        scene_task, surface, kept, contacts, tolerance, overlaps, base, flip, turn, parts, sources
+    )
+
+
+def write_checked(design: Design, out: Path) -> Task:
+    """Write the task beside ``out``, load it and task-plan it as it was written (which also
+    decomposes its meshes once, for the pipeline), then move it to ``out``; on failure nothing
+    is left behind and ``out`` is untouched."""
+    from pr2_assembly.scenes.task_writer import write_task
+
+    staging = out.parent / f".{out.name}.writing"
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
+    try:
+        check_order(load_task(write_task(design, staging)))
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    if not out.is_dir():
+        staging.rename(out)
+        return load_task(out)
+    shutil.rmtree(out / "meshes", ignore_errors=True)  # only what the writer owns is replaced
+    (staging / "meshes").rename(out / "meshes")
+    (staging / "task.yaml").replace(out / "task.yaml")
+    staging.rmdir()
+    return load_task(out)
+
+
+def make_task(
+    source,
+    out,
+    *,
+    scene=DEFAULT_SCENE,
+    base=None,
+    upside_down="auto",
+    seed=0,
+    tolerance=None,
+    time_limit_s=DEFAULT_TIME_LIMIT_S,
+):
     """Write a task folder for an assembled model; return the loaded task and the design.
 
     Parameters
     ----------
-    source : path
-        Folder of meshes in the assembled frame, or a YAML ``parts: [{name, mesh, pose}]``.
+    source : path or list of SourcePart
+        Folder of meshes in the assembled frame, a YAML ``parts: [{name, mesh, pose}]``, or the
+        parts already read (:func:`.furniture_bench.furniture_bench_source`).
     out : path
         Task folder to (re)write.
     scene : path
@@ -307,6 +390,9 @@ def make_task(source, out, *, scene=DEFAULT_SCENE, base=None, upside_down="auto"
         Seed of the layout (the order in which positions are tried).
     tolerance : float, optional
         Contact tolerance (m) for detecting connections and overlaps (default 1 mm).
+    time_limit_s : float or None
+        Wall-clock limit (s); past it a :class:`.progress.TimeLimitError` names the stage.
+        Progress lines go to the ``pr2_assembly.make_task`` logger (INFO).
 
     Returns
     -------
@@ -315,24 +401,39 @@ def make_task(source, out, *, scene=DEFAULT_SCENE, base=None, upside_down="auto"
     Raises
     ------
     AssemblyError
-        One line: an unreadable source or scene, or (:class:`PlacementError`) a part out of reach.
+        One line: an unreadable source or scene, (:class:`PlacementError`) a part out of reach,
+        or (:class:`.order_check.NoOrderError`) a model task planning cannot order.
     """
-    from pr2_assembly.scenes.task_writer import write_task
-
     tolerance = DEFAULT_TOLERANCE_M if tolerance is None else float(tolerance)
-    sources = read_source(source)
-    scene_task = load_task(resolve_task_folder(scene))
-    surface, kept = work_surface(scene_task)
-    contacts = pair_contacts({s.name: s.world_mesh(np.eye(4)) for s in sources}, tolerance)
-    base = choose_base(sources, contacts, base, tolerance)
-    flip = choose_upside_down(sources, base, upside_down, tolerance)
-    turn = rotation("x", np.pi) if flip else np.eye(4)
-    parts = {s.name: _as_part(s) for s in sources}
-    reach = _reach_model(scene_task, surface)
-    goals, placed = _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed)
-    name = Path(out).name
-    densities = {s.name: s.density for s in sources if s.density is not None}
-    design = Design(
-        name, scene_task, surface, parts, base, flip, contacts, tolerance, kept, goals, placed, densities
-    )
-    return load_task(write_task(design, Path(out))), design
+    progress = Progress(time_limit_s)
+    token = running(progress)
+    try:
+        progress.stage("reading the model")
+        sources = list(source) if isinstance(source, (list, tuple)) else read_source(source)
+        scene_task = load_task(resolve_task_folder(scene))
+        progress.stage("measuring contacts")
+        model = assembled_model(sources, scene_task, base, upside_down, tolerance)
+        progress.stage("task planning the goal assembly")
+        check_order(model.goal_task(Path(out)))  # fail fast, before the slow layout
+        reach = _reach_model(scene_task, model.surface)
+        m = model
+        goals, placed = _goals_and_layout(sources, m.parts, m.base, m.turn, m.surface, m.kept, reach, seed)
+        densities = {s.name: s.density for s in sources if s.density is not None}
+        design = Design(
+            Path(out).name,
+            scene_task,
+            m.surface,
+            m.parts,
+            m.base,
+            m.flip,
+            m.contacts,
+            tolerance,
+            m.kept,
+            goals,
+            placed,
+            densities,
+        )
+        progress.stage("writing and task planning the laid-out task")
+        return write_checked(design, Path(out)), design
+    finally:
+        finished(token)
