@@ -39,10 +39,10 @@ def _bvh(mesh) -> fcl.BVHModel:
 def _overlap_depths(meshes: dict, names: set) -> dict:
     """``{(a, b): depth (m)}`` for the colliding pairs, measured as the loader measures them."""
     world = CollisionWorld()
-    for name in names:
-        world.add(name, meshes[name], np.eye(4))
+    for name in sorted(names):  # a set's order varies by process; FCL's tree and its capped
+        world.add(name, meshes[name], np.eye(4))  # contact list follow the order bodies came in
     depths: dict = {}
-    for name in names:
+    for name in sorted(names):
         query = CollisionBody(world.body(name).pieces, np.eye(4))
         for other, depth in world.contact_depths(query, ignore=[name]).items():
             key = tuple(sorted((name, other)))
