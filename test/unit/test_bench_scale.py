@@ -9,9 +9,9 @@ import pytest
 import trimesh
 import yaml
 
+from pr2_assembly.authoring.assembled_source import read_source
 from pr2_assembly.bench import bench_scale, sweep
 from pr2_assembly.model.geometry import pose_from_xyzrpy, transform_points
-from pr2_assembly.scenes.assembled_source import read_source
 
 
 @pytest.mark.parametrize("n", [2, 8])

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import trimesh
 
+from pr2_assembly.authoring.assembled_source import SourcePart
+from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.authoring.task_making import assembled_model
 from pr2_assembly.model import load_task
-from pr2_assembly.scenes.assembled_source import SourcePart
-from pr2_assembly.scenes.furniture_bench import files_root, furniture_bench_source
-from pr2_assembly.scenes.task_making import assembled_model
 from pr2_assembly.task_planning.disassembly import AssemblyModel
 
 pytestmark = pytest.mark.skipif(

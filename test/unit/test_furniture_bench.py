@@ -11,10 +11,10 @@ import shutil
 import numpy as np
 import pytest
 
+from pr2_assembly.authoring.assembled_contacts import pair_contacts
+from pr2_assembly.authoring.fb_files import PoseReader, rotation_order
+from pr2_assembly.authoring.furniture_bench import MODELS, assign_slots, files_root, furniture_bench_source
 from pr2_assembly.model.errors import TaskFileError
-from pr2_assembly.scenes.assembled_contacts import pair_contacts
-from pr2_assembly.scenes.fb_files import PoseReader, rotation_order
-from pr2_assembly.scenes.furniture_bench import MODELS, assign_slots, files_root, furniture_bench_source
 
 PARTS = {
     "cabinet": 4,

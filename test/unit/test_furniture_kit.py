@@ -7,9 +7,10 @@ import trimesh
 from conftest import WORLDS
 from world_meaning import assert_same_world
 
+from pr2_assembly.authoring import make_task
+from pr2_assembly.authoring.assembled_contacts import pair_contacts
 from pr2_assembly.model import load_task
-from pr2_assembly.scenes import KIT, KIT_BASE, KIT_DENSITY, KIT_SCENE, KIT_SEED, make_task
-from pr2_assembly.scenes.assembled_contacts import pair_contacts
+from pr2_assembly.scenes import KIT, KIT_BASE, KIT_DENSITY, KIT_SCENE, KIT_SEED
 from pr2_assembly.scenes.furniture_kit import write_assembled
 
 

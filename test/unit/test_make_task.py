@@ -9,15 +9,15 @@ import yaml
 from conftest import WORLDS
 from world_meaning import assert_same_world, read_world, world_differences
 
+from pr2_assembly.authoring import PlacementError, make_task
+from pr2_assembly.authoring.assembled_contacts import pair_contacts
+from pr2_assembly.authoring.carry_sweep import LIFT_M, arm_sweep, carry_poses
+from pr2_assembly.authoring.grasp_reach import Obstruction, ReachModel
 from pr2_assembly.cli.make_task import main as make_task_cli
 from pr2_assembly.model import load_task
 from pr2_assembly.model.errors import AssemblyError
 from pr2_assembly.model.geometry import pose_from_xyzrpy, rotation_angle
 from pr2_assembly.robot.gripper import torso_pose
-from pr2_assembly.scenes import PlacementError, make_task
-from pr2_assembly.scenes.assembled_contacts import pair_contacts
-from pr2_assembly.scenes.carry_sweep import LIFT_M, arm_sweep, carry_poses
-from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel
 
 TABLE_TOP_Z = 0.60  # worlds/table's work surface
 

@@ -9,9 +9,10 @@ import trimesh
 from conftest import WORLDS
 from world_meaning import assert_same_world
 
+from pr2_assembly.authoring import make_task
+from pr2_assembly.authoring.task_writer import pose_list
 from pr2_assembly.model.ordering import banded, clean, quantised
-from pr2_assembly.scenes import KIT_BASE, KIT_SCENE, KIT_SEED, make_task
-from pr2_assembly.scenes.task_writer import pose_list
+from pr2_assembly.scenes import KIT_BASE, KIT_SCENE, KIT_SEED
 
 NOISE_M = 1e-14
 

@@ -10,13 +10,13 @@ import pytest
 import trimesh
 from conftest import WORLD_NAMES, WORLDS
 
+from pr2_assembly.authoring import make_task
+from pr2_assembly.authoring.furniture_bench import MODELS, files_root, furniture_bench_source
+from pr2_assembly.authoring.order_check import NoOrderError, check_order
+from pr2_assembly.authoring.progress import TimeLimitError
+from pr2_assembly.authoring.task_making import assembled_model
 from pr2_assembly.model import load_task
 from pr2_assembly.model.errors import ErrorCode
-from pr2_assembly.scenes import make_task
-from pr2_assembly.scenes.furniture_bench import MODELS, files_root, furniture_bench_source
-from pr2_assembly.scenes.order_check import NoOrderError, check_order
-from pr2_assembly.scenes.progress import TimeLimitError
-from pr2_assembly.scenes.task_making import assembled_model
 
 FETCHED = (files_root() / "furniture_bench" / "config.py").is_file()
 

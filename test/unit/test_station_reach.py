@@ -6,16 +6,16 @@ import numpy as np
 import pytest
 from conftest import WORLDS
 
-from pr2_assembly.model import load_task
-from pr2_assembly.robot.gripper import torso_pose
-from pr2_assembly.scenes.grasp_holds import Hold
-from pr2_assembly.scenes.grasp_reach import (
+from pr2_assembly.authoring.grasp_holds import Hold
+from pr2_assembly.authoring.grasp_reach import (
     STATION_STANDOFF_M,
     Obstruction,
     ReachModel,
     StationReach,
 )
-from pr2_assembly.scenes.task_making import work_surface
+from pr2_assembly.authoring.task_making import work_surface
+from pr2_assembly.model import load_task
+from pr2_assembly.robot.gripper import torso_pose
 
 
 def _reach(world: str) -> StationReach:

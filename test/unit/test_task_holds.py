@@ -9,25 +9,11 @@ import yaml
 from conftest import WORLDS
 
 from pr2_assembly.arm_planning import one_arm_can_hold, pair_can_hold
-from pr2_assembly.model import Part, load_task
-from pr2_assembly.model.errors import TaskFileError
-from pr2_assembly.model.solids import solid_volume
-from pr2_assembly.robot.gripper import torso_pose
-from pr2_assembly.scenes import (
-    KIT,
-    KIT_BASE,
-    KIT_DENSITY,
-    PlacementError,
-    make_task,
-    make_task_summary,
-    task_making,
-)
-from pr2_assembly.scenes.assembled_source import read_source
-from pr2_assembly.scenes.furniture_kit import write_assembled
-from pr2_assembly.scenes.grasp_holds import Hold, carry_rotations, single_grasps
-from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel
-from pr2_assembly.scenes.kit_shapes import chamfered_board
-from pr2_assembly.scenes.task_layout import (
+from pr2_assembly.authoring import PlacementError, make_task, make_task_summary, task_making
+from pr2_assembly.authoring.assembled_source import read_source
+from pr2_assembly.authoring.grasp_holds import Hold, carry_rotations, single_grasps
+from pr2_assembly.authoring.grasp_reach import Obstruction, ReachModel
+from pr2_assembly.authoring.task_layout import (
     Surface,
     footprint,
     on_surface,
@@ -35,6 +21,13 @@ from pr2_assembly.scenes.task_layout import (
     stable_rotations,
     support_points,
 )
+from pr2_assembly.model import Part, load_task
+from pr2_assembly.model.errors import TaskFileError
+from pr2_assembly.model.solids import solid_volume
+from pr2_assembly.robot.gripper import torso_pose
+from pr2_assembly.scenes import KIT, KIT_BASE, KIT_DENSITY
+from pr2_assembly.scenes.furniture_kit import write_assembled
+from pr2_assembly.scenes.kit_shapes import chamfered_board
 
 TABLE = Surface("table", 0.6, np.array([0.35, -0.65]), np.array([1.05, 0.65]))
 

@@ -1,6 +1,6 @@
 """``bench furniture-bench``: FurnitureBench's eight models through make_task and the pipeline.
 
-Each model is imported (:mod:`pr2_assembly.scenes.furniture_bench`) at ``scale`` and given to
+Each model is imported (:mod:`pr2_assembly.authoring.furniture_bench`) at ``scale`` and given to
 make_task on ``worlds/table`` (scale 1, the kit's real size) or ``worlds/island_table`` (larger
 scales, a base that walks round the table); every task made is assembled on each seed. The raw
 runs go to ``bench/data/furniture_bench.json``; :func:`plot` draws the per-model success.
@@ -29,7 +29,7 @@ def scene_for(scale: float) -> Path:
 
 def _make(model: str, scale: float, out: Path) -> str:
     """'' when make_task wrote the task, else its one-line error."""
-    from pr2_assembly.scenes import furniture_bench_source, make_task
+    from pr2_assembly.authoring import furniture_bench_source, make_task
 
     try:
         make_task(furniture_bench_source(model, scale), out, scene=scene_for(scale))
@@ -45,7 +45,7 @@ def _reason(message: str) -> str:
 
 def run(seeds, scale: float = 1.0) -> tuple[list[dict], str]:
     """Rows (one a model) and the summary line."""
-    from pr2_assembly.scenes import FURNITURE_BENCH_MODELS as MODELS
+    from pr2_assembly.authoring import FURNITURE_BENCH_MODELS as MODELS
 
     rows, runs = [], []
     with tempfile.TemporaryDirectory(prefix="furniture_bench_") as folder:

@@ -97,10 +97,10 @@ ASSEMBLIES = {  # kind -> (writer of the assembled model, parts of size N)
 
 def run_size(job: tuple[str, int, int]) -> dict:
     """(kind, N, seed) -> seconds of each stage for that assembly of size N (see module doc)."""
+    from pr2_assembly.authoring import make_task
     from pr2_assembly.model import load_task
     from pr2_assembly.model.errors import AssemblyError
     from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
-    from pr2_assembly.scenes import make_task
 
     kind, n, seed = job
     write, parts = ASSEMBLIES[kind]

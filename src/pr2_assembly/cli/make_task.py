@@ -13,8 +13,7 @@ import argparse
 import logging
 import sys
 
-from pr2_assembly.model.errors import AssemblyError
-from pr2_assembly.scenes import (
+from pr2_assembly.authoring import (
     DEFAULT_SCENE,
     DEFAULT_TIME_LIMIT_S,
     FURNITURE_BENCH_MODELS,
@@ -23,6 +22,7 @@ from pr2_assembly.scenes import (
     make_task,
     make_task_summary,
 )
+from pr2_assembly.model.errors import AssemblyError
 
 
 def parser() -> argparse.ArgumentParser:

@@ -21,8 +21,8 @@ import trimesh
 import yaml
 
 import pr2_assembly.scenes.kit_shapes as ks
+from pr2_assembly.authoring import make_task
 from pr2_assembly.scenes.builders import SEAM
-from pr2_assembly.scenes.task_making import make_task
 
 KIT_SEED = 0
 KIT_SCENE = {"bookcase": "bookshelf", "side_table_full": "island_table", "coffee_table_full": "island_table"}

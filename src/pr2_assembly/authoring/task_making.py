@@ -21,19 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from pr2_assembly.model import Part, Task, load_task, resolve_task_folder
-from pr2_assembly.model.errors import AssemblyError, ErrorCode
-from pr2_assembly.model.ordering import quantised
-from pr2_assembly.model.solids import solid_volume
-from pr2_assembly.model.task import DEFAULT_DENSITY
-from pr2_assembly.robot.gripper import torso_pose
-from pr2_assembly.scenes.assembled_contacts import pair_contacts
-from pr2_assembly.scenes.assembled_source import read_source
-from pr2_assembly.scenes.grasp_holds import holds_at
-from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel, StationReach
-from pr2_assembly.scenes.order_check import check_order, order_task
-from pr2_assembly.scenes.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
-from pr2_assembly.scenes.task_layout import (
+from pr2_assembly.authoring.assembled_contacts import pair_contacts
+from pr2_assembly.authoring.assembled_source import read_source
+from pr2_assembly.authoring.grasp_holds import holds_at
+from pr2_assembly.authoring.grasp_reach import Obstruction, ReachModel, StationReach
+from pr2_assembly.authoring.order_check import check_order, order_task
+from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
+from pr2_assembly.authoring.task_layout import (
     YAWS,
     Layout,
     Surface,
@@ -43,6 +37,12 @@ from pr2_assembly.scenes.task_layout import (
     rotation,
     take,
 )
+from pr2_assembly.model import Part, Task, load_task, resolve_task_folder
+from pr2_assembly.model.errors import AssemblyError, ErrorCode
+from pr2_assembly.model.ordering import quantised
+from pr2_assembly.model.solids import solid_volume
+from pr2_assembly.model.task import DEFAULT_DENSITY
+from pr2_assembly.robot.gripper import torso_pose
 
 DEFAULT_SCENE = "worlds/table"
 DEFAULT_TOLERANCE_M = 1e-3
@@ -323,7 +323,7 @@ class AssembledModel:
 
 def assembled_model(sources, scene_task: Task, base, upside_down: str, tolerance: float) -> AssembledModel:
     """Contacts, base and build orientation of ``sources`` on ``scene_task``'s work surface."""
-    from pr2_assembly.scenes.task_writer import overlap_entries
+    from pr2_assembly.authoring.task_writer import overlap_entries
 
     surface, kept = work_surface(scene_task)
     contacts = pair_contacts({s.name: s.world_mesh(np.eye(4)) for s in sources}, tolerance)
@@ -341,7 +341,7 @@ def write_checked(design: Design, out: Path) -> Task:
     """Write the task beside ``out``, load it and task-plan it as it was written (which also
     decomposes its meshes once, for the pipeline), then move it to ``out``; on failure nothing
     is left behind and ``out`` is untouched."""
-    from pr2_assembly.scenes.task_writer import write_task
+    from pr2_assembly.authoring.task_writer import write_task
 
     staging = out.parent / f".{out.name}.writing"
     shutil.rmtree(staging, ignore_errors=True)

@@ -19,14 +19,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import trimesh
 
+from pr2_assembly.authoring.carry_sweep import hold_sweep
+from pr2_assembly.authoring.grasp_holds import pair_holds, single_holds
+from pr2_assembly.authoring.grasp_reach import Obstruction, ReachModel
 from pr2_assembly.model import Part
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.geometry import rotation_angle
 from pr2_assembly.model.ordering import banded, quantised
 from pr2_assembly.model.shapes import decompose
-from pr2_assembly.scenes.carry_sweep import hold_sweep
-from pr2_assembly.scenes.grasp_holds import pair_holds, single_holds
-from pr2_assembly.scenes.grasp_reach import Obstruction, ReachModel
 
 LOG = logging.getLogger(__name__)
 GRIPPER_ROOM_M = 0.035  # fingers and palm beside a part lying on the surface (palm ~8 cm wide)

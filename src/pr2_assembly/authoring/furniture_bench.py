@@ -22,10 +22,10 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from pr2_assembly.authoring.assembled_source import SourcePart
+from pr2_assembly.authoring.fb_files import asset_files, read_model_file, rotation_order, urdf_mesh
 from pr2_assembly.model.errors import TaskFileError
 from pr2_assembly.model.task import load_mesh
-from pr2_assembly.scenes.assembled_source import SourcePart
-from pr2_assembly.scenes.fb_files import asset_files, read_model_file, rotation_order, urdf_mesh
 
 VERSION = "0.1"
 MODELS = ("cabinet", "chair", "desk", "drawer", "lamp", "round_table", "square_table", "stool")

@@ -18,6 +18,7 @@ from __future__ import annotations
 import fcl
 import numpy as np
 
+from pr2_assembly.arm_planning import PRE_GRASP_DISTANCE_M
 from pr2_assembly.model import Grasp
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.frames import ARMS
@@ -29,7 +30,7 @@ from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
 from pr2_assembly.robot.base import planar_pose, torso_in_footprint
 from pr2_assembly.robot.gripper import offset_along_approach, open_width
 
-PRE_GRASP_M = 0.09  # arm_planning's PRE_GRASP_DISTANCE_M: where the approach starts
+PRE_GRASP_M = PRE_GRASP_DISTANCE_M  # the arm planner's: where the approach starts
 STATION_STANDOFF_M = 0.42  # base origin behind the edge: half the 0.67 m base, 5 cm, a margin
 STATION_EDGE_REACH_M = 0.55  # parts farther from an edge are not worked from it
 STATION_LATERALS_M = (0.0, -0.15, 0.15)

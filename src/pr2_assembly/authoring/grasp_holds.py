@@ -18,10 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from pr2_assembly.arm_planning import one_arm_can_hold, pair_can_hold, propose_grasps
+from pr2_assembly.authoring.carry_sweep import carry_poses
 from pr2_assembly.model import Grasp, Part
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.ordering import banded, quantised
-from pr2_assembly.scenes.carry_sweep import carry_poses
 
 MAX_GRASPS = 10  # single grasps tried at each pose, best ranked first
 MAX_PROPOSALS = 400  # all distinct proposals: they are re-ranked per pose
