@@ -19,6 +19,7 @@ import fcl
 import numpy as np
 
 from pr2_assembly.arm_planning import PRE_GRASP_DISTANCE_M
+from pr2_assembly.base_planning import TORSO_HEIGHTS_M
 from pr2_assembly.model import Grasp
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.frames import ARMS
@@ -34,7 +35,7 @@ PRE_GRASP_M = PRE_GRASP_DISTANCE_M  # the arm planner's: where the approach star
 STATION_STANDOFF_M = 0.42  # base origin behind the edge: half the 0.67 m base, 5 cm, a margin
 STATION_EDGE_REACH_M = 0.55  # parts farther from an edge are not worked from it
 STATION_LATERALS_M = (0.0, -0.15, 0.15)
-STATION_TORSO_M = (0.1, 0.2, 0.3)
+STATION_TORSO_M = TORSO_HEIGHTS_M  # the base planner's: a station it can stand at
 BASE_HALF_M = 0.34  # half the PR2 base's 0.668 m side
 
 
