@@ -110,7 +110,9 @@ def test_make_task_refuses_a_hostile_assembled_yaml_and_writes_nothing(tmp_path,
         preexec_fn=limit_memory,
     )
     assert run.returncode == 1 and "Traceback" not in run.stderr, run.stderr[-2000:]
-    assert len(run.stderr.splitlines()) == 1 and re.search(expected, run.stderr), run.stderr
+    progress = re.compile(r"make_task: \[ *[\d.]+ s\] ")  # make_task's progress lines come first
+    errors = [line for line in run.stderr.splitlines() if not progress.match(line)]
+    assert len(errors) == 1 and errors[0].startswith("error: make_task: ") and re.search(expected, errors[0])
     assert not out.exists()
 
 
