@@ -37,6 +37,15 @@ def _stop_at_first_contact(o1, o2, hit: list, collide=fcl.collide, result=fcl.Co
     return hit[0]
 
 
+def _place(obj, local, rotation: np.ndarray, translation: np.ndarray) -> None:
+    """Pose one of a probe's pieces: ``local`` is its (rotation, centre) in the part, or None."""
+    if local is None:
+        obj.setRotation(rotation)
+        obj.setTranslation(translation)
+    else:
+        obj.setTransform(fcl.Transform(rotation @ local[0], rotation @ local[1] + translation))
+
+
 class PartProbe:
     """The moving part's pieces grown by ``padding`` (m), queried against a fixed FCL manager.
 
@@ -83,11 +92,7 @@ class PartProbe:
             if not hit[0]:
                 return True
         for obj, local in self.pieces:
-            if local is None:
-                obj.setRotation(rotation)
-                obj.setTranslation(translation)
-            else:
-                obj.setTransform(fcl.Transform(rotation @ local[0], rotation @ local[1] + translation))
+            _place(obj, local, rotation, translation)
         if self.body_manager is not None:
             self.body_manager.update()
         hit = [False]
@@ -100,11 +105,7 @@ class PartProbe:
         """:meth:`free_rt` by one narrow-phase query per (piece, world object) pair."""
         collide, result = fcl.collide, fcl.CollisionResult
         for obj, local in self.pieces:
-            if local is None:
-                obj.setRotation(rotation)
-                obj.setTranslation(translation)
-            else:
-                obj.setTransform(fcl.Transform(rotation @ local[0], rotation @ local[1] + translation))
+            _place(obj, local, rotation, translation)
             for other in self.direct:
                 if collide(obj, other, _REQUEST, result()):
                     if self.measured is not None:

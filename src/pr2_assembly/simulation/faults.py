@@ -245,12 +245,19 @@ def _slip(sim, part: str, _value: float, _rng) -> tuple[bool, str]:
     return True, f"t={sim.time_s:.3f} s: {part}: pad friction {sim.settings.pad_mu} -> {SLIP_MU}"
 
 
-def _drop(sim, part: str, _value: float, _rng) -> tuple[bool, str]:
+def _let_go(sim, part: str):
+    """Release ``part``'s grasp in the simulator and return it (None: not in hand)."""
     key, grasp = _grasp_of(sim, part)
+    if grasp is not None:
+        grasp.release()
+        del sim.grasps[key]
+    return grasp
+
+
+def _drop(sim, part: str, _value: float, _rng) -> tuple[bool, str]:
+    grasp = _let_go(sim, part)
     if grasp is None:
         return False, f"{part} was not in hand"
-    grasp.release()
-    del sim.grasps[key]
     body = sim.parts[part]
     body.wake()
     body.reference = body.pose()
@@ -271,11 +278,9 @@ def _push(sim, part: str, _value: float, rng) -> tuple[bool, str]:
 
 
 def _offset(sim, part: str, value: float, rng) -> tuple[bool, str]:
-    key, grasp = _grasp_of(sim, part)
+    grasp = _let_go(sim, part)
     if grasp is None:
         return False, f"{part} was not in hand"
-    grasp.release()
-    del sim.grasps[key]
     angle = float(rng.uniform(0.0, 2.0 * np.pi))
     shift = np.array([np.cos(angle), np.sin(angle), 0.0]) * value / 1000.0
     moved = sim.parts[part]
