@@ -333,6 +333,8 @@ def msl_copy(tmp_path):
             r"^Obst: triangles: 1 of 6 vertices are NaN",
         ),
         ("Robot0", "\xff\xfe binary", r"^Robot0: not a text file"),
+        ("NumBodies", "\xff\xfe binary", r"^NumBodies: not a text file"),
+        ("CollisionPairs", "\xff\xfe binary", r"^CollisionPairs: not a text file"),
     ],
 )
 def test_a_hostile_msl_file_is_refused_in_one_line(msl_copy, file, text, expected):

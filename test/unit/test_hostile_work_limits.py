@@ -152,12 +152,17 @@ def test_a_call_beyond_the_queue_is_answered_busy_at_once_and_the_gate_reopens()
         release.wait(10.0)
         return PlanTaskResponse(success=True, message="planned")
 
-    handle = service_handler(PlanTaskResponse, CallGate(max_active=1, max_queued=1))(plan)
+    gate = CallGate(max_active=1, max_queued=1)
+    handle = service_handler(PlanTaskResponse, gate)(plan)
     answers = []
     threads = [threading.Thread(target=lambda: answers.append(handle(None))) for _ in range(2)]
     for thread in threads:
         thread.start()
     assert started.acquire(timeout=5.0)  # one runs, the other waits for its slot
+    deadline = time.monotonic() + 5.0
+    while gate._admitted < 2 and time.monotonic() < deadline:  # the second admitted, not yet queued
+        time.sleep(0.01)
+    assert gate._admitted == 2
     start = time.monotonic()
     busy = handle(None)
     assert time.monotonic() - start < 0.5

@@ -199,3 +199,20 @@ def test_no_regrasp_is_tried_for_a_part_that_fell_off_the_table(task):
     on_floor = on_table.copy()
     on_floor[2, 3] = 0.03
     assert "fell off the work surface" in regrasp.below_surface(task, "block_a", on_floor)
+
+
+def test_a_fault_scheduled_after_a_reset_still_fires():
+    """A reset (the clock goes back) drops the old run's pending faults, not one scheduled after it."""
+    from types import SimpleNamespace
+
+    from pr2_assembly.simulation import FaultSchedule
+
+    sim = SimpleNamespace(time_s=5.0, parts={"block_a": None}, observer=None)
+    faults = FaultSchedule()
+    faults.attach(sim)
+    sim.observer(sim)  # the run before: the clock stood at 5 s
+    sim.time_s = 0.0  # reset; a new run schedules before the simulation steps again
+    ok, message = faults.schedule("push", "block_a", 0.0, 0.5, seed=3, label="push@1")
+    assert ok and "scheduled" in message
+    sim.observer(sim)  # still at 0 s: the new fault must survive the reset check
+    assert [p.label for p in faults.pending] == ["push@1"]

@@ -48,12 +48,14 @@ def order_task(
 
 
 def check_order(task: Task, time_budget_s: float = ORDER_BUDGET_S) -> None:
-    """Raise :class:`NoOrderError` unless task planning orders ``task``."""
+    """Raise :class:`NoOrderError` unless task planning orders ``task`` (another failure of the
+    planner, such as its time budget, raises :class:`AssemblyError` with the planner's code)."""
     result = plan(task, time_budget_s=time_budget_s)
     if result.success:
         return
-    if result.error_code != ErrorCode.NO_ORDER:
-        raise NoOrderError(f"task planning of {task.name} failed: {result.message}")
+    if result.error_code != ErrorCode.NO_ORDER:  # a timeout or bad input keeps its own code
+        why = f"task planning of {task.name} failed: {result.message}"
+        raise AssemblyError(why, ErrorCode(result.error_code))
     stuck = _stuck_parts(result.message)
     raise NoOrderError(f"no assembly order for {task.name}: {explain_no_order(task, stuck)}")
 

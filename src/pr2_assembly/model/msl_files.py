@@ -152,10 +152,15 @@ def _translations(values: np.ndarray) -> np.ndarray:
     return values[:3].reshape(1, 3)
 
 
+def _is_index(token: str) -> bool:
+    """ASCII digits only (``str.isdigit`` also takes '²', which ``int`` refuses), at most 9."""
+    return token.isascii() and token.isdigit() and len(token) <= 9
+
+
 def read_count(path: Path) -> int:
     """A positive integer (``NumBodies``)."""
-    text = path.read_text().split()
-    if len(text) != 1 or not text[0].isdigit() or int(text[0]) < 1:
+    text = read_text(path).split()
+    if len(text) != 1 or not _is_index(text[0]) or int(text[0]) < 1:
         raise TaskFileError(path.name, "value", f"expected one positive integer, got {' '.join(text)[:40]!r}")
     return int(text[0])
 
@@ -166,10 +171,10 @@ def read_collision_pairs(path: Path, bodies: int) -> frozenset[tuple[int, int]]:
     MSL reads it as a list of MSL vectors (``2 i j`` each, any whitespace) and checks exactly
     those body pairs against each other; every body is checked against ``Obst`` anyway.
     """
-    tokens, pairs, k = path.read_text().split(), set(), 0
+    tokens, pairs, k = read_text(path).split(), set(), 0
     while k < len(tokens):
         block = tokens[k : k + 3]
-        if len(block) != 3 or block[0] != "2" or not all(t.isdigit() for t in block[1:]):
+        if len(block) != 3 or block[0] != "2" or not all(_is_index(t) for t in block[1:]):
             raise TaskFileError(
                 path.name, f"pair {len(pairs) + 1}", f"expected '2 i j', got {' '.join(block)!r}"
             )

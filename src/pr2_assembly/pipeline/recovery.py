@@ -339,7 +339,9 @@ def _regrasp_retry(run: Run, current, steps, seed: int, failed: tuple):
         if not again:
             return paths, arms, steps, ""
     first_steps = run.report.task_plan.steps if run.report.task_plan else ()
-    goal = next(s.target for s in reversed(steps) if s.part == part)
+    goal = next((s.target for s in reversed(steps) if s.part == part), None)
+    if goal is None:  # the part has no step left: nothing to set down on the way to
+        return None, None, steps, f"{why}; {part} has no step left to re-seat it"
     tried, moved = [], run.backend.task.part(part)
     for where, spot, depart in regrasp.set_down_spots(first_steps, moved, poses[part], initial, goal):
         retried = regrasp.with_regrasp(list(steps), part, poses[part], spot, depart)

@@ -184,6 +184,9 @@ class FaultSchedule:
             raise RequestError(
                 f"inject fault: delay_s {delay_s} and value {value} must be finite, delay >= 0"
             )
+        if self.sim.time_s < self._last_s:  # reset since the last observe: drop the old run's faults
+            self.pending.clear()
+        self._last_s = self.sim.time_s
         pending = _Pending(kind, part, float(value), self.sim.time_s + delay_s, int(seed), label or kind)
         if delay_s <= 0.0:
             return self._fire(pending)
@@ -227,6 +230,8 @@ def _arm(fault: Fault, motion, placed: dict, rng, k: int) -> _Armed | str:
     if source not in placed:
         return f"no part placed by step {source} to push in step {k}"
     timed = [i for i, s in enumerate(motion.segments) if s.duration_s > 0]
+    if not timed:
+        return f"step {k} has no timed segment to push in"
     return _Armed(fault, timed[int(rng.integers(len(timed)))], float(rng.uniform(0.1, 0.9)), placed[source])
 
 

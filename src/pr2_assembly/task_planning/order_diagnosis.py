@@ -34,7 +34,7 @@ def first_deepening(model: AssemblyModel, name: str, other: str, direction) -> t
     lo, hi = moving.bounds()
     distance = clear_distance(lo, hi, model.bounds, np.asarray(direction, float))
     starts = [_depth(item, item[1], body) for item in moving.items]
-    for t in np.arange(1, int(distance / FCL_STEP_M) + 2) * FCL_STEP_M / 2:
+    for t in np.arange(1, int(2 * distance / FCL_STEP_M) + 2) * FCL_STEP_M / 2:  # half steps, all the way
         for item, start in zip(moving.items, starts):
             shifted = item[1].copy()
             shifted[:3, 3] += t * np.asarray(direction, float)
@@ -67,6 +67,12 @@ def explain_no_order(task, stuck=None) -> str:
     name, direction, blockers = best
     travel, start, depth = first_deepening(model, name, blockers[0], direction)
     allowed = task.contacts.allowed_depth(name, blockers[0])
+    if np.isnan(travel):  # the convex sweep blocks, the pieces' depth never grows past its allowance
+        return (
+            f"{name} and {blockers[0]}: along {direction_name(direction)} (its freest direction) the "
+            f"sweep is blocked but the contact never deepens past the allowed {allowed * 1000:.2f} mm "
+            f"(blocked by {', '.join(blockers)})"
+        )
     return (
         f"{name} and {blockers[0]}: along {direction_name(direction)} (its freest direction) the contact "
         f"deepens from {start * 1000:.2f} to {depth * 1000:.2f} mm after {travel * 1000:.0f} mm "

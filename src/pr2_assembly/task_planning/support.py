@@ -195,6 +195,7 @@ def piece_depth(piece_a, pose_a: np.ndarray, piece_b, pose_b: np.ndarray) -> flo
 
 
 _SOLIDS: dict = {}  # id(piece) -> (piece, FCL geometry): convex hulls built once
+MAX_SOLIDS = 4096  # pieces kept: a long-lived node forgets the oldest tasks' (the piece is held)
 
 
 def _solid_geometry(piece):
@@ -210,6 +211,8 @@ def _solid_geometry(piece):
             geometry.beginModel(len(mesh.vertices), len(mesh.faces))
             geometry.addSubModel(np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int32))
             geometry.endModel()
+        if len(_SOLIDS) >= MAX_SOLIDS:
+            del _SOLIDS[next(iter(_SOLIDS))]  # oldest first (dicts keep insertion order)
         _SOLIDS[id(piece)] = (piece, geometry)
     return _SOLIDS[id(piece)][1]
 
