@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+import trimesh
 from test_hostile_inputs import CASES, binary_stl, block_triangles, hostile_folders, limit_memory
 
 from pr2_assembly.model import load_task
@@ -190,3 +191,27 @@ def test_a_node_keeps_only_its_most_recent_tasks(world_copy):
     cache.load(str(folders[1]))
     cache.load(str(folders[2]))
     assert len(cache._tasks) == 2 and cache.load(str(folders[0])) is not first  # dropped, loaded anew
+
+
+def test_a_decomposition_from_a_threaded_process_runs_in_a_clean_child():
+    """With other threads running (a node's service handlers) the child does not come from a
+    fork of this process, whose locks another thread may hold; it still returns CoACD's pieces."""
+    import threading
+
+    from pr2_assembly.model import solids
+
+    mesh = trimesh.util.concatenate(  # an L of two boxes: concave, so CoACD has work to do
+        [trimesh.creation.box((0.1, 0.02, 0.02)), trimesh.creation.box((0.02, 0.1, 0.02))]
+    )
+    found, methods = [], []
+
+    def decompose():
+        methods.append(solids._start_method())
+        found.extend(solids._coacd_within_deadline(np.asarray(mesh.vertices), np.asarray(mesh.faces)))
+
+    worker = threading.Thread(target=decompose)
+    worker.start()
+    worker.join(120.0)
+    assert methods == ["forkserver"] and found
+    hull_points = np.vstack([v for v, _f in found])
+    assert np.all(hull_points >= mesh.bounds[0] - 2e-3) and np.all(hull_points <= mesh.bounds[1] + 2e-3)

@@ -202,13 +202,13 @@ def _run_coacd(mesh: trimesh.Trimesh) -> list[trimesh.Trimesh]:
 
 
 def _coacd_within_deadline(vertices: np.ndarray, faces: np.ndarray) -> list:
-    """CoACD's ``[(vertices, faces), ...]``, run in a forked child that is killed after
+    """CoACD's ``[(vertices, faces), ...]``, run in a child process that is killed after
     :data:`COACD_DEADLINE_S`: CoACD is native code that no Python signal interrupts, and its
     search has no bound of its own (a porous tangle of triangles keeps it busy for hours)."""
     import coacd  # heavy native module: only loaded when a non-convex piece needs it
 
     coacd.set_log_level("error")
-    context = multiprocessing.get_context("fork")  # the child needs only the arrays, no imports
+    context = multiprocessing.get_context(_start_method())
     receive, send = context.Pipe(duplex=False)
     child = context.Process(target=_coacd_child, args=(vertices, faces, send))
     child.start()
@@ -228,6 +228,13 @@ def _coacd_within_deadline(vertices: np.ndarray, faces: np.ndarray) -> list:
         child.join()
         receive.close()
     return parts
+
+
+def _start_method() -> str:
+    """``fork`` from a single-threaded process (cheap: the child needs only the arrays);
+    ``forkserver`` once other threads run (a rospy node's service handlers), since a lock one
+    of them held at the fork would stay locked in the child and hang it until its deadline."""
+    return "fork" if threading.active_count() == 1 else "forkserver"
 
 
 def _coacd_child(vertices: np.ndarray, faces: np.ndarray, send) -> None:
