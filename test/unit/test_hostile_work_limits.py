@@ -51,8 +51,8 @@ def test_a_decomposition_past_its_deadline_is_killed_and_names_the_part(world_co
 
 
 def test_the_decomposition_runs_in_a_child_and_returns_its_pieces(monkeypatch):
-    """CoACD itself is patched (the fork inherits the patch): its pieces come back unchanged,
-    computed in another process."""
+    """CoACD itself is patched (a fork inherits the patch, so the fork is asked for even if
+    earlier tests left threads running): its pieces come back unchanged, from another process."""
     import os
 
     import coacd
@@ -65,6 +65,7 @@ def test_the_decomposition_runs_in_a_child_and_returns_its_pieces(monkeypatch):
         return [(corners, np.array([[0, 1, 2], [0, 2, 3]]))]
 
     monkeypatch.setattr(coacd, "run_coacd", fake_coacd)
+    monkeypatch.setattr(solids, "_start_method", lambda: "fork")  # the patch must reach the child
     vertices = np.random.default_rng(3).uniform(size=(8, 3))
     parts = solids._coacd_within_deadline(vertices, np.array([[0, 1, 2]] * 4))
     ((corners, faces),) = parts
