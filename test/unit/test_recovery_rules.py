@@ -4,7 +4,6 @@ fallen part lies on, a set-down where it started, and the parking lots a recover
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -13,6 +12,7 @@ from conftest import WORLDS
 from pr2_assembly.cli import assemble as cli
 from pr2_assembly.model import load_task
 from pr2_assembly.model.geometry import pose_error
+from pr2_assembly.model.plan_types import Step
 from pr2_assembly.pipeline import parking, regrasp
 from pr2_assembly.simulation import Simulation
 from pr2_assembly.simulation.faults import OFFSET_LIFTS_M, OFFSET_OVERLAP_M, _overlaps, free_release
@@ -99,25 +99,14 @@ def test_fallen_grasps_are_added_to_the_listed_ones_of_that_part_only(task):
     assert same is task
 
 
-@dataclass(frozen=True)
-class _Step:
-    part: str
-    stage: str
-    start: np.ndarray
-    target: np.ndarray
-    depart: np.ndarray
-    approach: np.ndarray
-    reason: str = ""
-
-
 def test_a_set_down_where_it_started_goes_before_the_parts_move_which_then_starts_there():
     up, down = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0])
     lying, initial, goal = _rot_x(1.2, [0.5, 0.2, 0.61]), _rot_x(0.0, [0.4, 0.3, 0.62]), np.eye(4)
     rack_out = np.array([1.0, 0.0, 0.0])
-    first_plan = [_Step("a", "build", initial, goal, rack_out, down)]
+    first_plan = [Step("a", "build", initial, goal, rack_out, down)]
     depart = regrasp.first_depart(first_plan, "a", initial)
     np.testing.assert_array_equal(depart, rack_out)  # out of its slot as first planned
-    steps = [_Step("b", "build", np.eye(4), goal, up, down), _Step("a", "build", lying, goal, up, down)]
+    steps = [Step("b", "build", np.eye(4), goal, up, down), Step("a", "build", lying, goal, up, down)]
     planned = regrasp.with_regrasp(steps, "a", lying, initial, depart)
     assert [(s.part, s.stage) for s in planned] == [("b", "build"), ("a", "prepare"), ("a", "build")]
     set_down, moved = planned[1], planned[2]
