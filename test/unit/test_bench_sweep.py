@@ -50,12 +50,59 @@ def test_serial_sweep_writes_a_plan_a_run_and_its_database(serial):
     hashes = {f"{w}/verified_RRTConnect/seed_0/plan.json": h for w, _, _, h in rows}
     assert hashes == serial["plans"]
     assert {(w, c, s) for w, c, s, _ in rows} == {(w, "verified_RRTConnect", 1) for w in NAMES}
+    # the last line names the sweep's time against the runs' serial sum, from the database
+    runs = ompl_db.load_runs(serial["db"])
+    fields = dict(f.split("=") for f in serial["line"].split() if "=" in f)
+    assert fields["workers"] == "1" and fields["cpu_ratio"] == "1.00"  # one process ran every run
+    assert float(fields["serial_equivalent_s"]) == pytest.approx(sum(r["wall_s"] for r in runs), abs=0.06)
+    assert float(fields["cpu_s"]) == pytest.approx(sum(r["cpu_s"] for r in runs), abs=0.06)
+    assert all(0 < r["cpu_s"] <= r["wall_s"] * 1.05 + 0.05 for r in runs)  # one thread's CPU at most
 
 
 def test_two_worker_processes_plan_what_the_serial_sweep_plans(serial, tmp_path):
     parallel = _sweep(tmp_path, workers=2)
     assert parallel["plans"] == serial["plans"]
     assert parallel["success"] == serial["success"]
+    fields = dict(f.split("=") for f in parallel["line"].split() if "=" in f)
+    assert fields["workers"] == "2" and 0.5 <= float(fields["cpu_ratio"]) <= 1.0
+    hosts = {r["host"] for r in ompl_db.load_runs(parallel["db"])}
+    assert all(not h.endswith(f":{os.getpid()}") for h in hosts)  # ran in the worker processes
+
+
+def _blas_threads(_job) -> tuple:
+    from threadpoolctl import threadpool_info
+
+    return os.environ["OPENBLAS_NUM_THREADS"], [lib["num_threads"] for lib in threadpool_info()]
+
+
+def test_a_local_worker_runs_one_blas_thread():
+    """Two workers on two cores: each worker's OpenBLAS must not start a thread a core."""
+    before = os.environ.get("OPENBLAS_NUM_THREADS")
+    found = sweep.run_sweep(_blas_threads, [0, 1], workers=2)
+    assert all(env == "1" and set(threads) <= {1} for env, threads in found)
+    assert os.environ.get("OPENBLAS_NUM_THREADS") == before  # this process keeps its own
+
+
+def test_the_longest_runs_go_first_and_results_keep_job_order():
+    expected = {"a": 1.0, "b": 30.0, "c": 5.0, "d": 30.0000001}  # b and d tie once rounded
+    assert sweep.longest_first(list(expected), expected.get) == [1, 3, 2, 0]
+    assert sweep.longest_first(["x", "y"], None) == [0, 1]
+    assert sweep.run_sweep(str.upper, list(expected), workers=1, cost=expected.get) == ["A", "B", "C", "D"]
+
+
+def test_expected_run_times_come_from_saved_sweeps(tmp_path):
+    from pr2_assembly.bench import bench_data
+
+    runs = [{"world": "table", "method": "verified", "planner": "RRTConnect", "task_s": t} for t in (2, 4, 9)]
+    bench_data.save("all-table", {"runs": runs}, tmp_path)
+    cost = bench_all.expected_s(tmp_path)
+    assert cost((str(WORLDS / "table"), 0, "verified", "RRTConnect")) == 4.0  # its configuration
+    assert cost((str(WORLDS / "table"), 0, "heuristic", "RRTConnect")) == 4.0  # its world
+    parts = bench_all._parts(WORLDS / "three_blocks")
+    assert (
+        parts == 3
+        and cost((str(WORLDS / "three_blocks"), 0, *bench_all.MAIN)) == bench_all.UNKNOWN_S_PER_PART * parts
+    )
 
 
 @pytest.fixture(scope="module")

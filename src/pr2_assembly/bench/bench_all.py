@@ -7,20 +7,25 @@ Main table: verified ordering + RRTConnect, every world x ``seeds``. Comparisons
 ``<out>/<world>/<method>_<planner>/seed_<k>/plan.json``. Every run's summary, with its CPU
 time and its plan's SHA-256, is saved to ``bench/data/<data>.json`` (:mod:`bench_data`) and, in
 OMPL's benchmark format, to ``bench/data/<data>.db`` (:mod:`ompl_db`), from which the table is
-drawn (``<data>`` is ``all``, or ``all-<worlds>`` for some worlds).
+drawn (``<data>`` is ``all``, or ``all-<worlds>`` for some worlds). The runs expected to take
+longest start first (:func:`expected_s`); the last line compares the sweep's wall time with the
+runs' own (:func:`sweep_line`).
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import os
 import platform
 import re
 import statistics
 import time
-from collections import Counter
+from collections import Counter, defaultdict
 from pathlib import Path
+
+import yaml
 
 from pr2_assembly.bench import bench_data, ompl_db, sweep
 from pr2_assembly.model import PACKAGE_ROOT
@@ -29,6 +34,7 @@ MAIN = ("verified", "RRTConnect")
 STAGES = ("task", "base", "object", "arm", "sim")
 COMPARISONS = (("heuristic", "RRTConnect"), ("verified", "RRT"), ("verified", "BKPIECE1"))
 OUT_DIR = PACKAGE_ROOT / "out" / "bench"
+UNKNOWN_S_PER_PART = 5.0  # a world no saved sweep has run: ~5 s a part (bench/data/all*.json)
 
 
 def run_one(job: tuple) -> dict:
@@ -41,6 +47,7 @@ def run_one(job: tuple) -> dict:
     if isinstance(folder, sweep.TaskBundle):  # shipped with the job to another machine
         folder = sweep.unpack(folder)
     began = time.process_time()  # this worker's CPU time: wall times swell when the cores are shared
+    started = time.perf_counter()
     task = load_task(folder)
     report = assemble(
         task,
@@ -67,6 +74,7 @@ def run_one(job: tuple) -> dict:
         "length_m": stats.get("length_m", float("nan")),
         "checks": stats.get("validity_checks", 0),
         "cpu_s": round(time.process_time() - began, 3),
+        "wall_s": round(time.perf_counter() - started, 3),
         "host": f"{platform.node()}:{os.getpid()}",
         **{f"{k}_s": v for k, v in report.timings_s.items()},
         "plan": plan_dict(report),
@@ -124,12 +132,49 @@ def _jobs(worlds: list[Path], seeds, compare_seeds: int, ship: bool) -> list[tup
     return jobs + [(task[w], s, m, p) for w in worlds for s in compared for m, p in COMPARISONS]
 
 
-def _to_database(runs: list[dict], data: str, out_dir: Path, options: sweep.Options) -> Path:
-    """OMPL logs of the runs (in ``out_dir/ompl_logs``) converted into ``<data_dir>/<data>.db``."""
-    setup = {"sweep": data, "command": options.command, "machine": options.machine}
-    setup["time_limit_s"] = 0.0  # no budget for a whole run: each stage has its own
-    logs = ompl_db.write_logs(runs, Path(out_dir) / "ompl_logs", setup)
-    return ompl_db.build_database(logs, Path(options.data_dir) / f"{data}.db")
+def expected_s(data_dir: Path):
+    """``cost(job)`` for :func:`sweep.run_sweep`: a run's median total seconds in the sweeps
+    saved in ``data_dir`` (``all*.json``, ``kit*.json``) for its world and configuration, else
+    for its world, else :data:`UNKNOWN_S_PER_PART` a part of its task."""
+    by_config, by_world = defaultdict(list), defaultdict(list)
+    for path in sorted([*Path(data_dir).glob("all*.json"), *Path(data_dir).glob("kit*.json")]):
+        for run in json.loads(path.read_text()).get("runs", []):
+            by_config[run["world"], run["method"], run["planner"]].append(ompl_db.total_s(run))
+            by_world[run["world"]].append(ompl_db.total_s(run))
+
+    def cost(job: tuple) -> float:
+        folder, _seed, method, planner = job
+        world = sweep.folder_name(folder)
+        history = by_config.get((world, method, planner)) or by_world.get(world)
+        return statistics.median(history) if history else UNKNOWN_S_PER_PART * _parts(folder)
+
+    return cost
+
+
+def _parts(folder) -> int:
+    """The parts of a job's task (a folder; a shipped bundle counts as one part)."""
+    if isinstance(folder, sweep.TaskBundle):
+        return 1
+    return len((yaml.safe_load((Path(folder) / "task.yaml").read_text()) or {}).get("parts") or [])
+
+
+def sweep_line(runs: list[dict], wall_s: float, options: sweep.Options, load: tuple) -> str:
+    """``workers=<n> wall_s=<w> serial_equivalent_s=<s> ratio=<w/s> cpu_s=<c> cpu_ratio=<r>
+    load=<before>-<after>``: ``serial_equivalent_s`` sums the runs' own wall times (what they
+    took one after the other), ``cpu_ratio`` is the busiest worker's CPU seconds over all the
+    runs' (the ratio of an idle machine with as many cores as workers, whatever the load)."""
+    serial = sum(ompl_db.number(r.get("wall_s")) for r in runs)
+    cpu_by_worker = Counter()
+    for r in runs:
+        cpu_by_worker[r.get("host", "")] += ompl_db.number(r.get("cpu_s"))
+    cpu = sum(cpu_by_worker.values())
+    workers = "dask" if options.scheduler else options.workers or sweep.default_workers()
+    return (
+        f"workers={workers} wall_s={wall_s:.1f} serial_equivalent_s={serial:.1f} "
+        f"ratio={wall_s / serial if serial else math.nan:.2f} cpu_s={cpu:.1f} "
+        f"cpu_ratio={max(cpu_by_worker.values(), default=0.0) / cpu if cpu else math.nan:.2f} "
+        f"load={load[0]:.1f}-{load[1]:.1f}"
+    )
 
 
 def run(
@@ -142,7 +187,8 @@ def run(
     options: sweep.Options | None = None,
 ) -> tuple[list[dict], str]:
     """Rows (one per world x method x planner) and the last line
-    ``<label>: worlds=<n> success=<k>/<m> median_total_s=<t>`` (main configuration only).
+    ``<label>: worlds=<n> success=<k>/<m> median_total_s=<t> median_cpu_s=<c>`` (main
+    configuration only) followed by the sweep's own figures (:func:`sweep_line`).
 
     ``prefix`` keeps the worlds whose folder name starts with it (``kit_``: the furniture kit);
     ``names``: only these worlds (default: every folder of ``worlds_dir``), saved to
@@ -155,14 +201,24 @@ def run(
     )
     worlds = [w for w in worlds if names is None or w.name in names]
     jobs = _jobs(worlds, seeds, compare_seeds, ship=bool(options.scheduler))
-    runs = sweep.run_sweep(run_one, jobs, **options.engine(), desc=f"bench {label}", describe=_describe)
+    began, load_before = time.perf_counter(), os.getloadavg()[0]
+    runs = sweep.run_sweep(
+        run_one,
+        jobs,
+        **options.engine(),
+        desc=f"bench {label}",
+        describe=_describe,
+        cost=expected_s(options.data_dir),
+    )
+    wall_s, load = time.perf_counter() - began, (load_before, os.getloadavg()[0])
     # a run on some worlds keeps its own file: the every-world runs behind the plots stay
     data = label if names is None else "-".join([label, *(w.name for w in worlds)])
     out_dir = options.out_dir or OUT_DIR / data
     runs = [save_plan(r, out_dir) for r in runs]
     saved = {"seeds": len(list(seeds)), "compare_seeds": compare_seeds, "runs": runs}
     bench_data.save(data, saved, options.data_dir)
-    runs = ompl_db.load_runs(_to_database(runs, data, out_dir, options))  # the table comes from the db
+    # no budget for a whole run (each stage has its own); the table comes from the database
+    runs = ompl_db.load_runs(ompl_db.to_database(runs, data, options, out_dir=out_dir))
     configs = [MAIN, *COMPARISONS] if compare_seeds else [MAIN]
     rows = [_summarise(runs, w.name, m, p) for m, p in configs for w in worlds]
     main = [r for r in runs if (r["method"], r["planner"]) == MAIN]
@@ -170,5 +226,5 @@ def run(
     median = statistics.median(ompl_db.total_s(r) for r in main)
     cpu = statistics.median(r["cpu_s"] for r in main)
     line = f"{label}: worlds={len(worlds)} success={ok}/{len(main)} median_total_s={median:.1f}"
-    line += f" median_cpu_s={cpu:.1f}"
+    line += f" median_cpu_s={cpu:.1f} {sweep_line(runs, wall_s, options, load)}"
     return rows, line

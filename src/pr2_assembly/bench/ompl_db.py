@@ -26,20 +26,27 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
+from pr2_assembly.model import PACKAGE_ROOT
+
 VERSION = "0.1.0"  # package.xml's version: Planner Arena shows "pr2_assembly 0.1.0"
 
-# (database column, SQL type, key of a bench run dict) of a ``bench all`` run; "time" and
-# "solved" come first (OMPL's). ``total_s`` is computed: the sum of the stage times.
-PROPERTIES = (
-    ("time", "REAL", "total_s"),
-    ("solved", "BOOLEAN", "success"),
-    ("seed", "INTEGER", "seed"),
+
+def properties(time_key: str, *more: tuple) -> tuple:
+    """(database column, SQL type, key of a bench run dict) of a bench's runs: OMPL's ``time``
+    (from ``time_key``) and ``solved`` (``success``) first, then ``seed``, then ``more``."""
+    return (("time", "REAL", time_key), ("solved", "BOOLEAN", "success"), ("seed", "INTEGER", "seed"), *more)
+
+
+# a ``bench all`` run; ``total_s`` is computed: the sum of the stage times
+PROPERTIES = properties(
+    "total_s",
     ("task_time", "REAL", "task_s"),
     ("base_time", "REAL", "base_s"),
     ("object_time", "REAL", "object_s"),
     ("arm_time", "REAL", "arm_s"),
     ("sim_time", "REAL", "sim_s"),
     ("cpu_time", "REAL", "cpu_s"),
+    ("wall_time", "REAL", "wall_s"),
     ("length", "REAL", "length_m"),
     ("checks", "INTEGER", "checks"),
     ("retries", "INTEGER", "retries"),
@@ -53,6 +60,8 @@ PROPERTIES = (
     ("plan_sha256", "VARCHAR(64)", "plan_sha256"),
 )
 STAGES = ("task", "base", "object", "arm", "sim")
+METHODS = ("verified", "heuristic")  # task-planning methods: a configuration <method>_<planner>
+OUT_DIR = PACKAGE_ROOT / "out" / "bench"
 
 
 def _value(value, sql_type: str) -> str:
@@ -108,7 +117,7 @@ def _log_text(world: str, runs: list[dict], setup: dict, properties) -> str:
         f"{setup.get('time_limit_s', 0.0)} seconds per run",
         "0 MB per run",
         f"{len(runs)} runs per planner",
-        f"{sum(_number(_values(r).get(properties[0][2])) for r in runs)} seconds spent to collect the data",
+        f"{sum(number(_values(r).get(properties[0][2])) for r in runs)} seconds spent to collect the data",
         "0 enum types",
         "1 planners",
         config,
@@ -123,7 +132,8 @@ def _log_text(world: str, runs: list[dict], setup: dict, properties) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _number(value) -> float:
+def number(value) -> float:
+    """``value`` when it is a finite number, else 0.0 (NULL, NaN and text in a sum)."""
     return value if isinstance(value, (int, float)) and math.isfinite(value) else 0.0
 
 
@@ -144,6 +154,31 @@ def write_logs(runs: list[dict], folder: Path, setup: dict, properties=PROPERTIE
         path.write_text(_log_text(world, mine, setup, properties))
         paths.append(path)
     return paths
+
+
+def to_database(
+    runs: list[dict],
+    name: str,
+    options,
+    properties=PROPERTIES,
+    *,
+    description: str = "",
+    time_limit_s: float = 0.0,
+    out_dir: Path | None = None,
+) -> Path:
+    """``runs`` as OMPL logs in ``<out_dir>/ompl_logs`` converted into ``<data_dir>/<name>.db``.
+
+    ``options`` (:class:`sweep.Options`) gives the command, the machine, the data folder and
+    the output folder (default ``out/bench/<name>``); ``description`` says what a run does,
+    ``time_limit_s`` is its budget (0: none); ``properties`` as :func:`write_logs`.
+    """
+    setup = {"sweep": name, "command": options.command, "machine": options.machine}
+    setup["time_limit_s"] = time_limit_s
+    if description:
+        setup["description"] = description
+    out_dir = Path(out_dir or options.out_dir or OUT_DIR / name)
+    logs = write_logs(runs, out_dir / "ompl_logs", setup, properties)
+    return build_database(logs, Path(options.data_dir) / f"{name}.db")
 
 
 def converter() -> list[str]:
@@ -186,7 +221,9 @@ def load_runs(database: Path, properties=PROPERTIES) -> list[dict]:
 
 
 def _run_dict(row: dict, properties) -> dict:
-    method, _, planner = row["config"].rpartition("_")
+    method, _, planner = row["config"].partition("_")
+    if method not in METHODS or not planner:  # a planner alone (object, msl, ik: closed_form)
+        method, planner = "", row["config"]
     run = {"world": row["world"], "method": method, "planner": planner}
     for name, sql, key in properties:
         value = row.get(name)

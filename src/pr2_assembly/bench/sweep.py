@@ -14,6 +14,14 @@ Isolation of a run:
   machine code (``__pycache__``) is written atomically by numba, the other caches live in memory;
 * output folders are the caller's (one a run: :mod:`bench_all`).
 
+Local workers run in parallel for real: each limits every numeric library to one thread
+(:func:`one_thread_worker`: OpenBLAS otherwise runs a thread a core in each worker, and two
+workers on two cores would fight over four threads); they are forked from this process once it
+has imported the planners and warmed the robot model (:mod:`worker_preload`), so no worker
+rebuilds those; ``cost(job)`` (expected seconds) starts the longest runs first, so that the
+sweep does not end on one long run while the other workers idle. No lock is shared between
+runs. Dask's nanny gives its worker processes the same one-thread environment.
+
 On a cluster a run's task folder travels with the job as a :class:`TaskBundle` (the folder's
 files, tar.gz), unpacked once per worker machine into a content-addressed folder, so workers
 need ``pr2_assembly`` installed but no copy of the worlds.
@@ -21,8 +29,11 @@ need ``pr2_assembly`` installed but no copy of the worlds.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import importlib
 import io
+import multiprocessing
 import os
 import shutil
 import sys
@@ -38,6 +49,9 @@ from tqdm import tqdm
 from pr2_assembly.bench.bench_data import DATA_DIR
 
 ROS_PORT_BASE = 11411  # above roscore's default 11311, which a user's own graph may hold
+ONE_THREAD = {name: "1" for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+ONE_THREAD["NUMBA_NUM_THREADS"] = "1"
+PRELOAD = "pr2_assembly.bench.worker_preload"
 
 
 @dataclass(frozen=True)
@@ -146,47 +160,77 @@ def run_sweep(
     scheduler: str = "",
     desc: str = "bench",
     describe: Callable = str,
+    cost: Callable | None = None,
 ) -> list:
     """``[fn(job) for job in jobs]``, run on ``workers`` local processes or on ``scheduler``.
 
     ``scheduler`` is a Dask scheduler address (``tcp://HOST:8786``) or a
-    ``distributed.Client``; ``describe(job)`` names a finished job on the progress bar.
+    ``distributed.Client``; ``describe(job)`` names a finished job on the progress bar;
+    ``cost(job)`` (expected seconds) orders the runs, longest first (default: job order). The
+    results are in job order whatever the order of the runs.
     """
-    with tqdm(total=len(jobs), desc=desc, unit="run", file=sys.stderr) as bar:
-
-        def done(k: int, result):
-            results[k] = result
-            bar.set_postfix_str(describe(jobs[k]))
-            bar.update()
-
-        results: list = [None] * len(jobs)
+    order = longest_first(jobs, cost)
+    results: list = [None] * len(jobs)
+    with contextlib.ExitStack() as stack:
         if scheduler:
-            _run_dask(fn, jobs, scheduler, done)
+            finished = _run_dask(fn, jobs, order, scheduler)
         elif (workers or default_workers()) <= 1:
-            for k, job in enumerate(jobs):
-                done(k, isolated_call(fn, job, k))
-        else:
-            _run_local(fn, jobs, workers or default_workers(), done)
+            finished = ((k, isolated_call(fn, jobs[k], k)) for k in order)
+        else:  # the workers are forked here, before the progress bar's thread starts
+            finished = _run_local(fn, jobs, order, workers or default_workers(), stack)
+        with tqdm(total=len(jobs), desc=desc, unit="run", file=sys.stderr) as bar:
+            for k, result in finished:
+                results[k] = result
+                bar.set_postfix_str(describe(jobs[k]))
+                bar.update()
     return results
 
 
-def _run_local(fn: Callable, jobs: Sequence, workers: int, done: Callable) -> None:
-    with ProcessPoolExecutor(max_workers=min(workers, max(len(jobs), 1))) as pool:
-        futures = {pool.submit(isolated_call, fn, job, k): k for k, job in enumerate(jobs)}
-        for future in as_completed(futures):
-            done(futures[future], future.result())
+def longest_first(jobs: Sequence, cost: Callable | None) -> list[int]:
+    """The indices of ``jobs``, the highest ``cost`` first (ties, and no cost: job order)."""
+    if cost is None:
+        return list(range(len(jobs)))
+    expected = [round(float(cost(job)), 3) for job in jobs]  # rounded: no order by float noise
+    return sorted(range(len(jobs)), key=lambda k: (-expected[k], k))
 
 
-def _run_dask(fn: Callable, jobs: Sequence, scheduler, done: Callable) -> None:
+def one_thread_worker() -> None:
+    """Initializer of a local worker process: one thread a numeric library (:data:`ONE_THREAD`
+    for the libraries it loads from now on, threadpoolctl for those already loaded)."""
+    from threadpoolctl import threadpool_limits
+
+    os.environ.update(ONE_THREAD)
+    threadpool_limits(limits=1)
+
+
+def _run_local(fn: Callable, jobs: Sequence, order: list[int], workers: int, stack: contextlib.ExitStack):
+    """Fork the pool (from this process, warmed by :data:`PRELOAD` first), submit every run and
+    return an iterator of ``(index, result)`` as they finish."""
+    importlib.import_module(PRELOAD)
+    context = multiprocessing.get_context("fork")  # the workers inherit the warm modules
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, max(len(jobs), 1)), mp_context=context, initializer=one_thread_worker
+    )
+    stack.enter_context(pool)
+    # the pool hands runs out in submission order: the longest are submitted first
+    futures = {pool.submit(isolated_call, fn, jobs[k], k): k for k in order}
+    return ((futures[future], future.result()) for future in as_completed(futures))
+
+
+def _run_dask(fn: Callable, jobs: Sequence, order: list[int], scheduler):
+    """Submit every run to the cluster; a generator of ``(index, result)`` as they finish."""
     from distributed import Client, as_completed
 
     client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
     try:
-        # pure=False: two jobs with equal arguments are still two runs
-        futures = [client.submit(isolated_call, fn, job, k, pure=False) for k, job in enumerate(jobs)]
-        index = {future.key: k for k, future in enumerate(futures)}
+        # pure=False: two jobs with equal arguments are still two runs; priority: longest first
+        futures = [
+            client.submit(isolated_call, fn, jobs[k], k, pure=False, priority=len(jobs) - rank)
+            for rank, k in enumerate(order)
+        ]
+        index = {future.key: k for future, k in zip(futures, order)}
         for future in as_completed(futures):
-            done(index[future.key], future.result())
+            yield index[future.key], future.result()
     finally:
         if client is not scheduler:
             client.close()
