@@ -12,7 +12,7 @@ import pr2_ikfast.ikLeft
 import pr2_ikfast.ikRight
 import pytest
 
-from pr2_assembly.bench import bench_ik
+from pr2_assembly.bench import bench_ik, sweep
 from pr2_assembly.robot.kinematics import ArmKinematics
 
 
@@ -61,7 +61,9 @@ def test_benchmark_reports_three_solvers_and_writes_raw_times(tmp_path):
     cpu = json.loads(cpu_path.read_text())
     assert sorted(cpu) == sorted(bench_ik.SOLVERS) and all(len(v) == 30 for v in cpu.values())
     assert len(json.loads(wall_path.read_text())["kdl"]) == 30
-    database = bench_ik.write_database(result, tmp_path / "logs", tmp_path / "ik.db", {"machine": "test"})
+    options = sweep.Options(out_dir=tmp_path / "out", data_dir=tmp_path, machine="test")
+    database = bench_ik.write_database(result, options)
+    assert database == tmp_path / "ik.db" and len(list((tmp_path / "out" / "ompl_logs").glob("*.log"))) == 3
     with sqlite3.connect(database) as db:
         per_solver = dict(db.execute(
             "SELECT plannerConfigs.name, AVG(runs.solved) FROM runs"

@@ -131,6 +131,9 @@ def test_bench_msl_writes_both_planners_of_every_seed(tmp_path, monkeypatch):
     project = [("project", s, 1, 0.5 + s) for s in range(3)]
     assert runs == project + [("reference", s, int(s != 1), 2.0) for s in range(3)]
     assert (rows[0]["project_success"], rows[0]["reference_success"]) == (3, 2)
+    # the row is drawn from the database: medians of its solved runs
+    assert (rows[0]["project_median_s"], rows[0]["reference_median_s"]) == pytest.approx((1.5, 2.0))
+    assert rows[0]["ratio"] == pytest.approx(0.75) and rows[0]["search_ratio"] == pytest.approx(0.7)
 
 
 def test_ompl_tooling_reopens_the_database(database, tmp_path):

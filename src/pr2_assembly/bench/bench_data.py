@@ -9,10 +9,12 @@ to the runs behind it and redrawn without re-running anything. Files written her
   (:mod:`ompl_db`); :func:`load` prefers it to the JSON for the runs, so that tables and plots
   are drawn from the database;
 * ``object.json``: ``{"plans": [{world, planner, seed, parts, success, planning_time_s}]}``
-  (``bench object``, one entry a whole-world object plan);
+  (``bench object``, one entry a whole-world object plan), and the same plans in ``object.db``,
+  from which :func:`load` reads them;
 * ``ik_times.json`` and ``ik_times_wall.json``: ``{solver: [ms, ...]}``, solvers ``closed_form``
   (this package), ``kdl`` and ``ikfast``; CPU and wall time of each solve in milliseconds
-  (``bench ik``, :func:`bench_ik.write_times`).
+  (``bench ik``, :func:`bench_ik.write_times`); :func:`load` reads the CPU times from ``ik.db``
+  when it exists.
 """
 
 from __future__ import annotations
@@ -51,12 +53,37 @@ def save(name: str, data: dict, folder: Path = DATA_DIR) -> Path:
 
 def load(name: str, folder: Path = DATA_DIR) -> dict | None:
     """The data of ``<folder>/<name>.json``, or None when that bench has not saved any; its
-    ``runs`` come from ``<name>.db`` when that OMPL database exists."""
+    ``runs`` (``object``: its ``plans``) come from ``<name>.db`` when that OMPL database exists."""
+    from pr2_assembly.bench import ompl_db
+
     path = Path(folder) / f"{name}.json"
     data = json.loads(path.read_text()) if path.is_file() else None
     database = path.with_suffix(".db")
+    if name == "ik_times" and (Path(folder) / "ik.db").is_file():
+        return _ik_times(Path(folder) / "ik.db")
     if data is not None and database.is_file():
-        from pr2_assembly.bench import ompl_db
-
-        data["runs"] = ompl_db.load_runs(database)
+        if name == "object":
+            data["plans"] = ompl_db.load_runs(database, OBJECT_PROPERTIES)
+        elif "runs" in data:
+            data["runs"] = ompl_db.load_runs(database)
     return data
+
+
+def _ik_times(database: Path) -> dict:
+    """``{solver: [CPU ms, ...]}`` (the targets' order) from ``ik.db``, as ``ik_times.json``."""
+    from pr2_assembly.bench import ompl_db
+
+    times = {}
+    for run in sorted(ompl_db.load_runs(database, IK_PROPERTIES), key=lambda r: r["seed"]):
+        times.setdefault(run["planner"], []).append(round(1e3 * run["time_s"], 4))
+    return times
+
+
+# the columns of bench_ik's and bench_object's runs that the figures need
+IK_PROPERTIES = (("time", "REAL", "time_s"), ("seed", "INTEGER", "seed"))
+OBJECT_PROPERTIES = (
+    ("time", "REAL", "planning_time_s"),
+    ("solved", "BOOLEAN", "success"),
+    ("seed", "INTEGER", "seed"),
+    ("parts", "INTEGER", "parts"),
+)

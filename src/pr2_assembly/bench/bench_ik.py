@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pr2_assembly.bench import ompl_db
 from pr2_assembly.bench.ik_baselines import IkFastSolver, KdlSolver
 from pr2_assembly.model.msl_format import DEFAULT_TORSO_M
 from pr2_assembly.robot.kinematics import ArmKinematics
@@ -186,10 +187,9 @@ def write_times(result: dict, folder: Path) -> list[Path]:
     return paths
 
 
-OMPL_PROPERTIES = (  # "time" is CPU time, the figure the machine's load does not inflate
-    ("time", "REAL", "time_s"),
-    ("solved", "BOOLEAN", "success"),
-    ("seed", "INTEGER", "seed"),
+# "time" is CPU time, the figure the machine's load does not inflate
+OMPL_PROPERTIES = ompl_db.properties(
+    "time_s",
     ("wall_time", "REAL", "wall_s"),
     ("correct", "BOOLEAN", "correct"),
 )
@@ -209,13 +209,13 @@ def ompl_runs(result: dict) -> list[dict]:
     return runs
 
 
-def write_database(result: dict, log_dir: Path, database: Path, setup: dict) -> Path:
-    """The solves as OMPL logs in ``log_dir``, converted into ``database`` (:mod:`ompl_db`)."""
-    from pr2_assembly.bench import ompl_db
-
-    setup = {**setup, "sweep": "ik", "time_limit_s": TIME_CAP_S, "description": "one IK solve a run"}
-    logs = ompl_db.write_logs(ompl_runs(result), log_dir, setup, OMPL_PROPERTIES)
-    return ompl_db.build_database(logs, database)
+def write_database(result: dict, options) -> Path:
+    """The solves as OMPL logs converted into ``<data_dir>/ik.db`` (:func:`ompl_db.to_database`;
+    ``options``: a :class:`sweep.Options`)."""
+    runs = ompl_runs(result)
+    return ompl_db.to_database(
+        runs, "ik", options, OMPL_PROPERTIES, description="one IK solve a run", time_limit_s=TIME_CAP_S
+    )
 
 
 def format_ik_line(result: dict) -> str:

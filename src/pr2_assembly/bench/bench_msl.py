@@ -30,7 +30,7 @@ from pathlib import Path
 
 from pr2_assembly import object_planning, scenes, task_planning
 from pr2_assembly.bench import msl_reference, ompl_db, sweep
-from pr2_assembly.model import PACKAGE_ROOT, load_task
+from pr2_assembly.model import load_task
 
 _LOG = logging.getLogger(__name__)
 
@@ -120,12 +120,14 @@ def summary_line(rows: Sequence[dict]) -> str:
     )
 
 
-OMPL_PROPERTIES = (
-    ("time", "REAL", "time_s"),
-    ("solved", "BOOLEAN", "success"),
-    ("seed", "INTEGER", "seed"),
+OMPL_PROPERTIES = ompl_db.properties(
+    "time_s",
     ("search_time", "REAL", "search_s"),
     ("smooth_time", "REAL", "smooth_s"),
+    ("least_clearance", "REAL", "clearance"),
+    ("margin", "REAL", "margin"),
+    ("over_budget", "BOOLEAN", "over_budget"),
+    ("message", "VARCHAR(512)", "message"),
 )
 
 
@@ -133,11 +135,19 @@ def _raw(name: str, seeds: Sequence[int], results: list) -> list[dict]:
     """The runs of one problem as OMPL benchmark runs: planner ``project`` or ``reference``."""
     runs = []
     for seed, (mine, (ref_ok, ref_seconds)) in zip(seeds, results):
-        runs.append({"world": name, "planner": "project", "seed": seed, "success": mine["ok"]})
-        runs[-1].update(time_s=mine["s"], search_s=mine["search_s"], smooth_s=mine["smooth_s"])
+        runs.append({"world": name, "planner": "project", "seed": seed, "success": mine["ok"], **mine})
+        runs[-1].update(time_s=mine["s"])
         runs.append({"world": name, "planner": "reference", "seed": seed, "success": ref_ok})
         runs[-1].update(time_s=ref_seconds, search_s=ref_seconds, smooth_s=None)
     return runs
+
+
+def _problem_row(name: str, budget: float, runs: list[dict]) -> dict:
+    """:func:`_row` of one problem from its runs in ``msl.db`` (:func:`ompl_db.load_runs`)."""
+    mine = sorted((r for r in runs if r["world"] == name), key=lambda r: r["seed"])
+    project = [r | {"ok": r["success"], "s": r["time_s"]} for r in mine if r["planner"] == "project"]
+    reference = [(r["success"], r["time_s"]) for r in mine if r["planner"] == "reference"]
+    return _row(name, budget, project, reference)
 
 
 def run(
@@ -149,7 +159,7 @@ def run(
     """Every problem x seed (one sweep job each: ``options``); returns (rows, summary line).
     The runs also go to ``bench/data/msl.db`` (OMPL's benchmark database)."""
     options = options or sweep.Options(workers=1)
-    rows, raw = [], []
+    raw, names = [], []
     with tempfile.TemporaryDirectory(prefix="bench_msl_") as root:
         folders = [scenes.write_msl_problem(name, Path(root)) for name in problems]
         where = {f: sweep.bundle(f) if options.scheduler else str(f) for f in folders}
@@ -157,14 +167,14 @@ def run(
         describe = lambda job: f"{sweep.folder_name(job[0])} seed {job[1]}"  # noqa: E731
         results = sweep.run_sweep(run_seed, jobs, **options.engine(), desc="bench msl", describe=describe)
         for k, folder in enumerate(folders):
-            mine = results[k * len(seeds) : (k + 1) * len(seeds)]
-            name = _problem(str(folder))[0].name
-            rows.append(_row(name, time_budget_s, [p for p, _ in mine], [r for _, r in mine]))
-            raw += _raw(name, seeds, mine)
-            _LOG.info("%s", rows[-1])
-    setup = {"sweep": "msl", "command": options.command, "machine": options.machine}
-    setup |= {"time_limit_s": time_budget_s, "description": "free-flying MSL problem, whole object plan"}
-    out_dir = options.out_dir or PACKAGE_ROOT / "out" / "bench" / "msl"
-    logs = ompl_db.write_logs(raw, Path(out_dir) / "ompl_logs", setup, OMPL_PROPERTIES)
-    ompl_db.build_database(logs, Path(options.data_dir) / "msl.db")
+            names.append(_problem(str(folder))[0].name)
+            raw += _raw(names[-1], seeds, results[k * len(seeds) : (k + 1) * len(seeds)])
+    description = "free-flying MSL problem, whole object plan"
+    database = ompl_db.to_database(
+        raw, "msl", options, OMPL_PROPERTIES, description=description, time_limit_s=time_budget_s
+    )
+    runs = ompl_db.load_runs(database, OMPL_PROPERTIES)  # the table comes from the database
+    rows = [_problem_row(name, time_budget_s, runs) for name in names]
+    for row in rows:
+        _LOG.info("%s", row)
     return rows, summary_line(rows)

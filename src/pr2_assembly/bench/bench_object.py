@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 import statistics
+from collections import defaultdict
 from collections.abc import Sequence
 from functools import lru_cache
 from pathlib import Path
@@ -20,7 +21,7 @@ import numpy as np
 
 from pr2_assembly import object_planning
 from pr2_assembly.bench import bench_data, ompl_db, sweep
-from pr2_assembly.model import PACKAGE_ROOT, Task, load_task
+from pr2_assembly.model import ErrorCode, Task, load_task
 from pr2_assembly.model.geometry import transform_points
 from pr2_assembly.model.plan_types import STAGE_BUILD, STAGE_PREPARE, Step
 
@@ -107,35 +108,37 @@ def task_steps(task: Task) -> tuple[list[Step], str]:
     return simple_steps(task), "fallback"
 
 
-def _row(world: str, planner: str, plans: list) -> dict:
-    ok = [p for p in plans if p.success]
-    checks = sum(p.stats.get("validity_checks", 0) for p in plans)
-    ompl_s = sum(p.stats.get("ompl_time_s", 0.0) for p in plans)
+def _row(world: str, planner: str, plans: list[dict]) -> dict:
+    """A table row from the world's plans with ``planner`` as :func:`_raw` gives them (or as
+    ``object.db`` gives them back: :func:`ompl_db.load_runs`)."""
+    ok = [p for p in plans if p["success"]]
+    checks = sum(p["checks"] for p in plans)
+    ompl_s = sum(ompl_db.number(p["ompl_time_s"]) for p in plans)
+    parts = sum(p["planned_parts"] for p in ok)
     return {
         "world": world,
         "planner": planner,
         "runs": len(plans),
         "success": len(ok),
-        "median_s": statistics.median(p.planning_time_s for p in plans),
-        "max_s": max(p.planning_time_s for p in plans),
+        "median_s": statistics.median(p["planning_time_s"] for p in plans),
+        "max_s": max(p["planning_time_s"] for p in plans),
         "checks": checks,
         "ompl_s": ompl_s,
         "checks_per_s": checks / ompl_s if ompl_s > 0 else 0.0,
-        "length_ratio": statistics.median(p.stats["length_ratio"] for p in ok) if ok else float("nan"),
-        "extra_rotation_deg": statistics.median(_extra_rotation_deg(p) for p in ok) if ok else float("nan"),
-        "failures": sorted({f"{p.failed_part}: {p.error_code.name}" for p in plans if not p.success}),
-        "arm_verified": _arm_verified(ok),
+        "length_ratio": statistics.median(p["length_ratio"] for p in ok) if ok else float("nan"),
+        "extra_rotation_deg": statistics.median(p["extra_rotation_deg"] for p in ok) if ok else float("nan"),
+        "failures": sorted(
+            {f"{p['failed_part']}: {ErrorCode(p['error_code']).name}" for p in plans if not p["success"]}
+        ),
+        # the share of the planned part paths that passed the arm planner's checks (robot-aware)
+        "arm_verified": sum(p["verified_parts"] for p in ok) / parts if parts else float("nan"),
     }
-
-
-def _arm_verified(plans) -> float:
-    """Fraction of the planned part paths that passed the arm planner's checks (robot-aware)."""
-    parts = [part for p in plans for part in p.stats.get("parts", [])]
-    return sum(bool(part.get("carrier")) for part in parts) / len(parts) if parts else float("nan")
 
 
 def _extra_rotation_deg(plan) -> float:
     """Total rotation beyond the straight-line bound, summed over the parts (deg)."""
+    if not plan.success:
+        return float("nan")
     extra = plan.stats["rotation_rad"] - plan.stats["straight_rotation_rad"]
     return float(np.degrees(max(extra, 0.0)))  # never below the bound but for rounding
 
@@ -156,10 +159,9 @@ def summary_line(rows: Sequence[dict], planner: str = "RRTConnect") -> str:
     )
 
 
-OMPL_PROPERTIES = (  # (database column, SQL type, key of a raw plan): "time" and "solved" first
-    ("time", "REAL", "planning_time_s"),
-    ("solved", "BOOLEAN", "success"),
-    ("seed", "INTEGER", "seed"),
+# (database column, SQL type, key of a raw plan (:func:`_raw`))
+OMPL_PROPERTIES = ompl_db.properties(
+    "planning_time_s",
     ("parts", "INTEGER", "parts"),
     ("checks", "INTEGER", "checks"),
     ("ompl_time", "REAL", "ompl_time_s"),
@@ -167,6 +169,9 @@ OMPL_PROPERTIES = (  # (database column, SQL type, key of a raw plan): "time" an
     ("length_ratio", "REAL", "length_ratio"),
     ("error_code", "INTEGER", "error_code"),
     ("failed_part", "VARCHAR(128)", "failed_part"),
+    ("extra_rotation", "REAL", "extra_rotation_deg"),
+    ("planned_parts", "INTEGER", "planned_parts"),
+    ("verified_parts", "INTEGER", "verified_parts"),
 )
 
 
@@ -205,17 +210,26 @@ def run(
     where = {f: sweep.bundle(f) if options.scheduler else str(f) for f in folders}
     jobs = [(where[f], planner, s, time_budget_s) for f in folders for planner in planners for s in seeds]
     plans = sweep.run_sweep(plan_world, jobs, **options.engine(), desc="bench object", describe=_describe)
-    rows, raw = [], []
+    raw = []
     for k, folder in enumerate(folders):
         world, parts = load_task(folder).name, len(_world(str(folder))[1])
         for j, planner in enumerate(planners):
             mine = plans[(k * len(planners) + j) * len(seeds) :][: len(seeds)]
             raw += [_raw(world, planner, s, parts, plan) for s, plan in zip(seeds, mine)]
-            rows.append(_row(world, planner, mine))
-            _LOG.info(format_row(rows[-1]))
     bench_data.save("object", {"time_budget_s": time_budget_s, "plans": raw}, options.data_dir)
-    _to_database(raw, options, time_budget_s)
+    rows = _rows(ompl_db.load_runs(_to_database(raw, options, time_budget_s), OMPL_PROPERTIES))
     return rows, summary_line(rows)
+
+
+def _rows(plans: list[dict]) -> list[dict]:
+    """A row a (world, planner), in the order of the plans (as ``object.db`` holds them)."""
+    groups = defaultdict(list)
+    for plan in plans:
+        groups[plan["world"], plan["planner"]].append(plan)
+    rows = [_row(world, planner, mine) for (world, planner), mine in groups.items()]
+    for row in rows:
+        _LOG.info(format_row(row))
+    return rows
 
 
 def _describe(job: tuple) -> str:
@@ -225,15 +239,15 @@ def _describe(job: tuple) -> str:
 
 def _to_database(raw: list[dict], options: sweep.Options, budget: float) -> Path:
     """The plans as OMPL benchmark logs (``out/bench/object/ompl_logs``) -> ``object.db``."""
-    setup = {"sweep": "object", "command": options.command, "machine": options.machine}
-    setup |= {"time_limit_s": budget, "description": "whole-world object planning (every part, in order)"}
-    out_dir = options.out_dir or PACKAGE_ROOT / "out" / "bench" / "object"
-    logs = ompl_db.write_logs(raw, Path(out_dir) / "ompl_logs", setup, OMPL_PROPERTIES)
-    return ompl_db.build_database(logs, Path(options.data_dir) / "object.db")
+    description = "whole-world object planning (every part, in order)"
+    return ompl_db.to_database(
+        raw, "object", options, OMPL_PROPERTIES, description=description, time_limit_s=budget
+    )
 
 
 def _raw(world: str, planner: str, seed: int, parts: int, plan) -> dict:
     """One whole-world plan as saved in ``bench/data/object.json`` (and ``object.db``)."""
+    paths = plan.stats.get("parts", []) if plan.success else []
     return {
         "world": world,
         "planner": planner,
@@ -247,6 +261,9 @@ def _raw(world: str, planner: str, seed: int, parts: int, plan) -> dict:
         "length_ratio": plan.stats.get("length_ratio", float("nan")),
         "error_code": int(plan.error_code),
         "failed_part": plan.failed_part or "",
+        "extra_rotation_deg": _extra_rotation_deg(plan),
+        "planned_parts": len(paths),
+        "verified_parts": sum(bool(part.get("carrier")) for part in paths),
     }
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from pr2_assembly.arm_planning import JointTrajectory, time_parameterize
+from pr2_assembly.bench import ompl_db, sweep
 from pr2_assembly.model import load_task
 from pr2_assembly.robot import robot_model
 from pr2_assembly.robot.robot_model import home
@@ -113,12 +114,13 @@ def _measure(task, source: str, items) -> dict:
         "rtf": round(sim.time_s / wall, 2) if wall else 0.0,
         "max_tracking_err_rad": round(err, 5),
         "failures": failures,
+        "success": failures == "none",
     }
     _LOG.info("sim bench: %s", row)
     return row
 
 
-def run(task_dir, trajectories=None, plan: bool = True) -> tuple[list[dict], str]:
+def run(task_dir, trajectories=None, plan: bool = True, options=None) -> tuple[list[dict], str]:
     """Benchmark the simulation on the task in ``task_dir`` (normally ``worlds/table``).
 
     Parameters
@@ -128,12 +130,15 @@ def run(task_dir, trajectories=None, plan: bool = True) -> tuple[list[dict], str
         Groups to execute (each group runs its trajectories together).
     plan : bool
         Try the arm planner when no trajectories are given.
+    options : sweep.Options, optional
+        Where the OMPL log and ``sim.db`` go (default: ``out/bench/sim``, ``bench/data``).
 
     Returns
     -------
     rows : list of dict
         One row per motion source (given or planned, then the synthetic sweeps) with simulated
-        time (s, settling included), wall time (s), real-time factor and max tracking error (rad).
+        time (s, settling included), wall time (s), real-time factor and max tracking error
+        (rad), read back from ``sim.db``.
     last_line : str
         From the first row (the planned motions when the planner works).
     """
@@ -145,8 +150,41 @@ def run(task_dir, trajectories=None, plan: bool = True) -> tuple[list[dict], str
         motions, done, total = planned
         rows.append(_measure(task, f"arm_planner ({done}/{total} steps)", motions))
     rows.append(_measure(task, "synthetic sweeps", synthetic_trajectories()))
-    first = rows[0]
+    first = (rows := _through_database(rows, options))[0]
     return rows, f"sim: rtf={first['rtf']:.1f} max_tracking_err_rad={first['max_tracking_err_rad']:.4f}"
+
+
+# a run: one motion source executed ("time": its wall seconds)
+OMPL_PROPERTIES = ompl_db.properties(
+    "wall_s",
+    ("sim_time", "REAL", "sim_s"),
+    ("real_time_factor", "REAL", "rtf"),
+    ("max_tracking_error", "REAL", "max_tracking_err_rad"),
+    ("items", "INTEGER", "items"),
+    ("source", "VARCHAR(128)", "source"),
+    ("failures", "VARCHAR(512)", "failures"),
+)
+TABLE_KEYS = ("scene", "source", "items", "sim_s", "wall_s", "rtf", "max_tracking_err_rad", "failures")
+
+
+def _config(source: str) -> str:
+    """The planner configuration of a motion source: ``arm_planner``, ``synthetic``, ``given``."""
+    return source.split()[0]
+
+
+def _through_database(rows: list[dict], options) -> list[dict]:
+    """The rows as OMPL runs into ``sim.db``, and the table's rows read back from it."""
+    runs = [row | {"world": row["scene"], "planner": _config(row["source"]), "seed": 0} for row in rows]
+    database = ompl_db.to_database(
+        runs,
+        "sim",
+        options or sweep.Options(workers=1),
+        OMPL_PROPERTIES,
+        description="execute the motions in ODE, one source a run",
+    )
+    order = [run["planner"] for run in runs]  # the database holds its logs sorted by name
+    back = sorted(ompl_db.load_runs(database, OMPL_PROPERTIES), key=lambda r: order.index(r["planner"]))
+    return [{"scene": r["world"], **{key: r[key] for key in TABLE_KEYS[1:]}} for r in back]
 
 
 if __name__ == "__main__":

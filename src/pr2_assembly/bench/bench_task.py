@@ -21,7 +21,7 @@ import yaml
 
 from pr2_assembly import scenes, task_planning
 from pr2_assembly.bench import ompl_db, sweep
-from pr2_assembly.model import PACKAGE_ROOT, load_task
+from pr2_assembly.model import load_task
 
 _LOG = logging.getLogger(__name__)
 METHODS = ("verified", "heuristic")
@@ -76,18 +76,17 @@ def time_world(job: tuple) -> list[dict]:
     return rows
 
 
-OMPL_PROPERTIES = (
-    ("time", "REAL", "time_s"),
-    ("solved", "BOOLEAN", "success"),
-    ("seed", "INTEGER", "seed"),
+OMPL_PROPERTIES = ompl_db.properties(
+    "time_s",
     ("steps", "INTEGER", "steps"),
     ("prepare_steps", "INTEGER", "prepare"),
+    ("heuristic_feasible", "BOOLEAN", "heuristic_feasible"),
 )
 
 
 def _ompl_runs(rows: list[dict]) -> list[dict]:
     """One OMPL run a timed call (``seed``: the repeat's index; the planner is the method)."""
-    keys = ("world", "success", "steps", "prepare")
+    keys = ("world", "success", "steps", "prepare", "heuristic_feasible")
     return [
         {**{k: r[k] for k in keys}, "planner": r["method"], "seed": k, "time_s": t}
         for r in rows
@@ -114,16 +113,16 @@ def run(
     describe = lambda job: str(job[0]) if isinstance(job[0], int) else sweep.folder_name(job[0])  # noqa: E731
     jobs = [(source, repeats) for source in sources]
     results = sweep.run_sweep(time_world, jobs, **options.engine(), desc="bench task", describe=describe)
-    rows = [row for world_rows in results for row in world_rows]
-    _to_database(rows, options)
-    for row in rows:
-        row.pop("times_s")
-    world_rows = results[: len(folders)]
+    runs = ompl_db.load_runs(_to_database([r for rs in results for r in rs], options), OMPL_PROPERTIES)
+    # the table from the database, in the sweep's order: the worlds, then the shelves by size
+    keys = [(r["world"], r["method"]) for rs in results for r in rs]
+    rows = _rows(runs, keys)
+    world_rows = [rows[2 * k : 2 * k + 2] for k in range(len(folders))]
     ok = sum(all(r["success"] for r in pair) for pair in world_rows)
     max_s = max((r["time_s"] for pair in world_rows for r in pair), default=0.0)
     largest = float("nan")
     if sizes:
-        verified = results[-1][0]
+        verified = rows[-len(METHODS)]
         largest = verified["time_s"] if verified["success"] else float("inf")
     return (
         rows,
@@ -131,9 +130,21 @@ def run(
     )
 
 
+def _rows(runs: list[dict], keys: list[tuple]) -> list[dict]:
+    """A table row a (world, method) of ``keys`` from its timed calls in ``task.db``: median
+    time; success, step counts and heuristic feasibility of the last call."""
+    groups = {key: [] for key in keys}
+    for run in sorted(runs, key=lambda r: r["seed"]):
+        groups[run["world"], run["planner"]].append(run)
+    rows = []
+    for (world, method), mine in groups.items():
+        last = mine[-1]
+        row = {"world": world, "method": method, **{k: last[k] for k in ("success", "steps", "prepare")}}
+        row |= {"heuristic_feasible": last["heuristic_feasible"]}
+        rows.append(row | {"time_s": statistics.median(r["time_s"] for r in mine)})
+    return rows
+
+
 def _to_database(rows: list[dict], options: sweep.Options) -> Path:
-    setup = {"sweep": "task", "command": options.command, "machine": options.machine}
-    setup["description"] = "task planning (order of moves) of the whole task, one call a run"
-    out_dir = options.out_dir or PACKAGE_ROOT / "out" / "bench" / "task"
-    logs = ompl_db.write_logs(_ompl_runs(rows), Path(out_dir) / "ompl_logs", setup, OMPL_PROPERTIES)
-    return ompl_db.build_database(logs, Path(options.data_dir) / "task.db")
+    description = "task planning (order of moves) of the whole task, one call a run"
+    return ompl_db.to_database(_ompl_runs(rows), "task", options, OMPL_PROPERTIES, description=description)

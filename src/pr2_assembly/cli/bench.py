@@ -86,17 +86,14 @@ def _run_ik(args):
     result = bench_ik.run_ik_benchmark(n=args.ik_samples, seed=0)
     if not args.no_write:  # raw per-solve times for plots: bench/data/ik_times*.json, ik.db
         bench_ik.write_times(result, DATA)
-        options = _options(args)
-        log_dir = (options.out_dir or PACKAGE_ROOT / "out" / "bench" / "ik") / "ompl_logs"
-        setup = {"command": options.command, "machine": options.machine}
-        bench_ik.write_database(result, log_dir, DATA / "ik.db", setup)
+        bench_ik.write_database(result, _options(args))
     return bench_ik.summary_rows(result), bench_ik.format_ik_line(result)
 
 
 def _run_sim(args):
     from pr2_assembly.bench import bench_sim
 
-    return bench_sim.run(WORLDS / "table")
+    return bench_sim.run(WORLDS / "table", options=_options(args))
 
 
 def _run_msl(args):
