@@ -4,7 +4,8 @@ Importing this module loads what every bench run needs before its first step: th
 the simulator and their native libraries (numpy, trimesh, OMPL, FCL, ODE), the parsed PR2 model
 and the arms' kinematics with their numba kernels (one IK solve a side loads the machine code
 from numba's disk cache). Every worker forked afterwards starts with them in memory, so the
-sweep pays for them once, as a serial sweep does, instead of once a worker.
+sweep pays for them once, as a serial sweep does, instead of once a worker. A Dask worker
+imports it once a worker process with ``dask worker ... --preload pr2_assembly.bench.worker_preload``.
 """
 
 from __future__ import annotations
