@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+import sqlite3
 
+from pr2_assembly.bench import bench_furniture_bench, sweep
 from pr2_assembly.bench.bench_furniture_bench import _row, plot, scene_for
 
 
@@ -33,3 +35,39 @@ def test_a_model_without_a_task_has_its_error_and_no_runs(tmp_path):
 
 def test_scaled_models_go_to_the_island_table():
     assert scene_for(1.0).name == "table" and scene_for(4.0).name == "island_table"
+
+
+def test_the_rows_of_made_tasks_come_from_the_database(tmp_path, monkeypatch):
+    """make_task and the pipeline faked: stool and desk made, every other model not."""
+    monkeypatch.setattr(
+        bench_furniture_bench, "_make", lambda m, _s, _o: "" if m in ("stool", "desk") else "no"
+    )
+
+    def fake_run(job):
+        folder, seed, method, planner = job
+        ok = not (folder.endswith("desk") and seed == 1)
+        message = "" if ok else "arm: no IK (part leg)"
+        run = {"world": f"fb_{folder.rsplit('/', 1)[-1]}", "seed": seed, "method": method, "planner": planner}
+        return run | {"success": ok, "message": message, "max_err_m": 0.002 + seed / 1000, "plan": {"x": 1}}
+
+    monkeypatch.setattr(bench_furniture_bench, "run_one", fake_run)
+    monkeypatch.setattr(bench_furniture_bench, "plot", lambda rows, scale: None)
+    options = sweep.Options(workers=1, out_dir=tmp_path / "out", data_dir=tmp_path)
+    rows, line = bench_furniture_bench.run(range(2), options=options)
+    with sqlite3.connect(tmp_path / "furniture_bench.db") as db:
+        runs = db.execute(
+            "SELECT experiments.name, runs.seed, runs.solved, runs.max_position_error FROM runs"
+            " JOIN experiments ON runs.experimentid = experiments.id ORDER BY 1, 2"
+        ).fetchall()
+    assert runs == [
+        ("fb_desk", 0, 1, 0.002),
+        ("fb_desk", 1, 0, 0.003),
+        ("fb_stool", 0, 1, 0.002),
+        ("fb_stool", 1, 1, 0.003),
+    ]
+    by_model = {r["model"]: r for r in rows}
+    assert (by_model["desk"]["assembled"], by_model["desk"]["failures"]) == (1, "arm x1")
+    assert by_model["desk"]["worst_err_mm"] == 2.0  # of the assembled run only
+    assert (by_model["stool"]["assembled"], by_model["stool"]["worst_err_mm"]) == (2, 3.0)
+    assert all(r["task"] == "no: no" for m, r in by_model.items() if m not in ("stool", "desk"))
+    assert line.startswith(f"furniture_bench: models={len(rows)} tasks=2 assembled_runs=3/4")

@@ -13,7 +13,7 @@ import tempfile
 from collections import Counter
 from pathlib import Path
 
-from pr2_assembly.bench import bench_data
+from pr2_assembly.bench import bench_data, ompl_db, sweep
 from pr2_assembly.bench.bench_all import run_one
 from pr2_assembly.model import PACKAGE_ROOT
 from pr2_assembly.model.errors import AssemblyError
@@ -43,25 +43,51 @@ def _reason(message: str) -> str:
     return message.split(":")[0].split("(")[0].strip()[:60] or "?"
 
 
-def run(seeds, scale: float = 1.0) -> tuple[list[dict], str]:
-    """Rows (one a model) and the summary line."""
+def run(seeds, scale: float = 1.0, options: sweep.Options | None = None) -> tuple[list[dict], str]:
+    """Rows (one a model) and the summary line. The runs also go to
+    ``bench/data/furniture_bench.db`` (OMPL's format), from which the rows of the models whose
+    task was made are drawn; a model without a task keeps make_task's error."""
     from pr2_assembly.authoring import FURNITURE_BENCH_MODELS as MODELS
 
-    rows, runs = [], []
+    options = options or sweep.Options(workers=1)
+    errors, runs = {}, []
     with tempfile.TemporaryDirectory(prefix="furniture_bench_") as folder:
         for model in MODELS:
             out = Path(folder) / model
             LOG.warning("furniture_bench: make_task %s (scale %g)", model, scale)
-            error = _make(model, scale, out)
-            mine = [] if error else [run_one((str(out), seed, "verified", "RRTConnect")) for seed in seeds]
-            runs += [{**r, "model": model} for r in mine]
-            rows.append(_row(model, error, mine))
-    bench_data.save("furniture_bench", {"scale": scale, "seeds": list(seeds), "rows": rows, "runs": runs})
+            errors[model] = _make(model, scale, out)
+            if not errors[model]:
+                runs += [
+                    {**run_one((str(out), seed, "verified", "RRTConnect")), "model": model} for seed in seeds
+                ]
+    rows = _rows(errors, runs, options)
+    saved = {"scale": scale, "seeds": list(seeds), "rows": rows, "runs": [_without_plan(r) for r in runs]}
+    bench_data.save("furniture_bench", saved, options.data_dir)
     plot(rows, scale)
     made = sum(r["task"] == "made" for r in rows)
     ok = sum(r["assembled"] for r in rows)
     line = f"furniture_bench: models={len(rows)} tasks={made} assembled_runs={ok}/{len(runs)} scale={scale:g}"
     return rows, line
+
+
+def _rows(errors: dict, runs: list[dict], options: sweep.Options) -> list[dict]:
+    """A row a model (``errors``: make_task's error of each, "" when made) from its runs as
+    ``furniture_bench.db`` holds them (the experiment is the made task's name)."""
+    if not runs:  # no task made: no run to write, every row is make_task's error
+        return [_row(model, error, []) for model, error in errors.items()]
+    database = ompl_db.to_database(
+        [_without_plan(r) for r in runs],
+        "furniture_bench",
+        options,
+        description="make_task, then the pipeline",
+    )
+    back = ompl_db.load_runs(database)
+    world = {r["model"]: r["world"] for r in runs}
+    return [_row(m, error, [r for r in back if r["world"] == world.get(m)]) for m, error in errors.items()]
+
+
+def _without_plan(run: dict) -> dict:
+    return {k: v for k, v in run.items() if k != "plan"}
 
 
 def _row(model: str, error: str, runs: list[dict]) -> dict:

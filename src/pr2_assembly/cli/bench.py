@@ -168,7 +168,7 @@ def _run_furniture_bench(args):
     """FurnitureBench's eight models: make_task, then the pipeline on each seed."""
     from pr2_assembly.bench import bench_furniture_bench
 
-    return bench_furniture_bench.run(range(args.seeds), scale=args.scale)
+    return bench_furniture_bench.run(range(args.seeds), scale=args.scale, options=_options(args))
 
 
 BENCHES = {
