@@ -209,7 +209,10 @@ def run(
     folders = sorted(p for p in Path(worlds_dir).iterdir() if (p / "task.yaml").is_file())
     where = {f: sweep.bundle(f) if options.scheduler else str(f) for f in folders}
     jobs = [(where[f], planner, s, time_budget_s) for f in folders for planner in planners for s in seeds]
-    plans = sweep.run_sweep(plan_world, jobs, **options.engine(), desc="bench object", describe=_describe)
+    cost = expected_s(options.data_dir)
+    plans = sweep.run_sweep(
+        plan_world, jobs, **options.engine(), desc="bench object", describe=_describe, cost=cost
+    )
     raw = []
     for k, folder in enumerate(folders):
         world, parts = load_task(folder).name, len(_world(str(folder))[1])
@@ -230,6 +233,22 @@ def _rows(plans: list[dict]) -> list[dict]:
     for row in rows:
         _LOG.info(format_row(row))
     return rows
+
+
+def expected_s(data_dir: Path):
+    """``cost(job)`` for :func:`sweep.run_sweep`: the median planning seconds of the job's world
+    and planner in the saved ``object.json``, else its budget (the longest runs go first)."""
+    saved = bench_data.load("object", data_dir) or {}
+    times = defaultdict(list)
+    for plan in saved.get("plans", []):
+        times[plan["world"], plan["planner"]].append(plan["planning_time_s"])
+
+    def cost(job: tuple) -> float:
+        folder, planner, _seed, budget = job
+        history = times.get((sweep.folder_name(folder), planner))
+        return statistics.median(history) if history else budget
+
+    return cost
 
 
 def _describe(job: tuple) -> str:
