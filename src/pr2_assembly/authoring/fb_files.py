@@ -11,7 +11,8 @@ are parsed with :mod:`ast` instead, and only these statement shapes are read:
 where ``<pose>`` is ``get_mat([x, y, z], [rx, ry, rz])`` of numeric literals (``np.pi``,
 arithmetic), or a product of them with ``@``. ``get_mat``'s rotation order is read from
 ``utils/pose.py`` (``R = Rz @ Ry @ Rx`` in ``rot_mat``). ``config.py``'s ``asset_file`` gives each
-part's URDF, whose ``<mesh filename>`` is the mesh. Anything else is a one-line
+part's URDF, whose ``<mesh filename>`` is the mesh, and ``reset_ori`` how it lies at the start
+(the base part's gives the model's up). Anything else is a one-line
 :class:`~pr2_assembly.model.errors.TaskFileError` naming the file and line.
 """
 
@@ -140,15 +141,46 @@ def read_model_file(file: Path, order: str) -> tuple[str, dict, dict]:
 
 def asset_files(config_py: Path, model: str) -> dict[str, str]:
     """``{part key: URDF path (relative to the package's assets)}`` from ``config.py``."""
-    found: dict[str, str] = {}
+    found = _part_fields(config_py, model, "asset_file")
+    return {key: node.value for key, node in found.items() if isinstance(node, ast.Constant)}
+
+
+def reset_rotation(config_py: Path, model: str, key: str, order: str) -> np.ndarray:
+    """(3, 3) rotation of part ``key``'s first ``reset_ori`` in ``config.py``.
+
+    ``reset_ori`` is a list (or a list times a count) of ``rot_mat(np.array([rx, ry, rz]), ...)``:
+    how the part lies on FurnitureBench's table before its task starts, in a table frame whose
+    z points down into the table (every part's highest point there is at z = 0).
+    """
+    field = f"furniture.{model}.{key}.reset_ori"
+    node = _part_fields(config_py, model, "reset_ori").get(key)
+    if node is None:
+        raise TaskFileError(str(config_py), field, "missing")
+    calls = [c for c in ast.walk(node) if isinstance(c, ast.Call) and getattr(c.func, "id", "") == "rot_mat"]
+    if (
+        not calls
+        or not calls[0].args
+        or not isinstance(calls[0].args[0], ast.Call)
+        or not calls[0].args[0].args
+    ):
+        raise TaskFileError(str(config_py), field, "expected [rot_mat(np.array([rx, ry, rz]), ...), ...]")
+    angles = PoseReader(config_py, order).triple(calls[0].args[0].args[0])
+    rotation = np.eye(3)
+    for axis in order:  # as get_mat: R = R_a @ R_b @ R_c
+        rotation = rotation @ _axis_rotation(axis, angles["xyz".index(axis)])
+    return rotation
+
+
+def _part_fields(config_py: Path, model: str, field: str) -> dict:
+    """``{part key: ast node of its field}`` under ``config["furniture"][model]``."""
+    found: dict = {}
 
     def walk(node, path):
         if isinstance(node, ast.Dict):
             for key, value in zip(node.keys, node.values):
                 name = key.value if isinstance(key, ast.Constant) else None
-                in_model = path[-3:-1] == ["furniture", model]
-                if name == "asset_file" and isinstance(value, ast.Constant) and in_model:
-                    found[path[-1]] = value.value
+                if name == field and path[-3:-1] == ["furniture", model]:
+                    found[path[-1]] = value
                 walk(value, [*path, name])
         else:
             for child in ast.iter_child_nodes(node):

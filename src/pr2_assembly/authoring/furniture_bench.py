@@ -10,8 +10,12 @@ of the package is imported) and returns its parts in the z-up assembled frame:
 - alternatives (alike parts share a list of slots) are assigned so that no two parts take the same
   slot: a depth-first search over the parts in index order, alternatives in file order (the first
   complete assignment; deterministic);
-- FurnitureBench's frames are y-up, ours z-up: the whole model is turned by +90 deg about x
-  (y -> z), then scaled by ``scale`` about the origin (meshes and positions alike).
+- the model stands as its part 0 lies on FurnitureBench's table at the start of its task
+  (``reset_ori`` in ``config.py``): FurnitureBench assembles the other parts onto part 0, which
+  stays put. Part 0's up there is turned to our z by the shortest rotation (+y, the tables' and
+  the chair's, is +90 deg about x; the lamp stands on its base at -y, the round table's top lies
+  flat at +z, the cabinet's body on its back), then the model is scaled by ``scale`` about the
+  origin (meshes and positions alike).
 """
 
 from __future__ import annotations
@@ -23,7 +27,13 @@ import numpy as np
 import trimesh
 
 from pr2_assembly.authoring.assembled_source import SourcePart
-from pr2_assembly.authoring.fb_files import asset_files, read_model_file, rotation_order, urdf_mesh
+from pr2_assembly.authoring.fb_files import (
+    asset_files,
+    read_model_file,
+    reset_rotation,
+    rotation_order,
+    urdf_mesh,
+)
 from pr2_assembly.model.errors import TaskFileError
 from pr2_assembly.model.task import load_mesh
 
@@ -31,6 +41,7 @@ VERSION = "0.1"
 MODELS = ("cabinet", "chair", "desk", "drawer", "lamp", "round_table", "square_table", "stool")
 SLOT_TOLERANCE_M = 1e-3  # two alternatives whose frames are this close are one slot
 Y_UP_TO_Z_UP = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
+TABLE_UP = np.array([0.0, 0.0, -1.0])  # FurnitureBench's table frame: z points into the table
 
 
 def files_root() -> Path:
@@ -104,8 +115,10 @@ def furniture_bench_source(model: str, scale: float = 1.0, root: Path | None = N
         raise TaskFileError("--scale", None, f"expected a positive factor, got {scale}")
     package = _package(root)
     file = package / "furniture" / f"{model}.py"
-    conf, parts, poses = read_model_file(file, rotation_order(package / "utils" / "pose.py"))
+    order = rotation_order(package / "utils" / "pose.py")
+    conf, parts, poses = read_model_file(file, order)
     assets = asset_files(package / "config.py", conf)
+    up_turn = model_up_turn(package / "config.py", conf, parts[0], order)
     chosen = assign_slots(relative_slots(poses, len(parts), str(file)))
     scaling = np.diag([scale, scale, scale, 1.0])
     out = []
@@ -115,9 +128,27 @@ def furniture_bench_source(model: str, scale: float = 1.0, root: Path | None = N
             raise TaskFileError(str(package / "config.py"), f"furniture.{conf}.{key}.asset_file", "missing")
         mesh_file = urdf_mesh(package / "assets" / assets[key], package / "assets")
         mesh = load_mesh(mesh_file, f"{model}.{key}")
-        frame = scaling @ Y_UP_TO_Z_UP @ chosen[index]
+        frame = scaling @ up_turn @ chosen[index]
         out.append(_part(mesh_file.stem, mesh, frame, scale))
     return out
+
+
+def model_up_turn(config_py: Path, conf: str, base_key: str, order: str) -> np.ndarray:
+    """4x4 rotation turning part 0's up at its reset pose to z, the shortest way round."""
+    return shortest_turn(reset_rotation(config_py, conf, base_key, order).T @ TABLE_UP)
+
+
+def shortest_turn(up: np.ndarray) -> np.ndarray:
+    """4x4 rotation by the smallest angle that turns direction ``up`` (3,) to +z."""
+    up = np.asarray(up, dtype=float) / np.linalg.norm(up)
+    axis, cos = np.cross(up, [0.0, 0.0, 1.0]), float(up[2])
+    turn = np.eye(4)
+    if np.linalg.norm(axis) < 1e-9:  # already up, or straight down: half a turn about x
+        turn[:3, :3] = np.eye(3) if cos > 0 else np.diag([1.0, -1.0, -1.0])
+        return turn
+    axis /= np.linalg.norm(axis)
+    turn[:3, :3] = trimesh.transformations.rotation_matrix(np.arccos(np.clip(cos, -1, 1)), axis)[:3, :3]
+    return np.round(turn, 12) + 0.0  # axis-aligned ups give exact 0 / +-1 entries
 
 
 def _part(name: str, mesh: trimesh.Trimesh, frame: np.ndarray, scale: float) -> SourcePart:

@@ -15,6 +15,8 @@ arrays; units m, rad.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import fcl
 import numpy as np
 
@@ -39,19 +41,51 @@ STATION_TORSO_M = TORSO_HEIGHTS_M  # the base planner's: a station it can stand 
 BASE_HALF_M = 0.34  # half the PR2 base's 0.668 m side
 
 
-class Obstruction:
-    """FCL objects the open gripper must miss (surface, laid-out parts, goal neighbours)."""
+CHECK_IK = "IK at the grasp"
+CHECK_PRE_GRASP = f"IK at the {PRE_GRASP_M * 100:.0f} cm pre-grasp"
+CHECK_CLEARANCE = "gripper clearance"
+CHECK_PAIR = "the two open grippers clear of each other"
+CHECKS = (CHECK_IK, CHECK_PRE_GRASP, CHECK_CLEARANCE, CHECK_PAIR)
+"""The reach checks of a hold, in the order they are made (a verdict names the first that fails)."""
 
-    def __init__(self, bodies=()):
+
+@dataclass(frozen=True)
+class Verdict:
+    """Why a hold does not work at a part pose: the first failed check of :data:`CHECKS`
+    (``""``: it works), and what failed (the arm, what the gripper hits)."""
+
+    check: str = ""
+    detail: str = ""
+
+    @property
+    def works(self) -> bool:
+        return not self.check
+
+    @property
+    def depth(self) -> int:
+        """How many checks passed (a working hold passes them all)."""
+        return CHECKS.index(self.check) if self.check else len(CHECKS)
+
+    def __str__(self) -> str:
+        return f"{self.check} ({self.detail})" if self.detail else self.check
+
+
+class Obstruction:
+    """FCL objects the open gripper must miss (surface, laid-out parts, goal neighbours).
+
+    ``names`` (one a body, optional) name what a gripper hits in :meth:`first_hit`."""
+
+    def __init__(self, bodies=(), names=()):
         self.objects = [o for body in bodies for o in body.objects]
+        self.owner = {id(o): name for body, name in zip(bodies, names) for o in body.objects}
         self.manager = fcl.DynamicAABBTreeCollisionManager()
         self.manager.registerObjects(self.objects)
         self.manager.setup()
 
     @classmethod
-    def of(cls, meshes_and_poses) -> Obstruction:
-        """From ``[(trimesh, (4, 4) pose), ...]``."""
-        return cls([CollisionBody(mesh, pose) for mesh, pose in meshes_and_poses])
+    def of(cls, meshes_and_poses, names=()) -> Obstruction:
+        """From ``[(trimesh, (4, 4) pose), ...]`` (and their names)."""
+        return cls([CollisionBody(mesh, pose) for mesh, pose in meshes_and_poses], names)
 
     @classmethod
     def of_objects(cls, objects) -> Obstruction:
@@ -73,6 +107,15 @@ class Obstruction:
         c_callback_call(self.manager.collide, other, data, fcl.defaultCollisionCallback)
         return bool(data.result.is_collision)
 
+    def first_hit(self, objects) -> str:
+        """The name of the first named body that one of ``objects`` touches (``"something"``
+        when the body has no name; ``""`` when nothing is hit)."""
+        for obj in self.objects:
+            for mine in objects:
+                if fcl.collide(mine, obj, fcl.CollisionRequest(), fcl.CollisionResult()):
+                    return self.owner.get(id(obj), "something")
+        return ""
+
 
 class ReachModel:
     """IK of both arms from the robot's torso, and the padded open gripper.
@@ -85,8 +128,10 @@ class ReachModel:
 
     fixed_base = True  # the layout models the carrying arm's sweep from this one torso
 
-    def __init__(self, torso: np.ndarray):
+    def __init__(self, torso: np.ndarray, torso_height: float | None = None):
+        self.torso = np.asarray(torso, dtype=float)
         self.torso_inv = invert(torso)
+        self.torso_height = torso_height
         self.kin = {side: ArmKinematics(side) for side in ARMS}
         self._gripper: dict[float, list] = {}
 
@@ -100,9 +145,16 @@ class ReachModel:
         return not obstruction.hits(self.gripper_at(part_pose, grasp))
 
     def _ik(self, torso_inv: np.ndarray, side: str, part_pose: np.ndarray, grasp: Grasp) -> bool:
+        return self._ik_check(torso_inv, side, part_pose, grasp) == ""
+
+    def _ik_check(self, torso_inv, side: str, part_pose: np.ndarray, grasp: Grasp) -> str:
+        """The first IK check (:data:`CHECK_IK`, :data:`CHECK_PRE_GRASP`) that fails, or ``""``."""
         tool = part_pose @ grasp.tool_in_part
-        poses = (tool, offset_along_approach(tool, PRE_GRASP_M))
-        return all(self.kin[side].ik(torso_inv @ pose).success for pose in poses)
+        if not self.kin[side].ik(torso_inv @ tool).success:
+            return CHECK_IK
+        if not self.kin[side].ik(torso_inv @ offset_along_approach(tool, PRE_GRASP_M)).success:
+            return CHECK_PRE_GRASP
+        return ""
 
     def torsos(self, part_pose: np.ndarray) -> list[np.ndarray]:
         """Inverse torso frames (4, 4) the arms may work from at ``part_pose``: the one."""
@@ -138,6 +190,46 @@ class ReachModel:
         """The holds of ``holds`` that work at ``part_pose`` (:meth:`holds`), in their order."""
         torsos = self.torsos(part_pose)  # once a pose: a station reach builds dozens
         return [h for h in holds if self.holds(h, part_pose, obstruction, torsos)]
+
+    def verdict(self, hold, part_pose: np.ndarray, obstruction: Obstruction, torsos=None) -> Verdict:
+        """The first check of :data:`CHECKS` the hold fails at ``part_pose`` (the same checks,
+        the same IK and gripper as :meth:`holds`, which is true exactly when this works)."""
+        torsos = self.torsos(part_pose) if torsos is None else torsos
+        failed = None
+        for torso_inv in torsos:  # the torso whose IK gets furthest
+            checks = [(self._ik_check(torso_inv, side, part_pose, g), side) for side, g in hold.grasps]
+            worst = min(checks, key=lambda c: Verdict(c[0]).depth)  # the arm that fails first
+            if not worst[0]:
+                failed = None
+                break
+            if failed is None or Verdict(worst[0]).depth > Verdict(failed[0]).depth:
+                failed = worst
+        if torsos and failed is not None:
+            return Verdict(failed[0], f"{failed[1]} arm")
+        for side, grasp in hold.grasps:
+            hit = obstruction.first_hit(self.gripper_at(part_pose, grasp))
+            if hit:
+                return Verdict(CHECK_CLEARANCE, f"{side} gripper hits {hit}")
+        if hold.is_pair:
+            (_, right), (_, left) = hold.grasps
+            if Obstruction.of_objects(self.gripper_at(part_pose, right)).hits(
+                self.gripper_at(part_pose, left)
+            ):
+                return Verdict(CHECK_PAIR)
+        return Verdict()
+
+    def torso_heights_reaching(self, hold, part_pose: np.ndarray, heights=STATION_TORSO_M) -> list[float]:
+        """Torso heights (m) of ``heights`` at which every arm of the hold passes both IK checks
+        (the fixed base's torso moved along its lift axis; empty without a known height)."""
+        if self.torso_height is None:
+            return []
+        found = []
+        for height in heights:
+            moved = self.torso.copy()
+            moved[:3, 3] += (height - self.torso_height) * self.torso[:3, 2]
+            if all(self._ik(invert(moved), side, part_pose, g) for side, g in hold.grasps):
+                found.append(float(height))
+        return found
 
 
 class StationReach(ReachModel):

@@ -35,6 +35,7 @@ GRID_M = 0.02  # spacing of the candidate positions on the surface
 MAX_STABLE_POSES = 6
 MAX_SWEPT_PICKS = 60  # picks whose carries are swept before the layout stops asking for clear ones
 YAWS = (0.0, np.pi / 2, np.pi, -np.pi / 2)
+GOAL_REST_COS = float(np.cos(np.radians(10.0)))  # a rest "as at the goal": up within 10 degrees
 TURN_TIER_RAD = np.pi / 4  # carries that turn a part within the same 45 degrees are equally good
 _SUPPORT: dict = {}  # mesh content -> support points
 
@@ -121,13 +122,16 @@ def on_surface(mesh: trimesh.Trimesh, pose: np.ndarray, surface: Surface, xy) ->
     return moved
 
 
-def stable_rotations(part: Part) -> list[tuple[np.ndarray, float]]:
+def stable_rotations(part: Part, goal_up=None) -> list[tuple[np.ndarray, float]]:
     """Resting rotations (4x4, no translation) of the part's convex hull and their probabilities.
 
     At most :data:`MAX_STABLE_POSES`: first one of each look (height and footprint to the
     millimetre), most likely first, then each of those upside down (a leg on its other end, to
     match how it stands at its goal), then the rest by probability; so the rolls of a dowel lying
-    down do not crowd out the dowel on its end.
+    down do not crowd out the dowel on its end. With ``goal_up`` (world up in the part frame at
+    its goal, (3,)), the rest standing as at the goal (within :data:`GOAL_REST_COS`) is added
+    when those missed it: a round leg's hull is a prism of many faces, each roll a look of its
+    own, and they crowd out the leg on its narrow end, the one end it stands on at its goal.
     """
     hull = trimesh.convex.convex_hull(support_points(part.mesh))
     poses = []
@@ -143,7 +147,13 @@ def stable_rotations(part: Part) -> list[tuple[np.ndarray, float]]:
     order = [i for i, p in enumerate(poses) if p is first[0] or any(p is f for f in first)]
     order += [i for i, p in enumerate(poses) if i not in order and any(_flip_of(p, f) for f in first)]
     order += [i for i in range(len(poses)) if i not in order]
-    return [poses[i][:2] for i in order[:MAX_STABLE_POSES]]
+    chosen = order[:MAX_STABLE_POSES]
+    if goal_up is not None:
+        up = np.asarray(goal_up, dtype=float) / np.linalg.norm(goal_up)
+        as_at_goal = [i for i in order if float(poses[i][3] @ up) >= GOAL_REST_COS]
+        if as_at_goal and not any(i in chosen for i in as_at_goal):
+            chosen.append(as_at_goal[0])
+    return [poses[i][:2] for i in chosen]
 
 
 def _canonical_stable_poses(hull: trimesh.Trimesh) -> list[tuple[np.ndarray, float]]:
@@ -212,7 +222,7 @@ def pick_options(part: Part, goal: np.ndarray, surface: Surface, at_goal: Obstru
 
 def _options(part: Part, goal: np.ndarray, surface: Surface, at_goal: Obstruction, reach, holds_of):
     options = []
-    for rest, probability in stable_rotations(part):
+    for rest, probability in stable_rotations(part, goal[2, :3]):  # row 2: world up in the part
         for yaw in YAWS:
             pose = on_surface(part.mesh, rotation("z", yaw) @ rest, surface, (0.0, 0.0))
             holds = reach.working(goal, holds_of(pose), at_goal)

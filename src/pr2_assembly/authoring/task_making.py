@@ -27,6 +27,7 @@ from pr2_assembly.authoring.grasp_holds import holds_at
 from pr2_assembly.authoring.grasp_reach import Obstruction, ReachModel, StationReach
 from pr2_assembly.authoring.order_check import check_order, order_task
 from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
+from pr2_assembly.authoring.reach_report import Miss, best_miss, summary_of
 from pr2_assembly.authoring.task_layout import (
     YAWS,
     Layout,
@@ -146,32 +147,39 @@ def assembled_goals(sources, turn: np.ndarray, surface: Surface, xy) -> dict:
     return {name: shift @ pose for name, pose in poses.items()}
 
 
-def goal_obstruction(kept, parts: dict, goals: dict, name: str, tolerance: float) -> Obstruction:
-    """The surface's obstacles and the assembly's parts placed before ``name`` at their goals.
+def goal_obstruction(kept, parts: dict, goals: dict, name: str, tolerance: float, named=False) -> Obstruction:
+    """The surface's obstacles and the assembly's parts placed before ``name`` at their goals
+    (``named``: each body named, for an error that says what a gripper hits).
 
     Built bottom-up, a part is placed after those that reach lower than it does (or as low): the
     base, the legs beside a leg; a foot on a column comes after the column, so it is left out.
     """
     low = {n: footprint(parts[n].mesh, goals[n])[2] for n in parts}
     before = [n for n in parts if n != name and low[n] <= low[name] + tolerance]
-    return Obstruction.of([(o.mesh, o.pose) for o in kept] + [(parts[n].mesh, goals[n]) for n in before])
+    bodies = [(o.mesh, o.pose) for o in kept] + [(parts[n].mesh, goals[n]) for n in before]
+    return Obstruction.of(bodies, [o.name for o in kept] + before if named else ())
 
 
-def _reaches_goals(reach, kept, parts, goals, base, proposals: dict) -> str | None:
-    """The first part (name) no arm reaches at its goal, or None when every one is reached.
+def _reaches_goals(reach, kept, parts, goals, base, proposals: dict):
+    """``(name, reached, verdicts)`` of the first part no hold reaches at its goal (``reached``:
+    parts reached before it; ``verdicts``: each hold's :class:`.grasp_reach.Verdict`), or None
+    when every one is reached.
 
     ``proposals`` caches each part's holds for one orientation of the assembly (name -> holds):
     one arm's, or two-arm pairs for a part no single grasp holds at its goal.
     """
+    reached = 0
     for name, part in parts.items():
         if name == base:
             continue
         if name not in proposals:
             proposals[name] = holds_at(part, goals[name], reach.torso_inv)
-        if not reach.working(
-            goals[name], proposals[name], goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M)
-        ):
-            return name
+        obstruction = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M)
+        torsos = reach.torsos(goals[name])
+        verdicts = [reach.verdict(h, goals[name], obstruction, torsos) for h in proposals[name]]
+        if not any(v.works for v in verdicts):
+            return name, reached, verdicts
+        reached += 1
     return None
 
 
@@ -182,10 +190,11 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach):
     Raises
     ------
     PlacementError
-        When none works: naming the part that was out of reach at most placements.
+        When none works: naming the part that was out of reach at most placements, and at the
+        best placement (:mod:`.reach_report`) which check failed for each of its holds.
     """
     misses: dict[str, int] = {}
-    found = False
+    found, best = False, None
     middle = (0.6, 0.0) if reach.fixed_base else (surface.lower + surface.upper) / 2
     progress = current()
     for yaw in YAWS:
@@ -199,15 +208,18 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach):
                 found = True
                 yield goals
             else:
-                misses[missing] = misses.get(missing, 0) + 1
+                name, reached, verdicts = missing
+                misses[name] = misses.get(name, 0) + 1
+                best = best_miss(best, Miss(yaw, xy, goals, name, reached, verdicts, proposals[name]))
     if found:
         return  # the caller laid out none of the placements it took
     if not misses:
         raise PlacementError(f"the assembly does not fit on {surface.name} at any yaw")
     worst = max(misses, key=misses.get)
+    at_goal = goal_obstruction(kept, parts, best.goals, best.part, DEFAULT_TOLERANCE_M, named=True)
     raise PlacementError(
         f"part {worst}: goal out of reach of both arms at every placement of the assembly on "
-        f"{surface.name} ({sum(misses.values())} placements tried)"
+        f"{surface.name} ({sum(misses.values())} placements tried); " + summary_of(best, reach, at_goal)
     )
 
 
@@ -266,7 +278,7 @@ def _reach_model(scene: Task, surface: Surface) -> ReachModel:
     """The fixed base's reach, or for a scene the base drives in (``surfaces:``) the reach from
     stations round the work surface (:class:`.grasp_reach.StationReach`)."""
     if not scene.surfaces:
-        return ReachModel(torso_pose(scene))
+        return ReachModel(torso_pose(scene), float(scene.robot.torso_height))
     return StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace)
 
 

@@ -1,0 +1,86 @@
+"""Why a goal is out of reach: the failed check of each hold at the best placement, one line.
+
+make_task tries placements of the assembly until every part's goal has a hold that works
+(:meth:`.grasp_reach.ReachModel.verdict`: IK at the grasp, IK at the pre-grasp, the open
+gripper's clearance, a pair's grippers apart). When none does, the error names the placement
+where the search got furthest (most parts reached, then the failing part's hold that passed the
+most checks), counts which check failed for that part's holds there, names the best hold's
+failure (the arm, what its gripper hits), and says whether another torso height would reach
+(the base planner's heights; the fixed base keeps the scene's).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pr2_assembly.authoring.grasp_reach import CHECK_IK, CHECK_PRE_GRASP, CHECKS
+
+
+@dataclass
+class Miss:
+    """One placement where a part's goal had no working hold."""
+
+    yaw: float  # rad
+    xy: tuple  # assembly centre (m)
+    goals: dict  # name -> (4, 4)
+    part: str
+    reached: int  # parts reached before it
+    verdicts: list  # Verdict of each hold, in the holds' order
+    holds: list = field(default_factory=list)  # the part's holds there
+
+    @property
+    def score(self) -> tuple[int, int]:
+        return self.reached, max((v.depth for v in self.verdicts), default=-1)
+
+
+def best_miss(best: Miss | None, miss: Miss) -> Miss:
+    """The better of two misses (the earlier on a tie: nearer the middle of reach)."""
+    return miss if best is None or miss.score > best.score else best
+
+
+def hold_label(hold) -> str:
+    """``"right auto_3"`` or ``"right pair_1 + left pair_4"``."""
+    return " + ".join(f"{side} {grasp.name}" for side, grasp in hold.grasps)
+
+
+def describe(miss: Miss, holds, torso_line: str) -> str:
+    """The one-line account of ``miss`` (``holds``: the part's holds, as ``miss.verdicts``)."""
+    where = f"yaw {np.degrees(miss.yaw):.0f} deg, x {miss.xy[0]:.2f} y {miss.xy[1]:.2f} m"
+    if not holds:
+        return f"at the best placement ({where}) part {miss.part} has no grasp that holds it"
+    counts = Counter(v.check for v in miss.verdicts)
+    failed = ", ".join(f"{check} {counts[check]}" for check in CHECKS if counts[check])
+    k = max(range(len(holds)), key=lambda i: (miss.verdicts[i].depth, -i))
+    return (
+        f"at the best placement ({where}) part {miss.part}'s {len(holds)} grasp/arm choices fail: "
+        f"{failed} (best {hold_label(holds[k])}: {miss.verdicts[k]}); {torso_line}"
+    )
+
+
+def torso_line(reach, holds, verdicts, pose: np.ndarray) -> str:
+    """Whether holds that fail an IK check would pass both at another torso height."""
+    if reach.torso_height is None:
+        return "torso height: from the stations' heights"
+    heights: Counter = Counter()
+    failing = [h for h, v in zip(holds, verdicts) if v.check in (CHECK_IK, CHECK_PRE_GRASP)]
+    for hold in failing:
+        heights.update(reach.torso_heights_reaching(hold, pose))
+    scene = f"the scene's {reach.torso_height:.2f} m"
+    if not heights:
+        return f"torso height: no torso height reaches the {len(failing)} failing IK ({scene})"
+    best = max(heights, key=lambda h: (heights[h], -h))
+    return f"torso height: {heights[best]} of {len(failing)} failing IK reach at torso {best:.2f} m ({scene})"
+
+
+def summary_of(miss: Miss, reach, obstruction) -> str:
+    """:func:`describe` with the verdicts recomputed naming what each gripper hits."""
+    pose, holds = miss.goals[miss.part], miss.holds
+    verdicts = [reach.verdict(h, pose, obstruction) for h in holds]
+    named = Miss(miss.yaw, miss.xy, miss.goals, miss.part, miss.reached, verdicts, holds)
+    return describe(named, holds, torso_line(reach, holds, verdicts, pose))
+
+
+__all__ = ["Miss", "best_miss", "describe", "hold_label", "summary_of", "torso_line"]
