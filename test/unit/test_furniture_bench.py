@@ -1,5 +1,5 @@
-"""FurnitureBench's real files: the importer (poses read with ast, slots, y-up to z-up) and its
-models' contacts as the loader measures them.
+"""FurnitureBench's real files: the importer (poses read with ast, slots, up from the base
+part's reset pose) and its models' contacts as the loader measures them.
 
 Skipped when the wheel's files are not fetched (``make setup`` runs tools/fetch_furniture_bench.sh).
 """
@@ -75,8 +75,8 @@ GROOVED = {"cabinet": "door-in-groove depth measured on a capped contact set (6.
     ],
 )
 def test_assembled_parts_meet_within_the_threads_depth(model):
-    """The frame check: assembled as read (y-up turned z-up), every part touches a neighbour and
-    no pair interpenetrates deeper than a thread or a press fit (2.5 mm); a wrong rotation
+    """The frame check: assembled as read (base part's reset up turned z-up), every part touches
+    a neighbour and no pair interpenetrates deeper than a thread or a press fit (2.5 mm); a wrong rotation
     convention or a part in a wrong slot leaves parts floating or centimetres deep."""
     parts = furniture_bench_source(model)
     contacts = pair_contacts({p.name: p.world_mesh(np.eye(4)) for p in parts}, 1e-3)
@@ -94,6 +94,27 @@ def test_square_table_is_z_up_with_legs_on_one_side_of_the_top():
         assert top_low < low < top_high and high > top_high + 0.05
     xy = np.array([p.assembled[:2, 3] for p in parts.values()])
     assert sorted(map(tuple, np.sign(xy).astype(int))) == [(-1, -1), (-1, 1), (1, -1), (1, 1)]
+
+
+@pytest.mark.parametrize("model", [m for m in MODELS if m != "chair"])
+def test_a_model_stands_as_its_base_part_lies_at_reset(model):
+    """Part 0 stays put while FurnitureBench assembles the others onto it, lying as its
+    ``reset_ori`` says: so it is at the bottom of the model (within a thread's depth). Not the
+    chair: its seat lies at reset as it is used, its legs and back reach below it when built
+    (make_task's own base and turn rule takes over)."""
+    parts = furniture_bench_source(model)
+    lows = [p.world_mesh(np.eye(4)).bounds[0, 2] for p in parts]
+    assert lows[0] <= min(lows) + 2.5e-3
+
+
+def test_round_table_top_lies_flat_and_the_lamp_stands_on_its_base():
+    """Taken as y-up, the round table lay on its side and the lamp stood on its head."""
+    table = {p.name: p.world_mesh(np.eye(4)) for p in furniture_bench_source("round_table")}
+    extents = table["round_table_top"].extents
+    assert extents[2] < 0.05 < min(extents[:2])  # a 20 cm disc, 3.2 cm thick, lying flat
+    lamp = {p.name: p.world_mesh(np.eye(4)).bounds[:, 2] for p in furniture_bench_source("lamp")}
+    assert lamp["lamp_base"][0] < lamp["lamp_bulb"][0] < lamp["lamp_hood"][0]
+    assert lamp["lamp_hood"][1] == max(b[1] for b in lamp.values())
 
 
 def test_scale_scales_meshes_and_positions_not_rotations():

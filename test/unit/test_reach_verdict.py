@@ -1,0 +1,106 @@
+"""make_task's reach tells the truth: its verdict on a hold agrees with the arm planner's
+closed-form IK on real FurnitureBench parts, and "out of reach" names the check that failed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+from conftest import WORLDS
+
+from pr2_assembly.arm_planning.ik_follow import first_solutions, kinematics
+from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.authoring.grasp_holds import holds_at
+from pr2_assembly.authoring.grasp_reach import (
+    CHECK_CLEARANCE,
+    CHECK_IK,
+    CHECK_PRE_GRASP,
+    PRE_GRASP_M,
+    Obstruction,
+    ReachModel,
+)
+from pr2_assembly.authoring.task_layout import Surface
+from pr2_assembly.authoring.task_making import PlacementError, assembled_model, place_assembly
+from pr2_assembly.model import load_task
+from pr2_assembly.model.task import Obstacle
+from pr2_assembly.robot.gripper import offset_along_approach, torso_pose
+
+pytestmark = pytest.mark.skipif(
+    not (files_root() / "furniture_bench" / "config.py").is_file(),
+    reason="FurnitureBench files not fetched (make setup)",
+)
+
+
+@pytest.fixture(scope="module")
+def lamp():
+    scene = load_task(WORLDS / "table")
+    model = assembled_model(furniture_bench_source("lamp"), scene, None, "auto", 1e-3)
+    return scene, model, ReachModel(torso_pose(scene), float(scene.robot.torso_height))
+
+
+def _planner_ik(reach, side, pose) -> bool:
+    """The arm planner's IK at a carry's first pose (its seeds and pan branches)."""
+    return bool(first_solutions(kinematics()[side], reach.torso_inv @ pose))
+
+
+def _expected(reach, hold, part_pose) -> str:
+    """The first IK check an arm of ``hold`` fails by the arm planner's IK, or ``""``."""
+    failed = []
+    for side, grasp in hold.grasps:
+        tool = part_pose @ grasp.tool_in_part
+        if not _planner_ik(reach, side, tool):
+            failed.append(CHECK_IK)
+        elif not _planner_ik(reach, side, offset_along_approach(tool, PRE_GRASP_M)):
+            failed.append(CHECK_PRE_GRASP)
+    return CHECK_IK if CHECK_IK in failed else (failed[0] if failed else "")
+
+
+def test_the_verdict_agrees_with_the_arm_planners_ik_on_a_real_part(lamp):
+    """The lamp's bulb (a real, round, threaded part) near, in and beyond reach: for every hold,
+    the verdict's IK checks are the arm planner's, and it works exactly when ``holds`` says so."""
+    _scene, model, reach = lamp
+    bulb = model.parts["lamp_bulb"]
+    clear = Obstruction()
+    seen = set()
+    for x in (0.45, 0.65, 0.85, 1.0):
+        for y in (-0.35, 0.0, 0.35):
+            pose = np.eye(4)
+            pose[:3, :3] = model.turn[:3, :3] @ bulb.initial[:3, :3]
+            pose[:3, 3] = (x, y, 0.75)
+            for hold in holds_at(bulb, pose, reach.torso_inv):
+                verdict = reach.verdict(hold, pose, clear)
+                expected = _expected(reach, hold, pose)
+                assert (verdict.check if verdict.check != CHECK_CLEARANCE else "") == expected
+                assert verdict.works == reach.holds(hold, pose, clear)
+                seen.add(verdict.check)
+    assert {"", CHECK_IK} <= seen  # both sides of the reach were probed
+
+
+def test_a_gripper_that_hits_a_neighbour_is_named(lamp):
+    _scene, model, reach = lamp
+    bulb = model.parts["lamp_bulb"]
+    pose = np.eye(4)
+    pose[:3, 3] = (0.6, 0.0, 0.75)
+    box = Obstacle("canopy", trimesh.creation.box((0.5, 0.5, 0.5)), "", np.eye(4))
+    box.pose[:3, 3] = pose[:3, 3]
+    around = Obstruction.of([(box.mesh, box.pose)], ["canopy"])
+    reached = [
+        h for h in holds_at(bulb, pose, reach.torso_inv) if reach.verdict(h, pose, Obstruction()).works
+    ]
+    assert reached
+    for hold in reached:
+        verdict = reach.verdict(hold, pose, around)
+        assert verdict.check == CHECK_CLEARANCE and "hits canopy" in verdict.detail
+
+
+def test_out_of_reach_names_the_failed_check_at_the_best_placement(lamp):
+    """A work surface 1.4 m ahead: every placement fails, and the one line says which check
+    failed for the holds at the best placement, and that no torso height reaches."""
+    _scene, model, reach = lamp
+    far = Surface("far_table", 0.6, np.array([1.38, -0.1]), np.array([1.56, 0.1]))
+    with pytest.raises(PlacementError) as error:
+        list(place_assembly(model.sources, model.parts, model.base, model.turn, far, [], reach))
+    message = str(error.value)
+    assert "\n" not in message and "goal out of reach of both arms at every placement" in message
+    assert "at the best placement (yaw " in message and f"{CHECK_IK} " in message
+    assert "torso height: no torso height reaches" in message
