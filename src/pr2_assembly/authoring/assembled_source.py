@@ -43,12 +43,16 @@ class SourcePart:
         Part frame in the assembled frame.
     density : float or None
         kg/m^3 when the source gives it, else None (the task loader's default).
+    stays : bool
+        The source says this part stays put while the others are assembled onto it
+        (FurnitureBench's part 0): make_task's base when no ``--base`` is given.
     """
 
     name: str
     mesh: trimesh.Trimesh
     assembled: np.ndarray
     density: float | None = None
+    stays: bool = False
 
     def world_mesh(self, frame: np.ndarray) -> trimesh.Trimesh:
         """The mesh posed at ``frame @ assembled`` (a copy)."""

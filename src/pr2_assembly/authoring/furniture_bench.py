@@ -15,7 +15,10 @@ of the package is imported) and returns its parts in the z-up assembled frame:
   stays put. Part 0's up there is turned to our z by the shortest rotation (+y, the tables' and
   the chair's, is +90 deg about x; the lamp stands on its base at -y, the round table's top lies
   flat at +z, the cabinet's body on its back), then the model is scaled by ``scale`` about the
-  origin (meshes and positions alike).
+  origin (meshes and positions alike);
+- part 0 is marked as the part that stays (``SourcePart.stays``): make_task's base, unless
+  ``--base`` names another (the lamp's hood, larger than its base and with as many contacts,
+  was taken for the base, and the lamp was built on its head).
 """
 
 from __future__ import annotations
@@ -129,7 +132,7 @@ def furniture_bench_source(model: str, scale: float = 1.0, root: Path | None = N
         mesh_file = urdf_mesh(package / "assets" / assets[key], package / "assets")
         mesh = load_mesh(mesh_file, f"{model}.{key}")
         frame = scaling @ up_turn @ chosen[index]
-        out.append(_part(mesh_file.stem, mesh, frame, scale))
+        out.append(_part(mesh_file.stem, mesh, frame, scale, stays=index == 0))
     return out
 
 
@@ -151,9 +154,9 @@ def shortest_turn(up: np.ndarray) -> np.ndarray:
     return np.round(turn, 12) + 0.0  # axis-aligned ups give exact 0 / +-1 entries
 
 
-def _part(name: str, mesh: trimesh.Trimesh, frame: np.ndarray, scale: float) -> SourcePart:
+def _part(name: str, mesh: trimesh.Trimesh, frame: np.ndarray, scale: float, stays: bool) -> SourcePart:
     """The part with its mesh scaled in its own frame, its frame rigid (rotation kept, position
-    scaled)."""
+    scaled); ``stays``: part 0, onto which FurnitureBench assembles the others."""
     rigid = frame.copy()
     rigid[:3, :3] /= scale
-    return SourcePart(name, mesh.copy().apply_scale(scale), rigid)
+    return SourcePart(name, mesh.copy().apply_scale(scale), rigid, stays=stays)

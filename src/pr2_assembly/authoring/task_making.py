@@ -102,14 +102,18 @@ def _as_part(source) -> Part:
 
 
 def choose_base(sources, contacts, base: str | None, tolerance: float) -> str:
-    """``base`` if given (it must name a part), else the part with most contacts, then the
-    largest (hull volume), among those that are at the bottom of the model upright or upside
-    down (a fixed base must stand on the surface)."""
+    """``base`` if given (it must name a part), else the part the source says stays put
+    (:attr:`.assembled_source.SourcePart.stays`) when it is at the bottom, else the part with
+    most contacts, then the largest (hull volume), among those that are at the bottom of the
+    model upright or upside down (a fixed base must stand on the surface)."""
     names = [s.name for s in sources]
     if base is not None:
         if base not in names:
             raise AssemblyError(f"--base: no part {base!r} in the model (parts: {', '.join(names)})")
         return base
+    staying = [s.name for s in sources if s.stays]
+    if len(staying) == 1 and any(_at_bottom(sources, staying[0], turn, tolerance) for turn in _TURNS):
+        return staying[0]
     count = {n: sum(n in c.parts for c in contacts) for n in names}
     volume = {s.name: quantised(s.mesh.convex_hull.volume) for s in sources}  # equal legs tie
     bottom = [n for n in names if any(_at_bottom(sources, n, turn, tolerance) for turn in _TURNS)]
