@@ -1,5 +1,6 @@
 """make_task's reach tells the truth: its verdict on a hold agrees with the arm planner's
-closed-form IK on real FurnitureBench parts, and "out of reach" names the check that failed."""
+closed-form IK on real FurnitureBench parts, "out of reach" names the check that failed, and a
+round part is offered the rest it has at its goal."""
 
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from pr2_assembly.authoring.grasp_reach import (
     Obstruction,
     ReachModel,
 )
-from pr2_assembly.authoring.task_layout import Surface
+from pr2_assembly.authoring.task_layout import GOAL_REST_COS, Surface, stable_rotations
 from pr2_assembly.authoring.task_making import PlacementError, assembled_model, place_assembly
 from pr2_assembly.model import load_task
 from pr2_assembly.model.task import Obstacle
@@ -104,3 +105,20 @@ def test_out_of_reach_names_the_failed_check_at_the_best_placement(lamp):
     assert "\n" not in message and "goal out of reach of both arms at every placement" in message
     assert "at the best placement (yaw " in message and f"{CHECK_IK} " in message
     assert "torso height: no torso height reaches" in message
+
+
+def test_a_round_leg_is_offered_the_rest_it_has_at_its_goal():
+    """The round table's leg: its hull is a prism of many faces, whose rolls each look a little
+    different and used to fill the six rests tried, leaving out the leg on its narrow threaded
+    end, the one way it stands at its goal (and the one rest a grasp from above works at both)."""
+    scene = load_task(WORLDS / "table")
+    model = assembled_model(furniture_bench_source("round_table"), scene, None, "auto", 1e-3)
+    leg = model.parts["round_table_leg"]
+    goal = model.turn @ next(s.assembled for s in model.sources if s.name == leg.name)
+    up = goal[2, :3]  # world up in the leg's frame at its goal
+
+    def standing(rests):
+        return [r for r, _ in rests if float(r[2, :3] @ up) > GOAL_REST_COS]
+
+    assert not standing(stable_rotations(leg))
+    assert len(standing(stable_rotations(leg, up))) == 1
