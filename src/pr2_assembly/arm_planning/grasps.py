@@ -32,7 +32,9 @@ _LOG = logging.getLogger(__name__)
 MAX_AUTO_PAIRS = 4
 MAX_PROPOSAL_WIDTH_M = 0.088
 """Widest antipodal pair proposed (the gripper opens to 0.09 m; 2 mm margin)."""
-MIN_PROPOSAL_WIDTH_M = 0.004
+MIN_PROPOSAL_WIDTH_M = 0.0035
+"""Thinnest wall proposed: 4 mm walls (FurnitureBench's lamp hood, a 4.0 mm shell) measure 3.9 to
+4.0 mm on their triangles, and a bound of exactly 4 mm left the hood without a single proposal."""
 GRASP_DEPTH_M = 0.015
 """Tool point this far inside the part from the face the fingers come over."""
 WIDTH_PROBE_M = 0.005
