@@ -69,6 +69,8 @@ def torso_line(reach, holds, verdicts, pose: np.ndarray) -> str:
     for hold in failing:
         heights.update(reach.torso_heights_reaching(hold, pose))
     scene = f"the scene's {reach.torso_height:.2f} m"
+    if not failing:
+        return f"torso height: the IK passes at {scene}"
     if not heights:
         return f"torso height: no torso height reaches the {len(failing)} failing IK ({scene})"
     best = max(heights, key=lambda h: (heights[h], -h))
