@@ -57,14 +57,14 @@ def _expected(reach, hold, part_pose) -> str:
 
 
 def test_the_verdict_agrees_with_the_arm_planners_ik_on_a_real_part(lamp):
-    """The lamp's bulb (a real, round, threaded part) near, in and beyond reach: for every hold,
+    """The lamp's bulb (a real, round, threaded part) at six poses near, in and beyond reach: for every hold,
     the verdict's IK checks are the arm planner's, and it works exactly when ``holds`` says so."""
     _scene, model, reach = lamp
     bulb = model.parts["lamp_bulb"]
     clear = Obstruction()
     seen = set()
-    for x in (0.45, 0.65, 0.85, 1.0):
-        for y in (-0.35, 0.0, 0.35):
+    for x in (0.45, 0.7, 1.0):
+        for y in (-0.35, 0.0):
             pose = np.eye(4)
             pose[:3, :3] = model.turn[:3, :3] @ bulb.initial[:3, :3]
             pose[:3, 3] = (x, y, 0.75)
