@@ -21,7 +21,7 @@ from pr2_assembly.authoring.grasp_reach import (
     ReachModel,
 )
 from pr2_assembly.authoring.task_layout import GOAL_REST_COS, Surface, stable_rotations
-from pr2_assembly.authoring.task_making import PlacementError, assembled_model, place_assembly
+from pr2_assembly.authoring.task_making import PlacementError, assembled_model, make_task, place_assembly
 from pr2_assembly.model import load_task
 from pr2_assembly.model.task import Obstacle
 from pr2_assembly.robot.gripper import offset_along_approach, torso_pose
@@ -122,3 +122,14 @@ def test_a_round_leg_is_offered_the_rest_it_has_at_its_goal():
 
     assert not standing(stable_rotations(leg))
     assert len(standing(stable_rotations(leg, up))) == 1
+
+
+def test_the_round_table_gets_a_task_with_its_leg_standing_as_at_its_goal(tmp_path):
+    """Before: the round table lay on its side, then its leg had "no free resting place"."""
+    task, design = make_task(furniture_bench_source("round_table"), tmp_path / "round_table")
+    assert design.base == "round_table_top" and not design.upside_down
+    leg = task.part("round_table_leg")
+    up_at_pick, up_at_goal = leg.initial[2, :3], leg.goal[2, :3]  # world up in the leg's frame
+    assert float(up_at_pick @ up_at_goal) > GOAL_REST_COS
+    top = task.part("round_table_top").goal
+    assert abs(top[:3, 2] @ [0.0, 0.0, 1.0]) > 0.99  # the disc lies flat
