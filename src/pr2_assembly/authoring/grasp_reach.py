@@ -195,6 +195,8 @@ class ReachModel:
         """The first check of :data:`CHECKS` the hold fails at ``part_pose`` (the same checks,
         the same IK and gripper as :meth:`holds`, which is true exactly when this works)."""
         torsos = self.torsos(part_pose) if torsos is None else torsos
+        if not torsos:
+            return Verdict(CHECK_IK, "no station to work from")
         failed = None
         for torso_inv in torsos:  # the torso whose IK gets furthest
             checks = [(self._ik_check(torso_inv, side, part_pose, g), side) for side, g in hold.grasps]
@@ -204,12 +206,13 @@ class ReachModel:
                 break
             if failed is None or Verdict(worst[0]).depth > Verdict(failed[0]).depth:
                 failed = worst
-        if torsos and failed is not None:
+        if failed is not None:
             return Verdict(failed[0], f"{failed[1]} arm")
         for side, grasp in hold.grasps:
-            hit = obstruction.first_hit(self.gripper_at(part_pose, grasp))
-            if hit:
-                return Verdict(CHECK_CLEARANCE, f"{side} gripper hits {hit}")
+            gripper = self.gripper_at(part_pose, grasp)
+            if obstruction.hits(gripper):  # the tree first; names only for an error's account
+                hit = obstruction.first_hit(gripper) if obstruction.owner else ""
+                return Verdict(CHECK_CLEARANCE, f"{side} gripper hits {hit or 'something'}")
         if hold.is_pair:
             (_, right), (_, left) = hold.grasps
             if Obstruction.of_objects(self.gripper_at(part_pose, right)).hits(
