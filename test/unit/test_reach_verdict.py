@@ -21,7 +21,14 @@ from pr2_assembly.authoring.grasp_reach import (
     ReachModel,
 )
 from pr2_assembly.authoring.task_layout import GOAL_REST_COS, Surface, stable_rotations
-from pr2_assembly.authoring.task_making import PlacementError, assembled_model, make_task, place_assembly
+from pr2_assembly.authoring.task_making import (
+    PlacementError,
+    assembled_goals,
+    assembled_model,
+    lay_out,
+    make_task,
+    place_assembly,
+)
 from pr2_assembly.model import load_task
 from pr2_assembly.model.task import Obstacle
 from pr2_assembly.robot.gripper import offset_along_approach, torso_pose
@@ -133,3 +140,18 @@ def test_the_round_table_gets_a_task_with_its_leg_standing_as_at_its_goal(tmp_pa
     assert float(up_at_pick @ up_at_goal) > GOAL_REST_COS
     top = task.part("round_table_top").goal
     assert abs(top[:3, 2] @ [0.0, 0.0, 1.0]) > 0.99  # the disc lies flat
+
+
+def test_no_free_resting_place_says_which_check_failed_at_the_picks(lamp):
+    """The lamp's bulb has holds at its goal, but the only surface to lay it on is 1.4 m ahead:
+    the error counts the failed checks at the first free places there."""
+    _scene, model, reach = lamp
+    far = Surface("far_table", 0.6, np.array([1.3, -0.2]), np.array([1.7, 0.2]))
+    near = Surface("work_table", 0.6, np.array([0.35, -0.65]), np.array([1.05, 0.65]))
+    goals = assembled_goals(model.sources, model.turn, near, (0.6, 0.0))
+    parts = {n: model.parts[n] for n in ("lamp_base", "lamp_bulb")}
+    with pytest.raises(PlacementError) as error:
+        lay_out(parts, "lamp_base", goals, far, [], reach, np.random.default_rng(0))
+    message = str(error.value)
+    assert message.startswith("part lamp_bulb: no free resting place on far_table")
+    assert "free places of its resting poses" in message and f"{CHECK_IK} " in message

@@ -16,7 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pr2_assembly.authoring.grasp_reach import CHECK_IK, CHECK_PRE_GRASP, CHECKS
+from pr2_assembly.authoring.grasp_reach import CHECK_IK, CHECK_PRE_GRASP, CHECKS, Obstruction
+from pr2_assembly.authoring.task_layout import candidate_positions
+
+PICKS_COUNTED = 40  # free resting places whose holds a layout error accounts for
 
 
 @dataclass
@@ -85,4 +88,32 @@ def summary_of(miss: Miss, reach, obstruction) -> str:
     return describe(named, holds, torso_line(reach, holds, verdicts, pose))
 
 
-__all__ = ["Miss", "best_miss", "describe", "hold_label", "summary_of", "torso_line"]
+def pick_account(options, layout, reach, names) -> str:
+    """Why the first :data:`PICKS_COUNTED` free places of the part's rests (``options`` of
+    :func:`.task_layout.pick_options`, front row first) take no hold: the failed checks counted,
+    and the best hold's failure (``names``: of ``layout.resting``, for what a gripper hits)."""
+    obstruction = Obstruction.of(layout.resting, names)
+    counts: Counter = Counter()
+    best, tried = None, 0
+    for xy in candidate_positions(layout.surface, np.random.default_rng(0)):
+        for pose, lo, hi, holds, _ in options:
+            if tried == PICKS_COUNTED or not layout.free(lo + xy, hi + xy):
+                continue
+            tried += 1
+            pick = pose.copy()
+            pick[:2, 3] += xy
+            for hold in holds:
+                verdict = reach.verdict(hold, pick, obstruction)
+                counts[verdict.check or "works at the pick but not along the carry"] += 1
+                if best is None or verdict.depth > best[0].depth:
+                    best = (verdict, hold)
+    if not tried:
+        return "no free place on the surface fits any of its resting poses"
+    failed = ", ".join(f"{check} {n}" for check, n in sorted(counts.items(), key=lambda c: -c[1]))
+    return (
+        f"at the first {tried} free places of its resting poses, {sum(counts.values())} grasp/arm "
+        f"choices: {failed} (best {hold_label(best[1])}: {best[0] or 'works at the pick'})"
+    )
+
+
+__all__ = ["Miss", "best_miss", "describe", "hold_label", "pick_account", "summary_of", "torso_line"]

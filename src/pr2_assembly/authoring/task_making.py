@@ -27,7 +27,7 @@ from pr2_assembly.authoring.grasp_holds import holds_at
 from pr2_assembly.authoring.grasp_reach import Obstruction, ReachModel, StationReach
 from pr2_assembly.authoring.order_check import check_order, order_task
 from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
-from pr2_assembly.authoring.reach_report import Miss, best_miss, summary_of
+from pr2_assembly.authoring.reach_report import Miss, best_miss, pick_account, summary_of
 from pr2_assembly.authoring.task_layout import (
     YAWS,
     Layout,
@@ -269,9 +269,11 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
             )
         placement = place_part(part, goals[name], options, layout, reach, rng)
         if placement is None:
+            names = [o.name for o in kept] + [base, *placed]  # as layout.resting lists them
             raise PlacementError(
                 f"part {name}: no free resting place on {surface.name} where an arm takes it and also "
-                f"reaches its goal (after {len(placed)} of {len(design_parts) - 1} parts were laid out)"
+                f"reaches its goal (after {len(placed)} of {len(design_parts) - 1} parts were laid out); "
+                + pick_account(options, layout, reach, names)
             )
         take(layout, part, placement.pose, placement.sweep)
         placed[name] = placement
