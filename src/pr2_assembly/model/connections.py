@@ -4,11 +4,20 @@
 A *connection* stands for what the PR2 does not do itself (turning a screw, tapping a dowel,
 locking a cam, waiting for glue): once a part is seated, it is rigidly fixed to the connected
 part. ``fasten: contact`` connects every part to the parts it touches at its goal.
+
+A ``screw`` may carry its thread (:class:`ThreadAxis`, as ``make_task`` measures it): ``axis``
+(unit direction), ``point`` (on the axis), both in the mesh frame of the first of ``parts``,
+``pitch_m`` (axial advance per turn, positive for a right-handed thread about ``axis``),
+``radius_m`` (outer radius) and ``length_m`` (axial extent of the thread, centred on ``point``).
+The planners then move the pair apart only along the axis, and the simulator makes no contacts
+between the two inside the thread while they are coaxial.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import numpy as np
 
 from pr2_assembly.model.errors import TaskFileError
 
@@ -18,12 +27,43 @@ DEFAULT_CONTACT_TOLERANCE_M = 1e-3
 MAX_CONTACT_TOLERANCE_M = 0.01  # larger "tolerances" would hide modelling errors
 
 
+THREAD_KEYS = ("axis", "point", "pitch_m", "radius_m", "length_m")
+
+
+@dataclass(frozen=True)
+class ThreadAxis:
+    """A screw's thread in the frame of the connection's first part (m; ``axis`` unit)."""
+
+    axis: tuple[float, float, float]
+    point: tuple[float, float, float]
+    pitch_m: float
+    radius_m: float
+    length_m: float
+
+    def in_world(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(point (3,), unit axis (3,)) in the world, the first part at ``pose`` (4, 4)."""
+        return pose[:3, :3] @ np.asarray(self.point) + pose[:3, 3], pose[:3, :3] @ np.asarray(self.axis)
+
+
 @dataclass(frozen=True)
 class Connection:
-    """A fastener between two parts (names), of one of :data:`CONNECTION_TYPES`."""
+    """A fastener between two parts (names), of one of :data:`CONNECTION_TYPES`; a screw may
+    carry its :class:`ThreadAxis`."""
 
     parts: tuple[str, str]
     type: str
+    thread: ThreadAxis | None = None
+
+    def as_data(self) -> dict:
+        """The ``connections`` entry of task.yaml."""
+        data = {"parts": list(self.parts), "type": self.type}
+        if self.thread is not None:
+            data.update({key: _plain(getattr(self.thread, key)) for key in THREAD_KEYS})
+        return data
+
+
+def _plain(value):
+    return [float(v) for v in value] if isinstance(value, tuple) else float(value)
 
 
 @dataclass(frozen=True)
@@ -40,6 +80,10 @@ class Contacts:
         pair = {a, b}
         listed = [depth for x, y, depth in self.overlaps if {x, y} == pair]
         return max([self.tolerance_m, *listed])
+
+    def threads(self) -> list[Connection]:
+        """The screw connections that carry a thread axis."""
+        return [c for c in self.connections if c.thread is not None]
 
     def overlap_pairs(self) -> set[frozenset]:
         """The pairs listed under ``overlaps`` (frozensets of two names)."""
@@ -96,9 +140,37 @@ def _overlap(item, index: int, part_names: set[str], file: str) -> tuple[str, st
 
 def _connection(item, index: int, part_names: set[str], file: str) -> Connection:
     where = f"connections[{index}]"
-    if not isinstance(item, dict) or set(item) != {"parts", "type"}:
+    if not isinstance(item, dict) or not {"parts", "type"} <= set(item) <= {"parts", "type", *THREAD_KEYS}:
         raise TaskFileError(file, where, f"expected {{parts: [a, b], type: ...}}, got {item!r}")
     if item["type"] not in CONNECTION_TYPES:
         problem = f"expected one of {CONNECTION_TYPES}, got {item['type']!r}"
         raise TaskFileError(file, f"{where}.type", problem)
-    return Connection(_pair(item["parts"], part_names, file, f"{where}.parts"), item["type"])
+    parts = _pair(item["parts"], part_names, file, f"{where}.parts")
+    thread = _thread(item, file, where) if set(item) & set(THREAD_KEYS) else None
+    return Connection(parts, item["type"], thread)
+
+
+def _thread(item: dict, file: str, where: str) -> ThreadAxis:
+    """The thread keys of a screw entry: all of them, axis a unit vector, sizes positive."""
+    if item["type"] != "screw" or not set(THREAD_KEYS) <= set(item):
+        problem = f"a thread needs type screw and all of {', '.join(THREAD_KEYS)}"
+        raise TaskFileError(file, where, problem)
+    axis, point = (_vector(item[k], file, f"{where}.{k}") for k in ("axis", "point"))
+    if not abs(np.linalg.norm(axis) - 1.0) < 1e-3:
+        raise TaskFileError(file, f"{where}.axis", f"expected a unit vector, got {list(axis)}")
+    sizes = {}
+    for key in ("pitch_m", "radius_m", "length_m"):
+        value = item[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 < abs(value) <= 1.0:
+            raise TaskFileError(file, f"{where}.{key}", f"expected a length in (0, 1] m, got {value!r}")
+        sizes[key] = float(value)
+    if sizes["radius_m"] < 0 or sizes["length_m"] < 0:
+        raise TaskFileError(file, where, "expected a positive radius_m and length_m")
+    return ThreadAxis(axis, point, **sizes)
+
+
+def _vector(value, file: str, where: str) -> tuple[float, float, float]:
+    ok = isinstance(value, list) and len(value) == 3
+    if not ok or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
+        raise TaskFileError(file, where, f"expected [x, y, z], got {value!r}")
+    return tuple(float(v) for v in value)
