@@ -17,15 +17,18 @@ import fcl
 import numpy as np
 
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
+from pr2_assembly.model.connections import ThreadAxis
 
 
 @dataclass(frozen=True)
 class PairContact:
-    """Two parts (names, sorted), their surface gap (m, 0 when they meet) and overlap depth (m)."""
+    """Two parts (names, sorted), their surface gap (m, 0 when they meet), overlap depth (m) and,
+    when they meet on a screw thread, its axis in the first part's frame (:mod:`.thread_fit`)."""
 
     parts: tuple[str, str]
     gap_m: float
     depth_m: float
+    thread: ThreadAxis | None = None
 
 
 def _bvh(mesh) -> fcl.BVHModel:

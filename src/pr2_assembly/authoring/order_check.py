@@ -27,13 +27,22 @@ class NoOrderError(AssemblyError):
 
 
 def order_task(
-    scene, parts: dict, goals: dict, initials: dict, kept, root: Path, tolerance: float, overlaps
+    scene,
+    parts: dict,
+    goals: dict,
+    initials: dict,
+    kept,
+    root: Path,
+    tolerance: float,
+    overlaps,
+    connections=(),
 ) -> Task:
     """A task of ``parts`` (name -> Part) at ``goals``, starting at ``initials`` (name -> 4x4; a
     part left out starts at its goal), with the scene's robot and the obstacles ``kept``;
-    ``fasten: contact`` and ``overlaps`` ``[a, b, depth]`` as make_task writes them."""
+    ``fasten: contact``, ``overlaps`` ``[a, b, depth]`` and ``connections`` (screws) as make_task
+    writes them."""
     posed = [replace(p, initial=initials.get(n, goals[n]), goal=goals[n]) for n, p in parts.items()]
-    contacts = Contacts(tolerance, tuple(tuple(o) for o in overlaps), (), "contact")
+    contacts = Contacts(tolerance, tuple(tuple(o) for o in overlaps), tuple(connections), "contact")
     return Task(
         Path(root).name,
         Path(root),

@@ -37,6 +37,7 @@ from pr2_assembly.authoring.task_layout import (
     rotation,
     take,
 )
+from pr2_assembly.authoring.thread_fit import screw_connections, with_threads
 from pr2_assembly.model import Part, Task, load_task, resolve_task_folder
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
 from pr2_assembly.model.ordering import quantised
@@ -318,7 +319,9 @@ class AssembledModel:
         goals = assembled_goals(
             self.sources, self.turn, self.surface, (self.surface.lower + self.surface.upper) / 2
         )
-        return order_task(self.scene, self.parts, goals, {}, self.kept, root, self.tolerance, self.overlaps)
+        screws = screw_connections(self.contacts)
+        m = self
+        return order_task(m.scene, m.parts, goals, {}, m.kept, root, m.tolerance, m.overlaps, screws)
 
 
 def assembled_model(sources, scene_task: Task, base, upside_down: str, tolerance: float) -> AssembledModel:
@@ -327,6 +330,7 @@ def assembled_model(sources, scene_task: Task, base, upside_down: str, tolerance
 
     surface, kept = work_surface(scene_task)
     contacts = pair_contacts({s.name: s.world_mesh(np.eye(4)) for s in sources}, tolerance)
+    contacts = with_threads(contacts, sources)
     base = choose_base(sources, contacts, base, tolerance)
     flip = choose_upside_down(sources, base, upside_down, tolerance)
     turn = rotation("x", np.pi) if flip else np.eye(4)

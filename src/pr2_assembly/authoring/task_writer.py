@@ -2,7 +2,8 @@
 
 The folder is a plain task folder: ``task.yaml`` (the scene's robot and workspace, the obstacles
 the parts do not stand on, ``contact_tolerance_m``, ``fasten: contact`` for the joints found in
-the assembled model, ``overlaps`` with their measured depths) and ``meshes/`` (each part's mesh
+the assembled model, ``overlaps`` with their measured depths, ``connections: screw`` for the
+threads found) and ``meshes/`` (each part's mesh
 as it came, moved into its part frame; the scene's obstacle meshes).
 """
 
@@ -16,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from pr2_assembly.authoring.thread_fit import screw_connections
 from pr2_assembly.model.geometry import xyzrpy_from_pose
 from pr2_assembly.model.ordering import clean
 
@@ -102,6 +104,9 @@ def task_data(design) -> dict:
     overlaps = overlap_entries(design.contacts, design.tolerance_m)
     if overlaps:
         data["overlaps"] = overlaps
+    screws = screw_connections(design.contacts)
+    if screws:
+        data["connections"] = [c.as_data() for c in screws]
     data["obstacles"] = [
         {"name": o.name, "mesh": f"meshes/obstacle_{o.name}.stl", "pose": pose_list(o.pose)}
         for o in design.kept
@@ -149,4 +154,7 @@ def summary(design) -> str:
     lines.append(f"  fasten: contact; {len(joints)} joints: " + ", ".join("-".join(c.parts) for c in joints))
     for a, b, depth in overlap_entries(design.contacts, design.tolerance_m):
         lines.append(f"  overlap {a}-{b}: {depth * 1000:.1f} mm (listed under overlaps)")
+    for screw in screw_connections(design.contacts):
+        pitch, radius = screw.thread.pitch_m * 1000, screw.thread.radius_m * 1000
+        lines.append(f"  screw {'-'.join(screw.parts)}: pitch {pitch:.2f} mm, radius {radius:.1f} mm")
     return "\n".join(lines)

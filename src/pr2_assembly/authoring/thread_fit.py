@@ -23,11 +23,14 @@ rule is geometric and knows nothing of the model:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
+
+from pr2_assembly.model.connections import Connection, ThreadAxis
+from pr2_assembly.model.geometry import invert
 
 REGION_M = 1e-3  # a face within this of the other part takes part in the joint
 SLANT_RANGE = (0.15, 0.97)  # |n . a| of faces that measure the pitch (flanks)
@@ -177,3 +180,34 @@ def _turns(points: np.ndarray, point: np.ndarray, direction: np.ndarray) -> floa
     angles = np.sort(np.arctan2((points - point) @ v, (points - point) @ u))
     gaps = np.diff(np.concatenate([angles, angles[:1] + 2 * np.pi]))
     return float(1.0 - gaps.max() / (2 * np.pi))
+
+
+def with_threads(contacts: list, sources) -> list:
+    """``contacts`` (:class:`.assembled_contacts.PairContact`) with the thread of every meeting
+    pair that meets on one, in the first part's frame (``sources``: the assembled parts)."""
+    by_name = {s.name: s for s in sources}
+    out = []
+    for contact in contacts:
+        a, b = (by_name[n] for n in contact.parts)
+        found = find_thread(a.world_mesh(np.eye(4)), b.world_mesh(np.eye(4))) if contact.gap_m == 0 else None
+        out.append(contact if found is None else replace(contact, thread=thread_axis(found, a.assembled)))
+    return out
+
+
+def screw_connections(contacts) -> tuple[Connection, ...]:
+    """The ``screw`` connections of the contacts that meet on a thread."""
+    return tuple(Connection(c.parts, "screw", c.thread) for c in contacts if c.thread is not None)
+
+
+def thread_axis(thread: Thread, frame: np.ndarray) -> ThreadAxis:
+    """``thread`` (assembled frame) as a :class:`ThreadAxis` in the part frame ``frame`` (4, 4)."""
+    to_part = invert(frame)
+    point = to_part[:3, :3] @ thread.point + to_part[:3, 3]
+    axis = to_part[:3, :3] @ thread.direction
+    return ThreadAxis(
+        tuple(np.round(axis, 6).tolist()),
+        tuple(np.round(point, 6).tolist()),
+        round(thread.lead_m, 6),
+        round(thread.radii_m[1], 6),
+        round(thread.length_m, 6),
+    )

@@ -3,6 +3,9 @@ with ``fasten: contact``, every part it touches at its goal (within the contact 
 
 One definition for the task planner (a fastened neighbour carries the part) and the simulator
 (an ODE fixed joint once the part is seated).
+
+A screw with a thread axis also says how its two parts come apart: only along the axis
+(:func:`screw_axes`), the way a threaded leg turns out of its hole.
 """
 
 from __future__ import annotations
@@ -45,3 +48,14 @@ def touching_at_goal(task) -> list[tuple[str, str]]:
             if min_distance(bodies[a], bodies[b]) <= tolerance + 1e-9:
                 pairs.append((a, b))
     return pairs
+
+
+def screw_axes(task) -> dict[str, dict[str, np.ndarray]]:
+    """``{part: {partner: (3,) world unit axis at the goals}}`` of the threaded screws (symmetric)."""
+    goals = {p.name: p.goal for p in task.parts}
+    axes: dict[str, dict[str, np.ndarray]] = {p.name: {} for p in task.parts}
+    for connection in task.contacts.threads():
+        a, b = connection.parts
+        _, axis = connection.thread.in_world(goals[a])
+        axes[a][b] = axes[b][a] = axis / np.linalg.norm(axis)
+    return axes

@@ -11,6 +11,11 @@ The task's contact rules hold in the simulator as in the planners:
 - a pair listed under ``overlaps`` (a connector drawn solid through its partner) makes no
   contacts once seated, i.e. within its overlap depth (plus the seat tolerance) of its relative
   goal pose, so the final insertion and the seated parts are not pushed apart;
+- a screw with a thread axis makes no contacts between its two parts inside the thread (the
+  cylinder of the thread's radius and length, plus :data:`THREAD_MARGIN_M`) while the two are
+  coaxial (axes within :data:`COAXIAL_M` and :data:`COAXIAL_RAD`): the meshes' threads would
+  catch a part that is inserted straight, as the planners insert it, and the PR2 does not turn
+  it; contacts elsewhere (a shoulder on the top face) still hold;
 - a fastened pair (:mod:`sim_fasten`) makes no contacts at all.
 
 Units: m, rad; poses are 4x4 world arrays.
@@ -27,6 +32,9 @@ from pr2_assembly.model.fastening import touching_at_goal
 from pr2_assembly.model.geometry import invert, pose_error
 from pr2_assembly.simulation.sim_fasten import SEAT_ORIENTATION_RAD, SEAT_POSITION_M
 
+THREAD_MARGIN_M = 2e-3  # around the thread's cylinder: its crests' contacts are dropped too
+COAXIAL_M = 3e-3
+COAXIAL_RAD = 0.05
 COLLIDE_CALLBACK = "ode.collide_callback"
 """How PyODE names its collide callback to ``sys.unraisablehook``."""
 
@@ -41,6 +49,34 @@ class ContactRules:
         self.overlaps = {}  # pair -> (a, b, relative goal pose of b in a (4, 4), depth m)
         for a, b, depth in task.contacts.overlaps:
             self.overlaps[frozenset((a, b))] = (a, b, invert(goals[a]) @ goals[b], float(depth))
+        self.threads = {}  # pair -> (a, b, thread in a's frame, axis point and direction in b's frame)
+        for screw in task.contacts.threads():
+            a, b = screw.parts
+            in_b = invert(goals[b]) @ goals[a]
+            point, axis = screw.thread.in_world(in_b)
+            self.threads[frozenset((a, b))] = (a, b, screw.thread, point, axis)
+
+    def in_thread(self, sim, pair: frozenset, contacts: list) -> list:
+        """``contacts`` of a threaded pair without those inside its thread while it is coaxial."""
+        a, b, thread, point_in_b, axis_in_b = self.threads[pair]
+        pose_a, pose_b = sim.parts[a].pose(), sim.parts[b].pose()
+        point, axis = thread.in_world(pose_a)
+        other_point = pose_b[:3, :3] @ point_in_b + pose_b[:3, 3]
+        other_axis = pose_b[:3, :3] @ axis_in_b
+        offset = other_point - point
+        if np.linalg.norm(offset - (offset @ axis) * axis) > COAXIAL_M or not (
+            float(axis @ other_axis) >= np.cos(COAXIAL_RAD)
+        ):
+            return contacts
+        kept = []
+        for contact in contacts:
+            rel = np.asarray(contact.getContactGeomParams()[0]) - point
+            along = float(rel @ axis)
+            radial = np.linalg.norm(rel - along * axis)
+            inside = radial <= thread.radius_m + THREAD_MARGIN_M
+            if not (inside and abs(along) <= thread.length_m / 2 + THREAD_MARGIN_M):
+                kept.append(contact)
+        return kept
 
     def seated_overlap(self, sim, pair: frozenset) -> bool:
         """True for a listed overlap whose parts are within its depth of their relative goal."""
@@ -73,7 +109,10 @@ def near(sim, g1, g2) -> None:
     s = sim.settings
     fitted = getattr(g1, "fitted", False) or getattr(g2, "fitted", False)
     margin = rules.margins.get(pair, 0.0) if fitted else 0.0
-    contacts = _within_margin(held_play(sim, g1, g2, ode.collide(g1, g2))[: s.max_contacts], margin)
+    found = ode.collide(g1, g2)
+    if pair in rules.threads:
+        found = rules.in_thread(sim, pair, found)
+    contacts = _within_margin(held_play(sim, g1, g2, found)[: s.max_contacts], margin)
     if contacts and not (awake1 and awake2) and b1 is not None and b2 is not None:
         b1, b2 = _touch_sleeper(sim, g1, b1, awake1, g2, b2)
     for contact in contacts:

@@ -1,12 +1,15 @@
 """Assembly by disassembly: the blocking graph of straight removals and a removal-order search.
 
 From the goal assembly, a part may leave when a straight translation along one of its candidate
-directions (+-x, +-y, +-z and its principal axes) is collision-free until its AABB clears the
-assembly's AABB, and every part left in place stays supported (:mod:`pr2_assembly.task_planning.support`).
+directions (+-x, +-y, +-z, its principal axes and its thread axes) is collision-free until its
+AABB clears the assembly's AABB, and every part left in place stays supported
+(:mod:`pr2_assembly.task_planning.support`).
 Straight sweeps only depend on which parts are still present, so each (part, direction) is swept
 once against the whole goal assembly and remembered as the set of parts it hits (the blocking
 graph); a removal is then free when none of those parts is present. Reversing the removals
-gives the build order; each insertion runs opposite to its removal.
+gives the build order; each insertion runs opposite to its removal. A part screwed to a partner
+by a thread (``connections: screw`` with an axis) leaves it only along that axis: every other
+direction counts the partner as a blocker, whatever the sweep measured.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
-from pr2_assembly.model.fastening import fastened_partners
+from pr2_assembly.model.fastening import fastened_partners, screw_axes
 from pr2_assembly.model.solids import solid_pieces
 from pr2_assembly.task_planning.support import Boxes, body_boxes, support_info, sweep_hits, unsupported_reason
 
@@ -25,6 +28,7 @@ from pr2_assembly.task_planning.support import Boxes, body_boxes, support_info, 
 WORLD_DIRECTIONS = np.array([[0, 0, 1], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [1, 0, 0], [0, 0, -1]], float)
 CLEAR_MARGIN_M = 0.01
 MAX_SWEEP_M = 0.6
+AXIS_ALIGN = 0.999  # |cos| of a direction along a thread axis (2.6 deg)
 
 
 class PlanTimeoutError(Exception):
@@ -37,10 +41,11 @@ def check_deadline(deadline: float) -> None:
         raise PlanTimeoutError
 
 
-def candidate_directions(mesh, goal: np.ndarray) -> np.ndarray:
-    """(k, 3) unit removal directions: world axes, then the mesh's principal axes at ``goal``."""
+def candidate_directions(mesh, goal: np.ndarray, extra=()) -> np.ndarray:
+    """(k, 3) unit removal directions: world axes, then the mesh's principal axes at ``goal``,
+    then the ``extra`` axes (both ways), each once."""
     dirs = list(WORLD_DIRECTIONS)
-    for axis in np.asarray(mesh.principal_inertia_vectors) @ goal[:3, :3].T:
+    for axis in [*(np.asarray(mesh.principal_inertia_vectors) @ goal[:3, :3].T), *extra]:
         for vec in (axis, -axis):
             vec = vec / np.linalg.norm(vec)
             if max(abs(float(vec @ d)) for d in dirs) < 0.999:
@@ -89,6 +94,7 @@ class AssemblyModel:
     block_parts: dict = field(default_factory=dict)
     block_obstacles: dict = field(default_factory=dict)
     fastened: dict = field(default_factory=dict)  # part -> parts it is fastened to once seated
+    threads: dict = field(default_factory=dict)  # part -> {partner: world thread axis (3,)}
     _cache: dict = field(default_factory=dict)
     _surfaces: dict | None = None  # body name -> (mesh, pose at the goal): the exact triangles
 
@@ -104,6 +110,7 @@ class AssemblyModel:
         self.goal = {p.name: self.boxes(p.name, p.goal) for p in task.parts}
         self.goal_all = Boxes.concat([*self.goal.values(), self.obstacles])
         self.bounds = Boxes.concat(self.goal.values()).bounds()
+        self.threads = screw_axes(task)
         for part in task.parts:
             check_deadline(deadline)
             self._sweep_goal(part)
@@ -129,7 +136,8 @@ class AssemblyModel:
     def _sweep_goal(self, part) -> None:
         moving = self.goal[part.name]
         self.support[part.name] = support_info(moving, self.com_xy(part.name, part.goal), self.goal_all)
-        dirs = candidate_directions(part.mesh, part.goal)
+        threads = self.threads[part.name]
+        dirs = candidate_directions(part.mesh, part.goal, list(threads.values()))
         lo, hi = moving.bounds()
         parts, obstacles = [], []
         contacts = self.task.contacts
@@ -146,6 +154,7 @@ class AssemblyModel:
                 allowed=allowed,
                 surfaces=self._surface_check(part, direction, allowed),
             )
+            hits |= {other for other, axis in threads.items() if abs(float(axis @ direction)) < AXIS_ALIGN}
             parts.append(frozenset(hits - self.obstacle_names))
             obstacles.append(frozenset(hits & self.obstacle_names))
         self.directions[part.name] = dirs
