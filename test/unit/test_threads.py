@@ -20,8 +20,8 @@ from pr2_assembly.model import load_task
 from pr2_assembly.model.connections import read_contacts
 from pr2_assembly.model.errors import TaskFileError
 from pr2_assembly.object_planning.object_planner import plan as plan_paths
-from pr2_assembly.simulation import sim_contacts
-from pr2_assembly.simulation.sim_contacts import ContactRules
+from pr2_assembly.simulation.sim_robot import set_body_pose
+from pr2_assembly.simulation.simulation import Simulation
 from pr2_assembly.task_planning.disassembly import AssemblyModel
 from pr2_assembly.task_planning.task_planner import plan as plan_task
 
@@ -153,44 +153,6 @@ def test_a_nut_leaves_its_thread_only_along_the_axis(tmp_path):
     assert any(abs(d @ axis) < 0.999 for d in loose)  # without the thread, a slanted way out
 
 
-def _shifted(dx: float, dz: float) -> np.ndarray:
-    pose = np.eye(4)
-    pose[:3, 3] = (dx, 0.0, dz)
-    return pose
-
-
-class _Contact:
-    def __init__(self, position):
-        self.position = tuple(position)
-
-    def getContactGeomParams(self):  # noqa: N802 (PyODE's name)
-        return self.position, (0.0, 0.0, 1.0), 1e-3, None, None
-
-
-def _rules(leg_pose, monkeypatch):
-    """The simulator's contact rules of a top (at the origin) screwed to a leg 1 cm above it."""
-    top_goal, leg_goal = np.eye(4), _shifted(0.0, 0.01)
-    entry = {"parts": ["top", "leg"], "type": "screw", **THREAD}
-    task = SimpleNamespace(
-        parts=[SimpleNamespace(name="top", goal=top_goal), SimpleNamespace(name="leg", goal=leg_goal)],
-        contact_tolerance_m=1e-3,
-        contacts=read_contacts({"connections": [entry]}, {"leg", "top"}, "task.yaml"),
-    )
-    monkeypatch.setattr(sim_contacts, "touching_at_goal", lambda _task: [])
-    poses = {"top": top_goal, "leg": leg_pose}
-    sim = SimpleNamespace(parts={n: SimpleNamespace(pose=lambda n=n: poses[n]) for n in poses})
-    return ContactRules(task), sim
-
-
-@pytest.mark.parametrize("leg_pose, coaxial", [(_shifted(0.0, -0.005), True), (_shifted(0.01, 0.01), False)])
-def test_the_simulator_drops_contacts_inside_a_coaxial_thread_only(leg_pose, coaxial, monkeypatch):
-    rules, sim = _rules(leg_pose, monkeypatch)
-    inside, shoulder = _Contact((0.011, 0.0, -0.012)), _Contact((0.02, 0.0, 0.001))
-    kept = rules.in_thread(sim, frozenset(("top", "leg")), [inside, shoulder])
-    assert (inside not in kept) == coaxial
-    assert shoulder in kept  # outside the thread's cylinder: a shoulder on the top still holds
-
-
 def _written_table(square_table, tmp_path):
     """The top and one leg, written by make_task's writer with the leg lying beside the top."""
     sources = [square_table[TOP], square_table["square_table_leg1"]]
@@ -233,3 +195,37 @@ def test_the_written_task_screws_the_leg_in_along_its_axis(square_table, tmp_pat
     # the final approach runs along the thread's axis (the world axis it fits to 0.2 deg)
     assert np.all(off_axis <= 0.005 * np.linalg.norm(travel, axis=1) + 1e-9)
     assert all(np.allclose(p[:3, :3], goal[:3, :3], atol=1e-6) for p in inserting)
+
+
+def _drop_leg(task, offset) -> Simulation:
+    """A simulation of ``task`` with its leg let go at its goal moved by ``offset`` (3,) (m)."""
+    sim = Simulation(task)
+    leg = sim.parts["square_table_leg1"]
+    start = task.part("square_table_leg1").goal.copy()
+    start[:3, 3] += offset
+    body = start.copy()
+    body[:3, 3] += start[:3, :3] @ leg.com
+    set_body_pose(leg.body, body)
+    leg.wake()
+    return sim
+
+
+@needs_files
+def test_the_simulator_lets_a_leg_drop_into_its_thread(square_table, tmp_path):
+    task = _written_table(square_table, tmp_path)
+    pair = frozenset(("square_table_leg1", TOP))
+    sim = _drop_leg(task, (0.01, 0.0, 0.01))  # beside the hole: the thread's rule is off
+    assert sim.contact_rules.coaxial_thread(sim, pair) is None
+    sim = _drop_leg(task, (0.0, 0.0, 0.01))  # 1 cm up the axis, its thread in the hole's
+    assert sim.contact_rules.coaxial_thread(sim, pair) is not None
+    sim.step(1000)  # 1 s
+    error = sim.part_poses()["square_table_leg1"][:3, 3] - task.part("square_table_leg1").goal[:3, 3]
+    assert np.linalg.norm(error) < 1e-3  # slid down the axis onto its shoulder: seated
+    data = yaml.safe_load((tmp_path / "table" / "task.yaml").read_text())
+    del data["connections"]  # the same task without the thread: its pieces fight the hole's
+    (tmp_path / "table" / "task.yaml").write_text(yaml.safe_dump(data))
+    plain = load_task(tmp_path / "table")
+    sim = _drop_leg(plain, (0.0, 0.0, 0.01))
+    sim.step(100)
+    error = sim.part_poses()["square_table_leg1"][:3, 3] - plain.part("square_table_leg1").goal[:3, 3]
+    assert np.linalg.norm(error) > 3e-3

@@ -11,11 +11,13 @@ The task's contact rules hold in the simulator as in the planners:
 - a pair listed under ``overlaps`` (a connector drawn solid through its partner) makes no
   contacts once seated, i.e. within its overlap depth (plus the seat tolerance) of its relative
   goal pose, so the final insertion and the seated parts are not pushed apart;
-- a screw with a thread axis makes no contacts between its two parts inside the thread (the
-  cylinder of the thread's radius and length, plus :data:`THREAD_MARGIN_M`) while the two are
-  coaxial (axes within :data:`COAXIAL_M` and :data:`COAXIAL_RAD`): the meshes' threads would
-  catch a part that is inserted straight, as the planners insert it, and the PR2 does not turn
-  it; contacts elsewhere (a shoulder on the top face) still hold;
+- a screw with a thread axis makes no contacts between its two parts inside the thread while
+  the two are coaxial (axes within :data:`COAXIAL_M` and :data:`COAXIAL_RAD`): none for a piece
+  centred in the thread's cylinder (its radius and length, plus :data:`THREAD_MARGIN_M`: the
+  convex pieces of a thread and of its hole overlap by up to a centimetre at the goal), none
+  whose point lies in that cylinder. The threads would catch a part inserted straight, as the
+  planners insert it, and the PR2 does not turn it; contacts elsewhere (a shoulder on the top
+  face) still hold;
 - a fastened pair (:mod:`sim_fasten`) makes no contacts at all.
 
 Units: m, rad; poses are 4x4 world arrays.
@@ -56,34 +58,49 @@ class ContactRules:
             point, axis = screw.thread.in_world(in_b)
             self.threads[frozenset((a, b))] = (a, b, screw.thread, point, axis)
 
-    def in_thread(self, sim, pair: frozenset, contacts: list) -> list:
-        """``contacts`` of a threaded pair without those inside its thread while it is coaxial."""
-        a, b, thread, point_in_b, axis_in_b = self.threads[pair]
-        pose_a, pose_b = sim.parts[a].pose(), sim.parts[b].pose()
-        point, axis = thread.in_world(pose_a)
-        other_point = pose_b[:3, :3] @ point_in_b + pose_b[:3, 3]
-        other_axis = pose_b[:3, :3] @ axis_in_b
-        offset = other_point - point
-        if np.linalg.norm(offset - (offset @ axis) * axis) > COAXIAL_M or not (
-            float(axis @ other_axis) >= np.cos(COAXIAL_RAD)
-        ):
-            return contacts
-        kept = []
-        for contact in contacts:
-            rel = np.asarray(contact.getContactGeomParams()[0]) - point
-            along = float(rel @ axis)
-            radial = np.linalg.norm(rel - along * axis)
-            inside = radial <= thread.radius_m + THREAD_MARGIN_M
-            if not (inside and abs(along) <= thread.length_m / 2 + THREAD_MARGIN_M):
-                kept.append(contact)
-        return kept
-
     def seated_overlap(self, sim, pair: frozenset) -> bool:
         """True for a listed overlap whose parts are within its depth of their relative goal."""
         a, b, relative, depth = self.overlaps[pair]
         now = invert(sim.parts[a].pose()) @ sim.parts[b].pose()
         dpos, drot = pose_error(now, relative)
         return dpos <= depth + SEAT_POSITION_M and drot <= SEAT_ORIENTATION_RAD
+
+    def coaxial_thread(self, sim, pair: frozenset):
+        """(point (3,), axis (3,), thread) in the world of a threaded pair whose two parts are
+        coaxial now, else None."""
+        a, b, thread, point_in_b, axis_in_b = self.threads[pair]
+        pose_a, pose_b = sim.parts[a].pose(), sim.parts[b].pose()
+        point, axis = thread.in_world(pose_a)
+        offset = pose_b[:3, :3] @ point_in_b + pose_b[:3, 3] - point
+        if np.linalg.norm(offset - (offset @ axis) * axis) > COAXIAL_M:
+            return None
+        if float(axis @ (pose_b[:3, :3] @ axis_in_b)) < np.cos(COAXIAL_RAD):
+            return None
+        return point, axis, thread
+
+    def in_thread(self, sim, pair: frozenset, g1, g2, contacts: list) -> list:
+        """``contacts`` of a threaded pair, while coaxial, without those of a piece centred in the
+        thread (the convex pieces of a thread and of its hole: they overlap by millimetres at the
+        goal) and without those inside the thread's cylinder."""
+        found = self.coaxial_thread(sim, pair)
+        if found is None:
+            return contacts
+        point, axis, thread = found
+        if any(_in_cylinder(np.asarray(g.getPosition()), point, axis, thread) for g in (g1, g2)):
+            return []
+        return [
+            c
+            for c in contacts
+            if not _in_cylinder(np.asarray(c.getContactGeomParams()[0]), point, axis, thread)
+        ]
+
+
+def _in_cylinder(position: np.ndarray, point: np.ndarray, axis: np.ndarray, thread) -> bool:
+    """Is ``position`` (3,) inside the thread's cylinder, grown by :data:`THREAD_MARGIN_M`?"""
+    rel = position - point
+    along = float(rel @ axis)
+    radial = float(np.linalg.norm(rel - along * axis))
+    return radial <= thread.radius_m + THREAD_MARGIN_M and abs(along) <= thread.length_m / 2 + THREAD_MARGIN_M
 
 
 def near(sim, g1, g2) -> None:
@@ -111,7 +128,7 @@ def near(sim, g1, g2) -> None:
     margin = rules.margins.get(pair, 0.0) if fitted else 0.0
     found = ode.collide(g1, g2)
     if pair in rules.threads:
-        found = rules.in_thread(sim, pair, found)
+        found = rules.in_thread(sim, pair, g1, g2, found)
     contacts = _within_margin(held_play(sim, g1, g2, found)[: s.max_contacts], margin)
     if contacts and not (awake1 and awake2) and b1 is not None and b2 is not None:
         b1, b2 = _touch_sleeper(sim, g1, b1, awake1, g2, b2)
