@@ -229,3 +229,48 @@ def test_the_simulator_lets_a_leg_drop_into_its_thread(square_table, tmp_path):
     sim.step(100)
     error = sim.part_poses()["square_table_leg1"][:3, 3] - plain.part("square_table_leg1").goal[:3, 3]
     assert np.linalg.norm(error) > 3e-3
+
+
+@needs_files
+def test_with_turn_threads_the_last_centimetre_turns_at_the_pitch(square_table, tmp_path):
+    task = _written_table(square_table, tmp_path)
+    (screw,) = task.contacts.threads()
+    _, axis = screw.thread.in_world(task.part(screw.parts[0]).goal)
+    steps = plan_task(task, time_budget_s=20.0).steps
+    paths = plan_paths(task, steps, time_budget_s=20.0, seed=0, carry=False, turn_threads=True)
+    assert paths.success, paths.message
+    (path,) = [p for p in paths.paths if p.part == "square_table_leg1"]
+    goal = task.part("square_table_leg1").goal
+    inserting = path.poses[[k for k, phase in enumerate(path.phases) if phase == "insert"]]
+    assert np.allclose(inserting[-1], goal, atol=1e-9)
+    back = np.abs((inserting[:, :3, 3] - goal[:3, 3]) @ axis)
+    last_cm = inserting[back <= 0.01 + 1e-9]
+    turned = _unwrapped_turn(last_cm[::-1], goal, axis)  # from the goal back out
+    expected = 2 * np.pi * 0.01 / abs(screw.thread.pitch_m)  # ~1.07 turns for 9.4 mm a turn
+    assert abs(turned[-1]) == pytest.approx(expected, rel=1e-3)
+    advance = (last_cm[0][:3, 3] - last_cm[-1][:3, 3]) @ axis
+    assert abs(advance) == pytest.approx(0.01, abs=1e-6)
+    steps_rad = np.abs(np.diff(turned))
+    assert np.all(steps_rad <= np.radians(15.0) + 1e-9) and np.all(np.diff(np.sign(np.diff(turned))) == 0)
+    plain = plan_paths(task, steps, time_budget_s=20.0, seed=0, carry=False).paths[-1]
+    assert all(np.allclose(p[:3, :3], goal[:3, :3]) for p in plain.poses[-3:])  # off by default
+
+
+def _unwrapped_turn(poses, goal, axis) -> np.ndarray:
+    """Turn (rad) of each pose about ``axis`` relative to ``goal``, unwrapped along the path."""
+    angles = []
+    for pose in poses:
+        relative = pose[:3, :3] @ goal[:3, :3].T
+        sine = (
+            0.5
+            * np.array(
+                [
+                    relative[2, 1] - relative[1, 2],
+                    relative[0, 2] - relative[2, 0],
+                    relative[1, 0] - relative[0, 1],
+                ]
+            )
+            @ axis
+        )
+        angles.append(np.arctan2(sine, (np.trace(relative) - 1) / 2))
+    return np.unwrap(angles)

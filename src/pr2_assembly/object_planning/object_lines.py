@@ -36,6 +36,7 @@ from pr2_assembly.object_planning.scale import (  # noqa: F401 (the PR2's values
     RECHECK_STEP_M,
     WAYPOINT_STEP_M,
 )
+from pr2_assembly.object_planning.screw_turn import ScrewTurn
 from pr2_assembly.object_planning.triangle_probe import TriangleProbe
 
 VERTICAL_COS = 0.7  # an approach with |z| above this is vertical: it sets the part down itself
@@ -60,6 +61,7 @@ class Lines:
     hover: np.ndarray
     target: np.ndarray
     waypoint_step: float = WAYPOINT_STEP_M
+    screw: ScrewTurn | None = None  # turn the straight insert's end at the thread's pitch
 
     @property
     def fixed(self) -> tuple[np.ndarray, ...]:
@@ -72,6 +74,8 @@ class Lines:
     def insert(self) -> list[np.ndarray]:
         """Dense poses of the insert move (and the set-down from the hover pose, if any)."""
         line = self._dense([self.pre_insert, self.hover])
+        if self.screw is not None and self.hover is self.target:
+            return self.screw.insert(line)
         return line + self._dense([self.hover, self.target])[1:]
 
     def _dense(self, poses) -> list[np.ndarray]:

@@ -52,6 +52,7 @@ from pr2_assembly.object_planning.scale import (
     ROOM_M,
     Lengths,
 )
+from pr2_assembly.object_planning.screw_turn import screw_turn_for
 from pr2_assembly.object_planning.se3_planning import PLANNERS, check_planner
 
 _LOG = logging.getLogger(__name__)
@@ -136,11 +137,24 @@ def _plan_part(
     _check_inside(task, {"start": step.start, "target": step.target})
     _check_endpoints(probes, step)
     lines = plan_lines(probes, step.start, step.target, step.depart, step.approach, free=task.free_flying)
+    lines = _screwed(probes, step, lines, settings.pop("screw_turn", None))
     _check_inside(task, {"lift-off pose": lines.lift_off, "pre-insertion pose": lines.pre_insert})
     search_s = settings.pop("search_s", settings["time_budget_s"])
     if settings.pop("carry") and not task.free_flying:
         return carried_path(task, step, probes, lines, settings, stats, search_s)
     return free_path(task, step, probes, lines, settings, stats)
+
+
+def _screwed(probes: StepProbes, step: Step, lines, screw):
+    """``lines`` turning at the thread's pitch when every turned insert pose is free (contact
+    rules, as a straight insert is checked), else straight (logged)."""
+    if screw is None:
+        return lines
+    turned = replace(lines, screw=screw)
+    if all(probes.contact.free(pose) for pose in turned.insert()):
+        return turned
+    _LOG.warning("%s: the screw turn collides; inserting straight along the axis", step.part)
+    return lines
 
 
 def _part_path(step: Step, poses: list, phases: list, planner: str, elapsed: float) -> PartPath:
@@ -226,6 +240,8 @@ def _plan_step(
 ) -> tuple[PartPath | ObjectPlan, StepStats]:
     began, stats = time.perf_counter(), StepStats()
     deadline = began + settings["time_budget_s"]
+    if settings.pop("turn_threads", False):
+        settings = {**settings, "screw_turn": screw_turn_for(task, step.part, world_poses)}
     try:
         poses, phases, probes, margin = _plan_margins(task, step, world_poses, settings, scene, stats)
     except StepError as failure:
@@ -350,6 +366,7 @@ def plan(
     seed: int = 0,
     clearance_m: float | None = None,
     carry: bool = True,
+    turn_threads: bool = False,
 ) -> ObjectPlan:
     """Plan the path of every step in order; each moved part stays at its target afterwards.
 
@@ -373,6 +390,10 @@ def plan(
         approach and retreat), else it is repaired or replanned. A step without such a path in
         its share of the budget falls back to the plain path (``stats["parts"][k]["carrier"]``
         is empty then). False, or a free-flying task: the plain object planner (no robot).
+    turn_threads : bool
+        A part screwed by a thread into a partner at its goal turns about the thread's axis at
+        its pitch over the insert's last centimetre (:mod:`.screw_turn`). Off by default: the
+        arm planner has not been tried on such turns.
 
     Returns
     -------
@@ -401,6 +422,7 @@ def plan(
             "seed": seed * 1009 + k,
             "clearance_m": clearance_m,
             "carry": carry,
+            "turn_threads": turn_threads,
             "search_s": SEARCH_SHARE * left / (len(steps) - k),  # leaves the later steps their time
         }
         result, stats = _plan_step(task, step, world_poses, settings, scene)
