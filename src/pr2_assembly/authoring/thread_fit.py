@@ -39,6 +39,7 @@ MIN_TURN = 0.9  # angular coverage (turns) of the agreeing flanks
 MIN_HELICAL_SHARE = 0.05  # of the region's area (shoulders and flats are the rest)
 MIN_LEAD_M = 2e-4  # finer than this is a chamfer's numerical noise, not a thread
 MAX_LEAD_RADII = 4.0  # a lead above 4 radii is a twisted prism, not a thread
+MIN_FLANK_FACES = 20
 MAX_REGION_FACES = 20000  # subsample (seeded) above this, for speed
 REFITS = 8  # the axis settles to 0.1 deg within these on FurnitureBench's threads
 SAMPLE_SPACING = REGION_M / 4  # of the other part's surface points (m)
@@ -144,7 +145,7 @@ def _helix(points, normals, areas, used):
     h_face[flank] = -np.einsum("ij,ij->i", normals[flank], arm) / slant[flank]
     h = _weighted_median(h_face[flank], areas[flank])
     agree = flank & (np.abs(h_face - h) <= PITCH_AGREE * abs(h))
-    if not agree.any():
+    if agree.sum() < MIN_FLANK_FACES:  # too few to fit the next axis to
         return None
     return direction, point, h, agree
 
