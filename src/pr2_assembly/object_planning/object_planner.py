@@ -52,7 +52,7 @@ from pr2_assembly.object_planning.scale import (
     ROOM_M,
     Lengths,
 )
-from pr2_assembly.object_planning.screw_turn import screw_turn_for
+from pr2_assembly.object_planning.screw_turn import screw_turn_for, screwed_lines
 from pr2_assembly.object_planning.se3_planning import PLANNERS, check_planner
 
 _LOG = logging.getLogger(__name__)
@@ -137,24 +137,12 @@ def _plan_part(
     _check_inside(task, {"start": step.start, "target": step.target})
     _check_endpoints(probes, step)
     lines = plan_lines(probes, step.start, step.target, step.depart, step.approach, free=task.free_flying)
-    lines = _screwed(probes, step, lines, settings.pop("screw_turn", None))
+    lines = screwed_lines(probes, step.part, lines, settings.pop("screw_turn", None))
     _check_inside(task, {"lift-off pose": lines.lift_off, "pre-insertion pose": lines.pre_insert})
     search_s = settings.pop("search_s", settings["time_budget_s"])
     if settings.pop("carry") and not task.free_flying:
         return carried_path(task, step, probes, lines, settings, stats, search_s)
     return free_path(task, step, probes, lines, settings, stats)
-
-
-def _screwed(probes: StepProbes, step: Step, lines, screw):
-    """``lines`` turning at the thread's pitch when every turned insert pose is free (contact
-    rules, as a straight insert is checked), else straight (logged)."""
-    if screw is None:
-        return lines
-    turned = replace(lines, screw=screw)
-    if all(probes.contact.free(pose) for pose in turned.insert()):
-        return turned
-    _LOG.warning("%s: the screw turn collides; inserting straight along the axis", step.part)
-    return lines
 
 
 def _part_path(step: Step, poses: list, phases: list, planner: str, elapsed: float) -> PartPath:

@@ -13,13 +13,15 @@ path has no jump. Waypoints every :data:`TURN_STEP_RAD` of the turn. Units: m, r
 
 from __future__ import annotations
 
+import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from pr2_assembly.model.fastening import screw_axes
 
+_LOG = logging.getLogger(__name__)
 TURN_LENGTH_M = 0.01
 TURN_STEP_RAD = math.radians(15.0)
 
@@ -88,3 +90,16 @@ def screw_turn_for(task, part: str, world_poses: dict) -> ScrewTurn | None:
         point, axis = connection.thread.in_world(task.part(first).goal)
         return ScrewTurn(point, axis / np.linalg.norm(axis), connection.thread.pitch_m)
     return None
+
+
+def screwed_lines(probes, part: str, lines, screw: ScrewTurn | None):
+    """``lines`` (:class:`.object_lines.Lines`) turning at the thread's pitch when every turned
+    insert pose is free under ``probes.contact`` (the contact rules a straight insert is checked
+    with), else straight (logged)."""
+    if screw is None:
+        return lines
+    turned = replace(lines, screw=screw)
+    if all(probes.contact.free(pose) for pose in turned.insert()):
+        return turned
+    _LOG.warning("%s: the screw turn collides; inserting straight along the axis", part)
+    return lines
