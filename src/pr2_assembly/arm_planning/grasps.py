@@ -175,6 +175,7 @@ def propose_grasps(
     max_grasps: int = 8,
     seed: int = 0,
     depth: float = GRASP_DEPTH_M,
+    heartbeat=None,
 ) -> tuple[Grasp, ...]:
     """Parallel-jaw grasps on a mesh: antipodal pairs <= 0.088 m, approached from free space.
 
@@ -197,6 +198,9 @@ def propose_grasps(
         How far inside the entry face the tool point goes (m; negative: above it, the finger
         pads reaching 2.6 cm past it; a recovery asks that for a part lying on its side, whose
         fingertips would otherwise reach the table).
+    heartbeat : callable, optional
+        Called with ``"grasp sample k/N"`` before each surface sample (a caller's progress and
+        time limit: a part of 40k triangles takes seconds).
 
     Returns
     -------
@@ -210,7 +214,9 @@ def propose_grasps(
     up = np.array([0.0, 0.0, 1.0]) if up_in_part is None else np.asarray(up_in_part, dtype=float)
     part_object = _mesh_object(mesh)
     found = []
-    for point, face in zip(points, faces):
+    for k, (point, face) in enumerate(zip(points, faces)):
+        if heartbeat is not None:
+            heartbeat(f"grasp sample {k + 1}/{len(points)}")
         normal = np.asarray(mesh.face_normals[face])
         if _on_seam(mesh, point, normal):
             continue

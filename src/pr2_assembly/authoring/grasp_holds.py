@@ -19,6 +19,7 @@ import numpy as np
 
 from pr2_assembly.arm_planning import one_arm_can_hold, pair_can_hold, propose_grasps
 from pr2_assembly.authoring.carry_sweep import carry_poses
+from pr2_assembly.authoring.progress import current
 from pr2_assembly.model import Grasp, Part
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.ordering import banded, quantised
@@ -57,7 +58,8 @@ def all_proposals(part: Part) -> tuple[Grasp, ...]:
     """
     key = _mesh_key(part.mesh)
     if key not in _PROPOSALS:
-        _PROPOSALS[key] = propose_grasps(part.mesh, max_grasps=MAX_PROPOSALS, seed=0)
+        beat = current().beat  # make_task's heartbeat and time limit: seconds on a fine mesh
+        _PROPOSALS[key] = propose_grasps(part.mesh, max_grasps=MAX_PROPOSALS, seed=0, heartbeat=beat)
     return _PROPOSALS[key]
 
 

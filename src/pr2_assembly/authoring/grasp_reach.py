@@ -19,9 +19,10 @@ import fcl
 import numpy as np
 
 from pr2_assembly.arm_planning import PRE_GRASP_DISTANCE_M
+from pr2_assembly.authoring.progress import current
 from pr2_assembly.base_planning import TORSO_HEIGHTS_M
 from pr2_assembly.model import Grasp
-from pr2_assembly.model.collision import CollisionBody
+from pr2_assembly.model.collision import posed_objects
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.model.interrupts import c_callback_call
@@ -40,27 +41,35 @@ BASE_HALF_M = 0.34  # half the PR2 base's 0.668 m side
 
 
 class Obstruction:
-    """FCL objects the open gripper must miss (surface, laid-out parts, goal neighbours)."""
+    """FCL objects the open gripper must miss (surface, laid-out parts, goal neighbours).
+
+    The broad phase is set up at the first query: most candidate poses of a layout search fail
+    their IK first and never ask.
+    """
 
     def __init__(self, bodies=()):
         self.objects = [o for body in bodies for o in body.objects]
-        self.manager = fcl.DynamicAABBTreeCollisionManager()
-        self.manager.registerObjects(self.objects)
-        self.manager.setup()
+        self._manager = None
 
     @classmethod
     def of(cls, meshes_and_poses) -> Obstruction:
-        """From ``[(trimesh, (4, 4) pose), ...]``."""
-        return cls([CollisionBody(mesh, pose) for mesh, pose in meshes_and_poses])
+        """From ``[(trimesh, (4, 4) pose), ...]``, on the meshes' shared FCL geometries."""
+        return cls.of_objects([o for mesh, pose in meshes_and_poses for o in posed_objects(mesh, pose)])
 
     @classmethod
     def of_objects(cls, objects) -> Obstruction:
         """From posed FCL collision objects (an arm's sweep)."""
         obstruction = cls()
         obstruction.objects = list(objects)
-        obstruction.manager.registerObjects(obstruction.objects)
-        obstruction.manager.setup()
         return obstruction
+
+    @property
+    def manager(self) -> fcl.DynamicAABBTreeCollisionManager:
+        if self._manager is None:
+            self._manager = fcl.DynamicAABBTreeCollisionManager()
+            self._manager.registerObjects(self.objects)
+            self._manager.setup()
+        return self._manager
 
     def hits(self, objects) -> bool:
         """True if any FCL object of ``objects`` touches the obstruction."""
@@ -137,7 +146,13 @@ class ReachModel:
     def working(self, part_pose: np.ndarray, holds, obstruction: Obstruction) -> list:
         """The holds of ``holds`` that work at ``part_pose`` (:meth:`holds`), in their order."""
         torsos = self.torsos(part_pose)  # once a pose: a station reach builds dozens
-        return [h for h in holds if self.holds(h, part_pose, obstruction, torsos)]
+        progress = current()  # a long pose is interrupted by make_task's time limit inside
+        found = []
+        for k, hold in enumerate(holds):
+            progress.beat(f"hold {k + 1}/{len(holds)}")
+            if self.holds(hold, part_pose, obstruction, torsos):
+                found.append(hold)
+        return found
 
 
 class StationReach(ReachModel):

@@ -27,6 +27,7 @@ class Progress:
         self.limit_s = limit_s
         self.start = self.last = time.perf_counter()
         self.stage_name = "starting"
+        self.detail = ""  # the last tick's
 
     @property
     def elapsed_s(self) -> float:
@@ -34,15 +35,22 @@ class Progress:
 
     def stage(self, name: str) -> None:
         """Enter stage ``name``: one line, and the time limit checked."""
-        self.stage_name = name
+        self.stage_name, self.detail = name, ""
         self.check()
         self._line(name)
 
     def tick(self, detail: str) -> None:
         """Inside a stage: the time limit checked, a line when none came for ``HEARTBEAT_S``."""
+        self.detail = detail
+        self.beat()
+
+    def beat(self, inner: str = "") -> None:
+        """Deeper inside the current :meth:`tick` (``inner``: where, e.g. ``hold 3/20``): the
+        time limit checked, the heartbeat line naming the tick's detail and ``inner``."""
         self.check()
         if time.perf_counter() - self.last >= HEARTBEAT_S:
-            self._line(f"{self.stage_name}: {detail}")
+            where = ", ".join(text for text in (self.detail, inner) if text)
+            self._line(f"{self.stage_name}: {where}" if where else self.stage_name)
 
     def check(self) -> None:
         """Raise :class:`TimeLimitError` once the limit is spent."""

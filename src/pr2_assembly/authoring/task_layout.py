@@ -22,6 +22,7 @@ import trimesh
 from pr2_assembly.authoring.carry_sweep import hold_sweep
 from pr2_assembly.authoring.grasp_holds import pair_holds, single_holds
 from pr2_assembly.authoring.grasp_reach import Obstruction, ReachModel
+from pr2_assembly.authoring.progress import current
 from pr2_assembly.model import Part
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.geometry import rotation_angle
@@ -279,7 +280,9 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
     sweeps = Obstruction.of_objects(layout.sweeps if swept else ())
     body = CollisionBody(decompose(part.mesh))  # one body, moved: a BVH build per pose is slow
     budget = MAX_SWEPT_PICKS
+    progress = current()  # make_task's time limit and heartbeat, inside a long part
     for xy in candidate_positions(layout.surface, rng, float(goal[1, 3])):
+        progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
         for pose, lo, hi, holds, probability in options:
             if not layout.free(lo + xy, hi + xy):
                 continue

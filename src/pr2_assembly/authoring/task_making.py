@@ -146,31 +146,37 @@ def assembled_goals(sources, turn: np.ndarray, surface: Surface, xy) -> dict:
     return {name: shift @ pose for name, pose in poses.items()}
 
 
-def goal_obstruction(kept, parts: dict, goals: dict, name: str, tolerance: float) -> Obstruction:
+def goal_obstruction(kept, parts: dict, goals: dict, name: str, tolerance: float, lows=None) -> Obstruction:
     """The surface's obstacles and the assembly's parts placed before ``name`` at their goals.
 
     Built bottom-up, a part is placed after those that reach lower than it does (or as low): the
     base, the legs beside a leg; a foot on a column comes after the column, so it is left out.
+    ``lows``: each part's lowest z at its goal (name -> m), when the caller measured them already.
     """
-    low = {n: footprint(parts[n].mesh, goals[n])[2] for n in parts}
+    low = lows or goal_lows(parts, goals)
     before = [n for n in parts if n != name and low[n] <= low[name] + tolerance]
     return Obstruction.of([(o.mesh, o.pose) for o in kept] + [(parts[n].mesh, goals[n]) for n in before])
 
 
-def _reaches_goals(reach, kept, parts, goals, base, proposals: dict) -> str | None:
-    """The first part (name) no arm reaches at its goal, or None when every one is reached.
+def goal_lows(parts: dict, goals: dict) -> dict:
+    """Each part's lowest z (m) at its goal (name -> float)."""
+    return {n: footprint(parts[n].mesh, goals[n])[2] for n in parts}
+
+
+def _reaches_goals(reach, kept, parts, goals, order, proposals: dict) -> str | None:
+    """The first part (name) of ``order`` no arm reaches at its goal, or None when every one is.
 
     ``proposals`` caches each part's holds for one orientation of the assembly (name -> holds):
     one arm's, or two-arm pairs for a part no single grasp holds at its goal.
     """
-    for name, part in parts.items():
-        if name == base:
-            continue
+    lows = goal_lows(parts, goals)  # once a placement, not once a part: N parts, N^2 footprints
+    progress = current()
+    for name in order:
+        progress.beat(f"part {name}")
         if name not in proposals:
-            proposals[name] = holds_at(part, goals[name], reach.torso_inv)
-        if not reach.working(
-            goals[name], proposals[name], goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M)
-        ):
+            proposals[name] = holds_at(parts[name], goals[name], reach.torso_inv)
+        obstruction = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows)
+        if not reach.working(goals[name], proposals[name], obstruction):
             return name
     return None
 
@@ -188,18 +194,21 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach):
     found = False
     middle = (0.6, 0.0) if reach.fixed_base else (surface.lower + surface.upper) / 2
     progress = current()
+    order = [n for n in parts if n != base]  # the part missed last is tried first (fail first)
     for yaw in YAWS:
         turned, proposals = rotation("z", yaw) @ turn, {}
         progress.stage(f"placing the assembly: yaw {np.degrees(yaw):.0f} deg ({sum(misses.values())} tried)")
         for xy in _assembly_positions(sources, turned, surface, middle):
             progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
             goals = assembled_goals(sources, turned, surface, xy)
-            missing = _reaches_goals(reach, kept, parts, goals, base, proposals)
+            missing = _reaches_goals(reach, kept, parts, goals, order, proposals)
             if missing is None:
                 found = True
                 yield goals
             else:
                 misses[missing] = misses.get(missing, 0) + 1
+                order.remove(missing)
+                order.insert(0, missing)
     if found:
         return  # the caller laid out none of the placements it took
     if not misses:

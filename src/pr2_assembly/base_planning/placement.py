@@ -164,6 +164,7 @@ class StepReach:
             for c in grasp_candidates(task, part, grasps, self.fixed)[0]
         ]
         self.radius = float(np.linalg.norm(part.mesh.vertices, axis=1).max())
+        self._scene: tuple[Task, ArmScene] | None = None  # (task, its scene): see arm_scene
 
     def near(self, robot: RobotSetup) -> bool:
         """Cheap bound: both ends lie within an arm's length of a shoulder (else surely out of reach)."""
@@ -204,12 +205,23 @@ class StepReach:
                 return carrier, lift, insert
         return None
 
+    def arm_scene(self, task: Task, robot: RobotSetup) -> ArmScene:
+        """The arm planner's scene of ``task`` (parts at :attr:`poses`) with ``robot`` standing
+        there: built once per task and re-stood at each candidate station (the BVHs of every
+        part and obstacle were built again for every candidate: N parts, N steps, N^2)."""
+        parts = tuple(replace(p, initial=self.poses.get(p.name, p.initial)) for p in task.parts)
+        stood = replace(task, robot=robot, parts=parts)
+        if self._scene is None or self._scene[0] is not task:
+            self._scene = (task, ArmScene(stood))
+        else:
+            self._scene[1].stand(stood)
+        return self._scene[1]
+
     def _arms_clear(self, task: Task, robot: RobotSetup, carrier: Carrier, lift, insert, held=False) -> bool:
         """The arm clear along both lines, with its approach and retreat; ``held``: the part is
         in hand already (pick, drive, place), so only the retreat from the release counts;
         :attr:`kept`: it stays in hand, so only the approach to the grasp counts."""
-        parts = tuple(replace(p, initial=self.poses.get(p.name, p.initial)) for p in task.parts)
-        scene = ArmScene(replace(task, robot=robot, parts=parts))
+        scene = self.arm_scene(task, robot)
         poses = np.concatenate([self.lift, self.insert])
         track = {s: np.vstack([lift.q[s], insert.q[s]]) for s in carrier.grasps}
         if not held and not self.kept:

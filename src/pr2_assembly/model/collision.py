@@ -10,6 +10,8 @@ deeper than the tolerance are dropped.
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from collections.abc import Iterable
 
 import fcl
@@ -39,6 +41,40 @@ def _fcl_geometry(piece: Piece, padding: float):
 
 def _fcl_transform(pose: np.ndarray) -> fcl.Transform:
     return fcl.Transform(pose[:3, :3], pose[:3, 3])
+
+
+SHARED_GEOMETRY_CACHE = 128
+"""Meshes whose FCL geometries :func:`posed_objects` keeps (a BVH of a 40k-triangle part is a
+few MB; a task has a handful of distinct meshes)."""
+_shared: OrderedDict = OrderedDict()  # (mesh content key, padding) -> (pieces, geometries)
+_shared_lock = threading.Lock()
+
+
+def shared_geometries(mesh: trimesh.Trimesh, padding: float = 0.0) -> tuple[tuple, tuple]:
+    """``(pieces, FCL geometries)`` of ``mesh`` (:func:`decompose`), built once per mesh content
+    and padding: a triangle piece's BVH took 15 ms to build, for every candidate pose of a layout
+    search. The geometries are shared by every caller: only for queries that do not map contacts
+    back to bodies by geometry (a :class:`CollisionWorld` gives each body its own)."""
+    key = (hash(mesh), len(mesh.vertices), len(mesh.faces), round(float(padding), 9))
+    with _shared_lock:
+        if key in _shared:
+            _shared.move_to_end(key)
+            return _shared[key]
+    pieces = tuple(decompose(mesh))
+    entry = (pieces, tuple(_fcl_geometry(p, padding) for p in pieces))
+    with _shared_lock:
+        _shared[key] = entry
+        while len(_shared) > SHARED_GEOMETRY_CACHE:
+            _shared.popitem(last=False)
+    return entry
+
+
+def posed_objects(mesh: trimesh.Trimesh, pose: np.ndarray, padding: float = 0.0) -> list:
+    """FCL objects of ``mesh``'s pieces at world ``pose`` (4, 4), on :func:`shared_geometries`:
+    the objects of a :class:`CollisionBody` at that pose, without building its BVHs again."""
+    pose = np.asarray(pose, dtype=float)
+    pieces, geometries = shared_geometries(mesh, padding)
+    return [fcl.CollisionObject(g, _fcl_transform(pose @ p.pose)) for p, g in zip(pieces, geometries)]
 
 
 class CollisionBody:

@@ -38,6 +38,20 @@ class ArmScene:
         self.ends: dict = {}  # configurations after the retreat of the last successful check
         self.ctx = ArmContext(kinematics(), self.checker, DEFAULT_MAX_JOINT_STEP_RAD, 0, ESCAPE_BUDGET_S)
 
+    def stand(self, task) -> None:
+        """The robot of ``task`` (a task of the same obstacles and parts) standing where it
+        stands, every part where ``task`` puts it, the arms parked HOME: as ``ArmScene(task)``,
+        without building the scene's collision geometry again."""
+        self.task = task
+        self.torso = torso_pose(task)
+        self.checker.move_robot(self.torso, task.robot.base_pose)
+        self.checker.static.clear()
+        self.q = {side: home(side) for side in ARMS}
+        self.ends = {}
+        for part in task.parts:  # only the parts that moved: a move rebuilds the broad phase
+            if not np.array_equal(self.checker.part_pose(part.name), part.initial):
+                self.checker.set_part_pose(part.name, part.initial)
+
     def sync(self, world_poses: dict) -> None:
         """Put every part at its current pose (4, 4)."""
         for name, pose in world_poses.items():

@@ -312,6 +312,19 @@ class ArmCollisionChecker:
                 objects.append(fcl.CollisionObject(shape.geometry, _fcl_transform(frame @ shape.offset)))
         return _manager(objects)
 
+    def move_robot(self, torso_pose: np.ndarray, base_pose: np.ndarray) -> None:
+        """Stand the robot elsewhere (torso_lift_link and base_footprint, (4, 4) world), the
+        scene's bodies kept: a base planner's candidate stations share one scene and its BVHs."""
+        self._label = {key: label for key, label in self._label.items() if label[0] != "body"}
+        for arm in self.arms.values():
+            arm.torso_pose, arm.placed = torso_pose, None
+        self._body = self._body_manager(torso_pose, base_pose, 0.0)
+        self._padded_body = self._body_manager(torso_pose, base_pose, BODY_PADDING_M)
+
+    def part_pose(self, name: str) -> np.ndarray:
+        """Where resting part ``name`` is (4, 4)."""
+        return self.world.body(name).pose
+
     def set_part_pose(self, name: str, pose: np.ndarray) -> None:
         """Move resting part ``name`` (e.g. to its target after its step)."""
         self.world.set_pose(name, pose)

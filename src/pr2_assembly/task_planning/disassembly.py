@@ -91,6 +91,8 @@ class AssemblyModel:
     fastened: dict = field(default_factory=dict)  # part -> parts it is fastened to once seated
     _cache: dict = field(default_factory=dict)
     _surfaces: dict | None = None  # body name -> (mesh, pose at the goal): the exact triangles
+    _probes: dict = field(default_factory=dict)  # part -> its CollisionBody, moved per query
+    _owner_worlds: dict = field(default_factory=dict)  # body -> a CollisionWorld of it at its goal
 
     def build(self, deadline: float = np.inf) -> AssemblyModel:
         """Decompose the meshes, sweep every part at its goal; returns ``self``."""
@@ -160,7 +162,9 @@ class AssemblyModel:
             bodies = [(p.name, p.mesh, p.goal) for p in self.task.parts]
             self._surfaces = {n: (m, pose) for n, m, pose in bodies}
             self._surfaces.update({o.name: (o.mesh, o.pose) for o in self.task.obstacles})
-        probe, seen, worlds = CollisionBody(part.mesh, part.goal), {}, {}
+        if part.name not in self._probes:  # one probe a part and one world a body, for every
+            self._probes[part.name] = CollisionBody(part.mesh, part.goal)  # direction: BVH builds
+        probe, seen, worlds = self._probes[part.name], {}, self._owner_worlds
         listed = self.task.contacts.overlap_pairs()
 
         def check(owner: str, t: float) -> bool:
