@@ -38,7 +38,7 @@ from pr2_assembly.robot.base import (
 
 _LOG = logging.getLogger(__name__)
 
-DRIVE_CLEARANCE_M = 0.03
+DRIVE_CLEARANCE_M = placement.DRIVE_CLEARANCE_M
 """Distance kept between the driving robot and everything else (on top of the check step)."""
 BODY_RADIUS_M = 1.0
 """Bound on the distance of any robot point (arms at HOME) from base_footprint's origin."""

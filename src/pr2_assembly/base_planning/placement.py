@@ -43,6 +43,8 @@ from pr2_assembly.robot.base import (
 
 STAND_CLEARANCE_M = 0.05
 """Distance kept between the standing robot (base, torso, arms at HOME) and everything else."""
+DRIVE_CLEARANCE_M = 0.03
+"""Distance kept between the driving robot and everything else (on top of the check step)."""
 RADII_M = (0.45, 0.55, 0.65, 0.75, 0.85, 0.95)
 """Distances of candidate base origins from the step's midpoint."""
 DIRECTIONS = 24
@@ -317,6 +319,7 @@ def _reachers(
     """The first :data:`REACHERS` collision-free candidates that reach the step, cheapest first
     (``arms``: see :meth:`StepReach.label`; ``kw``: passed to :func:`candidates`)."""
     bodies: dict[float, RobotBody] = {}
+    arriving = RobotBody(current.torso_height, DRIVE_CLEARANCE_M)  # the drive keeps the torso
     found = []
     for robot in candidates(task, reach.step, current, **kw):
         if not reach.near(robot):
@@ -326,6 +329,8 @@ def _reachers(
         body = bodies[robot.torso_height]
         if body.set_pose(robot.base_pose).collides(world):
             continue
+        if robot.torso_height != current.torso_height and arriving.set_pose(robot.base_pose).collides(world):
+            continue  # the drive would end in collision: the torso moves only once there
         label = reach.label(task, robot, margin, arms=arms)
         if label:
             found.append((robot, label))

@@ -42,14 +42,26 @@ def write_assembled(n: int, folder: Path) -> Path:
     return path
 
 
-TABLE_TOP_M = (0.6, 0.4, 0.025)  # x, y, z extents of the generated tables' top
+TABLE_TOP_M = (0.6, 0.4, 0.025)  # x, y, z extents of the generated tables' top (up to 16 parts)
 TABLE_LEG_M = (0.03, 0.03, 0.25)
 LEG_INSET_M = 0.035  # leg centres this far inside the top's edge
+LEG_PITCH_M = 0.1
+"""Least distance of neighbouring legs along the rim: a top too small for its legs grows (at 5.5
+cm, 31 legs on the 0.6 m top overlapped at its corners and left no room for the fingers)."""
+
+
+def table_top(count: int) -> tuple[float, float, float]:
+    """Extents (m) of the top of a table with ``count`` legs: :data:`TABLE_TOP_M`, grown in x
+    and y alike until the legs are :data:`LEG_PITCH_M` apart round the rim."""
+    inner = np.array(TABLE_TOP_M[:2]) - 2.0 * LEG_INSET_M
+    grow = max(1.0, LEG_PITCH_M * count / (2.0 * inner.sum()))
+    x, y = np.round(inner * grow + 2.0 * LEG_INSET_M, 6)
+    return float(x), float(y), TABLE_TOP_M[2]
 
 
 def _leg_positions(count: int) -> list[tuple[float, float]]:
     """``count`` (x, y) leg centres spread evenly round a rectangle inside the top's edge."""
-    half = np.array(TABLE_TOP_M[:2]) / 2.0 - LEG_INSET_M
+    half = np.array(table_top(count)[:2]) / 2.0 - LEG_INSET_M
     corners = [(-half[0], -half[1]), (half[0], -half[1]), (half[0], half[1]), (-half[0], half[1])]
     sides = [(np.array(corners[k]), np.array(corners[(k + 1) % 4])) for k in range(4)]
     perimeter = 4.0 * (half[0] + half[1])
@@ -72,7 +84,7 @@ def write_table(n: int, folder: Path) -> Path:
 
     root = Path(folder) / f"table_n{n}"
     (root / "meshes").mkdir(parents=True, exist_ok=True)
-    trimesh.creation.box(TABLE_TOP_M).export(root / "meshes" / "top.stl")
+    trimesh.creation.box(table_top(n - 1)).export(root / "meshes" / "top.stl")
     trimesh.creation.box(TABLE_LEG_M).export(root / "meshes" / "leg.stl")
     top_z = TABLE_LEG_M[2] + TABLE_TOP_M[2] / 2.0
     entries = [{"name": "top", "mesh": "meshes/top.stl", "pose": [0.0, 0.0, top_z, 0.0, 0.0, 0.0]}]
