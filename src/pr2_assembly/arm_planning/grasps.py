@@ -228,7 +228,7 @@ def propose_grasps(
             candidate = _candidate(mesh, centre, normal, approach, inner[0], depth)
             if candidate is not None:
                 found.append(candidate)
-    return _rank(found, mesh, up, part_object, max_grasps)
+    return _rank(found, mesh, up, part_object, max_grasps, heartbeat)
 
 
 def _sample_surface(mesh, count: int, rng):
@@ -242,9 +242,10 @@ def _sample_surface(mesh, count: int, rng):
     return points, faces
 
 
-def _rank(found, mesh, up, part_object, max_grasps: int) -> tuple[Grasp, ...]:
+def _rank(found, mesh, up, part_object, max_grasps: int, heartbeat=None) -> tuple[Grasp, ...]:
     """Singles near the centre of mass (from above first), then for two-arm pairs the best
-    singles slid :data:`PAIR_HALF_SPAN_M` either way along their edge (:func:`_pair_poses`)."""
+    singles slid :data:`PAIR_HALF_SPAN_M` either way along their edge (:func:`_pair_poses`);
+    ``heartbeat`` as :func:`propose_grasps`'s, before each gripper check."""
     com = np.asarray(mesh.center_mass)
 
     def score(item) -> int:  # a symmetric part's mirror grasps tie: kept in the order found
@@ -254,6 +255,8 @@ def _rank(found, mesh, up, part_object, max_grasps: int) -> tuple[Grasp, ...]:
     chosen, grasps = [], []
 
     def keep(pose, width, prefix: str) -> None:
+        if heartbeat is not None:
+            heartbeat(f"grasp check {len(grasps) + 1}")
         if not _is_duplicate(pose, chosen) and _gripper_clear(part_object, pose, width):
             chosen.append(pose)
             grasps.append(Grasp(f"{prefix}_{len(grasps)}", "any", pose, float(width)))

@@ -76,7 +76,12 @@ def single_grasps(part: Part, pick: np.ndarray, goal: np.ndarray | None = None) 
     centre of mass)."""
     rotations = carry_rotations(pick, goal)
     ranked = _ranked(part, pick)[:MAX_GRASPS]
-    return tuple(g for g in ranked if _held(part, (g,), rotations))
+    progress, held = current(), []  # a grasp-load verdict probes the contact patch: seconds
+    for k, grasp in enumerate(ranked):
+        progress.beat(f"grasp load {k + 1}/{len(ranked)}")
+        if _held(part, (grasp,), rotations):
+            held.append(grasp)
+    return tuple(held)
 
 
 def pair_grasps(part: Part, pick: np.ndarray, goal, torso_inv: np.ndarray) -> list[tuple[Grasp, Grasp]]:
@@ -100,8 +105,9 @@ def pair_grasps(part: Part, pick: np.ndarray, goal, torso_inv: np.ndarray) -> li
             middle = (pair[0].tool_in_part[:3, 3] + pair[1].tool_in_part[:3, 3]) / 2
             scored.append((banded(np.linalg.norm(middle - com), BALANCE_STEP_M), i + j, i, pair))
     scored.sort(key=lambda item: item[:3])
-    pairs = []
+    pairs, progress = [], current()
     for *_key, pair in scored:
+        progress.beat(f"pair load {len(pairs) + 1}")
         if _held(part, pair, rotations):
             pairs.append(pair)
             if len(pairs) == MAX_PAIRS:
