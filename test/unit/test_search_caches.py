@@ -146,3 +146,40 @@ def test_the_grasp_proposals_of_a_fine_mesh_beat_and_stop_at_the_time_limit(monk
             all_proposals(other)
     finally:
         finished(token)
+
+
+def _stub_model(free: int):
+    """An assembly model of ``free`` parts that leave upward freely and two, ``a`` and ``b``,
+    each blocked along both of its directions by the other (as interpenetrating legs are)."""
+    model = task_planning.disassembly.AssemblyModel(task=None)
+    names = [f"leg_{k}" for k in range(free)]
+    for name in names:
+        model.block_parts[name] = [frozenset(), frozenset(names) - {name}]
+        model.block_obstacles[name] = [frozenset(), frozenset()]
+    model.block_parts.update(a=[frozenset("b"), frozenset("b")], b=[frozenset("a"), frozenset("a")])
+    model.block_obstacles.update(a=[frozenset(), frozenset()], b=[frozenset(), frozenset()])
+    model.dependents = {name: set() for name in model.block_parts}
+    model.fastened = {name: set() for name in model.block_parts}
+    return model
+
+
+def test_two_parts_that_lock_each_other_end_the_search_at_once():
+    model = _stub_model(free=24)  # 2^24 orders of the free parts were tried before
+    assert task_planning.disassembly.locked_sets(model) == [frozenset("ab")]
+    calls = []
+    removal = model.removal
+    model.removal = lambda name, state: calls.append(name) or removal(name, state)
+    result = task_planning.disassembly.disassemble(model, sorted(model.block_parts), deadline=np.inf)
+    assert not result.success
+    assert set(result.stuck) == {"a", "b"}
+    assert result.stuck["a"] == "blocked along every direction by b"
+    assert len(calls) <= 2
+
+
+def test_parts_that_lock_nothing_keep_their_order():
+    model = _stub_model(free=5)
+    del model.block_parts["b"], model.block_obstacles["b"], model.dependents["b"], model.fastened["b"]
+    model.block_parts["a"] = [frozenset(), frozenset()]
+    assert task_planning.disassembly.locked_sets(model) == []
+    result = task_planning.disassembly.disassemble(model, sorted(model.block_parts))
+    assert result.success and [name for name, _ in result.removals] == sorted(model.block_parts)[::-1]

@@ -245,11 +245,18 @@ def disassemble(model: AssemblyModel, priority, deadline: float = np.inf) -> Dis
     rank = {name: k for k, name in enumerate(priority)}
     failed: set = set()
     stuck: dict = {}
+    locks = locked_sets(model)
 
     def search(state: frozenset):
         if not state:
             return []
         check_deadline(deadline)
+        lock = next((lock for lock in locks if lock <= state), None)
+        if lock is not None:  # a dead end however the others leave: do not try them all
+            failed.add(state)
+            if not stuck:
+                stuck.update({name: model.removal(name, state)[1] for name in sorted(lock)})
+            return None
         reasons = {}
         for name in sorted(state, key=lambda n: -rank[n]):
             k, why = model.removal(name, state)
@@ -267,3 +274,31 @@ def disassemble(model: AssemblyModel, priority, deadline: float = np.inf) -> Dis
 
     removals = search(frozenset(rank))
     return Disassembly(tuple(removals)) if removals is not None else Disassembly(stuck=stuck)
+
+
+def locked_sets(model: AssemblyModel) -> list[frozenset]:
+    """Parts that can never leave while all of them are there: one blocked by obstacles along
+    every direction, or two each blocked along every direction by the other (or obstacles).
+
+    A state holding one of these sets is a dead end whatever the other parts do, so the search
+    stops there instead of trying every order of the others first (31 free table legs beside
+    two that interpenetrate: 2^31 states).
+    """
+    names = sorted(model.block_parts)
+
+    def never_free(name: str, others: frozenset) -> bool:
+        ways = zip(model.block_parts[name], model.block_obstacles[name])
+        return all(obstacles or parts & others for parts, obstacles in ways)
+
+    locks = [frozenset([n]) for n in names if never_free(n, frozenset())]
+    alone = {n for lock in locks for n in lock}
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            if (
+                a not in alone
+                and b not in alone
+                and never_free(a, frozenset([b]))
+                and never_free(b, frozenset([a]))
+            ):
+                locks.append(frozenset([a, b]))
+    return locks
