@@ -9,7 +9,8 @@ wrist inside the reach for the transfer between them.
 Candidates are sampled on rings around the step (the midpoint of pick and place), facing it,
 at a few torso heights, cheapest first (travel from the current station); a candidate must
 keep its robot body (:class:`RobotBody`) :data:`STAND_CLEARANCE_M` clear of the obstacles and
-parts. Among the first few that reach the step, the one that also reaches the most of the
+parts, and (the drive arriving with the torso where it was) :data:`DRIVE_CLEARANCE_M` clear at
+the current torso height. Among the first few that reach the step, the one that also reaches the most of the
 following steps wins, so that one station serves as many steps as it can.
 Poses are 4x4 world arrays; planar poses ``(x, y, yaw)``; units m, rad.
 """
