@@ -177,6 +177,7 @@ def propose_grasps(
     max_grasps: int = 8,
     seed: int = 0,
     depth: float = GRASP_DEPTH_M,
+    heartbeat=None,
 ) -> tuple[Grasp, ...]:
     """Parallel-jaw grasps on a mesh: antipodal pairs <= 0.088 m, approached from free space.
 
@@ -199,6 +200,9 @@ def propose_grasps(
         How far inside the entry face the tool point goes (m; negative: above it, the finger
         pads reaching 2.6 cm past it; a recovery asks that for a part lying on its side, whose
         fingertips would otherwise reach the table).
+    heartbeat : callable, optional
+        Called with ``"grasp sample k/N"`` before each surface sample (a caller's progress and
+        time limit: a part of 40k triangles takes seconds).
 
     Returns
     -------
@@ -212,7 +216,9 @@ def propose_grasps(
     up = np.array([0.0, 0.0, 1.0]) if up_in_part is None else np.asarray(up_in_part, dtype=float)
     part_object = _mesh_object(mesh)
     found = []
-    for point, face in zip(points, faces):
+    for k, (point, face) in enumerate(zip(points, faces)):
+        if heartbeat is not None:
+            heartbeat(f"grasp sample {k + 1}/{len(points)}")
         normal = np.asarray(mesh.face_normals[face])
         if _on_seam(mesh, point, normal):
             continue
@@ -224,7 +230,7 @@ def propose_grasps(
             candidate = _candidate(mesh, centre, normal, approach, inner[0], depth)
             if candidate is not None:
                 found.append(candidate)
-    return _rank(found, mesh, up, part_object, max_grasps)
+    return _rank(found, mesh, up, part_object, max_grasps, heartbeat)
 
 
 def _sample_surface(mesh, count: int, rng):
@@ -238,9 +244,10 @@ def _sample_surface(mesh, count: int, rng):
     return points, faces
 
 
-def _rank(found, mesh, up, part_object, max_grasps: int) -> tuple[Grasp, ...]:
+def _rank(found, mesh, up, part_object, max_grasps: int, heartbeat=None) -> tuple[Grasp, ...]:
     """Singles near the centre of mass (from above first), then for two-arm pairs the best
-    singles slid :data:`PAIR_HALF_SPAN_M` either way along their edge (:func:`_pair_poses`)."""
+    singles slid :data:`PAIR_HALF_SPAN_M` either way along their edge (:func:`_pair_poses`);
+    ``heartbeat`` as :func:`propose_grasps`'s, before each gripper check."""
     com = np.asarray(mesh.center_mass)
 
     def score(item) -> int:  # a symmetric part's mirror grasps tie: kept in the order found
@@ -250,6 +257,8 @@ def _rank(found, mesh, up, part_object, max_grasps: int) -> tuple[Grasp, ...]:
     chosen, grasps = [], []
 
     def keep(pose, width, prefix: str) -> None:
+        if heartbeat is not None:
+            heartbeat(f"grasp check {len(grasps) + 1}")
         if not _is_duplicate(pose, chosen) and _gripper_clear(part_object, pose, width):
             chosen.append(pose)
             grasps.append(Grasp(f"{prefix}_{len(grasps)}", "any", pose, float(width)))

@@ -19,6 +19,7 @@ import numpy as np
 
 from pr2_assembly.arm_planning import one_arm_can_hold, pair_can_hold, propose_grasps
 from pr2_assembly.authoring.carry_sweep import carry_poses
+from pr2_assembly.authoring.progress import current
 from pr2_assembly.model import Grasp, Part
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.ordering import banded, quantised
@@ -57,7 +58,8 @@ def all_proposals(part: Part) -> tuple[Grasp, ...]:
     """
     key = _mesh_key(part.mesh)
     if key not in _PROPOSALS:
-        _PROPOSALS[key] = propose_grasps(part.mesh, max_grasps=MAX_PROPOSALS, seed=0)
+        beat = current().beat  # make_task's heartbeat and time limit: seconds on a fine mesh
+        _PROPOSALS[key] = propose_grasps(part.mesh, max_grasps=MAX_PROPOSALS, seed=0, heartbeat=beat)
     return _PROPOSALS[key]
 
 
@@ -74,7 +76,12 @@ def single_grasps(part: Part, pick: np.ndarray, goal: np.ndarray | None = None) 
     centre of mass)."""
     rotations = carry_rotations(pick, goal)
     ranked = _ranked(part, pick)[:MAX_GRASPS]
-    return tuple(g for g in ranked if _held(part, (g,), rotations))
+    progress, held = current(), []  # a grasp-load verdict probes the contact patch: seconds
+    for k, grasp in enumerate(ranked):
+        progress.beat(f"grasp load {k + 1}/{len(ranked)}")
+        if _held(part, (grasp,), rotations):
+            held.append(grasp)
+    return tuple(held)
 
 
 def pair_grasps(part: Part, pick: np.ndarray, goal, torso_inv: np.ndarray) -> list[tuple[Grasp, Grasp]]:
@@ -98,8 +105,9 @@ def pair_grasps(part: Part, pick: np.ndarray, goal, torso_inv: np.ndarray) -> li
             middle = (pair[0].tool_in_part[:3, 3] + pair[1].tool_in_part[:3, 3]) / 2
             scored.append((banded(np.linalg.norm(middle - com), BALANCE_STEP_M), i + j, i, pair))
     scored.sort(key=lambda item: item[:3])
-    pairs = []
+    pairs, progress = [], current()
     for *_key, pair in scored:
+        progress.beat(f"pair load {len(pairs) + 1}")
         if _held(part, pair, rotations):
             pairs.append(pair)
             if len(pairs) == MAX_PAIRS:

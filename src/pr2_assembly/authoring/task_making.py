@@ -152,39 +152,52 @@ def assembled_goals(sources, turn: np.ndarray, surface: Surface, xy) -> dict:
     return {name: shift @ pose for name, pose in poses.items()}
 
 
-def goal_obstruction(kept, parts: dict, goals: dict, name: str, tolerance: float, named=False) -> Obstruction:
+def goal_obstruction(
+    kept, parts: dict, goals: dict, name: str, tolerance: float, lows=None, named=False
+) -> Obstruction:
     """The surface's obstacles and the assembly's parts placed before ``name`` at their goals
     (``named``: each body named, for an error that says what a gripper hits).
 
     Built bottom-up, a part is placed after those that reach lower than it does (or as low): the
     base, the legs beside a leg; a foot on a column comes after the column, so it is left out.
+    ``lows``: each part's lowest z at its goal (name -> m), when the caller measured them already.
     """
-    low = {n: footprint(parts[n].mesh, goals[n])[2] for n in parts}
+    low = lows or goal_lows(parts, goals)
     before = [n for n in parts if n != name and low[n] <= low[name] + tolerance]
     bodies = [(o.mesh, o.pose) for o in kept] + [(parts[n].mesh, goals[n]) for n in before]
     return Obstruction.of(bodies, [o.name for o in kept] + before if named else ())
 
 
-def _reaches_goals(reach, kept, parts, goals, base, proposals: dict):
-    """``(name, reached, verdicts)`` of the first part no hold reaches at its goal (``reached``:
-    parts reached before it; ``verdicts``: each hold's :class:`.grasp_reach.Verdict`), or None
+def goal_lows(parts: dict, goals: dict) -> dict:
+    """Each part's lowest z (m) at its goal (name -> float)."""
+    return {n: footprint(parts[n].mesh, goals[n])[2] for n in parts}
+
+
+def _reaches_goals(reach, kept, parts, goals, order, proposals: dict):
+    """``(name, reached, verdicts)`` of the first part of ``order`` no hold reaches at its goal
+    (``reached``: parts of ``order`` reached before it; ``verdicts``: the
+    :class:`.grasp_reach.Verdict` of each hold tried, the last the first that works), or None
     when every one is reached.
 
     ``proposals`` caches each part's holds for one orientation of the assembly (name -> holds):
     one arm's, or two-arm pairs for a part no single grasp holds at its goal.
     """
-    reached = 0
-    for name, part in parts.items():
-        if name == base:
-            continue
+    lows = goal_lows(parts, goals)  # once a placement, not once a part: N parts, N^2 footprints
+    progress = current()
+    for reached, name in enumerate(order):
+        progress.beat(f"part {name}")
         if name not in proposals:
-            proposals[name] = holds_at(part, goals[name], reach.torso_inv)
-        obstruction = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M)
+            proposals[name] = holds_at(parts[name], goals[name], reach.torso_inv)
+        obstruction = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows)
         torsos = reach.torsos(goals[name])
-        verdicts = [reach.verdict(h, goals[name], obstruction, torsos) for h in proposals[name]]
-        if not any(v.works for v in verdicts):
+        verdicts = []
+        for k, hold in enumerate(proposals[name]):  # up to the first that works
+            progress.beat(f"part {name}, hold {k + 1}/{len(proposals[name])}")
+            verdicts.append(reach.verdict(hold, goals[name], obstruction, torsos))
+            if verdicts[-1].works:
+                break
+        if not verdicts or not verdicts[-1].works:
             return name, reached, verdicts
-        reached += 1
     return None
 
 
@@ -202,13 +215,14 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach):
     found, best = False, None
     middle = (0.6, 0.0) if reach.fixed_base else (surface.lower + surface.upper) / 2
     progress = current()
+    order = [n for n in parts if n != base]  # the part missed last is tried first (fail first)
     for yaw in YAWS:
         turned, proposals = rotation("z", yaw) @ turn, {}
         progress.stage(f"placing the assembly: yaw {np.degrees(yaw):.0f} deg ({sum(misses.values())} tried)")
         for xy in _assembly_positions(sources, turned, surface, middle):
             progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
             goals = assembled_goals(sources, turned, surface, xy)
-            missing = _reaches_goals(reach, kept, parts, goals, base, proposals)
+            missing = _reaches_goals(reach, kept, parts, goals, order, proposals)
             if missing is None:
                 found = True
                 yield goals
@@ -216,6 +230,8 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach):
                 name, reached, verdicts = missing
                 misses[name] = misses.get(name, 0) + 1
                 best = best_miss(best, Miss(yaw, xy, goals, name, reached, verdicts, proposals[name]))
+                order.remove(name)
+                order.insert(0, name)
     if found:
         return  # the caller laid out none of the placements it took
     if not misses:

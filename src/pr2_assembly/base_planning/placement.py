@@ -9,7 +9,8 @@ wrist inside the reach for the transfer between them.
 Candidates are sampled on rings around the step (the midpoint of pick and place), facing it,
 at a few torso heights, cheapest first (travel from the current station); a candidate must
 keep its robot body (:class:`RobotBody`) :data:`STAND_CLEARANCE_M` clear of the obstacles and
-parts. Among the first few that reach the step, the one that also reaches the most of the
+parts, and (the drive arriving with the torso where it was) :data:`DRIVE_CLEARANCE_M` clear at
+the current torso height. Among the first few that reach the step, the one that also reaches the most of the
 following steps wins, so that one station serves as many steps as it can.
 Poses are 4x4 world arrays; planar poses ``(x, y, yaw)``; units m, rad.
 """
@@ -43,6 +44,8 @@ from pr2_assembly.robot.base import (
 
 STAND_CLEARANCE_M = 0.05
 """Distance kept between the standing robot (base, torso, arms at HOME) and everything else."""
+DRIVE_CLEARANCE_M = 0.03
+"""Distance kept between the driving robot and everything else (on top of the check step)."""
 RADII_M = (0.45, 0.55, 0.65, 0.75, 0.85, 0.95)
 """Distances of candidate base origins from the step's midpoint."""
 DIRECTIONS = 24
@@ -164,6 +167,7 @@ class StepReach:
             for c in grasp_candidates(task, part, grasps, self.fixed)[0]
         ]
         self.radius = float(np.linalg.norm(part.mesh.vertices, axis=1).max())
+        self._scene: tuple[Task, ArmScene] | None = None  # (task, its scene): see arm_scene
 
     def near(self, robot: RobotSetup) -> bool:
         """Cheap bound: both ends lie within an arm's length of a shoulder (else surely out of reach)."""
@@ -204,12 +208,23 @@ class StepReach:
                 return carrier, lift, insert
         return None
 
+    def arm_scene(self, task: Task, robot: RobotSetup) -> ArmScene:
+        """The arm planner's scene of ``task`` (parts at :attr:`poses`) with ``robot`` standing
+        there: built once per task and re-stood at each candidate station (the BVHs of every
+        part and obstacle were built again for every candidate: N parts, N steps, N^2)."""
+        parts = tuple(replace(p, initial=self.poses.get(p.name, p.initial)) for p in task.parts)
+        stood = replace(task, robot=robot, parts=parts)
+        if self._scene is None or self._scene[0] is not task:
+            self._scene = (task, ArmScene(stood))
+        else:
+            self._scene[1].stand(stood)
+        return self._scene[1]
+
     def _arms_clear(self, task: Task, robot: RobotSetup, carrier: Carrier, lift, insert, held=False) -> bool:
         """The arm clear along both lines, with its approach and retreat; ``held``: the part is
         in hand already (pick, drive, place), so only the retreat from the release counts;
         :attr:`kept`: it stays in hand, so only the approach to the grasp counts."""
-        parts = tuple(replace(p, initial=self.poses.get(p.name, p.initial)) for p in task.parts)
-        scene = ArmScene(replace(task, robot=robot, parts=parts))
+        scene = self.arm_scene(task, robot)
         poses = np.concatenate([self.lift, self.insert])
         track = {s: np.vstack([lift.q[s], insert.q[s]]) for s in carrier.grasps}
         if not held and not self.kept:
@@ -305,6 +320,7 @@ def _reachers(
     """The first :data:`REACHERS` collision-free candidates that reach the step, cheapest first
     (``arms``: see :meth:`StepReach.label`; ``kw``: passed to :func:`candidates`)."""
     bodies: dict[float, RobotBody] = {}
+    arriving = RobotBody(current.torso_height, DRIVE_CLEARANCE_M)  # the drive keeps the torso
     found = []
     for robot in candidates(task, reach.step, current, **kw):
         if not reach.near(robot):
@@ -314,6 +330,8 @@ def _reachers(
         body = bodies[robot.torso_height]
         if body.set_pose(robot.base_pose).collides(world):
             continue
+        if robot.torso_height != current.torso_height and arriving.set_pose(robot.base_pose).collides(world):
+            continue  # the drive would end in collision: the torso moves only once there
         label = reach.label(task, robot, margin, arms=arms)
         if label:
             found.append((robot, label))
