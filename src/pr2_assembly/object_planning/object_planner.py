@@ -27,7 +27,6 @@ robot, and without straight lines at ends that have room. Every length above is 
 from __future__ import annotations
 
 import functools
-import itertools
 import logging
 import math
 import time
@@ -37,12 +36,24 @@ from dataclasses import replace
 import numpy as np
 
 from pr2_assembly.model import Task
-from pr2_assembly.model.errors import ErrorCode, RequestError
-from pr2_assembly.model.geometry import is_finite_pose, pose_error, rotation_angle
+from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.plan_types import ObjectPlan, PartPath, Step
 from pr2_assembly.object_planning.object_lines import StepError, plan_lines, straight_out, unit
 from pr2_assembly.object_planning.object_transfer import StepStats, carried_path, free_path
 from pr2_assembly.object_planning.part_probe import Scene, StepProbes, least_clearance
+from pr2_assembly.object_planning.path_stats import (
+    log_path,
+    part_path,
+    path_length,
+    path_rotation,
+    plan_stats,
+)
+from pr2_assembly.object_planning.request_checks import (
+    check_endpoints,
+    check_inside,
+    check_settings,
+    check_step,
+)
 from pr2_assembly.object_planning.scale import (
     CHECK_STEP_M,
     CLEARANCE_M,
@@ -53,7 +64,7 @@ from pr2_assembly.object_planning.scale import (
     Lengths,
 )
 from pr2_assembly.object_planning.screw_turn import screw_turn_for, screwed_lines
-from pr2_assembly.object_planning.se3_planning import PLANNERS, check_planner
+from pr2_assembly.object_planning.se3_planning import PLANNERS
 
 _LOG = logging.getLogger(__name__)
 
@@ -99,90 +110,19 @@ def _paddings(task: Task, clearance: float, lengths: Lengths) -> tuple[float, fl
     return clearance, line_tolerance(task, lengths), lengths.room
 
 
-def path_length(poses) -> float:
-    """Sum of the translation distances (m) between consecutive poses (N, 4, 4)."""
-    points = np.asarray(poses)[:, :3, 3]
-    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
-
-
-def path_rotation(poses) -> float:
-    """Sum of the rotation angles (rad) between consecutive poses (N, 4, 4)."""
-    return float(sum(rotation_angle(a[:3, :3], b[:3, :3]) for a, b in itertools.pairwise(poses)))
-
-
-def _check_inside(task: Task, poses: dict) -> None:
-    lower, upper = task.workspace
-    for what, pose in poses.items():
-        position = pose[:3, 3]
-        if np.any(position < lower - 1e-9) or np.any(position > upper + 1e-9):
-            reason = f"{what} {np.round(position, 3).tolist()} is outside the workspace"
-            raise StepError(ErrorCode.OUT_OF_BOUNDS, reason)
-
-
-def _check_endpoints(probes: StepProbes, step: Step) -> None:
-    ends = (
-        (step.start, "start", ErrorCode.START_IN_COLLISION),
-        (step.target, "target", ErrorCode.GOAL_IN_COLLISION),
-    )
-    for pose, what, code in ends:
-        if not probes.contact.free(pose):
-            blockers = probes.blockers(pose, probes.contact.padding)
-            raise StepError(code, f"{what} pose is in collision with {blockers}")
-
-
 def _plan_part(
     task: Task, step: Step, probes: StepProbes, settings: dict, stats: StepStats
 ) -> tuple[list, list]:
     """Poses and phases of one step; raises :class:`StepError`."""
-    _check_inside(task, {"start": step.start, "target": step.target})
-    _check_endpoints(probes, step)
+    check_inside(task, {"start": step.start, "target": step.target})
+    check_endpoints(probes, step)
     lines = plan_lines(probes, step.start, step.target, step.depart, step.approach, free=task.free_flying)
     lines = screwed_lines(probes, step.part, lines, settings.pop("screw_turn", None))
-    _check_inside(task, {"lift-off pose": lines.lift_off, "pre-insertion pose": lines.pre_insert})
+    check_inside(task, {"lift-off pose": lines.lift_off, "pre-insertion pose": lines.pre_insert})
     search_s = settings.pop("search_s", settings["time_budget_s"])
     if settings.pop("carry") and not task.free_flying:
         return carried_path(task, step, probes, lines, settings, stats, search_s)
     return free_path(task, step, probes, lines, settings, stats)
-
-
-def _part_path(step: Step, poses: list, phases: list, planner: str, elapsed: float) -> PartPath:
-    straight_length, straight_rotation = pose_error(step.start, step.target)
-    return PartPath(
-        part=step.part,
-        poses=np.asarray(poses),
-        phases=tuple(phases),
-        length_m=path_length(poses),
-        rotation_rad=path_rotation(poses),
-        straight_length_m=straight_length,
-        straight_rotation_rad=straight_rotation,
-        planner=planner,
-        planning_time_s=elapsed,
-    )
-
-
-def _check_settings(planner: str, time_budget_s: float, clearance_m: float | None, lengths: Lengths) -> float:
-    """The clearance to use (``None``: the task's); raises RequestError for unusable settings."""
-    check_planner(planner)
-    if not (math.isfinite(time_budget_s) and time_budget_s > 0.0):
-        raise RequestError(f"time_budget_s must be a positive number of seconds, got {time_budget_s!r}")
-    if clearance_m is None:
-        return lengths.clearance
-    if not (0.0 <= clearance_m <= lengths.max_clearance):
-        raise RequestError(f"clearance_m must be in [0, {lengths.max_clearance:g}] m, got {clearance_m!r}")
-    return float(clearance_m)
-
-
-def _check_step(task: Task, step: Step) -> None:
-    """Raise :class:`RequestError` for a step that cannot be planned at all."""
-    if step.part not in {p.name for p in task.parts}:
-        raise RequestError(f"step moves {step.part!r}, which is not a part of task {task.name}")
-    for what in ("start", "target"):
-        if not is_finite_pose(np.asarray(getattr(step, what), dtype=float)):
-            raise RequestError(f"step {step.part}: {what} is not a finite rigid 4x4 pose")
-    for what in ("depart", "approach"):
-        vector = np.asarray(getattr(step, what), dtype=float)
-        if vector.shape != (3,) or not np.all(np.isfinite(vector)) or np.linalg.norm(vector) < 1e-9:
-            raise RequestError(f"step {step.part}: {what} must be a finite non-zero 3-vector")
 
 
 def margins(task: Task, clearance: float) -> tuple[float, ...]:
@@ -239,7 +179,7 @@ def _plan_step(
             False, message, failure.code, failed_part=step.part, planning_time_s=time.perf_counter() - began
         )
         return plan, stats
-    path = _part_path(step, poses, phases, settings["planner"], time.perf_counter() - began)
+    path = part_path(step, poses, phases, settings["planner"], time.perf_counter() - began)
     stats.clearance = margin
     clearance = least_clearance(probes.exact, poses, deadline) if task.robot is None else math.nan
     return replace(path, clearance=clearance, margin=margin), stats
@@ -286,54 +226,11 @@ def plan_step(
         Unknown planner, unusable settings or a malformed step.
     """
     scene = scene or Scene(task)
-    clearance_m = _check_settings(planner, time_budget_s, clearance_m, scene.lengths)
-    _check_step(task, step)
+    clearance_m = check_settings(planner, time_budget_s, clearance_m, scene.lengths)
+    check_step(task, step)
     settings = {"planner": planner, "time_budget_s": time_budget_s, "seed": seed, "clearance_m": clearance_m}
     settings["carry"] = carry
     return _plan_step(task, step, world_poses, settings, scene)[0]
-
-
-def _plan_stats(paths: Sequence[PartPath], step_stats: Sequence[StepStats]) -> dict:
-    checks = sum(s.checks for s in step_stats)
-    ompl_s = sum(s.ompl_s for s in step_stats)
-    straight = sum(p.straight_length_m for p in paths)
-    return {
-        "validity_checks": checks,
-        "ompl_time_s": ompl_s,
-        "search_time_s": sum(s.search_s for s in step_stats),
-        "smooth_time_s": sum(s.smooth_s for s in step_stats),
-        "least_clearance": min((p.clearance for p in paths), default=math.nan),
-        "checks_per_s": checks / ompl_s if ompl_s > 0 else 0.0,
-        "length_m": sum(p.length_m for p in paths),
-        "straight_length_m": straight,
-        "length_ratio": sum(p.length_m for p in paths) / straight if straight > 0 else float("nan"),
-        "rotation_rad": sum(p.rotation_rad for p in paths),
-        "straight_rotation_rad": sum(p.straight_rotation_rad for p in paths),
-        "unsmoothed_paths": sum(not s.smoothed for s in step_stats[: len(paths)]),
-        "unverified_paths": sum(s.unverified for s in step_stats),
-        "parts": [
-            {
-                "part": p.part,
-                "checks": s.checks,
-                "ompl_time_s": s.ompl_s,
-                "smoothed": s.smoothed,
-                "carrier": s.carrier,
-                "transfer": s.kind,
-                "margin": p.margin,
-                "clearance": p.clearance,
-            }
-            for p, s in zip(paths, step_stats)
-        ],
-    }
-
-
-def _log_path(k: int, n: int, step: Step, path: PartPath) -> None:
-    ratio = path.length_m / path.straight_length_m if path.straight_length_m > 1e-6 else float("nan")
-    _LOG.info(
-        "step %d/%d %s (%s): %.2f s, length %.3f m (straight %.3f, x%.2f), rotation %.0f deg (straight %.0f)",
-        k, n, step.part, step.stage, path.planning_time_s, path.length_m, path.straight_length_m, ratio,
-        math.degrees(path.rotation_rad), math.degrees(path.straight_rotation_rad),
-    )  # fmt: skip
 
 
 def _out_of_time(step: Step, k: int, n: int, budget: float, began: float, done: tuple) -> ObjectPlan:
@@ -341,7 +238,7 @@ def _out_of_time(step: Step, k: int, n: int, budget: float, began: float, done: 
     message = f"{step.part}: the time budget of {budget:.2f} s was spent before step {k + 1}/{n}"
     _LOG.warning("object planning failed: %s", message)
     elapsed = time.perf_counter() - began
-    stats = _plan_stats(paths, step_stats)
+    stats = plan_stats(paths, step_stats)
     return ObjectPlan(False, message, ErrorCode.TIMEOUT, tuple(paths), step.part, elapsed, stats=stats)
 
 
@@ -395,9 +292,9 @@ def plan(
         Unknown planner, unusable settings or a malformed step.
     """
     began, scene = time.perf_counter(), Scene.of(task)
-    clearance_m = _check_settings(planner, time_budget_s, clearance_m, scene.lengths)
+    clearance_m = check_settings(planner, time_budget_s, clearance_m, scene.lengths)
     for step in steps:
-        _check_step(task, step)
+        check_step(task, step)
     world_poses = {p.name: p.initial for p in task.parts}
     paths, step_stats = [], []
     for k, step in enumerate(steps):
@@ -418,12 +315,12 @@ def plan(
         if isinstance(result, ObjectPlan):
             elapsed = time.perf_counter() - began
             return replace(
-                result, paths=tuple(paths), planning_time_s=elapsed, stats=_plan_stats(paths, step_stats)
+                result, paths=tuple(paths), planning_time_s=elapsed, stats=plan_stats(paths, step_stats)
             )
-        _log_path(k + 1, len(steps), step, result)
+        log_path(k + 1, len(steps), step, result)
         paths.append(result)
         world_poses[step.part] = step.target
     elapsed = time.perf_counter() - began
     message = f"{len(paths)} part paths in {elapsed:.2f} s ({planner})"
-    stats = _plan_stats(paths, step_stats)
+    stats = plan_stats(paths, step_stats)
     return ObjectPlan(True, message, ErrorCode.SUCCESS, tuple(paths), planning_time_s=elapsed, stats=stats)
