@@ -215,3 +215,17 @@ def test_the_order_is_replanned_with_parts_within_tolerance_done_at_their_goal()
     np.testing.assert_array_equal(planned[a], task.part(a).goal)
     np.testing.assert_array_equal(planned[b], poses[b])
     np.testing.assert_array_equal(planned[c], task.part(c).initial)
+
+
+def test_two_faults_of_one_step_get_their_own_simulator_seeds():
+    from pr2_assembly.simulation.faults import FaultInjector
+
+    injector = FaultInjector(parse_faults("push@3:1,push@3:2,slip@4"), seed=7)
+    seeds = [injector.fault_seed(i) for i in range(3)]
+    assert seeds[0] == 7 + 3  # a step's first fault keeps the seed it always had
+    assert seeds[2] == 7 + 4
+    assert len(set(seeds)) == 3
+    # ... and so the two pushes of step 3 go in different directions
+    rngs = [np.random.default_rng([s, 2]) for s in seeds[:2]]
+    angles = [float(r.uniform(0.0, 2.0 * np.pi)) for r in rngs]
+    assert abs(angles[0] - angles[1]) > 1e-3

@@ -22,6 +22,7 @@ None of them edits where a part ends: the simulation decides that. Units: m, s, 
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import re
 from dataclasses import dataclass
@@ -36,6 +37,7 @@ LOG = logging.getLogger(__name__)
 KINDS = ("slip", "drop", "push", "offset")
 SLIP_MU = 1e-3  # greased pads: the squeeze holds almost nothing
 PUSH_SPEED_M_S = 0.8  # a block on wood (mu 0.7) slides ~5 cm
+SEED_STRIDE = 7919  # between the simulator seeds of two faults in one step (a prime)
 OPEN_GAP_STEP_M = 0.01  # how far the fingers move apart when a drop opens them
 RELEASE_LIFT_M = 0.001  # an offset release starts this far up, so nothing starts interpenetrated
 OFFSET_FRACTIONS = (1.0, 0.75, 0.5, 0.25, 0.0)  # of the asked shift, tried longest first
@@ -83,6 +85,7 @@ class _Armed:
     segment: int  # index in the step's segments
     at_fraction: float  # of that segment's duration
     target: str  # the part it acts on
+    seed: int = 0  # of what it does in the simulator (a push's direction): one a fault
 
 
 class FaultInjector:
@@ -115,7 +118,16 @@ class FaultInjector:
             if isinstance(armed, str):
                 self._record(fault, False, armed)
             else:
-                self.armed.append(armed)
+                self.armed.append(dataclasses.replace(armed, seed=self.fault_seed(index)))
+
+    def fault_seed(self, index: int) -> int:
+        """The simulator-side seed of fault ``index``: the run's seed plus its step, plus
+        ``SEED_STRIDE`` times the number of faults listed before it in the same step, so two
+        faults of one step (``push@3:1,push@3:2``) push in their own directions while a step's
+        first fault keeps the seed it always had."""
+        fault = self.faults[index]
+        earlier = sum(1 for f in self.faults[:index] if f.step == fault.step)
+        return self.seed + fault.step + SEED_STRIDE * earlier
 
     def start_segment(self, index: int, segment) -> None:
         """Segment ``index`` of the step starts now: send its faults (an offset acts at once)."""
@@ -123,8 +135,7 @@ class FaultInjector:
             self.armed.remove(armed)
             fault = armed.fault
             delay = 0.0 if fault.kind == "offset" else armed.at_fraction * segment.duration_s
-            seed = self.seed + fault.step
-            ok, detail = self.send(fault.kind, armed.target, fault.value, delay, seed, fault.label)
+            ok, detail = self.send(fault.kind, armed.target, fault.value, delay, armed.seed, fault.label)
             self._record(fault, ok, detail)
 
     def entries(self, applied=()) -> list[dict]:
