@@ -13,7 +13,7 @@ from conftest import WORLDS
 from pr2_assembly.cli import assemble as cli
 from pr2_assembly.model.errors import RequestError
 from pr2_assembly.pipeline.monitor import Monitor
-from pr2_assembly.pipeline.recovery import remaining_steps
+from pr2_assembly.pipeline.replanning import remaining_steps
 from pr2_assembly.simulation import Fault, parse_faults
 
 
@@ -157,7 +157,7 @@ def test_with_no_recoveries_left_a_misplaced_part_ends_the_run_saying_so(tmp_pat
 
 def test_a_task_without_a_parking_lot_parks_where_its_parts_lay_during_a_recovery():
     from pr2_assembly.model import load_task
-    from pr2_assembly.pipeline.recovery import with_parking
+    from pr2_assembly.pipeline.parking import with_parking
 
     task = load_task(WORLDS / "three_blocks")
     assert task.parking_lot is None
@@ -202,7 +202,7 @@ def test_the_orchestrator_recovers_through_the_planner_services_messages():
 def test_the_order_is_replanned_with_parts_within_tolerance_done_at_their_goal():
     from pr2_assembly.model import load_task
     from pr2_assembly.pipeline import stations
-    from pr2_assembly.pipeline.recovery import _done_at_goal
+    from pr2_assembly.pipeline.replanning import _done_at_goal
 
     task = load_task(WORLDS / "three_blocks")
     a, b, c = (p.name for p in task.parts)

@@ -3,8 +3,8 @@
 :func:`execute` runs the steps segment by segment (the same simulator calls as running a step's
 motion whole) and, after every segment, lets :class:`~.monitor.Monitor` compare the simulated
 state with the plan. On an event the step's remaining segments still run (the arms end where the
-plan put them), the parts settle, and :func:`replan` plans the rest again from the simulator's
-state through the same stages: the task planner on the task whose parts start where they lie
+plan put them), the parts settle, and :func:`.replanning.replan` plans the rest again from the
+simulator's state through the same stages: the task planner on the task whose parts start where they lie
 (a part that has to be taken off again, e.g. one resting on a part to re-seat, is parked by it),
 minus the parts already at their goal (a task without a parking lot may park where the parts
 lay at the start: :func:`with_parking`; when a lot is full, :mod:`.parking`'s fallbacks), then
@@ -27,16 +27,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pr2_assembly import task_planning
 from pr2_assembly.model.errors import NodeLostError
 from pr2_assembly.model.geometry import pose_error
-from pr2_assembly.pipeline import regrasp, stations
+from pr2_assembly.pipeline import replanning, stations
 from pr2_assembly.pipeline.monitor import Monitor
-from pr2_assembly.pipeline.parking import fallback_lots, with_parking
 from pr2_assembly.pipeline.report import StepReport, error_text, rounded_error
 from pr2_assembly.robot.robot_model import HOME_POSITIONS
 
-NO_SLOT = "no free parking slot"  # the task planner's message when its lot is full
 RECOVERY_SEED_STRIDE = 100  # recovery n plans with seed + 100 n (other paths than the attempt's)
 
 
@@ -222,7 +219,7 @@ def _recover(run: Run, events, k: int):
     run.seen.update((e.kind, e.part) for e in events)
     started = time.perf_counter()
     seed = run.seed + RECOVERY_SEED_STRIDE * len(report.recoveries)
-    result = replan(run, seed)
+    result = replanning.replan(run, seed)
     entry["replanned_s"] = round(time.perf_counter() - started, 3)
     if isinstance(result, str):
         entry["outcome"] = f"not recovered: {result}"
@@ -263,147 +260,13 @@ def _stop(run: Run, message: str):
     return None
 
 
-def replan(run: Run, seed: int):
-    """Task, object and arm plans of the rest from the simulated state; (steps, motions) or why not."""
-    backend, settings, report = run.backend, run.settings, run.report
-    poses = backend.part_poses()
-    tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
-    current = stations.station_task(backend.task, backend.task.robot, poses)
-    ordering = stations.station_task(
-        with_parking(backend.task), current.robot, _done_at_goal(current, tolerances)
-    )
-    order = run.timed("task", lambda: _plan_task_from(ordering, settings.method))
-    for lot in fallback_lots(backend.task) if NO_SLOT in order.message else ():
-        if order.success or NO_SLOT not in order.message:
-            break
-        wider = dataclasses.replace(ordering, parking_lot=lot)
-        run.progress(f"task planning from the current state: {order.message}; parking on {lot}")
-        order = run.timed("task", lambda wider=wider: _plan_task_from(wider, settings.method))
-    if not order.success:
-        return f"task planning from the current state: {order.message}"
-    steps = remaining_steps(order.steps, poses, tolerances)
-    if not steps:
-        return [], []
-    fastened = [s.part for s in steps if backend.fastened_to(s.part)]
-    if fastened:
-        partners = ", ".join(backend.fastened_to(fastened[0]))
-        return f"{fastened[0]} is fastened to {partners}: taking it off again is not supported"
-    paths, arms, why = _plan_motions(run, current, steps, seed)
-    if why:
-        paths, arms, steps, why = _regrasp_retry(run, current, steps, seed, (paths, why))
-    if why:
-        return why
-    report.recovery_plans.append({"steps": steps, "object_plan": paths, "arm_plan": arms})
-    return steps, list(arms.motions)
-
-
-def _plan_motions(run: Run, current, steps, seed: int):
-    """Object and arm plans of ``steps`` from ``current``: (paths, arms, ''), or (failed plan,
-    None, why not)."""
-    backend, settings = run.backend, run.settings
-    poses = backend.part_poses()
-    budget = settings.object_time_budget_s
-    paths = run.timed(
-        "object", lambda: backend.plan_object_paths(current, steps, settings.planner, seed, budget)
-    )
-    if not paths.success:
-        return paths, None, _unreachable(paths, poses, "no part path")
-    vel, acc = settings.velocity_scaling, settings.acceleration_scaling
-    arms = run.timed(
-        "arm",
-        lambda: backend.plan_arm_motion(current, steps, paths.paths, seed, vel, acc, start_q=dict(run.arm_q)),
-    )
-    if not arms.success:
-        return arms, None, _unreachable(arms, poses, "no arm motion")
-    return paths, arms, ""
-
-
-def _regrasp_retry(run: Run, current, steps, seed: int, failed: tuple):
-    """After ``failed`` (the failed plan, why) from where the parts lie, for the part it failed
-    on (:mod:`.regrasp`): grasps for the face it lies on, then also a set-down first (where it
-    started, or nearer its goal); (paths, arms, steps, '') or (..., why)."""
-    plan, why = failed
-    part, settings = plan.failed_part, run.settings
-    tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
-    poses = run.backend.part_poses()
-    initial = next((p.initial for p in run.backend.task.parts if p.name == part), None)
-    if initial is None or not regrasp.regrasp_needed(part, poses, initial, tolerances):
-        return None, None, steps, why
-    below = regrasp.below_surface(run.backend.task, part, poses[part])
-    if below:
-        return None, None, steps, f"{why}; {below}"
-    regrasping = regrasp.with_fallen_grasps(current, part, poses[part], initial, seed)
-    if regrasping is not current:
-        run.progress(f"{why}; trying grasps for the face {part} lies on")
-        paths, arms, again = _plan_motions(run, regrasping, steps, seed)
-        if not again:
-            return paths, arms, steps, ""
-    first_steps = run.report.task_plan.steps if run.report.task_plan else ()
-    goal = next((s.target for s in reversed(steps) if s.part == part), None)
-    if goal is None:  # the part has no step left: nothing to set down on the way to
-        return None, None, steps, f"{why}; {part} has no step left to re-seat it"
-    tried, moved = [], run.backend.task.part(part)
-    for where, spot, depart in regrasp.set_down_spots(first_steps, moved, poses[part], initial, goal):
-        retried = regrasp.with_regrasp(list(steps), part, poses[part], spot, depart)
-        run.progress(f"{why}; trying to set {part} down {where} first")
-        paths, arms, again = _plan_motions(run, regrasping, retried, seed)
-        if not again:
-            return paths, arms, retried, ""
-        tried.append(f"set down {where} first: {again}")
-    return None, None, steps, "; ".join([why, *tried])
-
-
-def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:
-    """The part poses the order is planned from: a part within the run's tolerances of its goal
-    is done, so it starts at its goal (the task planner moves a part more than 1 mm off, and one
-    seated in a slot cannot leave it); the others where they lie."""
-    return {
-        p.name: p.goal if _within(pose_error(p.initial, p.goal), tolerances) else p.initial
-        for p in task.parts
-    }
-
-
-def _plan_task_from(current, method: str):
-    """The task planner on ``current``, in this process with either backend: it is
-    deterministic and cheap, and the PlanTask service plans the task folder as loaded (the
-    object and arm services take the current state: a station view and ``start_q``)."""
-    return task_planning.plan(current, method=method)
-
-
-def remaining_steps(steps, poses: dict, tolerances: tuple[float, float]) -> list:
-    """The steps still to do: all but the build moves of parts already at their goal (a part
-    the planner also parks, to take it off again, keeps both of its moves)."""
-    counts = {}
-    for step in steps:
-        counts[step.part] = counts.get(step.part, 0) + 1
-    kept = []
-    for step in steps:
-        position, rotation = pose_error(poses[step.part], step.target)
-        at_goal = position <= tolerances[0] and rotation <= tolerances[1]
-        if not (at_goal and counts[step.part] == 1):
-            kept.append(step)
-    return kept
-
-
-def _unreachable(plan, poses: dict, what: str) -> str:
-    part = plan.failed_part
-    if not part:
-        return f"{what}: {plan.message}"
-    where = np.round(poses[part][:3, 3], 3).tolist()
-    return f"{part} cannot be reached where it lies at {where} m ({what}: {plan.message})"
-
-
 def _judge_recoveries(run: Run) -> None:
     """A replanned recovery is ``recovered`` when every part ended within the tolerances."""
     tolerances = (run.settings.position_tolerance_m, run.settings.orientation_tolerance_rad)
     poses = run.backend.part_poses()
-    bad = [
-        p.name for p in run.backend.task.parts if not _within(pose_error(poses[p.name], p.goal), tolerances)
-    ]
+    within = replanning.within
+    parts = run.backend.task.parts
+    bad = [p.name for p in parts if not within(pose_error(poses[p.name], p.goal), tolerances)]
     for entry in run.report.recoveries:
         if entry["outcome"] == "replanned":
             entry["outcome"] = "recovered" if not bad else f"not recovered: {', '.join(bad)} off the goal"
-
-
-def _within(error: tuple[float, float], tolerances: tuple[float, float]) -> bool:
-    return error[0] <= tolerances[0] and error[1] <= tolerances[1]

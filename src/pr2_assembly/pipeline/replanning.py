@@ -1,0 +1,177 @@
+"""Replanning in a recovery: the task, object and arm plans of the rest from the simulated state.
+
+:func:`replan` plans the rest through the same stages as a first plan: the task planner on the
+task whose parts start where they lie (a part within the run's tolerances of its goal counts as
+done there; a task without a parking lot may park where its parts lay, and a full lot falls
+back to :mod:`.parking`'s wider ones), then object and arm planning with the arms where they
+are; when those find no motion for a fallen part, again with the re-grasp rules of
+:mod:`.regrasp`; when a part lies pressed into a neighbour, once more from the parts lifted out
+of contact (:mod:`.unstick`). Every fallback runs only after the plan before it failed, so a
+recovery that succeeded first time plans as it always did.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from pr2_assembly import task_planning
+from pr2_assembly.model.geometry import pose_error
+from pr2_assembly.pipeline import regrasp, stations, unstick
+from pr2_assembly.pipeline.parking import fallback_lots, with_parking
+
+NO_SLOT = "no free parking slot"  # the task planner's message when its lot is full
+# A part pressed into a neighbour (ODE's contacts sink ~1 mm): the object planner's start check
+# or the task planner's boxes refuse where it lies
+STUCK_SIGNS = ("start pose is in collision", "buried or walled in")
+
+
+def replan(run, seed: int):
+    """Task, object and arm plans of the rest from the simulated state; (steps, motions) or why not.
+
+    When a part lies pressed into a neighbour (its start in collision for the object planner,
+    or buried for the task planner's boxes), the rest is planned once more from the parts
+    lifted out of contact (:func:`.unstick.free_poses`)."""
+    poses = run.backend.part_poses()
+    result = _replan_from(run, seed, poses)
+    if not isinstance(result, str) or not any(sign in result for sign in STUCK_SIGNS):
+        return result
+    tolerances = (run.settings.position_tolerance_m, run.settings.orientation_tolerance_rad)
+    freed, lifted = unstick.free_poses(run.backend.task, poses, tolerances)
+    if not lifted:
+        return result
+    moved = ", ".join(f"{name} {mm:g} mm" for name, mm in lifted.items())
+    run.progress(f"{result}; planning again from {moved} out of contact")
+    again = _replan_from(run, seed, freed)
+    return again if not isinstance(again, str) else f"{result}; from {moved} out of contact: {again}"
+
+
+def _replan_from(run, seed: int, poses: dict):
+    """:func:`replan` from the part poses ``poses`` (4, 4 each)."""
+    backend, settings, report = run.backend, run.settings, run.report
+    tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
+    current = stations.station_task(backend.task, backend.task.robot, poses)
+    ordering = stations.station_task(
+        with_parking(backend.task), current.robot, _done_at_goal(current, tolerances)
+    )
+    order = run.timed("task", lambda: _plan_task_from(ordering, settings.method))
+    for lot in fallback_lots(backend.task) if NO_SLOT in order.message else ():
+        if order.success or NO_SLOT not in order.message:
+            break
+        wider = dataclasses.replace(ordering, parking_lot=lot)
+        run.progress(f"task planning from the current state: {order.message}; parking on {lot}")
+        order = run.timed("task", lambda wider=wider: _plan_task_from(wider, settings.method))
+    if not order.success:
+        return f"task planning from the current state: {order.message}"
+    steps = remaining_steps(order.steps, poses, tolerances)
+    if not steps:
+        return [], []
+    fastened = [s.part for s in steps if backend.fastened_to(s.part)]
+    if fastened:
+        partners = ", ".join(backend.fastened_to(fastened[0]))
+        return f"{fastened[0]} is fastened to {partners}: taking it off again is not supported"
+    paths, arms, why = _plan_motions(run, current, steps, seed, poses)
+    if why:
+        paths, arms, steps, why = _regrasp_retry(run, current, steps, seed, (paths, why), poses)
+    if why:
+        return why
+    report.recovery_plans.append({"steps": steps, "object_plan": paths, "arm_plan": arms})
+    return steps, list(arms.motions)
+
+
+def _plan_motions(run, current, steps, seed: int, poses: dict):
+    """Object and arm plans of ``steps`` from ``current`` (its parts at ``poses``):
+    (paths, arms, ''), or (failed plan, None, why not)."""
+    backend, settings = run.backend, run.settings
+    budget = settings.object_time_budget_s
+    paths = run.timed(
+        "object", lambda: backend.plan_object_paths(current, steps, settings.planner, seed, budget)
+    )
+    if not paths.success:
+        return paths, None, _unreachable(paths, poses, "no part path")
+    vel, acc = settings.velocity_scaling, settings.acceleration_scaling
+    arms = run.timed(
+        "arm",
+        lambda: backend.plan_arm_motion(current, steps, paths.paths, seed, vel, acc, start_q=dict(run.arm_q)),
+    )
+    if not arms.success:
+        return arms, None, _unreachable(arms, poses, "no arm motion")
+    return paths, arms, ""
+
+
+def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
+    """After ``failed`` (the failed plan, why) from where the parts lie, for the part it failed
+    on (:mod:`.regrasp`): grasps for the face it lies on, then also a set-down first (where it
+    started, or nearer its goal); (paths, arms, steps, '') or (..., why)."""
+    plan, why = failed
+    part, settings = plan.failed_part, run.settings
+    tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
+    initial = next((p.initial for p in run.backend.task.parts if p.name == part), None)
+    if initial is None or not regrasp.regrasp_needed(part, poses, initial, tolerances):
+        return None, None, steps, why
+    below = regrasp.below_surface(run.backend.task, part, poses[part])
+    if below:
+        return None, None, steps, f"{why}; {below}"
+    regrasping = regrasp.with_fallen_grasps(current, part, poses[part], initial, seed)
+    if regrasping is not current:
+        run.progress(f"{why}; trying grasps for the face {part} lies on")
+        paths, arms, again = _plan_motions(run, regrasping, steps, seed, poses)
+        if not again:
+            return paths, arms, steps, ""
+    first_steps = run.report.task_plan.steps if run.report.task_plan else ()
+    goal = next((s.target for s in reversed(steps) if s.part == part), None)
+    if goal is None:  # the part has no step left: nothing to set down on the way to
+        return None, None, steps, f"{why}; {part} has no step left to re-seat it"
+    tried, moved = [], run.backend.task.part(part)
+    for where, spot, depart in regrasp.set_down_spots(first_steps, moved, poses[part], initial, goal):
+        retried = regrasp.with_regrasp(list(steps), part, poses[part], spot, depart)
+        run.progress(f"{why}; trying to set {part} down {where} first")
+        paths, arms, again = _plan_motions(run, regrasping, retried, seed, poses)
+        if not again:
+            return paths, arms, retried, ""
+        tried.append(f"set down {where} first: {again}")
+    return None, None, steps, "; ".join([why, *tried])
+
+
+def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:
+    """The part poses the order is planned from: a part within the run's tolerances of its goal
+    is done, so it starts at its goal (the task planner moves a part more than 1 mm off, and one
+    seated in a slot cannot leave it); the others where they lie."""
+    return {
+        p.name: p.goal if within(pose_error(p.initial, p.goal), tolerances) else p.initial for p in task.parts
+    }
+
+
+def _plan_task_from(current, method: str):
+    """The task planner on ``current``, in this process with either backend: it is
+    deterministic and cheap, and the PlanTask service plans the task folder as loaded (the
+    object and arm services take the current state: a station view and ``start_q``)."""
+    return task_planning.plan(current, method=method)
+
+
+def remaining_steps(steps, poses: dict, tolerances: tuple[float, float]) -> list:
+    """The steps still to do: all but the build moves of parts already at their goal (a part
+    the planner also parks, to take it off again, keeps both of its moves)."""
+    counts = {}
+    for step in steps:
+        counts[step.part] = counts.get(step.part, 0) + 1
+    kept = []
+    for step in steps:
+        position, rotation = pose_error(poses[step.part], step.target)
+        at_goal = position <= tolerances[0] and rotation <= tolerances[1]
+        if not (at_goal and counts[step.part] == 1):
+            kept.append(step)
+    return kept
+
+
+def _unreachable(plan, poses: dict, what: str) -> str:
+    part = plan.failed_part
+    if not part:
+        return f"{what}: {plan.message}"
+    where = np.round(poses[part][:3, 3], 3).tolist()
+    return f"{part} cannot be reached where it lies at {where} m ({what}: {plan.message})"
+
+
+def within(error: tuple[float, float], tolerances: tuple[float, float]) -> bool:
+    return error[0] <= tolerances[0] and error[1] <= tolerances[1]

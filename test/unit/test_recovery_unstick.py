@@ -1,0 +1,64 @@
+"""A recovery lifts a part out of the contact the physics left it in (issue 26):
+real states recorded where ``bench recover``'s ``offset@2:20`` faults left a leg, pressed into
+the seat's (kit_stool) or the top's (round_table) socket."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import WORLDS
+
+from pr2_assembly.model import load_task
+from pr2_assembly.object_planning import Scene
+from pr2_assembly.pipeline import replanning, unstick
+
+STATES = json.loads((Path(__file__).parent / "data" / "recover_states.json").read_text())
+TOLERANCES = (0.01, float(np.radians(3.0)))  # the run's defaults (Settings)
+CASES = {"kit_stool offset@2:20 seed 0": "leg_2", "round_table offset@2:20 seed 0": "leg_far_left"}
+
+
+def _state(key):
+    state = STATES[key]
+    return load_task(WORLDS / state["world"]), {k: np.array(v) for k, v in state["poses"].items()}
+
+
+@pytest.mark.parametrize("key", sorted(CASES))
+def test_a_leg_pressed_into_its_socket_is_lifted_just_out_of_contact(key):
+    task, poses = _state(key)
+    leg = CASES[key]
+    scene = Scene(task)
+    assert not np.array_equal(unstick.nearest_free(scene, poses, leg), poses[leg])  # in contact
+    freed, lifted = unstick.free_poses(task, poses, TOLERANCES)
+    assert set(lifted) == {leg}  # the parts at their goal stay where they are
+    assert 0.0 < lifted[leg] <= 1000.0 * max(unstick.LIFTS_M)
+    moved = freed[leg][:3, 3] - poses[leg][:3, 3]
+    assert moved[2] > 0.0  # out of the socket: up
+    np.testing.assert_allclose(freed[leg][:3, :3], poses[leg][:3, :3])  # not turned
+    assert np.array_equal(unstick.nearest_free(scene, freed, leg), freed[leg])  # free there
+    for name in set(poses) - {leg}:
+        assert np.array_equal(freed[name], poses[name])
+
+
+def test_a_free_part_is_not_moved():
+    task, poses = _state("kit_stool offset@2:20 seed 0")
+    freed, _ = unstick.free_poses(task, poses, TOLERANCES)
+    again, lifted = unstick.free_poses(task, freed, TOLERANCES)
+    assert lifted == {}
+    assert all(np.array_equal(again[n], freed[n]) for n in freed)
+
+
+def test_offsets_go_up_smallest_first():
+    moves = unstick.offsets()
+    assert np.allclose(moves[0], [0.0, 0.0, unstick.LIFTS_M[0]])
+    lifts = [m[2] for m in moves]
+    assert lifts == sorted(lifts) and min(lifts) > 0.0
+    assert len(moves) == len(unstick.LIFTS_M) * (1 + unstick.HEADINGS)
+
+
+def test_only_a_contact_failure_asks_for_the_lift():
+    assert any(s in "leg_2: start pose is in collision with seat" for s in replanning.STUCK_SIGNS)
+    assert any(s in "cannot clear the start: leg_3 are buried or walled in" for s in replanning.STUCK_SIGNS)
+    assert not any(s in "no free parking slot for top on the parking lot" for s in replanning.STUCK_SIGNS)
