@@ -12,7 +12,7 @@ import pytest
 from conftest import WORLDS
 
 from pr2_assembly.model import load_task
-from pr2_assembly.object_planning import Scene
+from pr2_assembly.object_planning import Scene, start_blockers, start_check
 from pr2_assembly.pipeline import replanning, unstick
 
 STATES = json.loads((Path(__file__).parent / "data" / "recover_states.json").read_text())
@@ -62,3 +62,44 @@ def test_only_a_contact_failure_asks_for_the_lift():
     assert any(s in "leg_2: start pose is in collision with seat" for s in replanning.STUCK_SIGNS)
     assert any(s in "cannot clear the start: leg_3 are buried or walled in" for s in replanning.STUCK_SIGNS)
     assert not any(s in "no free parking slot for top on the parking lot" for s in replanning.STUCK_SIGNS)
+
+
+def _steps_from(task, poses):
+    """The replan's task plan and remaining steps from ``poses`` (as :func:`replanning.replan`)."""
+    from pr2_assembly import task_planning
+    from pr2_assembly.pipeline import stations
+    from pr2_assembly.pipeline.parking import with_parking
+
+    current = stations.station_task(task, task.robot, poses)
+    done = replanning._done_at_goal(current, TOLERANCES)
+    ordering = stations.station_task(with_parking(task), current.robot, done)
+    order = task_planning.plan(ordering)
+    assert order.success, order.message
+    return replanning.remaining_steps(order.steps, poses, TOLERANCES)
+
+
+def test_a_side_panel_is_seated_against_the_bottom_board_where_a_knock_left_it():
+    # drop@3: side_right fell and knocked the bottom board 7.4 mm (within the 10 mm tolerance,
+    # so done); side_right's exact goal now overlaps the bottom board
+    task, poses = _state("bookshelf drop@3 seed 0")
+    steps = _steps_from(task, poses)
+    assert steps[0].part == "side_right"
+    scene = Scene(task)
+    assert "bottom" in start_blockers(scene, poses, "side_right")(steps[0].target)
+    moved, followed = unstick.follow_neighbours(task, steps, poses, TOLERANCES)
+    assert followed["side_right"] == "bottom"
+    assert start_check(scene, poses, "side_right")(moved[0].target)
+    shift = poses["bottom"] @ np.linalg.inv(task.part("bottom").goal)
+    np.testing.assert_allclose(moved[0].target, shift @ steps[0].target, atol=1e-9)
+    for before, after in zip(steps, moved):  # every target stays within the tolerance of its goal
+        assert np.linalg.norm(after.target[:3, 3] - before.target[:3, 3]) <= TOLERANCES[0]
+        np.testing.assert_allclose(after.start, before.start)
+
+
+def test_no_part_done_off_its_goal_leaves_every_target():
+    task, poses = _state("bookshelf drop@3 seed 0")
+    steps = _steps_from(task, poses)
+    exact = {**poses, **{p.name: p.goal for p in task.parts if p.name in ("bottom", "side_left")}}
+    moved, followed = unstick.follow_neighbours(task, steps, exact, TOLERANCES)
+    assert followed == {}
+    assert all(a is b for a, b in zip(moved, steps))

@@ -6,7 +6,7 @@ with FCL probes of the moving part (:mod:`.part_probe`); for the PR2, the transf
 carrying wrist in reach (:mod:`.reachability`) and is checked with the arm planner's IK and
 collision model (:mod:`.carry_check`, :mod:`.joint_transfer`). :class:`Scene` and
 :func:`approach_clear` answer the benchmark's "is this insertion direction free?",
-:func:`start_check` a recovery's "may a path start from this pose?";
+:func:`start_check` and :func:`start_blockers` a recovery's "may a path start from this pose?";
 :func:`carriers` (grasp/arm choices that can hold a part at given poses) and :class:`ArmScene` (their
 arm collisions, approach and retreat) serve base placement.
 """
@@ -17,7 +17,7 @@ from pr2_assembly.object_planning.object_planner import Scene, approach_clear, p
 from pr2_assembly.object_planning.reachability import Carrier, carriers
 from pr2_assembly.object_planning.scale import Lengths, lengths_for
 from pr2_assembly.object_planning.se3_planning import make_space, quat_matrix, resolution_fraction
-from pr2_assembly.object_planning.start_pose import start_check
+from pr2_assembly.object_planning.start_pose import start_blockers, start_check
 
 __all__ = [
     "MIN_DEPART_M",
@@ -33,5 +33,6 @@ __all__ = [
     "plan",
     "quat_matrix",
     "resolution_fraction",
+    "start_blockers",
     "start_check",
 ]

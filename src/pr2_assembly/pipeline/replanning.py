@@ -6,7 +6,8 @@ done there; a task without a parking lot may park where its parts lay, and a ful
 back to :mod:`.parking`'s wider ones), then object and arm planning with the arms where they
 are; when those find no motion for a fallen part, again with the re-grasp rules of
 :mod:`.regrasp`; when a part lies pressed into a neighbour, once more from the parts lifted out
-of contact (:mod:`.unstick`). Every fallback runs only after the plan before it failed, so a
+of contact, and when a goal overlaps a part done a few mm off its own, with that goal moved
+along (:mod:`.unstick`). Every fallback runs only after the plan before it failed, so a
 recovery that succeeded first time plans as it always did.
 """
 
@@ -25,6 +26,8 @@ NO_SLOT = "no free parking slot"  # the task planner's message when its lot is f
 # A part pressed into a neighbour (ODE's contacts sink ~1 mm): the object planner's start check
 # or the task planner's boxes refuse where it lies
 STUCK_SIGNS = ("start pose is in collision", "buried or walled in")
+# A goal overlapping a part done a few mm off its own (within the run's tolerances)
+TARGET_SIGN = "target pose is in collision"
 
 
 def replan(run, seed: int):
@@ -35,6 +38,9 @@ def replan(run, seed: int):
     lifted out of contact (:func:`.unstick.free_poses`)."""
     poses = run.backend.part_poses()
     result = _replan_from(run, seed, poses)
+    if isinstance(result, str) and TARGET_SIGN in result:
+        again = _replan_from(run, seed, poses, follow=True)
+        result = again if not isinstance(again, str) else f"{result}; seated against its neighbours: {again}"
     if not isinstance(result, str) or not any(sign in result for sign in STUCK_SIGNS):
         return result
     tolerances = (run.settings.position_tolerance_m, run.settings.orientation_tolerance_rad)
@@ -43,12 +49,13 @@ def replan(run, seed: int):
         return result
     moved = ", ".join(f"{name} {mm:g} mm" for name, mm in lifted.items())
     run.progress(f"{result}; planning again from {moved} out of contact")
-    again = _replan_from(run, seed, freed)
+    again = _replan_from(run, seed, freed, follow=TARGET_SIGN in result)
     return again if not isinstance(again, str) else f"{result}; from {moved} out of contact: {again}"
 
 
-def _replan_from(run, seed: int, poses: dict):
-    """:func:`replan` from the part poses ``poses`` (4, 4 each)."""
+def _replan_from(run, seed: int, poses: dict, follow: bool = False):
+    """:func:`replan` from the part poses ``poses`` (4, 4 each); ``follow``: targets blocked by
+    a done part a few mm off its goal follow it (:func:`.unstick.follow_neighbours`)."""
     backend, settings, report = run.backend, run.settings, run.report
     tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
     current = stations.station_task(backend.task, backend.task.robot, poses)
@@ -67,6 +74,11 @@ def _replan_from(run, seed: int, poses: dict):
     steps = remaining_steps(order.steps, poses, tolerances)
     if not steps:
         return [], []
+    if follow:
+        steps, followed = unstick.follow_neighbours(backend.task, steps, poses, tolerances)
+        if not followed:
+            return "no target blocked by a done part to seat against it"
+        run.progress("seating " + ", ".join(f"{p} against {n} where it lies" for p, n in followed.items()))
     fastened = [s.part for s in steps if backend.fastened_to(s.part)]
     if fastened:
         partners = ", ".join(backend.fastened_to(fastened[0]))

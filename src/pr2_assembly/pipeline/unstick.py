@@ -1,4 +1,4 @@
-"""Lift a part out of contact before a recovery plans it from where it lies.
+"""Contacts in a recovery: lift a part out of one, seat a part where its neighbours are now.
 
 A part the physics left against a neighbour rests a little *into* it: ODE's soft contacts let
 bodies sink about a millimetre, and a leg let go 20 mm off its socket leans into the seat's
@@ -9,15 +9,23 @@ lift it out of that contact first. :func:`free_poses` does the same with a gener
 part off its goal whose pose fails the object planner's own start check is moved by the
 smallest of :data:`LIFTS_M`, straight up, else up and sideways along one of
 :data:`HEADINGS` directions, that passes the check (the other parts where they lie). Only a
-recovery uses it, after the plan from the simulated poses failed on such a contact. Units: m.
+recovery uses it, after the plan from the simulated poses failed on such a contact.
+
+The other way round, a part within the run's tolerances of its goal counts as done, but it
+may sit a few mm off (a knock moved the bottom board 7 mm), and its neighbour's goal then
+overlaps it: "target pose is in collision". A person would seat the neighbour against the
+board where it is. :func:`follow_neighbours` moves such a step's target by the displacement
+(goal to now) of a done part it touches, when that frees it. Units: m.
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from pr2_assembly.model.geometry import pose_error
-from pr2_assembly.object_planning import Scene, start_check
+from pr2_assembly.object_planning import Scene, start_blockers, start_check
 
 LIFTS_M = (0.001, 0.002, 0.003, 0.005, 0.008, 0.012, 0.02)  # ODE sinks ~1 mm; a lean more
 HEADINGS = 8  # sideways directions tried with each lift (45 deg apart, as a 45 deg slope up)
@@ -64,3 +72,38 @@ def nearest_free(scene, poses: dict, part: str) -> np.ndarray | None:
         if free(pose):
             return pose
     return None
+
+
+def follow_neighbours(task, steps, poses: dict, tolerances: tuple[float, float]) -> tuple[list, dict]:
+    """``(steps, followed)``: each step whose target fails the start check among the parts at
+    ``poses`` is retargeted by the displacement (its goal to ``poses``) of the first done part
+    (within ``tolerances`` of its goal, but off it) that frees it: those it touches first, then
+    by the least displacement and by name; ``followed`` is ``{part: the done part it follows}``."""
+    done = _done_but_off(task, poses, tolerances)
+    scene, out, followed, poses = Scene(task) if done else None, [], {}, dict(poses)
+    for step in steps:
+        target = step.target
+        blockers = start_blockers(scene, poses, step.part)(target) if done else set()
+        if blockers:
+            free = start_check(scene, poses, step.part)
+            ranked = sorted(done, key=lambda d: d[0] not in blockers)  # stable: keeps the order
+            for name, shift in ranked:
+                if name != step.part and free(shift @ target):
+                    target, followed[step.part] = shift @ target, name
+                    done.append((step.part, shift))  # a later step may sit on it
+                    break
+        poses[step.part] = target  # placed there for the steps after it, as the planner sees it
+        out.append(step if target is step.target else dataclasses.replace(step, target=target))
+    return out, followed
+
+
+def _done_but_off(task, poses: dict, tolerances: tuple[float, float]) -> list:
+    """``[(part, displacement (4, 4) from its goal to where it is)]`` of the parts within
+    ``tolerances`` of their goal but more than 0.5 mm off it, the least displaced first."""
+    found = []
+    for part in task.parts:
+        position, rotation = pose_error(poses[part.name], part.goal)
+        if 5e-4 < position <= tolerances[0] and rotation <= tolerances[1]:
+            shift = poses[part.name] @ np.linalg.inv(part.goal)
+            found.append((round(position, 4), part.name, shift))
+    return [(name, shift) for _, name, shift in sorted(found, key=lambda f: f[:2])]
