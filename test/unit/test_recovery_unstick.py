@@ -103,3 +103,18 @@ def test_no_part_done_off_its_goal_leaves_every_target():
     moved, followed = unstick.follow_neighbours(task, steps, exact, TOLERANCES)
     assert followed == {}
     assert all(a is b for a, b in zip(moved, steps))
+
+
+def test_a_block_fallen_into_the_slot_of_the_knocked_out_one_is_parked_first():
+    # push@6: block_b was knocked out from between block_a and block_c, and block_c fell onto
+    # block_a, into block_b's goal (tilted 0.3 deg, so the sweep saw only a contact)
+    task, poses = _state("stacked_blocks push@6 seed 0")
+    steps = _steps_from(task, poses)
+    assert [(s.part, s.stage) for s in steps] == [
+        ("block_c", "prepare"),
+        ("block_b", "build"),
+        ("block_c", "build"),
+    ]
+    lot = task.parking_lot
+    assert lot.lower[0] <= steps[0].target[0, 3] <= lot.upper[0]
+    assert lot.lower[1] <= steps[0].target[1, 3] <= lot.upper[1]

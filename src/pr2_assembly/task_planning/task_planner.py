@@ -46,6 +46,7 @@ from pr2_assembly.task_planning.support import (
     body_boxes,
     directly_above,
     lowest_corner,
+    piece_depth,
     resting_on,
     resting_rotation,
     sweep_hits,
@@ -59,6 +60,7 @@ EQUAL_HEIGHT_M = 2e-3
 SLOT_CLEARANCE_M = 0.045
 SLOT_GRID_M = 0.01
 DEPART_MARGIN_M = 0.02  # a depart sweep runs the part's own extent plus this
+OCCUPY_DEPTH_M = 0.005  # a piece this deep in a goal lies in it (contacts: < 1 mm)
 _SEAM_M = 1e-4
 DOWN = np.array([0.0, 0.0, -1.0])
 
@@ -157,7 +159,21 @@ def _way_in_blockers(model: AssemblyModel, name: str, direction, state: _State, 
     lo, hi = model.goal[name].bounds()
     pending = state.others(name, skip=placed)
     distance = clear_distance(lo, hi, model.bounds, direction)
-    return sweep_hits(model.goal[name], direction, distance, pending, exact_boxes=model.exact_boxes)
+    hits = sweep_hits(model.goal[name], direction, distance, pending, exact_boxes=model.exact_boxes)
+    return hits | _occupants(model.goal[name], pending)
+
+
+def _occupants(goal: Boxes, pending: Boxes) -> set:
+    """Owners of ``pending`` whose pieces sink deeper than ``OCCUPY_DEPTH_M`` into ``goal``.
+
+    The sweep lets a contact stand that the motion does not deepen, so a tilted piece lying
+    *in* the goal (a block that fell into the slot of one knocked out) was not a blocker."""
+    near = np.all((pending.lo[None] < goal.hi[:, None]) & (pending.hi[None] > goal.lo[:, None]), axis=2)
+    found = set()
+    for i, j in zip(*np.nonzero(near & ~(goal.aligned[:, None] & pending.aligned[None, :]))):
+        if pending.owner[j] not in found and piece_depth(*goal.items[i], *pending.items[j]) > OCCUPY_DEPTH_M:
+            found.add(pending.owner[j])
+    return found
 
 
 def _conflicts(model: AssemblyModel, order, removal: dict, park: dict) -> dict:
