@@ -118,3 +118,41 @@ def test_a_block_fallen_into_the_slot_of_the_knocked_out_one_is_parked_first():
     lot = task.parking_lot
     assert lot.lower[0] <= steps[0].target[0, 3] <= lot.upper[0]
     assert lot.lower[1] <= steps[0].target[1, 3] <= lot.upper[1]
+
+
+def test_a_replan_out_of_object_time_is_tried_once_with_twice_the_budget():
+    from types import SimpleNamespace
+
+    from pr2_assembly.model.errors import ErrorCode
+    from pr2_assembly.model.plan_types import ObjectPlan
+
+    budgets = []
+
+    def plan_object_paths(task, steps, planner, seed, budget):
+        budgets.append(budget)
+        if len(budgets) == 1:
+            return ObjectPlan(False, "leg: the time budget of 8.00 s was spent", ErrorCode.TIMEOUT, (), "leg")
+        return ObjectPlan(True, "ok", ErrorCode.SUCCESS, ())
+
+    arms = SimpleNamespace(success=True, motions=())
+    backend = SimpleNamespace(plan_object_paths=plan_object_paths, plan_arm_motion=lambda *a, **k: arms)
+    settings = SimpleNamespace(
+        object_time_budget_s=8.0, planner="RRTConnect", velocity_scaling=1.0, acceleration_scaling=1.0
+    )
+    said = []
+    run = SimpleNamespace(
+        backend=backend, settings=settings, arm_q={}, progress=said.append, timed=lambda _stage, f: f()
+    )
+    _paths, planned, why = replanning._plan_motions(run, None, [], 0, {})
+    assert budgets == [8.0, 8.0 * replanning.BUDGET_GROWTH] and why == "" and planned is arms
+    assert "time budget" in said[0]
+    # a failure other than the budget is not tried again
+    budgets.clear()
+    backend.plan_object_paths = lambda *a: (
+        budgets.append(a[-1])
+        or ObjectPlan(
+            False, "leg: start pose is in collision with seat", ErrorCode.START_IN_COLLISION, (), "leg"
+        )
+    )
+    _paths, planned, why = replanning._plan_motions(run, None, [], 0, {"leg": np.eye(4)})
+    assert budgets == [8.0] and planned is None and "start pose is in collision" in why

@@ -18,6 +18,7 @@ import dataclasses
 import numpy as np
 
 from pr2_assembly import task_planning
+from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.pipeline import regrasp, stations, unstick
 from pr2_assembly.pipeline.parking import fallback_lots, with_parking
@@ -28,6 +29,10 @@ NO_SLOT = "no free parking slot"  # the task planner's message when its lot is f
 STUCK_SIGNS = ("start pose is in collision", "buried or walled in")
 # A goal overlapping a part done a few mm off its own (within the run's tolerances)
 TARGET_SIGN = "target pose is in collision"
+# A replan's object planning that ran out of its budget (a recovery plans several steps in the
+# budget a first plan's step gets, and the machine may be loaded) is tried once with this many
+# times the budget; the run's time limit still bounds the recovery
+BUDGET_GROWTH = 2.0
 
 
 def replan(run, seed: int):
@@ -96,10 +101,14 @@ def _plan_motions(run, current, steps, seed: int, poses: dict):
     """Object and arm plans of ``steps`` from ``current`` (its parts at ``poses``):
     (paths, arms, ''), or (failed plan, None, why not)."""
     backend, settings = run.backend, run.settings
-    budget = settings.object_time_budget_s
-    paths = run.timed(
-        "object", lambda: backend.plan_object_paths(current, steps, settings.planner, seed, budget)
-    )
+    for budget in (settings.object_time_budget_s, BUDGET_GROWTH * settings.object_time_budget_s):
+        paths = run.timed(
+            "object",
+            lambda budget=budget: backend.plan_object_paths(current, steps, settings.planner, seed, budget),
+        )
+        if paths.success or paths.error_code != ErrorCode.TIMEOUT:
+            break
+        run.progress(f"{paths.message}; planning again with {BUDGET_GROWTH:g} times the time budget")
     if not paths.success:
         return paths, None, _unreachable(paths, poses, "no part path")
     vel, acc = settings.velocity_scaling, settings.acceleration_scaling

@@ -160,17 +160,25 @@ def _way_in_blockers(model: AssemblyModel, name: str, direction, state: _State, 
     pending = state.others(name, skip=placed)
     distance = clear_distance(lo, hi, model.bounds, direction)
     hits = sweep_hits(model.goal[name], direction, distance, pending, exact_boxes=model.exact_boxes)
-    return hits | _occupants(model.goal[name], pending)
+    at_goal = {n for n, pose in state.poses.items() if not _off(pose, model.task.part(n).goal)}
+    return hits | _occupants(model.goal[name], pending, skip=at_goal)
 
 
-def _occupants(goal: Boxes, pending: Boxes) -> set:
-    """Owners of ``pending`` whose pieces sink deeper than ``OCCUPY_DEPTH_M`` into ``goal``.
+def _off(pose: np.ndarray, goal: np.ndarray) -> bool:
+    return bool(np.abs(pose - goal).max() > 1e-6)
+
+
+def _occupants(goal: Boxes, pending: Boxes, skip=()) -> set:
+    """Owners of ``pending`` (but ``skip``: parts at their own goal, which a goal only touches)
+    whose pieces sink deeper than ``OCCUPY_DEPTH_M`` into ``goal``.
 
     The sweep lets a contact stand that the motion does not deepen, so a tilted piece lying
-    *in* the goal (a block that fell into the slot of one knocked out) was not a blocker."""
-    near = np.all((pending.lo[None] < goal.hi[:, None]) & (pending.hi[None] > goal.lo[:, None]), axis=2)
+    *in* the goal (a block that fell into the slot of one knocked out) was not a blocker. Only
+    pieces whose boxes overlap by that much along every axis are measured (FCL is slow)."""
+    overlap = np.minimum(pending.hi[None], goal.hi[:, None]) - np.maximum(pending.lo[None], goal.lo[:, None])
+    deep = np.all(overlap > OCCUPY_DEPTH_M, axis=2) & ~np.isin(pending.owner, list(skip))[None, :]
     found = set()
-    for i, j in zip(*np.nonzero(near & ~(goal.aligned[:, None] & pending.aligned[None, :]))):
+    for i, j in zip(*np.nonzero(deep & ~(goal.aligned[:, None] & pending.aligned[None, :]))):
         if pending.owner[j] not in found and piece_depth(*goal.items[i], *pending.items[j]) > OCCUPY_DEPTH_M:
             found.add(pending.owner[j])
     return found
