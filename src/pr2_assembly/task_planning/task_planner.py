@@ -40,13 +40,13 @@ from pr2_assembly.task_planning.disassembly import (
     clear_distance,
     disassemble,
 )
+from pr2_assembly.task_planning.occupancy import is_off, occupants
 from pr2_assembly.task_planning.support import (
     Boxes,
     between_parts,
     body_boxes,
     directly_above,
     lowest_corner,
-    piece_depth,
     resting_on,
     resting_rotation,
     sweep_hits,
@@ -60,7 +60,6 @@ EQUAL_HEIGHT_M = 2e-3
 SLOT_CLEARANCE_M = 0.045
 SLOT_GRID_M = 0.01
 DEPART_MARGIN_M = 0.02  # a depart sweep runs the part's own extent plus this
-OCCUPY_DEPTH_M = 0.005  # a piece this deep in a goal lies in it (contacts: < 1 mm)
 _SEAM_M = 1e-4
 DOWN = np.array([0.0, 0.0, -1.0])
 
@@ -160,28 +159,8 @@ def _way_in_blockers(model: AssemblyModel, name: str, direction, state: _State, 
     pending = state.others(name, skip=placed)
     distance = clear_distance(lo, hi, model.bounds, direction)
     hits = sweep_hits(model.goal[name], direction, distance, pending, exact_boxes=model.exact_boxes)
-    at_goal = {n for n, pose in state.poses.items() if not _off(pose, model.task.part(n).goal)}
-    return hits | _occupants(model.goal[name], pending, skip=at_goal)
-
-
-def _off(pose: np.ndarray, goal: np.ndarray) -> bool:
-    return bool(np.abs(pose - goal).max() > 1e-6)
-
-
-def _occupants(goal: Boxes, pending: Boxes, skip=()) -> set:
-    """Owners of ``pending`` (but ``skip``: parts at their own goal, which a goal only touches)
-    whose pieces sink deeper than ``OCCUPY_DEPTH_M`` into ``goal``.
-
-    The sweep lets a contact stand that the motion does not deepen, so a tilted piece lying
-    *in* the goal (a block that fell into the slot of one knocked out) was not a blocker. Only
-    pieces whose boxes overlap by that much along every axis are measured (FCL is slow)."""
-    overlap = np.minimum(pending.hi[None], goal.hi[:, None]) - np.maximum(pending.lo[None], goal.lo[:, None])
-    deep = np.all(overlap > OCCUPY_DEPTH_M, axis=2) & ~np.isin(pending.owner, list(skip))[None, :]
-    found = set()
-    for i, j in zip(*np.nonzero(deep & ~(goal.aligned[:, None] & pending.aligned[None, :]))):
-        if pending.owner[j] not in found and piece_depth(*goal.items[i], *pending.items[j]) > OCCUPY_DEPTH_M:
-            found.add(pending.owner[j])
-    return found
+    at_goal = {n for n, pose in state.poses.items() if not is_off(pose, model.task.part(n).goal)}
+    return hits | occupants(model.goal[name], pending, skip=at_goal)
 
 
 def _conflicts(model: AssemblyModel, order, removal: dict, park: dict) -> dict:
