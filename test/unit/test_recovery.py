@@ -13,7 +13,7 @@ from conftest import WORLDS
 from pr2_assembly.cli import assemble as cli
 from pr2_assembly.model.errors import RequestError
 from pr2_assembly.pipeline.monitor import Monitor
-from pr2_assembly.pipeline.recovery import remaining_steps
+from pr2_assembly.pipeline.replanning import remaining_steps
 from pr2_assembly.simulation import Fault, parse_faults
 
 
@@ -157,7 +157,7 @@ def test_with_no_recoveries_left_a_misplaced_part_ends_the_run_saying_so(tmp_pat
 
 def test_a_task_without_a_parking_lot_parks_where_its_parts_lay_during_a_recovery():
     from pr2_assembly.model import load_task
-    from pr2_assembly.pipeline.recovery import with_parking
+    from pr2_assembly.pipeline.parking import with_parking
 
     task = load_task(WORLDS / "three_blocks")
     assert task.parking_lot is None
@@ -202,7 +202,7 @@ def test_the_orchestrator_recovers_through_the_planner_services_messages():
 def test_the_order_is_replanned_with_parts_within_tolerance_done_at_their_goal():
     from pr2_assembly.model import load_task
     from pr2_assembly.pipeline import stations
-    from pr2_assembly.pipeline.recovery import _done_at_goal
+    from pr2_assembly.pipeline.replanning import _done_at_goal
 
     task = load_task(WORLDS / "three_blocks")
     a, b, c = (p.name for p in task.parts)
@@ -215,3 +215,17 @@ def test_the_order_is_replanned_with_parts_within_tolerance_done_at_their_goal()
     np.testing.assert_array_equal(planned[a], task.part(a).goal)
     np.testing.assert_array_equal(planned[b], poses[b])
     np.testing.assert_array_equal(planned[c], task.part(c).initial)
+
+
+def test_two_faults_of_one_step_get_their_own_simulator_seeds():
+    from pr2_assembly.simulation.faults import FaultInjector
+
+    injector = FaultInjector(parse_faults("push@3:1,push@3:2,slip@4"), seed=7)
+    seeds = [injector.fault_seed(i) for i in range(3)]
+    assert seeds[0] == 7 + 3  # a step's first fault keeps the seed it always had
+    assert seeds[2] == 7 + 4
+    assert len(set(seeds)) == 3
+    # ... and so the two pushes of step 3 go in different directions
+    rngs = [np.random.default_rng([s, 2]) for s in seeds[:2]]
+    angles = [float(r.uniform(0.0, 2.0 * np.pi)) for r in rngs]
+    assert abs(angles[0] - angles[1]) > 1e-3

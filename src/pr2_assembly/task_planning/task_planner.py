@@ -40,6 +40,7 @@ from pr2_assembly.task_planning.disassembly import (
     clear_distance,
     disassemble,
 )
+from pr2_assembly.task_planning.occupancy import is_off, occupants
 from pr2_assembly.task_planning.support import (
     Boxes,
     between_parts,
@@ -157,7 +158,9 @@ def _way_in_blockers(model: AssemblyModel, name: str, direction, state: _State, 
     lo, hi = model.goal[name].bounds()
     pending = state.others(name, skip=placed)
     distance = clear_distance(lo, hi, model.bounds, direction)
-    return sweep_hits(model.goal[name], direction, distance, pending, exact_boxes=model.exact_boxes)
+    hits = sweep_hits(model.goal[name], direction, distance, pending, exact_boxes=model.exact_boxes)
+    at_goal = {n for n, pose in state.poses.items() if not is_off(pose, model.task.part(n).goal)}
+    return hits | occupants(model.goal[name], pending, skip=at_goal)
 
 
 def _conflicts(model: AssemblyModel, order, removal: dict, park: dict) -> dict:
