@@ -25,6 +25,7 @@ import ode
 
 from pr2_assembly.model.fastening import touching_at_goal
 from pr2_assembly.model.geometry import invert, pose_error
+from pr2_assembly.simulation.held_surfaces import HeldSurfaces
 from pr2_assembly.simulation.sim_fasten import SEAT_ORIENTATION_RAD, SEAT_POSITION_M
 
 COLLIDE_CALLBACK = "ode.collide_callback"
@@ -41,6 +42,7 @@ class ContactRules:
         self.overlaps = {}  # pair -> (a, b, relative goal pose of b in a (4, 4), depth m)
         for a, b, depth in task.contacts.overlaps:
             self.overlaps[frozenset((a, b))] = (a, b, invert(goals[a]) @ goals[b], float(depth))
+        self.surfaces = HeldSurfaces(task, [*self.margins, *self.overlaps])  # see held_play
 
     def seated_overlap(self, sim, pair: frozenset) -> bool:
         """True for a listed overlap whose parts are within its depth of their relative goal."""
@@ -116,14 +118,25 @@ def held_play(sim, g1, g2, contacts: list) -> list:
     allowed depth for the pair (``contact_tolerance_m``, or its listed overlap), as the planners
     drop them: a shelf cut to the exact gap between two panels (touching in the CAD model) slides
     in with that much give, as a real one does; rigid, its millimetre of tracking error wedged it
-    and levered it out of the gripper. Once released it collides fully."""
+    and levered it out of the gripper. Where a fitted piece meets a mating part, the deeper
+    contacts too count only if the exact triangles press in (:mod:`held_surfaces`): a leg's
+    thread pieces overlap the top's by millimetres where the threads meet. Once released it
+    collides fully."""
     owners = (getattr(g1, "owner", None), getattr(g2, "owner", None))
     if not (contacts and sim.grasps and all(o in sim.parts for o in owners)):
         return contacts
-    if not {grasp.part for grasp in sim.grasps.values()}.intersection(owners):
+    held = {grasp.part for grasp in sim.grasps.values()}.intersection(owners)
+    if not held:
         return contacts
     play = sim.task.contacts.allowed_depth(*owners)
-    return [c for c in contacts if c.getContactGeomParams()[2] > play]
+    deep = [c for c in contacts if c.getContactGeomParams()[2] > play]
+    if deep and (getattr(g1, "fitted", False) or getattr(g2, "fitted", False)):
+        mine = owners[0] if owners[0] in held else owners[1]
+        other = owners[1] if mine == owners[0] else owners[0]
+        surfaces = sim.contact_rules.surfaces
+        if not surfaces.presses(mine, sim.parts[mine].pose(), other, sim.parts[other].pose()):
+            return []
+    return deep
 
 
 def collide(space: ode.Space, callback) -> None:
