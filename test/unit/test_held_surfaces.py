@@ -8,6 +8,8 @@ mating part now count only where the exact triangles press in (:mod:`held_surfac
 
 from __future__ import annotations
 
+import types
+
 import numpy as np
 import ode
 import pytest
@@ -21,6 +23,8 @@ from pr2_assembly.model.solids import solid_shapes
 from pr2_assembly.model.task import Grasp
 from pr2_assembly.simulation import sim_grasp, sim_shapes
 from pr2_assembly.simulation.held_surfaces import HeldSurfaces
+from pr2_assembly.simulation.sim_contacts import held_play
+from pr2_assembly.simulation.simulation import Simulation
 
 pytestmark = pytest.mark.skipif(
     not (files_root() / "furniture_bench" / "config.py").is_file(),
@@ -35,6 +39,11 @@ def task(tmp_path_factory):
     sources = furniture_bench_source("square_table")
     assembled = assembled_model(sources, load_task("worlds/table"), TOP, "no", TOLERANCE_M)
     return assembled.goal_task(tmp_path_factory.mktemp("square_table") / "task")
+
+
+@pytest.fixture(scope="module")
+def sim(task):
+    return Simulation(task)
 
 
 def _parts(task):
@@ -126,3 +135,27 @@ def test_gravity_uses_little_of_the_grasp_and_the_jam_all_of_it(task):
     sim_patch = sim_grasp.Patch(patch.centre, patch.lx, patch.lz, grasp.width)
     simulated = sim_grasp.Capacity.of(grasp_load.GRIPPER_SQUEEZE_N, 1.0, sim_patch).utilisation(jam)
     assert planned == pytest.approx(simulated) and planned > 0.9
+
+
+@pytest.mark.parametrize(
+    "held, lift_m, kept", [(True, 0.01, False), (False, 0.01, True), (True, -0.004, True)]
+)
+def test_the_simulator_drops_the_held_legs_piece_contacts_only(sim, task, held, lift_m, kept):
+    """In the simulator, the leg 1 cm short of home: held, its pieces' contacts with the top are
+    dropped (the exact surfaces meet within the tolerance); let go, they push; held and pushed
+    4 mm through the top, they push too."""
+    parts = _parts(task)
+    pose = _lifted(parts[LEG].goal, lift_m)
+    sim.parts[LEG].body.setPosition(tuple(pose[:3, 3] + pose[:3, :3] @ sim.parts[LEG].com))
+    assert np.allclose(sim.parts[LEG].pose(), pose)
+    if held:
+        sim.grasps["left"] = types.SimpleNamespace(part=LEG)
+    found = [
+        c
+        for ga in sim.parts[LEG].geoms
+        for gb in sim.parts[TOP].geoms
+        for c in held_play(sim, ga, gb, ode.collide(ga, gb))
+        if c.getContactGeomParams()[2] > TOLERANCE_M
+    ]
+    sim.grasps.clear()
+    assert bool(found) == kept
