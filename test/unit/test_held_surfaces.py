@@ -143,19 +143,22 @@ def test_gravity_uses_little_of_the_grasp_and_the_jam_all_of_it(task):
 def test_the_simulator_drops_the_held_legs_piece_contacts_only(sim, task, held, lift_m, kept):
     """In the simulator, the leg 1 cm short of home: held, its pieces' contacts with the top are
     dropped (the exact surfaces meet within the tolerance); let go, they push; held and pushed
-    4 mm through the top, they push too."""
+    4 mm through the top, they push, but only as deep as the exact surfaces cross."""
     parts = _parts(task)
     pose = _lifted(parts[LEG].goal, lift_m)
     sim.parts[LEG].body.setPosition(tuple(pose[:3, 3] + pose[:3, :3] @ sim.parts[LEG].com))
     assert np.allclose(sim.parts[LEG].pose(), pose)
     if held:
         sim.grasps["left"] = types.SimpleNamespace(part=LEG)
-    found = [
-        c
+    depths = [
+        c.getContactGeomParams()[2]
         for ga in sim.parts[LEG].geoms
         for gb in sim.parts[TOP].geoms
         for c in held_play(sim, ga, gb, ode.collide(ga, gb))
-        if c.getContactGeomParams()[2] > TOLERANCE_M
     ]
     sim.grasps.clear()
-    assert bool(found) == kept
+    assert bool(depths) == kept
+    if held and kept:
+        excess = sim.contact_rules.surfaces.excess(LEG, pose, TOP, parts[TOP].goal)
+        assert 0.0 < max(depths) <= excess + 1e-9 < 0.004
+        assert _piece_depth(parts[LEG], pose, parts[TOP], parts[TOP].goal) > excess + 2e-3

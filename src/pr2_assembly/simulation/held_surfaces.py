@@ -10,10 +10,12 @@ surfaces, inserts the leg; the simulator's pieces stop it 24 mm short, the arm k
 the part along its plan, and the push (96 N) overcomes the pads' friction (2 mu F = 100 N): the
 leg slips from the gripper.
 
-Rule: while a part is held, a contact between a fitted piece of it and a fitted piece of a part
-it touches at its goal counts only where the exact triangles of the two penetrate deeper than the
-pair's allowed depth (the task's contact tolerance, or its listed overlap plus the tolerance), as
-the task planner's removal sweeps and the loader measure it. The held carry is then judged as it
+Rule: while a part is held, a contact between a fitted piece of it and a part it touches at its
+goal counts only where the exact triangles of the two penetrate deeper than the pair's allowed
+depth (the task's contact tolerance, or its listed overlap plus the tolerance), as the task
+planner's removal sweeps and the loader measure it, and then pushes only as deep as the exact
+surfaces are beyond it (:meth:`HeldSurfaces.excess`): a piece that overlaps by 9 mm where the
+surfaces cross by 1.2 mm pushes as a 0.2 mm contact, not a 9 mm one. The held carry is then judged as it
 was planned; once let go, the part collides as its pieces again (a seated part is fastened
 first). Exact boxes collide exactly already and are left alone (the kit's parts), and a held part
 against a part it does not mate with keeps its piece contacts.
@@ -24,6 +26,8 @@ tens of queries of 30 to 150 ms on 11,000- and 24,000-triangle parts). Units: m,
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -66,8 +70,13 @@ class HeldSurfaces:
     def presses(self, held: str, held_pose: np.ndarray, other: str, other_pose: np.ndarray) -> bool:
         """True if ``held`` at ``held_pose`` (4, 4) penetrates ``other`` at ``other_pose`` deeper
         than :meth:`allowed`, on the exact triangles; always True for a pair that does not mate."""
+        return self.excess(held, held_pose, other, other_pose) > 0.0
+
+    def excess(self, held: str, held_pose: np.ndarray, other: str, other_pose: np.ndarray) -> float:
+        """How far (m) the exact triangles of ``held`` penetrate ``other`` beyond :meth:`allowed`
+        (0 within it; a lower bound, the first deep pair found); inf for a pair that does not mate."""
         if frozenset((held, other)) not in self.mates:
-            return True
+            return math.inf
         cell = _cell(invert(other_pose) @ held_pose)
         key = (held, other, cell)
         if key not in self._seen:
@@ -76,7 +85,7 @@ class HeldSurfaces:
             self._seen[key] = self._measure(held, other, _cell_pose(cell))
         return self._seen[key]
 
-    def _measure(self, held: str, other: str, relative: np.ndarray) -> bool:
+    def _measure(self, held: str, other: str, relative: np.ndarray) -> float:
         if other not in self._worlds:
             self._worlds[other] = CollisionWorld()
             self._worlds[other].add(other, self._parts[other].mesh, np.eye(4))
@@ -86,7 +95,7 @@ class HeldSurfaces:
         probe.set_pose(relative)
         allowance = self.allowed(held, other)
         depths = self._worlds[other].contact_depths(probe, only_beyond=allowance)  # stops once deeper
-        return any(depth > allowance for depth in depths.values())
+        return max([0.0, *(depth - allowance for depth in depths.values())])
 
 
 def _cell(pose: np.ndarray) -> tuple:

@@ -119,9 +119,9 @@ def held_play(sim, g1, g2, contacts: list) -> list:
     drop them: a shelf cut to the exact gap between two panels (touching in the CAD model) slides
     in with that much give, as a real one does; rigid, its millimetre of tracking error wedged it
     and levered it out of the gripper. Where a fitted piece meets a mating part, the deeper
-    contacts too count only if the exact triangles press in (:mod:`held_surfaces`): a leg's
-    thread pieces overlap the top's by millimetres where the threads meet. Once released it
-    collides fully."""
+    contacts too count only if the exact triangles press in, and only as deep as they do
+    (:mod:`held_surfaces`): a leg's thread pieces overlap the top's by millimetres where the
+    threads meet. Once released it collides fully."""
     owners = (getattr(g1, "owner", None), getattr(g2, "owner", None))
     if not (contacts and sim.grasps and all(o in sim.parts for o in owners)):
         return contacts
@@ -134,9 +134,20 @@ def held_play(sim, g1, g2, contacts: list) -> list:
         mine = owners[0] if owners[0] in held else owners[1]
         other = owners[1] if mine == owners[0] else owners[0]
         surfaces = sim.contact_rules.surfaces
-        if not surfaces.presses(mine, sim.parts[mine].pose(), other, sim.parts[other].pose()):
-            return []
+        excess = surfaces.excess(mine, sim.parts[mine].pose(), other, sim.parts[other].pose())
+        return _capped(deep, excess)
     return deep
+
+
+def _capped(contacts: list, depth: float) -> list:
+    """``contacts`` with their depths cut to ``depth`` (m); none when it is 0."""
+    if depth <= 0.0:
+        return []
+    for contact in contacts:
+        position, normal, own, geom1, geom2 = contact.getContactGeomParams()
+        if own > depth:
+            contact.setContactGeomParams(position, normal, depth, geom1, geom2)
+    return contacts
 
 
 def collide(space: ode.Space, callback) -> None:
