@@ -113,7 +113,13 @@ def test_atomic_write_keeps_the_old_file_when_serialisation_fails(tmp_path):
 
 @pytest.mark.parametrize(
     ("flag", "value"),
-    [("--position-tolerance", "nan"), ("--orientation-tolerance", "-1"), ("--attempts", "0")],
+    [
+        ("--position-tolerance", "nan"),
+        ("--orientation-tolerance", "-1"),
+        ("--attempts", "0"),
+        ("--task-budget", "0"),
+        ("--object-budget", "inf"),
+    ],
 )
 def test_bad_options_exit_2_naming_the_option(tmp_path, capsys, flag, value):
     code, out = _run(tmp_path, flag, value)

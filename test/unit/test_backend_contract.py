@@ -37,6 +37,7 @@ from pr2_assembly.srv import (
 from std_srvs.srv import TriggerResponse
 
 from pr2_assembly.model import load_task
+from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.pipeline import Backend, InProcessBackend
 from pr2_assembly.pipeline.stations import BaseRequest
 from pr2_assembly.robot.base import BASE_JOINTS, TORSO_JOINT, planar
@@ -270,3 +271,12 @@ def test_every_method_does_the_same_on_both_backends(three_blocks, stubbed_graph
     for name, pose in a["poses"].items():  # the same simulation, through messages or not
         np.testing.assert_allclose(b["poses"][name][:3, 3], pose[:3, 3], atol=1e-3)
     assert not ros.paths_pub.sent.empty()  # the ROS backend shows the paths in rviz
+
+
+def test_both_backends_give_the_task_planner_the_callers_budget(three_blocks, stubbed_graph):
+    """``assemble --task-budget`` reaches the planner through either backend (0: its default)."""
+    for backend in (InProcessBackend(three_blocks), _ros_backend(three_blocks)):
+        spent = backend.plan_task("verified", 1e-9)
+        assert not spent.success and spent.error_code == ErrorCode.TIMEOUT, spent.message
+        assert "time budget" in spent.message
+        assert backend.plan_task("verified", 0.0).success

@@ -51,6 +51,9 @@ def parse_args(argv):
     parser.add_argument("--no-images", action="store_true")
     parser.add_argument("--attempts", type=int, default=3, help="plan-and-execute attempts with other seeds")
     parser.add_argument(
+        "--task-budget", type=float, default=10.0, help="s, whole task-planning search (default 10)"
+    )
+    parser.add_argument(
         "--object-budget", type=float, default=8.0, help="s, whole object-planning call (default 8)"
     )
     parser.add_argument(
@@ -191,9 +194,11 @@ def _check(args) -> None:
         raise RequestError(f"--max-recoveries: expected 0 or more, got {args.max_recoveries}")
     if args.attempts < 1:
         raise RequestError(f"--attempts: expected at least 1, got {args.attempts}")
-    budget = args.object_budget
-    if not (math.isfinite(budget) and budget > 0):
-        raise RequestError(f"--object-budget: expected a positive number of seconds, got {budget}")
+    for name in ("task_budget", "object_budget"):
+        budget = getattr(args, name)
+        if not (math.isfinite(budget) and budget > 0):
+            flag = "--" + name.replace("_", "-")
+            raise RequestError(f"{flag}: expected a positive number of seconds, got {budget}")
     limit = args.time_limit
     if limit is not None and not (math.isfinite(limit) and limit > 0):
         raise RequestError(f"--time-limit: expected a positive number of seconds, got {limit}")
@@ -217,6 +222,7 @@ def run(args) -> int:
     if task.robot is None and args.stop_after in ("arm", None):
         say(f"task {task.name} is free-flying (no robot): stopping after object planning")
     settings = Settings(
+        task_time_budget_s=args.task_budget,
         object_time_budget_s=args.object_budget,
         seed=args.seed,
         planner=args.planner,

@@ -34,8 +34,9 @@ class Backend(Protocol):
 
     task: Task  # the task as loaded from its folder
 
-    def plan_task(self, method: str) -> TaskPlan:
-        """The order of moves (``method``: ``heuristic`` or ``verified``)."""
+    def plan_task(self, method: str, budget_s: float = 0.0) -> TaskPlan:
+        """The order of moves (``method``: ``heuristic`` or ``verified``; ``budget_s``: the
+        whole search, 0 for the planner's default)."""
 
     def plan_base(self, steps, seed: int, budget_s: float):
         """A BasePlan: a station per step and the drives between (``budget_s``: OMPL s a drive)."""
@@ -87,7 +88,9 @@ class InProcessBackend:
         self.sim = None
         self.faults = None  # a simulation.FaultSchedule once a fault was injected
 
-    def plan_task(self, method: str) -> TaskPlan:
+    def plan_task(self, method: str, budget_s: float = 0.0) -> TaskPlan:
+        if budget_s > 0.0:
+            return task_planning.plan(self.task, method=method, time_budget_s=budget_s)
         return task_planning.plan(self.task, method=method)
 
     def plan_base(self, steps, seed: int, budget_s: float):

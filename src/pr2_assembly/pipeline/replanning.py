@@ -67,13 +67,15 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
     ordering = stations.station_task(
         with_parking(backend.task), current.robot, _done_at_goal(current, tolerances)
     )
-    order = run.timed("task", lambda: _plan_task_from(ordering, settings.method))
+    order = run.timed("task", lambda: _plan_task_from(ordering, settings.method, settings.task_time_budget_s))
     for lot in fallback_lots(backend.task) if NO_SLOT in order.message else ():
         if order.success or NO_SLOT not in order.message:
             break
         wider = dataclasses.replace(ordering, parking_lot=lot)
         run.progress(f"task planning from the current state: {order.message}; parking on {lot}")
-        order = run.timed("task", lambda wider=wider: _plan_task_from(wider, settings.method))
+        order = run.timed(
+            "task", lambda wider=wider: _plan_task_from(wider, settings.method, settings.task_time_budget_s)
+        )
     if not order.success:
         return f"task planning from the current state: {order.message}"
     steps = remaining_steps(order.steps, poses, tolerances)
@@ -164,11 +166,11 @@ def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:
     }
 
 
-def _plan_task_from(current, method: str):
+def _plan_task_from(current, method: str, budget_s: float):
     """The task planner on ``current``, in this process with either backend: it is
     deterministic and cheap, and the PlanTask service plans the task folder as loaded (the
     object and arm services take the current state: a station view and ``start_q``)."""
-    return task_planning.plan(current, method=method)
+    return task_planning.plan(current, method=method, time_budget_s=budget_s)
 
 
 def remaining_steps(steps, poses: dict, tolerances: tuple[float, float]) -> list:

@@ -32,6 +32,7 @@ class Settings:
     seed: int = 0
     planner: str = "RRTConnect"
     method: str = "verified"
+    task_time_budget_s: float = 10.0  # the task planner's whole search (FurnitureBench: 2 to 10 s)
     object_time_budget_s: float = 8.0  # whole call; the bookshelf needs up to ~6 s on 2 busy cores
     base_time_budget_s: float = 5.0  # OMPL time per base drive
     velocity_scaling: float = 1.0
@@ -129,7 +130,7 @@ def assemble(
         settings = replace(settings, stop_after="object")
     report = report or AssemblyReport(task=task.name, seed=settings.seed)
     try:
-        order = _timed(report, "task", lambda: backend.plan_task(settings.method))
+        order = _timed(report, "task", lambda: backend.plan_task(settings.method, _task_budget(settings)))
     except NodeLostError as exc:
         return _fail(report, str(exc), exc.code)
     report.task_plan = order
@@ -158,6 +159,13 @@ def assemble(
         if attempt + 1 < settings.attempts:
             progress(f"attempt {attempt + 1} failed ({report.message}); retrying with another seed")
     return report
+
+
+def _task_budget(settings: Settings) -> float:
+    """The task planner's budget, within the run's time limit."""
+    if settings.time_limit_s is None:
+        return settings.task_time_budget_s
+    return min(settings.task_time_budget_s, settings.time_limit_s)
 
 
 def _within_limit(settings: Settings, began: float) -> Settings | None:

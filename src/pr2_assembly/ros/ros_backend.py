@@ -106,9 +106,13 @@ class RosBackend:
         return rospy.ServiceProxy(name, cls)
 
     # ------------------------------------------------------------------ planning
-    def plan_task(self, method: str) -> TaskPlan:
+    def plan_task(self, method: str, budget_s: float = 0.0) -> TaskPlan:
         r = call_service(
-            self.proxies["/task_planner/plan_task"], TASK_CALL_S, task_dir=self.task_dir, method=method
+            self.proxies["/task_planner/plan_task"],
+            max(TASK_CALL_S, 2.0 * budget_s),
+            task_dir=self.task_dir,
+            method=method,
+            time_budget_s=budget_s,
         )
         steps = tuple(msg_to_step(s, i) for i, s in enumerate(r.steps))
         return TaskPlan(

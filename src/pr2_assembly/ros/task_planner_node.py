@@ -49,7 +49,8 @@ class TaskPlannerNode:
     def _plan_task(self, request):
         task = self.tasks.load(request.task_dir)
         method = request.method or self.settings.method
-        result = task_planning.plan(task, method=method, time_budget_s=self.settings.time_budget_s)
+        budget = request.time_budget_s or self.settings.time_budget_s
+        result = task_planning.plan(task, method=method, time_budget_s=budget)
         rospy.loginfo("plan_task %s (%s): %s", task.name, method, result.message)
         return self.response_cls(
             steps=[step_to_msg(s) for s in result.steps],
