@@ -88,13 +88,19 @@ class CollisionBody:
         Body pose in the world.
     padding : float
         Grow (+) or shrink (-) the box and cylinder pieces by this many metres on every side.
+    shared : bool
+        Take the geometries of :func:`shared_geometries` (``mesh`` must be a Trimesh): for a query
+        body, whose geometries no world maps back to a body.
     """
 
-    def __init__(self, mesh, pose: np.ndarray | None = None, padding: float = 0.0):
-        pieces = decompose(mesh) if isinstance(mesh, trimesh.Trimesh) else list(mesh)
-        self.pieces = pieces
+    def __init__(self, mesh, pose: np.ndarray | None = None, padding: float = 0.0, shared: bool = False):
+        if shared:
+            pieces, geometries = shared_geometries(mesh, padding)
+            self.pieces, self.geometries = list(pieces), list(geometries)
+        else:
+            self.pieces = decompose(mesh) if isinstance(mesh, trimesh.Trimesh) else list(mesh)
+            self.geometries = [_fcl_geometry(p, padding) for p in self.pieces]
         self.padding = padding
-        self.geometries = [_fcl_geometry(p, padding) for p in pieces]
         self.objects = [fcl.CollisionObject(g, fcl.Transform()) for g in self.geometries]
         self.manager = fcl.DynamicAABBTreeCollisionManager()
         self.manager.registerObjects(self.objects)

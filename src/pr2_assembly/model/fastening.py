@@ -36,7 +36,7 @@ def touching_at_goal(task) -> list[tuple[str, str]]:
     pairs whose world bounds, grown by the tolerance, overlap.
     """
     tolerance = task.contact_tolerance_m
-    bodies = {p.name: CollisionBody(p.mesh, p.goal) for p in task.parts}
+    bodies = {p.name: CollisionBody(p.mesh, p.goal, shared=True) for p in task.parts}  # BVHs built once
     bounds = {p.name: p.mesh.copy().apply_transform(p.goal).bounds for p in task.parts}
     names = list(bodies)
     pairs = []

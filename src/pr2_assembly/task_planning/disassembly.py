@@ -146,17 +146,20 @@ class AssemblyModel:
         allowed = {n: contacts.allowed_depth(part.name, n) for n in set(self.goal_all.owner)}
         for direction in dirs:
             distance = clear_distance(lo, hi, self.bounds, direction)
+            # A thread blocks every off-axis way whatever the sweep measures: not swept at all
+            # (the costliest sweeps are a threaded leg against its hole, triangle by triangle).
+            forced = {other for other, axis in threads.items() if abs(float(axis @ direction)) < AXIS_ALIGN}
             hits = sweep_hits(
                 moving,
                 direction,
                 distance,
                 self.goal_all,
-                [part.name],
+                [part.name, *forced],
                 exact_boxes=self.exact_boxes,
                 allowed=allowed,
                 surfaces=self._surface_check(part, direction, allowed),
             )
-            hits |= {other for other, axis in threads.items() if abs(float(axis @ direction)) < AXIS_ALIGN}
+            hits |= forced
             parts.append(frozenset(hits - self.obstacle_names))
             obstacles.append(frozenset(hits & self.obstacle_names))
         self.directions[part.name] = dirs
@@ -171,14 +174,15 @@ class AssemblyModel:
             bodies = [(p.name, p.mesh, p.goal) for p in self.task.parts]
             self._surfaces = {n: (m, pose) for n, m, pose in bodies}
             self._surfaces.update({o.name: (o.mesh, o.pose) for o in self.task.obstacles})
-        if part.name not in self._probes:  # one probe a part and one world a body, for every
-            self._probes[part.name] = CollisionBody(part.mesh, part.goal)  # direction: BVH builds
-        probe, seen, worlds = self._probes[part.name], {}, self._owner_worlds
+        probes, seen, worlds = self._probes, {}, self._owner_worlds
         listed = self.task.contacts.overlap_pairs()
 
         def check(owner: str, t: float) -> bool:
             key = (owner, round(t, 3))
             if key not in seen:
+                if part.name not in probes:  # one probe a part and one world a body, built on
+                    probes[part.name] = CollisionBody(part.mesh, part.goal, shared=True)  # first use
+                probe = probes[part.name]
                 if owner not in worlds:
                     worlds[owner] = CollisionWorld()
                     worlds[owner].add(owner, *self._surfaces[owner])
