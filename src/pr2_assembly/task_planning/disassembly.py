@@ -3,7 +3,7 @@
 From the goal assembly, a part may leave when a straight translation along one of its candidate
 directions (+-x, +-y, +-z, its principal axes and its thread axes) is collision-free until its
 AABB clears the assembly's AABB, and every part left in place stays supported
-(:mod:`pr2_assembly.task_planning.support`).
+(:mod:`pr2_assembly.task_planning.sweeps`, :mod:`pr2_assembly.task_planning.support`).
 Straight sweeps only depend on which parts are still present, so each (part, direction) is swept
 once against the whole goal assembly and remembered as the set of parts it hits (the blocking
 graph); a removal is then free when none of those parts is present. Reversing the removals
@@ -22,7 +22,9 @@ import numpy as np
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.fastening import fastened_partners, screw_axes
 from pr2_assembly.model.solids import solid_pieces
-from pr2_assembly.task_planning.support import Boxes, body_boxes, support_info, sweep_hits, unsupported_reason
+from pr2_assembly.task_planning.boxes import Boxes, body_boxes
+from pr2_assembly.task_planning.support import support_info, unsupported_reason
+from pr2_assembly.task_planning.sweeps import sweep_hits
 
 # Preference among free directions: up, towards the robot, sideways, away, down.
 WORLD_DIRECTIONS = np.array([[0, 0, 1], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [1, 0, 0], [0, 0, -1]], float)
@@ -138,33 +140,35 @@ class AssemblyModel:
     def _sweep_goal(self, part) -> None:
         moving = self.goal[part.name]
         self.support[part.name] = support_info(moving, self.com_xy(part.name, part.goal), self.goal_all)
+        dirs = candidate_directions(part.mesh, part.goal, list(self.threads[part.name].values()))
+        hits = [self.removal_blockers(part, direction) for direction in dirs]
+        self.directions[part.name] = dirs
+        self.block_parts[part.name] = [frozenset(h - self.obstacle_names) for h in hits]
+        self.block_obstacles[part.name] = [frozenset(h & self.obstacle_names) for h in hits]
+
+    def removal_blockers(self, part, direction: np.ndarray, *, skip_decided: bool = True) -> set:
+        """Bodies (parts and obstacles) that ``part`` hits leaving its goal along ``direction`` (3,).
+
+        A thread blocks every off-axis way whatever the sweep measures, so with ``skip_decided``
+        its partner is not swept along those ways at all (the costliest sweeps are a threaded leg
+        against its hole, triangle by triangle); the set is the same either way.
+        """
         threads = self.threads[part.name]
-        dirs = candidate_directions(part.mesh, part.goal, list(threads.values()))
-        lo, hi = moving.bounds()
-        parts, obstacles = [], []
+        forced = {other for other, axis in threads.items() if abs(float(axis @ direction)) < AXIS_ALIGN}
+        lo, hi = self.goal[part.name].bounds()
         contacts = self.task.contacts
         allowed = {n: contacts.allowed_depth(part.name, n) for n in set(self.goal_all.owner)}
-        for direction in dirs:
-            distance = clear_distance(lo, hi, self.bounds, direction)
-            # A thread blocks every off-axis way whatever the sweep measures: not swept at all
-            # (the costliest sweeps are a threaded leg against its hole, triangle by triangle).
-            forced = {other for other, axis in threads.items() if abs(float(axis @ direction)) < AXIS_ALIGN}
-            hits = sweep_hits(
-                moving,
-                direction,
-                distance,
-                self.goal_all,
-                [part.name, *forced],
-                exact_boxes=self.exact_boxes,
-                allowed=allowed,
-                surfaces=self._surface_check(part, direction, allowed),
-            )
-            hits |= forced
-            parts.append(frozenset(hits - self.obstacle_names))
-            obstacles.append(frozenset(hits & self.obstacle_names))
-        self.directions[part.name] = dirs
-        self.block_parts[part.name] = parts
-        self.block_obstacles[part.name] = obstacles
+        hits = sweep_hits(
+            self.goal[part.name],
+            direction,
+            clear_distance(lo, hi, self.bounds, direction),
+            self.goal_all,
+            [part.name, *forced] if skip_decided else [part.name],
+            exact_boxes=self.exact_boxes,
+            allowed=allowed,
+            surfaces=self._surface_check(part, direction, allowed),
+        )
+        return hits | forced
 
     def _surface_check(self, part, direction, allowed: dict):
         """``check(owner, t)``: does ``part``'s mesh, moved ``t`` (m) along ``direction`` from its

@@ -3,7 +3,7 @@
 Used by ``make_task`` (which must never write a task that task planning rejects) to say what in
 the model blocks: the part whose best removal direction is blocked by the fewest bodies, that
 direction, the first blocker, and the contact depth of the pair measured the way the removal sweeps
-measure it (:func:`.support.piece_depth`: GJK/EPA on solid pieces, the loader's triangle depth on
+measure it (:func:`.sweeps.piece_depth`: GJK/EPA on solid pieces, the loader's triangle depth on
 raw triangles) at the goal and where the move first deepens it past the allowed depth.
 """
 
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from pr2_assembly.task_planning.disassembly import AssemblyModel, clear_distance
-from pr2_assembly.task_planning.support import FCL_STEP_M, piece_depth
+from pr2_assembly.task_planning.sweeps import FCL_STEP_M, piece_depth
 
 
 def direction_name(vector) -> str:
@@ -27,7 +27,7 @@ def direction_name(vector) -> str:
 def first_deepening(model: AssemblyModel, name: str, other: str, direction) -> tuple[float, float, float]:
     """``(travel, start depth, depth)`` (m) where moving ``name`` along ``direction`` first takes
     one of its pieces deeper into body ``other`` than the allowed depth past its start depth
-    (the sweeps' measure, :func:`.support.deepens`); ``(nan, 0, 0)`` when it never does."""
+    (the sweeps' measure, :func:`.sweeps.deepens`); ``(nan, 0, 0)`` when it never does."""
     allowance = model.task.contacts.allowed_depth(name, other)
     body = [item for item, owner in zip(model.goal_all.items, model.goal_all.owner) if owner == other]
     moving = model.goal[name]

@@ -32,6 +32,7 @@ from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.ordering import quantised
 from pr2_assembly.model.plan_types import STAGE_BUILD, STAGE_PREPARE, Step, TaskPlan
 from pr2_assembly.task_planning import free_flying
+from pr2_assembly.task_planning.boxes import Boxes, body_boxes
 from pr2_assembly.task_planning.disassembly import (
     WORLD_DIRECTIONS,
     AssemblyModel,
@@ -40,16 +41,9 @@ from pr2_assembly.task_planning.disassembly import (
     clear_distance,
     disassemble,
 )
-from pr2_assembly.task_planning.support import (
-    Boxes,
-    between_parts,
-    body_boxes,
-    directly_above,
-    lowest_corner,
-    resting_on,
-    resting_rotation,
-    sweep_hits,
-)
+from pr2_assembly.task_planning.inner_test import between_parts, directly_above, lowest_corner
+from pr2_assembly.task_planning.support import resting_on, resting_rotation
+from pr2_assembly.task_planning.sweeps import sweep_hits
 
 LOG = logging.getLogger(__name__)
 METHODS = ("verified", "heuristic")
