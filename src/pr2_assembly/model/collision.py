@@ -89,8 +89,9 @@ class CollisionBody:
     padding : float
         Grow (+) or shrink (-) the box and cylinder pieces by this many metres on every side.
     shared : bool
-        Take the geometries of :func:`shared_geometries` (``mesh`` must be a Trimesh): for a query
-        body, whose geometries no world maps back to a body.
+        Take the geometries of :func:`shared_geometries` (``mesh`` must be a Trimesh). A world
+        maps contacts back to bodies by geometry, so a query body and a world body must not
+        both share one mesh's geometries.
     """
 
     def __init__(self, mesh, pose: np.ndarray | None = None, padding: float = 0.0, shared: bool = False):
@@ -134,11 +135,14 @@ class CollisionWorld:
         """The body called ``name``."""
         return self._bodies[name]
 
-    def add(self, name: str, mesh, pose: np.ndarray, padding: float = 0.0) -> CollisionBody:
-        """Add (or replace) body ``name`` with geometry ``mesh`` at ``pose``."""
+    def add(
+        self, name: str, mesh, pose: np.ndarray, padding: float = 0.0, shared: bool = False
+    ) -> CollisionBody:
+        """Add (or replace) body ``name`` with geometry ``mesh`` at ``pose`` (``shared``: see
+        :class:`CollisionBody`; only for a body that no query body shares a mesh with)."""
         if name in self._bodies:
             self.remove(name)
-        body = CollisionBody(mesh, pose, padding)
+        body = CollisionBody(mesh, pose, padding, shared)
         self._bodies[name] = body
         self._owner.update({id(g): name for g in body.geometries})
         self._side.update({id(g): (body, i) for i, g in enumerate(body.geometries)})

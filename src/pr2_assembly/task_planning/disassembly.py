@@ -15,6 +15,7 @@ direction counts the partner as a blocker, whatever the sweep measured.
 from __future__ import annotations
 
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -101,6 +102,7 @@ class AssemblyModel:
     _surfaces: dict | None = None  # body name -> (mesh, pose at the goal): the exact triangles
     _probes: dict = field(default_factory=dict)  # part -> its CollisionBody, moved per query
     _owner_worlds: dict = field(default_factory=dict)  # body -> a CollisionWorld of it at its goal
+    _twins: set | None = None  # bodies whose mesh another body of the task has too
 
     def build(self, deadline: float = np.inf) -> AssemblyModel:
         """Decompose the meshes, sweep every part at its goal; returns ``self``."""
@@ -178,6 +180,7 @@ class AssemblyModel:
             bodies = [(p.name, p.mesh, p.goal) for p in self.task.parts]
             self._surfaces = {n: (m, pose) for n, m, pose in bodies}
             self._surfaces.update({o.name: (o.mesh, o.pose) for o in self.task.obstacles})
+            self._twins = _twins(self._surfaces)
         probes, seen, worlds = self._probes, {}, self._owner_worlds
         listed = self.task.contacts.overlap_pairs()
 
@@ -185,11 +188,12 @@ class AssemblyModel:
             key = (owner, round(t, 3))
             if key not in seen:
                 if part.name not in probes:  # one probe a part and one world a body, built on
-                    probes[part.name] = CollisionBody(part.mesh, part.goal, shared=True)  # first use
+                    shared = part.name not in self._twins  # BVHs built once a mesh (and warm
+                    probes[part.name] = CollisionBody(part.mesh, part.goal, shared=shared)  # in make_task)
                 probe = probes[part.name]
                 if owner not in worlds:
                     worlds[owner] = CollisionWorld()
-                    worlds[owner].add(owner, *self._surfaces[owner])
+                    worlds[owner].add(owner, *self._surfaces[owner], shared=owner not in self._twins)
                 pose = part.goal.copy()
                 pose[:3, 3] += key[1] * np.asarray(direction, float)
                 probe.set_pose(pose)
@@ -238,6 +242,15 @@ class AssemblyModel:
         if dropped:
             return None, "removing it drops " + ", ".join(f"{q} ({why})" for q, why in dropped.items())
         return k, ""
+
+
+def _twins(surfaces: dict) -> set:
+    """Names of the bodies of ``surfaces`` (``{name: (mesh, pose)}``) whose mesh content another
+    body has too: a probe and a world body of equal meshes must not share FCL geometries (a world
+    tells its bodies apart by geometry), so these get their own."""
+    keys = {name: (hash(mesh), len(mesh.vertices), len(mesh.faces)) for name, (mesh, _) in surfaces.items()}
+    counts = Counter(keys.values())
+    return {name for name, key in keys.items() if counts[key] > 1}
 
 
 @dataclass(frozen=True)
