@@ -2,7 +2,7 @@
 
 Entry: :func:`plan` ``(task, *, method, time_budget_s, seed) -> TaskPlan``: the paper's
 bottom-to-top heuristic with "inner" parts, or (default) that order verified by disassembly with
-FCL sweeps and gravity support (:mod:`.disassembly`, :mod:`.support`).
+FCL sweeps and gravity support (:mod:`.disassembly`, :mod:`.sweeps`, :mod:`.support`).
 """
 
 from pr2_assembly.task_planning.order_diagnosis import explain_no_order
