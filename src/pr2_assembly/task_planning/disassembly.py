@@ -3,7 +3,7 @@
 From the goal assembly, a part may leave when a straight translation along one of its candidate
 directions (+-x, +-y, +-z, its principal axes and its thread axes) is collision-free until its
 AABB clears the assembly's AABB, and every part left in place stays supported
-(:mod:`pr2_assembly.task_planning.support`).
+(:mod:`pr2_assembly.task_planning.sweeps`, :mod:`pr2_assembly.task_planning.support`).
 Straight sweeps only depend on which parts are still present, so each (part, direction) is swept
 once against the whole goal assembly and remembered as the set of parts it hits (the blocking
 graph); a removal is then free when none of those parts is present. Reversing the removals
@@ -15,6 +15,7 @@ direction counts the partner as a blocker, whatever the sweep measured.
 from __future__ import annotations
 
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,7 +23,9 @@ import numpy as np
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.fastening import fastened_partners, screw_axes
 from pr2_assembly.model.solids import solid_pieces
-from pr2_assembly.task_planning.support import Boxes, body_boxes, support_info, sweep_hits, unsupported_reason
+from pr2_assembly.task_planning.boxes import Boxes, body_boxes
+from pr2_assembly.task_planning.support import support_info, unsupported_reason
+from pr2_assembly.task_planning.sweeps import sweep_hits
 
 # Preference among free directions: up, towards the robot, sideways, away, down.
 WORLD_DIRECTIONS = np.array([[0, 0, 1], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [1, 0, 0], [0, 0, -1]], float)
@@ -99,6 +102,7 @@ class AssemblyModel:
     _surfaces: dict | None = None  # body name -> (mesh, pose at the goal): the exact triangles
     _probes: dict = field(default_factory=dict)  # part -> its CollisionBody, moved per query
     _owner_worlds: dict = field(default_factory=dict)  # body -> a CollisionWorld of it at its goal
+    _twins: set | None = None  # bodies whose mesh another body of the task has too
 
     def build(self, deadline: float = np.inf) -> AssemblyModel:
         """Decompose the meshes, sweep every part at its goal; returns ``self``."""
@@ -138,30 +142,35 @@ class AssemblyModel:
     def _sweep_goal(self, part) -> None:
         moving = self.goal[part.name]
         self.support[part.name] = support_info(moving, self.com_xy(part.name, part.goal), self.goal_all)
+        dirs = candidate_directions(part.mesh, part.goal, list(self.threads[part.name].values()))
+        hits = [self.removal_blockers(part, direction) for direction in dirs]
+        self.directions[part.name] = dirs
+        self.block_parts[part.name] = [frozenset(h - self.obstacle_names) for h in hits]
+        self.block_obstacles[part.name] = [frozenset(h & self.obstacle_names) for h in hits]
+
+    def removal_blockers(self, part, direction: np.ndarray, *, skip_decided: bool = True) -> set:
+        """Bodies (parts and obstacles) that ``part`` hits leaving its goal along ``direction`` (3,).
+
+        A thread blocks every off-axis way whatever the sweep measures, so with ``skip_decided``
+        its partner is not swept along those ways at all (the costliest sweeps are a threaded leg
+        against its hole, triangle by triangle); the set is the same either way.
+        """
         threads = self.threads[part.name]
-        dirs = candidate_directions(part.mesh, part.goal, list(threads.values()))
-        lo, hi = moving.bounds()
-        parts, obstacles = [], []
+        forced = {other for other, axis in threads.items() if abs(float(axis @ direction)) < AXIS_ALIGN}
+        lo, hi = self.goal[part.name].bounds()
         contacts = self.task.contacts
         allowed = {n: contacts.allowed_depth(part.name, n) for n in set(self.goal_all.owner)}
-        for direction in dirs:
-            distance = clear_distance(lo, hi, self.bounds, direction)
-            hits = sweep_hits(
-                moving,
-                direction,
-                distance,
-                self.goal_all,
-                [part.name],
-                exact_boxes=self.exact_boxes,
-                allowed=allowed,
-                surfaces=self._surface_check(part, direction, allowed),
-            )
-            hits |= {other for other, axis in threads.items() if abs(float(axis @ direction)) < AXIS_ALIGN}
-            parts.append(frozenset(hits - self.obstacle_names))
-            obstacles.append(frozenset(hits & self.obstacle_names))
-        self.directions[part.name] = dirs
-        self.block_parts[part.name] = parts
-        self.block_obstacles[part.name] = obstacles
+        hits = sweep_hits(
+            self.goal[part.name],
+            direction,
+            clear_distance(lo, hi, self.bounds, direction),
+            self.goal_all,
+            [part.name, *forced] if skip_decided else [part.name],
+            exact_boxes=self.exact_boxes,
+            allowed=allowed,
+            surfaces=self._surface_check(part, direction, allowed),
+        )
+        return hits | forced
 
     def _surface_check(self, part, direction, allowed: dict):
         """``check(owner, t)``: does ``part``'s mesh, moved ``t`` (m) along ``direction`` from its
@@ -171,17 +180,20 @@ class AssemblyModel:
             bodies = [(p.name, p.mesh, p.goal) for p in self.task.parts]
             self._surfaces = {n: (m, pose) for n, m, pose in bodies}
             self._surfaces.update({o.name: (o.mesh, o.pose) for o in self.task.obstacles})
-        if part.name not in self._probes:  # one probe a part and one world a body, for every
-            self._probes[part.name] = CollisionBody(part.mesh, part.goal)  # direction: BVH builds
-        probe, seen, worlds = self._probes[part.name], {}, self._owner_worlds
+            self._twins = _twins(self._surfaces)
+        probes, seen, worlds = self._probes, {}, self._owner_worlds
         listed = self.task.contacts.overlap_pairs()
 
         def check(owner: str, t: float) -> bool:
             key = (owner, round(t, 3))
             if key not in seen:
+                if part.name not in probes:  # one probe a part and one world a body, built on
+                    shared = part.name not in self._twins  # BVHs built once a mesh (and warm
+                    probes[part.name] = CollisionBody(part.mesh, part.goal, shared=shared)  # in make_task)
+                probe = probes[part.name]
                 if owner not in worlds:
                     worlds[owner] = CollisionWorld()
-                    worlds[owner].add(owner, *self._surfaces[owner])
+                    worlds[owner].add(owner, *self._surfaces[owner], shared=owner not in self._twins)
                 pose = part.goal.copy()
                 pose[:3, 3] += key[1] * np.asarray(direction, float)
                 probe.set_pose(pose)
@@ -230,6 +242,15 @@ class AssemblyModel:
         if dropped:
             return None, "removing it drops " + ", ".join(f"{q} ({why})" for q, why in dropped.items())
         return k, ""
+
+
+def _twins(surfaces: dict) -> set:
+    """Names of the bodies of ``surfaces`` (``{name: (mesh, pose)}``) whose mesh content another
+    body has too: a probe and a world body of equal meshes must not share FCL geometries (a world
+    tells its bodies apart by geometry), so these get their own."""
+    keys = {name: (hash(mesh), len(mesh.vertices), len(mesh.faces)) for name, (mesh, _) in surfaces.items()}
+    counts = Counter(keys.values())
+    return {name for name, key in keys.items() if counts[key] > 1}
 
 
 @dataclass(frozen=True)

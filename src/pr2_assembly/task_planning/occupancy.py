@@ -1,7 +1,7 @@
 """Which not-yet-built parts lie *in* a part's goal, measured on their pieces (the task planner's
 preparing stage parks them first).
 
-The way-in sweep of :func:`.support.sweep_hits` lets a contact stand that the motion does not
+The way-in sweep of :func:`.sweeps.sweep_hits` lets a contact stand that the motion does not
 deepen, so a tilted piece lying in a goal (a block that fell into the slot of one a push knocked
 out) was no blocker there. Units: m.
 """
@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pr2_assembly.task_planning.support import Boxes, piece_depth
+from pr2_assembly.task_planning.boxes import Boxes
+from pr2_assembly.task_planning.sweeps import piece_depth
 
 OCCUPY_DEPTH_M = 0.005  # a piece this deep in a goal lies in it (contacts: < 1 mm)
 
