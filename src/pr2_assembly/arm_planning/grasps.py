@@ -21,6 +21,7 @@ from pr2_assembly.arm_planning.grasp_load import GRIPPER_SQUEEZE_N as GRIPPER_SQ
 from pr2_assembly.arm_planning.grasp_load import HOLD_MARGIN as HOLD_MARGIN
 from pr2_assembly.arm_planning.grasp_load import grasp_utilisation as grasp_utilisation
 from pr2_assembly.arm_planning.grasp_load import one_arm_can_hold, pair_can_hold
+from pr2_assembly.arm_planning.outer_grasps import across_hollow, outer_candidate, tool_frame
 from pr2_assembly.model import Grasp, Part
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.geometry import invert
@@ -100,14 +101,6 @@ def _antipodal_width(mesh, centre, axis):
     return d_pos + d_neg, centre + 0.5 * (d_pos - d_neg) * axis
 
 
-def _tool_frame(approach, closing, point) -> np.ndarray:
-    pose = np.eye(4)
-    pose[:3, 0], pose[:3, 1] = approach, closing
-    pose[:3, 2] = np.cross(approach, closing)
-    pose[:3, 3] = point
-    return pose
-
-
 def _candidate(mesh, centre, closing, approach, width, grasp_depth: float = GRASP_DEPTH_M):
     """A tool frame (4x4) for one contact axis and approach direction, or None.
 
@@ -123,7 +116,7 @@ def _candidate(mesh, centre, closing, approach, width, grasp_depth: float = GRAS
     found = _antipodal_width(mesh, point + inside * approach if inside else point, closing)
     if found is None or not (MIN_PROPOSAL_WIDTH_M <= found[0] <= MAX_PROPOSAL_WIDTH_M):
         return None
-    return _tool_frame(approach, closing, found[1] - inside * approach if inside else found[1]), found[0]
+    return tool_frame(approach, closing, found[1] - inside * approach if inside else found[1]), found[0]
 
 
 def _gripper_clear(mesh_object, tool_pose: np.ndarray, width: float) -> bool:
@@ -222,15 +215,33 @@ def propose_grasps(
         normal = np.asarray(mesh.face_normals[face])
         if _on_seam(mesh, point, normal):
             continue
-        inner = _first_hit(mesh, point - 1e-6 * normal, -normal)
-        if inner is None or inner[0] > MAX_PROPOSAL_WIDTH_M or inner[1] @ normal > -ANTIPODAL_COS:
-            continue
-        centre = point - 0.5 * inner[0] * normal
-        for approach in _approaches(normal, approaches):
-            candidate = _candidate(mesh, centre, normal, approach, inner[0], depth)
-            if candidate is not None:
-                found.append(candidate)
+        found += _wall_candidates(mesh, point, normal, approaches, depth)
+        found += _outer_candidates(mesh, point, normal, approaches, depth)
     return _rank(found, mesh, up, part_object, max_grasps, heartbeat)
+
+
+def _wall_candidates(mesh, point, normal, approaches: int, depth: float) -> list:
+    """Candidates (pose, width) closing on the first wall a ray along ``-normal`` crosses."""
+    inner = _first_hit(mesh, point - 1e-6 * normal, -normal)
+    if inner is None or inner[0] > MAX_PROPOSAL_WIDTH_M or inner[1] @ normal > -ANTIPODAL_COS:
+        return []
+    centre = point - 0.5 * inner[0] * normal
+    found = [_candidate(mesh, centre, normal, a, inner[0], depth) for a in _approaches(normal, approaches)]
+    return [c for c in found if c is not None]
+
+
+def _outer_candidates(mesh, point, normal, approaches: int, depth: float) -> list:
+    """Candidates (pose, width) closing on the outer faces across a hollow
+    (:mod:`.outer_grasps`: a shell from outside, a nut across its flats)."""
+    hollow = across_hollow(mesh, point, normal, MAX_PROPOSAL_WIDTH_M, ANTIPODAL_COS)
+    if hollow is None:
+        return []
+    limits = (MIN_PROPOSAL_WIDTH_M, MAX_PROPOSAL_WIDTH_M)
+    found = [
+        outer_candidate(mesh, hollow, a, depth, limits, ANTIPODAL_COS)
+        for a in _approaches(hollow[0], approaches)
+    ]
+    return [c for c in found if c is not None]
 
 
 def _sample_surface(mesh, count: int, rng):
