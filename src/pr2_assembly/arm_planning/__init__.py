@@ -22,6 +22,7 @@ from pr2_assembly.arm_planning.arm_types import (
     MotionSegment,
     StepMotion,
 )
+from pr2_assembly.arm_planning.grasp_clearance import scene_clearance
 from pr2_assembly.arm_planning.grasp_load import (
     MAX_CARRY_UTILISATION,
     carry_utilisation,
@@ -63,5 +64,6 @@ __all__ = [
     "plan",
     "propose_grasps",
     "proposed_grasps",
+    "scene_clearance",
     "time_parameterize",
 ]

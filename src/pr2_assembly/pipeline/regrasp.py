@@ -19,7 +19,8 @@ import dataclasses
 
 import numpy as np
 
-from pr2_assembly.arm_planning import propose_grasps
+from pr2_assembly.arm_planning import propose_grasps, scene_clearance
+from pr2_assembly.model.collision import CollisionWorld
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.model.plan_types import Step
 from pr2_assembly.pipeline.parking import surface_lot
@@ -31,6 +32,7 @@ FALLEN_DEPTH_M = -0.008  # tool point above the top face at most this deep (m), 
 FINGERTIP_REACH_M = 0.031  # the arm checker's padded fingertips reach past the tool point
 FINGERTIP_CLEAR_M = 0.005  # the fingertips of a fallen part's grasp end this far over its bottom
 FALLEN_GRASPS = 24  # of them, ranked from above at the pose it lies in
+FALLEN_PROPOSALS = 96  # proposals screened against the scene where it lies, for those 24
 FALLEN_TILT_RAD = 0.35  # up in the part's frame turned more than this: it lies on another face
 FALLEN_PREFIX = "fallen"
 OFF_SURFACE_M = 0.05  # a part whose top lies this far under the work surface fell off it
@@ -41,12 +43,18 @@ NEARER_SHARES = (0.5, 0.25)  # a set-down nearer the goal goes these shares of t
 NEARER_LIFT_M = 0.01  # set down from this high over the surface (the planners pad contacts)
 
 
-def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int) -> tuple:
+def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int, world=None) -> tuple:
     """Grasps for ``part`` lying at ``lying`` on another face than at ``initial``: proposals on
     its mesh ranked from above there, the tool point at most :data:`FALLEN_DEPTH_M` deep and
     high enough that the padded fingertips end over the part's bottom (the task's grasps and
     the planner's usual proposals, 15 mm in, put a fingertip into the table under a leg on its
-    side); () when it lies the way it started."""
+    side); () when it lies the way it started.
+
+    With ``world`` (a :class:`~pr2_assembly.model.collision.CollisionWorld` of the obstacles and
+    the other parts where they lie), only proposals whose open gripper and approach line miss it
+    at ``lying`` are kept, the best :data:`FALLEN_GRASPS` of :data:`FALLEN_PROPOSALS`: a board
+    lying flat gets edge pinches whose lower jaw is under the board, in the table, and those
+    filled the 24 while the ones at an edge over the table's rim or over the rack came later."""
     up_now = lying[:3, :3].T @ UP
     up_then = initial[:3, :3].T @ UP
     if rotation_angle_between(up_now, up_then) <= FALLEN_TILT_RAD:
@@ -54,8 +62,24 @@ def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int) -> tu
     vertices = np.asarray(part.mesh.vertices)
     height = float(np.ptp(vertices @ up_now))  # of the part as it lies, along world up
     depth = min(FALLEN_DEPTH_M, height - FINGERTIP_REACH_M - FINGERTIP_CLEAR_M)
-    found = propose_grasps(part.mesh, up_in_part=up_now, max_grasps=FALLEN_GRASPS, seed=seed, depth=depth)
-    return tuple(dataclasses.replace(g, name=f"{FALLEN_PREFIX}_{k}") for k, g in enumerate(found))
+    wanted = FALLEN_GRASPS if world is None else FALLEN_PROPOSALS
+    found = propose_grasps(part.mesh, up_in_part=up_now, max_grasps=wanted, seed=seed, depth=depth)
+    if world is not None:
+        found = [g for g in found if not scene_clearance(world, part.name, g, [("where it lies", lying)])]
+    kept = found[:FALLEN_GRASPS]
+    return tuple(dataclasses.replace(g, name=f"{FALLEN_PREFIX}_{k}") for k, g in enumerate(kept))
+
+
+def scene_world(task, part: str) -> CollisionWorld:
+    """The obstacles and every part of ``task`` but ``part`` at their initial poses (a
+    recovery's task starts each part where it lies), for :func:`fallen_grasps`."""
+    world = CollisionWorld()
+    for obstacle in task.obstacles:
+        world.add(obstacle.name, obstacle.mesh, obstacle.pose)
+    for other in task.parts:
+        if other.name != part:
+            world.add(other.name, other.mesh, other.initial)
+    return world
 
 
 def rotation_angle_between(a, b) -> float:
@@ -64,10 +88,11 @@ def rotation_angle_between(a, b) -> float:
 
 
 def with_fallen_grasps(task, part: str, lying: np.ndarray, initial: np.ndarray, seed: int):
-    """``task`` with ``part``'s listed grasps followed by :func:`fallen_grasps`, and its listed
-    pairs (if any) by :func:`fallen_pairs` (the same task if there are no fallen grasps)."""
+    """``task`` with ``part``'s listed grasps followed by :func:`fallen_grasps` that clear the
+    scene of ``task`` (its parts where they lie), and its listed pairs (if any) by
+    :func:`fallen_pairs` (the same task if there are no fallen grasps)."""
     moved = next(p for p in task.parts if p.name == part)
-    extra = fallen_grasps(moved, lying, initial, seed)
+    extra = fallen_grasps(moved, lying, initial, seed, scene_world(task, part))
     if not extra:
         return task
     pairs = (*moved.grasp_pairs, *fallen_pairs(extra, lying)) if moved.grasp_pairs else ()

@@ -1,0 +1,59 @@
+"""A recovery's grasps for a fallen part are screened against the scene where it lies (issue 26):
+real states recorded where ``bench recover``'s slips left kit_chair's seat lying flat on the
+table, overhanging its front edge, and a kit_side_table leg on its side."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from conftest import WORLDS
+
+from pr2_assembly.arm_planning import scene_clearance
+from pr2_assembly.model import load_task
+from pr2_assembly.pipeline import regrasp, stations
+
+STATES = json.loads((Path(__file__).parent / "data" / "recover_states.json").read_text())
+
+
+def _state(key: str, part: str):
+    """(part, where it lies, the recovery's task with every part where it lies)."""
+    state = STATES[key]
+    task = load_task(WORLDS / state["world"])
+    poses = {k: np.array(v) for k, v in state["poses"].items()}
+    return task.part(part), poses[part], stations.station_task(task, task.robot, poses)
+
+
+def _hits(world, part, grasps, lying) -> list:
+    return [g.name for g in grasps if scene_clearance(world, part.name, g, [("where it lies", lying)])]
+
+
+def test_a_board_lying_flat_keeps_only_the_pinches_over_the_tables_edge():
+    seat, lying, current = _state("kit_chair slip@2 seed 1", "seat")
+    world = regrasp.scene_world(current, "seat")
+    unscreened = regrasp.fallen_grasps(seat, lying, seat.initial, seed=0)
+    assert len(_hits(world, seat, unscreened, lying)) > len(unscreened) // 2  # jaws in the table
+    kept = regrasp.fallen_grasps(seat, lying, seat.initial, seed=0, world=world)
+    assert 0 < len(kept) <= regrasp.FALLEN_GRASPS and not _hits(world, seat, kept, lying)
+    table = next(o for o in current.obstacles if o.name == "work_table")
+    edge = float(trimesh.transform_points(table.mesh.vertices, table.pose)[:, 0].min())
+    for grasp in kept:  # the lower jaw can only go under the part where it overhangs the edge
+        assert (lying @ grasp.tool_in_part)[0, 3] < edge
+    assert [g.name for g in kept] == [f"{regrasp.FALLEN_PREFIX}_{k}" for k in range(len(kept))]
+
+
+def test_no_grasp_clears_the_table_and_the_task_is_left_as_it_was():
+    leg, lying, current = _state("kit_side_table slip@4 seed 0", "leg_4")
+    assert regrasp.fallen_grasps(leg, lying, leg.initial, seed=0)  # unscreened: there are some
+    assert regrasp.with_fallen_grasps(current, "leg_4", lying, leg.initial, seed=0) is current
+
+
+def test_the_scene_has_the_obstacles_and_the_other_parts_where_they_lie():
+    *_, current = _state("kit_chair slip@2 seed 1", "seat")
+    world = regrasp.scene_world(current, "seat")
+    expected = {o.name for o in current.obstacles} | {p.name for p in current.parts} - {"seat"}
+    assert set(world.names) == expected
+    frame = next(p for p in current.parts if p.name == "frame_right")
+    np.testing.assert_allclose(world.body("frame_right").pose, frame.initial)
