@@ -8,12 +8,14 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 import trimesh
 from conftest import WORLDS
 
 from pr2_assembly.arm_planning import scene_clearance
 from pr2_assembly.model import load_task
-from pr2_assembly.pipeline import regrasp, stations
+from pr2_assembly.model.collision import CollisionBody
+from pr2_assembly.pipeline import parking, regrasp, stations
 
 STATES = json.loads((Path(__file__).parent / "data" / "recover_states.json").read_text())
 
@@ -57,3 +59,21 @@ def test_the_scene_has_the_obstacles_and_the_other_parts_where_they_lie():
     assert set(world.names) == expected
     frame = next(p for p in current.parts if p.name == "frame_right")
     np.testing.assert_allclose(world.body("frame_right").pose, frame.initial)
+
+
+def test_a_board_lying_flat_is_set_down_over_the_rim_nearest_the_robot():
+    seat, lying, current = _state("kit_chair slip@2 seed 1", "seat")
+    spot = regrasp.free_spot(current, "seat", lying, seat.goal)
+    assert spot is not None
+    np.testing.assert_allclose(spot[:3, :3], seat.goal[:3, :3])  # turned as at its goal
+    points = trimesh.transform_points(seat.mesh.vertices, spot)
+    surface = parking.surface_lot(current)
+    assert points[:, 0].min() == pytest.approx(surface.lower[0] - regrasp.OVERHANG_M, abs=1e-6)
+    assert points[:, 2].min() == pytest.approx(surface.z + regrasp.NEARER_LIFT_M, abs=1e-6)
+    world = regrasp.scene_world(current, "seat")
+    for other in current.parts:  # clear of where the others lie and of every goal
+        world.add(f"goal of {other.name}", other.mesh, other.goal)
+    assert not world.colliding_with(CollisionBody(seat.mesh, spot))
+    assert abs(spot[1, 3] - lying[1, 3]) < 0.1  # along the rim, near where it lay
+    kept = regrasp.fallen_grasps(seat, spot, seat.initial, seed=0, world=world)
+    assert kept  # and there an edge pinch clears the table

@@ -20,7 +20,7 @@ import dataclasses
 import numpy as np
 
 from pr2_assembly.arm_planning import propose_grasps, scene_clearance
-from pr2_assembly.model.collision import CollisionWorld
+from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.model.plan_types import Step
 from pr2_assembly.pipeline.parking import surface_lot
@@ -41,6 +41,9 @@ PAIR_SPAN_M = 0.15  # their tool points at least this far apart (as the arm plan
 PAIR_PARALLEL_COS = 0.9  # both hands from about the same side
 NEARER_SHARES = (0.5, 0.25)  # a set-down nearer the goal goes these shares of the way there
 NEARER_LIFT_M = 0.01  # set down from this high over the surface (the planners pad contacts)
+FREE_GRID_M = 0.04  # the set-down over the rim is searched on this grid along it
+FREE_CLEARANCE_M = 0.02  # and kept this far from obstacles, parts where they lie and goals
+OVERHANG_M = 0.03  # a board set down over the rim sticks out this far (kit_chair's seat: 26 mm)
 
 
 def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int, world=None) -> tuple:
@@ -158,6 +161,40 @@ def set_down_spots(first_steps, part, lying: np.ndarray, initial: np.ndarray, go
         nearer[2, 3] = lowest_now - lowest_turned + NEARER_LIFT_M
         spots.append((f"{share:.0%} of the way to its goal", nearer, UP.copy()))
     return spots
+
+
+def free_spot(task, part: str, lying: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
+    """A set-down pose (4, 4) for ``part`` turned as at its goal, on the work surface
+    (:func:`surface_lot`) with its edge :data:`OVERHANG_M` over the surface's rim nearest the
+    robot, :data:`FREE_CLEARANCE_M` clear of the obstacles, of the other parts of ``task`` where
+    they lie (their initial poses) and of every part's goal; along the rim, the nearest to where
+    it lies on a :data:`FREE_GRID_M` grid; None if none is free. A board lying flat is picked
+    only by an edge pinch whose lower jaw goes under it: where it overhangs the rim, as a person
+    slides a board to the table's edge. Tried after the spots of :func:`set_down_spots`."""
+    surface = surface_lot(task)
+    base_x = float(np.asarray(task.robot.base_pose)[0, 3])
+    if surface is None or not base_x < surface.lower[0]:
+        return None
+    world = scene_world(task, part)
+    for other in task.parts:
+        world.add(f"goal of {other.name}", other.mesh, other.goal)
+    body = CollisionBody(task.part(part).mesh, padding=FREE_CLEARANCE_M)
+    spot = np.asarray(goal, dtype=float).copy()
+    turned = np.asarray(task.part(part).mesh.vertices) @ spot[:3, :3].T
+    spot[:3, 3] = (surface.lower[0] - OVERHANG_M - turned[:, 0].min(), 0.0, surface.z - turned[:, 2].min())
+    spot[2, 3] += NEARER_LIFT_M
+    probe = spot.copy()
+    probe[:3, 3] += (FREE_CLEARANCE_M, 0.0, FREE_CLEARANCE_M)  # the grown body clear of the surface
+    ys = np.arange(
+        surface.lower[1] - turned[:, 1].min(), surface.upper[1] - turned[:, 1].max() + 1e-9, FREE_GRID_M
+    )
+    for y in ys[np.lexsort((ys, np.round(np.abs(ys - lying[1, 3]), 6)))]:
+        probe[1, 3] = y
+        body.set_pose(probe)
+        if not world.collides(body):
+            spot[1, 3] = y
+            return spot
+    return None
 
 
 def with_regrasp(steps: list, part: str, lying: np.ndarray, initial: np.ndarray, depart) -> list:

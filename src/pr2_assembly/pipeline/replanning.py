@@ -145,7 +145,10 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
     if goal is None:  # the part has no step left: nothing to set down on the way to
         return None, None, steps, f"{why}; {part} has no step left to re-seat it"
     tried, moved = [], run.backend.task.part(part)
-    for where, spot, depart in regrasp.set_down_spots(first_steps, moved, poses[part], initial, goal):
+    spots = regrasp.set_down_spots(first_steps, moved, poses[part], initial, goal)
+    free = regrasp.free_spot(current, part, poses[part], goal)
+    spots += [("over the work surface's rim", free, regrasp.UP.copy())] if free is not None else []
+    for where, spot, depart in spots:
         retried = regrasp.with_regrasp(list(steps), part, poses[part], spot, depart)
         run.progress(f"{why}; trying to set {part} down {where} first")
         paths, arms, again = _plan_motions(run, regrasping, retried, seed, poses)
