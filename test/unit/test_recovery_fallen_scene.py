@@ -77,3 +77,10 @@ def test_a_board_lying_flat_is_set_down_over_the_rim_nearest_the_robot():
     assert abs(spot[1, 3] - lying[1, 3]) < 0.1  # along the rim, near where it lay
     kept = regrasp.fallen_grasps(seat, spot, seat.initial, seed=0, world=world)
     assert kept  # and there an edge pinch clears the table
+
+
+def test_a_part_too_small_to_overhang_safely_gets_no_rim_spot():
+    leg, lying, current = _state("kit_side_table slip@4 seed 0", "leg_4")
+    depth = np.ptp((np.asarray(leg.mesh.vertices) @ leg.goal[:3, :3].T)[:, 0])
+    assert depth < regrasp.RIM_DEPTH_SHARES * regrasp.OVERHANG_M  # a 24 mm leg standing
+    assert regrasp.free_spot(current, "leg_4", lying, leg.goal) is None

@@ -44,6 +44,8 @@ NEARER_LIFT_M = 0.01  # set down from this high over the surface (the planners p
 FREE_GRID_M = 0.04  # the set-down over the rim is searched on this grid along it
 FREE_CLEARANCE_M = 0.02  # and kept this far from obstacles, parts where they lie and goals
 OVERHANG_M = 0.03  # a board set down over the rim sticks out this far (kit_chair's seat: 26 mm)
+RIM_DEPTH_SHARES = 4  # only a part this many overhangs deep (3/4 on the table; a leg or block
+# set down so fell off the table: kit_side_table seed 0 drop@3, three_blocks seed 1 push@3)
 
 
 def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int, world=None) -> tuple:
@@ -168,7 +170,8 @@ def free_spot(task, part: str, lying: np.ndarray, goal: np.ndarray) -> np.ndarra
     (:func:`surface_lot`) with its edge :data:`OVERHANG_M` over the surface's rim nearest the
     robot, :data:`FREE_CLEARANCE_M` clear of the obstacles, of the other parts of ``task`` where
     they lie (their initial poses) and of every part's goal; along the rim, the nearest to where
-    it lies on a :data:`FREE_GRID_M` grid; None if none is free. A board lying flat is picked
+    it lies on a :data:`FREE_GRID_M` grid; None if none is free, or if the part is less than
+    :data:`RIM_DEPTH_SHARES` overhangs deep (it would tip off). A board lying flat is picked
     only by an edge pinch whose lower jaw goes under it: where it overhangs the rim, as a person
     slides a board to the table's edge. Tried after the spots of :func:`set_down_spots`."""
     surface = surface_lot(task)
@@ -181,6 +184,8 @@ def free_spot(task, part: str, lying: np.ndarray, goal: np.ndarray) -> np.ndarra
     body = CollisionBody(task.part(part).mesh, padding=FREE_CLEARANCE_M)
     spot = np.asarray(goal, dtype=float).copy()
     turned = np.asarray(task.part(part).mesh.vertices) @ spot[:3, :3].T
+    if np.ptp(turned[:, 0]) < RIM_DEPTH_SHARES * OVERHANG_M:  # it would tip over the rim
+        return None
     spot[:3, 3] = (surface.lower[0] - OVERHANG_M - turned[:, 0].min(), 0.0, surface.z - turned[:, 2].min())
     spot[2, 3] += NEARER_LIFT_M
     probe = spot.copy()
