@@ -19,7 +19,8 @@ import dataclasses
 
 import numpy as np
 
-from pr2_assembly.arm_planning import propose_grasps
+from pr2_assembly.arm_planning import propose_grasps, scene_clearance
+from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.model.plan_types import Step
 from pr2_assembly.pipeline.parking import surface_lot
@@ -31,6 +32,7 @@ FALLEN_DEPTH_M = -0.008  # tool point above the top face at most this deep (m), 
 FINGERTIP_REACH_M = 0.031  # the arm checker's padded fingertips reach past the tool point
 FINGERTIP_CLEAR_M = 0.005  # the fingertips of a fallen part's grasp end this far over its bottom
 FALLEN_GRASPS = 24  # of them, ranked from above at the pose it lies in
+FALLEN_PROPOSALS = 96  # proposals screened against the scene where it lies, for those 24
 FALLEN_TILT_RAD = 0.35  # up in the part's frame turned more than this: it lies on another face
 FALLEN_PREFIX = "fallen"
 OFF_SURFACE_M = 0.05  # a part whose top lies this far under the work surface fell off it
@@ -39,14 +41,25 @@ PAIR_SPAN_M = 0.15  # their tool points at least this far apart (as the arm plan
 PAIR_PARALLEL_COS = 0.9  # both hands from about the same side
 NEARER_SHARES = (0.5, 0.25)  # a set-down nearer the goal goes these shares of the way there
 NEARER_LIFT_M = 0.01  # set down from this high over the surface (the planners pad contacts)
+FREE_GRID_M = 0.04  # the set-down over the rim is searched on this grid along it
+FREE_CLEARANCE_M = 0.02  # and kept this far from obstacles, parts where they lie and goals
+OVERHANG_M = 0.03  # a board set down over the rim sticks out this far (kit_chair's seat: 26 mm)
+RIM_DEPTH_SHARES = 4  # only a part this many overhangs deep (3/4 on the table; a leg or block
+# set down so fell off the table: kit_side_table seed 0 drop@3, three_blocks seed 1 push@3)
 
 
-def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int) -> tuple:
+def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int, world=None) -> tuple:
     """Grasps for ``part`` lying at ``lying`` on another face than at ``initial``: proposals on
     its mesh ranked from above there, the tool point at most :data:`FALLEN_DEPTH_M` deep and
     high enough that the padded fingertips end over the part's bottom (the task's grasps and
     the planner's usual proposals, 15 mm in, put a fingertip into the table under a leg on its
-    side); () when it lies the way it started."""
+    side); () when it lies the way it started.
+
+    With ``world`` (a :class:`~pr2_assembly.model.collision.CollisionWorld` of the obstacles and
+    the other parts where they lie), only proposals whose open gripper and approach line miss it
+    at ``lying`` are kept, the best :data:`FALLEN_GRASPS` of :data:`FALLEN_PROPOSALS`: a board
+    lying flat gets edge pinches whose lower jaw is under the board, in the table, and those
+    filled the 24 while the ones at an edge over the table's rim or over the rack came later."""
     up_now = lying[:3, :3].T @ UP
     up_then = initial[:3, :3].T @ UP
     if rotation_angle_between(up_now, up_then) <= FALLEN_TILT_RAD:
@@ -54,8 +67,24 @@ def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int) -> tu
     vertices = np.asarray(part.mesh.vertices)
     height = float(np.ptp(vertices @ up_now))  # of the part as it lies, along world up
     depth = min(FALLEN_DEPTH_M, height - FINGERTIP_REACH_M - FINGERTIP_CLEAR_M)
-    found = propose_grasps(part.mesh, up_in_part=up_now, max_grasps=FALLEN_GRASPS, seed=seed, depth=depth)
-    return tuple(dataclasses.replace(g, name=f"{FALLEN_PREFIX}_{k}") for k, g in enumerate(found))
+    wanted = FALLEN_GRASPS if world is None else FALLEN_PROPOSALS
+    found = propose_grasps(part.mesh, up_in_part=up_now, max_grasps=wanted, seed=seed, depth=depth)
+    if world is not None:
+        found = [g for g in found if not scene_clearance(world, part.name, g, [("where it lies", lying)])]
+    kept = found[:FALLEN_GRASPS]
+    return tuple(dataclasses.replace(g, name=f"{FALLEN_PREFIX}_{k}") for k, g in enumerate(kept))
+
+
+def scene_world(task, part: str) -> CollisionWorld:
+    """The obstacles and every part of ``task`` but ``part`` at their initial poses (a
+    recovery's task starts each part where it lies), for :func:`fallen_grasps`."""
+    world = CollisionWorld()
+    for obstacle in task.obstacles:
+        world.add(obstacle.name, obstacle.mesh, obstacle.pose)
+    for other in task.parts:
+        if other.name != part:
+            world.add(other.name, other.mesh, other.initial)
+    return world
 
 
 def rotation_angle_between(a, b) -> float:
@@ -64,10 +93,11 @@ def rotation_angle_between(a, b) -> float:
 
 
 def with_fallen_grasps(task, part: str, lying: np.ndarray, initial: np.ndarray, seed: int):
-    """``task`` with ``part``'s listed grasps followed by :func:`fallen_grasps`, and its listed
-    pairs (if any) by :func:`fallen_pairs` (the same task if there are no fallen grasps)."""
+    """``task`` with ``part``'s listed grasps followed by :func:`fallen_grasps` that clear the
+    scene of ``task`` (its parts where they lie), and its listed pairs (if any) by
+    :func:`fallen_pairs` (the same task if there are no fallen grasps)."""
     moved = next(p for p in task.parts if p.name == part)
-    extra = fallen_grasps(moved, lying, initial, seed)
+    extra = fallen_grasps(moved, lying, initial, seed, scene_world(task, part))
     if not extra:
         return task
     pairs = (*moved.grasp_pairs, *fallen_pairs(extra, lying)) if moved.grasp_pairs else ()
@@ -133,6 +163,43 @@ def set_down_spots(first_steps, part, lying: np.ndarray, initial: np.ndarray, go
         nearer[2, 3] = lowest_now - lowest_turned + NEARER_LIFT_M
         spots.append((f"{share:.0%} of the way to its goal", nearer, UP.copy()))
     return spots
+
+
+def free_spot(task, part: str, lying: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
+    """A set-down pose (4, 4) for ``part`` turned as at its goal, on the work surface
+    (:func:`surface_lot`) with its edge :data:`OVERHANG_M` over the surface's rim nearest the
+    robot, :data:`FREE_CLEARANCE_M` clear of the obstacles, of the other parts of ``task`` where
+    they lie (their initial poses) and of every part's goal; along the rim, the nearest to where
+    it lies on a :data:`FREE_GRID_M` grid; None if none is free, or if the part is less than
+    :data:`RIM_DEPTH_SHARES` overhangs deep (it would tip off). A board lying flat is picked
+    only by an edge pinch whose lower jaw goes under it: where it overhangs the rim, as a person
+    slides a board to the table's edge. Tried after the spots of :func:`set_down_spots`."""
+    surface = surface_lot(task)
+    base_x = float(np.asarray(task.robot.base_pose)[0, 3])
+    if surface is None or not base_x < surface.lower[0]:
+        return None
+    world = scene_world(task, part)
+    for other in task.parts:
+        world.add(f"goal of {other.name}", other.mesh, other.goal)
+    body = CollisionBody(task.part(part).mesh, padding=FREE_CLEARANCE_M)
+    spot = np.asarray(goal, dtype=float).copy()
+    turned = np.asarray(task.part(part).mesh.vertices) @ spot[:3, :3].T
+    if np.ptp(turned[:, 0]) < RIM_DEPTH_SHARES * OVERHANG_M:  # it would tip over the rim
+        return None
+    spot[:3, 3] = (surface.lower[0] - OVERHANG_M - turned[:, 0].min(), 0.0, surface.z - turned[:, 2].min())
+    spot[2, 3] += NEARER_LIFT_M
+    probe = spot.copy()
+    probe[:3, 3] += (FREE_CLEARANCE_M, 0.0, FREE_CLEARANCE_M)  # the grown body clear of the surface
+    ys = np.arange(
+        surface.lower[1] - turned[:, 1].min(), surface.upper[1] - turned[:, 1].max() + 1e-9, FREE_GRID_M
+    )
+    for y in ys[np.lexsort((ys, np.round(np.abs(ys - lying[1, 3]), 6)))]:
+        probe[1, 3] = y
+        body.set_pose(probe)
+        if not world.collides(body):
+            spot[1, 3] = y
+            return spot
+    return None
 
 
 def with_regrasp(steps: list, part: str, lying: np.ndarray, initial: np.ndarray, depart) -> list:
