@@ -6,6 +6,11 @@ rule is geometric and knows nothing of the model:
 
 1. **Region**: the faces of each part whose centres lie within :data:`REGION_M` of the other
    part's surface (the thread flanks, crests and roots that meet, and any shoulder that touches).
+   A thread's flank clearance grows with its size (life size, 4 x, the square table's legs
+   clear their hole's flanks by more than 1 mm and meet only on half a turn), so when no thread
+   is found the region doubles while it stays under :data:`MAX_REGION_SIZE` of the smaller
+   part's size; a thread found is refitted on a region of :data:`REGION_PER_LEAD` of its lead
+   when that is wider (so its length does not depend on which region found it).
 2. **Axis**: the normal lines of a surface invariant under a screw motion belong to one linear
    line complex (Pottmann & Randrup 1998, *Rotational and helical surface approximation for
    reverse engineering*): ``c . (p x n) + c_bar . n = 0`` for every point ``p`` and normal ``n``.
@@ -42,7 +47,9 @@ MAX_LEAD_RADII = 4.0  # a lead above 4 radii is a twisted prism, not a thread
 MIN_FLANK_FACES = 20
 MAX_REGION_FACES = 20000  # subsample (seeded) above this, for speed
 REFITS = 8  # the axis settles to 0.1 deg within these on FurnitureBench's threads
-SAMPLE_SPACING = REGION_M / 4  # of the other part's surface points (m)
+SAMPLE_SPACING = 1 / 4  # of the other part's surface points, in regions
+MAX_REGION_SIZE = 1 / 50  # of the smaller part's bounding-box diagonal: the widest region tried
+REGION_PER_LEAD = 0.1  # a thread's own region: scale 1 threads (lead 5.9 to 9.5 mm) keep 1 mm
 MAX_SAMPLES = 400_000
 
 
@@ -64,28 +71,30 @@ class Thread:
     length_m: float
 
 
-def region_faces(mesh: trimesh.Trimesh, other: trimesh.Trimesh, seed: int = 0) -> np.ndarray:
-    """Indices of ``mesh``'s faces whose centres lie within :data:`REGION_M` of ``other``'s surface.
+def region_faces(
+    mesh: trimesh.Trimesh, other: trimesh.Trimesh, seed: int = 0, region: float = REGION_M
+) -> np.ndarray:
+    """Indices of ``mesh``'s faces whose centres lie within ``region`` (m) of ``other``'s surface.
 
-    The distance is to points sampled on ``other`` every :data:`SAMPLE_SPACING` (seeded), plus
+    The distance is to points sampled on ``other`` every :data:`SAMPLE_SPACING` regions (seeded), plus
     its vertices (a KD-tree: exact point-to-triangle queries took 30 s on the lamp's 40,000
     triangles), so it errs by at most that spacing.
     """
     centres = mesh.triangles_center
-    candidates = np.nonzero(_in_box(centres, other.bounds))[0]
-    near_faces = np.nonzero(_in_box(other.triangles_center, mesh.bounds))[0]
+    candidates = np.nonzero(_in_box(centres, other.bounds, region))[0]
+    near_faces = np.nonzero(_in_box(other.triangles_center, mesh.bounds, region))[0]
     if len(candidates) == 0 or len(near_faces) == 0:
         return candidates[:0]
     patch = other.submesh([near_faces], append=True)
-    count = int(min(MAX_SAMPLES, patch.area / SAMPLE_SPACING**2))
+    count = int(min(MAX_SAMPLES, patch.area / (SAMPLE_SPACING * region) ** 2))
     samples = trimesh.sample.sample_surface(patch, max(count, 1), seed=seed)[0]
     tree = cKDTree(np.vstack([samples, patch.vertices]))
-    distance, _ = tree.query(centres[candidates], distance_upper_bound=REGION_M)
-    return candidates[distance <= REGION_M]
+    distance, _ = tree.query(centres[candidates], distance_upper_bound=region)
+    return candidates[distance <= region]
 
 
-def _in_box(points: np.ndarray, bounds: np.ndarray) -> np.ndarray:
-    return np.all((points >= bounds[0] - REGION_M) & (points <= bounds[1] + REGION_M), axis=1)
+def _in_box(points: np.ndarray, bounds: np.ndarray, region: float) -> np.ndarray:
+    return np.all((points >= bounds[0] - region) & (points <= bounds[1] + region), axis=1)
 
 
 def fit_screw_axis(points: np.ndarray, normals: np.ndarray, weights: np.ndarray):
@@ -106,8 +115,21 @@ def fit_screw_axis(points: np.ndarray, normals: np.ndarray, weights: np.ndarray)
 
 def find_thread(mesh_a: trimesh.Trimesh, mesh_b: trimesh.Trimesh, seed: int = 0) -> Thread | None:
     """The thread where posed meshes ``a`` and ``b`` meet (one frame), or None when they do not
-    meet on a helical surface (see the module's rule)."""
-    points, normals, areas = _region(mesh_a, mesh_b, seed)
+    meet on a helical surface (see the module's rule: the region grows, then fits the lead)."""
+    widest = MAX_REGION_SIZE * min(np.linalg.norm(m.extents) for m in (mesh_a, mesh_b))
+    region = REGION_M
+    found = _thread_in_region(mesh_a, mesh_b, seed, region)
+    while found is None and 2 * region <= widest:
+        region *= 2
+        found = _thread_in_region(mesh_a, mesh_b, seed, region)
+    if found is not None and REGION_PER_LEAD * abs(found.lead_m) > region:
+        found = _thread_in_region(mesh_a, mesh_b, seed, REGION_PER_LEAD * abs(found.lead_m)) or found
+    return found
+
+
+def _thread_in_region(mesh_a, mesh_b, seed: int, region: float) -> Thread | None:
+    """The thread fitted to the faces within ``region`` (m) of the other part, or None."""
+    points, normals, areas = _region(mesh_a, mesh_b, seed, region)
     if len(points) < 50:
         return None
     helical = np.ones(len(points), bool)
@@ -150,8 +172,9 @@ def _helix(points, normals, areas, used):
     return direction, point, h, agree
 
 
-def _region(mesh_a, mesh_b, seed: int):
-    faces_a, faces_b = region_faces(mesh_a, mesh_b, seed), region_faces(mesh_b, mesh_a, seed)
+def _region(mesh_a, mesh_b, seed: int, region: float):
+    faces_a = region_faces(mesh_a, mesh_b, seed, region)
+    faces_b = region_faces(mesh_b, mesh_a, seed, region)
     points = np.vstack([mesh_a.triangles_center[faces_a], mesh_b.triangles_center[faces_b]])
     normals = np.vstack([mesh_a.face_normals[faces_a], mesh_b.face_normals[faces_b]])
     areas = np.concatenate([mesh_a.area_faces[faces_a], mesh_b.area_faces[faces_b]])

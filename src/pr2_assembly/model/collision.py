@@ -190,11 +190,15 @@ class CollisionWorld:
         """
         return sorted(self.contact_depths(query, ignore, only_beyond=max(-query.padding, 0.0)))
 
-    def contact_depths(self, query: CollisionBody, ignore: Iterable[str] = (), only_beyond=None) -> dict:
+    def contact_depths(
+        self, query: CollisionBody, ignore: Iterable[str] = (), only_beyond=None, leave_out=None
+    ) -> dict:
         """``{world body name: deepest measured penetration (m)}`` of ``query``'s contacts.
 
         ``only_beyond`` (m): keep only bodies penetrated deeper than it by a triangle piece of the
         query (box pieces are already shrunk by the padding: their contacts always count).
+        ``leave_out(points (n, 3)) -> (n,) bool``: contacts at those world points do not count
+        (a screw's thread, :func:`pr2_assembly.model.connections.in_thread`).
         """
         request = fcl.CollisionRequest(num_max_contacts=MAX_CONTACTS, enable_contact=True)
         data = fcl.CollisionData(request, fcl.CollisionResult())
@@ -203,7 +207,11 @@ class CollisionWorld:
         depths: dict[str, float] = {}
         pairs: dict[tuple, tuple] = {}  # triangle piece pairs: measured together, one batch a pair
         skip = set(ignore)
-        for contact in data.result.contacts:
+        contacts = data.result.contacts
+        if leave_out is not None and contacts:
+            dropped = leave_out(np.array([c.pos for c in contacts], float))
+            contacts = [c for c, drop in zip(contacts, dropped) if not drop]
+        for contact in contacts:
             sides = self._sides(contact, query, mine)
             if sides is None or sides[0] in skip:
                 continue

@@ -9,8 +9,11 @@ A ``screw`` may carry its thread (:class:`ThreadAxis`, as ``make_task`` measures
 (unit direction), ``point`` (on the axis), both in the mesh frame of the first of ``parts``,
 ``pitch_m`` (axial advance per turn, positive for a right-handed thread about ``axis``),
 ``radius_m`` (outer radius) and ``length_m`` (axial extent of the thread, centred on ``point``).
-The planners then move the pair apart only along the axis, and the simulator makes no contacts
-between the two inside the thread while they are coaxial.
+The planners then move the pair apart only along the axis, and every judge of contact (the task
+planner's removal sweeps, make_task's order check through them, the simulator) leaves out the
+contacts between the two inside the thread's cylinder while they are coaxial (:func:`coaxial`,
+:func:`in_thread`: one rule): a thread moved along its axis turns as it goes (a screw motion),
+which a straight motion stands for once the flanks are left out.
 """
 
 from __future__ import annotations
@@ -28,6 +31,9 @@ MAX_CONTACT_TOLERANCE_M = 0.01  # larger "tolerances" would hide modelling error
 
 
 THREAD_KEYS = ("axis", "point", "pitch_m", "radius_m", "length_m")
+THREAD_MARGIN_M = 2e-3  # around the thread's cylinder: its crests' contacts are left out too
+COAXIAL_M = 3e-3  # a threaded pair's axes this close (and this parallel) are in the thread
+COAXIAL_RAD = 0.05
 
 
 @dataclass(frozen=True)
@@ -43,6 +49,27 @@ class ThreadAxis:
     def in_world(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(point (3,), unit axis (3,)) in the world, the first part at ``pose`` (4, 4)."""
         return pose[:3, :3] @ np.asarray(self.point) + pose[:3, 3], pose[:3, :3] @ np.asarray(self.axis)
+
+
+def coaxial(point: np.ndarray, axis: np.ndarray, other_point: np.ndarray, other_axis: np.ndarray) -> bool:
+    """Are the thread's axis as the first part carries it (``point``, unit ``axis``, (3,) world)
+    and as the second carries it (``other_point``, ``other_axis``) within :data:`COAXIAL_M` and
+    :data:`COAXIAL_RAD` of each other?"""
+    offset = np.asarray(other_point) - np.asarray(point)
+    if np.linalg.norm(offset - (offset @ axis) * axis) > COAXIAL_M:
+        return False
+    return float(np.asarray(axis) @ np.asarray(other_axis)) >= np.cos(COAXIAL_RAD)
+
+
+def in_thread(points, point: np.ndarray, axis: np.ndarray, thread: ThreadAxis) -> np.ndarray:
+    """(n,) bool: which ``points`` (n, 3) lie in ``thread``'s cylinder (its radius and length,
+    centred on ``point`` along unit ``axis``, world), grown by :data:`THREAD_MARGIN_M`."""
+    rel = np.asarray(points, float).reshape(-1, 3) - point
+    along = rel @ axis
+    radial = np.linalg.norm(rel - np.outer(along, axis), axis=1)
+    return (radial <= thread.radius_m + THREAD_MARGIN_M) & (
+        np.abs(along) <= thread.length_m / 2 + THREAD_MARGIN_M
+    )
 
 
 @dataclass(frozen=True)

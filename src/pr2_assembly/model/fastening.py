@@ -59,3 +59,12 @@ def screw_axes(task) -> dict[str, dict[str, np.ndarray]]:
         _, axis = connection.thread.in_world(goals[a])
         axes[a][b] = axes[b][a] = axis / np.linalg.norm(axis)
     return axes
+
+
+def screw_threads(task) -> dict[str, dict]:
+    """``{part: {partner: (ThreadAxis, name of the connection's first part)}}`` (symmetric)."""
+    threads: dict[str, dict] = {p.name: {} for p in task.parts}
+    for connection in task.contacts.threads():
+        a, b = connection.parts
+        threads[a][b] = threads[b][a] = (connection.thread, a)
+    return threads

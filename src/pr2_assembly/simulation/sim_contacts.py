@@ -12,8 +12,9 @@ The task's contact rules hold in the simulator as in the planners:
   contacts once seated, i.e. within its overlap depth (plus the seat tolerance) of its relative
   goal pose, so the final insertion and the seated parts are not pushed apart;
 - a screw with a thread axis makes no contacts between its two parts inside the thread while
-  the two are coaxial (axes within :data:`COAXIAL_M` and :data:`COAXIAL_RAD`): none for a piece
-  centred in the thread's cylinder (its radius and length, plus :data:`THREAD_MARGIN_M`: the
+  the two are coaxial (:func:`~pr2_assembly.model.connections.coaxial`): none for a piece
+  centred in the thread's cylinder (its radius and length, plus a margin,
+  :func:`~pr2_assembly.model.connections.in_thread`, the rule the task planner's sweeps use: the
   convex pieces of a thread and of its hole overlap by up to a centimetre at the goal), none
   whose point lies in that cylinder. The threads would catch a part inserted straight, as the
   planners insert it, and the PR2 does not turn it; contacts elsewhere (a shoulder on the top
@@ -30,14 +31,12 @@ import sys
 import numpy as np
 import ode
 
+from pr2_assembly.model.connections import coaxial, in_thread
 from pr2_assembly.model.fastening import touching_at_goal
 from pr2_assembly.model.geometry import invert, pose_error
 from pr2_assembly.simulation.held_surfaces import HeldSurfaces
 from pr2_assembly.simulation.sim_fasten import SEAT_ORIENTATION_RAD, SEAT_POSITION_M
 
-THREAD_MARGIN_M = 2e-3  # around the thread's cylinder: its crests' contacts are dropped too
-COAXIAL_M = 3e-3
-COAXIAL_RAD = 0.05
 COLLIDE_CALLBACK = "ode.collide_callback"
 """How PyODE names its collide callback to ``sys.unraisablehook``."""
 
@@ -73,10 +72,8 @@ class ContactRules:
         a, b, thread, point_in_b, axis_in_b = self.threads[pair]
         pose_a, pose_b = sim.parts[a].pose(), sim.parts[b].pose()
         point, axis = thread.in_world(pose_a)
-        offset = pose_b[:3, :3] @ point_in_b + pose_b[:3, 3] - point
-        if np.linalg.norm(offset - (offset @ axis) * axis) > COAXIAL_M:
-            return None
-        if float(axis @ (pose_b[:3, :3] @ axis_in_b)) < np.cos(COAXIAL_RAD):
+        other_point = pose_b[:3, :3] @ point_in_b + pose_b[:3, 3]
+        if not coaxial(point, axis, other_point, pose_b[:3, :3] @ axis_in_b):
             return None
         return point, axis, thread
 
@@ -88,21 +85,12 @@ class ContactRules:
         if found is None:
             return contacts
         point, axis, thread = found
-        if any(_in_cylinder(np.asarray(g.getPosition()), point, axis, thread) for g in (g1, g2)):
+        if in_thread([g.getPosition() for g in (g1, g2)], point, axis, thread).any():
             return []
-        return [
-            c
-            for c in contacts
-            if not _in_cylinder(np.asarray(c.getContactGeomParams()[0]), point, axis, thread)
-        ]
-
-
-def _in_cylinder(position: np.ndarray, point: np.ndarray, axis: np.ndarray, thread) -> bool:
-    """Is ``position`` (3,) inside the thread's cylinder, grown by :data:`THREAD_MARGIN_M`?"""
-    rel = position - point
-    along = float(rel @ axis)
-    radial = float(np.linalg.norm(rel - along * axis))
-    return radial <= thread.radius_m + THREAD_MARGIN_M and abs(along) <= thread.length_m / 2 + THREAD_MARGIN_M
+        if not contacts:
+            return contacts
+        inside = in_thread([c.getContactGeomParams()[0] for c in contacts], point, axis, thread)
+        return [c for c, drop in zip(contacts, inside) if not drop]
 
 
 def near(sim, g1, g2) -> None:

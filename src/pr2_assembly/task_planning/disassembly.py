@@ -9,7 +9,9 @@ once against the whole goal assembly and remembered as the set of parts it hits 
 graph); a removal is then free when none of those parts is present. Reversing the removals
 gives the build order; each insertion runs opposite to its removal. A part screwed to a partner
 by a thread (``connections: screw`` with an axis) leaves it only along that axis: every other
-direction counts the partner as a blocker, whatever the sweep measured.
+direction counts the partner as a blocker, whatever the sweep measured; along the axis it turns
+out of the thread, which the sweep judges with the thread's contacts left out
+(:mod:`.thread_sweep`).
 """
 
 from __future__ import annotations
@@ -21,11 +23,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
-from pr2_assembly.model.fastening import fastened_partners, screw_axes
+from pr2_assembly.model.fastening import fastened_partners, screw_axes, screw_threads
 from pr2_assembly.model.solids import solid_pieces
 from pr2_assembly.task_planning.boxes import Boxes, body_boxes
 from pr2_assembly.task_planning.support import support_info, unsupported_reason
 from pr2_assembly.task_planning.sweeps import sweep_hits
+from pr2_assembly.task_planning.thread_sweep import ThreadSweep
 
 # Preference among free directions: up, towards the robot, sideways, away, down.
 WORLD_DIRECTIONS = np.array([[0, 0, 1], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [1, 0, 0], [0, 0, -1]], float)
@@ -98,6 +101,7 @@ class AssemblyModel:
     block_obstacles: dict = field(default_factory=dict)
     fastened: dict = field(default_factory=dict)  # part -> parts it is fastened to once seated
     threads: dict = field(default_factory=dict)  # part -> {partner: world thread axis (3,)}
+    screws: dict = field(default_factory=dict)  # part -> {partner: (ThreadAxis, first part's name)}
     _cache: dict = field(default_factory=dict)
     _surfaces: dict | None = None  # body name -> (mesh, pose at the goal): the exact triangles
     _probes: dict = field(default_factory=dict)  # part -> its CollisionBody, moved per query
@@ -117,6 +121,7 @@ class AssemblyModel:
         self.goal_all = Boxes.concat([*self.goal.values(), self.obstacles])
         self.bounds = Boxes.concat(self.goal.values()).bounds()
         self.threads = screw_axes(task)
+        self.screws = screw_threads(task)
         for part in task.parts:
             check_deadline(deadline)
             self._sweep_goal(part)
@@ -160,6 +165,7 @@ class AssemblyModel:
         lo, hi = self.goal[part.name].bounds()
         contacts = self.task.contacts
         allowed = {n: contacts.allowed_depth(part.name, n) for n in set(self.goal_all.owner)}
+        screws = self.thread_sweeps(part, direction)
         hits = sweep_hits(
             self.goal[part.name],
             direction,
@@ -168,14 +174,26 @@ class AssemblyModel:
             [part.name, *forced] if skip_decided else [part.name],
             exact_boxes=self.exact_boxes,
             allowed=allowed,
-            surfaces=self._surface_check(part, direction, allowed),
+            surfaces=self._surface_check(part, direction, allowed, screws),
+            threads=screws,
         )
         return hits | forced
 
-    def _surface_check(self, part, direction, allowed: dict):
+    def thread_sweeps(self, part, direction: np.ndarray) -> dict:
+        """``{partner: ThreadSweep}`` of ``part``'s threads whose axis ``direction`` (3,) runs along."""
+        out = {}
+        for other, (thread, first) in self.screws[part.name].items():
+            if abs(float(self.threads[part.name][other] @ direction)) >= AXIS_ALIGN:
+                first_goal = self.task.part(first).goal
+                out[other] = ThreadSweep(thread, first_goal, first == part.name, np.asarray(direction, float))
+        return out
+
+    def _surface_check(self, part, direction, allowed: dict, screws=None):
         """``check(owner, t)``: does ``part``'s mesh, moved ``t`` (m) along ``direction`` from its
         goal, penetrate body ``owner`` deeper than ``allowed[owner]``, measured on the exact
-        triangles as the task loader measures it? Steps are rounded to 1 mm and remembered."""
+        triangles as the task loader measures it, without the contacts in the thread of a
+        ``screws`` partner (``{owner: ThreadSweep}``)? Steps are rounded to 1 mm and remembered."""
+        screws = screws or {}
         if self._surfaces is None:
             bodies = [(p.name, p.mesh, p.goal) for p in self.task.parts]
             self._surfaces = {n: (m, pose) for n, m, pose in bodies}
@@ -200,7 +218,8 @@ class AssemblyModel:
                 allowance = allowed.get(owner, 0.0)
                 if frozenset((part.name, owner)) in listed:  # a listed depth is a measurement too
                     allowance += self.task.contacts.tolerance_m
-                depths = worlds[owner].contact_depths(probe, only_beyond=allowance)  # stops once deeper
+                leave_out = (lambda pts, t=key[1]: screws[owner].inside(pts, t)) if owner in screws else None
+                depths = worlds[owner].contact_depths(probe, only_beyond=allowance, leave_out=leave_out)
                 seen[key] = any(depth > allowance for depth in depths.values())
             return seen[key]
 

@@ -4,7 +4,8 @@ Used by ``make_task`` (which must never write a task that task planning rejects)
 the model blocks: the part whose best removal direction is blocked by the fewest bodies, that
 direction, the first blocker, and the contact depth of the pair measured the way the removal sweeps
 measure it (:func:`.sweeps.piece_depth`: GJK/EPA on solid pieces, the loader's triangle depth on
-raw triangles) at the goal and where the move first deepens it past the allowed depth.
+raw triangles) at the goal and where the move first deepens it past the allowed depth; a screwed
+pair along its thread's axis without the thread's pieces, as the sweeps judge it (:mod:`.thread_sweep`).
 """
 
 from __future__ import annotations
@@ -12,7 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from pr2_assembly.task_planning.disassembly import AssemblyModel, clear_distance
-from pr2_assembly.task_planning.sweeps import FCL_STEP_M, piece_depth
+from pr2_assembly.task_planning.sweeps import FCL_STEP_M, travel_depth
+from pr2_assembly.task_planning.thread_sweep import ScrewedBody
 
 
 def direction_name(vector) -> str:
@@ -31,21 +33,18 @@ def first_deepening(model: AssemblyModel, name: str, other: str, direction) -> t
     allowance = model.task.contacts.allowed_depth(name, other)
     body = [item for item, owner in zip(model.goal_all.items, model.goal_all.owner) if owner == other]
     moving = model.goal[name]
+    direction = np.asarray(direction, float)
     lo, hi = moving.bounds()
-    distance = clear_distance(lo, hi, model.bounds, np.asarray(direction, float))
-    starts = [_depth(item, item[1], body) for item in moving.items]
+    distance = clear_distance(lo, hi, model.bounds, direction)
+    sweep = model.thread_sweeps(model.task.part(name), direction).get(other)
+    screws = [ScrewedBody(sweep, item, body) if sweep else None for item in moving.items]
+    starts = [travel_depth(item, body, direction, 0.0, screw) for item, screw in zip(moving.items, screws)]
     for t in np.arange(1, int(2 * distance / FCL_STEP_M) + 2) * FCL_STEP_M / 2:  # half steps, all the way
-        for item, start in zip(moving.items, starts):
-            shifted = item[1].copy()
-            shifted[:3, 3] += t * np.asarray(direction, float)
-            depth = _depth(item, shifted, body)
+        for item, start, screw in zip(moving.items, starts, screws):
+            depth = travel_depth(item, body, direction, float(t), screw)
             if depth > start + allowance:
                 return float(t), start, depth
     return float("nan"), 0.0, 0.0
-
-
-def _depth(item, pose, body) -> float:
-    return max((piece_depth(item[0], pose, piece, at) for piece, at in body), default=0.0)
 
 
 def explain_no_order(task, stuck=None) -> str:

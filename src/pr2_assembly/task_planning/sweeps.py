@@ -15,6 +15,7 @@ import numpy as np
 
 from pr2_assembly.model.contact_depth import MAX_CONTACTS, contact_depth
 from pr2_assembly.task_planning.boxes import Boxes
+from pr2_assembly.task_planning.thread_sweep import ScrewedBody
 
 CONTACT_TOLERANCE_M = 5e-4  # moving boxes shrink by this: resting contact (0.1 mm seams) never blocks
 FCL_STEP_M = 4e-3  # narrow-phase step; <= half the thinnest piece of the worlds (8 mm ledges)
@@ -54,6 +55,7 @@ def sweep_hits(
     exact_boxes=True,
     allowed=None,
     surfaces=None,
+    threads=None,
 ) -> set:
     """Owners of ``static`` that ``moving`` touches while translating along ``direction``.
 
@@ -74,13 +76,20 @@ def sweep_hits(
         ``t * direction``, penetrate ``owner`` deeper than allowed (the loader's measure)? A
         solid piece that deepens blocks only where they do: convex pieces fill grooves and
         thread roots, so their depth alone is not the part's.
+    threads : dict, optional
+        ``{owner: ThreadSweep}``: partners screwed to the moving body, swept along their thread's
+        axis; their contacts inside the thread are left out (:mod:`.thread_sweep`), and their
+        aligned boxes go to FCL, which can leave them out.
     """
     direction = np.asarray(direction, dtype=float)
     keep = ~np.isin(static.owner, list(ignore)) if len(ignore) else np.ones(len(static.owner), bool)
     a_lo, a_hi = _shrunk(moving, CONTACT_TOLERANCE_M)
     enter, leave = _intervals(a_lo, a_hi, static.lo, static.hi, direction)
     active = (enter < distance) & (leave > 0.0) & (enter < leave) & keep[None, :]
+    threads = threads or {}
     exact = moving.aligned[:, None] & static.aligned[None, :] & exact_boxes
+    if threads:
+        exact &= ~np.isin(static.owner, list(threads))[None, :]
     hits = set(static.owner[np.nonzero((active & exact).any(axis=0))[0]])
     allowed = allowed or {}
     groups: dict = {}  # (moving piece, owner) -> ([static pieces], start, end of the span)
@@ -91,9 +100,9 @@ def sweep_hits(
         if owner not in hits:
             span = (max(t0, 0.0), min(t1, distance))
             confirm = (lambda t, owner=owner: surfaces(owner, t)) if surfaces else None
-            if deepens(
-                moving.items[i], items, direction, span, allowed.get(owner, CONTACT_TOLERANCE_M), confirm
-            ):
+            screw = ScrewedBody(threads[owner], moving.items[i], items) if owner in threads else None
+            allowance = allowed.get(owner, CONTACT_TOLERANCE_M)
+            if deepens(moving.items[i], items, direction, span, allowance, confirm, screw):
                 hits.add(owner)
     return hits
 
@@ -143,7 +152,7 @@ def _solid_geometry(piece):
     return _SOLIDS[id(piece)][1]
 
 
-def deepens(item, body, direction, span, allowance: float, confirm=None) -> bool:
+def deepens(item, body, direction, span, allowance: float, confirm=None, screw=None) -> bool:
     """True when moving piece ``item`` = (piece, pose) along ``direction`` over ``span`` = (t0, t1)
     (m) takes its contact with ``body`` (the (piece, pose) items of one static body) deeper than it
     is at the start by more than ``allowance`` (m).
@@ -152,19 +161,25 @@ def deepens(item, body, direction, span, allowance: float, confirm=None) -> bool
     motion that separates the two or slides along their contact, only one that deepens it. The
     depth is the body's (its deepest piece), so that a solid split into convex pieces is judged
     as one solid. ``confirm(t)``, when given, must also hold at that travel (see
-    :func:`sweep_hits`'s ``surfaces``).
+    :func:`sweep_hits`'s ``surfaces``). ``screw`` (a :class:`.thread_sweep.ScrewedBody`) leaves
+    out the thread's pieces at each travel: the screw rule.
     """
-    piece, pose = item
-
-    def depth(at: np.ndarray) -> float:
-        return max(piece_depth(piece, at, other, other_pose) for other, other_pose in body)
-
-    start = depth(pose)
+    start = travel_depth(item, body, direction, 0.0, screw)
     t0, t1 = span
     n = max(1, math.ceil((t1 - t0) / FCL_STEP_M))
     for t in t0 + (np.arange(n) + 0.5) * (t1 - t0) / n:
-        shifted = pose.copy()
-        shifted[:3, 3] += t * direction
-        if depth(shifted) > start + allowance and (confirm is None or confirm(float(t))):
+        if travel_depth(item, body, direction, t, screw) > start + allowance and (
+            confirm is None or confirm(float(t))
+        ):
             return True
     return False
+
+
+def travel_depth(item, body, direction, travel: float, screw=None) -> float:
+    """Depth (m) of moving piece ``item`` = (piece, pose), moved ``travel`` along ``direction``,
+    into ``body`` (its deepest piece; without the thread's pieces under ``screw``)."""
+    piece, pose = item
+    shifted = pose.copy()
+    shifted[:3, 3] += travel * np.asarray(direction, float)
+    others = body if screw is None else screw.items_at(travel)
+    return max((piece_depth(piece, shifted, other, other_pose) for other, other_pose in others), default=0.0)
