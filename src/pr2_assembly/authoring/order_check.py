@@ -15,9 +15,10 @@ from pathlib import Path
 from pr2_assembly.model import Task
 from pr2_assembly.model.connections import Contacts
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
+from pr2_assembly.model.solids import solid_pieces
 from pr2_assembly.task_planning import explain_no_order, plan
 
-ORDER_BUDGET_S = 30.0  # task planning's own budget is 10 s; a first run also decomposes the meshes
+ORDER_BUDGET_S = 30.0  # task planning's own budget is 10 s; the meshes are decomposed before it
 
 
 class NoOrderError(AssemblyError):
@@ -58,7 +59,13 @@ def order_task(
 
 def check_order(task: Task, time_budget_s: float = ORDER_BUDGET_S) -> None:
     """Raise :class:`NoOrderError` unless task planning orders ``task`` (another failure of the
-    planner, such as its time budget, raises :class:`AssemblyError` with the planner's code)."""
+    planner, such as its time budget, raises :class:`AssemblyError` with the planner's code).
+
+    The meshes are decomposed first, outside the budget (remembered by content, so the planner
+    finds them done): a cold CoACD cache took more than the budget on its own for a life-size
+    model, whose planning then takes seconds; make_task's ``--time-limit`` still bounds it."""
+    for body in (*task.parts, *task.obstacles):
+        solid_pieces(body.mesh)
     result = plan(task, time_budget_s=time_budget_s)
     if result.success:
         return
