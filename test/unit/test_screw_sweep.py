@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.authoring.order_check import NoOrderError, check_order
 from pr2_assembly.authoring.task_making import assembled_model
 from pr2_assembly.model import load_task
 from pr2_assembly.model.connections import ThreadAxis, in_thread
@@ -74,3 +75,11 @@ def test_one_cylinder_rule_for_sweeps_and_simulator():
     assert along.inside([(0.0, 0.0, 0.14)], 0.1)[0]  # the cylinder moves with its part
     slanted = ThreadSweep(thread, np.eye(4), True, np.array([0.05, 0.0, 1.0]) / np.hypot(0.05, 1.0))
     assert slanted.cylinder(0.05) is not None and slanted.cylinder(0.1) is None  # 3 mm off: not coaxial
+
+
+def test_make_tasks_order_check_follows_the_screw_rule(life_size):
+    screwed, plain = life_size
+    check_order(screwed.task)  # orders: the leg turns out of its thread
+    with pytest.raises(NoOrderError, match=r"along \+z \(its freest direction\) the contact") as error:
+        check_order(plain.task)
+    assert LEG in str(error.value) and TOP in str(error.value)
