@@ -15,7 +15,7 @@ from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_s
 from pr2_assembly.authoring.order_check import NoOrderError, check_order
 from pr2_assembly.authoring.task_making import assembled_model
 from pr2_assembly.model import load_task
-from pr2_assembly.model.connections import ThreadAxis, in_thread
+from pr2_assembly.model.connections import ThreadAxis, ThreadPair, in_thread
 from pr2_assembly.task_planning.disassembly import AssemblyModel
 from pr2_assembly.task_planning.order_diagnosis import first_deepening
 from pr2_assembly.task_planning.thread_sweep import ThreadSweep
@@ -71,9 +71,11 @@ def test_one_cylinder_rule_for_sweeps_and_simulator():
     thread = ThreadAxis((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), 0.0375, 0.049, 0.1)
     points = [(0.05, 0.0, 0.0), (0.052, 0.0, 0.0), (0.0, 0.0, 0.051), (0.0, 0.0, 0.053)]
     assert in_thread(points, np.zeros(3), UP, thread).tolist() == [True, False, True, False]
-    along = ThreadSweep(thread, np.eye(4), True, UP)
+    pair = ThreadPair("leg", "top", thread, np.eye(4))
+    along = ThreadSweep(pair, np.eye(4), np.eye(4), True, UP)
     assert along.inside([(0.0, 0.0, 0.14)], 0.1)[0]  # the cylinder moves with its part
-    slanted = ThreadSweep(thread, np.eye(4), True, np.array([0.05, 0.0, 1.0]) / np.hypot(0.05, 1.0))
+    assert not ThreadSweep(pair, np.eye(4), np.eye(4), False, UP).inside([(0.0, 0.0, 0.14)], 0.1)[0]
+    slanted = ThreadSweep(pair, np.eye(4), np.eye(4), True, np.array([0.05, 0.0, 1.0]) / np.hypot(0.05, 1.0))
     assert slanted.cylinder(0.05) is not None and slanted.cylinder(0.1) is None  # 3 mm off: not coaxial
 
 

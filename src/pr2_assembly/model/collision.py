@@ -197,8 +197,9 @@ class CollisionWorld:
 
         ``only_beyond`` (m): keep only bodies penetrated deeper than it by a triangle piece of the
         query (box pieces are already shrunk by the padding: their contacts always count).
-        ``leave_out(points (n, 3)) -> (n,) bool``: contacts at those world points do not count
-        (a screw's thread, :func:`pr2_assembly.model.connections.in_thread`).
+        ``leave_out``: ``{world body name: drop(points (n, 3)) -> (n,) bool}``: that body's contacts
+        at those world points do not count (a screw's thread,
+        :meth:`pr2_assembly.model.connections.ThreadPair.leave_out`).
         """
         request = fcl.CollisionRequest(num_max_contacts=MAX_CONTACTS, enable_contact=True)
         data = fcl.CollisionData(request, fcl.CollisionResult())
@@ -207,14 +208,11 @@ class CollisionWorld:
         depths: dict[str, float] = {}
         pairs: dict[tuple, tuple] = {}  # triangle piece pairs: measured together, one batch a pair
         skip = set(ignore)
-        contacts = data.result.contacts
-        if leave_out is not None and contacts:
-            dropped = leave_out(np.array([c.pos for c in contacts], float))
-            contacts = [c for c, drop in zip(contacts, dropped) if not drop]
-        for contact in contacts:
-            sides = self._sides(contact, query, mine)
-            if sides is None or sides[0] in skip:
-                continue
+        sided = [(c, self._sides(c, query, mine)) for c in data.result.contacts]
+        sided = [(c, sides) for c, sides in sided if sides is not None and sides[0] not in skip]
+        if leave_out:
+            sided = _without_left_out(sided, leave_out)
+        for contact, sides in sided:
             name, query_piece, world_side, query_side = sides
             enough = only_beyond if only_beyond and query_piece.kind not in PRIMITIVES else 0.0
             first, second = world_side_order(contact, world_side, query_side)
@@ -274,3 +272,14 @@ def min_distance(body_a: CollisionBody, body_b: CollisionBody) -> float:
         for obj_b in body_b.objects:
             best = min(best, fcl.distance(obj_a, obj_b, request, fcl.DistanceResult()))
     return float(best)
+
+
+def _without_left_out(sided: list, leave_out: dict) -> list:
+    """``sided`` ((contact, sides) pairs) without the contacts ``leave_out`` drops for their body."""
+    dropped = set()
+    for name, drop in leave_out.items():
+        mine = [k for k, (_, sides) in enumerate(sided) if sides[0] == name]
+        if mine:
+            points = np.array([sided[k][0].pos for k in mine], float)
+            dropped.update(k for k, out in zip(mine, drop(points)) if out)
+    return [item for k, item in enumerate(sided) if k not in dropped]

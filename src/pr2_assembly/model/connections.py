@@ -67,9 +67,35 @@ def in_thread(points, point: np.ndarray, axis: np.ndarray, thread: ThreadAxis) -
     rel = np.asarray(points, float).reshape(-1, 3) - point
     along = rel @ axis
     radial = np.linalg.norm(rel - np.outer(along, axis), axis=1)
-    return (radial <= thread.radius_m + THREAD_MARGIN_M) & (
-        np.abs(along) <= thread.length_m / 2 + THREAD_MARGIN_M
-    )
+    inside = radial <= thread.radius_m + THREAD_MARGIN_M
+    return inside & (np.abs(along) <= thread.length_m / 2 + THREAD_MARGIN_M)
+
+
+@dataclass(frozen=True, eq=False)
+class ThreadPair:
+    """A screw's two parts and its thread: ``first`` carries ``thread`` (in its frame);
+    ``first_in_second`` (4, 4) is the first part's goal in the second's frame (where the second
+    carries its copy of the axis)."""
+
+    first: str
+    second: str
+    thread: ThreadAxis
+    first_in_second: np.ndarray
+
+    def cylinder(self, first_pose: np.ndarray, second_pose: np.ndarray):
+        """(point (3,), unit axis (3,)) of the thread in the world, carried by the first part at
+        ``first_pose`` (4, 4), while the second at ``second_pose`` is coaxial with it; else None."""
+        point, axis = self.thread.in_world(first_pose)
+        other_point, other_axis = self.thread.in_world(second_pose @ self.first_in_second)
+        return (point, axis) if coaxial(point, axis, other_point, other_axis) else None
+
+    def leave_out(self, first_pose: np.ndarray, second_pose: np.ndarray):
+        """``drop(points (n, 3)) -> (n,) bool``: the contact points the screw rule leaves out at
+        these poses (those in the thread's cylinder while coaxial; none otherwise)."""
+        found = self.cylinder(first_pose, second_pose)
+        if found is None:
+            return lambda points: np.zeros(len(np.asarray(points).reshape(-1, 3)), bool)
+        return lambda points: in_thread(points, *found, self.thread)
 
 
 @dataclass(frozen=True)

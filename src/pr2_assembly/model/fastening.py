@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from pr2_assembly.model.collision import CollisionBody, min_distance
+from pr2_assembly.model.connections import ThreadPair
+from pr2_assembly.model.geometry import invert
 
 
 def fastened_partners(task) -> dict[str, frozenset]:
@@ -61,10 +63,12 @@ def screw_axes(task) -> dict[str, dict[str, np.ndarray]]:
     return axes
 
 
-def screw_threads(task) -> dict[str, dict]:
-    """``{part: {partner: (ThreadAxis, name of the connection's first part)}}`` (symmetric)."""
-    threads: dict[str, dict] = {p.name: {} for p in task.parts}
+def thread_pairs(task) -> dict[str, dict[str, ThreadPair]]:
+    """``{part: {partner: ThreadPair}}`` of the threaded screws (symmetric)."""
+    goals = {p.name: p.goal for p in task.parts}
+    pairs: dict[str, dict] = {p.name: {} for p in task.parts}
     for connection in task.contacts.threads():
         a, b = connection.parts
-        threads[a][b] = threads[b][a] = (connection.thread, a)
-    return threads
+        pair = ThreadPair(a, b, connection.thread, invert(goals[b]) @ goals[a])
+        pairs[a][b] = pairs[b][a] = pair
+    return pairs

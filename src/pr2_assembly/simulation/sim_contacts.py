@@ -12,7 +12,7 @@ The task's contact rules hold in the simulator as in the planners:
   contacts once seated, i.e. within its overlap depth (plus the seat tolerance) of its relative
   goal pose, so the final insertion and the seated parts are not pushed apart;
 - a screw with a thread axis makes no contacts between its two parts inside the thread while
-  the two are coaxial (:func:`~pr2_assembly.model.connections.coaxial`): none for a piece
+  the two are coaxial (:meth:`~pr2_assembly.model.connections.ThreadPair.cylinder`): none for a piece
   centred in the thread's cylinder (its radius and length, plus a margin,
   :func:`~pr2_assembly.model.connections.in_thread`, the rule the task planner's sweeps use: the
   convex pieces of a thread and of its hole overlap by up to a centimetre at the goal), none
@@ -31,8 +31,8 @@ import sys
 import numpy as np
 import ode
 
-from pr2_assembly.model.connections import coaxial, in_thread
-from pr2_assembly.model.fastening import touching_at_goal
+from pr2_assembly.model.connections import in_thread
+from pr2_assembly.model.fastening import thread_pairs, touching_at_goal
 from pr2_assembly.model.geometry import invert, pose_error
 from pr2_assembly.simulation.held_surfaces import HeldSurfaces
 from pr2_assembly.simulation.sim_fasten import SEAT_ORIENTATION_RAD, SEAT_POSITION_M
@@ -51,12 +51,8 @@ class ContactRules:
         self.overlaps = {}  # pair -> (a, b, relative goal pose of b in a (4, 4), depth m)
         for a, b, depth in task.contacts.overlaps:
             self.overlaps[frozenset((a, b))] = (a, b, invert(goals[a]) @ goals[b], float(depth))
-        self.threads = {}  # pair -> (a, b, thread in a's frame, axis point and direction in b's frame)
-        for screw in task.contacts.threads():
-            a, b = screw.parts
-            in_b = invert(goals[b]) @ goals[a]
-            point, axis = screw.thread.in_world(in_b)
-            self.threads[frozenset((a, b))] = (a, b, screw.thread, point, axis)
+        screws = [p for partners in thread_pairs(task).values() for p in partners.values()]
+        self.threads = {frozenset((p.first, p.second)): p for p in screws}  # pair -> ThreadPair
         self.surfaces = HeldSurfaces(task, [*self.margins, *self.overlaps])  # see held_play
 
     def seated_overlap(self, sim, pair: frozenset) -> bool:
@@ -68,14 +64,10 @@ class ContactRules:
 
     def coaxial_thread(self, sim, pair: frozenset):
         """(point (3,), axis (3,), thread) in the world of a threaded pair whose two parts are
-        coaxial now, else None."""
-        a, b, thread, point_in_b, axis_in_b = self.threads[pair]
-        pose_a, pose_b = sim.parts[a].pose(), sim.parts[b].pose()
-        point, axis = thread.in_world(pose_a)
-        other_point = pose_b[:3, :3] @ point_in_b + pose_b[:3, 3]
-        if not coaxial(point, axis, other_point, pose_b[:3, :3] @ axis_in_b):
-            return None
-        return point, axis, thread
+        coaxial now, else None (:meth:`.connections.ThreadPair.cylinder`)."""
+        screw = self.threads[pair]
+        found = screw.cylinder(sim.parts[screw.first].pose(), sim.parts[screw.second].pose())
+        return None if found is None else (*found, screw.thread)
 
     def in_thread(self, sim, pair: frozenset, g1, g2, contacts: list) -> list:
         """``contacts`` of a threaded pair, while coaxial, without those of a piece centred in the

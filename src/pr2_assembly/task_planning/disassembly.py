@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
-from pr2_assembly.model.fastening import fastened_partners, screw_axes, screw_threads
+from pr2_assembly.model.fastening import fastened_partners, screw_axes, thread_pairs
 from pr2_assembly.model.solids import solid_pieces
 from pr2_assembly.task_planning.boxes import Boxes, body_boxes
 from pr2_assembly.task_planning.support import support_info, unsupported_reason
@@ -101,7 +101,7 @@ class AssemblyModel:
     block_obstacles: dict = field(default_factory=dict)
     fastened: dict = field(default_factory=dict)  # part -> parts it is fastened to once seated
     threads: dict = field(default_factory=dict)  # part -> {partner: world thread axis (3,)}
-    screws: dict = field(default_factory=dict)  # part -> {partner: (ThreadAxis, first part's name)}
+    screws: dict = field(default_factory=dict)  # part -> {partner: ThreadPair}
     _cache: dict = field(default_factory=dict)
     _surfaces: dict | None = None  # body name -> (mesh, pose at the goal): the exact triangles
     _probes: dict = field(default_factory=dict)  # part -> its CollisionBody, moved per query
@@ -121,7 +121,7 @@ class AssemblyModel:
         self.goal_all = Boxes.concat([*self.goal.values(), self.obstacles])
         self.bounds = Boxes.concat(self.goal.values()).bounds()
         self.threads = screw_axes(task)
-        self.screws = screw_threads(task)
+        self.screws = thread_pairs(task)
         for part in task.parts:
             check_deadline(deadline)
             self._sweep_goal(part)
@@ -182,10 +182,11 @@ class AssemblyModel:
     def thread_sweeps(self, part, direction: np.ndarray) -> dict:
         """``{partner: ThreadSweep}`` of ``part``'s threads whose axis ``direction`` (3,) runs along."""
         out = {}
-        for other, (thread, first) in self.screws[part.name].items():
+        for other, pair in self.screws[part.name].items():
             if abs(float(self.threads[part.name][other] @ direction)) >= AXIS_ALIGN:
-                first_goal = self.task.part(first).goal
-                out[other] = ThreadSweep(thread, first_goal, first == part.name, np.asarray(direction, float))
+                goals = (self.task.part(pair.first).goal, self.task.part(pair.second).goal)
+                moves_first = pair.first == part.name
+                out[other] = ThreadSweep(pair, *goals, moves_first, np.asarray(direction, float))
         return out
 
     def _surface_check(self, part, direction, allowed: dict, screws=None):
@@ -218,7 +219,9 @@ class AssemblyModel:
                 allowance = allowed.get(owner, 0.0)
                 if frozenset((part.name, owner)) in listed:  # a listed depth is a measurement too
                     allowance += self.task.contacts.tolerance_m
-                leave_out = (lambda pts, t=key[1]: screws[owner].inside(pts, t)) if owner in screws else None
+                leave_out = (
+                    {owner: lambda pts, t=key[1]: screws[owner].inside(pts, t)} if owner in screws else None
+                )
                 depths = worlds[owner].contact_depths(probe, only_beyond=allowance, leave_out=leave_out)
                 seen[key] = any(depth > allowance for depth in depths.values())
             return seen[key]

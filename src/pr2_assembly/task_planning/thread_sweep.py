@@ -3,7 +3,7 @@
 A part screwed to a partner (``connections: screw`` with a thread) comes out of it along the
 thread's axis by a screw motion: it turns at the measured pitch as it goes, so its flanks follow
 the partner's. A straight sweep along the axis stands for that motion once the contacts inside
-the thread are left out, by the rule the simulator applies (:func:`.connections.coaxial`,
+the thread are left out, by the rule the simulator applies (:class:`.connections.ThreadPair`,
 :func:`.connections.in_thread`): while the two parts are coaxial, no contact counts for a solid
 piece centred in the thread's cylinder (its radius and length plus a margin, carried by the
 connection's first part), nor at an exact-surface contact point inside it. At life size a
@@ -20,31 +20,32 @@ from functools import cached_property
 
 import numpy as np
 
-from pr2_assembly.model.connections import ThreadAxis, coaxial, in_thread
+from pr2_assembly.model.connections import ThreadPair, in_thread
 
 
 @dataclass(frozen=True, eq=False)
 class ThreadSweep:
-    """The thread of a pair while one of them moves straight along ``direction`` (3,) from the goals.
+    """A screwed pair while one of its parts moves straight along ``direction`` (3,) from the goals.
 
-    thread : the connection's thread, in the frame of its first part. first_goal : (4, 4) the
-    first part at its goal. moves_first : whether the moving part is the first part (whose
-    cylinder then moves with it).
+    pair : the screw (:class:`.connections.ThreadPair`). first_goal, second_goal : (4, 4) its
+    parts' goals. moves_first : whether the moving part is the pair's first part (which carries
+    the thread's cylinder).
     """
 
-    thread: ThreadAxis
+    pair: ThreadPair
     first_goal: np.ndarray
+    second_goal: np.ndarray
     moves_first: bool
     direction: np.ndarray
 
     def cylinder(self, travel: float):
         """(point (3,), axis (3,)) of the thread in the world after ``travel`` (m), or None once
-        the two copies of the axis (the first part's and the second's) are no longer coaxial."""
-        point, axis = self.thread.in_world(self.first_goal)
-        moved = point + travel * np.asarray(self.direction, float)
-        if not coaxial(point, axis, moved, axis):
-            return None
-        return (moved if self.moves_first else point), axis
+        the two parts are no longer coaxial."""
+        moved = np.eye(4)
+        moved[:3, 3] = travel * np.asarray(self.direction, float)
+        if self.moves_first:
+            return self.pair.cylinder(moved @ self.first_goal, self.second_goal)
+        return self.pair.cylinder(self.first_goal, moved @ self.second_goal)
 
     def inside(self, points, travel: float) -> np.ndarray:
         """(n,) bool: which world ``points`` (n, 3) the rule leaves out after ``travel`` (m)."""
@@ -52,7 +53,7 @@ class ThreadSweep:
         points = np.asarray(points, float).reshape(-1, 3)
         if found is None:
             return np.zeros(len(points), bool)
-        return in_thread(points, *found, self.thread)
+        return in_thread(points, *found, self.pair.thread)
 
 
 def piece_centre(item) -> np.ndarray:
