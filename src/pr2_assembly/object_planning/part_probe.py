@@ -20,6 +20,7 @@ import trimesh
 
 from pr2_assembly.model import Task
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
+from pr2_assembly.model.fastening import thread_pairs
 from pr2_assembly.model.geometry import interpolate, pose_error
 from pr2_assembly.model.shapes import decompose
 from pr2_assembly.model.solids import solid_boxes
@@ -51,7 +52,8 @@ class PartProbe:
 
     ``measured``: with a negative padding (a contact tolerance), a hit is re-checked by measuring
     the penetration (:meth:`CollisionWorld.contact_depths`) against ``allowed(name)`` (m), for
-    parts whose triangle pieces cannot shrink or that have listed ``overlaps``.
+    parts whose triangle pieces cannot shrink, that have listed ``overlaps`` or that are screwed
+    to a partner by a thread (``threads(pose)``: the contacts the screw rule leaves out, per body).
     """
 
     def __init__(self, pieces, padding: float, manager, measured=None):
@@ -114,10 +116,10 @@ class PartProbe:
         return True
 
     def _within_tolerance(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
-        world, allowed = self.measured
+        world, allowed, threads = self.measured
         pose = np.eye(4)
         pose[:3, :3], pose[:3, 3] = rotation, translation
-        depths = world.contact_depths(CollisionBody(self.source, pose))
+        depths = world.contact_depths(CollisionBody(self.source, pose), leave_out=threads(pose))
         return all(depth <= allowed(name) + 1e-9 for name, depth in depths.items())
 
     def free(self, pose: np.ndarray) -> bool:
@@ -321,13 +323,31 @@ def _measured(task: Task, world: CollisionWorld, part: str, pieces):
 
     Triangle pieces cannot shrink, and a pair listed under ``overlaps`` may overlap deeper than
     the tolerance (a dowel drawn through an undrilled board): both need the measured depth,
-    accepted up to the task's ``contact_tolerance_m`` or the pair's overlap depth.
+    accepted up to the task's ``contact_tolerance_m`` or the pair's overlap depth. A partner
+    screwed to the part by a thread makes no contacts inside the thread while the two are
+    coaxial (the screw rule of :class:`pr2_assembly.model.connections.ThreadPair`, as in the task
+    planner and the simulator): a thread inserted straight stands for one turned in.
     """
     partners = {n for pair in task.contacts.overlap_pairs() if part in pair for n in pair} - {part}
+    screws = {n: pair for n, pair in thread_pairs(task)[part].items() if n in world.names}
     bodies = [world.body(name).pieces for name in world.names] + [pieces]
-    if all(p.kind == "box" for group in bodies for p in group) and not partners:
+    if all(p.kind == "box" for group in bodies for p in group) and not partners and not screws:
         return None
-    return world, lambda name: task.contacts.allowed_depth(part, name)
+    return world, lambda name: task.contacts.allowed_depth(part, name), _thread_rule(part, world, screws)
+
+
+def _thread_rule(part: str, world: CollisionWorld, screws: dict):
+    """``threads(pose) -> {partner: drop(points)}`` for ``part`` at ``pose`` (4, 4) against its
+    screwed partners (``screws``: name -> ThreadPair) where ``world`` holds them."""
+
+    def threads(pose: np.ndarray) -> dict:
+        rules = {}
+        for name, pair in screws.items():
+            other = world.body(name).pose
+            rules[name] = pair.leave_out(pose, other) if pair.first == part else pair.leave_out(other, pose)
+        return rules
+
+    return threads
 
 
 def _vec(direction) -> str:
