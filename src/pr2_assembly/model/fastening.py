@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from pr2_assembly.model.collision import CollisionBody, min_distance
+from pr2_assembly.model.connections import ThreadPair
+from pr2_assembly.model.geometry import invert
 
 
 def fastened_partners(task) -> dict[str, frozenset]:
@@ -59,3 +61,14 @@ def screw_axes(task) -> dict[str, dict[str, np.ndarray]]:
         _, axis = connection.thread.in_world(goals[a])
         axes[a][b] = axes[b][a] = axis / np.linalg.norm(axis)
     return axes
+
+
+def thread_pairs(task) -> dict[str, dict[str, ThreadPair]]:
+    """``{part: {partner: ThreadPair}}`` of the threaded screws (symmetric)."""
+    goals = {p.name: p.goal for p in task.parts}
+    pairs: dict[str, dict] = {p.name: {} for p in task.parts}
+    for connection in task.contacts.threads():
+        a, b = connection.parts
+        pair = ThreadPair(a, b, connection.thread, invert(goals[b]) @ goals[a])
+        pairs[a][b] = pairs[b][a] = pair
+    return pairs
