@@ -37,6 +37,13 @@ from pr2_assembly.arm_planning.ik_follow import (
     kinematics,
     longest_track,
 )
+from pr2_assembly.arm_planning.push_motion import (
+    PRE_PUSH_M,
+    ROLLS_RAD,
+    follow_tools,
+    push_grasp,
+    push_poses,
+)
 from pr2_assembly.arm_planning.timing import JointTrajectory, time_parameterize
 
 __all__ = [
@@ -45,6 +52,8 @@ __all__ = [
     "GRIPPER_ACTION_S",
     "MAX_CARRY_UTILISATION",
     "PRE_GRASP_DISTANCE_M",
+    "PRE_PUSH_M",
+    "ROLLS_RAD",
     "ArmContext",
     "ArmPlan",
     "GripperCommand",
@@ -57,12 +66,15 @@ __all__ = [
     "escape",
     "first_solutions",
     "follow_path",
+    "follow_tools",
     "kinematics",
     "longest_track",
     "one_arm_can_hold",
     "pair_can_hold",
     "plan",
     "propose_grasps",
+    "push_grasp",
+    "push_poses",
     "proposed_grasps",
     "scene_clearance",
     "time_parameterize",

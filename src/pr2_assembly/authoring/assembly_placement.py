@@ -11,6 +11,7 @@ import numpy as np
 from pr2_assembly.authoring.grasp_holds import holds_at
 from pr2_assembly.authoring.grasp_reach import Obstruction
 from pr2_assembly.authoring.progress import current
+from pr2_assembly.authoring.push_release import find_push, insertion
 from pr2_assembly.authoring.reach_report import Miss, best_miss, summary_of
 from pr2_assembly.authoring.task_layout import (
     YAWS,
@@ -24,6 +25,15 @@ from pr2_assembly.model.ordering import quantised
 DEFAULT_TOLERANCE_M = 1e-3
 ASSEMBLY_STEP_M = 0.02
 ASSEMBLY_OFFSETS_Y = (0.0, -0.04, 0.04, -0.08, 0.08)
+
+
+class PlacedGoals(dict):
+    """Goal poses (name -> 4x4) of one placement, and ``pushes`` (name ->
+    :class:`.push_release.PushChoice`): the parts let go short of their goal and pushed home."""
+
+    def __init__(self, goals: dict, pushes: dict):
+        super().__init__(goals)
+        self.pushes = dict(pushes)
 
 
 class PlacementError(AssemblyError):
@@ -65,7 +75,7 @@ def goal_lows(parts: dict, goals: dict) -> dict:
     return {n: footprint(parts[n].mesh, goals[n])[2] for n in parts}
 
 
-def _reaches_goals(reach, kept, parts, goals, order, proposals: dict):
+def _reaches_goals(reach, kept, parts, goals, order, proposals: dict, pushes=None, insertions=None):
     """``(name, reached, verdicts)`` of the first part of ``order`` no hold reaches at its goal
     (``reached``: parts of ``order`` reached before it; ``verdicts``: the
     :class:`.grasp_reach.Verdict` of each hold tried, the last the first that works), or None
@@ -73,6 +83,9 @@ def _reaches_goals(reach, kept, parts, goals, order, proposals: dict):
 
     ``proposals`` caches each part's holds for one orientation of the assembly (name -> holds):
     one arm's, or two-arm pairs for a part no single grasp holds at its goal.
+    ``insertions`` (name -> world insertion direction (3,)): a part no hold reaches at its goal
+    may be let go short of it and pushed home (:func:`.push_release.find_push`), recorded in
+    ``pushes`` (name -> PushChoice).
     """
     lows = goal_lows(parts, goals)  # once a placement, not once a part: N parts, N^2 footprints
     progress = current()
@@ -89,13 +102,25 @@ def _reaches_goals(reach, kept, parts, goals, order, proposals: dict):
             if verdicts[-1].works:
                 break
         if not verdicts or not verdicts[-1].works:
-            return name, reached, verdicts
+            pushed = None
+            if insertions and name in insertions and proposals[name]:
+                progress.beat(f"part {name}: a release short of the goal, pushed home")
+                pushed = find_push(reach, parts[name], goals[name], insertions[name], proposals[name],
+                                   obstruction, torsos)  # fmt: skip
+            if pushed is None:
+                return name, reached, verdicts
+            pushes[name] = pushed
     return None
 
 
-def place_assembly(sources, parts, base, turn, surface, kept, reach):
-    """Goals (name -> 4x4) of each placement (yaw x position, nearest the middle of reach first)
-    where an arm, or two, reaches every part's goal; a generator, best first.
+def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=None):
+    """Goals (:class:`PlacedGoals`) of each placement (yaw x position, nearest the middle of
+    reach first) where an arm, or two, reaches every part's goal, or its release short of the
+    goal and the push home; a generator, best first.
+
+    ``removals``: a callable giving each part's removal direction (name -> (3,), the assembly
+    turned by ``turn`` alone), asked once, the first time a goal has no hold; without it no
+    part is pushed.
 
     Raises
     ------
@@ -108,16 +133,19 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach):
     middle = (0.6, 0.0) if reach.fixed_base else (surface.lower + surface.upper) / 2
     progress = current()
     order = [n for n in parts if n != base]  # the part missed last is tried first (fail first)
+    asked: dict = {}
     for yaw in YAWS:
         turned, proposals = rotation("z", yaw) @ turn, {}
+        insertions = _Insertions(removals, asked, rotation("z", yaw)[:3, :3]) if removals else None
         progress.stage(f"placing the assembly: yaw {np.degrees(yaw):.0f} deg ({sum(misses.values())} tried)")
         for xy in _assembly_positions(sources, turned, surface, middle):
             progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
             goals = assembled_goals(sources, turned, surface, xy)
-            missing = _reaches_goals(reach, kept, parts, goals, order, proposals)
+            pushes: dict = {}
+            missing = _reaches_goals(reach, kept, parts, goals, order, proposals, pushes, insertions)
             if missing is None:
                 found = True
-                yield goals
+                yield PlacedGoals(goals, pushes)
             else:
                 name, reached, verdicts = missing
                 misses[name] = misses.get(name, 0) + 1
@@ -134,6 +162,28 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach):
         f"part {worst}: goal out of reach of both arms at every placement of the assembly on "
         f"{surface.name} ({sum(misses.values())} placements tried); " + summary_of(best, reach, at_goal)
     )
+
+
+class _Insertions:
+    """Insertion directions (name -> world (3,)) at one yaw (``spin``, 3x3), the removals asked
+    for at the first lookup (``asked`` shared across yaws)."""
+
+    def __init__(self, removals, asked: dict, spin: np.ndarray):
+        self.removals, self.asked, self.spin = removals, asked, spin
+
+    def _all(self) -> dict:
+        if "directions" not in self.asked:
+            self.asked["directions"] = self.removals()
+        return self.asked["directions"]
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._all()
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return insertion(self.spin @ self._all()[name])
+
+    def __bool__(self) -> bool:
+        return True
 
 
 def _assembly_positions(sources, turned, surface: Surface, middle) -> list[tuple[float, float]]:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import shutil
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +50,7 @@ from pr2_assembly.model.errors import AssemblyError
 from pr2_assembly.model.ordering import quantised
 from pr2_assembly.model.solids import solid_volume
 from pr2_assembly.model.task import DEFAULT_DENSITY
+from pr2_assembly.task_planning import removal_directions
 from pr2_assembly.robot.gripper import torso_pose
 
 DEFAULT_SCENE = "worlds/table"
@@ -72,6 +74,7 @@ class Design:
     goals: dict  # name -> 4x4 goal pose
     placed: dict  # name -> Placement (initial pose, working holds)
     densities: dict  # name -> kg/m^3 the source gave (the others have the loader's default)
+    pushes: dict = None  # name -> PushChoice: let go short of the goal, pushed home
 
 
 def work_surface(scene: Task) -> tuple[Surface, list]:
@@ -137,7 +140,9 @@ def choose_upside_down(sources, base: str, choice: str, tolerance: float) -> boo
 
 
 def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
-    """Initial poses and working holds of the moving parts, largest footprint first.
+    """Initial poses and working holds of the moving parts, largest footprint first; a part
+    pushed home (``goals.pushes``, :class:`.assembly_placement.PlacedGoals`) is carried to its
+    release pose, and its holds work there.
 
     Raises
     ------
@@ -154,13 +159,15 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
         current().stage(f"laying out part {name} ({len(placed) + 1}/{len(design_parts) - 1})")
         part = design_parts[name]
         at_goal = goal_obstruction(kept, design_parts, goals, name, DEFAULT_TOLERANCE_M)
-        options = pick_options(part, goals[name], surface, at_goal, reach)
+        pushes = getattr(goals, "pushes", {})
+        target = pushes[name].push.release(goals[name]) if name in pushes else goals[name]
+        options = pick_options(part, target, surface, at_goal, reach)
         if not options:
             raise PlacementError(
                 f"part {name}: no grasp of it in any stable resting pose works at its goal "
                 "(IK or the open gripper's clearance)"
             )
-        placement = place_part(part, goals[name], options, layout, reach, rng)
+        placement = place_part(part, target, options, layout, reach, rng)
         if placement is None:
             names = [o.name for o in kept] + [base, *placed]  # as layout.resting lists them
             raise PlacementError(
@@ -181,7 +188,7 @@ def _reach_model(scene: Task, surface: Surface) -> ReachModel:
     return StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace)
 
 
-def _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed: int):
+def _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed: int, removals=None):
     """The first of :data:`MAX_LAYOUT_TRIES` assembly placements whose parts can all be laid out.
 
     A goal one arm reaches only from a slant (a board's front edge at the near end of reach) may
@@ -189,7 +196,7 @@ def _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed: in
     The error is the first placement's when every try fails.
     """
     first_error = None
-    placements = place_assembly(sources, parts, base, turn, surface, kept, reach)
+    placements = place_assembly(sources, parts, base, turn, surface, kept, reach, removals)
     for _, goals in zip(range(MAX_LAYOUT_TRIES), placements):
         try:
             return goals, lay_out(parts, base, goals, surface, kept, reach, np.random.default_rng(seed))
@@ -331,7 +338,10 @@ def make_task(
         check_order(model.goal_task(Path(out)))  # fail fast, before the slow layout
         reach = _reach_model(scene_task, model.surface)
         m = model
-        goals, placed = _goals_and_layout(sources, m.parts, m.base, m.turn, m.surface, m.kept, reach, seed)
+        removals = partial(removal_directions, model.goal_task(Path(out)))  # asked when a goal has no hold
+        goals, placed = _goals_and_layout(
+            sources, m.parts, m.base, m.turn, m.surface, m.kept, reach, seed, removals
+        )
         densities = {s.name: s.density for s in sources if s.density is not None}
         design = Design(
             Path(out).name,
@@ -346,6 +356,7 @@ def make_task(
             goals,
             placed,
             densities,
+            getattr(goals, "pushes", {}),
         )
         progress.stage("writing and task planning the laid-out task")
         return write_checked(design, Path(out)), design

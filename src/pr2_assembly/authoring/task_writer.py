@@ -88,6 +88,8 @@ def task_data(design) -> dict:
             entry.update({"initial": pose_list(design.placed[name].pose), "goal": goal, "grasps": grasps})
             if pairs:
                 entry["grasp_pairs"] = pairs
+            if name in (design.pushes or {}):
+                entry["push"] = design.pushes[name].push.as_data()
         parts.append(entry)
     data = {
         "name": design.name,
@@ -150,6 +152,11 @@ def summary(design) -> str:
         lines.append(
             f"  {name:16s} {start} -> {goal}  arms {'+'.join(arms)}, {held}, rest p={placed.probability:.2f}"
         )
+        if name in (design.pushes or {}):
+            choice = design.pushes[name]
+            along = np.round(choice.push.direction, 3).tolist()
+            lines.append(f"  {'':16s} let go {choice.push.distance_m * 100:.0f} cm short, pushed home along "
+                         f"{along} by the {choice.side} gripper")  # fmt: skip
     joints = [c for c in design.contacts if c.depth_m <= design.tolerance_m]
     lines.append(f"  fasten: contact; {len(joints)} joints: " + ", ".join("-".join(c.parts) for c in joints))
     for a, b, depth in overlap_entries(design.contacts, design.tolerance_m):

@@ -47,6 +47,31 @@ class Grasp:
     width: float
 
 
+MAX_PUSH_M = 0.2  # a push is a short straight slide home, not a carry
+
+
+@dataclass(frozen=True, eq=False)
+class Push:
+    """A part let go short of its goal and pushed home by the closed gripper behind it.
+
+    ``direction`` (3,): the unit insertion direction in the world (the reverse of the way the
+    part comes out); ``distance_m``: how far short of the goal along it the part is let go.
+    """
+
+    direction: np.ndarray
+    distance_m: float
+
+    def release(self, goal: np.ndarray) -> np.ndarray:
+        """The release pose (4x4) of a part whose goal is ``goal``."""
+        pose = np.array(goal, dtype=float)
+        pose[:3, 3] -= self.distance_m * self.direction
+        return pose
+
+    def as_data(self) -> dict:
+        """The task.yaml entry."""
+        return {"direction": [round(float(v), 9) for v in self.direction], "distance_m": round(self.distance_m, 9)}
+
+
 @dataclass(frozen=True, eq=False)
 class Part:
     """A movable part: mesh in its own frame, initial and goal poses (4x4, world), mass (kg)."""
@@ -59,6 +84,12 @@ class Part:
     mass: float
     grasps: tuple[Grasp, ...] = ()
     grasp_pairs: tuple[tuple[str, str], ...] = ()  # (right-arm grasp, left-arm grasp)
+    push: Push | None = None  # let go short of the goal and pushed home (see :class:`Push`)
+
+    @property
+    def release(self) -> np.ndarray:
+        """Where the part is let go (4x4, world): its goal, or short of it by its push."""
+        return self.goal if self.push is None else self.push.release(self.goal)
 
     def grasp(self, name: str) -> Grasp:
         """The grasp called ``name``."""

@@ -18,7 +18,9 @@ from pr2_assembly.model.task import (
     Grasp,
     Obstacle,
     ParkingLot,
+    MAX_PUSH_M,
     Part,
+    Push,
     RobotSetup,
     Surface,
     Task,
@@ -44,7 +46,8 @@ TOP_KEYS = {
 }
 TOP_KEYS |= {"contact_tolerance_m", "overlaps", "connections", "fasten"}
 LIMIT_KEYS = {"max_triangles_per_mesh"}
-PART_KEYS = {"name", "mesh", "initial", "goal", "mass", "density", "grasps", "grasp_pairs"}
+PART_KEYS = {"name", "mesh", "initial", "goal", "mass", "density", "grasps", "grasp_pairs", "push"}
+PUSH_KEYS = {"direction", "distance_m"}
 GRASP_KEYS = {"name", "arm", "pose", "width"}
 MAX_NAME_CHARS = 200
 
@@ -155,7 +158,18 @@ def _part(meshes, file: str, item, index: int) -> Part:
         mass=mass,
         grasps=grasps,
         grasp_pairs=_grasp_pairs(item.get("grasp_pairs", []), grasps, file, where),
+        push=_push(item["push"], file, f"{where}.push") if "push" in item else None,
     )
+
+
+def _push(item, file: str, where: str) -> Push:
+    """``push: {direction: [x, y, z], distance_m}``: a unit direction, 0 < distance <= MAX_PUSH_M."""
+    check_keys(item, PUSH_KEYS, PUSH_KEYS, file, where)
+    direction = read_vector(item["direction"], 3, file, f"{where}.direction")
+    if abs(float(np.linalg.norm(direction)) - 1.0) > 1e-3:
+        raise TaskFileError(file, f"{where}.direction", f"expected a unit vector, got {short_repr(item['direction'])}")
+    distance = read_number(item["distance_m"], file, f"{where}.distance_m", limit=MAX_PUSH_M)
+    return Push(direction / np.linalg.norm(direction), distance)
 
 
 def _mass(item: dict, mesh, file: str, where: str) -> float:

@@ -6,6 +6,7 @@ FCL sweeps and gravity support (:mod:`.disassembly`, :mod:`.sweeps`, :mod:`.supp
 """
 
 from pr2_assembly.task_planning.order_diagnosis import explain_no_order
+from pr2_assembly.task_planning.removal import removal_directions
 from pr2_assembly.task_planning.task_planner import METHODS, plan
 
-__all__ = ["METHODS", "explain_no_order", "plan"]
+__all__ = ["METHODS", "explain_no_order", "plan", "removal_directions"]

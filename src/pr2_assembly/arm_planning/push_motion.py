@@ -1,0 +1,95 @@
+"""Pushing a part home: the closed gripper behind a part let go short of its goal.
+
+A part that no grasp holds at its goal (a door in its grooves, a drawer inside its box) is let
+go where it is still clear of its neighbours, ``distance_m`` back along its insertion direction
+(:class:`pr2_assembly.model.task.Push`), and pushed home along that direction by the closed
+fingertips on its rear face: the face farthest back along the direction, at the point of it
+nearest the line through the part's centre along the direction (the push passes as near its
+centre as the face allows, so it turns the part least). The tool frame's x (the approach) is the
+direction, so the fingertips lead and the wrist trails; four rolls about it are offered (which
+one an arm reaches depends on the arm). While pushed, the part moves rigidly with the tool, so
+the push is a carry whose "grasp" is the fingertips' pose on the rear face
+(:func:`push_grasp`) with the fingers closed. Poses are 4x4 (world unless named); units m, rad.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pr2_assembly.arm_planning.arm_types import CARTESIAN_STEP_M, DEFAULT_MAX_JOINT_STEP_RAD
+from pr2_assembly.arm_planning.ik_follow import PathCheck, _follow_one, first_solutions
+from pr2_assembly.model import Grasp
+
+FINGERTIP_M = 0.0283
+"""The closed fingertips' front face along tool x (measured on the simulator's unpadded
+gripper primitives, :func:`pr2_assembly.robot.arm_collision.gripper_shapes_in_tool` at gap 0)."""
+PUSH_GAP_M = 0.005
+"""The fingertips start this far behind the rear face: the arm's tracking error must not shove
+the part before the push starts."""
+REAR_BAND_M = 0.003
+"""Vertices this close to the rearmost one along the direction make the rear face."""
+PRE_PUSH_M = 0.05
+"""The push's approach starts this far behind its first pose (back along the direction)."""
+ROLLS_RAD = (0.0, np.pi / 2, np.pi, -np.pi / 2)
+
+
+def rear_point(vertices: np.ndarray, centre: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """The point (3,) the fingertips push: on the rear face of ``vertices`` (N, 3) along
+    ``direction`` (3,), the face vertex nearest the line through ``centre`` along it, moved
+    onto the rearmost plane (same frame for all three)."""
+    along = vertices @ direction
+    rear = vertices[along <= along.min() + REAR_BAND_M]
+    off_line = rear - centre - np.outer((rear - centre) @ direction, direction)
+    point = rear[int(np.argmin(np.round(np.linalg.norm(off_line, axis=1), 6)))]
+    return point + (along.min() - point @ direction) * direction
+
+
+def tool_frame(direction: np.ndarray, roll: float) -> np.ndarray:
+    """A rotation (3, 3) whose x is ``direction``, rolled by ``roll`` (rad) from the frame whose
+    z is world up projected across the direction (world x for a vertical direction)."""
+    x = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+    up = np.array([0.0, 0.0, 1.0]) if abs(x[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    z = up - (up @ x) * x
+    z /= np.linalg.norm(z)
+    y = np.cross(z, x)
+    c, s = np.cos(roll), np.sin(roll)
+    return np.column_stack([x, c * y + s * z, -s * y + c * z])
+
+
+def push_grasp(part, goal: np.ndarray, direction: np.ndarray, roll: float) -> Grasp:
+    """The fingertips' tool pose on ``part``'s rear face (part frame; the fingertips touching
+    it) for a push along ``direction`` (world, at ``goal``), as a closed (width 0)
+    :class:`Grasp` named by the roll."""
+    local = goal[:3, :3].T @ np.asarray(direction, dtype=float)
+    centre = np.asarray(part.mesh.center_mass, dtype=float)
+    tool = np.eye(4)
+    tool[:3, :3] = goal[:3, :3].T @ tool_frame(direction, roll)
+    tool[:3, 3] = rear_point(np.asarray(part.mesh.vertices), centre, local) - FINGERTIP_M * local
+    return Grasp(f"push_{round(np.degrees(roll))}", "any", tool, 0.0)
+
+
+def push_poses(push, goal: np.ndarray) -> np.ndarray:
+    """Part poses (N, 4, 4) along the push, from the release to the goal, every
+    :data:`CARTESIAN_STEP_M` or finer (the fingertips' gap is closed on the way: the first
+    :data:`PUSH_GAP_M` the tool moves alone)."""
+    count = max(2, int(np.ceil((push.distance_m + PUSH_GAP_M) / CARTESIAN_STEP_M)) + 1)
+    start = push.release(goal)
+    start[:3, 3] -= PUSH_GAP_M * push.direction  # the tool 5 mm behind: the part as if there
+    poses = np.repeat(start[None], count, axis=0)
+    travel = np.linspace(0.0, push.distance_m + PUSH_GAP_M, count)
+    poses[:, :3, 3] = start[:3, 3] + np.outer(travel, push.direction)
+    return poses
+
+
+def follow_tools(kin, targets: np.ndarray, current=None) -> PathCheck:
+    """IK along tool poses (N, 4, 4, torso frame) for one arm with the arm planner's continuity
+    (nearest branch, joint steps within its bound, joint limits), from its first solutions at
+    the first pose (``current``: the configuration before, default HOME)."""
+    starts = first_solutions(kin, targets[0], current)
+    best = PathCheck(False, 0, f"{kin.side} arm: no IK solution at the first pose")
+    for start in starts:
+        result = _follow_one(kin, targets, start, DEFAULT_MAX_JOINT_STEP_RAD)
+        if result.success:
+            return result
+        best = result if result.fail_index > best.fail_index else best
+    return best

@@ -1,0 +1,88 @@
+"""A goal no hold reaches: let the part go short of it and push it home (make_task's reach).
+
+Where the assembled model leaves no room for a finger beside a part at its goal (a door in the
+grooves of its body, a drawer inside its box), the part is let go ``d`` back along the way it
+goes in (the reverse of the removal direction task planning finds,
+:func:`pr2_assembly.task_planning.removal_directions`), and the closed gripper pushes it home
+from behind (:mod:`pr2_assembly.arm_planning.push_motion`). :func:`find_push` tries ``d`` in
+:data:`RELEASE_STEP_M` steps up to :data:`MAX_RELEASE_M`, nearest first; a distance works when a
+hold works at the release pose (:meth:`.grasp_reach.ReachModel.verdict`: IK at the grasp and the
+pre-grasp, the open gripper's clearance) and one arm's closed gripper pushes: IK with the arm
+planner's continuity along the whole push (the pre-push, the release, every centimetre to the
+goal) and the padded closed gripper clear of the surface and the parts placed before it at both
+ends. Poses are 4x4 world arrays; units m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pr2_assembly.arm_planning import PRE_PUSH_M, ROLLS_RAD, follow_tools, push_grasp, push_poses
+from pr2_assembly.model.frames import ARMS
+from pr2_assembly.model.task import Push
+from pr2_assembly.robot.gripper import offset_along_approach
+
+RELEASE_STEP_M = 0.01
+MAX_RELEASE_M = 0.08
+
+
+@dataclass(frozen=True)
+class PushChoice:
+    """A push that works: the :class:`Push`, the first hold that works at its release, and the
+    arm and fingertip grasp that push (``side``, ``grasp``)."""
+
+    push: Push
+    hold: object
+    side: str
+    grasp: object
+
+
+def insertion(removal: np.ndarray) -> np.ndarray:
+    """The unit insertion direction (3,) of a removal direction."""
+    removal = np.asarray(removal, dtype=float)
+    return -removal / np.linalg.norm(removal)
+
+
+def find_push(reach, part, goal: np.ndarray, direction: np.ndarray, holds, obstruction, torsos=None):
+    """The nearest release (:class:`PushChoice`) from which ``part`` is pushed home along
+    ``direction`` (insertion, world (3,)) to ``goal``, or None.
+
+    ``holds``: the part's holds (:mod:`.grasp_holds`); ``obstruction``: what the open and the
+    closed gripper must miss (:func:`.assembly_placement.goal_obstruction`)."""
+    pushers = [(side, push_grasp(part, goal, direction, roll)) for roll in ROLLS_RAD for side in ARMS]
+    pushers = [(side, g) for side, g in pushers if _push_clear(reach, part, goal, g, obstruction)]
+    if not pushers:
+        return None
+    for step in range(1, round(MAX_RELEASE_M / RELEASE_STEP_M) + 1):
+        push = Push(np.asarray(direction, dtype=float), step * RELEASE_STEP_M)
+        release = push.release(goal)
+        hold = next((h for h in holds if reach.verdict(h, release, obstruction, torsos).works), None)
+        if hold is None:
+            continue
+        for side, grasp in pushers:
+            if _push_clear(reach, part, release, grasp, obstruction) and _push_reached(reach, side, grasp, push, goal):
+                return PushChoice(push, hold, side, grasp)
+    return None
+
+
+def _push_clear(reach, part, part_pose: np.ndarray, grasp, obstruction) -> bool:
+    """The padded closed gripper behind the part at ``part_pose`` misses the obstruction."""
+    return not obstruction.hits(reach._gripper_objects(part_pose @ grasp.tool_in_part, 0.0))
+
+
+def _push_reached(reach, side: str, grasp, push: Push, goal: np.ndarray) -> bool:
+    """IK, with continuity, from the pre-push through the release to the goal (any torso)."""
+    tools = push_poses(push, goal) @ grasp.tool_in_part
+    pre = offset_along_approach(tools[0], PRE_PUSH_M)
+    path = np.concatenate([_line(pre, tools[0]), tools[1:]])
+    return any(follow_tools(reach.kin[side], torso_inv @ path).success for torso_inv in reach.torsos(goal))
+
+
+def _line(start: np.ndarray, end: np.ndarray, step: float = 0.01) -> np.ndarray:
+    """Tool poses (N, 4, 4) on the straight line (same rotation) from ``start`` to ``end``."""
+    count = max(2, int(np.ceil(np.linalg.norm(end[:3, 3] - start[:3, 3]) / step)) + 1)
+    poses = np.repeat(start[None], count, axis=0)
+    poses[:, :3, 3] = np.linspace(start[:3, 3], end[:3, 3], count)
+    return poses

@@ -1,0 +1,27 @@
+"""The way each part comes out of the assembled model: the removal direction the verified
+disassembly takes (:func:`.disassembly.disassemble` of the heuristic order), world frame.
+
+make_task pushes a part home along the reverse of this direction when no grasp holds it at its
+goal (:mod:`pr2_assembly.arm_planning.push_motion`).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from pr2_assembly.task_planning.disassembly import AssemblyModel, disassemble
+from pr2_assembly.task_planning.task_planner import heuristic_order
+
+
+def removal_directions(task, time_budget_s: float = 30.0) -> dict:
+    """Part name -> (3,) unit removal direction (world) of ``task``'s parts at their goals;
+    empty when the assembly has no order (make_task's order check says why)."""
+    deadline = time.monotonic() + time_budget_s
+    model = AssemblyModel(task).build(deadline)
+    order, _ = heuristic_order(model)
+    result = disassemble(model, order, deadline)
+    if not result.success:
+        return {}
+    return {name: np.asarray(model.directions[name][k], dtype=float) for name, k in result.removals}
