@@ -39,7 +39,7 @@ from pr2_assembly.arm_planning.ik_follow import (
 )
 from pr2_assembly.arm_planning.push_motion import (
     PRE_PUSH_M,
-    ROLLS_RAD,
+    PUSHERS,
     follow_tools,
     push_grasp,
     push_poses,
@@ -53,7 +53,7 @@ __all__ = [
     "MAX_CARRY_UTILISATION",
     "PRE_GRASP_DISTANCE_M",
     "PRE_PUSH_M",
-    "ROLLS_RAD",
+    "PUSHERS",
     "ArmContext",
     "ArmPlan",
     "GripperCommand",

@@ -40,6 +40,7 @@ from pr2_assembly.arm_planning.held_carry import held_step
 from pr2_assembly.arm_planning.held_carry import retreat as _retreat
 from pr2_assembly.arm_planning.held_carry import set_static as _set_static
 from pr2_assembly.arm_planning.held_carry import stack as _stack
+from pr2_assembly.arm_planning.push_step import push_segments
 from pr2_assembly.arm_planning.timing import check_scaling
 from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.frames import ARMS
@@ -326,6 +327,9 @@ def plan(task, steps, paths, **options) -> ArmPlan:
             if held and k == 0
             else plan_step(planner, step, path, last)
         )
+        pushed = task.part(step.part).push is not None and not last
+        if pushed and not isinstance(result, Failure):
+            result = _with_push(planner, task.part(step.part), path, result)
         if isinstance(result, Failure):
             message = f"part {step.part} (step {k + 1}/{len(steps)}): {result.reason}"
             _LOG.warning(message)
@@ -334,9 +338,19 @@ def plan(task, steps, paths, **options) -> ArmPlan:
         _LOG.info("arm plan step %d/%d: %s with %s %s, %.1f s of motion, planned in %.2f s", k + 1,
                   len(steps), step.part, "+".join(result.arms), "+".join(result.grasp_names),
                   result.duration_s, result.planning_time_s)  # fmt: skip
-        planner.ctx.checker.set_part_pose(step.part, path.poses[-1])
+        planner.ctx.checker.set_part_pose(step.part, task.part(step.part).goal if pushed else path.poses[-1])
         motions.append(result)
     return _finish(planner, motions, started, motions[-1].arms if hold_last and motions else ())
+
+
+def _with_push(planner: _Planner, part, path, motion: StepMotion) -> StepMotion | Failure:
+    """``motion`` (carried to the release pose, ``path``'s end) and then the push home
+    (:mod:`.push_step`)."""
+    planner.ctx.checker.set_part_pose(part.name, path.poses[-1])
+    segments = push_segments(planner, part, _joint_segment, _set_static)
+    if isinstance(segments, Failure):
+        return segments
+    return dataclasses.replace(motion, segments=(*motion.segments, *segments))
 
 
 def _spent(budget: float) -> Failure:

@@ -31,6 +31,11 @@ REAR_BAND_M = 0.003
 PRE_PUSH_M = 0.05
 """The push's approach starts this far behind its first pose (back along the direction)."""
 ROLLS_RAD = (0.0, np.pi / 2, np.pi, -np.pi / 2)
+HIGH_INSET_M = 0.008
+"""A push "high" holds the fingertips' centre this far below the rear face's top."""
+PUSHERS = tuple((roll, high) for high in (False, True) for roll in ROLLS_RAD)
+"""(roll, high) of the pushes tried: through the centre first, then at the rear face's top edge
+(a part low on the surface, whose centre line leaves no room for the fingers above it)."""
 
 
 def rear_point(vertices: np.ndarray, centre: np.ndarray, direction: np.ndarray) -> np.ndarray:
@@ -38,7 +43,7 @@ def rear_point(vertices: np.ndarray, centre: np.ndarray, direction: np.ndarray) 
     ``direction`` (3,), the face vertex nearest the line through ``centre`` along it, moved
     onto the rearmost plane (same frame for all three)."""
     along = vertices @ direction
-    rear = vertices[along <= along.min() + REAR_BAND_M]
+    rear = _rear_face(vertices, direction)
     off_line = rear - centre - np.outer((rear - centre) @ direction, direction)
     point = rear[int(np.argmin(np.round(np.linalg.norm(off_line, axis=1), 6)))]
     return point + (along.min() - point @ direction) * direction
@@ -56,16 +61,29 @@ def tool_frame(direction: np.ndarray, roll: float) -> np.ndarray:
     return np.column_stack([x, c * y + s * z, -s * y + c * z])
 
 
-def push_grasp(part, goal: np.ndarray, direction: np.ndarray, roll: float) -> Grasp:
+def push_grasp(part, goal: np.ndarray, direction: np.ndarray, roll: float, high: bool = False) -> Grasp:
     """The fingertips' tool pose on ``part``'s rear face (part frame; the fingertips touching
     it) for a push along ``direction`` (world, at ``goal``), as a closed (width 0)
-    :class:`Grasp` named by the roll."""
+    :class:`Grasp` named by the roll; ``high``: pushed at the rear face's top edge
+    (:data:`HIGH_INSET_M` below it) rather than level with the centre."""
     local = goal[:3, :3].T @ np.asarray(direction, dtype=float)
     centre = np.asarray(part.mesh.center_mass, dtype=float)
+    if high:
+        up = goal[:3, :3].T @ np.array([0.0, 0.0, 1.0])  # world up in the part frame
+        across = up - (up @ local) * local
+        if np.linalg.norm(across) > 1e-6:  # a horizontal push: its centre line raised to the top
+            across /= np.linalg.norm(across)
+            top = float(np.max(_rear_face(np.asarray(part.mesh.vertices), local) @ across))
+            centre = centre + (top - HIGH_INSET_M - centre @ across) * across
     tool = np.eye(4)
     tool[:3, :3] = goal[:3, :3].T @ tool_frame(direction, roll)
     tool[:3, 3] = rear_point(np.asarray(part.mesh.vertices), centre, local) - FINGERTIP_M * local
-    return Grasp(f"push_{round(np.degrees(roll))}", "any", tool, 0.0)
+    return Grasp(f"push_{round(np.degrees(roll))}{'_high' if high else ''}", "any", tool, 0.0)
+
+
+def _rear_face(vertices: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    along = vertices @ direction
+    return vertices[along <= along.min() + REAR_BAND_M]
 
 
 def push_poses(push, goal: np.ndarray) -> np.ndarray:

@@ -15,28 +15,36 @@ ends. Poses are 4x4 world arrays; units m.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pr2_assembly.arm_planning import PRE_PUSH_M, ROLLS_RAD, follow_tools, push_grasp, push_poses
+from pr2_assembly.arm_planning import PRE_PUSH_M, PUSHERS, follow_tools, push_grasp, push_poses
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.task import Push
 from pr2_assembly.robot.gripper import offset_along_approach
 
 RELEASE_STEP_M = 0.01
 MAX_RELEASE_M = 0.08
+RELEASES_KEPT = 3  # working distances offered to the layout, nearest first
 
 
 @dataclass(frozen=True)
 class PushChoice:
     """A push that works: the :class:`Push`, the first hold that works at its release, and the
-    arm and fingertip grasp that push (``side``, ``grasp``)."""
+    arm and fingertip grasp that push (``side``, ``grasp``); ``farther``: the next distances
+    that work too (PushChoice each), for a layout that finds no resting place whose grasp
+    works at the nearest release."""
 
     push: Push
     hold: object
     side: str
     grasp: object
+    farther: tuple = ()
+
+    def choices(self) -> list:
+        """This choice, then the farther ones."""
+        return [self, *self.farther]
 
 
 def insertion(removal: np.ndarray) -> np.ndarray:
@@ -51,20 +59,26 @@ def find_push(reach, part, goal: np.ndarray, direction: np.ndarray, holds, obstr
 
     ``holds``: the part's holds (:mod:`.grasp_holds`); ``obstruction``: what the open and the
     closed gripper must miss (:func:`.assembly_placement.goal_obstruction`)."""
-    pushers = [(side, push_grasp(part, goal, direction, roll)) for roll in ROLLS_RAD for side in ARMS]
+    pushers = [(side, push_grasp(part, goal, direction, *p)) for p in PUSHERS for side in ARMS]
     pushers = [(side, g) for side, g in pushers if _push_clear(reach, part, goal, g, obstruction)]
     if not pushers:
         return None
+    found = []
     for step in range(1, round(MAX_RELEASE_M / RELEASE_STEP_M) + 1):
+        if len(found) == RELEASES_KEPT:
+            break
         push = Push(np.asarray(direction, dtype=float), step * RELEASE_STEP_M)
         release = push.release(goal)
         hold = next((h for h in holds if reach.verdict(h, release, obstruction, torsos).works), None)
         if hold is None:
             continue
         for side, grasp in pushers:
-            if _push_clear(reach, part, release, grasp, obstruction) and _push_reached(reach, side, grasp, push, goal):
-                return PushChoice(push, hold, side, grasp)
-    return None
+            if _push_clear(reach, part, release, grasp, obstruction) and _push_reached(
+                reach, side, grasp, push, goal
+            ):
+                found.append(PushChoice(push, hold, side, grasp))
+                break
+    return replace(found[0], farther=tuple(found[1:])) if found else None
 
 
 def _push_clear(reach, part, part_pose: np.ndarray, grasp, obstruction) -> bool:

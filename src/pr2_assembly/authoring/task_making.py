@@ -50,8 +50,8 @@ from pr2_assembly.model.errors import AssemblyError
 from pr2_assembly.model.ordering import quantised
 from pr2_assembly.model.solids import solid_volume
 from pr2_assembly.model.task import DEFAULT_DENSITY
-from pr2_assembly.task_planning import removal_directions
 from pr2_assembly.robot.gripper import torso_pose
+from pr2_assembly.task_planning import removal_directions
 
 DEFAULT_SCENE = "worlds/table"
 UPSIDE_DOWN_CHOICES = ("auto", "yes", "no")
@@ -159,15 +159,7 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
         current().stage(f"laying out part {name} ({len(placed) + 1}/{len(design_parts) - 1})")
         part = design_parts[name]
         at_goal = goal_obstruction(kept, design_parts, goals, name, DEFAULT_TOLERANCE_M)
-        pushes = getattr(goals, "pushes", {})
-        target = pushes[name].push.release(goals[name]) if name in pushes else goals[name]
-        options = pick_options(part, target, surface, at_goal, reach)
-        if not options:
-            raise PlacementError(
-                f"part {name}: no grasp of it in any stable resting pose works at its goal "
-                "(IK or the open gripper's clearance)"
-            )
-        placement = place_part(part, target, options, layout, reach, rng)
+        placement, options = _lay_part(part, goals, at_goal, layout, reach, rng)
         if placement is None:
             names = [o.name for o in kept] + [base, *placed]  # as layout.resting lists them
             raise PlacementError(
@@ -178,6 +170,31 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
         take(layout, part, placement.pose, placement.sweep)
         placed[name] = placement
     return placed
+
+
+def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
+    """``(placement or None, options)`` of one part: carried to its goal, or for a part pushed
+    home (``goals.pushes``) to the nearest release whose holds a resting place also takes."""
+    pushes = getattr(goals, "pushes", {})
+    choices = pushes[part.name].choices() if part.name in pushes else [None]
+    seed = int(rng.integers(2**32)) if choices[0] is not None else None  # each release: one order
+    for choice in choices:
+        target = goals[part.name] if choice is None else choice.push.release(goals[part.name])
+        options = pick_options(part, target, layout.surface, at_goal, reach)
+        if not options:
+            continue
+        order = rng if seed is None else np.random.default_rng(seed)
+        placement = place_part(part, target, options, layout, reach, order)
+        if placement is not None:
+            if choice is not None:
+                pushes[part.name] = choice
+            return placement, options
+    if not options:
+        raise PlacementError(
+            f"part {part.name}: no grasp of it in any stable resting pose works at its goal "
+            "(IK or the open gripper's clearance)"
+        )
+    return None, options
 
 
 def _reach_model(scene: Task, surface: Surface) -> ReachModel:

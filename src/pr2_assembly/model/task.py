@@ -69,7 +69,8 @@ class Push:
 
     def as_data(self) -> dict:
         """The task.yaml entry."""
-        return {"direction": [round(float(v), 9) for v in self.direction], "distance_m": round(self.distance_m, 9)}
+        direction = [round(float(v), 9) for v in self.direction]
+        return {"direction": direction, "distance_m": round(self.distance_m, 9)}
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,11 +14,11 @@ from pr2_assembly.model.solids import solid_centre, solid_volume
 from pr2_assembly.model.task import (
     ARM_CHOICES,
     DEFAULT_DENSITY,
+    MAX_PUSH_M,
     MAX_TRIANGLES_PER_MESH,
     Grasp,
     Obstacle,
     ParkingLot,
-    MAX_PUSH_M,
     Part,
     Push,
     RobotSetup,
@@ -167,7 +167,8 @@ def _push(item, file: str, where: str) -> Push:
     check_keys(item, PUSH_KEYS, PUSH_KEYS, file, where)
     direction = read_vector(item["direction"], 3, file, f"{where}.direction")
     if abs(float(np.linalg.norm(direction)) - 1.0) > 1e-3:
-        raise TaskFileError(file, f"{where}.direction", f"expected a unit vector, got {short_repr(item['direction'])}")
+        got = short_repr(item["direction"])
+        raise TaskFileError(file, f"{where}.direction", f"expected a unit vector, got {got}")
     distance = read_number(item["distance_m"], file, f"{where}.distance_m", limit=MAX_PUSH_M)
     return Push(direction / np.linalg.norm(direction), distance)
 

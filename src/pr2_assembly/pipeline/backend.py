@@ -58,7 +58,23 @@ class Backend(Protocol):
         """Drive the base and torso (``stations.BaseRequest``); (ok, message, base poses (M, 3))."""
 
     def execute_motion(self, motion: StepMotion) -> tuple[bool, str, tuple[str, ...]]:
-        """Run a step's segments; (ok, message, the parts that slipped)."""
+        """Each segment: its gripper commands, then the trajectory of its arms. A part let go
+        short of its goal is judged as held from its release until its push ends
+        (:func:`pushed_in`)."""
+        try:
+            for index, segment in enumerate(motion.segments):
+                self.sim.pushed = pushed_in(motion, index)  # sim_contacts.held_play
+                for command in segment.gripper:
+                    self.sim.command_gripper(command.side, command.position_m, command.max_effort_n)
+                if segment.trajectory is not None:
+                    result = self.sim.execute_many(list(segment.per_arm().values()))
+                    if not result.success:
+                        return False, f"{segment.kind}: {result.message}", result.slipped_parts
+        except AssemblyError as exc:  # the simulator refused a command (e.g. the arm is off its path)
+            return False, f"{segment.kind}: rejected by the simulator: {exc}", ()
+        finally:
+            self.sim.pushed = ()
+        return True, "executed", ()
 
     def settle(self) -> None:
         """Let the parts come to rest (at most 2 s of simulated time)."""
@@ -78,6 +94,16 @@ def _arm_options(held, start_q, hold_last: bool) -> dict:
     ``start_q`` alone: the arms start there (a recovery replans from where they are)."""
     options = {"held": held, "start_q": start_q} if held else {"start_q": start_q} if start_q else {}
     return {**options, "hold_last": True} if hold_last else options
+
+
+def pushed_in(motion: StepMotion, index: int) -> tuple[str, ...]:
+    """``(part,)`` while segment ``index`` of ``motion`` lies between its release and the end
+    of its push (a part released short of its goal: its contacts with its mates are judged as
+    a held part's, :func:`pr2_assembly.simulation.sim_contacts.held_play`), else ``()``."""
+    kinds = [s.kind for s in motion.segments]
+    if "push" not in kinds or "release" not in kinds:
+        return ()
+    return (motion.part,) if kinds.index("release") <= index <= kinds.index("push") else ()
 
 
 class InProcessBackend:
@@ -133,7 +159,9 @@ class InProcessBackend:
                 for command in segment.gripper:
                     self.sim.command_gripper(command.side, command.position_m, command.max_effort_n)
                 if segment.trajectory is not None:
+                    self.sim.pushed = pushed_in(motion, segment)  # sim_contacts.held_play
                     result = self.sim.execute_many(list(segment.per_arm().values()))
+                    self.sim.pushed = ()
                     if not result.success:
                         return False, f"{segment.kind}: {result.message}", result.slipped_parts
         except AssemblyError as exc:  # the simulator refused a command (e.g. the arm is off its path)

@@ -113,8 +113,11 @@ class Monitor:
 
     @staticmethod
     def _released(motion, index: int) -> bool:
-        """The part has been let go by segment ``index`` (a release at or before it)."""
-        return any(s.kind == "release" for s in motion.segments[: index + 1])
+        """The part has been let go by segment ``index`` (a release at or before it) and is not
+        still to be pushed home (a ``push`` segment after it: until then it lies short of its
+        target on purpose)."""
+        kinds = [s.kind for s in motion.segments]
+        return "release" in kinds[: index + 1] and "push" not in kinds[index + 1 :]
 
     @staticmethod
     def _carried_to_target(motion, index: int) -> bool:

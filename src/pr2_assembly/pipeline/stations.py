@@ -219,6 +219,7 @@ def _plan_group(
     """Object and arm planning of one station's steps on ``task`` (the task seen from the
     station); appends the plans, returns their success."""
     budget = settings.object_time_budget_s
+    group = released_steps(task, group)
     plan = timed("object", lambda: backend.plan_object_paths(task, group, settings.planner, seed, budget))
     objects.append(plan)
     progress(f"object planning (seed {seed}): {plan.message}")
@@ -232,6 +233,14 @@ def _plan_group(
     if not motion.success:
         report.object_plan, report.arm_plan = merge_object_plans(objects), merge_arm_plans(arms)
     return motion.success
+
+
+def released_steps(task: Task, steps) -> list:
+    """``steps`` with the target of a part pushed home (``push`` in the task) at its release
+    pose: it is carried there, let go, and pushed the rest of the way by the arm planner's
+    push segments."""
+    part = task.part
+    return [dataclasses.replace(s, target=part(s.part).release) if part(s.part).push else s for s in steps]
 
 
 def drive_before(backend, report, k: int, step_report, progress, timed) -> tuple[bool, str]:

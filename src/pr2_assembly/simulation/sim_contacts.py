@@ -107,7 +107,14 @@ def _in_cylinder(position: np.ndarray, point: np.ndarray, axis: np.ndarray, thre
 
 def near(sim, g1, g2) -> None:
     """ODE's near callback for ``sim`` (a :class:`simulation.Simulation`): contact joints for a
-    colliding geom pair, under the task's :class:`ContactRules`."""
+    colliding geom pair, under the task's :class:`ContactRules`.
+
+    A part let go short of its goal and pushed home (``sim.pushed``) meets the parts it mates
+    with (touching at the goal, or a listed overlap) with the pair's allowed depth as give (the
+    contact model's: fitted pieces that overlap no deeper than the tolerance, or the listed
+    overlap plus it, are in contact, not in collision): a drawer's pieces overlap its box's by
+    2.6 mm 2 cm out of it, which wedged it between the walls until ODE's solver failed. The
+    contacts deeper than that still hold it up and stop it."""
     b1, b2 = g1.getBody(), g2.getBody()
     awake1, awake2 = b1 is not None and b1.isEnabled(), b2 is not None and b2.isEnabled()
     if not (awake1 or awake2):
@@ -128,6 +135,8 @@ def near(sim, g1, g2) -> None:
     s = sim.settings
     fitted = getattr(g1, "fitted", False) or getattr(g2, "fitted", False)
     margin = rules.margins.get(pair, 0.0) if fitted else 0.0
+    if fitted and pair & set(getattr(sim, "pushed", ())) and pair in rules.surfaces.mates:
+        margin = max(margin, sim.task.contacts.allowed_depth(*pair))  # a pushed part's give: docstring
     found = ode.collide(g1, g2)
     if pair in rules.threads:
         found = rules.in_thread(sim, pair, g1, g2, found)

@@ -1,0 +1,107 @@
+"""The arm motion that pushes a released part home (a part with ``push`` in its task).
+
+After the carry to the release pose, the release and the retreat, one arm closes its gripper
+and moves in joint space to the pre-push pose (:data:`.push_motion.PRE_PUSH_M` behind the
+fingertips' first pose), approaches in a Cartesian line, pushes along the part's insertion
+direction to the goal (the part attached in the collision checker, as in a carry: it moves
+with the fingertips), and backs off along the way it came. Every Cartesian segment is IK
+followed with the arm planner's continuity and joint limits and checked as played. Segment
+kinds: ``move``, ``approach``, ``push``, ``retreat``. Units m, rad, s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from pr2_assembly.arm_planning import arm_paths
+from pr2_assembly.arm_planning.arm_types import Failure, GripperCommand, timed_segment
+from pr2_assembly.arm_planning.arm_verify import carried_by_fk, check_segment
+from pr2_assembly.arm_planning.push_motion import PRE_PUSH_M, PUSHERS, push_grasp, push_poses
+from pr2_assembly.model.errors import ErrorCode
+from pr2_assembly.model.frames import ARMS
+from pr2_assembly.robot.gripper import gripper_poses_in_torso, offset_along_approach
+from pr2_assembly.robot.robot_model import home
+
+PUSH_EFFORT_N = 50.0  # the closed gripper's effort: it only has to stay closed
+
+
+def push_segments(planner, part, joint_segment, set_static) -> list | Failure:
+    """Segments pushing ``part`` (at its release, ``part.push``) home with one closed gripper,
+    the arm state updated; or the most advanced Failure of the arms and rolls tried.
+
+    ``joint_segment(planner, sides, goal, gaps, gripper)`` and ``set_static(planner, sides)``
+    are the arm planner's own (a joint-space move, the idle arm as an obstacle)."""
+    best = None
+    for side in _sides(planner, part):
+        for roll, high in PUSHERS:
+            saved = planner.q[side].copy(), planner.gap[side]
+            grasp = push_grasp(part, part.goal, part.push.direction, roll, high)
+            result = _one_push(planner, part, side, grasp,
+                               joint_segment, set_static)  # fmt: skip
+            if not isinstance(result, Failure):
+                return result
+            planner.q[side], planner.gap[side] = saved
+            best = result if best is None or _rank(result) > _rank(best) else best
+    planner.ctx.checker.set_part_pose(part.name, part.push.release(part.goal))
+    return dataclasses.replace(best, reason=f"push home: {best.reason}")
+
+
+def _rank(failure: Failure) -> tuple:
+    return {"move": 0, "approach": 1, "push": 2, "retreat": 3}.get(failure.phase, 0), failure.waypoint
+
+
+def _sides(planner, part) -> list[str]:
+    """The arm on the side the part's rear face lies (its wrist trails outward) first."""
+    y = (np.linalg.inv(planner.torso) @ part.goal[:, 3])[1]
+    return list(ARMS) if y < 0 else list(reversed(ARMS))
+
+
+def _one_push(planner, part, side: str, grasp, joint_segment, set_static) -> list | Failure:
+    task, ctx, scaling = planner.task, planner.ctx, (planner.velocity_scaling, planner.acceleration_scaling)
+    poses = push_poses(part.push, part.goal)
+    tools = gripper_poses_in_torso(task, poses, grasp)
+    pre = _line(offset_along_approach(tools[0], PRE_PUSH_M), tools[0])
+    back = _line(tools[-1], offset_along_approach(tools[-1], PRE_PUSH_M))
+    kin, gaps = ctx.kin[side], {side: 0.0}
+    starts = arm_paths.first_solutions(kin, pre[0], [planner.q[side], home(side), kin.mid])
+    if not starts:
+        return Failure(ErrorCode.UNREACHABLE, f"{side} arm: no IK at the pre-push", "move", -1, side)
+    set_static(planner, (side,))
+    ctx.checker.set_part_pose(part.name, part.push.release(part.goal))
+    found = arm_paths.follow_from_seeds(ctx, {side: pre}, {side: starts}, gaps, touching=part.name)
+    if not found.success:
+        return Failure(found.code, f"approach: {found.reason}", "approach", found.fail_index, side)
+    carried = arm_paths.carried_along(part.name, poses, (side,))
+    pushed = arm_paths.follow(ctx, {side: tools}, {side: found.q[side][-1]}, gaps, carried)
+    if not pushed.success:
+        return Failure(pushed.code, pushed.reason, "push", pushed.fail_index, side)
+    ctx.checker.set_part_pose(part.name, part.goal)
+    retreat = arm_paths.follow(ctx, {side: back}, {side: pushed.q[side][-1]}, gaps, touching=part.name)
+    if not retreat.success:
+        return Failure(retreat.code, f"retreat: {retreat.reason}", "retreat", retreat.fail_index, side)
+    close = (GripperCommand(side, 0.0, PUSH_EFFORT_N),)
+    move = joint_segment(planner, (side,), {side: found.q[side][0]}, {side: planner.gap[side]}, close)
+    if isinstance(move, Failure):
+        return dataclasses.replace(move, label=side)
+    segments = [move]
+    touching = carried_by_fk(ctx, part.name, planner.torso, {side: grasp}, (side,))  # fingertips on it
+    for kind, q in (("approach", found.q), ("push", pushed.q), ("retreat", retreat.q)):
+        segment = timed_segment(kind, (side,), q[side], scaling)
+        failure = check_segment(ctx, segment, gaps, touching if kind == "push" else None, side)
+        if failure is not None and kind != "push":  # the fingers beside the part: judged as carried
+            failure = check_segment(ctx, segment, gaps, touching, side)
+        if failure is not None:
+            return failure
+        segments.append(segment)
+    planner.q[side], planner.gap[side] = retreat.q[side][-1].copy(), 0.0
+    return segments
+
+
+def _line(start: np.ndarray, end: np.ndarray, step: float = 0.01) -> np.ndarray:
+    """Tool poses (N, 4, 4) on the straight line (same rotation) from ``start`` to ``end``."""
+    count = max(2, int(np.ceil(np.linalg.norm(end[:3, 3] - start[:3, 3]) / step)) + 1)
+    poses = np.repeat(start[None], count, axis=0)
+    poses[:, :3, 3] = np.linspace(start[:3, 3], end[:3, 3], count)
+    return poses

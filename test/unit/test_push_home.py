@@ -1,0 +1,124 @@
+"""Let go short of the goal and pushed home (issue 27, item 5: cabinet, drawer, chair).
+
+The push geometry on a synthetic box; the task.yaml ``push`` entry and its errors; on the real
+FurnitureBench drawer (skipped without its files): no hold works at a container's goal, but
+one does at a release 2 to 8 cm back along its insertion, and the closed gripper pushes it home
+with IK along the whole push inside the joint limits, as make_task checks it and as the arm
+planner plans it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+import yaml
+from test_furniture_bench import pytestmark as _fetched  # noqa: F401  (the same skip rule)
+
+from pr2_assembly.arm_planning import push_grasp, push_poses
+from pr2_assembly.arm_planning.push_motion import FINGERTIP_M, PUSH_GAP_M, rear_point
+from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.model import Part, load_task
+from pr2_assembly.model.errors import TaskFileError
+from pr2_assembly.model.task import Push
+
+
+def _box_part(goal: np.ndarray) -> Part:
+    mesh = trimesh.creation.box(extents=(0.10, 0.08, 0.04))
+    return Part("box", mesh, "box.stl", goal, goal, 0.1)
+
+
+def test_push_geometry_on_a_box():
+    goal = np.eye(4)
+    goal[:3, 3] = (0.6, 0.0, 0.72)
+    part = _box_part(goal)
+    direction = np.array([0.0, -1.0, 0.0])  # goes in along -y: pushed from its +y face
+    point = rear_point(np.asarray(part.mesh.vertices), np.zeros(3), direction)
+    assert point[1] == pytest.approx(0.04)  # on the rear (+y) face
+    grasp = push_grasp(part, goal, direction, 0.0)
+    np.testing.assert_allclose(grasp.tool_in_part[:3, 0], direction, atol=1e-12)  # fingertips lead
+    assert grasp.tool_in_part[1, 3] == pytest.approx(0.04 + FINGERTIP_M)  # touching at the goal
+    assert grasp.width == 0.0
+    push = Push(direction, 0.03)
+    np.testing.assert_allclose(push.release(goal)[:3, 3], (0.6, 0.03, 0.72))
+    poses = push_poses(push, goal)
+    np.testing.assert_allclose(poses[-1], goal, atol=1e-12)
+    np.testing.assert_allclose(poses[0][:3, 3], (0.6, 0.03 + PUSH_GAP_M, 0.72), atol=1e-12)
+    steps = np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)
+    assert steps.max() <= 0.01 + 1e-12
+    high = push_grasp(part, goal, direction, 0.0, high=True)
+    assert 0.008 <= high.tool_in_part[2, 3] <= 0.02  # raised to the rear face's top edge
+
+
+def test_task_yaml_push_entry_and_its_errors(tmp_path):
+    trimesh.creation.box(extents=(0.1, 0.1, 0.1)).export(tmp_path / "b.stl")
+    part = {"name": "b", "mesh": "b.stl", "initial": [0.6, 0, 0.8, 0, 0, 0], "goal": [0.6, 0.2, 0.8, 0, 0, 0]}
+    data = {"name": "t", "robot": {"base_pose": [0, 0, 0, 0, 0, 0], "torso_height": 0.2}, "parts": [part]}
+
+    def load(push):
+        part["push"] = push
+        (tmp_path / "task.yaml").write_text(yaml.safe_dump(data))
+        return load_task(tmp_path)
+
+    task = load({"direction": [0, 1, 0], "distance_m": 0.03})
+    np.testing.assert_allclose(task.part("b").release[:3, 3], (0.6, 0.17, 0.8))
+    assert task.part("b").push.as_data() == {"direction": [0.0, 1.0, 0.0], "distance_m": 0.03}
+    for bad, field in (
+        ({"direction": [0, 2, 0], "distance_m": 0.03}, "push.direction"),
+        ({"direction": [0, 1, 0], "distance_m": 0.5}, "push.distance_m"),
+        ({"direction": [0, 1, 0]}, "push"),
+    ):
+        with pytest.raises(TaskFileError, match=field.replace(".", r"\.")):
+            load(bad)
+
+
+@pytest.fixture(scope="module")
+def drawer():
+    """The real drawer on worlds/table as make_task places it (yaw 90 deg: it opens to the
+    robot; at the table's front edge, the nearest place the assembly fits: the pushing gripper
+    hangs past the edge), its insertion directions, and the reach model."""
+    from pathlib import Path
+
+    from pr2_assembly.authoring.assembly_placement import _assembly_positions, assembled_goals
+    from pr2_assembly.authoring.task_layout import rotation
+    from pr2_assembly.authoring.task_making import _reach_model, assembled_model
+    from pr2_assembly.model import resolve_task_folder
+    from pr2_assembly.task_planning import removal_directions
+
+    if not (files_root() / "furniture_bench" / "config.py").is_file():
+        pytest.skip("FurnitureBench files not fetched (make setup)")
+    scene = load_task(resolve_task_folder("worlds/table"))
+    model = assembled_model(furniture_bench_source("drawer"), scene, None, "auto", 1e-3)
+    removals = removal_directions(model.goal_task(Path("/tmp/drawer")))
+    turned = rotation("z", np.pi / 2) @ model.turn
+    nearest = min(
+        xy for xy in _assembly_positions(model.sources, turned, model.surface, (0.6, 0.0)) if xy[1] == 0
+    )
+    goals = assembled_goals(model.sources, turned, model.surface, nearest)
+    spin = rotation("z", np.pi / 2)[:3, :3]
+    return model, goals, {n: -spin @ d for n, d in removals.items()}, _reach_model(scene, model.surface)
+
+
+def test_drawer_container_is_pushed_home_where_no_hold_reaches_its_goal(drawer):
+    from pr2_assembly.authoring.assembly_placement import DEFAULT_TOLERANCE_M, goal_obstruction
+    from pr2_assembly.authoring.grasp_holds import holds_at
+    from pr2_assembly.authoring.push_release import find_push
+
+    model, goals, insertions, reach = drawer
+    name = "drawer_container_bottom"
+    part, goal = model.parts[name], goals[name]
+    np.testing.assert_allclose(insertions[name], (1.0, 0.0, 0.0), atol=1e-9)  # into the box, away
+    holds = holds_at(part, goal, reach.torso_inv)
+    obstruction = goal_obstruction(model.kept, model.parts, goals, name, DEFAULT_TOLERANCE_M)
+    assert not any(reach.verdict(h, goal, obstruction).works for h in holds)  # the diagnosis
+    choice = find_push(reach, part, goal, insertions[name], holds, obstruction)
+    assert choice is not None and 0.01 <= choice.push.distance_m <= 0.08
+    assert reach.verdict(choice.hold, choice.push.release(goal), obstruction).works
+    from pr2_assembly.arm_planning import follow_tools
+
+    tools = reach.torso_inv @ (push_poses(choice.push, goal) @ choice.grasp.tool_in_part)
+    track = follow_tools(reach.kin[choice.side], tools)
+    assert track.success
+    q, kin = track.q[choice.side], reach.kin[choice.side]
+    assert len(q) == len(tools) and all(kin.within_limits(x) for x in q)
+    assert np.abs(np.diff(q, axis=0)).max() < 0.25  # no branch jump along the push
