@@ -46,7 +46,7 @@ def test_push_geometry_on_a_box():
     np.testing.assert_allclose(poses[0][:3, 3], (0.6, 0.03 + PUSH_GAP_M, 0.72), atol=1e-12)
     steps = np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)
     assert steps.max() <= 0.01 + 1e-12
-    high = push_grasp(part, goal, direction, 0.0, high=True)
+    high = push_grasp(part, goal, direction, 0.0, np.inf)
     assert 0.008 <= high.tool_in_part[2, 3] <= 0.02  # raised to the rear face's top edge
 
 
@@ -91,12 +91,25 @@ def drawer():
     model = assembled_model(furniture_bench_source("drawer"), scene, None, "auto", 1e-3)
     removals = removal_directions(model.goal_task(Path("/tmp/drawer")))
     turned = rotation("z", np.pi / 2) @ model.turn
-    nearest = min(
-        xy for xy in _assembly_positions(model.sources, turned, model.surface, (0.6, 0.0)) if xy[1] == 0
-    )
-    goals = assembled_goals(model.sources, turned, model.surface, nearest)
     spin = rotation("z", np.pi / 2)[:3, :3]
-    return model, goals, {n: -spin @ d for n, d in removals.items()}, _reach_model(scene, model.surface)
+    insertions = {n: -spin @ d for n, d in removals.items()}
+    reach = _reach_model(scene, model.surface)
+    for xy in _assembly_positions(model.sources, turned, model.surface, (0.6, 0.0)):  # make_task's order
+        goals = assembled_goals(model.sources, turned, model.surface, xy)
+        if xy[1] == 0.0 and _push_of(model, goals, insertions, reach, "drawer_container_bottom"):
+            return model, goals, insertions, reach
+    pytest.fail("no placement at y 0 pushes the drawer's bottom container home")
+
+
+def _push_of(model, goals, insertions, reach, name):
+    """make_task's push of part ``name`` at ``goals`` (a PushChoice), or None."""
+    from pr2_assembly.authoring.assembly_placement import DEFAULT_TOLERANCE_M, goal_obstruction
+    from pr2_assembly.authoring.grasp_holds import holds_at
+    from pr2_assembly.authoring.push_release import find_push
+
+    part, goal = model.parts[name], goals[name]
+    obstruction = goal_obstruction(model.kept, model.parts, goals, name, DEFAULT_TOLERANCE_M)
+    return find_push(reach, part, goal, insertions[name], holds_at(part, goal, reach.torso_inv), obstruction)
 
 
 def test_drawer_container_is_pushed_home_where_no_hold_reaches_its_goal(drawer):
@@ -122,3 +135,64 @@ def test_drawer_container_is_pushed_home_where_no_hold_reaches_its_goal(drawer):
     q, kin = track.q[choice.side], reach.kin[choice.side]
     assert len(q) == len(tools) and all(kin.within_limits(x) for x in q)
     assert np.abs(np.diff(q, axis=0)).max() < 0.25  # no branch jump along the push
+
+
+def _drawer_task(drawer, pushed: str):
+    """The drawer as a task: the box at its goal, ``pushed`` at its release (its push as
+    make_task finds it), the other container off to the side on the table."""
+    from dataclasses import replace
+    from pathlib import Path
+
+    from pr2_assembly.authoring.order_check import order_task
+
+    model, goals, insertions, reach = drawer
+    choice = _push_of(model, goals, insertions, reach, pushed)
+    aside = {n: goals[n] @ np.eye(4) for n in goals}
+    for name in goals:
+        if name not in (pushed, model.base):
+            aside[name] = goals[name].copy()
+            aside[name][1, 3] += 0.3
+    aside[pushed] = choice.push.release(goals[pushed])
+    task = order_task(model.scene, model.parts, goals, aside, model.kept, Path("/tmp/drawer_push"),
+                      model.tolerance, model.overlaps)  # fmt: skip
+    parts = tuple(replace(p, push=choice.push) if p.name == pushed else p for p in task.parts)
+    return replace(task, parts=parts)
+
+
+def test_the_pushed_drawer_seats_in_the_simulator(drawer):
+    """The arm planner's push (IK per centimetre, joint limits) played in ODE: the closed
+    fingertips push the real bottom container from its release into the box, within the
+    assembly's tolerance of its goal, the box left in place."""
+    from pr2_assembly.arm_planning import StepMotion
+    from pr2_assembly.arm_planning.arm_planner import _joint_segment, make_planner
+    from pr2_assembly.arm_planning.arm_types import GripperCommand, gripper_segment
+    from pr2_assembly.arm_planning.held_carry import set_static
+    from pr2_assembly.arm_planning.push_step import push_segments
+    from pr2_assembly.model.geometry import pose_error
+    from pr2_assembly.pipeline import InProcessBackend
+
+    name = "drawer_container_bottom"
+    task = _drawer_task(drawer, name)
+    part = task.part(name)
+    segments = push_segments(make_planner(task), part, _joint_segment, set_static)
+    assert isinstance(segments, list), segments
+    assert [s.kind for s in segments] == ["move", "approach", "push", "retreat"]
+    from pr2_assembly.arm_planning.push_motion import PUSH_GAP_M
+    from pr2_assembly.robot.kinematics import ArmKinematics
+
+    push = segments[2]
+    kin = ArmKinematics(push.arms[0])
+    assert all(kin.within_limits(q) for q in push.trajectory.positions)
+    release = gripper_segment("release", [GripperCommand(push.arms[0], 0.0, 10.0)])
+    backend = InProcessBackend(task)
+    backend.reset()
+    start = pose_error(backend.part_poses()[name], part.goal)[0]
+    assert start == pytest.approx(part.push.distance_m, abs=1e-6)
+    ok, message, _ = backend.execute_motion(StepMotion(name, push.arms, ("push",), (release, *segments), 0))
+    assert ok, message
+    backend.settle()
+    position, rotation = pose_error(backend.part_poses()[name], part.goal)
+    assert position < 0.01 and rotation < np.radians(3.0)  # the assembly's tolerance (assemble)
+    box = pose_error(backend.part_poses()["drawer_box"], task.part("drawer_box").goal)
+    assert box[0] < 0.005 and box[1] < 0.05
+    assert PUSH_GAP_M + part.push.distance_m > position

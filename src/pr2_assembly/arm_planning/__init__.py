@@ -73,9 +73,9 @@ __all__ = [
     "pair_can_hold",
     "plan",
     "propose_grasps",
+    "proposed_grasps",
     "push_grasp",
     "push_poses",
-    "proposed_grasps",
     "scene_clearance",
     "time_parameterize",
 ]

@@ -26,27 +26,34 @@ gripper primitives, :func:`pr2_assembly.robot.arm_collision.gripper_shapes_in_to
 PUSH_GAP_M = 0.005
 """The fingertips start this far behind the rear face: the arm's tracking error must not shove
 the part before the push starts."""
+OVERTRAVEL_M = 0.0
+"""How far past the rear face's goal the fingertips go. The arm's controller lags its plan by
+millimetres at the end of the push (the drawer ends 5 mm short); 4 mm more drove the part into
+its box until ODE's solver failed, so none."""
 REAR_BAND_M = 0.003
 """Vertices this close to the rearmost one along the direction make the rear face."""
 PRE_PUSH_M = 0.05
 """The push's approach starts this far behind its first pose (back along the direction)."""
 ROLLS_RAD = (0.0, np.pi / 2, np.pi, -np.pi / 2)
 HIGH_INSET_M = 0.008
-"""A push "high" holds the fingertips' centre this far below the rear face's top."""
-PUSHERS = tuple((roll, high) for high in (False, True) for roll in ROLLS_RAD)
-"""(roll, high) of the pushes tried: through the centre first, then at the rear face's top edge
-(a part low on the surface, whose centre line leaves no room for the fingers above it)."""
+"""A raised push holds the fingertips' centre at least this far below the rear face's top."""
+LIFTS_M = (0.0, 0.005, 0.01, 0.015, 0.02, 0.03, np.inf)
+"""How far above the centre line a horizontal push is tried, lowest first (a part low on the
+surface, whose centre line leaves no room for the fingers above the surface, is pushed as low
+as they fit: pushed high, it tips over its front edge); ``inf``: at the rear face's top."""
+PUSHERS = tuple((roll, lift) for lift in LIFTS_M for roll in ROLLS_RAD)
+"""(roll, lift) of the pushes tried, in order."""
 
 
 def rear_point(vertices: np.ndarray, centre: np.ndarray, direction: np.ndarray) -> np.ndarray:
-    """The point (3,) the fingertips push: on the rear face of ``vertices`` (N, 3) along
-    ``direction`` (3,), the face vertex nearest the line through ``centre`` along it, moved
-    onto the rearmost plane (same frame for all three)."""
-    along = vertices @ direction
+    """The point (3,) the fingertips push: where the line through ``centre`` along
+    ``direction`` (3,) meets the rearmost plane of ``vertices`` (N, 3), kept inside the rear
+    face's rectangle (the extent, across the direction, of the vertices within
+    :data:`REAR_BAND_M` of that plane); all in one frame."""
     rear = _rear_face(vertices, direction)
-    off_line = rear - centre - np.outer((rear - centre) @ direction, direction)
-    point = rear[int(np.argmin(np.round(np.linalg.norm(off_line, axis=1), 6)))]
-    return point + (along.min() - point @ direction) * direction
+    across = tool_frame(direction, 0.0)[:, 1:]  # (3, 2): the two axes across the direction
+    inside = np.clip(centre @ across, (rear @ across).min(axis=0), (rear @ across).max(axis=0))
+    return float((vertices @ direction).min()) * direction + across @ inside
 
 
 def tool_frame(direction: np.ndarray, roll: float) -> np.ndarray:
@@ -61,24 +68,26 @@ def tool_frame(direction: np.ndarray, roll: float) -> np.ndarray:
     return np.column_stack([x, c * y + s * z, -s * y + c * z])
 
 
-def push_grasp(part, goal: np.ndarray, direction: np.ndarray, roll: float, high: bool = False) -> Grasp:
+def push_grasp(part, goal: np.ndarray, direction: np.ndarray, roll: float, lift: float = 0.0) -> Grasp:
     """The fingertips' tool pose on ``part``'s rear face (part frame; the fingertips touching
     it) for a push along ``direction`` (world, at ``goal``), as a closed (width 0)
-    :class:`Grasp` named by the roll; ``high``: pushed at the rear face's top edge
-    (:data:`HIGH_INSET_M` below it) rather than level with the centre."""
+    :class:`Grasp` named by the roll; ``lift`` (m): a horizontal push that far above the
+    centre, at most :data:`HIGH_INSET_M` below the rear face's top."""
     local = goal[:3, :3].T @ np.asarray(direction, dtype=float)
     centre = np.asarray(part.mesh.center_mass, dtype=float)
-    if high:
+    if lift > 0.0:
         up = goal[:3, :3].T @ np.array([0.0, 0.0, 1.0])  # world up in the part frame
         across = up - (up @ local) * local
         if np.linalg.norm(across) > 1e-6:  # a horizontal push: its centre line raised to the top
             across /= np.linalg.norm(across)
             top = float(np.max(_rear_face(np.asarray(part.mesh.vertices), local) @ across))
-            centre = centre + (top - HIGH_INSET_M - centre @ across) * across
+            height = min(centre @ across + lift, top - HIGH_INSET_M)
+            centre = centre + (height - centre @ across) * across
     tool = np.eye(4)
     tool[:3, :3] = goal[:3, :3].T @ tool_frame(direction, roll)
     tool[:3, 3] = rear_point(np.asarray(part.mesh.vertices), centre, local) - FINGERTIP_M * local
-    return Grasp(f"push_{round(np.degrees(roll))}{'_high' if high else ''}", "any", tool, 0.0)
+    raised = f"_up{'top' if np.isinf(lift) else round(lift * 1000)}" if lift > 0.0 else ""
+    return Grasp(f"push_{round(np.degrees(roll))}{raised}", "any", tool, 0.0)
 
 
 def _rear_face(vertices: np.ndarray, direction: np.ndarray) -> np.ndarray:
@@ -87,14 +96,15 @@ def _rear_face(vertices: np.ndarray, direction: np.ndarray) -> np.ndarray:
 
 
 def push_poses(push, goal: np.ndarray) -> np.ndarray:
-    """Part poses (N, 4, 4) along the push, from the release to the goal, every
-    :data:`CARTESIAN_STEP_M` or finer (the fingertips' gap is closed on the way: the first
-    :data:`PUSH_GAP_M` the tool moves alone)."""
-    count = max(2, int(np.ceil((push.distance_m + PUSH_GAP_M) / CARTESIAN_STEP_M)) + 1)
+    """Part poses (N, 4, 4) along the push, from the release to the goal and
+    :data:`OVERTRAVEL_M` past it, every :data:`CARTESIAN_STEP_M` or finer (the fingertips' gap
+    is closed on the way: the first :data:`PUSH_GAP_M` the tool moves alone)."""
+    length = push.distance_m + PUSH_GAP_M + OVERTRAVEL_M
+    count = max(2, int(np.ceil(length / CARTESIAN_STEP_M)) + 1)
     start = push.release(goal)
     start[:3, 3] -= PUSH_GAP_M * push.direction  # the tool 5 mm behind: the part as if there
     poses = np.repeat(start[None], count, axis=0)
-    travel = np.linspace(0.0, push.distance_m + PUSH_GAP_M, count)
+    travel = np.linspace(0.0, length, count)
     poses[:, :3, 3] = start[:3, 3] + np.outer(travel, push.direction)
     return poses
 

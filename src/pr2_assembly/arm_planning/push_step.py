@@ -24,7 +24,11 @@ from pr2_assembly.model.frames import ARMS
 from pr2_assembly.robot.gripper import gripper_poses_in_torso, offset_along_approach
 from pr2_assembly.robot.robot_model import home
 
-PUSH_EFFORT_N = 50.0  # the closed gripper's effort: it only has to stay closed
+PUSH_EFFORT_N = 10.0  # the closed gripper only has to stay closed
+PUSH_GAP_CLOSED_M = 0.002  # not squeezed shut: fingers pressed on each other jar the solver
+PUSH_SCALING = 0.2
+"""Velocity and acceleration scaling of the push itself (at most): a part shoved fast tips over
+on its rear edge instead of sliding."""
 
 
 def push_segments(planner, part, joint_segment, set_static) -> list | Failure:
@@ -35,9 +39,9 @@ def push_segments(planner, part, joint_segment, set_static) -> list | Failure:
     are the arm planner's own (a joint-space move, the idle arm as an obstacle)."""
     best = None
     for side in _sides(planner, part):
-        for roll, high in PUSHERS:
+        for roll, lift in PUSHERS:
             saved = planner.q[side].copy(), planner.gap[side]
-            grasp = push_grasp(part, part.goal, part.push.direction, roll, high)
+            grasp = push_grasp(part, part.goal, part.push.direction, roll, lift)
             result = _one_push(planner, part, side, grasp,
                                joint_segment, set_static)  # fmt: skip
             if not isinstance(result, Failure):
@@ -81,14 +85,15 @@ def _one_push(planner, part, side: str, grasp, joint_segment, set_static) -> lis
     retreat = arm_paths.follow(ctx, {side: back}, {side: pushed.q[side][-1]}, gaps, touching=part.name)
     if not retreat.success:
         return Failure(retreat.code, f"retreat: {retreat.reason}", "retreat", retreat.fail_index, side)
-    close = (GripperCommand(side, 0.0, PUSH_EFFORT_N),)
+    close = (GripperCommand(side, PUSH_GAP_CLOSED_M, PUSH_EFFORT_N),)
     move = joint_segment(planner, (side,), {side: found.q[side][0]}, {side: planner.gap[side]}, close)
     if isinstance(move, Failure):
         return dataclasses.replace(move, label=side)
     segments = [move]
     touching = carried_by_fk(ctx, part.name, planner.torso, {side: grasp}, (side,))  # fingertips on it
     for kind, q in (("approach", found.q), ("push", pushed.q), ("retreat", retreat.q)):
-        segment = timed_segment(kind, (side,), q[side], scaling)
+        slow = tuple(min(v, PUSH_SCALING) for v in scaling) if kind == "push" else scaling
+        segment = timed_segment(kind, (side,), q[side], slow)
         failure = check_segment(ctx, segment, gaps, touching if kind == "push" else None, side)
         if failure is not None and kind != "push":  # the fingers beside the part: judged as carried
             failure = check_segment(ctx, segment, gaps, touching, side)

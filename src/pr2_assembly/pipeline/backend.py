@@ -58,23 +58,7 @@ class Backend(Protocol):
         """Drive the base and torso (``stations.BaseRequest``); (ok, message, base poses (M, 3))."""
 
     def execute_motion(self, motion: StepMotion) -> tuple[bool, str, tuple[str, ...]]:
-        """Each segment: its gripper commands, then the trajectory of its arms. A part let go
-        short of its goal is judged as held from its release until its push ends
-        (:func:`pushed_in`)."""
-        try:
-            for index, segment in enumerate(motion.segments):
-                self.sim.pushed = pushed_in(motion, index)  # sim_contacts.held_play
-                for command in segment.gripper:
-                    self.sim.command_gripper(command.side, command.position_m, command.max_effort_n)
-                if segment.trajectory is not None:
-                    result = self.sim.execute_many(list(segment.per_arm().values()))
-                    if not result.success:
-                        return False, f"{segment.kind}: {result.message}", result.slipped_parts
-        except AssemblyError as exc:  # the simulator refused a command (e.g. the arm is off its path)
-            return False, f"{segment.kind}: rejected by the simulator: {exc}", ()
-        finally:
-            self.sim.pushed = ()
-        return True, "executed", ()
+        """Run a step's segments; (ok, message, the parts that slipped)."""
 
     def settle(self) -> None:
         """Let the parts come to rest (at most 2 s of simulated time)."""
@@ -98,12 +82,12 @@ def _arm_options(held, start_q, hold_last: bool) -> dict:
 
 def pushed_in(motion: StepMotion, index: int) -> tuple[str, ...]:
     """``(part,)`` while segment ``index`` of ``motion`` lies between its release and the end
-    of its push (a part released short of its goal: its contacts with its mates are judged as
-    a held part's, :func:`pr2_assembly.simulation.sim_contacts.held_play`), else ``()``."""
+    of its push (a part let go short of its goal meets its mates with the give of
+    :func:`pr2_assembly.simulation.sim_contacts.pushed_give`), else ``()``."""
     kinds = [s.kind for s in motion.segments]
     if "push" not in kinds or "release" not in kinds:
         return ()
-    return (motion.part,) if kinds.index("release") <= index <= kinds.index("push") else ()
+    return (motion.part,) if kinds.index("release") <= index else ()
 
 
 class InProcessBackend:
@@ -153,19 +137,27 @@ class InProcessBackend:
         self.sim.reset()
 
     def execute_motion(self, motion: StepMotion) -> tuple[bool, str, tuple[str, ...]]:
-        """Each segment: its gripper commands, then the trajectory of its arms."""
+        """Each segment: its gripper commands, then the trajectory of its arms. A part let go
+        short of its goal is pushed (``sim.pushed``) from its release until its push ends
+        (:func:`pushed_in`), then fastened if seated (``Simulation.pushed_home``)."""
         try:
-            for segment in motion.segments:
+            for index, segment in enumerate(motion.segments):
+                self.sim.pushed = pushed_in(motion, index)  # sim_contacts.pushed_give
+                if not self.sim.pushed:
+                    self.sim.push_start_depth.clear()
                 for command in segment.gripper:
                     self.sim.command_gripper(command.side, command.position_m, command.max_effort_n)
                 if segment.trajectory is not None:
-                    self.sim.pushed = pushed_in(motion, segment)  # sim_contacts.held_play
                     result = self.sim.execute_many(list(segment.per_arm().values()))
-                    self.sim.pushed = ()
                     if not result.success:
                         return False, f"{segment.kind}: {result.message}", result.slipped_parts
+                if segment.kind == "push":
+                    self.sim.pushed_home(motion.part)
         except AssemblyError as exc:  # the simulator refused a command (e.g. the arm is off its path)
             return False, f"{segment.kind}: rejected by the simulator: {exc}", ()
+        finally:
+            self.sim.pushed = ()
+            self.sim.push_start_depth.clear()
         return True, "executed", ()
 
     def settle(self) -> None:

@@ -38,6 +38,7 @@ from pr2_assembly.simulation.sim_fasten import SEAT_ORIENTATION_RAD, SEAT_POSITI
 THREAD_MARGIN_M = 2e-3  # around the thread's cylinder: its crests' contacts are dropped too
 COAXIAL_M = 3e-3
 COAXIAL_RAD = 0.05
+PUSH_COS = 0.5  # a contact within 60 deg of a push's direction opposes it
 COLLIDE_CALLBACK = "ode.collide_callback"
 """How PyODE names its collide callback to ``sys.unraisablehook``."""
 
@@ -135,12 +136,15 @@ def near(sim, g1, g2) -> None:
     s = sim.settings
     fitted = getattr(g1, "fitted", False) or getattr(g2, "fitted", False)
     margin = rules.margins.get(pair, 0.0) if fitted else 0.0
-    if fitted and pair & set(getattr(sim, "pushed", ())) and pair in rules.surfaces.mates:
-        margin = max(margin, sim.task.contacts.allowed_depth(*pair))  # a pushed part's give: docstring
     found = ode.collide(g1, g2)
+    pushing = fitted and pair & set(sim.pushed) and pair in rules.surfaces.mates
+    if pushing:
+        margin = max(margin, pushed_give(sim, pair, (g1, g2), found))
     if pair in rules.threads:
         found = rules.in_thread(sim, pair, g1, g2, found)
     contacts = _within_margin(held_play(sim, g1, g2, found)[: s.max_contacts], margin)
+    if pushing and contacts:
+        contacts = against_push(sim, pair, contacts)
     if contacts and not (awake1 and awake2) and b1 is not None and b2 is not None:
         b1, b2 = _touch_sleeper(sim, g1, b1, awake1, g2, b2)
     for contact in contacts:
@@ -149,6 +153,35 @@ def near(sim, g1, g2) -> None:
         contact.setSoftERP(s.contact_erp)
         contact.setSoftCFM(s.contact_cfm)
         ode.ContactJoint(sim.world, sim.contacts, contact).attach(b1, b2)
+
+
+def pushed_give(sim, pair: frozenset, geoms, found: list) -> float:
+    """The give (m) between two pieces of a part pushed home and a part it mates with: how deep
+    the two pieces overlapped when the push began (their deepest contact the first time they
+    are asked about during the push), plus the pair's allowed depth. The task planner's
+    removal sweeps judge a motion the same way: blocked only where a piece's depth grows past
+    its start by more than allowed."""
+    key = frozenset(map(id, geoms))
+    if key not in sim.push_start_depth:
+        sim.push_start_depth[key] = max([0.0, *(c.getContactGeomParams()[2] for c in found)])
+    return sim.push_start_depth[key] + sim.task.contacts.allowed_depth(*pair)
+
+
+def against_push(sim, pair: frozenset, contacts: list) -> list:
+    """The contacts of a part pushed home against a mate, those that oppose the push (normal
+    within 60 deg of its direction) counted only as deep as the exact triangles press in
+    beyond the pair's allowed depth (:mod:`held_surfaces`, as for a held part): the way in is
+    free by the contact model, so a fitted piece in the way (a box's piece filling its cavity)
+    does not stop the part nor drag its mate along. Contacts across the push (it rests on,
+    or slides along) keep holding it."""
+    mine = next(name for name in sorted(pair) if name in sim.pushed)
+    other = next(iter(pair - {mine}), mine)
+    direction = sim.task.part(mine).push.direction
+    blocking = [c for c in contacts if abs(float(np.dot(c.getContactGeomParams()[1], direction))) >= PUSH_COS]
+    if not blocking:
+        return contacts
+    excess = sim.contact_rules.surfaces.excess(mine, sim.parts[mine].pose(), other, sim.parts[other].pose())
+    return [c for c in contacts if c not in blocking] + _capped(blocking, excess)
 
 
 def _within_margin(contacts: list, margin: float) -> list:

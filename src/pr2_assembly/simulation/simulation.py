@@ -155,6 +155,8 @@ class Simulation:
         self.parts = {part.name: sp.make_part(self.world, self.space, part) for part in self.task.parts}
         self.grasps: dict[str, sim_grasp.Grasp] = {}
         self.fastened: dict[str, tuple[str, ...]] = {}  # part -> parts it is fixed to (sim_fasten)
+        self.pushed: tuple[str, ...] = ()  # a part let go short of its goal, until pushed home
+        self.push_start_depth: dict = {}  # pair -> piece depth when its push began (sim_contacts)
         self.fixed_joints: list = []
         self.fixed_pairs: set[frozenset] = set()  # {part, part} fixed together: no contacts
         self.slips: list[tuple[float, str, str]] = []  # (time s, part, side)
@@ -301,6 +303,14 @@ class Simulation:
     ) -> sim_grasp.GripperResult:
         """Pr2GripperCommand: move the finger gap to ``position_m`` (m); see :func:`sim_grasp.command`."""
         return sim_grasp.command(self, side, position_m, max_effort_n)
+
+    def pushed_home(self, name: str) -> tuple[str, ...]:
+        """A push of part ``name`` ended: it is fastened to its seated partners if it is seated
+        itself (as a part let go at its goal is, :mod:`sim_fasten`); the names it is fixed to.
+        It keeps its give (``pushed``) until the step's motion ends: the gripper backs off it."""
+        from pr2_assembly.simulation.sim_fasten import fasten_if_seated
+
+        return fasten_if_seated(self, name)
 
     def run_until_settled(self, max_s: float = 2.0, lin_tol: float = 0.002, ang_tol: float = 0.02) -> float:
         """Step (holding the arms) until every free part moves slower than the tolerances (m/s, rad/s)
