@@ -41,8 +41,14 @@ LIFTS_M = (0.0, 0.005, 0.01, 0.015, 0.02, 0.03, np.inf)
 """How far above the centre line a horizontal push is tried, lowest first (a part low on the
 surface, whose centre line leaves no room for the fingers above the surface, is pushed as low
 as they fit: pushed high, it tips over its front edge); ``inf``: at the rear face's top."""
-PUSHERS = tuple((roll, lift) for lift in LIFTS_M for roll in ROLLS_RAD)
-"""(roll, lift) of the pushes tried, in order."""
+PITCHES_RAD = (np.radians(30.0), np.radians(50.0))
+"""Downward tilts of the tool (from the push direction toward the floor) tried after the level
+pushes, at the rear face's top: the palm of a level gripper behind a part low on the surface
+hits the surface unless the part lies at its edge."""
+PUSHERS = tuple((roll, lift, 0.0) for lift in LIFTS_M for roll in ROLLS_RAD) + tuple(
+    (roll, np.inf, pitch) for pitch in PITCHES_RAD for roll in ROLLS_RAD
+)
+"""(roll, lift, pitch) of the pushes tried, in order."""
 
 
 def rear_point(vertices: np.ndarray, centre: np.ndarray, direction: np.ndarray) -> np.ndarray:
@@ -68,11 +74,14 @@ def tool_frame(direction: np.ndarray, roll: float) -> np.ndarray:
     return np.column_stack([x, c * y + s * z, -s * y + c * z])
 
 
-def push_grasp(part, goal: np.ndarray, direction: np.ndarray, roll: float, lift: float = 0.0) -> Grasp:
+def push_grasp(
+    part, goal: np.ndarray, direction: np.ndarray, roll: float, lift: float = 0.0, pitch: float = 0.0
+) -> Grasp:
     """The fingertips' tool pose on ``part``'s rear face (part frame; the fingertips touching
     it) for a push along ``direction`` (world, at ``goal``), as a closed (width 0)
     :class:`Grasp` named by the roll; ``lift`` (m): a horizontal push that far above the
-    centre, at most :data:`HIGH_INSET_M` below the rear face's top."""
+    centre, at most :data:`HIGH_INSET_M` below the rear face's top; ``pitch`` (rad): the tool
+    tilted down from the direction by that much (the fingertips still move along it)."""
     local = goal[:3, :3].T @ np.asarray(direction, dtype=float)
     centre = np.asarray(part.mesh.center_mass, dtype=float)
     if lift > 0.0:
@@ -83,11 +92,24 @@ def push_grasp(part, goal: np.ndarray, direction: np.ndarray, roll: float, lift:
             top = float(np.max(_rear_face(np.asarray(part.mesh.vertices), local) @ across))
             height = min(centre @ across + lift, top - HIGH_INSET_M)
             centre = centre + (height - centre @ across) * across
+    frame = _tilted(np.asarray(direction, dtype=float), pitch) @ tool_frame(direction, roll)
     tool = np.eye(4)
-    tool[:3, :3] = goal[:3, :3].T @ tool_frame(direction, roll)
-    tool[:3, 3] = rear_point(np.asarray(part.mesh.vertices), centre, local) - FINGERTIP_M * local
+    tool[:3, :3] = goal[:3, :3].T @ frame
+    tool[:3, 3] = rear_point(np.asarray(part.mesh.vertices), centre, local) - FINGERTIP_M * tool[:3, 0]
     raised = f"_up{'top' if np.isinf(lift) else round(lift * 1000)}" if lift > 0.0 else ""
-    return Grasp(f"push_{round(np.degrees(roll))}{raised}", "any", tool, 0.0)
+    tilted = f"_down{round(np.degrees(pitch))}" if pitch else ""
+    return Grasp(f"push_{round(np.degrees(roll))}{raised}{tilted}", "any", tool, 0.0)
+
+
+def _tilted(direction: np.ndarray, pitch: float) -> np.ndarray:
+    """The rotation (3, 3) that tips ``direction`` down toward the floor by ``pitch`` (rad),
+    about the horizontal axis across it (identity for a vertical direction or no pitch)."""
+    axis = np.cross([0.0, 0.0, 1.0], direction)
+    if not pitch or np.linalg.norm(axis) < 1e-6:
+        return np.eye(3)
+    k = axis / np.linalg.norm(axis)
+    cross = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(pitch) * cross + (1.0 - np.cos(pitch)) * cross @ cross
 
 
 def _rear_face(vertices: np.ndarray, direction: np.ndarray) -> np.ndarray:

@@ -39,9 +39,9 @@ def push_segments(planner, part, joint_segment, set_static) -> list | Failure:
     are the arm planner's own (a joint-space move, the idle arm as an obstacle)."""
     best = None
     for side in _sides(planner, part):
-        for roll, lift in PUSHERS:
+        for pusher in PUSHERS:
             saved = planner.q[side].copy(), planner.gap[side]
-            grasp = push_grasp(part, part.goal, part.push.direction, roll, lift)
+            grasp = push_grasp(part, part.goal, part.push.direction, *pusher)
             result = _one_push(planner, part, side, grasp,
                                joint_segment, set_static)  # fmt: skip
             if not isinstance(result, Failure):
