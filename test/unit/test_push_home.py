@@ -196,3 +196,31 @@ def test_the_pushed_drawer_seats_in_the_simulator(drawer):
     box = pose_error(backend.part_poses()["drawer_box"], task.part("drawer_box").goal)
     assert box[0] < 0.005 and box[1] < 0.05
     assert PUSH_GAP_M + part.push.distance_m > position
+
+
+def test_a_pushed_part_is_judged_after_its_push_and_given_way_from_its_release():
+    """The monitor does not call a part misplaced between its release and the end of its push,
+    and the simulator gives it its pushed contact rule over the same segments."""
+    from pr2_assembly.arm_planning import MotionSegment, StepMotion
+    from pr2_assembly.pipeline.backend import pushed_in
+    from pr2_assembly.pipeline.monitor import Monitor
+
+    kinds = [
+        "move",
+        "approach",
+        "grasp",
+        "carry",
+        "release",
+        "retreat",
+        "move",
+        "approach",
+        "push",
+        "retreat",
+    ]
+    motion = StepMotion("p", ("left",), ("g",), tuple(MotionSegment(k, ("left",), None) for k in kinds), 0)
+    released = [Monitor._released(motion, k) for k in range(len(kinds))]
+    assert released == [False] * 8 + [True, True]
+    assert [bool(pushed_in(motion, k)) for k in range(len(kinds))] == [False] * 4 + [True] * 6
+    plain = StepMotion("p", ("left",), ("g",), motion.segments[:6], 0)
+    assert [Monitor._released(plain, k) for k in range(6)] == [False] * 4 + [True, True]
+    assert not any(pushed_in(plain, k) for k in range(6))

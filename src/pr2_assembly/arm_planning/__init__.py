@@ -43,6 +43,7 @@ from pr2_assembly.arm_planning.push_motion import (
     follow_tools,
     push_grasp,
     push_poses,
+    tool_line,
 )
 from pr2_assembly.arm_planning.timing import JointTrajectory, time_parameterize
 
@@ -78,4 +79,5 @@ __all__ = [
     "push_poses",
     "scene_clearance",
     "time_parameterize",
+    "tool_line",
 ]

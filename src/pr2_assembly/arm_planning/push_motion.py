@@ -143,3 +143,11 @@ def follow_tools(kin, targets: np.ndarray, current=None) -> PathCheck:
             return result
         best = result if result.fail_index > best.fail_index else best
     return best
+
+
+def tool_line(start: np.ndarray, end: np.ndarray, step: float = CARTESIAN_STEP_M) -> np.ndarray:
+    """Tool poses (N, 4, 4) on the straight line (same rotation) from ``start`` to ``end``."""
+    count = max(2, int(np.ceil(np.linalg.norm(end[:3, 3] - start[:3, 3]) / step)) + 1)
+    poses = np.repeat(start[None], count, axis=0)
+    poses[:, :3, 3] = np.linspace(start[:3, 3], end[:3, 3], count)
+    return poses

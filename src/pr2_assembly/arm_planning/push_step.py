@@ -18,7 +18,7 @@ import numpy as np
 from pr2_assembly.arm_planning import arm_paths
 from pr2_assembly.arm_planning.arm_types import Failure, GripperCommand, timed_segment
 from pr2_assembly.arm_planning.arm_verify import carried_by_fk, check_segment
-from pr2_assembly.arm_planning.push_motion import PRE_PUSH_M, PUSHERS, push_grasp, push_poses
+from pr2_assembly.arm_planning.push_motion import PRE_PUSH_M, PUSHERS, push_grasp, push_poses, tool_line
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.robot.gripper import gripper_poses_in_torso, offset_along_approach
@@ -66,8 +66,8 @@ def _one_push(planner, part, side: str, grasp, joint_segment, set_static) -> lis
     task, ctx, scaling = planner.task, planner.ctx, (planner.velocity_scaling, planner.acceleration_scaling)
     poses = push_poses(part.push, part.goal)
     tools = gripper_poses_in_torso(task, poses, grasp)
-    pre = _line(offset_along_approach(tools[0], PRE_PUSH_M), tools[0])
-    back = _line(tools[-1], offset_along_approach(tools[-1], PRE_PUSH_M))
+    pre = tool_line(offset_along_approach(tools[0], PRE_PUSH_M), tools[0])
+    back = tool_line(tools[-1], offset_along_approach(tools[-1], PRE_PUSH_M))
     kin, gaps = ctx.kin[side], {side: 0.0}
     starts = arm_paths.first_solutions(kin, pre[0], [planner.q[side], home(side), kin.mid])
     if not starts:
@@ -102,11 +102,3 @@ def _one_push(planner, part, side: str, grasp, joint_segment, set_static) -> lis
         segments.append(segment)
     planner.q[side], planner.gap[side] = retreat.q[side][-1].copy(), 0.0
     return segments
-
-
-def _line(start: np.ndarray, end: np.ndarray, step: float = 0.01) -> np.ndarray:
-    """Tool poses (N, 4, 4) on the straight line (same rotation) from ``start`` to ``end``."""
-    count = max(2, int(np.ceil(np.linalg.norm(end[:3, 3] - start[:3, 3]) / step)) + 1)
-    poses = np.repeat(start[None], count, axis=0)
-    poses[:, :3, 3] = np.linspace(start[:3, 3], end[:3, 3], count)
-    return poses

@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pr2_assembly.arm_planning import PRE_PUSH_M, PUSHERS, follow_tools, push_grasp, push_poses
+from pr2_assembly.arm_planning import PRE_PUSH_M, PUSHERS, follow_tools, push_grasp, push_poses, tool_line
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.task import Push
 from pr2_assembly.robot.gripper import offset_along_approach
@@ -90,13 +90,5 @@ def _push_reached(reach, side: str, grasp, push: Push, goal: np.ndarray) -> bool
     """IK, with continuity, from the pre-push through the release to the goal (any torso)."""
     tools = push_poses(push, goal) @ grasp.tool_in_part
     pre = offset_along_approach(tools[0], PRE_PUSH_M)
-    path = np.concatenate([_line(pre, tools[0]), tools[1:]])
+    path = np.concatenate([tool_line(pre, tools[0]), tools[1:]])
     return any(follow_tools(reach.kin[side], torso_inv @ path).success for torso_inv in reach.torsos(goal))
-
-
-def _line(start: np.ndarray, end: np.ndarray, step: float = 0.01) -> np.ndarray:
-    """Tool poses (N, 4, 4) on the straight line (same rotation) from ``start`` to ``end``."""
-    count = max(2, int(np.ceil(np.linalg.norm(end[:3, 3] - start[:3, 3]) / step)) + 1)
-    poses = np.repeat(start[None], count, axis=0)
-    poses[:, :3, 3] = np.linspace(start[:3, 3], end[:3, 3], count)
-    return poses
