@@ -25,6 +25,7 @@ from pr2_assembly.model.ordering import quantised
 DEFAULT_TOLERANCE_M = 1e-3
 ASSEMBLY_STEP_M = 0.02
 ASSEMBLY_OFFSETS_Y = (0.0, -0.04, 0.04, -0.08, 0.08)
+MAX_PUSHED_PLACEMENTS = 4  # placements with a push held back (searched no further) for the layout
 
 
 class PlacedGoals(dict):
@@ -120,7 +121,10 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
 
     ``removals``: a callable giving each part's removal direction (name -> (3,), the assembly
     turned by ``turn`` alone), asked once, the first time a goal has no hold; without it no
-    part is pushed.
+    part is pushed. A placement that needs a push is held back: the search goes on for one that
+    needs none (a model that assembles without pushes is built as before), and only when there
+    is none are the first :data:`MAX_PUSHED_PLACEMENTS` that push yielded (the push search stops
+    once it has them).
 
     Raises
     ------
@@ -134,16 +138,21 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
     progress = current()
     order = [n for n in parts if n != base]  # the part missed last is tried first (fail first)
     asked: dict = {}
+    pushed = []  # placements that need a push: yielded only when no placement needs none
     for yaw in YAWS:
         turned, proposals = rotation("z", yaw) @ turn, {}
-        insertions = _Insertions(removals, asked, rotation("z", yaw)[:3, :3]) if removals else None
+        spin = rotation("z", yaw)[:3, :3]
         progress.stage(f"placing the assembly: yaw {np.degrees(yaw):.0f} deg ({sum(misses.values())} tried)")
         for xy in _assembly_positions(sources, turned, surface, middle):
             progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
             goals = assembled_goals(sources, turned, surface, xy)
             pushes: dict = {}
+            more = removals and len(pushed) < MAX_PUSHED_PLACEMENTS and not found
+            insertions = _Insertions(removals, asked, spin) if more else None
             missing = _reaches_goals(reach, kept, parts, goals, order, proposals, pushes, insertions)
-            if missing is None:
+            if missing is None and pushes:
+                pushed.append(PlacedGoals(goals, pushes))
+            elif missing is None:
                 found = True
                 yield PlacedGoals(goals, pushes)
             else:
@@ -154,6 +163,9 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
                 order.insert(0, name)
     if found:
         return  # the caller laid out none of the placements it took
+    if pushed:
+        yield from pushed
+        return
     if not misses:
         raise PlacementError(f"the assembly does not fit on {surface.name} at any yaw")
     worst = max(misses, key=misses.get)
