@@ -40,7 +40,7 @@ from pr2_assembly.arm_planning.held_carry import held_step
 from pr2_assembly.arm_planning.held_carry import retreat as _retreat
 from pr2_assembly.arm_planning.held_carry import set_static as _set_static
 from pr2_assembly.arm_planning.held_carry import stack as _stack
-from pr2_assembly.arm_planning.push_step import push_segments
+from pr2_assembly.arm_planning.push_step import with_push
 from pr2_assembly.arm_planning.timing import check_scaling
 from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.frames import ARMS
@@ -329,7 +329,7 @@ def plan(task, steps, paths, **options) -> ArmPlan:
         )
         pushed = task.part(step.part).push is not None and not last
         if pushed and not isinstance(result, Failure):
-            result = _with_push(planner, task.part(step.part), path, result)
+            result = with_push(planner, task.part(step.part), path, result, _joint_segment, _set_static)
         if isinstance(result, Failure):
             message = f"part {step.part} (step {k + 1}/{len(steps)}): {result.reason}"
             _LOG.warning(message)
@@ -341,16 +341,6 @@ def plan(task, steps, paths, **options) -> ArmPlan:
         planner.ctx.checker.set_part_pose(step.part, task.part(step.part).goal if pushed else path.poses[-1])
         motions.append(result)
     return _finish(planner, motions, started, motions[-1].arms if hold_last and motions else ())
-
-
-def _with_push(planner: _Planner, part, path, motion: StepMotion) -> StepMotion | Failure:
-    """``motion`` (carried to the release pose, ``path``'s end) and then the push home
-    (:mod:`.push_step`)."""
-    planner.ctx.checker.set_part_pose(part.name, path.poses[-1])
-    segments = push_segments(planner, part, _joint_segment, _set_static)
-    if isinstance(segments, Failure):
-        return segments
-    return dataclasses.replace(motion, segments=(*motion.segments, *segments))
 
 
 def _spent(budget: float) -> Failure:

@@ -52,6 +52,16 @@ def push_segments(planner, part, joint_segment, set_static) -> list | Failure:
     return dataclasses.replace(best, reason=f"push home: {best.reason}")
 
 
+def with_push(planner, part, path, motion, joint_segment, set_static):
+    """``motion`` (a StepMotion carried to the release pose, ``path``'s end) and then the push
+    home (:func:`push_segments`), or the push's Failure."""
+    planner.ctx.checker.set_part_pose(part.name, path.poses[-1])
+    segments = push_segments(planner, part, joint_segment, set_static)
+    if isinstance(segments, Failure):
+        return segments
+    return dataclasses.replace(motion, segments=(*motion.segments, *segments))
+
+
 def _rank(failure: Failure) -> tuple:
     return {"move": 0, "approach": 1, "push": 2, "retreat": 3}.get(failure.phase, 0), failure.waypoint
 
