@@ -37,6 +37,14 @@ from pr2_assembly.arm_planning.ik_follow import (
     kinematics,
     longest_track,
 )
+from pr2_assembly.arm_planning.push_motion import (
+    PRE_PUSH_M,
+    PUSHERS,
+    follow_tools,
+    push_grasp,
+    push_poses,
+    tool_line,
+)
 from pr2_assembly.arm_planning.timing import JointTrajectory, time_parameterize
 
 __all__ = [
@@ -45,6 +53,8 @@ __all__ = [
     "GRIPPER_ACTION_S",
     "MAX_CARRY_UTILISATION",
     "PRE_GRASP_DISTANCE_M",
+    "PRE_PUSH_M",
+    "PUSHERS",
     "ArmContext",
     "ArmPlan",
     "GripperCommand",
@@ -57,6 +67,7 @@ __all__ = [
     "escape",
     "first_solutions",
     "follow_path",
+    "follow_tools",
     "kinematics",
     "longest_track",
     "one_arm_can_hold",
@@ -64,6 +75,9 @@ __all__ = [
     "plan",
     "propose_grasps",
     "proposed_grasps",
+    "push_grasp",
+    "push_poses",
     "scene_clearance",
     "time_parameterize",
+    "tool_line",
 ]

@@ -80,6 +80,16 @@ def _arm_options(held, start_q, hold_last: bool) -> dict:
     return {**options, "hold_last": True} if hold_last else options
 
 
+def pushed_in(motion: StepMotion, index: int) -> tuple[str, ...]:
+    """``(part,)`` while segment ``index`` of ``motion`` lies between its release and the end
+    of its push (a part let go short of its goal meets its mates with the give of
+    :func:`pr2_assembly.simulation.sim_contacts.pushed_give`), else ``()``."""
+    kinds = [s.kind for s in motion.segments]
+    if "push" not in kinds or "release" not in kinds:
+        return ()
+    return (motion.part,) if kinds.index("release") <= index else ()
+
+
 class InProcessBackend:
     """Planners and simulator called in this process (no ROS)."""
 
@@ -127,17 +137,27 @@ class InProcessBackend:
         self.sim.reset()
 
     def execute_motion(self, motion: StepMotion) -> tuple[bool, str, tuple[str, ...]]:
-        """Each segment: its gripper commands, then the trajectory of its arms."""
+        """Each segment: its gripper commands, then the trajectory of its arms. A part let go
+        short of its goal is pushed (``sim.pushed``) from its release until its push ends
+        (:func:`pushed_in`), then fastened if seated (``Simulation.pushed_home``)."""
         try:
-            for segment in motion.segments:
+            for index, segment in enumerate(motion.segments):
+                self.sim.pushed = pushed_in(motion, index)  # sim_contacts.pushed_give
+                if not self.sim.pushed:
+                    self.sim.push_start_depth.clear()
                 for command in segment.gripper:
                     self.sim.command_gripper(command.side, command.position_m, command.max_effort_n)
                 if segment.trajectory is not None:
                     result = self.sim.execute_many(list(segment.per_arm().values()))
                     if not result.success:
                         return False, f"{segment.kind}: {result.message}", result.slipped_parts
+                if segment.kind == "push":
+                    self.sim.pushed_home(motion.part)
         except AssemblyError as exc:  # the simulator refused a command (e.g. the arm is off its path)
             return False, f"{segment.kind}: rejected by the simulator: {exc}", ()
+        finally:
+            self.sim.pushed = ()
+            self.sim.push_start_depth.clear()
         return True, "executed", ()
 
     def settle(self) -> None:

@@ -1,0 +1,94 @@
+"""A goal no hold reaches: let the part go short of it and push it home (make_task's reach).
+
+Where the assembled model leaves no room for a finger beside a part at its goal (a door in the
+grooves of its body, a drawer inside its box), the part is let go ``d`` back along the way it
+goes in (the reverse of the removal direction task planning finds,
+:func:`pr2_assembly.task_planning.removal_directions`), and the closed gripper pushes it home
+from behind (:mod:`pr2_assembly.arm_planning.push_motion`). :func:`find_push` tries ``d`` in
+:data:`RELEASE_STEP_M` steps up to :data:`MAX_RELEASE_M`, nearest first; a distance works when a
+hold works at the release pose (:meth:`.grasp_reach.ReachModel.verdict`: IK at the grasp and the
+pre-grasp, the open gripper's clearance) and one arm's closed gripper pushes: IK with the arm
+planner's continuity along the whole push (the pre-push, the release, every centimetre to the
+goal) and the padded closed gripper clear of the surface and the parts placed before it at both
+ends. Poses are 4x4 world arrays; units m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from pr2_assembly.arm_planning import PRE_PUSH_M, PUSHERS, follow_tools, push_grasp, push_poses, tool_line
+from pr2_assembly.model.frames import ARMS
+from pr2_assembly.model.task import Push
+from pr2_assembly.robot.gripper import offset_along_approach
+
+RELEASE_STEP_M = 0.01
+MAX_RELEASE_M = 0.08
+RELEASES_KEPT = 3  # working distances offered to the layout, nearest first
+
+
+@dataclass(frozen=True)
+class PushChoice:
+    """A push that works: the :class:`Push`, the first hold that works at its release, and the
+    arm and fingertip grasp that push (``side``, ``grasp``); ``farther``: the next distances
+    that work too (PushChoice each), for a layout that finds no resting place whose grasp
+    works at the nearest release."""
+
+    push: Push
+    hold: object
+    side: str
+    grasp: object
+    farther: tuple = ()
+
+    def choices(self) -> list:
+        """This choice, then the farther ones."""
+        return [self, *self.farther]
+
+
+def insertion(removal: np.ndarray) -> np.ndarray:
+    """The unit insertion direction (3,) of a removal direction."""
+    removal = np.asarray(removal, dtype=float)
+    return -removal / np.linalg.norm(removal)
+
+
+def find_push(reach, part, goal: np.ndarray, direction: np.ndarray, holds, obstruction, torsos=None):
+    """The nearest release (:class:`PushChoice`) from which ``part`` is pushed home along
+    ``direction`` (insertion, world (3,)) to ``goal``, or None.
+
+    ``holds``: the part's holds (:mod:`.grasp_holds`); ``obstruction``: what the open and the
+    closed gripper must miss (:func:`.assembly_placement.goal_obstruction`)."""
+    pushers = [(side, push_grasp(part, goal, direction, *p)) for p in PUSHERS for side in ARMS]
+    pushers = [(side, g) for side, g in pushers if _push_clear(reach, part, goal, g, obstruction)]
+    if not pushers:
+        return None
+    found = []
+    for step in range(1, round(MAX_RELEASE_M / RELEASE_STEP_M) + 1):
+        if len(found) == RELEASES_KEPT:
+            break
+        push = Push(np.asarray(direction, dtype=float), step * RELEASE_STEP_M)
+        release = push.release(goal)
+        hold = next((h for h in holds if reach.verdict(h, release, obstruction, torsos).works), None)
+        if hold is None:
+            continue
+        for side, grasp in pushers:
+            if _push_clear(reach, part, release, grasp, obstruction) and _push_reached(
+                reach, side, grasp, push, goal
+            ):
+                found.append(PushChoice(push, hold, side, grasp))
+                break
+    return replace(found[0], farther=tuple(found[1:])) if found else None
+
+
+def _push_clear(reach, part, part_pose: np.ndarray, grasp, obstruction) -> bool:
+    """The padded closed gripper behind the part at ``part_pose`` misses the obstruction."""
+    return not obstruction.hits(reach._gripper_objects(part_pose @ grasp.tool_in_part, 0.0))
+
+
+def _push_reached(reach, side: str, grasp, push: Push, goal: np.ndarray) -> bool:
+    """IK, with continuity, from the pre-push through the release to the goal (any torso)."""
+    tools = push_poses(push, goal) @ grasp.tool_in_part
+    pre = offset_along_approach(tools[0], PRE_PUSH_M)
+    path = np.concatenate([tool_line(pre, tools[0]), tools[1:]])
+    return any(follow_tools(reach.kin[side], torso_inv @ path).success for torso_inv in reach.torsos(goal))
