@@ -30,7 +30,7 @@ from pr2_assembly.authoring.assembly_placement import (
     goal_obstruction,
     place_assembly,
 )
-from pr2_assembly.authoring.grasp_reach import ReachModel, StationReach
+from pr2_assembly.authoring.grasp_reach import ReachModel, StationReach, stand_world
 from pr2_assembly.authoring.order_check import check_order, order_task
 from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
 from pr2_assembly.authoring.reach_report import pick_account
@@ -178,7 +178,8 @@ def _reach_model(scene: Task, surface: Surface) -> ReachModel:
     stations round the work surface (:class:`.grasp_reach.StationReach`)."""
     if not scene.surfaces:
         return ReachModel(torso_pose(scene), float(scene.robot.torso_height))
-    return StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace)
+    obstacles = stand_world(scene.obstacles)
+    return StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace, obstacles)
 
 
 def _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed: int):
