@@ -26,7 +26,13 @@ from pr2_assembly.authoring.grasp_reach import (
     StationReach,
     stand_world,
 )
-from pr2_assembly.authoring.task_making import _reach_model, assembled_model, work_surface
+from pr2_assembly.authoring.task_making import (
+    PlacementError,
+    _reach_model,
+    assembled_model,
+    place_assembly,
+    work_surface,
+)
 from pr2_assembly.base_planning import RobotBody
 from pr2_assembly.base_planning.placement import STAND_CLEARANCE_M
 from pr2_assembly.model import load_task
@@ -89,12 +95,13 @@ def test_a_life_size_bulb_is_reached_from_a_nearer_station_as_the_arm_planner_so
     far = StationReach(start, surface.lower, surface.upper, room)  # the 0.42 m standoff alone
     holds = holds_at(bulb, goal, near.torso_inv)
     assert holds and goal[0, 3] - surface.lower[0] > 0.44  # the bulb is in the island's middle
+    front = [t for t in near.torsos(goal) if _base_of(t)[2] == 0.0]  # the planner's IK is slow
     reached = 0
     for hold in holds:
         ((side, grasp),) = hold.grasps
         tool = goal @ grasp.tool_in_part
         assert far.verdict(hold, goal, Obstruction()).check == CHECK_IK  # the 0.42 m standoff misses
-        for torso_inv in near.torsos(goal):
+        for torso_inv in front:
             ours = near._ik_check(torso_inv, side, goal, grasp) == ""
             planner = bool(first_solutions(kinematics()[side], torso_inv @ tool)) and bool(
                 first_solutions(kinematics()[side], torso_inv @ offset_along_approach(tool, PRE_GRASP_M))
@@ -105,3 +112,16 @@ def test_a_life_size_bulb_is_reached_from_a_nearer_station_as_the_arm_planner_so
     at_goal = goal_obstruction(model.kept, model.parts, goals, "lamp_bulb", 1e-3, named=True)
     verdicts = [near.verdict(h, goal, at_goal) for h in holds]
     assert {v.check for v in verdicts} == {CHECK_CLEARANCE}  # its neck is in the base's socket
+
+
+def test_a_life_size_leg_out_of_reach_says_it_has_one_grasp_and_where_the_gripper_is(island):
+    """The desk's 12 cm legs at scale 4: the 8.8 cm jaws fit only round the thread's tip, which
+    is in the top's socket at the goal; the error says so, naming both bodies the gripper is in."""
+    model = assembled_model(furniture_bench_source("desk", 4.0), island, None, "auto", 1e-3)
+    reach = _reach_model(island, model.surface)
+    m = model
+    with pytest.raises(PlacementError) as error:
+        list(place_assembly(m.sources, m.parts, m.base, m.turn, m.surface, m.kept, reach))
+    message = str(error.value)
+    assert "(of its 1 grasp proposal, jaws at most 8.8 cm apart) fail: gripper clearance" in message
+    assert "hits work_table, desk_top" in message and "\n" not in message

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pr2_assembly.authoring.grasp_holds import holds_at
+from pr2_assembly.authoring.grasp_holds import all_proposals, holds_at
 from pr2_assembly.authoring.grasp_reach import Obstruction
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.reach_report import Miss, best_miss, summary_of
@@ -132,7 +132,8 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach):
     at_goal = goal_obstruction(kept, parts, best.goals, best.part, DEFAULT_TOLERANCE_M, named=True)
     raise PlacementError(
         f"part {worst}: goal out of reach of both arms at every placement of the assembly on "
-        f"{surface.name} ({sum(misses.values())} placements tried); " + summary_of(best, reach, at_goal)
+        f"{surface.name} ({sum(misses.values())} placements tried); "
+        + summary_of(best, reach, at_goal, len(all_proposals(parts[best.part])))
     )
 
 

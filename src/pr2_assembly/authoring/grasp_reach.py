@@ -128,13 +128,17 @@ class Obstruction:
         return bool(data.result.is_collision)
 
     def first_hit(self, objects) -> str:
-        """The name of the first named body that one of ``objects`` touches (``"something"``
-        when the body has no name; ``""`` when nothing is hit)."""
+        """The names of the named bodies that ``objects`` touch, in the obstruction's order and
+        ", "-joined (``"something"`` for a body without a name; ``""`` when nothing is hit): a
+        gripper inside a part's socket is also below the table's top, and both are the truth."""
+        hit = []
         for obj in self.objects:
-            for mine in objects:
-                if fcl.collide(mine, obj, fcl.CollisionRequest(), fcl.CollisionResult()):
-                    return self.owner.get(id(obj), "something")
-        return ""
+            name = self.owner.get(id(obj), "something")
+            if name in hit:
+                continue
+            if any(fcl.collide(mine, obj, fcl.CollisionRequest(), fcl.CollisionResult()) for mine in objects):
+                hit.append(name)
+        return ", ".join(hit)
 
 
 class ReachModel:

@@ -16,10 +16,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pr2_assembly.arm_planning.grasps import MAX_PROPOSAL_WIDTH_M
 from pr2_assembly.authoring.grasp_reach import CHECK_IK, CHECK_PRE_GRASP, CHECKS, Obstruction
 from pr2_assembly.authoring.task_layout import candidate_positions
 
 PICKS_COUNTED = 40  # free resting places whose holds a layout error accounts for
+_JAWS = f"jaws at most {MAX_PROPOSAL_WIDTH_M * 100:.1f} cm apart"  # why a thick part has few
 
 
 @dataclass
@@ -49,16 +51,19 @@ def hold_label(hold) -> str:
     return " + ".join(f"{side} {grasp.name}" for side, grasp in hold.grasps)
 
 
-def describe(miss: Miss, holds, torso_line: str) -> str:
-    """The one-line account of ``miss`` (``holds``: the part's holds, as ``miss.verdicts``)."""
+def describe(miss: Miss, holds, torso_line: str, proposals: int | None = None) -> str:
+    """The one-line account of ``miss`` (``holds``: the part's holds, as ``miss.verdicts``;
+    ``proposals``: how many grasps the part's surface offers the gripper, when known)."""
     where = f"yaw {np.degrees(miss.yaw):.0f} deg, x {miss.xy[0]:.2f} y {miss.xy[1]:.2f} m"
+    plural = "" if proposals == 1 else "s"
+    offered = "" if proposals is None else f" (of its {proposals} grasp proposal{plural}, {_JAWS})"
     if not holds:
-        return f"at the best placement ({where}) part {miss.part} has no grasp that holds it"
+        return f"at the best placement ({where}) part {miss.part} has no grasp that holds it{offered}"
     counts = Counter(v.check for v in miss.verdicts)
     failed = ", ".join(f"{check} {counts[check]}" for check in CHECKS if counts[check])
     k = max(range(len(holds)), key=lambda i: (miss.verdicts[i].depth, -i))
     return (
-        f"at the best placement ({where}) part {miss.part}'s {len(holds)} grasp/arm choices fail: "
+        f"at the best placement ({where}) part {miss.part}'s {len(holds)} grasp/arm choices{offered} fail: "
         f"{failed} (best {hold_label(holds[k])}: {miss.verdicts[k]}); {torso_line}"
     )
 
@@ -80,12 +85,13 @@ def torso_line(reach, holds, verdicts, pose: np.ndarray) -> str:
     return f"torso height: {heights[best]} of {len(failing)} failing IK reach at torso {best:.2f} m ({scene})"
 
 
-def summary_of(miss: Miss, reach, obstruction) -> str:
-    """:func:`describe` with the verdicts recomputed naming what each gripper hits."""
+def summary_of(miss: Miss, reach, obstruction, proposals: int | None = None) -> str:
+    """:func:`describe` with the verdicts recomputed naming what each gripper hits
+    (``proposals``: the part's grasp proposals, counted)."""
     pose, holds = miss.goals[miss.part], miss.holds
     verdicts = [reach.verdict(h, pose, obstruction) for h in holds]
     named = Miss(miss.yaw, miss.xy, miss.goals, miss.part, miss.reached, verdicts, holds)
-    return describe(named, holds, torso_line(reach, holds, verdicts, pose))
+    return describe(named, holds, torso_line(reach, holds, verdicts, pose), proposals)
 
 
 def pick_account(options, layout, reach, names) -> str:
