@@ -210,16 +210,23 @@ class ReachModel:
         right_gripper = Obstruction.of_objects(self.gripper_at(part_pose, right))
         return not right_gripper.hits(self.gripper_at(part_pose, left))
 
+    def tiers(self, part_pose: np.ndarray) -> list[list[np.ndarray]]:
+        """:meth:`torsos` in the tiers :meth:`working` tries them in: the one."""
+        return [self.torsos(part_pose)]
+
     def working(self, part_pose: np.ndarray, holds, obstruction: Obstruction) -> list:
-        """The holds of ``holds`` that work at ``part_pose`` (:meth:`holds`), in their order."""
-        torsos = self.torsos(part_pose)  # once a pose: a station reach builds dozens
+        """The holds of ``holds`` that work at ``part_pose`` (:meth:`holds`), in their order,
+        from the first of :meth:`tiers` from which any works."""
         progress = current()  # a long pose is interrupted by make_task's time limit inside
-        found = []
-        for k, hold in enumerate(holds):
-            progress.beat(f"hold {k + 1}/{len(holds)}")
-            if self.holds(hold, part_pose, obstruction, torsos):
-                found.append(hold)
-        return found
+        for torsos in self.tiers(part_pose):  # once a pose: a station reach builds dozens
+            found = []
+            for k, hold in enumerate(holds):
+                progress.beat(f"hold {k + 1}/{len(holds)}")
+                if self.holds(hold, part_pose, obstruction, torsos):
+                    found.append(hold)
+            if found:
+                return found
+        return []
 
     def verdict(self, hold, part_pose: np.ndarray, obstruction: Obstruction, torsos=None) -> Verdict:
         """The first check of :data:`CHECKS` the hold fails at ``part_pose`` (the same checks,
@@ -275,7 +282,8 @@ class StationReach(ReachModel):
     at the torso heights it tries). Given the scene's ``obstacles``, the nearest of
     :data:`STATION_CLOSER_M` at which the robot's body stands clear of them is a station too
     (its base under the table's top), and it works
-    :data:`STATION_EDGE_REACH_M` plus the nearer standoff's gain into the surface. The start
+    :data:`STATION_EDGE_REACH_M` plus the nearer standoff's gain into the surface; the layout
+    takes a hold from one only where none works from the usual ones (:meth:`tiers`). The start
     torso (``torso``) still orders a pair's hands.
 
     Parameters
@@ -302,6 +310,13 @@ class StationReach(ReachModel):
         self._stood: dict[tuple, bool] = {}
 
     def torsos(self, part_pose: np.ndarray) -> list[np.ndarray]:
+        """Every station's inverse torso frame (4, 4) at ``part_pose``: both :meth:`tiers`."""
+        return [t for tier in self.tiers(part_pose) for t in tier]
+
+    def tiers(self, part_pose: np.ndarray) -> list[list[np.ndarray]]:
+        """The stations at the scene's standoff, then the nearer ones: a hold is taken from a
+        nearer station (less room to drive in) only where none works from the usual ones, so
+        whatever those reached is laid out as before."""
         x, y = part_pose[:2, 3]
         edges = [  # (distance to the edge, the edge's point level with the part, yaw facing the table)
             (x - self.lower[0], (self.lower[0], y), 0.0),
@@ -309,7 +324,7 @@ class StationReach(ReachModel):
             (y - self.lower[1], (x, self.lower[1]), np.pi / 2),
             (self.upper[1] - y, (x, self.upper[1]), -np.pi / 2),
         ]
-        found = []
+        usual, nearer = [], []
         for distance, edge, yaw in sorted(edges, key=lambda e: quantised(e[0])):
             if distance > STATION_EDGE_REACH_M + STATION_STANDOFF_M - STATION_CLOSER_M[-1]:
                 continue
@@ -320,8 +335,9 @@ class StationReach(ReachModel):
                     for standoff in self._standoffs(at_edge, facing, yaw, k):
                         if distance <= STATION_EDGE_REACH_M + STATION_STANDOFF_M - standoff:
                             xy = at_edge - standoff * facing
-                            found.append(invert(planar_pose(xy[0], xy[1], yaw) @ lift))
-        return found
+                            tier = usual if standoff == STATION_STANDOFF_M else nearer
+                            tier.append(invert(planar_pose(xy[0], xy[1], yaw) @ lift))
+        return [usual, nearer]
 
     def _standoffs(self, at_edge: np.ndarray, facing: np.ndarray, yaw: float, k: int) -> list[float]:
         """The scene's standoff and the nearest clear one of :data:`STATION_CLOSER_M` (torso
