@@ -12,6 +12,7 @@ from pr2_assembly.authoring.grasp_reach import (
     Obstruction,
     ReachModel,
     StationReach,
+    stand_world,
 )
 from pr2_assembly.authoring.task_making import work_surface
 from pr2_assembly.model import load_task
@@ -73,3 +74,26 @@ def test_the_full_size_models_are_full_size(model, top_m):
     assert sorted(np.ptp(top.mesh.vertices, axis=0)) == pytest.approx([0.05, 0.55, top_m], abs=1e-6)
     legs = [p for p in task.parts if p.name.startswith("leg_")]
     assert len(legs) == 4 and all(max(np.ptp(p.mesh.vertices, axis=0)) == pytest.approx(0.40) for p in legs)
+
+
+def test_a_nearer_station_is_taken_only_where_no_usual_one_works():
+    """The base under the table's top: tried for a pose only when the 0.42 m standoff's
+    stations reach none of its holds, so what they reached is laid out as before."""
+    scene = load_task(WORLDS / "island_table")
+    surface, kept = work_surface(scene)
+    reach = StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace, stand_world(kept))
+    leg = max(
+        (p for p in load_task(WORLDS / "kit_side_table_full").parts if p.needs_move),
+        key=lambda p: p.goal[0, 3],
+    )
+    holds = [Hold(((side, g),)) for g in leg.grasps for side in ("right", "left") if g.arm in (side, "any")]
+    tiers_used = []
+    for raised in (0.0, 0.4):  # in the island's middle, at its goal's height and 40 cm above it
+        pose = leg.goal.copy()
+        pose[:3, 3] = 0.8, 0.0, leg.goal[2, 3] + raised
+        usual, nearer = reach.tiers(pose)
+        from_usual = [h for h in holds if reach.holds(h, pose, Obstruction(), usual)]
+        from_nearer = [h for h in holds if reach.holds(h, pose, Obstruction(), nearer)]
+        assert reach.working(pose, holds, Obstruction()) == (from_usual or from_nearer)
+        tiers_used.append((bool(from_usual), bool(from_nearer)))
+    assert tiers_used == [(True, True), (False, True)]
