@@ -125,3 +125,4 @@ def test_a_life_size_leg_out_of_reach_says_it_has_one_grasp_and_where_the_grippe
     message = str(error.value)
     assert "(of its 1 grasp proposal, jaws at most 8.8 cm apart) fail: gripper clearance" in message
     assert "hits work_table, desk_top" in message and "\n" not in message
+    assert "torso height: the IK passes from one of the " in message

@@ -19,6 +19,7 @@ import numpy as np
 from pr2_assembly.arm_planning.grasps import MAX_PROPOSAL_WIDTH_M
 from pr2_assembly.authoring.grasp_reach import CHECK_IK, CHECK_PRE_GRASP, CHECKS, Obstruction
 from pr2_assembly.authoring.task_layout import candidate_positions
+from pr2_assembly.base_planning import TORSO_HEIGHTS_M
 
 PICKS_COUNTED = 40  # free resting places whose holds a layout error accounts for
 _JAWS = f"jaws at most {MAX_PROPOSAL_WIDTH_M * 100:.1f} cm apart"  # why a thick part has few
@@ -70,10 +71,10 @@ def describe(miss: Miss, holds, torso_line: str, proposals: int | None = None) -
 
 def torso_line(reach, holds, verdicts, pose: np.ndarray) -> str:
     """Whether holds that fail an IK check would pass both at another torso height."""
-    if reach.torso_height is None:
-        return "torso height: from the stations' heights"
-    heights: Counter = Counter()
     failing = [h for h, v in zip(holds, verdicts) if v.check in (CHECK_IK, CHECK_PRE_GRASP)]
+    if reach.torso_height is None:
+        return _stations_line(reach, failing, pose)
+    heights: Counter = Counter()
     for hold in failing:
         heights.update(reach.torso_heights_reaching(hold, pose))
     scene = f"the scene's {reach.torso_height:.2f} m"
@@ -83,6 +84,16 @@ def torso_line(reach, holds, verdicts, pose: np.ndarray) -> str:
         return f"torso height: no torso height reaches the {len(failing)} failing IK ({scene})"
     best = max(heights, key=lambda h: (heights[h], -h))
     return f"torso height: {heights[best]} of {len(failing)} failing IK reach at torso {best:.2f} m ({scene})"
+
+
+def _stations_line(reach, failing, pose: np.ndarray) -> str:
+    """For a robot that drives: its stations' torso heights, all of which a failing IK missed
+    (the verdict takes the best of every station)."""
+    stations = reach.torsos(pose)
+    where = f"{len(stations)} stations at torso {min(TORSO_HEIGHTS_M):.2f} to {max(TORSO_HEIGHTS_M):.2f} m"
+    if not failing:
+        return f"torso height: the IK passes from one of the {where}"
+    return f"torso height: none of the {where} reaches the {len(failing)} failing IK"
 
 
 def summary_of(miss: Miss, reach, obstruction, proposals: int | None = None) -> str:
