@@ -9,6 +9,8 @@ the bulb's one graspable neck is its thread, inside the lamp's base at the goal.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from conftest import WORLDS
@@ -24,7 +26,6 @@ from pr2_assembly.authoring.grasp_reach import (
     STATION_STANDOFF_M,
     Obstruction,
     StationReach,
-    stand_world,
 )
 from pr2_assembly.authoring.task_making import (
     PlacementError,
@@ -33,7 +34,7 @@ from pr2_assembly.authoring.task_making import (
     place_assembly,
     work_surface,
 )
-from pr2_assembly.base_planning import RobotBody
+from pr2_assembly.base_planning import RobotBody, base_world
 from pr2_assembly.base_planning.placement import STAND_CLEARANCE_M
 from pr2_assembly.model import load_task
 from pr2_assembly.robot.base import planar_pose, torso_in_footprint
@@ -72,7 +73,7 @@ def _height_of(torso_inv: np.ndarray) -> float:
 
 def test_nearer_stations_stand_clear_of_the_table(island):
     reach = _reach_model(island, work_surface(island)[0])
-    world = stand_world(island.obstacles)
+    world = _obstacles(island)
     pose = np.eye(4)
     pose[:3, 3] = (0.8, 0.0, 0.7)  # the middle of the island: 0.45 m from front and back
     stations = reach.torsos(pose)
@@ -91,7 +92,7 @@ def test_a_life_size_bulb_is_reached_from_a_nearer_station_as_the_arm_planner_so
     bulb, goal = model.parts["lamp_bulb"], goals["lamp_bulb"]
     surface = model.surface
     start, room = torso_pose(island), island.workspace
-    near = StationReach(start, surface.lower, surface.upper, room, stand_world(island.obstacles))
+    near = _reach_model(island, surface)  # make_task's: the scene's obstacles given
     far = StationReach(start, surface.lower, surface.upper, room)  # the 0.42 m standoff alone
     holds = holds_at(bulb, goal, near.torso_inv)
     assert holds and goal[0, 3] - surface.lower[0] > 0.44  # the bulb is in the island's middle
@@ -126,3 +127,8 @@ def test_a_life_size_leg_out_of_reach_says_it_has_one_grasp_and_where_the_grippe
     assert "(of its 1 grasp proposal, jaws at most 8.8 cm apart) fail: gripper clearance" in message
     assert "hits work_table, desk_top" in message and "\n" not in message
     assert "torso height: the IK passes from one of the " in message
+
+
+def _obstacles(scene):
+    """The scene's obstacles as the base planner's body stands among them (no parts)."""
+    return base_world(replace(scene, parts=()), {})

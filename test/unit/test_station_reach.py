@@ -12,9 +12,8 @@ from pr2_assembly.authoring.grasp_reach import (
     Obstruction,
     ReachModel,
     StationReach,
-    stand_world,
 )
-from pr2_assembly.authoring.task_making import work_surface
+from pr2_assembly.authoring.task_making import _reach_model, work_surface
 from pr2_assembly.model import load_task
 from pr2_assembly.robot.gripper import torso_pose
 
@@ -80,8 +79,7 @@ def test_a_nearer_station_is_taken_only_where_no_usual_one_works():
     """The base under the table's top: tried for a pose only when the 0.42 m standoff's
     stations reach none of its holds, so what they reached is laid out as before."""
     scene = load_task(WORLDS / "island_table")
-    surface, kept = work_surface(scene)
-    reach = StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace, stand_world(kept))
+    reach = _reach_model(scene, work_surface(scene)[0])  # make_task's, with the scene's obstacles
     leg = max(
         (p for p in load_task(WORLDS / "kit_side_table_full").parts if p.needs_move),
         key=lambda p: p.goal[0, 3],

@@ -295,7 +295,8 @@ class StationReach(ReachModel):
     workspace : ((3,), (3,))
         The task's workspace: stations whose base would leave it are not used.
     obstacles : CollisionWorld, optional
-        The scene's obstacles that stand above the floor (:func:`stand_world`).
+        The scene's obstacles that stand above the floor (the base planner's
+        :func:`pr2_assembly.base_planning.base_world` of the scene without its parts).
     """
 
     fixed_base = False
@@ -362,17 +363,6 @@ class StationReach(ReachModel):
             body = self._bodies[k].set_pose(planar_pose(x, y, yaw))
             self._stood[key] = not body.collides(self.obstacles)
         return self._stood[key]
-
-
-def stand_world(obstacles) -> CollisionWorld:
-    """The obstacles (name, mesh, pose) that stand above the floor, as the base planner's world
-    has them (:func:`pr2_assembly.base_planning.base_world`): the floor carries the base."""
-    world = CollisionWorld()
-    for obstacle in obstacles:
-        top = (obstacle.pose[:3, :3] @ obstacle.mesh.vertices.T)[2].max() + obstacle.pose[2, 3]
-        if top > 1e-3:
-            world.add(obstacle.name, obstacle.mesh, obstacle.pose)
-    return world
 
 
 def _transform(pose: np.ndarray) -> fcl.Transform:

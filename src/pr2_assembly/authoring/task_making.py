@@ -16,7 +16,7 @@ validated by the task loader before it is reported.
 from __future__ import annotations
 
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +30,7 @@ from pr2_assembly.authoring.assembly_placement import (
     goal_obstruction,
     place_assembly,
 )
-from pr2_assembly.authoring.grasp_reach import ReachModel, StationReach, stand_world
+from pr2_assembly.authoring.grasp_reach import ReachModel, StationReach
 from pr2_assembly.authoring.order_check import check_order, order_task
 from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
 from pr2_assembly.authoring.reach_report import pick_account
@@ -44,6 +44,7 @@ from pr2_assembly.authoring.task_layout import (
     take,
 )
 from pr2_assembly.authoring.thread_fit import screw_connections, with_threads
+from pr2_assembly.base_planning import base_world
 from pr2_assembly.model import Part, Task, load_task, resolve_task_folder
 from pr2_assembly.model.errors import AssemblyError
 from pr2_assembly.model.ordering import quantised
@@ -178,7 +179,7 @@ def _reach_model(scene: Task, surface: Surface) -> ReachModel:
     stations round the work surface (:class:`.grasp_reach.StationReach`)."""
     if not scene.surfaces:
         return ReachModel(torso_pose(scene), float(scene.robot.torso_height))
-    obstacles = stand_world(scene.obstacles)
+    obstacles = base_world(replace(scene, parts=()), {})  # where the base planner's body stands
     return StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace, obstacles)
 
 
