@@ -34,8 +34,7 @@ from pr2_assembly.authoring.task_making import (
     place_assembly,
     work_surface,
 )
-from pr2_assembly.base_planning import RobotBody, base_world
-from pr2_assembly.base_planning.placement import STAND_CLEARANCE_M
+from pr2_assembly.base_planning import STAND_CLEARANCE_M, RobotBody, base_world
 from pr2_assembly.model import load_task
 from pr2_assembly.robot.base import planar_pose, torso_in_footprint
 from pr2_assembly.robot.gripper import offset_along_approach, torso_pose

@@ -29,7 +29,7 @@ from pr2_assembly.arm_planning.grasp_load import (
     one_arm_can_hold,
     pair_can_hold,
 )
-from pr2_assembly.arm_planning.grasps import candidates, propose_grasps, proposed_grasps
+from pr2_assembly.arm_planning.grasps import MAX_PROPOSAL_WIDTH_M, candidates, propose_grasps, proposed_grasps
 from pr2_assembly.arm_planning.ik_follow import (
     PathCheck,
     first_solutions,
@@ -44,6 +44,7 @@ __all__ = [
     "DEFAULT_MAX_JOINT_STEP_RAD",
     "GRIPPER_ACTION_S",
     "MAX_CARRY_UTILISATION",
+    "MAX_PROPOSAL_WIDTH_M",
     "PRE_GRASP_DISTANCE_M",
     "ArmContext",
     "ArmPlan",

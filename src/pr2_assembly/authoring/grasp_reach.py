@@ -22,8 +22,7 @@ import numpy as np
 
 from pr2_assembly.arm_planning import PRE_GRASP_DISTANCE_M
 from pr2_assembly.authoring.progress import current
-from pr2_assembly.base_planning import TORSO_HEIGHTS_M, RobotBody
-from pr2_assembly.base_planning.placement import STAND_CLEARANCE_M
+from pr2_assembly.base_planning import STAND_CLEARANCE_M, TORSO_HEIGHTS_M, RobotBody
 from pr2_assembly.model import Grasp
 from pr2_assembly.model.collision import CollisionWorld, posed_objects
 from pr2_assembly.model.frames import ARMS
