@@ -16,7 +16,7 @@ validated by the task loader before it is reported.
 from __future__ import annotations
 
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
 
@@ -45,6 +45,7 @@ from pr2_assembly.authoring.task_layout import (
     take,
 )
 from pr2_assembly.authoring.thread_fit import screw_connections, with_threads
+from pr2_assembly.base_planning import base_world
 from pr2_assembly.model import Part, Task, load_task, resolve_task_folder
 from pr2_assembly.model.errors import AssemblyError
 from pr2_assembly.model.ordering import quantised
@@ -202,7 +203,8 @@ def _reach_model(scene: Task, surface: Surface) -> ReachModel:
     stations round the work surface (:class:`.grasp_reach.StationReach`)."""
     if not scene.surfaces:
         return ReachModel(torso_pose(scene), float(scene.robot.torso_height))
-    return StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace)
+    obstacles = base_world(replace(scene, parts=()), {})  # where the base planner's body stands
+    return StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace, obstacles)
 
 
 def _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed: int, removals=None):
