@@ -9,7 +9,10 @@ simulation). make_task lays the shelf out on ``worlds/island_table`` (floor on e
 scene of the kit's full-size furniture), so that a shelf taller than a fixed base's reach is still
 a task. Per size: make_task, task, base, object and arm planning seconds, each divided by
 the number of parts, saved to ``bench/data/scale.json`` and drawn on a log-log plot
-(:func:`bench_plots.plot_scale`). The sizes run through :func:`sweep.run_sweep`.
+(:func:`bench_plots.plot_scale`). The sizes run through :func:`sweep.run_sweep`. Every run is
+also an OMPL benchmark run (experiment ``<kind>_n<N>``, configuration ``verified_RRTConnect``,
+the pipeline's defaults) in ``out/bench/scale/ompl_logs/``, converted into ``bench/data/scale.db``;
+the table and the line are drawn from that database.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pr2_assembly.bench import bench_data, sweep
+from pr2_assembly.bench import bench_data, ompl_db, sweep
 
 SIZES = (2, 4, 8, 16, 32)
 STAGES = ("make_task", "task", "base", "object", "arm")
@@ -170,7 +173,46 @@ def run(
     describe = lambda job: f"{job[0]} N={job[1]}"  # noqa: E731
     runs = sweep.run_sweep(run_size, jobs, **options.engine(), desc="bench scale", describe=describe)
     bench_data.save("scale", {"seed": seed, "runs": runs}, options.data_dir)
+    runs = from_database(to_database(runs, options), jobs)
     return [_row(r) for r in runs], "scale: " + "; ".join(_line(kind, runs) for kind in kinds)
+
+
+OMPL_PROPERTIES = ompl_db.properties(
+    "total_s",
+    ("parts", "INTEGER", "parts"),
+    *((f"{stage}_time", "REAL", f"{stage}_s") for stage in STAGES),
+    ("message", "VARCHAR(512)", "message"),
+)
+"""A run's columns: ``time`` is make_task's and the four planning stages' seconds together."""
+PLANNER = {"method": "verified", "planner": "RRTConnect"}  # the pipeline's defaults
+
+
+def to_database(runs: list[dict], options: sweep.Options) -> Path:
+    """``runs`` as OMPL logs (experiment ``<kind>_n<N>``) converted into ``scale.db``."""
+    ompl_runs = [
+        {
+            **run,
+            **PLANNER,
+            "world": f"{run['kind']}_n{run['n']}",
+            "total_s": sum(map(ompl_db.number, _seconds(run))),
+        }
+        for run in runs
+    ]
+    description = "make_task of a generated assembled model, then planning up to the arm stage"
+    return ompl_db.to_database(ompl_runs, "scale", options, OMPL_PROPERTIES, description=description)
+
+
+def _seconds(run: dict) -> list[float]:
+    return [run[f"{stage}_s"] for stage in STAGES]
+
+
+def from_database(database: Path, jobs: list[tuple]) -> list[dict]:
+    """The runs of ``scale.db`` back as :func:`run_size` dicts, in the order of ``jobs``."""
+    runs = {}
+    for run in ompl_db.load_runs(database, OMPL_PROPERTIES):
+        kind, _, n = run["world"].rpartition("_n")
+        runs[kind, int(n), run["seed"]] = {**run, "kind": kind, "n": int(n)}
+    return [runs[job] for job in jobs]
 
 
 def _row(run: dict) -> dict:
