@@ -40,6 +40,7 @@ STATION_EDGE_REACH_M = 0.55  # parts farther from an edge are not worked from it
 STATION_LATERALS_M = (0.0, -0.15, 0.15)
 STATION_TORSO_M = TORSO_HEIGHTS_M  # the base planner's: a station it can stand at
 BASE_HALF_M = 0.34  # half the PR2 base's 0.668 m side
+IK_CACHE_SIZE = 200_000  # answers a reach model remembers (about 40 MB), then forgets at once
 
 
 CHECK_IK = "IK at the grasp"
@@ -148,6 +149,7 @@ class ReachModel:
         self.torso_height = torso_height
         self.kin = {side: ArmKinematics(side) for side in ARMS}
         self._gripper: dict[float, list] = {}
+        self._solved: dict[tuple, bool] = {}  # see solves
 
     def _gripper_objects(self, tool: np.ndarray, width: float) -> list:
         key = round(width, 3)
@@ -164,11 +166,25 @@ class ReachModel:
     def _ik_check(self, torso_inv, side: str, part_pose: np.ndarray, grasp: Grasp) -> str:
         """The first IK check (:data:`CHECK_IK`, :data:`CHECK_PRE_GRASP`) that fails, or ``""``."""
         tool = part_pose @ grasp.tool_in_part
-        if not self.kin[side].ik(torso_inv @ tool).success:
+        if not self.solves(side, torso_inv @ tool):
             return CHECK_IK
-        if not self.kin[side].ik(torso_inv @ offset_along_approach(tool, PRE_GRASP_M)).success:
+        if not self.solves(side, torso_inv @ offset_along_approach(tool, PRE_GRASP_M)):
             return CHECK_PRE_GRASP
         return ""
+
+    def solves(self, side: str, target: np.ndarray) -> bool:
+        """Whether ``side``'s IK reaches ``target`` (4, 4, in torso_lift_link), remembered by the
+        target's exact bits (the same answer as a fresh solve): stations level with the part see
+        it at the same pose from every grid point along an edge, so that about nine in ten of a
+        layout's queries were asked before (the 6-part shelf on worlds/island_table: 56,698 of
+        608,382 solved)."""
+        key = (side, target[:3].tobytes())
+        found = self._solved.get(key)
+        if found is None:
+            if len(self._solved) >= IK_CACHE_SIZE:
+                self._solved.clear()
+            found = self._solved[key] = self.kin[side].ik(target).success
+        return found
 
     def torsos(self, part_pose: np.ndarray) -> list[np.ndarray]:
         """Inverse torso frames (4, 4) the arms may work from at ``part_pose``: the one."""

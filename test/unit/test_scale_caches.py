@@ -1,0 +1,53 @@
+"""Caches that keep ``bench scale``'s stages from growing with the furniture (issue 28 item 4)
+answer as the uncached code does: the layout's remembered IK answers
+(:meth:`pr2_assembly.authoring.grasp_reach.ReachModel.solves`)."""
+
+from __future__ import annotations
+
+import numpy as np
+from conftest import WORLDS
+
+from pr2_assembly.authoring.grasp_holds import all_proposals, single_holds
+from pr2_assembly.authoring.grasp_reach import Obstruction, StationReach
+from pr2_assembly.authoring.task_making import work_surface
+from pr2_assembly.model import load_task
+from pr2_assembly.model.geometry import pose_from_xyzrpy
+from pr2_assembly.robot.gripper import torso_pose
+
+
+def _reach() -> StationReach:
+    scene = load_task(WORLDS / "island_table")
+    surface, _ = work_surface(scene)
+    return StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace)
+
+
+def test_a_remembered_ik_answer_is_the_fresh_solve():
+    reach, rng = _reach(), np.random.default_rng(3)
+    targets = [pose_from_xyzrpy([*rng.uniform((0.3, -0.6, -0.5), (0.9, 0.6, 0.5)), *rng.uniform(-3, 3, 3)])
+               for _ in range(200)]  # fmt: skip
+    fresh = [(side, reach.kin[side].ik(t).success) for t in targets for side in ("right", "left")]
+    asked = [(side, reach.solves(side, t)) for t in targets for side in ("right", "left")]
+    again = [(side, reach.solves(side, t.copy())) for t in targets for side in ("right", "left")]
+    assert asked == fresh == again
+    assert 0 < sum(ok for _, ok in fresh) < len(fresh)  # both answers were asked for
+    assert len(reach._solved) == len(fresh)  # the second round solved nothing
+
+
+def test_holds_at_grid_points_are_those_of_a_model_that_remembers_nothing():
+    task = load_task(WORLDS / "bookshelf")
+    part = task.part("shelf_1")
+    holds = single_holds(part, part.initial, part.goal)[:12]
+    assert holds and all_proposals(part)
+    cached, fresh, empty = _reach(), _reach(), Obstruction.of([])
+    asked = []
+    fresh.solves = lambda side, target: asked.append(side) or fresh.kin[side].ik(target).success
+    found = 0
+    for x in (0.45, 0.55):
+        for y in np.arange(-0.5, 0.51, 0.1):  # one edge's stations see every y alike
+            pose = part.initial.copy()
+            pose[:2, 3] = x, y
+            working = [h.grasps for h in cached.working(pose, holds, empty)]
+            assert working == [h.grasps for h in fresh.working(pose, holds, empty)]
+            found += len(working)
+    assert found > 0  # holds that work were found, not only failures
+    assert len(cached._solved) < 0.5 * len(asked)  # most answers were remembered
