@@ -46,6 +46,13 @@ ARM_TURN_COST_M = 1.0
 a long part turned in hand sweeps far and slips on insertion, driving a little farther does not."""
 PLACE_TRIES = 40
 """Collision-free place stations tried (cheapest first) per pick station."""
+PICK_DRIVE_FAILURES = 3
+"""Failed held drives from one pick station before the next pick station is tried: each spends
+the whole OMPL budget, and when drives to three place stations fail the pick is the trap (the
+32-part table of ``bench scale``: 117 drives, 580 s, from one pick the part hemmed in there)."""
+STEP_DRIVE_FAILURES = 12
+"""Failed held drives of one step before the step fails (its search then ends within twelve OMPL
+budgets instead of growing with the pick stations times :data:`PLACE_TRIES`)."""
 PICK_LATERALS_M = (0.0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3, -0.4, 0.4)
 """Sideways shifts (m) of a square pick station: a part near a side table's edge of parts may be
 reachable only from where its neighbours do not block the arm (as from the paper's start)."""
@@ -267,15 +274,18 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
     pick_step = halves(step, carry, carry)[0]
     reason = f"no station reaches the pick and the rise to the carry pose at z {carry[2, 3]:.2f} m"
     reaches: dict[bool, placement.StepReach] = {}
+    drives = _DriveBudget(drive)
     for proposals, arms, margin in PICK_PASSES:
         if proposals not in reaches:  # the carriers, built once per grasp set
             reaches[proposals] = placement.StepReach(task, pick_step, proposals, poses, kept=True)
         reach = reaches[proposals]
         found = placement._reachers(task, reach, current, world, margin, arms, laterals=PICK_LATERALS_M)
         for pick, label in found:
+            if drives.failed >= STEP_DRIVE_FAILURES:
+                return f"{reason} ({drives.failed} held drives failed)"
             carrier, _, insert = reach.match(task, pick, margin, arms, label)
             held = held_part(task, step.part, carrier, pick, carry, insert)
-            placed = place_for(task, step, held, pick, poses, drive)
+            placed = place_for(task, step, held, pick, poses, drives.from_pick())
             if isinstance(placed, str):
                 reason = placed
                 continue
@@ -283,6 +293,29 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
             pick_half, place_half = halves(step, carry, at_place)
             return Handoff(pick_half, place_half, pick, place, replace(held, load=load)), trajectory
     return reason
+
+
+class _DriveBudget:
+    """``drive`` counting its failures: :data:`STEP_DRIVE_FAILURES` for the step, and
+    :meth:`from_pick`, the drives from one pick station, :attr:`exhausted` after
+    :data:`PICK_DRIVE_FAILURES` failures there (or the step's)."""
+
+    def __init__(self, drive):
+        self.drive, self.failed, self._at_pick = drive, 0, 0
+
+    @property
+    def exhausted(self) -> bool:
+        return self._at_pick >= PICK_DRIVE_FAILURES or self.failed >= STEP_DRIVE_FAILURES
+
+    def from_pick(self) -> _DriveBudget:
+        self._at_pick = 0
+        return self
+
+    def __call__(self, held, start, goal):
+        found = self.drive(held, start, goal)
+        if found is None:
+            self._at_pick, self.failed = self._at_pick + 1, self.failed + 1
+        return found
 
 
 def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict, drive) -> tuple | str:
@@ -296,7 +329,7 @@ def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: d
     only = restrict_grasps(task, step.part, held.grasps)
     tried, reason = 0, f"no place station reaches {step.part}'s target holding it as picked ({held.label})"
     for place in place_candidates(task, step, held.part_in_base, pick):
-        if tried >= PLACE_TRIES:
+        if tried >= PLACE_TRIES or getattr(drive, "exhausted", False):  # see _DriveBudget
             break
         if body.set_pose(place.base_pose).collides(world):
             continue
