@@ -1,6 +1,7 @@
-"""Caches that keep ``bench scale``'s stages from growing with the furniture (issue 28 item 4)
-answer as the uncached code does: the layout's remembered IK answers
-(:meth:`pr2_assembly.authoring.grasp_reach.ReachModel.solves`)."""
+"""What keeps ``bench scale``'s stages from growing with the furniture (issue 28 item 4): the
+layout's remembered IK answers (:meth:`pr2_assembly.authoring.grasp_reach.ReachModel.solves`)
+are the uncached answers, and a pick-drive-place search stops spending OMPL budgets on held
+drives that fail (:class:`pr2_assembly.base_planning.carry._DriveBudget`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from conftest import WORLDS
 from pr2_assembly.authoring.grasp_holds import all_proposals, single_holds
 from pr2_assembly.authoring.grasp_reach import Obstruction, StationReach
 from pr2_assembly.authoring.task_making import work_surface
+from pr2_assembly.base_planning import carry
 from pr2_assembly.model import load_task
 from pr2_assembly.model.geometry import pose_from_xyzrpy
 from pr2_assembly.robot.gripper import torso_pose
@@ -51,3 +53,24 @@ def test_holds_at_grid_points_are_those_of_a_model_that_remembers_nothing():
             found += len(working)
     assert found > 0  # holds that work were found, not only failures
     assert len(cached._solved) < 0.5 * len(asked)  # most answers were remembered
+
+
+def test_a_pick_drive_place_search_stops_spending_drives_that_fail():
+    calls = []
+
+    def drive(held, start, goal):  # every drive fails, as from a pick where the part is hemmed in
+        calls.append(goal)
+        return None if goal != "works" else ("trajectory", 0.1)
+
+    budget = carry._DriveBudget(drive)
+    for pick in range(10):
+        drives = budget.from_pick()
+        tried = 0
+        while not drives.exhausted:
+            drives(None, pick, "fails")
+            tried += 1
+        assert tried == (carry.PICK_DRIVE_FAILURES if pick < 4 else 0)  # 12 = 4 picks x 3
+    assert budget.failed == len(calls) == carry.STEP_DRIVE_FAILURES
+    fresh = carry._DriveBudget(drive).from_pick()
+    assert fresh(None, 0, "fails") is None and fresh(None, 0, "works") == ("trajectory", 0.1)
+    assert fresh.failed == 1 and not fresh.exhausted  # a drive that plans costs nothing
