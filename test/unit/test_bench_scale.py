@@ -1,4 +1,5 @@
-"""``bench scale``: the assembled shelves it hands to make_task, and the growth it reports."""
+"""``bench scale``: the assembled tables it hands to make_task, its database, and the growth it reports
+(its shelves: ``test_scale_shelves.py``)."""
 
 from __future__ import annotations
 
@@ -7,26 +8,9 @@ import sqlite3
 
 import numpy as np
 import pytest
-import trimesh
-import yaml
 
 from pr2_assembly.authoring.assembled_source import read_source
 from pr2_assembly.bench import bench_scale, sweep
-from pr2_assembly.model.geometry import pose_from_xyzrpy, transform_points
-
-
-@pytest.mark.parametrize("n", [2, 8])
-def test_the_assembled_shelf_has_every_part_at_its_goal(tmp_path, n):
-    path = bench_scale.write_assembled(n, tmp_path)
-    parts = read_source(path)
-    assert len(parts) == n + bench_scale.FIXED_PARTS
-    task = yaml.safe_load((path.parent / "task.yaml").read_text())["parts"]
-    assert [p.name for p in parts] == [p["name"] for p in task]
-    for part, entry in zip(parts, task):  # the read mesh, assembled, is the task's mesh at its goal
-        mesh = trimesh.load(path.parent / entry["mesh"], force="mesh")
-        at_goal = transform_points(pose_from_xyzrpy(entry["goal"]), mesh.vertices)
-        assembled = part.world_mesh(np.eye(4)).vertices
-        assert np.allclose(np.sort(assembled, axis=0), np.sort(at_goal, axis=0), atol=1e-6), part.name
 
 
 @pytest.mark.parametrize(("power", "expected"), [(1.0, 1.0), (2.0, 2.0), (0.5, 0.5)])

@@ -1,18 +1,19 @@
 """``bench scale``: how the planning stages grow with the size of the furniture.
 
-For each size N, a bookshelf with N inner shelves (N + 4 parts: bottom, two sides, top and the
-shelves; :func:`bench_task.write_shelf`) and a table of N parts (a top and N - 1 legs spread
-round its rim: :func:`write_table`) are handed to ``make_task`` as a new user would hand an
-assembled model: a YAML of ``{name, mesh, pose}`` with every part at its assembled pose. The task
-folder make_task writes is then planned by the pipeline up to the arm stage (one attempt, no
-simulation). make_task lays the shelf out on ``worlds/island_table`` (floor on every side, the
-scene of the kit's full-size furniture), so that a shelf taller than a fixed base's reach is still
-a task. Per size: make_task, task, base, object and arm planning seconds, each divided by
-the number of parts, saved to ``bench/data/scale.json`` and drawn on a log-log plot
-(:func:`bench_plots.plot_scale`). The sizes run through :func:`sweep.run_sweep`. Every run is
-also an OMPL benchmark run (experiment ``<kind>_n<N>``, configuration ``verified_RRTConnect``,
-the pipeline's defaults) in ``out/bench/scale/ompl_logs/``, converted into ``bench/data/scale.db``;
-the table and the line are drawn from that database.
+For each size N, a shelf of N inner boards (a row of bookcases of up to four boards each on one
+plinth, so that it stays within the arms' reach however many boards: :mod:`.scale_shelves`) and
+a table of N parts (a top and N - 1 legs spread round its rim: :func:`write_table`) are handed
+to ``make_task`` as a new user would hand an assembled model: a YAML of ``{name, mesh, pose}``
+with every part at its assembled pose. The task folder make_task writes is then planned by the
+pipeline up to the arm stage (one attempt, no simulation). make_task lays the tables out on
+``worlds/island_table`` (floor on every side, the scene of the kit's full-size furniture) and
+the shelves on that island table grown to hold the row and its parts
+(:func:`.scale_shelves.write_scene`). Per size: make_task, task, base, object and arm planning
+seconds, each divided by the number of parts, saved to ``bench/data/scale.json`` and drawn on a
+log-log plot (:func:`bench_plots.plot_scale`). The sizes run through :func:`sweep.run_sweep`.
+Every run is also an OMPL benchmark run (experiment ``<kind>_n<N>``, configuration
+``verified_RRTConnect``, the pipeline's defaults) in ``out/bench/scale/ompl_logs/``, converted
+into ``bench/data/scale.db``; the table and the line are drawn from that database.
 """
 
 from __future__ import annotations
@@ -25,24 +26,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pr2_assembly.bench import bench_data, ompl_db, sweep
+from pr2_assembly.bench import bench_data, ompl_db, scale_shelves, sweep
 
 SIZES = (2, 4, 8, 16, 32)
 STAGES = ("make_task", "task", "base", "object", "arm")
-FIXED_PARTS = 4  # bottom, two sides, top
-SCENE = "worlds/island_table"  # floor all round the table: the base walks round a tall shelf
-
-
-def write_assembled(n: int, folder: Path) -> Path:
-    """The assembled shelf with ``n`` inner shelves as ``folder/assembled.yaml`` (+ meshes)."""
-    from pr2_assembly.bench.bench_task import write_shelf
-
-    task_folder = write_shelf(n, Path(folder) / f"shelf_n{n}")
-    parts = yaml.safe_load((task_folder / "task.yaml").read_text())["parts"]
-    entries = [{"name": p["name"], "mesh": p["mesh"], "pose": p["goal"]} for p in parts]
-    path = task_folder / "assembled.yaml"
-    path.write_text(yaml.safe_dump({"parts": entries}, sort_keys=False))
-    return path
+SCENE = "worlds/island_table"  # floor all round the table: the base walks round the tables
+MAKE_TASK_S_PER_PART = 10.0
+"""make_task's time limit a part (s; at least its default 120 s): twice the target, so that a
+large model is measured rather than stopped by the limit a user's single model gets."""
 
 
 TABLE_TOP_M = (0.6, 0.4, 0.025)  # x, y, z extents of the generated tables' top (up to 16 parts)
@@ -104,26 +95,34 @@ def write_table(n: int, folder: Path) -> Path:
     return path
 
 
-ASSEMBLIES = {  # kind -> (writer of the assembled model, parts of size N)
-    "shelf": (write_assembled, lambda n: n + FIXED_PARTS),
-    "table": (write_table, lambda n: n),
+ASSEMBLIES = {  # kind -> (writer of the assembled model, parts of size N, writer of its scene)
+    "shelf": (scale_shelves.write_assembled, scale_shelves.parts, scale_shelves.write_scene),
+    "table": (write_table, lambda n: n, lambda _n, _folder: SCENE),
 }
 
 
 def run_size(job: tuple[str, int, int]) -> dict:
     """(kind, N, seed) -> seconds of each stage for that assembly of size N (see module doc)."""
     from pr2_assembly.authoring import make_task
+    from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S
     from pr2_assembly.model import load_task
     from pr2_assembly.model.errors import AssemblyError
     from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
 
     kind, n, seed = job
-    write, parts = ASSEMBLIES[kind]
+    write, parts, scene = ASSEMBLIES[kind]
     row = {"kind": kind, "n": n, "parts": parts(n), "seed": seed, **{f"{s}_s": math.nan for s in STAGES}}
     with tempfile.TemporaryDirectory(prefix=f"bench_scale_{kind}_{n}_") as tmp:
         began = time.perf_counter()
         try:
-            make_task(write(n, Path(tmp)), Path(tmp) / "task", scene=SCENE, seed=seed)
+            limit = max(DEFAULT_TIME_LIMIT_S, MAKE_TASK_S_PER_PART * parts(n))
+            make_task(
+                write(n, Path(tmp)),
+                Path(tmp) / "task",
+                scene=scene(n, Path(tmp)),
+                seed=seed,
+                time_limit_s=limit,
+            )
         except AssemblyError as exc:  # its time still counts: a user waited that long for it
             return {
                 **row,

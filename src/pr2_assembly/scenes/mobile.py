@@ -94,12 +94,14 @@ ISLAND_CENTRE_X_M = 0.8
 ISLAND_SIZE_M = (0.9, 1.4)  # x (depth, from the robot) by y (length)
 
 
-def island_table() -> SceneBuilder:
-    """A bare 0.9 x 1.4 m table free-standing in a room, floor on every side: a scene for
-    make_task where the robot walks around the work (no parts of its own but a block to pick)."""
-    scene = SceneBuilder("island_table")
-    scene.obstacle("floor", [((5.0, 5.0, 0.02), (0.0, 0.0, -0.01))], (ISLAND_CENTRE_X_M, 0.0, 0.0))
-    depth, length = ISLAND_SIZE_M
+def island_table(length: float = ISLAND_SIZE_M[1], name: str = "island_table") -> SceneBuilder:
+    """A bare 0.9 x 1.4 m table (``length`` m along y) free-standing in a room, floor on every
+    side: a scene for make_task where the robot walks around the work (no parts of its own but a
+    block to pick)."""
+    scene = SceneBuilder(name)
+    floor = max(5.0, length + 3.6)  # 1.8 m of floor past the table's ends, as at 1.4 m
+    scene.obstacle("floor", [((5.0, floor, 0.02), (0.0, 0.0, -0.01))], (ISLAND_CENTRE_X_M, 0.0, 0.0))
+    depth = ISLAND_SIZE_M[0]
     top, leg_h = 0.04, TABLE_TOP_Z - 0.04
     boxes = [((depth, length, top), (0.0, 0.0, TABLE_TOP_Z - top / 2))]
     boxes += [
@@ -112,7 +114,8 @@ def island_table() -> SceneBuilder:
     start = (ISLAND_CENTRE_X_M - depth / 2 + 0.13, -0.1, TABLE_TOP_Z + size / 2)
     goal = (ISLAND_CENTRE_X_M - depth / 2 + 0.13, 0.1, TABLE_TOP_Z + size / 2)
     scene.part("block", "block", [((size,) * 3, (0, 0, 0))], pose(start), pose(goal), cube_grasps(size))
-    scene.workspace = {"lower": [-1.0, -2.0, 0.0], "upper": [2.6, 2.0, 1.6]}
+    reach_y = max(2.0, length / 2 + 1.3)  # the workspace reaches 1.3 m past the ends, as at 1.4 m
+    scene.workspace = {"lower": [-1.0, -reach_y, 0.0], "upper": [2.6, reach_y, 1.6]}
     lower = [round(ISLAND_CENTRE_X_M - depth / 2, 6), -length / 2]
     upper = [round(ISLAND_CENTRE_X_M + depth / 2, 6), length / 2]
     scene.surfaces = [{"name": "work_table", "lower": lower, "upper": upper, "z": TABLE_TOP_Z}]
