@@ -8,7 +8,9 @@ retry from the start. A fault is *harmless* when it was applied but nothing devi
 every part within tolerance: e.g. a leg pushed back into its socket by the contacts); the
 others count: *detected* when monitoring reported an event, *recovered* when the run then
 ended with every part within tolerance. Runs are in one
-process after another (the machine is shared). Raw runs go to ``bench/data/recover*.json``.
+process after another (the machine is shared). Raw runs go to ``bench/data/recover*.json`` and,
+as OMPL benchmark logs (an experiment a world, a configuration a fault kind), into
+``bench/data/recover*.db``.
 Last line: ``recover: faults=N detected=D recovered=K rate=K/N median_replan_s=S``; a bar plot
 a fault kind in ``bench/plots/recover*.png``.
 """
@@ -22,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pr2_assembly.bench import bench_data, bench_plots
+from pr2_assembly.bench import bench_data, bench_plots, ompl_db, sweep
 
 KINDS = ("slip", "drop", "push", "offset")
 OFFSET_MM = 20
@@ -139,6 +141,7 @@ def run(worlds_dir: Path, seeds=range(5), names=None) -> tuple[list[dict], str]:
                 )
     label = "recover" if names is None else "-".join(["recover", *(w.name for w in worlds)])
     bench_data.save(label, {"seeds": len(list(seeds)), "runs": runs})
+    to_database(runs, label)
     rows = [_row(kind, runs) for kind in (*KINDS, "all")]
     plot(rows, bench_plots.PLOTS_DIR / f"{label}.png")
     total = rows[-1]
@@ -147,3 +150,35 @@ def run(worlds_dir: Path, seeds=range(5), names=None) -> tuple[list[dict], str]:
         f"rate={total['rate']} median_replan_s={total['median_replan_s']:.2f}"
     )
     return rows, line
+
+
+OMPL_PROPERTIES = ompl_db.properties(
+    "cpu_s",
+    ("fault", "VARCHAR(64)", "fault"),
+    ("applied", "BOOLEAN", "applied"),
+    ("detected", "BOOLEAN", "detected"),
+    ("recovered", "BOOLEAN", "recovered"),
+    ("replanned_time", "REAL", "replanned_time_s"),
+    ("replans", "INTEGER", "replans"),
+    ("outcome", "VARCHAR(128)", "outcome"),
+    ("message", "VARCHAR(512)", "message"),
+)
+"""A run's columns (issue 28 item 3): ``time`` is its CPU seconds, ``solved`` its success."""
+
+
+def to_database(runs: list[dict], label: str, options=None) -> Path:
+    """``runs`` as OMPL logs (experiment: the world; configuration: the fault kind) converted
+    into ``bench/data/<label>.db``."""
+    ompl_runs = [
+        {
+            **run,
+            "planner": run["kind"],
+            "replans": len(run["replanned_s"]),
+            "replanned_time_s": sum(run["replanned_s"]),
+        }
+        for run in runs
+    ]
+    description = "one assembly with one fault injected, one attempt"
+    return ompl_db.to_database(
+        ompl_runs, label, options or sweep.Options(), OMPL_PROPERTIES, description=description
+    )
