@@ -8,10 +8,10 @@ import trimesh
 import yaml
 
 from pr2_assembly.authoring.assembled_source import read_source
-from pr2_assembly.bench import scale_shelves
 from pr2_assembly.bench.bench_task import write_shelf
 from pr2_assembly.model import load_task
 from pr2_assembly.model.geometry import pose_from_xyzrpy, transform_points
+from pr2_assembly.scenes import bookcase_row as scale_shelves
 from pr2_assembly.scenes import mobile
 
 
@@ -39,9 +39,7 @@ def test_a_row_stands_side_by_side_no_taller_than_one_bookcase(tmp_path):
     parts = read_source(scale_shelves.write_assembled(8, tmp_path))
     names = [p.name for p in parts]
     assert len(names) == len(set(names)) == 15
-    assert {f"shelf_{k}" for k in range(1, 9)} <= set(names) and {"bottom", "top_1", "top_2", "side_left_2"} <= set(
-        names
-    )
+    assert {f"shelf_{k}" for k in range(1, 9)} | {"bottom", "top_1", "top_2", "side_left_2"} <= set(names)
     bounds = {p.name: p.world_mesh(np.eye(4)).bounds for p in parts}
     one = read_source(scale_shelves.write_assembled(4, tmp_path / "one"))
     top = max(p.world_mesh(np.eye(4)).bounds[1][2] for p in one)

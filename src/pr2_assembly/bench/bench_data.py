@@ -64,6 +64,8 @@ def load(name: str, folder: Path = DATA_DIR) -> dict | None:
     if data is not None and database.is_file():
         if name == "object":
             data["plans"] = ompl_db.load_runs(database, OBJECT_PROPERTIES)
+        elif name == "scale":  # its own columns: make_task and the stages, a run a kind and size
+            data["runs"] = scale_runs(database)
         elif "runs" in data:
             data["runs"] = ompl_db.load_runs(database)
     return data
@@ -87,3 +89,26 @@ OBJECT_PROPERTIES = (
     ("seed", "INTEGER", "seed"),
     ("parts", "INTEGER", "parts"),
 )
+
+
+SCALE_PROPERTIES = (
+    ("time", "REAL", "total_s"),
+    ("solved", "BOOLEAN", "success"),
+    ("seed", "INTEGER", "seed"),
+    ("parts", "INTEGER", "parts"),
+    *((f"{stage}_time", "REAL", f"{stage}_s") for stage in ("make_task", "task", "base", "object", "arm")),
+    ("message", "VARCHAR(512)", "message"),
+)
+"""A ``bench scale`` run's columns: ``time`` is make_task's and the four planning stages' seconds."""
+
+
+def scale_runs(database: Path) -> list[dict]:
+    """The runs of ``scale.db`` as ``bench scale`` run dicts (``kind`` and ``n`` from the
+    experiment ``<kind>_n<N>``), in the database's order."""
+    from pr2_assembly.bench import ompl_db
+
+    runs = []
+    for run in ompl_db.load_runs(database, SCALE_PROPERTIES):
+        kind, _, n = run["world"].rpartition("_n")
+        runs.append({**run, "kind": kind, "n": int(n)})
+    return runs

@@ -1,19 +1,19 @@
 """``bench scale``: how the planning stages grow with the size of the furniture.
 
 For each size N, a shelf of N inner boards (a row of bookcases of up to four boards each on one
-plinth, so that it stays within the arms' reach however many boards: :mod:`.scale_shelves`) and
-a table of N parts (a top and N - 1 legs spread round its rim: :func:`write_table`) are handed
-to ``make_task`` as a new user would hand an assembled model: a YAML of ``{name, mesh, pose}``
-with every part at its assembled pose. The task folder make_task writes is then planned by the
-pipeline up to the arm stage (one attempt, no simulation). make_task lays the tables out on
-``worlds/island_table`` (floor on every side, the scene of the kit's full-size furniture) and
-the shelves on that island table grown to hold the row and its parts
-(:func:`.scale_shelves.write_scene`). Per size: make_task, task, base, object and arm planning
-seconds, each divided by the number of parts, saved to ``bench/data/scale.json`` and drawn on a
-log-log plot (:func:`bench_plots.plot_scale`). The sizes run through :func:`sweep.run_sweep`.
-Every run is also an OMPL benchmark run (experiment ``<kind>_n<N>``, configuration
-``verified_RRTConnect``, the pipeline's defaults) in ``out/bench/scale/ompl_logs/``, converted
-into ``bench/data/scale.db``; the table and the line are drawn from that database.
+plinth, so that it stays within the arms' reach however many boards:
+:mod:`pr2_assembly.scenes.bookcase_row`) and a table of N parts (a top and N - 1 legs spread
+round its rim: :func:`write_table`) are handed to ``make_task`` as a new user would hand an
+assembled model: a YAML of ``{name, mesh, pose}`` with every part at its assembled pose. The
+task folder make_task writes is then planned by the pipeline up to the arm stage (one attempt,
+no simulation). make_task lays the tables out on ``worlds/island_table`` (floor on every side,
+the scene of the kit's full-size furniture) and the shelves on that island table grown to hold
+the row and its parts. Per size: make_task, task, base, object and arm planning seconds, each
+divided by the number of parts, saved to ``bench/data/scale.json`` and drawn on a log-log plot
+(:func:`bench_plots.plot_scale`). The sizes run through :func:`sweep.run_sweep`. Every run is
+also an OMPL benchmark run (experiment ``<kind>_n<N>``, configuration ``verified_RRTConnect``,
+the pipeline's defaults) in ``out/bench/scale/ompl_logs/``, converted into
+``bench/data/scale.db``; the table and the line are drawn from that database.
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pr2_assembly.bench import bench_data, ompl_db, scale_shelves, sweep
+from pr2_assembly.bench import bench_data, ompl_db, sweep
+from pr2_assembly.scenes import bookcase_row_parts, write_bookcase_row, write_bookcase_row_scene
 
 SIZES = (2, 4, 8, 16, 32)
 STAGES = ("make_task", "task", "base", "object", "arm")
@@ -96,15 +97,14 @@ def write_table(n: int, folder: Path) -> Path:
 
 
 ASSEMBLIES = {  # kind -> (writer of the assembled model, parts of size N, writer of its scene)
-    "shelf": (scale_shelves.write_assembled, scale_shelves.parts, scale_shelves.write_scene),
+    "shelf": (write_bookcase_row, bookcase_row_parts, write_bookcase_row_scene),
     "table": (write_table, lambda n: n, lambda _n, _folder: SCENE),
 }
 
 
 def run_size(job: tuple[str, int, int]) -> dict:
     """(kind, N, seed) -> seconds of each stage for that assembly of size N (see module doc)."""
-    from pr2_assembly.authoring import make_task
-    from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S
+    from pr2_assembly.authoring import DEFAULT_TIME_LIMIT_S, make_task
     from pr2_assembly.model import load_task
     from pr2_assembly.model.errors import AssemblyError
     from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
@@ -176,13 +176,7 @@ def run(
     return [_row(r) for r in runs], "scale: " + "; ".join(_line(kind, runs) for kind in kinds)
 
 
-OMPL_PROPERTIES = ompl_db.properties(
-    "total_s",
-    ("parts", "INTEGER", "parts"),
-    *((f"{stage}_time", "REAL", f"{stage}_s") for stage in STAGES),
-    ("message", "VARCHAR(512)", "message"),
-)
-"""A run's columns: ``time`` is make_task's and the four planning stages' seconds together."""
+OMPL_PROPERTIES = bench_data.SCALE_PROPERTIES
 PLANNER = {"method": "verified", "planner": "RRTConnect"}  # the pipeline's defaults
 
 
@@ -207,10 +201,7 @@ def _seconds(run: dict) -> list[float]:
 
 def from_database(database: Path, jobs: list[tuple]) -> list[dict]:
     """The runs of ``scale.db`` back as :func:`run_size` dicts, in the order of ``jobs``."""
-    runs = {}
-    for run in ompl_db.load_runs(database, OMPL_PROPERTIES):
-        kind, _, n = run["world"].rpartition("_n")
-        runs[kind, int(n), run["seed"]] = {**run, "kind": kind, "n": int(n)}
+    runs = {(r["kind"], r["n"], r["seed"]): r for r in bench_data.scale_runs(database)}
     return [runs[job] for job in jobs]
 
 

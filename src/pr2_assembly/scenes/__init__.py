@@ -3,11 +3,15 @@
 Entry: :func:`write_worlds` ``(root) -> [folder, ...]`` (``make worlds``); :func:`bookshelf` and
 the other builders return a :class:`SceneBuilder` that writes one task folder (:mod:`.builders`;
 furniture from CAD-like meshes in :mod:`.furniture`; all of them in :data:`WORLDS`;
-:mod:`.mobile`: worlds the base must move in). :func:`write_kit` writes the furniture kit
+:mod:`.mobile`: worlds the base must move in;
+:mod:`.bookcase_row`: ``bench scale``'s shelves). :func:`write_kit` writes the furniture kit
 (:mod:`.furniture_kit`) with :func:`pr2_assembly.authoring.make_task`: task authoring is a
 subpackage of its own, below the world builders.
 """
 
+from pr2_assembly.scenes.bookcase_row import parts as bookcase_row_parts
+from pr2_assembly.scenes.bookcase_row import write_assembled as write_bookcase_row
+from pr2_assembly.scenes.bookcase_row import write_scene as write_bookcase_row_scene
 from pr2_assembly.scenes.builders import (
     SceneBuilder,
     bookshelf,
@@ -32,6 +36,7 @@ __all__ = [
     "MSL_PROBLEMS",
     "WORLDS",
     "SceneBuilder",
+    "bookcase_row_parts",
     "bookshelf",
     "long_board",
     "stacked_blocks",
@@ -39,6 +44,8 @@ __all__ = [
     "three_blocks",
     "two_tables",
     "wide_table",
+    "write_bookcase_row",
+    "write_bookcase_row_scene",
     "write_kit",
     "write_msl_problem",
     "write_worlds",

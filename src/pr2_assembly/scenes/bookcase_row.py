@@ -1,5 +1,5 @@
-"""``bench scale``'s shelves: a row of bookcases that stays within the robot's reach, and an
-island table long enough to hold the row and its parts.
+"""A row of bookcases that stays within the robot's reach, and an island table long enough to
+hold the row and its parts: ``bench scale``'s shelves.
 
 An upright bookcase grows by :data:`ShelfDims.shelf_gap` (11 cm) a board: with 8 inner boards
 its top board goes on 1.6 m above the floor on the 0.6 m table, above what the PR2 reaches from
