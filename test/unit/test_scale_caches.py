@@ -74,3 +74,24 @@ def test_a_pick_drive_place_search_stops_spending_drives_that_fail():
     fresh = carry._DriveBudget(drive).from_pick()
     assert fresh(None, 0, "fails") is None and fresh(None, 0, "works") == ("trajectory", 0.1)
     assert fresh.failed == 1 and not fresh.exhausted  # a drive that plans costs nothing
+
+
+def test_a_reposed_gripper_hits_what_a_fresh_one_hits():
+    task = load_task(WORLDS / "bookshelf")
+    part, reach, rng = task.part("shelf_1"), _reach(), np.random.default_rng(5)
+    others = [(p.mesh, p.goal) for p in task.parts if p.name != "shelf_1"]
+    obstruction = Obstruction.of(others)
+    holds = single_holds(part, part.initial, part.goal)[:8]
+    answers = []
+    for _ in range(40):  # poses round the goal, among the other boards: both answers asked for
+        pose = part.goal.copy()
+        pose[:3, 3] += rng.uniform(-0.2, 0.2, 3)
+        for hold in holds:
+            (_, grasp), *_ = hold.grasps
+            fresh = not obstruction.hits(reach.gripper_at(pose, grasp))
+            assert reach._clear(pose, grasp, obstruction) == fresh
+            old = any(all(reach._ik(t, s, pose, g) for s, g in hold.grasps) for t in reach.torsos(pose))
+            old = old and all(not obstruction.hits(reach.gripper_at(pose, g)) for _, g in hold.grasps)
+            assert reach.holds(hold, pose, obstruction) == old
+            answers.append(fresh)
+    assert 0 < sum(answers) < len(answers)

@@ -150,6 +150,7 @@ class ReachModel:
         self.kin = {side: ArmKinematics(side) for side in ARMS}
         self._gripper: dict[float, list] = {}
         self._solved: dict[tuple, bool] = {}  # see solves
+        self._reposed: dict[tuple, list] = {}  # (width, grasp 0 / pre-grasp 1) -> FCL objects
 
     def _gripper_objects(self, tool: np.ndarray, width: float) -> list:
         key = round(width, 3)
@@ -158,7 +159,23 @@ class ReachModel:
         return [fcl.CollisionObject(g, _transform(tool @ offset)) for g, offset in self._gripper[key]]
 
     def _clear(self, part_pose: np.ndarray, grasp: Grasp, obstruction: Obstruction) -> bool:
-        return not obstruction.hits(self.gripper_at(part_pose, grasp))
+        return not obstruction.hits(self._reposed_gripper(part_pose, grasp))
+
+    def _reposed_gripper(self, part_pose: np.ndarray, grasp: Grasp) -> list:
+        """:meth:`gripper_at`'s objects, the same ones moved for every query (building an FCL
+        object and transform a shape and pose was a third of a layout): only for a check."""
+        tool = part_pose @ grasp.tool_in_part
+        width = round(open_width(grasp), 3)
+        found = []
+        for slot, pose in enumerate((tool, offset_along_approach(tool, PRE_GRASP_M))):
+            if (width, slot) not in self._reposed:
+                self._reposed[width, slot] = self._gripper_objects(pose, width)
+            for obj, (_, offset) in zip(self._reposed[width, slot], self._gripper[width]):
+                frame = pose @ offset
+                obj.setRotation(frame[:3, :3])
+                obj.setTranslation(frame[:3, 3])
+                found.append(obj)
+        return found
 
     def _ik(self, torso_inv: np.ndarray, side: str, part_pose: np.ndarray, grasp: Grasp) -> bool:
         return self._ik_check(torso_inv, side, part_pose, grasp) == ""
@@ -204,9 +221,13 @@ class ReachModel:
         """Every arm of a :class:`.grasp_holds.Hold` reaches (IK at the grasp and the pre-grasp)
         from one of ``torsos`` (default :meth:`torsos`), its open gripper clear there, and a
         pair's two grippers miss each other."""
+        tools = []  # (side, tool, pre-grasp) once a hold, not once a torso
+        for side, grasp in hold.grasps:
+            tool = part_pose @ grasp.tool_in_part
+            tools.append((side, tool, offset_along_approach(tool, PRE_GRASP_M)))
         reached = any(  # the compiled IK first: cheaper than the gripper's collision check
-            all(self._ik(torso_inv, side, part_pose, g) for side, g in hold.grasps)
-            for torso_inv in (self.torsos(part_pose) if torsos is None else torsos)
+            all(self.solves(side, inv @ tool) and self.solves(side, inv @ pre) for side, tool, pre in tools)
+            for inv in (self.torsos(part_pose) if torsos is None else torsos)
         )
         if not reached or not all(self._clear(part_pose, g, obstruction) for _, g in hold.grasps):
             return False
