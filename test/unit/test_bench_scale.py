@@ -1,31 +1,16 @@
-"""``bench scale``: the assembled shelves it hands to make_task, and the growth it reports."""
+"""``bench scale``: the assembled tables it hands to make_task, its database, and the growth it reports
+(its shelves: ``test_scale_shelves.py``)."""
 
 from __future__ import annotations
 
 import math
+import sqlite3
 
 import numpy as np
 import pytest
-import trimesh
-import yaml
 
 from pr2_assembly.authoring.assembled_source import read_source
 from pr2_assembly.bench import bench_scale, sweep
-from pr2_assembly.model.geometry import pose_from_xyzrpy, transform_points
-
-
-@pytest.mark.parametrize("n", [2, 8])
-def test_the_assembled_shelf_has_every_part_at_its_goal(tmp_path, n):
-    path = bench_scale.write_assembled(n, tmp_path)
-    parts = read_source(path)
-    assert len(parts) == n + bench_scale.FIXED_PARTS
-    task = yaml.safe_load((path.parent / "task.yaml").read_text())["parts"]
-    assert [p.name for p in parts] == [p["name"] for p in task]
-    for part, entry in zip(parts, task):  # the read mesh, assembled, is the task's mesh at its goal
-        mesh = trimesh.load(path.parent / entry["mesh"], force="mesh")
-        at_goal = transform_points(pose_from_xyzrpy(entry["goal"]), mesh.vertices)
-        assembled = part.world_mesh(np.eye(4)).vertices
-        assert np.allclose(np.sort(assembled, axis=0), np.sort(at_goal, axis=0), atol=1e-6), part.name
 
 
 @pytest.mark.parametrize(("power", "expected"), [(1.0, 1.0), (2.0, 2.0), (0.5, 0.5)])
@@ -46,7 +31,8 @@ def test_the_scale_line_names_every_size_and_stage(tmp_path, monkeypatch):
                 **{f"{s}_s": float(parts) for s in bench_scale.STAGES}}  # fmt: skip
 
     monkeypatch.setattr(bench_scale, "run_size", fake)
-    rows, line = bench_scale.run((2, 4), options=sweep.Options(workers=1, data_dir=tmp_path))
+    options = sweep.Options(workers=1, data_dir=tmp_path, out_dir=tmp_path / "out")
+    rows, line = bench_scale.run((2, 4), options=options)
     shelf, table = line.removeprefix("scale: ").split("; ")
     assert shelf.startswith("shelf: n=2,4 make_task_s_per_part=1.00,1.00 task_s_per_part=1.00,1.00")
     assert table.startswith("table: n=2,4 make_task_s_per_part=1.00,1.00")
@@ -68,3 +54,51 @@ def test_a_table_of_n_parts_has_its_legs_under_the_top(tmp_path, n):
         centres.append((low + high)[:2] / 2)
     gaps = [np.linalg.norm(a - b) for i, a in enumerate(centres) for b in centres[i + 1 :]]
     assert min(gaps, default=1.0) > bench_scale.TABLE_LEG_M[0]  # legs never overlap each other
+
+
+def test_the_scale_database_holds_one_run_a_kind_and_size(tmp_path, monkeypatch):
+    def fake(job):  # shelf N=4: make_task failed, its stages never ran
+        kind, n, seed = job
+        failed = kind == "shelf" and n == 4
+        seconds = {
+            f"{s}_s": (math.nan if failed and s != "make_task" else 0.5 * n) for s in bench_scale.STAGES
+        }
+        message = "make_task: no; reach" if failed else "planned"
+        parts = bench_scale.ASSEMBLIES[kind][1](n)
+        return {
+            "kind": kind,
+            "n": n,
+            "parts": parts,
+            "seed": seed,
+            "success": not failed,
+            "message": message,
+            **seconds,
+        }
+
+    monkeypatch.setattr(bench_scale, "run_size", fake)
+    options = sweep.Options(workers=1, data_dir=tmp_path, out_dir=tmp_path / "out")
+    rows, _ = bench_scale.run((2, 4), options=options)
+    with sqlite3.connect(tmp_path / "scale.db") as db:
+        stored = db.execute(
+            "SELECT experiments.name, plannerConfigs.name, runs.time, runs.solved, runs.parts,"
+            " runs.make_task_time, runs.base_time, runs.message FROM runs"
+            " JOIN experiments ON runs.experimentid = experiments.id"
+            " JOIN plannerConfigs ON runs.plannerid = plannerConfigs.id"
+        ).fetchall()
+    by_world = {row[0]: row[1:] for row in stored}
+    assert set(by_world) == {"shelf_n2", "shelf_n4", "table_n2", "table_n4"}
+    assert {row[0] for row in by_world.values()} == {"verified_RRTConnect"}
+    assert by_world["table_n4"][1:5] == (pytest.approx(10.0), 1, 4, pytest.approx(2.0))  # 5 stages x 2 s
+    assert by_world["shelf_n4"][1:] == (
+        pytest.approx(2.0),
+        0,
+        8,
+        pytest.approx(2.0),
+        None,
+        "make_task: no, reach",
+    )
+    # the table is drawn from the database, in the sweep's order
+    assert [(r["kind"], r["N"], r["success"]) for r in rows] == [
+        ("shelf", 2, True), ("shelf", 4, False), ("table", 2, True), ("table", 4, True)
+    ]  # fmt: skip
+    assert rows[3]["base_s_per_part"] == pytest.approx(0.5) and math.isnan(rows[1]["base_s_per_part"])

@@ -1,0 +1,97 @@
+"""What keeps ``bench scale``'s stages from growing with the furniture (issue 28 item 4): the
+layout's remembered IK answers (:meth:`pr2_assembly.authoring.grasp_reach.ReachModel.solves`)
+are the uncached answers, and a pick-drive-place search stops spending OMPL budgets on held
+drives that fail (:class:`pr2_assembly.base_planning.carry._DriveBudget`)."""
+
+from __future__ import annotations
+
+import numpy as np
+from conftest import WORLDS
+
+from pr2_assembly.authoring.grasp_holds import all_proposals, single_holds
+from pr2_assembly.authoring.grasp_reach import Obstruction, StationReach
+from pr2_assembly.authoring.task_making import work_surface
+from pr2_assembly.base_planning import carry
+from pr2_assembly.model import load_task
+from pr2_assembly.model.geometry import pose_from_xyzrpy
+from pr2_assembly.robot.gripper import torso_pose
+
+
+def _reach() -> StationReach:
+    scene = load_task(WORLDS / "island_table")
+    surface, _ = work_surface(scene)
+    return StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace)
+
+
+def test_a_remembered_ik_answer_is_the_fresh_solve():
+    reach, rng = _reach(), np.random.default_rng(3)
+    targets = [pose_from_xyzrpy([*rng.uniform((0.3, -0.6, -0.5), (0.9, 0.6, 0.5)), *rng.uniform(-3, 3, 3)])
+               for _ in range(200)]  # fmt: skip
+    fresh = [(side, reach.kin[side].ik(t).success) for t in targets for side in ("right", "left")]
+    asked = [(side, reach.solves(side, t)) for t in targets for side in ("right", "left")]
+    again = [(side, reach.solves(side, t.copy())) for t in targets for side in ("right", "left")]
+    assert asked == fresh == again
+    assert 0 < sum(ok for _, ok in fresh) < len(fresh)  # both answers were asked for
+    assert len(reach._solved) == len(fresh)  # the second round solved nothing
+
+
+def test_holds_at_grid_points_are_those_of_a_model_that_remembers_nothing():
+    task = load_task(WORLDS / "bookshelf")
+    part = task.part("shelf_1")
+    holds = single_holds(part, part.initial, part.goal)[:12]
+    assert holds and all_proposals(part)
+    cached, fresh, empty = _reach(), _reach(), Obstruction.of([])
+    asked = []
+    fresh.solves = lambda side, target: asked.append(side) or fresh.kin[side].ik(target).success
+    found = 0
+    for x in (0.45, 0.55):
+        for y in np.arange(-0.5, 0.51, 0.1):  # one edge's stations see every y alike
+            pose = part.initial.copy()
+            pose[:2, 3] = x, y
+            working = [h.grasps for h in cached.working(pose, holds, empty)]
+            assert working == [h.grasps for h in fresh.working(pose, holds, empty)]
+            found += len(working)
+    assert found > 0  # holds that work were found, not only failures
+    assert len(cached._solved) < 0.5 * len(asked)  # most answers were remembered
+
+
+def test_a_pick_drive_place_search_stops_spending_drives_that_fail():
+    calls = []
+
+    def drive(held, start, goal):  # every drive fails, as from a pick where the part is hemmed in
+        calls.append(goal)
+        return None if goal != "works" else ("trajectory", 0.1)
+
+    budget = carry._DriveBudget(drive)
+    for pick in range(10):
+        drives = budget.from_pick()
+        tried = 0
+        while not drives.exhausted:
+            drives(None, pick, "fails")
+            tried += 1
+        assert tried == (carry.PICK_DRIVE_FAILURES if pick < 4 else 0)  # 12 = 4 picks x 3
+    assert budget.failed == len(calls) == carry.STEP_DRIVE_FAILURES
+    fresh = carry._DriveBudget(drive).from_pick()
+    assert fresh(None, 0, "fails") is None and fresh(None, 0, "works") == ("trajectory", 0.1)
+    assert fresh.failed == 1 and not fresh.exhausted  # a drive that plans costs nothing
+
+
+def test_a_reposed_gripper_hits_what_a_fresh_one_hits():
+    task = load_task(WORLDS / "bookshelf")
+    part, reach, rng = task.part("shelf_1"), _reach(), np.random.default_rng(5)
+    others = [(p.mesh, p.goal) for p in task.parts if p.name != "shelf_1"]
+    obstruction = Obstruction.of(others)
+    holds = single_holds(part, part.initial, part.goal)[:8]
+    answers = []
+    for _ in range(40):  # poses round the goal, among the other boards: both answers asked for
+        pose = part.goal.copy()
+        pose[:3, 3] += rng.uniform(-0.2, 0.2, 3)
+        for hold in holds:
+            (_, grasp), *_ = hold.grasps
+            fresh = not obstruction.hits(reach.gripper_at(pose, grasp))
+            assert reach._clear(pose, grasp, obstruction) == fresh
+            old = any(all(reach._ik(t, s, pose, g) for s, g in hold.grasps) for t in reach.torsos(pose))
+            old = old and all(not obstruction.hits(reach.gripper_at(pose, g)) for _, g in hold.grasps)
+            assert reach.holds(hold, pose, obstruction) == old
+            answers.append(fresh)
+    assert 0 < sum(answers) < len(answers)
