@@ -46,10 +46,21 @@ def test_a_board_lying_flat_keeps_only_the_pinches_over_the_tables_edge():
     assert [g.name for g in kept] == [f"{regrasp.FALLEN_PREFIX}_{k}" for k in range(len(kept))]
 
 
-def test_no_grasp_clears_the_table_and_the_task_is_left_as_it_was():
+def test_an_open_leg_on_its_side_is_grasped_on_its_hull_over_the_table_and_reached_at_its_goal():
     leg, lying, current = _state("kit_side_table slip@4 seed 0", "leg_4")
-    assert regrasp.fallen_grasps(leg, lying, leg.initial, seed=0)  # unscreened: there are some
-    assert regrasp.with_fallen_grasps(current, "leg_4", lying, leg.initial, seed=0) is current
+    assert not leg.mesh.is_watertight  # leg_4.stl has no triangle on one long side
+    world = regrasp.scene_world(current, "leg_4")
+    kept = regrasp.fallen_grasps(leg, lying, leg.initial, seed=0, world=world, reach=(current, leg.goal))
+    assert kept and not _hits(world, leg, kept, lying)  # the open mesh alone gave none
+    assert regrasp.one_arm_reaches(current, kept[0], [lying, leg.goal])
+    grown = regrasp.with_fallen_grasps(current, "leg_4", lying, leg.initial, seed=0, goal=leg.goal)
+    assert [g.name for g in grown.part("leg_4").grasps[-len(kept) :]] == [g.name for g in kept]
+    table = next(o for o in current.obstacles if o.name == "work_table")
+    top = float(trimesh.transform_points(table.mesh.vertices, table.pose)[:, 2].max())
+    for grasp in kept:  # the fingertips end over the table
+        tool = lying @ grasp.tool_in_part
+        assert tool[2, 0] < 0.05 and grasp.width < 0.03  # never from below; across its width
+        assert tool[2, 3] + regrasp.FINGERTIP_REACH_M * tool[2, 0] > top
 
 
 def test_the_scene_has_the_obstacles_and_the_other_parts_where_they_lie():

@@ -205,3 +205,35 @@ def test_a_fault_scheduled_after_a_reset_still_fires():
     assert ok and "scheduled" in message
     sim.observer(sim)  # still at 0 s: the new fault must survive the reset check
     assert [p.label for p in faults.pending] == ["push@1"]
+
+
+def test_a_toppled_part_s_grasps_rank_first_those_an_arm_reaches_lying_and_at_its_goal(task):
+    part = task.part("block_b")
+    lying = _rot_x(np.pi / 2, part.initial[:3, 3])  # on its side; it stands at its goal
+    base = np.asarray(task.robot.base_pose)[:3, 3]
+    plain = regrasp.fallen_grasps(part, lying, part.initial, seed=0)
+    ranked = regrasp.fallen_grasps(part, lying, part.initial, seed=0, reach=(task, part.goal))
+    assert sorted(g.tool_in_part.tobytes() for g in ranked) == sorted(g.tool_in_part.tobytes() for g in plain)
+    best = ranked[0]
+    assert regrasp.one_arm_reaches(task, best, [lying, part.goal])
+    at_goal = part.goal @ best.tool_in_part
+    assert regrasp.approach_score(at_goal, base) > 0.0  # neither up nor toward the robot there
+    flags = [regrasp.one_arm_reaches(task, g, [lying, part.goal]) for g in ranked]
+    assert flags == sorted(flags, reverse=True)  # every reachable one before the others
+
+
+def test_the_approach_score_prefers_down_and_away_from_the_robot():
+    base = np.zeros(3)
+    tool = np.eye(4)
+    tool[:3, 3] = (0.6, 0.0, 0.7)
+    scores = {}
+    for name, approach in {
+        "away": (1, 0, 0),
+        "down": (0, 0, -1),
+        "up": (0, 0, 1),
+        "back": (-1, 0, 0),
+    }.items():
+        tool[:3, 0] = approach
+        scores[name] = regrasp.approach_score(tool, base)
+    assert scores["away"] == pytest.approx(scores["down"]) == pytest.approx(np.sqrt(0.5))
+    assert scores["up"] == pytest.approx(scores["back"]) == pytest.approx(-np.sqrt(0.5))

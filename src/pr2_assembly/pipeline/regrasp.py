@@ -16,14 +16,18 @@ its goal. Only a recovery uses this, after the plan from where the part lies fai
 from __future__ import annotations
 
 import dataclasses
+from functools import lru_cache
 
 import numpy as np
 
 from pr2_assembly.arm_planning import propose_grasps, scene_clearance
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.geometry import pose_error
+from pr2_assembly.model.ordering import quantised
 from pr2_assembly.model.plan_types import Step
 from pr2_assembly.pipeline.parking import surface_lot
+from pr2_assembly.robot.gripper import gripper_poses_in_torso
+from pr2_assembly.robot.kinematics import ArmKinematics
 
 UP = np.array([0.0, 0.0, 1.0])
 REGRASP_REASON = "re-grasp: set down where it started, to be picked up as first planned"
@@ -48,7 +52,7 @@ RIM_DEPTH_SHARES = 4  # only a part this many overhangs deep (3/4 on the table; 
 # set down so fell off the table: kit_side_table seed 0 drop@3, three_blocks seed 1 push@3)
 
 
-def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int, world=None) -> tuple:
+def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int, world=None, reach=None) -> tuple:
     """Grasps for ``part`` lying at ``lying`` on another face than at ``initial``: proposals on
     its mesh ranked from above there, the tool point at most :data:`FALLEN_DEPTH_M` deep and
     high enough that the padded fingertips end over the part's bottom (the task's grasps and
@@ -59,7 +63,11 @@ def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int, world
     the other parts where they lie), only proposals whose open gripper and approach line miss it
     at ``lying`` are kept, the best :data:`FALLEN_GRASPS` of :data:`FALLEN_PROPOSALS`: a board
     lying flat gets edge pinches whose lower jaw is under the board, in the table, and those
-    filled the 24 while the ones at an edge over the table's rim or over the rack came later."""
+    filled the 24 while the ones at an edge over the table's rim or over the rack came later.
+
+    With ``reach`` = (task, goal pose (4, 4)), the kept proposals are first those one arm has
+    IK for both where the part lies and at its goal, each group by :func:`approach_score`
+    (:func:`reach_rank`)."""
     up_now = lying[:3, :3].T @ UP
     up_then = initial[:3, :3].T @ UP
     if rotation_angle_between(up_now, up_then) <= FALLEN_TILT_RAD:
@@ -68,11 +76,68 @@ def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int, world
     height = float(np.ptp(vertices @ up_now))  # of the part as it lies, along world up
     depth = min(FALLEN_DEPTH_M, height - FINGERTIP_REACH_M - FINGERTIP_CLEAR_M)
     wanted = FALLEN_GRASPS if world is None else FALLEN_PROPOSALS
-    found = propose_grasps(part.mesh, up_in_part=up_now, max_grasps=wanted, seed=seed, depth=depth)
+    found = propose_grasps(
+        grasp_surface(part.mesh), up_in_part=up_now, max_grasps=wanted, seed=seed, depth=depth
+    )
     if world is not None:
         found = [g for g in found if not scene_clearance(world, part.name, g, [("where it lies", lying)])]
+    if reach is not None:
+        found = reach_rank(found, reach[0], (lying, reach[1]))
     kept = found[:FALLEN_GRASPS]
     return tuple(dataclasses.replace(g, name=f"{FALLEN_PREFIX}_{k}") for k, g in enumerate(kept))
+
+
+def grasp_surface(mesh):
+    """The surface the fallen grasps are proposed on: ``mesh``, or its convex hull when it is
+    not watertight. The proposer traces each surface sample through the part to the opposite
+    wall; an open mesh may have no wall there (kit_side_table's ``leg_4.stl`` has no triangle
+    on one long side, so a leg lying on its side got no pinch across its 24 mm), and its hull
+    closes it. The hull holds the part, so a gripper clear of it is clear of the part."""
+    return mesh if mesh.is_watertight else mesh.convex_hull
+
+
+def reach_rank(grasps, task, poses) -> list:
+    """``grasps`` best first for the part poses ``poses`` (4, 4 each, world) of ``task``: those
+    one arm has IK for at every pose (:func:`one_arm_reaches`) before the others, each group by
+    the worst :func:`approach_score` over the poses. A grasp picked from above on a block lying
+    on its side approaches sideways once the block stands at its goal: toward the robot or up,
+    no arm reaches it (three_blocks seed 4 push@2: 54 choices, every carry without IK at its
+    end), but one whose approach turns away from the robot is a plain front grasp there."""
+    base = np.asarray(task.robot.base_pose)[:3, 3]
+
+    def key(grasp) -> tuple:
+        worst = min(approach_score(pose @ grasp.tool_in_part, base) for pose in poses)
+        return (not one_arm_reaches(task, grasp, poses), -quantised(worst))
+
+    return sorted(grasps, key=key)
+
+
+def one_arm_reaches(task, grasp, poses) -> bool:
+    """True when the right or the left arm has an IK solution for ``grasp`` at every part pose
+    of ``poses`` (4, 4 each, world; collisions and the path between them not checked)."""
+    arms = _arms()
+    for side in ("right", "left"):
+        targets = gripper_poses_in_torso(task, np.asarray(poses, dtype=float), grasp)
+        if all(arms[side].ik(target, arms[side].mid).success for target in targets):
+            return True
+    return False
+
+
+@lru_cache(maxsize=1)
+def _arms() -> dict:
+    return {side: ArmKinematics(side) for side in ("right", "left")}
+
+
+def approach_score(tool: np.ndarray, base: np.ndarray) -> float:
+    """Cosine between the approach (x) of ``tool`` (4, 4) and down-and-away: the unit
+    vector halfway between world down and the horizontal from ``base`` (3,) to the tool point;
+    1 for an approach from above-front at 45 deg, -1 for one up and toward the robot."""
+    away = np.asarray(tool[:3, 3], dtype=float) - np.asarray(base, dtype=float)
+    away[2] = 0.0
+    norm = float(np.linalg.norm(away))
+    away = away / norm if norm > 1e-9 else np.array([1.0, 0.0, 0.0])
+    wanted = (away - UP) / np.linalg.norm(away - UP)
+    return float(tool[:3, 0] @ wanted)
 
 
 def scene_world(task, part: str) -> CollisionWorld:
@@ -92,12 +157,14 @@ def rotation_angle_between(a, b) -> float:
     return float(np.arccos(np.clip(np.dot(a, b), -1.0, 1.0)))
 
 
-def with_fallen_grasps(task, part: str, lying: np.ndarray, initial: np.ndarray, seed: int):
+def with_fallen_grasps(task, part: str, lying: np.ndarray, initial: np.ndarray, seed: int, goal=None):
     """``task`` with ``part``'s listed grasps followed by :func:`fallen_grasps` that clear the
-    scene of ``task`` (its parts where they lie), and its listed pairs (if any) by
-    :func:`fallen_pairs` (the same task if there are no fallen grasps)."""
+    scene of ``task`` (its parts where they lie; with ``goal`` (4, 4), ranked by their reach
+    there and where it lies), and its listed pairs (if any) by :func:`fallen_pairs` (the same
+    task if there are no fallen grasps)."""
     moved = next(p for p in task.parts if p.name == part)
-    extra = fallen_grasps(moved, lying, initial, seed, scene_world(task, part))
+    reach = None if goal is None else (task, np.asarray(goal, dtype=float))
+    extra = fallen_grasps(moved, lying, initial, seed, scene_world(task, part), reach)
     if not extra:
         return task
     pairs = (*moved.grasp_pairs, *fallen_pairs(extra, lying)) if moved.grasp_pairs else ()

@@ -136,14 +136,14 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
     below = regrasp.below_surface(run.backend.task, part, poses[part])
     if below:
         return None, None, steps, f"{why}; {below}"
-    regrasping = regrasp.with_fallen_grasps(current, part, poses[part], initial, seed)
+    goal = next((s.target for s in reversed(steps) if s.part == part), None)
+    regrasping = regrasp.with_fallen_grasps(current, part, poses[part], initial, seed, goal)
     if regrasping is not current:
         run.progress(f"{why}; trying grasps for the face {part} lies on")
         paths, arms, again = _plan_motions(run, regrasping, steps, seed, poses)
         if not again:
             return paths, arms, steps, ""
     first_steps = run.report.task_plan.steps if run.report.task_plan else ()
-    goal = next((s.target for s in reversed(steps) if s.part == part), None)
     if goal is None:  # the part has no step left: nothing to set down on the way to
         return None, None, steps, f"{why}; {part} has no step left to re-seat it"
     tried, moved = [], run.backend.task.part(part)
