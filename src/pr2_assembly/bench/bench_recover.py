@@ -7,8 +7,8 @@ the seed, a push from the second step on) and one attempt, so a recovery is not 
 retry from the start. A fault is *harmless* when it was applied but nothing deviated (no event,
 every part within tolerance: e.g. a leg pushed back into its socket by the contacts); the
 others count: *detected* when monitoring reported an event, *recovered* when the run then
-ended with every part within tolerance. Runs are in one
-process after another (the machine is shared). Raw runs go to ``bench/data/recover*.json``.
+ended with every part within tolerance. Runs are one after another in this process, or on
+``--workers`` processes (:mod:`.sweep`). Raw runs go to ``bench/data/recover*.json``.
 Last line: ``recover: faults=N detected=D recovered=K rate=K/N median_replan_s=S``; a bar plot
 a fault kind in ``bench/plots/recover*.png``.
 """
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pr2_assembly.bench import bench_data, bench_plots
+from pr2_assembly.bench import bench_data, bench_plots, sweep
 
 KINDS = ("slip", "drop", "push", "offset")
 OFFSET_MM = 20
@@ -46,7 +46,7 @@ def run_one(folder: Path, seed: int, kind: str) -> dict:
     task = load_task(folder)
     steps = len(task_planning.plan(task).steps)
     spec = fault_spec(kind, steps, seed)
-    began = time.process_time()
+    began, wall = time.process_time(), time.perf_counter()
     settings = Settings(seed=seed, attempts=1, faults=parse_faults(spec))
     report = assemble(task, settings, InProcessBackend(task), progress=lambda _m: None)
     applied = any(f["applied"] for f in report.faults)
@@ -65,6 +65,7 @@ def run_one(folder: Path, seed: int, kind: str) -> dict:
         "outcome": recoveries[-1]["outcome"] if recoveries else "",
         "message": report.message,
         "cpu_s": round(time.process_time() - began, 3),
+        "wall_s": round(time.perf_counter() - wall, 1),
     }
 
 
@@ -123,20 +124,26 @@ def fixed_base(folder: Path) -> bool:
     return base.success and not base.moves
 
 
-def run(worlds_dir: Path, seeds=range(5), names=None) -> tuple[list[dict], str]:
+def _job(job: tuple) -> dict:
+    """:func:`run_one` of a sweep job (world folder, seed, kind), its outcome on stderr."""
+    world, seed, kind = job
+    result = run_one(Path(world), seed, kind)
+    print(f"recover: {Path(world).name} seed {seed} {result['fault']}: {result['outcome']}", file=sys.stderr)
+    return result
+
+
+def _describe(job: tuple) -> str:
+    return f"{Path(job[0]).name} {job[1]} {job[2]}"
+
+
+def run(worlds_dir: Path, seeds=range(5), names=None, workers: int | None = 1) -> tuple[list[dict], str]:
     """Rows (one a fault kind, then all) and the last line (see the module docstring); every
-    fixed-base world (:func:`fixed_base`) unless ``names`` are given."""
+    fixed-base world (:func:`fixed_base`) unless ``names`` are given; the runs on ``workers``
+    processes (:func:`.sweep.run_sweep`; None: one a core), each run alone in its process."""
     worlds = sorted(p for p in Path(worlds_dir).iterdir() if (p / "task.yaml").is_file())
     worlds = [w for w in worlds if w.name in names] if names is not None else list(filter(fixed_base, worlds))
-    runs = []
-    for world in worlds:
-        for seed in seeds:
-            for kind in KINDS:
-                runs.append(run_one(world, seed, kind))
-                print(
-                    f"recover: {world.name} seed {seed} {runs[-1]['fault']}: {runs[-1]['outcome']}",
-                    file=sys.stderr,
-                )
+    jobs = [(str(world), seed, kind) for world in worlds for seed in seeds for kind in KINDS]
+    runs = sweep.run_sweep(_job, jobs, workers=workers, desc="recover", describe=_describe)
     label = "recover" if names is None else "-".join(["recover", *(w.name for w in worlds)])
     bench_data.save(label, {"seeds": len(list(seeds)), "runs": runs})
     rows = [_row(kind, runs) for kind in (*KINDS, "all")]

@@ -161,7 +161,7 @@ def _run_recover(args):
     from pr2_assembly.bench import bench_recover
 
     names = args.worlds.split(",") if args.worlds else None
-    return bench_recover.run(WORLDS, seeds=range(args.seeds), names=names)
+    return bench_recover.run(WORLDS, seeds=range(args.seeds), names=names, workers=args.workers)
 
 
 def _run_furniture_bench(args):

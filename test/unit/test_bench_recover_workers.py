@@ -1,0 +1,46 @@
+"""``bench recover --workers N``: the runs of every world x seed x fault kind go through the
+sweep's worker processes and come back in job order, counted as one after another would."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from pr2_assembly.bench import bench_recover
+
+
+def _fake_run(folder: Path, seed: int, kind: str) -> dict:
+    """A run whose fault is detected, recovered on even seeds, and named by its job."""
+    return {
+        "world": Path(folder).name,
+        "seed": seed,
+        "fault": f"{kind}@1",
+        "kind": kind,
+        "applied": True,
+        "detected": True,
+        "events": ["dropped"],
+        "recovered": seed % 2 == 0,
+        "success": seed % 2 == 0,
+        "replanned_s": [1.0 + seed],
+        "outcome": "replanned",
+        "message": "",
+        "cpu_s": 0.0,
+    }
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_runs_on_workers_come_back_in_job_order(tmp_path, monkeypatch, workers):
+    for name in ("w_a", "w_b"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "task.yaml").write_text("name: x\n")
+    saved = {}
+    monkeypatch.setattr(bench_recover, "run_one", _fake_run)
+    monkeypatch.setattr(bench_recover.bench_data, "save", lambda label, data: saved.update({label: data}))
+    monkeypatch.setattr(bench_recover, "plot", lambda rows, path: path)
+    rows, line = bench_recover.run(tmp_path, seeds=range(2), names=["w_a", "w_b"], workers=workers)
+    (data,) = saved.values()
+    order = [(r["world"], r["seed"], r["kind"]) for r in data["runs"]]
+    assert order == [(w, s, k) for w in ("w_a", "w_b") for s in range(2) for k in bench_recover.KINDS]
+    assert rows[-1]["faults"] == 16 and rows[-1]["recovered"] == 8
+    assert line.startswith("recover: faults=16 detected=16 recovered=8 rate=8/16")
