@@ -3,6 +3,7 @@ sweep's worker processes and come back in job order, counted as one after anothe
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -38,9 +39,21 @@ def test_runs_on_workers_come_back_in_job_order(tmp_path, monkeypatch, workers):
     monkeypatch.setattr(bench_recover, "run_one", _fake_run)
     monkeypatch.setattr(bench_recover.bench_data, "save", lambda label, data: saved.update({label: data}))
     monkeypatch.setattr(bench_recover, "plot", lambda rows, path: path)
+    monkeypatch.setattr(bench_recover.bench_data, "DATA_DIR", tmp_path)
     rows, line = bench_recover.run(tmp_path, seeds=range(2), names=["w_a", "w_b"], workers=workers)
+    assert not list(tmp_path.glob("*.partial.jsonl"))  # a finished sweep leaves no partial log
     (data,) = saved.values()
     order = [(r["world"], r["seed"], r["kind"]) for r in data["runs"]]
     assert order == [(w, s, k) for w in ("w_a", "w_b") for s in range(2) for k in bench_recover.KINDS]
     assert rows[-1]["faults"] == 16 and rows[-1]["recovered"] == 8
     assert line.startswith("recover: faults=16 detected=16 recovered=8 rate=8/16")
+
+
+def test_each_finished_run_is_logged_at_once_so_a_stopped_sweep_still_counts(tmp_path, monkeypatch):
+    monkeypatch.setattr(bench_recover, "run_one", _fake_run)
+    log = tmp_path / "recover-x.partial.jsonl"
+    for seed in range(2):
+        bench_recover._job((str(tmp_path / "w_a"), seed, "drop", str(log)))
+    lines = [json.loads(line) for line in log.read_text().splitlines()]
+    assert [(r["seed"], r["kind"], r["recovered"]) for r in lines] == [(0, "drop", True), (1, "drop", False)]
+    assert bench_recover._row("all", lines)["rate"] == "1/2"
