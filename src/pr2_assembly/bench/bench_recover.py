@@ -7,8 +7,8 @@ the seed, a push from the second step on) and one attempt, so a recovery is not 
 retry from the start. A fault is *harmless* when it was applied but nothing deviated (no event,
 every part within tolerance: e.g. a leg pushed back into its socket by the contacts); the
 others count: *detected* when monitoring reported an event, *recovered* when the run then
-ended with every part within tolerance. Runs are in one
-process after another (the machine is shared). Raw runs go to ``bench/data/recover*.json`` and,
+ended with every part within tolerance. Runs are one after another in this process, or on
+``--workers`` processes (:mod:`.sweep`). Raw runs go to ``bench/data/recover*.json`` and,
 as OMPL benchmark logs (an experiment a world, a configuration a fault kind), into
 ``bench/data/recover*.db``.
 Last line: ``recover: faults=N detected=D recovered=K rate=K/N median_replan_s=S``; a bar plot
@@ -17,6 +17,7 @@ a fault kind in ``bench/plots/recover*.png``.
 
 from __future__ import annotations
 
+import json
 import statistics
 import sys
 import time
@@ -48,7 +49,7 @@ def run_one(folder: Path, seed: int, kind: str) -> dict:
     task = load_task(folder)
     steps = len(task_planning.plan(task).steps)
     spec = fault_spec(kind, steps, seed)
-    began = time.process_time()
+    began, wall = time.process_time(), time.perf_counter()
     settings = Settings(seed=seed, attempts=1, faults=parse_faults(spec))
     report = assemble(task, settings, InProcessBackend(task), progress=lambda _m: None)
     applied = any(f["applied"] for f in report.faults)
@@ -67,6 +68,7 @@ def run_one(folder: Path, seed: int, kind: str) -> dict:
         "outcome": recoveries[-1]["outcome"] if recoveries else "",
         "message": report.message,
         "cpu_s": round(time.process_time() - began, 3),
+        "wall_s": round(time.perf_counter() - wall, 1),
     }
 
 
@@ -125,23 +127,38 @@ def fixed_base(folder: Path) -> bool:
     return base.success and not base.moves
 
 
-def run(worlds_dir: Path, seeds=range(5), names=None) -> tuple[list[dict], str]:
+def _job(job: tuple) -> dict:
+    """:func:`run_one` of a sweep job (world folder, seed, kind, partial log), its outcome on
+    stderr and its summary appended to the partial log (one JSON line, whole lines only), so
+    a sweep stopped early (the machine's time is shared) still counts what it ran."""
+    world, seed, kind, partial = job
+    result = run_one(Path(world), seed, kind)
+    print(f"recover: {Path(world).name} seed {seed} {result['fault']}: {result['outcome']}", file=sys.stderr)
+    with open(partial, "a", encoding="utf-8") as log:
+        log.write(json.dumps(result) + "\n")
+    return result
+
+
+def _describe(job: tuple) -> str:
+    return f"{Path(job[0]).name} {job[1]} {job[2]}"
+
+
+def run(worlds_dir: Path, seeds=range(5), names=None, workers: int | None = 1) -> tuple[list[dict], str]:
     """Rows (one a fault kind, then all) and the last line (see the module docstring); every
-    fixed-base world (:func:`fixed_base`) unless ``names`` are given."""
+    fixed-base world (:func:`fixed_base`) unless ``names`` are given; the runs on ``workers``
+    processes (:func:`.sweep.run_sweep`; None: one a core), seed by seed (a sweep stopped early
+    has every world at its first seeds: ``bench/data/<label>.partial.jsonl``)."""
     worlds = sorted(p for p in Path(worlds_dir).iterdir() if (p / "task.yaml").is_file())
     worlds = [w for w in worlds if w.name in names] if names is not None else list(filter(fixed_base, worlds))
-    runs = []
-    for world in worlds:
-        for seed in seeds:
-            for kind in KINDS:
-                runs.append(run_one(world, seed, kind))
-                print(
-                    f"recover: {world.name} seed {seed} {runs[-1]['fault']}: {runs[-1]['outcome']}",
-                    file=sys.stderr,
-                )
     label = "recover" if names is None else "-".join(["recover", *(w.name for w in worlds)])
+    partial = bench_data.DATA_DIR / f"{label}.partial.jsonl"
+    partial.unlink(missing_ok=True)
+    jobs = [(str(world), seed, kind, str(partial)) for seed in seeds for world in worlds for kind in KINDS]
+    runs = sweep.run_sweep(_job, jobs, workers=workers, desc="recover", describe=_describe)
+    runs = sorted(runs, key=lambda r: (r["world"], r["seed"], KINDS.index(r["kind"])))
     bench_data.save(label, {"seeds": len(list(seeds)), "runs": runs})
     to_database(runs, label)
+    partial.unlink(missing_ok=True)
     rows = [_row(kind, runs) for kind in (*KINDS, "all")]
     plot(rows, bench_plots.PLOTS_DIR / f"{label}.png")
     total = rows[-1]
