@@ -40,11 +40,14 @@ def test_runs_on_workers_come_back_in_job_order(tmp_path, monkeypatch, workers):
     monkeypatch.setattr(bench_recover.bench_data, "save", lambda label, data: saved.update({label: data}))
     monkeypatch.setattr(bench_recover, "plot", lambda rows, path: path)
     monkeypatch.setattr(bench_recover.bench_data, "DATA_DIR", tmp_path)
+    databases = {}  # the OMPL database is tested in test_bench_recover_db; none in the repo here
+    monkeypatch.setattr(bench_recover, "to_database", lambda runs, label: databases.update({label: runs}))
     rows, line = bench_recover.run(tmp_path, seeds=range(2), names=["w_a", "w_b"], workers=workers)
     assert not list(tmp_path.glob("*.partial.jsonl"))  # a finished sweep leaves no partial log
     (data,) = saved.values()
     order = [(r["world"], r["seed"], r["kind"]) for r in data["runs"]]
     assert order == [(w, s, k) for w in ("w_a", "w_b") for s in range(2) for k in bench_recover.KINDS]
+    assert list(databases.values()) == [data["runs"]]
     assert rows[-1]["faults"] == 16 and rows[-1]["recovered"] == 8
     assert line.startswith("recover: faults=16 detected=16 recovered=8 rate=8/16")
 
