@@ -17,7 +17,7 @@ from pr2_assembly.base_planning import base_motion, base_planner, placement
 from pr2_assembly.base_planning.robot_body import PlanarValidity, RobotBody
 from pr2_assembly.model import RobotSetup, load_task
 from pr2_assembly.model.collision import CollisionWorld
-from pr2_assembly.robot import arm_collision
+from pr2_assembly.robot import arm_collision, link_shapes
 from pr2_assembly.robot.base import planar_pose
 
 
@@ -133,7 +133,7 @@ def test_shared_arm_meshes_check_as_fresh_ones(monkeypatch):
             meshes, (s for s in again.arms["right"].padded.shapes if isinstance(s.geometry, fcl.BVHModel))
         )
     )
-    monkeypatch.setattr(arm_collision, "_mesh_shape", arm_collision._mesh_shape.__wrapped__)
+    monkeypatch.setattr(link_shapes, "_mesh_shape", link_shapes._mesh_shape.__wrapped__)
     fresh = arm_collision.ArmCollisionChecker.for_task(task)
     rng = np.random.default_rng(5)
     kin = shared.arms["right"].kin
