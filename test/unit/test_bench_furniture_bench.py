@@ -26,6 +26,15 @@ def test_a_row_counts_assembled_runs_the_worst_error_and_failure_kinds():
     assert row["failures"] == "arm x2"
 
 
+def test_budgets_spent_on_busy_cores_are_counted_apart():
+    busy = "planning failed (seed 6): leg4: the time budget of 8.00 s was spent before step 3/4"
+    runs = [
+        _run(False, busy + " (busy cores: this process had 1.9 s of CPU in those 8.1 s)"),
+        _run(False, busy),
+    ]
+    assert _row("stool", "", runs)["failures"] == "planning failed (busy cores) x1; planning failed x1"
+
+
 def test_a_model_without_a_task_has_its_error_and_no_runs(tmp_path):
     row = _row("cabinet", "no assembly order for cabinet: door and body: along -x", [])
     assert row["task"].startswith("no: no assembly order") and row["runs"] == 0

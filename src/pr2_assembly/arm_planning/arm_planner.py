@@ -41,6 +41,7 @@ from pr2_assembly.arm_planning.held_carry import retreat as _retreat
 from pr2_assembly.arm_planning.held_carry import set_static as _set_static
 from pr2_assembly.arm_planning.held_carry import stack as _stack
 from pr2_assembly.arm_planning.timing import check_scaling
+from pr2_assembly.model.busy_cores import Stopwatch
 from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.robot.arm_collision import ArmCollisionChecker
@@ -312,6 +313,7 @@ def plan(task, steps, paths, **options) -> ArmPlan:
         Scaling outside (0, 1], mismatched steps and paths, unknown joints in ``start_q``.
     """
     started, budget = time.monotonic(), float(options.pop("call_budget_s", CALL_BUDGET_S))
+    clock = Stopwatch.start()
     held, hold_last = options.pop("held", None), bool(options.pop("hold_last", False))
     _check_inputs(steps, paths)
     planner = make_planner(task, **options)
@@ -320,7 +322,7 @@ def plan(task, steps, paths, **options) -> ArmPlan:
         late = time.monotonic() - started > budget  # the budget bounds the call, not only one query
         last = hold_last and k == len(steps) - 1
         result = (
-            _spent(budget)
+            _spent(budget, clock)
             if late
             else held_step(planner, step, path, held)
             if held and k == 0
@@ -339,8 +341,9 @@ def plan(task, steps, paths, **options) -> ArmPlan:
     return _finish(planner, motions, started, motions[-1].arms if hold_last and motions else ())
 
 
-def _spent(budget: float) -> Failure:
-    return Failure(ErrorCode.TIMEOUT, f"the call's time budget of {budget:.0f} s was spent", "budget", 0)
+def _spent(budget: float, clock: Stopwatch) -> Failure:
+    message = f"the call's time budget of {budget:.0f} s was spent{clock.busy_note()}"  # busy cores?
+    return Failure(ErrorCode.TIMEOUT, message, "budget", 0)
 
 
 def _finish(planner: _Planner, motions: list, started: float, holding=()) -> ArmPlan:

@@ -39,8 +39,10 @@ def _make(model: str, scale: float, out: Path) -> str:
 
 
 def _reason(message: str) -> str:
-    """A failure message cut to its kind (the words before the first colon or parenthesis)."""
-    return message.split(":")[0].split("(")[0].strip()[:60] or "?"
+    """A failure message cut to its kind (the words before the first colon or parenthesis);
+    a budget spent on busy cores (:mod:`pr2_assembly.model.busy_cores`) is counted apart."""
+    kind = message.split(":")[0].split("(")[0].strip()[:60] or "?"
+    return f"{kind} (busy cores)" if "(busy cores:" in message else kind
 
 
 def run(seeds, scale: float = 1.0, options: sweep.Options | None = None) -> tuple[list[dict], str]:

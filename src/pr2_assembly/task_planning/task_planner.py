@@ -28,6 +28,7 @@ from functools import partial
 
 import numpy as np
 
+from pr2_assembly.model.busy_cores import Stopwatch
 from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.ordering import quantised
 from pr2_assembly.model.plan_types import STAGE_BUILD, STAGE_PREPARE, Step, TaskPlan
@@ -319,13 +320,13 @@ def plan(task, *, method: str = "verified", time_budget_s: float = 10.0, seed: i
     """
     if method not in METHODS:
         raise RequestError(f"unknown task planning method {method!r} (expected one of {', '.join(METHODS)})")
-    start = time.perf_counter()
+    clock = Stopwatch.start()
+    start = clock.wall
     try:
         result = _plan(task, method, start + time_budget_s)
-    except PlanTimeoutError:
-        result = TaskPlan(
-            False, f"time budget of {time_budget_s:.1f} s exceeded", ErrorCode.TIMEOUT, method=method
-        )
+    except PlanTimeoutError:  # on busy cores the message says so (model/busy_cores.py)
+        message = f"time budget of {time_budget_s:.1f} s exceeded{clock.busy_note()}"
+        result = TaskPlan(False, message, ErrorCode.TIMEOUT, method=method)
     elapsed = time.perf_counter() - start
     LOG.info("task %s (%s): %s [%.3f s]", task.name, method, result.message, elapsed)
     return replace(result, planning_time_s=elapsed)

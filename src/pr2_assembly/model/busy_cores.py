@@ -1,0 +1,41 @@
+"""Wall-clock budgets on shared cores: did a spent budget run out of work, or of the machine?
+
+The planners' budgets are wall time, what a user waits for. On cores shared with other work a
+budget can run out while this process got only a fraction of it (on the bench machine, 2 cores
+shared by several sessions, an 8 s object-planning budget came with 1.5 to 3 s of CPU). Such a
+failure is the machine's load, not the problem's difficulty: the budget is not raised for it
+(the same budget on an idle machine gives the planner the whole of it), but its message says so,
+so that a reader (and the bench's failure count) can tell the two apart.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+BUSY_SHARE = 0.6
+"""Below this share of the wall time spent on this process's CPU, the cores were busy."""
+
+
+def busy_note(wall_s: float, cpu_s: float) -> str:
+    """'' when this process had the CPU for most of ``wall_s`` (s), else a parenthesis saying how
+    much it had (``cpu_s``, s of process CPU time) and that the cores were busy."""
+    if wall_s <= 0.0 or cpu_s >= BUSY_SHARE * wall_s:
+        return ""
+    return f" (busy cores: this process had {cpu_s:.1f} s of CPU in those {wall_s:.1f} s)"
+
+
+@dataclass(frozen=True)
+class Stopwatch:
+    """Wall (``time.perf_counter``) and process CPU (``time.process_time``) time at a start."""
+
+    wall: float
+    cpu: float
+
+    @classmethod
+    def start(cls) -> Stopwatch:
+        return cls(time.perf_counter(), time.process_time())
+
+    def busy_note(self) -> str:
+        """:func:`busy_note` of the time since the start."""
+        return busy_note(time.perf_counter() - self.wall, time.process_time() - self.cpu)

@@ -1,0 +1,41 @@
+"""A wall-clock budget spent on busy cores says so in its message (model/busy_cores.py)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pr2_assembly.model import busy_cores, load_task
+from pr2_assembly.model.busy_cores import BUSY_SHARE, Stopwatch, busy_note
+from pr2_assembly.model.errors import ErrorCode
+from pr2_assembly.task_planning import plan as plan_task
+
+WORLDS = Path(__file__).resolve().parents[2] / "worlds"
+
+
+def test_a_process_that_had_the_cpu_gets_no_note():
+    assert busy_note(8.0, 7.9) == "" and busy_note(8.0, BUSY_SHARE * 8.0) == ""
+    assert busy_note(0.0, 0.0) == ""
+
+
+def test_a_process_that_waited_for_the_cpu_is_told_how_much_it_had():
+    note = busy_note(8.04, 1.93)
+    assert note == " (busy cores: this process had 1.9 s of CPU in those 8.0 s)"
+
+
+def test_the_stopwatch_measures_wall_and_cpu_time_since_its_start(monkeypatch):
+    clocks = {"wall": 100.0, "cpu": 10.0}
+    monkeypatch.setattr(busy_cores.time, "perf_counter", lambda: clocks["wall"])
+    monkeypatch.setattr(busy_cores.time, "process_time", lambda: clocks["cpu"])
+    clock = Stopwatch.start()
+    clocks.update(wall=110.0, cpu=12.0)  # 2 s of CPU in 10 s of wall time
+    assert clock.busy_note() == " (busy cores: this process had 2.0 s of CPU in those 10.0 s)"
+    clocks.update(cpu=19.0)
+    assert clock.busy_note() == ""
+
+
+def test_a_task_planning_timeout_on_busy_cores_says_so(monkeypatch):
+    task = load_task(WORLDS / "table")
+    monkeypatch.setattr(busy_cores.time, "process_time", lambda: 0.0)  # as if it never ran
+    plan = plan_task(task, method="verified", time_budget_s=1e-6)
+    assert plan.error_code == ErrorCode.TIMEOUT and not plan.success
+    assert "time budget of 0.0 s exceeded (busy cores: this process had 0.0 s of CPU" in plan.message
