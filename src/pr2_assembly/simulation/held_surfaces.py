@@ -20,6 +20,12 @@ was planned; once let go, the part collides as its pieces again (a seated part i
 first). Exact boxes collide exactly already and are left alone (the kit's parts), and a held part
 against a part it does not mate with keeps its piece contacts.
 
+The same disagreement meets a gripper: CoACD's convex pieces of a thin curved shell (FurnitureBench's
+lamp hood, a 4 mm cone) become boxes and slabs whose corners stand millimetres outside the
+shell, and an open finger sliding down past the shell's outside, as the arm planner planned it
+against the exact triangles, landed on one of them and tipped the hood 20 deg before the hand
+closed (:meth:`HeldSurfaces.link_meets`, used by :func:`sim_contacts.link_play`).
+
 Queries are remembered per pair and relative pose, rounded to :data:`POSITION_STEP_M` and
 :data:`ANGLE_STEP_RAD` (a tracking arm moves a part by ~1 mm per 10 steps, so an insertion costs
 tens of queries of 30 to 150 ms on 11,000- and 24,000-triangle parts). Units: m, rad.
@@ -34,6 +40,7 @@ from scipy.spatial.transform import Rotation
 
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.geometry import invert
+from pr2_assembly.model.shapes import Piece
 
 POSITION_STEP_M = 1e-3
 ANGLE_STEP_RAD = 2e-3
@@ -86,16 +93,44 @@ class HeldSurfaces:
         return self._seen[key]
 
     def _measure(self, held: str, other: str, relative: np.ndarray) -> float:
-        if other not in self._worlds:
-            self._worlds[other] = CollisionWorld()
-            self._worlds[other].add(other, self._parts[other].mesh, np.eye(4))
         if held not in self._probes:
             self._probes[held] = CollisionBody(self._parts[held].mesh, np.eye(4))
         probe = self._probes[held]
         probe.set_pose(relative)
         allowance = self.allowed(held, other)
-        depths = self._worlds[other].contact_depths(probe, only_beyond=allowance)  # stops once deeper
+        depths = self._world(other).contact_depths(probe, only_beyond=allowance)  # stops once deeper
         return max([0.0, *(depth - allowance for depth in depths.values())])
+
+    def link_meets(self, part: str, part_pose: np.ndarray, primitive, link_pose: np.ndarray) -> bool:
+        """True if a robot link's collision primitive (``robot_model.CollisionPrimitive``: box,
+        cylinder or sphere) at ``link_pose`` (4, 4, the primitive's own frame in the world)
+        touches the exact triangles of ``part`` at ``part_pose``."""
+        cell = _cell(invert(part_pose) @ link_pose)
+        key = ("link", part, primitive.kind, tuple(primitive.size), cell)
+        if key not in self._seen:
+            if len(self._seen) >= MAX_REMEMBERED:
+                self._seen.clear()
+            probe = CollisionBody([_link_piece(primitive)], _cell_pose(cell))
+            self._seen[key] = self._world(part).collides(probe)
+        return self._seen[key]
+
+    def _world(self, part: str) -> CollisionWorld:
+        """A world holding ``part``'s exact mesh alone, at the identity (built once)."""
+        if part not in self._worlds:
+            self._worlds[part] = CollisionWorld()
+            self._worlds[part].add(part, self._parts[part].mesh, np.eye(4))
+        return self._worlds[part]
+
+
+def _link_piece(primitive) -> Piece:
+    """A link primitive as a :class:`Piece` at its own frame (a sphere as the cube holding it:
+    kept contacts err on the side of the pieces)."""
+    if primitive.kind == "cylinder":
+        radius, length = primitive.size
+        return Piece("cylinder", np.eye(4), np.array([2.0 * radius, 2.0 * radius, length], float))
+    if primitive.kind == "sphere":
+        return Piece("box", np.eye(4), np.full(3, 2.0 * primitive.size[0]))
+    return Piece("box", np.eye(4), np.asarray(primitive.size, float))
 
 
 def _cell(pose: np.ndarray) -> tuple:

@@ -129,6 +129,8 @@ def near(sim, g1, g2) -> None:
     fitted = getattr(g1, "fitted", False) or getattr(g2, "fitted", False)
     margin = rules.margins.get(pair, 0.0) if fitted else 0.0
     found = ode.collide(g1, g2)
+    if found and (side1 or side2):
+        found = link_play(sim, g1 if side1 else g2, g2 if side1 else g1, found)
     if pair in rules.threads:
         found = rules.in_thread(sim, pair, g1, g2, found)
     contacts = _within_margin(held_play(sim, g1, g2, found)[: s.max_contacts], margin)
@@ -193,6 +195,27 @@ def held_play(sim, g1, g2, contacts: list) -> list:
         excess = surfaces.excess(mine, sim.parts[mine].pose(), other, sim.parts[other].pose())
         return _capped(deep, excess)
     return deep
+
+
+def link_play(sim, link_geom, part_geom, contacts: list) -> list:
+    """``contacts`` of a robot link's geom with a part's geom, or none when the part's geom is a
+    fitted piece and the link does not touch the part's exact triangles (:mod:`held_surfaces`):
+    the arm planner clears the exact surfaces, and a fitted piece's corner outside a curved shell
+    is not there. A link that does touch them keeps every contact of the piece."""
+    part = sim.parts.get(getattr(part_geom, "owner", None))
+    primitive = getattr(link_geom, "primitive", None)
+    if part is None or primitive is None or not getattr(part_geom, "fitted", False):
+        return contacts
+    surfaces = sim.contact_rules.surfaces
+    return contacts if surfaces.link_meets(part.name, part.pose(), primitive, geom_pose(link_geom)) else []
+
+
+def geom_pose(geom) -> np.ndarray:
+    """World pose (4, 4) of a placeable ODE geom."""
+    pose = np.eye(4)
+    pose[:3, :3] = np.reshape(geom.getRotation(), (3, 3))
+    pose[:3, 3] = geom.getPosition()
+    return pose
 
 
 def _capped(contacts: list, depth: float) -> list:

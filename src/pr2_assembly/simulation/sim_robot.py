@@ -243,6 +243,7 @@ class SimArm:
             geom = make_geom(space, primitive, CAT_ARM)
             geom.setBody(arm_body.body)
             geom.link, geom.origin, geom.side = name, primitive.origin, self.side
+            geom.primitive = primitive  # for the exact-surface check (sim_contacts.link_play)
             place_geom_offset(geom, link_in_body @ geom.origin)
             arm_body.geoms.append(geom)
 
