@@ -35,6 +35,7 @@ import ode
 from pr2_assembly.model.errors import RequestError
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.robot import robot_model
+from pr2_assembly.robot.gripper import ray_hits
 from pr2_assembly.simulation.sim_fasten import fasten_if_seated
 from pr2_assembly.simulation.sim_robot import PARAM, SimArm, body_pose
 
@@ -153,6 +154,37 @@ def probe(arm: SimArm, part_geoms: dict, gap: float) -> tuple[str, Patch] | None
         if hits and (best is None or len(hits) > len(best[1])):
             best = (name, hits)
     return None if best is None else (best[0], _patch(best[1], pad, xs, zs))
+
+
+def exact_patch(arm: SimArm, triangles: np.ndarray, gap: float) -> Patch | None:
+    """:func:`probe`'s patch measured on a part's exact triangles (``triangles`` (N, 3, 3), world
+    frame) instead of its ODE geoms, or None when no pad ray pair meets them.
+
+    A fitted piece stands outside a curved surface (the lamp hood's slabs, up to 1 cm a side), so
+    fingers stopped on the geoms end wider than the grasp the planner measured on the triangles,
+    and a release to that width plus the clearance was taken for a squeeze: the hand never let
+    go. The fingers stop where the planner's grasp does."""
+    tool = arm.tool_pose()
+    pad = pads(arm, gap)
+    length = pad.y_left - pad.y_right + 2.0 * RAY_MARGIN_M
+    local = (triangles - tool[:3, 3]) @ tool[:3, :3]  # tool frame
+    xs = np.linspace(pad.x0, pad.x1, PROBE_SAMPLES[0])
+    zs = np.linspace(pad.z0, pad.z1, PROBE_SAMPLES[1])
+    hits = []
+    for x in xs:
+        for z in zs:
+            top = _first_triangle(local, (x, pad.y_left + RAY_MARGIN_M, z), -1.0, length)
+            bottom = _first_triangle(local, (x, pad.y_right - RAY_MARGIN_M, z), 1.0, length)
+            if top is not None and bottom is not None:
+                hits.append((x, z, pad.y_left + RAY_MARGIN_M - top, pad.y_right - RAY_MARGIN_M + bottom))
+    return _patch(hits, pad, xs, zs) if hits else None
+
+
+def _first_triangle(triangles: np.ndarray, start, sign: float, length: float) -> float | None:
+    """Distance along tool ``sign`` * y from ``start`` to the first of ``triangles``, within ``length``."""
+    distances, _index = ray_hits(triangles, np.asarray(start, float), np.array([0.0, sign, 0.0]))
+    distances = distances[distances <= length]
+    return float(distances.min()) if len(distances) else None
 
 
 def _patch(hits, pad: Pads, xs, zs) -> Patch:
@@ -360,6 +392,10 @@ def _close(sim, arm: SimArm, position_m: float, squeeze: float) -> GripperResult
         return GripperResult(arm.side, arm.gap, 0.0, False, True, "", "closed on nothing")
     name, patch = found
     part = sim.parts[name]
+    if any(getattr(g, "fitted", False) for g in part.geoms):  # stop on the surface, not the pieces
+        mesh = next(p.mesh for p in sim.task.parts if p.name == name)
+        triangles = np.asarray(mesh.triangles) @ part.pose()[:3, :3].T + part.pose()[:3, 3]
+        patch = exact_patch(arm, triangles, arm.gap) or patch
     part.ignore_side.add(arm.side)  # the grasp constraint replaces the finger contacts
     part.wake()
     _move_fingers(sim, arm, patch.closed_gap)
