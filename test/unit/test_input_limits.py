@@ -228,7 +228,7 @@ def test_no_object_step_starts_once_the_budget_is_spent(three_blocks_plan, monke
 
     task, steps, _ = three_blocks_plan
     clock = FakeClock(step_s=3.0)
-    monkeypatch.setattr(object_planner, "time", SimpleNamespace(perf_counter=clock))
+    monkeypatch.setattr(object_planner, "time", SimpleNamespace(perf_counter=clock, process_time=clock))
     monkeypatch.setattr(object_planner, "_plan_step", clock.timed(object_planner._plan_step))
     result = object_planner.plan(task, steps, time_budget_s=5.0, seed=3)
     assert not result.success and result.error_code == ErrorCode.TIMEOUT

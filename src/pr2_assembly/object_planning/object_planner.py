@@ -36,7 +36,7 @@ from dataclasses import replace
 import numpy as np
 
 from pr2_assembly.model import Task
-from pr2_assembly.model.busy_cores import Stopwatch
+from pr2_assembly.model.busy_cores import busy_note
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.plan_types import ObjectPlan, PartPath, Step
 from pr2_assembly.object_planning.object_lines import StepError, plan_lines, straight_out, unit
@@ -234,12 +234,14 @@ def plan_step(
     return _plan_step(task, step, world_poses, settings, scene)[0]
 
 
-def _out_of_time(step: Step, k: int, n: int, budget: float, clock: Stopwatch, done: tuple) -> ObjectPlan:
+def _out_of_time(step: Step, k: int, n: int, budget: float, began: tuple, done: tuple) -> ObjectPlan:
+    """The failed plan of a call whose ``budget`` was spent before step ``k``; ``began``: the
+    call's (wall, process CPU) start times."""
     paths, step_stats = done
+    elapsed = time.perf_counter() - began[0]
     message = f"{step.part}: the time budget of {budget:.2f} s was spent before step {k + 1}/{n}"
-    message += clock.busy_note()  # a budget spent on shared cores is the machine's load: say so
+    message += busy_note(elapsed, time.process_time() - began[1])  # shared cores: say so
     _LOG.warning("object planning failed: %s", message)
-    elapsed = time.perf_counter() - clock.wall
     stats = plan_stats(paths, step_stats)
     return ObjectPlan(False, message, ErrorCode.TIMEOUT, tuple(paths), step.part, elapsed, stats=stats)
 
@@ -293,8 +295,7 @@ def plan(
     RequestError
         Unknown planner, unusable settings or a malformed step.
     """
-    clock, scene = Stopwatch.start(), Scene.of(task)
-    began = clock.wall
+    began, cpu_began, scene = time.perf_counter(), time.process_time(), Scene.of(task)
     clearance_m = check_settings(planner, time_budget_s, clearance_m, scene.lengths)
     for step in steps:
         check_step(task, step)
@@ -303,7 +304,7 @@ def plan(
     for k, step in enumerate(steps):
         left = time_budget_s - (time.perf_counter() - began)
         if left <= 0.0:  # the budget bounds the whole call: no step starts once it is spent
-            return _out_of_time(step, k, len(steps), time_budget_s, clock, (paths, step_stats))
+            return _out_of_time(step, k, len(steps), time_budget_s, (began, cpu_began), (paths, step_stats))
         settings = {
             "planner": planner,
             "time_budget_s": max(left, 1e-3),

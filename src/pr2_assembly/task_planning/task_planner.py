@@ -320,8 +320,7 @@ def plan(task, *, method: str = "verified", time_budget_s: float = 10.0, seed: i
     """
     if method not in METHODS:
         raise RequestError(f"unknown task planning method {method!r} (expected one of {', '.join(METHODS)})")
-    clock = Stopwatch.start()
-    start = clock.wall
+    start, clock = time.perf_counter(), Stopwatch.start()
     try:
         result = _plan(task, method, start + time_budget_s)
     except PlanTimeoutError:  # on busy cores the message says so (model/busy_cores.py)
