@@ -26,6 +26,7 @@ from pr2_assembly.model.geometry import translation
 from pr2_assembly.model.shapes import box_mesh
 from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
 from pr2_assembly.robot import arm_collision as ac
+from pr2_assembly.robot import link_shapes as link_geometry
 from pr2_assembly.robot.gripper import gripper_poses_in_torso, open_width, torso_pose
 from pr2_assembly.robot.kinematics import ArmKinematics
 from pr2_assembly.robot.robot_model import home
@@ -103,14 +104,21 @@ def test_planner_arm_shapes_contain_the_simulator_geoms_with_the_padding(robot):
                         ]
                         assert mine, geom.link
                         depth = np.max([depth_inside(o, s.geometry, points) for o, s in mine], axis=0)
-                        assert depth.min() >= ac.padding_of(geom.link) - 1e-6, (geom.link, gap, depth.min())
+                        assert depth.min() >= link_geometry.padding_of(geom.link) - 1e-6, (
+                            geom.link,
+                            gap,
+                            depth.min(),
+                        )
 
 
 def test_planner_body_contains_the_simulator_torso_and_base(robot):
     sim, _ = robot
     rng = np.random.default_rng(3)
     torso, base_link = sim.static_poses["torso_lift_link"], sim.static_poses["base_link"]
-    padded = {link: ac.link_shapes(link, ac.BODY_PADDING_M) for link in ac.BODY_LINKS}
+    padded = {
+        link: link_geometry.link_shapes(link, link_geometry.BODY_PADDING_M)
+        for link in link_geometry.BODY_LINKS
+    }
     for geom in sim.static_geoms:
         if geom.link not in padded:
             continue
@@ -121,7 +129,7 @@ def test_planner_body_contains_the_simulator_torso_and_base(robot):
             pose = frame @ shape.offset
             obj = fcl.CollisionObject(shape.geometry, fcl.Transform(pose[:3, :3], pose[:3, 3]))
             depth.append(depth_inside(obj, shape.geometry, points))
-        assert np.max(depth, axis=0).min() >= ac.BODY_PADDING_M - 1e-6, geom.link
+        assert np.max(depth, axis=0).min() >= link_geometry.BODY_PADDING_M - 1e-6, geom.link
 
 
 def test_planner_sees_every_obstacle_a_simulated_link_touches(robot):

@@ -103,7 +103,7 @@ def test_missing_mesh_is_a_clear_error():
 def _probe_outside_primitives(link: str, link_poses: dict, margin: float) -> np.ndarray:
     """A point (3,) on ``link``'s collision mesh, in the torso frame, at least ``margin`` outside the
     padded primitives of every link of its arm (the farthest such point)."""
-    from pr2_assembly.robot import arm_collision as ac
+    from pr2_assembly.robot import link_shapes as link_geometry
 
     mesh, offset = link_meshes.collision_mesh(link)
     samples, _ = trimesh.sample.sample_surface(mesh, 3000, seed=5)
@@ -113,7 +113,7 @@ def _probe_outside_primitives(link: str, link_poses: dict, margin: float) -> np.
     for other, other_pose in link_poses.items():
         for p in robot_model.collision_primitives(other):
             local = (points - other_pose[:3, 3]) @ other_pose[:3, :3]
-            clearance = np.minimum(clearance, -p.padded(ac.padding_of(other)).depth(local))
+            clearance = np.minimum(clearance, -p.padded(link_geometry.padding_of(other)).depth(local))
     assert clearance.max() > margin, link
     return points[int(np.argmax(clearance))]
 
@@ -127,15 +127,18 @@ def test_planner_sees_what_only_the_real_arm_would_touch(suffix, monkeypatch):
     from pr2_assembly.model import load_task
     from pr2_assembly.model.shapes import box_mesh
     from pr2_assembly.robot import arm_collision as ac
+    from pr2_assembly.robot import link_shapes as link_geometry
     from pr2_assembly.robot.gripper import torso_pose
     from pr2_assembly.robot.kinematics import ArmKinematics
     from pr2_assembly.robot.robot_model import home
 
     task = load_task(Path(__file__).resolve().parents[2] / "worlds" / "three_blocks")
     link, q = f"r_{suffix}", home("right")
-    assert ac.mesh_outside(link, ac.padding_of(link))
+    assert link_geometry.mesh_outside(link, link_geometry.padding_of(link))
     poses = ArmKinematics("right").link_poses(q, 0.0)
-    probe = _probe_outside_primitives(link, {n: p for n, p in poses.items() if n in ac.arm_links("r")}, 0.004)
+    probe = _probe_outside_primitives(
+        link, {n: p for n, p in poses.items() if n in link_geometry.arm_links("r")}, 0.004
+    )
     torso = torso_pose(task)
     pose = np.eye(4)
     pose[:3, 3] = torso[:3, :3] @ probe + torso[:3, 3]
@@ -143,7 +146,9 @@ def test_planner_sees_what_only_the_real_arm_would_touch(suffix, monkeypatch):
     checker = ac.ArmCollisionChecker(obstacles, [], torso, task.robot.base_pose)
     hit = checker.check({"right": (q, 0.0)})
     assert "probe" in hit and " r_" in f" {hit}", hit  # an arm mesh (this link's or a neighbour's)
-    monkeypatch.setattr(ac, "mesh_shape", lambda *_args: [])
+    monkeypatch.setattr(link_geometry, "mesh_shape", lambda *_args: [])
     primitives_only = ac.ArmCollisionChecker(obstacles, [], torso, task.robot.base_pose)
     assert primitives_only.check({"right": (q, 0.0)}) == ""
-    assert not ac.mesh_outside("r_forearm_link", ac.padding_of("r_forearm_link"))  # inside: not checked
+    assert not link_geometry.mesh_outside(
+        "r_forearm_link", link_geometry.padding_of("r_forearm_link")
+    )  # inside: not checked
