@@ -39,17 +39,40 @@ def push_segments(planner, part, joint_segment, set_static) -> list | Failure:
     are the arm planner's own (a joint-space move, the idle arm as an obstacle)."""
     best = None
     for side in _sides(planner, part):
-        for pusher in PUSHERS:
-            saved = planner.q[side].copy(), planner.gap[side]
-            grasp = push_grasp(part, part.goal, part.push.direction, *pusher)
-            result = _one_push(planner, part, side, grasp,
-                               joint_segment, set_static)  # fmt: skip
-            if not isinstance(result, Failure):
-                return result
-            planner.q[side], planner.gap[side] = saved
-            best = result if best is None or _rank(result) > _rank(best) else best
+        for parked in _parkings(planner, side):
+            for pusher in PUSHERS:
+                saved = {s: (planner.q[s].copy(), planner.gap[s]) for s in ARMS}
+                grasp = push_grasp(part, part.goal, part.push.direction, *pusher)
+                result = _parked(planner, parked, joint_segment)
+                if not isinstance(result, Failure):
+                    pushed = _one_push(planner, part, side, grasp, joint_segment, set_static)
+                    result = pushed if isinstance(pushed, Failure) else [*result, *pushed]
+                if not isinstance(result, Failure):
+                    return result
+                for s, (q, gap) in saved.items():
+                    planner.q[s], planner.gap[s] = q, gap
+                best = result if best is None or _rank(result) > _rank(best) else best
     planner.ctx.checker.set_part_pose(part.name, part.push.release(part.goal))
     return dataclasses.replace(best, reason=f"push home: {best.reason}")
+
+
+def _parkings(planner, side: str) -> list[tuple[str, ...]]:
+    """The arms to move HOME before ``side`` pushes: none, then (if it is elsewhere) the other
+    arm, which retreated beside the part it let go and may stand where the pusher passes."""
+    other = next(s for s in ARMS if s != side)
+    return [()] if np.max(np.abs(planner.q[other] - home(other))) < 1e-3 else [(), (other,)]
+
+
+def _parked(planner, sides, joint_segment) -> list | Failure:
+    """Joint-space moves of ``sides`` HOME (the arm state updated), or the Failure."""
+    segments = []
+    for side in sides:
+        move = joint_segment(planner, (side,), {side: home(side)}, {side: planner.gap[side]})
+        if isinstance(move, Failure):
+            return dataclasses.replace(move, label=side)
+        planner.q[side] = home(side)
+        segments.append(move)
+    return segments
 
 
 def with_push(planner, part, path, motion, joint_segment, set_static):

@@ -5,12 +5,17 @@ the table to the assembly passes over the parts still lying there, so a panel st
 of the assembly blocks every carry that crosses it (the desk's modesty panel and side, the
 chair's backrest and seat). The sweep models a carry as the arm planner's lift-out, transfer and
 insertion are shaped: straight up :data:`LIFT_M` from the pick, across to the same height above
-the goal while the part turns (slerp), straight down; the arm follows it with the closed-form IK
-(nearest the previous waypoint). Its upper arm, elbow and forearm primitives (the links that
-pass over the table; the wrist and gripper are checked at the ends by the reach model) are kept
-at :data:`SAMPLES` waypoints as FCL objects. The layout keeps each part's sweep clear of the
-parts laid out so far, and each new resting place clear of the sweeps before it. Poses are 4x4
-world arrays; units m.
+the goal while the part turns (slerp), straight down. The arm is the one the object and arm
+planners check (one rule, so make_task lays a part out where the planners can pick it): it
+starts from the arm planner's first solutions at the pick (nearest HOME, then the other
+branches: :func:`~pr2_assembly.arm_planning.first_solutions`), follows the carry with the
+closed-form IK nearest the previous waypoint, and its every link is its padded primitives and
+the PR2 meshes that reach outside them (``arm_shapes(side)``, the planners' world set, the
+fingers closed to the grasp's width), kept at :data:`SAMPLES` waypoints as FCL objects. A start
+whose sweep hits what lies on the table is passed over for the next, as the planner passes
+over a start whose carry collides. The layout keeps each part's sweep clear of the parts laid
+out so far, and each new resting place clear of the sweeps before it. Poses are 4x4 world
+arrays; units m.
 """
 
 from __future__ import annotations
@@ -19,17 +24,11 @@ import fcl
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
+from pr2_assembly.arm_planning import first_solutions
 from pr2_assembly.robot.arm_collision import arm_shapes
 
 LIFT_M = 0.12  # above the higher of the pick and the goal: the object planner's depart and insert
 SAMPLES = 16  # waypoints of the transfer (each end adds the lift and the set-down)
-SWEPT_LINKS = (
-    "upper_arm_roll_link",
-    "upper_arm_link",
-    "elbow_flex_link",
-    "forearm_roll_link",
-    "forearm_link",
-)
 
 
 def carry_poses(pick: np.ndarray, goal: np.ndarray) -> np.ndarray:
@@ -47,30 +46,51 @@ def carry_poses(pick: np.ndarray, goal: np.ndarray) -> np.ndarray:
     return np.stack([*poses, above_goal, goal])
 
 
-def arm_sweep(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray) -> list | None:
-    """FCL objects of the arm's swept links along :func:`carry_poses` (IK nearest the previous
-    waypoint), or None when a waypoint has no IK (the arm cannot carry the part that way)."""
+def arm_sweeps(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray):
+    """FCL objects of the arm along :func:`carry_poses`, one list for each of the arm planner's
+    first solutions at the pick whose IK follows the whole carry (nearest the previous waypoint),
+    in the planner's order of trial."""
     kin = reach.kin[side]
-    shapes = [s for s in arm_shapes(side, padded=False, meshes=False) if s.link.endswith(SWEPT_LINKS)]
+    shapes = arm_shapes(side)
+    offsets = np.stack([s.offset for s in shapes])
     torso = np.linalg.inv(reach.torso_inv)
-    objects, seed = [], None
-    for pose in carry_poses(pick, goal):
-        found = kin.ik(reach.torso_inv @ pose @ grasp.tool_in_part, seed)
+    targets = [reach.torso_inv @ pose @ grasp.tool_in_part for pose in carry_poses(pick, goal)]
+    for start in first_solutions(kin, targets[0]):
+        track = _track(kin, targets, start)
+        if track is None:
+            continue
+        objects = []
+        for q in track:
+            links = kin.link_poses(q, grasp.width)
+            placed = torso @ np.stack([links[s.link] for s in shapes]) @ offsets
+            objects += [
+                fcl.CollisionObject(s.geometry, fcl.Transform(m[:3, :3], m[:3, 3]))
+                for s, m in zip(shapes, placed)
+            ]
+        yield objects
+
+
+def _track(kin, targets: list, start: np.ndarray) -> list | None:
+    track = [start]
+    for target in targets[1:]:
+        found = kin.ik(target, track[-1])
         if not found.success:
             return None
-        seed = found.q
-        links = kin.link_poses(found.q)
-        for shape in shapes:
-            placed = torso @ links[shape.link] @ shape.offset
-            objects.append(fcl.CollisionObject(shape.geometry, fcl.Transform(placed[:3, :3], placed[:3, 3])))
-    return objects
+        track.append(found.q)
+    return track
 
 
-def hold_sweep(reach, hold, pick: np.ndarray, goal: np.ndarray) -> list | None:
+def arm_sweep(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray, clear=None) -> list | None:
+    """The first of :func:`arm_sweeps` that ``clear(objects) -> bool`` accepts (default: the
+    first), or None when none (the arm cannot carry the part that way)."""
+    return next((s for s in arm_sweeps(reach, side, grasp, pick, goal) if clear is None or clear(s)), None)
+
+
+def hold_sweep(reach, hold, pick: np.ndarray, goal: np.ndarray, clear=None) -> list | None:
     """:func:`arm_sweep` of every arm of a hold (both for a two-arm pair), or None if one fails."""
     objects = []
     for side, grasp in hold.grasps:
-        sweep = arm_sweep(reach, side, grasp, pick, goal)
+        sweep = arm_sweep(reach, side, grasp, pick, goal, clear)
         if sweep is None:
             return None
         objects += sweep

@@ -7,7 +7,8 @@ goes in (the reverse of the removal direction task planning finds,
 from behind (:mod:`pr2_assembly.arm_planning.push_motion`). :func:`find_push` tries ``d`` in
 :data:`RELEASE_STEP_M` steps up to :data:`MAX_RELEASE_M`, nearest first; a distance works when a
 hold works at the release pose (:meth:`.grasp_reach.ReachModel.verdict`: IK at the grasp and the
-pre-grasp, the open gripper's clearance) and one arm's closed gripper pushes: IK with the arm
+pre-grasp, the open gripper's clearance; and the closed gripper as the planners model it,
+with the PR2 meshes, :func:`_releases`) and one arm's closed gripper pushes: IK with the arm
 planner's continuity along the whole push (the pre-push, the release, every centimetre to the
 goal) and the padded closed gripper clear of the surface and the parts placed before it at both
 ends. Poses are 4x4 world arrays; units m.
@@ -16,12 +17,15 @@ ends. Poses are 4x4 world arrays; units m.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
+import fcl
 import numpy as np
 
 from pr2_assembly.arm_planning import PRE_PUSH_M, PUSHERS, follow_tools, push_grasp, push_poses, tool_line
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.task import Push
+from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
 from pr2_assembly.robot.gripper import offset_along_approach
 
 RELEASE_STEP_M = 0.01
@@ -69,7 +73,7 @@ def find_push(reach, part, goal: np.ndarray, direction: np.ndarray, holds, obstr
             break
         push = Push(np.asarray(direction, dtype=float), step * RELEASE_STEP_M)
         release = push.release(goal)
-        hold = next((h for h in holds if reach.verdict(h, release, obstruction, torsos).works), None)
+        hold = next((h for h in holds if _releases(reach, h, release, obstruction, torsos)), None)
         if hold is None:
             continue
         for side, grasp in pushers:
@@ -79,6 +83,29 @@ def find_push(reach, part, goal: np.ndarray, direction: np.ndarray, holds, obstr
                 found.append(PushChoice(push, hold, side, grasp))
                 break
     return replace(found[0], farther=tuple(found[1:])) if found else None
+
+
+def _releases(reach, hold, release: np.ndarray, obstruction, torsos) -> bool:
+    """The hold works at the release (:meth:`ReachModel.verdict`) and its closed grippers, as the
+    planners model them (padded primitives and the PR2 meshes, fingers at the grasp's width),
+    miss the obstruction there: the part is let go right against the neighbour it is pushed
+    into, where the reach model's primitives passed fingers whose meshes the planners find in it."""
+    if not reach.verdict(hold, release, obstruction, torsos).works:
+        return False
+    for _, grasp in hold.grasps:
+        shapes = _closed_gripper(round(float(grasp.width), 4))
+        tool = release @ grasp.tool_in_part
+        placed = [
+            fcl.CollisionObject(g, fcl.Transform((tool @ m)[:3, :3], (tool @ m)[:3, 3])) for g, m in shapes
+        ]
+        if obstruction.hits(placed):
+            return False
+    return True
+
+
+@lru_cache(maxsize=16)
+def _closed_gripper(width: float) -> list:
+    return gripper_shapes_in_tool(width, meshes=True)
 
 
 def _push_clear(reach, part, part_pose: np.ndarray, grasp, obstruction) -> bool:

@@ -245,7 +245,9 @@ def _downward(hold, pick: np.ndarray, goal: np.ndarray) -> float:
     )
 
 
-def place_part(part: Part, goal: np.ndarray, options, layout: Layout, reach: ReachModel, rng):
+def place_part(
+    part: Part, goal: np.ndarray, options, layout: Layout, reach: ReachModel, rng, passes=(True, False)
+):
     """The first free position (nearest the robot first, a seeded shuffle within each row) where
     one of the ``options`` (:func:`pick_options`) keeps an (arm, grasp) that works at the pick.
 
@@ -257,10 +259,12 @@ def place_part(part: Part, goal: np.ndarray, options, layout: Layout, reach: Rea
     First only where the carry to ``goal`` keeps clear (:mod:`.carry_sweep`: the arm follows it
     with IK, its sweep misses the parts laid out, the part misses their sweeps); where nowhere
     is, anywhere the pick works (a two-arm hold only where both arms follow the carry).
+    ``passes``: which of the two (swept, then not) to try, for a caller that tries several goals
+    (a pushed part's release distances) with a clear carry before any without.
     """
     order_seed = int(rng.integers(2**32))  # every pass tries the positions in the same order
     tiers = _tiers(options, goal)
-    for swept in (True, False) if reach.fixed_base else (False,):  # a driving robot's arm: no sweep
+    for swept in passes if reach.fixed_base else (False,):  # a driving robot's arm: no sweep
         for tier in tiers:
             placement = _first_place(
                 part, goal, tier, layout, reach, np.random.default_rng(order_seed), swept
@@ -311,8 +315,8 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
                 return Placement(pick, working, probability)
             budget -= 1
             for k, hold in enumerate(working):
-                sweep = hold_sweep(reach, hold, pick, goal)
-                if sweep is not None and not obstruction.hits(sweep):
+                sweep = hold_sweep(reach, hold, pick, goal, lambda objects: not obstruction.hits(objects))
+                if sweep is not None:
                     for _, grasp in hold.grasps:  # the parts laid later keep out of its way
                         sweep += reach.gripper_at(pick, grasp)
                     return Placement(pick, [working[k], *working[:k], *working[k + 1 :]], probability, sweep)

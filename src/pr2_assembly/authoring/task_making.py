@@ -175,21 +175,26 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
 
 def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
     """``(placement or None, options)`` of one part: carried to its goal, or for a part pushed
-    home (``goals.pushes``) to the nearest release whose holds a resting place also takes."""
+    home (``goals.pushes``) to the nearest release whose holds a resting place also takes, every
+    release first where the carry keeps clear (:mod:`.carry_sweep`), then anywhere picked: the
+    nearest release's fingers may hit the neighbour the part is pushed into, a farther one's not."""
     pushes = getattr(goals, "pushes", {})
     choices = pushes[part.name].choices() if part.name in pushes else [None]
     seed = int(rng.integers(2**32)) if choices[0] is not None else None  # each release: one order
-    for choice in choices:
-        target = goals[part.name] if choice is None else choice.push.release(goals[part.name])
-        options = pick_options(part, target, layout.surface, at_goal, reach)
-        if not options:
-            continue
-        order = rng if seed is None else np.random.default_rng(seed)
-        placement = place_part(part, target, options, layout, reach, order)
-        if placement is not None:
-            if choice is not None:
-                pushes[part.name] = choice
-            return placement, options
+    passes = [(True,), (False,)] if len(choices) > 1 else [(True, False)]  # clear carries first
+    targets = [goals[part.name] if c is None else c.push.release(goals[part.name]) for c in choices]
+    found = {k: pick_options(part, t, layout.surface, at_goal, reach) for k, t in enumerate(targets)}
+    options = next((found[k] for k in found if found[k]), [])
+    for swept in passes:
+        for k, choice in enumerate(choices):
+            if not found[k]:
+                continue
+            order = rng if seed is None else np.random.default_rng(seed)
+            placement = place_part(part, targets[k], found[k], layout, reach, order, swept)
+            if placement is not None:
+                if choice is not None:
+                    pushes[part.name] = choice
+                return placement, found[k]
     if not options:
         raise PlacementError(
             f"part {part.name}: no grasp of it in any stable resting pose works at its goal "

@@ -69,11 +69,15 @@ class Monitor:
         Where every part lies when execution (re)starts (m).
     tolerances : (float, float)
         Position (m) and orientation (rad) tolerance of the run.
+    releases : dict of str -> (4, 4), optional
+        Where a part pushed home (``push`` in the task) is let go: its carry ends there, short
+        of its target on purpose, so a carry followed by a push is judged against it.
     """
 
-    def __init__(self, poses: dict, tolerances: tuple[float, float]):
+    def __init__(self, poses: dict, tolerances: tuple[float, float], releases: dict | None = None):
         self.expected = {name: pose.copy() for name, pose in poses.items()}
         self.tolerances = tolerances
+        self.releases = dict(releases or {})
 
     def check(
         self, k: int, step, motion, index: int, poses: dict, slipped=(), label: str = ""
@@ -88,7 +92,9 @@ class Monitor:
         if not events and self._released(motion, index):
             events += self._judge(step.part, k, segment, poses, step.target, "misplaced")
         elif not events and self._carried_to_target(motion, index):
-            events += self._judge(step.part, k, segment, poses, step.target, "dropped")
+            pushed = "push" in [s.kind for s in motion.segments[index + 1 :]]
+            end = self.releases.get(step.part, step.target) if pushed else step.target
+            events += self._judge(step.part, k, segment, poses, end, "dropped")
         for name, pose in self.expected.items():
             if name != step.part:
                 events += self._judge(name, k, segment, poses, pose, "knocked")

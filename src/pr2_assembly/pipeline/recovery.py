@@ -64,7 +64,9 @@ def execute(run: Run, steps) -> None:
     # measured: where the base starts (it stands there until its first drive), then every drive
     report.base["sim_min_clearance_m"] = report.base_plan.start_clearance_m if report.base_plan else None
     tolerances = (run.settings.position_tolerance_m, run.settings.orientation_tolerance_rad)
-    monitor = Monitor(backend.part_poses(), tolerances)
+    parts = getattr(getattr(backend, "task", None), "parts", ())  # a test double may have no task
+    releases = {p.name: p.release for p in parts if p.push is not None}
+    monitor = Monitor(backend.part_poses(), tolerances, releases)
     motions, done = list(report.arm_plan.motions), 0
     while True:
         events, done = _run_steps(run, monitor, steps, motions, done)
@@ -74,7 +76,7 @@ def execute(run: Run, steps) -> None:
         if replanned is None:
             break
         steps, motions = replanned
-        monitor = Monitor(backend.part_poses(), tolerances)
+        monitor = Monitor(backend.part_poses(), tolerances, releases)
     _judge_recoveries(run)
     if run.injector is not None:
         schedule = getattr(backend, "faults", None)  # in process: what the simulator applied

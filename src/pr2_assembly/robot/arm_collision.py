@@ -163,7 +163,9 @@ def gripper_links_in_tool(gap: float) -> dict[str, np.ndarray]:
     return _tool_from_links(round(float(gap), 4))
 
 
-def gripper_shapes_in_tool(gap: float, padded: bool = True) -> list[tuple[object, np.ndarray]]:
+def gripper_shapes_in_tool(
+    gap: float, padded: bool = True, meshes: bool = False
+) -> list[tuple[object, np.ndarray]]:
     """The right gripper's palm, finger and wrist primitives posed in its tool frame.
 
     Parameters
@@ -172,6 +174,8 @@ def gripper_shapes_in_tool(gap: float, padded: bool = True) -> list[tuple[object
         Finger opening (m).
     padded : bool
         Grown by the world padding (what the planner checks), else the simulator's primitives.
+    meshes : bool
+        Also the PR2 collision meshes that reach outside them (the planners' whole model).
 
     Returns
     -------
@@ -180,7 +184,7 @@ def gripper_shapes_in_tool(gap: float, padded: bool = True) -> list[tuple[object
     """
     in_tool = gripper_links_in_tool(gap)
     suffixes = (*GRIPPER_SUFFIXES, "wrist_roll_link", "wrist_flex_link")
-    shapes = [s for s in arm_shapes("right", padded, meshes=False) if s.link.endswith(suffixes)]
+    shapes = [s for s in arm_shapes("right", padded, meshes) if s.link.endswith(suffixes)]
     return [(s.geometry, in_tool[s.link] @ s.offset) for s in shapes]
 
 
