@@ -65,10 +65,21 @@ def goal_obstruction(
     base, the legs beside a leg; a foot on a column comes after the column, so it is left out.
     ``lows``: each part's lowest z at its goal (name -> m), when the caller measured them already.
     """
-    low = lows or goal_lows(parts, goals)
-    before = [n for n in parts if n != name and low[n] <= low[name] + tolerance]
-    bodies = [(o.mesh, o.pose) for o in kept] + [(parts[n].mesh, goals[n]) for n in before]
+    before = placed_before(parts, goals, name, tolerance, lows)
+    bodies = goal_bodies(kept, parts, goals, name, tolerance, lows)
     return Obstruction.of(bodies, [o.name for o in kept] + before if named else ())
+
+
+def placed_before(parts: dict, goals: dict, name: str, tolerance: float, lows=None) -> list[str]:
+    """The assembly's parts placed before ``name`` (see :func:`goal_obstruction`)."""
+    low = lows or goal_lows(parts, goals)
+    return [n for n in parts if n != name and low[n] <= low[name] + tolerance]
+
+
+def goal_bodies(kept, parts: dict, goals: dict, name: str, tolerance: float, lows=None) -> list:
+    """[(trimesh, (4, 4)), ...] of :func:`goal_obstruction`: what ``name`` may hit or rest on."""
+    before = placed_before(parts, goals, name, tolerance, lows)
+    return [(o.mesh, o.pose) for o in kept] + [(parts[n].mesh, goals[n]) for n in before]
 
 
 def goal_lows(parts: dict, goals: dict) -> dict:
@@ -106,8 +117,9 @@ def _reaches_goals(reach, kept, parts, goals, order, proposals: dict, pushes=Non
             pushed = None
             if insertions and name in insertions and proposals[name]:
                 progress.beat(f"part {name}: a release short of the goal, pushed home")
+                bodies = goal_bodies(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows)
                 pushed = find_push(reach, parts[name], goals[name], insertions[name], proposals[name],
-                                   obstruction, torsos)  # fmt: skip
+                                   obstruction, torsos, bodies)  # fmt: skip
             if pushed is None:
                 return name, reached, verdicts
             pushes[name] = pushed

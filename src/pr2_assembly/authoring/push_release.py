@@ -23,6 +23,7 @@ import fcl
 import numpy as np
 
 from pr2_assembly.arm_planning import PRE_PUSH_M, PUSHERS, follow_tools, push_grasp, push_poses, tool_line
+from pr2_assembly.authoring.release_support import supported
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.task import Push
 from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
@@ -57,12 +58,16 @@ def insertion(removal: np.ndarray) -> np.ndarray:
     return -removal / np.linalg.norm(removal)
 
 
-def find_push(reach, part, goal: np.ndarray, direction: np.ndarray, holds, obstruction, torsos=None):
+def find_push(
+    reach, part, goal: np.ndarray, direction: np.ndarray, holds, obstruction, torsos=None, bodies=None
+):
     """The nearest release (:class:`PushChoice`) from which ``part`` is pushed home along
     ``direction`` (insertion, world (3,)) to ``goal``, or None.
 
     ``holds``: the part's holds (:mod:`.grasp_holds`); ``obstruction``: what the open and the
-    closed gripper must miss (:func:`.assembly_placement.goal_obstruction`)."""
+    closed gripper must miss (:func:`.assembly_placement.goal_obstruction`); ``bodies``: its
+    meshes and poses ([(trimesh, (4, 4)), ...]), on which the part let go must rest
+    (:func:`.release_support.supported`; None: not checked)."""
     pushers = [(side, push_grasp(part, goal, direction, *p)) for p in PUSHERS for side in ARMS]
     pushers = [(side, g) for side, g in pushers if _push_clear(reach, part, goal, g, obstruction)]
     if not pushers:
@@ -73,6 +78,8 @@ def find_push(reach, part, goal: np.ndarray, direction: np.ndarray, holds, obstr
             break
         push = Push(np.asarray(direction, dtype=float), step * RELEASE_STEP_M)
         release = push.release(goal)
+        if bodies is not None and not supported(part.mesh, release, bodies):
+            continue
         hold = next((h for h in holds if _releases(reach, h, release, obstruction, torsos)), None)
         if hold is None:
             continue

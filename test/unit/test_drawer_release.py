@@ -1,0 +1,126 @@
+"""The drawer end to end (issue 27 item 5): make_task's checks the planners also make.
+
+The carry sweep starts where the arm planner starts (its first solutions at the pick) and is the
+planners' arm model (padded primitives and the PR2 meshes of every link); a part let go short
+of its goal must rest where it is let go (:mod:`pr2_assembly.authoring.release_support`); the
+monitor judges a carry that a push follows against the release; the pusher may park the other
+arm HOME first. Synthetic bodies only: fast.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+import trimesh
+
+from pr2_assembly.arm_planning import first_solutions
+from pr2_assembly.arm_planning.push_step import _parkings
+from pr2_assembly.authoring.carry_sweep import arm_sweep, arm_sweeps, carry_poses
+from pr2_assembly.authoring.grasp_reach import ReachModel
+from pr2_assembly.authoring.release_support import supported
+from pr2_assembly.model.geometry import pose_from_xyzrpy
+from pr2_assembly.model.task import Grasp
+from pr2_assembly.pipeline.monitor import Monitor
+from pr2_assembly.robot.arm_collision import arm_shapes
+from pr2_assembly.robot.robot_model import home
+
+TORSO = pose_from_xyzrpy([-0.05, 0.0, 0.9, 0.0, 0.0, 0.0])  # torso_lift_link in the world (m)
+
+
+def _grasp() -> Grasp:
+    """From above: tool x (the approach) straight down onto the part's top."""
+    return Grasp("g0", "left", pose_from_xyzrpy([0.0, 0.0, 0.05, 0.0, np.pi / 2, 0.0]), 0.03)
+
+
+def _poses():
+    pick = pose_from_xyzrpy([0.45, 0.25, 0.65, 0.0, 0.0, 0.0])
+    goal = pose_from_xyzrpy([0.6, 0.0, 0.7, 0.0, 0.0, 0.0])
+    return pick, goal
+
+
+def test_the_carry_sweep_is_the_planners_arm_from_the_planners_first_solution():
+    reach, (pick, goal), grasp = ReachModel(TORSO), _poses(), _grasp()
+    kin = reach.kin["left"]
+    first = reach.torso_inv @ pick @ grasp.tool_in_part
+    start = first_solutions(kin, first)[0]  # the arm planner's first try (nearest HOME)
+    sweep = next(arm_sweeps(reach, "left", grasp, pick, goal))
+    shapes = arm_shapes("left")  # padded primitives and the meshes that reach outside them
+    assert len(sweep) == len(shapes) * len(carry_poses(pick, goal))
+    links = kin.link_poses(start, grasp.width)
+    expected = TORSO @ links[shapes[0].link] @ shapes[0].offset
+    np.testing.assert_allclose(sweep[0].getTranslation(), expected[:3, 3], atol=1e-9)
+    # a start whose sweep is not clear is passed over, as the planner passes over its carry
+    refused = []
+    assert arm_sweep(reach, "left", grasp, pick, goal, lambda objects: bool(refused.append(1))) is None
+    assert len(refused) == len(list(arm_sweeps(reach, "left", grasp, pick, goal))) >= 1
+
+
+def _shelf_and_table():
+    """A shelf 5 mm above a table (its top at z 0.605 m, the table's at 0.600), its edge at y 0.10 m."""
+    shelf = trimesh.creation.box((0.3, 0.2, 0.005))
+    table = trimesh.creation.box((1.0, 1.0, 0.02))
+    return [
+        (shelf, pose_from_xyzrpy([0.0, 0.0, 0.6025, 0, 0, 0])),
+        (table, pose_from_xyzrpy([0.0, 0.0, 0.59, 0, 0, 0])),
+    ]
+
+
+@pytest.mark.parametrize(
+    ("y", "rests"),
+    [(0.0, True), (0.08, True), (0.11, False), (0.14, False)],  # its centre past the edge: it tips
+)
+def test_a_released_part_rests_only_with_its_centre_over_what_bears_it(y, rests):
+    part = trimesh.creation.box((0.1, 0.1, 0.04))  # its corners are its only vertices
+    pose = pose_from_xyzrpy([0.0, y, 0.605 + 0.02, 0, 0, 0])  # on the shelf's top, 10 cm wide
+    assert supported(part, pose, _shelf_and_table()) is rests
+
+
+@dataclass
+class _Seg:
+    kind: str
+
+
+@dataclass
+class _Motion:
+    segments: tuple
+
+
+@dataclass
+class _Step:
+    part: str
+    target: np.ndarray
+
+
+def test_a_carry_a_push_follows_is_judged_against_the_release():
+    goal, release = pose_from_xyzrpy([1.0, 0, 0, 0, 0, 0]), pose_from_xyzrpy([0.93, 0, 0, 0, 0, 0])
+    kinds = (
+        "move",
+        "approach",
+        "grasp",
+        "carry",
+        "release",
+        "retreat",
+        "move",
+        "approach",
+        "push",
+        "retreat",
+    )
+    motion = _Motion(tuple(_Seg(k) for k in kinds))
+    monitor = Monitor({"a": np.eye(4)}, (0.01, np.radians(3.0)), {"a": release})
+    assert monitor.check(1, _Step("a", goal), motion, 3, {"a": release}) == []  # let go short: planned
+    events = monitor.check(1, _Step("a", goal), motion, 3, {"a": goal})
+    assert [(e.kind, e.error_mm) for e in events] == [("dropped", 70.0)]
+    assert monitor.check(1, _Step("a", goal), motion, 5, {"a": release}) == []  # still to be pushed
+    assert [e.kind for e in monitor.check(1, _Step("a", goal), motion, 9, {"a": release})] == ["misplaced"]
+
+
+def test_the_pusher_may_park_the_other_arm_home_first():
+    @dataclass
+    class _Planner:
+        q: dict
+
+    assert _parkings(_Planner({"left": home("left"), "right": home("right")}), "left") == [()]
+    away = home("right") + 0.3
+    assert _parkings(_Planner({"left": home("left"), "right": away}), "left") == [(), ("right",)]
