@@ -19,7 +19,7 @@ from pr2_assembly.arm_planning import first_solutions
 from pr2_assembly.arm_planning.push_step import _parkings
 from pr2_assembly.authoring.carry_sweep import arm_sweep, arm_sweeps, carry_poses
 from pr2_assembly.authoring.grasp_reach import ReachModel
-from pr2_assembly.authoring.release_support import supported
+from pr2_assembly.authoring.release_support import MAX_TILT_RAD, release_tilt, supported
 from pr2_assembly.model.geometry import pose_from_xyzrpy
 from pr2_assembly.model.task import Grasp
 from pr2_assembly.pipeline.monitor import Monitor
@@ -57,24 +57,37 @@ def test_the_carry_sweep_is_the_planners_arm_from_the_planners_first_solution():
     assert len(refused) == len(list(arm_sweeps(reach, "left", grasp, pick, goal))) >= 1
 
 
-def _shelf_and_table():
-    """A shelf 5 mm above a table (its top at z 0.605 m, the table's at 0.600), its edge at y 0.10 m."""
-    shelf = trimesh.creation.box((0.3, 0.2, 0.005))
+def _shelf_and_table(step: float):
+    """A shelf ``step`` above a table (its top at z 0.605 m), its edge at y 0.10 m."""
+    shelf = trimesh.creation.box((0.3, 0.2, step))
     table = trimesh.creation.box((1.0, 1.0, 0.02))
     return [
-        (shelf, pose_from_xyzrpy([0.0, 0.0, 0.6025, 0, 0, 0])),
-        (table, pose_from_xyzrpy([0.0, 0.0, 0.59, 0, 0, 0])),
+        (shelf, pose_from_xyzrpy([0.0, 0.0, 0.605 - step / 2, 0, 0, 0])),
+        (table, pose_from_xyzrpy([0.0, 0.0, 0.595 - step, 0, 0, 0])),
     ]
 
 
 @pytest.mark.parametrize(
-    ("y", "rests"),
-    [(0.0, True), (0.08, True), (0.11, False), (0.14, False)],  # its centre past the edge: it tips
+    ("y", "step", "tilt"),
+    [
+        (0.0, 0.005, 0.0),  # on the shelf
+        (0.08, 0.005, 0.0),  # its centre 2 cm inside the edge
+        (0.14, 0.005, np.arctan2(0.005, 0.09)),  # past the edge: tips onto the table 5 mm below
+        (0.14, 0.03, np.arctan2(0.03, 0.09)),  # ... 3 cm below: too far to be pushed home
+    ],
 )
-def test_a_released_part_rests_only_with_its_centre_over_what_bears_it(y, rests):
+def test_a_released_part_tips_about_the_edge_its_centre_lies_past(y, step, tilt):
     part = trimesh.creation.box((0.1, 0.1, 0.04))  # its corners are its only vertices
     pose = pose_from_xyzrpy([0.0, y, 0.605 + 0.02, 0, 0, 0])  # on the shelf's top, 10 cm wide
-    assert supported(part, pose, _shelf_and_table()) is rests
+    assert release_tilt(part, pose, _shelf_and_table(step)) == pytest.approx(tilt, abs=0.01)
+    assert supported(part, pose, _shelf_and_table(step)) is bool(tilt <= MAX_TILT_RAD)
+    assert release_tilt(part, pose + _up(0.5), _shelf_and_table(step)) == np.inf  # let go in the air
+
+
+def _up(z: float) -> np.ndarray:
+    lift = np.zeros((4, 4))
+    lift[2, 3] = z
+    return lift
 
 
 @dataclass
