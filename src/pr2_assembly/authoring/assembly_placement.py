@@ -11,8 +11,9 @@ import numpy as np
 from pr2_assembly.authoring.grasp_holds import all_proposals, holds_at
 from pr2_assembly.authoring.grasp_reach import Obstruction
 from pr2_assembly.authoring.progress import current
-from pr2_assembly.authoring.push_release import find_push, insertion
+from pr2_assembly.authoring.push_release import MAX_RELEASE_M, RELEASE_STEP_M, find_push, insertion
 from pr2_assembly.authoring.reach_report import Miss, best_miss, summary_of
+from pr2_assembly.authoring.release_support import MAX_TILT_RAD
 from pr2_assembly.authoring.task_layout import (
     YAWS,
     Surface,
@@ -25,6 +26,11 @@ from pr2_assembly.model.ordering import quantised
 DEFAULT_TOLERANCE_M = 1e-3
 ASSEMBLY_STEP_M = 0.02
 ASSEMBLY_OFFSETS_Y = (0.0, -0.04, 0.04, -0.08, 0.08)
+RELEASE_CLAUSE = (  # a part that could be pushed home (a removal direction) and was not
+    f"; nor let go {RELEASE_STEP_M * 100:.0f} to {MAX_RELEASE_M * 100:.0f} cm short and pushed home:"
+    " no release where a hold works, the planners' closed gripper misses its neighbours and the"
+    f" part tips no more than {MAX_TILT_RAD} rad"
+)
 MAX_PUSHED_PLACEMENTS = 4  # placements with a push held back (searched no further) for the layout
 
 
@@ -186,6 +192,7 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
         f"part {worst}: goal out of reach of both arms at every placement of the assembly on "
         f"{surface.name} ({sum(misses.values())} placements tried); "
         + summary_of(best, reach, at_goal, len(all_proposals(parts[best.part])))
+        + (RELEASE_CLAUSE if removals and best.part in asked.get("directions", {}) else "")
     )
 
 
