@@ -20,7 +20,7 @@ import numpy as np
 from pr2_assembly import task_planning
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.geometry import pose_error
-from pr2_assembly.pipeline import regrasp, stations, unstick
+from pr2_assembly.pipeline import regrasp, stations, through_placement, unstick
 from pr2_assembly.pipeline.parking import fallback_lots, with_parking
 
 NO_SLOT = "no free parking slot"  # the task planner's message when its lot is full
@@ -157,7 +157,27 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
         if not again:
             return paths, arms, retried, ""
         tried.append(f"set down {where} first: {again}")
-    return None, None, steps, "; ".join([why, *tried])
+    found = _through_placement(run, current, (steps, part, goal), seed, poses)
+    if isinstance(found, tuple):
+        return found
+    return None, None, steps, "; ".join([why, *tried, found])
+
+
+def _through_placement(run, current, rest: tuple, seed: int, poses: dict):
+    """The last re-grasp: set ``part`` down once on another resting face, from which a grasp
+    carries it to ``goal`` (:mod:`.through_placement`); (paths, arms, steps, '') or why not."""
+    steps, part, goal = rest
+    through = through_placement.placement(current, part, poses[part], goal, seed)
+    if through is None:
+        return "no resting face with a grasp from where it lies and one to its goal"
+    where = np.round(through.pose[:3, 3], 3).tolist()
+    retried = regrasp.with_regrasp(list(steps), part, poses[part], through.pose, regrasp.UP.copy())
+    run.progress(f"trying to set {part} down on another face at {where} m first")
+    grasping = through_placement.with_placement(current, part, through)
+    paths, arms, again = _plan_motions(run, grasping, retried, seed, poses)
+    if not again:
+        return paths, arms, retried, ""
+    return f"set down on another face at {where} m first: {again}"
 
 
 def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:
