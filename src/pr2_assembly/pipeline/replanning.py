@@ -165,19 +165,20 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
 
 def _through_placement(run, current, rest: tuple, seed: int, poses: dict):
     """The last re-grasp: set ``part`` down once on another resting face, from which a grasp
-    carries it to ``goal`` (:mod:`.through_placement`); (paths, arms, steps, '') or why not."""
+    carries it to ``goal`` (:mod:`.through_placement`; one set-down a plan, up to
+    ``MAX_PLACEMENTS`` faces tried); (paths, arms, steps, '') or why not."""
     steps, part, goal = rest
-    through = through_placement.placement(current, part, poses[part], goal, seed)
-    if through is None:
-        return "no resting face with a grasp from where it lies and one to its goal"
-    where = np.round(through.pose[:3, 3], 3).tolist()
-    retried = regrasp.with_regrasp(list(steps), part, poses[part], through.pose, regrasp.UP.copy())
-    run.progress(f"trying to set {part} down on another face at {where} m first")
-    grasping = through_placement.with_placement(current, part, through)
-    paths, arms, again = _plan_motions(run, grasping, retried, seed, poses)
-    if not again:
-        return paths, arms, retried, ""
-    return f"set down on another face at {where} m first: {again}"
+    tried = []
+    for through in through_placement.placements(current, part, poses[part], goal, seed):
+        where = np.round(through.pose[:3, 3], 3).tolist()
+        retried = regrasp.with_regrasp(list(steps), part, poses[part], through.pose, regrasp.UP.copy())
+        run.progress(f"trying to set {part} down on another face at {where} m first")
+        grasping = through_placement.with_placement(current, part, through)
+        paths, arms, again = _plan_motions(run, grasping, retried, seed, poses)
+        if not again:
+            return paths, arms, retried, ""
+        tried.append(f"set down on another face at {where} m first: {again}")
+    return "; ".join(tried) or "no resting face with a grasp from where it lies and one to its goal"
 
 
 def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:

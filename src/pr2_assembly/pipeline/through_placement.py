@@ -8,10 +8,10 @@ down once, on the work surface, resting on a face from which a grasp works there
 goal: the pick grasp then has to work where it lies and at the set-down, the carry grasp at
 the set-down and at the goal, and a quarter turn each is in reach where a half turn is not.
 
-:func:`placement` searches the part's stable resting faces (``trimesh.poses.compute_stable_poses``
+:func:`placements` searches the part's stable resting faces (``trimesh.poses.compute_stable_poses``
 on its convex hull, the goal's own face-down orientation first), each turned about the vertical
 in :data:`YAW_STEPS` steps, at the free spot of the work surface nearest where it lies; it
-returns the first orientation with both a pick grasp (IK for one arm where it lies and at the
+returns the first orientations with both a pick grasp (IK for one arm where it lies and at the
 set-down, its open gripper clear of the scene at both) and a carry grasp (IK at the set-down
 and at the goal, clear at the set-down). Only :mod:`.replanning` uses it, after every other
 re-grasp of a recovery failed, and at most once a recovery.
@@ -34,6 +34,7 @@ STABLE_FACES = 6  # the most probable resting faces of the hull tried
 GRID_M = 0.04  # the set-down spot is searched on this grid of the work surface
 CLEARANCE_M = 0.02  # kept this far from obstacles, the other parts where they lie and the goals
 MAX_SPOT_M = 0.35  # and at most this far from where the part lies (a short, reachable carry)
+MAX_PLACEMENTS = 3  # resting faces planned through, one after the other (each costs a replan)
 KEPT_GRASPS = 6  # pick and carry grasps each handed to the arm planner, best first
 PICK_PREFIX, CARRY_PREFIX = "through_pick", "through_carry"
 
@@ -49,23 +50,25 @@ class Placement:
     carries: tuple
 
 
-def placement(task, part: str, lying: np.ndarray, goal: np.ndarray, seed: int) -> Placement | None:
-    """The first intermediate set-down of ``part`` of ``task`` (its parts at their initial
-    poses, as a recovery's task has them where they lie) from which it can be carried to
-    ``goal``, with a pick grasp from ``lying``; None if no resting face, spot and grasps fit."""
+def placements(task, part: str, lying: np.ndarray, goal: np.ndarray, seed: int) -> list:
+    """Up to :data:`MAX_PLACEMENTS` intermediate set-downs of ``part`` of ``task`` (its parts at
+    their initial poses, as a recovery's task has them where they lie), in the order tried,
+    from which it can be carried to ``goal``, with a pick grasp from ``lying``; [] if no
+    resting face, spot and grasps fit."""
     moved = task.part(part)
     world = regrasp.scene_world(task, part)
     picks = regrasp.proposals_at(moved, lying, seed, world)
-    if not picks:
-        return None
-    for turn in resting_orientations(moved.mesh, goal):
+    found = []
+    for turn in resting_orientations(moved.mesh, goal) if picks else ():
         spot = free_spot(task, part, turn, lying)
-        if spot is None:
-            continue
-        found = _grasps_through(task, moved, picks, (lying, spot, goal), (world, seed))
-        if found is not None:
-            return Placement(spot, *found)
-    return None
+        grasps = (
+            None if spot is None else _grasps_through(task, moved, picks, (lying, spot, goal), (world, seed))
+        )
+        if grasps is not None:
+            found.append(Placement(spot, *grasps))
+        if len(found) == MAX_PLACEMENTS:
+            break
+    return found
 
 
 def _grasps_through(task, moved, picks, poses, scene) -> tuple | None:
