@@ -38,11 +38,14 @@ REACH_M = 0.85  # how far from the base (x and y) a parking slot may be: the PR2
 SUPPORT_M = 0.01  # an obstacle's top this near the parts' lowest start is their work surface
 
 
-def surface_lot(task) -> ParkingLot | None:
+def surface_lot(task, lowest: float | None = None) -> ParkingLot | None:
     """The top of the obstacle the parts started on (the largest whose top lies within
-    :data:`SUPPORT_M` of their lowest point), cut to :data:`REACH_M` around the robot's base;
-    None if there is none."""
-    lowest = min(float(trimesh.transform_points(p.mesh.vertices, p.initial)[:, 2].min()) for p in task.parts)
+    :data:`SUPPORT_M` of their lowest point, or of ``lowest`` (m) if given), cut to
+    :data:`REACH_M` around the robot's base; None if there is none."""
+    if lowest is None:
+        lowest = min(
+            float(trimesh.transform_points(p.mesh.vertices, p.initial)[:, 2].min()) for p in task.parts
+        )
     base = np.asarray(task.robot.base_pose)[:2, 3]
     best, area = None, 0.0
     for obstacle in task.obstacles:

@@ -168,8 +168,9 @@ def _through_placement(run, current, rest: tuple, seed: int, poses: dict):
     carries it to ``goal`` (:mod:`.through_placement`; one set-down a plan, up to
     ``MAX_PLACEMENTS`` faces tried); (paths, arms, steps, '') or why not."""
     steps, part, goal = rest
-    tried = []
-    for through in through_placement.placements(current, part, poses[part], goal, seed):
+    tried, build = [], max(i for i, s in enumerate(steps) if s.part == part)
+    placed = {s.part for s in steps[:build]} - {part}
+    for through in through_placement.placements(current, part, poses[part], goal, seed, placed):
         where = np.round(through.pose[:3, 3], 3).tolist()
         retried = regrasp.with_regrasp(list(steps), part, poses[part], through.pose, regrasp.UP.copy())
         run.progress(f"trying to set {part} down on another face at {where} m first")

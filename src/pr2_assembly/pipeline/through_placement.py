@@ -25,7 +25,7 @@ import numpy as np
 import trimesh
 
 from pr2_assembly.arm_planning import scene_clearance
-from pr2_assembly.model.collision import CollisionBody
+from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.pipeline import regrasp
 from pr2_assembly.pipeline.parking import surface_lot
 
@@ -50,19 +50,23 @@ class Placement:
     carries: tuple
 
 
-def placements(task, part: str, lying: np.ndarray, goal: np.ndarray, seed: int) -> list:
+def placements(task, part: str, lying: np.ndarray, goal: np.ndarray, seed: int, placed=()) -> list:
     """Up to :data:`MAX_PLACEMENTS` intermediate set-downs of ``part`` of ``task`` (its parts at
     their initial poses, as a recovery's task has them where they lie), in the order tried,
     from which it can be carried to ``goal``, with a pick grasp from ``lying``; [] if no
-    resting face, spot and grasps fit."""
+    resting face, spot and grasps fit. ``placed``: the parts placed at their goals before
+    ``part`` is (a carry grasp's gripper must clear them there)."""
     moved = task.part(part)
     world = regrasp.scene_world(task, part)
+    at_goal = goal_world(task, part, placed)
     picks = regrasp.proposals_at(moved, lying, seed, world)
     found = []
     for turn in resting_orientations(moved.mesh, goal) if picks else ():
         spot = free_spot(task, part, turn, lying)
         grasps = (
-            None if spot is None else _grasps_through(task, moved, picks, (lying, spot, goal), (world, seed))
+            None
+            if spot is None
+            else _grasps_through(task, moved, picks, (lying, spot, goal), (world, at_goal, seed))
         )
         if grasps is not None:
             found.append(Placement(spot, *grasps))
@@ -75,7 +79,7 @@ def _grasps_through(task, moved, picks, poses, scene) -> tuple | None:
     """(pick grasps, carry grasps) through the set-down ``poses[1]`` from ``poses[0]`` to
     ``poses[2]``, both non-empty and renamed, else None."""
     lying, spot, goal = poses
-    world, seed = scene
+    world, at_goal, seed = scene
     at_spot = [("the set-down", spot)]
     kept = [g for g in picks if not scene_clearance(world, moved.name, g, at_spot)]
     kept = [
@@ -87,6 +91,7 @@ def _grasps_through(task, moved, picks, poses, scene) -> tuple | None:
         return None
     carries = [*moved.grasps, *regrasp.proposals_at(moved, spot, seed, world)]
     carries = [g for g in carries if not scene_clearance(world, moved.name, g, at_spot)]
+    carries = [g for g in carries if not scene_clearance(at_goal, moved.name, g, [("its goal", goal)])]
     carries = [
         g
         for g in regrasp.reach_rank(carries, task, (spot, goal))
@@ -97,21 +102,32 @@ def _grasps_through(task, moved, picks, poses, scene) -> tuple | None:
     return _named(kept, PICK_PREFIX), _named(carries, CARRY_PREFIX)
 
 
+def goal_world(task, part: str, placed) -> CollisionWorld:
+    """The scene ``part`` of ``task`` is placed into: the obstacles, the parts of ``placed`` at
+    their goals and the others where they lie (their initial poses)."""
+    world = CollisionWorld()
+    for obstacle in task.obstacles:
+        world.add(obstacle.name, obstacle.mesh, obstacle.pose)
+    for other in task.parts:
+        if other.name != part:
+            world.add(other.name, other.mesh, other.goal if other.name in placed else other.initial)
+    return world
+
+
 def _named(grasps, prefix: str) -> tuple:
     return tuple(dataclasses.replace(g, name=f"{prefix}_{k}") for k, g in enumerate(grasps[:KEPT_GRASPS]))
 
 
 def resting_orientations(mesh, goal: np.ndarray) -> list:
     """Rotations (3, 3) the part can rest in on a level surface: the goal's own first, then
-    the :data:`STABLE_FACES` most probable faces of its convex hull, each turned about the
-    vertical by :data:`YAW_STEPS` steps; duplicates (rounded) dropped."""
+    the :data:`STABLE_FACES` most probable faces of its convex hull, then each of them turned
+    about the vertical by :data:`YAW_STEPS` steps; duplicates (rounded) dropped."""
     faces, _probabilities = _stable_faces(mesh)
     found, seen = [], set()
-    for face in [np.asarray(goal, dtype=float)[:3, :3], *faces[:STABLE_FACES]]:
-        for k in range(YAW_STEPS):
-            turned = (
-                trimesh.transformations.rotation_matrix(2 * np.pi * k / YAW_STEPS, regrasp.UP)[:3, :3] @ face
-            )
+    for k in range(YAW_STEPS):  # every face once before its turns: the faces tried first differ
+        turn = trimesh.transformations.rotation_matrix(2 * np.pi * k / YAW_STEPS, regrasp.UP)[:3, :3]
+        for face in [np.asarray(goal, dtype=float)[:3, :3], *faces[:STABLE_FACES]]:
+            turned = turn @ face
             key = tuple(np.round(turned, 3).ravel().tolist())
             if key not in seen:
                 seen.add(key)
@@ -128,11 +144,12 @@ def _stable_faces(mesh) -> tuple:
 
 
 def free_spot(task, part: str, turn: np.ndarray, lying: np.ndarray) -> np.ndarray | None:
-    """A pose (4, 4) of ``part`` turned by ``turn`` (3, 3) resting on the work surface
-    (:func:`.parking.surface_lot`), :data:`CLEARANCE_M` clear of the obstacles, the other parts
-    where they lie and every part's goal: the free spot of a :data:`GRID_M` grid nearest to
-    where it lies, within :data:`MAX_SPOT_M`; None if there is none."""
-    surface = surface_lot(task)
+    """A pose (4, 4) of ``part`` turned by ``turn`` (3, 3) resting on the surface it lies on
+    (:func:`.parking.surface_lot` under its lowest point), :data:`CLEARANCE_M` clear of the
+    obstacles, the other parts where they lie and every part's goal: the free spot of a
+    :data:`GRID_M` grid nearest to where it lies, within :data:`MAX_SPOT_M`; None if none is."""
+    lowest = float((np.asarray(task.part(part).mesh.vertices) @ lying[:3, :3].T)[:, 2].min() + lying[2, 3])
+    surface = surface_lot(task, lowest)  # the one it lies on: set down beside where it lies
     if surface is None:
         return None
     world = regrasp.scene_world(task, part)
