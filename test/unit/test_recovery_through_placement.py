@@ -55,7 +55,7 @@ def test_the_set_down_rests_on_a_face_on_the_table_clear_of_the_parts_and_their_
     surface = parking.surface_lot(current)
     points = np.asarray(block.mesh.vertices) @ spot[:3, :3].T + spot[:3, 3]
     lowest = points[:, 2].min()
-    assert surface.z < lowest <= surface.z + regrasp.NEARER_LIFT_M + 1e-6  # dropped 1 cm at most
+    assert surface.z < lowest <= surface.z + tp.LIFT_M + 1e-6  # dropped 3 mm at most
     assert np.all(points[:, :2] >= np.asarray(surface.lower)) and np.all(
         points[:, :2] <= np.asarray(surface.upper)
     )

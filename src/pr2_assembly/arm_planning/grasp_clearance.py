@@ -19,10 +19,11 @@ from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
 BACK_OFFS_M = (0.0, 0.045, 0.09)  # along -approach: the grasp pose and the approach/retreat line
 
 
-def scene_clearance(world, part_name: str, grasp, places) -> str:
+def scene_clearance(world, part_name: str, grasp, places, padded: bool = False) -> str:
     """``""`` when the open gripper of ``grasp`` misses ``world`` (minus the part) at every pose
-    of ``places`` = ``[(label, part pose (4, 4)), ...]``, else why not (one line)."""
-    shapes = gripper_shapes_in_tool(min(grasp.width + APPROACH_CLEARANCE_M, 0.09), padded=False)
+    of ``places`` = ``[(label, part pose (4, 4)), ...]``, else why not (one line); ``padded``:
+    with the arm checker's padded fingertips."""
+    shapes = gripper_shapes_in_tool(min(grasp.width + APPROACH_CLEARANCE_M, 0.09), padded=padded)
     for label, part_pose in places:
         tool = part_pose @ grasp.tool_in_part
         for back in BACK_OFFS_M:

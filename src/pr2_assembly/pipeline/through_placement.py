@@ -35,6 +35,9 @@ GRID_M = 0.04  # the set-down spot is searched on this grid of the work surface
 CLEARANCE_M = 0.02  # kept this far from obstacles, the other parts where they lie and the goals
 MAX_SPOT_M = 0.35  # and at most this far from where the part lies (a short, reachable carry)
 MAX_PLACEMENTS = 3  # resting faces planned through, one after the other (each costs a replan)
+LIFT_M = 0.003  # set down from this high: over the planners' 0.3 mm contact padding, and a drop
+# well inside the run's 10 mm tolerance (from 1 cm, as the other set-downs, it lands 10.1 mm off
+# its target and counts as misplaced, costing a recovery of the run's --max-recoveries)
 KEPT_GRASPS = 6  # pick and carry grasps each handed to the arm planner, best first
 PICK_PREFIX, CARRY_PREFIX = "through_pick", "through_carry"
 
@@ -59,7 +62,8 @@ def placements(task, part: str, lying: np.ndarray, goal: np.ndarray, seed: int, 
     moved = task.part(part)
     world = regrasp.scene_world(task, part)
     at_goal = goal_world(task, part, placed)
-    picks = regrasp.proposals_at(moved, lying, seed, world)
+    picks = regrasp.proposals_at(moved, lying, seed, world)  # the arm checker pads the fingertips:
+    picks = [g for g in picks if not scene_clearance(world, part, g, [("where it lies", lying)], padded=True)]
     found = []
     for turn in resting_orientations(moved.mesh, goal) if picks else ():
         spot = free_spot(task, part, turn, lying)
@@ -81,7 +85,7 @@ def _grasps_through(task, moved, picks, poses, scene) -> tuple | None:
     lying, spot, goal = poses
     world, at_goal, seed = scene
     at_spot = [("the set-down", spot)]
-    kept = [g for g in picks if not scene_clearance(world, moved.name, g, at_spot)]
+    kept = [g for g in picks if not scene_clearance(world, moved.name, g, at_spot, padded=True)]
     kept = [
         g
         for g in regrasp.reach_rank(kept, task, (lying, spot))
@@ -90,7 +94,7 @@ def _grasps_through(task, moved, picks, poses, scene) -> tuple | None:
     if not kept:
         return None
     carries = [*moved.grasps, *regrasp.proposals_at(moved, spot, seed, world)]
-    carries = [g for g in carries if not scene_clearance(world, moved.name, g, at_spot)]
+    carries = [g for g in carries if not scene_clearance(world, moved.name, g, at_spot, padded=True)]
     carries = [g for g in carries if not scene_clearance(at_goal, moved.name, g, [("its goal", goal)])]
     carries = [
         g
@@ -159,7 +163,7 @@ def free_spot(task, part: str, turn: np.ndarray, lying: np.ndarray) -> np.ndarra
     body = CollisionBody(task.part(part).mesh, padding=CLEARANCE_M)
     spot = np.eye(4)
     spot[:3, :3] = turn
-    spot[2, 3] = surface.z - vertices[:, 2].min() + regrasp.NEARER_LIFT_M
+    spot[2, 3] = surface.z - vertices[:, 2].min() + LIFT_M
     for xy in _grid_near(surface, vertices, lying[:2, 3]):
         spot[:2, 3] = xy
         probe = spot.copy()
