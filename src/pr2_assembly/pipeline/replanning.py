@@ -173,12 +173,14 @@ def _through_placement(run, current, rest: tuple, seed: int, poses: dict):
     for through in through_placement.placements(current, part, poses[part], goal, seed, placed):
         where = np.round(through.pose[:3, 3], 3).tolist()
         retried = regrasp.with_regrasp(list(steps), part, poses[part], through.pose, regrasp.UP.copy())
-        run.progress(f"trying to set {part} down on another face at {where} m first")
+        run.progress(
+            f"trying to set {part} down at {where} m, turned to a resting face to carry it from, first"
+        )
         grasping = through_placement.with_placement(current, part, through)
         paths, arms, again = _plan_motions(run, grasping, retried, seed, poses)
         if not again:
             return paths, arms, retried, ""
-        tried.append(f"set down on another face at {where} m first: {again}")
+        tried.append(f"set down at {where} m, turned to a resting face, first: {again}")
     return "; ".join(tried) or "no resting face with a grasp from where it lies and one to its goal"
 
 
