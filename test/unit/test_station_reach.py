@@ -95,3 +95,14 @@ def test_a_nearer_station_is_taken_only_where_no_usual_one_works():
         assert reach.working(pose, holds, Obstruction()) == (from_usual or from_nearer)
         tiers_used.append((bool(from_usual), bool(from_nearer)))
     assert tiers_used == [(True, True), (False, True)]
+
+
+def test_a_station_offers_one_nearer_standoff_even_where_the_usual_is_outside_the_room():
+    scene = load_task(WORLDS / "island_table")
+    surface = work_surface(scene)[0]
+    reach = _reach_model(scene, surface)
+    at_edge, facing = np.array([surface.lower[0], 0.0]), np.array([1.0, 0.0])
+    both = reach._standoffs(at_edge, facing, 0.0, 0)
+    assert both[0] == STATION_STANDOFF_M and len(both) == 2 and both[1] < STATION_STANDOFF_M
+    reach.room = (at_edge - 0.36, at_edge + 0.36)  # the usual 0.42 m back is outside it
+    assert reach._standoffs(at_edge, facing, 0.0, 0) == both[1:]

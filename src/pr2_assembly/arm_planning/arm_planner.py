@@ -45,6 +45,7 @@ from pr2_assembly.arm_planning.timing import check_scaling
 from pr2_assembly.model.busy_cores import Stopwatch
 from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.frames import ARMS
+from pr2_assembly.model.plan_types import STAGE_BUILD
 from pr2_assembly.robot.arm_collision import ArmCollisionChecker
 from pr2_assembly.robot.gripper import gripper_poses_in_torso, open_width, torso_pose
 from pr2_assembly.robot.kinematics import ArmKinematics
@@ -329,7 +330,7 @@ def plan(task, steps, paths, **options) -> ArmPlan:
             if held and k == 0
             else plan_step(planner, step, path, last)
         )
-        pushed = task.part(step.part).push is not None and not last
+        pushed = task.part(step.part).push is not None and step.stage == STAGE_BUILD and not last
         if pushed and not isinstance(result, Failure):
             result = with_push(planner, task.part(step.part), path, result, _joint_segment, _set_static)
         if isinstance(result, Failure):

@@ -119,6 +119,7 @@ def _one_push(planner, part, side: str, grasp, joint_segment, set_static) -> lis
     if not retreat.success:
         return Failure(retreat.code, f"retreat: {retreat.reason}", "retreat", retreat.fail_index, side)
     close = (GripperCommand(side, PUSH_GAP_CLOSED_M, PUSH_EFFORT_N),)
+    ctx.checker.set_part_pose(part.name, part.push.release(part.goal))  # until the push, it lies there
     move = joint_segment(planner, (side,), {side: found.q[side][0]}, {side: planner.gap[side]}, close)
     if isinstance(move, Failure):
         return dataclasses.replace(move, label=side)
@@ -126,6 +127,8 @@ def _one_push(planner, part, side: str, grasp, joint_segment, set_static) -> lis
     touching = carried_by_fk(ctx, part.name, planner.torso, {side: grasp}, (side,))  # fingertips on it
     for kind, q in (("approach", found.q), ("push", pushed.q), ("retreat", retreat.q)):
         slow = tuple(min(v, PUSH_SCALING) for v in scaling) if kind == "push" else scaling
+        if kind == "retreat":  # pushed home: the arm backs off the part at its goal
+            ctx.checker.set_part_pose(part.name, part.goal)
         segment = timed_segment(kind, (side,), q[side], slow)
         failure = check_segment(ctx, segment, gaps, touching if kind == "push" else None, side)
         if failure is not None and kind != "push":  # the fingers beside the part: judged as carried

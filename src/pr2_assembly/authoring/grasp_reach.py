@@ -379,16 +379,16 @@ class StationReach(ReachModel):
     def _standoffs(self, at_edge: np.ndarray, facing: np.ndarray, yaw: float, k: int) -> list[float]:
         """The scene's standoff and the nearest clear one of :data:`STATION_CLOSER_M` (torso
         height ``k``) whose base stays inside the room."""
-        found = []
+        usual, nearer = [], []
         for standoff in (STATION_STANDOFF_M, *STATION_CLOSER_M):
             xy = at_edge - standoff * facing
             if not (np.all(xy >= self.room[0]) and np.all(xy <= self.room[1])):
                 continue
             if standoff == STATION_STANDOFF_M:
-                found.append(standoff)
+                usual = [standoff]
             elif self.obstacles is not None and self._stands(xy, yaw, k):
-                found[1:] = [standoff]  # the nearest that stands clear
-        return found
+                nearer = [standoff]  # the nearest to the table that stands clear
+        return usual + nearer
 
     def _stands(self, xy: np.ndarray, yaw: float, k: int) -> bool:
         """The padded body at torso height ``k`` misses the obstacles (judged at the base

@@ -101,8 +101,10 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
 
 def _plan_motions(run, current, steps, seed: int, poses: dict):
     """Object and arm plans of ``steps`` from ``current`` (its parts at ``poses``):
-    (paths, arms, ''), or (failed plan, None, why not)."""
+    (paths, arms, ''), or (failed plan, None, why not). A part pushed home is planned to its
+    release, as in the first plan (:func:`.stations.released_steps`)."""
     backend, settings = run.backend, run.settings
+    steps = stations.released_steps(current, steps)
     for budget in (settings.object_time_budget_s, BUDGET_GROWTH * settings.object_time_budget_s):
         paths = run.timed(
             "object",

@@ -26,7 +26,7 @@ import numpy as np
 from pr2_assembly import base_planning
 from pr2_assembly.model import Task
 from pr2_assembly.model.errors import ErrorCode
-from pr2_assembly.model.plan_types import ObjectPlan
+from pr2_assembly.model.plan_types import STAGE_BUILD, ObjectPlan
 from pr2_assembly.robot import robot_model
 from pr2_assembly.robot.base import BASE_JOINTS, TORSO_JOINT, planar_pose
 
@@ -239,8 +239,14 @@ def released_steps(task: Task, steps) -> list:
     """``steps`` with the target of a part pushed home (``push`` in the task) at its release
     pose: it is carried there, let go, and pushed the rest of the way by the arm planner's
     push segments."""
-    part = task.part
-    return [dataclasses.replace(s, target=part(s.part).release) if part(s.part).push else s for s in steps]
+    pushed = {p.name for p in task.parts if p.push is not None}
+    return [_released(task, s) if s.part in pushed and s.stage == STAGE_BUILD else s for s in steps]
+
+
+def _released(task: Task, step):
+    """``step`` (the build step of a part pushed home) ending at the part's release pose; a
+    parking or set-down step of the part ends where it is sent."""
+    return dataclasses.replace(step, target=task.part(step.part).release)
 
 
 def drive_before(backend, report, k: int, step_report, progress, timed) -> tuple[bool, str]:

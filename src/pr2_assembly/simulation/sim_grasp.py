@@ -393,7 +393,7 @@ def _close(sim, arm: SimArm, position_m: float, squeeze: float) -> GripperResult
     name, patch = found
     part = sim.parts[name]
     if any(getattr(g, "fitted", False) for g in part.geoms):  # stop on the surface, not the pieces
-        mesh = next(p.mesh for p in sim.task.parts if p.name == name)
+        mesh = sim.task.part(name).mesh
         triangles = np.asarray(mesh.triangles) @ part.pose()[:3, :3].T + part.pose()[:3, 3]
         patch = exact_patch(arm, triangles, arm.gap) or patch
     part.ignore_side.add(arm.side)  # the grasp constraint replaces the finger contacts

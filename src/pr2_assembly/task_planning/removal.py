@@ -11,17 +11,21 @@ import time
 
 import numpy as np
 
-from pr2_assembly.task_planning.disassembly import AssemblyModel, disassemble
+from pr2_assembly.task_planning.disassembly import AssemblyModel, PlanTimeoutError, disassemble
 from pr2_assembly.task_planning.task_planner import heuristic_order
 
 
 def removal_directions(task, time_budget_s: float = 30.0) -> dict:
     """Part name -> (3,) unit removal direction (world) of ``task``'s parts at their goals;
-    empty when the assembly has no order (make_task's order check says why)."""
-    deadline = time.monotonic() + time_budget_s
-    model = AssemblyModel(task).build(deadline)
-    order, _ = heuristic_order(model)
-    result = disassemble(model, order, deadline)
+    empty when the assembly has no order (make_task's order check says why) or none was found
+    within ``time_budget_s`` (the deadline is on :func:`.disassembly.check_deadline`'s clock)."""
+    deadline = time.perf_counter() + time_budget_s
+    try:
+        model = AssemblyModel(task).build(deadline)
+        order, _ = heuristic_order(model)
+        result = disassemble(model, order, deadline)
+    except PlanTimeoutError:
+        return {}
     if not result.success:
         return {}
     return {name: np.asarray(model.directions[name][k], dtype=float) for name, k in result.removals}
