@@ -9,7 +9,8 @@ import numpy as np
 from conftest import WORLDS
 
 from pr2_assembly.authoring.grasp_holds import all_proposals, single_holds
-from pr2_assembly.authoring.grasp_reach import Obstruction, StationReach
+from pr2_assembly.authoring.grasp_reach import Obstruction
+from pr2_assembly.authoring.station_reach import StationReach
 from pr2_assembly.authoring.task_making import work_surface
 from pr2_assembly.base_planning import carry
 from pr2_assembly.model import load_task

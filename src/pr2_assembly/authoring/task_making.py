@@ -8,7 +8,7 @@ scene's work surface where both the IK and the open gripper reach every other pa
 (:mod:`.assembly_placement`), and lays the other parts out in stable resting poses in reach of an arm
 that also reaches their goals (:mod:`.task_layout`). In a scene the base drives in
 (``surfaces:``) the reach is a robot that walks round the work surface
-(:class:`.grasp_reach.StationReach`) and the assembly goes to the surface's centre. The folder
+(:class:`.station_reach.StationReach`) and the assembly goes to the surface's centre. The folder
 is written by :mod:`.task_writer`, only once task planning orders it (:mod:`.order_check`), and
 validated by the task loader before it is reported.
 """
@@ -31,10 +31,11 @@ from pr2_assembly.authoring.assembly_placement import (
     goal_obstruction,
     place_assembly,
 )
-from pr2_assembly.authoring.grasp_reach import ReachModel, StationReach
+from pr2_assembly.authoring.grasp_reach import ReachModel
 from pr2_assembly.authoring.order_check import check_order, order_task
 from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
 from pr2_assembly.authoring.reach_report import pick_account
+from pr2_assembly.authoring.station_reach import StationReach
 from pr2_assembly.authoring.task_layout import (
     Layout,
     Surface,
@@ -205,7 +206,7 @@ def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
 
 def _reach_model(scene: Task, surface: Surface) -> ReachModel:
     """The fixed base's reach, or for a scene the base drives in (``surfaces:``) the reach from
-    stations round the work surface (:class:`.grasp_reach.StationReach`)."""
+    stations round the work surface (:class:`.station_reach.StationReach`)."""
     if not scene.surfaces:
         return ReachModel(torso_pose(scene), float(scene.robot.torso_height))
     obstacles = base_world(replace(scene, parts=()), {})  # where the base planner's body stands

@@ -1,0 +1,117 @@
+"""Reach of a robot that drives round a work surface: the layout's stations (make_task for a
+scene whose robot has a base, :class:`StationReach`). Poses are 4x4 world arrays; units m, rad.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pr2_assembly.authoring.grasp_reach import STATION_TORSO_M, ReachModel
+from pr2_assembly.base_planning import STAND_CLEARANCE_M, RobotBody
+from pr2_assembly.model.collision import CollisionWorld
+from pr2_assembly.model.geometry import invert
+from pr2_assembly.model.ordering import quantised
+from pr2_assembly.robot.base import planar_pose, torso_in_footprint
+
+STATION_STANDOFF_M = 0.42  # base origin behind the edge: half the 0.67 m base, 5 cm, a margin
+STATION_EDGE_REACH_M = 0.55  # parts farther from an edge are not worked from it
+STATION_CLOSER_M = (0.32, 0.22, 0.12)
+"""Nearer standoffs tried where the robot's body (base, torso, arms at HOME) stands
+:data:`STAND_CLEARANCE_M` clear of the scene's obstacles: its base under a table's top, as the
+base planner's stations may stand; the nearest clear one is a station too, and reaches that much
+farther in."""
+STATION_LATERALS_M = (0.0, -0.15, 0.15)
+BASE_HALF_M = 0.34  # half the PR2 base's 0.668 m side
+
+
+class StationReach(ReachModel):
+    """Reach of a robot that drives round a work surface: IK from stations facing its edges.
+
+    A station stands square to an edge the part is within reach of, its base origin
+    :data:`STATION_STANDOFF_M` back from the edge (the PR2's base clear of the table), level
+    with the part along the edge or :data:`STATION_LATERALS_M` to either side, at the torso
+    heights :data:`STATION_TORSO_M` (as the base planner's stations square to a surface stand,
+    at the torso heights it tries). Given the scene's ``obstacles``, the nearest of
+    :data:`STATION_CLOSER_M` at which the robot's body stands clear of them is a station too
+    (its base under the table's top), and it works
+    :data:`STATION_EDGE_REACH_M` plus the nearer standoff's gain into the surface; the layout
+    takes a hold from one only where none works from the usual ones (:meth:`tiers`). The start
+    torso (``torso``) still orders a pair's hands.
+
+    Parameters
+    ----------
+    torso : (4, 4) ndarray
+        torso_lift_link at the robot's start.
+    lower, upper : (2,) array_like
+        The surface's (x, y) corners (m).
+    workspace : ((3,), (3,))
+        The task's workspace: stations whose base would leave it are not used.
+    obstacles : CollisionWorld, optional
+        The scene's obstacles that stand above the floor (the base planner's
+        :func:`pr2_assembly.base_planning.base_world` of the scene without its parts).
+    """
+
+    fixed_base = False
+
+    def __init__(self, torso: np.ndarray, lower, upper, workspace, obstacles: CollisionWorld | None = None):
+        super().__init__(torso)
+        self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
+        self.room = (np.asarray(workspace[0][:2]) + BASE_HALF_M, np.asarray(workspace[1][:2]) - BASE_HALF_M)
+        self._lifts = [torso_in_footprint(h) for h in STATION_TORSO_M]
+        self.obstacles = obstacles
+        self._bodies = [RobotBody(h, STAND_CLEARANCE_M) for h in STATION_TORSO_M]
+        self._stood: dict[tuple, bool] = {}
+
+    def torsos(self, part_pose: np.ndarray) -> list[np.ndarray]:
+        """Every station's inverse torso frame (4, 4) at ``part_pose``: both :meth:`tiers`."""
+        return [t for tier in self.tiers(part_pose) for t in tier]
+
+    def tiers(self, part_pose: np.ndarray) -> list[list[np.ndarray]]:
+        """The stations at the scene's standoff, then the nearer ones: a hold is taken from a
+        nearer station (less room to drive in) only where none works from the usual ones, so
+        whatever those reached is laid out as before."""
+        x, y = part_pose[:2, 3]
+        edges = [  # (distance to the edge, the edge's point level with the part, yaw facing the table)
+            (x - self.lower[0], (self.lower[0], y), 0.0),
+            (self.upper[0] - x, (self.upper[0], y), np.pi),
+            (y - self.lower[1], (x, self.lower[1]), np.pi / 2),
+            (self.upper[1] - y, (x, self.upper[1]), -np.pi / 2),
+        ]
+        usual, nearer = [], []
+        for distance, edge, yaw in sorted(edges, key=lambda e: quantised(e[0])):
+            if distance > STATION_EDGE_REACH_M + STATION_STANDOFF_M - STATION_CLOSER_M[-1]:
+                continue
+            facing = np.array([np.cos(yaw), np.sin(yaw)])
+            for lateral in STATION_LATERALS_M:
+                at_edge = np.asarray(edge) + lateral * np.array([-facing[1], facing[0]])
+                for k, lift in enumerate(self._lifts):
+                    for standoff in self._standoffs(at_edge, facing, yaw, k):
+                        if distance <= STATION_EDGE_REACH_M + STATION_STANDOFF_M - standoff:
+                            xy = at_edge - standoff * facing
+                            tier = usual if standoff == STATION_STANDOFF_M else nearer
+                            tier.append(invert(planar_pose(xy[0], xy[1], yaw) @ lift))
+        return [usual, nearer]
+
+    def _standoffs(self, at_edge: np.ndarray, facing: np.ndarray, yaw: float, k: int) -> list[float]:
+        """The scene's standoff and the nearest clear one of :data:`STATION_CLOSER_M` (torso
+        height ``k``) whose base stays inside the room."""
+        usual, nearer = [], []
+        for standoff in (STATION_STANDOFF_M, *STATION_CLOSER_M):
+            xy = at_edge - standoff * facing
+            if not (np.all(xy >= self.room[0]) and np.all(xy <= self.room[1])):
+                continue
+            if standoff == STATION_STANDOFF_M:
+                usual = [standoff]
+            elif self.obstacles is not None and self._stands(xy, yaw, k):
+                nearer = [standoff]  # the nearest to the table that stands clear
+        return usual + nearer
+
+    def _stands(self, xy: np.ndarray, yaw: float, k: int) -> bool:
+        """The padded body at torso height ``k`` misses the obstacles (judged at the base
+        position rounded to 1 mm, remembered: the answer depends on the cell alone)."""
+        x, y = (round(float(v), 3) for v in xy)
+        key = (x, y, quantised(yaw), k)
+        if key not in self._stood:
+            body = self._bodies[k].set_pose(planar_pose(x, y, yaw))
+            self._stood[key] = not body.collides(self.obstacles)
+        return self._stood[key]
