@@ -239,8 +239,7 @@ def released_steps(task: Task, steps) -> list:
     """``steps`` with the target of a part pushed home (``push`` in the task) at its release
     pose: it is carried there, let go, and pushed the rest of the way by the arm planner's
     push segments."""
-    pushed = {p.name for p in task.parts if p.push is not None}
-    return [_released(task, s) if s.part in pushed and s.stage == STAGE_BUILD else s for s in steps]
+    return [_released(task, s) if s.stage == STAGE_BUILD and task.part(s.part).push else s for s in steps]
 
 
 def _released(task: Task, step):
