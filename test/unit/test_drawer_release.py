@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 import trimesh
+from monitor_fakes import FakeMotion, FakeSegment, FakeStep
 
 from pr2_assembly.arm_planning import first_solutions
 from pr2_assembly.arm_planning.push_step import _parkings
@@ -90,22 +91,6 @@ def _up(z: float) -> np.ndarray:
     return lift
 
 
-@dataclass
-class _Seg:
-    kind: str
-
-
-@dataclass
-class _Motion:
-    segments: tuple
-
-
-@dataclass
-class _Step:
-    part: str
-    target: np.ndarray
-
-
 def test_a_carry_a_push_follows_is_judged_against_the_release():
     goal, release = pose_from_xyzrpy([1.0, 0, 0, 0, 0, 0]), pose_from_xyzrpy([0.93, 0, 0, 0, 0, 0])
     kinds = (
@@ -120,13 +105,13 @@ def test_a_carry_a_push_follows_is_judged_against_the_release():
         "push",
         "retreat",
     )
-    motion = _Motion(tuple(_Seg(k) for k in kinds))
+    motion = FakeMotion(tuple(FakeSegment(k) for k in kinds))
     monitor = Monitor({"a": np.eye(4)}, (0.01, np.radians(3.0)), {"a": release})
-    assert monitor.check(1, _Step("a", goal), motion, 3, {"a": release}) == []  # let go short: planned
-    events = monitor.check(1, _Step("a", goal), motion, 3, {"a": goal})
+    assert monitor.check(1, FakeStep("a", goal), motion, 3, {"a": release}) == []  # let go short: planned
+    events = monitor.check(1, FakeStep("a", goal), motion, 3, {"a": goal})
     assert [(e.kind, e.error_mm) for e in events] == [("dropped", 70.0)]
-    assert monitor.check(1, _Step("a", goal), motion, 5, {"a": release}) == []  # still to be pushed
-    assert [e.kind for e in monitor.check(1, _Step("a", goal), motion, 9, {"a": release})] == ["misplaced"]
+    assert monitor.check(1, FakeStep("a", goal), motion, 5, {"a": release}) == []  # still to be pushed
+    assert [e.kind for e in monitor.check(1, FakeStep("a", goal), motion, 9, {"a": release})] == ["misplaced"]
 
 
 def test_the_pusher_may_park_the_other_arm_home_first():

@@ -4,11 +4,11 @@ simulated state, the bounds, and what report.json / plan.json keep."""
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
 from conftest import WORLDS
+from monitor_fakes import FakeMotion, FakeSegment, FakeStep
 
 from pr2_assembly.cli import assemble as cli
 from pr2_assembly.model.errors import RequestError
@@ -38,23 +38,6 @@ def test_a_bad_fault_spec_is_one_line_naming_it(text):
 
 
 # ----------------------------------------------------------------------------- the monitor
-@dataclass
-class _Seg:
-    kind: str
-
-
-@dataclass
-class _Motion:
-    segments: tuple
-
-
-@dataclass
-class _Step:
-    part: str
-    target: np.ndarray
-    stage: str = "build"
-
-
 def _at(x: float, tilt: float = 0.0) -> np.ndarray:
     pose = np.eye(4)
     pose[0, 3] = x
@@ -63,7 +46,9 @@ def _at(x: float, tilt: float = 0.0) -> np.ndarray:
     return pose
 
 
-MOTION = _Motion(tuple(_Seg(k) for k in ("move", "approach", "grasp", "carry", "release", "retreat")))
+MOTION = FakeMotion(
+    tuple(FakeSegment(k) for k in ("move", "approach", "grasp", "carry", "release", "retreat"))
+)
 TOLERANCES = (0.01, np.radians(3.0))
 
 
@@ -72,7 +57,7 @@ def _check(index, carried_x, other_x=0.5, slipped=(), tilt=0.0, other_tilt=0.0):
     poses = {"a": _at(carried_x, tilt), "b": _at(other_x, other_tilt)}
     return [
         (e.kind, e.part, e.error_mm)
-        for e in monitor.check(2, _Step("a", _at(1.0)), MOTION, index, poses, slipped)
+        for e in monitor.check(2, FakeStep("a", _at(1.0)), MOTION, index, poses, slipped)
     ]
 
 
@@ -95,17 +80,17 @@ def test_the_monitor_types_each_deviation_with_its_error(case, expected):
 
 def test_a_placed_part_is_then_expected_at_its_target():
     monitor = Monitor({"a": _at(0.0), "b": _at(0.5)}, TOLERANCES)
-    monitor.placed(_Step("b", _at(0.8)))
-    events = monitor.check(3, _Step("a", _at(1.0)), MOTION, 0, {"a": _at(0.0), "b": _at(0.5)})
+    monitor.placed(FakeStep("b", _at(0.8)))
+    events = monitor.check(3, FakeStep("a", _at(1.0)), MOTION, 0, {"a": _at(0.0), "b": _at(0.5)})
     assert [(e.kind, e.part, e.error_mm) for e in events] == [("knocked", "b", 300.0)]
 
 
 def test_remaining_steps_drop_parts_at_their_goal_unless_taken_off_again():
     steps = [
-        _Step("a", _at(1.0), "prepare"),
-        _Step("b", _at(0.5)),
-        _Step("a", _at(0.0)),
-        _Step("c", _at(2.0)),
+        FakeStep("a", _at(1.0), "prepare"),
+        FakeStep("b", _at(0.5)),
+        FakeStep("a", _at(0.0)),
+        FakeStep("c", _at(2.0)),
     ]
     poses = {"a": _at(0.0), "b": _at(0.5), "c": _at(1.0)}
     kept = remaining_steps(steps, poses, TOLERANCES)
