@@ -314,3 +314,21 @@ def test_follow_refines_a_near_singular_tool_step():
     assert len(path) == 11 and np.abs(np.diff(path, axis=0)).max() <= 0.25
     np.testing.assert_allclose(path[0], q0)
     assert KIN["right"].pose_error(path[-1], goal)[0] < 1e-5
+
+
+def test_a_held_part_may_touch_only_its_holders_fingers(three_blocks):
+    """The holder's fingers are left out of the held part's query (they always touch it); an
+    arm that does not hold it is still checked with its fingers."""
+    task, steps, paths, plan = three_blocks
+    motion = plan.motions[0]
+    carry = next(s for s in motion.segments if s.kind == "carry")
+    (side,) = motion.arms
+    grasp = motion.grasps[0]
+    q = carry.per_arm()[side].positions[0]
+    pose = torso_pose(task) @ KIN[side].fk(q) @ invert(grasp.tool_in_part)
+    checker = ArmCollisionChecker.for_task(task)
+    moving = {side: (q, grasp.width)}
+    assert checker.check(moving, CarriedPart(steps[0].part, pose, (side,))) == ""
+    other = "left" if side == "right" else "right"
+    unheld = checker.check(moving, CarriedPart(steps[0].part, pose, (other,)))
+    assert unheld.endswith(f"hits {steps[0].part}") and "finger" in unheld, unheld

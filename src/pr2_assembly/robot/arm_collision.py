@@ -106,6 +106,10 @@ class _ShapeSet:
         self.shapes = shapes
         self.objects = [fcl.CollisionObject(s.geometry, fcl.Transform()) for s in shapes]
         self.manager = _manager(self.objects)
+        # the same objects but the fingers: a holding gripper's fingers always touch its part,
+        # and their up to MAX_CONTACTS expected contacts a check cost most of a carry's checks
+        fingerless = [o for o, s in zip(self.objects, shapes) if not s.link.endswith(FINGER_SUFFIXES)]
+        self.without_fingers = _manager(fingerless)
         self.links = sorted({s.link for s in shapes})
         index = {link: k for k, link in enumerate(self.links)}
         self.link_index = np.array([index[s.link] for s in shapes], dtype=int)
@@ -119,6 +123,7 @@ class _ShapeSet:
             obj.setRotation(pose[:3, :3])
             obj.setTranslation(pose[:3, 3])
         self.manager.update()
+        self.without_fingers.update()
 
 
 class _ArmObjects:
@@ -277,8 +282,15 @@ class ArmCollisionChecker:
         if carried is not None:
             part = self._carried(carried)
             pairs += _contacts(self._padded_body, part)
-            pairs += [p for side in sides + others for p in _contacts(self.arms[side].padded.manager, part)]
+            for side in sides + others:
+                pairs += _contacts(self._against_held(side, carried), part)
         return pairs
+
+    def _against_held(self, side: str, carried: CarriedPart):
+        """The padded shapes of arm ``side`` that may not touch ``carried``: a holder's fingers
+        do (``_unexpected`` allows them), so they are left out of its query."""
+        padded = self.arms[side].padded
+        return padded.without_fingers if side in carried.holders else padded.manager
 
     @staticmethod
     def _unexpected(label_a, label_b, touching, holders) -> str:
