@@ -96,9 +96,9 @@ class FlakyBackend(InProcessBackend):
         super().__init__(task)
         self.fail, self.calls, self.parts = fail, 0, []
 
-    def plan_object_paths(self, task, steps, planner, seed, budget_s):
+    def plan_object_paths(self, task, steps, planner, seed, budget_s, **options):
         self.calls += 1
-        result = super().plan_object_paths(task, steps, planner, seed, budget_s)
+        result = super().plan_object_paths(task, steps, planner, seed, budget_s, **options)
         if self.fail == "object" and self.calls == 1:
             message = f"{steps[2].part}: no path (test)"
             return replace(result, success=False, message=message, error_code=ErrorCode.NO_PATH,

@@ -128,7 +128,7 @@ def test_a_replan_out_of_object_time_is_tried_once_with_twice_the_budget():
 
     budgets = []
 
-    def plan_object_paths(task, steps, planner, seed, budget):
+    def plan_object_paths(task, steps, planner, seed, budget, turn_threads=False):
         budgets.append(budget)
         if len(budgets) == 1:
             return ObjectPlan(False, "leg: the time budget of 8.00 s was spent", ErrorCode.TIMEOUT, (), "leg")
@@ -137,7 +137,11 @@ def test_a_replan_out_of_object_time_is_tried_once_with_twice_the_budget():
     arms = SimpleNamespace(success=True, motions=())
     backend = SimpleNamespace(plan_object_paths=plan_object_paths, plan_arm_motion=lambda *a, **k: arms)
     settings = SimpleNamespace(
-        object_time_budget_s=8.0, planner="RRTConnect", velocity_scaling=1.0, acceleration_scaling=1.0
+        object_time_budget_s=8.0,
+        planner="RRTConnect",
+        velocity_scaling=1.0,
+        acceleration_scaling=1.0,
+        turn_threads=False,
     )
     said = []
     run = SimpleNamespace(
@@ -148,7 +152,7 @@ def test_a_replan_out_of_object_time_is_tried_once_with_twice_the_budget():
     assert "time budget" in said[0]
     # a failure other than the budget is not tried again
     budgets.clear()
-    backend.plan_object_paths = lambda *a: (
+    backend.plan_object_paths = lambda *a, **_options: (
         budgets.append(a[-1])
         or ObjectPlan(
             False, "leg: start pose is in collision with seat", ErrorCode.START_IN_COLLISION, (), "leg"

@@ -47,9 +47,11 @@ class LoopbackBackend(InProcessBackend):
         )
         return msg_to_base_plan(_wire(answer(_wire(PlanBaseRequest(**fields)))), self.task)
 
-    def plan_object_paths(self, task, steps, planner, seed, budget_s):
+    def plan_object_paths(self, task, steps, planner, seed, budget_s, *, turn_threads=False):
         seen = None if task is self.task else task  # as RosBackend sends it
-        fields = planner_calls.object_request(self.task, "", steps, planner, seed, budget_s, seen)
+        fields = planner_calls.object_request(
+            self.task, "", steps, planner, seed, budget_s, seen, turn_threads
+        )
         settings = object_planner_node.Settings()
         answer = service_handler(PlanObjectPathsResponse)(
             lambda r: planner_calls.answer_object_paths(self.task, r, settings, PlanObjectPathsResponse)[0]

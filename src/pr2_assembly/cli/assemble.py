@@ -72,6 +72,11 @@ def parse_args(argv):
     parser.add_argument(
         "--ros", action="store_true", help="require the ROS graph (planner services, simulator)"
     )
+    parser.add_argument(
+        "--turn-threads",
+        action="store_true",
+        help="a screwed part turns about its thread at the measured pitch over its last centimetre",
+    )
     return parser.parse_args([a for a in argv if not a.startswith("__")])  # roslaunch adds __name:= etc.
 
 
@@ -235,6 +240,7 @@ def run(args) -> int:
         orientation_tolerance_rad=math.radians(args.orientation_tolerance),
         max_recoveries=args.max_recoveries,
         faults=_faults(args.inject),
+        turn_threads=args.turn_threads,
     )
     with OutputFolder(out) as folder:  # before any work: a bad or busy --out fails here
         report = AssemblyReport(task=task.name, seed=args.seed, run_id=folder.run_id)

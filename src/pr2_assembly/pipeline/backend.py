@@ -41,8 +41,11 @@ class Backend(Protocol):
     def plan_base(self, steps, seed: int, budget_s: float):
         """A BasePlan: a station per step and the drives between (``budget_s``: OMPL s a drive)."""
 
-    def plan_object_paths(self, task: Task, steps, planner: str, seed: int, budget_s: float) -> ObjectPlan:
-        """Part paths for ``steps`` of ``task`` (a station's view of :attr:`task`, or it)."""
+    def plan_object_paths(
+        self, task: Task, steps, planner: str, seed: int, budget_s: float, *, turn_threads: bool = False
+    ) -> ObjectPlan:
+        """Part paths for ``steps`` of ``task`` (a station's view of :attr:`task`, or it);
+        ``turn_threads``: a screwed part turns at its pitch over the last centimetre."""
 
     def plan_arm_motion(
         self, task: Task, steps, paths, seed: int, vel: float, acc: float, *, held=None, start_q=None,
@@ -106,8 +109,12 @@ class InProcessBackend:
     def plan_base(self, steps, seed: int, budget_s: float):
         return base_planning.plan(self.task, steps, seed=seed, time_budget_s=budget_s)
 
-    def plan_object_paths(self, task: Task, steps, planner: str, seed: int, budget_s: float) -> ObjectPlan:
-        return object_planning.plan(task, steps, planner=planner, time_budget_s=budget_s, seed=seed)
+    def plan_object_paths(
+        self, task: Task, steps, planner: str, seed: int, budget_s: float, *, turn_threads: bool = False
+    ) -> ObjectPlan:
+        return object_planning.plan(
+            task, steps, planner=planner, time_budget_s=budget_s, seed=seed, turn_threads=turn_threads
+        )
 
     def plan_arm_motion(
         self, task: Task, steps, paths, seed: int, vel: float, acc: float, *, held=None, start_q=None,

@@ -108,7 +108,9 @@ def _plan_motions(run, current, steps, seed: int, poses: dict):
     for budget in (settings.object_time_budget_s, BUDGET_GROWTH * settings.object_time_budget_s):
         paths = run.timed(
             "object",
-            lambda budget=budget: backend.plan_object_paths(current, steps, settings.planner, seed, budget),
+            lambda budget=budget: backend.plan_object_paths(
+                current, steps, settings.planner, seed, budget, turn_threads=settings.turn_threads
+            ),
         )
         if paths.success or paths.error_code != ErrorCode.TIMEOUT:
             break

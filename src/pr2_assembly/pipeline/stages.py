@@ -46,6 +46,7 @@ class Settings:
     max_recoveries: int = 3  # replans from the simulated state per run (pipeline.recovery)
     run_time_limit_s: float = 900.0  # no recovery starts after this much planning and simulation
     faults: tuple = ()  # simulation.Fault s injected on purpose (tests, bench recover)
+    turn_threads: bool = False  # a screwed part turns at its pitch over its last cm (object planning)
 
     def __post_init__(self):
         if self.max_recoveries < 0:

@@ -220,7 +220,8 @@ def _plan_group(
     station); appends the plans, returns their success."""
     budget = settings.object_time_budget_s
     group = released_steps(task, group)
-    plan = timed("object", lambda: backend.plan_object_paths(task, group, settings.planner, seed, budget))
+    args = (task, group, settings.planner, seed, budget)
+    plan = timed("object", lambda: backend.plan_object_paths(*args, turn_threads=settings.turn_threads))
     objects.append(plan)
     progress(f"object planning (seed {seed}): {plan.message}")
     if not plan.success or settings.stop_after == "object":

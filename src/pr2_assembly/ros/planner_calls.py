@@ -39,7 +39,9 @@ def _station(seen, task):
     return station_to_msg(seen, task) if seen is not None else StationView()
 
 
-def object_request(task, task_dir: str, steps, planner: str, seed: int, budget_s: float, seen=None) -> dict:
+def object_request(
+    task, task_dir: str, steps, planner: str, seed: int, budget_s: float, seen=None, turn_threads=False
+) -> dict:
     """PlanObjectPaths request fields for ``steps`` of ``task`` (folder ``task_dir``) seen as ``seen``."""
     return {
         "task_dir": task_dir,
@@ -48,6 +50,7 @@ def object_request(task, task_dir: str, steps, planner: str, seed: int, budget_s
         "time_budget_s": budget_s,
         "seed": seed,
         "station": _station(seen, task),
+        "turn_threads": turn_threads,
     }
 
 
@@ -122,6 +125,7 @@ def answer_object_paths(task, request, settings, response_cls):
         planner=request.planner or settings.planner,
         time_budget_s=request.time_budget_s or settings.time_budget_s,
         seed=request.seed,
+        turn_threads=request.turn_threads,
     )
     response = response_cls(
         paths=[path_to_msg(p) for p in result.paths],

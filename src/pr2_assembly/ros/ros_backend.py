@@ -132,10 +132,12 @@ class RosBackend:
         response = call_service(self.proxies["/task_planner/plan_base"], BASE_CALL_S, **request)
         return msg_to_base_plan(response, self.task)
 
-    def plan_object_paths(self, task, steps, planner: str, seed: int, budget_s: float) -> ObjectPlan:
+    def plan_object_paths(
+        self, task, steps, planner: str, seed: int, budget_s: float, *, turn_threads: bool = False
+    ) -> ObjectPlan:
         """``task``: a station's view of this task (``pipeline.stations``), or :attr:`task` itself."""
         request = planner_calls.object_request(
-            self.task, self.task_dir, steps, planner, seed, budget_s, self._station(task)
+            self.task, self.task_dir, steps, planner, seed, budget_s, self._station(task), turn_threads
         )
         proxy = self.proxies["/object_planner/plan_object_paths"]
         plan = planner_calls.object_plan(call_service(proxy, planner_timeout(budget_s), **request))
