@@ -20,7 +20,7 @@ import numpy as np
 from pr2_assembly import task_planning
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.geometry import pose_error
-from pr2_assembly.pipeline import regrasp, stations, through_placement, unstick
+from pr2_assembly.pipeline import regrasp, reseat, stations, through_placement, two_arm_regrasp, unstick
 from pr2_assembly.pipeline.parking import fallback_lots, with_parking
 
 NO_SLOT = "no free parking slot"  # the task planner's message when its lot is full
@@ -81,6 +81,9 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
     steps = remaining_steps(order.steps, poses, tolerances)
     if not steps:
         return [], []
+    steps, seated = reseat.follow_moved_neighbours(backend.task, steps, poses, tolerances)
+    for name, near in seated.items():
+        run.progress(f"seating {name} where {', '.join(near)} lie now (moved together, within tolerance)")
     if follow:
         steps, followed = unstick.follow_neighbours(backend.task, steps, poses, tolerances)
         if not followed:
@@ -162,7 +165,10 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
     found = _through_placement(run, current, (steps, part, goal), seed, poses)
     if isinstance(found, tuple):
         return found
-    return None, None, steps, "; ".join([why, *tried, found])
+    both = _two_arm(run, current, (steps, part, initial, goal), seed, poses)
+    if isinstance(both, tuple):
+        return both
+    return None, None, steps, "; ".join([why, *tried, found, both])
 
 
 def _through_placement(run, current, rest: tuple, seed: int, poses: dict):
@@ -184,6 +190,26 @@ def _through_placement(run, current, rest: tuple, seed: int, poses: dict):
             return paths, arms, retried, ""
         tried.append(f"set down at {where} m, turned to a resting face, first: {again}")
     return "; ".join(tried) or "no resting face with a grasp from where it lies and one to its goal"
+
+
+def _two_arm(run, current, rest: tuple, seed: int, poses: dict):
+    """The re-grasp with both arms (:mod:`.two_arm_regrasp`), after every one-arm one failed:
+    straight to ``goal``, then through a set-down; (paths, arms, steps, '') or why not."""
+    steps, part, initial, goal = rest
+    first_steps = run.report.task_plan.steps if run.report.task_plan else ()
+    tried = []
+    for where, spot, depart, holding in two_arm_regrasp.tries(
+        current, first_steps, part, (poses[part], initial, goal), seed
+    ):
+        retried = list(steps)
+        if spot is not None:  # picked with both arms where it lies, set down, carried on
+            retried = regrasp.with_regrasp(retried, part, poses[part], spot, depart)
+        run.progress(f"trying to hold {part} with both arms, {where}")
+        paths, arms, again = _plan_motions(run, holding, retried, seed, poses)
+        if not again:
+            return paths, arms, retried, ""
+        tried.append(f"with both arms, {where}: {again}")
+    return "; ".join(tried) or f"no two-arm hold of {part} where it lies"
 
 
 def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:
