@@ -20,12 +20,15 @@ from __future__ import annotations
 
 import dataclasses
 
+import fcl
 import numpy as np
 
 from pr2_assembly.arm_planning import scene_clearance
 from pr2_assembly.arm_planning.grasp_load import pair_can_hold
+from pr2_assembly.arm_planning.grasps import APPROACH_CLEARANCE_M
 from pr2_assembly.model.ordering import quantised
 from pr2_assembly.pipeline import regrasp
+from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
 from pr2_assembly.robot.gripper import gripper_poses_in_torso
 
 MAX_PAIRS = 6  # two-arm pairs handed to the arm planner for one move, best first
@@ -55,23 +58,40 @@ def hold_pairs(task, part: str, poses, seed: int, world=None) -> list[tuple]:
             if key is not None:
                 found.append((key, right, left))
     found.sort(key=lambda item: item[0])
-    held = [(r, lt) for _k, r, lt in found if pair_can_hold(moved, {"right": r, "left": lt}, orientations)]
-    return held[:MAX_PAIRS]
+    held = []
+    for _key, right, left in found:
+        if len(held) == MAX_PAIRS:
+            break
+        if pair_can_hold(moved, {"right": right, "left": left}, orientations) and grippers_apart(right, left):
+            held.append((right, left))
+    return held
 
 
 def _pair_key(right, left, lying: np.ndarray):
-    """Sort key (widest first) of a right/left pair at ``lying``, None if it is no pair: the
-    right tool point at the lower y, at least :data:`.regrasp.PAIR_SPAN_M` apart, approaches
-    within :data:`.regrasp.PAIR_PARALLEL_COS`."""
+    """Sort key of a right/left pair at ``lying`` as the arm planner ranks its own pairs (about
+    the same approach first, along one edge of a panel; then the widest), None if it is no
+    pair: the right tool point at the lower y, at least :data:`.regrasp.PAIR_SPAN_M` apart."""
     if right is left:
         return None
     tr, tl = lying @ right.tool_in_part, lying @ left.tool_in_part
     span = quantised(np.linalg.norm(tr[:3, 3] - tl[:3, 3]))
     if quantised(tr[1, 3]) >= quantised(tl[1, 3]) or span < quantised(regrasp.PAIR_SPAN_M):
         return None
-    if tr[:3, 0] @ tl[:3, 0] <= regrasp.PAIR_PARALLEL_COS:
-        return None
-    return (-span, right.name, left.name)
+    return (bool(tr[:3, 0] @ tl[:3, 0] <= regrasp.PAIR_PARALLEL_COS), -span, right.name, left.name)
+
+
+def grippers_apart(right, left) -> bool:
+    """True when the two open (padded) grippers of ``right`` and ``left`` on one part do not
+    touch each other (their tool poses in the part frame, so at any pose of the part)."""
+    objects = []
+    for grasp in (right, left):
+        shapes = gripper_shapes_in_tool(min(grasp.width + APPROACH_CLEARANCE_M, 0.09), padded=True)
+        frames = [grasp.tool_in_part @ in_tool for _geometry, in_tool in shapes]
+        objects.append(
+            [fcl.CollisionObject(g, fcl.Transform(f[:3, :3], f[:3, 3])) for (g, _t), f in zip(shapes, frames)]
+        )
+    request = fcl.CollisionRequest()
+    return not any(fcl.collide(a, b, request, fcl.CollisionResult()) for a in objects[0] for b in objects[1])
 
 
 def arm_reaches(task, grasp, poses, side: str) -> bool:
