@@ -190,7 +190,11 @@ def _finish_step(run: Run, motion, index: int, slipped, events) -> tuple:
     for event in events:
         run.progress(event.text())
     for segment in motion.segments[index + 1 :]:
-        ok, message, _ = _one_segment(run, motion, segment)
+        ok, message, more = _one_segment(run, motion, segment)
+        if not ok and more:  # a slip: the arms followed the plan to its end, the part left the
+            run.progress(f"{message} after the {events[0].kind} of {events[0].part}")  # hand
+            slipped = (*slipped, *more)  # (kit_chair seed 4 push@2): replanned from where it lies
+            continue
         if not ok:  # the arms are off the plan: nothing can start from a known state
             run.arms_lost = f"after {events[0].kind} of {events[0].part} the arms left the plan: {message}"
             return False, message, slipped, events
