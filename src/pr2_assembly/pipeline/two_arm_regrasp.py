@@ -23,13 +23,11 @@ import dataclasses
 import fcl
 import numpy as np
 
-from pr2_assembly.arm_planning import scene_clearance
-from pr2_assembly.arm_planning.grasp_load import pair_can_hold
-from pr2_assembly.arm_planning.grasps import APPROACH_CLEARANCE_M
+from pr2_assembly.arm_planning import pair_can_hold, scene_clearance
 from pr2_assembly.model.ordering import quantised
 from pr2_assembly.pipeline import regrasp
 from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
-from pr2_assembly.robot.gripper import gripper_poses_in_torso
+from pr2_assembly.robot.gripper import gripper_poses_in_torso, open_width
 
 MAX_PAIRS = 6  # two-arm pairs handed to the arm planner for one move, best first
 POOL = 32  # of the screened proposals, the best this many (each side's IK checked) are paired
@@ -85,7 +83,7 @@ def grippers_apart(right, left) -> bool:
     touch each other (their tool poses in the part frame, so at any pose of the part)."""
     objects = []
     for grasp in (right, left):
-        shapes = gripper_shapes_in_tool(min(grasp.width + APPROACH_CLEARANCE_M, 0.09), padded=True)
+        shapes = gripper_shapes_in_tool(open_width(grasp), padded=True)
         frames = [grasp.tool_in_part @ in_tool for _geometry, in_tool in shapes]
         objects.append(
             [fcl.CollisionObject(g, fcl.Transform(f[:3, :3], f[:3, 3])) for (g, _t), f in zip(shapes, frames)]
