@@ -34,8 +34,8 @@ def follow_moved_neighbours(task, steps, poses: dict, tolerances: tuple[float, f
     """``(steps, followed)``: each step of ``steps`` whose target is its part's goal and whose
     neighbours there (:func:`neighbours_at_goal`, the parts not moved by ``steps``) are all done
     (within ``tolerances`` of their goals at ``poses``) and moved together (:func:`common_shift`)
-    is retargeted by their displacement, when the start check passes there; ``followed`` is
-    ``{part: [the neighbours it follows]}``."""
+    is retargeted by their displacement, when it is within ``tolerances`` of its goal there and
+    the start check passes; ``followed`` is ``{part: [the neighbours it follows]}``."""
     moving = {s.part for s in steps}
     out, followed, scene = [], {}, None
     for step in steps:
@@ -45,15 +45,19 @@ def follow_moved_neighbours(task, steps, poses: dict, tolerances: tuple[float, f
             continue
         near = [n for n in neighbours_at_goal(task, step.part) if n not in moving]
         shift = common_shift(task, near, poses, tolerances, step.target)
-        if shift is not None:
-            scene = scene or Scene(task)
-            target = shift @ step.target
+        target = None if shift is None else shift @ step.target
+        if target is not None and _within(pose_error(target, part.goal), tolerances):
+            scene = scene or Scene(task)  # judged done there, and free of the parts where they lie
             if start_check(scene, {**poses, step.part: target}, step.part)(target):
                 out.append(dataclasses.replace(step, target=target))
                 followed[step.part] = near
                 continue
         out.append(step)
     return out, followed
+
+
+def _within(error: tuple[float, float], tolerances: tuple[float, float]) -> bool:
+    return error[0] <= tolerances[0] and error[1] <= tolerances[1]
 
 
 def neighbours_at_goal(task, part: str) -> list[str]:
