@@ -14,6 +14,7 @@ from conftest import WORLDS
 from pr2_assembly.arm_planning import candidates, scene_clearance
 from pr2_assembly.arm_planning.grasp_load import pair_can_hold
 from pr2_assembly.model import load_task
+from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.pipeline import regrasp, stations
 from pr2_assembly.pipeline import two_arm_regrasp as two
 
@@ -69,3 +70,16 @@ def test_a_block_gets_no_pair_its_tool_points_are_too_close():
     task = load_task(WORLDS / "three_blocks")
     block = task.part("block_b")
     assert two.hold_pairs(task, "block_b", (block.initial, block.goal), seed=0) == []
+
+
+def test_the_two_arm_set_downs_on_a_resting_face_are_free_spots_on_the_table(dropped):
+    current, lying, _goal, _pairs = dropped
+    spots = list(two.through_set_downs(current, "seat", lying))
+    assert 0 < len(spots) <= 3
+    world = regrasp.scene_world(current, "seat")
+    body = CollisionBody(current.part("seat").mesh)
+    for _where, spot, depart in spots:
+        body.set_pose(spot)
+        assert not world.collides(body) and np.allclose(depart, regrasp.UP)
+        lowest = (np.asarray(current.part("seat").mesh.vertices) @ spot[:3, :3].T + spot[:3, 3])[:, 2].min()
+        assert 0.0 < lowest - 0.6 < 0.004  # resting on the table top (z 0.6 m), let go 3 mm up

@@ -25,13 +25,14 @@ import numpy as np
 
 from pr2_assembly.arm_planning import pair_can_hold, scene_clearance
 from pr2_assembly.model.ordering import quantised
-from pr2_assembly.pipeline import regrasp
+from pr2_assembly.pipeline import regrasp, through_placement
 from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
 from pr2_assembly.robot.gripper import gripper_poses_in_torso, open_width
 
 MAX_PAIRS = 6  # two-arm pairs handed to the arm planner for one move, best first
 POOL = 32  # of the screened proposals, the best this many (each side's IK checked) are paired
 PAIR_PREFIX = "two_arm"
+TURNS_TRIED = 16  # resting orientations searched for a two-arm set-down (each a spot search)
 
 
 def hold_pairs(task, part: str, poses, seed: int, world=None) -> list[tuple]:
@@ -119,19 +120,39 @@ def with_pairs(task, part: str, pair_sets, keep_listed: bool = True):
 
 
 def tries(current, first_steps, part: str, poses: tuple, seed: int):
-    """The two-arm re-grasps of ``part`` in the order tried, as (where, set-down pose or None,
-    depart, task with the pairs): straight from where it lies to ``goal``, then through each
-    set-down of :func:`.regrasp.set_down_spots` (a pair where it lies and at the set-down; the
-    move on keeps the first plan's grasps and gets pairs from the set-down to the goal). A try
-    without a pair for its pick is left out. ``poses``: (where it lies, where it started, its
-    goal), 4x4 each."""
+    """The two-arm re-grasps of ``part``, yielded in the order tried, as (where, set-down pose
+    or None, depart, task with the pairs): straight from where it lies to its goal, then
+    through each set-down of :func:`.regrasp.set_down_spots`, then through up to
+    :data:`.through_placement.MAX_PLACEMENTS` set-downs on a resting face
+    (:func:`through_set_downs`); a pair picks it where it lies and sets it down, the move on
+    keeps the part's listed grasps and gets pairs from the set-down to the goal. A try without
+    a pair for its pick is left out. ``poses``: (where it lies, where it started, its goal),
+    4x4 each. Lazy: each try's pairs are found only when the one before it failed."""
     moved = current.part(part)
     lying, initial, goal = (np.asarray(p, dtype=float) for p in poses)
     direct = hold_pairs(current, part, (lying, goal), seed)
-    found = [("straight to its goal", None, None, with_pairs(current, part, [direct]))] if direct else []
-    for where, spot, depart in regrasp.set_down_spots(first_steps, moved, lying, initial, goal):
+    if direct:
+        yield "straight to its goal", None, None, with_pairs(current, part, [direct])
+    spots = regrasp.set_down_spots(first_steps, moved, lying, initial, goal)
+    for where, spot, depart in [*spots, *through_set_downs(current, part, lying)]:
         picks = hold_pairs(current, part, (lying, spot), seed)
         if picks:
             on = hold_pairs(current, part, (spot, goal), seed)
-            found.append((where, spot, depart, with_pairs(current, part, [picks, on])))
-    return found
+            yield where, spot, depart, with_pairs(current, part, [picks, on])
+
+
+def through_set_downs(current, part: str, lying: np.ndarray):
+    """(where, pose, depart) of up to :data:`.through_placement.MAX_PLACEMENTS` free spots on
+    the surface ``part`` lies on, one a resting orientation of the first :data:`TURNS_TRIED`
+    (:func:`.through_placement.resting_orientations`, the goal's own first), lazily."""
+    goal = np.asarray(current.part(part).goal, dtype=float)
+    turns = through_placement.resting_orientations(current.part(part).mesh, goal)[:TURNS_TRIED]
+    found = 0
+    for turn in turns:
+        spot = through_placement.free_spot(current, part, turn, lying)
+        if spot is None:
+            continue
+        found += 1
+        yield f"set down at {np.round(spot[:3, 3], 3).tolist()} m on a resting face", spot, regrasp.UP.copy()
+        if found == through_placement.MAX_PLACEMENTS:
+            return
