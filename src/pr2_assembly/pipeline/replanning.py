@@ -81,10 +81,11 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
     steps = remaining_steps(order.steps, poses, tolerances)
     if not steps:
         return [], []
-    steps, seated = reseat.follow_moved_neighbours(backend.task, steps, poses, tolerances)
-    for name, near in seated.items():
-        run.progress(f"seating {name} where {', '.join(near)} lie now (moved together, within tolerance)")
-    if follow:
+    if not follow:  # the retry with blocked targets following their neighbours follows them itself
+        steps, seated = reseat.follow_moved_neighbours(backend.task, steps, poses, tolerances)
+        for name, near in seated.items():
+            run.progress(f"seating {name} where {', '.join(near)} lie now (moved together, within tolerance)")
+    else:
         steps, followed = unstick.follow_neighbours(backend.task, steps, poses, tolerances)
         if not followed:
             return "no target blocked by a done part to seat against it"
