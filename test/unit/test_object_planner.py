@@ -472,3 +472,26 @@ def test_carry_check_passes_a_colliding_start_to_the_next_first_solution():
     assert plan.success, plan.message
     assert plan.stats["parts"][0]["carrier"] == "right/top_x"
     assert plan.stats["unverified_paths"] == 0
+
+
+def test_the_measured_recheck_reuses_its_body_with_the_same_answers():
+    """The contact probe's exact re-check keeps one body and moves it: its answers at poses
+    around the goal are those of a probe built afresh for every pose."""
+    from pr2_assembly.object_planning.part_probe import Scene, StepProbes
+
+    task = load_task(WORLDS / "kit_stool")
+    scene = Scene(task)
+    poses = {p.name: p.goal for p in task.parts}
+    paddings = (0.005, 3e-4, 0.02)
+    kept = StepProbes.build(scene, poses, "leg_1", paddings).contact
+    assert kept.measured is not None
+    rng = np.random.default_rng(3)
+    goal, answers = task.part("leg_1").goal, []
+    for _ in range(40):
+        pose = goal.copy()
+        pose[:3, 3] += rng.uniform(-0.004, 0.004, size=3)  # in and out of the socket's contact
+        fresh = StepProbes.build(scene, poses, "leg_1", paddings).contact
+        answers.append((kept.free(pose), fresh.free(pose)))
+    assert all(a == b for a, b in answers)
+    assert {a for a, _ in answers} == {True, False}  # both verdicts were met
+    assert kept._measuring is not None  # and the re-check ran

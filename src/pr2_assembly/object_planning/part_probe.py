@@ -76,6 +76,7 @@ class PartProbe:
         world = manager.getObjects()
         small = len(world) * len(self.pieces) <= SMALL_WORLD_PAIRS
         self.direct = world if small else None
+        self._measuring: CollisionBody | None = None  # the exact body of the re-check, built once
 
     def free_rt(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
         """True when the part with rotation (3, 3) and translation (3,) touches nothing.
@@ -119,7 +120,11 @@ class PartProbe:
         world, allowed, threads = self.measured
         pose = np.eye(4)
         pose[:3, :3], pose[:3, 3] = rotation, translation
-        depths = world.contact_depths(CollisionBody(self.source, pose), leave_out=threads(pose))
+        if self._measuring is None:  # its triangle pieces' BVHs took 0.1 s a build (the lamp)
+            self._measuring = CollisionBody(self.source, pose)
+        else:
+            self._measuring.set_pose(pose)
+        depths = world.contact_depths(self._measuring, leave_out=threads(pose))
         return all(depth <= allowed(name) + 1e-9 for name, depth in depths.items())
 
     def free(self, pose: np.ndarray) -> bool:
