@@ -79,15 +79,15 @@ def fallen_grasps(part, lying: np.ndarray, initial: np.ndarray, seed: int, world
     return tuple(dataclasses.replace(g, name=f"{FALLEN_PREFIX}_{k}") for k, g in enumerate(kept))
 
 
-def proposals_at(part, pose: np.ndarray, seed: int, world=None) -> list:
+def proposals_at(part, pose: np.ndarray, seed: int, world=None, wanted: int = 0) -> list:
     """Grasps proposed on ``part`` resting at ``pose`` (4, 4), ranked from above there, the tool
     point at most :data:`FALLEN_DEPTH_M` deep and high enough that the padded fingertips end
     over the part's bottom; with ``world``, only the best of :data:`FALLEN_PROPOSALS` whose open
-    gripper and approach line miss it there."""
+    gripper and approach line miss it there; ``wanted``: that many proposed instead."""
     up = pose[:3, :3].T @ UP
     height = float(np.ptp(np.asarray(part.mesh.vertices) @ up))  # of the part as it rests, along world up
     depth = min(FALLEN_DEPTH_M, height - FINGERTIP_REACH_M - FINGERTIP_CLEAR_M)
-    wanted = FALLEN_GRASPS if world is None else FALLEN_PROPOSALS
+    wanted = wanted or (FALLEN_GRASPS if world is None else FALLEN_PROPOSALS)
     found = propose_grasps(grasp_surface(part.mesh), up_in_part=up, max_grasps=wanted, seed=seed, depth=depth)
     if world is not None:
         found = [g for g in found if not scene_clearance(world, part.name, g, [("where it lies", pose)])]

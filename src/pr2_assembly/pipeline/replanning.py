@@ -20,7 +20,7 @@ import numpy as np
 from pr2_assembly import task_planning
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.geometry import pose_error
-from pr2_assembly.pipeline import regrasp, stations, through_placement, unstick
+from pr2_assembly.pipeline import regrasp, slide, stations, through_placement, unstick
 from pr2_assembly.pipeline.parking import fallback_lots, with_parking
 
 NO_SLOT = "no free parking slot"  # the task planner's message when its lot is full
@@ -162,7 +162,10 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
     found = _through_placement(run, current, (steps, part, goal), seed, poses)
     if isinstance(found, tuple):
         return found
-    return None, None, steps, "; ".join([why, *tried, found])
+    slid = _slide_then_pick(run, current, (steps, part, goal), seed, poses)
+    if isinstance(slid, tuple):
+        return slid
+    return None, None, steps, "; ".join([why, *tried, found, slid])
 
 
 def _through_placement(run, current, rest: tuple, seed: int, poses: dict):
@@ -184,6 +187,59 @@ def _through_placement(run, current, rest: tuple, seed: int, poses: dict):
             return paths, arms, retried, ""
         tried.append(f"set down at {where} m, turned to a resting face, first: {again}")
     return "; ".join(tried) or "no resting face with a grasp from where it lies and one to its goal"
+
+
+def _slide_then_pick(run, current, rest: tuple, seed: int, poses: dict):
+    """The very last re-grasp: slide ``part`` along the surface with one closed gripper to where
+    a pick works (:mod:`.slide`), then plan the rest from there; (paths, arms, steps, '') or
+    why not. The slide is a ``prepare`` step of its own, with its push motion first."""
+    steps, part, goal = rest
+    settings, tried = run.settings, []
+    first = next(i for i, s in enumerate(steps) if s.part == part)
+    placed = {s.part for s in steps[: max(i for i, s in enumerate(steps) if s.part == part)]} - {part}
+    for found in slide.slides(current, part, poses[part], goal, seed, placed):
+        where = np.round(found.pose[:3, 3], 3).tolist()
+        run.progress(
+            f"trying to slide {part} {found.distance_m * 100:.0f} cm to {where} m, then pick it there"
+        )
+        options = (seed, settings.velocity_scaling, settings.acceleration_scaling, run.arm_q)
+        motion = run.timed(
+            "arm",
+            lambda found=found, options=options: slide.slide_motion(
+                current, part, poses[part], found, options
+            ),
+        )
+        if isinstance(motion, str):
+            tried.append(motion)
+            continue
+        planned = _plan_after_slide(run, current, (steps, first, part), found, (seed, poses, motion))
+        if isinstance(planned, tuple):
+            return planned
+        tried.append(f"slid {found.distance_m * 100:.0f} cm to {where} m: {planned}")
+    return "; ".join(tried) or "no slide along the surface to where a pick works"
+
+
+def _plan_after_slide(run, current, rest: tuple, found, context: tuple):
+    """The rest planned from ``part`` slid to ``found.pose``, the arms where ``motion`` ends;
+    (paths, arms, steps with the slide first, '') or why not."""
+    steps, first, part = rest
+    seed, poses, motion = context
+    slid_poses = {**poses, part: found.pose}
+    slid_task = slide.with_picks(
+        stations.station_task(run.backend.task, current.robot, slid_poses), part, found
+    )
+    moved = [*steps[:first], dataclasses.replace(steps[first], start=found.pose), *steps[first + 1 :]]
+    before, run.arm_q = run.arm_q, slide.end_joints(motion, run.arm_q)
+    try:
+        paths, arms, why = _plan_motions(run, slid_task, moved, seed, slid_poses)
+    finally:
+        run.arm_q = before
+    if why:
+        return why
+    step, path = slide.slide_step(part, poses[part], found)
+    paths = dataclasses.replace(paths, paths=(*paths.paths[:first], path, *paths.paths[first:]))
+    arms = dataclasses.replace(arms, motions=(*arms.motions[:first], motion, *arms.motions[first:]))
+    return paths, arms, [*moved[:first], step, *moved[first:]], ""
 
 
 def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:
