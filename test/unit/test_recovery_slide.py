@@ -1,0 +1,113 @@
+"""A recovery's slide along the work surface (issue 26, :mod:`pr2_assembly.pipeline.slide`): the
+real state where ``bench recover``'s slip left pinned_shelf's shelf_2 lying flat on the table
+(seed 2 slip@2), with shelf_1 at its goal: the arm planner found no pick where it lies (the palm
+hits the table), a short slide brings it where the pick screen finds picks."""
+
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from conftest import WORLDS
+
+from pr2_assembly.arm_planning import scene_clearance
+from pr2_assembly.model import load_task
+from pr2_assembly.model.collision import CollisionBody
+from pr2_assembly.pipeline import parking, regrasp, stations
+from pr2_assembly.pipeline import slide as sl
+
+STATE = json.loads((Path(__file__).parent / "data" / "recover_states.json").read_text())[
+    "pinned_shelf slip@2 seed 2"
+]
+PART = "shelf_2"
+
+
+@lru_cache(maxsize=1)
+def _found() -> tuple:
+    """The slides of the recorded shelf (seed 0, shelf_1 placed before), planned once."""
+    task, current, lying = _flat_shelf()
+    return tuple(sl.slides(current, PART, lying, task.part(PART).goal, seed=0, placed={"shelf_1"}))
+
+
+def _flat_shelf():
+    """(task, the recovery's task with every part where it lies, where shelf_2 lies)."""
+    task = load_task(WORLDS / STATE["world"])
+    poses = {k: np.array(v) for k, v in STATE["poses"].items()}
+    return task, stations.station_task(task, task.robot, poses), poses[PART]
+
+
+def test_the_recorded_shelf_lies_flat_on_the_table():
+    _task, current, lying = _flat_shelf()
+    shelf = current.part(PART)
+    points = trimesh.transform_points(shelf.mesh.vertices, lying)
+    surface = parking.surface_lot(current)
+    assert abs(points[:, 2].min() - surface.z) < 0.002  # on the table
+    assert np.ptp(points[:, 2]) < 0.02  # flat: its 15 mm thickness is its height
+
+
+def test_a_slide_brings_it_where_a_pick_reaches_it_and_its_goal():
+    task, current, lying = _flat_shelf()
+    goal = task.part(PART).goal
+    found = _found()
+    assert 0 < len(found) <= sl.MAX_SLIDES
+    world = regrasp.scene_world(current, PART)
+    for slide in found:
+        assert slide.distance_m in sl.DISTANCES_M
+        moved = slide.pose[:3, 3] - lying[:3, 3]
+        assert np.allclose(moved, slide.distance_m * slide.direction, atol=1e-9)  # horizontal, as slid
+        assert np.allclose(slide.pose[:3, :3], lying[:3, :3])  # turned as it lies
+        assert slide.picks
+        for grasp in slide.picks:
+            assert regrasp.one_arm_reaches(current, grasp, (slide.pose, goal))
+            assert not scene_clearance(world, PART, grasp, [("slid", slide.pose)], padded=True)
+
+
+def test_the_slide_stays_on_the_table_clear_of_its_edge_and_the_rack():
+    _task, current, lying = _flat_shelf()
+    shelf = current.part(PART)
+    surface = parking.surface_lot(current)
+    world = regrasp.scene_world(current, PART)
+    body = CollisionBody(shelf.mesh)
+    for slide in _found():
+        centre = trimesh.transform_points([shelf.mesh.center_mass], slide.pose)[0, :2]
+        assert np.all(centre >= np.asarray(surface.lower) + sl.COM_INSET_M - 1e-9)  # does not tip off
+        assert np.all(centre <= np.asarray(surface.upper) - sl.COM_INSET_M + 1e-9)
+        for travel in np.linspace(0.0, slide.distance_m, 11):
+            probe = sl.slid_pose(lying, slide.direction, travel)
+            probe[2, 3] += sl.LIFT_M
+            body.set_pose(probe)
+            assert not world.collides(body)  # the table's edge, the rack, shelf_1: none in the way
+        points = trimesh.transform_points(shelf.mesh.vertices, slide.pose)
+        assert points[:, 2].min() > surface.z - 0.002  # slid on the surface, not into it
+
+
+def test_the_slide_is_the_same_for_the_same_seed_and_never_pulls_toward_the_robot():
+    task, current, lying = _flat_shelf()
+    goal = task.part(PART).goal
+    first = _found()
+    again = sl.slides(current, PART, lying, goal, seed=0, placed={"shelf_1"})
+    assert [(s.distance_m, s.direction.tolist()) for s in first] == [
+        (s.distance_m, s.direction.tolist()) for s in again
+    ]
+    away = lying[:2, 3] - np.asarray(task.robot.base_pose)[:2, 3]
+    away /= np.linalg.norm(away)
+    for direction in sl._directions(current, lying):
+        assert np.isclose(np.linalg.norm(direction), 1.0) and direction[2] == 0.0
+        assert np.degrees(np.arccos(np.clip(-(direction[:2] @ away), -1, 1))) > np.degrees(sl.PULL_ANGLE_RAD)
+
+
+def test_the_slide_step_goes_from_where_it_lies_to_the_slid_pose():
+    _task, current, lying = _flat_shelf()
+    slide = _found()[0]
+    step, path = sl.slide_step(PART, lying, slide)
+    assert step.stage == "prepare" and step.part == PART
+    assert np.allclose(step.start, lying) and np.allclose(step.target, slide.pose)
+    assert np.allclose(path.poses[0], lying) and np.allclose(path.poses[-1], slide.pose)
+    gaps = np.linalg.norm(np.diff(path.poses[:, :3, 3], axis=0), axis=1)
+    assert np.all(gaps <= sl.SWEEP_STEP_M + 1e-9)
+    pushing = sl.pusher_task(current, PART, lying, slide).part(PART)
+    assert np.allclose(pushing.push.release(pushing.goal), pushing.initial)  # the push ends at the slid pose
+    assert np.isclose(pushing.initial[2, 3] - lying[2, 3], sl.LIFT_M)
