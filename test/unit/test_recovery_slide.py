@@ -14,6 +14,7 @@ import trimesh
 from conftest import WORLDS
 
 from pr2_assembly.arm_planning import scene_clearance
+from pr2_assembly.arm_planning.grasp_load import one_arm_can_hold
 from pr2_assembly.model import load_task
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.pipeline import parking, regrasp, stations
@@ -62,6 +63,7 @@ def test_a_slide_brings_it_where_a_pick_reaches_it_and_its_goal():
         assert slide.picks
         for grasp in slide.picks:
             assert regrasp.one_arm_reaches(current, grasp, (slide.pose, goal))
+            assert one_arm_can_hold(current.part(PART), grasp, np.stack([slide.pose[:3, :3], goal[:3, :3]]))
             assert not scene_clearance(world, PART, grasp, [("slid", slide.pose)], padded=True)
 
 

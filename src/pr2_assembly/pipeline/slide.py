@@ -34,6 +34,7 @@ import trimesh
 
 from pr2_assembly.arm_planning import arm_planner, scene_clearance
 from pr2_assembly.arm_planning.arm_types import Failure, StepMotion
+from pr2_assembly.arm_planning.grasp_load import one_arm_can_hold
 from pr2_assembly.arm_planning.held_carry import set_static
 from pr2_assembly.arm_planning.push_step import push_segments
 from pr2_assembly.model.collision import CollisionBody
@@ -138,11 +139,13 @@ def _sweep_hits(world, part, lying: np.ndarray, direction: np.ndarray, distance:
 
 def _picks(task, moved, proposals, pose: np.ndarray, scene) -> tuple:
     """The proposals that pick ``moved`` at ``pose`` and carry it to ``scene``'s goal (padded
-    gripper clear there, clear at the goal among the parts placed before, one arm's IK at
-    both), ranked by :func:`.regrasp.reach_rank`, renamed; () if none."""
+    gripper clear there, clear at the goal among the parts placed before, one gripper holds it
+    at both, one arm's IK at both), ranked by :func:`.regrasp.reach_rank`, renamed; () if none."""
     world, at_goal, goal = scene
     kept = [g for g in proposals if not scene_clearance(world, moved.name, g, [("slid", pose)], padded=True)]
     kept = [g for g in kept if not scene_clearance(at_goal, moved.name, g, [("its goal", goal)])]
+    turns = np.stack([pose[:3, :3], np.asarray(goal)[:3, :3]])  # one gripper holds it (the table's top
+    kept = [g for g in kept if one_arm_can_hold(moved, g, turns)]  # board needs two: one-arm picks only)
     kept = [
         g
         for g in regrasp.reach_rank(kept, task, (pose, goal))
