@@ -113,3 +113,22 @@ def test_the_slide_step_goes_from_where_it_lies_to_the_slid_pose():
     pushing = sl.pusher_task(current, PART, lying, slide).part(PART)
     assert np.allclose(pushing.push.release(pushing.goal), pushing.initial)  # the push ends at the slid pose
     assert np.isclose(pushing.initial[2, 3] - lying[2, 3], sl.LIFT_M)
+
+
+def test_one_closed_gripper_pushes_it_there_along_the_table():
+    _task, current, lying = _flat_shelf()
+    planned = []
+    for slide in _found():
+        motion = sl.slide_motion(current, PART, lying, slide, (0, 1.0, 1.0, {}))
+        if not isinstance(motion, str):
+            planned.append((slide, motion))
+            break
+    assert planned, "no slide of the recorded shelf has a push motion"
+    slide, motion = planned[0]
+    kinds = [s.kind for s in motion.segments]
+    assert kinds[-4:] == ["move", "approach", "push", "retreat"]
+    assert motion.segments[-4].gripper[0].position_m < 0.005  # the gripper closed before it pushes
+    away = lying[:2, 3] - np.asarray(_task.robot.base_pose)[:2, 3]
+    assert slide.direction[:2] @ away > -np.cos(sl.PULL_ANGLE_RAD) * np.linalg.norm(away)  # no pull
+    joints = sl.end_joints(motion, {})
+    assert joints and all(np.isfinite(v) for v in joints.values())

@@ -75,13 +75,20 @@ def tool_frame(direction: np.ndarray, roll: float) -> np.ndarray:
 
 
 def push_grasp(
-    part, goal: np.ndarray, direction: np.ndarray, roll: float, lift: float = 0.0, pitch: float = 0.0
+    part,
+    goal: np.ndarray,
+    direction: np.ndarray,
+    roll: float,
+    lift: float = 0.0,
+    pitch: float = 0.0,
+    inset: float = HIGH_INSET_M,
 ) -> Grasp:
     """The fingertips' tool pose on ``part``'s rear face (part frame; the fingertips touching
     it) for a push along ``direction`` (world, at ``goal``), as a closed (width 0)
     :class:`Grasp` named by the roll; ``lift`` (m): a horizontal push that far above the
-    centre, at most :data:`HIGH_INSET_M` below the rear face's top; ``pitch`` (rad): the tool
-    tilted down from the direction by that much (the fingertips still move along it)."""
+    centre, at most ``inset`` (m, default :data:`HIGH_INSET_M`) below the rear face's top;
+    ``pitch`` (rad): the tool tilted down from the direction by that much (the fingertips still
+    move along it)."""
     local = goal[:3, :3].T @ np.asarray(direction, dtype=float)
     centre = np.asarray(part.mesh.center_mass, dtype=float)
     if lift > 0.0:
@@ -90,7 +97,7 @@ def push_grasp(
         if np.linalg.norm(across) > 1e-6:  # a horizontal push: its centre line raised to the top
             across /= np.linalg.norm(across)
             top = float(np.max(_rear_face(np.asarray(part.mesh.vertices), local) @ across))
-            height = min(centre @ across + lift, top - HIGH_INSET_M)
+            height = min(centre @ across + lift, top - inset)
             centre = centre + (height - centre @ across) * across
     frame = _tilted(np.asarray(direction, dtype=float), pitch) @ tool_frame(direction, roll)
     tool = np.eye(4)
@@ -98,7 +105,8 @@ def push_grasp(
     tool[:3, 3] = rear_point(np.asarray(part.mesh.vertices), centre, local) - FINGERTIP_M * tool[:3, 0]
     raised = f"_up{'top' if np.isinf(lift) else round(lift * 1000)}" if lift > 0.0 else ""
     tilted = f"_down{round(np.degrees(pitch))}" if pitch else ""
-    return Grasp(f"push_{round(np.degrees(roll))}{raised}{tilted}", "any", tool, 0.0)
+    edge = f"_inset{round(inset * 1000)}" if inset != HIGH_INSET_M else ""
+    return Grasp(f"push_{round(np.degrees(roll))}{raised}{tilted}{edge}", "any", tool, 0.0)
 
 
 def _tilted(direction: np.ndarray, pitch: float) -> np.ndarray:

@@ -31,16 +31,17 @@ PUSH_SCALING = 0.2
 on its rear edge instead of sliding."""
 
 
-def push_segments(planner, part, joint_segment, set_static) -> list | Failure:
+def push_segments(planner, part, joint_segment, set_static, pushers=PUSHERS) -> list | Failure:
     """Segments pushing ``part`` (at its release, ``part.push``) home with one closed gripper,
-    the arm state updated; or the most advanced Failure of the arms and rolls tried.
+    the arm state updated; or the most advanced Failure of the arms and rolls tried;
+    ``pushers``: the (roll, lift, pitch[, inset]) of :func:`.push_motion.push_grasp` tried.
 
     ``joint_segment(planner, sides, goal, gaps, gripper)`` and ``set_static(planner, sides)``
     are the arm planner's own (a joint-space move, the idle arm as an obstacle)."""
     best = None
     for side in _sides(planner, part):
         for parked in _parkings(planner, side):
-            for pusher in PUSHERS:
+            for pusher in pushers:
                 saved = {s: (planner.q[s].copy(), planner.gap[s]) for s in ARMS}
                 grasp = push_grasp(part, part.goal, part.push.direction, *pusher)
                 result = _parked(planner, parked, joint_segment)

@@ -36,6 +36,7 @@ from pr2_assembly.arm_planning import arm_planner, scene_clearance
 from pr2_assembly.arm_planning.arm_types import Failure, StepMotion
 from pr2_assembly.arm_planning.grasp_load import one_arm_can_hold
 from pr2_assembly.arm_planning.held_carry import set_static
+from pr2_assembly.arm_planning.push_motion import PITCHES_RAD, PUSHERS, ROLLS_RAD
 from pr2_assembly.arm_planning.push_step import push_segments
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.plan_types import STAGE_PREPARE, PartPath, Step
@@ -44,7 +45,7 @@ from pr2_assembly.pipeline import regrasp, through_placement
 from pr2_assembly.pipeline.parking import surface_lot
 
 DIRECTIONS = 8  # horizontal slide directions, 45 deg apart, the one away from the robot first
-PULL_ANGLE_RAD = np.radians(50.0)  # directions this close to straight toward the robot are not tried
+PULL_ANGLE_RAD = np.radians(40.0)  # directions this close to straight toward the robot are not tried
 DISTANCES_M = (0.05, 0.10, 0.15)  # slide lengths tried, shortest first
 COM_INSET_M = 0.06  # the slid part's centre of mass stays this far inside the surface's rim
 LIFT_M = 0.002  # the sweep and the push are planned this far over the surface (ODE's contacts
@@ -53,6 +54,12 @@ SWEEP_STEP_M = 0.01  # the slide's sweep is checked every this far
 MAX_SLIDES = 3  # slides handed to the planners, one after the other (each costs a replan)
 KEPT_PICKS = 6  # picks at the slid pose handed to the arm planner, best first
 PICK_PREFIX = "slid_pick"
+EDGE_INSET_M = 0.002  # a thin board is also pushed tilted at its rear top edge, this far below it:
+# the closed fingertips (20-30 mm tall) and the palm behind them then clear the table under a
+# 15 mm shelf, where a level pusher, or a tilted one 8 mm below the top, hits it
+SLIDE_PUSHERS = PUSHERS + tuple(
+    (roll, np.inf, pitch, EDGE_INSET_M) for pitch in PITCHES_RAD for roll in ROLLS_RAD
+)
 SLIDE_REASON = "slide: pushed along the surface to where it can be picked"
 
 
@@ -176,7 +183,9 @@ def slide_motion(task, part: str, lying: np.ndarray, slide: Slide, settings: tup
     planner = arm_planner.make_planner(
         pushing, seed=seed, velocity_scaling=vel, acceleration_scaling=acc, start_q=dict(start_q)
     )
-    segments = push_segments(planner, pushing.part(part), arm_planner.joint_segment, set_static)
+    segments = push_segments(
+        planner, pushing.part(part), arm_planner.joint_segment, set_static, SLIDE_PUSHERS
+    )
     if isinstance(segments, Failure):
         return f"slide {slide.distance_m * 100:.0f} cm: {segments.reason}"
     sides = tuple(dict.fromkeys(side for s in segments for side in s.arms))
