@@ -29,7 +29,7 @@ import numpy as np
 
 from pr2_assembly.model.errors import NodeLostError
 from pr2_assembly.model.geometry import pose_error
-from pr2_assembly.pipeline import replanning, stations
+from pr2_assembly.pipeline import replanning, slide, stations
 from pr2_assembly.pipeline.monitor import Monitor
 from pr2_assembly.pipeline.report import StepReport, error_text, rounded_error
 from pr2_assembly.robot.robot_model import HOME_POSITIONS
@@ -53,6 +53,7 @@ class Run:
     placed: dict = field(default_factory=dict)  # step number -> part, for the push fault
     seen: set = field(default_factory=set)  # (event kind, part) recovered from already
     arms_lost: str = ""  # why the arms are off the plan after an event (no known start)
+    sliding: bool = False  # replanning right after a slide: no slide again (pipeline/slide.py)
 
 
 def execute(run: Run, steps) -> None:
@@ -100,7 +101,43 @@ def _run_steps(run: Run, monitor: Monitor, steps, motions, done: int) -> tuple[l
             return [], k
         monitor.placed(step)
         run.placed[k] = step.part
+        rest = _after_slide(run, monitor, k, step) if offset + 1 < len(steps) else None
+        if rest is not None:
+            return _run_steps(run, monitor, *rest, k)
     return [], done + len(steps)
+
+
+def _after_slide(run: Run, monitor: Monitor, k: int, step):
+    """After a slide (:mod:`.slide`), the rest planned again from where the part came to rest:
+    friction leaves it some mm and degrees off the slid pose the pick was planned at, and an
+    edge pinch over the table's rim then grips too little of it. (steps, motions), or None
+    (a step that is no slide, or no plan: the rest goes on as planned from the slid pose)."""
+    if step.reason != slide.SLIDE_REASON:
+        return None
+    monitor.expected[step.part] = run.backend.part_poses()[step.part]  # where it lies now
+    seed = run.seed + RECOVERY_SEED_STRIDE * len(run.report.recoveries)
+    run.sliding = True
+    try:
+        result = replanning.replan(run, seed)
+    finally:
+        run.sliding = False
+    if isinstance(result, str):
+        run.progress(f"after the slide of {step.part}: {result}; going on as planned")
+        return None
+    steps, motions = result
+    run.progress(f"after the slide of {step.part}: replanned {len(steps)} step(s) from where it came to rest")
+    del run.report.steps[k:]
+    run.report.steps += _planned_reports(steps, motions)
+    if run.report.recoveries:
+        run.report.recoveries[-1]["after_slide"] = [s.part for s in steps]
+    return steps, motions
+
+
+def _planned_reports(steps, motions) -> list:
+    return [
+        StepReport(part=s.part, stage=s.stage, planned=True, arm="+".join(m.arms))
+        for s, m in zip(steps, motions)
+    ]
 
 
 def _run_step(run: Run, monitor: Monitor, k: int, step, motion, step_report) -> tuple[list, bool]:
@@ -233,10 +270,7 @@ def _recover(run: Run, events, k: int):
         f"recovery {len(report.recoveries)}: replanned {len(steps)} step(s) from the current state "
         f"in {entry['replanned_s']:.1f} s: {', '.join(s.part for s in steps) or 'nothing left'}"
     )
-    report.steps += [
-        StepReport(part=s.part, stage=s.stage, planned=True, arm="+".join(m.arms))
-        for s, m in zip(steps, motions)
-    ]
+    report.steps += _planned_reports(steps, motions)
     return steps, motions
 
 

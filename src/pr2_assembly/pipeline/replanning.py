@@ -162,10 +162,14 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
     found = _through_placement(run, current, (steps, part, goal), seed, poses)
     if isinstance(found, tuple):
         return found
-    slid = _slide_then_pick(run, current, (steps, part, goal), seed, poses)
+    slid = (
+        ""
+        if getattr(run, "sliding", False)
+        else _slide_then_pick(run, current, (steps, part, goal), seed, poses)
+    )
     if isinstance(slid, tuple):
         return slid
-    return None, None, steps, "; ".join([why, *tried, found, slid])
+    return None, None, steps, "; ".join(t for t in [why, *tried, found, slid] if t)
 
 
 def _through_placement(run, current, rest: tuple, seed: int, poses: dict):
