@@ -5,6 +5,7 @@ hits the table), a short slide brings it where the pick screen finds picks."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from functools import lru_cache
 from pathlib import Path
@@ -132,3 +133,38 @@ def test_one_closed_gripper_pushes_it_there_along_the_table():
     assert slide.direction[:2] @ away > -np.cos(sl.PULL_ANGLE_RAD) * np.linalg.norm(away)  # no pull
     joints = sl.end_joints(motion, {})
     assert joints and all(np.isfinite(v) for v in joints.values())
+
+
+def test_after_the_slide_the_rest_is_replanned_from_where_it_came_to_rest(monkeypatch):
+    from types import SimpleNamespace
+
+    from pr2_assembly.pipeline import recovery, replanning
+    from pr2_assembly.pipeline.report import StepReport
+
+    _task, _current, lying = _flat_shelf()
+    slide = _found()[0]
+    step, _path = sl.slide_step(PART, lying, slide)
+    rested = slide.pose.copy()
+    rested[:2, 3] += 0.012  # friction left it 12 mm off the slid pose (as in the bench run)
+    backend = SimpleNamespace(part_poses=lambda: {PART: rested})
+    report = SimpleNamespace(
+        steps=[StepReport(part=PART, stage="prepare"), StepReport(part=PART, stage="build")]
+    )
+    report.recoveries = [{"steps": [PART, PART]}]
+    run = SimpleNamespace(backend=backend, report=report, seed=3, progress=lambda _m: None, sliding=False)
+    seen = {}
+
+    def replan(run_, seed):
+        seen.update(sliding=run_.sliding, seed=seed)
+        return [SimpleNamespace(part=PART, stage="build")], [SimpleNamespace(arms=("left",))]
+
+    monkeypatch.setattr(replanning, "replan", replan)
+    monitor = recovery.Monitor({PART: lying}, (0.01, 0.1))
+    _steps, _motions = recovery._after_slide(run, monitor, 1, step)
+    assert seen == {"sliding": True, "seed": 3 + recovery.RECOVERY_SEED_STRIDE}  # no second slide
+    assert not run.sliding
+    assert np.allclose(monitor.expected[PART], rested)  # judged from where it lies now
+    assert [r.stage for r in report.steps] == ["prepare", "build"] and report.steps[1].planned
+    assert report.recoveries[-1]["after_slide"] == [PART]
+    other = dataclasses.replace(step, reason="")
+    assert recovery._after_slide(run, monitor, 1, other) is None  # only a slide is replanned after
