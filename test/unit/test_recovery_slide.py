@@ -168,3 +168,15 @@ def test_after_the_slide_the_rest_is_replanned_from_where_it_came_to_rest(monkey
     assert report.recoveries[-1]["after_slide"] == [PART]
     other = dataclasses.replace(step, reason="")
     assert recovery._after_slide(run, monitor, 1, other) is None  # only a slide is replanned after
+
+
+def test_where_the_slid_shelf_came_to_rest_a_few_mm_off_the_same_screen_finds_its_picks():
+    task, current, _lying = _flat_shelf()
+    slide = _found()[0]
+    rested = slide.pose.copy()
+    rested[:2, 3] += [0.006, -0.006]  # friction left it 8 mm off (pinned_shelf seed 2: 8-12 mm)
+    picks = sl.picks_where_it_lies(current, PART, rested, task.part(PART).goal, 0, {"shelf_1"})
+    assert picks and all(g.name.startswith(sl.PICK_PREFIX) for g in picks)
+    grown = sl.with_picks(current, PART, picks).part(PART)
+    assert [g.name for g in grown.grasps[: len(picks)]] == [g.name for g in picks]  # tried first
+    assert len(grown.grasps) == len(picks) + len(current.part(PART).grasps)

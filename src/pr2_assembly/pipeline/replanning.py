@@ -139,6 +139,8 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
     if below:
         return None, None, steps, f"{why}; {below}"
     goal = next((s.target for s in reversed(steps) if s.part == part), None)
+    if getattr(run, "sliding", False) and goal is not None:  # right after a slide: its pick screen
+        return _pick_where_slid(run, current, (steps, part, goal), seed, (poses, why))
     regrasping = regrasp.with_fallen_grasps(current, part, poses[part], initial, seed, goal)
     if regrasping is not current:
         run.progress(f"{why}; trying grasps for the face {part} lies on")
@@ -221,6 +223,20 @@ def _slide_then_pick(run, current, rest: tuple, seed: int, poses: dict):
             return planned
         tried.append(f"slid {found.distance_m * 100:.0f} cm to {where} m: {planned}")
     return "; ".join(tried) or "no slide along the surface to where a pick works"
+
+
+def _pick_where_slid(run, current, rest: tuple, seed: int, failed: tuple):
+    """Right after a slide, ``part`` picked where it came to rest with the picks the slide's
+    screen finds there (:func:`.slide.picks_where_it_lies`); (paths, arms, steps, '') or
+    (None, None, steps, why not)."""
+    (steps, part, goal), (poses, why) = rest, failed
+    placed = {s.part for s in steps[: max(i for i, s in enumerate(steps) if s.part == part)]} - {part}
+    picks = slide.picks_where_it_lies(current, part, poses[part], goal, seed, placed)
+    if not picks:
+        return None, None, steps, f"{why}; no pick where it came to rest after the slide"
+    run.progress(f"{why}; trying {len(picks)} pick(s) where {part} came to rest after the slide")
+    paths, arms, again = _plan_motions(run, slide.with_picks(current, part, picks), steps, seed, poses)
+    return paths, arms, steps, again
 
 
 def _plan_after_slide(run, current, rest: tuple, found, context: tuple):

@@ -101,6 +101,16 @@ def slides(task, part: str, lying: np.ndarray, goal: np.ndarray, seed: int, plac
     return found
 
 
+def picks_where_it_lies(task, part: str, lying: np.ndarray, goal: np.ndarray, seed: int, placed=()) -> tuple:
+    """The picks of ``part`` at ``lying`` by the same screen as a slid pose's (the part came to
+    rest a few mm and degrees off its slid pose), best first; () if none."""
+    moved = task.part(part)
+    world = regrasp.scene_world(task, part)
+    at_goal = through_placement.goal_world(task, part, placed)
+    proposals = [*moved.grasps, *regrasp.proposals_at(moved, lying, seed, wanted=regrasp.FALLEN_PROPOSALS)]
+    return _picks(task, moved, proposals, lying, (world, at_goal, goal))
+
+
 def _directions(task, lying: np.ndarray) -> list:
     """Unit horizontal directions (3,), :data:`DIRECTIONS` around, from the one from the robot's
     base through the part, alternating either side of it; those that pull the part toward the
@@ -216,8 +226,8 @@ def slide_step(part: str, lying: np.ndarray, slide: Slide) -> tuple:
     return step, path
 
 
-def with_picks(task, part: str, slide: Slide):
-    """``task`` with ``part``'s grasps the picks of ``slide`` first, then its own."""
+def with_picks(task, part: str, picks: tuple):
+    """``task`` with ``part``'s grasps ``picks`` (a slide's) first, then its own."""
     moved = task.part(part)
-    grown = dataclasses.replace(moved, grasps=(*slide.picks, *moved.grasps))
+    grown = dataclasses.replace(moved, grasps=(*picks, *moved.grasps))
     return dataclasses.replace(task, parts=tuple(grown if p is moved else p for p in task.parts))
