@@ -246,7 +246,7 @@ def _plan_after_slide(run, current, rest: tuple, found, context: tuple):
     seed, poses, motion = context
     slid_poses = {**poses, part: found.pose}
     slid_task = slide.with_picks(
-        stations.station_task(run.backend.task, current.robot, slid_poses), part, found
+        stations.station_task(run.backend.task, current.robot, slid_poses), part, found.picks
     )
     moved = [*steps[:first], dataclasses.replace(steps[first], start=found.pose), *steps[first + 1 :]]
     before, run.arm_q = run.arm_q, slide.end_joints(motion, run.arm_q)
