@@ -180,3 +180,41 @@ def test_where_the_slid_shelf_came_to_rest_a_few_mm_off_the_same_screen_finds_it
     grown = sl.with_picks(current, PART, picks).part(PART)
     assert [g.name for g in grown.grasps[: len(picks)]] == [g.name for g in picks]  # tried first
     assert len(grown.grasps) == len(picks) + len(current.part(PART).grasps)
+
+
+def test_the_plan_after_a_slide_starts_with_the_slide_and_picks_with_its_picks(monkeypatch):
+    from types import SimpleNamespace
+
+    from pr2_assembly.arm_planning.arm_types import ArmPlan
+    from pr2_assembly.model.plan_types import ObjectPlan, Step
+    from pr2_assembly.pipeline import replanning
+
+    task, current, lying = _flat_shelf()
+    slide = _found()[0]
+    build = Step(PART, "build", lying, task.part(PART).goal, regrasp.UP.copy(), -regrasp.UP)
+    seen = {}
+
+    def plan_motions(run_, task_, steps_, seed_, poses_):
+        seen.update(
+            grasps=[g.name for g in task_.part(PART).grasps], start=steps_[0].start, lies=poses_[PART]
+        )
+        seen["q"] = dict(run_.arm_q)
+        return (
+            ObjectPlan(True, "", 0, paths=("build path",)),
+            ArmPlan(True, "", 0, motions=("pick", "home")),
+            "",
+        )
+
+    monkeypatch.setattr(replanning, "_plan_motions", plan_motions)
+    run = SimpleNamespace(backend=SimpleNamespace(task=task), arm_q={"r_shoulder_pan_joint": 0.0})
+    motion = SimpleNamespace(segments=())
+    poses = {k: np.array(v) for k, v in STATE["poses"].items()}
+    result = replanning._plan_after_slide(run, current, ([build], 0, PART), slide, (0, poses, motion))
+    paths, arms, steps, why = result
+    assert why == ""
+    assert [s.stage for s in steps] == ["prepare", "build"] and steps[0].reason == sl.SLIDE_REASON
+    assert arms.motions[0] is motion and arms.motions[1:] == ("pick", "home")
+    assert paths.paths[0].planner == "slide" and paths.paths[1] == "build path"
+    assert seen["grasps"][: len(slide.picks)] == [g.name for g in slide.picks]  # the slide's picks first
+    assert np.allclose(seen["start"], slide.pose) and np.allclose(seen["lies"], slide.pose)
+    assert run.arm_q == {"r_shoulder_pan_joint": 0.0}  # restored after planning from the slide's end
