@@ -38,13 +38,16 @@ from pr2_assembly.arm_planning.ik_follow import (
     longest_track,
 )
 from pr2_assembly.arm_planning.push_motion import (
+    PITCHES_RAD,
     PRE_PUSH_M,
     PUSHERS,
+    ROLLS_RAD,
     follow_tools,
     push_grasp,
     push_poses,
     tool_line,
 )
+from pr2_assembly.arm_planning.push_plan import plan_push
 from pr2_assembly.arm_planning.timing import JointTrajectory, time_parameterize
 
 __all__ = [
@@ -53,9 +56,11 @@ __all__ = [
     "GRIPPER_ACTION_S",
     "MAX_CARRY_UTILISATION",
     "MAX_PROPOSAL_WIDTH_M",
+    "PITCHES_RAD",
     "PRE_GRASP_DISTANCE_M",
     "PRE_PUSH_M",
     "PUSHERS",
+    "ROLLS_RAD",
     "ArmContext",
     "ArmPlan",
     "GripperCommand",
@@ -74,6 +79,7 @@ __all__ = [
     "one_arm_can_hold",
     "pair_can_hold",
     "plan",
+    "plan_push",
     "propose_grasps",
     "proposed_grasps",
     "push_grasp",

@@ -98,9 +98,6 @@ def _joint_segment(planner: _Planner, sides, goal: dict, gaps: dict, gripper=(),
     return segment
 
 
-joint_segment = _joint_segment  # for the recovery's slide (pipeline/slide.py), as push_step gets it
-
-
 def _park_idle(planner: _Planner, sides) -> list[MotionSegment] | Failure:
     """Move arms the step does not use back HOME when they are elsewhere."""
     segments = []

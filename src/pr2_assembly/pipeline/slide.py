@@ -32,12 +32,15 @@ import dataclasses
 import numpy as np
 import trimesh
 
-from pr2_assembly.arm_planning import arm_planner, scene_clearance
-from pr2_assembly.arm_planning.arm_types import Failure, StepMotion
-from pr2_assembly.arm_planning.grasp_load import one_arm_can_hold
-from pr2_assembly.arm_planning.held_carry import set_static
-from pr2_assembly.arm_planning.push_motion import PITCHES_RAD, PUSHERS, ROLLS_RAD
-from pr2_assembly.arm_planning.push_step import push_segments
+from pr2_assembly.arm_planning import (
+    PITCHES_RAD,
+    PUSHERS,
+    ROLLS_RAD,
+    StepMotion,
+    one_arm_can_hold,
+    plan_push,
+    scene_clearance,
+)
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.plan_types import STAGE_PREPARE, PartPath, Step
 from pr2_assembly.model.task import Push
@@ -190,16 +193,11 @@ def slide_motion(task, part: str, lying: np.ndarray, slide: Slide, settings: tup
     velocity scaling, acceleration scaling, start joints (dict name -> rad))."""
     seed, vel, acc, start_q = settings
     pushing = pusher_task(task, part, lying, slide)
-    planner = arm_planner.make_planner(
-        pushing, seed=seed, velocity_scaling=vel, acceleration_scaling=acc, start_q=dict(start_q)
-    )
-    segments = push_segments(
-        planner, pushing.part(part), arm_planner.joint_segment, set_static, SLIDE_PUSHERS
-    )
-    if isinstance(segments, Failure):
-        return f"slide {slide.distance_m * 100:.0f} cm: {segments.reason}"
-    sides = tuple(dict.fromkeys(side for s in segments for side in s.arms))
-    return StepMotion(part, sides, ("slide",) * len(sides), tuple(segments), 0, 0.0, ())
+    options = {"seed": seed, "velocity_scaling": vel, "acceleration_scaling": acc, "start_q": dict(start_q)}
+    motion = plan_push(pushing, part, SLIDE_PUSHERS, **options)
+    if not isinstance(motion, StepMotion):
+        return f"slide {slide.distance_m * 100:.0f} cm: {motion.reason}"
+    return motion
 
 
 def end_joints(motion: StepMotion, start_q: dict) -> dict:
