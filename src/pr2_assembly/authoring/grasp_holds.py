@@ -70,12 +70,14 @@ def carry_rotations(pick: np.ndarray, goal: np.ndarray | None) -> np.ndarray:
     return carry_poses(pick, goal)[:, :3, :3]
 
 
-def single_grasps(part: Part, pick: np.ndarray, goal: np.ndarray | None = None) -> tuple[Grasp, ...]:
-    """The best :data:`MAX_GRASPS` proposals ranked at ``pick`` that one gripper holds all along
-    the carry to ``goal`` (ranked as the arm planner ranks: from above first, then nearest the
-    centre of mass)."""
+def single_grasps(
+    part: Part, pick: np.ndarray, goal: np.ndarray | None = None, limit: int | None = MAX_GRASPS
+) -> tuple[Grasp, ...]:
+    """The best ``limit`` proposals (None: all) ranked at ``pick`` that one gripper holds all
+    along the carry to ``goal`` (ranked as the arm planner ranks: from above first, then nearest
+    the centre of mass)."""
     rotations = carry_rotations(pick, goal)
-    ranked = _ranked(part, pick)[:MAX_GRASPS]
+    ranked = _ranked(part, pick)[:limit]
     progress, held = current(), []  # a grasp-load verdict probes the contact patch: seconds
     for k, grasp in enumerate(ranked):
         progress.beat(f"grasp load {k + 1}/{len(ranked)}")
@@ -115,9 +117,9 @@ def pair_grasps(part: Part, pick: np.ndarray, goal, torso_inv: np.ndarray) -> li
     return pairs
 
 
-def single_holds(part: Part, pick: np.ndarray, goal=None) -> list[Hold]:
+def single_holds(part: Part, pick: np.ndarray, goal=None, limit: int | None = MAX_GRASPS) -> list[Hold]:
     """Each grasp of :func:`single_grasps` for either arm."""
-    return [Hold(((side, g),)) for g in single_grasps(part, pick, goal) for side in ARMS]
+    return [Hold(((side, g),)) for g in single_grasps(part, pick, goal, limit) for side in ARMS]
 
 
 def pair_holds(part: Part, pick: np.ndarray, goal, torso_inv: np.ndarray) -> list[Hold]:

@@ -23,6 +23,7 @@ import fcl
 import numpy as np
 
 from pr2_assembly.arm_planning import PRE_PUSH_M, PUSHERS, follow_tools, push_grasp, push_poses, tool_line
+from pr2_assembly.authoring.grasp_holds import single_holds
 from pr2_assembly.authoring.release_support import supported
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.task import Push
@@ -72,7 +73,7 @@ def find_push(
     pushers = [(side, g) for side, g in pushers if _push_clear(reach, part, goal, g, obstruction)]
     if not pushers:
         return None
-    found = []
+    holds, found = release_holds(part, goal, holds), []
     for step in range(1, round(MAX_RELEASE_M / RELEASE_STEP_M) + 1):
         if len(found) == RELEASES_KEPT:
             break
@@ -90,6 +91,17 @@ def find_push(
                 found.append(PushChoice(push, hold, side, grasp))
                 break
     return replace(found[0], farther=tuple(found[1:])) if found else None
+
+
+def release_holds(part, goal: np.ndarray, holds) -> list:
+    """``holds``, then every other proposal one gripper holds the part by at ``goal``'s
+    orientation (the release's), for either arm. The holds ranked best at the goal lie nearest
+    the part's centre of mass, which a near release leaves inside (or in the mouth of) the
+    neighbour it goes into; a grasp on the end that stays out (a drawer's front panel) lets the
+    part go where it still rests on that neighbour."""
+    seen = {(side, id(grasp)) for hold in holds for side, grasp in hold.grasps}
+    rest = single_holds(part, goal, None, None)
+    return [*holds, *(h for h in rest if (h.grasps[0][0], id(h.grasps[0][1])) not in seen)]
 
 
 def _releases(reach, hold, release: np.ndarray, obstruction, torsos) -> bool:

@@ -20,7 +20,7 @@ import numpy as np
 import trimesh
 
 from pr2_assembly.authoring.carry_sweep import hold_sweep
-from pr2_assembly.authoring.grasp_holds import pair_holds, single_holds
+from pr2_assembly.authoring.grasp_holds import MAX_GRASPS, pair_holds, single_holds
 from pr2_assembly.authoring.grasp_reach import Obstruction, ReachModel
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.model import Part
@@ -199,7 +199,9 @@ def candidate_positions(surface: Surface, rng: np.random.Generator, toward_y: fl
     return np.concatenate([np.column_stack([np.full(ys.size, x), ys]) for x in xs])
 
 
-def pick_options(part: Part, goal: np.ndarray, surface: Surface, at_goal: Obstruction, reach: ReachModel):
+def pick_options(
+    part: Part, goal: np.ndarray, surface: Surface, at_goal: Obstruction, reach: ReachModel, limit=MAX_GRASPS
+):
     """Resting poses at the surface origin (stable rotation x yaw) with the holds that work at the goal.
 
     Holds (:mod:`.grasp_holds`) are one arm's grasps that hold the part all along the carry;
@@ -211,9 +213,13 @@ def pick_options(part: Part, goal: np.ndarray, surface: Surface, at_goal: Obstru
     Returns
     -------
     list of (pose (4, 4), lo (2,), hi (2,), holds, probability)
-        Only the options with at least one hold that works at ``goal``.
+        Only the options with at least one hold that works at ``goal``; ``limit``: the single
+        grasps tried, best ranked first (None: all, for a release short of the goal:
+        :func:`.push_release.release_holds`).
     """
-    singles = _options(part, goal, surface, at_goal, reach, lambda pose: single_holds(part, pose, goal))
+    singles = _options(
+        part, goal, surface, at_goal, reach, lambda pose: single_holds(part, pose, goal, limit)
+    )
     if singles:
         return singles
     return _options(

@@ -31,6 +31,7 @@ from pr2_assembly.authoring.assembly_placement import (
     goal_obstruction,
     place_assembly,
 )
+from pr2_assembly.authoring.grasp_holds import MAX_GRASPS
 from pr2_assembly.authoring.grasp_reach import ReachModel
 from pr2_assembly.authoring.order_check import check_order, order_task
 from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
@@ -184,7 +185,8 @@ def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
     seed = int(rng.integers(2**32)) if choices[0] is not None else None  # each release: one order
     passes = [(True,), (False,)] if len(choices) > 1 else [(True, False)]  # clear carries first
     targets = [goals[part.name] if c is None else c.push.release(goals[part.name]) for c in choices]
-    found = {k: pick_options(part, t, layout.surface, at_goal, reach) for k, t in enumerate(targets)}
+    limit = MAX_GRASPS if choices[0] is None else None  # a release: every grasp (release_holds)
+    found = {k: pick_options(part, t, layout.surface, at_goal, reach, limit) for k, t in enumerate(targets)}
     options = next((found[k] for k in found if found[k]), [])
     for swept in passes:
         for k, choice in enumerate(choices):
