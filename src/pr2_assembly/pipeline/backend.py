@@ -97,6 +97,7 @@ class InProcessBackend:
         self.task = task
         self.sim = None
         self.faults = None  # a simulation.FaultSchedule once a fault was injected
+        self._window = ()  # the part pushed, while a motion runs one segment a call (_push_window)
 
     def plan_task(self, method: str, budget_s: float = 0.0) -> TaskPlan:
         if budget_s > 0.0:
@@ -135,6 +136,7 @@ class InProcessBackend:
 
         self.sim = Simulation(self.task) if self.sim is None else self.sim
         self.sim.reset()
+        self._window = ()
 
     def execute_motion(self, motion: StepMotion) -> tuple[bool, str, tuple[str, ...]]:
         """Each segment: its gripper commands, then the trajectory of its arms. A part let go
@@ -142,9 +144,10 @@ class InProcessBackend:
         (:func:`pushed_in`), then fastened if seated (``Simulation.pushed_home``)."""
         try:
             for index, segment in enumerate(motion.segments):
-                self.sim.pushed = pushed_in(motion, index)  # sim_contacts.pushed_give
-                if not self.sim.pushed:
+                pushed = self._push_window(motion, index)  # sim_contacts.pushed_give
+                if pushed != self.sim.pushed:  # a push begins or ends: its start depths anew
                     self.sim.push_start_depth.clear()
+                self.sim.pushed = pushed
                 for command in segment.gripper:
                     self.sim.command_gripper(command.side, command.position_m, command.max_effort_n)
                 if segment.trajectory is not None:
@@ -154,11 +157,30 @@ class InProcessBackend:
                 if segment.kind == "push":
                     self.sim.pushed_home(motion.part)
         except AssemblyError as exc:  # the simulator refused a command (e.g. the arm is off its path)
+            self._window = ()
             return False, f"{segment.kind}: rejected by the simulator: {exc}", ()
         finally:
-            self.sim.pushed = ()
-            self.sim.push_start_depth.clear()
+            if not self._window:
+                self.sim.pushed = ()
+                self.sim.push_start_depth.clear()
         return True, "executed", ()
+
+    def _push_window(self, motion: StepMotion, index: int) -> tuple[str, ...]:
+        """:func:`pushed_in` of segment ``index``; for a motion of one segment (the recovery
+        runner sends a step's segments one a call, each checked after it) the window opens at
+        the release of a part the task pushes home and lasts until another part's motion, or
+        the next grasp or carry: judged one segment at a time, no segment lay between a release
+        and a push, so the push met its mates without their give."""
+        if len(motion.segments) > 1:
+            self._window = ()
+            return pushed_in(motion, index)
+        kind = motion.segments[0].kind
+        pushed = next((p.push for p in self.task.parts if p.name == motion.part), None) is not None
+        if kind == "release" and pushed:
+            self._window = (motion.part,)
+        elif kind in ("grasp", "carry") or self._window != (motion.part,):
+            self._window = ()
+        return self._window
 
     def settle(self) -> None:
         self.sim.run_until_settled()
