@@ -224,3 +224,40 @@ def test_a_pushed_part_is_judged_after_its_push_and_given_way_from_its_release()
     plain = StepMotion("p", ("left",), ("g",), motion.segments[:6], 0)
     assert [Monitor._released(plain, k) for k in range(6)] == [False] * 4 + [True, True]
     assert not any(pushed_in(plain, k) for k in range(6))
+
+
+def test_a_push_run_one_segment_a_call_keeps_its_window_from_the_release():
+    """The recovery runner sends a step's segments one a call: the backend keeps the pushed
+    window open from the release of a part the task pushes home to the next grasp, carry or
+    part (in assemble the push met its mates without their give, and ODE's solver failed)."""
+    from types import SimpleNamespace
+
+    from pr2_assembly.arm_planning import MotionSegment, StepMotion
+    from pr2_assembly.pipeline import InProcessBackend
+
+    task = SimpleNamespace(
+        parts=(SimpleNamespace(name="p", push=object()), SimpleNamespace(name="q", push=None))
+    )
+    backend = InProcessBackend(task)
+
+    def alone(part, kind):
+        motion = StepMotion(part, ("left",), ("g",), (MotionSegment(kind, ("left",), None),), 0)
+        return backend._push_window(motion, 0)
+
+    kinds = [
+        "move",
+        "approach",
+        "grasp",
+        "carry",
+        "release",
+        "retreat",
+        "move",
+        "approach",
+        "push",
+        "retreat",
+    ]
+    assert [bool(alone("p", k)) for k in kinds] == [False] * 4 + [True] * 6
+    assert alone("q", "move") == ()  # another part's motion closes it
+    assert [bool(alone("q", k)) for k in ("carry", "release", "retreat")] == [False] * 3  # not pushed
+    alone("p", "release")
+    assert alone("p", "grasp") == ()  # a re-grasp closes it
