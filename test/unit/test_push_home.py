@@ -261,3 +261,34 @@ def test_a_push_run_one_segment_a_call_keeps_its_window_from_the_release():
     assert [bool(alone("q", k)) for k in ("carry", "release", "retreat")] == [False] * 3  # not pushed
     alone("p", "release")
     assert alone("p", "grasp") == ()  # a re-grasp closes it
+
+
+def test_the_pushed_drawer_seats_when_its_segments_run_one_a_call(drawer):
+    """The same push played as the recovery runner plays a step (one segment a call, as in
+    ``assemble``): the bottom container still seats and the box stays (before the backend kept
+    the pushed window across calls, the push met the box without its give)."""
+    from pr2_assembly.arm_planning import StepMotion
+    from pr2_assembly.arm_planning.arm_planner import _joint_segment, make_planner
+    from pr2_assembly.arm_planning.arm_types import GripperCommand, gripper_segment
+    from pr2_assembly.arm_planning.held_carry import set_static
+    from pr2_assembly.arm_planning.push_step import push_segments
+    from pr2_assembly.model.geometry import pose_error
+    from pr2_assembly.pipeline import InProcessBackend
+
+    name = "drawer_container_bottom"
+    task = _drawer_task(drawer, name)
+    part = task.part(name)
+    segments = push_segments(make_planner(task), part, _joint_segment, set_static)
+    release = gripper_segment("release", [GripperCommand(segments[2].arms[0], 0.0, 10.0)])
+    backend = InProcessBackend(task)
+    backend.reset()
+    for segment in (release, *segments):
+        one = StepMotion(name, segment.arms or ("left",), ("push",), (segment,), 0)
+        ok, message, _ = backend.execute_motion(one)
+        assert ok, message
+        assert backend.sim.pushed == (name,)  # the window lasts from the release on
+    backend.settle()
+    position, rotation = pose_error(backend.part_poses()[name], part.goal)
+    assert position < 0.01 and rotation < np.radians(3.0)
+    box = pose_error(backend.part_poses()["drawer_box"], task.part("drawer_box").goal)
+    assert box[0] < 0.005 and box[1] < 0.05
