@@ -60,17 +60,17 @@ def test_every_model_imports_with_parts_in_distinct_slots_and_whole_meshes(model
         assert part.mesh.body_count < 10, part.name
 
 
-# The cabinet's left door sits in a 6 mm groove of the body: measured on the first 4000 FCL
-# contacts (in a fixed order since the bodies are added sorted), its triangles report 6.1 mm, the
-# right door's 0 (docs/furniture_bench.md, known limits). Not a frame error: every other pair is
-# within 0.1 mm.
-GROOVED = {"cabinet": "door-in-groove depth measured on a capped contact set (6.1 mm)"}
+# FurnitureBench's pose file seats the cabinet's left door 4.75 mm lower on its hinge rod than the
+# right one (x -0.02275 against -0.0275 m): its underside crosses the body's end wall by 3.75 mm
+# (the exact triangle depth; test_cabinet_doors.py). The data, not a frame error: every other pair
+# is within 0.1 mm.
+GROOVED = {"cabinet": "the left door's pose crosses the body's end wall by 3.75 mm"}
 
 
 @pytest.mark.parametrize(
     "model",
     [
-        pytest.param(m, marks=pytest.mark.xfail(reason=GROOVED[m], strict=False)) if m in GROOVED else m
+        pytest.param(m, marks=pytest.mark.xfail(reason=GROOVED[m], strict=True)) if m in GROOVED else m
         for m in MODELS
     ],
 )

@@ -26,20 +26,8 @@ def test_every_world_passes_the_order_check(name):
     check_order(load_task(WORLDS / name))
 
 
-# The cabinet's left door slides in a groove 6 mm deep: its exact depth while sliding is measured
-# on the first 4000 FCL contacts, which ones depends on the broad phase's traversal, so the slide
-# is judged free on some runs and blocked on others (docs/furniture_bench.md, known limits).
-FLAKY = {"cabinet": "door-in-groove depth measured on a capped, traversal-dependent contact set"}
-
-
 @pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
-@pytest.mark.parametrize(
-    "model",
-    [
-        pytest.param(m, marks=pytest.mark.xfail(reason=FLAKY[m], strict=False)) if m in FLAKY else m
-        for m in MODELS
-    ],
-)
+@pytest.mark.parametrize("model", MODELS)
 def test_every_furniture_bench_import_orders_at_its_goal(model, tmp_path):
     assembled = assembled_model(
         furniture_bench_source(model), load_task(WORLDS / "table"), None, "auto", 1e-3
