@@ -1,7 +1,8 @@
 """The cabinet's doors on their hinge rods (issue 27): a door slides along its rod, out of the
 open end, and is blocked into the body's walls, judged by the contact model on the real
-FurnitureBench meshes. And the triangle depth that judges it: exact by the separating axis
-theorem, where FCL's EPA read a slide as a contact deepening."""
+FurnitureBench meshes. And the triangle depth that judges a slide: exact by the separating axis
+theorem for a pair with a face parallel to the motion, where FCL's EPA read the slide as a
+contact deepening."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.task_making import assembled_model
 from pr2_assembly.model import load_task
-from pr2_assembly.model.contact_depth import pair_depths, triangle_depth
+from pr2_assembly.model.contact_depth import deepest_pair, pair_depths, triangle_depth
 from pr2_assembly.task_planning.disassembly import AssemblyModel
 
 FETCHED = (files_root() / "furniture_bench" / "config.py").is_file()
@@ -26,13 +27,17 @@ DOOR_FACE = np.array([[700.5625, 1.375, 646.45], [700.5625, -60.5, 640.2], [700.
 END_WALL = np.array([[680.2495, -52.5, 643.888], [736.5005, -52.5, 643.888], [699.9375, -52.5, 644.95]])
 
 
-def test_the_triangle_depth_is_the_least_separating_translation():
-    depth = triangle_depth(DOOR_FACE * 1e-3, END_WALL * 1e-3)
+def test_a_slide_is_measured_by_the_least_separating_translation():
+    door, wall = DOOR_FACE[None] * 1e-3, END_WALL[None] * 1e-3
+    assert triangle_depth(door[0], wall[0]) == pytest.approx(8e-3, abs=1e-4)  # EPA: the reach past it
+    depth = float(pair_depths(door, wall)[0])
     assert depth == pytest.approx(2.562e-3, abs=1e-5)
-    lowered = DOOR_FACE * 1e-3 - [0, 0, depth + 1e-7]
-    assert triangle_depth(lowered, END_WALL * 1e-3) == 0.0  # moved by it, they are apart
-    slid = DOOR_FACE * 1e-3 - [0, 8e-3, 0]  # the same faces 8 mm farther: the same depth
-    assert triangle_depth(slid, END_WALL * 1e-3) == pytest.approx(depth, abs=1e-9)
+    assert float(pair_depths(door - [0, 0, depth + 1e-7], wall)[0]) == 0.0  # moved by it: apart
+    for slide in (0.0, 4e-3, 8e-3):  # along the rod: the same depth
+        slid = door - [0, slide, 0]
+        assert deepest_pair(slid, wall, along=(0, -1, 0)) == pytest.approx(depth, abs=1e-9)
+    assert deepest_pair(door, wall, along=(0, 0, 1)) == pytest.approx(depth, abs=1e-9)  # parallel too
+    assert deepest_pair(door, wall, along=(1, 1, 0)) == pytest.approx(8e-3, abs=1e-4)  # across both: EPA
 
 
 def test_no_translation_shorter_than_the_depth_separates_random_pairs():
@@ -74,11 +79,14 @@ def test_a_door_slides_out_along_its_rod_and_not_into_the_walls(cabinet, door):
 
 @pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
 def test_the_left_door_overlap_is_its_pose_and_stays_while_it_slides(cabinet):
-    """FurnitureBench's pose file seats the left door 4.75 mm lower on its rod than the right
-    one (x -0.02275 against -0.0275 m): its underside crosses the body's end wall, measured
-    3.75 mm at the goal and listed; slid out along the rod the crossing stays 4.75 mm deep,
-    within the listed depth plus the tolerance."""
+    """FurnitureBench's pose file seats the left door 4.75 mm lower on its rod than the right one
+    (x -0.02275 against -0.0275 m): its underside crosses the body's end wall at the goal (listed
+    at the loader's 6.1 mm); slid out along the rod the crossing measures 4.75 mm exactly, within
+    the listed depth plus the tolerance, and pushed into the side wall it is deeper."""
     contacts = cabinet.task.contacts
-    assert contacts.overlaps == ((BODY, DOORS[0], pytest.approx(3.8e-3)),)
-    check = cabinet._surface_check(cabinet.task.part(DOORS[0]), np.array(ALONG_ROD, float), {BODY: 3.8e-3})
-    assert not any(check(BODY, t) for t in (0.004, 0.02, 0.05, 0.09))
+    assert contacts.overlaps == ((BODY, DOORS[0], pytest.approx(6.1e-3)),)
+    part = cabinet.task.part(DOORS[0])
+    along = cabinet._surface_check(part, np.array(ALONG_ROD, float), {BODY: 6.1e-3})
+    assert not any(along(BODY, t) for t in (0.004, 0.02, 0.05, 0.09))
+    sideways = cabinet._surface_check(part, np.array([1.0, 0.0, 0.0]), {BODY: 6.1e-3})
+    assert sideways(BODY, 0.03)

@@ -61,10 +61,10 @@ def test_every_model_imports_with_parts_in_distinct_slots_and_whole_meshes(model
 
 
 # FurnitureBench's pose file seats the cabinet's left door 4.75 mm lower on its hinge rod than the
-# right one (x -0.02275 against -0.0275 m): its underside crosses the body's end wall by 3.75 mm
-# (the exact triangle depth; test_cabinet_doors.py). The data, not a frame error: every other pair
-# is within 0.1 mm.
-GROOVED = {"cabinet": "the left door's pose crosses the body's end wall by 3.75 mm"}
+# right one (x -0.02275 against -0.0275 m): its underside crosses the body's end wall, 6.1 mm as
+# the loader measures it (FCL's EPA on the two faces; exactly 3.75 mm, test_cabinet_doors.py). The
+# data, not a frame error: every other pair is within 0.1 mm.
+GROOVED = {"cabinet": "the left door's pose crosses the body's end wall (6.1 mm measured)"}
 
 
 @pytest.mark.parametrize(

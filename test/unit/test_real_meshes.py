@@ -187,7 +187,7 @@ def test_open_peg_slides_into_a_zero_clearance_open_cup(cad_world):
 
 
 def test_batched_pair_depth_matches_the_per_pair_depth():
-    """deepest_pair (numpy batches, the full axis test only past the bound) = the max of triangle_depth."""
+    """deepest_pair (one numpy batch, EPA only past the bound) = the max of triangle_depth."""
     rng = np.random.default_rng(3)
     tris_a = rng.uniform(-0.01, 0.01, (40, 3, 3))
     tris_b = tris_a + rng.normal(0.0, 0.002, (40, 3, 3))

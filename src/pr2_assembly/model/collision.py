@@ -191,7 +191,7 @@ class CollisionWorld:
         return sorted(self.contact_depths(query, ignore, only_beyond=max(-query.padding, 0.0)))
 
     def contact_depths(
-        self, query: CollisionBody, ignore: Iterable[str] = (), only_beyond=None, leave_out=None
+        self, query: CollisionBody, ignore: Iterable[str] = (), only_beyond=None, leave_out=None, along=None
     ) -> dict:
         """``{world body name: deepest measured penetration (m)}`` of ``query``'s contacts.
 
@@ -200,6 +200,9 @@ class CollisionWorld:
         ``leave_out``: ``{world body name: drop(points (n, 3)) -> (n,) bool}``: that body's contacts
         at those world points do not count (a screw's thread,
         :meth:`pr2_assembly.model.connections.ThreadPair.leave_out`).
+        ``along`` (3,): the motion that brought the query here (a removal sweep's direction): a
+        triangle pair with a face parallel to it is measured exactly
+        (:func:`pr2_assembly.model.contact_depth.deepest_pair`).
         """
         request = fcl.CollisionRequest(num_max_contacts=MAX_CONTACTS, enable_contact=True)
         data = fcl.CollisionData(request, fcl.CollisionResult())
@@ -230,7 +233,7 @@ class CollisionWorld:
                 continue  # already known to be too deep: no need to measure more pairs
             tris_1 = world_triangles(*first, np.array(b1))
             tris_2 = world_triangles(*second, np.array(b2))
-            depth = deepest_pair(tris_1, tris_2, enough, first=bool(enough))
+            depth = deepest_pair(tris_1, tris_2, enough, first=bool(enough), along=along)
             if not enough or depth > enough:
                 depths[name] = max(depths.get(name, 0.0), depth)
         return depths

@@ -192,8 +192,10 @@ class AssemblyModel:
     def _surface_check(self, part, direction, allowed: dict, screws=None):
         """``check(owner, t)``: does ``part``'s mesh, moved ``t`` (m) along ``direction`` from its
         goal, penetrate body ``owner`` deeper than ``allowed[owner]``, measured on the exact
-        triangles as the task loader measures it, without the contacts in the thread of a
-        ``screws`` partner (``{owner: ThreadSweep}``)? Steps are rounded to 1 mm and remembered."""
+        triangles as the task loader measures it (but a pair with a face the motion slides along
+        exactly: :func:`pr2_assembly.model.contact_depth.deepest_pair`), without the contacts in
+        the thread of a ``screws`` partner (``{owner: ThreadSweep}``)? Steps are rounded to 1 mm
+        and remembered."""
         screws = screws or {}
         if self._surfaces is None:
             bodies = [(p.name, p.mesh, p.goal) for p in self.task.parts]
@@ -222,7 +224,9 @@ class AssemblyModel:
                 leave_out = (
                     {owner: lambda pts, t=key[1]: screws[owner].inside(pts, t)} if owner in screws else None
                 )
-                depths = worlds[owner].contact_depths(probe, only_beyond=allowance, leave_out=leave_out)
+                depths = worlds[owner].contact_depths(
+                    probe, only_beyond=allowance, leave_out=leave_out, along=direction
+                )
                 seen[key] = any(depth > allowance for depth in depths.values())
             return seen[key]
 

@@ -13,7 +13,7 @@ import math
 import fcl
 import numpy as np
 
-from pr2_assembly.model.contact_depth import MAX_CONTACTS, contacts_depth
+from pr2_assembly.model.contact_depth import MAX_CONTACTS, contact_depth
 from pr2_assembly.task_planning.boxes import Boxes
 from pr2_assembly.task_planning.thread_sweep import ScrewedBody
 
@@ -126,7 +126,7 @@ def piece_depth(piece_a, pose_a: np.ndarray, piece_b, pose_b: np.ndarray) -> flo
     if solid:
         return max((max(float(c.penetration_depth), 0.0) for c in result.contacts), default=0.0)
     sides = ((piece_a, pose_a), (piece_b, pose_b))  # FCL reports o1 of the first object
-    return contacts_depth(result.contacts, *sides)
+    return max(contact_depth(c, *sides) for c in result.contacts)
 
 
 _SOLIDS: dict = {}  # id(piece) -> (piece, FCL geometry): convex hulls built once
