@@ -1,8 +1,8 @@
 """The cabinet's doors on their hinge rods (issue 27): a door slides along its rod, out of the
 open end, and is blocked into the body's walls, judged by the contact model on the real
 FurnitureBench meshes. And the triangle depth that judges a slide: exact by the separating axis
-theorem for a pair with a face parallel to the motion, where FCL's EPA read the slide as a
-contact deepening."""
+theorem for a face parallel to the motion against one square to it, where FCL's EPA read the
+slide itself as a contact deepening."""
 
 from __future__ import annotations
 
@@ -36,8 +36,8 @@ def test_a_slide_is_measured_by_the_least_separating_translation():
     for slide in (0.0, 4e-3, 8e-3):  # along the rod: the same depth
         slid = door - [0, slide, 0]
         assert deepest_pair(slid, wall, along=(0, -1, 0)) == pytest.approx(depth, abs=1e-9)
-    assert deepest_pair(door, wall, along=(0, 0, 1)) == pytest.approx(depth, abs=1e-9)  # parallel too
-    assert deepest_pair(door, wall, along=(1, 1, 0)) == pytest.approx(8e-3, abs=1e-4)  # across both: EPA
+    for other in ((0, 0, 1), (1, 1, 0)):  # the wall not square to the motion: EPA's depth, as before
+        assert deepest_pair(door, wall, along=other) == pytest.approx(8e-3, abs=1e-4)
 
 
 def test_no_translation_shorter_than_the_depth_separates_random_pairs():
@@ -75,6 +75,13 @@ def test_a_door_slides_out_along_its_rod_and_not_into_the_walls(cabinet, door):
     assert _blocked(cabinet, door, ALONG_ROD) == {TOP}  # the body lets it go; the top caps the rod
     for wall in ((1, 0, 0), (-1, 0, 0), (0, 0, -1)):  # the side walls, the back
         assert BODY in _blocked(cabinet, door, wall)
+
+
+@pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
+def test_the_right_door_does_not_lift_off_its_rod(cabinet):
+    """Lifted, the right door's clip (centred on its rod) drives its wall into the rod: blocked
+    by the body. (The left door is allowed the depth listed for its crossing of the end wall.)"""
+    assert BODY in _blocked(cabinet, DOORS[1], (0, 0, 1))
 
 
 @pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")

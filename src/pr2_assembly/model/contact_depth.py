@@ -28,7 +28,7 @@ import numpy as np
 
 MAX_CONTACTS = 4000  # triangle pairs examined per query: enough for two panels lying face to face
 PARALLEL_SIN = 1e-9  # |a x b| / (|a| |b|) below this: no axis (coplanar faces, parallel edges)
-SLIDE_COS = 0.01  # |normal . motion| below this: a face the motion slides along (0.6 deg)
+SLIDE_COS = 0.01  # |normal . motion| below this: a face the motion slides along; square: within 0.6 deg
 _TRIANGLE_FACES = np.array([3, 0, 1, 2])
 
 
@@ -103,8 +103,9 @@ def deepest_pair(
 
     The normal bounds are computed at once; EPA runs only for the pairs whose bound exceeds
     ``enough``. With ``first``, the first pair measured deeper than ``enough`` ends the search
-    (the caller only asks whether any is). ``along`` (3,): a motion; a pair with a triangle
-    parallel to it (within :data:`SLIDE_COS`) gets its exact depth (:func:`pair_depths`) instead.
+    (the caller only asks whether any is). ``along`` (3,): a motion; a pair of a triangle parallel
+    to it and one square to it (within 0.6 deg, :data:`SLIDE_COS`) gets its exact depth
+    (:func:`pair_depths`) instead.
     """
     bounds = separation_bounds(tris_a, tris_b)
     exact = _sliding(tris_a, tris_b, along) & (bounds > enough)
@@ -119,16 +120,19 @@ def deepest_pair(
 
 
 def _sliding(tris_a: np.ndarray, tris_b: np.ndarray, along) -> np.ndarray:
-    """(N,) bool: pairs in which a triangle is parallel to the motion ``along`` (3,) (none if None)."""
+    """(N,) bool: pairs in which one triangle is parallel to the motion ``along`` (3,) and the
+    other square to it (none if ``along`` is None)."""
     if along is None:
         return np.zeros(len(tris_a), bool)
     along = np.asarray(along, float) / np.linalg.norm(along)
-    parallel = []
+    cosines = []
     for tris in (tris_a, tris_b):
         normal = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
         length = np.linalg.norm(normal, axis=1)
-        parallel.append((length > 0) & (np.abs(normal @ along) < SLIDE_COS * np.maximum(length, 1e-300)))
-    return parallel[0] | parallel[1]
+        cosines.append(np.where(length > 0, np.abs(normal @ along) / np.maximum(length, 1e-300), np.nan))
+    parallel = [c < SLIDE_COS for c in cosines]
+    square = [c > 1.0 - SLIDE_COS**2 / 2 for c in cosines]
+    return (parallel[0] & square[1]) | (parallel[1] & square[0])
 
 
 def contact_depth(contact, side_1, side_2, enough: float = 0.0) -> float:
