@@ -201,7 +201,7 @@ class CollisionWorld:
         at those world points do not count (a screw's thread,
         :meth:`pr2_assembly.model.connections.ThreadPair.leave_out`).
         ``along`` (3,): the motion that brought the query here (a removal sweep's direction): a
-        triangle pair with a face parallel to it is measured exactly
+        triangle pair of a face parallel to it and a face square to it is measured exactly
         (:func:`pr2_assembly.model.contact_depth.deepest_pair`).
         """
         request = fcl.CollisionRequest(num_max_contacts=MAX_CONTACTS, enable_contact=True)

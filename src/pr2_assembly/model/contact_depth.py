@@ -6,17 +6,18 @@ the two intersecting triangles; their depth is the EPA depth of the two triangle
 polytopes, i.e. the shortest translation that separates them (exact for a face pushed into a
 face, a lower bound for a deep overlap near an edge, which is the shallow case that matters here).
 
-A pair in which one triangle is parallel to a motion (:func:`deepest_pair`'s ``along``: the
-removal sweeps' direction) is measured exactly instead, by the separating axis theorem: the
-shortest separating translation of two convex polytopes runs along a facet normal of their
-Minkowski difference, for two triangles one of the two face normals or of the nine cross
-products of an edge of each (:func:`pair_depths`). EPA fails on such flat pairs: for a long face
-sliding past the end face of another it reports how far the first reaches past the second (the
-cabinet's door sliding along its hinge rod: 8 to 20 mm, growing 1 mm a mm of slide, where the
-two triangles separate by 2.56 mm), so a slide read as a contact deepening. Elsewhere EPA is
-kept: its depths of a deep crossing of fine triangles (a thread pulled straight out of its
-hole) exceed the exact pairs', which are a lower bound of the solids' depth that such a crossing
-hides (the width of one triangle).
+A pair of a triangle parallel to a motion and one square to it (:func:`deepest_pair`'s
+``along``: the removal sweeps' direction) is measured exactly instead, by the separating axis
+theorem: the shortest separating translation of two convex polytopes runs along a facet normal
+of their Minkowski difference, for two triangles one of the two face normals or of the nine
+cross products of an edge of each (:func:`pair_depths`). EPA fails on that flat pair: for a long
+face sliding past a face square to the slide it reports how far the first reaches past the
+second, i.e. the slide itself (the cabinet's door along its hinge rod past the body's end wall:
+8 to 20 mm, growing 1 mm a mm of slide, where the two triangles separate by 2.56 mm), so a slide
+read as a contact deepening. Elsewhere EPA is kept: its depths of a deep crossing of fine
+triangles (a thread pulled straight out of its hole, a clip's wall driven into a rod) exceed the
+exact pairs', which are a lower bound of the solids' depth that such a crossing hides (the width
+of one triangle).
 """
 
 from __future__ import annotations
@@ -155,12 +156,10 @@ def pair_depths(tris_a: np.ndarray, tris_b: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(least), least, 0.0)
 
 
-def _least_overlap(tris_a: np.ndarray, tris_b: np.ndarray, faces_only: bool = False) -> np.ndarray:
-    """(N,) least overlap (m, >= 0) of the pairs' projections on the candidate axes (only the two
-    face normals with ``faces_only``: an upper bound of the depth); inf where no axis is defined."""
+def _least_overlap(tris_a: np.ndarray, tris_b: np.ndarray) -> np.ndarray:
+    """(N,) least overlap (m, >= 0) of the pairs' projections on the candidate axes; inf where no
+    axis is defined."""
     axes, scale = _candidate_axes(np.roll(tris_a, -1, axis=1) - tris_a, np.roll(tris_b, -1, axis=1) - tris_b)
-    if faces_only:
-        axes, scale = axes[:, :2], scale[:, :2]
     length = np.linalg.norm(axes, axis=2)
     valid = length > PARALLEL_SIN * scale
     unit = axes / np.where(valid, length, 1.0)[..., None]

@@ -192,10 +192,10 @@ class AssemblyModel:
     def _surface_check(self, part, direction, allowed: dict, screws=None):
         """``check(owner, t)``: does ``part``'s mesh, moved ``t`` (m) along ``direction`` from its
         goal, penetrate body ``owner`` deeper than ``allowed[owner]``, measured on the exact
-        triangles as the task loader measures it (but a pair with a face the motion slides along
-        exactly: :func:`pr2_assembly.model.contact_depth.deepest_pair`), without the contacts in
-        the thread of a ``screws`` partner (``{owner: ThreadSweep}``)? Steps are rounded to 1 mm
-        and remembered."""
+        triangles as the task loader measures it (but a face the motion slides along against one
+        square to it exactly: :func:`pr2_assembly.model.contact_depth.deepest_pair`), without the
+        contacts in the thread of a ``screws`` partner (``{owner: ThreadSweep}``)? Steps are
+        rounded to 1 mm and remembered."""
         screws = screws or {}
         if self._surfaces is None:
             bodies = [(p.name, p.mesh, p.goal) for p in self.task.parts]
