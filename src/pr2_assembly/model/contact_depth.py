@@ -5,6 +5,19 @@ mesh-primitive and primitive-primitive contacts carry GJK/EPA depths. A mesh-mes
 the two intersecting triangles; their depth is the EPA depth of the two triangles as convex
 polytopes, i.e. the shortest translation that separates them (exact for a face pushed into a
 face, a lower bound for a deep overlap near an edge, which is the shallow case that matters here).
+
+A pair of a triangle parallel to a motion and one square to it (:func:`deepest_pair`'s
+``along``: the removal sweeps' direction) is measured exactly instead, by the separating axis
+theorem: the shortest separating translation of two convex polytopes runs along a facet normal
+of their Minkowski difference, for two triangles one of the two face normals or of the nine
+cross products of an edge of each (:func:`pair_depths`). EPA fails on that flat pair: for a long
+face sliding past a face square to the slide it reports how far the first reaches past the
+second, i.e. the slide itself (the cabinet's door along its hinge rod past the body's end wall:
+8 to 20 mm, growing 1 mm a mm of slide, where the two triangles separate by 2.56 mm), so a slide
+read as a contact deepening. Elsewhere EPA is kept: its depths of a deep crossing of fine
+triangles (a thread pulled straight out of its hole, a clip's wall driven into a rod) exceed the
+exact pairs', which are a lower bound of the solids' depth that such a crossing hides (the width
+of one triangle).
 """
 
 from __future__ import annotations
@@ -15,6 +28,8 @@ import fcl
 import numpy as np
 
 MAX_CONTACTS = 4000  # triangle pairs examined per query: enough for two panels lying face to face
+PARALLEL_SIN = 1e-9  # |a x b| / (|a| |b|) below this: no axis (coplanar faces, parallel edges)
+SLIDE_COS = 0.01  # |normal . motion| below this: a face the motion slides along; square: within 0.6 deg
 _TRIANGLE_FACES = np.array([3, 0, 1, 2])
 
 
@@ -82,20 +97,43 @@ def _normal_separations(tris_a: np.ndarray, tris_b: np.ndarray) -> np.ndarray:
     return np.where(length < 1e-15, np.inf, push)
 
 
-def deepest_pair(tris_a: np.ndarray, tris_b: np.ndarray, enough: float = 0.0, first: bool = False) -> float:
+def deepest_pair(
+    tris_a: np.ndarray, tris_b: np.ndarray, enough: float = 0.0, first: bool = False, along=None
+) -> float:
     """The largest :func:`triangle_depth` of ``(N, 3, 3)`` triangle pairs (m).
 
     The normal bounds are computed at once; EPA runs only for the pairs whose bound exceeds
     ``enough``. With ``first``, the first pair measured deeper than ``enough`` ends the search
-    (the caller only asks whether any is).
+    (the caller only asks whether any is). ``along`` (3,): a motion; a pair of a triangle parallel
+    to it and one square to it (within 0.6 deg, :data:`SLIDE_COS`) gets its exact depth
+    (:func:`pair_depths`) instead.
     """
     bounds = separation_bounds(tris_a, tris_b)
-    deepest = float(bounds[bounds <= enough].max(initial=0.0))
-    for k in np.flatnonzero(bounds > enough):
+    exact = _sliding(tris_a, tris_b, along) & (bounds > enough)
+    if exact.any():
+        bounds[exact] = pair_depths(tris_a[exact], tris_b[exact])
+    deepest = float(bounds[(bounds <= enough) | exact].max(initial=0.0))
+    for k in np.flatnonzero((bounds > enough) & ~exact):
         deepest = max(deepest, min(float(bounds[k]), _epa_depth(tris_a[k], tris_b[k])))
         if first and deepest > enough:
             break
     return deepest
+
+
+def _sliding(tris_a: np.ndarray, tris_b: np.ndarray, along) -> np.ndarray:
+    """(N,) bool: pairs in which one triangle is parallel to the motion ``along`` (3,) and the
+    other square to it (none if ``along`` is None)."""
+    if along is None:
+        return np.zeros(len(tris_a), bool)
+    along = np.asarray(along, float) / np.linalg.norm(along)
+    cosines = []
+    for tris in (tris_a, tris_b):
+        normal = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+        length = np.linalg.norm(normal, axis=1)
+        cosines.append(np.where(length > 0, np.abs(normal @ along) / np.maximum(length, 1e-300), np.nan))
+    parallel = [c < SLIDE_COS for c in cosines]
+    square = [c > 1.0 - SLIDE_COS**2 / 2 for c in cosines]
+    return (parallel[0] & square[1]) | (parallel[1] & square[0])
 
 
 def contact_depth(contact, side_1, side_2, enough: float = 0.0) -> float:
@@ -108,3 +146,34 @@ def contact_depth(contact, side_1, side_2, enough: float = 0.0) -> float:
     tri_1 = world_triangle(piece_1, pose_1, contact.b1)
     tri_2 = world_triangle(piece_2, pose_2, contact.b2)
     return triangle_depth(tri_1, tri_2, enough)
+
+
+def pair_depths(tris_a: np.ndarray, tris_b: np.ndarray) -> np.ndarray:
+    """(N,) penetration depths (m) of ``(N, 3, 3)`` triangle pairs by the separating axis theorem:
+    the least overlap of their projections on the 11 candidate axes, 0 for a separated pair or a
+    degenerate one (no axis)."""
+    least = _least_overlap(tris_a, tris_b)
+    return np.where(np.isfinite(least), least, 0.0)
+
+
+def _least_overlap(tris_a: np.ndarray, tris_b: np.ndarray) -> np.ndarray:
+    """(N,) least overlap (m, >= 0) of the pairs' projections on the candidate axes; inf where no
+    axis is defined."""
+    axes, scale = _candidate_axes(np.roll(tris_a, -1, axis=1) - tris_a, np.roll(tris_b, -1, axis=1) - tris_b)
+    length = np.linalg.norm(axes, axis=2)
+    valid = length > PARALLEL_SIN * scale
+    unit = axes / np.where(valid, length, 1.0)[..., None]
+    on_a = np.einsum("nkj,naj->nak", tris_a, unit)  # (N, axes, 3): corners projected on each axis
+    on_b = np.einsum("nkj,naj->nak", tris_b, unit)
+    overlap = np.minimum(on_a.max(axis=2) - on_b.min(axis=2), on_b.max(axis=2) - on_a.min(axis=2))
+    return np.maximum(np.where(valid, overlap, np.inf).min(axis=1), 0.0)
+
+
+def _candidate_axes(edges_a: np.ndarray, edges_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 11, 3) axes (the two face normals, then edge x edge) from ``(N, 3, 3)`` edge vectors,
+    and (N, 11) the products of the two lengths each is crossed from."""
+    pairs = [(edges_a[:, 0], edges_a[:, 1]), (edges_b[:, 0], edges_b[:, 1])]
+    pairs += [(edges_a[:, i], edges_b[:, j]) for i in range(3) for j in range(3)]
+    first = np.stack([u for u, _ in pairs], axis=1)
+    second = np.stack([v for _, v in pairs], axis=1)
+    return np.cross(first, second), np.linalg.norm(first, axis=2) * np.linalg.norm(second, axis=2)
