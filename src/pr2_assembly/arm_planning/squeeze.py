@@ -40,13 +40,15 @@ PARALLEL_COS = math.cos(math.radians(3.0))  # opposite faces, as flat as a print
 ON_SURFACE_M = 1e-3  # a pad corner this near the exact mesh is on a real face, not a hull bridge
 PAD_MARGIN_M = 0.005  # the fingertip front stays this far inside its face's edges
 GRAVITY = 9.81
+EDGE_TOL = 1e-6  # barycentric slack: a lattice node on a shared edge is in one of its triangles
+TOPPLE_HEIGHT_M = 0.005  # a centre of mass higher above the squeeze axis topples the part
 SAFETY = 2.0  # force margin over the weight: the carry's accelerations and a tilt of the faces
 ROLLS_RAD = (0.0, math.pi / 2)  # closed fingertips across or along the face's main direction
 OFFSET_STEP_M = 0.005  # grid of squeeze lines tried round the centre of mass's
 MAX_OFFSET_M = 0.12  # farther out, the weight's lever about the squeeze axis outgrows the pads
 MIN_FACET_M2 = 0.0006  # smaller facets cannot hold the grown fingertip front (4 x 3 cm)
-OFFSETS_KEPT = 3  # squeeze lines kept a facet pair and roll, nearest the centre of mass first
-MIN_OFFSET_APART_M = 0.03  # kept lines differ by more than a fingertip
+SECTORS = 8  # directions round the centre of mass in which the nearest fitting line is kept
+SECTOR_RAD = 2 * math.pi / SECTORS
 
 
 @dataclass(frozen=True)
@@ -87,9 +89,8 @@ def squeeze_proposals(mesh: trimesh.Trimesh, max_width: float = MAX_WIDTH_M) -> 
     A pair of the convex hull's facets with opposite normals, farther apart than
     :data:`JAW_MAX_M` and at most ``max_width``, pressed along their normal through the centre
     of mass, or, where that line meets a recess (a printed part's 5 mm deep label pocket), along
-    the nearest parallel line (one offset for both faces, :data:`OFFSET_STEP_M` grid) where the
-    fingertip fronts fit: their corners :data:`PAD_MARGIN_M` inside each facet and on the exact
-    mesh (within :data:`ON_SURFACE_M`). At most :data:`OFFSETS_KEPT` offsets a roll.
+    the nearest parallel lines (one offset for both faces, :data:`OFFSET_STEP_M` grid,
+    :func:`_offsets`) where the fingertip fronts lie on the exact faces.
     """
     hull = mesh.convex_hull
     com = np.asarray(hull.center_mass, dtype=float)
@@ -116,13 +117,16 @@ def squeeze_proposals(mesh: trimesh.Trimesh, max_width: float = MAX_WIDTH_M) -> 
 
 
 def _offsets(mesh, faces, roll: float, axis: np.ndarray) -> list[np.ndarray]:
-    """In-plane offsets (3,) from the centre of mass's line, nearest first and at most
-    :data:`MAX_OFFSET_M`, at which both fingertip fronts (grown by :data:`PAD_MARGIN_M`) lie on
-    the exact faces; kept :data:`MIN_OFFSET_APART_M` apart.
+    """In-plane offsets (3,) from the centre of mass's line at which both fingertip fronts
+    (grown by :data:`PAD_MARGIN_M`) lie on the exact faces: the line itself if it fits, else the
+    nearest within :data:`MAX_OFFSET_M` in each of :data:`SECTORS` directions round it (which
+    one carries the part depends on how it lies: :func:`squeeze_carries`).
 
     Each face is rastered on a :data:`OFFSET_STEP_M` lattice round its point (a node is on the
     face when it lies in one of the exact mesh's triangles in the facet's plane), and eroded by
-    the grown fingertip front: a node left is a squeeze line whose pad fits."""
+    the grown fingertip front: a node left is a squeeze line whose pad fits. A gap of one node
+    (an engraved ring or a seam of the exported mesh, under 5 mm wide) is closed first: the pad
+    bridges it; the 10 cm label pocket stays open."""
     u, v = _in_plane(axis)
     reach = MAX_OFFSET_M + 0.05
     steps = np.round(np.arange(-reach, reach + 1e-9, OFFSET_STEP_M), 9)
@@ -131,18 +135,18 @@ def _offsets(mesh, faces, roll: float, axis: np.ndarray) -> list[np.ndarray]:
     size = [2 * math.ceil((h + PAD_MARGIN_M) / OFFSET_STEP_M) + 1 for h in (half_u, half_v)]
     fits = np.ones((len(steps), len(steps)), dtype=bool)
     for normal, point, _triangles in faces:
-        on_face = _face_raster(mesh, normal, point, (u, v), steps)
+        on_face = ndimage.binary_closing(_face_raster(mesh, normal, point, (u, v), steps), border_value=1)
         fits &= ndimage.binary_erosion(on_face, np.ones(size, dtype=bool), border_value=0)
     grid = sorted((round(math.hypot(steps[i], steps[j]), 6), i, j) for i, j in np.argwhere(fits))
-    kept: list[np.ndarray] = []
+    kept: dict[int, np.ndarray] = {}
     for norm, i, j in grid:
-        offset = steps[i] * u + steps[j] * v
-        if norm > MAX_OFFSET_M or any(np.linalg.norm(offset - k) < MIN_OFFSET_APART_M for k in kept):
-            continue
-        kept.append(offset)
-        if len(kept) == OFFSETS_KEPT:
+        if norm > MAX_OFFSET_M:
             break
-    return kept
+        angle = math.atan2(steps[j], steps[i])
+        sector = -1 if norm < OFFSET_STEP_M / 2 else round(angle / SECTOR_RAD) % SECTORS
+        if sector not in kept and -1 not in kept:
+            kept[sector] = steps[i] * u + steps[j] * v
+    return list(kept.values())
 
 
 def _face_raster(mesh, normal: np.ndarray, point: np.ndarray, frame, steps: np.ndarray) -> np.ndarray:
@@ -170,7 +174,7 @@ def _in_triangles(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     d = points[:, None, :] - o[None]
     s = (d[..., 0] * e2[:, 1] - d[..., 1] * e2[:, 0]) / det
     t = (e1[:, 0] * d[..., 1] - e1[:, 1] * d[..., 0]) / det
-    return np.any((s >= -1e-9) & (t >= -1e-9) & (s + t <= 1 + 1e-9), axis=1)
+    return np.any((s >= -EDGE_TOL) & (t >= -EDGE_TOL) & (s + t <= 1 + EDGE_TOL), axis=1)
 
 
 def _in_plane(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -251,3 +255,31 @@ def squeeze_depth_m(kin, q: np.ndarray, axis: np.ndarray, force: float, gains) -
     jac = contact_jacobian(kin, q)
     along = jac.T @ np.asarray(axis, dtype=float)
     return float(force * along @ (along / np.asarray(gains, dtype=float)))
+
+
+def torsion_capacity_nm(force: float, mu: float) -> float:
+    """Torque (N m) about the squeeze axis that both fingertip fronts' friction resists: each
+    patch ``mu F r``, ``r`` the RMS radius of the 3 x 2 cm front."""
+    _front, half_y, half_z = fingertip_front()
+    radius = math.sqrt(((2 * half_y) ** 2 + (2 * half_z) ** 2) / 12.0)
+    return 2.0 * mu * force * radius
+
+
+def squeeze_carries(squeeze: Squeeze, mass: float, mu: float, rotations: np.ndarray) -> bool:
+    """True if the squeeze holds the part at every world rotation (M, 3, 3) of its carry.
+
+    Friction carries the weight at the force of :func:`squeeze_force_n`. About the squeeze
+    axis the weight has the lever of the axis's offset from the centre of mass, which the pads'
+    torsion (:func:`torsion_capacity_nm`, over :data:`SAFETY`) must resist, and the centre of
+    mass must not sit above the axis (it would topple at the first jolt: measured in ODE with
+    the leg's centre of mass 4 cm above it); below it the part hangs and swings back.
+    """
+    force = squeeze_force_n(mass, mu)
+    allowed = torsion_capacity_nm(force, mu) / SAFETY
+    axis = squeeze.normals[0]
+    for rotation in np.asarray(rotations, dtype=float).reshape(-1, 3, 3):
+        com_from_axis = -(rotation @ squeeze.offset)
+        lever = abs(np.cross(com_from_axis, [0.0, 0.0, -1.0]) @ (rotation @ axis))
+        if mass * GRAVITY * lever > allowed or com_from_axis[2] > TOPPLE_HEIGHT_M:
+            return False
+    return True
