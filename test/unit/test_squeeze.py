@@ -13,16 +13,16 @@ from pr2_assembly.arm_planning.squeeze import (
     JAW_MAX_M,
     PAD_MARGIN_M,
     effort_limits,
-    fingertip_front,
     joint_torques,
     pressed,
     squeeze_force_n,
     squeeze_proposals,
 )
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
-from pr2_assembly.model.solids import solid_volume
+from pr2_assembly.model.solids import solid_centre_of_mass, solid_volume
 from pr2_assembly.model.task import DEFAULT_DENSITY
 from pr2_assembly.robot.kinematics import ArmKinematics
+from pr2_assembly.robot.squeeze_pads import fingertip_front
 
 pytestmark = pytest.mark.skipif(
     not (files_root() / "furniture_bench" / "config.py").is_file(),
@@ -73,7 +73,7 @@ def test_the_closed_fingertips_press_opposite_faces_on_the_real_surface(leg, squ
 
 
 def test_the_squeeze_line_runs_through_the_centre_of_mass_or_beside_the_label_pocket(leg, squeezes):
-    com = np.asarray(leg.convex_hull.center_mass)
+    com = solid_centre_of_mass(leg)
     for squeeze in squeezes:
         axis = squeeze.points[1] - squeeze.points[0]
         axis /= np.linalg.norm(axis)

@@ -23,16 +23,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
-import fcl
 import numpy as np
 import trimesh
 from scipy import ndimage
 
 from pr2_assembly.model import Grasp
+from pr2_assembly.model.solids import solid_centre_of_mass
 from pr2_assembly.robot import robot_model
-from pr2_assembly.robot.link_shapes import gripper_shapes_in_tool
+from pr2_assembly.robot.squeeze_pads import fingertip_front, torsion_capacity_nm
 
 JAW_MAX_M = 0.088  # r_gripper_joint soft upper (reference 1.4): wider parts need the squeeze
 MAX_WIDTH_M = 0.6  # both tool points within the two arms' common reach across the torso
@@ -68,21 +67,6 @@ class Squeeze:
     offset: np.ndarray
 
 
-@lru_cache(maxsize=1)
-def fingertip_front() -> tuple[float, float, float]:
-    """(x of the closed fingertips' front in the tool frame, half width along tool y, half
-    height along tool z) in m, measured on the simulator's fingertip boxes at gap 0."""
-    boxes = []
-    for geometry, pose in gripper_shapes_in_tool(0.0, padded=False):
-        if isinstance(geometry, fcl.Box):
-            half = np.abs(pose[:3, :3]) @ (np.asarray(geometry.side) / 2)
-            boxes.append((pose[:3, 3] - half, pose[:3, 3] + half))
-    front = max(high[0] for _low, high in boxes)
-    tips = [(low, high) for low, high in boxes if high[0] > front - 1e-6]
-    low, high = np.min([t[0] for t in tips], axis=0), np.max([t[1] for t in tips], axis=0)
-    return float(front), float(high[1] - low[1]) / 2, float(high[2] - low[2]) / 2
-
-
 def squeeze_proposals(mesh: trimesh.Trimesh, max_width: float = MAX_WIDTH_M) -> tuple[Squeeze, ...]:
     """Every squeeze of a part wider than the jaws (part frame), in the hull's facet order.
 
@@ -93,7 +77,7 @@ def squeeze_proposals(mesh: trimesh.Trimesh, max_width: float = MAX_WIDTH_M) -> 
     :func:`_offsets`) where the fingertip fronts lie on the exact faces.
     """
     hull = mesh.convex_hull
-    com = np.asarray(hull.center_mass, dtype=float)
+    com = solid_centre_of_mass(mesh)  # the simulator's, not the hull's (9 mm apart on a leg)
     facets = [
         (np.asarray(n, float), hull.triangles[f])
         for f, n, area in zip(hull.facets, hull.facets_normal, hull.facets_area)
@@ -255,14 +239,6 @@ def squeeze_depth_m(kin, q: np.ndarray, axis: np.ndarray, force: float, gains) -
     jac = contact_jacobian(kin, q)
     along = jac.T @ np.asarray(axis, dtype=float)
     return float(force * along @ (along / np.asarray(gains, dtype=float)))
-
-
-def torsion_capacity_nm(force: float, mu: float) -> float:
-    """Torque (N m) about the squeeze axis that both fingertip fronts' friction resists: each
-    patch ``mu F r``, ``r`` the RMS radius of the 3 x 2 cm front."""
-    _front, half_y, half_z = fingertip_front()
-    radius = math.sqrt(((2 * half_y) ** 2 + (2 * half_z) ** 2) / 12.0)
-    return 2.0 * mu * force * radius
 
 
 def squeeze_carries(squeeze: Squeeze, mass: float, mu: float, rotations: np.ndarray) -> bool:

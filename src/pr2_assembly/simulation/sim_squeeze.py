@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import ode
 
-from pr2_assembly.arm_planning.squeeze import torsion_capacity_nm
+from pr2_assembly.robot.squeeze_pads import torsion_capacity_nm
 from pr2_assembly.simulation.sim_robot import PARAM
 
 
