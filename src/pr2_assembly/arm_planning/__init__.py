@@ -45,6 +45,7 @@ from pr2_assembly.arm_planning.push_motion import (
     push_poses,
     tool_line,
 )
+from pr2_assembly.arm_planning.squeeze import Squeeze, pressed, squeeze_carries, squeeze_proposals
 from pr2_assembly.arm_planning.timing import JointTrajectory, time_parameterize
 
 __all__ = [
@@ -62,6 +63,7 @@ __all__ = [
     "JointTrajectory",
     "MotionSegment",
     "PathCheck",
+    "Squeeze",
     "StepMotion",
     "candidates",
     "carry_utilisation",
@@ -74,11 +76,14 @@ __all__ = [
     "one_arm_can_hold",
     "pair_can_hold",
     "plan",
+    "pressed",
     "propose_grasps",
     "proposed_grasps",
     "push_grasp",
     "push_poses",
     "scene_clearance",
+    "squeeze_carries",
+    "squeeze_proposals",
     "time_parameterize",
     "tool_line",
 ]

@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from pr2_assembly.arm_planning import squeeze_proposals
 from pr2_assembly.authoring.grasp_holds import all_proposals, holds_at
 from pr2_assembly.authoring.grasp_reach import Obstruction
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.push_release import MAX_RELEASE_M, RELEASE_STEP_M, find_push, insertion
 from pr2_assembly.authoring.reach_report import Miss, best_miss, summary_of
 from pr2_assembly.authoring.release_support import MAX_TILT_RAD
+from pr2_assembly.authoring.squeeze_holds import squeeze_holds
 from pr2_assembly.authoring.task_layout import (
     YAWS,
     Surface,
@@ -38,9 +40,10 @@ class PlacedGoals(dict):
     """Goal poses (name -> 4x4) of one placement, and ``pushes`` (name ->
     :class:`.push_release.PushChoice`): the parts let go short of their goal and pushed home."""
 
-    def __init__(self, goals: dict, pushes: dict):
+    def __init__(self, goals: dict, pushes: dict, squeeze: bool = False):
         super().__init__(goals)
         self.pushes = dict(pushes)
+        self.squeeze = squeeze  # found by the second pass, with two-handed squeezes
 
 
 class PlacementError(AssemblyError):
@@ -93,7 +96,9 @@ def goal_lows(parts: dict, goals: dict) -> dict:
     return {n: footprint(parts[n].mesh, goals[n])[2] for n in parts}
 
 
-def _reaches_goals(reach, kept, parts, goals, order, proposals: dict, pushes=None, insertions=None):
+def _reaches_goals(
+    reach, kept, parts, goals, order, proposals: dict, pushes=None, insertions=None, squeeze=False
+):
     """``(name, reached, verdicts)`` of the first part of ``order`` no hold reaches at its goal
     (``reached``: parts of ``order`` reached before it; ``verdicts``: the
     :class:`.grasp_reach.Verdict` of each hold tried, the last the first that works), or None
@@ -110,7 +115,9 @@ def _reaches_goals(reach, kept, parts, goals, order, proposals: dict, pushes=Non
     for reached, name in enumerate(order):
         progress.beat(f"part {name}")
         if name not in proposals:
-            proposals[name] = holds_at(parts[name], goals[name], reach.torso_inv)
+            part, goal = parts[name], goals[name]  # squeezes after every pinch hold (second pass)
+            squeezes = squeeze_holds(part, goal, None, reach.torso_inv) if squeeze else []
+            proposals[name] = holds_at(part, goal, reach.torso_inv) + squeezes
         obstruction = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows)
         torsos = reach.torsos(goals[name])
         verdicts = []
@@ -124,7 +131,8 @@ def _reaches_goals(reach, kept, parts, goals, order, proposals: dict, pushes=Non
             if insertions and name in insertions and proposals[name]:
                 progress.beat(f"part {name}: a release short of the goal, pushed home")
                 bodies = goal_bodies(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows)
-                pushed = find_push(reach, parts[name], goals[name], insertions[name], proposals[name],
+                pinches = [h for h in proposals[name] if not h.squeeze]  # a push is one gripper's
+                pushed = find_push(reach, parts[name], goals[name], insertions[name], pinches,
                                    obstruction, torsos, bodies)  # fmt: skip
             if pushed is None:
                 return name, reached, verdicts
@@ -133,6 +141,19 @@ def _reaches_goals(reach, kept, parts, goals, order, proposals: dict, pushes=Non
 
 
 def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=None):
+    """:func:`_placements` with pinch holds alone; when none works, once more with two-handed
+    squeezes (:mod:`.squeeze_holds`) after them, for a model with a part wider than the jaws:
+    every model that had a placement keeps it, and its plan."""
+    try:
+        yield from _placements(sources, parts, base, turn, surface, kept, reach, removals)
+    except PlacementError:
+        if not any(squeeze_proposals(part.mesh) for name, part in parts.items() if name != base):
+            raise
+        current().stage("placing the assembly again, with two-handed squeezes")
+        yield from _placements(sources, parts, base, turn, surface, kept, reach, removals, squeeze=True)
+
+
+def _placements(sources, parts, base, turn, surface, kept, reach, removals=None, squeeze=False):
     """Goals (:class:`PlacedGoals`) of each placement (yaw x position, nearest the middle of
     reach first) where an arm, or two, reaches every part's goal, or its release short of the
     goal and the push home; a generator, best first.
@@ -167,12 +188,12 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
             pushes: dict = {}
             more = removals and len(pushed) < MAX_PUSHED_PLACEMENTS and not found
             insertions = _Insertions(removals, asked, spin) if more else None
-            missing = _reaches_goals(reach, kept, parts, goals, order, proposals, pushes, insertions)
+            missing = _reaches_goals(reach, kept, parts, goals, order, proposals, pushes, insertions, squeeze)
             if missing is None and pushes:
-                pushed.append(PlacedGoals(goals, pushes))
+                pushed.append(PlacedGoals(goals, pushes, squeeze))
             elif missing is None:
                 found = True
-                yield PlacedGoals(goals, pushes)
+                yield PlacedGoals(goals, pushes, squeeze)
             else:
                 name, reached, verdicts = missing
                 misses[name] = misses.get(name, 0) + 1

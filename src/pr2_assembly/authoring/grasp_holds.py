@@ -37,9 +37,11 @@ _HELD: dict = {}
 
 @dataclass(frozen=True, eq=False)
 class Hold:
-    """One arm's grasp ``((side, grasp),)``, or two: ``(("right", g), ("left", h))``."""
+    """One arm's grasp ``((side, grasp),)``, or two: ``(("right", g), ("left", h))``;
+    ``squeeze``: the two are closed grippers pressing opposite faces (:mod:`.squeeze_holds`)."""
 
     grasps: tuple
+    squeeze: bool = False
 
     @property
     def sides(self) -> tuple[str, ...]:

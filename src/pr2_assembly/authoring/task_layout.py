@@ -23,6 +23,7 @@ from pr2_assembly.authoring.carry_sweep import hold_sweep
 from pr2_assembly.authoring.grasp_holds import pair_holds, single_holds
 from pr2_assembly.authoring.grasp_reach import Obstruction, ReachModel
 from pr2_assembly.authoring.progress import current
+from pr2_assembly.authoring.squeeze_holds import squeeze_holds
 from pr2_assembly.model import Part
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.geometry import rotation_angle
@@ -199,11 +200,19 @@ def candidate_positions(surface: Surface, rng: np.random.Generator, toward_y: fl
     return np.concatenate([np.column_stack([np.full(ys.size, x), ys]) for x in xs])
 
 
-def pick_options(part: Part, goal: np.ndarray, surface: Surface, at_goal: Obstruction, reach: ReachModel):
+def pick_options(
+    part: Part,
+    goal: np.ndarray,
+    surface: Surface,
+    at_goal: Obstruction,
+    reach: ReachModel,
+    squeeze: bool = False,
+):
     """Resting poses at the surface origin (stable rotation x yaw) with the holds that work at the goal.
 
     Holds (:mod:`.grasp_holds`) are one arm's grasps that hold the part all along the carry;
-    only a part that has none in any resting pose gets two-arm pairs. Best first: by how
+    only a part that has none in any resting pose gets two-arm pairs, and with ``squeeze`` (a
+    placement found with squeezes) a part with neither two-handed squeezes. Best first: by how
     straight down the best hold approaches at both poses (a leg taken from above on the end
     that is up at its goal, rather than a slanted grasp whose wrist sweeps past the
     neighbours), then by the rest's probability. Holds are sorted the same way.
@@ -216,8 +225,13 @@ def pick_options(part: Part, goal: np.ndarray, surface: Surface, at_goal: Obstru
     singles = _options(part, goal, surface, at_goal, reach, lambda pose: single_holds(part, pose, goal))
     if singles:
         return singles
-    return _options(
+    pairs = _options(
         part, goal, surface, at_goal, reach, lambda pose: pair_holds(part, pose, goal, reach.torso_inv)
+    )
+    if pairs or not squeeze:
+        return pairs
+    return _options(  # a part wider than the jaws: both closed grippers press it (squeeze_holds)
+        part, goal, surface, at_goal, reach, lambda pose: squeeze_holds(part, pose, goal, reach.torso_inv)
     )
 
 

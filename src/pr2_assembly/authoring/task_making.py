@@ -184,7 +184,8 @@ def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
     seed = int(rng.integers(2**32)) if choices[0] is not None else None  # each release: one order
     passes = [(True,), (False,)] if len(choices) > 1 else [(True, False)]  # clear carries first
     targets = [goals[part.name] if c is None else c.push.release(goals[part.name]) for c in choices]
-    found = {k: pick_options(part, t, layout.surface, at_goal, reach) for k, t in enumerate(targets)}
+    squeeze = getattr(goals, "squeeze", False)  # the placement was found with squeezes
+    found = {k: pick_options(part, t, layout.surface, at_goal, reach, squeeze) for k, t in enumerate(targets)}
     options = next((found[k] for k in found if found[k]), [])
     for swept in passes:
         for k, choice in enumerate(choices):

@@ -18,6 +18,7 @@ import numpy as np
 import yaml
 
 from pr2_assembly.authoring.thread_fit import screw_connections
+from pr2_assembly.model.errors import AssemblyError
 from pr2_assembly.model.geometry import xyzrpy_from_pose
 from pr2_assembly.model.ordering import clean
 
@@ -65,6 +66,16 @@ def grasp_entries(holds) -> tuple[list[dict], list[list[str]]]:
     return entries, [[names[id(g)] for _, g in h.grasps] for h in pairs]
 
 
+def refuse_squeeze(name: str, holds) -> None:
+    """A squeeze hold (:mod:`.squeeze_holds`) has no task.yaml form yet, and ``assemble`` would
+    close both grippers on nothing: refuse to write it rather than write a task that fails."""
+    if holds and all(hold.squeeze for hold in holds):
+        raise AssemblyError(
+            f"part {name}: only a two-handed squeeze holds it ({len(holds)} squeeze holds work at "
+            "its pick and goal), and task.yaml cannot express a squeeze yet; nothing written"
+        )
+
+
 def overlap_entries(contacts, tolerance: float) -> list[list]:
     """``[a, b, depth]`` for every contact deeper than the tolerance, depth rounded up."""
     deep = [c for c in contacts if c.depth_m > tolerance]
@@ -84,6 +95,7 @@ def task_data(design) -> dict:
         if name == design.base:
             entry.update({"initial": goal, "goal": goal, "grasps": []})
         else:
+            refuse_squeeze(name, design.placed[name].holds)
             grasps, pairs = grasp_entries(design.placed[name].holds)
             entry.update({"initial": pose_list(design.placed[name].pose), "goal": goal, "grasps": grasps})
             if pairs:

@@ -1,0 +1,77 @@
+"""make_task's squeeze holds on the life-size square-table leg: a right/left pair of closed
+grippers on opposite faces that carries it (the placement search tries them only in a second
+pass, once no pinch hold works anywhere, so every model with a placement keeps its plan), and
+never written to a task.yaml (which cannot express a squeeze yet)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.authoring.grasp_holds import Hold, holds_at
+from pr2_assembly.authoring.squeeze_holds import squeeze_holds
+from pr2_assembly.authoring.task_writer import refuse_squeeze
+from pr2_assembly.model import Part
+from pr2_assembly.model.errors import AssemblyError
+from pr2_assembly.model.geometry import translation
+from pr2_assembly.model.solids import solid_volume
+from pr2_assembly.model.task import DEFAULT_DENSITY
+
+pytestmark = pytest.mark.skipif(
+    not (files_root() / "furniture_bench" / "config.py").is_file(),
+    reason="FurnitureBench files not fetched (make setup)",
+)
+UPRIGHT = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])  # the leg's y up
+TORSO_INV = np.linalg.inv(translation(-0.05, 0.0, 1.0))  # a torso 0.67 m behind the leg
+
+
+def _leg(scale: float) -> Part:
+    mesh = next(
+        s for s in furniture_bench_source("square_table", scale) if s.name == "square_table_leg1"
+    ).mesh
+    pose = translation(0.62, 0.0, 0.8) @ UPRIGHT
+    return Part("leg", mesh, "", pose, pose, mass=DEFAULT_DENSITY * solid_volume(mesh))
+
+
+@pytest.fixture(scope="module")
+def leg4() -> Part:
+    return _leg(4.0)
+
+
+def test_the_life_size_leg_has_no_pinch_hold_but_at_its_thread_and_gets_squeezes(leg4):
+    leg = leg4
+    pinches = holds_at(leg, leg.goal, TORSO_INV)  # 12 cm square: the jaws fit its thread alone
+    threads = leg.mesh.bounds[0][1] + 0.105  # the thread: the leg's lowest 10.5 cm (its y)
+    assert all(g.tool_in_part[1, 3] < threads for h in pinches for _s, g in h.grasps)
+    holds = squeeze_holds(leg, leg.initial, leg.goal, TORSO_INV)
+    assert holds and all(h.squeeze and h.sides == ("right", "left") for h in holds)
+    for hold in holds:
+        (_, right), (_, left) = hold.grasps
+        tools = [TORSO_INV @ leg.goal @ g.tool_in_part for g in (right, left)]
+        assert tools[0][1, 3] < tools[1][1, 3]  # the right hand on the robot's right
+        assert tools[0][:3, 0] @ tools[1][:3, 0] < -0.999  # pressing towards each other
+
+
+def test_every_squeeze_offered_hangs_the_leg_below_it(leg4):
+    leg = leg4
+    for hold in squeeze_holds(leg, leg.initial, leg.goal, TORSO_INV):
+        (_, right), _ = hold.grasps
+        line = leg.goal @ right.tool_in_part
+        assert line[2, 3] > leg.goal[2, 3] - 0.1  # pressed at the upper end: the leg hangs below
+    upside_down = translation(0.62, 0.0, 0.8) @ np.diag([1.0, -1.0, -1.0, 1.0]) @ UPRIGHT
+    flipped = squeeze_holds(leg, upside_down, upside_down, TORSO_INV)
+    upright = squeeze_holds(leg, leg.goal, leg.goal, TORSO_INV)
+    assert {h.grasps[0][1].name for h in flipped} != {h.grasps[0][1].name for h in upright}
+
+
+def test_a_leg_the_jaws_fit_gets_no_squeeze():
+    leg = _leg(1.0)  # the kit's 3 cm leg: one arm's grasps, as before (the pinch proposals)
+    assert squeeze_holds(leg, leg.goal, None, TORSO_INV) == []
+
+
+def test_a_squeeze_is_never_written_to_a_task(leg4):
+    holds = squeeze_holds(leg4, leg4.initial, leg4.goal, TORSO_INV)
+    with pytest.raises(AssemblyError, match="two-handed squeeze"):
+        refuse_squeeze("leg", holds)
+    refuse_squeeze("leg", [Hold(holds[0].grasps)])  # a pinch pair is written as before
