@@ -10,6 +10,7 @@ import pytest
 
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.grasp_holds import Hold, holds_at
+from pr2_assembly.authoring.grasp_reach import uncrossed
 from pr2_assembly.authoring.squeeze_holds import squeeze_holds
 from pr2_assembly.authoring.task_writer import refuse_squeeze
 from pr2_assembly.model import Part
@@ -49,8 +50,11 @@ def test_the_life_size_leg_has_no_pinch_hold_but_at_its_thread_and_gets_squeezes
     for hold in holds:
         (_, right), (_, left) = hold.grasps
         tools = [TORSO_INV @ leg.goal @ g.tool_in_part for g in (right, left)]
-        assert tools[0][1, 3] < tools[1][1, 3]  # the right hand on the robot's right
         assert tools[0][:3, 0] @ tools[1][:3, 0] < -0.999  # pressing towards each other
+        # the reach model keeps a hold whose right hand presses leftwards from its torso
+        assert uncrossed(hold, TORSO_INV, leg.goal) == (tools[0][1, 0] > 0.7)
+    assert any(uncrossed(h, TORSO_INV, leg.goal) for h in holds)  # one works from this torso
+    assert any(not uncrossed(h, TORSO_INV, leg.goal) for h in holds)  # others from elsewhere
 
 
 def test_every_squeeze_offered_hangs_the_leg_below_it(leg4):
@@ -58,6 +62,8 @@ def test_every_squeeze_offered_hangs_the_leg_below_it(leg4):
     for hold in squeeze_holds(leg, leg.initial, leg.goal, TORSO_INV):
         (_, right), _ = hold.grasps
         line = leg.goal @ right.tool_in_part
+        if abs(line[2, 0]) > 0.7:
+            continue  # end to end, through the centre of mass: the lower hand carries the weight
         assert line[2, 3] > leg.goal[2, 3] - 0.1  # pressed at the upper end: the leg hangs below
     upside_down = translation(0.62, 0.0, 0.8) @ np.diag([1.0, -1.0, -1.0, 1.0]) @ UPRIGHT
     flipped = squeeze_holds(leg, upside_down, upside_down, TORSO_INV)

@@ -143,14 +143,18 @@ def _reaches_goals(
 def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=None):
     """:func:`_placements` with pinch holds alone; when none works, once more with two-handed
     squeezes (:mod:`.squeeze_holds`) after them, for a model with a part wider than the jaws:
-    every model that had a placement keeps it, and its plan."""
+    every model that had a placement keeps it, and its plan. When both fail, the error is the
+    first pass's, then the second's."""
     try:
         yield from _placements(sources, parts, base, turn, surface, kept, reach, removals)
-    except PlacementError:
+    except PlacementError as pinched:
         if not any(squeeze_proposals(part.mesh) for name, part in parts.items() if name != base):
             raise
         current().stage("placing the assembly again, with two-handed squeezes")
-        yield from _placements(sources, parts, base, turn, surface, kept, reach, removals, squeeze=True)
+        try:
+            yield from _placements(sources, parts, base, turn, surface, kept, reach, removals, squeeze=True)
+        except PlacementError as squeezed:  # the pinch holds' account first, as without squeezes
+            raise PlacementError(f"{pinched}; with two-handed squeezes too: {squeezed}") from None
 
 
 def _placements(sources, parts, base, turn, surface, kept, reach, removals=None, squeeze=False):

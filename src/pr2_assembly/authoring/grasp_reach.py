@@ -33,6 +33,8 @@ from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
 from pr2_assembly.robot.gripper import offset_along_approach, open_width
 
 PRE_GRASP_M = PRE_GRASP_DISTANCE_M  # the arm planner's: where the approach starts
+SQUEEZE_PRE_GRASP_M = 0.03  # a closed gripper opens nothing: a squeeze's approach starts nearer
+SQUEEZE_ACROSS_COS = 0.7  # a squeeze's axis within 45 deg of the working torso's left-right
 STATION_TORSO_M = TORSO_HEIGHTS_M  # the base planner's: a station it can stand at
 IK_CACHE_SIZE = 200_000  # answers a reach model remembers (about 40 MB), then forgets at once
 
@@ -156,16 +158,16 @@ class ReachModel:
             self._gripper[key] = gripper_shapes_in_tool(width)
         return [fcl.CollisionObject(g, _transform(tool @ offset)) for g, offset in self._gripper[key]]
 
-    def _clear(self, part_pose: np.ndarray, grasp: Grasp, obstruction: Obstruction) -> bool:
-        return not obstruction.hits(self._reposed_gripper(part_pose, grasp))
+    def _clear(self, part_pose: np.ndarray, grasp: Grasp, obstruction: Obstruction, pre=PRE_GRASP_M) -> bool:
+        return not obstruction.hits(self._reposed_gripper(part_pose, grasp, pre))
 
-    def _reposed_gripper(self, part_pose: np.ndarray, grasp: Grasp) -> list:
+    def _reposed_gripper(self, part_pose: np.ndarray, grasp: Grasp, pre: float = PRE_GRASP_M) -> list:
         """:meth:`gripper_at`'s objects, the same ones moved for every query (building an FCL
         object and transform a shape and pose was a third of a layout): only for a check."""
         tool = part_pose @ grasp.tool_in_part
         width = round(open_width(grasp), 3)
         found = []
-        for slot, pose in enumerate((tool, offset_along_approach(tool, PRE_GRASP_M))):
+        for slot, pose in enumerate((tool, offset_along_approach(tool, pre))):
             if (width, slot) not in self._reposed:
                 self._reposed[width, slot] = self._gripper_objects(pose, width)
             for obj, (_, offset) in zip(self._reposed[width, slot], self._gripper[width]):
@@ -178,12 +180,12 @@ class ReachModel:
     def _ik(self, torso_inv: np.ndarray, side: str, part_pose: np.ndarray, grasp: Grasp) -> bool:
         return self._ik_check(torso_inv, side, part_pose, grasp) == ""
 
-    def _ik_check(self, torso_inv, side: str, part_pose: np.ndarray, grasp: Grasp) -> str:
+    def _ik_check(self, torso_inv, side: str, part_pose: np.ndarray, grasp: Grasp, pre=PRE_GRASP_M) -> str:
         """The first IK check (:data:`CHECK_IK`, :data:`CHECK_PRE_GRASP`) that fails, or ``""``."""
         tool = part_pose @ grasp.tool_in_part
         if not self.solves(side, torso_inv @ tool):
             return CHECK_IK
-        if not self.solves(side, torso_inv @ offset_along_approach(tool, PRE_GRASP_M)):
+        if not self.solves(side, torso_inv @ offset_along_approach(tool, pre)):
             return CHECK_PRE_GRASP
         return ""
 
@@ -205,35 +207,35 @@ class ReachModel:
         """Inverse torso frames (4, 4) the arms may work from at ``part_pose``: the one."""
         return [self.torso_inv]
 
-    def gripper_at(self, part_pose: np.ndarray, grasp: Grasp) -> list:
-        """FCL objects of the open, padded gripper at the grasp and at the pre-grasp."""
+    def gripper_at(self, part_pose: np.ndarray, grasp: Grasp, pre: float = PRE_GRASP_M) -> list:
+        """FCL objects of the open, padded gripper at the grasp and at the pre-grasp ``pre`` (m)
+        back."""
         tool = part_pose @ grasp.tool_in_part
         width = open_width(grasp)
         return [
-            o
-            for pose in (tool, offset_along_approach(tool, PRE_GRASP_M))
-            for o in self._gripper_objects(pose, width)
+            o for pose in (tool, offset_along_approach(tool, pre)) for o in self._gripper_objects(pose, width)
         ]
 
     def holds(self, hold, part_pose: np.ndarray, obstruction: Obstruction, torsos=None) -> bool:
         """Every arm of a :class:`.grasp_holds.Hold` reaches (IK at the grasp and the pre-grasp)
         from one of ``torsos`` (default :meth:`torsos`), its open gripper clear there, and a
         pair's two grippers miss each other."""
-        tools = []  # (side, tool, pre-grasp) once a hold, not once a torso
+        tools, back = [], approach_of(hold)  # (side, tool, pre-grasp) once a hold, not once a torso
         for side, grasp in hold.grasps:
             tool = part_pose @ grasp.tool_in_part
-            tools.append((side, tool, offset_along_approach(tool, PRE_GRASP_M)))
+            tools.append((side, tool, offset_along_approach(tool, back)))
         reached = any(  # the compiled IK first: cheaper than the gripper's collision check
             all(self.solves(side, inv @ tool) and self.solves(side, inv @ pre) for side, tool, pre in tools)
+            and uncrossed(hold, inv, part_pose)
             for inv in (self.torsos(part_pose) if torsos is None else torsos)
         )
-        if not reached or not all(self._clear(part_pose, g, obstruction) for _, g in hold.grasps):
+        if not reached or not all(self._clear(part_pose, g, obstruction, back) for _, g in hold.grasps):
             return False
         if not hold.is_pair:
             return True
         (_, right), (_, left) = hold.grasps
-        right_gripper = Obstruction.of_objects(self.gripper_at(part_pose, right))
-        return not right_gripper.hits(self.gripper_at(part_pose, left))
+        right_gripper = Obstruction.of_objects(self.gripper_at(part_pose, right, back))
+        return not right_gripper.hits(self.gripper_at(part_pose, left, back))
 
     def tiers(self, part_pose: np.ndarray) -> list[list[np.ndarray]]:
         """:meth:`torsos` in the tiers :meth:`working` tries them in: the one."""
@@ -259,9 +261,11 @@ class ReachModel:
         torsos = self.torsos(part_pose) if torsos is None else torsos
         if not torsos:
             return Verdict(CHECK_IK, "no station to work from")
-        failed = None
+        failed, back = None, approach_of(hold)
         for torso_inv in torsos:  # the torso whose IK gets furthest
-            checks = [(self._ik_check(torso_inv, side, part_pose, g), side) for side, g in hold.grasps]
+            checks = [(self._ik_check(torso_inv, side, part_pose, g, back), side) for side, g in hold.grasps]
+            if not uncrossed(hold, torso_inv, part_pose):
+                checks = [(CHECK_IK, "right")]  # a squeeze's hands would cross from this torso
             worst = min(checks, key=lambda c: Verdict(c[0]).depth)  # the arm that fails first
             if not worst[0]:
                 failed = None
@@ -271,14 +275,14 @@ class ReachModel:
         if failed is not None:
             return Verdict(failed[0], f"{failed[1]} arm")
         for side, grasp in hold.grasps:
-            gripper = self.gripper_at(part_pose, grasp)
+            gripper = self.gripper_at(part_pose, grasp, back)
             if obstruction.hits(gripper):  # the tree first; names only for an error's account
                 hit = obstruction.first_hit(gripper) if obstruction.owner else ""
                 return Verdict(CHECK_CLEARANCE, f"{side} gripper hits {hit or 'something'}")
         if hold.is_pair:
             (_, right), (_, left) = hold.grasps
-            if Obstruction.of_objects(self.gripper_at(part_pose, right)).hits(
-                self.gripper_at(part_pose, left)
+            if Obstruction.of_objects(self.gripper_at(part_pose, right, back)).hits(
+                self.gripper_at(part_pose, left, back)
             ):
                 return Verdict(CHECK_PAIR)
         return Verdict()
@@ -295,6 +299,22 @@ class ReachModel:
             if all(self._ik(invert(moved), side, part_pose, g) for side, g in hold.grasps):
                 found.append(float(height))
         return found
+
+
+def approach_of(hold) -> float:
+    """How far back (m) a hold's approach starts: :data:`SQUEEZE_PRE_GRASP_M` for a squeeze's
+    closed grippers (:mod:`.squeeze_holds`), else the arm planner's :data:`PRE_GRASP_M`."""
+    return SQUEEZE_PRE_GRASP_M if getattr(hold, "squeeze", False) else PRE_GRASP_M
+
+
+def uncrossed(hold, torso_inv: np.ndarray, part_pose: np.ndarray) -> bool:
+    """True unless ``hold`` is a squeeze whose right hand, seen from this torso, does not press
+    leftwards (within :data:`SQUEEZE_ACROSS_COS` of the torso's +y): the hands press from the
+    robot's right and left, as a person holds a box, and never cross."""
+    if not getattr(hold, "squeeze", False):
+        return True
+    right = hold.grasps[0][1]
+    return float((torso_inv @ part_pose @ right.tool_in_part)[1, 0]) >= SQUEEZE_ACROSS_COS
 
 
 def _transform(pose: np.ndarray) -> fcl.Transform:

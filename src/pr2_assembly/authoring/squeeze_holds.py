@@ -4,8 +4,9 @@ Only for a part that neither one arm's grasp nor a two-arm pair of pinch grasps 
 wider than the jaws everywhere but where it mates): the plans of every part that has such a
 hold stay as they were. A squeeze is a right/left pair of closed-gripper grasps on opposite
 faces; it is kept when it carries the part at every orientation of the carry
-(:func:`~pr2_assembly.arm_planning.squeeze_carries`) and the right hand presses leftwards
-at the pick and at the goal. Best first: the squeeze line nearest the centre of mass.
+(:func:`~pr2_assembly.arm_planning.squeeze_carries`), with both hand assignments (the reach
+model keeps the one whose right hand presses leftwards from the station it works from).
+Best first: the squeeze line nearest the centre of mass.
 Poses are 4x4 world arrays; units m.
 """
 
@@ -15,12 +16,12 @@ import numpy as np
 
 from pr2_assembly.arm_planning import squeeze_carries, squeeze_proposals
 from pr2_assembly.authoring.grasp_holds import Hold, carry_rotations
+from pr2_assembly.authoring.grasp_reach import SQUEEZE_ACROSS_COS as ACROSS_COS
 from pr2_assembly.model import Part
 from pr2_assembly.model.ordering import banded
 
 SQUEEZE_MU = 0.7  # the closed fingertips' front on a printed part: the simulator's contact mu
 MAX_SQUEEZES = 6  # squeeze holds tried at each pose
-ACROSS_COS = 0.7  # the squeeze axis within 45 deg of the robot's left-right
 OFFSET_BAND_M = 0.01  # squeeze lines this near each other rank alike
 _SQUEEZES: dict = {}  # mesh content -> squeezes (identical legs share them)
 
@@ -38,23 +39,22 @@ def squeeze_holds(part: Part, pick: np.ndarray, goal, torso_inv: np.ndarray) -> 
     for _k, squeeze in ranked:
         if not squeeze_carries(squeeze, part.mass, SQUEEZE_MU, rotations):
             continue
-        sides = _right_left(squeeze.grasps, ends, torso_inv)
-        if sides is not None:
-            holds.append(Hold((("right", sides[0]), ("left", sides[1])), squeeze=True))
-            if len(holds) == MAX_SQUEEZES:
-                break
-    return holds
+        for right, left in _assignments(squeeze.grasps, ends, torso_inv):
+            holds.append(Hold((("right", right), ("left", left)), squeeze=True))
+        if len(holds) >= MAX_SQUEEZES:
+            break
+    return holds[:MAX_SQUEEZES]
 
 
-def _right_left(grasps, ends, torso_inv: np.ndarray):
-    """``(right, left)`` of a squeeze's two grasps if the same one presses leftwards (its
-    approach within :data:`ACROSS_COS` of the torso's +y) at every pose of ``ends``: the hands
-    press from the robot's right and left, as a person holds a box, and never cross."""
-    for right, left in (grasps, grasps[::-1]):
-        approach = [(torso_inv @ pose @ right.tool_in_part)[1, 0] for pose in ends]
-        if min(approach) >= ACROSS_COS:
-            return right, left
-    return None
+def _assignments(grasps, ends, torso_inv: np.ndarray) -> list:
+    """The ``(right, left)`` assignments of a squeeze's two grasps to try: the one whose right
+    hand presses leftwards (:data:`ACROSS_COS`) from ``torso_inv`` at every pose of ``ends``
+    first, then the other. Which one works depends on where the robot stands: the reach model
+    keeps only hands that do not cross from the torso it works from
+    (:func:`.grasp_reach.uncrossed`)."""
+    a, b = grasps
+    leftwards = min((torso_inv @ pose @ a.tool_in_part)[1, 0] for pose in ends) >= ACROSS_COS
+    return [(a, b), (b, a)] if leftwards else [(b, a), (a, b)]
 
 
 def _squeezes(part: Part):
