@@ -48,6 +48,7 @@ from pr2_assembly.arm_planning.push_motion import (
     tool_line,
 )
 from pr2_assembly.arm_planning.push_plan import plan_push
+from pr2_assembly.arm_planning.squeeze import Squeeze, pressed, squeeze_carries, squeeze_proposals
 from pr2_assembly.arm_planning.timing import JointTrajectory, time_parameterize
 
 __all__ = [
@@ -67,6 +68,7 @@ __all__ = [
     "JointTrajectory",
     "MotionSegment",
     "PathCheck",
+    "Squeeze",
     "StepMotion",
     "candidates",
     "carry_utilisation",
@@ -80,11 +82,14 @@ __all__ = [
     "pair_can_hold",
     "plan",
     "plan_push",
+    "pressed",
     "propose_grasps",
     "proposed_grasps",
     "push_grasp",
     "push_poses",
     "scene_clearance",
+    "squeeze_carries",
+    "squeeze_proposals",
     "time_parameterize",
     "tool_line",
 ]
