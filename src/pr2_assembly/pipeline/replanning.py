@@ -20,7 +20,15 @@ import numpy as np
 from pr2_assembly import task_planning
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.geometry import pose_error
-from pr2_assembly.pipeline import regrasp, reseat, stations, through_placement, two_arm_regrasp, unstick
+from pr2_assembly.pipeline import (
+    regrasp,
+    reseat,
+    slots,
+    stations,
+    through_placement,
+    two_arm_regrasp,
+    unstick,
+)
 from pr2_assembly.pipeline.parking import fallback_lots, with_parking
 
 NO_SLOT = "no free parking slot"  # the task planner's message when its lot is full
@@ -78,7 +86,7 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
         )
     if not order.success:
         return f"task planning from the current state: {order.message}"
-    steps = remaining_steps(order.steps, poses, tolerances)
+    steps = slots.from_where_they_lie(remaining_steps(order.steps, poses, tolerances), ordering, current)
     if not steps:
         return [], []
     if not follow:  # the retry with blocked targets following their neighbours follows them itself
@@ -95,12 +103,28 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
         partners = ", ".join(backend.fastened_to(fastened[0]))
         return f"{fastened[0]} is fastened to {partners}: taking it off again is not supported"
     paths, arms, why = _plan_motions(run, current, steps, seed, poses)
+    if why and slots.DEPART_SIGN in why:
+        paths, arms, steps, why = _depart_the_way_in(run, current, steps, seed, (paths, arms, why), poses)
     if why:
         paths, arms, steps, why = _regrasp_retry(run, current, steps, seed, (paths, why), poses)
     if why:
         return why
     report.recovery_plans.append({"steps": steps, "object_plan": paths, "arm_plan": arms})
     return steps, list(arms.motions)
+
+
+def _depart_the_way_in(run, current, steps, seed: int, failed: tuple, poses: dict):
+    """After ``failed`` (paths, arms, why) refused the failed part's way out of its start, the
+    plan again with it leaving along its way in (:func:`.slots.depart_the_way_in`);
+    (paths, arms, steps, why), ``failed`` with ``steps`` when that does not apply or fails too."""
+    turned = slots.depart_the_way_in(steps, failed[0].failed_part)
+    if turned is None:
+        return (*failed[:2], steps, failed[2])
+    run.progress(f"{failed[2]}; {failed[0].failed_part} leaves its start the way it goes in")
+    paths, arms, why = _plan_motions(run, current, turned, seed, poses)
+    if why:
+        return (*failed[:2], steps, f"{failed[2]}; leaving the way it goes in: {why}")
+    return paths, arms, turned, why
 
 
 def _plan_motions(run, current, steps, seed: int, poses: dict):

@@ -1,0 +1,60 @@
+"""Parts a recovery takes out of the assembly again: from where they lie, the way they went in.
+
+The order of a replan is planned with each done part (within the run's tolerances of its goal)
+at its goal (:func:`.replanning._done_at_goal`), so a done part the task planner takes off
+again, to put a knocked part back under it (the top over a side panel knocked 19 mm), gets a
+first move that starts at its goal. It lies a few millimetres off it, and its neighbours, a few
+millimetres off theirs, overlap that goal: "start pose is in collision". A hand picks it where
+it lies: :func:`from_where_they_lie`.
+
+A part knocked a centimetre out of its slot between two panels (a shelf) is given a way out by
+the task planner's boxes, which prefer up and sweep only the part's own height; the meshes
+meet a panel on the way up ("lifting out of the start ... blocked"). A hand slides it out the
+way it went in: :func:`depart_the_way_in`. Both are reached only in a recovery's replan.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from pr2_assembly.model.geometry import pose_error
+
+# The object planner's refusal of a step's straight move out of its start
+DEPART_SIGN = "lifting out of the start"
+NEAR_GOAL_M = 0.05  # a part this near its goal lies in its slot: it leaves the way it went in
+
+
+def from_where_they_lie(steps: list, ordering, current) -> list:
+    """``steps`` with each part's first move starting where it lies (its initial pose in the
+    task ``current``) when the order (planned on the task ``ordering``) started it elsewhere."""
+    planned = {p.name: p.initial for p in ordering.parts}
+    lying = {p.name: p.initial for p in current.parts}
+    out, seen = [], set()
+    for step in steps:
+        name, first = step.part, step.part not in seen
+        seen.add(name)
+        elsewhere = name in lying and not np.array_equal(planned[name], lying[name])
+        if first and elsewhere and np.array_equal(step.start, planned[name]):
+            step = dataclasses.replace(step, start=np.array(lying[name], dtype=float))
+        out.append(step)
+    return out
+
+
+def depart_the_way_in(steps: list, part: str) -> list | None:
+    """``steps`` with the first step of ``part`` departing along the reverse of the way it goes
+    in to its slot: the approach of its step whose target lies within :data:`NEAR_GOAL_M` of
+    that start (the same step, or its move back after it is parked); None when there is none or
+    it departs so already."""
+    mine = [k for k, step in enumerate(steps) if step.part == part]
+    if not mine:
+        return None
+    first = steps[mine[0]]
+    slot = [steps[k] for k in mine if pose_error(first.start, steps[k].target)[0] <= NEAR_GOAL_M]
+    if not slot:
+        return None
+    back = -np.asarray(slot[0].approach, dtype=float)
+    if np.allclose(back, first.depart):
+        return None
+    return [*steps[: mine[0]], dataclasses.replace(first, depart=back), *steps[mine[0] + 1 :]]
