@@ -67,3 +67,28 @@ def test_a_knocked_shelf_leaves_its_slot_the_way_it_goes_in():
     assert slots.depart_the_way_in(turned, "shelf_1") is None  # already so: nothing to retry
     far = dataclasses.replace(step, start=task.part("shelf_1").initial)
     assert slots.depart_the_way_in([far], "shelf_1") is None  # lying away from its slot
+
+
+def _slide_out(task, poses, pose, direction) -> str:
+    """'1' (free) or '0' per cm of a straight move of shelf_1 from ``pose`` along ``direction``."""
+    free = start_check(Scene(task), poses, "shelf_1")
+    return "".join(str(int(free(_moved(pose, d * np.asarray(direction))))) for d in np.arange(0.0, 0.3, 0.01))
+
+
+def _moved(pose, offset):
+    out = pose.copy()
+    out[:3, 3] += offset
+    return out
+
+
+def test_a_shelf_knocked_askew_is_squared_in_its_slot_and_slides_out():
+    task, poses = _state("bookshelf push@5 seed 3")
+    first = {s.part: s for s in task_planning.plan(task).steps}["shelf_1"]
+    out = -np.asarray(first.approach)
+    assert "0" in _slide_out(task, poses, poses["shelf_1"], out)  # 1.5 deg askew: it jams
+    squared, names = slots.straightened(task, poses, TOLERANCES)
+    assert names == ["shelf_1"]  # the done parts and the parts far from their goal stay
+    position, rotation = replanning.pose_error(squared["shelf_1"], task.part("shelf_1").goal)
+    assert rotation < 1e-6 and abs(position - 0.0133) < 1e-3  # turned in place, not moved
+    assert set(_slide_out(task, poses, squared["shelf_1"], out)) == {"1"}
+    assert all(np.array_equal(squared[n], poses[n]) for n in poses if n != "shelf_1")

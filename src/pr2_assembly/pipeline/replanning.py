@@ -54,9 +54,11 @@ def replan(run, seed: int):
     if isinstance(result, str) and TARGET_SIGN in result:
         again = _replan_from(run, seed, poses, follow=True)
         result = again if not isinstance(again, str) else f"{result}; seated against its neighbours: {again}"
+    tolerances = (run.settings.position_tolerance_m, run.settings.orientation_tolerance_rad)
+    if isinstance(result, str) and slots.DEPART_SIGN in result:
+        result = _straightened(run, seed, poses, tolerances, result)
     if not isinstance(result, str) or not any(sign in result for sign in STUCK_SIGNS):
         return result
-    tolerances = (run.settings.position_tolerance_m, run.settings.orientation_tolerance_rad)
     freed, lifted = unstick.free_poses(run.backend.task, poses, tolerances)
     if not lifted:
         return result
@@ -64,6 +66,17 @@ def replan(run, seed: int):
     run.progress(f"{result}; planning again from {moved} out of contact")
     again = _replan_from(run, seed, freed, follow=TARGET_SIGN in result)
     return again if not isinstance(again, str) else f"{result}; from {moved} out of contact: {again}"
+
+
+def _straightened(run, seed: int, poses: dict, tolerances, result: str):
+    """After ``result`` (why not) found no straight way out of a part's start, the replan from
+    the parts near their slot squared to their goal's orientation (:func:`.slots.straightened`)."""
+    squared, names = slots.straightened(run.backend.task, poses, tolerances)
+    if not names:
+        return result
+    run.progress(f"{result}; planning again from {', '.join(names)} squared in its slot")
+    again = _replan_from(run, seed, squared)
+    return again if not isinstance(again, str) else f"{result}; squared in its slot: {again}"
 
 
 def _replan_from(run, seed: int, poses: dict, follow: bool = False):
@@ -116,13 +129,14 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
 def _depart_the_way_in(run, current, steps, seed: int, failed: tuple, poses: dict):
     """After ``failed`` (paths, arms, why) refused the failed part's way out of its start, the
     plan again with it leaving along its way in (:func:`.slots.depart_the_way_in`);
-    (paths, arms, steps, why), ``failed`` with ``steps`` when that does not apply or fails too."""
+    (paths, arms, steps, why): that plan when it gets past the way out (a later failure is
+    then what the re-grasps retry), else ``failed`` with ``steps``."""
     turned = slots.depart_the_way_in(steps, failed[0].failed_part)
     if turned is None:
         return (*failed[:2], steps, failed[2])
     run.progress(f"{failed[2]}; {failed[0].failed_part} leaves its start the way it goes in")
     paths, arms, why = _plan_motions(run, current, turned, seed, poses)
-    if why:
+    if why and slots.DEPART_SIGN in why:
         return (*failed[:2], steps, f"{failed[2]}; leaving the way it goes in: {why}")
     return paths, arms, turned, why
 

@@ -20,6 +20,7 @@ import dataclasses
 import numpy as np
 
 from pr2_assembly.model.geometry import pose_error
+from pr2_assembly.object_planning import Scene, start_check
 
 # The object planner's refusal of a step's straight move out of its start
 DEPART_SIGN = "lifting out of the start"
@@ -58,3 +59,26 @@ def depart_the_way_in(steps: list, part: str) -> list | None:
     if np.allclose(back, first.depart):
         return None
     return [*steps[: mine[0]], dataclasses.replace(first, depart=back), *steps[mine[0] + 1 :]]
+
+
+def straightened(task, poses: dict, tolerances: tuple[float, float]) -> tuple[dict, list]:
+    """``(poses, names)``: ``poses`` with each part off its goal (outside ``tolerances``) but
+    within :data:`NEAR_GOAL_M` of it turned about its mesh's centre to the goal's orientation,
+    where the object planner's start check passes; ``names`` of those.
+
+    A shelf knocked 13 mm and 1.5 deg out of its slot jams against a side panel on every
+    straight way out; a hand squares it in its slot (a turn of a degree or two, under the
+    grasp's tolerance) before it slides it out."""
+    scene, out, names = None, dict(poses), []
+    for part in task.parts:
+        position, rotation = pose_error(poses[part.name], part.goal)
+        if position > NEAR_GOAL_M or (position <= tolerances[0] and rotation <= tolerances[1]):
+            continue
+        centre = np.append(part.mesh.bounds.mean(axis=0), 1.0)
+        square = np.array(part.goal, dtype=float)
+        square[:3, 3] = (poses[part.name] @ centre)[:3] - square[:3, :3] @ centre[:3]
+        scene = scene or Scene(task)
+        if rotation > 1e-6 and start_check(scene, out, part.name)(square):
+            out[part.name] = square
+            names.append(part.name)
+    return out, names
