@@ -92,3 +92,25 @@ def test_a_shelf_knocked_askew_is_squared_in_its_slot_and_slides_out():
     assert rotation < 1e-6 and abs(position - 0.0133) < 1e-3  # turned in place, not moved
     assert set(_slide_out(task, poses, squared["shelf_1"], out)) == {"1"}
     assert all(np.array_equal(squared[n], poses[n]) for n in poses if n != "shelf_1")
+
+
+def test_done_parts_taken_off_again_are_parked_where_they_started():
+    task, poses = _state("bookshelf push@4 seed 1")
+    current = stations.station_task(task, task.robot, poses)
+    ordering = stations.station_task(
+        with_parking(task), current.robot, replanning._done_at_goal(current, TOLERANCES)
+    )
+    wider = dataclasses.replace(ordering, parking_lot=next(iter(fallback_lots(task))))
+    steps = replanning.remaining_steps(task_planning.plan(wider).steps, poses, TOLERANCES)
+    steps = slots.from_where_they_lie(steps, wider, current)
+    first = task_planning.plan(task).steps
+    parked, names = slots.park_where_they_started(task, steps, poses, first)
+    assert names == ["top"]  # shelf_1 was picked after the top: the top now stands in its way
+    for name in names:
+        off, back = [s for s in parked if s.part == name]
+        initial = task.part(name).initial
+        np.testing.assert_allclose(off.target, initial)  # on the rack, where it was picked
+        np.testing.assert_allclose(back.start, initial)
+        np.testing.assert_allclose(back.target, task.part(name).goal)
+        np.testing.assert_allclose(off.start, poses[name])
+    assert [s.part for s in parked] == [s.part for s in steps]  # the order is kept

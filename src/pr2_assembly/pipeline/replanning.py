@@ -100,6 +100,10 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
     if not order.success:
         return f"task planning from the current state: {order.message}"
     steps = slots.from_where_they_lie(remaining_steps(order.steps, poses, tolerances), ordering, current)
+    first_steps = report.task_plan.steps if report.task_plan else ()
+    steps, parked = slots.park_where_they_started(backend.task, steps, poses, first_steps)
+    if parked:
+        run.progress(f"taking {', '.join(parked)} off again to where they started")
     if not steps:
         return [], []
     if not follow:  # the retry with blocked targets following their neighbours follows them itself

@@ -20,6 +20,7 @@ import dataclasses
 import numpy as np
 
 from pr2_assembly.model.geometry import pose_error
+from pr2_assembly.model.plan_types import STAGE_PREPARE
 from pr2_assembly.object_planning import Scene, start_check
 
 # The object planner's refusal of a step's straight move out of its start
@@ -82,3 +83,42 @@ def straightened(task, poses: dict, tolerances: tuple[float, float]) -> tuple[di
             out[part.name] = square
             names.append(part.name)
     return out, names
+
+
+def park_where_they_started(task, steps: list, poses: dict, first_steps=()) -> tuple[list, list]:
+    """``(steps, names)``: each parking move of a part taken off again from near its goal
+    retargeted to the part's initial pose, where the first plan picked it, when that is free
+    among the parts where they lie (and the parts parked before it); its move back then starts
+    there, departing as the first plan's move out of it did (``first_steps``). ``names``: those.
+
+    The parking lot is the free table: the bookshelf's top laid flat there has no grasp the
+    gripper can let go of without touching the table. Where it started (the board rack), the
+    first plan's pick reaches it both ways, if the parts parked there before it were still
+    there when it was picked (picked after it in the first plan): the rack's shelf_1 next to
+    the top put back first has no grasp that clears the top."""
+    scene, placed, out, names = Scene(task), dict(poses), list(steps), []
+    for k, step in enumerate(steps):
+        if step.stage != STAGE_PREPARE or pose_error(step.start, task.part(step.part).goal)[0] > NEAR_GOAL_M:
+            placed[step.part] = step.target
+            continue
+        initial = task.part(step.part).initial
+        back = next((j for j in range(k + 1, len(steps)) if steps[j].part == step.part), None)
+        picked = [s.part for s in first_steps]
+        # it was picked with those parked there before it still there only if they went later
+        later = all(picked.index(n) > picked.index(step.part) for n in names if n in picked)
+        if back is None or not later or not start_check(scene, placed, step.part)(initial):
+            placed[step.part] = step.target
+            continue
+        depart = _first_depart(first_steps, step.part, initial)
+        out[k] = dataclasses.replace(step, target=initial, approach=-depart)
+        out[back] = dataclasses.replace(steps[back], start=initial, depart=depart)
+        placed[step.part] = initial
+        names.append(step.part)
+    return out, names
+
+
+def _first_depart(first_steps, part: str, initial: np.ndarray) -> np.ndarray:
+    for step in first_steps:
+        if step.part == part and pose_error(step.start, initial)[0] < 1e-6:
+            return np.asarray(step.depart, dtype=float)
+    return np.array([0.0, 0.0, 1.0])
