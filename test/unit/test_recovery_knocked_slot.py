@@ -105,7 +105,7 @@ def test_done_parts_taken_off_again_are_parked_where_they_started():
     steps = slots.from_where_they_lie(steps, wider, current)
     first = task_planning.plan(task).steps
     parked, names = slots.park_where_they_started(task, steps, poses, first)
-    assert names == ["top"]  # shelf_1 was picked after the top: the top now stands in its way
+    assert names == ["shelf_1", "top"]  # side_right, off its goal, is the part put back
     for name in names:
         off, back = [s for s in parked if s.part == name]
         initial = task.part(name).initial
@@ -113,4 +113,6 @@ def test_done_parts_taken_off_again_are_parked_where_they_started():
         np.testing.assert_allclose(back.start, initial)
         np.testing.assert_allclose(back.target, task.part(name).goal)
         np.testing.assert_allclose(off.start, poses[name])
-    assert [s.part for s in parked] == [s.part for s in steps]  # the order is kept
+    order = [s.part for s in steps]
+    assert order[:2] == ["top", "shelf_1"]  # the task planner's order takes the top off first
+    assert [s.part for s in parked] == ["shelf_1", "top", *order[2:]]  # reverse of the first plan

@@ -96,6 +96,7 @@ def park_where_they_started(task, steps: list, poses: dict, first_steps=()) -> t
     first plan's pick reaches it both ways, if the parts parked there before it were still
     there when it was picked (picked after it in the first plan): the rack's shelf_1 next to
     the top put back first has no grasp that clears the top."""
+    steps = _in_reverse_of_first(task, steps, [s.part for s in first_steps])
     scene, placed, out, names = Scene(task), dict(poses), list(steps), []
     for k, step in enumerate(steps):
         if step.stage != STAGE_PREPARE or pose_error(step.start, task.part(step.part).goal)[0] > NEAR_GOAL_M:
@@ -115,6 +116,23 @@ def park_where_they_started(task, steps: list, poses: dict, first_steps=()) -> t
         placed[step.part] = initial
         names.append(step.part)
     return out, names
+
+
+def _in_reverse_of_first(task, steps: list, picked: list) -> list:
+    """``steps`` with the parking moves of the parts taken off again from near their goal in
+    the reverse of the first plan's order (the last one put in comes off first: the reverse of
+    an assembly order takes it apart), each in one of the places those moves had."""
+    taken = [
+        k
+        for k, s in enumerate(steps)
+        if s.stage == STAGE_PREPARE and s.part in picked
+        if pose_error(s.start, task.part(s.part).goal)[0] <= NEAR_GOAL_M
+    ]
+    ranked = sorted((steps[k] for k in taken), key=lambda s: -picked.index(s.part))
+    out = list(steps)
+    for k, step in zip(taken, ranked, strict=True):
+        out[k] = step
+    return out
 
 
 def _first_depart(first_steps, part: str, initial: np.ndarray) -> np.ndarray:
