@@ -86,12 +86,14 @@ def test_a_shelf_knocked_askew_is_squared_in_its_slot_and_slides_out():
     first = {s.part: s for s in task_planning.plan(task).steps}["shelf_1"]
     out = -np.asarray(first.approach)
     assert "0" in _slide_out(task, poses, poses["shelf_1"], out)  # 1.5 deg askew: it jams
-    squared, names = slots.straightened(task, poses, TOLERANCES)
-    assert names == ["shelf_1"]  # the done parts and the parts far from their goal stay
+    squared, names = slots.straightened(task, poses)
+    assert "shelf_1" in names and "shelf_2" not in names  # shelf_2 lies far from its goal
     position, rotation = replanning.pose_error(squared["shelf_1"], task.part("shelf_1").goal)
     assert rotation < 1e-6 and abs(position - 0.0133) < 1e-3  # turned in place, not moved
     assert set(_slide_out(task, poses, squared["shelf_1"], out)) == {"1"}
-    assert all(np.array_equal(squared[n], poses[n]) for n in poses if n != "shelf_1")
+    assert all(np.array_equal(squared[n], poses[n]) for n in poses if n not in names)
+    for name in names:  # each squared in place, without moving its centre
+        assert replanning.pose_error(squared[name], task.part(name).goal)[1] < 1e-6
 
 
 def test_done_parts_taken_off_again_are_parked_where_they_started():

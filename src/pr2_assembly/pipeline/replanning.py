@@ -56,7 +56,7 @@ def replan(run, seed: int):
         result = again if not isinstance(again, str) else f"{result}; seated against its neighbours: {again}"
     tolerances = (run.settings.position_tolerance_m, run.settings.orientation_tolerance_rad)
     if isinstance(result, str) and slots.DEPART_SIGN in result:
-        result = _straightened(run, seed, poses, tolerances, result)
+        result = _straightened(run, seed, poses, result)
     if not isinstance(result, str) or not any(sign in result for sign in STUCK_SIGNS):
         return result
     freed, lifted = unstick.free_poses(run.backend.task, poses, tolerances)
@@ -68,10 +68,10 @@ def replan(run, seed: int):
     return again if not isinstance(again, str) else f"{result}; from {moved} out of contact: {again}"
 
 
-def _straightened(run, seed: int, poses: dict, tolerances, result: str):
+def _straightened(run, seed: int, poses: dict, result: str):
     """After ``result`` (why not) found no straight way out of a part's start, the replan from
     the parts near their slot squared to their goal's orientation (:func:`.slots.straightened`)."""
-    squared, names = slots.straightened(run.backend.task, poses, tolerances)
+    squared, names = slots.straightened(run.backend.task, poses)
     if not names:
         return result
     run.progress(f"{result}; planning again from {', '.join(names)} squared in its slot")

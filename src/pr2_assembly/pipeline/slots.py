@@ -26,6 +26,7 @@ from pr2_assembly.object_planning import Scene, start_check
 # The object planner's refusal of a step's straight move out of its start
 DEPART_SIGN = "lifting out of the start"
 NEAR_GOAL_M = 0.05  # a part this near its goal lies in its slot: it leaves the way it went in
+SQUARE_RAD = 0.002  # a part turned more than this off its goal's orientation may jam in its slot
 
 
 def from_where_they_lie(steps: list, ordering, current) -> list:
@@ -62,10 +63,11 @@ def depart_the_way_in(steps: list, part: str) -> list | None:
     return [*steps[: mine[0]], dataclasses.replace(first, depart=back), *steps[mine[0] + 1 :]]
 
 
-def straightened(task, poses: dict, tolerances: tuple[float, float]) -> tuple[dict, list]:
-    """``(poses, names)``: ``poses`` with each part off its goal (outside ``tolerances``) but
-    within :data:`NEAR_GOAL_M` of it turned about its mesh's centre to the goal's orientation,
-    where the object planner's start check passes; ``names`` of those.
+def straightened(task, poses: dict) -> tuple[dict, list]:
+    """``(poses, names)``: ``poses`` with each part within :data:`NEAR_GOAL_M` of its goal but
+    turned more than :data:`SQUARE_RAD` off its orientation turned about its mesh's centre to
+    the goal's orientation, where the object planner's start check passes; ``names`` of those
+    (a done part too: the replan may take it off again, from where it lies).
 
     A shelf knocked 13 mm and 1.5 deg out of its slot jams against a side panel on every
     straight way out; a hand squares it in its slot (a turn of a degree or two, under the
@@ -73,7 +75,7 @@ def straightened(task, poses: dict, tolerances: tuple[float, float]) -> tuple[di
     scene, out, names = None, dict(poses), []
     for part in task.parts:
         position, rotation = pose_error(poses[part.name], part.goal)
-        if position > NEAR_GOAL_M or (position <= tolerances[0] and rotation <= tolerances[1]):
+        if position > NEAR_GOAL_M or rotation <= SQUARE_RAD:
             continue
         centre = np.append(part.mesh.bounds.mean(axis=0), 1.0)
         square = np.array(part.goal, dtype=float)
