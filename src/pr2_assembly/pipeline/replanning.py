@@ -132,17 +132,24 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
 
 def _depart_the_way_in(run, current, steps, seed: int, failed: tuple, poses: dict):
     """After ``failed`` (paths, arms, why) refused the failed part's way out of its start, the
-    plan again with it leaving along its way in (:func:`.slots.depart_the_way_in`);
-    (paths, arms, steps, why): that plan when it gets past the way out (a later failure is
-    then what the re-grasps retry), else ``failed`` with ``steps``."""
-    turned = slots.depart_the_way_in(steps, failed[0].failed_part)
-    if turned is None:
-        return (*failed[:2], steps, failed[2])
-    run.progress(f"{failed[2]}; {failed[0].failed_part} leaves its start the way it goes in")
-    paths, arms, why = _plan_motions(run, current, turned, seed, poses)
-    if why and slots.DEPART_SIGN in why:
-        return (*failed[:2], steps, f"{failed[2]}; leaving the way it goes in: {why}")
-    return paths, arms, turned, why
+    plan again with it leaving along its way in (:func:`.slots.depart_the_way_in`), and so on
+    for each next part refused so (once each); (paths, arms, steps, why): that plan when it
+    gets past the ways out (a later failure is then what the re-grasps retry), else ``failed``
+    with ``steps``."""
+    turned, plan, why, done = steps, failed[0], failed[2], set()
+    while plan.failed_part not in done:
+        done.add(plan.failed_part)
+        turned = slots.depart_the_way_in(turned, plan.failed_part)
+        if turned is None:
+            break
+        run.progress(f"{why}; {plan.failed_part} leaves its start the way it goes in")
+        paths, arms, why = _plan_motions(run, current, turned, seed, poses)
+        if not why or slots.DEPART_SIGN not in why:
+            return paths, arms, turned, why
+        plan = paths
+    if why == failed[2]:  # no way in to leave by
+        return (*failed[:2], steps, why)
+    return (*failed[:2], steps, f"{failed[2]}; leaving the way it goes in: {why}")
 
 
 def _plan_motions(run, current, steps, seed: int, poses: dict):
