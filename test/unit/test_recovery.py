@@ -66,6 +66,8 @@ def _check(index, carried_x, other_x=0.5, slipped=(), tilt=0.0, other_tilt=0.0):
     [
         (dict(index=3, carried_x=1.0), []),  # carried to its target, nothing else moved
         (dict(index=3, carried_x=0.7, slipped=("a",)), [("slipped", "a", 300.0)]),
+        (dict(index=3, carried_x=1.0004, slipped=("a",)), []),  # broke as it met its target
+        (dict(index=2, carried_x=1.0004, slipped=("a",)), [("slipped", "a", 0.4)]),  # not yet
         (dict(index=3, carried_x=0.7), [("dropped", "a", 300.0)]),
         (dict(index=1, carried_x=0.3), []),  # mid-step: the carried part is not judged yet
         (dict(index=4, carried_x=1.02), [("misplaced", "a", 20.0)]),

@@ -86,6 +86,10 @@ class Monitor:
         ``poses`` and the parts the simulator says ``slipped`` in it; ``label`` names the moment
         (default: the segment's kind; ``settle`` after the step)."""
         segment = label or motion.segments[index].kind
+        if self._carried_to_target(motion, index) and not self._judge(
+            step.part, k, segment, poses, step.target, "slipped"
+        ):
+            slipped = ()  # the grasp broke as the part met its target, where it lies: placed
         events = [
             self._event("slipped", p, k, segment, poses, step.target) for p in slipped if p == step.part
         ]
