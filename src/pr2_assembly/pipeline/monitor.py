@@ -86,9 +86,7 @@ class Monitor:
         ``poses`` and the parts the simulator says ``slipped`` in it; ``label`` names the moment
         (default: the segment's kind; ``settle`` after the step)."""
         segment = label or motion.segments[index].kind
-        if self._carried_to_target(motion, index) and not self._judge(
-            step.part, k, segment, poses, step.target, "slipped"
-        ):
+        if self.met_target(step, motion, index, poses):
             slipped = ()  # the grasp broke as the part met its target, where it lies: placed
         events = [
             self._event("slipped", p, k, segment, poses, step.target) for p in slipped if p == step.part
@@ -103,6 +101,13 @@ class Monitor:
             if name != step.part:
                 events += self._judge(name, k, segment, poses, pose, "knocked")
         return events
+
+    def met_target(self, step, motion, index: int, poses: dict) -> bool:
+        """Segment ``index`` is the step's last carry and its part lies within the tolerances
+        of the step's target: a grasp that broke there let go of a part already placed."""
+        position, rotation = pose_error(poses[step.part], step.target)
+        within = position <= self.tolerances[0] and rotation <= self.tolerances[1]
+        return within and self._carried_to_target(motion, index)
 
     def placed(self, step) -> None:
         """The step's part now belongs at its target."""

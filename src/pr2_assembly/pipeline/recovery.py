@@ -169,9 +169,12 @@ def _segments(run: Run, monitor: Monitor, k: int, step, motion) -> tuple:
         if injector is not None:
             injector.start_segment(index, segment)
         ok, message, slipped = _one_segment(run, motion, segment)
-        events = monitor.check(k, step, motion, index, run.backend.part_poses(), slipped)
+        poses = run.backend.part_poses()
+        events = monitor.check(k, step, motion, index, poses, slipped)
         if events:
             return _finish_step(run, motion, index, slipped, events)
+        if not ok and slipped and monitor.met_target(step, motion, index, poses):
+            continue  # the carry ran to its end; the part lies placed: release it as planned
         if not ok:
             return False, message, slipped, []
     return True, "executed", (), []
