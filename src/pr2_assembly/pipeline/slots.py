@@ -22,6 +22,7 @@ import numpy as np
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.model.plan_types import STAGE_PREPARE
 from pr2_assembly.object_planning import Scene, start_check
+from pr2_assembly.pipeline.regrasp import first_depart
 
 # The object planner's refusal of a step's straight move out of its start
 DEPART_SIGN = "lifting out of the start"
@@ -112,7 +113,7 @@ def park_where_they_started(task, steps: list, poses: dict, first_steps=()) -> t
         if back is None or not later or not start_check(scene, placed, step.part)(initial):
             placed[step.part] = step.target
             continue
-        depart = _first_depart(first_steps, step.part, initial)
+        depart = first_depart(first_steps, step.part, initial)
         out[k] = dataclasses.replace(step, target=initial, approach=-depart)
         out[back] = dataclasses.replace(steps[back], start=initial, depart=depart)
         placed[step.part] = initial
@@ -135,10 +136,3 @@ def _in_reverse_of_first(task, steps: list, picked: list) -> list:
     for k, step in zip(taken, ranked, strict=True):
         out[k] = step
     return out
-
-
-def _first_depart(first_steps, part: str, initial: np.ndarray) -> np.ndarray:
-    for step in first_steps:
-        if step.part == part and pose_error(step.start, initial)[0] < 1e-6:
-            return np.asarray(step.depart, dtype=float)
-    return np.array([0.0, 0.0, 1.0])
