@@ -187,9 +187,8 @@ def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
     targets = [goals[part.name] if c is None else c.push.release(goals[part.name]) for c in choices]
     limit = MAX_GRASPS if choices[0] is None else None  # a release: every grasp (release_holds)
     squeeze = getattr(goals, "squeeze", False)  # the placement was found with squeezes
-    found = {
-        k: pick_options(part, t, layout.surface, at_goal, reach, squeeze, limit) for k, t in enumerate(targets)
-    }
+    surface = layout.surface
+    found = {k: pick_options(part, t, surface, at_goal, reach, squeeze, limit) for k, t in enumerate(targets)}
     options = next((found[k] for k in found if found[k]), [])
     for swept in passes:
         for k, choice in enumerate(choices):

@@ -24,6 +24,7 @@ from pr2_assembly.pipeline import (
     regrasp,
     reseat,
     slide,
+    slots,
     stations,
     through_placement,
     two_arm_regrasp,
@@ -54,9 +55,11 @@ def replan(run, seed: int):
     if isinstance(result, str) and TARGET_SIGN in result:
         again = _replan_from(run, seed, poses, follow=True)
         result = again if not isinstance(again, str) else f"{result}; seated against its neighbours: {again}"
+    tolerances = (run.settings.position_tolerance_m, run.settings.orientation_tolerance_rad)
+    if isinstance(result, str) and slots.DEPART_SIGN in result:
+        result = _straightened(run, seed, poses, result)
     if not isinstance(result, str) or not any(sign in result for sign in STUCK_SIGNS):
         return result
-    tolerances = (run.settings.position_tolerance_m, run.settings.orientation_tolerance_rad)
     freed, lifted = unstick.free_poses(run.backend.task, poses, tolerances)
     if not lifted:
         return result
@@ -64,6 +67,17 @@ def replan(run, seed: int):
     run.progress(f"{result}; planning again from {moved} out of contact")
     again = _replan_from(run, seed, freed, follow=TARGET_SIGN in result)
     return again if not isinstance(again, str) else f"{result}; from {moved} out of contact: {again}"
+
+
+def _straightened(run, seed: int, poses: dict, result: str):
+    """After ``result`` (why not) found no straight way out of a part's start, the replan from
+    the parts near their slot squared to their goal's orientation (:func:`.slots.straightened`)."""
+    squared, names = slots.straightened(run.backend.task, poses)
+    if not names:
+        return result
+    run.progress(f"{result}; planning again from {', '.join(names)} squared in its slot")
+    again = _replan_from(run, seed, squared)
+    return again if not isinstance(again, str) else f"{result}; squared in its slot: {again}"
 
 
 def _replan_from(run, seed: int, poses: dict, follow: bool = False):
@@ -86,7 +100,11 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
         )
     if not order.success:
         return f"task planning from the current state: {order.message}"
-    steps = remaining_steps(order.steps, poses, tolerances)
+    steps = slots.from_where_they_lie(remaining_steps(order.steps, poses, tolerances), ordering, current)
+    first_steps = report.task_plan.steps if report.task_plan else ()
+    steps, parked = slots.park_where_they_started(backend.task, steps, poses, first_steps)
+    if parked:
+        run.progress(f"taking {', '.join(parked)} off again to where they started")
     if not steps:
         return [], []
     if not follow:  # the retry with blocked targets following their neighbours follows them itself
@@ -103,12 +121,36 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
         partners = ", ".join(backend.fastened_to(fastened[0]))
         return f"{fastened[0]} is fastened to {partners}: taking it off again is not supported"
     paths, arms, why = _plan_motions(run, current, steps, seed, poses)
+    if why and slots.DEPART_SIGN in why:
+        paths, arms, steps, why = _depart_the_way_in(run, current, steps, seed, (paths, arms, why), poses)
     if why:
         paths, arms, steps, why = _regrasp_retry(run, current, steps, seed, (paths, why), poses)
     if why:
         return why
     report.recovery_plans.append({"steps": steps, "object_plan": paths, "arm_plan": arms})
     return steps, list(arms.motions)
+
+
+def _depart_the_way_in(run, current, steps, seed: int, failed: tuple, poses: dict):
+    """After ``failed`` (paths, arms, why) refused the failed part's way out of its start, the
+    plan again with it leaving along its way in (:func:`.slots.depart_the_way_in`), and so on
+    for each next part refused so (once each); (paths, arms, steps, why): that plan when it
+    gets past the ways out (a later failure is then what the re-grasps retry), else ``failed``
+    with ``steps``."""
+    turned, plan, why, done = steps, failed[0], failed[2], set()
+    while plan.failed_part not in done:
+        done.add(plan.failed_part)
+        turned = slots.depart_the_way_in(turned, plan.failed_part)
+        if turned is None:
+            break
+        run.progress(f"{why}; {plan.failed_part} leaves its start the way it goes in")
+        paths, arms, why = _plan_motions(run, current, turned, seed, poses)
+        if not why or slots.DEPART_SIGN not in why:
+            return paths, arms, turned, why
+        plan = paths
+    if why == failed[2]:  # no way in to leave by
+        return (*failed[:2], steps, why)
+    return (*failed[:2], steps, f"{failed[2]}; leaving the way it goes in: {why}")
 
 
 def _plan_motions(run, current, steps, seed: int, poses: dict):
