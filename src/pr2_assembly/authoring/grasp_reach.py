@@ -35,6 +35,10 @@ from pr2_assembly.robot.gripper import offset_along_approach, open_width
 PRE_GRASP_M = PRE_GRASP_DISTANCE_M  # the arm planner's: where the approach starts
 STATION_TORSO_M = TORSO_HEIGHTS_M  # the base planner's: a station it can stand at
 IK_CACHE_SIZE = 200_000  # answers a reach model remembers (about 40 MB), then forgets at once
+STACK_CACHE_SIZE = 4096  # torso lists kept stacked (see ReachModel._stacked)
+REACH_SLACK_M = 1e-6
+"""A torso is skipped without an IK solve only when the wrist centre lies this much (m) beyond
+the arm's reach: the compiled IK's own first test (``OUT_OF_REACH``), so no answer changes."""
 
 
 CHECK_IK = "IK at the grasp"
@@ -144,9 +148,13 @@ class ReachModel:
     def __init__(self, torso: np.ndarray, torso_height: float | None = None):
         self.torso = np.asarray(torso, dtype=float)
         self.torso_inv = invert(torso)
+        self._torsos = [self.torso_inv]  # one list, so that its stack is made once
         self.torso_height = torso_height
         self.kin = {side: ArmKinematics(side) for side in ARMS}
+        self._geometry = {side: self.kin[side].geometry.packed() for side in ARMS}
+        self._stacks: dict[int, tuple[list, np.ndarray]] = {}  # see _stacked
         self._gripper: dict[float, list] = {}
+        self._offsets: dict[float, np.ndarray] = {}  # width -> (shapes, 4, 4) shapes in the tool
         self._solved: dict[tuple, bool] = {}  # see solves
         self._reposed: dict[tuple, list] = {}  # (width, grasp 0 / pre-grasp 1) -> FCL objects
 
@@ -154,6 +162,7 @@ class ReachModel:
         key = round(width, 3)
         if key not in self._gripper:
             self._gripper[key] = gripper_shapes_in_tool(width)
+            self._offsets[key] = np.array([offset for _, offset in self._gripper[key]])
         return [fcl.CollisionObject(g, _transform(tool @ offset)) for g, offset in self._gripper[key]]
 
     def _clear(self, part_pose: np.ndarray, grasp: Grasp, obstruction: Obstruction) -> bool:
@@ -168,8 +177,8 @@ class ReachModel:
         for slot, pose in enumerate((tool, offset_along_approach(tool, PRE_GRASP_M))):
             if (width, slot) not in self._reposed:
                 self._reposed[width, slot] = self._gripper_objects(pose, width)
-            for obj, (_, offset) in zip(self._reposed[width, slot], self._gripper[width]):
-                frame = pose @ offset
+            frames = pose @ self._offsets[width]  # (shapes, 4, 4) in one product
+            for obj, frame in zip(self._reposed[width, slot], frames):
                 obj.setRotation(frame[:3, :3])
                 obj.setTranslation(frame[:3, 3])
                 found.append(obj)
@@ -203,7 +212,7 @@ class ReachModel:
 
     def torsos(self, part_pose: np.ndarray) -> list[np.ndarray]:
         """Inverse torso frames (4, 4) the arms may work from at ``part_pose``: the one."""
-        return [self.torso_inv]
+        return self._torsos
 
     def gripper_at(self, part_pose: np.ndarray, grasp: Grasp) -> list:
         """FCL objects of the open, padded gripper at the grasp and at the pre-grasp."""
@@ -219,35 +228,72 @@ class ReachModel:
         """Every arm of a :class:`.grasp_holds.Hold` reaches (IK at the grasp and the pre-grasp)
         from one of ``torsos`` (default :meth:`torsos`), its open gripper clear there, and a
         pair's two grippers miss each other."""
+        torsos = self.torsos(part_pose) if torsos is None else torsos
+        return self._holds(hold, part_pose, obstruction, torsos, {})
+
+    def _holds(self, hold, part_pose, obstruction: Obstruction, torsos, cleared: dict) -> bool:
+        """:meth:`holds`; ``cleared``: gripper verdicts at this pose by grasp (id), shared by the
+        right and the left arm's hold of one grasp (the same open gripper in the same place)."""
         tools = []  # (side, tool, pre-grasp) once a hold, not once a torso
         for side, grasp in hold.grasps:
             tool = part_pose @ grasp.tool_in_part
             tools.append((side, tool, offset_along_approach(tool, PRE_GRASP_M)))
+        within = self._within_reach(torsos, tools)
         reached = any(  # the compiled IK first: cheaper than the gripper's collision check
             all(self.solves(side, inv @ tool) and self.solves(side, inv @ pre) for side, tool, pre in tools)
-            for inv in (self.torsos(part_pose) if torsos is None else torsos)
+            for inv, near in zip(torsos, within)
+            if near
         )
-        if not reached or not all(self._clear(part_pose, g, obstruction) for _, g in hold.grasps):
+        if not reached:
             return False
+        for _, grasp in hold.grasps:
+            if id(grasp) not in cleared:
+                cleared[id(grasp)] = self._clear(part_pose, grasp, obstruction)
+            if not cleared[id(grasp)]:
+                return False
         if not hold.is_pair:
             return True
         (_, right), (_, left) = hold.grasps
         right_gripper = Obstruction.of_objects(self.gripper_at(part_pose, right))
         return not right_gripper.hits(self.gripper_at(part_pose, left))
 
+    def _within_reach(self, torsos, tools) -> np.ndarray:
+        """(T,) bool: the torsos from which every wrist centre of ``tools`` (side, tool,
+        pre-grasp) lies within its arm's reach (+ :data:`REACH_SLACK_M`), all torsos at once:
+        the rest fail the IK's first test, and a Python loop over them cost more than the IK."""
+        stack = self._stacked(torsos)
+        within = np.ones(len(torsos), dtype=bool)
+        for side, *poses in tools:
+            geo = self._geometry[side]
+            for pose in poses:
+                wrist = pose[:3, 3] - geo[6] * pose[:3, 0]  # world; the IK's wrist centre
+                local = stack[:, :3, :3] @ wrist + stack[:, :3, 3]
+                within &= np.linalg.norm(local - geo[:3], axis=1) <= geo[3] + geo[4] + geo[5] + REACH_SLACK_M
+        return within
+
+    def _stacked(self, torsos: list) -> np.ndarray:
+        """``torsos`` as one (T, 4, 4) array, kept while the list lives (the station tiers are
+        remembered a position, so a list is asked for again for each of its holds)."""
+        found = self._stacks.get(id(torsos))
+        if found is None or found[0] is not torsos:
+            if len(self._stacks) >= STACK_CACHE_SIZE:
+                self._stacks.clear()
+            found = self._stacks[id(torsos)] = (torsos, np.array(torsos, dtype=float).reshape(-1, 4, 4))
+        return found[1]
+
     def tiers(self, part_pose: np.ndarray) -> list[list[np.ndarray]]:
         """:meth:`torsos` in the tiers :meth:`working` tries them in: the one."""
-        return [self.torsos(part_pose)]
+        return [self._torsos]
 
     def working(self, part_pose: np.ndarray, holds, obstruction: Obstruction) -> list:
         """The holds of ``holds`` that work at ``part_pose`` (:meth:`holds`), in their order,
         from the first of :meth:`tiers` from which any works."""
         progress = current()  # a long pose is interrupted by make_task's time limit inside
         for torsos in self.tiers(part_pose):  # once a pose: a station reach builds dozens
-            found = []
+            found, cleared = [], {}
             for k, hold in enumerate(holds):
                 progress.beat(f"hold {k + 1}/{len(holds)}")
-                if self.holds(hold, part_pose, obstruction, torsos):
+                if self._holds(hold, part_pose, obstruction, torsos, cleared):
                     found.append(hold)
             if found:
                 return found

@@ -22,6 +22,9 @@ base planner's stations may stand; the nearest clear one is a station too, and r
 farther in."""
 STATION_LATERALS_M = (0.0, -0.15, 0.15)
 BASE_HALF_M = 0.34  # half the PR2 base's 0.668 m side
+TIER_CACHE_SIZE = 4096
+"""Part positions whose station tiers are remembered (they depend on the position alone, and a
+layout asks for each grid point's once for every resting option and hold tried there)."""
 
 
 class StationReach(ReachModel):
@@ -61,6 +64,7 @@ class StationReach(ReachModel):
         self.obstacles = obstacles
         self._bodies = [RobotBody(h, STAND_CLEARANCE_M) for h in STATION_TORSO_M]
         self._stood: dict[tuple, bool] = {}
+        self._tiered: dict[bytes, list] = {}  # see tiers
 
     def torsos(self, part_pose: np.ndarray) -> list[np.ndarray]:
         """Every station's inverse torso frame (4, 4) at ``part_pose``: both :meth:`tiers`."""
@@ -69,8 +73,18 @@ class StationReach(ReachModel):
     def tiers(self, part_pose: np.ndarray) -> list[list[np.ndarray]]:
         """The stations at the scene's standoff, then the nearer ones: a hold is taken from a
         nearer station (less room to drive in) only where none works from the usual ones, so
-        whatever those reached is laid out as before."""
-        x, y = part_pose[:2, 3]
+        whatever those reached is laid out as before. Remembered by the part's (x, y) bits
+        (read-only lists: the same answer as a fresh build)."""
+        key = part_pose[:2, 3].tobytes()
+        found = self._tiered.get(key)
+        if found is None:
+            if len(self._tiered) >= TIER_CACHE_SIZE:
+                self._tiered.clear()
+            found = self._tiered[key] = self._tiers_at(*part_pose[:2, 3])
+        return found
+
+    def _tiers_at(self, x: float, y: float) -> list[list[np.ndarray]]:
+        """:meth:`tiers` of a part at (x, y) (m), built."""
         edges = [  # (distance to the edge, the edge's point level with the part, yaw facing the table)
             (x - self.lower[0], (self.lower[0], y), 0.0),
             (self.upper[0] - x, (self.upper[0], y), np.pi),
@@ -96,9 +110,11 @@ class StationReach(ReachModel):
         """The scene's standoff and the nearest clear one of :data:`STATION_CLOSER_M` (torso
         height ``k``) whose base stays inside the room."""
         usual, nearer = [], []
+        (x0, y0), (x1, y1) = self.room[0].tolist(), self.room[1].tolist()
         for standoff in (STATION_STANDOFF_M, *STATION_CLOSER_M):
             xy = at_edge - standoff * facing
-            if not (np.all(xy >= self.room[0]) and np.all(xy <= self.room[1])):
+            x, y = xy.tolist()
+            if not (x0 <= x <= x1 and y0 <= y <= y1):  # floats: np.all on a pair cost more
                 continue
             if standoff == STATION_STANDOFF_M:
                 usual = [standoff]
