@@ -1,6 +1,7 @@
 """What keeps ``bench scale``'s stages from growing with the furniture (issue 28 item 4): the
-layout's remembered IK answers (:meth:`pr2_assembly.authoring.grasp_reach.ReachModel.solves`)
-are the uncached answers, and a pick-drive-place search stops spending OMPL budgets on held
+layout's remembered IK answers (:meth:`pr2_assembly.authoring.grasp_reach.ReachModel.solves`),
+reach verdicts and fixed-layer gripper verdicts are the uncached answers, the reach bound skips
+only torsos the IK would fail, and a pick-drive-place search stops spending OMPL budgets on held
 drives that fail (:class:`pr2_assembly.base_planning.carry._DriveBudget`)."""
 
 from __future__ import annotations
@@ -8,14 +9,14 @@ from __future__ import annotations
 import numpy as np
 from conftest import WORLDS
 
-from pr2_assembly.authoring.grasp_holds import all_proposals, single_holds
-from pr2_assembly.authoring.grasp_reach import Obstruction
+from pr2_assembly.authoring.grasp_holds import Hold, all_proposals, single_holds
+from pr2_assembly.authoring.grasp_reach import PRE_GRASP_M, Obstruction
 from pr2_assembly.authoring.station_reach import StationReach
 from pr2_assembly.authoring.task_making import work_surface
 from pr2_assembly.base_planning import carry
 from pr2_assembly.model import load_task
 from pr2_assembly.model.geometry import pose_from_xyzrpy
-from pr2_assembly.robot.gripper import torso_pose
+from pr2_assembly.robot.gripper import offset_along_approach, torso_pose
 
 
 def _reach() -> StationReach:
@@ -96,3 +97,59 @@ def test_a_reposed_gripper_hits_what_a_fresh_one_hits():
             assert reach.holds(hold, pose, obstruction) == old
             answers.append(fresh)
     assert 0 < sum(answers) < len(answers)
+
+
+def test_the_reach_bound_skips_only_torsos_the_ik_finds_out_of_reach():
+    task = load_task(WORLDS / "bookshelf")
+    part, reach, rng = task.part("shelf_1"), _reach(), np.random.default_rng(7)
+    holds = single_holds(part, part.initial, part.goal)[:6]
+    skipped = kept = 0
+    for _ in range(12):  # poses over and beyond the island: near stations and far ones
+        pose = part.goal.copy()
+        pose[:3, 3] += rng.uniform((-0.6, -0.9, -0.3), (0.6, 0.9, 0.3))
+        torsos = reach.torsos(pose)
+        within = reach._within_reach(pose, torsos, holds)
+        for hold in holds:
+            ((side, grasp),) = hold.grasps
+            for inv, near in zip(torsos, within[side, id(grasp)]):
+                tool = pose @ grasp.tool_in_part
+                solved = reach.kin[side].ik(inv @ tool).success
+                pre = reach.kin[side].ik(inv @ offset_along_approach(tool, PRE_GRASP_M)).success
+                assert near or not (solved and pre)  # a skipped torso never reached both
+                skipped, kept = skipped + (not near), kept + bool(near)
+    assert skipped > 0 and kept > 0
+
+
+def test_a_layered_obstruction_answers_as_the_whole_and_remembers_its_fixed_layer():
+    task = load_task(WORLDS / "bookshelf")
+    part, reach, rng = task.part("shelf_1"), _reach(), np.random.default_rng(11)
+    others = [(p.mesh, p.goal) for p in task.parts if p.name != "shelf_1"]
+    whole = Obstruction.of(others)
+    fixed, moving = Obstruction.of(others[:2]), Obstruction.of(others[2:])
+    holds = single_holds(part, part.initial, part.goal)[:8]
+    poses = [part.goal.copy() for _ in range(30)]
+    for pose in poses:  # round the goal, among the other boards: both answers asked for
+        pose[:3, 3] += rng.uniform(-0.2, 0.2, 3)
+    answers = []
+    for _ in range(2):  # the second round from the fixed layer's memory
+        layered = Obstruction.layered(fixed, moving)
+        for pose in poses:
+            for hold in holds:
+                ((_, grasp),) = hold.grasps
+                answers.append(reach._clear(pose, grasp, layered))
+                assert answers[-1] == (not whole.hits(reach.gripper_at(pose, grasp)))
+    assert 0 < sum(answers) < len(answers)
+    assert len(fixed.verdicts) == len(poses) * len({id(h.grasps[0][1]) for h in holds})
+
+
+def test_a_part_laid_at_a_pose_asked_before_solves_no_ik_again():
+    task = load_task(WORLDS / "bookshelf")
+    part, reach = task.part("shelf_1"), _reach()
+    holds = single_holds(part, part.initial, part.goal)[:12]
+    pose = part.initial.copy()
+    pose[:2, 3] = 0.5, 0.1
+    first = reach.working(pose, holds, Obstruction.of([]))
+    solved = len(reach._solved)
+    again = [Hold(h.grasps) for h in holds]  # an identical part's holds: new holds, same grasps
+    assert [h.grasps for h in reach.working(pose, again, Obstruction.of([]))] == [h.grasps for h in first]
+    assert first and len(reach._solved) == solved and reach._reach_memo

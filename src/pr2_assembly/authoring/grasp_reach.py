@@ -36,6 +36,7 @@ PRE_GRASP_M = PRE_GRASP_DISTANCE_M  # the arm planner's: where the approach star
 STATION_TORSO_M = TORSO_HEIGHTS_M  # the base planner's: a station it can stand at
 IK_CACHE_SIZE = 200_000  # answers a reach model remembers (about 40 MB), then forgets at once
 STACK_CACHE_SIZE = 4096  # torso lists kept stacked (see ReachModel._stacked)
+REACH_MEMO_SIZE = 400_000  # (pose, stations, hold) IK verdicts a reach model remembers
 REACH_SLACK_M = 1e-6
 """A torso is skipped without an IK solve only when the wrist centre lies this much (m) beyond
 the arm's reach: the compiled IK's own first test (``OUT_OF_REACH``), so no answer changes."""
@@ -81,6 +82,8 @@ class Obstruction:
         self.objects = [o for body in bodies for o in body.objects]
         self.owner = {id(o): name for body, name in zip(bodies, names) for o in body.objects}
         self._manager = None
+        self.layers: tuple[Obstruction, Obstruction] | tuple = ()  # see layered
+        self.verdicts: dict[tuple, bool] = {}  # a fixed layer's gripper verdicts (ReachModel._clear)
 
     @classmethod
     def of(cls, meshes_and_poses, names=()) -> Obstruction:
@@ -93,6 +96,15 @@ class Obstruction:
             if k < len(names):
                 obstruction.owner.update({id(o): names[k] for o in objects})
         return obstruction
+
+    @classmethod
+    def layered(cls, fixed: Obstruction, moving: Obstruction) -> Obstruction:
+        """Both as one; ``fixed`` must not move while it is used (the scene and the base part
+        of a layout), so that it remembers what grippers hit it."""
+        both = cls.of_objects([*fixed.objects, *moving.objects])
+        both.owner = {**fixed.owner, **moving.owner}
+        both.layers = (fixed, moving)
+        return both
 
     @classmethod
     def of_objects(cls, objects) -> Obstruction:
@@ -153,6 +165,7 @@ class ReachModel:
         self.kin = {side: ArmKinematics(side) for side in ARMS}
         self._geometry = {side: self.kin[side].geometry.packed() for side in ARMS}
         self._stacks: dict[int, tuple[list, np.ndarray]] = {}  # see _stacked
+        self._reach_memo: dict[tuple, tuple[list, bool]] = {}  # see _reached
         self._gripper: dict[float, list] = {}
         self._offsets: dict[float, np.ndarray] = {}  # width -> (shapes, 4, 4) shapes in the tool
         self._solved: dict[tuple, bool] = {}  # see solves
@@ -166,7 +179,18 @@ class ReachModel:
         return [fcl.CollisionObject(g, _transform(tool @ offset)) for g, offset in self._gripper[key]]
 
     def _clear(self, part_pose: np.ndarray, grasp: Grasp, obstruction: Obstruction) -> bool:
-        return not obstruction.hits(self._reposed_gripper(part_pose, grasp))
+        """The open gripper misses ``obstruction``; a layered one's fixed layer answers from
+        memory for a pose and grasp it was asked about (identical parts laid one after another)."""
+        if not obstruction.layers:
+            return not obstruction.hits(self._reposed_gripper(part_pose, grasp))
+        fixed, moving = obstruction.layers
+        key = (part_pose.tobytes(), grasp.tool_in_part.tobytes(), round(open_width(grasp), 3))
+        hit = fixed.verdicts.get(key)
+        if hit is None:
+            if len(fixed.verdicts) >= REACH_MEMO_SIZE:
+                fixed.verdicts.clear()
+            hit = fixed.verdicts[key] = fixed.hits(self._reposed_gripper(part_pose, grasp))
+        return not hit and not moving.hits(self._reposed_gripper(part_pose, grasp))
 
     def _reposed_gripper(self, part_pose: np.ndarray, grasp: Grasp) -> list:
         """:meth:`gripper_at`'s objects, the same ones moved for every query (building an FCL
@@ -231,20 +255,11 @@ class ReachModel:
         torsos = self.torsos(part_pose) if torsos is None else torsos
         return self._holds(hold, part_pose, obstruction, torsos, {})
 
-    def _holds(self, hold, part_pose, obstruction: Obstruction, torsos, cleared: dict) -> bool:
+    def _holds(self, hold, part_pose, obstruction: Obstruction, torsos, cleared: dict, within=None) -> bool:
         """:meth:`holds`; ``cleared``: gripper verdicts at this pose by grasp (id), shared by the
-        right and the left arm's hold of one grasp (the same open gripper in the same place)."""
-        tools = []  # (side, tool, pre-grasp) once a hold, not once a torso
-        for side, grasp in hold.grasps:
-            tool = part_pose @ grasp.tool_in_part
-            tools.append((side, tool, offset_along_approach(tool, PRE_GRASP_M)))
-        within = self._within_reach(torsos, tools)
-        reached = any(  # the compiled IK first: cheaper than the gripper's collision check
-            all(self.solves(side, inv @ tool) and self.solves(side, inv @ pre) for side, tool, pre in tools)
-            for inv, near in zip(torsos, within)
-            if near
-        )
-        if not reached:
+        right and the left arm's hold of one grasp (the same open gripper in the same place);
+        ``within``: :meth:`_within_reach` of these torsos for the holds asked at this pose."""
+        if not self._reached(hold, part_pose, torsos, within):
             return False
         for _, grasp in hold.grasps:
             if id(grasp) not in cleared:
@@ -257,19 +272,50 @@ class ReachModel:
         right_gripper = Obstruction.of_objects(self.gripper_at(part_pose, right))
         return not right_gripper.hits(self.gripper_at(part_pose, left))
 
-    def _within_reach(self, torsos, tools) -> np.ndarray:
-        """(T,) bool: the torsos from which every wrist centre of ``tools`` (side, tool,
-        pre-grasp) lies within its arm's reach (+ :data:`REACH_SLACK_M`), all torsos at once:
-        the rest fail the IK's first test, and a Python loop over them cost more than the IK."""
+    def _reached(self, hold, part_pose: np.ndarray, torsos: list, within=None) -> bool:
+        """Some torso of ``torsos`` from which every arm of the hold passes both IK checks.
+        Remembered by the pose's bits, the torso list and the grasps: identical parts (a row's
+        boards) are laid out one after another at the same grid points with the same grasps."""
+        key = _reach_key(hold, part_pose, torsos)
+        found = self._reach_memo.get(key)
+        if found is not None and found[0] is torsos:  # the list is kept: its id is not reused
+            return found[1]
+        within = self._within_reach(part_pose, torsos, [hold]) if within is None else within
+        near = np.logical_and.reduce([within[side, id(g)] for side, g in hold.grasps])
+        tools = []  # (side, tool, pre-grasp) once a hold, not once a torso
+        for side, grasp in hold.grasps:
+            tool = part_pose @ grasp.tool_in_part
+            tools.append((side, tool, offset_along_approach(tool, PRE_GRASP_M)))
+        reached = any(  # the compiled IK first: cheaper than the gripper's collision check
+            all(self.solves(side, inv @ tool) and self.solves(side, inv @ pre) for side, tool, pre in tools)
+            for inv in (torsos[i] for i in np.flatnonzero(near))
+        )
+        if len(self._reach_memo) >= REACH_MEMO_SIZE:
+            self._reach_memo.clear()
+        self._reach_memo[key] = (torsos, reached)
+        return reached
+
+    def _within_reach(self, part_pose: np.ndarray, torsos: list, holds) -> dict:
+        """``(side, id(grasp)) -> (T,) bool`` for the grasps of ``holds`` at ``part_pose``: the
+        torsos from which the wrist centre at the grasp and at the pre-grasp lies within the arm's
+        reach (+ :data:`REACH_SLACK_M`), every torso and grasp at once; the rest fail the IK's
+        first test, and a Python loop over them cost more than the IK."""
         stack = self._stacked(torsos)
-        within = np.ones(len(torsos), dtype=bool)
-        for side, *poses in tools:
+        by_side: dict[str, dict] = {}
+        for hold in holds:
+            for side, grasp in hold.grasps:
+                by_side.setdefault(side, {})[id(grasp)] = grasp
+        found = {}
+        for side, grasps in by_side.items():
             geo = self._geometry[side]
-            for pose in poses:
-                wrist = pose[:3, 3] - geo[6] * pose[:3, 0]  # world; the IK's wrist centre
-                local = stack[:, :3, :3] @ wrist + stack[:, :3, 3]
-                within &= np.linalg.norm(local - geo[:3], axis=1) <= geo[3] + geo[4] + geo[5] + REACH_SLACK_M
-        return within
+            tools = part_pose @ np.array([g.tool_in_part for g in grasps.values()])  # (G, 4, 4)
+            x, p = tools[:, :3, 0], tools[:, :3, 3]
+            wrists = np.concatenate([p - geo[6] * x, p - (geo[6] + PRE_GRASP_M) * x])  # the IK's
+            local = np.einsum("tij,gj->tgi", stack[:, :3, :3], wrists) + stack[:, None, :3, 3]
+            far = ((local - geo[:3]) ** 2).sum(axis=2) > (geo[3] + geo[4] + geo[5] + REACH_SLACK_M) ** 2
+            near = ~(far[:, : len(grasps)] | far[:, len(grasps) :])
+            found.update({(side, key): near[:, j] for j, key in enumerate(grasps)})
+        return found
 
     def _stacked(self, torsos: list) -> np.ndarray:
         """``torsos`` as one (T, 4, 4) array, kept while the list lives (the station tiers are
@@ -281,6 +327,11 @@ class ReachModel:
             found = self._stacks[id(torsos)] = (torsos, np.array(torsos, dtype=float).reshape(-1, 4, 4))
         return found[1]
 
+    def _remembered(self, hold, part_pose: np.ndarray, torsos: list) -> bool:
+        key = _reach_key(hold, part_pose, torsos)
+        found = self._reach_memo.get(key)
+        return found is not None and found[0] is torsos
+
     def tiers(self, part_pose: np.ndarray) -> list[list[np.ndarray]]:
         """:meth:`torsos` in the tiers :meth:`working` tries them in: the one."""
         return [self._torsos]
@@ -290,10 +341,12 @@ class ReachModel:
         from the first of :meth:`tiers` from which any works."""
         progress = current()  # a long pose is interrupted by make_task's time limit inside
         for torsos in self.tiers(part_pose):  # once a pose: a station reach builds dozens
-            found, cleared = [], {}
+            found, cleared, within = [], {}, None
             for k, hold in enumerate(holds):
                 progress.beat(f"hold {k + 1}/{len(holds)}")
-                if self._holds(hold, part_pose, obstruction, torsos, cleared):
+                if within is None and not self._remembered(hold, part_pose, torsos):
+                    within = self._within_reach(part_pose, torsos, holds)  # once a pose: all holds
+                if self._holds(hold, part_pose, obstruction, torsos, cleared, within):
                     found.append(hold)
             if found:
                 return found
@@ -341,6 +394,10 @@ class ReachModel:
             if all(self._ik(invert(moved), side, part_pose, g) for side, g in hold.grasps):
                 found.append(float(height))
         return found
+
+
+def _reach_key(hold, part_pose: np.ndarray, torsos: list) -> tuple:
+    return (part_pose.tobytes(), id(torsos), tuple((side, id(g)) for side, g in hold.grasps))
 
 
 def _transform(pose: np.ndarray) -> fcl.Transform:

@@ -74,6 +74,17 @@ class Layout:
     taken: list = field(default_factory=list)
     resting: list = field(default_factory=list)  # (mesh, pose) of the surface and laid-out parts
     sweeps: list = field(default_factory=list)  # FCL objects where the laid-out parts' arms pass
+    _fixed: tuple = ()  # (count, Obstruction): see obstruction
+
+    def obstruction(self) -> Obstruction:
+        """What the open gripper must miss at a pick: everything resting, layered
+        (:meth:`.grasp_reach.Obstruction.layered`): what rested at the first call (the scene, the
+        base part at its goal: nothing is ever taken off) is built once and remembers its
+        verdicts from one part to the next; the parts laid out since are the other layer."""
+        if not self._fixed:
+            self._fixed = (len(self.resting), Obstruction.of(self.resting))
+        count, fixed = self._fixed
+        return Obstruction.layered(fixed, Obstruction.of(self.resting[count:]))
 
     def free(self, lo: np.ndarray, hi: np.ndarray) -> bool:
         """True if the rectangle is on the surface and ``GRIPPER_ROOM_M`` from every taken one."""
@@ -290,7 +301,7 @@ def _tiers(options, goal: np.ndarray) -> list[list]:
 
 
 def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, swept: bool):
-    obstruction = Obstruction.of(layout.resting)
+    obstruction = layout.obstruction()
     sweeps = Obstruction.of_objects(layout.sweeps if swept else ())
     body = CollisionBody(decompose(part.mesh))  # one body, moved: a BVH build per pose is slow
     budget = MAX_SWEPT_PICKS
