@@ -1,19 +1,24 @@
 """What keeps ``bench scale``'s stages from growing with the furniture (issue 28 item 4): the
 layout's remembered IK answers (:meth:`pr2_assembly.authoring.grasp_reach.ReachModel.solves`),
-reach verdicts and fixed-layer gripper verdicts are the uncached answers, the reach bound skips
+reach verdicts, fixed-layer gripper verdicts and a base station search's remembered IK tracks
+and arm checks (:attr:`pr2_assembly.base_planning.placement.StepReach.memo`) are the uncached
+answers, the reach bound skips
 only torsos the IK would fail, and a pick-drive-place search stops spending OMPL budgets on held
 drives that fail (:class:`pr2_assembly.base_planning.carry._DriveBudget`)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from conftest import WORLDS
 
+from pr2_assembly import task_planning
 from pr2_assembly.authoring.grasp_holds import Hold, all_proposals, single_holds
 from pr2_assembly.authoring.grasp_reach import PRE_GRASP_M, Obstruction
 from pr2_assembly.authoring.station_reach import StationReach
 from pr2_assembly.authoring.task_making import work_surface
-from pr2_assembly.base_planning import carry
+from pr2_assembly.base_planning import carry, placement
 from pr2_assembly.model import load_task
 from pr2_assembly.model.geometry import pose_from_xyzrpy
 from pr2_assembly.robot.gripper import offset_along_approach, torso_pose
@@ -153,3 +158,25 @@ def test_a_part_laid_at_a_pose_asked_before_solves_no_ik_again():
     again = [Hold(h.grasps) for h in holds]  # an identical part's holds: new holds, same grasps
     assert [h.grasps for h in reach.working(pose, again, Obstruction.of([]))] == [h.grasps for h in first]
     assert first and len(reach._solved) == solved and reach._reach_memo
+
+
+def test_a_step_search_remembers_its_tracks_and_arm_checks_with_the_same_answers():
+    task = load_task(WORLDS / "island_table")
+    step = task_planning.plan(task).steps[0]
+    poses = {p.name: p.initial for p in task.parts}
+    near = placement.StepReach(task, step).near
+    stations = [r for r in placement.candidates(task, step, task.robot) if near(r)][:5]
+    back = pose_from_xyzrpy([-0.6, 0, 0, 0, 0, 0])  # the same stations 60 cm back: out of reach
+    stations += [dataclasses.replace(r, base_pose=r.base_pose @ back) for r in stations]
+    margins = (placement.STATION_MARGIN_M, None)
+
+    def labels(memo=None):
+        reach = placement.StepReach(task, step, False, poses, memo=memo)
+        return [reach.label(task, robot, margin, arms=True) for robot in stations for margin in margins]
+
+    memo = {}
+    remembered = labels(memo)
+    asked = len(memo)
+    assert remembered == labels()  # a search that remembers nothing
+    assert labels(memo) == remembered and len(memo) == asked  # the second search asks nothing new
+    assert "" in remembered and len(set(remembered)) > 1  # stations that reach and one that does not

@@ -94,6 +94,7 @@ def test_a_restood_arm_scene_answers_as_a_fresh_one_at_every_candidate_station()
     fresh = []
     for robot in stations:
         reach._scene = None  # built again, as before the cache
+        reach.memo.clear()  # and its tracks and arm checks asked again (StepReach.memo)
         fresh.append(reach.label(task, robot, None, arms=True))
     assert restood == fresh
     assert "" in restood and len(set(restood)) > 1  # stations that reach and one that does not

@@ -15,6 +15,7 @@ arrays; units m, rad.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import fcl
@@ -255,11 +256,11 @@ class ReachModel:
         torsos = self.torsos(part_pose) if torsos is None else torsos
         return self._holds(hold, part_pose, obstruction, torsos, {})
 
-    def _holds(self, hold, part_pose, obstruction: Obstruction, torsos, cleared: dict, within=None) -> bool:
+    def _holds(self, hold, part_pose, obstruction: Obstruction, torsos, cleared: dict, near=None) -> bool:
         """:meth:`holds`; ``cleared``: gripper verdicts at this pose by grasp (id), shared by the
         right and the left arm's hold of one grasp (the same open gripper in the same place);
-        ``within``: :meth:`_within_reach` of these torsos for the holds asked at this pose."""
-        if not self._reached(hold, part_pose, torsos, within):
+        ``near``: ``(pose bytes, () -> _within_reach of the pose's holds)``, see :meth:`working`."""
+        if not self._reached(hold, part_pose, torsos, near):
             return False
         for _, grasp in hold.grasps:
             if id(grasp) not in cleared:
@@ -272,15 +273,19 @@ class ReachModel:
         right_gripper = Obstruction.of_objects(self.gripper_at(part_pose, right))
         return not right_gripper.hits(self.gripper_at(part_pose, left))
 
-    def _reached(self, hold, part_pose: np.ndarray, torsos: list, within=None) -> bool:
+    def _reached(self, hold, part_pose: np.ndarray, torsos: list, near=None) -> bool:
         """Some torso of ``torsos`` from which every arm of the hold passes both IK checks.
         Remembered by the pose's bits, the torso list and the grasps: identical parts (a row's
         boards) are laid out one after another at the same grid points with the same grasps."""
-        key = _reach_key(hold, part_pose, torsos)
+        pose_key, within_of = near or (
+            part_pose.tobytes(),
+            lambda: self._within_reach(part_pose, torsos, [hold]),
+        )
+        key = (pose_key, id(torsos), tuple((side, id(g)) for side, g in hold.grasps))
         found = self._reach_memo.get(key)
         if found is not None and found[0] is torsos:  # the list is kept: its id is not reused
             return found[1]
-        within = self._within_reach(part_pose, torsos, [hold]) if within is None else within
+        within = within_of()
         near = np.logical_and.reduce([within[side, id(g)] for side, g in hold.grasps])
         tools = []  # (side, tool, pre-grasp) once a hold, not once a torso
         for side, grasp in hold.grasps:
@@ -327,11 +332,6 @@ class ReachModel:
             found = self._stacks[id(torsos)] = (torsos, np.array(torsos, dtype=float).reshape(-1, 4, 4))
         return found[1]
 
-    def _remembered(self, hold, part_pose: np.ndarray, torsos: list) -> bool:
-        key = _reach_key(hold, part_pose, torsos)
-        found = self._reach_memo.get(key)
-        return found is not None and found[0] is torsos
-
     def tiers(self, part_pose: np.ndarray) -> list[list[np.ndarray]]:
         """:meth:`torsos` in the tiers :meth:`working` tries them in: the one."""
         return [self._torsos]
@@ -340,13 +340,13 @@ class ReachModel:
         """The holds of ``holds`` that work at ``part_pose`` (:meth:`holds`), in their order,
         from the first of :meth:`tiers` from which any works."""
         progress = current()  # a long pose is interrupted by make_task's time limit inside
+        pose_key = part_pose.tobytes()
         for torsos in self.tiers(part_pose):  # once a pose: a station reach builds dozens
-            found, cleared, within = [], {}, None
-            for k, hold in enumerate(holds):
+            found, cleared = [], {}
+            within_of = functools.cache(lambda t=torsos: self._within_reach(part_pose, t, holds))
+            for k, hold in enumerate(holds):  # the bound once a pose for all holds, if asked
                 progress.beat(f"hold {k + 1}/{len(holds)}")
-                if within is None and not self._remembered(hold, part_pose, torsos):
-                    within = self._within_reach(part_pose, torsos, holds)  # once a pose: all holds
-                if self._holds(hold, part_pose, obstruction, torsos, cleared, within):
+                if self._holds(hold, part_pose, obstruction, torsos, cleared, (pose_key, within_of)):
                     found.append(hold)
             if found:
                 return found
@@ -394,10 +394,6 @@ class ReachModel:
             if all(self._ik(invert(moved), side, part_pose, g) for side, g in hold.grasps):
                 found.append(float(height))
         return found
-
-
-def _reach_key(hold, part_pose: np.ndarray, torsos: list) -> tuple:
-    return (part_pose.tobytes(), id(torsos), tuple((side, id(g)) for side, g in hold.grasps))
 
 
 def _transform(pose: np.ndarray) -> fcl.Transform:

@@ -274,10 +274,10 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
     pick_step = halves(step, carry, carry)[0]
     reason = f"no station reaches the pick and the rise to the carry pose at z {carry[2, 3]:.2f} m"
     reaches: dict[bool, placement.StepReach] = {}
-    drives = _DriveBudget(drive)
+    drives, memo = _DriveBudget(drive), {}  # memo: IK tracks and arm checks of the pick passes
     for proposals, arms, margin in PICK_PASSES:
         if proposals not in reaches:  # the carriers, built once per grasp set
-            reaches[proposals] = placement.StepReach(task, pick_step, proposals, poses, kept=True)
+            reaches[proposals] = placement.StepReach(task, pick_step, proposals, poses, kept=True, memo=memo)
         reach = reaches[proposals]
         found = placement._reachers(task, reach, current, world, margin, arms, laterals=PICK_LATERALS_M)
         for pick, label in found:

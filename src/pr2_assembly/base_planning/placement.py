@@ -151,10 +151,17 @@ class StepReach:
     """
 
     def __init__(
-        self, task: Task, step: Step, proposals: bool = False, poses: dict | None = None, kept: bool = False
+        self,
+        task: Task,
+        step: Step,
+        proposals: bool = False,
+        poses: dict | None = None,
+        kept: bool = False,
+        memo: dict | None = None,
     ):
         self.step, self.lift, self.insert = step, *_ends(step)
         self.poses = poses or {}
+        self.memo = {} if memo is None else memo  # see _tracks: shared by one step's searches
         self.kept = kept  # the part stays in hand at the target (the pick half of pick, drive, place)
         part = task.part(step.part)
         self.fixed = np.array([self.lift[0], self.lift[-1], self.insert[0], self.insert[-1]])
@@ -199,14 +206,28 @@ class StepReach:
                 continue
             if margin_m is not None and not all(map(carrier.filter(station, margin_m).pose_ok, self.fixed)):
                 continue
-            lift, insert = carrier.verify(station, self.lift), carrier.verify(station, self.insert)
-            if (
-                lift.success
-                and insert.success
-                and (not arms or self._arms_clear(task, robot, carrier, lift, insert, bool(only)))
-            ):
+            lift, insert = self._tracks(station, carrier)
+            if not (lift.success and insert.success):
+                continue
+            if not arms or self._arms_ok(task, robot, carrier, lift, insert, only):
                 return carrier, lift, insert
         return None
+
+    def _tracks(self, station: Task, carrier: Carrier) -> tuple:
+        """The carrier's IK tracks of both lines from ``station``'s robot, remembered in
+        :attr:`memo` (a step's station search asks each candidate again at every reach margin
+        and grasp set, and a failing step tries them all: the same tracks, the same answer)."""
+        key = ("ik", _station_key(station.robot), _carrier_key(carrier))
+        if key not in self.memo:
+            self.memo[key] = (carrier.verify(station, self.lift), carrier.verify(station, self.insert))
+        return self.memo[key]
+
+    def _arms_ok(self, task: Task, robot: RobotSetup, carrier: Carrier, lift, insert, only: str) -> bool:
+        """:meth:`_arms_clear`, remembered in :attr:`memo` as :meth:`_tracks` is."""
+        key = ("arms", _station_key(robot), _carrier_key(carrier), bool(only), self.kept)
+        if key not in self.memo:
+            self.memo[key] = self._arms_clear(task, robot, carrier, lift, insert, bool(only))
+        return self.memo[key]
 
     def arm_scene(self, task: Task, robot: RobotSetup) -> ArmScene:
         """The arm planner's scene of ``task`` (parts at :attr:`poses`) with ``robot`` standing
@@ -239,6 +260,17 @@ class StepReach:
             return False
         last = {s: q[-1:] for s, q in track.items()}  # the escape at the target only
         return scene.escapes(self.step.part, poses[-1:], carrier.grasps, last).success
+
+
+def _station_key(robot: RobotSetup) -> tuple:
+    return (np.asarray(robot.base_pose, dtype=float).tobytes(), float(robot.torso_height))
+
+
+def _carrier_key(carrier: Carrier) -> tuple:
+    return tuple(
+        (side, g.name, np.asarray(g.tool_in_part, dtype=float).tobytes(), float(g.width))
+        for side, g in sorted(carrier.grasps.items())
+    )
 
 
 def candidates(task: Task, step: Step, current: RobotSetup, laterals=SQUARE_LATERALS_M) -> list[RobotSetup]:
@@ -304,9 +336,9 @@ def choose_station(
     ``poses``: where every part is before step ``k`` (name -> (4, 4)).
     """
     later: dict[int, StepReach] = {}
-    world = base_world(task, poses)
-    for proposals in (False, True):
-        reach = StepReach(task, steps[k], proposals, poses)
+    world, memo = base_world(task, poses), {}
+    for proposals in (False, True):  # the listed grasps' tracks are asked again with the proposals
+        reach = StepReach(task, steps[k], proposals, poses, memo=memo)
         for margin in (STATION_MARGIN_M, None):
             found = _reachers(task, reach, current, world, margin)
             if found:
