@@ -1,10 +1,10 @@
 """What keeps ``bench scale``'s stages from growing with the furniture (issue 28 item 4): the
 layout's remembered IK answers (:meth:`pr2_assembly.authoring.grasp_reach.ReachModel.solves`),
-reach verdicts, fixed-layer gripper verdicts and a base station search's remembered IK tracks
-and arm checks (:attr:`pr2_assembly.base_planning.placement.StepReach.memo`) are the uncached
-answers, the reach bound skips
-only torsos the IK would fail, and a pick-drive-place search stops spending OMPL budgets on held
-drives that fail (:class:`pr2_assembly.base_planning.carry._DriveBudget`)."""
+reach verdicts (in either order of the IK and the gripper check) and fixed-layer gripper
+verdicts, and a base station search's remembered IK tracks and arm checks
+(:attr:`pr2_assembly.base_planning.placement.StepReach.memo`) are the uncached answers; the
+reach bound skips only torsos the IK would fail; a pick-drive-place search stops spending OMPL
+budgets on held drives that fail (:class:`pr2_assembly.base_planning.carry._DriveBudget`)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from conftest import WORLDS
 
 from pr2_assembly import task_planning
 from pr2_assembly.authoring.grasp_holds import Hold, all_proposals, single_holds
-from pr2_assembly.authoring.grasp_reach import PRE_GRASP_M, Obstruction
+from pr2_assembly.authoring.grasp_reach import ORDER_SCORE, PRE_GRASP_M, Obstruction
 from pr2_assembly.authoring.station_reach import StationReach
 from pr2_assembly.authoring.task_making import work_surface
 from pr2_assembly.base_planning import carry, placement
@@ -180,3 +180,20 @@ def test_a_step_search_remembers_its_tracks_and_arm_checks_with_the_same_answers
     assert remembered == labels()  # a search that remembers nothing
     assert labels(memo) == remembered and len(memo) == asked  # the second search asks nothing new
     assert "" in remembered and len(set(remembered)) > 1  # stations that reach and one that does not
+
+
+def test_holds_checked_gripper_first_are_those_checked_ik_first():
+    task = load_task(WORLDS / "bookshelf")
+    part, rng = task.part("shelf_1"), np.random.default_rng(13)
+    obstruction = Obstruction.of([(p.mesh, p.goal) for p in task.parts if p.name != "shelf_1"])
+    holds = single_holds(part, part.initial, part.goal)[:8]
+    ik_first, clear_first = _reach(), _reach()
+    found = []
+    for _ in range(20):  # round the goal, among the other boards: both checks fail somewhere
+        pose = part.goal.copy()
+        pose[:3, 3] += rng.uniform(-0.2, 0.2, 3)
+        ik_first._clear_first, clear_first._clear_first = -ORDER_SCORE, ORDER_SCORE  # kept each pose
+        working = [h.grasps for h in ik_first.working(pose, holds, obstruction)]
+        assert working == [h.grasps for h in clear_first.working(pose, holds, obstruction)]
+        found.append(len(working))
+    assert 0 < sum(found) < len(found) * len(holds)

@@ -38,6 +38,9 @@ STATION_TORSO_M = TORSO_HEIGHTS_M  # the base planner's: a station it can stand 
 IK_CACHE_SIZE = 200_000  # answers a reach model remembers (about 40 MB), then forgets at once
 STACK_CACHE_SIZE = 4096  # torso lists kept stacked (see ReachModel._stacked)
 REACH_MEMO_SIZE = 400_000  # (pose, stations, hold) IK verdicts a reach model remembers
+ORDER_SCORE = 8
+"""Holds whose second check failed after their first passed before the order of the two turns
+(IK and gripper clearance: a board lying flat passes the IK and hits the table everywhere)."""
 REACH_SLACK_M = 1e-6
 """A torso is skipped without an IK solve only when the wrist centre lies this much (m) beyond
 the arm's reach: the compiled IK's own first test (``OUT_OF_REACH``), so no answer changes."""
@@ -167,6 +170,7 @@ class ReachModel:
         self._geometry = {side: self.kin[side].geometry.packed() for side in ARMS}
         self._stacks: dict[int, tuple[list, np.ndarray]] = {}  # see _stacked
         self._reach_memo: dict[tuple, tuple[list, bool]] = {}  # see _reached
+        self._clear_first = -1  # > 0: holds check the gripper before the IK (see _holds)
         self._gripper: dict[float, list] = {}
         self._offsets: dict[float, np.ndarray] = {}  # width -> (shapes, 4, 4) shapes in the tool
         self._solved: dict[tuple, bool] = {}  # see solves
@@ -259,19 +263,32 @@ class ReachModel:
     def _holds(self, hold, part_pose, obstruction: Obstruction, torsos, cleared: dict, near=None) -> bool:
         """:meth:`holds`; ``cleared``: gripper verdicts at this pose by grasp (id), shared by the
         right and the left arm's hold of one grasp (the same open gripper in the same place);
-        ``near``: ``(pose bytes, () -> _within_reach of the pose's holds)``, see :meth:`working`."""
-        if not self._reached(hold, part_pose, torsos, near):
+        ``near``: ``(pose bytes, () -> _within_reach of the pose's holds)``, see :meth:`working`.
+        The IK and the gripper are checked in the order that stopped more holds at the first check
+        of late (the answer is both, whatever the order)."""
+        checks = [
+            lambda: self._reached(hold, part_pose, torsos, near),
+            lambda: self._grippers_clear(hold, part_pose, obstruction, cleared),
+        ]
+        first = int(self._clear_first > 0)  # the check that failed more of late first: an and
+        if not checks[first]():
             return False
-        for _, grasp in hold.grasps:
-            if id(grasp) not in cleared:
-                cleared[id(grasp)] = self._clear(part_pose, grasp, obstruction)
-            if not cleared[id(grasp)]:
-                return False
+        if not checks[1 - first]():
+            self._clear_first = max(-ORDER_SCORE, min(ORDER_SCORE, self._clear_first + 1 - 2 * first))
+            return False
         if not hold.is_pair:
             return True
         (_, right), (_, left) = hold.grasps
         right_gripper = Obstruction.of_objects(self.gripper_at(part_pose, right))
         return not right_gripper.hits(self.gripper_at(part_pose, left))
+
+    def _grippers_clear(self, hold, part_pose: np.ndarray, obstruction: Obstruction, cleared: dict) -> bool:
+        for _, grasp in hold.grasps:
+            if id(grasp) not in cleared:
+                cleared[id(grasp)] = self._clear(part_pose, grasp, obstruction)
+            if not cleared[id(grasp)]:
+                return False
+        return True
 
     def _reached(self, hold, part_pose: np.ndarray, torsos: list, near=None) -> bool:
         """Some torso of ``torsos`` from which every arm of the hold passes both IK checks.
