@@ -15,6 +15,7 @@ arrays; units m, rad.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import fcl
@@ -37,6 +38,14 @@ SQUEEZE_PRE_GRASP_M = 0.03  # a closed gripper opens nothing: a squeeze's approa
 SQUEEZE_ACROSS_COS = 0.7  # a squeeze's axis within 45 deg of the working torso's left-right
 STATION_TORSO_M = TORSO_HEIGHTS_M  # the base planner's: a station it can stand at
 IK_CACHE_SIZE = 200_000  # answers a reach model remembers (about 40 MB), then forgets at once
+STACK_CACHE_SIZE = 4096  # torso lists kept stacked (see ReachModel._stacked)
+REACH_MEMO_SIZE = 400_000  # (pose, stations, hold) IK verdicts a reach model remembers
+ORDER_SCORE = 8
+"""Holds whose second check failed after their first passed before the order of the two turns
+(IK and gripper clearance: a board lying flat passes the IK and hits the table everywhere)."""
+REACH_SLACK_M = 1e-6
+"""A torso is skipped without an IK solve only when the wrist centre lies this much (m) beyond
+the arm's reach: the compiled IK's own first test (``OUT_OF_REACH``), so no answer changes."""
 
 
 CHECK_IK = "IK at the grasp"
@@ -79,6 +88,8 @@ class Obstruction:
         self.objects = [o for body in bodies for o in body.objects]
         self.owner = {id(o): name for body, name in zip(bodies, names) for o in body.objects}
         self._manager = None
+        self.layers: tuple[Obstruction, Obstruction] | tuple = ()  # see layered
+        self.verdicts: dict[tuple, bool] = {}  # a fixed layer's gripper verdicts (ReachModel._clear)
 
     @classmethod
     def of(cls, meshes_and_poses, names=()) -> Obstruction:
@@ -91,6 +102,15 @@ class Obstruction:
             if k < len(names):
                 obstruction.owner.update({id(o): names[k] for o in objects})
         return obstruction
+
+    @classmethod
+    def layered(cls, fixed: Obstruction, moving: Obstruction) -> Obstruction:
+        """Both as one; ``fixed`` must not move while it is used (the scene and the base part
+        of a layout), so that it remembers what grippers hit it."""
+        both = cls.of_objects([*fixed.objects, *moving.objects])
+        both.owner = {**fixed.owner, **moving.owner}
+        both.layers = (fixed, moving)
+        return both
 
     @classmethod
     def of_objects(cls, objects) -> Obstruction:
@@ -146,9 +166,15 @@ class ReachModel:
     def __init__(self, torso: np.ndarray, torso_height: float | None = None):
         self.torso = np.asarray(torso, dtype=float)
         self.torso_inv = invert(torso)
+        self._torsos = [self.torso_inv]  # one list, so that its stack is made once
         self.torso_height = torso_height
         self.kin = {side: ArmKinematics(side) for side in ARMS}
+        self._geometry = {side: self.kin[side].geometry.packed() for side in ARMS}
+        self._stacks: dict[int, tuple[list, np.ndarray]] = {}  # see _stacked
+        self._reach_memo: dict[tuple, tuple[list, bool]] = {}  # see _reached
+        self._clear_first = -1  # > 0: holds check the gripper before the IK (see _holds)
         self._gripper: dict[float, list] = {}
+        self._offsets: dict[float, np.ndarray] = {}  # width -> (shapes, 4, 4) shapes in the tool
         self._solved: dict[tuple, bool] = {}  # see solves
         self._reposed: dict[tuple, list] = {}  # (width, grasp 0 / pre-grasp 1) -> FCL objects
 
@@ -156,10 +182,23 @@ class ReachModel:
         key = round(width, 3)
         if key not in self._gripper:
             self._gripper[key] = gripper_shapes_in_tool(width)
+            self._offsets[key] = np.array([offset for _, offset in self._gripper[key]])
         return [fcl.CollisionObject(g, _transform(tool @ offset)) for g, offset in self._gripper[key]]
 
     def _clear(self, part_pose: np.ndarray, grasp: Grasp, obstruction: Obstruction, pre=PRE_GRASP_M) -> bool:
-        return not obstruction.hits(self._reposed_gripper(part_pose, grasp, pre))
+        """The open gripper (its approach ``pre`` m back) misses ``obstruction``; a layered one's
+        fixed layer answers from memory for a pose and grasp it was asked about (identical parts
+        laid one after another)."""
+        if not obstruction.layers:
+            return not obstruction.hits(self._reposed_gripper(part_pose, grasp, pre))
+        fixed, moving = obstruction.layers
+        key = (part_pose.tobytes(), grasp.tool_in_part.tobytes(), round(open_width(grasp), 3), round(pre, 4))
+        hit = fixed.verdicts.get(key)
+        if hit is None:
+            if len(fixed.verdicts) >= REACH_MEMO_SIZE:
+                fixed.verdicts.clear()
+            hit = fixed.verdicts[key] = fixed.hits(self._reposed_gripper(part_pose, grasp, pre))
+        return not hit and not moving.hits(self._reposed_gripper(part_pose, grasp, pre))
 
     def _reposed_gripper(self, part_pose: np.ndarray, grasp: Grasp, pre: float = PRE_GRASP_M) -> list:
         """:meth:`gripper_at`'s objects, the same ones moved for every query (building an FCL
@@ -170,8 +209,8 @@ class ReachModel:
         for slot, pose in enumerate((tool, offset_along_approach(tool, pre))):
             if (width, slot) not in self._reposed:
                 self._reposed[width, slot] = self._gripper_objects(pose, width)
-            for obj, (_, offset) in zip(self._reposed[width, slot], self._gripper[width]):
-                frame = pose @ offset
+            frames = pose @ self._offsets[width]  # (shapes, 4, 4) in one product
+            for obj, frame in zip(self._reposed[width, slot], frames):
                 obj.setRotation(frame[:3, :3])
                 obj.setTranslation(frame[:3, 3])
                 found.append(obj)
@@ -205,7 +244,7 @@ class ReachModel:
 
     def torsos(self, part_pose: np.ndarray) -> list[np.ndarray]:
         """Inverse torso frames (4, 4) the arms may work from at ``part_pose``: the one."""
-        return [self.torso_inv]
+        return self._torsos
 
     def gripper_at(self, part_pose: np.ndarray, grasp: Grasp, pre: float = PRE_GRASP_M) -> list:
         """FCL objects of the open, padded gripper at the grasp and at the pre-grasp ``pre`` (m)
@@ -220,36 +259,118 @@ class ReachModel:
         """Every arm of a :class:`.grasp_holds.Hold` reaches (IK at the grasp and the pre-grasp)
         from one of ``torsos`` (default :meth:`torsos`), its open gripper clear there, and a
         pair's two grippers miss each other."""
-        tools, back = [], approach_of(hold)  # (side, tool, pre-grasp) once a hold, not once a torso
+        torsos = self.torsos(part_pose) if torsos is None else torsos
+        return self._holds(hold, part_pose, obstruction, torsos, {})
+
+    def _holds(self, hold, part_pose, obstruction: Obstruction, torsos, cleared: dict, near=None) -> bool:
+        """:meth:`holds`; ``cleared``: gripper verdicts at this pose by grasp (id), shared by the
+        right and the left arm's hold of one grasp (the same open gripper in the same place);
+        ``near``: ``(pose bytes, () -> _within_reach of the pose's holds)``, see :meth:`working`.
+        The IK and the gripper are checked in the order that stopped more holds at the first check
+        of late (the answer is both, whatever the order)."""
+        checks = [
+            lambda: self._reached(hold, part_pose, torsos, near),
+            lambda: self._grippers_clear(hold, part_pose, obstruction, cleared),
+        ]
+        first = int(self._clear_first > 0)  # the check that failed more of late first: an and
+        if not checks[first]():
+            return False
+        if not checks[1 - first]():
+            self._clear_first = max(-ORDER_SCORE, min(ORDER_SCORE, self._clear_first + 1 - 2 * first))
+            return False
+        if not hold.is_pair:
+            return True
+        (_, right), (_, left), back = *hold.grasps, approach_of(hold)
+        right_gripper = Obstruction.of_objects(self.gripper_at(part_pose, right, back))
+        return not right_gripper.hits(self.gripper_at(part_pose, left, back))
+
+    def _grippers_clear(self, hold, part_pose: np.ndarray, obstruction: Obstruction, cleared: dict) -> bool:
+        back = approach_of(hold)
+        for _, grasp in hold.grasps:
+            key = (id(grasp), back)
+            if key not in cleared:
+                cleared[key] = self._clear(part_pose, grasp, obstruction, back)
+            if not cleared[key]:
+                return False
+        return True
+
+    def _reached(self, hold, part_pose: np.ndarray, torsos: list, near=None) -> bool:
+        """Some torso of ``torsos`` from which every arm of the hold passes both IK checks.
+        Remembered by the pose's bits, the torso list and the grasps: identical parts (a row's
+        boards) are laid out one after another at the same grid points with the same grasps."""
+        pose_key, within_of = near or (
+            part_pose.tobytes(),
+            lambda: self._within_reach(part_pose, torsos, [hold]),
+        )
+        back = approach_of(hold)
+        key = (pose_key, id(torsos), back, tuple((side, id(g)) for side, g in hold.grasps))
+        found = self._reach_memo.get(key)
+        if found is not None and found[0] is torsos:  # the list is kept: its id is not reused
+            return found[1]
+        within = within_of()
+        near = np.logical_and.reduce([within[side, id(g)] for side, g in hold.grasps])
+        tools = []  # (side, tool, pre-grasp) once a hold, not once a torso
         for side, grasp in hold.grasps:
             tool = part_pose @ grasp.tool_in_part
             tools.append((side, tool, offset_along_approach(tool, back)))
         reached = any(  # the compiled IK first: cheaper than the gripper's collision check
             all(self.solves(side, inv @ tool) and self.solves(side, inv @ pre) for side, tool, pre in tools)
             and uncrossed(hold, inv, part_pose)
-            for inv in (self.torsos(part_pose) if torsos is None else torsos)
+            for inv in (torsos[i] for i in np.flatnonzero(near))
         )
-        if not reached or not all(self._clear(part_pose, g, obstruction, back) for _, g in hold.grasps):
-            return False
-        if not hold.is_pair:
-            return True
-        (_, right), (_, left) = hold.grasps
-        right_gripper = Obstruction.of_objects(self.gripper_at(part_pose, right, back))
-        return not right_gripper.hits(self.gripper_at(part_pose, left, back))
+        if len(self._reach_memo) >= REACH_MEMO_SIZE:
+            self._reach_memo.clear()
+        self._reach_memo[key] = (torsos, reached)
+        return reached
+
+    def _within_reach(self, part_pose: np.ndarray, torsos: list, holds) -> dict:
+        """``(side, id(grasp)) -> (T,) bool`` for the grasps of ``holds`` at ``part_pose``: the
+        torsos from which the wrist centre at the grasp and at the pre-grasp lies within the arm's
+        reach (+ :data:`REACH_SLACK_M`), every torso and grasp at once; the rest fail the IK's
+        first test, and a Python loop over them cost more than the IK."""
+        stack = self._stacked(torsos)
+        by_side: dict[str, dict] = {}
+        for hold in holds:
+            for side, grasp in hold.grasps:
+                by_side.setdefault(side, {})[id(grasp)] = (grasp, approach_of(hold))
+        found = {}
+        for side, grasps in by_side.items():
+            geo = self._geometry[side]
+            tools = part_pose @ np.array([g.tool_in_part for g, _ in grasps.values()])  # (G, 4, 4)
+            backs = np.array([back for _, back in grasps.values()])[:, None]
+            x, p = tools[:, :3, 0], tools[:, :3, 3]
+            wrists = np.concatenate([p - geo[6] * x, p - (geo[6] + backs) * x])  # the IK's
+            local = np.einsum("tij,gj->tgi", stack[:, :3, :3], wrists) + stack[:, None, :3, 3]
+            far = ((local - geo[:3]) ** 2).sum(axis=2) > (geo[3] + geo[4] + geo[5] + REACH_SLACK_M) ** 2
+            near = ~(far[:, : len(grasps)] | far[:, len(grasps) :])
+            found.update({(side, key): near[:, j] for j, key in enumerate(grasps)})
+        return found
+
+    def _stacked(self, torsos: list) -> np.ndarray:
+        """``torsos`` as one (T, 4, 4) array, kept while the list lives (the station tiers are
+        remembered a position, so a list is asked for again for each of its holds)."""
+        found = self._stacks.get(id(torsos))
+        if found is None or found[0] is not torsos:
+            if len(self._stacks) >= STACK_CACHE_SIZE:
+                self._stacks.clear()
+            found = self._stacks[id(torsos)] = (torsos, np.array(torsos, dtype=float).reshape(-1, 4, 4))
+        return found[1]
 
     def tiers(self, part_pose: np.ndarray) -> list[list[np.ndarray]]:
         """:meth:`torsos` in the tiers :meth:`working` tries them in: the one."""
-        return [self.torsos(part_pose)]
+        return [self._torsos]
 
     def working(self, part_pose: np.ndarray, holds, obstruction: Obstruction) -> list:
         """The holds of ``holds`` that work at ``part_pose`` (:meth:`holds`), in their order,
         from the first of :meth:`tiers` from which any works."""
         progress = current()  # a long pose is interrupted by make_task's time limit inside
+        pose_key = part_pose.tobytes()
         for torsos in self.tiers(part_pose):  # once a pose: a station reach builds dozens
-            found = []
-            for k, hold in enumerate(holds):
+            found, cleared = [], {}
+            within_of = functools.cache(lambda t=torsos: self._within_reach(part_pose, t, holds))
+            for k, hold in enumerate(holds):  # the bound once a pose for all holds, if asked
                 progress.beat(f"hold {k + 1}/{len(holds)}")
-                if self.holds(hold, part_pose, obstruction, torsos):
+                if self._holds(hold, part_pose, obstruction, torsos, cleared, (pose_key, within_of)):
                     found.append(hold)
             if found:
                 return found
