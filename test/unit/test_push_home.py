@@ -292,3 +292,30 @@ def test_the_pushed_drawer_seats_when_its_segments_run_one_a_call(drawer):
     assert position < 0.01 and rotation < np.radians(3.0)
     box = pose_error(backend.part_poses()["drawer_box"], task.part("drawer_box").goal)
     assert box[0] < 0.005 and box[1] < 0.05
+
+
+@pytest.mark.parametrize("code, slipped", [("SLIPPED", ("p",)), ("EXECUTION_FAILED", ())])
+def test_a_failed_segment_names_slipped_parts_only_when_the_arms_ran_to_the_end(code, slipped):
+    """A slip lets the arms finish the segment (the recovery goes on from its end); a path
+    tolerance abort stops them mid-path, so no part is named and the run knows the arms are
+    off the plan. Either failure, and the step's settle, close the push window."""
+    from types import SimpleNamespace
+
+    from pr2_assembly.arm_planning import StepMotion
+    from pr2_assembly.model.errors import ErrorCode
+    from pr2_assembly.pipeline import InProcessBackend
+
+    task = SimpleNamespace(parts=(SimpleNamespace(name="p", push=object()),))
+    backend = InProcessBackend(task)
+    failed = SimpleNamespace(success=False, message="m", error_code=ErrorCode[code], slipped_parts=("p",))
+    backend.sim = SimpleNamespace(
+        pushed=(), push_start_depth={}, execute_many=lambda _t: failed, run_until_settled=lambda: None
+    )
+    backend._window = ("p",)
+    segment = SimpleNamespace(kind="push", gripper=(), trajectory=object(), per_arm=lambda: {"left": None})
+    motion = StepMotion("p", ("left",), ("g",), (segment,), 0)
+    assert backend.execute_motion(motion) == (False, "push: m", slipped)
+    assert backend._window == () and backend.sim.pushed == ()
+    backend._window, backend.sim.pushed = ("p",), ("p",)
+    backend.settle()
+    assert backend._window == () and backend.sim.pushed == ()

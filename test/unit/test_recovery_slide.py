@@ -151,7 +151,7 @@ def test_after_the_slide_the_rest_is_replanned_from_where_it_came_to_rest(monkey
         steps=[StepReport(part=PART, stage="prepare"), StepReport(part=PART, stage="build")]
     )
     report.recoveries = [{"steps": [PART, PART]}]
-    run = SimpleNamespace(backend=backend, report=report, seed=3, progress=lambda _m: None, sliding=False)
+    run = SimpleNamespace(backend=backend, report=report, seed=3, progress=lambda _m: None, sliding="")
     seen = {}
 
     def replan(run_, seed):
@@ -161,7 +161,7 @@ def test_after_the_slide_the_rest_is_replanned_from_where_it_came_to_rest(monkey
     monkeypatch.setattr(replanning, "replan", replan)
     monitor = recovery.Monitor({PART: lying}, (0.01, 0.1))
     _steps, _motions = recovery._after_slide(run, monitor, 1, step)
-    assert seen == {"sliding": True, "seed": 3 + recovery.RECOVERY_SEED_STRIDE}  # no second slide
+    assert seen == {"sliding": PART, "seed": 3 + recovery.RECOVERY_SEED_STRIDE}  # no second slide
     assert not run.sliding
     assert np.allclose(monitor.expected[PART], rested)  # judged from where it lies now
     assert [r.stage for r in report.steps] == ["prepare", "build"] and report.steps[1].planned

@@ -20,7 +20,7 @@ import numpy as np
 from pr2_assembly import arm_planning, base_planning, object_planning, task_planning
 from pr2_assembly.arm_planning import ArmPlan, StepMotion
 from pr2_assembly.model import Task
-from pr2_assembly.model.errors import AssemblyError
+from pr2_assembly.model.errors import AssemblyError, ErrorCode
 from pr2_assembly.model.plan_types import ObjectPlan, TaskPlan
 
 
@@ -159,8 +159,10 @@ class InProcessBackend:
                     self.sim.command_gripper(command.side, command.position_m, command.max_effort_n)
                 if segment.trajectory is not None:
                     result = self.sim.execute_many(list(segment.per_arm().values()))
-                    if not result.success:
-                        return False, f"{segment.kind}: {result.message}", result.slipped_parts
+                    if not result.success:  # slipped parts only when the arms ran to the end
+                        self._window = ()
+                        slipped = result.slipped_parts if result.error_code == ErrorCode.SLIPPED else ()
+                        return False, f"{segment.kind}: {result.message}", slipped
                 if segment.kind == "push":
                     self.sim.pushed_home(motion.part)
         except AssemblyError as exc:  # the simulator refused a command (e.g. the arm is off its path)
@@ -190,6 +192,9 @@ class InProcessBackend:
         return self._window
 
     def settle(self) -> None:
+        self._window = ()  # a step's end: no push goes on from here (its give ends with it)
+        self.sim.pushed = ()
+        self.sim.push_start_depth.clear()
         self.sim.run_until_settled()
 
     def fastened_to(self, part: str) -> tuple[str, ...]:

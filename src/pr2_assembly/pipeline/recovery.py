@@ -53,7 +53,7 @@ class Run:
     placed: dict = field(default_factory=dict)  # step number -> part, for the push fault
     seen: set = field(default_factory=set)  # (event kind, part) recovered from already
     arms_lost: str = ""  # why the arms are off the plan after an event (no known start)
-    sliding: bool = False  # replanning right after a slide: no slide again (pipeline/slide.py)
+    sliding: str = ""  # the part just slid, while its rest is replanned: no slide again (pipeline/slide.py)
 
 
 def execute(run: Run, steps) -> None:
@@ -116,11 +116,11 @@ def _after_slide(run: Run, monitor: Monitor, k: int, step):
         return None
     monitor.expected[step.part] = run.backend.part_poses()[step.part]  # where it lies now
     seed = run.seed + RECOVERY_SEED_STRIDE * len(run.report.recoveries)
-    run.sliding = True
+    run.sliding = step.part
     try:
         result = replanning.replan(run, seed)
     finally:
-        run.sliding = False
+        run.sliding = ""
     if isinstance(result, str):
         run.progress(f"after the slide of {step.part}: {result}; going on as planned")
         return None

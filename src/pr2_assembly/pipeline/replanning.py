@@ -195,7 +195,7 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
     if below:
         return None, None, steps, f"{why}; {below}"
     goal = next((s.target for s in reversed(steps) if s.part == part), None)
-    if getattr(run, "sliding", False) and goal is not None:  # right after a slide: its pick screen
+    if getattr(run, "sliding", "") == part and goal is not None:  # right after its slide: that pick screen
         return _pick_where_slid(run, current, (steps, part, goal), seed, (poses, why))
     regrasping = regrasp.with_fallen_grasps(current, part, poses[part], initial, seed, goal)
     if regrasping is not current:
@@ -225,7 +225,7 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
         return both
     slid = (
         ""
-        if getattr(run, "sliding", False)
+        if getattr(run, "sliding", "")
         else _slide_then_pick(run, current, (steps, part, goal), seed, poses)
     )
     if isinstance(slid, tuple):

@@ -109,7 +109,9 @@ def park_where_they_started(task, steps: list, poses: dict, first_steps=()) -> t
         back = next((j for j in range(k + 1, len(steps)) if steps[j].part == step.part), None)
         picked = [s.part for s in first_steps]
         # it was picked with those parked there before it still there only if they went later
-        later = all(picked.index(n) > picked.index(step.part) for n in names if n in picked)
+        later = step.part in picked and all(  # a part the first plan never moved: not "later"
+            picked.index(n) > picked.index(step.part) for n in names if n in picked
+        )
         if back is None or not later or not start_check(scene, placed, step.part)(initial):
             placed[step.part] = step.target
             continue

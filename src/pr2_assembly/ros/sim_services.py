@@ -193,7 +193,9 @@ def follow_base(node, side: str, goal) -> None:
 def _report(server, result_cls, result, **extra) -> None:
     fields = {
         "max_tracking_error_rad": result.max_tracking_error_rad,
-        "slipped_parts": list(result.slipped_parts),
+        # only a slip has them: the arms ran to the end (a path-tolerance abort stopped them
+        # mid-path, and the caller must not go on as if they had arrived)
+        "slipped_parts": list(result.slipped_parts) if result.error_code == ErrorCode.SLIPPED else [],
         **extra,
     }
     if result.success:
