@@ -79,3 +79,18 @@ def test_no_workers_is_a_one_line_error(capsys):
     assert stop.value.code == 2
     last = capsys.readouterr().err.strip().splitlines()[-1]
     assert last == "bench: error: --workers: expected at least 1, got 0"
+
+
+def test_a_bench_section_links_the_figures_it_drew(tmp_path):
+    """Only the figures written since the bench started are linked from its section."""
+    import os
+    import time
+
+    from pr2_assembly.cli import bench as cli
+
+    old, new = tmp_path / "old.png", tmp_path / "recover-a-b.png"
+    old.write_bytes(b"png")
+    os.utime(old, (time.time() - 60, time.time() - 60))
+    since = time.time() - 1
+    new.write_bytes(b"png")
+    assert cli.drawn_since(since, tmp_path) == [new]

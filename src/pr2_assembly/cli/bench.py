@@ -53,6 +53,15 @@ def _table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def drawn_since(since: float, plots_dir: Path | None = None) -> list[Path]:
+    """The figures (``*.png``) written to ``plots_dir`` (default the bench's) since ``since``
+    (``time.time()``), sorted: a bench's own plots, linked from its section."""
+    from pr2_assembly.bench import bench_plots
+
+    plots_dir = bench_plots.PLOTS_DIR if plots_dir is None else plots_dir
+    return sorted(p for p in plots_dir.glob("*.png") if p.stat().st_mtime >= since)
+
+
 def write_section(name: str, body: str, path: Path = RESULTS) -> None:
     """Replace (or append) the ``<!-- bench:name -->`` section of RESULTS.md, atomically."""
     text = (
@@ -221,7 +230,7 @@ def main(argv=None) -> int:
     if args.workers is not None and args.workers < 1:
         parser().error(f"--workers: expected at least 1, got {args.workers}")  # one line, exit 2
     args.argv = argv
-    started, load_before = time.perf_counter(), os.getloadavg()[0]
+    started, load_before, since = time.perf_counter(), os.getloadavg()[0], time.time()
     rows, last_line = BENCHES[args.which](args)
     elapsed = time.perf_counter() - started
     table = _table(rows)
@@ -234,6 +243,11 @@ def main(argv=None) -> int:
             f"## {title}\n\n{stamp}; {_machine()}; `rosrun pr2_assembly bench {' '.join(argv)}` "
             f"took {elapsed:.0f} s; {_load(load_before)}.\n\n{table}\n\n```\n{last_line}\n```"
         )
+        drawn = drawn_since(since) if args.which != "plots" else []  # its own figures (recover's)
+        if drawn:
+            from pr2_assembly.bench import bench_plots
+
+            body += f"\n\n{bench_plots.markdown(drawn)}"
         section = args.which if not args.worlds else f"{args.which}-{args.worlds.replace(',', '-')}"
         if args.which != "plots":
             write_section(section, body)
