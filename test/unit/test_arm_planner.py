@@ -319,7 +319,7 @@ def test_follow_refines_a_near_singular_tool_step():
 def test_a_held_part_may_touch_only_its_holders_fingers(three_blocks):
     """The holder's fingers are left out of the held part's query (they always touch it); an
     arm that does not hold it is still checked with its fingers."""
-    task, steps, paths, plan = three_blocks
+    task, steps, _paths, plan = three_blocks
     motion = plan.motions[0]
     carry = next(s for s in motion.segments if s.kind == "carry")
     (side,) = motion.arms

@@ -19,7 +19,8 @@ from pr2_assembly.arm_planning.ik_follow import first_solutions, kinematics
 from pr2_assembly.authoring.assembly_placement import assembled_goals, goal_obstruction
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.grasp_holds import holds_at
-from pr2_assembly.authoring.grasp_reach import CHECK_CLEARANCE, CHECK_IK, PRE_GRASP_M, Obstruction
+from pr2_assembly.authoring.grasp_reach import PRE_GRASP_M
+from pr2_assembly.authoring.reach_checks import CHECK_CLEARANCE, CHECK_IK, Obstruction
 from pr2_assembly.authoring.station_reach import STATION_STANDOFF_M, StationReach
 from pr2_assembly.authoring.task_making import (
     PlacementError,

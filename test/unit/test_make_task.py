@@ -12,7 +12,8 @@ from world_meaning import assert_same_world, read_world, world_differences
 from pr2_assembly.authoring import PlacementError, make_task
 from pr2_assembly.authoring.assembled_contacts import pair_contacts
 from pr2_assembly.authoring.carry_sweep import LIFT_M, arm_sweep, carry_poses
-from pr2_assembly.authoring.grasp_reach import Obstruction, ReachModel
+from pr2_assembly.authoring.grasp_reach import ReachModel
+from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.cli.make_task import main as make_task_cli
 from pr2_assembly.model import load_task
 from pr2_assembly.model.errors import AssemblyError

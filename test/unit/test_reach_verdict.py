@@ -12,14 +12,8 @@ from conftest import WORLDS
 from pr2_assembly.arm_planning.ik_follow import first_solutions, kinematics
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.grasp_holds import holds_at
-from pr2_assembly.authoring.grasp_reach import (
-    CHECK_CLEARANCE,
-    CHECK_IK,
-    CHECK_PRE_GRASP,
-    PRE_GRASP_M,
-    Obstruction,
-    ReachModel,
-)
+from pr2_assembly.authoring.grasp_reach import PRE_GRASP_M, ReachModel
+from pr2_assembly.authoring.reach_checks import CHECK_CLEARANCE, CHECK_IK, CHECK_PRE_GRASP, Obstruction
 from pr2_assembly.authoring.task_layout import GOAL_REST_COS, Surface, stable_rotations
 from pr2_assembly.authoring.task_making import (
     PlacementError,

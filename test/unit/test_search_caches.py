@@ -19,8 +19,9 @@ import trimesh
 from pr2_assembly import task_planning
 from pr2_assembly.authoring import progress as progress_module
 from pr2_assembly.authoring.grasp_holds import all_proposals, single_holds
-from pr2_assembly.authoring.grasp_reach import Obstruction, ReachModel
+from pr2_assembly.authoring.grasp_reach import ReachModel
 from pr2_assembly.authoring.progress import Progress, TimeLimitError, finished, running
+from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.base_planning import placement
 from pr2_assembly.model import PACKAGE_ROOT, Part, load_task
 from pr2_assembly.model.collision import CollisionBody, posed_objects, shared_geometries

@@ -12,7 +12,8 @@ from pr2_assembly.arm_planning import one_arm_can_hold, pair_can_hold
 from pr2_assembly.authoring import PlacementError, make_task, make_task_summary, task_making
 from pr2_assembly.authoring.assembled_source import read_source
 from pr2_assembly.authoring.grasp_holds import Hold, carry_rotations, single_grasps
-from pr2_assembly.authoring.grasp_reach import Obstruction, ReachModel
+from pr2_assembly.authoring.grasp_reach import ReachModel
+from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.authoring.task_layout import (
     Surface,
     footprint,

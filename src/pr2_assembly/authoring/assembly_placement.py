@@ -10,9 +10,9 @@ import numpy as np
 
 from pr2_assembly.arm_planning import squeeze_proposals
 from pr2_assembly.authoring.grasp_holds import all_proposals, holds_at
-from pr2_assembly.authoring.grasp_reach import Obstruction
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.push_release import MAX_RELEASE_M, RELEASE_STEP_M, find_push, insertion
+from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.authoring.reach_report import Miss, best_miss, summary_of
 from pr2_assembly.authoring.release_support import MAX_TILT_RAD
 from pr2_assembly.authoring.squeeze_holds import squeeze_holds

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pr2_assembly.arm_planning import MAX_PROPOSAL_WIDTH_M
-from pr2_assembly.authoring.grasp_reach import CHECK_IK, CHECK_PRE_GRASP, CHECKS, Obstruction
+from pr2_assembly.authoring.reach_checks import CHECK_IK, CHECK_PRE_GRASP, CHECKS, Obstruction
 from pr2_assembly.authoring.task_layout import candidate_positions
 from pr2_assembly.base_planning import TORSO_HEIGHTS_M
 

@@ -21,8 +21,9 @@ import trimesh
 
 from pr2_assembly.authoring.carry_sweep import hold_sweep
 from pr2_assembly.authoring.grasp_holds import MAX_GRASPS, pair_holds, single_holds
-from pr2_assembly.authoring.grasp_reach import Obstruction, ReachModel
+from pr2_assembly.authoring.grasp_reach import ReachModel
 from pr2_assembly.authoring.progress import current
+from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.authoring.squeeze_holds import squeeze_holds
 from pr2_assembly.model import Part
 from pr2_assembly.model.collision import CollisionBody
