@@ -160,3 +160,28 @@ def test_a_replan_out_of_object_time_is_tried_once_with_twice_the_budget():
     )
     _paths, planned, why = replanning._plan_motions(run, None, [], 0, {"leg": np.eye(4)})
     assert budgets == [8.0] and planned is None and "start pose is in collision" in why
+
+
+KNOCKED = "kit_chair push@2 seed 4"  # the seat slipped upside down against the knocked frame_left
+STUCK_WHY = (
+    "seat cannot be reached where it lies at [0.64, 0.012, 0.608] m "
+    "(no part path: seat: start pose is in collision with frame_left)"
+)
+
+
+def test_a_start_in_contact_is_lifted_before_the_regrasps_run():
+    task, poses = _state(KNOCKED)
+    scene = Scene(task)
+    assert not start_check(scene, poses, "seat")(poses["seat"])  # the replan's first failure
+    assert unstick.lift_first(task, poses, TOLERANCES, STUCK_WHY)  # so the re-grasps wait
+    freed, lifted = unstick.free_poses(task, poses, TOLERANCES)
+    assert set(lifted) == {"frame_left"} and 0.0 < lifted["frame_left"] <= 2.0
+    assert start_check(scene, freed, "seat")(freed["seat"])  # lifting the frame frees the seat
+    # from the lifted poses the re-grasps run (once): nothing is left to lift
+    assert not unstick.lift_first(task, freed, TOLERANCES, STUCK_WHY)
+
+
+def test_other_failures_run_the_regrasps_at_once():
+    task, poses = _state(KNOCKED)
+    why = "seat cannot be reached where it lies (no arm motion: part seat (step 1/5): no usable grasp)"
+    assert not unstick.lift_first(task, poses, TOLERANCES, why)

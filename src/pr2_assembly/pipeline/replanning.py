@@ -35,7 +35,7 @@ from pr2_assembly.pipeline.parking import fallback_lots, with_parking
 NO_SLOT = "no free parking slot"  # the task planner's message when its lot is full
 # A part pressed into a neighbour (ODE's contacts sink ~1 mm): the object planner's start check
 # or the task planner's boxes refuse where it lies
-STUCK_SIGNS = ("start pose is in collision", "buried or walled in")
+STUCK_SIGNS = (unstick.START_SIGN, "buried or walled in")
 # A goal overlapping a part done a few mm off its own (within the run's tolerances)
 TARGET_SIGN = "target pose is in collision"
 # A replan's object planning that ran out of its budget (a recovery plans several steps in the
@@ -190,6 +190,8 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
     tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
     initial = next((p.initial for p in run.backend.task.parts if p.name == part), None)
     if initial is None or not regrasp.regrasp_needed(part, poses, initial, tolerances):
+        return None, None, steps, why
+    if unstick.lift_first(run.backend.task, poses, tolerances, why):  # :func:`replan` lifts, then retries
         return None, None, steps, why
     below = regrasp.below_surface(run.backend.task, part, poses[part])
     if below:

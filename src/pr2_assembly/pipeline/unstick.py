@@ -28,6 +28,7 @@ from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.object_planning import Scene, start_blockers, start_check
 
 LIFTS_M = (0.001, 0.002, 0.003, 0.005, 0.008, 0.012, 0.02)  # ODE sinks ~1 mm; a lean more
+START_SIGN = "start pose is in collision"  # the object planner refusing a path's start
 HEADINGS = 8  # sideways directions tried with each lift (45 deg apart, as a 45 deg slope up)
 
 
@@ -58,6 +59,14 @@ def free_poses(task, poses: dict, tolerances: tuple[float, float]) -> tuple[dict
             moved = float(np.linalg.norm(pose[:3, 3] - out[part.name][:3, 3]))
             out[part.name], lifted[part.name] = pose, round(moved * 1000.0, 1)
     return out, lifted
+
+
+def lift_first(task, poses: dict, tolerances: tuple[float, float], why: str) -> bool:
+    """Whether a failed replan's re-grasps should wait for the lift: ``why`` is the object
+    planner refusing a part's start (:data:`START_SIGN`), and :func:`free_poses` lifts some part
+    out of contact. Every re-grasp keeps that start, so each would fail on it again; the replan
+    from the lifted poses tries them once, from a start that passes."""
+    return START_SIGN in why and bool(free_poses(task, poses, tolerances)[1])
 
 
 def nearest_free(scene, poses: dict, part: str) -> np.ndarray | None:
