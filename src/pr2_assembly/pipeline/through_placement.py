@@ -26,6 +26,7 @@ import trimesh
 
 from pr2_assembly.arm_planning import scene_clearance
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
+from pr2_assembly.object_planning import Scene, start_check
 from pr2_assembly.pipeline import regrasp
 from pr2_assembly.pipeline.parking import surface_lot
 
@@ -164,12 +165,18 @@ def free_spot(task, part: str, turn: np.ndarray, lying: np.ndarray) -> np.ndarra
     spot = np.eye(4)
     spot[:3, :3] = turn
     spot[2, 3] = surface.z - vertices[:, 2].min() + LIFT_M
+    planner_free = None  # the object planner's own target check, built at the first clear spot
     for xy in _grid_near(surface, vertices, lying[:2, 3]):
         spot[:2, 3] = xy
         probe = spot.copy()
         probe[2, 3] += CLEARANCE_M  # the grown body clear of the surface it rests on
         body.set_pose(probe)
-        if not world.collides(body):
+        if world.collides(body):
+            continue
+        # its shapes (convex pieces) may fill what the mesh leaves open: a spot under a top's
+        # rim clears the mesh, yet the planner calls it "target pose is in collision"
+        planner_free = planner_free or start_check(Scene(task), {p.name: p.initial for p in task.parts}, part)
+        if planner_free(spot):
             return spot.copy()
     return None
 
