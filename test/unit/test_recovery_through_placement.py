@@ -86,3 +86,29 @@ def test_the_placement_grasps_replace_the_parts_picks_first():
     names = [g.name for g in grasps]
     assert names[: len(through.picks)] == [f"{tp.PICK_PREFIX}_{k}" for k in range(len(through.picks))]
     assert names[len(through.picks) :] == [f"{tp.CARRY_PREFIX}_{k}" for k in range(len(through.carries))]
+
+
+def test_a_set_down_spot_passes_the_object_planners_own_target_check(monkeypatch):
+    """kit_side_table seed 0 drop@3: leg_3 dropped beside the top (lifted 1 mm out of contact,
+    as the recovery does). The spots next to it clear the top's mesh but not the planner's
+    convex pieces of it; the spot found is one the planner accepts as a target."""
+    from pr2_assembly.object_planning import Scene, start_blockers
+    from pr2_assembly.pipeline import unstick
+
+    state = json.loads((Path(__file__).parent / "data" / "recover_states.json").read_text())[
+        "kit_side_table drop@3 seed 0"
+    ]
+    task = load_task(WORLDS / state["world"])
+    poses = {k: np.array(v) for k, v in state["poses"].items()}
+    freed, lifted = unstick.free_poses(task, poses, (0.01, float(np.radians(3.0))))
+    assert set(lifted) == {"leg_3"}
+    current = stations.station_task(task, task.robot, freed)
+    leg = current.part("leg_3")
+    turn = tp.resting_orientations(leg.mesh, leg.goal)[0]
+    spot = tp.free_spot(current, "leg_3", turn, freed["leg_3"])
+    assert spot is not None
+    assert start_blockers(Scene(current), freed, "leg_3")(spot) == set()
+    assert np.linalg.norm(spot[:2, 3] - freed["leg_3"][:2, 3]) <= tp.MAX_SPOT_M
+    monkeypatch.setattr(tp, "start_check", lambda *_: lambda _pose: True)  # the meshes alone
+    mesh_only = tp.free_spot(current, "leg_3", turn, freed["leg_3"])
+    assert start_blockers(Scene(current), freed, "leg_3")(mesh_only) == {"top"}  # what was refused
