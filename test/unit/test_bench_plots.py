@@ -94,3 +94,15 @@ def test_a_bench_section_links_the_figures_it_drew(tmp_path):
     since = time.time() - 1
     new.write_bytes(b"png")
     assert cli.drawn_since(since, tmp_path) == [new]
+
+
+def test_a_bench_links_only_its_own_figures():
+    """Two benches at once: each section links the figure named for its bench and worlds."""
+    from types import SimpleNamespace
+
+    from pr2_assembly.cli import bench as cli
+
+    fixed = SimpleNamespace(which="recover", worlds="table,chair")
+    assert cli._its_own("recover-chair-table", fixed)
+    assert not cli._its_own("recover-kit_chair-kit_stool", fixed)
+    assert cli._its_own("recover", SimpleNamespace(which="recover", worlds=""))

@@ -62,6 +62,14 @@ def drawn_since(since: float, plots_dir: Path | None = None) -> list[Path]:
     return sorted(p for p in plots_dir.glob("*.png") if p.stat().st_mtime >= since)
 
 
+def _its_own(stem: str, args) -> bool:
+    """A figure named for this bench and its worlds (``recover-<worlds sorted>``): another bench
+    running at the same time draws its own."""
+    if not args.worlds:
+        return stem == args.which or stem.startswith(f"{args.which}_")
+    return stem == "-".join([args.which, *sorted(args.worlds.split(","))])
+
+
 def write_section(name: str, body: str, path: Path = RESULTS) -> None:
     """Replace (or append) the ``<!-- bench:name -->`` section of RESULTS.md, atomically."""
     text = (
@@ -243,7 +251,7 @@ def main(argv=None) -> int:
             f"## {title}\n\n{stamp}; {_machine()}; `rosrun pr2_assembly bench {' '.join(argv)}` "
             f"took {elapsed:.0f} s; {_load(load_before)}.\n\n{table}\n\n```\n{last_line}\n```"
         )
-        drawn = drawn_since(since) if args.which != "plots" else []  # its own figures (recover's)
+        drawn = [p for p in drawn_since(since) if _its_own(p.stem, args)] if args.which != "plots" else []
         if drawn:
             from pr2_assembly.bench import bench_plots
 
