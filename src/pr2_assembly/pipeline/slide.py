@@ -6,7 +6,7 @@ the board rack or the table's legs, or next to another part, has its every grasp
 that neighbour. A person slides such a board first: over the table's rim, until it overhangs
 enough for an edge pinch, or away from what is in the way. :func:`slides` searches a few such
 slides of the part (:data:`DIRECTIONS` horizontal directions x :data:`DISTANCES_M`, shortest
-first, the direction toward the robot first) and keeps those whose slid pose
+first, straight away from the robot first, none toward it) and keeps those whose slid pose
 
 - keeps the part's centre of mass :data:`COM_INSET_M` inside the surface's rim (it does not
   tip off) and its sweep clear of the obstacles and the other parts (the surface it slides on

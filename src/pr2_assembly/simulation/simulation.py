@@ -305,9 +305,10 @@ class Simulation:
         return sim_grasp.command(self, side, position_m, max_effort_n)
 
     def pushed_home(self, name: str) -> tuple[str, ...]:
-        """A push of part ``name`` ended: it is fastened to its seated partners if it is seated
-        itself (as a part let go at its goal is, :mod:`sim_fasten`); the names it is fixed to.
-        It keeps its give (``pushed``) until the step's motion ends: the gripper backs off it."""
+        """A push of part ``name`` ended: it is fastened as a part let go at its goal is
+        (:func:`sim_fasten.fasten_if_seated`: to partners seated with it, or against which it is
+        seated); the names it is fixed to. It keeps its give (``pushed``) until the backend
+        closes the push window (the step's end, a failure, or another part's motion)."""
         from pr2_assembly.simulation.sim_fasten import fasten_if_seated
 
         return fasten_if_seated(self, name)
