@@ -22,6 +22,10 @@ from pr2_assembly.model import Part, load_task
 from pr2_assembly.model.errors import TaskFileError
 from pr2_assembly.model.task import Push
 
+PUSH_STEP_KINDS = ("move", "approach", "grasp", "carry", "release", "retreat")
+PUSH_STEP_KINDS += ("move", "approach", "push", "retreat")
+"""A pushed step's segments: the carry to the release, then the push home."""
+
 
 def _box_part(goal: np.ndarray) -> Part:
     mesh = trimesh.creation.box(extents=(0.10, 0.08, 0.04))
@@ -205,18 +209,7 @@ def test_a_pushed_part_is_judged_after_its_push_and_given_way_from_its_release()
     from pr2_assembly.pipeline.backend import pushed_in
     from pr2_assembly.pipeline.monitor import Monitor
 
-    kinds = [
-        "move",
-        "approach",
-        "grasp",
-        "carry",
-        "release",
-        "retreat",
-        "move",
-        "approach",
-        "push",
-        "retreat",
-    ]
+    kinds = PUSH_STEP_KINDS
     motion = StepMotion("p", ("left",), ("g",), tuple(MotionSegment(k, ("left",), None) for k in kinds), 0)
     released = [Monitor._released(motion, k) for k in range(len(kinds))]
     assert released == [False] * 8 + [True, True]
@@ -244,18 +237,7 @@ def test_a_push_run_one_segment_a_call_keeps_its_window_from_the_release():
         motion = StepMotion(part, ("left",), ("g",), (MotionSegment(kind, ("left",), None),), 0)
         return backend._push_window(motion, 0)
 
-    kinds = [
-        "move",
-        "approach",
-        "grasp",
-        "carry",
-        "release",
-        "retreat",
-        "move",
-        "approach",
-        "push",
-        "retreat",
-    ]
+    kinds = PUSH_STEP_KINDS
     assert [bool(alone("p", k)) for k in kinds] == [False] * 4 + [True] * 6
     assert alone("q", "move") == ()  # another part's motion closes it
     assert [bool(alone("q", k)) for k in ("carry", "release", "retreat")] == [False] * 3  # not pushed
