@@ -4,6 +4,7 @@ hand onto the table beside the frames, 271 mm and 20 deg off its goal."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -83,3 +84,40 @@ def test_the_two_arm_set_downs_on_a_resting_face_are_free_spots_on_the_table(dro
         assert not world.collides(body) and np.allclose(depart, regrasp.UP)
         lowest = (np.asarray(current.part("seat").mesh.vertices) @ spot[:3, :3].T + spot[:3, 3])[:, 2].min()
         assert 0.0 < lowest - 0.6 < 0.004  # resting on the table top (z 0.6 m), let go 3 mm up
+
+
+@pytest.mark.parametrize("yaw", [0.0, np.pi / 2, np.pi])
+def test_the_right_hand_is_the_robots_right_whatever_way_its_base_is_turned(dropped, yaw):
+    """A pair's right grasp is on the robot's right (its base frame), not at the world's lower
+    y: with the base turned half round, the world's lower-y grasp is the robot's left."""
+    _current, lying, _goal, pairs = dropped
+    right, left = pairs[0]
+    base = np.eye(4)
+    base[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+    base[:2, 3] = (0.3, -0.2)  # and moved
+    in_base = np.linalg.inv(base) @ lying
+    tr, tl = in_base @ right.tool_in_part, in_base @ left.tool_in_part
+    if tr[1, 3] < tl[1, 3]:  # the robot sees right on its right: a pair
+        assert two._pair_key(right, left, in_base) is not None
+        assert two._pair_key(left, right, in_base) is None
+    else:  # turned: the same grasps are a pair only the other way round
+        assert two._pair_key(right, left, in_base) is None
+        assert two._pair_key(left, right, in_base) is not None
+    names = regrasp.fallen_pairs([right, left], in_base)
+    expected = (right.name, left.name) if tr[1, 3] < tl[1, 3] else (left.name, right.name)
+    assert names in ((), (expected,))  # (no pair when their approaches differ)
+
+
+def test_hold_pairs_pair_by_the_turned_base(dropped):
+    """The robot standing beyond the seat, turned half round to face it (its right at the
+    world's higher y): pairs are found, each with its right grasp at the robot's right."""
+    current, lying, _goal, _pairs = dropped
+    base = np.eye(4)
+    base[:2, :2] = [[-1.0, 0.0], [0.0, -1.0]]
+    base[:2, 3] = 2.0 * lying[:2, 3]  # as far beyond the seat as the robot stood before it
+    turned = dataclasses.replace(current, robot=dataclasses.replace(current.robot, base_pose=base))
+    pairs = two.hold_pairs(turned, "seat", (lying,), seed=0)
+    assert pairs
+    for right, left in pairs:
+        assert (lying @ right.tool_in_part)[1, 3] > (lying @ left.tool_in_part)[1, 3]  # world
+        assert two.arm_reaches(turned, right, (lying,), "right")

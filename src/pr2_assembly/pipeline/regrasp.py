@@ -22,7 +22,7 @@ import numpy as np
 
 from pr2_assembly.arm_planning import propose_grasps, scene_clearance
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
-from pr2_assembly.model.geometry import pose_error
+from pr2_assembly.model.geometry import invert, pose_error
 from pr2_assembly.model.ordering import quantised
 from pr2_assembly.model.plan_types import Step
 from pr2_assembly.pipeline.parking import surface_lot
@@ -174,7 +174,8 @@ def with_fallen_grasps(task, part: str, lying: np.ndarray, initial: np.ndarray, 
     extra = fallen_grasps(moved, lying, initial, seed, scene_world(task, part), reach)
     if not extra:
         return task
-    pairs = (*moved.grasp_pairs, *fallen_pairs(extra, lying)) if moved.grasp_pairs else ()
+    in_base = invert(np.asarray(task.robot.base_pose, dtype=float)) @ lying  # the robot's right is its own
+    pairs = (*moved.grasp_pairs, *fallen_pairs(extra, in_base)) if moved.grasp_pairs else ()
     grown = dataclasses.replace(moved, grasps=(*moved.grasps, *extra), grasp_pairs=pairs)
     return dataclasses.replace(task, parts=tuple(grown if p is moved else p for p in task.parts))
 
@@ -183,7 +184,8 @@ def fallen_pairs(grasps, lying: np.ndarray) -> tuple:
     """(right, left) name pairs of fallen grasps for a part the task carries with two arms (its
     listed pairs are for its planned rest; without listed pairs the arm planner pairs them
     itself): approaches within :data:`PAIR_PARALLEL_COS`, tool points at least
-    :data:`PAIR_SPAN_M` apart, the right hand at the lower y; the :data:`FALLEN_PAIRS` widest."""
+    :data:`PAIR_SPAN_M` apart, the right hand at the lower y; the :data:`FALLEN_PAIRS` widest.
+    ``lying`` (4, 4): the part's pose in the robot's base frame (the right is the robot's)."""
     tools = [lying @ g.tool_in_part for g in grasps]
     found = []
     for a, ta in zip(grasps, tools):

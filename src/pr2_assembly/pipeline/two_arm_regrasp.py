@@ -7,7 +7,7 @@ seat) is picked only at an edge, and one gripper cannot hold it there ("one arm 
 every pick): its weight acts far from the fingers. The first plan carries such parts with two
 arms (the arm planner pairs grasps, :func:`pr2_assembly.arm_planning.candidates`); this rule
 does the same where the part lies: proposals on its mesh screened against the scene there (as
-:func:`.regrasp.fallen_grasps` screens them), paired (right hand at the lower y, tool points at
+:func:`.regrasp.fallen_grasps` screens them), paired (right hand at the robot's lower y, tool points at
 least :data:`.regrasp.PAIR_SPAN_M` apart, about the same approach), each pair kept only when
 *both* arms have IK at every pose of the move and the two grippers hold the part
 (:func:`pr2_assembly.arm_planning.grasp_load.pair_can_hold`). It is tried straight to the goal,
@@ -24,6 +24,7 @@ import fcl
 import numpy as np
 
 from pr2_assembly.arm_planning import pair_can_hold, scene_clearance
+from pr2_assembly.model.geometry import invert
 from pr2_assembly.model.ordering import quantised
 from pr2_assembly.pipeline import regrasp, through_placement
 from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
@@ -41,7 +42,8 @@ def hold_pairs(task, part: str, poses, seed: int, world=None) -> list[tuple]:
     grasps and proposals ranked from above at ``poses[0]``, their open grippers clear of
     ``world`` (default: :func:`.regrasp.scene_world`) at ``poses[0]`` (padded fingertips); the
     right grasp with right-arm IK at every pose, the left with left-arm IK; paired as
-    :func:`.regrasp.fallen_pairs` pairs them, widest first, the grippers holding the part."""
+    :func:`.regrasp.fallen_pairs` pairs them (the right hand on the robot's right, in its base
+    frame), widest first, the grippers holding the part."""
     moved = task.part(part)
     world = regrasp.scene_world(task, part) if world is None else world
     lying = np.asarray(poses[0], dtype=float)
@@ -50,10 +52,11 @@ def hold_pairs(task, part: str, poses, seed: int, world=None) -> list[tuple]:
     pool = pool[:POOL]
     reach = {side: [g for g in pool if arm_reaches(task, g, poses, side)] for side in ("right", "left")}
     orientations = np.array([np.asarray(p, dtype=float)[:3, :3] for p in poses])
+    in_base = invert(np.asarray(task.robot.base_pose, dtype=float)) @ lying  # the part in the robot's frame
     found = []
     for right in reach["right"]:
         for left in reach["left"]:
-            key = _pair_key(right, left, lying)
+            key = _pair_key(right, left, in_base)
             if key is not None:
                 found.append((key, right, left))
     found.sort(key=lambda item: item[0])
@@ -66,13 +69,15 @@ def hold_pairs(task, part: str, poses, seed: int, world=None) -> list[tuple]:
     return held
 
 
-def _pair_key(right, left, lying: np.ndarray):
-    """Sort key of a right/left pair at ``lying`` as the arm planner ranks its own pairs (about
-    the same approach first, along one edge of a panel; then the widest), None if it is no
-    pair: the right tool point at the lower y, at least :data:`.regrasp.PAIR_SPAN_M` apart."""
+def _pair_key(right, left, in_base: np.ndarray):
+    """Sort key of a right/left pair on the part at ``in_base`` (4, 4: its pose in the robot's
+    base frame) as the arm planner ranks its own pairs (about the same approach first, along one
+    edge of a panel; then the widest), None if it is no pair: the right tool point at the lower
+    y *of the robot* (a base turned or moved has its right elsewhere than at the world's lower
+    y), at least :data:`.regrasp.PAIR_SPAN_M` apart."""
     if right is left:
         return None
-    tr, tl = lying @ right.tool_in_part, lying @ left.tool_in_part
+    tr, tl = in_base @ right.tool_in_part, in_base @ left.tool_in_part
     span = quantised(np.linalg.norm(tr[:3, 3] - tl[:3, 3]))
     if quantised(tr[1, 3]) >= quantised(tl[1, 3]) or span < quantised(regrasp.PAIR_SPAN_M):
         return None
