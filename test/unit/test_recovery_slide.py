@@ -11,6 +11,7 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+import pytest
 import trimesh
 from conftest import WORLDS
 
@@ -18,7 +19,7 @@ from pr2_assembly.arm_planning import scene_clearance
 from pr2_assembly.arm_planning.grasp_load import one_arm_can_hold
 from pr2_assembly.model import load_task
 from pr2_assembly.model.collision import CollisionBody
-from pr2_assembly.pipeline import parking, regrasp, stations
+from pr2_assembly.pipeline import Settings, parking, regrasp, stations
 from pr2_assembly.pipeline import slide as sl
 
 STATE = json.loads((Path(__file__).parent / "data" / "recover_states.json").read_text())[
@@ -151,7 +152,11 @@ def test_after_the_slide_the_rest_is_replanned_from_where_it_came_to_rest(monkey
         steps=[StepReport(part=PART, stage="prepare"), StepReport(part=PART, stage="build")]
     )
     report.recoveries = [{"steps": [PART, PART]}]
-    run = SimpleNamespace(backend=backend, report=report, seed=3, progress=lambda _m: None, sliding="")
+    report.timings_s = {}
+    run = SimpleNamespace(
+        backend=backend, report=report, seed=3, progress=lambda _m: None, sliding="", follow_ups=0
+    )
+    run.settings = Settings()
     seen = {}
 
     def replan(run_, seed):
@@ -166,8 +171,48 @@ def test_after_the_slide_the_rest_is_replanned_from_where_it_came_to_rest(monkey
     assert np.allclose(monitor.expected[PART], rested)  # judged from where it lies now
     assert [r.stage for r in report.steps] == ["prepare", "build"] and report.steps[1].planned
     assert report.recoveries[-1]["after_slide"] == [PART]
+    assert run.follow_ups == 1  # it counts as a recovery
     other = dataclasses.replace(step, reason="")
     assert recovery._after_slide(run, monitor, 1, other) is None  # only a slide is replanned after
+
+
+def _bounded_run(settings, recoveries: int, timings_s: dict):
+    from types import SimpleNamespace
+
+    _task, _current, lying = _flat_shelf()
+    report = SimpleNamespace(steps=[], recoveries=[{}] * recoveries, timings_s=timings_s, base_plan=None)
+    backend = SimpleNamespace(part_poses=lambda: {PART: lying})
+    run = SimpleNamespace(backend=backend, report=report, seed=0, sliding="", follow_ups=0, settings=settings)
+    run.notes = []
+    run.progress = run.notes.append
+    return run, lying
+
+
+@pytest.mark.parametrize(
+    "settings, timings_s",
+    [
+        (Settings(max_recoveries=1), {}),  # the slide's own recovery spent the one allowed
+        (Settings(run_time_limit_s=10.0), {"sim": 12.0}),  # 12 s of planning and simulation so far
+    ],
+)
+def test_no_replan_after_a_slide_past_the_runs_bounds(monkeypatch, settings, timings_s):
+    from pr2_assembly.pipeline import recovery, replanning
+
+    run, lying = _bounded_run(settings, 1, timings_s)
+    step, _path = sl.slide_step(PART, lying, _found()[0])
+    monkeypatch.setattr(replanning, "replan", lambda *_a: pytest.fail("replanned past the run's bounds"))
+    monitor = recovery.Monitor({PART: lying}, (0.01, 0.1))
+    assert recovery._after_slide(run, monitor, 1, step) is None  # the plan made with the slide goes on
+    assert run.notes[-1].endswith("spent; going on as planned") and run.follow_ups == 0
+
+
+def test_a_replan_after_a_slide_counts_as_a_recovery():
+    from pr2_assembly.pipeline import recovery
+
+    run, _lying = _bounded_run(Settings(max_recoveries=3), 3, {})  # the event's entry appended
+    assert recovery._why_not(run, []) == ""
+    run.follow_ups = 1  # one slide's follow-up before: this would be the fourth replan
+    assert recovery._why_not(run, []) == "the run's 3 recoveries are spent"
 
 
 def test_where_the_slid_shelf_came_to_rest_a_few_mm_off_the_same_screen_finds_its_picks():

@@ -54,6 +54,7 @@ class Run:
     seen: set = field(default_factory=set)  # (event kind, part) recovered from already
     arms_lost: str = ""  # why the arms are off the plan after an event (no known start)
     sliding: str = ""  # the part just slid, while its rest is replanned: no slide again (pipeline/slide.py)
+    follow_ups: int = 0  # replans after a slide (:func:`_after_slide`): each counts as a recovery
 
 
 def execute(run: Run, steps) -> None:
@@ -115,12 +116,19 @@ def _after_slide(run: Run, monitor: Monitor, k: int, step):
     if step.reason != slide.SLIDE_REASON:
         return None
     monitor.expected[step.part] = run.backend.part_poses()[step.part]  # where it lies now
+    spent = _bounds_spent(run, starting=1)
+    if spent:
+        run.progress(f"after the slide of {step.part}: {spent}; going on as planned")
+        return None
     seed = run.seed + RECOVERY_SEED_STRIDE * len(run.report.recoveries)
-    run.sliding = step.part
+    run.sliding, run.follow_ups = step.part, run.follow_ups + 1
+    started = time.perf_counter()
     try:
         result = replanning.replan(run, seed)
     finally:
         run.sliding = ""
+    if run.report.recoveries:
+        run.report.recoveries[-1]["after_slide_s"] = round(time.perf_counter() - started, 3)
     if isinstance(result, str):
         run.progress(f"after the slide of {step.part}: {result}; going on as planned")
         return None
@@ -283,17 +291,28 @@ def _recover(run: Run, events, k: int):
 
 def _why_not(run: Run, events) -> str:
     """Why no recovery may start now ('' when one may)."""
-    report, settings = run.report, run.settings
-    if len(report.recoveries) > settings.max_recoveries:
-        return f"the run's {settings.max_recoveries} recoveries are spent"
+    report = run.report
+    spent = _bounds_spent(run)
+    if spent:
+        return spent
     repeated = [e for e in events if (e.kind, e.part) in run.seen]
     if repeated:
         return f"{repeated[0].kind} of {repeated[0].part} again after recovering from it"
+    if report.base_plan is not None and report.base_plan.moves:
+        return "recovering a plan that drives the base is not supported"
+    return ""
+
+
+def _bounds_spent(run: Run, starting: int = 0) -> str:
+    """Why the run's bounds allow no more replanning ('' when they do): the recoveries so far
+    (``report.recoveries``, each slide's follow-up replan counted as one) plus ``starting``
+    past ``--max-recoveries``, or its planning and simulation past the run's time limit."""
+    report, settings = run.report, run.settings
+    if len(report.recoveries) + run.follow_ups + starting > settings.max_recoveries:
+        return f"the run's {settings.max_recoveries} recoveries are spent"
     limit = settings.run_time_limit_s if settings.time_limit_s is None else settings.time_limit_s
     if sum(report.timings_s.values()) > limit:  # planning and simulation so far (--time-limit)
         return f"the run's time limit of {limit:.0f} s is spent"
-    if report.base_plan is not None and report.base_plan.moves:
-        return "recovering a plan that drives the base is not supported"
     return ""
 
 
