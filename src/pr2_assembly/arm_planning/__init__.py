@@ -37,6 +37,7 @@ from pr2_assembly.arm_planning.ik_follow import (
     kinematics,
     longest_track,
 )
+from pr2_assembly.arm_planning.push_hook import hook_grasp, hook_pushers
 from pr2_assembly.arm_planning.push_motion import (
     PITCHES_RAD,
     PRE_PUSH_M,
@@ -76,6 +77,8 @@ __all__ = [
     "first_solutions",
     "follow_path",
     "follow_tools",
+    "hook_grasp",
+    "hook_pushers",
     "kinematics",
     "longest_track",
     "one_arm_can_hold",

@@ -34,7 +34,8 @@ on its rear edge instead of sliding."""
 def push_segments(planner, part, joint_segment, set_static, pushers=PUSHERS) -> list | Failure:
     """Segments pushing ``part`` (at its release, ``part.push``) home with one closed gripper,
     the arm state updated; or the most advanced Failure of the arms and rolls tried;
-    ``pushers``: the (roll, lift, pitch[, inset]) of :func:`.push_motion.push_grasp` tried.
+    ``pushers``: the (roll, lift, pitch[, inset]) of :func:`.push_motion.push_grasp` tried (or
+    grasp makers, :func:`_pusher_grasp`).
 
     ``joint_segment(planner, sides, goal, gaps, gripper)`` and ``set_static(planner, sides)``
     are the arm planner's own (a joint-space move, the idle arm as an obstacle)."""
@@ -43,7 +44,7 @@ def push_segments(planner, part, joint_segment, set_static, pushers=PUSHERS) -> 
         for parked in _parkings(planner, side):
             for pusher in pushers:
                 saved = {s: (planner.q[s].copy(), planner.gap[s]) for s in ARMS}
-                grasp = push_grasp(part, part.goal, part.push.direction, *pusher)
+                grasp = _pusher_grasp(part, pusher)
                 result = _parked(planner, parked, joint_segment)
                 if not isinstance(result, Failure):
                     pushed = _one_push(planner, part, side, grasp, joint_segment, set_static)
@@ -55,6 +56,15 @@ def push_segments(planner, part, joint_segment, set_static, pushers=PUSHERS) -> 
                 best = result if best is None or _rank(result) > _rank(best) else best
     planner.ctx.checker.set_part_pose(part.name, part.push.release(part.goal))
     return dataclasses.replace(best, reason=f"push home: {best.reason}")
+
+
+def _pusher_grasp(part, pusher):
+    """The fingertips' grasp of ``pusher``: (roll, lift, pitch[, inset]) of
+    :func:`.push_motion.push_grasp`, or a callable ``(part, goal, direction) -> Grasp`` (the
+    downward pushes of :mod:`.push_hook`)."""
+    if callable(pusher):
+        return pusher(part, part.goal, part.push.direction)
+    return push_grasp(part, part.goal, part.push.direction, *pusher)
 
 
 def _parkings(planner, side: str) -> list[tuple[str, ...]]:

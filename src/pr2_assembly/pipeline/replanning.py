@@ -23,9 +23,11 @@ from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.pipeline import (
     regrasp,
     reseat,
+    rim_slide,
     slide,
     slots,
     stations,
+    take_off,
     through_placement,
     two_arm_regrasp,
     unstick,
@@ -232,7 +234,16 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
     )
     if isinstance(slid, tuple):
         return slid
-    return None, None, steps, "; ".join(t for t in [why, *tried, found, both, slid] if t)
+    cleared = "" if getattr(run, "sliding", "") else _take_off(run, current, (steps, part, goal), seed, poses)
+    if isinstance(cleared, tuple):
+        return cleared
+    return None, None, steps, "; ".join(t for t in [why, *tried, found, both, slid, cleared] if t)
+
+
+def _take_off(run, current, rest: tuple, seed: int, poses: dict):
+    """After every re-grasp and slide failed: a placed part near ``part`` taken off, the part
+    slid, the placed one put back (:mod:`.take_off`); (paths, arms, steps, '') or why not."""
+    return take_off.plan(run, current, rest, seed, (poses, _plan_motions, _all_slides))
 
 
 def _through_placement(run, current, rest: tuple, seed: int, poses: dict):
@@ -284,7 +295,7 @@ def _slide_then_pick(run, current, rest: tuple, seed: int, poses: dict):
     settings, tried = run.settings, []
     first = next(i for i, s in enumerate(steps) if s.part == part)
     placed = {s.part for s in steps[: max(i for i, s in enumerate(steps) if s.part == part)]} - {part}
-    for found in slide.slides(current, part, poses[part], goal, seed, placed):
+    for found in _all_slides(current, part, (poses[part], goal), seed, placed):
         where = np.round(found.pose[:3, 3], 3).tolist()
         run.progress(
             f"trying to slide {part} {found.distance_m * 100:.0f} cm to {where} m, then pick it there"
@@ -304,6 +315,14 @@ def _slide_then_pick(run, current, rest: tuple, seed: int, poses: dict):
             return planned
         tried.append(f"slid {found.distance_m * 100:.0f} cm to {where} m: {planned}")
     return "; ".join(tried) or "no slide along the surface to where a pick works"
+
+
+def _all_slides(current, part: str, poses: tuple, seed: int, placed):
+    """The slides of ``part`` from ``poses`` = (where it lies, its goal), lazily: those of
+    :mod:`.slide` (5-15 cm, none toward the robot), then those to the surface's rim
+    (:mod:`.rim_slide`, also drawn toward the robot), searched only when the first failed."""
+    yield from slide.slides(current, part, *poses, seed, placed)
+    yield from rim_slide.rim_slides(current, part, *poses, seed, placed)
 
 
 def _pick_where_slid(run, current, rest: tuple, seed: int, failed: tuple):

@@ -69,12 +69,15 @@ SLIDE_REASON = "slide: pushed along the surface to where it can be picked"
 @dataclasses.dataclass(frozen=True)
 class Slide:
     """A slide of a part from where it lies: its unit ``direction`` (3,), ``distance_m``, the
-    slid ``pose`` (4, 4, world) and the grasps that pick it there (``picks``, best first)."""
+    slid ``pose`` (4, 4, world) and the grasps that pick it there (``picks``, best first);
+    ``pushers``: the pushes tried for it (default :data:`SLIDE_PUSHERS`; a pull toward the
+    robot has the downward ones of :mod:`.rim_slide`)."""
 
     direction: np.ndarray
     distance_m: float
     pose: np.ndarray
     picks: tuple
+    pushers: tuple = ()
 
 
 def slides(task, part: str, lying: np.ndarray, goal: np.ndarray, seed: int, placed=()) -> list:
@@ -194,7 +197,7 @@ def slide_motion(task, part: str, lying: np.ndarray, slide: Slide, settings: tup
     seed, vel, acc, start_q = settings
     pushing = pusher_task(task, part, lying, slide)
     options = {"seed": seed, "velocity_scaling": vel, "acceleration_scaling": acc, "start_q": dict(start_q)}
-    motion = plan_push(pushing, part, SLIDE_PUSHERS, **options)
+    motion = plan_push(pushing, part, slide.pushers or SLIDE_PUSHERS, **options)
     if not isinstance(motion, StepMotion):
         return f"slide {slide.distance_m * 100:.0f} cm: {motion.reason}"
     return motion
@@ -207,6 +210,14 @@ def end_joints(motion: StepMotion, start_q: dict) -> dict:
         if segment.trajectory is not None:
             positions = np.asarray(segment.trajectory.positions[-1]).tolist()
             q.update(zip(segment.trajectory.joint_names, positions))
+    return q
+
+
+def end_joints_all(motions, start_q: dict) -> dict:
+    """The joints (name -> rad) after ``motions`` one after the other, from ``start_q``."""
+    q = dict(start_q)
+    for motion in motions:
+        q = end_joints(motion, q)
     return q
 
 

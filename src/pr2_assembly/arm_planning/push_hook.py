@@ -1,0 +1,116 @@
+"""A push with the fingertips pointing down: the hand reaches over and behind a low part.
+
+The pushes of :mod:`.push_motion` lead with the fingertips along the push direction (level, or
+tilted 30-50 deg down), so the wrist trails the part: a push *toward* the robot would have the
+hand reach past the part and point back at the shoulder, which no PR2 arm does. A person pulls
+a board lying flat on a table toward them by putting the fingers down behind its far edge and
+drawing the hand back. :func:`hook_grasp` is that contact: the closed gripper pointing down
+(leaning up to :data:`LEANS_RAD` away from the push), its fingertips :data:`CLEAR_M` over the
+part's lowest point and touching its rear face. It is a closed (width 0) :class:`Grasp` as
+:func:`.push_motion.push_grasp` gives, so :func:`.push_step.push_segments` plans the push the
+same way: the approach straight down along the tool's x, the push along the direction, the
+retreat back up. Poses are 4x4 (part frame unless named); units m and rad.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import fcl
+import numpy as np
+
+from pr2_assembly.arm_planning.push_motion import ROLLS_RAD
+from pr2_assembly.model import Grasp
+from pr2_assembly.robot.link_shapes import gripper_shapes_in_tool
+
+CLEAR_M = 0.005
+"""The unpadded fingertips' lowest point this far over the part's lowest point (the surface it
+lies on): the planners pad the gripper by 5 mm (4 mm and less: no push is planned), and the
+contact on a 16 mm board's rear face is still 11 mm tall."""
+LEANS_RAD = tuple(np.radians((-20.0, -35.0, 0.0, 20.0, 35.0, 50.0, 65.0)))
+"""How far the downward tool leans back against the push (the wrist nearer the robot when it
+pulls), tried in order; a negative lean tips the fingertips forward, under the rear edge: the
+arm, pressed back by the part, then rides down onto the surface, not up over a thin board's edge
+(kit_chair's 16 mm seat drawn 3 cm moved 22-25 mm so, 2-10 mm leaning back or upright)."""
+ASIDES_M = (0.0, 0.03, -0.03, 0.05, -0.05)
+"""How far to the left of the part's centre line the fingertips push, tried in order (a hand
+reaching in between two walls from one side keeps its forearm off the wall on that side)."""
+CLOSED_GAP_M = 0.002  # the pushing gripper's finger gap (as :data:`.push_step.PUSH_GAP_CLOSED_M`)
+
+
+def hook_grasp(
+    part, goal: np.ndarray, direction: np.ndarray, roll: float, lean: float = 0.0, aside: float = 0.0
+) -> Grasp:
+    """The downward fingertips' tool pose on ``part`` (part frame) for a push along
+    ``direction`` (world, horizontal, at ``goal``): the tool's x straight down, turned by
+    ``lean`` (rad) about the horizontal axis across the push so that it points back against
+    it, rolled by ``roll`` about the direction; placed so that the closed fingertips touch the
+    part's rear face (the plane farthest back along the direction, across from the part's
+    centre, ``aside`` (m) to the left of the push from there) with their lowest corner
+    :data:`CLEAR_M` over the part's lowest point."""
+    d = np.asarray(direction, dtype=float)
+    d = d / np.linalg.norm(d)
+    rotation = _down_frame(d, roll, lean)  # world
+    corners = fingertip_corners() @ rotation.T  # (N, 3) world offsets from the tool point
+    vertices = np.asarray(part.mesh.vertices, dtype=float) @ goal[:3, :3].T  # world offsets from the origin
+    centre = goal[:3, :3] @ np.asarray(part.mesh.center_mass, dtype=float)
+    across = centre - (centre @ d) * d
+    across[2] = 0.0
+    tool = np.empty(3)
+    tool[:] = across + aside * np.array([-d[1], d[0], 0.0])  # through the centre across the push
+    rear = float((vertices @ d).min())
+    tool += (rear - float((corners @ d).max()) - (tool @ d)) * d  # the fingertips' front on the rear face
+    tool[2] = float(vertices[:, 2].min()) + CLEAR_M - float(corners[:, 2].min())
+    pose = np.eye(4)
+    pose[:3, :3] = goal[:3, :3].T @ rotation
+    pose[:3, 3] = goal[:3, :3].T @ tool
+    leaning = f"_lean{round(np.degrees(lean))}" if lean else ""
+    beside = f"_aside{round(aside * 1000)}" if aside else ""
+    return Grasp(f"hook_{round(np.degrees(roll))}{leaning}{beside}", "any", pose, 0.0)
+
+
+def _down_frame(direction: np.ndarray, roll: float, lean: float) -> np.ndarray:
+    """A rotation (3, 3, world) whose x points down, tipped by ``lean`` toward ``-direction``,
+    and whose z lies along the push (turned with the lean), rolled by ``roll`` about x."""
+    x = np.array([0.0, 0.0, -1.0]) * np.cos(lean) - direction * np.sin(lean)
+    z = direction - (direction @ x) * x
+    z /= np.linalg.norm(z)
+    y = np.cross(z, x)
+    c, s = np.cos(roll), np.sin(roll)
+    return np.column_stack([x, c * y + s * z, -s * y + c * z])
+
+
+@functools.lru_cache(maxsize=1)
+def _corners() -> tuple:
+    points = []
+    for geometry, in_tool in gripper_shapes_in_tool(CLOSED_GAP_M, padded=False):
+        if not isinstance(geometry, fcl.Box):
+            continue
+        half = np.asarray(geometry.side, dtype=float) / 2.0
+        signs = np.array([[a, b, c] for a in (-1, 1) for b in (-1, 1) for c in (-1, 1)], dtype=float)
+        box = (signs * half) @ in_tool[:3, :3].T + in_tool[:3, 3]
+        if float(box[:, 0].min()) > -0.02:  # the fingertips: the boxes ahead of the fingers
+            points.append(box)
+    return tuple(map(tuple, np.vstack(points)))
+
+
+def fingertip_corners() -> np.ndarray:
+    """The corners (N, 3) of the closed, unpadded fingertip boxes in the tool frame (the
+    simulator's primitives)."""
+    return np.array(_corners())
+
+
+def hook_pushers() -> tuple:
+    """The downward pushes tried, in order: each lean (:data:`LEANS_RAD`), each place aside
+    (:data:`ASIDES_M`), each roll of :data:`.push_motion.ROLLS_RAD`; callables
+    ``(part, goal, direction) -> Grasp`` for :func:`.push_step.push_segments`."""
+    return tuple(
+        functools.partial(_hook, roll=roll, lean=lean, aside=aside)
+        for lean in LEANS_RAD
+        for aside in ASIDES_M
+        for roll in ROLLS_RAD
+    )
+
+
+def _hook(part, goal, direction, *, roll: float, lean: float, aside: float) -> Grasp:
+    return hook_grasp(part, goal, direction, roll, lean, aside)
