@@ -100,6 +100,7 @@ def fingertip_corners() -> np.ndarray:
     return np.array(_corners())
 
 
+@functools.lru_cache(maxsize=1)
 def hook_pushers() -> tuple:
     """The downward pushes tried, in order: each lean (:data:`LEANS_RAD`), each place aside
     (:data:`ASIDES_M`), each roll of :data:`.push_motion.ROLLS_RAD`; callables
