@@ -44,7 +44,7 @@ def _top(current):
     return rim_slide.surface_top(current, 0.6)
 
 
-@pytest.mark.parametrize("index", [0, 4, 22, 61])
+@pytest.mark.parametrize("index", [0, 4, 13, 29])
 def test_the_downward_fingertips_touch_the_rear_face_just_over_the_table(index):
     current, lying, _goal = _state("kit_chair drop@2 seed 1")
     seat, toward = current.part("seat"), rim_slide.directions(current, lying)[0]

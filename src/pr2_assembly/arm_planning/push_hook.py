@@ -19,7 +19,6 @@ import functools
 import fcl
 import numpy as np
 
-from pr2_assembly.arm_planning.push_motion import ROLLS_RAD
 from pr2_assembly.model import Grasp
 from pr2_assembly.robot.link_shapes import gripper_shapes_in_tool
 
@@ -27,14 +26,18 @@ CLEAR_M = 0.005
 """The unpadded fingertips' lowest point this far over the part's lowest point (the surface it
 lies on): the planners pad the gripper by 5 mm (4 mm and less: no push is planned), and the
 contact on a 16 mm board's rear face is still 11 mm tall."""
-LEANS_RAD = tuple(np.radians((-20.0, -35.0, 0.0, 20.0, 35.0, 50.0, 65.0)))
+LEANS_RAD = tuple(np.radians((-20.0, -35.0, 0.0, 20.0, 50.0)))
 """How far the downward tool leans back against the push (the wrist nearer the robot when it
 pulls), tried in order; a negative lean tips the fingertips forward, under the rear edge: the
 arm, pressed back by the part, then rides down onto the surface, not up over a thin board's edge
-(kit_chair's 16 mm seat drawn 3 cm moved 22-25 mm so, 2-10 mm leaning back or upright)."""
-ASIDES_M = (0.0, 0.03, -0.03, 0.05, -0.05)
+(kit_chair's 16 mm seat drawn 3 cm moved 22-25 mm so, 0-10 mm leaning back)."""
+ASIDES_M = (0.0, 0.03, -0.03)
 """How far to the left of the part's centre line the fingertips push, tried in order (a hand
 reaching in between two walls from one side keeps its forearm off the wall on that side)."""
+ROLLS_RAD = (0.0, np.pi / 2)
+"""Rolls about the downward tool tried: the closed fingertips are symmetric under a half turn,
+and the wrist roll turns without limit, so two of the push-home's four (each pusher is
+planned anew, and the other arm's move home with it)."""
 CLOSED_GAP_M = 0.002  # the pushing gripper's finger gap (as :data:`.push_step.PUSH_GAP_CLOSED_M`)
 
 
@@ -103,7 +106,7 @@ def fingertip_corners() -> np.ndarray:
 @functools.lru_cache(maxsize=1)
 def hook_pushers() -> tuple:
     """The downward pushes tried, in order: each lean (:data:`LEANS_RAD`), each place aside
-    (:data:`ASIDES_M`), each roll of :data:`.push_motion.ROLLS_RAD`; callables
+    (:data:`ASIDES_M`), each roll of :data:`ROLLS_RAD`; callables
     ``(part, goal, direction) -> Grasp`` for :func:`.push_step.push_segments`."""
     return tuple(
         functools.partial(_hook, roll=roll, lean=lean, aside=aside)
