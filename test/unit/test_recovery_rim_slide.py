@@ -122,7 +122,7 @@ def test_between_the_frames_only_the_way_along_them_is_free_and_no_arm_reaches_i
 
 
 def test_the_frame_beside_the_seat_is_the_part_to_take_off_and_parks_where_it_started():
-    current, lying, _goal = _state("kit_chair offset@2:20 seed 0")
+    current, _lying, _goal = _state("kit_chair offset@2:20 seed 0")
     loaded = load_task(WORLDS / "kit_chair")
     poses = {p.name: p.initial for p in current.parts}
     names = take_off.blockers(current, "seat", poses, (0.01, 0.1), lambda _name: ())

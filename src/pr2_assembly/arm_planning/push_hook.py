@@ -24,8 +24,8 @@ from pr2_assembly.robot.link_shapes import gripper_shapes_in_tool
 
 CLEAR_M = 0.005
 """The unpadded fingertips' lowest point this far over the part's lowest point (the surface it
-lies on): the planners pad the gripper by 5 mm (4 mm and less: no push is planned), and the
-contact on a 16 mm board's rear face is still 11 mm tall."""
+lies on): the planners pad the gripper by 5 mm (at 2-3 mm no push of kit_chair's seat was
+planned, at 4 mm only some), and the contact on a 16 mm board's rear face is still 11 mm tall."""
 LEANS_RAD = tuple(np.radians((-20.0, -35.0, 0.0, 20.0, 50.0)))
 """How far the downward tool leans back against the push (the wrist nearer the robot when it
 pulls), tried in order; a negative lean tips the fingertips forward, under the rear edge: the
