@@ -171,7 +171,7 @@ def test_after_the_slide_the_rest_is_replanned_from_where_it_came_to_rest(monkey
     assert np.allclose(monitor.expected[PART], rested)  # judged from where it lies now
     assert [r.stage for r in report.steps] == ["prepare", "build"] and report.steps[1].planned
     assert report.recoveries[-1]["after_slide"] == [PART]
-    assert run.follow_ups == 1  # it counts as a recovery
+    assert run.follow_ups == 1  # counted, as part of the slide's own recovery
     other = dataclasses.replace(step, reason="")
     assert recovery._after_slide(run, monitor, 1, other) is None  # only a slide is replanned after
 
@@ -191,11 +191,11 @@ def _bounded_run(settings, recoveries: int, timings_s: dict):
 @pytest.mark.parametrize(
     "settings, timings_s",
     [
-        (Settings(max_recoveries=1), {}),  # the slide's own recovery spent the one allowed
         (Settings(run_time_limit_s=10.0), {"sim": 12.0}),  # 12 s of planning and simulation so far
+        (Settings(time_limit_s=10.0), {"plan": 4.0, "sim": 7.0}),  # --time-limit given
     ],
 )
-def test_no_replan_after_a_slide_past_the_runs_bounds(monkeypatch, settings, timings_s):
+def test_no_replan_after_a_slide_past_the_runs_time_limit(monkeypatch, settings, timings_s):
     from pr2_assembly.pipeline import recovery, replanning
 
     run, lying = _bounded_run(settings, 1, timings_s)
@@ -206,13 +206,15 @@ def test_no_replan_after_a_slide_past_the_runs_bounds(monkeypatch, settings, tim
     assert run.notes[-1].endswith("spent; going on as planned") and run.follow_ups == 0
 
 
-def test_a_replan_after_a_slide_counts_as_a_recovery():
+def test_a_replan_after_a_slide_is_part_of_the_slides_recovery():
     from pr2_assembly.pipeline import recovery
 
-    run, _lying = _bounded_run(Settings(max_recoveries=3), 3, {})  # the event's entry appended
-    assert recovery._why_not(run, []) == ""
-    run.follow_ups = 1  # one slide's follow-up before: this would be the fourth replan
-    assert recovery._why_not(run, []) == "the run's 3 recoveries are spent"
+    # the slide's recovery was the last one allowed: its follow-up still runs, the next event's not
+    run, _lying = _bounded_run(Settings(max_recoveries=1), 1, {})
+    run.follow_ups = 1
+    assert recovery._bounds_spent(run) == ""
+    run.report.recoveries = [{}] * 2  # a second event's entry appended
+    assert recovery._why_not(run, []) == "the run's 1 recoveries are spent"
 
 
 def test_where_the_slid_shelf_came_to_rest_a_few_mm_off_the_same_screen_finds_its_picks():

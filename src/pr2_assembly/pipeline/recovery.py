@@ -54,7 +54,7 @@ class Run:
     seen: set = field(default_factory=set)  # (event kind, part) recovered from already
     arms_lost: str = ""  # why the arms are off the plan after an event (no known start)
     sliding: str = ""  # the part just slid, while its rest is replanned: no slide again (pipeline/slide.py)
-    follow_ups: int = 0  # replans after a slide (:func:`_after_slide`): each counts as a recovery
+    follow_ups: int = 0  # replans after a slide (:func:`_after_slide`), part of the slide's recovery
 
 
 def execute(run: Run, steps) -> None:
@@ -116,7 +116,7 @@ def _after_slide(run: Run, monitor: Monitor, k: int, step):
     if step.reason != slide.SLIDE_REASON:
         return None
     monitor.expected[step.part] = run.backend.part_poses()[step.part]  # where it lies now
-    spent = _bounds_spent(run, starting=1)
+    spent = _bounds_spent(run)
     if spent:
         run.progress(f"after the slide of {step.part}: {spent}; going on as planned")
         return None
@@ -303,12 +303,14 @@ def _why_not(run: Run, events) -> str:
     return ""
 
 
-def _bounds_spent(run: Run, starting: int = 0) -> str:
+def _bounds_spent(run: Run) -> str:
     """Why the run's bounds allow no more replanning ('' when they do): the recoveries so far
-    (``report.recoveries``, each slide's follow-up replan counted as one) plus ``starting``
-    past ``--max-recoveries``, or its planning and simulation past the run's time limit."""
+    (``report.recoveries``) past ``--max-recoveries``, or its planning and simulation past the
+    run's time limit. A slide's follow-up replan is part of the recovery that planned the
+    slide, the same event: it is held to the time limit, and it cannot loop, since each slide
+    step runs once and the part it slid is not slid again in its own follow-up."""
     report, settings = run.report, run.settings
-    if len(report.recoveries) + run.follow_ups + starting > settings.max_recoveries:
+    if len(report.recoveries) > settings.max_recoveries:
         return f"the run's {settings.max_recoveries} recoveries are spent"
     limit = settings.run_time_limit_s if settings.time_limit_s is None else settings.time_limit_s
     if sum(report.timings_s.values()) > limit:  # planning and simulation so far (--time-limit)
