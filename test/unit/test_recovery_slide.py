@@ -153,9 +153,7 @@ def test_after_the_slide_the_rest_is_replanned_from_where_it_came_to_rest(monkey
     )
     report.recoveries = [{"steps": [PART, PART]}]
     report.timings_s = {}
-    run = SimpleNamespace(
-        backend=backend, report=report, seed=3, progress=lambda _m: None, sliding="", follow_ups=0
-    )
+    run = SimpleNamespace(backend=backend, report=report, seed=3, progress=lambda _m: None, sliding="")
     run.settings = Settings()
     seen = {}
 
@@ -171,7 +169,7 @@ def test_after_the_slide_the_rest_is_replanned_from_where_it_came_to_rest(monkey
     assert np.allclose(monitor.expected[PART], rested)  # judged from where it lies now
     assert [r.stage for r in report.steps] == ["prepare", "build"] and report.steps[1].planned
     assert report.recoveries[-1]["after_slide"] == [PART]
-    assert run.follow_ups == 1  # counted, as part of the slide's own recovery
+    assert len(report.recoveries) == 1  # part of the slide's own recovery, no entry of its own
     other = dataclasses.replace(step, reason="")
     assert recovery._after_slide(run, monitor, 1, other) is None  # only a slide is replanned after
 
@@ -182,7 +180,7 @@ def _bounded_run(settings, recoveries: int, timings_s: dict):
     _task, _current, lying = _flat_shelf()
     report = SimpleNamespace(steps=[], recoveries=[{}] * recoveries, timings_s=timings_s, base_plan=None)
     backend = SimpleNamespace(part_poses=lambda: {PART: lying})
-    run = SimpleNamespace(backend=backend, report=report, seed=0, sliding="", follow_ups=0, settings=settings)
+    run = SimpleNamespace(backend=backend, report=report, seed=0, sliding="", settings=settings)
     run.notes = []
     run.progress = run.notes.append
     return run, lying
@@ -203,7 +201,10 @@ def test_no_replan_after_a_slide_past_the_runs_time_limit(monkeypatch, settings,
     monkeypatch.setattr(replanning, "replan", lambda *_a: pytest.fail("replanned past the run's bounds"))
     monitor = recovery.Monitor({PART: lying}, (0.01, 0.1))
     assert recovery._after_slide(run, monitor, 1, step) is None  # the plan made with the slide goes on
-    assert run.notes[-1].endswith("spent; going on as planned") and run.follow_ups == 0
+    assert (
+        run.notes[-1].endswith("spent; going on as planned")
+        and "after_slide_s" not in run.report.recoveries[-1]
+    )
 
 
 def test_a_replan_after_a_slide_is_part_of_the_slides_recovery():
@@ -211,7 +212,6 @@ def test_a_replan_after_a_slide_is_part_of_the_slides_recovery():
 
     # the slide's recovery was the last one allowed: its follow-up still runs, the next event's not
     run, _lying = _bounded_run(Settings(max_recoveries=1), 1, {})
-    run.follow_ups = 1
     assert recovery._bounds_spent(run) == ""
     run.report.recoveries = [{}] * 2  # a second event's entry appended
     assert recovery._why_not(run, []) == "the run's 1 recoveries are spent"

@@ -54,7 +54,6 @@ class Run:
     seen: set = field(default_factory=set)  # (event kind, part) recovered from already
     arms_lost: str = ""  # why the arms are off the plan after an event (no known start)
     sliding: str = ""  # the part just slid, while its rest is replanned: no slide again (pipeline/slide.py)
-    follow_ups: int = 0  # replans after a slide (:func:`_after_slide`), part of the slide's recovery
 
 
 def execute(run: Run, steps) -> None:
@@ -121,7 +120,7 @@ def _after_slide(run: Run, monitor: Monitor, k: int, step):
         run.progress(f"after the slide of {step.part}: {spent}; going on as planned")
         return None
     seed = run.seed + RECOVERY_SEED_STRIDE * len(run.report.recoveries)
-    run.sliding, run.follow_ups = step.part, run.follow_ups + 1
+    run.sliding = step.part
     started = time.perf_counter()
     try:
         result = replanning.replan(run, seed)

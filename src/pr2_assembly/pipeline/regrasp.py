@@ -187,12 +187,14 @@ def fallen_pairs(grasps, lying: np.ndarray) -> tuple:
     :data:`PAIR_SPAN_M` apart, the right hand at the lower y; the :data:`FALLEN_PAIRS` widest.
     ``lying`` (4, 4): the part's pose in the robot's base frame (the right is the robot's)."""
     tools = [lying @ g.tool_in_part for g in grasps]
-    found = []
+    found, least_span = [], quantised(PAIR_SPAN_M, 1e-6)
     for a, ta in zip(grasps, tools):
         for b, tb in zip(grasps, tools):
-            span = float(np.linalg.norm(ta[:3, 3] - tb[:3, 3]))
-            if ta[1, 3] < tb[1, 3] and ta[:3, 0] @ tb[:3, 0] > PAIR_PARALLEL_COS and span >= PAIR_SPAN_M:
-                found.append((-round(span, 6), a.name, b.name))
+            # quantised: the base-frame transform can split an exact tie by an ulp, machine by machine
+            span = quantised(np.linalg.norm(ta[:3, 3] - tb[:3, 3]), 1e-6)
+            right_of = quantised(ta[1, 3]) < quantised(tb[1, 3])
+            if right_of and ta[:3, 0] @ tb[:3, 0] > PAIR_PARALLEL_COS and span >= least_span:
+                found.append((-span, a.name, b.name))
     return tuple((right, left) for _span, right, left in sorted(found)[:FALLEN_PAIRS])
 
 
