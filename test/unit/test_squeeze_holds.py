@@ -1,22 +1,23 @@
 """make_task's squeeze holds on the life-size square-table leg: a right/left pair of closed
 grippers on opposite faces that carries it (the placement search tries them only in a second
-pass, once no pinch hold works anywhere, so every model with a placement keeps its plan), and
-never written to a task.yaml (which cannot express a squeeze yet)."""
+pass, once no pinch hold works anywhere, so every model with a placement keeps its plan), written
+to task.yaml as ``squeezes`` with the depth the arms press to."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import yaml
 
+from pr2_assembly.arm_planning import pressed, squeeze_grasps
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.grasp_holds import Hold, holds_at
 from pr2_assembly.authoring.grasp_reach import uncrossed
-from pr2_assembly.authoring.squeeze_holds import squeeze_holds
-from pr2_assembly.authoring.task_writer import refuse_squeeze
+from pr2_assembly.authoring.squeeze_holds import squeeze_entries, squeeze_holds
 from pr2_assembly.model import Part
-from pr2_assembly.model.errors import AssemblyError
 from pr2_assembly.model.geometry import translation
 from pr2_assembly.model.solids import solid_volume
+from pr2_assembly.model.squeeze_hold import read_squeezes
 from pr2_assembly.model.task import DEFAULT_DENSITY
 
 pytestmark = pytest.mark.skipif(
@@ -76,8 +77,17 @@ def test_a_leg_the_jaws_fit_gets_no_squeeze():
     assert squeeze_holds(leg, leg.goal, None, TORSO_INV) == []
 
 
-def test_a_squeeze_is_never_written_to_a_task(leg4):
+def test_the_writer_writes_the_squeezes_and_the_loader_reads_them_back(leg4):
+    """Round trip by meaning: each hand's pressed tool frame as the planner builds it from the
+    loaded pads is the proposal's tool pushed into its face by the written depth."""
     holds = squeeze_holds(leg4, leg4.initial, leg4.goal, TORSO_INV)
-    with pytest.raises(AssemblyError, match="two-handed squeeze"):
-        refuse_squeeze("leg", holds)
-    refuse_squeeze("leg", [Hold(holds[0].grasps)])  # a pinch pair is written as before
+    entries = squeeze_entries(leg4, holds, leg4.goal)
+    assert 1 <= len(entries) <= 3
+    loaded = read_squeezes(yaml.safe_load(yaml.safe_dump(entries)), set(), "task.yaml", "parts[leg]")
+    for hold, squeeze in zip(holds, loaded):
+        assert 0.001 < squeeze.depth_m < 0.003  # 1.9 mm measured on this leg: F = K d
+        for side, grasp in hold.grasps:
+            want = pressed(grasp, squeeze.depth_m).tool_in_part
+            got = squeeze_grasps(squeeze)[side].tool_in_part
+            np.testing.assert_allclose(got, want, atol=1e-8)
+    assert squeeze_entries(leg4, [Hold(holds[0].grasps)], leg4.goal) == []  # a pinch pair is not one

@@ -48,7 +48,17 @@ from pr2_assembly.arm_planning.push_motion import (
     tool_line,
 )
 from pr2_assembly.arm_planning.push_plan import plan_push
-from pr2_assembly.arm_planning.squeeze import Squeeze, pressed, squeeze_carries, squeeze_proposals
+from pr2_assembly.arm_planning.squeeze import (
+    Squeeze,
+    pad_of,
+    pad_tool,
+    pressed,
+    squeeze_carries,
+    squeeze_depth_m,
+    squeeze_force_n,
+    squeeze_grasps,
+    squeeze_proposals,
+)
 from pr2_assembly.arm_planning.timing import JointTrajectory, time_parameterize
 
 __all__ = [
@@ -79,6 +89,8 @@ __all__ = [
     "kinematics",
     "longest_track",
     "one_arm_can_hold",
+    "pad_of",
+    "pad_tool",
     "pair_can_hold",
     "plan",
     "plan_push",
@@ -89,6 +101,9 @@ __all__ = [
     "push_poses",
     "scene_clearance",
     "squeeze_carries",
+    "squeeze_depth_m",
+    "squeeze_force_n",
+    "squeeze_grasps",
     "squeeze_proposals",
     "time_parameterize",
     "tool_line",

@@ -30,6 +30,7 @@ from scipy import ndimage
 
 from pr2_assembly.model import Grasp
 from pr2_assembly.model.solids import solid_centre_of_mass
+from pr2_assembly.model.squeeze_hold import Pad
 from pr2_assembly.robot import robot_model
 from pr2_assembly.robot.squeeze_pads import fingertip_front, torsion_capacity_nm
 
@@ -259,3 +260,31 @@ def squeeze_carries(squeeze: Squeeze, mass: float, mu: float, rotations: np.ndar
         if mass * GRAVITY * lever > allowed or com_from_axis[2] > TOPPLE_HEIGHT_M:
             return False
     return True
+
+
+def pad_tool(pad, depth: float = 0.0) -> np.ndarray:
+    """Tool frame (4, 4, part frame) whose closed fingertip front is centred on a task's pad
+    (:class:`pr2_assembly.model.squeeze_hold.Pad`), pushed ``depth`` (m) into its face: tool x
+    along ``-normal``, tool z along the pad's ``along``."""
+    x = -np.asarray(pad.normal, dtype=float)
+    z = np.asarray(pad.along, dtype=float)
+    tool = np.eye(4)
+    tool[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    tool[:3, 3] = np.asarray(pad.point, dtype=float) + x * (depth - fingertip_front()[0])
+    return tool
+
+
+def pad_of(grasp: Grasp):
+    """The task pad (:class:`~pr2_assembly.model.squeeze_hold.Pad`) of a squeeze's unpressed
+    closed-gripper grasp: the inverse of :func:`pad_tool`."""
+    tool = np.asarray(grasp.tool_in_part, dtype=float)
+    point = tool[:3, 3] + tool[:3, 0] * fingertip_front()[0]
+    return Pad(point, -tool[:3, 0].copy(), tool[:3, 2].copy())
+
+
+def squeeze_grasps(hold) -> dict:
+    """Side -> the pressed closed-gripper :class:`Grasp` (width 0) of a task's squeeze hold."""
+    return {
+        side: Grasp(f"{hold.name}_{side}", side, pad_tool(hold.pad(side), hold.depth_m), 0.0)
+        for side in ("right", "left")
+    }

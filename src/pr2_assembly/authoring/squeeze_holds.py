@@ -14,11 +14,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from pr2_assembly.arm_planning import squeeze_carries, squeeze_proposals
+from pr2_assembly.arm_planning import (
+    pad_of,
+    squeeze_carries,
+    squeeze_depth_m,
+    squeeze_force_n,
+    squeeze_proposals,
+)
 from pr2_assembly.authoring.grasp_holds import Hold, carry_rotations
 from pr2_assembly.authoring.grasp_reach import SQUEEZE_ACROSS_COS as ACROSS_COS
 from pr2_assembly.model import Part
 from pr2_assembly.model.ordering import banded
+from pr2_assembly.model.squeeze_hold import SqueezeHold
+from pr2_assembly.robot.kinematics import ArmKinematics
+from pr2_assembly.simulation import ARM_GAINS
 
 SQUEEZE_MU = 0.7  # the closed fingertips' front on a printed part: the simulator's contact mu
 MAX_SQUEEZES = 6  # squeeze holds tried at each pose
@@ -62,3 +71,50 @@ def _squeezes(part: Part):
     if key not in _SQUEEZES:
         _SQUEEZES[key] = squeeze_proposals(part.mesh)
     return _SQUEEZES[key]
+
+
+MAX_SQUEEZES_WRITTEN = 3
+DEFAULT_DEPTH_M = 0.002  # when no arm reaches the reference pose: the 1.9 mm measured on a leg
+REACH_M = (0.67, 0.2)  # the squeeze this far in front of and below the reference torso (m)
+
+
+def squeeze_entries(part: Part, holds, goal: np.ndarray) -> list[dict]:
+    """task.yaml ``squeezes`` of a part's squeeze holds (the first :data:`MAX_SQUEEZES_WRITTEN`):
+    both pads, and the depth each hand presses to (:func:`press_depth_m`, at the goal)."""
+    entries = []
+    for hold in [h for h in holds if h.squeeze][:MAX_SQUEEZES_WRITTEN]:
+        grasps = dict(hold.grasps)
+        pads = {side: pad_of(grasps[side]) for side in ("right", "left")}
+        depth = press_depth_m(part, grasps, goal)
+        entries.append(SqueezeHold(f"s{len(entries)}", pads["right"], pads["left"], depth).as_data())
+    return entries
+
+
+def press_depth_m(part: Part, grasps: dict, pose: np.ndarray) -> float:
+    """How far (m) both hands press into their faces so that each makes the force friction
+    needs (:func:`~pr2_assembly.arm_planning.squeeze_force_n`): the larger of the two arms'
+    :func:`~pr2_assembly.arm_planning.squeeze_depth_m` (the simulator's joint gains), with the
+    part at ``pose`` in front of a reference torso (:data:`REACH_M`) that faces the squeeze
+    with the right hand pressing leftwards, as the reach model keeps it. The stiffness changes
+    little between the stations that reach (1.90 against 1.89 mm on the life-size leg), so one
+    reference serves; :data:`DEFAULT_DEPTH_M` where it has no IK (a squeeze along the vertical)."""
+    tools = {side: pose @ g.tool_in_part for side, g in grasps.items()}
+    left = tools["right"][:3, 0] * [1.0, 1.0, 0.0]
+    if np.linalg.norm(left) < 0.5:
+        return DEFAULT_DEPTH_M
+    torso = np.eye(4)
+    torso[:3, 1] = left / np.linalg.norm(left)
+    torso[:3, 0] = np.cross(torso[:3, 1], [0.0, 0.0, 1.0])
+    torso[:3, 2] = [0.0, 0.0, 1.0]
+    middle = (tools["right"][:3, 3] + tools["left"][:3, 3]) / 2
+    torso[:3, 3] = middle - REACH_M[0] * torso[:3, 0] + REACH_M[1] * torso[:3, 2]
+    force = squeeze_force_n(part.mass, SQUEEZE_MU)
+    gains = [p for _joint, p, _d in ARM_GAINS]
+    depths = []
+    for side, tool in tools.items():
+        kin = ArmKinematics(side)
+        solved = kin.ik(np.linalg.inv(torso) @ tool, kin.mid)
+        if not solved.success:
+            return DEFAULT_DEPTH_M
+        depths.append(squeeze_depth_m(kin, solved.q, (np.linalg.inv(torso) @ tool)[:3, 0], force, gains))
+    return round(max(depths), 6)

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from pr2_assembly.authoring.squeeze_holds import squeeze_entries
 from pr2_assembly.authoring.thread_fit import screw_connections
-from pr2_assembly.model.errors import AssemblyError
 from pr2_assembly.model.geometry import xyzrpy_from_pose
 from pr2_assembly.model.ordering import clean
 
@@ -66,16 +66,6 @@ def grasp_entries(holds) -> tuple[list[dict], list[list[str]]]:
     return entries, [[names[id(g)] for _, g in h.grasps] for h in pairs]
 
 
-def refuse_squeeze(name: str, holds) -> None:
-    """A squeeze hold (:mod:`.squeeze_holds`) has no task.yaml form yet, and ``assemble`` would
-    close both grippers on nothing: refuse to write it rather than write a task that fails."""
-    if holds and all(hold.squeeze for hold in holds):
-        raise AssemblyError(
-            f"part {name}: only a two-handed squeeze holds it ({len(holds)} squeeze holds work at "
-            "its pick and goal), and task.yaml cannot express a squeeze yet; nothing written"
-        )
-
-
 def overlap_entries(contacts, tolerance: float) -> list[list]:
     """``[a, b, depth]`` for every contact deeper than the tolerance, depth rounded up."""
     deep = [c for c in contacts if c.depth_m > tolerance]
@@ -95,11 +85,14 @@ def task_data(design) -> dict:
         if name == design.base:
             entry.update({"initial": goal, "goal": goal, "grasps": []})
         else:
-            refuse_squeeze(name, design.placed[name].holds)
-            grasps, pairs = grasp_entries(design.placed[name].holds)
+            holds = design.placed[name].holds
+            grasps, pairs = grasp_entries([h for h in holds if not h.squeeze])
             entry.update({"initial": pose_list(design.placed[name].pose), "goal": goal, "grasps": grasps})
             if pairs:
                 entry["grasp_pairs"] = pairs
+            squeezes = squeeze_entries(design.parts[name], holds, design.goals[name])
+            if squeezes:  # two closed grippers on opposite faces (docs/task_format.md)
+                entry["squeezes"] = squeezes
             if name in (design.pushes or {}):
                 entry["push"] = design.pushes[name].push.as_data()
         parts.append(entry)
@@ -159,7 +152,8 @@ def summary(design) -> str:
         placed = design.placed[name]
         arms = sorted({side for hold in placed.holds for side in hold.sides})
         start = placed.pose[:3, 3].round(3).tolist()
-        kind = "two-arm pairs" if placed.holds[0].is_pair else "holds"
+        first = placed.holds[0]
+        kind = "squeezes" if first.squeeze else "two-arm pairs" if first.is_pair else "holds"
         held = f"{len(placed.holds)} {kind}"
         lines.append(
             f"  {name:16s} {start} -> {goal}  arms {'+'.join(arms)}, {held}, rest p={placed.probability:.2f}"

@@ -86,6 +86,7 @@ class Part:
     grasps: tuple[Grasp, ...] = ()
     grasp_pairs: tuple[tuple[str, str], ...] = ()  # (right-arm grasp, left-arm grasp)
     push: Push | None = None  # let go short of the goal and pushed home (see :class:`Push`)
+    squeezes: tuple = ()  # two-handed squeezes (:class:`.squeeze_hold.SqueezeHold`), after the grasps
 
     @property
     def release(self) -> np.ndarray:

@@ -11,6 +11,7 @@ from pr2_assembly.model.connections import read_contacts
 from pr2_assembly.model.errors import AssemblyError, TaskFileError
 from pr2_assembly.model.input_limits import MAX_LENGTH_M, check_text, short_repr
 from pr2_assembly.model.solids import solid_centre, solid_volume
+from pr2_assembly.model.squeeze_hold import read_squeezes
 from pr2_assembly.model.task import (
     ARM_CHOICES,
     DEFAULT_DENSITY,
@@ -47,6 +48,7 @@ TOP_KEYS = {
 TOP_KEYS |= {"contact_tolerance_m", "overlaps", "connections", "fasten"}
 LIMIT_KEYS = {"max_triangles_per_mesh"}
 PART_KEYS = {"name", "mesh", "initial", "goal", "mass", "density", "grasps", "grasp_pairs", "push"}
+PART_KEYS |= {"squeezes"}  # two closed grippers on opposite faces (model.squeeze_hold)
 PUSH_KEYS = {"direction", "distance_m"}
 GRASP_KEYS = {"name", "arm", "pose", "width"}
 MAX_NAME_CHARS = 200
@@ -159,6 +161,7 @@ def _part(meshes, file: str, item, index: int) -> Part:
         grasps=grasps,
         grasp_pairs=_grasp_pairs(item.get("grasp_pairs", []), grasps, file, where),
         push=_push(item["push"], file, f"{where}.push") if "push" in item else None,
+        squeezes=read_squeezes(item.get("squeezes", []), {g.name for g in grasps}, file, where),
     )
 
 

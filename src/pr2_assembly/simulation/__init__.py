@@ -9,6 +9,7 @@ on duration and points, sampled 1,000 steps at a time); ``evaluate`` reports eac
 """
 
 from pr2_assembly.simulation.faults import Fault, FaultInjector, FaultSchedule, parse_faults
+from pr2_assembly.simulation.sim_robot import ARM_GAINS
 from pr2_assembly.simulation.sim_trajectory import (
     ExecutionResult,
     check_for,
@@ -18,6 +19,7 @@ from pr2_assembly.simulation.sim_trajectory import (
 from pr2_assembly.simulation.simulation import PartResult, SimSettings, Simulation
 
 __all__ = [
+    "ARM_GAINS",
     "ExecutionResult",
     "Fault",
     "FaultInjector",
