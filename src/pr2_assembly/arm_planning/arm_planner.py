@@ -41,6 +41,7 @@ from pr2_assembly.arm_planning.held_carry import retreat as _retreat
 from pr2_assembly.arm_planning.held_carry import set_static as _set_static
 from pr2_assembly.arm_planning.held_carry import stack as _stack
 from pr2_assembly.arm_planning.push_step import with_push
+from pr2_assembly.arm_planning.squeeze_step import held_squeeze_step, squeeze_step, squeezed
 from pr2_assembly.arm_planning.timing import check_scaling
 from pr2_assembly.model.busy_cores import Stopwatch
 from pr2_assembly.model.errors import ErrorCode, RequestError
@@ -198,6 +199,8 @@ def plan_step(planner: _Planner, step, path, hold: bool = False) -> StepMotion |
     ``hold``: it ends with the part in hand (see :func:`_try_candidate`)."""
     started = time.monotonic()
     part = planner.task.part(step.part)
+    if part.squeezes and not part.grasps:  # two closed grippers on opposite faces
+        return squeeze_step(planner, part, path, _joint_segment, hold)
     dense, source = densify_path(path.poses)
     planner.ctx.checker.set_part_pose(part.name, dense[0])
     failures, unholdable, rejected = [], [], []
@@ -326,6 +329,8 @@ def plan(task, steps, paths, **options) -> ArmPlan:
         result = (
             _spent(budget, clock)
             if late
+            else held_squeeze_step(planner, step, path, held)
+            if held and k == 0 and squeezed(task.part(step.part), held)
             else held_step(planner, step, path, held)
             if held and k == 0
             else plan_step(planner, step, path, last)

@@ -40,7 +40,14 @@ def _split(x: np.ndarray, sides) -> dict:
 
 
 def interpolation_hit(
-    ctx, trajectory, sides, gaps: dict, carried=None, max_step=JOINT_CHECK_STEP_RAD, chords_checked=False
+    ctx,
+    trajectory,
+    sides,
+    gaps: dict,
+    carried=None,
+    max_step=JOINT_CHECK_STEP_RAD,
+    chords_checked=False,
+    touching=None,
 ) -> str:
     """First collision on the spline between the waypoints of ``trajectory``, as text ("" if none).
 
@@ -57,6 +64,8 @@ def interpolation_hit(
     chords_checked : bool
         The straight segments between the waypoints were checked at ``max_step`` already (a
         joint-space move): samples on them are skipped, only the bulges at corners are checked.
+    touching : str, optional
+        A resting part the fingers may touch (a squeeze's pads pressing on it).
     """
     positions, segment = hermite_between(trajectory, max_step)
     if chords_checked and len(positions):
@@ -64,7 +73,9 @@ def interpolation_hit(
         positions, segment = positions[off], segment[off]
     for x, k in zip(positions, segment):
         q = _split(x, sides)
-        hit = ctx.checker.check({s: (q[s], gaps[s]) for s in sides}, carried(q) if carried else None)
+        hit = ctx.checker.check(
+            {s: (q[s], gaps[s]) for s in sides}, carried(q) if carried else None, touching
+        )
         if hit:
             return f"{hit} between waypoints {k} and {k + 1}"
     return ""
@@ -87,11 +98,14 @@ def carried_by_fk(ctx, name: str, torso: np.ndarray, grasps: dict, sides) -> cal
 
 
 def check_segment(
-    ctx, segment, gaps: dict, carried=None, label: str = "", chords_checked: bool = False
+    ctx, segment, gaps: dict, carried=None, label: str = "", chords_checked: bool = False, touching=None
 ) -> Failure | None:
-    """A Failure when the timed ``segment`` (arm_types.MotionSegment) collides between waypoints."""
+    """A Failure when the timed ``segment`` (arm_types.MotionSegment) collides between waypoints
+    (``touching``: a resting part the fingers may touch)."""
     trajectory = segment.trajectory
-    hit = interpolation_hit(ctx, trajectory, segment.arms, gaps, carried, chords_checked=chords_checked)
+    hit = interpolation_hit(
+        ctx, trajectory, segment.arms, gaps, carried, chords_checked=chords_checked, touching=touching
+    )
     if not hit:
         return None
     reason = f"{segment.kind} as interpolated: {hit}"

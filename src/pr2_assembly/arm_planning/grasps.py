@@ -22,6 +22,7 @@ from pr2_assembly.arm_planning.grasp_load import HOLD_MARGIN as HOLD_MARGIN
 from pr2_assembly.arm_planning.grasp_load import grasp_utilisation as grasp_utilisation
 from pr2_assembly.arm_planning.grasp_load import one_arm_can_hold, pair_can_hold
 from pr2_assembly.arm_planning.outer_grasps import across_hollow, outer_candidate, tool_frame
+from pr2_assembly.arm_planning.squeeze import squeeze_grasps
 from pr2_assembly.model import Grasp, Part
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.geometry import invert
@@ -343,7 +344,9 @@ def _preferred_sides(task, part_pose: np.ndarray) -> tuple[str, str]:
 def candidates(task, part, grasps, dense: np.ndarray) -> tuple[list[Candidate], list[str]]:
     """Candidates in trial order, and notes on grasps (and automatic pairs) that do not hold.
 
-    Proposals made for pairs (``pair_<k>``, not listed in the task) are not tried alone.
+    Proposals made for pairs (``pair_<k>``, not listed in the task) are not tried alone. The
+    part's two-handed squeezes come last, with every grasp set (the arm planner plans them by
+    :mod:`.squeeze_step`; the object and base planners carry them as two-arm choices).
     """
     orientations = dense[:, :3, :3]
     singles, notes = [], []
@@ -365,7 +368,8 @@ def candidates(task, part, grasps, dense: np.ndarray) -> tuple[list[Candidate], 
         auto = _auto_pairs(grasps, dense[0])
         pairs = [c for c in auto if pair_can_hold(part, c.grasps, orientations)]
         notes += [f"pair {c.label}" for c in auto if c not in pairs]
-    return singles + pairs, notes
+    squeezes = [Candidate(squeeze_grasps(hold)) for hold in part.squeezes]  # closed, pressing
+    return singles + pairs + squeezes, notes
 
 
 def _pair_only(part, grasp) -> bool:

@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import trimesh
 
-from pr2_assembly.arm_planning import MAX_CARRY_UTILISATION, carry_utilisation
+from pr2_assembly.arm_planning import MAX_CARRY_UTILISATION, carry_utilisation, squeeze_grasps
 from pr2_assembly.base_planning import base_motion, placement
 from pr2_assembly.base_planning.robot_body import RobotBody
 from pr2_assembly.model import RobotSetup, Task
@@ -162,13 +162,17 @@ def halves(step: Step, carry_at_pick: np.ndarray, carry_at_place: np.ndarray) ->
 
 
 def restrict_grasps(task: Task, part: str, grasps: dict) -> Task:
-    """``task`` with ``part``'s grasps replaced by ``grasps`` (side -> Grasp, each bound to its side)."""
+    """``task`` with ``part``'s grasps replaced by ``grasps`` (side -> Grasp, each bound to its
+    side), or, when they are one of its two-handed squeezes, with that squeeze alone."""
     bound = {s: replace(g, arm=s) for s, g in grasps.items()}
     pairs = ((bound["right"].name, bound["left"].name),) if len(bound) == 2 else ()
-    parts = tuple(
-        replace(p, grasps=tuple(bound.values()), grasp_pairs=pairs) if p.name == part else p
-        for p in task.parts
+    names = {s: g.name for s, g in grasps.items()}
+    held = tuple(
+        h for h in task.part(part).squeezes if {s: g.name for s, g in squeeze_grasps(h).items()} == names
     )
+    kept = {"grasps": (), "grasp_pairs": (), "squeezes": held} if held else {}
+    kept = kept or {"grasps": tuple(bound.values()), "grasp_pairs": pairs, "squeezes": ()}
+    parts = tuple(replace(p, **kept) if p.name == part else p for p in task.parts)
     return replace(task, parts=parts)
 
 

@@ -165,8 +165,8 @@ class StepReach:
         self.kept = kept  # the part stays in hand at the target (the pick half of pick, drive, place)
         part = task.part(step.part)
         self.fixed = np.array([self.lift[0], self.lift[-1], self.insert[0], self.insert[-1]])
-        sets = [part.grasps] if part.grasps else []
-        if proposals or not part.grasps:
+        sets = [part.grasps] if part.grasps or part.squeezes else []  # squeezes: in candidates
+        if (proposals or not part.grasps) and not part.squeezes:
             sets.append(_proposed(part, step.start))
         self.carriers = [
             Carrier(c.label, dict(c.grasps))

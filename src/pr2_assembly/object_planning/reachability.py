@@ -272,10 +272,12 @@ class Carrier:
 
 
 def _grasp_sets(part, pose: np.ndarray):
-    """The listed grasps, then proposals on the mesh (the arm planner's order)."""
-    if part.grasps:
+    """The listed grasps, then proposals on the mesh (the arm planner's order); a part with
+    squeezes gets no proposals (its squeezes come with the listed set: ``candidates``)."""
+    if part.grasps or part.squeezes:
         yield part.grasps
-    yield proposed_grasps(part, pose)
+    if not part.squeezes:
+        yield proposed_grasps(part, pose)
 
 
 def carriers(task, part_name: str, poses) -> list[Carrier]:

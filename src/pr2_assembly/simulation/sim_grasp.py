@@ -38,6 +38,7 @@ from pr2_assembly.robot import robot_model
 from pr2_assembly.simulation.pad_probe import PROBE_SAMPLES, Pads, Patch, exact_patch, pads, probe
 from pr2_assembly.simulation.sim_fasten import fasten_if_seated
 from pr2_assembly.simulation.sim_robot import PARAM, SimArm, body_pose
+from pr2_assembly.simulation.sim_squeeze import squeeze_command
 
 __all__ = [  # the pad probe is re-exported: callers of the simulator's grasp use it from here
     "PROBE_SAMPLES",
@@ -228,6 +229,9 @@ def command(sim, side: str, position_m: float, max_effort_n: float = -1.0) -> Gr
         raise RequestError(
             f"gripper command position: {position_m} m outside [{limits.lower}, {limits.upper}]"
         )
+    pressed = squeeze_command(sim, arm, position_m, max_effort_n)  # closed fingertips on a face
+    if pressed is not None:
+        return GripperResult(arm.side, arm.gap, max(max_effort_n, 0.0), False, True, "", pressed)
     cap = sim.settings.gripper_max_force_n
     squeeze = cap if max_effort_n < 0 else min(max_effort_n, cap)
     held = [g for g in sim.grasps.values() if g.side == arm.side]

@@ -10,6 +10,10 @@ slow straight lift. A real 3 x 2 cm pad pressed with ``F`` resists a spin about 
 ``AMotor`` between each gripper's wrist-roll body and the part about the squeeze axis, driven to
 zero relative spin with its torque capped at that friction. It holds no weight and no
 translation, and gives way (slips) once the torque it needs is larger. Units: N, N m, m.
+
+The gripper commands that start and end a press (:func:`squeeze_command`, called by
+:func:`.sim_grasp.command`, so the ROS simulator node's gripper service takes the same path):
+a closed gripper commanded closed again with an effort while its fingertips touch a part.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import numpy as np
 import ode
 
 from pr2_assembly.robot.squeeze_pads import torsion_capacity_nm
+from pr2_assembly.simulation.sim_fasten import fasten_if_seated
 from pr2_assembly.simulation.sim_robot import PARAM
 
 
@@ -51,3 +56,56 @@ class SpinFriction:
     def release(self) -> None:
         """Let go: the pad no longer touches the part."""
         self.motor.attach(None, None)
+
+
+CLOSED_M = 1e-9  # a finger gap this small is a closed gripper
+
+
+def squeeze_command(sim, arm, position_m: float, effort_n: float) -> str | None:
+    """The squeeze's side of a gripper command to ``arm`` (a :class:`.sim_robot.SimArm`), or
+    None for an ordinary one (then a press of this gripper has ended already).
+
+    A closed gripper that holds nothing, commanded closed again with a positive effort while
+    its fingertips touch a part, presses that part: a :class:`SpinFriction` about the tool's
+    approach axis with ``effort_n`` as the squeeze force (the arm's position controller makes
+    the force; nothing attaches the part). Any other command ends the press first (the part is
+    fastened if seated, and it is let go as from an opening gripper); a command to stay closed
+    with effort 0 does only that. Returns a message when the command is handled here."""
+    pressing = sim.pads.pop(arm.side, None)
+    if pressing is not None:
+        _stop(sim, *pressing)
+    closed = position_m <= CLOSED_M and arm.gap <= CLOSED_M
+    if not closed or any(g.side == arm.side for g in sim.grasps.values()):
+        return None
+    if effort_n == 0.0:
+        return f"stopped pressing {pressing[0]}" if pressing else "closed"
+    name = touched_part(sim, arm) if effort_n > 0.0 else ""
+    if not name:
+        return None
+    part = sim.parts[name]
+    part.wake()
+    pad = SpinFriction(
+        sim.world, arm.gripper.body, part.body, arm.tool_pose()[:3, 0], effort_n, sim.settings.mu
+    )
+    sim.pads[arm.side] = (name, pad)
+    return f"pressing {name}"
+
+
+def touched_part(sim, arm) -> str:
+    """The part whose geoms touch the hand of ``arm`` (its wrist-roll body's geoms: the
+    fingertips, pressed into a face; the first by name), or ``""``."""
+    for name in sorted(sim.parts):
+        for finger in arm.gripper.geoms:
+            if any(ode.collide(finger, geom) for geom in sim.parts[name].geoms):
+                return name
+    return ""
+
+
+def _stop(sim, name: str, pad: SpinFriction) -> None:
+    """The press on part ``name`` ends: the screws go in first if it is seated, then it rests
+    where it is let go (the 'fell' reference)."""
+    fasten_if_seated(sim, name)
+    pad.release()
+    part = sim.parts[name]
+    part.wake()
+    part.reference = part.pose()

@@ -154,6 +154,7 @@ class Simulation:
         ]
         self.parts = {part.name: sp.make_part(self.world, self.space, part) for part in self.task.parts}
         self.grasps: dict[str, sim_grasp.Grasp] = {}
+        self.pads: dict = {}  # side -> (part, sim_squeeze.SpinFriction) of a two-handed squeeze
         self.fastened: dict[str, tuple[str, ...]] = {}  # part -> parts it is fixed to (sim_fasten)
         self.pushed: tuple[str, ...] = ()  # a part let go short of its goal, until pushed home
         self.push_start_depth: dict = {}  # pair -> piece depth when its push began (sim_contacts)

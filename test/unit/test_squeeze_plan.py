@@ -1,0 +1,125 @@
+"""A squeezed part end to end: the arm planner's motion of a task's squeeze (both grippers
+closed, the approach along the faces' normals, the press, the carry in step, the release by
+backing off) on the life-size FurnitureBench square-table leg, and the same motion played by
+the in-process backend's simulator, which carries the leg on the pads' friction alone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from pr2_assembly import arm_planning
+from pr2_assembly.arm_planning import squeeze_grasps
+from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.authoring.grasp_reach import uncrossed
+from pr2_assembly.authoring.squeeze_holds import squeeze_entries, squeeze_holds
+from pr2_assembly.model import Obstacle, Part, RobotSetup, Task
+from pr2_assembly.model.frames import ARMS
+from pr2_assembly.model.geometry import densify, invert, pose_error, translation
+from pr2_assembly.model.plan_types import PartPath, Step
+from pr2_assembly.model.shapes import boxes_mesh
+from pr2_assembly.model.solids import solid_volume
+from pr2_assembly.model.squeeze_hold import read_squeezes
+from pr2_assembly.model.task import DEFAULT_DENSITY
+from pr2_assembly.pipeline.backend import InProcessBackend
+from pr2_assembly.robot import robot_model
+from pr2_assembly.robot.gripper import torso_pose
+from pr2_assembly.robot.kinematics import ArmKinematics
+
+pytestmark = pytest.mark.skipif(
+    not (files_root() / "furniture_bench" / "config.py").is_file(),
+    reason="FurnitureBench files not fetched (make setup)",
+)
+WORLDS = robot_model.package_root() / "worlds"
+TABLE_TOP_M = 0.62
+UPRIGHT = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])  # leg's y up
+MOVE = (-0.10, 0.15)  # the carry: 10 cm back, 15 cm left on the table, over a 6 cm lift
+
+
+@pytest.fixture(scope="module")
+def squeezed_leg():
+    """The leg upright on a table in front of the robot with the squeezes make_task writes
+    for it (read back as the loader reads them); its step and path."""
+    mesh = next(s for s in furniture_bench_source("square_table", 4.0) if s.name == "square_table_leg1").mesh
+    start = translation(0.62, 0.0, TABLE_TOP_M - mesh.bounds[0][1]) @ UPRIGHT
+    goal = translation(*MOVE, 0.0) @ start
+    leg = Part("leg", mesh, "", start, goal, mass=DEFAULT_DENSITY * solid_volume(mesh))
+    table = Obstacle("table", boxes_mesh([((0.6, 0.8, 0.04), (0.7, 0.0, TABLE_TOP_M - 0.02))]), "", np.eye(4))
+    scene = Task("squeeze", WORLDS, (leg,), (table,), None, RobotSetup(np.eye(4), 0.2))
+    torso_inv = invert(torso_pose(scene))
+    holds = [h for h in squeeze_holds(leg, start, goal, torso_inv) if uncrossed(h, torso_inv, start)]
+    entries = yaml.safe_load(yaml.safe_dump(squeeze_entries(leg, holds, goal)))
+    leg = Part("leg", mesh, "", start, goal, leg.mass, squeezes=read_squeezes(entries, set(), "t", "leg"))
+    task = Task("squeeze", WORLDS, (leg,), (table,), None, RobotSetup(np.eye(4), 0.2))
+    up = translation(0, 0, 0.06)
+    poses = np.array(densify([start, up @ start, up @ goal, goal], 0.01, np.radians(2.0)))
+    step = Step("leg", "build", start, goal, np.array([0, 0, 1.0]), np.array([0, 0, -1.0]))
+    path = PartPath("leg", poses, ("transfer",) * len(poses), 0.0, 0.0, 0.0, 0.0)
+    plan = arm_planning.plan(task, [step], [path], seed=0, time_budget_s=5.0)
+    return task, path, plan
+
+
+def test_the_arm_planner_squeezes_carries_in_step_and_backs_off(squeezed_leg):
+    task, path, plan = squeezed_leg
+    assert plan.success, plan.message
+    (motion,) = plan.motions
+    kinds = [s.kind for s in motion.segments]
+    assert kinds[:6] == ["move", "approach", "grasp", "carry", "release", "retreat"]
+    assert motion.arms == ARMS and all(s.arms == ARMS for s in motion.segments[:6])
+    for segment in motion.segments[:6]:
+        assert all(c.position_m == 0.0 for c in segment.gripper)  # closed throughout
+    press, stop = motion.segments[2].gripper, motion.segments[4].gripper
+    assert all(c.max_effort_n > 30.0 for c in press) and all(c.max_effort_n == 0.0 for c in stop)
+    hold = next(h for h in task.part("leg").squeezes if motion.grasp_names[0] == f"{h.name}_right")
+    grasps = squeeze_grasps(hold)
+    torso = torso_pose(task)
+    kin = {side: ArmKinematics(side) for side in ARMS}
+    carry = motion.segments[3].per_arm()
+    for side in ARMS:  # both pads stay where the part's pose puts them, pressed in by the depth
+        first, last = (torso @ kin[side].fk(carry[side].positions[k]) for k in (0, -1))
+        for tool, part_pose in ((first, path.poses[0]), (last, path.poses[-1])):
+            dpos, drot = pose_error(tool, part_pose @ grasps[side].tool_in_part)
+            assert dpos < 1e-3 and drot < 1e-2
+    approach = motion.segments[1].per_arm()
+    for side in ARMS:  # the approach runs along the pad's normal from 3 cm + depth out
+        a, b = (torso @ kin[side].fk(approach[side].positions[k]) for k in (0, -1))
+        travel = b[:3, 3] - a[:3, 3]
+        normal = (path.poses[0] @ np.append(hold.pad(side).normal, 0.0))[:3]
+        assert np.linalg.norm(travel) == pytest.approx(0.03 + hold.depth_m, abs=1e-3)
+        assert travel @ -normal == pytest.approx(np.linalg.norm(travel), abs=1e-4)
+    for segment in motion.segments:
+        for side, trajectory in segment.per_arm().items():
+            names = robot_model.arm_joint_names(side)
+            for k, name in enumerate(names):
+                limits = robot_model.joint_limits(name)
+                if limits.lower is not None and np.isfinite(limits.lower):
+                    assert trajectory.positions[:, k].min() >= limits.lower - 1e-6, name
+                    assert trajectory.positions[:, k].max() <= limits.upper + 1e-6, name
+
+
+def test_the_simulator_carries_the_squeezed_leg_on_its_pads(squeezed_leg):
+    task, _path, plan = squeezed_leg
+    assert plan.success, plan.message
+    backend = InProcessBackend(task)
+    backend.reset()
+    sim = backend.sim
+    hold = {}
+    drift = []
+
+    def watch(s):
+        if s.pads and not hold:  # pressed: the leg's pose in the right hand from now on
+            hold["pose"] = invert(s.robot.arms["right"].tool_pose()) @ s.part_poses()["leg"]
+        if len(s.pads) == 2:
+            now = invert(s.robot.arms["right"].tool_pose()) @ s.part_poses()["leg"]
+            drift.append(pose_error(now, hold["pose"]))
+
+    sim.observer, sim.observer_period_s = watch, 0.05
+    ok, message, slipped = backend.execute_motion(plan.motions[0])
+    assert ok, message
+    assert not slipped and not sim.pads  # the press ended with the release
+    backend.settle()
+    (result,) = [r for r in backend.evaluate(0.01, 0.05) if r["part"] == "leg"]
+    drift = np.array(drift)
+    assert len(drift) > 20 and drift[:, 0].max() < 0.003 and drift[:, 1].max() < 0.02  # m, rad
+    assert result["success"], result
