@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from pr2_assembly import arm_planning
+from pr2_assembly import arm_planning, base_planning
 from pr2_assembly.arm_planning import squeeze_grasps
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.grasp_reach import uncrossed
@@ -22,6 +22,7 @@ from pr2_assembly.model.shapes import boxes_mesh
 from pr2_assembly.model.solids import solid_volume
 from pr2_assembly.model.squeeze_hold import read_squeezes
 from pr2_assembly.model.task import DEFAULT_DENSITY
+from pr2_assembly.object_planning import ArmScene
 from pr2_assembly.pipeline.backend import InProcessBackend
 from pr2_assembly.robot import robot_model
 from pr2_assembly.robot.gripper import torso_pose
@@ -123,3 +124,18 @@ def test_the_simulator_carries_the_squeezed_leg_on_its_pads(squeezed_leg):
     drift = np.array(drift)
     assert len(drift) > 20 and drift[:, 0].max() < 0.003 and drift[:, 1].max() < 0.02  # m, rad
     assert result["success"], result
+
+
+def test_the_object_and_base_planners_carry_a_squeeze_as_a_two_arm_choice(squeezed_leg):
+    task, path, plan = squeezed_leg
+    leg = task.part("leg")
+    found, _notes = arm_planning.candidates(task, leg, leg.grasps, path.poses)
+    assert [c.label for c in found] == [f"right/{h.name}_right+left/{h.name}_left" for h in leg.squeezes]
+    held = dict(zip(plan.motions[0].arms, plan.motions[0].grasps))
+    assert arm_planning.held_squeeze(leg, held) is leg.squeezes[0]
+    only = base_planning.restrict_grasps(task, "leg", held).part("leg")  # pick, drive, place
+    assert only.grasps == () and only.squeezes == (leg.squeezes[0],)
+    scene = ArmScene(task)  # the approach and retreat of the squeeze, as the planners check them
+    carry = plan.motions[0].segments[3].per_arm()
+    track = {s: carry[s].positions[[0, -1]] for s in ARMS}
+    assert scene.escapes("leg", path.poses[[0, -1]], held, track).success

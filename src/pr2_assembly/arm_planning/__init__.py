@@ -59,6 +59,7 @@ from pr2_assembly.arm_planning.squeeze import (
     squeeze_grasps,
     squeeze_proposals,
 )
+from pr2_assembly.arm_planning.squeeze_step import held_squeeze, squeeze_escape, squeezed
 from pr2_assembly.arm_planning.timing import JointTrajectory, time_parameterize
 
 __all__ = [
@@ -86,6 +87,7 @@ __all__ = [
     "first_solutions",
     "follow_path",
     "follow_tools",
+    "held_squeeze",
     "kinematics",
     "longest_track",
     "one_arm_can_hold",
@@ -102,9 +104,11 @@ __all__ = [
     "scene_clearance",
     "squeeze_carries",
     "squeeze_depth_m",
+    "squeeze_escape",
     "squeeze_force_n",
     "squeeze_grasps",
     "squeeze_proposals",
+    "squeezed",
     "time_parameterize",
     "tool_line",
 ]

@@ -59,10 +59,28 @@ def press_commands(part, effort: float | None = None) -> tuple[GripperCommand, .
     return tuple(GripperCommand(side, 0.0, force) for side in ARMS)
 
 
+def held_squeeze(part, grasps: dict):
+    """The squeeze of ``part`` (:class:`~pr2_assembly.model.squeeze_hold.SqueezeHold`) whose
+    pressed grasps side -> grasp are, or None (a pinch)."""
+    names = {s: g.name for s, g in grasps.items()}
+    return next(
+        (h for h in part.squeezes if {s: g.name for s, g in squeeze_grasps(h).items()} == names), None
+    )
+
+
 def squeezed(part, grasps: dict) -> bool:
     """True when side -> grasp is one of ``part``'s squeezes (a held part in a place half)."""
-    names = {g.name for g in grasps.values()}
-    return any(names == {g.name for g in squeeze_grasps(h).values()} for h in part.squeezes)
+    return held_squeeze(part, grasps) is not None
+
+
+def squeeze_escape(ctx, part, tools: dict, start: dict, grasps: dict):
+    """The closed grippers of ``part``'s squeeze ``grasps`` backing off their faces from the
+    pressed ``tools`` (side -> (4, 4), torso frame; the arms at ``start``), the part resting
+    in the checker: an :class:`.arm_paths.Follow` (the object and base planners' approach and
+    retreat check of a squeeze, as the pinch's :func:`.arm_paths.escape`)."""
+    depth = held_squeeze(part, grasps).depth_m
+    lines = {s: tool_line(tools[s], offset_along_approach(tools[s], SQUEEZE_PRE_M + depth)) for s in tools}
+    return arm_paths.follow(ctx, lines, start, GAPS, touching=part.name)
 
 
 def squeeze_step(planner, part, path, joint_segment, hold: bool = False) -> StepMotion | Failure:
@@ -91,7 +109,7 @@ def held_squeeze_step(planner, step, path, grasps: dict) -> StepMotion | Failure
     state pressing it where the pick half left it): carry in step, stop pressing, back off."""
     started = time.monotonic()
     part = planner.task.part(step.part)
-    squeeze = next(h for h in part.squeezes if squeeze_grasps(h)["right"].name == grasps["right"].name)
+    squeeze = held_squeeze(part, grasps)
     label = f"squeeze {squeeze.name}"
     dense, source = densify_path(path.poses)
     planner.ctx.checker.set_part_pose(part.name, dense[0])

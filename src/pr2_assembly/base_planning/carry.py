@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import trimesh
 
-from pr2_assembly.arm_planning import MAX_CARRY_UTILISATION, carry_utilisation, squeeze_grasps
+from pr2_assembly.arm_planning import MAX_CARRY_UTILISATION, carry_utilisation, held_squeeze
 from pr2_assembly.base_planning import base_motion, placement
 from pr2_assembly.base_planning.robot_body import RobotBody
 from pr2_assembly.model import RobotSetup, Task
@@ -166,11 +166,8 @@ def restrict_grasps(task: Task, part: str, grasps: dict) -> Task:
     side), or, when they are one of its two-handed squeezes, with that squeeze alone."""
     bound = {s: replace(g, arm=s) for s, g in grasps.items()}
     pairs = ((bound["right"].name, bound["left"].name),) if len(bound) == 2 else ()
-    names = {s: g.name for s, g in grasps.items()}
-    held = tuple(
-        h for h in task.part(part).squeezes if {s: g.name for s, g in squeeze_grasps(h).items()} == names
-    )
-    kept = {"grasps": (), "grasp_pairs": (), "squeezes": held} if held else {}
+    held = held_squeeze(task.part(part), grasps)
+    kept = {"grasps": (), "grasp_pairs": (), "squeezes": (held,)} if held else {}
     kept = kept or {"grasps": tuple(bound.values()), "grasp_pairs": pairs, "squeezes": ()}
     parts = tuple(replace(p, **kept) if p.name == part else p for p in task.parts)
     return replace(task, parts=parts)

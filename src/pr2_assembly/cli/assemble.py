@@ -57,6 +57,9 @@ def parse_args(argv):
         "--object-budget", type=float, default=8.0, help="s, whole object-planning call (default 8)"
     )
     parser.add_argument(
+        "--base-budget", type=float, default=5.0, help="s, OMPL time of each base drive (default 5)"
+    )
+    parser.add_argument(
         "--time-limit", type=float, default=None, help="s, shared by all attempts of the run (default none)"
     )
     parser.add_argument("--position-tolerance", type=float, default=0.01, help="m (default 0.01)")
@@ -199,7 +202,7 @@ def _check(args) -> None:
         raise RequestError(f"--max-recoveries: expected 0 or more, got {args.max_recoveries}")
     if args.attempts < 1:
         raise RequestError(f"--attempts: expected at least 1, got {args.attempts}")
-    for name in ("task_budget", "object_budget"):
+    for name in ("task_budget", "object_budget", "base_budget"):
         budget = getattr(args, name)
         if not (math.isfinite(budget) and budget > 0):
             flag = "--" + name.replace("_", "-")
@@ -229,6 +232,7 @@ def run(args) -> int:
     settings = Settings(
         task_time_budget_s=args.task_budget,
         object_time_budget_s=args.object_budget,
+        base_time_budget_s=args.base_budget,
         seed=args.seed,
         planner=args.planner,
         method=args.method,

@@ -18,6 +18,8 @@ from pr2_assembly.arm_planning import (
     escape,
     first_solutions,
     kinematics,
+    squeeze_escape,
+    squeezed,
 )
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.robot.arm_collision import ArmCollisionChecker, CarriedPart
@@ -65,6 +67,9 @@ class ArmScene:
         """The gripper(s) backing out of the grasp with the part resting at ``pose`` (a Follow)."""
         self.checker.set_part_pose(part, pose)
         tools = {s: gripper_poses_in_torso(self.task, pose, g) for s, g in grasps.items()}
+        held = self.task.part(part)
+        if squeezed(held, grasps):  # closed grippers backing off the faces they press
+            return squeeze_escape(self.ctx, held, tools, start, grasps)
         gaps = {s: open_width(g) for s, g in grasps.items()}
         return escape(self.ctx, tools, start, gaps, self.torso)
 
