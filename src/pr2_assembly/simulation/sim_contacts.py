@@ -223,11 +223,15 @@ def link_play(sim, link_geom, part_geom, contacts: list) -> list:
     """``contacts`` of a robot link's geom with a part's geom, or none when the part's geom is a
     fitted piece and the link does not touch the part's exact triangles (:mod:`held_surfaces`):
     the arm planner clears the exact surfaces, and a fitted piece's corner outside a curved shell
-    is not there. A link that does touch them keeps every contact of the piece."""
+    is not there. A link that does touch them keeps every contact of the piece, and so does the
+    hand of a two-handed squeeze on the part it presses: its fingertips stand at the exact face,
+    where the test flickered on and off and the part slid out of the squeeze."""
     part = sim.parts.get(getattr(part_geom, "owner", None))
     primitive = getattr(link_geom, "primitive", None)
     if part is None or primitive is None or not getattr(part_geom, "fitted", False):
         return contacts
+    if sim.pads.get(getattr(link_geom, "side", None), ("",))[0] == part.name:
+        return contacts  # a squeeze's hand (sim_squeeze): at the exact face the test flickers
     surfaces = sim.contact_rules.surfaces
     return contacts if surfaces.link_meets(part.name, part.pose(), primitive, geom_pose(link_geom)) else []
 
