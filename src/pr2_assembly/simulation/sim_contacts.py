@@ -230,7 +230,7 @@ def link_play(sim, link_geom, part_geom, contacts: list) -> list:
     primitive = getattr(link_geom, "primitive", None)
     if part is None or primitive is None or not getattr(part_geom, "fitted", False):
         return contacts
-    if sim.pads.get(getattr(link_geom, "side", None), ("",))[0] == part.name:
+    if getattr(sim, "pads", {}).get(getattr(link_geom, "side", None), ("",))[0] == part.name:
         return contacts  # a squeeze's hand (sim_squeeze): at the exact face the test flickers
     surfaces = sim.contact_rules.surfaces
     return contacts if surfaces.link_meets(part.name, part.pose(), primitive, geom_pose(link_geom)) else []
