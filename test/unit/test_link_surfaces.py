@@ -97,3 +97,16 @@ def test_the_simulator_drops_a_fingers_contacts_with_a_fitted_corner_only(hood):
     kept = [link_play(sim, tip, g, ode.collide(tip, g)) for g in pieces]
     assert any(kept)  # on the shell itself the pieces' contacts stay
     assert np.allclose(geom_pose(tip)[:3, 3], hood.mesh.vertices[0])
+
+
+def test_a_hand_pressing_the_part_in_a_squeeze_keeps_the_fitted_pieces_contacts(hood):
+    """A squeeze's fingertips stand at the exact face, where the exact-triangle test flickers:
+    the hand pressing the part (``sim.pads``, :mod:`sim_squeeze`) keeps them; the other does not."""
+    part = types.SimpleNamespace(name=HOOD, pose=lambda: np.eye(4))
+    surfaces = HeldSurfaces(types.SimpleNamespace(parts=[hood], contacts=None), [])
+    rules = types.SimpleNamespace(surfaces=surfaces)
+    tip, pieces = _geoms(hood, _corner_outside(hood))
+    found = [(g, ode.collide(tip, g)) for g in pieces]
+    for pads, kept in (({"left": (HOOD, None)}, True), ({"right": (HOOD, None)}, False)):
+        sim = types.SimpleNamespace(parts={HOOD: part}, contact_rules=rules, pads=pads)
+        assert any(link_play(sim, tip, g, contacts) for g, contacts in found) == kept
