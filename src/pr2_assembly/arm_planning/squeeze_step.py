@@ -78,9 +78,7 @@ def squeeze_escape(ctx, part, tools: dict, start: dict, grasps: dict):
     pressed ``tools`` (side -> (4, 4), torso frame; the arms at ``start``), the part resting
     in the checker: an :class:`.arm_paths.Follow` (the object and base planners' approach and
     retreat check of a squeeze, as the pinch's :func:`.arm_paths.escape`)."""
-    depth = held_squeeze(part, grasps).depth_m
-    lines = {s: tool_line(tools[s], offset_along_approach(tools[s], SQUEEZE_PRE_M + depth)) for s in tools}
-    return arm_paths.follow(ctx, lines, start, GAPS, touching=part.name)
+    return _back_off(ctx, tools, start, SQUEEZE_PRE_M + held_squeeze(part, grasps).depth_m, part.name)
 
 
 def squeeze_step(planner, part, path, joint_segment, hold: bool = False) -> StepMotion | Failure:
@@ -180,11 +178,17 @@ def release_segments(planner, part, squeeze, pose, tools: dict, label: str) -> l
 
 
 def _off_faces(ctx, tools: dict, start: dict, distance: float, touching: str) -> dict | str:
-    """Joint paths per side from the pressed tools (torso frame) out ``distance`` (m) along
-    their -x, 1 cm steps, the fingers allowed on the resting part ``touching``; or why not."""
-    lines = {s: tool_line(tools[s], offset_along_approach(tools[s], distance)) for s in tools}
-    found = arm_paths.follow(ctx, lines, start, GAPS, touching=touching)
+    """Joint paths per side of :func:`_back_off`, or why not."""
+    found = _back_off(ctx, tools, start, distance, touching)
     return found.q if found.success else found.reason
+
+
+def _back_off(ctx, tools: dict, start: dict, distance: float, touching: str):
+    """The Follow of the arms from the pressed tools (side -> (4, 4), torso frame) out
+    ``distance`` (m) along their -x, 1 cm steps, the fingers allowed on the resting part
+    ``touching``."""
+    lines = {s: tool_line(tools[s], offset_along_approach(tools[s], distance)) for s in tools}
+    return arm_paths.follow(ctx, lines, start, GAPS, touching=touching)
 
 
 def _timed(planner, part, grasps: dict, approach: dict, carry_q: dict, label: str) -> list | Failure:
