@@ -139,3 +139,27 @@ def test_the_object_and_base_planners_carry_a_squeeze_as_a_two_arm_choice(squeez
     carry = plan.motions[0].segments[3].per_arm()
     track = {s: carry[s].positions[[0, -1]] for s in ARMS}
     assert scene.escapes("leg", path.poses[[0, -1]], held, track).success
+
+
+def test_pick_drive_place_ends_the_pick_pressing_and_the_place_backs_off(squeezed_leg):
+    """The two halves of pick, drive, place (here without the drive): the pick half stops after
+    the carry with both hands pressing; the place half starts there, carries, stops pressing
+    and backs off along the normals."""
+    task, path, _plan = squeezed_leg
+    step = Step("leg", "build", path.poses[0], path.poses[-1], np.array([0, 0, 1.0]), np.array([0, 0, -1.0]))
+    middle = len(path.poses) // 2
+    halves = [
+        PartPath("leg", p, ("transfer",) * len(p), 0.0, 0.0, 0.0, 0.0)
+        for p in (path.poses[: middle + 1], path.poses[middle:])
+    ]
+    pick = arm_planning.plan(task, [step], [halves[0]], seed=0, hold_last=True)
+    assert pick.success, pick.message
+    kinds = [s.kind for s in pick.motions[0].segments]
+    assert kinds == ["move", "approach", "grasp", "carry"]  # still pressing, arms where they stopped
+    held = dict(zip(pick.motions[0].arms, pick.motions[0].grasps))
+    place = arm_planning.plan(task, [step], [halves[1]], seed=0, held=held, start_q=pick.final_positions)
+    assert place.success, place.message
+    kinds = [s.kind for s in place.motions[0].segments]
+    assert kinds[:3] == ["carry", "release", "retreat"]
+    stop = place.motions[0].segments[1].gripper
+    assert {(c.side, c.position_m, c.max_effort_n) for c in stop} == {("right", 0.0, 0.0), ("left", 0.0, 0.0)}
