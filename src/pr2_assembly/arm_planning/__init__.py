@@ -49,7 +49,18 @@ from pr2_assembly.arm_planning.push_motion import (
     tool_line,
 )
 from pr2_assembly.arm_planning.push_plan import plan_push
-from pr2_assembly.arm_planning.squeeze import Squeeze, pressed, squeeze_carries, squeeze_proposals
+from pr2_assembly.arm_planning.squeeze import (
+    Squeeze,
+    pad_of,
+    pad_tool,
+    pressed,
+    squeeze_carries,
+    squeeze_depth_m,
+    squeeze_force_n,
+    squeeze_grasps,
+    squeeze_proposals,
+)
+from pr2_assembly.arm_planning.squeeze_step import held_squeeze, squeeze_escape, squeezed
 from pr2_assembly.arm_planning.timing import JointTrajectory, time_parameterize
 
 __all__ = [
@@ -77,11 +88,14 @@ __all__ = [
     "first_solutions",
     "follow_path",
     "follow_tools",
+    "held_squeeze",
     "hook_grasp",
     "hook_pushers",
     "kinematics",
     "longest_track",
     "one_arm_can_hold",
+    "pad_of",
+    "pad_tool",
     "pair_can_hold",
     "plan",
     "plan_push",
@@ -92,7 +106,12 @@ __all__ = [
     "push_poses",
     "scene_clearance",
     "squeeze_carries",
+    "squeeze_depth_m",
+    "squeeze_escape",
+    "squeeze_force_n",
+    "squeeze_grasps",
     "squeeze_proposals",
+    "squeezed",
     "time_parameterize",
     "tool_line",
 ]
