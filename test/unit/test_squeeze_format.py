@@ -111,3 +111,27 @@ def test_squeezes_must_be_a_list_with_names_of_their_own(world_copy):
         data["parts"][0]["squeezes"] = value
         with pytest.raises(TaskFileError, match=message):
             load_task(save())
+
+
+def test_a_part_with_grasps_and_squeezes_plans_its_squeezes_only_as_squeezes(world_copy, monkeypatch):
+    """Listed grasps first, as pinches; then the squeezes, by the squeeze motion, never as a
+    pinch of two closed (width 0) grippers."""
+    from pr2_assembly.arm_planning import arm_planner
+    from pr2_assembly.arm_planning.arm_types import Failure
+    from pr2_assembly.model.errors import ErrorCode
+    from pr2_assembly.model.plan_types import PartPath, Step
+
+    task = _loaded(world_copy, _squeeze())
+    part = task.parts[0]
+    pinched, squeezes = [], []
+
+    def fail(label):
+        return Failure(ErrorCode.UNREACHABLE, "stub", "carry", 0, label)
+
+    monkeypatch.setattr(arm_planner, "_try_candidate", lambda *a, **k: pinched.append(a[4]) or fail("p"))
+    monkeypatch.setattr(arm_planner, "squeeze_step", lambda *a, **k: squeezes.append(a[1].name) or fail("s"))
+    step = Step(part.name, "build", part.initial, part.goal, np.array([0, 0, 1.0]), np.array([0, 0, -1.0]))
+    path = PartPath(part.name, np.array([part.initial, part.goal]), ("transfer",) * 2, 0.0, 0.0, 0.0, 0.0)
+    result = arm_planner.plan_step(arm_planner.make_planner(task), step, path)
+    assert isinstance(result, Failure) and squeezes == [part.name]
+    assert pinched and all(g.name != "across" for c in pinched for g in c.grasps.values())

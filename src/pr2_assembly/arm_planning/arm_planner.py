@@ -207,7 +207,7 @@ def plan_step(planner: _Planner, step, path, hold: bool = False) -> StepMotion |
     for grasps in grasp_sets(part, dense, planner.seed, planner.ctx.checker.world, rejected):
         trials, notes = candidates(planner.task, part, grasps, dense)
         unholdable += notes
-        for cand in trials:
+        for cand in (c for c in trials if not squeezed(part, c.grasps)):  # squeezes: below
             saved = ({s: q.copy() for s, q in planner.q.items()}, dict(planner.gap))
             result = _try_candidate(planner, part, dense, source, cand, hold)
             if not isinstance(result, Failure):
@@ -231,6 +231,10 @@ def plan_step(planner: _Planner, step, path, hold: bool = False) -> StepMotion |
                 result.reason,
             )
             failures.append(result)
+    if part.squeezes:  # a part's listed grasps first, then its squeezes
+        failures.append(squeeze_step(planner, part, path, _joint_segment, hold))
+        if not isinstance(failures[-1], Failure):
+            return failures[-1]
     return _best_failure(failures, unholdable, rejection_note(rejected))
 
 
