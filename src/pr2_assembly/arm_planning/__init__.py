@@ -10,7 +10,7 @@ Object planning checks its part paths with this room's own IK following and appr
 (:func:`follow_path`, :func:`escape`, ...), so that a path it accepts is one this planner can run.
 """
 
-from pr2_assembly.arm_planning.arm_paths import ArmContext, escape
+from pr2_assembly.arm_planning.arm_paths import ArmContext, escape, release_escape
 from pr2_assembly.arm_planning.arm_planner import plan
 from pr2_assembly.arm_planning.arm_types import (
     CALL_BUDGET_S,
@@ -87,6 +87,7 @@ __all__ = [
     "proposed_grasps",
     "push_grasp",
     "push_poses",
+    "release_escape",
     "scene_clearance",
     "squeeze_carries",
     "squeeze_proposals",

@@ -29,7 +29,7 @@ from pr2_assembly.arm_planning.arm_types import (
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.geometry import interpolate, interpolation_steps
 from pr2_assembly.robot.arm_collision import ArmCollisionChecker, CarriedPart
-from pr2_assembly.robot.gripper import gripper_poses_in_torso, offset_along_approach
+from pr2_assembly.robot.gripper import gripper_poses_in_torso, offset_along_approach, release_widths
 from pr2_assembly.robot.kinematics import REFINE_PARTS, ArmKinematics, ik_refined
 
 _LOG = logging.getLogger(__name__)
@@ -222,6 +222,21 @@ def escape(ctx: ArmContext, tool: dict, start: dict, gaps: dict, torso: np.ndarr
     up = {s: np.stack([_raised(tool[s], d, torso) for d in distances]) for s in tool}
     lifted = follow(ctx, up, start, gaps)
     return lifted if lifted.success else result
+
+
+def release_escape(ctx: ArmContext, tool: dict, start: dict, grasps: dict, torso: np.ndarray):
+    """:func:`escape` after a release, the fingers opened by each of
+    :func:`~pr2_assembly.robot.gripper.release_widths` in turn (widest first, the approach's
+    opening): ``(Follow, gaps)`` of the first that gets out, else of the widest. ``grasps``:
+    side -> Grasp; the other arguments as :func:`escape`'s."""
+    tried = []
+    for k in range(2):
+        gaps = {s: release_widths(g)[k] for s, g in grasps.items()}
+        found = escape(ctx, tool, start, gaps, torso)
+        if found.success:
+            return found, gaps
+        tried.append((found, gaps))
+    return tried[0]
 
 
 def _raised(tool_in_torso: np.ndarray, height: float, torso: np.ndarray) -> np.ndarray:

@@ -35,7 +35,7 @@ from pr2_assembly.arm_planning.arm_types import (
 )
 from pr2_assembly.arm_planning.arm_verify import checked_motion, holdable_carry
 from pr2_assembly.arm_planning.grasp_clearance import grasp_sets, rejection_note
-from pr2_assembly.arm_planning.grasps import Candidate, candidates, gripper_commands
+from pr2_assembly.arm_planning.grasps import Candidate, candidates, gripper_commands, release_commands
 from pr2_assembly.arm_planning.held_carry import held_step
 from pr2_assembly.arm_planning.held_carry import retreat as _retreat
 from pr2_assembly.arm_planning.held_carry import set_static as _set_static
@@ -177,16 +177,20 @@ def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate, hold
         for s in sides:
             planner.q[s], planner.gap[s] = found[0][s][-1].copy(), cand.grasps[s].width
         return [*parking, move, timed[0], gripper_segment("grasp", closed), timed[1]]
-    retreat_q = _retreat(planner, part, dense, source, cand, found[0])
-    if isinstance(retreat_q, Failure):
-        return retreat_q
-    retreat = checked_motion(planner.ctx, "retreat", sides, _stack(retreat_q, sides), _scaling(planner), gaps)
+    backed = _retreat(planner, part, dense, source, cand, found[0])
+    if isinstance(backed, Failure):
+        return backed
+    retreat_q, let_go = backed
+    retreat = checked_motion(
+        planner.ctx, "retreat", sides, _stack(retreat_q, sides), _scaling(planner), let_go
+    )
     if isinstance(retreat, Failure):
         planner.ctx.checker.set_part_pose(part.name, dense[0])
         return dataclasses.replace(retreat, label=cand.label)
     for s in sides:
-        planner.q[s], planner.gap[s] = retreat_q[s][-1].copy(), gaps[s]
-    grasp, release = gripper_segment("grasp", closed), gripper_segment("release", opened)
+        planner.q[s], planner.gap[s] = retreat_q[s][-1].copy(), let_go[s]
+    grasp = gripper_segment("grasp", closed)
+    release = gripper_segment("release", release_commands(cand.grasps, let_go))
     return [*parking, move, timed[0], grasp, timed[1], release, retreat]
 
 

@@ -64,6 +64,12 @@ def gripper_commands(grasps: dict) -> tuple[list, list]:
     return opened, closed
 
 
+def release_commands(grasps: dict, gaps: dict) -> list:
+    """Open commands that let go of side -> grasp to side -> ``gaps`` (m): the retreat's
+    openings (:func:`arm_paths.release_escape`), the approach's unless that one hit."""
+    return [GripperCommand(s, float(gaps[s]), GRIPPER_SQUEEZE_N) for s in grasps]
+
+
 # ----------------------------------------------------------------------------- proposals
 
 

@@ -17,10 +17,10 @@ from pr2_assembly.arm_planning import arm_paths
 from pr2_assembly.arm_planning.arm_paths import densify_path
 from pr2_assembly.arm_planning.arm_types import Failure, StepMotion, gripper_segment
 from pr2_assembly.arm_planning.arm_verify import checked_motion, holdable_carry
-from pr2_assembly.arm_planning.grasps import Candidate, gripper_commands
+from pr2_assembly.arm_planning.grasps import Candidate, release_commands
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.frames import ARMS
-from pr2_assembly.robot.gripper import gripper_poses_in_torso, open_width
+from pr2_assembly.robot.gripper import gripper_poses_in_torso
 
 HELD_TOLERANCE_M = 1e-3
 """The holding tool frame must sit this close to where the place half's path starts (m)."""
@@ -39,15 +39,15 @@ def stack(q: dict, sides) -> np.ndarray:
 
 
 def retreat(planner, part, dense, source, cand: Candidate, carry_q: dict):
-    """Retreat joint paths per side with the part left at its target, or a Failure."""
+    """``(q, gaps)``: retreat joint paths per side with the part left at its target and the
+    finger openings they let go by (:func:`arm_paths.release_escape`), or a Failure."""
     planner.ctx.checker.set_part_pose(part.name, dense[-1])
     last = {s: gripper_poses_in_torso(planner.task, dense[-1], cand.grasps[s]) for s in cand.sides}
     start = {s: carry_q[s][-1] for s in cand.sides}
-    found = arm_paths.escape(
-        planner.ctx, last, start, {s: open_width(cand.grasps[s]) for s in cand.sides}, planner.torso
-    )
+    grasps = {s: cand.grasps[s] for s in cand.sides}
+    found, gaps = arm_paths.release_escape(planner.ctx, last, start, grasps, planner.torso)
     if found.success:
-        return found.q
+        return found.q, gaps
     planner.ctx.checker.set_part_pose(part.name, dense[0])
     return Failure(found.code, f"retreat: {found.reason}", "retreat", int(source[-1]), cand.label)
 
@@ -82,11 +82,11 @@ def held_step(planner, step, path, grasps: dict) -> StepMotion | Failure:
     segment = holdable_carry(planner.ctx, planner.torso, part, cand, stack(carry.q, sides), scaling)
     if isinstance(segment, Failure):
         return segment
-    retreat_q = retreat(planner, part, dense, source, cand, carry.q)
-    if isinstance(retreat_q, Failure):
-        return retreat_q
-    opened, _ = gripper_commands(cand.grasps)
-    gaps = {c.side: c.position_m for c in opened}
+    found = retreat(planner, part, dense, source, cand, carry.q)
+    if isinstance(found, Failure):
+        return found
+    retreat_q, gaps = found
+    opened = release_commands(cand.grasps, gaps)
     back = checked_motion(planner.ctx, "retreat", sides, stack(retreat_q, sides), scaling, gaps)
     if isinstance(back, Failure):
         return back

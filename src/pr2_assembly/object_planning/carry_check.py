@@ -18,6 +18,7 @@ from pr2_assembly.arm_planning import (
     escape,
     first_solutions,
     kinematics,
+    release_escape,
 )
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.robot.arm_collision import ArmCollisionChecker, CarriedPart
@@ -61,10 +62,14 @@ class ArmScene:
         """The step is done: its arms stay where they retreated to, the others are parked HOME."""
         self.q = {side: np.asarray(ends[side]) if side in ends else home(side) for side in ARMS}
 
-    def _escape(self, part: str, pose: np.ndarray, grasps: dict, start: dict):
-        """The gripper(s) backing out of the grasp with the part resting at ``pose`` (a Follow)."""
+    def _escape(self, part: str, pose: np.ndarray, grasps: dict, start: dict, release: bool = True):
+        """The gripper(s) backing out of the grasp with the part resting at ``pose`` (a Follow):
+        after a release with the arm planner's openings (:func:`release_escape`), else (the
+        approach, played backwards) opened as it approaches."""
         self.checker.set_part_pose(part, pose)
         tools = {s: gripper_poses_in_torso(self.task, pose, g) for s, g in grasps.items()}
+        if release:
+            return release_escape(self.ctx, tools, start, grasps, self.torso)[0]
         gaps = {s: open_width(g) for s, g in grasps.items()}
         return escape(self.ctx, tools, start, gaps, self.torso)
 
@@ -104,7 +109,8 @@ class ArmScene:
         sides = tuple(s for s in ARMS if s in grasps)
         self._park_idle(sides)
         for index, what in ((0, "approach"), (len(poses) - 1, "retreat")):
-            found = self._escape(part, poses[index], grasps, {s: track[s][index] for s in sides})
+            start = {s: track[s][index] for s in sides}
+            found = self._escape(part, poses[index], grasps, start, release=what == "retreat")
             self.checker.set_part_pose(part, poses[0])
             if not found.success:
                 return PathCheck(False, index, f"{what}: {found.reason}")

@@ -78,6 +78,17 @@ SEARCH_SHARE = 2.0  # a step's robot-aware search may take this many fair shares
 MARGIN_FRACTIONS = (1.0, 0.0)  # of the task's clearance, tried in turn (free-flying tasks)
 
 
+def resting_after(task: Task, step) -> np.ndarray:
+    """Where ``step`` leaves its part for the steps after it (4, 4): at its target, or at its
+    goal when the target is the release of a part the task pushes home (the arm planner's push
+    follows the carry before the next step starts; left at the release, a drawer let go 7 cm
+    out stood in the way of the fingers that carry the drawer above it in)."""
+    part = task.part(step.part)
+    if part.push is not None and np.allclose(step.target, part.release, atol=1e-9):
+        return part.goal
+    return step.target
+
+
 def approach_clear(
     task: Task, part: str, target: np.ndarray, approach, world_poses: dict, scene: Scene | None = None
 ) -> bool:
@@ -323,7 +334,7 @@ def plan(
             )
         log_path(k + 1, len(steps), step, result)
         paths.append(result)
-        world_poses[step.part] = step.target
+        world_poses[step.part] = resting_after(task, step)
     elapsed = time.perf_counter() - began
     message = f"{len(paths)} part paths in {elapsed:.2f} s ({planner})"
     stats = plan_stats(paths, step_stats)

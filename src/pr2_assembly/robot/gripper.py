@@ -65,6 +65,14 @@ def open_width(grasp: Grasp) -> float:
     return float(min(grasp.width + APPROACH_CLEARANCE_M, 0.09))
 
 
+def release_widths(grasp: Grasp) -> tuple[float, float]:
+    """Finger openings (m) to let go of ``grasp`` by, widest first: :func:`open_width`, then
+    half its clearance. A finger under a part held near a surface (a drawer's front panel held
+    above and below, 4 cm over the table) meets that surface when it opens the full 2 cm and
+    backs out; opened 1 cm it still clears the part by 5 mm a side."""
+    return open_width(grasp), float(min(grasp.width + APPROACH_CLEARANCE_M / 2, 0.09))
+
+
 def ray_hits(triangles: np.ndarray, origin: np.ndarray, direction: np.ndarray):
     """Distances (M,) and triangle indices of a ray's hits (Moller-Trumbore, both faces)."""
     v0, e1, e2 = triangles[:, 0], triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]
