@@ -40,7 +40,10 @@ MAX_SWEPT_PICKS = 60  # picks whose carries are swept before the layout stops as
 YAWS = (0.0, np.pi / 2, np.pi, -np.pi / 2)
 GOAL_REST_COS = float(np.cos(np.radians(10.0)))  # a rest "as at the goal": up within 10 degrees
 TURN_TIER_RAD = np.pi / 4  # carries that turn a part within the same 45 degrees are equally good
+STAY_M, STAY_RAD = 0.005, 0.05  # a part laid down that moves more in the simulator does not rest
 _SUPPORT: dict = {}  # mesh content -> support points
+_UNSTABLE: set = set()  # (mesh content, rest's up in the part) the simulator's part rolled out of
+_STABLE: set = set()  # ... and those it stayed in
 
 
 @dataclass(frozen=True)
@@ -51,6 +54,7 @@ class Surface:
     z: float
     lower: np.ndarray
     upper: np.ndarray
+    scene: object = field(default=None, compare=False, repr=False)  # its Task: rests drop-tested there
 
     def holds(self, lo: np.ndarray, hi: np.ndarray, margin: float = EDGE_MARGIN_M) -> bool:
         """True if the rectangle ``lo``..``hi`` (x, y) lies inside, ``margin`` from the edges."""
@@ -329,7 +333,7 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
     for xy in candidate_positions(layout.surface, rng, float(goal[1, 3])):
         progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
         for pose, lo, hi, holds, probability in options:
-            if not layout.free(lo + xy, hi + xy):
+            if _rest_key(part, pose) in _UNSTABLE or not layout.free(lo + xy, hi + xy):
                 continue
             pick = pose.copy()
             pick[:2, 3] += xy
@@ -341,6 +345,8 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
             if not swept and working and working[0].is_pair and reach.fixed_base:  # coupled arms
                 working = [h for h in working if hold_sweep(reach, h, pick, goal) is not None]
             if not working:
+                continue
+            if not _stays(part, pick, layout.surface):
                 continue
             if not swept:
                 return Placement(pick, working, probability)
@@ -354,6 +360,29 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
             if budget <= 0:
                 return None
     return None
+
+
+def _rest_key(part: Part, pose: np.ndarray) -> tuple:
+    return (hash(part.mesh), len(part.mesh.faces), tuple(quantised(pose[2, :3], 1e-3)))
+
+
+def _stays(part: Part, pick: np.ndarray, surface: Surface) -> bool:
+    """True if the part laid at ``pick`` stays there in the simulator of the surface's scene
+    (:func:`pr2_assembly.simulation.rest_drift` within :data:`STAY_M`, :data:`STAY_RAD`;
+    always, without a scene). Asked once a rest: one it rolls out of is not tried again
+    anywhere, one it stays in is not asked again (its first place, not near every edge)."""
+    key = _rest_key(part, pick)
+    if surface.scene is None or key in _STABLE:
+        return True
+    from pr2_assembly.simulation import rest_drift  # ODE: only make_task's layout needs it
+
+    moved, turned = rest_drift(surface.scene, part, pick)
+    if moved <= STAY_M and turned <= STAY_RAD:
+        _STABLE.add(key)
+        return True
+    LOG.info("%s: a rest moves %.0f mm / %.2f rad in the simulator; not used", part.name, moved * 1e3, turned)
+    _UNSTABLE.add(key)
+    return False
 
 
 def take(layout: Layout, part: Part, pose: np.ndarray, sweep=()) -> None:

@@ -95,7 +95,8 @@ def work_surface(scene: Task) -> tuple[Surface, list]:
         raise AssemblyError(f"scene {scene.root}: no work surface (an obstacle with a top at 0.2..1.2 m)")
     _, name, z, lower, upper = max(tops, key=lambda t: quantised(t[0]))  # the first of equals
     kept = [o for o in scene.obstacles if o.mesh.copy().apply_transform(o.pose).bounds[1][2] <= z + 1e-9]
-    return Surface(name, float(z), np.asarray(lower), np.asarray(upper)), kept
+    scene_kept = replace(scene, obstacles=tuple(kept), parts=())  # what a part laid out rests on
+    return Surface(name, float(z), np.asarray(lower), np.asarray(upper), scene_kept), kept
 
 
 def _as_part(source) -> Part:

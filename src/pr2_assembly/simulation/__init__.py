@@ -5,10 +5,12 @@ parts and obstacles (:mod:`.sim_parts`), friction-limited grasps (:mod:`.sim_gra
 trajectories validated before anything moves and played as a controller would
 (:mod:`.sim_trajectory`, :func:`check_trajectory`; :func:`check_for` adds the simulator's limits
 on duration and points, sampled 1,000 steps at a time); ``evaluate`` reports each part's final error.
+:func:`rest_drift` (:mod:`.rest_check`): how far a part laid alone on a scene moves.
 :class:`FaultInjector` (:mod:`.faults`) injects faults on purpose (slip, drop, push, offset).
 """
 
 from pr2_assembly.simulation.faults import Fault, FaultInjector, FaultSchedule, parse_faults
+from pr2_assembly.simulation.rest_check import rest_drift
 from pr2_assembly.simulation.sim_trajectory import (
     ExecutionResult,
     check_for,
@@ -29,4 +31,5 @@ __all__ = [
     "check_point_count",
     "check_trajectory",
     "parse_faults",
+    "rest_drift",
 ]
