@@ -154,6 +154,6 @@ def test_a_rest_the_simulator_rolls_out_of_is_not_used(drawer):
     task_layout._UNSTABLE.clear()
     task_layout._STABLE.clear()
     assert not _stays(part, tilted, model.surface)
-    assert task_layout._rest_key(part, tilted) in task_layout._UNSTABLE
+    assert task_layout._rest_key(part, tilted, model.surface) in task_layout._UNSTABLE
     assert _stays(part, flat, model.surface)
     assert _stays(part, tilted, replace(model.surface, scene=None))  # no scene: not asked

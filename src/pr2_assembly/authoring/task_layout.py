@@ -333,7 +333,7 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
     for xy in candidate_positions(layout.surface, rng, float(goal[1, 3])):
         progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
         for pose, lo, hi, holds, probability in options:
-            if _rest_key(part, pose) in _UNSTABLE or not layout.free(lo + xy, hi + xy):
+            if _rest_key(part, pose, layout.surface) in _UNSTABLE or not layout.free(lo + xy, hi + xy):
                 continue
             pick = pose.copy()
             pick[:2, 3] += xy
@@ -362,8 +362,10 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
     return None
 
 
-def _rest_key(part: Part, pose: np.ndarray) -> tuple:
-    return (hash(part.mesh), len(part.mesh.faces), tuple(quantised(pose[2, :3], 1e-3)))
+def _rest_key(part: Part, pose: np.ndarray, surface: Surface) -> tuple:
+    """A rest's verdict is the part's (mesh content), its up direction's and the surface's."""
+    where = (surface.name, quantised(surface.z, 1e-4), getattr(surface.scene, "root", None))
+    return (hash(part.mesh), len(part.mesh.faces), tuple(quantised(pose[2, :3], 1e-3)), where)
 
 
 def _stays(part: Part, pick: np.ndarray, surface: Surface) -> bool:
@@ -371,7 +373,7 @@ def _stays(part: Part, pick: np.ndarray, surface: Surface) -> bool:
     (:func:`pr2_assembly.simulation.rest_drift` within :data:`STAY_M`, :data:`STAY_RAD`;
     always, without a scene). Asked once a rest: one it rolls out of is not tried again
     anywhere, one it stays in is not asked again (its first place, not near every edge)."""
-    key = _rest_key(part, pick)
+    key = _rest_key(part, pick, surface)
     if surface.scene is None or key in _STABLE:
         return True
     from pr2_assembly.simulation import rest_drift  # ODE: only make_task's layout needs it
