@@ -151,9 +151,8 @@ def test_a_rest_the_simulator_rolls_out_of_is_not_used(drawer):
     assert moved > 0.1 and turned > 1.0  # ... as the simulator collides it, it rolls away
     moved, turned = rest_drift(scene, part, flat)
     assert moved < 1e-3 and turned < 0.01
-    task_layout._UNSTABLE.clear()
-    task_layout._STABLE.clear()
+    model.surface.rests.clear()
     assert not _stays(part, tilted, model.surface)
-    assert task_layout._rest_key(part, tilted, model.surface) in task_layout._UNSTABLE
+    assert model.surface.rests[task_layout._rest_key(part, tilted)] is False  # not asked again
     assert _stays(part, flat, model.surface)
     assert _stays(part, tilted, replace(model.surface, scene=None))  # no scene: not asked

@@ -42,8 +42,6 @@ GOAL_REST_COS = float(np.cos(np.radians(10.0)))  # a rest "as at the goal": up w
 TURN_TIER_RAD = np.pi / 4  # carries that turn a part within the same 45 degrees are equally good
 STAY_M, STAY_RAD = 0.005, 0.05  # a part laid down that moves more in the simulator does not rest
 _SUPPORT: dict = {}  # mesh content -> support points
-_UNSTABLE: set = set()  # (mesh content, rest's up in the part) the simulator's part rolled out of
-_STABLE: set = set()  # ... and those it stayed in
 
 
 @dataclass(frozen=True)
@@ -55,6 +53,8 @@ class Surface:
     lower: np.ndarray
     upper: np.ndarray
     scene: object = field(default=None, compare=False, repr=False)  # its Task: rests drop-tested there
+    # the drop tests' verdicts (rest key -> stays), one make_task call's: a Surface per call
+    rests: dict = field(default_factory=dict, compare=False, repr=False)
 
     def holds(self, lo: np.ndarray, hi: np.ndarray, margin: float = EDGE_MARGIN_M) -> bool:
         """True if the rectangle ``lo``..``hi`` (x, y) lies inside, ``margin`` from the edges."""
@@ -333,7 +333,7 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
     for xy in candidate_positions(layout.surface, rng, float(goal[1, 3])):
         progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
         for pose, lo, hi, holds, probability in options:
-            if _rest_key(part, pose, layout.surface) in _UNSTABLE or not layout.free(lo + xy, hi + xy):
+            if layout.surface.rests.get(_rest_key(part, pose)) is False or not layout.free(lo + xy, hi + xy):
                 continue
             pick = pose.copy()
             pick[:2, 3] += xy
@@ -362,29 +362,30 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
     return None
 
 
-def _rest_key(part: Part, pose: np.ndarray, surface: Surface) -> tuple:
-    """A rest's verdict is the part's (mesh content), its up direction's and the surface's."""
-    where = (surface.name, quantised(surface.z, 1e-4), getattr(surface.scene, "root", None))
-    return (hash(part.mesh), len(part.mesh.faces), tuple(quantised(pose[2, :3], 1e-3)), where)
+def _rest_key(part: Part, pose: np.ndarray) -> tuple:
+    """A rest on one surface: the part's mesh content and its up direction in the part."""
+    return (hash(part.mesh), len(part.mesh.faces), tuple(quantised(pose[2, :3], 1e-3)))
 
 
 def _stays(part: Part, pick: np.ndarray, surface: Surface) -> bool:
     """True if the part laid at ``pick`` stays there in the simulator of the surface's scene
     (:func:`pr2_assembly.simulation.rest_drift` within :data:`STAY_M`, :data:`STAY_RAD`;
-    always, without a scene). Asked once a rest: one it rolls out of is not tried again
-    anywhere, one it stays in is not asked again (its first place, not near every edge)."""
-    key = _rest_key(part, pick, surface)
-    if surface.scene is None or key in _STABLE:
-        return True
+    always, without a scene). Asked once a rest on this surface (``surface.rests``, one
+    make_task call's, so runs in one process do not share verdicts): one it rolls out of is not
+    tried again anywhere, one it stays in is not asked again (its first place, not near every
+    edge)."""
+    key = _rest_key(part, pick)
+    if surface.scene is None or key in surface.rests:
+        return surface.scene is None or surface.rests[key]
     from pr2_assembly.simulation import rest_drift  # ODE: only make_task's layout needs it
 
     moved, turned = rest_drift(surface.scene, part, pick)
-    if moved <= STAY_M and turned <= STAY_RAD:
-        _STABLE.add(key)
-        return True
-    LOG.info("%s: a rest moves %.0f mm / %.2f rad in the simulator; not used", part.name, moved * 1e3, turned)
-    _UNSTABLE.add(key)
-    return False
+    surface.rests[key] = bool(moved <= STAY_M and turned <= STAY_RAD)
+    if not surface.rests[key]:
+        LOG.info(
+            "%s: a rest moves %.0f mm / %.2f rad in the simulator; not used", part.name, moved * 1e3, turned
+        )
+    return surface.rests[key]
 
 
 def take(layout: Layout, part: Part, pose: np.ndarray, sweep=()) -> None:
