@@ -99,9 +99,13 @@ def plan(run, current, rest: tuple, seed: int, context: tuple):
     first = next(i for i, s in enumerate(steps) if s.part == part)
     placed = {s.part for s in steps[: max(i for i, s in enumerate(steps) if s.part == part)]} - {part}
     first_steps = run.report.task_plan.steps if run.report.task_plan else ()
+    # the slide and the rest start after the moves planned before the part's: those parts at
+    # their targets (the parking itself is planned from ``current``)
+    after = {**poses, **{s.part: s.target for s in steps[:first]}}
+    ahead = stations.station_task(current, current.robot, after)
     for blocker in blockers(current, part, poses, tolerances, run.backend.fastened_to):
         for spot in park_spots(current, run.backend.task, blocker):
-            parked = parked_task(current, blocker, spot)
+            parked = parked_task(ahead, blocker, spot)
             found = next(iter(slides(parked, part, (poses[part], goal), seed, placed | {blocker})), None)
             if found is None:
                 tried.append(f"{blocker} parked at {np.round(spot[:3, 3], 3).tolist()} m: no slide of {part}")
@@ -112,7 +116,7 @@ def plan(run, current, rest: tuple, seed: int, context: tuple):
                 f"{found.distance_m * 100:.0f} cm, put {blocker} back"
             )
             planned = _plan_three(
-                run, (current, parked), (steps, first, park, back), found, (seed, poses, plan_motions)
+                run, (current, parked), (steps, first, park, back), found, (seed, poses, after, plan_motions)
             )
             if not isinstance(planned, str):
                 return planned
@@ -123,7 +127,7 @@ def plan(run, current, rest: tuple, seed: int, context: tuple):
 def _plan_three(run, tasks: tuple, moves: tuple, found, context: tuple):
     """The moves before and the parking, the slide, then the put-back and the rest, each from
     where the one before left the arms; (paths, arms, steps, '') or why not."""
-    (current, parked), (steps, first, park, back), (seed, poses, plan_motions) = tasks, moves, context
+    (current, parked), (steps, first, park, back), (seed, poses, after, plan_motions) = tasks, moves, context
     part, settings, before = steps[first].part, run.settings, run.arm_q
     try:
         paths1, arms1, why = plan_motions(run, current, [*steps[:first], park], seed, poses)
@@ -135,7 +139,7 @@ def _plan_three(run, tasks: tuple, moves: tuple, found, context: tuple):
         if isinstance(motion, str):
             return motion
         run.arm_q = slide.end_joints(motion, run.arm_q)
-        rest_poses = {**poses, back.part: back.start, part: found.pose}
+        rest_poses = {**after, back.part: back.start, part: found.pose}
         rest_task = slide.with_picks(
             stations.station_task(run.backend.task, current.robot, rest_poses), part, found.picks
         )
