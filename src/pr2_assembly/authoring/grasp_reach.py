@@ -79,12 +79,17 @@ class ReachModel:
         self._solved: dict[tuple, bool] = {}  # see solves
         self._reposed: dict[tuple, list] = {}  # (width, grasp 0 / pre-grasp 1) -> FCL objects
 
-    def _gripper_objects(self, tool: np.ndarray, width: float) -> list:
+    def gripper_shapes(self, width: float) -> list:
+        """``[(FCL geometry, (4, 4) pose in the tool)]`` of the open gripper ``width`` (m) wide
+        (the first width of each millimetre): the shapes of :meth:`gripper_at`."""
         key = round(width, 3)
         if key not in self._gripper:
             self._gripper[key] = gripper_shapes_in_tool(width)
             self._offsets[key] = np.array([offset for _, offset in self._gripper[key]])
-        return [fcl.CollisionObject(g, _transform(tool @ offset)) for g, offset in self._gripper[key]]
+        return self._gripper[key]
+
+    def _gripper_objects(self, tool: np.ndarray, width: float) -> list:
+        return [fcl.CollisionObject(g, _transform(tool @ offset)) for g, offset in self.gripper_shapes(width)]
 
     def _clear(self, part_pose: np.ndarray, grasp: Grasp, obstruction: Obstruction, pre=PRE_GRASP_M) -> bool:
         """The open gripper (its approach ``pre`` m back) misses ``obstruction``; a layered one's

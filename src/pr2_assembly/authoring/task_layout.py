@@ -19,9 +19,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import trimesh
 
+from pr2_assembly.authoring.approach_room import driven_holds
 from pr2_assembly.authoring.carry_sweep import hold_sweep
 from pr2_assembly.authoring.grasp_holds import MAX_GRASPS, pair_holds, single_holds
 from pr2_assembly.authoring.grasp_reach import ReachModel
+from pr2_assembly.authoring.grid_prune import SurfaceTop, doomed
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.authoring.squeeze_holds import squeeze_holds
@@ -76,6 +78,7 @@ class Layout:
     taken: list = field(default_factory=list)
     resting: list = field(default_factory=list)  # (mesh, pose) of the surface and laid-out parts
     sweeps: list = field(default_factory=list)  # FCL objects where the laid-out parts' arms pass
+    # (a fixed base: the carries; a robot that drives: the picks' approaches, approach_room)
     _fixed: tuple = ()  # (count, Obstruction): see obstruction
 
     def obstruction(self) -> Obstruction:
@@ -323,14 +326,20 @@ def _tiers(options, goal: np.ndarray) -> list[list]:
 def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, swept: bool):
     obstruction = layout.obstruction()
     sweeps = Obstruction.of_objects(layout.sweeps if swept else ())
+    approaches = Obstruction.of_objects(() if reach.fixed_base else layout.sweeps)  # approach_room
     body = CollisionBody(decompose(part.mesh))  # one body, moved: a BVH build per pose is slow
     budget = MAX_SWEPT_PICKS
     progress = current()  # make_task's time limit and heartbeat, inside a long part
-    for xy in candidate_positions(layout.surface, rng, float(goal[1, 3])):
+    positions = candidate_positions(layout.surface, rng, float(goal[1, 3]))
+    top = SurfaceTop.of(layout.resting, layout.surface.z)  # holds whose gripper hits it: skipped
+    known_failing = doomed(reach, options, top, positions)
+    for i, xy in enumerate(positions):
         progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
-        for pose, lo, hi, holds, probability in options:
-            if not layout.free(lo + xy, hi + xy):
+        for (pose, lo, hi, holds, probability), failing in zip(options, known_failing):
+            if failing[:, i].all() or not layout.free(lo + xy, hi + xy):
                 continue
+            if failing[:, i].any():  # the same working holds: these fail the clearance here
+                holds = [hold for hold, fails in zip(holds, failing[:, i]) if not fails]
             pick = pose.copy()
             pick[:2, 3] += xy
             if sweeps.objects:
@@ -338,6 +347,11 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
                 if sweeps.hits(body.objects):
                     continue
             working = reach.working(pick, holds, obstruction)
+            if not reach.fixed_base:  # no carry sweep: the picks' approaches kept clear instead
+                working, sweep = driven_holds(reach, body, pick, working, obstruction, approaches)
+                if working:
+                    return Placement(pick, working, probability, sweep)
+                continue
             if not swept and working and working[0].is_pair and reach.fixed_base:  # coupled arms
                 working = [h for h in working if hold_sweep(reach, h, pick, goal) is not None]
             if not working:
