@@ -1,0 +1,133 @@
+"""The layout's two rules for ``bench scale``'s shelves (issue 28 item 4): a hold whose gripper
+clearly hits the work surface's top is skipped only where the full check also finds the hit
+(:mod:`pr2_assembly.authoring.grid_prune`), and on a robot that drives a part is not laid in the
+approach of another (:mod:`pr2_assembly.authoring.approach_room`): the 4-board shelf's boards
+stood 6 cm apart, where the layout's gripper at the grasp and the pre-grasp missed the
+neighbour and the arm planner's whole gripper hit it."""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+from conftest import WORLDS
+
+from pr2_assembly.authoring.approach_room import approach_objects, driven_holds, in_the_way
+from pr2_assembly.authoring.grasp_holds import Hold, single_holds
+from pr2_assembly.authoring.grid_prune import SurfaceTop, doomed
+from pr2_assembly.authoring.reach_checks import Obstruction
+from pr2_assembly.authoring.station_reach import StationReach
+from pr2_assembly.authoring.task_layout import on_surface, rotation
+from pr2_assembly.authoring.task_making import work_surface
+from pr2_assembly.model import Grasp, load_task
+from pr2_assembly.model.collision import CollisionBody
+from pr2_assembly.model.geometry import pose_from_xyzrpy
+from pr2_assembly.model.shapes import decompose
+from pr2_assembly.robot.gripper import torso_pose
+from pr2_assembly.scenes import write_bookcase_row
+
+STOOD_BOARD = [0.44505, 0.01505, 0.7489, np.pi / 2, 0.0, 0.0]  # where make_task stood shelf_2
+SLANTED_GRASP = [-0.059343398, 0.001867794, 0.0, np.pi / 2, 0.0, -np.pi / 4]  # its first grasp
+
+
+def _scene():
+    scene = load_task(WORLDS / "island_table")
+    surface, kept = work_surface(scene)
+    reach = StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace)
+    return surface, [(o.mesh, o.pose) for o in kept], reach
+
+
+def _grid(surface, step=0.05) -> np.ndarray:
+    xs = np.arange(surface.lower[0], surface.upper[0] + 1e-9, step)
+    ys = np.arange(surface.lower[1], surface.upper[1] + 1e-9, step)
+    return np.array([(x, y) for x in xs for y in ys])
+
+
+def test_a_skipped_hold_fails_the_full_gripper_check_there():
+    surface, resting, reach = _scene()
+    part = load_task(WORLDS / "bookshelf").part("shelf_1")
+    flat = on_surface(part.mesh, np.eye(4), surface, (0.0, 0.0))  # lying flat, as at its goal
+    holds = single_holds(part, flat, part.goal)[:6]
+    positions = _grid(surface)
+    (failing,) = doomed(reach, [(flat, None, None, holds, 1.0)], SurfaceTop.of(resting, surface.z), positions)
+    assert failing.shape == (len(holds), len(positions))
+    assert failing.any(axis=1).all()  # every grasp of a flat board from above closes under it
+    assert not failing.all()  # not where the gripper's footprint leaves the table's top
+    whole = Obstruction.of(resting)
+    for h, p in zip(*np.nonzero(failing)):
+        pick = flat.copy()
+        pick[:2, 3] += positions[p]
+        assert not reach._grippers_clear(holds[h], pick, whole, {})  # the check finds the hit too
+
+
+def test_a_gripper_clear_of_the_top_is_never_skipped():
+    surface, resting, reach = _scene()
+    part = load_task(WORLDS / "bookshelf").part("shelf_1")
+    stood = on_surface(part.mesh, rotation("x", np.pi / 2), surface, (0.0, 0.0))  # on its edge
+    holds = [h for h in single_holds(part, stood, part.goal) if _from_above(h, stood)][:4]
+    assert holds
+    (failing,) = doomed(
+        reach, [(stood, None, None, holds, 1.0)], SurfaceTop.of(resting, surface.z), _grid(surface)
+    )
+    assert not failing.any()
+
+
+def _from_above(hold, pose) -> bool:
+    return all((pose[:3, :3] @ g.tool_in_part[:3, 0])[2] < -0.6 for _, g in hold.grasps)
+
+
+def test_the_surface_top_is_a_level_box_turned_about_z_only():
+    surface, resting, _ = _scene()
+    table = next(m for m, _ in resting if m.bounds[1][2] > 0.3)
+    turned = rotation("z", np.radians(30.0))
+    centre = np.array([0.8, 0.0, 0.0])
+    turned[:3, 3] = centre
+    top = SurfaceTop.of([(table, turned)], surface.z)
+    assert top is not None
+    inside = top.inside(
+        np.array([[[0.8, 0.0], [0.9, 0.1], [0.7, -0.1], [0.8, 0.05]], [[0.8, 0.0]] * 3 + [[2.0, 0.0]]])
+    )
+    assert inside.tolist() == [True, False]
+    tilted = rotation("x", np.radians(5.0))
+    tilted[:3, 3] = centre
+    assert SurfaceTop.of([(table, tilted)], surface.z) is None  # no longer a vertical prism
+    assert SurfaceTop.of([(trimesh.creation.icosphere(), np.eye(4))], surface.z) is None
+
+
+def _stood_boards(tmp_path, gap: float):
+    """The row's board stood on its edge as make_task stood shelf_2, a second one ``gap`` m
+    beside it (towards -y, where the slanted approach leans), and that grasp's hold."""
+    mesh = trimesh.load(write_bookcase_row(4, tmp_path).parent / "meshes" / "shelf_b4.stl")
+    pick = pose_from_xyzrpy(STOOD_BOARD)
+    beside = pick.copy()
+    beside[1, 3] -= gap
+    grasp = Grasp("g0", "any", pose_from_xyzrpy(SLANTED_GRASP), 0.0149)
+    return mesh, pick, beside, Hold((("left", grasp),))
+
+
+def test_a_board_in_a_neighbours_approach_is_found_where_the_ends_miss_it(tmp_path):
+    _, _, reach = _scene()
+    mesh, pick, beside, hold = _stood_boards(tmp_path, 0.06)
+    neighbour = Obstruction.of([(mesh, beside)])
+    assert reach._grippers_clear(hold, pick, neighbour, {})  # the gripper at grasp and pre-grasp
+    assert neighbour.hits(approach_objects(reach, pick, hold))  # the whole approach does not
+    working, sweep = driven_holds(
+        reach, CollisionBody(decompose(mesh)), pick, [hold], neighbour, Obstruction()
+    )
+    assert working == [] and sweep == []
+    body = CollisionBody(decompose(mesh))
+    assert in_the_way(body, beside, Obstruction.of_objects(approach_objects(reach, pick, hold)))
+
+
+def test_a_board_farther_away_keeps_its_hold_and_the_approach_is_kept_clear(tmp_path):
+    _, _, reach = _scene()
+    mesh, pick, beside, hold = _stood_boards(tmp_path, 0.12)
+    neighbour = Obstruction.of([(mesh, beside)])
+    working, sweep = driven_holds(
+        reach, CollisionBody(decompose(mesh)), pick, [hold], neighbour, Obstruction()
+    )
+    assert working == [hold] and len(sweep) > 10  # the approach in 1 cm steps
+    body = CollisionBody(decompose(mesh))
+    assert not in_the_way(body, beside, Obstruction.of_objects(sweep))
+    nearer = beside.copy()
+    nearer[1, 3] += 0.06  # where make_task stood the next board before
+    assert in_the_way(body, nearer, Obstruction.of_objects(sweep))
