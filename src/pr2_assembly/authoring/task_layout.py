@@ -98,6 +98,22 @@ class Layout:
         room = GRIPPER_ROOM_M
         return all(np.any(lo > t_hi + room) or np.any(hi < t_lo - room) for t_lo, t_hi in self.taken)
 
+    def free_at(self, lo: np.ndarray, hi: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """``(P,)`` bool: :meth:`free` of the rectangle moved to each of ``positions`` (P, 2),
+        the same comparisons in one array operation (a Python loop over the taken rectangles
+        at every grid point was a third of a long layout)."""
+        lows, highs = lo + positions, hi + positions
+        margin = EDGE_MARGIN_M
+        found = np.all(lows >= self.surface.lower + margin, axis=1) & np.all(
+            highs <= self.surface.upper - margin, axis=1
+        )
+        if self.taken:
+            t_lo, t_hi = (np.array([t[k] for t in self.taken]) for k in (0, 1))
+            apart = np.any(lows[:, None] > t_hi[None] + GRIPPER_ROOM_M, axis=2)
+            apart |= np.any(highs[:, None] < t_lo[None] - GRIPPER_ROOM_M, axis=2)
+            found &= np.all(apart, axis=1)
+        return found
+
 
 def rotation(axis: str, angle: float) -> np.ndarray:
     """4x4 rotation about a world axis ``"x"``/``"z"`` by ``angle`` (rad)."""
@@ -333,12 +349,18 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
     positions = candidate_positions(layout.surface, rng, float(goal[1, 3]))
     top = SurfaceTop.of(layout.resting, layout.surface.z)  # holds whose gripper hits it: skipped
     known_failing = doomed(reach, options, top, positions)
+    tried = [  # per option: (P,) worth a check (free: taken does not change during the walk)
+        (layout.free_at(lo, hi, positions) & ~failing.all(axis=0)).tolist()
+        for (_, lo, hi, _, _), failing in zip(options, known_failing)
+    ]
+    some_fail = [failing.any(axis=0).tolist() for failing in known_failing]
     for i, xy in enumerate(positions):
         progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
-        for (pose, lo, hi, holds, probability), failing in zip(options, known_failing):
-            if failing[:, i].all() or not layout.free(lo + xy, hi + xy):
+        for j, (pose, _, _, holds, probability) in enumerate(options):
+            if not tried[j][i]:
                 continue
-            if failing[:, i].any():  # the same working holds: these fail the clearance here
+            failing = known_failing[j]
+            if some_fail[j][i]:  # the same working holds: these fail the clearance here
                 holds = [hold for hold, fails in zip(holds, failing[:, i]) if not fails]
             pick = pose.copy()
             pick[:2, 3] += xy
