@@ -16,7 +16,7 @@ from pr2_assembly.authoring.grasp_holds import Hold, single_holds
 from pr2_assembly.authoring.grid_prune import SurfaceTop, doomed
 from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.authoring.station_reach import StationReach
-from pr2_assembly.authoring.task_layout import on_surface, rotation
+from pr2_assembly.authoring.task_layout import Layout, on_surface, rotation
 from pr2_assembly.authoring.task_making import work_surface
 from pr2_assembly.model import Grasp, load_task
 from pr2_assembly.model.collision import CollisionBody
@@ -131,3 +131,20 @@ def test_a_board_farther_away_keeps_its_hold_and_the_approach_is_kept_clear(tmp_
     nearer = beside.copy()
     nearer[1, 3] += 0.06  # where make_task stood the next board before
     assert in_the_way(body, nearer, Obstruction.of_objects(sweep))
+
+
+def test_the_free_room_of_a_walk_is_free_at_every_position():
+    surface, _, _ = _scene()
+    layout = Layout(surface)
+    rng = np.random.default_rng(5)
+    for _ in range(12):  # rectangles taken here and there, some overlapping the edges' margin
+        lo = rng.uniform(surface.lower, surface.upper - 0.2)
+        layout.taken.append((lo, lo + rng.uniform(0.02, 0.2, 2)))
+    positions = _grid(surface, 0.01)
+    lo, hi = np.array([-0.07, -0.15]), np.array([0.07, 0.15])
+    found = layout.free_at(lo, hi, positions)
+    assert found.tolist() == [layout.free(lo + xy, hi + xy) for xy in positions]
+    assert 0 < found.sum() < len(found)
+    assert Layout(surface).free_at(lo, hi, positions).tolist() == [
+        surface.holds(lo + p, hi + p) for p in positions
+    ]
