@@ -7,6 +7,8 @@ neighbour and the arm planner's whole gripper hit it."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import trimesh
 from conftest import WORLDS
@@ -15,13 +17,22 @@ from pr2_assembly.authoring.approach_room import approach_objects, driven_holds,
 from pr2_assembly.authoring.grasp_holds import Hold, single_holds
 from pr2_assembly.authoring.grid_prune import SurfaceTop, doomed
 from pr2_assembly.authoring.reach_checks import Obstruction
-from pr2_assembly.authoring.station_reach import StationReach
+from pr2_assembly.authoring.station_reach import (
+    STATION_CLOSER_M,
+    STATION_EDGE_REACH_M,
+    STATION_LATERALS_M,
+    STATION_STANDOFF_M,
+    StationReach,
+)
 from pr2_assembly.authoring.task_layout import Layout, on_surface, rotation
 from pr2_assembly.authoring.task_making import work_surface
+from pr2_assembly.base_planning import base_world
 from pr2_assembly.model import Grasp, load_task
 from pr2_assembly.model.collision import CollisionBody
-from pr2_assembly.model.geometry import pose_from_xyzrpy
+from pr2_assembly.model.geometry import invert, pose_from_xyzrpy
+from pr2_assembly.model.ordering import quantised
 from pr2_assembly.model.shapes import decompose
+from pr2_assembly.robot.base import planar_pose
 from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.scenes import write_bookcase_row
 
@@ -148,3 +159,43 @@ def test_the_free_room_of_a_walk_is_free_at_every_position():
     assert Layout(surface).free_at(lo, hi, positions).tolist() == [
         surface.holds(lo + p, hi + p) for p in positions
     ]
+
+
+def _tiers_built(reach: StationReach, x: float, y: float) -> list[list[np.ndarray]]:
+    """The station tiers at (x, y) built as before the edge stations were remembered."""
+    edges = [
+        (x - reach.lower[0], (reach.lower[0], y), 0.0),
+        (reach.upper[0] - x, (reach.upper[0], y), np.pi),
+        (y - reach.lower[1], (x, reach.lower[1]), np.pi / 2),
+        (reach.upper[1] - y, (x, reach.upper[1]), -np.pi / 2),
+    ]
+    usual, nearer = [], []
+    for distance, edge, yaw in sorted(edges, key=lambda e: quantised(e[0])):
+        if distance > STATION_EDGE_REACH_M + STATION_STANDOFF_M - STATION_CLOSER_M[-1]:
+            continue
+        facing = np.array([np.cos(yaw), np.sin(yaw)])
+        for lateral in STATION_LATERALS_M:
+            at_edge = np.asarray(edge) + lateral * np.array([-facing[1], facing[0]])
+            for k, lift in enumerate(reach._lifts):
+                for standoff in reach._standoffs(at_edge, facing, yaw, k):
+                    if distance <= STATION_EDGE_REACH_M + STATION_STANDOFF_M - standoff:
+                        xy = at_edge - standoff * facing
+                        tier = usual if standoff == STATION_STANDOFF_M else nearer
+                        tier.append(invert(planar_pose(xy[0], xy[1], yaw) @ lift))
+    return [usual, nearer]
+
+
+def test_remembered_edge_stations_give_the_tiers_built_afresh():
+    scene = load_task(WORLDS / "island_table")
+    surface, _ = work_surface(scene)
+    obstacles = base_world(dataclasses.replace(scene, parts=()), {})  # the nearer standoffs too
+    reach = StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace, obstacles)
+    nearer = 0
+    for x, y in _grid(surface, 0.04):
+        remembered = reach._tiers_at(x, y)
+        built = _tiers_built(reach, x, y)
+        assert [len(t) for t in remembered] == [len(t) for t in built]
+        assert all(np.array_equal(a, b) for r, b_ in zip(remembered, built) for a, b in zip(r, b_))
+        nearer += len(built[1])
+    assert nearer > 0  # stations under the table's top were among them
+    assert len(reach._edge_cache) < 0.5 * len(_grid(surface, 0.04))  # a row's points share them

@@ -65,6 +65,7 @@ class StationReach(ReachModel):
         self._bodies = [RobotBody(h, STAND_CLEARANCE_M) for h in STATION_TORSO_M]
         self._stood: dict[tuple, bool] = {}
         self._tiered: dict[bytes, list] = {}  # see tiers
+        self._edge_cache: dict[tuple, list] = {}  # see _edge_stations
 
     def torsos(self, part_pose: np.ndarray) -> list[np.ndarray]:
         """Every station's inverse torso frame (4, 4) at ``part_pose``: both :meth:`tiers`."""
@@ -95,16 +96,28 @@ class StationReach(ReachModel):
         for distance, edge, yaw in sorted(edges, key=lambda e: quantised(e[0])):
             if distance > STATION_EDGE_REACH_M + STATION_STANDOFF_M - STATION_CLOSER_M[-1]:
                 continue
+            for standoff, torso_inv in self._edge_stations(edge, yaw):
+                if distance <= STATION_EDGE_REACH_M + STATION_STANDOFF_M - standoff:
+                    (usual if standoff == STATION_STANDOFF_M else nearer).append(torso_inv)
+        return [usual, nearer]
+
+    def _edge_stations(self, edge, yaw: float) -> list[tuple[float, np.ndarray]]:
+        """``(standoff, inverse torso frame)`` of every station facing ``edge`` (the edge's
+        point level with a part) at ``yaw``, in :meth:`_tiers_at`'s order: laterals, torso
+        heights, standoffs. Remembered by the edge point's floats: every grid point of a row
+        along the edge has the same ones (read-only arrays: the same answer as a fresh build)."""
+        key = (float(edge[0]), float(edge[1]), float(yaw))
+        found = self._edge_cache.get(key)
+        if found is None:
+            found = self._edge_cache[key] = []
             facing = np.array([np.cos(yaw), np.sin(yaw)])
             for lateral in STATION_LATERALS_M:
                 at_edge = np.asarray(edge) + lateral * np.array([-facing[1], facing[0]])
                 for k, lift in enumerate(self._lifts):
                     for standoff in self._standoffs(at_edge, facing, yaw, k):
-                        if distance <= STATION_EDGE_REACH_M + STATION_STANDOFF_M - standoff:
-                            xy = at_edge - standoff * facing
-                            tier = usual if standoff == STATION_STANDOFF_M else nearer
-                            tier.append(invert(planar_pose(xy[0], xy[1], yaw) @ lift))
-        return [usual, nearer]
+                        xy = at_edge - standoff * facing
+                        found.append((standoff, invert(planar_pose(xy[0], xy[1], yaw) @ lift)))
+        return found
 
     def _standoffs(self, at_edge: np.ndarray, facing: np.ndarray, yaw: float, k: int) -> list[float]:
         """The scene's standoff and the nearest clear one of :data:`STATION_CLOSER_M` (torso
