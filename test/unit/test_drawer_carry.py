@@ -134,8 +134,7 @@ def test_the_lower_finger_lets_go_narrower_where_the_full_opening_meets_the_tabl
 
 
 def test_a_rest_the_simulator_rolls_out_of_is_not_used(drawer):
-    from pr2_assembly.authoring import task_layout
-    from pr2_assembly.authoring.task_layout import _stays
+    from pr2_assembly.authoring.rest_stability import rest_key, stays
     from pr2_assembly.simulation import rest_drift
 
     model, _, _ = drawer
@@ -152,7 +151,7 @@ def test_a_rest_the_simulator_rolls_out_of_is_not_used(drawer):
     moved, turned = rest_drift(scene, part, flat)
     assert moved < 1e-3 and turned < 0.01
     model.surface.rests.clear()
-    assert not _stays(part, tilted, model.surface)
-    assert model.surface.rests[task_layout._rest_key(part, tilted)] is False  # not asked again
-    assert _stays(part, flat, model.surface)
-    assert _stays(part, tilted, replace(model.surface, scene=None))  # no scene: not asked
+    assert not stays(part, tilted, model.surface)
+    assert model.surface.rests[rest_key(part, tilted)] is False  # not asked again
+    assert stays(part, flat, model.surface)
+    assert stays(part, tilted, replace(model.surface, scene=None))  # no scene: not asked

@@ -19,11 +19,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import trimesh
 
+from pr2_assembly.authoring.approach_room import driven_holds
 from pr2_assembly.authoring.carry_sweep import hold_sweep
 from pr2_assembly.authoring.grasp_holds import MAX_GRASPS, pair_holds, single_holds
 from pr2_assembly.authoring.grasp_reach import ReachModel
+from pr2_assembly.authoring.grid_prune import SurfaceTop, doomed
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.reach_checks import Obstruction
+from pr2_assembly.authoring.rest_stability import rest_key, stays
 from pr2_assembly.authoring.squeeze_holds import squeeze_holds
 from pr2_assembly.model import Part
 from pr2_assembly.model.collision import CollisionBody
@@ -40,7 +43,6 @@ MAX_SWEPT_PICKS = 60  # picks whose carries are swept before the layout stops as
 YAWS = (0.0, np.pi / 2, np.pi, -np.pi / 2)
 GOAL_REST_COS = float(np.cos(np.radians(10.0)))  # a rest "as at the goal": up within 10 degrees
 TURN_TIER_RAD = np.pi / 4  # carries that turn a part within the same 45 degrees are equally good
-STAY_M, STAY_RAD = 0.005, 0.05  # a part laid down that moves more in the simulator does not rest
 _SUPPORT: dict = {}  # mesh content -> support points
 
 
@@ -80,6 +82,7 @@ class Layout:
     taken: list = field(default_factory=list)
     resting: list = field(default_factory=list)  # (mesh, pose) of the surface and laid-out parts
     sweeps: list = field(default_factory=list)  # FCL objects where the laid-out parts' arms pass
+    # (a fixed base: the carries; a robot that drives: the picks' approaches, approach_room)
     _fixed: tuple = ()  # (count, Obstruction): see obstruction
 
     def obstruction(self) -> Obstruction:
@@ -98,6 +101,22 @@ class Layout:
             return False
         room = GRIPPER_ROOM_M
         return all(np.any(lo > t_hi + room) or np.any(hi < t_lo - room) for t_lo, t_hi in self.taken)
+
+    def free_at(self, lo: np.ndarray, hi: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """``(P,)`` bool: :meth:`free` of the rectangle moved to each of ``positions`` (P, 2),
+        the same comparisons in one array operation (a Python loop over the taken rectangles
+        at every grid point was a third of a long layout)."""
+        lows, highs = lo + positions, hi + positions
+        margin = EDGE_MARGIN_M
+        found = np.all(lows >= self.surface.lower + margin, axis=1) & np.all(
+            highs <= self.surface.upper - margin, axis=1
+        )
+        if self.taken:
+            t_lo, t_hi = (np.array([t[k] for t in self.taken]) for k in (0, 1))
+            apart = np.any(lows[:, None] > t_hi[None] + GRIPPER_ROOM_M, axis=2)
+            apart |= np.any(highs[:, None] < t_lo[None] - GRIPPER_ROOM_M, axis=2)
+            found &= np.all(apart, axis=1)
+        return found
 
 
 def rotation(axis: str, angle: float) -> np.ndarray:
@@ -327,14 +346,27 @@ def _tiers(options, goal: np.ndarray) -> list[list]:
 def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, swept: bool):
     obstruction = layout.obstruction()
     sweeps = Obstruction.of_objects(layout.sweeps if swept else ())
+    approaches = Obstruction.of_objects(() if reach.fixed_base else layout.sweeps)  # approach_room
     body = CollisionBody(decompose(part.mesh))  # one body, moved: a BVH build per pose is slow
     budget = MAX_SWEPT_PICKS
     progress = current()  # make_task's time limit and heartbeat, inside a long part
-    for xy in candidate_positions(layout.surface, rng, float(goal[1, 3])):
+    positions = candidate_positions(layout.surface, rng, float(goal[1, 3]))
+    top = SurfaceTop.of(layout.resting, layout.surface.z)  # holds whose gripper hits it: skipped
+    known_failing = doomed(reach, options, top, positions)
+    tried = [  # per option: (P,) worth a check (free: taken does not change during the walk)
+        (layout.free_at(lo, hi, positions) & ~failing.all(axis=0)).tolist()
+        for (_, lo, hi, _, _), failing in zip(options, known_failing)
+    ]
+    some_fail = [failing.any(axis=0).tolist() for failing in known_failing]
+    rests = [rest_key(part, option[0]) for option in options]  # the drop tests' verdicts' keys
+    for i, xy in enumerate(positions):
         progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
-        for pose, lo, hi, holds, probability in options:
-            if layout.surface.rests.get(_rest_key(part, pose)) is False or not layout.free(lo + xy, hi + xy):
+        for j, (pose, _, _, holds, probability) in enumerate(options):
+            if not tried[j][i] or layout.surface.rests.get(rests[j]) is False:  # rolled off before
                 continue
+            failing = known_failing[j]
+            if some_fail[j][i]:  # the same working holds: these fail the clearance here
+                holds = [hold for hold, fails in zip(holds, failing[:, i]) if not fails]
             pick = pose.copy()
             pick[:2, 3] += xy
             if sweeps.objects:
@@ -342,11 +374,16 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
                 if sweeps.hits(body.objects):
                     continue
             working = reach.working(pick, holds, obstruction)
+            if not reach.fixed_base:  # no carry sweep: the picks' approaches kept clear instead
+                working, sweep = driven_holds(reach, body, pick, working, obstruction, approaches)
+                if working and stays(part, pick, layout.surface):
+                    return Placement(pick, working, probability, sweep)
+                continue
             if not swept and working and working[0].is_pair and reach.fixed_base:  # coupled arms
                 working = [h for h in working if hold_sweep(reach, h, pick, goal) is not None]
             if not working:
                 continue
-            if not _stays(part, pick, layout.surface):
+            if not stays(part, pick, layout.surface):
                 continue
             if not swept:
                 return Placement(pick, working, probability)
@@ -360,32 +397,6 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
             if budget <= 0:
                 return None
     return None
-
-
-def _rest_key(part: Part, pose: np.ndarray) -> tuple:
-    """A rest on one surface: the part's mesh content and its up direction in the part."""
-    return (hash(part.mesh), len(part.mesh.faces), tuple(quantised(pose[2, :3], 1e-3)))
-
-
-def _stays(part: Part, pick: np.ndarray, surface: Surface) -> bool:
-    """True if the part laid at ``pick`` stays there in the simulator of the surface's scene
-    (:func:`pr2_assembly.simulation.rest_drift` within :data:`STAY_M`, :data:`STAY_RAD`;
-    always, without a scene). Asked once a rest on this surface (``surface.rests``, one
-    make_task call's, so runs in one process do not share verdicts): one it rolls out of is not
-    tried again anywhere, one it stays in is not asked again (its first place, not near every
-    edge)."""
-    key = _rest_key(part, pick)
-    if surface.scene is None or key in surface.rests:
-        return surface.scene is None or surface.rests[key]
-    from pr2_assembly.simulation import rest_drift  # ODE: only make_task's layout needs it
-
-    moved, turned = rest_drift(surface.scene, part, pick)
-    surface.rests[key] = bool(moved <= STAY_M and turned <= STAY_RAD)
-    if not surface.rests[key]:
-        LOG.info(
-            "%s: a rest moves %.0f mm / %.2f rad in the simulator; not used", part.name, moved * 1e3, turned
-        )
-    return surface.rests[key]
 
 
 def take(layout: Layout, part: Part, pose: np.ndarray, sweep=()) -> None:
