@@ -28,7 +28,8 @@ add_service_files(FILES
   GetPartPoses.srv
   RunUntilSettled.srv
   EvaluateParts.srv
-  InjectFault.srv)
+  InjectFault.srv
+  UnfastenPart.srv)
 
 add_action_files(FILES FollowJointTrajectory.action)
 

@@ -17,7 +17,9 @@ from pr2_assembly.arm_planning.timing import JointTrajectory, time_parameterize
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.robot.robot_model import arm_joint_names, moveit_joint_limits
 
-SEGMENT_KINDS = ("move", "approach", "grasp", "carry", "release", "retreat", "push")
+SEGMENT_KINDS = ("move", "approach", "grasp", "carry", "release", "retreat", "push", "unfasten")
+"""``unfasten``: no trajectory; the simulator undoes the held part's fastening (a recovery takes a
+fastened part off again, :mod:`pr2_assembly.pipeline.unfasten`)."""
 
 PRE_GRASP_DISTANCE_M = 0.09
 """Tool backed off this far along -tool x before the approach and after the release."""

@@ -155,6 +155,8 @@ class InProcessBackend:
                 if pushed != self.sim.pushed:  # a push begins or ends: its start depths anew
                     self.sim.push_start_depth.clear()
                 self.sim.pushed = pushed
+                if segment.kind == "unfasten":  # a recovery takes a fastened part off again
+                    self.sim.unfasten(motion.part)
                 for command in segment.gripper:
                     self.sim.command_gripper(command.side, command.position_m, command.max_effort_n)
                 if segment.trajectory is not None:

@@ -28,6 +28,7 @@ from pr2_assembly.pipeline import (
     stations,
     through_placement,
     two_arm_regrasp,
+    unfasten,
     unstick,
 )
 from pr2_assembly.pipeline.parking import fallback_lots, with_parking
@@ -116,10 +117,9 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
         if not followed:
             return "no target blocked by a done part to seat against it"
         run.progress("seating " + ", ".join(f"{p} against {n} where it lies" for p, n in followed.items()))
-    fastened = [s.part for s in steps if backend.fastened_to(s.part)]
+    fastened = unfasten.fastened_parts(steps, backend.fastened_to)  # taken off again: undone first
     if fastened:
-        partners = ", ".join(backend.fastened_to(fastened[0]))
-        return f"{fastened[0]} is fastened to {partners}: taking it off again is not supported"
+        run.progress(f"unfastening {unfasten.describe(fastened)} to take it off again")
     paths, arms, why = _plan_motions(run, current, steps, seed, poses)
     if why and slots.DEPART_SIGN in why:
         paths, arms, steps, why = _depart_the_way_in(run, current, steps, seed, (paths, arms, why), poses)
@@ -127,6 +127,10 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
         paths, arms, steps, why = _regrasp_retry(run, current, steps, seed, (paths, why), poses)
     if why:
         return why
+    if fastened:
+        arms = unfasten.with_unfasten(arms, steps, fastened)
+        if report.recoveries:
+            report.recoveries[-1]["unfastened"] = {p: list(n) for p, n in fastened.items()}
     report.recovery_plans.append({"steps": steps, "object_plan": paths, "arm_plan": arms})
     return steps, list(arms.motions)
 

@@ -177,6 +177,8 @@ class RosBackend:
         from pr2_assembly.msg import FollowJointTrajectoryGoal, GripperCommand
 
         for segment in motion.segments:
+            if segment.kind == "unfasten":  # a recovery takes a fastened part off again
+                self._unfasten(motion.part)
             for g in segment.gripper:
                 command = GripperCommand(arm=g.side, position=g.position_m, max_effort=g.max_effort_n)
                 self._sim("command_gripper", command=command)
@@ -248,6 +250,15 @@ class RosBackend:
             self.proxies[name] = self._proxy(name, srv.InjectFault)
         r = self._sim("inject_fault", **fields)
         return r.success, r.message
+
+    def _unfasten(self, part: str) -> tuple[str, ...]:
+        """The simulator node's ``~unfasten_part``: the parts ``part`` was fastened to."""
+        name = f"{SIMULATOR}/unfasten_part"
+        if name not in self.proxies:  # asked for only by a recovery that takes a part off again
+            from pr2_assembly import srv
+
+            self.proxies[name] = self._proxy(name, srv.UnfastenPart)
+        return tuple(self._sim("unfasten_part", part=part).partners)
 
     def part_poses(self) -> dict:
         r = self._sim("get_part_poses")

@@ -38,6 +38,7 @@ def advertise(node) -> None:
         "run_until_settled": (srv.RunUntilSettled, srv.RunUntilSettledResponse, _run_until_settled),
         "evaluate": (srv.EvaluateParts, srv.EvaluatePartsResponse, _evaluate),
         "inject_fault": (srv.InjectFault, srv.InjectFaultResponse, _inject_fault),
+        "unfasten_part": (srv.UnfastenPart, srv.UnfastenPartResponse, _unfasten_part),
     }
     node.services = []
     for name, (srv_type, response_cls, fn) in handlers.items():
@@ -119,6 +120,18 @@ def _inject_fault(node, request, response_cls):
     ok, message = node.run(schedule)
     rospy.loginfo("inject_fault %s: %s", r.label or r.kind, message)
     return response_cls(success=ok, message=message, error_code=0 if ok else int(ErrorCode.EXECUTION_FAILED))
+
+
+def _unfasten_part(node, request, response_cls):
+    """Undo a part's fastening (a recovery takes it off again, ``simulation.sim_fasten.unfasten``)."""
+    partners = node.run(lambda sim: sim.unfasten(request.part))
+    rospy.loginfo("unfasten_part %s: from %s", request.part, ", ".join(partners) or "nothing")
+    message = (
+        f"{request.part} unfastened from {', '.join(partners)}"
+        if partners
+        else f"{request.part} was not fastened"
+    )
+    return response_cls(partners=list(partners), success=True, message=message, error_code=0)
 
 
 def _invalid(server, result_cls, code: int, text: str) -> None:

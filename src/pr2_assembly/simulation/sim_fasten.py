@@ -5,6 +5,11 @@ on a part that is seated (within ``seat_position_m`` / ``seat_orientation_rad`` 
 an ODE fixed joint ties it to every partner (:func:`pr2_assembly.model.fastening.fastened_partners`)
 that is itself seated, and contacts between the two bodies are no longer generated (a connector
 drawn solid through its partner, listed under ``overlaps``, does not push them apart).
+
+:func:`unfasten` undoes it: the recovery's plan step that takes a fastened part off again
+(``unfasten`` segment, :mod:`pr2_assembly.pipeline.unfasten`) removes its fixed joints once the
+gripper holds it, standing for the hand undoing the screws, pulling the dowels or cutting the
+glue before the part is lifted off.
 """
 
 from __future__ import annotations
@@ -61,3 +66,24 @@ def fasten_if_seated(sim, name: str) -> tuple[str, ...]:
         LOG.info("fastened %s to %s at t=%.2f s", name, other, sim.time_s)
     sim.fastened[name] = tuple(sorted(done))
     return sim.fastened[name]
+
+
+def unfasten(sim, name: str) -> tuple[str, ...]:
+    """Remove every fixed joint between part ``name`` of ``sim`` and its partners (their
+    contacts are generated again); returns the names it was fastened to (sorted). A part
+    released at its goal later is fastened anew (:func:`fasten_if_seated`)."""
+    partners = tuple(sorted(sim.fastened.get(name, ())))
+    body = sim.parts[name].body
+    for joint in [j for j in sim.fixed_joints if body in (j.getBody(0), j.getBody(1))]:
+        joint.attach(None, None)
+        sim.fixed_joints.remove(joint)
+    for other in partners:
+        sim.fixed_pairs.discard(frozenset((name, other)))
+        rest = tuple(p for p in sim.fastened.get(other, ()) if p != name)
+        sim.fastened[other] = rest
+        sim.parts[other].wake()
+    sim.fastened[name] = ()
+    sim.parts[name].wake()
+    if partners:
+        LOG.info("unfastened %s from %s at t=%.2f s", name, ", ".join(partners), sim.time_s)
+    return partners

@@ -313,6 +313,15 @@ class Simulation:
 
         return fasten_if_seated(self, name)
 
+    def unfasten(self, name: str) -> tuple[str, ...]:
+        """Undo the fastening of part ``name`` (:func:`sim_fasten.unfasten`: a recovery takes it
+        off again); the names it was fastened to."""
+        from pr2_assembly.simulation.sim_fasten import unfasten
+
+        if name not in self.parts:
+            raise RequestError(f"unfasten: no part {name!r} in task {self.task.name}")
+        return unfasten(self, name)
+
     def run_until_settled(self, max_s: float = 2.0, lin_tol: float = 0.002, ang_tol: float = 0.02) -> float:
         """Step (holding the arms) until every free part moves slower than the tolerances (m/s, rad/s)
         for 0.1 s, or ``max_s`` passed; returns the simulated time spent (s)."""

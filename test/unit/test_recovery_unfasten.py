@@ -1,0 +1,120 @@
+"""Taking a fastened part off again (issue 26): the simulator undoes its fixed joints when the
+plan's ``unfasten`` segment runs (in process and through the simulator node's handler), the
+part then falls free, and released seated it is fastened anew; the replan's motions get the
+segment after the grasp of the part's first move only."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+from test_fasteners import _built, shelf_world  # noqa: F401 (fixture)
+
+from pr2_assembly.arm_planning.arm_types import ArmPlan, MotionSegment, StepMotion
+from pr2_assembly.model import load_task
+from pr2_assembly.model.errors import ErrorCode
+from pr2_assembly.model.plan_types import Step
+from pr2_assembly.pipeline import InProcessBackend, unfasten
+from pr2_assembly.ros import ros_backend, sim_services
+from pr2_assembly.simulation.sim_fasten import fasten_if_seated
+
+KINDS = ("move", "approach", "grasp", "carry", "release", "retreat")
+
+
+@pytest.fixture
+def screwed_shelf(shelf_world):  # noqa: F811
+    """The shelf world built, the shelf screwed to both side panels (the simulator's joints)."""
+    data, save = shelf_world
+    data["connections"] = [{"parts": [p, "block_c"], "type": "screw"} for p in ("block_a", "block_b")]
+    _built(data)
+    backend = InProcessBackend(load_task(save()))
+    backend.reset()
+    assert fasten_if_seated(backend.sim, "block_c") == ("block_a", "block_b")
+    return backend
+
+
+def _drop_after_1s(sim) -> float:
+    """How far the shelf (held by nothing but its fasteners) sank in 1 s (m)."""
+    start = sim.part_poses()["block_c"][2, 3]
+    sim.step(1000)
+    return start - sim.part_poses()["block_c"][2, 3]
+
+
+def _motion(part: str, kinds=KINDS, arms=("right",)) -> StepMotion:
+    segments = tuple(MotionSegment(kind=k, arms=arms, trajectory=None) for k in kinds)
+    return StepMotion(part=part, arms=arms, grasp_names=("g0",), segments=segments, waypoint_count=0)
+
+
+def test_unfasten_frees_the_shelf_and_it_is_fastened_again_when_seated(screwed_shelf):
+    sim = screwed_shelf.sim
+    assert sim.unfasten("block_c") == ("block_a", "block_b")
+    assert not sim.fixed_joints and not sim.fixed_pairs
+    assert sim.fastened["block_c"] == sim.fastened["block_a"] == sim.fastened["block_b"] == ()
+    assert screwed_shelf.fastened_to("block_a") == ()
+    assert sim.unfasten("block_c") == ()  # nothing left to undo
+    assert fasten_if_seated(sim, "block_c") == ("block_a", "block_b")  # still seated: fixed anew
+    assert len(sim.fixed_joints) == 2 and _drop_after_1s(sim) < 0.003
+
+
+def test_the_unfasten_segment_runs_in_the_in_process_simulator(screwed_shelf):
+    ok, message, slipped = screwed_shelf.execute_motion(_motion("block_c", ("unfasten",)))
+    assert ok and message == "executed" and slipped == ()
+    assert screwed_shelf.fastened_to("block_c") == ()
+    assert _drop_after_1s(screwed_shelf.sim) > 0.05  # on nothing once the screws are out
+
+
+def test_unfastening_a_panel_keeps_the_shelf_on_the_other_panel(screwed_shelf):
+    sim = screwed_shelf.sim
+    assert sim.unfasten("block_a") == ("block_c",)
+    assert sim.fastened["block_c"] == ("block_b",) and sim.fixed_pairs == {frozenset(("block_b", "block_c"))}
+
+
+def _step(part: str, stage: str = "build") -> Step:
+    return Step(part, stage, np.eye(4), np.eye(4), np.array([0.0, 0, 1]), np.array([0.0, 0, -1]))
+
+
+def test_the_segment_follows_the_grasp_of_the_parts_first_move_only():
+    steps = [_step("backrest", "prepare"), _step("seat", "prepare"), _step("frame"), _step("seat")]
+    motions = tuple(_motion(s.part) for s in steps)
+    arms = ArmPlan(True, "ok", ErrorCode.SUCCESS, motions=motions)
+    joints = {"seat": ("frame",), "frame": ("seat",)}
+    fastened = unfasten.fastened_parts(steps, lambda part: joints.get(part, ()))
+    assert fastened == {"seat": ("frame",), "frame": ("seat",)}
+    kinds = [[s.kind for s in m.segments] for m in unfasten.with_unfasten(arms, steps, fastened).motions]
+    assert kinds[0] == list(KINDS) and kinds[3] == list(KINDS)
+    assert kinds[1] == kinds[2] == ["move", "approach", "grasp", "unfasten", "carry", "release", "retreat"]
+    assert unfasten.describe(fastened) == "seat from frame; frame from seat"
+
+
+class SimNode:  # the simulator node's state its handlers use, run synchronously
+    def __init__(self, sim):
+        self.sim = sim
+
+    def run(self, fn, timeout_s: float = 600.0):
+        return fn(self.sim)
+
+
+def _wire(msg):
+    buffer = io.BytesIO()
+    msg.serialize(buffer)
+    return type(msg)().deserialize(buffer.getvalue())
+
+
+def test_the_ros_backend_sends_the_segment_to_the_simulator_nodes_handler(screwed_shelf, monkeypatch):
+    from pr2_assembly.srv import UnfastenPartRequest, UnfastenPartResponse
+
+    node, asked = SimNode(screwed_shelf.sim), []
+
+    def proxy(**fields):
+        asked.append(fields["part"])
+        return _wire(
+            sim_services._unfasten_part(node, _wire(UnfastenPartRequest(**fields)), UnfastenPartResponse)
+        )
+
+    backend = ros_backend.RosBackend.__new__(ros_backend.RosBackend)
+    backend.proxies = {f"{ros_backend.SIMULATOR}/unfasten_part": proxy}
+    monkeypatch.setattr(ros_backend, "call_service", lambda p, _timeout, **request: p(**request))
+    ok, _message, _slipped = backend.execute_motion(_motion("block_c", ("unfasten",)))
+    assert ok and asked == ["block_c"] and node.sim.fastened["block_c"] == ()
+    assert not node.sim.fixed_pairs
