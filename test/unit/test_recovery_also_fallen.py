@@ -1,0 +1,85 @@
+"""A re-grasp that fails on another knocked part (issue 26): recorded where ``bench recover``'s
+kit_chair seed 2 ``drop@1`` left the frames (frame_right dropped flat, frame_left, the base,
+which has no listed grasp, knocked flat by it). After frame_right's grasps for the face it lies
+on, the plan failed on frame_left: it now gets its own, then a set-down standing as at its goal
+beside frame_right placed, from which a grasp carries it in."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from conftest import WORLDS
+
+from pr2_assembly.arm_planning.grasp_clearance import scene_clearance
+from pr2_assembly.model import load_task
+from pr2_assembly.pipeline import regrasp, replanning, stations, through_placement
+
+STATE = json.loads((Path(__file__).parent / "data" / "recover_states_fastened.json").read_text())
+TABLE_TOP_M = 0.6
+
+
+@pytest.fixture(scope="module")
+def knocked():
+    state = STATE["kit_chair drop@1 seed 2"]
+    task = load_task(WORLDS / state["world"])
+    poses = {k: np.array(v) for k, v in state["poses"].items()}
+    return task, poses, stations.station_task(task, task.robot, poses)
+
+
+def test_the_base_frame_knocked_flat_gets_grasps_for_the_face_it_lies_on(knocked):
+    task, poses, current = knocked
+    frame = task.part("frame_left")
+    assert frame.grasps == ()  # never moved by the first plan
+    grown = regrasp.with_fallen_grasps(
+        current, "frame_left", poses["frame_left"], frame.initial, 2, frame.goal
+    )
+    grasps = grown.part("frame_left").grasps
+    assert len(grasps) == regrasp.FALLEN_GRASPS
+    world = regrasp.scene_world(current, "frame_left")
+    assert all(not scene_clearance(world, "frame_left", g, [("lies", poses["frame_left"])]) for g in grasps)
+
+
+def test_it_is_set_down_standing_beside_the_placed_frame_and_carried_from_there(knocked):
+    task, poses, current = knocked
+    frame = task.part("frame_left")
+    found = through_placement.placements(
+        current, "frame_left", poses["frame_left"], frame.goal, 2, {"frame_right"}
+    )
+    assert found and all(f.picks and f.carries for f in found)
+    first = found[0]
+    np.testing.assert_allclose(first.pose[:3, :3], frame.goal[:3, :3], atol=1e-6)  # the goal's face first
+    bottom = (np.asarray(frame.mesh.vertices) @ first.pose[:3, :3].T + first.pose[:3, 3])[:, 2].min()
+    assert TABLE_TOP_M < bottom < TABLE_TOP_M + 0.02  # on the table, just over it
+    at_goal = through_placement.goal_world(current, "frame_left", {"frame_right"})
+    assert all(not scene_clearance(at_goal, "frame_left", g, [("goal", frame.goal)]) for g in first.carries)
+
+
+def test_the_replan_adds_the_other_parts_grasps_and_keeps_the_first_ones(knocked, monkeypatch):
+    task, poses, current = knocked
+    seen = []
+
+    def plan_motions(_run, planned, steps, _seed, _poses):
+        seen.append(len(planned.part("frame_left").grasps))
+        if not planned.part("frame_left").grasps:
+            return SimpleNamespace(failed_part="frame_left"), None, "frame_left: no usable grasp"
+        return "paths", "arms", ""
+
+    monkeypatch.setattr(replanning, "_plan_motions", plan_motions)
+    run = SimpleNamespace(
+        backend=SimpleNamespace(task=task),
+        settings=SimpleNamespace(position_tolerance_m=0.01, orientation_tolerance_rad=float(np.radians(3))),
+        progress=lambda _m: None,
+    )
+    right = task.part("frame_right")
+    grown_right = regrasp.with_fallen_grasps(current, "frame_right", poses["frame_right"], right.initial, 2)
+    failed = (SimpleNamespace(failed_part="frame_left"), "frame_left: no usable grasp")
+    steps = [SimpleNamespace(part=n, target=task.part(n).goal) for n in ("frame_right", "frame_left")]
+    grown, paths, arms, kept, why = replanning._also_fallen(
+        run, grown_right, (steps, "frame_right"), 2, failed, poses
+    )
+    assert (paths, arms, kept, why) == ("paths", "arms", steps, "") and seen == [regrasp.FALLEN_GRASPS]
+    assert grown.part("frame_right").grasps == grown_right.part("frame_right").grasps
