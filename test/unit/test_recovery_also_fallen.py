@@ -1,8 +1,9 @@
-"""A re-grasp that fails on another knocked part (issue 26): recorded where ``bench recover``'s
-kit_chair seed 2 ``drop@1`` left the frames (frame_right dropped flat, frame_left, the base,
-which has no listed grasp, knocked flat by it). After frame_right's grasps for the face it lies
-on, the plan failed on frame_left: it now gets its own, then a set-down standing as at its goal
-beside frame_right placed, from which a grasp carries it in."""
+"""A re-grasp that fails on another knocked part (issue 26, ``pipeline/also_fallen.py``):
+recorded where ``bench recover``'s kit_chair seed 2 ``drop@1`` left the frames (frame_right
+dropped flat; frame_left, the base, which has no listed grasp, knocked flat by it). After
+frame_right's grasps for the face it lies on, the plan failed on frame_left: it now gets its
+own, then a set-down standing as at its goal beside frame_right placed, from which a grasp
+carries it in."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ from conftest import WORLDS
 
 from pr2_assembly.arm_planning.grasp_clearance import scene_clearance
 from pr2_assembly.model import load_task
-from pr2_assembly.pipeline import regrasp, replanning, stations, through_placement
+from pr2_assembly.pipeline import also_fallen, regrasp, stations, through_placement
 
 STATE = json.loads((Path(__file__).parent / "data" / "recover_states_fastened.json").read_text())
 TABLE_TOP_M = 0.6
@@ -58,28 +59,38 @@ def test_it_is_set_down_standing_beside_the_placed_frame_and_carried_from_there(
     assert all(not scene_clearance(at_goal, "frame_left", g, [("goal", frame.goal)]) for g in first.carries)
 
 
-def test_the_replan_adds_the_other_parts_grasps_and_keeps_the_first_ones(knocked, monkeypatch):
+def _run(task):
+    settings = SimpleNamespace(position_tolerance_m=0.01, orientation_tolerance_rad=float(np.radians(3)))
+    return SimpleNamespace(backend=SimpleNamespace(task=task), settings=settings, progress=lambda _m: None)
+
+
+@pytest.mark.parametrize("plannable", [True, False])
+def test_the_replan_adds_the_other_parts_grasps_then_its_set_down(knocked, plannable):
     task, poses, current = knocked
-    seen = []
+    seen, set_downs = [], []
 
-    def plan_motions(_run, planned, steps, _seed, _poses):
+    def plan_motions(_run, planned, _steps, _seed, _poses):
         seen.append(len(planned.part("frame_left").grasps))
-        if not planned.part("frame_left").grasps:
-            return SimpleNamespace(failed_part="frame_left"), None, "frame_left: no usable grasp"
-        return "paths", "arms", ""
+        if plannable and planned.part("frame_left").grasps:
+            return "paths", "arms", ""
+        return SimpleNamespace(failed_part="frame_left"), None, "frame_left: no arm motion"
 
-    monkeypatch.setattr(replanning, "_plan_motions", plan_motions)
-    run = SimpleNamespace(
-        backend=SimpleNamespace(task=task),
-        settings=SimpleNamespace(position_tolerance_m=0.01, orientation_tolerance_rad=float(np.radians(3))),
-        progress=lambda _m: None,
-    )
+    def through(_run, planned, rest, _seed, _poses):
+        set_downs.append((rest[1], len(planned.part("frame_left").grasps)))
+        return "no resting face"
+
     right = task.part("frame_right")
     grown_right = regrasp.with_fallen_grasps(current, "frame_right", poses["frame_right"], right.initial, 2)
     failed = (SimpleNamespace(failed_part="frame_left"), "frame_left: no usable grasp")
     steps = [SimpleNamespace(part=n, target=task.part(n).goal) for n in ("frame_right", "frame_left")]
-    grown, paths, arms, kept, why = replanning._also_fallen(
-        run, grown_right, (steps, "frame_right"), 2, failed, poses
+    grown, paths, arms, kept, why = also_fallen.replan(
+        _run(task), grown_right, (steps, "frame_right", 2), failed, poses, (plan_motions, through)
     )
-    assert (paths, arms, kept, why) == ("paths", "arms", steps, "") and seen == [regrasp.FALLEN_GRASPS]
+    assert seen == [regrasp.FALLEN_GRASPS] and kept == steps  # once, with frame_left's 24
     assert grown.part("frame_right").grasps == grown_right.part("frame_right").grasps
+    assert len(grown.part("frame_left").grasps) == regrasp.FALLEN_GRASPS
+    if plannable:
+        assert (paths, arms, why) == ("paths", "arms", "") and set_downs == []
+    else:  # then its set-down on another face, with its grasps; frame_left not tried twice
+        assert arms is None and set_downs == [("frame_left", regrasp.FALLEN_GRASPS)]
+        assert why == "frame_left: no arm motion; no resting face"

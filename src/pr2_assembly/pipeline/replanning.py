@@ -21,6 +21,7 @@ from pr2_assembly import task_planning
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.pipeline import (
+    also_fallen,
     regrasp,
     reseat,
     slide,
@@ -190,7 +191,7 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
     on (:mod:`.regrasp`): grasps for the face it lies on, then also a set-down first (where it
     started, or nearer its goal); (paths, arms, steps, '') or (..., why)."""
     plan, why = failed
-    part, settings = plan.failed_part, run.settings
+    part, settings, others = plan.failed_part, run.settings, ""
     tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
     initial = next((p.initial for p in run.backend.task.parts if p.name == part), None)
     if initial is None or not regrasp.regrasp_needed(part, poses, initial, tolerances):
@@ -209,11 +210,13 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
         paths, arms, again = _plan_motions(run, regrasping, steps, seed, poses)
         if not again:
             return paths, arms, steps, ""
-        regrasping, paths, arms, also, again = _also_fallen(
-            run, regrasping, (steps, part), seed, (paths, again), poses
+        planners = (_plan_motions, _through_placement)
+        regrasping, paths, arms, also, again = also_fallen.replan(
+            run, regrasping, (steps, part, seed), (paths, again), poses, planners
         )
         if not again:
             return paths, arms, also, ""
+        others = f"with the grasps for the face it lies on: {again}" if again != why else ""
     first_steps = run.report.task_plan.steps if run.report.task_plan else ()
     if goal is None:  # the part has no step left: nothing to set down on the way to
         return None, None, steps, f"{why}; {part} has no step left to re-seat it"
@@ -241,36 +244,7 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
     )
     if isinstance(slid, tuple):
         return slid
-    return None, None, steps, "; ".join(t for t in [why, *tried, found, both, slid] if t)
-
-
-def _also_fallen(run, task, rest: tuple, seed: int, failed: tuple, poses: dict):
-    """After the grasps for the face ``part`` lies on, ``failed`` (plan, why) on another part
-    that lies off its initial pose (a frame the drop knocked flat, which has no listed grasp):
-    that part's grasps for the face it lies on too, then its set-down on another face
-    (:func:`_through_placement`), and so on for each next part failed on (once each);
-    (the task with them, paths, arms, steps, '') or (task, failed plan, None, steps, why). The
-    set-downs of ``part`` after it keep the grown task."""
-    (steps, part), (plan, why) = rest, failed
-    tolerances = (run.settings.position_tolerance_m, run.settings.orientation_tolerance_rad)
-    tried = {part}
-    while plan is not None and plan.failed_part and plan.failed_part not in tried:
-        other = plan.failed_part
-        tried.add(other)
-        initial = run.backend.task.part(other).initial
-        goal = next((s.target for s in reversed(steps) if s.part == other), None)
-        grown = regrasp.with_fallen_grasps(task, other, poses[other], initial, seed, goal)
-        if grown is task or not regrasp.regrasp_needed(other, poses, initial, tolerances):
-            break
-        run.progress(f"{why}; trying grasps for the face {other} lies on too")
-        task, (paths, arms, again) = grown, _plan_motions(run, grown, steps, seed, poses)
-        if not again:
-            return task, paths, arms, steps, ""
-        found = _through_placement(run, task, (steps, other, goal), seed, poses)
-        if isinstance(found, tuple):
-            return (task, *found)
-        plan, why = paths, again
-    return task, plan, None, steps, why
+    return None, None, steps, "; ".join(t for t in [why, others, *tried, found, both, slid] if t)
 
 
 def _through_placement(run, current, rest: tuple, seed: int, poses: dict):

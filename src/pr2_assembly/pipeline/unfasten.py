@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from pr2_assembly.arm_planning.arm_types import MotionSegment
+from pr2_assembly.arm_planning import MotionSegment
 
 KIND = "unfasten"
 
