@@ -94,3 +94,40 @@ def test_the_replan_adds_the_other_parts_grasps_then_its_set_down(knocked, plann
     else:  # then its set-down on another face, with its grasps; frame_left not tried twice
         assert arms is None and set_downs == [("frame_left", regrasp.FALLEN_GRASPS)]
         assert why == "frame_left: no arm motion; no resting face"
+
+
+@pytest.mark.parametrize(
+    ("first", "budgets"),
+    [
+        ("part seat (step 4/5): the call's time budget of 60 s was spent", [0.0, 120.0]),
+        ("part seat (step 4/5): no usable grasp", [0.0]),  # another failure: not tried again
+    ],
+)
+def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_twice_it(first, budgets):
+    from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
+    from pr2_assembly.model.errors import ErrorCode
+    from pr2_assembly.model.plan_types import ObjectPlan
+    from pr2_assembly.pipeline import replanning
+
+    asked = []
+
+    def plan_arm_motion(*_args, call_budget_s=0.0, **_options):
+        asked.append(call_budget_s)
+        if len(asked) == 1:
+            code = ErrorCode.TIMEOUT if "budget" in first else ErrorCode.NO_GRASP
+            return ArmPlan(False, first, code, (), "seat")
+        return ArmPlan(True, "ok", ErrorCode.SUCCESS, ())
+
+    paths = ObjectPlan(True, "ok", ErrorCode.SUCCESS, ())
+    backend = SimpleNamespace(plan_object_paths=lambda *a, **k: paths, plan_arm_motion=plan_arm_motion)
+    settings = SimpleNamespace(
+        object_time_budget_s=8.0, planner="RRTConnect", velocity_scaling=1.0, acceleration_scaling=1.0,
+        turn_threads=False,
+    )  # fmt: skip
+    run = SimpleNamespace(backend=backend, settings=settings, arm_q={}, progress=lambda _m: None,
+                          timed=lambda _stage, f: f())  # fmt: skip
+    _paths, arms, why = replanning._plan_motions(run, None, [], 0, {"seat": np.eye(4)})
+    assert asked == budgets and budgets[-1] in (0.0, replanning.BUDGET_GROWTH * CALL_BUDGET_S)
+    assert (
+        (arms is not None and why == "") if len(budgets) == 2 else (arms is None and "no usable grasp" in why)
+    )

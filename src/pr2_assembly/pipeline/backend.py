@@ -49,10 +49,11 @@ class Backend(Protocol):
 
     def plan_arm_motion(
         self, task: Task, steps, paths, seed: int, vel: float, acc: float, *, held=None, start_q=None,
-        hold_last: bool = False,
+        hold_last: bool = False, call_budget_s: float = 0.0,
     ) -> ArmPlan:  # fmt: skip
         """Arm motions along ``paths``; ``held`` (side -> Grasp) with ``start_q`` (joint -> rad):
-        the first step's part is in hand; ``hold_last``: the last step ends holding its part."""
+        the first step's part is in hand; ``hold_last``: the last step ends holding its part;
+        ``call_budget_s``: no step starts after that long (0: the planner's default)."""
 
     def reset(self) -> None:
         """Put the simulated world back to the task's initial state."""
@@ -119,8 +120,9 @@ class InProcessBackend:
 
     def plan_arm_motion(
         self, task: Task, steps, paths, seed: int, vel: float, acc: float, *, held=None, start_q=None,
-        hold_last: bool = False,
+        hold_last: bool = False, call_budget_s: float = 0.0,
     ) -> ArmPlan:  # fmt: skip
+        budget = {"call_budget_s": call_budget_s} if call_budget_s > 0.0 else {}
         return arm_planning.plan(
             task,
             steps,
@@ -129,6 +131,7 @@ class InProcessBackend:
             velocity_scaling=vel,
             acceleration_scaling=acc,
             **_arm_options(held, start_q, hold_last),
+            **budget,
         )
 
     def execute_base(self, request) -> tuple[bool, str, np.ndarray]:

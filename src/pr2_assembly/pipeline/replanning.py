@@ -18,6 +18,7 @@ import dataclasses
 import numpy as np
 
 from pr2_assembly import task_planning
+from pr2_assembly.arm_planning import CALL_BUDGET_S
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.pipeline import (
@@ -44,6 +45,10 @@ TARGET_SIGN = "target pose is in collision"
 # budget a first plan's step gets, and the machine may be loaded) is tried once with this many
 # times the budget; the run's time limit still bounds the recovery
 BUDGET_GROWTH = 2.0
+# The same for a replan's arm planning call that ran out of its budget before a step (kit_chair
+# seed 2 drop@1: frame_right, frame_left through a set-down and on to its goal took the 60 s;
+# the seat's step never started)
+ARM_BUDGET_SIGN = "the call's time budget"
 
 
 def replan(run, seed: int):
@@ -177,10 +182,16 @@ def _plan_motions(run, current, steps, seed: int, poses: dict):
     if not paths.success:
         return paths, None, _unreachable(paths, poses, "no part path")
     vel, acc = settings.velocity_scaling, settings.acceleration_scaling
-    arms = run.timed(
-        "arm",
-        lambda: backend.plan_arm_motion(current, steps, paths.paths, seed, vel, acc, start_q=dict(run.arm_q)),
-    )
+    for budget in (0.0, BUDGET_GROWTH * CALL_BUDGET_S):  # 0: the planner's own call budget
+        arms = run.timed(
+            "arm",
+            lambda budget=budget: backend.plan_arm_motion(
+                current, steps, paths.paths, seed, vel, acc, start_q=dict(run.arm_q), call_budget_s=budget
+            ),
+        )
+        if arms.success or arms.error_code != ErrorCode.TIMEOUT or ARM_BUDGET_SIGN not in arms.message:
+            break
+        run.progress(f"{arms.message}; planning the arms again with {BUDGET_GROWTH:g} times the call budget")
     if not arms.success:
         return arms, None, _unreachable(arms, poses, "no arm motion")
     return paths, arms, ""

@@ -78,6 +78,7 @@ def arm_request(task, task_dir: str, steps, paths, seed: int, scaling, seen=None
         "start_state": joints_to_msg(options.get("start_q") or {}),
         "start_held": [grasp_to_msg(steps[0].part, s, g) for s, g in held.items()],
         "hold_last": bool(options.get("hold_last", False)),
+        "call_budget_s": float(options.get("call_budget_s", 0.0)),
     }
 
 
@@ -151,7 +152,8 @@ def answer_arm_motion(task, request, settings, response_cls):
         "velocity_scaling": request.velocity_scaling or settings.velocity_scaling,
         "acceleration_scaling": request.acceleration_scaling or settings.acceleration_scaling,
     }
-    budgets = {"time_budget_s": settings.time_budget_s, "call_budget_s": settings.call_budget_s}
+    call_budget = request.call_budget_s or settings.call_budget_s  # 0: the node's
+    budgets = {"time_budget_s": settings.time_budget_s, "call_budget_s": call_budget}
     options = arm_options(request, steps)
     result = arm_planning.plan(task, steps, paths, seed=request.seed, **budgets, **scaling, **options)
     response = response_cls(

@@ -147,13 +147,13 @@ class RosBackend:
 
     def plan_arm_motion(
         self, task, steps, paths, seed: int, vel: float, acc: float, *, held=None, start_q=None,
-        hold_last: bool = False,
+        hold_last: bool = False, call_budget_s: float = 0.0,
     ) -> ArmPlan:  # fmt: skip
         """``task``: as for :meth:`plan_object_paths`; ``held`` (side -> Grasp) with ``start_q``
         (joint -> rad): the first step's part is in hand; ``hold_last``: the last step ends
-        holding its part."""
-        budget = float(rospy.get_param("/arm_planner/call_budget_s", CALL_BUDGET_S))
-        options = {"held": held, "start_q": start_q, "hold_last": hold_last}
+        holding its part; ``call_budget_s``: the node's call budget for this call (0: its own)."""
+        budget = call_budget_s or float(rospy.get_param("/arm_planner/call_budget_s", CALL_BUDGET_S))
+        options = {"held": held, "start_q": start_q, "hold_last": hold_last, "call_budget_s": call_budget_s}
         request = planner_calls.arm_request(
             self.task, self.task_dir, steps, paths, seed, (vel, acc), self._station(task), **options
         )
