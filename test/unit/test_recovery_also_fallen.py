@@ -99,11 +99,11 @@ def test_the_replan_adds_the_other_parts_grasps_then_its_set_down(knocked, plann
 @pytest.mark.parametrize(
     ("first", "budgets"),
     [
-        ("part seat (step 4/5): the call's time budget of 60 s was spent", [0.0, 120.0]),
+        ("part seat (step 4/5): the call's time budget of 60 s was spent", [0.0, 180.0]),
         ("part seat (step 4/5): no usable grasp", [0.0]),  # another failure: not tried again
     ],
 )
-def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_twice_it(first, budgets):
+def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_three_times_it(first, budgets):
     from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
     from pr2_assembly.model.errors import ErrorCode
     from pr2_assembly.model.plan_types import ObjectPlan
@@ -127,7 +127,7 @@ def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_twice_it(first,
     run = SimpleNamespace(backend=backend, settings=settings, arm_q={}, progress=lambda _m: None,
                           timed=lambda _stage, f: f())  # fmt: skip
     _paths, arms, why = replanning._plan_motions(run, None, [], 0, {"seat": np.eye(4)})
-    assert asked == budgets and budgets[-1] in (0.0, replanning.BUDGET_GROWTH * CALL_BUDGET_S)
+    assert asked == budgets and budgets[-1] in (0.0, replanning.ARM_BUDGET_GROWTH * CALL_BUDGET_S)
     assert (
         (arms is not None and why == "") if len(budgets) == 2 else (arms is None and "no usable grasp" in why)
     )

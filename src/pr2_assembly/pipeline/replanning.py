@@ -46,9 +46,10 @@ TARGET_SIGN = "target pose is in collision"
 # times the budget; the run's time limit still bounds the recovery
 BUDGET_GROWTH = 2.0
 # The same for a replan's arm planning call that ran out of its budget before a step (kit_chair
-# seed 2 drop@1: frame_right, frame_left through a set-down and on to its goal took the 60 s;
-# the seat's step never started)
+# seed 2 drop@1: frame_right, frame_left through a set-down and on to its goal took the 60 s,
+# 67-74 s of CPU, and 120 s of a loaded machine; the seat's step never started), with this growth
 ARM_BUDGET_SIGN = "the call's time budget"
+ARM_BUDGET_GROWTH = 3.0
 
 
 def replan(run, seed: int):
@@ -182,7 +183,7 @@ def _plan_motions(run, current, steps, seed: int, poses: dict):
     if not paths.success:
         return paths, None, _unreachable(paths, poses, "no part path")
     vel, acc = settings.velocity_scaling, settings.acceleration_scaling
-    for budget in (0.0, BUDGET_GROWTH * CALL_BUDGET_S):  # 0: the planner's own call budget
+    for budget in (0.0, ARM_BUDGET_GROWTH * CALL_BUDGET_S):  # 0: the planner's own call budget
         arms = run.timed(
             "arm",
             lambda budget=budget: backend.plan_arm_motion(
@@ -191,7 +192,9 @@ def _plan_motions(run, current, steps, seed: int, poses: dict):
         )
         if arms.success or arms.error_code != ErrorCode.TIMEOUT or ARM_BUDGET_SIGN not in arms.message:
             break
-        run.progress(f"{arms.message}; planning the arms again with {BUDGET_GROWTH:g} times the call budget")
+        run.progress(
+            f"{arms.message}; planning the arms again with {ARM_BUDGET_GROWTH:g} times the call budget"
+        )
     if not arms.success:
         return arms, None, _unreachable(arms, poses, "no arm motion")
     return paths, arms, ""
