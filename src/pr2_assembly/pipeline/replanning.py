@@ -18,9 +18,11 @@ import dataclasses
 import numpy as np
 
 from pr2_assembly import task_planning
+from pr2_assembly.arm_planning import CALL_BUDGET_S
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.pipeline import (
+    also_fallen,
     regrasp,
     reseat,
     rim_slide,
@@ -30,6 +32,7 @@ from pr2_assembly.pipeline import (
     take_off,
     through_placement,
     two_arm_regrasp,
+    unfasten,
     unstick,
 )
 from pr2_assembly.pipeline.parking import fallback_lots, with_parking
@@ -44,6 +47,11 @@ TARGET_SIGN = "target pose is in collision"
 # budget a first plan's step gets, and the machine may be loaded) is tried once with this many
 # times the budget; the run's time limit still bounds the recovery
 BUDGET_GROWTH = 2.0
+# The same for a replan's arm planning call that ran out of its budget before a step (kit_chair
+# seed 2 drop@1: frame_right, frame_left through a set-down and on to its goal took the 60 s,
+# 67-74 s of CPU, and 120 s of a loaded machine; the seat's step never started), with this growth
+ARM_BUDGET_SIGN = "the call's time budget"
+ARM_BUDGET_GROWTH = 3.0
 
 
 def replan(run, seed: int):
@@ -118,10 +126,9 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
         if not followed:
             return "no target blocked by a done part to seat against it"
         run.progress("seating " + ", ".join(f"{p} against {n} where it lies" for p, n in followed.items()))
-    fastened = [s.part for s in steps if backend.fastened_to(s.part)]
+    fastened = unfasten.fastened_parts(steps, backend.fastened_to)  # taken off again: undone first
     if fastened:
-        partners = ", ".join(backend.fastened_to(fastened[0]))
-        return f"{fastened[0]} is fastened to {partners}: taking it off again is not supported"
+        run.progress(f"unfastening {unfasten.describe(fastened)} to take it off again")
     paths, arms, why = _plan_motions(run, current, steps, seed, poses)
     if why and slots.DEPART_SIGN in why:
         paths, arms, steps, why = _depart_the_way_in(run, current, steps, seed, (paths, arms, why), poses)
@@ -129,6 +136,10 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
         paths, arms, steps, why = _regrasp_retry(run, current, steps, seed, (paths, why), poses)
     if why:
         return why
+    if fastened:
+        arms = unfasten.with_unfasten(arms, steps, fastened)
+        if report.recoveries:
+            report.recoveries[-1]["unfastened"] = {p: list(n) for p, n in fastened.items()}
     report.recovery_plans.append({"steps": steps, "object_plan": paths, "arm_plan": arms})
     return steps, list(arms.motions)
 
@@ -174,10 +185,18 @@ def _plan_motions(run, current, steps, seed: int, poses: dict):
     if not paths.success:
         return paths, None, _unreachable(paths, poses, "no part path")
     vel, acc = settings.velocity_scaling, settings.acceleration_scaling
-    arms = run.timed(
-        "arm",
-        lambda: backend.plan_arm_motion(current, steps, paths.paths, seed, vel, acc, start_q=dict(run.arm_q)),
-    )
+    for budget in (0.0, ARM_BUDGET_GROWTH * CALL_BUDGET_S):  # 0: the planner's own call budget
+        arms = run.timed(
+            "arm",
+            lambda budget=budget: backend.plan_arm_motion(
+                current, steps, paths.paths, seed, vel, acc, start_q=dict(run.arm_q), call_budget_s=budget
+            ),
+        )
+        if arms.success or arms.error_code != ErrorCode.TIMEOUT or ARM_BUDGET_SIGN not in arms.message:
+            break
+        run.progress(
+            f"{arms.message}; planning the arms again with {ARM_BUDGET_GROWTH:g} times the call budget"
+        )
     if not arms.success:
         return arms, None, _unreachable(arms, poses, "no arm motion")
     return paths, arms, ""
@@ -188,7 +207,7 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
     on (:mod:`.regrasp`): grasps for the face it lies on, then also a set-down first (where it
     started, or nearer its goal); (paths, arms, steps, '') or (..., why)."""
     plan, why = failed
-    part, settings = plan.failed_part, run.settings
+    part, settings, others = plan.failed_part, run.settings, ""
     tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
     initial = next((p.initial for p in run.backend.task.parts if p.name == part), None)
     if initial is None or not regrasp.regrasp_needed(part, poses, initial, tolerances):
@@ -207,6 +226,13 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
         paths, arms, again = _plan_motions(run, regrasping, steps, seed, poses)
         if not again:
             return paths, arms, steps, ""
+        planners = (_plan_motions, _through_placement)
+        regrasping, paths, arms, also, again = also_fallen.replan(
+            run, regrasping, (steps, part, seed), (paths, again), poses, planners
+        )
+        if not again:
+            return paths, arms, also, ""
+        others = f"with the grasps for the face it lies on: {again}" if again != why else ""
     first_steps = run.report.task_plan.steps if run.report.task_plan else ()
     if goal is None:  # the part has no step left: nothing to set down on the way to
         return None, None, steps, f"{why}; {part} has no step left to re-seat it"
@@ -237,7 +263,7 @@ def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
     cleared = "" if getattr(run, "sliding", "") else _take_off(run, current, (steps, part, goal), seed, poses)
     if isinstance(cleared, tuple):
         return cleared
-    return None, None, steps, "; ".join(t for t in [why, *tried, found, both, slid, cleared] if t)
+    return None, None, steps, "; ".join(t for t in [why, others, *tried, found, both, slid, cleared] if t)
 
 
 def _take_off(run, current, rest: tuple, seed: int, poses: dict):

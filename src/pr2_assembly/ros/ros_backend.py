@@ -147,13 +147,13 @@ class RosBackend:
 
     def plan_arm_motion(
         self, task, steps, paths, seed: int, vel: float, acc: float, *, held=None, start_q=None,
-        hold_last: bool = False,
+        hold_last: bool = False, call_budget_s: float = 0.0,
     ) -> ArmPlan:  # fmt: skip
         """``task``: as for :meth:`plan_object_paths`; ``held`` (side -> Grasp) with ``start_q``
         (joint -> rad): the first step's part is in hand; ``hold_last``: the last step ends
-        holding its part."""
-        budget = float(rospy.get_param("/arm_planner/call_budget_s", CALL_BUDGET_S))
-        options = {"held": held, "start_q": start_q, "hold_last": hold_last}
+        holding its part; ``call_budget_s``: the node's call budget for this call (0: its own)."""
+        budget = call_budget_s or float(rospy.get_param("/arm_planner/call_budget_s", CALL_BUDGET_S))
+        options = {"held": held, "start_q": start_q, "hold_last": hold_last, "call_budget_s": call_budget_s}
         request = planner_calls.arm_request(
             self.task, self.task_dir, steps, paths, seed, (vel, acc), self._station(task), **options
         )
@@ -177,6 +177,8 @@ class RosBackend:
         from pr2_assembly.msg import FollowJointTrajectoryGoal, GripperCommand
 
         for segment in motion.segments:
+            if segment.kind == "unfasten":  # a recovery takes a fastened part off again
+                self._unfasten(motion.part)
             for g in segment.gripper:
                 command = GripperCommand(arm=g.side, position=g.position_m, max_effort=g.max_effort_n)
                 self._sim("command_gripper", command=command)
@@ -248,6 +250,15 @@ class RosBackend:
             self.proxies[name] = self._proxy(name, srv.InjectFault)
         r = self._sim("inject_fault", **fields)
         return r.success, r.message
+
+    def _unfasten(self, part: str) -> tuple[str, ...]:
+        """The simulator node's ``~unfasten_part``: the parts ``part`` was fastened to."""
+        name = f"{SIMULATOR}/unfasten_part"
+        if name not in self.proxies:  # asked for only by a recovery that takes a part off again
+            from pr2_assembly import srv
+
+            self.proxies[name] = self._proxy(name, srv.UnfastenPart)
+        return tuple(self._sim("unfasten_part", part=part).partners)
 
     def part_poses(self) -> dict:
         r = self._sim("get_part_poses")
