@@ -131,3 +131,28 @@ def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_three_times_it(
     assert (
         (arms is not None and why == "") if len(budgets) == 2 else (arms is None and "no usable grasp" in why)
     )
+
+
+@pytest.mark.parametrize("budget", [float("nan"), -1.0])
+def test_a_call_budget_that_bounds_nothing_is_refused_naming_the_field(budget):
+    """A NaN budget is never spent (the node would plan unbounded and answer BUSY to all)."""
+    from types import SimpleNamespace
+
+    from pr2_assembly.srv import PlanArmMotionRequest, PlanArmMotionResponse
+
+    from pr2_assembly.model import load_task
+    from pr2_assembly.model.errors import RequestError
+    from pr2_assembly.model.plan_types import PartPath, Step
+    from pr2_assembly.robot.robot_model import package_root
+    from pr2_assembly.ros import planner_calls
+
+    task = load_task(package_root() / "worlds" / "three_blocks")
+    part = task.parts[0]
+    step = Step(part.name, "build", part.initial, part.goal, np.array([0, 0, 1.0]), np.array([0, 0, -1.0]))
+    path = PartPath(part.name, np.array([part.initial, part.goal]), ("transfer",) * 2, 0.0, 0.0, 0.0, 0.0)
+    fields = planner_calls.arm_request(task, "", [step], [path], 0, (1.0, 1.0), call_budget_s=budget)
+    settings = SimpleNamespace(
+        velocity_scaling=1.0, acceleration_scaling=1.0, time_budget_s=5.0, call_budget_s=0.0
+    )
+    with pytest.raises(RequestError, match=r"call_budget_s: expected a finite value >= 0"):
+        planner_calls.answer_arm_motion(task, PlanArmMotionRequest(**fields), settings, PlanArmMotionResponse)

@@ -118,3 +118,27 @@ def test_the_ros_backend_sends_the_segment_to_the_simulator_nodes_handler(screwe
     ok, _message, _slipped = backend.execute_motion(_motion("block_c", ("unfasten",)))
     assert ok and asked == ["block_c"] and node.sim.fastened["block_c"] == ()
     assert not node.sim.fixed_pairs
+
+
+def test_the_ros_backend_stops_the_motion_when_the_node_cannot_unfasten(screwed_shelf, monkeypatch):
+    """An unknown part: the node answers success false and the carry is not sent (carried on,
+    a part still fixed would drag what it is fastened to)."""
+    from pr2_assembly.srv import UnfastenPartRequest, UnfastenPartResponse
+
+    from pr2_assembly.ros.responses import service_handler
+
+    node = SimNode(screwed_shelf.sim)
+    handler = service_handler(UnfastenPartResponse)(  # as the node registers it
+        lambda request: sim_services._unfasten_part(node, request, UnfastenPartResponse)
+    )
+
+    def proxy(**fields):
+        fields["part"] = "no_such_part"
+        return _wire(handler(_wire(UnfastenPartRequest(**fields))))
+
+    backend = ros_backend.RosBackend.__new__(ros_backend.RosBackend)
+    backend.proxies = {f"{ros_backend.SIMULATOR}/unfasten_part": proxy}
+    monkeypatch.setattr(ros_backend, "call_service", lambda p, _timeout, **request: p(**request))
+    ok, message, slipped = backend.execute_motion(_motion("block_c", ("unfasten", "carry")))
+    assert not ok and message.startswith("unfasten: ") and "no_such_part" in message and slipped == ()
+    assert node.sim.fastened["block_c"]  # still fastened: nothing was undone

@@ -11,6 +11,8 @@ torso, parts where earlier steps left them, the grasp a carried part is held by)
 
 from __future__ import annotations
 
+import math
+
 from pr2_assembly import arm_planning, base_planning, object_planning
 from pr2_assembly.arm_planning import ArmPlan
 from pr2_assembly.model.errors import ErrorCode, RequestError
@@ -152,6 +154,8 @@ def answer_arm_motion(task, request, settings, response_cls):
         "velocity_scaling": request.velocity_scaling or settings.velocity_scaling,
         "acceleration_scaling": request.acceleration_scaling or settings.acceleration_scaling,
     }
+    if not (math.isfinite(request.call_budget_s) and request.call_budget_s >= 0):  # NaN: no bound
+        raise RequestError(f"call_budget_s: expected a finite value >= 0, got {request.call_budget_s!r}")
     call_budget = request.call_budget_s or settings.call_budget_s  # 0: the node's
     budgets = {"time_budget_s": settings.time_budget_s, "call_budget_s": call_budget}
     options = arm_options(request, steps)

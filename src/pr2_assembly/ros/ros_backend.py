@@ -178,7 +178,9 @@ class RosBackend:
 
         for segment in motion.segments:
             if segment.kind == "unfasten":  # a recovery takes a fastened part off again
-                self._unfasten(motion.part)
+                undone = self._unfasten(motion.part)
+                if not undone.success:  # carried on, the part would drag what it is fixed to
+                    return False, f"unfasten: {undone.message}", ()
             for g in segment.gripper:
                 command = GripperCommand(arm=g.side, position=g.position_m, max_effort=g.max_effort_n)
                 self._sim("command_gripper", command=command)
@@ -251,14 +253,15 @@ class RosBackend:
         r = self._sim("inject_fault", **fields)
         return r.success, r.message
 
-    def _unfasten(self, part: str) -> tuple[str, ...]:
-        """The simulator node's ``~unfasten_part``: the parts ``part`` was fastened to."""
+    def _unfasten(self, part: str):
+        """The simulator node's ``~unfasten_part`` response (``partners``: what ``part`` was
+        fastened to); its proxy is made when a recovery first takes a part off again."""
         name = f"{SIMULATOR}/unfasten_part"
-        if name not in self.proxies:  # asked for only by a recovery that takes a part off again
+        if name not in self.proxies:
             from pr2_assembly import srv
 
             self.proxies[name] = self._proxy(name, srv.UnfastenPart)
-        return tuple(self._sim("unfasten_part", part=part).partners)
+        return self._sim("unfasten_part", part=part)
 
     def part_poses(self) -> dict:
         r = self._sim("get_part_poses")
