@@ -97,17 +97,19 @@ def test_the_replan_adds_the_other_parts_grasps_then_its_set_down(knocked, plann
 
 
 @pytest.mark.parametrize(
-    ("first", "budgets"),
+    ("first", "spent_s", "budgets"),
     [
-        ("part seat (step 4/5): the call's time budget of 60 s was spent", [0.0, 180.0]),
-        ("part seat (step 4/5): no usable grasp", [0.0]),  # another failure: not tried again
+        ("part seat (step 4/5): the call's time budget of 60 s was spent", 0.0, [0.0, 180.0]),
+        ("part seat (step 4/5): no usable grasp", 0.0, [0.0]),  # another failure: not tried again
+        # 100 s of the run's 900 left: no room for 180 s, the recovery stays in its time limit
+        ("part seat (step 4/5): the call's time budget of 60 s was spent", 800.0, [0.0]),
     ],
 )
-def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_three_times_it(first, budgets):
+def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_three_times_it(first, spent_s, budgets):
     from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
     from pr2_assembly.model.errors import ErrorCode
     from pr2_assembly.model.plan_types import ObjectPlan
-    from pr2_assembly.pipeline import replanning
+    from pr2_assembly.pipeline import replan_motions, replanning
 
     asked = []
 
@@ -122,12 +124,17 @@ def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_three_times_it(
     backend = SimpleNamespace(plan_object_paths=lambda *a, **k: paths, plan_arm_motion=plan_arm_motion)
     settings = SimpleNamespace(
         object_time_budget_s=8.0, planner="RRTConnect", velocity_scaling=1.0, acceleration_scaling=1.0,
-        turn_threads=False,
+        turn_threads=False, run_time_limit_s=900.0, time_limit_s=None,
     )  # fmt: skip
+    short = spent_s > 0
+    report = SimpleNamespace(timings_s={"sim": spent_s})
     run = SimpleNamespace(backend=backend, settings=settings, arm_q={}, progress=lambda _m: None,
-                          timed=lambda _stage, f: f())  # fmt: skip
+                          timed=lambda _stage, f: f(), report=report)  # fmt: skip
     _paths, arms, why = replanning._plan_motions(run, None, [], 0, {"seat": np.eye(4)})
-    assert asked == budgets and budgets[-1] in (0.0, replanning.ARM_BUDGET_GROWTH * CALL_BUDGET_S)
+    assert asked == budgets and budgets[-1] in (0.0, replan_motions.ARM_BUDGET_GROWTH * CALL_BUDGET_S)
+    if short:
+        assert arms is None and "the call's time budget" in why
+        return
     assert (
         (arms is not None and why == "") if len(budgets) == 2 else (arms is None and "no usable grasp" in why)
     )

@@ -142,10 +142,17 @@ def test_a_replan_out_of_object_time_is_tried_once_with_twice_the_budget():
         velocity_scaling=1.0,
         acceleration_scaling=1.0,
         turn_threads=False,
+        run_time_limit_s=900.0,
+        time_limit_s=None,
     )
     said = []
     run = SimpleNamespace(
-        backend=backend, settings=settings, arm_q={}, progress=said.append, timed=lambda _stage, f: f()
+        backend=backend,
+        settings=settings,
+        arm_q={},
+        progress=said.append,
+        timed=lambda _stage, f: f(),
+        report=SimpleNamespace(timings_s={}),
     )
     _paths, planned, why = replanning._plan_motions(run, None, [], 0, {})
     assert budgets == [8.0, 8.0 * replanning.BUDGET_GROWTH] and why == "" and planned is arms

@@ -18,8 +18,6 @@ import dataclasses
 import numpy as np
 
 from pr2_assembly import task_planning
-from pr2_assembly.arm_planning import CALL_BUDGET_S
-from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.pipeline import (
     also_fallen,
@@ -36,6 +34,8 @@ from pr2_assembly.pipeline import (
     unstick,
 )
 from pr2_assembly.pipeline.parking import fallback_lots, with_parking
+from pr2_assembly.pipeline.replan_motions import BUDGET_GROWTH  # noqa: F401 (tests read it here)
+from pr2_assembly.pipeline.replan_motions import plan_motions as _plan_motions
 
 NO_SLOT = "no free parking slot"  # the task planner's message when its lot is full
 # A part pressed into a neighbour (ODE's contacts sink ~1 mm): the object planner's start check
@@ -43,15 +43,6 @@ NO_SLOT = "no free parking slot"  # the task planner's message when its lot is f
 STUCK_SIGNS = (unstick.START_SIGN, "buried or walled in")
 # A goal overlapping a part done a few mm off its own (within the run's tolerances)
 TARGET_SIGN = "target pose is in collision"
-# A replan's object planning that ran out of its budget (a recovery plans several steps in the
-# budget a first plan's step gets, and the machine may be loaded) is tried once with this many
-# times the budget; the run's time limit still bounds the recovery
-BUDGET_GROWTH = 2.0
-# The same for a replan's arm planning call that ran out of its budget before a step (kit_chair
-# seed 2 drop@1: frame_right, frame_left through a set-down and on to its goal took the 60 s,
-# 67-74 s of CPU, and 120 s of a loaded machine; the seat's step never started), with this growth
-ARM_BUDGET_SIGN = "the call's time budget"
-ARM_BUDGET_GROWTH = 3.0
 
 
 def replan(run, seed: int):
@@ -164,42 +155,6 @@ def _depart_the_way_in(run, current, steps, seed: int, failed: tuple, poses: dic
     if why == failed[2]:  # no way in to leave by
         return (*failed[:2], steps, why)
     return (*failed[:2], steps, f"{failed[2]}; leaving the way it goes in: {why}")
-
-
-def _plan_motions(run, current, steps, seed: int, poses: dict):
-    """Object and arm plans of ``steps`` from ``current`` (its parts at ``poses``):
-    (paths, arms, ''), or (failed plan, None, why not). A part pushed home is planned to its
-    release, as in the first plan (:func:`.stations.released_steps`)."""
-    backend, settings = run.backend, run.settings
-    steps = stations.released_steps(current, steps)
-    for budget in (settings.object_time_budget_s, BUDGET_GROWTH * settings.object_time_budget_s):
-        paths = run.timed(
-            "object",
-            lambda budget=budget: backend.plan_object_paths(
-                current, steps, settings.planner, seed, budget, turn_threads=settings.turn_threads
-            ),
-        )
-        if paths.success or paths.error_code != ErrorCode.TIMEOUT:
-            break
-        run.progress(f"{paths.message}; planning again with {BUDGET_GROWTH:g} times the time budget")
-    if not paths.success:
-        return paths, None, _unreachable(paths, poses, "no part path")
-    vel, acc = settings.velocity_scaling, settings.acceleration_scaling
-    for budget in (0.0, ARM_BUDGET_GROWTH * CALL_BUDGET_S):  # 0: the planner's own call budget
-        arms = run.timed(
-            "arm",
-            lambda budget=budget: backend.plan_arm_motion(
-                current, steps, paths.paths, seed, vel, acc, start_q=dict(run.arm_q), call_budget_s=budget
-            ),
-        )
-        if arms.success or arms.error_code != ErrorCode.TIMEOUT or ARM_BUDGET_SIGN not in arms.message:
-            break
-        run.progress(
-            f"{arms.message}; planning the arms again with {ARM_BUDGET_GROWTH:g} times the call budget"
-        )
-    if not arms.success:
-        return arms, None, _unreachable(arms, poses, "no arm motion")
-    return paths, arms, ""
 
 
 def _regrasp_retry(run, current, steps, seed: int, failed: tuple, poses: dict):
@@ -417,14 +372,6 @@ def remaining_steps(steps, poses: dict, tolerances: tuple[float, float]) -> list
         if not (at_goal and counts[step.part] == 1):
             kept.append(step)
     return kept
-
-
-def _unreachable(plan, poses: dict, what: str) -> str:
-    part = plan.failed_part
-    if not part:
-        return f"{what}: {plan.message}"
-    where = np.round(poses[part][:3, 3], 3).tolist()
-    return f"{part} cannot be reached where it lies at {where} m ({what}: {plan.message})"
 
 
 def within(error: tuple[float, float], tolerances: tuple[float, float]) -> bool:
