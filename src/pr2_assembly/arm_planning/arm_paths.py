@@ -229,9 +229,9 @@ def release_escape(ctx: ArmContext, tool: dict, start: dict, grasps: dict, torso
     :func:`~pr2_assembly.robot.gripper.release_widths` in turn (widest first, the approach's
     opening): ``(Follow, gaps)`` of the first that gets out, else of the widest. ``grasps``:
     side -> Grasp; the other arguments as :func:`escape`'s."""
-    tried = []
-    for k in range(2):
-        gaps = {s: release_widths(g)[k] for s, g in grasps.items()}
+    tried, widths = [], {s: release_widths(g) for s, g in grasps.items()}
+    for k in range(min(len(w) for w in widths.values())):
+        gaps = {s: w[k] for s, w in widths.items()}
         found = escape(ctx, tool, start, gaps, torso)
         if found.success:
             return found, gaps
