@@ -43,6 +43,9 @@ def test_make_task_reproduces_each_kit_world(model, tmp_path):
         assert trimesh.load(mesh_file).vertices.shape == trimesh.load(fresh).vertices.shape
     out = tmp_path / f"kit_{model}"
     scene = WORLDS / KIT_SCENE.get(model, "table")
-    task, _ = make_task(committed, out, scene=scene, base=KIT_BASE.get(model), seed=KIT_SEED)
+    # no wall-clock limit: this checks what make_task writes, not how fast (bench/ measures that;
+    # the tv_bench's 145 push-release checks take 110-150 s on this 2-core machine)
+    options = {"base": KIT_BASE.get(model), "seed": KIT_SEED, "time_limit_s": None}
+    task, _ = make_task(committed, out, scene=scene, **options)
     assert_same_world(out, folder, with_name=True)  # by meaning: another CPU's float noise passes
     assert {p.name for p in load_task(folder).parts} == {p.name for p in task.parts}
