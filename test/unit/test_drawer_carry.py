@@ -23,7 +23,6 @@ import numpy as np
 import pytest
 from test_furniture_bench import pytestmark as _fetched  # noqa: F401  (the same skip rule)
 
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.model.geometry import pose_from_xyzrpy
 
 TOP, BOTTOM = "drawer_container_top", "drawer_container_bottom"
@@ -39,31 +38,14 @@ def drawer():
     """The assembled drawer at make_task's first placement at yaw 0, the top container's push
     (make_task's: its front-panel hold, 2 cm short) and the drawer as a task: every part at its
     goal but the top container, at its release."""
-    from pr2_assembly.authoring.assembly_placement import (
-        DEFAULT_TOLERANCE_M,
-        _assembly_positions,
-        assembled_goals,
-        goal_bodies,
-        goal_obstruction,
-    )
+    from test_release_holds import drawer_at_first_placement
+
     from pr2_assembly.authoring.grasp_holds import holds_at
     from pr2_assembly.authoring.order_check import order_task
     from pr2_assembly.authoring.push_release import find_push
-    from pr2_assembly.authoring.task_making import _reach_model, assembled_model
-    from pr2_assembly.model import load_task, resolve_task_folder
-    from pr2_assembly.task_planning import removal_directions
 
-    if not (files_root() / "furniture_bench" / "config.py").is_file():
-        pytest.skip("FurnitureBench files not fetched (make setup)")
-    scene = load_task(resolve_task_folder("worlds/table"))
-    model = assembled_model(furniture_bench_source("drawer"), scene, None, "auto", 1e-3)
-    insertion = -removal_directions(model.goal_task(Path("/tmp/drawer_carry")))[TOP]
-    reach = _reach_model(scene, model.surface)
-    xy = next(iter(_assembly_positions(model.sources, model.turn, model.surface, (0.6, 0.0))))
-    goals = assembled_goals(model.sources, model.turn, model.surface, xy)
+    model, goals, insertion, obstruction, bodies, reach = drawer_at_first_placement("drawer_carry")
     part, goal = model.parts[TOP], goals[TOP]
-    obstruction = goal_obstruction(model.kept, model.parts, goals, TOP, DEFAULT_TOLERANCE_M)
-    bodies = goal_bodies(model.kept, model.parts, goals, TOP, DEFAULT_TOLERANCE_M)
     choice = find_push(
         reach, part, goal, insertion, holds_at(part, goal, reach.torso_inv), obstruction, None, bodies
     )

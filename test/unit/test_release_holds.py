@@ -20,10 +20,10 @@ from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_s
 TOP = "drawer_container_top"
 
 
-@pytest.fixture(scope="module")
-def drawer():
-    """The drawer at make_task's first placement at yaw 0 (it opens along +y), the top
-    container's insertion, obstruction and support bodies there, and the reach model."""
+def drawer_at_first_placement(name: str):
+    """The drawer at make_task's first placement at yaw 0 (it opens along +y): (its assembled
+    model, the goals, the top container's insertion, obstruction and support bodies there, the
+    reach model); ``name`` names its goal task's folder."""
     from pr2_assembly.authoring.assembly_placement import (
         DEFAULT_TOLERANCE_M,
         _assembly_positions,
@@ -39,12 +39,19 @@ def drawer():
         pytest.skip("FurnitureBench files not fetched (make setup)")
     scene = load_task(resolve_task_folder("worlds/table"))
     model = assembled_model(furniture_bench_source("drawer"), scene, None, "auto", 1e-3)
-    insertion = -removal_directions(model.goal_task(Path("/tmp/drawer_yaw0")))[TOP]
+    insertion = -removal_directions(model.goal_task(Path("/tmp") / name))[TOP]
     reach = _reach_model(scene, model.surface)
     xy = next(iter(_assembly_positions(model.sources, model.turn, model.surface, (0.6, 0.0))))
     goals = assembled_goals(model.sources, model.turn, model.surface, xy)
     obstruction = goal_obstruction(model.kept, model.parts, goals, TOP, DEFAULT_TOLERANCE_M)
     bodies = goal_bodies(model.kept, model.parts, goals, TOP, DEFAULT_TOLERANCE_M)
+    return model, goals, insertion, obstruction, bodies, reach
+
+
+@pytest.fixture(scope="module")
+def drawer():
+    """The top container there: (part, goal, insertion, obstruction, bodies, reach)."""
+    model, goals, insertion, obstruction, bodies, reach = drawer_at_first_placement("drawer_yaw0")
     return model.parts[TOP], goals[TOP], insertion, obstruction, bodies, reach
 
 

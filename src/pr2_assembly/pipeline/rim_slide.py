@@ -27,7 +27,7 @@ import numpy as np
 import trimesh
 
 from pr2_assembly.arm_planning import hook_pushers
-from pr2_assembly.pipeline import regrasp, slide, through_placement
+from pr2_assembly.pipeline import regrasp, slide
 from pr2_assembly.pipeline.parking import SUPPORT_M
 
 DIRECTIONS = 8  # horizontal directions, 45 deg apart, the one toward the robot first
@@ -49,9 +49,7 @@ def rim_slides(task, part: str, lying: np.ndarray, goal: np.ndarray, seed: int, 
     top = surface_top(task, float(vertices[:, 2].min()))
     if top is None:
         return []
-    world = regrasp.scene_world(task, part)
-    at_goal = through_placement.goal_world(task, part, placed)
-    proposals = [*moved.grasps, *regrasp.proposals_at(moved, lying, seed, wanted=regrasp.FALLEN_PROPOSALS)]
+    world, at_goal, proposals = slide.search_scenes(task, part, lying, seed, placed)
     found = []
     for direction in directions(task, lying):
         distance = rim_distance(moved, lying, direction, top)

@@ -80,6 +80,17 @@ class Slide:
     pushers: tuple = ()
 
 
+def search_scenes(task, part: str, lying: np.ndarray, seed: int, placed) -> tuple:
+    """What a slide search of ``part`` checks against: (the scene without it, the parts
+    ``placed`` at their goals, the grasps tried at every slid pose: the task's, then proposals
+    from above, the same at every pose since a slid part keeps its turn)."""
+    moved = task.part(part)
+    world = regrasp.scene_world(task, part)
+    at_goal = through_placement.goal_world(task, part, placed)
+    proposals = [*moved.grasps, *regrasp.proposals_at(moved, lying, seed, wanted=regrasp.FALLEN_PROPOSALS)]
+    return world, at_goal, proposals
+
+
 def slides(task, part: str, lying: np.ndarray, goal: np.ndarray, seed: int, placed=()) -> list:
     """Up to :data:`MAX_SLIDES` slides of ``part`` of ``task`` (its parts where they lie) from
     ``lying`` after which it has a pick that also reaches ``goal`` (see the module docstring),
@@ -89,10 +100,7 @@ def slides(task, part: str, lying: np.ndarray, goal: np.ndarray, seed: int, plac
     surface = surface_lot(task, lowest)
     if surface is None:
         return []
-    world = regrasp.scene_world(task, part)
-    at_goal = through_placement.goal_world(task, part, placed)
-    # the same at every slid pose (it keeps its turn): the task's grasps, then proposals from above
-    proposals = [*moved.grasps, *regrasp.proposals_at(moved, lying, seed, wanted=regrasp.FALLEN_PROPOSALS)]
+    world, at_goal, proposals = search_scenes(task, part, lying, seed, placed)
     found = []
     for distance in DISTANCES_M:
         for direction in _directions(task, lying):
