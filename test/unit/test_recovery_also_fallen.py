@@ -96,16 +96,25 @@ def test_the_replan_adds_the_other_parts_grasps_then_its_set_down(knocked, plann
         assert why == "frame_left: no arm motion; no resting face"
 
 
+SPENT = "part seat (step 4/5): the call's time budget of 60 s was spent"
+
+
 @pytest.mark.parametrize(
-    ("first", "spent_s", "budgets"),
+    ("first", "code", "spent_s", "budgets"),
     [
-        ("part seat (step 4/5): the call's time budget of 60 s was spent", 0.0, [0.0, 180.0]),
-        ("part seat (step 4/5): no usable grasp", 0.0, [0.0]),  # another failure: not tried again
+        (SPENT, "TIMEOUT", 0.0, [0.0, 180.0]),
+        ("part seat (step 4/5): no usable grasp", "NO_GRASP", 0.0, [0.0]),  # not tried again
+        # the error code decides, not the words: a timeout said otherwise is tried again,
+        ("part seat (step 4/5): out of time", "TIMEOUT", 0.0, [0.0, 180.0]),
+        # and another failure that mentions a budget is not
+        ("part seat (step 4/5): no grasp within the call's time budget", "NO_GRASP", 0.0, [0.0]),
         # 100 s of the run's 900 left: no room for 180 s, the recovery stays in its time limit
-        ("part seat (step 4/5): the call's time budget of 60 s was spent", 800.0, [0.0]),
+        (SPENT, "TIMEOUT", 800.0, [0.0]),
     ],
 )
-def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_three_times_it(first, spent_s, budgets):
+def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_three_times_it(
+    first, code, spent_s, budgets
+):
     from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
     from pr2_assembly.model.errors import ErrorCode
     from pr2_assembly.model.plan_types import ObjectPlan
@@ -116,8 +125,7 @@ def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_three_times_it(
     def plan_arm_motion(*_args, call_budget_s=0.0, **_options):
         asked.append(call_budget_s)
         if len(asked) == 1:
-            code = ErrorCode.TIMEOUT if "budget" in first else ErrorCode.NO_GRASP
-            return ArmPlan(False, first, code, (), "seat")
+            return ArmPlan(False, first, ErrorCode[code], (), "seat")
         return ArmPlan(True, "ok", ErrorCode.SUCCESS, ())
 
     paths = ObjectPlan(True, "ok", ErrorCode.SUCCESS, ())
@@ -133,11 +141,9 @@ def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_three_times_it(
     _paths, arms, why = replanning._plan_motions(run, None, [], 0, {"seat": np.eye(4)})
     assert asked == budgets and budgets[-1] in (0.0, replan_motions.ARM_BUDGET_GROWTH * CALL_BUDGET_S)
     if short:
-        assert arms is None and "the call's time budget" in why
+        assert arms is None and first in why
         return
-    assert (
-        (arms is not None and why == "") if len(budgets) == 2 else (arms is None and "no usable grasp" in why)
-    )
+    assert (arms is not None and why == "") if len(budgets) == 2 else (arms is None and first in why)
 
 
 @pytest.mark.parametrize("budget", [float("nan"), -1.0])

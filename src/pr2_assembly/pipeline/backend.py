@@ -18,7 +18,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from pr2_assembly import arm_planning, base_planning, object_planning, task_planning
-from pr2_assembly.arm_planning import ArmPlan, StepMotion
+from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan, StepMotion
 from pr2_assembly.model import Task
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
 from pr2_assembly.model.plan_types import ObjectPlan, TaskPlan
@@ -53,7 +53,8 @@ class Backend(Protocol):
     ) -> ArmPlan:  # fmt: skip
         """Arm motions along ``paths``; ``held`` (side -> Grasp) with ``start_q`` (joint -> rad):
         the first step's part is in hand; ``hold_last``: the last step ends holding its part;
-        ``call_budget_s``: no step starts after that long (0: the planner's default)."""
+        ``call_budget_s``: no step starts after that long (0: the planner's default, which a
+        backend may name as ``arm_call_budget_s``)."""
 
     def reset(self) -> None:
         """Put the simulated world back to the task's initial state."""
@@ -96,6 +97,8 @@ def pushed_in(motion: StepMotion, index: int) -> tuple[str, ...]:
 
 class InProcessBackend:
     """Planners and simulator called in this process (no ROS)."""
+
+    arm_call_budget_s = CALL_BUDGET_S
 
     def __init__(self, task: Task):
         self.task = task

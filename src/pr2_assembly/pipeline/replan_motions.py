@@ -1,16 +1,19 @@
 """A replan's object and arm plans of some steps: the budgets a recovery may grow.
 
 A recovery plans several steps in the budget a first plan's step gets, on a machine that may be
-loaded, so a planning call that ran out of its budget is tried once with a larger one, as long
-as the run's time limit leaves room for it (the limit bounds the whole recovery).
+loaded, so a planning call that ran out of its budget (``ErrorCode.TIMEOUT``) is tried once with
+a larger one, as long as the run's time limit leaves room for it. Every call's budget is also cut
+to the run's time left, so no call of a replan (or of its fallbacks, which all plan through
+:func:`plan_motions`) runs past the run's ``--time-limit``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pr2_assembly.arm_planning import CALL_BUDGET_S
+from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
 from pr2_assembly.model.errors import ErrorCode
+from pr2_assembly.model.plan_types import ObjectPlan
 from pr2_assembly.pipeline import stations
 
 # A replan's object planning that ran out of its budget (a recovery plans several steps in the
@@ -20,7 +23,6 @@ BUDGET_GROWTH = 2.0
 # The same for a replan's arm planning call that ran out of its budget before a step (kit_chair
 # seed 2 drop@1: frame_right, frame_left through a set-down and on to its goal took the 60 s,
 # 67-74 s of CPU, and 120 s of a loaded machine; the seat's step never started), with this growth
-ARM_BUDGET_SIGN = "the call's time budget"
 ARM_BUDGET_GROWTH = 3.0
 
 
@@ -30,6 +32,12 @@ def time_left_s(run) -> float:
     settings = run.settings
     limit = settings.run_time_limit_s if settings.time_limit_s is None else settings.time_limit_s
     return float(limit) - sum(getattr(run.report, "timings_s", {}).values())
+
+
+def capped(run, budget: float) -> float:
+    """``budget`` (s) cut to the run's time left (:func:`time_left_s`): a replan's call cannot
+    run past the run's time limit; 0 when nothing is left (no call is made then)."""
+    return max(min(float(budget), time_left_s(run)), 0.0)
 
 
 def _room(run, budget: float, grown: float) -> bool:
@@ -45,44 +53,77 @@ def _room(run, budget: float, grown: float) -> bool:
     return left >= grown
 
 
+def _out_of_time(run, plan_type, what: str):
+    """The failed ``plan_type`` (ObjectPlan, ArmPlan) of a call the run's time limit leaves no
+    time for (``ErrorCode.TIMEOUT``; :func:`_room` then grows nothing)."""
+    settings = run.settings
+    limit = settings.run_time_limit_s if settings.time_limit_s is None else settings.time_limit_s
+    message = f"{what}: the run's time limit of {float(limit):.0f} s is spent"
+    return plan_type(False, message, ErrorCode.TIMEOUT)
+
+
 def plan_motions(run, current, steps, seed: int, poses: dict):
     """Object and arm plans of ``steps`` from ``current`` (its parts at ``poses``):
     (paths, arms, ''), or (failed plan, None, why not). A part pushed home is planned to its
-    release, as in the first plan (:func:`.stations.released_steps`)."""
-    backend, settings = run.backend, run.settings
+    release, as in the first plan (:func:`.stations.released_steps`). Each call's budget is cut
+    to the run's time left (:func:`capped`)."""
     steps = stations.released_steps(current, steps)
-    for budget in (settings.object_time_budget_s, BUDGET_GROWTH * settings.object_time_budget_s):
+    paths = _object_paths(run, current, steps, seed)
+    if not paths.success:
+        return paths, None, unreachable(paths, poses, "no part path")
+    arms = _arm_motions(run, current, steps, seed, paths)
+    if not arms.success:
+        return arms, None, unreachable(arms, poses, "no arm motion")
+    return paths, arms, ""
+
+
+def _object_paths(run, current, steps, seed: int):
+    """The object plan of ``steps``; a call out of its budget (``ErrorCode.TIMEOUT``) is made
+    once more with :data:`BUDGET_GROWTH` times it when the run's time left holds that."""
+    backend, settings = run.backend, run.settings
+    grown = BUDGET_GROWTH * settings.object_time_budget_s
+    for budget in (settings.object_time_budget_s, grown):
+        cut = capped(run, budget)
+        if cut <= 0.0:
+            return _out_of_time(run, ObjectPlan, "object planning")
         paths = run.timed(
             "object",
-            lambda budget=budget: backend.plan_object_paths(
-                current, steps, settings.planner, seed, budget, turn_threads=settings.turn_threads
+            lambda cut=cut: backend.plan_object_paths(
+                current, steps, settings.planner, seed, cut, turn_threads=settings.turn_threads
             ),
         )
-        grown = BUDGET_GROWTH * settings.object_time_budget_s
         if paths.success or paths.error_code != ErrorCode.TIMEOUT or not _room(run, budget, grown):
             break
         run.progress(f"{paths.message}; planning again with {BUDGET_GROWTH:g} times the time budget")
-    if not paths.success:
-        return paths, None, unreachable(paths, poses, "no part path")
+    return paths
+
+
+def _arm_motions(run, current, steps, seed: int, paths):
+    """The arm plan of ``steps`` along ``paths``; a call out of its budget
+    (``ErrorCode.TIMEOUT``, whatever its message says) is made once more with
+    :data:`ARM_BUDGET_GROWTH` times the planner's call budget when the run's time left holds
+    that. The call budget is the backend's own (0) unless the run's time left is shorter."""
+    backend, settings = run.backend, run.settings
+    own = float(getattr(backend, "arm_call_budget_s", CALL_BUDGET_S))
+    grown = ARM_BUDGET_GROWTH * CALL_BUDGET_S
     vel, acc = settings.velocity_scaling, settings.acceleration_scaling
-    for budget in (0.0, ARM_BUDGET_GROWTH * CALL_BUDGET_S):  # 0: the planner's own call budget
+    for budget in (own, grown):
+        cut = capped(run, budget)
+        if cut <= 0.0:
+            return _out_of_time(run, ArmPlan, "arm planning")
+        asked = 0.0 if cut == own else cut  # 0: the planner's own call budget
         arms = run.timed(
             "arm",
-            lambda budget=budget: backend.plan_arm_motion(
-                current, steps, paths.paths, seed, vel, acc, start_q=dict(run.arm_q), call_budget_s=budget
+            lambda asked=asked: backend.plan_arm_motion(
+                current, steps, paths.paths, seed, vel, acc, start_q=dict(run.arm_q), call_budget_s=asked
             ),
         )
-        grown = ARM_BUDGET_GROWTH * CALL_BUDGET_S
-        if arms.success or arms.error_code != ErrorCode.TIMEOUT or ARM_BUDGET_SIGN not in arms.message:
-            break
-        if not _room(run, budget, grown):
+        if arms.success or arms.error_code != ErrorCode.TIMEOUT or not _room(run, budget, grown):
             break
         run.progress(
             f"{arms.message}; planning the arms again with {ARM_BUDGET_GROWTH:g} times the call budget"
         )
-    if not arms.success:
-        return arms, None, unreachable(arms, poses, "no arm motion")
-    return paths, arms, ""
+    return arms
 
 
 def unreachable(plan, poses: dict, what: str) -> str:

@@ -18,7 +18,9 @@ import dataclasses
 import numpy as np
 
 from pr2_assembly import task_planning
+from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.geometry import pose_error
+from pr2_assembly.model.plan_types import TaskPlan
 from pr2_assembly.pipeline import (
     also_fallen,
     regrasp,
@@ -34,7 +36,10 @@ from pr2_assembly.pipeline import (
     unstick,
 )
 from pr2_assembly.pipeline.parking import fallback_lots, with_parking
-from pr2_assembly.pipeline.replan_motions import BUDGET_GROWTH  # noqa: F401 (tests read it here)
+from pr2_assembly.pipeline.replan_motions import (
+    BUDGET_GROWTH,  # noqa: F401 (tests read it here)
+    capped,
+)
 from pr2_assembly.pipeline.replan_motions import plan_motions as _plan_motions
 
 NO_SLOT = "no free parking slot"  # the task planner's message when its lot is full
@@ -90,15 +95,13 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
     ordering = stations.station_task(
         with_parking(backend.task), current.robot, _done_at_goal(current, tolerances)
     )
-    order = run.timed("task", lambda: _plan_task_from(ordering, settings.method, settings.task_time_budget_s))
+    order = _timed_order(run, ordering)
     for lot in fallback_lots(backend.task) if NO_SLOT in order.message else ():
         if order.success or NO_SLOT not in order.message:
             break
         wider = dataclasses.replace(ordering, parking_lot=lot)
         run.progress(f"task planning from the current state: {order.message}; parking on {lot}")
-        order = run.timed(
-            "task", lambda wider=wider: _plan_task_from(wider, settings.method, settings.task_time_budget_s)
-        )
+        order = _timed_order(run, wider)
     if not order.success:
         return f"task planning from the current state: {order.message}"
     steps = slots.from_where_they_lie(remaining_steps(order.steps, poses, tolerances), ordering, current)
@@ -350,6 +353,15 @@ def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:
     return {
         p.name: p.goal if within(pose_error(p.initial, p.goal), tolerances) else p.initial for p in task.parts
     }
+
+
+def _timed_order(run, ordering):
+    """The task plan of ``ordering`` in the task budget cut to the run's time left
+    (:func:`.replan_motions.capped`; none when nothing is left)."""
+    budget = capped(run, run.settings.task_time_budget_s)
+    if budget <= 0.0:
+        return TaskPlan(False, "the run's time limit is spent", ErrorCode.TIMEOUT)
+    return run.timed("task", lambda: _plan_task_from(ordering, run.settings.method, budget))
 
 
 def _plan_task_from(current, method: str, budget_s: float):

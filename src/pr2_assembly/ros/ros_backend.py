@@ -152,13 +152,18 @@ class RosBackend:
         """``task``: as for :meth:`plan_object_paths`; ``held`` (side -> Grasp) with ``start_q``
         (joint -> rad): the first step's part is in hand; ``hold_last``: the last step ends
         holding its part; ``call_budget_s``: the node's call budget for this call (0: its own)."""
-        budget = call_budget_s or float(rospy.get_param("/arm_planner/call_budget_s", CALL_BUDGET_S))
+        budget = call_budget_s or self.arm_call_budget_s
         options = {"held": held, "start_q": start_q, "hold_last": hold_last, "call_budget_s": call_budget_s}
         request = planner_calls.arm_request(
             self.task, self.task_dir, steps, paths, seed, (vel, acc), self._station(task), **options
         )
         proxy = self.proxies["/arm_planner/plan_arm_motion"]
         return planner_calls.arm_plan(call_service(proxy, planner_timeout(budget), **request))
+
+    @property
+    def arm_call_budget_s(self) -> float:
+        """The arm planner node's own call budget (s, its ``~call_budget_s``)."""
+        return float(rospy.get_param("/arm_planner/call_budget_s", CALL_BUDGET_S))
 
     def _station(self, task):
         """The view to send: None (an empty StationView, the node plans the task as it loads it

@@ -1,0 +1,108 @@
+"""A replan's planning calls are held to the run's time limit inside each call, not only between
+them: every object, arm and task planning call of a replan gets its budget cut to the run's time
+left (``replan_motions.capped``), and none is made once the limit is spent."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
+from pr2_assembly.model.errors import ErrorCode
+from pr2_assembly.model.plan_types import ObjectPlan
+from pr2_assembly.pipeline import replan_motions, replanning
+
+LIMIT_S = 900.0
+
+
+def _run(spent_s: float, object_s: float = 0.0, arm_s: float = 0.0, timeouts: int = 0):
+    """A run double whose planning so far took ``spent_s`` of its 900 s, each object call
+    ``object_s`` and each arm call ``arm_s`` more (the pipeline's ``timed`` adds them up);
+    the first ``timeouts`` arm calls run out of their budget. ``asked``: (stage, budget)."""
+    report = SimpleNamespace(timings_s={"sim": spent_s})
+    asked = []
+
+    def timed(stage, call):
+        report.timings_s[stage] = report.timings_s.get(stage, 0.0) + {"object": object_s, "arm": arm_s}[stage]
+        return call()
+
+    def plan_object_paths(_task, _steps, _planner, _seed, budget_s, **_options):
+        asked.append(("object", round(budget_s, 6)))
+        return ObjectPlan(True, "ok", ErrorCode.SUCCESS, ())
+
+    def plan_arm_motion(*_args, call_budget_s=0.0, **_options):
+        asked.append(("arm", round(call_budget_s, 6)))
+        if sum(stage == "arm" for stage, _ in asked) <= timeouts:
+            return ArmPlan(False, "part seat: out of time", ErrorCode.TIMEOUT, (), "seat")
+        return ArmPlan(True, "ok", ErrorCode.SUCCESS, ())
+
+    backend = SimpleNamespace(plan_object_paths=plan_object_paths, plan_arm_motion=plan_arm_motion)
+    settings = SimpleNamespace(
+        object_time_budget_s=8.0, planner="RRTConnect", velocity_scaling=1.0, acceleration_scaling=1.0,
+        turn_threads=False, run_time_limit_s=LIMIT_S, time_limit_s=None, task_time_budget_s=10.0,
+        method="verified",
+    )  # fmt: skip
+    run = SimpleNamespace(backend=backend, settings=settings, arm_q={}, progress=lambda _m: None,
+                          timed=timed, report=report)  # fmt: skip
+    return run, asked
+
+
+def _plan(run):
+    return replan_motions.plan_motions(run, None, [], 0, {"seat": np.eye(4)})
+
+
+@pytest.mark.parametrize(
+    ("spent_s", "object_s", "expected"),
+    [
+        (0.0, 0.0, [("object", 8.0), ("arm", 0.0)]),  # time enough: the usual budgets (0: the planner's own)
+        (895.0, 0.0, [("object", 5.0), ("arm", 5.0)]),  # 5 s left: both calls get the 5 s
+        (850.0, 30.0, [("object", 8.0), ("arm", 20.0)]),  # the object call took 30 s of the 50 left
+    ],
+)
+def test_each_call_of_a_replan_gets_at_most_the_runs_time_left(spent_s, object_s, expected):
+    run, asked = _run(spent_s, object_s)
+    _paths, arms, why = _plan(run)
+    assert asked == expected and why == "" and arms.success
+
+
+@pytest.mark.parametrize(
+    ("spent_s", "object_s", "calls"), [(900.0, 0.0, []), (899.0, 1.5, [("object", 1.0)])]
+)
+def test_no_call_is_made_once_the_runs_time_limit_is_spent(spent_s, object_s, calls):
+    run, asked = _run(spent_s, object_s)
+    plan, arms, why = _plan(run)
+    assert asked == calls and arms is None
+    assert plan.error_code == ErrorCode.TIMEOUT and "the run's time limit of 900 s is spent" in why
+
+
+def test_the_grown_arm_call_is_cut_to_the_time_left_and_not_grown_past_it():
+    # 60 s of the first arm call ran out; 190 s were left, 130 after it: no room for 180 s
+    run, asked = _run(LIMIT_S - 190.0, arm_s=CALL_BUDGET_S, timeouts=1)
+    _paths, arms, why = _plan(run)
+    assert asked == [("object", 8.0), ("arm", 0.0)] and arms is None and "out of time" in why
+    # 300 s left: grown to 180 s, which the time left holds
+    run, asked = _run(LIMIT_S - 300.0, arm_s=CALL_BUDGET_S, timeouts=1)
+    _paths, arms, why = _plan(run)
+    assert asked == [("object", 8.0), ("arm", 0.0), ("arm", replan_motions.ARM_BUDGET_GROWTH * CALL_BUDGET_S)]
+    assert arms.success and why == ""
+
+
+def test_a_backend_with_its_own_call_budget_is_cut_below_it_only():
+    run, asked = _run(LIMIT_S - 100.0)
+    run.backend.arm_call_budget_s = 120.0  # a node launched with ~call_budget_s 120
+    _plan(run)
+    assert asked == [("object", 8.0), ("arm", 100.0)]  # 100 s left: not the node's 120 s
+
+
+@pytest.mark.parametrize(("spent_s", "budget"), [(0.0, 10.0), (896.0, 4.0), (900.0, None)])
+def test_the_replans_task_planning_gets_at_most_the_time_left(spent_s, budget, monkeypatch):
+    run, _asked = _run(spent_s)
+    run.timed = lambda _stage, call: call()
+    seen = []
+    monkeypatch.setattr(replanning, "_plan_task_from", lambda _task, _method, budget_s: seen.append(budget_s))
+    order = replanning._timed_order(run, None)
+    assert seen == ([budget] if budget else [])
+    if budget is None:
+        assert not order.success and order.error_code == ErrorCode.TIMEOUT
