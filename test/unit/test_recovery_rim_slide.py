@@ -19,7 +19,7 @@ from conftest import WORLDS
 from pr2_assembly.arm_planning import StepMotion, hook_grasp, hook_pushers, scene_clearance
 from pr2_assembly.arm_planning.push_hook import CLEAR_M, fingertip_corners
 from pr2_assembly.model import load_task
-from pr2_assembly.pipeline import regrasp, rim_slide, slide, stations, take_off
+from pr2_assembly.pipeline import parking, regrasp, rim_slide, slide, stations, take_off
 from pr2_assembly.robot.robot_model import HOME_POSITIONS
 
 STATES = json.loads((Path(__file__).parent / "data" / "rim_slide_states.json").read_text())
@@ -41,7 +41,7 @@ def _slides(key: str) -> tuple:
 
 
 def _top(current):
-    return rim_slide.surface_top(current, 0.6)
+    return parking.surface_top(current, 0.6)
 
 
 @pytest.mark.parametrize("index", [0, 4, 13, 29])

@@ -237,3 +237,28 @@ def test_the_approach_score_prefers_down_and_away_from_the_robot():
         scores[name] = regrasp.approach_score(tool, base)
     assert scores["away"] == pytest.approx(scores["down"]) == pytest.approx(np.sqrt(0.5))
     assert scores["up"] == pytest.approx(scores["back"]) == pytest.approx(-np.sqrt(0.5))
+
+
+def test_the_rim_and_the_lot_are_one_surface_search_cut_to_reach_or_not(task):
+    """``parking.surface_top``: the table's real rim for the rim slide, the same search cut to
+    the arms' reach for the lot; the largest surface is judged as cut (a far wider table out of
+    reach loses to the one the robot stands at)."""
+    import dataclasses
+
+    table = next(o for o in task.obstacles if o.name == "work_table")
+    points = np.asarray(table.mesh.vertices) @ table.pose[:3, :3].T + table.pose[:3, 3]
+    lower, upper, z = parking.surface_top(task, parking.surface_lot(task).z)
+    assert np.allclose(lower, points[:, :2].min(axis=0)) and np.allclose(upper, points[:, :2].max(axis=0))
+    lot = parking.surface_lot(task)
+    base = task.robot.base_pose[:2, 3]
+    assert lot.z == z and np.allclose(lot.lower, np.maximum(lower, base - parking.REACH_M))
+    assert np.allclose(lot.upper, np.minimum(upper, base + parking.REACH_M))
+    far = np.array(table.pose, dtype=float)
+    far[0, 3] += 10.0  # 10 m away, three times as wide
+    wide = dataclasses.replace(table, name="far_table", mesh=table.mesh.copy().apply_scale([3.0, 3.0, 1.0]))
+    wide = dataclasses.replace(wide, pose=far)
+    scaled_z = float((np.asarray(wide.mesh.vertices) @ far[:3, :3].T + far[:3, 3])[:, 2].max())
+    assert abs(scaled_z - z) <= parking.SUPPORT_M  # the same height (a box scaled in x, y only)
+    both = dataclasses.replace(task, obstacles=(*task.obstacles, wide))
+    assert parking.surface_lot(both) == lot  # the far table is out of reach
+    assert parking.surface_top(both, z)[0][0] > lower[0] + 5.0  # uncut, the wider far one

@@ -47,15 +47,28 @@ def surface_lot(task, lowest: float | None = None) -> ParkingLot | None:
             float(trimesh.transform_points(p.mesh.vertices, p.initial)[:, 2].min()) for p in task.parts
         )
     base = np.asarray(task.robot.base_pose)[:2, 3]
+    found = surface_top(task, lowest, (base - REACH_M, base + REACH_M))
+    if found is None:
+        return None
+    lower, upper, top = found
+    return ParkingLot(tuple(lower.tolist()), tuple(upper.tolist()), top)
+
+
+def surface_top(task, lowest: float, within: tuple | None = None) -> tuple | None:
+    """((x, y) lower, (x, y) upper, top z) of the top of the largest obstacle of ``task`` whose
+    top lies within :data:`SUPPORT_M` of ``lowest`` (m): the surface a part lies on, cut to the
+    rectangle ``within`` ((x, y) lower, (x, y) upper) if given (its real rim if not), largest
+    as cut; None if there is none."""
     best, area = None, 0.0
     for obstacle in task.obstacles:
         points = trimesh.transform_points(obstacle.mesh.vertices, obstacle.pose)
         top = float(points[:, 2].max())
-        lower = np.maximum(points[:, :2].min(axis=0), base - REACH_M)
-        upper = np.minimum(points[:, :2].max(axis=0), base + REACH_M)
+        lower, upper = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
+        if within is not None:
+            lower, upper = np.maximum(lower, within[0]), np.minimum(upper, within[1])
         size = float(np.prod(np.clip(upper - lower, 0.0, None)))
         if abs(top - lowest) <= SUPPORT_M and size > area:
-            best, area = ParkingLot(tuple(lower.tolist()), tuple(upper.tolist()), top), size
+            best, area = (lower, upper, top), size
     return best
 
 

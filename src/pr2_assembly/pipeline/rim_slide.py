@@ -27,8 +27,7 @@ import numpy as np
 import trimesh
 
 from pr2_assembly.arm_planning import hook_pushers
-from pr2_assembly.pipeline import regrasp, slide
-from pr2_assembly.pipeline.parking import SUPPORT_M
+from pr2_assembly.pipeline import parking, regrasp, slide
 
 DIRECTIONS = 8  # horizontal directions, 45 deg apart, the one toward the robot first
 STEP_M = 0.01  # slide lengths tried on this grid
@@ -46,7 +45,7 @@ def rim_slides(task, part: str, lying: np.ndarray, goal: np.ndarray, seed: int, 
     their goals before ``part`` is."""
     moved = task.part(part)
     vertices = trimesh.transform_points(moved.mesh.vertices, lying)
-    top = surface_top(task, float(vertices[:, 2].min()))
+    top = parking.surface_top(task, float(vertices[:, 2].min()))  # its real rim, not cut to reach
     if top is None:
         return []
     world, at_goal, proposals = slide.search_scenes(task, part, lying, seed, placed)
@@ -64,24 +63,10 @@ def rim_slides(task, part: str, lying: np.ndarray, goal: np.ndarray, seed: int, 
     return found
 
 
-def surface_top(task, lowest: float) -> tuple | None:
-    """((x, y) lower, (x, y) upper) of the top of the largest obstacle whose top lies within
-    :data:`.parking.SUPPORT_M` of ``lowest`` (m): the surface a part lies on, its real rim (not
-    cut to the arms' reach as :func:`.parking.surface_lot`); None if there is none."""
-    best, area = None, 0.0
-    for obstacle in task.obstacles:
-        points = trimesh.transform_points(obstacle.mesh.vertices, obstacle.pose)
-        lower, upper = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
-        size = float(np.prod(upper - lower))
-        if abs(float(points[:, 2].max()) - lowest) <= SUPPORT_M and size > area:
-            best, area = (lower, upper), size
-    return best
-
-
 def overhang(points: np.ndarray, top: tuple) -> float:
-    """How far (m) the points (N, >=2) stick out over the rectangle ``top`` at most (<= 0:
-    inside it)."""
-    lower, upper = (np.asarray(t, dtype=float) for t in top)
+    """How far (m) the points (N, >=2) stick out over the rectangle ``top`` ((x, y) lower,
+    (x, y) upper, anything after: :func:`.parking.surface_top`) at most (<= 0: inside it)."""
+    lower, upper = (np.asarray(t, dtype=float) for t in top[:2])
     return float(max((lower - points[:, :2].min(axis=0)).max(), (points[:, :2].max(axis=0) - upper).max()))
 
 
