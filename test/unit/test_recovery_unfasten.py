@@ -1,11 +1,13 @@
 """Taking a fastened part off again (issue 26): the simulator undoes its fixed joints when the
 plan's ``unfasten`` segment runs (in process and through the simulator node's handler), the
 part then falls free, and released seated it is fastened anew; the replan's motions get the
-segment after the grasp of the part's first move only."""
+segment after the grasp of every move whose part is fastened when it starts, also when a
+move before it fastened it again."""
 
 from __future__ import annotations
 
 import io
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -70,21 +72,71 @@ def test_unfastening_a_panel_keeps_the_shelf_on_the_other_panel(screwed_shelf):
     assert sim.fastened["block_c"] == ("block_b",) and sim.fixed_pairs == {frozenset(("block_b", "block_c"))}
 
 
-def _step(part: str, stage: str = "build") -> Step:
-    return Step(part, stage, np.eye(4), np.eye(4), np.array([0.0, 0, 1]), np.array([0.0, 0, -1]))
+def _step(part: str, stage: str = "build", target=None) -> Step:
+    target = np.eye(4) if target is None else target
+    return Step(part, stage, np.eye(4), target, np.array([0.0, 0, 1]), np.array([0.0, 0, -1]))
 
 
-def test_the_segment_follows_the_grasp_of_the_parts_first_move_only():
-    steps = [_step("backrest", "prepare"), _step("seat", "prepare"), _step("frame"), _step("seat")]
+def _kinds(arms) -> list:
+    return [[s.kind for s in m.segments] for m in arms.motions]
+
+
+UNFASTENING = ["move", "approach", "grasp", "unfasten", "carry", "release", "retreat"]
+
+
+def test_the_segment_follows_the_grasp_of_each_move_of_a_fastened_part():
+    """The seat and the frame are fastened together now; the seat's move undoes both sides of
+    the joint, so the frame's move has nothing left to undo."""
+    steps = [_step("backrest", "prepare"), _step("seat", "prepare"), _step("frame", "prepare")]
     motions = tuple(_motion(s.part) for s in steps)
     arms = ArmPlan(True, "ok", ErrorCode.SUCCESS, motions=motions)
     joints = {"seat": ("frame",), "frame": ("seat",)}
-    fastened = unfasten.fastened_parts(steps, lambda part: joints.get(part, ()))
-    assert fastened == {"seat": ("frame",), "frame": ("seat",)}
-    kinds = [[s.kind for s in m.segments] for m in unfasten.with_unfasten(arms, steps, fastened).motions]
-    assert kinds[0] == list(KINDS) and kinds[3] == list(KINDS)
-    assert kinds[1] == kinds[2] == ["move", "approach", "grasp", "unfasten", "carry", "release", "retreat"]
-    assert unfasten.describe(fastened) == "seat from frame; frame from seat"
+    task = SimpleNamespace(parts=())  # no build step: the task's fastenings are not asked
+    moves = unfasten.fastened_moves(steps, lambda part: joints.get(part, ()), task, {})
+    assert moves == [(), ("frame",), ()]
+    assert _kinds(unfasten.with_unfasten(arms, moves)) == [list(KINDS), UNFASTENING, list(KINDS)]
+    assert unfasten.undone_parts(steps, moves) == {"seat": ("frame",)}
+    assert unfasten.describe(unfasten.undone_parts(steps, moves)) == "seat from frame"
+
+
+def _away(pose, dx: float = 0.3) -> np.ndarray:
+    moved = np.array(pose, dtype=float)
+    moved[0, 3] += dx
+    return moved
+
+
+def test_a_part_fastened_again_is_unfastened_again_on_its_next_move(screwed_shelf):
+    """The shelf screwed to both panels is parked (undone), put back (screwed again, as the
+    simulator does), parked again: undone again; then a panel, screwed again by the put-back
+    and left alone since, is undone from the shelf's second set-down only."""
+    backend = screwed_shelf
+    task, poses = backend.task, backend.part_poses()
+    shelf, panel = task.part("block_c"), task.part("block_a")
+    steps = [
+        _step("block_c", "prepare", _away(shelf.goal)),
+        _step("block_c", "build", shelf.goal),
+        _step("block_c", "prepare", _away(shelf.goal, 0.4)),
+        _step("block_c", "build", shelf.goal),
+        _step("block_a", "prepare", _away(panel.goal, -0.3)),
+    ]
+    moves = unfasten.fastened_moves(steps, backend.fastened_to, task, poses)
+    pair = ("block_a", "block_b")
+    assert moves == [pair, (), pair, (), ("block_c",)]
+    arms = ArmPlan(True, "ok", ErrorCode.SUCCESS, motions=tuple(_motion(s.part) for s in steps))
+    kinds = _kinds(unfasten.with_unfasten(arms, moves))
+    assert [k == UNFASTENING for k in kinds] == [True, False, True, False, True]
+    # the simulator agrees: undone, then released seated at its goal, it is fastened to both again
+    assert backend.sim.unfasten("block_c") == pair and fasten_if_seated(backend.sim, "block_c") == pair
+
+
+def test_a_part_set_down_off_its_goal_is_not_fastened_again(screwed_shelf):
+    backend = screwed_shelf
+    task, shelf = backend.task, backend.task.part("block_c")
+    off = _away(shelf.goal, 0.02)
+    steps = [_step("block_c", "prepare", _away(shelf.goal)), _step("block_c", "build", off)]
+    steps.append(_step("block_c", "prepare", _away(shelf.goal)))
+    moves = unfasten.fastened_moves(steps, backend.fastened_to, task, backend.part_poses())
+    assert moves == [("block_a", "block_b"), (), ()]  # 2 cm off: over the seat tolerance
 
 
 class SimNode:  # the simulator node's state its handlers use, run synchronously

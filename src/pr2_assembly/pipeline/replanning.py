@@ -120,9 +120,6 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
         if not followed:
             return "no target blocked by a done part to seat against it"
         run.progress("seating " + ", ".join(f"{p} against {n} where it lies" for p, n in followed.items()))
-    fastened = unfasten.fastened_parts(steps, backend.fastened_to)  # taken off again: undone first
-    if fastened:
-        run.progress(f"unfastening {unfasten.describe(fastened)} to take it off again")
     paths, arms, why = _plan_motions(run, current, steps, seed, poses)
     if why and slots.DEPART_SIGN in why:
         paths, arms, steps, why = _depart_the_way_in(run, current, steps, seed, (paths, arms, why), poses)
@@ -130,8 +127,11 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
         paths, arms, steps, why = _regrasp_retry(run, current, steps, seed, (paths, why), poses)
     if why:
         return why
+    moves = unfasten.fastened_moves(steps, backend.fastened_to, backend.task, poses)  # each undone first
+    fastened = unfasten.undone_parts(steps, moves)
     if fastened:
-        arms = unfasten.with_unfasten(arms, steps, fastened)
+        run.progress(f"unfastening {unfasten.describe(fastened)} to take it off again")
+        arms = unfasten.with_unfasten(arms, moves)
         if report.recoveries:
             report.recoveries[-1]["unfastened"] = {p: list(n) for p, n in fastened.items()}
     report.recovery_plans.append({"steps": steps, "object_plan": paths, "arm_plan": arms})

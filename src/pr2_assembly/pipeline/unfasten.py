@@ -3,13 +3,15 @@
 The simulator fixes a part released at its goal to its seated partners (``simulation.sim_fasten``:
 the abstraction of the screws, dowels or glue the PR2 does not model). A recovery whose task
 plan takes such a part off again (to park it while a knocked or slipped part is put back, and
-then re-seat it) used to stop there. Now the part's first move in the replan gets an
-``unfasten`` segment right after its ``grasp``: once the gripper holds it, the simulator (in
-process, or the simulator node's ``~unfasten_part``) removes its fixed joints, and the carry
-lifts it off. Physically: the hand holds the part while the fasteners are undone (screws turned
-out, dowels pulled, a glued joint broken), so the part does not drop when they let go. When the
-part is set down at its goal again and released, it is fastened anew as any seated part is.
-A plan without a recovery has no such segment.
+then re-seat it) used to stop there. Now every move of the replan whose part is fastened when
+the move starts gets an ``unfasten`` segment right after its ``grasp``: once the gripper holds
+it, the simulator (in process, or the simulator node's ``~unfasten_part``) removes its fixed
+joints, and the carry lifts it off. Physically: the hand holds the part while the fasteners are
+undone (screws turned out, dowels pulled, a glued joint broken), so the part does not drop when
+they let go. When the part is set down at its goal again and released, it is fastened anew as
+any seated part is, so a later move of it (or of a partner it was fastened to then) in the same
+plan is undone again (:func:`fastened_moves` follows the fastenings through the steps). A plan
+without a recovery has no such segment.
 """
 
 from __future__ import annotations
@@ -17,31 +19,78 @@ from __future__ import annotations
 import dataclasses
 
 from pr2_assembly.arm_planning import MotionSegment
+from pr2_assembly.model.fastening import fastened_partners
+from pr2_assembly.model.geometry import invert, pose_error
+from pr2_assembly.model.plan_types import STAGE_BUILD
+from pr2_assembly.simulation import SEAT_ORIENTATION_RAD, SEAT_POSITION_M
 
 KIND = "unfasten"
 
 
-def fastened_parts(steps, fastened_to) -> dict[str, tuple[str, ...]]:
-    """``{part: partners}`` of each part of ``steps`` the simulator has fastened
-    (``fastened_to``: part -> names, the backend's call), in the order of the steps."""
-    found = {}
+def fastened_moves(steps, fastened_to, task, poses: dict) -> list[tuple[str, ...]]:
+    """For each step of ``steps``, the parts its part is fastened to when its move starts
+    (sorted; () when none): at first those the simulator has (``fastened_to``: part -> names,
+    the backend's call), then as the steps before undo them and, setting a part down at its
+    goal, fasten it again to the partners of ``task`` (:func:`.fastening.fastened_partners`)
+    seated as the simulator judges it (:func:`_seated_pair`), the parts at ``poses`` (4x4,
+    world) until they move."""
+    partners, joined, where = None, {}, dict(poses)
+    goals = {p.name: p.goal for p in task.parts}
+
+    def now(part: str) -> set:
+        if part not in joined:
+            joined[part] = set(fastened_to(part))
+        return joined[part]
+
+    moves = []
     for step in steps:
-        if step.part not in found:
-            partners = tuple(fastened_to(step.part))
-            if partners:
-                found[step.part] = partners
+        undone = now(step.part)
+        moves.append(tuple(sorted(undone)))
+        for other in undone:
+            now(other).discard(step.part)
+        undone.clear()
+        where[step.part] = step.target
+        if step.stage != STAGE_BUILD:  # only a part set down where it goes is fastened
+            continue
+        partners = fastened_partners(task) if partners is None else partners
+        for other in partners.get(step.part, ()):
+            if other in where and _seated_pair(where, goals, step.part, other):
+                now(step.part).add(other)
+                now(other).add(step.part)
+    return moves
+
+
+def _seated_pair(where: dict, goals: dict, part: str, other: str) -> bool:
+    """True when the simulator fastens ``part`` to ``other`` at ``where`` (name -> 4x4): both
+    within the seat tolerances of their goals, or ``part`` seated against ``other``
+    (:func:`.sim_fasten.seated_against`)."""
+
+    def near(error) -> bool:
+        return error[0] <= SEAT_POSITION_M and error[1] <= SEAT_ORIENTATION_RAD
+
+    both = near(pose_error(where[part], goals[part])) and near(pose_error(where[other], goals[other]))
+    relative = pose_error(invert(where[other]) @ where[part], invert(goals[other]) @ goals[part])
+    return both or near(relative)
+
+
+def undone_parts(steps, moves) -> dict[str, tuple[str, ...]]:
+    """``{part: partners}`` of the moves that unfasten (``moves`` as :func:`fastened_moves`),
+    the partners of each part's moves together, in the order of the steps."""
+    found = {}
+    for step, partners in zip(steps, moves):
+        if partners:
+            found[step.part] = tuple(sorted({*found.get(step.part, ()), *partners}))
     return found
 
 
-def with_unfasten(arms, steps, parts) -> object:
-    """``arms`` (an ArmPlan of ``steps``) with an ``unfasten`` segment after the grasp of each
-    ``parts`` member's first step (at the start of that motion when it has no grasp)."""
-    motions, todo = list(arms.motions), set(parts)
-    for index, step in enumerate(steps):
-        if step.part not in todo or index >= len(motions):
-            continue
-        todo.discard(step.part)
-        motions[index] = _unfastening(motions[index])
+def with_unfasten(arms, moves) -> object:
+    """``arms`` (an ArmPlan) with an ``unfasten`` segment after the grasp of each motion whose
+    entry of ``moves`` (:func:`fastened_moves` of its steps) names partners (at the start of
+    that motion when it has no grasp)."""
+    motions = list(arms.motions)
+    for index, partners in enumerate(moves[: len(motions)]):
+        if partners:
+            motions[index] = _unfastening(motions[index])
     return dataclasses.replace(arms, motions=tuple(motions))
 
 
