@@ -7,6 +7,7 @@ goal)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from functools import lru_cache
 from pathlib import Path
@@ -19,7 +20,8 @@ from conftest import WORLDS
 from pr2_assembly.arm_planning import StepMotion, hook_grasp, hook_pushers, scene_clearance
 from pr2_assembly.arm_planning.push_hook import CLEAR_M, fingertip_corners
 from pr2_assembly.model import load_task
-from pr2_assembly.pipeline import parking, regrasp, rim_slide, slide, stations, take_off
+from pr2_assembly.model.plan_types import Step
+from pr2_assembly.pipeline import parking, regrasp, rim_slide, slide, stations, take_off, unfasten
 from pr2_assembly.robot.robot_model import HOME_POSITIONS
 
 STATES = json.loads((Path(__file__).parent / "data" / "rim_slide_states.json").read_text())
@@ -125,9 +127,8 @@ def test_the_frame_beside_the_seat_is_the_part_to_take_off_and_parks_where_it_st
     current, _lying, _goal = _state("kit_chair offset@2:20 seed 0")
     loaded = load_task(WORLDS / "kit_chair")
     poses = {p.name: p.initial for p in current.parts}
-    names = take_off.blockers(current, "seat", poses, (0.01, 0.1), lambda _name: ())
-    assert names == ["frame_right"]  # frame_left (the base frame) has no grasps; the backrest is not done
-    assert take_off.blockers(current, "seat", poses, (0.01, 0.1), lambda _name: ("seat",)) == []
+    names, refused = take_off.blockers(current, "seat", poses, (0.01, 0.1), lambda _name: ())
+    assert names == ["frame_right"] and refused == []  # frame_left has no grasps; the backrest is not done
     spots = take_off.park_spots(current, loaded, "frame_right")
     assert np.allclose(spots[0], loaded.part("frame_right").initial)
     frame = current.part("frame_right")
@@ -137,3 +138,53 @@ def test_the_frame_beside_the_seat_is_the_part_to_take_off_and_parks_where_it_st
     assert park.stage == "prepare" and back.stage == "build"
     assert np.allclose(park.target, spots[1]) and np.allclose(back.start, spots[1])
     assert np.allclose(back.target, frame.goal) and np.allclose(park.depart, -back.approach)
+
+
+ORDER = ("frame_right", "seat", "backrest")  # kit_chair's first plan builds (frame_left never moves)
+
+
+@pytest.mark.parametrize(
+    ("partners", "taken"),
+    [
+        (("frame_left",), True),  # screwed to the base frame, which stood there before it
+        (("frame_left", "backrest"), False),  # the backrest, put in after it, hangs on it
+    ],
+)
+def test_a_fastened_frame_is_taken_off_unless_it_holds_up_a_part_put_in_after_it(partners, taken):
+    current, _lying, _goal = _state("kit_chair offset@2:20 seed 0")
+    poses = {p.name: p.initial for p in current.parts}
+    fastened = {"frame_right": partners}
+    names, refused = take_off.blockers(
+        current, "seat", poses, (0.01, 0.1), lambda n: fastened.get(n, ()), ORDER
+    )
+    if taken:
+        assert names == ["frame_right"] and refused == []
+    else:
+        assert names == [] and refused == [
+            "frame_right is fastened to backrest, put in after it: not taken off"
+        ]
+
+
+def test_a_fastened_frame_taken_off_is_unfastened_when_parked_and_refastened_as_the_simulator_does():
+    """The take-off's moves as the replan gets them (park, slide, put back, the seat): the park
+    undoes frame_right's joint (the put-back and the slide have none to undo), and what is
+    fastened when they are set down follows the simulator's rule."""
+    current, lying, _goal = _state("kit_chair offset@2:20 seed 0")
+    loaded = load_task(WORLDS / "kit_chair")
+    poses = {p.name: p.initial for p in current.parts}
+    frame, seat = current.part("frame_right"), current.part("seat")
+    park, back = take_off.take_off_steps(
+        (), frame, poses["frame_right"], take_off.park_spots(current, loaded, "frame_right")[0]
+    )
+    slid, _path = slide.slide_step("seat", lying, _slides("kit_chair offset@2:20 seed 0")[0])
+    into = Step("seat", "build", slid.target, seat.goal, np.array([0.0, 0, 1]), np.array([0.0, 0, -1]))
+    steps = [park, slid, back, into]
+    joints = {"frame_right": ("frame_left",), "frame_left": ("frame_right",)}  # say, screwed to the base
+    moves = unfasten.fastened_moves(steps, lambda n: joints.get(n, ()), loaded, poses)
+    assert moves == [("frame_left",), (), (), ()]
+    # kit_chair fastens frame_right to the seat and the backrest (they touch at their goals):
+    # put back, it is fastened to neither (the seat lies off its goal, the backrest is not in),
+    # then the seat set down at its goal is; a later move of the frame is undone from the seat
+    again = dataclasses.replace(park, start=frame.goal)
+    moves = unfasten.fastened_moves([*steps, again], lambda n: joints.get(n, ()), loaded, poses)
+    assert moves[-1] == ("seat",)

@@ -6,10 +6,12 @@ only way it can slide (along the frames) is drawn toward the robot, with the han
 between them behind its far edge: each arm's forearm then crosses the frame on its own side. A
 person takes one frame away first, draws the board out, and puts the frame back. The rule: when
 every re-grasp and slide of a fallen part failed, each *done* part near it (within the run's
-tolerances of its goal, :data:`NEAR_M` of the fallen part where it lies, not fastened, with
-listed grasps) is parked, in turn, where the first plan picked it (its initial pose) or at a
-free spot of the surface away from the robot or to the side (:func:`park_spots`); the fallen
-part's slides (:mod:`.slide`, then :mod:`.rim_slide`) are then searched in the scene without it.
+tolerances of its goal, :data:`NEAR_M` of the fallen part where it lies, with listed grasps;
+a fastened one only if it holds up no part put in after it, and it is then unfastened first and
+fastened again when put back, :mod:`.unfasten`) is parked, in turn, where the first plan
+picked it (its initial pose) or at a free spot of the surface away from the robot or to the
+side (:func:`park_spots`); the fallen part's slides (:mod:`.slide`, then :mod:`.rim_slide`)
+are then searched in the scene without it.
 The plan is three moves and the rest: the blocker parked (``prepare``), the slide, the blocker
 put back (``build``, as the first plan put it in), and the fallen part and the parts after it
 as before. Only :mod:`.replanning` uses this, after every other re-grasp failed. Poses are 4x4
@@ -32,20 +34,37 @@ TAKE_OFF_REASON = "take off: make way for a part that lies where it cannot be re
 PUT_BACK_REASON = "put back: where it was taken off from"
 
 
-def blockers(task, part: str, poses: dict, tolerances: tuple, fastened) -> list:
-    """The names of the done parts of ``task`` (within ``tolerances`` of their goals at
+def blockers(task, part: str, poses: dict, tolerances: tuple, fastened, order=()) -> tuple[list, list]:
+    """(the names of the done parts of ``task`` (within ``tolerances`` of their goals at
     ``poses``) with listed grasps whose goal lies within :data:`NEAR_M` of ``part`` where it
-    lies and that ``fastened`` (name -> partners) holds to nothing, nearest first."""
+    lies, nearest first; why each other such part is not taken off). A part ``fastened``
+    (name -> partners) is one only when it holds up none of them (:func:`held_up`, ``order``:
+    the first plan's build order): it is unfastened, parked and fastened again when put back
+    (:mod:`.unfasten`)."""
     lying = poses[part][:3, 3]
-    found = []
+    found, refused = [], []
     for other in task.parts:
-        if other.name == part or not other.grasps or fastened(other.name):
+        if other.name == part or not other.grasps:
             continue
         position, rotation = pose_error(poses[other.name], other.goal)
         distance = float(np.linalg.norm(other.goal[:3, 3] - lying))
-        if position <= tolerances[0] and rotation <= tolerances[1] and distance <= NEAR_M:
-            found.append((round(distance, 6), other.name))
-    return [name for _distance, name in sorted(found)]
+        if position > tolerances[0] or rotation > tolerances[1] or distance > NEAR_M:
+            continue
+        held = held_up(other.name, fastened(other.name), order)
+        if held:
+            refused.append(f"{other.name} is fastened to {', '.join(held)}, put in after it: not taken off")
+            continue
+        found.append((round(distance, 6), other.name))
+    return [name for _distance, name in sorted(found)], refused
+
+
+def held_up(name: str, partners, order) -> list:
+    """The ``partners`` that part ``name``, fastened to them, may hold up: those put in after it
+    in ``order`` (the first plan's build order; a part not in it, such as a base frame the plan
+    never moves, stood there from the start). Taking ``name`` off would drop them."""
+    rank = {n: i for i, n in enumerate(order)}
+    mine = rank.get(name, -1)
+    return sorted(p for p in partners if rank.get(p, -1) > mine)
 
 
 def park_spots(current, loaded, blocker: str) -> list:
@@ -94,7 +113,7 @@ def plan(run, current, rest: tuple, seed: int, context: tuple):
     ``context`` = (the part poses, ``plan_motions(run, task, steps, seed, poses) -> (paths,
     arms, why)``, ``slides(task, part, (lying, goal), seed, placed)``: the slides tried)."""
     (steps, part, goal), (poses, plan_motions, slides) = rest, context
-    settings, tried = run.settings, []
+    settings = run.settings
     tolerances = (settings.position_tolerance_m, settings.orientation_tolerance_rad)
     first = next(i for i, s in enumerate(steps) if s.part == part)
     placed = {s.part for s in steps[: max(i for i, s in enumerate(steps) if s.part == part)]} - {part}
@@ -103,7 +122,9 @@ def plan(run, current, rest: tuple, seed: int, context: tuple):
     # their targets (the parking itself is planned from ``current``)
     after = {**poses, **{s.part: s.target for s in steps[:first]}}
     ahead = stations.station_task(current, current.robot, after)
-    for blocker in blockers(current, part, poses, tolerances, run.backend.fastened_to):
+    order = [s.part for s in first_steps if s.stage == STAGE_BUILD]
+    found_blockers, tried = blockers(current, part, poses, tolerances, run.backend.fastened_to, order)
+    for blocker in found_blockers:
         for spot in park_spots(current, run.backend.task, blocker):
             parked = parked_task(ahead, blocker, spot)
             found = next(iter(slides(parked, part, (poses[part], goal), seed, placed | {blocker})), None)
