@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import trimesh
 from conftest import WORLDS
+from test_push_hook import touching
 
 from pr2_assembly.arm_planning import StepMotion, hook_grasp, hook_pushers, scene_clearance
 from pr2_assembly.arm_planning.push_hook import CLEAR_M, fingertip_corners
@@ -54,7 +55,9 @@ def test_the_downward_fingertips_touch_the_rear_face_just_over_the_table(index):
     tool = lying @ grasp.tool_in_part
     tips = fingertip_corners() @ tool[:3, :3].T + tool[:3, 3]
     board = trimesh.transform_points(seat.mesh.vertices, lying)
-    assert (tips @ toward).max() == pytest.approx((board @ toward).min(), abs=1e-6)  # touching its rear
+    # touching its rear face where they meet it: the pull is 15 deg off the seat's edges, so its
+    # farthest corner lies 8-18 mm behind that (the plane there left the fingertips short)
+    assert touching(tips, seat.mesh, lying, toward)
     assert tips[:, 2].min() == pytest.approx(board[:, 2].min() + CLEAR_M, abs=1e-6)  # over the table
     assert tips[:, 2].min() < board[:, 2].max() - 0.01  # >= 1 cm of the 16 mm edge to push on
     assert tool[2, 0] < -0.4  # the tool points down (at most 65 deg off)

@@ -18,6 +18,7 @@ import functools
 
 import fcl
 import numpy as np
+import trimesh
 
 from pr2_assembly.model import Grasp
 from pr2_assembly.robot.link_shapes import gripper_shapes_in_tool
@@ -38,6 +39,7 @@ ROLLS_RAD = (0.0, np.pi / 2)
 """Rolls about the downward tool tried: the closed fingertips are symmetric under a half turn,
 and the wrist roll turns without limit, so two of the push-home's four (each pusher is
 planned anew, and the other arm's move home with it)."""
+UP = np.array([0.0, 0.0, 1.0])
 CLOSED_GAP_M = 0.002  # the pushing gripper's finger gap (as :data:`.push_step.PUSH_GAP_CLOSED_M`)
 
 
@@ -48,9 +50,9 @@ def hook_grasp(
     ``direction`` (world, horizontal, at ``goal``): the tool's x straight down, turned by
     ``lean`` (rad) about the horizontal axis across the push so that it points back against
     it, rolled by ``roll`` about the direction; placed so that the closed fingertips touch the
-    part's rear face (the plane farthest back along the direction, across from the part's
-    centre, ``aside`` (m) to the left of the push from there) with their lowest corner
-    :data:`CLEAR_M` over the part's lowest point."""
+    part's rear face where they meet it (:func:`rear_support`, within the fingertips' reach
+    across the push and up; across from the part's centre, ``aside`` (m) to the left of the
+    push from there) with their lowest corner :data:`CLEAR_M` over the part's lowest point."""
     d = np.asarray(direction, dtype=float)
     d = d / np.linalg.norm(d)
     rotation = _down_frame(d, roll, lean)  # world
@@ -59,17 +61,53 @@ def hook_grasp(
     centre = goal[:3, :3] @ np.asarray(part.mesh.center_mass, dtype=float)
     across = centre - (centre @ d) * d
     across[2] = 0.0
-    tool = np.empty(3)
-    tool[:] = across + aside * np.array([-d[1], d[0], 0.0])  # through the centre across the push
-    rear = float((vertices @ d).min())
-    tool += (rear - float((corners @ d).max()) - (tool @ d)) * d  # the fingertips' front on the rear face
+    left = np.array([-d[1], d[0], 0.0])
+    tool = across + aside * left  # through the centre across the push
     tool[2] = float(vertices[:, 2].min()) + CLEAR_M - float(corners[:, 2].min())
+    # the fingertips within the part's height (a leaning hand meets the part below its top)
+    tips = _cut(trimesh.convex.convex_hull(corners + tool), vertices[:, 2].min(), vertices[:, 2].max())
+    band = ((tips @ left).min(), (tips @ left).max()), (tips[:, 2].min(), tips[:, 2].max())
+    rear = rear_support(vertices, part.mesh.faces, d, band)
+    tool += (rear - float((tips @ d).max())) * d  # the fingertips' front on the rear face
     pose = np.eye(4)
     pose[:3, :3] = goal[:3, :3].T @ rotation
     pose[:3, 3] = goal[:3, :3].T @ tool
     leaning = f"_lean{round(np.degrees(lean))}" if lean else ""
     beside = f"_aside{round(aside * 1000)}" if aside else ""
     return Grasp(f"hook_{round(np.degrees(roll))}{leaning}{beside}", "any", pose, 0.0)
+
+
+def _cut(hull, low: float, high: float) -> np.ndarray:
+    """The points (K, 3) of the convex ``hull`` (a Trimesh) cut to heights ``low``..``high``
+    (m); all its vertices when the band misses it."""
+    points, _faces = _sliced(hull.vertices, hull.faces, ((UP, UP * low), (-UP, UP * high)))
+    return points if len(points) else np.asarray(hull.vertices, dtype=float)
+
+
+def _sliced(vertices, faces, planes) -> tuple:
+    """(the points (K, 3) of the faces of the mesh (``vertices``, ``faces``) on the positive side
+    of every plane of ``planes`` ((normal, point on it), ...); their faces)."""
+    points, kept = np.asarray(vertices, dtype=float), np.asarray(faces)
+    for normal, origin in planes:
+        if len(kept) == 0:
+            break
+        points, kept = trimesh.intersections.slice_faces_plane(points, kept, normal, origin)[:2]
+    return (points[np.unique(kept)] if len(kept) else np.empty((0, 3))), kept
+
+
+def rear_support(vertices: np.ndarray, faces: np.ndarray, direction: np.ndarray, band: tuple) -> float:
+    """How far back (m, the least of ``p @ direction``) the surface of the mesh (``vertices``
+    (N, 3), ``faces`` (M, 3)) reaches within ``band`` = ((lo, hi) to the left of the horizontal
+    ``direction``, (lo, hi) up): the part's rear face where the fingertips meet it, not the plane
+    of its farthest point (a board cut at a slant, or round, is farther forward there). The mesh
+    is cut to the band's four planes (:func:`trimesh.intersections.slice_faces_plane`); the
+    farthest point of the whole mesh when the band misses it."""
+    d = np.asarray(direction, dtype=float)
+    left = np.array([-d[1], d[0], 0.0])
+    (left_lo, left_hi), (up_lo, up_hi) = band
+    planes = ((left, left * left_lo), (-left, left * left_hi), (UP, UP * up_lo), (-UP, UP * up_hi))
+    points, _faces = _sliced(vertices, faces, planes)
+    return float(((points if len(points) else np.asarray(vertices, dtype=float)) @ d).min())
 
 
 def _down_frame(direction: np.ndarray, roll: float, lean: float) -> np.ndarray:
