@@ -26,12 +26,15 @@ BUDGET_GROWTH = 2.0
 ARM_BUDGET_GROWTH = 3.0
 
 
-def time_left_s(run) -> float:
-    """The run's time limit less its planning and simulation so far (s; the limit as
+def limit_s(settings) -> float:
+    """The run's time limit (s): ``--time-limit``, else ``run_time_limit_s`` (as
     :func:`.recovery._bounds_spent` reads it)."""
-    settings = run.settings
-    limit = settings.run_time_limit_s if settings.time_limit_s is None else settings.time_limit_s
-    return float(limit) - sum(getattr(run.report, "timings_s", {}).values())
+    return float(settings.run_time_limit_s if settings.time_limit_s is None else settings.time_limit_s)
+
+
+def time_left_s(run) -> float:
+    """The run's time limit (:func:`limit_s`) less its planning and simulation so far (s)."""
+    return limit_s(run.settings) - sum(getattr(run.report, "timings_s", {}).values())
 
 
 def capped(run, budget: float) -> float:
@@ -56,9 +59,7 @@ def _room(run, budget: float, grown: float) -> bool:
 def _out_of_time(run, plan_type, what: str):
     """The failed ``plan_type`` (ObjectPlan, ArmPlan) of a call the run's time limit leaves no
     time for (``ErrorCode.TIMEOUT``; :func:`_room` then grows nothing)."""
-    settings = run.settings
-    limit = settings.run_time_limit_s if settings.time_limit_s is None else settings.time_limit_s
-    message = f"{what}: the run's time limit of {float(limit):.0f} s is spent"
+    message = f"{what}: the run's time limit of {limit_s(run.settings):.0f} s is spent"
     return plan_type(False, message, ErrorCode.TIMEOUT)
 
 

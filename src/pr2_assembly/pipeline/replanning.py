@@ -39,6 +39,7 @@ from pr2_assembly.pipeline.parking import fallback_lots, with_parking
 from pr2_assembly.pipeline.replan_motions import (
     BUDGET_GROWTH,  # noqa: F401 (tests read it here)
     capped,
+    limit_s,
 )
 from pr2_assembly.pipeline.replan_motions import plan_motions as _plan_motions
 
@@ -360,7 +361,8 @@ def _timed_order(run, ordering):
     (:func:`.replan_motions.capped`; none when nothing is left)."""
     budget = capped(run, run.settings.task_time_budget_s)
     if budget <= 0.0:
-        return TaskPlan(False, "the run's time limit is spent", ErrorCode.TIMEOUT)
+        spent = f"the run's time limit of {limit_s(run.settings):.0f} s is spent"
+        return TaskPlan(False, spent, ErrorCode.TIMEOUT)
     return run.timed("task", lambda: _plan_task_from(ordering, run.settings.method, budget))
 
 
