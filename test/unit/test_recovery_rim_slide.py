@@ -191,3 +191,21 @@ def test_a_fastened_frame_taken_off_is_unfastened_when_parked_and_refastened_as_
     again = dataclasses.replace(park, start=frame.goal)
     moves = unfasten.fastened_moves([*steps, again], lambda n: joints.get(n, ()), loaded, poses)
     assert moves[-1] == ("seat",)
+
+
+def test_the_take_off_names_the_fastened_frame_it_leaves_in_place():
+    from types import SimpleNamespace
+
+    current, lying, goal = _state("kit_chair offset@2:20 seed 0")
+    poses = {p.name: p.initial for p in current.parts}
+    loaded = load_task(WORLDS / "kit_chair")
+    built = tuple(SimpleNamespace(part=name, stage="build") for name in ORDER)
+    fastened = {"frame_right": ("backrest", "frame_left")}
+    run = SimpleNamespace(
+        settings=SimpleNamespace(position_tolerance_m=0.01, orientation_tolerance_rad=0.1),
+        report=SimpleNamespace(task_plan=SimpleNamespace(steps=built)),
+        backend=SimpleNamespace(task=loaded, fastened_to=lambda n: fastened.get(n, ())),
+    )
+    steps = [Step("seat", "build", lying, goal, np.array([0.0, 0, 1]), np.array([0.0, 0, -1]))]
+    why = take_off.plan(run, current, (steps, "seat", goal), 0, (poses, None, None))
+    assert why == "frame_right is fastened to backrest, put in after it: not taken off"
