@@ -106,3 +106,14 @@ def test_the_replans_task_planning_gets_at_most_the_time_left(spent_s, budget, m
     assert seen == ([budget] if budget else [])
     if budget is None:
         assert not order.success and order.error_code == ErrorCode.TIMEOUT
+
+
+def test_no_slide_motion_is_planned_once_the_runs_time_limit_is_spent(monkeypatch):
+    """The slide's push motion has no budget of its own: past the limit it is not started."""
+    run, _asked = _run(LIMIT_S)
+    steps = [SimpleNamespace(part="seat")]
+    monkeypatch.setattr(replanning, "_all_slides", lambda *_a: iter([SimpleNamespace(pose=np.eye(4))]))
+    planned = []
+    monkeypatch.setattr(replanning.slide, "slide_motion", lambda *a: planned.append(a))
+    why = replanning._slide_then_pick(run, None, (steps, "seat", np.eye(4)), 0, {"seat": np.eye(4)})
+    assert planned == [] and why == "the run's time limit of 900 s is spent"

@@ -56,11 +56,18 @@ def _room(run, budget: float, grown: float) -> bool:
     return left >= grown
 
 
+def spent(run) -> str:
+    """Why no planning call may be made now ('' while the run's time limit leaves time): a
+    planning step without a budget of its own (a slide's push motion) asks before it starts."""
+    if time_left_s(run) > 0.0:
+        return ""
+    return f"the run's time limit of {limit_s(run.settings):.0f} s is spent"
+
+
 def _out_of_time(run, plan_type, what: str):
     """The failed ``plan_type`` (ObjectPlan, ArmPlan) of a call the run's time limit leaves no
     time for (``ErrorCode.TIMEOUT``; :func:`_room` then grows nothing)."""
-    message = f"{what}: the run's time limit of {limit_s(run.settings):.0f} s is spent"
-    return plan_type(False, message, ErrorCode.TIMEOUT)
+    return plan_type(False, f"{what}: {spent(run)}", ErrorCode.TIMEOUT)
 
 
 def plan_motions(run, current, steps, seed: int, poses: dict):

@@ -39,7 +39,7 @@ from pr2_assembly.pipeline.parking import fallback_lots, with_parking
 from pr2_assembly.pipeline.replan_motions import (
     BUDGET_GROWTH,  # noqa: F401 (tests read it here)
     capped,
-    limit_s,
+    spent,
 )
 from pr2_assembly.pipeline.replan_motions import plan_motions as _plan_motions
 
@@ -281,6 +281,9 @@ def _slide_then_pick(run, current, rest: tuple, seed: int, poses: dict):
     first = next(i for i, s in enumerate(steps) if s.part == part)
     placed = {s.part for s in steps[: max(i for i, s in enumerate(steps) if s.part == part)]} - {part}
     for found in _all_slides(current, part, (poses[part], goal), seed, placed):
+        if spent(run):  # the push motion takes no budget: none started past the run's time limit
+            tried.append(spent(run))
+            break
         where = np.round(found.pose[:3, 3], 3).tolist()
         run.progress(
             f"trying to slide {part} {found.distance_m * 100:.0f} cm to {where} m, then pick it there"
@@ -361,8 +364,7 @@ def _timed_order(run, ordering):
     (:func:`.replan_motions.capped`; none when nothing is left)."""
     budget = capped(run, run.settings.task_time_budget_s)
     if budget <= 0.0:
-        spent = f"the run's time limit of {limit_s(run.settings):.0f} s is spent"
-        return TaskPlan(False, spent, ErrorCode.TIMEOUT)
+        return TaskPlan(False, spent(run), ErrorCode.TIMEOUT)
     return run.timed("task", lambda: _plan_task_from(ordering, run.settings.method, budget))
 
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.model.plan_types import STAGE_BUILD, STAGE_PREPARE, Step
-from pr2_assembly.pipeline import regrasp, slide, stations, through_placement
+from pr2_assembly.pipeline import regrasp, replan_motions, slide, stations, through_placement
 
 NEAR_M = 0.20  # a done part whose goal lies this near the fallen part (centres) may block it
 AWAY_M = 0.25  # the free spots tried for it lie about this far from its goal
@@ -155,6 +155,8 @@ def _plan_three(run, tasks: tuple, moves: tuple, found, context: tuple):
         if why:
             return f"parking it: {why}"
         run.arm_q = slide.end_joints_all(arms1.motions, run.arm_q)
+        if replan_motions.spent(run):  # the push motion takes no budget
+            return f"sliding it: {replan_motions.spent(run)}"
         options = (seed, settings.velocity_scaling, settings.acceleration_scaling, run.arm_q)
         motion = run.timed("arm", lambda: slide.slide_motion(parked, part, poses[part], found, options))
         if isinstance(motion, str):
