@@ -18,7 +18,9 @@ import dataclasses
 import numpy as np
 
 from pr2_assembly import task_planning
+from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.geometry import pose_error
+from pr2_assembly.model.plan_types import TaskPlan
 from pr2_assembly.pipeline import (
     also_fallen,
     regrasp,
@@ -34,7 +36,11 @@ from pr2_assembly.pipeline import (
     unstick,
 )
 from pr2_assembly.pipeline.parking import fallback_lots, with_parking
-from pr2_assembly.pipeline.replan_motions import BUDGET_GROWTH  # noqa: F401 (tests read it here)
+from pr2_assembly.pipeline.replan_motions import (
+    BUDGET_GROWTH,  # noqa: F401 (tests read it here)
+    capped,
+    spent,
+)
 from pr2_assembly.pipeline.replan_motions import plan_motions as _plan_motions
 
 NO_SLOT = "no free parking slot"  # the task planner's message when its lot is full
@@ -90,15 +96,13 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
     ordering = stations.station_task(
         with_parking(backend.task), current.robot, _done_at_goal(current, tolerances)
     )
-    order = run.timed("task", lambda: _plan_task_from(ordering, settings.method, settings.task_time_budget_s))
+    order = _timed_order(run, ordering)
     for lot in fallback_lots(backend.task) if NO_SLOT in order.message else ():
         if order.success or NO_SLOT not in order.message:
             break
         wider = dataclasses.replace(ordering, parking_lot=lot)
         run.progress(f"task planning from the current state: {order.message}; parking on {lot}")
-        order = run.timed(
-            "task", lambda wider=wider: _plan_task_from(wider, settings.method, settings.task_time_budget_s)
-        )
+        order = _timed_order(run, wider)
     if not order.success:
         return f"task planning from the current state: {order.message}"
     steps = slots.from_where_they_lie(remaining_steps(order.steps, poses, tolerances), ordering, current)
@@ -117,9 +121,6 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
         if not followed:
             return "no target blocked by a done part to seat against it"
         run.progress("seating " + ", ".join(f"{p} against {n} where it lies" for p, n in followed.items()))
-    fastened = unfasten.fastened_parts(steps, backend.fastened_to)  # taken off again: undone first
-    if fastened:
-        run.progress(f"unfastening {unfasten.describe(fastened)} to take it off again")
     paths, arms, why = _plan_motions(run, current, steps, seed, poses)
     if why and slots.DEPART_SIGN in why:
         paths, arms, steps, why = _depart_the_way_in(run, current, steps, seed, (paths, arms, why), poses)
@@ -127,8 +128,11 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
         paths, arms, steps, why = _regrasp_retry(run, current, steps, seed, (paths, why), poses)
     if why:
         return why
+    moves = unfasten.fastened_moves(steps, backend.fastened_to, backend.task, poses)  # each undone first
+    fastened = unfasten.undone_parts(steps, moves)
     if fastened:
-        arms = unfasten.with_unfasten(arms, steps, fastened)
+        run.progress(f"unfastening {unfasten.describe(fastened)} to take it off again")
+        arms = unfasten.with_unfasten(arms, moves)
         if report.recoveries:
             report.recoveries[-1]["unfastened"] = {p: list(n) for p, n in fastened.items()}
     report.recovery_plans.append({"steps": steps, "object_plan": paths, "arm_plan": arms})
@@ -277,6 +281,9 @@ def _slide_then_pick(run, current, rest: tuple, seed: int, poses: dict):
     first = next(i for i, s in enumerate(steps) if s.part == part)
     placed = {s.part for s in steps[: max(i for i, s in enumerate(steps) if s.part == part)]} - {part}
     for found in _all_slides(current, part, (poses[part], goal), seed, placed):
+        if spent(run):  # the push motion takes no budget: none started past the run's time limit
+            tried.append(spent(run))
+            break
         where = np.round(found.pose[:3, 3], 3).tolist()
         run.progress(
             f"trying to slide {part} {found.distance_m * 100:.0f} cm to {where} m, then pick it there"
@@ -350,6 +357,15 @@ def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:
     return {
         p.name: p.goal if within(pose_error(p.initial, p.goal), tolerances) else p.initial for p in task.parts
     }
+
+
+def _timed_order(run, ordering):
+    """The task plan of ``ordering`` in the task budget cut to the run's time left
+    (:func:`.replan_motions.capped`; none when nothing is left)."""
+    budget = capped(run, run.settings.task_time_budget_s)
+    if budget <= 0.0:
+        return TaskPlan(False, spent(run), ErrorCode.TIMEOUT)
+    return run.timed("task", lambda: _plan_task_from(ordering, run.settings.method, budget))
 
 
 def _plan_task_from(current, method: str, budget_s: float):
