@@ -22,15 +22,15 @@ ALONG_X = np.array([1.0, 0.0, 0.0])
 
 def touching(tips: np.ndarray, mesh, pose: np.ndarray, direction: np.ndarray) -> bool:
     """True when the fingertip corners' hull (world, (N, 3)) touches the mesh at ``pose`` (within
-    0.1 mm) and lies clear of it 2 mm back against ``direction`` (not sunk into it)."""
+    0.1 mm) and lies clear of it 0.5 mm back against ``direction`` (sunk at most 0.25 mm)."""
     hull = trimesh.convex.convex_hull(tips)
     board = CollisionBody(mesh, pose)
     back = np.eye(4)
-    back[:3, 3] = -0.002 * np.asarray(direction, dtype=float)
+    back[:3, 3] = -0.0005 * np.asarray(direction, dtype=float)
     return (
         min_distance(CollisionBody(hull, np.eye(4)), board)
         < 1e-4
-        < 1e-3
+        < 2.5e-4
         < min_distance(CollisionBody(hull, back), board)
     )
 

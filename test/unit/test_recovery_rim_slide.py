@@ -11,6 +11,7 @@ import dataclasses
 import json
 from functools import lru_cache
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -130,7 +131,7 @@ def test_the_frame_beside_the_seat_is_the_part_to_take_off_and_parks_where_it_st
     current, _lying, _goal = _state("kit_chair offset@2:20 seed 0")
     loaded = load_task(WORLDS / "kit_chair")
     poses = {p.name: p.initial for p in current.parts}
-    names, refused = take_off.blockers(current, "seat", poses, (0.01, 0.1), lambda _name: ())
+    names, refused = take_off.blockers(current, "seat", poses, (0.01, 0.1), lambda _name: (), ())
     assert names == ["frame_right"] and refused == []  # frame_left has no grasps; the backrest is not done
     spots = take_off.park_spots(current, loaded, "frame_right")
     assert np.allclose(spots[0], loaded.part("frame_right").initial)
@@ -168,6 +169,21 @@ def test_a_fastened_frame_is_taken_off_unless_it_holds_up_a_part_put_in_after_it
         ]
 
 
+def test_the_build_order_ranks_a_part_where_a_recovery_put_it_back():
+    """A backrest put back by an earlier recovery after frame_right was put back too hangs on
+    it only if it came later: the order is the first plan's, then each recovery plan's."""
+    build = [SimpleNamespace(part=name, stage="build") for name in ORDER]
+    report = SimpleNamespace(
+        task_plan=SimpleNamespace(steps=build),
+        recovery_plans=[{"steps": [SimpleNamespace(part="frame_right", stage="build"),
+                                   SimpleNamespace(part="seat", stage="prepare")]}],
+    )  # fmt: skip
+    order = take_off.build_order(report)
+    assert take_off.held_up("frame_right", ("backrest",), order) == []  # put back after the backrest
+    first = take_off.build_order(SimpleNamespace(task_plan=report.task_plan, recovery_plans=[]))
+    assert take_off.held_up("frame_right", ("backrest",), first) == ["backrest"]
+
+
 def test_a_fastened_frame_taken_off_is_unfastened_when_parked_and_refastened_as_the_simulator_does():
     """The take-off's moves as the replan gets them (park, slide, put back, the seat): the park
     undoes frame_right's joint (the put-back and the slide have none to undo), and what is
@@ -194,16 +210,19 @@ def test_a_fastened_frame_taken_off_is_unfastened_when_parked_and_refastened_as_
 
 
 def test_the_take_off_names_the_fastened_frame_it_leaves_in_place():
-    from types import SimpleNamespace
-
     current, lying, goal = _state("kit_chair offset@2:20 seed 0")
     poses = {p.name: p.initial for p in current.parts}
     loaded = load_task(WORLDS / "kit_chair")
     built = tuple(SimpleNamespace(part=name, stage="build") for name in ORDER)
     fastened = {"frame_right": ("backrest", "frame_left")}
     run = SimpleNamespace(
-        settings=SimpleNamespace(position_tolerance_m=0.01, orientation_tolerance_rad=0.1),
-        report=SimpleNamespace(task_plan=SimpleNamespace(steps=built)),
+        settings=SimpleNamespace(
+            position_tolerance_m=0.01,
+            orientation_tolerance_rad=0.1,
+            run_time_limit_s=900.0,
+            time_limit_s=None,
+        ),
+        report=SimpleNamespace(task_plan=SimpleNamespace(steps=built), recovery_plans=[], timings_s={}),
         backend=SimpleNamespace(task=loaded, fastened_to=lambda n: fastened.get(n, ())),
     )
     steps = [Step("seat", "build", lying, goal, np.array([0.0, 0, 1]), np.array([0.0, 0, -1]))]

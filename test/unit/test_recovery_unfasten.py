@@ -91,7 +91,7 @@ def test_the_segment_follows_the_grasp_of_each_move_of_a_fastened_part():
     motions = tuple(_motion(s.part) for s in steps)
     arms = ArmPlan(True, "ok", ErrorCode.SUCCESS, motions=motions)
     joints = {"seat": ("frame",), "frame": ("seat",)}
-    task = SimpleNamespace(parts=())  # no build step: the task's fastenings are not asked
+    task = SimpleNamespace(parts=(), contacts=SimpleNamespace(connections=(), fasten="none"))  # none listed
     moves = unfasten.fastened_moves(steps, lambda part: joints.get(part, ()), task, {})
     assert moves == [(), ("frame",), ()]
     assert _kinds(unfasten.with_unfasten(arms, moves)) == [list(KINDS), UNFASTENING, list(KINDS)]
@@ -137,6 +137,17 @@ def test_a_part_set_down_off_its_goal_is_not_fastened_again(screwed_shelf):
     steps.append(_step("block_c", "prepare", _away(shelf.goal)))
     moves = unfasten.fastened_moves(steps, backend.fastened_to, task, backend.part_poses())
     assert moves == [("block_a", "block_b"), (), ()]  # 2 cm off: over the seat tolerance
+
+
+def test_a_part_left_seated_by_a_prepare_step_is_fastened_as_the_simulator_does(screwed_shelf):
+    """The simulator fastens wherever a hand opens on a seated part, whatever the step's stage:
+    a shelf put back at its goal by a prepare step is undone again on its next move."""
+    backend = screwed_shelf
+    task, shelf = backend.task, backend.task.part("block_c")
+    steps = [_step("block_c", "prepare", _away(shelf.goal)), _step("block_c", "prepare", shelf.goal)]
+    steps.append(_step("block_c", "prepare", _away(shelf.goal)))
+    moves = unfasten.fastened_moves(steps, backend.fastened_to, task, backend.part_poses())
+    assert moves == [("block_a", "block_b"), (), ("block_a", "block_b")]
 
 
 class SimNode:  # the simulator node's state its handlers use, run synchronously

@@ -96,6 +96,14 @@ def test_a_backend_with_its_own_call_budget_is_cut_below_it_only():
     assert asked == [("object", 8.0), ("arm", 100.0)]  # 100 s left: not the node's 120 s
 
 
+def test_the_grown_arm_call_grows_the_backends_own_budget():
+    run, asked = _run(0.0, arm_s=200.0, timeouts=1)
+    run.backend.arm_call_budget_s = 200.0  # a node launched with ~call_budget_s 200
+    _paths, arms, _why = _plan(run)
+    assert asked == [("object", 8.0), ("arm", 0.0), ("arm", replan_motions.ARM_BUDGET_GROWTH * 200.0)]
+    assert arms.success
+
+
 @pytest.mark.parametrize(("spent_s", "budget"), [(0.0, 10.0), (896.0, 4.0), (900.0, None)])
 def test_the_replans_task_planning_gets_at_most_the_time_left(spent_s, budget, monkeypatch):
     run, _asked = _run(spent_s)

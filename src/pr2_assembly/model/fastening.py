@@ -14,7 +14,12 @@ import numpy as np
 
 from pr2_assembly.model.collision import CollisionBody, min_distance
 from pr2_assembly.model.connections import ThreadPair
-from pr2_assembly.model.geometry import invert
+from pr2_assembly.model.geometry import invert, pose_error
+
+# A part this close to its goal is seated (the evaluation allows 10 mm): the simulator fastens
+# it there, and a replan predicts that it will (one rule for both)
+SEAT_POSITION_M = 0.005
+SEAT_ORIENTATION_RAD = 0.05
 
 
 def fastened_partners(task) -> dict[str, frozenset]:
@@ -72,3 +77,18 @@ def thread_pairs(task) -> dict[str, dict[str, ThreadPair]]:
         pair = ThreadPair(a, b, connection.thread, invert(goals[b]) @ goals[a])
         pairs[a][b] = pairs[b][a] = pair
     return pairs
+
+
+def within_seat(error) -> bool:
+    """True when ``error`` (position m, rotation rad; :func:`.geometry.pose_error`) is within
+    the seat tolerances."""
+    return error[0] <= SEAT_POSITION_M and error[1] <= SEAT_ORIENTATION_RAD
+
+
+def seated_pair(pose, goal, other_pose, other_goal) -> bool:
+    """True when a part at ``pose`` (4x4, world) is fastened to a partner at ``other_pose``:
+    both within the seat tolerances of their goals, or the part seated against the partner
+    (its pose in the partner's frame within the tolerances of the goals': the holes line up
+    wherever the pair is)."""
+    both = within_seat(pose_error(pose, goal)) and within_seat(pose_error(other_pose, other_goal))
+    return both or within_seat(pose_error(invert(other_pose) @ pose, invert(other_goal) @ goal))

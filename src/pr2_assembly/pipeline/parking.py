@@ -66,7 +66,7 @@ def surface_top(task, lowest: float, within: tuple | None = None) -> tuple | Non
         lower, upper = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
         if within is not None:
             lower, upper = np.maximum(lower, within[0]), np.minimum(upper, within[1])
-        size = float(np.prod(np.clip(upper - lower, 0.0, None)))
+        size = round(float(np.prod(np.clip(upper - lower, 0.0, None))), 9)  # ties not on float bits
         if abs(top - lowest) <= SUPPORT_M and size > area:
             best, area = (lower, upper, top), size
     return best

@@ -29,7 +29,7 @@ import numpy as np
 
 from pr2_assembly.model.errors import NodeLostError
 from pr2_assembly.model.geometry import pose_error
-from pr2_assembly.pipeline import replanning, slide, stations
+from pr2_assembly.pipeline import replan_motions, replanning, slide, stations
 from pr2_assembly.pipeline.monitor import Monitor
 from pr2_assembly.pipeline.report import StepReport, error_text, rounded_error
 from pr2_assembly.robot.robot_model import HOME_POSITIONS
@@ -311,10 +311,7 @@ def _bounds_spent(run: Run) -> str:
     report, settings = run.report, run.settings
     if len(report.recoveries) > settings.max_recoveries:
         return f"the run's {settings.max_recoveries} recoveries are spent"
-    limit = settings.run_time_limit_s if settings.time_limit_s is None else settings.time_limit_s
-    if sum(report.timings_s.values()) > limit:  # planning and simulation so far (--time-limit)
-        return f"the run's time limit of {limit:.0f} s is spent"
-    return ""
+    return replan_motions.spent(run)  # planning and simulation so far past --time-limit
 
 
 def _stop(run: Run, message: str):

@@ -3,8 +3,9 @@
 A recovery plans several steps in the budget a first plan's step gets, on a machine that may be
 loaded, so a planning call that ran out of its budget (``ErrorCode.TIMEOUT``) is tried once with
 a larger one, as long as the run's time limit leaves room for it. Every call's budget is also cut
-to the run's time left, so no call of a replan (or of its fallbacks, which all plan through
-:func:`plan_motions`) runs past the run's ``--time-limit``.
+to the run's time left, and no call is made once it is spent. A step the arm planner has started
+and a slide's push motion already started still run to their end, so a replan may overrun the
+run's ``--time-limit`` by one such step.
 """
 
 from __future__ import annotations
@@ -113,7 +114,7 @@ def _arm_motions(run, current, steps, seed: int, paths):
     that. The call budget is the backend's own (0) unless the run's time left is shorter."""
     backend, settings = run.backend, run.settings
     own = float(getattr(backend, "arm_call_budget_s", CALL_BUDGET_S))
-    grown = ARM_BUDGET_GROWTH * CALL_BUDGET_S
+    grown = ARM_BUDGET_GROWTH * own
     vel, acc = settings.velocity_scaling, settings.acceleration_scaling
     for budget in (own, grown):
         cut = capped(run, budget)

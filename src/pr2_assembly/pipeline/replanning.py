@@ -122,6 +122,8 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
             return "no target blocked by a done part to seat against it"
         run.progress("seating " + ", ".join(f"{p} against {n} where it lies" for p, n in followed.items()))
     paths, arms, why = _plan_motions(run, current, steps, seed, poses)
+    if why and spent(run):  # the fallbacks' own searches are not timed: none past the limit
+        return why
     if why and slots.DEPART_SIGN in why:
         paths, arms, steps, why = _depart_the_way_in(run, current, steps, seed, (paths, arms, why), poses)
     if why:
@@ -280,6 +282,8 @@ def _slide_then_pick(run, current, rest: tuple, seed: int, poses: dict):
     settings, tried = run.settings, []
     first = next(i for i, s in enumerate(steps) if s.part == part)
     placed = {s.part for s in steps[: max(i for i, s in enumerate(steps) if s.part == part)]} - {part}
+    if spent(run):  # the slide searches are not timed themselves
+        return spent(run)
     for found in _all_slides(current, part, (poses[part], goal), seed, placed):
         if spent(run):  # the push motion takes no budget: none started past the run's time limit
             tried.append(spent(run))

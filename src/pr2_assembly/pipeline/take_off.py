@@ -34,12 +34,12 @@ TAKE_OFF_REASON = "take off: make way for a part that lies where it cannot be re
 PUT_BACK_REASON = "put back: where it was taken off from"
 
 
-def blockers(task, part: str, poses: dict, tolerances: tuple, fastened, order=()) -> tuple[list, list]:
+def blockers(task, part: str, poses: dict, tolerances: tuple, fastened, order) -> tuple[list, list]:
     """(the names of the done parts of ``task`` (within ``tolerances`` of their goals at
     ``poses``) with listed grasps whose goal lies within :data:`NEAR_M` of ``part`` where it
     lies, nearest first; why each other such part is not taken off). A part ``fastened``
     (name -> partners) is one only when it holds up none of them (:func:`held_up`, ``order``:
-    the first plan's build order): it is unfastened, parked and fastened again when put back
+    the build order so far, :func:`build_order`): it is unfastened, parked and fastened again when put back
     (:mod:`.unfasten`)."""
     lying = poses[part][:3, 3]
     found, refused = [], []
@@ -50,7 +50,7 @@ def blockers(task, part: str, poses: dict, tolerances: tuple, fastened, order=()
         distance = float(np.linalg.norm(other.goal[:3, 3] - lying))
         if position > tolerances[0] or rotation > tolerances[1] or distance > NEAR_M:
             continue
-        held = held_up(other.name, fastened(other.name), order)
+        held = held_up(other.name, [p for p in fastened(other.name) if p != part], order)  # part: re-placed
         if held:
             refused.append(f"{other.name} is fastened to {', '.join(held)}, put in after it: not taken off")
             continue
@@ -60,7 +60,7 @@ def blockers(task, part: str, poses: dict, tolerances: tuple, fastened, order=()
 
 def held_up(name: str, partners, order) -> list:
     """The ``partners`` that part ``name``, fastened to them, may hold up: those put in after it
-    in ``order`` (the first plan's build order; a part not in it, such as a base frame the plan
+    in ``order`` (the build order so far, :func:`build_order`; a part not in it, such as a base frame the plan
     never moves, stood there from the start). Taking ``name`` off would drop them."""
     rank = {n: i for i, n in enumerate(order)}
     mine = rank.get(name, -1)
@@ -107,6 +107,14 @@ def take_off_steps(first_steps, blocker, lying: np.ndarray, spot: np.ndarray) ->
     return park, back
 
 
+def build_order(report) -> list[str]:
+    """The parts in the order they were last put in: the first plan's build steps, then each
+    recovery plan's (a part put back by a recovery ranks where it was put back)."""
+    plans = [report.task_plan.steps if report.task_plan else ()]
+    plans += [planned["steps"] for planned in report.recovery_plans]
+    return [s.part for steps in plans for s in steps if s.stage == STAGE_BUILD]
+
+
 def plan(run, current, rest: tuple, seed: int, context: tuple):
     """The plan that takes a blocker off, slides ``part`` and puts the blocker back (see the
     module docstring): (paths, arms, steps, '') or why not. ``rest`` = (steps, part, goal);
@@ -122,9 +130,11 @@ def plan(run, current, rest: tuple, seed: int, context: tuple):
     # their targets (the parking itself is planned from ``current``)
     after = {**poses, **{s.part: s.target for s in steps[:first]}}
     ahead = stations.station_task(current, current.robot, after)
-    order = [s.part for s in first_steps if s.stage == STAGE_BUILD]
+    order = build_order(run.report)
     found_blockers, tried = blockers(current, part, poses, tolerances, run.backend.fastened_to, order)
     for blocker in found_blockers:
+        if replan_motions.spent(run):  # the searches below are not timed themselves
+            break
         for spot in park_spots(current, run.backend.task, blocker):
             parked = parked_task(ahead, blocker, spot)
             found = next(iter(slides(parked, part, (poses[part], goal), seed, placed | {blocker})), None)

@@ -19,10 +19,7 @@ from __future__ import annotations
 import dataclasses
 
 from pr2_assembly.arm_planning import MotionSegment
-from pr2_assembly.model.fastening import fastened_partners
-from pr2_assembly.model.geometry import invert, pose_error
-from pr2_assembly.model.plan_types import STAGE_BUILD
-from pr2_assembly.simulation import SEAT_ORIENTATION_RAD, SEAT_POSITION_M
+from pr2_assembly.model.fastening import fastened_partners, seated_pair
 
 KIND = "unfasten"
 
@@ -32,7 +29,7 @@ def fastened_moves(steps, fastened_to, task, poses: dict) -> list[tuple[str, ...
     (sorted; () when none): at first those the simulator has (``fastened_to``: part -> names,
     the backend's call), then as the steps before undo them and, setting a part down at its
     goal, fasten it again to the partners of ``task`` (:func:`.fastening.fastened_partners`)
-    seated as the simulator judges it (:func:`_seated_pair`), the parts at ``poses`` (4x4,
+    seated as the simulator judges it (:func:`.fastening.seated_pair`), the parts at ``poses`` (4x4,
     world) until they move."""
     partners, joined, where = None, {}, dict(poses)
     goals = {p.name: p.goal for p in task.parts}
@@ -49,28 +46,15 @@ def fastened_moves(steps, fastened_to, task, poses: dict) -> list[tuple[str, ...
         for other in undone:
             now(other).discard(step.part)
         undone.clear()
+        # any step's part left seated is fastened, as the simulator fastens whenever a hand
+        # opens on a seated part or a push ends, whatever the step's stage
         where[step.part] = step.target
-        if step.stage != STAGE_BUILD:  # only a part set down where it goes is fastened
-            continue
         partners = fastened_partners(task) if partners is None else partners
         for other in partners.get(step.part, ()):
-            if other in where and _seated_pair(where, goals, step.part, other):
+            if other in where and seated_pair(where[step.part], goals[step.part], where[other], goals[other]):
                 now(step.part).add(other)
                 now(other).add(step.part)
     return moves
-
-
-def _seated_pair(where: dict, goals: dict, part: str, other: str) -> bool:
-    """True when the simulator fastens ``part`` to ``other`` at ``where`` (name -> 4x4): both
-    within the seat tolerances of their goals, or ``part`` seated against ``other``
-    (:func:`.sim_fasten.seated_against`)."""
-
-    def near(error) -> bool:
-        return error[0] <= SEAT_POSITION_M and error[1] <= SEAT_ORIENTATION_RAD
-
-    both = near(pose_error(where[part], goals[part])) and near(pose_error(where[other], goals[other]))
-    relative = pose_error(invert(where[other]) @ where[part], invert(goals[other]) @ goals[part])
-    return both or near(relative)
 
 
 def undone_parts(steps, moves) -> dict[str, tuple[str, ...]]:

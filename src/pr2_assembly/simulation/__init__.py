@@ -11,7 +11,6 @@ on duration and points, sampled 1,000 steps at a time); ``evaluate`` reports eac
 
 from pr2_assembly.simulation.faults import Fault, FaultInjector, FaultSchedule, parse_faults
 from pr2_assembly.simulation.rest_check import rest_drift
-from pr2_assembly.simulation.sim_fasten import SEAT_ORIENTATION_RAD, SEAT_POSITION_M
 from pr2_assembly.simulation.sim_robot import ARM_GAINS
 from pr2_assembly.simulation.sim_trajectory import (
     ExecutionResult,
@@ -23,8 +22,6 @@ from pr2_assembly.simulation.simulation import PartResult, SimSettings, Simulati
 
 __all__ = [
     "ARM_GAINS",
-    "SEAT_ORIENTATION_RAD",
-    "SEAT_POSITION_M",
     "ExecutionResult",
     "Fault",
     "FaultInjector",

@@ -32,10 +32,9 @@ import numpy as np
 import ode
 
 from pr2_assembly.model.connections import in_thread
-from pr2_assembly.model.fastening import thread_pairs, touching_at_goal
+from pr2_assembly.model.fastening import SEAT_ORIENTATION_RAD, SEAT_POSITION_M, thread_pairs, touching_at_goal
 from pr2_assembly.model.geometry import invert, pose_error
 from pr2_assembly.simulation.held_surfaces import HeldSurfaces
-from pr2_assembly.simulation.sim_fasten import SEAT_ORIENTATION_RAD, SEAT_POSITION_M
 
 PUSH_COS = 0.5  # a contact within 60 deg of a push's direction opposes it
 COLLIDE_CALLBACK = "ode.collide_callback"

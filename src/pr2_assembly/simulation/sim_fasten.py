@@ -18,41 +18,24 @@ import logging
 
 import ode
 
-from pr2_assembly.model.geometry import invert, pose_error
+from pr2_assembly.model.fastening import seated_pair
 
 LOG = logging.getLogger(__name__)
-SEAT_POSITION_M = 0.005  # a part this close to its goal is seated (the evaluation allows 10 mm)
-SEAT_ORIENTATION_RAD = 0.05
-
-
-def seated(sim, name: str) -> bool:
-    """True when part ``name`` of ``sim`` lies within the seat tolerances of its goal."""
-    part = sim.parts[name]
-    dpos, drot = pose_error(part.pose(), part.goal)
-    return dpos <= SEAT_POSITION_M and drot <= SEAT_ORIENTATION_RAD
-
-
-def seated_against(sim, name: str, other: str) -> bool:
-    """True when part ``name`` of ``sim`` sits against ``other`` as the assembly has them: its
-    pose in ``other``'s frame within the seat tolerances of the goals' (the holes line up
-    wherever the pair is). A push that moved a done sub-assembly 5.1-5.7 mm (kit_chair
-    ``push@3``, within the run's 10 mm but over the 5 mm seat tolerance) left no partner
-    seated at its own goal, so the backrest re-seated against the frames was never fastened
-    and slid down out of its fit, each time."""
-    a, b = sim.parts[name], sim.parts[other]
-    dpos, drot = pose_error(invert(b.pose()) @ a.pose(), invert(b.goal) @ a.goal)
-    return dpos <= SEAT_POSITION_M and drot <= SEAT_ORIENTATION_RAD
 
 
 def fasten_if_seated(sim, name: str) -> tuple[str, ...]:
     """Fix part ``name`` to its partners (once) where both are seated at their goals, or it
-    is seated against the partner (:func:`seated_against`); returns the names it is fastened to."""
+    is seated against the partner (:func:`.fastening.seated_pair`: a push that moved a done
+    sub-assembly 5.1-5.7 mm, kit_chair ``push@3``, left no partner seated at its own goal, so a
+    backrest re-seated against the frames was never fastened and slid out of its fit); returns
+    the names it is fastened to."""
     partners = sorted(sim.fasten_partners.get(name, ()))
     if not partners:
         return sim.fastened.get(name, ())
-    done, here = set(sim.fastened.get(name, ())), seated(sim, name)
+    done, part = set(sim.fastened.get(name, ())), sim.parts[name]
     for other in partners:
-        if other in done or not ((here and seated(sim, other)) or seated_against(sim, name, other)):
+        mate = sim.parts[other]
+        if other in done or not seated_pair(part.pose(), part.goal, mate.pose(), mate.goal):
             continue
         sim.parts[name].wake()
         sim.parts[other].wake()
