@@ -65,7 +65,7 @@ def assembled_goals(sources, turn: np.ndarray, surface: Surface, xy) -> dict:
 
 
 def goal_obstruction(
-    kept, parts: dict, goals: dict, name: str, tolerance: float, lows=None, named=False
+    kept, parts: dict, goals: dict, name: str, tolerance: float, lows=None, named=False, before=None
 ) -> Obstruction:
     """The surface's obstacles and the assembly's parts placed before ``name`` at their goals
     (``named``: each body named, for an error that says what a gripper hits).
@@ -73,21 +73,25 @@ def goal_obstruction(
     Built bottom-up, a part is placed after those that reach lower than it does (or as low): the
     base, the legs beside a leg; a foot on a column comes after the column, so it is left out.
     ``lows``: each part's lowest z at its goal (name -> m), when the caller measured them already.
+    ``before``: the parts placed before it when an assembly order says so (a part pushed home
+    goes in by the order of the disassembly its push direction comes from).
     """
-    before = placed_before(parts, goals, name, tolerance, lows)
-    bodies = goal_bodies(kept, parts, goals, name, tolerance, lows)
+    before = placed_before(parts, goals, name, tolerance, lows, before)
+    bodies = goal_bodies(kept, parts, goals, name, tolerance, lows, before)
     return Obstruction.of(bodies, [o.name for o in kept] + before if named else ())
 
 
-def placed_before(parts: dict, goals: dict, name: str, tolerance: float, lows=None) -> list[str]:
+def placed_before(parts: dict, goals: dict, name: str, tolerance: float, lows=None, before=None) -> list[str]:
     """The assembly's parts placed before ``name`` (see :func:`goal_obstruction`)."""
+    if before is not None:
+        return [n for n in parts if n in before]
     low = lows or goal_lows(parts, goals)
     return [n for n in parts if n != name and low[n] <= low[name] + tolerance]
 
 
-def goal_bodies(kept, parts: dict, goals: dict, name: str, tolerance: float, lows=None) -> list:
+def goal_bodies(kept, parts: dict, goals: dict, name: str, tolerance: float, lows=None, before=None) -> list:
     """[(trimesh, (4, 4)), ...] of :func:`goal_obstruction`: what ``name`` may hit or rest on."""
-    before = placed_before(parts, goals, name, tolerance, lows)
+    before = placed_before(parts, goals, name, tolerance, lows, before)
     return [(o.mesh, o.pose) for o in kept] + [(parts[n].mesh, goals[n]) for n in before]
 
 
@@ -130,10 +134,12 @@ def _reaches_goals(
             pushed = None
             if insertions and name in insertions and proposals[name]:
                 progress.beat(f"part {name}: a release short of the goal, pushed home")
-                bodies = goal_bodies(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows)
+                before = insertions.before(name)
+                bodies = goal_bodies(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows, before)
+                ahead = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows, before=before)
                 pinches = [h for h in proposals[name] if not h.squeeze]  # a push is one gripper's
                 pushed = find_push(reach, parts[name], goals[name], insertions[name], pinches,
-                                   obstruction, torsos, bodies)  # fmt: skip
+                                   ahead, torsos, bodies, before)  # fmt: skip
             if pushed is None:
                 return name, reached, verdicts
             pushes[name] = pushed
@@ -238,6 +244,11 @@ class _Insertions:
 
     def __getitem__(self, name: str) -> np.ndarray:
         return insertion(self.spin @ self._all()[name])
+
+    def before(self, name: str) -> tuple:
+        """The parts the disassembly puts in before ``name`` (it takes them out after it)."""
+        names = list(self._all())  # in the order of removal
+        return tuple(names[names.index(name) + 1 :])
 
     def __bool__(self) -> bool:
         return True

@@ -22,7 +22,14 @@ from functools import lru_cache
 import fcl
 import numpy as np
 
-from pr2_assembly.arm_planning import PRE_PUSH_M, PUSHERS, follow_tools, push_grasp, push_poses, tool_line
+from pr2_assembly.arm_planning import (
+    HOME_PUSHERS,
+    PRE_PUSH_M,
+    follow_tools,
+    push_grasp,
+    push_poses,
+    tool_line,
+)
 from pr2_assembly.authoring.grasp_holds import single_holds
 from pr2_assembly.authoring.release_support import supported
 from pr2_assembly.model.frames import ARMS
@@ -47,6 +54,7 @@ class PushChoice:
     side: str
     grasp: object
     farther: tuple = ()
+    before: tuple | None = None  # the parts in before it, by the disassembly (None: by height)
 
     def choices(self) -> list:
         """This choice, then the farther ones."""
@@ -60,7 +68,15 @@ def insertion(removal: np.ndarray) -> np.ndarray:
 
 
 def find_push(
-    reach, part, goal: np.ndarray, direction: np.ndarray, holds, obstruction, torsos=None, bodies=None
+    reach,
+    part,
+    goal: np.ndarray,
+    direction: np.ndarray,
+    holds,
+    obstruction,
+    torsos=None,
+    bodies=None,
+    before=None,
 ):
     """The nearest release (:class:`PushChoice`) from which ``part`` is pushed home along
     ``direction`` (insertion, world (3,)) to ``goal``, or None.
@@ -68,8 +84,9 @@ def find_push(
     ``holds``: the part's holds (:mod:`.grasp_holds`); ``obstruction``: what the open and the
     closed gripper must miss (:func:`.assembly_placement.goal_obstruction`); ``bodies``: its
     meshes and poses ([(trimesh, (4, 4)), ...]), on which the part let go must rest
-    (:func:`.release_support.supported`; None: not checked)."""
-    pushers = [(side, push_grasp(part, goal, direction, *p)) for p in PUSHERS for side in ARMS]
+    (:func:`.release_support.supported`; None: not checked); ``before``: the parts placed before
+    it that the obstruction holds, kept with the choice for the layout (None: by height)."""
+    pushers = [(side, push_grasp(part, goal, direction, *p)) for p in HOME_PUSHERS for side in ARMS]
     pushers = [(side, g) for side, g in pushers if _push_clear(reach, part, goal, g, obstruction)]
     if not pushers:
         return None
@@ -88,7 +105,7 @@ def find_push(
             if _push_clear(reach, part, release, grasp, obstruction) and _push_reached(
                 reach, side, grasp, push, goal
             ):
-                found.append(PushChoice(push, hold, side, grasp))
+                found.append(PushChoice(push, hold, side, grasp, before=before))
                 break
     return replace(found[0], farther=tuple(found[1:])) if found else None
 

@@ -162,7 +162,9 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
     for name in sorted(moving, key=lambda n: -quantised(_area(design_parts[n]))):  # equal: in order
         current().stage(f"laying out part {name} ({len(placed) + 1}/{len(design_parts) - 1})")
         part = design_parts[name]
-        at_goal = goal_obstruction(kept, design_parts, goals, name, DEFAULT_TOLERANCE_M)
+        pushed = getattr(goals, "pushes", {}).get(name)  # in by the disassembly's order
+        before = pushed.before if pushed is not None else None
+        at_goal = goal_obstruction(kept, design_parts, goals, name, DEFAULT_TOLERANCE_M, before=before)
         placement, options = _lay_part(part, goals, at_goal, layout, reach, rng)
         if placement is None:
             names = [o.name for o in kept] + [base, *placed]  # as layout.resting lists them
@@ -368,7 +370,8 @@ def make_task(
         check_order(model.goal_task(Path(out)))  # fail fast, before the slow layout
         reach = _reach_model(scene_task, model.surface)
         m = model
-        removals = partial(removal_directions, model.goal_task(Path(out)))  # asked when a goal has no hold
+        goal_task = model.goal_task(Path(out))  # its removals are asked for when a goal has no hold
+        removals = partial(removal_directions, goal_task, last=(m.base,))
         goals, placed = _goals_and_layout(
             sources, m.parts, m.base, m.turn, m.surface, m.kept, reach, seed, removals
         )

@@ -26,6 +26,7 @@ from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.fastening import fastened_partners, screw_axes, thread_pairs
 from pr2_assembly.model.solids import solid_pieces
 from pr2_assembly.task_planning.boxes import Boxes, body_boxes
+from pr2_assembly.task_planning.overlap_clear import cleared_before
 from pr2_assembly.task_planning.support import support_info, unsupported_reason
 from pr2_assembly.task_planning.sweeps import sweep_hits
 from pr2_assembly.task_planning.thread_sweep import ThreadSweep
@@ -204,9 +205,10 @@ class AssemblyModel:
             self._twins = _twins(self._surfaces)
         probes, seen, worlds = self._probes, {}, self._owner_worlds
         listed = self.task.contacts.overlap_pairs()
+        tolerance = self.task.contacts.tolerance_m
 
-        def check(owner: str, t: float) -> bool:
-            key = (owner, round(t, 3))
+        def deeper(owner: str, t: float, allowance: float) -> bool:
+            key = (owner, round(t, 3), allowance)
             if key not in seen:
                 if part.name not in probes:  # one probe a part and one world a body, built on
                     shared = part.name not in self._twins  # BVHs built once a mesh (and warm
@@ -218,9 +220,6 @@ class AssemblyModel:
                 pose = part.goal.copy()
                 pose[:3, 3] += key[1] * np.asarray(direction, float)
                 probe.set_pose(pose)
-                allowance = allowed.get(owner, 0.0)
-                if frozenset((part.name, owner)) in listed:  # a listed depth is a measurement too
-                    allowance += self.task.contacts.tolerance_m
                 leave_out = (
                     {owner: lambda pts, t=key[1]: screws[owner].inside(pts, t)} if owner in screws else None
                 )
@@ -229,6 +228,15 @@ class AssemblyModel:
                 )
                 seen[key] = any(depth > allowance for depth in depths.values())
             return seen[key]
+
+        def check(owner: str, t: float) -> bool:
+            t = round(t, 3)
+            if frozenset((part.name, owner)) not in listed:
+                return deeper(owner, t, allowed.get(owner, 0.0))
+            if deeper(owner, t, allowed.get(owner, 0.0) + tolerance):  # a listed depth is a measurement too
+                return True
+            clear = lambda s: not deeper(owner, s, tolerance)  # noqa: E731
+            return deeper(owner, t, tolerance) and cleared_before(clear, t)
 
         return check
 
@@ -291,13 +299,18 @@ class Disassembly:
         return not self.stuck
 
 
-def disassemble(model: AssemblyModel, priority, deadline: float = np.inf) -> Disassembly:
+def disassemble(model: AssemblyModel, priority, deadline: float = np.inf, last=None) -> Disassembly:
     """Depth-first search for a removal order of every part, trying late ``priority`` parts first.
 
     ``priority`` is the preferred build order (the paper's heuristic): when it is feasible, the
     search returns exactly its reverse. Dead-end states are remembered; the reported ``stuck``
-    parts are those of the first state in which no part could leave.
+    parts are those of the first state in which no part could leave. ``last``: parts tried only
+    after every other part of a state (default: those already at their goal at the start, when
+    some part is not). A part that stands at its goal from the start is there while every other
+    goes in, so the removal that takes it out before them gives insertions into an assembly
+    without it (the cabinet's right door lifted off its rods with the body gone).
     """
+    last = frozenset(_staying(model.task) if last is None else last)
     rank = {name: k for k, name in enumerate(priority)}
     failed: set = set()
     stuck: dict = {}
@@ -314,7 +327,7 @@ def disassemble(model: AssemblyModel, priority, deadline: float = np.inf) -> Dis
                 stuck.update({name: model.removal(name, state)[1] for name in sorted(lock)})
             return None
         reasons = {}
-        for name in sorted(state, key=lambda n: -rank[n]):
+        for name in sorted(state, key=lambda n: (n in last, -rank[n])):
             k, why = model.removal(name, state)
             rest = state - {name}
             if k is None or rest in failed:
@@ -330,6 +343,12 @@ def disassemble(model: AssemblyModel, priority, deadline: float = np.inf) -> Dis
 
     removals = search(frozenset(rank))
     return Disassembly(tuple(removals)) if removals is not None else Disassembly(stuck=stuck)
+
+
+def _staying(task) -> set:
+    """The parts at their goal at the start, when some other part is not (else none)."""
+    staying = {p.name for p in task.parts if not p.needs_move}
+    return staying if len(staying) < len(task.parts) else set()
 
 
 def locked_sets(model: AssemblyModel) -> list[frozenset]:
