@@ -6,14 +6,21 @@ slide itself as a contact deepening."""
 
 from __future__ import annotations
 
+import fcl
 import numpy as np
 import pytest
 
+from pr2_assembly.arm_planning import PUSHERS, push_grasp
+from pr2_assembly.arm_planning.push_motion import EDGE_PUSHERS
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.authoring.task_making import assembled_model
 from pr2_assembly.model import load_task
 from pr2_assembly.model.contact_depth import deepest_pair, pair_depths, triangle_depth
-from pr2_assembly.task_planning.disassembly import AssemblyModel
+from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
+from pr2_assembly.task_planning.disassembly import AssemblyModel, disassemble
+from pr2_assembly.task_planning.overlap_clear import cleared_before
+from pr2_assembly.task_planning.task_planner import heuristic_order
 
 FETCHED = (files_root() / "furniture_bench" / "config.py").is_file()
 DOORS = ("cabinet_door_left", "cabinet_door_right")
@@ -78,10 +85,47 @@ def test_a_door_slides_out_along_its_rod_and_not_into_the_walls(cabinet, door):
 
 
 @pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
-def test_the_right_door_does_not_lift_off_its_rod(cabinet):
-    """Lifted, the right door's clip (centred on its rod) drives its wall into the rod: blocked
-    by the body. (The left door is allowed the depth listed for its crossing of the end wall.)"""
-    assert BODY in _blocked(cabinet, DOORS[1], (0, 0, 1))
+@pytest.mark.parametrize("door", DOORS)
+def test_neither_door_lifts_off_its_rod(cabinet, door):
+    """Lifted, a door's clip drives its wall into the rod: blocked by the body. The left door's
+    listed crossing of the end wall (6.1 mm) does not let it through: lifted 6 mm it is clear of
+    the wall, and the clip's 1.25 mm in its rod after 10 mm is judged by the 1 mm tolerance."""
+    assert BODY in _blocked(cabinet, door, (0, 0, 1))
+
+
+@pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
+def test_the_left_doors_listed_depth_holds_only_in_its_crossing(cabinet):
+    part = cabinet.task.part(DOORS[0])
+    up = cabinet._surface_check(part, np.array([0.0, 0.0, 1.0]), {BODY: 6.1e-3})
+    assert not up(BODY, 0.002)  # still in the crossing it starts in: the listed depth
+    assert up(BODY, 0.010)  # out of it (clear at 6 mm), the clip in its rod: the tolerance
+
+
+@pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
+def test_the_doors_go_in_along_their_rods_before_the_top_with_the_body_there(cabinet):
+    """With the body (the base, at its goal from the start) taken out last, both doors leave
+    along their rods after the top, so they go in along the rods, before the top caps them."""
+    order, _ = heuristic_order(cabinet)
+    result = disassemble(cabinet, order, last={BODY})
+    removals = {name: tuple(np.round(cabinet.directions[name][k], 6)) for name, k in result.removals}
+    names = [name for name, _ in result.removals]
+    assert (names[0], names[-1]) == (TOP, BODY)
+    for door in DOORS:
+        assert removals[door] == ALONG_ROD
+
+
+def test_a_sweep_leaves_its_listed_crossing_at_the_first_clear_step():
+    depths = {0.002: 2.75e-3, 0.004: 0.75e-3, 0.006: 0.0, 0.008: 0.95e-3, 0.010: 1.25e-3}
+    asked = []
+
+    def clear(t):
+        asked.append(t)
+        return depths[t] <= 1e-3
+
+    assert cleared_before(clear, 0.010)
+    assert asked == [0.002, 0.004]  # the first clear step ends the search
+    assert not cleared_before(clear, 0.004)  # before 4 mm it was still in the crossing
+    assert not cleared_before(lambda t: False, 0.1)
 
 
 @pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
@@ -97,3 +141,35 @@ def test_the_left_door_overlap_is_its_pose_and_stays_while_it_slides(cabinet):
     assert not any(along(BODY, t) for t in (0.004, 0.02, 0.05, 0.09))
     sideways = cabinet._surface_check(part, np.array([1.0, 0.0, 0.0]), {BODY: 6.1e-3})
     assert sideways(BODY, 0.03)
+
+
+def _pusher_hits(model: AssemblyModel, door: str, pusher) -> bool:
+    """Does the padded closed gripper of ``pusher`` (roll, lift, pitch[, inset]) behind ``door``
+    at its goal, pushing it along its rod, hit the body (all that is there before it)?"""
+    part, body = model.task.part(door), model.task.part(BODY)
+    grasp = push_grasp(part, part.goal, -np.array(ALONG_ROD, float), *pusher)
+    tool = part.goal @ grasp.tool_in_part
+    posed = [(g, tool @ m) for g, m in _GRIPPER]
+    gripper = [fcl.CollisionObject(g, fcl.Transform(m[:3, :3], m[:3, 3])) for g, m in posed]
+    return Obstruction.of([(body.mesh, body.goal)]).hits(gripper)
+
+
+_GRIPPER = gripper_shapes_in_tool(0.0)
+
+
+@pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
+@pytest.mark.parametrize("door", DOORS)
+def test_a_door_flush_with_the_end_wall_is_pushed_from_above_the_wall(cabinet, door):
+    """At its goal a door's rear face (12.5 mm tall) is flush with the body's end wall, whose top
+    is a few mm above the door's underside: every pusher on the face (its 5 mm padding) meets the
+    wall; fingertips held 8 mm above the face's top (still on its upper 2 mm) pass over it."""
+    assert all(_pusher_hits(cabinet, door, p) for p in PUSHERS)
+    edge = [p for p in EDGE_PUSHERS if p[0] == 0.0 and p[3] == -0.008]
+    assert edge and not _pusher_hits(cabinet, door, edge[0])
+    part = cabinet.task.part(door)
+    grasp = push_grasp(part, part.goal, -np.array(ALONG_ROD, float), *edge[0])
+    tool_z = (part.goal @ grasp.tool_in_part)[2, 3]
+    rear = part.mesh.vertices @ part.goal[:3, :3].T + part.goal[:3, 3]
+    rear = rear[rear[:, 1] < rear[:, 1].min() + 0.003]
+    assert tool_z == pytest.approx(rear[:, 2].max() + 0.008, abs=1e-6)
+    assert tool_z - 0.01 < rear[:, 2].max()  # the 20 mm fingertips still cover the face's top

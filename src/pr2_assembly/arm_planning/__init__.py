@@ -39,6 +39,7 @@ from pr2_assembly.arm_planning.ik_follow import (
 )
 from pr2_assembly.arm_planning.push_hook import hook_grasp, hook_pushers
 from pr2_assembly.arm_planning.push_motion import (
+    HOME_PUSHERS,
     PITCHES_RAD,
     PRE_PUSH_M,
     PUSHERS,
@@ -67,6 +68,7 @@ __all__ = [
     "CALL_BUDGET_S",
     "DEFAULT_MAX_JOINT_STEP_RAD",
     "GRIPPER_ACTION_S",
+    "HOME_PUSHERS",
     "MAX_CARRY_UTILISATION",
     "MAX_PROPOSAL_WIDTH_M",
     "PITCHES_RAD",

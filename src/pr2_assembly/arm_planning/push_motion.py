@@ -49,6 +49,17 @@ PUSHERS = tuple((roll, lift, 0.0) for lift in LIFTS_M for roll in ROLLS_RAD) + t
     (roll, np.inf, pitch) for pitch in PITCHES_RAD for roll in ROLLS_RAD
 )
 """(roll, lift, pitch) of the pushes tried, in order."""
+ABOVE_TOP_M = (0.004, 0.006, 0.008)
+"""How far above the rear face's top the fingertips' centre is held by a level push at the top
+edge (the fingertips, 20 mm tall, still cover the face's upper 2 to 6 mm): a part let go flush
+with a neighbour's face (a door ending flush with its body's end wall, its rear face 12.5 mm
+tall, the wall's top a few mm above the door's underside) is pushed home by fingertips above
+that neighbour, whose padding, 5 mm round them, meets the wall at any height on the face."""
+EDGE_PUSHERS = tuple((roll, np.inf, 0.0, -above) for above in ABOVE_TOP_M for roll in ROLLS_RAD)
+"""(roll, lift, pitch, inset) of the pushes at the rear face's top edge, tried after
+:data:`PUSHERS` by the push home (make_task's release and the arm planner): negative insets."""
+HOME_PUSHERS = PUSHERS + EDGE_PUSHERS
+"""The pushes a part let go short of its goal is pushed home by, in order."""
 
 
 def rear_point(vertices: np.ndarray, centre: np.ndarray, direction: np.ndarray) -> np.ndarray:
@@ -91,6 +102,7 @@ def push_grasp(
     move along it)."""
     local = goal[:3, :3].T @ np.asarray(direction, dtype=float)
     centre = np.asarray(part.mesh.center_mass, dtype=float)
+    above = np.zeros(3)  # a negative inset: the fingertips' centre that far above the face's top
     if lift > 0.0:
         up = goal[:3, :3].T @ np.array([0.0, 0.0, 1.0])  # world up in the part frame
         across = up - (up @ local) * local
@@ -98,14 +110,16 @@ def push_grasp(
             across /= np.linalg.norm(across)
             top = float(np.max(_rear_face(np.asarray(part.mesh.vertices), local) @ across))
             height = min(centre @ across + lift, top - inset)
-            centre = centre + (height - centre @ across) * across
+            centre = centre + (min(height, top) - centre @ across) * across
+            above = max(height - top, 0.0) * across
     frame = _tilted(np.asarray(direction, dtype=float), pitch) @ tool_frame(direction, roll)
     tool = np.eye(4)
     tool[:3, :3] = goal[:3, :3].T @ frame
-    tool[:3, 3] = rear_point(np.asarray(part.mesh.vertices), centre, local) - FINGERTIP_M * tool[:3, 0]
+    tool[:3, 3] = rear_point(np.asarray(part.mesh.vertices), centre, local) + above
+    tool[:3, 3] -= FINGERTIP_M * tool[:3, 0]
     raised = f"_up{'top' if np.isinf(lift) else round(lift * 1000)}" if lift > 0.0 else ""
     tilted = f"_down{round(np.degrees(pitch))}" if pitch else ""
-    edge = f"_inset{round(inset * 1000)}" if inset != HIGH_INSET_M else ""
+    edge = f"_inset{round(inset * 1000)}" if inset != HIGH_INSET_M else ""  # negative: above the top
     return Grasp(f"push_{round(np.degrees(roll))}{raised}{tilted}{edge}", "any", tool, 0.0)
 
 

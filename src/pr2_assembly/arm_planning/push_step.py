@@ -18,7 +18,7 @@ import numpy as np
 from pr2_assembly.arm_planning import arm_paths
 from pr2_assembly.arm_planning.arm_types import Failure, GripperCommand, timed_segment
 from pr2_assembly.arm_planning.arm_verify import carried_by_fk, check_segment
-from pr2_assembly.arm_planning.push_motion import PRE_PUSH_M, PUSHERS, push_grasp, push_poses, tool_line
+from pr2_assembly.arm_planning.push_motion import HOME_PUSHERS, PRE_PUSH_M, push_grasp, push_poses, tool_line
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.robot.gripper import gripper_poses_in_torso, offset_along_approach
@@ -31,7 +31,7 @@ PUSH_SCALING = 0.2
 on its rear edge instead of sliding."""
 
 
-def push_segments(planner, part, joint_segment, set_static, pushers=PUSHERS) -> list | Failure:
+def push_segments(planner, part, joint_segment, set_static, pushers=HOME_PUSHERS) -> list | Failure:
     """Segments pushing ``part`` (at its release, ``part.push``) home with one closed gripper,
     the arm state updated; or the most advanced Failure of the arms and rolls tried;
     ``pushers``: the (roll, lift, pitch[, inset]) of :func:`.push_motion.push_grasp` tried (or

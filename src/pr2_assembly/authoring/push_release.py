@@ -90,23 +90,29 @@ def find_push(
     pushers = [(side, g) for side, g in pushers if _push_clear(reach, part, goal, g, obstruction)]
     if not pushers:
         return None
-    holds, found = release_holds(part, goal, holds), []
+    found, proposed = [], holds
+    holds = None  # every proposal's hold, once a release has a pusher (grasp loads: seconds)
     for step in range(1, round(MAX_RELEASE_M / RELEASE_STEP_M) + 1):
         if len(found) == RELEASES_KEPT:
             break
         push = Push(np.asarray(direction, dtype=float), step * RELEASE_STEP_M)
         release = push.release(goal)
-        if bodies is not None and not supported(part.mesh, release, bodies):
+        pusher = next(  # first: a part has a few pushers clear at its goal, and many holds
+            (
+                (side, grasp)
+                for side, grasp in pushers
+                if _push_clear(reach, part, release, grasp, obstruction)
+                and _push_reached(reach, side, grasp, push, goal)
+            ),
+            None,
+        )
+        if pusher is None:
             continue
+        holds = release_holds(part, goal, proposed) if holds is None else holds
         hold = next((h for h in holds if _releases(reach, h, release, obstruction, torsos)), None)
-        if hold is None:
-            continue
-        for side, grasp in pushers:
-            if _push_clear(reach, part, release, grasp, obstruction) and _push_reached(
-                reach, side, grasp, push, goal
-            ):
-                found.append(PushChoice(push, hold, side, grasp, before=before))
-                break
+        if hold is None or (bodies is not None and not supported(part.mesh, release, bodies)):
+            continue  # the support last: its rays are the slowest check
+        found.append(PushChoice(push, hold, *pusher, before=before))
     return replace(found[0], farther=tuple(found[1:])) if found else None
 
 

@@ -67,12 +67,13 @@ def _drops(low: np.ndarray, bodies) -> np.ndarray:
     drop = np.full(len(low), np.inf)
     origins = low + np.array([0.0, 0.0, _RAY_START_M])
     down = np.tile([0.0, 0.0, -1.0], (len(low), 1))
-    for body, body_pose in bodies:
-        placed = body.copy()
-        placed.apply_transform(body_pose)
-        hits, rays, _ = placed.ray.intersects_location(origins, down, multiple_hits=True)
+    for body, body_pose in bodies:  # cast in the body's frame: its ray tree is built once a mesh
+        inverse = np.linalg.inv(body_pose)
+        local = origins @ inverse[:3, :3].T + inverse[:3, 3]
+        hits, rays, _ = body.ray.intersects_location(local, down @ inverse[:3, :3].T, multiple_hits=True)
         if len(rays):
-            gaps = np.maximum(origins[rays, 2] - hits[:, 2] - _RAY_START_M, 0.0)
+            heights = hits @ body_pose[2, :3] + body_pose[2, 3]  # the hits' world z
+            gaps = np.maximum(origins[rays, 2] - heights - _RAY_START_M, 0.0)
             np.minimum.at(drop, rays, gaps)
     return drop
 
