@@ -135,7 +135,13 @@ def plan_lines(
     if free and probes.margin.free(target):
         return Lines(start, lift_off, target, target, target, lengths.waypoint_step)
     hover = hover_pose(probes, target, approach)
-    back = straight_out(probes, hover, -approach, lengths.min_insert, "backing out of the target")
+    try:
+        back = straight_out(probes, hover, -approach, lengths.min_insert, "backing out of the target")
+    except StepError:
+        if hover is target:
+            raise
+        hover = target  # raised, it has no straight way out (a door lifted on its rod): in level
+        back = straight_out(probes, hover, -approach, lengths.min_insert, "backing out of the target")
     pre_insert = shifted(hover, -back * approach)
     if hover is target and abs(approach[2]) <= VERTICAL_COS:
         pre_insert, hover = set_down_short(probes, target, approach, back) or (pre_insert, hover)
