@@ -346,9 +346,11 @@ def disassemble(model: AssemblyModel, priority, deadline: float = np.inf, last=N
 
 
 def _staying(task) -> set:
-    """The parts at their goal at the start, when some other part is not (else none)."""
-    staying = {p.name for p in task.parts if not p.needs_move}
-    return staying if len(staying) < len(task.parts) else set()
+    """The parts at their goal at the start, when some other part is not (else none; none for a
+    model without a task)."""
+    parts = task.parts if task is not None else ()
+    staying = {p.name for p in parts if not p.needs_move}
+    return staying if len(staying) < len(parts) else set()
 
 
 def locked_sets(model: AssemblyModel) -> list[frozenset]:
