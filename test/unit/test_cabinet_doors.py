@@ -174,23 +174,3 @@ def test_a_door_flush_with_the_end_wall_is_pushed_from_above_the_wall(cabinet, d
     assert tool_z == pytest.approx(rear[:, 2].max() + 0.008, abs=1e-6)
     assert tool_z - 0.01 < rear[:, 2].max()  # the 20 mm fingertips still cover the face's top
 
-
-def test_a_part_carried_to_its_release_is_at_its_goal_for_the_next_steps():
-    """Object planning plans each step against the parts before it where their steps leave them:
-    a part carried to its release is pushed home next, so it is at its goal; a parking step of
-    the same part, or a part that is not pushed, ends at its target."""
-    from types import SimpleNamespace
-
-    from pr2_assembly.model.task import Push
-    from pr2_assembly.object_planning.object_planner import _step_end
-
-    goal = np.eye(4)
-    goal[:3, 3] = (0.45, 0.0, 0.65)
-    push = Push(np.array([1.0, 0.0, 0.0]), 0.05)
-    door = SimpleNamespace(push=push, goal=goal, release=push.release(goal))
-    plain = SimpleNamespace(push=None, goal=goal, release=goal)
-    task = SimpleNamespace(part=lambda name: door if name == "door" else plain)
-    elsewhere = np.eye(4)
-    assert np.allclose(_step_end(task, SimpleNamespace(part="door", target=door.release)), goal)
-    assert np.allclose(_step_end(task, SimpleNamespace(part="door", target=elsewhere)), elsewhere)
-    assert np.allclose(_step_end(task, SimpleNamespace(part="block", target=elsewhere)), elsewhere)

@@ -299,18 +299,18 @@ class Disassembly:
         return not self.stuck
 
 
-def disassemble(model: AssemblyModel, priority, deadline: float = np.inf, last=None) -> Disassembly:
+def disassemble(model: AssemblyModel, priority, deadline: float = np.inf, last=()) -> Disassembly:
     """Depth-first search for a removal order of every part, trying late ``priority`` parts first.
 
     ``priority`` is the preferred build order (the paper's heuristic): when it is feasible, the
     search returns exactly its reverse. Dead-end states are remembered; the reported ``stuck``
     parts are those of the first state in which no part could leave. ``last``: parts tried only
-    after every other part of a state (default: those already at their goal at the start, when
-    some part is not). A part that stands at its goal from the start is there while every other
-    goes in, so the removal that takes it out before them gives insertions into an assembly
-    without it (the cabinet's right door lifted off its rods with the body gone).
+    after every other part of a state (default none: the search as it always was). make_task
+    passes the base, which stands at its goal while every other part goes in: a removal that
+    takes it out first gives insertions into an assembly without it (the cabinet's right door
+    lifted off its rods with the body gone).
     """
-    last = frozenset(_staying(model.task) if last is None else last)
+    last = frozenset(last)
     rank = {name: k for k, name in enumerate(priority)}
     failed: set = set()
     stuck: dict = {}
@@ -343,14 +343,6 @@ def disassemble(model: AssemblyModel, priority, deadline: float = np.inf, last=N
 
     removals = search(frozenset(rank))
     return Disassembly(tuple(removals)) if removals is not None else Disassembly(stuck=stuck)
-
-
-def _staying(task) -> set:
-    """The parts at their goal at the start, when some other part is not (else none; none for a
-    model without a task)."""
-    parts = task.parts if task is not None else ()
-    staying = {p.name for p in parts if not p.needs_move}
-    return staying if len(staying) < len(parts) else set()
 
 
 def locked_sets(model: AssemblyModel) -> list[frozenset]:
