@@ -74,7 +74,17 @@ def release_widths(grasp: Grasp) -> tuple[float, float]:
 
 
 def ray_hits(triangles: np.ndarray, origin: np.ndarray, direction: np.ndarray):
-    """Distances (M,) and triangle indices of a ray's hits (Moller-Trumbore, both faces)."""
+    """Distances (M,) and triangle indices (ascending) of a ray's hits (Moller-Trumbore, both
+    faces), on the triangles whose bounding sphere the ray's line passes through: a hit lies on
+    its triangle, so no other triangle can be hit, and the test on those is the full one's."""
+    if len(triangles) < _GROUPED_FROM:
+        return _moller_trumbore(triangles, origin, direction)
+    near = _near_line(triangles, np.asarray(origin, dtype=float), np.asarray(direction, dtype=float))
+    distances, index = _moller_trumbore(triangles[near], origin, direction)
+    return distances, near[index]
+
+
+def _moller_trumbore(triangles: np.ndarray, origin: np.ndarray, direction: np.ndarray):
     v0, e1, e2 = triangles[:, 0], triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]
     p = np.cross(direction, e2)
     det = np.einsum("ij,ij->i", e1, p)
@@ -83,8 +93,60 @@ def ray_hits(triangles: np.ndarray, origin: np.ndarray, direction: np.ndarray):
     s = origin - v0
     u = np.einsum("ij,ij->i", s, p) * inv
     qv = np.cross(s, e1)
-    v = (qv @ direction) * inv
+    v = np.einsum("ij,j->i", qv, direction) * inv
     t = np.einsum("ij,ij->i", e2, qv) * inv
     hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-7)
     index = np.nonzero(hit)[0]
     return t[index], index
+
+
+_SPHERES: dict = {}  # id(triangles) -> (triangles, _Spheres), kept alive while cached
+_SPHERE_SLACK_M = 1e-6  # rounding: a triangle touching the line by its sphere's rim stays in
+_GROUPED_FROM = 512  # triangles: fewer are tested all at once, the grouping would cost more
+_CELLS = 8  # cells a side of the grid the triangles are grouped by (their centres)
+
+
+class _Spheres:
+    """Bounding spheres of a mesh's triangles, grouped by the cells of a grid over the mesh
+    (each cell's own sphere holds its triangles'), so that a ray tests the cells first."""
+
+    def __init__(self, triangles: np.ndarray):
+        lo, hi = triangles.min(axis=1), triangles.max(axis=1)
+        self.centres = (lo + hi) / 2
+        self.radius2 = (np.linalg.norm(hi - lo, axis=1) / 2 + _SPHERE_SLACK_M) ** 2
+        low, size = lo.min(axis=0), np.maximum(hi.max(axis=0) - lo.min(axis=0), 1e-9)
+        cell = np.minimum((self.centres - low) / size * _CELLS, _CELLS - 1).astype(int)
+        key = (cell[:, 0] * _CELLS + cell[:, 1]) * _CELLS + cell[:, 2]
+        self.order = np.argsort(key, kind="stable")
+        _, self.starts = np.unique(key[self.order], return_index=True)
+        self.ends = np.append(self.starts[1:], len(key))
+        members = [self.order[a:b] for a, b in zip(self.starts, self.ends)]
+        cell_lo = np.array([lo[m].min(axis=0) for m in members])
+        cell_hi = np.array([hi[m].max(axis=0) for m in members])
+        self.cell_centres = (cell_lo + cell_hi) / 2
+        self.cell_radius2 = (np.linalg.norm(cell_hi - cell_lo, axis=1) / 2 + _SPHERE_SLACK_M) ** 2
+
+    def near(self, origin: np.ndarray, unit: np.ndarray) -> np.ndarray:
+        """Indices (ascending) of the triangles whose bounding sphere meets the line."""
+        cells = np.nonzero(_line_gap2(self.cell_centres, origin, unit) <= self.cell_radius2)[0]
+        if len(cells) == 0:
+            return cells
+        candidates = np.sort(np.concatenate([self.order[self.starts[c] : self.ends[c]] for c in cells]))
+        return candidates[_line_gap2(self.centres[candidates], origin, unit) <= self.radius2[candidates]]
+
+
+def _line_gap2(centres: np.ndarray, origin: np.ndarray, unit: np.ndarray) -> np.ndarray:
+    """Squared distances (N,) of ``centres`` (N, 3) from the line through ``origin`` along ``unit``."""
+    offset = centres - origin
+    along = offset @ unit
+    return np.einsum("ij,ij->i", offset, offset) - along**2
+
+
+def _near_line(triangles: np.ndarray, origin: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """Indices (ascending) of the triangles whose bounding sphere meets the ray's line."""
+    cached = _SPHERES.get(id(triangles))
+    if cached is None or cached[0] is not triangles:
+        if len(_SPHERES) >= 16:  # meshes come and go (a pad probe's moved copy): forget them
+            _SPHERES.clear()
+        cached = _SPHERES[id(triangles)] = (triangles, _Spheres(triangles))
+    return cached[1].near(origin, direction / float(np.linalg.norm(direction)))
