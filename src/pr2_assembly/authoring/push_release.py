@@ -86,8 +86,11 @@ def find_push(
     meshes and poses ([(trimesh, (4, 4)), ...]), on which the part let go must rest
     (:func:`.release_support.supported`; None: not checked); ``before``: the parts placed before
     it that the obstruction holds, kept with the choice for the layout (None: by height)."""
-    pushers = [(side, push_grasp(part, goal, direction, *p)) for p in HOME_PUSHERS for side in ARMS]
-    pushers = [(side, g) for side, g in pushers if _push_clear(reach, part, goal, g, obstruction)]
+    pushers = [
+        (side, g)
+        for side, g in _pushers(part, goal, direction)
+        if _push_clear(reach, part, goal, g, obstruction)
+    ]
     if not pushers:
         return None
     found, proposed = [], holds
@@ -114,6 +117,23 @@ def find_push(
             continue  # the support last: its rays are the slowest check
         found.append(PushChoice(push, hold, *pusher, before=before))
     return replace(found[0], farther=tuple(found[1:])) if found else None
+
+
+_PUSHERS: dict = {}  # (id(mesh), goal rotation, direction) -> (mesh, pushers); the mesh kept alive
+
+
+def _pushers(part, goal: np.ndarray, direction: np.ndarray) -> list:
+    """[(side, grasp), ...] of every :data:`HOME_PUSHERS` push for either arm: part-frame
+    grasps, which depend on the goal's rotation and the direction alone, so the placements of
+    one yaw (the same rotation, moved) share them: once a yaw, not once a placement."""
+    rotation, along = np.asarray(goal, dtype=float)[:3, :3], np.asarray(direction, dtype=float)
+    key = (id(part.mesh), rotation.tobytes(), along.tobytes())
+    if key not in _PUSHERS or _PUSHERS[key][0] is not part.mesh:
+        if len(_PUSHERS) >= 64:
+            _PUSHERS.clear()
+        grasps = [(side, push_grasp(part, goal, direction, *p)) for p in HOME_PUSHERS for side in ARMS]
+        _PUSHERS[key] = (part.mesh, grasps)
+    return _PUSHERS[key][1]
 
 
 def release_holds(part, goal: np.ndarray, holds) -> list:
