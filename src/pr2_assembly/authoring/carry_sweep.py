@@ -46,10 +46,12 @@ def carry_poses(pick: np.ndarray, goal: np.ndarray) -> np.ndarray:
     return np.stack([*poses, above_goal, goal])
 
 
-def arm_sweeps(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray):
+def arm_sweeps(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray, clear=None):
     """FCL objects of the arm along :func:`carry_poses`, one list for each of the arm planner's
     first solutions at the pick whose IK follows the whole carry (nearest the previous waypoint),
-    in the planner's order of trial."""
+    in the planner's order of trial; with ``clear(objects) -> bool``, only those it accepts,
+    asked of the same objects moved to each track (building them was a third of a layout whose
+    carries all hit), each accepted one then built afresh."""
     kin = reach.kin[side]
     shapes = arm_shapes(side)
     offsets = np.stack([s.offset for s in shapes])
@@ -59,15 +61,31 @@ def arm_sweeps(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray):
         track = _track(kin, targets, start)
         if track is None:
             continue
-        objects = []
-        for q in track:
-            links = kin.link_poses(q, grasp.width)
-            placed = torso @ np.stack([links[s.link] for s in shapes]) @ offsets
-            objects += [
-                fcl.CollisionObject(s.geometry, fcl.Transform(m[:3, :3], m[:3, 3]))
-                for s, m in zip(shapes, placed)
-            ]
-        yield objects
+        links = [kin.link_poses(q, grasp.width) for q in track]
+        frames = [torso @ np.stack([at[s.link] for s in shapes]) @ offsets for at in links]
+        if clear is not None and not clear(_moved(side, shapes, frames)):
+            continue
+        yield [
+            fcl.CollisionObject(s.geometry, fcl.Transform(m[:3, :3], m[:3, 3]))
+            for placed in frames
+            for s, m in zip(shapes, placed)
+        ]
+
+
+_MOVED: dict = {}  # side -> FCL objects moved to each sweep that is only checked
+
+
+def _moved(side: str, shapes, frames: list) -> list:
+    """The arm's objects at ``frames`` (one (S, 4, 4) a waypoint), reused from sweep to sweep."""
+    pool = _MOVED.setdefault(side, [])
+    count = len(frames) * len(shapes)
+    while len(pool) < count:
+        shape = shapes[len(pool) % len(shapes)]
+        pool.append(fcl.CollisionObject(shape.geometry, fcl.Transform()))
+    for k, m in enumerate(m for placed in frames for m in placed):
+        pool[k].setRotation(m[:3, :3])
+        pool[k].setTranslation(m[:3, 3])
+    return pool[:count]
 
 
 def _track(kin, targets: list, start: np.ndarray) -> list | None:
@@ -83,7 +101,7 @@ def _track(kin, targets: list, start: np.ndarray) -> list | None:
 def arm_sweep(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray, clear=None) -> list | None:
     """The first of :func:`arm_sweeps` that ``clear(objects) -> bool`` accepts (default: the
     first), or None when none (the arm cannot carry the part that way)."""
-    return next((s for s in arm_sweeps(reach, side, grasp, pick, goal) if clear is None or clear(s)), None)
+    return next(arm_sweeps(reach, side, grasp, pick, goal, clear), None)
 
 
 def hold_sweep(reach, hold, pick: np.ndarray, goal: np.ndarray, clear=None) -> list | None:
