@@ -112,7 +112,7 @@ def find_push(
         if pusher is None:
             continue
         holds = release_holds(part, goal, proposed) if holds is None else holds
-        hold = next((h for h in holds if _releases(reach, h, release, obstruction, torsos)), None)
+        hold = _first_releasing(reach, holds, release, obstruction, torsos)
         if hold is None or (bodies is not None and not supported(part.mesh, release, bodies)):
             continue  # the support last: its rays are the slowest check
         found.append(PushChoice(push, hold, *pusher, before=before))
@@ -145,6 +145,17 @@ def release_holds(part, goal: np.ndarray, holds) -> list:
     seen = {(side, id(grasp)) for hold in holds for side, grasp in hold.grasps}
     rest = single_holds(part, goal, None, None)
     return [*holds, *(h for h in rest if (h.grasps[0][0], id(h.grasps[0][1])) not in seen)]
+
+
+def _first_releasing(reach, holds, release: np.ndarray, obstruction, torsos):
+    """The first of ``holds`` that works at the release (:func:`_releases`), or None; a hold
+    whose wrist, at the grasp or the pre-grasp, lies beyond every torso's reach for one of its
+    arms fails the IK's first test and is passed over, all holds measured at once (the holds of
+    a release are hundreds, nearly all out of reach where the push is sideways)."""
+    torsos = reach.torsos(release) if torsos is None else torsos
+    within = reach._within_reach(release, torsos, holds)
+    near = (h for h in holds if np.logical_and.reduce([within[s, id(g)] for s, g in h.grasps]).any())
+    return next((h for h in near if _releases(reach, h, release, obstruction, torsos)), None)
 
 
 def _releases(reach, hold, release: np.ndarray, obstruction, torsos) -> bool:
