@@ -173,4 +173,3 @@ def test_a_door_flush_with_the_end_wall_is_pushed_from_above_the_wall(cabinet, d
     rear = rear[rear[:, 1] < rear[:, 1].min() + 0.003]
     assert tool_z == pytest.approx(rear[:, 2].max() + 0.008, abs=1e-6)
     assert tool_z - 0.01 < rear[:, 2].max()  # the 20 mm fingertips still cover the face's top
-
