@@ -22,7 +22,14 @@ from functools import lru_cache
 import fcl
 import numpy as np
 
-from pr2_assembly.arm_planning import PRE_PUSH_M, PUSHERS, follow_tools, push_grasp, push_poses, tool_line
+from pr2_assembly.arm_planning import (
+    HOME_PUSHERS,
+    PRE_PUSH_M,
+    follow_tools,
+    push_grasp,
+    push_poses,
+    tool_line,
+)
 from pr2_assembly.authoring.grasp_holds import single_holds
 from pr2_assembly.authoring.release_support import supported
 from pr2_assembly.model.frames import ARMS
@@ -47,6 +54,7 @@ class PushChoice:
     side: str
     grasp: object
     farther: tuple = ()
+    before: tuple | None = None  # the parts in before it, by the disassembly (None: by height)
 
     def choices(self) -> list:
         """This choice, then the farther ones."""
@@ -60,7 +68,15 @@ def insertion(removal: np.ndarray) -> np.ndarray:
 
 
 def find_push(
-    reach, part, goal: np.ndarray, direction: np.ndarray, holds, obstruction, torsos=None, bodies=None
+    reach,
+    part,
+    goal: np.ndarray,
+    direction: np.ndarray,
+    holds,
+    obstruction,
+    torsos=None,
+    bodies=None,
+    before=None,
 ):
     """The nearest release (:class:`PushChoice`) from which ``part`` is pushed home along
     ``direction`` (insertion, world (3,)) to ``goal``, or None.
@@ -68,29 +84,56 @@ def find_push(
     ``holds``: the part's holds (:mod:`.grasp_holds`); ``obstruction``: what the open and the
     closed gripper must miss (:func:`.assembly_placement.goal_obstruction`); ``bodies``: its
     meshes and poses ([(trimesh, (4, 4)), ...]), on which the part let go must rest
-    (:func:`.release_support.supported`; None: not checked)."""
-    pushers = [(side, push_grasp(part, goal, direction, *p)) for p in PUSHERS for side in ARMS]
-    pushers = [(side, g) for side, g in pushers if _push_clear(reach, part, goal, g, obstruction)]
+    (:func:`.release_support.supported`; None: not checked); ``before``: the parts placed before
+    it that the obstruction holds, kept with the choice for the layout (None: by height)."""
+    pushers = [
+        (side, g)
+        for side, g in _pushers(part, goal, direction)
+        if _push_clear(reach, part, goal, g, obstruction)
+    ]
     if not pushers:
         return None
-    holds, found = release_holds(part, goal, holds), []
+    found, proposed = [], holds
+    holds = None  # every proposal's hold, once a release has a pusher (grasp loads: seconds)
     for step in range(1, round(MAX_RELEASE_M / RELEASE_STEP_M) + 1):
         if len(found) == RELEASES_KEPT:
             break
         push = Push(np.asarray(direction, dtype=float), step * RELEASE_STEP_M)
         release = push.release(goal)
-        if bodies is not None and not supported(part.mesh, release, bodies):
+        pusher = next(  # first: a part has a few pushers clear at its goal, and many holds
+            (
+                (side, grasp)
+                for side, grasp in pushers
+                if _push_clear(reach, part, release, grasp, obstruction)
+                and _push_reached(reach, side, grasp, push, goal)
+            ),
+            None,
+        )
+        if pusher is None:
             continue
-        hold = next((h for h in holds if _releases(reach, h, release, obstruction, torsos)), None)
-        if hold is None:
-            continue
-        for side, grasp in pushers:
-            if _push_clear(reach, part, release, grasp, obstruction) and _push_reached(
-                reach, side, grasp, push, goal
-            ):
-                found.append(PushChoice(push, hold, side, grasp))
-                break
+        holds = release_holds(part, goal, proposed) if holds is None else holds
+        hold = _first_releasing(reach, holds, release, obstruction, torsos)
+        if hold is None or (bodies is not None and not supported(part.mesh, release, bodies)):
+            continue  # the support last: its rays are the slowest check
+        found.append(PushChoice(push, hold, *pusher, before=before))
     return replace(found[0], farther=tuple(found[1:])) if found else None
+
+
+_PUSHERS: dict = {}  # (id(mesh), goal rotation, direction) -> (mesh, pushers); the mesh kept alive
+
+
+def _pushers(part, goal: np.ndarray, direction: np.ndarray) -> list:
+    """[(side, grasp), ...] of every :data:`HOME_PUSHERS` push for either arm: part-frame
+    grasps, which depend on the goal's rotation and the direction alone, so the placements of
+    one yaw (the same rotation, moved) share them: once a yaw, not once a placement."""
+    rotation, along = np.asarray(goal, dtype=float)[:3, :3], np.asarray(direction, dtype=float)
+    key = (id(part.mesh), rotation.tobytes(), along.tobytes())
+    if key not in _PUSHERS or _PUSHERS[key][0] is not part.mesh:
+        if len(_PUSHERS) >= 64:
+            _PUSHERS.clear()
+        grasps = [(side, push_grasp(part, goal, direction, *p)) for p in HOME_PUSHERS for side in ARMS]
+        _PUSHERS[key] = (part.mesh, grasps)
+    return _PUSHERS[key][1]
 
 
 def release_holds(part, goal: np.ndarray, holds) -> list:
@@ -102,6 +145,17 @@ def release_holds(part, goal: np.ndarray, holds) -> list:
     seen = {(side, id(grasp)) for hold in holds for side, grasp in hold.grasps}
     rest = single_holds(part, goal, None, None)
     return [*holds, *(h for h in rest if (h.grasps[0][0], id(h.grasps[0][1])) not in seen)]
+
+
+def _first_releasing(reach, holds, release: np.ndarray, obstruction, torsos):
+    """The first of ``holds`` that works at the release (:func:`_releases`), or None; a hold
+    whose wrist, at the grasp or the pre-grasp, lies beyond every torso's reach for one of its
+    arms fails the IK's first test and is passed over, all holds measured at once (the holds of
+    a release are hundreds, nearly all out of reach where the push is sideways)."""
+    torsos = reach.torsos(release) if torsos is None else torsos
+    within = reach._within_reach(release, torsos, holds)
+    near = (h for h in holds if np.logical_and.reduce([within[s, id(g)] for s, g in h.grasps]).any())
+    return next((h for h in near if _releases(reach, h, release, obstruction, torsos)), None)
 
 
 def _releases(reach, hold, release: np.ndarray, obstruction, torsos) -> bool:
