@@ -12,13 +12,17 @@ import re
 from dataclasses import replace
 from pathlib import Path
 
+from pr2_assembly.authoring.progress import current
 from pr2_assembly.model import Task
 from pr2_assembly.model.connections import Contacts
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
 from pr2_assembly.model.solids import solid_pieces
-from pr2_assembly.task_planning import explain_no_order, plan
+from pr2_assembly.task_planning import explain_no_order, plan, removal_directions
+from pr2_assembly.task_planning.disassembly import PlanTimeoutError
 
-ORDER_BUDGET_S = 30.0  # task planning's own budget is 10 s; the meshes are decomposed before it
+# task planning's own budget is 10 s; the meshes are decomposed before it. Inside a make_task
+# with a time limit the call gets the time left instead (:meth:`.Progress.budget_s`)
+ORDER_BUDGET_S = 30.0
 
 
 class NoOrderError(AssemblyError):
@@ -57,23 +61,43 @@ def order_task(
     )
 
 
-def check_order(task: Task, time_budget_s: float = ORDER_BUDGET_S) -> None:
+def check_order(task: Task, time_budget_s: float | None = None) -> None:
     """Raise :class:`NoOrderError` unless task planning orders ``task`` (another failure of the
     planner, such as its time budget, raises :class:`AssemblyError` with the planner's code).
 
     The meshes are decomposed first, outside the budget (remembered by content, so the planner
     finds them done): a cold CoACD cache took more than the budget on its own for a life-size
-    model, whose planning then takes seconds; make_task's ``--time-limit`` still bounds it."""
+    model, whose planning then takes seconds; make_task's ``--time-limit`` still bounds it.
+    ``time_budget_s`` None: the running make_task's time left (:data:`ORDER_BUDGET_S` outside
+    one); a call that ran out of it there ends make_task at its limit, naming the stage."""
     for body in (*task.parts, *task.obstacles):
         solid_pieces(body.mesh)
-    result = plan(task, time_budget_s=time_budget_s)
+    progress = current()
+    budget = progress.budget_s(ORDER_BUDGET_S) if time_budget_s is None else time_budget_s
+    result = plan(task, time_budget_s=budget)
     if result.success:
         return
+    if result.error_code == ErrorCode.TIMEOUT:
+        progress.check()  # the time left ran out: the limit's own error, naming the stage
     if result.error_code != ErrorCode.NO_ORDER:  # a timeout or bad input keeps its own code
         why = f"task planning of {task.name} failed: {result.message}"
         raise AssemblyError(why, ErrorCode(result.error_code))
     stuck = _stuck_parts(result.message)
     raise NoOrderError(f"no assembly order for {task.name}: {explain_no_order(task, stuck)}")
+
+
+def goal_removals(goal_task: Task, base: str, progress) -> dict:
+    """The goal assembly's removal directions (its ``base`` taken out last where it can), in
+    the run's time left (``progress``: the make_task's :class:`.Progress`): running out of it
+    ends make_task at its limit, naming the stage, rather than leaving every part without a
+    push direction (which read as "out of reach" at every placement)."""
+    try:
+        return removal_directions(goal_task, progress.budget_s(ORDER_BUDGET_S), last=(base,), strict=True)
+    except PlanTimeoutError:
+        progress.check()
+        raise AssemblyError(
+            "removal directions of the goal assembly: out of time", ErrorCode.TIMEOUT
+        ) from None
 
 
 def _stuck_parts(message: str) -> list[str] | None:

@@ -33,6 +33,14 @@ class Progress:
     def elapsed_s(self) -> float:
         return time.perf_counter() - self.start
 
+    def budget_s(self, default_s: float) -> float:
+        """The budget (s) of a planning call inside make_task: the time its limit leaves, so a
+        loaded machine ends the run at the limit naming the stage, not a call at a budget of
+        its own with a wrong answer; ``default_s`` when there is no limit."""
+        if self.limit_s is None:
+            return default_s
+        return max(self.limit_s - self.elapsed_s, 0.0)
+
     def stage(self, name: str) -> None:
         """Enter stage ``name``: one line, and the time limit checked."""
         self.stage_name, self.detail = name, ""

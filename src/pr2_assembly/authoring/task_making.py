@@ -33,7 +33,7 @@ from pr2_assembly.authoring.assembly_placement import (
 )
 from pr2_assembly.authoring.grasp_holds import MAX_GRASPS
 from pr2_assembly.authoring.grasp_reach import ReachModel
-from pr2_assembly.authoring.order_check import check_order, order_task
+from pr2_assembly.authoring.order_check import check_order, goal_removals, order_task
 from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
 from pr2_assembly.authoring.reach_report import pick_account
 from pr2_assembly.authoring.station_reach import StationReach
@@ -54,7 +54,6 @@ from pr2_assembly.model.ordering import quantised
 from pr2_assembly.model.solids import solid_volume
 from pr2_assembly.model.task import DEFAULT_DENSITY
 from pr2_assembly.robot.gripper import torso_pose
-from pr2_assembly.task_planning import removal_directions
 
 DEFAULT_SCENE = "worlds/table"
 UPSIDE_DOWN_CHOICES = ("auto", "yes", "no")
@@ -371,7 +370,7 @@ def make_task(
         reach = _reach_model(scene_task, model.surface)
         m = model
         goal_task = model.goal_task(Path(out))  # its removals are asked for when a goal has no hold
-        removals = partial(removal_directions, goal_task, last=(m.base,))
+        removals = partial(goal_removals, goal_task, m.base, progress)
         goals, placed = _goals_and_layout(
             sources, m.parts, m.base, m.turn, m.surface, m.kept, reach, seed, removals
         )

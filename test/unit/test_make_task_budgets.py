@@ -1,0 +1,46 @@
+"""make_task's planning calls run in the time its ``--time-limit`` leaves, not in budgets of
+their own: on a loaded machine a call that ran out used to give a wrong answer (no removal
+directions, so every placement read "out of reach") or its own error before the limit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import WORLDS
+
+from pr2_assembly.authoring.order_check import ORDER_BUDGET_S, check_order, goal_removals
+from pr2_assembly.authoring.progress import Progress, TimeLimitError, finished, running
+from pr2_assembly.model import load_task
+
+
+def test_a_planning_call_gets_the_time_the_limit_leaves():
+    assert Progress(None).budget_s(ORDER_BUDGET_S) == ORDER_BUDGET_S
+    left = Progress(120.0).budget_s(ORDER_BUDGET_S)
+    assert 119.0 < left <= 120.0  # more than the 30 s of its own: the limit bounds it
+    assert Progress(0.0).budget_s(ORDER_BUDGET_S) == 0.0
+
+
+@pytest.mark.parametrize("call", ["order", "removals"])
+def test_a_call_out_of_the_time_left_ends_make_task_at_its_limit_naming_the_stage(call):
+    task = load_task(WORLDS / "three_blocks")
+    progress = Progress(0.0)
+    progress.stage_name = "task planning the goal assembly"
+    token = running(progress)
+    try:
+        with pytest.raises(TimeLimitError, match="time limit of 0 s reached while task planning the goal"):
+            check_order(task) if call == "order" else goal_removals(task, "block_a", progress)
+    finally:
+        finished(token)
+
+
+def test_with_time_left_the_same_answers_as_before():
+    task = load_task(WORLDS / "three_blocks")
+    progress = Progress(120.0)
+    token = running(progress)
+    try:
+        check_order(task)  # orders: no error
+        found = goal_removals(task, "block_a", progress)
+    finally:
+        finished(token)
+    assert set(found) == {p.name for p in task.parts}
+    assert all(np.isclose(np.linalg.norm(d), 1.0) for d in found.values())
