@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The whole suite: ruff, pytest unit tests (no ROS master), rostest graphs.
 # Usage: run_tests.sh [all|unit|rostest]. Ends with one line "suite: N passed, N failed".
+# UNIT_JOBS=N: the unit tests in N pytest processes (default 2; 1 runs them as one).
 set -o pipefail  # no -u: the catkin setup scripts read unset variables
 repo=$(cd "$(dirname "$0")/.." && pwd)
 cd "$repo"
@@ -10,13 +11,45 @@ what=${1:-all}
 log=$(mktemp)
 passed=0 failed=0 status=0
 count() { grep -oE "[0-9]+ $1" "$log" | tail -1 | cut -d' ' -f1; }
+# The unit files in $1 shards for as many pytest processes (the machine has two cores, and one
+# pytest uses one), longest first onto the least loaded shard, by each file's CPU seconds in
+# test/unit/durations.tsv (a file not in it counts 5 s). A file stays whole in one process, so
+# its module fixtures are built once. Prints one shard a line.
+shards() {
+  for f in test/unit/test_*.py; do echo "$f"; done |
+    awk -v table=test/unit/durations.tsv 'BEGIN { while ((getline row < table) > 0) { split(row, c, "\t"); s[c[1]] = c[2] } }
+      { printf "%.1f %s\n", ($0 in s) ? s[$0] : 5, $0 }' |
+    sort -k1,1nr -k2,2 |
+    awk -v n="$1" '{ m = 1; for (j = 2; j <= n; j++) if (load[j] < load[m]) m = j; load[m] += $1; line[m] = line[m] " " $2 }
+      END { for (j = 1; j <= n; j++) if (line[j] != "") print substr(line[j], 2) }'
+}
 
 if [ "$what" = all ] || [ "$what" = unit ]; then
   echo "== ruff"
   if ruff check src scripts test; then passed=$((passed + 1)); else failed=$((failed + 1)); status=1; fi
-  echo "== pytest test/unit"
-  python -m pytest test/unit -q -p no:cacheprovider 2>&1 | tee "$log" || status=1
-  passed=$((passed + $(count passed || echo 0))) failed=$((failed + $(count failed || echo 0) + $(count error || echo 0)))
+  jobs=${UNIT_JOBS:-2}
+  echo "== pytest test/unit ($jobs processes)"
+  k=0 pids=()
+  while read -r -a files; do  # one shard a line, each its own pytest process
+    k=$((k + 1))
+    (python -m pytest "${files[@]}" -q -p no:cacheprovider >"$log.$k" 2>&1 || echo "shard failed" >>"$log.$k") &
+    pids+=($!)
+  done < <(shards "$jobs")
+  # background jobs of a script ignore SIGINT: pass a Ctrl-C or a kill on to the shards (their
+  # pytest first: a killed subshell's child would be orphaned)
+  trap 'pkill -TERM -P "$(IFS=,; echo "${pids[*]}")"; kill -TERM "${pids[@]}"; exit 130' INT TERM
+  wait "${pids[@]}"
+  trap - INT TERM
+  for ((j = 1; j <= k; j++)); do
+    echo "-- unit shard $j/$k"
+    tee "$log" <"$log.$j"
+    passed=$((passed + $(count passed || echo 0))) failed=$((failed + $(count failed || echo 0) + $(count error || echo 0)))
+    if grep -q "^shard failed" "$log"; then  # a shard that stopped before its summary counts once
+      status=1
+      [ -n "$(count failed)$(count error)" ] || failed=$((failed + 1))
+    fi
+    rm -f "$log.$j"
+  done
 fi
 if [ "$what" = all ] || [ "$what" = rostest ]; then
   for t in test/rostest/*.test; do
