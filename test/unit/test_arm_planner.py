@@ -1,5 +1,6 @@
 """Arm planning: joint steps and limits along trajectories, timing, collisions, failures, two arms."""
 
+import functools
 import itertools
 from pathlib import Path
 
@@ -194,6 +195,7 @@ def test_long_board_uses_both_arms():
     replay(task, steps, paths, plan)
 
 
+@functools.cache  # the table's task and object plans serve four tests; arm planning reads them only
 def _pipeline(world):
     task = load_task(WORLDS / world)
     task_plan = task_planning.plan(task)
