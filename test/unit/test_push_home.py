@@ -163,22 +163,31 @@ def _drawer_task(drawer, pushed: str):
     return replace(task, parts=parts)
 
 
-def test_the_pushed_drawer_seats_in_the_simulator(drawer):
+@pytest.fixture(scope="module")
+def bottom_push(drawer):
+    """(task, segments): the drawer task with its bottom container at its release, and the arm
+    planner's push segments for it; the two tests that play the push only read them."""
+    from pr2_assembly.arm_planning.arm_planner import _joint_segment, make_planner
+    from pr2_assembly.arm_planning.held_carry import set_static
+    from pr2_assembly.arm_planning.push_step import push_segments
+
+    task = _drawer_task(drawer, "drawer_container_bottom")
+    part = task.part("drawer_container_bottom")
+    return task, push_segments(make_planner(task), part, _joint_segment, set_static)
+
+
+def test_the_pushed_drawer_seats_in_the_simulator(bottom_push):
     """The arm planner's push (IK per centimetre, joint limits) played in ODE: the closed
     fingertips push the real bottom container from its release into the box, within the
     assembly's tolerance of its goal, the box left in place."""
     from pr2_assembly.arm_planning import StepMotion
-    from pr2_assembly.arm_planning.arm_planner import _joint_segment, make_planner
     from pr2_assembly.arm_planning.arm_types import GripperCommand, gripper_segment
-    from pr2_assembly.arm_planning.held_carry import set_static
-    from pr2_assembly.arm_planning.push_step import push_segments
     from pr2_assembly.model.geometry import pose_error
     from pr2_assembly.pipeline import InProcessBackend
 
     name = "drawer_container_bottom"
-    task = _drawer_task(drawer, name)
+    task, segments = bottom_push
     part = task.part(name)
-    segments = push_segments(make_planner(task), part, _joint_segment, set_static)
     assert isinstance(segments, list), segments
     assert [s.kind for s in segments] == ["move", "approach", "push", "retreat"]
     from pr2_assembly.arm_planning.push_motion import PUSH_GAP_M
@@ -245,22 +254,18 @@ def test_a_push_run_one_segment_a_call_keeps_its_window_from_the_release():
     assert alone("p", "grasp") == ()  # a re-grasp closes it
 
 
-def test_the_pushed_drawer_seats_when_its_segments_run_one_a_call(drawer):
+def test_the_pushed_drawer_seats_when_its_segments_run_one_a_call(bottom_push):
     """The same push played as the recovery runner plays a step (one segment a call, as in
     ``assemble``): the bottom container still seats and the box stays (before the backend kept
     the pushed window across calls, the push met the box without its give)."""
     from pr2_assembly.arm_planning import StepMotion
-    from pr2_assembly.arm_planning.arm_planner import _joint_segment, make_planner
     from pr2_assembly.arm_planning.arm_types import GripperCommand, gripper_segment
-    from pr2_assembly.arm_planning.held_carry import set_static
-    from pr2_assembly.arm_planning.push_step import push_segments
     from pr2_assembly.model.geometry import pose_error
     from pr2_assembly.pipeline import InProcessBackend
 
     name = "drawer_container_bottom"
-    task = _drawer_task(drawer, name)
+    task, segments = bottom_push
     part = task.part(name)
-    segments = push_segments(make_planner(task), part, _joint_segment, set_static)
     release = gripper_segment("release", [GripperCommand(segments[2].arms[0], 0.0, 10.0)])
     backend = InProcessBackend(task)
     backend.reset()
