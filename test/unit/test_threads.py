@@ -4,6 +4,7 @@ inserted along their axis, and not fought by the simulator's contacts."""
 from __future__ import annotations
 
 import re
+import shutil
 from types import SimpleNamespace
 
 import numpy as np
@@ -168,10 +169,18 @@ def _written_table(square_table, tmp_path):
     return load_task(write_task(design, tmp_path / "table"))
 
 
+@pytest.fixture(scope="module")
+def written_table(square_table, tmp_path_factory):
+    """(task, folder) of :func:`_written_table`, built once: the tests read it, and the one that
+    edits its task.yaml edits a copy."""
+    folder = tmp_path_factory.mktemp("threads")
+    return _written_table(square_table, folder), folder / "table"
+
+
 @needs_files
-def test_the_written_task_screws_the_leg_in_along_its_axis(square_table, tmp_path):
-    task = _written_table(square_table, tmp_path)
-    data = yaml.safe_load((tmp_path / "table" / "task.yaml").read_text())
+def test_the_written_task_screws_the_leg_in_along_its_axis(written_table):
+    task, folder = written_table
+    data = yaml.safe_load((folder / "task.yaml").read_text())
     (entry,) = data["connections"]
     assert entry["type"] == "screw" and set(entry["parts"]) == {TOP, "square_table_leg1"}
     assert 9e-3 < abs(entry["pitch_m"]) < 9.8e-3
@@ -211,8 +220,9 @@ def _drop_leg(task, offset) -> Simulation:
 
 
 @needs_files
-def test_the_simulator_lets_a_leg_drop_into_its_thread(square_table, tmp_path):
-    task = _written_table(square_table, tmp_path)
+def test_the_simulator_lets_a_leg_drop_into_its_thread(written_table, tmp_path):
+    task, folder = written_table
+    shutil.copytree(folder, tmp_path / "table")  # its task.yaml is edited below
     pair = frozenset(("square_table_leg1", TOP))
     sim = _drop_leg(task, (0.01, 0.0, 0.01))  # beside the hole: the thread's rule is off
     assert sim.contact_rules.coaxial_thread(sim, pair) is None
@@ -232,8 +242,8 @@ def test_the_simulator_lets_a_leg_drop_into_its_thread(square_table, tmp_path):
 
 
 @needs_files
-def test_with_turn_threads_the_last_centimetre_turns_at_the_pitch(square_table, tmp_path):
-    task = _written_table(square_table, tmp_path)
+def test_with_turn_threads_the_last_centimetre_turns_at_the_pitch(written_table):
+    task, _ = written_table
     (screw,) = task.contacts.threads()
     _, axis = screw.thread.in_world(task.part(screw.parts[0]).goal)
     steps = plan_task(task, time_budget_s=20.0).steps
