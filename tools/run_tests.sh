@@ -28,6 +28,7 @@ if [ "$what" = all ] || [ "$what" = unit ]; then
   echo "== ruff"
   if ruff check src scripts test; then passed=$((passed + 1)); else failed=$((failed + 1)); status=1; fi
   jobs=${UNIT_JOBS:-2}
+  [ "$jobs" -ge 1 ] 2>/dev/null || jobs=1  # a count, at least one
   echo "== pytest test/unit ($jobs processes)"
   k=0 pids=()
   while read -r -a files; do  # one shard a line, each its own pytest process
