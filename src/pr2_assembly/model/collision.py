@@ -18,7 +18,7 @@ import fcl
 import numpy as np
 import trimesh
 
-from pr2_assembly.model.contact_depth import MAX_CONTACTS, deepest_pair, world_triangles
+from pr2_assembly.model.contact_depth import MAX_CONTACTS, crossing_points, deepest_pair, world_triangles
 from pr2_assembly.model.interrupts import c_callback_call
 from pr2_assembly.model.shapes import Piece, decompose
 
@@ -278,11 +278,33 @@ def min_distance(body_a: CollisionBody, body_b: CollisionBody) -> float:
 
 
 def _without_left_out(sided: list, leave_out: dict) -> list:
-    """``sided`` ((contact, sides) pairs) without the contacts ``leave_out`` drops for their body."""
+    """``sided`` ((contact, sides) pairs) without the contacts ``leave_out`` drops for their body.
+
+    A contact lies where the two surfaces cross: for a pair of triangle pieces the middle of the
+    triangles' crossing (:func:`crossing_points`), else FCL's contact position.
+    """
     dropped = set()
     for name, drop in leave_out.items():
         mine = [k for k, (_, sides) in enumerate(sided) if sides[0] == name]
         if mine:
-            points = np.array([sided[k][0].pos for k in mine], float)
+            points = _contact_points([sided[k] for k in mine])
             dropped.update(k for k, out in zip(mine, drop(points)) if out)
     return [item for k, item in enumerate(sided) if k not in dropped]
+
+
+def _contact_points(sided: list) -> np.ndarray:
+    """(n, 3) world points of ``sided``'s contacts, triangle pairs batched by their two pieces."""
+    points = np.array([contact.pos for contact, _ in sided], float).reshape(-1, 3)
+    batches: dict[tuple, tuple] = {}
+    for k, (contact, (_, _, world_side, query_side)) in enumerate(sided):
+        first, second = world_side_order(contact, world_side, query_side)
+        if first[0].kind in PRIMITIVES or second[0].kind in PRIMITIVES:
+            continue
+        entry = batches.setdefault((id(first[0]), id(second[0])), (first, second, [], [], []))
+        entry[2].append(k)
+        entry[3].append(contact.b1)
+        entry[4].append(contact.b2)
+    for first, second, rows, b1, b2 in batches.values():
+        tris_1, tris_2 = world_triangles(*first, np.array(b1)), world_triangles(*second, np.array(b2))
+        points[rows] = crossing_points(tris_1, tris_2, points[rows])
+    return points

@@ -82,6 +82,38 @@ def world_triangles(piece, body_pose: np.ndarray, indices: np.ndarray) -> np.nda
     return corners @ pose[:3, :3].T + pose[:3, 3]
 
 
+def crossing_points(tris_a: np.ndarray, tris_b: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    """(N, 3) where each of the ``(N, 3, 3)`` triangle pairs crosses: the mean of the points at
+    which an edge of one triangle passes through the other (the ends of their crossing segment);
+    ``fallback`` (N, 3) for a pair with none (coplanar or only touching at an edge).
+
+    FCL's mesh-mesh contact position is not on that segment: for a flank of a life-size leg's
+    thread crossing a 17.5 mm tall triangle of its hole, it named the hole triangle's far vertex,
+    outside the thread's cylinder, where the crossing lay 1.5 mm inside it.
+    """
+    points = np.concatenate([_edge_crossings(tris_a, tris_b), _edge_crossings(tris_b, tris_a)], axis=1)
+    valid = np.isfinite(points[..., 0])
+    count = valid.sum(axis=1)
+    total = np.where(valid[..., None], points, 0.0).sum(axis=1)
+    return np.where(count[:, None] > 0, total / np.maximum(count, 1)[:, None], fallback)
+
+
+def _edge_crossings(tris_a: np.ndarray, tris_b: np.ndarray) -> np.ndarray:
+    """(N, 3, 3): where edge k of each ``tris_a`` passes through its ``tris_b`` (NaN where not)."""
+    normal = np.cross(tris_b[:, 1] - tris_b[:, 0], tris_b[:, 2] - tris_b[:, 0])
+    height = np.einsum("nkj,nj->nk", tris_a - tris_b[:, :1], normal)  # (N, 3) corners above b
+    start, end = height, np.roll(height, -1, axis=1)
+    crosses = (np.sign(start) != np.sign(end)) & (start != end)
+    t = np.where(crosses, start / np.where(crosses, start - end, 1.0), np.nan)
+    points = tris_a + t[..., None] * (np.roll(tris_a, -1, axis=1) - tris_a)
+    inside = np.ones(t.shape, bool)
+    for j in range(3):  # on the inner side of each of b's edges
+        edge = tris_b[:, (j + 1) % 3] - tris_b[:, j]
+        side = np.einsum("nkj,nj->nk", np.cross(edge[:, None], points - tris_b[:, j : j + 1]), normal)
+        inside &= side >= -1e-12 * np.einsum("nj,nj->n", normal, normal)[:, None]
+    return np.where((crosses & inside)[..., None], points, np.nan)
+
+
 def separation_bounds(tris_a: np.ndarray, tris_b: np.ndarray) -> np.ndarray:
     """:func:`_normal_separation` both ways, the smaller, for ``(N, 3, 3)`` triangle pairs (N,)."""
     return np.minimum(_normal_separations(tris_a, tris_b), _normal_separations(tris_b, tris_a))
