@@ -10,6 +10,8 @@ import pytest
 import yaml
 
 from pr2_assembly.arm_planning import pressed, squeeze_grasps
+from pr2_assembly.authoring import assembly_placement
+from pr2_assembly.authoring.assembly_placement import PlacementError, place_assembly, unpinched
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.grasp_holds import Hold, holds_at
 from pr2_assembly.authoring.grasp_reach import uncrossed
@@ -25,6 +27,7 @@ pytestmark = pytest.mark.skipif(
     reason="FurnitureBench files not fetched (make setup)",
 )
 UPRIGHT = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])  # the leg's y up
+TOP, LEG4 = "square_table_top", "square_table_leg4"
 TORSO_INV = np.linalg.inv(translation(-0.05, 0.0, 1.0))  # a torso 0.67 m behind the leg
 
 
@@ -91,3 +94,44 @@ def test_the_writer_writes_the_squeezes_and_the_loader_reads_them_back(leg4):
             got = squeeze_grasps(squeeze)[side].tool_in_part
             np.testing.assert_allclose(got, want, atol=1e-8)
     assert squeeze_entries(leg4, [Hold(holds[0].grasps)], leg4.goal) == []  # a pinch pair is not one
+
+
+def _part(scale: float, name: str) -> Part:
+    mesh = next(s for s in furniture_bench_source("square_table", scale) if s.name == name).mesh
+    pose = translation(0.62, 0.0, 0.8) @ UPRIGHT
+    return Part(name, mesh, "", pose, pose, mass=DEFAULT_DENSITY * solid_volume(mesh))
+
+
+def _passes(monkeypatch, parts: dict) -> tuple[list, PlacementError | None]:
+    """The squeeze flags :func:`place_assembly` runs its passes with (each pass finds nothing)."""
+    calls = []
+
+    def no_placement(*args, squeeze=False, **kwargs):
+        calls.append(squeeze)
+        raise PlacementError(f"pass {len(calls)} finds nothing")
+        yield  # a generator, as the real one
+
+    monkeypatch.setattr(assembly_placement, "_placements", no_placement)
+    try:
+        list(place_assembly(None, parts, TOP, None, None, [], None))
+    except PlacementError as error:
+        return calls, error
+    return calls, None
+
+
+def test_a_part_no_pinch_fits_goes_straight_to_the_squeeze_pass(monkeypatch):
+    """The life-size leg 4 has no pinch proposal at all (its thread, the one place narrower than
+    the jaws, is 8.8 cm): no placement can reach it by a pinch, so that pass is skipped."""
+    parts = {TOP: _part(4.0, TOP), LEG4: _part(4.0, LEG4)}
+    assert unpinched(parts, TOP) == LEG4
+    calls, error = _passes(monkeypatch, parts)
+    assert calls == [True]  # the squeeze pass alone
+    assert str(error).startswith(f"part {LEG4}: no pinch grasp proposal (jaws at most 8.8 cm apart)")
+    assert str(error).endswith("with two-handed squeezes too: pass 1 finds nothing")
+
+
+def test_parts_that_pinch_search_the_pinch_pass_first(monkeypatch):
+    parts = {TOP: _part(1.0, TOP), LEG4: _part(1.0, LEG4)}  # the kit's size: 3 cm legs
+    assert unpinched(parts, TOP) is None
+    calls, error = _passes(monkeypatch, parts)
+    assert calls == [False] and str(error) == "pass 1 finds nothing"  # no squeeze at this size

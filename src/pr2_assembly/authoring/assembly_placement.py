@@ -6,6 +6,8 @@ reach check failed (:mod:`.reach_report`).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from pr2_assembly.arm_planning import squeeze_proposals
@@ -13,7 +15,7 @@ from pr2_assembly.authoring.grasp_holds import all_proposals, holds_at
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.push_release import MAX_RELEASE_M, RELEASE_STEP_M, find_push, insertion
 from pr2_assembly.authoring.reach_checks import Obstruction
-from pr2_assembly.authoring.reach_report import Miss, best_miss, summary_of
+from pr2_assembly.authoring.reach_report import JAWS, Miss, best_miss, summary_of
 from pr2_assembly.authoring.release_support import MAX_TILT_RAD
 from pr2_assembly.authoring.squeeze_holds import squeeze_holds
 from pr2_assembly.authoring.task_layout import (
@@ -144,17 +146,41 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
     """:func:`_placements` with pinch holds alone; when none works, once more with two-handed
     squeezes (:mod:`.squeeze_holds`) after them, for a model with a part wider than the jaws:
     every model that had a placement keeps it, and its plan. When both fail, the error is the
-    first pass's, then the second's."""
+    first pass's, then the second's.
+
+    A moving part without a single pinch proposal (no feature the open jaws fit round) is held
+    by no pinch hold and pushed by none (a push is a pinch's) at any placement, so the pinch
+    pass cannot place the model: it is skipped (:func:`unpinched`), with the same result.
+    """
+    squeezable = functools.cache(
+        lambda: any(squeeze_proposals(part.mesh) for name, part in parts.items() if name != base)
+    )
     try:
+        bare = unpinched(parts, base)
+        if bare is not None and squeezable():
+            raise PlacementError(f"part {bare}: no pinch grasp proposal ({JAWS})")
         yield from _placements(sources, parts, base, turn, surface, kept, reach, removals)
     except PlacementError as pinched:
-        if not any(squeeze_proposals(part.mesh) for name, part in parts.items() if name != base):
+        if not squeezable():
             raise
         current().stage("placing the assembly again, with two-handed squeezes")
         try:
             yield from _placements(sources, parts, base, turn, surface, kept, reach, removals, squeeze=True)
         except PlacementError as squeezed:  # the pinch holds' account first, as without squeezes
             raise PlacementError(f"{pinched}; with two-handed squeezes too: {squeezed}") from None
+
+
+def unpinched(parts: dict, base: str) -> str | None:
+    """The first moving part (not ``base``) with no pinch grasp proposal at all, or None."""
+    progress = current()
+    progress.stage("grasp proposals of the moving parts")
+    for name, part in parts.items():
+        if name == base:
+            continue
+        progress.beat(f"part {name}")
+        if not all_proposals(part):
+            return name
+    return None
 
 
 def _placements(sources, parts, base, turn, surface, kept, reach, removals=None, squeeze=False):

@@ -22,7 +22,7 @@ from pr2_assembly.authoring.task_layout import candidate_positions
 from pr2_assembly.base_planning import TORSO_HEIGHTS_M
 
 PICKS_COUNTED = 40  # free resting places whose holds a layout error accounts for
-_JAWS = f"jaws at most {MAX_PROPOSAL_WIDTH_M * 100:.1f} cm apart"  # why a thick part has few
+JAWS = f"jaws at most {MAX_PROPOSAL_WIDTH_M * 100:.1f} cm apart"  # why a thick part has few
 
 
 @dataclass
@@ -57,7 +57,7 @@ def describe(miss: Miss, holds, torso_line: str, proposals: int | None = None) -
     ``proposals``: how many grasps the part's surface offers the gripper, when known)."""
     where = f"yaw {np.degrees(miss.yaw):.0f} deg, x {miss.xy[0]:.2f} y {miss.xy[1]:.2f} m"
     plural = "" if proposals == 1 else "s"
-    offered = "" if proposals is None else f" (of its {proposals} grasp proposal{plural}, {_JAWS})"
+    offered = "" if proposals is None else f" (of its {proposals} grasp proposal{plural}, {JAWS})"
     if not holds:
         return f"at the best placement ({where}) part {miss.part} has no grasp that holds it{offered}"
     counts = Counter(v.check for v in miss.verdicts)
