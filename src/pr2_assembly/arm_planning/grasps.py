@@ -16,12 +16,13 @@ import fcl
 import numpy as np
 
 from pr2_assembly.arm_planning.arm_types import GripperCommand
+from pr2_assembly.arm_planning.flush_grasps import flush_variant
 from pr2_assembly.arm_planning.grasp_load import GRIPPER_FRICTION as GRIPPER_FRICTION  # re-exported
 from pr2_assembly.arm_planning.grasp_load import GRIPPER_SQUEEZE_N as GRIPPER_SQUEEZE_N
 from pr2_assembly.arm_planning.grasp_load import HOLD_MARGIN as HOLD_MARGIN
 from pr2_assembly.arm_planning.grasp_load import grasp_utilisation as grasp_utilisation
 from pr2_assembly.arm_planning.grasp_load import one_arm_can_hold, pair_can_hold
-from pr2_assembly.arm_planning.outer_grasps import across_hollow, outer_candidate, tool_frame
+from pr2_assembly.arm_planning.outer_grasps import across_hollow, outer_candidate, outer_jaws, tool_frame
 from pr2_assembly.arm_planning.squeeze import squeeze_grasps
 from pr2_assembly.model import Grasp, Part
 from pr2_assembly.model.frames import ARMS
@@ -178,6 +179,7 @@ def propose_grasps(
     seed: int = 0,
     depth: float = GRASP_DEPTH_M,
     heartbeat=None,
+    flush: bool = False,
 ) -> tuple[Grasp, ...]:
     """Parallel-jaw grasps on a mesh: antipodal pairs <= 0.088 m, approached from free space.
 
@@ -203,6 +205,10 @@ def propose_grasps(
     heartbeat : callable, optional
         Called with ``"grasp sample k/N"`` before each surface sample (a caller's progress and
         time limit: a part of 40k triangles takes seconds).
+    flush : bool
+        Instead, the flush variants of the candidates (:mod:`.flush_grasps`: the padded
+        fingertips end at the part's far face), named ``flush_<k>``; only candidates whose
+        fingertips reach past it have one.
 
     Returns
     -------
@@ -211,10 +217,26 @@ def propose_grasps(
         ``pair_<k>``, proposals for the two hands of a pair (:func:`candidates` does not try
         them alone).
     """
-    rng = np.random.default_rng(seed)
-    points, faces = _sample_surface(mesh, samples, rng)
+    found = _found(mesh, samples, approaches, depth, seed, heartbeat)
     up = np.array([0.0, 0.0, 1.0]) if up_in_part is None else np.asarray(up_in_part, dtype=float)
     part_object = _mesh_object(mesh)
+    if flush:
+        found = [f for f in (flush_variant(mesh, p, w, _WIDTHS) for p, w in found) if f is not None]
+        return _rank(found, mesh, up, part_object, max_grasps, heartbeat, prefix="flush")
+    return _rank(found, mesh, up, part_object, max_grasps, heartbeat)
+
+
+_FOUND: dict = {}  # (mesh content, sampling) -> candidates: the flush variants reuse them
+_FOUND_KEPT = 32
+
+
+def _found(mesh, samples: int, approaches: int, depth: float, seed: int, heartbeat) -> list:
+    """Candidates (pose, width) at every surface sample: the first wall and across a hollow."""
+    key = (hash(mesh), len(mesh.faces), samples, approaches, round(depth, 9), seed)
+    if key in _FOUND:
+        return _FOUND[key]
+    rng = np.random.default_rng(seed)
+    points, faces = _sample_surface(mesh, samples, rng)
     found = []
     for k, (point, face) in enumerate(zip(points, faces)):
         if heartbeat is not None:
@@ -224,7 +246,23 @@ def propose_grasps(
             continue
         found += _wall_candidates(mesh, point, normal, approaches, depth)
         found += _outer_candidates(mesh, point, normal, approaches, depth)
-    return _rank(found, mesh, up, part_object, max_grasps, heartbeat)
+    if len(_FOUND) >= _FOUND_KEPT:
+        _FOUND.clear()
+    _FOUND[key] = found
+    return found
+
+
+def _first_wall_width(mesh, point, closing):
+    found = _antipodal_width(mesh, point, closing)
+    return None if found is None else found[0]
+
+
+def _outer_width(mesh, point, closing):
+    found = outer_jaws(mesh, point, closing, ANTIPODAL_COS)
+    return None if found is None else found[1]
+
+
+_WIDTHS = (_first_wall_width, _outer_width)  # how a flush variant re-measures its jaws
 
 
 def _wall_candidates(mesh, point, normal, approaches: int, depth: float) -> list:
@@ -262,7 +300,7 @@ def _sample_surface(mesh, count: int, rng):
     return points, faces
 
 
-def _rank(found, mesh, up, part_object, max_grasps: int, heartbeat=None) -> tuple[Grasp, ...]:
+def _rank(found, mesh, up, part_object, max_grasps: int, heartbeat=None, prefix="auto") -> tuple[Grasp, ...]:
     """Singles near the centre of mass (from above first), then for two-arm pairs the best
     singles slid :data:`PAIR_HALF_SPAN_M` either way along their edge (:func:`_pair_poses`);
     ``heartbeat`` as :func:`propose_grasps`'s, before each gripper check."""
@@ -284,7 +322,7 @@ def _rank(found, mesh, up, part_object, max_grasps: int, heartbeat=None) -> tupl
     for pose, width in sorted(found, key=score):
         if len(grasps) >= max_grasps:
             break
-        keep(pose, width, "auto")
+        keep(pose, width, prefix)
     for pose, width in _pair_poses(found, list(grasps), PAIR_GRASPS):
         keep(pose, width, PAIR_PREFIX)
     _LOG.debug("proposed %d grasps from %d candidates", len(grasps), len(found))

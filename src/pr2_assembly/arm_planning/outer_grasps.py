@@ -54,13 +54,13 @@ def across_hollow(mesh, point, normal, max_width: float, antipodal_cos: float):
     axis = normal - far[1]
     axis /= np.linalg.norm(axis)
     centre = point - 0.5 * (far[0] + INSIDE_WALL_M) * normal
-    jaws = _jaws(mesh, centre, axis, antipodal_cos)
+    jaws = outer_jaws(mesh, centre, axis, antipodal_cos)
     if jaws is None or jaws[1] > max_width:
         return None
     return axis, jaws[0], jaws[1]
 
 
-def _jaws(mesh, centre, axis, antipodal_cos: float):
+def outer_jaws(mesh, centre, axis, antipodal_cos: float):
     """``(centre, width)`` of the outermost faces along ``axis`` through ``centre``, both
     within ``acos(antipodal_cos)`` of it, or None."""
     sides = [outermost_hit(mesh, centre, sign * axis) for sign in (1.0, -1.0)]
@@ -82,7 +82,7 @@ def outer_candidate(mesh, hollow, approach, depth, width_range, antipodal_cos):
     if any(e is None for e in edges):
         return None
     entry = min(e[0] for e in edges)  # the wall whose edge the fingers pass first
-    jaws = _jaws(mesh, centre - (entry - min(depth, entry)) * approach, axis, antipodal_cos)
+    jaws = outer_jaws(mesh, centre - (entry - min(depth, entry)) * approach, axis, antipodal_cos)
     if jaws is None or not width_range[0] <= jaws[1] <= width_range[1]:
         return None
     return tool_frame(approach, axis, jaws[0]), jaws[1]

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from pr2_assembly.arm_planning import squeeze_proposals
-from pr2_assembly.authoring.grasp_holds import all_proposals, holds_at
+from pr2_assembly.authoring.grasp_holds import all_proposals, holds_at, single_holds
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.push_release import MAX_RELEASE_M, RELEASE_STEP_M, find_push, insertion
 from pr2_assembly.authoring.reach_checks import Obstruction
@@ -120,12 +120,9 @@ def _reaches_goals(
             proposals[name] = holds_at(part, goal, reach.torso_inv) + squeezes
         obstruction = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows)
         torsos = reach.torsos(goals[name])
-        verdicts = []
-        for k, hold in enumerate(proposals[name]):  # up to the first that works
-            progress.beat(f"part {name}, hold {k + 1}/{len(proposals[name])}")
-            verdicts.append(reach.verdict(hold, goals[name], obstruction, torsos))
-            if verdicts[-1].works:
-                break
+        verdicts = _first_working(reach, name, proposals[name], goals[name], obstruction, torsos)
+        if not verdicts or not verdicts[-1].works:
+            verdicts += _flush_verdicts(reach, parts[name], goals[name], proposals, obstruction, torsos)
         if not verdicts or not verdicts[-1].works:
             pushed = None
             if insertions and name in insertions and proposals[name]:
@@ -138,6 +135,28 @@ def _reaches_goals(
                 return name, reached, verdicts
             pushes[name] = pushed
     return None
+
+
+def _first_working(reach, name: str, holds, goal: np.ndarray, obstruction, torsos) -> list:
+    """The :class:`.grasp_reach.Verdict` of each of ``holds`` at ``goal``, up to the first that works."""
+    progress, verdicts = current(), []
+    for k, hold in enumerate(holds):
+        progress.beat(f"part {name}, hold {k + 1}/{len(holds)}")
+        verdicts.append(reach.verdict(hold, goal, obstruction, torsos))
+        if verdicts[-1].works:
+            break
+    return verdicts
+
+
+def _flush_verdicts(reach, part, goal: np.ndarray, proposals: dict, obstruction, torsos) -> list:
+    """Verdicts of the part's flush holds (:func:`.grasp_holds.flush_proposals`: the fingertips
+    end at its far face) at a goal no usual hold reaches, up to the first that works; they are
+    added to ``proposals[part.name]`` (asked once an orientation), so the report counts them."""
+    key = (part.name, "flush")
+    if key not in proposals:
+        proposals[key] = single_holds(part, goal, None, None, flush=True)  # all: few, rarely asked
+        proposals[part.name] = [*proposals[part.name], *proposals[key]]
+    return _first_working(reach, part.name, proposals[key], goal, obstruction, torsos)
 
 
 def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=None):

@@ -32,6 +32,7 @@ PAIR_SPAN_M = (0.15, 0.45)  # tool points apart: the arm planner's automatic pai
 BALANCE_STEP_M = 0.02  # pairs whose midpoints lie this near the centre of mass rank alike
 PARALLEL_COS = 0.95  # both hands approach along one edge, or towards each other
 _PROPOSALS: dict = {}  # mesh content -> proposals (identical legs share them; the grasps stay alive)
+_FLUSH: dict = {}  # mesh content -> flush proposals (see flush_proposals)
 _HELD: dict = {}
 
 
@@ -65,6 +66,20 @@ def all_proposals(part: Part) -> tuple[Grasp, ...]:
     return _PROPOSALS[key]
 
 
+def flush_proposals(part: Part) -> tuple[Grasp, ...]:
+    """The flush variants of the part's proposals (part frame), computed once a part: the tool
+    point slid back along the approach until the padded fingertips end at the part's far face
+    under the jaws (:mod:`pr2_assembly.arm_planning.flush_grasps`; a nut held from outside
+    along its bolt, clear of the part it is screwed against). Asked only for a goal that no
+    usual hold reaches, so a part one of those reaches keeps its holds."""
+    key = _mesh_key(part.mesh)
+    if key not in _FLUSH:
+        all_proposals(part)  # the flush variants reuse its surface samples
+        beat = current().beat
+        _FLUSH[key] = propose_grasps(part.mesh, max_grasps=MAX_PROPOSALS, seed=0, heartbeat=beat, flush=True)
+    return _FLUSH[key]
+
+
 def carry_rotations(pick: np.ndarray, goal: np.ndarray | None) -> np.ndarray:
     """World rotations (M, 3, 3) of the part along its carry (the pick's alone without a goal)."""
     if goal is None:
@@ -73,13 +88,13 @@ def carry_rotations(pick: np.ndarray, goal: np.ndarray | None) -> np.ndarray:
 
 
 def single_grasps(
-    part: Part, pick: np.ndarray, goal: np.ndarray | None = None, limit: int | None = MAX_GRASPS
+    part: Part, pick: np.ndarray, goal: np.ndarray | None = None, limit: int | None = MAX_GRASPS, flush=False
 ) -> tuple[Grasp, ...]:
-    """The best ``limit`` proposals (None: all) ranked at ``pick`` that one gripper holds all
-    along the carry to ``goal`` (ranked as the arm planner ranks: from above first, then nearest
-    the centre of mass)."""
+    """The best ``limit`` proposals (None: all; ``flush``: of :func:`flush_proposals`) ranked at
+    ``pick`` that one gripper holds all along the carry to ``goal`` (ranked as the arm planner
+    ranks: from above first, then nearest the centre of mass)."""
     rotations = carry_rotations(pick, goal)
-    ranked = _ranked(part, pick)[:limit]
+    ranked = _ranked(part, pick, flush)[:limit]
     progress, held = current(), []  # a grasp-load verdict probes the contact patch: seconds
     for k, grasp in enumerate(ranked):
         progress.beat(f"grasp load {k + 1}/{len(ranked)}")
@@ -119,9 +134,11 @@ def pair_grasps(part: Part, pick: np.ndarray, goal, torso_inv: np.ndarray) -> li
     return pairs
 
 
-def single_holds(part: Part, pick: np.ndarray, goal=None, limit: int | None = MAX_GRASPS) -> list[Hold]:
+def single_holds(
+    part: Part, pick: np.ndarray, goal=None, limit: int | None = MAX_GRASPS, flush=False
+) -> list[Hold]:
     """Each grasp of :func:`single_grasps` for either arm."""
-    return [Hold(((side, g),)) for g in single_grasps(part, pick, goal, limit) for side in ARMS]
+    return [Hold(((side, g),)) for g in single_grasps(part, pick, goal, limit, flush) for side in ARMS]
 
 
 def pair_holds(part: Part, pick: np.ndarray, goal, torso_inv: np.ndarray) -> list[Hold]:
@@ -150,7 +167,7 @@ def _right_left(a: Grasp, b: Grasp, ends, torso_inv: np.ndarray) -> tuple[Grasp,
     return None  # the hands would cross between the pick and the goal
 
 
-def _ranked(part: Part, pose: np.ndarray) -> list[Grasp]:
+def _ranked(part: Part, pose: np.ndarray, flush: bool = False) -> list[Grasp]:
     down = pose[:3, :3].T @ np.array([0.0, 0.0, -1.0])
     com = np.asarray(part.mesh.convex_hull.center_mass)
 
@@ -158,7 +175,7 @@ def _ranked(part: Part, pose: np.ndarray) -> list[Grasp]:
         tool = grasp.tool_in_part
         return quantised(-(tool[:3, 0] @ down) + 2.0 * float(np.linalg.norm(tool[:3, 3] - com)))
 
-    return sorted(all_proposals(part), key=score)
+    return sorted(flush_proposals(part) if flush else all_proposals(part), key=score)
 
 
 def _held(part: Part, grasps: tuple, rotations: np.ndarray) -> bool:

@@ -247,7 +247,8 @@ def pick_options(
     """Resting poses at the surface origin (stable rotation x yaw) with the holds that work at the goal.
 
     Holds (:mod:`.grasp_holds`) are one arm's grasps that hold the part all along the carry;
-    only a part that has none in any resting pose gets two-arm pairs, and with ``squeeze`` (a
+    only a part that has none in any resting pose gets the flush variants of its grasps
+    (:func:`.grasp_holds.flush_proposals`), then two-arm pairs, and with ``squeeze`` (a
     placement found with squeezes) a part with neither two-handed squeezes. Best first: by how
     straight down the best hold approaches at both poses (a leg taken from above on the end
     that is up at its goal, rather than a slanted grasp whose wrist sweeps past the
@@ -265,6 +266,11 @@ def pick_options(
     )
     if singles:
         return singles
+    flush = _options(  # a short part against its mate: the fingertips end at its far face
+        part, goal, surface, at_goal, reach, lambda pose: single_holds(part, pose, goal, None, flush=True)
+    )
+    if flush:
+        return flush
     pairs = _options(
         part, goal, surface, at_goal, reach, lambda pose: pair_holds(part, pose, goal, reach.torso_inv)
     )

@@ -5,7 +5,8 @@ One definition for the task planner (a fastened neighbour carries the part) and 
 (an ODE fixed joint once the part is seated).
 
 A screw with a thread axis also says how its two parts come apart: only along the axis
-(:func:`screw_axes`), the way a threaded leg turns out of its hole.
+(:func:`screw_axes`), the way a threaded leg turns out of its hole; and a part threaded on two
+axis lines never turns (:func:`unturnable_partners`).
 """
 
 from __future__ import annotations
@@ -15,6 +16,11 @@ import numpy as np
 from pr2_assembly.model.collision import CollisionBody, min_distance
 from pr2_assembly.model.connections import ThreadPair
 from pr2_assembly.model.geometry import invert
+
+SAME_LINE_M = 0.003
+"""Two threads of a part lie on one axis line when they are parallel (within 2.6 deg) and this
+near each other (a bolt through two nuts on one line: one turn drives both)."""
+SAME_LINE_COS = 0.999
 
 
 def fastened_partners(task) -> dict[str, frozenset]:
@@ -72,3 +78,38 @@ def thread_pairs(task) -> dict[str, dict[str, ThreadPair]]:
         pair = ThreadPair(a, b, connection.thread, invert(goals[b]) @ goals[a])
         pairs[a][b] = pairs[b][a] = pair
     return pairs
+
+
+def unturnable_partners(task) -> dict[str, frozenset]:
+    """``{part: its thread partners}`` for a part threaded on more than one axis line (a seat
+    with two threaded legs and two bolts); an empty set for every other part.
+
+    A part leaves a thread by turning about its axis, and a rigid part cannot turn about two
+    lines at once: such a part never screws in or out, its partners do. So every thread partner
+    that is there blocks it along every direction, its axes too (the nuts on a seat's two bolts
+    go on after the seat, not before it with the seat screwed into both)."""
+    lines: dict[str, dict] = {p.name: {} for p in task.parts}
+    goals = {p.name: p.goal for p in task.parts}
+    for connection in task.contacts.threads():
+        a, b = connection.parts
+        point, axis = connection.thread.in_world(goals[a])
+        lines[a][b] = lines[b][a] = (np.asarray(point), np.asarray(axis) / np.linalg.norm(axis))
+    return {
+        name: frozenset(found) if _several_lines(list(found.values())) else frozenset()
+        for name, found in lines.items()
+    }
+
+
+def _several_lines(lines: list) -> bool:
+    """Do the (point, unit axis) lines (world) not all lie on the first one?"""
+    if not lines:
+        return False
+    point, axis = lines[0]
+    for other, other_axis in lines[1:]:
+        offset = other - point
+        if (
+            abs(float(axis @ other_axis)) < SAME_LINE_COS
+            or np.linalg.norm(offset - (offset @ axis) * axis) > SAME_LINE_M
+        ):
+            return True
+    return False

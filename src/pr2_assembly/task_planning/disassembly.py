@@ -11,7 +11,9 @@ gives the build order; each insertion runs opposite to its removal. A part screw
 by a thread (``connections: screw`` with an axis) leaves it only along that axis: every other
 direction counts the partner as a blocker, whatever the sweep measured; along the axis it turns
 out of the thread, which the sweep judges with the thread's contacts left out
-(:mod:`.thread_sweep`).
+(:mod:`.thread_sweep`). A part threaded on two axis lines (a seat with legs and bolts) never
+turns, so each thread partner blocks it along every direction
+(:func:`pr2_assembly.model.fastening.unturnable_partners`).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
-from pr2_assembly.model.fastening import fastened_partners, screw_axes, thread_pairs
+from pr2_assembly.model.fastening import fastened_partners, screw_axes, thread_pairs, unturnable_partners
 from pr2_assembly.model.solids import solid_pieces
 from pr2_assembly.task_planning.boxes import Boxes, body_boxes
 from pr2_assembly.task_planning.support import support_info, unsupported_reason
@@ -102,6 +104,7 @@ class AssemblyModel:
     fastened: dict = field(default_factory=dict)  # part -> parts it is fastened to once seated
     threads: dict = field(default_factory=dict)  # part -> {partner: world thread axis (3,)}
     screws: dict = field(default_factory=dict)  # part -> {partner: ThreadPair}
+    unturnable: dict = field(default_factory=dict)  # part on two thread lines -> its thread partners
     _cache: dict = field(default_factory=dict)
     _surfaces: dict | None = None  # body name -> (mesh, pose at the goal): the exact triangles
     _probes: dict = field(default_factory=dict)  # part -> its CollisionBody, moved per query
@@ -122,6 +125,7 @@ class AssemblyModel:
         self.bounds = Boxes.concat(self.goal.values()).bounds()
         self.threads = screw_axes(task)
         self.screws = thread_pairs(task)
+        self.unturnable = unturnable_partners(task)
         for part in task.parts:
             check_deadline(deadline)
             self._sweep_goal(part)
@@ -162,6 +166,7 @@ class AssemblyModel:
         """
         threads = self.threads[part.name]
         forced = {other for other, axis in threads.items() if abs(float(axis @ direction)) < AXIS_ALIGN}
+        forced |= self.unturnable.get(part.name, frozenset())  # on two thread lines: it never turns
         lo, hi = self.goal[part.name].bounds()
         contacts = self.task.contacts
         allowed = {n: contacts.allowed_depth(part.name, n) for n in set(self.goal_all.owner)}
