@@ -24,6 +24,9 @@ from pr2_assembly.authoring.task_making import _as_part, assembled_model, choose
 from pr2_assembly.authoring.thread_fit import screw_connections
 from pr2_assembly.model import load_task
 from pr2_assembly.model.fastening import unturnable_partners
+from pr2_assembly.object_planning.object_lines import StepError, hover_pose, straight_out, threaded
+from pr2_assembly.object_planning.object_planner import _paddings
+from pr2_assembly.object_planning.part_probe import Scene, StepProbes
 from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.task_planning.disassembly import AssemblyModel, disassemble
 from pr2_assembly.task_planning.task_planner import heuristic_order
@@ -117,3 +120,21 @@ def test_a_seat_threaded_on_two_bolts_never_turns_so_its_nuts_go_on_after_it(tmp
     assert result.success
     removed = [name for name, _ in result.removals]
     assert removed.index(SEAT) > max(removed.index(NUT), removed.index("chair_nut2"))
+
+
+@needs_files
+def test_a_nut_goes_onto_its_bolt_along_the_axis_not_from_a_hover_above_it(tmp_path):
+    task = _chair_task(tmp_path, (BACK, SEAT, NUT))
+    scene = Scene.of(task)
+    goals = {p.name: p.goal for p in task.parts}
+    world = {BACK: goals[BACK], SEAT: goals[SEAT]}  # the seat's bolt through the back, nut off
+    probes = StepProbes.build(scene, world, NUT, _paddings(task, scene.lengths.clearance, scene.lengths))
+    approach = np.array([0.0, 1.0, 0.0])  # the bolt's axis (world y), towards the back
+    assert threaded(probes)
+    assert hover_pose(probes, goals[NUT], approach) is goals[NUT]  # sideways, yet no hover
+    out = straight_out(probes, goals[NUT], -approach, scene.lengths.min_insert, "backing out")
+    assert out >= scene.lengths.min_insert
+    raised = goals[NUT].copy()
+    raised[2, 3] += scene.lengths.hover[0]  # 5 mm up: off the thread's axis, whose rule then lapses
+    with pytest.raises(StepError, match=f"blocked by {SEAT}"):
+        straight_out(probes, raised, -approach, scene.lengths.min_insert, "backing out")

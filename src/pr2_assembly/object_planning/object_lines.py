@@ -7,7 +7,8 @@ few millimetres above the target and sets the part down from there: sliding at t
 height, a part that sags by a fraction of a millimetre in the gripper catches the front face of
 its support (a shelf on its ledges pushes the whole frame over). One that cannot hover there
 (its dowels already in their holes) is set down short of the target instead and slides the
-last millimetres (:func:`set_down_short`), when that is the shorter insert.
+last millimetres (:func:`set_down_short`), when that is the shorter insert. A part screwed to
+one that is there does neither: it goes in along its thread (:func:`threaded`).
 
 The straight lines touch things (a board resting on the table, a leg in a hole with 0.5 mm
 clearance), so they are checked with the ``contact`` probe (shrunk by a small tolerance). Poses
@@ -24,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pr2_assembly.model.errors import ErrorCode
+from pr2_assembly.model.fastening import thread_pairs
 from pr2_assembly.model.geometry import densify
 from pr2_assembly.object_planning.part_probe import StepProbes, segment_free
 from pr2_assembly.object_planning.scale import (  # noqa: F401 (the PR2's values, re-exported)
@@ -107,9 +109,20 @@ def straight_out(probes: StepProbes, pose: np.ndarray, direction: np.ndarray, mi
     return length
 
 
+def threaded(probes: StepProbes) -> bool:
+    """Is the step's part screwed to a part that is there? It goes in along the thread's axis
+    (the step's approach) all the way: raised off the axis by a hover height, or set down onto
+    it from above, the screw rule no longer holds (the thread is not coaxial) and a nut came
+    down onto its bolt through the exact triangles' lower-bound depths."""
+    if probes.scene is None or not probes.part:
+        return False
+    partners = thread_pairs(probes.scene.task).get(probes.part, {})
+    return any(name in probes.world.names for name in partners)
+
+
 def hover_pose(probes: StepProbes, target: np.ndarray, approach: np.ndarray) -> np.ndarray:
     """Where the insert along unit ``approach`` ends: above ``target`` for a sideways insert."""
-    if abs(approach[2]) > VERTICAL_COS:
+    if abs(approach[2]) > VERTICAL_COS or threaded(probes):
         return target
     for height in probes.lengths.hover:
         raised = shifted(target, (0.0, 0.0, height))
@@ -137,7 +150,7 @@ def plan_lines(
     hover = hover_pose(probes, target, approach)
     back = straight_out(probes, hover, -approach, lengths.min_insert, "backing out of the target")
     pre_insert = shifted(hover, -back * approach)
-    if hover is target and abs(approach[2]) <= VERTICAL_COS:
+    if hover is target and abs(approach[2]) <= VERTICAL_COS and not threaded(probes):
         pre_insert, hover = set_down_short(probes, target, approach, back) or (pre_insert, hover)
     return Lines(start, lift_off, pre_insert, hover, target, lengths.waypoint_step)
 

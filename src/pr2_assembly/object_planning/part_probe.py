@@ -248,6 +248,7 @@ class StepProbes:
     room: PartProbe
     scene: Scene | None = None
     poses: dict = field(default_factory=dict)
+    part: str = ""  # the step's part
 
     @classmethod
     def build(cls, scene: Scene, world_poses: dict, part: str, paddings: tuple[float, float, float]):
@@ -264,7 +265,9 @@ class StepProbes:
             margin = scene.triangle_probe(world, part, clearance)
         exact = PartProbe(pieces, 0.0, manager)
         contact = PartProbe(pieces, -tolerance, manager, _measured(scene.task, world, part, pieces))
-        return cls(world, pieces, scene.radius[part], margin, exact, contact, roomy, scene, dict(world_poses))
+        return cls(
+            world, pieces, scene.radius[part], margin, exact, contact, roomy, scene, dict(world_poses), part
+        )
 
     def margin_covers(self) -> bool:
         """True when the margin probe covers the motion between two checks of a transfer.
