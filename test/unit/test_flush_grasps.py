@@ -3,7 +3,10 @@
 Grasps whose fingertips end at the part's far face (arm_planning/flush_grasps.py): the nut
 screwed against the back has no usual hold at its goal; a flush grasp takes it along its bolt
 from outside, the fingertips clear of the back. A part threaded on two axis lines never turns
-(model/fastening.py: unturnable_partners): the seat goes on before the nuts on its two bolts."""
+(model/fastening.py: unturnable_partners): the seat goes on before the nuts on its two bolts.
+A screwed part goes in along its thread, not from a hover (object_planning/object_lines.py).
+Vertices tell a deep crossing (task_planning/inside_depth.py): the seat cannot lift its bolts
+out of the back's closed holes."""
 
 from __future__ import annotations
 
@@ -29,6 +32,7 @@ from pr2_assembly.object_planning.object_planner import _paddings
 from pr2_assembly.object_planning.part_probe import Scene, StepProbes
 from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.task_planning.disassembly import AssemblyModel, disassemble
+from pr2_assembly.task_planning.inside_depth import InsideDepth
 from pr2_assembly.task_planning.task_planner import heuristic_order
 
 needs_files = pytest.mark.skipif(
@@ -138,3 +142,19 @@ def test_a_nut_goes_onto_its_bolt_along_the_axis_not_from_a_hover_above_it(tmp_p
     raised[2, 3] += scene.lengths.hover[0]  # 5 mm up: off the thread's axis, whose rule then lapses
     with pytest.raises(StepError, match=f"blocked by {SEAT}"):
         straight_out(probes, raised, -approach, scene.lengths.min_insert, "backing out")
+
+
+@needs_files
+def test_the_seat_cannot_lift_its_bolts_out_of_the_backs_holes_it_slides_out_along_them(tmp_path):
+    task = _chair_task(tmp_path, (BACK, SEAT))
+    seat, back = task.part(SEAT), task.part(BACK)
+    inside = InsideDepth(back.mesh, back.goal)
+    vertices = seat.mesh.vertices @ seat.goal[:3, :3].T + seat.goal[:3, 3]
+    assert inside.depth(vertices) < 1e-3  # at the goal the bolts touch the holes' walls
+    up, out = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])  # out: along the bolts
+    assert inside.depth(vertices + 0.005 * up) > 0.003  # the bolts 3.9 mm into the back's posts
+    assert inside.depth(vertices + 0.01 * out) < 1e-3
+    model = AssemblyModel(task).build()
+    blocked = {tuple(np.round(d, 3)): b for d, b in zip(model.directions[SEAT], model.block_parts[SEAT])}
+    assert BACK in blocked[(0.0, 0.0, 1.0)]  # the triangles' depth alone let it lift
+    assert BACK not in blocked[(0.0, 1.0, 0.0)]

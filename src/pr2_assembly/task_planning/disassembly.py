@@ -28,6 +28,7 @@ from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.fastening import fastened_partners, screw_axes, thread_pairs, unturnable_partners
 from pr2_assembly.model.solids import solid_pieces
 from pr2_assembly.task_planning.boxes import Boxes, body_boxes
+from pr2_assembly.task_planning.inside_depth import InsideDepth
 from pr2_assembly.task_planning.support import support_info, unsupported_reason
 from pr2_assembly.task_planning.sweeps import sweep_hits
 from pr2_assembly.task_planning.thread_sweep import ThreadSweep
@@ -110,6 +111,8 @@ class AssemblyModel:
     _probes: dict = field(default_factory=dict)  # part -> its CollisionBody, moved per query
     _owner_worlds: dict = field(default_factory=dict)  # body -> a CollisionWorld of it at its goal
     _twins: set | None = None  # bodies whose mesh another body of the task has too
+    _inside: dict = field(default_factory=dict)  # body -> InsideDepth (closed bodies)
+    _inside_start: dict = field(default_factory=dict)  # (part, body, direction) -> depth at the goal
 
     def build(self, deadline: float = np.inf) -> AssemblyModel:
         """Decompose the meshes, sweep every part at its goal; returns ``self``."""
@@ -233,9 +236,32 @@ class AssemblyModel:
                     probe, only_beyond=allowance, leave_out=leave_out, along=direction
                 )
                 seen[key] = any(depth > allowance for depth in depths.values())
+                if not seen[key]:  # a deep crossing of fine triangles: the vertices tell
+                    seen[key] = self._inside_grows(
+                        part, owner, direction, key[1], allowance, screws.get(owner)
+                    )
             return seen[key]
 
         return check
+
+    def _inside_grows(self, part, owner: str, direction, t: float, allowance: float, screw=None) -> bool:
+        """Do ``part``'s vertices, moved ``t`` along ``direction``, lie deeper inside the closed
+        body ``owner`` than at the goal by more than ``allowance`` (:mod:`.inside_depth`), the
+        vertices in the thread of a ``screw`` partner (its ThreadSweep) left out?"""
+        mesh, pose = self._surfaces[owner]
+        if not (mesh.is_watertight and part.mesh.is_watertight):
+            return False
+        if owner not in self._inside:
+            self._inside[owner] = InsideDepth(mesh, pose)
+        inside = self._inside[owner]
+        vertices = np.asarray(part.mesh.vertices) @ part.goal[:3, :3].T + part.goal[:3, 3]
+        start = (part.name, owner, tuple(np.round(direction, 6)))
+        if start not in self._inside_start:
+            drop = None if screw is None else (lambda pts: screw.inside(pts, 0.0))
+            self._inside_start[start] = inside.depth(vertices, drop)
+        drop = None if screw is None else (lambda pts: screw.inside(pts, t))
+        moved = vertices + t * np.asarray(direction, float)
+        return inside.depth(moved, drop) > self._inside_start[start] + allowance
 
     def free_direction(self, name: str, present) -> int | None:
         """Index of the first direction along which ``name`` leaves while ``present`` parts stay."""
