@@ -51,7 +51,9 @@ def test_legs_screwed_into_the_top_leave_along_their_axis_only(square_table, tmp
 
 def test_upside_down_the_top_lifts_off_its_legs(square_table, tmp_path):
     model = _model(square_table, "yes", tmp_path)  # the top above, legs standing on the work table
-    assert _blocked(model, TOP, (0, 0, 1)) == set()
+    assert _blocked(model, TOP, (0, 0, 1)) == set(LEGS)  # screwed to four legs: it never turns
+    model.unturnable[TOP] = frozenset()  # the contacts alone: lifting separates them
+    assert model.removal_blockers(model.task.part(TOP), np.array([0.0, 0.0, 1.0])) == set()
     assert set(LEGS) <= _blocked(model, TOP, (0, 0, -1))
     for leg in LEGS:
         assert TOP in _blocked(model, leg, (0, 0, 1))

@@ -16,7 +16,10 @@ from scipy.spatial import cKDTree
 
 SPACING_M = 0.0007
 """Surface samples of the body this far apart (the depth's resolution): 0.1 to 0.5 s a body."""
-MAX_SAMPLES = 400_000
+MAX_SAMPLES = 200_000
+MAX_VERTICES = 4000
+"""Vertices inside the body's bounds asked at most (an even stride over them): a cabinet door
+inside its body's bounds has 20,000; the chair seat's bolts lifted into the back, 474."""
 NEIGHBOURS = 6
 """A vertex is inside when it lies behind the faces of all of its nearest samples: beside a
 convex edge one face's sample says behind, the other's in front (a lone nearest sample put the
@@ -47,7 +50,18 @@ class InsideDepth:
             near = near[~np.asarray(leave_out(near), bool)]
         if not len(near):
             return 0.0
-        distance, index = self.tree.query(near, k=NEIGHBOURS)
-        offsets = near[:, None, :] - self.points[index]
+        near = near[:: -(-len(near) // MAX_VERTICES)]
+        near = near[self._behind(near, 1)[0]]  # most are in front of their nearest sample: cheap
+        if not len(near):
+            return 0.0
+        behind, distance = self._behind(near, NEIGHBOURS)
+        return float(np.max(distance[behind])) if np.any(behind) else 0.0
+
+    def _behind(self, points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """((n,) bool: behind the faces of all ``k`` nearest samples, (n,) distance to the nearest)."""
+        distance, index = self.tree.query(points, k=k)
+        if k == 1:
+            distance, index = distance[:, None], index[:, None]
+        offsets = points[:, None, :] - self.points[index]
         behind = np.all(np.einsum("ijk,ijk->ij", offsets, self.normals[index]) < 0.0, axis=1)
-        return float(np.max(distance[behind, 0])) if np.any(behind) else 0.0
+        return behind, distance[:, 0]
