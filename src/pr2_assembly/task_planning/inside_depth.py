@@ -20,6 +20,9 @@ MAX_SAMPLES = 200_000
 MAX_VERTICES = 4000
 """Vertices inside the body's bounds asked at most (an even stride over them): a cabinet door
 inside its body's bounds has 20,000; the chair seat's bolts lifted into the back, 474."""
+REACH_M = 0.01
+"""Vertices farther than this from the surface are not looked at (a far query walks much of the
+tree: the lamp's took 0.1 s): a sweep meets a crossing millimetre by millimetre, long before."""
 NEIGHBOURS = 6
 """A vertex is inside when it lies behind the faces of all of its nearest samples: beside a
 convex edge one face's sample says behind, the other's in front (a lone nearest sample put the
@@ -59,9 +62,11 @@ class InsideDepth:
 
     def _behind(self, points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         """((n,) bool: behind the faces of all ``k`` nearest samples, (n,) distance to the nearest)."""
-        distance, index = self.tree.query(points, k=k)
+        distance, index = self.tree.query(points, k=k, distance_upper_bound=REACH_M)
         if k == 1:
             distance, index = distance[:, None], index[:, None]
+        found = np.all(np.isfinite(distance), axis=1)  # within reach of k samples
+        index = np.where(np.isfinite(distance), index, 0)
         offsets = points[:, None, :] - self.points[index]
-        behind = np.all(np.einsum("ijk,ijk->ij", offsets, self.normals[index]) < 0.0, axis=1)
+        behind = found & np.all(np.einsum("ijk,ijk->ij", offsets, self.normals[index]) < 0.0, axis=1)
         return behind, distance[:, 0]
