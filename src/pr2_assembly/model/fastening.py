@@ -5,7 +5,8 @@ One definition for the task planner (a fastened neighbour carries the part) and 
 (an ODE fixed joint once the part is seated).
 
 A screw with a thread axis also says how its two parts come apart: only along the axis
-(:func:`screw_axes`), the way a threaded leg turns out of its hole.
+(:func:`screw_axes`), the way a threaded leg turns out of its hole; and a part threaded on two
+axis lines never turns (:func:`unturnable_partners`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,11 @@ from pr2_assembly.model.geometry import invert, pose_error
 # it there, and a replan predicts that it will (one rule for both)
 SEAT_POSITION_M = 0.005
 SEAT_ORIENTATION_RAD = 0.05
+
+SAME_LINE_M = 0.003
+"""Two threads of a part lie on one axis line when they are parallel (within 2.6 deg) and this
+near each other (a bolt through two nuts on one line: one turn drives both)."""
+SAME_LINE_COS = 0.999
 
 
 def fastened_partners(task) -> dict[str, frozenset]:
@@ -92,3 +98,36 @@ def seated_pair(pose, goal, other_pose, other_goal) -> bool:
     wherever the pair is)."""
     both = within_seat(pose_error(pose, goal)) and within_seat(pose_error(other_pose, other_goal))
     return both or within_seat(pose_error(invert(other_pose) @ pose, invert(other_goal) @ goal))
+def unturnable_partners(task) -> dict[str, frozenset]:
+    """``{part: its thread partners}`` for a part threaded on more than one axis line (a seat
+    with two threaded legs and two bolts); an empty set for every other part.
+
+    A part leaves a thread by turning about its axis, and a rigid part cannot turn about two
+    lines at once: such a part never screws in or out, its partners do. So every thread partner
+    that is there blocks it along every direction, its axes too (the nuts on a seat's two bolts
+    go on after the seat, not before it with the seat screwed into both)."""
+    lines: dict[str, dict] = {p.name: {} for p in task.parts}
+    goals = {p.name: p.goal for p in task.parts}
+    for connection in task.contacts.threads():
+        a, b = connection.parts
+        point, axis = connection.thread.in_world(goals[a])
+        lines[a][b] = lines[b][a] = (np.asarray(point), np.asarray(axis) / np.linalg.norm(axis))
+    return {
+        name: frozenset(found) if _several_lines(list(found.values())) else frozenset()
+        for name, found in lines.items()
+    }
+
+
+def _several_lines(lines: list) -> bool:
+    """Do the (point, unit axis) lines (world) not all lie on the first one?"""
+    if not lines:
+        return False
+    point, axis = lines[0]
+    for other, other_axis in lines[1:]:
+        offset = other - point
+        if (
+            abs(float(axis @ other_axis)) < SAME_LINE_COS
+            or np.linalg.norm(offset - (offset @ axis) * axis) > SAME_LINE_M
+        ):
+            return True
+    return False

@@ -11,7 +11,9 @@ gives the build order; each insertion runs opposite to its removal. A part screw
 by a thread (``connections: screw`` with an axis) leaves it only along that axis: every other
 direction counts the partner as a blocker, whatever the sweep measured; along the axis it turns
 out of the thread, which the sweep judges with the thread's contacts left out
-(:mod:`.thread_sweep`).
+(:mod:`.thread_sweep`). A part threaded on two axis lines (a seat with legs and bolts) never
+turns, so each thread partner blocks it along every direction
+(:func:`pr2_assembly.model.fastening.unturnable_partners`).
 """
 
 from __future__ import annotations
@@ -23,10 +25,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
-from pr2_assembly.model.fastening import fastened_partners, screw_axes, thread_pairs
+from pr2_assembly.model.fastening import fastened_partners, screw_axes, thread_pairs, unturnable_partners
 from pr2_assembly.model.solids import solid_pieces
 from pr2_assembly.task_planning.boxes import Boxes, body_boxes
 from pr2_assembly.task_planning.overlap_clear import cleared_before
+from pr2_assembly.task_planning.inside_depth import InsideDepth
 from pr2_assembly.task_planning.support import support_info, unsupported_reason
 from pr2_assembly.task_planning.sweeps import sweep_hits
 from pr2_assembly.task_planning.thread_sweep import ThreadSweep
@@ -103,11 +106,14 @@ class AssemblyModel:
     fastened: dict = field(default_factory=dict)  # part -> parts it is fastened to once seated
     threads: dict = field(default_factory=dict)  # part -> {partner: world thread axis (3,)}
     screws: dict = field(default_factory=dict)  # part -> {partner: ThreadPair}
+    unturnable: dict = field(default_factory=dict)  # part on two thread lines -> its thread partners
     _cache: dict = field(default_factory=dict)
     _surfaces: dict | None = None  # body name -> (mesh, pose at the goal): the exact triangles
     _probes: dict = field(default_factory=dict)  # part -> its CollisionBody, moved per query
     _owner_worlds: dict = field(default_factory=dict)  # body -> a CollisionWorld of it at its goal
     _twins: set | None = None  # bodies whose mesh another body of the task has too
+    _inside: dict = field(default_factory=dict)  # body -> InsideDepth (closed bodies)
+    _inside_start: dict = field(default_factory=dict)  # (part, body, direction) -> depth at the goal
 
     def build(self, deadline: float = np.inf) -> AssemblyModel:
         """Decompose the meshes, sweep every part at its goal; returns ``self``."""
@@ -123,6 +129,7 @@ class AssemblyModel:
         self.bounds = Boxes.concat(self.goal.values()).bounds()
         self.threads = screw_axes(task)
         self.screws = thread_pairs(task)
+        self.unturnable = unturnable_partners(task)
         for part in task.parts:
             check_deadline(deadline)
             self._sweep_goal(part)
@@ -163,6 +170,7 @@ class AssemblyModel:
         """
         threads = self.threads[part.name]
         forced = {other for other, axis in threads.items() if abs(float(axis @ direction)) < AXIS_ALIGN}
+        forced |= self.unturnable.get(part.name, frozenset())  # on two thread lines: it never turns
         lo, hi = self.goal[part.name].bounds()
         contacts = self.task.contacts
         allowed = {n: contacts.allowed_depth(part.name, n) for n in set(self.goal_all.owner)}
@@ -227,6 +235,10 @@ class AssemblyModel:
                     probe, only_beyond=allowance, leave_out=leave_out, along=direction
                 )
                 seen[key] = any(depth > allowance for depth in depths.values())
+                if not seen[key]:  # a deep crossing of fine triangles: the vertices tell
+                    seen[key] = self._inside_grows(
+                        part, owner, direction, key[1], allowance, screws.get(owner)
+                    )
             return seen[key]
 
         def check(owner: str, t: float) -> bool:
@@ -239,6 +251,25 @@ class AssemblyModel:
             return deeper(owner, t, tolerance) and cleared_before(clear, t)
 
         return check
+
+    def _inside_grows(self, part, owner: str, direction, t: float, allowance: float, screw=None) -> bool:
+        """Do ``part``'s vertices, moved ``t`` along ``direction``, lie deeper inside the closed
+        body ``owner`` than at the goal by more than ``allowance`` (:mod:`.inside_depth`), the
+        vertices in the thread of a ``screw`` partner (its ThreadSweep) left out?"""
+        mesh, pose = self._surfaces[owner]
+        if not (mesh.is_watertight and part.mesh.is_watertight):
+            return False
+        if owner not in self._inside:
+            self._inside[owner] = InsideDepth(mesh, pose)
+        inside = self._inside[owner]
+        vertices = np.asarray(part.mesh.vertices) @ part.goal[:3, :3].T + part.goal[:3, 3]
+        start = (part.name, owner, tuple(np.round(direction, 6)))
+        if start not in self._inside_start:
+            drop = None if screw is None else (lambda pts: screw.inside(pts, 0.0))
+            self._inside_start[start] = inside.depth(vertices, drop)
+        drop = None if screw is None else (lambda pts: screw.inside(pts, t))
+        moved = vertices + t * np.asarray(direction, float)
+        return inside.depth(moved, drop) > self._inside_start[start] + allowance
 
     def free_direction(self, name: str, present) -> int | None:
         """Index of the first direction along which ``name`` leaves while ``present`` parts stay."""
