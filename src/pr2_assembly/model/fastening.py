@@ -98,6 +98,8 @@ def seated_pair(pose, goal, other_pose, other_goal) -> bool:
     wherever the pair is)."""
     both = within_seat(pose_error(pose, goal)) and within_seat(pose_error(other_pose, other_goal))
     return both or within_seat(pose_error(invert(other_pose) @ pose, invert(other_goal) @ goal))
+
+
 def unturnable_partners(task) -> dict[str, frozenset]:
     """``{part: its thread partners}`` for a part threaded on more than one axis line (a seat
     with two threaded legs and two bolts); an empty set for every other part.

@@ -28,8 +28,8 @@ from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.fastening import fastened_partners, screw_axes, thread_pairs, unturnable_partners
 from pr2_assembly.model.solids import solid_pieces
 from pr2_assembly.task_planning.boxes import Boxes, body_boxes
-from pr2_assembly.task_planning.overlap_clear import cleared_before
 from pr2_assembly.task_planning.inside_depth import InsideDepth
+from pr2_assembly.task_planning.overlap_clear import cleared_before
 from pr2_assembly.task_planning.support import support_info, unsupported_reason
 from pr2_assembly.task_planning.sweeps import sweep_hits
 from pr2_assembly.task_planning.thread_sweep import ThreadSweep
