@@ -143,10 +143,11 @@ def choose_upside_down(sources, base: str, choice: str, tolerance: float) -> boo
     return not upright and flipped
 
 
-def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
+def lay_out(design_parts, base, goals, surface, kept, reach, rng, room_m: float = 0.0) -> dict:
     """Initial poses and working holds of the moving parts, largest footprint first; a part
     pushed home (``goals.pushes``, :class:`.assembly_placement.PlacedGoals`) is carried to its
-    release pose, and its holds work there.
+    release pose, and its holds work there. ``room_m``: free surface (m) kept round the
+    assembly's footprint, no part laid nearer (see :func:`make_task`).
 
     Raises
     ------
@@ -155,7 +156,7 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng) -> dict:
     """
     layout = Layout(surface, resting=[(o.mesh, o.pose) for o in kept])
     lo, hi = _assembly_footprint(design_parts, goals)
-    layout.taken.append((lo, hi))
+    layout.taken.append((lo - room_m, hi + room_m))
     layout.resting.append((design_parts[base].mesh, goals[base]))
     placed = {}
     moving = [n for n in design_parts if n != base]
@@ -218,7 +219,7 @@ def _reach_model(scene: Task, surface: Surface) -> ReachModel:
     return StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace, obstacles)
 
 
-def _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed: int, removals=None):
+def _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed: int, removals=None, room_m=0.0):
     """The first of :data:`MAX_LAYOUT_TRIES` assembly placements whose parts can all be laid out.
 
     A goal one arm reaches only from a slant (a board's front edge at the near end of reach) may
@@ -229,7 +230,8 @@ def _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed: in
     placements = place_assembly(sources, parts, base, turn, surface, kept, reach, removals)
     for _, goals in zip(range(MAX_LAYOUT_TRIES), placements):
         try:
-            return goals, lay_out(parts, base, goals, surface, kept, reach, np.random.default_rng(seed))
+            rng = np.random.default_rng(seed)
+            return goals, lay_out(parts, base, goals, surface, kept, reach, rng, room_m)
         except PlacementError as error:
             first_error = first_error or error
     raise first_error
@@ -322,6 +324,7 @@ def make_task(
     seed=0,
     tolerance=None,
     time_limit_s=DEFAULT_TIME_LIMIT_S,
+    assembly_room_m=0.0,
 ):
     """Write a task folder for an assembled model; return the loaded task and the design.
 
@@ -344,6 +347,10 @@ def make_task(
     time_limit_s : float or None
         Wall-clock limit (s); past it a :class:`.progress.TimeLimitError` names the stage.
         Progress lines go to the ``pr2_assembly.make_task`` logger (INFO).
+    assembly_room_m : float
+        Free room (m) kept on the work surface round the assembly's footprint: no part is laid
+        nearer (0: only ``GRIPPER_ROOM_M``). Room for the arm that reaches into the assembly
+        from the side (a board slid into a bookcase over boards laid in front of it).
 
     Returns
     -------
@@ -370,7 +377,7 @@ def make_task(
         m = model
         removals = partial(removal_directions, model.goal_task(Path(out)))  # asked when a goal has no hold
         goals, placed = _goals_and_layout(
-            sources, m.parts, m.base, m.turn, m.surface, m.kept, reach, seed, removals
+            sources, m.parts, m.base, m.turn, m.surface, m.kept, reach, seed, removals, float(assembly_room_m)
         )
         densities = {s.name: s.density for s in sources if s.density is not None}
         design = Design(

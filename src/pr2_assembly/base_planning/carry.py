@@ -41,6 +41,12 @@ NEAR_M = 0.05
 PLACE_OFFSETS_M = ((0.0, 0.0), (-0.1, 0.0), (0.0, -0.1), (0.0, 0.1), (-0.2, 0.0), (0.1, 0.0))
 """Where the held part may hover relative to the target (m, world x, y) at the place station."""
 PLACE_YAW_OFFSETS_RAD = (0.0, -0.3, 0.3)
+BEHIND_M = (0.3, 0.4)
+"""Distances (m) behind the start of a side insertion where the held part may also hover at the
+place station (tried after :data:`PLACE_OFFSETS_M`): a part carried low, beside its target's
+neighbours, may need the robot to stand farther off than a part carried over them."""
+SIDE_APPROACH_Z = 0.5
+"""An approach whose downward part (its unit vector's -z) is under this goes in from the side."""
 ARM_TURN_COST_M = 1.0
 """Metres of drive one radian of the arm turning the held part relative to the base is worth:
 a long part turned in hand sweeps far and slips on insertion, driving a little farther does not."""
@@ -144,7 +150,46 @@ def carry_pose(task: Task, poses: dict, step: Step) -> np.ndarray:
     floor = max(top_near(world, step.target[:2, 3], radius + NEAR_M), step.start[2, 3] + bottom)
     pose = step.start.copy()
     pose[2, 3] = floor + CARRY_LIFT_M - bottom
-    body = CollisionBody(part.mesh, pose, CARRY_LIFT_M / 2)
+    return _risen(world, part.mesh, pose)
+
+
+def side_carry_poses(task: Task, poses: dict, step: Step) -> list[np.ndarray]:
+    """Lower carry poses for a part that goes in from the side, highest first (maybe none).
+
+    :func:`carry_pose` lifts the part over everything near its target, so that it may hover
+    over it. A part inserted from the side (the approach less than 30 degrees below horizontal:
+    :data:`SIDE_APPROACH_Z`) never passes over what stands near its target, which stands beside
+    or above its insertion line (a board slid into a bookcase between its sides, under its top);
+    lifted over them it may be beyond the arm's reach (a board on its edge over a 1.2 m bookcase:
+    the tool at 1.55 m, the PR2 reaches 1.26 m pointing down). These poses lift its lowest point
+    :data:`CARRY_LIFT_M` above its lowest point at the target (carried at the slot's height),
+    and above its start (the place half's object path takes it up to the slot: carried at a high
+    slot's height, a board was lifted out of reach), each then in 2 cm steps until it touches
+    nothing at the pick; the drive and the place station are checked for collisions as for any
+    carry pose. Only poses lower than the one before are kept; none for an approach from above.
+    """
+    if -float(np.asarray(step.approach, dtype=float)[2]) >= SIDE_APPROACH_Z:
+        return []
+    part = task.part(step.part)
+    world = placement.base_world(task, poses)
+    world.remove(step.part)
+    bottom = float((step.start[:3, :3] @ part.mesh.vertices.T)[2].min())
+    lowest = float((step.target[:3, :3] @ part.mesh.vertices.T)[2].min()) + step.target[2, 3]
+    found, ceiling = [], carry_pose(task, poses, step)[2, 3]
+    for floor in (max(step.start[2, 3] + bottom, lowest), step.start[2, 3] + bottom):
+        pose = step.start.copy()
+        pose[2, 3] = floor + CARRY_LIFT_M - bottom
+        pose = _risen(world, part.mesh, pose)
+        if pose[2, 3] < ceiling - 1e-6:
+            found.append(pose)
+            ceiling = pose[2, 3]
+    return found
+
+
+def _risen(world, mesh, pose: np.ndarray) -> np.ndarray:
+    """``pose`` raised in 2 cm steps (at most :data:`RISE_STEPS`) until ``mesh``, padded by half
+    :data:`CARRY_LIFT_M`, touches nothing in ``world``."""
+    body = CollisionBody(mesh, pose, CARRY_LIFT_M / 2)
     for _ in range(RISE_STEPS):
         if not world.collides(body):
             break
@@ -193,13 +238,25 @@ def place_candidates(task: Task, step: Step, part_in_base: np.ndarray, pick: Rob
     def cost(station: RobotSetup) -> float:
         return ARM_TURN_COST_M * arm_turn(station, part_in_base, step.target)
 
+    groups = [_spread([kept, *facing]), _spread(ring), _spread([kept, *facing], behind(step))]
     return [
         station
-        for yaws in ([kept, *facing], ring)
+        for choices in groups
         for station in placement._cheapest(
-            [_holding_over(centre, part_in_base, y, pick) for y in _spread(yaws)], pick, cost
+            [_holding_over(centre, part_in_base, c, pick) for c in choices], pick, cost
         )
     ]
+
+
+def behind(step: Step) -> tuple[tuple[float, float], ...]:
+    """Offsets (m, world x, y) :data:`BEHIND_M` back along a side insertion's horizontal
+    direction (none for an approach from above: :data:`SIDE_APPROACH_Z`)."""
+    approach = np.asarray(step.approach, dtype=float)
+    across = float(np.linalg.norm(approach[:2]))
+    if -approach[2] >= SIDE_APPROACH_Z or across < 1e-9:
+        return ()
+    back = -approach[:2] / across
+    return tuple((round(float(d * back[0]), 6), round(float(d * back[1]), 6)) for d in BEHIND_M)
 
 
 def kept_yaw(part_in_base: np.ndarray, target: np.ndarray) -> float:
@@ -217,8 +274,8 @@ def arm_turn(station: RobotSetup, part_in_base: np.ndarray, target: np.ndarray) 
     return math.acos(min(1.0, max(-1.0, cos)))
 
 
-def _spread(yaws) -> list[tuple[float, tuple[float, float]]]:
-    return list(itertools.product([y + d for y in yaws for d in PLACE_YAW_OFFSETS_RAD], PLACE_OFFSETS_M))
+def _spread(yaws, offsets=PLACE_OFFSETS_M) -> list[tuple[float, tuple[float, float]]]:
+    return list(itertools.product([y + d for y in yaws for d in PLACE_YAW_OFFSETS_RAD], offsets))
 
 
 def _holding_over(centre, part_in_base: np.ndarray, choice, pick: RobotSetup) -> RobotSetup:
@@ -269,9 +326,27 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
 
     ``poses``: where every part is before the step (name -> (4, 4)); ``drive(held, start, goal)``
     plans the drive holding the part between two stations: ``(trajectory, load)`` or None.
+    The part is carried at :func:`carry_pose`, else (inserted from the side) at
+    :func:`side_carry_poses`; the reason is that of the last carry pose tried.
     """
+    reasons = []
+    for carry in _carries(task, poses, step):
+        found = _handoff_at(task, step, current, poses, drive, carry)
+        if not isinstance(found, str):
+            return found
+        reasons.append(found)
+    return "; carried lower: ".join(reasons)
+
+
+def _carries(task: Task, poses: dict, step: Step):
+    """The carry poses to try in turn (the second only when the first found no handoff)."""
+    yield carry_pose(task, poses, step)
+    yield from side_carry_poses(task, poses, step)
+
+
+def _handoff_at(task: Task, step: Step, current: RobotSetup, poses: dict, drive, carry) -> tuple | str:
+    """:func:`choose_handoff` with the part carried at ``carry`` (4, 4)."""
     world = placement.base_world(task, poses)
-    carry = carry_pose(task, poses, step)
     pick_step = halves(step, carry, carry)[0]
     reason = f"no station reaches the pick and the rise to the carry pose at z {carry[2, 3]:.2f} m"
     reaches: dict[bool, placement.StepReach] = {}

@@ -27,7 +27,7 @@ import numpy as np
 import yaml
 
 from pr2_assembly.bench import bench_data, ompl_db, sweep
-from pr2_assembly.scenes import bookcase_row_parts, write_bookcase_row, write_bookcase_row_scene
+from pr2_assembly.scenes import bookcase_row, bookcase_row_parts, write_bookcase_row, write_bookcase_row_scene
 
 SIZES = (2, 4, 8, 16, 32)
 STAGES = ("make_task", "task", "base", "object", "arm")
@@ -100,6 +100,8 @@ ASSEMBLIES = {  # kind -> (writer of the assembled model, parts of size N, write
     "shelf": (write_bookcase_row, bookcase_row_parts, write_bookcase_row_scene),
     "table": (write_table, lambda n: n, lambda _n, _folder: SCENE),
 }
+MAKE_TASK_OPTIONS = {"shelf": {"assembly_room_m": bookcase_row.ROW_ROOM_M}}
+"""make_task's options a kind: the shelves' boards slide in from the side (see ROW_ROOM_M)."""
 
 
 def run_size(job: tuple[str, int, int]) -> dict:
@@ -122,6 +124,7 @@ def run_size(job: tuple[str, int, int]) -> dict:
                 scene=scene(n, Path(tmp)),
                 seed=seed,
                 time_limit_s=limit,
+                **MAKE_TASK_OPTIONS.get(kind, {}),
             )
         except AssemblyError as exc:  # its time still counts: a user waited that long for it
             return {

@@ -34,6 +34,11 @@ TABLE_M_PER_PART = 0.09
 """Island table length (m along y) a part of the row needs laid out on its 0.9 m depth: the
 parts' resting footprints (a board 0.3 x 0.14 m, a side 0.58 x 0.16 m, a top 0.34 x 0.16 m;
 0.066 m^2 on average) and the gaps between them."""
+ROW_ROOM_M = 0.4
+"""Free table (m) make_task keeps round the row (its ``assembly_room_m``): a board slides into
+its bookcase from the side, and the arm that holds it reaches in over whatever lies in front
+(boards laid 0.22 and 0.34 m before the row: the forearm hit them at every place station;
+the table is 0.38 m deep before the row, so none is laid before it)."""
 
 
 def cases(n: int) -> list[int]:
@@ -105,8 +110,9 @@ def _plinth(shifts) -> list:
 
 def table_length(n: int) -> float:
     """Length (m) of the island table for the row of ``n`` boards: the island's 1.4 m, or the
-    row's width and :data:`TABLE_M_PER_PART` a part, whichever is longer (to 0.1 m)."""
-    row = len(cases(n)) * case_pitch()
+    row's width, its room (:data:`ROW_ROOM_M` at each end) and :data:`TABLE_M_PER_PART` a part,
+    whichever is longer (to 0.1 m)."""
+    row = len(cases(n)) * case_pitch() + 2.0 * ROW_ROOM_M
     return max(mobile.ISLAND_SIZE_M[1], math.ceil((row + TABLE_M_PER_PART * parts(n)) * 10) / 10)
 
 
