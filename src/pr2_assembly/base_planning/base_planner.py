@@ -306,7 +306,7 @@ def replan_held(
     world = placement.base_world(task, poses)
     world.remove(held.part)
     start = RobotSetup(planar_pose(*move.start), move.torso_start_m)
-    place, at_place = plan.stations[k], plan.steps[k].start
+    place, at_place, depart = plan.stations[k], plan.steps[k].start, plan.steps[k].depart
     if held.label == move.held.label:
         found = held_drive(task, world, held, start, place, seed * 1009 + k, budget_s, limits)
     else:
@@ -314,7 +314,7 @@ def replan_held(
         found = carry.place_for(task, plan.steps[k], held, start, poses, drive)
         found = None if isinstance(found, str) else found
         if found is not None:
-            place, at_place, found = found
+            place, at_place, found, depart = found
     if found is None:
         return None
     trajectory, load = found
@@ -326,15 +326,14 @@ def replan_held(
     new = replace(
         move, end=planar(place.base_pose), trajectory=trajectory, held=held, min_clearance_m=clearance
     )
-    return _moved_place(task, plan, k, new, place, at_place, poses, seed, budget_s, limits)
+    return _moved_place(task, plan, k, new, place, (at_place, depart), poses, seed, budget_s, limits)
 
 
-def _moved_place(
-    task, plan: BasePlan, k: int, move: BaseMove, place, at_place, poses, seed, budget_s, limits
-):
-    """``plan`` with ``move`` before step ``k`` ending at ``place`` (the part at ``at_place``)."""
+def _moved_place(task, plan: BasePlan, k: int, move: BaseMove, place, leaving, poses, seed, budget_s, limits):
+    """``plan`` with ``move`` before step ``k`` ending at ``place``; ``leaving``: (the part's
+    pose there, (4, 4); the direction the place half leaves it in, (3,))."""
     steps = list(plan.steps)
-    steps[k] = replace(steps[k], start=at_place)
+    steps[k] = replace(steps[k], start=leaving[0], depart=leaving[1])
     later = [m.step for m in plan.moves if m.step > k]
     end = later[0] if later else len(steps)
     stations = [*plan.stations[:k], *([place] * (end - k)), *plan.stations[end:]]

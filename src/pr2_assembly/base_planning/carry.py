@@ -70,6 +70,11 @@ SLOWER_DRIVES = (1.0, 0.5, 0.25)
 """Acceleration scalings tried in turn for a drive that would overload the grasp."""
 LOAD_SAMPLE_S = 0.01
 UP = np.array([0.0, 0.0, 1.0])
+PLACE_DEPARTS = (UP, -UP)
+"""Directions the place half leaves the carry pose in, in turn: up, clear of what the part hovers
+over, else back down its rise (the arm followed that line at the pick, and the part sits at the
+same place in the base: a carry at the top of the arm's reach has no room above it; the 16-part
+table's legs, held 0.6 m out, failed the lift at every place station)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -198,11 +203,12 @@ def _risen(world, mesh, pose: np.ndarray) -> np.ndarray:
     return pose
 
 
-def halves(step: Step, carry_at_pick: np.ndarray, carry_at_place: np.ndarray) -> tuple[Step, Step]:
-    """The pick half (rising into the carry pose) and the place half (lifting out of it)."""
+def halves(step: Step, carry_at_pick: np.ndarray, carry_at_place: np.ndarray, depart=UP) -> tuple[Step, Step]:
+    """The pick half (rising into the carry pose) and the place half (leaving it along
+    ``depart``, (3,): up, or down: :data:`PLACE_DEPARTS`)."""
     note = "pick, drive, place"
     pick = Step(step.part, step.stage, step.start, carry_at_pick, step.depart, UP, f"{note}: pick")
-    place = Step(step.part, step.stage, carry_at_place, step.target, UP, step.approach, f"{note}: place")
+    place = Step(step.part, step.stage, carry_at_place, step.target, depart, step.approach, f"{note}: place")
     return pick, place
 
 
@@ -365,8 +371,8 @@ def _handoff_at(task: Task, step: Step, current: RobotSetup, poses: dict, drive,
             if isinstance(placed, str):
                 reason = placed
                 continue
-            place, at_place, (trajectory, load) = placed
-            pick_half, place_half = halves(step, carry, at_place)
+            place, at_place, (trajectory, load), depart = placed
+            pick_half, place_half = halves(step, carry, at_place, depart)
             return Handoff(pick_half, place_half, pick, place, replace(held, load=load)), trajectory
     return reason
 
@@ -395,7 +401,8 @@ class _DriveBudget:
 
 
 def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict, drive) -> tuple | str:
-    """``(place station, carry pose there, drive)`` for the held part, or the reason there is none.
+    """``(place station, carry pose there, drive, depart)`` for the held part (``depart``: the
+    place half's, :data:`PLACE_DEPARTS`), or the reason there is none.
 
     ``step``: the whole step or its place half (its part, target and approach count).
     """
@@ -411,13 +418,23 @@ def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: d
             continue
         tried += 1
         at_place = place.base_pose @ held.part_in_base
-        place_step = halves(step, at_place, at_place)[1]
-        reach = placement.StepReach(only, place_step, poses=dict(poses, **{step.part: at_place}))
-        if reach.match(only, place, None, True, held.label) is None:
+        depart = _place_depart(only, step, held.label, place, at_place, poses)
+        if depart is None:
             continue
         found = drive(held, pick, place)
         if found is None:
             reason = f"no collision-free drive holding {step.part} ({held.label}) that the grasp holds"
             continue
-        return place, at_place, found
+        return place, at_place, found, depart
     return reason
+
+
+def _place_depart(only: Task, step: Step, label: str, place: RobotSetup, at_place: np.ndarray, poses: dict):
+    """The first of :data:`PLACE_DEPARTS` whose place half ``place`` reaches holding the part
+    (carrier ``label``, the part at ``at_place``), or None."""
+    for depart in PLACE_DEPARTS:
+        place_step = halves(step, at_place, at_place, depart)[1]
+        reach = placement.StepReach(only, place_step, poses=dict(poses, **{step.part: at_place}))
+        if reach.match(only, place, None, True, label) is not None:
+            return depart
+    return None
