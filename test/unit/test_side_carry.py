@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import WORLDS
+from scipy.spatial.transform import Rotation
 
 from pr2_assembly import task_planning
 from pr2_assembly.base_planning import carry, placement
@@ -39,7 +40,7 @@ def test_a_board_slid_in_from_the_side_is_also_carried_low(bookshelf):
     part = task.part(step.part)
     assert step.approach == pytest.approx([1.0, 0.0, 0.0])
     high = carry.carry_pose(task, poses, step)
-    lows = carry.side_carry_poses(task, poses, step)
+    lows = carry.lower_carry_poses(task, poses, step)
     assert lows, "the bookcase stands over the board's target: lower poses are offered"
     heights = [high[2, 3], *(p[2, 3] for p in lows)]
     assert heights == sorted(heights, reverse=True) and len(set(heights)) == len(heights)
@@ -54,19 +55,44 @@ def test_a_board_slid_in_from_the_side_is_also_carried_low(bookshelf):
     assert _lowest(part, lows[-1]) < _lowest(part, step.target)  # under the slot: taken up by the place half
 
 
-def test_a_part_lowered_from_above_keeps_its_one_carry_pose():
+@pytest.fixture(scope="module")
+def tall_side():
+    """worlds/tall_shelf's first step: a 1.24 m side lowered onto the bottom board beside it."""
     task, steps = _steps("tall_shelf")
-    poses = {p.name: p.initial for p in task.parts}
-    step = steps[0]
+    return task, steps[0], {p.name: p.initial for p in task.parts}
+
+
+def test_a_side_lowered_onto_the_board_beside_it_keeps_its_one_carry_pose(tall_side):
+    task, step, poses = tall_side
     assert step.approach[2] == pytest.approx(-1.0)
-    assert carry.side_carry_poses(task, poses, step) == []
+    assert carry.lower_carry_poses(task, poses, step) == []  # the board is under its footprint
     assert carry.behind(step) == ()
+
+
+def test_a_part_lowered_from_above_clears_only_what_stands_by_its_footprint(tall_side):
+    task, step, poses = tall_side
+    part = task.part(step.part)
+    at_target = (step.target[:3, :3] @ part.mesh.vertices.T).T + step.target[:3, 3]
+    lower, upper = at_target[:, :2].min(axis=0), at_target[:, :2].max(axis=0)
+    tall = np.eye(4)  # a board standing on its end 10 cm beyond NEAR_M of the footprint's x side
+    tall[:3, :3] = Rotation.from_euler("x", 90.0, degrees=True).as_matrix()
+    tall[:3, 3] = upper[0] + carry.NEAR_M + 0.1, step.target[1, 3], 0.85
+    other = "shelf_1"
+    moved = dict(poses, **{other: tall})
+    high = carry.carry_pose(task, moved, step)
+    (low,) = carry.lower_carry_poses(task, moved, step)
+    world = placement.base_world(task, moved)
+    world.remove(step.part)
+    near = carry.top_over(world, lower - carry.NEAR_M, upper + carry.NEAR_M)
+    assert near < carry.top_near(world, step.target[:2, 3], 0.5)  # the neighbour is not by it
+    assert _lowest(part, low) >= max(near, _lowest(part, step.start)) + carry.CARRY_LIFT_M - 1e-6
+    assert low[2, 3] < high[2, 3]
 
 
 def test_place_stations_behind_a_side_insertion_come_after_the_others(bookshelf, monkeypatch):
     task, step, poses = bookshelf
     pick = RobotSetup(planar_pose(-0.1, 0.6, 0.0), 0.2)
-    part_in_base = invert(pick.base_pose) @ carry.side_carry_poses(task, poses, step)[-1]
+    part_in_base = invert(pick.base_pose) @ carry.lower_carry_poses(task, poses, step)[-1]
     stations = carry.place_candidates(task, step, part_in_base, pick)
     assert np.array(carry.behind(step)) == pytest.approx(np.array([(-d, 0.0) for d in carry.BEHIND_M]))
     behind = carry.BEHIND_M

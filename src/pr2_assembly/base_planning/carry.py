@@ -110,16 +110,23 @@ class Handoff:
 
 
 def top_near(world, xy, reach: float, ceiling: float = 3.0) -> float:
-    """Highest point (m, to 5 mm) of ``world`` above the square of half-side ``reach`` around ``xy``.
+    """Highest point (m, to 5 mm) of ``world`` above the square of half-side ``reach`` around ``xy``."""
+    centre = np.asarray(xy, dtype=float)[:2]
+    return top_over(world, centre - reach, centre + reach, ceiling)
+
+
+def top_over(world, lower, upper, ceiling: float = 3.0) -> float:
+    """Highest point (m, to 5 mm) of ``world`` above the rectangle ``lower`` .. ``upper`` (x, y).
 
     Found by bisection on the height of a box column that reaches up to ``ceiling``.
     """
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     lo, hi = 0.0, ceiling
 
     def above(z: float) -> bool:
-        column = trimesh.creation.box(extents=(2 * reach, 2 * reach, ceiling - z))
+        column = trimesh.creation.box(extents=(*(upper - lower), ceiling - z))
         pose = np.eye(4)
-        pose[:3, 3] = xy[0], xy[1], 0.5 * (ceiling + z)
+        pose[:3, 3] = *(0.5 * (lower + upper)), 0.5 * (ceiling + z)
         return world.collides(CollisionBody(column, pose))
 
     if not above(lo):
@@ -158,30 +165,36 @@ def carry_pose(task: Task, poses: dict, step: Step) -> np.ndarray:
     return _risen(world, part.mesh, pose)
 
 
-def side_carry_poses(task: Task, poses: dict, step: Step) -> list[np.ndarray]:
-    """Lower carry poses for a part that goes in from the side, highest first (maybe none).
+def lower_carry_poses(task: Task, poses: dict, step: Step) -> list[np.ndarray]:
+    """Carry poses lower than :func:`carry_pose`'s, highest first (maybe none), tried in turn
+    when it finds no handoff: it lifts the part over everything within its radius of the
+    target, and that may be beyond the arm's reach (a board on its edge over a 1.2 m bookcase:
+    the tool at 1.55 m, the PR2 reaches 1.26 m pointing down).
 
-    :func:`carry_pose` lifts the part over everything near its target, so that it may hover
-    over it. A part inserted from the side (the approach less than 30 degrees below horizontal:
-    :data:`SIDE_APPROACH_Z`) never passes over what stands near its target, which stands beside
-    or above its insertion line (a board slid into a bookcase between its sides, under its top);
-    lifted over them it may be beyond the arm's reach (a board on its edge over a 1.2 m bookcase:
-    the tool at 1.55 m, the PR2 reaches 1.26 m pointing down). These poses lift its lowest point
-    :data:`CARRY_LIFT_M` above its lowest point at the target (carried at the slot's height),
-    and above its start (the place half's object path takes it up to the slot: carried at a high
-    slot's height, a board was lifted out of reach), each then in 2 cm steps until it touches
-    nothing at the pick; the drive and the place station are checked for collisions as for any
-    carry pose. Only poses lower than the one before are kept; none for an approach from above.
+    A part lowered onto its target (an approach from above) need only clear what stands within
+    :data:`NEAR_M` of its own footprint there (a bookcase's side beside the next bookcase's, 12 cm
+    apart centre to centre, is not under it). A part inserted from the side (the approach less
+    than 30 degrees below horizontal: :data:`SIDE_APPROACH_Z`) never passes over what stands near
+    its target, which stands beside or above its insertion line (a board slid into a bookcase
+    between its sides, under its top): its lowest point :data:`CARRY_LIFT_M` above its lowest
+    point at the target (carried at the slot's height), and above its start (the place half's
+    object path takes it up: carried at a high slot's height, a board was lifted out of reach).
+    Each then rises in 2 cm steps until it touches nothing at the pick; the drive and the place
+    station are checked for collisions as for any carry pose.
     """
-    if -float(np.asarray(step.approach, dtype=float)[2]) >= SIDE_APPROACH_Z:
-        return []
     part = task.part(step.part)
     world = placement.base_world(task, poses)
     world.remove(step.part)
     bottom = float((step.start[:3, :3] @ part.mesh.vertices.T)[2].min())
-    lowest = float((step.target[:3, :3] @ part.mesh.vertices.T)[2].min()) + step.target[2, 3]
+    start = step.start[2, 3] + bottom
+    at_target = (step.target[:3, :3] @ part.mesh.vertices.T).T + step.target[:3, 3]
+    if -float(np.asarray(step.approach, dtype=float)[2]) >= SIDE_APPROACH_Z:
+        lower, upper = at_target[:, :2].min(axis=0) - NEAR_M, at_target[:, :2].max(axis=0) + NEAR_M
+        floors = [max(top_over(world, lower, upper), start)]
+    else:
+        floors = [max(start, float(at_target[:, 2].min())), start]
     found, ceiling = [], carry_pose(task, poses, step)[2, 3]
-    for floor in (max(step.start[2, 3] + bottom, lowest), step.start[2, 3] + bottom):
+    for floor in floors:
         pose = step.start.copy()
         pose[2, 3] = floor + CARRY_LIFT_M - bottom
         pose = _risen(world, part.mesh, pose)
@@ -332,8 +345,8 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
 
     ``poses``: where every part is before the step (name -> (4, 4)); ``drive(held, start, goal)``
     plans the drive holding the part between two stations: ``(trajectory, load)`` or None.
-    The part is carried at :func:`carry_pose`, else (inserted from the side) at
-    :func:`side_carry_poses`; the reason is that of the last carry pose tried.
+    The part is carried at :func:`carry_pose`, else at
+    :func:`lower_carry_poses`; the reason is that of the last carry pose tried.
     """
     reasons = []
     for carry in _carries(task, poses, step):
@@ -347,7 +360,7 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
 def _carries(task: Task, poses: dict, step: Step):
     """The carry poses to try in turn (the second only when the first found no handoff)."""
     yield carry_pose(task, poses, step)
-    yield from side_carry_poses(task, poses, step)
+    yield from lower_carry_poses(task, poses, step)
 
 
 def _handoff_at(task: Task, step: Step, current: RobotSetup, poses: dict, drive, carry) -> tuple | str:
