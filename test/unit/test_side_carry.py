@@ -62,10 +62,13 @@ def tall_side():
     return task, steps[0], {p.name: p.initial for p in task.parts}
 
 
-def test_a_side_lowered_onto_the_board_beside_it_keeps_its_one_carry_pose(tall_side):
+def test_a_side_lowered_onto_the_board_beside_it_is_offered_only_a_carry_off_its_start(tall_side):
     task, step, poses = tall_side
+    part = task.part(step.part)
     assert step.approach[2] == pytest.approx(-1.0)
-    assert carry.lower_carry_poses(task, poses, step) == []  # the board is under its footprint
+    (low,) = carry.lower_carry_poses(task, poses, step)  # the board is under its footprint
+    assert _lowest(part, low) == pytest.approx(_lowest(part, step.start) + carry.CARRY_LIFT_M, abs=0.021)
+    assert low[2, 3] < carry.carry_pose(task, poses, step)[2, 3]
     assert carry.behind(step) == ()
 
 
@@ -80,13 +83,13 @@ def test_a_part_lowered_from_above_clears_only_what_stands_by_its_footprint(tall
     other = "shelf_1"
     moved = dict(poses, **{other: tall})
     high = carry.carry_pose(task, moved, step)
-    (low,) = carry.lower_carry_poses(task, moved, step)
+    low, off_start = carry.lower_carry_poses(task, moved, step)
     world = placement.base_world(task, moved)
     world.remove(step.part)
     near = carry.top_over(world, lower - carry.NEAR_M, upper + carry.NEAR_M)
     assert near < carry.top_near(world, step.target[:2, 3], 0.5)  # the neighbour is not by it
     assert _lowest(part, low) >= max(near, _lowest(part, step.start)) + carry.CARRY_LIFT_M - 1e-6
-    assert low[2, 3] < high[2, 3]
+    assert off_start[2, 3] < low[2, 3] < high[2, 3]
 
 
 def test_place_stations_behind_a_side_insertion_come_after_the_others(bookshelf, monkeypatch):

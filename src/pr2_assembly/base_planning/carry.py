@@ -173,14 +173,16 @@ def lower_carry_poses(task: Task, poses: dict, step: Step) -> list[np.ndarray]:
 
     A part lowered onto its target (an approach from above) need only clear what stands within
     :data:`NEAR_M` of its own footprint there (a bookcase's side beside the next bookcase's, 12 cm
-    apart centre to centre, is not under it). A part inserted from the side (the approach less
-    than 30 degrees below horizontal: :data:`SIDE_APPROACH_Z`) never passes over what stands near
-    its target, which stands beside or above its insertion line (a board slid into a bookcase
-    between its sides, under its top): its lowest point :data:`CARRY_LIFT_M` above its lowest
-    point at the target (carried at the slot's height), and above its start (the place half's
-    object path takes it up: carried at a high slot's height, a board was lifted out of reach).
-    Each then rises in 2 cm steps until it touches nothing at the pick; the drive and the place
-    station are checked for collisions as for any carry pose.
+    apart centre to centre, is not under it), or nothing but its start, hovering beside its target
+    (a bookcase's top carried on its edge over the sides: the tool at 1.42 m; the place half's
+    object path lifts it over them, turned as at its target). A part inserted from the side (the
+    approach less than 30 degrees below horizontal: :data:`SIDE_APPROACH_Z`) never passes over
+    what stands near its target, which stands beside or above its insertion line (a board slid
+    into a bookcase between its sides, under its top): its lowest point :data:`CARRY_LIFT_M` above
+    its lowest point at the target (carried at the slot's height), and above its start (the place
+    half's object path takes it up: carried at a high slot's height, a board was lifted out of
+    reach). Each then rises in 2 cm steps until it touches nothing at the pick; the drive and the
+    place station are checked for collisions as for any carry pose.
     """
     part = task.part(step.part)
     world = placement.base_world(task, poses)
@@ -190,7 +192,7 @@ def lower_carry_poses(task: Task, poses: dict, step: Step) -> list[np.ndarray]:
     at_target = (step.target[:3, :3] @ part.mesh.vertices.T).T + step.target[:3, 3]
     if -float(np.asarray(step.approach, dtype=float)[2]) >= SIDE_APPROACH_Z:
         lower, upper = at_target[:, :2].min(axis=0) - NEAR_M, at_target[:, :2].max(axis=0) + NEAR_M
-        floors = [max(top_over(world, lower, upper), start)]
+        floors = [max(top_over(world, lower, upper), start), start]
     else:
         floors = [max(start, float(at_target[:, 2].min())), start]
     found, ceiling = [], carry_pose(task, poses, step)[2, 3]

@@ -29,6 +29,7 @@ import numpy as np
 from pr2_assembly.arm_planning import candidates as grasp_candidates
 from pr2_assembly.arm_planning import proposed_grasps
 from pr2_assembly.base_planning.robot_body import RobotBody
+from pr2_assembly.base_planning.wrist_bound import WristBound
 from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.collision import CollisionWorld
 from pr2_assembly.model.geometry import densify
@@ -173,6 +174,7 @@ class StepReach:
             for grasps in sets
             for c in grasp_candidates(task, part, grasps, self.fixed)[0]
         ]
+        self.bound = WristBound(self.carriers, self.fixed)  # the reach filter, station-free part once
         self.radius = float(np.linalg.norm(part.mesh.vertices, axis=1).max())
         self._scene: tuple[Task, ArmScene] | None = None  # (task, its scene): see arm_scene
 
@@ -201,10 +203,10 @@ class StepReach:
         if not self.near(robot):
             return None
         station = replace(task, robot=robot)
-        for carrier in (c for c in self.carriers if not only or c.label == only):
-            if margin_m is None and carrier.planning_filter(station, self.fixed) is None:
+        for index, carrier in enumerate(self.carriers):
+            if only and carrier.label != only:
                 continue
-            if margin_m is not None and not all(map(carrier.filter(station, margin_m).pose_ok, self.fixed)):
+            if not self.bound.passes(station, index, margin_m):  # the carrier's reach filter
                 continue
             lift, insert = self._tracks(station, carrier)
             if not (lift.success and insert.success):

@@ -1,0 +1,57 @@
+"""The reach filter of a step's carriers at many stations, with the station-free part done once.
+
+:meth:`pr2_assembly.object_planning.Carrier.planning_filter` and ``Carrier.filter(...).pose_ok``
+build a :class:`~pr2_assembly.object_planning.reachability.CarryFilter` (the torso pose, its
+inverse, each arm's wrist centre in the part frame) for every candidate station and carrier, and
+carry each of the step's fixed part poses to the wrist centre in the world again each time. A
+base plan asks them for thousands of candidate stations a step (the 8-board shelf's failing
+step: 215,804 filters, about a fifth of its time). The wrist centres in the world depend only on
+the part pose and the grasp, so they are computed once a step; a station then costs one torso
+pose and the bin look-ups. The arithmetic is the filter's own, in its order: the same answers.
+Poses are 4x4 world arrays; units m.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pr2_assembly.model import Task
+from pr2_assembly.model.geometry import invert
+from pr2_assembly.object_planning.reachability import PLANNING_MARGINS_M, wrist_reach
+from pr2_assembly.robot.gripper import torso_pose
+
+
+class WristBound:
+    """For carriers (each with ``grasps``: side -> Grasp) and fixed part poses (K, 4, 4)."""
+
+    def __init__(self, carriers, fixed: np.ndarray):
+        self.centres = [
+            [(side, _centres(side, grasp, fixed)) for side, grasp in c.grasps.items()] for c in carriers
+        ]
+
+    def passes(self, station: Task, index: int, margin_m: float | None) -> bool:
+        """``carriers[index].filter(station, margin_m)`` passes every fixed pose; with
+        ``margin_m`` None, ``planning_filter(station, fixed) is not None`` (some margin of
+        :data:`PLANNING_MARGINS_M` passes them all)."""
+        world_to_torso = invert(torso_pose(station))
+        margins = PLANNING_MARGINS_M if margin_m is None else (margin_m,)
+        return any(self._all_in(world_to_torso, index, margin) for margin in margins)
+
+    def _all_in(self, world_to_torso: np.ndarray, index: int, margin: float) -> bool:
+        rotation = world_to_torso[:3, :3]
+        for side, centres in self.centres[index]:
+            reach = wrist_reach(side, margin)
+            offset = world_to_torso[:3, 3] - reach.shoulder
+            for centre in centres:
+                x, y, z = (rotation @ centre + offset).tolist()
+                if not reach.contains_relative(x, y, z):
+                    return False
+        return True
+
+
+def _centres(side: str, grasp, fixed: np.ndarray) -> list[np.ndarray]:
+    """Wrist centres (3,) in the world of ``grasp`` at each fixed part pose (the filter's own
+    products: ``rotation @ centre_in_part + translation``)."""
+    tool = grasp.tool_in_part
+    centre_in_part = tool[:3, 3] - wrist_reach(side).tool_offset * tool[:3, 0]
+    return [pose[:3, :3] @ centre_in_part + pose[:3, 3] for pose in fixed]
