@@ -53,8 +53,10 @@ def test_a_row_stands_side_by_side_no_taller_than_one_bookcase(tmp_path):
     assert gap == pytest.approx(scale_shelves.CASE_GAP_M, abs=1e-3)  # apart, not touching
 
 
-def test_the_scene_grows_with_the_row_and_keeps_the_island_for_one_bookcase(tmp_path):
-    assert scale_shelves.table_length(4) == mobile.ISLAND_SIZE_M[1]
+def test_the_scene_grows_with_the_row_and_its_room(tmp_path):
+    row = scale_shelves.case_pitch() + 2.0 * scale_shelves.ROW_ROOM_M  # one bookcase, room each end
+    assert scale_shelves.table_length(4) >= row + scale_shelves.TABLE_M_PER_PART * scale_shelves.parts(4)
+    assert scale_shelves.table_length(2) >= mobile.ISLAND_SIZE_M[1]
     scene = load_task(scale_shelves.write_scene(32, tmp_path))
     (surface,) = scene.surfaces
     length = surface.upper[1] - surface.lower[1]
