@@ -17,7 +17,7 @@ import numpy as np
 
 from pr2_assembly.model import Task
 from pr2_assembly.model.geometry import invert
-from pr2_assembly.object_planning.reachability import PLANNING_MARGINS_M, wrist_reach
+from pr2_assembly.object_planning import PLANNING_MARGINS_M, wrist_reach
 from pr2_assembly.robot.gripper import torso_pose
 
 

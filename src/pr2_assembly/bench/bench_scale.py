@@ -27,7 +27,12 @@ import numpy as np
 import yaml
 
 from pr2_assembly.bench import bench_data, ompl_db, sweep
-from pr2_assembly.scenes import bookcase_row, bookcase_row_parts, write_bookcase_row, write_bookcase_row_scene
+from pr2_assembly.scenes import (
+    BOOKCASE_ROW_ROOM_M,
+    bookcase_row_parts,
+    write_bookcase_row,
+    write_bookcase_row_scene,
+)
 
 SIZES = (2, 4, 8, 16, 32)
 STAGES = ("make_task", "task", "base", "object", "arm")
@@ -100,7 +105,7 @@ ASSEMBLIES = {  # kind -> (writer of the assembled model, parts of size N, write
     "shelf": (write_bookcase_row, bookcase_row_parts, write_bookcase_row_scene),
     "table": (write_table, lambda n: n, lambda _n, _folder: SCENE),
 }
-MAKE_TASK_OPTIONS = {"shelf": {"assembly_room_m": bookcase_row.ROW_ROOM_M}}
+MAKE_TASK_OPTIONS = {"shelf": {"assembly_room_m": BOOKCASE_ROW_ROOM_M}}
 """make_task's options a kind: the shelves' boards slide in from the side (see ROW_ROOM_M)."""
 
 

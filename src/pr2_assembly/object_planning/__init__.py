@@ -14,7 +14,7 @@ arm collisions, approach and retreat) serve base placement.
 from pr2_assembly.object_planning.carry_check import ArmScene
 from pr2_assembly.object_planning.object_lines import MIN_DEPART_M, MIN_INSERT_M
 from pr2_assembly.object_planning.object_planner import Scene, approach_clear, plan
-from pr2_assembly.object_planning.reachability import Carrier, carriers
+from pr2_assembly.object_planning.reachability import PLANNING_MARGINS_M, Carrier, carriers, wrist_reach
 from pr2_assembly.object_planning.scale import Lengths, lengths_for
 from pr2_assembly.object_planning.se3_planning import make_space, quat_matrix, resolution_fraction
 from pr2_assembly.object_planning.start_pose import start_blockers, start_check
@@ -22,6 +22,7 @@ from pr2_assembly.object_planning.start_pose import start_blockers, start_check
 __all__ = [
     "MIN_DEPART_M",
     "MIN_INSERT_M",
+    "PLANNING_MARGINS_M",
     "ArmScene",
     "Carrier",
     "Lengths",
@@ -35,4 +36,5 @@ __all__ = [
     "resolution_fraction",
     "start_blockers",
     "start_check",
+    "wrist_reach",
 ]

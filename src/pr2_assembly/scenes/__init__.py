@@ -9,6 +9,7 @@ furniture from CAD-like meshes in :mod:`.furniture`; all of them in :data:`WORLD
 subpackage of its own, below the world builders.
 """
 
+from pr2_assembly.scenes.bookcase_row import ROW_ROOM_M as BOOKCASE_ROW_ROOM_M
 from pr2_assembly.scenes.bookcase_row import parts as bookcase_row_parts
 from pr2_assembly.scenes.bookcase_row import write_assembled as write_bookcase_row
 from pr2_assembly.scenes.bookcase_row import write_scene as write_bookcase_row_scene
@@ -27,6 +28,7 @@ from pr2_assembly.scenes.msl_problems import write as write_msl_problem
 from pr2_assembly.scenes.worlds import WORLDS, write_worlds
 
 __all__ = [
+    "BOOKCASE_ROW_ROOM_M",
     "KIT",
     "KIT_BASE",
     "KIT_DENSITY",
