@@ -41,6 +41,12 @@ NEAR_M = 0.05
 PLACE_OFFSETS_M = ((0.0, 0.0), (-0.1, 0.0), (0.0, -0.1), (0.0, 0.1), (-0.2, 0.0), (0.1, 0.0))
 """Where the held part may hover relative to the target (m, world x, y) at the place station."""
 PLACE_YAW_OFFSETS_RAD = (0.0, -0.3, 0.3)
+BEHIND_M = (0.3, 0.4)
+"""Distances (m) behind the start of a side insertion where the held part may also hover at the
+place station (tried after :data:`PLACE_OFFSETS_M`): a part carried low, beside its target's
+neighbours, may need the robot to stand farther off than a part carried over them."""
+SIDE_APPROACH_Z = 0.5
+"""An approach whose downward part (its unit vector's -z) is under this goes in from the side."""
 ARM_TURN_COST_M = 1.0
 """Metres of drive one radian of the arm turning the held part relative to the base is worth:
 a long part turned in hand sweeps far and slips on insertion, driving a little farther does not."""
@@ -64,6 +70,11 @@ SLOWER_DRIVES = (1.0, 0.5, 0.25)
 """Acceleration scalings tried in turn for a drive that would overload the grasp."""
 LOAD_SAMPLE_S = 0.01
 UP = np.array([0.0, 0.0, 1.0])
+PLACE_DEPARTS = (UP, -UP)
+"""Directions the place half leaves the carry pose in, in turn: up, clear of what the part hovers
+over, else back down its rise (the arm followed that line at the pick, and the part sits at the
+same place in the base: a carry at the top of the arm's reach has no room above it; the 16-part
+table's legs, held 0.6 m out, failed the lift at every place station)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,16 +110,23 @@ class Handoff:
 
 
 def top_near(world, xy, reach: float, ceiling: float = 3.0) -> float:
-    """Highest point (m, to 5 mm) of ``world`` above the square of half-side ``reach`` around ``xy``.
+    """Highest point (m, to 5 mm) of ``world`` above the square of half-side ``reach`` around ``xy``."""
+    centre = np.asarray(xy, dtype=float)[:2]
+    return top_over(world, centre - reach, centre + reach, ceiling)
+
+
+def top_over(world, lower, upper, ceiling: float = 3.0) -> float:
+    """Highest point (m, to 5 mm) of ``world`` above the rectangle ``lower`` .. ``upper`` (x, y).
 
     Found by bisection on the height of a box column that reaches up to ``ceiling``.
     """
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     lo, hi = 0.0, ceiling
 
     def above(z: float) -> bool:
-        column = trimesh.creation.box(extents=(2 * reach, 2 * reach, ceiling - z))
+        column = trimesh.creation.box(extents=(*(upper - lower), ceiling - z))
         pose = np.eye(4)
-        pose[:3, 3] = xy[0], xy[1], 0.5 * (ceiling + z)
+        pose[:3, 3] = *(0.5 * (lower + upper)), 0.5 * (ceiling + z)
         return world.collides(CollisionBody(column, pose))
 
     if not above(lo):
@@ -144,7 +162,54 @@ def carry_pose(task: Task, poses: dict, step: Step) -> np.ndarray:
     floor = max(top_near(world, step.target[:2, 3], radius + NEAR_M), step.start[2, 3] + bottom)
     pose = step.start.copy()
     pose[2, 3] = floor + CARRY_LIFT_M - bottom
-    body = CollisionBody(part.mesh, pose, CARRY_LIFT_M / 2)
+    return _risen(world, part.mesh, pose)
+
+
+def lower_carry_poses(task: Task, poses: dict, step: Step) -> list[np.ndarray]:
+    """Carry poses lower than :func:`carry_pose`'s, highest first (maybe none), tried in turn
+    when it finds no handoff: it lifts the part over everything within its radius of the
+    target, and that may be beyond the arm's reach (a board on its edge over a 1.2 m bookcase:
+    the tool at 1.55 m, the PR2 reaches 1.26 m pointing down).
+
+    A part lowered onto its target (an approach from above) need only clear what stands within
+    :data:`NEAR_M` of its own footprint there (a bookcase's side beside the next bookcase's, 12 cm
+    apart centre to centre, is not under it), or nothing but its start, hovering beside its target
+    (a bookcase's top carried on its edge over the sides: the tool at 1.42 m; the place half's
+    object path lifts it over them, turned as at its target). A part inserted from the side (the
+    approach less than 30 degrees below horizontal: :data:`SIDE_APPROACH_Z`) never passes over
+    what stands near its target, which stands beside or above its insertion line (a board slid
+    into a bookcase between its sides, under its top): its lowest point :data:`CARRY_LIFT_M` above
+    its lowest point at the target (carried at the slot's height), and above its start (the place
+    half's object path takes it up: carried at a high slot's height, a board was lifted out of
+    reach). Each then rises in 2 cm steps until it touches nothing at the pick; the drive and the
+    place station are checked for collisions as for any carry pose.
+    """
+    part = task.part(step.part)
+    world = placement.base_world(task, poses)
+    world.remove(step.part)
+    bottom = float((step.start[:3, :3] @ part.mesh.vertices.T)[2].min())
+    start = step.start[2, 3] + bottom
+    at_target = (step.target[:3, :3] @ part.mesh.vertices.T).T + step.target[:3, 3]
+    if -float(np.asarray(step.approach, dtype=float)[2]) >= SIDE_APPROACH_Z:
+        lower, upper = at_target[:, :2].min(axis=0) - NEAR_M, at_target[:, :2].max(axis=0) + NEAR_M
+        floors = [max(top_over(world, lower, upper), start), start]
+    else:
+        floors = [max(start, float(at_target[:, 2].min())), start]
+    found, ceiling = [], carry_pose(task, poses, step)[2, 3]
+    for floor in floors:
+        pose = step.start.copy()
+        pose[2, 3] = floor + CARRY_LIFT_M - bottom
+        pose = _risen(world, part.mesh, pose)
+        if pose[2, 3] < ceiling - 1e-6:
+            found.append(pose)
+            ceiling = pose[2, 3]
+    return found
+
+
+def _risen(world, mesh, pose: np.ndarray) -> np.ndarray:
+    """``pose`` raised in 2 cm steps (at most :data:`RISE_STEPS`) until ``mesh``, padded by half
+    :data:`CARRY_LIFT_M`, touches nothing in ``world``."""
+    body = CollisionBody(mesh, pose, CARRY_LIFT_M / 2)
     for _ in range(RISE_STEPS):
         if not world.collides(body):
             break
@@ -153,11 +218,12 @@ def carry_pose(task: Task, poses: dict, step: Step) -> np.ndarray:
     return pose
 
 
-def halves(step: Step, carry_at_pick: np.ndarray, carry_at_place: np.ndarray) -> tuple[Step, Step]:
-    """The pick half (rising into the carry pose) and the place half (lifting out of it)."""
+def halves(step: Step, carry_at_pick: np.ndarray, carry_at_place: np.ndarray, depart=UP) -> tuple[Step, Step]:
+    """The pick half (rising into the carry pose) and the place half (leaving it along
+    ``depart``, (3,): up, or down: :data:`PLACE_DEPARTS`)."""
     note = "pick, drive, place"
     pick = Step(step.part, step.stage, step.start, carry_at_pick, step.depart, UP, f"{note}: pick")
-    place = Step(step.part, step.stage, carry_at_place, step.target, UP, step.approach, f"{note}: place")
+    place = Step(step.part, step.stage, carry_at_place, step.target, depart, step.approach, f"{note}: place")
     return pick, place
 
 
@@ -193,13 +259,25 @@ def place_candidates(task: Task, step: Step, part_in_base: np.ndarray, pick: Rob
     def cost(station: RobotSetup) -> float:
         return ARM_TURN_COST_M * arm_turn(station, part_in_base, step.target)
 
+    groups = [_spread([kept, *facing]), _spread(ring), _spread([kept, *facing], behind(step))]
     return [
         station
-        for yaws in ([kept, *facing], ring)
+        for choices in groups
         for station in placement._cheapest(
-            [_holding_over(centre, part_in_base, y, pick) for y in _spread(yaws)], pick, cost
+            [_holding_over(centre, part_in_base, c, pick) for c in choices], pick, cost
         )
     ]
+
+
+def behind(step: Step) -> tuple[tuple[float, float], ...]:
+    """Offsets (m, world x, y) :data:`BEHIND_M` back along a side insertion's horizontal
+    direction (none for an approach from above: :data:`SIDE_APPROACH_Z`)."""
+    approach = np.asarray(step.approach, dtype=float)
+    across = float(np.linalg.norm(approach[:2]))
+    if -approach[2] >= SIDE_APPROACH_Z or across < 1e-9:
+        return ()
+    back = -approach[:2] / across
+    return tuple((round(float(d * back[0]), 6), round(float(d * back[1]), 6)) for d in BEHIND_M)
 
 
 def kept_yaw(part_in_base: np.ndarray, target: np.ndarray) -> float:
@@ -217,8 +295,8 @@ def arm_turn(station: RobotSetup, part_in_base: np.ndarray, target: np.ndarray) 
     return math.acos(min(1.0, max(-1.0, cos)))
 
 
-def _spread(yaws) -> list[tuple[float, tuple[float, float]]]:
-    return list(itertools.product([y + d for y in yaws for d in PLACE_YAW_OFFSETS_RAD], PLACE_OFFSETS_M))
+def _spread(yaws, offsets=PLACE_OFFSETS_M) -> list[tuple[float, tuple[float, float]]]:
+    return list(itertools.product([y + d for y in yaws for d in PLACE_YAW_OFFSETS_RAD], offsets))
 
 
 def _holding_over(centre, part_in_base: np.ndarray, choice, pick: RobotSetup) -> RobotSetup:
@@ -269,9 +347,27 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
 
     ``poses``: where every part is before the step (name -> (4, 4)); ``drive(held, start, goal)``
     plans the drive holding the part between two stations: ``(trajectory, load)`` or None.
+    The part is carried at :func:`carry_pose`, else at
+    :func:`lower_carry_poses`; the reason is that of the last carry pose tried.
     """
+    reasons = []
+    for carry in _carries(task, poses, step):
+        found = _handoff_at(task, step, current, poses, drive, carry)
+        if not isinstance(found, str):
+            return found
+        reasons.append(found)
+    return "; carried lower: ".join(reasons)
+
+
+def _carries(task: Task, poses: dict, step: Step):
+    """The carry poses to try in turn (the second only when the first found no handoff)."""
+    yield carry_pose(task, poses, step)
+    yield from lower_carry_poses(task, poses, step)
+
+
+def _handoff_at(task: Task, step: Step, current: RobotSetup, poses: dict, drive, carry) -> tuple | str:
+    """:func:`choose_handoff` with the part carried at ``carry`` (4, 4)."""
     world = placement.base_world(task, poses)
-    carry = carry_pose(task, poses, step)
     pick_step = halves(step, carry, carry)[0]
     reason = f"no station reaches the pick and the rise to the carry pose at z {carry[2, 3]:.2f} m"
     reaches: dict[bool, placement.StepReach] = {}
@@ -290,8 +386,8 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
             if isinstance(placed, str):
                 reason = placed
                 continue
-            place, at_place, (trajectory, load) = placed
-            pick_half, place_half = halves(step, carry, at_place)
+            place, at_place, (trajectory, load), depart = placed
+            pick_half, place_half = halves(step, carry, at_place, depart)
             return Handoff(pick_half, place_half, pick, place, replace(held, load=load)), trajectory
     return reason
 
@@ -320,7 +416,8 @@ class _DriveBudget:
 
 
 def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict, drive) -> tuple | str:
-    """``(place station, carry pose there, drive)`` for the held part, or the reason there is none.
+    """``(place station, carry pose there, drive, depart)`` for the held part (``depart``: the
+    place half's, :data:`PLACE_DEPARTS`), or the reason there is none.
 
     ``step``: the whole step or its place half (its part, target and approach count).
     """
@@ -336,13 +433,23 @@ def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: d
             continue
         tried += 1
         at_place = place.base_pose @ held.part_in_base
-        place_step = halves(step, at_place, at_place)[1]
-        reach = placement.StepReach(only, place_step, poses=dict(poses, **{step.part: at_place}))
-        if reach.match(only, place, None, True, held.label) is None:
+        depart = _place_depart(only, step, held.label, place, at_place, poses)
+        if depart is None:
             continue
         found = drive(held, pick, place)
         if found is None:
             reason = f"no collision-free drive holding {step.part} ({held.label}) that the grasp holds"
             continue
-        return place, at_place, found
+        return place, at_place, found, depart
     return reason
+
+
+def _place_depart(only: Task, step: Step, label: str, place: RobotSetup, at_place: np.ndarray, poses: dict):
+    """The first of :data:`PLACE_DEPARTS` whose place half ``place`` reaches holding the part
+    (carrier ``label``, the part at ``at_place``), or None."""
+    for depart in PLACE_DEPARTS:
+        place_step = halves(step, at_place, at_place, depart)[1]
+        reach = placement.StepReach(only, place_step, poses=dict(poses, **{step.part: at_place}))
+        if reach.match(only, place, None, True, label) is not None:
+            return depart
+    return None
