@@ -33,12 +33,14 @@ if [ "$what" = all ] || [ "$what" = unit ]; then
   k=0 pids=()
   while read -r -a files; do  # one shard a line, each its own pytest process
     k=$((k + 1))
-    (python -m pytest "${files[@]}" -q -p no:cacheprovider >"$log.$k" 2>&1 || echo "shard failed" >>"$log.$k") &
+    # one BLAS thread a process when several share the cores (as bench/sweep.py's workers)
+    (if [ "$jobs" -gt 1 ]; then export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1; fi
+      python -m pytest "${files[@]}" -q -p no:cacheprovider >"$log.$k" 2>&1 || echo "shard failed" >>"$log.$k") &
     pids+=($!)
   done < <(shards "$jobs")
   # background jobs of a script ignore SIGINT: pass a Ctrl-C or a kill on to the shards (their
   # pytest first: a killed subshell's child would be orphaned)
-  trap 'pkill -TERM -P "$(IFS=,; echo "${pids[*]}")"; kill -TERM "${pids[@]}"; exit 130' INT TERM
+  trap 'pkill -TERM -P "$(IFS=,; echo "${pids[*]}")"; kill -TERM "${pids[@]}"; rm -f "$log" "$log".*; exit 130' INT TERM
   wait "${pids[@]}"
   trap - INT TERM
   for ((j = 1; j <= k; j++)); do

@@ -4,20 +4,23 @@ directions, so every placement read "out of reach") or its own error before the 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from conftest import WORLDS
 
 from pr2_assembly.authoring.order_check import ORDER_BUDGET_S, check_order, goal_removals
-from pr2_assembly.authoring.progress import Progress, TimeLimitError, finished, running
+from pr2_assembly.authoring.progress import Progress, TimeLimitError, call_budget_s, finished, running
 from pr2_assembly.model import load_task
 
 
 def test_a_planning_call_gets_the_time_the_limit_leaves():
-    assert Progress(None).budget_s(ORDER_BUDGET_S) == ORDER_BUDGET_S
-    left = Progress(120.0).budget_s(ORDER_BUDGET_S)
+    assert call_budget_s(ORDER_BUDGET_S) == (ORDER_BUDGET_S, None)  # outside make_task
+    assert Progress(None).budget_s() == math.inf  # a make_task without a limit
+    left = Progress(120.0).budget_s()
     assert 119.0 < left <= 120.0  # more than the 30 s of its own: the limit bounds it
-    assert Progress(0.0).budget_s(ORDER_BUDGET_S) == 0.0
+    assert Progress(0.0).budget_s() == 0.0
 
 
 @pytest.mark.parametrize("call", ["order", "removals"])

@@ -161,9 +161,10 @@ def _flush_verdicts(reach, part, goal: np.ndarray, proposals: dict, obstruction,
     end at its far face) at a goal no usual hold reaches, up to the first that works; they are
     added to ``proposals[part.name]`` (asked once an orientation), so the report counts them."""
     key = (part.name, "flush")
-    if key not in proposals:
-        proposals[key] = single_holds(part, goal, None, None, flush=True)  # all: few, rarely asked
-        proposals[part.name] = [*proposals[part.name], *proposals[key]]
+    if key in proposals:  # added to the usual holds, which were just checked
+        return []
+    proposals[key] = single_holds(part, goal, None, None, flush=True)  # all: few, rarely asked
+    proposals[part.name] = [*proposals[part.name], *proposals[key]]
     return _first_working(reach, part.name, proposals[key], goal, obstruction, torsos)
 
 

@@ -12,13 +12,12 @@ import re
 from dataclasses import replace
 from pathlib import Path
 
-from pr2_assembly.authoring.progress import current
+from pr2_assembly.authoring.progress import call_budget_s
 from pr2_assembly.model import Task
 from pr2_assembly.model.connections import Contacts
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
 from pr2_assembly.model.solids import solid_pieces
-from pr2_assembly.task_planning import explain_no_order, plan, removal_directions
-from pr2_assembly.task_planning.disassembly import PlanTimeoutError
+from pr2_assembly.task_planning import PlanTimeoutError, explain_no_order, plan, removal_directions
 
 # task planning's own budget is 10 s; the meshes are decomposed before it. Inside a make_task
 # with a time limit the call gets the time left instead (:meth:`.Progress.budget_s`)
@@ -72,12 +71,11 @@ def check_order(task: Task, time_budget_s: float | None = None) -> None:
     one); a call that ran out of it there ends make_task at its limit, naming the stage."""
     for body in (*task.parts, *task.obstacles):
         solid_pieces(body.mesh)
-    progress = current()
-    budget = progress.budget_s(ORDER_BUDGET_S) if time_budget_s is None else time_budget_s
+    budget, progress = call_budget_s(ORDER_BUDGET_S) if time_budget_s is None else (time_budget_s, None)
     result = plan(task, time_budget_s=budget)
     if result.success:
         return
-    if result.error_code == ErrorCode.TIMEOUT:
+    if result.error_code == ErrorCode.TIMEOUT and progress is not None:
         progress.check()  # the time left ran out: the limit's own error, naming the stage
     if result.error_code != ErrorCode.NO_ORDER:  # a timeout or bad input keeps its own code
         why = f"task planning of {task.name} failed: {result.message}"
@@ -92,7 +90,7 @@ def goal_removals(goal_task: Task, base: str, progress) -> dict:
     ends make_task at its limit, naming the stage, rather than leaving every part without a
     push direction (which read as "out of reach" at every placement)."""
     try:
-        return removal_directions(goal_task, progress.budget_s(ORDER_BUDGET_S), last=(base,), strict=True)
+        return removal_directions(goal_task, progress.budget_s(), last=(base,), strict=True)
     except PlanTimeoutError:
         progress.check()
         raise AssemblyError(

@@ -4,6 +4,7 @@ heartbeat at least every :data:`HEARTBEAT_S`, and a :class:`TimeLimitError` nami
 from __future__ import annotations
 
 import logging
+import math
 import time
 from contextvars import ContextVar
 
@@ -33,12 +34,12 @@ class Progress:
     def elapsed_s(self) -> float:
         return time.perf_counter() - self.start
 
-    def budget_s(self, default_s: float) -> float:
+    def budget_s(self) -> float:
         """The budget (s) of a planning call inside make_task: the time its limit leaves, so a
         loaded machine ends the run at the limit naming the stage, not a call at a budget of
-        its own with a wrong answer; ``default_s`` when there is no limit."""
+        its own with a wrong answer; unbounded (inf) for a make_task without a limit."""
         if self.limit_s is None:
-            return default_s
+            return math.inf
         return max(self.limit_s - self.elapsed_s, 0.0)
 
     def stage(self, name: str) -> None:
@@ -79,6 +80,13 @@ _CURRENT: ContextVar[Progress | None] = ContextVar("make_task_progress", default
 def current() -> Progress:
     """The running make_task's progress (a limitless one outside make_task)."""
     return _CURRENT.get() or Progress(None)
+
+
+def call_budget_s(default_s: float) -> tuple[float, Progress | None]:
+    """(budget s, the running make_task's progress): the time the running make_task leaves
+    (:meth:`Progress.budget_s`), or ``default_s`` and None outside a make_task."""
+    progress = _CURRENT.get()
+    return (default_s, None) if progress is None else (progress.budget_s(), progress)
 
 
 def running(progress: Progress):
