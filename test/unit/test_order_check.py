@@ -19,6 +19,7 @@ from pr2_assembly.model import load_task
 from pr2_assembly.model.errors import ErrorCode
 
 FETCHED = (files_root() / "furniture_bench" / "config.py").is_file()
+TOPPLING = {"chair"}  # built on its back (a plate on its edge), the back and seat tip over
 
 
 @pytest.mark.parametrize("name", WORLD_NAMES)
@@ -32,6 +33,10 @@ def test_every_furniture_bench_import_orders_at_its_goal(model, tmp_path):
     assembled = assembled_model(
         furniture_bench_source(model), load_task(WORLDS / "table"), None, "auto", 1e-3
     )
+    if model in TOPPLING:  # its partial assembly topples (test_standing.py): one line, no order
+        with pytest.raises(NoOrderError, match="topple together"):
+            check_order(assembled.goal_task(tmp_path / model))
+        return
     check_order(assembled.goal_task(tmp_path / model))
 
 

@@ -83,6 +83,10 @@ def check_order(task: Task, time_budget_s: float | None = None) -> None:
         why = f"task planning of {task.name} failed: {result.message}"
         raise AssemblyError(why, ErrorCode(result.error_code))
     stuck = _stuck_parts(result.message)
+    if stuck is None and "does not stand" in result.message:  # the planner's reason is the measure
+        raise NoOrderError(
+            result.message.replace("no assembly order:", f"no assembly order for {task.name}:")
+        )
     raise NoOrderError(f"no assembly order for {task.name}: {explain_no_order(task, stuck)}")
 
 

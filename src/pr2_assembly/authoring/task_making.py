@@ -33,7 +33,7 @@ from pr2_assembly.authoring.assembly_placement import (
 )
 from pr2_assembly.authoring.grasp_holds import MAX_GRASPS
 from pr2_assembly.authoring.grasp_reach import ReachModel
-from pr2_assembly.authoring.order_check import check_order, goal_removals, order_task
+from pr2_assembly.authoring.order_check import NoOrderError, check_order, goal_removals, order_task
 from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
 from pr2_assembly.authoring.reach_report import pick_account
 from pr2_assembly.authoring.station_reach import StationReach
@@ -291,6 +291,27 @@ def assembled_model(sources, scene_task: Task, base, upside_down: str, tolerance
     )
 
 
+def ordered_model(model: AssembledModel, upside_down: str, root: Path) -> AssembledModel:
+    """``model`` (:func:`assembled_model`) when task planning orders it at its goal, else
+    (``auto``) the model the other way up when the base is at the bottom that way too (a build
+    whose partial assembly topples one way up may stand the other); neither: both reasons."""
+    sources, tolerance = model.sources, model.tolerance
+    try:
+        check_order(model.goal_task(root))
+        return model
+    except NoOrderError as first:
+        other = _TURNS[0] if model.flip else _TURNS[1]
+        if upside_down != "auto" or not _at_bottom(sources, model.base, other, tolerance):
+            raise
+        turned = assembled_model(sources, model.scene, model.base, "no" if model.flip else "yes", tolerance)
+        try:
+            check_order(turned.goal_task(root))
+        except NoOrderError as second:
+            way = "upright" if model.flip else "upside down"
+            raise NoOrderError(f"{first}; {way}: {second}") from None
+        return turned
+
+
 def write_checked(design: Design, out: Path) -> Task:
     """Write the task beside ``out``, load it and task-plan it as it was written (which also
     decomposes its meshes once, for the pipeline), then move it to ``out``; on failure nothing
@@ -372,8 +393,8 @@ def make_task(
         scene_task = load_task(resolve_task_folder(scene))
         progress.stage("measuring contacts")
         model = assembled_model(sources, scene_task, base, upside_down, tolerance)
-        progress.stage("task planning the goal assembly")
-        check_order(model.goal_task(Path(out)))  # fail fast, before the slow layout
+        progress.stage("task planning the goal assembly")  # fail fast, before the slow layout
+        model = ordered_model(model, upside_down, Path(out))
         reach = _reach_model(scene_task, model.surface)
         m = model
         goal_task = model.goal_task(Path(out))  # its removals are asked for when a goal has no hold

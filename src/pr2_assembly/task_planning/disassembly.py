@@ -30,6 +30,7 @@ from pr2_assembly.model.solids import solid_pieces
 from pr2_assembly.task_planning.boxes import Boxes, body_boxes
 from pr2_assembly.task_planning.inside_depth import InsideDepth
 from pr2_assembly.task_planning.overlap_clear import cleared_before
+from pr2_assembly.task_planning.standing import topple_reason
 from pr2_assembly.task_planning.support import support_info, unsupported_reason
 from pr2_assembly.task_planning.sweeps import sweep_hits
 from pr2_assembly.task_planning.thread_sweep import ThreadSweep
@@ -107,6 +108,7 @@ class AssemblyModel:
     threads: dict = field(default_factory=dict)  # part -> {partner: world thread axis (3,)}
     screws: dict = field(default_factory=dict)  # part -> {partner: ThreadPair}
     unturnable: dict = field(default_factory=dict)  # part on two thread lines -> its thread partners
+    standing: dict = field(default_factory=dict)  # parts present -> why a group topples ('')
     _cache: dict = field(default_factory=dict)
     _surfaces: dict | None = None  # body name -> (mesh, pose at the goal): the exact triangles
     _probes: dict = field(default_factory=dict)  # part -> its CollisionBody, moved per query
@@ -306,6 +308,9 @@ class AssemblyModel:
         dropped = self.unsupported(self.dependents[name] & rest, rest)
         if dropped:
             return None, "removing it drops " + ", ".join(f"{q} ({why})" for q, why in dropped.items())
+        toppled = topple_reason(self, rest)  # every prefix of the build stands
+        if toppled:
+            return None, f"the parts left without it do not stand: {toppled}"
         return k, ""
 
 

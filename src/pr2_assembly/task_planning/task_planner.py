@@ -44,6 +44,7 @@ from pr2_assembly.task_planning.disassembly import (
 )
 from pr2_assembly.task_planning.inner_test import between_parts, directly_above, lowest_corner
 from pr2_assembly.task_planning.occupancy import is_off, occupants
+from pr2_assembly.task_planning.standing import topple_reason
 from pr2_assembly.task_planning.support import resting_on, resting_rotation
 from pr2_assembly.task_planning.sweeps import sweep_hits
 
@@ -105,6 +106,9 @@ def check_order(model: AssemblyModel, order) -> tuple[dict, list[str]]:
             )
         for other, why in model.unsupported([name], before | {name}).items():
             problems.append(f"{other} is not supported when it is placed ({why})")
+        toppled = topple_reason(model, before | {name})
+        if toppled:
+            problems.append(f"the assembly does not stand once {name} is placed: {toppled}")
     return directions, problems
 
 
@@ -370,7 +374,8 @@ def _unsupported_goal(model: AssemblyModel) -> str:
     everything = [p.name for p in model.task.parts]
     unsupported = model.unsupported(everything, set(everything))
     if not unsupported:
-        return ""
+        toppled = topple_reason(model, everything)
+        return f"no assembly order: the goal assembly does not stand ({toppled})" if toppled else ""
     why = "; ".join(f"{n}: {w}" for n, w in unsupported.items())
     return f"no assembly order: {', '.join(unsupported)} cannot be supported at the goal ({why})"
 

@@ -1,0 +1,129 @@
+"""Does a partial assembly stand? Groups of parts fastened or resting together (ROS-free; metres).
+
+The per-part support rule (:mod:`.support`) asks whether each part is carried; a group of parts
+fastened or resting on each other can still topple as one: a chair's back standing on its edge
+carries itself, but with the seat fastened to it their joint centre of mass lies beyond the
+strip it stands on. A group (the connected parts over "fastened to" and "resting on") stands
+when its centre of mass (each part's loader centre, weighted by its mass, as the simulator
+weighs it) projects into the convex hull of its contact points with the obstacles, within
+``HULL_MARGIN_M``. The contact points are the mesh vertices of a part within ``LOW_BAND_M`` of
+its lowest vertex over a carrying obstacle's contact rectangle (the real touching strip, not
+the piece boxes, which may be wider than the mesh that touches). A group held sideways by an
+obstacle (a hole or slot in it), or touching no obstacle, is left to the per-part rule.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pr2_assembly.task_planning.support import HULL_MARGIN_M, convex_hull
+
+LOW_BAND_M = 1e-3  # vertices this far above a part's lowest one over a carrier touch it
+
+
+def groups(names, linked) -> list[list[str]]:
+    """Connected components (sorted lists) of ``names`` over ``linked(name) -> set`` of names."""
+    left, out = set(names), []
+    for start in sorted(names):
+        if start not in left:
+            continue
+        group, todo = set(), [start]
+        while todo:
+            name = todo.pop()
+            if name in left:
+                left.discard(name)
+                group.add(name)
+                todo.extend(linked(name) & left)
+        out.append(sorted(group))
+    return out
+
+
+def ground_points(mesh, pose: np.ndarray, rects: np.ndarray) -> np.ndarray:
+    """(k, 2) xy of ``mesh``'s vertices at ``pose`` (4x4) that touch the carriers' contact
+    ``rects`` (r, 4) ``[x0, y0, x1, y1]``: over a rectangle and within ``LOW_BAND_M`` of the
+    lowest such vertex."""
+    vertices = np.asarray(mesh.vertices) @ pose[:3, :3].T + pose[:3, 3]
+    over = np.zeros(len(vertices), bool)
+    for x0, y0, x1, y1 in rects:
+        over |= (
+            (vertices[:, 0] >= x0 - HULL_MARGIN_M)
+            & (vertices[:, 0] <= x1 + HULL_MARGIN_M)
+            & (vertices[:, 1] >= y0 - HULL_MARGIN_M)
+            & (vertices[:, 1] <= y1 + HULL_MARGIN_M)
+        )
+    if not over.any():
+        return np.zeros((0, 2))
+    low = vertices[over]
+    return low[low[:, 2] <= low[:, 2].min() + LOW_BAND_M, :2]
+
+
+def outside_by(point, points: np.ndarray) -> float:
+    """How far (m) xy ``point`` lies beyond the convex hull of ``points`` (k, 2): 0 inside, else
+    its distance past the farthest edge line it is outside of (a hull of one or two points, a
+    line contact such as a rod lying down, is a point or a segment); inf without points."""
+    hull = convex_hull(points)
+    point = np.asarray(point, float)
+    if len(hull) == 0:
+        return np.inf
+    if len(hull) < 3:
+        a, b = hull[0], hull[-1]
+        edge = b - a
+        t = float(np.clip((point - a) @ edge / max(float(edge @ edge), 1e-18), 0.0, 1.0))
+        return float(np.linalg.norm(point - (a + t * edge)))
+    worst = 0.0
+    for a, b in zip(hull, np.roll(hull, -1, axis=0)):
+        edge = b - a
+        left = edge[0] * (point[1] - a[1]) - edge[1] * (point[0] - a[0])  # > 0: inside (ccw hull)
+        worst = max(worst, -left / float(np.linalg.norm(edge)))
+    return worst
+
+
+def topple_reason(model, present) -> str:
+    """'' when every group of ``present`` parts stands on the obstacles of ``model`` (an
+    :class:`.disassembly.AssemblyModel`), else why not; remembered per set of parts."""
+    present = frozenset(present)
+    cache = model.standing
+    if present not in cache:
+        cache[present] = _topple_reason(model, present)
+    return cache[present]
+
+
+def _topple_reason(model, present: frozenset) -> str:
+    links = {name: set() for name in present}
+    for name in present:
+        for other in (model.fastened[name] | set(model.support[name].owners)) & present:
+            links[name].add(other)
+            links[other].add(name)
+    why = [_group_reason(model, group) for group in groups(present, links.__getitem__) if len(group) > 1]
+    return "; ".join(w for w in why if w)
+
+
+def _group_reason(model, group: list) -> str:
+    obstacles = model.obstacle_names
+    infos = [model.support[name] for name in group]
+    if any(set().union(*info.confiners.values()) & obstacles for info in infos):
+        return ""  # held in an obstacle's hole or slot: the per-part rule judges it
+    points = [_ground_points(model, name) for name in group]
+    if not any(len(p) for p in points):
+        return ""
+    masses = np.array([model.task.part(name).mass for name in group])
+    coms = np.array([model.com_xy(name, model.task.part(name).goal) for name in group])
+    com = masses @ coms / masses.sum()
+    beyond = outside_by(com, np.concatenate(points))
+    if beyond <= HULL_MARGIN_M:
+        return ""
+    carriers = sorted({o for info in infos for o in info.owners if o in obstacles})
+    return (
+        f"{', '.join(group)} topple together: their centre of mass lies {beyond * 1000:.1f} mm "
+        f"beyond where they touch {', '.join(carriers)}"
+    )
+
+
+def _ground_points(model, name: str) -> np.ndarray:
+    key = ("points", name)
+    if key not in model.standing:
+        info, part = model.support[name], model.task.part(name)
+        keep = np.array([owner in model.obstacle_names for owner in info.owners], bool)
+        rects = info.rects[keep] if len(keep) else np.zeros((0, 4))
+        model.standing[key] = ground_points(part.mesh, part.goal, rects)
+    return model.standing[key]
