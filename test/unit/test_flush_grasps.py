@@ -31,9 +31,8 @@ from pr2_assembly.object_planning.object_lines import StepError, hover_pose, str
 from pr2_assembly.object_planning.object_planner import _paddings
 from pr2_assembly.object_planning.part_probe import Scene, StepProbes
 from pr2_assembly.robot.gripper import torso_pose
-from pr2_assembly.task_planning.disassembly import AssemblyModel, disassemble
+from pr2_assembly.task_planning.disassembly import AssemblyModel
 from pr2_assembly.task_planning.inside_depth import InsideDepth
-from pr2_assembly.task_planning.task_planner import heuristic_order
 
 needs_files = pytest.mark.skipif(
     not (files_root() / "furniture_bench" / "config.py").is_file(),
@@ -119,11 +118,10 @@ def test_a_seat_threaded_on_two_bolts_never_turns_so_its_nuts_go_on_after_it(tmp
     model = AssemblyModel(task).build()
     for direction, blockers in zip(model.directions[SEAT], model.block_parts[SEAT]):
         assert {NUT, "chair_nut2"} <= blockers, direction  # along its bolts too
-    order, _ = heuristic_order(model)
-    result = disassemble(model, order)
-    assert result.success
-    removed = [name for name, _ in result.removals]
-    assert removed.index(SEAT) > max(removed.index(NUT), removed.index("chair_nut2"))
+    # the seat comes out after both nuts (the search itself stops earlier: the back and the
+    # seat on their own topple, test_standing.py)
+    assert model.free_direction(SEAT, {BACK, NUT}) is None
+    assert model.free_direction(SEAT, {BACK}) is not None
 
 
 @needs_files
