@@ -100,3 +100,23 @@ def test_make_task_tries_the_chair_upside_down_too_and_writes_nothing(tmp_path):
     assert "topple together" in message  # the chair on its back: its seat's step topples
     assert "; upside down: no assembly order" in message  # and upside down there is no order
     assert not out.exists()
+
+
+def test_make_task_builds_a_model_the_other_way_up_when_its_first_way_topples(tmp_path):
+    import trimesh
+
+    from pr2_assembly.authoring.assembled_source import read_source
+
+    source = Path(tmp_path) / "assembled"
+    source.mkdir()
+    plate = trimesh.creation.box((0.10, 0.01, 0.10)).apply_translation((0, 0, 0.05))  # on its edge
+    arm = trimesh.creation.box((0.08, 0.08, 0.02)).apply_translation((0, 0.045, 0.09))  # at its top
+    plate.export(source / "plate.stl")
+    arm.export(source / "arm.stl")
+    sources = read_source(source)
+    model = assembled_model(sources, load_task(WORLDS / "table"), "plate", "auto", 1e-3)
+    assert not model.flip  # the plate is at the bottom upright: the first choice
+    with pytest.raises(NoOrderError, match="plate topple together"):
+        ordered_model(model, "no", Path(tmp_path) / "task")  # asked upright: no other way
+    turned = ordered_model(model, "auto", Path(tmp_path) / "task")
+    assert turned.flip and turned.base == "plate"  # upside down the arm stands on the table too
