@@ -12,9 +12,9 @@ import pytest
 
 from pr2_assembly.arm_planning import PUSHERS, push_grasp
 from pr2_assembly.arm_planning.push_motion import EDGE_PUSHERS
+from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.reach_checks import Obstruction
-from pr2_assembly.authoring.task_making import assembled_model
 from pr2_assembly.model import load_task
 from pr2_assembly.model.contact_depth import deepest_pair, pair_depths, triangle_depth
 from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool

@@ -10,13 +10,14 @@ import pytest
 import trimesh
 
 from pr2_assembly.authoring import carry_sweep, push_release
+from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.assembly_placement import assembled_goals, goal_obstruction
 from pr2_assembly.authoring.carry_sweep import arm_sweep, arm_sweeps
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.grasp_holds import single_holds
 from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.authoring.task_layout import rotation
-from pr2_assembly.authoring.task_making import _reach_model, assembled_model
+from pr2_assembly.authoring.task_making import _reach_model
 from pr2_assembly.model import load_task
 from pr2_assembly.model.task import Push
 from pr2_assembly.robot.gripper import _moller_trumbore, ray_hits

@@ -17,13 +17,13 @@ from conftest import WORLDS
 
 from pr2_assembly.arm_planning import propose_grasps
 from pr2_assembly.arm_planning.flush_grasps import FLUSH_MARGIN_M, MIN_PAD_CONTACT_M, fingertip_reach
+from pr2_assembly.authoring.assembled_model import _as_part, assembled_model, choose_upside_down, work_surface
 from pr2_assembly.authoring.assembly_placement import assembled_goals, goal_obstruction
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.grasp_holds import single_holds
 from pr2_assembly.authoring.grasp_reach import ReachModel
 from pr2_assembly.authoring.order_check import order_task
 from pr2_assembly.authoring.task_layout import rotation
-from pr2_assembly.authoring.task_making import _as_part, assembled_model, choose_upside_down, work_surface
 from pr2_assembly.authoring.thread_fit import screw_connections
 from pr2_assembly.model import load_task
 from pr2_assembly.model.fastening import unturnable_partners

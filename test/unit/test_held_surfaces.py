@@ -15,8 +15,8 @@ import ode
 import pytest
 
 from pr2_assembly.arm_planning import grasp_load
+from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
-from pr2_assembly.authoring.task_making import assembled_model
 from pr2_assembly.model import load_task
 from pr2_assembly.model.geometry import pose_from_xyzrpy
 from pr2_assembly.model.solids import solid_shapes

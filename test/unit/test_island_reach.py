@@ -16,19 +16,14 @@ import pytest
 from conftest import WORLDS
 
 from pr2_assembly.arm_planning.ik_follow import first_solutions, kinematics
+from pr2_assembly.authoring.assembled_model import assembled_model, work_surface
 from pr2_assembly.authoring.assembly_placement import assembled_goals, goal_obstruction
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.grasp_holds import holds_at
 from pr2_assembly.authoring.grasp_reach import PRE_GRASP_M
 from pr2_assembly.authoring.reach_checks import CHECK_CLEARANCE, CHECK_IK, Obstruction
 from pr2_assembly.authoring.station_reach import STATION_STANDOFF_M, StationReach
-from pr2_assembly.authoring.task_making import (
-    PlacementError,
-    _reach_model,
-    assembled_model,
-    place_assembly,
-    work_surface,
-)
+from pr2_assembly.authoring.task_making import PlacementError, _reach_model, place_assembly
 from pr2_assembly.base_planning import STAND_CLEARANCE_M, RobotBody, base_world
 from pr2_assembly.model import load_task
 from pr2_assembly.robot.base import planar_pose, torso_in_footprint

@@ -14,6 +14,7 @@ import trimesh
 from conftest import WORLDS
 
 from pr2_assembly.authoring.approach_room import approach_objects, driven_holds, in_the_way
+from pr2_assembly.authoring.assembled_model import work_surface
 from pr2_assembly.authoring.grasp_holds import Hold, single_holds
 from pr2_assembly.authoring.grid_prune import SurfaceTop, doomed
 from pr2_assembly.authoring.reach_checks import Obstruction
@@ -25,7 +26,6 @@ from pr2_assembly.authoring.station_reach import (
     StationReach,
 )
 from pr2_assembly.authoring.task_layout import Layout, on_surface, rotation
-from pr2_assembly.authoring.task_making import work_surface
 from pr2_assembly.base_planning import base_world
 from pr2_assembly.model import Grasp, load_task
 from pr2_assembly.model.collision import CollisionBody

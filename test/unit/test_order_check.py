@@ -11,10 +11,10 @@ import trimesh
 from conftest import WORLD_NAMES, WORLDS
 
 from pr2_assembly.authoring import make_task
+from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.furniture_bench import MODELS, files_root, furniture_bench_source
 from pr2_assembly.authoring.order_check import NoOrderError, check_order
 from pr2_assembly.authoring.progress import TimeLimitError
-from pr2_assembly.authoring.task_making import assembled_model
 from pr2_assembly.model import load_task
 from pr2_assembly.model.errors import ErrorCode
 

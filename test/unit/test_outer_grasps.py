@@ -11,10 +11,12 @@ from conftest import WORLDS
 
 from pr2_assembly.arm_planning.grasps import ANTIPODAL_COS, propose_grasps
 from pr2_assembly.arm_planning.outer_grasps import across_hollow
+from pr2_assembly.authoring.assembled_model import assembled_model
+from pr2_assembly.authoring.assembly_placement import assembled_goals
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.grasp_holds import holds_at
 from pr2_assembly.authoring.grasp_reach import ReachModel
-from pr2_assembly.authoring.task_making import assembled_goals, assembled_model, goal_obstruction
+from pr2_assembly.authoring.task_making import goal_obstruction
 from pr2_assembly.model import load_task
 from pr2_assembly.robot.gripper import torso_pose
 

@@ -83,9 +83,10 @@ def drawer():
     hangs past the edge), its insertion directions, and the reach model."""
     from pathlib import Path
 
+    from pr2_assembly.authoring.assembled_model import assembled_model
     from pr2_assembly.authoring.assembly_placement import _assembly_positions, assembled_goals
     from pr2_assembly.authoring.task_layout import rotation
-    from pr2_assembly.authoring.task_making import _reach_model, assembled_model
+    from pr2_assembly.authoring.task_making import _reach_model
     from pr2_assembly.model import resolve_task_folder
     from pr2_assembly.task_planning import removal_directions
 

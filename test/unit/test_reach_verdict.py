@@ -10,19 +10,14 @@ import trimesh
 from conftest import WORLDS
 
 from pr2_assembly.arm_planning.ik_follow import first_solutions, kinematics
+from pr2_assembly.authoring.assembled_model import assembled_model
+from pr2_assembly.authoring.assembly_placement import assembled_goals
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.grasp_holds import holds_at
 from pr2_assembly.authoring.grasp_reach import PRE_GRASP_M, ReachModel
 from pr2_assembly.authoring.reach_checks import CHECK_CLEARANCE, CHECK_IK, CHECK_PRE_GRASP, Obstruction
 from pr2_assembly.authoring.task_layout import GOAL_REST_COS, Surface, stable_rotations
-from pr2_assembly.authoring.task_making import (
-    PlacementError,
-    assembled_goals,
-    assembled_model,
-    lay_out,
-    make_task,
-    place_assembly,
-)
+from pr2_assembly.authoring.task_making import PlacementError, lay_out, make_task, place_assembly
 from pr2_assembly.model import load_task
 from pr2_assembly.model.task import Obstacle
 from pr2_assembly.robot.gripper import offset_along_approach, torso_pose

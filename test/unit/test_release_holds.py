@@ -24,6 +24,7 @@ def drawer_at_first_placement(name: str):
     """The drawer at make_task's first placement at yaw 0 (it opens along +y): (its assembled
     model, the goals, the top container's insertion, obstruction and support bodies there, the
     reach model); ``name`` names its goal task's folder."""
+    from pr2_assembly.authoring.assembled_model import assembled_model
     from pr2_assembly.authoring.assembly_placement import (
         DEFAULT_TOLERANCE_M,
         _assembly_positions,
@@ -31,7 +32,7 @@ def drawer_at_first_placement(name: str):
         goal_bodies,
         goal_obstruction,
     )
-    from pr2_assembly.authoring.task_making import _reach_model, assembled_model
+    from pr2_assembly.authoring.task_making import _reach_model
     from pr2_assembly.model import load_task, resolve_task_folder
     from pr2_assembly.task_planning import removal_directions
 

@@ -14,11 +14,11 @@ import numpy as np
 from conftest import WORLDS
 
 from pr2_assembly import task_planning
+from pr2_assembly.authoring.assembled_model import work_surface
 from pr2_assembly.authoring.grasp_holds import Hold, all_proposals, single_holds
 from pr2_assembly.authoring.grasp_reach import ORDER_SCORE, PRE_GRASP_M
 from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.authoring.station_reach import StationReach
-from pr2_assembly.authoring.task_making import work_surface
 from pr2_assembly.base_planning import carry, placement
 from pr2_assembly.model import load_task
 from pr2_assembly.model.geometry import pose_from_xyzrpy

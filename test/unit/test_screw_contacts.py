@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import trimesh
 
+from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
-from pr2_assembly.authoring.task_making import assembled_model
 from pr2_assembly.model import load_task
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.connections import ThreadAxis, in_thread

@@ -12,9 +12,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from pr2_assembly.authoring.assembled_model import assembled_model
+from pr2_assembly.authoring.assembly_placement import assembled_goals
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.order_check import NoOrderError, check_order
-from pr2_assembly.authoring.task_making import Design, assembled_goals, assembled_model
+from pr2_assembly.authoring.task_making import Design
 from pr2_assembly.authoring.task_writer import write_task
 from pr2_assembly.model import load_task
 from pr2_assembly.model.connections import ThreadAxis, ThreadPair, in_thread

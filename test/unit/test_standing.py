@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 from conftest import WORLDS
 
+from pr2_assembly.authoring.assembled_model import assembled_model, ordered_model
 from pr2_assembly.authoring.assembly_placement import assembled_goals
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.order_check import NoOrderError, order_task
-from pr2_assembly.authoring.task_making import assembled_model, ordered_model
 from pr2_assembly.authoring.thread_fit import screw_connections
 from pr2_assembly.model import load_task
 from pr2_assembly.model.errors import ErrorCode

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 from conftest import WORLDS
 
+from pr2_assembly.authoring.assembled_model import work_surface
 from pr2_assembly.authoring.grasp_holds import Hold
 from pr2_assembly.authoring.grasp_reach import ReachModel
 from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.authoring.station_reach import STATION_STANDOFF_M, StationReach
-from pr2_assembly.authoring.task_making import _reach_model, work_surface
+from pr2_assembly.authoring.task_making import _reach_model
 from pr2_assembly.model import load_task
 from pr2_assembly.robot.gripper import torso_pose
 

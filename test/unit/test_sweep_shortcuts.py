@@ -10,9 +10,9 @@ import pytest
 import trimesh
 from conftest import WORLDS
 
+from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.assembled_source import SourcePart
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
-from pr2_assembly.authoring.task_making import assembled_model
 from pr2_assembly.model import load_task
 from pr2_assembly.task_planning import disassembly
 from pr2_assembly.task_planning.disassembly import AssemblyModel

@@ -12,9 +12,11 @@ import pytest
 import trimesh
 import yaml
 
+from pr2_assembly.authoring.assembled_model import assembled_model
+from pr2_assembly.authoring.assembly_placement import assembled_goals
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.order_check import order_task
-from pr2_assembly.authoring.task_making import Design, assembled_goals, assembled_model
+from pr2_assembly.authoring.task_making import Design
 from pr2_assembly.authoring.task_writer import write_task
 from pr2_assembly.authoring.thread_fit import find_thread, screw_connections
 from pr2_assembly.model import load_task

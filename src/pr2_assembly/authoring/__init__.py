@@ -10,18 +10,13 @@ planners: its reach model is the arm planner's grasps, approach distance and clo
 the base planner's torso heights.
 """
 
+from pr2_assembly.authoring.assembled_model import UPSIDE_DOWN_CHOICES
 from pr2_assembly.authoring.assembled_source import SourcePart, read_source
 from pr2_assembly.authoring.furniture_bench import MODELS as FURNITURE_BENCH_MODELS
 from pr2_assembly.authoring.furniture_bench import furniture_bench_source
 from pr2_assembly.authoring.order_check import NoOrderError, check_order
 from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, TimeLimitError
-from pr2_assembly.authoring.task_making import (
-    DEFAULT_SCENE,
-    UPSIDE_DOWN_CHOICES,
-    Design,
-    PlacementError,
-    make_task,
-)
+from pr2_assembly.authoring.task_making import DEFAULT_SCENE, Design, PlacementError, make_task
 from pr2_assembly.authoring.task_writer import summary as make_task_summary
 
 __all__ = [
