@@ -17,7 +17,7 @@ import pytest
 from pr2_assembly.arm_planning import arm_verify, grasp_load
 from pr2_assembly.arm_planning.arm_paths import ArmContext
 from pr2_assembly.arm_planning.arm_verify import carry_load
-from pr2_assembly.arm_planning.grasps import Candidate
+from pr2_assembly.arm_planning.grasp_choice import Candidate
 from pr2_assembly.arm_planning.timing import hermite_between, sample_uniform, time_parameterize
 from pr2_assembly.model import load_task
 from pr2_assembly.model.errors import ErrorCode

@@ -8,6 +8,8 @@ import pytest
 import trimesh
 
 from pr2_assembly.arm_planning import grasps as gr
+from pr2_assembly.arm_planning import one_arm_can_hold
+from pr2_assembly.arm_planning.grasp_choice import candidates
 from pr2_assembly.model import load_task
 from pr2_assembly.model.geometry import invert, pose_from_xyzrpy
 from pr2_assembly.robot import gripper
@@ -94,12 +96,12 @@ def test_thin_board_proposals_close_across_the_thickness():
 
 def test_one_arm_holdability(tasks):
     board = tasks["long_board"].part("long_board")
-    assert not gr.one_arm_can_hold(board, board.grasp("end_right"))
-    assert not gr.one_arm_can_hold(board, board.grasp("edge_right"))
+    assert not one_arm_can_hold(board, board.grasp("end_right"))
+    assert not one_arm_can_hold(board, board.grasp("edge_right"))
     block = tasks["three_blocks"].part("block_a")
-    assert all(gr.one_arm_can_hold(block, g) for g in block.grasps)
+    assert all(one_arm_can_hold(block, g) for g in block.grasps)
     top = tasks["table"].part("top_board")
-    assert all(gr.one_arm_can_hold(top, g) for g in top.grasps)  # the paper carries it with one arm
+    assert all(one_arm_can_hold(top, g) for g in top.grasps)  # the paper carries it with one arm
     assert gr.grasp_utilisation(board, board.grasp("end_right")) > 1.0  # it would slip
 
 
@@ -107,7 +109,7 @@ def test_long_board_goes_straight_to_the_two_arm_pair(tasks):
     task = tasks["long_board"]
     board = task.part("long_board")
     dense = np.stack([board.initial, board.goal])
-    trials, unholdable = gr.candidates(task, board, board.grasps, dense)
+    trials, unholdable = candidates(task, board, board.grasps, dense)
     assert [c.label for c in trials] == ["right/edge_right+left/edge_left"]
     assert set(unholdable) == {"edge_right", "edge_left", "end_right"}
 
@@ -116,7 +118,7 @@ def test_candidates_try_the_arm_on_the_part_side_first(tasks):
     task = tasks["three_blocks"]
     for name, first in (("block_a", "right"), ("block_c", "left")):
         part = task.part(name)
-        trials, _ = gr.candidates(task, part, part.grasps, part.initial[None])
+        trials, _ = candidates(task, part, part.grasps, part.initial[None])
         assert trials[0].sides == (first,)
         assert {c.sides for c in trials} == {("right",), ("left",)}
 

@@ -10,6 +10,7 @@ import trimesh
 from conftest import scene_world
 
 from pr2_assembly.arm_planning import grasps as gr
+from pr2_assembly.arm_planning.grasp_choice import candidates
 from pr2_assembly.arm_planning.grasp_clearance import grasp_sets, scene_clearance
 from pr2_assembly.arm_planning.grasp_load import HOLD_MARGIN, grasp_utilisation, pair_utilisation
 from pr2_assembly.model import Grasp, load_task
@@ -99,7 +100,7 @@ def test_a_panel_too_heavy_for_one_gripper_gets_two_arm_pairs_that_hold(world_co
     part, kept, _rejected = _screened(task)
     dense = np.array([part.initial, part.goal])
     assert all(grasp_utilisation(part, g, dense[:, :3, :3]) > HOLD_MARGIN for g in kept)
-    trials, notes = gr.candidates(task, part, kept, dense)
+    trials, notes = candidates(task, part, kept, dense)
     assert trials and all(len(c.sides) == 2 for c in trials)
     assert set(notes) >= {g.name for g in kept if g.name.startswith("auto_")}
     for cand in trials:

@@ -22,6 +22,7 @@ from pr2_assembly.arm_planning.arm_types import (
     MotionSegment,
     StepMotion,
 )
+from pr2_assembly.arm_planning.grasp_choice import candidates
 from pr2_assembly.arm_planning.grasp_clearance import scene_clearance
 from pr2_assembly.arm_planning.grasp_load import (
     MAX_CARRY_UTILISATION,
@@ -29,7 +30,7 @@ from pr2_assembly.arm_planning.grasp_load import (
     one_arm_can_hold,
     pair_can_hold,
 )
-from pr2_assembly.arm_planning.grasps import MAX_PROPOSAL_WIDTH_M, candidates, propose_grasps, proposed_grasps
+from pr2_assembly.arm_planning.grasps import MAX_PROPOSAL_WIDTH_M, propose_grasps, proposed_grasps
 from pr2_assembly.arm_planning.ik_follow import (
     PathCheck,
     first_solutions,

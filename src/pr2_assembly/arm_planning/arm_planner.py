@@ -34,8 +34,9 @@ from pr2_assembly.arm_planning.arm_types import (
     gripper_segment,
 )
 from pr2_assembly.arm_planning.arm_verify import checked_motion, holdable_carry
+from pr2_assembly.arm_planning.grasp_choice import Candidate, candidates
 from pr2_assembly.arm_planning.grasp_clearance import grasp_sets, rejection_note
-from pr2_assembly.arm_planning.grasps import Candidate, candidates, gripper_commands, release_commands
+from pr2_assembly.arm_planning.grasps import gripper_commands, release_commands
 from pr2_assembly.arm_planning.held_carry import held_step
 from pr2_assembly.arm_planning.held_carry import retreat as _retreat
 from pr2_assembly.arm_planning.held_carry import set_static as _set_static

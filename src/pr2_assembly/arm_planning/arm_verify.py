@@ -143,7 +143,7 @@ def holdable_carry(ctx, torso: np.ndarray, part, cand, path: np.ndarray, scaling
 
     Parameters
     ----------
-    cand : grasps.Candidate
+    cand : grasp_choice.Candidate
         Side -> grasp (right first); two arms share the load.
     path : (N, 7 * sides) ndarray
     scaling : (float, float)

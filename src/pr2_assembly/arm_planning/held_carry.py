@@ -17,7 +17,8 @@ from pr2_assembly.arm_planning import arm_paths
 from pr2_assembly.arm_planning.arm_paths import densify_path
 from pr2_assembly.arm_planning.arm_types import Failure, StepMotion, gripper_segment
 from pr2_assembly.arm_planning.arm_verify import checked_motion, holdable_carry
-from pr2_assembly.arm_planning.grasps import Candidate, release_commands
+from pr2_assembly.arm_planning.grasp_choice import Candidate
+from pr2_assembly.arm_planning.grasps import release_commands
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.robot.gripper import gripper_poses_in_torso
