@@ -52,6 +52,7 @@ from pr2_assembly.arm_planning.push_motion import (
 from pr2_assembly.arm_planning.push_plan import plan_push
 from pr2_assembly.arm_planning.squeeze import (
     Squeeze,
+    SqueezeCarry,
     pad_of,
     pad_tool,
     pressed,
@@ -61,7 +62,7 @@ from pr2_assembly.arm_planning.squeeze import (
     squeeze_grasps,
     squeeze_proposals,
 )
-from pr2_assembly.arm_planning.squeeze_step import held_squeeze, squeeze_escape, squeezed
+from pr2_assembly.arm_planning.squeeze_step import held_squeeze, hold_carry, squeeze_escape, squeezed
 from pr2_assembly.arm_planning.timing import JointTrajectory, time_parameterize
 
 __all__ = [
@@ -83,6 +84,7 @@ __all__ = [
     "MotionSegment",
     "PathCheck",
     "Squeeze",
+    "SqueezeCarry",
     "StepMotion",
     "candidates",
     "carry_utilisation",
@@ -91,6 +93,7 @@ __all__ = [
     "follow_path",
     "follow_tools",
     "held_squeeze",
+    "hold_carry",
     "hook_grasp",
     "hook_pushers",
     "kinematics",

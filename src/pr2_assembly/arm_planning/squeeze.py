@@ -251,15 +251,44 @@ def squeeze_carries(squeeze: Squeeze, mass: float, mu: float, rotations: np.ndar
     mass must not sit above the axis (it would topple at the first jolt: measured in ODE with
     the leg's centre of mass 4 cm above it); below it the part hangs and swings back.
     """
-    force = squeeze_force_n(mass, mu)
-    allowed = torsion_capacity_nm(force, mu) / SAFETY
-    axis = squeeze.normals[0]
-    for rotation in np.asarray(rotations, dtype=float).reshape(-1, 3, 3):
-        com_from_axis = -(rotation @ squeeze.offset)
-        lever = abs(np.cross(com_from_axis, [0.0, 0.0, -1.0]) @ (rotation @ axis))
-        if mass * GRAVITY * lever > allowed or com_from_axis[2] > TOPPLE_HEIGHT_M:
-            return False
-    return True
+    carry = SqueezeCarry.of(squeeze.normals[0], squeeze.offset, mass, mu)
+    return all(carry.holds(r) for r in np.asarray(rotations, dtype=float).reshape(-1, 3, 3))
+
+
+@dataclass(frozen=True, eq=False)
+class SqueezeCarry:
+    """The verdict of :func:`squeeze_carries` at one pose, its constants computed once (the
+    planners ask it at every pose of a path: a few float operations, ~5 us).
+
+    ``axis`` (3,): the squeeze axis (part frame); ``offset`` (3,): the axis's offset from the
+    centre of mass across it (part frame, m); ``weight`` (N); ``allowed`` (N m): the torque
+    about the axis the pads resist over :data:`SAFETY`.
+    """
+
+    axis: np.ndarray
+    offset: np.ndarray
+    weight: float
+    allowed: float
+
+    @classmethod
+    def of(cls, axis: np.ndarray, offset: np.ndarray, mass: float, mu: float) -> SqueezeCarry:
+        force = squeeze_force_n(mass, mu)
+        axis, offset = np.asarray(axis, dtype=float), np.asarray(offset, dtype=float)
+        return cls(axis, offset, mass * GRAVITY, torsion_capacity_nm(force, mu) / SAFETY)
+
+    def holds(self, rotation: np.ndarray) -> bool:
+        """True if the squeeze holds the part at world rotation (3, 3)."""
+        com_from_axis = -(rotation @ self.offset)
+        lever = abs(np.cross(com_from_axis, [0.0, 0.0, -1.0]) @ (rotation @ self.axis))
+        return not (self.weight * lever > self.allowed or com_from_axis[2] > TOPPLE_HEIGHT_M)
+
+    def __call__(self, rotation: np.ndarray, _translation=None) -> bool:
+        """:meth:`holds`, with OMPL's validity arguments (rotation (3, 3), translation (3,))."""
+        return self.holds(rotation)
+
+    def first_slip(self, poses: np.ndarray) -> int | None:
+        """Index of the first part pose (N, 4, 4) at which the squeeze does not hold, or None."""
+        return next((k for k, pose in enumerate(np.asarray(poses)) if not self.holds(pose[:3, :3])), None)
 
 
 def pad_tool(pad, depth: float = 0.0) -> np.ndarray:

@@ -20,6 +20,8 @@ from __future__ import annotations
 import dataclasses
 import time
 
+import numpy as np
+
 from pr2_assembly.arm_planning import arm_paths
 from pr2_assembly.arm_planning.arm_paths import densify_path
 from pr2_assembly.arm_planning.arm_types import (
@@ -32,9 +34,10 @@ from pr2_assembly.arm_planning.arm_types import (
 from pr2_assembly.arm_planning.arm_verify import carried_by_fk, check_segment
 from pr2_assembly.arm_planning.held_carry import set_static, stack
 from pr2_assembly.arm_planning.push_motion import tool_line
-from pr2_assembly.arm_planning.squeeze import squeeze_force_n, squeeze_grasps
+from pr2_assembly.arm_planning.squeeze import SqueezeCarry, squeeze_force_n, squeeze_grasps
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.frames import ARMS
+from pr2_assembly.model.solids import solid_centre_of_mass
 from pr2_assembly.robot.gripper import gripper_poses_in_torso, offset_along_approach
 from pr2_assembly.robot.robot_model import home
 
@@ -66,6 +69,26 @@ def held_squeeze(part, grasps: dict):
     return next(
         (h for h in part.squeezes if {s: g.name for s, g in squeeze_grasps(h).items()} == names), None
     )
+
+
+def hold_carry(part, hold) -> SqueezeCarry:
+    """The per-pose verdict (:class:`.squeeze.SqueezeCarry`) of a task's squeeze ``hold`` of
+    ``part``: the right pad's normal is the axis; its offset from the centre of mass is the
+    right pad's point's, across the axis (both pads lie on one line along it)."""
+    axis = np.asarray(hold.right.normal, dtype=float)
+    arm = np.asarray(hold.right.point, dtype=float) - solid_centre_of_mass(part.mesh)
+    return SqueezeCarry.of(axis, arm - (arm @ axis) * axis, part.mass, PAD_MU)
+
+
+def slip_failure(part, hold, dense, source, label: str) -> Failure | None:
+    """A ``carry`` Failure at the first pose of the dense part path (N, 4, 4) where the squeeze
+    does not hold the part (:func:`.squeeze.squeeze_carries`), else None: make_task checks it
+    at the pick and goal, the object planner along its paths; this guards other paths."""
+    slip = hold_carry(part, hold).first_slip(dense)
+    if slip is None:
+        return None
+    reason = f"the squeeze does not hold {part.name} at path pose {int(source[slip])} (tilted)"
+    return Failure(ErrorCode.SLIPPED, reason, "carry", int(source[slip]), label)
 
 
 def squeezed(part, grasps: dict) -> bool:
@@ -110,6 +133,9 @@ def held_squeeze_step(planner, step, path, grasps: dict) -> StepMotion | Failure
     squeeze = held_squeeze(part, grasps)
     label = f"squeeze {squeeze.name}"
     dense, source = densify_path(path.poses)
+    slipped = slip_failure(part, squeeze, dense, source, label)
+    if slipped is not None:
+        return slipped
     planner.ctx.checker.set_part_pose(part.name, dense[0])
     set_static(planner, ARMS)
     targets = {s: gripper_poses_in_torso(planner.task, dense, grasps[s]) for s in ARMS}
@@ -130,6 +156,9 @@ def held_squeeze_step(planner, step, path, grasps: dict) -> StepMotion | Failure
 def _one_squeeze(planner, part, dense, source, squeeze, joint_segment, hold: bool) -> list | Failure:
     ctx, grasps = planner.ctx, squeeze_grasps(squeeze)
     label = f"squeeze {squeeze.name}"
+    slipped = slip_failure(part, squeeze, dense, source, label)
+    if slipped is not None:
+        return slipped
     set_static(planner, ARMS)
     ctx.checker.set_part_pose(part.name, dense[0])
     targets = {s: gripper_poses_in_torso(planner.task, dense, grasps[s]) for s in ARMS}

@@ -15,6 +15,11 @@ lines by IK, in the arm planner's order:
    often passes), a one-arm path whose IK breaks off (or whose final branch cannot retreat) is
    repaired with a joint-space bridge (:func:`joint_transfer.repair`) and checked again;
 4. else the next seed, then the next choice, within the step's share of the time budget.
+
+A squeeze carrier's filter also keeps the part at orientations its squeeze holds it in
+(:class:`~pr2_assembly.arm_planning.SqueezeCarry`: the weight's lever about the squeeze axis
+within the pads' torsion), and the finished path is checked pose by pose; the fallback planned
+without the arms keeps the first squeeze that holds at the fixed poses.
 """
 
 from __future__ import annotations
@@ -204,6 +209,14 @@ def _verify(task, step, probes, carrier, poses: list) -> tuple[object, bool]:
     return arms.check(step.part, poses, carrier.grasps, check.q), True
 
 
+def _keeps_squeeze(carrier, poses: list) -> None:
+    """Raise StepError unless a squeeze carrier's squeeze holds the part at every pose: the
+    search checks the transfer's states, this the whole path between them (straight lines too)."""
+    slip = None if carrier.squeeze is None else carrier.squeeze.first_slip(np.asarray(poses))
+    if slip is not None:
+        raise StepError(ErrorCode.NO_PATH, f"the squeeze lets go at pose {slip} of {len(poses)} (tilted)")
+
+
 def _attempt(task, step, probes, lines, carrier, carry, tries: dict, stats):
     """One attempt: an SE(3) path, repaired in joint space (one arm) if the IK cannot follow it.
 
@@ -211,6 +224,7 @@ def _attempt(task, step, probes, lines, carrier, carry, tries: dict, stats):
     """
     deadline, may_repair = tries.pop("deadline"), tries.pop("repair")
     poses, phases = free_path(task, step, probes, lines, tries, stats, carry)
+    _keeps_squeeze(carrier, poses)
     check, followed = _verify(task, step, probes, carrier, poses)
     mendable = not followed or check.reason.startswith("retreat")  # IK or the final branch
     if check.success or not mendable or not may_repair or len(carrier.grasps) > 1:
@@ -223,6 +237,7 @@ def _attempt(task, step, probes, lines, carrier, carry, tries: dict, stats):
     if left <= MIN_ATTEMPT_S:
         raise StepError(ErrorCode.TIMEOUT, "no time left to repair the path")
     poses, phases = _repaired(task, step, probes, (poses, phases), carrier, {**tries, "time_budget_s": left})
+    _keeps_squeeze(carrier, poses)
     return poses, phases, "repaired", _verify(task, step, probes, carrier, poses)[0]
 
 
@@ -273,4 +288,5 @@ def carried_path(
         return best.poses, best.phases
     _LOG.warning("%s: no path the arms can carry (%s); planning without the arms", step.part, why)
     left = max(settings["time_budget_s"] - (time.perf_counter() - began), MIN_ATTEMPT_S)
-    return free_path(task, step, probes, lines, {**settings, "time_budget_s": left}, stats)
+    squeeze = reachability.squeeze_filter(task, step.part, lines.fixed)  # None but for a squeeze
+    return free_path(task, step, probes, lines, {**settings, "time_budget_s": left}, stats, squeeze)

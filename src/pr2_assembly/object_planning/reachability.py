@@ -31,7 +31,14 @@ from functools import lru_cache
 
 import numpy as np
 
-from pr2_assembly.arm_planning import PathCheck, candidates, follow_path, proposed_grasps
+from pr2_assembly.arm_planning import (
+    PathCheck,
+    candidates,
+    follow_path,
+    held_squeeze,
+    hold_carry,
+    proposed_grasps,
+)
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.robot.kinematics import ArmKinematics
@@ -42,6 +49,7 @@ __all__ = [
     "CarryFilter",
     "WristReach",
     "carriers",
+    "squeeze_filter",
     "wrist_reach",
 ]
 
@@ -211,9 +219,13 @@ class CarryFilter:
         Side -> grasp (tool frame in the part frame).
     margin_m : float
         Shrink the reach by this much (m; see :func:`wrist_reach`); 0 is conservative.
+    squeeze : callable or None
+        ``squeeze(rotation) -> bool`` of a squeezed part (:func:`~pr2_assembly.arm_planning.
+        hold_carry`): the filter also rejects an orientation at which the squeeze lets go.
     """
 
-    def __init__(self, task, grasps: dict, margin_m: float = 0.0):
+    def __init__(self, task, grasps: dict, margin_m: float = 0.0, squeeze=None):
+        self._squeeze = squeeze
         world_to_torso = invert(torso_pose(task))
         self._rotation = world_to_torso[:3, :3]
         self._arms = []
@@ -225,6 +237,8 @@ class CarryFilter:
             self._arms.append((reach, centre_in_part, offset))
 
     def __call__(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
+        if self._squeeze is not None and not self._squeeze(rotation):
+            return False
         for reach, centre_in_part, offset in self._arms:
             x, y, z = (self._rotation @ (rotation @ centre_in_part + translation) + offset).tolist()
             if not reach.contains_relative(x, y, z):
@@ -246,10 +260,11 @@ class Carrier:
 
     label: str
     grasps: dict
+    squeeze: object = None  # a squeeze's per-pose hold (arm_planning.SqueezeCarry), None for pinches
 
     def filter(self, task, margin_m: float = 0.0) -> CarryFilter:
-        """The :class:`CarryFilter` of these grasps."""
-        return CarryFilter(task, self.grasps, margin_m)
+        """The :class:`CarryFilter` of these grasps (and of the squeeze's hold)."""
+        return CarryFilter(task, self.grasps, margin_m, self.squeeze)
 
     def planning_filter(self, task, fixed) -> CarryFilter | None:
         """The filter with the widest of :data:`PLANNING_MARGINS_M` that passes all ``fixed`` poses.
@@ -269,6 +284,29 @@ class Carrier:
         ``accept``: see :func:`follow_path`.
         """
         return follow_path(task, poses, self.grasps, current, exact, accept)
+
+
+def _carrier(part, candidate) -> Carrier:
+    """The Carrier of an arm-planner candidate; a squeeze's keeps its hold's per-pose verdict, so
+    the planner's paths keep the part at orientations the squeeze holds it in."""
+    hold = held_squeeze(part, candidate.grasps) if part.squeezes else None
+    squeeze = None if hold is None else hold_carry(part, hold)
+    return Carrier(candidate.label, dict(candidate.grasps), squeeze)
+
+
+def squeeze_filter(task, part_name: str, fixed):
+    """The first of a squeeze-only part's squeezes (the arm planner's order) that holds it at
+    every ``fixed`` pose (a ``(rotation, translation) -> bool`` filter without the arms' reach,
+    :class:`~pr2_assembly.arm_planning.SqueezeCarry`); None for any other part (the
+    fallback transfer planned without the arms keeps a squeeze's hold this way)."""
+    part = task.part(part_name)
+    if part.grasps or not part.squeezes:
+        return None
+    for hold in part.squeezes:
+        carry = hold_carry(part, hold)
+        if carry.first_slip(np.asarray(fixed)) is None:
+            return carry
+    return None
 
 
 def _grasp_sets(part, pose: np.ndarray):
@@ -292,7 +330,7 @@ def carriers(task, part_name: str, poses) -> list[Carrier]:
     """
     part, poses = task.part(part_name), np.asarray(poses, dtype=float)
     for grasps in _grasp_sets(part, poses[0]):
-        found = [Carrier(c.label, dict(c.grasps)) for c in candidates(task, part, grasps, poses)[0]]
+        found = [_carrier(part, c) for c in candidates(task, part, grasps, poses)[0]]
         found = [c for c in found if c.planning_filter(task, poses) is not None]
         if found:
             return found
