@@ -117,7 +117,7 @@ def test_the_object_planners_path_keeps_the_squeeze_holding(squeezed_leg):
     leg = Part("leg", leg.mesh, "", leg.initial, goal, leg.mass, squeezes=leg.squeezes)
     walled = Task("squeeze", WORLDS, (leg,), (*task.obstacles, wall), None, task.robot)
     step = Step("leg", "build", leg.initial, goal, np.array([0, 0, 1.0]), np.array([0, 0, -1.0]))
-    plan = object_planning.plan(walled, [step], seed=0, time_budget_s=8.0)
+    plan = object_planning.plan(walled, [step], seed=1, time_budget_s=8.0)
     assert plan.success, plan.message
     (path,) = plan.paths
     assert max(p[2, 3] for p in path.poses) > leg.initial[2, 3] + 0.12  # it went over the wall

@@ -41,6 +41,7 @@ _LOG = logging.getLogger(__name__)
 
 SE3_ATTEMPTS = 3  # SE(3) transfers (each repaired if needed) per grasp/arm choice
 ATTEMPT_BUDGET_S = 1.0  # cap of one constrained OMPL query (the constraint may disconnect it)
+SQUEEZE_ATTEMPT_S = 3.0  # a squeeze's: the orientations it holds at take longer to connect
 MIN_ATTEMPT_S = 0.15  # no attempt or repair starts with less time than this (smoothing alone ~0.1 s)
 FALLBACK_S = 0.4  # the search leaves this much of the step's budget to the plain transfer
 MARGIN_SHARE = 0.05  # a search with a fallback margin relaxes to it after this share of its time
@@ -181,7 +182,8 @@ def _attempts(task, step, lines: Lines, settings: dict, budget: float):
             left = deadline - time.perf_counter()
             if left <= MIN_ATTEMPT_S:
                 return
-            tries = {**settings, "time_budget_s": min(left, ATTEMPT_BUDGET_S), "deadline": deadline}
+            cap = ATTEMPT_BUDGET_S if carrier.squeeze is None else SQUEEZE_ATTEMPT_S
+            tries = {**settings, "time_budget_s": min(left, cap), "deadline": deadline}
             yield carrier, carry, {**tries, "seed": settings["seed"] + 7919 * attempt, "repair": attempt > 0}
 
 
