@@ -112,7 +112,8 @@ def test_the_object_planners_path_keeps_the_squeeze_holding(squeezed_leg):
     task, _names = squeezed_leg
     leg = task.part("leg")
     # over a 12 cm wall between pick and goal: the transfer must search, not slide straight
-    wall = Obstacle("wall", boxes_mesh([((0.3, 0.02, 0.12), (0.57, 0.11, TABLE_TOP_M + 0.06))]), "", np.eye(4))
+    box = ((0.3, 0.02, 0.12), (0.57, 0.11, TABLE_TOP_M + 0.06))
+    wall = Obstacle("wall", boxes_mesh([box]), "", np.eye(4))
     goal = translation(-0.1, 0.25, 0.0) @ leg.initial
     leg = Part("leg", leg.mesh, "", leg.initial, goal, leg.mass, squeezes=leg.squeezes)
     walled = Task("squeeze", WORLDS, (leg,), (*task.obstacles, wall), None, task.robot)
