@@ -53,6 +53,7 @@ from pr2_assembly.arm_planning.push_motion import (
 from pr2_assembly.arm_planning.push_plan import plan_push
 from pr2_assembly.arm_planning.squeeze import (
     Squeeze,
+    SqueezeCarry,
     pad_of,
     pad_tool,
     pressed,
@@ -62,7 +63,7 @@ from pr2_assembly.arm_planning.squeeze import (
     squeeze_grasps,
     squeeze_proposals,
 )
-from pr2_assembly.arm_planning.squeeze_step import held_squeeze, squeeze_escape, squeezed
+from pr2_assembly.arm_planning.squeeze_step import held_squeeze, hold_carry, squeeze_escape, squeezed
 from pr2_assembly.arm_planning.timing import JointTrajectory, time_parameterize
 
 __all__ = [
@@ -84,6 +85,7 @@ __all__ = [
     "MotionSegment",
     "PathCheck",
     "Squeeze",
+    "SqueezeCarry",
     "StepMotion",
     "candidates",
     "carry_utilisation",
@@ -92,6 +94,7 @@ __all__ = [
     "follow_path",
     "follow_tools",
     "held_squeeze",
+    "hold_carry",
     "hook_grasp",
     "hook_pushers",
     "kinematics",
