@@ -11,6 +11,7 @@ planner's arm-collision scene, re-stood at every candidate station
 from __future__ import annotations
 
 import logging
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -162,6 +163,8 @@ def _stub_model(free: int):
     model.block_obstacles.update(a=[frozenset(), frozenset()], b=[frozenset(), frozenset()])
     model.dependents = {name: set() for name in model.block_parts}
     model.fastened = {name: set() for name in model.block_parts}
+    # on nothing but the floor: no group of parts to stand (task_planning.standing)
+    model.support = {name: SimpleNamespace(owners=(), confiners={}) for name in model.block_parts}
     return model
 
 
