@@ -27,7 +27,7 @@ import numpy as np
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.fastening import thread_pairs
 from pr2_assembly.model.geometry import densify
-from pr2_assembly.object_planning.part_probe import StepProbes, segment_free
+from pr2_assembly.object_planning.part_probe import StepProbes, motion, segment_free
 from pr2_assembly.object_planning.scale import (  # noqa: F401 (the PR2's values, re-exported)
     HOVER_M,
     LINE_EXTRA_M,
@@ -211,7 +211,7 @@ def path_free(probes: StepProbes, poses: list, phases: list, planned: bool = Fal
     only (the waypoint step, about the check step), for a body wholly inside another.
     """
     lengths = probes.lengths
-    if not probes.contact.free(poses[0]):
+    if not probes.contact.free(poses[0], along=motion(poses[0], poses[1]) if len(poses) > 1 else None):
         return False
     covered = planned and probes.margin_covers()
     triangles = isinstance(probes.margin, TriangleProbe)  # blind to a body inside another

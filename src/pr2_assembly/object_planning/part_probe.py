@@ -54,6 +54,9 @@ class PartProbe:
     the penetration (:meth:`CollisionWorld.contact_depths`) against ``allowed(name)`` (m), for
     parts whose triangle pieces cannot shrink, that have listed ``overlaps`` or that are screwed
     to a partner by a thread (``threads(pose)``: the contacts the screw rule leaves out, per body).
+    ``along`` (3,) of a query: the straight motion that brings the part there (a line's direction,
+    a target's approach); the re-check then measures a face the motion slides along against one
+    square to it exactly, as the task planner's sweeps do (:meth:`CollisionWorld.contact_depths`).
     """
 
     def __init__(self, pieces, padding: float, manager, measured=None):
@@ -78,7 +81,7 @@ class PartProbe:
         self.direct = world if small else None
         self._measuring: CollisionBody | None = None  # the exact body of the re-check, built once
 
-    def free_rt(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
+    def free_rt(self, rotation: np.ndarray, translation: np.ndarray, along=None) -> bool:
         """True when the part with rotation (3, 3) and translation (3,) touches nothing.
 
         A part of several pieces is first checked as the one box that encloses them all: one
@@ -86,7 +89,7 @@ class PartProbe:
         open (most samples) the answer.
         """
         if self.direct is not None:
-            return self._free_direct(rotation, translation)
+            return self._free_direct(rotation, translation, along)
         if self.hull is not None:
             obj, (box_rotation, box_centre) = self.hull
             obj.setTransform(fcl.Transform(rotation @ box_rotation, rotation @ box_centre + translation))
@@ -101,10 +104,10 @@ class PartProbe:
         hit = [False]
         self.manager.collide(self.query, hit, _stop_at_first_contact)
         if hit[0] and self.measured is not None:
-            return self._within_tolerance(rotation, translation)
+            return self._within_tolerance(rotation, translation, along)
         return not hit[0]
 
-    def _free_direct(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
+    def _free_direct(self, rotation: np.ndarray, translation: np.ndarray, along=None) -> bool:
         """:meth:`free_rt` by one narrow-phase query per (piece, world object) pair."""
         collide, result = fcl.collide, fcl.CollisionResult
         for obj, local in self.pieces:
@@ -112,11 +115,11 @@ class PartProbe:
             for other in self.direct:
                 if collide(obj, other, _REQUEST, result()):
                     if self.measured is not None:
-                        return self._within_tolerance(rotation, translation)
+                        return self._within_tolerance(rotation, translation, along)
                     return False
         return True
 
-    def _within_tolerance(self, rotation: np.ndarray, translation: np.ndarray) -> bool:
+    def _within_tolerance(self, rotation: np.ndarray, translation: np.ndarray, along=None) -> bool:
         world, allowed, threads = self.measured
         pose = np.eye(4)
         pose[:3, :3], pose[:3, 3] = rotation, translation
@@ -124,12 +127,13 @@ class PartProbe:
             self._measuring = CollisionBody(self.source, pose)
         else:
             self._measuring.set_pose(pose)
-        depths = world.contact_depths(self._measuring, leave_out=threads(pose))
+        depths = world.contact_depths(self._measuring, leave_out=threads(pose), along=along)
         return all(depth <= allowed(name) + 1e-9 for name, depth in depths.items())
 
-    def free(self, pose: np.ndarray) -> bool:
-        """True when the part at ``pose`` (4, 4) touches nothing."""
-        return self.free_rt(pose[:3, :3], pose[:3, 3])
+    def free(self, pose: np.ndarray, along=None) -> bool:
+        """True when the part at ``pose`` (4, 4), brought there along ``along`` (3,) if given,
+        touches nothing."""
+        return self.free_rt(pose[:3, :3], pose[:3, 3], along)
 
 
 _HULLS: dict = {}  # (id(pieces), padding) -> (pieces, hull): the Scene's pieces live as long
@@ -299,7 +303,7 @@ class StepProbes:
             length = k * step_m
             moved = pose.copy()
             moved[:3, 3] += length * np.asarray(direction)
-            if not self.contact.free(moved):
+            if not self.contact.free(moved, along=direction):
                 if fallback is not None:
                     return fallback, ""
                 blockers = self.blockers(moved, self.contact.padding)
@@ -331,7 +335,10 @@ def _measured(task: Task, world: CollisionWorld, part: str, pieces):
 
     Triangle pieces cannot shrink, and a pair listed under ``overlaps`` may overlap deeper than
     the tolerance (a dowel drawn through an undrilled board): both need the measured depth,
-    accepted up to the task's ``contact_tolerance_m`` or the pair's overlap depth. A partner
+    accepted up to the task's ``contact_tolerance_m``, or for a listed pair its overlap depth plus
+    the tolerance (a listed depth is a measurement too: the task planner's sweeps allow the same,
+    :meth:`AssemblyModel._surface_check`; a door's clip drawn 6.1 mm into its hinge rod measured
+    up to 6.1 mm at its release, short of its goal, without it). A partner
     screwed to the part by a thread makes no contacts inside the thread while the two are
     coaxial (the screw rule of :class:`pr2_assembly.model.connections.ThreadPair`, as in the task
     planner and the simulator): a thread inserted straight stands for one turned in.
@@ -341,7 +348,18 @@ def _measured(task: Task, world: CollisionWorld, part: str, pieces):
     bodies = [world.body(name).pieces for name in world.names] + [pieces]
     if all(p.kind == "box" for group in bodies for p in group) and not partners and not screws:
         return None
-    return world, lambda name: task.contacts.allowed_depth(part, name), _thread_rule(part, world, screws)
+    return world, _allowance(task, part), _thread_rule(part, world, screws)
+
+
+def _allowance(task: Task, part: str):
+    """``allowed(name) -> depth (m)`` that ``part`` may penetrate body ``name`` by anywhere."""
+    listed, tolerance = task.contacts.overlap_pairs(), task.contacts.tolerance_m
+
+    def allowed(name: str) -> float:
+        extra = tolerance if frozenset((part, name)) in listed else 0.0
+        return task.contacts.allowed_depth(part, name) + extra
+
+    return allowed
 
 
 def _thread_rule(part: str, world: CollisionWorld, screws: dict):
@@ -362,12 +380,22 @@ def _vec(direction) -> str:
     return "[" + ", ".join(f"{v:+.2f}" for v in direction) + "]"
 
 
+def motion(a: np.ndarray, b: np.ndarray):
+    """Unit direction (3,) of the straight move a -> b (4, 4), or None when it turns or stays."""
+    dpos, drot = pose_error(a, b)
+    if drot > 1e-9 or dpos < 1e-12:
+        return None
+    return (b[:3, 3] - a[:3, 3]) / dpos
+
+
 def segment_free(probe: PartProbe, a: np.ndarray, b: np.ndarray, radius: float, step: float) -> bool:
     """True when the poses on a -> b (excluding ``a``) are free, sampled so that no point of the
-    part (within ``radius`` m of its origin) moves more than ``step`` m between two samples."""
+    part (within ``radius`` m of its origin) moves more than ``step`` m between two samples; a
+    straight move is measured along its direction (:class:`PartProbe`)."""
     dpos, drot = pose_error(a, b)
     n = max(1, math.ceil((dpos + radius * drot) / step))
-    return all(probe.free(p) for p in interpolate(a, b, np.arange(1, n + 1) / n))
+    along = motion(a, b)
+    return all(probe.free(p, along=along) for p in interpolate(a, b, np.arange(1, n + 1) / n))
 
 
 def least_clearance(probe: PartProbe, poses, deadline: float = math.inf) -> float:

@@ -14,7 +14,7 @@ from pr2_assembly.model import Task
 from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.geometry import is_finite_pose
 from pr2_assembly.model.plan_types import Step
-from pr2_assembly.object_planning.object_lines import StepError
+from pr2_assembly.object_planning.object_lines import StepError, unit
 from pr2_assembly.object_planning.part_probe import StepProbes
 from pr2_assembly.object_planning.scale import Lengths
 from pr2_assembly.object_planning.se3_planning import check_planner
@@ -30,12 +30,14 @@ def check_inside(task: Task, poses: dict) -> None:
 
 
 def check_endpoints(probes: StepProbes, step: Step) -> None:
+    """Raise StepError when the start or target is in collision; each is measured along the
+    straight line that leaves it (depart) or enters it (approach), as the lines are."""
     ends = (
-        (step.start, "start", ErrorCode.START_IN_COLLISION),
-        (step.target, "target", ErrorCode.GOAL_IN_COLLISION),
+        (step.start, "start", ErrorCode.START_IN_COLLISION, step.depart),
+        (step.target, "target", ErrorCode.GOAL_IN_COLLISION, step.approach),
     )
-    for pose, what, code in ends:
-        if not probes.contact.free(pose):
+    for pose, what, code, along in ends:
+        if not probes.contact.free(pose, along=unit(along)):
             blockers = probes.blockers(pose, probes.contact.padding)
             raise StepError(code, f"{what} pose is in collision with {blockers}")
 
