@@ -7,32 +7,22 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import yaml
+from life_size_leg import TABLE_TOP_M, WORLDS, squeezed_leg_task
 
 from pr2_assembly import arm_planning, object_planning
 from pr2_assembly.arm_planning import hold_carry, squeeze_carries, squeeze_proposals
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
-from pr2_assembly.authoring.grasp_reach import uncrossed
-from pr2_assembly.authoring.squeeze_holds import SQUEEZE_MU, squeeze_entries, squeeze_holds
-from pr2_assembly.model import Obstacle, Part, RobotSetup, Task
-from pr2_assembly.model.geometry import invert, translation
+from pr2_assembly.authoring.furniture_bench import files_root
+from pr2_assembly.authoring.squeeze_holds import SQUEEZE_MU
+from pr2_assembly.model import Obstacle, Part, Task
+from pr2_assembly.model.geometry import translation
 from pr2_assembly.model.plan_types import PartPath, Step
 from pr2_assembly.model.shapes import boxes_mesh
-from pr2_assembly.model.solids import solid_volume
-from pr2_assembly.model.squeeze_hold import read_squeezes
-from pr2_assembly.model.task import DEFAULT_DENSITY
 from pr2_assembly.object_planning import reachability
-from pr2_assembly.robot import robot_model
-from pr2_assembly.robot.gripper import torso_pose
 
 pytestmark = pytest.mark.skipif(
     not (files_root() / "furniture_bench" / "config.py").is_file(),
     reason="FurnitureBench files not fetched (make setup)",
 )
-WORLDS = robot_model.package_root() / "worlds"
-TABLE_TOP_M = 0.62
-UPRIGHT = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])  # leg's y up
-MOVE = (-0.10, 0.15)
 TILT_RAD = np.radians(48.5)  # seed 1002's worst tilt of leg 1 in the transfer (bench "sq4")
 
 
@@ -48,17 +38,7 @@ def _rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
 def squeezed_leg():
     """The life-size leg 1 upright on a table in front of the robot, with make_task's squeezes
     (read back as the loader reads them), and the squeeze proposal each one came from."""
-    mesh = next(s for s in furniture_bench_source("square_table", 4.0) if s.name == "square_table_leg1").mesh
-    start = translation(0.62, 0.0, TABLE_TOP_M - mesh.bounds[0][1]) @ UPRIGHT
-    goal = translation(*MOVE, 0.0) @ start
-    leg = Part("leg", mesh, "", start, goal, mass=DEFAULT_DENSITY * solid_volume(mesh))
-    table = Obstacle("table", boxes_mesh([((0.6, 0.8, 0.04), (0.7, 0.0, TABLE_TOP_M - 0.02))]), "", np.eye(4))
-    scene = Task("squeeze", WORLDS, (leg,), (table,), None, RobotSetup(np.eye(4), 0.2))
-    torso_inv = invert(torso_pose(scene))
-    holds = [h for h in squeeze_holds(leg, start, goal, torso_inv) if uncrossed(h, torso_inv, start)]
-    entries = yaml.safe_load(yaml.safe_dump(squeeze_entries(leg, holds, goal)))
-    leg = Part("leg", mesh, "", start, goal, leg.mass, squeezes=read_squeezes(entries, set(), "t", "leg"))
-    task = Task("squeeze", WORLDS, (leg,), (table,), None, RobotSetup(np.eye(4), 0.2))
+    task, holds, entries = squeezed_leg_task()
     names = {f"s{k}": dict(h.grasps)["right"].name for k, h in enumerate(holds[: len(entries)])}
     return task, names
 

@@ -7,21 +7,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import yaml
+from life_size_leg import squeezed_leg_task
 
 from pr2_assembly import arm_planning, base_planning
 from pr2_assembly.arm_planning import squeeze_grasps
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
-from pr2_assembly.authoring.grasp_reach import uncrossed
-from pr2_assembly.authoring.squeeze_holds import squeeze_entries, squeeze_holds
-from pr2_assembly.model import Obstacle, Part, RobotSetup, Task
+from pr2_assembly.authoring.furniture_bench import files_root
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.geometry import densify, invert, pose_error, translation
 from pr2_assembly.model.plan_types import PartPath, Step
-from pr2_assembly.model.shapes import boxes_mesh
-from pr2_assembly.model.solids import solid_volume
-from pr2_assembly.model.squeeze_hold import read_squeezes
-from pr2_assembly.model.task import DEFAULT_DENSITY
 from pr2_assembly.object_planning import ArmScene
 from pr2_assembly.pipeline.backend import InProcessBackend
 from pr2_assembly.robot import robot_model
@@ -32,27 +25,14 @@ pytestmark = pytest.mark.skipif(
     not (files_root() / "furniture_bench" / "config.py").is_file(),
     reason="FurnitureBench files not fetched (make setup)",
 )
-WORLDS = robot_model.package_root() / "worlds"
-TABLE_TOP_M = 0.62
-UPRIGHT = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])  # leg's y up
-MOVE = (-0.10, 0.15)  # the carry: 10 cm back, 15 cm left on the table, over a 6 cm lift
 
 
 @pytest.fixture(scope="module")
 def squeezed_leg():
     """The leg upright on a table in front of the robot with the squeezes make_task writes
     for it (read back as the loader reads them); its step and path."""
-    mesh = next(s for s in furniture_bench_source("square_table", 4.0) if s.name == "square_table_leg1").mesh
-    start = translation(0.62, 0.0, TABLE_TOP_M - mesh.bounds[0][1]) @ UPRIGHT
-    goal = translation(*MOVE, 0.0) @ start
-    leg = Part("leg", mesh, "", start, goal, mass=DEFAULT_DENSITY * solid_volume(mesh))
-    table = Obstacle("table", boxes_mesh([((0.6, 0.8, 0.04), (0.7, 0.0, TABLE_TOP_M - 0.02))]), "", np.eye(4))
-    scene = Task("squeeze", WORLDS, (leg,), (table,), None, RobotSetup(np.eye(4), 0.2))
-    torso_inv = invert(torso_pose(scene))
-    holds = [h for h in squeeze_holds(leg, start, goal, torso_inv) if uncrossed(h, torso_inv, start)]
-    entries = yaml.safe_load(yaml.safe_dump(squeeze_entries(leg, holds, goal)))
-    leg = Part("leg", mesh, "", start, goal, leg.mass, squeezes=read_squeezes(entries, set(), "t", "leg"))
-    task = Task("squeeze", WORLDS, (leg,), (table,), None, RobotSetup(np.eye(4), 0.2))
+    task, _holds, _entries = squeezed_leg_task()
+    start, goal = task.part("leg").initial, task.part("leg").goal
     up = translation(0, 0, 0.06)
     poses = np.array(densify([start, up @ start, up @ goal, goal], 0.01, np.radians(2.0)))
     step = Step("leg", "build", start, goal, np.array([0, 0, 1.0]), np.array([0, 0, -1.0]))
