@@ -1,6 +1,12 @@
 """What make_task decides before placing anything: the scene's work surface, the model's
 contacts, its base part and the way up it is built (:class:`AssembledModel`), and that way up
-checked for an assembly order (:func:`ordered_model`). Used by :mod:`.task_making`."""
+checked for an assembly order (:func:`ordered_model`). Used by :mod:`.task_making`.
+
+Build orientations, tried in this order (``auto``) until task planning orders the goal assembly
+and every partial assembly stands: the way :func:`choose_upside_down` picks (upright, or upside
+down when only that way the base is at the bottom), the other of those two where the base is at
+the bottom too, then the model on each of its sides (:data:`SIDES`, a quarter turn each) with
+the base chosen among the parts at the bottom that way (``--base``: only where it is)."""
 
 from __future__ import annotations
 
@@ -8,6 +14,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from trimesh.transformations import rotation_matrix
 
 from pr2_assembly.authoring.assembled_contacts import pair_contacts
 from pr2_assembly.authoring.assembly_placement import assembled_goals
@@ -21,6 +28,35 @@ from pr2_assembly.model.solids import solid_volume
 from pr2_assembly.model.task import DEFAULT_DENSITY
 
 UPSIDE_DOWN_CHOICES = ("auto", "yes", "no")
+
+
+def _quarter(axis: str, quarters: int) -> np.ndarray:
+    """An exact 4x4 rotation by ``quarters`` quarter turns about ``axis`` (no float noise)."""
+    vector = {"x": (1, 0, 0), "y": (0, 1, 0)}[axis]
+    return np.round(rotation_matrix(quarters * np.pi / 2, vector))
+
+
+# the sides a model may lie on, in the order they are tried: the name says which of the
+# assembled frame's faces goes down (a quarter turn about x puts -y down, ...)
+SIDES = {
+    "side_-y": _quarter("x", 1),
+    "side_+y": _quarter("x", -1),
+    "side_+x": _quarter("y", 1),
+    "side_-x": _quarter("y", -1),
+}
+TURN_CHOICES = ("auto", "upright", "upside_down", *SIDES)
+
+
+def build_way(upside_down: str, turn: str) -> str:
+    """One choice of build orientation from make_task's two options: ``upside_down`` (one of
+    :data:`UPSIDE_DOWN_CHOICES`) when ``turn`` is ``auto``, else ``turn`` (one of
+    :data:`TURN_CHOICES`) as ``yes``/``no``/a side; both given and different is an error."""
+    if turn not in TURN_CHOICES:
+        raise AssemblyError(f"--turn: expected one of {TURN_CHOICES}, got {turn!r}")
+    way = {"upright": "no", "upside_down": "yes"}.get(turn, turn)
+    if turn != "auto" and upside_down not in ("auto", way):
+        raise AssemblyError(f"--turn {turn} and --upside-down {upside_down} disagree: give one")
+    return upside_down if turn == "auto" else way
 
 
 def work_surface(scene: Task) -> tuple[Surface, list]:
@@ -101,6 +137,12 @@ class AssembledModel:
     turn: np.ndarray
     parts: dict
     sources: list
+    way: str = ""  # the build orientation's name (a key of TURN_CHOICES); "" = from flip
+
+    @property
+    def orientation(self) -> str:
+        """The build orientation in words: upright, upside down, on its +y side, ..."""
+        return _named(self.way or ("upside_down" if self.flip else "upright"))
 
     def goal_task(self, root: Path) -> Task:
         """The assembly at its goal in the middle of the work surface (parts start there too)."""
@@ -129,22 +171,67 @@ def assembled_model(sources, scene_task: Task, base, upside_down: str, tolerance
     )
 
 
-def ordered_model(model: AssembledModel, upside_down: str, root: Path) -> AssembledModel:
-    """``model`` (:func:`assembled_model`) when task planning orders it at its goal, else
-    (``auto``) the model the other way up when the base is at the bottom that way too (a build
-    whose partial assembly topples one way up may stand the other); neither: both reasons."""
-    sources, tolerance = model.sources, model.tolerance
-    try:
-        check_order(model.goal_task(root))
-        return model
-    except NoOrderError as first:
-        other = _TURNS[0] if model.flip else _TURNS[1]
-        if upside_down != "auto" or not _at_bottom(sources, model.base, other, tolerance):
-            raise
-        turned = assembled_model(sources, model.scene, model.base, "no" if model.flip else "yes", tolerance)
+def on_side(model: AssembledModel, side: str, base: str | None) -> AssembledModel | str:
+    """``model`` turned onto ``side`` (a key of :data:`SIDES`), its base ``base`` or (None)
+    the part the source says stays when it is at the bottom that way, else the one with most
+    contacts, then the largest, among those at the bottom (:func:`choose_base`'s ranking); a
+    short reason instead when ``base`` is not at the bottom that way."""
+    turn, sources = SIDES[side], model.sources
+    bottom = [s.name for s in sources if _at_bottom(sources, s.name, turn, model.tolerance)]
+    if base is not None and base not in bottom:
+        return f"base {base} not at the bottom"
+    staying = [s.name for s in sources if s.stays]
+    if base is None:
+        base = staying[0] if len(staying) == 1 and staying[0] in bottom else None
+    if base is None:
+        count = {n: sum(n in c.parts for c in model.contacts) for n in bottom}
+        volume = {s.name: quantised(s.mesh.convex_hull.volume) for s in sources}
+        base = max(bottom, key=lambda n: (count[n], volume[n]))
+    return replace(model, base=base, flip=False, turn=turn, way=side)
+
+
+def _candidates(model: AssembledModel, way: str, base: str | None):
+    """``(name, model or reason)`` of each build orientation :func:`ordered_model` tries, in order."""
+    if way in SIDES:
+        yield way, on_side(model, way, base)
+        return
+    yield model.orientation, model
+    if way != "auto":
+        return
+    other = replace(model, flip=not model.flip, turn=_TURNS[0] if model.flip else _TURNS[1])
+    if _at_bottom(model.sources, model.base, other.turn, model.tolerance):
+        yield other.orientation, other
+    for side in SIDES:
+        yield side, on_side(model, side, base)
+
+
+def ordered_model(model: AssembledModel, way: str, root: Path, base: str | None = None) -> AssembledModel:
+    """The first build orientation of ``model`` (:func:`assembled_model`) in which task
+    planning orders the goal assembly, so that every partial assembly stands too (``way``:
+    ``auto`` tries them in the module's order; ``yes``/``no``, ``upright``/``upside_down`` or a
+    side key: only that one; ``base``: the part asked for, if any). When none works: one line,
+    the first orientation's reason whole, then each other one's after its name (and its base
+    where that differs), e.g. ``...; upside down: the seat ...; on its -y side (base nut): ...``."""
+    reasons = []
+    for name, candidate in _candidates(model, way, base):
+        if isinstance(candidate, str):
+            reasons.append((_named(name), candidate))
+            continue
         try:
-            check_order(turned.goal_task(root))
-        except NoOrderError as second:
-            way = "upright" if model.flip else "upside down"
-            raise NoOrderError(f"{first}; {way}: {second}") from None
-        return turned
+            check_order(candidate.goal_task(root))
+            return candidate
+        except NoOrderError as error:
+            based = f" (base {candidate.base})" if candidate.base != model.base else ""
+            reasons.append((candidate.orientation + based, str(error)))
+    first = reasons[0][1]
+    rest = [f"{name}: {_reason(text)}" for name, text in reasons[1:]]
+    raise NoOrderError("; ".join([first, *rest])) from None
+
+
+def _named(way: str) -> str:
+    return f"on its {way[5:]} side" if way in SIDES else way.replace("_", " ")
+
+
+def _reason(text: str) -> str:
+    """``text`` without its leading "no assembly order for NAME: " (the first reason has it)."""
+    return text.split(": ", 1)[1] if text.startswith("no assembly order for ") else text

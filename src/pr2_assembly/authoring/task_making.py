@@ -23,7 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from pr2_assembly.authoring.assembled_model import (
+    UPSIDE_DOWN_CHOICES,
     assembled_model,
+    build_way,
     ordered_model,
 )
 from pr2_assembly.authoring.assembled_source import read_source
@@ -73,6 +75,7 @@ class Design:
     placed: dict  # name -> Placement (initial pose, working holds)
     densities: dict  # name -> kg/m^3 the source gave (the others have the loader's default)
     pushes: dict = None  # name -> PushChoice: let go short of the goal, pushed home
+    orientation: str = ""  # built upright, upside down, on its +y side, ... ("": from upside_down)
 
 
 def lay_out(design_parts, base, goals, surface, kept, reach, rng, room_m: float = 0.0) -> dict:
@@ -216,6 +219,7 @@ def make_task(
     tolerance=None,
     time_limit_s=DEFAULT_TIME_LIMIT_S,
     assembly_room_m=0.0,
+    turn="auto",
 ):
     """Write a task folder for an assembled model; return the loaded task and the design.
 
@@ -231,6 +235,9 @@ def make_task(
     base : str, optional
         The part that stays put; default: most contacts, then largest.
     upside_down : {"auto", "yes", "no"}
+        Upside down, upright, or (auto) the first build orientation that task planning orders
+        (:mod:`.assembled_model`: upright or upside down as the base is at the bottom, the
+        other of the two, then on each side).
     seed : int
         Seed of the layout (the order in which positions are tried).
     tolerance : float, optional
@@ -242,6 +249,9 @@ def make_task(
         Free room (m) kept on the work surface round the assembly's footprint: no part is laid
         nearer (0: only ``GRIPPER_ROOM_M``). Room for the arm that reaches into the assembly
         from the side (a board slid into a bookcase over boards laid in front of it).
+    turn : str
+        One of :data:`.assembled_model.TURN_CHOICES`: ``auto`` (``upside_down`` decides), or
+        the one build orientation to use (``upright``, ``upside_down``, ``side_-y``, ...).
 
     Returns
     -------
@@ -261,9 +271,12 @@ def make_task(
         sources = list(source) if isinstance(source, (list, tuple)) else read_source(source)
         scene_task = load_task(resolve_task_folder(scene))
         progress.stage("measuring contacts")
-        model = assembled_model(sources, scene_task, base, upside_down, tolerance)
+        way = build_way(upside_down, turn)
+        model = assembled_model(
+            sources, scene_task, base, way if way in UPSIDE_DOWN_CHOICES else "auto", tolerance
+        )
         progress.stage("task planning the goal assembly")  # fail fast, before the slow layout
-        model = ordered_model(model, upside_down, Path(out))
+        model = ordered_model(model, way, Path(out), base)
         reach = _reach_model(scene_task, model.surface)
         m = model
         goal_task = model.goal_task(Path(out))  # its removals are asked for when a goal has no hold
@@ -286,6 +299,7 @@ def make_task(
             placed,
             densities,
             getattr(goals, "pushes", {}),
+            m.orientation,
         )
         progress.stage("writing and task planning the laid-out task")
         return write_checked(design, Path(out)), design

@@ -139,7 +139,7 @@ def write_task(design, folder: Path) -> Path:
 
 def summary(design) -> str:
     """One screen: parts, base, build orientation, who reaches what, connections and overlaps."""
-    turned = "upside down" if design.upside_down else "upright"
+    turned = design.orientation or ("upside down" if design.upside_down else "upright")
     lines = [
         f"task {design.name}: {len(design.parts)} parts on {design.surface.name} "
         f"(z {design.surface.z:.3f} m), base {design.base}, built {turned}"

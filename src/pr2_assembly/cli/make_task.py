@@ -17,6 +17,7 @@ from pr2_assembly.authoring import (
     DEFAULT_SCENE,
     DEFAULT_TIME_LIMIT_S,
     FURNITURE_BENCH_MODELS,
+    TURN_CHOICES,
     UPSIDE_DOWN_CHOICES,
     furniture_bench_source,
     make_task,
@@ -38,6 +39,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--scene", default=DEFAULT_SCENE, help=f"robot and work surface (default {DEFAULT_SCENE})")
     p.add_argument("--base", help="the part that stays put (default: most contacts, then largest)")
     p.add_argument("--upside-down", default="auto", choices=UPSIDE_DOWN_CHOICES)
+    p.add_argument(
+        "--turn",
+        default="auto",
+        choices=TURN_CHOICES,
+        help="build orientation (default auto: the first that orders, upright or upside down, then sides)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the layout")
     p.add_argument("--contact-tolerance", type=float, help="m (default 0.001)")
     p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT_S, help="s (default 120)")
@@ -60,6 +67,7 @@ def main(argv=None) -> int:
             seed=args.seed,
             tolerance=args.contact_tolerance,
             time_limit_s=args.time_limit,
+            turn=args.turn,
         )
     except AssemblyError as exc:
         print(f"error: make_task: {exc}", file=sys.stderr)

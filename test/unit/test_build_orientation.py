@@ -1,0 +1,123 @@
+"""make_task's build orientations (authoring/assembled_model.py): upright or upside down as
+before, then the model on each of its sides (issue 27, scale 1).
+
+On the real FurnitureBench chair: upright (on the back's top edge) the back and seat topple
+together, upside down (on its legs) the seat cannot go on before the legs, on its -y side it
+lies on its nuts, on its +x and -x sides the whole chair topples; on its +y side (its front:
+the seat's front edge and the legs' fronts) the seat is the base, task planning orders the
+goal assembly and every step of the build stands. A model that orders upright still chooses
+upright, with no side tried."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from conftest import WORLDS
+
+from pr2_assembly.authoring.assembled_model import (
+    SIDES,
+    TURN_CHOICES,
+    assembled_model,
+    build_way,
+    on_side,
+    ordered_model,
+)
+from pr2_assembly.authoring.assembled_source import read_source
+from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.authoring.order_check import NoOrderError
+from pr2_assembly.model import load_task
+from pr2_assembly.model.errors import AssemblyError
+from pr2_assembly.task_planning.disassembly import AssemblyModel, disassemble
+from pr2_assembly.task_planning.standing import topple_reason
+from pr2_assembly.task_planning.task_planner import heuristic_order
+
+needs_files = pytest.mark.skipif(
+    not (files_root() / "furniture_bench" / "config.py").is_file(),
+    reason="FurnitureBench files not fetched (make setup)",
+)
+SEAT, BACK = "chair_seat", "chair_back"
+
+
+def test_the_sides_are_exact_quarter_turns_that_put_the_named_face_down():
+    assert list(SIDES) == ["side_-y", "side_+y", "side_+x", "side_-x"]  # the documented order
+    for name, turn in SIDES.items():
+        axis = "xyz".index(name[-1])
+        face = np.zeros(3)
+        face[axis] = 1.0 if name[-2] == "+" else -1.0
+        assert np.array_equal(turn[:3, :3] @ face, [0.0, 0.0, -1.0])  # that face now points down
+        assert set(np.unique(np.abs(turn))) <= {0.0, 1.0}  # exact: no float noise to sort on
+
+
+def test_turn_and_upside_down_are_one_choice_and_disagreeing_is_an_error():
+    assert build_way("auto", "auto") == "auto" and build_way("yes", "auto") == "yes"
+    assert build_way("auto", "upright") == "no" and build_way("auto", "upside_down") == "yes"
+    assert build_way("auto", "side_+y") == "side_+y" and build_way("no", "upright") == "no"
+    with pytest.raises(AssemblyError, match="--turn upright and --upside-down yes disagree"):
+        build_way("yes", "upright")
+    with pytest.raises(AssemblyError, match="--turn: expected one of"):
+        build_way("auto", "sideways")
+    assert "auto" in TURN_CHOICES and "side_+y" in TURN_CHOICES
+
+
+def _assembled(tmp_path, boxes: dict, base=None):
+    source = Path(tmp_path) / "assembled"
+    source.mkdir()
+    for name, (extents, centre) in boxes.items():
+        trimesh.creation.box(extents).apply_translation(centre).export(source / f"{name}.stl")
+    return assembled_model(read_source(source), load_task(WORLDS / "table"), base, "auto", 1e-3)
+
+
+def test_a_model_that_orders_upright_still_chooses_upright(tmp_path):
+    model = _assembled(
+        tmp_path, {"board": ((0.2, 0.1, 0.02), (0, 0, 0.01)), "block": ((0.05,) * 3, (0, 0, 0.045))}
+    )
+    chosen = ordered_model(model, "auto", Path(tmp_path) / "task")
+    assert chosen is model and chosen.orientation == "upright" and chosen.base == "board"
+    assert np.array_equal(chosen.turn, np.eye(4))
+
+
+def test_a_side_without_the_asked_base_at_the_bottom_says_so(tmp_path):
+    model = _assembled(
+        tmp_path, {"board": ((0.2, 0.1, 0.02), (0, 0, 0.01)), "block": ((0.05,) * 3, (0, 0, 0.045))}
+    )
+    assert on_side(model, "side_+x", "block") == "base block not at the bottom"  # it ends 7.5 cm short
+    side = on_side(model, "side_+x", None)
+    assert side.base == "board" and side.orientation == "on its +x side"
+
+
+@needs_files
+def test_the_chair_is_built_on_its_front_where_it_orders_and_every_step_stands(tmp_path):
+    model = assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "auto", 1e-3)
+    assert model.base == BACK and model.orientation == "upright"  # today's first choice, unchanged
+    chosen = ordered_model(model, "auto", Path(tmp_path) / "chair")
+    assert chosen.way == "side_+y" and chosen.base == SEAT  # the seat is the part FurnitureBench keeps
+    task = chosen.goal_task(Path(tmp_path) / "chair")
+    goals = {p.name: p for p in task.parts}
+    top = chosen.surface.z
+    lows = {n: p.mesh.copy().apply_transform(p.goal).bounds[0][2] - top for n, p in goals.items()}
+    assert lows[SEAT] == pytest.approx(0.0, abs=1e-6)  # on the table, its front edge down
+    assert all(low > 1e-3 for name, low in lows.items() if name != SEAT)  # the others are held
+    assembly = AssemblyModel(task).build()
+    order, _ = heuristic_order(assembly)
+    result = disassemble(assembly, order)
+    assert result.success
+    build = [name for name, _ in reversed(result.removals)]
+    assert build[0] == SEAT
+    for k in range(1, len(build) + 1):  # the centre of mass over the seat's edge at every step
+        assert topple_reason(assembly, build[:k]) == "", build[:k]
+
+
+@needs_files
+def test_the_chair_asked_upright_names_its_reason_on_one_line(tmp_path):
+    model = assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "no", 1e-3)
+    with pytest.raises(NoOrderError) as error:
+        ordered_model(model, "no", Path(tmp_path) / "chair")
+    message = str(error.value)
+    assert "\n" not in message and "topple together" in message and "; " not in message
+    side = assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "auto", 1e-3)
+    with pytest.raises(NoOrderError) as error:
+        ordered_model(side, "side_-y", Path(tmp_path) / "chair", base=BACK)
+    assert str(error.value) == "base chair_back not at the bottom"  # on its -y side the nuts are
