@@ -147,23 +147,43 @@ def plan_lines(
         lift_off = shifted(start, lift * depart)
     if free and probes.margin.free(target):
         return Lines(start, lift_off, target, target, target, lengths.waypoint_step)
-    hover = hover_pose(probes, target, approach)
+    hover, sideways = hover_pose(probes, target, approach), abs(approach[2]) <= VERTICAL_COS
     try:
-        back = straight_out(probes, hover, -approach, lengths.min_insert, "backing out of the target")
+        hover, back = _back_out(probes, hover, target, approach)
     except StepError:
-        if hover is target:
+        # a sideways insert skimming its support (a leg screwed in along the table, 1.5 mm above
+        # it) never clears the margin along its approach: set down beyond its thread, slide in
+        shortcut = (
+            set_down_short(probes, target, approach, lengths.max_line, clear=True) if sideways else None
+        )
+        if shortcut is None:
             raise
-        hover = target  # raised, it has no straight way out (a door lifted on its rod): in level
-        back = straight_out(probes, hover, -approach, lengths.min_insert, "backing out of the target")
+        return Lines(start, lift_off, *shortcut, target, lengths.waypoint_step)
     pre_insert = shifted(hover, -back * approach)
-    if hover is target and abs(approach[2]) <= VERTICAL_COS and not threaded(probes):
+    if hover is target and sideways and not threaded(probes):
         pre_insert, hover = set_down_short(probes, target, approach, back) or (pre_insert, hover)
     return Lines(start, lift_off, pre_insert, hover, target, lengths.waypoint_step)
 
 
-def set_down_short(probes: StepProbes, target: np.ndarray, approach: np.ndarray, back_m: float):
+def _back_out(probes: StepProbes, hover: np.ndarray, target: np.ndarray, approach: np.ndarray):
+    """``(hover, length)`` of the straight line backed out of ``hover`` along ``-approach``, or
+    out of ``target`` when the raised ``hover`` has none (a door lifted on its rod: in level)."""
+    what = "backing out of the target"
+    try:
+        return hover, straight_out(probes, hover, -approach, probes.lengths.min_insert, what)
+    except StepError:
+        if hover is target:
+            raise
+    return target, straight_out(probes, target, -approach, probes.lengths.min_insert, what)
+
+
+def set_down_short(
+    probes: StepProbes, target: np.ndarray, approach: np.ndarray, back_m: float, clear: bool = False
+):
     """``(pre_insert, engage)`` of an insert that comes down short of ``target`` and slides in the
     rest along unit ``approach``; None when that is not shorter than backing out ``back_m``.
+    ``clear``: only where the part at ``engage`` touches nothing (the exact pieces), so a screwed
+    part is set down wholly out of its thread and goes in along the axis all the way.
 
     A part that stands on its support at the target and goes in sideways (a drawer side's dowels
     into the back, a panel onto them) cannot hover above the target, and backing out along the
@@ -180,6 +200,10 @@ def set_down_short(probes: StepProbes, target: np.ndarray, approach: np.ndarray,
         if short + lengths.min_insert >= back_m:
             return None
         engage = shifted(target, -short * approach)  # on the straight line backed out: free
+        if clear and not probes.contact.free(engage, along=-approach):
+            return None  # the line backed out is blocked here (it was not checked this far)
+        if clear and not probes.exact.free(engage):
+            continue
         if not segment_free(
             probes.contact, engage, shifted(engage, rise * up), probes.radius, lengths.line_step
         ):
