@@ -19,7 +19,9 @@ from pr2_assembly.model import load_task
 from pr2_assembly.model.errors import ErrorCode
 
 FETCHED = (files_root() / "furniture_bench" / "config.py").is_file()
-TOPPLING = {"chair"}  # built on its back (a plate on its edge), the back and seat tip over
+# upright on its back (a plate on its edge) the back and seat tip over; make_task builds it on its
+# front (test_build_orientation.py)
+TOPPLING = {"chair"}
 
 
 @pytest.mark.parametrize("name", WORLD_NAMES)
@@ -64,6 +66,8 @@ def test_a_model_without_an_order_is_a_one_line_error_and_no_folder(tmp_path):
     assert "\n" not in message
     assert re.search(r"(cube and cage|cage and cube): along \+z", message)  # the pair, the direction
     assert "deepens from 0.00 to " in message and " mm after " in message  # the measured depth
+    ways = ["upside down", "on its -y side", "on its +y side", "on its +x side", "on its -x side"]
+    assert [w for w in ways if f"; {w}: " in message] == ways  # every build orientation's reason
     assert not out.exists()
 
 

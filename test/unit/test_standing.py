@@ -2,8 +2,8 @@
 
 On the real FurnitureBench chair as make_task places it (the back, a 3 cm plate on its edge, as
 the base): the back alone stands, the back with the seat fastened topples (their centre of mass
-3.2 mm beyond the strip the back touches the table along), so task planning finds no order and
-make_task, trying the chair upside down as well, writes nothing and says why. The stool and the
+3.2 mm beyond the strip the back touches the table along), so task planning finds no order that
+way up (make_task builds it on its front instead: test_build_orientation.py). The stool and the
 square table stand at every step of their builds."""
 
 from __future__ import annotations
@@ -85,21 +85,6 @@ def test_a_stool_and_a_square_table_stand_at_every_step_of_their_build(tmp_path,
     build = [name for name, _ in reversed(result.removals)]
     for k in range(1, len(build) + 1):
         assert topple_reason(model, build[:k]) == "", build[:k]
-
-
-@needs_files
-def test_make_task_tries_the_chair_upside_down_too_and_writes_nothing(tmp_path):
-    sources = furniture_bench_source("chair")
-    model = assembled_model(sources, load_task(WORLDS / "table"), None, "auto", 1e-3)
-    assert model.base == BACK and not model.flip
-    out = Path(tmp_path) / "chair"
-    with pytest.raises(NoOrderError) as error:
-        ordered_model(model, "auto", out)
-    message = str(error.value)
-    assert "\n" not in message
-    assert "topple together" in message  # the chair on its back: its seat's step topples
-    assert "; upside down: no assembly order" in message  # and upside down there is no order
-    assert not out.exists()
 
 
 def test_make_task_builds_a_model_the_other_way_up_when_its_first_way_topples(tmp_path):
