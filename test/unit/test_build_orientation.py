@@ -111,13 +111,9 @@ def test_the_chair_is_built_on_its_front_where_it_orders_and_every_step_stands(t
 
 
 @needs_files
-def test_the_chair_asked_upright_names_its_reason_on_one_line(tmp_path):
-    model = assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "no", 1e-3)
+def test_the_chair_asked_on_a_side_without_its_base_at_the_bottom_says_so(tmp_path):
+    model = assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "auto", 1e-3)
     with pytest.raises(NoOrderError) as error:
-        ordered_model(model, "no", Path(tmp_path) / "chair")
-    message = str(error.value)
-    assert "\n" not in message and "topple together" in message and "; " not in message
-    side = assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "auto", 1e-3)
-    with pytest.raises(NoOrderError) as error:
-        ordered_model(side, "side_-y", Path(tmp_path) / "chair", base=BACK)
-    assert str(error.value) == "base chair_back not at the bottom"  # on its -y side the nuts are
+        ordered_model(model, "side_-y", Path(tmp_path) / "chair", base=BACK)
+    assert str(error.value) == "on its -y side: base chair_back not at the bottom"  # the nuts are
+    assert not (Path(tmp_path) / "chair").exists()

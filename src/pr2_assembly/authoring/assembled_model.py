@@ -97,10 +97,15 @@ def choose_base(sources, contacts, base: str | None, tolerance: float) -> str:
     staying = [s.name for s in sources if s.stays]
     if len(staying) == 1 and any(_at_bottom(sources, staying[0], turn, tolerance) for turn in _TURNS):
         return staying[0]
+    bottom = [n for n in names if any(_at_bottom(sources, n, turn, tolerance) for turn in _TURNS)]
+    return _most_held(bottom or names, sources, contacts)
+
+
+def _most_held(names: list, sources, contacts) -> str:
+    """The first of ``names`` with most contacts, then the largest hull."""
     count = {n: sum(n in c.parts for c in contacts) for n in names}
     volume = {s.name: quantised(s.mesh.convex_hull.volume) for s in sources}  # equal legs tie
-    bottom = [n for n in names if any(_at_bottom(sources, n, turn, tolerance) for turn in _TURNS)]
-    return max(bottom or names, key=lambda n: (count[n], volume[n]))
+    return max(names, key=lambda n: (count[n], volume[n]))
 
 
 _TURNS = (np.eye(4), rotation("x", np.pi))
@@ -184,9 +189,7 @@ def on_side(model: AssembledModel, side: str, base: str | None) -> AssembledMode
     if base is None:
         base = staying[0] if len(staying) == 1 and staying[0] in bottom else None
     if base is None:
-        count = {n: sum(n in c.parts for c in model.contacts) for n in bottom}
-        volume = {s.name: quantised(s.mesh.convex_hull.volume) for s in sources}
-        base = max(bottom, key=lambda n: (count[n], volume[n]))
+        base = _most_held(bottom, sources, model.contacts)
     return replace(model, base=base, flip=False, turn=turn, way=side)
 
 
@@ -223,7 +226,8 @@ def ordered_model(model: AssembledModel, way: str, root: Path, base: str | None 
         except NoOrderError as error:
             based = f" (base {candidate.base})" if candidate.base != model.base else ""
             reasons.append((candidate.orientation + based, str(error)))
-    first = reasons[0][1]
+    name, first = reasons[0]
+    first = first if first.startswith("no assembly order") else f"{name}: {first}"
     rest = [f"{name}: {_reason(text)}" for name, text in reasons[1:]]
     raise NoOrderError("; ".join([first, *rest])) from None
 
