@@ -117,3 +117,14 @@ def test_the_chair_asked_on_a_side_without_its_base_at_the_bottom_says_so(tmp_pa
         ordered_model(model, "side_-y", Path(tmp_path) / "chair", base=BACK)
     assert str(error.value) == "on its -y side: base chair_back not at the bottom"  # the nuts are
     assert not (Path(tmp_path) / "chair").exists()
+
+
+def test_the_cli_takes_a_turn_and_keeps_upside_down():
+    from pr2_assembly.cli.make_task import parser
+
+    args = parser().parse_args(["--assembled", "x", "--out", "y", "--turn", "side_+y"])
+    assert args.turn == "side_+y" and args.upside_down == "auto"
+    args = parser().parse_args(["--assembled", "x", "--out", "y", "--upside-down", "yes"])
+    assert args.turn == "auto" and build_way(args.upside_down, args.turn) == "yes"
+    with pytest.raises(SystemExit):
+        parser().parse_args(["--assembled", "x", "--out", "y", "--turn", "sideways"])
