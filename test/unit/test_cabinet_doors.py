@@ -96,7 +96,7 @@ def test_neither_door_lifts_off_its_rod(cabinet, door):
 @pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
 def test_the_left_doors_listed_depth_holds_only_in_its_crossing(cabinet):
     part = cabinet.task.part(DOORS[0])
-    up = cabinet._surface_check(part, np.array([0.0, 0.0, 1.0]), {BODY: 6.1e-3})
+    up = cabinet._surface_check(part, np.array([0.0, 0.0, 1.0]))
     assert not up(BODY, 0.002)  # still in the crossing it starts in: the listed depth
     assert up(BODY, 0.010)  # out of it (clear at 6 mm), the clip in its rod: the tolerance
 
@@ -137,9 +137,9 @@ def test_the_left_door_overlap_is_its_pose_and_stays_while_it_slides(cabinet):
     contacts = cabinet.task.contacts
     assert contacts.overlaps == ((BODY, DOORS[0], pytest.approx(6.1e-3)),)
     part = cabinet.task.part(DOORS[0])
-    along = cabinet._surface_check(part, np.array(ALONG_ROD, float), {BODY: 6.1e-3})
+    along = cabinet._surface_check(part, np.array(ALONG_ROD, float))
     assert not any(along(BODY, t) for t in (0.004, 0.02, 0.05, 0.09))
-    sideways = cabinet._surface_check(part, np.array([1.0, 0.0, 0.0]), {BODY: 6.1e-3})
+    sideways = cabinet._surface_check(part, np.array([1.0, 0.0, 0.0]))
     assert sideways(BODY, 0.03)
 
 

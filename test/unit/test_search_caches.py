@@ -75,10 +75,10 @@ def test_the_removal_sweeps_give_the_same_blocking_graph_with_their_probes_reuse
     reference = task_planning.disassembly.AssemblyModel(task)
     original = reference._surface_check
 
-    def uncached(part, direction, allowed, screws=None):  # a fresh probe and fresh worlds every direction
+    def uncached(part, direction, screws=None):  # a fresh probe and fresh worlds every direction
         reference._probes.clear()
         reference._owner_worlds.clear()
-        return original(part, direction, allowed, screws)
+        return original(part, direction, screws)
 
     reference._surface_check = uncached
     reference.build()

@@ -128,11 +128,30 @@ class Contacts:
     connections: tuple[Connection, ...] = ()
     fasten: str = "none"
 
-    def allowed_depth(self, a: str, b: str) -> float:
-        """Deepest penetration (m) accepted between bodies ``a`` and ``b`` at rest."""
+    def allowance(self, a: str, b: str) -> float:
+        """Deepest penetration (m) of the exact surfaces accepted between bodies ``a`` and ``b``,
+        at rest or along a motion: the tolerance, and for a pair listed under ``overlaps`` its
+        listed depth plus the tolerance. A listed depth is itself a measurement (the loader's,
+        rounded up), and contact within the tolerance on top of it is what every other pair
+        gets. The one rule of the loader's goal and initial checks, the task planner's exact
+        surface sweeps, the object planner's contact probe and the simulator's held surfaces."""
+        listed = self.listed_depth(a, b)
+        return self.tolerance_m if listed is None else listed + self.tolerance_m
+
+    def listed_depth(self, a: str, b: str) -> float | None:
+        """The depth (m) listed under ``overlaps`` for ``a`` and ``b`` (the deepest entry), or None."""
         pair = {a, b}
         listed = [depth for x, y, depth in self.overlaps if {x, y} == pair]
-        return max([self.tolerance_m, *listed])
+        return max(listed) if listed else None
+
+    def allowed_depth(self, a: str, b: str) -> float:
+        """How much deeper (m) than where it starts a contact between ``a`` and ``b`` may grow:
+        the tolerance, or a listed overlap's depth where that is larger. Judged on solid pieces
+        (a removal sweep's piece against its depth at the goal, a pushed part's ODE contacts
+        against theirs when the push began, a held part's ODE contacts); the exact surfaces are
+        judged by :meth:`allowance`."""
+        listed = self.listed_depth(a, b)
+        return max(self.tolerance_m, listed or 0.0)
 
     def threads(self) -> list[Connection]:
         """The screw connections that carry a thread axis."""

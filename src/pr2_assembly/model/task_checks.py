@@ -2,8 +2,9 @@
 
 Penetration is measured (FCL's EPA depth for primitives, the triangle-pair depth for meshes, see
 :mod:`pr2_assembly.model.contact_depth`): touching, and overlap up to the task's
-``contact_tolerance_m`` (or a pair's ``overlaps`` depth), is accepted; anything deeper is an
-error that names both bodies and the measured depth.
+``contact_tolerance_m`` (for a pair listed under ``overlaps``, its depth plus the tolerance:
+:meth:`~pr2_assembly.model.connections.Contacts.allowance`, the planners' rule), is accepted;
+anything deeper is an error that names both bodies and the measured depth.
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ def state_world(task: Task, state: str) -> CollisionWorld:
 
 def penetrations(task: Task, world: CollisionWorld, part: str, pose: np.ndarray) -> dict[str, float]:
     """``{body: measured depth (m)}`` of the bodies ``part`` at ``pose`` penetrates beyond what
-    the task allows for that pair (its contact tolerance or its ``overlaps`` entry)."""
+    the task allows for that pair (:meth:`Contacts.allowance`)."""
     pieces = world.body(part).pieces
     tolerance = task.contact_tolerance_m
     ignore = [part] + [p.name for p in task.parts if not task.collides(part, p.name)]
@@ -58,7 +59,7 @@ def penetrations(task: Task, world: CollisionWorld, part: str, pose: np.ndarray)
     return {
         name: depths.get(name, tolerance)
         for name in suspects
-        if depths.get(name, np.inf) > task.contacts.allowed_depth(part, name) + 1e-9
+        if depths.get(name, np.inf) > task.contacts.allowance(part, name) + 1e-9
     }
 
 
@@ -68,7 +69,7 @@ def _check_state(task: Task, state: str) -> None:
         deep = penetrations(task, world, part.name, getattr(part, state))
         if deep:
             name, depth = max(deep.items(), key=lambda item: item[1])
-            allowed = task.contacts.allowed_depth(part.name, name)
+            allowed = task.contacts.allowance(part.name, name)
             raise TaskFileError(
                 task.file_for(f"parts[{part.name}].{state}"),
                 f"parts[{part.name}].{state}",

@@ -352,14 +352,9 @@ def _measured(task: Task, world: CollisionWorld, part: str, pieces):
 
 
 def _allowance(task: Task, part: str):
-    """``allowed(name) -> depth (m)`` that ``part`` may penetrate body ``name`` by anywhere."""
-    listed, tolerance = task.contacts.overlap_pairs(), task.contacts.tolerance_m
-
-    def allowed(name: str) -> float:
-        extra = tolerance if frozenset((part, name)) in listed else 0.0
-        return task.contacts.allowed_depth(part, name) + extra
-
-    return allowed
+    """``allowed(name) -> depth (m)`` that ``part`` may penetrate body ``name`` by anywhere
+    (:meth:`~pr2_assembly.model.connections.Contacts.allowance`, the loader's rule)."""
+    return lambda name: task.contacts.allowance(part, name)
 
 
 def _thread_rule(part: str, world: CollisionWorld, screws: dict):

@@ -67,12 +67,9 @@ class HeldSurfaces:
         self._seen: dict[tuple, bool] = {}
 
     def allowed(self, held: str, other: str) -> float:
-        """Exact depth (m) accepted between ``held`` and ``other``: a listed depth is itself a
-        rounded measurement, so it gets the tolerance on top (as the task planner's sweeps)."""
-        depth = self._contacts.allowed_depth(held, other)
-        if frozenset((held, other)) in self._contacts.overlap_pairs():
-            depth += self._contacts.tolerance_m
-        return depth
+        """Exact depth (m) accepted between ``held`` and ``other``: the loader's and the
+        planners' :meth:`~pr2_assembly.model.connections.Contacts.allowance`."""
+        return self._contacts.allowance(held, other)
 
     def presses(self, held: str, held_pose: np.ndarray, other: str, other_pose: np.ndarray) -> bool:
         """True if ``held`` at ``held_pose`` (4, 4) penetrates ``other`` at ``other_pose`` deeper

@@ -185,7 +185,7 @@ class AssemblyModel:
             [part.name, *forced] if skip_decided else [part.name],
             exact_boxes=self.exact_boxes,
             allowed=allowed,
-            surfaces=self._surface_check(part, direction, allowed, screws),
+            surfaces=self._surface_check(part, direction, screws),
             threads=screws,
         )
         return hits | forced
@@ -200,13 +200,15 @@ class AssemblyModel:
                 out[other] = ThreadSweep(pair, *goals, moves_first, np.asarray(direction, float))
         return out
 
-    def _surface_check(self, part, direction, allowed: dict, screws=None):
+    def _surface_check(self, part, direction, screws=None):
         """``check(owner, t)``: does ``part``'s mesh, moved ``t`` (m) along ``direction`` from its
-        goal, penetrate body ``owner`` deeper than ``allowed[owner]``, measured on the exact
-        triangles as the task loader measures it (but a face the motion slides along against one
-        square to it exactly: :func:`pr2_assembly.model.contact_depth.deepest_pair`), without the
-        contacts in the thread of a ``screws`` partner (``{owner: ThreadSweep}``)? Steps are
-        rounded to 1 mm and remembered."""
+        goal, penetrate body ``owner`` deeper than the task allows the pair (``Contacts.allowance``,
+        the loader's rule), measured on the exact triangles as the task loader measures it (but a
+        face the motion slides along against one square to it exactly:
+        :func:`pr2_assembly.model.contact_depth.deepest_pair`), without the contacts in the thread
+        of a ``screws`` partner (``{owner: ThreadSweep}``)? A listed pair deeper than the
+        tolerance, within its allowance, is blocked only once it had cleared its crossing
+        (:func:`.overlap_clear.cleared_before`). Steps are rounded to 1 mm and remembered."""
         screws = screws or {}
         if self._surfaces is None:
             bodies = [(p.name, p.mesh, p.goal) for p in self.task.parts]
@@ -214,8 +216,8 @@ class AssemblyModel:
             self._surfaces.update({o.name: (o.mesh, o.pose) for o in self.task.obstacles})
             self._twins = _twins(self._surfaces)
         probes, seen, worlds = self._probes, {}, self._owner_worlds
-        listed = self.task.contacts.overlap_pairs()
-        tolerance = self.task.contacts.tolerance_m
+        contacts = self.task.contacts
+        listed, tolerance = contacts.overlap_pairs(), contacts.tolerance_m
 
         def deeper(owner: str, t: float, allowance: float) -> bool:
             key = (owner, round(t, 3), allowance)
@@ -245,10 +247,10 @@ class AssemblyModel:
 
         def check(owner: str, t: float) -> bool:
             t = round(t, 3)
-            if frozenset((part.name, owner)) not in listed:
-                return deeper(owner, t, allowed.get(owner, 0.0))
-            if deeper(owner, t, allowed.get(owner, 0.0) + tolerance):  # a listed depth is a measurement too
+            if deeper(owner, t, contacts.allowance(part.name, owner)):
                 return True
+            if frozenset((part.name, owner)) not in listed:
+                return False
             clear = lambda s: not deeper(owner, s, tolerance)  # noqa: E731
             return deeper(owner, t, tolerance) and cleared_before(clear, t)
 
