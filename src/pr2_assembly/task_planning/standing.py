@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pr2_assembly.task_planning.support import HULL_MARGIN_M, convex_hull
+from pr2_assembly.task_planning.support import HULL_MARGIN_M, beyond_edges, convex_hull
 
 LOW_BAND_M = 1e-3  # vertices this far above a part's lowest one over a carrier touch it
 
@@ -70,12 +70,7 @@ def outside_by(point, points: np.ndarray) -> float:
         edge = b - a
         t = float(np.clip((point - a) @ edge / max(float(edge @ edge), 1e-18), 0.0, 1.0))
         return float(np.linalg.norm(point - (a + t * edge)))
-    worst = 0.0
-    for a, b in zip(hull, np.roll(hull, -1, axis=0)):
-        edge = b - a
-        left = edge[0] * (point[1] - a[1]) - edge[1] * (point[0] - a[0])  # > 0: inside (ccw hull)
-        worst = max(worst, -left / float(np.linalg.norm(edge)))
-    return worst
+    return beyond_edges(point, hull)
 
 
 def topple_reason(model, present) -> str:

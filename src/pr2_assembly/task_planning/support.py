@@ -78,13 +78,16 @@ def _cross(o, a, b) -> float:
 
 def inside_hull(point, hull: np.ndarray, margin: float = HULL_MARGIN_M) -> bool:
     """True when xy ``point`` lies in the convex polygon ``hull`` (h, 2), grown by ``margin`` (m)."""
-    if len(hull) < 3:
-        return False
+    return len(hull) >= 3 and beyond_edges(point, hull) <= margin
+
+
+def beyond_edges(point, hull: np.ndarray) -> float:
+    """How far (m) xy ``point`` lies outside the counter-clockwise convex polygon ``hull`` (h, 2),
+    h >= 3: its distance past the farthest edge line it is outside of, 0 inside."""
+    worst = 0.0
     for a, b in zip(hull, np.roll(hull, -1, axis=0)):
-        edge = b - a
-        if _cross(a, b, point) < -margin * float(np.linalg.norm(edge)):
-            return False
-    return True
+        worst = max(worst, -_cross(a, b, point) / float(np.linalg.norm(b - a)))
+    return worst
 
 
 @dataclass(frozen=True, eq=False)
