@@ -1,4 +1,5 @@
-"""Assembly by disassembly: the blocking graph of straight removals and a removal-order search.
+"""Assembly by disassembly: the blocking graph of straight removals (the search over it is
+:mod:`.removal_order`, re-exported here).
 
 From the goal assembly, a part may leave when a straight translation along one of its candidate
 directions (+-x, +-y, +-z, its principal axes and its thread axes) is collision-free until its
@@ -18,7 +19,6 @@ turns, so each thread partner blocks it along every direction
 
 from __future__ import annotations
 
-import time
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -30,6 +30,13 @@ from pr2_assembly.model.solids import solid_pieces
 from pr2_assembly.task_planning.boxes import Boxes, body_boxes
 from pr2_assembly.task_planning.inside_depth import InsideDepth
 from pr2_assembly.task_planning.overlap_clear import cleared_before
+from pr2_assembly.task_planning.removal_order import (  # noqa: F401 (re-exported: importers predate the split)
+    Disassembly,
+    PlanTimeoutError,
+    check_deadline,
+    disassemble,
+    locked_sets,
+)
 from pr2_assembly.task_planning.standing import topple_reason
 from pr2_assembly.task_planning.support import support_info, unsupported_reason
 from pr2_assembly.task_planning.sweeps import sweep_hits
@@ -40,16 +47,6 @@ WORLD_DIRECTIONS = np.array([[0, 0, 1], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [1, 0
 CLEAR_MARGIN_M = 0.01
 MAX_SWEEP_M = 0.6
 AXIS_ALIGN = 0.999  # |cos| of a direction along a thread axis (2.6 deg)
-
-
-class PlanTimeoutError(Exception):
-    """The time budget ran out (caught by the planner, reported as ``ErrorCode.TIMEOUT``)."""
-
-
-def check_deadline(deadline: float) -> None:
-    """Raise :class:`PlanTimeoutError` once ``time.perf_counter()`` passes ``deadline``."""
-    if time.perf_counter() > deadline:
-        raise PlanTimeoutError
 
 
 def candidate_directions(mesh, goal: np.ndarray, extra=()) -> np.ndarray:
@@ -323,89 +320,3 @@ def _twins(surfaces: dict) -> set:
     keys = {name: (hash(mesh), len(mesh.vertices), len(mesh.faces)) for name, (mesh, _) in surfaces.items()}
     counts = Counter(keys.values())
     return {name for name, key in keys.items() if counts[key] > 1}
-
-
-@dataclass(frozen=True)
-class Disassembly:
-    """Result of :func:`disassemble`: removal order with direction indices, or why it got stuck."""
-
-    removals: tuple[tuple[str, int], ...] = ()
-    stuck: dict = field(default_factory=dict)
-
-    @property
-    def success(self) -> bool:
-        return not self.stuck
-
-
-def disassemble(model: AssemblyModel, priority, deadline: float = np.inf, last=()) -> Disassembly:
-    """Depth-first search for a removal order of every part, trying late ``priority`` parts first.
-
-    ``priority`` is the preferred build order (the paper's heuristic): when it is feasible, the
-    search returns exactly its reverse. Dead-end states are remembered; the reported ``stuck``
-    parts are those of the first state in which no part could leave. ``last``: parts tried only
-    after every other part of a state (default none: the search as it always was). make_task
-    passes the base, which stands at its goal while every other part goes in: a removal that
-    takes it out first gives insertions into an assembly without it (the cabinet's right door
-    lifted off its rods with the body gone).
-    """
-    last = frozenset(last)
-    rank = {name: k for k, name in enumerate(priority)}
-    failed: set = set()
-    stuck: dict = {}
-    locks = locked_sets(model)
-
-    def search(state: frozenset):
-        if not state:
-            return []
-        check_deadline(deadline)
-        lock = next((lock for lock in locks if lock <= state), None)
-        if lock is not None:  # a dead end however the others leave: do not try them all
-            failed.add(state)
-            if not stuck:
-                stuck.update({name: model.removal(name, state)[1] for name in sorted(lock)})
-            return None
-        reasons = {}
-        for name in sorted(state, key=lambda n: (n in last, -rank[n])):
-            k, why = model.removal(name, state)
-            rest = state - {name}
-            if k is None or rest in failed:
-                reasons[name] = why or "every order after its removal gets stuck"
-                continue
-            tail = search(rest)
-            if tail is not None:
-                return [(name, k), *tail]
-        failed.add(state)
-        if not stuck:
-            stuck.update(reasons)
-        return None
-
-    removals = search(frozenset(rank))
-    return Disassembly(tuple(removals)) if removals is not None else Disassembly(stuck=stuck)
-
-
-def locked_sets(model: AssemblyModel) -> list[frozenset]:
-    """Parts that can never leave while all of them are there: one blocked by obstacles along
-    every direction, or two each blocked along every direction by the other (or obstacles).
-
-    A state holding one of these sets is a dead end whatever the other parts do, so the search
-    stops there instead of trying every order of the others first (31 free table legs beside
-    two that interpenetrate: 2^31 states).
-    """
-    names = sorted(model.block_parts)
-
-    def never_free(name: str, others: frozenset) -> bool:
-        ways = zip(model.block_parts[name], model.block_obstacles[name])
-        return all(obstacles or parts & others for parts, obstacles in ways)
-
-    locks = [frozenset([n]) for n in names if never_free(n, frozenset())]
-    alone = {n for lock in locks for n in lock}
-    for i, a in enumerate(names):
-        for b in names[i + 1 :]:
-            if (
-                a not in alone
-                and b not in alone
-                and never_free(a, frozenset([b]))
-                and never_free(b, frozenset([a]))
-            ):
-                locks.append(frozenset([a, b]))
-    return locks
