@@ -28,12 +28,14 @@ from pr2_assembly.arm_planning import first_solutions
 from pr2_assembly.robot.arm_collision import arm_shapes
 
 LIFT_M = 0.12  # above the higher of the pick and the goal: the object planner's depart and insert
+LOW_LIFT_M = 0.03  # the low carry, tried where LIFT_M has no IK (a slanted grasp near the robot)
+LIFTS_M = (LIFT_M, LOW_LIFT_M)  # in order of trial
 SAMPLES = 16  # waypoints of the transfer (each end adds the lift and the set-down)
 
 
-def carry_poses(pick: np.ndarray, goal: np.ndarray) -> np.ndarray:
+def carry_poses(pick: np.ndarray, goal: np.ndarray, lift: float = LIFT_M) -> np.ndarray:
     """Part poses (N, 4, 4): lift from ``pick``, transfer above ``goal`` (turning), set down."""
-    height = max(pick[2, 3], goal[2, 3]) + LIFT_M
+    height = max(pick[2, 3], goal[2, 3]) + lift
     above_pick, above_goal = pick.copy(), goal.copy()
     above_pick[2, 3] = above_goal[2, 3] = height
     turn = Slerp([0.0, 1.0], Rotation.from_matrix([pick[:3, :3], goal[:3, :3]]))
@@ -49,15 +51,25 @@ def carry_poses(pick: np.ndarray, goal: np.ndarray) -> np.ndarray:
 def arm_sweeps(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray, clear=None):
     """FCL objects of the arm along :func:`carry_poses`, one list for each of the arm planner's
     first solutions at the pick whose IK follows the whole carry (nearest the previous waypoint),
-    in the planner's order of trial; with ``clear(objects) -> bool``, only those it accepts,
-    asked of the same objects moved to each track (building them was a third of a layout whose
-    carries all hit), each accepted one then built afresh."""
+    in the planner's order of trial, at each of :data:`LIFTS_M` in turn; with
+    ``clear(objects) -> bool``, only those it accepts, asked of the same objects moved to each
+    track (building them was a third of a layout whose carries all hit), each accepted one then
+    built afresh.
+
+    The low carry: a part held low near the robot with a slanted grasp (the tool 30 cm under
+    the torso, 40 cm before it) turns with the shoulder lift at its soft limit; 12 cm up, the
+    turn has no IK inside the soft limits at all, 3 cm up it has (the cabinet's doors).
+    """
     kin = reach.kin[side]
     shapes = arm_shapes(side)
     offsets = np.stack([s.offset for s in shapes])
     torso = np.linalg.inv(reach.torso_inv)
-    targets = [reach.torso_inv @ pose @ grasp.tool_in_part for pose in carry_poses(pick, goal)]
-    for start in first_solutions(kin, targets[0]):
+    carries = [
+        [reach.torso_inv @ pose @ grasp.tool_in_part for pose in carry_poses(pick, goal, lift)]
+        for lift in LIFTS_M
+    ]
+    starts = first_solutions(kin, carries[0][0])  # the pick: the same for every lift
+    for targets, start in ((targets, start) for targets in carries for start in starts):
         track = _track(kin, targets, start)
         if track is None:
             continue
