@@ -285,13 +285,15 @@ def lifted_transfer(lines: Lines, rise: float) -> list:
     return [lines.lift_off, up, over, lines.pre_insert]
 
 
-def _lifted(task, step, probes, lines: Lines):
+def _lifted(task, step, probes, lines: Lines, deadline: float):
     """The first lifted carry (:func:`lifted_transfer`, lowest first; a robot's task is in m)
     a grasp/arm choice passes the arm planner's checks with, as a :class:`_Kept`, or None and
-    the last failure's text."""
+    the last failure's text; none is started after ``deadline`` (``time.perf_counter()`` s)."""
     why = "no lifted carry"
     for carrier in _carriers(task, step, lines):
         for rise in CARRY_RISES_M:
+            if time.perf_counter() >= deadline:
+                return None, why
             poses, phases = assemble(lines, lifted_transfer(lines, rise))
             if not path_free(probes, poses, phases):
                 why = f"{carrier.label}: the lifted carry ({rise:.2f} m) collides"
@@ -323,7 +325,7 @@ def carried_path(
     search_s = min(search_s, settings["time_budget_s"] - FALLBACK_S)
     best, why = _search(task, step, probes, lines, settings, stats, search_s)
     if best is None:
-        best, why = _lifted(task, step, probes, lines)
+        best, why = _lifted(task, step, probes, lines, began + settings["time_budget_s"] - FALLBACK_S)
     probes.scene.arms().commit(best.ends if best else {})
     if best is not None:
         stats.carrier, stats.kind = best.carrier, best.kind
