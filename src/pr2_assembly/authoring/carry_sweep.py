@@ -51,7 +51,7 @@ def carry_poses(pick: np.ndarray, goal: np.ndarray, lift: float = LIFT_M) -> np.
 def arm_sweeps(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray, clear=None):
     """FCL objects of the arm along :func:`carry_poses`, one list for each of the arm planner's
     first solutions at the pick whose IK follows the whole carry (nearest the previous waypoint),
-    in the planner's order of trial, at each of :data:`LIFTS_M` in turn; with
+    in the planner's order of trial, lifted :data:`LIFT_M`, then lower (:func:`_tracks`); with
     ``clear(objects) -> bool``, only those it accepts, asked of the same objects moved to each
     track (building them was a third of a layout whose carries all hit), each accepted one then
     built afresh.
@@ -64,15 +64,8 @@ def arm_sweeps(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray, clea
     shapes = arm_shapes(side)
     offsets = np.stack([s.offset for s in shapes])
     torso = np.linalg.inv(reach.torso_inv)
-    carries = [
-        [reach.torso_inv @ pose @ grasp.tool_in_part for pose in carry_poses(pick, goal, lift)]
-        for lift in LIFTS_M
-    ]
-    starts = first_solutions(kin, carries[0][0])  # the pick: the same for every lift
-    for targets, start in ((targets, start) for targets in carries for start in starts):
-        track = _track(kin, targets, start)
-        if track is None:
-            continue
+    starts = first_solutions(kin, reach.torso_inv @ pick @ grasp.tool_in_part)  # every lift's
+    for track in _tracks(kin, grasp, reach.torso_inv, pick, goal, starts):
         links = [kin.link_poses(q, grasp.width) for q in track]
         frames = [torso @ np.stack([at[s.link] for s in shapes]) @ offsets for at in links]
         if clear is not None and not clear(_moved(side, shapes, frames)):
@@ -82,6 +75,23 @@ def arm_sweeps(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray, clea
             for placed in frames
             for s, m in zip(shapes, placed)
         ]
+
+
+def _tracks(kin, grasp, torso_inv: np.ndarray, pick: np.ndarray, goal: np.ndarray, starts: list):
+    """Joint tracks of the carry from each start at :data:`LIFT_M`, then at the lower lifts from
+    the starts whose track IK could not follow: a carry that is followed but hits something is
+    not tried lower (the low carry answers the IK, not a collision; and costs no clear checks)."""
+    failed = starts
+    for lift in LIFTS_M:
+        targets = [torso_inv @ pose @ grasp.tool_in_part for pose in carry_poses(pick, goal, lift)]
+        missed = []
+        for start in failed:
+            track = _track(kin, targets, start)
+            if track is None:
+                missed.append(start)
+            else:
+                yield track
+        failed = missed
 
 
 _MOVED: dict = {}  # side -> FCL objects moved to each sweep that is only checked
