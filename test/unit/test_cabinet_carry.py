@@ -3,8 +3,7 @@
 The left door stands on its end on the table and is carried to its release 5 cm out on its
 rod, lying flat, by its one grasp (slanted 45 deg down, the left arm). Lifted 12 cm before it
 turns, the turn has no IK solution inside the soft joint limits (the shoulder lift at its
-limit); 3 cm up the arm follows it (:data:`carry_sweep.LIFTS_M`). The object planner's lifted
-carry (:func:`object_transfer.lifted_transfer`) has the same shape between its fixed lines.
+limit); 3 cm up the arm follows it (:data:`carry_sweep.LIFTS_M`).
 """
 
 from __future__ import annotations
@@ -23,8 +22,6 @@ from pr2_assembly.authoring.task_making import _reach_model
 from pr2_assembly.model import load_task
 from pr2_assembly.model.geometry import pose_from_xyzrpy
 from pr2_assembly.model.task import Grasp, Push
-from pr2_assembly.object_planning.object_lines import Lines
-from pr2_assembly.object_planning.object_transfer import lifted_transfer
 
 FETCHED = (files_root() / "furniture_bench" / "config.py").is_file()
 pytestmark = pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
@@ -72,13 +69,3 @@ def test_the_low_carry_is_followed_within_the_soft_limits(door, monkeypatch):
     assert arm_sweep(reach, "left", GRASP, pick, release) is not None
     monkeypatch.setattr(carry_sweep, "LIFTS_M", (LIFT_M,))  # the 12 cm carry alone: refused
     assert arm_sweep(reach, "left", GRASP, pick, release) is None
-
-
-def test_a_lifted_transfer_rises_turns_across_and_comes_down():
-    lift_off = pose_from_xyzrpy([0.6, -0.3, 0.72, 0.0, np.pi / 2, 0.0])
-    pre_insert = pose_from_xyzrpy([0.4, 0.0, 0.66, 0.0, 0.0, 0.0])
-    lines = Lines(lift_off, lift_off, pre_insert, pre_insert, pre_insert, 0.01)
-    up, over = lifted_transfer(lines, 0.03)[1:3]
-    assert np.allclose(up[:3, :3], lift_off[:3, :3]) and np.allclose(up[:2, 3], lift_off[:2, 3])
-    assert np.allclose(over[:3, :3], pre_insert[:3, :3]) and np.allclose(over[:2, 3], pre_insert[:2, 3])
-    assert up[2, 3] == over[2, 3] == pytest.approx(0.75)

@@ -14,10 +14,7 @@ lines by IK, in the arm planner's order:
 3. from a choice's second attempt on (a fresh SE(3) query costs a fraction of a repair and
    often passes), a one-arm path whose IK breaks off (or whose final branch cannot retreat) is
    repaired with a joint-space bridge (:func:`joint_transfer.repair`) and checked again;
-4. else the next seed, then the next choice, within the step's share of the time budget;
-5. when no SE(3) attempt verifies, each choice's *lifted carry* (:func:`lifted_transfer`, the
-   carry make_task lays a part out for: straight up from the lift-off, across while the part
-   turns, straight down to the pre-insertion pose) is checked the same way, lowest first.
+4. else the next seed, then the next choice, within the step's share of the time budget.
 
 A squeeze carrier's filter also keeps the part at orientations its squeeze holds it in
 (:class:`~pr2_assembly.arm_planning.SqueezeCarry`: the weight's lever about the squeeze axis
@@ -51,7 +48,6 @@ MARGIN_SHARE = 0.05  # a search with a fallback margin relaxes to it after this 
 SMOOTH_SHARE = 0.1  # a free-flying transfer's smoothing may take this share of its budget ...
 RECHECK_SHARE = 0.03  # ... and its re-check, densification and clearance the last share,
 RECHECK_MIN_S = 0.1  # at least this long (an exact re-check of a long path: ~0.1 s)
-CARRY_RISES_M = (0.0, 0.03, 0.06, 0.12)  # a lifted carry's rise over the higher fixed pose, in order
 
 
 @dataclass
@@ -275,42 +271,6 @@ def _search(task, step, probes, lines: Lines, settings: dict, stats, budget: flo
     return None, why
 
 
-def lifted_transfer(lines: Lines, rise: float) -> list:
-    """The transfer (poses, lift-off to pre-insertion) up ``rise`` (task units) over the higher
-    of the two, across while the part turns (slerp), and down: make_task's carry
-    (:func:`pr2_assembly.authoring.carry_sweep.carry_poses`) between the fixed lines."""
-    height = max(lines.lift_off[2, 3], lines.pre_insert[2, 3]) + rise
-    up, over = lines.lift_off.copy(), lines.pre_insert.copy()
-    up[2, 3] = over[2, 3] = height
-    return [lines.lift_off, up, over, lines.pre_insert]
-
-
-def _lifted(task, step, probes, lines: Lines, deadline: float):
-    """The first lifted carry (:func:`lifted_transfer`, lowest first; a robot's task is in m)
-    a grasp/arm choice passes the arm planner's checks with, as a :class:`_Kept`, or None and
-    the last failure's text; none is started after ``deadline`` (``time.perf_counter()`` s)."""
-    why = "no lifted carry"
-    for carrier in _carriers(task, step, lines):
-        for rise in CARRY_RISES_M:
-            if time.perf_counter() >= deadline:
-                return None, why
-            poses, phases = assemble(lines, lifted_transfer(lines, rise))
-            if not path_free(probes, poses, phases):
-                why = f"{carrier.label}: the lifted carry ({rise:.2f} m) collides"
-                continue
-            try:
-                _keeps_squeeze(carrier, poses)
-            except StepError as exc:
-                why = f"{carrier.label}: {exc}"
-                continue
-            check = _verify(task, step, probes, carrier, poses)[0]
-            if check.success:
-                return _Kept(poses, phases, carrier.label, "lifted", probes.scene.arms().ends), ""
-            why = f"{carrier.label} (lifted {rise:.2f} m) fails at pose {check.fail_index}: {check.reason}"
-            _LOG.info("%s: %s", step.part, why)
-    return None, why
-
-
 def carried_path(
     task, step, probes, lines: Lines, settings: dict, stats, search_s: float
 ) -> tuple[list, list]:
@@ -324,8 +284,6 @@ def carried_path(
     began = time.perf_counter()
     search_s = min(search_s, settings["time_budget_s"] - FALLBACK_S)
     best, why = _search(task, step, probes, lines, settings, stats, search_s)
-    if best is None:
-        best, why = _lifted(task, step, probes, lines, began + settings["time_budget_s"] - FALLBACK_S)
     probes.scene.arms().commit(best.ends if best else {})
     if best is not None:
         stats.carrier, stats.kind = best.carrier, best.kind
