@@ -40,12 +40,8 @@ def squeeze_holds(part: Part, pick: np.ndarray, goal, torso_inv: np.ndarray) -> 
     between ``pick`` and ``goal`` (None: at the pick alone), best first."""
     rotations = carry_rotations(pick, goal)
     ends = [pick] if goal is None else [pick, goal]
-    ranked = sorted(
-        enumerate(_squeezes(part)),
-        key=lambda item: (banded(float(np.linalg.norm(item[1].offset)), OFFSET_BAND_M), item[0]),
-    )
     holds = []
-    for _k, squeeze in ranked:
+    for squeeze in _ranked(_squeezes(part), ends):
         if not squeeze_carries(squeeze, part.mass, SQUEEZE_MU, rotations):
             continue
         for right, left in _assignments(squeeze.grasps, ends, torso_inv):
@@ -53,6 +49,46 @@ def squeeze_holds(part: Part, pick: np.ndarray, goal, torso_inv: np.ndarray) -> 
         if len(holds) >= MAX_SQUEEZES:
             break
     return holds[:MAX_SQUEEZES]
+
+
+def _ranked(squeezes, ends) -> list:
+    """``squeezes`` a hand pair can press from the side at every pose of ``ends``, the nearest
+    the centre of mass first, but the best of each squeeze axis before a second on any axis.
+
+    A squeeze whose axis lies within 45 deg of the vertical at an end is never kept by the
+    reach model (:func:`.grasp_reach.uncrossed`: from an upright torso the right hand presses
+    leftwards), so it is dropped. Nearby lines on one axis hold alike where they are reached
+    (at the same faces, a few centimetres apart), so a single axis must not fill the
+    :data:`MAX_SQUEEZES` tried: a life-size desk leg's squeezes across its x faces were never
+    tried, and at the desk's corner near an edge only they are reached."""
+    ranked = sorted(
+        (
+            (banded(float(np.linalg.norm(s.offset)), OFFSET_BAND_M), k, s)
+            for k, s in enumerate(squeezes)
+            if all(_level(pose, s) for pose in ends)
+        ),
+        key=lambda item: item[:2],
+    )
+    firsts, seen = [], set()
+    for item in ranked:
+        axis = _axis_key(item[2])
+        firsts.append((axis in seen, *item[:2]))
+        seen.add(axis)
+    order = sorted(range(len(ranked)), key=lambda i: firsts[i])
+    return [ranked[i][2] for i in order]
+
+
+def _level(pose: np.ndarray, squeeze) -> bool:
+    """The squeeze's axis at ``pose`` leans at least 45 deg from the vertical (:data:`ACROSS_COS`)."""
+    axis = pose[:3, :3] @ squeeze.normals[0]
+    return float(np.hypot(axis[0], axis[1])) >= ACROSS_COS
+
+
+def _axis_key(squeeze) -> tuple:
+    """The squeeze's axis in the part frame, either sign, rounded (faces parallel within 3 deg)."""
+    axis = np.asarray(squeeze.normals[0], dtype=float)
+    axis = axis if tuple(np.sign(np.round(axis, 2))) >= (0, 0, 0) else -axis
+    return tuple(int(v) for v in np.round(axis * 10))
 
 
 def _assignments(grasps, ends, torso_inv: np.ndarray) -> list:
