@@ -12,6 +12,7 @@ import numpy as np
 
 from pr2_assembly.arm_planning import squeeze_proposals
 from pr2_assembly.authoring.grasp_holds import all_proposals, holds_at, single_holds
+from pr2_assembly.authoring.pinch_blocked import blocked_parts
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.push_release import MAX_RELEASE_M, RELEASE_STEP_M, find_push, insertion
 from pr2_assembly.authoring.reach_checks import Obstruction
@@ -34,6 +35,10 @@ RELEASE_CLAUSE = (  # a part that could be pushed home (a removal direction) and
     f"; nor let go {RELEASE_STEP_M * 100:.0f} to {MAX_RELEASE_M * 100:.0f} cm short and pushed home:"
     " no release where a hold works, the planners' closed gripper misses its neighbours and the"
     f" part tips no more than {MAX_TILT_RAD} rad"
+)
+BLOCKED = (
+    "every pinch grasp proposal's open gripper hits the parts placed before it at its goal and"
+    f" at every release up to {MAX_RELEASE_M * 100:.0f} cm short"
 )
 MAX_PUSHED_PLACEMENTS = 4  # placements with a push held back (searched no further) for the layout
 
@@ -103,8 +108,9 @@ def goal_lows(parts: dict, goals: dict) -> dict:
 
 
 def _reaches_goals(
-    reach, kept, parts, goals, order, proposals: dict, pushes=None, insertions=None, squeeze=False
-):
+    reach, kept, parts, goals, order, proposals: dict, pushes=None, insertions=None, squeeze=False,
+    pinchless=(),
+):  # fmt: skip
     """``(name, reached, verdicts)`` of the first part of ``order`` no hold reaches at its goal
     (``reached``: parts of ``order`` reached before it; ``verdicts``: the
     :class:`.grasp_reach.Verdict` of each hold tried, the last the first that works), or None
@@ -114,7 +120,8 @@ def _reaches_goals(
     one arm's, or two-arm pairs for a part no single grasp holds at its goal.
     ``insertions`` (name -> world insertion direction (3,)): a part no hold reaches at its goal
     may be let go short of it and pushed home (:func:`.push_release.find_push`), recorded in
-    ``pushes`` (name -> PushChoice).
+    ``pushes`` (name -> PushChoice). ``pinchless``: parts no pinch reaches at any placement
+    (:mod:`.pinch_blocked`), tried by their squeezes alone (no pinch, flush hold or push).
     """
     lows = goal_lows(parts, goals)  # once a placement, not once a part: N parts, N^2 footprints
     progress = current()
@@ -123,15 +130,16 @@ def _reaches_goals(
         if name not in proposals:
             part, goal = parts[name], goals[name]  # squeezes after every pinch hold (second pass)
             squeezes = squeeze_holds(part, goal, None, reach.torso_inv) if squeeze else []
-            proposals[name] = holds_at(part, goal, reach.torso_inv) + squeezes
+            pinches = [] if name in pinchless else holds_at(part, goal, reach.torso_inv)
+            proposals[name] = pinches + squeezes
         obstruction = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows)
         torsos = reach.torsos(goals[name])
         verdicts = _first_working(reach, name, proposals[name], goals[name], obstruction, torsos)
-        if not verdicts or not verdicts[-1].works:
+        if (not verdicts or not verdicts[-1].works) and name not in pinchless:
             verdicts += _flush_verdicts(reach, parts[name], goals[name], proposals, obstruction, torsos)
         if not verdicts or not verdicts[-1].works:
             pushed = None
-            if insertions and name in insertions and proposals[name]:
+            if insertions and name not in pinchless and name in insertions and proposals[name]:
                 progress.beat(f"part {name}: a release short of the goal, pushed home")
                 before = insertions.before(name)
                 bodies = goal_bodies(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows, before)
@@ -181,19 +189,38 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
     squeezable = functools.cache(
         lambda: any(squeeze_proposals(part.mesh) for name, part in parts.items() if name != base)
     )
+    blocked: list = []  # parts no pinch reaches anywhere: the squeeze pass tries none on them
     try:
         bare = unpinched(parts, base)
         if bare is not None and squeezable():
             raise PlacementError(f"part {bare}: no pinch grasp proposal ({JAWS})")
+        blocked = _blocked(sources, parts, base, turn, surface, reach, removals) if squeezable() else []
+        if blocked:
+            raise PlacementError(f"part {blocked[0]}: {BLOCKED}")
         yield from _placements(sources, parts, base, turn, surface, kept, reach, removals)
     except PlacementError as pinched:
         if not squeezable():
             raise
         current().stage("placing the assembly again, with two-handed squeezes")
         try:
-            yield from _placements(sources, parts, base, turn, surface, kept, reach, removals, squeeze=True)
+            pinchless = frozenset(blocked)
+            yield from _placements(
+                sources, parts, base, turn, surface, kept, reach, removals, squeeze=True, pinchless=pinchless
+            )
         except PlacementError as squeezed:  # the pinch holds' account first, as without squeezes
             raise PlacementError(f"{pinched}; with two-handed squeezes too: {squeezed}") from None
+
+
+def _blocked(sources, parts, base, turn, surface, reach, removals) -> list[str]:
+    """:func:`.pinch_blocked.blocked_parts` of the assembly turned by ``turn`` (yaw 0)."""
+    current().stage("pinch grasps of the moving parts against the assembly")
+    goals = assembled_goals(sources, turn, surface, (0.0, 0.0))
+    lows = goal_lows(parts, goals)
+
+    def placed(name: str, before) -> list:
+        return goal_bodies([], parts, goals, name, DEFAULT_TOLERANCE_M, lows, before)
+
+    return blocked_parts(parts, base, goals, reach, removals, placed)
 
 
 def unpinched(parts: dict, base: str) -> str | None:
@@ -209,7 +236,9 @@ def unpinched(parts: dict, base: str) -> str | None:
     return None
 
 
-def _placements(sources, parts, base, turn, surface, kept, reach, removals=None, squeeze=False):
+def _placements(
+    sources, parts, base, turn, surface, kept, reach, removals=None, squeeze=False, pinchless=frozenset()
+):
     """Goals (:class:`PlacedGoals`) of each placement (yaw x position, nearest the middle of
     reach first) where an arm, or two, reaches every part's goal, or its release short of the
     goal and the push home; a generator, best first.
@@ -244,7 +273,9 @@ def _placements(sources, parts, base, turn, surface, kept, reach, removals=None,
             pushes: dict = {}
             more = removals and len(pushed) < MAX_PUSHED_PLACEMENTS and not found
             insertions = _Insertions(removals, asked, spin) if more else None
-            missing = _reaches_goals(reach, kept, parts, goals, order, proposals, pushes, insertions, squeeze)
+            missing = _reaches_goals(
+                reach, kept, parts, goals, order, proposals, pushes, insertions, squeeze, pinchless
+            )
             if missing is None and pushes:
                 pushed.append(PlacedGoals(goals, pushes, squeeze))
             elif missing is None:
