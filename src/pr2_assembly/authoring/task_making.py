@@ -182,16 +182,21 @@ def _area(part: Part) -> float:
 
 
 def write_checked(design: Design, out: Path) -> Task:
-    """Write the task beside ``out``, load it and task-plan it as it was written (which also
-    decomposes its meshes once, for the pipeline), then move it to ``out``; on failure nothing
-    is left behind and ``out`` is untouched."""
-    from pr2_assembly.authoring.task_writer import write_task
+    """Write the task beside ``out``, its overlaps listed as deep as the loader measures them
+    there (:func:`.task_writer.goal_depths`), load it and task-plan it as it was written (which
+    also decomposes its meshes once, for the pipeline), then move it to ``out``; on failure
+    nothing is left behind and ``out`` is untouched."""
+    from pr2_assembly.authoring.task_writer import goal_depths, write_task
 
     staging = out.parent / f".{out.name}.writing"
     shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir(parents=True)
     try:
-        check_order(load_task(write_task(design, staging)))
+        deeper = goal_depths(write_task(design, staging), design.contacts)
+        if deeper != design.contacts:  # the overlaps as the loader measures them at the goals
+            design.contacts = deeper
+            write_task(design, staging)
+        check_order(load_task(staging))
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
