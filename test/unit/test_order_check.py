@@ -35,11 +35,14 @@ def test_every_furniture_bench_import_orders_at_its_goal(model, tmp_path):
     assembled = assembled_model(
         furniture_bench_source(model), load_task(WORLDS / "table"), None, "auto", 1e-3
     )
+    # a generous budget: this asks whether an order exists, not how fast (the cabinet's 5 s of
+    # CPU overran the 30 s default on a loaded machine); speed is bench furniture-bench's
+    budget = 300.0
     if model in TOPPLING:  # its partial assembly topples (test_standing.py): one line, no order
         with pytest.raises(NoOrderError, match="topple together"):
-            check_order(assembled.goal_task(tmp_path / model))
+            check_order(assembled.goal_task(tmp_path / model), budget)
         return
-    check_order(assembled.goal_task(tmp_path / model))
+    check_order(assembled.goal_task(tmp_path / model), budget)
 
 
 def _caged_cube(folder):
