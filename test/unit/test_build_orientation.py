@@ -59,6 +59,10 @@ def test_turn_and_upside_down_are_one_choice_and_disagreeing_is_an_error():
         build_way("yes", "upright")
     with pytest.raises(AssemblyError, match="--turn: expected one of"):
         build_way("auto", "sideways")
+    for bad in ("maybe", "side_+y", "upright"):  # only yes/no/auto, whatever --turn says
+        for turn in ("auto", "upright", "side_+y"):
+            with pytest.raises(AssemblyError, match="--upside-down: expected one of"):
+                build_way(bad, turn)
     assert "auto" in TURN_CHOICES and "side_+y" in TURN_CHOICES
 
 

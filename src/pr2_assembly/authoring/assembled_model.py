@@ -50,7 +50,10 @@ TURN_CHOICES = ("auto", "upright", "upside_down", *SIDES)
 def build_way(upside_down: str, turn: str) -> str:
     """One choice of build orientation from make_task's two options: ``upside_down`` (one of
     :data:`UPSIDE_DOWN_CHOICES`) when ``turn`` is ``auto``, else ``turn`` (one of
-    :data:`TURN_CHOICES`) as ``yes``/``no``/a side; both given and different is an error."""
+    :data:`TURN_CHOICES`) as ``yes``/``no``/a side; both given and different is an error, and
+    so is a value of either outside its choices (the Python API has no argparse to check them)."""
+    if upside_down not in UPSIDE_DOWN_CHOICES:
+        raise AssemblyError(f"--upside-down: expected one of {UPSIDE_DOWN_CHOICES}, got {upside_down!r}")
     if turn not in TURN_CHOICES:
         raise AssemblyError(f"--turn: expected one of {TURN_CHOICES}, got {turn!r}")
     way = {"upright": "no", "upside_down": "yes"}.get(turn, turn)
