@@ -132,3 +132,18 @@ def test_the_cli_takes_a_turn_and_keeps_upside_down():
     assert args.turn == "auto" and build_way(args.upside_down, args.turn) == "yes"
     with pytest.raises(SystemExit):
         parser().parse_args(["--assembled", "x", "--out", "y", "--turn", "sideways"])
+
+
+def test_a_turn_and_upside_down_clash_is_reported_before_the_model_is_read(tmp_path, capsys):
+    from pr2_assembly.authoring import make_task
+    from pr2_assembly.cli.make_task import main
+
+    out, missing = tmp_path / "out", tmp_path / "no_such_model"  # reading it would fail otherwise
+    argv = ["--assembled", str(missing), "--out", str(out), "--turn", "upright", "--upside-down", "yes"]
+    assert main(argv) == 1
+    lines = capsys.readouterr().err.splitlines()
+    assert lines == ["error: make_task: --turn upright and --upside-down yes disagree: give one"]
+    assert not out.exists()
+    with pytest.raises(AssemblyError, match="disagree"):  # the Python API checks first too
+        make_task(missing, out, upside_down="yes", turn="upright")
+    assert not out.exists()

@@ -10,7 +10,7 @@ planners: its reach model is the arm planner's grasps, approach distance and clo
 the base planner's torso heights.
 """
 
-from pr2_assembly.authoring.assembled_model import TURN_CHOICES, UPSIDE_DOWN_CHOICES
+from pr2_assembly.authoring.assembled_model import TURN_CHOICES, UPSIDE_DOWN_CHOICES, build_way
 from pr2_assembly.authoring.assembled_source import SourcePart, read_source
 from pr2_assembly.authoring.furniture_bench import MODELS as FURNITURE_BENCH_MODELS
 from pr2_assembly.authoring.furniture_bench import furniture_bench_source
@@ -30,6 +30,7 @@ __all__ = [
     "PlacementError",
     "SourcePart",
     "TimeLimitError",
+    "build_way",
     "check_order",
     "furniture_bench_source",
     "make_task",

@@ -263,6 +263,7 @@ def make_task(
         One line: an unreadable source or scene, (:class:`PlacementError`) a part out of reach,
         or (:class:`.order_check.NoOrderError`) a model task planning cannot order.
     """
+    way = build_way(upside_down, turn)  # a clash of the two is reported before any reading
     tolerance = DEFAULT_TOLERANCE_M if tolerance is None else float(tolerance)
     progress = Progress(time_limit_s)
     token = running(progress)
@@ -271,7 +272,6 @@ def make_task(
         sources = list(source) if isinstance(source, (list, tuple)) else read_source(source)
         scene_task = load_task(resolve_task_folder(scene))
         progress.stage("measuring contacts")
-        way = build_way(upside_down, turn)
         model = assembled_model(
             sources, scene_task, base, way if way in UPSIDE_DOWN_CHOICES else "auto", tolerance
         )

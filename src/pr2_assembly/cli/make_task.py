@@ -19,6 +19,7 @@ from pr2_assembly.authoring import (
     FURNITURE_BENCH_MODELS,
     TURN_CHOICES,
     UPSIDE_DOWN_CHOICES,
+    build_way,
     furniture_bench_source,
     make_task,
     make_task_summary,
@@ -55,6 +56,7 @@ def main(argv=None) -> int:
     args = parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="make_task: %(message)s")
     try:
+        build_way(args.upside_down, args.turn)  # a clash is reported before the model is read
         source = args.assembled
         if args.furniture_bench:
             source = furniture_bench_source(args.furniture_bench, args.scale)
