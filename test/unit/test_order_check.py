@@ -68,7 +68,15 @@ def test_a_model_without_an_order_is_a_one_line_error_and_no_folder(tmp_path):
     assert "deepens from 0.00 to " in message and " mm after " in message  # the measured depth
     ways = ["upside down", "on its -y side", "on its +y side", "on its +x side", "on its -x side"]
     assert [w for w in ways if f"; {w}: " in message] == ways  # every build orientation's reason
+    assert message.startswith("no assembly order for task: ") and message.count("no assembly order") == 1
     assert not out.exists()
+
+
+def test_no_order_error_keeps_the_task_and_the_reason_it_names():
+    error = NoOrderError.of_task("chair", "the seat  cannot go in")
+    assert str(error) == "no assembly order for chair: the seat cannot go in"
+    assert (error.task_name, error.reason) == ("chair", "the seat cannot go in")
+    assert NoOrderError("two ways failed").task_name == ""  # a message of its own names no task
 
 
 def test_progress_names_each_stage_and_the_time_limit_names_the_one_it_stopped_in(tmp_path, caplog):

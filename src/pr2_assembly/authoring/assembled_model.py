@@ -228,10 +228,10 @@ def ordered_model(model: AssembledModel, way: str, root: Path, base: str | None 
             return candidate
         except NoOrderError as error:
             based = f" (base {candidate.base})" if candidate.base != model.base else ""
-            reasons.append((candidate.orientation + based, str(error)))
+            reasons.append((candidate.orientation + based, error))
     name, first = reasons[0]
-    first = first if first.startswith("no assembly order") else f"{name}: {first}"
-    rest = [f"{name}: {_reason(text)}" for name, text in reasons[1:]]
+    first = str(first) if getattr(first, "task_name", "") else f"{name}: {first}"
+    rest = [f"{name}: {_reason(why)}" for name, why in reasons[1:]]
     raise NoOrderError("; ".join([first, *rest])) from None
 
 
@@ -239,6 +239,7 @@ def _named(way: str) -> str:
     return f"on its {way[5:]} side" if way in SIDES else way.replace("_", " ")
 
 
-def _reason(text: str) -> str:
-    """``text`` without its leading "no assembly order for NAME: " (the first reason has it)."""
-    return text.split(": ", 1)[1] if text.startswith("no assembly order for ") else text
+def _reason(why) -> str:
+    """A candidate's reason (a short text, or its :class:`NoOrderError`) without the leading
+    "no assembly order for NAME: " (the first reason has it)."""
+    return why.reason if getattr(why, "task_name", "") else str(why)

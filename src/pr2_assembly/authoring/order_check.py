@@ -28,6 +28,15 @@ class NoOrderError(AssemblyError):
     """The model has no assembly order (the message names the pair, direction and depth)."""
 
     code = ErrorCode.NO_ORDER
+    task_name = ""  # the task not ordered ("": a message of its own, e.g. several orientations')
+    reason = ""  # why, without the leading "no assembly order for TASK: "
+
+    @classmethod
+    def of_task(cls, task_name: str, reason: str) -> NoOrderError:
+        """``no assembly order for TASK_NAME: REASON``, its two parts kept as attributes."""
+        error = cls(f"no assembly order for {task_name}: {reason}")
+        error.task_name, error.reason = task_name, " ".join(reason.split())
+        return error
 
 
 def order_task(
@@ -82,10 +91,16 @@ def check_order(task: Task, time_budget_s: float | None = None) -> None:
         raise AssemblyError(why, ErrorCode(result.error_code))
     stuck = _stuck_parts(result.message)
     if stuck is None and "does not stand" in result.message:  # the planner's reason is the measure
-        raise NoOrderError(
-            result.message.replace("no assembly order:", f"no assembly order for {task.name}:")
-        )
-    raise NoOrderError(f"no assembly order for {task.name}: {explain_no_order(task, stuck)}")
+        raise _planner_no_order(task.name, result.message)
+    raise NoOrderError.of_task(task.name, explain_no_order(task, stuck))
+
+
+def _planner_no_order(task_name: str, message: str) -> NoOrderError:
+    """The planner's ``no assembly order: REASON`` as :class:`NoOrderError` naming the task."""
+    head, prefix, reason = message.partition("no assembly order:")
+    if prefix and not head:
+        return NoOrderError.of_task(task_name, reason.strip())
+    return NoOrderError(message.replace(prefix, f"no assembly order for {task_name}:") if prefix else message)
 
 
 def goal_removals(goal_task: Task, base: str, progress) -> dict:
