@@ -97,15 +97,17 @@ def choose_base(sources, contacts, base: str | None, tolerance: float) -> str:
         if base not in names:
             raise AssemblyError(f"--base: no part {base!r} in the model (parts: {', '.join(names)})")
         return base
-    staying = [s.name for s in sources if s.stays]
-    if len(staying) == 1 and any(_at_bottom(sources, staying[0], turn, tolerance) for turn in _TURNS):
-        return staying[0]
     bottom = [n for n in names if any(_at_bottom(sources, n, turn, tolerance) for turn in _TURNS)]
-    return _most_held(bottom or names, sources, contacts)
+    return _ranked_base(bottom, sources, contacts)
 
 
-def _most_held(names: list, sources, contacts) -> str:
-    """The first of ``names`` with most contacts, then the largest hull."""
+def _ranked_base(bottom: list, sources, contacts) -> str:
+    """The base among the parts ``bottom`` (all parts when empty): the one the source says
+    stays when it is among them, else the first with most contacts, then the largest hull."""
+    staying = [s.name for s in sources if s.stays]
+    if len(staying) == 1 and staying[0] in bottom:
+        return staying[0]
+    names = bottom or [s.name for s in sources]
     count = {n: sum(n in c.parts for c in contacts) for n in names}
     volume = {s.name: quantised(s.mesh.convex_hull.volume) for s in sources}  # equal legs tie
     return max(names, key=lambda n: (count[n], volume[n]))
@@ -182,17 +184,13 @@ def assembled_model(sources, scene_task: Task, base, upside_down: str, tolerance
 def on_side(model: AssembledModel, side: str, base: str | None) -> AssembledModel | str:
     """``model`` turned onto ``side`` (a key of :data:`SIDES`), its base ``base`` or (None)
     the part the source says stays when it is at the bottom that way, else the one with most
-    contacts, then the largest, among those at the bottom (:func:`choose_base`'s ranking); a
-    short reason instead when ``base`` is not at the bottom that way."""
+    contacts, then the largest, among those at the bottom (:func:`_ranked_base`, as
+    :func:`choose_base`); a short reason instead when ``base`` is not at the bottom that way."""
     turn, sources = SIDES[side], model.sources
     bottom = [s.name for s in sources if _at_bottom(sources, s.name, turn, model.tolerance)]
     if base is not None and base not in bottom:
         return f"base {base} not at the bottom"
-    staying = [s.name for s in sources if s.stays]
-    if base is None:
-        base = staying[0] if len(staying) == 1 and staying[0] in bottom else None
-    if base is None:
-        base = _most_held(bottom, sources, model.contacts)
+    base = base or _ranked_base(bottom, sources, model.contacts)
     return replace(model, base=base, flip=False, turn=turn, way=side)
 
 
