@@ -66,6 +66,23 @@ def test_turn_and_upside_down_are_one_choice_and_disagreeing_is_an_error():
     assert "auto" in TURN_CHOICES and "side_+y" in TURN_CHOICES
 
 
+def test_a_part_exactly_a_tolerance_above_the_lowest_is_at_the_bottom_on_every_machine():
+    from types import SimpleNamespace
+
+    from pr2_assembly.authoring.assembled_model import _at_bottom
+
+    def cube(name, low):  # a 10 cm cube whose lowest point is at ``low`` in the assembled frame
+        pose = np.eye(4)
+        pose[2, 3] = low
+        mesh = trimesh.creation.box((0.1, 0.1, 0.1)).apply_translation((0, 0, 0.05))
+        return SimpleNamespace(name=name, mesh=mesh, assembled=pose)
+
+    parts = [cube("low", 0.7), cube("high", 0.8)]
+    assert 0.8 > 0.7 + 0.1  # in floats the high cube misses the tolerance by one bit
+    assert _at_bottom(parts, "high", np.eye(4), 0.1)  # on the quantised grid it is exactly at it
+    assert not _at_bottom(parts, "high", np.eye(4), 0.1 - 1e-6)
+
+
 def _assembled(tmp_path, boxes: dict, base=None):
     source = Path(tmp_path) / "assembled"
     source.mkdir()

@@ -117,8 +117,10 @@ _TURNS = (np.eye(4), rotation("x", np.pi))
 
 
 def _at_bottom(sources, name: str, turn: np.ndarray, tolerance: float) -> bool:
-    lows = {s.name: footprint(s.mesh, turn @ s.assembled)[2] for s in sources}
-    return lows[name] <= min(lows.values()) + tolerance
+    """Whether part ``name`` reaches within ``tolerance`` of the model's lowest point at
+    ``turn`` (on the quantised grid: a part at the edge of it is in or out on every machine)."""
+    lows = {s.name: quantised(footprint(s.mesh, turn @ s.assembled)[2]) for s in sources}
+    return lows[name] <= min(lows.values()) + quantised(tolerance)
 
 
 def choose_upside_down(sources, base: str, choice: str, tolerance: float) -> bool:
