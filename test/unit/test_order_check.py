@@ -11,6 +11,7 @@ import trimesh
 from conftest import WORLD_NAMES, WORLDS
 
 from pr2_assembly.authoring import make_task
+from pr2_assembly.authoring import progress as progress_module
 from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.furniture_bench import MODELS, files_root, furniture_bench_source
 from pr2_assembly.authoring.order_check import NoOrderError, check_order
@@ -88,3 +89,13 @@ def test_progress_names_each_stage_and_the_time_limit_names_the_one_it_stopped_i
     with pytest.raises(TimeLimitError, match=r"time limit of 0 s reached while reading the model") as error:
         make_task(source, tmp_path / "task", time_limit_s=0.0)
     assert error.value.code == ErrorCode.TIMEOUT and not (tmp_path / "task").exists()
+
+
+def test_each_build_orientation_tried_is_named_in_a_progress_line(tmp_path, caplog, monkeypatch):
+    monkeypatch.setattr(progress_module, "HEARTBEAT_S", 0.0)  # every tick writes its line
+    with caplog.at_level("INFO", logger="pr2_assembly.make_task"), pytest.raises(NoOrderError):
+        make_task(_caged_cube(tmp_path / "assembled"), tmp_path / "task")
+    lines = {r.getMessage().split("] ", 1)[1] for r in caplog.records if "] " in r.getMessage()}
+    names = ["upright", "upside down", "side_-y", "side_+y", "side_+x", "side_-x"]
+    for k, name in enumerate(names, 1):
+        assert f"task planning the goal assembly: build orientation {k}/6: {name}" in lines

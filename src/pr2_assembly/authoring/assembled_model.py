@@ -19,6 +19,7 @@ from trimesh.transformations import rotation_matrix
 from pr2_assembly.authoring.assembled_contacts import pair_contacts
 from pr2_assembly.authoring.assembly_placement import assembled_goals
 from pr2_assembly.authoring.order_check import NoOrderError, check_order, order_task
+from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.task_layout import Surface, footprint, rotation
 from pr2_assembly.authoring.thread_fit import screw_connections, with_threads
 from pr2_assembly.model import Part, Task
@@ -218,8 +219,9 @@ def ordered_model(model: AssembledModel, way: str, root: Path, base: str | None 
     side key: only that one; ``base``: the part asked for, if any). When none works: one line,
     the first orientation's reason whole, then each other one's after its name (and its base
     where that differs), e.g. ``...; upside down: the seat ...; on its -y side (base nut): ...``."""
-    reasons = []
-    for name, candidate in _candidates(model, way, base):
+    reasons, candidates = [], list(_candidates(model, way, base))
+    for k, (name, candidate) in enumerate(candidates, 1):
+        current().tick(f"build orientation {k}/{len(candidates)}: {name}")
         if isinstance(candidate, str):
             reasons.append((_named(name), candidate))
             continue
