@@ -107,11 +107,21 @@ def test_a_side_without_the_asked_base_at_the_bottom_says_so(tmp_path):
     assert on_side(model, "side_+x", "block") == "base block not at the bottom"  # it ends 7.5 cm short
     side = on_side(model, "side_+x", None)
     assert side.base == "board" and side.orientation == "on its +x side"
+    with pytest.raises(AssemblyError) as error:  # that side asked for: bad input, not "no order"
+        ordered_model(model, "side_+x", Path(tmp_path) / "task", base="block")
+    assert str(error.value) == "--base block: not at the bottom on its +x side"
+    assert not isinstance(error.value, NoOrderError) and not (Path(tmp_path) / "task").exists()
+
+
+@pytest.fixture(scope="module")
+def chair():
+    """The FurnitureBench chair's assembled model on worlds/table (built once: seconds each)."""
+    return assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "auto", 1e-3)
 
 
 @needs_files
-def test_the_chair_is_built_on_its_front_where_it_orders_and_every_step_stands(tmp_path):
-    model = assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "auto", 1e-3)
+def test_the_chair_is_built_on_its_front_where_it_orders_and_every_step_stands(chair, tmp_path):
+    model = chair
     assert model.base == BACK and model.orientation == "upright"  # today's first choice, unchanged
     chosen = ordered_model(model, "auto", Path(tmp_path) / "chair")
     assert chosen.way == "side_+y" and chosen.base == SEAT  # the seat is the part FurnitureBench keeps
@@ -132,11 +142,10 @@ def test_the_chair_is_built_on_its_front_where_it_orders_and_every_step_stands(t
 
 
 @needs_files
-def test_the_chair_asked_on_a_side_without_its_base_at_the_bottom_says_so(tmp_path):
-    model = assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "auto", 1e-3)
-    with pytest.raises(NoOrderError) as error:
-        ordered_model(model, "side_-y", Path(tmp_path) / "chair", base=BACK)
-    assert str(error.value) == "on its -y side: base chair_back not at the bottom"  # the nuts are
+def test_the_chair_asked_on_a_side_without_its_base_at_the_bottom_says_so(chair, tmp_path):
+    with pytest.raises(AssemblyError) as error:
+        ordered_model(chair, "side_-y", Path(tmp_path) / "chair", base=BACK)
+    assert str(error.value) == "--base chair_back: not at the bottom on its -y side"  # the nuts are
     assert not (Path(tmp_path) / "chair").exists()
 
 

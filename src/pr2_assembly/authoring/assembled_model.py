@@ -199,8 +199,11 @@ def on_side(model: AssembledModel, side: str, base: str | None) -> AssembledMode
 
 def _candidates(model: AssembledModel, way: str, base: str | None):
     """``(name, model or reason)`` of each build orientation :func:`ordered_model` tries, in order."""
-    if way in SIDES:
-        yield way, on_side(model, way, base)
+    if way in SIDES:  # the one asked for: an asked base not at its bottom is bad input
+        side = on_side(model, way, base)
+        if isinstance(side, str):
+            raise AssemblyError(f"--base {base}: not at the bottom {_named(way)}")
+        yield way, side
         return
     yield model.orientation, model
     if way != "auto":
