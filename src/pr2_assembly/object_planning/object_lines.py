@@ -74,11 +74,16 @@ class Lines:
         return self._dense([self.start, self.lift_off])
 
     def insert(self) -> list[np.ndarray]:
-        """Dense poses of the insert move (and the set-down from the hover pose, if any)."""
+        """Dense poses of the insert move (and the set-down from the hover pose, if any). With
+        a ``screw``, the move along the thread's axis turns: the whole insert, or after a part
+        set down short of its target (:func:`set_down_short`) the slide in from there."""
         line = self._dense([self.pre_insert, self.hover])
         if self.screw is not None and self.hover is self.target:
             return self.screw.insert(line)
-        return line + self._dense([self.hover, self.target])[1:]
+        slide = self._dense([self.hover, self.target])
+        if self.screw is not None:  # the drop is off the thread; the slide starts unturned
+            slide = self.screw.insert(slide)
+        return line + slide[1:]
 
     def _dense(self, poses) -> list[np.ndarray]:
         if len(poses) == 2 and poses[0] is poses[1]:  # no line
