@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial import ConvexHull
 
 from pr2_assembly.task_planning.standing import outside_by
 from pr2_assembly.task_planning.support import HULL_MARGIN_M, beyond_edges, convex_hull, inside_hull
@@ -30,14 +31,31 @@ def test_the_distance_past_a_square_is_that_to_its_farthest_edge_line(point, bey
     assert inside_hull(point, hull, margin=0.005) == (beyond <= 0.005)
 
 
-def test_inside_hull_and_outside_by_agree_on_random_hulls():
+def _inside_by_cross_products(point, corners, margin: float) -> bool:
+    """The reference, written here apart from beyond_edges: ``point`` is inside the hull of
+    ``corners`` (scipy's, counter-clockwise) grown by ``margin`` when for every edge a -> b
+    the cross product (b - a) x (point - a) is at least -margin |b - a|."""
+    ring = corners[ConvexHull(corners).vertices]
+    for a, b in zip(ring, np.roll(ring, -1, axis=0)):
+        edge, to_point = b - a, np.asarray(point) - a
+        if edge[0] * to_point[1] - edge[1] * to_point[0] < -margin * np.linalg.norm(edge):
+            return False
+    return True
+
+
+def test_inside_hull_and_outside_by_match_the_cross_product_rule_on_random_hulls():
     rng = np.random.default_rng(0)
+    counts = {True: 0, False: 0}
     for _ in range(20):
         corners = rng.uniform(-0.2, 0.2, size=(8, 2))
         hull = convex_hull(corners)
         for point in rng.uniform(-0.3, 0.3, size=(50, 2)):
             for margin in (0.0, HULL_MARGIN_M, 0.02):
-                assert inside_hull(point, hull, margin) == (outside_by(point, corners) <= margin)
+                expected = _inside_by_cross_products(point, corners, margin)
+                assert inside_hull(point, hull, margin) == expected
+                assert (outside_by(point, corners) <= margin) == expected
+                counts[expected] += 1
+    assert min(counts.values()) > 500  # both answers are tested, many times
 
 
 def test_a_hull_of_fewer_than_three_points_holds_nothing():
