@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import WORLDS
 
 from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
@@ -34,7 +35,7 @@ pytestmark = pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fe
 def cabinet(tmp_path_factory):
     """The cabinet's goal task and the left door's object-planning probes with the body at its
     goal, the top and the right door lifted 1 m away (the door's first step)."""
-    scene = load_task("worlds/table")
+    scene = load_task(WORLDS / "table")
     assembled = assembled_model(furniture_bench_source("cabinet"), scene, None, "auto", 1e-3)
     task = assembled.goal_task(tmp_path_factory.mktemp("cabinet") / "task")
     poses = {part.name: part.goal.copy() for part in task.parts}
@@ -67,11 +68,15 @@ def _judges(task, probes, direction: np.ndarray, distance_m: float) -> dict:
 def test_every_judge_allows_a_listed_pair_its_depth_plus_the_tolerance(cabinet):
     task, _probes = cabinet
     assert task.contacts.overlaps == ((BODY, DOOR, pytest.approx(LISTED_M)),)
-    allowance = LISTED_M + task.contact_tolerance_m
-    assert task.contacts.allowance(DOOR, BODY) == pytest.approx(allowance)
-    assert _allowance(task, DOOR)(BODY) == task.contacts.allowance(BODY, DOOR)
-    assert HeldSurfaces(task, []).allowed(DOOR, BODY) == task.contacts.allowance(DOOR, BODY)
-    assert task.contacts.allowance(DOOR, TOP) == task.contact_tolerance_m  # not listed: the tolerance
+    assert task.contact_tolerance_m == pytest.approx(0.001)
+    allowance = pytest.approx(0.0071, abs=1e-6)  # the listed 6.1 mm plus the 1 mm tolerance
+    assert task.contacts.allowance(DOOR, BODY) == allowance  # the loader's and task planner's
+    assert task.contacts.allowance(BODY, DOOR) == allowance
+    assert _allowance(task, DOOR)(BODY) == allowance  # the object planner's contact probe
+    assert HeldSurfaces(task, []).allowed(DOOR, BODY) == allowance  # the simulator's held surfaces
+    assert HeldSurfaces(task, []).allowed(BODY, DOOR) == allowance
+    assert task.contacts.allowance(DOOR, TOP) == pytest.approx(0.001)  # not listed: the tolerance
+    assert _allowance(task, DOOR)(TOP) == pytest.approx(0.001)
 
 
 def test_past_the_listed_depth_within_the_tolerance_on_top_all_four_accept(cabinet):
