@@ -59,7 +59,28 @@ def test_turn_and_upside_down_are_one_choice_and_disagreeing_is_an_error():
         build_way("yes", "upright")
     with pytest.raises(AssemblyError, match="--turn: expected one of"):
         build_way("auto", "sideways")
+    for bad in ("maybe", "side_+y", "upright"):  # only yes/no/auto, whatever --turn says
+        for turn in ("auto", "upright", "side_+y"):
+            with pytest.raises(AssemblyError, match="--upside-down: expected one of"):
+                build_way(bad, turn)
     assert "auto" in TURN_CHOICES and "side_+y" in TURN_CHOICES
+
+
+def test_a_part_exactly_a_tolerance_above_the_lowest_is_at_the_bottom_on_every_machine():
+    from types import SimpleNamespace
+
+    from pr2_assembly.authoring.assembled_model import _at_bottom
+
+    def cube(name, low):  # a 10 cm cube whose lowest point is at ``low`` in the assembled frame
+        pose = np.eye(4)
+        pose[2, 3] = low
+        mesh = trimesh.creation.box((0.1, 0.1, 0.1)).apply_translation((0, 0, 0.05))
+        return SimpleNamespace(name=name, mesh=mesh, assembled=pose)
+
+    parts = [cube("low", 0.7), cube("high", 0.8)]
+    assert 0.8 > 0.7 + 0.1  # in floats the high cube misses the tolerance by one bit
+    assert _at_bottom(parts, "high", np.eye(4), 0.1)  # on the quantised grid it is exactly at it
+    assert not _at_bottom(parts, "high", np.eye(4), 0.1 - 1e-6)
 
 
 def _assembled(tmp_path, boxes: dict, base=None):
@@ -86,11 +107,21 @@ def test_a_side_without_the_asked_base_at_the_bottom_says_so(tmp_path):
     assert on_side(model, "side_+x", "block") == "base block not at the bottom"  # it ends 7.5 cm short
     side = on_side(model, "side_+x", None)
     assert side.base == "board" and side.orientation == "on its +x side"
+    with pytest.raises(AssemblyError) as error:  # that side asked for: bad input, not "no order"
+        ordered_model(model, "side_+x", Path(tmp_path) / "task", base="block")
+    assert str(error.value) == "--base block: not at the bottom on its +x side"
+    assert not isinstance(error.value, NoOrderError) and not (Path(tmp_path) / "task").exists()
+
+
+@pytest.fixture(scope="module")
+def chair():
+    """The FurnitureBench chair's assembled model on worlds/table (built once: seconds each)."""
+    return assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "auto", 1e-3)
 
 
 @needs_files
-def test_the_chair_is_built_on_its_front_where_it_orders_and_every_step_stands(tmp_path):
-    model = assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "auto", 1e-3)
+def test_the_chair_is_built_on_its_front_where_it_orders_and_every_step_stands(chair, tmp_path):
+    model = chair
     assert model.base == BACK and model.orientation == "upright"  # today's first choice, unchanged
     chosen = ordered_model(model, "auto", Path(tmp_path) / "chair")
     assert chosen.way == "side_+y" and chosen.base == SEAT  # the seat is the part FurnitureBench keeps
@@ -111,11 +142,10 @@ def test_the_chair_is_built_on_its_front_where_it_orders_and_every_step_stands(t
 
 
 @needs_files
-def test_the_chair_asked_on_a_side_without_its_base_at_the_bottom_says_so(tmp_path):
-    model = assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "auto", 1e-3)
-    with pytest.raises(NoOrderError) as error:
-        ordered_model(model, "side_-y", Path(tmp_path) / "chair", base=BACK)
-    assert str(error.value) == "on its -y side: base chair_back not at the bottom"  # the nuts are
+def test_the_chair_asked_on_a_side_without_its_base_at_the_bottom_says_so(chair, tmp_path):
+    with pytest.raises(AssemblyError) as error:
+        ordered_model(chair, "side_-y", Path(tmp_path) / "chair", base=BACK)
+    assert str(error.value) == "--base chair_back: not at the bottom on its -y side"  # the nuts are
     assert not (Path(tmp_path) / "chair").exists()
 
 
@@ -128,3 +158,18 @@ def test_the_cli_takes_a_turn_and_keeps_upside_down():
     assert args.turn == "auto" and build_way(args.upside_down, args.turn) == "yes"
     with pytest.raises(SystemExit):
         parser().parse_args(["--assembled", "x", "--out", "y", "--turn", "sideways"])
+
+
+def test_a_turn_and_upside_down_clash_is_reported_before_the_model_is_read(tmp_path, capsys):
+    from pr2_assembly.authoring import make_task
+    from pr2_assembly.cli.make_task import main
+
+    out, missing = tmp_path / "out", tmp_path / "no_such_model"  # reading it would fail otherwise
+    argv = ["--assembled", str(missing), "--out", str(out), "--turn", "upright", "--upside-down", "yes"]
+    assert main(argv) == 1
+    lines = capsys.readouterr().err.splitlines()
+    assert lines == ["error: make_task: --turn upright and --upside-down yes disagree: give one"]
+    assert not out.exists()
+    with pytest.raises(AssemblyError, match="disagree"):  # the Python API checks first too
+        make_task(missing, out, upside_down="yes", turn="upright")
+    assert not out.exists()

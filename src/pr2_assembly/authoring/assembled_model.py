@@ -19,6 +19,7 @@ from trimesh.transformations import rotation_matrix
 from pr2_assembly.authoring.assembled_contacts import pair_contacts
 from pr2_assembly.authoring.assembly_placement import assembled_goals
 from pr2_assembly.authoring.order_check import NoOrderError, check_order, order_task
+from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.task_layout import Surface, footprint, rotation
 from pr2_assembly.authoring.thread_fit import screw_connections, with_threads
 from pr2_assembly.model import Part, Task
@@ -50,7 +51,10 @@ TURN_CHOICES = ("auto", "upright", "upside_down", *SIDES)
 def build_way(upside_down: str, turn: str) -> str:
     """One choice of build orientation from make_task's two options: ``upside_down`` (one of
     :data:`UPSIDE_DOWN_CHOICES`) when ``turn`` is ``auto``, else ``turn`` (one of
-    :data:`TURN_CHOICES`) as ``yes``/``no``/a side; both given and different is an error."""
+    :data:`TURN_CHOICES`) as ``yes``/``no``/a side; both given and different is an error, and
+    so is a value of either outside its choices (the Python API has no argparse to check them)."""
+    if upside_down not in UPSIDE_DOWN_CHOICES:
+        raise AssemblyError(f"--upside-down: expected one of {UPSIDE_DOWN_CHOICES}, got {upside_down!r}")
     if turn not in TURN_CHOICES:
         raise AssemblyError(f"--turn: expected one of {TURN_CHOICES}, got {turn!r}")
     way = {"upright": "no", "upside_down": "yes"}.get(turn, turn)
@@ -94,15 +98,17 @@ def choose_base(sources, contacts, base: str | None, tolerance: float) -> str:
         if base not in names:
             raise AssemblyError(f"--base: no part {base!r} in the model (parts: {', '.join(names)})")
         return base
-    staying = [s.name for s in sources if s.stays]
-    if len(staying) == 1 and any(_at_bottom(sources, staying[0], turn, tolerance) for turn in _TURNS):
-        return staying[0]
     bottom = [n for n in names if any(_at_bottom(sources, n, turn, tolerance) for turn in _TURNS)]
-    return _most_held(bottom or names, sources, contacts)
+    return _ranked_base(bottom, sources, contacts)
 
 
-def _most_held(names: list, sources, contacts) -> str:
-    """The first of ``names`` with most contacts, then the largest hull."""
+def _ranked_base(bottom: list, sources, contacts) -> str:
+    """The base among the parts ``bottom`` (all parts when empty): the one the source says
+    stays when it is among them, else the first with most contacts, then the largest hull."""
+    staying = [s.name for s in sources if s.stays]
+    if len(staying) == 1 and staying[0] in bottom:
+        return staying[0]
+    names = bottom or [s.name for s in sources]
     count = {n: sum(n in c.parts for c in contacts) for n in names}
     volume = {s.name: quantised(s.mesh.convex_hull.volume) for s in sources}  # equal legs tie
     return max(names, key=lambda n: (count[n], volume[n]))
@@ -112,8 +118,10 @@ _TURNS = (np.eye(4), rotation("x", np.pi))
 
 
 def _at_bottom(sources, name: str, turn: np.ndarray, tolerance: float) -> bool:
-    lows = {s.name: footprint(s.mesh, turn @ s.assembled)[2] for s in sources}
-    return lows[name] <= min(lows.values()) + tolerance
+    """Whether part ``name`` reaches within ``tolerance`` of the model's lowest point at
+    ``turn`` (on the quantised grid: a part at the edge of it is in or out on every machine)."""
+    lows = {s.name: quantised(footprint(s.mesh, turn @ s.assembled)[2]) for s in sources}
+    return lows[name] <= min(lows.values()) + quantised(tolerance)
 
 
 def choose_upside_down(sources, base: str, choice: str, tolerance: float) -> bool:
@@ -179,24 +187,23 @@ def assembled_model(sources, scene_task: Task, base, upside_down: str, tolerance
 def on_side(model: AssembledModel, side: str, base: str | None) -> AssembledModel | str:
     """``model`` turned onto ``side`` (a key of :data:`SIDES`), its base ``base`` or (None)
     the part the source says stays when it is at the bottom that way, else the one with most
-    contacts, then the largest, among those at the bottom (:func:`choose_base`'s ranking); a
-    short reason instead when ``base`` is not at the bottom that way."""
+    contacts, then the largest, among those at the bottom (:func:`_ranked_base`, as
+    :func:`choose_base`); a short reason instead when ``base`` is not at the bottom that way."""
     turn, sources = SIDES[side], model.sources
     bottom = [s.name for s in sources if _at_bottom(sources, s.name, turn, model.tolerance)]
     if base is not None and base not in bottom:
         return f"base {base} not at the bottom"
-    staying = [s.name for s in sources if s.stays]
-    if base is None:
-        base = staying[0] if len(staying) == 1 and staying[0] in bottom else None
-    if base is None:
-        base = _most_held(bottom, sources, model.contacts)
+    base = base or _ranked_base(bottom, sources, model.contacts)
     return replace(model, base=base, flip=False, turn=turn, way=side)
 
 
 def _candidates(model: AssembledModel, way: str, base: str | None):
     """``(name, model or reason)`` of each build orientation :func:`ordered_model` tries, in order."""
-    if way in SIDES:
-        yield way, on_side(model, way, base)
+    if way in SIDES:  # the one asked for: an asked base not at its bottom is bad input
+        side = on_side(model, way, base)
+        if isinstance(side, str):
+            raise AssemblyError(f"--base {base}: not at the bottom {_named(way)}")
+        yield way, side
         return
     yield model.orientation, model
     if way != "auto":
@@ -215,8 +222,9 @@ def ordered_model(model: AssembledModel, way: str, root: Path, base: str | None 
     side key: only that one; ``base``: the part asked for, if any). When none works: one line,
     the first orientation's reason whole, then each other one's after its name (and its base
     where that differs), e.g. ``...; upside down: the seat ...; on its -y side (base nut): ...``."""
-    reasons = []
-    for name, candidate in _candidates(model, way, base):
+    reasons, candidates = [], list(_candidates(model, way, base))
+    for k, (name, candidate) in enumerate(candidates, 1):
+        current().tick(f"build orientation {k}/{len(candidates)}: {name}")
         if isinstance(candidate, str):
             reasons.append((_named(name), candidate))
             continue
@@ -225,10 +233,10 @@ def ordered_model(model: AssembledModel, way: str, root: Path, base: str | None 
             return candidate
         except NoOrderError as error:
             based = f" (base {candidate.base})" if candidate.base != model.base else ""
-            reasons.append((candidate.orientation + based, str(error)))
+            reasons.append((candidate.orientation + based, error))
     name, first = reasons[0]
-    first = first if first.startswith("no assembly order") else f"{name}: {first}"
-    rest = [f"{name}: {_reason(text)}" for name, text in reasons[1:]]
+    first = str(first) if getattr(first, "task_name", "") else f"{name}: {first}"
+    rest = [f"{name}: {_reason(why)}" for name, why in reasons[1:]]
     raise NoOrderError("; ".join([first, *rest])) from None
 
 
@@ -236,6 +244,7 @@ def _named(way: str) -> str:
     return f"on its {way[5:]} side" if way in SIDES else way.replace("_", " ")
 
 
-def _reason(text: str) -> str:
-    """``text`` without its leading "no assembly order for NAME: " (the first reason has it)."""
-    return text.split(": ", 1)[1] if text.startswith("no assembly order for ") else text
+def _reason(why) -> str:
+    """A candidate's reason (a short text, or its :class:`NoOrderError`) without the leading
+    "no assembly order for NAME: " (the first reason has it)."""
+    return why.reason if getattr(why, "task_name", "") else str(why)
