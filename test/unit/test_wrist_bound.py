@@ -41,3 +41,56 @@ def test_the_bound_answers_as_each_carriers_filter_at_random_stations(reach):
                 assert found.bound.passes(station, index, margin) == expected
                 asked, passed = asked + 1, passed + expected
     assert len(found.carriers) > 2 and 0 < passed < asked  # both answers were asked
+
+
+def test_remembered_verdicts_shared_by_a_steps_searches_are_the_filters_own(reach):
+    """One memo for the listed grasps' search and the proposals' search (as a step's station
+    search shares it), stations asked twice and at the margins in both orders: every answer is
+    the carrier's own filter, and the second round computes nothing new."""
+    task, found = reach
+    memo = {}
+    searches = [placement.StepReach(task, found.step, proposals, memo=memo) for proposals in (False, True)]
+    rng = np.random.default_rng(1)
+    robots = [
+        RobotSetup(planar_pose(*(found.step.target[:2, 3] + rng.uniform(-1.0, 1.0, 2)), rng.uniform(-3, 3)),
+                   float(rng.choice(placement.TORSO_HEIGHTS_M)))
+        for _ in range(25)
+    ]  # fmt: skip
+    for margins in ((placement.STATION_MARGIN_M, None), (None, placement.STATION_MARGIN_M)):
+        before = len(memo)
+        for robot in robots:
+            station = placement.replace(task, robot=robot)
+            for search in searches:
+                for index, carrier in enumerate(search.carriers):
+                    for margin in margins:
+                        if margin is None:
+                            expected = carrier.planning_filter(station, search.fixed) is not None
+                        else:
+                            expected = all(map(carrier.filter(station, margin).pose_ok, search.fixed))
+                        assert search.bound.passes(station, index, margin) == expected
+        if margins[0] is None:
+            assert len(memo) == before  # all remembered from the first round
+    assert len(searches[1].carriers) > len(searches[0].carriers) > 0
+
+
+def test_remembered_stand_checks_are_the_bodies_own():
+    """:class:`placement._Stands` answers as the robot bodies it stands for, asked once or twice."""
+    task = load_task(WORLDS / "island_table")
+    step = task_planning.plan(task).steps[0]
+    world = placement.base_world(task, {p.name: p.initial for p in task.parts})
+    current = task.robot
+    stations = placement.candidates(task, step, current)[::7]
+    memo = {}
+    stands = placement._Stands(current, world, memo)
+    expected = []
+    for robot in stations:
+        body = placement.RobotBody(robot.torso_height, placement.STAND_CLEARANCE_M).set_pose(robot.base_pose)
+        arriving = placement.RobotBody(current.torso_height, placement.DRIVE_CLEARANCE_M)
+        ok = not body.collides(world) and (
+            robot.torso_height == current.torso_height
+            or not arriving.set_pose(robot.base_pose).collides(world)
+        )
+        expected.append(ok)
+    assert [stands(r) for r in stations] == expected
+    assert [placement._Stands(current, world, memo)(r) for r in stations] == expected
+    assert len(memo) == len(stations) and True in expected and False in expected

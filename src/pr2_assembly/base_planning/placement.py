@@ -174,7 +174,8 @@ class StepReach:
             for grasps in sets
             for c in grasp_candidates(task, part, grasps, self.fixed)[0]
         ]
-        self.bound = WristBound(self.carriers, self.fixed)  # the reach filter, station-free part once
+        keys = [_carrier_key(c) for c in self.carriers]  # the reach filter: station-free part once
+        self.bound = WristBound(self.carriers, self.fixed, self.memo, keys)
         self.radius = float(np.linalg.norm(part.mesh.vertices, axis=1).max())
         self._scene: tuple[Task, ArmScene] | None = None  # (task, its scene): see arm_scene
 
@@ -353,25 +354,44 @@ def _reachers(
 ):
     """The first :data:`REACHERS` collision-free candidates that reach the step, cheapest first
     (``arms``: see :meth:`StepReach.label`; ``kw``: passed to :func:`candidates`)."""
-    bodies: dict[float, RobotBody] = {}
-    arriving = RobotBody(current.torso_height, DRIVE_CLEARANCE_M)  # the drive keeps the torso
     found = []
+    stands = _Stands(current, world, reach.memo)
     for robot in candidates(task, reach.step, current, **kw):
-        if not reach.near(robot):
+        if not reach.near(robot) or not stands(robot):
             continue
-        if robot.torso_height not in bodies:  # one body per torso height, re-posed
-            bodies[robot.torso_height] = RobotBody(robot.torso_height, STAND_CLEARANCE_M)
-        body = bodies[robot.torso_height]
-        if body.set_pose(robot.base_pose).collides(world):
-            continue
-        if robot.torso_height != current.torso_height and arriving.set_pose(robot.base_pose).collides(world):
-            continue  # the drive would end in collision: the torso moves only once there
         label = reach.label(task, robot, margin, arms=arms)
         if label:
             found.append((robot, label))
             if len(found) == REACHERS:
                 break
     return found
+
+
+class _Stands:
+    """``stands(robot)``: the station's body keeps :data:`STAND_CLEARANCE_M` off ``world``, and
+    :data:`DRIVE_CLEARANCE_M` as the drive arrives (torso as at ``current``); remembered in
+    ``memo``: a step's passes ask the same candidates (32-board shelf: 323,074 body poses)."""
+
+    def __init__(self, current: RobotSetup, world: CollisionWorld, memo: dict):
+        self.current, self.world, self.memo = current, world, memo
+        self.bodies: dict[float, RobotBody] = {}
+        self.arriving: RobotBody | None = None
+
+    def __call__(self, robot: RobotSetup) -> bool:
+        key = ("stands", id(self.world), _station_key(robot), float(self.current.torso_height))
+        if key not in self.memo:
+            self.memo[key] = self._stands(robot)
+        return self.memo[key]
+
+    def _stands(self, robot: RobotSetup) -> bool:
+        if robot.torso_height not in self.bodies:  # one body per torso height, re-posed
+            self.bodies[robot.torso_height] = RobotBody(robot.torso_height, STAND_CLEARANCE_M)
+        if self.bodies[robot.torso_height].set_pose(robot.base_pose).collides(self.world):
+            return False
+        if robot.torso_height == self.current.torso_height:
+            return True
+        self.arriving = self.arriving or RobotBody(self.current.torso_height, DRIVE_CLEARANCE_M)
+        return not self.arriving.set_pose(robot.base_pose).collides(self.world)  # torso kept
 
 
 def _served(task: Task, steps: list[Step], k: int, robot: RobotSetup, later: dict) -> int:

@@ -8,6 +8,11 @@ base plan asks them for thousands of candidate stations a step (the 8-board shel
 step: 215,804 filters, about a fifth of its time). The wrist centres in the world depend only on
 the part pose and the grasp, so they are computed once a step; a station then costs one torso
 pose and the bin look-ups. The arithmetic is the filter's own, in its order: the same answers.
+
+A station's torso inverse is computed once for all its carriers (it was computed again for each:
+a third of the filter's time on the 32-board shelf), and each carrier's verdict at a station and
+margin is remembered (``memo``, shared by a step's searches: its passes ask the same stations at
+0.03 m, then at every margin of :data:`PLANNING_MARGINS_M` from 0.03 m down).
 Poses are 4x4 world arrays; units m.
 """
 
@@ -24,18 +29,35 @@ from pr2_assembly.robot.gripper import torso_pose
 class WristBound:
     """For carriers (each with ``grasps``: side -> Grasp) and fixed part poses (K, 4, 4)."""
 
-    def __init__(self, carriers, fixed: np.ndarray):
+    def __init__(self, carriers, fixed: np.ndarray, memo: dict | None = None, keys=None):
         self.centres = [
             [(side, _centres(side, grasp, fixed)) for side, grasp in c.grasps.items()] for c in carriers
         ]
+        self.memo = {} if memo is None else memo
+        # what a verdict is remembered under: the carrier's grasps and the fixed poses (a memo
+        # shared by searches of other carrier lists or other lines must not mix them up)
+        shape = np.ascontiguousarray(fixed, dtype=float).tobytes()
+        self.keys = [(shape, k) for k in (keys if keys is not None else range(len(carriers)))]
+        self._torso: tuple | None = None  # (station key, world to torso (4, 4)) of the last station
 
     def passes(self, station: Task, index: int, margin_m: float | None) -> bool:
         """``carriers[index].filter(station, margin_m)`` passes every fixed pose; with
         ``margin_m`` None, ``planning_filter(station, fixed) is not None`` (some margin of
         :data:`PLANNING_MARGINS_M` passes them all)."""
-        world_to_torso = invert(torso_pose(station))
+        where = (
+            np.asarray(station.robot.base_pose, dtype=float).tobytes(),
+            float(station.robot.torso_height),
+        )
+        if self._torso is None or self._torso[0] != where:
+            self._torso = (where, invert(torso_pose(station)))
         margins = PLANNING_MARGINS_M if margin_m is None else (margin_m,)
-        return any(self._all_in(world_to_torso, index, margin) for margin in margins)
+        return any(self._remembered(where, index, margin) for margin in margins)
+
+    def _remembered(self, where: tuple, index: int, margin: float) -> bool:
+        key = ("wrist", where, self.keys[index], float(margin))
+        if key not in self.memo:
+            self.memo[key] = self._all_in(self._torso[1], index, margin)
+        return self.memo[key]
 
     def _all_in(self, world_to_torso: np.ndarray, index: int, margin: float) -> bool:
         rotation = world_to_torso[:3, :3]
