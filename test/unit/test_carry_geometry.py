@@ -96,3 +96,27 @@ def test_the_pick_half_keeps_the_part_in_hand_so_no_retreat_is_asked_at_the_carr
     assert kept.match(task, station, None, True, "left/front_edge") is not None  # the listed grasp
     released = placement.StepReach(task, pick_half, True, poses)  # as if let go up there
     assert released.match(task, station, None, True, "left/front_edge") is None
+
+
+def test_a_part_is_carried_last_over_what_lies_between_its_start_and_its_target():
+    """:func:`carry.swept_carry_pose`: a neighbour raised between a leg's start table and its
+    target table, out of the target's reach of :func:`carry.carry_pose`, is cleared by it; it
+    never repeats :func:`carry.carry_pose`'s height (None when it would be no higher)."""
+    task = load_task(WORLDS / "two_tables")
+    step = task_planning.plan(task).steps[0]
+    poses = {p.name: p.initial for p in task.parts}
+    other = next(p for p in task.parts if p.name != step.part)
+    between = poses[other.name].copy()
+    between[:2, 3] = 0.5 * (step.start[:2, 3] + step.target[:2, 3])  # 1.15 m from either end
+    between[2, 3] += 0.3
+    raised = dict(poses, **{other.name: between})
+    top = _world_vertices(other, between)[:, 2].max()
+    usual = carry.carry_pose(task, raised, step)
+    assert _world_vertices(task.part(step.part), usual)[:, 2].min() < top  # it would sweep into it
+    swept = carry.swept_carry_pose(task, raised, step)
+    assert swept is not None and np.allclose(swept[:2], step.start[:2])  # straight above the start
+    assert _world_vertices(task.part(step.part), swept)[:, 2].min() >= top + carry.CARRY_LIFT_M - 5e-3
+    assert (
+        carry.swept_carry_pose(task, poses, step) is None
+        or carry.carry_pose(task, poses, step)[2, 3] < (carry.swept_carry_pose(task, poses, step)[2, 3])
+    )

@@ -33,6 +33,7 @@ from pr2_assembly.base_planning.carry_height import (  # noqa: F401 (re-exported
     carry_pose,
     horizontal_radius,
     lower_carry_poses,
+    swept_carry_pose,
     top_near,
     top_over,
 )
@@ -241,8 +242,8 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
 
     ``poses``: where every part is before the step (name -> (4, 4)); ``drive(held, start, goal)``
     plans the drive holding the part between two stations: ``(trajectory, load)`` or None.
-    The part is carried at :func:`carry_pose`, else at
-    :func:`lower_carry_poses`; the reason is that of the last carry pose tried.
+    The part is carried at :func:`carry_pose`, else at :func:`lower_carry_poses`, else at
+    :func:`swept_carry_pose`; the reason is that of every carry pose tried.
     """
     reasons = []
     for carry in _carries(task, poses, step):
@@ -254,9 +255,12 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
 
 
 def _carries(task: Task, poses: dict, step: Step):
-    """The carry poses to try in turn (the second only when the first found no handoff)."""
+    """The carry poses to try in turn (each only when the ones before found no handoff)."""
     yield carry_pose(task, poses, step)
     yield from lower_carry_poses(task, poses, step)
+    swept = swept_carry_pose(task, poses, step)
+    if swept is not None:
+        yield swept
 
 
 def _handoff_at(task: Task, step: Step, current: RobotSetup, poses: dict, drive, carry) -> tuple | str:

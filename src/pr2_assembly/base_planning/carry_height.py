@@ -133,3 +133,29 @@ def _risen(world, mesh, pose: np.ndarray) -> np.ndarray:
         pose[2, 3] += 0.02
         body.set_pose(pose)
     return pose
+
+
+def swept_carry_pose(task: Task, poses: dict, step: Step) -> np.ndarray | None:
+    """A carry pose higher than :func:`carry_pose`'s, tried when neither it nor the lower ones
+    find a handoff, or None when it would be no higher.
+
+    :func:`carry_pose` clears only what stands near the target. Between the pick and the place
+    the held part passes over what lies between them: its lowest point then rises
+    :data:`CARRY_LIFT_M` above the highest thing over the rectangle spanned by its start and its
+    target (widened by its radius and :data:`NEAR_M`), then in 2 cm steps until it touches nothing
+    at the pick. The 32-part table of ``bench scale``: its second leg, carried 8 cm over the top
+    (lowest point at 0.71 m), was lower than the legs standing round the table (0.85 m) and the
+    leg placed at the corner the drive turns round (0.875 m): every held drive round that
+    corner failed (twelve at 5 s, five at 30 s); carried over them (0.96 m), the first drive found.
+    """
+    part = task.part(step.part)
+    radius = max(horizontal_radius(part.mesh, step.start), horizontal_radius(part.mesh, step.target))
+    world = placement.base_world(task, poses)
+    world.remove(step.part)
+    ends = np.array([step.start[:2, 3], step.target[:2, 3]])
+    lower, upper = ends.min(axis=0) - radius - NEAR_M, ends.max(axis=0) + radius + NEAR_M
+    bottom = float((step.start[:3, :3] @ part.mesh.vertices.T)[2].min())
+    pose = step.start.copy()
+    pose[2, 3] = max(top_over(world, lower, upper), step.start[2, 3] + bottom) + CARRY_LIFT_M - bottom
+    pose = _risen(world, part.mesh, pose)
+    return pose if pose[2, 3] > carry_pose(task, poses, step)[2, 3] + 1e-6 else None
