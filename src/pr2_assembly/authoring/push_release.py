@@ -35,7 +35,7 @@ from pr2_assembly.authoring.release_support import supported
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.task import Push
 from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
-from pr2_assembly.robot.gripper import offset_along_approach
+from pr2_assembly.robot.gripper import offset_along_approach, release_widths
 
 RELEASE_STEP_M = 0.01
 MAX_RELEASE_M = 0.08
@@ -171,13 +171,31 @@ def _releases(reach, hold, release: np.ndarray, obstruction, torsos) -> bool:
         placed = [
             fcl.CollisionObject(g, fcl.Transform((tool @ m)[:3, :3], (tool @ m)[:3, 3])) for g, m in shapes
         ]
-        if obstruction.hits(placed):
+        if obstruction.hits(placed) or not lets_go(obstruction, tool, grasp):
             return False
     return True
 
 
+def lets_go(obstruction, tool: np.ndarray, grasp) -> bool:
+    """The gripper can let go at ``tool`` (4, 4, world): opened to one of the arm planner's
+    :func:`~pr2_assembly.robot.gripper.release_widths`, its padded primitives and PR2 meshes
+    (the planners' model, which the retreat after the release starts from) miss the
+    obstruction. The reach model's primitives alone passed a door held flat 1 cm over the
+    table whose lower fingertip mesh meets the table at every release width."""
+    for width in release_widths(grasp):
+        shapes = _closed_gripper(round(float(width), 4))
+        if not obstruction.hits([_posed(g, tool @ m) for g, m in shapes]):
+            return True
+    return False
+
+
+def _posed(geometry, pose: np.ndarray) -> fcl.CollisionObject:
+    return fcl.CollisionObject(geometry, fcl.Transform(pose[:3, :3], pose[:3, 3]))
+
+
 @lru_cache(maxsize=16)
 def _closed_gripper(width: float) -> list:
+    """The planners' whole gripper model (padded primitives and meshes) ``width`` (m) open."""
     return gripper_shapes_in_tool(width, meshes=True)
 
 
