@@ -189,6 +189,23 @@ def lets_go(obstruction, tool: np.ndarray, grasp) -> bool:
     return False
 
 
+def letting_go(options: list, release: np.ndarray, obstruction) -> list:
+    """``options`` (``(pose, lo, hi, holds, probability)`` of :func:`.task_layout.pick_options`)
+    with only the holds whose every grasp :func:`lets_go` at the release, and only the options
+    left with one: the layout's holds at a release were checked with the reach model's
+    primitives, which miss fingertips the planners find in the table."""
+    kept = []
+    for pose, lo, hi, holds, probability in options:
+        going = [h for h in holds if _lets_go_all(obstruction, release, h)]
+        if going:
+            kept.append((pose, lo, hi, going, probability))
+    return kept
+
+
+def _lets_go_all(obstruction, release: np.ndarray, hold) -> bool:
+    return all(lets_go(obstruction, release @ grasp.tool_in_part, grasp) for _, grasp in hold.grasps)
+
+
 def _posed(geometry, pose: np.ndarray) -> fcl.CollisionObject:
     return fcl.CollisionObject(geometry, fcl.Transform(pose[:3, :3], pose[:3, 3]))
 

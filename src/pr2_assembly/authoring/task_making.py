@@ -39,6 +39,7 @@ from pr2_assembly.authoring.grasp_holds import MAX_GRASPS
 from pr2_assembly.authoring.grasp_reach import ReachModel
 from pr2_assembly.authoring.order_check import check_order, goal_removals
 from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
+from pr2_assembly.authoring.push_release import letting_go
 from pr2_assembly.authoring.reach_report import pick_account
 from pr2_assembly.authoring.station_reach import StationReach
 from pr2_assembly.authoring.task_layout import (
@@ -128,6 +129,9 @@ def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
     squeeze = getattr(goals, "squeeze", False)  # the placement was found with squeezes
     surface = layout.surface
     found = {k: pick_options(part, t, surface, at_goal, reach, squeeze, limit) for k, t in enumerate(targets)}
+    for k, choice in enumerate(choices):  # a release: the gripper must open there (the planners')
+        if choice is not None:
+            found[k] = letting_go(found[k], targets[k], at_goal)
     options = next((found[k] for k in found if found[k]), [])
     for swept in passes:
         for k, choice in enumerate(choices):
