@@ -10,6 +10,9 @@ release width, and the arm planner's retreat stops at its first waypoint: make_t
 
 from __future__ import annotations
 
+from dataclasses import replace
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -17,7 +20,7 @@ from pr2_assembly.arm_planning import arm_paths
 from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.assembly_placement import assembled_goals, goal_obstruction
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
-from pr2_assembly.authoring.push_release import lets_go
+from pr2_assembly.authoring.push_release import lets_go, letting_go
 from pr2_assembly.authoring.task_layout import rotation
 from pr2_assembly.authoring.task_making import _reach_model
 from pr2_assembly.model import load_task
@@ -71,3 +74,12 @@ def test_the_arm_planners_retreat_agrees(release):
     for q in starts:
         for width in release_widths(GRASP):
             assert "work_table" in checker.check({"right": (q, width)})
+
+
+def test_the_layout_keeps_only_the_holds_that_let_go(release):
+    _, _, _, obstruction, pose = release
+    backed = replace(GRASP, tool_in_part=offset_along_approach(GRASP.tool_in_part, 0.01))
+    bad, good = SimpleNamespace(grasps=[("right", GRASP)]), SimpleNamespace(grasps=[("right", backed)])
+    options = [(np.eye(4), 0, 1, [bad], 0.5), (np.eye(4), 0, 1, [bad, good], 0.25)]
+    kept = letting_go(options, pose, obstruction)
+    assert len(kept) == 1 and kept[0][3] == [good] and kept[0][4] == 0.25
