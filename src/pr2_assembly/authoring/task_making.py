@@ -129,6 +129,7 @@ def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
     squeeze = getattr(goals, "squeeze", False)  # the placement was found with squeezes
     surface = layout.surface
     found = {k: pick_options(part, t, surface, at_goal, reach, squeeze, limit) for k, t in enumerate(targets)}
+    held = any(found.values())
     for k, choice in enumerate(choices):  # a release: the gripper must open there (the planners')
         if choice is not None:
             found[k] = letting_go(found[k], targets[k], at_goal)
@@ -143,6 +144,11 @@ def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
                 if choice is not None:
                     pushes[part.name] = choice
                 return placement, found[k]
+    if not options and held:  # holds at a release, none of which lets go
+        raise PlacementError(
+            f"part {part.name}: no grasp that holds it at a release short of its goal lets go there "
+            "(opened to a release width, the planners' gripper meets the surface or a placed part)"
+        )
     if not options:
         raise PlacementError(
             f"part {part.name}: no grasp of it in any stable resting pose works at its goal "
