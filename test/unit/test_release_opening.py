@@ -1,7 +1,8 @@
 """One rule for "the gripper can let go here" (issue 27, the FurnitureBench cabinet at scale 1).
 
-The right door is let go 4 cm short of its goal, lying flat 1 cm over the table, held across
-its 12.5 mm by a grasp whose fingers close vertically (make_task's g0 of the cabinet's task).
+The right door is let go 4 cm short of its goal, lying flat 4.5 cm over the table at its near
+edge, held across its 12.5 mm by a grasp whose fingers close vertically (make_task's g0 of the
+cabinet's task).
 The reach model's padded primitives of the open gripper miss the table there, but the
 planners' model (primitives and PR2 meshes) puts the lower fingertip in the table at every
 release width, and the arm planner's retreat stops at its first waypoint: make_task's

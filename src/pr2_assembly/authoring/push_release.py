@@ -180,8 +180,9 @@ def lets_go(obstruction, tool: np.ndarray, grasp) -> bool:
     """The gripper can let go at ``tool`` (4, 4, world): opened to one of the arm planner's
     :func:`~pr2_assembly.robot.gripper.release_widths`, its padded primitives and PR2 meshes
     (the planners' model, which the retreat after the release starts from) miss the
-    obstruction. The reach model's primitives alone passed a door held flat 1 cm over the
-    table whose lower fingertip mesh meets the table at every release width."""
+    obstruction. The reach model's primitives alone passed a door held flat 4.5 cm over the
+    table at its near edge, whose lower fingertip mesh reaches over that edge at every
+    release width."""
     for width in release_widths(grasp):
         shapes = _closed_gripper(round(float(width), 4))
         if not obstruction.hits([_posed(g, tool @ m) for g, m in shapes]):
