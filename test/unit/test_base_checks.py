@@ -13,7 +13,7 @@ from conftest import WORLDS
 
 from pr2_assembly import base_planning, task_planning
 from pr2_assembly.arm_planning import proposed_grasps
-from pr2_assembly.base_planning import base_motion, base_planner, placement
+from pr2_assembly.base_planning import base_motion, base_planner, placement, step_reach
 from pr2_assembly.base_planning.robot_body import PlanarValidity, RobotBody
 from pr2_assembly.model import RobotSetup, load_task
 from pr2_assembly.model.collision import CollisionWorld
@@ -110,16 +110,16 @@ def test_a_base_plan_with_remembered_poses_matches_the_plain_one(monkeypatch):
 def test_remembered_grasp_proposals_are_the_proposals(two_tables):
     task, _ = two_tables
     part = task.part("top_board")
-    first = placement._proposed(part, part.initial)
+    first = step_reach._proposed(part, part.initial)
     fresh = proposed_grasps(part, part.initial)
     assert [g.name for g in first] == [g.name for g in fresh]
     assert all(np.array_equal(a.tool_in_part, b.tool_in_part) for a, b in zip(first, fresh))
-    assert placement._proposed(part, part.initial) is first
+    assert step_reach._proposed(part, part.initial) is first
     legs = [task.part(n) for n in ("leg_far_right", "leg_near_left")]  # equal meshes, other objects
     assert legs[0].mesh is not legs[1].mesh
-    assert placement._proposed(legs[0], legs[0].initial) is placement._proposed(legs[1], legs[1].initial)
+    assert step_reach._proposed(legs[0], legs[0].initial) is step_reach._proposed(legs[1], legs[1].initial)
     turned = part.initial @ np.diag([1.0, -1.0, -1.0, 1.0])  # upside down: another up direction
-    assert placement._proposed(part, turned) is not first
+    assert step_reach._proposed(part, turned) is not first
 
 
 def test_shared_arm_meshes_check_as_fresh_ones(monkeypatch):

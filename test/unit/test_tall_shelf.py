@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from pr2_assembly import base_planning, task_planning
 from pr2_assembly.arm_planning import grasp_load
-from pr2_assembly.base_planning.placement import ARM_LENGTH_M
+from pr2_assembly.base_planning.step_reach import ARM_LENGTH_M
 from pr2_assembly.model import RobotSetup, load_task
 from pr2_assembly.model.geometry import invert, pose_from_xyzrpy
 from pr2_assembly.robot.base import planar_pose

@@ -3,6 +3,8 @@ carriers' own filter answers at every station (issue 28 item 4: a failing step's
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from conftest import WORLDS
@@ -31,7 +33,7 @@ def test_the_bound_answers_as_each_carriers_filter_at_random_stations(reach):
         xy = centre + radius * np.array([np.cos(angle), np.sin(angle)])
         torso = float(rng.choice(placement.TORSO_HEIGHTS_M))
         robot = RobotSetup(planar_pose(*xy, angle + np.pi + rng.uniform(-0.5, 0.5)), torso)
-        station = placement.replace(task, robot=robot)
+        station = replace(task, robot=robot)
         for index, carrier in enumerate(found.carriers):
             for margin in (None, placement.STATION_MARGIN_M, 0.0):
                 if margin is None:
@@ -59,7 +61,7 @@ def test_remembered_verdicts_shared_by_a_steps_searches_are_the_filters_own(reac
     for margins in ((placement.STATION_MARGIN_M, None), (None, placement.STATION_MARGIN_M)):
         before = len(memo)
         for robot in robots:
-            station = placement.replace(task, robot=robot)
+            station = replace(task, robot=robot)
             for search in searches:
                 for index, carrier in enumerate(search.carriers):
                     for margin in margins:

@@ -11,8 +11,9 @@ A step no station reaches whole is picked, driven in hand and placed (:mod:`.car
 from pr2_assembly.base_planning.base_motion import BaseTrajectory, time_parameterize
 from pr2_assembly.base_planning.base_planner import BaseMove, BasePlan, plan, replan_held, station_after
 from pr2_assembly.base_planning.carry import HeldPart, restrict_grasps
-from pr2_assembly.base_planning.placement import STAND_CLEARANCE_M, TORSO_HEIGHTS_M, base_world, reaches
+from pr2_assembly.base_planning.placement import STAND_CLEARANCE_M, TORSO_HEIGHTS_M, base_world
 from pr2_assembly.base_planning.robot_body import RobotBody
+from pr2_assembly.base_planning.step_reach import reaches
 
 __all__ = [
     "STAND_CLEARANCE_M",

@@ -1,7 +1,7 @@
 """Base planning: where the PR2 stands for each step, and the drives between those stations.
 
 For each step in order, the current station is kept when it reaches the step
-(:func:`placement.reaches`); only otherwise a new station is chosen (:func:`placement.choose_station`)
+(:func:`step_reach.reaches`); only otherwise a new station is chosen (:func:`placement.choose_station`)
 and a drive to it planned (:mod:`.base_motion`) among the obstacles and the parts where they are
 then, with the arms at HOME and the torso at its old height (it moves after arrival). A task
 within the arms' reach from its start station plans no base move at all. Every station and

@@ -1,0 +1,223 @@
+"""Whether the PR2 reaches a step from a station: :class:`StepReach` and :func:`reaches`.
+
+A *station* reaches a step when one grasp/arm choice of the arm planner (the object planner's
+:func:`carriers`, in the arm planner's order) follows, with exact IK and no branch jump, both
+straight ends of the part's path from it: the lift-off from the start along ``depart`` and
+the insertion into the target along ``approach``. :class:`StepReach` does the work that does
+not depend on the station once per step (the grasp/arm choices, the station-free part of the
+reach filter) and remembers the IK tracks and arm checks it asks (:mod:`.placement` samples
+the stations). Poses are 4x4 world arrays; units m, rad.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections import OrderedDict
+from dataclasses import replace
+from functools import lru_cache
+
+import numpy as np
+
+from pr2_assembly.arm_planning import candidates as grasp_candidates
+from pr2_assembly.arm_planning import proposed_grasps
+from pr2_assembly.base_planning.wrist_bound import WristBound
+from pr2_assembly.model import RobotSetup, Task
+from pr2_assembly.model.geometry import densify
+from pr2_assembly.model.plan_types import Step
+from pr2_assembly.object_planning import MIN_DEPART_M, MIN_INSERT_M, ArmScene, Carrier, carriers
+from pr2_assembly.robot.base import torso_in_footprint
+
+ARM_LENGTH_M = 1.01
+"""Bound on the shoulder-pan origin to tool point distance (0.1 + 0.4 + 0.321 + 0.18 m, arm stretched)."""
+
+
+@lru_cache(maxsize=64)
+def _SHOULDERS_IN_FOOTPRINT(torso_height: float) -> np.ndarray:  # noqa: N802
+    """Homogeneous shoulder-pan origins (4, 2) in base_footprint (torso_lift_link y = -+0.188).
+
+    Cached per torso height (a handful of them): the URDF walk cost more than the reach bound
+    it serves. Read-only."""
+    shoulders = torso_in_footprint(torso_height) @ np.array(
+        [[0.0, 0.0], [-0.188, 0.188], [0.0, 0.0], [1.0, 1.0]]
+    )
+    shoulders.flags.writeable = False
+    return shoulders
+
+
+_PROPOSALS: OrderedDict = OrderedDict()
+PROPOSAL_CACHE = 32
+"""Grasp proposal sets kept (a base plan asks for each part's several times; equal legs share one)."""
+
+
+def _proposed(part, pose: np.ndarray) -> tuple:
+    """:func:`proposed_grasps` of ``part`` at ``pose`` (4, 4), remembered: they depend only on the
+    mesh (its bytes) and the world's up in the part frame (computed as they compute it)."""
+    mesh = part.mesh
+    shape = hashlib.sha1(np.ascontiguousarray(mesh.vertices, dtype=float).tobytes())
+    shape.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    up = np.asarray(pose, dtype=float)[:3, :3].T @ np.array([0.0, 0.0, 1.0])
+    key = (shape.hexdigest(), up.tobytes())
+    if key not in _PROPOSALS:
+        _PROPOSALS[key] = proposed_grasps(part, pose)
+        while len(_PROPOSALS) > PROPOSAL_CACHE:
+            _PROPOSALS.popitem(last=False)
+    _PROPOSALS.move_to_end(key)
+    return _PROPOSALS[key]
+
+
+def _straight(pose: np.ndarray, direction, length: float, outward: bool) -> np.ndarray:
+    """Poses (N, 4, 4) along a straight line at ``pose``: away along ``direction`` or into it."""
+    other = pose.copy()
+    other[:3, 3] += (1.0 if outward else -1.0) * length * np.asarray(direction, dtype=float)
+    ends = [pose, other] if outward else [other, pose]
+    return np.asarray(densify(ends, 0.01, 0.02))
+
+
+def reaches(task: Task, robot: RobotSetup, step: Step) -> str:
+    """Label of the first grasp/arm choice that follows both straight ends of ``step`` from
+    ``robot``'s station, ``""`` when none does (the object planner's carriers at that station)."""
+    station = replace(task, robot=robot)
+    lift, insert = _ends(step)
+    for carrier in carriers(station, step.part, [lift[0], lift[-1], insert[0], insert[-1]]):
+        if carrier.verify(station, lift).success and carrier.verify(station, insert).success:
+            return carrier.label
+    return ""
+
+
+def _ends(step: Step) -> tuple[np.ndarray, np.ndarray]:
+    lift = _straight(step.start, step.depart, MIN_DEPART_M + 0.02, outward=True)
+    insert = _straight(step.target, step.approach, MIN_INSERT_M + 0.03, outward=False)
+    return lift, insert
+
+
+class StepReach:
+    """:func:`reaches` for one step at many stations, with the station-independent work done once.
+
+    The grasp/arm choices (the arm planner's candidates, holdability included) do not depend on
+    where the robot stands, only the reach filter and the IK do. ``proposals``: also the grasps
+    proposed on the mesh (slow to build; tried when the listed grasps reach from nowhere).
+    """
+
+    def __init__(
+        self,
+        task: Task,
+        step: Step,
+        proposals: bool = False,
+        poses: dict | None = None,
+        kept: bool = False,
+        memo: dict | None = None,
+    ):
+        self.step, self.lift, self.insert = step, *_ends(step)
+        self.poses = poses or {}
+        self.memo = {} if memo is None else memo  # see _tracks: shared by one step's searches
+        self.kept = kept  # the part stays in hand at the target (the pick half of pick, drive, place)
+        part = task.part(step.part)
+        self.fixed = np.array([self.lift[0], self.lift[-1], self.insert[0], self.insert[-1]])
+        sets = [part.grasps] if part.grasps or part.squeezes else []  # squeezes: in candidates
+        if (proposals or not part.grasps) and not part.squeezes:
+            sets.append(_proposed(part, step.start))
+        self.carriers = [
+            Carrier(c.label, dict(c.grasps))
+            for grasps in sets
+            for c in grasp_candidates(task, part, grasps, self.fixed)[0]
+        ]
+        keys = [_carrier_key(c) for c in self.carriers]  # the reach filter: station-free part once
+        self.bound = WristBound(self.carriers, self.fixed, self.memo, keys)
+        self.radius = float(np.linalg.norm(part.mesh.vertices, axis=1).max())
+        self._scene: tuple[Task, ArmScene] | None = None  # (task, its scene): see arm_scene
+
+    def near(self, robot: RobotSetup) -> bool:
+        """Cheap bound: both ends lie within an arm's length of a shoulder (else surely out of reach)."""
+        shoulders = robot.base_pose @ _SHOULDERS_IN_FOOTPRINT(robot.torso_height)
+        for pose in (self.step.start, self.step.target):
+            gaps = np.linalg.norm(shoulders[:3].T - pose[:3, 3], axis=1)
+            if gaps.min() > ARM_LENGTH_M + self.radius:
+                return False
+        return True
+
+    def label(self, task: Task, robot: RobotSetup, margin_m: float | None = None, arms: bool = False) -> str:
+        """As :func:`reaches`; ``margin_m``: the reach filter must pass with this margin (m);
+        ``arms``: the arm must also clear the scene (parts at ``poses``) along both lines, and
+        approach the grasp and retreat from the release (the object planner's :class:`ArmScene`)."""
+        found = self.match(task, robot, margin_m, arms)
+        return found[0].label if found else ""
+
+    def match(self, task: Task, robot: RobotSetup, margin_m=None, arms: bool = False, only: str = ""):
+        """``(carrier, lift, insert)`` of the first choice that reaches (see :meth:`label`), or None.
+
+        ``lift`` and ``insert`` are the IK tracks (``PathCheck``, ``q[side]`` (N, 7) rad) of the
+        two straight lines; ``only``: the one carrier of that label (a part already in hand).
+        """
+        if not self.near(robot):
+            return None
+        station = replace(task, robot=robot)
+        for index, carrier in enumerate(self.carriers):
+            if only and carrier.label != only:
+                continue
+            if not self.bound.passes(station, index, margin_m):  # the carrier's reach filter
+                continue
+            lift, insert = self._tracks(station, carrier)
+            if not (lift.success and insert.success):
+                continue
+            if not arms or self._arms_ok(task, robot, carrier, lift, insert, only):
+                return carrier, lift, insert
+        return None
+
+    def _tracks(self, station: Task, carrier: Carrier) -> tuple:
+        """The carrier's IK tracks of both lines from ``station``'s robot, remembered in
+        :attr:`memo` (a step's station search asks each candidate again at every reach margin
+        and grasp set, and a failing step tries them all: the same tracks, the same answer)."""
+        key = ("ik", _station_key(station.robot), _carrier_key(carrier))
+        if key not in self.memo:
+            self.memo[key] = (carrier.verify(station, self.lift), carrier.verify(station, self.insert))
+        return self.memo[key]
+
+    def _arms_ok(self, task: Task, robot: RobotSetup, carrier: Carrier, lift, insert, only: str) -> bool:
+        """:meth:`_arms_clear`, remembered in :attr:`memo` as :meth:`_tracks` is."""
+        key = ("arms", _station_key(robot), _carrier_key(carrier), bool(only), self.kept)
+        if key not in self.memo:
+            self.memo[key] = self._arms_clear(task, robot, carrier, lift, insert, bool(only))
+        return self.memo[key]
+
+    def arm_scene(self, task: Task, robot: RobotSetup) -> ArmScene:
+        """The arm planner's scene of ``task`` (parts at :attr:`poses`) with ``robot`` standing
+        there: built once per task and re-stood at each candidate station (the BVHs of every
+        part and obstacle were built again for every candidate: N parts, N steps, N^2)."""
+        parts = tuple(replace(p, initial=self.poses.get(p.name, p.initial)) for p in task.parts)
+        stood = replace(task, robot=robot, parts=parts)
+        if self._scene is None or self._scene[0] is not task:
+            self._scene = (task, ArmScene(stood))
+        else:
+            self._scene[1].stand(stood)
+        return self._scene[1]
+
+    def _arms_clear(self, task: Task, robot: RobotSetup, carrier: Carrier, lift, insert, held=False) -> bool:
+        """The arm clear along both lines, with its approach and retreat; ``held``: the part is
+        in hand already (pick, drive, place), so only the retreat from the release counts;
+        :attr:`kept`: it stays in hand, so only the approach to the grasp counts."""
+        scene = self.arm_scene(task, robot)
+        poses = np.concatenate([self.lift, self.insert])
+        track = {s: np.vstack([lift.q[s], insert.q[s]]) for s in carrier.grasps}
+        if not held and not self.kept:
+            return scene.check(self.step.part, poses, carrier.grasps, track).success
+        if self.kept:  # no release at the carry pose: only the approach to the grasp counts
+            first = {s: q[:1] for s, q in track.items()}
+            return bool(
+                scene.collisions(self.step.part, poses, carrier.grasps, track).success
+                and scene.escapes(self.step.part, poses[:1], carrier.grasps, first).success
+            )
+        if not scene.collisions(self.step.part, poses, carrier.grasps, track).success:
+            return False
+        last = {s: q[-1:] for s, q in track.items()}  # the escape at the target only
+        return scene.escapes(self.step.part, poses[-1:], carrier.grasps, last).success
+
+
+def _station_key(robot: RobotSetup) -> tuple:
+    return (np.asarray(robot.base_pose, dtype=float).tobytes(), float(robot.torso_height))
+
+
+def _carrier_key(carrier: Carrier) -> tuple:
+    return tuple(
+        (side, g.name, np.asarray(g.tool_in_part, dtype=float).tobytes(), float(g.width))
+        for side, g in sorted(carrier.grasps.items())
+    )
