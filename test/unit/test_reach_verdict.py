@@ -16,7 +16,8 @@ from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_s
 from pr2_assembly.authoring.grasp_holds import holds_at
 from pr2_assembly.authoring.grasp_reach import PRE_GRASP_M, ReachModel
 from pr2_assembly.authoring.reach_checks import CHECK_CLEARANCE, CHECK_IK, CHECK_PRE_GRASP, Obstruction
-from pr2_assembly.authoring.task_layout import GOAL_REST_COS, Surface, stable_rotations
+from pr2_assembly.authoring.rest_poses import GOAL_REST_COS, stable_rotations
+from pr2_assembly.authoring.task_layout import Surface
 from pr2_assembly.authoring.task_making import PlacementError, lay_out, make_task, place_assembly
 from pr2_assembly.model import load_task
 from pr2_assembly.model.task import Obstacle

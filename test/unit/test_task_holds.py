@@ -14,14 +14,8 @@ from pr2_assembly.authoring.assembled_source import read_source
 from pr2_assembly.authoring.grasp_holds import Hold, carry_rotations, single_grasps
 from pr2_assembly.authoring.grasp_reach import ReachModel
 from pr2_assembly.authoring.reach_checks import Obstruction
-from pr2_assembly.authoring.task_layout import (
-    Surface,
-    footprint,
-    on_surface,
-    rotation,
-    stable_rotations,
-    support_points,
-)
+from pr2_assembly.authoring.rest_poses import footprint, rotation, stable_rotations, support_points
+from pr2_assembly.authoring.task_layout import Surface, on_surface
 from pr2_assembly.model import Part, load_task
 from pr2_assembly.model.errors import TaskFileError
 from pr2_assembly.model.solids import solid_volume

@@ -4,7 +4,7 @@ A part pushed home (:mod:`.push_release`) is let go at its release pose and lies
 the closed gripper pushes it: if its centre of mass is past the edge of what it rests on there
 (a drawer's container let go with most of it out of its box), it tips over the edge before the
 push, and the push wedges it in the opening. The rule: the part's lowest points
-(:func:`.task_layout.support_points` within :data:`LOW_BAND_M` of its lowest) that have a body
+(:func:`.rest_poses.support_points` within :data:`LOW_BAND_M` of its lowest) that have a body
 (the surface, the parts placed before it) at most :data:`SUPPORT_GAP_M` below them support it;
 when the part's solid centre of mass lies outside their convex hull (x, y) it tips about the
 hull's edge until a low point past the edge meets the body under it, and it must not tip more
@@ -42,7 +42,7 @@ def release_tilt(mesh: trimesh.Trimesh, pose: np.ndarray, bodies) -> float:
     of mass lies over the points borne where it is let go, else the smallest turn about the
     edge of those points (the one the centre lies past) that brings a low point past the edge
     down onto the body under it; inf when nothing is under them (it falls)."""
-    from pr2_assembly.authoring.task_layout import support_points  # the layout's own points
+    from pr2_assembly.authoring.rest_poses import support_points  # the layout's own points
 
     points = _points(mesh, support_points(mesh)) @ pose[:3, :3].T + pose[:3, 3]
     low = np.unique(np.round(points[points[:, 2] <= points[:, 2].min() + LOW_BAND_M], 4), axis=0)

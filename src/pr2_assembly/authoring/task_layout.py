@@ -3,12 +3,13 @@
 Frames: world = the scene's (PR2 ``base_footprint`` at ``robot.base_pose``); an assembled model
 is turned (:func:`orientations`: upright or upside down, then a yaw) and put down so that its
 lowest vertex lies exactly on the surface. The parts that move are laid in their convex hulls'
-stable resting poses (trimesh's quasi-static analysis), their lowest vertex exactly on the
-surface, footprints (bounding rectangles grown by :data:`GRIPPER_ROOM_M`) apart from each other
-and from the assembly, and where the arm carrying a part to its goal sweeps past no part laid out
-(:mod:`.carry_sweep`) and the open gripper of no part laid out before it. Rests whose grasp comes
-straight down at both ends, then those the carry turns least (a panel standing as it stands at
-its goal), are tried at every position before the others. Units m, rad; poses 4x4.
+stable resting poses (:mod:`.rest_poses`: trimesh's quasi-static analysis), their lowest
+vertex exactly on the surface, footprints (bounding rectangles grown by :data:`GRIPPER_ROOM_M`)
+apart from each other and from the assembly, and where the arm carrying a part to its goal
+sweeps past no part laid out (:mod:`.carry_sweep`) and the open gripper of no part laid out
+before it. Rests whose grasp comes straight down at both ends, then those the carry turns
+least (a panel standing as it stands at its goal), are tried at every position before the
+others. Units m, rad; poses 4x4.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from pr2_assembly.authoring.grasp_reach import ReachModel
 from pr2_assembly.authoring.grid_prune import SurfaceTop, doomed
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.reach_checks import Obstruction
+from pr2_assembly.authoring.rest_poses import footprint, rotation, stable_rotations
 from pr2_assembly.authoring.rest_stability import rest_key, stays
 from pr2_assembly.authoring.squeeze_holds import squeeze_holds
 from pr2_assembly.model import Part
@@ -38,12 +40,9 @@ LOG = logging.getLogger(__name__)
 GRIPPER_ROOM_M = 0.035  # fingers and palm beside a part lying on the surface (palm ~8 cm wide)
 EDGE_MARGIN_M = 0.015  # part footprints stay this far inside the surface's edges
 GRID_M = 0.02  # spacing of the candidate positions on the surface
-MAX_STABLE_POSES = 6
 MAX_SWEPT_PICKS = 60  # picks whose carries are swept before the layout stops asking for clear ones
 YAWS = (0.0, np.pi / 2, np.pi, -np.pi / 2)
-GOAL_REST_COS = float(np.cos(np.radians(10.0)))  # a rest "as at the goal": up within 10 degrees
 TURN_TIER_RAD = np.pi / 4  # carries that turn a part within the same 45 degrees are equally good
-_SUPPORT: dict = {}  # mesh content -> support points
 
 
 @dataclass(frozen=True)
@@ -119,37 +118,6 @@ class Layout:
         return found
 
 
-def rotation(axis: str, angle: float) -> np.ndarray:
-    """4x4 rotation about a world axis ``"x"``/``"z"`` by ``angle`` (rad)."""
-    c, s = np.cos(angle), np.sin(angle)
-    m = np.eye(4)
-    i, j = (1, 2) if axis == "x" else (0, 1)
-    m[i, i], m[i, j], m[j, i], m[j, j] = c, -s, s, c
-    return m
-
-
-def support_points(mesh: trimesh.Trimesh) -> np.ndarray:
-    """(N, 3) points of the part as the task checker and the simulator see it (mesh frame):
-    its vertices and the corners of its box pieces (:func:`pr2_assembly.model.shapes.decompose`
-    takes a board with small chamfers for its box, whose corners stand out of the chamfers)."""
-    key = (hash(mesh), len(mesh.vertices), len(mesh.faces))  # shapes.decompose's content key
-    if key not in _SUPPORT:
-        corners = [
-            (piece.pose @ np.append((np.asarray(signs) * 2 - 1) * piece.extents / 2, 1.0))[:3]
-            for piece in decompose(mesh)
-            if piece.kind == "box"
-            for signs in np.ndindex(2, 2, 2)
-        ]
-        _SUPPORT[key] = np.vstack([mesh.vertices, *([np.asarray(corners)] if corners else [])])
-    return _SUPPORT[key]
-
-
-def footprint(mesh: trimesh.Trimesh, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-    """(x, y) lower and upper corners and lowest z of ``mesh`` at ``pose`` (:func:`support_points`)."""
-    points = support_points(mesh) @ pose[:3, :3].T + pose[:3, 3]
-    return points[:, :2].min(axis=0), points[:, :2].max(axis=0), float(points[:, 2].min())
-
-
 def on_surface(mesh: trimesh.Trimesh, pose: np.ndarray, surface: Surface, xy) -> np.ndarray:
     """``pose`` moved so that the mesh's footprint centre is at ``xy`` and its lowest vertex at the top."""
     lo, hi, z_min = footprint(mesh, pose)
@@ -157,70 +125,6 @@ def on_surface(mesh: trimesh.Trimesh, pose: np.ndarray, surface: Surface, xy) ->
     moved[:2, 3] += np.asarray(xy, dtype=float) - (lo + hi) / 2
     moved[2, 3] += surface.z - z_min
     return moved
-
-
-def stable_rotations(part: Part, goal_up=None) -> list[tuple[np.ndarray, float]]:
-    """Resting rotations (4x4, no translation) of the part's convex hull and their probabilities.
-
-    At most :data:`MAX_STABLE_POSES`: first one of each look (height and footprint to the
-    millimetre), most likely first, then each of those upside down (a leg on its other end, to
-    match how it stands at its goal), then the rest by probability; so the rolls of a dowel lying
-    down do not crowd out the dowel on its end. With ``goal_up`` (world up in the part frame at
-    its goal, (3,)), the rest standing as at the goal (within :data:`GOAL_REST_COS`) is added
-    when those missed it: a round leg's hull is a prism of many faces, each roll a look of its
-    own, and they crowd out the leg on its narrow end, the one end it stands on at its goal.
-    """
-    hull = trimesh.convex.convex_hull(support_points(part.mesh))
-    poses = []
-    for rest, probability in _canonical_stable_poses(hull):
-        extents = np.ptp(hull.vertices @ rest[:3, :3].T, axis=0)
-        look = (round(extents[2], 3), round(extents[0] * extents[1], 6))
-        poses.append((rest, float(probability), look, rest[2, :3]))  # row 2: world up in the part frame
-    first, seen = [], set()
-    for pose in poses:
-        if pose[2] not in seen:
-            seen.add(pose[2])
-            first.append(pose)
-    order = [i for i, p in enumerate(poses) if p is first[0] or any(p is f for f in first)]
-    order += [i for i, p in enumerate(poses) if i not in order and any(_flip_of(p, f) for f in first)]
-    order += [i for i in range(len(poses)) if i not in order]
-    chosen = order[:MAX_STABLE_POSES]
-    if goal_up is not None:
-        up = np.asarray(goal_up, dtype=float) / np.linalg.norm(goal_up)
-        as_at_goal = [i for i in order if float(poses[i][3] @ up) >= GOAL_REST_COS]
-        if as_at_goal and not any(i in chosen for i in as_at_goal):
-            chosen.append(as_at_goal[0])
-    return [poses[i][:2] for i in chosen]
-
-
-def _canonical_stable_poses(hull: trimesh.Trimesh) -> list[tuple[np.ndarray, float]]:
-    """trimesh's stable poses as :func:`_level_rotation` of their up direction, most likely
-    first, equally likely ones (a box's opposite faces, whose probabilities differ in the last
-    bits from one CPU to another) by their rotation."""
-    transforms, probabilities = trimesh.poses.compute_stable_poses(hull)
-    poses = [(_level_rotation(t[2, :3]), float(p)) for t, p in zip(transforms, probabilities)]
-    return sorted(poses, key=lambda p: (-quantised(p[1], 1e-6), quantised(p[0][:3, :3], 1e-6)))
-
-
-def _level_rotation(up: np.ndarray) -> np.ndarray:
-    """The rotation (4x4) that turns part-frame direction ``up`` to world up, with the part axis
-    most nearly level (the first of equals) along world x.
-
-    trimesh's own stable transforms turn a part about the vertical by whatever its analysis of
-    the resting face gives: for a leg on its square end, a degenerate choice that swung by 17 or
-    88 degrees when the vertices moved by 1e-14 m. The layout tries its own yaws from this one.
-    """
-    up = np.asarray(up, dtype=float) / np.linalg.norm(up)
-    axis = np.eye(3)[int(np.argmin(quantised(np.abs(up))))]
-    x = axis - (axis @ up) * up
-    x /= np.linalg.norm(x)
-    rest = np.eye(4)
-    rest[:3, :3] = np.vstack([x, np.cross(up, x), up])  # rows: the world axes in the part frame
-    return rest
-
-
-def _flip_of(pose, other) -> bool:
-    return pose[2] == other[2] and float(pose[3] @ other[3]) < -0.99
 
 
 def candidate_positions(surface: Surface, rng: np.random.Generator, toward_y: float = 0.0) -> np.ndarray:
