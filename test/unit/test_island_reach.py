@@ -23,7 +23,7 @@ from pr2_assembly.authoring.grasp_holds import holds_at
 from pr2_assembly.authoring.grasp_reach import PRE_GRASP_M
 from pr2_assembly.authoring.reach_checks import CHECK_CLEARANCE, CHECK_IK, Obstruction
 from pr2_assembly.authoring.station_reach import STATION_STANDOFF_M, StationReach
-from pr2_assembly.authoring.task_making import PlacementError, _reach_model, place_assembly
+from pr2_assembly.authoring.task_making import _reach_model, place_assembly
 from pr2_assembly.base_planning import STAND_CLEARANCE_M, RobotBody, base_world
 from pr2_assembly.model import load_task
 from pr2_assembly.robot.base import planar_pose, torso_in_footprint
@@ -104,18 +104,22 @@ def test_a_life_size_bulb_is_reached_from_a_nearer_station_as_the_arm_planner_so
     assert {v.check for v in verdicts} == {CHECK_CLEARANCE}  # its neck is in the base's socket
 
 
-def test_a_life_size_leg_out_of_reach_says_it_has_one_grasp_and_where_the_gripper_is(island):
+def test_the_life_size_desk_is_placed_by_squeezes_alone(island):
     """The desk's 12 cm legs at scale 4: the 8.8 cm jaws fit only round the thread's tip, which
-    is in the top's socket at the goal; the error says so, naming both bodies the gripper is in."""
+    is in the top's socket at the goal, so no pinch reaches a leg at any placement
+    (test_pinch_blocked.py); the pinch pass is skipped and the first placement found is the
+    squeeze pass's, every leg's goal on the work surface."""
     model = assembled_model(furniture_bench_source("desk", 4.0), island, None, "auto", 1e-3)
     reach = _reach_model(island, model.surface)
     m = model
-    with pytest.raises(PlacementError) as error:
-        list(place_assembly(m.sources, m.parts, m.base, m.turn, m.surface, m.kept, reach))
-    message = str(error.value)
-    assert "(of its 1 grasp proposal, jaws at most 8.8 cm apart) fail: gripper clearance" in message
-    assert "hits work_table, desk_top" in message and "\n" not in message
-    assert "torso height: the IK passes from one of the " in message
+    first = next(place_assembly(m.sources, m.parts, m.base, m.turn, m.surface, m.kept, reach))
+    assert first.squeeze and not first.pushes
+    legs = sorted(name for name in m.parts if name != m.base)
+    assert sorted(first) == sorted(m.parts) and len(legs) == 4
+    lower, upper = m.surface.lower, m.surface.upper
+    for name in legs:
+        x, y = first[name][:2, 3]
+        assert lower[0] <= x <= upper[0] and lower[1] <= y <= upper[1]
 
 
 def _obstacles(scene):
