@@ -18,6 +18,8 @@ from pr2_assembly.authoring.assembled_model import assembled_model, on_side
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.model import load_task
 from pr2_assembly.model.solids import solid_centre_of_mass
+from pr2_assembly.simulation import Simulation
+from pr2_assembly.simulation.sim_fasten import fasten_if_seated
 from pr2_assembly.task_planning.rocking import (
     lean_angle_rad,
     lean_drop_m,
@@ -42,12 +44,17 @@ def test_a_low_group_well_inside_does_not_rock_over_and_a_tall_one_does():
     assert lean_drop_m(0.025, 0.064, 0.0) == 0.0 and needed_inside_m(0.025, 0.064, 0.0) == 0.0
 
 
-@needs_files
-def test_the_chair_on_its_front_rocks_over_when_the_back_lands(tmp_path):
+@pytest.fixture(scope="module")
+def chair_front(tmp_path_factory):
+    """The real chair on its +y side (its front) at its goals, and the table top's height."""
     model = assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "auto", 1e-3)
     side = on_side(model, "side_+y", None)
-    task = side.goal_task(Path(tmp_path) / "chair")
-    top = side.surface.z
+    return side.goal_task(Path(tmp_path_factory.mktemp("chair")) / "chair"), side.surface.z
+
+
+@needs_files
+def test_the_chair_on_its_front_rocks_over_when_the_back_lands(chair_front):
+    task, top = chair_front
     parts = {p.name: p for p in task.parts}
     world = {n: p.mesh.copy().apply_transform(p.goal) for n, p in parts.items()}
     seat = world["chair_seat"].vertices
@@ -78,3 +85,49 @@ def test_the_chair_on_its_front_rocks_over_when_the_back_lands(tmp_path):
     assert drop * 1000 == pytest.approx(0.58, abs=0.02)
     assert rocks_over(inside, high_y - after[1], height, lean)  # as the simulator shows
     assert needed_inside_m(high_y - after[1], height, lean) * 1000 == pytest.approx(8.6, abs=0.1)
+
+
+def _tilt_deg(sim, name: str) -> float:
+    return math.degrees(math.acos(min(1.0, sim.part_poses()[name][2, 2])))
+
+
+def _put(sim, name: str, pose: np.ndarray) -> None:
+    part = sim.parts[name]
+    part.body.setPosition(tuple(pose[:3, 3] + pose[:3, :3] @ part.com))
+    part.body.setRotation(tuple(pose[:3, :3].ravel()))
+    part.body.setLinearVel((0.0, 0.0, 0.0))
+    part.body.setAngularVel((0.0, 0.0, 0.0))
+    part.wake()
+
+
+@needs_files
+def test_the_simulator_keeps_the_level_chair_and_tips_the_leaning_one(chair_front):
+    """No hand: the back fastened at its goal on the level seat and legs stands; fastened on
+    them leaning on the legs' fronts (as they stand after step 2) the group rocks over."""
+    task, _top = chair_front
+    sim = Simulation(task)
+    sim.reset()
+    assert all(np.allclose(p.initial, p.goal) for p in task.parts)  # every part at its goal
+    for nut in ("chair_nut1", "chair_nut2"):  # they go on after the back
+        _put(sim, nut, _away(task, nut))
+    for name in ("chair_leg1", "chair_leg2", "chair_back"):
+        assert fasten_if_seated(sim, name) == ("chair_seat",)
+    sim.step(300)
+    assert _tilt_deg(sim, "chair_seat") < 0.05  # level it stands (5.0 deg from tipping)
+    sim.unfasten("chair_back")
+    _put(sim, "chair_back", _away(task, "chair_back"))
+    sim.run_until_settled(max_s=1.0)
+    lean = _tilt_deg(sim, "chair_seat")
+    assert lean == pytest.approx(1.4, abs=0.1)  # onto the legs' fronts
+    _put(sim, "chair_back", task.part("chair_back").goal)
+    assert fasten_if_seated(sim, "chair_back") == ("chair_seat",)
+    sim.step(600)
+    assert _tilt_deg(sim, "chair_seat") > 20.0  # over the strip's other edge (the run: 31 deg)
+
+
+def _away(task, name: str) -> np.ndarray:
+    """2 m off along x, just above the floor: out of the chair's way."""
+    pose = np.eye(4)
+    pose[:3, 3] = task.part(name).goal[:3, 3] + (2.0, 0.0, 0.0)
+    pose[2, 3] = 0.15
+    return pose
