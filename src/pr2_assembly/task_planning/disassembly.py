@@ -37,6 +37,7 @@ from pr2_assembly.task_planning.removal_order import (  # noqa: F401 (re-exporte
     disassemble,
     locked_sets,
 )
+from pr2_assembly.task_planning.rocking import rock_reason
 from pr2_assembly.task_planning.standing import topple_reason
 from pr2_assembly.task_planning.support import support_info, unsupported_reason
 from pr2_assembly.task_planning.sweeps import sweep_hits
@@ -310,6 +311,9 @@ class AssemblyModel:
         toppled = topple_reason(self, rest)  # every prefix of the build stands
         if toppled:
             return None, f"the parts left without it do not stand: {toppled}"
+        rocked = rock_reason(self, rest, name)  # nor does putting it on knock them over
+        if rocked:
+            return None, f"putting it on last rocks the parts over: {rocked}"
         return k, ""
 
 

@@ -1,4 +1,5 @@
-"""Does a leaning group rock over when a part lands on it? (A proposal: no planner calls it yet.)
+"""Does a leaning group rock over when a part lands on it? (ROS-free; the removal search and
+the heuristic order's check call :func:`rock_reason` at every step.)
 
 The standing rule (:mod:`.standing`) asks whether a group's centre of mass lies over where it
 touches the table; it does not see how the group gets there. A group that leans on supports
@@ -10,11 +11,31 @@ mass drops (:func:`lean_drop_m`); it rocks over the strip's other edge when that
 than the rise it takes to tip over that edge (:func:`tip_barrier_m`). The test counts no loss
 at the impact (a rocking block keeps most of its turn at a slender base), so it is safe.
 Lengths in metres, angles in radians.
+
+On a model (:func:`rock_reason`): a group's ground vertices (:func:`.standing.group_ground`)
+within ``CONTACT_TOLERANCE_M`` of its lowest one touch; those higher (up to the support rule's
+``CONTACT_GAP_M``) are near-contacts. A group whose centre of mass lies beyond the touching
+hull (by more than ``HULL_MARGIN_M``) leans about that hull's edge onto its nearest
+near-contact beyond it. When the next part brings the centre back inside, the group falls
+back level, and :func:`rocks_over` judges it against the touching hull's edges facing away
+from the lean.
 """
 
 from __future__ import annotations
 
 import math
+
+import numpy as np
+
+from pr2_assembly.task_planning.standing import (
+    group_com,
+    group_ground,
+    held_by_obstacle,
+    model_groups,
+    outside_by,
+)
+from pr2_assembly.task_planning.support import HULL_MARGIN_M, convex_hull
+from pr2_assembly.task_planning.sweeps import CONTACT_TOLERANCE_M
 
 
 def lean_angle_rad(gap_m: float, reach_m: float) -> float:
@@ -45,3 +66,94 @@ def needed_inside_m(to_lean_edge_m: float, height_m: float, lean_rad: float) -> 
     """How far inside the other edge the centre of mass must lie not to rock over it."""
     drop = max(0.0, lean_drop_m(to_lean_edge_m, height_m, lean_rad))
     return math.sqrt((height_m + drop) ** 2 - height_m**2)
+
+
+def rock_reason(model, before, added: str) -> str:
+    """'' unless a group of ``before`` parts (of an :class:`.disassembly.AssemblyModel`) that
+    leans on near-contacts falls back level and rocks over once ``added`` is placed, else why;
+    remembered per step."""
+    key = ("rock", frozenset(before), added)
+    if key not in model.standing:
+        model.standing[key] = _rock_reason(model, frozenset(before), added)
+    return model.standing[key]
+
+
+def _rock_reason(model, before: frozenset, added: str) -> str:
+    after = next(g for g in model_groups(model, before | {added}) if added in g)
+    if held_by_obstacle(model, after):
+        return ""
+    why = []
+    for old in model_groups(model, before):
+        lean = _lean(model, old) if set(old) <= set(after) and not held_by_obstacle(model, old) else None
+        if lean is not None:
+            why.append(_fall_back(model, old, after, added, *lean))
+    return "; ".join(w for w in why if w)
+
+
+def _lean(model, group):
+    """(edge point (2,), outward normal (2,), lean angle, touching level) when ``group`` leans
+    on near-contacts beyond its touching hull's edge, else None."""
+    points = group_ground(model, group)
+    if len(points) == 0:
+        return None
+    level = points[:, 2].min()
+    touching = points[points[:, 2] <= level + CONTACT_TOLERANCE_M]
+    com = group_com(model, group)[:2]
+    if outside_by(com, touching[:, :2]) <= HULL_MARGIN_M:
+        return None  # it stands level on what touches
+    edge = _farthest_edge(com, _edges(touching[:, :2]))
+    if edge is None:
+        return None
+    a, normal = edge
+    reach = (points[:, :2] - a) @ normal
+    beyond = (reach > 1e-6) & (points[:, 2] > level + CONTACT_TOLERANCE_M)
+    if not beyond.any():
+        return None  # nothing to lean on: the static rule's topple
+    angles = np.arctan2(points[beyond, 2] - level, reach[beyond])
+    return a, normal, float(angles.min()), float(level)
+
+
+def _fall_back(model, old, after, added, a, normal, lean: float, level: float) -> str:
+    com = group_com(model, after)
+    to_lean_edge = float((a - com[:2]) @ normal)
+    if to_lean_edge < -HULL_MARGIN_M:
+        return ""  # it still leans the same way: no fall back
+    points = group_ground(model, after)
+    touching = points[points[:, 2] <= level + CONTACT_TOLERANCE_M, :2]
+    facing = [(b, n) for b, n in _edges(touching) if float(n @ normal) < -1e-9]
+    if not facing:
+        return ""
+    inside = min(float((b - com[:2]) @ n) for b, n in facing)
+    height = float(com[2] - level)
+    if not rocks_over(inside, to_lean_edge, height, lean):
+        return ""
+    needed = needed_inside_m(to_lean_edge, height, lean)
+    return (
+        f"{', '.join(old)} lean {math.degrees(lean):.2f} deg on near-contacts and, once {added} is "
+        f"placed, fall back level and rock over: {', '.join(after)} have their centre of mass "
+        f"{inside * 1000:.1f} mm inside the edge, {needed * 1000:.1f} mm needed"
+    )
+
+
+def _edges(points: np.ndarray) -> list:
+    """(point on the edge (2,), outward unit normal (2,)) of the convex hull of xy ``points``;
+    a segment (a line contact) has its line twice, one normal each way; a point none."""
+    hull = convex_hull(points)
+    if len(hull) < 2:
+        return []
+    if len(hull) == 2:
+        d = (hull[1] - hull[0]) / np.linalg.norm(hull[1] - hull[0])
+        n = np.array([d[1], -d[0]])
+        return [(hull[0], n), (hull[0], -n)]
+    out = []
+    for a, b in zip(hull, np.roll(hull, -1, axis=0)):
+        d = (b - a) / np.linalg.norm(b - a)
+        out.append((a, np.array([d[1], -d[0]])))  # counter-clockwise: outward is to the right
+    return out
+
+
+def _farthest_edge(point, edges: list):
+    """The edge of ``edges`` whose line ``point`` lies farthest beyond, or None."""
+    if not edges:
+        return None
+    return max(edges, key=lambda edge: round(float((np.asarray(point) - edge[0]) @ edge[1]), 9))

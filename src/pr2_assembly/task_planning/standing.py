@@ -42,6 +42,11 @@ def ground_points(mesh, pose: np.ndarray, rects: np.ndarray) -> np.ndarray:
     """(k, 2) xy of ``mesh``'s vertices at ``pose`` (4x4) that touch the carriers' contact
     ``rects`` (r, 4) ``[x0, y0, x1, y1]``: over a rectangle and within ``LOW_BAND_M`` of the
     lowest such vertex."""
+    return ground_vertices(mesh, pose, rects)[:, :2]
+
+
+def ground_vertices(mesh, pose: np.ndarray, rects: np.ndarray) -> np.ndarray:
+    """(k, 3) the vertices of :func:`ground_points`, with their heights."""
     vertices = np.asarray(mesh.vertices) @ pose[:3, :3].T + pose[:3, 3]
     over = np.zeros(len(vertices), bool)
     for x0, y0, x1, y1 in rects:
@@ -52,9 +57,9 @@ def ground_points(mesh, pose: np.ndarray, rects: np.ndarray) -> np.ndarray:
             & (vertices[:, 1] <= y1 + HULL_MARGIN_M)
         )
     if not over.any():
-        return np.zeros((0, 2))
+        return np.zeros((0, 3))
     low = vertices[over]
-    return low[low[:, 2] <= low[:, 2].min() + LOW_BAND_M, :2]
+    return low[low[:, 2] <= low[:, 2].min() + LOW_BAND_M]
 
 
 def outside_by(point, points: np.ndarray) -> float:
@@ -84,21 +89,47 @@ def topple_reason(model, present) -> str:
 
 
 def _topple_reason(model, present: frozenset) -> str:
+    why = [_group_reason(model, group) for group in model_groups(model, present) if len(group) > 1]
+    return "; ".join(w for w in why if w)
+
+
+def model_groups(model, present) -> list[list[str]]:
+    """The groups of ``present`` parts of ``model``: connected over "fastened to" and "resting on"."""
     links = {name: set() for name in present}
     for name in present:
         for other in (model.fastened[name] | set(model.support[name].owners)) & present:
             links[name].add(other)
             links[other].add(name)
-    why = [_group_reason(model, group) for group in groups(present, links.__getitem__) if len(group) > 1]
-    return "; ".join(w for w in why if w)
+    return groups(present, links.__getitem__)
+
+
+def held_by_obstacle(model, group) -> bool:
+    """True when a part of ``group`` sits in an obstacle's hole or slot (the per-part rule judges it)."""
+    infos = [model.support[name] for name in group]
+    return any(set().union(*info.confiners.values()) & model.obstacle_names for info in infos)
+
+
+def group_ground(model, group) -> np.ndarray:
+    """(k, 3) the vertices where ``group``'s parts touch (or nearly touch) their carrying obstacles."""
+    return np.concatenate([_ground_points(model, name) for name in group])
+
+
+def group_com(model, group) -> np.ndarray:
+    """(3,) the mass-weighted centre of mass of ``group``'s parts at their goals."""
+    masses = np.array([model.task.part(name).mass for name in group])
+    centres = []
+    for name in group:
+        part = model.task.part(name)
+        centres.append(part.goal[:3, :3] @ np.asarray(part.mesh.center_mass) + part.goal[:3, 3])
+    return masses @ np.array(centres) / masses.sum()
 
 
 def _group_reason(model, group: list) -> str:
     obstacles = model.obstacle_names
     infos = [model.support[name] for name in group]
-    if any(set().union(*info.confiners.values()) & obstacles for info in infos):
+    if held_by_obstacle(model, group):
         return ""  # held in an obstacle's hole or slot: the per-part rule judges it
-    points = [_ground_points(model, name) for name in group]
+    points = [_ground_points(model, name)[:, :2] for name in group]
     if not any(len(p) for p in points):
         return ""
     masses = np.array([model.task.part(name).mass for name in group])
@@ -120,5 +151,5 @@ def _ground_points(model, name: str) -> np.ndarray:
         info, part = model.support[name], model.task.part(name)
         keep = np.array([owner in model.obstacle_names for owner in info.owners], bool)
         rects = info.rects[keep] if len(keep) else np.zeros((0, 4))
-        model.standing[key] = ground_points(part.mesh, part.goal, rects)
+        model.standing[key] = ground_vertices(part.mesh, part.goal, rects)
     return model.standing[key]

@@ -44,6 +44,7 @@ from pr2_assembly.task_planning.disassembly import (
 )
 from pr2_assembly.task_planning.inner_test import between_parts, directly_above, lowest_corner
 from pr2_assembly.task_planning.occupancy import is_off, occupants
+from pr2_assembly.task_planning.rocking import rock_reason
 from pr2_assembly.task_planning.standing import topple_reason
 from pr2_assembly.task_planning.support import resting_on, resting_rotation
 from pr2_assembly.task_planning.sweeps import sweep_hits
@@ -109,6 +110,9 @@ def check_order(model: AssemblyModel, order) -> tuple[dict, list[str]]:
         toppled = topple_reason(model, before | {name})
         if toppled:
             problems.append(f"the assembly does not stand once {name} is placed: {toppled}")
+        rocked = rock_reason(model, before, name)
+        if rocked:
+            problems.append(f"the assembly rocks over once {name} is placed: {rocked}")
     return directions, problems
 
 
