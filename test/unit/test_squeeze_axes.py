@@ -91,3 +91,24 @@ def test_the_corner_leg_near_the_long_edge_is_reached_across_its_x_faces(desk_at
     )
     old_axes = {tuple(np.round(np.abs(goals[LEG3][:3, :3] @ s.normals[0]), 1)) for _k, s in ranked[:3]}
     assert (0.0, 1.0, 0.0) not in old_axes
+
+
+def test_nearly_parallel_axes_rank_as_one_axis_whatever_their_sign():
+    """(0.03, -1, 0) and (-0.02, -1, 0) lie 2.9 deg apart: one axis, so the x squeeze, further
+    out, is tried before the second of them (rounded keys once gave them opposite signs)."""
+    from types import SimpleNamespace
+
+    from pr2_assembly.authoring.squeeze_holds import _ranked
+
+    def squeeze(name, offset, normal):
+        n = np.asarray(normal, dtype=float)
+        return SimpleNamespace(name=name, offset=np.asarray(offset), normals=(n / np.linalg.norm(n), -n))
+
+    squeezes = [
+        squeeze("y_near", (0.0, 0.0, 0.0), (0.03, -1.0, 0.0)),
+        squeeze("y_twin", (0.0, 0.0, 0.02), (-0.02, -1.0, 0.0)),
+        squeeze("x_far", (0.0, 0.0, 0.05), (1.0, 0.0, 0.0)),
+        squeeze("y_apart", (0.0, 0.0, 0.08), (0.12, -1.0, 0.0)),  # 5 deg off: an axis of its own
+    ]
+    ranked = [s.name for s in _ranked(squeezes, [np.eye(4)])]
+    assert ranked == ["y_near", "x_far", "y_apart", "y_twin"]

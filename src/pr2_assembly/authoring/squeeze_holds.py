@@ -32,6 +32,7 @@ from pr2_assembly.simulation import ARM_GAINS
 SQUEEZE_MU = 0.7  # the closed fingertips' front on a printed part: the simulator's contact mu
 MAX_SQUEEZES = 6  # squeeze holds tried at each pose
 OFFSET_BAND_M = 0.01  # squeeze lines this near each other rank alike
+PARALLEL_COS = float(np.cos(np.radians(3.0)))  # axes this near parallel are one axis for ranking
 _SQUEEZES: dict = {}  # mesh content -> squeezes (identical legs share them)
 
 
@@ -69,11 +70,11 @@ def _ranked(squeezes, ends) -> list:
         ),
         key=lambda item: item[:2],
     )
-    firsts, seen = [], set()
+    firsts, seen = [], []
     for item in ranked:
-        axis = _axis_key(item[2])
-        firsts.append((axis in seen, *item[:2]))
-        seen.add(axis)
+        axis = _axis(item[2])
+        firsts.append((_seen(axis, seen), *item[:2]))
+        seen.append(axis)
     order = sorted(range(len(ranked)), key=lambda i: firsts[i])
     return [ranked[i][2] for i in order]
 
@@ -84,11 +85,16 @@ def _level(pose: np.ndarray, squeeze) -> bool:
     return float(np.hypot(axis[0], axis[1])) >= ACROSS_COS
 
 
-def _axis_key(squeeze) -> tuple:
-    """The squeeze's axis in the part frame, either sign, rounded (faces parallel within 3 deg)."""
+def _axis(squeeze) -> np.ndarray:
+    """The squeeze's unit axis in the part frame."""
     axis = np.asarray(squeeze.normals[0], dtype=float)
-    axis = axis if tuple(np.sign(np.round(axis, 2))) >= (0, 0, 0) else -axis
-    return tuple(int(v) for v in np.round(axis * 10))
+    return axis / np.linalg.norm(axis)
+
+
+def _seen(axis: np.ndarray, seen: list) -> bool:
+    """``axis`` parallel, either sign, within :data:`PARALLEL_COS` to one already ``seen``
+    (compared by angle, not by rounded keys: a key splits axes that lie across its rounding)."""
+    return any(abs(float(axis @ other)) >= PARALLEL_COS for other in seen)
 
 
 def _assignments(grasps, ends, torso_inv: np.ndarray) -> list:
