@@ -15,6 +15,7 @@ from pr2_assembly.authoring.assembled_model import _as_part, work_surface
 from pr2_assembly.authoring.assembly_placement import PlacementError, _blocked, place_assembly
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.grasp_reach import ReachModel
+from pr2_assembly.authoring.pinch_blocked import AT_GOAL, AT_RELEASES
 from pr2_assembly.model import load_task, resolve_task_folder
 from pr2_assembly.robot.gripper import torso_pose
 
@@ -54,14 +55,14 @@ def test_the_life_size_legs_are_blocked_at_the_goal_and_every_release(life_size)
         asked.append(True)
         return _legs_up(parts)
 
-    assert _blocked(sources, parts, TOP, np.eye(4), surface, reach, removals) == [LEG]
+    assert _blocked(sources, parts, TOP, np.eye(4), surface, reach, removals) == {LEG: AT_RELEASES}
     assert asked == [True]  # asked once a leg is blocked at its goal
-    assert _blocked(sources, parts, TOP, np.eye(4), surface, reach, None) == [LEG]  # no push
+    assert _blocked(sources, parts, TOP, np.eye(4), surface, reach, None) == {LEG: AT_GOAL}  # no push
 
 
 def test_the_kit_sized_legs_pinch():
     sources, parts, surface, reach = _desk(1.0)
-    assert _blocked(sources, parts, TOP, np.eye(4), surface, reach, lambda: _legs_up(parts)) == []
+    assert _blocked(sources, parts, TOP, np.eye(4), surface, reach, lambda: _legs_up(parts)) == {}
 
 
 def test_make_task_skips_the_pinch_pass_for_the_life_size_desk(monkeypatch, life_size):
@@ -70,6 +71,7 @@ def test_make_task_skips_the_pinch_pass_for_the_life_size_desk(monkeypatch, life
 
     def no_placement(*args, squeeze=False, **kwargs):
         calls.append(squeeze)
+        assert kwargs["pinchless"] == frozenset({LEG})  # the blocked leg tries no pinch
         raise PlacementError(f"pass {len(calls)} finds nothing")
         yield  # a generator, as the real one
 
@@ -78,4 +80,5 @@ def test_make_task_skips_the_pinch_pass_for_the_life_size_desk(monkeypatch, life
         list(place_assembly(sources, parts, TOP, np.eye(4), surface, [], reach, lambda: _legs_up(parts)))
     assert calls == [True]  # the squeeze pass alone
     assert str(error.value).startswith(f"part {LEG}: every pinch grasp proposal's open gripper hits")
+    assert f"placed before it {AT_RELEASES}; " in str(error.value)  # the legs have removals
     assert str(error.value).endswith("with two-handed squeezes too: pass 1 finds nothing")

@@ -36,10 +36,7 @@ RELEASE_CLAUSE = (  # a part that could be pushed home (a removal direction) and
     " no release where a hold works, the planners' closed gripper misses its neighbours and the"
     f" part tips no more than {MAX_TILT_RAD} rad"
 )
-BLOCKED = (
-    "every pinch grasp proposal's open gripper hits the parts placed before it at its goal and"
-    f" at every release up to {MAX_RELEASE_M * 100:.0f} cm short"
-)
+BLOCKED = "every pinch grasp proposal's open gripper hits the parts placed before it"  # + where
 MAX_PUSHED_PLACEMENTS = 4  # placements with a push held back (searched no further) for the layout
 
 
@@ -189,14 +186,15 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
     squeezable = functools.cache(
         lambda: any(squeeze_proposals(part.mesh) for name, part in parts.items() if name != base)
     )
-    blocked: list = []  # parts no pinch reaches anywhere: the squeeze pass tries none on them
+    blocked: dict = {}  # parts no pinch reaches anywhere: the squeeze pass tries none on them
     try:
         bare = unpinched(parts, base)
         if bare is not None and squeezable():
             raise PlacementError(f"part {bare}: no pinch grasp proposal ({JAWS})")
-        blocked = _blocked(sources, parts, base, turn, surface, reach, removals) if squeezable() else []
+        blocked = _blocked(sources, parts, base, turn, surface, reach, removals) if squeezable() else {}
         if blocked:
-            raise PlacementError(f"part {blocked[0]}: {BLOCKED}")
+            name, where = next(iter(blocked.items()))
+            raise PlacementError(f"part {name}: {BLOCKED} {where}")
         yield from _placements(sources, parts, base, turn, surface, kept, reach, removals)
     except PlacementError as pinched:
         if not squeezable():
@@ -211,7 +209,7 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
             raise PlacementError(f"{pinched}; with two-handed squeezes too: {squeezed}") from None
 
 
-def _blocked(sources, parts, base, turn, surface, reach, removals) -> list[str]:
+def _blocked(sources, parts, base, turn, surface, reach, removals) -> dict[str, str]:
     """:func:`.pinch_blocked.blocked_parts` of the assembly turned by ``turn`` (yaw 0)."""
     current().stage("pinch grasps of the moving parts against the assembly")
     goals = assembled_goals(sources, turn, surface, (0.0, 0.0))

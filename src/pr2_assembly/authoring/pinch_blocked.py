@@ -25,10 +25,15 @@ from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.model.task import Push
 from pr2_assembly.robot.gripper import open_width
 
+AT_GOAL = "at its goal (no removal direction to let it go short along)"
+AT_RELEASES = f"at its goal and at every release up to {MAX_RELEASE_M * 100:.0f} cm short"
 
-def blocked_parts(parts: dict, base: str, goals: dict, reach, removals=None, placed=None) -> list[str]:
+
+def blocked_parts(parts: dict, base: str, goals: dict, reach, removals, placed) -> dict[str, str]:
     """The moving parts (not ``base``) with pinch proposals, every one of which leaves the
-    open gripper in a part placed before it at its goal and at every release (module doc).
+    open gripper in a part placed before it at its goal and at every release (module doc):
+    name -> where (:data:`AT_GOAL` when it has no removal direction, so no release is tried,
+    else :data:`AT_RELEASES`), in the order of ``parts``.
 
     ``goals``: the goals of one placement (name -> 4x4; any placement: the parts move
     together); ``removals``: the callable giving the removal directions (name -> (3,), the
@@ -36,7 +41,7 @@ def blocked_parts(parts: dict, base: str, goals: dict, reach, removals=None, pla
     in the placement search); ``placed(name, before)``: the (mesh, pose) bodies placed before
     ``name`` at the goals, by height (``before`` None) or by the disassembly (a tuple of names).
     """
-    progress, directions, found = current(), None, []
+    progress, directions, found = current(), None, {}
     for name, part in parts.items():
         if name == base:
             continue
@@ -50,7 +55,7 @@ def blocked_parts(parts: dict, base: str, goals: dict, reach, removals=None, pla
             continue
         directions = removals() if directions is None and removals else directions or {}
         if name not in directions:
-            found.append(name)
+            found[name] = AT_GOAL
             continue
         along = insertion(directions[name])
         names = list(directions)  # in the order of removal: the later ones go in before it
@@ -58,7 +63,7 @@ def blocked_parts(parts: dict, base: str, goals: dict, reach, removals=None, pla
         steps = range(1, round(MAX_RELEASE_M / RELEASE_STEP_M) + 1)
         releases = [Push(along, k * RELEASE_STEP_M).release(goals[name]) for k in steps]
         if all(_all_hit(reach, grasps, pose, bodies) for pose in releases):
-            found.append(name)
+            found[name] = AT_RELEASES
     return found
 
 
