@@ -79,8 +79,9 @@ def arm_sweeps(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray, clea
 
 def _tracks(kin, grasp, torso_inv: np.ndarray, pick: np.ndarray, goal: np.ndarray, starts: list):
     """Joint tracks of the carry from each start at :data:`LIFT_M`, then at the lower lifts from
-    the starts whose track IK could not follow: a carry that is followed but hits something is
-    not tried lower (the low carry answers the IK, not a collision; and costs no clear checks)."""
+    the starts whose track IK could not follow. Per start: a start whose carry is followed but
+    hits something is not tried lower (the low carry answers the IK, not a collision), but the
+    other starts' low tracks are, so a place whose followed carries all hit may get a low one."""
     failed = starts
     for lift in LIFTS_M:
         targets = [torso_inv @ pose @ grasp.tool_in_part for pose in carry_poses(pick, goal, lift)]
