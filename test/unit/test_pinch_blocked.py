@@ -82,3 +82,22 @@ def test_make_task_skips_the_pinch_pass_for_the_life_size_desk(monkeypatch, life
     assert str(error.value).startswith(f"part {LEG}: every pinch grasp proposal's open gripper hits")
     assert f"placed before it {AT_RELEASES}; " in str(error.value)  # the legs have removals
     assert str(error.value).endswith("with two-handed squeezes too: pass 1 finds nothing")
+
+
+def test_the_removal_directions_are_computed_once_for_both_passes(monkeypatch, life_size):
+    sources, parts, surface, reach = life_size
+    asked, seen = [], []
+
+    def removals():
+        asked.append(True)
+        return _legs_up(parts)
+
+    def no_placement(*args, squeeze=False, **kwargs):
+        seen.append(args[7]())  # each pass asks for the directions
+        raise PlacementError("nothing")
+        yield
+
+    monkeypatch.setattr(assembly_placement, "_placements", no_placement)
+    with pytest.raises(PlacementError):
+        list(place_assembly(sources, parts, TOP, np.eye(4), surface, [], reach, removals))
+    assert len(asked) == 1 and len(seen) == 1 and set(seen[0]) == set(_legs_up(parts))

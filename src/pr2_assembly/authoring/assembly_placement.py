@@ -186,6 +186,7 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
     squeezable = functools.cache(
         lambda: any(squeeze_proposals(part.mesh) for name, part in parts.items() if name != base)
     )
+    removals = functools.cache(removals) if removals else None  # the blocked check and both passes
     blocked: dict = {}  # parts no pinch reaches anywhere: the squeeze pass tries none on them
     try:
         bare = unpinched(parts, base)
