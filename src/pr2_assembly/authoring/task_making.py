@@ -184,11 +184,12 @@ def _area(part: Part) -> float:
     return float(extents[1] * extents[2])
 
 
-def write_checked(design: Design, out: Path) -> Task:
+def write_checked(design: Design, out: Path) -> tuple[Task, Design]:
     """Write the task beside ``out``, its overlaps listed as deep as the loader measures them
     there (:func:`.task_writer.goal_depths`), load it and task-plan it as it was written (which
     also decomposes its meshes once, for the pipeline), then move it to ``out``; on failure
-    nothing is left behind and ``out`` is untouched."""
+    nothing is left behind and ``out`` is untouched. Returns the task and the design as written
+    (a copy with the deeper contacts: ``design`` itself is never changed)."""
     from pr2_assembly.authoring.task_writer import goal_depths, write_task
 
     staging = out.parent / f".{out.name}.writing"
@@ -197,7 +198,7 @@ def write_checked(design: Design, out: Path) -> Task:
     try:
         deeper = goal_depths(write_task(design, staging), design.contacts)
         if deeper != design.contacts:  # the overlaps as the loader measures them at the goals
-            design.contacts = deeper
+            design = replace(design, contacts=deeper)
             write_task(design, staging)
         check_order(load_task(staging))
     except BaseException:
@@ -205,12 +206,12 @@ def write_checked(design: Design, out: Path) -> Task:
         raise
     if not out.is_dir():
         staging.rename(out)
-        return load_task(out)
+        return load_task(out), design
     shutil.rmtree(out / "meshes", ignore_errors=True)  # only what the writer owns is replaced
     (staging / "meshes").rename(out / "meshes")
     (staging / "task.yaml").replace(out / "task.yaml")
     staging.rmdir()
-    return load_task(out)
+    return load_task(out), design
 
 
 def make_task(
@@ -307,6 +308,6 @@ def make_task(
             m.orientation,
         )
         progress.stage("writing and task planning the laid-out task")
-        return write_checked(design, Path(out)), design
+        return write_checked(design, Path(out))
     finally:
         finished(token)
