@@ -104,3 +104,13 @@ def test_write_checked_leaves_nothing_when_the_order_check_fails(sunk, tmp_path,
         write_checked(design, tmp_path / "out")
     assert design.contacts[0].depth_m == 0.001
     assert not (tmp_path / ".out.writing").exists() and not (tmp_path / "out").exists()
+
+
+def test_the_goal_penetrations_are_the_loaders_refusal(sunk):
+    folder, _data = sunk
+    from pr2_assembly.model import task_yaml
+    from pr2_assembly.model.task_checks import goal_penetrations
+
+    measured = goal_penetrations(task_yaml.load(folder))
+    assert set(measured) <= {("block_a", "block_b"), ("block_b", "block_a")} and measured
+    assert max(measured.values()) == pytest.approx(SUNK_M, abs=3e-4)

@@ -2,10 +2,12 @@
 
 Measured on the exact triangles (FCL BVH models), so open and hollow CAD meshes are judged by
 their surfaces: a pair is *in contact* when the surfaces come within the contact tolerance (a
-gap up to it, a touch, or an overlap). An overlap's depth is measured exactly as the task loader
-measures it (:meth:`pr2_assembly.model.collision.CollisionWorld.contact_depths` on the parts'
-pieces, both ways round, the deeper kept), so that what ``make_task`` lists under ``overlaps``
-is what the loader finds at the goal.
+gap up to it, a touch, or an overlap). An overlap's depth is measured by the task loader's
+measure (:meth:`pr2_assembly.model.collision.CollisionWorld.contact_depths` on the parts'
+pieces, both ways round, the deeper kept), but in the assembled frame with the pair alone: FCL
+caps its contact list between detailed meshes, so the loader's goal world can find a pair
+deeper. ``make_task`` measures again at the written goals and lists the deeper depth
+(:func:`.task_writer.goal_depths`), so what it lists under ``overlaps`` loads.
 """
 
 from __future__ import annotations

@@ -140,24 +140,25 @@ def write_task(design, folder: Path) -> Path:
 
 def goal_depths(folder: Path, contacts) -> list:
     """``contacts`` with each meeting pair's overlap depth as the task loader measures it at the
-    goals of the task written in ``folder`` (:func:`pr2_assembly.model.task_checks.penetrations`
-    in its goal world: the obstacles and every part), where that is deeper.
+    goals of the task written in ``folder``, where the loader would refuse it: deepened only
+    where the measure (:func:`pr2_assembly.model.task_checks.goal_penetrations`, either way
+    round) exceeds the listed depth plus the contact tolerance; every other contact as given.
 
     FCL's contact list between two detailed meshes is capped, so the deepest contact it returns
     depends on where the pair lies and what else is in the world: a life-size desk leg's
     shoulder in the desk top measured 1.44 mm in the assembled frame and 2.50 mm in the loader's
     goal world, which refused the 1.5 mm listed. Written with these depths, the task loads."""
     from pr2_assembly.model import task_yaml
-    from pr2_assembly.model.task_checks import penetrations, state_world
+    from pr2_assembly.model.task_checks import goal_penetrations
 
     task = task_yaml.load(folder)  # not validated: that is what is measured here
-    world = state_world(task, "goal")
+    measured = goal_penetrations(task)
     found = []
     for contact in contacts:
         depth = contact.depth_m
         if contact.gap_m == 0.0:
-            for a, b in (contact.parts, contact.parts[::-1]):
-                depth = max(depth, penetrations(task, world, a, task.part(a).goal).get(b, 0.0))
+            a, b = contact.parts
+            depth = max(depth, measured.get((a, b), 0.0), measured.get((b, a), 0.0))
         found.append(replace(contact, depth_m=float(depth)))
     return found
 

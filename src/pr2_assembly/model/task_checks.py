@@ -63,10 +63,27 @@ def penetrations(task: Task, world: CollisionWorld, part: str, pose: np.ndarray)
     }
 
 
-def _check_state(task: Task, state: str) -> None:
+def state_penetrations(task: Task, state: str) -> dict[tuple[str, str], float]:
+    """``{(part, body): measured depth (m)}`` of :func:`penetrations` of every part at its
+    ``state`` pose in :func:`state_world` (measured once: the loader's check and make_task's
+    listed depths, :func:`pr2_assembly.authoring.task_writer.goal_depths`), in part order."""
     world = state_world(task, state)
+    return {
+        (part.name, name): depth
+        for part in task.parts
+        for name, depth in penetrations(task, world, part.name, getattr(part, state)).items()
+    }
+
+
+def goal_penetrations(task: Task) -> dict[tuple[str, str], float]:
+    """:func:`state_penetrations` at the goals."""
+    return state_penetrations(task, "goal")
+
+
+def _check_state(task: Task, state: str) -> None:
+    found = state_penetrations(task, state)
     for part in task.parts:
-        deep = penetrations(task, world, part.name, getattr(part, state))
+        deep = {name: depth for (a, name), depth in found.items() if a == part.name}
         if deep:
             name, depth = max(deep.items(), key=lambda item: item[1])
             allowed = task.contacts.allowance(part.name, name)
