@@ -106,7 +106,7 @@ def goal_lows(parts: dict, goals: dict) -> dict:
 
 def _reaches_goals(
     reach, kept, parts, goals, order, proposals: dict, pushes=None, insertions=None, squeeze=False,
-    pinchless=(),
+    pinchless=frozenset(),
 ):  # fmt: skip
     """``(name, reached, verdicts)`` of the first part of ``order`` no hold reaches at its goal
     (``reached``: parts of ``order`` reached before it; ``verdicts``: the
