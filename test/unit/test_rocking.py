@@ -8,6 +8,7 @@ seat's other edge. These numbers are the chair's own, from its meshes at the wri
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,7 @@ from pr2_assembly.task_planning.rocking import (
     lean_angle_rad,
     lean_drop_m,
     needed_inside_m,
+    rock_reason,
     rocks_over,
     tip_barrier_m,
 )
@@ -131,3 +133,19 @@ def _away(task, name: str) -> np.ndarray:
     pose[:3, 3] = task.part(name).goal[:3, 3] + (2.0, 0.0, 0.0)
     pose[2, 3] = 0.15
     return pose
+
+
+@needs_files
+def test_the_removal_search_refuses_the_back_on_the_leaning_pair_and_takes_it_on_one_leg(chair_front):
+    """rock_reason as the search calls it: the back put on seat and both legs (leaning 1.4 deg on
+    the legs' fronts) rocks the group over; on seat and one leg (no lean) it does not."""
+    from pr2_assembly.task_planning.disassembly import AssemblyModel
+
+    task, _ = chair_front
+    model = AssemblyModel(task).build()
+    leaning = rock_reason(model, {"chair_seat", "chair_leg1", "chair_leg2"}, "chair_back")
+    assert "fall back level and rock over" in leaning and "\n" not in leaning
+    measured = re.search(r"([\d.]+) mm inside the edge, ([\d.]+) mm needed", leaning)
+    inside, needed = float(measured[1]), float(measured[2])
+    assert inside == pytest.approx(5.6, abs=0.3) and needed > inside
+    assert rock_reason(model, {"chair_seat", "chair_leg2"}, "chair_back") == ""
