@@ -12,6 +12,7 @@ release width, and the arm planner's retreat stops at its first waypoint: make_t
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import partial
 from types import SimpleNamespace
 
 import numpy as np
@@ -21,8 +22,8 @@ from pr2_assembly.arm_planning import arm_paths
 from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.assembly_placement import assembled_goals, goal_obstruction
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
-from pr2_assembly.authoring.push_release import lets_go, letting_go
-from pr2_assembly.authoring.task_layout import rotation
+from pr2_assembly.authoring.push_release import lets_go, letting_go, letting_go_holds
+from pr2_assembly.authoring.task_layout import pick_options, rotation
 from pr2_assembly.authoring.task_making import _reach_model
 from pr2_assembly.model import load_task
 from pr2_assembly.model.geometry import pose_from_xyzrpy
@@ -84,3 +85,23 @@ def test_the_layout_keeps_only_the_holds_that_let_go(release):
     options = [(np.eye(4), 0, 1, [bad], 0.5), (np.eye(4), 0, 1, [bad, good], 0.25)]
     kept = letting_go(options, pose, obstruction)
     assert len(kept) == 1 and kept[0][3] == [good] and kept[0][4] == 0.25
+
+
+def test_a_release_asks_the_next_tier_of_holds_when_no_single_grasp_lets_go(release):
+    """Let go 5 cm short (make_task's release of this door): no single grasp of the door lets go
+    there, so filtering the single-grasp tier afterwards left nothing; asked inside every tier,
+    the flush grasps (fingertips short of the door's far face) are found, and every one lets go."""
+    scene, model, goals, obstruction, _ = release
+    reach = _reach_model(scene, model.surface)
+    door = model.parts[DOOR]
+    pose = Push(ROD_OUT, 0.05).release(goals[DOOR])
+    singles = pick_options(door, pose, model.surface, obstruction, reach, False, None)
+    assert singles and not letting_go(singles, pose, obstruction)
+    keep = partial(letting_go_holds, release=pose, obstruction=obstruction)
+    kept = pick_options(door, pose, model.surface, obstruction, reach, False, None, keep)
+    assert kept
+    for _, _, _, holds, _ in kept:
+        for hold in holds:
+            ((_, grasp),) = hold.grasps
+            assert grasp.name.startswith("flush_") and not hold.is_pair
+            assert lets_go(obstruction, pose @ grasp.tool_in_part, grasp)

@@ -197,10 +197,16 @@ def letting_go(options: list, release: np.ndarray, obstruction) -> list:
     primitives, which miss fingertips the planners find in the table."""
     kept = []
     for pose, lo, hi, holds, probability in options:
-        going = [h for h in holds if _lets_go_all(obstruction, release, h)]
+        going = letting_go_holds(holds, release, obstruction)
         if going:
             kept.append((pose, lo, hi, going, probability))
     return kept
+
+
+def letting_go_holds(holds: list, release: np.ndarray, obstruction) -> list:
+    """``holds`` whose every grasp :func:`lets_go` with the part at ``release`` (the layout's
+    ``keep`` test at a release, :func:`.task_layout.pick_options`)."""
+    return [h for h in holds if _lets_go_all(obstruction, release, h)]
 
 
 def _lets_go_all(obstruction, release: np.ndarray, hold) -> bool:

@@ -147,6 +147,7 @@ def pick_options(
     reach: ReachModel,
     squeeze: bool = False,
     limit=MAX_GRASPS,
+    keep=None,
 ):
     """Resting poses at the surface origin (stable rotation x yaw) with the holds that work at the goal.
 
@@ -163,34 +164,37 @@ def pick_options(
     list of (pose (4, 4), lo (2,), hi (2,), holds, probability)
         Only the options with at least one hold that works at ``goal``; ``limit``: the single
         grasps tried, best ranked first (None: all, for a release short of the goal:
-        :func:`.push_release.release_holds`).
+        :func:`.push_release.release_holds`). ``keep(holds) -> holds``: a further test of
+        the holds, applied before a tier counts as found (a release's let-go test), so that a
+        tier whose holds all fail it gives way to the next.
     """
-    singles = _options(
-        part, goal, surface, at_goal, reach, lambda pose: single_holds(part, pose, goal, limit)
-    )
+
+    def tier(holds_of):
+        return _options(part, goal, surface, at_goal, reach, holds_of, keep)
+
+    singles = tier(lambda pose: single_holds(part, pose, goal, limit))
     if singles:
         return singles
-    flush = _options(  # a short part against its mate: the fingertips end at its far face
-        part, goal, surface, at_goal, reach, lambda pose: single_holds(part, pose, goal, None, flush=True)
-    )
+    flush = tier(lambda pose: single_holds(part, pose, goal, None, flush=True))  # fingertips at its far face
     if flush:
         return flush
-    pairs = _options(
-        part, goal, surface, at_goal, reach, lambda pose: pair_holds(part, pose, goal, reach.torso_inv)
-    )
+    pairs = tier(lambda pose: pair_holds(part, pose, goal, reach.torso_inv))
     if pairs or not squeeze:
         return pairs
-    return _options(  # a part wider than the jaws: both closed grippers press it (squeeze_holds)
-        part, goal, surface, at_goal, reach, lambda pose: squeeze_holds(part, pose, goal, reach.torso_inv)
-    )
+    return tier(
+        lambda pose: squeeze_holds(part, pose, goal, reach.torso_inv)
+    )  # both closed grippers press it
 
 
-def _options(part: Part, goal: np.ndarray, surface: Surface, at_goal: Obstruction, reach, holds_of):
+def _options(
+    part: Part, goal: np.ndarray, surface: Surface, at_goal: Obstruction, reach, holds_of, keep=None
+):
     options = []
     for rest, probability in stable_rotations(part, goal[2, :3]):  # row 2: world up in the part
         for yaw in YAWS:
             pose = on_surface(part.mesh, rotation("z", yaw) @ rest, surface, (0.0, 0.0))
             holds = reach.working(goal, holds_of(pose), at_goal)
+            holds = keep(holds) if keep is not None and holds else holds
             if holds:
                 holds.sort(key=lambda hold: -quantised(_downward(hold, pose, goal)))
                 lo, hi, _ = footprint(part.mesh, pose)

@@ -39,7 +39,7 @@ from pr2_assembly.authoring.grasp_holds import MAX_GRASPS
 from pr2_assembly.authoring.grasp_reach import ReachModel
 from pr2_assembly.authoring.order_check import check_order, goal_removals
 from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
-from pr2_assembly.authoring.push_release import letting_go
+from pr2_assembly.authoring.push_release import letting_go_holds
 from pr2_assembly.authoring.reach_report import pick_account
 from pr2_assembly.authoring.station_reach import StationReach
 from pr2_assembly.authoring.task_layout import (
@@ -128,11 +128,11 @@ def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
     limit = MAX_GRASPS if choices[0] is None else None  # a release: every grasp (release_holds)
     squeeze = getattr(goals, "squeeze", False)  # the placement was found with squeezes
     surface = layout.surface
-    found = {k: pick_options(part, t, surface, at_goal, reach, squeeze, limit) for k, t in enumerate(targets)}
-    held = any(found.values())
-    for k, choice in enumerate(choices):  # a release: the gripper must open there (the planners')
-        if choice is not None:
-            found[k] = letting_go(found[k], targets[k], at_goal)
+    found = {}
+    for k, (choice, target) in enumerate(zip(choices, targets)):
+        # a release: the gripper must open there (the planners' model), in every tier of holds
+        keep = None if choice is None else partial(letting_go_holds, release=target, obstruction=at_goal)
+        found[k] = pick_options(part, target, surface, at_goal, reach, squeeze, limit, keep)
     options = next((found[k] for k in found if found[k]), [])
     for swept in passes:
         for k, choice in enumerate(choices):
@@ -144,7 +144,11 @@ def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
                 if choice is not None:
                     pushes[part.name] = choice
                 return placement, found[k]
-    if not options and held:  # holds at a release, none of which lets go
+    if (
+        not options
+        and choices[0] is not None
+        and _held_anywhere(part, targets, surface, at_goal, reach, squeeze, limit)
+    ):
         raise PlacementError(
             f"part {part.name}: no grasp that holds it at a release short of its goal lets go there "
             "(opened to a release width, the planners' gripper meets the surface or a placed part)"
@@ -155,6 +159,11 @@ def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
             "(IK or the open gripper's clearance)"
         )
     return None, options
+
+
+def _held_anywhere(part, targets, surface, at_goal, reach, squeeze, limit) -> bool:
+    """Whether some release has holds before the let-go test (asked only to word the error)."""
+    return any(pick_options(part, t, surface, at_goal, reach, squeeze, limit) for t in targets)
 
 
 def _reach_model(scene: Task, surface: Surface) -> ReachModel:
