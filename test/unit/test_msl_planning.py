@@ -15,7 +15,7 @@ from pr2_assembly.cli import assemble
 from pr2_assembly.model import Obstacle, load_task, msl_format
 from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.geometry import pose_error
-from pr2_assembly.object_planning import object_planner, part_probe, scale
+from pr2_assembly.object_planning import object_planner, part_probe, piece_probe, scale
 from pr2_assembly.pipeline.replay import read_paths, replay_frames
 from pr2_assembly.scenes import msl_problems
 from pr2_assembly.task_planning import task_planner
@@ -108,7 +108,7 @@ def test_free_flying_paths_avoid_the_obstacles_exactly(msl_root):
     probes = part_probe.StepProbes.build(scene, {}, "part0", (0.0, 0.0, 0.0))
     step = scale.lengths_for(task).check_step / 10  # 10x finer than the planner's own step
     for a, b in zip(path.poses[:-1], path.poses[1:]):
-        assert part_probe.segment_free(probes.exact, a, b, probes.radius, step)
+        assert piece_probe.segment_free(probes.exact, a, b, probes.radius, step)
     for a, b in zip(path.poses[:-1], path.poses[1:]):  # densified to the task's waypoint step
         assert pose_error(a, b)[0] <= scale.lengths_for(task).waypoint_step + 1e-9
 
@@ -180,7 +180,7 @@ def _exactly_free(task, path) -> bool:
     probes = part_probe.StepProbes.build(scene, {}, path.part, (0.0, 0.0, 0.0))
     step = scene.lengths.recheck_step
     return all(
-        part_probe.segment_free(probes.exact, a, b, probes.radius, step)
+        piece_probe.segment_free(probes.exact, a, b, probes.radius, step)
         for a, b in zip(path.poses[:-1], path.poses[1:])
     )
 
@@ -251,7 +251,7 @@ def test_the_triangle_search_check_and_its_containment_re_check(msl_root):
     for _ in range(200):  # outside the obstacles both checks agree
         pose = start.copy()
         pose[:3, 3] += rng.uniform(-1.0, 1.0, 3) * [1.0, 3.0, 1.0]
-        grown = part_probe.PartProbe(scene.grown["part0"], scene.lengths.clearance, probes.exact.manager)
+        grown = piece_probe.PartProbe(scene.grown["part0"], scene.lengths.clearance, probes.exact.manager)
         assert probes.margin.free(pose) == grown.free(pose)
     inside = np.eye(4)
     inside[:3, 3] = (18.0, -18.0, 0.0)  # deep in the inner block: no triangle crosses

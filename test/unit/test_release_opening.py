@@ -22,7 +22,7 @@ from pr2_assembly.arm_planning import arm_paths
 from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.assembly_placement import assembled_goals, goal_obstruction
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
-from pr2_assembly.authoring.push_release import lets_go, letting_go, letting_go_holds
+from pr2_assembly.authoring.push_release import lets_go, letting_go_holds
 from pr2_assembly.authoring.task_layout import pick_options, rotation
 from pr2_assembly.authoring.task_making import _reach_model
 from pr2_assembly.model import load_task
@@ -82,9 +82,8 @@ def test_the_layout_keeps_only_the_holds_that_let_go(release):
     _, _, _, obstruction, pose = release
     backed = replace(GRASP, tool_in_part=offset_along_approach(GRASP.tool_in_part, 0.01))
     bad, good = SimpleNamespace(grasps=[("right", GRASP)]), SimpleNamespace(grasps=[("right", backed)])
-    options = [(np.eye(4), 0, 1, [bad], 0.5), (np.eye(4), 0, 1, [bad, good], 0.25)]
-    kept = letting_go(options, pose, obstruction)
-    assert len(kept) == 1 and kept[0][3] == [good] and kept[0][4] == 0.25
+    assert letting_go_holds([bad, good, bad], pose, obstruction) == [good]
+    assert letting_go_holds([bad], pose, obstruction) == []
 
 
 def test_a_release_asks_the_next_tier_of_holds_when_no_single_grasp_lets_go(release):
@@ -96,7 +95,7 @@ def test_a_release_asks_the_next_tier_of_holds_when_no_single_grasp_lets_go(rele
     door = model.parts[DOOR]
     pose = Push(ROD_OUT, 0.05).release(goals[DOOR])
     singles = pick_options(door, pose, model.surface, obstruction, reach, False, None)
-    assert singles and not letting_go(singles, pose, obstruction)
+    assert singles and not any(letting_go_holds(holds, pose, obstruction) for *_, holds, _ in singles)
     keep = partial(letting_go_holds, release=pose, obstruction=obstruction)
     kept = pick_options(door, pose, model.surface, obstruction, reach, False, None, keep)
     assert kept

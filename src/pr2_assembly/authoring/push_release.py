@@ -190,19 +190,6 @@ def lets_go(obstruction, tool: np.ndarray, grasp) -> bool:
     return False
 
 
-def letting_go(options: list, release: np.ndarray, obstruction) -> list:
-    """``options`` (``(pose, lo, hi, holds, probability)`` of :func:`.task_layout.pick_options`)
-    with only the holds whose every grasp :func:`lets_go` at the release, and only the options
-    left with one: the layout's holds at a release were checked with the reach model's
-    primitives, which miss fingertips the planners find in the table."""
-    kept = []
-    for pose, lo, hi, holds, probability in options:
-        going = letting_go_holds(holds, release, obstruction)
-        if going:
-            kept.append((pose, lo, hi, going, probability))
-    return kept
-
-
 def letting_go_holds(holds: list, release: np.ndarray, obstruction) -> list:
     """``holds`` whose every grasp :func:`lets_go` with the part at ``release`` (the layout's
     ``keep`` test at a release, :func:`.task_layout.pick_options`)."""

@@ -27,7 +27,8 @@ import numpy as np
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.fastening import thread_pairs
 from pr2_assembly.model.geometry import densify
-from pr2_assembly.object_planning.part_probe import StepProbes, motion, segment_free
+from pr2_assembly.object_planning.part_probe import StepProbes
+from pr2_assembly.object_planning.piece_probe import motion, segment_free
 from pr2_assembly.object_planning.scale import (  # noqa: F401 (the PR2's values, re-exported)
     HOVER_M,
     LINE_EXTRA_M,

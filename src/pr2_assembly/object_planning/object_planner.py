@@ -41,7 +41,7 @@ from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.plan_types import ObjectPlan, PartPath, Step
 from pr2_assembly.object_planning.object_lines import StepError, plan_lines, straight_out, unit
 from pr2_assembly.object_planning.object_transfer import StepStats, carried_path, free_path
-from pr2_assembly.object_planning.part_probe import Scene, StepProbes, least_clearance
+from pr2_assembly.object_planning.part_probe import Scene, StepProbes
 from pr2_assembly.object_planning.path_stats import (
     log_path,
     part_path,
@@ -49,6 +49,7 @@ from pr2_assembly.object_planning.path_stats import (
     path_rotation,
     plan_stats,
 )
+from pr2_assembly.object_planning.piece_probe import least_clearance
 from pr2_assembly.object_planning.request_checks import (
     check_endpoints,
     check_inside,

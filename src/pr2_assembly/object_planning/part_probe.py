@@ -22,12 +22,7 @@ from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.fastening import thread_pairs
 from pr2_assembly.model.shapes import decompose
 from pr2_assembly.model.solids import solid_boxes
-from pr2_assembly.object_planning.piece_probe import (  # noqa: F401 (re-exported: part_probe's importers)
-    PartProbe,
-    least_clearance,
-    motion,
-    segment_free,
-)
+from pr2_assembly.object_planning.piece_probe import PartProbe
 from pr2_assembly.object_planning.scale import PR2, Lengths, lengths_for
 from pr2_assembly.object_planning.triangle_probe import TriangleProbe
 
