@@ -226,11 +226,29 @@ def write_checked(design: Design, out: Path) -> tuple[Task, Design]:
     if not out.is_dir():
         staging.rename(out)
         return load_task(out), design
-    shutil.rmtree(out / "meshes", ignore_errors=True)  # only what the writer owns is replaced
-    (staging / "meshes").rename(out / "meshes")
-    (staging / "task.yaml").replace(out / "task.yaml")
-    staging.rmdir()
+    _swap_in(staging, out)
     return load_task(out), design
+
+
+def _swap_in(staging: Path, out: Path) -> None:
+    """Replace only what the writer owns in ``out`` (its meshes and task.yaml) by ``staging``'s.
+    The old meshes are set aside, not deleted, until the new task.yaml is in place, and put back
+    if it cannot be: an error leaves the old task whole, never a task.yaml whose meshes are gone."""
+    old = out / ".meshes.old"
+    shutil.rmtree(old, ignore_errors=True)
+    if (out / "meshes").exists():
+        (out / "meshes").rename(old)
+    try:
+        (staging / "meshes").rename(out / "meshes")
+        (staging / "task.yaml").replace(out / "task.yaml")  # atomic on one file system
+    except BaseException:
+        if (out / "meshes").exists() and old.exists():
+            (out / "meshes").rename(staging / "meshes")
+        if old.exists():
+            old.rename(out / "meshes")
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+    staging.rmdir()
 
 
 def make_task(
