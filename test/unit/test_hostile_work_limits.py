@@ -38,15 +38,17 @@ def test_a_decomposition_past_its_deadline_is_killed_and_names_the_part(world_co
     folder, data, save = world_copy("three_blocks")
     binary_stl(folder / "meshes" / "strip.stl", random_strip(600, seed=7))
     data["parts"][0]["mesh"] = "meshes/strip.stl"
-    monkeypatch.setattr(solids, "COACD_DEADLINE_S", 0.3)
+    monkeypatch.setattr(solids, "COACD_CPU_S", 1.0)  # of the child's CPU (RLIMIT_CPU: whole s)
+    monkeypatch.setattr(solids, "COACD_CPU_S_PER_TRIANGLE", 0.0)
     monkeypatch.setenv("PR2_ASSEMBLY_CACHE", str(tmp_path / "cache"))  # nothing decomposed before
     start = time.monotonic()
     with pytest.raises(TaskFileError) as info:
         load_task(save())
-    assert time.monotonic() - start < 5.0
+    assert time.monotonic() - start < 30.0  # 1 s of CPU, however loaded the machine
     message = str(info.value)
     assert message.startswith("meshes/strip.stl: parts[block_a].mesh: convex decomposition of a "), message
-    assert message.endswith("-triangle piece ran past 0.3 s") and info.value.code == ErrorCode.INVALID_MESH
+    assert message.endswith("-triangle piece ran past 1 s of CPU")
+    assert info.value.code == ErrorCode.INVALID_MESH
     assert multiprocessing.active_children() == []  # the child is killed and reaped
 
 

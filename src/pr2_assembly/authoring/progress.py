@@ -8,6 +8,7 @@ import math
 import time
 from contextvars import ContextVar
 
+from pr2_assembly.model import solids
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
 
 LOG = logging.getLogger("pr2_assembly.make_task")
@@ -90,9 +91,13 @@ def call_budget_s(default_s: float) -> tuple[float, Progress | None]:
 
 
 def running(progress: Progress):
-    """Make ``progress`` the current one; returns the token for :func:`finished`."""
-    return _CURRENT.set(progress)
+    """Make ``progress`` the current one, and its heartbeat the hook of every convex
+    decomposition inside it (so ``--time-limit`` stops a long one and names the stage);
+    returns the token for :func:`finished`."""
+    return _CURRENT.set(progress), solids.WAITING_HOOK.set(progress.beat)
 
 
 def finished(token) -> None:
-    _CURRENT.reset(token)
+    current_token, hook_token = token
+    solids.WAITING_HOOK.reset(hook_token)
+    _CURRENT.reset(current_token)

@@ -16,9 +16,15 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import math
 import multiprocessing
 import os
+import resource
+import signal
 import threading
+import time
+from collections.abc import Callable
+from contextvars import ContextVar
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +39,18 @@ COACD_THRESHOLD = 0.05  # CoACD concavity bound, fraction of the piece's boundin
 COACD_SEED = 0  # CoACD's tree search is random: fixed so every node sees the same pieces
 COACD_OPTIONS = {"mcts_iterations": 60, "mcts_max_depth": 2, "mcts_nodes": 10, "preprocess_resolution": 40}
 CACHE_VERSION = "2"  # bump when the options change, so stale decompositions are not reused
-COACD_DEADLINE_S = 120.0  # one decomposition; real pieces take 0.1-10 s, a porous tangle forever
+# One decomposition's CPU time (the child's, so a loaded machine does not cut it short): real
+# pieces take 0.1-10 s at the kit's size, a porous tangle forever; a detailed piece gets a bound
+# that grows with its triangles (the life-size stool's 26,986-triangle seat took 46 s of CPU,
+# 1.7 ms a triangle, and 153 s of wall time at load 8: past the old 120 s wall-clock deadline).
+COACD_CPU_S = 120.0
+COACD_CPU_S_PER_TRIANGLE = 0.005
+COACD_WALL_FACTOR = 20.0  # a child that gets no CPU at all (a hang) is stopped at this multiple
+POLL_S = 0.5  # how often the waiting parent looks at the child and calls the waiting hook
+# Called with what is being decomposed every POLL_S while a decomposition runs: a caller with
+# a time limit of its own (make_task's --time-limit) sets it, checks its limit there and raises
+# to stop the decomposition (the child is killed); it may also print progress.
+WAITING_HOOK: ContextVar[Callable[[str], None] | None] = ContextVar("coacd_waiting", default=None)
 
 _memory: dict[str, list[Piece]] = {}
 _shapes: dict[str, tuple[Piece, ...]] = {}  # content key -> solid_shapes
@@ -201,33 +218,54 @@ def _run_coacd(mesh: trimesh.Trimesh) -> list[trimesh.Trimesh]:
     return [h for h in hulls if len(h.faces)] or [mesh.convex_hull]
 
 
+def coacd_cpu_limit_s(triangles: int) -> float:
+    """CPU seconds one decomposition of a ``triangles``-triangle piece may take: at least
+    :data:`COACD_CPU_S`, more for a detailed piece (:data:`COACD_CPU_S_PER_TRIANGLE`)."""
+    return max(COACD_CPU_S, COACD_CPU_S_PER_TRIANGLE * triangles)
+
+
 def _coacd_within_deadline(vertices: np.ndarray, faces: np.ndarray) -> list:
-    """CoACD's ``[(vertices, faces), ...]``, run in a child process that is killed after
-    :data:`COACD_DEADLINE_S`: CoACD is native code that no Python signal interrupts, and its
-    search has no bound of its own (a porous tangle of triangles keeps it busy for hours)."""
+    """CoACD's ``[(vertices, faces), ...]``, run in a child process whose CPU time the kernel
+    caps at :func:`coacd_cpu_limit_s` (``RLIMIT_CPU``): CoACD is native code that no Python
+    signal interrupts, and its search has no bound of its own (a porous tangle of triangles
+    keeps it busy for hours). CPU time, not wall time, so a loaded machine does not fail a
+    piece that an idle one decomposes; the caller's :data:`WAITING_HOOK` governs the
+    wall clock."""
     import coacd  # heavy native module: only loaded when a non-convex piece needs it
 
     coacd.set_log_level("error")
+    limit_s = coacd_cpu_limit_s(len(faces))
+    what = f"convex decomposition of a {len(faces):,}-triangle piece"
     context = multiprocessing.get_context(_start_method())
     receive, send = context.Pipe(duplex=False)
-    child = context.Process(target=_coacd_child, args=(vertices, faces, send))
+    child = context.Process(target=_coacd_child, args=(vertices, faces, send, limit_s))
     child.start()
     send.close()
     try:
-        if not receive.poll(COACD_DEADLINE_S):
-            problem = (
-                f"convex decomposition of a {len(faces):,}-triangle piece ran past {COACD_DEADLINE_S:g} s"
-            )
-            raise AssemblyError(problem, ErrorCode.INVALID_MESH)
+        _wait_for(receive, limit_s, what)
         try:
-            parts = receive.recv()
-        except EOFError:  # the child died (CoACD crashed on this input)
-            raise AssemblyError(f"convex decomposition of a {len(faces):,}-triangle piece crashed") from None
+            return receive.recv()
+        except EOFError:  # the child died: past its CPU limit, or CoACD crashed on this input
+            child.join()
+            if child.exitcode == -signal.SIGXCPU:
+                raise AssemblyError(f"{what} ran past {limit_s:g} s of CPU", ErrorCode.INVALID_MESH) from None
+            raise AssemblyError(f"{what} crashed", ErrorCode.INVALID_MESH) from None
     finally:
         child.kill()
         child.join()
         receive.close()
-    return parts
+
+
+def _wait_for(receive, limit_s: float, what: str) -> None:
+    """Until the child answers or dies, calling the waiting hook; a child that has not
+    answered after :data:`COACD_WALL_FACTOR` times its CPU limit of wall time is stuck."""
+    hook, start = WAITING_HOOK.get(), time.monotonic()
+    while not receive.poll(POLL_S):
+        stuck_s = COACD_WALL_FACTOR * limit_s
+        if time.monotonic() - start > stuck_s:
+            raise AssemblyError(f"{what} got no answer in {stuck_s:g} s", ErrorCode.INVALID_MESH)
+        if hook is not None:
+            hook(what)
 
 
 def _start_method() -> str:
@@ -237,8 +275,13 @@ def _start_method() -> str:
     return "fork" if threading.active_count() == 1 else "forkserver"
 
 
-def _coacd_child(vertices: np.ndarray, faces: np.ndarray, send) -> None:
+def _coacd_child(vertices: np.ndarray, faces: np.ndarray, send, limit_s: float) -> None:
     import coacd
+
+    _soft, hard = resource.getrlimit(resource.RLIMIT_CPU)
+    cap = math.ceil(limit_s) if hard == resource.RLIM_INFINITY else min(math.ceil(limit_s), hard)
+    resource.setrlimit(resource.RLIMIT_CPU, (cap, hard))  # SIGXCPU ends this process past it
+    resource.setrlimit(resource.RLIMIT_CORE, (0, resource.getrlimit(resource.RLIMIT_CORE)[1]))  # no core file
 
     parts = coacd.run_coacd(
         coacd.Mesh(vertices, faces), threshold=COACD_THRESHOLD, seed=COACD_SEED, **COACD_OPTIONS

@@ -1,0 +1,76 @@
+"""The convex decomposition's limits (issue 27, scale 4): CoACD's child is capped in CPU time,
+not wall time, with a cap that grows with the piece's triangles, and inside make_task its wall
+clock is governed by ``--time-limit`` (the waiting hook checks it, names the stage and kills the
+child). At load 8 the life-size stool's seat took 153 s of wall time and 46 s of CPU, so the old
+120 s wall-clock deadline refused a seat an idle machine decomposes."""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import time
+
+import numpy as np
+import pytest
+from test_hostile_work_limits import random_strip
+
+from pr2_assembly.authoring import progress as progress_module
+from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.authoring.progress import Progress, TimeLimitError, finished, running
+from pr2_assembly.model import solids
+
+
+def _strip(count: int) -> tuple[np.ndarray, np.ndarray]:
+    triangles = random_strip(count, seed=7).astype(float)
+    return triangles.reshape(-1, 3), np.arange(3 * count).reshape(-1, 3)
+
+
+@pytest.mark.skipif(
+    not (files_root() / "furniture_bench" / "config.py").is_file(),
+    reason="FurnitureBench files not fetched (make setup)",
+)
+def test_the_life_size_stool_seat_gets_more_cpu_than_a_small_piece():
+    (seat,) = [s for s in furniture_bench_source("stool", 4.0) if s.name == "stool_seat"]
+    triangles = len(seat.mesh.faces)
+    assert triangles > 25_000  # the 26,986-triangle seat that ran past the 120 s wall clock
+    assert solids.coacd_cpu_limit_s(triangles) == pytest.approx(solids.COACD_CPU_S_PER_TRIANGLE * triangles)
+    assert solids.coacd_cpu_limit_s(triangles) > 1.3 * 46.0  # its measured CPU, with margin
+    assert solids.coacd_cpu_limit_s(2_000) == solids.COACD_CPU_S  # a kit piece: the floor
+
+
+def test_a_child_that_waits_is_not_cut_by_its_cpu_limit(monkeypatch):
+    """2 s of wall time with almost no CPU under a 1 s CPU limit: the answer comes back (a
+    loaded machine, where the child gets little CPU, is not a failing piece)."""
+    import coacd
+
+    def slow_coacd(mesh, **_options):
+        time.sleep(2.0)
+        return [(np.asarray(mesh.vertices)[:3], np.array([[0, 1, 2]]))]
+
+    monkeypatch.setattr(coacd, "run_coacd", slow_coacd)
+    monkeypatch.setattr(solids, "_start_method", lambda: "fork")  # the patch must reach the child
+    monkeypatch.setattr(solids, "COACD_CPU_S", 1.0)
+    vertices, faces = _strip(20)
+    ((corners, _faces),) = solids._coacd_within_deadline(vertices, faces)
+    np.testing.assert_allclose(corners, vertices[:3])
+    assert multiprocessing.active_children() == []
+
+
+def test_make_tasks_time_limit_stops_a_decomposition_and_names_the_stage(monkeypatch, caplog):
+    monkeypatch.setattr(progress_module, "HEARTBEAT_S", 0.0)
+    vertices, faces = _strip(600)  # CoACD cuts this tangle for far longer than the limit
+    progress = Progress(limit_s=1.5)
+    token = running(progress)
+    start = time.monotonic()
+    try:
+        progress.stage("writing and task planning the laid-out task")
+        logged = caplog.at_level(logging.INFO, logger="pr2_assembly.make_task")
+        with logged, pytest.raises(TimeLimitError) as info:
+            solids._coacd_within_deadline(vertices, faces)
+    finally:
+        finished(token)
+    assert time.monotonic() - start < 10.0
+    assert str(info.value).startswith("time limit of 2 s reached while writing and task planning"), info.value
+    assert "convex decomposition of a 600-triangle piece" in caplog.text  # the heartbeat names it
+    assert multiprocessing.active_children() == []  # the child is killed and reaped
+    assert solids.WAITING_HOOK.get() is None  # outside make_task no hook is left behind
