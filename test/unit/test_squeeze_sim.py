@@ -45,16 +45,25 @@ MU = 0.7  # the simulator's contact friction (SimSettings.mu)
 def setup():
     """The leg upright on a table 0.62 m in front of the robot, and the squeeze that carries it
     there (axis across the robot), each arm's grasp pressed by its squeeze depth."""
-    mesh = next(s for s in furniture_bench_source("square_table", 4.0) if s.name == "square_table_leg1").mesh
+    return squeezed_on_table("square_table", "square_table_leg1")
+
+
+def squeezed_on_table(model: str, name: str, turn: bool = False):
+    """Part ``name`` of ``model`` at life size, upright (its y up) on a table 0.62 m in front of
+    the robot, and the first squeeze across the robot that carries it there and both arms
+    reach (``turn``: the part turned about the vertical to put each squeeze's axis across):
+    ``(task, squeeze, grasps pressed by their depth, force, kins, torso_inv)``."""
+    mesh = next(s for s in furniture_bench_source(model, 4.0) if s.name == name).mesh
     mass = DEFAULT_DENSITY * solid_volume(mesh)
-    start = translation(0.62, 0.0, TABLE_TOP_M - mesh.bounds[0][1]) @ UPRIGHT
+    upright = translation(0.62, 0.0, TABLE_TOP_M - mesh.bounds[0][1]) @ UPRIGHT
     table = Obstacle("table", boxes_mesh([((0.6, 0.8, 0.04), (0.7, 0.0, TABLE_TOP_M - 0.02))]), "", np.eye(4))
-    task = Task("squeeze", WORLDS, (Part("leg", mesh, "", start, start, mass=mass),), (table,), None,
-                RobotSetup(np.eye(4), 0.2))  # fmt: skip
-    torso_inv = np.linalg.inv(torso_pose(task))
     kins = {side: ArmKinematics(side) for side in SIDES}
     force = squeeze_force_n(mass, MU)
     for squeeze in squeeze_proposals(mesh):
+        start = _across(upright, squeeze) if turn else upright
+        task = Task("squeeze", WORLDS, (Part("leg", mesh, "", start, start, mass=mass),), (table,), None,
+                    RobotSetup(np.eye(4), 0.2))  # fmt: skip
+        torso_inv = np.linalg.inv(torso_pose(task))
         tools = [start @ g.tool_in_part for g in squeeze.grasps]
         if abs(tools[0][1, 0]) < 0.99 or not squeeze_carries(squeeze, mass, MU, start[:3, :3]):
             continue
@@ -69,7 +78,18 @@ def setup():
             grasps[side] = pressed(squeeze.grasps[k], depth)
         if len(grasps) == 2:
             return task, squeeze, grasps, force, kins, torso_inv
-    pytest.fail("no squeeze of the upright leg across the robot that both arms reach")
+    pytest.fail(f"no squeeze of the upright {name} across the robot that both arms reach")
+
+
+def _across(pose: np.ndarray, squeeze) -> np.ndarray:
+    """``pose`` turned about the vertical through its origin so that the squeeze's axis lies
+    along the world y (across the robot)."""
+    axis = pose[:3, :3] @ squeeze.normals[0]
+    turn = np.pi / 2 - np.arctan2(axis[1], axis[0])
+    c, s = np.cos(turn), np.sin(turn)
+    rotation = np.eye(4)
+    rotation[:2, :2] = [[c, -s], [s, c]]
+    return translation(*pose[:3, 3]) @ rotation @ translation(*-pose[:3, 3]) @ pose
 
 
 def _path(kin, torso_inv, tools, q0) -> np.ndarray:

@@ -28,6 +28,7 @@ import numpy as np
 import trimesh
 from scipy import ndimage
 
+from pr2_assembly.arm_planning.curved_squeeze import curved_squeezes
 from pr2_assembly.model import Grasp
 from pr2_assembly.model.solids import solid_centre_of_mass
 from pr2_assembly.model.squeeze_hold import Pad
@@ -75,7 +76,8 @@ def squeeze_proposals(mesh: trimesh.Trimesh, max_width: float = MAX_WIDTH_M) -> 
     :data:`JAW_MAX_M` and at most ``max_width``, pressed along their normal through the centre
     of mass, or, where that line meets a recess (a printed part's 5 mm deep label pocket), along
     the nearest parallel lines (one offset for both faces, :data:`OFFSET_STEP_M` grid,
-    :func:`_offsets`) where the fingertip fronts lie on the exact faces.
+    :func:`_offsets`) where the fingertip fronts lie on the exact faces. A part with no such
+    pair presses its curved surface (:mod:`.curved_squeeze`).
     """
     hull = mesh.convex_hull
     com = solid_centre_of_mass(mesh)  # the simulator's, not the hull's (9 mm apart on a leg)
@@ -98,7 +100,10 @@ def squeeze_proposals(mesh: trimesh.Trimesh, max_width: float = MAX_WIDTH_M) -> 
             for roll in ROLLS_RAD:
                 for offset in _offsets(mesh, faces, roll, axis):
                     found.append(_squeeze(len(found), faces, roll, offset, width))
-    return tuple(found)
+    # A round part (a column, a bulb) has no flat faces to press: its curved surface is pressed
+    limits = {"parallel_cos": PARALLEL_COS, "on_surface_m": ON_SURFACE_M, "min_width": JAW_MAX_M}
+    limits.update(max_width=max_width, rolls=ROLLS_RAD, step=OFFSET_STEP_M, max_offset=MAX_OFFSET_M)
+    return tuple(found) or tuple(curved_squeezes(mesh, _squeeze, limits))
 
 
 def _offsets(mesh, faces, roll: float, axis: np.ndarray) -> list[np.ndarray]:
