@@ -20,7 +20,6 @@ from pr2_assembly.authoring.reach_report import JAWS, Miss, best_miss, summary_o
 from pr2_assembly.authoring.release_support import MAX_TILT_RAD
 from pr2_assembly.authoring.squeeze_holds import squeeze_holds
 from pr2_assembly.authoring.task_layout import (
-    EDGE_MARGIN_M,
     YAWS,
     Surface,
     footprint,
@@ -333,25 +332,15 @@ class _Insertions:
 
 def _assembly_positions(sources, turned, surface: Surface, middle) -> list[tuple[float, float]]:
     """Centres where the turned assembly fits on the surface, x nearest ``middle`` first (the
-    fixed arm's middle reach, 0.6 m ahead; the surface's centre for a robot that drives).
-
-    At each x, after the centres round the middle, an assembly that covers more than half the
-    surface's width (y) is also tried against each end of it (the lower first): round the
-    middle it leaves a strip on either side narrower than a quarter of the surface, where the
-    life-size round table's 52 cm base found no free place beside its 80 cm top at any of the
-    placements tried; against an end, the whole rest of the surface is free for the layout."""
+    fixed arm's middle reach, 0.6 m ahead; the surface's centre for a robot that drives)."""
     origin = assembled_goals(sources, turned, surface, (0.0, 0.0))
     corners = [footprint(s.mesh, origin[s.name]) for s in sources]
     half = (np.max([c[1] for c in corners], axis=0) - np.min([c[0] for c in corners], axis=0)) / 2
     xs = np.arange(surface.lower[0] + half[0], surface.upper[0] - half[0], ASSEMBLY_STEP_M)
     xs = sorted(xs, key=lambda x: quantised(abs(x - middle[0])))  # equally near: the lower x first
-    ys = [middle[1] + dy for dy in ASSEMBLY_OFFSETS_Y]
-    if 2 * half[1] > (surface.upper[1] - surface.lower[1]) / 2:
-        room = half[1] + EDGE_MARGIN_M + 0.001  # 1 mm more: the edge test is strict
-        ys += [round(float(surface.lower[1] + room), 9), round(float(surface.upper[1] - room), 9)]
     found = []
     for x in xs:
-        for y in ys:
+        for y in (middle[1] + dy for dy in ASSEMBLY_OFFSETS_Y):
             if surface.holds(np.array([x, y]) - half, np.array([x, y]) + half):
                 found.append((float(x), y))
     return found
