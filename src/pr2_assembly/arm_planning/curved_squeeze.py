@@ -41,10 +41,15 @@ def curved_squeezes(mesh: trimesh.Trimesh, squeeze_of, limits: dict) -> list:
     point (a bulb's neck, a column's taper), the nearest parallel line on the ``step`` grid in
     each of four directions across the axis, as for flat faces."""
     hull = mesh.convex_hull
+    if float(np.max(hull.extents)) <= limits["min_width"]:  # the jaws fit round it everywhere
+        return []
     com = solid_centre_of_mass(mesh)
     surfaces = (mesh, _solid_surface(mesh))
     found = []  # axes along the simulator's solid's faces: where it presses flat, largest first
     for axis in _spread(_antipodal_axes(surfaces[1].convex_hull, limits["parallel_cos"])):
+        across = hull.vertices @ axis
+        if float(across.max() - across.min()) <= limits["min_width"]:  # no ray cast: too narrow
+            continue
         for offset, ends in _lines(surfaces, hull, com, axis, limits):
             width = float(np.linalg.norm(ends[0] - ends[1]))
             if not limits["min_width"] < width <= limits["max_width"]:
