@@ -29,7 +29,7 @@ import trimesh
 
 from pr2_assembly.model.solids import solid_centre_of_mass, solid_shapes
 
-AXIS_SEPARATION_DEG = 20.0  # squeeze axes of a round part this far apart: a column gets nine
+AXIS_SEPARATION_DEG = 20.0  # squeeze axes of a round part at least this far apart
 MAX_AXES = 12  # a sphere would give ~50; the farthest-first order puts every side in the first few
 
 

@@ -100,7 +100,7 @@ def squeeze_proposals(mesh: trimesh.Trimesh, max_width: float = MAX_WIDTH_M) -> 
             for roll in ROLLS_RAD:
                 for offset in _offsets(mesh, faces, roll, axis):
                     found.append(_squeeze(len(found), faces, roll, offset, width))
-    # A round part (a column, a bulb) has no flat faces to press: its curved surface is pressed
+    # A round part (a column, a bulb) has no flat faces to press: its curved surface is pressed.
     limits = {"parallel_cos": PARALLEL_COS, "on_surface_m": ON_SURFACE_M, "min_width": JAW_MAX_M}
     limits.update(max_width=max_width, rolls=ROLLS_RAD, step=OFFSET_STEP_M, max_offset=MAX_OFFSET_M)
     return tuple(found) or tuple(curved_squeezes(mesh, _squeeze, limits))
