@@ -9,7 +9,7 @@ from conftest import WORLDS
 from scipy.spatial.transform import Rotation
 
 from pr2_assembly import task_planning
-from pr2_assembly.base_planning import carry, placement
+from pr2_assembly.base_planning import carry, place_stations, placement
 from pr2_assembly.model import RobotSetup, load_task
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.geometry import invert
@@ -99,7 +99,7 @@ def test_place_stations_behind_a_side_insertion_come_after_the_others(bookshelf,
     stations = carry.place_candidates(task, step, part_in_base, pick)
     assert np.array(carry.behind(step)) == pytest.approx(np.array([(-d, 0.0) for d in carry.BEHIND_M]))
     behind = carry.BEHIND_M
-    monkeypatch.setattr(carry, "BEHIND_M", ())
+    monkeypatch.setattr(place_stations, "BEHIND_M", ())  # where place_candidates reads it
     before = carry.place_candidates(task, step, part_in_base, pick)
     assert len(stations) > len(before)
     for new, old in zip(stations, before):  # the stations tried before, in their order

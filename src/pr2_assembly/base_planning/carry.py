@@ -16,7 +16,6 @@ Poses are 4x4 world arrays; planar poses ``(x, y, yaw)``; units m, rad, s.
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, replace
 
@@ -37,23 +36,23 @@ from pr2_assembly.base_planning.carry_height import (  # noqa: F401 (re-exported
     top_near,
     top_over,
 )
+from pr2_assembly.base_planning.place_stations import (  # noqa: F401 (re-exported: carry's API)
+    ARM_TURN_COST_M,
+    BEHIND_M,
+    PLACE_OFFSETS_M,
+    PLACE_YAW_OFFSETS_RAD,
+    arm_turn,
+    behind,
+    kept_yaw,
+    place_candidates,
+)
 from pr2_assembly.base_planning.robot_body import RobotBody
 from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.model.plan_types import Step
-from pr2_assembly.robot.base import BASE_LIMITS, planar_pose, torso_in_footprint, wrap_angle
+from pr2_assembly.robot.base import BASE_LIMITS, planar_pose, torso_in_footprint
 from pr2_assembly.robot.kinematics import ArmKinematics
 
-PLACE_OFFSETS_M = ((0.0, 0.0), (-0.1, 0.0), (0.0, -0.1), (0.0, 0.1), (-0.2, 0.0), (0.1, 0.0))
-"""Where the held part may hover relative to the target (m, world x, y) at the place station."""
-PLACE_YAW_OFFSETS_RAD = (0.0, -0.3, 0.3)
-BEHIND_M = (0.3, 0.4)
-"""Distances (m) behind the start of a side insertion where the held part may also hover at the
-place station (tried after :data:`PLACE_OFFSETS_M`): a part carried low, beside its target's
-neighbours, may need the robot to stand farther off than a part carried over them."""
-ARM_TURN_COST_M = 1.0
-"""Metres of drive one radian of the arm turning the held part relative to the base is worth:
-a long part turned in hand sweeps far and slips on insertion, driving a little farther does not."""
 PLACE_TRIES = 40
 """Collision-free place stations tried (cheapest first) per pick station."""
 PICK_DRIVE_FAILURES = 3
@@ -132,75 +131,6 @@ def restrict_grasps(task: Task, part: str, grasps: dict) -> Task:
     kept = kept or {"grasps": tuple(bound.values()), "grasp_pairs": pairs, "squeezes": ()}
     parts = tuple(replace(p, **kept) if p.name == part else p for p in task.parts)
     return replace(task, parts=parts)
-
-
-def place_candidates(task: Task, step: Step, part_in_base: np.ndarray, pick: RobotSetup) -> list[RobotSetup]:
-    """Stations (torso of ``pick``) that put the held part near ``step.target``: the yaw that
-    keeps the part's rotation in the base from the carry pose to the target (the arm need not
-    turn it) and those facing the edge of a surface under the target first, then from all
-    round; each set cheapest first from ``pick``, the arm's turn of the part counted
-    (:data:`ARM_TURN_COST_M`)."""
-    centre = step.target[:2, 3]
-    facing = [
-        yaw
-        for s in task.surfaces
-        if s.holds(step.target[:3, 3])
-        for _, yaw in placement._edge_normals(s, centre)
-    ]
-    ring = list(np.arange(placement.DIRECTIONS) * 2.0 * math.pi / placement.DIRECTIONS)
-    kept = kept_yaw(part_in_base, step.target)
-    facing = [y for y in facing if abs(wrap_angle(y - kept)) > 1e-6]  # the kept yaw once
-
-    def cost(station: RobotSetup) -> float:
-        return ARM_TURN_COST_M * arm_turn(station, part_in_base, step.target)
-
-    groups = [_spread([kept, *facing]), _spread(ring), _spread([kept, *facing], behind(step))]
-    return [
-        station
-        for choices in groups
-        for station in placement._cheapest(
-            [_holding_over(centre, part_in_base, c, pick) for c in choices], pick, cost
-        )
-    ]
-
-
-def behind(step: Step) -> tuple[tuple[float, float], ...]:
-    """Offsets (m, world x, y) :data:`BEHIND_M` back along a side insertion's horizontal
-    direction (none for an approach from above: :data:`SIDE_APPROACH_Z`)."""
-    approach = np.asarray(step.approach, dtype=float)
-    across = float(np.linalg.norm(approach[:2]))
-    if -approach[2] >= SIDE_APPROACH_Z or across < 1e-9:
-        return ()
-    back = -approach[:2] / across
-    return tuple((round(float(d * back[0]), 6), round(float(d * back[1]), 6)) for d in BEHIND_M)
-
-
-def kept_yaw(part_in_base: np.ndarray, target: np.ndarray) -> float:
-    """Base yaw (rad) whose held part, at ``part_in_base`` (4, 4), comes closest in rotation to
-    ``target`` (4, 4): the yaw maximising trace(Rz(yaw)^T M), M = R_target R_in_base^T."""
-    m = target[:3, :3] @ part_in_base[:3, :3].T
-    return math.atan2(m[1, 0] - m[0, 1], m[0, 0] + m[1, 1])
-
-
-def arm_turn(station: RobotSetup, part_in_base: np.ndarray, target: np.ndarray) -> float:
-    """Angle (rad) the arm turns the held part through, relative to the base, from the carry
-    pose at ``station`` to ``target``: 0 when the part sits in the base as it was carried."""
-    in_base = station.base_pose[:3, :3].T @ target[:3, :3]
-    cos = 0.5 * (np.trace(part_in_base[:3, :3].T @ in_base) - 1.0)
-    return math.acos(min(1.0, max(-1.0, cos)))
-
-
-def _spread(yaws, offsets=PLACE_OFFSETS_M) -> list[tuple[float, tuple[float, float]]]:
-    return list(itertools.product([y + d for y in yaws for d in PLACE_YAW_OFFSETS_RAD], offsets))
-
-
-def _holding_over(centre, part_in_base: np.ndarray, choice, pick: RobotSetup) -> RobotSetup:
-    """The station facing ``choice[0]`` (rad) whose held part hovers ``choice[1]`` (m) off ``centre``."""
-    yaw, offset = choice
-    c, s = math.cos(yaw), math.sin(yaw)
-    hx, hy = part_in_base[0, 3], part_in_base[1, 3]
-    xy = (centre[0] + offset[0] - (c * hx - s * hy), centre[1] + offset[1] - (s * hx + c * hy))
-    return placement._station(xy, yaw, pick.torso_height)
 
 
 def drive_load(part, held: HeldPart, torso_height: float, trajectory) -> float:
