@@ -28,7 +28,8 @@ def test_the_scale_line_names_every_size_and_stage(tmp_path, monkeypatch):
         kind, n, seed = job
         parts = bench_scale.ASSEMBLIES[kind][1](n)
         return {"kind": kind, "n": n, "parts": parts, "seed": seed, "success": True, "message": "",
-                **{f"{s}_s": float(parts) for s in bench_scale.STAGES}}  # fmt: skip
+                **{f"{s}_s": float(parts) for s in bench_scale.STAGES},
+                **{f"{s}_cpu_s": 0.5 * parts for s in bench_scale.CPU_STAGES}}  # fmt: skip
 
     monkeypatch.setattr(bench_scale, "run_size", fake)
     options = sweep.Options(workers=1, data_dir=tmp_path, out_dir=tmp_path / "out")
@@ -37,6 +38,9 @@ def test_the_scale_line_names_every_size_and_stage(tmp_path, monkeypatch):
     assert shelf.startswith("shelf: n=2,4 make_task_s_per_part=1.00,1.00 task_s_per_part=1.00,1.00")
     assert table.startswith("table: n=2,4 make_task_s_per_part=1.00,1.00")
     assert "base_s_per_part=1.00,1.00" in shelf and "exponent make_task=1.00" in table
+    assert "cpu make_task_cpu_s_per_part=0.50,0.50 task_cpu_s_per_part=0.50,0.50" in shelf
+    assert "base_cpu_s_per_part=0.50,0.50" in table and "cpu_exponent make_task=1.00" in table
+    assert rows[0]["base_cpu_s_per_part"] == pytest.approx(0.5)  # read back from the database
     assert [(r["kind"], r["N"]) for r in rows] == [("shelf", 2), ("shelf", 4), ("table", 2), ("table", 4)]
     assert (tmp_path / "scale.json").is_file()
 

@@ -97,9 +97,12 @@ SCALE_PROPERTIES = (
     ("seed", "INTEGER", "seed"),
     ("parts", "INTEGER", "parts"),
     *((f"{stage}_time", "REAL", f"{stage}_s") for stage in ("make_task", "task", "base", "object", "arm")),
+    *((f"{stage}_cpu_time", "REAL", f"{stage}_cpu_s") for stage in ("make_task", "task", "base")),
     ("message", "VARCHAR(512)", "message"),
 )
-"""A ``bench scale`` run's columns: ``time`` is make_task's and the four planning stages' seconds."""
+"""A ``bench scale`` run's columns: ``time`` is make_task's and the four planning stages' seconds
+(wall); ``*_cpu_time``: the CPU seconds of the run's process in make_task, task and base planning
+(on cores other runs share, wall seconds grow with the load, CPU seconds do not)."""
 
 
 def scale_runs(database: Path) -> list[dict]:

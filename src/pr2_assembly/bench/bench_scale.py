@@ -36,6 +36,10 @@ from pr2_assembly.scenes import (
 
 SIZES = (2, 4, 8, 16, 32)
 STAGES = ("make_task", "task", "base", "object", "arm")
+CPU_STAGES = STAGES[:3]
+"""Stages whose CPU seconds (``<stage>_cpu_s``: the run's process, ``time.process_time``) are
+kept beside their wall seconds: on cores that other runs share, a process gets a fraction of a
+core and its wall seconds grow with the load (and the OMPL budgets are wall seconds)."""
 SCENE = "worlds/island_table"  # floor all round the table: the base walks round the tables
 MAKE_TASK_S_PER_PART = 10.0
 """make_task's time limit a part (s; at least its default 120 s): twice the target, so that a
@@ -120,7 +124,7 @@ def run_size(job: tuple[str, int, int]) -> dict:
     write, parts, scene = ASSEMBLIES[kind]
     row = {"kind": kind, "n": n, "parts": parts(n), "seed": seed, **{f"{s}_s": math.nan for s in STAGES}}
     with tempfile.TemporaryDirectory(prefix=f"bench_scale_{kind}_{n}_") as tmp:
-        began = time.perf_counter()
+        began, cpu = time.perf_counter(), time.process_time()
         try:
             limit = max(DEFAULT_TIME_LIMIT_S, MAKE_TASK_S_PER_PART * parts(n))
             make_task(
@@ -135,14 +139,16 @@ def run_size(job: tuple[str, int, int]) -> dict:
             return {
                 **row,
                 "make_task_s": time.perf_counter() - began,
+                "make_task_cpu_s": time.process_time() - cpu,
                 "success": False,
                 "message": f"make_task: {exc}",
             }
-        row["make_task_s"] = time.perf_counter() - began
+        row["make_task_s"], row["make_task_cpu_s"] = time.perf_counter() - began, time.process_time() - cpu
         task = load_task(Path(tmp) / "task")
         settings = Settings(seed=seed, stop_after="arm", attempts=1, simulate=False)
         report = assemble(task, settings, InProcessBackend(task), progress=lambda _message: None)
     row.update({f"{s}_s": report.timings_s.get(s, math.nan) for s in STAGES[1:]})
+    row.update({f"{s}_cpu_s": report.cpu_s.get(s, math.nan) for s in CPU_STAGES[1:]})
     return {**row, "success": report.success, "message": report.message}
 
 
@@ -155,18 +161,29 @@ def growth_exponent(parts, seconds) -> float:
     return float(np.polyfit(x, y, 1)[0])
 
 
-def _per_part(rows: list[dict], stage: str) -> str:
-    return ",".join(f"{r[f'{stage}_s'] / r['parts']:.2f}" for r in rows)
+def _per_part(rows: list[dict], stage: str, unit: str = "s") -> str:
+    return ",".join(f"{_number(r.get(f'{stage}_{unit}')) / r['parts']:.2f}" for r in rows)
+
+
+def _number(value) -> float:
+    return math.nan if value is None else float(value)
 
 
 def _line(kind: str, runs: list[dict]) -> str:
-    """``<kind>: n=... make_task_s_per_part=... task_s_per_part=... base_s_per_part=...
-    exponent make_task=... ...`` for the runs of one kind of assembly."""
+    """``<kind>: n=... make_task_s_per_part=... task_s_per_part=... base_s_per_part=... cpu
+    make_task_cpu_s_per_part=... task_cpu_s_per_part=... base_cpu_s_per_part=... exponent
+    make_task=... ... cpu_exponent make_task=... ...`` for the runs of one kind of assembly."""
     mine = [r for r in runs if r["kind"] == kind]
-    per_part = " ".join(f"{s}_s_per_part={_per_part(mine, s)}" for s in ("make_task", "task", "base"))
+    per_part = " ".join(f"{s}_s_per_part={_per_part(mine, s)}" for s in CPU_STAGES)
+    per_part += " cpu " + " ".join(f"{s}_cpu_s_per_part={_per_part(mine, s, 'cpu_s')}" for s in CPU_STAGES)
     exponents = {s: growth_exponent([r["parts"] for r in mine], [r[f"{s}_s"] for r in mine]) for s in STAGES}
+    cpu = {
+        s: growth_exponent([r["parts"] for r in mine], [_number(r.get(f"{s}_cpu_s")) for r in mine])
+        for s in CPU_STAGES
+    }
     text = f"{kind}: n={','.join(str(r['n']) for r in mine)} {per_part} exponent "
-    return text + " ".join(f"{s}={e:.2f}" for s, e in exponents.items())
+    text += " ".join(f"{s}={e:.2f}" for s, e in exponents.items())
+    return text + " cpu_exponent " + " ".join(f"{s}={e:.2f}" for s, e in cpu.items())
 
 
 def run(
@@ -216,5 +233,8 @@ def from_database(database: Path, jobs: list[tuple]) -> list[dict]:
 def _row(run: dict) -> dict:
     row = {"kind": run.get("kind", "shelf"), "N": run["n"], "parts": run["parts"], "success": run["success"]}
     row.update({f"{s}_s_per_part": round(run[f"{s}_s"] / run["parts"], 3) for s in STAGES})
+    row.update(
+        {f"{s}_cpu_s_per_part": round(_number(run.get(f"{s}_cpu_s")) / run["parts"], 3) for s in CPU_STAGES}
+    )
     row["message"] = run["message"][:120]
     return row

@@ -58,11 +58,12 @@ class Settings:
 
 
 def _timed(report: AssemblyReport, stage: str, call: Callable):
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()  # CPU: what busy cores do not inflate
     try:
         return call()
     finally:
         report.timings_s[stage] += time.perf_counter() - started
+        report.cpu_s[stage] = report.cpu_s.get(stage, 0.0) + time.process_time() - cpu
 
 
 def _fail(report: AssemblyReport, message: str, code) -> AssemblyReport:
