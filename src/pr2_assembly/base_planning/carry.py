@@ -47,6 +47,7 @@ from pr2_assembly.base_planning.place_stations import (  # noqa: F401 (re-export
     place_candidates,
 )
 from pr2_assembly.base_planning.robot_body import RobotBody
+from pr2_assembly.base_planning.step_reach import _station_key
 from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.model.plan_types import Step
@@ -173,15 +174,34 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
     ``poses``: where every part is before the step (name -> (4, 4)); ``drive(held, start, goal)``
     plans the drive holding the part between two stations: ``(trajectory, load)`` or None.
     The part is carried at :func:`carry_pose`, else at :func:`lower_carry_poses`, else at
-    :func:`swept_carry_pose`; the reason is that of every carry pose tried.
+    :func:`swept_carry_pose`; the reason is that of every carry pose tried. Each carry pose is
+    searched first until :data:`PICK_DRIVE_FAILURES` held drives fail (:data:`FIRST_ROUND`), and
+    only when every one has been so is each searched again to :data:`STEP_DRIVE_FAILURES`, in
+    the same order, the drives that failed answered from memory.
     """
-    reasons = []
+    drive = _RememberedDrive(drive)
+    searches = []
     for carry in _carries(task, poses, step):
-        found = _handoff_at(task, step, current, poses, drive, carry)
+        search = _CarrySearch(task, step, current, poses, carry)
+        found = search.run(drive, FIRST_ROUND)
         if not isinstance(found, str):
             return found
-        reasons.append(found)
+        searches.append((search, found if search.complete else None))
+    reasons = []
+    for search, reason in searches:
+        if reason is None:  # cut short by the first round: searched in full, as it would be alone
+            reason = search.run(drive, STEP_DRIVE_FAILURES)
+            if not isinstance(reason, str):
+                return reason
+        reasons.append(reason)
     return "; carried lower: ".join(reasons)
+
+
+FIRST_ROUND = PICK_DRIVE_FAILURES
+"""Failed held drives of a carry pose's first round (see :func:`choose_handoff`): a carry pose
+whose drives from its first pick station all fail is less likely to work than the next carry
+pose. The 32-part table's second leg: 24 drives of 5 s failed at the two lower carries before
+the carry over the legs found one at its first drive."""
 
 
 def _carries(task: Task, poses: dict, step: Step):
@@ -193,44 +213,60 @@ def _carries(task: Task, poses: dict, step: Step):
         yield swept
 
 
-def _handoff_at(task: Task, step: Step, current: RobotSetup, poses: dict, drive, carry) -> tuple | str:
-    """:func:`choose_handoff` with the part carried at ``carry`` (4, 4)."""
-    world = placement.base_world(task, poses)
-    pick_step = halves(step, carry, carry)[0]
-    reason = f"no station reaches the pick and the rise to the carry pose at z {carry[2, 3]:.2f} m"
-    reaches: dict[bool, placement.StepReach] = {}
-    drives, memo = _DriveBudget(drive), {}  # memo: IK tracks and arm checks of the pick passes
-    for proposals, arms, margin in PICK_PASSES:
-        if proposals not in reaches:  # the carriers, built once per grasp set
-            reaches[proposals] = placement.StepReach(task, pick_step, proposals, poses, kept=True, memo=memo)
-        reach = reaches[proposals]
-        found = placement._reachers(task, reach, current, world, margin, arms, laterals=PICK_LATERALS_M)
-        for pick, label in found:
-            if drives.failed >= STEP_DRIVE_FAILURES:
-                return f"{reason} ({drives.failed} held drives failed)"
-            carrier, _, insert = reach.match(task, pick, margin, arms, label)
-            held = held_part(task, step.part, carrier, pick, carry, insert)
-            placed = place_for(task, step, held, pick, poses, drives.from_pick())
-            if isinstance(placed, str):
-                reason = placed
-                continue
-            place, at_place, (trajectory, load), depart = placed
-            pick_half, place_half = halves(step, carry, at_place, depart)
-            return Handoff(pick_half, place_half, pick, place, replace(held, load=load)), trajectory
-    return reason
+class _CarrySearch:
+    """The pick, drive, place search of ``step`` with the part carried at ``carry`` (4, 4),
+    run again with a larger drive budget from what it remembers (IK tracks, arm and stand checks,
+    the carriers of each grasp set)."""
+
+    def __init__(self, task: Task, step: Step, current: RobotSetup, poses: dict, carry: np.ndarray):
+        self.task, self.step, self.current, self.poses, self.carry = task, step, current, poses, carry
+        self.world = placement.base_world(task, poses)
+        self.memo: dict = {}  # IK tracks and arm checks of the pick passes
+        self.reaches: dict[bool, placement.StepReach] = {}
+        self.complete = False  # the last run ended within its drive budget
+
+    def run(self, drive, limit: int) -> tuple | str:
+        """:func:`choose_handoff` at this carry pose, ending after ``limit`` failed held drives."""
+        task, step, carry = self.task, self.step, self.carry
+        pick_step = halves(step, carry, carry)[0]
+        reason = f"no station reaches the pick and the rise to the carry pose at z {carry[2, 3]:.2f} m"
+        drives = _DriveBudget(drive, limit)
+        self.complete = False
+        for proposals, arms, margin in PICK_PASSES:
+            if proposals not in self.reaches:  # the carriers, built once per grasp set
+                self.reaches[proposals] = placement.StepReach(
+                    task, pick_step, proposals, self.poses, kept=True, memo=self.memo
+                )
+            reach = self.reaches[proposals]
+            laterals = {"laterals": PICK_LATERALS_M}
+            found = placement._reachers(task, reach, self.current, self.world, margin, arms, **laterals)
+            for pick, label in found:
+                if drives.failed >= limit:
+                    return f"{reason} ({drives.failed} held drives failed)"
+                carrier, _, insert = reach.match(task, pick, margin, arms, label)
+                held = held_part(task, step.part, carrier, pick, carry, insert)
+                placed = place_for(task, step, held, pick, self.poses, drives.from_pick())
+                if isinstance(placed, str):
+                    reason = placed
+                    continue
+                place, at_place, (trajectory, load), depart = placed
+                pick_half, place_half = halves(step, carry, at_place, depart)
+                return Handoff(pick_half, place_half, pick, place, replace(held, load=load)), trajectory
+        self.complete = drives.failed < limit
+        return reason
 
 
 class _DriveBudget:
-    """``drive`` counting its failures: :data:`STEP_DRIVE_FAILURES` for the step, and
+    """``drive`` counting its failures: ``limit`` (:data:`STEP_DRIVE_FAILURES`) for the step, and
     :meth:`from_pick`, the drives from one pick station, :attr:`exhausted` after
     :data:`PICK_DRIVE_FAILURES` failures there (or the step's)."""
 
-    def __init__(self, drive):
-        self.drive, self.failed, self._at_pick = drive, 0, 0
+    def __init__(self, drive, limit: int = STEP_DRIVE_FAILURES):
+        self.drive, self.limit, self.failed, self._at_pick = drive, limit, 0, 0
 
     @property
     def exhausted(self) -> bool:
-        return self._at_pick >= PICK_DRIVE_FAILURES or self.failed >= STEP_DRIVE_FAILURES
+        return self._at_pick >= PICK_DRIVE_FAILURES or self.failed >= self.limit
 
     def from_pick(self) -> _DriveBudget:
         self._at_pick = 0
@@ -240,6 +276,23 @@ class _DriveBudget:
         found = self.drive(held, start, goal)
         if found is None:
             self._at_pick, self.failed = self._at_pick + 1, self.failed + 1
+        return found
+
+
+class _RememberedDrive:
+    """``drive`` whose failures are remembered (a second round of :func:`choose_handoff` asks
+    them again: the same held part, stations and seed)."""
+
+    def __init__(self, drive):
+        self.drive, self.failed = drive, set()
+
+    def __call__(self, held, start, goal):
+        key = (_station_key(start), _station_key(goal), held.label, held.part_in_base.tobytes())
+        if key in self.failed:
+            return None
+        found = self.drive(held, start, goal)
+        if found is None:
+            self.failed.add(key)
         return found
 
 

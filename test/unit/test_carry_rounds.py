@@ -1,0 +1,105 @@
+"""The carry poses of a pick, drive, place step are searched in two rounds
+(:func:`pr2_assembly.base_planning.carry.choose_handoff`): each carry pose until
+:data:`~pr2_assembly.base_planning.carry.FIRST_ROUND` held drives fail, then each in full in the
+same order, the drives that failed answered from memory (issue 28 item 4: the 32-part table's
+second leg spent 24 failing 5 s drives on two carry poses before the third found one at once).
+
+The searches here are scripted (pick station -> the place stations its drives go to), so the
+tests take no time; the rounds, budgets and memory are the real ones."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from pr2_assembly.base_planning import carry
+from pr2_assembly.model import RobotSetup
+from pr2_assembly.robot.base import planar_pose
+
+
+def _station(x: float) -> RobotSetup:
+    return RobotSetup(planar_pose(x, 0.0, 0.0), 0.1)
+
+
+def _scripted(scripts: dict, built: list):
+    """A stand-in for ``carry._CarrySearch`` whose carry pose ``name`` has the picks
+    ``scripts[name]`` (each a list of place stations driven to, in turn)."""
+
+    class Search:
+        def __init__(self, task, step, current, poses, pose):
+            self.name, self.complete = pose, False
+            built.append(pose)
+
+        def run(self, drive, limit):
+            budget = carry._DriveBudget(drive, limit)
+            for pick, places in enumerate(scripts[self.name]):
+                if budget.failed >= limit:
+                    return f"{self.name}: {budget.failed} held drives failed"
+                drives = budget.from_pick()
+                for place in places:
+                    if drives.exhausted:
+                        break
+                    held = SimpleNamespace(label="right/g0", part_in_base=np.eye(4) * (1 + len(self.name)))
+                    if drives(held, _station(pick), _station(place)) is not None:
+                        return (self.name, pick, place)
+            self.complete = budget.failed < limit
+            return f"{self.name}: no handoff"
+
+    return Search
+
+
+@pytest.fixture
+def handoff(monkeypatch):
+    """``handoff(scripts, works)`` -> (choose_handoff's answer, the drives planned, searches built);
+    ``works``: the (carry pose, place station) drives that are found."""
+
+    def run(scripts: dict, works: set):
+        built, planned = [], []
+
+        def drive(held, start, goal):
+            name = {1 + len(n): n for n in scripts}[int(held.part_in_base[0, 0])]
+            planned.append((name, round(planar_x(start)), round(planar_x(goal))))
+            return ("trajectory", 0.1) if (name, round(planar_x(goal))) in works else None
+
+        monkeypatch.setattr(carry, "_carries", lambda task, poses, step: iter(scripts))
+        monkeypatch.setattr(carry, "_CarrySearch", _scripted(scripts, built))
+        return carry.choose_handoff(None, None, None, {}, drive), planned, built
+
+    return run
+
+
+def planar_x(station: RobotSetup) -> float:
+    return float(station.base_pose[0, 3])
+
+
+def test_a_carry_pose_whose_first_pick_drives_fail_waits_for_the_next(handoff):
+    scripts = {"high": [[10, 11, 12], [13]], "swept": [[20]]}
+    found, planned, built = handoff(scripts, {("high", 13), ("swept", 20)})
+    assert found == ("swept", 0, 20)  # the swept carry's first drive, not the high one's fourth
+    assert [p[0] for p in planned] == ["high"] * carry.FIRST_ROUND + ["swept"]
+    assert built == ["high", "swept"]
+
+
+def test_a_carry_pose_that_works_at_once_is_kept_and_the_others_are_not_built(handoff):
+    scripts = {"high": [[10, 11], [13]], "lower": [[20]]}
+    found, planned, built = handoff(scripts, {("high", 11), ("lower", 20)})
+    assert found == ("high", 0, 11)
+    assert built == ["high"] and len(planned) == 2
+
+
+def test_the_second_round_is_each_full_search_and_plans_no_failed_drive_again(handoff):
+    scripts = {"high": [[10, 11, 12], [13, 14, 15], [16]], "lower": [[20, 21, 22], [23]]}
+    found, planned, _ = handoff(scripts, {("high", 16)})
+    assert found == ("high", 2, 16)  # what the high carry's search alone would have found
+    assert len(planned) == len(set(planned))  # a failed drive is planned once
+    first = [p for p in planned if p[0] == "high"][: carry.FIRST_ROUND]
+    assert [p[2] for p in first] == [10, 11, 12]
+
+
+def test_when_every_carry_pose_fails_the_reason_is_each_full_search(handoff):
+    scripts = {"high": [[10, 11, 12]] * 5, "lower": [[20]]}  # the high one: 4 picks x 3 = 12
+    found, planned, _ = handoff(scripts, set())
+    assert found == f"high: {carry.STEP_DRIVE_FAILURES} held drives failed; carried lower: lower: no handoff"
+    assert len([p for p in planned if p[0] == "lower"]) == 1  # the lower one's first round was complete
