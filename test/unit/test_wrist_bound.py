@@ -96,3 +96,20 @@ def test_remembered_stand_checks_are_the_bodies_own():
     assert [stands(r) for r in stations] == expected
     assert [placement._Stands(current, world, memo)(r) for r in stations] == expected
     assert len(memo) == len(stations) and True in expected and False in expected
+
+
+def test_a_steps_reach_filter_fits_the_wrist_grids_cache(reach):
+    """The bound's tool offsets are read from the grids the filter asks at its margins (8
+    entries, 2 arms x 4 margins: the cache's size); a ninth key evicted a 0.1 s grid build."""
+    from pr2_assembly.object_planning.reachability import PLANNING_MARGINS_M, wrist_reach
+
+    task, found = reach
+    wrist_reach.cache_clear()
+    placement.StepReach(task, found.step, proposals=True)  # the station-free part: tool offsets
+    built = wrist_reach.cache_info().misses
+    for side in ("left", "right"):
+        for margin in PLANNING_MARGINS_M:
+            wrist_reach(side, margin)
+    asked = wrist_reach.cache_info()
+    assert built > 0 and asked.misses == 2 * len(PLANNING_MARGINS_M)  # the offsets added none
+    assert asked.misses <= asked.maxsize  # every grid the filter asks stays in the cache

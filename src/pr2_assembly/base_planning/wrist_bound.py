@@ -75,5 +75,7 @@ def _centres(side: str, grasp, fixed: np.ndarray) -> list[np.ndarray]:
     """Wrist centres (3,) in the world of ``grasp`` at each fixed part pose (the filter's own
     products: ``rotation @ centre_in_part + translation``)."""
     tool = grasp.tool_in_part
-    centre_in_part = tool[:3, 3] - wrist_reach(side).tool_offset * tool[:3, 0]
+    # asked as (side, 0.0), a key the filter's margins use too: ``wrist_reach(side)`` would be a
+    # ninth key of its 8-entry cache (2 sides x 4 margins), evicting a 0.1 s grid at every call
+    centre_in_part = tool[:3, 3] - wrist_reach(side, 0.0).tool_offset * tool[:3, 0]
     return [pose[:3, :3] @ centre_in_part + pose[:3, 3] for pose in fixed]
