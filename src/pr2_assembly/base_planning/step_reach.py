@@ -169,8 +169,18 @@ class StepReach:
         and grasp set, and a failing step tries them all: the same tracks, the same answer)."""
         key = ("ik", _station_key(station.robot), _carrier_key(carrier))
         if key not in self.memo:
-            self.memo[key] = (carrier.verify(station, self.lift), carrier.verify(station, self.insert))
+            self.memo[key] = self._both(station, carrier)
         return self.memo[key]
+
+    def _both(self, station: Task, carrier: Carrier) -> tuple:
+        """``(lift, insert)`` IK tracks; the second line asked only when the first is followed (a
+        station reaches the step only if both are; a failed line stands for both). A part kept in
+        hand asks its insertion first: the rise into a carry pose high above the table is the
+        line that fails (the 16-board shelf's tops carried at 1.34 m: 9 s a pick search)."""
+        lines = [self.insert, self.lift] if self.kept else [self.lift, self.insert]
+        first = carrier.verify(station, lines[0])
+        second = carrier.verify(station, lines[1]) if first.success else first
+        return (second, first) if self.kept else (first, second)
 
     def _arms_ok(self, task: Task, robot: RobotSetup, carrier: Carrier, lift, insert, only: str) -> bool:
         """:meth:`_arms_clear`, remembered in :attr:`memo` as :meth:`_tracks` is."""
