@@ -195,7 +195,9 @@ def run(
     options = options or sweep.Options()
     jobs = [(kind, n, seed) for kind in kinds for n in sizes]
     describe = lambda job: f"{job[0]} N={job[1]}"  # noqa: E731
-    runs = sweep.run_sweep(run_size, jobs, **options.engine(), desc="bench scale", describe=describe)
+    parts = lambda job: ASSEMBLIES[job[0]][1](job[1])  # noqa: E731 (the largest first: shortest sweep)
+    engine = {**options.engine(), "desc": "bench scale", "describe": describe, "cost": parts}
+    runs = sweep.run_sweep(run_size, jobs, **engine)
     bench_data.save("scale", {"seed": seed, "runs": runs}, options.data_dir)
     runs = from_database(to_database(runs, options), jobs)
     return [_row(r) for r in runs], "scale: " + "; ".join(_line(kind, runs) for kind in kinds)
