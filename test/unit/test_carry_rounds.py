@@ -29,11 +29,12 @@ def _scripted(scripts: dict, built: list):
 
     class Search:
         def __init__(self, task, step, current, poses, pose):
-            self.name, self.complete = pose, False
+            self.name, self.complete, self.no_pick = pose, False, False
             built.append(pose)
 
         def run(self, drive, limit):
             budget = carry._DriveBudget(drive, limit)
+            self.no_pick = not scripts[self.name]  # no pick station at all
             for pick, places in enumerate(scripts[self.name]):
                 if budget.failed >= limit:
                     return f"{self.name}: {budget.failed} held drives failed"
@@ -63,9 +64,13 @@ def handoff(monkeypatch):
             planned.append((name, round(planar_x(start)), round(planar_x(goal))))
             return ("trajectory", 0.1) if (name, round(planar_x(goal))) in works else None
 
-        monkeypatch.setattr(carry, "_carries", lambda task, poses, step: iter(scripts))
+        monkeypatch.setattr(carry, "_carries", lambda task, poses, step: ((n, n) for n in scripts))
         monkeypatch.setattr(carry, "_CarrySearch", _scripted(scripts, built))
-        return carry.choose_handoff(None, None, None, {}, drive), planned, built
+        monkeypatch.setattr(carry, "part_kind", lambda task, step: "board")
+        return carry.choose_handoff(None, None, None, {}, drive, unreached), planned, built
+
+    unreached: set = set()
+    run.unreached = unreached
 
     return run
 
@@ -103,3 +108,32 @@ def test_when_every_carry_pose_fails_the_reason_is_each_full_search(handoff):
     found, planned, _ = handoff(scripts, set())
     assert found == f"high: {carry.STEP_DRIVE_FAILURES} held drives failed; carried lower: lower: no handoff"
     assert len([p for p in planned if p[0] == "lower"]) == 1  # the lower one's first round was complete
+
+
+def test_a_carry_rule_that_found_no_pick_for_a_like_part_is_tried_last(handoff):
+    first, _, built = handoff({"over": [], "lower0": [[20]]}, {("lower0", 20)})
+    assert first == ("lower0", 0, 20) and built == ["over", "lower0"]
+    assert handoff.unreached == {("board", "over")}  # no station at all: remembered for the plan
+    again, planned, built = handoff({"over": [[10]], "lower0": [[20]]}, {("over", 10), ("lower0", 20)})
+    assert again == ("lower0", 0, 20) and built == ["lower0"]  # tried first now, and alone
+    assert planned[-1] == ("lower0", 0, 20)
+
+
+def test_a_deferred_rule_is_still_tried_when_the_others_fail(handoff):
+    handoff.unreached.add(("board", "over"))
+    found, _, built = handoff({"over": [[10]], "lower0": [[20]]}, {("over", 10)})
+    assert found == ("over", 0, 10) and built == ["lower0", "over"]
+
+
+def test_the_order_is_kept_for_other_kinds_and_lazily():
+    asked = []
+
+    def carries():
+        for rule in ("over", "lower0", "swept"):
+            asked.append(rule)
+            yield rule, None
+
+    ordered = carry._ordered(carries(), "side", {("board", "over")})
+    assert next(ordered)[0] == "over" and asked == ["over"]  # nothing computed ahead
+    deferred = [rule for rule, _ in carry._ordered(carries(), "board", {("board", "over")})]
+    assert deferred == ["lower0", "swept", "over"]

@@ -204,6 +204,7 @@ def plan(
         .clearance(placement.base_world(task, poses))
     )
     clearance = start
+    unreached: set = set()  # (part kind, carry rule) whose pick search found no station (carry)
     for k, step in enumerate(steps):
         # the start station keeps any step it reaches (a task within reach plans as before); a
         # station chosen here keeps the later steps it reaches with room (see placement)
@@ -212,7 +213,7 @@ def plan(
         entries = [(step, None, current)]
         if not placement.StepReach(task, step, poses=poses).label(task, current, margin, arms=strict):
             entries = _next_station(
-                task, list(steps), k, len(planned), current, poses, seed, time_budget_s, limits
+                task, list(steps), k, len(planned), current, poses, seed, time_budget_s, limits, unreached
             )
             if isinstance(entries, tuple):
                 return BasePlan(
@@ -240,13 +241,14 @@ def station_after(move: BaseMove) -> RobotSetup:
     return RobotSetup(planar_pose(*move.end), move.torso_end_m)
 
 
-def _next_station(task, steps, k, j, current, poses, seed, budget_s, limits) -> list | tuple:
+def _next_station(task, steps, k, j, current, poses, seed, budget_s, limits, unreached=None) -> list | tuple:
     """``[(step, move, station)]`` for step ``k`` (planned as step ``j``): a move to a station that
-    reaches it, else its two halves (pick, drive, place); or ``(reason, code)``."""
+    reaches it, else its two halves (pick, drive, place); or ``(reason, code)``. ``unreached``:
+    see :func:`carry.choose_handoff`."""
     world = placement.base_world(task, poses)
     choice = placement.choose_station(task, steps, k, current, poses)
     if choice is None:
-        return _split(task, steps[k], j, current, poses, seed, budget_s, limits)
+        return _split(task, steps[k], j, current, poses, seed, budget_s, limits, unreached)
     target, label = choice
     move = _move(task, j, steps[k], world, current, target, seed * 1009 + j, budget_s, limits)
     if move is None:
@@ -256,7 +258,7 @@ def _next_station(task, steps, k, j, current, poses, seed, budget_s, limits) -> 
     return [(steps[k], move, target)]
 
 
-def _split(task, step, j, current, poses, seed, budget_s, limits) -> list | tuple:
+def _split(task, step, j, current, poses, seed, budget_s, limits, unreached=None) -> list | tuple:
     """Pick, drive, place: the two halves of ``step`` with their moves, or ``(reason, code)``."""
     world = placement.base_world(task, poses)
     held_world = placement.base_world(task, poses)
@@ -265,7 +267,7 @@ def _split(task, step, j, current, poses, seed, budget_s, limits) -> list | tupl
     def drive(held, a, b):
         return held_drive(task, held_world, held, a, b, seed * 1009 + j + 1, budget_s, limits)
 
-    found = carry.choose_handoff(task, step, current, poses, drive)
+    found = carry.choose_handoff(task, step, current, poses, drive, unreached)
     if isinstance(found, str):
         return f"no single station reaches the pick and the place, and {found}", ErrorCode.UNREACHABLE
     handoff, trajectory = found

@@ -16,6 +16,7 @@ Poses are 4x4 world arrays; planar poses ``(x, y, yaw)``; units m, rad, s.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass, replace
 
@@ -168,7 +169,9 @@ def held_part(task: Task, part: str, carrier, station: RobotSetup, carry: np.nda
     return HeldPart(part, carrier.label, dict(carrier.grasps), arms, in_base, task.part(part).mesh)
 
 
-def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, drive) -> tuple | str:
+def choose_handoff(
+    task: Task, step: Step, current: RobotSetup, poses: dict, drive, unreached: set | None = None
+) -> tuple | str:
     """``(Handoff, trajectory)`` of the held drive for ``step``, or the reason there is none.
 
     ``poses``: where every part is before the step (name -> (4, 4)); ``drive(held, start, goal)``
@@ -178,14 +181,20 @@ def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, dri
     searched first until :data:`PICK_DRIVE_FAILURES` held drives fail (:data:`FIRST_ROUND`), and
     only when every one has been so is each searched again to :data:`STEP_DRIVE_FAILURES`, in
     the same order, the drives that failed answered from memory.
+
+    ``unreached``: the plan's (part kind, carry rule) pairs whose pick search found no station
+    at all (added to here); a rule in it is tried after the others (:func:`_ordered`).
     """
     drive = _RememberedDrive(drive)
+    kind = part_kind(task, step)
     searches = []
-    for carry in _carries(task, poses, step):
+    for rule, carry in _ordered(_carries(task, poses, step), kind, unreached):
         search = _CarrySearch(task, step, current, poses, carry)
         found = search.run(drive, FIRST_ROUND)
         if not isinstance(found, str):
             return found
+        if search.no_pick and unreached is not None:
+            unreached.add((kind, rule))
         searches.append((search, found if search.complete else None))
     reasons = []
     for search, reason in searches:
@@ -205,12 +214,35 @@ the carry over the legs found one at its first drive."""
 
 
 def _carries(task: Task, poses: dict, step: Step):
-    """The carry poses to try in turn (each only when the ones before found no handoff)."""
-    yield carry_pose(task, poses, step)
-    yield from lower_carry_poses(task, poses, step)
+    """``(rule, carry pose)`` to try in turn (each only when the ones before found no handoff)."""
+    yield "over", carry_pose(task, poses, step)
+    for k, pose in enumerate(lower_carry_poses(task, poses, step)):
+        yield f"lower{k}", pose
     swept = swept_carry_pose(task, poses, step)
     if swept is not None:
-        yield swept
+        yield "swept", swept
+
+
+def _ordered(carries, kind: tuple, unreached: set | None):
+    """``carries`` with the rules whose pick search found no station for a part of the same
+    ``kind`` earlier in the plan moved last, the order kept otherwise (the 32-board shelf's
+    boards, tops and sides: 41 of 52 pick searches at the first carry pose found no station,
+    each 4 to 10 CPU seconds, before a lower carry pose found one). Lazily, as before, when
+    none of them is."""
+    if not unreached or not any(known == kind for known, _ in unreached):
+        yield from carries
+        return
+    yield from sorted(carries, key=lambda item: (kind, item[0]) in unreached)  # stable
+
+
+def part_kind(task: Task, step: Step) -> tuple:
+    """What makes two steps alike for :func:`_ordered`: the part's mesh (its bytes) and the
+    direction it goes in by (rounded)."""
+    mesh = task.part(step.part).mesh
+    shape = hashlib.sha1(np.ascontiguousarray(mesh.vertices, dtype=float).tobytes())
+    shape.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    approach = tuple(round(float(v), 3) + 0.0 for v in np.asarray(step.approach, dtype=float))
+    return shape.hexdigest(), approach
 
 
 class _CarrySearch:
@@ -224,6 +256,7 @@ class _CarrySearch:
         self.memo: dict = {}  # IK tracks and arm checks of the pick passes
         self.reaches: dict[bool, placement.StepReach] = {}
         self.complete = False  # the last run ended within its drive budget
+        self.no_pick = False  # the last run found no pick station at all
 
     def run(self, drive, limit: int) -> tuple | str:
         """:func:`choose_handoff` at this carry pose, ending after ``limit`` failed held drives."""
@@ -231,7 +264,7 @@ class _CarrySearch:
         pick_step = halves(step, carry, carry)[0]
         reason = f"no station reaches the pick and the rise to the carry pose at z {carry[2, 3]:.2f} m"
         drives = _DriveBudget(drive, limit)
-        self.complete = False
+        self.complete, self.no_pick = False, True
         for proposals, arms, margin in PICK_PASSES:
             if proposals not in self.reaches:  # the carriers, built once per grasp set
                 self.reaches[proposals] = placement.StepReach(
@@ -240,6 +273,7 @@ class _CarrySearch:
             reach = self.reaches[proposals]
             laterals = {"laterals": PICK_LATERALS_M}
             found = placement._reachers(task, reach, self.current, self.world, margin, arms, **laterals)
+            self.no_pick = self.no_pick and not found
             for pick, label in found:
                 if drives.failed >= limit:
                     return f"{reason} ({drives.failed} held drives failed)"
