@@ -16,7 +16,7 @@ Poses are 4x4 world arrays; planar poses ``(x, y, yaw)``; units m, rad, s.
 
 from __future__ import annotations
 
-import itertools
+import hashlib
 import math
 from dataclasses import dataclass, replace
 
@@ -37,23 +37,24 @@ from pr2_assembly.base_planning.carry_height import (  # noqa: F401 (re-exported
     top_near,
     top_over,
 )
+from pr2_assembly.base_planning.place_stations import (  # noqa: F401 (re-exported: carry's API)
+    ARM_TURN_COST_M,
+    BEHIND_M,
+    PLACE_OFFSETS_M,
+    PLACE_YAW_OFFSETS_RAD,
+    arm_turn,
+    behind,
+    kept_yaw,
+    place_candidates,
+)
 from pr2_assembly.base_planning.robot_body import RobotBody
+from pr2_assembly.base_planning.step_reach import _station_key
 from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.model.plan_types import Step
-from pr2_assembly.robot.base import BASE_LIMITS, planar_pose, torso_in_footprint, wrap_angle
+from pr2_assembly.robot.base import BASE_LIMITS, planar_pose, torso_in_footprint
 from pr2_assembly.robot.kinematics import ArmKinematics
 
-PLACE_OFFSETS_M = ((0.0, 0.0), (-0.1, 0.0), (0.0, -0.1), (0.0, 0.1), (-0.2, 0.0), (0.1, 0.0))
-"""Where the held part may hover relative to the target (m, world x, y) at the place station."""
-PLACE_YAW_OFFSETS_RAD = (0.0, -0.3, 0.3)
-BEHIND_M = (0.3, 0.4)
-"""Distances (m) behind the start of a side insertion where the held part may also hover at the
-place station (tried after :data:`PLACE_OFFSETS_M`): a part carried low, beside its target's
-neighbours, may need the robot to stand farther off than a part carried over them."""
-ARM_TURN_COST_M = 1.0
-"""Metres of drive one radian of the arm turning the held part relative to the base is worth:
-a long part turned in hand sweeps far and slips on insertion, driving a little farther does not."""
 PLACE_TRIES = 40
 """Collision-free place stations tried (cheapest first) per pick station."""
 PICK_DRIVE_FAILURES = 3
@@ -134,75 +135,6 @@ def restrict_grasps(task: Task, part: str, grasps: dict) -> Task:
     return replace(task, parts=parts)
 
 
-def place_candidates(task: Task, step: Step, part_in_base: np.ndarray, pick: RobotSetup) -> list[RobotSetup]:
-    """Stations (torso of ``pick``) that put the held part near ``step.target``: the yaw that
-    keeps the part's rotation in the base from the carry pose to the target (the arm need not
-    turn it) and those facing the edge of a surface under the target first, then from all
-    round; each set cheapest first from ``pick``, the arm's turn of the part counted
-    (:data:`ARM_TURN_COST_M`)."""
-    centre = step.target[:2, 3]
-    facing = [
-        yaw
-        for s in task.surfaces
-        if s.holds(step.target[:3, 3])
-        for _, yaw in placement._edge_normals(s, centre)
-    ]
-    ring = list(np.arange(placement.DIRECTIONS) * 2.0 * math.pi / placement.DIRECTIONS)
-    kept = kept_yaw(part_in_base, step.target)
-    facing = [y for y in facing if abs(wrap_angle(y - kept)) > 1e-6]  # the kept yaw once
-
-    def cost(station: RobotSetup) -> float:
-        return ARM_TURN_COST_M * arm_turn(station, part_in_base, step.target)
-
-    groups = [_spread([kept, *facing]), _spread(ring), _spread([kept, *facing], behind(step))]
-    return [
-        station
-        for choices in groups
-        for station in placement._cheapest(
-            [_holding_over(centre, part_in_base, c, pick) for c in choices], pick, cost
-        )
-    ]
-
-
-def behind(step: Step) -> tuple[tuple[float, float], ...]:
-    """Offsets (m, world x, y) :data:`BEHIND_M` back along a side insertion's horizontal
-    direction (none for an approach from above: :data:`SIDE_APPROACH_Z`)."""
-    approach = np.asarray(step.approach, dtype=float)
-    across = float(np.linalg.norm(approach[:2]))
-    if -approach[2] >= SIDE_APPROACH_Z or across < 1e-9:
-        return ()
-    back = -approach[:2] / across
-    return tuple((round(float(d * back[0]), 6), round(float(d * back[1]), 6)) for d in BEHIND_M)
-
-
-def kept_yaw(part_in_base: np.ndarray, target: np.ndarray) -> float:
-    """Base yaw (rad) whose held part, at ``part_in_base`` (4, 4), comes closest in rotation to
-    ``target`` (4, 4): the yaw maximising trace(Rz(yaw)^T M), M = R_target R_in_base^T."""
-    m = target[:3, :3] @ part_in_base[:3, :3].T
-    return math.atan2(m[1, 0] - m[0, 1], m[0, 0] + m[1, 1])
-
-
-def arm_turn(station: RobotSetup, part_in_base: np.ndarray, target: np.ndarray) -> float:
-    """Angle (rad) the arm turns the held part through, relative to the base, from the carry
-    pose at ``station`` to ``target``: 0 when the part sits in the base as it was carried."""
-    in_base = station.base_pose[:3, :3].T @ target[:3, :3]
-    cos = 0.5 * (np.trace(part_in_base[:3, :3].T @ in_base) - 1.0)
-    return math.acos(min(1.0, max(-1.0, cos)))
-
-
-def _spread(yaws, offsets=PLACE_OFFSETS_M) -> list[tuple[float, tuple[float, float]]]:
-    return list(itertools.product([y + d for y in yaws for d in PLACE_YAW_OFFSETS_RAD], offsets))
-
-
-def _holding_over(centre, part_in_base: np.ndarray, choice, pick: RobotSetup) -> RobotSetup:
-    """The station facing ``choice[0]`` (rad) whose held part hovers ``choice[1]`` (m) off ``centre``."""
-    yaw, offset = choice
-    c, s = math.cos(yaw), math.sin(yaw)
-    hx, hy = part_in_base[0, 3], part_in_base[1, 3]
-    xy = (centre[0] + offset[0] - (c * hx - s * hy), centre[1] + offset[1] - (s * hx + c * hy))
-    return placement._station(xy, yaw, pick.torso_height)
-
-
 def drive_load(part, held: HeldPart, torso_height: float, trajectory) -> float:
     """Largest grasp load ratio of a one-arm hold along a timed drive (0 for two arms: shared)."""
     if len(held.arms) != 1 or trajectory.times.size < 3:
@@ -237,70 +169,138 @@ def held_part(task: Task, part: str, carrier, station: RobotSetup, carry: np.nda
     return HeldPart(part, carrier.label, dict(carrier.grasps), arms, in_base, task.part(part).mesh)
 
 
-def choose_handoff(task: Task, step: Step, current: RobotSetup, poses: dict, drive) -> tuple | str:
+def choose_handoff(
+    task: Task, step: Step, current: RobotSetup, poses: dict, drive, unreached: set | None = None
+) -> tuple | str:
     """``(Handoff, trajectory)`` of the held drive for ``step``, or the reason there is none.
 
     ``poses``: where every part is before the step (name -> (4, 4)); ``drive(held, start, goal)``
     plans the drive holding the part between two stations: ``(trajectory, load)`` or None.
     The part is carried at :func:`carry_pose`, else at :func:`lower_carry_poses`, else at
-    :func:`swept_carry_pose`; the reason is that of every carry pose tried.
+    :func:`swept_carry_pose`; the reason is that of every carry pose tried. Each carry pose is
+    searched first until :data:`PICK_DRIVE_FAILURES` held drives fail (:data:`FIRST_ROUND`), and
+    only when every one has been so is each searched again to :data:`STEP_DRIVE_FAILURES`, in
+    the same order, the drives that failed answered from memory.
+
+    ``unreached``: the plan's (part kind, carry rule) pairs whose pick search found no station
+    at all (added to here); a rule in it is tried after the others (:func:`_ordered`).
     """
-    reasons = []
-    for carry in _carries(task, poses, step):
-        found = _handoff_at(task, step, current, poses, drive, carry)
+    drive = _RememberedDrive(drive)
+    kind = part_kind(task, step)
+    searches = []
+    for rule, carry in _ordered(_carries(task, poses, step), kind, unreached):
+        search = _CarrySearch(task, step, current, poses, carry)
+        found = search.run(drive, FIRST_ROUND)
         if not isinstance(found, str):
             return found
-        reasons.append(found)
+        if search.no_pick and unreached is not None:
+            unreached.add((kind, rule))
+        searches.append((search, found if search.complete else None))
+    reasons = []
+    for search, reason in searches:
+        if reason is None:  # cut short by the first round: searched in full, as it would be alone
+            reason = search.run(drive, STEP_DRIVE_FAILURES)
+            if not isinstance(reason, str):
+                return reason
+        reasons.append(reason)
     return "; carried lower: ".join(reasons)
 
 
+FIRST_ROUND = PICK_DRIVE_FAILURES
+"""Failed held drives of a carry pose's first round (see :func:`choose_handoff`): a carry pose
+whose drives from its first pick station all fail is less likely to work than the next carry
+pose. The 32-part table's second leg: 24 drives of 5 s failed at the two lower carries before
+the carry over the legs found one at its first drive."""
+
+
 def _carries(task: Task, poses: dict, step: Step):
-    """The carry poses to try in turn (each only when the ones before found no handoff)."""
-    yield carry_pose(task, poses, step)
-    yield from lower_carry_poses(task, poses, step)
+    """``(rule, carry pose)`` to try in turn (each only when the ones before found no handoff)."""
+    yield "over", carry_pose(task, poses, step)
+    for k, pose in enumerate(lower_carry_poses(task, poses, step)):
+        yield f"lower{k}", pose
     swept = swept_carry_pose(task, poses, step)
     if swept is not None:
-        yield swept
+        yield "swept", swept
 
 
-def _handoff_at(task: Task, step: Step, current: RobotSetup, poses: dict, drive, carry) -> tuple | str:
-    """:func:`choose_handoff` with the part carried at ``carry`` (4, 4)."""
-    world = placement.base_world(task, poses)
-    pick_step = halves(step, carry, carry)[0]
-    reason = f"no station reaches the pick and the rise to the carry pose at z {carry[2, 3]:.2f} m"
-    reaches: dict[bool, placement.StepReach] = {}
-    drives, memo = _DriveBudget(drive), {}  # memo: IK tracks and arm checks of the pick passes
-    for proposals, arms, margin in PICK_PASSES:
-        if proposals not in reaches:  # the carriers, built once per grasp set
-            reaches[proposals] = placement.StepReach(task, pick_step, proposals, poses, kept=True, memo=memo)
-        reach = reaches[proposals]
-        found = placement._reachers(task, reach, current, world, margin, arms, laterals=PICK_LATERALS_M)
-        for pick, label in found:
-            if drives.failed >= STEP_DRIVE_FAILURES:
-                return f"{reason} ({drives.failed} held drives failed)"
-            carrier, _, insert = reach.match(task, pick, margin, arms, label)
-            held = held_part(task, step.part, carrier, pick, carry, insert)
-            placed = place_for(task, step, held, pick, poses, drives.from_pick())
-            if isinstance(placed, str):
-                reason = placed
-                continue
-            place, at_place, (trajectory, load), depart = placed
-            pick_half, place_half = halves(step, carry, at_place, depart)
-            return Handoff(pick_half, place_half, pick, place, replace(held, load=load)), trajectory
-    return reason
+def _ordered(carries, kind: tuple, unreached: set | None):
+    """``carries`` with the rules whose pick search found no station for a part of the same
+    ``kind`` earlier in the plan moved last, the order kept otherwise (the 32-board shelf's
+    boards, tops and sides: 41 of 52 pick searches at the first carry pose found no station,
+    each 4 to 10 CPU seconds, before a lower carry pose found one). Lazily, as before, when
+    none of them is."""
+    if not unreached or not any(known == kind for known, _ in unreached):
+        yield from carries
+        return
+    yield from sorted(carries, key=lambda item: (kind, item[0]) in unreached)  # stable
+
+
+def part_kind(task: Task, step: Step) -> tuple:
+    """What makes two steps alike for :func:`_ordered`: the part's mesh (its bytes) and the
+    direction it goes in by (rounded)."""
+    mesh = task.part(step.part).mesh
+    shape = hashlib.sha1(np.ascontiguousarray(mesh.vertices, dtype=float).tobytes())
+    shape.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    approach = tuple(round(float(v), 3) + 0.0 for v in np.asarray(step.approach, dtype=float))
+    return shape.hexdigest(), approach
+
+
+class _CarrySearch:
+    """The pick, drive, place search of ``step`` with the part carried at ``carry`` (4, 4),
+    run again with a larger drive budget from what it remembers (IK tracks, arm and stand checks,
+    the carriers of each grasp set)."""
+
+    def __init__(self, task: Task, step: Step, current: RobotSetup, poses: dict, carry: np.ndarray):
+        self.task, self.step, self.current, self.poses, self.carry = task, step, current, poses, carry
+        self.world = placement.base_world(task, poses)
+        self.memo: dict = {}  # IK tracks and arm checks of the pick passes
+        self.reaches: dict[bool, placement.StepReach] = {}
+        self.complete = False  # the last run ended within its drive budget
+        self.no_pick = False  # the last run found no pick station at all
+
+    def run(self, drive, limit: int) -> tuple | str:
+        """:func:`choose_handoff` at this carry pose, ending after ``limit`` failed held drives."""
+        task, step, carry = self.task, self.step, self.carry
+        pick_step = halves(step, carry, carry)[0]
+        reason = f"no station reaches the pick and the rise to the carry pose at z {carry[2, 3]:.2f} m"
+        drives = _DriveBudget(drive, limit)
+        self.complete, self.no_pick = False, True
+        for proposals, arms, margin in PICK_PASSES:
+            if proposals not in self.reaches:  # the carriers, built once per grasp set
+                self.reaches[proposals] = placement.StepReach(
+                    task, pick_step, proposals, self.poses, kept=True, memo=self.memo
+                )
+            reach = self.reaches[proposals]
+            laterals = {"laterals": PICK_LATERALS_M}
+            found = placement._reachers(task, reach, self.current, self.world, margin, arms, **laterals)
+            self.no_pick = self.no_pick and not found
+            for pick, label in found:
+                if drives.failed >= limit:
+                    return f"{reason} ({drives.failed} held drives failed)"
+                carrier, _, insert = reach.match(task, pick, margin, arms, label)
+                held = held_part(task, step.part, carrier, pick, carry, insert)
+                placed = place_for(task, step, held, pick, self.poses, drives.from_pick())
+                if isinstance(placed, str):
+                    reason = placed
+                    continue
+                place, at_place, (trajectory, load), depart = placed
+                pick_half, place_half = halves(step, carry, at_place, depart)
+                return Handoff(pick_half, place_half, pick, place, replace(held, load=load)), trajectory
+        self.complete = drives.failed < limit
+        return reason
 
 
 class _DriveBudget:
-    """``drive`` counting its failures: :data:`STEP_DRIVE_FAILURES` for the step, and
+    """``drive`` counting its failures: ``limit`` (:data:`STEP_DRIVE_FAILURES`) for the step, and
     :meth:`from_pick`, the drives from one pick station, :attr:`exhausted` after
     :data:`PICK_DRIVE_FAILURES` failures there (or the step's)."""
 
-    def __init__(self, drive):
-        self.drive, self.failed, self._at_pick = drive, 0, 0
+    def __init__(self, drive, limit: int = STEP_DRIVE_FAILURES):
+        self.drive, self.limit, self.failed, self._at_pick = drive, limit, 0, 0
 
     @property
     def exhausted(self) -> bool:
-        return self._at_pick >= PICK_DRIVE_FAILURES or self.failed >= STEP_DRIVE_FAILURES
+        return self._at_pick >= PICK_DRIVE_FAILURES or self.failed >= self.limit
 
     def from_pick(self) -> _DriveBudget:
         self._at_pick = 0
@@ -310,6 +310,23 @@ class _DriveBudget:
         found = self.drive(held, start, goal)
         if found is None:
             self._at_pick, self.failed = self._at_pick + 1, self.failed + 1
+        return found
+
+
+class _RememberedDrive:
+    """``drive`` whose failures are remembered (a second round of :func:`choose_handoff` asks
+    them again: the same held part, stations and seed)."""
+
+    def __init__(self, drive):
+        self.drive, self.failed = drive, set()
+
+    def __call__(self, held, start, goal):
+        key = (_station_key(start), _station_key(goal), held.label, held.part_in_base.tobytes())
+        if key in self.failed:
+            return None
+        found = self.drive(held, start, goal)
+        if found is None:
+            self.failed.add(key)
         return found
 
 
