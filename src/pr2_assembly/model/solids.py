@@ -155,25 +155,6 @@ def solid_volume(mesh: trimesh.Trimesh) -> float:
     return total
 
 
-def solid_centre(mesh: trimesh.Trimesh) -> np.ndarray:
-    """Centre of mass (3,) of the uniform solid ``mesh`` bounds, mesh frame (m).
-
-    trimesh's ``center_mass`` of an open mesh integrates a surface that bounds nothing (a board
-    exported without one face has its centre pulled off towards the missing face); the solid
-    pieces give the centre of what the mass was computed from.
-    """
-    if mesh.is_volume:
-        return np.asarray(mesh.center_mass, dtype=float)
-    weighted, total = np.zeros(3), 0.0
-    for piece in solid_pieces(mesh):
-        if piece.kind == "box":
-            volume, centre = float(np.prod(piece.extents)), np.asarray(piece.pose)[:3, 3]
-        else:
-            volume, centre = abs(float(piece.mesh.volume)), np.asarray(piece.mesh.center_mass)
-        weighted, total = weighted + volume * centre, total + volume
-    return weighted / total if total > 0 else np.asarray(mesh.centroid, dtype=float)
-
-
 def convex_pieces(mesh: trimesh.Trimesh) -> list[Piece]:
     """The CoACD convex pieces of the solid a triangle mesh bounds (cached by content)."""
     key = content_key(mesh)

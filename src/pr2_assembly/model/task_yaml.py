@@ -10,7 +10,7 @@ from pr2_assembly.model import safe_yaml
 from pr2_assembly.model.connections import read_contacts
 from pr2_assembly.model.errors import AssemblyError, TaskFileError
 from pr2_assembly.model.input_limits import MAX_LENGTH_M, check_text, short_repr
-from pr2_assembly.model.solids import solid_centre, solid_volume
+from pr2_assembly.model.solids import solid_centre_of_mass, solid_volume
 from pr2_assembly.model.squeeze_hold import read_squeezes
 from pr2_assembly.model.task import (
     ARM_CHOICES,
@@ -142,7 +142,7 @@ def _part(meshes, file: str, item, index: int) -> Part:
     where = f"parts[{name}]"
     mesh, mesh_file = meshes(item["mesh"], file, f"{where}.mesh")
     try:
-        mesh.center_mass = solid_centre(mesh)  # an open mesh's own centre is that of its surface
+        mesh.center_mass = solid_centre_of_mass(mesh)  # an open mesh's own is its surface's
         mass = _mass(item, mesh, file, where)
     except TaskFileError:
         raise

@@ -4,8 +4,10 @@ Every mesh collides as the solid pieces the planners read too
 (:func:`pr2_assembly.model.solids.solid_shapes`: exact boxes, and a box or cylinder fitted to each
 convex piece of a CoACD decomposition of a concave, open or hollow mesh), mapped to ODE geoms by
 :mod:`sim_shapes`. A hollow frame stays hollow, an L-shaped panel stays an L, a round top is a
-disc. A part is one body whose frame is at its centre of mass, with the part's axes; its mass
-(``part.mass``) is spread over the pieces by volume, and
+disc. A part is one body whose frame is at its centre of mass, with the part's axes. The centre
+is the solid's own (:func:`pr2_assembly.model.solids.solid_centre_of_mass`, the one the planners
+weigh), not the pieces': CoACD's overlapping hulls put the chair's back 6 mm off. Its mass
+(``part.mass``) is spread over the pieces by volume for the inertia, taken about that centre, and
 :meth:`SimPart.pose` reports the mesh frame. Obstacles are static geoms.
 Units: m, kg; poses are 4x4 world arrays.
 """
@@ -17,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import ode
 
-from pr2_assembly.model.solids import solid_shapes
+from pr2_assembly.model.solids import solid_centre_of_mass, solid_shapes
 from pr2_assembly.simulation import sim_robot as sr
 from pr2_assembly.simulation import sim_shapes
 
@@ -64,13 +66,19 @@ class SimPart:
 
 
 def part_mass(part) -> tuple[list, np.ndarray, np.ndarray]:
-    """Solid pieces, centre of mass (3,) and inertia (3, 3) about it, part frame (mass by volume)."""
+    """Solid pieces, centre of mass (3,) and inertia (3, 3) about it, part frame.
+
+    The centre is the solid's (:func:`solid_centre_of_mass`); the inertia is the pieces' (mass by
+    volume), moved to that centre by the parallel-axis rule.
+    """
     shapes = solid_shapes(part.mesh)
     volumes = np.array([shape.volume for shape in shapes])
     masses = part.mass * volumes / volumes.sum()
     items = [(m, shape.pose[:3, 3], sim_shapes.inertia(shape, m)) for m, shape in zip(masses, shapes)]
-    _total, com, inertia = sr.rigid_mass(items)
-    return shapes, com, inertia
+    total, pieces_com, inertia = sr.rigid_mass(items)
+    com = solid_centre_of_mass(part.mesh)
+    d = pieces_com - com
+    return shapes, com, inertia + total * (d @ d * np.eye(3) - np.outer(d, d))
 
 
 def obstacle_geoms(space, obstacle) -> list:

@@ -26,7 +26,7 @@ import numpy as np
 
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.fastening import fastened_partners, screw_axes, thread_pairs, unturnable_partners
-from pr2_assembly.model.solids import solid_pieces
+from pr2_assembly.model.solids import solid_centre_of_mass, solid_pieces
 from pr2_assembly.task_planning.boxes import Boxes, body_boxes
 from pr2_assembly.task_planning.inside_depth import InsideDepth
 from pr2_assembly.task_planning.overlap_clear import cleared_before
@@ -148,9 +148,9 @@ class AssemblyModel:
         return self._cache[key]
 
     def com_xy(self, name: str, pose: np.ndarray) -> np.ndarray:
-        """xy (2,) of part ``name``'s centre of mass at ``pose`` (uniform density)."""
+        """xy (2,) of part ``name``'s centre of mass at ``pose``: the solid's, as the simulator's."""
         part = self.task.part(name)
-        return (pose[:3, :3] @ np.asarray(part.mesh.center_mass) + pose[:3, 3])[:2]
+        return (pose[:3, :3] @ solid_centre_of_mass(part.mesh) + pose[:3, 3])[:2]
 
     def _sweep_goal(self, part) -> None:
         moving = self.goal[part.name]

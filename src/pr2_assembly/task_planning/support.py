@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from pr2_assembly.model.solids import solid_centre_of_mass
 from pr2_assembly.task_planning.boxes import Boxes
 from pr2_assembly.task_planning.sweeps import CONTACT_TOLERANCE_M, sweep_hits
 
@@ -163,4 +164,4 @@ def resting_rotation(part, pose: np.ndarray) -> np.ndarray:
 def _rests_stably(mesh, rot: np.ndarray) -> bool:
     vertices = np.asarray(mesh.vertices) @ rot.T
     low = vertices[vertices[:, 2] <= vertices[:, 2].min() + 1e-3, :2]
-    return inside_hull((rot @ np.asarray(mesh.center_mass))[:2], convex_hull(low), margin=0.0)
+    return inside_hull((rot @ solid_centre_of_mass(mesh))[:2], convex_hull(low), margin=0.0)
