@@ -4,9 +4,9 @@ before, then the model on each of its sides (issue 27, scale 1).
 On the real FurnitureBench chair: upright (on the back's top edge) the back and seat topple
 together, upside down (on its legs) the seat cannot go on before the legs, on its -y side it
 lies on its nuts, on its +x and -x sides the whole chair topples; on its +y side (its front:
-the seat's front edge and the legs' fronts) the seat is the base, task planning orders the
-goal assembly and every step of the build stands. A model that orders upright still chooses
-upright, with no side tried."""
+the seat's front edge and the legs' fronts) the seat is the base, but each order either rocks
+over or stands on a knife edge (test_tip_margin.py), so it has no build orientation. A model
+that orders upright still chooses upright, with no side tried."""
 
 from __future__ import annotations
 
@@ -30,9 +30,6 @@ from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_s
 from pr2_assembly.authoring.order_check import NoOrderError
 from pr2_assembly.model import load_task
 from pr2_assembly.model.errors import AssemblyError
-from pr2_assembly.task_planning.disassembly import AssemblyModel, disassemble
-from pr2_assembly.task_planning.standing import topple_reason
-from pr2_assembly.task_planning.task_planner import heuristic_order
 
 needs_files = pytest.mark.skipif(
     not (files_root() / "furniture_bench" / "config.py").is_file(),
@@ -120,25 +117,20 @@ def chair():
 
 
 @needs_files
-def test_the_chair_is_built_on_its_front_where_it_orders_and_every_step_stands(chair, tmp_path):
+def test_the_chair_on_its_front_has_no_order_that_stands_with_a_margin(chair, tmp_path):
+    """On its front (the seat's front edge on the table, the legs' fronts 1.5 mm above it) the
+    seat is the base, but every order either rocks over (the back on seat and both legs, leaning
+    1.4 deg on the legs' fronts) or stands on a knife edge (the back on seat and one leg: 0.11
+    deg from tipping, 2 deg needed; test_tip_margin.py): one line naming every orientation, and
+    no folder."""
     model = chair
     assert model.base == BACK and model.orientation == "upright"  # today's first choice, unchanged
-    chosen = ordered_model(model, "auto", Path(tmp_path) / "chair")
-    assert chosen.way == "side_+y" and chosen.base == SEAT  # the seat is the part FurnitureBench keeps
-    task = chosen.goal_task(Path(tmp_path) / "chair")
-    goals = {p.name: p for p in task.parts}
-    top = chosen.surface.z
-    lows = {n: p.mesh.copy().apply_transform(p.goal).bounds[0][2] - top for n, p in goals.items()}
-    assert lows[SEAT] == pytest.approx(0.0, abs=1e-6)  # on the table, its front edge down
-    assert all(low > 1e-3 for name, low in lows.items() if name != SEAT)  # the others are held
-    assembly = AssemblyModel(task).build()
-    order, _ = heuristic_order(assembly)
-    result = disassemble(assembly, order)
-    assert result.success
-    build = [name for name, _ in reversed(result.removals)]
-    assert build[0] == SEAT
-    for k in range(1, len(build) + 1):  # the centre of mass over the seat's edge at every step
-        assert topple_reason(assembly, build[:k]) == "", build[:k]
+    with pytest.raises(NoOrderError) as error:
+        ordered_model(model, "auto", Path(tmp_path) / "chair")
+    reason = str(error.value)
+    assert "\n" not in reason and "topple together" in reason  # upright: the back and seat
+    assert "on its +y side (base chair_seat): " in reason  # the seat, as FurnitureBench keeps it
+    assert not (Path(tmp_path) / "chair").exists()
 
 
 @needs_files

@@ -16,9 +16,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from pr2_assembly.model.solids import solid_centre_of_mass
 from pr2_assembly.task_planning.support import HULL_MARGIN_M, beyond_edges, convex_hull
 
 LOW_BAND_M = 1e-3  # vertices this far above a part's lowest one over a carrier touch it
+# A standing group must tilt this far before its centre of mass passes over its support's edge:
+# the simulator's pieces, their soft contacts and a release's nudge are not exact to 0.1 mm.
+MIN_TIP_ANGLE_RAD = np.radians(2.0)
 
 
 def groups(names, linked) -> list[list[str]]:
@@ -120,28 +124,55 @@ def group_com(model, group) -> np.ndarray:
     centres = []
     for name in group:
         part = model.task.part(name)
-        centres.append(part.goal[:3, :3] @ np.asarray(part.mesh.center_mass) + part.goal[:3, 3])
+        centres.append(part.goal[:3, :3] @ solid_centre_of_mass(part.mesh) + part.goal[:3, 3])
     return masses @ np.array(centres) / masses.sum()
 
 
 def _group_reason(model, group: list) -> str:
-    obstacles = model.obstacle_names
-    infos = [model.support[name] for name in group]
     if held_by_obstacle(model, group):
         return ""  # held in an obstacle's hole or slot: the per-part rule judges it
-    points = [_ground_points(model, name)[:, :2] for name in group]
-    if not any(len(p) for p in points):
+    ground = group_ground(model, group)
+    if not len(ground):
         return ""
-    masses = np.array([model.task.part(name).mass for name in group])
-    coms = np.array([model.com_xy(name, model.task.part(name).goal) for name in group])
-    com = masses @ coms / masses.sum()
-    beyond = outside_by(com, np.concatenate(points))
-    if beyond <= HULL_MARGIN_M:
+    com = group_com(model, group)
+    carriers = ", ".join(
+        sorted({o for n in group for o in model.support[n].owners if o in model.obstacle_names})
+    )
+    beyond = outside_by(com[:2], ground[:, :2])
+    if beyond > HULL_MARGIN_M:
+        return (
+            f"{', '.join(group)} topple together: their centre of mass lies {beyond * 1000:.1f} mm "
+            f"beyond where they touch {carriers}"
+        )
+    return _knife_edge_reason(group, com, ground, carriers)
+
+
+def tip_angle_rad(com, ground: np.ndarray) -> float:
+    """How far (rad) a group with centre of mass ``com`` (3,) on its ``ground`` vertices (k, 3)
+    tilts about the nearest edge of their hull before its centre passes over it (negative
+    outside); inf for a hull of fewer than three points (a point or line contact)."""
+    hull = convex_hull(ground[:, :2])
+    if len(hull) < 3:
+        return np.inf
+    inside = min(_cross_dist(a, b, com[:2]) for a, b in zip(hull, np.roll(hull, -1, axis=0)))
+    return float(np.arctan2(inside, max(float(com[2] - ground[:, 2].min()), 1e-9)))
+
+
+def _cross_dist(a, b, point) -> float:
+    """Signed distance (m) of ``point`` inside the counter-clockwise edge ``a`` -> ``b``."""
+    d = b - a
+    return float(d[0] * (point[1] - a[1]) - d[1] * (point[0] - a[0])) / float(np.linalg.norm(d))
+
+
+def _knife_edge_reason(group, com, ground: np.ndarray, carriers: str) -> str:
+    angle = tip_angle_rad(com, ground)
+    if angle >= MIN_TIP_ANGLE_RAD:
         return ""
-    carriers = sorted({o for info in infos for o in info.owners if o in obstacles})
+    height = float(com[2] - ground[:, 2].min())
     return (
-        f"{', '.join(group)} topple together: their centre of mass lies {beyond * 1000:.1f} mm "
-        f"beyond where they touch {', '.join(carriers)}"
+        f"{', '.join(group)} stand on a knife edge on {carriers}: their centre of mass, "
+        f"{height * 1000:.0f} mm up, tips over at {np.degrees(angle):.2f} deg of tilt, "
+        f"{np.degrees(MIN_TIP_ANGLE_RAD):.0f} deg needed"
     )
 
 

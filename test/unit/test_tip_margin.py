@@ -1,0 +1,94 @@
+"""The standing rule's tip margin and the one centre of mass (task_planning/standing.py,
+model/solids.py, simulation/sim_parts.py) on the real FurnitureBench chair on its front.
+
+On its front the chair's search found seat, leg2, back: a group whose centre of mass lies 0.13 mm
+inside the seat's 30 mm strip, 69 mm up (0.11 deg from tipping over). The rule asks a standing
+group to tilt ``MIN_TIP_ANGLE_RAD`` (2 deg) before its centre passes over its support's edge.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from conftest import WORLDS
+
+from pr2_assembly.authoring.assembled_model import assembled_model, on_side
+from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.model import load_task
+from pr2_assembly.model.solids import solid_centre_of_mass
+from pr2_assembly.simulation.sim_parts import part_mass
+from pr2_assembly.task_planning.disassembly import AssemblyModel
+from pr2_assembly.task_planning.standing import (
+    MIN_TIP_ANGLE_RAD,
+    group_com,
+    group_ground,
+    tip_angle_rad,
+    topple_reason,
+)
+
+needs_files = pytest.mark.skipif(
+    not (files_root() / "furniture_bench" / "config.py").is_file(),
+    reason="FurnitureBench files not fetched (make setup)",
+)
+
+
+def _box_at(z_bottom: float, extents) -> np.ndarray:
+    box = trimesh.creation.box(extents)
+    box.apply_translation((0.0, 0.0, z_bottom + extents[2] / 2.0))
+    return np.asarray(box.vertices)
+
+
+def test_tip_angle_is_the_tilt_that_takes_the_centre_over_the_nearest_edge():
+    ground = _box_at(0.0, (0.03, 0.10, 0.02))
+    ground = ground[ground[:, 2] < 1e-9]  # the bottom face's corners: a 30 x 100 mm footprint
+    centre = np.array([0.0, 0.0, 0.064])
+    assert math.degrees(tip_angle_rad(centre, ground)) == pytest.approx(
+        math.degrees(math.atan2(0.015, 0.064))
+    )
+    edge = np.array([0.01487, 0.0, 0.069])  # 0.13 mm inside the +x edge, 69 mm up: the chair's
+    assert math.degrees(tip_angle_rad(edge, ground)) == pytest.approx(0.108, abs=0.002)
+    assert tip_angle_rad(edge, ground) < MIN_TIP_ANGLE_RAD < tip_angle_rad(centre, ground)
+    assert tip_angle_rad(np.array([0.02, 0.0, 0.05]), ground) < 0.0  # outside
+    assert tip_angle_rad(centre, ground[:2]) == np.inf  # a line contact is the support rule's
+
+
+@pytest.fixture(scope="module")
+def chair_front(tmp_path_factory):
+    """The real chair on its +y side (its front) at its goals, as an AssemblyModel."""
+    model = assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "auto", 1e-3)
+    side = on_side(model, "side_+y", None)
+    return AssemblyModel(side.goal_task(Path(tmp_path_factory.mktemp("chair")) / "chair")).build()
+
+
+@needs_files
+def test_the_simulator_weighs_the_chair_where_the_planners_do(chair_front):
+    """One centre of mass: the simulator's body centre is the solid's (the planners'), not the
+    CoACD pieces' (their overlapping hulls put the back's 6.3 mm off, the seat's 3.5 mm)."""
+    for part in chair_front.task.parts:
+        solid = solid_centre_of_mass(part.mesh)
+        assert np.allclose(part_mass(part)[1], solid, atol=1e-9)
+        assert np.allclose(
+            chair_front.com_xy(part.name, part.goal), (part.goal[:3, :3] @ solid + part.goal[:3, 3])[:2]
+        )
+    back = chair_front.task.part("chair_back")
+    assert np.allclose(solid_centre_of_mass(back.mesh), back.mesh.center_mass, atol=1e-9)  # closed: exact
+    _shapes, _com, inertia = part_mass(back)
+    assert np.all(np.linalg.eigvalsh(inertia) > 0.0)
+
+
+@needs_files
+def test_the_chair_on_one_leg_with_its_back_is_refused_as_a_knife_edge(chair_front):
+    model = chair_front
+    knife = ["chair_back", "chair_leg2", "chair_seat"]
+    angle = tip_angle_rad(group_com(model, knife), group_ground(model, knife))
+    assert math.degrees(angle) == pytest.approx(0.11, abs=0.02)
+    why = topple_reason(model, knife)
+    assert "stand on a knife edge" in why and "0.11 deg" in why and "\n" not in why
+    whole = [p.name for p in model.task.parts]
+    assert math.degrees(tip_angle_rad(group_com(model, whole), group_ground(model, whole))) > 4.0
+    assert topple_reason(model, whole) == ""
+    assert topple_reason(model, ["chair_leg2", "chair_seat"]) == ""  # seat and one leg: 3.7 mm in
