@@ -149,3 +149,15 @@ def test_the_removal_search_refuses_the_back_on_the_leaning_pair_and_takes_it_on
     inside, needed = float(measured[1]), float(measured[2])
     assert inside == pytest.approx(5.6, abs=0.3) and needed > inside
     assert rock_reason(model, {"chair_seat", "chair_leg2"}, "chair_back") == ""
+
+
+def test_the_edge_rocked_over_is_the_one_the_fall_carries_the_centre_to():
+    """A 30 x 100 mm strip leaned on about its +y edge: falling back carries the centre along -y,
+    so the -y edge is the one rocked over; the x ends, along the fall, never are."""
+    from pr2_assembly.task_planning.rocking import _edges, _rolled_over_inside
+
+    strip = np.array([[-0.05, 0.0], [0.05, 0.0], [0.05, 0.03], [-0.05, 0.03]])
+    centre = np.array([0.049, 0.0056])  # 1 mm from the +x end, 5.6 mm from the -y edge
+    inside = _rolled_over_inside(centre, _edges(strip), np.array([0.0, 1.0]))
+    assert inside == pytest.approx(0.0056)
+    assert _rolled_over_inside(centre, _edges(strip[:2]), np.array([1.0, 0.0])) is None  # along it

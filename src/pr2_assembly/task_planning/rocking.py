@@ -15,10 +15,12 @@ Lengths in metres, angles in radians.
 On a model (:func:`rock_reason`): a group's ground vertices (:func:`.standing.group_ground`)
 within ``CONTACT_TOLERANCE_M`` of its lowest one touch; those higher (up to the support rule's
 ``CONTACT_GAP_M``) are near-contacts. A group whose centre of mass lies beyond the touching
-hull (by more than ``HULL_MARGIN_M``) leans about that hull's edge onto its nearest
-near-contact beyond it. When the next part brings the centre back inside, the group falls
-back level, and :func:`rocks_over` judges it against the touching hull's edges facing away
-from the lean.
+hull at all (``LEAN_M``, a float's noise; not the static rules' 1 mm allowance: a centre 0.5 mm
+beyond what touches still tilts) leans about that hull's edge onto its nearest near-contact
+beyond it, a near-contact being no higher than ``CONTACT_GAP_M`` (what the support rule counts
+as resting). When the next part brings the centre back inside, the group falls back level, and
+:func:`rocks_over` judges it against the touching hull's edge that the fall carries the centre
+towards (the first the ray along the fall meets; a side edge along it is never met).
 """
 
 from __future__ import annotations
@@ -34,8 +36,10 @@ from pr2_assembly.task_planning.standing import (
     model_groups,
     outside_by,
 )
-from pr2_assembly.task_planning.support import HULL_MARGIN_M, convex_hull
+from pr2_assembly.task_planning.support import CONTACT_GAP_M, convex_hull
 from pr2_assembly.task_planning.sweeps import CONTACT_TOLERANCE_M
+
+LEAN_M = 1e-6  # a centre this far beyond what touches leans (a float's noise does not)
 
 
 def lean_angle_rad(gap_m: float, reach_m: float) -> float:
@@ -99,31 +103,31 @@ def _lean(model, group):
     level = points[:, 2].min()
     touching = points[points[:, 2] <= level + CONTACT_TOLERANCE_M]
     com = group_com(model, group)[:2]
-    if outside_by(com, touching[:, :2]) <= HULL_MARGIN_M:
+    if outside_by(com, touching[:, :2]) <= LEAN_M:
         return None  # it stands level on what touches
     edge = _farthest_edge(com, _edges(touching[:, :2]))
     if edge is None:
         return None
     a, normal = edge
     reach = (points[:, :2] - a) @ normal
-    beyond = (reach > 1e-6) & (points[:, 2] > level + CONTACT_TOLERANCE_M)
+    height = points[:, 2] - level
+    beyond = (reach > LEAN_M) & (height > CONTACT_TOLERANCE_M) & (height <= CONTACT_GAP_M)
     if not beyond.any():
         return None  # nothing to lean on: the static rule's topple
-    angles = np.arctan2(points[beyond, 2] - level, reach[beyond])
+    angles = np.arctan2(height[beyond], reach[beyond])
     return a, normal, float(angles.min()), float(level)
 
 
 def _fall_back(model, old, after, added, a, normal, lean: float, level: float) -> str:
     com = group_com(model, after)
     to_lean_edge = float((a - com[:2]) @ normal)
-    if to_lean_edge < -HULL_MARGIN_M:
+    if to_lean_edge < -LEAN_M:
         return ""  # it still leans the same way: no fall back
     points = group_ground(model, after)
     touching = points[points[:, 2] <= level + CONTACT_TOLERANCE_M, :2]
-    facing = [(b, n) for b, n in _edges(touching) if float(n @ normal) < -1e-9]
-    if not facing:
+    inside = _rolled_over_inside(com[:2], _edges(touching), normal)
+    if inside is None:
         return ""
-    inside = min(float((b - com[:2]) @ n) for b, n in facing)
     height = float(com[2] - level)
     if not rocks_over(inside, to_lean_edge, height, lean):
         return ""
@@ -133,6 +137,15 @@ def _fall_back(model, old, after, added, a, normal, lean: float, level: float) -
         f"placed, fall back level and rock over: {', '.join(after)} have their centre of mass "
         f"{inside * 1000:.1f} mm inside the edge, {needed * 1000:.1f} mm needed"
     )
+
+
+def _rolled_over_inside(com, edges: list, lean_normal) -> float | None:
+    """How far (m) ``com`` (2,) lies inside the edge that falling back from the lean carries it
+    towards (the first of ``edges`` the ray from it along ``-lean_normal`` meets), or None; an
+    edge along the ray (a side) is never met."""
+    ahead = [(b, n, -float(n @ lean_normal)) for b, n in edges]
+    met = [(float((b - com) @ n) / cos, float((b - com) @ n)) for b, n, cos in ahead if cos > LEAN_M]
+    return min(met)[1] if met else None
 
 
 def _edges(points: np.ndarray) -> list:
