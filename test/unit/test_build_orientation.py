@@ -130,6 +130,8 @@ def test_the_chair_on_its_front_has_no_order_that_stands_with_a_margin(chair, tm
     reason = str(error.value)
     assert "\n" not in reason and "topple together" in reason  # upright: the back and seat
     assert "on its +y side (base chair_seat): " in reason  # the seat, as FurnitureBench keeps it
+    front = reason[reason.index("on its +y side") : reason.index("on its +x side")]
+    assert "rock over" in front and "stand on a knife edge" in front and "0.11 deg" in front
     assert not (Path(tmp_path) / "chair").exists()
 
 

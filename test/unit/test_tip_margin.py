@@ -92,3 +92,18 @@ def test_the_chair_on_one_leg_with_its_back_is_refused_as_a_knife_edge(chair_fro
     assert math.degrees(tip_angle_rad(group_com(model, whole), group_ground(model, whole))) > 4.0
     assert topple_reason(model, whole) == ""
     assert topple_reason(model, ["chair_leg2", "chair_seat"]) == ""  # seat and one leg: 3.7 mm in
+
+
+@needs_files
+def test_the_no_order_line_names_the_standing_rules_that_refuse_the_free_parts(chair_front):
+    """The search is left with seat, legs and back: the back and each leg are free to leave but
+    refused (the back rocks the leaning pair over; a leg leaves a knife edge); the one line
+    says so rather than naming a blocked pair."""
+    from pr2_assembly.task_planning import explain_no_order
+
+    stuck = ["chair_back", "chair_leg1", "chair_leg2", "chair_seat"]
+    line = explain_no_order(chair_front.task, stuck)
+    assert "\n" not in line
+    assert line.startswith("chair_back leaves along ") and "rock over" in line
+    assert "chair_leg1 leaves along " in line and "chair_leg2 leaves along " in line
+    assert line.count("stand on a knife edge") == 2 and "chair_seat leaves" not in line

@@ -53,6 +53,9 @@ def explain_no_order(task, stuck=None) -> str:
     model = AssemblyModel(task).build()
     names = sorted(stuck or model.directions)
     everyone = set(model.directions)
+    standing = _standing_refusals(model, names)
+    if standing:
+        return standing
     best = None
     for name in names:
         for k, direction in enumerate(model.directions[name]):
@@ -77,3 +80,21 @@ def explain_no_order(task, stuck=None) -> str:
         f"deepens from {start * 1000:.2f} to {depth * 1000:.2f} mm after {travel * 1000:.0f} mm "
         f"(allowed {allowed * 1000:.2f} mm more; blocked by {', '.join(blockers)})"
     )
+
+
+STANDING_WHY = ("the parts left without it do not stand", "putting it on last rocks the parts over")
+
+
+def _standing_refusals(model: AssemblyModel, names) -> str:
+    """'' unless a part of ``names`` (the parts the search was left with) is free to leave them
+    but refused by a standing rule (the rest would not stand, or putting it on last rocks
+    them over): then those parts, their way out and the rule's reason, joined in one line.
+    The blocked pair would hide what actually refuses the free parts."""
+    state = frozenset(names)
+    out = []
+    for name in names:
+        k = model.free_direction(name, state - {name})
+        why = model.removal(name, state)[1] if k is not None else ""
+        if why.startswith(STANDING_WHY):
+            out.append(f"{name} leaves along {direction_name(model.directions[name][k])} but {why}")
+    return "; ".join(out)
