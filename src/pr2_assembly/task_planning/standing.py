@@ -10,6 +10,11 @@ weighs it) projects into the convex hull of its contact points with the obstacle
 its lowest vertex over a carrying obstacle's contact rectangle (the real touching strip, not
 the piece boxes, which may be wider than the mesh that touches). A group held sideways by an
 obstacle (a hole or slot in it), or touching no obstacle, is left to the per-part rule.
+
+Tip margin: a group whose contact hull is a polygon must also tilt ``MIN_TIP_ANGLE_RAD`` about
+the hull's nearest edge before its centre passes over it (:func:`tip_angle_rad`): the centre
+inside by its height times tan 2 deg. The chair on its front found a group 0.13 mm inside a
+30 mm strip, 69 mm up (0.11 deg), which only the simulator's pieces and soft contacts decide.
 """
 
 from __future__ import annotations
@@ -166,7 +171,7 @@ def _cross_dist(a, b, point) -> float:
 
 def _knife_edge_reason(group, com, ground: np.ndarray, carriers: str) -> str:
     angle = tip_angle_rad(com, ground)
-    if angle >= MIN_TIP_ANGLE_RAD:
+    if round(angle, 9) >= round(MIN_TIP_ANGLE_RAD, 9):  # not on a float's last bits
         return ""
     height = float(com[2] - ground[:, 2].min())
     return (
