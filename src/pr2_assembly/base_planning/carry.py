@@ -16,7 +16,6 @@ Poses are 4x4 world arrays; planar poses ``(x, y, yaw)``; units m, rad, s.
 
 from __future__ import annotations
 
-import hashlib
 import math
 from dataclasses import dataclass, replace
 
@@ -51,6 +50,7 @@ from pr2_assembly.base_planning.robot_body import RobotBody
 from pr2_assembly.base_planning.step_reach import _station_key
 from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.geometry import invert
+from pr2_assembly.model.mesh_identity import mesh_key
 from pr2_assembly.model.plan_types import Step
 from pr2_assembly.robot.base import BASE_LIMITS, planar_pose, torso_in_footprint
 from pr2_assembly.robot.kinematics import ArmKinematics
@@ -236,13 +236,10 @@ def _ordered(carries, kind: tuple, unreached: set | None):
 
 
 def part_kind(task: Task, step: Step) -> tuple:
-    """What makes two steps alike for :func:`_ordered`: the part's mesh (its bytes) and the
-    direction it goes in by (rounded)."""
-    mesh = task.part(step.part).mesh
-    shape = hashlib.sha1(np.ascontiguousarray(mesh.vertices, dtype=float).tobytes())
-    shape.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    """What makes two steps alike for :func:`_ordered`: the part's mesh (:func:`mesh_key`, rounded)
+    and the direction it goes in by (rounded)."""
     approach = tuple(round(float(v), 3) + 0.0 for v in np.asarray(step.approach, dtype=float))
-    return shape.hexdigest(), approach
+    return mesh_key(task.part(step.part).mesh), approach
 
 
 class _CarrySearch:

@@ -11,7 +11,6 @@ the stations). Poses are 4x4 world arrays; units m, rad.
 
 from __future__ import annotations
 
-import hashlib
 from collections import OrderedDict
 from dataclasses import replace
 from functools import lru_cache
@@ -23,6 +22,7 @@ from pr2_assembly.arm_planning import proposed_grasps
 from pr2_assembly.base_planning.wrist_bound import WristBound
 from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.geometry import densify
+from pr2_assembly.model.mesh_identity import mesh_key
 from pr2_assembly.model.plan_types import Step
 from pr2_assembly.object_planning import MIN_DEPART_M, MIN_INSERT_M, ArmScene, Carrier, carriers
 from pr2_assembly.robot.base import torso_in_footprint
@@ -51,12 +51,9 @@ PROPOSAL_CACHE = 32
 
 def _proposed(part, pose: np.ndarray) -> tuple:
     """:func:`proposed_grasps` of ``part`` at ``pose`` (4, 4), remembered: they depend only on the
-    mesh (its bytes) and the world's up in the part frame (computed as they compute it)."""
-    mesh = part.mesh
-    shape = hashlib.sha1(np.ascontiguousarray(mesh.vertices, dtype=float).tobytes())
-    shape.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    mesh (:func:`mesh_key`) and the world's up in the part frame (computed as they compute it)."""
     up = np.asarray(pose, dtype=float)[:3, :3].T @ np.array([0.0, 0.0, 1.0])
-    key = (shape.hexdigest(), up.tobytes())
+    key = (mesh_key(part.mesh), up.tobytes())
     if key not in _PROPOSALS:
         _PROPOSALS[key] = proposed_grasps(part, pose)
         while len(_PROPOSALS) > PROPOSAL_CACHE:
