@@ -23,9 +23,10 @@ def _station(x: float) -> RobotSetup:
     return RobotSetup(planar_pose(x, 0.0, 0.0), 0.1)
 
 
-def _scripted(scripts: dict, built: list):
+def _scripted(scripts: dict, built: list, index: dict):
     """A stand-in for ``carry._CarrySearch`` whose carry pose ``name`` has the picks
-    ``scripts[name]`` (each a list of place stations driven to, in turn)."""
+    ``scripts[name]`` (each a list of place stations driven to, in turn); its held part sits at
+    ``eye(4) * (1 + index[name])`` in the base, so that a drive tells the carry poses apart."""
 
     class Search:
         def __init__(self, task, step, current, poses, pose):
@@ -42,13 +43,19 @@ def _scripted(scripts: dict, built: list):
                 for place in places:
                     if drives.exhausted:
                         break
-                    held = SimpleNamespace(label="right/g0", part_in_base=np.eye(4) * (1 + len(self.name)))
+                    held = _held(np.eye(4) * (1 + index[self.name]))
                     if drives(held, _station(pick), _station(place)) is not None:
                         return (self.name, pick, place)
             self.complete = budget.failed < limit
             return f"{self.name}: no handoff"
 
     return Search
+
+
+def _held(part_in_base: np.ndarray, q=(0.0,) * 7) -> SimpleNamespace:
+    grasp = SimpleNamespace(name="g0", tool_in_part=np.eye(4), width=0.04)
+    return SimpleNamespace(label="right/g0", arms={"right": np.array(q)}, grasps={"right": grasp},
+                           part_in_base=part_in_base)  # fmt: skip
 
 
 @pytest.fixture
@@ -58,14 +65,16 @@ def handoff(monkeypatch):
 
     def run(scripts: dict, works: set):
         built, planned = [], []
+        index = {name: k for k, name in enumerate(scripts)}
+        names = {1 + k: name for name, k in index.items()}
 
         def drive(held, start, goal):
-            name = {1 + len(n): n for n in scripts}[int(held.part_in_base[0, 0])]
+            name = names[int(held.part_in_base[0, 0])]
             planned.append((name, round(planar_x(start)), round(planar_x(goal))))
             return ("trajectory", 0.1) if (name, round(planar_x(goal))) in works else None
 
         monkeypatch.setattr(carry, "_carries", lambda task, poses, step: ((n, n) for n in scripts))
-        monkeypatch.setattr(carry, "_CarrySearch", _scripted(scripts, built))
+        monkeypatch.setattr(carry, "_CarrySearch", _scripted(scripts, built, index))
         monkeypatch.setattr(carry, "part_kind", lambda task, step: "board")
         return carry.choose_handoff(None, None, None, {}, drive, unreached), planned, built
 
@@ -137,3 +146,54 @@ def test_the_order_is_kept_for_other_kinds_and_lazily():
     assert next(ordered)[0] == "over" and asked == ["over"]  # nothing computed ahead
     deferred = [rule for rule, _ in carry._ordered(carries(), "board", {("board", "over")})]
     assert deferred == ["lower0", "swept", "over"]
+
+
+def test_each_reason_is_labelled_with_its_own_carry_rule(handoff):
+    handoff.unreached.add(("board", "over"))  # the over carry goes last now
+    found, _, built = handoff({"over": [[10]], "lower0": [[20]]}, set())
+    assert built == ["lower0", "over"]
+    assert found == "lower0: no handoff; carried over: over: no handoff"
+
+
+def test_a_remembered_drive_is_asked_again_for_other_arms_or_grasps():
+    asked = []
+    drive = carry._RememberedDrive(lambda held, a, b: asked.append(held) and None)
+    pose = np.eye(4)
+    held = _held(pose)
+    drive(held, _station(0.0), _station(1.0))
+    drive(_held(pose + 1e-12), _station(0.0), _station(1.0))  # the same held part: from memory
+    assert len(asked) == 1
+    drive(_held(pose, q=(0.1,) + (0.0,) * 6), _station(0.0), _station(1.0))  # other arm joints
+    other = _held(pose)
+    other.grasps["right"].width = 0.05  # another grasp
+    drive(other, _station(0.0), _station(1.0))
+    assert len(asked) == 3
+
+
+def test_a_real_search_with_no_pick_station_records_each_rule_as_unreached(monkeypatch):
+    from conftest import WORLDS
+
+    from pr2_assembly import task_planning
+    from pr2_assembly.base_planning import placement
+    from pr2_assembly.model import load_task
+
+    task = load_task(WORLDS / "three_blocks")
+    step = task_planning.plan(task).steps[0]
+    poses = {p.name: p.initial for p in task.parts}
+    monkeypatch.setattr(placement, "_reachers", lambda *args, **kwargs: [])
+    planned = []
+    searches = []
+    search_class = carry._CarrySearch
+
+    def recorded(*args):
+        searches.append(search_class(*args))
+        return searches[-1]
+
+    monkeypatch.setattr(carry, "_CarrySearch", recorded)
+    unreached: set = set()
+    found = carry.choose_handoff(task, step, task.robot, poses, lambda *a: planned.append(a), unreached)
+    rules = [rule for rule, _ in carry._carries(task, poses, step)]
+    assert isinstance(found, str) and found.startswith("no station reaches the pick")
+    assert found.count("; carried ") == len(rules) - 1 and not planned  # no drive without a pick
+    assert all(s.no_pick and s.complete for s in searches) and len(searches) == len(rules)
+    assert unreached == {(carry.part_kind(task, step), rule) for rule in rules}

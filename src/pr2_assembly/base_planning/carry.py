@@ -47,7 +47,7 @@ from pr2_assembly.base_planning.place_stations import (  # noqa: F401 (re-export
     place_candidates,
 )
 from pr2_assembly.base_planning.robot_body import RobotBody
-from pr2_assembly.base_planning.step_reach import _station_key
+from pr2_assembly.base_planning.step_reach import station_key
 from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.model.mesh_identity import mesh_key
@@ -64,6 +64,12 @@ the whole OMPL budget, and when drives to three place stations fail the pick is 
 STEP_DRIVE_FAILURES = 12
 """Failed held drives of one step before the step fails (its search then ends within twelve OMPL
 budgets instead of growing with the pick stations times :data:`PLACE_TRIES`)."""
+FIRST_ROUND = PICK_DRIVE_FAILURES
+"""Failed held drives of a carry pose's first round (see :func:`choose_handoff`), counted across
+its pick stations: the first three failures, at one pick station or several. A carry pose whose
+first drives all fail is less likely to work than the next carry pose: the 32-part table's
+second leg spent 24 drives of 5 s at the two lower carries before the carry over the legs found
+one at its first drive."""
 PICK_LATERALS_M = (0.0, -0.1, 0.1, -0.2, 0.2, -0.3, 0.3, -0.4, 0.4)
 """Sideways shifts (m) of a square pick station: a part near a side table's edge of parts may be
 reachable only from where its neighbours do not block the arm (as from the paper's start)."""
@@ -74,6 +80,8 @@ that grasp), else one the IK reaches (the arm planner finds its own way, or anot
 SLOWER_DRIVES = (1.0, 0.5, 0.25)
 """Acceleration scalings tried in turn for a drive that would overload the grasp."""
 LOAD_SAMPLE_S = 0.01
+HELD_KEY_DECIMALS = 6
+"""Decimals (m, rad) of a held part's arms, grasps and pose in the base in a remembered drive's key."""
 UP = np.array([0.0, 0.0, 1.0])
 PLACE_DEPARTS = (UP, -UP)
 """Directions the place half leaves the carry pose in, in turn: up, clear of what the part hovers
@@ -195,22 +203,15 @@ def choose_handoff(
             return found
         if search.no_pick and unreached is not None:
             unreached.add((kind, rule))
-        searches.append((search, found if search.complete else None))
+        searches.append((rule, search, found if search.complete else None))
     reasons = []
-    for search, reason in searches:
+    for rule, search, reason in searches:
         if reason is None:  # cut short by the first round: searched in full, as it would be alone
             reason = search.run(drive, STEP_DRIVE_FAILURES)
             if not isinstance(reason, str):
                 return reason
-        reasons.append(reason)
-    return "; carried lower: ".join(reasons)
-
-
-FIRST_ROUND = PICK_DRIVE_FAILURES
-"""Failed held drives of a carry pose's first round (see :func:`choose_handoff`): a carry pose
-whose drives from its first pick station all fail is less likely to work than the next carry
-pose. The 32-part table's second leg: 24 drives of 5 s failed at the two lower carries before
-the carry over the legs found one at its first drive."""
+        reasons.append((rule, reason))
+    return reasons[0][1] + "".join(f"; carried {rule}: {reason}" for rule, reason in reasons[1:])
 
 
 def _carries(task: Task, poses: dict, step: Step):
@@ -268,8 +269,9 @@ class _CarrySearch:
                     task, pick_step, proposals, self.poses, kept=True, memo=self.memo
                 )
             reach = self.reaches[proposals]
-            laterals = {"laterals": PICK_LATERALS_M}
-            found = placement._reachers(task, reach, self.current, self.world, margin, arms, **laterals)
+            found = placement._reachers(
+                task, reach, self.current, self.world, margin, arms, laterals=PICK_LATERALS_M
+            )
             self.no_pick = self.no_pick and not found
             for pick, label in found:
                 if drives.failed >= limit:
@@ -312,19 +314,35 @@ class _DriveBudget:
 
 class _RememberedDrive:
     """``drive`` whose failures are remembered (a second round of :func:`choose_handoff` asks
-    them again: the same held part, stations and seed)."""
+    them again: the same held part, stations and seed). A drive depends on both stations and on
+    the whole held part (:func:`_held_key`: its carrier, arms, grasps and pose in the base)."""
 
     def __init__(self, drive):
         self.drive, self.failed = drive, set()
 
     def __call__(self, held, start, goal):
-        key = (_station_key(start), _station_key(goal), held.label, held.part_in_base.tobytes())
+        key = (station_key(start), station_key(goal), _held_key(held))
         if key in self.failed:
             return None
         found = self.drive(held, start, goal)
         if found is None:
             self.failed.add(key)
         return found
+
+
+def _held_key(held: HeldPart) -> tuple:
+    """What a held drive depends on besides its stations: the carrier, the arms' joints, the
+    grasps and the part's pose in the base (rounded, sorted by side)."""
+
+    def rounded(values) -> bytes:
+        return (np.round(np.asarray(values, dtype=float), HELD_KEY_DECIMALS) + 0.0).tobytes()
+
+    arms = tuple((side, rounded(q)) for side, q in sorted(held.arms.items()))
+    grasps = tuple(
+        (side, g.name, rounded(g.tool_in_part), round(float(g.width), HELD_KEY_DECIMALS) + 0.0)
+        for side, g in sorted(held.grasps.items())
+    )
+    return held.label, arms, grasps, rounded(held.part_in_base)
 
 
 def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict, drive) -> tuple | str:

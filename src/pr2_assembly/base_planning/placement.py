@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from pr2_assembly.base_planning.robot_body import RobotBody
-from pr2_assembly.base_planning.step_reach import StepReach, _station_key
+from pr2_assembly.base_planning.step_reach import StepReach, station_key
 from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.collision import CollisionWorld
 from pr2_assembly.model.plan_types import Step
@@ -170,7 +170,7 @@ class _Stands:
         self.arriving: RobotBody | None = None
 
     def __call__(self, robot: RobotSetup) -> bool:
-        key = ("stands", id(self.world), _station_key(robot), float(self.current.torso_height))
+        key = ("stands", id(self.world), station_key(robot), float(self.current.torso_height))
         if key not in self.memo:
             self.memo[key] = self._stands(robot)
         return self.memo[key]

@@ -164,7 +164,7 @@ class StepReach:
         """The carrier's IK tracks of both lines from ``station``'s robot, remembered in
         :attr:`memo` (a step's station search asks each candidate again at every reach margin
         and grasp set, and a failing step tries them all: the same tracks, the same answer)."""
-        key = ("ik", _station_key(station.robot), _carrier_key(carrier))
+        key = ("ik", station_key(station.robot), _carrier_key(carrier))
         if key not in self.memo:
             self.memo[key] = self._both(station, carrier)
         return self.memo[key]
@@ -181,7 +181,7 @@ class StepReach:
 
     def _arms_ok(self, task: Task, robot: RobotSetup, carrier: Carrier, lift, insert, only: str) -> bool:
         """:meth:`_arms_clear`, remembered in :attr:`memo` as :meth:`_tracks` is."""
-        key = ("arms", _station_key(robot), _carrier_key(carrier), bool(only), self.kept)
+        key = ("arms", station_key(robot), _carrier_key(carrier), bool(only), self.kept)
         if key not in self.memo:
             self.memo[key] = self._arms_clear(task, robot, carrier, lift, insert, bool(only))
         return self.memo[key]
@@ -219,7 +219,9 @@ class StepReach:
         return scene.escapes(self.step.part, poses[-1:], carrier.grasps, last).success
 
 
-def _station_key(robot: RobotSetup) -> tuple:
+def station_key(robot: RobotSetup) -> tuple:
+    """A station as a memo key: its base pose's bytes and torso height (the exact station asked
+    again, as the searches ask them: their stations come from one grid)."""
     return (np.asarray(robot.base_pose, dtype=float).tobytes(), float(robot.torso_height))
 
 
