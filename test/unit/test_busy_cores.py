@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
 
 from pr2_assembly.model import busy_cores, load_task
 from pr2_assembly.model.busy_cores import BUSY_SHARE, Stopwatch, busy_note
@@ -39,3 +42,36 @@ def test_a_task_planning_timeout_on_busy_cores_says_so(monkeypatch):
     plan = plan_task(task, method="verified", time_budget_s=1e-6)
     assert plan.error_code == ErrorCode.TIMEOUT and not plan.success
     assert "time budget of 0.0 s exceeded (busy cores: this process had 0.0 s of CPU" in plan.message
+
+
+def test_the_stopwatchs_elapsed_cpu_counts_its_children(monkeypatch):
+    """CoACD runs in a forked child: ``time.process_time`` alone left its seconds out."""
+    clocks = {"wall": 100.0, "cpu": 10.0, "user": 1.0, "sys": 0.5}
+    monkeypatch.setattr(busy_cores.time, "perf_counter", lambda: clocks["wall"])
+    monkeypatch.setattr(busy_cores.time, "process_time", lambda: clocks["cpu"])
+    usage = lambda who: SimpleNamespace(ru_utime=clocks["user"], ru_stime=clocks["sys"])  # noqa: E731
+    monkeypatch.setattr(busy_cores.resource, "getrusage", usage)
+    clock = Stopwatch.start()
+    clocks.update(wall=110.0, cpu=12.0, user=5.0, sys=1.5)  # 2 s here, 4 + 1 s in a child
+    assert clock.elapsed() == pytest.approx((10.0, 7.0))
+    assert clock.busy_note() == " (busy cores: this process had 2.0 s of CPU in those 10.0 s)"
+
+
+def test_the_pipelines_stage_times_count_a_childs_cpu():
+    import multiprocessing
+
+    from pr2_assembly.pipeline import stages
+    from pr2_assembly.pipeline.report import AssemblyReport
+
+    report = AssemblyReport(task="t", seed=0)
+    spin = multiprocessing.get_context("fork").Process(target=_spin, args=(0.3,))
+    stages._timed(report, "task", lambda: (spin.start(), spin.join()))
+    assert report.cpu_s["task"] >= 0.2 and report.timings_s["task"] >= 0.3
+
+
+def _spin(seconds: float) -> None:
+    import time
+
+    end = time.process_time() + seconds
+    while time.process_time() < end:
+        pass

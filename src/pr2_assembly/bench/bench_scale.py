@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +36,8 @@ from pr2_assembly.scenes import (
 SIZES = (2, 4, 8, 16, 32)
 STAGES = ("make_task", "task", "base", "object", "arm")
 CPU_STAGES = STAGES[:3]
-"""Stages whose CPU seconds (``<stage>_cpu_s``: the run's process, ``time.process_time``) are
+"""Stages whose CPU seconds (``<stage>_cpu_s``: the run's process and its children, CoACD's,
+:meth:`Stopwatch.elapsed`) are
 kept beside their wall seconds: on cores that other runs share, a process gets a fraction of a
 core and its wall seconds grow with the load (and the OMPL budgets are wall seconds)."""
 SCENE = "worlds/island_table"  # floor all round the table: the base walks round the tables
@@ -117,6 +117,7 @@ def run_size(job: tuple[str, int, int]) -> dict:
     """(kind, N, seed) -> seconds of each stage for that assembly of size N (see module doc)."""
     from pr2_assembly.authoring import DEFAULT_TIME_LIMIT_S, make_task
     from pr2_assembly.model import load_task
+    from pr2_assembly.model.busy_cores import Stopwatch
     from pr2_assembly.model.errors import AssemblyError
     from pr2_assembly.pipeline import InProcessBackend, Settings, assemble
 
@@ -124,7 +125,7 @@ def run_size(job: tuple[str, int, int]) -> dict:
     write, parts, scene = ASSEMBLIES[kind]
     row = {"kind": kind, "n": n, "parts": parts(n), "seed": seed, **{f"{s}_s": math.nan for s in STAGES}}
     with tempfile.TemporaryDirectory(prefix=f"bench_scale_{kind}_{n}_") as tmp:
-        began, cpu = time.perf_counter(), time.process_time()
+        clock = Stopwatch.start()
         try:
             limit = max(DEFAULT_TIME_LIMIT_S, MAKE_TASK_S_PER_PART * parts(n))
             make_task(
@@ -136,14 +137,15 @@ def run_size(job: tuple[str, int, int]) -> dict:
                 **MAKE_TASK_OPTIONS.get(kind, {}),
             )
         except AssemblyError as exc:  # its time still counts: a user waited that long for it
+            wall_s, cpu_s = clock.elapsed()
             return {
                 **row,
-                "make_task_s": time.perf_counter() - began,
-                "make_task_cpu_s": time.process_time() - cpu,
+                "make_task_s": wall_s,
+                "make_task_cpu_s": cpu_s,
                 "success": False,
                 "message": f"make_task: {exc}",
             }
-        row["make_task_s"], row["make_task_cpu_s"] = time.perf_counter() - began, time.process_time() - cpu
+        row["make_task_s"], row["make_task_cpu_s"] = clock.elapsed()
         task = load_task(Path(tmp) / "task")
         settings = Settings(seed=seed, stop_after="arm", attempts=1, simulate=False)
         report = assemble(task, settings, InProcessBackend(task), progress=lambda _message: None)

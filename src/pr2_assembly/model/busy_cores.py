@@ -10,6 +10,7 @@ so that a reader (and the bench's failure count) can tell the two apart.
 
 from __future__ import annotations
 
+import resource
 import time
 from dataclasses import dataclass
 
@@ -25,17 +26,33 @@ def busy_note(wall_s: float, cpu_s: float) -> str:
     return f" (busy cores: this process had {cpu_s:.1f} s of CPU in those {wall_s:.1f} s)"
 
 
+def children_cpu_s() -> float:
+    """User plus system CPU seconds of this process's finished children (CoACD runs in a forked
+    child, which ``time.process_time`` leaves out)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 @dataclass(frozen=True)
 class Stopwatch:
-    """Wall (``time.perf_counter``) and process CPU (``time.process_time``) time at a start."""
+    """Wall (``time.perf_counter``), process CPU (``time.process_time``) and children's CPU
+    (:func:`children_cpu_s`) time at a start."""
 
     wall: float
     cpu: float
+    children: float = 0.0
 
     @classmethod
     def start(cls) -> Stopwatch:
-        return cls(time.perf_counter(), time.process_time())
+        return cls(time.perf_counter(), time.process_time(), children_cpu_s())
+
+    def elapsed(self) -> tuple[float, float]:
+        """``(wall_s, cpu_s)`` since the start; ``cpu_s``: this process's and its finished
+        children's, the work done for it wherever it ran."""
+        cpu = time.process_time() - self.cpu + children_cpu_s() - self.children
+        return time.perf_counter() - self.wall, cpu
 
     def busy_note(self) -> str:
-        """:func:`busy_note` of the time since the start."""
+        """:func:`busy_note` of the time since the start (this process's CPU only: a budget runs in
+        the process)."""
         return busy_note(time.perf_counter() - self.wall, time.process_time() - self.cpu)

@@ -64,7 +64,7 @@ class AssemblyReport:
     order: list = field(default_factory=list)
     steps: list = field(default_factory=list)
     timings_s: dict = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
-    cpu_s: dict = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))  # this process's CPU seconds
+    cpu_s: dict = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))  # CPU s, children too
     retries: int = 0
     final: list = field(default_factory=list)
     attempts: list = field(default_factory=list)

@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pr2_assembly.model import Task
+from pr2_assembly.model.busy_cores import Stopwatch
 from pr2_assembly.model.errors import ErrorCode, NodeLostError, RequestError
 from pr2_assembly.pipeline import recovery, stations
 from pr2_assembly.pipeline.backend import Backend
@@ -58,12 +59,13 @@ class Settings:
 
 
 def _timed(report: AssemblyReport, stage: str, call: Callable):
-    started, cpu = time.perf_counter(), time.process_time()  # CPU: what busy cores do not inflate
+    clock = Stopwatch.start()  # CPU (children's too: CoACD's): what busy cores do not inflate
     try:
         return call()
     finally:
-        report.timings_s[stage] += time.perf_counter() - started
-        report.cpu_s[stage] = report.cpu_s.get(stage, 0.0) + time.process_time() - cpu
+        wall_s, cpu_s = clock.elapsed()
+        report.timings_s[stage] += wall_s
+        report.cpu_s[stage] += cpu_s
 
 
 def _fail(report: AssemblyReport, message: str, code) -> AssemblyReport:
