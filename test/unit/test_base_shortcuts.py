@@ -36,13 +36,15 @@ def _stations(centre, count: int, seed: int) -> list[RobotSetup]:
     return stations
 
 
+@pytest.mark.parametrize("kept", [True, False])  # the pick half of a carry, or a whole step
 @pytest.mark.parametrize("lift_m", [0.15, 0.9])  # a carry within reach, one far above it
-def test_a_stations_tracks_stop_at_the_first_line_that_fails(board, monkeypatch, lift_m):
+def test_a_stations_tracks_stop_at_the_first_line_that_fails(board, monkeypatch, lift_m, kept):
     task, step, poses = board
     high = step.start.copy()
     high[2, 3] += lift_m
     pick = carry.halves(step, high, high)[0]
-    reach = placement.StepReach(task, pick, poses=poses, kept=True)
+    reach = placement.StepReach(task, pick, poses=poses, kept=kept)
+    first, second = (reach.insert, reach.lift) if kept else (reach.lift, reach.insert)
     asked = []
     verify = Carrier.verify
     monkeypatch.setattr(Carrier, "verify", lambda self, *a, **k: asked.append(a[1]) or verify(self, *a, **k))
@@ -54,7 +56,9 @@ def test_a_stations_tracks_stop_at_the_first_line_that_fails(board, monkeypatch,
             lift, insert = reach._both(station, carrier)
             expected = [verify(carrier, station, line).success for line in (reach.lift, reach.insert)]
             assert (lift.success and insert.success) == all(expected)
-            assert asked[0] is reach.insert  # kept in hand: the rise into the carry pose first
-            assert len(asked) == (2 if expected[1] else 1)  # the lift only after the rise is followed
+            assert asked[0] is first  # kept in hand: the rise into the carry pose first, else the lift
+            followed = expected[1] if kept else expected[0]
+            assert len(asked) == (2 if followed else 1)  # the second line only after the first is followed
+            assert asked[-1] is (second if followed else first)
             reached += all(expected)
     assert (reached > 0) == (lift_m < 0.5)  # the high carry is reached from nowhere

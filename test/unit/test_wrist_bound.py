@@ -112,4 +112,5 @@ def test_a_steps_reach_filter_fits_the_wrist_grids_cache(reach):
             wrist_reach(side, margin)
     asked = wrist_reach.cache_info()
     assert built > 0 and asked.misses == 2 * len(PLANNING_MARGINS_M)  # the offsets added none
-    assert asked.misses <= asked.maxsize  # every grid the filter asks stays in the cache
+    placement.StepReach(task, found.step, proposals=True)
+    assert wrist_reach.cache_info().misses == asked.misses  # another step's filter: all cached

@@ -241,7 +241,7 @@ def station_after(move: BaseMove) -> RobotSetup:
     return RobotSetup(planar_pose(*move.end), move.torso_end_m)
 
 
-def _next_station(task, steps, k, j, current, poses, seed, budget_s, limits, unreached=None) -> list | tuple:
+def _next_station(task, steps, k, j, current, poses, seed, budget_s, limits, unreached) -> list | tuple:
     """``[(step, move, station)]`` for step ``k`` (planned as step ``j``): a move to a station that
     reaches it, else its two halves (pick, drive, place); or ``(reason, code)``. ``unreached``:
     see :func:`carry.choose_handoff`."""
@@ -258,7 +258,7 @@ def _next_station(task, steps, k, j, current, poses, seed, budget_s, limits, unr
     return [(steps[k], move, target)]
 
 
-def _split(task, step, j, current, poses, seed, budget_s, limits, unreached=None) -> list | tuple:
+def _split(task, step, j, current, poses, seed, budget_s, limits, unreached) -> list | tuple:
     """Pick, drive, place: the two halves of ``step`` with their moves, or ``(reason, code)``."""
     world = placement.base_world(task, poses)
     held_world = placement.base_world(task, poses)
