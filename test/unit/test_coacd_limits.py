@@ -56,6 +56,24 @@ def test_a_child_that_waits_is_not_cut_by_its_cpu_limit(monkeypatch):
     assert multiprocessing.active_children() == []
 
 
+def test_the_child_runs_coacd_on_one_openmp_thread(monkeypatch):
+    """RLIMIT_CPU adds up all threads' CPU: on one OpenMP thread the limit means the same on
+    any number of cores (lib_coacd links libgomp)."""
+    import coacd
+    import threadpoolctl
+
+    def counting_coacd(mesh, **_options):
+        openmp = [i["num_threads"] for i in threadpoolctl.threadpool_info() if i["user_api"] == "openmp"]
+        return [(np.full((3, 3), float(max(openmp))), np.array([[0, 1, 2]]))]
+
+    monkeypatch.setattr(coacd, "run_coacd", counting_coacd)
+    monkeypatch.setattr(solids, "_start_method", lambda: "fork")  # the patch must reach the child
+    vertices, faces = _strip(20)
+    ((corners, _faces),) = solids._coacd_within_deadline(vertices, faces)
+    assert corners[0, 0] == 1.0
+    assert any("libgomp" in i["filepath"] for i in threadpoolctl.threadpool_info())  # coacd's own
+
+
 def test_make_tasks_time_limit_stops_a_decomposition_and_names_the_stage(monkeypatch, caplog):
     monkeypatch.setattr(progress_module, "HEARTBEAT_S", 0.0)
     vertices, faces = _strip(600)  # CoACD cuts this tangle for far longer than the limit

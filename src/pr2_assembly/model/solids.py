@@ -28,6 +28,7 @@ from contextvars import ContextVar
 from pathlib import Path
 
 import numpy as np
+import threadpoolctl
 import trimesh
 
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
@@ -283,9 +284,12 @@ def _coacd_child(vertices: np.ndarray, faces: np.ndarray, send, limit_s: float) 
     resource.setrlimit(resource.RLIMIT_CPU, (cap, hard))  # SIGXCPU ends this process past it
     resource.setrlimit(resource.RLIMIT_CORE, (0, resource.getrlimit(resource.RLIMIT_CORE)[1]))  # no core file
 
-    parts = coacd.run_coacd(
-        coacd.Mesh(vertices, faces), threshold=COACD_THRESHOLD, seed=COACD_SEED, **COACD_OPTIONS
-    )
+    # lib_coacd runs OpenMP (libgomp) threads and RLIMIT_CPU adds up every thread's CPU: one
+    # thread, so the limit (and whether a piece passes it) is the same on any number of cores.
+    with threadpoolctl.threadpool_limits(1, user_api="openmp"):
+        parts = coacd.run_coacd(
+            coacd.Mesh(vertices, faces), threshold=COACD_THRESHOLD, seed=COACD_SEED, **COACD_OPTIONS
+        )
     send.send([(np.asarray(v, float), np.asarray(f)) for v, f in parts])
     send.close()
 
