@@ -88,7 +88,7 @@ def test_make_tasks_time_limit_stops_a_decomposition_and_names_the_stage(monkeyp
     finally:
         finished(token)
     assert time.monotonic() - start < 10.0
-    assert str(info.value).startswith("time limit of 2 s reached while writing and task planning"), info.value
+    assert str(info.value).startswith("time limit of 1.5 s reached while writing and task planning"), info.value
     assert "convex decomposition of a 600-triangle piece" in caplog.text  # the heartbeat names it
     assert multiprocessing.active_children() == []  # the child is killed and reaped
     assert solids.WAITING_HOOK.get() is None  # outside make_task no hook is left behind

@@ -66,7 +66,7 @@ class Progress:
         """Raise :class:`TimeLimitError` once the limit is spent."""
         if self.limit_s is not None and self.elapsed_s > self.limit_s:
             raise TimeLimitError(
-                f"time limit of {self.limit_s:.0f} s reached while {self.stage_name} "
+                f"time limit of {self.limit_s:g} s reached while {self.stage_name} "
                 f"(--time-limit; {self.elapsed_s:.0f} s)"
             )
 
@@ -98,6 +98,7 @@ def running(progress: Progress):
 
 
 def finished(token) -> None:
+    """Undo :func:`running`: ``token`` is its (progress, waiting hook) pair of ContextVar tokens."""
     current_token, hook_token = token
     solids.WAITING_HOOK.reset(hook_token)
     _CURRENT.reset(current_token)
