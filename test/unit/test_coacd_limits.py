@@ -12,12 +12,14 @@ import time
 
 import numpy as np
 import pytest
+from conftest import WORLDS
+from test_hostile_inputs import binary_stl
 from test_hostile_work_limits import random_strip
 
 from pr2_assembly.authoring import progress as progress_module
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.progress import Progress, TimeLimitError, finished, running
-from pr2_assembly.model import solids
+from pr2_assembly.model import load_task, solids
 
 
 def _strip(count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -88,7 +90,44 @@ def test_make_tasks_time_limit_stops_a_decomposition_and_names_the_stage(monkeyp
     finally:
         finished(token)
     assert time.monotonic() - start < 10.0
-    assert str(info.value).startswith("time limit of 1.5 s reached while writing and task planning"), info.value
+    assert str(info.value).startswith("time limit of 1.5 s reached while writing and task planning"), (
+        info.value
+    )
     assert "convex decomposition of a 600-triangle piece" in caplog.text  # the heartbeat names it
     assert multiprocessing.active_children() == []  # the child is killed and reaped
     assert solids.WAITING_HOOK.get() is None  # outside make_task no hook is left behind
+
+
+def test_a_time_limit_inside_load_task_is_not_blamed_on_a_mesh(world_copy, monkeypatch, tmp_path):
+    """load_task inside make_task decomposes the task's meshes under its --time-limit: the
+    limit's error names the stage, not a mesh (no TaskFileError around it)."""
+    folder, data, save = world_copy("three_blocks")
+    binary_stl(folder / "meshes" / "strip.stl", random_strip(600, seed=7))
+    data["parts"][0]["mesh"] = "meshes/strip.stl"
+    monkeypatch.setenv("PR2_ASSEMBLY_CACHE", str(tmp_path / "cache"))  # nothing decomposed before
+    progress = Progress(limit_s=0.5)
+    token = running(progress)
+    try:
+        progress.stage("loading the laid-out task")
+        with pytest.raises(TimeLimitError) as info:
+            load_task(save())
+    finally:
+        finished(token)
+    message = str(info.value)
+    assert message.startswith("time limit of 0.5 s reached while loading the laid-out task"), message
+    assert "\n" not in message and "strip.stl" not in message
+    assert multiprocessing.active_children() == []
+
+
+def test_a_time_limit_while_building_a_state_world_is_not_blamed_on_a_mesh(monkeypatch):
+    """The same for the loader's collision check (task_checks.state_world)."""
+    from pr2_assembly.model import task_checks
+
+    task = load_task(WORLDS / "three_blocks")
+
+    def out_of_time(*_args):
+        raise TimeLimitError("time limit of 1 s reached while loading the laid-out task")
+
+    monkeypatch.setattr(task_checks.CollisionWorld, "add", out_of_time)
+    with pytest.raises(TimeLimitError, match=r"^time limit of 1 s reached while loading"):
+        task_checks.state_world(task, "goal")

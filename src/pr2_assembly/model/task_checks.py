@@ -41,6 +41,8 @@ def state_world(task: Task, state: str) -> CollisionWorld:
         try:
             world.add(body.name, body.mesh, pose)
         except AssemblyError as exc:  # a decomposition's work limit (shapes.MAX_SOLID_COMPONENTS)
+            if exc.code == ErrorCode.TIMEOUT:  # make_task's --time-limit: it names the stage
+                raise
             field_name = f"{kind}[{body.name}].mesh"
             raise TaskFileError(body.mesh_file, field_name, str(exc), exc.code) from None
     return world

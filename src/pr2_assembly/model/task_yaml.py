@@ -8,7 +8,7 @@ import numpy as np
 
 from pr2_assembly.model import safe_yaml
 from pr2_assembly.model.connections import read_contacts
-from pr2_assembly.model.errors import AssemblyError, TaskFileError
+from pr2_assembly.model.errors import AssemblyError, ErrorCode, TaskFileError
 from pr2_assembly.model.input_limits import MAX_LENGTH_M, check_text, short_repr
 from pr2_assembly.model.solids import solid_centre, solid_volume
 from pr2_assembly.model.squeeze_hold import read_squeezes
@@ -147,6 +147,8 @@ def _part(meshes, file: str, item, index: int) -> Part:
     except TaskFileError:
         raise
     except AssemblyError as exc:  # the decomposition's work limit: name the part's mesh
+        if exc.code == ErrorCode.TIMEOUT:  # make_task's --time-limit: it names the stage
+            raise
         raise TaskFileError(mesh_file, f"{where}.mesh", str(exc), exc.code) from None
     listed = _list(item, "grasps", file, where)
     grasps = tuple(_grasp(file, g, f"{where}.grasps[{i}]") for i, g in enumerate(listed))
