@@ -20,6 +20,7 @@ from pr2_assembly.authoring import progress as progress_module
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.progress import Progress, TimeLimitError, finished, running
 from pr2_assembly.model import load_task, solids
+from pr2_assembly.model.errors import AssemblyError
 
 
 def _strip(count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -55,6 +56,21 @@ def test_a_child_that_waits_is_not_cut_by_its_cpu_limit(monkeypatch):
     vertices, faces = _strip(20)
     ((corners, _faces),) = solids._coacd_within_deadline(vertices, faces)
     np.testing.assert_allclose(corners, vertices[:3])
+    assert multiprocessing.active_children() == []
+
+
+def test_a_child_that_never_answers_is_stopped_at_its_wall_bound(monkeypatch):
+    """A hang uses no CPU, so only the wall bound ends it (outside make_task's time limit)."""
+    import coacd
+
+    monkeypatch.setattr(coacd, "run_coacd", lambda mesh, **_options: time.sleep(60.0))
+    monkeypatch.setattr(solids, "_start_method", lambda: "fork")  # the patch must reach the child
+    monkeypatch.setattr(solids, "COACD_WALL_S", 1.0)
+    vertices, faces = _strip(20)
+    start = time.monotonic()
+    with pytest.raises(AssemblyError, match=r"20-triangle piece got no answer in 1 s$"):
+        solids._coacd_within_deadline(vertices, faces)
+    assert time.monotonic() - start < 5.0
     assert multiprocessing.active_children() == []
 
 

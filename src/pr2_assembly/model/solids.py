@@ -46,7 +46,12 @@ CACHE_VERSION = "2"  # bump when the options change, so stale decompositions are
 # 1.7 ms a triangle, and 153 s of wall time at load 8: past the old 120 s wall-clock deadline).
 COACD_CPU_S = 120.0
 COACD_CPU_S_PER_TRIANGLE = 0.005
-COACD_WALL_FACTOR = 20.0  # a child that gets no CPU at all (a hang) is stopped at this multiple
+# A child that has not answered in this much wall time is stuck (a hang uses no CPU, so its
+# CPU limit never ends it): outside make_task, whose --time-limit governs the wall clock
+# there, this is the only bound. A multiple of the CPU limit (a loaded machine gave the stool's
+# seat a third of a core), at most COACD_WALL_S.
+COACD_WALL_S = 600.0
+COACD_WALL_FACTOR = 5.0
 POLL_S = 0.5  # how often the waiting parent looks at the child and calls the waiting hook
 # Called with what is being decomposed every POLL_S while a decomposition runs: a caller with
 # a time limit of its own (make_task's --time-limit) sets it, checks its limit there and raises
@@ -243,7 +248,7 @@ def _coacd_within_deadline(vertices: np.ndarray, faces: np.ndarray) -> list:
     child.start()
     send.close()
     try:
-        _wait_for(receive, limit_s, what)
+        _wait_for(receive, min(COACD_WALL_S, COACD_WALL_FACTOR * limit_s), what)
         try:
             return receive.recv()
         except EOFError:  # the child died: past its CPU limit, or CoACD crashed on this input
@@ -257,12 +262,11 @@ def _coacd_within_deadline(vertices: np.ndarray, faces: np.ndarray) -> list:
         receive.close()
 
 
-def _wait_for(receive, limit_s: float, what: str) -> None:
+def _wait_for(receive, stuck_s: float, what: str) -> None:
     """Until the child answers or dies, calling the waiting hook; a child that has not
-    answered after :data:`COACD_WALL_FACTOR` times its CPU limit of wall time is stuck."""
+    answered in ``stuck_s`` of wall time is stuck."""
     hook, start = WAITING_HOOK.get(), time.monotonic()
     while not receive.poll(POLL_S):
-        stuck_s = COACD_WALL_FACTOR * limit_s
         if time.monotonic() - start > stuck_s:
             raise AssemblyError(f"{what} got no answer in {stuck_s:g} s", ErrorCode.INVALID_MESH)
         if hook is not None:
