@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 import trimesh
+from trimesh.ray.ray_triangle import ray_triangle_id
 
 from pr2_assembly.model.solids import solid_centre_of_mass, solid_shapes
 
@@ -140,17 +141,23 @@ def _contacts(mesh, hull, origins: np.ndarray, direction: np.ndarray, limits: di
     """Per origin (N, 3): where the line from it along ``direction`` leaves ``mesh``, if the
     surface there faces ``direction`` (within ``parallel_cos``) and (``hull`` not None) is the
     solid's outermost along it (the hull's support, within ``on_surface_m``: nothing rises
-    past the pad); else None."""
+    past the pad); else None. The last exit is found on distances rounded to 1e-9 m: where
+    the ray leaves through an edge, it faces ``direction`` if one of the edge's triangles does."""
     rays = np.repeat(direction[None], len(origins), axis=0)
-    points, ray_of, triangles = mesh.ray.intersects_location(origins, rays, multiple_hits=True)
+    # trimesh's own float64 ray test (mesh.ray would switch to embree, float32, where it is
+    # installed), every hit: RayMeshIntersector.intersects_location keeps one triangle of an edge
+    every_hit = ray_triangle_id(mesh.triangles, origins, rays, mesh.face_normals, mesh.triangles_tree)
+    triangles, ray_of, points = every_hit
+    along = np.round(np.einsum("ij,j->i", points - origins[ray_of], direction), 9)
+    facing = mesh.face_normals[triangles] @ direction >= limits["parallel_cos"]
     outermost = np.inf if hull is None else float(np.max(hull.vertices @ direction))
     found: list = [None] * len(origins)
-    reach = np.full(len(origins), -np.inf)
-    for point, k, triangle in zip(points, ray_of, triangles):
-        along = float((point - origins[k]) @ direction)
-        if along > reach[k]:  # the last exit along the ray is the outer surface
-            reach[k] = along
-            facing = float(mesh.face_normals[triangle] @ direction) >= limits["parallel_cos"]
-            on_top = hull is None or outermost - float(point @ direction) <= limits["on_surface_m"]
-            found[k] = point if facing and on_top else None
+    for k in np.unique(ray_of):
+        hits = np.flatnonzero(ray_of == k)
+        last = hits[along[hits] == along[hits].max()]  # the last exit is the outer surface
+        if not np.any(facing[last]):
+            continue
+        point = points[last[np.argmax(facing[last])]]
+        if hull is None or outermost - float(point @ direction) <= limits["on_surface_m"]:
+            found[int(k)] = point
     return found
