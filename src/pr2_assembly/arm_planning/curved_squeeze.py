@@ -28,6 +28,8 @@ import numpy as np
 import trimesh
 from trimesh.ray.ray_triangle import ray_triangle_id
 
+from pr2_assembly.model.geometry import across_axes
+from pr2_assembly.model.solid_fit import piece_surface
 from pr2_assembly.model.solids import solid_centre_of_mass, solid_shapes
 
 AXIS_SEPARATION_DEG = 20.0  # squeeze axes of a round part at least this far apart
@@ -64,9 +66,8 @@ def curved_squeezes(mesh: trimesh.Trimesh, squeeze_of, limits: dict) -> list:
 def _lines(surfaces, hull, com: np.ndarray, axis: np.ndarray, limits: dict) -> list:
     """``[(offset (3,), (point a, point b))]``: the line through the centre of mass if both its
     ends press, else the nearest pressing line in each direction ``+-u, +-v`` across the axis."""
-    u = np.cross(axis, [0.0, 0.0, 1.0] if abs(axis[2]) < 0.9 else [1.0, 0.0, 0.0])
-    u /= np.linalg.norm(u)
-    v = np.cross(axis, u)
+    nearest_z, beside = across_axes(axis)
+    u, v = beside, -nearest_z  # in this order the directions are tried (and squeezes listed)
     steps = np.arange(1, round(limits["max_offset"] / limits["step"]) + 1) * limits["step"]
     offsets = [np.zeros(3)] + [t * w for w in (u, -u, v, -v) for t in steps]
     ends = [_pressing(surfaces, hull, com + np.array(offsets), sign * axis, limits) for sign in (1.0, -1.0)]
@@ -113,16 +114,7 @@ def _spread(axes: list[np.ndarray]) -> list[np.ndarray]:
 
 def _solid_surface(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     """The surfaces of the simulator's solid pieces of ``mesh`` (overlapping, one mesh)."""
-    meshes = []
-    for piece in solid_shapes(mesh):
-        if piece.kind == "box":
-            meshes.append(trimesh.creation.box(extents=piece.extents, transform=piece.pose))
-        elif piece.kind == "cylinder":
-            radius, length = piece.extents[0] / 2, piece.extents[2]
-            meshes.append(trimesh.creation.cylinder(radius, length, sections=64, transform=piece.pose))
-        else:
-            meshes.append(piece.mesh)
-    return trimesh.util.concatenate(meshes)
+    return trimesh.util.concatenate([piece_surface(piece) for piece in solid_shapes(mesh)])
 
 
 def _pressing(surfaces, hull, origins: np.ndarray, direction: np.ndarray, limits: dict) -> list:

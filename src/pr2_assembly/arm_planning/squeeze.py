@@ -30,6 +30,7 @@ from scipy import ndimage
 
 from pr2_assembly.arm_planning.curved_squeeze import curved_squeezes
 from pr2_assembly.model import Grasp
+from pr2_assembly.model.geometry import across_axes
 from pr2_assembly.model.solids import solid_centre_of_mass
 from pr2_assembly.model.squeeze_hold import Pad
 from pr2_assembly.robot import robot_model
@@ -117,7 +118,7 @@ def _offsets(mesh, faces, roll: float, axis: np.ndarray) -> list[np.ndarray]:
     the grown fingertip front: a node left is a squeeze line whose pad fits. A gap of one node
     (an engraved ring or a seam of the exported mesh, under 5 mm wide) is closed first: the pad
     bridges it; the 10 cm label pocket stays open."""
-    u, v = _in_plane(axis)
+    u, v = across_axes(axis)
     reach = MAX_OFFSET_M + 0.05
     steps = np.round(np.arange(-reach, reach + 1e-9, OFFSET_STEP_M), 9)
     _front, half_y, half_z = fingertip_front()
@@ -167,14 +168,6 @@ def _in_triangles(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return np.any((s >= -EDGE_TOL) & (t >= -EDGE_TOL) & (s + t <= 1 + EDGE_TOL), axis=1)
 
 
-def _in_plane(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit vectors (3,) across ``axis``: the one nearest the part frame's z (or x) first."""
-    ref = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    u = ref - (ref @ axis) * axis
-    u /= np.linalg.norm(u)
-    return u, np.cross(axis, u)
-
-
 def _on_plane(origin: np.ndarray, direction: np.ndarray, normal: np.ndarray, point: np.ndarray) -> np.ndarray:
     """Where the ray ``origin + t direction`` meets the plane through ``point`` with ``normal``."""
     return origin + direction * float((point - origin) @ normal) / float(direction @ normal)
@@ -194,7 +187,7 @@ def _tool(normal: np.ndarray, point: np.ndarray, roll: float) -> np.ndarray:
     along ``-normal``; tool z is the face direction nearest the part frame's z (or x), turned
     by ``roll`` about the approach."""
     x = -normal
-    z0, y0 = _in_plane(x)
+    z0, y0 = across_axes(x)
     z = math.cos(roll) * z0 + math.sin(roll) * y0
     tool = np.eye(4)
     tool[:3, :3] = np.column_stack([x, np.cross(z, x), z])

@@ -107,6 +107,15 @@ def densify(poses: list[np.ndarray], max_step_m: float, max_step_rad: float) -> 
     return out
 
 
+def across_axes(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors (3,) across the unit ``axis`` (3,), right-handed with it: the one
+    nearest the z axis (or x, for an axis near z) first, then ``axis x`` that one."""
+    ref = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    u = ref - (ref @ axis) * axis
+    u /= np.linalg.norm(u)
+    return u, np.cross(axis, u)
+
+
 def transform_points(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Apply a 4x4 pose to points (N, 3) -> (N, 3)."""
     return points @ pose[:3, :3].T + pose[:3, 3]

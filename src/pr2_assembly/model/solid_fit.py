@@ -150,3 +150,16 @@ def enclosing_boxes(piece: Piece) -> list[Piece]:
         turn = trimesh.transformations.rotation_matrix(2.0 * half_angle * k, [0.0, 0.0, 1.0])
         boxes.append(Piece("box", piece.pose @ turn, extents.copy(), piece.mesh))
     return boxes
+
+
+def piece_surface(piece: Piece, padding: float = 0.0) -> trimesh.Trimesh:
+    """The triangles of ``piece`` (mesh frame), grown by ``padding``: a box or a cylinder (64
+    sides) as its primitive, a convex or mesh piece as its own triangles (not grown)."""
+    if piece.kind == "box":
+        extents = np.maximum(np.asarray(piece.extents) + 2.0 * padding, 1e-5)
+        return trimesh.creation.box(extents, transform=piece.pose)
+    if piece.kind == "cylinder":
+        radius = max(piece.extents[0] / 2.0 + padding, 1e-5)
+        length = max(piece.extents[2] + 2.0 * padding, 1e-5)
+        return trimesh.creation.cylinder(radius, length, sections=64, transform=piece.pose)
+    return piece.mesh.copy().apply_transform(piece.pose)

@@ -15,18 +15,14 @@ import fcl
 import numpy as np
 import trimesh
 
+from pr2_assembly.model.solid_fit import piece_surface
+
 _REQUEST = fcl.CollisionRequest()
 
 
 def pieces_mesh(pieces, padding: float = 0.0, pose: np.ndarray | None = None) -> trimesh.Trimesh | None:
     """The triangles of ``pieces`` (boxes grown by ``padding``), moved by ``pose`` (4, 4); None if none."""
-    meshes = []
-    for piece in pieces:
-        if piece.kind == "box":
-            extents = np.maximum(np.asarray(piece.extents) + 2.0 * padding, 1e-5)
-            meshes.append(trimesh.creation.box(extents, transform=piece.pose))
-        else:
-            meshes.append(piece.mesh.copy().apply_transform(piece.pose))
+    meshes = [piece_surface(piece, padding) for piece in pieces]
     if not meshes:
         return None
     mesh = trimesh.util.concatenate(meshes)
