@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import resource
 import time
 
 import numpy as np
@@ -17,7 +18,6 @@ from test_hostile_inputs import binary_stl
 from test_hostile_work_limits import random_strip
 
 from pr2_assembly.authoring import progress as progress_module
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.progress import Progress, TimeLimitError, finished, running
 from pr2_assembly.model import load_task, solids
 from pr2_assembly.model.errors import AssemblyError
@@ -28,17 +28,27 @@ def _strip(count: int) -> tuple[np.ndarray, np.ndarray]:
     return triangles.reshape(-1, 3), np.arange(3 * count).reshape(-1, 3)
 
 
-@pytest.mark.skipif(
-    not (files_root() / "furniture_bench" / "config.py").is_file(),
-    reason="FurnitureBench files not fetched (make setup)",
-)
-def test_the_life_size_stool_seat_gets_more_cpu_than_a_small_piece():
-    (seat,) = [s for s in furniture_bench_source("stool", 4.0) if s.name == "stool_seat"]
-    triangles = len(seat.mesh.faces)
-    assert triangles > 25_000  # the 26,986-triangle seat that ran past the 120 s wall clock
-    assert solids.coacd_cpu_limit_s(triangles) == pytest.approx(solids.COACD_CPU_S_PER_TRIANGLE * triangles)
-    assert solids.coacd_cpu_limit_s(triangles) > 1.3 * 46.0  # its measured CPU, with margin
-    assert solids.coacd_cpu_limit_s(2_000) == solids.COACD_CPU_S  # a kit piece: the floor
+def test_a_spinning_child_is_stopped_at_its_cpu_limit(monkeypatch):
+    """The kernel ends a child that computes past its CPU limit (RLIMIT_CPU), 2 s here: it
+    used at least the limit and not much more (a loaded machine stretches only the wall time)."""
+    import coacd
+
+    def spin(mesh, **_options):
+        while True:
+            pass
+
+    monkeypatch.setattr(coacd, "run_coacd", spin)
+    monkeypatch.setattr(solids, "_start_method", lambda: "fork")  # the patch must reach the child
+    monkeypatch.setattr(solids, "COACD_CPU_S", 2.0)
+    monkeypatch.setattr(solids, "COACD_CPU_S_PER_TRIANGLE", 0.0)
+    vertices, faces = _strip(20)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    with pytest.raises(AssemblyError, match=r"20-triangle piece ran past 2 s of CPU$"):
+        solids._coacd_within_deadline(vertices, faces)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu_s = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    assert 1.9 <= cpu_s < 4.0, cpu_s  # the kernel checks on its ticks; rusage rounds down a bit
+    assert multiprocessing.active_children() == []
 
 
 def test_a_child_that_waits_is_not_cut_by_its_cpu_limit(monkeypatch):
