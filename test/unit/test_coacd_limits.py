@@ -51,6 +51,17 @@ def test_a_spinning_child_is_stopped_at_its_cpu_limit(monkeypatch):
     assert multiprocessing.active_children() == []
 
 
+@pytest.mark.parametrize(
+    ("soft", "hard", "cap"),
+    [(resource.RLIM_INFINITY, resource.RLIM_INFINITY, 121), (resource.RLIM_INFINITY, 60, 59), (30, 60, 30)],
+)
+def test_the_cpu_cap_stays_below_the_hard_limit_and_a_users_soft_one(monkeypatch, soft, hard, cap):
+    """Whole seconds (RLIMIT_CPU's unit), below the hard limit, whose SIGKILL reads as a crash,
+    and never above a lower soft limit the user set."""
+    monkeypatch.setattr(resource, "getrlimit", lambda _which: (soft, hard))
+    assert solids._cpu_cap_s(120.5) == cap
+
+
 def test_a_child_that_waits_is_not_cut_by_its_cpu_limit(monkeypatch):
     """2 s of wall time with almost no CPU under a 1 s CPU limit: the answer comes back (a
     loaded machine, where the child gets little CPU, is not a failing piece)."""

@@ -241,10 +241,11 @@ def _coacd_within_deadline(vertices: np.ndarray, faces: np.ndarray) -> list:
 
     coacd.set_log_level("error")
     limit_s = coacd_cpu_limit_s(len(faces))
+    cap_s = _cpu_cap_s(limit_s)
     what = f"convex decomposition of a {len(faces):,}-triangle piece"
     context = multiprocessing.get_context(_start_method())
     receive, send = context.Pipe(duplex=False)
-    child = context.Process(target=_coacd_child, args=(vertices, faces, send, limit_s))
+    child = context.Process(target=_coacd_child, args=(vertices, faces, send, cap_s))
     child.start()
     send.close()
     try:
@@ -254,7 +255,7 @@ def _coacd_within_deadline(vertices: np.ndarray, faces: np.ndarray) -> list:
         except EOFError:  # the child died: past its CPU limit, or CoACD crashed on this input
             child.join()
             if child.exitcode == -signal.SIGXCPU:
-                raise AssemblyError(f"{what} ran past {limit_s:g} s of CPU", ErrorCode.INVALID_MESH) from None
+                raise AssemblyError(f"{what} ran past {cap_s} s of CPU", ErrorCode.INVALID_MESH) from None
             raise AssemblyError(f"{what} crashed", ErrorCode.INVALID_MESH) from None
     finally:
         child.kill()
@@ -280,12 +281,24 @@ def _start_method() -> str:
     return "fork" if threading.active_count() == 1 else "forkserver"
 
 
-def _coacd_child(vertices: np.ndarray, faces: np.ndarray, send, limit_s: float) -> None:
+def _cpu_cap_s(limit_s: float) -> int:
+    """The whole CPU seconds the child's ``RLIMIT_CPU`` soft limit gets for ``limit_s``: below
+    the hard limit (past it the kernel sends SIGKILL, which reads as a crash), and never above
+    a lower soft limit the user set (the child inherits both from this process)."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_CPU)
+    cap = math.ceil(limit_s)
+    if hard != resource.RLIM_INFINITY:
+        cap = min(cap, max(hard - 1, 1))
+    if soft != resource.RLIM_INFINITY:
+        cap = min(cap, soft)
+    return int(cap)
+
+
+def _coacd_child(vertices: np.ndarray, faces: np.ndarray, send, cap_s: int) -> None:
     import coacd
 
-    _soft, hard = resource.getrlimit(resource.RLIMIT_CPU)
-    cap = math.ceil(limit_s) if hard == resource.RLIM_INFINITY else min(math.ceil(limit_s), hard)
-    resource.setrlimit(resource.RLIMIT_CPU, (cap, hard))  # SIGXCPU ends this process past it
+    hard = resource.getrlimit(resource.RLIMIT_CPU)[1]
+    resource.setrlimit(resource.RLIMIT_CPU, (cap_s, hard))  # SIGXCPU ends this process past it
     resource.setrlimit(resource.RLIMIT_CORE, (0, resource.getrlimit(resource.RLIMIT_CORE)[1]))  # no core file
 
     # lib_coacd runs OpenMP (libgomp) threads and RLIMIT_CPU adds up every thread's CPU: one
