@@ -8,16 +8,19 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import resource
 import time
 
 import numpy as np
 import pytest
+from conftest import WORLDS
+from test_hostile_inputs import binary_stl
 from test_hostile_work_limits import random_strip
 
 from pr2_assembly.authoring import progress as progress_module
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.progress import Progress, TimeLimitError, finished, running
-from pr2_assembly.model import solids
+from pr2_assembly.model import load_task, solids
+from pr2_assembly.model.errors import AssemblyError
 
 
 def _strip(count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -25,17 +28,38 @@ def _strip(count: int) -> tuple[np.ndarray, np.ndarray]:
     return triangles.reshape(-1, 3), np.arange(3 * count).reshape(-1, 3)
 
 
-@pytest.mark.skipif(
-    not (files_root() / "furniture_bench" / "config.py").is_file(),
-    reason="FurnitureBench files not fetched (make setup)",
+def test_a_spinning_child_is_stopped_at_its_cpu_limit(monkeypatch):
+    """The kernel ends a child that computes past its CPU limit (RLIMIT_CPU), 2 s here: it
+    used at least the limit and not much more (a loaded machine stretches only the wall time)."""
+    import coacd
+
+    def spin(mesh, **_options):
+        while True:
+            pass
+
+    monkeypatch.setattr(coacd, "run_coacd", spin)
+    monkeypatch.setattr(solids, "_start_method", lambda: "fork")  # the patch must reach the child
+    monkeypatch.setattr(solids, "COACD_CPU_S", 2.0)
+    monkeypatch.setattr(solids, "COACD_CPU_S_PER_TRIANGLE", 0.0)
+    vertices, faces = _strip(20)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    with pytest.raises(AssemblyError, match=r"20-triangle piece ran past 2 s of CPU$"):
+        solids._coacd_within_deadline(vertices, faces)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu_s = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    assert 1.9 <= cpu_s < 4.0, cpu_s  # the kernel checks on its ticks; rusage rounds down a bit
+    assert multiprocessing.active_children() == []
+
+
+@pytest.mark.parametrize(
+    ("soft", "hard", "cap"),
+    [(resource.RLIM_INFINITY, resource.RLIM_INFINITY, 121), (resource.RLIM_INFINITY, 60, 59), (30, 60, 30)],
 )
-def test_the_life_size_stool_seat_gets_more_cpu_than_a_small_piece():
-    (seat,) = [s for s in furniture_bench_source("stool", 4.0) if s.name == "stool_seat"]
-    triangles = len(seat.mesh.faces)
-    assert triangles > 25_000  # the 26,986-triangle seat that ran past the 120 s wall clock
-    assert solids.coacd_cpu_limit_s(triangles) == pytest.approx(solids.COACD_CPU_S_PER_TRIANGLE * triangles)
-    assert solids.coacd_cpu_limit_s(triangles) > 1.3 * 46.0  # its measured CPU, with margin
-    assert solids.coacd_cpu_limit_s(2_000) == solids.COACD_CPU_S  # a kit piece: the floor
+def test_the_cpu_cap_stays_below_the_hard_limit_and_a_users_soft_one(monkeypatch, soft, hard, cap):
+    """Whole seconds (RLIMIT_CPU's unit), below the hard limit, whose SIGKILL reads as a crash,
+    and never above a lower soft limit the user set."""
+    monkeypatch.setattr(resource, "getrlimit", lambda _which: (soft, hard))
+    assert solids._cpu_cap_s(120.5) == cap
 
 
 def test_a_child_that_waits_is_not_cut_by_its_cpu_limit(monkeypatch):
@@ -56,6 +80,39 @@ def test_a_child_that_waits_is_not_cut_by_its_cpu_limit(monkeypatch):
     assert multiprocessing.active_children() == []
 
 
+def test_a_child_that_never_answers_is_stopped_at_its_wall_bound(monkeypatch):
+    """A hang uses no CPU, so only the wall bound ends it (outside make_task's time limit)."""
+    import coacd
+
+    monkeypatch.setattr(coacd, "run_coacd", lambda mesh, **_options: time.sleep(60.0))
+    monkeypatch.setattr(solids, "_start_method", lambda: "fork")  # the patch must reach the child
+    monkeypatch.setattr(solids, "COACD_WALL_S", 1.0)
+    vertices, faces = _strip(20)
+    start = time.monotonic()
+    with pytest.raises(AssemblyError, match=r"20-triangle piece got no answer in 1 s$"):
+        solids._coacd_within_deadline(vertices, faces)
+    assert time.monotonic() - start < 5.0
+    assert multiprocessing.active_children() == []
+
+
+def test_the_child_runs_coacd_on_one_openmp_thread(monkeypatch):
+    """RLIMIT_CPU adds up all threads' CPU: on one OpenMP thread the limit means the same on
+    any number of cores (lib_coacd links libgomp)."""
+    import coacd
+    import threadpoolctl
+
+    def counting_coacd(mesh, **_options):
+        openmp = [i["num_threads"] for i in threadpoolctl.threadpool_info() if i["user_api"] == "openmp"]
+        return [(np.full((3, 3), float(max(openmp))), np.array([[0, 1, 2]]))]
+
+    monkeypatch.setattr(coacd, "run_coacd", counting_coacd)
+    monkeypatch.setattr(solids, "_start_method", lambda: "fork")  # the patch must reach the child
+    vertices, faces = _strip(20)
+    ((corners, _faces),) = solids._coacd_within_deadline(vertices, faces)
+    assert corners[0, 0] == 1.0
+    assert any("libgomp" in i["filepath"] for i in threadpoolctl.threadpool_info())  # coacd's own
+
+
 def test_make_tasks_time_limit_stops_a_decomposition_and_names_the_stage(monkeypatch, caplog):
     monkeypatch.setattr(progress_module, "HEARTBEAT_S", 0.0)
     vertices, faces = _strip(600)  # CoACD cuts this tangle for far longer than the limit
@@ -70,7 +127,44 @@ def test_make_tasks_time_limit_stops_a_decomposition_and_names_the_stage(monkeyp
     finally:
         finished(token)
     assert time.monotonic() - start < 10.0
-    assert str(info.value).startswith("time limit of 2 s reached while writing and task planning"), info.value
+    assert str(info.value).startswith("time limit of 1.5 s reached while writing and task planning"), (
+        info.value
+    )
     assert "convex decomposition of a 600-triangle piece" in caplog.text  # the heartbeat names it
     assert multiprocessing.active_children() == []  # the child is killed and reaped
     assert solids.WAITING_HOOK.get() is None  # outside make_task no hook is left behind
+
+
+def test_a_time_limit_inside_load_task_is_not_blamed_on_a_mesh(world_copy, monkeypatch, tmp_path):
+    """load_task inside make_task decomposes the task's meshes under its --time-limit: the
+    limit's error names the stage, not a mesh (no TaskFileError around it)."""
+    folder, data, save = world_copy("three_blocks")
+    binary_stl(folder / "meshes" / "strip.stl", random_strip(600, seed=7))
+    data["parts"][0]["mesh"] = "meshes/strip.stl"
+    monkeypatch.setenv("PR2_ASSEMBLY_CACHE", str(tmp_path / "cache"))  # nothing decomposed before
+    progress = Progress(limit_s=0.5)
+    token = running(progress)
+    try:
+        progress.stage("loading the laid-out task")
+        with pytest.raises(TimeLimitError) as info:
+            load_task(save())
+    finally:
+        finished(token)
+    message = str(info.value)
+    assert message.startswith("time limit of 0.5 s reached while loading the laid-out task"), message
+    assert "\n" not in message and "strip.stl" not in message
+    assert multiprocessing.active_children() == []
+
+
+def test_a_time_limit_while_building_a_state_world_is_not_blamed_on_a_mesh(monkeypatch):
+    """The same for the loader's collision check (task_checks.state_world)."""
+    from pr2_assembly.model import task_checks
+
+    task = load_task(WORLDS / "three_blocks")
+
+    def out_of_time(*_args):
+        raise TimeLimitError("time limit of 1 s reached while loading the laid-out task")
+
+    monkeypatch.setattr(task_checks.CollisionWorld, "add", out_of_time)
+    with pytest.raises(TimeLimitError, match=r"^time limit of 1 s reached while loading"):
+        task_checks.state_world(task, "goal")

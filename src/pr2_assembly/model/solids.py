@@ -28,6 +28,7 @@ from contextvars import ContextVar
 from pathlib import Path
 
 import numpy as np
+import threadpoolctl
 import trimesh
 
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
@@ -45,7 +46,12 @@ CACHE_VERSION = "2"  # bump when the options change, so stale decompositions are
 # 1.7 ms a triangle, and 153 s of wall time at load 8: past the old 120 s wall-clock deadline).
 COACD_CPU_S = 120.0
 COACD_CPU_S_PER_TRIANGLE = 0.005
-COACD_WALL_FACTOR = 20.0  # a child that gets no CPU at all (a hang) is stopped at this multiple
+# A child that has not answered in this much wall time is stuck (a hang uses no CPU, so its
+# CPU limit never ends it): outside make_task, whose --time-limit governs the wall clock
+# there, this is the only bound. A multiple of the CPU limit (a loaded machine gave the stool's
+# seat a third of a core), at most COACD_WALL_S.
+COACD_WALL_S = 600.0
+COACD_WALL_FACTOR = 5.0
 POLL_S = 0.5  # how often the waiting parent looks at the child and calls the waiting hook
 # Called with what is being decomposed every POLL_S while a decomposition runs: a caller with
 # a time limit of its own (make_task's --time-limit) sets it, checks its limit there and raises
@@ -216,20 +222,21 @@ def _coacd_within_deadline(vertices: np.ndarray, faces: np.ndarray) -> list:
 
     coacd.set_log_level("error")
     limit_s = coacd_cpu_limit_s(len(faces))
+    cap_s = _cpu_cap_s(limit_s)
     what = f"convex decomposition of a {len(faces):,}-triangle piece"
     context = multiprocessing.get_context(_start_method())
     receive, send = context.Pipe(duplex=False)
-    child = context.Process(target=_coacd_child, args=(vertices, faces, send, limit_s))
+    child = context.Process(target=_coacd_child, args=(vertices, faces, send, cap_s))
     child.start()
     send.close()
     try:
-        _wait_for(receive, limit_s, what)
+        _wait_for(receive, min(COACD_WALL_S, COACD_WALL_FACTOR * limit_s), what)
         try:
             return receive.recv()
         except EOFError:  # the child died: past its CPU limit, or CoACD crashed on this input
             child.join()
             if child.exitcode == -signal.SIGXCPU:
-                raise AssemblyError(f"{what} ran past {limit_s:g} s of CPU", ErrorCode.INVALID_MESH) from None
+                raise AssemblyError(f"{what} ran past {cap_s} s of CPU", ErrorCode.INVALID_MESH) from None
             raise AssemblyError(f"{what} crashed", ErrorCode.INVALID_MESH) from None
     finally:
         child.kill()
@@ -237,12 +244,11 @@ def _coacd_within_deadline(vertices: np.ndarray, faces: np.ndarray) -> list:
         receive.close()
 
 
-def _wait_for(receive, limit_s: float, what: str) -> None:
+def _wait_for(receive, stuck_s: float, what: str) -> None:
     """Until the child answers or dies, calling the waiting hook; a child that has not
-    answered after :data:`COACD_WALL_FACTOR` times its CPU limit of wall time is stuck."""
+    answered in ``stuck_s`` of wall time is stuck."""
     hook, start = WAITING_HOOK.get(), time.monotonic()
     while not receive.poll(POLL_S):
-        stuck_s = COACD_WALL_FACTOR * limit_s
         if time.monotonic() - start > stuck_s:
             raise AssemblyError(f"{what} got no answer in {stuck_s:g} s", ErrorCode.INVALID_MESH)
         if hook is not None:
@@ -256,17 +262,32 @@ def _start_method() -> str:
     return "fork" if threading.active_count() == 1 else "forkserver"
 
 
-def _coacd_child(vertices: np.ndarray, faces: np.ndarray, send, limit_s: float) -> None:
+def _cpu_cap_s(limit_s: float) -> int:
+    """The whole CPU seconds the child's ``RLIMIT_CPU`` soft limit gets for ``limit_s``: below
+    the hard limit (past it the kernel sends SIGKILL, which reads as a crash), and never above
+    a lower soft limit the user set (the child inherits both from this process)."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_CPU)
+    cap = math.ceil(limit_s)
+    if hard != resource.RLIM_INFINITY:
+        cap = min(cap, max(hard - 1, 1))
+    if soft != resource.RLIM_INFINITY:
+        cap = min(cap, soft)
+    return int(cap)
+
+
+def _coacd_child(vertices: np.ndarray, faces: np.ndarray, send, cap_s: int) -> None:
     import coacd
 
-    _soft, hard = resource.getrlimit(resource.RLIMIT_CPU)
-    cap = math.ceil(limit_s) if hard == resource.RLIM_INFINITY else min(math.ceil(limit_s), hard)
-    resource.setrlimit(resource.RLIMIT_CPU, (cap, hard))  # SIGXCPU ends this process past it
+    hard = resource.getrlimit(resource.RLIMIT_CPU)[1]
+    resource.setrlimit(resource.RLIMIT_CPU, (cap_s, hard))  # SIGXCPU ends this process past it
     resource.setrlimit(resource.RLIMIT_CORE, (0, resource.getrlimit(resource.RLIMIT_CORE)[1]))  # no core file
 
-    parts = coacd.run_coacd(
-        coacd.Mesh(vertices, faces), threshold=COACD_THRESHOLD, seed=COACD_SEED, **COACD_OPTIONS
-    )
+    # lib_coacd runs OpenMP (libgomp) threads and RLIMIT_CPU adds up every thread's CPU: one
+    # thread, so the limit (and whether a piece passes it) is the same on any number of cores.
+    with threadpoolctl.threadpool_limits(1, user_api="openmp"):
+        parts = coacd.run_coacd(
+            coacd.Mesh(vertices, faces), threshold=COACD_THRESHOLD, seed=COACD_SEED, **COACD_OPTIONS
+        )
     send.send([(np.asarray(v, float), np.asarray(f)) for v, f in parts])
     send.close()
 
