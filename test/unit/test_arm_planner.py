@@ -249,12 +249,12 @@ def _box_on_the_straight_line(seed: int):
 
 
 def test_joint_move_goes_around_an_obstacle_with_rrtconnect():
-    from pr2_assembly.arm_planning import arm_paths
+    from pr2_assembly.arm_planning import joint_moves
 
     ctx, q_a, q_b = _box_on_the_straight_line(seed=3)
     checker = ctx.checker
     assert checker.check({"right": (0.5 * (q_a + q_b), 0.0)})
-    path, reason = arm_paths.joint_move(ctx, {"right": q_a}, {"right": q_b}, {"right": 0.0})
+    path, reason = joint_moves.joint_move(ctx, {"right": q_a}, {"right": q_b}, {"right": 0.0})
     assert path is not None, reason
     np.testing.assert_allclose(path[0], q_a)
     np.testing.assert_allclose(path[-1], q_b)
@@ -266,13 +266,13 @@ def test_joint_move_chords_are_clear_at_the_fine_step_and_only_bulges_are_rechec
     """The RRT path is searched at the coarse step, but every chord of the returned path is clear
     at JOINT_CHECK_STEP_RAD (what the played spline's check skips); a straight timed move has no
     sample off its chords, a corner has some, and those are the ones checked."""
-    from pr2_assembly.arm_planning import arm_paths, arm_verify
+    from pr2_assembly.arm_planning import arm_verify, joint_moves
     from pr2_assembly.arm_planning.arm_types import JOINT_CHECK_STEP_RAD, timed_segment
     from pr2_assembly.arm_planning.timing import hermite_between
 
     ctx, q_a, q_b = _box_on_the_straight_line(seed=5)
     checker = ctx.checker
-    path, reason = arm_paths.joint_move(ctx, {"right": q_a}, {"right": q_b}, {"right": 0.0})
+    path, reason = joint_moves.joint_move(ctx, {"right": q_a}, {"right": q_b}, {"right": 0.0})
     assert path is not None, reason
     for a, b in itertools.pairwise(path):
         steps = max(1, int(np.ceil(np.max(np.abs(b - a)) / JOINT_CHECK_STEP_RAD)))

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pr2_assembly.arm_planning import arm_paths
+from pr2_assembly.arm_planning import arm_paths, joint_moves
 from pr2_assembly.arm_planning.arm_paths import ArmContext, Follow, densify_path, part_pose_reachable
 from pr2_assembly.arm_planning.arm_types import (
     CALL_BUDGET_S,
@@ -41,6 +41,7 @@ from pr2_assembly.arm_planning.held_carry import held_step
 from pr2_assembly.arm_planning.held_carry import retreat as _retreat
 from pr2_assembly.arm_planning.held_carry import set_static as _set_static
 from pr2_assembly.arm_planning.held_carry import stack as _stack
+from pr2_assembly.arm_planning.plan_report import best_failure, log_summary, motion_text, time_spent
 from pr2_assembly.arm_planning.push_step import with_push
 from pr2_assembly.arm_planning.squeeze_step import held_squeeze_step, squeeze_step, squeezed
 from pr2_assembly.arm_planning.timing import check_scaling
@@ -88,7 +89,7 @@ def _joint_segment(planner: _Planner, sides, goal: dict, gaps: dict, gripper=(),
     start = {s: planner.q[s] for s in sides}
     for attempt in range(tries):
         ctx = dataclasses.replace(planner.ctx, seed=planner.ctx.seed + 7919 * attempt)
-        path, reason = arm_paths.joint_move(ctx, start, goal, gaps)
+        path, reason = joint_moves.joint_move(ctx, start, goal, gaps)
         if path is None:
             reason = f"joint-space move of the {'+'.join(sides)} arm: {reason}"
             return Failure(ErrorCode.ARM_COLLISION, reason, "move", -1)
@@ -240,24 +241,7 @@ def plan_step(planner: _Planner, step, path, hold: bool = False) -> StepMotion |
         failures.append(squeeze_step(planner, part, path, _joint_segment, hold))
         if not isinstance(failures[-1], Failure):
             return failures[-1]
-    return _best_failure(failures, unholdable, rejection_note(rejected))
-
-
-def _best_failure(failures: list[Failure], unholdable: list[str], rejected: str = "") -> Failure:
-    singles = [n for n in unholdable if not n.startswith("pair ")]
-    pairs = [n.removeprefix("pair ") for n in unholdable if n.startswith("pair ")]
-    note = f"; one arm cannot hold grasp(s) {', '.join(singles)}" if singles else ""
-    note += f"; two arms cannot hold pair(s) {', '.join(pairs)}" if pairs else ""
-    note += rejected
-    if not failures:
-        return Failure(ErrorCode.NO_GRASP, f"no usable grasp{note}", "grasp", -1)
-    rank = {"move": 0, "grasp": 0, "approach": 1, "carry": 2, "retreat": 3}
-    best = max(failures, key=lambda f: (rank.get(f.phase, 0), f.waypoint))
-    reason = (
-        f"{len(failures)} grasp/arm choice(s) failed; best {best.label} failed in {best.phase}"
-        f" at path waypoint {best.waypoint}: {best.reason}{note}"
-    )
-    return dataclasses.replace(best, reason=reason)
+    return best_failure(failures, unholdable, rejection_note(rejected))
 
 
 def _start_state(start_q) -> dict:
@@ -336,7 +320,7 @@ def plan(task, steps, paths, **options) -> ArmPlan:
         late = time.monotonic() - started > budget  # the budget bounds the call, not only one query
         last = hold_last and k == len(steps) - 1
         result = (
-            _spent(budget, clock)
+            time_spent(budget, clock)
             if late
             else held_squeeze_step(planner, step, path, held)
             if held and k == 0 and squeezed(task.part(step.part), held)
@@ -360,11 +344,6 @@ def plan(task, steps, paths, **options) -> ArmPlan:
     return _finish(planner, motions, started, motions[-1].arms if hold_last and motions else ())
 
 
-def _spent(budget: float, clock: Stopwatch) -> Failure:
-    message = f"the call's time budget of {budget:.0f} s was spent{clock.busy_note()}"  # busy cores?
-    return Failure(ErrorCode.TIMEOUT, message, "budget", 0)
-
-
 def _finish(planner: _Planner, motions: list, started: float, holding=()) -> ArmPlan:
     """Append the return HOME (of the arms not ``holding`` a part) to the last motion; the plan."""
     away = tuple(s for s in ARMS if s not in holding and np.max(np.abs(planner.q[s] - home(s))) >= 1e-3)
@@ -379,28 +358,11 @@ def _finish(planner: _Planner, motions: list, started: float, holding=()) -> Arm
             planner.q[side] = home(side)
     final = {n: float(v) for s in ARMS for n, v in zip(arm_joint_names(s), planner.q[s])}
     elapsed = time.monotonic() - started
-    message = f"{len(motions)} step motion(s), {_motion_text(motions)}, planned in {elapsed:.1f} s"
-    _log_summary(motions)
+    message = f"{len(motions)} step motion(s), {motion_text(motions)}, planned in {elapsed:.1f} s"
+    log_summary(motions)
     return ArmPlan(
         True, message, ErrorCode.SUCCESS, tuple(motions), planning_time_s=elapsed, final_positions=final
     )
-
-
-def _motion_text(motions) -> str:
-    """``"58.9 s of motion (48.9 s of arm trajectories, 10 gripper actions)"``: the arms' share is
-    what a simulator runs as trajectories; a gripper action counts its planned time."""
-    segments = [seg for m in motions for seg in m.segments]
-    arm_s = sum(seg.duration_s for seg in segments if seg.trajectory is not None)
-    grips = sum(1 for seg in segments if seg.trajectory is None)
-    total_s = sum(m.duration_s for m in motions)
-    return f"{total_s:.1f} s of motion ({arm_s:.1f} s of arm trajectories, {grips} gripper actions)"
-
-
-def _log_summary(motions) -> None:
-    _LOG.info("%-16s %-11s %-26s %9s %9s", "part", "arms", "grasps", "motion s", "planned s")
-    for m in motions:
-        _LOG.info("%-16s %-11s %-26s %9.1f %9.2f", m.part, "+".join(m.arms), "+".join(m.grasp_names),
-                  m.duration_s, m.planning_time_s)  # fmt: skip
 
 
 def _check_inputs(steps, paths) -> None:

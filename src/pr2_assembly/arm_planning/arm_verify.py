@@ -118,7 +118,7 @@ def checked_motion(
     """The timed segment of a joint path (N, 7 * sides), or a Failure if it collides as played.
 
     ``chords_checked``: the path's straight segments are collision-free at the check step (a
-    joint-space move from :func:`arm_paths.joint_move`).
+    joint-space move from :func:`joint_moves.joint_move`).
     """
     segment = timed_segment(kind, sides, path, scaling, gripper)
     return check_segment(ctx, segment, gaps, label=label, chords_checked=chords_checked) or segment
