@@ -8,34 +8,25 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import trimesh
+from cabinet_models import FETCHED, ROD_OUT, cabinet_on_table
 
 from pr2_assembly.authoring import carry_sweep, push_release
-from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.assembly_placement import assembled_goals, goal_obstruction
 from pr2_assembly.authoring.carry_sweep import arm_sweep, arm_sweeps
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.grasp_holds import single_holds
 from pr2_assembly.authoring.reach_checks import Obstruction
-from pr2_assembly.authoring.task_layout import rotation
-from pr2_assembly.authoring.task_making import _reach_model
-from pr2_assembly.model import load_task
 from pr2_assembly.model.task import Push
 from pr2_assembly.robot.gripper import _moller_trumbore, ray_hits
 
-FETCHED = (files_root() / "furniture_bench" / "config.py").is_file()
 pytestmark = pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
 DOOR, BODY = "cabinet_door_right", "cabinet_body"
-ROD_OUT = np.array([1.0, 0.0, 0.0])  # at yaw -90 deg the rods' open end faces the robot: in along +x
 
 
 @pytest.fixture(scope="module")
 def cabinet():
-    scene = load_task("worlds/table")
-    sources = furniture_bench_source("cabinet")
-    model = assembled_model(sources, scene, None, "auto", 1e-3)
-    turned = rotation("z", -np.pi / 2) @ model.turn
+    sources, model, turned, reach = cabinet_on_table()
     goals = {xy: assembled_goals(sources, turned, model.surface, xy) for xy in ((0.45, 0.04), (0.61, 0.0))}
-    return model, _reach_model(scene, model.surface), goals
+    return model, reach, goals
 
 
 def test_a_ray_hits_what_the_full_test_hits_bit_for_bit(cabinet):
