@@ -3,43 +3,44 @@
 The left door stands on its end on the table and is carried to its release 5 cm out on its
 rod, lying flat, by its one grasp (slanted 45 deg down, the left arm). Lifted 12 cm before it
 turns, the turn has no IK solution inside the soft joint limits (the shoulder lift at its
-limit); 3 cm up the arm follows it (:data:`carry_sweep.LIFTS_M`).
+limit); 3 cm up the arm follows it (:data:`carry_sweep.LIFTS_M`). make_task follows the carry
+as the planners do: continuously (no joint step over the planners' bound, on the path densified
+as they densify it), from a start whose approach the arm follows.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from cabinet_models import FETCHED, ROD_OUT, cabinet_on_table
 from scipy.spatial.transform import Rotation
 
+from pr2_assembly.arm_planning import DEFAULT_MAX_JOINT_STEP_RAD, approach_followed, first_solutions, resolve
 from pr2_assembly.authoring import carry_sweep
-from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.assembly_placement import assembled_goals
 from pr2_assembly.authoring.carry_sweep import LIFT_M, LOW_LIFT_M, arm_sweep, carry_poses
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
-from pr2_assembly.authoring.task_layout import rotation
-from pr2_assembly.authoring.task_making import _reach_model
-from pr2_assembly.model import load_task
 from pr2_assembly.model.geometry import pose_from_xyzrpy
 from pr2_assembly.model.task import Grasp, Push
 
-FETCHED = (files_root() / "furniture_bench" / "config.py").is_file()
 pytestmark = pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
 DOOR = "cabinet_door_left"
-ROD_OUT = np.array([1.0, 0.0, 0.0])  # at yaw -90 deg the rods' open end faces the robot
 # make_task's one grasp of the left door at this placement (the written task's g0): the tool
 # 45 deg down across the door's 12.5 mm thickness near its upper end
 GRASP = Grasp(
     "g0", "left", pose_from_xyzrpy([-0.012839729, -0.014393398, 0.005, -np.pi / 2, 0, 0.75 * np.pi]), 0.0125
 )
+# the task make_task wrote before the carry was followed continuously: the door standing on its
+# end at x 0.40, y -0.14 m, its grasp g0, its goal (let go 5 cm out along the rod)
+WRITTEN_PICK = pose_from_xyzrpy([0.402308514, -0.138700027, 0.698700016, -np.pi / 2, 0.0, np.pi])
+WRITTEN_GRASP = Grasp(
+    "g0", "left", pose_from_xyzrpy([-0.001573838, -0.021815542, 0.005, np.pi / 2, 0, 0.75 * np.pi]), 0.0125
+)
+WRITTEN_GOAL = pose_from_xyzrpy([0.425050014, -0.0249375, 0.651450016, np.pi, 0.0, np.pi / 2])
 
 
 @pytest.fixture(scope="module")
 def door():
-    scene = load_task("worlds/table")
-    sources = furniture_bench_source("cabinet")
-    model = assembled_model(sources, scene, None, "auto", 1e-3)
-    turned = rotation("z", -np.pi / 2) @ model.turn
+    sources, model, turned, reach = cabinet_on_table()
     goal = assembled_goals(sources, turned, model.surface, (0.4525, 0.0))[DOOR]
     release = Push(ROD_OUT, 0.05).release(goal)
     mesh = model.parts[DOOR].mesh
@@ -47,7 +48,15 @@ def door():
     pick[:3, :3] = Rotation.from_euler("y", np.pi / 2).as_matrix() @ goal[:3, :3]
     pick[:3, 3] = [0.60, -0.30, 0.0]
     pick[2, 3] = model.surface.z - (mesh.vertices @ pick[:3, :3].T)[:, 2].min()
-    return _reach_model(scene, model.surface), pick, release
+    return reach, pick, release
+
+
+def _dense(reach, grasp, pick, release, lift):
+    return carry_sweep._dense_targets(reach.torso_inv, grasp, carry_poses(pick, release, lift))[0]
+
+
+def _largest_step(track) -> float:
+    return float(np.max(np.abs(np.diff(np.asarray(track), axis=0))))
 
 
 def test_lifted_12_cm_the_turn_has_no_ik_inside_the_soft_limits(door):
@@ -59,13 +68,72 @@ def test_lifted_12_cm_the_turn_has_no_ik_inside_the_soft_limits(door):
     assert min(counts) == 0  # mid-turn, 12 cm up: no solution on any shoulder-pan branch
 
 
-def test_the_low_carry_is_followed_within_the_soft_limits(door, monkeypatch):
+def test_the_low_carry_is_followed_continuously_within_the_soft_limits(door, monkeypatch):
     reach, pick, release = door
     kin = reach.kin["left"]
-    low = [reach.torso_inv @ pose @ GRASP.tool_in_part for pose in carry_poses(pick, release, LOW_LIFT_M)]
-    starts = carry_sweep.first_solutions(kin, low[0])
+    low = _dense(reach, GRASP, pick, release, LOW_LIFT_M)
+    starts = first_solutions(kin, low[0])
     tracks = [t for t in (carry_sweep._track(kin, low, s) for s in starts) if t is not None]
     assert tracks and all(kin.within_limits(q) for q in tracks[0])
     assert arm_sweep(reach, "left", GRASP, pick, release) is not None
     monkeypatch.setattr(carry_sweep, "LIFTS_M", (LIFT_M,))  # the 12 cm carry alone: refused
     assert arm_sweep(reach, "left", GRASP, pick, release) is None
+
+
+def _old_rule_track(kin, tools, start):
+    """make_task's follow before: the nearest solution at each of the 20 carry poses, unbounded."""
+    track = [start]
+    for tool in tools[1:]:
+        found = kin.ik(tool, track[-1])
+        if not found.success:
+            return None
+        track.append(found.q)
+    return track
+
+
+def test_the_written_place_carries_only_by_a_branch_jump_or_from_a_start_without_approach():
+    """Where make_task laid the door before: the one start with an approach (elbow up) followed
+    the 3 cm carry only by a 0.7 rad jump; the elbow-down starts follow it continuously, but 5 cm
+    back along the approach their wrist flex leaves its range. The carry sweep now refuses the
+    place; 14 cm further out and 6 cm to the right every start has both."""
+    _, _, _, reach = cabinet_on_table()
+    kin, release = reach.kin["left"], Push(ROD_OUT, 0.05).release(WRITTEN_GOAL)
+    poses = carry_poses(WRITTEN_PICK, release, LOW_LIFT_M)
+    tools = [reach.torso_inv @ p @ WRITTEN_GRASP.tool_in_part for p in poses]
+    dense = _dense(reach, WRITTEN_GRASP, WRITTEN_PICK, release, LOW_LIFT_M)
+    starts = first_solutions(kin, tools[0])
+    approached = [approach_followed(kin, tools[0], q) for q in starts]
+    assert any(approached) and not all(approached)
+    for start, approach in zip(starts, approached):
+        old = _old_rule_track(kin, tools, start)
+        new = carry_sweep._track(kin, dense, start)
+        if approach:
+            assert old is not None and _largest_step(old) > 0.5 and new is None
+        else:
+            assert new is not None and start[1] > 1.0  # elbow down (shoulder lift)
+    assert arm_sweep(reach, "left", WRITTEN_GRASP, WRITTEN_PICK, release) is None
+    further = WRITTEN_PICK.copy()
+    further[:2, 3] = [0.54, -0.20]
+    assert arm_sweep(reach, "left", WRITTEN_GRASP, further, release) is not None
+
+
+def test_the_free_joint_is_resolved_around_a_blocked_branch(door):
+    """With the nearest-solution track's configurations forbidden over 7 waypoints of the turn,
+    the resolution finds another pan along the whole carry: continuous, exact, never forbidden."""
+    reach, pick, release = door
+    kin = reach.kin["left"]
+    low = _dense(reach, GRASP, pick, release, LOW_LIFT_M)
+    starts = [q for q in first_solutions(kin, low[0]) if approach_followed(kin, low[0], q)]
+    nearest = next(t for t in (carry_sweep._track(kin, low, s) for s in starts) if t is not None)
+    middle = len(low) // 2
+
+    def free(k: int, q: np.ndarray) -> bool:
+        return not (abs(k - middle) <= 3 and np.max(np.abs(q - nearest[k])) < 0.15)
+
+    track, fail = resolve(kin, low, starts, DEFAULT_MAX_JOINT_STEP_RAD, free)
+    assert fail == -1 and len(track) == len(low)
+    assert _largest_step(track) <= DEFAULT_MAX_JOINT_STEP_RAD  # continuous: no 2 pi unwrap jump
+    assert all(free(k, q) and kin.within_limits(q) for k, q in enumerate(track))
+    assert max(float(np.abs(kin.fk(q) - tool).max()) for q, tool in zip(track, low)) < 1e-6
+    assert np.max(np.abs(track[middle] - nearest[middle])) >= 0.15
+    assert resolve(kin, low, starts, DEFAULT_MAX_JOINT_STEP_RAD, free, finish=lambda q: False)[0] is None

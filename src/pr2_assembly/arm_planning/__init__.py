@@ -10,7 +10,7 @@ Object planning checks its part paths with this room's own IK following and appr
 (:func:`follow_path`, :func:`escape`, ...), so that a path it accepts is one this planner can run.
 """
 
-from pr2_assembly.arm_planning.arm_paths import ArmContext, escape, release_escape
+from pr2_assembly.arm_planning.arm_paths import ArmContext, densify_path, escape, release_escape
 from pr2_assembly.arm_planning.arm_planner import plan
 from pr2_assembly.arm_planning.arm_types import (
     CALL_BUDGET_S,
@@ -33,6 +33,8 @@ from pr2_assembly.arm_planning.grasp_load import (
 from pr2_assembly.arm_planning.grasps import MAX_PROPOSAL_WIDTH_M, propose_grasps, proposed_grasps
 from pr2_assembly.arm_planning.ik_follow import (
     PathCheck,
+    approach_followed,
+    continuous_track,
     first_solutions,
     follow_path,
     kinematics,
@@ -51,6 +53,7 @@ from pr2_assembly.arm_planning.push_motion import (
     tool_line,
 )
 from pr2_assembly.arm_planning.push_plan import plan_push
+from pr2_assembly.arm_planning.redundancy import resolve, resolved_carry
 from pr2_assembly.arm_planning.squeeze import (
     Squeeze,
     SqueezeCarry,
@@ -87,8 +90,11 @@ __all__ = [
     "Squeeze",
     "SqueezeCarry",
     "StepMotion",
+    "approach_followed",
     "candidates",
     "carry_utilisation",
+    "continuous_track",
+    "densify_path",
     "escape",
     "first_solutions",
     "follow_path",
@@ -111,6 +117,8 @@ __all__ = [
     "push_grasp",
     "push_poses",
     "release_escape",
+    "resolve",
+    "resolved_carry",
     "scene_clearance",
     "squeeze_carries",
     "squeeze_depth_m",

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pr2_assembly.arm_planning import arm_paths, joint_moves
+from pr2_assembly.arm_planning import arm_paths, joint_moves, redundancy
 from pr2_assembly.arm_planning.arm_paths import ArmContext, Follow, densify_path, part_pose_reachable
 from pr2_assembly.arm_planning.arm_types import (
     CALL_BUDGET_S,
@@ -131,19 +131,38 @@ def _carry(planner: _Planner, part, dense, cand: Candidate) -> Follow:
     return arm_paths.follow_from_seeds(planner.ctx, targets, seeds, gaps, carried)
 
 
-def _carry_and_approach(planner: _Planner, part, dense, source, cand: Candidate):
-    """(carry, approach) joint paths per side, the approach ending at the grasp; or a Failure."""
+def _carry_and_approach(planner: _Planner, part, dense, source, cand: Candidate, hold: bool = False):
+    """(carry, approach) joint paths per side, the approach ending at the grasp; or a Failure.
+
+    The carry follows the nearest IK solutions first; where that fails (a jump, a limit, a
+    collision, or a start without an approach), a one-arm carry is resolved along the whole
+    path (:func:`redundancy.resolved_carry`); the greedy failure is kept when it got further."""
     carry = _carry(planner, part, dense, cand)
-    if not carry.success:
-        return Failure(carry.code, carry.reason, "carry", int(source[carry.fail_index]), cand.label)
+    if carry.success:
+        approach = _approach(planner, dense, cand, {s: carry.q[s][0] for s in cand.sides})
+        if approach.success:
+            return carry.q, {s: approach.q[s][::-1] for s in cand.sides}
+        failed = Failure(approach.code, f"approach: {approach.reason}", "approach", 0, cand.label)
+    else:
+        failed = Failure(carry.code, carry.reason, "carry", int(source[carry.fail_index]), cand.label)
+    if len(cand.sides) > 1:
+        return failed
+    (side,) = cand.sides
+    resolved = redundancy.resolved_carry(planner, part.name, dense, side, cand.grasps[side], hold)
+    if resolved.success:
+        approach = _approach(planner, dense, cand, {side: resolved.q[side][0]})
+        return resolved.q, {side: approach.q[side][::-1]}
+    waypoint = int(source[resolved.fail_index])
+    if failed.phase == "carry" and failed.waypoint >= waypoint:
+        return failed
+    return Failure(resolved.code, resolved.reason, "carry", waypoint, cand.label)
+
+
+def _approach(planner: _Planner, dense, cand: Candidate, start: dict) -> Follow:
+    """The Cartesian approach (as backed out of the grasp, open) from ``start`` (side -> (7,))."""
     first = {s: gripper_poses_in_torso(planner.task, dense[0], cand.grasps[s]) for s in cand.sides}
-    start = {s: carry.q[s][0] for s in cand.sides}
-    approach = arm_paths.escape(
-        planner.ctx, first, start, {s: open_width(cand.grasps[s]) for s in cand.sides}, planner.torso
-    )
-    if not approach.success:
-        return Failure(approach.code, f"approach: {approach.reason}", "approach", 0, cand.label)
-    return carry.q, {s: approach.q[s][::-1] for s in cand.sides}
+    gaps = {s: open_width(cand.grasps[s]) for s in cand.sides}
+    return arm_paths.escape(planner.ctx, first, start, gaps, planner.torso)
 
 
 def _timed(planner: _Planner, part, cand: Candidate, found, gaps: dict) -> list | Failure:
@@ -165,7 +184,7 @@ def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate, hold
     if isinstance(parking, Failure):
         return dataclasses.replace(parking, label=cand.label)
     _set_static(planner, sides)
-    found = _carry_and_approach(planner, part, dense, source, cand)
+    found = _carry_and_approach(planner, part, dense, source, cand, hold)
     if isinstance(found, Failure):
         return found
     opened, closed = gripper_commands(cand.grasps)

@@ -15,9 +15,13 @@ from functools import lru_cache
 
 import numpy as np
 
-from pr2_assembly.arm_planning.arm_types import DEFAULT_MAX_JOINT_STEP_RAD
+from pr2_assembly.arm_planning.arm_types import (
+    CARTESIAN_STEP_M,
+    DEFAULT_MAX_JOINT_STEP_RAD,
+    PRE_GRASP_DISTANCE_M,
+)
 from pr2_assembly.model.errors import ErrorCode
-from pr2_assembly.robot.gripper import gripper_poses_in_torso
+from pr2_assembly.robot.gripper import gripper_poses_in_torso, offset_along_approach
 from pr2_assembly.robot.kinematics import (
     REFINE_PARTS,
     ArmKinematics,
@@ -25,7 +29,15 @@ from pr2_assembly.robot.kinematics import (
 )
 from pr2_assembly.robot.robot_model import home
 
-__all__ = ["PathCheck", "first_solutions", "follow_path", "kinematics", "longest_track"]
+__all__ = [
+    "PathCheck",
+    "approach_followed",
+    "continuous_track",
+    "first_solutions",
+    "follow_path",
+    "kinematics",
+    "longest_track",
+]
 
 STEP_SAFETY = 0.9
 """The check accepts joint steps up to this fraction of the arm planner's bound."""
@@ -153,3 +165,20 @@ def longest_track(task, poses: np.ndarray, side: str, grasp, current=None, start
         if len(best) == len(targets):
             break
     return best
+
+
+def continuous_track(kin: ArmKinematics, targets, start: np.ndarray) -> np.ndarray | None:
+    """The track (N, 7) one arm follows along tool poses (N, 4, 4, torso_lift_link) from
+    ``start`` (7,) as the arm planner follows it (nearest solutions, joint steps within its
+    bound, a near-singular step split), or None where it breaks off."""
+    found = _follow_one(kin, np.asarray(targets, dtype=float), start, DEFAULT_MAX_JOINT_STEP_RAD)
+    return found.q[kin.side] if found.success else None
+
+
+def approach_followed(kin: ArmKinematics, tool: np.ndarray, start: np.ndarray) -> bool:
+    """True if the arm at ``start`` (7,), the tool at ``tool`` (4, 4, torso_lift_link), backs
+    the tool out along its -x to the pre-grasp continuously (the approach, IK only): a start
+    whose pre-grasp lies past a joint limit on its branch cannot be reached from it."""
+    count = round(PRE_GRASP_DISTANCE_M / CARTESIAN_STEP_M) + 1
+    back = np.stack([offset_along_approach(tool, d) for d in np.linspace(0.0, PRE_GRASP_DISTANCE_M, count)])
+    return continuous_track(kin, back, start) is not None

@@ -24,13 +24,21 @@ import fcl
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from pr2_assembly.arm_planning import first_solutions
+from pr2_assembly.arm_planning import (
+    DEFAULT_MAX_JOINT_STEP_RAD,
+    approach_followed,
+    continuous_track,
+    densify_path,
+    first_solutions,
+    resolve,
+)
 from pr2_assembly.robot.arm_collision import arm_shapes
 
 LIFT_M = 0.12  # above the higher of the pick and the goal: the object planner's depart and insert
 LOW_LIFT_M = 0.03  # the low carry, tried where LIFT_M has no IK (a slanted grasp near the robot)
 LIFTS_M = (LIFT_M, LOW_LIFT_M)  # in order of trial
 SAMPLES = 16  # waypoints of the transfer (each end adds the lift and the set-down)
+STEP_SAFETY = 0.9  # the resolved carry's joint steps, as a share of the planners' bound
 
 
 def carry_poses(pick: np.ndarray, goal: np.ndarray, lift: float = LIFT_M) -> np.ndarray:
@@ -64,7 +72,8 @@ def arm_sweeps(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray, clea
     shapes = arm_shapes(side)
     offsets = np.stack([s.offset for s in shapes])
     torso = np.linalg.inv(reach.torso_inv)
-    starts = first_solutions(kin, reach.torso_inv @ pick @ grasp.tool_in_part)  # every lift's
+    tool = reach.torso_inv @ pick @ grasp.tool_in_part
+    starts = [q for q in first_solutions(kin, tool) if approach_followed(kin, tool, q)]  # every lift's
     for track in _tracks(kin, grasp, reach.torso_inv, pick, goal, starts):
         links = [kin.link_poses(q, grasp.width) for q in track]
         frames = [torso @ np.stack([at[s.link] for s in shapes]) @ offsets for at in links]
@@ -78,21 +87,43 @@ def arm_sweeps(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray, clea
 
 
 def _tracks(kin, grasp, torso_inv: np.ndarray, pick: np.ndarray, goal: np.ndarray, starts: list):
-    """Joint tracks of the carry from each start at :data:`LIFT_M`, then at the lower lifts from
-    the starts whose track IK could not follow. Per start: a start whose carry is followed but
-    hits something is not tried lower (the low carry answers the IK, not a collision), but the
-    other starts' low tracks are, so a place whose followed carries all hit may get a low one."""
+    """Joint tracks (one row a pose of :func:`carry_poses`) of the carry from each start at
+    :data:`LIFT_M`, then at the lower lifts from the starts whose track IK could not follow. Per
+    start: a start whose carry is followed but hits something is not tried lower (the low carry
+    answers the IK, not a collision), but the other starts' low tracks are, so a place whose
+    followed carries all hit may get a low one. A lift no start follows by the nearest solutions
+    is resolved along the whole carry (:func:`_resolved`)."""
     failed = starts
     for lift in LIFTS_M:
-        targets = [torso_inv @ pose @ grasp.tool_in_part for pose in carry_poses(pick, goal, lift)]
+        targets, rows = _dense_targets(torso_inv, grasp, carry_poses(pick, goal, lift))
         missed = []
         for start in failed:
             track = _track(kin, targets, start)
             if track is None:
                 missed.append(start)
             else:
-                yield track
+                yield track[rows]
+        if missed and len(missed) == len(failed):
+            track = _resolved(kin, targets, missed)
+            if track is not None:
+                yield track[rows]
+                missed = []
         failed = missed
+
+
+def _dense_targets(torso_inv: np.ndarray, grasp, poses: np.ndarray):
+    """Tool poses (M, 4, 4, torso) along the carry densified as the arm planner densifies a
+    path (1 cm / 2 deg), and the index of each carry pose among them (M >= N)."""
+    dense, source = densify_path(poses)
+    rows = np.searchsorted(source, np.arange(len(poses)), side="right") - 1
+    return torso_inv @ dense @ grasp.tool_in_part, rows
+
+
+def _resolved(kin, targets: np.ndarray, starts: list) -> np.ndarray | None:
+    """The carry with the free joint resolved along it (IK only: the sweep checks collisions),
+    the planners' rule where the nearest solutions break off (:func:`~pr2_assembly.arm_planning.resolve`)."""
+    step = STEP_SAFETY * DEFAULT_MAX_JOINT_STEP_RAD  # stricter, as ik_follow's check
+    return resolve(kin, targets, starts, step, lambda _k, _q: True)[0]
 
 
 _MOVED: dict = {}  # side -> FCL objects moved to each sweep that is only checked
@@ -111,14 +142,9 @@ def _moved(side: str, shapes, frames: list) -> list:
     return pool[:count]
 
 
-def _track(kin, targets: list, start: np.ndarray) -> list | None:
-    track = [start]
-    for target in targets[1:]:
-        found = kin.ik(target, track[-1])
-        if not found.success:
-            return None
-        track.append(found.q)
-    return track
+def _track(kin, targets: np.ndarray, start: np.ndarray) -> np.ndarray | None:
+    """The planners' follow (nearest solutions, bounded joint steps: no branch jump)."""
+    return continuous_track(kin, targets, start)
 
 
 def arm_sweep(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray, clear=None) -> list | None:

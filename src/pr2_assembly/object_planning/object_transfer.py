@@ -204,11 +204,18 @@ def _verify(task, step, probes, carrier, poses: list) -> tuple[object, bool]:
             return collided[-1]
 
     check = carrier.verify(task, poses, arms.q, accept=accept)  # windowed IK: fast, a little strict
-    if not check.success:
-        return check, bool(collided)
-    if collided and collided[-1].success:  # the accepted track's carry is collision-free
-        return arms.escapes(step.part, poses, carrier.grasps, check.q), True
-    return arms.check(step.part, poses, carrier.grasps, check.q), True
+    followed = bool(collided)
+    if check.success:
+        followed = True
+        if collided and collided[-1].success:  # the accepted track's carry is collision-free
+            check = arms.escapes(step.part, poses, carrier.grasps, check.q)
+        else:
+            check = arms.check(step.part, poses, carrier.grasps, check.q)
+    if check.success or len(carrier.grasps) > 1 or carrier.squeeze is not None:
+        return check, followed
+    ((side, grasp),) = carrier.grasps.items()  # as the arm planner: the free joint resolved
+    resolved = arms.resolved(step.part, poses, side, grasp)
+    return (resolved, True) if resolved.success else (check, followed)
 
 
 def _keeps_squeeze(carrier, poses: list) -> None:

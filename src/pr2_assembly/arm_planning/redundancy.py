@@ -1,0 +1,172 @@
+"""Redundancy resolution along a tool path: the free joint chosen so the arm stays continuous.
+
+The PR2 arm has 7 joints for the 6-D tool pose; the closed-form IK takes the shoulder pan as
+its free angle. :func:`arm_paths.follow` takes at each waypoint the solution nearest the one
+before, so the pan drifts wherever it is locally nearest: into a branch that ends a few
+waypoints on at a joint limit (the next solution is a jump of a radian or more, the paper's
+"IK jumping between -pi and pi"), in a collision, or where the tool has no solution left on it.
+A start can also carry the whole path and yet have no approach: its pre-grasp lies past a joint
+limit (the cabinet's door held 45 deg down: the elbow-down branch's wrist flex leaves its range
+5 cm back along the approach).
+
+:func:`resolve` keeps every continuous branch alive at once. Each waypoint is a layer of the IK
+solutions on a shoulder-pan grid (:data:`PAN_STEP_RAD`); a solution is kept when it is within
+``max_step`` of a kept solution of the layer before (continuous joints compared modulo 2 pi and
+unwrapped to it, so nothing jumps by 2 pi) and ``free`` accepts it. The search fails only where
+no kept solution goes on, and the track it returns is traced back from the first kept solution
+of the last layer that ``finish`` accepts. :func:`approach_starts` gives it the starts: the
+collision-free solutions at the first waypoint whose Cartesian approach the arm follows.
+Joint arrays are (N, 7) in chain order; poses (4, 4) in torso_lift_link; units m, rad.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pr2_assembly.arm_planning.arm_paths import Follow, carried_along, escape, release_escape
+from pr2_assembly.model.errors import ErrorCode
+from pr2_assembly.robot.gripper import gripper_poses_in_torso, open_width
+
+PAN_STEP_RAD = 0.01
+"""Shoulder-pan grid of a layer: near the reach's edge the feasible pans of a pose are a few
+hundredths of a radian wide (a 0.05 rad grid lost the cabinet door's turn)."""
+ROUND = 9  # distances are rounded before they are sorted (ties must not hang on float bits)
+
+
+def _steps(candidates: np.ndarray, previous: np.ndarray, continuous: np.ndarray) -> np.ndarray:
+    """(C, P) largest joint change from each previous solution to each candidate."""
+    delta = np.abs(candidates[:, None, :] - previous[None, :, :])
+    wrapped = delta[..., continuous]
+    delta[..., continuous] = np.abs((wrapped + np.pi) % (2.0 * np.pi) - np.pi)
+    return np.round(delta.max(axis=-1), ROUND)
+
+
+def _unwrapped(q: np.ndarray, parent: np.ndarray, continuous: np.ndarray) -> np.ndarray:
+    """``q`` with its continuous joints moved by whole turns to lie nearest ``parent``'s."""
+    out = q.copy()
+    diff = q[continuous] - parent[continuous]
+    out[continuous] = parent[continuous] + (diff + np.pi) % (2.0 * np.pi) - np.pi
+    return out
+
+
+def _layer(kin, target, previous: np.ndarray, max_step: float, free, k: int, pan_step: float):
+    """(kept solutions (K, 7), parent index of each) at waypoint ``k``; K = 0 when none goes on."""
+    found = kin.ik_all(target, previous[0], pan_step=pan_step)
+    if not found:
+        return np.empty((0, 7)), []
+    candidates = np.array(found)
+    steps = _steps(candidates, previous, kin.continuous)
+    parents = steps.argmin(axis=1)
+    nearest = steps[np.arange(len(candidates)), parents]
+    order = [i for i in np.argsort(nearest, kind="stable") if nearest[i] <= max_step]
+    kept, kept_parents = [], []
+    for i in order:
+        q = _unwrapped(candidates[i], previous[parents[i]], kin.continuous)
+        if free(k, q):
+            kept.append(q)
+            kept_parents.append(int(parents[i]))
+    return np.array(kept).reshape(-1, 7), kept_parents
+
+
+def resolve(kin, targets, starts, max_step: float, free, finish=None, pan_step: float = PAN_STEP_RAD):
+    """A continuous track of one arm along tool poses, the free joint chosen along the whole path.
+
+    Parameters
+    ----------
+    kin : ArmKinematics
+    targets : (N, 4, 4) ndarray
+        Tool poses in torso_lift_link.
+    starts : sequence of (7,) ndarray
+        Configurations at waypoint 0 (already accepted), in order of preference.
+    max_step : float
+        Largest joint change between two waypoints (rad).
+    free : callable
+        ``(k, q) -> bool``: the configuration is allowed at waypoint ``k`` (collision-free).
+    finish : callable, optional
+        ``q -> bool``: the last configuration is acceptable (e.g. the gripper can retreat).
+
+    Returns
+    -------
+    track : (N, 7) ndarray or None
+    fail_index : int
+        The first waypoint no kept solution reaches (N - 1 when ``finish`` refused every end);
+        -1 on success.
+    """
+    if len(starts) == 0:
+        return None, 0
+    layers, parents = [np.asarray(starts, dtype=float).reshape(-1, 7)], [[]]
+    for k in range(1, len(targets)):
+        kept, kept_parents = _layer(kin, targets[k], layers[-1], max_step, free, k, pan_step)
+        if not len(kept):
+            return None, k
+        layers.append(kept)
+        parents.append(kept_parents)
+    ends = [j for j in range(len(layers[-1])) if finish is None or finish(layers[-1][j])]
+    if not ends:
+        return None, len(targets) - 1
+    track, j = [], ends[0]
+    for k in range(len(layers) - 1, -1, -1):
+        track.append(layers[k][j])
+        j = parents[k][j] if k else j
+    return np.array(track[::-1]), -1
+
+
+def approach_starts(ctx, side: str, target: np.ndarray, current, free0, open_gap: float, torso):
+    """Solutions at a carry's first tool pose (4, 4) from which the gripper gets in.
+
+    Every solution on the pan grid, nearest ``current`` (7,) first, that ``free0(q)`` accepts
+    (collision-free holding the part) and from which :func:`arm_paths.escape` backs the open
+    gripper (``open_gap`` m) out to the pre-grasp: the approach, played backwards.
+    """
+    kin = ctx.kin[side]
+    found = kin.ik_all(target, current, pan_step=PAN_STEP_RAD)
+    order = np.argsort([round(float(np.max(np.abs(q - current))), ROUND) for q in found], kind="stable")
+    starts = []
+    for i in order:
+        q = found[i]
+        if free0(q) and escape(ctx, {side: target}, {side: q}, {side: open_gap}, torso).success:
+            starts.append(q)
+    return starts
+
+
+def resolved_follow(ctx, side: str, targets, starts, gap: float, carried=None, finish=None) -> Follow:
+    """:func:`resolve` with the arm planner's collision check (the part attached, fingers at
+    ``gap`` m) as a :class:`Follow` of ``side``."""
+
+    def free(k: int, q: np.ndarray) -> bool:
+        return not ctx.checker.check({side: (q, gap)}, carried(k) if carried else None)
+
+    track, fail = resolve(ctx.kin[side], targets, starts, ctx.max_step, free, finish)
+    if track is None:
+        what = "no start whose approach the arm follows" if not len(starts) else "no continuous branch"
+        reason = f"{side} arm: {what} (free joint resolved along the path) at waypoint {fail}"
+        return Follow(False, {}, fail, reason, ErrorCode.UNREACHABLE)
+    return Follow(True, {side: track})
+
+
+def resolved_carry(scene, part: str, dense, side: str, grasp, hold: bool = False) -> Follow:
+    """A one-arm carry of ``part`` along part poses ``dense`` (N, 4, 4, world) by ``grasp``, the
+    free joint resolved along the path: from the starts whose approach the arm follows to an end
+    from which the gripper lets go and retreats (:func:`arm_paths.release_escape`, the part left
+    at ``dense[-1]``; ``hold``: any end, the part stays in hand).
+
+    ``scene`` has the arm planner's ``task``, ``ctx`` (its checker holds the part at ``dense[0]``
+    and the idle arm as an obstacle), ``torso`` (4, 4) and ``q`` (side -> (7,) current
+    configuration): the arm planner's state or the object planner's :class:`ArmScene`.
+    """
+    ctx, checker = scene.ctx, scene.ctx.checker
+    targets = gripper_poses_in_torso(scene.task, dense, grasp)
+    carried = carried_along(part, dense, (side,))
+
+    def holds_first(q: np.ndarray) -> bool:
+        return not checker.check({side: (q, grasp.width)}, carried(0))
+
+    def retreats(q: np.ndarray) -> bool:
+        checker.set_part_pose(part, dense[-1])
+        found, _ = release_escape(ctx, {side: targets[-1]}, {side: q}, {side: grasp}, scene.torso)
+        checker.set_part_pose(part, dense[0])
+        return found.success
+
+    current = np.asarray(scene.q[side], dtype=float)
+    starts = approach_starts(ctx, side, targets[0], current, holds_first, open_width(grasp), scene.torso)
+    return resolved_follow(ctx, side, targets, starts, grasp.width, carried, None if hold else retreats)
