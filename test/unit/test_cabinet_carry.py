@@ -15,7 +15,14 @@ import pytest
 from cabinet_models import FETCHED, ROD_OUT, cabinet_on_table
 from scipy.spatial.transform import Rotation
 
-from pr2_assembly.arm_planning import DEFAULT_MAX_JOINT_STEP_RAD, approach_followed, first_solutions, resolve
+from pr2_assembly.arm_planning import (
+    DEFAULT_MAX_JOINT_STEP_RAD,
+    approach_followed,
+    continuous_track,
+    densify_path,
+    first_solutions,
+    resolve,
+)
 from pr2_assembly.authoring import carry_sweep
 from pr2_assembly.authoring.assembly_placement import assembled_goals
 from pr2_assembly.authoring.carry_sweep import LIFT_M, LOW_LIFT_M, arm_sweep, carry_poses
@@ -52,7 +59,8 @@ def door():
 
 
 def _dense(reach, grasp, pick, release, lift):
-    return carry_sweep._dense_targets(reach.torso_inv, grasp, carry_poses(pick, release, lift))[0]
+    """The carry's tool poses (torso) densified as the planners densify a path."""
+    return reach.torso_inv @ densify_path(carry_poses(pick, release, lift))[0] @ grasp.tool_in_part
 
 
 def _largest_step(track) -> float:
@@ -73,22 +81,11 @@ def test_the_low_carry_is_followed_continuously_within_the_soft_limits(door, mon
     kin = reach.kin["left"]
     low = _dense(reach, GRASP, pick, release, LOW_LIFT_M)
     starts = first_solutions(kin, low[0])
-    tracks = [t for t in (carry_sweep._track(kin, low, s) for s in starts) if t is not None]
+    tracks = [t for t in (continuous_track(kin, low, s) for s in starts) if t is not None]
     assert tracks and all(kin.within_limits(q) for q in tracks[0])
     assert arm_sweep(reach, "left", GRASP, pick, release) is not None
     monkeypatch.setattr(carry_sweep, "LIFTS_M", (LIFT_M,))  # the 12 cm carry alone: refused
     assert arm_sweep(reach, "left", GRASP, pick, release) is None
-
-
-def _old_rule_track(kin, tools, start):
-    """make_task's follow before: the nearest solution at each of the 20 carry poses, unbounded."""
-    track = [start]
-    for tool in tools[1:]:
-        found = kin.ik(tool, track[-1])
-        if not found.success:
-            return None
-        track.append(found.q)
-    return track
 
 
 def test_the_written_place_carries_only_by_a_branch_jump_or_from_a_start_without_approach():
@@ -105,8 +102,8 @@ def test_the_written_place_carries_only_by_a_branch_jump_or_from_a_start_without
     approached = [approach_followed(kin, tools[0], q) for q in starts]
     assert any(approached) and not all(approached)
     for start, approach in zip(starts, approached):
-        old = _old_rule_track(kin, tools, start)
-        new = carry_sweep._track(kin, dense, start)
+        old = carry_sweep._track(kin, tools, start)  # make_task's follow before: unbounded
+        new = continuous_track(kin, dense, start)
         if approach:
             assert old is not None and _largest_step(old) > 0.5 and new is None
         else:
@@ -124,7 +121,7 @@ def test_the_free_joint_is_resolved_around_a_blocked_branch(door):
     kin = reach.kin["left"]
     low = _dense(reach, GRASP, pick, release, LOW_LIFT_M)
     starts = [q for q in first_solutions(kin, low[0]) if approach_followed(kin, low[0], q)]
-    nearest = next(t for t in (carry_sweep._track(kin, low, s) for s in starts) if t is not None)
+    nearest = next(t for t in (continuous_track(kin, low, s) for s in starts) if t is not None)
     middle = len(low) // 2
 
     def free(k: int, q: np.ndarray) -> bool:

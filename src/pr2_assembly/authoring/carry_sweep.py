@@ -24,21 +24,13 @@ import fcl
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from pr2_assembly.arm_planning import (
-    DEFAULT_MAX_JOINT_STEP_RAD,
-    approach_followed,
-    continuous_track,
-    densify_path,
-    first_solutions,
-    resolve,
-)
+from pr2_assembly.arm_planning import approach_followed, continuous_track, densify_path, first_solutions
 from pr2_assembly.robot.arm_collision import arm_shapes
 
 LIFT_M = 0.12  # above the higher of the pick and the goal: the object planner's depart and insert
 LOW_LIFT_M = 0.03  # the low carry, tried where LIFT_M has no IK (a slanted grasp near the robot)
 LIFTS_M = (LIFT_M, LOW_LIFT_M)  # in order of trial
 SAMPLES = 16  # waypoints of the transfer (each end adds the lift and the set-down)
-STEP_SAFETY = 0.9  # the resolved carry's joint steps, as a share of the planners' bound
 
 
 def carry_poses(pick: np.ndarray, goal: np.ndarray, lift: float = LIFT_M) -> np.ndarray:
@@ -74,56 +66,57 @@ def arm_sweeps(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray, clea
     torso = np.linalg.inv(reach.torso_inv)
     tool = reach.torso_inv @ pick @ grasp.tool_in_part
     starts = [q for q in first_solutions(kin, tool) if approach_followed(kin, tool, q)]  # every lift's
-    for track in _tracks(kin, grasp, reach.torso_inv, pick, goal, starts):
+
+    def frames(track) -> list:
         links = [kin.link_poses(q, grasp.width) for q in track]
-        frames = [torso @ np.stack([at[s.link] for s in shapes]) @ offsets for at in links]
-        if clear is not None and not clear(_moved(side, shapes, frames)):
-            continue
+        return [torso @ np.stack([at[s.link] for s in shapes]) @ offsets for at in links]
+
+    def accepted(track) -> bool:
+        return clear is None or clear(_moved(side, shapes, frames(track)))
+
+    for track in _tracks(kin, grasp, reach.torso_inv, (pick, goal), starts, accepted):
         yield [
             fcl.CollisionObject(s.geometry, fcl.Transform(m[:3, :3], m[:3, 3]))
-            for placed in frames
+            for placed in frames(track)
             for s, m in zip(shapes, placed)
         ]
 
 
-def _tracks(kin, grasp, torso_inv: np.ndarray, pick: np.ndarray, goal: np.ndarray, starts: list):
-    """Joint tracks (one row a pose of :func:`carry_poses`) of the carry from each start at
-    :data:`LIFT_M`, then at the lower lifts from the starts whose track IK could not follow. Per
-    start: a start whose carry is followed but hits something is not tried lower (the low carry
-    answers the IK, not a collision), but the other starts' low tracks are, so a place whose
-    followed carries all hit may get a low one. A lift no start follows by the nearest solutions
-    is resolved along the whole carry (:func:`_resolved`)."""
+def _tracks(kin, grasp, torso_inv: np.ndarray, ends: tuple, starts: list, accepted):
+    """Joint tracks (one row a pose of :func:`carry_poses` between ``ends``, pick and goal) that
+    ``accepted(track)`` takes, from each start at :data:`LIFT_M`, then at the lower lifts from
+    the starts whose track IK could not follow. Per start: a start whose carry is followed but
+    hits something is not tried lower (the low carry answers the IK, not a collision), but the
+    other starts' low tracks are, so a place whose followed carries all hit may get a low one.
+
+    A track is followed as the planners follow it (:func:`_continuous`), checked once the
+    nearest solutions at the carry poses alone (:func:`_track`: no dense pose has a solution
+    where they have none) are followed and accepted: most carries hit, and those cost as before.
+    """
     failed = starts
     for lift in LIFTS_M:
-        targets, rows = _dense_targets(torso_inv, grasp, carry_poses(pick, goal, lift))
+        poses = carry_poses(*ends, lift)
+        coarse = [torso_inv @ pose @ grasp.tool_in_part for pose in poses]
         missed = []
         for start in failed:
-            track = _track(kin, targets, start)
+            track = _track(kin, coarse, start)
+            if track is not None and not accepted(track):
+                continue
+            track = None if track is None else _continuous(kin, torso_inv, grasp, poses, start)
             if track is None:
                 missed.append(start)
-            else:
-                yield track[rows]
-        if missed and len(missed) == len(failed):
-            track = _resolved(kin, targets, missed)
-            if track is not None:
-                yield track[rows]
-                missed = []
+            elif accepted(track):
+                yield track
         failed = missed
 
 
-def _dense_targets(torso_inv: np.ndarray, grasp, poses: np.ndarray):
-    """Tool poses (M, 4, 4, torso) along the carry densified as the arm planner densifies a
-    path (1 cm / 2 deg), and the index of each carry pose among them (M >= N)."""
+def _continuous(kin, torso_inv: np.ndarray, grasp, poses: np.ndarray, start: np.ndarray):
+    """The track (N, 7), one row a carry pose, followed as the planners follow a path: densified
+    as they densify it (1 cm / 2 deg) and within their joint-step bound (no branch jump); None
+    where it breaks off."""
     dense, source = densify_path(poses)
-    rows = np.searchsorted(source, np.arange(len(poses)), side="right") - 1
-    return torso_inv @ dense @ grasp.tool_in_part, rows
-
-
-def _resolved(kin, targets: np.ndarray, starts: list) -> np.ndarray | None:
-    """The carry with the free joint resolved along it (IK only: the sweep checks collisions),
-    the planners' rule where the nearest solutions break off (:func:`~pr2_assembly.arm_planning.resolve`)."""
-    step = STEP_SAFETY * DEFAULT_MAX_JOINT_STEP_RAD  # stricter, as ik_follow's check
-    return resolve(kin, targets, starts, step, lambda _k, _q: True)[0]
+    track = continuous_track(kin, torso_inv @ dense @ grasp.tool_in_part, start)
+    return None if track is None else track[np.searchsorted(source, np.arange(len(poses)), side="right") - 1]
 
 
 _MOVED: dict = {}  # side -> FCL objects moved to each sweep that is only checked
@@ -142,9 +135,15 @@ def _moved(side: str, shapes, frames: list) -> list:
     return pool[:count]
 
 
-def _track(kin, targets: np.ndarray, start: np.ndarray) -> np.ndarray | None:
-    """The planners' follow (nearest solutions, bounded joint steps: no branch jump)."""
-    return continuous_track(kin, targets, start)
+def _track(kin, targets: list, start: np.ndarray) -> list | None:
+    """The nearest solution at each carry pose, unbounded: a cheap first answer (see _tracks)."""
+    track = [start]
+    for target in targets[1:]:
+        found = kin.ik(target, track[-1])
+        if not found.success:
+            return None
+        track.append(found.q)
+    return track
 
 
 def arm_sweep(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray, clear=None) -> list | None:
