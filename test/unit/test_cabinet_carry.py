@@ -124,7 +124,7 @@ def test_the_free_joint_is_resolved_around_a_blocked_branch(door):
     nearest = next(t for t in (continuous_track(kin, low, s) for s in starts) if t is not None)
     middle = len(low) // 2
 
-    def free(k: int, q: np.ndarray) -> bool:
+    def free(k: int, q: np.ndarray, _parent=None) -> bool:
         return not (abs(k - middle) <= 3 and np.max(np.abs(q - nearest[k])) < 0.15)
 
     track, fail = resolve(kin, low, starts, DEFAULT_MAX_JOINT_STEP_RAD, free)

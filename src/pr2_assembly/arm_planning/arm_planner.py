@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pr2_assembly.arm_planning import arm_paths, joint_moves, redundancy
-from pr2_assembly.arm_planning.arm_paths import ArmContext, Follow, densify_path, part_pose_reachable
+from pr2_assembly.arm_planning import joint_moves
+from pr2_assembly.arm_planning.arm_paths import ArmContext, densify_path, part_pose_reachable
 from pr2_assembly.arm_planning.arm_types import (
     CALL_BUDGET_S,
     DEFAULT_MAX_JOINT_STEP_RAD,
@@ -34,6 +34,7 @@ from pr2_assembly.arm_planning.arm_types import (
     gripper_segment,
 )
 from pr2_assembly.arm_planning.arm_verify import checked_motion, holdable_carry
+from pr2_assembly.arm_planning.candidate_carry import carry_and_approach, resolved_and_approach
 from pr2_assembly.arm_planning.grasp_choice import Candidate, candidates
 from pr2_assembly.arm_planning.grasp_clearance import grasp_sets, rejection_note
 from pr2_assembly.arm_planning.grasps import gripper_commands, release_commands
@@ -50,7 +51,7 @@ from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.plan_types import STAGE_BUILD
 from pr2_assembly.robot.arm_collision import ArmCollisionChecker
-from pr2_assembly.robot.gripper import gripper_poses_in_torso, open_width, torso_pose
+from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.robot.kinematics import ArmKinematics
 from pr2_assembly.robot.robot_model import HOME_POSITIONS, arm_joint_names, home
 
@@ -118,56 +119,9 @@ def _park_idle(planner: _Planner, sides) -> list[MotionSegment] | Failure:
 # ----------------------------------------------------------------------------- one candidate
 
 
-def _carry(planner: _Planner, part, dense, cand: Candidate) -> Follow:
-    task, sides = planner.task, cand.sides
-    targets = {s: gripper_poses_in_torso(task, dense, cand.grasps[s]) for s in sides}
-    kin = planner.ctx.kin
-    seeds = {
-        s: arm_paths.first_solutions(kin[s], targets[s][0], [planner.q[s], home(s), kin[s].mid])
-        for s in sides
-    }
-    gaps = {s: cand.grasps[s].width for s in sides}
-    carried = arm_paths.carried_along(part.name, dense, sides)
-    return arm_paths.follow_from_seeds(planner.ctx, targets, seeds, gaps, carried)
-
-
-def _carry_and_approach(planner: _Planner, part, dense, source, cand: Candidate, hold: bool = False):
-    """(carry, approach) joint paths per side, the approach ending at the grasp; or a Failure.
-
-    The carry follows the nearest IK solutions first; where that fails (a jump, a limit, a
-    collision, or a start without an approach), a one-arm carry is resolved along the whole
-    path (:func:`redundancy.resolved_carry`); the greedy failure is kept when it got further."""
-    carry = _carry(planner, part, dense, cand)
-    if carry.success:
-        approach = _approach(planner, dense, cand, {s: carry.q[s][0] for s in cand.sides})
-        if approach.success:
-            return carry.q, {s: approach.q[s][::-1] for s in cand.sides}
-        failed = Failure(approach.code, f"approach: {approach.reason}", "approach", 0, cand.label)
-    else:
-        failed = Failure(carry.code, carry.reason, "carry", int(source[carry.fail_index]), cand.label)
-    if len(cand.sides) > 1:
-        return failed
-    (side,) = cand.sides
-    resolved = redundancy.resolved_carry(planner, part.name, dense, side, cand.grasps[side], hold)
-    if resolved.success:
-        approach = _approach(planner, dense, cand, {side: resolved.q[side][0]})
-        return resolved.q, {side: approach.q[side][::-1]}
-    waypoint = int(source[resolved.fail_index])
-    if failed.phase == "carry" and failed.waypoint >= waypoint:
-        return failed
-    return Failure(resolved.code, resolved.reason, "carry", waypoint, cand.label)
-
-
-def _approach(planner: _Planner, dense, cand: Candidate, start: dict) -> Follow:
-    """The Cartesian approach (as backed out of the grasp, open) from ``start`` (side -> (7,))."""
-    first = {s: gripper_poses_in_torso(planner.task, dense[0], cand.grasps[s]) for s in cand.sides}
-    gaps = {s: open_width(cand.grasps[s]) for s in cand.sides}
-    return arm_paths.escape(planner.ctx, first, start, gaps, planner.torso)
-
-
 def _timed(planner: _Planner, part, cand: Candidate, found, gaps: dict) -> list | Failure:
     """Approach and carry timed, and checked between their waypoints as the controller plays them."""
-    carry_q, approach_q = found
+    carry_q, approach_q = found.carry, found.approach
     sides, ctx = cand.sides, planner.ctx
     approach = checked_motion(ctx, "approach", sides, _stack(approach_q, sides), _scaling(planner), gaps)
     if isinstance(approach, Failure):
@@ -184,22 +138,26 @@ def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate, hold
     if isinstance(parking, Failure):
         return dataclasses.replace(parking, label=cand.label)
     _set_static(planner, sides)
-    found = _carry_and_approach(planner, part, dense, source, cand, hold)
+    found = carry_and_approach(planner, part, dense, source, cand, hold)
     if isinstance(found, Failure):
         return found
     opened, closed = gripper_commands(cand.grasps)
     gaps = {c.side: c.position_m for c in opened}
     timed = _timed(planner, part, cand, found, gaps)
+    if isinstance(timed, Failure) and timed.phase == "carry" and not found.resolved and len(sides) == 1:
+        again = resolved_and_approach(planner, part, dense, source, cand, hold)  # chords checked
+        retimed = again if isinstance(again, Failure) else _timed(planner, part, cand, again, gaps)
+        found, timed = (again, retimed) if not isinstance(retimed, Failure) else (found, timed)
     if isinstance(timed, Failure):
         return timed
-    move = _joint_segment(planner, sides, {s: found[1][s][0] for s in sides}, gaps, opened)
+    move = _joint_segment(planner, sides, {s: found.approach[s][0] for s in sides}, gaps, opened)
     if isinstance(move, Failure):
         return dataclasses.replace(move, label=cand.label)
     if hold:
         for s in sides:
-            planner.q[s], planner.gap[s] = found[0][s][-1].copy(), cand.grasps[s].width
+            planner.q[s], planner.gap[s] = found.carry[s][-1].copy(), cand.grasps[s].width
         return [*parking, move, timed[0], gripper_segment("grasp", closed), timed[1]]
-    backed = _retreat(planner, part, dense, source, cand, found[0])
+    backed = _retreat(planner, part, dense, source, cand, found.carry)
     if isinstance(backed, Failure):
         return backed
     retreat_q, let_go = backed

@@ -24,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from pr2_assembly.arm_planning.arm_paths import Follow, carried_along, escape, release_escape
+from pr2_assembly.arm_planning.arm_types import JOINT_CHECK_STEP_RAD
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.robot.gripper import gripper_poses_in_torso, open_width
 
@@ -62,7 +63,7 @@ def _layer(kin, target, previous: np.ndarray, max_step: float, free, k: int, pan
     kept, kept_parents = [], []
     for i in order:
         q = _unwrapped(candidates[i], previous[parents[i]], kin.continuous)
-        if free(k, q):
+        if free(k, q, previous[parents[i]]):
             kept.append(q)
             kept_parents.append(int(parents[i]))
     return np.array(kept).reshape(-1, 7), kept_parents
@@ -81,7 +82,8 @@ def resolve(kin, targets, starts, max_step: float, free, finish=None, pan_step: 
     max_step : float
         Largest joint change between two waypoints (rad).
     free : callable
-        ``(k, q) -> bool``: the configuration is allowed at waypoint ``k`` (collision-free).
+        ``(k, q, parent) -> bool``: the configuration is allowed at waypoint ``k``, reached from
+        ``parent`` (7,) at waypoint ``k - 1`` (collision-free there and on the way).
     finish : callable, optional
         ``q -> bool``: the last configuration is acceptable (e.g. the gripper can retreat).
 
@@ -131,10 +133,18 @@ def approach_starts(ctx, side: str, target: np.ndarray, current, free0, open_gap
 
 def resolved_follow(ctx, side: str, targets, starts, gap: float, carried=None, finish=None) -> Follow:
     """:func:`resolve` with the arm planner's collision check (the part attached, fingers at
-    ``gap`` m) as a :class:`Follow` of ``side``."""
+    ``gap`` m) as a :class:`Follow` of ``side``: at each waypoint and along the straight chord
+    from its parent every :data:`JOINT_CHECK_STEP_RAD` (the part at the waypoint's pose), which
+    the controller's spline between waypoints stays near."""
 
-    def free(k: int, q: np.ndarray) -> bool:
+    def clear(k: int, q: np.ndarray) -> bool:
         return not ctx.checker.check({side: (q, gap)}, carried(k) if carried else None)
+
+    def free(k: int, q: np.ndarray, parent: np.ndarray) -> bool:
+        if not clear(k, q):
+            return False
+        parts = int(np.ceil(np.max(np.abs(q - parent)) / JOINT_CHECK_STEP_RAD - 1e-9))
+        return all(clear(k, parent + (q - parent) * (i / parts)) for i in range(1, parts))
 
     track, fail = resolve(ctx.kin[side], targets, starts, ctx.max_step, free, finish)
     if track is None:
