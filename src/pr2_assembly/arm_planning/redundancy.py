@@ -12,10 +12,11 @@ limit (the cabinet's door held 45 deg down: the elbow-down branch's wrist flex l
 :func:`resolve` keeps every continuous branch alive at once. Each waypoint is a layer of the IK
 solutions on a shoulder-pan grid (:data:`PAN_STEP_RAD`); a solution is kept when it is within
 ``max_step`` of a kept solution of the layer before (continuous joints compared modulo 2 pi and
-unwrapped to it, so nothing jumps by 2 pi) and ``free`` accepts it. The search fails only where
-no kept solution goes on, and the track it returns is traced back from the first kept solution
-of the last layer that ``finish`` accepts. :func:`approach_starts` gives it the starts: the
-collision-free solutions at the first waypoint whose Cartesian approach the arm follows.
+unwrapped to it, so nothing jumps by 2 pi) and ``free`` accepts it, one a :data:`CELL_RAD`
+cell. The search fails only where no kept solution goes on, and the track it returns is traced
+back from the first kept solution of the last layer that ``finish`` accepts.
+:func:`approach_starts` gives it the starts: the collision-free solutions at the first waypoint
+whose Cartesian approach the arm follows.
 Joint arrays are (N, 7) in chain order; poses (4, 4) in torso_lift_link; units m, rad.
 """
 
@@ -32,6 +33,10 @@ PAN_STEP_RAD = 0.01
 """Shoulder-pan grid of a layer: near the reach's edge the feasible pans of a pose are a few
 hundredths of a radian wide (a 0.05 rad grid lost the cabinet door's turn)."""
 ROUND = 9  # distances are rounded before they are sorted (ties must not hang on float bits)
+CELL_RAD = 0.1
+"""A layer keeps one solution (the nearest its parent) per cell of this size in joint space: the
+pan grid's neighbours on one branch differ by hundredths, other branches by far more, and the
+collision checks of the near-duplicates were most of the search's time."""
 
 
 def _steps(candidates: np.ndarray, previous: np.ndarray, continuous: np.ndarray) -> np.ndarray:
@@ -60,10 +65,14 @@ def _layer(kin, target, previous: np.ndarray, max_step: float, free, k: int, pan
     parents = steps.argmin(axis=1)
     nearest = steps[np.arange(len(candidates)), parents]
     order = [i for i in np.argsort(nearest, kind="stable") if nearest[i] <= max_step]
-    kept, kept_parents = [], []
+    kept, kept_parents, cells = [], [], set()
     for i in order:
         q = _unwrapped(candidates[i], previous[parents[i]], kin.continuous)
+        cell = tuple(np.floor(np.round(q, ROUND) / CELL_RAD).astype(int))
+        if cell in cells:  # a kept solution this close already carries the branch on
+            continue
         if free(k, q, previous[parents[i]]):
+            cells.add(cell)
             kept.append(q)
             kept_parents.append(int(parents[i]))
     return np.array(kept).reshape(-1, 7), kept_parents
