@@ -5,8 +5,10 @@ For each step the part path is densified (1 cm / 2 deg) and turned into gripper 
 the arm on the part's side, then the other arm, then two-arm grasp pairs; grasps that one
 gripper cannot hold (gravity torque, :func:`grasps.one_arm_can_hold`) go straight to pairs.
 A candidate works when IK holds at every waypoint with bounded joint steps and the arms (with
-the part attached) are collision-free; then the step is: joint-space move to the pre-grasp
-(gripper opening), Cartesian approach, close, carry, open, Cartesian retreat. Every timed
+the part attached) are collision-free (where the nearest IK fails, a one-arm carry has its
+free joint resolved along the path: :mod:`.candidate_carry`); then the step is: joint-space
+move to the pre-grasp (gripper opening), Cartesian approach, close, carry, open, Cartesian
+retreat. Every timed
 segment is checked again between its waypoints as the controller interpolates them, and a
 one-arm carry is slowed until the grasp holds the part's accelerations (:mod:`arm_verify`).
 Idle arms that are away from HOME are parked first, and after the last step every arm returns
