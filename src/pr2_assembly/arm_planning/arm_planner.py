@@ -132,21 +132,22 @@ def _timed(planner: _Planner, part, cand: Candidate, found, gaps: dict) -> list 
     return carry if isinstance(carry, Failure) else [approach, carry]
 
 
-def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate, hold=False) -> list | Failure:
+def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate, hold=False, resolve=False):
     """The segments of one step with this candidate (updates the arm state), or why it fails;
-    ``hold``: stop after the carry, the part in hand (the pick half of pick, drive, place)."""
+    ``hold``: stop after the carry, the part in hand (the pick half of pick, drive, place);
+    ``resolve``: a one-arm carry the nearest IK does not carry has its free joint resolved."""
     sides = cand.sides
     parking = _park_idle(planner, sides)
     if isinstance(parking, Failure):
         return dataclasses.replace(parking, label=cand.label)
     _set_static(planner, sides)
-    found = carry_and_approach(planner, part, dense, source, cand, hold)
+    found = carry_and_approach(planner, part, dense, source, cand, hold, resolve)
     if isinstance(found, Failure):
         return found
     opened, closed = gripper_commands(cand.grasps)
     gaps = {c.side: c.position_m for c in opened}
     timed = _timed(planner, part, cand, found, gaps)
-    if isinstance(timed, Failure) and timed.phase == "carry" and not found.resolved and len(sides) == 1:
+    if resolve and isinstance(timed, Failure) and timed.phase == "carry" and not found.resolved:
         again = resolved_and_approach(planner, part, dense, source, cand, hold)  # chords checked
         retimed = again if isinstance(again, Failure) else _timed(planner, part, cand, again, gaps)
         found, timed = (again, retimed) if not isinstance(retimed, Failure) else (found, timed)
@@ -188,39 +189,41 @@ def plan_step(planner: _Planner, step, path, hold: bool = False) -> StepMotion |
         return squeeze_step(planner, part, path, _joint_segment, hold)
     dense, source = densify_path(path.poses)
     planner.ctx.checker.set_part_pose(part.name, dense[0])
-    failures, unholdable, rejected = [], [], []
+    failures, unholdable, rejected, carried = [], [], [], []
     for grasps in grasp_sets(part, dense, planner.seed, planner.ctx.checker.world, rejected):
         trials, notes = candidates(planner.task, part, grasps, dense)
         unholdable += notes
         for cand in (c for c in trials if not squeezed(part, c.grasps)):  # squeezes: below
-            saved = ({s: q.copy() for s, q in planner.q.items()}, dict(planner.gap))
-            result = _try_candidate(planner, part, dense, source, cand, hold)
+            result = _trial(planner, part, (dense, source), cand, hold, started)
             if not isinstance(result, Failure):
-                chosen = tuple(cand.grasps[s] for s in cand.sides)
-                return StepMotion(
-                    part.name,
-                    cand.sides,
-                    tuple(g.name for g in chosen),
-                    tuple(result),
-                    len(dense),
-                    time.monotonic() - started,
-                    chosen,
-                )
-            planner.q, planner.gap = saved
-            _LOG.debug(
-                "part %s: %s failed in %s at waypoint %d: %s",
-                part.name,
-                cand.label,
-                result.phase,
-                result.waypoint,
-                result.reason,
-            )
+                return result
             failures.append(result)
+            carried += [cand] if len(cand.sides) == 1 and result.phase in ("carry", "approach") else []
     if part.squeezes:  # a part's listed grasps first, then its squeezes
         failures.append(squeeze_step(planner, part, path, _joint_segment, hold))
         if not isinstance(failures[-1], Failure):
             return failures[-1]
+    for cand in carried:  # no choice works by the nearest IK: the free joint resolved
+        result = _trial(planner, part, (dense, source), cand, hold, started, resolve=True)
+        if not isinstance(result, Failure):
+            return result
+        failures.append(result)
     return best_failure(failures, unholdable, rejection_note(rejected))
+
+
+def _trial(planner: _Planner, part, densified, cand: Candidate, hold: bool, started: float, resolve=False):
+    """The StepMotion of one candidate, or its Failure (the arm state restored)."""
+    saved = ({s: q.copy() for s, q in planner.q.items()}, dict(planner.gap))
+    result = _try_candidate(planner, part, *densified, cand, hold, resolve)
+    if not isinstance(result, Failure):
+        chosen = tuple(cand.grasps[s] for s in cand.sides)
+        names = tuple(g.name for g in chosen)
+        return StepMotion(part.name, cand.sides, names, tuple(result), len(densified[0]),
+                          time.monotonic() - started, chosen)  # fmt: skip
+    planner.q, planner.gap = saved
+    _LOG.debug("part %s: %s failed in %s at waypoint %d%s: %s", part.name, cand.label, result.phase,
+               result.waypoint, " (resolved)" if resolve else "", result.reason)  # fmt: skip
+    return result
 
 
 def _start_state(start_q) -> dict:

@@ -4,8 +4,9 @@ resolved along the path (:mod:`.redundancy`).
 The carry follows the nearest IK solutions from the arm planner's first solutions; where that
 fails (a branch jump, a joint limit, a collision at a waypoint, or a start without an
 approach), a one-arm carry is resolved along the whole path with its chords checked, from the
-starts whose approach the arm follows. The arm planner asks for the resolved carry again when the
-nearest-IK carry it found hits something between its waypoints as the controller plays it.
+starts whose approach the arm follows. The arm planner asks for it only when no candidate works
+by the nearest IK (so every plan that did is the same), and also when the nearest-IK carry it
+found hits something between its waypoints as the controller plays it.
 ``planner`` is the arm planner's per-call state (task, ctx, torso, q). Units m, rad.
 """
 
@@ -44,11 +45,12 @@ def _nearest_carry(planner, part, dense, cand: Candidate) -> Follow:
     return arm_paths.follow_from_seeds(planner.ctx, targets, seeds, gaps, carried)
 
 
-def carry_and_approach(planner, part, dense, source, cand: Candidate, hold: bool = False):
+def carry_and_approach(planner, part, dense, source, cand: Candidate, hold: bool = False, resolve=True):
     """The candidate's :class:`CarryFound`, or a Failure (the nearest-IK one when it got further).
 
     ``dense`` (N, 4, 4) part poses, ``source`` (N,) their path waypoints; ``hold``: the part
-    stays in hand after the carry (any end will do, no retreat)."""
+    stays in hand after the carry (any end will do, no retreat); ``resolve``: a one-arm carry
+    the nearest IK does not carry is resolved."""
     carry = _nearest_carry(planner, part, dense, cand)
     if carry.success:
         approach = _approach(planner, dense, cand, {s: carry.q[s][0] for s in cand.sides})
@@ -57,7 +59,7 @@ def carry_and_approach(planner, part, dense, source, cand: Candidate, hold: bool
         failed = Failure(approach.code, f"approach: {approach.reason}", "approach", 0, cand.label)
     else:
         failed = Failure(carry.code, carry.reason, "carry", int(source[carry.fail_index]), cand.label)
-    if len(cand.sides) > 1:
+    if len(cand.sides) > 1 or not resolve:
         return failed
     resolved = resolved_and_approach(planner, part, dense, source, cand, hold)
     if isinstance(resolved, Failure) and failed.phase == "carry" and failed.waypoint >= resolved.waypoint:

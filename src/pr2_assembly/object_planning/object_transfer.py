@@ -48,6 +48,7 @@ MARGIN_SHARE = 0.05  # a search with a fallback margin relaxes to it after this 
 SMOOTH_SHARE = 0.1  # a free-flying transfer's smoothing may take this share of its budget ...
 RECHECK_SHARE = 0.03  # ... and its re-check, densification and clearance the last share,
 RECHECK_MIN_S = 0.1  # at least this long (an exact re-check of a long path: ~0.1 s)
+RESOLVED_PATHS = 3  # unverified paths (the first carriers' last) tried with the free joint resolved
 
 
 @dataclass
@@ -204,18 +205,11 @@ def _verify(task, step, probes, carrier, poses: list) -> tuple[object, bool]:
             return collided[-1]
 
     check = carrier.verify(task, poses, arms.q, accept=accept)  # windowed IK: fast, a little strict
-    followed = bool(collided)
-    if check.success:
-        followed = True
-        if collided and collided[-1].success:  # the accepted track's carry is collision-free
-            check = arms.escapes(step.part, poses, carrier.grasps, check.q)
-        else:
-            check = arms.check(step.part, poses, carrier.grasps, check.q)
-    if check.success or len(carrier.grasps) > 1 or carrier.squeeze is not None:
-        return check, followed
-    ((side, grasp),) = carrier.grasps.items()  # as the arm planner: the free joint resolved
-    resolved = arms.resolved(step.part, poses, side, grasp)
-    return (resolved, True) if resolved.success else (check, followed)
+    if not check.success:
+        return check, bool(collided)
+    if collided and collided[-1].success:  # the accepted track's carry is collision-free
+        return arms.escapes(step.part, poses, carrier.grasps, check.q), True
+    return arms.check(step.part, poses, carrier.grasps, check.q), True
 
 
 def _keeps_squeeze(carrier, poses: list) -> None:
@@ -264,6 +258,7 @@ class _Kept:
 def _search(task, step, probes, lines: Lines, settings: dict, stats, budget: float):
     """The first verified path (a :class:`_Kept`) or None, and the last failure's text."""
     why = "no grasp/arm choice reaches the fixed poses and follows the straight lines"
+    unverified = []
     for carrier, carry, tries in _attempts(task, step, lines, settings, budget):
         try:
             poses, phases, kind, check = _attempt(task, step, probes, lines, carrier, carry, tries, stats)
@@ -275,7 +270,25 @@ def _search(task, step, probes, lines: Lines, settings: dict, stats, budget: flo
         stats.unverified += 1
         why = f"{carrier.label} ({kind}) fails at pose {check.fail_index}: {check.reason}"
         _LOG.info("%s: %s", step.part, why)
-    return None, why
+        if len(carrier.grasps) == 1 and carrier.squeeze is None:
+            unverified = [u for u in unverified if u[0].label != carrier.label] + [
+                (carrier, poses, phases, kind)
+            ]
+    return _resolved(step, probes, unverified[:RESOLVED_PATHS]), why
+
+
+def _resolved(step, probes, unverified: list):
+    """The first of the ``unverified`` paths (carrier, poses, phases, kind; each carrier's last)
+    whose one-arm carry the arm planner resolves (its free joint chosen along the path, which it
+    asks for when no choice works by the nearest IK), as a :class:`_Kept`; None if none. A path
+    that verified by the nearest IK is kept as before."""
+    arms = probes.scene.arms()
+    for carrier, poses, phases, kind in unverified:
+        arms.sync(probes.poses)
+        ((side, grasp),) = carrier.grasps.items()
+        if arms.resolved(step.part, np.asarray(poses), side, grasp).success:
+            return _Kept(poses, phases, carrier.label, f"{kind}, resolved", arms.ends)
+    return None
 
 
 def carried_path(
