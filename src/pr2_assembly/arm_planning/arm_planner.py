@@ -5,8 +5,10 @@ For each step the part path is densified (1 cm / 2 deg) and turned into gripper 
 the arm on the part's side, then the other arm, then two-arm grasp pairs; grasps that one
 gripper cannot hold (gravity torque, :func:`grasps.one_arm_can_hold`) go straight to pairs.
 A candidate works when IK holds at every waypoint with bounded joint steps and the arms (with
-the part attached) are collision-free; then the step is: joint-space move to the pre-grasp
-(gripper opening), Cartesian approach, close, carry, open, Cartesian retreat. Every timed
+the part attached) are collision-free (where the nearest IK fails, a one-arm carry has its
+free joint resolved along the path: :mod:`.candidate_carry`); then the step is: joint-space
+move to the pre-grasp (gripper opening), Cartesian approach, close, carry, open, Cartesian
+retreat. Every timed
 segment is checked again between its waypoints as the controller interpolates them, and a
 one-arm carry is slowed until the grasp holds the part's accelerations (:mod:`arm_verify`).
 Idle arms that are away from HOME are parked first, and after the last step every arm returns
@@ -22,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pr2_assembly.arm_planning import arm_paths
-from pr2_assembly.arm_planning.arm_paths import ArmContext, Follow, densify_path, part_pose_reachable
+from pr2_assembly.arm_planning import joint_moves
+from pr2_assembly.arm_planning.arm_paths import ArmContext, densify_path, part_pose_reachable
 from pr2_assembly.arm_planning.arm_types import (
     CALL_BUDGET_S,
     DEFAULT_MAX_JOINT_STEP_RAD,
@@ -34,6 +36,7 @@ from pr2_assembly.arm_planning.arm_types import (
     gripper_segment,
 )
 from pr2_assembly.arm_planning.arm_verify import checked_motion, holdable_carry
+from pr2_assembly.arm_planning.candidate_carry import carry_and_approach, resolved_and_approach
 from pr2_assembly.arm_planning.grasp_choice import Candidate, candidates
 from pr2_assembly.arm_planning.grasp_clearance import grasp_sets, rejection_note
 from pr2_assembly.arm_planning.grasps import gripper_commands, release_commands
@@ -41,6 +44,7 @@ from pr2_assembly.arm_planning.held_carry import held_step
 from pr2_assembly.arm_planning.held_carry import retreat as _retreat
 from pr2_assembly.arm_planning.held_carry import set_static as _set_static
 from pr2_assembly.arm_planning.held_carry import stack as _stack
+from pr2_assembly.arm_planning.plan_report import best_failure, log_summary, motion_text, time_spent
 from pr2_assembly.arm_planning.push_step import with_push
 from pr2_assembly.arm_planning.squeeze_step import held_squeeze_step, squeeze_step, squeezed
 from pr2_assembly.arm_planning.timing import check_scaling
@@ -49,7 +53,7 @@ from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.plan_types import STAGE_BUILD
 from pr2_assembly.robot.arm_collision import ArmCollisionChecker
-from pr2_assembly.robot.gripper import gripper_poses_in_torso, open_width, torso_pose
+from pr2_assembly.robot.gripper import torso_pose
 from pr2_assembly.robot.kinematics import ArmKinematics
 from pr2_assembly.robot.robot_model import HOME_POSITIONS, arm_joint_names, home
 
@@ -88,7 +92,7 @@ def _joint_segment(planner: _Planner, sides, goal: dict, gaps: dict, gripper=(),
     start = {s: planner.q[s] for s in sides}
     for attempt in range(tries):
         ctx = dataclasses.replace(planner.ctx, seed=planner.ctx.seed + 7919 * attempt)
-        path, reason = arm_paths.joint_move(ctx, start, goal, gaps)
+        path, reason = joint_moves.joint_move(ctx, start, goal, gaps)
         if path is None:
             reason = f"joint-space move of the {'+'.join(sides)} arm: {reason}"
             return Failure(ErrorCode.ARM_COLLISION, reason, "move", -1)
@@ -117,37 +121,9 @@ def _park_idle(planner: _Planner, sides) -> list[MotionSegment] | Failure:
 # ----------------------------------------------------------------------------- one candidate
 
 
-def _carry(planner: _Planner, part, dense, cand: Candidate) -> Follow:
-    task, sides = planner.task, cand.sides
-    targets = {s: gripper_poses_in_torso(task, dense, cand.grasps[s]) for s in sides}
-    kin = planner.ctx.kin
-    seeds = {
-        s: arm_paths.first_solutions(kin[s], targets[s][0], [planner.q[s], home(s), kin[s].mid])
-        for s in sides
-    }
-    gaps = {s: cand.grasps[s].width for s in sides}
-    carried = arm_paths.carried_along(part.name, dense, sides)
-    return arm_paths.follow_from_seeds(planner.ctx, targets, seeds, gaps, carried)
-
-
-def _carry_and_approach(planner: _Planner, part, dense, source, cand: Candidate):
-    """(carry, approach) joint paths per side, the approach ending at the grasp; or a Failure."""
-    carry = _carry(planner, part, dense, cand)
-    if not carry.success:
-        return Failure(carry.code, carry.reason, "carry", int(source[carry.fail_index]), cand.label)
-    first = {s: gripper_poses_in_torso(planner.task, dense[0], cand.grasps[s]) for s in cand.sides}
-    start = {s: carry.q[s][0] for s in cand.sides}
-    approach = arm_paths.escape(
-        planner.ctx, first, start, {s: open_width(cand.grasps[s]) for s in cand.sides}, planner.torso
-    )
-    if not approach.success:
-        return Failure(approach.code, f"approach: {approach.reason}", "approach", 0, cand.label)
-    return carry.q, {s: approach.q[s][::-1] for s in cand.sides}
-
-
 def _timed(planner: _Planner, part, cand: Candidate, found, gaps: dict) -> list | Failure:
     """Approach and carry timed, and checked between their waypoints as the controller plays them."""
-    carry_q, approach_q = found
+    carry_q, approach_q = found.carry, found.approach
     sides, ctx = cand.sides, planner.ctx
     approach = checked_motion(ctx, "approach", sides, _stack(approach_q, sides), _scaling(planner), gaps)
     if isinstance(approach, Failure):
@@ -156,30 +132,35 @@ def _timed(planner: _Planner, part, cand: Candidate, found, gaps: dict) -> list 
     return carry if isinstance(carry, Failure) else [approach, carry]
 
 
-def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate, hold=False) -> list | Failure:
+def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate, hold=False, resolve=False):
     """The segments of one step with this candidate (updates the arm state), or why it fails;
-    ``hold``: stop after the carry, the part in hand (the pick half of pick, drive, place)."""
+    ``hold``: stop after the carry, the part in hand (the pick half of pick, drive, place);
+    ``resolve``: a one-arm carry the nearest IK does not carry has its free joint resolved."""
     sides = cand.sides
     parking = _park_idle(planner, sides)
     if isinstance(parking, Failure):
         return dataclasses.replace(parking, label=cand.label)
     _set_static(planner, sides)
-    found = _carry_and_approach(planner, part, dense, source, cand)
+    found = carry_and_approach(planner, part, dense, source, cand, hold, resolve)
     if isinstance(found, Failure):
         return found
     opened, closed = gripper_commands(cand.grasps)
     gaps = {c.side: c.position_m for c in opened}
     timed = _timed(planner, part, cand, found, gaps)
+    if resolve and isinstance(timed, Failure) and timed.phase == "carry" and not found.resolved:
+        again = resolved_and_approach(planner, part, dense, source, cand, hold)  # chords checked
+        retimed = again if isinstance(again, Failure) else _timed(planner, part, cand, again, gaps)
+        found, timed = (again, retimed) if not isinstance(retimed, Failure) else (found, timed)
     if isinstance(timed, Failure):
         return timed
-    move = _joint_segment(planner, sides, {s: found[1][s][0] for s in sides}, gaps, opened)
+    move = _joint_segment(planner, sides, {s: found.approach[s][0] for s in sides}, gaps, opened)
     if isinstance(move, Failure):
         return dataclasses.replace(move, label=cand.label)
     if hold:
         for s in sides:
-            planner.q[s], planner.gap[s] = found[0][s][-1].copy(), cand.grasps[s].width
+            planner.q[s], planner.gap[s] = found.carry[s][-1].copy(), cand.grasps[s].width
         return [*parking, move, timed[0], gripper_segment("grasp", closed), timed[1]]
-    backed = _retreat(planner, part, dense, source, cand, found[0])
+    backed = _retreat(planner, part, dense, source, cand, found.carry)
     if isinstance(backed, Failure):
         return backed
     retreat_q, let_go = backed
@@ -208,56 +189,41 @@ def plan_step(planner: _Planner, step, path, hold: bool = False) -> StepMotion |
         return squeeze_step(planner, part, path, _joint_segment, hold)
     dense, source = densify_path(path.poses)
     planner.ctx.checker.set_part_pose(part.name, dense[0])
-    failures, unholdable, rejected = [], [], []
+    failures, unholdable, rejected, carried = [], [], [], []
     for grasps in grasp_sets(part, dense, planner.seed, planner.ctx.checker.world, rejected):
         trials, notes = candidates(planner.task, part, grasps, dense)
         unholdable += notes
         for cand in (c for c in trials if not squeezed(part, c.grasps)):  # squeezes: below
-            saved = ({s: q.copy() for s, q in planner.q.items()}, dict(planner.gap))
-            result = _try_candidate(planner, part, dense, source, cand, hold)
+            result = _trial(planner, part, (dense, source), cand, hold, started)
             if not isinstance(result, Failure):
-                chosen = tuple(cand.grasps[s] for s in cand.sides)
-                return StepMotion(
-                    part.name,
-                    cand.sides,
-                    tuple(g.name for g in chosen),
-                    tuple(result),
-                    len(dense),
-                    time.monotonic() - started,
-                    chosen,
-                )
-            planner.q, planner.gap = saved
-            _LOG.debug(
-                "part %s: %s failed in %s at waypoint %d: %s",
-                part.name,
-                cand.label,
-                result.phase,
-                result.waypoint,
-                result.reason,
-            )
+                return result
             failures.append(result)
+            carried += [cand] if len(cand.sides) == 1 and result.phase in ("carry", "approach") else []
     if part.squeezes:  # a part's listed grasps first, then its squeezes
         failures.append(squeeze_step(planner, part, path, _joint_segment, hold))
         if not isinstance(failures[-1], Failure):
             return failures[-1]
-    return _best_failure(failures, unholdable, rejection_note(rejected))
+    for cand in carried:  # no choice works by the nearest IK: the free joint resolved
+        result = _trial(planner, part, (dense, source), cand, hold, started, resolve=True)
+        if not isinstance(result, Failure):
+            return result
+        failures.append(result)
+    return best_failure(failures, unholdable, rejection_note(rejected))
 
 
-def _best_failure(failures: list[Failure], unholdable: list[str], rejected: str = "") -> Failure:
-    singles = [n for n in unholdable if not n.startswith("pair ")]
-    pairs = [n.removeprefix("pair ") for n in unholdable if n.startswith("pair ")]
-    note = f"; one arm cannot hold grasp(s) {', '.join(singles)}" if singles else ""
-    note += f"; two arms cannot hold pair(s) {', '.join(pairs)}" if pairs else ""
-    note += rejected
-    if not failures:
-        return Failure(ErrorCode.NO_GRASP, f"no usable grasp{note}", "grasp", -1)
-    rank = {"move": 0, "grasp": 0, "approach": 1, "carry": 2, "retreat": 3}
-    best = max(failures, key=lambda f: (rank.get(f.phase, 0), f.waypoint))
-    reason = (
-        f"{len(failures)} grasp/arm choice(s) failed; best {best.label} failed in {best.phase}"
-        f" at path waypoint {best.waypoint}: {best.reason}{note}"
-    )
-    return dataclasses.replace(best, reason=reason)
+def _trial(planner: _Planner, part, densified, cand: Candidate, hold: bool, started: float, resolve=False):
+    """The StepMotion of one candidate, or its Failure (the arm state restored)."""
+    saved = ({s: q.copy() for s, q in planner.q.items()}, dict(planner.gap))
+    result = _try_candidate(planner, part, *densified, cand, hold, resolve)
+    if not isinstance(result, Failure):
+        chosen = tuple(cand.grasps[s] for s in cand.sides)
+        names = tuple(g.name for g in chosen)
+        return StepMotion(part.name, cand.sides, names, tuple(result), len(densified[0]),
+                          time.monotonic() - started, chosen)  # fmt: skip
+    planner.q, planner.gap = saved
+    _LOG.debug("part %s: %s failed in %s at waypoint %d%s: %s", part.name, cand.label, result.phase,
+               result.waypoint, " (resolved)" if resolve else "", result.reason)  # fmt: skip
+    return result
 
 
 def _start_state(start_q) -> dict:
@@ -336,7 +302,7 @@ def plan(task, steps, paths, **options) -> ArmPlan:
         late = time.monotonic() - started > budget  # the budget bounds the call, not only one query
         last = hold_last and k == len(steps) - 1
         result = (
-            _spent(budget, clock)
+            time_spent(budget, clock)
             if late
             else held_squeeze_step(planner, step, path, held)
             if held and k == 0 and squeezed(task.part(step.part), held)
@@ -360,11 +326,6 @@ def plan(task, steps, paths, **options) -> ArmPlan:
     return _finish(planner, motions, started, motions[-1].arms if hold_last and motions else ())
 
 
-def _spent(budget: float, clock: Stopwatch) -> Failure:
-    message = f"the call's time budget of {budget:.0f} s was spent{clock.busy_note()}"  # busy cores?
-    return Failure(ErrorCode.TIMEOUT, message, "budget", 0)
-
-
 def _finish(planner: _Planner, motions: list, started: float, holding=()) -> ArmPlan:
     """Append the return HOME (of the arms not ``holding`` a part) to the last motion; the plan."""
     away = tuple(s for s in ARMS if s not in holding and np.max(np.abs(planner.q[s] - home(s))) >= 1e-3)
@@ -379,28 +340,11 @@ def _finish(planner: _Planner, motions: list, started: float, holding=()) -> Arm
             planner.q[side] = home(side)
     final = {n: float(v) for s in ARMS for n, v in zip(arm_joint_names(s), planner.q[s])}
     elapsed = time.monotonic() - started
-    message = f"{len(motions)} step motion(s), {_motion_text(motions)}, planned in {elapsed:.1f} s"
-    _log_summary(motions)
+    message = f"{len(motions)} step motion(s), {motion_text(motions)}, planned in {elapsed:.1f} s"
+    log_summary(motions)
     return ArmPlan(
         True, message, ErrorCode.SUCCESS, tuple(motions), planning_time_s=elapsed, final_positions=final
     )
-
-
-def _motion_text(motions) -> str:
-    """``"58.9 s of motion (48.9 s of arm trajectories, 10 gripper actions)"``: the arms' share is
-    what a simulator runs as trajectories; a gripper action counts its planned time."""
-    segments = [seg for m in motions for seg in m.segments]
-    arm_s = sum(seg.duration_s for seg in segments if seg.trajectory is not None)
-    grips = sum(1 for seg in segments if seg.trajectory is None)
-    total_s = sum(m.duration_s for m in motions)
-    return f"{total_s:.1f} s of motion ({arm_s:.1f} s of arm trajectories, {grips} gripper actions)"
-
-
-def _log_summary(motions) -> None:
-    _LOG.info("%-16s %-11s %-26s %9s %9s", "part", "arms", "grasps", "motion s", "planned s")
-    for m in motions:
-        _LOG.info("%-16s %-11s %-26s %9.1f %9.2f", m.part, "+".join(m.arms), "+".join(m.grasp_names),
-                  m.duration_s, m.planning_time_s)  # fmt: skip
 
 
 def _check_inputs(steps, paths) -> None:

@@ -24,7 +24,7 @@ import fcl
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from pr2_assembly.arm_planning import first_solutions
+from pr2_assembly.arm_planning import approach_followed, continuous_track, densify_path, first_solutions
 from pr2_assembly.robot.arm_collision import arm_shapes
 
 LIFT_M = 0.12  # above the higher of the pick and the goal: the object planner's depart and insert
@@ -64,35 +64,59 @@ def arm_sweeps(reach, side: str, grasp, pick: np.ndarray, goal: np.ndarray, clea
     shapes = arm_shapes(side)
     offsets = np.stack([s.offset for s in shapes])
     torso = np.linalg.inv(reach.torso_inv)
-    starts = first_solutions(kin, reach.torso_inv @ pick @ grasp.tool_in_part)  # every lift's
-    for track in _tracks(kin, grasp, reach.torso_inv, pick, goal, starts):
+    tool = reach.torso_inv @ pick @ grasp.tool_in_part
+    starts = [q for q in first_solutions(kin, tool) if approach_followed(kin, tool, q)]  # every lift's
+
+    def frames(track) -> list:
         links = [kin.link_poses(q, grasp.width) for q in track]
-        frames = [torso @ np.stack([at[s.link] for s in shapes]) @ offsets for at in links]
-        if clear is not None and not clear(_moved(side, shapes, frames)):
-            continue
+        return [torso @ np.stack([at[s.link] for s in shapes]) @ offsets for at in links]
+
+    def accepted(track) -> bool:
+        return clear is None or clear(_moved(side, shapes, frames(track)))
+
+    for track in _tracks(kin, grasp, reach.torso_inv, (pick, goal), starts, accepted):
         yield [
             fcl.CollisionObject(s.geometry, fcl.Transform(m[:3, :3], m[:3, 3]))
-            for placed in frames
+            for placed in frames(track)
             for s, m in zip(shapes, placed)
         ]
 
 
-def _tracks(kin, grasp, torso_inv: np.ndarray, pick: np.ndarray, goal: np.ndarray, starts: list):
-    """Joint tracks of the carry from each start at :data:`LIFT_M`, then at the lower lifts from
+def _tracks(kin, grasp, torso_inv: np.ndarray, ends: tuple, starts: list, accepted):
+    """Joint tracks (one row a pose of :func:`carry_poses` between ``ends``, pick and goal) that
+    ``accepted(track)`` takes, from each start at :data:`LIFT_M`, then at the lower lifts from
     the starts whose track IK could not follow. Per start: a start whose carry is followed but
     hits something is not tried lower (the low carry answers the IK, not a collision), but the
-    other starts' low tracks are, so a place whose followed carries all hit may get a low one."""
+    other starts' low tracks are, so a place whose followed carries all hit may get a low one.
+
+    A track is followed as the planners follow it (:func:`_continuous`), checked once the
+    nearest solutions at the carry poses alone (:func:`_track`: no dense pose has a solution
+    where they have none) are followed and accepted: most carries hit, and those cost as before.
+    """
     failed = starts
     for lift in LIFTS_M:
-        targets = [torso_inv @ pose @ grasp.tool_in_part for pose in carry_poses(pick, goal, lift)]
+        poses = carry_poses(*ends, lift)
+        coarse = [torso_inv @ pose @ grasp.tool_in_part for pose in poses]
         missed = []
         for start in failed:
-            track = _track(kin, targets, start)
+            track = _track(kin, coarse, start)
+            if track is not None and not accepted(track):
+                continue
+            track = None if track is None else _continuous(kin, torso_inv, grasp, poses, start)
             if track is None:
                 missed.append(start)
-            else:
+            elif accepted(track):
                 yield track
         failed = missed
+
+
+def _continuous(kin, torso_inv: np.ndarray, grasp, poses: np.ndarray, start: np.ndarray):
+    """The track (N, 7), one row a carry pose, followed as the planners follow a path: densified
+    as they densify it (1 cm / 2 deg) and within their joint-step bound (no branch jump); None
+    where it breaks off."""
+    dense, source = densify_path(poses)
+    track = continuous_track(kin, torso_inv @ dense @ grasp.tool_in_part, start)
+    return None if track is None else track[np.searchsorted(source, np.arange(len(poses)), side="right") - 1]
 
 
 _MOVED: dict = {}  # side -> FCL objects moved to each sweep that is only checked
@@ -112,6 +136,7 @@ def _moved(side: str, shapes, frames: list) -> list:
 
 
 def _track(kin, targets: list, start: np.ndarray) -> list | None:
+    """The nearest solution at each carry pose, unbounded: a cheap first answer (see _tracks)."""
     track = [start]
     for target in targets[1:]:
         found = kin.ik(target, track[-1])
