@@ -53,7 +53,14 @@ def test_tip_angle_is_the_tilt_that_takes_the_centre_over_the_nearest_edge():
     assert math.degrees(tip_angle_rad(edge, ground)) == pytest.approx(0.108, abs=0.002)
     assert tip_angle_rad(edge, ground) < MIN_TIP_ANGLE_RAD < tip_angle_rad(centre, ground)
     assert tip_angle_rad(np.array([0.02, 0.0, 0.05]), ground) < 0.0  # outside
-    assert tip_angle_rad(centre, ground[:2]) == np.inf  # a line contact is the support rule's
+    # a line or point contact (a group on a rod's line, say; single parts never reach this
+    # rule) is a knife edge: no tilt at all, refused however high or low its centre
+    line = ground[np.isclose(ground[:, 0], 0.015)]  # the +x edge alone: a 100 mm line
+    assert len(line) == 2
+    assert tip_angle_rad(np.array([0.015, 0.0, 0.064]), line) == pytest.approx(0.0, abs=1e-12)
+    assert tip_angle_rad(np.array([0.0, 0.0, 0.064]), line) == pytest.approx(-math.atan2(0.015, 0.064))
+    assert tip_angle_rad(np.array([0.015, 0.0, 0.064]), line[:1]) < 0.0  # a point, 50 mm off
+    assert tip_angle_rad(np.array([0.015, 0.0, 0.064]), line) < MIN_TIP_ANGLE_RAD
 
 
 @pytest.fixture(scope="module")

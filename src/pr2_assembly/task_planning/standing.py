@@ -155,12 +155,14 @@ def _group_reason(model, group: list) -> str:
 def tip_angle_rad(com, ground: np.ndarray) -> float:
     """How far (rad) a group with centre of mass ``com`` (3,) on its ``ground`` vertices (k, 3)
     tilts about the nearest edge of their hull before its centre passes over it (negative
-    outside); inf for a hull of fewer than three points (a point or line contact)."""
+    outside). A hull of fewer than three points (a point, or a line such as a rod lying down)
+    is a knife edge: 0 or less (minus its distance from the point or segment), so refused."""
     hull = convex_hull(ground[:, :2])
+    height = max(float(com[2] - ground[:, 2].min()), 1e-9)
     if len(hull) < 3:
-        return np.inf
+        return float(np.arctan2(-outside_by(com[:2], ground[:, :2]), height))
     inside = min(_cross_dist(a, b, com[:2]) for a, b in zip(hull, np.roll(hull, -1, axis=0)))
-    return float(np.arctan2(inside, max(float(com[2] - ground[:, 2].min()), 1e-9)))
+    return float(np.arctan2(inside, height))
 
 
 def _cross_dist(a, b, point) -> float:
