@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from pr2_assembly.model.solids import solid_centre_of_mass
-from pr2_assembly.task_planning.support import HULL_MARGIN_M, beyond_edges, convex_hull
+from pr2_assembly.task_planning.support import HULL_MARGIN_M, beyond_edges, convex_hull, edge_inside_m
 
 LOW_BAND_M = 1e-3  # vertices this far above a part's lowest one over a carrier touch it
 # A standing group must tilt this far before its centre of mass passes over its support's edge:
@@ -161,14 +161,8 @@ def tip_angle_rad(com, ground: np.ndarray) -> float:
     height = max(float(com[2] - ground[:, 2].min()), 1e-9)
     if len(hull) < 3:
         return float(np.arctan2(-outside_by(com[:2], ground[:, :2]), height))
-    inside = min(_cross_dist(a, b, com[:2]) for a, b in zip(hull, np.roll(hull, -1, axis=0)))
+    inside = min(edge_inside_m(a, b, com[:2]) for a, b in zip(hull, np.roll(hull, -1, axis=0)))
     return float(np.arctan2(inside, height))
-
-
-def _cross_dist(a, b, point) -> float:
-    """Signed distance (m) of ``point`` inside the counter-clockwise edge ``a`` -> ``b``."""
-    d = b - a
-    return float(d[0] * (point[1] - a[1]) - d[1] * (point[0] - a[0])) / float(np.linalg.norm(d))
 
 
 def _knife_edge_reason(group, com, ground: np.ndarray, carriers: str) -> str:

@@ -87,8 +87,14 @@ def beyond_edges(point, hull: np.ndarray) -> float:
     h >= 3: its distance past the farthest edge line it is outside of, 0 inside."""
     worst = 0.0
     for a, b in zip(hull, np.roll(hull, -1, axis=0)):
-        worst = max(worst, -_cross(a, b, point) / float(np.linalg.norm(b - a)))
+        worst = max(worst, -edge_inside_m(a, b, point))
     return worst
+
+
+def edge_inside_m(a, b, point) -> float:
+    """Signed distance (m) of xy ``point`` inside the line of the counter-clockwise hull edge
+    ``a`` -> ``b`` (negative outside)."""
+    return _cross(a, b, point) / float(np.linalg.norm(np.asarray(b) - np.asarray(a)))
 
 
 @dataclass(frozen=True, eq=False)
