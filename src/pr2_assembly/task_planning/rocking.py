@@ -40,6 +40,7 @@ from pr2_assembly.task_planning.support import CONTACT_GAP_M, convex_hull
 from pr2_assembly.task_planning.sweeps import CONTACT_TOLERANCE_M
 
 LEAN_M = 1e-6  # a centre this far beyond what touches leans (a float's noise does not)
+PARALLEL_COS = 1e-6  # an edge whose normal is this close to square to the fall runs along it
 
 
 def lean_angle_rad(gap_m: float, reach_m: float) -> float:
@@ -144,8 +145,10 @@ def _rolled_over_inside(com, edges: list, lean_normal) -> float | None:
     towards (the first of ``edges`` the ray from it along ``-lean_normal`` meets), or None; an
     edge along the ray (a side) is never met."""
     ahead = [(b, n, -float(n @ lean_normal)) for b, n in edges]
-    met = [(float((b - com) @ n) / cos, float((b - com) @ n)) for b, n, cos in ahead if cos > LEAN_M]
-    return min(met)[1] if met else None
+    met = [(float((b - com) @ n) / cos, float((b - com) @ n)) for b, n, cos in ahead if cos > PARALLEL_COS]
+    if not met:
+        return None
+    return min(met, key=lambda m: (round(m[0], 9), round(m[1], 9)))[1]  # nearest along the ray
 
 
 def _edges(points: np.ndarray) -> list:
