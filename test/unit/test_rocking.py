@@ -161,3 +161,18 @@ def test_the_edge_rocked_over_is_the_one_the_fall_carries_the_centre_to():
     inside = _rolled_over_inside(centre, _edges(strip), np.array([0.0, 1.0]))
     assert inside == pytest.approx(0.0056)
     assert _rolled_over_inside(centre, _edges(strip[:2]), np.array([1.0, 0.0])) is None  # along it
+
+
+def test_a_slanted_fall_rocks_over_the_edge_its_ray_meets_not_the_nearest_facing_one():
+    """Near the -x end, leaning 5 deg off +y: the fall's ray meets the -y edge 5.6 mm on (after
+    5.62 mm), the -x end only after 11.5 mm though it is 1 mm away. Taking the nearest edge
+    the fall faces (the old rule) would have judged 1.0 mm."""
+    from pr2_assembly.task_planning.rocking import _edges, _rolled_over_inside
+
+    strip = np.array([[-0.05, 0.0], [0.05, 0.0], [0.05, 0.03], [-0.05, 0.03]])
+    centre = np.array([-0.049, 0.0056])
+    slant = np.radians(5.0)
+    lean_normal = np.array([np.sin(slant), np.cos(slant)])
+    assert _rolled_over_inside(centre, _edges(strip), lean_normal) == pytest.approx(0.0056)
+    facing = [float((b - centre) @ n) for b, n in _edges(strip) if float(n @ lean_normal) < -1e-9]
+    assert min(facing) == pytest.approx(0.0010)  # the old rule's answer
