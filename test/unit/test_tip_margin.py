@@ -71,20 +71,47 @@ def chair_front(tmp_path_factory):
     return AssemblyModel(side.goal_task(Path(tmp_path_factory.mktemp("chair")) / "chair")).build()
 
 
+def _box_inertia(mass: float, extents, centre, about) -> np.ndarray:
+    """(3, 3) inertia of a uniform box about point ``about`` (parallel-axis rule)."""
+    x, y, z = np.square(extents)
+    d = np.asarray(centre, float) - np.asarray(about, float)
+    own = mass / 12.0 * np.diag([y + z, x + z, x + y])
+    return own + mass * (d @ d * np.eye(3) - np.outer(d, d))
+
+
+def test_the_simulator_weighs_an_l_about_its_solid_centre():
+    """An L of two boxes, 100 x 20 x 20 mm lying and 20 x 20 x 80 mm standing on its end: the
+    simulator's body (part_mass) has the solid's centre and the boxes' inertia summed about it
+    (mass by volume), which trimesh's integral over the closed surface agrees with."""
+    from types import SimpleNamespace
+
+    pieces = [((0.10, 0.02, 0.02), (0.05, 0.01, 0.01)), ((0.02, 0.02, 0.08), (0.01, 0.01, 0.06))]
+    boxes = []
+    for extents, centre in pieces:
+        box = trimesh.creation.box(extents)
+        box.apply_translation(centre)
+        boxes.append(box)
+    mesh, mass = trimesh.util.concatenate(boxes), 0.3
+    _shapes, com, inertia = part_mass(SimpleNamespace(name="L", mesh=mesh, mass=mass))
+    volumes = np.array([np.prod(extents) for extents, _ in pieces])
+    masses = mass * volumes / volumes.sum()
+    expected_com = masses @ np.array([centre for _, centre in pieces]) / mass
+    assert np.allclose(com, expected_com, atol=1e-12) and com[0] == pytest.approx(0.29 / 9.0)
+    summed = sum(_box_inertia(m, e, c, expected_com) for m, (e, c) in zip(masses, pieces))
+    assert np.allclose(inertia, summed, rtol=1e-9, atol=1e-15)
+    solid = mesh.copy()
+    solid.density = mass / solid.volume
+    assert np.allclose(inertia, solid.moment_inertia, rtol=1e-9, atol=1e-15)
+    assert inertia[0, 2] > 1e-5  # the L's product of inertia: its arms lie off each other's axes
+
+
 @needs_files
-def test_the_simulator_weighs_the_chair_where_the_planners_do(chair_front):
-    """One centre of mass: the simulator's body centre is the solid's (the planners'), not the
-    CoACD pieces' (their overlapping hulls put the back's 6.3 mm off, the seat's 3.5 mm)."""
-    for part in chair_front.task.parts:
-        solid = solid_centre_of_mass(part.mesh)
-        assert np.allclose(part_mass(part)[1], solid, atol=1e-9)
-        assert np.allclose(
-            chair_front.com_xy(part.name, part.goal), (part.goal[:3, :3] @ solid + part.goal[:3, 3])[:2]
-        )
+def test_the_chair_back_is_weighed_as_its_closed_solid(chair_front):
+    """The back's mesh is closed, so its centre is trimesh's exact one, not the CoACD pieces'
+    (their overlapping hulls put it 6.3 mm off)."""
     back = chair_front.task.part("chair_back")
-    assert np.allclose(solid_centre_of_mass(back.mesh), back.mesh.center_mass, atol=1e-9)  # closed: exact
-    _shapes, _com, inertia = part_mass(back)
-    assert np.all(np.linalg.eigvalsh(inertia) > 0.0)
+    assert back.mesh.is_volume
+    assert np.allclose(solid_centre_of_mass(back.mesh), back.mesh.center_mass, atol=1e-9)
 
 
 @needs_files
