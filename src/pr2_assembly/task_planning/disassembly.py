@@ -48,6 +48,9 @@ WORLD_DIRECTIONS = np.array([[0, 0, 1], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [1, 0
 CLEAR_MARGIN_M = 0.01
 MAX_SWEEP_M = 0.6
 AXIS_ALIGN = 0.999  # |cos| of a direction along a thread axis (2.6 deg)
+# How a removal refused by a standing rule begins (order_diagnosis names these refusals).
+TOPPLED_WHY = "the parts left without it do not stand"
+ROCKED_WHY = "putting it on last rocks the parts over"
 
 
 def candidate_directions(mesh, goal: np.ndarray, extra=()) -> np.ndarray:
@@ -310,10 +313,10 @@ class AssemblyModel:
             return None, "removing it drops " + ", ".join(f"{q} ({why})" for q, why in dropped.items())
         toppled = topple_reason(self, rest)  # every prefix of the build stands
         if toppled:
-            return None, f"the parts left without it do not stand: {toppled}"
+            return None, f"{TOPPLED_WHY}: {toppled}"
         rocked = rock_reason(self, rest, name)  # nor does putting it on knock them over
         if rocked:
-            return None, f"putting it on last rocks the parts over: {rocked}"
+            return None, f"{ROCKED_WHY}: {rocked}"
         return k, ""
 
 

@@ -6,13 +6,16 @@ direction, the first blocker, and the contact depth of the pair measured the way
 measure it (:func:`.sweeps.piece_depth`: GJK/EPA on solid pieces, the loader's triangle depth on
 raw triangles) at the goal and where the move first deepens it past the allowed depth; a screwed
 pair along its thread's axis without the thread's pieces, as the sweeps judge it (:mod:`.thread_sweep`).
+When a part is free to leave but a standing rule refuses it (the parts left would topple or
+stand on a knife edge, :mod:`.standing`, or putting it on last rocks them over, :mod:`.rocking`),
+the line names those parts, their way out and the rule's reason instead of a blocked pair.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pr2_assembly.task_planning.disassembly import AssemblyModel, clear_distance
+from pr2_assembly.task_planning.disassembly import ROCKED_WHY, TOPPLED_WHY, AssemblyModel, clear_distance
 from pr2_assembly.task_planning.sweeps import FCL_STEP_M, travel_depth
 from pr2_assembly.task_planning.thread_sweep import ScrewedBody
 
@@ -49,7 +52,8 @@ def first_deepening(model: AssemblyModel, name: str, other: str, direction) -> t
 
 def explain_no_order(task, stuck=None) -> str:
     """One line naming the most nearly free part of ``stuck`` (default every part), its best
-    direction, the blocker along it and their measured depths."""
+    direction, the blocker along it and their measured depths; or, when parts of ``stuck`` are
+    free to leave but refused by a standing or rocking rule, each of them with that rule's reason."""
     model = AssemblyModel(task).build()
     names = sorted(stuck or model.directions)
     everyone = set(model.directions)
@@ -82,7 +86,7 @@ def explain_no_order(task, stuck=None) -> str:
     )
 
 
-STANDING_WHY = ("the parts left without it do not stand", "putting it on last rocks the parts over")
+STANDING_WHY = (TOPPLED_WHY, ROCKED_WHY)  # how disassembly's standing refusals begin
 
 
 def _standing_refusals(model: AssemblyModel, names) -> str:
