@@ -63,6 +63,23 @@ def test_tip_angle_is_the_tilt_that_takes_the_centre_over_the_nearest_edge():
     assert tip_angle_rad(np.array([0.015, 0.0, 0.064]), line) < MIN_TIP_ANGLE_RAD
 
 
+def test_a_centre_just_beyond_or_on_a_line_says_how_far_beyond_it_lies():
+    """The 1 mm allowance lets nothing through the tip margin: a centre 0.5 mm beyond the
+    footprint, or over a line contact, is a knife edge worded in mm, not a negative angle."""
+    from pr2_assembly.task_planning.standing import _knife_edge_reason
+
+    ground = _box_at(0.0, (0.03, 0.10, 0.02))
+    ground = ground[ground[:, 2] < 1e-9]
+    just_out = _knife_edge_reason(["a", "b"], np.array([0.0155, 0.0, 0.05]), ground, "table")
+    assert just_out.startswith("a, b stand on a knife edge on table: their centre of mass, 50 mm up,")
+    assert "lies 0.5 mm beyond the edge of where they touch, 2 deg needed" in just_out
+    line = ground[np.isclose(ground[:, 0], 0.015)]
+    on_line = _knife_edge_reason(["a", "b"], np.array([0.015, 0.0, 0.05]), line, "table")
+    assert "lies 0.0 mm beyond the edge" in on_line and "deg of tilt" not in on_line
+    inside = _knife_edge_reason(["a", "b"], np.array([0.0149, 0.0, 0.05]), ground, "table")
+    assert "tips over at 0.11 deg of tilt, 2 deg needed" in inside
+
+
 @pytest.fixture(scope="module")
 def chair_front(tmp_path_factory):
     """The real chair on its +y side (its front) at its goals, as an AssemblyModel."""

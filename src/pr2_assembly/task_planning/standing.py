@@ -11,10 +11,20 @@ its lowest vertex over a carrying obstacle's contact rectangle (the real touchin
 the piece boxes, which may be wider than the mesh that touches). A group held sideways by an
 obstacle (a hole or slot in it), or touching no obstacle, is left to the per-part rule.
 
-Tip margin: a group whose contact hull is a polygon must also tilt ``MIN_TIP_ANGLE_RAD`` about
-the hull's nearest edge before its centre passes over it (:func:`tip_angle_rad`): the centre
-inside by its height times tan 2 deg. The chair on its front found a group 0.13 mm inside a
-30 mm strip, 69 mm up (0.11 deg), which only the simulator's pieces and soft contacts decide.
+Tip margin: a group must also tilt ``MIN_TIP_ANGLE_RAD`` about its contact hull's nearest edge
+before its centre passes over it (:func:`tip_angle_rad`): the centre inside by its height times
+tan 2 deg. A hull of one or two points (a point or line contact) cannot tilt at all and is
+refused. The chair on its front found a group 0.13 mm inside a 30 mm strip, 69 mm up
+(0.11 deg), which only the simulator's pieces and soft contacts decide. So here the 1 mm
+allowance ``HULL_MARGIN_M`` lets nothing through; it only picks the wording: a centre more than
+1 mm beyond topples, one 0-1 mm beyond (or on a line contact) stands on a knife edge, said as
+how far beyond it lies rather than as a negative angle.
+
+Not covered: the margin judges only whole groups of two or more parts on the obstacles. A
+single part on the table, or a tall part standing on another part's narrow edge (a group's
+inner contact), is judged only by the per-part rule's 1 mm hull allowance
+(:func:`.support.unsupported_reason`). Applying the margin there could refuse shipped worlds,
+so it waits for their tests.
 """
 
 from __future__ import annotations
@@ -170,11 +180,13 @@ def _knife_edge_reason(group, com, ground: np.ndarray, carriers: str) -> str:
     if round(angle, 9) >= round(MIN_TIP_ANGLE_RAD, 9):  # not on a float's last bits
         return ""
     height = float(com[2] - ground[:, 2].min())
-    return (
-        f"{', '.join(group)} stand on a knife edge on {carriers}: their centre of mass, "
-        f"{height * 1000:.0f} mm up, tips over at {np.degrees(angle):.2f} deg of tilt, "
-        f"{np.degrees(MIN_TIP_ANGLE_RAD):.0f} deg needed"
-    )
+    head = f"{', '.join(group)} stand on a knife edge on {carriers}: their centre of mass, "
+    head += f"{height * 1000:.0f} mm up,"
+    needed = f"{np.degrees(MIN_TIP_ANGLE_RAD):.0f} deg needed"
+    if angle <= 0.0:  # on or just beyond the edge (a line contact has no inside)
+        beyond = outside_by(com[:2], ground[:, :2])
+        return f"{head} lies {beyond * 1000:.1f} mm beyond the edge of where they touch, {needed}"
+    return f"{head} tips over at {np.degrees(angle):.2f} deg of tilt, {needed}"
 
 
 def _ground_points(model, name: str) -> np.ndarray:
