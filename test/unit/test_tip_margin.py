@@ -53,7 +53,31 @@ def test_tip_angle_is_the_tilt_that_takes_the_centre_over_the_nearest_edge():
     assert math.degrees(tip_angle_rad(edge, ground)) == pytest.approx(0.108, abs=0.002)
     assert tip_angle_rad(edge, ground) < MIN_TIP_ANGLE_RAD < tip_angle_rad(centre, ground)
     assert tip_angle_rad(np.array([0.02, 0.0, 0.05]), ground) < 0.0  # outside
-    assert tip_angle_rad(centre, ground[:2]) == np.inf  # a line contact is the support rule's
+    # a line or point contact (a group on a rod's line, say; single parts never reach this
+    # rule) is a knife edge: no tilt at all, refused however high or low its centre
+    line = ground[np.isclose(ground[:, 0], 0.015)]  # the +x edge alone: a 100 mm line
+    assert len(line) == 2
+    assert tip_angle_rad(np.array([0.015, 0.0, 0.064]), line) == pytest.approx(0.0, abs=1e-12)
+    assert tip_angle_rad(np.array([0.0, 0.0, 0.064]), line) == pytest.approx(-math.atan2(0.015, 0.064))
+    assert tip_angle_rad(np.array([0.015, 0.0, 0.064]), line[:1]) < 0.0  # a point, 50 mm off
+    assert tip_angle_rad(np.array([0.015, 0.0, 0.064]), line) < MIN_TIP_ANGLE_RAD
+
+
+def test_a_centre_just_beyond_or_on_a_line_says_how_far_beyond_it_lies():
+    """The 1 mm allowance lets nothing through the tip margin: a centre 0.5 mm beyond the
+    footprint, or over a line contact, is a knife edge worded in mm, not a negative angle."""
+    from pr2_assembly.task_planning.standing import _knife_edge_reason
+
+    ground = _box_at(0.0, (0.03, 0.10, 0.02))
+    ground = ground[ground[:, 2] < 1e-9]
+    just_out = _knife_edge_reason(["a", "b"], np.array([0.0155, 0.0, 0.05]), ground, "table")
+    assert just_out.startswith("a, b stand on a knife edge on table: their centre of mass, 50 mm up,")
+    assert "lies 0.5 mm beyond the edge of where they touch, 2 deg needed" in just_out
+    line = ground[np.isclose(ground[:, 0], 0.015)]
+    on_line = _knife_edge_reason(["a", "b"], np.array([0.015, 0.0, 0.05]), line, "table")
+    assert "lies 0.0 mm beyond the edge" in on_line and "deg of tilt" not in on_line
+    inside = _knife_edge_reason(["a", "b"], np.array([0.0149, 0.0, 0.05]), ground, "table")
+    assert "tips over at 0.11 deg of tilt, 2 deg needed" in inside
 
 
 @pytest.fixture(scope="module")
@@ -64,20 +88,47 @@ def chair_front(tmp_path_factory):
     return AssemblyModel(side.goal_task(Path(tmp_path_factory.mktemp("chair")) / "chair")).build()
 
 
+def _box_inertia(mass: float, extents, centre, about) -> np.ndarray:
+    """(3, 3) inertia of a uniform box about point ``about`` (parallel-axis rule)."""
+    x, y, z = np.square(extents)
+    d = np.asarray(centre, float) - np.asarray(about, float)
+    own = mass / 12.0 * np.diag([y + z, x + z, x + y])
+    return own + mass * (d @ d * np.eye(3) - np.outer(d, d))
+
+
+def test_the_simulator_weighs_an_l_about_its_solid_centre():
+    """An L of two boxes, 100 x 20 x 20 mm lying and 20 x 20 x 80 mm standing on its end: the
+    simulator's body (part_mass) has the solid's centre and the boxes' inertia summed about it
+    (mass by volume), which trimesh's integral over the closed surface agrees with."""
+    from types import SimpleNamespace
+
+    pieces = [((0.10, 0.02, 0.02), (0.05, 0.01, 0.01)), ((0.02, 0.02, 0.08), (0.01, 0.01, 0.06))]
+    boxes = []
+    for extents, centre in pieces:
+        box = trimesh.creation.box(extents)
+        box.apply_translation(centre)
+        boxes.append(box)
+    mesh, mass = trimesh.util.concatenate(boxes), 0.3
+    _shapes, com, inertia = part_mass(SimpleNamespace(name="L", mesh=mesh, mass=mass))
+    volumes = np.array([np.prod(extents) for extents, _ in pieces])
+    masses = mass * volumes / volumes.sum()
+    expected_com = masses @ np.array([centre for _, centre in pieces]) / mass
+    assert np.allclose(com, expected_com, atol=1e-12) and com[0] == pytest.approx(0.29 / 9.0)
+    summed = sum(_box_inertia(m, e, c, expected_com) for m, (e, c) in zip(masses, pieces))
+    assert np.allclose(inertia, summed, rtol=1e-9, atol=1e-15)
+    solid = mesh.copy()
+    solid.density = mass / solid.volume
+    assert np.allclose(inertia, solid.moment_inertia, rtol=1e-9, atol=1e-15)
+    assert inertia[0, 2] > 1e-5  # the L's product of inertia: its arms lie off each other's axes
+
+
 @needs_files
-def test_the_simulator_weighs_the_chair_where_the_planners_do(chair_front):
-    """One centre of mass: the simulator's body centre is the solid's (the planners'), not the
-    CoACD pieces' (their overlapping hulls put the back's 6.3 mm off, the seat's 3.5 mm)."""
-    for part in chair_front.task.parts:
-        solid = solid_centre_of_mass(part.mesh)
-        assert np.allclose(part_mass(part)[1], solid, atol=1e-9)
-        assert np.allclose(
-            chair_front.com_xy(part.name, part.goal), (part.goal[:3, :3] @ solid + part.goal[:3, 3])[:2]
-        )
+def test_the_chair_back_is_weighed_as_its_closed_solid(chair_front):
+    """The back's mesh is closed, so its centre is trimesh's exact one, not the CoACD pieces'
+    (their overlapping hulls put it 6.3 mm off)."""
     back = chair_front.task.part("chair_back")
-    assert np.allclose(solid_centre_of_mass(back.mesh), back.mesh.center_mass, atol=1e-9)  # closed: exact
-    _shapes, _com, inertia = part_mass(back)
-    assert np.all(np.linalg.eigvalsh(inertia) > 0.0)
+    assert back.mesh.is_volume
+    assert np.allclose(solid_centre_of_mass(back.mesh), back.mesh.center_mass, atol=1e-9)
 
 
 @needs_files

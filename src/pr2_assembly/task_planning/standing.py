@@ -11,10 +11,20 @@ its lowest vertex over a carrying obstacle's contact rectangle (the real touchin
 the piece boxes, which may be wider than the mesh that touches). A group held sideways by an
 obstacle (a hole or slot in it), or touching no obstacle, is left to the per-part rule.
 
-Tip margin: a group whose contact hull is a polygon must also tilt ``MIN_TIP_ANGLE_RAD`` about
-the hull's nearest edge before its centre passes over it (:func:`tip_angle_rad`): the centre
-inside by its height times tan 2 deg. The chair on its front found a group 0.13 mm inside a
-30 mm strip, 69 mm up (0.11 deg), which only the simulator's pieces and soft contacts decide.
+Tip margin: a group must also tilt ``MIN_TIP_ANGLE_RAD`` about its contact hull's nearest edge
+before its centre passes over it (:func:`tip_angle_rad`): the centre inside by its height times
+tan 2 deg. A hull of one or two points (a point or line contact) cannot tilt at all and is
+refused. The chair on its front found a group 0.13 mm inside a 30 mm strip, 69 mm up
+(0.11 deg), which only the simulator's pieces and soft contacts decide. So here the 1 mm
+allowance ``HULL_MARGIN_M`` lets nothing through; it only picks the wording: a centre more than
+1 mm beyond topples, one 0-1 mm beyond (or on a line contact) stands on a knife edge, said as
+how far beyond it lies rather than as a negative angle.
+
+Not covered: the margin judges only whole groups of two or more parts on the obstacles. A
+single part on the table, or a tall part standing on another part's narrow edge (a group's
+inner contact), is judged only by the per-part rule's 1 mm hull allowance
+(:func:`.support.unsupported_reason`). Applying the margin there could refuse shipped worlds,
+so it waits for their tests.
 """
 
 from __future__ import annotations
@@ -22,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from pr2_assembly.model.solids import solid_centre_of_mass
-from pr2_assembly.task_planning.support import HULL_MARGIN_M, beyond_edges, convex_hull
+from pr2_assembly.task_planning.support import HULL_MARGIN_M, beyond_edges, convex_hull, edge_inside_m
 
 LOW_BAND_M = 1e-3  # vertices this far above a part's lowest one over a carrier touch it
 # A standing group must tilt this far before its centre of mass passes over its support's edge:
@@ -155,18 +165,14 @@ def _group_reason(model, group: list) -> str:
 def tip_angle_rad(com, ground: np.ndarray) -> float:
     """How far (rad) a group with centre of mass ``com`` (3,) on its ``ground`` vertices (k, 3)
     tilts about the nearest edge of their hull before its centre passes over it (negative
-    outside); inf for a hull of fewer than three points (a point or line contact)."""
+    outside). A hull of fewer than three points (a point, or a line such as a rod lying down)
+    is a knife edge: 0 or less (minus its distance from the point or segment), so refused."""
     hull = convex_hull(ground[:, :2])
+    height = max(float(com[2] - ground[:, 2].min()), 1e-9)
     if len(hull) < 3:
-        return np.inf
-    inside = min(_cross_dist(a, b, com[:2]) for a, b in zip(hull, np.roll(hull, -1, axis=0)))
-    return float(np.arctan2(inside, max(float(com[2] - ground[:, 2].min()), 1e-9)))
-
-
-def _cross_dist(a, b, point) -> float:
-    """Signed distance (m) of ``point`` inside the counter-clockwise edge ``a`` -> ``b``."""
-    d = b - a
-    return float(d[0] * (point[1] - a[1]) - d[1] * (point[0] - a[0])) / float(np.linalg.norm(d))
+        return float(np.arctan2(-outside_by(com[:2], ground[:, :2]), height))
+    inside = min(edge_inside_m(a, b, com[:2]) for a, b in zip(hull, np.roll(hull, -1, axis=0)))
+    return float(np.arctan2(inside, height))
 
 
 def _knife_edge_reason(group, com, ground: np.ndarray, carriers: str) -> str:
@@ -174,11 +180,13 @@ def _knife_edge_reason(group, com, ground: np.ndarray, carriers: str) -> str:
     if round(angle, 9) >= round(MIN_TIP_ANGLE_RAD, 9):  # not on a float's last bits
         return ""
     height = float(com[2] - ground[:, 2].min())
-    return (
-        f"{', '.join(group)} stand on a knife edge on {carriers}: their centre of mass, "
-        f"{height * 1000:.0f} mm up, tips over at {np.degrees(angle):.2f} deg of tilt, "
-        f"{np.degrees(MIN_TIP_ANGLE_RAD):.0f} deg needed"
-    )
+    head = f"{', '.join(group)} stand on a knife edge on {carriers}: their centre of mass, "
+    head += f"{height * 1000:.0f} mm up,"
+    needed = f"{np.degrees(MIN_TIP_ANGLE_RAD):.0f} deg needed"
+    if angle <= 0.0:  # on or just beyond the edge (a line contact has no inside)
+        beyond = outside_by(com[:2], ground[:, :2])
+        return f"{head} lies {beyond * 1000:.1f} mm beyond the edge of where they touch, {needed}"
+    return f"{head} tips over at {np.degrees(angle):.2f} deg of tilt, {needed}"
 
 
 def _ground_points(model, name: str) -> np.ndarray:
