@@ -32,3 +32,11 @@ def test_a_line_through_the_slanted_triangle_alone_does_not_press():
     missed, pressed = _contacts(mesh, None, origins, np.array([1.0, 0.0, 0.0]), LIMITS)
     assert missed is None
     np.testing.assert_allclose(pressed, (1.0, 0.2, 0.0), atol=1e-12)
+
+
+def test_lines_that_meet_nothing_press_nowhere():
+    """No line meets the mesh (the kit desk's boards from some offsets): every origin gets None
+    (trimesh's ray test then returns points of shape (0,), which once raised)."""
+    mesh = trimesh.Trimesh(CORNERS, [FACING, SLANTED], process=False)
+    origins = np.array([(0.0, 5.0, 0.0), (0.0, -5.0, 3.0)])
+    assert _contacts(mesh, None, origins, np.array([0.0, 0.0, 1.0]), LIMITS) == [None, None]

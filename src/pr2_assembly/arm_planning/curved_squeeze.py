@@ -140,10 +140,12 @@ def _contacts(mesh, hull, origins: np.ndarray, direction: np.ndarray, limits: di
     # installed), every hit: RayMeshIntersector.intersects_location keeps one triangle of an edge
     every_hit = ray_triangle_id(mesh.triangles, origins, rays, mesh.face_normals, mesh.triangles_tree)
     triangles, ray_of, points = every_hit
+    found: list = [None] * len(origins)
+    if len(triangles) == 0:  # no line meets the mesh (trimesh then gives points of shape (0,))
+        return found
     along = np.round(np.einsum("ij,j->i", points - origins[ray_of], direction), 9)
     facing = mesh.face_normals[triangles] @ direction >= limits["parallel_cos"]
     outermost = np.inf if hull is None else float(np.max(hull.vertices @ direction))
-    found: list = [None] * len(origins)
     for k in np.unique(ray_of):
         hits = np.flatnonzero(ray_of == k)
         last = hits[along[hits] == along[hits].max()]  # the last exit is the outer surface
