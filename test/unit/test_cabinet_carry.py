@@ -23,6 +23,7 @@ from pr2_assembly.arm_planning import (
     first_solutions,
     resolve,
 )
+from pr2_assembly.arm_planning.arm_types import JOINT_CHECK_STEP_RAD
 from pr2_assembly.authoring import carry_sweep
 from pr2_assembly.authoring.assembly_placement import assembled_goals
 from pr2_assembly.authoring.carry_sweep import LIFT_M, LOW_LIFT_M, arm_sweep, carry_poses
@@ -127,10 +128,40 @@ def test_the_free_joint_is_resolved_around_a_blocked_branch(door):
     def free(k: int, q: np.ndarray, _parent=None) -> bool:
         return not (abs(k - middle) <= 3 and np.max(np.abs(q - nearest[k])) < 0.15)
 
-    track, fail = resolve(kin, low, starts, DEFAULT_MAX_JOINT_STEP_RAD, free)
-    assert fail == -1 and len(track) == len(low)
+    found = resolve(kin, low, starts, DEFAULT_MAX_JOINT_STEP_RAD, free)
+    track = found.q["left"]
+    assert found.success and len(track) == len(low)
     assert _largest_step(track) <= DEFAULT_MAX_JOINT_STEP_RAD  # continuous: no 2 pi unwrap jump
     assert all(free(k, q) and kin.within_limits(q) for k, q in enumerate(track))
     assert max(float(np.abs(kin.fk(q) - tool).max()) for q, tool in zip(track, low)) < 1e-6
     assert np.max(np.abs(track[middle] - nearest[middle])) >= 0.15
-    assert resolve(kin, low, starts, DEFAULT_MAX_JOINT_STEP_RAD, free, finish=lambda q: False)[0] is None
+    refused = resolve(kin, low, starts, DEFAULT_MAX_JOINT_STEP_RAD, free, finish=lambda q: False)
+    assert not refused.success and refused.fail_index == len(low) - 1
+
+
+def test_the_resolution_is_the_same_twice_and_its_chords_are_clear(door):
+    """Resolved twice from the same starts (a free check that forbids the nearest track's middle
+    and checks each chord as the arm planner does), the track is the same; each chord between
+    kept solutions is within the step bound and clear at every interpolated configuration."""
+    reach, pick, release = door
+    kin = reach.kin["left"]
+    low = _dense(reach, GRASP, pick, release, LOW_LIFT_M)
+    starts = [q for q in first_solutions(kin, low[0]) if approach_followed(kin, low[0], q)]
+    nearest = next(t for t in (continuous_track(kin, low, s) for s in starts) if t is not None)
+    middle = len(low) // 2
+
+    def allowed(k: int, q: np.ndarray) -> bool:
+        return not (abs(k - middle) <= 3 and np.max(np.abs(q - nearest[k])) < 0.15)
+
+    def chord(q: np.ndarray, parent: np.ndarray) -> list:
+        parts = int(np.ceil(np.max(np.abs(q - parent)) / JOINT_CHECK_STEP_RAD - 1e-9))
+        return [parent + (q - parent) * (i / parts) for i in range(1, parts + 1)]
+
+    def free(k: int, q: np.ndarray, parent: np.ndarray) -> bool:
+        return all(allowed(k, c) for c in chord(q, parent))
+
+    first, second = (resolve(kin, low, starts, DEFAULT_MAX_JOINT_STEP_RAD, free) for _ in range(2))
+    assert first.success and np.array_equal(first.q["left"], second.q["left"])
+    track = first.q["left"]
+    assert np.max(np.abs(np.diff(track, axis=0))) <= DEFAULT_MAX_JOINT_STEP_RAD
+    assert all(allowed(k, c) for k in range(1, len(track)) for c in chord(track[k], track[k - 1]))

@@ -64,7 +64,8 @@ __all__ = ["make_planner", "part_pose_reachable", "plan", "plan_step"]
 
 @dataclass(eq=False)
 class _Planner:
-    """Per-call state: task, kinematics, collision scene, arm state, timing settings."""
+    """Per-call state: task, kinematics, collision scene, arm state, timing settings;
+    ``deadline``: ``time.monotonic()`` of the call budget's end (bounds the resolved carries)."""
 
     task: object
     ctx: ArmContext
@@ -74,6 +75,7 @@ class _Planner:
     q: dict
     gap: dict
     seed: int = 0
+    deadline: float | None = None
 
 
 # ----------------------------------------------------------------------------- segments
@@ -297,6 +299,7 @@ def plan(task, steps, paths, **options) -> ArmPlan:
     held, hold_last = options.pop("held", None), bool(options.pop("hold_last", False))
     _check_inputs(steps, paths)
     planner = make_planner(task, **options)
+    planner.deadline = started + budget
     motions = []
     for k, (step, path) in enumerate(zip(steps, paths)):
         late = time.monotonic() - started > budget  # the budget bounds the call, not only one query

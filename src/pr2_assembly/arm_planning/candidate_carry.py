@@ -7,7 +7,7 @@ approach), a one-arm carry is resolved along the whole path with its chords chec
 starts whose approach the arm follows. The arm planner asks for it only when no candidate works
 by the nearest IK (so every plan that did is the same), and also when the nearest-IK carry it
 found hits something between its waypoints as the controller plays it.
-``planner`` is the arm planner's per-call state (task, ctx, torso, q). Units m, rad.
+``planner`` is the arm planner's per-call state (task, ctx, torso, q, deadline). Units m, rad.
 """
 
 from __future__ import annotations
@@ -68,10 +68,11 @@ def carry_and_approach(planner, part, dense, source, cand: Candidate, hold: bool
 
 
 def resolved_and_approach(planner, part, dense, source, cand: Candidate, hold: bool = False):
-    """The one-arm candidate's resolved :class:`CarryFound` (:func:`redundancy.resolved_carry`),
-    or a Failure naming where no branch went on."""
+    """The one-arm candidate's resolved :class:`CarryFound` (:func:`redundancy.resolved_carry`,
+    by the planner's call deadline), or a Failure naming where no branch went on."""
     (side,) = cand.sides
-    resolved = redundancy.resolved_carry(planner, part.name, dense, side, cand.grasps[side], hold)
+    grasp = cand.grasps[side]
+    resolved = redundancy.resolved_carry(planner, part.name, dense, side, grasp, hold, planner.deadline)
     if not resolved.success:
         waypoint = int(source[resolved.fail_index])
         return Failure(resolved.code, resolved.reason, "carry", waypoint, cand.label)

@@ -22,6 +22,8 @@ Joint arrays are (N, 7) in chain order; poses (4, 4) in torso_lift_link; units m
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from pr2_assembly.arm_planning.arm_paths import Follow, carried_along, escape, release_escape
@@ -78,7 +80,9 @@ def _layer(kin, target, previous: np.ndarray, max_step: float, free, k: int, pan
     return np.array(kept).reshape(-1, 7), kept_parents
 
 
-def resolve(kin, targets, starts, max_step: float, free, finish=None, pan_step: float = PAN_STEP_RAD):
+def resolve(
+    kin, targets, starts, max_step: float, free, finish=None, pan_step: float = PAN_STEP_RAD, deadline=None
+) -> Follow:
     """A continuous track of one arm along tool poses, the free joint chosen along the whole path.
 
     Parameters
@@ -87,7 +91,8 @@ def resolve(kin, targets, starts, max_step: float, free, finish=None, pan_step: 
     targets : (N, 4, 4) ndarray
         Tool poses in torso_lift_link.
     starts : sequence of (7,) ndarray
-        Configurations at waypoint 0 (already accepted), in order of preference.
+        Configurations at waypoint 0 (already accepted). Their order only breaks ties: a
+        solution's parent is the nearest kept solution before it, the earlier one on a tie.
     max_step : float
         Largest joint change between two waypoints (rad).
     free : callable
@@ -95,31 +100,52 @@ def resolve(kin, targets, starts, max_step: float, free, finish=None, pan_step: 
         ``parent`` (7,) at waypoint ``k - 1`` (collision-free there and on the way).
     finish : callable, optional
         ``q -> bool``: the last configuration is acceptable (e.g. the gripper can retreat).
+    deadline : float, optional
+        ``time.monotonic()`` by which the search ends (checked at each layer and each end).
 
     Returns
     -------
-    track : (N, 7) ndarray or None
-    fail_index : int
-        The first waypoint no kept solution reaches (N - 1 when ``finish`` refused every end);
-        -1 on success.
+    Follow
+        ``q`` {kin.side: (N, 7)} on success; else ``fail_index`` the first waypoint no kept
+        solution reaches (N - 1 when ``finish`` refused every end), UNREACHABLE, or TIMEOUT
+        at the waypoint where the deadline passed.
     """
     if len(starts) == 0:
-        return None, 0
+        return Follow(False, {}, 0, f"{kin.side} arm: no start", ErrorCode.UNREACHABLE)
     layers, parents = [np.asarray(starts, dtype=float).reshape(-1, 7)], [[]]
     for k in range(1, len(targets)):
+        if _late(deadline):
+            return _timeout(kin, k)
         kept, kept_parents = _layer(kin, targets[k], layers[-1], max_step, free, k, pan_step)
         if not len(kept):
-            return None, k
+            reason = f"{kin.side} arm: no continuous branch reaches dense pose {k}"
+            return Follow(False, {}, k, reason, ErrorCode.UNREACHABLE)
         layers.append(kept)
         parents.append(kept_parents)
-    ends = [j for j in range(len(layers[-1])) if finish is None or finish(layers[-1][j])]
-    if not ends:
-        return None, len(targets) - 1
-    track, j = [], ends[0]
+    last = len(targets) - 1
+    end = None
+    for j, q in enumerate(layers[-1]):  # the first accepted end (each check may be a retreat)
+        if _late(deadline):
+            return _timeout(kin, last)
+        if finish is None or finish(q):
+            end = j
+            break
+    if end is None:
+        return Follow(False, {}, last, f"{kin.side} arm: no end of a branch finishes", ErrorCode.UNREACHABLE)
+    track, j = [], end
     for k in range(len(layers) - 1, -1, -1):
         track.append(layers[k][j])
         j = parents[k][j] if k else j
-    return np.array(track[::-1]), -1
+    return Follow(True, {kin.side: np.array(track[::-1])})
+
+
+def _late(deadline) -> bool:
+    return deadline is not None and time.monotonic() > deadline
+
+
+def _timeout(kin, k: int) -> Follow:
+    reason = f"{kin.side} arm: free joint resolution out of time at dense pose {k}"
+    return Follow(False, {}, k, reason, ErrorCode.TIMEOUT)
 
 
 def approach_starts(ctx, side: str, target: np.ndarray, current, free0, open_gap: float, torso):
@@ -140,11 +166,13 @@ def approach_starts(ctx, side: str, target: np.ndarray, current, free0, open_gap
     return starts
 
 
-def resolved_follow(ctx, side: str, targets, starts, gap: float, carried=None, finish=None) -> Follow:
+def resolved_follow(
+    ctx, side: str, targets, starts, gap: float, carried=None, finish=None, deadline=None
+) -> Follow:
     """:func:`resolve` with the arm planner's collision check (the part attached, fingers at
     ``gap`` m) as a :class:`Follow` of ``side``: at each waypoint and along the straight chord
     from its parent every :data:`JOINT_CHECK_STEP_RAD` (the part at the waypoint's pose), which
-    the controller's spline between waypoints stays near."""
+    the controller's spline between waypoints stays near; ``deadline`` as :func:`resolve`'s."""
 
     def clear(k: int, q: np.ndarray) -> bool:
         return not ctx.checker.check({side: (q, gap)}, carried(k) if carried else None)
@@ -155,15 +183,17 @@ def resolved_follow(ctx, side: str, targets, starts, gap: float, carried=None, f
         parts = int(np.ceil(np.max(np.abs(q - parent)) / JOINT_CHECK_STEP_RAD - 1e-9))
         return all(clear(k, parent + (q - parent) * (i / parts)) for i in range(1, parts))
 
-    track, fail = resolve(ctx.kin[side], targets, starts, ctx.max_step, free, finish)
-    if track is None:
-        what = "no start whose approach the arm follows" if not len(starts) else "no continuous branch"
-        reason = f"{side} arm: {what} (free joint resolved along the path) at waypoint {fail}"
-        return Follow(False, {}, fail, reason, ErrorCode.UNREACHABLE)
-    return Follow(True, {side: track})
+    if not len(starts):
+        reason = f"{side} arm: no start whose approach the arm follows (free joint resolved along the path)"
+        return Follow(False, {}, 0, reason, ErrorCode.UNREACHABLE)
+    found = resolve(ctx.kin[side], targets, starts, ctx.max_step, free, finish, deadline=deadline)
+    if not found.success:
+        reason = f"{found.reason} (free joint resolved along the path)"
+        return Follow(False, {}, found.fail_index, reason, found.code)
+    return found
 
 
-def resolved_carry(scene, part: str, dense, side: str, grasp, hold: bool = False) -> Follow:
+def resolved_carry(scene, part: str, dense, side: str, grasp, hold: bool = False, deadline=None) -> Follow:
     """A one-arm carry of ``part`` along part poses ``dense`` (N, 4, 4, world) by ``grasp``, the
     free joint resolved along the path: from the starts whose approach the arm follows to an end
     from which the gripper lets go and retreats (:func:`arm_paths.release_escape`, the part left
@@ -171,7 +201,8 @@ def resolved_carry(scene, part: str, dense, side: str, grasp, hold: bool = False
 
     ``scene`` has the arm planner's ``task``, ``ctx`` (its checker holds the part at ``dense[0]``
     and the idle arm as an obstacle), ``torso`` (4, 4) and ``q`` (side -> (7,) current
-    configuration): the arm planner's state or the object planner's :class:`ArmScene`.
+    configuration): the arm planner's state or the object planner's :class:`ArmScene`;
+    ``deadline``: ``time.monotonic()`` by which it ends (a TIMEOUT Follow then).
     """
     ctx, checker = scene.ctx, scene.ctx.checker
     targets = gripper_poses_in_torso(scene.task, dense, grasp)
@@ -188,4 +219,5 @@ def resolved_carry(scene, part: str, dense, side: str, grasp, hold: bool = False
 
     current = np.asarray(scene.q[side], dtype=float)
     starts = approach_starts(ctx, side, targets[0], current, holds_first, open_width(grasp), scene.torso)
-    return resolved_follow(ctx, side, targets, starts, grasp.width, carried, None if hold else retreats)
+    finish = None if hold else retreats
+    return resolved_follow(ctx, side, targets, starts, grasp.width, carried, finish, deadline)

@@ -124,15 +124,16 @@ class ArmScene:
         self.ends = {s: found.q[s][-1] for s in sides}
         return PathCheck(True, q=track)
 
-    def resolved(self, part: str, poses: np.ndarray, side: str, grasp) -> PathCheck:
+    def resolved(self, part: str, poses: np.ndarray, side: str, grasp, deadline=None) -> PathCheck:
         """A one-arm carry along ``poses`` as the arm planner resolves it where its nearest-IK
         follow fails (:func:`~pr2_assembly.arm_planning.resolved_carry`, on the arm planner's
-        densified path): from a start with an approach to an end with a retreat. On success
-        :attr:`ends` holds the configurations after the retreat."""
+        densified path): from a start with an approach to an end with a retreat, by
+        ``deadline`` (``time.monotonic()``). On success :attr:`ends` holds the configurations
+        after the retreat."""
         self._park_idle((side,))
         dense = densify_path(poses)[0]
         self.checker.set_part_pose(part, dense[0])
-        found = resolved_carry(self, part, dense, side, grasp)
+        found = resolved_carry(self, part, dense, side, grasp, deadline=deadline)
         if not found.success:
             return PathCheck(False, found.fail_index, found.reason)
         return self.escapes(part, dense, {side: grasp}, found.q)
