@@ -70,7 +70,7 @@ def _layer(kin, target, previous: np.ndarray, max_step: float, free, k: int, pan
     kept, kept_parents, cells = [], [], set()
     for i in order:
         q = _unwrapped(candidates[i], previous[parents[i]], kin.continuous)
-        cell = tuple(np.floor(np.round(q, ROUND) / CELL_RAD).astype(int))
+        cell = tuple(np.floor(np.round(q / CELL_RAD, ROUND)).astype(int))
         if cell in cells:  # a kept solution this close already carries the branch on
             continue
         if free(k, q, previous[parents[i]]):
@@ -213,8 +213,10 @@ def resolved_carry(scene, part: str, dense, side: str, grasp, hold: bool = False
 
     def retreats(q: np.ndarray) -> bool:
         checker.set_part_pose(part, dense[-1])
-        found, _ = release_escape(ctx, {side: targets[-1]}, {side: q}, {side: grasp}, scene.torso)
-        checker.set_part_pose(part, dense[0])
+        try:
+            found, _ = release_escape(ctx, {side: targets[-1]}, {side: q}, {side: grasp}, scene.torso)
+        finally:  # the scene holds the part at the carry's start for the other checks
+            checker.set_part_pose(part, dense[0])
         return found.success
 
     current = np.asarray(scene.q[side], dtype=float)
