@@ -8,7 +8,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from pr2_assembly.arm_planning import redundancy
+from pr2_assembly.arm_planning import candidate_carry, redundancy
+from pr2_assembly.arm_planning.arm_paths import Follow
+from pr2_assembly.arm_planning.arm_types import Failure
 from pr2_assembly.model.errors import ErrorCode
 
 CONTINUOUS = np.array([False, False, False, False, True, False, True])  # forearm roll, wrist roll
@@ -48,3 +50,16 @@ def test_a_past_deadline_is_a_timeout_before_any_ik():
     )
     assert not found.success and found.code == ErrorCode.TIMEOUT and found.fail_index == 1
     assert "dense pose 1" in found.reason
+
+
+def test_a_resolved_carry_whose_start_has_no_approach_is_an_approach_failure(monkeypatch):
+    track = np.zeros((2, 7))
+    monkeypatch.setattr(redundancy, "resolved_carry", lambda *a, **k: Follow(True, {"left": track}))
+    blocked = Follow(False, {}, 0, "left arm: blocked at 3 cm", ErrorCode.ARM_COLLISION)
+    monkeypatch.setattr(candidate_carry, "_approach", lambda *a: blocked)
+    cand = SimpleNamespace(sides=("left",), grasps={"left": None}, label="g0/left")
+    planner = SimpleNamespace(deadline=None)
+    part = SimpleNamespace(name="door")
+    found = candidate_carry.resolved_and_approach(planner, part, np.zeros((2, 4, 4)), np.arange(2), cand)
+    assert isinstance(found, Failure) and found.phase == "approach" and found.code == ErrorCode.ARM_COLLISION
+    assert found.label == "g0/left" and "blocked" in found.reason

@@ -69,7 +69,8 @@ def carry_and_approach(planner, part, dense, source, cand: Candidate, hold: bool
 
 def resolved_and_approach(planner, part, dense, source, cand: Candidate, hold: bool = False):
     """The one-arm candidate's resolved :class:`CarryFound` (:func:`redundancy.resolved_carry`,
-    by the planner's call deadline), or a Failure naming where no branch went on."""
+    by the planner's call deadline), or a Failure naming where no branch went on or why the
+    approach to its start fails."""
     (side,) = cand.sides
     grasp = cand.grasps[side]
     resolved = redundancy.resolved_carry(planner, part.name, dense, side, grasp, hold, planner.deadline)
@@ -77,6 +78,8 @@ def resolved_and_approach(planner, part, dense, source, cand: Candidate, hold: b
         waypoint = int(source[resolved.fail_index])
         return Failure(resolved.code, resolved.reason, "carry", waypoint, cand.label)
     approach = _approach(planner, dense, cand, {side: resolved.q[side][0]})
+    if not approach.success:
+        return Failure(approach.code, f"approach: {approach.reason}", "approach", 0, cand.label)
     return CarryFound(resolved.q, {side: approach.q[side][::-1]}, True)
 
 
