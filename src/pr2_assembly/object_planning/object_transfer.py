@@ -255,8 +255,11 @@ class _Kept:
     ends: dict
 
 
-def _search(task, step, probes, lines: Lines, settings: dict, stats, budget: float):
-    """The first verified path (a :class:`_Kept`) or None, and the last failure's text."""
+def _search(task, step, probes, lines: Lines, settings: dict, stats, budget: float, reserve: float):
+    """The first verified path (a :class:`_Kept`) or None, and the last failure's text.
+
+    The SE(3) attempts take the search ``budget`` (s); the resolved carries of the paths that
+    failed end by ``reserve`` (``time.perf_counter()``), where the fallback's time begins."""
     why = "no grasp/arm choice reaches the fixed poses and follows the straight lines"
     unverified = []
     for carrier, carry, tries in _attempts(task, step, lines, settings, budget):
@@ -274,19 +277,23 @@ def _search(task, step, probes, lines: Lines, settings: dict, stats, budget: flo
             unverified = [u for u in unverified if u[0].label != carrier.label] + [
                 (carrier, poses, phases, kind)
             ]
-    return _resolved(step, probes, unverified[:RESOLVED_PATHS]), why
+    return _resolved(step, probes, unverified[:RESOLVED_PATHS], reserve), why
 
 
-def _resolved(step, probes, unverified: list):
+def _resolved(step, probes, unverified: list, deadline: float):
     """The first of the ``unverified`` paths (carrier, poses, phases, kind; each carrier's last)
-    whose one-arm carry the arm planner resolves (its free joint chosen along the path, which it
-    asks for when no choice works by the nearest IK), as a :class:`_Kept`; None if none. A path
+    whose one-arm carry the arm planner resolves (its free
+    joint chosen along the path, which it asks for when no choice works by the nearest IK), as a
+    :class:`_Kept`; None if none or when ``deadline`` (``time.perf_counter()``) passes. A path
     that verified by the nearest IK is kept as before."""
     arms = probes.scene.arms()
     for carrier, poses, phases, kind in unverified:
+        left = deadline - time.perf_counter()
+        if left <= 0.0:
+            return None
         arms.sync(probes.poses)
         ((side, grasp),) = carrier.grasps.items()
-        if arms.resolved(step.part, np.asarray(poses), side, grasp).success:
+        if arms.resolved(step.part, np.asarray(poses), side, grasp, time.monotonic() + left).success:
             return _Kept(poses, phases, carrier.label, f"{kind}, resolved", arms.ends)
     return None
 
@@ -302,8 +309,9 @@ def carried_path(
     moves on (HOME after a fallback: the arm planner's choice is unknown then).
     """
     began = time.perf_counter()
-    search_s = min(search_s, settings["time_budget_s"] - FALLBACK_S)
-    best, why = _search(task, step, probes, lines, settings, stats, search_s)
+    reserve = began + settings["time_budget_s"] - FALLBACK_S  # the fallback's time from here on
+    search_s = min(search_s, reserve - began)
+    best, why = _search(task, step, probes, lines, settings, stats, search_s, reserve)
     probes.scene.arms().commit(best.ends if best else {})
     if best is not None:
         stats.carrier, stats.kind = best.carrier, best.kind

@@ -1,0 +1,45 @@
+"""The object planner's resolved carries after its search (:mod:`object_transfer`), on fakes:
+which unverified paths they get and the deadline they keep."""
+
+from __future__ import annotations
+
+import time
+from types import SimpleNamespace
+
+import numpy as np
+
+from pr2_assembly.object_planning import object_transfer
+
+
+class _Arms:
+    """An ArmScene stand-in recording the deadlines of its resolved carries."""
+
+    def __init__(self, succeed: bool):
+        self.succeed, self.deadlines, self.ends = succeed, [], {"left": np.zeros(7)}
+
+    def sync(self, _poses) -> None:
+        pass
+
+    def resolved(self, _part, _poses, _side, _grasp, deadline=None):
+        self.deadlines.append(deadline)
+        return SimpleNamespace(success=self.succeed)
+
+
+def _probes(arms):
+    return SimpleNamespace(scene=SimpleNamespace(arms=lambda: arms), poses={})
+
+
+def _carrier(label: str):
+    return SimpleNamespace(label=label, grasps={"left": object()}, squeeze=None)
+
+
+def test_no_resolved_carry_starts_after_the_reserve_begins():
+    arms = _Arms(succeed=True)
+    unverified = [(_carrier("a"), [np.eye(4)], ["transfer"], "se3")]
+    step = SimpleNamespace(part="door")
+    assert object_transfer._resolved(step, _probes(arms), unverified, time.perf_counter() - 0.01) is None
+    assert arms.deadlines == []
+    kept = object_transfer._resolved(step, _probes(arms), unverified, time.perf_counter() + 5.0)
+    assert kept.carrier == "a" and kept.kind == "se3, resolved"
+    (deadline,) = arms.deadlines  # handed on as time.monotonic(), within the reserve's start
+    assert time.monotonic() < deadline <= time.monotonic() + 5.0
