@@ -43,3 +43,21 @@ def test_no_resolved_carry_starts_after_the_reserve_begins():
     assert kept.carrier == "a" and kept.kind == "se3, resolved"
     (deadline,) = arms.deadlines  # handed on as time.monotonic(), within the reserve's start
     assert time.monotonic() < deadline <= time.monotonic() + 5.0
+
+
+def test_each_carrier_keeps_its_first_attempt_for_the_resolution(monkeypatch):
+    a, b = _carrier("a"), _carrier("b")
+    attempts = [(a, 0), (a, 1), (b, 0), (a, 2), (b, 1)]
+    monkeypatch.setattr(object_transfer, "_attempts", lambda *args: ((c, None, n) for c, n in attempts))
+    failed = SimpleNamespace(success=False, fail_index=3, reason="ik")
+
+    def attempt(_task, _step, _probes, _lines, carrier, _carry, n, _stats):
+        return f"{carrier.label}{n}", [], "se3" if n == 0 else "repaired", failed
+
+    seen = []
+    monkeypatch.setattr(object_transfer, "_attempt", attempt)
+    monkeypatch.setattr(object_transfer, "_resolved", lambda _s, _p, unverified, _d: seen.extend(unverified))
+    stats = SimpleNamespace(unverified=0)
+    object_transfer._search(None, SimpleNamespace(part="door"), None, None, {}, stats, 1.0, 0.0)
+    assert [(c.label, poses, kind) for c, poses, _, kind in seen] == [("a", "a0", "se3"), ("b", "b0", "se3")]
+    assert stats.unverified == 5
