@@ -63,3 +63,23 @@ def test_a_resolved_carry_whose_start_has_no_approach_is_an_approach_failure(mon
     found = candidate_carry.resolved_and_approach(planner, part, np.zeros((2, 4, 4)), np.arange(2), cand)
     assert isinstance(found, Failure) and found.phase == "approach" and found.code == ErrorCode.ARM_COLLISION
     assert found.label == "g0/left" and "blocked" in found.reason
+
+
+def test_the_second_pass_resolves_without_following_the_nearest_ik_again(monkeypatch):
+    def followed(*_args):
+        raise AssertionError("the nearest IK was followed again")
+
+    monkeypatch.setattr(candidate_carry, "_nearest_carry", followed)
+    track = np.zeros((2, 7))
+    monkeypatch.setattr(redundancy, "resolved_carry", lambda *a, **k: Follow(True, {"left": track}))
+    monkeypatch.setattr(candidate_carry, "_approach", lambda *a: Follow(True, {"left": track}))
+    cand = SimpleNamespace(sides=("left",), grasps={"left": None}, label="g0/left")
+    planner, part = SimpleNamespace(deadline=None), SimpleNamespace(name="door")
+    first = Failure(ErrorCode.UNREACHABLE, "jump", "carry", 1, cand.label)
+    dense, source = np.zeros((2, 4, 4)), np.arange(2)
+    found = candidate_carry.carry_and_approach(planner, part, dense, source, cand, nearest=first)
+    assert isinstance(found, candidate_carry.CarryFound) and found.resolved
+    assert (
+        candidate_carry.carry_and_approach(planner, part, dense, source, cand, resolve=False, nearest=first)
+        is first
+    )

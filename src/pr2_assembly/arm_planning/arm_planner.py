@@ -134,17 +134,24 @@ def _timed(planner: _Planner, part, cand: Candidate, found, gaps: dict) -> list 
     return carry if isinstance(carry, Failure) else [approach, carry]
 
 
-def _try_candidate(planner: _Planner, part, dense, source, cand: Candidate, hold=False, resolve=False):
+def _try_candidate(
+    planner: _Planner, part, dense, source, cand: Candidate, hold=False, resolve=False, nearest=None
+):
     """The segments of one step with this candidate (updates the arm state), or why it fails;
     ``hold``: stop after the carry, the part in hand (the pick half of pick, drive, place);
-    ``resolve``: a one-arm carry the nearest IK does not carry has its free joint resolved."""
+    ``resolve``: a one-arm carry the nearest IK does not carry has its free joint resolved;
+    ``nearest`` (candidate -> Failure): the nearest-IK carries that failed, filled without
+    ``resolve`` and read with it (the arm state is the same: not followed twice)."""
     sides = cand.sides
     parking = _park_idle(planner, sides)
     if isinstance(parking, Failure):
         return dataclasses.replace(parking, label=cand.label)
     _set_static(planner, sides)
-    found = carry_and_approach(planner, part, dense, source, cand, hold, resolve)
+    known = nearest.get(cand) if resolve and nearest is not None else None
+    found = carry_and_approach(planner, part, dense, source, cand, hold, resolve, known)
     if isinstance(found, Failure):
+        if not resolve and nearest is not None:
+            nearest[cand] = found
         return found
     opened, closed = gripper_commands(cand.grasps)
     gaps = {c.side: c.position_m for c in opened}
@@ -191,12 +198,12 @@ def plan_step(planner: _Planner, step, path, hold: bool = False) -> StepMotion |
         return squeeze_step(planner, part, path, _joint_segment, hold)
     dense, source = densify_path(path.poses)
     planner.ctx.checker.set_part_pose(part.name, dense[0])
-    failures, unholdable, rejected, carried = [], [], [], []
+    failures, unholdable, rejected, carried, nearest = [], [], [], [], {}
     for grasps in grasp_sets(part, dense, planner.seed, planner.ctx.checker.world, rejected):
         trials, notes = candidates(planner.task, part, grasps, dense)
         unholdable += notes
         for cand in (c for c in trials if not squeezed(part, c.grasps)):  # squeezes: below
-            result = _trial(planner, part, (dense, source), cand, hold, started)
+            result = _trial(planner, part, (dense, source), cand, hold, started, nearest=nearest)
             if not isinstance(result, Failure):
                 return result
             failures.append(result)
@@ -206,17 +213,26 @@ def plan_step(planner: _Planner, step, path, hold: bool = False) -> StepMotion |
         if not isinstance(failures[-1], Failure):
             return failures[-1]
     for cand in carried:  # no choice works by the nearest IK: the free joint resolved
-        result = _trial(planner, part, (dense, source), cand, hold, started, resolve=True)
+        result = _trial(planner, part, (dense, source), cand, hold, started, True, nearest)
         if not isinstance(result, Failure):
             return result
         failures.append(result)
     return best_failure(failures, unholdable, rejection_note(rejected))
 
 
-def _trial(planner: _Planner, part, densified, cand: Candidate, hold: bool, started: float, resolve=False):
+def _trial(
+    planner: _Planner,
+    part,
+    densified,
+    cand: Candidate,
+    hold: bool,
+    started: float,
+    resolve=False,
+    nearest=None,
+):
     """The StepMotion of one candidate, or its Failure (the arm state restored)."""
     saved = ({s: q.copy() for s, q in planner.q.items()}, dict(planner.gap))
-    result = _try_candidate(planner, part, *densified, cand, hold, resolve)
+    result = _try_candidate(planner, part, *densified, cand, hold, resolve, nearest)
     if not isinstance(result, Failure):
         chosen = tuple(cand.grasps[s] for s in cand.sides)
         names = tuple(g.name for g in chosen)

@@ -45,26 +45,35 @@ def _nearest_carry(planner, part, dense, cand: Candidate) -> Follow:
     return arm_paths.follow_from_seeds(planner.ctx, targets, seeds, gaps, carried)
 
 
-def carry_and_approach(planner, part, dense, source, cand: Candidate, hold: bool = False, resolve=True):
+def carry_and_approach(
+    planner, part, dense, source, cand: Candidate, hold: bool = False, resolve=True, nearest=None
+):
     """The candidate's :class:`CarryFound`, or a Failure (the nearest-IK one when it got further).
 
     ``dense`` (N, 4, 4) part poses, ``source`` (N,) their path waypoints; ``hold``: the part
     stays in hand after the carry (any end will do, no retreat); ``resolve``: a one-arm carry
-    the nearest IK does not carry is resolved."""
-    carry = _nearest_carry(planner, part, dense, cand)
-    if carry.success:
-        approach = _approach(planner, dense, cand, {s: carry.q[s][0] for s in cand.sides})
-        if approach.success:
-            return CarryFound(carry.q, {s: approach.q[s][::-1] for s in cand.sides})
-        failed = Failure(approach.code, f"approach: {approach.reason}", "approach", 0, cand.label)
-    else:
-        failed = Failure(carry.code, carry.reason, "carry", int(source[carry.fail_index]), cand.label)
-    if len(cand.sides) > 1 or not resolve:
-        return failed
+    the nearest IK does not carry is resolved; ``nearest``: the Failure this call returned for
+    the candidate from the same arm state before (its nearest IK is not followed again)."""
+    first = (
+        nearest if nearest is not None else _nearest_carry_and_approach(planner, part, dense, source, cand)
+    )
+    if isinstance(first, CarryFound) or len(cand.sides) > 1 or not resolve:
+        return first
     resolved = resolved_and_approach(planner, part, dense, source, cand, hold)
-    if isinstance(resolved, Failure) and failed.phase == "carry" and failed.waypoint >= resolved.waypoint:
-        return failed
+    if isinstance(resolved, Failure) and first.phase == "carry" and first.waypoint >= resolved.waypoint:
+        return first
     return resolved
+
+
+def _nearest_carry_and_approach(planner, part, dense, source, cand: Candidate):
+    """The :class:`CarryFound` by the nearest IK, or the Failure of its carry or approach."""
+    carry = _nearest_carry(planner, part, dense, cand)
+    if not carry.success:
+        return Failure(carry.code, carry.reason, "carry", int(source[carry.fail_index]), cand.label)
+    approach = _approach(planner, dense, cand, {s: carry.q[s][0] for s in cand.sides})
+    if not approach.success:
+        return Failure(approach.code, f"approach: {approach.reason}", "approach", 0, cand.label)
+    return CarryFound(carry.q, {s: approach.q[s][::-1] for s in cand.sides})
 
 
 def resolved_and_approach(planner, part, dense, source, cand: Candidate, hold: bool = False):
