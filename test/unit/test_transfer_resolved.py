@@ -45,7 +45,7 @@ def test_no_resolved_carry_starts_after_the_reserve_begins():
     assert time.monotonic() < deadline <= time.monotonic() + 5.0
 
 
-def test_each_carrier_keeps_its_first_attempt_for_the_resolution(monkeypatch):
+def test_the_first_unverified_attempts_are_resolved_not_the_last(monkeypatch):
     a, b = _carrier("a"), _carrier("b")
     attempts = [(a, 0), (a, 1), (b, 0), (a, 2), (b, 1)]
     monkeypatch.setattr(object_transfer, "_attempts", lambda *args: ((c, None, n) for c, n in attempts))
@@ -59,5 +59,5 @@ def test_each_carrier_keeps_its_first_attempt_for_the_resolution(monkeypatch):
     monkeypatch.setattr(object_transfer, "_resolved", lambda _s, _p, unverified, _d: seen.extend(unverified))
     stats = SimpleNamespace(unverified=0)
     object_transfer._search(None, SimpleNamespace(part="door"), None, None, {}, stats, 1.0, 0.0)
-    assert [(c.label, poses, kind) for c, poses, _, kind in seen] == [("a", "a0", "se3"), ("b", "b0", "se3")]
+    assert [poses for _, poses, _, _ in seen] == ["a0", "a1", "b0"]  # the first three in seed order
     assert stats.unverified == 5

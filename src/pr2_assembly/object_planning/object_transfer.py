@@ -48,7 +48,7 @@ MARGIN_SHARE = 0.05  # a search with a fallback margin relaxes to it after this 
 SMOOTH_SHARE = 0.1  # a free-flying transfer's smoothing may take this share of its budget ...
 RECHECK_SHARE = 0.03  # ... and its re-check, densification and clearance the last share,
 RECHECK_MIN_S = 0.1  # at least this long (an exact re-check of a long path: ~0.1 s)
-RESOLVED_PATHS = 3  # unverified paths (the first carriers' first) tried with the free joint resolved
+RESOLVED_PATHS = 3  # unverified one-arm paths (the first, in seed order) tried with the free joint resolved
 
 
 @dataclass
@@ -273,18 +273,17 @@ def _search(task, step, probes, lines: Lines, settings: dict, stats, budget: flo
         stats.unverified += 1
         why = f"{carrier.label} ({kind}) fails at pose {check.fail_index}: {check.reason}"
         _LOG.info("%s: %s", step.part, why)
-        one_arm = len(carrier.grasps) == 1 and carrier.squeeze is None
-        if one_arm and all(u[0].label != carrier.label for u in unverified):  # its seed's attempt
-            unverified.append((carrier, poses, phases, kind))
-    return _resolved(step, probes, unverified[:RESOLVED_PATHS], reserve), why
+        if len(carrier.grasps) == 1 and carrier.squeeze is None and len(unverified) < RESOLVED_PATHS:
+            unverified.append((carrier, poses, phases, kind))  # the attempts' order: set by the seed
+    return _resolved(step, probes, unverified, reserve), why
 
 
 def _resolved(step, probes, unverified: list, deadline: float):
-    """The first of the ``unverified`` paths (carrier, poses, phases, kind; each carrier's first,
-    which its seed sets, not the deadline) whose one-arm carry the arm planner resolves (its free
-    joint chosen along the path, which it asks for when no choice works by the nearest IK), as a
-    :class:`_Kept`; None if none or when ``deadline`` (``time.perf_counter()``) passes. A path
-    that verified by the nearest IK is kept as before."""
+    """The first of the ``unverified`` paths (carrier, poses, phases, kind: the search's first
+    one-arm failures in their order, which the seed sets, not the deadline) whose one-arm carry
+    the arm planner resolves (its free joint chosen along the path, which it asks for when no
+    choice works by the nearest IK), as a :class:`_Kept`; None if none or when ``deadline``
+    (``time.perf_counter()``) passes. A path that verified by the nearest IK is kept as before."""
     arms = probes.scene.arms()
     for carrier, poses, phases, kind in unverified:
         left = deadline - time.perf_counter()
