@@ -48,7 +48,7 @@ MARGIN_SHARE = 0.05  # a search with a fallback margin relaxes to it after this 
 SMOOTH_SHARE = 0.1  # a free-flying transfer's smoothing may take this share of its budget ...
 RECHECK_SHARE = 0.03  # ... and its re-check, densification and clearance the last share,
 RECHECK_MIN_S = 0.1  # at least this long (an exact re-check of a long path: ~0.1 s)
-RESOLVED_PATHS = 3  # unverified paths (the first carriers' last) tried with the free joint resolved
+RESOLVED_PATHS = 3  # unverified one-arm paths (the first, in seed order) tried with the free joint resolved
 
 
 @dataclass
@@ -255,8 +255,11 @@ class _Kept:
     ends: dict
 
 
-def _search(task, step, probes, lines: Lines, settings: dict, stats, budget: float):
-    """The first verified path (a :class:`_Kept`) or None, and the last failure's text."""
+def _search(task, step, probes, lines: Lines, settings: dict, stats, budget: float, reserve: float):
+    """The first verified path (a :class:`_Kept`) or None, and the last failure's text.
+
+    The SE(3) attempts take the search ``budget`` (s); the resolved carries of the paths that
+    failed end by ``reserve`` (``time.perf_counter()``), where the fallback's time begins."""
     why = "no grasp/arm choice reaches the fixed poses and follows the straight lines"
     unverified = []
     for carrier, carry, tries in _attempts(task, step, lines, settings, budget):
@@ -270,23 +273,25 @@ def _search(task, step, probes, lines: Lines, settings: dict, stats, budget: flo
         stats.unverified += 1
         why = f"{carrier.label} ({kind}) fails at pose {check.fail_index}: {check.reason}"
         _LOG.info("%s: %s", step.part, why)
-        if len(carrier.grasps) == 1 and carrier.squeeze is None:
-            unverified = [u for u in unverified if u[0].label != carrier.label] + [
-                (carrier, poses, phases, kind)
-            ]
-    return _resolved(step, probes, unverified[:RESOLVED_PATHS]), why
+        if len(carrier.grasps) == 1 and carrier.squeeze is None and len(unverified) < RESOLVED_PATHS:
+            unverified.append((carrier, poses, phases, kind))  # the attempts' order: set by the seed
+    return _resolved(step, probes, unverified, reserve), why
 
 
-def _resolved(step, probes, unverified: list):
-    """The first of the ``unverified`` paths (carrier, poses, phases, kind; each carrier's last)
-    whose one-arm carry the arm planner resolves (its free joint chosen along the path, which it
-    asks for when no choice works by the nearest IK), as a :class:`_Kept`; None if none. A path
-    that verified by the nearest IK is kept as before."""
+def _resolved(step, probes, unverified: list, deadline: float):
+    """The first of the ``unverified`` paths (carrier, poses, phases, kind: the search's first
+    one-arm failures in their order, which the seed sets, not the deadline) whose one-arm carry
+    the arm planner resolves (its free joint chosen along the path, which it asks for when no
+    choice works by the nearest IK), as a :class:`_Kept`; None if none or when ``deadline``
+    (``time.perf_counter()``) passes. A path that verified by the nearest IK is kept as before."""
     arms = probes.scene.arms()
     for carrier, poses, phases, kind in unverified:
+        left = deadline - time.perf_counter()
+        if left <= 0.0:
+            return None
         arms.sync(probes.poses)
         ((side, grasp),) = carrier.grasps.items()
-        if arms.resolved(step.part, np.asarray(poses), side, grasp).success:
+        if arms.resolved(step.part, np.asarray(poses), side, grasp, time.monotonic() + left).success:
             return _Kept(poses, phases, carrier.label, f"{kind}, resolved", arms.ends)
     return None
 
@@ -302,8 +307,9 @@ def carried_path(
     moves on (HOME after a fallback: the arm planner's choice is unknown then).
     """
     began = time.perf_counter()
-    search_s = min(search_s, settings["time_budget_s"] - FALLBACK_S)
-    best, why = _search(task, step, probes, lines, settings, stats, search_s)
+    reserve = began + settings["time_budget_s"] - FALLBACK_S  # the fallback's time from here on
+    search_s = min(search_s, reserve - began)
+    best, why = _search(task, step, probes, lines, settings, stats, search_s, reserve)
     probes.scene.arms().commit(best.ends if best else {})
     if best is not None:
         stats.carrier, stats.kind = best.carrier, best.kind
