@@ -269,10 +269,13 @@ class _CarrySearch:
                     task, pick_step, proposals, self.poses, kept=True, memo=self.memo
                 )
             reach = self.reaches[proposals]
+            placeable = self._placeable(reach, margin, arms)
             found = placement._reachers(
-                task, reach, self.current, self.world, margin, arms, laterals=PICK_LATERALS_M
+                task, reach, self.current, self.world, margin, arms, placeable, laterals=PICK_LATERALS_M
             )
-            self.no_pick = self.no_pick and not found
+            self.no_pick = self.no_pick and not found and not placeable.rejected
+            if not found and placeable.rejected:
+                reason = placeable.reason
             for pick, label in found:
                 if drives.failed >= limit:
                     return f"{reason} ({drives.failed} held drives failed)"
@@ -287,6 +290,37 @@ class _CarrySearch:
                 return Handoff(pick_half, place_half, pick, place, replace(held, load=load)), trajectory
         self.complete = drives.failed < limit
         return reason
+
+    def _placeable(self, reach, margin, arms) -> _Placeable:
+        return _Placeable(self, reach, margin, arms)
+
+
+class _Placeable:
+    """``placeable(pick, label)``: some place station reaches the target holding the part as
+    picked there (:func:`place_stations`; the drive aside). The held part rides in the base as
+    the pick station holds it, so a pick station fixes where the part can go: from a station
+    shifted sideways, the life-size stool's squeezed leg rode 0.4 m right of the base's centre
+    line, and no place station beside the island reached its target so (every one hit the
+    island or left the wrists' reach). Remembered per station and label."""
+
+    def __init__(self, search: _CarrySearch, reach, margin, arms):
+        self.search, self.reach, self.margin, self.arms = search, reach, margin, arms
+        self.rejected, self.reason = 0, ""
+
+    def __call__(self, pick: RobotSetup, label: str) -> bool:
+        search = self.search
+        key = ("placeable", station_key(pick), label, search.carry.tobytes())
+        if key not in search.memo:
+            carrier, _, insert = self.reach.match(search.task, pick, self.margin, self.arms, label)
+            held = held_part(search.task, search.step.part, carrier, pick, search.carry, insert)
+            stations = place_stations(search.task, search.step, held, pick, search.poses)
+            search.memo[key] = next(stations, None) is not None
+        if not search.memo[key]:
+            self.rejected += 1
+            self.reason = (
+                f"no place station reaches {search.step.part}'s target holding it as picked ({label})"
+            )
+        return search.memo[key]
 
 
 class _DriveBudget:
@@ -351,27 +385,36 @@ def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: d
 
     ``step``: the whole step or its place half (its part, target and approach count).
     """
-    world = placement.base_world(task, poses)
-    world.remove(step.part)
-    body = held.body(pick.torso_height, placement.STAND_CLEARANCE_M)
-    only = restrict_grasps(task, step.part, held.grasps)
-    tried, reason = 0, f"no place station reaches {step.part}'s target holding it as picked ({held.label})"
-    for place in place_candidates(task, step, held.part_in_base, pick):
-        if tried >= PLACE_TRIES or getattr(drive, "exhausted", False):  # see _DriveBudget
+    reason = f"no place station reaches {step.part}'s target holding it as picked ({held.label})"
+    for place, at_place, depart in place_stations(task, step, held, pick, poses):
+        if getattr(drive, "exhausted", False):  # see _DriveBudget
             break
-        if body.set_pose(place.base_pose).collides(world):
-            continue
-        tried += 1
-        at_place = place.base_pose @ held.part_in_base
-        depart = _place_depart(only, step, held.label, place, at_place, poses)
-        if depart is None:
-            continue
         found = drive(held, pick, place)
         if found is None:
             reason = f"no collision-free drive holding {step.part} ({held.label}) that the grasp holds"
             continue
         return place, at_place, found, depart
     return reason
+
+
+def place_stations(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict):
+    """``(place station, carry pose there, depart)`` of each of the first :data:`PLACE_TRIES`
+    collision-free place candidates whose place half the held part's carrier reaches."""
+    world = placement.base_world(task, poses)
+    world.remove(step.part)
+    body = held.body(pick.torso_height, placement.STAND_CLEARANCE_M)
+    only = restrict_grasps(task, step.part, held.grasps)
+    tried = 0
+    for place in place_candidates(task, step, held.part_in_base, pick):
+        if tried >= PLACE_TRIES:
+            break
+        if body.set_pose(place.base_pose).collides(world):
+            continue
+        tried += 1
+        at_place = place.base_pose @ held.part_in_base
+        depart = _place_depart(only, step, held.label, place, at_place, poses)
+        if depart is not None:
+            yield place, at_place, depart
 
 
 def _place_depart(only: Task, step: Step, label: str, place: RobotSetup, at_place: np.ndarray, poses: dict):

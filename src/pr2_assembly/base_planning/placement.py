@@ -46,6 +46,9 @@ EDGE_SLACK_M = 0.1
 TORSO_HEIGHTS_M = (TORSO_SOFT_LIMITS_M[0], 0.1, 0.2, TORSO_SOFT_LIMITS_M[1])
 REACHERS = 4
 """Candidates that reach the step compared by how many later steps they also reach."""
+KEEP_EXAMINED = 24
+"""Reaching candidates a search with a ``keep`` test examines at most (see :func:`_reachers`): a
+pick station's place search costs about a second when it fails."""
 LOOK_AHEAD = 6
 YAW_COST_M = 0.2
 """Metres of travel one radian of turning is worth."""
@@ -142,20 +145,34 @@ def choose_station(
 
 
 def _reachers(
-    task: Task, reach: StepReach, current: RobotSetup, world: CollisionWorld, margin, arms=True, **kw
+    task: Task,
+    reach: StepReach,
+    current: RobotSetup,
+    world: CollisionWorld,
+    margin,
+    arms=True,
+    keep=None,
+    **kw,
 ):
     """The first :data:`REACHERS` collision-free candidates that reach the step, cheapest first
-    (``arms``: see :meth:`StepReach.label`; ``kw``: passed to :func:`candidates`)."""
-    found = []
+    (``arms``: see :meth:`StepReach.label`; ``kw``: passed to :func:`candidates`). ``keep(robot,
+    label)``: a candidate counts only if it also passes this (a pick station whose held part
+    some place station reaches), among the first :data:`KEEP_EXAMINED` that reach."""
+    found, examined = [], 0
     stands = _Stands(current, world, reach.memo)
     for robot in candidates(task, reach.step, current, **kw):
         if not reach.near(robot) or not stands(robot):
             continue
         label = reach.label(task, robot, margin, arms=arms)
-        if label:
+        if not label:
+            continue
+        examined += 1
+        if keep is None or keep(robot, label):
             found.append((robot, label))
             if len(found) == REACHERS:
                 break
+        if keep is not None and examined == KEEP_EXAMINED:
+            break
     return found
 
 
