@@ -36,6 +36,14 @@ from pr2_assembly.base_planning.carry_height import (  # noqa: F401 (re-exported
     top_near,
     top_over,
 )
+from pr2_assembly.base_planning.held_drives import (  # noqa: F401 (re-exported: carry's API)
+    HELD_KEY_DECIMALS,
+    PICK_DRIVE_FAILURES,
+    STEP_DRIVE_FAILURES,
+)
+from pr2_assembly.base_planning.held_drives import DriveBudget as _DriveBudget
+from pr2_assembly.base_planning.held_drives import RememberedDrive as _RememberedDrive
+from pr2_assembly.base_planning.held_drives import held_key as _held_key  # noqa: F401
 from pr2_assembly.base_planning.place_stations import (  # noqa: F401 (re-exported: carry's API)
     ARM_TURN_COST_M,
     BEHIND_M,
@@ -57,13 +65,6 @@ from pr2_assembly.robot.kinematics import ArmKinematics
 
 PLACE_TRIES = 40
 """Collision-free place stations tried (cheapest first) per pick station."""
-PICK_DRIVE_FAILURES = 3
-"""Failed held drives from one pick station before the next pick station is tried: each spends
-the whole OMPL budget, and when drives to three place stations fail the pick is the trap (the
-32-part table of ``bench scale``: 117 drives, 580 s, from one pick the part hemmed in there)."""
-STEP_DRIVE_FAILURES = 12
-"""Failed held drives of one step before the step fails (its search then ends within twelve OMPL
-budgets instead of growing with the pick stations times :data:`PLACE_TRIES`)."""
 FIRST_ROUND = PICK_DRIVE_FAILURES
 """Failed held drives of a carry pose's first round (see :func:`choose_handoff`), counted across
 its pick stations: the first three failures, at one pick station or several. A carry pose whose
@@ -80,8 +81,6 @@ that grasp), else one the IK reaches (the arm planner finds its own way, or anot
 SLOWER_DRIVES = (1.0, 0.5, 0.25)
 """Acceleration scalings tried in turn for a drive that would overload the grasp."""
 LOAD_SAMPLE_S = 0.01
-HELD_KEY_DECIMALS = 6
-"""Decimals (m, rad) of a held part's arms, grasps and pose in the base in a remembered drive's key."""
 UP = np.array([0.0, 0.0, 1.0])
 PLACE_DEPARTS = (UP, -UP)
 """Directions the place half leaves the carry pose in, in turn: up, clear of what the part hovers
@@ -321,62 +320,6 @@ class _Placeable:
                 f"no place station reaches {search.step.part}'s target holding it as picked ({label})"
             )
         return search.memo[key]
-
-
-class _DriveBudget:
-    """``drive`` counting its failures: ``limit`` (:data:`STEP_DRIVE_FAILURES`) for the step, and
-    :meth:`from_pick`, the drives from one pick station, :attr:`exhausted` after
-    :data:`PICK_DRIVE_FAILURES` failures there (or the step's)."""
-
-    def __init__(self, drive, limit: int = STEP_DRIVE_FAILURES):
-        self.drive, self.limit, self.failed, self._at_pick = drive, limit, 0, 0
-
-    @property
-    def exhausted(self) -> bool:
-        return self._at_pick >= PICK_DRIVE_FAILURES or self.failed >= self.limit
-
-    def from_pick(self) -> _DriveBudget:
-        self._at_pick = 0
-        return self
-
-    def __call__(self, held, start, goal):
-        found = self.drive(held, start, goal)
-        if found is None:
-            self._at_pick, self.failed = self._at_pick + 1, self.failed + 1
-        return found
-
-
-class _RememberedDrive:
-    """``drive`` whose failures are remembered (a second round of :func:`choose_handoff` asks
-    them again: the same held part, stations and seed). A drive depends on both stations and on
-    the whole held part (:func:`_held_key`: its carrier, arms, grasps and pose in the base)."""
-
-    def __init__(self, drive):
-        self.drive, self.failed = drive, set()
-
-    def __call__(self, held, start, goal):
-        key = (station_key(start), station_key(goal), _held_key(held))
-        if key in self.failed:
-            return None
-        found = self.drive(held, start, goal)
-        if found is None:
-            self.failed.add(key)
-        return found
-
-
-def _held_key(held: HeldPart) -> tuple:
-    """What a held drive depends on besides its stations: the carrier, the arms' joints, the
-    grasps and the part's pose in the base (rounded, sorted by side)."""
-
-    def rounded(values) -> bytes:
-        return (np.round(np.asarray(values, dtype=float), HELD_KEY_DECIMALS) + 0.0).tobytes()
-
-    arms = tuple((side, rounded(q)) for side, q in sorted(held.arms.items()))
-    grasps = tuple(
-        (side, g.name, rounded(g.tool_in_part), round(float(g.width), HELD_KEY_DECIMALS) + 0.0)
-        for side, g in sorted(held.grasps.items())
-    )
-    return held.label, arms, grasps, rounded(held.part_in_base)
 
 
 def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict, drive) -> tuple | str:
