@@ -36,6 +36,14 @@ from pr2_assembly.base_planning.carry_height import (  # noqa: F401 (re-exported
     top_near,
     top_over,
 )
+from pr2_assembly.base_planning.held_drives import (  # noqa: F401 (re-exported: carry's API)
+    HELD_KEY_DECIMALS,
+    PICK_DRIVE_FAILURES,
+    STEP_DRIVE_FAILURES,
+)
+from pr2_assembly.base_planning.held_drives import DriveBudget as _DriveBudget
+from pr2_assembly.base_planning.held_drives import RememberedDrive as _RememberedDrive
+from pr2_assembly.base_planning.held_drives import held_key as _held_key  # noqa: F401
 from pr2_assembly.base_planning.place_stations import (  # noqa: F401 (re-exported: carry's API)
     ARM_TURN_COST_M,
     BEHIND_M,
@@ -57,13 +65,6 @@ from pr2_assembly.robot.kinematics import ArmKinematics
 
 PLACE_TRIES = 40
 """Collision-free place stations tried (cheapest first) per pick station."""
-PICK_DRIVE_FAILURES = 3
-"""Failed held drives from one pick station before the next pick station is tried: each spends
-the whole OMPL budget, and when drives to three place stations fail the pick is the trap (the
-32-part table of ``bench scale``: 117 drives, 580 s, from one pick the part hemmed in there)."""
-STEP_DRIVE_FAILURES = 12
-"""Failed held drives of one step before the step fails (its search then ends within twelve OMPL
-budgets instead of growing with the pick stations times :data:`PLACE_TRIES`)."""
 FIRST_ROUND = PICK_DRIVE_FAILURES
 """Failed held drives of a carry pose's first round (see :func:`choose_handoff`), counted across
 its pick stations: the first three failures, at one pick station or several. A carry pose whose
@@ -80,8 +81,6 @@ that grasp), else one the IK reaches (the arm planner finds its own way, or anot
 SLOWER_DRIVES = (1.0, 0.5, 0.25)
 """Acceleration scalings tried in turn for a drive that would overload the grasp."""
 LOAD_SAMPLE_S = 0.01
-HELD_KEY_DECIMALS = 6
-"""Decimals (m, rad) of a held part's arms, grasps and pose in the base in a remembered drive's key."""
 UP = np.array([0.0, 0.0, 1.0])
 PLACE_DEPARTS = (UP, -UP)
 """Directions the place half leaves the carry pose in, in turn: up, clear of what the part hovers
@@ -269,10 +268,13 @@ class _CarrySearch:
                     task, pick_step, proposals, self.poses, kept=True, memo=self.memo
                 )
             reach = self.reaches[proposals]
+            placeable = self._placeable(reach, margin, arms)
             found = placement._reachers(
-                task, reach, self.current, self.world, margin, arms, laterals=PICK_LATERALS_M
+                task, reach, self.current, self.world, margin, arms, placeable, laterals=PICK_LATERALS_M
             )
-            self.no_pick = self.no_pick and not found
+            self.no_pick = self.no_pick and not found and not placeable.rejected
+            if not found and placeable.rejected:
+                reason = placeable.reason
             for pick, label in found:
                 if drives.failed >= limit:
                     return f"{reason} ({drives.failed} held drives failed)"
@@ -288,61 +290,36 @@ class _CarrySearch:
         self.complete = drives.failed < limit
         return reason
 
-
-class _DriveBudget:
-    """``drive`` counting its failures: ``limit`` (:data:`STEP_DRIVE_FAILURES`) for the step, and
-    :meth:`from_pick`, the drives from one pick station, :attr:`exhausted` after
-    :data:`PICK_DRIVE_FAILURES` failures there (or the step's)."""
-
-    def __init__(self, drive, limit: int = STEP_DRIVE_FAILURES):
-        self.drive, self.limit, self.failed, self._at_pick = drive, limit, 0, 0
-
-    @property
-    def exhausted(self) -> bool:
-        return self._at_pick >= PICK_DRIVE_FAILURES or self.failed >= self.limit
-
-    def from_pick(self) -> _DriveBudget:
-        self._at_pick = 0
-        return self
-
-    def __call__(self, held, start, goal):
-        found = self.drive(held, start, goal)
-        if found is None:
-            self._at_pick, self.failed = self._at_pick + 1, self.failed + 1
-        return found
+    def _placeable(self, reach, margin, arms) -> _Placeable:
+        return _Placeable(self, reach, margin, arms)
 
 
-class _RememberedDrive:
-    """``drive`` whose failures are remembered (a second round of :func:`choose_handoff` asks
-    them again: the same held part, stations and seed). A drive depends on both stations and on
-    the whole held part (:func:`_held_key`: its carrier, arms, grasps and pose in the base)."""
+class _Placeable:
+    """``placeable(pick, label)``: some place station reaches the target holding the part as
+    picked there (:func:`place_stations`; the drive aside). The held part rides in the base as
+    the pick station holds it, so a pick station fixes where the part can go: from a station
+    shifted sideways, the life-size stool's squeezed leg rode 0.4 m right of the base's centre
+    line, and no place station beside the island reached its target so (every one hit the
+    island or left the wrists' reach). Remembered per station and label."""
 
-    def __init__(self, drive):
-        self.drive, self.failed = drive, set()
+    def __init__(self, search: _CarrySearch, reach, margin, arms):
+        self.search, self.reach, self.margin, self.arms = search, reach, margin, arms
+        self.rejected, self.reason = 0, ""
 
-    def __call__(self, held, start, goal):
-        key = (station_key(start), station_key(goal), _held_key(held))
-        if key in self.failed:
-            return None
-        found = self.drive(held, start, goal)
-        if found is None:
-            self.failed.add(key)
-        return found
-
-
-def _held_key(held: HeldPart) -> tuple:
-    """What a held drive depends on besides its stations: the carrier, the arms' joints, the
-    grasps and the part's pose in the base (rounded, sorted by side)."""
-
-    def rounded(values) -> bytes:
-        return (np.round(np.asarray(values, dtype=float), HELD_KEY_DECIMALS) + 0.0).tobytes()
-
-    arms = tuple((side, rounded(q)) for side, q in sorted(held.arms.items()))
-    grasps = tuple(
-        (side, g.name, rounded(g.tool_in_part), round(float(g.width), HELD_KEY_DECIMALS) + 0.0)
-        for side, g in sorted(held.grasps.items())
-    )
-    return held.label, arms, grasps, rounded(held.part_in_base)
+    def __call__(self, pick: RobotSetup, label: str) -> bool:
+        search = self.search
+        key = ("placeable", station_key(pick), label, search.carry.tobytes())
+        if key not in search.memo:
+            carrier, _, insert = self.reach.match(search.task, pick, self.margin, self.arms, label)
+            held = held_part(search.task, search.step.part, carrier, pick, search.carry, insert)
+            stations = place_stations(search.task, search.step, held, pick, search.poses)
+            search.memo[key] = next(stations, None) is not None
+        if not search.memo[key]:
+            self.rejected += 1
+            self.reason = (
+                f"no place station reaches {search.step.part}'s target holding it as picked ({label})"
+            )
+        return search.memo[key]
 
 
 def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict, drive) -> tuple | str:
@@ -351,27 +328,36 @@ def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: d
 
     ``step``: the whole step or its place half (its part, target and approach count).
     """
-    world = placement.base_world(task, poses)
-    world.remove(step.part)
-    body = held.body(pick.torso_height, placement.STAND_CLEARANCE_M)
-    only = restrict_grasps(task, step.part, held.grasps)
-    tried, reason = 0, f"no place station reaches {step.part}'s target holding it as picked ({held.label})"
-    for place in place_candidates(task, step, held.part_in_base, pick):
-        if tried >= PLACE_TRIES or getattr(drive, "exhausted", False):  # see _DriveBudget
+    reason = f"no place station reaches {step.part}'s target holding it as picked ({held.label})"
+    for place, at_place, depart in place_stations(task, step, held, pick, poses):
+        if getattr(drive, "exhausted", False):  # see _DriveBudget
             break
-        if body.set_pose(place.base_pose).collides(world):
-            continue
-        tried += 1
-        at_place = place.base_pose @ held.part_in_base
-        depart = _place_depart(only, step, held.label, place, at_place, poses)
-        if depart is None:
-            continue
         found = drive(held, pick, place)
         if found is None:
             reason = f"no collision-free drive holding {step.part} ({held.label}) that the grasp holds"
             continue
         return place, at_place, found, depart
     return reason
+
+
+def place_stations(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict):
+    """``(place station, carry pose there, depart)`` of each of the first :data:`PLACE_TRIES`
+    collision-free place candidates whose place half the held part's carrier reaches."""
+    world = placement.base_world(task, poses)
+    world.remove(step.part)
+    body = held.body(pick.torso_height, placement.STAND_CLEARANCE_M)
+    only = restrict_grasps(task, step.part, held.grasps)
+    tried = 0
+    for place in place_candidates(task, step, held.part_in_base, pick):
+        if tried >= PLACE_TRIES:
+            break
+        if body.set_pose(place.base_pose).collides(world):
+            continue
+        tried += 1
+        at_place = place.base_pose @ held.part_in_base
+        depart = _place_depart(only, step, held.label, place, at_place, poses)
+        if depart is not None:
+            yield place, at_place, depart
 
 
 def _place_depart(only: Task, step: Step, label: str, place: RobotSetup, at_place: np.ndarray, poses: dict):
