@@ -14,7 +14,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from pr2_assembly.base_planning import carry
+from pr2_assembly.base_planning import carry, held_drives
 from pr2_assembly.model import RobotSetup
 from pr2_assembly.robot.base import planar_pose
 
@@ -34,7 +34,7 @@ def _scripted(scripts: dict, built: list, index: dict):
             built.append(pose)
 
         def run(self, drive, limit):
-            budget = carry._DriveBudget(drive, limit)
+            budget = held_drives.DriveBudget(drive, limit)
             self.no_pick = not scripts[self.name]  # no pick station at all
             for pick, places in enumerate(scripts[self.name]):
                 if budget.failed >= limit:
@@ -115,7 +115,10 @@ def test_the_second_round_is_each_full_search_and_plans_no_failed_drive_again(ha
 def test_when_every_carry_pose_fails_the_reason_is_each_full_search(handoff):
     scripts = {"high": [[10, 11, 12]] * 5, "lower": [[20]]}  # the high one: 4 picks x 3 = 12
     found, planned, _ = handoff(scripts, set())
-    assert found == f"high: {carry.STEP_DRIVE_FAILURES} held drives failed; carried lower: lower: no handoff"
+    assert (
+        found
+        == f"high: {held_drives.STEP_DRIVE_FAILURES} held drives failed; carried lower: lower: no handoff"
+    )
     assert len([p for p in planned if p[0] == "lower"]) == 1  # the lower one's first round was complete
 
 
@@ -157,7 +160,7 @@ def test_each_reason_is_labelled_with_its_own_carry_rule(handoff):
 
 def test_a_remembered_drive_is_asked_again_for_other_arms_or_grasps():
     asked = []
-    drive = carry._RememberedDrive(lambda held, a, b: asked.append(held) and None)
+    drive = held_drives.RememberedDrive(lambda held, a, b: asked.append(held) and None)
     pose = np.eye(4)
     held = _held(pose)
     drive(held, _station(0.0), _station(1.0))

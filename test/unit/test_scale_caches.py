@@ -4,7 +4,7 @@ reach verdicts (in either order of the IK and the gripper check) and fixed-layer
 verdicts, and a base station search's remembered IK tracks and arm checks
 (:attr:`pr2_assembly.base_planning.placement.StepReach.memo`) are the uncached answers; the
 reach bound skips only torsos the IK would fail; a pick-drive-place search stops spending OMPL
-budgets on held drives that fail (:class:`pr2_assembly.base_planning.carry._DriveBudget`)."""
+budgets on held drives that fail (:class:`pr2_assembly.base_planning.held_drives.DriveBudget`)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from pr2_assembly.authoring.grasp_holds import Hold, all_proposals, single_holds
 from pr2_assembly.authoring.grasp_reach import ORDER_SCORE, PRE_GRASP_M
 from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.authoring.station_reach import StationReach
-from pr2_assembly.base_planning import carry, placement
+from pr2_assembly.base_planning import held_drives, placement
 from pr2_assembly.model import load_task
 from pr2_assembly.model.geometry import pose_from_xyzrpy
 from pr2_assembly.robot.gripper import offset_along_approach, torso_pose
@@ -70,16 +70,16 @@ def test_a_pick_drive_place_search_stops_spending_drives_that_fail():
         calls.append(goal)
         return None if goal != "works" else ("trajectory", 0.1)
 
-    budget = carry._DriveBudget(drive)
+    budget = held_drives.DriveBudget(drive)
     for pick in range(10):
         drives = budget.from_pick()
         tried = 0
         while not drives.exhausted:
             drives(None, pick, "fails")
             tried += 1
-        assert tried == (carry.PICK_DRIVE_FAILURES if pick < 4 else 0)  # 12 = 4 picks x 3
-    assert budget.failed == len(calls) == carry.STEP_DRIVE_FAILURES
-    fresh = carry._DriveBudget(drive).from_pick()
+        assert tried == (held_drives.PICK_DRIVE_FAILURES if pick < 4 else 0)  # 12 = 4 picks x 3
+    assert budget.failed == len(calls) == held_drives.STEP_DRIVE_FAILURES
+    fresh = held_drives.DriveBudget(drive).from_pick()
     assert fresh(None, 0, "fails") is None and fresh(None, 0, "works") == ("trajectory", 0.1)
     assert fresh.failed == 1 and not fresh.exhausted  # a drive that plans costs nothing
 

@@ -36,14 +36,12 @@ from pr2_assembly.base_planning.carry_height import (  # noqa: F401 (re-exported
     top_near,
     top_over,
 )
-from pr2_assembly.base_planning.held_drives import (  # noqa: F401 (re-exported: carry's API)
-    HELD_KEY_DECIMALS,
+from pr2_assembly.base_planning.held_drives import (
     PICK_DRIVE_FAILURES,
     STEP_DRIVE_FAILURES,
+    DriveBudget,
+    RememberedDrive,
 )
-from pr2_assembly.base_planning.held_drives import DriveBudget as _DriveBudget
-from pr2_assembly.base_planning.held_drives import RememberedDrive as _RememberedDrive
-from pr2_assembly.base_planning.held_drives import held_key as _held_key  # noqa: F401
 from pr2_assembly.base_planning.place_stations import (  # noqa: F401 (re-exported: carry's API)
     ARM_TURN_COST_M,
     BEHIND_M,
@@ -192,7 +190,7 @@ def choose_handoff(
     ``unreached``: the plan's (part kind, carry rule) pairs whose pick search found no station
     at all (added to here); a rule in it is tried after the others (:func:`_ordered`).
     """
-    drive = _RememberedDrive(drive)
+    drive = RememberedDrive(drive)
     kind = part_kind(task, step)
     searches = []
     for rule, carry in _ordered(_carries(task, poses, step), kind, unreached):
@@ -260,7 +258,7 @@ class _CarrySearch:
         task, step, carry = self.task, self.step, self.carry
         pick_step = halves(step, carry, carry)[0]
         reason = f"no station reaches the pick and the rise to the carry pose at z {carry[2, 3]:.2f} m"
-        drives = _DriveBudget(drive, limit)
+        drives = DriveBudget(drive, limit)
         self.complete, self.no_pick = False, True
         for proposals, arms, margin in PICK_PASSES:
             if proposals not in self.reaches:  # the carriers, built once per grasp set
@@ -330,7 +328,7 @@ def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: d
     """
     reason = f"no place station reaches {step.part}'s target holding it as picked ({held.label})"
     for place, at_place, depart in place_stations(task, step, held, pick, poses):
-        if getattr(drive, "exhausted", False):  # see _DriveBudget
+        if getattr(drive, "exhausted", False):  # see DriveBudget
             break
         found = drive(held, pick, place)
         if found is None:
