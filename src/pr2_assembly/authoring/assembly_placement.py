@@ -12,10 +12,11 @@ import numpy as np
 
 from pr2_assembly.arm_planning import squeeze_proposals
 from pr2_assembly.authoring.grasp_holds import all_proposals, holds_at, single_holds
+from pr2_assembly.authoring.insert_clearance import insert_hit
 from pr2_assembly.authoring.pinch_blocked import blocked_parts
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.push_release import MAX_RELEASE_M, RELEASE_STEP_M, find_push, insertion
-from pr2_assembly.authoring.reach_checks import Obstruction
+from pr2_assembly.authoring.reach_checks import CHECK_INSERT, Obstruction, Verdict
 from pr2_assembly.authoring.reach_report import JAWS, Miss, best_miss, summary_of
 from pr2_assembly.authoring.release_support import MAX_TILT_RAD
 from pr2_assembly.authoring.squeeze_holds import squeeze_holds
@@ -44,10 +45,11 @@ class PlacedGoals(dict):
     """Goal poses (name -> 4x4) of one placement, and ``pushes`` (name ->
     :class:`.push_release.PushChoice`): the parts let go short of their goal and pushed home."""
 
-    def __init__(self, goals: dict, pushes: dict, squeeze: bool = False):
+    def __init__(self, goals: dict, pushes: dict, squeeze: bool = False, build=None):
         super().__init__(goals)
         self.pushes = dict(pushes)
         self.squeeze = squeeze  # found by the second pass, with two-handed squeezes
+        self.build = build  # the build order and insertions (_Insertions), None without removals
 
 
 class PlacementError(AssemblyError):
@@ -93,6 +95,16 @@ def placed_before(parts: dict, goals: dict, name: str, tolerance: float, lows=No
     return [n for n in parts if n != name and low[n] <= low[name] + tolerance]
 
 
+def built_before(parts: dict, goals: dict, name: str, lows=None, build=None) -> tuple | None:
+    """The parts placed before ``name``: those lower than it (:func:`placed_before`) and those
+    the disassembly ``build`` (:class:`_Insertions`) puts in before it, which the planners have
+    placed when it comes (a top slid in over the doors); None (lower ones alone) without it."""
+    if build is None or name not in build:
+        return None
+    lower, ahead = placed_before(parts, goals, name, DEFAULT_TOLERANCE_M, lows), build.before(name)
+    return tuple(n for n in parts if n in lower or n in ahead)
+
+
 def goal_bodies(kept, parts: dict, goals: dict, name: str, tolerance: float, lows=None, before=None) -> list:
     """[(trimesh, (4, 4)), ...] of :func:`goal_obstruction`: what ``name`` may hit or rest on."""
     before = placed_before(parts, goals, name, tolerance, lows, before)
@@ -106,7 +118,7 @@ def goal_lows(parts: dict, goals: dict) -> dict:
 
 def _reaches_goals(
     reach, kept, parts, goals, order, proposals: dict, pushes=None, insertions=None, squeeze=False,
-    pinchless=frozenset(),
+    pinchless=frozenset(), build=None,
 ):  # fmt: skip
     """``(name, reached, verdicts)`` of the first part of ``order`` no hold reaches at its goal
     (``reached``: parts of ``order`` reached before it; ``verdicts``: the
@@ -119,6 +131,9 @@ def _reaches_goals(
     may be let go short of it and pushed home (:func:`.push_release.find_push`), recorded in
     ``pushes`` (name -> PushChoice). ``pinchless``: parts no pinch reaches at any placement
     (:mod:`.pinch_blocked`), tried by their squeezes alone (no pinch, flush hold or push).
+    ``build`` (:class:`_Insertions`, or None): each goal's obstruction holds the parts placed
+    before it in the build order too, and a hold's held gripper must miss them along the
+    insertion (:mod:`.insert_clearance`).
     """
     lows = goal_lows(parts, goals)  # once a placement, not once a part: N parts, N^2 footprints
     progress = current()
@@ -129,11 +144,15 @@ def _reaches_goals(
             squeezes = squeeze_holds(part, goal, None, reach.torso_inv) if squeeze else []
             pinches = [] if name in pinchless else holds_at(part, goal, reach.torso_inv)
             proposals[name] = pinches + squeezes
-        obstruction = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows)
+        before = built_before(parts, goals, name, lows, build)
+        obstruction = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows, before=before)
         torsos = reach.torsos(goals[name])
-        verdicts = _first_working(reach, name, proposals[name], goals[name], obstruction, torsos)
+        inserted = (build[name], obstruction) if before is not None else None
+        verdicts = _first_working(reach, name, proposals[name], goals[name], obstruction, torsos, inserted)
         if (not verdicts or not verdicts[-1].works) and name not in pinchless:
-            verdicts += _flush_verdicts(reach, parts[name], goals[name], proposals, obstruction, torsos)
+            verdicts += _flush_verdicts(
+                reach, parts[name], goals[name], proposals, obstruction, torsos, inserted
+            )
         if not verdicts or not verdicts[-1].works:
             pushed = None
             if insertions and name not in pinchless and name in insertions and proposals[name]:
@@ -150,18 +169,24 @@ def _reaches_goals(
     return None
 
 
-def _first_working(reach, name: str, holds, goal: np.ndarray, obstruction, torsos) -> list:
-    """The :class:`.grasp_reach.Verdict` of each of ``holds`` at ``goal``, up to the first that works."""
+def _first_working(reach, name: str, holds, goal: np.ndarray, obstruction, torsos, inserted=None) -> list:
+    """The :class:`.grasp_reach.Verdict` of each of ``holds`` at ``goal``, up to the first that
+    works; ``inserted``: ``(insertion (3,), obstruction)``, the held gripper's check along it."""
     progress, verdicts = current(), []
     for k, hold in enumerate(holds):
         progress.beat(f"part {name}, hold {k + 1}/{len(holds)}")
         verdicts.append(reach.verdict(hold, goal, obstruction, torsos))
+        hit = insert_hit(hold, goal, *inserted) if inserted and verdicts[-1].works else ""
+        if hit:
+            verdicts[-1] = Verdict(CHECK_INSERT, hit)
         if verdicts[-1].works:
             break
     return verdicts
 
 
-def _flush_verdicts(reach, part, goal: np.ndarray, proposals: dict, obstruction, torsos) -> list:
+def _flush_verdicts(
+    reach, part, goal: np.ndarray, proposals: dict, obstruction, torsos, inserted=None
+) -> list:
     """Verdicts of the part's flush holds (:func:`.grasp_holds.flush_proposals`: the fingertips
     end at its far face) at a goal no usual hold reaches, up to the first that works; they are
     added to ``proposals[part.name]`` (asked once an orientation), so the report counts them."""
@@ -170,7 +195,7 @@ def _flush_verdicts(reach, part, goal: np.ndarray, proposals: dict, obstruction,
         return []
     proposals[key] = single_holds(part, goal, None, None, flush=True)  # all: few, rarely asked
     proposals[part.name] = [*proposals[part.name], *proposals[key]]
-    return _first_working(reach, part.name, proposals[key], goal, obstruction, torsos)
+    return _first_working(reach, part.name, proposals[key], goal, obstruction, torsos, inserted)
 
 
 def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=None):
@@ -271,15 +296,16 @@ def _placements(
             goals = assembled_goals(sources, turned, surface, xy)
             pushes: dict = {}
             more = removals and len(pushed) < MAX_PUSHED_PLACEMENTS and not found
-            insertions = _Insertions(removals, asked, spin) if more else None
+            build = _Insertions(removals, asked, spin) if removals else None
+            insertions = build if more else None
             missing = _reaches_goals(
-                reach, kept, parts, goals, order, proposals, pushes, insertions, squeeze, pinchless
+                reach, kept, parts, goals, order, proposals, pushes, insertions, squeeze, pinchless, build
             )
             if missing is None and pushes:
-                pushed.append(PlacedGoals(goals, pushes, squeeze))
+                pushed.append(PlacedGoals(goals, pushes, squeeze, build))
             elif missing is None:
                 found = True
-                yield PlacedGoals(goals, pushes, squeeze)
+                yield PlacedGoals(goals, pushes, squeeze, build)
             else:
                 name, reached, verdicts = missing
                 misses[name] = misses.get(name, 0) + 1

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pr2_assembly.arm_planning import MAX_PROPOSAL_WIDTH_M
-from pr2_assembly.authoring.reach_checks import CHECK_IK, CHECK_PRE_GRASP, CHECKS, Obstruction
+from pr2_assembly.authoring.reach_checks import CHECK_IK, CHECK_INSERT, CHECK_PRE_GRASP, CHECKS, Obstruction
 from pr2_assembly.authoring.task_layout import candidate_positions
 from pr2_assembly.base_planning import TORSO_HEIGHTS_M
 
@@ -98,9 +98,12 @@ def _stations_line(reach, failing, pose: np.ndarray) -> str:
 
 def summary_of(miss: Miss, reach, obstruction, proposals: int | None = None) -> str:
     """:func:`describe` with the verdicts recomputed naming what each gripper hits
-    (``proposals``: the part's grasp proposals, counted)."""
+    (``proposals``: the part's grasp proposals, counted); a hold that failed only its held
+    gripper along the insertion (:mod:`.insert_clearance`) keeps that verdict."""
     pose, holds = miss.goals[miss.part], miss.holds
     verdicts = [reach.verdict(h, pose, obstruction) for h in holds]
+    held = {k for k, v in enumerate(miss.verdicts) if v.check == CHECK_INSERT}
+    verdicts = [miss.verdicts[k] if v.works and k in held else v for k, v in enumerate(verdicts)]
     named = Miss(miss.yaw, miss.xy, miss.goals, miss.part, miss.reached, verdicts, holds)
     return describe(named, holds, torso_line(reach, holds, verdicts, pose), proposals)
 

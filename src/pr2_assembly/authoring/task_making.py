@@ -32,11 +32,13 @@ from pr2_assembly.authoring.assembled_source import read_source
 from pr2_assembly.authoring.assembly_placement import (
     DEFAULT_TOLERANCE_M,
     PlacementError,
+    built_before,
     goal_obstruction,
     place_assembly,
 )
 from pr2_assembly.authoring.grasp_holds import MAX_GRASPS
 from pr2_assembly.authoring.grasp_reach import ReachModel
+from pr2_assembly.authoring.insert_clearance import INSERT_M, inserting_holds
 from pr2_assembly.authoring.order_check import check_order, goal_removals
 from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
 from pr2_assembly.authoring.push_release import letting_go_holds
@@ -100,9 +102,13 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng, room_m: float 
         current().stage(f"laying out part {name} ({len(placed) + 1}/{len(design_parts) - 1})")
         part = design_parts[name]
         pushed = getattr(goals, "pushes", {}).get(name)  # in by the disassembly's order
-        before = pushed.before if pushed is not None else None
+        build = getattr(goals, "build", None)  # a part carried home: also the parts built before it
+        before = pushed.before if pushed is not None else built_before(design_parts, goals, name, None, build)
         at_goal = goal_obstruction(kept, design_parts, goals, name, DEFAULT_TOLERANCE_M, before=before)
-        placement, options = _lay_part(part, goals, at_goal, layout, reach, rng)
+        inserting = None  # the held gripper along the insertion (a pushed part's ends at its release)
+        if pushed is None and before is not None:
+            inserting = partial(inserting_holds, goal=goals[name], direction=build[name], obstruction=at_goal)
+        placement, options = _lay_part(part, goals, at_goal, layout, reach, rng, inserting)
         if placement is None:
             names = [o.name for o in kept] + [base, *placed]  # as layout.resting lists them
             raise PlacementError(
@@ -115,11 +121,13 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng, room_m: float 
     return placed
 
 
-def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
+def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng, inserting=None):
     """``(placement or None, options)`` of one part: carried to its goal, or for a part pushed
     home (``goals.pushes``) to the nearest release whose holds a resting place also takes, every
     release first where the carry keeps clear (:mod:`.carry_sweep`), then anywhere picked: the
-    nearest release's fingers may hit the neighbour the part is pushed into, a farther one's not."""
+    nearest release's fingers may hit the neighbour the part is pushed into, a farther one's not.
+    ``inserting(holds) -> holds``: a part carried to its goal keeps the holds whose held gripper
+    misses the parts built before it along the insertion (:mod:`.insert_clearance`)."""
     pushes = getattr(goals, "pushes", {})
     choices = pushes[part.name].choices() if part.name in pushes else [None]
     seed = int(rng.integers(2**32)) if choices[0] is not None else None  # each release: one order
@@ -131,7 +139,7 @@ def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
     found = {}
     for k, (choice, target) in enumerate(zip(choices, targets)):
         # a release: the gripper must open there (the planners' model), in every tier of holds
-        keep = None if choice is None else partial(letting_go_holds, release=target, obstruction=at_goal)
+        keep = inserting if choice is None else partial(letting_go_holds, release=target, obstruction=at_goal)
         found[k] = pick_options(part, target, surface, at_goal, reach, squeeze, limit, keep)
     options = next((found[k] for k in found if found[k]), [])
     for swept in passes:
@@ -152,6 +160,15 @@ def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng):
         raise PlacementError(
             f"part {part.name}: no grasp that holds it at a release short of its goal lets go there "
             "(opened to a release width, the planners' gripper meets the surface or a placed part)"
+        )
+    if (
+        not options
+        and inserting is not None
+        and pick_options(part, targets[0], surface, at_goal, reach, squeeze, limit)
+    ):
+        raise PlacementError(
+            f"part {part.name}: no grasp that works at its goal keeps the held gripper clear of the parts "
+            f"built before it along its insertion (the planners' closed gripper, {INSERT_M * 100:.0f} cm out)"
         )
     if not options:
         raise PlacementError(
