@@ -320,7 +320,11 @@ def _placements(
     if not misses:
         raise PlacementError(f"the assembly does not fit on {surface.name} at any yaw")
     worst = max(misses, key=misses.get)
-    at_goal = goal_obstruction(kept, parts, best.goals, best.part, DEFAULT_TOLERANCE_M, named=True)
+    build = _Insertions(removals, asked, rotation("z", best.yaw)[:3, :3]) if removals else None
+    before = built_before(parts, best.goals, best.part, None, build)  # as the search checked it
+    at_goal = goal_obstruction(
+        kept, parts, best.goals, best.part, DEFAULT_TOLERANCE_M, named=True, before=before
+    )
     raise PlacementError(
         f"part {worst}: goal out of reach of both arms at every placement of the assembly on "
         f"{surface.name} ({sum(misses.values())} placements tried); "
