@@ -1,4 +1,4 @@
-"""The held gripper along an insertion (issue 27, the FurnitureBench cabinet at scale 1).
+"""The held gripper at a goal built over (issue 27, the FurnitureBench cabinet at scale 1).
 
 The cabinet's top slides in along +x last, over the two doors. make_task's reach model checked
 its grasps' open gripper at the goal against the parts lower than the top (the body alone) and
@@ -6,7 +6,7 @@ accepted them; the arm planner carries the top in with the gripper closed on it 
 doors (``cabinet_door_right hits l_gripper_r_finger_tip_link``) and the body. The rule
 (:mod:`pr2_assembly.authoring.insert_clearance`): the parts built before it in the disassembly's
 order are in the goal's obstruction, and the held gripper (the planners' model at the grasp's
-width) must miss them along the last 5 cm of the insertion.
+width) must miss them there.
 """
 
 from __future__ import annotations
@@ -102,7 +102,7 @@ def test_the_written_grasps_held_hit_what_the_planners_hit(cabinet):
     assert "cabinet_door_right" in hits["g0"]  # the arm planner's: door_right hits the fingertip
     assert all(hits.values()), hits
     # the obstruction the reach model had (the body below it) let the open gripper pass for g0
-    # at the goal; what the held gripper meets along the insertion is the doors and the body
+    # at the goal; what the held gripper meets there is the doors (and the body)
     lower = goal_obstruction(model.kept, model.parts, goals, TOP, DEFAULT_TOLERANCE_M, named=True)
     assert not insert_hit(_hold(WRITTEN_GRASPS[0]), goals[TOP], ROD_OUT, Obstruction.of([]))
     assert "cabinet_door" not in insert_hit(_hold(WRITTEN_GRASPS[0]), goals[TOP], ROD_OUT, lower)

@@ -132,8 +132,8 @@ def _reaches_goals(
     ``pushes`` (name -> PushChoice). ``pinchless``: parts no pinch reaches at any placement
     (:mod:`.pinch_blocked`), tried by their squeezes alone (no pinch, flush hold or push).
     ``build`` (:class:`_Insertions`, or None): each goal's obstruction holds the parts placed
-    before it in the build order too, and a hold's held gripper must miss them along the
-    insertion (:mod:`.insert_clearance`).
+    before it in the build order too, and a hold's held gripper must miss them there
+    (:mod:`.insert_clearance`).
     """
     lows = goal_lows(parts, goals)  # once a placement, not once a part: N parts, N^2 footprints
     progress = current()

@@ -1,4 +1,4 @@
-"""The held gripper along a part's insertion: what the arm planner checks as it carries it in.
+"""The held gripper at a part's goal: what the arm planner checks as it carries the part in.
 
 The arm planner follows the part path with the gripper closed on the grasp (finger gap = the
 grasp's width) and checks the planners' whole gripper model (padded primitives and the PR2
@@ -7,8 +7,9 @@ before it in the build order, which may stand higher than it (a cabinet's top sl
 two doors). The layout's reach model checks the open gripper at the goal and the pre-grasp
 against the parts lower than it. So a hold passes here only when, in addition, the held
 gripper misses the parts placed before it (:func:`.assembly_placement.built_before`) at the
-goal and every :data:`INSERT_STEP_M` back along the insertion over the object planner's
-shortest straight insert (:data:`INSERT_M`). Poses are 4x4 world arrays; units m.
+goal, the path's last waypoint. The straight insert before it is not checked: its line (the
+object planner's hover height, a set-down short of the goal, its length) is the object
+planner's to choose (see docs/furniture_bench.md). Poses are 4x4 world arrays; units m.
 """
 
 from __future__ import annotations
@@ -18,12 +19,9 @@ from functools import lru_cache
 import fcl
 import numpy as np
 
-from pr2_assembly.object_planning import MIN_INSERT_M
 from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
 
-INSERT_M = MIN_INSERT_M  # every part path ends with at least this straight insert
-INSERT_STEP_M = 0.01  # the part path's waypoint step along it (object_planning's)
-BACKS_M = tuple(np.round(np.arange(0.0, INSERT_M + 1e-9, INSERT_STEP_M), 4))
+BACKS_M = (0.0,)  # m back along the insertion: the goal alone (see the module's docstring)
 
 
 @lru_cache(maxsize=16)
@@ -49,11 +47,13 @@ def insert_hit(hold, goal: np.ndarray, direction: np.ndarray, obstruction) -> st
             ]
             if obstruction.hits(objects):
                 hit = obstruction.first_hit(objects) if obstruction.owner else ""
-                return f"{side} gripper hits {hit or 'something'} {back * 100:.0f} cm out"
+                where = f"{back * 100:.0f} cm out" if back else "at the goal"
+                closed = f"closed to {grasp.width * 1000:.1f} mm"
+                return f"{side} gripper, {closed}, hits {hit or 'something'} {where}"
     return ""
 
 
 def inserting_holds(holds: list, goal: np.ndarray, direction: np.ndarray, obstruction) -> list:
-    """``holds`` whose held grippers miss ``obstruction`` along the insertion (:func:`insert_hit`):
+    """``holds`` whose held grippers miss ``obstruction`` (:func:`insert_hit`):
     the layout's ``keep`` test at a goal (:func:`.task_layout.pick_options`)."""
     return [h for h in holds if not insert_hit(h, goal, direction, obstruction)]

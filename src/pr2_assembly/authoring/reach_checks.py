@@ -17,7 +17,7 @@ CHECK_IK = "IK at the grasp"
 CHECK_PRE_GRASP = f"IK at the {PRE_GRASP_DISTANCE_M * 100:.0f} cm pre-grasp"
 CHECK_CLEARANCE = "gripper clearance"
 CHECK_PAIR = "the two open grippers clear of each other"
-CHECK_INSERT = "held gripper along the insertion"  # see .insert_clearance
+CHECK_INSERT = "held gripper at the goal"  # see .insert_clearance
 CHECKS = (CHECK_IK, CHECK_PRE_GRASP, CHECK_CLEARANCE, CHECK_PAIR, CHECK_INSERT)
 """The reach checks of a hold, in the order they are made (a verdict names the first that fails)."""
 

@@ -38,7 +38,7 @@ from pr2_assembly.authoring.assembly_placement import (
 )
 from pr2_assembly.authoring.grasp_holds import MAX_GRASPS
 from pr2_assembly.authoring.grasp_reach import ReachModel
-from pr2_assembly.authoring.insert_clearance import INSERT_M, inserting_holds
+from pr2_assembly.authoring.insert_clearance import inserting_holds
 from pr2_assembly.authoring.order_check import check_order, goal_removals
 from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, Progress, current, finished, running
 from pr2_assembly.authoring.push_release import letting_go_holds
@@ -105,7 +105,7 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng, room_m: float 
         build = getattr(goals, "build", None)  # a part carried home: also the parts built before it
         before = pushed.before if pushed is not None else built_before(design_parts, goals, name, None, build)
         at_goal = goal_obstruction(kept, design_parts, goals, name, DEFAULT_TOLERANCE_M, before=before)
-        inserting = None  # the held gripper along the insertion (a pushed part's ends at its release)
+        inserting = None  # the held gripper at the goal (a pushed part's carry ends at its release)
         if pushed is None and before is not None:
             inserting = partial(inserting_holds, goal=goals[name], direction=build[name], obstruction=at_goal)
         placement, options = _lay_part(part, goals, at_goal, layout, reach, rng, inserting)
@@ -127,7 +127,7 @@ def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng, inserting=
     release first where the carry keeps clear (:mod:`.carry_sweep`), then anywhere picked: the
     nearest release's fingers may hit the neighbour the part is pushed into, a farther one's not.
     ``inserting(holds) -> holds``: a part carried to its goal keeps the holds whose held gripper
-    misses the parts built before it along the insertion (:mod:`.insert_clearance`)."""
+    misses the parts built before it at the goal (:mod:`.insert_clearance`)."""
     pushes = getattr(goals, "pushes", {})
     choices = pushes[part.name].choices() if part.name in pushes else [None]
     seed = int(rng.integers(2**32)) if choices[0] is not None else None  # each release: one order
@@ -168,7 +168,7 @@ def _lay_part(part: Part, goals, at_goal, layout: Layout, reach, rng, inserting=
     ):
         raise PlacementError(
             f"part {part.name}: no grasp that works at its goal keeps the held gripper clear of the parts "
-            f"built before it along its insertion (the planners' closed gripper, {INSERT_M * 100:.0f} cm out)"
+            "built before it at its goal (the planners' gripper closed to the grasp's width)"
         )
     if not options:
         raise PlacementError(
