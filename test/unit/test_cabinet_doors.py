@@ -18,8 +18,9 @@ from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.model import load_task
 from pr2_assembly.model.contact_depth import deepest_pair, pair_depths, triangle_depth
 from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
-from pr2_assembly.task_planning.disassembly import AssemblyModel, disassemble
+from pr2_assembly.task_planning.disassembly import AssemblyModel
 from pr2_assembly.task_planning.overlap_clear import cleared_before
+from pr2_assembly.task_planning.removal_order import disassemble
 from pr2_assembly.task_planning.task_planner import heuristic_order
 
 FETCHED = (files_root() / "furniture_bench" / "config.py").is_file()

@@ -17,7 +17,7 @@ from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.geometry import interpolate, pose_error, translation
 from pr2_assembly.model.plan_types import PartPath, Step
 from pr2_assembly.model.shapes import boxes_mesh, decompose
-from pr2_assembly.object_planning import object_lines, object_planner, se3_planning
+from pr2_assembly.object_planning import object_lines, object_planner, scale, se3_planning
 from pr2_assembly.robot.gripper import gripper_poses_in_torso
 from pr2_assembly.robot.kinematics import ArmKinematics
 from pr2_assembly.robot.robot_model import home
@@ -221,11 +221,11 @@ def test_path_shape_is_lift_transfer_straight_insert(world_plans, name):
         lift = _straight_along(path.poses[phases == "depart"], np.asarray(step.depart))
         insert, heights[step.part] = _insert_shape(path.poses[phases == "insert"], np.asarray(step.approach))
         assert lift >= object_planner.MIN_DEPART_M - 1e-9 and insert >= object_planner.MIN_INSERT_M - 1e-9
-        assert 0.0 <= heights[step.part] <= max(object_lines.HOVER_M) + 1e-9
+        assert 0.0 <= heights[step.part] <= max(scale.HOVER_M) + 1e-9
     if name == "bookshelf":  # shelves slide in above their ledges; nothing else inserts sideways
         approaches = {s.part: tuple(np.round(s.approach, 6)) for s in steps}
         assert approaches["shelf_1"] == (1.0, 0.0, 0.0) and approaches["side_left"] == (0.0, 0.0, -1.0)
-        assert heights["shelf_1"] == pytest.approx(max(object_lines.HOVER_M))
+        assert heights["shelf_1"] == pytest.approx(max(scale.HOVER_M))
         assert heights["side_left"] == 0.0
 
 
@@ -253,7 +253,7 @@ def test_a_doweled_panel_is_set_down_short_of_its_goal_and_slid_in():
         short = lines.target[:3, 3] - lines.hover[:3, 3]
         assert 0.0 < short @ approach <= 0.02 and np.allclose(short, (short @ approach) * approach)
         drop = lines.pre_insert[:3, 3] - lines.hover[:3, 3]
-        assert drop[2] >= object_lines.MIN_INSERT_M - 1e-9 and np.allclose(drop[:2], 0.0)
+        assert drop[2] >= scale.MIN_INSERT_M - 1e-9 and np.allclose(drop[:2], 0.0)
         mesh = task.part(step.part).mesh
         for pose in lines.insert():  # the part stays over the table: nothing to catch its edge
             assert (mesh.vertices @ pose[:3, :3].T + pose[:3, 3])[:, 0].min() > table_x

@@ -12,7 +12,7 @@ from conftest import WORLDS
 
 from pr2_assembly import arm_planning, base_planning, object_planning, task_planning
 from pr2_assembly.arm_planning import MAX_CARRY_UTILISATION
-from pr2_assembly.base_planning import carry, placement
+from pr2_assembly.base_planning import carry, carry_height, placement
 from pr2_assembly.model import RobotSetup, load_task
 from pr2_assembly.model.collision import CollisionWorld
 from pr2_assembly.model.geometry import invert
@@ -63,20 +63,20 @@ def _lift(z: float) -> np.ndarray:
 
 def test_top_near_finds_the_highest_point_over_a_square():
     world = _box_world((0.2, 0.2, 0.4), (1.0, 0.0, 0.2))  # top at 0.4 m
-    assert carry.top_near(world, (1.0, 0.0), 0.05) == pytest.approx(0.4, abs=0.005)
-    assert carry.top_near(world, (1.2, 0.0), 0.15) == pytest.approx(0.4, abs=0.005)  # overlaps an edge
-    assert carry.top_near(world, (1.5, 0.0), 0.1) == 0.0
+    assert carry_height.top_near(world, (1.0, 0.0), 0.05) == pytest.approx(0.4, abs=0.005)
+    assert carry_height.top_near(world, (1.2, 0.0), 0.15) == pytest.approx(0.4, abs=0.005)  # overlaps an edge
+    assert carry_height.top_near(world, (1.5, 0.0), 0.1) == 0.0
 
 
 def test_the_carry_pose_rises_above_the_start_and_the_targets_neighbours(two_tables):
     task, steps, _ = two_tables
     step, poses = steps[0], {p.name: p.initial for p in task.parts}
-    pose = carry.carry_pose(task, poses, step)
+    pose = carry_height.carry_pose(task, poses, step)
     assert np.allclose(pose[:3, :3], step.start[:3, :3]) and np.allclose(pose[:2, 3], step.start[:2, 3])
     part = task.part(step.part)
     bottom = pose[2, 3] + (pose[:3, :3] @ part.mesh.vertices.T)[2].min()
     pedestal_top = 0.6 + 0.05
-    assert bottom >= pedestal_top + carry.CARRY_LIFT_M - 1e-3
+    assert bottom >= pedestal_top + carry_height.CARRY_LIFT_M - 1e-3
     world = placement.base_world(task, poses)
     world.remove(step.part)
     assert not world.collides(_body(part, pose))
@@ -194,4 +194,4 @@ def test_no_single_station_reaches_a_two_table_step():
     assert placement.choose_station(task, [step], 0, task.robot, poses) is None
     near_pick = RobotSetup(planar_pose(0.0, -2.0, 0.0), 0.2)
     assert not base_planning.reaches(task, near_pick, step)
-    assert math.isfinite(carry.carry_pose(task, poses, step)[2, 3])
+    assert math.isfinite(carry_height.carry_pose(task, poses, step)[2, 3])

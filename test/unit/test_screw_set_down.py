@@ -14,7 +14,8 @@ from itertools import pairwise
 
 import numpy as np
 
-from pr2_assembly.object_planning.object_lines import WAYPOINT_STEP_M, Lines, shifted
+from pr2_assembly.object_planning.object_lines import Lines, shifted
+from pr2_assembly.object_planning.scale import WAYPOINT_STEP_M
 from pr2_assembly.object_planning.screw_turn import TURN_STEP_RAD, ScrewTurn
 
 PITCH_M = 0.002

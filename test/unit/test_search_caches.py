@@ -28,6 +28,7 @@ from pr2_assembly.model import PACKAGE_ROOT, Part, load_task
 from pr2_assembly.model.collision import CollisionBody, posed_objects, shared_geometries
 from pr2_assembly.model.geometry import pose_from_xyzrpy
 from pr2_assembly.robot.gripper import torso_pose
+from pr2_assembly.task_planning import removal_order
 
 
 @pytest.fixture(scope="module")
@@ -170,11 +171,11 @@ def _stub_model(free: int):
 
 def test_two_parts_that_lock_each_other_end_the_search_at_once():
     model = _stub_model(free=24)  # 2^24 orders of the free parts were tried before
-    assert task_planning.disassembly.locked_sets(model) == [frozenset("ab")]
+    assert removal_order.locked_sets(model) == [frozenset("ab")]
     calls = []
     removal = model.removal
     model.removal = lambda name, state: calls.append(name) or removal(name, state)
-    result = task_planning.disassembly.disassemble(model, sorted(model.block_parts), deadline=np.inf)
+    result = removal_order.disassemble(model, sorted(model.block_parts), deadline=np.inf)
     assert not result.success
     assert set(result.stuck) == {"a", "b"}
     assert result.stuck["a"] == "blocked along every direction by b"
@@ -185,6 +186,6 @@ def test_parts_that_lock_nothing_keep_their_order():
     model = _stub_model(free=5)
     del model.block_parts["b"], model.block_obstacles["b"], model.dependents["b"], model.fastened["b"]
     model.block_parts["a"] = [frozenset(), frozenset()]
-    assert task_planning.disassembly.locked_sets(model) == []
-    result = task_planning.disassembly.disassemble(model, sorted(model.block_parts))
+    assert removal_order.locked_sets(model) == []
+    result = removal_order.disassemble(model, sorted(model.block_parts))
     assert result.success and [name for name, _ in result.removals] == sorted(model.block_parts)[::-1]

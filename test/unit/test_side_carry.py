@@ -9,7 +9,7 @@ from conftest import WORLDS
 from scipy.spatial.transform import Rotation
 
 from pr2_assembly import task_planning
-from pr2_assembly.base_planning import carry, place_stations, placement
+from pr2_assembly.base_planning import carry, carry_height, place_stations, placement
 from pr2_assembly.model import RobotSetup, load_task
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.geometry import invert
@@ -39,8 +39,8 @@ def test_a_board_slid_in_from_the_side_is_also_carried_low(bookshelf):
     task, step, poses = bookshelf
     part = task.part(step.part)
     assert step.approach == pytest.approx([1.0, 0.0, 0.0])
-    high = carry.carry_pose(task, poses, step)
-    lows = carry.lower_carry_poses(task, poses, step)
+    high = carry_height.carry_pose(task, poses, step)
+    lows = carry_height.lower_carry_poses(task, poses, step)
     assert lows, "the bookcase stands over the board's target: lower poses are offered"
     heights = [high[2, 3], *(p[2, 3] for p in lows)]
     assert heights == sorted(heights, reverse=True) and len(set(heights)) == len(heights)
@@ -50,8 +50,8 @@ def test_a_board_slid_in_from_the_side_is_also_carried_low(bookshelf):
     for pose in lows:
         assert pose[:3, :3] == pytest.approx(step.start[:3, :3])  # straight above the start
         assert pose[:2, 3] == pytest.approx(step.start[:2, 3])
-        assert _lowest(part, pose) >= start_low + carry.CARRY_LIFT_M - 1e-6
-        assert not world.collides(CollisionBody(part.mesh, pose, carry.CARRY_LIFT_M / 2))
+        assert _lowest(part, pose) >= start_low + carry_height.CARRY_LIFT_M - 1e-6
+        assert not world.collides(CollisionBody(part.mesh, pose, carry_height.CARRY_LIFT_M / 2))
     assert _lowest(part, lows[-1]) < _lowest(part, step.target)  # under the slot: taken up by the place half
 
 
@@ -66,10 +66,12 @@ def test_a_side_lowered_onto_the_board_beside_it_is_offered_only_a_carry_off_its
     task, step, poses = tall_side
     part = task.part(step.part)
     assert step.approach[2] == pytest.approx(-1.0)
-    (low,) = carry.lower_carry_poses(task, poses, step)  # the board is under its footprint
-    assert _lowest(part, low) == pytest.approx(_lowest(part, step.start) + carry.CARRY_LIFT_M, abs=0.021)
-    assert low[2, 3] < carry.carry_pose(task, poses, step)[2, 3]
-    assert carry.behind(step) == ()
+    (low,) = carry_height.lower_carry_poses(task, poses, step)  # the board is under its footprint
+    assert _lowest(part, low) == pytest.approx(
+        _lowest(part, step.start) + carry_height.CARRY_LIFT_M, abs=0.021
+    )
+    assert low[2, 3] < carry_height.carry_pose(task, poses, step)[2, 3]
+    assert place_stations.behind(step) == ()
 
 
 def test_a_part_lowered_from_above_clears_only_what_stands_by_its_footprint(tall_side):
@@ -79,28 +81,30 @@ def test_a_part_lowered_from_above_clears_only_what_stands_by_its_footprint(tall
     lower, upper = at_target[:, :2].min(axis=0), at_target[:, :2].max(axis=0)
     tall = np.eye(4)  # a board standing on its end 10 cm beyond NEAR_M of the footprint's x side
     tall[:3, :3] = Rotation.from_euler("x", 90.0, degrees=True).as_matrix()
-    tall[:3, 3] = upper[0] + carry.NEAR_M + 0.1, step.target[1, 3], 0.85
+    tall[:3, 3] = upper[0] + carry_height.NEAR_M + 0.1, step.target[1, 3], 0.85
     other = "shelf_1"
     moved = dict(poses, **{other: tall})
-    high = carry.carry_pose(task, moved, step)
-    low, off_start = carry.lower_carry_poses(task, moved, step)
+    high = carry_height.carry_pose(task, moved, step)
+    low, off_start = carry_height.lower_carry_poses(task, moved, step)
     world = placement.base_world(task, moved)
     world.remove(step.part)
-    near = carry.top_over(world, lower - carry.NEAR_M, upper + carry.NEAR_M)
-    assert near < carry.top_near(world, step.target[:2, 3], 0.5)  # the neighbour is not by it
-    assert _lowest(part, low) >= max(near, _lowest(part, step.start)) + carry.CARRY_LIFT_M - 1e-6
+    near = carry_height.top_over(world, lower - carry_height.NEAR_M, upper + carry_height.NEAR_M)
+    assert near < carry_height.top_near(world, step.target[:2, 3], 0.5)  # the neighbour is not by it
+    assert _lowest(part, low) >= max(near, _lowest(part, step.start)) + carry_height.CARRY_LIFT_M - 1e-6
     assert off_start[2, 3] < low[2, 3] < high[2, 3]
 
 
 def test_place_stations_behind_a_side_insertion_come_after_the_others(bookshelf, monkeypatch):
     task, step, poses = bookshelf
     pick = RobotSetup(planar_pose(-0.1, 0.6, 0.0), 0.2)
-    part_in_base = invert(pick.base_pose) @ carry.lower_carry_poses(task, poses, step)[-1]
-    stations = carry.place_candidates(task, step, part_in_base, pick)
-    assert np.array(carry.behind(step)) == pytest.approx(np.array([(-d, 0.0) for d in carry.BEHIND_M]))
-    behind = carry.BEHIND_M
+    part_in_base = invert(pick.base_pose) @ carry_height.lower_carry_poses(task, poses, step)[-1]
+    stations = place_stations.place_candidates(task, step, part_in_base, pick)
+    assert np.array(place_stations.behind(step)) == pytest.approx(
+        np.array([(-d, 0.0) for d in place_stations.BEHIND_M])
+    )
+    behind = place_stations.BEHIND_M
     monkeypatch.setattr(place_stations, "BEHIND_M", ())  # where place_candidates reads it
-    before = carry.place_candidates(task, step, part_in_base, pick)
+    before = place_stations.place_candidates(task, step, part_in_base, pick)
     assert len(stations) > len(before)
     for new, old in zip(stations, before):  # the stations tried before, in their order
         assert new.base_pose == pytest.approx(old.base_pose)

@@ -16,7 +16,7 @@ from conftest import WORLDS
 from pr2_assembly.authoring.assembled_model import assembled_model, on_side
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.model import load_task
-from pr2_assembly.object_planning import object_lines
+from pr2_assembly.object_planning import object_lines, scale
 from pr2_assembly.object_planning.object_lines import StepError
 from pr2_assembly.object_planning.part_probe import Scene, StepProbes
 from pr2_assembly.task_planning.removal import removal_directions
@@ -51,5 +51,5 @@ def test_a_leg_screwed_in_along_the_table_is_set_down_out_of_its_thread(tmp_path
     assert 0.0 < slide @ approach <= 0.05 and np.allclose(slide, (slide @ approach) * approach)
     assert probes.exact.free(lines.hover)  # wholly out of its thread where it is set down
     drop = lines.pre_insert[:3, 3] - lines.hover[:3, 3]
-    assert drop[2] >= object_lines.MIN_INSERT_M - 1e-9 and np.allclose(drop[:2], 0.0)
+    assert drop[2] >= scale.MIN_INSERT_M - 1e-9 and np.allclose(drop[:2], 0.0)
     assert all(probes.contact.free(pose) for pose in lines.insert())

@@ -22,7 +22,8 @@ from pr2_assembly.authoring.thread_fit import screw_connections
 from pr2_assembly.model import load_task
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.task_planning import plan
-from pr2_assembly.task_planning.disassembly import AssemblyModel, disassemble
+from pr2_assembly.task_planning.disassembly import AssemblyModel
+from pr2_assembly.task_planning.removal_order import disassemble
 from pr2_assembly.task_planning.standing import ground_points, outside_by, topple_reason
 from pr2_assembly.task_planning.task_planner import heuristic_order
 

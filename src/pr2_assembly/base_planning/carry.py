@@ -24,34 +24,14 @@ import trimesh
 
 from pr2_assembly.arm_planning import MAX_CARRY_UTILISATION, carry_utilisation, held_squeeze
 from pr2_assembly.base_planning import base_motion, placement
-from pr2_assembly.base_planning.carry_height import (  # noqa: F401 (re-exported: carry's API)
-    CARRY_LIFT_M,
-    NEAR_M,
-    RISE_STEPS,
-    SIDE_APPROACH_Z,
-    carry_pose,
-    horizontal_radius,
-    lower_carry_poses,
-    swept_carry_pose,
-    top_near,
-    top_over,
-)
+from pr2_assembly.base_planning.carry_height import carry_pose, lower_carry_poses, swept_carry_pose
 from pr2_assembly.base_planning.held_drives import (
     PICK_DRIVE_FAILURES,
     STEP_DRIVE_FAILURES,
     DriveBudget,
     RememberedDrive,
 )
-from pr2_assembly.base_planning.place_stations import (  # noqa: F401 (re-exported: carry's API)
-    ARM_TURN_COST_M,
-    BEHIND_M,
-    PLACE_OFFSETS_M,
-    PLACE_YAW_OFFSETS_RAD,
-    arm_turn,
-    behind,
-    kept_yaw,
-    place_candidates,
-)
+from pr2_assembly.base_planning.place_stations import place_candidates
 from pr2_assembly.base_planning.robot_body import RobotBody
 from pr2_assembly.base_planning.step_reach import station_key
 from pr2_assembly.model import RobotSetup, Task

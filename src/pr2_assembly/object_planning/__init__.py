@@ -12,10 +12,9 @@ arm collisions, approach and retreat) serve base placement.
 """
 
 from pr2_assembly.object_planning.carry_check import ArmScene
-from pr2_assembly.object_planning.object_lines import MIN_DEPART_M, MIN_INSERT_M
 from pr2_assembly.object_planning.object_planner import Scene, approach_clear, plan
 from pr2_assembly.object_planning.reachability import PLANNING_MARGINS_M, Carrier, carriers, wrist_reach
-from pr2_assembly.object_planning.scale import Lengths, lengths_for
+from pr2_assembly.object_planning.scale import MIN_DEPART_M, MIN_INSERT_M, Lengths, lengths_for
 from pr2_assembly.object_planning.se3_planning import make_space, quat_matrix, resolution_fraction
 from pr2_assembly.object_planning.start_pose import start_blockers, start_check
 

@@ -29,16 +29,7 @@ from pr2_assembly.model.fastening import thread_pairs
 from pr2_assembly.model.geometry import densify
 from pr2_assembly.object_planning.part_probe import StepProbes
 from pr2_assembly.object_planning.piece_probe import motion, segment_free
-from pr2_assembly.object_planning.scale import (  # noqa: F401 (the PR2's values, re-exported)
-    HOVER_M,
-    LINE_EXTRA_M,
-    LINE_STEP_M,
-    MAX_LINE_M,
-    MIN_DEPART_M,
-    MIN_INSERT_M,
-    RECHECK_STEP_M,
-    WAYPOINT_STEP_M,
-)
+from pr2_assembly.object_planning.scale import WAYPOINT_STEP_M
 from pr2_assembly.object_planning.screw_turn import ScrewTurn
 from pr2_assembly.object_planning.triangle_probe import TriangleProbe
 

@@ -5,9 +5,9 @@ bottom-to-top heuristic with "inner" parts, or (default) that order verified by 
 FCL sweeps and gravity support (:mod:`.disassembly`, :mod:`.sweeps`, :mod:`.support`).
 """
 
-from pr2_assembly.task_planning.disassembly import PlanTimeoutError
 from pr2_assembly.task_planning.order_diagnosis import explain_no_order
 from pr2_assembly.task_planning.removal import removal_directions
+from pr2_assembly.task_planning.removal_order import PlanTimeoutError
 from pr2_assembly.task_planning.task_planner import METHODS, plan
 
 __all__ = ["METHODS", "PlanTimeoutError", "explain_no_order", "plan", "removal_directions"]

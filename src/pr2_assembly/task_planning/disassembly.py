@@ -1,5 +1,5 @@
 """Assembly by disassembly: the blocking graph of straight removals (the search over it is
-:mod:`.removal_order`, re-exported here).
+:mod:`.removal_order`).
 
 From the goal assembly, a part may leave when a straight translation along one of its candidate
 directions (+-x, +-y, +-z, its principal axes and its thread axes) is collision-free until its
@@ -30,13 +30,7 @@ from pr2_assembly.model.solids import solid_centre_of_mass, solid_pieces
 from pr2_assembly.task_planning.boxes import Boxes, body_boxes
 from pr2_assembly.task_planning.inside_depth import InsideDepth
 from pr2_assembly.task_planning.overlap_clear import cleared_before
-from pr2_assembly.task_planning.removal_order import (  # noqa: F401 (re-exported: importers predate the split)
-    Disassembly,
-    PlanTimeoutError,
-    check_deadline,
-    disassemble,
-    locked_sets,
-)
+from pr2_assembly.task_planning.removal_order import check_deadline
 from pr2_assembly.task_planning.rocking import rock_reason
 from pr2_assembly.task_planning.standing import topple_reason
 from pr2_assembly.task_planning.support import support_info, unsupported_reason

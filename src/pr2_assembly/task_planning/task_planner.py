@@ -34,16 +34,10 @@ from pr2_assembly.model.ordering import quantised
 from pr2_assembly.model.plan_types import STAGE_BUILD, STAGE_PREPARE, Step, TaskPlan
 from pr2_assembly.task_planning import free_flying
 from pr2_assembly.task_planning.boxes import Boxes, body_boxes
-from pr2_assembly.task_planning.disassembly import (
-    WORLD_DIRECTIONS,
-    AssemblyModel,
-    PlanTimeoutError,
-    check_deadline,
-    clear_distance,
-    disassemble,
-)
+from pr2_assembly.task_planning.disassembly import WORLD_DIRECTIONS, AssemblyModel, clear_distance
 from pr2_assembly.task_planning.inner_test import between_parts, directly_above, lowest_corner
 from pr2_assembly.task_planning.occupancy import is_off, occupants
+from pr2_assembly.task_planning.removal_order import PlanTimeoutError, check_deadline, disassemble
 from pr2_assembly.task_planning.rocking import rock_reason
 from pr2_assembly.task_planning.standing import topple_reason
 from pr2_assembly.task_planning.support import resting_on, resting_rotation
