@@ -6,15 +6,19 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+import pytest
 
 from pr2_assembly.authoring.assembled_model import assembled_model
+from pr2_assembly.authoring.assembly_placement import assembled_goals
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.task_layout import rotation
 from pr2_assembly.authoring.task_making import _reach_model
 from pr2_assembly.model import load_task
 
 FETCHED = (files_root() / "furniture_bench" / "config.py").is_file()
+FETCHED_ONLY = pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
 ROD_OUT = np.array([1.0, 0.0, 0.0])  # at yaw -90 deg the rods' open end faces the robot: in along +x
+PLACEMENT_XY = (0.4525, 0.0)  # m: where make_task centres the turned cabinet on the table
 
 
 @lru_cache(maxsize=1)
@@ -27,3 +31,11 @@ def cabinet_on_table():
     model = assembled_model(sources, scene, None, "auto", 1e-3)
     turned = rotation("z", -np.pi / 2) @ model.turn
     return sources, model, turned, _reach_model(scene, model.surface)
+
+
+def cabinet_goals(shift=(0.0, 0.0)) -> dict:
+    """Goal poses (name -> (4, 4) world) of the turned cabinet centred at :data:`PLACEMENT_XY`
+    moved by ``shift`` ((2,) m), as make_task places it."""
+    sources, model, turned, _ = cabinet_on_table()
+    xy = (PLACEMENT_XY[0] + shift[0], PLACEMENT_XY[1] + shift[1])
+    return assembled_goals(sources, turned, model.surface, xy)

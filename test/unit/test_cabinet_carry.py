@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from cabinet_models import FETCHED, ROD_OUT, cabinet_on_table
+from cabinet_models import FETCHED_ONLY, ROD_OUT, cabinet_goals, cabinet_on_table
 from scipy.spatial.transform import Rotation
 
 from pr2_assembly.arm_planning import (
@@ -25,12 +25,11 @@ from pr2_assembly.arm_planning import (
 )
 from pr2_assembly.arm_planning.arm_types import JOINT_CHECK_STEP_RAD
 from pr2_assembly.authoring import carry_sweep
-from pr2_assembly.authoring.assembly_placement import assembled_goals
 from pr2_assembly.authoring.carry_sweep import LIFT_M, LOW_LIFT_M, arm_sweep, carry_poses
 from pr2_assembly.model.geometry import pose_from_xyzrpy
 from pr2_assembly.model.task import Grasp, Push
 
-pytestmark = pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
+pytestmark = FETCHED_ONLY
 DOOR = "cabinet_door_left"
 # make_task's one grasp of the left door at this placement (the written task's g0): the tool
 # 45 deg down across the door's 12.5 mm thickness near its upper end
@@ -48,8 +47,8 @@ WRITTEN_GOAL = pose_from_xyzrpy([0.425050014, -0.0249375, 0.651450016, np.pi, 0.
 
 @pytest.fixture(scope="module")
 def door():
-    sources, model, turned, reach = cabinet_on_table()
-    goal = assembled_goals(sources, turned, model.surface, (0.4525, 0.0))[DOOR]
+    _, model, _, reach = cabinet_on_table()
+    goal = cabinet_goals()[DOOR]
     release = Push(ROD_OUT, 0.05).release(goal)
     mesh = model.parts[DOOR].mesh
     pick = np.eye(4)  # standing on its end: the goal turned 90 deg about y, 0.6 m out, 0.3 m right
@@ -66,6 +65,25 @@ def _dense(reach, grasp, pick, release, lift):
 
 def _largest_step(track) -> float:
     return float(np.max(np.abs(np.diff(np.asarray(track), axis=0))))
+
+
+@pytest.fixture(scope="module")
+def blocked(door):
+    """``(kin, low, starts, nearest, middle, allowed)``: the left arm, the low carry's tools
+    densified, the starts whose approach is followed, the nearest continuous track from them,
+    its middle waypoint and ``allowed(k, q)``, False within 0.15 rad of that track over the 7
+    waypoints around the middle (a blocked branch)."""
+    reach, pick, release = door
+    kin = reach.kin["left"]
+    low = _dense(reach, GRASP, pick, release, LOW_LIFT_M)
+    starts = [q for q in first_solutions(kin, low[0]) if approach_followed(kin, low[0], q)]
+    nearest = next(t for t in (continuous_track(kin, low, s) for s in starts) if t is not None)
+    middle = len(low) // 2
+
+    def allowed(k: int, q: np.ndarray) -> bool:
+        return not (abs(k - middle) <= 3 and np.max(np.abs(q - nearest[k])) < 0.15)
+
+    return kin, low, starts, nearest, middle, allowed
 
 
 def test_lifted_12_cm_the_turn_has_no_ik_inside_the_soft_limits(door):
@@ -115,18 +133,13 @@ def test_the_written_place_carries_only_by_a_branch_jump_or_from_a_start_without
     assert arm_sweep(reach, "left", WRITTEN_GRASP, further, release) is not None
 
 
-def test_the_free_joint_is_resolved_around_a_blocked_branch(door):
+def test_the_free_joint_is_resolved_around_a_blocked_branch(blocked):
     """With the nearest-solution track's configurations forbidden over 7 waypoints of the turn,
     the resolution finds another pan along the whole carry: continuous, exact, never forbidden."""
-    reach, pick, release = door
-    kin = reach.kin["left"]
-    low = _dense(reach, GRASP, pick, release, LOW_LIFT_M)
-    starts = [q for q in first_solutions(kin, low[0]) if approach_followed(kin, low[0], q)]
-    nearest = next(t for t in (continuous_track(kin, low, s) for s in starts) if t is not None)
-    middle = len(low) // 2
+    kin, low, starts, nearest, middle, allowed = blocked
 
     def free(k: int, q: np.ndarray, _parent=None) -> bool:
-        return not (abs(k - middle) <= 3 and np.max(np.abs(q - nearest[k])) < 0.15)
+        return allowed(k, q)
 
     found = resolve(kin, low, starts, DEFAULT_MAX_JOINT_STEP_RAD, free)
     track = found.q["left"]
@@ -139,19 +152,11 @@ def test_the_free_joint_is_resolved_around_a_blocked_branch(door):
     assert not refused.success and refused.fail_index == len(low) - 1
 
 
-def test_the_resolution_is_the_same_twice_and_its_chords_are_clear(door):
+def test_the_resolution_is_the_same_twice_and_its_chords_are_clear(blocked):
     """Resolved twice from the same starts (a free check that forbids the nearest track's middle
     and checks each chord as the arm planner does), the track is the same; each chord between
     kept solutions is within the step bound and clear at every interpolated configuration."""
-    reach, pick, release = door
-    kin = reach.kin["left"]
-    low = _dense(reach, GRASP, pick, release, LOW_LIFT_M)
-    starts = [q for q in first_solutions(kin, low[0]) if approach_followed(kin, low[0], q)]
-    nearest = next(t for t in (continuous_track(kin, low, s) for s in starts) if t is not None)
-    middle = len(low) // 2
-
-    def allowed(k: int, q: np.ndarray) -> bool:
-        return not (abs(k - middle) <= 3 and np.max(np.abs(q - nearest[k])) < 0.15)
+    kin, low, starts, _, _, allowed = blocked
 
     def chord(q: np.ndarray, parent: np.ndarray) -> list:
         parts = int(np.ceil(np.max(np.abs(q - parent)) / JOINT_CHECK_STEP_RAD - 1e-9))
