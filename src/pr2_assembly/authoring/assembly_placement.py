@@ -96,9 +96,14 @@ def placed_before(parts: dict, goals: dict, name: str, tolerance: float, lows=No
 
 
 def built_before(parts: dict, goals: dict, name: str, lows=None, build=None) -> tuple | None:
-    """The parts placed before ``name``: those lower than it (:func:`placed_before`) and those
-    the disassembly ``build`` (:class:`_Insertions`) puts in before it, which the planners have
-    placed when it comes (a top slid in over the doors); None (lower ones alone) without it."""
+    """The parts that may stand when ``name`` goes in: those lower than it (:func:`placed_before`)
+    and those the disassembly ``build`` (:class:`_Insertions`) puts in before it (a top slid in
+    over the doors); None (lower ones alone) without ``build`` or a removal for ``name`` in it.
+
+    Both count, not one order: ``build`` is make_task's disassembly (its base taken out last),
+    which the task planner's own need not repeat, so a lower part the build puts in after
+    ``name`` is kept too (a higher door's obstruction holds the lower top, and the top's the
+    doors)."""
     if build is None or name not in build:
         return None
     lower, ahead = placed_before(parts, goals, name, DEFAULT_TOLERANCE_M, lows), build.before(name)
@@ -147,12 +152,10 @@ def _reaches_goals(
         before = built_before(parts, goals, name, lows, build)
         obstruction = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows, before=before)
         torsos = reach.torsos(goals[name])
-        inserted = (build[name], obstruction) if before is not None else None
-        verdicts = _first_working(reach, name, proposals[name], goals[name], obstruction, torsos, inserted)
+        held = obstruction if before is not None else None  # see .insert_clearance
+        verdicts = _first_working(reach, name, proposals[name], goals[name], obstruction, torsos, held)
         if (not verdicts or not verdicts[-1].works) and name not in pinchless:
-            verdicts += _flush_verdicts(
-                reach, parts[name], goals[name], proposals, obstruction, torsos, inserted
-            )
+            verdicts += _flush_verdicts(reach, parts[name], goals[name], proposals, obstruction, torsos, held)
         if not verdicts or not verdicts[-1].works:
             pushed = None
             if insertions and name not in pinchless and name in insertions and proposals[name]:
@@ -169,14 +172,15 @@ def _reaches_goals(
     return None
 
 
-def _first_working(reach, name: str, holds, goal: np.ndarray, obstruction, torsos, inserted=None) -> list:
+def _first_working(reach, name: str, holds, goal: np.ndarray, obstruction, torsos, held=None) -> list:
     """The :class:`.grasp_reach.Verdict` of each of ``holds`` at ``goal``, up to the first that
-    works; ``inserted``: ``(insertion (3,), obstruction)``, the held gripper's check along it."""
+    works; ``held`` (an :class:`Obstruction`, or None): a hold the reach model passes must also
+    keep its held gripper clear of it at the goal (:func:`.insert_clearance.insert_hit`)."""
     progress, verdicts = current(), []
     for k, hold in enumerate(holds):
         progress.beat(f"part {name}, hold {k + 1}/{len(holds)}")
         verdicts.append(reach.verdict(hold, goal, obstruction, torsos))
-        hit = insert_hit(hold, goal, *inserted) if inserted and verdicts[-1].works else ""
+        hit = insert_hit(hold, goal, held) if held is not None and verdicts[-1].works else ""
         if hit:
             verdicts[-1] = Verdict(CHECK_INSERT, hit)
         if verdicts[-1].works:
@@ -184,18 +188,17 @@ def _first_working(reach, name: str, holds, goal: np.ndarray, obstruction, torso
     return verdicts
 
 
-def _flush_verdicts(
-    reach, part, goal: np.ndarray, proposals: dict, obstruction, torsos, inserted=None
-) -> list:
+def _flush_verdicts(reach, part, goal: np.ndarray, proposals: dict, obstruction, torsos, held=None) -> list:
     """Verdicts of the part's flush holds (:func:`.grasp_holds.flush_proposals`: the fingertips
     end at its far face) at a goal no usual hold reaches, up to the first that works; they are
-    added to ``proposals[part.name]`` (asked once an orientation), so the report counts them."""
+    added to ``proposals[part.name]`` (asked once an orientation), so the report counts them
+    (``held``: as :func:`_first_working`'s)."""
     key = (part.name, "flush")
     if key in proposals:  # added to the usual holds, which were just checked
         return []
     proposals[key] = single_holds(part, goal, None, None, flush=True)  # all: few, rarely asked
     proposals[part.name] = [*proposals[part.name], *proposals[key]]
-    return _first_working(reach, part.name, proposals[key], goal, obstruction, torsos, inserted)
+    return _first_working(reach, part.name, proposals[key], goal, obstruction, torsos, held)
 
 
 def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=None):
@@ -268,11 +271,13 @@ def _placements(
     goal and the push home; a generator, best first.
 
     ``removals``: a callable giving each part's removal direction (name -> (3,), the assembly
-    turned by ``turn`` alone), asked once, the first time a goal has no hold; without it no
-    part is pushed. A placement that needs a push is held back: the search goes on for one that
-    needs none (a model that assembles without pushes is built as before), and only when there
-    is none are the first :data:`MAX_PUSHED_PLACEMENTS` that push yielded (the push search stops
-    once it has them).
+    turned by ``turn`` alone), asked once, at the first goal checked: its order puts parts in
+    each goal's obstruction (:func:`built_before`), and a goal no hold reaches may be pushed home
+    along it; without it no part is pushed and each goal's obstruction is the parts lower. A
+    placement that needs a push is held back: the search goes on for one that needs none (a
+    model that assembles without pushes is built as before), and only when there is none are
+    the first :data:`MAX_PUSHED_PLACEMENTS` that push yielded (the push search stops once it
+    has them).
 
     Raises
     ------

@@ -107,7 +107,7 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng, room_m: float 
         at_goal = goal_obstruction(kept, design_parts, goals, name, DEFAULT_TOLERANCE_M, before=before)
         inserting = None  # the held gripper at the goal (a pushed part's carry ends at its release)
         if pushed is None and before is not None:
-            inserting = partial(inserting_holds, goal=goals[name], direction=build[name], obstruction=at_goal)
+            inserting = partial(inserting_holds, goal=goals[name], obstruction=at_goal)
         placement, options = _lay_part(part, goals, at_goal, layout, reach, rng, inserting)
         if placement is None:
             names = [o.name for o in kept] + [base, *placed]  # as layout.resting lists them
@@ -339,7 +339,7 @@ def make_task(
         model = ordered_model(model, way, Path(out), base)
         reach = _reach_model(scene_task, model.surface)
         m = model
-        goal_task = model.goal_task(Path(out))  # its removals are asked for when a goal has no hold
+        goal_task = model.goal_task(Path(out))  # its removals are asked for at the first goal checked
         removals = partial(goal_removals, goal_task, m.base, progress)
         goals, placed = _goals_and_layout(
             sources, m.parts, m.base, m.turn, m.surface, m.kept, reach, seed, removals, float(assembly_room_m)
