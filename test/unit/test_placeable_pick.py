@@ -16,6 +16,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import yaml
+from cabinet_models import FETCHED_ONLY
 
 from pr2_assembly.authoring.furniture_bench import furniture_bench_source
 from pr2_assembly.base_planning import carry, placement
@@ -92,6 +93,7 @@ def _held(task, step, poses, pick: RobotSetup):
     return carry.held_part(task, step.part, carrier, pick, carry_at, insert)
 
 
+@FETCHED_ONLY
 def test_a_pick_shifted_sideways_leaves_the_squeezed_leg_no_place_station(stool):
     task, step, poses = stool
     held = _held(task, step, poses, SHIFTED_PICK)
@@ -100,6 +102,7 @@ def test_a_pick_shifted_sideways_leaves_the_squeezed_leg_no_place_station(stool)
     assert next(carry.place_stations(task, step, held, SHIFTED_PICK, poses), None) is None
 
 
+@FETCHED_ONLY
 def test_the_pick_square_behind_the_leg_has_a_place_station(stool):
     task, step, poses = stool
     held = _held(task, step, poses, SQUARE_PICK)
