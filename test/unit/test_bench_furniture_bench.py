@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 import sqlite3
 
+import pytest
+
 from pr2_assembly.bench import bench_furniture_bench, sweep
 from pr2_assembly.bench.bench_furniture_bench import _row, plot, scene_for
 
@@ -46,22 +48,30 @@ def test_scaled_models_go_to_the_island_table():
     assert scene_for(1.0).name == "table" and scene_for(4.0).name == "island_table"
 
 
-def test_the_rows_of_made_tasks_come_from_the_database(tmp_path, monkeypatch):
-    """make_task and the pipeline faked: stool and desk made, every other model not."""
+def fake_run(job):
+    """A pipeline run faked (module level: a forked worker gets it by name)."""
+    folder, seed, method, planner = job
+    ok = not (folder.endswith("desk") and seed == 1)
+    message = "" if ok else "arm: no IK (part leg)"
+    run = {"world": f"fb_{folder.rsplit('/', 1)[-1]}", "seed": seed, "method": method, "planner": planner}
+    return run | {"success": ok, "message": message, "max_err_m": 0.002 + seed / 1000, "plan": {"x": 1}}
+
+
+def _fake_sweep(monkeypatch):
+    """make_task and the pipeline faked: stool and desk made, every other model not; desk's
+    seed 1 fails."""
     monkeypatch.setattr(
         bench_furniture_bench, "_make", lambda m, _s, _o: "" if m in ("stool", "desk") else "no"
     )
-
-    def fake_run(job):
-        folder, seed, method, planner = job
-        ok = not (folder.endswith("desk") and seed == 1)
-        message = "" if ok else "arm: no IK (part leg)"
-        run = {"world": f"fb_{folder.rsplit('/', 1)[-1]}", "seed": seed, "method": method, "planner": planner}
-        return run | {"success": ok, "message": message, "max_err_m": 0.002 + seed / 1000, "plan": {"x": 1}}
-
     monkeypatch.setattr(bench_furniture_bench, "run_one", fake_run)
     monkeypatch.setattr(bench_furniture_bench, "plot", lambda rows, scale: None)
-    options = sweep.Options(workers=1, out_dir=tmp_path / "out", data_dir=tmp_path)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_the_rows_of_made_tasks_come_from_the_database(tmp_path, monkeypatch, workers):
+    """The same rows and runs whether the sweep runs serially or on two forked workers."""
+    _fake_sweep(monkeypatch)
+    options = sweep.Options(workers=workers, out_dir=tmp_path / "out", data_dir=tmp_path)
     rows, line = bench_furniture_bench.run(range(2), options=options)
     with sqlite3.connect(tmp_path / "furniture_bench.db") as db:
         runs = db.execute(
@@ -80,3 +90,24 @@ def test_the_rows_of_made_tasks_come_from_the_database(tmp_path, monkeypatch):
     assert (by_model["stool"]["assembled"], by_model["stool"]["worst_err_mm"]) == (2, 3.0)
     assert all(r["task"] == "no: no" for m, r in by_model.items() if m not in ("stool", "desk"))
     assert line.startswith(f"furniture_bench: models={len(rows)} tasks=2 assembled_runs=3/4")
+
+
+def test_a_task_made_for_a_cluster_is_shipped_back_as_a_bundle(tmp_path, monkeypatch):
+    """With a Dask scheduler make_task runs on a worker, maybe another machine: the folder it
+    wrote comes back packed, and a model without a task ships nothing."""
+
+    def fake_make(model, _scale, out):
+        if model == "stool":
+            out.mkdir(parents=True)
+            (out / "task.yaml").write_text("name: fb_stool\n")
+            return ""
+        return "no assembly order"
+
+    monkeypatch.setattr(bench_furniture_bench, "_make", fake_make)
+    error, task = bench_furniture_bench.make_one(("stool", 1.0, str(tmp_path / "stool"), True))
+    assert error == "" and isinstance(task, sweep.TaskBundle) and task.name == "stool"
+    assert (sweep.unpack(task, tmp_path / "unpacked") / "task.yaml").read_text() == "name: fb_stool\n"
+    assert bench_furniture_bench.make_one(("desk", 1.0, str(tmp_path / "desk"), True)) == (
+        "no assembly order",
+        str(tmp_path / "desk"),
+    )

@@ -8,7 +8,6 @@ runs go to ``bench/data/furniture_bench.json``; :func:`plot` draws the per-model
 
 from __future__ import annotations
 
-import logging
 import tempfile
 from collections import Counter
 from pathlib import Path
@@ -18,7 +17,6 @@ from pr2_assembly.bench.bench_all import run_one
 from pr2_assembly.model import PACKAGE_ROOT
 from pr2_assembly.model.errors import AssemblyError
 
-LOG = logging.getLogger(__name__)
 PLOT = PACKAGE_ROOT / "bench" / "plots" / "furniture_bench.png"
 
 
@@ -45,23 +43,42 @@ def _reason(message: str) -> str:
     return f"{kind} (busy cores)" if "(busy cores:" in message else kind
 
 
+def make_one(job: tuple) -> tuple[str, object]:
+    """One model's make_task: ``(model, scale, out folder, ship)`` -> (its one-line error, ""
+    when made; the task folder, packed as a :class:`sweep.TaskBundle` when ``ship``: the
+    folder was written on the worker, which may be another machine)."""
+    model, scale, out, ship = job
+    error = _make(model, scale, Path(out))
+    return error, (sweep.bundle(Path(out)) if ship and not error else out)
+
+
 def run(seeds, scale: float = 1.0, options: sweep.Options | None = None) -> tuple[list[dict], str]:
-    """Rows (one a model) and the summary line. The runs also go to
-    ``bench/data/furniture_bench.db`` (OMPL's format), from which the rows of the models whose
-    task was made are drawn; a model without a task keeps make_task's error."""
+    """Rows (one a model) and the summary line. make_task of every model, then every run of
+    every task made, go through :func:`sweep.run_sweep` (``options``: workers or a Dask
+    scheduler). The runs also go to ``bench/data/furniture_bench.db`` (OMPL's format), from
+    which the rows of the models whose task was made are drawn; a model without a task keeps
+    make_task's error."""
     from pr2_assembly.authoring import FURNITURE_BENCH_MODELS as MODELS
 
     options = options or sweep.Options(workers=1)
-    errors, runs = {}, []
+    ship = bool(options.scheduler)
     with tempfile.TemporaryDirectory(prefix="furniture_bench_") as folder:
-        for model in MODELS:
-            out = Path(folder) / model
-            LOG.warning("furniture_bench: make_task %s (scale %g)", model, scale)
-            errors[model] = _make(model, scale, out)
-            if not errors[model]:
-                runs += [
-                    {**run_one((str(out), seed, "verified", "RRTConnect")), "model": model} for seed in seeds
-                ]
+        written = sweep.run_sweep(
+            make_one,
+            [(model, scale, str(Path(folder) / model), ship) for model in MODELS],
+            **options.engine(),
+            desc=f"furniture-bench make_task (scale {scale:g})",
+            describe=lambda job: job[0],
+        )
+        errors = {model: error for model, (error, _task) in zip(MODELS, written)}
+        jobs = [
+            (task, seed, "verified", "RRTConnect") for (error, task) in written if not error for seed in seeds
+        ]
+        model_of = {sweep.folder_name(task): m for m, (error, task) in zip(MODELS, written) if not error}
+        runs = sweep.run_sweep(
+            run_one, jobs, **options.engine(), desc="furniture-bench runs", describe=_describe
+        )
+        runs = [{**r, "model": model_of[sweep.folder_name(job[0])]} for r, job in zip(runs, jobs)]
     rows = _rows(errors, runs, options)
     saved = {"scale": scale, "seeds": list(seeds), "rows": rows, "runs": [_without_plan(r) for r in runs]}
     bench_data.save("furniture_bench", saved, options.data_dir)
@@ -70,6 +87,10 @@ def run(seeds, scale: float = 1.0, options: sweep.Options | None = None) -> tupl
     ok = sum(r["assembled"] for r in rows)
     line = f"furniture_bench: models={len(rows)} tasks={made} assembled_runs={ok}/{len(runs)} scale={scale:g}"
     return rows, line
+
+
+def _describe(job: tuple) -> str:
+    return f"{sweep.folder_name(job[0])} seed {job[1]}"
 
 
 def _rows(errors: dict, runs: list[dict], options: sweep.Options) -> list[dict]:
