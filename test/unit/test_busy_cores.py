@@ -7,7 +7,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from pr2_assembly.model import busy_cores, load_task
+from pr2_assembly.model import busy_cores, load_task, work_clock
 from pr2_assembly.model.busy_cores import BUSY_SHARE, Stopwatch, busy_note
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.task_planning import plan as plan_task
@@ -36,12 +36,19 @@ def test_the_stopwatch_measures_wall_and_cpu_time_since_its_start(monkeypatch):
     assert clock.busy_note() == ""
 
 
-def test_a_task_planning_timeout_on_busy_cores_says_so(monkeypatch):
+def test_a_task_planning_wall_cap_on_busy_cores_says_so(monkeypatch):
+    """The work budget's timeout has no note (work does not slow down); the wall cap's has."""
     task = load_task(WORLDS / "table")
-    monkeypatch.setattr(busy_cores.time, "process_time", lambda: 0.0)  # as if it never ran
     plan = plan_task(task, method="verified", time_budget_s=1e-6)
     assert plan.error_code == ErrorCode.TIMEOUT and not plan.success
-    assert "time budget of 0.0 s exceeded (busy cores: this process had 0.0 s of CPU" in plan.message
+    assert plan.message == "time budget of 0.0 s exceeded"
+    monkeypatch.setattr(busy_cores.time, "process_time", lambda: 0.0)  # as if it never ran
+    monkeypatch.setattr(work_clock, "cap_for", lambda budget_s: 0.0)
+    with pytest.raises(work_clock.WallCapError) as capped:
+        plan_task(task, method="verified", time_budget_s=10.0)
+    assert capped.value.code == ErrorCode.TIMEOUT
+    note = "task planning ran past 0 s of wall time (busy cores: this process had 0.0 s of CPU"
+    assert note in str(capped.value)
 
 
 def test_the_stopwatchs_elapsed_cpu_counts_its_children(monkeypatch):

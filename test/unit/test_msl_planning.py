@@ -12,7 +12,7 @@ from conftest import WORLDS
 
 from pr2_assembly.bench import bench_msl, msl_reference
 from pr2_assembly.cli import assemble
-from pr2_assembly.model import Obstacle, load_task, msl_format
+from pr2_assembly.model import Obstacle, load_task, msl_format, work_clock
 from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.geometry import pose_error
 from pr2_assembly.object_planning import object_planner, part_probe, piece_probe, scale
@@ -215,15 +215,17 @@ def test_shortcutting_stops_at_its_deadline(msl_root):
     si = base.SpaceInformation(space)
     si.setStateValidityChecker(lambda state: True)
     si.setup()
-    assert se3_planning.shortcut_path(si, None, deadline=time.perf_counter() - 1.0) == 0
+    assert se3_planning.shortcut_path(si, None, deadline=work_clock.now() - 1.0) == 0
 
 
-def test_a_run_time_limit_shrinks_the_next_attempt():
+def test_a_run_time_limit_caps_the_next_attempt_and_shrinks_no_budget():
+    """The limit is wall time: it only caps (a shrunk budget would plan differently when slow)."""
     from pr2_assembly.pipeline import stages
 
     settings = stages.Settings(object_time_budget_s=8.0, time_limit_s=10.0)
     began = time.perf_counter() - 7.0
-    assert stages._within_limit(settings, began).object_time_budget_s <= 3.0
+    assert stages._within_limit(settings, began) is settings
+    assert 2.0 < stages._wall_left(settings, began) <= 3.0
     assert stages._within_limit(settings, time.perf_counter() - 11.0) is None
     unlimited = replace(settings, time_limit_s=None)
     assert stages._within_limit(unlimited, began) is unlimited

@@ -108,8 +108,10 @@ SPENT = "part seat (step 4/5): the call's time budget of 60 s was spent"
         ("part seat (step 4/5): out of time", "TIMEOUT", 0.0, [0.0, 180.0]),
         # and another failure that mentions a budget is not
         ("part seat (step 4/5): no grasp within the call's time budget", "NO_GRASP", 0.0, [0.0]),
-        # 100 s of the run's 900 left: no room for 180 s, the recovery stays in its time limit
-        (SPENT, "TIMEOUT", 800.0, [0.0]),
+        # 100 s of the run's 900 left: grown all the same (work seconds), under a 100 s wall cap
+        (SPENT, "TIMEOUT", 800.0, [0.0, 180.0]),
+        # the run's time spent: no call at all
+        (SPENT, "TIMEOUT", 900.0, []),
     ],
 )
 def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_three_times_it(
@@ -134,14 +136,15 @@ def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_three_times_it(
         object_time_budget_s=8.0, planner="RRTConnect", velocity_scaling=1.0, acceleration_scaling=1.0,
         turn_threads=False, run_time_limit_s=900.0, time_limit_s=None,
     )  # fmt: skip
-    short = spent_s > 0
+    short = not budgets  # the run's time limit is spent
     report = SimpleNamespace(timings_s={"sim": spent_s})
     run = SimpleNamespace(backend=backend, settings=settings, arm_q={}, progress=lambda _m: None,
                           timed=lambda _stage, f: f(), report=report)  # fmt: skip
     _paths, arms, why = replanning._plan_motions(run, None, [], 0, {"seat": np.eye(4)})
-    assert asked == budgets and budgets[-1] in (0.0, replan_motions.ARM_BUDGET_GROWTH * CALL_BUDGET_S)
+    grown = replan_motions.ARM_BUDGET_GROWTH * CALL_BUDGET_S
+    assert asked == budgets and budgets[-1:] in ([], [0.0], [grown])
     if short:
-        assert arms is None and first in why
+        assert arms is None and "the run's time limit of 900 s is spent" in why
         return
     assert (arms is not None and why == "") if len(budgets) == 2 else (arms is None and first in why)
 

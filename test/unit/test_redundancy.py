@@ -3,7 +3,6 @@ synthetic joint arrays: wrapping across +-pi, the deadline, a resolved carry wit
 
 from __future__ import annotations
 
-import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -11,6 +10,7 @@ import numpy as np
 from pr2_assembly.arm_planning import candidate_carry, redundancy
 from pr2_assembly.arm_planning.arm_paths import Follow
 from pr2_assembly.arm_planning.arm_types import Failure
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.errors import ErrorCode
 
 CONTINUOUS = np.array([False, False, False, False, True, False, True])  # forearm roll, wrist roll
@@ -46,7 +46,7 @@ def test_a_past_deadline_is_a_timeout_before_any_ik():
     kin = SimpleNamespace(side="left", continuous=CONTINUOUS, ik_all=no_ik)
     targets = np.repeat(np.eye(4)[None], 3, axis=0)
     found = redundancy.resolve(
-        kin, targets, [np.zeros(7)], 0.1, lambda *a: True, deadline=time.monotonic() - 1.0
+        kin, targets, [np.zeros(7)], 0.1, lambda *a: True, deadline=work_clock.now() - 1.0
     )
     assert not found.success and found.code == ErrorCode.TIMEOUT and found.fail_index == 1
     assert "dense pose 1" in found.reason

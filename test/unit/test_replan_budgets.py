@@ -1,6 +1,7 @@
 """A replan's planning calls are held to the run's time limit inside each call, not only between
-them: every object, arm and task planning call of a replan gets its budget cut to the run's time
-left (``replan_motions.capped``), and none is made once the limit is spent."""
+them: every object, arm and task planning call of a replan runs under a wall cap of the run's
+time left (``replan_motions.limited``), and none is made once the limit is spent. The limit is
+wall time, so it cuts no work budget: the same seed plans the same on a slower machine."""
 
 from __future__ import annotations
 
@@ -57,18 +58,34 @@ def _plan(run):
     ("spent_s", "object_s", "expected"),
     [
         (0.0, 0.0, [("object", 8.0), ("arm", 0.0)]),  # time enough: the usual budgets (0: the planner's own)
-        (895.0, 0.0, [("object", 5.0), ("arm", 5.0)]),  # 5 s left: both calls get the 5 s
-        (850.0, 30.0, [("object", 8.0), ("arm", 20.0)]),  # the object call took 30 s of the 50 left
+        (895.0, 0.0, [("object", 8.0), ("arm", 0.0)]),  # 5 s left: the same budgets, capped by wall
+        (850.0, 30.0, [("object", 8.0), ("arm", 0.0)]),  # the object call took 30 s of the 50 left
     ],
 )
-def test_each_call_of_a_replan_gets_at_most_the_runs_time_left(spent_s, object_s, expected):
+def test_each_call_of_a_replan_keeps_its_budget_under_the_runs_time_left(
+    spent_s, object_s, expected, monkeypatch
+):
+    caps = []
+    monkeypatch.setattr(replan_motions.work_clock, "wall_cap", _recording(caps))
     run, asked = _run(spent_s, object_s)
     _paths, arms, why = _plan(run)
     assert asked == expected and why == "" and arms.success
+    assert caps == [LIMIT_S - spent_s, LIMIT_S - spent_s - object_s]  # each call's wall cap: the time left
+
+
+def _recording(caps: list):
+    """A ``work_clock.wall_cap`` stand-in that records each cap's seconds."""
+    import contextlib
+
+    def wall_cap(seconds: float, _what: str):
+        caps.append(seconds)
+        return contextlib.nullcontext()
+
+    return wall_cap
 
 
 @pytest.mark.parametrize(
-    ("spent_s", "object_s", "calls"), [(900.0, 0.0, []), (899.0, 1.5, [("object", 1.0)])]
+    ("spent_s", "object_s", "calls"), [(900.0, 0.0, []), (899.0, 1.5, [("object", 8.0)])]
 )
 def test_no_call_is_made_once_the_runs_time_limit_is_spent(spent_s, object_s, calls):
     run, asked = _run(spent_s, object_s)
@@ -77,23 +94,23 @@ def test_no_call_is_made_once_the_runs_time_limit_is_spent(spent_s, object_s, ca
     assert plan.error_code == ErrorCode.TIMEOUT and "the run's time limit of 900 s is spent" in why
 
 
-def test_the_grown_arm_call_is_cut_to_the_time_left_and_not_grown_past_it():
-    # 60 s of the first arm call ran out; 190 s were left, 130 after it: no room for 180 s
-    run, asked = _run(LIMIT_S - 190.0, arm_s=CALL_BUDGET_S, timeouts=1)
+def test_the_grown_arm_call_is_made_while_the_runs_time_is_not_spent():
+    # 60 s of the first arm call ran out; 50 s were left: nothing after it, no second call
+    run, asked = _run(LIMIT_S - 50.0, arm_s=CALL_BUDGET_S, timeouts=1)
     _paths, arms, why = _plan(run)
     assert asked == [("object", 8.0), ("arm", 0.0)] and arms is None and "out of time" in why
-    # 300 s left: grown to 180 s, which the time left holds
-    run, asked = _run(LIMIT_S - 300.0, arm_s=CALL_BUDGET_S, timeouts=1)
+    # 190 s left, 130 after it: grown to 180 s all the same (its wall cap is the 130 s)
+    run, asked = _run(LIMIT_S - 190.0, arm_s=CALL_BUDGET_S, timeouts=1)
     _paths, arms, why = _plan(run)
     assert asked == [("object", 8.0), ("arm", 0.0), ("arm", replan_motions.ARM_BUDGET_GROWTH * CALL_BUDGET_S)]
     assert arms.success and why == ""
 
 
-def test_a_backend_with_its_own_call_budget_is_cut_below_it_only():
+def test_a_backend_with_its_own_call_budget_keeps_it():
     run, asked = _run(LIMIT_S - 100.0)
     run.backend.arm_call_budget_s = 120.0  # a node launched with ~call_budget_s 120
     _plan(run)
-    assert asked == [("object", 8.0), ("arm", 100.0)]  # 100 s left: not the node's 120 s
+    assert asked == [("object", 8.0), ("arm", 0.0)]  # 100 s left: the node's own 120 s, capped by wall
 
 
 def test_the_grown_arm_call_grows_the_backends_own_budget():
@@ -104,8 +121,8 @@ def test_the_grown_arm_call_grows_the_backends_own_budget():
     assert arms.success
 
 
-@pytest.mark.parametrize(("spent_s", "budget"), [(0.0, 10.0), (896.0, 4.0), (900.0, None)])
-def test_the_replans_task_planning_gets_at_most_the_time_left(spent_s, budget, monkeypatch):
+@pytest.mark.parametrize(("spent_s", "budget"), [(0.0, 10.0), (896.0, 10.0), (900.0, None)])
+def test_the_replans_task_planning_keeps_its_budget_while_time_is_left(spent_s, budget, monkeypatch):
     run, _asked = _run(spent_s)
     run.timed = lambda _stage, call: call()
     seen = []

@@ -48,7 +48,7 @@ from pr2_assembly.arm_planning.plan_report import best_failure, log_summary, mot
 from pr2_assembly.arm_planning.push_step import with_push
 from pr2_assembly.arm_planning.squeeze_step import held_squeeze_step, squeeze_step, squeezed
 from pr2_assembly.arm_planning.timing import check_scaling
-from pr2_assembly.model.busy_cores import Stopwatch
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.plan_types import STAGE_BUILD
@@ -65,7 +65,7 @@ __all__ = ["make_planner", "part_pose_reachable", "plan", "plan_step"]
 @dataclass(eq=False)
 class _Planner:
     """Per-call state: task, kinematics, collision scene, arm state, timing settings;
-    ``deadline``: ``time.monotonic()`` of the call budget's end (bounds the resolved carries)."""
+    ``deadline``: work clock time of the call budget's end (bounds the resolved carries)."""
 
     task: object
     ctx: ArmContext
@@ -294,7 +294,9 @@ def plan(task, steps, paths, **options) -> ArmPlan:
     **options
         ``seed``, ``velocity_scaling`` and ``acceleration_scaling`` in (0, 1],
         ``max_joint_step_rad``, ``start_q`` (dict joint -> rad), ``time_budget_s`` (per OMPL
-        query), as in :func:`make_planner`; ``call_budget_s``: no step starts after that long;
+        query), as in :func:`make_planner`; ``call_budget_s``: no step starts after that long
+        (work seconds, :mod:`pr2_assembly.model.work_clock`; the call's wall-clock safety cap is
+        :func:`~pr2_assembly.model.work_clock.cap_for` of it);
         ``held`` (side -> Grasp): the first step's part is in hand already, the arms at
         ``start_q`` holding it; ``hold_last``: the last step ends with its part in hand (pick,
         drive, place: :mod:`.held_carry`).
@@ -309,19 +311,28 @@ def plan(task, steps, paths, **options) -> ArmPlan:
     ------
     RequestError
         Scaling outside (0, 1], mismatched steps and paths, unknown joints in ``start_q``.
+    WallCapError
+        The call's wall-clock safety cap passed (``ErrorCode.TIMEOUT``; the run fails).
     """
-    started, budget = time.monotonic(), float(options.pop("call_budget_s", CALL_BUDGET_S))
-    clock = Stopwatch.start()
+    budget = float(options.pop("call_budget_s", CALL_BUDGET_S))
+    with work_clock.wall_cap(work_clock.cap_for(budget), "arm planning"):
+        return _plan_steps(task, steps, paths, budget, options)
+
+
+def _plan_steps(task, steps, paths, budget: float, options: dict) -> ArmPlan:
+    """:func:`plan`'s steps in order; none starts once ``budget`` work seconds are spent."""
+    started, work_started = time.monotonic(), work_clock.now()
     held, hold_last = options.pop("held", None), bool(options.pop("hold_last", False))
     _check_inputs(steps, paths)
     planner = make_planner(task, **options)
-    planner.deadline = started + budget
+    planner.deadline = work_started + budget
     motions = []
     for k, (step, path) in enumerate(zip(steps, paths)):
-        late = time.monotonic() - started > budget  # the budget bounds the call, not only one query
+        work_clock.check_wall()
+        late = work_clock.now() - work_started > budget  # the budget bounds the call, not only one query
         last = hold_last and k == len(steps) - 1
         result = (
-            time_spent(budget, clock)
+            time_spent(budget)
             if late
             else held_squeeze_step(planner, step, path, held)
             if held and k == 0 and squeezed(task.part(step.part), held)

@@ -14,6 +14,7 @@ import numpy as np
 
 from pr2_assembly.arm_planning.arm_paths import ArmContext
 from pr2_assembly.arm_planning.arm_types import JOINT_CHECK_STEP_RAD
+from pr2_assembly.model import work_clock
 
 TIMING_STEP_RAD = 0.05
 """Joint-space moves are resampled this finely so finite-difference timing stays faithful."""
@@ -59,6 +60,7 @@ def joint_move(ctx: ArmContext, q_from: dict, q_to: dict, gaps: dict) -> tuple[n
     goal = np.concatenate([q_to[s] for s in sides])
 
     def check(x: np.ndarray) -> bool:
+        # ctx.checker.check ticks the work clock: the searches below stop by that count
         parts = _split(x, sides)
         return not ctx.checker.check({s: (parts[s], gaps[s]) for s in sides})
 
@@ -71,7 +73,7 @@ def joint_move(ctx: ArmContext, q_from: dict, q_to: dict, gaps: dict) -> tuple[n
     else:
         path = _ompl_path(ctx, sides, start, goal, check)
         if path is None:
-            return None, f"RRTConnect found no joint path in {ctx.time_budget_s:.1f} s"
+            return None, f"RRTConnect found no joint path in {ctx.time_budget_s:.1f} s of work"
     return resample(path, min(ctx.max_step, TIMING_STEP_RAD)), ""
 
 
@@ -96,7 +98,8 @@ def _ompl_path(ctx: ArmContext, sides, start, goal, check) -> np.ndarray | None:
 
     The first try searches and shortens with motions checked every :data:`SEARCH_CHECK_STEP_RAD`,
     the second (when the first finds nothing or its path fails the fine check) every
-    :data:`JOINT_CHECK_STEP_RAD`; each gets half the time budget.
+    :data:`JOINT_CHECK_STEP_RAD`; each gets half the time budget, in work seconds
+    (:mod:`pr2_assembly.model.work_clock`: the same path on any machine).
     """
     from ompl import base as ob
     from ompl import geometric as og
@@ -119,7 +122,7 @@ def _ompl_path(ctx: ArmContext, sides, start, goal, check) -> np.ndarray | None:
         info = setup.getSpaceInformation()
         info.setStateValidityCheckingResolution(step / space.getMaximumExtent())
         setup.setPlanner(og.RRTConnect(info))
-        if setup.solve(ctx.time_budget_s / len(steps)) and setup.haveExactSolutionPath():
+        if work_clock.solve(setup, ctx.time_budget_s / len(steps)) and setup.haveExactSolutionPath():
             path = _shortened(og.PathSimplifier(info), setup.getSolutionPath(), dim)
             if all(_segment_clear(check, a, b) for a, b in itertools.pairwise(path)):
                 return path

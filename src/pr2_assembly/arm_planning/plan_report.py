@@ -7,7 +7,6 @@ import dataclasses
 import logging
 
 from pr2_assembly.arm_planning.arm_types import Failure
-from pr2_assembly.model.busy_cores import Stopwatch
 from pr2_assembly.model.errors import ErrorCode
 
 _LOG = logging.getLogger(__name__)
@@ -32,8 +31,9 @@ def best_failure(failures: list[Failure], unholdable: list[str], rejected: str =
     return dataclasses.replace(best, reason=reason)
 
 
-def time_spent(budget: float, clock: Stopwatch) -> Failure:
-    message = f"the call's time budget of {budget:.0f} s was spent{clock.busy_note()}"  # busy cores?
+def time_spent(budget: float) -> Failure:
+    """The failure of a step not started: the call's ``budget`` (work seconds) was spent."""
+    message = f"the call's time budget of {budget:.0f} s was spent"
     return Failure(ErrorCode.TIMEOUT, message, "budget", 0)
 
 

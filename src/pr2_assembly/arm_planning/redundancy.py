@@ -22,12 +22,11 @@ Joint arrays are (N, 7) in chain order; poses (4, 4) in torso_lift_link; units m
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from pr2_assembly.arm_planning.arm_paths import Follow, carried_along, escape, release_escape
 from pr2_assembly.arm_planning.arm_types import JOINT_CHECK_STEP_RAD
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.robot.gripper import gripper_poses_in_torso, open_width
 
@@ -101,7 +100,8 @@ def resolve(
     finish : callable, optional
         ``q -> bool``: the last configuration is acceptable (e.g. the gripper can retreat).
     deadline : float, optional
-        ``time.monotonic()`` by which the search ends (checked at each layer and each end).
+        Work clock time (s, :mod:`pr2_assembly.model.work_clock`: IK calls and collision
+        checks counted) by which the search ends (checked at each layer and each end).
 
     Returns
     -------
@@ -140,7 +140,8 @@ def resolve(
 
 
 def _late(deadline) -> bool:
-    return deadline is not None and time.monotonic() > deadline
+    work_clock.check_wall()
+    return deadline is not None and work_clock.now() > deadline
 
 
 def _timeout(kin, k: int) -> Follow:
@@ -202,7 +203,7 @@ def resolved_carry(scene, part: str, dense, side: str, grasp, hold: bool = False
     ``scene`` has the arm planner's ``task``, ``ctx`` (its checker holds the part at ``dense[0]``
     and the idle arm as an obstacle), ``torso`` (4, 4) and ``q`` (side -> (7,) current
     configuration): the arm planner's state or the object planner's :class:`ArmScene`;
-    ``deadline``: ``time.monotonic()`` by which it ends (a TIMEOUT Follow then).
+    ``deadline``: work clock time by which it ends (a TIMEOUT Follow then).
     """
     ctx, checker = scene.ctx, scene.ctx.checker
     targets = gripper_poses_in_torso(scene.task, dense, grasp)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pr2_assembly.model import work_clock
 from pr2_assembly.robot.base import BASE_LIMITS, BaseLimits, planar_distance, wrap_angle
 
 SAMPLE_S = 0.05
@@ -90,24 +91,27 @@ def plan_path(
     ``valid(x, y, yaw)`` is one collision query of the robot body; ``radius_m`` is the body's
     largest distance from the base origin (it sets the checking resolution so that no point
     moves more than ``check_step_m`` between checks); ``bounds_xy`` = (lower (2,), upper (2,)).
+    ``time_budget_s`` is work seconds (:mod:`pr2_assembly.model.work_clock`: checks counted, so
+    the same seed drives the same path on any machine); raises WallCapError past a wall cap.
     """
-    base, geometric, util = _ompl()
+    _, geometric, util = _ompl()
     util.setLogLevel(util.LOG_NONE)
     util.RNG.setSeed(int(seed) % (2**31 - 2) + 1)  # before anything allocates an RNG
     util.setLogLevel(util.LOG_WARN)
     space = _space(bounds_xy)
     setup = geometric.SimpleSetup(space)
-    setup.setStateValidityChecker(lambda s: bool(valid(s.getX(), s.getY(), s.getYaw())))
+
+    def checked(s) -> bool:
+        work_clock.tick()
+        return bool(valid(s.getX(), s.getY(), s.getYaw()))
+
+    setup.setStateValidityChecker(checked)
     extent = space.getMaximumExtent()
     setup.getSpaceInformation().setStateValidityCheckingResolution(check_step_m / (extent * (1 + radius_m)))
     setup.setStartAndGoalStates(_state(space, start), _state(space, goal))
     setup.setPlanner(geometric.RRTConnect(setup.getSpaceInformation()))
-    pdef = setup.getProblemDefinition()
-    ptc = base.plannerOrTerminationCondition(
-        base.timedPlannerTerminationCondition(max(float(time_budget_s), 1e-3)),
-        base.exactSolnPlannerTerminationCondition(pdef),
-    )
-    setup.solve(ptc)
+    with work_clock.wall_cap(work_clock.cap_for(time_budget_s), "base drive planning"):
+        work_clock.solve(setup, float(time_budget_s))
     if not setup.haveExactSolutionPath():
         return None
     path = setup.getSolutionPath()

@@ -1,11 +1,11 @@
-"""Wall-clock budgets on shared cores: did a spent budget run out of work, or of the machine?
+"""Wall-clock caps on shared cores: did a call run out of the machine, or of its work?
 
-The planners' budgets are wall time, what a user waits for. On cores shared with other work a
-budget can run out while this process got only a fraction of it (on the bench machine, 2 cores
-shared by several sessions, an 8 s object-planning budget came with 1.5 to 3 s of CPU). Such a
-failure is the machine's load, not the problem's difficulty: the budget is not raised for it
-(the same budget on an idle machine gives the planner the whole of it), but its message says so,
-so that a reader (and the bench's failure count) can tell the two apart.
+The planners' budgets are work (:mod:`pr2_assembly.model.work_clock`), the same on any machine;
+wall time only caps a call from outside. On cores shared with other work a cap can pass while
+this process got only a fraction of it (on the bench machine, 2 cores shared by several
+sessions, 8 s of wall time came with 1.5 to 3 s of CPU). Such a failure is the machine's load,
+not the problem's difficulty, so the cap's message says so (:func:`busy_note`), and a reader
+(and the bench's failure count) can tell the two apart.
 """
 
 from __future__ import annotations

@@ -128,7 +128,7 @@ class ArmScene:
         """A one-arm carry along ``poses`` as the arm planner resolves it where its nearest-IK
         follow fails (:func:`~pr2_assembly.arm_planning.resolved_carry`, on the arm planner's
         densified path): from a start with an approach to an end with a retreat, by
-        ``deadline`` (``time.monotonic()``). On success :attr:`ends` holds the configurations
+        ``deadline`` (work clock, s). On success :attr:`ends` holds the configurations
         after the retreat."""
         self._park_idle((side,))
         dense = densify_path(poses)[0]

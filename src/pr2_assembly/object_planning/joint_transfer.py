@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from pr2_assembly.arm_planning import kinematics, longest_track
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.geometry import densify, invert
 from pr2_assembly.object_planning import se3_planning
 from pr2_assembly.robot.gripper import torso_pose
@@ -111,14 +112,23 @@ def _bounds(kin, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _solve(free, levers, kin, ends, budget_s: float, step_m: float) -> list[np.ndarray] | None:
-    """RRTConnect between two configurations in lever-scaled joint space; simplified path (M, 7)."""
+    """RRTConnect between two configurations in lever-scaled joint space; simplified path (M, 7).
+
+    ``budget_s`` is work seconds (:mod:`pr2_assembly.model.work_clock`): the search and its
+    simplification (a quarter of it, at least 0.05 s) stop on a check count, not a wall time.
+    """
     from ompl import geometric
 
     lower, upper = _bounds(kin, *ends)
     space = _space(lower * levers, upper * levers)
     setup = geometric.SimpleSetup(space)
     unscale = 1.0 / np.where(levers > 0, levers, 1.0)
-    setup.setStateValidityChecker(lambda s: bool(free(np.array([s[i] for i in range(7)]) * unscale)))
+
+    def valid(s) -> bool:
+        work_clock.tick()
+        return bool(free(np.array([s[i] for i in range(7)]) * unscale))
+
+    setup.setStateValidityChecker(valid)
     # part motion <= sum_j lever_j |dq_j| <= sqrt(7) * (Euclidean step in scaled space)
     setup.getSpaceInformation().setStateValidityCheckingResolution(
         step_m / math.sqrt(7.0) / space.getMaximumExtent()
@@ -131,9 +141,10 @@ def _solve(free, levers, kin, ends, budget_s: float, step_m: float) -> list[np.n
         states.append(state)
     setup.setStartAndGoalStates(states[0], states[1])
     setup.setPlanner(geometric.RRTConnect(setup.getSpaceInformation()))
-    if not (setup.solve(budget_s) and setup.haveExactSolutionPath()):
+    if not (work_clock.solve(setup, budget_s) and setup.haveExactSolutionPath()):
         return None
-    setup.simplifySolution(max(0.05, 0.25 * budget_s))
+    setup.simplifySolution(work_clock.until(work_clock.now() + max(0.05, 0.25 * budget_s)))
+    work_clock.check_wall()
     path = setup.getSolutionPath()
     return [np.array([path.getState(k)[i] for i in range(7)]) * unscale for k in range(path.getStateCount())]
 

@@ -35,8 +35,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from pr2_assembly.model import Task
-from pr2_assembly.model.busy_cores import busy_note
+from pr2_assembly.model import Task, work_clock
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.plan_types import ObjectPlan, PartPath, Step
 from pr2_assembly.object_planning.object_lines import StepError, plan_lines, straight_out, unit
@@ -180,7 +179,7 @@ def _plan_step(
     task, step, world_poses, settings: dict, scene: Scene
 ) -> tuple[PartPath | ObjectPlan, StepStats]:
     began, stats = time.perf_counter(), StepStats()
-    deadline = began + settings["time_budget_s"]
+    deadline = work_clock.now() + settings["time_budget_s"]
     if settings.pop("turn_threads", False):
         settings = {**settings, "screw_turn": screw_turn_for(task, step.part, world_poses)}
     try:
@@ -246,13 +245,12 @@ def plan_step(
     return _plan_step(task, step, world_poses, settings, scene)[0]
 
 
-def _out_of_time(step: Step, k: int, n: int, budget: float, began: tuple, done: tuple) -> ObjectPlan:
-    """The failed plan of a call whose ``budget`` was spent before step ``k``; ``began``: the
-    call's (wall, process CPU) start times."""
+def _out_of_time(step: Step, k: int, n: int, budget: float, began: float, done: tuple) -> ObjectPlan:
+    """The failed plan of a call whose work ``budget`` was spent before step ``k``; ``began``:
+    the call's wall start time (the message has no busy-cores note: work does not slow down)."""
     paths, step_stats = done
-    elapsed = time.perf_counter() - began[0]
+    elapsed = time.perf_counter() - began
     message = f"{step.part}: the time budget of {budget:.2f} s was spent before step {k + 1}/{n}"
-    message += busy_note(elapsed, time.process_time() - began[1])  # shared cores: say so
     _LOG.warning("object planning failed: %s", message)
     stats = plan_stats(paths, step_stats)
     return ObjectPlan(False, message, ErrorCode.TIMEOUT, tuple(paths), step.part, elapsed, stats=stats)
@@ -279,7 +277,9 @@ def plan(
     planner : str
         One of :data:`PLANNERS`.
     time_budget_s : float
-        Wall-time budget (s) of the whole call; each step's OMPL query gets what is left.
+        Work budget (work seconds, :mod:`pr2_assembly.model.work_clock`) of the whole call; each
+        step's OMPL query gets what is left. The call's wall-clock safety cap is
+        :func:`~pr2_assembly.model.work_clock.cap_for` of it.
     seed : int
         Seed of the call; step ``k`` seeds OMPL with a value derived from ``seed`` and ``k``.
     clearance_m : float, optional
@@ -306,24 +306,35 @@ def plan(
     ------
     RequestError
         Unknown planner, unusable settings or a malformed step.
+    WallCapError
+        The call's wall-clock safety cap passed (``ErrorCode.TIMEOUT``; the run fails).
     """
-    began, cpu_began, scene = time.perf_counter(), time.process_time(), Scene.of(task)
+    began, scene = time.perf_counter(), Scene.of(task)
     clearance_m = check_settings(planner, time_budget_s, clearance_m, scene.lengths)
     for step in steps:
         check_step(task, step)
+    options = {"planner": planner, "seed": seed, "clearance_m": clearance_m, "carry": carry}
+    with work_clock.wall_cap(work_clock.cap_for(time_budget_s), "object planning"):
+        return _plan_steps(
+            task, steps, (time_budget_s, began, scene), {**options, "turn_threads": turn_threads}
+        )
+
+
+def _plan_steps(task: Task, steps: Sequence[Step], call: tuple, options: dict) -> ObjectPlan:
+    """:func:`plan`'s steps in order, each within what the call's work budget leaves; ``call``:
+    (work budget s, wall start, Scene)."""
+    (time_budget_s, began, scene), work_began = call, work_clock.now()
+    planner = options["planner"]
     world_poses = {p.name: p.initial for p in task.parts}
     paths, step_stats = [], []
     for k, step in enumerate(steps):
-        left = time_budget_s - (time.perf_counter() - began)
+        left = time_budget_s - (work_clock.now() - work_began)
         if left <= 0.0:  # the budget bounds the whole call: no step starts once it is spent
-            return _out_of_time(step, k, len(steps), time_budget_s, (began, cpu_began), (paths, step_stats))
+            return _out_of_time(step, k, len(steps), time_budget_s, began, (paths, step_stats))
         settings = {
-            "planner": planner,
+            **options,
             "time_budget_s": max(left, 1e-3),
-            "seed": seed * 1009 + k,
-            "clearance_m": clearance_m,
-            "carry": carry,
-            "turn_threads": turn_threads,
+            "seed": options["seed"] * 1009 + k,
             "search_s": SEARCH_SHARE * left / (len(steps) - k),  # leaves the later steps their time
         }
         result, stats = _plan_step(task, step, world_poses, settings, scene)

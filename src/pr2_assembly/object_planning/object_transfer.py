@@ -16,6 +16,9 @@ lines by IK, in the arm planner's order:
    repaired with a joint-space bridge (:func:`joint_transfer.repair`) and checked again;
 4. else the next seed, then the next choice, within the step's share of the time budget.
 
+Every budget here is work seconds (:mod:`pr2_assembly.model.work_clock`): which attempt, repair
+or choice comes next depends on counted checks, never on the machine's speed.
+
 A squeeze carrier's filter also keeps the part at orientations its squeeze holds it in
 (:class:`~pr2_assembly.arm_planning.SqueezeCarry`: the weight's lever about the squeeze axis
 within the pads' torsion), and the finished path is checked pose by pose; the fallback planned
@@ -25,12 +28,11 @@ without the arms keeps the first squeeze that holds at the fixed poses.
 from __future__ import annotations
 
 import logging
-import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from pr2_assembly.model import Task
+from pr2_assembly.model import Task, work_clock
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.object_planning import joint_transfer, reachability, se3_planning
 from pr2_assembly.object_planning.object_lines import Lines, StepError, assemble, path_free
@@ -114,7 +116,7 @@ def _budget_shares(task, settings: dict) -> dict:
     budget = settings["time_budget_s"]
     recheck = min(max(RECHECK_SHARE * budget, RECHECK_MIN_S), 0.5 * budget)
     search = max(budget * (1.0 - SMOOTH_SHARE) - recheck, 1e-3)
-    deadline = time.perf_counter() + budget - recheck
+    deadline = work_clock.now() + budget - recheck
     return {**settings, "time_budget_s": search, "deadline": deadline, "smooth_s": SMOOTH_SHARE * budget}
 
 
@@ -174,13 +176,13 @@ def _repaired(task, step, probes, path: tuple, carrier, settings: dict) -> tuple
 def _attempts(task, step, lines: Lines, settings: dict, budget: float):
     """(carrier, filter, settings) of each SE(3) attempt, while the search ``budget`` (s) lasts.
 
-    ``settings["deadline"]`` is when the search ends (``time.perf_counter()`` seconds).
+    ``settings["deadline"]`` is when the search ends (work clock seconds).
     """
-    deadline = time.perf_counter() + budget
+    deadline = work_clock.now() + budget
     for carrier in _carriers(task, step, lines):
         carry = carrier.planning_filter(task, lines.fixed)
         for attempt in range(SE3_ATTEMPTS):
-            left = deadline - time.perf_counter()
+            left = deadline - work_clock.now()
             if left <= MIN_ATTEMPT_S:
                 return
             cap = ATTEMPT_BUDGET_S if carrier.squeeze is None else SQUEEZE_ATTEMPT_S
@@ -236,7 +238,7 @@ def _attempt(task, step, probes, lines, carrier, carry, tries: dict, stats):
     _LOG.info(
         "%s: %s fails IK at pose %d (%s); repairing", step.part, carrier.label, check.fail_index, check.reason
     )
-    left = min(deadline - time.perf_counter(), ATTEMPT_BUDGET_S)
+    left = min(deadline - work_clock.now(), ATTEMPT_BUDGET_S)
     if left <= MIN_ATTEMPT_S:
         raise StepError(ErrorCode.TIMEOUT, "no time left to repair the path")
     poses, phases = _repaired(task, step, probes, (poses, phases), carrier, {**tries, "time_budget_s": left})
@@ -259,7 +261,7 @@ def _search(task, step, probes, lines: Lines, settings: dict, stats, budget: flo
     """The first verified path (a :class:`_Kept`) or None, and the last failure's text.
 
     The SE(3) attempts take the search ``budget`` (s); the resolved carries of the paths that
-    failed end by ``reserve`` (``time.perf_counter()``), where the fallback's time begins."""
+    failed end by ``reserve`` (work clock), where the fallback's time begins."""
     why = "no grasp/arm choice reaches the fixed poses and follows the straight lines"
     unverified = []
     for carrier, carry, tries in _attempts(task, step, lines, settings, budget):
@@ -280,18 +282,17 @@ def _search(task, step, probes, lines: Lines, settings: dict, stats, budget: flo
 
 def _resolved(step, probes, unverified: list, deadline: float):
     """The first of the ``unverified`` paths (carrier, poses, phases, kind: the search's first
-    one-arm failures in their order, which the seed sets, not the deadline) whose one-arm carry
+    one-arm failures in their order, which the seed sets) whose one-arm carry
     the arm planner resolves (its free joint chosen along the path, which it asks for when no
     choice works by the nearest IK), as a :class:`_Kept`; None if none or when ``deadline``
-    (``time.perf_counter()``) passes. A path that verified by the nearest IK is kept as before."""
+    (work clock) passes. A path that verified by the nearest IK is kept as before."""
     arms = probes.scene.arms()
     for carrier, poses, phases, kind in unverified:
-        left = deadline - time.perf_counter()
-        if left <= 0.0:
+        if deadline - work_clock.now() <= 0.0:
             return None
         arms.sync(probes.poses)
         ((side, grasp),) = carrier.grasps.items()
-        if arms.resolved(step.part, np.asarray(poses), side, grasp, time.monotonic() + left).success:
+        if arms.resolved(step.part, np.asarray(poses), side, grasp, deadline).success:
             return _Kept(poses, phases, carrier.label, f"{kind}, resolved", arms.ends)
     return None
 
@@ -301,12 +302,12 @@ def carried_path(
 ) -> tuple[list, list]:
     """The first path a grasp/arm choice passes the arm planner's checks with (see the module).
 
-    The search takes at most ``search_s`` seconds; when nothing verifies by then, the step falls
+    The search takes at most ``search_s`` work seconds; when nothing verifies by then, the step falls
     back to a path planned without the arms (logged; ``stats.carrier`` stays empty) within the
     rest of ``settings["time_budget_s"]``. The arms' state (as the arm planner will leave them)
     moves on (HOME after a fallback: the arm planner's choice is unknown then).
     """
-    began = time.perf_counter()
+    began = work_clock.now()
     reserve = began + settings["time_budget_s"] - FALLBACK_S  # the fallback's time from here on
     search_s = min(search_s, reserve - began)
     best, why = _search(task, step, probes, lines, settings, stats, search_s, reserve)
@@ -315,6 +316,6 @@ def carried_path(
         stats.carrier, stats.kind = best.carrier, best.kind
         return best.poses, best.phases
     _LOG.warning("%s: no path the arms can carry (%s); planning without the arms", step.part, why)
-    left = max(settings["time_budget_s"] - (time.perf_counter() - began), MIN_ATTEMPT_S)
+    left = max(settings["time_budget_s"] - (work_clock.now() - began), MIN_ATTEMPT_S)
     squeeze = reachability.squeeze_filter(task, step.part, lines.fixed)  # None but for a squeeze
     return free_path(task, step, probes, lines, {**settings, "time_budget_s": left}, stats, squeeze)

@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import itertools
 import math
-import time
 
 import fcl
 import numpy as np
 import trimesh
 
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.geometry import interpolate, pose_error
 
@@ -182,16 +182,17 @@ def least_clearance(probe: PartProbe, poses, deadline: float = math.inf) -> floa
     """Least distance (task units) of the probe's pieces to its world over ``poses`` (N, 4, 4).
 
     FCL's broad-phase distance, piece by piece; 0 where they touch. The poses are visited
-    coarse to fine (every 16th, then the ones between...), so that where ``deadline``
-    (``time.perf_counter()``) comes first, the poses measured are spread over the whole path
-    (NaN when none was).
+    coarse to fine (every 16th, then the ones between...), so that where ``deadline`` (work
+    clock: a distance query per piece counts) comes first, the poses measured are spread over
+    the whole path (NaN when none was).
     """
     poses = np.asarray(poses)
     best, seen = math.inf, np.zeros(len(poses), dtype=bool)
     for stride in (16, 8, 4, 2, 1):
         for k in np.flatnonzero(~seen[::stride]) * stride:
-            if time.perf_counter() >= deadline:
+            if work_clock.now() >= deadline:
                 return best if seen.any() else math.nan
+            work_clock.tick(len(probe.pieces))
             seen[k] = True
             best = min(best, _distance(probe, poses[k]))
     return best

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.errors import RequestError
 
 _LOG = logging.getLogger(__name__)
@@ -28,7 +29,7 @@ _LOG = logging.getLogger(__name__)
 PLANNERS = ("RRTConnect", "RRT", "KPIECE1", "BKPIECE1", "LBKPIECE1", "PRM", "RRTstar", "BITstar")
 """OMPL geometric planners accepted by name; RRTConnect is the nearest relative of MSL's RRTExtExt."""
 
-SHORTCUT_BATCH = 5  # shortcut attempts between two looks at the clock
+SHORTCUT_BATCH = 5  # shortcut attempts between two looks at the work clock
 IDLE_BATCHES = 2  # shortcutting stops after this many batches in a row that change nothing
 BATCHES_PER_STATE = 2  # ... or after this many batches per state of the path it started from
 ValidityFn = Callable[[np.ndarray, np.ndarray], bool]
@@ -40,7 +41,8 @@ class TransferResult:
 
     ``raw`` holds the planner's waypoints and ``smoothed`` the PathSimplifier output, both
     lists of (4, 4) poses from start to goal (empty when unsolved). ``checks`` counts calls of
-    the validity callback during solve and simplification, which took ``ompl_s`` seconds.
+    the validity callback during solve and simplification, which took ``ompl_s`` wall seconds
+    (reported only: the work clock, :mod:`pr2_assembly.model.work_clock`, made the decisions).
     """
 
     solved: bool
@@ -160,6 +162,7 @@ class CountingChecker:
 
     def __call__(self, state) -> bool:
         self.calls += 1
+        work_clock.tick()
         rotation = state.rotation()
         matrix = quat_matrix(rotation.x, rotation.y, rotation.z, rotation.w)
         return self.valid(matrix, np.array((state.getX(), state.getY(), state.getZ())))
@@ -213,8 +216,8 @@ def straighten_rotation(si, path, deadline: float = math.inf) -> int:
 
     RRT-style paths keep the random orientations of their samples; shortcutting keeps some of
     them when a straight connection is blocked. Waypoints are tried in order, each accepted
-    only if the motions to its neighbours are valid, until ``deadline``. Returns the number of
-    waypoints changed.
+    only if the motions to its neighbours are valid, until ``deadline`` (work clock). Returns the
+    number of waypoints changed.
     """
     count = path.getStateCount()
     if count < 3:
@@ -222,7 +225,7 @@ def straighten_rotation(si, path, deadline: float = math.inf) -> int:
     targets = _slerp_targets(_path_poses(path))
     changed = 0
     for i in range(1, count - 1):
-        if time.perf_counter() >= deadline:
+        if work_clock.now() >= deadline:
             break
         state = path.getState(i)
         backup = state_pose(state)
@@ -237,30 +240,32 @@ def straighten_rotation(si, path, deadline: float = math.inf) -> int:
 
 
 def _simplify_until(simplifier, path, deadline: float) -> None:
-    """OMPL's ``simplify`` (reduction, shortcuts, B-spline, until nothing improves) up to ``deadline``."""
-    left = deadline - time.perf_counter()
-    if left > 0.0:
-        simplifier.simplify(path, left)
+    """OMPL's ``simplify`` (reduction, shortcuts, B-spline, until nothing improves) up to
+    ``deadline`` (work clock: OMPL looks at it between its operations)."""
+    if work_clock.now() < deadline:
+        simplifier.simplify(path, work_clock.until(deadline))
+        work_clock.check_wall()
 
 
 def shortcut_path(si, path, deadline: float) -> int:
     """Shortcut the path with the search's own motion checker, in small batches, until ``deadline``.
 
     Each batch is :data:`SHORTCUT_BATCH` attempts of OMPL's vertex reduction and partial
-    shortcuts (one ``checkMotion`` each), so the clock is read every few milliseconds; it stops
+    shortcuts (one ``checkMotion`` each), so the work clock is read every few checks; it stops
     after :data:`IDLE_BATCHES` batches in a row that change nothing or
-    :data:`BATCHES_PER_STATE` per state of the path (a count, so the same seed smooths the same
-    way on any machine unless the deadline comes first). Returns the batches run.
+    :data:`BATCHES_PER_STATE` per state of the path, or at ``deadline`` (work clock: all counts,
+    so the same seed smooths the same way on any machine). Returns the batches run.
     """
-    if time.perf_counter() >= deadline:
+    if work_clock.now() >= deadline:
         return 0
     _, geometric, _ = _ompl()
     simplifier = geometric.PathSimplifier(si)
     batches = idle = 0
     most = BATCHES_PER_STATE * path.getStateCount()
-    while idle < IDLE_BATCHES and batches < most and time.perf_counter() < deadline:
+    while idle < IDLE_BATCHES and batches < most and work_clock.now() < deadline:
+        work_clock.check_wall()
         changed = simplifier.reduceVertices(path, SHORTCUT_BATCH, SHORTCUT_BATCH)
-        if time.perf_counter() < deadline:
+        if work_clock.now() < deadline:
             changed = simplifier.partialShortcutPath(path, SHORTCUT_BATCH, SHORTCUT_BATCH) or changed
         idle = 0 if changed else idle + 1
         batches += 1
@@ -270,10 +275,10 @@ def shortcut_path(si, path, deadline: float) -> int:
 def smooth_path(
     si, path, deadline: float = math.inf, rope: tuple[float, float] = (1.0, 0.1), thorough: bool = False
 ) -> None:
-    """Shortcut the path and straighten its orientations, by ``deadline`` (``time.perf_counter()``).
+    """Shortcut the path and straighten its orientations, by ``deadline`` (work clock, s).
 
     Default: orientation straightening, :func:`shortcut_path`, straightening again, each
-    looking at the clock between checks, so the smoothing ends by ``deadline`` (the free-flying
+    looking at the work clock between checks, so the smoothing ends by ``deadline`` (the free-flying
     paths: the bench found OMPL's full ``simplify`` costing up to 10 times the search).
 
     ``thorough`` (a path the PR2 must carry): OMPL's full ``simplify`` until nothing improves
@@ -293,15 +298,6 @@ def smooth_path(
     straighten_rotation(si, path, deadline)
     shortcut_path(si, path, deadline)
     straighten_rotation(si, path, deadline)
-
-
-def _until_solved(setup, seconds: float):
-    """Stop at the first exact solution or after ``seconds``."""
-    base, _, _ = _ompl()
-    return base.plannerOrTerminationCondition(
-        base.timedPlannerTerminationCondition(max(seconds, 1e-3)),
-        base.exactSolnPlannerTerminationCondition(setup.getProblemDefinition()),
-    )
 
 
 def plan_transfer(
@@ -331,7 +327,7 @@ def plan_transfer(
     bounds : ((3,), (3,))
         Translation bounds of the part frame origin (m).
     planner, time_budget_s, seed
-        Planner name (one of :data:`PLANNERS`), wall-time cap of ``solve`` (s), OMPL seed.
+        Planner name (one of :data:`PLANNERS`), work budget of ``solve`` (work clock s), OMPL seed.
     fraction : float
         State validity checking resolution (see :func:`resolution_fraction`).
     radius_m : float, optional
@@ -341,32 +337,37 @@ def plan_transfer(
     smooth : bool
         Smooth with :func:`smooth_path` (OMPL's PathSimplifier plus orientation straightening).
     deadline : float, optional
-        ``time.perf_counter()`` by which the smoothing ends (default: ``time_budget_s`` from now):
+        Work clock time (s) by which the smoothing ends (default: ``time_budget_s`` from now):
         the search and the smoothing together stay within it.
     rope : (float, float)
         Step and tolerance of the rope shortcut (see :func:`smooth_path`).
     thorough : bool
         Smooth until nothing improves (a path the PR2 must carry, see :func:`smooth_path`).
     smooth_s : float
-        Most seconds the smoothing may take after the search (still ending by ``deadline``).
+        Most work seconds the smoothing may take after the search (still ending by ``deadline``).
     relaxed : (callable, float), optional
-        ``(valid, after_s)``: when the search has no path after ``after_s`` seconds, the same
+        ``(valid, after_s)``: when the search has no path after ``after_s`` work seconds, the same
         search (its trees: every state and motion valid for ``valid`` already) goes on with the
         looser ``valid`` (a smaller margin) for the rest of ``time_budget_s``;
         ``result.relaxed`` says so. The smoothing then uses the looser check too.
+
+    Raises
+    ------
+    WallCapError
+        An enclosing wall cap (:func:`pr2_assembly.model.work_clock.wall_cap`) passed.
     """
-    deadline = time.perf_counter() + float(time_budget_s) if deadline is None else deadline
+    deadline = work_clock.now() + float(time_budget_s) if deadline is None else deadline
     seed_ompl(seed)  # before anything allocates an RNG
     space = make_space(*bounds, rotation_weight=1.0 if radius_m is None else 2.0 * radius_m)
     checker = CountingChecker(valid)
     setup = _setup(space, checker, start, goal, planner, fraction)
-    began = time.perf_counter()
+    began, work_began = time.perf_counter(), work_clock.now()
     first_s = float(time_budget_s) if relaxed is None else min(relaxed[1], float(time_budget_s))
-    status = setup.solve(_until_solved(setup, first_s))
+    status = work_clock.solve(setup, first_s)
     relax = relaxed is not None and not setup.haveExactSolutionPath()
     if relax:  # the same trees grow on with the looser check
         checker.valid = relaxed[0]
-        status = setup.solve(_until_solved(setup, float(time_budget_s) - (time.perf_counter() - began)))
+        status = work_clock.solve(setup, float(time_budget_s) - (work_clock.now() - work_began))
     result = TransferResult(solved=bool(setup.haveExactSolutionPath()), status=status.asString())
     result.relaxed = relax
     result.solve_s = time.perf_counter() - began
@@ -375,7 +376,8 @@ def plan_transfer(
         result.raw = _path_poses(path)
         began = time.perf_counter()
         if smooth:
-            smooth_path(setup.getSpaceInformation(), path, min(deadline, began + smooth_s), rope, thorough)
+            end = min(deadline, work_clock.now() + smooth_s)
+            smooth_path(setup.getSpaceInformation(), path, end, rope, thorough)
         result.simplify_s = time.perf_counter() - began
         result.smoothed = _path_poses(path)
     result.checks = checker.calls

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.plan_types import ObjectPlan
 from pr2_assembly.pipeline import stations
@@ -39,22 +40,24 @@ def time_left_s(run) -> float:
 
 
 def capped(run, budget: float) -> float:
-    """``budget`` (s) cut to the run's time left (:func:`time_left_s`): a replan's call cannot
-    run past the run's time limit; 0 when nothing is left (no call is made then)."""
-    return max(min(float(budget), time_left_s(run)), 0.0)
+    """``budget`` (work seconds) while the run's time limit leaves wall time, else 0 (no call is
+    made then). The limit is wall time, so it cuts no budget (a cut budget would plan differently
+    on a slower machine): each call runs under a wall cap of the time left (:func:`limited`)."""
+    return float(budget) if time_left_s(run) > 0.0 else 0.0
+
+
+def limited(run):
+    """The wall cap of a replan's call: the run's time left (:func:`time_left_s`)."""
+    return work_clock.wall_cap(
+        max(time_left_s(run), 0.0), f"the run's time limit of {limit_s(run.settings):.0f} s"
+    )
 
 
 def _room(run, budget: float, grown: float) -> bool:
     """True if a call just made with ``budget`` may be made again with ``grown``: it is the
-    first try (not ``grown`` already) and the run's time limit leaves that much."""
-    if budget == grown:
-        return False
-    left = time_left_s(run)
-    if left < grown:
-        run.progress(
-            f"not planning again with a larger budget: {max(left, 0.0):.0f} s of the run's time left"
-        )
-    return left >= grown
+    first try (not ``grown`` already) and the run's time limit is not spent (the grown call
+    runs under its wall cap: :func:`limited`)."""
+    return budget != grown and time_left_s(run) > 0.0
 
 
 def spent(run) -> str:
@@ -74,8 +77,8 @@ def _out_of_time(run, plan_type, what: str):
 def plan_motions(run, current, steps, seed: int, poses: dict):
     """Object and arm plans of ``steps`` from ``current`` (its parts at ``poses``):
     (paths, arms, ''), or (failed plan, None, why not). A part pushed home is planned to its
-    release, as in the first plan (:func:`.stations.released_steps`). Each call's budget is cut
-    to the run's time left (:func:`capped`)."""
+    release, as in the first plan (:func:`.stations.released_steps`). Each call runs under a
+    wall cap of the run's time left (:func:`limited`)."""
     steps = stations.released_steps(current, steps)
     paths = _object_paths(run, current, steps, seed)
     if not paths.success:
@@ -88,19 +91,20 @@ def plan_motions(run, current, steps, seed: int, poses: dict):
 
 def _object_paths(run, current, steps, seed: int):
     """The object plan of ``steps``; a call out of its budget (``ErrorCode.TIMEOUT``) is made
-    once more with :data:`BUDGET_GROWTH` times it when the run's time left holds that."""
+    once more with :data:`BUDGET_GROWTH` times it while the run's time limit is not spent."""
     backend, settings = run.backend, run.settings
     grown = BUDGET_GROWTH * settings.object_time_budget_s
     for budget in (settings.object_time_budget_s, grown):
         cut = capped(run, budget)
         if cut <= 0.0:
             return _out_of_time(run, ObjectPlan, "object planning")
-        paths = run.timed(
-            "object",
-            lambda cut=cut: backend.plan_object_paths(
-                current, steps, settings.planner, seed, cut, turn_threads=settings.turn_threads
-            ),
-        )
+        with limited(run):
+            paths = run.timed(
+                "object",
+                lambda cut=cut: backend.plan_object_paths(
+                    current, steps, settings.planner, seed, cut, turn_threads=settings.turn_threads
+                ),
+            )
         if paths.success or paths.error_code != ErrorCode.TIMEOUT or not _room(run, budget, grown):
             break
         run.progress(f"{paths.message}; planning again with {BUDGET_GROWTH:g} times the time budget")
@@ -110,8 +114,8 @@ def _object_paths(run, current, steps, seed: int):
 def _arm_motions(run, current, steps, seed: int, paths):
     """The arm plan of ``steps`` along ``paths``; a call out of its budget
     (``ErrorCode.TIMEOUT``, whatever its message says) is made once more with
-    :data:`ARM_BUDGET_GROWTH` times the planner's call budget when the run's time left holds
-    that. The call budget is the backend's own (0) unless the run's time left is shorter."""
+    :data:`ARM_BUDGET_GROWTH` times the planner's call budget while the run's time limit is not
+    spent. The first call budget is the backend's own (0)."""
     backend, settings = run.backend, run.settings
     own = float(getattr(backend, "arm_call_budget_s", CALL_BUDGET_S))
     grown = ARM_BUDGET_GROWTH * own
@@ -121,12 +125,13 @@ def _arm_motions(run, current, steps, seed: int, paths):
         if cut <= 0.0:
             return _out_of_time(run, ArmPlan, "arm planning")
         asked = 0.0 if cut == own else cut  # 0: the planner's own call budget
-        arms = run.timed(
-            "arm",
-            lambda asked=asked: backend.plan_arm_motion(
-                current, steps, paths.paths, seed, vel, acc, start_q=dict(run.arm_q), call_budget_s=asked
-            ),
-        )
+        with limited(run):
+            arms = run.timed(
+                "arm",
+                lambda asked=asked: backend.plan_arm_motion(
+                    current, steps, paths.paths, seed, vel, acc, start_q=dict(run.arm_q), call_budget_s=asked
+                ),
+            )
         if arms.success or arms.error_code != ErrorCode.TIMEOUT or not _room(run, budget, grown):
             break
         run.progress(

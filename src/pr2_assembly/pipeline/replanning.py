@@ -39,6 +39,7 @@ from pr2_assembly.pipeline.parking import fallback_lots, with_parking
 from pr2_assembly.pipeline.replan_motions import (
     BUDGET_GROWTH,  # noqa: F401 (tests read it here)
     capped,
+    limited,
     spent,
 )
 from pr2_assembly.pipeline.replan_motions import plan_motions as _plan_motions
@@ -364,12 +365,13 @@ def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:
 
 
 def _timed_order(run, ordering):
-    """The task plan of ``ordering`` in the task budget cut to the run's time left
-    (:func:`.replan_motions.capped`; none when nothing is left)."""
+    """The task plan of ``ordering`` in the task budget, under a wall cap of the run's time left
+    (:func:`.replan_motions.limited`; none when nothing is left)."""
     budget = capped(run, run.settings.task_time_budget_s)
     if budget <= 0.0:
         return TaskPlan(False, spent(run), ErrorCode.TIMEOUT)
-    return run.timed("task", lambda: _plan_task_from(ordering, run.settings.method, budget))
+    with limited(run):
+        return run.timed("task", lambda: _plan_task_from(ordering, run.settings.method, budget))
 
 
 def _plan_task_from(current, method: str, budget_s: float):

@@ -19,6 +19,7 @@ import numpy as np
 from pr2_assembly.model import Task
 from pr2_assembly.model.busy_cores import Stopwatch
 from pr2_assembly.model.errors import ErrorCode, NodeLostError, RequestError
+from pr2_assembly.model.work_clock import WallCapError, is_wall_cap, wall_cap
 from pr2_assembly.pipeline import recovery, stations
 from pr2_assembly.pipeline.backend import Backend
 from pr2_assembly.pipeline.report import AssemblyReport, StepReport
@@ -39,7 +40,7 @@ class Settings:
     velocity_scaling: float = 1.0
     acceleration_scaling: float = 1.0
     attempts: int = 3
-    time_limit_s: float | None = None  # wall time the run's attempts share (object budgets shrink to it)
+    time_limit_s: float | None = None  # wall time the run's attempts share (a wall cap: no budget shrinks)
     stop_after: str | None = None
     simulate: bool = True
     position_tolerance_m: float = 0.01
@@ -135,7 +136,7 @@ def assemble(
     report = report or AssemblyReport(task=task.name, seed=settings.seed)
     try:
         order = _timed(report, "task", lambda: backend.plan_task(settings.method, _task_budget(settings)))
-    except NodeLostError as exc:
+    except (NodeLostError, WallCapError) as exc:
         return _fail(report, str(exc), exc.code)
     report.task_plan = order
     progress(f"task planning ({settings.method}): {order.message}")
@@ -157,8 +158,9 @@ def assemble(
             )
         report.retries = attempt
         report.steps = [StepReport(part=s.part, stage=s.stage) for s in steps]
-        done = _attempt_recorded(backend, report, tried, steps, seed, (progress, on_step, injector))
-        if done or report.error_code == ErrorCode.NODE_LOST:
+        with wall_cap(_wall_left(settings, began), "the run (--time-limit)"):
+            done = _attempt_recorded(backend, report, tried, steps, seed, (progress, on_step, injector))
+        if done or report.error_code == ErrorCode.NODE_LOST or is_wall_cap(report.message):
             return report
         if attempt + 1 < settings.attempts:
             progress(f"attempt {attempt + 1} failed ({report.message}); retrying with another seed")
@@ -172,14 +174,19 @@ def _task_budget(settings: Settings) -> float:
     return min(settings.task_time_budget_s, settings.time_limit_s)
 
 
-def _within_limit(settings: Settings, began: float) -> Settings | None:
-    """The settings of the next attempt within the run's time limit (None once it is spent)."""
+def _wall_left(settings: Settings, began: float) -> float:
+    """Wall seconds of the run's time limit left (infinite without one)."""
     if settings.time_limit_s is None:
-        return settings
-    left = settings.time_limit_s - (time.perf_counter() - began)
-    if left <= 0.0:
-        return None
-    return replace(settings, object_time_budget_s=min(settings.object_time_budget_s, left))
+        return math.inf
+    return settings.time_limit_s - (time.perf_counter() - began)
+
+
+def _within_limit(settings: Settings, began: float) -> Settings | None:
+    """The settings of the next attempt within the run's time limit (None once it is spent).
+
+    The limit is wall time, so it only caps the attempt (:func:`wall_cap`); it shrinks no
+    planning budget, which would make the plan depend on the machine's speed."""
+    return None if _wall_left(settings, began) <= 0.0 else settings
 
 
 def _attempt_recorded(backend, report: AssemblyReport, settings: Settings, steps, seed: int, hooks) -> bool:
@@ -188,6 +195,9 @@ def _attempt_recorded(backend, report: AssemblyReport, settings: Settings, steps
     try:
         ok = _attempt(backend, report, settings, steps, seed, hooks)
     except NodeLostError as exc:  # no retry: the graph cannot serve another attempt
+        _fail(report, str(exc), exc.code)
+        ok = False
+    except WallCapError as exc:  # no retry: another seed would be a different plan, not a faster one
         _fail(report, str(exc), exc.code)
         ok = False
     except BaseException:  # KeyboardInterrupt: the caller reports the run as interrupted

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.collision import CollisionBody, CollisionWorld
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.interrupts import c_callback_call
@@ -254,6 +255,7 @@ class ArmCollisionChecker:
         touching : str, optional
             A resting part the fingers may touch (the part being grasped or released).
         """
+        work_clock.tick(work_clock.ARM_CHECK_UNITS)  # the planners' clock counts work, not wall time
         for side, (q, gap) in moving.items():
             self.arms[side].place(q, gap)
         for side, (q, gap) in self.static.items():

@@ -17,6 +17,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
 from pr2_assembly.model.geometry import interpolate
 from pr2_assembly.robot import ik_closed_form as cf
@@ -201,6 +202,7 @@ class ArmKinematics:
         -------
         IKResult
         """
+        work_clock.tick(work_clock.IK_UNITS)  # the planners' clock counts work, not wall time
         target = np.ascontiguousarray(target, dtype=float)
         seed = self.mid if seed is None else np.ascontiguousarray(seed, dtype=float)
         if target.shape != (4, 4):
@@ -255,6 +257,7 @@ class ArmKinematics:
             Solutions inside the soft limits, ordered by pan then roll branch.
         """
         seed = np.zeros(7) if seed is None else np.asarray(seed, dtype=float)
+        work_clock.tick(work_clock.IK_SWEEP_UNITS)
         pans = self._pan_grid(pan_step)
         q, violation = cf.solve_for_pans(self.geometry, target, pans, self.lower, self.upper)
         q = cf.unwrap_to_seed(q[violation == 0.0], seed, self.continuous)

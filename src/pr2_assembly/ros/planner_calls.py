@@ -15,6 +15,7 @@ import math
 
 from pr2_assembly import arm_planning, base_planning, object_planning
 from pr2_assembly.arm_planning import ArmPlan
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.plan_types import ObjectPlan
 from pr2_assembly.ros.conversions import (
@@ -56,8 +57,16 @@ def object_request(
     }
 
 
+def raise_wall_cap(response) -> None:
+    """Raise :class:`~pr2_assembly.model.work_clock.WallCapError` if the node's call hit its
+    wall-clock safety cap: the run fails as in process, it does not retry another choice."""
+    if not response.success and work_clock.is_wall_cap(response.message):
+        raise work_clock.WallCapError(response.message)
+
+
 def object_plan(response) -> ObjectPlan:
     """The ObjectPlan of a PlanObjectPaths response."""
+    raise_wall_cap(response)
     paths = tuple(msg_to_path(p, i) for i, p in enumerate(response.paths))
     code = ErrorCode(response.error_code)
     return ObjectPlan(
@@ -86,6 +95,7 @@ def arm_request(task, task_dir: str, steps, paths, seed: int, scaling, seen=None
 
 def arm_plan(response) -> ArmPlan:
     """The ArmPlan of a PlanArmMotion response (its motions, where the arms end)."""
+    raise_wall_cap(response)
     motions = tuple(msg_to_motion(m) for m in response.motions)
     final = msg_to_joints(response.final_state, "final_state")
     code = ErrorCode(response.error_code)

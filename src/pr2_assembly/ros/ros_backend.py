@@ -25,6 +25,7 @@ from actionlib import SimpleGoalState
 from visualization_msgs.msg import MarkerArray
 
 from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.errors import ErrorCode, NodeLostError
 from pr2_assembly.model.plan_types import ObjectPlan, TaskPlan
 from pr2_assembly.ros import planner_calls
@@ -52,8 +53,8 @@ MOTION_MARGIN_S, MOTION_SLOWDOWN = 30.0, 5.0
 
 
 def planner_timeout(budget_s: float) -> float:
-    """Wall seconds to wait for a planner whose call budget is ``budget_s`` (its last step may overrun)."""
-    return 2.0 * budget_s + 60.0
+    """Wall seconds to wait for a planner whose work budget is ``budget_s``: its wall cap and a minute."""
+    return work_clock.cap_for(budget_s) + 60.0
 
 
 class RosBackend:
@@ -109,11 +110,12 @@ class RosBackend:
     def plan_task(self, method: str, budget_s: float = 0.0) -> TaskPlan:
         r = call_service(
             self.proxies["/task_planner/plan_task"],
-            max(TASK_CALL_S, 2.0 * budget_s),
+            max(TASK_CALL_S, planner_timeout(budget_s)),
             task_dir=self.task_dir,
             method=method,
             time_budget_s=budget_s,
         )
+        planner_calls.raise_wall_cap(r)
         steps = tuple(msg_to_step(s, i) for i, s in enumerate(r.steps))
         return TaskPlan(
             r.success,
@@ -130,6 +132,7 @@ class RosBackend:
         """Stations and drives from the task planner node's ``~plan_base`` (``budget_s``: per drive)."""
         request = planner_calls.base_request(self.task_dir, steps, seed, budget_s)
         response = call_service(self.proxies["/task_planner/plan_base"], BASE_CALL_S, **request)
+        planner_calls.raise_wall_cap(response)
         return msg_to_base_plan(response, self.task)
 
     def plan_object_paths(

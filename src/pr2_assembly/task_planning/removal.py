@@ -7,10 +7,9 @@ goal (:mod:`pr2_assembly.arm_planning.push_motion`).
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
+from pr2_assembly.model import work_clock
 from pr2_assembly.task_planning.disassembly import AssemblyModel, PlanTimeoutError, disassemble
 from pr2_assembly.task_planning.task_planner import heuristic_order
 
@@ -18,11 +17,11 @@ from pr2_assembly.task_planning.task_planner import heuristic_order
 def removal_directions(task, time_budget_s: float = 30.0, last=(), strict: bool = False) -> dict:
     """Part name -> (3,) unit removal direction (world) of ``task``'s parts at their goals;
     empty when the assembly has no order (make_task's order check says why) or none was found
-    within ``time_budget_s`` (the deadline is on :func:`.disassembly.check_deadline`'s clock).
+    within ``time_budget_s`` (work seconds: :func:`.disassembly.check_deadline` counts them).
     ``last``: parts the disassembly takes out after the others where it can (the base that stays
     put: the others go in while it is there). ``strict``: running out of the budget raises
     :class:`.disassembly.PlanTimeoutError` rather than returning {}."""
-    deadline = time.perf_counter() + time_budget_s
+    deadline = work_clock.now() + time_budget_s
     try:
         model = AssemblyModel(task).build(deadline)
         order, _ = heuristic_order(model)

@@ -9,19 +9,31 @@ an :class:`.disassembly.AssemblyModel` (not imported: that module re-exports thi
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from pr2_assembly.model import work_clock
+
+SEARCH_UNITS = 40
+"""Work units (:mod:`pr2_assembly.model.work_clock`) one deadline check of the task planner
+stands for: one removal query, one blocking-graph entry or one parking test. Measured in process
+CPU time on the reference machine (bench/RESULTS.md, detclock): the verified plans of eight
+shipped worlds (table, bookshelf, chair, tall_shelf, kits) took 1.3 to 6 ms of CPU a check, so
+at 40 units (1.5 ms) a work second is at most about a CPU second of that search."""
+
 
 class PlanTimeoutError(Exception):
-    """The time budget ran out (caught by the planner, reported as ``ErrorCode.TIMEOUT``)."""
+    """The work budget ran out (caught by the planner, reported as ``ErrorCode.TIMEOUT``)."""
 
 
 def check_deadline(deadline: float) -> None:
-    """Raise :class:`PlanTimeoutError` once ``time.perf_counter()`` passes ``deadline``."""
-    if time.perf_counter() > deadline:
+    """Count one search step (:data:`SEARCH_UNITS`); raise :class:`PlanTimeoutError` once the
+    work clock passes ``deadline`` (s), :class:`~pr2_assembly.model.work_clock.WallCapError`
+    once an enclosing wall cap has."""
+    work_clock.tick(SEARCH_UNITS)
+    work_clock.check_wall()
+    if work_clock.now() > deadline:
         raise PlanTimeoutError
 
 

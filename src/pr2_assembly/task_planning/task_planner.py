@@ -28,7 +28,7 @@ from functools import partial
 
 import numpy as np
 
-from pr2_assembly.model.busy_cores import Stopwatch
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.errors import ErrorCode, RequestError
 from pr2_assembly.model.ordering import quantised
 from pr2_assembly.model.plan_types import STAGE_BUILD, STAGE_PREPARE, Step, TaskPlan
@@ -317,7 +317,9 @@ def plan(task, *, method: str = "verified", time_budget_s: float = 10.0, seed: i
     task : pr2_assembly.model.task.Task
     method : ``"verified"`` (assembly by disassembly) or ``"heuristic"`` (the paper's order).
     time_budget_s : float
-        Wall-clock budget (s); running out gives ``ErrorCode.TIMEOUT``.
+        Work budget (work seconds, :mod:`pr2_assembly.model.work_clock`: search steps counted);
+        running out gives ``ErrorCode.TIMEOUT``. The wall-clock safety cap is
+        :func:`~pr2_assembly.model.work_clock.cap_for` of it.
     seed : int
         Unused (planning is deterministic).
 
@@ -325,14 +327,17 @@ def plan(task, *, method: str = "verified", time_budget_s: float = 10.0, seed: i
     ------
     RequestError
         For an unknown ``method``.
+    WallCapError
+        The wall-clock safety cap passed (``ErrorCode.TIMEOUT``; the run fails).
     """
     if method not in METHODS:
         raise RequestError(f"unknown task planning method {method!r} (expected one of {', '.join(METHODS)})")
-    start, clock = time.perf_counter(), Stopwatch.start()
+    start = time.perf_counter()
     try:
-        result = _plan(task, method, start + time_budget_s)
-    except PlanTimeoutError:  # on busy cores the message says so (model/busy_cores.py)
-        message = f"time budget of {time_budget_s:.1f} s exceeded{clock.busy_note()}"
+        with work_clock.wall_cap(work_clock.cap_for(time_budget_s), "task planning"):
+            result = _plan(task, method, work_clock.now() + time_budget_s)
+    except PlanTimeoutError:  # work, not wall time: no busy-cores note (the wall cap has one)
+        message = f"time budget of {time_budget_s:.1f} s exceeded"
         result = TaskPlan(False, message, ErrorCode.TIMEOUT, method=method)
     elapsed = time.perf_counter() - start
     LOG.info("task %s (%s): %s [%.3f s]", task.name, method, result.message, elapsed)

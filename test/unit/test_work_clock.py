@@ -1,0 +1,197 @@
+"""Plans bounded by counted work, not wall time (model/work_clock.py): a slower machine gives the
+same plan, and a wall-clock safety cap fails the call instead of choosing differently.
+
+Slowness is simulated with a sleep in every validity check (or every counted unit); nothing here
+asserts on how long anything took.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import fcl
+import numpy as np
+import pytest
+
+from pr2_assembly.model import load_task, work_clock
+from pr2_assembly.model.errors import ErrorCode
+from pr2_assembly.model.frames import ARMS
+from pr2_assembly.model.geometry import translation
+from pr2_assembly.object_planning import se3_planning
+from pr2_assembly.pipeline import InProcessBackend, Settings, assemble, report_io
+
+WORLDS = Path(__file__).resolve().parents[2] / "worlds"
+SLOW_S = 200e-6  # a validity check 200 us slower: a machine several times slower than this one
+
+
+def _block_between():
+    """``valid(rotation, position)`` of a 4 cm cube with a 30 x 60 x 60 cm block between the ends."""
+    cube = fcl.CollisionObject(fcl.Box(0.04, 0.04, 0.04), fcl.Transform())
+    block = fcl.CollisionObject(fcl.Box(0.3, 0.6, 0.6), fcl.Transform(np.eye(3), np.array([0.5, 0.0, 0.8])))
+    request = fcl.CollisionRequest()
+
+    def valid(rotation, position) -> bool:
+        cube.setTransform(fcl.Transform(rotation, position))
+        return not fcl.collide(cube, block, request, fcl.CollisionResult())
+
+    return valid
+
+
+def _slowed(valid):
+    def slow(*args):
+        time.sleep(SLOW_S)
+        return valid(*args)
+
+    return slow
+
+
+def _transfer(valid, budget_s: float):
+    bounds = (np.array([-0.2, -0.6, 0.2]), np.array([1.2, 0.6, 1.5]))
+    fraction = se3_planning.resolution_fraction(*bounds, 0.01, 0.035)
+    start, goal = translation(0.1, 0.0, 0.8), translation(0.9, 0.0, 0.8)
+    options = {"time_budget_s": budget_s, "seed": 4, "fraction": fraction, "radius_m": 0.035}
+    return se3_planning.plan_transfer(valid, start, goal, bounds, **options)
+
+
+def test_a_slowed_se3_search_and_smoothing_give_the_same_path():
+    valid = _block_between()
+    fast, slow = _transfer(valid, 0.5), _transfer(_slowed(valid), 0.5)
+    assert fast.solved and slow.solved
+    assert fast.checks == slow.checks > 100  # the same work, whatever it cost
+    assert len(fast.raw) == len(slow.raw) and len(fast.smoothed) == len(slow.smoothed)
+    np.testing.assert_array_equal(np.array(fast.raw), np.array(slow.raw))
+    np.testing.assert_array_equal(np.array(fast.smoothed), np.array(slow.smoothed))
+    assert len(fast.smoothed) < len(fast.raw) or len(fast.raw) == 2  # the smoothing ran
+
+
+def test_a_search_out_of_work_stops_on_the_same_check_however_slow():
+    """A budget of 0.01 work seconds (200 checks) cannot go round the block: both stop at it
+    (after the iteration that passed it: one extension checks a whole motion)."""
+    valid = _block_between()
+    fast, slow = _transfer(valid, 0.01), _transfer(_slowed(valid), 0.01)
+    assert not fast.solved and not slow.solved
+    budget_units = 0.01 * work_clock.UNITS_PER_S
+    assert fast.checks == slow.checks and budget_units <= fast.checks < 3 * budget_units
+
+
+def _arm_around_a_box():
+    """(ctx, q_a, q_b, checker): the right arm from HOME to a low reach, a box on the straight
+    joint line (as test_arm_planner's joint move)."""
+    from pr2_assembly.arm_planning.arm_paths import ArmContext
+    from pr2_assembly.model.shapes import box_mesh
+    from pr2_assembly.robot.arm_collision import ArmCollisionChecker
+    from pr2_assembly.robot.kinematics import ArmKinematics
+    from pr2_assembly.robot.robot_model import home
+
+    kin = {side: ArmKinematics(side) for side in ARMS}
+    torso = translation(-0.05, 0.0, 0.990675)
+    q_a, target = home("right"), np.eye(4)
+    target[:3, :3] = np.array([[0, 0, -1], [0, 1, 0], [1, 0, 0]], dtype=float).T
+    target[:3, 3] = (0.6, -0.3, -0.2)
+    q_b = kin["right"].ik(target, q_a).q
+    wrist = (torso @ kin["right"].link_poses(0.5 * (q_a + q_b))["r_wrist_roll_link"])[:3, 3]
+    box = ("box", box_mesh((0.1, 0.1, 0.1)), translation(*wrist))
+    checker = ArmCollisionChecker([box], [], torso, np.eye(4))
+    checker.set_static_arm("left", home("left"))
+    return (lambda check: ArmContext(kin, check, 0.25, seed=3, time_budget_s=4.0)), q_a, q_b, checker
+
+
+class _SlowChecker:
+    """An ArmCollisionChecker whose every check sleeps first."""
+
+    def __init__(self, inner):
+        self._inner = inner
+
+    def check(self, *args, **kwargs) -> str:
+        time.sleep(SLOW_S)
+        return self._inner.check(*args, **kwargs)
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)
+
+
+def test_a_slowed_joint_space_search_gives_the_same_path():
+    from pr2_assembly.arm_planning import joint_moves
+
+    context, q_a, q_b, checker = _arm_around_a_box()
+    assert checker.check({"right": (0.5 * (q_a + q_b), 0.0)})  # the straight line is blocked
+    paths = []
+    for check in (checker, _SlowChecker(checker)):
+        before = work_clock.units()
+        path, reason = joint_moves.joint_move(context(check), {"right": q_a}, {"right": q_b}, {"right": 0.0})
+        assert path is not None, reason
+        paths.append((path, work_clock.units() - before))
+    (fast, fast_units), (slow, slow_units) = paths
+    assert fast_units == slow_units and fast.shape == slow.shape
+    np.testing.assert_array_equal(fast, slow)
+
+
+def _close(a, b, path: str = "plan") -> None:
+    """Assert two plan.json documents equal, floats within 1e-6."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and sorted(a) == sorted(b), path
+        for key in a:
+            _close(a[key], b[key], f"{path}.{key}")
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), path
+        for k, (x, y) in enumerate(zip(a, b)):
+            _close(x, y, f"{path}[{k}]")
+    elif isinstance(a, float) and not math.isnan(a):
+        assert b == pytest.approx(a, abs=1e-6), path
+    else:
+        assert a == b or (a != a and b != b), path
+
+
+def _plan(task):
+    settings = Settings(seed=0, stop_after="arm", simulate=False)
+    report = assemble(task, settings, InProcessBackend(task))
+    assert report.success, report.message
+    return report_io.plan_dict(report)
+
+
+def test_three_blocks_plans_the_same_with_every_counted_unit_slowed(monkeypatch):
+    """The whole library pipeline (task, base, object and arm planning): every collision query,
+    validity check and IK call (each ticks the work clock) 50 us slower gives the same plan."""
+    task = load_task(WORLDS / "three_blocks")
+    fast = _plan(task)
+    tick = work_clock.tick
+
+    def slow_tick(units: int = 1) -> None:
+        time.sleep(50e-6)
+        tick(units)
+
+    monkeypatch.setattr(work_clock, "tick", slow_tick)
+    slow = _plan(task)
+    assert len(fast["order"]) == 3 and fast["order"] == slow["order"]
+    assert len(fast["paths"]) == 3 and len(fast["motions"]) == 3
+    _close(fast, slow)
+
+
+def test_a_passed_wall_cap_fails_the_run_with_its_message_and_no_other_seed(monkeypatch):
+    """Object planning whose wall cap passes at once: the run fails (TIMEOUT, the cap's one-line
+    message) after its first attempt; it does not retry another seed or go on differently."""
+    task = load_task(WORLDS / "three_blocks")
+    monkeypatch.setattr(work_clock, "cap_for", lambda budget_s: 0.0)  # every call's cap: passed
+    settings = Settings(seed=0, stop_after="arm", simulate=False, attempts=3)
+    report = assemble(task, settings, InProcessBackend(task))
+    assert not report.success and report.error_code == ErrorCode.TIMEOUT
+    assert report.message.startswith(f"{work_clock.WALL_CAP_NOTE}: task planning ran past 0 s of wall time")
+    assert "\n" not in report.message and report.object_plan is None and report.retries == 0
+
+
+def test_a_wall_cap_inside_an_ompl_search_raises_after_it(monkeypatch):
+    valid = _block_between()
+    with work_clock.wall_cap(0.0, "object planning"), pytest.raises(work_clock.WallCapError) as caught:
+        _transfer(_slowed(valid), 10.0)
+    assert caught.value.code == ErrorCode.TIMEOUT
+    assert str(caught.value).startswith("wall-clock safety cap: object planning ran past 0 s of wall time")
+
+
+def test_work_seconds_follow_the_units_counted():
+    before = work_clock.now()
+    work_clock.tick(int(work_clock.UNITS_PER_S // 2))
+    assert work_clock.now() - before == pytest.approx(0.5)
+    assert work_clock.cap_for(1.0) == work_clock.WALL_CAP_MIN_S
+    assert work_clock.cap_for(100.0) == work_clock.WALL_CAP_FACTOR * 100.0
