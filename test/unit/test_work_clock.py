@@ -195,3 +195,19 @@ def test_work_seconds_follow_the_units_counted():
     assert work_clock.now() - before == pytest.approx(0.5)
     assert work_clock.cap_for(1.0) == work_clock.WALL_CAP_MIN_S
     assert work_clock.cap_for(100.0) == work_clock.WALL_CAP_FACTOR * 100.0
+
+
+def test_a_nodes_wall_cap_failure_ends_the_run_as_in_process():
+    """Over ROS the cap arrives as a failure response; the backend raises it again (no retry)."""
+    from types import SimpleNamespace
+
+    from pr2_assembly.ros import planner_calls
+
+    capped = SimpleNamespace(
+        success=False, message=f"{work_clock.WALL_CAP_NOTE}: object planning ran past 80 s"
+    )
+    with pytest.raises(work_clock.WallCapError, match="object planning ran past 80 s"):
+        planner_calls.raise_wall_cap(capped)
+    planner_calls.raise_wall_cap(
+        SimpleNamespace(success=False, message="leg: no path")
+    )  # other failures pass
