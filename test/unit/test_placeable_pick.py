@@ -114,7 +114,10 @@ def test_reachers_count_only_candidates_kept_and_stop_after_the_bound(monkeypatc
     stations = [RobotSetup(planar_pose(0.1 * k, 0.0, 0.0), 0.2) for k in range(40)]
     monkeypatch.setattr(placement, "candidates", lambda *a, **kw: stations)
     monkeypatch.setattr(placement, "_Stands", lambda *a: lambda robot: True)
-    reach = SimpleNamespace(step=None, memo={}, near=lambda robot: True, label=lambda *a, **kw: "right/g0")
+    reach = SimpleNamespace(
+        step=SimpleNamespace(start=np.eye(4), target=np.eye(4)), memo={}, near=lambda robot: True,
+        label=lambda *a, **kw: "right/g0", may_pass=lambda found: [True] * len(found),
+    )  # fmt: skip
     current = stations[0]
     kept = placement._reachers(
         None, reach, current, None, None, keep=lambda robot, label: robot in stations[5:]

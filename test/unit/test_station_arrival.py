@@ -5,11 +5,22 @@ from __future__ import annotations
 
 from types import SimpleNamespace
 
+import numpy as np
+
 from pr2_assembly.base_planning import placement
 from pr2_assembly.model import RobotSetup
 from pr2_assembly.robot.base import planar_pose
 
 LOW, HIGH = 0.2, 0.325
+
+
+def _reach(label: str) -> SimpleNamespace:
+    """A step's reach that every station reaches with ``label`` (the searches' memo included)."""
+    step = SimpleNamespace(start=np.eye(4), target=np.eye(4))
+    return SimpleNamespace(
+        step=step, memo={}, near=lambda robot: True, label=lambda *a, **kw: label,
+        may_pass=lambda stations: [True] * len(stations),
+    )  # fmt: skip
 
 
 class _Body:
@@ -32,7 +43,7 @@ def test_a_station_clear_only_with_the_torso_raised_is_not_driven_to(monkeypatch
     same_height = RobotSetup(planar_pose(0.22, 0.3, 0.0), LOW)  # the robot's own body collides
     monkeypatch.setattr(placement, "RobotBody", _Body)
     monkeypatch.setattr(placement, "candidates", lambda *a, **kw: [under_lip, same_height, clear])
-    reach = SimpleNamespace(step=None, memo={}, near=lambda robot: True, label=lambda *a, **kw: "right/g0")
+    reach = _reach("right/g0")
     current = RobotSetup(planar_pose(1.0, -1.0, 1.57), LOW)
     found = placement._reachers(None, reach, current, world=None, margin=None)
     assert [robot for robot, _ in found] == [clear]
@@ -42,6 +53,6 @@ def test_a_station_at_the_current_torso_height_needs_no_second_check(monkeypatch
     station = RobotSetup(planar_pose(0.22, -0.126, 0.0), HIGH)
     monkeypatch.setattr(placement, "RobotBody", _Body)
     monkeypatch.setattr(placement, "candidates", lambda *a, **kw: [station])
-    reach = SimpleNamespace(step=None, memo={}, near=lambda robot: True, label=lambda *a, **kw: "left/g1")
+    reach = _reach("left/g1")
     current = RobotSetup(planar_pose(1.0, -1.0, 1.57), HIGH)
     assert placement._reachers(None, reach, current, world=None, margin=None) == [(station, "left/g1")]

@@ -160,8 +160,9 @@ def _reachers(
     some place station reaches), among the first :data:`KEEP_EXAMINED` that reach."""
     found, examined = [], 0
     stands = _Stands(current, world, reach.memo)
-    for robot in candidates(task, reach.step, current, **kw):
-        if not reach.near(robot) or not stands(robot):
+    stations = _remembered_candidates(task, reach, current, kw)
+    for robot, may_pass in zip(stations, reach.may_pass(stations)):
+        if not may_pass or not reach.near(robot) or not stands(robot):  # else surely no label
             continue
         label = reach.label(task, robot, margin, arms=arms)
         if not label:
@@ -174,6 +175,19 @@ def _reachers(
         if keep is not None and examined == KEEP_EXAMINED:
             break
     return found
+
+
+def _remembered_candidates(task: Task, reach: StepReach, current: RobotSetup, kw: dict) -> list[RobotSetup]:
+    """:func:`candidates` of the step, remembered in ``reach.memo``: a step's passes (two
+    grasp sets, two margins; a pick search's three passes and its second round) ask the same
+    list, and each built and sorted its 2,000 stations again (8 % of the 16-board shelf's
+    base planning). A memo serves the searches of one task (its surfaces)."""
+    step = reach.step
+    key = ("candidates", step.start.tobytes(), step.target.tobytes(), station_key(current),
+           tuple(sorted(kw.items())))  # fmt: skip
+    if key not in reach.memo:
+        reach.memo[key] = candidates(task, step, current, **kw)
+    return reach.memo[key]
 
 
 class _Stands:

@@ -44,6 +44,10 @@ def _SHOULDERS_IN_FOOTPRINT(torso_height: float) -> np.ndarray:  # noqa: N802
     return shoulders
 
 
+_SCENES: OrderedDict = OrderedDict()
+SCENE_CACHE = 4
+"""Arm scenes kept, one a scene (obstacles and parts): a base plan's searches share one."""
+
 _PROPOSALS: OrderedDict = OrderedDict()
 PROPOSAL_CACHE = 32
 """Grasp proposal sets kept (a base plan asks for each part's several times; equal legs share one)."""
@@ -121,10 +125,26 @@ class StepReach:
         keys = [_carrier_key(c) for c in self.carriers]  # the reach filter: station-free part once
         self.bound = WristBound(self.carriers, self.fixed, self.memo, keys)
         self.radius = float(np.linalg.norm(part.mesh.vertices, axis=1).max())
-        self._scene: tuple[Task, ArmScene] | None = None  # (task, its scene): see arm_scene
+        self._near: dict = {}  # station -> near(station): a step's passes ask the same candidates
+        self._may: tuple | None = None  # (stations, may_pass(stations)) of the last list asked
+
+    def may_pass(self, stations: list[RobotSetup]) -> np.ndarray:
+        """(M,) bool: False where :meth:`match` surely finds no carrier, its reach filter
+        failing at every margin (:meth:`WristBound.may_pass`), for all ``stations`` at once;
+        remembered for the last list asked (a search's passes ask one list)."""
+        if self._may is None or self._may[0] is not stations:
+            self._may = (stations, self.bound.may_pass(stations))
+        return self._may[1]
 
     def near(self, robot: RobotSetup) -> bool:
-        """Cheap bound: both ends lie within an arm's length of a shoulder (else surely out of reach)."""
+        """Cheap bound: both ends lie within an arm's length of a shoulder (else surely out of
+        reach). Remembered per station: a search asks each candidate at every margin, twice."""
+        key = station_key(robot)
+        if key not in self._near:
+            self._near[key] = self._near_ends(robot)
+        return self._near[key]
+
+    def _near_ends(self, robot: RobotSetup) -> bool:
         shoulders = robot.base_pose @ _SHOULDERS_IN_FOOTPRINT(robot.torso_height)
         for pose in (self.step.start, self.step.target):
             gaps = np.linalg.norm(shoulders[:3].T - pose[:3, 3], axis=1)
@@ -188,15 +208,10 @@ class StepReach:
 
     def arm_scene(self, task: Task, robot: RobotSetup) -> ArmScene:
         """The arm planner's scene of ``task`` (parts at :attr:`poses`) with ``robot`` standing
-        there: built once per task and re-stood at each candidate station (the BVHs of every
+        there: :func:`shared_scene`, re-stood at each candidate station (the BVHs of every
         part and obstacle were built again for every candidate: N parts, N steps, N^2)."""
         parts = tuple(replace(p, initial=self.poses.get(p.name, p.initial)) for p in task.parts)
-        stood = replace(task, robot=robot, parts=parts)
-        if self._scene is None or self._scene[0] is not task:
-            self._scene = (task, ArmScene(stood))
-        else:
-            self._scene[1].stand(stood)
-        return self._scene[1]
+        return shared_scene(task, replace(task, robot=robot, parts=parts))
 
     def _arms_clear(self, task: Task, robot: RobotSetup, carrier: Carrier, lift, insert, held=False) -> bool:
         """The arm clear along both lines, with its approach and retreat; ``held``: the part is
@@ -217,6 +232,28 @@ class StepReach:
             return False
         last = {s: q[-1:] for s, q in track.items()}  # the escape at the target only
         return scene.escapes(self.step.part, poses[-1:], carrier.grasps, last).success
+
+
+def shared_scene(task: Task, stood: Task) -> ArmScene:
+    """``ArmScene(stood)`` (``stood``: ``task`` with its robot and parts' poses changed), built
+    once a scene of ``task`` and then re-stood (:meth:`ArmScene.stand`): a step's place search
+    made a :class:`StepReach` for each place candidate, and each built the scene's BVHs of
+    every part again (296 scenes of 29 parts for the 16-board shelf). Keyed by the obstacles
+    (name, mesh, pose) and the parts (name, mesh): a task with other grasps or another robot
+    (:func:`dataclasses.replace`) shares its scene; the task is kept so its meshes' ids stay
+    theirs."""
+    key = (
+        tuple((o.name, id(o.mesh), np.asarray(o.pose, dtype=float).tobytes()) for o in task.obstacles),
+        tuple((p.name, id(p.mesh)) for p in task.parts),
+    )
+    if key in _SCENES:
+        _SCENES[key][1].stand(stood)
+    else:
+        _SCENES[key] = (task, ArmScene(stood))
+        while len(_SCENES) > SCENE_CACHE:
+            _SCENES.popitem(last=False)
+    _SCENES.move_to_end(key)
+    return _SCENES[key][1]
 
 
 def station_key(robot: RobotSetup) -> tuple:

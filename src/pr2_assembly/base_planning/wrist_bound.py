@@ -18,11 +18,15 @@ Poses are 4x4 world arrays; units m.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from pr2_assembly.model import Task
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.object_planning import PLANNING_MARGINS_M, wrist_reach
+from pr2_assembly.object_planning.reachability import BIN_M
+from pr2_assembly.robot.base import torso_in_footprint
 from pr2_assembly.robot.gripper import torso_pose
 
 
@@ -53,6 +57,32 @@ class WristBound:
         margins = PLANNING_MARGINS_M if margin_m is None else (margin_m,)
         return any(self._remembered(where, index, margin) for margin in margins)
 
+    def may_pass(self, stations) -> np.ndarray:
+        """(M,) bool over ``stations`` (RobotSetup): False where surely no carrier passes
+        :meth:`passes` at any margin. A wrist centre passes only inside a (rho, z) row of its
+        arm's grid (about the shoulder-pan axis) that holds a reachable bin at margin 0, the
+        largest set; the pan test is left out and the rows are grown by a bin, so rounding in
+        this vectorised arithmetic cannot turn a pass into a fail. A failing station search
+        of the 16-board shelf asked 1,100 candidates near the step and 275 standing clear,
+        and 3 passed the filter."""
+        poses = np.stack([np.asarray(s.base_pose, dtype=float) for s in stations])
+        heights = np.array([float(s.torso_height) for s in stations])
+        shoulders = {}
+        for side in {side for carrier in self.centres for side, _ in carrier}:
+            shoulders[side] = np.empty((len(stations), 3))
+            for height in set(heights.tolist()):
+                at = heights == height
+                shoulders[side][at] = (poses[at] @ _shoulder_in_footprint(side, height))[:, :3]
+        found = np.zeros(len(stations), dtype=bool)
+        for carrier in self.centres:
+            inside = ~found
+            for side, centres in carrier:
+                rows, z_min = _rows(side)
+                for centre in centres:
+                    inside &= _in_rows(rows, z_min, centre - shoulders[side])
+            found |= inside
+        return found
+
     def _remembered(self, where: tuple, index: int, margin: float) -> bool:
         key = ("wrist", where, self.keys[index], float(margin))
         if key not in self.memo:
@@ -69,6 +99,40 @@ class WristBound:
                 if not reach.contains_relative(x, y, z):
                     return False
         return True
+
+
+@lru_cache(maxsize=32)
+def _shoulder_in_footprint(side: str, torso_height: float) -> np.ndarray:
+    """The arm's shoulder-pan origin (4,) in base_footprint at ``torso_height`` (m). Read-only."""
+    shoulder = torso_in_footprint(torso_height) @ np.append(wrist_reach(side, 0.0).shoulder, 1.0)
+    shoulder.flags.writeable = False
+    return shoulder
+
+
+@lru_cache(maxsize=2)
+def _rows(side: str) -> tuple[np.ndarray, float]:
+    """(n_rho, n_z) bool: the (rho, z) rows of the arm's margin-0 grid that hold a reachable
+    bin, grown by one bin in rho and z; and the grid's z_min (m). Read-only."""
+    reach = wrist_reach(side, 0.0)
+    rows = np.pad(reach.counts[..., -1] > 0, 1)
+    grown = np.zeros_like(rows)
+    for di in (-1, 0, 1):
+        for dk in (-1, 0, 1):
+            grown |= np.roll(np.roll(rows, di, axis=0), dk, axis=1)
+    grown = grown[1:-1, 1:-1]
+    grown.flags.writeable = False
+    return grown, reach.z_min
+
+
+def _in_rows(rows: np.ndarray, z_min: float, relative: np.ndarray) -> np.ndarray:
+    """(M,) bool: wrist centres ``relative`` (M, 3) to the shoulder (world axes: the torso
+    only turns about z, so rho and z are the torso frame's) inside ``rows``."""
+    i = np.floor(np.hypot(relative[:, 0], relative[:, 1]) / BIN_M)
+    k = np.floor((relative[:, 2] - z_min) / BIN_M)
+    valid = (i < rows.shape[0]) & (k >= 0) & (k < rows.shape[1])
+    inside = np.zeros(len(relative), dtype=bool)
+    inside[valid] = rows[i[valid].astype(int), k[valid].astype(int)]
+    return inside
 
 
 def _centres(side: str, grasp, fixed: np.ndarray) -> list[np.ndarray]:
