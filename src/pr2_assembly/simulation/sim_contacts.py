@@ -34,6 +34,7 @@ import ode
 from pr2_assembly.model.connections import in_thread
 from pr2_assembly.model.fastening import SEAT_ORIENTATION_RAD, SEAT_POSITION_M, thread_pairs, touching_at_goal
 from pr2_assembly.model.geometry import invert, pose_error
+from pr2_assembly.simulation import sim_release
 from pr2_assembly.simulation.held_surfaces import HeldSurfaces
 
 PUSH_COS = 0.5  # a contact within 60 deg of a push's direction opposes it
@@ -110,6 +111,8 @@ def near(sim, g1, g2) -> None:
         part = sim.parts.get(getattr(g2 if side1 else g1, "owner", None))
         if part is not None and (side1 or side2) in part.ignore_side:
             return
+        if part is not None and sim_release.ignored(part, g1 if side1 else g2):
+            return  # inside the part since the hand let go (sim_release)
         if part is not None and part.body.isEnabled() and not part.body.isKinematic():
             sim.arm_sleep.touched(side1 or side2)  # an awake part wakes a sleeping arm
     s = sim.settings

@@ -35,6 +35,7 @@ import ode
 from pr2_assembly.model.errors import RequestError
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.robot import robot_model
+from pr2_assembly.simulation import sim_release
 from pr2_assembly.simulation.pad_probe import PROBE_SAMPLES, Pads, Patch, exact_patch, pads, probe
 from pr2_assembly.simulation.sim_fasten import fasten_if_seated
 from pr2_assembly.simulation.sim_robot import PARAM, SimArm, body_pose
@@ -263,12 +264,14 @@ def _open(sim, arm: SimArm, position_m: float) -> GripperResult:
             sim.parts[grasp.part].reference = sim.parts[grasp.part].pose()
     _move_fingers(sim, arm, position_m)
     for part in sim.parts.values():
-        if part.released_off != arm.side:  # an offset fault moved it into the open fingers
+        if arm.side in part.ignore_side and part.released_off != arm.side:  # offset: kept ignored
+            sim_release.keep_overlapping(sim, arm.side, part)  # a fingertip still inside: no kick
             part.ignore_side.discard(arm.side)
     return GripperResult(arm.side, arm.gap, 0.0, False, True, "", "opened")
 
 
 def _close(sim, arm: SimArm, position_m: float, squeeze: float) -> GripperResult:
+    sim_release.forget(sim, arm.side)
     for part in sim.parts.values():
         if part.released_off == arm.side:
             part.released_off = ""

@@ -38,6 +38,7 @@ class SimPart:
     idle_steps: int = 0
     ignore_side: set = field(default_factory=set)  # arms it does not touch (held / slipped)
     released_off: str = ""  # the arm an offset fault let it go from: ignored until it closes again
+    release_overlaps: dict = field(default_factory=dict)  # (side, link) -> sim_release.Overlap
     asleep: bool = False
 
     def pose(self) -> np.ndarray:

@@ -8,7 +8,8 @@ friction-limited constraints (:mod:`sim_grasp`); trajectories are checked and tr
 parts and idle arms sleep until they are commanded or something touches them (:mod:`sim_sleep`).
 
 Contacts follow the task's rules (:mod:`sim_contacts`: mating parts overlap up to the contact
-tolerance, listed overlaps are ignored once seated, fastened pairs do not collide).
+tolerance, listed overlaps are ignored once seated, fastened pairs do not collide); a hand's
+links still inside a part it let go ignore it until they are apart (:mod:`sim_release`).
 
 Interface (a PR2 in Gazebo; the ROS node wraps it): :meth:`Simulation.execute`, :meth:`execute_many`
 (FollowJointTrajectory), :meth:`execute_base` (base controller, torso), :meth:`command_gripper`,
@@ -29,7 +30,7 @@ from pr2_assembly.model import Task
 from pr2_assembly.model.errors import RequestError
 from pr2_assembly.model.fastening import fastened_partners
 from pr2_assembly.model.geometry import pose_error, rotation_angle
-from pr2_assembly.simulation import sim_contacts, sim_drive, sim_grasp, sim_lifetime, sim_sleep
+from pr2_assembly.simulation import sim_contacts, sim_drive, sim_grasp, sim_lifetime, sim_release, sim_sleep
 from pr2_assembly.simulation import sim_parts as sp
 from pr2_assembly.simulation import sim_robot as sr
 from pr2_assembly.simulation import sim_trajectory as st
@@ -199,6 +200,7 @@ class Simulation:
         self.contacts.empty()
         self.steps += 1
         self.robot.read()
+        sim_release.update(self)
         if self.grasps:
             self._check_grasps()
         if self.steps % 20 == 0:
