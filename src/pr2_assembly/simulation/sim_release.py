@@ -12,11 +12,13 @@ hand again ends the ignoring (as the offset fault's ``released_off`` does for th
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
 import ode
 
+_LOG = logging.getLogger(__name__)
 RELEASE_TOLERANCE_M = 0.0005  # deeper than this at the opening: the link is inside the part
 RELEASE_CLEAR_S = 0.02  # apart this long before the link collides with the part again
 
@@ -32,8 +34,11 @@ class Overlap:
 def keep_overlapping(sim, side: str, part) -> None:
     """Record in ``part.release_overlaps`` the links of arm ``side`` overlapping ``part`` now."""
     for link, geoms in _link_geoms(sim, side).items():
-        if depth(geoms, part.geoms) > RELEASE_TOLERANCE_M:
+        deepest = depth(geoms, part.geoms)
+        if deepest > RELEASE_TOLERANCE_M:
             part.release_overlaps[(side, link)] = Overlap(geoms)
+            message = "t=%.3f s: %s %.1f mm inside %s at the release"
+            _LOG.debug(message, sim.time_s, link, 1e3 * deepest, part.name)
 
 
 def forget(sim, side: str) -> None:
