@@ -47,7 +47,7 @@ def test_a_task_planning_wall_cap_on_busy_cores_says_so(monkeypatch):
     with pytest.raises(work_clock.WallCapError) as capped:
         plan_task(task, method="verified", time_budget_s=10.0)
     assert capped.value.code == ErrorCode.TIMEOUT
-    note = "task planning ran past 0 s of wall time (busy cores: this process had 0.0 s of CPU"
+    note = "task planning ran past 0.0 s of wall time (busy cores: this process had 0.0 s of CPU"
     assert note in str(capped.value)
 
 

@@ -194,14 +194,14 @@ def test_an_oversized_request_is_refused_and_long_messages_are_cut():
 
 
 class FakeClock:
-    """``work_clock.now`` stand-in: each planned step takes ``step_s`` more work seconds."""
+    """``work_clock.units`` stand-in: each planned step takes ``step_s`` more work seconds."""
 
     def __init__(self, step_s: float):
         from pr2_assembly.model import work_clock
 
-        self.extra, self.step_s, self.real = 0.0, step_s, work_clock.now
+        self.extra, self.step_s, self.real = 0, work_clock.units_for(step_s), work_clock.units
 
-    def __call__(self) -> float:
+    def __call__(self) -> int:
         return self.real() + self.extra
 
     def timed(self, fn):
@@ -230,7 +230,7 @@ def test_no_object_step_starts_once_the_budget_is_spent(three_blocks_plan, monke
 
     task, steps, _ = three_blocks_plan
     clock = FakeClock(step_s=3.0)
-    monkeypatch.setattr(object_planner.work_clock, "now", clock)
+    monkeypatch.setattr(object_planner.work_clock, "units", clock)
     monkeypatch.setattr(object_planner, "_plan_step", clock.timed(object_planner._plan_step))
     result = object_planner.plan(task, steps, time_budget_s=5.0, seed=3)
     assert not result.success and result.error_code == ErrorCode.TIMEOUT
@@ -244,7 +244,7 @@ def test_no_arm_step_starts_once_the_call_budget_is_spent(three_blocks_plan, mon
     task, steps, objects = three_blocks_plan
     assert objects.success, objects.message
     clock = FakeClock(step_s=100.0)
-    monkeypatch.setattr(arm_planner.work_clock, "now", clock)
+    monkeypatch.setattr(arm_planner.work_clock, "units", clock)
     monkeypatch.setattr(arm_planner, "plan_step", clock.timed(arm_planner.plan_step))
     result = arm_planner.plan(task, steps, objects.paths, seed=3, call_budget_s=150.0)
     assert not result.success and result.error_code == ErrorCode.TIMEOUT

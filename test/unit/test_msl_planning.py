@@ -215,7 +215,7 @@ def test_shortcutting_stops_at_its_deadline(msl_root):
     si = base.SpaceInformation(space)
     si.setStateValidityChecker(lambda state: True)
     si.setup()
-    assert se3_planning.shortcut_path(si, None, deadline=work_clock.now() - 1.0) == 0
+    assert se3_planning.shortcut_path(si, None, deadline=work_clock.units() - 1) == 0
 
 
 def test_a_run_time_limit_caps_the_next_attempt_and_shrinks_no_budget():

@@ -120,6 +120,7 @@ def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_three_times_it(
     from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
     from pr2_assembly.model.errors import ErrorCode
     from pr2_assembly.model.plan_types import ObjectPlan
+    from pr2_assembly.model.work_clock import WallCapError
     from pr2_assembly.pipeline import replan_motions, replanning
 
     asked = []
@@ -136,16 +137,17 @@ def test_a_replans_arm_call_out_of_its_budget_is_tried_once_with_three_times_it(
         object_time_budget_s=8.0, planner="RRTConnect", velocity_scaling=1.0, acceleration_scaling=1.0,
         turn_threads=False, run_time_limit_s=900.0, time_limit_s=None,
     )  # fmt: skip
-    short = not budgets  # the run's time limit is spent
     report = SimpleNamespace(timings_s={"sim": spent_s})
     run = SimpleNamespace(backend=backend, settings=settings, arm_q={}, progress=lambda _m: None,
                           timed=lambda _stage, f: f(), report=report)  # fmt: skip
+    if not budgets:  # the run's time limit is spent: the run ends with the wall cap's TIMEOUT
+        with pytest.raises(WallCapError, match=r"the run's time limit of 900\.0 s is spent"):
+            replanning._plan_motions(run, None, [], 0, {"seat": np.eye(4)})
+        assert asked == []
+        return
     _paths, arms, why = replanning._plan_motions(run, None, [], 0, {"seat": np.eye(4)})
     grown = replan_motions.ARM_BUDGET_GROWTH * CALL_BUDGET_S
-    assert asked == budgets and budgets[-1:] in ([], [0.0], [grown])
-    if short:
-        assert arms is None and "the run's time limit of 900 s is spent" in why
-        return
+    assert asked == budgets and budgets[-1:] in ([0.0], [grown])
     assert (arms is not None and why == "") if len(budgets) == 2 else (arms is None and first in why)
 
 

@@ -194,17 +194,18 @@ def _bounded_run(settings, recoveries: int, timings_s: dict):
     ],
 )
 def test_no_replan_after_a_slide_past_the_runs_time_limit(monkeypatch, settings, timings_s):
+    """Past the wall limit the run ends with the cap's TIMEOUT: going on as planned instead of
+    replanning would make the plan depend on the machine's speed."""
+    from pr2_assembly.model.work_clock import WallCapError, is_wall_cap
     from pr2_assembly.pipeline import recovery, replanning
 
     run, lying = _bounded_run(settings, 1, timings_s)
     step, _path = sl.slide_step(PART, lying, _found()[0])
     monkeypatch.setattr(replanning, "replan", lambda *_a: pytest.fail("replanned past the run's bounds"))
     monitor = recovery.Monitor({PART: lying}, (0.01, 0.1))
-    assert recovery._after_slide(run, monitor, 1, step) is None  # the plan made with the slide goes on
-    assert (
-        run.notes[-1].endswith("spent; going on as planned")
-        and "after_slide_s" not in run.report.recoveries[-1]
-    )
+    with pytest.raises(WallCapError, match=r"the run's time limit of 10\.0 s is spent") as caught:
+        recovery._after_slide(run, monitor, 1, step)
+    assert is_wall_cap(str(caught.value)) and "after_slide_s" not in run.report.recoveries[-1]
 
 
 def test_a_replan_after_a_slide_is_part_of_the_slides_recovery():

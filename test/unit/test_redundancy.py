@@ -46,7 +46,7 @@ def test_a_past_deadline_is_a_timeout_before_any_ik():
     kin = SimpleNamespace(side="left", continuous=CONTINUOUS, ik_all=no_ik)
     targets = np.repeat(np.eye(4)[None], 3, axis=0)
     found = redundancy.resolve(
-        kin, targets, [np.zeros(7)], 0.1, lambda *a: True, deadline=work_clock.now() - 1.0
+        kin, targets, [np.zeros(7)], 0.1, lambda *a: True, deadline=work_clock.units() - 1
     )
     assert not found.success and found.code == ErrorCode.TIMEOUT and found.fail_index == 1
     assert "dense pose 1" in found.reason

@@ -1,7 +1,8 @@
 """A replan's planning calls are held to the run's time limit inside each call, not only between
 them: every object, arm and task planning call of a replan runs under a wall cap of the run's
-time left (``replan_motions.limited``), and none is made once the limit is spent. The limit is
-wall time, so it cuts no work budget: the same seed plans the same on a slower machine."""
+time left (``replan_motions.limited``), and once the limit is spent the run ends with the cap's
+TIMEOUT (WallCapError: no call, no other choice, no other seed). The limit is wall time, so it
+cuts no work budget and decides no retry: the same seed plans the same on a slower machine."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 
 from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.plan_types import ObjectPlan
 from pr2_assembly.pipeline import replan_motions, replanning
@@ -89,16 +91,19 @@ def _recording(caps: list):
 )
 def test_no_call_is_made_once_the_runs_time_limit_is_spent(spent_s, object_s, calls):
     run, asked = _run(spent_s, object_s)
-    plan, arms, why = _plan(run)
-    assert asked == calls and arms is None
-    assert plan.error_code == ErrorCode.TIMEOUT and "the run's time limit of 900 s is spent" in why
+    with pytest.raises(work_clock.WallCapError) as caught:
+        _plan(run)
+    assert asked == calls and caught.value.code == ErrorCode.TIMEOUT
+    assert str(caught.value) == f"{work_clock.WALL_CAP_NOTE}: the run's time limit of 900.0 s is spent"
+    assert work_clock.is_wall_cap(str(caught.value))  # the run ends: no retry with another seed
 
 
 def test_the_grown_arm_call_is_made_while_the_runs_time_is_not_spent():
-    # 60 s of the first arm call ran out; 50 s were left: nothing after it, no second call
+    # 60 s of the first arm call ran out; 50 s were left: no second call, the run ends (cap)
     run, asked = _run(LIMIT_S - 50.0, arm_s=CALL_BUDGET_S, timeouts=1)
-    _paths, arms, why = _plan(run)
-    assert asked == [("object", 8.0), ("arm", 0.0)] and arms is None and "out of time" in why
+    with pytest.raises(work_clock.WallCapError, match=r"the run.s time limit of 900\.0 s is spent"):
+        _plan(run)
+    assert asked == [("object", 8.0), ("arm", 0.0)]
     # 190 s left, 130 after it: grown to 180 s all the same (its wall cap is the 130 s)
     run, asked = _run(LIMIT_S - 190.0, arm_s=CALL_BUDGET_S, timeouts=1)
     _paths, arms, why = _plan(run)
@@ -127,10 +132,12 @@ def test_the_replans_task_planning_keeps_its_budget_while_time_is_left(spent_s, 
     run.timed = lambda _stage, call: call()
     seen = []
     monkeypatch.setattr(replanning, "_plan_task_from", lambda _task, _method, budget_s: seen.append(budget_s))
-    order = replanning._timed_order(run, None)
-    assert seen == ([budget] if budget else [])
     if budget is None:
-        assert not order.success and order.error_code == ErrorCode.TIMEOUT
+        with pytest.raises(work_clock.WallCapError):
+            replanning._timed_order(run, None)
+    else:
+        replanning._timed_order(run, None)
+    assert seen == ([budget] if budget else [])
 
 
 def test_no_slide_motion_is_planned_once_the_runs_time_limit_is_spent(monkeypatch):
@@ -140,5 +147,6 @@ def test_no_slide_motion_is_planned_once_the_runs_time_limit_is_spent(monkeypatc
     monkeypatch.setattr(replanning, "_all_slides", lambda *_a: iter([SimpleNamespace(pose=np.eye(4))]))
     planned = []
     monkeypatch.setattr(replanning.slide, "slide_motion", lambda *a: planned.append(a))
-    why = replanning._slide_then_pick(run, None, (steps, "seat", np.eye(4)), 0, {"seat": np.eye(4)})
-    assert planned == [] and why == "the run's time limit of 900 s is spent"
+    with pytest.raises(work_clock.WallCapError, match=r"the run.s time limit of 900\.0 s is spent"):
+        replanning._slide_then_pick(run, None, (steps, "seat", np.eye(4)), 0, {"seat": np.eye(4)})
+    assert planned == []

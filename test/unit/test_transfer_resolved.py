@@ -3,11 +3,11 @@ which unverified paths they get and the deadline they keep."""
 
 from __future__ import annotations
 
-import time
 from types import SimpleNamespace
 
 import numpy as np
 
+from pr2_assembly.model import work_clock
 from pr2_assembly.object_planning import object_transfer
 
 
@@ -37,12 +37,12 @@ def test_no_resolved_carry_starts_after_the_reserve_begins():
     arms = _Arms(succeed=True)
     unverified = [(_carrier("a"), [np.eye(4)], ["transfer"], "se3")]
     step = SimpleNamespace(part="door")
-    assert object_transfer._resolved(step, _probes(arms), unverified, time.perf_counter() - 0.01) is None
+    assert object_transfer._resolved(step, _probes(arms), unverified, work_clock.units()) is None
     assert arms.deadlines == []
-    kept = object_transfer._resolved(step, _probes(arms), unverified, time.perf_counter() + 5.0)
+    kept = object_transfer._resolved(step, _probes(arms), unverified, work_clock.deadline(5.0))
     assert kept.carrier == "a" and kept.kind == "se3, resolved"
-    (deadline,) = arms.deadlines  # handed on as time.monotonic(), within the reserve's start
-    assert time.monotonic() < deadline <= time.monotonic() + 5.0
+    (deadline,) = arms.deadlines  # handed on as work clock units, within the reserve's start
+    assert work_clock.units() < deadline <= work_clock.units() + work_clock.units_for(5.0)
 
 
 def test_the_first_unverified_attempts_are_resolved_not_the_last(monkeypatch):

@@ -170,15 +170,22 @@ def test_three_blocks_plans_the_same_with_every_counted_unit_slowed(monkeypatch)
 
 
 def test_a_passed_wall_cap_fails_the_run_with_its_message_and_no_other_seed(monkeypatch):
-    """Object planning whose wall cap passes at once: the run fails (TIMEOUT, the cap's one-line
-    message) after its first attempt; it does not retry another seed or go on differently."""
-    task = load_task(WORLDS / "three_blocks")
-    monkeypatch.setattr(work_clock, "cap_for", lambda budget_s: 0.0)  # every call's cap: passed
+    """Object planning whose wall cap passes at once (the task planner's does not): the run fails
+    (TIMEOUT, the cap's one-line message) after its first attempt; no other seed is tried."""
+    task, cap_for = load_task(WORLDS / "three_blocks"), work_clock.cap_for
+
+    def capped_call(budget_s: float, what: str):  # only object planning's cap passes at once
+        return work_clock.wall_cap(0.0 if what == "object planning" else cap_for(budget_s), what)
+
+    monkeypatch.setattr(work_clock, "capped_call", capped_call)
     settings = Settings(seed=0, stop_after="arm", simulate=False, attempts=3)
     report = assemble(task, settings, InProcessBackend(task))
     assert not report.success and report.error_code == ErrorCode.TIMEOUT
-    assert report.message.startswith(f"{work_clock.WALL_CAP_NOTE}: task planning ran past 0 s of wall time")
+    assert report.message.startswith(
+        f"{work_clock.WALL_CAP_NOTE}: object planning ran past 0.0 s of wall time"
+    )
     assert "\n" not in report.message and report.object_plan is None and report.retries == 0
+    assert len(report.attempts) == 1
 
 
 def test_a_wall_cap_inside_an_ompl_search_raises_after_it(monkeypatch):
@@ -186,13 +193,18 @@ def test_a_wall_cap_inside_an_ompl_search_raises_after_it(monkeypatch):
     with work_clock.wall_cap(0.0, "object planning"), pytest.raises(work_clock.WallCapError) as caught:
         _transfer(_slowed(valid), 10.0)
     assert caught.value.code == ErrorCode.TIMEOUT
-    assert str(caught.value).startswith("wall-clock safety cap: object planning ran past 0 s of wall time")
+    assert str(caught.value).startswith("wall-clock safety cap: object planning ran past 0.0 s of wall time")
 
 
 def test_work_seconds_follow_the_units_counted():
-    before = work_clock.now()
+    before = work_clock.units()
     work_clock.tick(int(work_clock.UNITS_PER_S // 2))
-    assert work_clock.now() - before == pytest.approx(0.5)
+    assert work_clock.spent_s(before) == pytest.approx(0.5)
+    assert work_clock.units_for(8.0) == 216_000 and work_clock.units_for(113 / work_clock.UNITS_PER_S) == 113
+    end = work_clock.deadline(1.0)
+    assert end - work_clock.units() == 27_000 and not work_clock.passed(end)
+    work_clock.tick(27_000)
+    assert work_clock.passed(end) and work_clock.left_s(end) == 0.0
     assert work_clock.cap_for(1.0) == work_clock.WALL_CAP_MIN_S
     assert work_clock.cap_for(100.0) == work_clock.WALL_CAP_FACTOR * 100.0
 
@@ -211,3 +223,74 @@ def test_a_nodes_wall_cap_failure_ends_the_run_as_in_process():
     planner_calls.raise_wall_cap(
         SimpleNamespace(success=False, message="leg: no path")
     )  # other failures pass
+
+
+def _checks_from(start_units: int, budget_s: float):
+    """(checks, solved) of the boxed search with a budget of ``budget_s``, begun at a count of
+    ``start_units`` (as a later request to a long-lived node would)."""
+    work_clock._clock.units = start_units
+    result = _transfer(_block_between(), budget_s)
+    return result.checks, result.solved
+
+
+@pytest.mark.parametrize("budget_units", [113, 270])
+def test_a_search_stops_on_the_same_check_whatever_count_it_began_at(budget_units):
+    """The budget is counted from the call's start: the count reached before never moves the stop
+    (an absolute float deadline did: 113 units gave 113 checks from 0, 351 from 1197)."""
+    budget_s = budget_units / work_clock.UNITS_PER_S
+    before = work_clock.units()
+    try:
+        runs = {start: _checks_from(start, budget_s) for start in (0, 337, 1197, 10**7 + 3)}
+    finally:
+        work_clock._clock.units = before
+    assert len(set(runs.values())) == 1, runs
+    assert budget_units <= runs[0][0] < 3 * budget_units
+
+
+def test_two_searches_at_once_count_only_their_own_checks():
+    """Two threads (as a node serving two calls) each stop on the check they stop on alone, and
+    a cap set on one thread never fires on another."""
+    import threading
+
+    alone = _transfer(_block_between(), 0.01).checks
+    found = {}
+
+    def search(name: str) -> None:
+        found[name] = _transfer(_slowed(_block_between()), 0.01).checks
+
+    threads = [threading.Thread(target=search, args=(name,)) for name in "AB"]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert found == {"A": alone, "B": alone}
+
+    stop = threading.Event()
+
+    def tick_meanwhile() -> None:  # another call's work that is no OMPL search (a task planner)
+        while not stop.is_set():
+            work_clock.tick(40)
+            time.sleep(1e-4)
+
+    ticker = threading.Thread(target=tick_meanwhile)
+    ticker.start()
+    try:
+        meanwhile = _transfer(_slowed(_block_between()), 0.01).checks
+    finally:
+        stop.set()
+        ticker.join()
+    assert meanwhile == alone
+
+    capped = threading.Event()
+
+    def capped_call() -> None:
+        with work_clock.wall_cap(0.0, "the other call"):
+            capped.set()
+            time.sleep(0.01)
+
+    other = threading.Thread(target=capped_call)
+    other.start()
+    capped.wait()
+    assert not work_clock.expired()
+    work_clock.check_wall()  # the other thread's cap is not this one's
+    other.join()

@@ -65,7 +65,7 @@ __all__ = ["make_planner", "part_pose_reachable", "plan", "plan_step"]
 @dataclass(eq=False)
 class _Planner:
     """Per-call state: task, kinematics, collision scene, arm state, timing settings;
-    ``deadline``: work clock time of the call budget's end (bounds the resolved carries)."""
+    ``deadline``: work clock count (units) of the call budget's end (bounds the resolved carries)."""
 
     task: object
     ctx: ArmContext
@@ -315,21 +315,21 @@ def plan(task, steps, paths, **options) -> ArmPlan:
         The call's wall-clock safety cap passed (``ErrorCode.TIMEOUT``; the run fails).
     """
     budget = float(options.pop("call_budget_s", CALL_BUDGET_S))
-    with work_clock.wall_cap(work_clock.cap_for(budget), "arm planning"):
+    with work_clock.capped_call(budget, "arm planning"):
         return _plan_steps(task, steps, paths, budget, options)
 
 
 def _plan_steps(task, steps, paths, budget: float, options: dict) -> ArmPlan:
     """:func:`plan`'s steps in order; none starts once ``budget`` work seconds are spent."""
-    started, work_started = time.monotonic(), work_clock.now()
+    started, work_started = time.monotonic(), work_clock.units()
     held, hold_last = options.pop("held", None), bool(options.pop("hold_last", False))
     _check_inputs(steps, paths)
     planner = make_planner(task, **options)
-    planner.deadline = work_started + budget
+    planner.deadline = work_started + work_clock.units_for(budget)
     motions = []
     for k, (step, path) in enumerate(zip(steps, paths)):
         work_clock.check_wall()
-        late = work_clock.now() - work_started > budget  # the budget bounds the call, not only one query
+        late = work_clock.spent_s(work_started) > budget  # the budget bounds the call, not only one query
         last = hold_last and k == len(steps) - 1
         result = (
             time_spent(budget)

@@ -93,6 +93,7 @@ a margin, so a path found at this step nearly always passes the final check at
 (table: 8,000 of the arm planner's 18,000 checks went into two joint moves)."""
 
 
+@work_clock.one_search_at_a_time
 def _ompl_path(ctx: ArmContext, sides, start, goal, check) -> np.ndarray | None:
     """RRTConnect between two joint vectors; the shortened path, verified at fine resolution.
 

@@ -141,7 +141,7 @@ def resolve(
 
 def _late(deadline) -> bool:
     work_clock.check_wall()
-    return deadline is not None and work_clock.now() > deadline
+    return deadline is not None and work_clock.units() > deadline
 
 
 def _timeout(kin, k: int) -> Follow:

@@ -75,6 +75,7 @@ def _state(space, pose):
     return state
 
 
+@work_clock.one_search_at_a_time
 def plan_path(
     valid: Callable[[float, float, float], bool],
     start,
@@ -110,7 +111,7 @@ def plan_path(
     setup.getSpaceInformation().setStateValidityCheckingResolution(check_step_m / (extent * (1 + radius_m)))
     setup.setStartAndGoalStates(_state(space, start), _state(space, goal))
     setup.setPlanner(geometric.RRTConnect(setup.getSpaceInformation()))
-    with work_clock.wall_cap(work_clock.cap_for(time_budget_s), "base drive planning"):
+    with work_clock.capped_call(time_budget_s, "base drive planning"):
         work_clock.solve(setup, float(time_budget_s))
     if not setup.haveExactSolutionPath():
         return None

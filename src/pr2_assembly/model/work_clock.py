@@ -12,12 +12,18 @@ raises :class:`WallCapError` (``ErrorCode.TIMEOUT``, one line) at the next :func
 and the run fails; it never goes on with a different choice. OMPL searches see the cap through
 their termination condition (:func:`expired`) and raise right after ``solve``.
 
-The counter is one per process: planning is single-threaded (the pipeline's calls run one
-after another), and a call's own budget is measured as the difference of two :func:`now`.
+Budgets are integers: :func:`deadline` is the count now plus the budget's units (rounded up
+once), so a search stops on the same check whatever the count was when its call began (the
+first or the hundredth request to a node). The count and the caps belong to the calling thread:
+a ROS node serves two calls at once (one thread each), and neither counts the other's work or
+sees the other's cap.
 """
 
 from __future__ import annotations
 
+import functools
+import math
+import threading
 import time
 from contextlib import contextmanager
 
@@ -41,8 +47,16 @@ WALL_CAP_FACTOR = 10.0  # a call's wall cap is this many times its work budget .
 WALL_CAP_MIN_S = 60.0  # ... and at least this long (a loaded CI machine is ~3x slower)
 WALL_CAP_NOTE = "wall-clock safety cap"  # every cap's message starts with this
 
-_units = 0
-_caps: list[tuple[float, float, str, float]] = []  # (wall end, cap s, what, cpu start)
+
+class _ThreadClock(threading.local):
+    """One thread's count and caps (a node serves each call on a thread of its own)."""
+
+    def __init__(self):
+        self.units = 0
+        self.caps: list[tuple[float, float, str, float]] = []  # (wall end, cap s, what, cpu start)
+
+
+_clock = _ThreadClock()
 
 
 class WallCapError(AssemblyError):
@@ -53,18 +67,65 @@ class WallCapError(AssemblyError):
 
 def tick(units: int = 1) -> None:
     """Count ``units`` of work (one validity check, collision query or IK call each)."""
-    global _units
-    _units += units
+    _clock.units += units
 
 
 def units() -> int:
-    """Work units counted in this process so far."""
-    return _units
+    """Work units counted on this thread so far."""
+    return _clock.units
 
 
-def now() -> float:
-    """Work seconds counted so far (:data:`UNITS_PER_S` units a second): the planners' clock."""
-    return _units / UNITS_PER_S
+def units_for(seconds: float) -> int:
+    """The work units of ``seconds`` (s) of work, rounded up (a budget of 8 s is 216,000 units).
+
+    The product is rounded to 1e-6 first, so 113 / UNITS_PER_S s is 113 units, not 114; an
+    infinite budget stays infinite (never ends).
+    """
+    product = float(seconds) * UNITS_PER_S
+    return math.ceil(round(product, 6)) if math.isfinite(product) else product
+
+
+def deadline(seconds: float) -> int:
+    """The count (units) at which a budget of ``seconds`` work seconds from now ends.
+
+    An integer, so ``units() >= deadline(b)`` is true on the same check of a call whatever the
+    count was when the call began.
+    """
+    return units() + units_for(seconds)
+
+
+def passed(end) -> bool:
+    """True once the count reached ``end`` (units, from :func:`deadline`; ``math.inf``: never)."""
+    return units() >= end
+
+
+def left_s(end) -> float:
+    """Work seconds left until ``end`` (units; negative once it passed)."""
+    return (end - units()) / UNITS_PER_S
+
+
+def spent_s(start: int) -> float:
+    """Work seconds counted since ``start`` (units, a former :func:`units`)."""
+    return (units() - start) / UNITS_PER_S
+
+
+_OMPL = threading.RLock()
+
+
+def one_search_at_a_time(search):
+    """Run the decorated OMPL search (seeding to the end) while no other thread runs one.
+
+    OMPL's seed generator is one per process: two searches seeding and allocating RNGs at once
+    (a node's two calls) would take each other's seeds and plan differently for the same seed.
+    The checks are Python (they hold the GIL), so the two calls lose no parallelism.
+    """
+
+    @functools.wraps(search)
+    def alone(*args, **kwargs):
+        with _OMPL:
+            return search(*args, **kwargs)
+
+    return alone
 
 
 def cap_for(budget_s: float) -> float:
@@ -78,27 +139,35 @@ def wall_cap(seconds: float, what: str):
 
     Caps nest: the innermost one that passed is reported.
     """
-    _caps.append((time.perf_counter() + float(seconds), float(seconds), what, time.process_time()))
+    caps = _clock.caps
+    caps.append((time.perf_counter() + float(seconds), float(seconds), what, time.process_time()))
     try:
         yield
     finally:
-        _caps.pop()
+        caps.pop()
+
+
+def capped_call(budget_s: float, what: str):
+    """:func:`wall_cap` of a call with a work budget of ``budget_s`` (s): :func:`cap_for` of it."""
+    return wall_cap(cap_for(budget_s), what)
 
 
 def expired() -> bool:
     """True once any enclosing wall cap has passed (cheap: for OMPL's termination condition)."""
-    return bool(_caps) and time.perf_counter() > min(end for end, *_ in _caps)
+    caps = _clock.caps
+    return bool(caps) and time.perf_counter() > min(end for end, *_ in caps)
 
 
 def check_wall() -> None:
     """Raise :class:`WallCapError` if an enclosing wall cap has passed."""
-    if not _caps:
+    caps = _clock.caps
+    if not caps:
         return
     wall = time.perf_counter()
-    for end, seconds, what, cpu in reversed(_caps):
+    for end, seconds, what, cpu in reversed(caps):
         if wall > end:
             note = busy_note(seconds + wall - end, time.process_time() - cpu)
-            raise WallCapError(f"{WALL_CAP_NOTE}: {what} ran past {seconds:g} s of wall time{note}")
+            raise WallCapError(f"{WALL_CAP_NOTE}: {what} ran past {seconds:.1f} s of wall time{note}")
 
 
 def is_wall_cap(message: str) -> bool:
@@ -106,8 +175,8 @@ def is_wall_cap(message: str) -> bool:
     return WALL_CAP_NOTE in message
 
 
-def until(end: float):
-    """An OMPL termination condition: true once :func:`now` reaches ``end`` (s) or a cap passed.
+def until(end: int):
+    """An OMPL termination condition: true once the count reaches ``end`` (units) or a cap passed.
 
     OMPL evaluates it between its iterations (no thread), so the stop falls on the same check on
     any machine; a cap's stop becomes :class:`WallCapError` in :func:`solve` (call
@@ -115,7 +184,7 @@ def until(end: float):
     """
     from ompl import base
 
-    return base.PlannerTerminationCondition(lambda: now() >= end or expired())
+    return base.PlannerTerminationCondition(lambda: _clock.units >= end or expired())
 
 
 THREADED_PLANNERS = frozenset({"PRM"})
@@ -136,7 +205,7 @@ def solve(setup, seconds: float):
     if setup.getPlanner().getName() in THREADED_PLANNERS:
         budget = base.timedPlannerTerminationCondition(max(seconds, 1e-3))
     else:
-        budget = until(now() + max(seconds, 1e-3))
+        budget = until(deadline(max(seconds, 1e-3)))
     status = setup.solve(base.plannerOrTerminationCondition(budget, exact))
     check_wall()
     return status

@@ -143,7 +143,7 @@ def _solve(free, levers, kin, ends, budget_s: float, step_m: float) -> list[np.n
     setup.setPlanner(geometric.RRTConnect(setup.getSpaceInformation()))
     if not (work_clock.solve(setup, budget_s) and setup.haveExactSolutionPath()):
         return None
-    setup.simplifySolution(work_clock.until(work_clock.now() + max(0.05, 0.25 * budget_s)))
+    setup.simplifySolution(work_clock.until(work_clock.deadline(max(0.05, 0.25 * budget_s))))
     work_clock.check_wall()
     path = setup.getSolutionPath()
     return [np.array([path.getState(k)[i] for i in range(7)]) * unscale for k in range(path.getStateCount())]
@@ -170,6 +170,7 @@ def _bridge_ends(tracks, phases: list, slack: int) -> tuple[int, int] | None:
     return a, max(a, min(last, max(reached, from_end) + slack))
 
 
+@work_clock.one_search_at_a_time
 def repair(task, part, poses: list, phases: list, side: str, grasp, free, settings: tuple, arms=None):
     """``(poses, phases)`` with the stretch the arm cannot follow replaced by a bridge; or None.
 

@@ -179,7 +179,7 @@ def _plan_step(
     task, step, world_poses, settings: dict, scene: Scene
 ) -> tuple[PartPath | ObjectPlan, StepStats]:
     began, stats = time.perf_counter(), StepStats()
-    deadline = work_clock.now() + settings["time_budget_s"]
+    deadline = work_clock.deadline(settings["time_budget_s"])
     if settings.pop("turn_threads", False):
         settings = {**settings, "screw_turn": screw_turn_for(task, step.part, world_poses)}
     try:
@@ -314,7 +314,7 @@ def plan(
     for step in steps:
         check_step(task, step)
     options = {"planner": planner, "seed": seed, "clearance_m": clearance_m, "carry": carry}
-    with work_clock.wall_cap(work_clock.cap_for(time_budget_s), "object planning"):
+    with work_clock.capped_call(time_budget_s, "object planning"):
         return _plan_steps(
             task, steps, (time_budget_s, began, scene), {**options, "turn_threads": turn_threads}
         )
@@ -323,12 +323,12 @@ def plan(
 def _plan_steps(task: Task, steps: Sequence[Step], call: tuple, options: dict) -> ObjectPlan:
     """:func:`plan`'s steps in order, each within what the call's work budget leaves; ``call``:
     (work budget s, wall start, Scene)."""
-    (time_budget_s, began, scene), work_began = call, work_clock.now()
+    (time_budget_s, began, scene), work_began = call, work_clock.units()
     planner = options["planner"]
     world_poses = {p.name: p.initial for p in task.parts}
     paths, step_stats = [], []
     for k, step in enumerate(steps):
-        left = time_budget_s - (work_clock.now() - work_began)
+        left = time_budget_s - work_clock.spent_s(work_began)
         if left <= 0.0:  # the budget bounds the whole call: no step starts once it is spent
             return _out_of_time(step, k, len(steps), time_budget_s, began, (paths, step_stats))
         settings = {

@@ -116,7 +116,7 @@ def _budget_shares(task, settings: dict) -> dict:
     budget = settings["time_budget_s"]
     recheck = min(max(RECHECK_SHARE * budget, RECHECK_MIN_S), 0.5 * budget)
     search = max(budget * (1.0 - SMOOTH_SHARE) - recheck, 1e-3)
-    deadline = work_clock.now() + budget - recheck
+    deadline = work_clock.deadline(budget - recheck)
     return {**settings, "time_budget_s": search, "deadline": deadline, "smooth_s": SMOOTH_SHARE * budget}
 
 
@@ -176,13 +176,13 @@ def _repaired(task, step, probes, path: tuple, carrier, settings: dict) -> tuple
 def _attempts(task, step, lines: Lines, settings: dict, budget: float):
     """(carrier, filter, settings) of each SE(3) attempt, while the search ``budget`` (s) lasts.
 
-    ``settings["deadline"]`` is when the search ends (work clock seconds).
+    ``settings["deadline"]`` is when the search ends (work clock units).
     """
-    deadline = work_clock.now() + budget
+    deadline = work_clock.deadline(budget)
     for carrier in _carriers(task, step, lines):
         carry = carrier.planning_filter(task, lines.fixed)
         for attempt in range(SE3_ATTEMPTS):
-            left = deadline - work_clock.now()
+            left = work_clock.left_s(deadline)
             if left <= MIN_ATTEMPT_S:
                 return
             cap = ATTEMPT_BUDGET_S if carrier.squeeze is None else SQUEEZE_ATTEMPT_S
@@ -238,7 +238,7 @@ def _attempt(task, step, probes, lines, carrier, carry, tries: dict, stats):
     _LOG.info(
         "%s: %s fails IK at pose %d (%s); repairing", step.part, carrier.label, check.fail_index, check.reason
     )
-    left = min(deadline - work_clock.now(), ATTEMPT_BUDGET_S)
+    left = min(work_clock.left_s(deadline), ATTEMPT_BUDGET_S)
     if left <= MIN_ATTEMPT_S:
         raise StepError(ErrorCode.TIMEOUT, "no time left to repair the path")
     poses, phases = _repaired(task, step, probes, (poses, phases), carrier, {**tries, "time_budget_s": left})
@@ -288,7 +288,7 @@ def _resolved(step, probes, unverified: list, deadline: float):
     (work clock) passes. A path that verified by the nearest IK is kept as before."""
     arms = probes.scene.arms()
     for carrier, poses, phases, kind in unverified:
-        if deadline - work_clock.now() <= 0.0:
+        if work_clock.passed(deadline):
             return None
         arms.sync(probes.poses)
         ((side, grasp),) = carrier.grasps.items()
@@ -307,15 +307,15 @@ def carried_path(
     rest of ``settings["time_budget_s"]``. The arms' state (as the arm planner will leave them)
     moves on (HOME after a fallback: the arm planner's choice is unknown then).
     """
-    began = work_clock.now()
-    reserve = began + settings["time_budget_s"] - FALLBACK_S  # the fallback's time from here on
-    search_s = min(search_s, reserve - began)
+    began = work_clock.units()
+    reserve = work_clock.deadline(settings["time_budget_s"] - FALLBACK_S)  # the fallback's from here
+    search_s = min(search_s, work_clock.left_s(reserve))
     best, why = _search(task, step, probes, lines, settings, stats, search_s, reserve)
     probes.scene.arms().commit(best.ends if best else {})
     if best is not None:
         stats.carrier, stats.kind = best.carrier, best.kind
         return best.poses, best.phases
     _LOG.warning("%s: no path the arms can carry (%s); planning without the arms", step.part, why)
-    left = max(settings["time_budget_s"] - (work_clock.now() - began), MIN_ATTEMPT_S)
+    left = max(settings["time_budget_s"] - work_clock.spent_s(began), MIN_ATTEMPT_S)
     squeeze = reachability.squeeze_filter(task, step.part, lines.fixed)  # None but for a squeeze
     return free_path(task, step, probes, lines, {**settings, "time_budget_s": left}, stats, squeeze)

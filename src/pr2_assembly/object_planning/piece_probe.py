@@ -190,7 +190,7 @@ def least_clearance(probe: PartProbe, poses, deadline: float = math.inf) -> floa
     best, seen = math.inf, np.zeros(len(poses), dtype=bool)
     for stride in (16, 8, 4, 2, 1):
         for k in np.flatnonzero(~seen[::stride]) * stride:
-            if work_clock.now() >= deadline:
+            if work_clock.passed(deadline):
                 return best if seen.any() else math.nan
             work_clock.tick(len(probe.pieces))
             seen[k] = True

@@ -225,7 +225,7 @@ def straighten_rotation(si, path, deadline: float = math.inf) -> int:
     targets = _slerp_targets(_path_poses(path))
     changed = 0
     for i in range(1, count - 1):
-        if work_clock.now() >= deadline:
+        if work_clock.passed(deadline):
             break
         state = path.getState(i)
         backup = state_pose(state)
@@ -242,7 +242,7 @@ def straighten_rotation(si, path, deadline: float = math.inf) -> int:
 def _simplify_until(simplifier, path, deadline: float) -> None:
     """OMPL's ``simplify`` (reduction, shortcuts, B-spline, until nothing improves) up to
     ``deadline`` (work clock: OMPL looks at it between its operations)."""
-    if work_clock.now() < deadline:
+    if not work_clock.passed(deadline):
         simplifier.simplify(path, work_clock.until(deadline))
         work_clock.check_wall()
 
@@ -256,16 +256,16 @@ def shortcut_path(si, path, deadline: float) -> int:
     :data:`BATCHES_PER_STATE` per state of the path, or at ``deadline`` (work clock: all counts,
     so the same seed smooths the same way on any machine). Returns the batches run.
     """
-    if work_clock.now() >= deadline:
+    if work_clock.passed(deadline):
         return 0
     _, geometric, _ = _ompl()
     simplifier = geometric.PathSimplifier(si)
     batches = idle = 0
     most = BATCHES_PER_STATE * path.getStateCount()
-    while idle < IDLE_BATCHES and batches < most and work_clock.now() < deadline:
+    while idle < IDLE_BATCHES and batches < most and not work_clock.passed(deadline):
         work_clock.check_wall()
         changed = simplifier.reduceVertices(path, SHORTCUT_BATCH, SHORTCUT_BATCH)
-        if work_clock.now() < deadline:
+        if not work_clock.passed(deadline):
             changed = simplifier.partialShortcutPath(path, SHORTCUT_BATCH, SHORTCUT_BATCH) or changed
         idle = 0 if changed else idle + 1
         batches += 1
@@ -300,6 +300,7 @@ def smooth_path(
     straighten_rotation(si, path, deadline)
 
 
+@work_clock.one_search_at_a_time
 def plan_transfer(
     valid: ValidityFn,
     start: np.ndarray,
@@ -337,7 +338,8 @@ def plan_transfer(
     smooth : bool
         Smooth with :func:`smooth_path` (OMPL's PathSimplifier plus orientation straightening).
     deadline : float, optional
-        Work clock time (s) by which the smoothing ends (default: ``time_budget_s`` from now):
+        Work clock count (units: :func:`~pr2_assembly.model.work_clock.deadline`) by which the
+        smoothing ends (default: ``time_budget_s`` from now):
         the search and the smoothing together stay within it.
     rope : (float, float)
         Step and tolerance of the rope shortcut (see :func:`smooth_path`).
@@ -356,18 +358,19 @@ def plan_transfer(
     WallCapError
         An enclosing wall cap (:func:`pr2_assembly.model.work_clock.wall_cap`) passed.
     """
-    deadline = work_clock.now() + float(time_budget_s) if deadline is None else deadline
+    search_end = work_clock.deadline(time_budget_s)  # units: where the search part ends
+    deadline = search_end if deadline is None else deadline
     seed_ompl(seed)  # before anything allocates an RNG
     space = make_space(*bounds, rotation_weight=1.0 if radius_m is None else 2.0 * radius_m)
     checker = CountingChecker(valid)
     setup = _setup(space, checker, start, goal, planner, fraction)
-    began, work_began = time.perf_counter(), work_clock.now()
+    began = time.perf_counter()
     first_s = float(time_budget_s) if relaxed is None else min(relaxed[1], float(time_budget_s))
     status = work_clock.solve(setup, first_s)
     relax = relaxed is not None and not setup.haveExactSolutionPath()
     if relax:  # the same trees grow on with the looser check
         checker.valid = relaxed[0]
-        status = work_clock.solve(setup, float(time_budget_s) - (work_clock.now() - work_began))
+        status = work_clock.solve(setup, work_clock.left_s(search_end))
     result = TransferResult(solved=bool(setup.haveExactSolutionPath()), status=status.asString())
     result.relaxed = relax
     result.solve_s = time.perf_counter() - began
@@ -376,7 +379,7 @@ def plan_transfer(
         result.raw = _path_poses(path)
         began = time.perf_counter()
         if smooth:
-            end = min(deadline, work_clock.now() + smooth_s)
+            end = min(deadline, work_clock.deadline(smooth_s))
             smooth_path(setup.getSpaceInformation(), path, end, rope, thorough)
         result.simplify_s = time.perf_counter() - began
         result.smoothed = _path_poses(path)

@@ -307,7 +307,10 @@ def _bounds_spent(run: Run) -> str:
     (``report.recoveries``) past ``--max-recoveries``, or its planning and simulation past the
     run's time limit. A slide's follow-up replan is part of the recovery that planned the
     slide, the same event: it is held to the time limit, and it cannot loop, since each slide
-    step runs once and the part it slid is not slid again in its own follow-up."""
+    step runs once and the part it slid is not slid again in its own follow-up.
+
+    The time limit is wall time: once it is spent this raises WallCapError (the run ends with the
+    cap's TIMEOUT), so whether a recovery runs never depends on the machine's speed."""
     report, settings = run.report, run.settings
     if len(report.recoveries) > settings.max_recoveries:
         return f"the run's {settings.max_recoveries} recoveries are spent"

@@ -2,20 +2,19 @@
 
 A recovery plans several steps in the budget a first plan's step gets, on a machine that may be
 loaded, so a planning call that ran out of its budget (``ErrorCode.TIMEOUT``) is tried once with
-a larger one, as long as the run's time limit leaves room for it. Every call's budget is also cut
-to the run's time left, and no call is made once it is spent. A step the arm planner has started
-and a slide's push motion already started still run to their end, so a replan may overrun the
-run's ``--time-limit`` by one such step.
+a larger one. The run's time limit is wall time, so it cuts no budget and decides no retry (either
+would plan differently on a slower machine): each call runs under a wall cap of the run's time
+left, and once the limit is spent the run ends with the cap's TIMEOUT (:func:`spent` raises
+:class:`~pr2_assembly.model.work_clock.WallCapError`; no other seed is tried).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pr2_assembly.arm_planning import CALL_BUDGET_S, ArmPlan
+from pr2_assembly.arm_planning import CALL_BUDGET_S
 from pr2_assembly.model import work_clock
 from pr2_assembly.model.errors import ErrorCode
-from pr2_assembly.model.plan_types import ObjectPlan
 from pr2_assembly.pipeline import stations
 
 # A replan's object planning that ran out of its budget (a recovery plans several steps in the
@@ -40,10 +39,10 @@ def time_left_s(run) -> float:
 
 
 def capped(run, budget: float) -> float:
-    """``budget`` (work seconds) while the run's time limit leaves wall time, else 0 (no call is
-    made then). The limit is wall time, so it cuts no budget (a cut budget would plan differently
-    on a slower machine): each call runs under a wall cap of the time left (:func:`limited`)."""
-    return float(budget) if time_left_s(run) > 0.0 else 0.0
+    """``budget`` (work seconds), uncut: each call runs under a wall cap of the run's time left
+    (:func:`limited`). Raises WallCapError once the run's time limit is spent (:func:`spent`)."""
+    spent(run)
+    return float(budget)
 
 
 def limited(run):
@@ -53,25 +52,23 @@ def limited(run):
     )
 
 
-def _room(run, budget: float, grown: float) -> bool:
-    """True if a call just made with ``budget`` may be made again with ``grown``: it is the
-    first try (not ``grown`` already) and the run's time limit is not spent (the grown call
-    runs under its wall cap: :func:`limited`)."""
-    return budget != grown and time_left_s(run) > 0.0
+def _room(budget: float, grown: float) -> bool:
+    """True if a call just made with ``budget`` may be made again with ``grown``: it is the first
+    try. Never wall time: the grown call runs under its wall cap (:func:`limited`)."""
+    return budget != grown
 
 
 def spent(run) -> str:
-    """Why no planning call may be made now ('' while the run's time limit leaves time): a
-    planning step without a budget of its own (a slide's push motion) asks before it starts."""
+    """'' while the run's time limit leaves wall time; once it is spent, raises WallCapError (the
+    run ends with the cap's TIMEOUT: going on differently or with another seed would make the
+    plan depend on the machine's speed). A planning step without a budget of its own (a slide's
+    push motion) asks before it starts."""
     if time_left_s(run) > 0.0:
         return ""
-    return f"the run's time limit of {limit_s(run.settings):.0f} s is spent"
-
-
-def _out_of_time(run, plan_type, what: str):
-    """The failed ``plan_type`` (ObjectPlan, ArmPlan) of a call the run's time limit leaves no
-    time for (``ErrorCode.TIMEOUT``; :func:`_room` then grows nothing)."""
-    return plan_type(False, f"{what}: {spent(run)}", ErrorCode.TIMEOUT)
+    limit = limit_s(run.settings)
+    raise work_clock.WallCapError(
+        f"{work_clock.WALL_CAP_NOTE}: the run's time limit of {limit:.1f} s is spent"
+    )
 
 
 def plan_motions(run, current, steps, seed: int, poses: dict):
@@ -91,13 +88,11 @@ def plan_motions(run, current, steps, seed: int, poses: dict):
 
 def _object_paths(run, current, steps, seed: int):
     """The object plan of ``steps``; a call out of its budget (``ErrorCode.TIMEOUT``) is made
-    once more with :data:`BUDGET_GROWTH` times it while the run's time limit is not spent."""
+    once more with :data:`BUDGET_GROWTH` times it (both under the run's wall cap)."""
     backend, settings = run.backend, run.settings
     grown = BUDGET_GROWTH * settings.object_time_budget_s
     for budget in (settings.object_time_budget_s, grown):
         cut = capped(run, budget)
-        if cut <= 0.0:
-            return _out_of_time(run, ObjectPlan, "object planning")
         with limited(run):
             paths = run.timed(
                 "object",
@@ -105,7 +100,7 @@ def _object_paths(run, current, steps, seed: int):
                     current, steps, settings.planner, seed, cut, turn_threads=settings.turn_threads
                 ),
             )
-        if paths.success or paths.error_code != ErrorCode.TIMEOUT or not _room(run, budget, grown):
+        if paths.success or paths.error_code != ErrorCode.TIMEOUT or not _room(budget, grown):
             break
         run.progress(f"{paths.message}; planning again with {BUDGET_GROWTH:g} times the time budget")
     return paths
@@ -114,16 +109,14 @@ def _object_paths(run, current, steps, seed: int):
 def _arm_motions(run, current, steps, seed: int, paths):
     """The arm plan of ``steps`` along ``paths``; a call out of its budget
     (``ErrorCode.TIMEOUT``, whatever its message says) is made once more with
-    :data:`ARM_BUDGET_GROWTH` times the planner's call budget while the run's time limit is not
-    spent. The first call budget is the backend's own (0)."""
+    :data:`ARM_BUDGET_GROWTH` times the planner's call budget (both under the run's wall
+    cap). The first call budget is the backend's own (0)."""
     backend, settings = run.backend, run.settings
     own = float(getattr(backend, "arm_call_budget_s", CALL_BUDGET_S))
     grown = ARM_BUDGET_GROWTH * own
     vel, acc = settings.velocity_scaling, settings.acceleration_scaling
     for budget in (own, grown):
         cut = capped(run, budget)
-        if cut <= 0.0:
-            return _out_of_time(run, ArmPlan, "arm planning")
         asked = 0.0 if cut == own else cut  # 0: the planner's own call budget
         with limited(run):
             arms = run.timed(
@@ -132,7 +125,7 @@ def _arm_motions(run, current, steps, seed: int, paths):
                     current, steps, paths.paths, seed, vel, acc, start_q=dict(run.arm_q), call_budget_s=asked
                 ),
             )
-        if arms.success or arms.error_code != ErrorCode.TIMEOUT or not _room(run, budget, grown):
+        if arms.success or arms.error_code != ErrorCode.TIMEOUT or not _room(budget, grown):
             break
         run.progress(
             f"{arms.message}; planning the arms again with {ARM_BUDGET_GROWTH:g} times the call budget"

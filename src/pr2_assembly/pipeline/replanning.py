@@ -18,9 +18,7 @@ import dataclasses
 import numpy as np
 
 from pr2_assembly import task_planning
-from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.geometry import pose_error
-from pr2_assembly.model.plan_types import TaskPlan
 from pr2_assembly.pipeline import (
     also_fallen,
     regrasp,
@@ -366,10 +364,8 @@ def _done_at_goal(task, tolerances: tuple[float, float]) -> dict:
 
 def _timed_order(run, ordering):
     """The task plan of ``ordering`` in the task budget, under a wall cap of the run's time left
-    (:func:`.replan_motions.limited`; none when nothing is left)."""
+    (:func:`.replan_motions.limited`; WallCapError when nothing is left)."""
     budget = capped(run, run.settings.task_time_budget_s)
-    if budget <= 0.0:
-        return TaskPlan(False, spent(run), ErrorCode.TIMEOUT)
     with limited(run):
         return run.timed("task", lambda: _plan_task_from(ordering, run.settings.method, budget))
 

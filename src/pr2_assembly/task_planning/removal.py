@@ -22,7 +22,7 @@ def removal_directions(task, time_budget_s: float = 30.0, last=(), strict: bool 
     ``last``: parts the disassembly takes out after the others where it can (the base that stays
     put: the others go in while it is there). ``strict``: running out of the budget raises
     :class:`.removal_order.PlanTimeoutError` rather than returning {}."""
-    deadline = work_clock.now() + time_budget_s
+    deadline = work_clock.deadline(time_budget_s)
     try:
         model = AssemblyModel(task).build(deadline)
         order, _ = heuristic_order(model)

@@ -33,7 +33,7 @@ def check_deadline(deadline: float) -> None:
     once an enclosing wall cap has."""
     work_clock.tick(SEARCH_UNITS)
     work_clock.check_wall()
-    if work_clock.now() > deadline:
+    if work_clock.units() > deadline:
         raise PlanTimeoutError
 
 

@@ -328,8 +328,8 @@ def plan(task, *, method: str = "verified", time_budget_s: float = 10.0, seed: i
         raise RequestError(f"unknown task planning method {method!r} (expected one of {', '.join(METHODS)})")
     start = time.perf_counter()
     try:
-        with work_clock.wall_cap(work_clock.cap_for(time_budget_s), "task planning"):
-            result = _plan(task, method, work_clock.now() + time_budget_s)
+        with work_clock.capped_call(time_budget_s, "task planning"):
+            result = _plan(task, method, work_clock.deadline(time_budget_s))
     except PlanTimeoutError:  # work, not wall time: no busy-cores note (the wall cap has one)
         message = f"time budget of {time_budget_s:.1f} s exceeded"
         result = TaskPlan(False, message, ErrorCode.TIMEOUT, method=method)
