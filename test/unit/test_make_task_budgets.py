@@ -1,6 +1,7 @@
-"""make_task's planning calls run in the time its ``--time-limit`` leaves, not in budgets of
-their own: on a loaded machine a call that ran out used to give a wrong answer (no removal
-directions, so every placement read "out of reach") or its own error before the limit."""
+"""make_task's planning calls keep their work budgets, under a wall cap of the time its
+``--time-limit`` leaves: on a loaded machine a call past it ends make_task at its limit naming
+the stage (a wall-time budget gave a wrong answer: no removal directions, so every placement
+read "out of reach", or a different answer on a slower machine)."""
 
 from __future__ import annotations
 
@@ -10,13 +11,12 @@ import numpy as np
 import pytest
 from conftest import WORLDS
 
-from pr2_assembly.authoring.order_check import ORDER_BUDGET_S, check_order, goal_removals
-from pr2_assembly.authoring.progress import Progress, TimeLimitError, call_budget_s, finished, running
+from pr2_assembly.authoring.order_check import check_order, goal_removals
+from pr2_assembly.authoring.progress import Progress, TimeLimitError, finished, running
 from pr2_assembly.model import load_task
 
 
-def test_a_planning_call_gets_the_time_the_limit_leaves():
-    assert call_budget_s(ORDER_BUDGET_S) == (ORDER_BUDGET_S, None)  # outside make_task
+def test_a_planning_call_is_capped_by_the_time_the_limit_leaves():
     assert Progress(None).budget_s() == math.inf  # a make_task without a limit
     left = Progress(120.0).budget_s()
     assert 119.0 < left <= 120.0  # more than the 30 s of its own: the limit bounds it

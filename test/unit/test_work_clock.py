@@ -294,3 +294,35 @@ def test_two_searches_at_once_count_only_their_own_checks():
     assert not work_clock.expired()
     work_clock.check_wall()  # the other thread's cap is not this one's
     other.join()
+
+
+def test_task_planning_counts_in_the_runs_time_limit():
+    """--time-limit caps task planning too (its work budget stays uncut): a limit that passes at
+    once ends the run in task planning with the run's cap, not after it."""
+    task = load_task(WORLDS / "three_blocks")
+    settings = Settings(seed=0, stop_after="arm", simulate=False, attempts=3, time_limit_s=1e-9)
+    report = assemble(task, settings, InProcessBackend(task))
+    assert not report.success and report.error_code == ErrorCode.TIMEOUT
+    assert report.message.startswith(f"{work_clock.WALL_CAP_NOTE}: the run (--time-limit) ran past")
+    assert report.task_plan is None and report.attempts == []
+
+
+def test_a_node_is_waited_for_no_longer_than_the_clients_wall_cap(monkeypatch):
+    """Over ROS the run's caps are set in the client: the wait for a node's answer ends with
+    them, and a cap that passed raises after the answer (as in-process, at the next check)."""
+    from pr2_assembly.ros import ros_backend
+
+    waits = []
+
+    def call_service(_proxy, timeout_s, **_request):
+        waits.append(timeout_s)
+        return "response"
+
+    monkeypatch.setattr(ros_backend, "call_service", call_service)
+    assert ros_backend.planner_call(None, 140.0) == "response" and waits == [140.0]
+    with work_clock.wall_cap(30.0, "the run (--time-limit)"):
+        assert ros_backend.planner_call(None, 140.0) == "response"
+    assert 0.0 < waits[-1] <= 30.0
+    with work_clock.wall_cap(0.0, "the run (--time-limit)"), pytest.raises(work_clock.WallCapError):
+        ros_backend.planner_call(None, 140.0)
+    assert waits[-1] == 0.0

@@ -12,7 +12,7 @@ import re
 from dataclasses import replace
 from pathlib import Path
 
-from pr2_assembly.authoring.progress import call_budget_s
+from pr2_assembly.authoring.progress import capped
 from pr2_assembly.model import Task
 from pr2_assembly.model.connections import Contacts
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
@@ -76,16 +76,15 @@ def check_order(task: Task, time_budget_s: float | None = None) -> None:
     The meshes are decomposed first, outside the budget (remembered by content, so the planner
     finds them done): a cold CoACD cache took more than the budget on its own for a life-size
     model, whose planning then takes seconds; make_task's ``--time-limit`` still bounds it.
-    ``time_budget_s`` None: the running make_task's time left (:data:`ORDER_BUDGET_S` outside
-    one); a call that ran out of it there ends make_task at its limit, naming the stage."""
+    ``time_budget_s``: work seconds (None: :data:`ORDER_BUDGET_S`); the running make_task's
+    time left caps the call (:func:`.progress.capped`): past it make_task ends at its limit,
+    naming the stage."""
     for body in (*task.parts, *task.obstacles):
         solid_pieces(body.mesh)
-    budget, progress = call_budget_s(ORDER_BUDGET_S) if time_budget_s is None else (time_budget_s, None)
-    result = plan(task, time_budget_s=budget)
+    with capped():
+        result = plan(task, time_budget_s=ORDER_BUDGET_S if time_budget_s is None else time_budget_s)
     if result.success:
         return
-    if result.error_code == ErrorCode.TIMEOUT and progress is not None:
-        progress.check()  # the time left ran out: the limit's own error, naming the stage
     if result.error_code != ErrorCode.NO_ORDER:  # a timeout or bad input keeps its own code
         why = f"task planning of {task.name} failed: {result.message}"
         raise AssemblyError(why, ErrorCode(result.error_code))
@@ -105,11 +104,13 @@ def _planner_no_order(task_name: str, message: str) -> NoOrderError:
 
 def goal_removals(goal_task: Task, base: str, progress) -> dict:
     """The goal assembly's removal directions (its ``base`` taken out last where it can), in
-    the run's time left (``progress``: the make_task's :class:`.Progress`): running out of it
-    ends make_task at its limit, naming the stage, rather than leaving every part without a
-    push direction (which read as "out of reach" at every placement)."""
+    :data:`ORDER_BUDGET_S` work seconds under a wall cap of the run's time left (``progress``:
+    the make_task's :class:`.Progress`): past the cap make_task ends at its limit, naming the
+    stage, rather than leaving every part without a push direction (which read as "out of
+    reach" at every placement)."""
     try:
-        return removal_directions(goal_task, progress.budget_s(), last=(base,), strict=True)
+        with capped():
+            return removal_directions(goal_task, ORDER_BUDGET_S, last=(base,), strict=True)
     except PlanTimeoutError:
         progress.check()
         raise AssemblyError(

@@ -6,9 +6,10 @@ from __future__ import annotations
 import logging
 import math
 import time
+from contextlib import contextmanager
 from contextvars import ContextVar
 
-from pr2_assembly.model import solids
+from pr2_assembly.model import solids, work_clock
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
 
 LOG = logging.getLogger("pr2_assembly.make_task")
@@ -36,9 +37,9 @@ class Progress:
         return time.perf_counter() - self.start
 
     def budget_s(self) -> float:
-        """The budget (s) of a planning call inside make_task: the time its limit leaves, so a
-        loaded machine ends the run at the limit naming the stage, not a call at a budget of
-        its own with a wrong answer; unbounded (inf) for a make_task without a limit."""
+        """The wall cap (s) of a planning call inside make_task (:func:`capped`): the time its
+        limit leaves, so a loaded machine ends the run at the limit naming the stage, not a call
+        with a wrong answer; unbounded (inf) for a make_task without a limit."""
         if self.limit_s is None:
             return math.inf
         return max(self.limit_s - self.elapsed_s, 0.0)
@@ -83,11 +84,19 @@ def current() -> Progress:
     return _CURRENT.get() or Progress(None)
 
 
-def call_budget_s(default_s: float) -> tuple[float, Progress | None]:
-    """(budget s, the running make_task's progress): the time the running make_task leaves
-    (:meth:`Progress.budget_s`), or ``default_s`` and None outside a make_task."""
-    progress = _CURRENT.get()
-    return (default_s, None) if progress is None else (progress.budget_s(), progress)
+@contextmanager
+def capped():
+    """The enclosed planning call, its work budget its own, under a wall cap of the running
+    make_task's time left (:meth:`Progress.budget_s`; none outside make_task). The limit is wall
+    time, so it cuts no budget (a cut budget would answer differently on a slower machine); when
+    the cap passes, make_task ends at its limit naming the stage (:class:`TimeLimitError`)."""
+    progress = current()
+    try:
+        with work_clock.wall_cap(progress.budget_s(), "make_task --time-limit"):
+            yield
+    except work_clock.WallCapError:
+        progress.check()  # the limit's own error, naming the stage
+        raise
 
 
 def running(progress: Progress):

@@ -158,6 +158,13 @@ def expired() -> bool:
     return bool(caps) and time.perf_counter() > min(end for end, *_ in caps)
 
 
+def cap_left_s() -> float:
+    """Wall seconds until the innermost enclosing cap passes (``math.inf`` without one; a client
+    waits no longer than this for a node's answer)."""
+    caps = _clock.caps
+    return min(end for end, *_ in caps) - time.perf_counter() if caps else math.inf
+
+
 def check_wall() -> None:
     """Raise :class:`WallCapError` if an enclosing wall cap has passed."""
     caps = _clock.caps

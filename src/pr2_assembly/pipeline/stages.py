@@ -19,7 +19,7 @@ import numpy as np
 from pr2_assembly.model import Task
 from pr2_assembly.model.busy_cores import Stopwatch
 from pr2_assembly.model.errors import ErrorCode, NodeLostError, RequestError
-from pr2_assembly.model.work_clock import WallCapError, is_wall_cap, wall_cap
+from pr2_assembly.model.work_clock import WALL_CAP_NOTE, WallCapError, is_wall_cap, wall_cap
 from pr2_assembly.pipeline import recovery, stations
 from pr2_assembly.pipeline.backend import Backend
 from pr2_assembly.pipeline.report import AssemblyReport, StepReport
@@ -134,8 +134,12 @@ def assemble(
     if task.robot is None and settings.stop_after != "task":  # free-flying: object paths only
         settings = replace(settings, stop_after="object")
     report = report or AssemblyReport(task=task.name, seed=settings.seed)
+    began = time.perf_counter()  # the run's time limit counts task planning too
     try:
-        order = _timed(report, "task", lambda: backend.plan_task(settings.method, _task_budget(settings)))
+        with wall_cap(_wall_left(settings, began), "the run (--time-limit)"):
+            order = _timed(
+                report, "task", lambda: backend.plan_task(settings.method, settings.task_time_budget_s)
+            )
     except (NodeLostError, WallCapError) as exc:
         return _fail(report, str(exc), exc.code)
     report.task_plan = order
@@ -148,14 +152,12 @@ def assemble(
     if settings.stop_after == "task":
         return replace(report, success=True, message="stopped after task planning")
     injector = _injector(settings)
-    began = time.perf_counter()
     for attempt in range(max(1, settings.attempts)):
         seed = settings.seed + 1000 * attempt
         tried = _within_limit(settings, began)
         if tried is None:
-            return _fail(
-                report, f"the time limit of {settings.time_limit_s:g} s was spent", ErrorCode.TIMEOUT
-            )
+            spent = f"{WALL_CAP_NOTE}: the time limit of {settings.time_limit_s:.1f} s was spent"
+            return _fail(report, spent, ErrorCode.TIMEOUT)
         report.retries = attempt
         report.steps = [StepReport(part=s.part, stage=s.stage) for s in steps]
         with wall_cap(_wall_left(settings, began), "the run (--time-limit)"):
@@ -165,13 +167,6 @@ def assemble(
         if attempt + 1 < settings.attempts:
             progress(f"attempt {attempt + 1} failed ({report.message}); retrying with another seed")
     return report
-
-
-def _task_budget(settings: Settings) -> float:
-    """The task planner's budget, within the run's time limit."""
-    if settings.time_limit_s is None:
-        return settings.task_time_budget_s
-    return min(settings.task_time_budget_s, settings.time_limit_s)
 
 
 def _wall_left(settings: Settings, began: float) -> float:

@@ -57,6 +57,24 @@ def planner_timeout(budget_s: float) -> float:
     return work_clock.cap_for(budget_s) + 60.0
 
 
+def planner_call(proxy, timeout_s: float, **request):
+    """A planner node's response, waited for at most ``timeout_s`` and never past the caller's
+    wall caps (``--time-limit``, a replan's time left: they are set here in the client, where no
+    planner code checks them). A cap that passes while waiting raises WallCapError, not a lost
+    node: the node is still working, the run is out of time."""
+    left = work_clock.cap_left_s()
+    if left >= timeout_s:
+        response = call_service(proxy, timeout_s, **request)
+    else:
+        try:
+            response = call_service(proxy, max(left, 0.0), **request)
+        except NodeLostError:
+            work_clock.check_wall()  # raises when the cap passed: the wait ended for it
+            raise
+    work_clock.check_wall()
+    return response
+
+
 class RosBackend:
     """Pipeline backend over ROS (step images come from :mod:`pr2_assembly.pipeline.step_images`)."""
 
@@ -108,7 +126,7 @@ class RosBackend:
 
     # ------------------------------------------------------------------ planning
     def plan_task(self, method: str, budget_s: float = 0.0) -> TaskPlan:
-        r = call_service(
+        r = planner_call(
             self.proxies["/task_planner/plan_task"],
             max(TASK_CALL_S, planner_timeout(budget_s)),
             task_dir=self.task_dir,
@@ -131,7 +149,7 @@ class RosBackend:
     def plan_base(self, steps, seed: int, budget_s: float):
         """Stations and drives from the task planner node's ``~plan_base`` (``budget_s``: per drive)."""
         request = planner_calls.base_request(self.task_dir, steps, seed, budget_s)
-        response = call_service(self.proxies["/task_planner/plan_base"], BASE_CALL_S, **request)
+        response = planner_call(self.proxies["/task_planner/plan_base"], BASE_CALL_S, **request)
         planner_calls.raise_wall_cap(response)
         return msg_to_base_plan(response, self.task)
 
@@ -143,7 +161,7 @@ class RosBackend:
             self.task, self.task_dir, steps, planner, seed, budget_s, self._station(task), turn_threads
         )
         proxy = self.proxies["/object_planner/plan_object_paths"]
-        plan = planner_calls.object_plan(call_service(proxy, planner_timeout(budget_s), **request))
+        plan = planner_calls.object_plan(planner_call(proxy, planner_timeout(budget_s), **request))
         if plan.paths:
             self.paths_pub.publish(path_markers(plan.paths, rospy.Time.now()))
         return plan
@@ -161,7 +179,7 @@ class RosBackend:
             self.task, self.task_dir, steps, paths, seed, (vel, acc), self._station(task), **options
         )
         proxy = self.proxies["/arm_planner/plan_arm_motion"]
-        return planner_calls.arm_plan(call_service(proxy, planner_timeout(budget), **request))
+        return planner_calls.arm_plan(planner_call(proxy, planner_timeout(budget), **request))
 
     @property
     def arm_call_budget_s(self) -> float:
