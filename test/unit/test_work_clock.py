@@ -326,3 +326,14 @@ def test_a_node_is_waited_for_no_longer_than_the_clients_wall_cap(monkeypatch):
     with work_clock.wall_cap(0.0, "the run (--time-limit)"), pytest.raises(work_clock.WallCapError):
         ros_backend.planner_call(None, 140.0)
     assert waits[-1] == 0.0
+
+
+def test_prm_is_refused_with_the_reason():
+    """PRM grows its roadmap on a second thread: the same seed would plan differently."""
+    from pr2_assembly.model.errors import RequestError
+
+    with pytest.raises(
+        RequestError, match=r"^planner 'PRM' is not supported: it grows its roadmap on a thread"
+    ):
+        se3_planning.check_planner("PRM")
+    assert se3_planning.check_planner("RRTConnect") == "RRTConnect"

@@ -29,7 +29,7 @@ DEFAULT_MAX_JOINT_STEP_RAD = 0.25
 """Largest joint change between two waypoints; more means the IK jumped to another branch."""
 CALL_BUDGET_S = 60.0
 """Work seconds (:mod:`pr2_assembly.model.work_clock`) of one whole arm planning call: no step
-starts after it (the bookshelf: ~7 s)."""
+starts after it (the bookshelf's call: ~7 wall s on the reference machine)."""
 JOINT_CHECK_STEP_RAD = 0.02
 """Collision-check resolution of joint-space moves (largest joint change between checks)."""
 GRIPPER_ACTION_S = 1.0

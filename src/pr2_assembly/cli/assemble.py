@@ -44,23 +44,37 @@ def parse_args(argv):
     parser.add_argument("--task", required=True, help="task folder, e.g. worlds/table")
     parser.add_argument("--out", default="", help="output folder (default out/<task>)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--planner", default="RRTConnect")
+    parser.add_argument(
+        "--planner", default="RRTConnect", help="OMPL planner of the part paths (not PRM: not reproducible)"
+    )
     parser.add_argument("--method", default="verified", choices=("heuristic", "verified"))
     parser.add_argument("--stop-after", choices=("task", "object", "arm"))
     parser.add_argument("--no-sim", action="store_true", help="plan only")
     parser.add_argument("--no-images", action="store_true")
     parser.add_argument("--attempts", type=int, default=3, help="plan-and-execute attempts with other seeds")
     parser.add_argument(
-        "--task-budget", type=float, default=10.0, help="s, whole task-planning search (default 10)"
+        "--task-budget",
+        type=float,
+        default=10.0,
+        help="work s (counted work), whole task-planning search (default 10)",
     )
     parser.add_argument(
-        "--object-budget", type=float, default=8.0, help="s, whole object-planning call (default 8)"
+        "--object-budget",
+        type=float,
+        default=8.0,
+        help="work s (counted work), whole object-planning call (default 8)",
     )
     parser.add_argument(
-        "--base-budget", type=float, default=5.0, help="s, OMPL time of each base drive (default 5)"
+        "--base-budget",
+        type=float,
+        default=5.0,
+        help="work s (counted work), OMPL search of each base drive (default 5)",
     )
     parser.add_argument(
-        "--time-limit", type=float, default=None, help="s, shared by all attempts of the run (default none)"
+        "--time-limit",
+        type=float,
+        default=None,
+        help="wall s, caps all attempts of the run: past it the run fails (TIMEOUT)",
     )
     parser.add_argument("--position-tolerance", type=float, default=0.01, help="m (default 0.01)")
     parser.add_argument("--orientation-tolerance", type=float, default=3.0, help="degrees (default 3)")

@@ -194,12 +194,6 @@ def until(end: int):
     return base.PlannerTerminationCondition(lambda: _clock.units >= end or expired())
 
 
-THREADED_PLANNERS = frozenset({"PRM"})
-"""Planners that evaluate the termination condition on a thread of their own while the calling
-thread holds the GIL (a Python condition deadlocks them): they keep a wall-time budget, and
-their two racing threads make them nondeterministic anyway (RRTConnect is the default)."""
-
-
 def solve(setup, seconds: float):
     """``setup.solve`` until its first exact solution or ``seconds`` of work (at least 27 units).
 
@@ -209,10 +203,7 @@ def solve(setup, seconds: float):
     from ompl import base
 
     exact = base.exactSolnPlannerTerminationCondition(setup.getProblemDefinition())
-    if setup.getPlanner().getName() in THREADED_PLANNERS:
-        budget = base.timedPlannerTerminationCondition(max(seconds, 1e-3))
-    else:
-        budget = until(deadline(max(seconds, 1e-3)))
+    budget = until(deadline(max(seconds, 1e-3)))  # no threaded planner (PRM) is accepted
     status = setup.solve(base.plannerOrTerminationCondition(budget, exact))
     check_wall()
     return status

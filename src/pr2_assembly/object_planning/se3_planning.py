@@ -26,8 +26,10 @@ from pr2_assembly.model.errors import RequestError
 
 _LOG = logging.getLogger(__name__)
 
-PLANNERS = ("RRTConnect", "RRT", "KPIECE1", "BKPIECE1", "LBKPIECE1", "PRM", "RRTstar", "BITstar")
+PLANNERS = ("RRTConnect", "RRT", "KPIECE1", "BKPIECE1", "LBKPIECE1", "RRTstar", "BITstar")
 """OMPL geometric planners accepted by name; RRTConnect is the nearest relative of MSL's RRTExtExt."""
+NOT_REPRODUCIBLE = {"PRM": "it grows its roadmap on a thread of its own, so one seed gives different plans"}
+"""OMPL planners refused by name, and why (every plan must follow from its seed alone)."""
 
 SHORTCUT_BATCH = 5  # shortcut attempts between two looks at the work clock
 IDLE_BATCHES = 2  # shortcutting stops after this many batches in a row that change nothing
@@ -72,6 +74,8 @@ def _ompl():
 
 def check_planner(name: str) -> str:
     """Return ``name`` if it is one of :data:`PLANNERS`, else raise :class:`RequestError`."""
+    if name in NOT_REPRODUCIBLE:
+        raise RequestError(f"planner {name!r} is not supported: {NOT_REPRODUCIBLE[name]}")
     if name not in PLANNERS:
         raise RequestError(f"unknown planner {name!r}; choose one of {', '.join(PLANNERS)}")
     return name
