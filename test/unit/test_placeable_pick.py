@@ -5,10 +5,15 @@ both hands (make_task's squeeze ``s0``, as written for it), rides in the base wh
 station held it. From a pick station shifted 0.4 m sideways no place station reaches the leg's
 goal; from the one square behind it one does (:func:`carry.place_stations`), and the pick
 search (:func:`placement._reachers` with ``keep``) skips the first kind.
+
+The place stations of a kept pick are searched once (:meth:`carry._CarrySearch.placed`): the
+pick check asks for the first, the handoff drives to them in turn (issue 28 item 4: each asked
+them from the start, 28.7 CPU s of one failing carry of the 32-board shelf).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import shutil
 from types import SimpleNamespace
@@ -19,7 +24,8 @@ import yaml
 from cabinet_models import FETCHED_ONLY
 
 from pr2_assembly.authoring.furniture_bench import furniture_bench_source
-from pr2_assembly.base_planning import carry, placement
+from pr2_assembly.base_planning import carry, place_stations, placement
+from pr2_assembly.base_planning.step_reach import station_key
 from pr2_assembly.model import RobotSetup, load_task
 from pr2_assembly.model.geometry import pose_from_xyzrpy
 from pr2_assembly.model.plan_types import Step
@@ -40,6 +46,7 @@ LEG3_START = [0.62397999, 0.57657602, 0.829950016, HALF_PI, 0.0, -HALF_PI]
 LEG3_GOAL = [0.651660395, 0.112482, 0.839950016, HALF_PI, 0.0, -0.523598776]
 SHIFTED_PICK = RobotSetup(planar_pose(1.024, 1.077, -HALF_PI), 0.2)  # the leg 0.4 m to its right
 SQUARE_PICK = RobotSetup(planar_pose(0.624, 1.077, -HALF_PI), 0.2)  # the leg straight ahead
+PLACE_STATIONS = carry.place_stations  # as it is: a test below counts the module's calls
 
 
 @pytest.fixture(scope="module")
@@ -136,3 +143,67 @@ def test_reachers_count_only_candidates_kept_and_stop_after_the_bound(monkeypatc
     assert none == [] and len(asked) == placement.KEEP_EXAMINED
     plain = placement._reachers(None, reach, current, None, None)
     assert [r for r, _ in plain] == stations[: placement.REACHERS]
+
+
+def _search(task, step, poses, monkeypatch, picks):
+    """The real carry search at the carry pose over the leg, its pick candidates ``picks``
+    alone, and a count of :func:`carry.place_stations` calls (pick station, label)."""
+    monkeypatch.setattr(placement, "candidates", lambda *a, **kw: list(picks))
+    asked, place = [], carry.place_stations
+
+    def counted(task, step, held, pick, poses, world=None):
+        asked.append((pick, held.label))
+        return place(task, step, held, pick, poses, world)
+
+    monkeypatch.setattr(carry, "place_stations", counted)
+    return carry._CarrySearch(task, step, task.robot, poses, carry.carry_pose(task, poses, step)), asked
+
+
+@FETCHED_ONLY
+def test_a_pick_that_cannot_be_placed_is_skipped_and_named(stool, monkeypatch):
+    task, step, poses = stool
+    search, asked = _search(task, step, poses, monkeypatch, [SHIFTED_PICK])
+    drives = []
+    found = search.run(lambda *a: drives.append(a), carry.STEP_DRIVE_FAILURES)
+    label = "right/s0_right+left/s0_left"
+    assert found == f"no place station reaches stool_leg3's target holding it as picked ({label})"
+    assert drives == []  # no drive from a pick whose part has nowhere to go
+    assert not search.no_pick and search.complete  # a pick station reached, then rejected
+    assert asked == [(SHIFTED_PICK, label)]  # once for the three pick passes
+
+
+@FETCHED_ONLY
+def test_a_kept_pick_searches_its_place_stations_once(stool, monkeypatch):
+    task, step, poses = stool
+    search, asked = _search(task, step, poses, monkeypatch, [SHIFTED_PICK, SQUARE_PICK])
+    drives = []
+
+    def second_drive(held, start, goal):  # the first place station's drive fails
+        drives.append((start, goal))
+        return ("trajectory", 0.0) if len(drives) == 2 else None
+
+    handoff, trajectory = search.run(second_drive, carry.STEP_DRIVE_FAILURES)
+    assert trajectory == "trajectory" and handoff.pick_station is SQUARE_PICK
+    assert [pick for pick, _ in asked] == [SHIFTED_PICK, SQUARE_PICK]  # not again for the drive
+    fresh = list(itertools.islice(PLACE_STATIONS(task, step, handoff.held, SQUARE_PICK, poses), 2))
+    assert [station_key(goal) for _, goal in drives] == [
+        station_key(s) for s, _, _ in fresh
+    ]  # as unremembered
+    assert all(start is SQUARE_PICK for start, _ in drives)
+    assert np.allclose(handoff.place.start, fresh[1][1]) and handoff.place.approach == step.approach
+    assert np.allclose(handoff.held.part_in_base, _held(task, step, poses, SQUARE_PICK).part_in_base)
+
+
+def test_remembered_items_are_found_once_and_resumed():
+    pulled = []
+
+    def items():
+        for k in range(4):
+            pulled.append(k)
+            yield k
+
+    remembered = place_stations.Remembered(items())
+    assert remembered.first() == 0 and pulled == [0]
+    assert list(itertools.islice(remembered, 3)) == [0, 1, 2] and pulled == [0, 1, 2]
+    assert list(remembered) == [0, 1, 2, 3] and pulled == [0, 1, 2, 3]
+    assert list(remembered) == [0, 1, 2, 3] and place_stations.Remembered(iter(())).first() is None

@@ -31,9 +31,9 @@ from pr2_assembly.base_planning.held_drives import (
     DriveBudget,
     RememberedDrive,
 )
-from pr2_assembly.base_planning.place_stations import place_candidates
+from pr2_assembly.base_planning.place_stations import Remembered, place_candidates
 from pr2_assembly.base_planning.robot_body import RobotBody
-from pr2_assembly.base_planning.step_reach import station_key
+from pr2_assembly.base_planning.step_reach import _carrier_key, station_key
 from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.model.mesh_identity import mesh_key
@@ -168,7 +168,8 @@ def choose_handoff(
     the same order, the drives that failed answered from memory.
 
     ``unreached``: the plan's (part kind, carry rule) pairs whose pick search found no station
-    at all (added to here); a rule in it is tried after the others (:func:`_ordered`).
+    that reaches the pick (added to here; not one whose pick stations were all rejected as
+    unplaceable); a rule in it is tried after the others (:func:`_ordered`).
     """
     drive = RememberedDrive(drive)
     kind = part_kind(task, step)
@@ -228,7 +229,8 @@ class _CarrySearch:
     def __init__(self, task: Task, step: Step, current: RobotSetup, poses: dict, carry: np.ndarray):
         self.task, self.step, self.current, self.poses, self.carry = task, step, current, poses, carry
         self.world = placement.base_world(task, poses)
-        self.memo: dict = {}  # IK tracks and arm checks of the pick passes
+        self.memo: dict = {}  # IK tracks and arm checks of the pick passes, place stations per pick
+        self._place_world = None  # the world of the place search, built at its first use
         self.reaches: dict[bool, placement.StepReach] = {}
         self.complete = False  # the last run ended within its drive budget
         self.no_pick = False  # the last run found no pick station at all
@@ -239,28 +241,28 @@ class _CarrySearch:
         pick_step = halves(step, carry, carry)[0]
         reason = f"no station reaches the pick and the rise to the carry pose at z {carry[2, 3]:.2f} m"
         drives = DriveBudget(drive, limit)
-        self.complete, self.no_pick = False, True
+        self.complete, self.no_pick, drove = False, True, False
         for proposals, arms, margin in PICK_PASSES:
             if proposals not in self.reaches:  # the carriers, built once per grasp set
                 self.reaches[proposals] = placement.StepReach(
                     task, pick_step, proposals, self.poses, kept=True, memo=self.memo
                 )
             reach = self.reaches[proposals]
-            placeable = self._placeable(reach, margin, arms)
+            placeable = _Placeable(self, reach, margin, arms)
             found = placement._reachers(
                 task, reach, self.current, self.world, margin, arms, placeable, laterals=PICK_LATERALS_M
             )
             self.no_pick = self.no_pick and not found and not placeable.rejected
-            if not found and placeable.rejected:
-                reason = placeable.reason
+            if not found and placeable.rejected and not drove:  # a failed drive says more
+                reason = placeable.reason()
             for pick, label in found:
                 if drives.failed >= limit:
                     return f"{reason} ({drives.failed} held drives failed)"
                 carrier, _, insert = reach.match(task, pick, margin, arms, label)
-                held = held_part(task, step.part, carrier, pick, carry, insert)
-                placed = place_for(task, step, held, pick, self.poses, drives.from_pick())
+                held, stations = self.placed(carrier, pick, insert)
+                placed = place_for(task, step, held, pick, self.poses, drives.from_pick(), stations)
                 if isinstance(placed, str):
-                    reason = placed
+                    reason, drove = placed, True
                     continue
                 place, at_place, (trajectory, load), depart = placed
                 pick_half, place_half = halves(step, carry, at_place, depart)
@@ -268,8 +270,23 @@ class _CarrySearch:
         self.complete = drives.failed < limit
         return reason
 
-    def _placeable(self, reach, margin, arms) -> _Placeable:
-        return _Placeable(self, reach, margin, arms)
+    def placed(self, carrier, pick: RobotSetup, insert) -> tuple[HeldPart, Remembered]:
+        """The part held at the carry pose as ``carrier`` picks it at ``pick`` (arms at the last
+        IK of ``insert``) and its place stations (:func:`place_stations`, each found once),
+        remembered per pick station and carrier: the pick check (:class:`_Placeable`) asks for
+        the first, the handoff drives to them in turn, and the pick passes and rounds ask the
+        same pick again. The station and the carrier fix the answer: the task, step, poses and
+        carry pose are the search's, and the IK track of a (station, carrier) is remembered in
+        :attr:`memo` (:meth:`StepReach._tracks`)."""
+        key = ("placed", station_key(pick), carrier.label, _carrier_key(carrier))
+        if key not in self.memo:
+            task, step = self.task, self.step
+            held = held_part(task, step.part, carrier, pick, self.carry, insert)
+            if self._place_world is None:
+                self._place_world = place_world(task, step, self.poses)
+            stations = place_stations(task, step, held, pick, self.poses, self._place_world)
+            self.memo[key] = held, Remembered(stations)
+        return self.memo[key]
 
 
 class _Placeable:
@@ -278,36 +295,39 @@ class _Placeable:
     the pick station holds it, so a pick station fixes where the part can go: from a station
     shifted sideways, the life-size stool's squeezed leg rode 0.4 m right of the base's centre
     line, and no place station beside the island reached its target so (every one hit the
-    island or left the wrists' reach). Remembered per station and label."""
+    island or left the wrists' reach). Remembered per station and carrier
+    (:meth:`_CarrySearch.placed`)."""
 
     def __init__(self, search: _CarrySearch, reach, margin, arms):
         self.search, self.reach, self.margin, self.arms = search, reach, margin, arms
-        self.rejected, self.reason = 0, ""
+        self.rejected: list[str] = []  # the labels of the pick stations rejected, in turn
 
     def __call__(self, pick: RobotSetup, label: str) -> bool:
-        search = self.search
-        key = ("placeable", station_key(pick), label, search.carry.tobytes())
-        if key not in search.memo:
-            carrier, _, insert = self.reach.match(search.task, pick, self.margin, self.arms, label)
-            held = held_part(search.task, search.step.part, carrier, pick, search.carry, insert)
-            stations = place_stations(search.task, search.step, held, pick, search.poses)
-            search.memo[key] = next(stations, None) is not None
-        if not search.memo[key]:
-            self.rejected += 1
-            self.reason = (
-                f"no place station reaches {search.step.part}'s target holding it as picked ({label})"
-            )
-        return search.memo[key]
+        carrier, _, insert = self.reach.match(self.search.task, pick, self.margin, self.arms, label)
+        if self.search.placed(carrier, pick, insert)[1].first() is not None:
+            return True
+        self.rejected.append(label)
+        return False
+
+    def reason(self) -> str:
+        """Why the rejected pick stations do not count (each carrier rejected named once)."""
+        labels = ", ".join(sorted(set(self.rejected)))
+        return f"no place station reaches {self.search.step.part}'s target holding it as picked ({labels})"
 
 
-def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict, drive) -> tuple | str:
+def place_for(
+    task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict, drive, stations=None
+) -> tuple | str:
     """``(place station, carry pose there, drive, depart)`` for the held part (``depart``: the
     place half's, :data:`PLACE_DEPARTS`), or the reason there is none.
 
-    ``step``: the whole step or its place half (its part, target and approach count).
+    ``step``: the whole step or its place half (its part, target and approach count);
+    ``stations``: its :func:`place_stations` when already asked (:meth:`_CarrySearch.placed`).
     """
     reason = f"no place station reaches {step.part}'s target holding it as picked ({held.label})"
-    for place, at_place, depart in place_stations(task, step, held, pick, poses):
+    if stations is None:
+        stations = place_stations(task, step, held, pick, poses)
+    for place, at_place, depart in stations:
         if getattr(drive, "exhausted", False):  # see DriveBudget
             break
         found = drive(held, pick, place)
@@ -318,11 +338,18 @@ def place_for(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: d
     return reason
 
 
-def place_stations(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict):
-    """``(place station, carry pose there, depart)`` of each of the first :data:`PLACE_TRIES`
-    collision-free place candidates whose place half the held part's carrier reaches."""
+def place_world(task: Task, step: Step, poses: dict):
+    """What a place station must clear: :func:`placement.base_world` without the held part."""
     world = placement.base_world(task, poses)
     world.remove(step.part)
+    return world
+
+
+def place_stations(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict, world=None):
+    """``(place station, carry pose there, depart)`` of each of the first :data:`PLACE_TRIES`
+    collision-free place candidates whose place half the held part's carrier reaches.
+    ``world``: :func:`place_world` of the step (built when not given; only read)."""
+    world = place_world(task, step, poses) if world is None else world
     body = held.body(pick.torso_height, placement.STAND_CLEARANCE_M)
     only = restrict_grasps(task, step.part, held.grasps)
     tried = 0

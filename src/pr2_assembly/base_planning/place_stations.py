@@ -98,3 +98,29 @@ def _holding_over(centre, part_in_base: np.ndarray, choice, pick: RobotSetup) ->
     hx, hy = part_in_base[0, 3], part_in_base[1, 3]
     xy = (centre[0] + offset[0] - (c * hx - s * hy), centre[1] + offset[1] - (s * hx + c * hy))
     return placement._station(xy, yaw, pick.torso_height)
+
+
+class Remembered:
+    """The items of an iterator (``carry.place_stations``: one held part's place stations),
+    each found once and then replayed: the pick search asks whether a pick station's held part
+    has a place station at all (the first one), and the handoff then drives to them in turn;
+    each asked them from the start (the 32-board shelf's failing carry: 28.7 CPU s in place
+    checks). Iterating resumes the iterator where the last pass over it stopped."""
+
+    def __init__(self, items):
+        self._items, self._found = iter(items), []
+
+    def __iter__(self):
+        k = 0
+        while True:
+            if k == len(self._found):
+                item = next(self._items, None)
+                if item is None:
+                    return
+                self._found.append(item)
+            yield self._found[k]
+            k += 1
+
+    def first(self):
+        """The first item, or None (found once)."""
+        return next(iter(self), None)
