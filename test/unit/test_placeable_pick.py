@@ -168,7 +168,7 @@ def test_a_pick_that_cannot_be_placed_is_skipped_and_named(stool, monkeypatch):
     label = "right/s0_right+left/s0_left"
     assert found == f"no place station reaches stool_leg3's target holding it as picked ({label})"
     assert drives == []  # no drive from a pick whose part has nowhere to go
-    assert not search.no_pick and search.complete  # a pick station reached, then rejected
+    assert search.no_pick and search.complete  # none kept: the rule goes last for a like part
     assert asked == [(SHIFTED_PICK, label)]  # once for the three pick passes
 
 

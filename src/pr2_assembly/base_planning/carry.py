@@ -167,9 +167,9 @@ def choose_handoff(
     only when every one has been so is each searched again to :data:`STEP_DRIVE_FAILURES`, in
     the same order, the drives that failed answered from memory.
 
-    ``unreached``: the plan's (part kind, carry rule) pairs whose pick search found no station
-    that reaches the pick (added to here; not one whose pick stations were all rejected as
-    unplaceable); a rule in it is tried after the others (:func:`_ordered`).
+    ``unreached``: the plan's (part kind, carry rule) pairs whose pick search kept no station
+    (none reached the pick, or no place station reached the target from any that did; added
+    to here); a rule in it is tried after the others (:func:`_ordered`).
     """
     drive = RememberedDrive(drive)
     kind = part_kind(task, step)
@@ -233,7 +233,7 @@ class _CarrySearch:
         self._place_world = None  # the world of the place search, built at its first use
         self.reaches: dict[bool, placement.StepReach] = {}
         self.complete = False  # the last run ended within its drive budget
-        self.no_pick = False  # the last run found no pick station at all
+        self.no_pick = False  # the last run kept no pick station (see choose_handoff's unreached)
 
     def run(self, drive, limit: int) -> tuple | str:
         """:func:`choose_handoff` at this carry pose, ending after ``limit`` failed held drives."""
@@ -252,7 +252,7 @@ class _CarrySearch:
             found = placement._reachers(
                 task, reach, self.current, self.world, margin, arms, placeable, laterals=PICK_LATERALS_M
             )
-            self.no_pick = self.no_pick and not found and not placeable.rejected
+            self.no_pick = self.no_pick and not found  # none reached, or none placeable
             if not found and placeable.rejected and not drove:  # a failed drive says more
                 reason = placeable.reason()
             for pick, label in found:
