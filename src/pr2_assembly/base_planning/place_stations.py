@@ -104,8 +104,8 @@ class Remembered:
     """The items of an iterator (``carry.place_stations``: one held part's place stations),
     each found once and then replayed: the pick search asks whether a pick station's held part
     has a place station at all (the first one), and the handoff then drives to them in turn;
-    each asked them from the start (the 32-board shelf's failing carry: 28.7 CPU s in place
-    checks). Iterating resumes the iterator where the last pass over it stopped."""
+    each asked them from the start (the 16-board shelf: 100 searches, 81 needed). Iterating
+    resumes the iterator where the last pass over it stopped."""
 
     def __init__(self, items):
         self._items, self._found = iter(items), []
