@@ -23,7 +23,7 @@ from pr2_assembly.authoring.grasp_holds import all_proposals, single_holds
 from pr2_assembly.authoring.grasp_reach import ReachModel
 from pr2_assembly.authoring.progress import Progress, TimeLimitError, finished, running
 from pr2_assembly.authoring.reach_checks import Obstruction
-from pr2_assembly.base_planning import placement, step_reach
+from pr2_assembly.base_planning import placement
 from pr2_assembly.model import PACKAGE_ROOT, Part, load_task
 from pr2_assembly.model.collision import CollisionBody, posed_objects, shared_geometries
 from pr2_assembly.model.geometry import pose_from_xyzrpy
@@ -96,7 +96,7 @@ def test_a_restood_arm_scene_answers_as_a_fresh_one_at_every_candidate_station()
     restood = [reach.label(task, r, None, arms=True) for r in stations]
     fresh = []
     for robot in stations:
-        step_reach._SCENES.clear()  # built again, as before the cache
+        reach.scenes.clear()  # built again, as before the cache
         reach.memo.clear()  # and its tracks and arm checks asked again (StepReach.memo)
         fresh.append(reach.label(task, robot, None, arms=True))
     assert restood == fresh

@@ -2,8 +2,8 @@
 
 - :meth:`WristBound.may_pass` drops, all candidates at once, the stations where no carrier's
   reach filter passes at any margin: such a station can never be chosen.
-- One arm-collision scene a task's obstacles and parts (:func:`step_reach.shared_scene`), re-stood
-  for every :class:`StepReach`, a task with other grasps (a place search's) included.
+- One arm-collision scene a task's obstacles and parts (:class:`step_reach.ArmScenes`, a base
+  plan's), re-stood for every :class:`StepReach`, a task with other grasps (a place search's) included.
 - A search's candidate list is built once for its passes (:func:`placement._remembered_candidates`).
 """
 
@@ -89,20 +89,20 @@ def test_reaches_of_other_tasks_and_poses_share_one_scene_and_answer_as_fresh_on
     poses = {p.name: p.initial for p in task.parts}
     only = carry.restrict_grasps(task, step.part, dict(placement.StepReach(task, step).carriers[0].grasps))
     hovering = dict(poses, **{step.part: step.target})
-    searches = [
-        (task, placement.StepReach(task, step, False, poses)),
-        (only, placement.StepReach(only, step, False, hovering)),
-    ]
+    with step_reach.plan_scenes() as scenes:  # as in a base plan
+        searches = [
+            (task, placement.StepReach(task, step, False, poses)),
+            (only, placement.StepReach(only, step, False, hovering)),
+        ]
     stations = placement.candidates(task, step, task.robot)
     stations = [r for r, m in zip(stations, searches[0][1].may_pass(stations)) if m][:16]
-    step_reach._SCENES.clear()
     shared = [[s.label(t, r, None, arms=True) for r in stations] for t, s in searches]
-    assert len(step_reach._SCENES) == 1
+    assert len(scenes) == 1 and all(s.scenes is scenes for _, s in searches)
     fresh = []
     for t, search in searches:
         labels = []
         for robot in stations:
-            step_reach._SCENES.clear()  # built again for every station, as before the cache
+            search.scenes.clear()  # built again for every station, as before the cache
             search.memo.clear()
             labels.append(search.label(t, robot, None, arms=True))
         fresh.append(labels)

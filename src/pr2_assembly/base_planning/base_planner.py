@@ -24,6 +24,7 @@ import numpy as np
 
 from pr2_assembly.base_planning import base_motion, carry, placement
 from pr2_assembly.base_planning.robot_body import PlanarValidity, RobotBody
+from pr2_assembly.base_planning.step_reach import plan_scenes
 from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.plan_types import Step
@@ -194,7 +195,15 @@ def plan(
         OMPL time per drive (s).
     limits : BaseLimits
         Velocity and acceleration limits of the timed drives.
+
+    Its searches share one set of arm scenes (:func:`plan_scenes`), the plan's own: two plans
+    at once (the task planner node's two calls) never share one.
     """
+    with plan_scenes():
+        return _plan(task, steps, seed, time_budget_s, limits)
+
+
+def _plan(task: Task, steps: Sequence[Step], seed: int, time_budget_s: float, limits: BaseLimits) -> BasePlan:
     began = time.perf_counter()
     current, poses = task.robot, {p.name: p.initial for p in task.parts}
     stations, moves, planned = [], [], []
@@ -303,7 +312,13 @@ def replan_held(
     Held in the planned grasp, the place station stays; in another grasp (the arm planner picked
     with another), a place station is sought again for it, and the drive leaving that station
     is planned again from the new one. ``poses``: the other parts before step ``k``.
+    The place searches share arm scenes as :func:`plan`'s do.
     """
+    with plan_scenes():
+        return _replan_held(task, plan, k, held, poses, seed, budget_s, limits)
+
+
+def _replan_held(task, plan: BasePlan, k: int, held, poses: dict, seed: int, budget_s: float, limits):
     move = plan.move_before(k)
     world = placement.base_world(task, poses)
     world.remove(held.part)

@@ -181,7 +181,9 @@ def _remembered_candidates(task: Task, reach: StepReach, current: RobotSetup, kw
     """:func:`candidates` of the step, remembered in ``reach.memo``: a step's passes (two
     grasp sets, two margins; a pick search's three passes and its second round) ask the same
     list, and each built and sorted its 2,000 stations again (8 % of the 16-board shelf's
-    base planning). A memo serves the searches of one task (its surfaces)."""
+    base planning). Keyed by what :func:`candidates` reads but ``task.surfaces``: a memo
+    belongs to the searches of one task (:func:`choose_station`'s, a carry search's), so a
+    memo shared by two tasks with other surfaces would get the first one's list."""
     step = reach.step
     key = ("candidates", step.start.tobytes(), step.target.tobytes(), station_key(current),
            tuple(sorted(kw.items())))  # fmt: skip

@@ -11,59 +11,60 @@ the stations). Poses are 4x4 world arrays; units m, rad.
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import replace
-from functools import lru_cache
 
 import numpy as np
 
 from pr2_assembly.arm_planning import candidates as grasp_candidates
 from pr2_assembly.arm_planning import proposed_grasps
-from pr2_assembly.base_planning.wrist_bound import WristBound
+from pr2_assembly.base_planning.wrist_bound import WristBound, shoulders_in_footprint
 from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.geometry import densify
 from pr2_assembly.model.mesh_identity import mesh_key
 from pr2_assembly.model.plan_types import Step
 from pr2_assembly.object_planning import MIN_DEPART_M, MIN_INSERT_M, ArmScene, Carrier, carriers
-from pr2_assembly.robot.base import torso_in_footprint
 
 ARM_LENGTH_M = 1.01
 """Bound on the shoulder-pan origin to tool point distance (0.1 + 0.4 + 0.321 + 0.18 m, arm stretched)."""
 
-
-@lru_cache(maxsize=64)
-def _SHOULDERS_IN_FOOTPRINT(torso_height: float) -> np.ndarray:  # noqa: N802
-    """Homogeneous shoulder-pan origins (4, 2) in base_footprint (torso_lift_link y = -+0.188).
-
-    Cached per torso height (a handful of them): the URDF walk cost more than the reach bound
-    it serves. Read-only."""
-    shoulders = torso_in_footprint(torso_height) @ np.array(
-        [[0.0, 0.0], [-0.188, 0.188], [0.0, 0.0], [1.0, 1.0]]
-    )
-    shoulders.flags.writeable = False
-    return shoulders
-
-
-_SCENES: OrderedDict = OrderedDict()
 SCENE_CACHE = 4
-"""Arm scenes kept, one a scene (obstacles and parts): a base plan's searches share one."""
+"""Arm scenes an :class:`ArmScenes` keeps, one a scene (obstacles and parts): a base plan's
+searches share one."""
 
-_PROPOSALS: OrderedDict = OrderedDict()
 PROPOSAL_CACHE = 32
 """Grasp proposal sets kept (a base plan asks for each part's several times; equal legs share one)."""
+
+_PROPOSALS: OrderedDict = OrderedDict()
+_PROPOSALS_LOCK = threading.Lock()  # concurrent plans (the task planner node serves two calls)
 
 
 def _proposed(part, pose: np.ndarray) -> tuple:
     """:func:`proposed_grasps` of ``part`` at ``pose`` (4, 4), remembered: they depend only on the
-    mesh (:func:`mesh_key`) and the world's up in the part frame (computed as they compute it)."""
+    mesh (:func:`mesh_key`) and the world's up in the part frame (computed as they compute it).
+
+    Shared by every plan of the process, under a lock: a value is a tuple of frozen grasps that
+    no one changes and that holds no task (no mesh, no BVH), so sharing it cannot mix two
+    plans' answers; the lock keeps the dictionary whole. Built outside the lock (two plans may
+    both build one, the same one: seeded) and the first stored is the one every caller gets."""
     up = np.asarray(pose, dtype=float)[:3, :3].T @ np.array([0.0, 0.0, 1.0])
     key = (mesh_key(part.mesh), up.tobytes())
-    if key not in _PROPOSALS:
-        _PROPOSALS[key] = proposed_grasps(part, pose)
+    with _PROPOSALS_LOCK:
+        found = _PROPOSALS.get(key)
+        if found is not None:
+            _PROPOSALS.move_to_end(key)
+            return found
+    built = proposed_grasps(part, pose)
+    with _PROPOSALS_LOCK:
+        found = _PROPOSALS.setdefault(key, built)
+        _PROPOSALS.move_to_end(key)
         while len(_PROPOSALS) > PROPOSAL_CACHE:
             _PROPOSALS.popitem(last=False)
-    _PROPOSALS.move_to_end(key)
-    return _PROPOSALS[key]
+    return found
 
 
 def _straight(pose: np.ndarray, direction, length: float, outward: bool) -> np.ndarray:
@@ -97,6 +98,8 @@ class StepReach:
     The grasp/arm choices (the arm planner's candidates, holdability included) do not depend on
     where the robot stands, only the reach filter and the IK do. ``proposals``: also the grasps
     proposed on the mesh (slow to build; tried when the listed grasps reach from nowhere).
+    ``scenes``: where the arm scenes come from (:class:`ArmScenes`); by default the base
+    plan's running in this thread (:func:`plan_scenes`), else one of its own.
     """
 
     def __init__(
@@ -107,10 +110,12 @@ class StepReach:
         poses: dict | None = None,
         kept: bool = False,
         memo: dict | None = None,
+        scenes: ArmScenes | None = None,
     ):
         self.step, self.lift, self.insert = step, *_ends(step)
         self.poses = poses or {}
         self.memo = {} if memo is None else memo  # see _tracks: shared by one step's searches
+        self.scenes = _plan_or_own(scenes)
         self.kept = kept  # the part stays in hand at the target (the pick half of pick, drive, place)
         part = task.part(step.part)
         self.fixed = np.array([self.lift[0], self.lift[-1], self.insert[0], self.insert[-1]])
@@ -145,7 +150,7 @@ class StepReach:
         return self._near[key]
 
     def _near_ends(self, robot: RobotSetup) -> bool:
-        shoulders = robot.base_pose @ _SHOULDERS_IN_FOOTPRINT(robot.torso_height)
+        shoulders = robot.base_pose @ shoulders_in_footprint(robot.torso_height)
         for pose in (self.step.start, self.step.target):
             gaps = np.linalg.norm(shoulders[:3].T - pose[:3, 3], axis=1)
             if gaps.min() > ARM_LENGTH_M + self.radius:
@@ -208,10 +213,10 @@ class StepReach:
 
     def arm_scene(self, task: Task, robot: RobotSetup) -> ArmScene:
         """The arm planner's scene of ``task`` (parts at :attr:`poses`) with ``robot`` standing
-        there: :func:`shared_scene`, re-stood at each candidate station (the BVHs of every
+        there: one of :attr:`scenes`, re-stood at each candidate station (the BVHs of every
         part and obstacle were built again for every candidate: N parts, N steps, N^2)."""
         parts = tuple(replace(p, initial=self.poses.get(p.name, p.initial)) for p in task.parts)
-        return shared_scene(task, replace(task, robot=robot, parts=parts))
+        return self.scenes.scene(task, replace(task, robot=robot, parts=parts))
 
     def _arms_clear(self, task: Task, robot: RobotSetup, carrier: Carrier, lift, insert, held=False) -> bool:
         """The arm clear along both lines, with its approach and retreat; ``held``: the part is
@@ -234,26 +239,67 @@ class StepReach:
         return scene.escapes(self.step.part, poses[-1:], carrier.grasps, last).success
 
 
-def shared_scene(task: Task, stood: Task) -> ArmScene:
-    """``ArmScene(stood)`` (``stood``: ``task`` with its robot and parts' poses changed), built
-    once a scene of ``task`` and then re-stood (:meth:`ArmScene.stand`): a step's place search
-    made a :class:`StepReach` for each place candidate, and each built the scene's BVHs of
-    every part again (296 scenes of 29 parts for the 16-board shelf). Keyed by the obstacles
-    (name, mesh, pose) and the parts (name, mesh): a task with other grasps or another robot
+class ArmScenes:
+    """The arm scenes of one base plan: ``scene(task, stood)`` is ``ArmScene(stood)``
+    (``stood``: ``task`` with its robot and parts' poses changed), built once a scene of
+    ``task`` and then re-stood (:meth:`ArmScene.stand`): a step's place search made a
+    :class:`StepReach` for each place candidate, and each built the scene's BVHs of every part
+    again (296 scenes of 29 parts for the 16-board shelf). Keyed by the obstacles (name, mesh,
+    pose) and the parts (name, mesh): a task with other grasps or another robot
     (:func:`dataclasses.replace`) shares its scene; the task is kept so its meshes' ids stay
-    theirs."""
-    key = (
-        tuple((o.name, id(o.mesh), np.asarray(o.pose, dtype=float).tobytes()) for o in task.obstacles),
-        tuple((p.name, id(p.mesh)) for p in task.parts),
-    )
-    if key in _SCENES:
-        _SCENES[key][1].stand(stood)
-    else:
-        _SCENES[key] = (task, ArmScene(stood))
-        while len(_SCENES) > SCENE_CACHE:
-            _SCENES.popitem(last=False)
-    _SCENES.move_to_end(key)
-    return _SCENES[key][1]
+    theirs. The last :data:`SCENE_CACHE` scenes are kept.
+
+    One plan's, not the process's (:func:`plan_scenes`): a scene is stood at a station and then
+    asked, so two plans at once (the task planner node serves two calls, each in its thread, on
+    one loaded task) sharing it would ask each other's stations; and the scenes, with their
+    tasks' BVHs, go with the plan. Not thread-safe: one plan runs in one thread."""
+
+    def __init__(self):
+        self._scenes: OrderedDict = OrderedDict()  # key -> (task, ArmScene)
+
+    def __len__(self) -> int:
+        return len(self._scenes)
+
+    def clear(self) -> None:
+        self._scenes.clear()
+
+    def scene(self, task: Task, stood: Task) -> ArmScene:
+        key = (
+            tuple((o.name, id(o.mesh), np.asarray(o.pose, dtype=float).tobytes()) for o in task.obstacles),
+            tuple((p.name, id(p.mesh)) for p in task.parts),
+        )
+        if key in self._scenes:
+            self._scenes[key][1].stand(stood)
+        else:
+            self._scenes[key] = (task, ArmScene(stood))
+            while len(self._scenes) > SCENE_CACHE:
+                self._scenes.popitem(last=False)
+        self._scenes.move_to_end(key)
+        return self._scenes[key][1]
+
+
+_PLAN_SCENES: ContextVar[ArmScenes | None] = ContextVar("plan_scenes", default=None)
+"""The running base plan's scenes: a thread starts with none (each its own context)."""
+
+
+@contextmanager
+def plan_scenes() -> Iterator[ArmScenes]:
+    """Scenes shared by every :class:`StepReach` made inside (in this thread) and dropped at
+    the end: a base plan's entry (:func:`pr2_assembly.base_planning.plan`) opens one. A
+    context variable rather than an argument: the place searches make their reaches four
+    calls down in :mod:`.carry`."""
+    token = _PLAN_SCENES.set(ArmScenes())
+    try:
+        yield _PLAN_SCENES.get()
+    finally:
+        _PLAN_SCENES.reset(token)
+
+
+def _plan_or_own(scenes: ArmScenes | None) -> ArmScenes:
+    if scenes is not None:
+        return scenes
+    running = _PLAN_SCENES.get()
+    return ArmScenes() if running is None else running
 
 
 def station_key(robot: RobotSetup) -> tuple:

@@ -65,6 +65,8 @@ class WristBound:
         this vectorised arithmetic cannot turn a pass into a fail. A failing station search
         of the 16-board shelf asked 1,100 candidates near the step and 275 standing clear,
         and 3 passed the filter."""
+        if not stations:  # np.stack of none raises
+            return np.zeros(0, dtype=bool)
         poses = np.stack([np.asarray(s.base_pose, dtype=float) for s in stations])
         heights = np.array([float(s.torso_height) for s in stations])
         shoulders = {}
@@ -107,6 +109,17 @@ def _shoulder_in_footprint(side: str, torso_height: float) -> np.ndarray:
     shoulder = torso_in_footprint(torso_height) @ np.append(wrist_reach(side, 0.0).shoulder, 1.0)
     shoulder.flags.writeable = False
     return shoulder
+
+
+@lru_cache(maxsize=64)
+def shoulders_in_footprint(torso_height: float) -> np.ndarray:
+    """Homogeneous shoulder-pan origins (4, 2) of the right and left arm in base_footprint at
+    ``torso_height`` (m), from :func:`_shoulder_in_footprint` (one source for the reach bounds).
+    Cached per torso height (a handful of them): the URDF walk cost more than the bound it
+    serves. Read-only."""
+    shoulders = np.stack([_shoulder_in_footprint(side, torso_height) for side in ("right", "left")], axis=1)
+    shoulders.flags.writeable = False
+    return shoulders
 
 
 @lru_cache(maxsize=2)
