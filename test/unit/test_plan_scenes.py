@@ -8,8 +8,10 @@ labels than one search alone. Each plan now has its own scenes (:func:`step_reac
 
 from __future__ import annotations
 
+import gc
 import sys
 import threading
+import weakref
 from contextlib import nullcontext
 
 import numpy as np
@@ -91,6 +93,20 @@ def test_a_plans_scenes_are_its_own_and_end_with_it(first_step):
     assert seen["mine"][0] is not seen["other"][0] and outside is not seen["other"][0]
     after = placement.StepReach(task, step, False, poses).scenes
     assert after is not seen["mine"][0] and len(after) == 0
+
+
+def test_the_scenes_and_their_bvhs_end_with_the_plan(first_step):
+    """A module-wide cache kept the scenes (and the tasks they hold) after the node's task cache
+    dropped the task; a plan's go with it."""
+    task, step, poses, stations = first_step
+    with step_reach.plan_scenes() as scenes:
+        reach = placement.StepReach(task, step, False, poses)
+        reach.label(task, stations[0], None, arms=True)
+        assert len(scenes) == 1
+        scene = weakref.ref(reach.arm_scene(task, stations[0]))
+    del reach, scenes
+    gc.collect()
+    assert scene() is None
 
 
 def test_proposals_asked_at_once_are_one_set(first_step):
