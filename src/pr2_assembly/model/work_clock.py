@@ -1,9 +1,9 @@
 """The work clock: planning decisions bounded by counted work, never by wall time.
 
 Every choice that shapes a plan (when a search gives up, when a margin relaxes, how long a path
-is smoothed, whether another grasp or seed is tried) reads :func:`now`, which counts work units
-(validity checks, collision queries, IK calls: :func:`tick`) and converts them to *work seconds*
-at the fixed rate :data:`UNITS_PER_S`. The count depends only on the inputs and the seed, so the
+is smoothed, whether another grasp or seed is tried) reads this thread's count of work units
+(validity checks, collision queries, IK calls: :func:`tick`, :func:`units`), budgets in *work
+seconds* converted to units at the fixed rate :data:`UNITS_PER_S`. The count depends only on the inputs and the seed, so the
 same seed gives the same plan on any machine at any load. The budgets keep their units (s):
 a budget of 8 s is 8 work seconds, about 8 wall seconds on an idle reference machine.
 
