@@ -24,18 +24,23 @@ PART, SIDE, TIP = "block_a", "right", "r_gripper_r_finger_tip_link"
 OPEN_GAP_M, OFF_AXIS_M = 0.06, 0.012
 
 
-def _released():
-    """(sim, tool pose (4, 4)) right after the gripper opened with its fingertip in the block."""
+def _released(off_axis_m=OFF_AXIS_M):
+    """(sim, tool pose (4, 4)) right after the gripper opened with its fingertip in the block
+    (``off_axis_m`` - 5.1 mm deep before the opening, 1 mm less after)."""
     sim = Simulation(load_task(robot_model.package_root() / "worlds" / "three_blocks"))
     tool = sim.part_poses()[PART] @ sim.task.part(PART).grasp("top_y").tool_in_part
-    tool = tool @ translation(0.0, OFF_AXIS_M, 0.0)
+    tool = tool @ translation(0.0, off_axis_m, 0.0)
     sim.command_gripper(SIDE, OPEN_GAP_M, 50.0)
     sim.parts[PART].ignore_side.add(SIDE)  # held until now: the grasp stood for the contacts
     sim.set_arm_positions(SIDE, _ik(sim, tool))
-    tip = [g for g in sim.robot.arms[SIDE].gripper.geoms if g.link == TIP]
-    assert sim_release.depth(tip, sim.parts[PART].geoms) > 0.005  # the set-up: 6.9 mm inside
+    assert abs(_tip_depth(sim) - (off_axis_m - 0.0051)) < 1e-4  # the set-up: 6.9 mm inside at 12 mm
     sim.command_gripper(SIDE, OPEN_GAP_M + 0.002, 50.0)
     return sim, tool
+
+
+def _tip_depth(sim) -> float:
+    tip = [g for g in sim.robot.arms[SIDE].gripper.geoms if g.link == TIP]
+    return sim_release.depth(tip, sim.parts[PART].geoms)
 
 
 def _ik(sim, tool, seed=None) -> np.ndarray:
@@ -101,3 +106,58 @@ def test_closing_the_hand_ends_the_ignoring(released):
     assert sim.parts[PART].release_overlaps
     sim.command_gripper(SIDE, 0.0, 50.0)
     assert not sim.parts[PART].release_overlaps
+
+
+def test_the_tip_driven_deeper_than_at_the_release_pushes_the_block():
+    sim, tool = _released()
+    start, at_release = _position(sim), _tip_depth(sim)
+    assert sim.parts[PART].release_overlaps[(SIDE, TIP)].margin_m == pytest.approx(at_release)
+    _move(sim, tool, tool @ translation(0.0, 0.012, 0.0))  # 12 mm deeper into the block
+    assert _position(sim)[1] - start[1] > 0.01  # was 0.0 mm: the ignored tip passed through it
+    assert _tip_depth(sim) < at_release + 0.0005  # it pushes by the excess: no deeper than then
+
+
+@pytest.mark.parametrize(("off_axis_m", "kept"), [(0.0064, False), (0.0068, True)])
+def test_only_a_link_deeper_than_the_tolerance_at_the_release_keeps_a_margin(off_axis_m, kept):
+    sim, _tool = _released(off_axis_m)  # 0.3 mm and 0.7 mm inside after the opening
+    depth = _tip_depth(sim)
+    assert (depth > sim_release.RELEASE_TOLERANCE_M) == kept
+    assert abs(depth - sim_release.RELEASE_TOLERANCE_M) > 1e-4
+    assert ((SIDE, TIP) in sim.parts[PART].release_overlaps) == kept
+
+
+def test_the_margin_ends_after_the_link_is_apart_for_the_clear_time():
+    sim, _tool = _released()
+    part, needed = sim.parts[PART], round(sim_release.RELEASE_CLEAR_S / sim.settings.step_s)
+    far = [g for g in sim.robot.arms["left"].gripper.geoms if g.link == "l_gripper_l_finger_tip_link"]
+    part.release_overlaps[("left", "l_gripper_l_finger_tip_link")] = sim_release.Overlap(far, 0.003)
+    for _ in range(needed - 1):
+        sim_release.update(sim)  # the left tip is a metre from the block: apart each step
+    apart = part.release_overlaps[("left", "l_gripper_l_finger_tip_link")]
+    assert (apart.clear_steps, apart.margin_m) == (needed - 1, 0.0)  # the margin shrank to 0
+    sim_release.update(sim)
+    assert ("left", "l_gripper_l_finger_tip_link") not in part.release_overlaps
+    assert (SIDE, TIP) in part.release_overlaps  # still inside: kept
+
+
+def test_a_link_back_inside_before_the_clear_time_starts_the_count_over():
+    sim, _tool = _released()
+    inside = sim.parts[PART].release_overlaps[(SIDE, TIP)]
+    inside.clear_steps = round(sim_release.RELEASE_CLEAR_S / sim.settings.step_s) - 1  # one step short
+    sim_release.update(sim)
+    assert inside.clear_steps == 0
+    assert sim.parts[PART].release_overlaps[(SIDE, TIP)] is inside
+
+
+def test_closing_on_nothing_keeps_the_margin_and_does_not_kick():
+    sim, _tool = _released()
+    start = _position(sim)
+    closed = sim.command_gripper(SIDE, OPEN_GAP_M + 0.001, 50.0)  # 1 mm: short of the block
+    assert closed.message == "closed on nothing"
+    assert (SIDE, TIP) in sim.parts[PART].release_overlaps  # forgot it: the tip kicked the block
+    speeds = []
+    for _ in range(round(0.1 / sim.settings.step_s)):
+        sim.step(1)
+        speeds.append(np.linalg.norm(sim.parts[PART].body.getLinearVel()))
+    assert max(speeds) < 0.05
+    assert np.linalg.norm(_position(sim) - start) < 0.001

@@ -28,9 +28,9 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
-import ode
 
 from pr2_assembly.model.errors import RequestError
+from pr2_assembly.simulation import sim_release
 
 LOG = logging.getLogger(__name__)
 
@@ -336,18 +336,15 @@ def free_release(sim, part: str, start: np.ndarray, shift: np.ndarray, side: str
 
 def _overlaps(sim, part: str, side: str = "") -> dict:
     """Deepest overlap (m) of the part's geoms with each other geom in the space (but those of
-    the arm ``side``), by geom id."""
+    the arm ``side``), by geom id (the part's boxes computed once for all of them)."""
     own = sim.parts[part].geoms
-    own_ids = {id(g) for g in own}
+    own_ids, boxes = {id(g) for g in own}, sim_release.Boxes(own)
     depths = {}
     for index in range(sim.space.getNumGeoms()):
         other = sim.space.getGeom(index)
         if id(other) in own_ids or (side and getattr(other, "side", None) == side):
             continue
-        for geom in own:
-            for contact in ode.collide(geom, other):
-                depth = contact.getContactGeomParams()[2]
-                depths[id(other)] = max(depths.get(id(other), 0.0), depth)
+        depths[id(other)] = sim_release.depth([other], own, boxes)
     return depths
 
 

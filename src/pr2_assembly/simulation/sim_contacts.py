@@ -111,13 +111,13 @@ def near(sim, g1, g2) -> None:
         part = sim.parts.get(getattr(g2 if side1 else g1, "owner", None))
         if part is not None and (side1 or side2) in part.ignore_side:
             return
-        if part is not None and sim_release.ignored(part, g1 if side1 else g2):
-            return  # inside the part since the hand let go (sim_release)
         if part is not None and part.body.isEnabled() and not part.body.isKinematic():
             sim.arm_sleep.touched(side1 or side2)  # an awake part wakes a sleeping arm
     s = sim.settings
     fitted = getattr(g1, "fitted", False) or getattr(g2, "fitted", False)
     margin = rules.margins.get(pair, 0.0) if fitted else 0.0
+    if (side1 or side2) and part is not None:  # inside the part since the hand let go: no kick
+        margin = max(margin, sim_release.margin(part, g1 if side1 else g2))
     found = ode.collide(g1, g2)
     pushing = fitted and pair & set(sim.pushed) and pair in rules.surfaces.mates
     if pushing:

@@ -271,7 +271,6 @@ def _open(sim, arm: SimArm, position_m: float) -> GripperResult:
 
 
 def _close(sim, arm: SimArm, position_m: float, squeeze: float) -> GripperResult:
-    sim_release.forget(sim, arm.side)
     for part in sim.parts.values():
         if part.released_off == arm.side:
             part.released_off = ""
@@ -287,6 +286,7 @@ def _close(sim, arm: SimArm, position_m: float, squeeze: float) -> GripperResult
         triangles = np.asarray(mesh.triangles) @ part.pose()[:3, :3].T + part.pose()[:3, 3]
         patch = exact_patch(arm, triangles, arm.gap) or patch
     part.ignore_side.add(arm.side)  # the grasp constraint replaces the finger contacts
+    sim_release.forget(part, arm.side)  # the next release measures them afresh; other parts keep theirs
     part.wake()
     _move_fingers(sim, arm, patch.closed_gap)
     s = sim.settings

@@ -1,13 +1,18 @@
-"""Letting go without a kick: the links of an opening hand still inside the part stay out of its contacts.
+"""Letting go without a kick: the links of the opening arm still inside a part push it only
+by how much deeper they go.
 
 While a part is held (or has slipped, until the gripper opens) its contacts with that arm are off
-(``SimPart.ignore_side``): the grasp constraint stands for them. Where a link of that hand still
-overlaps the part's pieces when the fingers open (a fingertip 6 mm inside a chair's back that fell
-with the finger), turning its contacts back on at once let ODE push the overlap out at up to
-``max_correcting_vel``, an impulse no real release gives. Such a link stays ignored against that
-part until the two have been apart (no overlap deeper than :data:`RELEASE_TOLERANCE_M`) for
-:data:`RELEASE_CLEAR_S`; the hand's other links collide from the first step, and closing that
-hand again ends the ignoring (as the offset fault's ``released_off`` does for the whole hand).
+(``SimPart.ignore_side``): the grasp constraint stands for them. Where a link of that arm (a
+fingertip, a palm, any link of it) still overlaps the part's pieces when the fingers open (a
+fingertip 6 mm inside a chair's back that fell with the finger), turning its contacts back on at
+once let ODE push the overlap out at up to ``max_correcting_vel``, an impulse no real release
+gives. Such a link keeps a contact margin against that part: its depth at the release, shrinking
+to the smallest depth seen since (the contact model's give, as ``sim_contacts.pushed_give`` gives
+a part pushed home). Its contacts count only past that margin, so it does not kick the part, but
+driven deeper it pushes it by the excess (skipping the pair let it pass through). The margin ends
+once the two have been apart (no overlap deeper than :data:`RELEASE_TOLERANCE_M`) for
+:data:`RELEASE_CLEAR_S`; the arm's other links collide from the first step, and grasping that part
+again ends its margins (the next release measures them afresh).
 """
 
 from __future__ import annotations
@@ -15,7 +20,6 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
-import numpy as np
 import ode
 
 _LOG = logging.getLogger(__name__)
@@ -25,41 +29,53 @@ RELEASE_CLEAR_S = 0.02  # apart this long before the link collides with the part
 
 @dataclass(eq=False)
 class Overlap:
-    """A link ignored by a part since a release: its geoms, and the steps it has been apart."""
+    """A link inside a part since a release: its geoms, its margin (m: the smallest depth seen
+    since the release) and the steps it has been apart."""
 
     geoms: list
+    margin_m: float
     clear_steps: int = 0
 
 
 def keep_overlapping(sim, side: str, part) -> None:
     """Record in ``part.release_overlaps`` the links of arm ``side`` overlapping ``part`` now."""
+    boxes = Boxes(part.geoms)
     for link, geoms in _link_geoms(sim, side).items():
-        deepest = depth(geoms, part.geoms)
+        deepest = depth(geoms, part.geoms, boxes)
         if deepest > RELEASE_TOLERANCE_M:
-            part.release_overlaps[(side, link)] = Overlap(geoms)
+            part.release_overlaps[(side, link)] = Overlap(geoms, deepest)
             message = "t=%.3f s: %s %.1f mm inside %s at the release"
             _LOG.debug(message, sim.time_s, link, 1e3 * deepest, part.name)
 
 
-def forget(sim, side: str) -> None:
-    """End the ignoring of every link of arm ``side`` (its fingers close again)."""
-    for part in sim.parts.values():
-        for key in [key for key in part.release_overlaps if key[0] == side]:
-            del part.release_overlaps[key]
+def forget(part, side: str) -> None:
+    """End the margins of every link of arm ``side`` against ``part`` (the hand grasps it)."""
+    for key in [key for key in part.release_overlaps if key[0] == side]:
+        del part.release_overlaps[key]
 
 
-def ignored(part, link_geom) -> bool:
-    """True while ``link_geom``'s link is kept out of ``part``'s contacts since a release."""
-    return bool(part.release_overlaps) and (link_geom.side, link_geom.link) in part.release_overlaps
+def margin(part, link_geom) -> float:
+    """The contact margin (m) of ``link_geom``'s link against ``part`` since a release, else 0."""
+    if not part.release_overlaps:
+        return 0.0
+    overlap = part.release_overlaps.get((link_geom.side, link_geom.link))
+    return 0.0 if overlap is None else overlap.margin_m
 
 
 def update(sim) -> None:
-    """After a step: count the steps each ignored link has been apart from its part; once apart
-    for :data:`RELEASE_CLEAR_S` it collides again (a link back inside starts the count over)."""
+    """After a step: shrink each kept link's margin to its depth now and count the steps it has
+    been apart from its part; once apart for :data:`RELEASE_CLEAR_S` its margin ends (a link back
+    inside starts the count over). The part's boxes are computed once per step for its links."""
+    kept = [part for part in sim.parts.values() if part.release_overlaps]
+    if not kept:
+        return
     needed = max(1, round(RELEASE_CLEAR_S / sim.settings.step_s))
-    for part in sim.parts.values():
+    for part in kept:
+        boxes = Boxes(part.geoms)
         for key, overlap in list(part.release_overlaps.items()):
-            if depth(overlap.geoms, part.geoms) > RELEASE_TOLERANCE_M:
+            deepest = depth(overlap.geoms, part.geoms, boxes)
+            overlap.margin_m = min(overlap.margin_m, deepest)
+            if deepest > RELEASE_TOLERANCE_M:
                 overlap.clear_steps = 0
                 continue
             overlap.clear_steps += 1
@@ -67,15 +83,34 @@ def update(sim) -> None:
                 del part.release_overlaps[key]
 
 
-def depth(geoms_a: list, geoms_b: list) -> float:
+class Boxes:
+    """The axis-aligned bounding boxes of some geoms now, as ODE gives them (min x, max x, min y,
+    max y, min z, max z; m): each one's and their union. Plain tuples: numpy's per-call cost
+    was most of the update for one fingertip."""
+
+    def __init__(self, geoms: list):
+        self.each = [g.getAABB() for g in geoms]
+        columns = list(zip(*self.each)) or [(0.0,)] * 6
+        self.union = tuple(min(c) if i % 2 == 0 else max(c) for i, c in enumerate(columns))
+
+
+def _apart(a: tuple, b: tuple) -> bool:
+    """True when the boxes ``a`` and ``b`` (ODE's AABB order) do not meet."""
+    return a[0] > b[1] or b[0] > a[1] or a[2] > b[3] or b[2] > a[3] or a[4] > b[5] or b[4] > a[5]
+
+
+def depth(geoms_a: list, geoms_b: list, boxes_b: Boxes | None = None) -> float:
     """Deepest overlap (m) of any geom of ``geoms_a`` with any of ``geoms_b`` (ODE's own collide;
-    pairs whose bounding boxes are apart are skipped)."""
-    boxes_b = [np.reshape(g.getAABB(), (3, 2)) for g in geoms_b]
+    pairs whose bounding boxes are apart are skipped, and so is a geom of ``geoms_a`` apart from
+    all of ``geoms_b``'s box). ``boxes_b``: ``geoms_b``'s :class:`Boxes`, when already known."""
+    boxes_b = boxes_b or Boxes(geoms_b)
     deepest = 0.0
     for a in geoms_a:
-        box_a = np.reshape(a.getAABB(), (3, 2))
-        for b, box_b in zip(geoms_b, boxes_b):
-            if np.any(box_a[:, 0] > box_b[:, 1]) or np.any(box_b[:, 0] > box_a[:, 1]):
+        box_a = a.getAABB()
+        if _apart(box_a, boxes_b.union):
+            continue
+        for b, box_b in zip(geoms_b, boxes_b.each):
+            if _apart(box_a, box_b):
                 continue
             for contact in ode.collide(a, b):
                 deepest = max(deepest, contact.getContactGeomParams()[2])

@@ -8,8 +8,8 @@ friction-limited constraints (:mod:`sim_grasp`); trajectories are checked and tr
 parts and idle arms sleep until they are commanded or something touches them (:mod:`sim_sleep`).
 
 Contacts follow the task's rules (:mod:`sim_contacts`: mating parts overlap up to the contact
-tolerance, listed overlaps are ignored once seated, fastened pairs do not collide); a hand's
-links still inside a part it let go ignore it until they are apart (:mod:`sim_release`).
+tolerance, listed overlaps are ignored once seated, fastened pairs do not collide); an arm's
+links still inside a part it let go push it only past their depth then (:mod:`sim_release`).
 
 Interface (a PR2 in Gazebo; the ROS node wraps it): :meth:`Simulation.execute`, :meth:`execute_many`
 (FollowJointTrajectory), :meth:`execute_base` (base controller, torso), :meth:`command_gripper`,
