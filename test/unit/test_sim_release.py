@@ -111,7 +111,7 @@ def test_closing_the_hand_ends_the_ignoring(released):
 def test_the_tip_driven_deeper_than_at_the_release_pushes_the_block():
     sim, tool = _released()
     start, at_release = _position(sim), _tip_depth(sim)
-    assert sim.parts[PART].release_overlaps[(SIDE, TIP)].margin_m == pytest.approx(at_release)
+    assert max(sim.parts[PART].release_overlaps[(SIDE, TIP)].margins.values()) == pytest.approx(at_release)
     _move(sim, tool, tool @ translation(0.0, 0.012, 0.0))  # 12 mm deeper into the block
     assert _position(sim)[1] - start[1] > 0.01  # was 0.0 mm: the ignored tip passed through it
     assert _tip_depth(sim) < at_release + 0.0005  # it pushes by the excess: no deeper than then
@@ -130,11 +130,12 @@ def test_the_margin_ends_after_the_link_is_apart_for_the_clear_time():
     sim, _tool = _released()
     part, needed = sim.parts[PART], round(sim_release.RELEASE_CLEAR_S / sim.settings.step_s)
     far = [g for g in sim.robot.arms["left"].gripper.geoms if g.link == "l_gripper_l_finger_tip_link"]
-    part.release_overlaps[("left", "l_gripper_l_finger_tip_link")] = sim_release.Overlap(far, 0.003)
+    margins = {(id(far[0]), id(part.geoms[0])): 0.003}
+    part.release_overlaps[("left", "l_gripper_l_finger_tip_link")] = sim_release.Overlap(far, margins)
     for _ in range(needed - 1):
         sim_release.update(sim)  # the left tip is a metre from the block: apart each step
     apart = part.release_overlaps[("left", "l_gripper_l_finger_tip_link")]
-    assert (apart.clear_steps, apart.margin_m) == (needed - 1, 0.0)  # the margin shrank to 0
+    assert (apart.clear_steps, max(apart.margins.values())) == (needed - 1, 0.0)  # the margin shrank to 0
     sim_release.update(sim)
     assert ("left", "l_gripper_l_finger_tip_link") not in part.release_overlaps
     assert (SIDE, TIP) in part.release_overlaps  # still inside: kept

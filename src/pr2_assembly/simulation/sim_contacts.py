@@ -117,7 +117,7 @@ def near(sim, g1, g2) -> None:
     fitted = getattr(g1, "fitted", False) or getattr(g2, "fitted", False)
     margin = rules.margins.get(pair, 0.0) if fitted else 0.0
     if (side1 or side2) and part is not None:  # inside the part since the hand let go: no kick
-        margin = max(margin, sim_release.margin(part, g1 if side1 else g2))
+        margin = max(margin, sim_release.margin(part, *((g1, g2) if side1 else (g2, g1))))
     found = ode.collide(g1, g2)
     pushing = fitted and pair & set(sim.pushed) and pair in rules.surfaces.mates
     if pushing:

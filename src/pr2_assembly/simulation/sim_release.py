@@ -6,10 +6,11 @@ While a part is held (or has slipped, until the gripper opens) its contacts with
 fingertip, a palm, any link of it) still overlaps the part's pieces when the fingers open (a
 fingertip 6 mm inside a chair's back that fell with the finger), turning its contacts back on at
 once let ODE push the overlap out at up to ``max_correcting_vel``, an impulse no real release
-gives. Such a link keeps a contact margin against that part: its depth at the release, shrinking
-to the smallest depth seen since (the contact model's give, as ``sim_contacts.pushed_give`` gives
-a part pushed home). Its contacts count only past that margin, so it does not kick the part, but
-driven deeper it pushes it by the excess (skipping the pair let it pass through). The margin ends
+gives. Such a link keeps a contact margin against that part, per pair of its geoms and the
+part's: the pair's depth at the release, shrinking to the smallest depth seen since (a give, as
+``sim_contacts.pushed_give`` gives a part pushed home). Its contacts count only past that margin,
+so it does not kick the part, but driven deeper it pushes it by the excess (skipping the pair, as
+the first version did, let it pass through: 12 mm deeper moved the block 0.0 mm). The margin ends
 once the two have been apart (no overlap deeper than :data:`RELEASE_TOLERANCE_M`) for
 :data:`RELEASE_CLEAR_S`; the arm's other links collide from the first step, and grasping that part
 again ends its margins (the next release measures them afresh).
@@ -29,11 +30,12 @@ RELEASE_CLEAR_S = 0.02  # apart this long before the link collides with the part
 
 @dataclass(eq=False)
 class Overlap:
-    """A link inside a part since a release: its geoms, its margin (m: the smallest depth seen
-    since the release) and the steps it has been apart."""
+    """A link inside a part since a release: its geoms, the margin (m: the smallest depth seen
+    since the release) of each pair of its geoms and the part's that overlapped then, by
+    ``(id(link geom), id(part geom))``, and the steps it has been apart."""
 
     geoms: list
-    margin_m: float
+    margins: dict
     clear_steps: int = 0
 
 
@@ -41,9 +43,10 @@ def keep_overlapping(sim, side: str, part) -> None:
     """Record in ``part.release_overlaps`` the links of arm ``side`` overlapping ``part`` now."""
     boxes = Boxes(part.geoms)
     for link, geoms in _link_geoms(sim, side).items():
-        deepest = depth(geoms, part.geoms, boxes)
+        pairs = depths(geoms, part.geoms, boxes)
+        deepest = max(pairs.values(), default=0.0)
         if deepest > RELEASE_TOLERANCE_M:
-            part.release_overlaps[(side, link)] = Overlap(geoms, deepest)
+            part.release_overlaps[(side, link)] = Overlap(geoms, pairs)
             message = "t=%.3f s: %s %.1f mm inside %s at the release"
             _LOG.debug(message, sim.time_s, link, 1e3 * deepest, part.name)
 
@@ -54,12 +57,12 @@ def forget(part, side: str) -> None:
         del part.release_overlaps[key]
 
 
-def margin(part, link_geom) -> float:
-    """The contact margin (m) of ``link_geom``'s link against ``part`` since a release, else 0."""
+def margin(part, link_geom, part_geom) -> float:
+    """The contact margin (m) of a link's geom against a geom of ``part`` since a release, else 0."""
     if not part.release_overlaps:
         return 0.0
     overlap = part.release_overlaps.get((link_geom.side, link_geom.link))
-    return 0.0 if overlap is None else overlap.margin_m
+    return 0.0 if overlap is None else overlap.margins.get((id(link_geom), id(part_geom)), 0.0)
 
 
 def update(sim) -> None:
@@ -73,8 +76,9 @@ def update(sim) -> None:
     for part in kept:
         boxes = Boxes(part.geoms)
         for key, overlap in list(part.release_overlaps.items()):
-            deepest = depth(overlap.geoms, part.geoms, boxes)
-            overlap.margin_m = min(overlap.margin_m, deepest)
+            now = depths(overlap.geoms, part.geoms, boxes)
+            overlap.margins = {pair: min(kept, now.get(pair, 0.0)) for pair, kept in overlap.margins.items()}
+            deepest = max(now.values(), default=0.0)
             if deepest > RELEASE_TOLERANCE_M:
                 overlap.clear_steps = 0
                 continue
@@ -100,11 +104,17 @@ def _apart(a: tuple, b: tuple) -> bool:
 
 
 def depth(geoms_a: list, geoms_b: list, boxes_b: Boxes | None = None) -> float:
-    """Deepest overlap (m) of any geom of ``geoms_a`` with any of ``geoms_b`` (ODE's own collide;
-    pairs whose bounding boxes are apart are skipped, and so is a geom of ``geoms_a`` apart from
-    all of ``geoms_b``'s box). ``boxes_b``: ``geoms_b``'s :class:`Boxes`, when already known."""
+    """Deepest overlap (m) of any geom of ``geoms_a`` with any of ``geoms_b`` (:func:`depths`)."""
+    return max(depths(geoms_a, geoms_b, boxes_b).values(), default=0.0)
+
+
+def depths(geoms_a: list, geoms_b: list, boxes_b: Boxes | None = None) -> dict:
+    """Deepest overlap (m) of each pair of a geom of ``geoms_a`` and one of ``geoms_b`` in
+    contact, by ``(id(a), id(b))`` (ODE's own collide; pairs whose bounding boxes are apart are
+    skipped, and so is a geom of ``geoms_a`` apart from all of ``geoms_b``'s box).
+    ``boxes_b``: ``geoms_b``'s :class:`Boxes`, when already known."""
     boxes_b = boxes_b or Boxes(geoms_b)
-    deepest = 0.0
+    found = {}
     for a in geoms_a:
         box_a = a.getAABB()
         if _apart(box_a, boxes_b.union):
@@ -112,9 +122,10 @@ def depth(geoms_a: list, geoms_b: list, boxes_b: Boxes | None = None) -> float:
         for b, box_b in zip(geoms_b, boxes_b.each):
             if _apart(box_a, box_b):
                 continue
-            for contact in ode.collide(a, b):
-                deepest = max(deepest, contact.getContactGeomParams()[2])
-    return deepest
+            contacts = ode.collide(a, b)
+            if contacts:
+                found[(id(a), id(b))] = max(c.getContactGeomParams()[2] for c in contacts)
+    return found
 
 
 def _link_geoms(sim, side: str) -> dict[str, list]:
