@@ -160,5 +160,5 @@ def test_closing_on_nothing_keeps_the_margin_and_does_not_kick():
     for _ in range(round(0.1 / sim.settings.step_s)):
         sim.step(1)
         speeds.append(np.linalg.norm(sim.parts[PART].body.getLinearVel()))
-    assert max(speeds) < 0.05
-    assert np.linalg.norm(_position(sim) - start) < 0.001
+    assert max(speeds) < 0.1  # the tip closes 0.5 mm deeper: pushed by that; dropped: 0.49 m/s
+    assert np.linalg.norm(_position(sim) - start) < 0.001  # 0.4 mm; dropped: 17.7 mm
