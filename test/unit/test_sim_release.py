@@ -77,7 +77,8 @@ def test_a_fingertip_inside_the_part_at_the_release_does_not_kick_it(released):
     for _ in range(round(0.1 / sim.settings.step_s)):
         sim.step(1)
         speeds.append(np.linalg.norm(sim.parts[PART].body.getLinearVel()))
-    assert max(speeds) < 0.05  # was 0.5 m/s (max_correcting_vel) and 18 mm in 0.1 s
+    assert max(speeds) < 0.001  # was 0.5 m/s (max_correcting_vel) and 18 mm in 0.1 s; woken by a
+    # contact a ulp past its margin it fell freely for a step (9.8e-3 m/s): MARGIN_SLACK_M
     assert np.linalg.norm(_position(sim) - start) < 0.001
     assert (SIDE, TIP) in sim.parts[PART].release_overlaps  # still inside: still ignored
 

@@ -26,6 +26,7 @@ import ode
 _LOG = logging.getLogger(__name__)
 RELEASE_TOLERANCE_M = 0.0005  # deeper than this at the opening: the link is inside the part
 RELEASE_CLEAR_S = 0.02  # apart this long before the link collides with the part again
+MARGIN_SLACK_M = 1e-6  # a pair at its margin is no push: ODE's depth, recomputed, jitters by ulps
 
 
 @dataclass(eq=False)
@@ -58,11 +59,14 @@ def forget(part, side: str) -> None:
 
 
 def margin(part, link_geom, part_geom) -> float:
-    """The contact margin (m) of a link's geom against a geom of ``part`` since a release, else 0."""
+    """The contact margin (m) of a link's geom against a geom of ``part`` since a release (plus
+    :data:`MARGIN_SLACK_M`: a contact a ulp past it woke the sleeping part, which then fell
+    freely for a step, its table contacts not made), else 0."""
     if not part.release_overlaps:
         return 0.0
     overlap = part.release_overlaps.get((link_geom.side, link_geom.link))
-    return 0.0 if overlap is None else overlap.margins.get((id(link_geom), id(part_geom)), 0.0)
+    kept = None if overlap is None else overlap.margins.get((id(link_geom), id(part_geom)))
+    return 0.0 if kept is None else kept + MARGIN_SLACK_M
 
 
 def update(sim) -> None:
