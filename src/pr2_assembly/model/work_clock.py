@@ -3,9 +3,10 @@
 Every choice that shapes a plan (when a search gives up, when a margin relaxes, how long a path
 is smoothed, whether another grasp or seed is tried) reads this thread's count of work units
 (validity checks, collision queries, IK calls: :func:`tick`, :func:`units`), budgets in *work
-seconds* converted to units at the fixed rate :data:`UNITS_PER_S`. The count depends only on the inputs and the seed, so the
-same seed gives the same plan on any machine at any load. The budgets keep their units (s):
-a budget of 8 s is 8 work seconds, about 8 wall seconds on an idle reference machine.
+seconds* converted to units at the fixed rate :data:`UNITS_PER_S`. The count depends only on
+the inputs and the seed, so the same seed gives the same plan on any machine at any load. The
+budgets keep their units (s): a budget of 8 s is 8 work seconds, about 8 wall seconds on an
+idle reference machine.
 
 Wall time only bounds a call from outside (:func:`wall_cap`): when the cap passes, the call
 raises :class:`WallCapError` (``ErrorCode.TIMEOUT``, one line) at the next :func:`check_wall`,
