@@ -24,8 +24,7 @@ import numpy as np
 
 from pr2_assembly.model import Task
 from pr2_assembly.model.geometry import invert
-from pr2_assembly.object_planning import PLANNING_MARGINS_M, wrist_reach
-from pr2_assembly.object_planning.reachability import BIN_M
+from pr2_assembly.object_planning import BIN_M, PLANNING_MARGINS_M, wrist_reach
 from pr2_assembly.robot.base import torso_in_footprint
 from pr2_assembly.robot.gripper import torso_pose
 

@@ -13,12 +13,19 @@ arm collisions, approach and retreat) serve base placement.
 
 from pr2_assembly.object_planning.carry_check import ArmScene
 from pr2_assembly.object_planning.object_planner import Scene, approach_clear, plan
-from pr2_assembly.object_planning.reachability import PLANNING_MARGINS_M, Carrier, carriers, wrist_reach
+from pr2_assembly.object_planning.reachability import (
+    BIN_M,
+    PLANNING_MARGINS_M,
+    Carrier,
+    carriers,
+    wrist_reach,
+)
 from pr2_assembly.object_planning.scale import MIN_DEPART_M, MIN_INSERT_M, Lengths, lengths_for
 from pr2_assembly.object_planning.se3_planning import make_space, quat_matrix, resolution_fraction
 from pr2_assembly.object_planning.start_pose import start_blockers, start_check
 
 __all__ = [
+    "BIN_M",
     "MIN_DEPART_M",
     "MIN_INSERT_M",
     "PLANNING_MARGINS_M",
