@@ -121,8 +121,8 @@ def _replan_from(run, seed: int, poses: dict, follow: bool = False):
             return "no target blocked by a done part to seat against it"
         run.progress("seating " + ", ".join(f"{p} against {n} where it lies" for p, n in followed.items()))
     paths, arms, why = _plan_motions(run, current, steps, seed, poses)
-    if why and spent(run):  # the fallbacks' own searches are not timed: none past the limit
-        return why
+    if why:  # the fallbacks' own searches are not timed: none past the limit (spent raises)
+        spent(run)
     if why and slots.DEPART_SIGN in why:
         paths, arms, steps, why = _depart_the_way_in(run, current, steps, seed, (paths, arms, why), poses)
     if why:
@@ -281,12 +281,9 @@ def _slide_then_pick(run, current, rest: tuple, seed: int, poses: dict):
     settings, tried = run.settings, []
     first = next(i for i, s in enumerate(steps) if s.part == part)
     placed = {s.part for s in steps[: max(i for i, s in enumerate(steps) if s.part == part)]} - {part}
-    if spent(run):  # the slide searches are not timed themselves
-        return spent(run)
+    spent(run)  # the slide searches are not timed themselves (raises past the run's limit)
     for found in _all_slides(current, part, (poses[part], goal), seed, placed):
-        if spent(run):  # the push motion takes no budget: none started past the run's time limit
-            tried.append(spent(run))
-            break
+        spent(run)  # the push motion takes no budget: none starts past the run's time limit
         where = np.round(found.pose[:3, 3], 3).tolist()
         run.progress(
             f"trying to slide {part} {found.distance_m * 100:.0f} cm to {where} m, then pick it there"
