@@ -62,11 +62,14 @@ class Scene:
         """A :class:`TriangleProbe` of ``part`` grown by ``padding`` in ``world``, built once."""
         poses = tuple((n, world.body(n).pose.round(9).tobytes()) for n in world.names)
         key = (part, round(padding, 12), poses)
-        if key not in self._triangles:
+        # Read once into a local: another thread serving the same free-flying task may clear
+        # the dict between a membership test and a lookup.
+        probe = self._triangles.get(key)
+        if probe is None:
             if len(self._triangles) > 64:
                 self._triangles.clear()
-            self._triangles[key] = TriangleProbe(self.grown[part], padding, world)
-        return self._triangles[key]
+            probe = self._triangles[key] = TriangleProbe(self.grown[part], padding, world)
+        return probe
 
     def arms(self):
         """The arm planner's collision scene of the task (:class:`carry_check.ArmScene`), built once."""
