@@ -3,7 +3,6 @@ sweep's worker processes and come back in job order, counted as one after anothe
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
@@ -52,11 +51,26 @@ def test_runs_on_workers_come_back_in_job_order(tmp_path, monkeypatch, workers):
     assert line.startswith("recover: faults=16 detected=16 recovered=8 rate=8/16")
 
 
+def _stopping_run(folder: Path, seed: int, kind: str) -> dict:
+    """:func:`_fake_run`, stopped (Ctrl-C) at its second seed's first world."""
+    if seed == 1:
+        raise KeyboardInterrupt
+    return _fake_run(folder, seed, kind)
+
+
 def test_each_finished_run_is_logged_at_once_so_a_stopped_sweep_still_counts(tmp_path, monkeypatch):
-    monkeypatch.setattr(bench_recover, "run_one", _fake_run)
-    log = tmp_path / "recover-x.partial.jsonl"
-    for seed in range(2):
-        bench_recover._job((str(tmp_path / "w_a"), seed, "drop", str(log)))
-    lines = [json.loads(line) for line in log.read_text().splitlines()]
-    assert [(r["seed"], r["kind"], r["recovered"]) for r in lines] == [(0, "drop", True), (1, "drop", False)]
-    assert bench_recover._row("all", lines)["rate"] == "1/2"
+    from pr2_assembly.bench.partial import PartialLog, read_records
+
+    for name in ("w_a", "w_b"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "task.yaml").write_text(f"name: {name}\n")
+    monkeypatch.setattr(bench_recover, "run_one", _stopping_run)
+    partial, _ = PartialLog.open(tmp_path / "recover-w_a-w_b.partial.jsonl", {"seeds": 2}, resume=False)
+    with pytest.raises(KeyboardInterrupt):
+        bench_recover.run(tmp_path, seeds=range(2), names=["w_a", "w_b"], workers=1, partial=partial)
+    records, _ = read_records(partial.path)
+    lines = [r["result"] for r in records[1:]]  # seed by seed: every world at seed 0
+    assert [(r["world"], r["seed"], r["kind"]) for r in lines] == [
+        (w, 0, k) for w in ("w_a", "w_b") for k in bench_recover.KINDS
+    ]
+    assert bench_recover._row("all", lines)["rate"] == "8/8"

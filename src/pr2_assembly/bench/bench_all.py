@@ -162,18 +162,21 @@ def sweep_line(runs: list[dict], wall_s: float, options: sweep.Options, load: tu
     """``workers=<n> wall_s=<w> serial_equivalent_s=<s> ratio=<w/s> cpu_s=<c> cpu_ratio=<r>
     load=<before>-<after>``: ``serial_equivalent_s`` sums the runs' own wall times (what they
     took one after the other), ``cpu_ratio`` is the busiest worker's CPU seconds over all the
-    runs' (the ratio of an idle machine with as many cores as workers, whatever the load)."""
+    runs' (the ratio of an idle machine with as many cores as workers, whatever the load);
+    `` resumed=<k>`` when ``k`` runs came from a stopped sweep's partial log (``wall_s`` is this
+    sweep's, which did not run them: its ratios are not a whole sweep's)."""
     serial = sum(ompl_db.number(r.get("wall_s")) for r in runs)
     cpu_by_worker = Counter()
     for r in runs:
         cpu_by_worker[r.get("host", "")] += ompl_db.number(r.get("cpu_s"))
     cpu = sum(cpu_by_worker.values())
     workers = "dask" if options.scheduler else options.workers or sweep.default_workers()
+    reused = options.partial.reused_runs if options.partial is not None else 0
     return (
         f"workers={workers} wall_s={wall_s:.1f} serial_equivalent_s={serial:.1f} "
         f"ratio={wall_s / serial if serial else math.nan:.2f} cpu_s={cpu:.1f} "
         f"cpu_ratio={max(cpu_by_worker.values(), default=0.0) / cpu if cpu else math.nan:.2f} "
-        f"load={load[0]:.1f}-{load[1]:.1f}"
+        f"load={load[0]:.1f}-{load[1]:.1f}" + (f" resumed={reused}" if reused else "")
     )
 
 

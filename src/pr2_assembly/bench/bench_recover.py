@@ -17,7 +17,6 @@ a fault kind in ``bench/plots/recover*.png``.
 
 from __future__ import annotations
 
-import json
 import statistics
 import sys
 import time
@@ -128,14 +127,10 @@ def fixed_base(folder: Path) -> bool:
 
 
 def _job(job: tuple) -> dict:
-    """:func:`run_one` of a sweep job (world folder, seed, kind, partial log), its outcome on
-    stderr and its summary appended to the partial log (one JSON line, whole lines only), so
-    a sweep stopped early (the machine's time is shared) still counts what it ran."""
-    world, seed, kind, partial = job
+    """:func:`run_one` of a sweep job (world folder, seed, kind), its outcome on stderr."""
+    world, seed, kind = job
     result = run_one(Path(world), seed, kind)
     print(f"recover: {Path(world).name} seed {seed} {result['fault']}: {result['outcome']}", file=sys.stderr)
-    with open(partial, "a", encoding="utf-8") as log:
-        log.write(json.dumps(result) + "\n")
     return result
 
 
@@ -143,22 +138,22 @@ def _describe(job: tuple) -> str:
     return f"{Path(job[0]).name} {job[1]} {job[2]}"
 
 
-def run(worlds_dir: Path, seeds=range(5), names=None, workers: int | None = 1) -> tuple[list[dict], str]:
+def run(
+    worlds_dir: Path, seeds=range(5), names=None, workers: int | None = 1, partial=None
+) -> tuple[list[dict], str]:
     """Rows (one a fault kind, then all) and the last line (see the module docstring); every
     fixed-base world (:func:`fixed_base`) unless ``names`` are given; the runs on ``workers``
-    processes (:func:`.sweep.run_sweep`; None: one a core), seed by seed (a sweep stopped early
-    has every world at its first seeds: ``bench/data/<label>.partial.jsonl``)."""
+    processes (:func:`.sweep.run_sweep`; None: one a core), seed by seed, so that a sweep
+    stopped early has every world at its first seeds in ``partial`` (a
+    :class:`.partial.PartialLog`: ``--resume`` runs only the others)."""
     worlds = sorted(p for p in Path(worlds_dir).iterdir() if (p / "task.yaml").is_file())
     worlds = [w for w in worlds if w.name in names] if names is not None else list(filter(fixed_base, worlds))
     label = "recover" if names is None else "-".join(["recover", *(w.name for w in worlds)])
-    partial = bench_data.DATA_DIR / f"{label}.partial.jsonl"
-    partial.unlink(missing_ok=True)
-    jobs = [(str(world), seed, kind, str(partial)) for seed in seeds for world in worlds for kind in KINDS]
-    runs = sweep.run_sweep(_job, jobs, workers=workers, desc="recover", describe=_describe)
+    jobs = [(str(world), seed, kind) for seed in seeds for world in worlds for kind in KINDS]
+    runs = sweep.run_sweep(_job, jobs, workers=workers, partial=partial, desc="recover", describe=_describe)
     runs = sorted(runs, key=lambda r: (r["world"], r["seed"], KINDS.index(r["kind"])))
     bench_data.save(label, {"seeds": len(list(seeds)), "runs": runs})
     to_database(runs, label)
-    partial.unlink(missing_ok=True)
     rows = [_row(kind, runs) for kind in (*KINDS, "all")]
     plot(rows, bench_plots.PLOTS_DIR / f"{label}.png")
     total = rows[-1]

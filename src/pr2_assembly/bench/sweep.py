@@ -22,6 +22,10 @@ rebuilds those; ``cost(job)`` (expected seconds) starts the longest runs first, 
 sweep does not end on one long run while the other workers idle. No lock is shared between
 runs. Dask's nanny gives its worker processes the same one-thread environment.
 
+Every finished run is appended at once to the sweep's partial log (:mod:`.partial`), from this
+process whichever process ran it, so a sweep stopped (Ctrl-C, SIGTERM, SIGKILL) keeps its
+finished runs, and ``--resume`` runs only the others.
+
 On a cluster a run's task folder travels with the job as a :class:`TaskBundle` (the folder's
 files, tar.gz), unpacked once per worker machine into a content-addressed folder, so workers
 need ``pr2_assembly`` installed but no copy of the worlds.
@@ -30,15 +34,18 @@ need ``pr2_assembly`` installed but no copy of the worlds.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import hashlib
 import importlib
 import io
 import multiprocessing
 import os
 import shutil
+import signal
 import sys
 import tarfile
 import tempfile
+import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -47,11 +54,13 @@ from pathlib import Path
 from tqdm import tqdm
 
 from pr2_assembly.bench.bench_data import DATA_DIR
+from pr2_assembly.bench.partial import PartialLog, job_keys
 
 ROS_PORT_BASE = 11411  # above roscore's default 11311, which a user's own graph may hold
 ONE_THREAD = {name: "1" for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
 ONE_THREAD["NUMBA_NUM_THREADS"] = "1"
 PRELOAD = "pr2_assembly.bench.worker_preload"
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 @dataclass(frozen=True)
@@ -133,7 +142,8 @@ class Options:
     """How and where a bench sweep runs: ``workers`` local processes (None: one a core) or a
     Dask ``scheduler`` (an address or a ``distributed.Client``); ``out_dir`` for the runs'
     output folders (None: ``out/bench/<data>``), ``data_dir`` for the saved data; ``command``
-    and ``machine`` describe the sweep in its OMPL logs."""
+    and ``machine`` describe the sweep in its OMPL logs; ``partial`` saves each finished run
+    (and gives back those saved before: ``--resume``)."""
 
     workers: int | None = None
     scheduler: object = ""
@@ -141,10 +151,12 @@ class Options:
     data_dir: Path = DATA_DIR
     command: str = ""
     machine: str = ""
+    partial: PartialLog | None = None
 
     def engine(self) -> dict:
-        """The keyword arguments of :func:`run_sweep` that choose where the runs go."""
-        return {"workers": self.workers, "scheduler": self.scheduler}
+        """The keyword arguments of :func:`run_sweep` that choose where the runs go and where
+        each finished run is saved."""
+        return {"workers": self.workers, "scheduler": self.scheduler, "partial": self.partial}
 
 
 def default_workers() -> int:
@@ -158,6 +170,7 @@ def run_sweep(
     *,
     workers: int | None = None,
     scheduler: str = "",
+    partial: PartialLog | None = None,
     desc: str = "bench",
     describe: Callable = str,
     cost: Callable | None = None,
@@ -168,22 +181,75 @@ def run_sweep(
     ``distributed.Client``; ``describe(job)`` names a finished job on the progress bar;
     ``cost(job)`` (expected seconds) orders the runs, longest first (default: job order). The
     results are in job order whatever the order of the runs.
+
+    ``partial``: every finished run is appended to it at once (:mod:`.partial`), and the runs
+    of ``desc`` it saved before (``--resume``) are taken from it instead of run again. Ctrl-C
+    or SIGTERM ends the workers and says, in one line, how many runs are saved.
     """
-    order = longest_first(jobs, cost)
+    keys = job_keys(jobs) if partial is not None else []
+    reused = partial.reused(desc, keys) if partial is not None else {}
     results: list = [None] * len(jobs)
-    with contextlib.ExitStack() as stack:
-        if scheduler:
-            finished = _run_dask(fn, jobs, order, scheduler)
-        elif (workers or default_workers()) <= 1:
-            finished = ((k, isolated_call(fn, jobs[k], k)) for k in order)
-        else:  # the workers are forked here, before the progress bar's thread starts
-            finished = _run_local(fn, jobs, order, workers or default_workers(), stack)
-        with tqdm(total=len(jobs), desc=desc, unit="run", file=sys.stderr) as bar:
-            for k, result in finished:
-                results[k] = result
-                bar.set_postfix_str(describe(jobs[k]))
-                bar.update()
+    for k, result in reused.items():
+        results[k] = result
+    order = [k for k in longest_first(jobs, cost) if k not in reused]
+    ran = 0
+    with _sigterm_stops():
+        finished = _finished_runs(fn, jobs, order, workers, scheduler)
+        try:
+            with tqdm(total=len(jobs), initial=len(reused), desc=desc, unit="run", file=sys.stderr) as bar:
+                for k, result in finished:
+                    results[k] = result
+                    if partial is not None:
+                        partial.append(desc, keys[k], result)
+                    ran += 1
+                    bar.set_postfix_str(describe(jobs[k]))
+                    bar.update()
+        except KeyboardInterrupt:
+            print(_stopped_line(desc, len(jobs), ran + len(reused), partial), file=sys.stderr)
+            raise
+        finally:
+            finished.close()  # a generator: closed before its end, it ends its workers
     return results
+
+
+def _finished_runs(fn: Callable, jobs: Sequence, order: list[int], workers: int | None, scheduler):
+    """A generator of ``(index, result)`` of the runs ``order`` as they finish."""
+    if not order:
+        return (pair for pair in ())
+    if scheduler:
+        return _run_dask(fn, jobs, order, scheduler)
+    if (workers or default_workers()) <= 1:
+        return ((k, isolated_call(fn, jobs[k], k)) for k in order)
+    # the workers are forked here, before the progress bar's thread starts
+    return _run_local(fn, jobs, order, workers or default_workers())
+
+
+def _stopped_line(desc: str, total: int, saved: int, partial: PartialLog | None) -> str:
+    """``bench: stopped: ...``: how many runs are saved, and how to run the others."""
+    if partial is None:
+        return f"bench: stopped: {desc}: {saved} of {total} runs finished, not saved (this sweep keeps none)"
+    return (
+        f"bench: stopped: {desc}: {saved} of {total} runs saved in {partial.path}; the same "
+        f"command with --resume runs only the other {total - saved}"
+    )
+
+
+@contextlib.contextmanager
+def _sigterm_stops():
+    """SIGTERM (``kill``, a batch system's end of job) stops the sweep as Ctrl-C does, so that
+    it ends its workers and says what it saved (signals reach the main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum, _frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    before = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
 
 
 def longest_first(jobs: Sequence, cost: Callable | None) -> list[int]:
@@ -201,20 +267,56 @@ def one_thread_worker() -> None:
 
     os.environ.update(ONE_THREAD)
     threadpool_limits(limits=1)
+    # the sweep's process decides on Ctrl-C and SIGTERM and ends its workers (_end_pool)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with_parent()
 
 
-def _run_local(fn: Callable, jobs: Sequence, order: list[int], workers: int, stack: contextlib.ExitStack):
+def _die_with_parent() -> None:
+    """Linux: this worker is killed when the sweep's process dies, even by SIGKILL, which
+    leaves it no time to end its workers (they would run on, orphans, on shared cores)."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
+def _run_local(fn: Callable, jobs: Sequence, order: list[int], workers: int):
     """Fork the pool (from this process, warmed by :data:`PRELOAD` first), submit every run and
-    return an iterator of ``(index, result)`` as they finish."""
+    return a generator of ``(index, result)`` as they finish."""
     importlib.import_module(PRELOAD)
     context = multiprocessing.get_context("fork")  # the workers inherit the warm modules
     pool = ProcessPoolExecutor(
         max_workers=min(workers, max(len(jobs), 1)), mp_context=context, initializer=one_thread_worker
     )
-    stack.enter_context(pool)
     # the pool hands runs out in submission order: the longest are submitted first
     futures = {pool.submit(isolated_call, fn, jobs[k], k): k for k in order}
-    return ((futures[future], future.result()) for future in as_completed(futures))
+    return _as_finished(pool, futures)
+
+
+def _as_finished(pool: ProcessPoolExecutor, futures: dict):
+    """``(index, result)`` of the pool's runs as they finish; stopped before the last (Ctrl-C,
+    SIGTERM, an error, the generator closed), the pool ends at once (:func:`_end_pool`)."""
+    try:
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+    except BaseException:
+        _end_pool(pool)
+        raise
+    pool.shutdown()
+
+
+def _end_pool(pool: ProcessPoolExecutor) -> None:
+    """Drop the runs not started and end the running ones: the pool's own shutdown would wait
+    for every run submitted (hours of a sweep). There is no public API for its processes."""
+    processes = list((pool._processes or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(5)
+        if process.is_alive():
+            process.kill()
+            process.join()
 
 
 def _run_dask(fn: Callable, jobs: Sequence, order: list[int], scheduler):
@@ -222,6 +324,7 @@ def _run_dask(fn: Callable, jobs: Sequence, order: list[int], scheduler):
     from distributed import Client, as_completed
 
     client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+    futures = []
     try:
         # pure=False: two jobs with equal arguments are still two runs; priority: longest first
         futures = [
@@ -231,6 +334,7 @@ def _run_dask(fn: Callable, jobs: Sequence, order: list[int], scheduler):
         index = {future.key: k for future, k in zip(futures, order)}
         for future in as_completed(futures):
             yield index[future.key], future.result()
-    finally:
+    finally:  # stopped early: the cluster drops the runs left (a shared cluster runs on)
+        client.cancel([f for f in futures if not f.done()])
         if client is not scheduler:
             client.close()

@@ -2,7 +2,10 @@
 run a benchmark, print its table and its last line, and rewrite that benchmark's section of
 ``bench/RESULTS.md`` (atomically).
 Benches save their raw data under ``bench/data/``; ``plots`` (and every bench after its run)
-redraws the figures in ``bench/plots/`` from it and rewrites the plots section that links them."""
+redraws the figures in ``bench/plots/`` from it and rewrites the plots section that links them.
+A sweep saves each finished run at once to ``bench/data/<bench>.partial.jsonl`` (removed when
+the bench ends); ``--resume`` reuses the runs saved there by a stopped sweep of the same
+arguments and code, and runs only the others."""
 
 from __future__ import annotations
 
@@ -15,6 +18,7 @@ import sys
 import time
 from pathlib import Path
 
+from pr2_assembly.bench.partial import OtherSweepError, PartialLog
 from pr2_assembly.model import PACKAGE_ROOT
 from pr2_assembly.pipeline import write_text_atomic
 
@@ -125,7 +129,7 @@ def _options(args):
 
     command = "rosrun pr2_assembly bench " + " ".join(args.argv)
     out_dir = Path(args.out) if args.out else None
-    return sweep.Options(args.workers, args.scheduler, out_dir, DATA, command, _machine())
+    return sweep.Options(args.workers, args.scheduler, out_dir, DATA, command, _machine(), args.partial)
 
 
 def _run_all(args):
@@ -178,7 +182,8 @@ def _run_recover(args):
     from pr2_assembly.bench import bench_recover
 
     names = args.worlds.split(",") if args.worlds else None
-    return bench_recover.run(WORLDS, seeds=range(args.seeds), names=names, workers=args.workers)
+    seeds = range(args.seeds)
+    return bench_recover.run(WORLDS, seeds=seeds, names=names, workers=args.workers, partial=args.partial)
 
 
 def _run_furniture_bench(args):
@@ -201,6 +206,10 @@ BENCHES = {
     "plots": _run_plots,
     "recover": _run_recover,
 }
+SWEEPS = set(BENCHES) - {"ik", "sim", "plots"}  # the benches whose runs go through run_sweep
+# the options that choose how and where the runs go, not what they compute: a sweep resumed
+# with other workers, a cluster or another output folder reuses the runs saved
+NOT_KEYED = {"resume", "no_write", "workers", "scheduler", "out", "argv", "partial"}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -227,7 +236,26 @@ def parser() -> argparse.ArgumentParser:
         "--scheduler", default="", help="Dask scheduler, e.g. tcp://HOST:8786 (runs go to its workers)"
     )
     parser.add_argument("--out", default="", help="output folder of the runs (default out/bench/<data>)")
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="reuse the runs a stopped sweep of the same arguments and code saved in "
+        "bench/data/<bench>.partial.jsonl and run only the others (without it that file starts empty)",
+    )
     return parser
+
+
+def _section(args) -> str:
+    """The bench's name with its worlds: its RESULTS.md section and its partial log."""
+    return args.which if not args.worlds else f"{args.which}-{args.worlds.replace(',', '-')}"
+
+
+def _open_partial(args):
+    """The sweep's partial log (:mod:`pr2_assembly.bench.partial`) and its one-line note."""
+    if args.which not in SWEEPS:
+        return None, ""
+    arguments = {k: v for k, v in sorted(vars(args).items()) if k not in NOT_KEYED}
+    return PartialLog.open(DATA / f"{_section(args)}.partial.jsonl", arguments, args.resume)
 
 
 def main(argv=None) -> int:
@@ -237,9 +265,19 @@ def main(argv=None) -> int:
         args.seeds = 5 if args.which == "recover" else 20
     if args.workers is not None and args.workers < 1:
         parser().error(f"--workers: expected at least 1, got {args.workers}")  # one line, exit 2
-    args.argv = argv
+    args.argv, args.partial = argv, None
+    try:
+        args.partial, note = _open_partial(args)
+    except OtherSweepError as error:
+        print(f"bench: {error}", file=sys.stderr)  # the saved runs stay for a rerun of that sweep
+        return 2
+    if note:
+        print(f"bench: {note}", file=sys.stderr)
     started, load_before, since = time.perf_counter(), os.getloadavg()[0], time.time()
-    rows, last_line = BENCHES[args.which](args)
+    try:
+        rows, last_line = BENCHES[args.which](args)
+    except KeyboardInterrupt:  # the sweep said how many runs it saved and how to resume
+        return 130
     elapsed = time.perf_counter() - started
     table = _table(rows)
     print(table)
@@ -249,15 +287,24 @@ def main(argv=None) -> int:
         title = args.which if not args.worlds else f"{args.which} ({args.worlds})"
         body = (
             f"## {title}\n\n{stamp}; {_machine()}; `rosrun pr2_assembly bench {' '.join(argv)}` "
-            f"took {elapsed:.0f} s; {_load(load_before)}.\n\n{table}\n\n```\n{last_line}\n```"
+            f"took {elapsed:.0f} s{_resumed(args.partial)}; {_load(load_before)}.\n\n{table}\n\n```\n"
+            f"{last_line}\n```"
         )
         drawn = [p for p in drawn_since(since) if _its_own(p.stem, args)] if args.which != "plots" else []
         if drawn:
             from pr2_assembly.bench import bench_plots
 
             body += f"\n\n{bench_plots.markdown(drawn)}"
-        section = args.which if not args.worlds else f"{args.which}-{args.worlds.replace(',', '-')}"
         if args.which != "plots":
-            write_section(section, body)
+            write_section(_section(args), body)
         _redraw_plots()
+    if args.partial is not None:  # every run is in the bench's own data now
+        args.partial.path.unlink(missing_ok=True)
     return 0
+
+
+def _resumed(partial) -> str:
+    """`` (resumed: N runs reused ...)`` when the sweep reused runs of a stopped one."""
+    if partial is None or not partial.reused_runs:
+        return ""
+    return f" (resumed: {partial.reused_runs} runs reused from a stopped sweep)"
