@@ -339,3 +339,31 @@ def test_a_dask_sweep_stopped_and_resumed_on_a_local_cluster(tmp_path, capsys):
         n_workers=2, threads_per_worker=1, dashboard_address=None, processes=True
     ) as cluster:
         _stop_and_resume(tmp_path, capsys, scheduler=cluster.scheduler_address)
+
+
+def swallowing_run(job):
+    """A run that gets SIGTERM and swallows the KeyboardInterrupt (as code called from C, a gc
+    callback, does: Python prints and drops it), then returns as if nothing happened."""
+    if job == "word2":
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            for _ in range(1000):  # the handler runs between two bytecodes
+                time.sleep(0.001)
+        except KeyboardInterrupt:
+            pass
+    return job.upper()
+
+
+def test_a_stop_the_run_swallowed_still_stops_the_sweep_and_the_run_is_not_saved(tmp_path, capsys):
+    log = tmp_path / "words.partial.jsonl"
+    partial, _ = PartialLog.open(log, ARGS, resume=False)
+    with pytest.raises(KeyboardInterrupt):
+        sweep.run_sweep(swallowing_run, WORDS, workers=1, partial=partial, desc="words")
+    assert "words: 2 of 6 runs saved" in capsys.readouterr().err
+    assert [r["result"] for r in read_records(log)[0][1:]] == ["WORD0", "WORD1"]  # not word2's
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the sweep's handler is gone
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    partial, _ = PartialLog.open(log, ARGS, resume=True)
+    assert sweep.run_sweep(str.upper, WORDS, workers=1, partial=partial, desc="words") == [
+        w.upper() for w in WORDS
+    ]

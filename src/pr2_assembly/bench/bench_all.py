@@ -27,7 +27,7 @@ from pathlib import Path
 
 import yaml
 
-from pr2_assembly.bench import bench_data, ompl_db, sweep
+from pr2_assembly.bench import bench_data, ompl_db, stopping, sweep
 from pr2_assembly.model import PACKAGE_ROOT
 
 MAIN = ("verified", "RRTConnect")
@@ -53,7 +53,7 @@ def run_one(job: tuple) -> dict:
         task,
         Settings(seed=seed, method=method, planner=planner),
         InProcessBackend(task),
-        progress=lambda _message: None,
+        progress=stopping.stop_point,  # a Ctrl-C that Python dropped is raised at the next step
     )
     errors = [r["position_error_m"] for r in report.final] or [float("nan")]
     angles = [r["orientation_error_rad"] for r in report.final] or [float("nan")]

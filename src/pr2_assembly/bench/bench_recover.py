@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pr2_assembly.bench import bench_data, bench_plots, ompl_db, sweep
+from pr2_assembly.bench import bench_data, bench_plots, ompl_db, stopping, sweep
 
 KINDS = ("slip", "drop", "push", "offset")
 OFFSET_MM = 20
@@ -50,7 +50,7 @@ def run_one(folder: Path, seed: int, kind: str) -> dict:
     spec = fault_spec(kind, steps, seed)
     began, wall = time.process_time(), time.perf_counter()
     settings = Settings(seed=seed, attempts=1, faults=parse_faults(spec))
-    report = assemble(task, settings, InProcessBackend(task), progress=lambda _m: None)
+    report = assemble(task, settings, InProcessBackend(task), progress=stopping.stop_point)
     applied = any(f["applied"] for f in report.faults)
     recoveries = report.recoveries
     return {

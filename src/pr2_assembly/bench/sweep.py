@@ -33,7 +33,6 @@ need ``pr2_assembly`` installed but no copy of the worlds.
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
 import hashlib
 import importlib
@@ -45,7 +44,6 @@ import signal
 import sys
 import tarfile
 import tempfile
-import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -53,6 +51,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from pr2_assembly.bench import stopping
 from pr2_assembly.bench.bench_data import DATA_DIR
 from pr2_assembly.bench.partial import PartialLog, job_keys
 
@@ -193,20 +192,26 @@ def run_sweep(
         results[k] = result
     order = [k for k in longest_first(jobs, cost) if k not in reused]
     ran = 0
-    with _sigterm_stops():
+    with stopping.stopping() as stop:
         finished = _finished_runs(fn, jobs, order, workers, scheduler)
         try:
             with tqdm(total=len(jobs), initial=len(reused), desc=desc, unit="run", file=sys.stderr) as bar:
                 for k, result in finished:
+                    if stop.requested:  # asked during this run, which may have caught it: not saved
+                        raise KeyboardInterrupt("stop asked")
                     results[k] = result
                     if partial is not None:
                         partial.append(desc, keys[k], result)
                     ran += 1
                     bar.set_postfix_str(describe(jobs[k]))
                     bar.update()
-        except KeyboardInterrupt:
+        except BaseException as error:
+            if not (stop.requested or isinstance(error, KeyboardInterrupt)):
+                raise  # a programming error: the saved runs stay, the error is the message
             print(_stopped_line(desc, len(jobs), ran + len(reused), partial), file=sys.stderr)
-            raise
+            if isinstance(error, KeyboardInterrupt):
+                raise
+            raise KeyboardInterrupt("stop asked") from error  # numba makes a SystemError of it
         finally:
             finished.close()  # a generator: closed before its end, it ends its workers
     return results
@@ -232,24 +237,6 @@ def _stopped_line(desc: str, total: int, saved: int, partial: PartialLog | None)
         f"bench: stopped: {desc}: {saved} of {total} runs saved in {partial.path}; the same "
         f"command with --resume runs only the other {total - saved}"
     )
-
-
-@contextlib.contextmanager
-def _sigterm_stops():
-    """SIGTERM (``kill``, a batch system's end of job) stops the sweep as Ctrl-C does, so that
-    it ends its workers and says what it saved (signals reach the main thread only)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def stop(signum, _frame):
-        raise KeyboardInterrupt(f"signal {signum}")
-
-    before = signal.signal(signal.SIGTERM, stop)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, before)
 
 
 def longest_first(jobs: Sequence, cost: Callable | None) -> list[int]:
