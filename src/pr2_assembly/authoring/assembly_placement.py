@@ -11,13 +11,16 @@ import functools
 import numpy as np
 
 from pr2_assembly.arm_planning import squeeze_proposals
+from pr2_assembly.authoring.assembly_positions import ASSEMBLY_OFFSETS_Y as ASSEMBLY_OFFSETS_Y
+from pr2_assembly.authoring.assembly_positions import ASSEMBLY_STEP_M as ASSEMBLY_STEP_M
+from pr2_assembly.authoring.assembly_positions import FINE_REACH_M, around, grid_positions, half_extent
 from pr2_assembly.authoring.grasp_holds import all_proposals, holds_at, single_holds
 from pr2_assembly.authoring.insert_clearance import insert_hit
 from pr2_assembly.authoring.pinch_blocked import blocked_parts
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.push_release import MAX_RELEASE_M, RELEASE_STEP_M, find_push, insertion
 from pr2_assembly.authoring.reach_checks import CHECK_INSERT, Obstruction, Verdict
-from pr2_assembly.authoring.reach_report import JAWS, Miss, best_miss, summary_of
+from pr2_assembly.authoring.reach_report import JAWS, Miss, best_miss, placements_tried, summary_of
 from pr2_assembly.authoring.release_support import MAX_TILT_RAD
 from pr2_assembly.authoring.squeeze_holds import squeeze_holds
 from pr2_assembly.authoring.task_layout import (
@@ -27,11 +30,8 @@ from pr2_assembly.authoring.task_layout import (
     rotation,
 )
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
-from pr2_assembly.model.ordering import quantised
 
 DEFAULT_TOLERANCE_M = 1e-3
-ASSEMBLY_STEP_M = 0.02
-ASSEMBLY_OFFSETS_Y = (0.0, -0.04, 0.04, -0.08, 0.08)
 RELEASE_CLAUSE = (  # a part that could be pushed home (a removal direction) and was not
     f"; nor let go {RELEASE_STEP_M * 100:.0f} to {MAX_RELEASE_M * 100:.0f} cm short and pushed home:"
     " no release where a hold works, the planners' closed gripper misses its neighbours and the"
@@ -324,18 +324,43 @@ def _placements(
         return
     if not misses:
         raise PlacementError(f"the assembly does not fit on {surface.name} at any yaw")
-    worst = max(misses, key=misses.get)
+    near = (sources, parts, turn, surface, kept, reach, removals, squeeze, pinchless)
+    if best.reached and (yield from _around_best(near, best, order, asked)):
+        return
     build = _Insertions(removals, asked, rotation("z", best.yaw)[:3, :3]) if removals else None
     before = built_before(parts, best.goals, best.part, None, build)  # as the search checked it
     at_goal = goal_obstruction(
         kept, parts, best.goals, best.part, DEFAULT_TOLERANCE_M, named=True, before=before
     )
     raise PlacementError(
-        f"part {worst}: goal out of reach of both arms at every placement of the assembly on "
-        f"{surface.name} ({sum(misses.values())} placements tried); "
+        f"part {best.part}: goal out of reach of both arms at every placement of the assembly on "
+        f"{surface.name} ({placements_tried(misses, best, FINE_REACH_M)}); "
         + summary_of(best, reach, at_goal, len(all_proposals(parts[best.part])))
         + (RELEASE_CLAUSE if removals and best.part in asked.get("directions", {}) else "")
     )
+
+
+def _around_best(near: tuple, best: Miss, order: list, asked: dict):
+    """Placements (:class:`PlacedGoals`, up to :data:`MAX_PUSHED_PLACEMENTS`) at the points
+    around the best miss's (:func:`.assembly_positions.around`, its yaw) where every goal is
+    reached, pushes and all; a generator that returns whether it yielded one. ``near``: the
+    search's ``(sources, parts, turn, surface, kept, reach, removals, squeeze, pinchless)``."""
+    sources, parts, turn, surface, kept, reach, removals, squeeze, pinchless = near
+    turned, spin = rotation("z", best.yaw) @ turn, rotation("z", best.yaw)[:3, :3]
+    progress, proposals, yielded = current(), {}, 0
+    progress.stage(f"placing the assembly within {FINE_REACH_M * 1000:.0f} mm of the best placement")
+    for xy in around(best.xy, _half(sources, turned, surface), surface):
+        progress.tick(f"at x {xy[0]:.3f} y {xy[1]:.3f} m")
+        goals = assembled_goals(sources, turned, surface, xy)
+        build = _Insertions(removals, asked, spin) if removals else None
+        pushes: dict = {}
+        args = (proposals, pushes, build, squeeze, pinchless, build)
+        if _reaches_goals(reach, kept, parts, goals, list(order), *args) is None:
+            yielded += 1
+            yield PlacedGoals(goals, pushes, squeeze, build)
+            if yielded == MAX_PUSHED_PLACEMENTS:
+                break
+    return yielded > 0
 
 
 class _Insertions:
@@ -366,16 +391,10 @@ class _Insertions:
 
 
 def _assembly_positions(sources, turned, surface: Surface, middle) -> list[tuple[float, float]]:
-    """Centres where the turned assembly fits on the surface, x nearest ``middle`` first (the
-    fixed arm's middle reach, 0.6 m ahead; the surface's centre for a robot that drives)."""
-    origin = assembled_goals(sources, turned, surface, (0.0, 0.0))
-    corners = [footprint(s.mesh, origin[s.name]) for s in sources]
-    half = (np.max([c[1] for c in corners], axis=0) - np.min([c[0] for c in corners], axis=0)) / 2
-    xs = np.arange(surface.lower[0] + half[0], surface.upper[0] - half[0], ASSEMBLY_STEP_M)
-    xs = sorted(xs, key=lambda x: quantised(abs(x - middle[0])))  # equally near: the lower x first
-    found = []
-    for x in xs:
-        for y in (middle[1] + dy for dy in ASSEMBLY_OFFSETS_Y):
-            if surface.holds(np.array([x, y]) - half, np.array([x, y]) + half):
-                found.append((float(x), y))
-    return found
+    """Grid centres where the turned assembly fits on the surface, x nearest ``middle`` first
+    (:func:`.assembly_positions.grid_positions`)."""
+    return grid_positions(_half(sources, turned, surface), surface, middle)
+
+
+def _half(sources, turned, surface: Surface) -> np.ndarray:
+    return half_extent(sources, assembled_goals(sources, turned, surface, (0.0, 0.0)))

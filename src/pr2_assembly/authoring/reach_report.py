@@ -136,4 +136,28 @@ def pick_account(options, layout, reach, names) -> str:
     )
 
 
-__all__ = ["Miss", "best_miss", "describe", "hold_label", "pick_account", "summary_of", "torso_line"]
+def placements_tried(misses: dict, best: Miss, around_m: float) -> str:
+    """How many placements were tried (``misses``: part -> placements where it was missed first;
+    the points within ``around_m`` of ``best``'s too, when it reached a part), and which part
+    was missed first how often when more than one was: the error names the best placement's
+    part, whose account follows, not the part missed most often (the cabinet's left door,
+    missed first at most placements, was reached where its top was missed)."""
+    tried = f"{sum(misses.values())} placements tried"
+    if best.reached:
+        tried += f", and within {around_m * 1000:.0f} mm of the best"
+    if len(misses) == 1:
+        return tried
+    counts = sorted(misses.items(), key=lambda item: (-item[1], item[0]))
+    return tried + "; missed first: " + ", ".join(f"{name} at {n}" for name, n in counts)
+
+
+__all__ = [
+    "Miss",
+    "best_miss",
+    "describe",
+    "hold_label",
+    "pick_account",
+    "placements_tried",
+    "summary_of",
+    "torso_line",
+]
