@@ -19,7 +19,7 @@ from test_hostile_work_limits import random_strip
 
 from pr2_assembly.authoring import progress as progress_module
 from pr2_assembly.authoring.progress import Progress, TimeLimitError, finished, running
-from pr2_assembly.model import load_task, solids
+from pr2_assembly.model import load_task, solids, work_clock
 from pr2_assembly.model.errors import AssemblyError
 
 
@@ -116,23 +116,31 @@ def test_the_child_runs_coacd_on_one_openmp_thread(monkeypatch):
     assert any("libgomp" in i["filepath"] for i in threadpoolctl.threadpool_info())  # coacd's own
 
 
-def test_make_tasks_time_limit_stops_a_decomposition_and_names_the_stage(monkeypatch, caplog):
+def _wall_cap_of(monkeypatch, cap_s: float) -> None:
+    """make_task's wall cap (:func:`work_clock.cap_for` of its limit) ``cap_s`` whatever the limit."""
+    monkeypatch.setattr(work_clock, "WALL_CAP_MIN_S", cap_s)
+    monkeypatch.setattr(work_clock, "WALL_CAP_FACTOR", 0.0)
+
+
+def test_make_tasks_wall_cap_stops_a_decomposition_and_names_the_stage(monkeypatch, caplog):
+    """A decomposition's work is in its child, uncounted by make_task's work limit: the limit's
+    wall cap stops it (branch mtclock)."""
     monkeypatch.setattr(progress_module, "HEARTBEAT_S", 0.0)
-    vertices, faces = _strip(600)  # CoACD cuts this tangle for far longer than the limit
-    progress = Progress(limit_s=1.5)
+    _wall_cap_of(monkeypatch, 1.5)
+    vertices, faces = _strip(600)  # CoACD cuts this tangle for far longer than the cap
+    progress = Progress(limit_s=120.0)
     token = running(progress)
     start = time.monotonic()
     try:
         progress.stage("writing and task planning the laid-out task")
         logged = caplog.at_level(logging.INFO, logger="pr2_assembly.make_task")
-        with logged, pytest.raises(TimeLimitError) as info:
+        with logged, pytest.raises(work_clock.WallCapError) as info:
             solids._coacd_within_deadline(vertices, faces)
     finally:
         finished(token)
     assert time.monotonic() - start < 10.0
-    assert str(info.value).startswith("time limit of 1.5 s reached while writing and task planning"), (
-        info.value
-    )
+    cap = "wall-clock safety cap: make_task ran past 1.5 s of wall time while writing and task planning"
+    assert str(info.value).startswith(cap), info.value
     assert "convex decomposition of a 600-triangle piece" in caplog.text  # the heartbeat names it
     assert multiprocessing.active_children() == []  # the child is killed and reaped
     assert solids.WAITING_HOOK.get() is None  # outside make_task no hook is left behind
@@ -145,16 +153,17 @@ def test_a_time_limit_inside_load_task_is_not_blamed_on_a_mesh(world_copy, monke
     binary_stl(folder / "meshes" / "strip.stl", random_strip(600, seed=7))
     data["parts"][0]["mesh"] = "meshes/strip.stl"
     monkeypatch.setenv("PR2_ASSEMBLY_CACHE", str(tmp_path / "cache"))  # nothing decomposed before
+    _wall_cap_of(monkeypatch, 0.5)
     progress = Progress(limit_s=0.5)
     token = running(progress)
     try:
         progress.stage("loading the laid-out task")
-        with pytest.raises(TimeLimitError) as info:
+        with pytest.raises((TimeLimitError, work_clock.WallCapError)) as info:  # work or the cap
             load_task(save())
     finally:
         finished(token)
     message = str(info.value)
-    assert message.startswith("time limit of 0.5 s reached while loading the laid-out task"), message
+    assert " while loading the laid-out task (--time-limit" in message, message
     assert "\n" not in message and "strip.stl" not in message
     assert multiprocessing.active_children() == []
 

@@ -1,7 +1,7 @@
-"""make_task's planning calls keep their work budgets, under a wall cap of the time its
-``--time-limit`` leaves: on a loaded machine a call past it ends make_task at its limit naming
-the stage (a wall-time budget gave a wrong answer: no removal directions, so every placement
-read "out of reach", or a different answer on a slower machine)."""
+"""make_task's planning calls keep their work budgets; their work counts in its ``--time-limit``
+(work seconds, checked after each call) and its wall cap bounds them: past either make_task ends
+naming the stage (a wall-time budget gave a wrong answer: no removal directions, so every
+placement read "out of reach", or a different answer on a slower machine)."""
 
 from __future__ import annotations
 
@@ -16,15 +16,15 @@ from pr2_assembly.authoring.progress import Progress, TimeLimitError, finished, 
 from pr2_assembly.model import load_task
 
 
-def test_a_planning_call_is_capped_by_the_time_the_limit_leaves():
-    assert Progress(None).budget_s() == math.inf  # a make_task without a limit
-    left = Progress(120.0).budget_s()
-    assert 119.0 < left <= 120.0  # more than the 30 s of its own: the limit bounds it
-    assert Progress(0.0).budget_s() == 0.0
+def test_a_planning_call_is_capped_by_the_wall_time_the_cap_leaves():
+    assert Progress(None).wall_left_s() == math.inf  # a make_task without a limit
+    left = Progress(120.0).wall_left_s()
+    assert 1199.0 < left <= 1200.0  # the cap: 10 times the limit
+    assert 59.0 < Progress(0.0).wall_left_s() <= 60.0  # at least 60 s
 
 
 @pytest.mark.parametrize("call", ["order", "removals"])
-def test_a_call_out_of_the_time_left_ends_make_task_at_its_limit_naming_the_stage(call):
+def test_a_call_past_the_limit_ends_make_task_at_its_limit_naming_the_stage(call):
     task = load_task(WORLDS / "three_blocks")
     progress = Progress(0.0)
     progress.stage_name = "task planning the goal assembly"

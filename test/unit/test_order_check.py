@@ -83,11 +83,17 @@ def test_no_order_error_keeps_the_task_and_the_reason_it_names():
     assert NoOrderError("two ways failed").task_name == ""  # a message of its own names no task
 
 
+def _logged_stages(caplog) -> list[str]:
+    """The stage of each progress line ``[  5.1 s] STAGE (3.2 work s)``."""
+    lines = [r.getMessage() for r in caplog.records if "] " in r.getMessage()]
+    return [re.sub(r" \([\d.]+ work s\)$", "", line.split("] ", 1)[1]) for line in lines]
+
+
 def test_progress_names_each_stage_and_the_time_limit_names_the_one_it_stopped_in(tmp_path, caplog):
     source = _caged_cube(tmp_path / "assembled")
     with caplog.at_level("INFO", logger="pr2_assembly.make_task"), pytest.raises(NoOrderError):
         make_task(source, tmp_path / "task")
-    stages = [r.getMessage().split("] ", 1)[1] for r in caplog.records if "] " in r.getMessage()]
+    stages = _logged_stages(caplog)
     assert stages[:3] == ["reading the model", "measuring contacts", "task planning the goal assembly"]
     with pytest.raises(TimeLimitError, match=r"time limit of 0 s reached while reading the model") as error:
         make_task(source, tmp_path / "task", time_limit_s=0.0)
@@ -98,7 +104,7 @@ def test_each_build_orientation_tried_is_named_in_a_progress_line(tmp_path, capl
     monkeypatch.setattr(progress_module, "HEARTBEAT_S", 0.0)  # every tick writes its line
     with caplog.at_level("INFO", logger="pr2_assembly.make_task"), pytest.raises(NoOrderError):
         make_task(_caged_cube(tmp_path / "assembled"), tmp_path / "task")
-    lines = {r.getMessage().split("] ", 1)[1] for r in caplog.records if "] " in r.getMessage()}
+    lines = set(_logged_stages(caplog))
     names = ["upright", "upside down", "side_-y", "side_+y", "side_+x", "side_-x"]
     for k, name in enumerate(names, 1):
         assert f"task planning the goal assembly: build orientation {k}/6: {name}" in lines

@@ -20,7 +20,7 @@ from pr2_assembly.model.solids import solid_pieces
 from pr2_assembly.task_planning import PlanTimeoutError, explain_no_order, plan, removal_directions
 
 # task planning's own budget is 10 s; the meshes are decomposed before it. Inside a make_task
-# with a time limit the call gets the time left instead (:meth:`.Progress.budget_s`)
+# its work also counts in the make_task's limit, checked after the call (:func:`.progress.capped`)
 ORDER_BUDGET_S = 30.0
 
 
@@ -77,8 +77,8 @@ def check_order(task: Task, time_budget_s: float | None = None) -> None:
     finds them done): a cold CoACD cache took more than the budget on its own for a life-size
     model, whose planning then takes seconds; make_task's ``--time-limit`` still bounds it.
     ``time_budget_s``: work seconds (None: :data:`ORDER_BUDGET_S`); the running make_task's
-    time left caps the call (:func:`.progress.capped`): past it make_task ends at its limit,
-    naming the stage."""
+    limit is checked after the call and its wall cap bounds it (:func:`.progress.capped`): past
+    either, make_task ends naming the stage."""
     for body in (*task.parts, *task.obstacles):
         solid_pieces(body.mesh)
     with capped():
@@ -104,9 +104,9 @@ def _planner_no_order(task_name: str, message: str) -> NoOrderError:
 
 def goal_removals(goal_task: Task, base: str, progress) -> dict:
     """The goal assembly's removal directions (its ``base`` taken out last where it can), in
-    :data:`ORDER_BUDGET_S` work seconds under a wall cap of the run's time left (``progress``:
-    the make_task's :class:`.Progress`): past the cap make_task ends at its limit, naming the
-    stage, rather than leaving every part without a push direction (which read as "out of
+    :data:`ORDER_BUDGET_S` work seconds, the make_task's limit checked after them and its wall
+    cap around them (``progress``: the make_task's :class:`.Progress`): past either make_task
+    ends naming the stage, rather than leaving every part without a push direction (which read as "out of
     reach" at every placement)."""
     try:
         with capped():

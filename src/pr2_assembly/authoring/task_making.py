@@ -303,7 +303,9 @@ def make_task(
     tolerance : float, optional
         Contact tolerance (m) for detecting connections and overlaps (default 1 mm).
     time_limit_s : float or None
-        Wall-clock limit (s); past it a :class:`.progress.TimeLimitError` names the stage.
+        Limit in work seconds (counted work, :mod:`.progress`: the same verdict idle or under
+        load); past it a :class:`.progress.TimeLimitError` names the stage, and past a wall cap
+        of ``max(60, 10 x limit)`` s a ``WallCapError`` does. None: no limit.
         Progress lines go to the ``pr2_assembly.make_task`` logger (INFO).
     assembly_room_m : float
         Free room (m) kept on the work surface round the assembly's footprint: no part is laid
@@ -362,6 +364,8 @@ def make_task(
             m.orientation,
         )
         progress.stage("writing and task planning the laid-out task")
-        return write_checked(design, Path(out))
+        written = write_checked(design, Path(out))
+        progress.done(f"wrote {out}")
+        return written
     finally:
         finished(token)

@@ -48,7 +48,12 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the layout")
     p.add_argument("--contact-tolerance", type=float, help="m (default 0.001)")
-    p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT_S, help="s (default 120)")
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        default=DEFAULT_TIME_LIMIT_S,
+        help="work s (default 120): counted work, the same verdict on any machine; wall cap max(60, 10x)",
+    )
     return p
 
 

@@ -18,6 +18,7 @@ import fcl
 import numpy as np
 import trimesh
 
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.contact_depth import MAX_CONTACTS, crossing_points, deepest_pair, world_triangles
 from pr2_assembly.model.interrupts import c_callback_call
 from pr2_assembly.model.shapes import Piece, decompose
@@ -32,6 +33,7 @@ def _fcl_geometry(piece: Piece, padding: float):
     if piece.kind == "cylinder":  # a solid_shapes piece: radius and both ends padded
         radius, length = piece.extents[0] / 2.0 + padding, piece.extents[2] + 2.0 * padding
         return fcl.Cylinder(max(radius, 1e-5), max(length, 1e-5))
+    work_clock.tick_geometry(len(piece.mesh.faces) // work_clock.BVH_FACES_PER_UNIT + 1)
     model = fcl.BVHModel()
     model.beginModel(len(piece.mesh.vertices), len(piece.mesh.faces))
     model.addSubModel(np.asarray(piece.mesh.vertices), np.asarray(piece.mesh.faces))
@@ -228,6 +230,7 @@ class CollisionWorld:
             entry = pairs.setdefault(key, (name, enough, first, second, [], []))
             entry[4].append(contact.b1)
             entry[5].append(contact.b2)
+        work_clock.tick_geometry(_depth_units(len(data.result.contacts), len(pairs)))
         for name, enough, first, second, b1, b2 in pairs.values():
             if enough and depths.get(name, 0.0) > enough:
                 continue  # already known to be too deep: no need to measure more pairs
@@ -259,6 +262,14 @@ class CollisionWorld:
             for other in self.colliding_with(probe, ignore=[name]):
                 pairs.add(tuple(sorted((name, other))))
         return sorted(pairs)
+
+
+def _depth_units(contacts: int, pairs: int) -> int:
+    """:func:`~pr2_assembly.model.work_clock.tick_geometry` units of a contact-depth call that
+    sorted ``contacts`` and has ``pairs`` triangle-piece pairs to measure (at most: a pair
+    skipped once a body is known too deep counts too)."""
+    sorting = contacts // work_clock.CONTACTS_PER_UNIT
+    return work_clock.CONTACT_DEPTH_UNITS + sorting + work_clock.DEPTH_PAIR_UNITS * pairs
 
 
 def world_side_order(contact, side_a, side_b) -> tuple:

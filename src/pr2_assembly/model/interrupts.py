@@ -13,6 +13,8 @@ from __future__ import annotations
 import sys
 import threading
 
+from pr2_assembly.model import work_clock
+
 
 def c_callback_call(call, *args):
     """``call(*args)`` (an FCL manager's ``collide`` or ``distance`` with a Python callback);
@@ -21,6 +23,7 @@ def c_callback_call(call, *args):
     Only on the main thread, where Python delivers signals: other threads (a ROS node's service
     handlers) call straight through and leave the process-wide hooks alone.
     """
+    work_clock.tick_geometry(work_clock.BROAD_PHASE_UNITS)  # make_task's limit counts it
     if threading.current_thread() is not threading.main_thread():
         return call(*args)
     caught = []

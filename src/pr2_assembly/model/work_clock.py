@@ -44,6 +44,20 @@ IK_SWEEP_UNITS = 20  # every solution on a pan grid (ArmKinematics.ik_all)
 # checks 0.85, IK 0.86: a work second is never more work than a second of an idle reference
 # core gave, so every budget covers at least the work its wall seconds did before.
 UNITS_PER_S = 27_000.0
+# Geometry work the planners' budgets never read (:func:`tick_geometry`), for make_task's limit.
+# Each weight is at most the least exclusive process CPU its call took on the reference machine
+# (2026-12-25, FurnitureBench desk, square_table, drawer and cabinet at scale 1; bench/RESULTS.md
+# mtclock), in units of 1 / UNITS_PER_S s (37 us): a ray cast 124 to 149 us on a small mesh,
+# 214 to 293 us on a large one; a BVH 3.8 to 4.3 us a triangle; an FCL broad-phase query 122 to
+# 1400 us; a contact sorted 1.6 to 3.3 us; a triangle-piece pair measured 1.7 to 3 ms; a
+# contact-depth call's own work 1.8 to 5.3 ms. So a work second is at most a CPU second here too.
+RAY_UNITS = 3  # one ray against a mesh of fewer than gripper._GROUPED_FROM triangles
+GROUPED_RAY_UNITS = 5  # one ray against a larger mesh (its triangles grouped by cells first)
+BVH_FACES_PER_UNIT = 10  # triangles of a BVH built per unit (collision._fcl_geometry)
+BROAD_PHASE_UNITS = 3  # one FCL manager query (interrupts.c_callback_call)
+CONTACT_DEPTH_UNITS = 45  # one CollisionWorld.contact_depths call, its sorting and pairs aside
+CONTACTS_PER_UNIT = 24  # FCL contacts sorted by owner per unit
+DEPTH_PAIR_UNITS = 40  # one triangle-piece pair measured (contact_depth.deepest_pair)
 WALL_CAP_FACTOR = 10.0  # a call's wall cap is this many times its work budget ...
 WALL_CAP_MIN_S = 60.0  # ... and at least this long (a loaded CI machine is ~3x slower)
 WALL_CAP_NOTE = "wall-clock safety cap"  # every cap's message starts with this
@@ -54,6 +68,7 @@ class _ThreadClock(threading.local):
 
     def __init__(self):
         self.units = 0
+        self.geometry = 0  # units of :func:`tick_geometry`: no planner budget reads them
         self.caps: list[tuple[float, float, str, float]] = []  # (wall end, cap s, what, cpu start)
 
 
@@ -74,6 +89,21 @@ def tick(units: int = 1) -> None:
 def units() -> int:
     """Work units counted on this thread so far."""
     return _clock.units
+
+
+def tick_geometry(units: int) -> None:
+    """Count ``units`` of geometry work (ray casts, BVH builds, FCL queries, contact depths).
+
+    Kept apart from :func:`units`: the planners' budgets were calibrated without it, and a
+    budget that read it would end on another check, so every plan would change. make_task's
+    ``--time-limit`` reads both (:func:`all_units`): its work is mostly geometry.
+    """
+    _clock.geometry += units
+
+
+def all_units() -> int:
+    """Every unit counted on this thread: the planners' (:func:`units`) and the geometry's."""
+    return _clock.units + _clock.geometry
 
 
 def units_for(seconds: float) -> int:

@@ -10,7 +10,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from pr2_assembly.model import Grasp, Task
+from pr2_assembly.model import Grasp, Task, work_clock
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.robot import robot_model
 from pr2_assembly.robot.kinematic_tree import origin_matrix
@@ -78,7 +78,9 @@ def ray_hits(triangles: np.ndarray, origin: np.ndarray, direction: np.ndarray):
     faces), on the triangles whose bounding sphere the ray's line passes through: a hit lies on
     its triangle, so no other triangle can be hit, and the test on those is the full one's."""
     if len(triangles) < _GROUPED_FROM:
+        work_clock.tick_geometry(work_clock.RAY_UNITS)  # make_task's limit counts it
         return _moller_trumbore(triangles, origin, direction)
+    work_clock.tick_geometry(work_clock.GROUPED_RAY_UNITS)
     near = _near_line(triangles, np.asarray(origin, dtype=float), np.asarray(direction, dtype=float))
     distances, index = _moller_trumbore(triangles[near], origin, direction)
     return distances, near[index]
