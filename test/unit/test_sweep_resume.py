@@ -20,8 +20,9 @@ from pathlib import Path
 
 import pytest
 
-from pr2_assembly.bench import bench_furniture_bench, sweep
-from pr2_assembly.bench.partial import OtherSweepError, PartialLog, folder_digest, read_records
+from pr2_assembly.bench import bench_furniture_bench, stopping, sweep
+from pr2_assembly.bench.partial import OtherSweepError, PartialLog, read_records
+from pr2_assembly.bench.run_keys import folder_digest, job_key
 from pr2_assembly.cli import bench as bench_cli
 from pr2_assembly.model import PACKAGE_ROOT
 
@@ -64,11 +65,10 @@ def calls(tmp_path, monkeypatch):
 def _stopped_after(k: int, log: Path, calls: Path, capsys, workers: int = 1) -> PartialLog:
     """A sweep of JOBS whose run k raises KeyboardInterrupt: the log it leaves."""
     STOP["at"] = list(JOBS[k])
-    partial, _ = PartialLog.open(log, ARGS, resume=False)
-    with pytest.raises(KeyboardInterrupt):
+    with PartialLog.open(log, ARGS, resume=False)[0] as partial, pytest.raises(KeyboardInterrupt) as stop:
         sweep.run_sweep(fake_run, JOBS, workers=workers, partial=partial, desc="fake")
     STOP["at"] = None
-    assert f"fake: {k} of {len(JOBS)} runs saved in {log}" in capsys.readouterr().err
+    assert f"fake: {k} of {len(JOBS)} runs saved in {log}" in str(stop.value)
     return partial
 
 
@@ -83,7 +83,8 @@ def test_a_sweep_stopped_after_k_runs_keeps_them_and_resume_runs_the_rest(tmp_pa
     calls.unlink()
     partial, note = PartialLog.open(log, ARGS, resume=True)
     assert note == f"resume: 4 saved runs in {log}"
-    resumed = sweep.run_sweep(fake_run, JOBS, workers=1, partial=partial, desc="fake")
+    with partial:
+        resumed = sweep.run_sweep(fake_run, JOBS, workers=1, partial=partial, desc="fake")
     assert _calls(calls) == [list(j) for j in JOBS[4:]]  # only the runs not saved
     assert _same(resumed, whole)
     assert len(read_records(log)[0]) == 1 + len(JOBS)
@@ -98,7 +99,8 @@ def test_a_torn_last_line_is_ignored_and_cut_before_the_next_run(tmp_path, calls
     partial, _ = PartialLog.open(log, ARGS, resume=True)
     assert len(partial.saved) == 2 and log.read_bytes() == whole_lines
     calls.unlink()
-    resumed = sweep.run_sweep(fake_run, JOBS, workers=1, partial=partial, desc="fake")
+    with partial:
+        resumed = sweep.run_sweep(fake_run, JOBS, workers=1, partial=partial, desc="fake")
     assert _calls(calls) == [list(j) for j in JOBS[2:]]
     assert [r["seed"] for r in resumed] == [0, 1, 2, 0, 1, 2]
     lines = log.read_bytes().splitlines()
@@ -109,14 +111,17 @@ def test_runs_of_other_arguments_or_code_are_not_reused(tmp_path, calls, capsys)
     log = tmp_path / "fake.partial.jsonl"
     _stopped_after(3, log, calls, capsys)
     saved = log.read_bytes()
-    with pytest.raises(OtherSweepError, match=r"holds 3 runs of another sweep \(seeds=3 there, 4 here\)"):
+    other = r"holds 3 runs of another sweep \(seeds=3 there, 4 here\); --fresh drops them"
+    with pytest.raises(OtherSweepError, match=other):
         PartialLog.open(log, {**ARGS, "seeds": 4}, resume=True)
+    with pytest.raises(OtherSweepError, match=other):  # without --resume too: runs are kept
+        PartialLog.open(log, {**ARGS, "seeds": 4}, resume=False)
     with pytest.raises(OtherSweepError, match="the code differs"):
         PartialLog.open(log, ARGS, resume=True, code="0123456789abcdef")
     assert log.read_bytes() == saved  # refused: the other sweep's runs stay for its own rerun
-    partial, note = PartialLog.open(log, {**ARGS, "seeds": 4}, resume=False)
-    assert note == f"{log} started empty: its 3 saved runs are dropped (--resume reuses them)"
-    assert partial.saved == {} and len(read_records(log)[0]) == 1
+    with PartialLog.open(log, {**ARGS, "seeds": 4}, resume=False, fresh=True)[0] as partial:
+        assert partial.saved == {} and len(read_records(log)[0]) == 1
+    assert PartialLog.open(log, ARGS, resume=False, fresh=True)[1] == ""  # nothing dropped
 
 
 def test_a_sweep_of_other_jobs_reuses_only_the_runs_it_shares(tmp_path, calls, capsys):
@@ -125,14 +130,14 @@ def test_a_sweep_of_other_jobs_reuses_only_the_runs_it_shares(tmp_path, calls, c
     _stopped_after(2, log, calls, capsys)
     partial, _ = PartialLog.open(log, ARGS, resume=True)
     calls.unlink()
-    sweep.run_sweep(fake_run, [("w_a", 1), ("w_c", 0)], workers=1, partial=partial, desc="fake")
+    with partial:
+        sweep.run_sweep(fake_run, [("w_a", 1), ("w_c", 0)], workers=1, partial=partial, desc="fake")
     assert _calls(calls) == [["w_c", 0]]
+    assert _same(partial.reused("fake", ['["w_a", 0]#0']), {0: fake_run(("w_a", 0))})  # the key is right
     assert partial.reused("other stage", ['["w_a", 0]#0']) == {}  # another sweep of the bench
 
 
 def test_a_task_folder_keys_by_its_content_not_its_path(tmp_path):
-    from pr2_assembly.bench.partial import job_key
-
     world = PACKAGE_ROOT / "worlds" / "three_blocks"
     (tmp_path / "three_blocks").symlink_to(world)
     assert job_key((str(world), 0)) == job_key((str(tmp_path / "three_blocks"), 0))
@@ -183,12 +188,12 @@ def test_a_resumed_furniture_bench_gives_the_rows_and_database_of_a_whole_one(tm
     whole = _furniture_sweep(tmp_path / "whole")
     log = tmp_path / "stopped" / "fb.partial.jsonl"
     STOP["at"] = ["desk", 2]  # the desk's runs first (sorted models), the stool's after
-    with pytest.raises(KeyboardInterrupt):
-        _furniture_sweep(tmp_path / "stopped", PartialLog.open(log, ARGS, resume=False)[0])
+    with PartialLog.open(log, ARGS, resume=False)[0] as stopped, pytest.raises(KeyboardInterrupt):
+        _furniture_sweep(tmp_path / "stopped", stopped)
     STOP["at"] = None
     calls.unlink()
-    resumed = PartialLog.open(log, ARGS, resume=True)[0]
-    assert _same(_furniture_sweep(tmp_path / "stopped", resumed, workers=2), whole)
+    with PartialLog.open(log, ARGS, resume=True)[0] as resumed:
+        assert _same(_furniture_sweep(tmp_path / "stopped", resumed, workers=2), whole)
     ran = sorted(c[:2] for c in map(json.loads, calls.read_text().splitlines()))
     assert ran == [["desk", 2], ["stool", 0], ["stool", 1], ["stool", 2]]
     desk = next(r for r in whole[0] if r["model"] == "desk")
@@ -208,11 +213,14 @@ def test_the_bench_command_resumes_refuses_other_arguments_and_cleans_up(
     monkeypatch.setitem(bench_cli.BENCHES, "task", fake_bench)
     log = tmp_path / "task.partial.jsonl"
     STOP["at"] = list(JOBS[2])
-    assert bench_cli.main(["task", "--seeds", "5", "--no-write"]) == 130
+    # one worker: on two, a third run may finish before the sweep sees the stopped one
+    assert bench_cli.main(["task", "--seeds", "5", "--no-write", "--workers", "1"]) == 130
     assert "fake: 2 of 5 runs saved in" in capsys.readouterr().err and len(read_records(log)[0]) == 3
     STOP["at"] = None
     assert bench_cli.main(["task", "--seeds", "4", "--no-write", "--resume"]) == 2
     assert "holds 2 runs of another sweep (seeds=5 there, 4 here)" in capsys.readouterr().err
+    assert bench_cli.main(["task", "--seeds", "5", "--no-write"]) == 2  # neither --resume nor --fresh
+    assert "holds 2 saved runs of this sweep: the same command with --resume" in capsys.readouterr().err
     calls.unlink()
     assert bench_cli.main(["task", "--seeds", "5", "--no-write", "--resume", "--workers", "2"]) == 0
     assert _calls(calls) == [list(j) for j in JOBS[2:5]]
@@ -224,18 +232,21 @@ CHILD = """
 import sys
 sys.path.insert(0, {here!r})
 import test_sweep_resume as t
-from pr2_assembly.bench import sweep
+from pr2_assembly.bench import stopping, sweep
 from pr2_assembly.bench.partial import PartialLog
 t.STOP.update(at={at!r}, calls={calls!r})
 partial, _ = PartialLog.open({log!r}, t.ARGS, resume=False)
-sweep.run_sweep(t.fake_run, t.JOBS, workers=2, partial=partial, desc="fake")
+try:
+    sweep.run_sweep(t.fake_run, t.JOBS, workers=2, partial=partial, desc="fake")
+except stopping.Stopped as stop:  # as the bench command does
+    sys.exit(print(stop, file=sys.stderr) or 128 + stop.signum)
 """
 BLOCKS = 4  # the run that never ends; the other five finish
 
 
-def _killed_child(tmp_path: Path, signum: int) -> tuple[Path, Path, str]:
+def _killed_child(tmp_path: Path, signum: int) -> tuple[Path, Path, str, int]:
     """A two-worker sweep in a child process, sent ``signum`` once every run but the blocking
-    one is saved; its partial log, calls file and stderr."""
+    one is saved; its partial log, calls file, stderr and exit status."""
     log, calls = tmp_path / "fake.partial.jsonl", tmp_path / "block_calls.txt"
     here, blocks = str(Path(__file__).parent), list(JOBS[BLOCKS])
     code = CHILD.format(here=here, at=blocks, calls=str(calls), log=str(log))
@@ -247,7 +258,7 @@ def _killed_child(tmp_path: Path, signum: int) -> tuple[Path, Path, str]:
     assert child.poll() is None, (tmp_path / "stderr.txt").read_text()
     child.send_signal(signum)
     child.wait(timeout=120)
-    return log, calls, (tmp_path / "stderr.txt").read_text()
+    return log, calls, (tmp_path / "stderr.txt").read_text(), child.returncode
 
 
 def _job_index(record: dict) -> int:
@@ -273,7 +284,7 @@ def _state(pid: int) -> str:
 
 @pytest.mark.parametrize("signum", [signal.SIGKILL, signal.SIGTERM])
 def test_a_killed_two_worker_sweep_keeps_its_runs_and_resumes_on_two_workers(tmp_path, signum, calls):
-    log, block_calls, err = _killed_child(tmp_path, signum)
+    log, block_calls, err, status = _killed_child(tmp_path, signum)
     records, _ = read_records(log)
     saved = sorted(map(_job_index, records[1:]))
     assert saved == [k for k in range(len(JOBS)) if k != BLOCKS]
@@ -288,8 +299,10 @@ def test_a_killed_two_worker_sweep_keeps_its_runs_and_resumes_on_two_workers(tmp
         assert (
             f"fake: 5 of 6 runs saved in {log}; the same command with --resume runs only the other 1" in err
         )
-    partial, _ = PartialLog.open(log, ARGS, resume=True)
-    resumed = sweep.run_sweep(fake_run, JOBS, workers=2, partial=partial, desc="fake")
+    if signum == signal.SIGTERM:
+        assert status == 128 + signal.SIGTERM  # as a shell reports a process SIGTERM ended
+    with PartialLog.open(log, ARGS, resume=True)[0] as partial:
+        resumed = sweep.run_sweep(fake_run, JOBS, workers=2, partial=partial, desc="fake")
     assert _calls(calls) == [list(JOBS[BLOCKS])]
     calls.unlink()
     assert _same(resumed, sweep.run_sweep(fake_run, JOBS, workers=1))
@@ -315,15 +328,14 @@ WORDS = [f"word{k}" for k in range(6)]
 def _stop_and_resume(tmp_path, capsys, **engine) -> None:
     """Stopped after 2 runs, resumed on the same engine: only 4 runs appended, every result."""
     log = tmp_path / "words.partial.jsonl"
-    partial, _ = PartialLog.open(log, ARGS, resume=False)
-    with pytest.raises(KeyboardInterrupt):
+    with PartialLog.open(log, ARGS, resume=False)[0] as partial, pytest.raises(KeyboardInterrupt) as stop:
         sweep.run_sweep(str.upper, WORDS, **engine, partial=partial, desc="words", describe=_stop_at(2))
-    assert "words: 2 of 6 runs saved" in capsys.readouterr().err
+    assert "words: 2 of 6 runs saved" in str(stop.value)
     assert len(read_records(log)[0]) == 1 + 2
-    partial, _ = PartialLog.open(log, ARGS, resume=True)
-    assert sweep.run_sweep(str.upper, WORDS, **engine, partial=partial, desc="words") == [
-        w.upper() for w in WORDS
-    ]
+    with PartialLog.open(log, ARGS, resume=True)[0] as partial:
+        assert sweep.run_sweep(str.upper, WORDS, **engine, partial=partial, desc="words") == [
+            w.upper() for w in WORDS
+        ]
     records, _ = read_records(log)
     assert partial.reused_runs == 2 and len(records) == 1 + 6  # the 4 others ran, once each
     assert sorted(r["result"] for r in records[1:]) == sorted(w.upper() for w in WORDS)
@@ -356,14 +368,15 @@ def swallowing_run(job):
 
 def test_a_stop_the_run_swallowed_still_stops_the_sweep_and_the_run_is_not_saved(tmp_path, capsys):
     log = tmp_path / "words.partial.jsonl"
-    partial, _ = PartialLog.open(log, ARGS, resume=False)
-    with pytest.raises(KeyboardInterrupt):
+    with PartialLog.open(log, ARGS, resume=False)[0] as partial, pytest.raises(KeyboardInterrupt) as stop:
         sweep.run_sweep(swallowing_run, WORDS, workers=1, partial=partial, desc="words")
-    assert "words: 2 of 6 runs saved" in capsys.readouterr().err
+    assert "words: 2 of 6 runs saved" in str(stop.value) and stop.value.signum == signal.SIGTERM
+    assert not stopping.STOP.requested  # the stop was the sweep's: later code runs on
+    stopping.stop_point("a later run's step")
     assert [r["result"] for r in read_records(log)[0][1:]] == ["WORD0", "WORD1"]  # not word2's
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the sweep's handler is gone
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
-    partial, _ = PartialLog.open(log, ARGS, resume=True)
-    assert sweep.run_sweep(str.upper, WORDS, workers=1, partial=partial, desc="words") == [
-        w.upper() for w in WORDS
-    ]
+    with PartialLog.open(log, ARGS, resume=True)[0] as partial:
+        assert sweep.run_sweep(str.upper, WORDS, workers=1, partial=partial, desc="words") == [
+            w.upper() for w in WORDS
+        ]

@@ -67,7 +67,7 @@ def run(seeds, scale: float = 1.0, options: sweep.Options | None = None) -> tupl
             make_one,
             [(model, scale, str(Path(folder) / model), ship) for model in MODELS],
             # not saved: a task lives in this temporary folder, gone on --resume; made again,
-            # a task of the same bytes keys its saved runs (partial.job_key), so they are reused
+            # a task of the same bytes keys its saved runs (run_keys.job_key), so they are reused
             **{**options.engine(), "partial": None},
             desc=f"furniture-bench make_task (scale {scale:g})",
             describe=lambda job: job[0],

@@ -1,104 +1,58 @@
 """A sweep's finished runs, saved one by one, so that a stopped sweep keeps them (``--resume``).
 
 :func:`.sweep.run_sweep` appends every finished run to a :class:`PartialLog`
-(``bench/data/<bench>.partial.jsonl``) at once, from the sweep's own process (the only writer:
-local workers and Dask return their results to it). The file is JSON lines:
+(``bench/data/<bench>.partial.jsonl``, or under the bench's ``--out``) at once, from the
+sweep's own process (the only writer: local workers and Dask return their results to it). The
+file is JSON lines:
 
-* line 1, the header: ``{"partial": 1, "sweep": <key>, "arguments": {...}, "code": <digest>}``;
-  the key hashes the bench's arguments that shape its runs and the package's code
-  (:func:`code_digest`), so a sweep of other arguments or other code never reuses a run;
+* line 1, the header: ``{"sweep": <key>, "partial": 1, "arguments", "code", "libraries"}``;
+  the key hashes the bench's arguments that shape its runs, the package's code and the
+  libraries' versions (:mod:`.run_keys`), so a sweep of other arguments, code or libraries
+  never reuses a run;
 * then a record a finished run: ``{"sweep", "stage", "job", "result"}``, ``stage`` being the
-  sweep's ``desc`` (a bench may run several sweeps) and ``job`` the run's key (:func:`job_key`).
-  A result that JSON gives back exactly is stored as JSON, any other (tuples, numpy) pickled
-  (``"pickle"``, base64), so a reused run is the very value the run returned.
+  sweep's ``desc`` (a bench may run several sweeps) and ``job`` the run's key
+  (:func:`.run_keys.job_key`). A result that JSON gives back exactly is stored as JSON, any
+  other (tuples, numpy) pickled (``"pickle"``, base64), so a reused run is the very value the
+  run returned.
+
+The sweep holds an exclusive ``flock`` on the file from :meth:`PartialLog.open` to
+:meth:`PartialLog.close`, through one descriptor: a second sweep of the same file is refused
+(:exc:`BusyError`) instead of sharing, emptying or deleting it. The file is never replaced
+while locked (emptied in place), so the lock stays on the file that has the name.
 
 Each record is one ``write`` of one line, then ``fsync``. A kill can only leave a torn last line
 (no newline at its end): reading ignores it, and :meth:`PartialLog.open` cuts it off before
-appending, so it can never glue to the next record.
+appending, so it can never glue to the next record. Saved runs are never dropped unasked:
+without ``resume`` or ``fresh`` a file holding runs is refused (:exc:`PartialLogError`).
 """
 
 from __future__ import annotations
 
 import base64
-import hashlib
+import binascii
+import fcntl
 import json
 import os
 import pickle
-from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pr2_assembly.model import PACKAGE_ROOT
-from pr2_assembly.pipeline import write_text_atomic
+from pr2_assembly.bench.run_keys import code_digest, library_versions, sweep_key
 
 FORMAT = 1
-CODE_FOLDERS = ("src/pr2_assembly", "urdf")  # what a run computes with (worlds: by content)
+RUN_FIELDS = ("sweep", "stage", "job")
 
 
-class OtherSweepError(ValueError):
-    """``--resume`` found a partial log of another sweep (other arguments or code)."""
+class PartialLogError(ValueError):
+    """The partial log cannot be used as asked; the message (one line) says why and what to do."""
 
 
-def folder_digest(folder: Path) -> str:
-    """16 hex of SHA-256 over the folder's files (relative path and bytes, sorted): the same
-    folder at another path, or shipped as a bundle, has the same digest."""
-    digest = hashlib.sha256()
-    for path in sorted(p for p in Path(folder).rglob("*") if p.is_file()):
-        digest.update(path.relative_to(folder).as_posix().encode() + b"\0" + path.read_bytes())
-    return digest.hexdigest()[:16]
+class OtherSweepError(PartialLogError):
+    """``--resume`` found a partial log of another sweep (other arguments, code or libraries)."""
 
 
-def code_digest(root: Path = PACKAGE_ROOT) -> str:
-    """16 hex of SHA-256 over the package's Python sources and robot model (not the caches)."""
-    digest = hashlib.sha256()
-    for top in CODE_FOLDERS:
-        for path in sorted(p for p in (Path(root) / top).rglob("*") if p.is_file()):
-            if "__pycache__" not in path.parts:
-                digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
-    return digest.hexdigest()[:16]
-
-
-def _canonical(value, digests: dict):
-    """A job as JSON-able data that names what the run computes from: a task folder (a path
-    to a folder, or a :class:`.sweep.TaskBundle`) by its name and content, not its path, so
-    a temporary folder of the same task keys the same and an edited world does not.
-    ``digests`` holds the folders' digests already taken (one read a folder a sweep)."""
-    if hasattr(value, "digest") and hasattr(value, "data"):  # a TaskBundle (no import cycle)
-        return {"task": value.name, "digest": value.digest}
-    if isinstance(value, (str, Path)) and str(value) and Path(value).is_dir():
-        if str(value) not in digests:
-            digests[str(value)] = folder_digest(Path(value))
-        return {"task": Path(value).name, "digest": digests[str(value)]}
-    if isinstance(value, (list, tuple)):
-        return [_canonical(v, digests) for v in value]
-    if isinstance(value, dict):
-        return {str(k): _canonical(v, digests) for k, v in sorted(value.items(), key=lambda kv: str(kv[0]))}
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    return repr(value)  # an object without a stable key: never matches, so it runs again
-
-
-def job_key(job, digests: dict | None = None) -> str:
-    """The key of a run: its job as canonical JSON (:func:`_canonical`)."""
-    return json.dumps(_canonical(job, {} if digests is None else digests), sort_keys=True)
-
-
-def job_keys(jobs) -> list[str]:
-    """The keys of ``jobs``; equal jobs (two runs all the same) get ``#1``, ``#2``, ... so each
-    one is saved and reused once."""
-    seen, digests = Counter(), {}
-    keys = []
-    for job in jobs:
-        key = job_key(job, digests)
-        keys.append(f"{key}#{seen[key]}")
-        seen[key] += 1
-    return keys
-
-
-def sweep_key(arguments: dict, code: str) -> str:
-    """16 hex naming a sweep: its arguments (those that shape the runs) and its code."""
-    text = json.dumps({"arguments": arguments, "code": code}, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+class BusyError(PartialLogError):
+    """Another running sweep holds the partial log (its lock)."""
 
 
 def _exact_json(value) -> bool:
@@ -126,51 +80,111 @@ def _decode(record: dict):
     return record["result"]
 
 
-def read_records(path: Path) -> tuple[list[dict], int]:
-    """The whole lines of ``path`` as dicts (a torn last line left out) and the byte length of
-    those lines; a line that is not JSON (damaged by hand) is skipped."""
-    data = Path(path).read_bytes() if Path(path).is_file() else b""
+def _parse(line: bytes):
+    """A line as JSON, or None when it is not JSON (damaged by hand)."""
+    try:
+        return json.loads(line)
+    except ValueError:
+        return None
+
+
+def _is_header(record) -> bool:
+    return (
+        isinstance(record, dict) and record.get("partial") == FORMAT and isinstance(record.get("sweep"), str)
+    )
+
+
+def _is_run(record) -> bool:
+    """A run record: a JSON object with its keys (any other line is skipped, never raises)."""
+    return (
+        isinstance(record, dict)
+        and all(isinstance(record.get(k), str) for k in RUN_FIELDS)
+        and ("result" in record or isinstance(record.get("pickle"), str))
+    )
+
+
+def _whole_lines(data: bytes) -> tuple[list[bytes], int]:
+    """The whole lines of ``data`` (a torn last line left out) and their byte length."""
     whole = data[: data.rfind(b"\n") + 1]
-    records = []
-    for line in whole.splitlines():
+    return whole.splitlines(), len(whole)
+
+
+def read_records(path: Path) -> tuple[list[dict], int]:
+    """The whole lines of ``path`` that are JSON objects (a torn last line, a line damaged by
+    hand left out) and the byte length of the whole lines."""
+    data = Path(path).read_bytes() if Path(path).is_file() else b""
+    lines, length = _whole_lines(data)
+    return [r for r in map(_parse, lines) if isinstance(r, dict)], length
+
+
+def _locked(path: Path) -> int:
+    """A descriptor of ``path`` (made if missing) under this process's exclusive lock, held
+    until it is closed; :exc:`BusyError` if another sweep holds it. Another sweep may have
+    removed the file while this one waited to lock it: then the file at ``path`` is opened
+    again, so the lock is always on the file that has the name."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_APPEND, 0o644)
         try:
-            records.append(json.loads(line))
-        except ValueError:
-            continue
-    return records, len(whole)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise BusyError(
+                f"{path} is in use by another running sweep of this bench: wait for it to end, or "
+                "give this one its own --out FOLDER (its partial log then goes there)"
+            ) from None
+        try:
+            if os.path.samestat(os.fstat(fd), os.stat(path)):
+                return fd
+        except FileNotFoundError:
+            pass
+        os.close(fd)
+
+
+def _read_all(fd: int) -> bytes:
+    return os.pread(fd, os.fstat(fd).st_size, 0)
 
 
 @dataclass
 class PartialLog:
-    """The partial log of one sweep (see the module docstring): ``saved`` holds the runs read
-    back on ``--resume``, ``{(stage, job key): result}``; :meth:`append` adds one."""
+    """The partial log of one sweep (see the module docstring), open and locked (``fd``) until
+    :meth:`close`: ``saved`` holds the runs read back on ``--resume``,
+    ``{(stage, job key): result}``; :meth:`append` adds one."""
 
     path: Path
     sweep: str
+    fd: int
     saved: dict = field(default_factory=dict)
     reused_runs: int = 0  # taken from ``saved`` by the sweeps so far (not run again)
+    appended_runs: int = 0  # saved by this process
 
     @classmethod
-    def open(cls, path: Path, arguments: dict, resume: bool, code: str | None = None):
-        """``(log, message)``: a fresh file (header only) unless ``resume``; with ``resume``
-        the saved runs of this sweep (:exc:`OtherSweepError` when the file is another sweep's)."""
-        path, code = Path(path), code or code_digest()
-        key = sweep_key(arguments, code)
-        header = {"partial": FORMAT, "sweep": key, "arguments": arguments, "code": code}
-        records, length = read_records(path)
-        if not resume or not records or records[0].get("partial") != FORMAT:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            write_text_atomic(path, json.dumps(header, default=str) + "\n")
-            path.chmod(0o644)
-            _sync_folder(path.parent)  # the new file's name is on disk too, not only its bytes
-            return cls(path, key), _fresh(path, resume, len(records[1:]))
-        if records[0]["sweep"] != key:
-            raise OtherSweepError(_mismatch(path, records, header))
-        with open(path, "r+b") as log:  # a torn last line goes, so the next record starts a line
-            log.truncate(length)
-        mine = [r for r in records[1:] if r.get("sweep") == key]
-        saved = {(r["stage"], r["job"]): _decode(r) for r in mine}
-        return cls(path, key, saved), f"resume: {len(saved)} saved runs in {path}"
+    def open(
+        cls,
+        path: Path,
+        arguments: dict,
+        resume: bool,
+        *,
+        fresh: bool = False,
+        code: str | None = None,
+        libraries: dict | None = None,
+    ):
+        """``(log, message)``, the log locked: with ``resume`` the saved runs of this sweep
+        (:exc:`OtherSweepError` when they are another sweep's); with ``fresh`` a new file
+        (header only), the saved runs dropped; with neither, a new file if none is saved,
+        else :exc:`PartialLogError` (saved runs are never dropped unasked). :exc:`BusyError`
+        when another sweep has the file open."""
+        path = Path(path)
+        code = code or code_digest()
+        libraries = library_versions() if libraries is None else libraries
+        header = {"partial": FORMAT, "arguments": arguments, "code": code, "libraries": libraries}
+        header = {"sweep": sweep_key(arguments, code, libraries), **header}
+        fd = _locked(path)
+        try:
+            return _opened(cls(path, header["sweep"], fd), header, resume, fresh)
+        except BaseException:
+            os.close(fd)
+            raise
 
     def reused(self, stage: str, keys: list[str]) -> dict[int, object]:
         """``{index: result}`` of the runs of ``stage`` (their ``keys``) saved before."""
@@ -180,15 +194,79 @@ class PartialLog:
 
     def append(self, stage: str, key: str, result) -> None:
         """Save one finished run: one line in one write, on disk before this returns."""
-        line = _encode({"sweep": self.sweep, "stage": stage, "job": key}, result)
-        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
-        try:
-            view = memoryview(line)
-            while view:  # a regular file takes it whole; the loop is for a short write
-                view = view[os.write(fd, view) :]
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+        view = memoryview(_encode({"sweep": self.sweep, "stage": stage, "job": key}, result))
+        while view:  # a regular file takes it whole; the loop is for a short write
+            view = view[os.write(self.fd, view) :]
+        os.fsync(self.fd)
+        self.appended_runs += 1
+
+    def runs_in_file(self) -> int:
+        """The runs the file holds: those read back and those appended since."""
+        return len(self.saved) + self.appended_runs
+
+    def remove(self) -> None:
+        """Delete the file (every run is in the bench's own data now) and release the lock."""
+        if self.fd >= 0:
+            self.path.unlink(missing_ok=True)  # still ours: only the lock holder empties or removes it
+        self.close()
+
+    def close(self) -> None:
+        """Release the lock (the file stays, for ``--resume``)."""
+        if self.fd >= 0:
+            os.close(self.fd)
+            self.fd = -1
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *_exc):
+        self.close()
+
+
+def _opened(log: PartialLog, header: dict, resume: bool, fresh: bool) -> tuple[PartialLog, str]:
+    """:meth:`PartialLog.open` once the file is locked: read it, refuse, or start it again."""
+    lines, length = _whole_lines(_read_all(log.fd))
+    theirs = _parse(lines[0]) if lines else None
+    runs = [r for r in map(_parse, lines[1:]) if _is_run(r)]
+    if not runs or fresh:  # nothing to lose, or dropping was asked
+        _start(log, header)
+        return log, _fresh_note(log.path, resume, len(runs))
+    if not _is_header(theirs):
+        raise PartialLogError(
+            f"{log.path}: line 1 is not a partial log's header (damaged?), {len(runs)} runs after "
+            "it; --fresh drops them and starts again"
+        )
+    if theirs["sweep"] != header["sweep"]:
+        raise OtherSweepError(_mismatch(log.path, len(runs), theirs, header))
+    if not resume:
+        raise PartialLogError(
+            f"{log.path} holds {len(runs)} saved runs of this sweep: the same command with "
+            "--resume runs only the others, --fresh drops them"
+        )
+    os.ftruncate(log.fd, length)  # a torn last line goes, so the next record starts a line
+    log.saved = _saved(runs, header["sweep"])
+    return log, f"resume: {len(log.saved)} saved runs in {log.path}"
+
+
+def _saved(runs: list[dict], sweep: str) -> dict:
+    """``{(stage, job): result}`` of this sweep's runs; a record that does not decode (damaged
+    by hand) is left out: its run runs again."""
+    saved = {}
+    for run in runs:
+        if run["sweep"] == sweep:
+            try:
+                saved[run["stage"], run["job"]] = _decode(run)
+            except (binascii.Error, pickle.UnpicklingError, EOFError):
+                continue
+    return saved
+
+
+def _start(log: PartialLog, header: dict) -> None:
+    """The file emptied in place (the lock is on it) and its header written, on disk."""
+    os.ftruncate(log.fd, 0)
+    os.write(log.fd, (json.dumps(header, default=str) + "\n").encode())
+    os.fsync(log.fd)
+    _sync_folder(log.path.parent)  # the new file's name is on disk too, not only its bytes
 
 
 def _sync_folder(folder: Path) -> None:
@@ -199,26 +277,29 @@ def _sync_folder(folder: Path) -> None:
         os.close(fd)
 
 
-def _fresh(path: Path, resume: bool, dropped: int) -> str:
-    """The note of a partial log started empty: why, and what it dropped."""
+def _fresh_note(path: Path, resume: bool, dropped: int) -> str:
+    """The note of a partial log started empty: why, and what it dropped (``--fresh``)."""
+    if dropped:
+        return f"{path} started again: its {dropped} saved runs are dropped (--fresh)"
     if resume:
         return f"resume: no saved runs in {path}, running every run"
-    if dropped:
-        return f"{path} started empty: its {dropped} saved runs are dropped (--resume reuses them)"
     return ""
 
 
-def _mismatch(path: Path, records: list[dict], header: dict) -> str:
+def _mismatch(path: Path, runs: int, theirs: dict, header: dict) -> str:
     """The one line that says why a saved partial log is not this sweep's."""
-    theirs = records[0]
     if theirs.get("code") != header["code"]:
         why = f"the code differs: {theirs.get('code')} there, {header['code']} here"
+    elif theirs.get("libraries") != header["libraries"]:
+        why = "the libraries differ: " + _changed(theirs.get("libraries"), header["libraries"])
     else:
-        old = theirs.get("arguments") or {}
-        new = json.loads(json.dumps(header["arguments"], default=str))  # as the file holds them
-        changed = [k for k in sorted(set(new) | set(old)) if old.get(k) != new.get(k)]
-        why = "; ".join(f"{k}={old.get(k)!r} there, {new.get(k)!r} here" for k in changed)
-    return (
-        f"--resume: {path} holds {len(records) - 1} runs of another sweep ({why}); "
-        "run without --resume to start again"
-    )
+        why = _changed(theirs.get("arguments"), header["arguments"])
+    return f"{path} holds {runs} runs of another sweep ({why}); --fresh drops them and starts again"
+
+
+def _changed(old, new: dict) -> str:
+    """``k=old there, new here`` for each key that differs (as JSON holds them)."""
+    old = old if isinstance(old, dict) else {}
+    new = json.loads(json.dumps(new, default=str))
+    changed = [k for k in sorted(set(new) | set(old)) if old.get(k) != new.get(k)]
+    return "; ".join(f"{k}={old.get(k)!r} there, {new.get(k)!r} here" for k in changed)

@@ -37,6 +37,7 @@ import ctypes
 import hashlib
 import importlib
 import io
+import logging
 import multiprocessing
 import os
 import shutil
@@ -53,13 +54,16 @@ from tqdm import tqdm
 
 from pr2_assembly.bench import stopping
 from pr2_assembly.bench.bench_data import DATA_DIR
-from pr2_assembly.bench.partial import PartialLog, job_keys
+from pr2_assembly.bench.partial import PartialLog
+from pr2_assembly.bench.run_keys import job_keys
 
 ROS_PORT_BASE = 11411  # above roscore's default 11311, which a user's own graph may hold
 ONE_THREAD = {name: "1" for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
 ONE_THREAD["NUMBA_NUM_THREADS"] = "1"
 PRELOAD = "pr2_assembly.bench.worker_preload"
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
+PARENT_GONE = 70  # a worker's exit status when its sweep died before it could watch for that
+_LOG = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -183,7 +187,8 @@ def run_sweep(
 
     ``partial``: every finished run is appended to it at once (:mod:`.partial`), and the runs
     of ``desc`` it saved before (``--resume``) are taken from it instead of run again. Ctrl-C
-    or SIGTERM ends the workers and says, in one line, how many runs are saved.
+    or SIGTERM ends the workers and raises :exc:`.stopping.Stopped`, whose one line says how
+    many runs are saved (the command prints it).
     """
     keys = job_keys(jobs) if partial is not None else []
     reused = partial.reused(desc, keys) if partial is not None else {}
@@ -191,10 +196,10 @@ def run_sweep(
     for k, result in reused.items():
         results[k] = result
     order = [k for k in longest_first(jobs, cost) if k not in reused]
-    ran = 0
+    ran, finished = 0, None
     with stopping.stopping() as stop:
-        finished = _finished_runs(fn, jobs, order, workers, scheduler)
-        try:
+        try:  # the pool's start too: stopped there, its workers end (finished.close)
+            finished = _finished_runs(fn, jobs, order, workers, scheduler)
             with tqdm(total=len(jobs), initial=len(reused), desc=desc, unit="run", file=sys.stderr) as bar:
                 for k, result in finished:
                     if stop.requested:  # asked during this run, which may have caught it: not saved
@@ -208,12 +213,11 @@ def run_sweep(
         except BaseException as error:
             if not (stop.requested or isinstance(error, KeyboardInterrupt)):
                 raise  # a programming error: the saved runs stay, the error is the message
-            print(_stopped_line(desc, len(jobs), ran + len(reused), partial), file=sys.stderr)
-            if isinstance(error, KeyboardInterrupt):
-                raise
-            raise KeyboardInterrupt("stop asked") from error  # numba makes a SystemError of it
+            line = _stopped_line(desc, len(jobs), ran + len(reused), partial)
+            raise stopping.Stopped(line, stop.signum) from error  # numba makes a SystemError of it
         finally:
-            finished.close()  # a generator: closed before its end, it ends its workers
+            if finished is not None:
+                finished.close()  # before its end, it ends its workers at once
     return results
 
 
@@ -230,11 +234,11 @@ def _finished_runs(fn: Callable, jobs: Sequence, order: list[int], workers: int 
 
 
 def _stopped_line(desc: str, total: int, saved: int, partial: PartialLog | None) -> str:
-    """``bench: stopped: ...``: how many runs are saved, and how to run the others."""
+    """``stopped: ...``: how many runs are saved, and how to run the others."""
     if partial is None:
-        return f"bench: stopped: {desc}: {saved} of {total} runs finished, not saved (this sweep keeps none)"
+        return f"stopped: {desc}: {saved} of {total} runs finished, not saved (this sweep keeps none)"
     return (
-        f"bench: stopped: {desc}: {saved} of {total} runs saved in {partial.path}; the same "
+        f"stopped: {desc}: {saved} of {total} runs saved in {partial.path}; the same "
         f"command with --resume runs only the other {total - saved}"
     )
 
@@ -247,9 +251,10 @@ def longest_first(jobs: Sequence, cost: Callable | None) -> list[int]:
     return sorted(range(len(jobs)), key=lambda k: (-expected[k], k))
 
 
-def one_thread_worker() -> None:
+def one_thread_worker(parent: int | None = None) -> None:
     """Initializer of a local worker process: one thread a numeric library (:data:`ONE_THREAD`
-    for the libraries it loads from now on, threadpoolctl for those already loaded)."""
+    for the libraries it loads from now on, threadpoolctl for those already loaded); it dies
+    with ``parent``, the sweep's process (:func:`_die_with_parent`)."""
     from threadpoolctl import threadpool_limits
 
     os.environ.update(ONE_THREAD)
@@ -257,44 +262,68 @@ def one_thread_worker() -> None:
     # the sweep's process decides on Ctrl-C and SIGTERM and ends its workers (_end_pool)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    _die_with_parent()
+    _die_with_parent(parent)
 
 
-def _die_with_parent() -> None:
-    """Linux: this worker is killed when the sweep's process dies, even by SIGKILL, which
-    leaves it no time to end its workers (they would run on, orphans, on shared cores)."""
-    if sys.platform.startswith("linux"):
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+def _die_with_parent(parent: int | None) -> None:
+    """Linux: this worker is killed when the sweep's process (pid ``parent``) dies, even by
+    SIGKILL, which leaves it no time to end its workers (they would run on, orphans, on shared
+    cores). The sweep may die before ``prctl`` is called: then this process has been adopted
+    already and exits at once (:data:`PARENT_GONE`)."""
+    if not sys.platform.startswith("linux"):
+        return
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL) != 0:
+        errno = ctypes.get_errno()
+        _LOG.warning("sweep worker %d: prctl(PR_SET_PDEATHSIG): %s", os.getpid(), os.strerror(errno))
+    if parent is not None and os.getppid() != parent:
+        os._exit(PARENT_GONE)
 
 
 def _run_local(fn: Callable, jobs: Sequence, order: list[int], workers: int):
     """Fork the pool (from this process, warmed by :data:`PRELOAD` first), submit every run and
-    return a generator of ``(index, result)`` as they finish."""
+    return the runs as they finish (:class:`_PoolRuns`); stopped while it submits (Ctrl-C), the
+    pool ends at once."""
     importlib.import_module(PRELOAD)
     context = multiprocessing.get_context("fork")  # the workers inherit the warm modules
     pool = ProcessPoolExecutor(
-        max_workers=min(workers, max(len(jobs), 1)), mp_context=context, initializer=one_thread_worker
+        max_workers=min(workers, max(len(jobs), 1)),
+        mp_context=context,
+        initializer=one_thread_worker,
+        initargs=(os.getpid(),),
     )
-    # the pool hands runs out in submission order: the longest are submitted first
-    futures = {pool.submit(isolated_call, fn, jobs[k], k): k for k in order}
-    return _as_finished(pool, futures)
-
-
-def _as_finished(pool: ProcessPoolExecutor, futures: dict):
-    """``(index, result)`` of the pool's runs as they finish; stopped before the last (Ctrl-C,
-    SIGTERM, an error, the generator closed), the pool ends at once (:func:`_end_pool`)."""
     try:
-        for future in as_completed(futures):
-            yield futures[future], future.result()
+        # the pool hands runs out in submission order: the longest are submitted first
+        futures = {pool.submit(isolated_call, fn, jobs[k], k): k for k in order}
     except BaseException:
         _end_pool(pool)
         raise
-    pool.shutdown()
+    return _PoolRuns(pool, futures)
+
+
+class _PoolRuns:
+    """``(index, result)`` of the pool's runs as they finish. :meth:`close` before the last
+    (Ctrl-C, SIGTERM, an error) ends the pool at once (:func:`_end_pool`), even when no run was
+    taken yet (a generator not started would run no cleanup on close)."""
+
+    def __init__(self, pool: ProcessPoolExecutor, futures: dict):
+        self.pool, self.futures, self.done = pool, futures, False
+
+    def __iter__(self):
+        for future in as_completed(self.futures):
+            yield self.futures[future], future.result()
+        self.done = True
+        self.pool.shutdown()
+
+    def close(self) -> None:
+        if not self.done:
+            _end_pool(self.pool)
 
 
 def _end_pool(pool: ProcessPoolExecutor) -> None:
     """Drop the runs not started and end the running ones: the pool's own shutdown would wait
-    for every run submitted (hours of a sweep). There is no public API for its processes."""
+    for every run submitted (hours of a sweep). ``pool._processes`` is private (Python 3.11 has
+    no public API for the processes; 3.14 adds ``terminate_workers()``)."""
     processes = list((pool._processes or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:

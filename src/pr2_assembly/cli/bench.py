@@ -3,9 +3,10 @@ run a benchmark, print its table and its last line, and rewrite that benchmark's
 ``bench/RESULTS.md`` (atomically).
 Benches save their raw data under ``bench/data/``; ``plots`` (and every bench after its run)
 redraws the figures in ``bench/plots/`` from it and rewrites the plots section that links them.
-A sweep saves each finished run at once to ``bench/data/<bench>.partial.jsonl`` (removed when
-the bench ends); ``--resume`` reuses the runs saved there by a stopped sweep of the same
-arguments and code, and runs only the others."""
+A sweep saves each finished run at once to ``bench/data/<bench>.partial.jsonl`` (under
+``--out`` when given; removed when the bench ends); ``--resume`` reuses the runs saved there by
+a stopped sweep of the same arguments, code and libraries, and runs only the others; ``--fresh``
+drops them. A file holding runs is used only with one of the two."""
 
 from __future__ import annotations
 
@@ -14,11 +15,13 @@ import datetime
 import os
 import platform
 import re
+import signal
 import sys
 import time
 from pathlib import Path
 
-from pr2_assembly.bench.partial import OtherSweepError, PartialLog
+from pr2_assembly.bench import stopping
+from pr2_assembly.bench.partial import PartialLog, PartialLogError
 from pr2_assembly.model import PACKAGE_ROOT
 from pr2_assembly.pipeline import write_text_atomic
 
@@ -208,8 +211,9 @@ BENCHES = {
 }
 SWEEPS = set(BENCHES) - {"ik", "sim", "plots"}  # the benches whose runs go through run_sweep
 # the options that choose how and where the runs go, not what they compute: a sweep resumed
-# with other workers, a cluster or another output folder reuses the runs saved
-NOT_KEYED = {"resume", "no_write", "workers", "scheduler", "out", "argv", "partial"}
+# with other workers or a cluster reuses the runs saved (--out also chooses where the partial
+# log is, so a resume gives the same --out)
+NOT_KEYED = {"resume", "fresh", "no_write", "workers", "scheduler", "out", "argv", "partial"}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -235,12 +239,20 @@ def parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--scheduler", default="", help="Dask scheduler, e.g. tcp://HOST:8786 (runs go to its workers)"
     )
-    parser.add_argument("--out", default="", help="output folder of the runs (default out/bench/<data>)")
     parser.add_argument(
+        "--out",
+        default="",
+        help="output folder of the runs and of the partial log (default out/bench/<data>)",
+    )
+    saved = parser.add_mutually_exclusive_group()
+    saved.add_argument(
         "--resume",
         action="store_true",
-        help="reuse the runs a stopped sweep of the same arguments and code saved in "
-        "bench/data/<bench>.partial.jsonl and run only the others (without it that file starts empty)",
+        help="reuse the runs a stopped sweep of the same arguments, code and libraries saved in "
+        "bench/data/<bench>.partial.jsonl (or under --out) and run only the others",
+    )
+    saved.add_argument(
+        "--fresh", action="store_true", help="drop the runs saved there by a stopped sweep and run every run"
     )
     return parser
 
@@ -250,12 +262,18 @@ def _section(args) -> str:
     return args.which if not args.worlds else f"{args.which}-{args.worlds.replace(',', '-')}"
 
 
+def partial_path(args) -> Path:
+    """The sweep's partial log: ``<bench>[-<worlds>].partial.jsonl`` in ``bench/data``, or in
+    ``--out``, so that two sweeps of one bench at once can each have their own."""
+    return (Path(args.out) if args.out else DATA) / f"{_section(args)}.partial.jsonl"
+
+
 def _open_partial(args):
     """The sweep's partial log (:mod:`pr2_assembly.bench.partial`) and its one-line note."""
     if args.which not in SWEEPS:
         return None, ""
     arguments = {k: v for k, v in sorted(vars(args).items()) if k not in NOT_KEYED}
-    return PartialLog.open(DATA / f"{_section(args)}.partial.jsonl", arguments, args.resume)
+    return PartialLog.open(partial_path(args), arguments, args.resume, fresh=args.fresh)
 
 
 def main(argv=None) -> int:
@@ -266,41 +284,65 @@ def main(argv=None) -> int:
     if args.workers is not None and args.workers < 1:
         parser().error(f"--workers: expected at least 1, got {args.workers}")  # one line, exit 2
     args.argv, args.partial = argv, None
+    doing = "hashing the code and opening the partial log"
     try:
         args.partial, note = _open_partial(args)
-    except OtherSweepError as error:
-        print(f"bench: {error}", file=sys.stderr)  # the saved runs stay for a rerun of that sweep
-        return 2
-    if note:
-        print(f"bench: {note}", file=sys.stderr)
-    started, load_before, since = time.perf_counter(), os.getloadavg()[0], time.time()
-    try:
+        if note:
+            print(f"bench: {note}", file=sys.stderr)
+        doing = f"running bench {args.which} (outside its sweeps: its data, database or plots)"
+        started, load_before, since = time.perf_counter(), os.getloadavg()[0], time.time()
         rows, last_line = BENCHES[args.which](args)
-    except KeyboardInterrupt:  # the sweep said how many runs it saved and how to resume
-        return 130
-    elapsed = time.perf_counter() - started
+        doing = "writing its tables, RESULTS.md and plots"
+        _report(args, rows, last_line, time.perf_counter() - started, load_before, since)
+        if args.partial is not None:  # every run is in the bench's own data now
+            args.partial.remove()
+    except PartialLogError as error:  # the saved runs stay, for a rerun of their sweep
+        print(f"bench: {error}", file=sys.stderr)
+        return 2
+    except stopping.Stopped as stop:  # its line: how many runs are saved, how to resume
+        print(f"bench: {stop}", file=sys.stderr)
+        return 128 + stop.signum
+    except KeyboardInterrupt:
+        print(f"bench: interrupted while {doing}; {_kept(args)}", file=sys.stderr)
+        return 128 + signal.SIGINT
+    finally:
+        if args.partial is not None:
+            args.partial.close()
+    return 0
+
+
+def _kept(args) -> str:
+    """What an interrupted bench leaves: its partial log, kept, or nothing."""
+    if args.partial is None:
+        return "no partial log was opened (a saved one is untouched)"
+    return (
+        f"{args.partial.path} is kept with its {args.partial.runs_in_file()} runs: the same "
+        "command with --resume reuses them"
+    )
+
+
+def _report(args, rows: list[dict], last_line: str, elapsed: float, load_before: float, since: float):
+    """Print the table and the last line; unless ``--no-write``, the RESULTS.md section and the plots."""
     table = _table(rows)
     print(table)
     print(last_line)
-    if not args.no_write:
-        stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
-        title = args.which if not args.worlds else f"{args.which} ({args.worlds})"
-        body = (
-            f"## {title}\n\n{stamp}; {_machine()}; `rosrun pr2_assembly bench {' '.join(argv)}` "
-            f"took {elapsed:.0f} s{_resumed(args.partial)}; {_load(load_before)}.\n\n{table}\n\n```\n"
-            f"{last_line}\n```"
-        )
-        drawn = [p for p in drawn_since(since) if _its_own(p.stem, args)] if args.which != "plots" else []
-        if drawn:
-            from pr2_assembly.bench import bench_plots
+    if args.no_write:
+        return
+    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    title = args.which if not args.worlds else f"{args.which} ({args.worlds})"
+    body = (
+        f"## {title}\n\n{stamp}; {_machine()}; `rosrun pr2_assembly bench {' '.join(args.argv)}` "
+        f"took {elapsed:.0f} s{_resumed(args.partial)}; {_load(load_before)}.\n\n{table}\n\n```\n"
+        f"{last_line}\n```"
+    )
+    drawn = [p for p in drawn_since(since) if _its_own(p.stem, args)] if args.which != "plots" else []
+    if drawn:
+        from pr2_assembly.bench import bench_plots
 
-            body += f"\n\n{bench_plots.markdown(drawn)}"
-        if args.which != "plots":
-            write_section(_section(args), body)
-        _redraw_plots()
-    if args.partial is not None:  # every run is in the bench's own data now
-        args.partial.path.unlink(missing_ok=True)
-    return 0
+        body += f"\n\n{bench_plots.markdown(drawn)}"
+    if args.which != "plots":
+        write_section(_section(args), body)
+    _redraw_plots()
 
 
 def _resumed(partial) -> str:
