@@ -50,6 +50,27 @@ def test_a_second_sweep_of_the_same_file_is_refused_and_the_first_keeps_every_ru
         assert second.saved == {} and len(read_records(path)[0]) == 1
 
 
+def test_a_file_removed_while_a_sweep_waited_for_its_lock_is_made_again(tmp_path, monkeypatch):
+    """The first sweep ends (removes its file) between the second's open and its lock: the
+    second's lock is then on a file with no name, so it opens the path again."""
+    path = tmp_path / "fake.partial.jsonl"
+    first, _ = PartialLog.open(path, ARGS, resume=False)
+    real_flock = partial_module.fcntl.flock
+
+    def first_ends_meanwhile(fd, operation):
+        if first.fd >= 0:
+            first.remove()
+        return real_flock(fd, operation)
+
+    monkeypatch.setattr(partial_module.fcntl, "flock", first_ends_meanwhile)
+    with PartialLog.open(path, ARGS, resume=False)[0] as second:
+        second.append("fake", "a", 1)
+        assert [r["job"] for r in read_records(path)[0][1:]] == ["a"]  # on the file that has the name
+        monkeypatch.setattr(partial_module.fcntl, "flock", real_flock)
+        with pytest.raises(BusyError):
+            PartialLog.open(path, ARGS, resume=True)
+
+
 def _sweeping_bench(job_fn, jobs):
     def bench(args):
         results = sweep.run_sweep(job_fn, jobs, **bench_cli._options(args).engine(), desc="fake")

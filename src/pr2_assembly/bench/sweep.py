@@ -255,14 +255,15 @@ def one_thread_worker(parent: int | None = None) -> None:
     """Initializer of a local worker process: one thread a numeric library (:data:`ONE_THREAD`
     for the libraries it loads from now on, threadpoolctl for those already loaded); it dies
     with ``parent``, the sweep's process (:func:`_die_with_parent`)."""
+    # first: the sweep's process decides on Ctrl-C and SIGTERM and ends its workers
+    # (_end_pool); the handler forked from it would make a traceback of the SIGTERM
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with_parent(parent)
     from threadpoolctl import threadpool_limits
 
     os.environ.update(ONE_THREAD)
     threadpool_limits(limits=1)
-    # the sweep's process decides on Ctrl-C and SIGTERM and ends its workers (_end_pool)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    _die_with_parent(parent)
 
 
 def _die_with_parent(parent: int | None) -> None:
