@@ -149,6 +149,9 @@ def test_the_order_is_kept_for_other_kinds_and_lazily():
     assert next(ordered)[0] == "over" and asked == ["over"]  # nothing computed ahead
     deferred = [rule for rule, _ in carry._ordered(carries(), "board", {("board", "over")})]
     assert deferred == ["lower0", "swept", "over"]
+    asked.clear()
+    held_back = carry._ordered(carries(), "board", {("board", "over")})
+    assert next(held_back)[0] == "lower0" and asked == ["over", "lower0"]  # the swept one not yet
 
 
 def test_each_reason_is_labelled_with_its_own_carry_rule(handoff):
@@ -183,7 +186,7 @@ def test_a_real_search_with_no_pick_station_records_each_rule_as_unreached(monke
     task = load_task(WORLDS / "three_blocks")
     step = task_planning.plan(task).steps[0]
     poses = {p.name: p.initial for p in task.parts}
-    monkeypatch.setattr(placement, "_reachers", lambda *args, **kwargs: [])
+    monkeypatch.setattr(placement, "reachers", lambda *args, **kwargs: iter(()))
     planned = []
     searches = []
     search_class = carry._CarrySearch

@@ -121,3 +121,23 @@ def test_a_searchs_passes_share_one_candidate_list(bookshelf):
     assert again is first and keys(first) == keys(placement.candidates(task, steps[0], task.robot))
     assert keys(other) == keys(placement.candidates(task, steps[0], task.robot, laterals=(0.0,)))
     assert other is not first  # another list asked: its own entry
+
+
+@pytest.mark.parametrize("world", ["bookshelf", "wide_table", "tall_shelf"])
+def test_the_bound_with_the_pan_drops_no_station_any_single_carrier_passes(world):
+    """Carrier by carrier, at every step of three worlds and 200 random stations round each
+    step (torso heights of the searches): where :meth:`WristBound.passes` passes at some margin,
+    :meth:`WristBound.may_pass` is True (the pan range and the grown bins never reject more)."""
+    task = load_task(WORLDS / world)
+    dropped = passed = 0
+    for k, step in enumerate(task_planning.plan(task).steps[:3]):
+        reach = placement.StepReach(task, step, proposals=True)
+        centre = 0.5 * (step.start[:2, 3] + step.target[:2, 3])
+        stations = _random_stations(centre, 200, k)
+        for carrier in reach.carriers:
+            single = step_reach.WristBound([carrier], reach.fixed)
+            may = single.may_pass(stations)
+            exact = np.array([single.passes(replace(task, robot=r), 0, None) for r in stations])
+            assert not np.any(exact & ~may), (world, k, carrier.label)
+            dropped, passed = dropped + int(np.sum(~may)), passed + int(np.sum(exact))
+    assert passed > 0 and dropped > 0

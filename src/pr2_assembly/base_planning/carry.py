@@ -193,11 +193,13 @@ def choose_handoff(
 
 
 def _carries(task: Task, poses: dict, step: Step):
-    """``(rule, carry pose)`` to try in turn (each only when the ones before found no handoff)."""
-    yield "over", carry_pose(task, poses, step)
-    for k, pose in enumerate(lower_carry_poses(task, poses, step)):
+    """``(rule, carry pose)`` to try in turn (each only when the ones before found no handoff).
+    The lower and swept poses are measured against the first (:func:`carry_pose`), found once."""
+    over = carry_pose(task, poses, step)
+    yield "over", over
+    for k, pose in enumerate(lower_carry_poses(task, poses, step, over)):
         yield f"lower{k}", pose
-    swept = swept_carry_pose(task, poses, step)
+    swept = swept_carry_pose(task, poses, step, over)
     if swept is not None:
         yield "swept", swept
 
@@ -206,12 +208,17 @@ def _ordered(carries, kind: tuple, unreached: set | None):
     """``carries`` with the rules whose pick search found no station for a part of the same
     ``kind`` earlier in the plan moved last, the order kept otherwise (the 32-board shelf's
     boards, tops and sides: 41 of 52 pick searches at the first carry pose found no station,
-    each 4 to 10 CPU seconds, before a lower carry pose found one). Lazily, as before, when
-    none of them is."""
-    if not unreached or not any(known == kind for known, _ in unreached):
-        yield from carries
-        return
-    yield from sorted(carries, key=lambda item: (kind, item[0]) in unreached)  # stable
+    each 4 to 10 CPU seconds, before a lower carry pose found one). Lazily: a rule moved last
+    is held back, and a carry pose is computed only when the ones before it found no handoff
+    (the swept one, over the whole row between the pick and the place, was 0.27 CPU s a step
+    of the 16-board shelf, computed for a sort and mostly unused)."""
+    deferred = []
+    for rule, carry in carries:
+        if unreached and (kind, rule) in unreached:
+            deferred.append((rule, carry))
+        else:
+            yield rule, carry
+    yield from deferred
 
 
 def part_kind(task: Task, step: Step) -> tuple:
@@ -249,13 +256,12 @@ class _CarrySearch:
                 )
             reach = self.reaches[proposals]
             placeable = _Placeable(self, reach, margin, arms)
-            found = placement._reachers(
+            found = placement.reachers(  # lazily: the first pick's drive usually ends the search
                 task, reach, self.current, self.world, margin, arms, placeable, laterals=PICK_LATERALS_M
             )
-            self.no_pick = self.no_pick and not found  # none reached, or none placeable
-            if not found and placeable.rejected and not drove:  # a failed drive says more
-                reason = placeable.reason()
+            picked = False
             for pick, label in found:
+                picked, self.no_pick = True, False  # a pick station reached and placeable
                 if drives.failed >= limit:
                     return f"{reason} ({drives.failed} held drives failed)"
                 carrier, _, insert = reach.match(task, pick, margin, arms, label)
@@ -267,6 +273,8 @@ class _CarrySearch:
                 place, at_place, (trajectory, load), depart = placed
                 pick_half, place_half = halves(step, carry, at_place, depart)
                 return Handoff(pick_half, place_half, pick, place, replace(held, load=load)), trajectory
+            if not picked and placeable.rejected and not drove:  # a failed drive says more
+                reason = placeable.reason()
         self.complete = drives.failed < limit
         return reason
 

@@ -82,7 +82,9 @@ def carry_pose(task: Task, poses: dict, step: Step) -> np.ndarray:
     return _risen(world, part.mesh, pose)
 
 
-def lower_carry_poses(task: Task, poses: dict, step: Step) -> list[np.ndarray]:
+def lower_carry_poses(
+    task: Task, poses: dict, step: Step, over: np.ndarray | None = None
+) -> list[np.ndarray]:
     """Carry poses lower than :func:`carry_pose`'s, highest first (maybe none), tried in turn
     when it finds no handoff: it lifts the part over everything within its radius of the
     target, and that may be beyond the arm's reach (a board on its edge over a 1.2 m bookcase:
@@ -99,7 +101,8 @@ def lower_carry_poses(task: Task, poses: dict, step: Step) -> list[np.ndarray]:
     its lowest point at the target (carried at the slot's height), and above its start (the place
     half's object path takes it up: carried at a high slot's height, a board was lifted out of
     reach). Each then rises in 2 cm steps until it touches nothing at the pick; the drive and the
-    place station are checked for collisions as for any carry pose.
+    place station are checked for collisions as for any carry pose. ``over``: :func:`carry_pose`
+    of the step when already found (computed otherwise).
     """
     part = task.part(step.part)
     world = placement.base_world(task, poses)
@@ -112,7 +115,7 @@ def lower_carry_poses(task: Task, poses: dict, step: Step) -> list[np.ndarray]:
         floors = [max(top_over(world, lower, upper), start), start]
     else:
         floors = [max(start, float(at_target[:, 2].min())), start]
-    found, ceiling = [], carry_pose(task, poses, step)[2, 3]
+    found, ceiling = [], (carry_pose(task, poses, step) if over is None else over)[2, 3]
     for floor in floors:
         pose = step.start.copy()
         pose[2, 3] = floor + CARRY_LIFT_M - bottom
@@ -135,9 +138,11 @@ def _risen(world, mesh, pose: np.ndarray) -> np.ndarray:
     return pose
 
 
-def swept_carry_pose(task: Task, poses: dict, step: Step) -> np.ndarray | None:
-    """A carry pose higher than :func:`carry_pose`'s, tried when neither it nor the lower ones
-    find a handoff, or None when it would be no higher.
+def swept_carry_pose(
+    task: Task, poses: dict, step: Step, over: np.ndarray | None = None
+) -> np.ndarray | None:
+    """A carry pose higher than :func:`carry_pose`'s (``over`` when already found), tried when
+    neither it nor the lower ones find a handoff, or None when it would be no higher.
 
     :func:`carry_pose` clears only what stands near the target. Between the pick and the place
     the held part passes over what lies between them: its lowest point then rises
@@ -158,4 +163,5 @@ def swept_carry_pose(task: Task, poses: dict, step: Step) -> np.ndarray | None:
     pose = step.start.copy()
     pose[2, 3] = max(top_over(world, lower, upper), step.start[2, 3] + bottom) + CARRY_LIFT_M - bottom
     pose = _risen(world, part.mesh, pose)
-    return pose if pose[2, 3] > carry_pose(task, poses, step)[2, 3] + 1e-6 else None
+    over = carry_pose(task, poses, step) if over is None else over
+    return pose if pose[2, 3] > over[2, 3] + 1e-6 else None

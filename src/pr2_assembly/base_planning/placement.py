@@ -158,7 +158,24 @@ def _reachers(
     (``arms``: see :meth:`StepReach.label`; ``kw``: passed to :func:`candidates`). ``keep(robot,
     label)``: a candidate counts only if it also passes this (a pick station whose held part
     some place station reaches), among the first :data:`KEEP_EXAMINED` that reach."""
-    found, examined = [], 0
+    return list(reachers(task, reach, current, world, margin, arms, keep, **kw))
+
+
+def reachers(
+    task: Task,
+    reach: StepReach,
+    current: RobotSetup,
+    world: CollisionWorld,
+    margin,
+    arms=True,
+    keep=None,
+    **kw,
+):
+    """:func:`_reachers`' items, each found only when the one before has been used: a pick
+    search drives from the first and stops there when the drive is found, and the eager list
+    checked three more pick stations and their place searches for nothing (the 16-board
+    shelf: 76 pick stations' place checks for 19 handoffs, each found at its first pick)."""
+    found, examined = 0, 0
     stands = _Stands(current, world, reach.memo)
     stations = _remembered_candidates(task, reach, current, kw)
     for robot, may_pass in zip(stations, reach.may_pass(stations)):
@@ -169,12 +186,12 @@ def _reachers(
             continue
         examined += 1
         if keep is None or keep(robot, label):
-            found.append((robot, label))
-            if len(found) == REACHERS:
-                break
+            found += 1
+            yield robot, label
+            if found == REACHERS:
+                return
         if keep is not None and examined == KEEP_EXAMINED:
-            break
-    return found
+            return
 
 
 def _remembered_candidates(task: Task, reach: StepReach, current: RobotSetup, kw: dict) -> list[RobotSetup]:

@@ -18,6 +18,8 @@ Poses are 4x4 world arrays; units m.
 
 from __future__ import annotations
 
+import itertools
+import math
 from functools import lru_cache
 
 import numpy as np
@@ -25,6 +27,7 @@ import numpy as np
 from pr2_assembly.model import Task
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.object_planning import BIN_M, PLANNING_MARGINS_M, wrist_reach
+from pr2_assembly.object_planning.reachability import THETA_BINS, TWO_PI
 from pr2_assembly.robot.base import torso_in_footprint
 from pr2_assembly.robot.gripper import torso_pose
 
@@ -58,15 +61,17 @@ class WristBound:
 
     def may_pass(self, stations) -> np.ndarray:
         """(M,) bool over ``stations`` (RobotSetup): False where surely no carrier passes
-        :meth:`passes` at any margin. A wrist centre passes only inside a (rho, z) row of its
-        arm's grid (about the shoulder-pan axis) that holds a reachable bin at margin 0, the
-        largest set; the pan test is left out and the rows are grown by a bin, so rounding in
-        this vectorised arithmetic cannot turn a pass into a fail. A failing station search
-        of the 16-board shelf asked 1,100 candidates near the step and 275 standing clear,
-        and 3 passed the filter."""
+        :meth:`passes` at any margin. A wrist centre passes only in a reachable bin of its
+        arm's margin-0 grid (the largest set) within the shoulder pan's range: the filter's
+        own test (:meth:`WristReach.contains_relative`), with every bin grown by one in rho,
+        z and theta and the pan range by a bin at each end, so rounding in this vectorised
+        arithmetic cannot turn a pass into a fail. A failing station search of the 16-board
+        shelf asked 1,100 candidates near the step and 275 standing clear, and 3 passed the
+        filter (the (rho, z) rows alone, without the pan, kept most of the 275)."""
         if not stations:  # np.stack of none raises
             return np.zeros(0, dtype=bool)
         poses = np.stack([np.asarray(s.base_pose, dtype=float) for s in stations])
+        yaws = np.arctan2(poses[:, 1, 0], poses[:, 0, 0])  # the torso turns with the base only
         heights = np.array([float(s.torso_height) for s in stations])
         shoulders = {}
         for side in {side for carrier in self.centres for side, _ in carrier}:
@@ -78,9 +83,8 @@ class WristBound:
         for carrier in self.centres:
             inside = ~found
             for side, centres in carrier:
-                rows, z_min = _rows(side)
                 for centre in centres:
-                    inside &= _in_rows(rows, z_min, centre - shoulders[side])
+                    inside &= _in_cells(side, centre - shoulders[side], yaws)
             found |= inside
         return found
 
@@ -122,28 +126,42 @@ def shoulders_in_footprint(torso_height: float) -> np.ndarray:
 
 
 @lru_cache(maxsize=2)
-def _rows(side: str) -> tuple[np.ndarray, float]:
-    """(n_rho, n_z) bool: the (rho, z) rows of the arm's margin-0 grid that hold a reachable
-    bin, grown by one bin in rho and z; and the grid's z_min (m). Read-only."""
+def _cells(side: str) -> np.ndarray:
+    """(n_rho, n_z, 2 T + 1) int prefix counts along theta, twice round (T: THETA_BINS), of the
+    arm's margin-0 grid grown by one bin in rho, z and theta (theta round the circle). Read-only."""
     reach = wrist_reach(side, 0.0)
-    rows = np.pad(reach.counts[..., -1] > 0, 1)
-    grown = np.zeros_like(rows)
-    for di in (-1, 0, 1):
-        for dk in (-1, 0, 1):
-            grown |= np.roll(np.roll(rows, di, axis=0), dk, axis=1)
-    grown = grown[1:-1, 1:-1]
-    grown.flags.writeable = False
-    return grown, reach.z_min
+    bins = np.diff(reach.counts, axis=-1) > 0  # (n_rho, n_z, T) reachable bins
+    padded = np.pad(bins, ((1, 1), (1, 1), (0, 0)))
+    grown = np.zeros_like(padded)
+    for di, dk, dt in itertools.product((-1, 0, 1), repeat=3):
+        grown |= np.roll(padded, (di, dk, dt), axis=(0, 1, 2))
+    twice = np.concatenate([grown[1:-1, 1:-1], grown[1:-1, 1:-1]], axis=-1)
+    counts = np.zeros((*twice.shape[:2], twice.shape[2] + 1), dtype=np.int32)
+    counts[..., 1:] = np.cumsum(twice, axis=-1)
+    counts.flags.writeable = False
+    return counts
 
 
-def _in_rows(rows: np.ndarray, z_min: float, relative: np.ndarray) -> np.ndarray:
-    """(M,) bool: wrist centres ``relative`` (M, 3) to the shoulder (world axes: the torso
-    only turns about z, so rho and z are the torso frame's) inside ``rows``."""
-    i = np.floor(np.hypot(relative[:, 0], relative[:, 1]) / BIN_M)
-    k = np.floor((relative[:, 2] - z_min) / BIN_M)
-    valid = (i < rows.shape[0]) & (k >= 0) & (k < rows.shape[1])
+def _in_cells(side: str, relative: np.ndarray, yaws: np.ndarray) -> np.ndarray:
+    """(M,) bool: wrist centres ``relative`` (M, 3) to the shoulder (world axes; the torso
+    frame is turned by ``yaws`` (M,) rad about z) in a grown bin of :func:`_cells` within the
+    pan range grown by a bin at each end (:meth:`WristReach.contains_relative`'s arithmetic)."""
+    reach, counts = wrist_reach(side, 0.0), _cells(side)
+    c, s = np.cos(yaws), np.sin(yaws)
+    x = c * relative[:, 0] + s * relative[:, 1]  # in the torso frame
+    y = -s * relative[:, 0] + c * relative[:, 1]
+    i = np.floor(np.hypot(x, y) / BIN_M)
+    k = np.floor((relative[:, 2] - reach.z_min) / BIN_M)
+    valid = (i < counts.shape[0]) & (k >= 0) & (k < counts.shape[1])
+    phi = np.arctan2(y, x)
+    first = np.minimum(np.floor((phi - reach.pan_upper) % TWO_PI / TWO_PI * THETA_BINS), THETA_BINS - 1)
+    span = math.floor((reach.pan_upper - reach.pan_lower) / TWO_PI * THETA_BINS) + 2
+    start = ((first - 1) % THETA_BINS).astype(int)  # a bin before the range, a bin after it
     inside = np.zeros(len(relative), dtype=bool)
-    inside[valid] = rows[i[valid].astype(int), k[valid].astype(int)]
+    rows = counts[i[valid].astype(int), k[valid].astype(int)]
+    ends = start[valid]
+    taken = np.take_along_axis(rows, np.stack([ends, ends + span + 3], axis=1), axis=1)
+    inside[valid] = taken[:, 1] > taken[:, 0]
     return inside
 
 
