@@ -27,9 +27,10 @@ import numpy as np
 from pr2_assembly.model import Task
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.object_planning import BIN_M, PLANNING_MARGINS_M, wrist_reach
-from pr2_assembly.object_planning.reachability import THETA_BINS, TWO_PI
 from pr2_assembly.robot.base import torso_in_footprint
 from pr2_assembly.robot.gripper import torso_pose
+
+TWO_PI = 2.0 * math.pi  # as the filter's grid (object_planning.reachability) measures the pan
 
 
 class WristBound:
@@ -127,7 +128,7 @@ def shoulders_in_footprint(torso_height: float) -> np.ndarray:
 
 @lru_cache(maxsize=2)
 def _cells(side: str) -> np.ndarray:
-    """(n_rho, n_z, 2 T + 1) int prefix counts along theta, twice round (T: THETA_BINS), of the
+    """(n_rho, n_z, 2 T + 1) int prefix counts along theta, twice round (T theta bins), of the
     arm's margin-0 grid grown by one bin in rho, z and theta (theta round the circle). Read-only."""
     reach = wrist_reach(side, 0.0)
     bins = np.diff(reach.counts, axis=-1) > 0  # (n_rho, n_z, T) reachable bins
@@ -147,6 +148,7 @@ def _in_cells(side: str, relative: np.ndarray, yaws: np.ndarray) -> np.ndarray:
     frame is turned by ``yaws`` (M,) rad about z) in a grown bin of :func:`_cells` within the
     pan range grown by a bin at each end (:meth:`WristReach.contains_relative`'s arithmetic)."""
     reach, counts = wrist_reach(side, 0.0), _cells(side)
+    theta_bins = reach.counts.shape[-1] - 1  # the grid's THETA_BINS
     c, s = np.cos(yaws), np.sin(yaws)
     x = c * relative[:, 0] + s * relative[:, 1]  # in the torso frame
     y = -s * relative[:, 0] + c * relative[:, 1]
@@ -154,9 +156,9 @@ def _in_cells(side: str, relative: np.ndarray, yaws: np.ndarray) -> np.ndarray:
     k = np.floor((relative[:, 2] - reach.z_min) / BIN_M)
     valid = (i < counts.shape[0]) & (k >= 0) & (k < counts.shape[1])
     phi = np.arctan2(y, x)
-    first = np.minimum(np.floor((phi - reach.pan_upper) % TWO_PI / TWO_PI * THETA_BINS), THETA_BINS - 1)
-    span = math.floor((reach.pan_upper - reach.pan_lower) / TWO_PI * THETA_BINS) + 2
-    start = ((first - 1) % THETA_BINS).astype(int)  # a bin before the range, a bin after it
+    first = np.minimum(np.floor((phi - reach.pan_upper) % TWO_PI / TWO_PI * theta_bins), theta_bins - 1)
+    span = math.floor((reach.pan_upper - reach.pan_lower) / TWO_PI * theta_bins) + 2
+    start = ((first - 1) % theta_bins).astype(int)  # a bin before the range, a bin after it
     inside = np.zeros(len(relative), dtype=bool)
     rows = counts[i[valid].astype(int), k[valid].astype(int)]
     ends = start[valid]
