@@ -132,6 +132,7 @@ class StepReach:
         self.radius = float(np.linalg.norm(part.mesh.vertices, axis=1).max())
         self._near: dict = {}  # station -> near(station): a step's passes ask the same candidates
         self._may: tuple | None = None  # (stations, may_pass(stations)) of the last list asked
+        self._last_hit: int | None = None  # the pose where the arm last hit (_collision_free)
 
     def may_pass(self, stations: list[RobotSetup]) -> np.ndarray:
         """(M,) bool: False where :meth:`match` surely finds no carrier, its reach filter
@@ -230,13 +231,28 @@ class StepReach:
         if self.kept:  # no release at the carry pose: only the approach to the grasp counts
             first = {s: q[:1] for s, q in track.items()}
             return bool(
-                scene.collisions(self.step.part, poses, carrier.grasps, track).success
+                self._collision_free(scene, poses, carrier, track)
                 and scene.escapes(self.step.part, poses[:1], carrier.grasps, first).success
             )
-        if not scene.collisions(self.step.part, poses, carrier.grasps, track).success:
+        if not self._collision_free(scene, poses, carrier, track):
             return False
         last = {s: q[-1:] for s, q in track.items()}  # the escape at the target only
         return scene.escapes(self.step.part, poses[-1:], carrier.grasps, last).success
+
+    def _collision_free(self, scene: ArmScene, poses: np.ndarray, carrier: Carrier, track: dict) -> bool:
+        """``scene.collisions(...).success`` along the lines, the pose where the arm hit at the
+        last station asked first: a hit anywhere fails the lines, and like stations hit alike
+        (the 32-board shelf's failing carries: 1,601 arm checks, 17,332 poses, each check
+        from the first pose to the hit)."""
+        k = self._last_hit
+        if k is not None and k < len(poses):
+            one = {s: q[k : k + 1] for s, q in track.items()}
+            if not scene.collisions(self.step.part, poses[k : k + 1], carrier.grasps, one).success:
+                return False
+        found = scene.collisions(self.step.part, poses, carrier.grasps, track)
+        if not found.success:
+            self._last_hit = found.fail_index
+        return found.success
 
 
 class ArmScenes:
