@@ -30,7 +30,7 @@ from pr2_assembly.authoring.assembly_placement import (
 from pr2_assembly.authoring.assembly_positions import FINE_STEP_M, around, half_extent
 from pr2_assembly.authoring.grasp_holds import Hold, all_proposals, holds_at
 from pr2_assembly.authoring.insert_clearance import insert_hit
-from pr2_assembly.authoring.reach_report import Miss, placements_tried
+from pr2_assembly.authoring.reach_report import placements_tried
 from pr2_assembly.authoring.release_support import MAX_TILT_RAD, SUPPORT_MARGIN_M, release_tilt
 from pr2_assembly.model import load_task
 from pr2_assembly.model.geometry import invert
@@ -68,7 +68,7 @@ def test_every_proposal_hits_the_parts_built_before_at_the_goal(front_row):
     assert all(hits)
 
 
-def test_the_tops_fingers_need_30_mm_and_its_support_29_8(front_row):
+def test_the_tops_fingers_need_30_mm_where_its_support_fails(front_row):
     """At the front row no release distance works: 29 mm short no hold fits its fingers between
     the top and the body's end, 30 mm short one does and the top tips off the table's edge."""
     model, reach, goals, obstruction, bodies = front_row
@@ -154,11 +154,9 @@ def test_the_error_names_the_part_its_account_is_about():
     """The placement error leads with the best placement's part (whose account follows) and
     counts which part was missed first how often; before, it led with the part missed most
     often (the cabinet's left door) and went on about the top."""
-    best = Miss(-np.pi / 2, PLACEMENT_XY, {}, TOP, 2, [])
-    text = placements_tried({DOORS[0]: 400, TOP: 130}, best, 0.008)
+    text = placements_tried({DOORS[0]: 400, TOP: 130}, {TOP: 14, DOORS[1]: 2}, 0.008)
     assert text == (
-        "530 placements tried, and within 8 mm of the best;"
-        " missed first: cabinet_door_left at 400, cabinet_top at 130"
+        "530 placements tried, and 16 within 8 mm of the best;"
+        " missed first: cabinet_door_left at 400, cabinet_top at 144, cabinet_door_right at 2"
     )
-    alone = Miss(0.0, (0.6, 0.0), {}, "post_2", 0, [])  # one part missed, none reached: as before
-    assert placements_tried({"post_2": 12}, alone, 0.008) == "12 placements tried"
+    assert placements_tried({"post_2": 12}, {}, 0.008) == "12 placements tried"  # none round the best

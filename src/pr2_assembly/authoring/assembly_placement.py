@@ -7,31 +7,31 @@ reach check failed (:mod:`.reach_report`).
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from pr2_assembly.arm_planning import squeeze_proposals
-from pr2_assembly.authoring.assembly_positions import ASSEMBLY_OFFSETS_Y as ASSEMBLY_OFFSETS_Y
-from pr2_assembly.authoring.assembly_positions import ASSEMBLY_STEP_M as ASSEMBLY_STEP_M
+from pr2_assembly.authoring.assembly_goals import DEFAULT_TOLERANCE_M as DEFAULT_TOLERANCE_M
+from pr2_assembly.authoring.assembly_goals import assembled_goals as assembled_goals
+from pr2_assembly.authoring.assembly_goals import built_before as built_before
+from pr2_assembly.authoring.assembly_goals import goal_bodies as goal_bodies
+from pr2_assembly.authoring.assembly_goals import goal_lows as goal_lows
+from pr2_assembly.authoring.assembly_goals import goal_obstruction as goal_obstruction
+from pr2_assembly.authoring.assembly_goals import placed_before as placed_before
 from pr2_assembly.authoring.assembly_positions import FINE_REACH_M, around, grid_positions, half_extent
 from pr2_assembly.authoring.grasp_holds import all_proposals, holds_at, single_holds
 from pr2_assembly.authoring.insert_clearance import insert_hit
 from pr2_assembly.authoring.pinch_blocked import blocked_parts
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.push_release import MAX_RELEASE_M, RELEASE_STEP_M, find_push, insertion
-from pr2_assembly.authoring.reach_checks import CHECK_INSERT, Obstruction, Verdict
+from pr2_assembly.authoring.reach_checks import CHECK_INSERT, Verdict
 from pr2_assembly.authoring.reach_report import JAWS, Miss, best_miss, placements_tried, summary_of
 from pr2_assembly.authoring.release_support import MAX_TILT_RAD
 from pr2_assembly.authoring.squeeze_holds import squeeze_holds
-from pr2_assembly.authoring.task_layout import (
-    YAWS,
-    Surface,
-    footprint,
-    rotation,
-)
+from pr2_assembly.authoring.task_layout import YAWS, Surface, rotation
 from pr2_assembly.model.errors import AssemblyError, ErrorCode
 
-DEFAULT_TOLERANCE_M = 1e-3
 RELEASE_CLAUSE = (  # a part that could be pushed home (a removal direction) and was not
     f"; nor let go {RELEASE_STEP_M * 100:.0f} to {MAX_RELEASE_M * 100:.0f} cm short and pushed home:"
     " no release where a hold works, the planners' closed gripper misses its neighbours and the"
@@ -56,69 +56,6 @@ class PlacementError(AssemblyError):
     """A part cannot be placed in reach (the message names it)."""
 
     code = ErrorCode.UNREACHABLE
-
-
-def assembled_goals(sources, turn: np.ndarray, surface: Surface, xy) -> dict:
-    """Goal poses (name -> 4x4) of the turned assembly centred at ``xy``, lowest vertex on the top."""
-    poses = {s.name: turn @ s.assembled for s in sources}
-    corners = [footprint(s.mesh, poses[s.name]) for s in sources]
-    lo = np.min([c[0] for c in corners], axis=0)
-    hi = np.max([c[1] for c in corners], axis=0)
-    shift = np.eye(4)
-    shift[:2, 3] = np.asarray(xy, dtype=float) - (lo + hi) / 2
-    shift[2, 3] = surface.z - min(c[2] for c in corners)
-    return {name: shift @ pose for name, pose in poses.items()}
-
-
-def goal_obstruction(
-    kept, parts: dict, goals: dict, name: str, tolerance: float, lows=None, named=False, before=None
-) -> Obstruction:
-    """The surface's obstacles and the assembly's parts placed before ``name`` at their goals
-    (``named``: each body named, for an error that says what a gripper hits).
-
-    Built bottom-up, a part is placed after those that reach lower than it does (or as low): the
-    base, the legs beside a leg; a foot on a column comes after the column, so it is left out.
-    ``lows``: each part's lowest z at its goal (name -> m), when the caller measured them already.
-    ``before``: the parts placed before it when an assembly order says so (a part pushed home
-    goes in by the order of the disassembly its push direction comes from).
-    """
-    before = placed_before(parts, goals, name, tolerance, lows, before)
-    bodies = goal_bodies(kept, parts, goals, name, tolerance, lows, before)
-    return Obstruction.of(bodies, [o.name for o in kept] + before if named else ())
-
-
-def placed_before(parts: dict, goals: dict, name: str, tolerance: float, lows=None, before=None) -> list[str]:
-    """The assembly's parts placed before ``name`` (see :func:`goal_obstruction`)."""
-    if before is not None:
-        return [n for n in parts if n in before]
-    low = lows or goal_lows(parts, goals)
-    return [n for n in parts if n != name and low[n] <= low[name] + tolerance]
-
-
-def built_before(parts: dict, goals: dict, name: str, lows=None, build=None) -> tuple | None:
-    """The parts that may stand when ``name`` goes in: those lower than it (:func:`placed_before`)
-    and those the disassembly ``build`` (:class:`_Insertions`) puts in before it (a top slid in
-    over the doors); None (lower ones alone) without ``build`` or a removal for ``name`` in it.
-
-    Both count, not one order: ``build`` is make_task's disassembly (its base taken out last),
-    which the task planner's own need not repeat, so a lower part the build puts in after
-    ``name`` is kept too (a higher door's obstruction holds the lower top, and the top's the
-    doors)."""
-    if build is None or name not in build:
-        return None
-    lower, ahead = placed_before(parts, goals, name, DEFAULT_TOLERANCE_M, lows), build.before(name)
-    return tuple(n for n in parts if n in lower or n in ahead)
-
-
-def goal_bodies(kept, parts: dict, goals: dict, name: str, tolerance: float, lows=None, before=None) -> list:
-    """[(trimesh, (4, 4)), ...] of :func:`goal_obstruction`: what ``name`` may hit or rest on."""
-    before = placed_before(parts, goals, name, tolerance, lows, before)
-    return [(o.mesh, o.pose) for o in kept] + [(parts[n].mesh, goals[n]) for n in before]
-
-
-def goal_lows(parts: dict, goals: dict) -> dict:
-    """Each part's lowest z (m) at its goal (name -> float)."""
-    return {n: footprint(parts[n].mesh, goals[n])[2] for n in parts}
 
 
 def _reaches_goals(
@@ -205,7 +142,9 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
     """:func:`_placements` with pinch holds alone; when none works, once more with two-handed
     squeezes (:mod:`.squeeze_holds`) after them, for a model with a part wider than the jaws:
     every model that had a placement keeps it, and its plan. When both fail, the error is the
-    first pass's, then the second's.
+    first pass's, then the second's. Only the last pass that runs tries the points off the grid
+    round its best placement (``refine``): a squeezable model the squeeze pass's grid places
+    keeps that placement.
 
     A moving part without a single pinch proposal (no feature the open jaws fit round) is held
     by no pinch hold and pushed by none (a push is a pinch's) at any placement, so the pinch
@@ -224,7 +163,8 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
         if blocked:
             name, where = next(iter(blocked.items()))
             raise PlacementError(f"part {name}: {BLOCKED} {where}")
-        yield from _placements(sources, parts, base, turn, surface, kept, reach, removals)
+        last = not squeezable()  # the squeeze pass's grid comes before any point off the grid
+        yield from _placements(sources, parts, base, turn, surface, kept, reach, removals, refine=last)
     except PlacementError as pinched:
         if not squeezable():
             raise
@@ -232,8 +172,9 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
         try:
             pinchless = frozenset(blocked)
             yield from _placements(
-                sources, parts, base, turn, surface, kept, reach, removals, squeeze=True, pinchless=pinchless
-            )
+                sources, parts, base, turn, surface, kept, reach, removals, squeeze=True, pinchless=pinchless,
+                refine=True,
+            )  # fmt: skip
         except PlacementError as squeezed:  # the pinch holds' account first, as without squeezes
             raise PlacementError(f"{pinched}; with two-handed squeezes too: {squeezed}") from None
 
@@ -264,8 +205,9 @@ def unpinched(parts: dict, base: str) -> str | None:
 
 
 def _placements(
-    sources, parts, base, turn, surface, kept, reach, removals=None, squeeze=False, pinchless=frozenset()
-):
+    sources, parts, base, turn, surface, kept, reach, removals=None, squeeze=False, pinchless=frozenset(),
+    refine=True,
+):  # fmt: skip
     """Goals (:class:`PlacedGoals`) of each placement (yaw x position, nearest the middle of
     reach first) where an arm, or two, reaches every part's goal, or its release short of the
     goal and the push home; a generator, best first.
@@ -277,90 +219,117 @@ def _placements(
     placement that needs a push is held back: the search goes on for one that needs none (a
     model that assembles without pushes is built as before), and only when there is none are
     the first :data:`MAX_PUSHED_PLACEMENTS` that push yielded (the push search stops once it
-    has them).
+    has them). When no grid point works and ``refine``, the points round the best one
+    (:func:`.assembly_positions.around`, at its yaw) are searched by the same rule.
 
     Raises
     ------
     PlacementError
-        When none works: naming the part that was out of reach at most placements, and at the
-        best placement (:mod:`.reach_report`) which check failed for each of its holds.
+        When none works: naming the best placement's part and, there (:mod:`.reach_report`),
+        which check failed for each of its holds.
     """
-    misses: dict[str, int] = {}
-    found, best = False, None
-    middle = (0.6, 0.0) if reach.fixed_base else (surface.lower + surface.upper) / 2
-    progress = current()
     order = [n for n in parts if n != base]  # the part missed last is tried first (fail first)
-    asked: dict = {}
-    pushed = []  # placements that need a push: yielded only when no placement needs none
-    for yaw in YAWS:
-        turned, proposals = rotation("z", yaw) @ turn, {}
-        spin = rotation("z", yaw)[:3, :3]
-        progress.stage(f"placing the assembly: yaw {np.degrees(yaw):.0f} deg ({sum(misses.values())} tried)")
-        for xy in _assembly_positions(sources, turned, surface, middle):
-            progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
-            goals = assembled_goals(sources, turned, surface, xy)
+    search = _Search(sources, parts, turn, surface, kept, reach, removals, squeeze, pinchless, order)
+    middle = (0.6, 0.0) if reach.fixed_base else (surface.lower + surface.upper) / 2
+    grid: dict[str, int] = {}  # part -> grid points where it was missed first
+    if (yield from search.placements(_grid_points(search, middle, grid), grid)):
+        return  # the caller laid out none of the placements it took
+    if not grid:
+        raise PlacementError(f"the assembly does not fit on {surface.name} at any yaw")
+    fine: dict[str, int] = {}  # the same, at the points round the best
+    if refine and (yield from search.placements(_points_around(search), fine, keep_best=True)):
+        return
+    raise search.error(grid, fine)
+
+
+@dataclass
+class _Search:
+    """One pass's model, and what its search learnt: ``order`` (the parts, the one missed last
+    first), ``asked`` (the removal directions, asked once) and ``best`` (:class:`.Miss`)."""
+
+    sources: list
+    parts: dict
+    turn: np.ndarray
+    surface: Surface
+    kept: list
+    reach: object
+    removals: object
+    squeeze: bool
+    pinchless: frozenset
+    order: list
+    asked: dict = field(default_factory=dict)
+    best: Miss | None = None
+
+    def placements(self, points, misses: dict, keep_best=False):
+        """:class:`PlacedGoals` of ``points`` ((yaw, xy), ...) where every goal is reached, those
+        with a push held back as :func:`_placements` says; a generator that returns whether it
+        yielded any. Counts each miss's part in ``misses``; ``keep_best``: the best miss stays."""
+        found, pushed, proposals = False, [], {}  # proposals: each yaw's holds
+        for yaw, xy in points:
+            turned, spin = rotation("z", yaw) @ self.turn, rotation("z", yaw)[:3, :3]
+            goals = assembled_goals(self.sources, turned, self.surface, xy)
             pushes: dict = {}
-            more = removals and len(pushed) < MAX_PUSHED_PLACEMENTS and not found
-            build = _Insertions(removals, asked, spin) if removals else None
-            insertions = build if more else None
+            build = _Insertions(self.removals, self.asked, spin) if self.removals else None
+            more = build and len(pushed) < MAX_PUSHED_PLACEMENTS and not found
+            held = proposals.setdefault(yaw, {})
             missing = _reaches_goals(
-                reach, kept, parts, goals, order, proposals, pushes, insertions, squeeze, pinchless, build
-            )
+                self.reach, self.kept, self.parts, goals, self.order, held, pushes, build if more else None,
+                self.squeeze, self.pinchless, build,
+            )  # fmt: skip
             if missing is None and pushes:
-                pushed.append(PlacedGoals(goals, pushes, squeeze, build))
+                pushed.append(PlacedGoals(goals, pushes, self.squeeze, build))
             elif missing is None:
                 found = True
-                yield PlacedGoals(goals, pushes, squeeze, build)
+                yield PlacedGoals(goals, pushes, self.squeeze, build)
             else:
-                name, reached, verdicts = missing
-                misses[name] = misses.get(name, 0) + 1
-                best = best_miss(best, Miss(yaw, xy, goals, name, reached, verdicts, proposals[name]))
-                order.remove(name)
-                order.insert(0, name)
-    if found:
-        return  # the caller laid out none of the placements it took
-    if pushed:
-        yield from pushed
-        return
-    if not misses:
-        raise PlacementError(f"the assembly does not fit on {surface.name} at any yaw")
-    near = (sources, parts, turn, surface, kept, reach, removals, squeeze, pinchless)
-    if best.reached and (yield from _around_best(near, best, order, asked)):
-        return
-    build = _Insertions(removals, asked, rotation("z", best.yaw)[:3, :3]) if removals else None
-    before = built_before(parts, best.goals, best.part, None, build)  # as the search checked it
-    at_goal = goal_obstruction(
-        kept, parts, best.goals, best.part, DEFAULT_TOLERANCE_M, named=True, before=before
-    )
-    raise PlacementError(
-        f"part {best.part}: goal out of reach of both arms at every placement of the assembly on "
-        f"{surface.name} ({placements_tried(misses, best, FINE_REACH_M)}); "
-        + summary_of(best, reach, at_goal, len(all_proposals(parts[best.part])))
-        + (RELEASE_CLAUSE if removals and best.part in asked.get("directions", {}) else "")
-    )
+                self._missed(Miss(yaw, xy, goals, *missing, held[missing[0]]), misses, keep_best)
+        if not found:
+            yield from pushed
+        return found or bool(pushed)
+
+    def _missed(self, miss: Miss, misses: dict, keep_best: bool) -> None:
+        misses[miss.part] = misses.get(miss.part, 0) + 1
+        self.best = self.best if keep_best else best_miss(self.best, miss)
+        self.order.remove(miss.part)
+        self.order.insert(0, miss.part)
+
+    def error(self, grid: dict, fine: dict) -> PlacementError:
+        """The error when no point works (``grid``, ``fine``: part -> points where it was missed
+        first): the best grid placement's part and its account."""
+        best, parts, removals = self.best, self.parts, self.removals
+        build = _Insertions(removals, self.asked, rotation("z", best.yaw)[:3, :3]) if removals else None
+        before = built_before(parts, best.goals, best.part, None, build)  # as the search checked it
+        at_goal = goal_obstruction(
+            self.kept, parts, best.goals, best.part, DEFAULT_TOLERANCE_M, named=True, before=before
+        )
+        return PlacementError(
+            f"part {best.part}: goal out of reach of both arms at every placement of the assembly on "
+            f"{self.surface.name} ({placements_tried(grid, fine, FINE_REACH_M)}); "
+            + summary_of(best, self.reach, at_goal, len(all_proposals(parts[best.part])))
+            + (RELEASE_CLAUSE if removals and best.part in self.asked.get("directions", {}) else "")
+        )
 
 
-def _around_best(near: tuple, best: Miss, order: list, asked: dict):
-    """Placements (:class:`PlacedGoals`, up to :data:`MAX_PUSHED_PLACEMENTS`) at the points
-    around the best miss's (:func:`.assembly_positions.around`, its yaw) where every goal is
-    reached, pushes and all; a generator that returns whether it yielded one. ``near``: the
-    search's ``(sources, parts, turn, surface, kept, reach, removals, squeeze, pinchless)``."""
-    sources, parts, turn, surface, kept, reach, removals, squeeze, pinchless = near
-    turned, spin = rotation("z", best.yaw) @ turn, rotation("z", best.yaw)[:3, :3]
-    progress, proposals, yielded = current(), {}, 0
+def _grid_points(search: _Search, middle, misses: dict):
+    """(yaw, xy) of each grid point (:func:`_assembly_positions`), yaw by yaw."""
+    progress = current()
+    for yaw in YAWS:
+        progress.stage(f"placing the assembly: yaw {np.degrees(yaw):.0f} deg ({sum(misses.values())} tried)")
+        turned = rotation("z", yaw) @ search.turn
+        for xy in _assembly_positions(search.sources, turned, search.surface, middle):
+            progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
+            yield yaw, xy
+
+
+def _points_around(search: _Search):
+    """(yaw, xy) of the points round the best miss (:func:`.assembly_positions.around`, its yaw):
+    at most 16, so a model that fails anyway tries at most that many more placements a pass."""
+    progress, best = current(), search.best
     progress.stage(f"placing the assembly within {FINE_REACH_M * 1000:.0f} mm of the best placement")
-    for xy in around(best.xy, _half(sources, turned, surface), surface):
+    half = _half(search.sources, rotation("z", best.yaw) @ search.turn, search.surface)
+    for xy in around(best.xy, half, search.surface):
         progress.tick(f"at x {xy[0]:.3f} y {xy[1]:.3f} m")
-        goals = assembled_goals(sources, turned, surface, xy)
-        build = _Insertions(removals, asked, spin) if removals else None
-        pushes: dict = {}
-        args = (proposals, pushes, build, squeeze, pinchless, build)
-        if _reaches_goals(reach, kept, parts, goals, list(order), *args) is None:
-            yielded += 1
-            yield PlacedGoals(goals, pushes, squeeze, build)
-            if yielded == MAX_PUSHED_PLACEMENTS:
-                break
-    return yielded > 0
+        yield best.yaw, xy
 
 
 class _Insertions:

@@ -10,8 +10,10 @@ top, whose fingers need a release 30.0 mm short, would be let go with its centre
 inside the table's edge (0.2 mm short of the release support's margin); 2 mm farther back both
 work. So when no grid point works, the points around the best one (where the most parts were
 reached) are tried :data:`FINE_STEP_M` apart along x and along y, nearest first, up to
-:data:`FINE_REACH_M` either way: short of the neighbouring grid points, which were tried. A model
-that a grid point places never gets here. Units m; surface x, y.
+:data:`FINE_REACH_M` either way (at most 16; less than the grid's step, so short of the next grid
+point where there is one: at an edge row, the points towards the edge are off the grid, and
+those past the surface's margin are dropped). A model that a grid point places never gets here
+(the placement search's last pass alone tries them). Units m; surface x, y.
 """
 
 from __future__ import annotations

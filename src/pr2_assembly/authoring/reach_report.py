@@ -136,15 +136,16 @@ def pick_account(options, layout, reach, names) -> str:
     )
 
 
-def placements_tried(misses: dict, best: Miss, around_m: float) -> str:
-    """How many placements were tried (``misses``: part -> placements where it was missed first;
-    the points within ``around_m`` of ``best``'s too, when it reached a part), and which part
-    was missed first how often when more than one was: the error names the best placement's
-    part, whose account follows, not the part missed most often (the cabinet's left door,
-    missed first at most placements, was reached where its top was missed)."""
-    tried = f"{sum(misses.values())} placements tried"
-    if best.reached:
-        tried += f", and within {around_m * 1000:.0f} mm of the best"
+def placements_tried(grid: dict, fine: dict, around_m: float) -> str:
+    """How many placements were tried (``grid``: part -> grid points where it was missed first;
+    ``fine``: the same at the points within ``around_m`` of the best, empty when none were
+    tried), and which part was missed first how often when more than one was: the error names
+    the best placement's part, whose account follows, not the part missed most often (the
+    cabinet's left door, missed first at most placements, was reached where its top was missed)."""
+    tried = f"{sum(grid.values())} placements tried"
+    if fine:
+        tried += f", and {sum(fine.values())} within {around_m * 1000:.0f} mm of the best"
+    misses = {name: grid.get(name, 0) + fine.get(name, 0) for name in {*grid, *fine}}
     if len(misses) == 1:
         return tried
     counts = sorted(misses.items(), key=lambda item: (-item[1], item[0]))
