@@ -137,7 +137,8 @@ def _cells(side: str) -> np.ndarray:
     for di, dk, dt in itertools.product((-1, 0, 1), repeat=3):
         grown |= np.roll(padded, (di, dk, dt), axis=(0, 1, 2))
     twice = np.concatenate([grown[1:-1, 1:-1], grown[1:-1, 1:-1]], axis=-1)
-    counts = np.zeros((*twice.shape[:2], twice.shape[2] + 1), dtype=np.int32)
+    # int16: a count is at most 2 T + 1 (513); a 62 MB int32 pair of grids a process was 4x the filter's
+    counts = np.zeros((*twice.shape[:2], twice.shape[2] + 1), dtype=np.int16)
     counts[..., 1:] = np.cumsum(twice, axis=-1)
     counts.flags.writeable = False
     return counts
@@ -158,12 +159,12 @@ def _in_cells(side: str, relative: np.ndarray, yaws: np.ndarray) -> np.ndarray:
     phi = np.arctan2(y, x)
     first = np.minimum(np.floor((phi - reach.pan_upper) % TWO_PI / TWO_PI * theta_bins), theta_bins - 1)
     span = math.floor((reach.pan_upper - reach.pan_lower) / TWO_PI * theta_bins) + 2
+    # the window's end indexes the grid twice round without wrapping: the range is under a turn
+    assert span + 3 <= theta_bins + 1, "pan range of a full turn: the bound's window would wrap"
     start = ((first - 1) % theta_bins).astype(int)  # a bin before the range, a bin after it
     inside = np.zeros(len(relative), dtype=bool)
-    rows = counts[i[valid].astype(int), k[valid].astype(int)]
-    ends = start[valid]
-    taken = np.take_along_axis(rows, np.stack([ends, ends + span + 3], axis=1), axis=1)
-    inside[valid] = taken[:, 1] > taken[:, 0]
+    iv, kv, ends = i[valid].astype(int), k[valid].astype(int), start[valid]
+    inside[valid] = counts[iv, kv, ends + span + 3] > counts[iv, kv, ends]
     return inside
 
 
