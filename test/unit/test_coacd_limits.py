@@ -1,8 +1,9 @@
 """The convex decomposition's limits (issue 27, scale 4): CoACD's child is capped in CPU time,
 not wall time, with a cap that grows with the piece's triangles, and inside make_task its wall
-clock is governed by ``--time-limit`` (the waiting hook checks it, names the stage and kills the
-child). At load 8 the life-size stool's seat took 153 s of wall time and 46 s of CPU, so the old
-120 s wall-clock deadline refused a seat an idle machine decomposes."""
+clock is governed by ``--time-limit``'s wall cap (the waiting hook checks the cap, not the work
+limit, names the stage and kills the child). At load 8 the life-size stool's seat took 153 s
+of wall time and 46 s of CPU, so the old 120 s wall-clock deadline refused a seat an idle
+machine decomposes."""
 
 from __future__ import annotations
 
@@ -117,9 +118,9 @@ def test_the_child_runs_coacd_on_one_openmp_thread(monkeypatch):
 
 
 def _wall_cap_of(monkeypatch, cap_s: float) -> None:
-    """make_task's wall cap (:func:`work_clock.cap_for` of its limit) ``cap_s`` whatever the limit."""
-    monkeypatch.setattr(work_clock, "WALL_CAP_MIN_S", cap_s)
-    monkeypatch.setattr(work_clock, "WALL_CAP_FACTOR", 0.0)
+    """make_task's wall cap (:func:`.progress.cap_for` of its limit) ``cap_s`` whatever the limit."""
+    monkeypatch.setattr(progress_module, "CAP_MIN_S", cap_s)
+    monkeypatch.setattr(progress_module, "CAP_FACTOR", 0.0)
 
 
 def test_make_tasks_wall_cap_stops_a_decomposition_and_names_the_stage(monkeypatch, caplog):
@@ -158,7 +159,7 @@ def test_a_time_limit_inside_load_task_is_not_blamed_on_a_mesh(world_copy, monke
     token = running(progress)
     try:
         progress.stage("loading the laid-out task")
-        with pytest.raises((TimeLimitError, work_clock.WallCapError)) as info:  # work or the cap
+        with pytest.raises(work_clock.WallCapError) as info:  # the hook checks only the cap
             load_task(save())
     finally:
         finished(token)

@@ -19,7 +19,7 @@ from pr2_assembly.model import load_task
 def test_a_planning_call_is_capped_by_the_wall_time_the_cap_leaves():
     assert Progress(None).wall_left_s() == math.inf  # a make_task without a limit
     left = Progress(120.0).wall_left_s()
-    assert 1199.0 < left <= 1200.0  # the cap: 10 times the limit
+    assert 3599.0 < left <= 3600.0  # the cap: 30 times the limit (a work s can take 11 wall s loaded)
     assert 59.0 < Progress(0.0).wall_left_s() <= 60.0  # at least 60 s
 
 

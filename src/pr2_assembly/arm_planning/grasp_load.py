@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.geometry import invert
 from pr2_assembly.model.solids import solid_centre_of_mass
 from pr2_assembly.robot import robot_model
@@ -74,7 +75,7 @@ def _first_distance(triangles, origin, direction) -> float | None:
     return float(distances.min()) if len(distances) else None
 
 
-_PATCHES: dict = {}
+_PATCHES = work_clock.memo("grasp_load.patches")
 _PATCH_CACHE_SIZE = 4096
 
 

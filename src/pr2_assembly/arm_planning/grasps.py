@@ -22,7 +22,7 @@ from pr2_assembly.arm_planning.grasp_load import GRIPPER_SQUEEZE_N as GRIPPER_SQ
 from pr2_assembly.arm_planning.grasp_load import HOLD_MARGIN as HOLD_MARGIN
 from pr2_assembly.arm_planning.grasp_load import grasp_utilisation as grasp_utilisation
 from pr2_assembly.arm_planning.outer_grasps import across_hollow, outer_candidate, outer_jaws, tool_frame
-from pr2_assembly.model import Grasp, Part
+from pr2_assembly.model import Grasp, Part, work_clock
 from pr2_assembly.model.ordering import quantised
 from pr2_assembly.robot.gripper import APPROACH_CLEARANCE_M, open_width, ray_hits
 
@@ -221,7 +221,8 @@ def propose_grasps(
     return _rank(found, mesh, up, part_object, max_grasps, heartbeat)
 
 
-_FOUND: dict = {}  # (mesh content, sampling) -> candidates: the flush variants reuse them
+# (mesh content, sampling) -> candidates: the flush variants reuse them
+_FOUND = work_clock.memo("grasps.found")
 _FOUND_KEPT = 32
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from pr2_assembly.arm_planning import one_arm_can_hold, pair_can_hold, propose_grasps
 from pr2_assembly.authoring.carry_sweep import carry_poses
 from pr2_assembly.authoring.progress import current
-from pr2_assembly.model import Grasp, Part
+from pr2_assembly.model import Grasp, Part, work_clock
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.ordering import banded, quantised
 
@@ -31,9 +31,10 @@ MAX_PAIRS = 6  # pairs tried at each pose
 PAIR_SPAN_M = (0.15, 0.45)  # tool points apart: the arm planner's automatic pairs start at 0.15 m
 BALANCE_STEP_M = 0.02  # pairs whose midpoints lie this near the centre of mass rank alike
 PARALLEL_COS = 0.95  # both hands approach along one edge, or towards each other
-_PROPOSALS: dict = {}  # mesh content -> proposals (identical legs share them; the grasps stay alive)
-_FLUSH: dict = {}  # mesh content -> flush proposals (see flush_proposals)
-_HELD: dict = {}
+# mesh content -> proposals (identical legs share them; the grasps stay alive)
+_PROPOSALS = work_clock.memo("grasp_holds.proposals")
+_FLUSH = work_clock.memo("grasp_holds.flush")  # mesh content -> flush proposals (see flush_proposals)
+_HELD = work_clock.memo("grasp_holds.held")
 
 
 @dataclass(frozen=True, eq=False)

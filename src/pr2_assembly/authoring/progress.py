@@ -4,9 +4,13 @@ heartbeat at least every :data:`HEARTBEAT_S`, and a :class:`TimeLimitError` nami
 The limit is *work* seconds, counted on the planners' clock (:mod:`pr2_assembly.model.work_clock`:
 its planner units and its geometry units, :func:`~pr2_assembly.model.work_clock.all_units`), so
 the same model on the same seed is written or refused at the same stage on an idle or a loaded
-machine. Wall time is only an outer cap, :func:`~pr2_assembly.model.work_clock.cap_for` of the
-limit (``max(60 s, 10 x limit)``): past it make_task fails with a ``WallCapError`` naming the stage
-(work that is not counted, such as a convex decomposition in its child process, is bounded by it).
+machine. Wall time is only an outer cap, :func:`cap_for` of the limit (``max(60 s, 30 x limit)``):
+past it make_task fails with a ``WallCapError``
+naming the stage (work that is not counted, such as a convex decomposition in its child process, is
+bounded by it). The cap is wide because a work second is only 0.35 to 0.7 CPU s of make_task (its
+numpy is not counted) and a loaded machine gives a process a fraction of a core: at load 5 to 10 the
+wall took 10.4 to 11.3 times the work (desk, square_table). So a refusal by the cap at the default
+limit of 120 work s can take up to an hour of wall time; a refusal by the limit comes at its count.
 """
 
 from __future__ import annotations
@@ -24,6 +28,13 @@ from pr2_assembly.model.errors import AssemblyError, ErrorCode
 LOG = logging.getLogger("pr2_assembly.make_task")
 HEARTBEAT_S = 5.0
 DEFAULT_TIME_LIMIT_S = 120.0  # work seconds
+CAP_FACTOR = 30.0  # make_task's wall cap is this many times its limit ...
+CAP_MIN_S = 60.0  # ... and at least this long
+
+
+def cap_for(limit_s: float) -> float:
+    """make_task's wall cap (s) for a limit of ``limit_s`` work seconds."""
+    return max(CAP_MIN_S, CAP_FACTOR * float(limit_s))
 
 
 class TimeLimitError(AssemblyError):
@@ -56,8 +67,8 @@ class Progress:
 
     @property
     def cap_s(self) -> float:
-        """The wall cap (s): :func:`~pr2_assembly.model.work_clock.cap_for` of the limit."""
-        return math.inf if self.limit_s is None else work_clock.cap_for(self.limit_s)
+        """The wall cap (s): :func:`cap_for` of the limit."""
+        return math.inf if self.limit_s is None else cap_for(self.limit_s)
 
     @property
     def work_s(self) -> float:
@@ -84,9 +95,15 @@ class Progress:
         """Deeper inside the current :meth:`tick` (``inner``: where, e.g. ``hold 3/20``): the
         time limit checked, the heartbeat line naming the tick's detail and ``inner``."""
         self.check()
-        if time.perf_counter() - self.last >= HEARTBEAT_S:
-            where = ", ".join(text for text in (self.detail, inner) if text)
-            self._line(f"{self.stage_name}: {where}" if where else self.stage_name)
+        self._heartbeat(inner)
+
+    def waiting(self, what: str) -> None:
+        """The waiting hook of a convex decomposition (``what``: the piece): only the wall cap
+        checked, and the heartbeat line. The limit is not: the hook runs at wall-clock moments
+        (every poll of the child), so checking the count there could end make_task at another
+        stage idle and loaded; the next :meth:`tick` or :meth:`stage` checks it."""
+        self._check_cap()
+        self._heartbeat(what)
 
     def done(self, what: str) -> None:
         """The last line (``what`` happened), with the wall and work seconds; nothing checked:
@@ -101,12 +118,22 @@ class Progress:
                 f"time limit of {self.limit_s:g} s reached while {self.stage_name} "
                 f"(--time-limit, work seconds; {self.work_s:.0f} work s, {self.elapsed_s:.0f} s wall)"
             )
+        self._check_cap()
+
+    def _check_cap(self) -> None:
+        """Raise :class:`~pr2_assembly.model.work_clock.WallCapError` once the wall cap passed."""
         if self.elapsed_s > self.cap_s:
             note = busy_note(self.elapsed_s, time.process_time() - self.cpu_start)
             raise work_clock.WallCapError(
                 f"{work_clock.WALL_CAP_NOTE}: make_task ran past {self.cap_s:.1f} s of wall time while "
                 f"{self.stage_name} (--time-limit {self.limit_s:g} work s, {self.work_s:.0f} counted){note}"
             )
+
+    def _heartbeat(self, inner: str) -> None:
+        """The heartbeat line (the tick's detail and ``inner``) when none came for ``HEARTBEAT_S``."""
+        if time.perf_counter() - self.last >= HEARTBEAT_S:
+            where = ", ".join(text for text in (self.detail, inner) if text)
+            self._line(f"{self.stage_name}: {where}" if where else self.stage_name)
 
     def _line(self, text: str) -> None:
         self.last = time.perf_counter()
@@ -126,7 +153,10 @@ def capped():
     """The enclosed planning call, its work budget its own, under a wall cap of the running
     make_task's wall time left (:meth:`Progress.wall_left_s`; none outside make_task); the limit
     is checked after it (its work counts in the limit), so past the limit or the cap make_task
-    ends naming the stage. No budget is cut: a planning call answers the same whenever it runs."""
+    ends naming the stage. Any exception the call raises once the count is past the limit (or
+    the cap passed) becomes that :class:`TimeLimitError` (or ``WallCapError``): the call's own
+    error is then an effect of where it stopped. No budget is cut: a planning call answers the
+    same whenever it runs."""
     progress = current()
     try:
         with work_clock.wall_cap(progress.wall_left_s(), "make_task --time-limit"):
@@ -138,10 +168,10 @@ def capped():
 
 
 def running(progress: Progress):
-    """Make ``progress`` the current one, and its heartbeat the hook of every convex
-    decomposition inside it (so ``--time-limit`` stops a long one and names the stage);
+    """Make ``progress`` the current one, and its :meth:`~Progress.waiting` the hook of every
+    convex decomposition inside it (so the wall cap stops a long one and names the stage);
     returns the token for :func:`finished`."""
-    return _CURRENT.set(progress), solids.WAITING_HOOK.set(progress.beat)
+    return _CURRENT.set(progress), solids.WAITING_HOOK.set(progress.waiting)
 
 
 def finished(token) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 import trimesh
 from scipy.spatial import ConvexHull, QhullError
 
+from pr2_assembly.model import work_clock
 from pr2_assembly.model.solids import solid_centre_of_mass
 
 LOW_BAND_M = 0.002  # the points within this of the part's lowest are those it may rest on
@@ -27,7 +28,7 @@ MAX_TILT_RAD = 0.1
 go 7 cm out of its box tips 0.07 rad onto the table 5 mm below and is pushed home within
 tolerance (test_push_home); the top one 4 cm out tips 0.30 rad into the opening below it."""
 SAMPLES = 4000  # surface points besides the vertices
-_SAMPLES: dict = {}  # mesh content -> points
+_SAMPLES = work_clock.memo("release_support.samples")  # mesh content -> points
 _RAY_START_M = 0.003  # rays start above the point: a point touching (or in) the body still hits it
 
 

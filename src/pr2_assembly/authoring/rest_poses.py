@@ -12,13 +12,13 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from pr2_assembly.model import Part
+from pr2_assembly.model import Part, work_clock
 from pr2_assembly.model.ordering import quantised
 from pr2_assembly.model.shapes import decompose
 
 MAX_STABLE_POSES = 6
 GOAL_REST_COS = float(np.cos(np.radians(10.0)))  # a rest "as at the goal": up within 10 degrees
-_SUPPORT: dict = {}  # mesh content -> support points
+_SUPPORT = work_clock.memo("rest_poses.support")  # mesh content -> support points
 
 
 def rotation(axis: str, angle: float) -> np.ndarray:

@@ -23,7 +23,7 @@ from pr2_assembly.arm_planning import (
 )
 from pr2_assembly.authoring.grasp_holds import Hold, carry_rotations
 from pr2_assembly.authoring.grasp_reach import SQUEEZE_ACROSS_COS as ACROSS_COS
-from pr2_assembly.model import Part
+from pr2_assembly.model import Part, work_clock
 from pr2_assembly.model.ordering import banded
 from pr2_assembly.model.squeeze_hold import SqueezeHold
 from pr2_assembly.robot.kinematics import ArmKinematics
@@ -33,7 +33,7 @@ SQUEEZE_MU = 0.7  # the closed fingertips' front on a printed part: the simulato
 MAX_SQUEEZES = 6  # squeeze holds tried at each pose
 OFFSET_BAND_M = 0.01  # squeeze lines this near each other rank alike
 PARALLEL_COS = float(np.cos(np.radians(3.0)))  # axes this near parallel are one axis for ranking
-_SQUEEZES: dict = {}  # mesh content -> squeezes (identical legs share them)
+_SQUEEZES = work_clock.memo("squeeze_holds.squeezes")  # mesh content -> squeezes (identical legs share them)
 
 
 def squeeze_holds(part: Part, pick: np.ndarray, goal, torso_inv: np.ndarray) -> list[Hold]:

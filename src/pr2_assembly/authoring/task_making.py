@@ -53,7 +53,7 @@ from pr2_assembly.authoring.task_layout import (
     take,
 )
 from pr2_assembly.base_planning import base_world
-from pr2_assembly.model import Part, Task, load_task, resolve_task_folder
+from pr2_assembly.model import Part, Task, load_task, resolve_task_folder, work_clock
 from pr2_assembly.model.ordering import quantised
 from pr2_assembly.robot.gripper import torso_pose
 
@@ -305,7 +305,7 @@ def make_task(
     time_limit_s : float or None
         Limit in work seconds (counted work, :mod:`.progress`: the same verdict idle or under
         load); past it a :class:`.progress.TimeLimitError` names the stage, and past a wall cap
-        of ``max(60, 10 x limit)`` s a ``WallCapError`` does. None: no limit.
+        of ``max(60, 30 x limit)`` s a ``WallCapError`` does. None: no limit.
         Progress lines go to the ``pr2_assembly.make_task`` logger (INFO).
     assembly_room_m : float
         Free room (m) kept on the work surface round the assembly's footprint: no part is laid
@@ -327,6 +327,7 @@ def make_task(
     """
     way = build_way(upside_down, turn)  # a clash of the two is reported before any reading
     tolerance = DEFAULT_TOLERANCE_M if tolerance is None else float(tolerance)
+    work_clock.fresh_memos()  # cold caches: the count (and the limit's verdict) a function of the inputs
     progress = Progress(time_limit_s)
     token = running(progress)
     try:
@@ -365,7 +366,7 @@ def make_task(
         )
         progress.stage("writing and task planning the laid-out task")
         written = write_checked(design, Path(out))
-        progress.done(f"wrote {out}")
+        progress.done("task written")  # the CLI prints where
         return written
     finally:
         finished(token)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import sys
 
 from pr2_assembly.authoring import (
@@ -52,13 +53,17 @@ def parser() -> argparse.ArgumentParser:
         "--time-limit",
         type=float,
         default=DEFAULT_TIME_LIMIT_S,
-        help="work s (default 120): counted work, the same verdict on any machine; wall cap max(60, 10x)",
+        help="work s (default 120): counted work, the same verdict on any machine; wall cap max(60, 30x)",
     )
     return p
 
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
+    if not args.time_limit > 0 or not math.isfinite(args.time_limit):  # nan fails the first test
+        limit = f"--time-limit must be a positive, finite number of work seconds, not {args.time_limit:g}"
+        print(f"error: make_task: {limit}", file=sys.stderr)
+        return 1
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="make_task: %(message)s")
     try:
         build_way(args.upside_down, args.turn)  # a clash is reported before the model is read

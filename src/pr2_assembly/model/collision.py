@@ -48,7 +48,8 @@ def _fcl_transform(pose: np.ndarray) -> fcl.Transform:
 SHARED_GEOMETRY_CACHE = 128
 """Meshes whose FCL geometries :func:`posed_objects` keeps (a BVH of a 40k-triangle part is a
 few MB; a task has a handful of distinct meshes)."""
-_shared: OrderedDict = OrderedDict()  # (mesh content key, padding) -> (pieces, geometries)
+# (mesh content key, padding) -> (pieces, geometries)
+_shared: OrderedDict = work_clock.memo("collision.shared", OrderedDict)
 _shared_lock = threading.Lock()
 
 

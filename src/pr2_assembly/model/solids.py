@@ -54,8 +54,10 @@ COACD_WALL_S = 600.0
 COACD_WALL_FACTOR = 5.0
 POLL_S = 0.5  # how often the waiting parent looks at the child and calls the waiting hook
 # Called with what is being decomposed every POLL_S while a decomposition runs: a caller with
-# a time limit of its own (make_task's --time-limit) sets it, checks its limit there and raises
-# to stop the decomposition (the child is killed); it may also print progress.
+# a wall cap of its own (make_task's --time-limit) sets it, checks the cap there and raises to
+# stop the decomposition (the child is killed); it may also print progress. It is called at
+# wall-clock moments, so a limit on counted work is not checked there (it would end elsewhere
+# on a loaded machine).
 WAITING_HOOK: ContextVar[Callable[[str], None] | None] = ContextVar("coacd_waiting", default=None)
 
 _memory: dict[str, list[Piece]] = {}

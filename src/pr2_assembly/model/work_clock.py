@@ -75,6 +75,39 @@ class _ThreadClock(threading.local):
 _clock = _ThreadClock()
 
 
+_MEMOS: dict[str, dict] = {}  # name -> a cache whose misses count units (:func:`memo`)
+
+
+def memo(name: str, kind=dict) -> dict:
+    """A new cache (a ``kind()``, a dict or an OrderedDict) registered under ``name``, cleared by
+    :func:`fresh_memos`. Every cache whose misses count units must be one: a hit counts nothing,
+    so a warm cache would make make_task's count (and its limit's verdict) hang on what the
+    process ran before."""
+    if name in _MEMOS:
+        raise ValueError(f"work_clock.memo: {name!r} registered twice")
+    _MEMOS[name] = cache = kind()
+    return cache
+
+
+def fresh_memos() -> None:
+    """Empty every :func:`memo` cache (make_task's start: its count a function of its inputs).
+
+    In place (``clear``), so a module's reference stays the registered cache."""
+    for cache in _MEMOS.values():
+        cache.clear()
+
+
+@contextmanager
+def uncounted():
+    """Count nothing of the enclosed work on this thread (a once-a-process warm-up, which a
+    later run would not count)."""
+    saved = _clock.units, _clock.geometry
+    try:
+        yield
+    finally:
+        _clock.units, _clock.geometry = saved
+
+
 class WallCapError(AssemblyError):
     """A call's wall-clock safety cap passed: the run fails (no other choice is tried)."""
 

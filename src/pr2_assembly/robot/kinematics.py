@@ -119,7 +119,8 @@ class ArmKinematics:
         self._ones = np.ones(7)
         self._settings = np.array([ZOOM_STOP_RAD, POSITION_TOLERANCE_M, ORIENTATION_TOLERANCE_RAD])
         if not _WARM[0]:  # load the compiled kernels now (~0.2 s), not inside a timed first query
-            _WARM[0] = self.ik(self.fk(self.mid), self.mid).success
+            with work_clock.uncounted():  # once a process: a later make_task would not count it
+                _WARM[0] = self.ik(self.fk(self.mid), self.mid).success
 
     # ----------------------------------------------------------------- forward kinematics
     def fk(self, q) -> np.ndarray:
