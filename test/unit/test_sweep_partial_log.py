@@ -50,6 +50,36 @@ def test_a_second_sweep_of_the_same_file_is_refused_and_the_first_keeps_every_ru
         assert second.saved == {} and len(read_records(path)[0]) == 1
 
 
+def test_a_forked_child_outliving_its_sweep_does_not_keep_the_lock(tmp_path):
+    """A flock belongs to the open file every fork shares: a worker (or its CoACD child) left
+    alive after a stopped sweep kept it, and the printed ``--resume`` was refused as busy."""
+    path = tmp_path / "fake.partial.jsonl"
+    log, _ = PartialLog.open(path, ARGS, resume=False)
+    log.append("fake", "a", 1)
+    child = os.fork()
+    if child == 0:  # the child lives on after the sweep has closed its log
+        time.sleep(3.0)
+        os._exit(0)
+    try:
+        log.close()
+        with PartialLog.open(path, ARGS, resume=True)[0] as resumed:  # not BusyError
+            assert resumed.saved == {("fake", "a"): 1}
+    finally:
+        os.kill(child, signal.SIGKILL)
+        os.waitpid(child, 0)
+
+
+def test_a_record_whose_pickle_cannot_load_runs_again(tmp_path):
+    path = tmp_path / "fake.partial.jsonl"
+    _log_with(path, {"a": (1, 2), "b": (3, 4)})
+    lines = path.read_bytes().splitlines()
+    record = json.loads(lines[1])
+    record["pickle"] = "gP8u"  # base64 of an unsupported pickle protocol (255)
+    path.write_bytes(b"\n".join([lines[0], json.dumps(record).encode(), lines[2]]) + b"\n")
+    with PartialLog.open(path, ARGS, resume=True)[0] as resumed:
+        assert resumed.saved == {("fake", "b"): (3, 4)}
+
+
 def test_a_file_removed_while_a_sweep_waited_for_its_lock_is_made_again(tmp_path, monkeypatch):
     """The first sweep ends (removes its file) between the second's open and its lock: the
     second's lock is then on a file with no name, so it opens the path again."""
@@ -209,6 +239,20 @@ class _RecordedPool(ProcessPoolExecutor):
         return future
 
 
+def _ended(process) -> bool:
+    """The worker has exited. Not ``is_alive()`` alone: the pool's manager thread may reap the
+    child first, and then this thread's ``waitpid`` fails and ``is_alive()`` reads True for a
+    while although the process is gone."""
+    process.join(2.0)
+    if process.exitcode is not None:
+        return True
+    try:
+        with open(f"/proc/{process.pid}/stat") as stat:
+            return stat.read().split(") ", 1)[1].startswith(("Z", "X"))
+    except FileNotFoundError:
+        return True  # reaped
+
+
 def _bar_stopped(*_args, **_kwargs):
     raise KeyboardInterrupt  # Ctrl-C once the runs are submitted, before the first is taken
 
@@ -224,7 +268,7 @@ def test_a_stop_while_the_pool_starts_ends_its_workers(where, monkeypatch, capsy
         with pytest.raises(stopping.Stopped, match="stopped: fake: 0 of 4 runs finished, not saved"):
             sweep.run_sweep(sleeping_run, ["a", "b", "c", "d"], workers=2, desc="fake")
         (pool,) = _RecordedPool.made
-        assert pool.workers and not any(p.is_alive() for p in pool.workers)  # ended, not waited for
+        assert pool.workers and all(_ended(p) for p in pool.workers)  # ended, not waited for
         assert "stopped" not in capsys.readouterr().err  # the command prints the line, not the library
     finally:
         for process in (p for pool in _RecordedPool.made for p in pool.workers if p.is_alive()):

@@ -223,7 +223,7 @@ def test_the_bench_command_resumes_refuses_other_arguments_and_cleans_up(
     assert "holds 2 saved runs of this sweep: the same command with --resume" in capsys.readouterr().err
     calls.unlink()
     assert bench_cli.main(["task", "--seeds", "5", "--no-write", "--resume", "--workers", "2"]) == 0
-    assert _calls(calls) == [list(j) for j in JOBS[2:5]]
+    assert sorted(_calls(calls)) == sorted(list(j) for j in JOBS[2:5])  # two workers: any order
     assert "fake: runs=5" in capsys.readouterr().out
     assert not log.exists()  # a finished bench has its runs in its own data
 

@@ -29,7 +29,7 @@ without ``resume`` or ``fresh`` a file holding runs is refused (:exc:`PartialLog
 from __future__ import annotations
 
 import base64
-import binascii
+import contextlib
 import fcntl
 import json
 import os
@@ -41,6 +41,22 @@ from pr2_assembly.bench.run_keys import code_digest, library_versions, sweep_key
 
 FORMAT = 1
 RUN_FIELDS = ("sweep", "stage", "job")
+
+_LOCKED_FDS: set[int] = set()
+"""Descriptors of the partial logs this process holds locked. A flock belongs to the open file,
+which every forked child shares: a worker or a CoACD child outliving a stopped sweep would keep
+the lock, and the ``--resume`` the sweep prints would be refused as busy. So a child closes them
+(close, never ``LOCK_UN``: that would release the parent's lock too)."""
+
+
+def _close_in_child() -> None:
+    for fd in _LOCKED_FDS:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    _LOCKED_FDS.clear()
+
+
+os.register_at_fork(after_in_child=_close_in_child)
 
 
 class PartialLogError(ValueError):
@@ -135,6 +151,7 @@ def _locked(path: Path) -> int:
             ) from None
         try:
             if os.path.samestat(os.fstat(fd), os.stat(path)):
+                _LOCKED_FDS.add(fd)
                 return fd
         except FileNotFoundError:
             pass
@@ -179,11 +196,11 @@ class PartialLog:
         libraries = library_versions() if libraries is None else libraries
         header = {"partial": FORMAT, "arguments": arguments, "code": code, "libraries": libraries}
         header = {"sweep": sweep_key(arguments, code, libraries), **header}
-        fd = _locked(path)
+        log = cls(path, header["sweep"], _locked(path))
         try:
-            return _opened(cls(path, header["sweep"], fd), header, resume, fresh)
+            return _opened(log, header, resume, fresh)
         except BaseException:
-            os.close(fd)
+            log.close()
             raise
 
     def reused(self, stage: str, keys: list[str]) -> dict[int, object]:
@@ -213,6 +230,7 @@ class PartialLog:
     def close(self) -> None:
         """Release the lock (the file stays, for ``--resume``)."""
         if self.fd >= 0:
+            _LOCKED_FDS.discard(self.fd)
             os.close(self.fd)
             self.fd = -1
 
@@ -256,7 +274,7 @@ def _saved(runs: list[dict], sweep: str) -> dict:
         if run["sweep"] == sweep:
             try:
                 saved[run["stage"], run["job"]] = _decode(run)
-            except (binascii.Error, pickle.UnpicklingError, EOFError):
+            except Exception:  # any damage (bad base64, pickle protocol, a module gone): run again
                 continue
     return saved
 
