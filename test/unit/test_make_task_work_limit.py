@@ -309,7 +309,7 @@ def test_every_counted_cache_is_registered_and_emptied_in_place():
 
     held = [grasps._FOUND, grasp_holds._PROPOSALS, grasp_holds._FLUSH, grasp_holds._HELD, grasp_load._PATCHES]
     held += [squeeze_holds._SQUEEZES, rest_poses._SUPPORT, release_support._SAMPLES, collision._shared]
-    assert sorted(map(id, held)) == sorted(map(id, work_clock._MEMOS.values()))
+    assert sorted(map(id, held)) == sorted(id(cache) for cache, _lock in work_clock._MEMOS.values())
     with pytest.raises(ValueError, match="registered twice"):
         work_clock.memo("grasps.found")
     grasps._FOUND["key"] = "entry"

@@ -87,11 +87,15 @@ def contact_patch(mesh, grasp) -> Patch | None:
     base planning asks again for every candidate station, 578 times for a six-part shelf."""
     tool = np.asarray(grasp.tool_in_part, dtype=float)
     key = (hash(mesh), len(mesh.vertices), len(mesh.faces), tool.tobytes(), open_width(grasp))
-    if key not in _PATCHES:
-        if len(_PATCHES) >= _PATCH_CACHE_SIZE:
-            _PATCHES.clear()
-        _PATCHES[key] = _probe_patch(mesh, grasp)
-    return _PATCHES[key]
+    if key in _PATCHES:  # a cached None (no patch) is an answer too
+        try:
+            return _PATCHES[key]
+        except KeyError:  # another thread cleared the cache between the test and the read
+            pass
+    if len(_PATCHES) >= _PATCH_CACHE_SIZE:
+        _PATCHES.clear()
+    patch = _PATCHES[key] = _probe_patch(mesh, grasp)
+    return patch
 
 
 def _probe_patch(mesh, grasp) -> Patch | None:

@@ -229,8 +229,9 @@ _FOUND_KEPT = 32
 def _found(mesh, samples: int, approaches: int, depth: float, seed: int, heartbeat) -> list:
     """Candidates (pose, width) at every surface sample: the first wall and across a hollow."""
     key = (hash(mesh), len(mesh.faces), samples, approaches, round(depth, 9), seed)
-    if key in _FOUND:
-        return _FOUND[key]
+    cached = _FOUND.get(key)  # one read: a node's other thread may clear the cache meanwhile
+    if cached is not None:
+        return cached
     rng = np.random.default_rng(seed)
     points, faces = _sample_surface(mesh, samples, rng)
     found = []

@@ -49,8 +49,8 @@ SHARED_GEOMETRY_CACHE = 128
 """Meshes whose FCL geometries :func:`posed_objects` keeps (a BVH of a 40k-triangle part is a
 few MB; a task has a handful of distinct meshes)."""
 # (mesh content key, padding) -> (pieces, geometries)
-_shared: OrderedDict = work_clock.memo("collision.shared", OrderedDict)
 _shared_lock = threading.Lock()
+_shared: OrderedDict = work_clock.memo("collision.shared", OrderedDict, lock=_shared_lock)
 
 
 def shared_geometries(mesh: trimesh.Trimesh, padding: float = 0.0) -> tuple[tuple, tuple]:

@@ -75,17 +75,18 @@ class _ThreadClock(threading.local):
 _clock = _ThreadClock()
 
 
-_MEMOS: dict[str, dict] = {}  # name -> a cache whose misses count units (:func:`memo`)
+_MEMOS: dict[str, tuple] = {}  # name -> (a cache whose misses count units, its lock or None)
 
 
-def memo(name: str, kind=dict) -> dict:
+def memo(name: str, kind=dict, lock=None) -> dict:
     """A new cache (a ``kind()``, a dict or an OrderedDict) registered under ``name``, cleared by
-    :func:`fresh_memos`. Every cache whose misses count units must be one: a hit counts nothing,
-    so a warm cache would make make_task's count (and its limit's verdict) hang on what the
-    process ran before."""
+    :func:`fresh_memos` (holding ``lock``, the one its module takes round its reads, if any).
+    Every cache whose misses count units must be one: a hit counts nothing, so a warm cache
+    would make make_task's count (and its limit's verdict) hang on what the process ran before."""
     if name in _MEMOS:
         raise ValueError(f"work_clock.memo: {name!r} registered twice")
-    _MEMOS[name] = cache = kind()
+    cache = kind()
+    _MEMOS[name] = (cache, lock)
     return cache
 
 
@@ -93,8 +94,12 @@ def fresh_memos() -> None:
     """Empty every :func:`memo` cache (make_task's start: its count a function of its inputs).
 
     In place (``clear``), so a module's reference stays the registered cache."""
-    for cache in _MEMOS.values():
-        cache.clear()
+    for cache, lock in _MEMOS.values():
+        if lock is None:
+            cache.clear()
+        else:
+            with lock:
+                cache.clear()
 
 
 @contextmanager
