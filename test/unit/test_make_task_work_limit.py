@@ -159,6 +159,42 @@ def test_a_second_make_task_in_the_process_counts_the_same(counted, tmp_path):
     assert_same_world(tmp_path / "again", first)
 
 
+def test_a_second_make_task_while_one_runs_in_the_process_is_refused_in_one_line(counted, tmp_path):
+    """Each make_task empties the counted caches at its start: one started in another thread
+    while the first runs would take the first's caches away midway, so it is refused (BUSY),
+    and the first writes its task as alone."""
+    import threading
+
+    from pr2_assembly.authoring import task_making
+    from pr2_assembly.model.errors import AssemblyError, ErrorCode
+
+    source, first, _ = counted
+    started, release, refused = threading.Event(), threading.Event(), []
+    real = task_making._make_task
+
+    def held(*args):
+        started.set()
+        release.wait(60)
+        return real(*args)
+
+    task_making._make_task = held
+    try:
+        runner = threading.Thread(target=make_task, args=(source, tmp_path / "first"), kwargs={"seed": 3})
+        runner.start()
+        assert started.wait(60)
+        busy = r"^make_task: another make_task is running in this process"
+        with pytest.raises(AssemblyError, match=busy) as err:
+            make_task(source, tmp_path / "second", seed=3)
+        refused.append(err.value.code)
+    finally:
+        release.set()
+        runner.join(300)
+        task_making._make_task = real
+    assert refused == [ErrorCode.BUSY] and "\n" not in str(err.value)
+    assert not (tmp_path / "second").exists()
+    assert_same_world(tmp_path / "first", first)
+
+
 _FRESH_PROCESS = """
 import json, sys
 from pr2_assembly.authoring import make_task

@@ -16,6 +16,7 @@ validated by the task loader before it is reported.
 from __future__ import annotations
 
 import shutil
+import threading
 from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
@@ -54,6 +55,7 @@ from pr2_assembly.authoring.task_layout import (
 )
 from pr2_assembly.base_planning import base_world
 from pr2_assembly.model import Part, Task, load_task, resolve_task_folder, work_clock
+from pr2_assembly.model.errors import AssemblyError, ErrorCode
 from pr2_assembly.model.ordering import quantised
 from pr2_assembly.robot.gripper import torso_pose
 
@@ -268,6 +270,11 @@ def _swap_in(staging: Path, out: Path) -> None:
     staging.rmdir()
 
 
+_ONE_AT_A_TIME = threading.Lock()
+"""make_task empties the counted caches at its start (:func:`.work_clock.fresh_memos`): a second
+one running in another thread of the process would lose its caches midway and count more."""
+
+
 def make_task(
     source,
     out,
@@ -327,6 +334,20 @@ def make_task(
     """
     way = build_way(upside_down, turn)  # a clash of the two is reported before any reading
     tolerance = DEFAULT_TOLERANCE_M if tolerance is None else float(tolerance)
+    if not _ONE_AT_A_TIME.acquire(blocking=False):
+        raise AssemblyError(
+            "make_task: another make_task is running in this process (each empties the caches the "
+            "other counts on): run them one after the other, or in separate processes",
+            ErrorCode.BUSY,
+        )
+    try:
+        return _make_task(source, out, scene, base, way, seed, tolerance, time_limit_s, assembly_room_m)
+    finally:
+        _ONE_AT_A_TIME.release()
+
+
+def _make_task(source, out, scene, base, way, seed, tolerance, time_limit_s, assembly_room_m):
+    """:func:`make_task`'s work, with its arguments checked, one a process at a time."""
     work_clock.fresh_memos()  # cold caches: the count (and the limit's verdict) a function of the inputs
     progress = Progress(time_limit_s)
     token = running(progress)
