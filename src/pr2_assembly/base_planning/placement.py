@@ -47,7 +47,7 @@ TORSO_HEIGHTS_M = (TORSO_SOFT_LIMITS_M[0], 0.1, 0.2, TORSO_SOFT_LIMITS_M[1])
 REACHERS = 4
 """Candidates that reach the step compared by how many later steps they also reach."""
 KEEP_EXAMINED = 24
-"""Reaching candidates a search with a ``keep`` test examines at most (see :func:`_reachers`): a
+"""Reaching candidates a search with a ``keep`` test examines at most (see :func:`reachers`): a
 pick station's place search costs about a second when it fails."""
 LOOK_AHEAD = 6
 YAW_COST_M = 0.2
@@ -144,21 +144,9 @@ def choose_station(
     return None
 
 
-def _reachers(
-    task: Task,
-    reach: StepReach,
-    current: RobotSetup,
-    world: CollisionWorld,
-    margin,
-    arms=True,
-    keep=None,
-    **kw,
-):
-    """The first :data:`REACHERS` collision-free candidates that reach the step, cheapest first
-    (``arms``: see :meth:`StepReach.label`; ``kw``: passed to :func:`candidates`). ``keep(robot,
-    label)``: a candidate counts only if it also passes this (a pick station whose held part
-    some place station reaches), among the first :data:`KEEP_EXAMINED` that reach."""
-    return list(reachers(task, reach, current, world, margin, arms, keep, **kw))
+def _reachers(*args, **kw) -> list:
+    """Every item of :func:`reachers` (same arguments), as a list: a search that uses them all."""
+    return list(reachers(*args, **kw))
 
 
 def reachers(
@@ -171,7 +159,12 @@ def reachers(
     keep=None,
     **kw,
 ):
-    """:func:`_reachers`' items, each found only when the one before has been used: a pick
+    """The first :data:`REACHERS` collision-free candidates that reach the step, cheapest first
+    (``arms``: see :meth:`StepReach.label`; ``kw``: passed to :func:`candidates`). ``keep(robot,
+    label)``: a candidate counts only if it also passes this (a pick station whose held part
+    some place station reaches), among the first :data:`KEEP_EXAMINED` that reach.
+
+    Each is found only when the one before has been used: a pick
     search drives from the first and stops there when the drive is found, and the eager list
     checked three more pick stations and their place searches for nothing (the 16-board
     shelf: 76 pick stations' place checks for 19 handoffs, each found at its first pick)."""
