@@ -368,6 +368,7 @@ def swallowing_run(job):
 
 def test_a_stop_the_run_swallowed_still_stops_the_sweep_and_the_run_is_not_saved(tmp_path, capsys):
     log = tmp_path / "words.partial.jsonl"
+    sigint_before = signal.getsignal(signal.SIGINT)  # ignored when the suite runs under nohup
     with PartialLog.open(log, ARGS, resume=False)[0] as partial, pytest.raises(KeyboardInterrupt) as stop:
         sweep.run_sweep(swallowing_run, WORDS, workers=1, partial=partial, desc="words")
     assert "words: 2 of 6 runs saved" in str(stop.value) and stop.value.signum == signal.SIGTERM
@@ -375,7 +376,7 @@ def test_a_stop_the_run_swallowed_still_stops_the_sweep_and_the_run_is_not_saved
     stopping.stop_point("a later run's step")
     assert [r["result"] for r in read_records(log)[0][1:]] == ["WORD0", "WORD1"]  # not word2's
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the sweep's handler is gone
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is sigint_before
     with PartialLog.open(log, ARGS, resume=True)[0] as partial:
         assert sweep.run_sweep(str.upper, WORDS, workers=1, partial=partial, desc="words") == [
             w.upper() for w in WORDS
