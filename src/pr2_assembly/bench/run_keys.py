@@ -17,8 +17,6 @@ import platform
 from collections import Counter
 from pathlib import Path
 
-import pr2_assembly
-
 # the pip distributions a run computes with; their versions go into the sweep's key
 LIBRARIES = ("numpy", "scipy", "trimesh", "python-fcl", "ompl", "coacd", "numba")
 NO_METADATA = ("ode",)  # PyODE from Debian has no pip metadata: its module file's digest instead
@@ -34,39 +32,66 @@ def folder_digest(folder: Path) -> str:
 
 
 def package_folders() -> list[Path]:
-    """The folders of the ``pr2_assembly`` modules: its ``__path__``, which in a catkin devel
-    space is the generated messages' folder and the checkout's ``src/pr2_assembly``, installed
-    one folder in ``site-packages`` or ``dist-packages``."""
-    return [Path(folder).resolve() for folder in pr2_assembly.__path__]
+    """The folder of the ``pr2_assembly`` package that holds this very module, found from its
+    ``__file__``: ``src/pr2_assembly`` in a checkout or a catkin devel space, the package's folder
+    in ``site-packages``, ``dist-packages`` or a catkin install space, or wherever it was copied
+    and imported from. Not the rest of ``pr2_assembly.__path__``: a devel space's stub
+    (generated messages and an ``__init__.py`` that names the workspace's absolute path) would
+    make the key depend on where the workspace is."""
+    return [Path(__file__).resolve().parents[1]]
+
+
+def _not_found_errors() -> tuple[type[Exception], ...]:
+    """What :func:`.robot_model.package_root` raises when the robot model is nowhere: rospkg
+    missing (ImportError), or no ROS package path that holds ``pr2_assembly`` (ResourceNotFound)."""
+    try:
+        from rospkg import ResourceNotFound
+    except ImportError:
+        return (ImportError,)
+    return (ImportError, ResourceNotFound)
 
 
 def robot_folder() -> Path | None:
-    """The robot model (``urdf/``) the runs load, or None when it cannot be found."""
+    """The robot model (``urdf/``) the runs load, or None when it cannot be found (the package
+    imported from a copy, outside any ROS package path: the runs cannot load it either)."""
     from pr2_assembly.robot import robot_model
 
     try:
         folder = robot_model.package_root() / "urdf"
-    except ImportError:  # installed without rospkg: the share folder cannot be found
+    except _not_found_errors():
         return None
     return folder if folder.is_dir() else None
+
+
+def _files(folder: Path) -> list[Path]:
+    """The files under ``folder``, sorted, without the caches (``__pycache__``: numba and Python
+    write and rename files there while a sweep hashes); a folder that is missing has none."""
+    found = []
+    for parent, folders, names in os.walk(folder):  # os.walk skips a folder that vanished
+        folders[:] = sorted(f for f in folders if f != "__pycache__")
+        found += [Path(parent) / name for name in names]
+    return sorted(p for p in found if p.is_file())
 
 
 def code_digest(folders: tuple[Path | None, ...] | None = None) -> str:
     """16 hex of SHA-256 over the package's Python sources and robot model (default
     :func:`package_folders` and :func:`robot_folder`; not the caches), each file named relative
     to its folder's parent (``pr2_assembly/...``, ``urdf/...``), so the same folders at another
-    path agree. Raises RuntimeError when no Python source is found, or (default folders) when
-    this very module is not among them: a key of nothing would reuse the runs of any code."""
+    path agree; a None folder (no robot model found) is hashed as such. Raises RuntimeError
+    when no Python source is found, or (default folders) when this very module is not among
+    them: a key of nothing would reuse the runs of any code."""
     mine, given = Path(__file__).resolve(), folders is not None
     folders = folders if given else (*package_folders(), robot_folder())
     digest, sources, seen_mine = hashlib.sha256(), 0, False
-    for folder in (Path(f) for f in folders if f is not None):
-        for path in sorted(p for p in folder.rglob("*") if p.is_file()):
-            if "__pycache__" not in path.parts:
-                sources += path.suffix == ".py"
-                seen_mine |= path.resolve() == mine
-                name = path.relative_to(folder.parent).as_posix()
-                digest.update(name.encode() + b"\0" + path.read_bytes())
+    for folder in folders:
+        if folder is None:
+            digest.update(b"\0robot model not found\0")
+            continue
+        for path in _files(Path(folder)):
+            sources += path.suffix == ".py"
+            seen_mine |= path.resolve() == mine
+            name = path.relative_to(Path(folder).parent).as_posix()
+            digest.update(name.encode() + b"\0" + path.read_bytes())
     if not sources or not (given or seen_mine):
         raise RuntimeError(
             f"code digest: the package's sources are not under {folders}: cannot key the sweep"
