@@ -92,11 +92,14 @@ def test_the_rows_of_made_tasks_come_from_the_database(tmp_path, monkeypatch, wo
     assert line.startswith(f"furniture_bench: models={len(rows)} tasks=2 assembled_runs=3/4")
 
 
-def test_a_task_made_for_a_cluster_is_shipped_back_as_a_bundle(tmp_path, monkeypatch):
-    """With a Dask scheduler make_task runs on a worker, maybe another machine: the folder it
-    wrote comes back packed, and a model without a task ships nothing."""
+def test_a_task_made_comes_back_as_a_bundle_and_its_folder_is_gone(tmp_path, monkeypatch):
+    """make_task runs where the sweep sends it (maybe another machine): the folder it wrote
+    comes back packed, whole (what a partial log saves), the temporary folder is removed, and a
+    model without a task ships nothing."""
+    written = []
 
     def fake_make(model, _scale, out):
+        written.append(out)
         if model == "stool":
             out.mkdir(parents=True)
             (out / "task.yaml").write_text("name: fb_stool\n")
@@ -104,10 +107,8 @@ def test_a_task_made_for_a_cluster_is_shipped_back_as_a_bundle(tmp_path, monkeyp
         return "no assembly order"
 
     monkeypatch.setattr(bench_furniture_bench, "_make", fake_make)
-    error, task = bench_furniture_bench.make_one(("stool", 1.0, str(tmp_path / "stool"), True))
+    error, task = bench_furniture_bench.make_one(("stool", 1.0))
     assert error == "" and isinstance(task, sweep.TaskBundle) and task.name == "stool"
     assert (sweep.unpack(task, tmp_path / "unpacked") / "task.yaml").read_text() == "name: fb_stool\n"
-    assert bench_furniture_bench.make_one(("desk", 1.0, str(tmp_path / "desk"), True)) == (
-        "no assembly order",
-        str(tmp_path / "desk"),
-    )
+    assert bench_furniture_bench.make_one(("desk", 1.0)) == ("no assembly order", None)
+    assert [out.name for out in written] == ["stool", "desk"] and not written[0].parent.exists()

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import pytest
 
+from pr2_assembly.authoring import FURNITURE_BENCH_MODELS as MODELS
 from pr2_assembly.bench import bench_furniture_bench, stopping, sweep
 from pr2_assembly.bench.partial import OtherSweepError, PartialLog, read_records
 from pr2_assembly.bench.run_keys import folder_digest, job_key
@@ -147,7 +148,12 @@ def test_a_task_folder_keys_by_its_content_not_its_path(tmp_path):
 
 
 def _made(model: str, _scale: float, out: Path) -> str:
-    """make_task faked: a task folder of the same bytes each time, for the stool and the desk."""
+    """make_task faked: a task folder of the same bytes each time, for the stool and the desk;
+    each call is recorded (``["make", model]``), and ``STOP["at"] == ["make", model]`` stops it."""
+    if ["make", model] == STOP["at"]:
+        raise KeyboardInterrupt
+    with open(STOP["calls"], "a") as calls:
+        calls.write(json.dumps(["make", model, os.getpid()]) + "\n")
     if model not in ("stool", "desk"):
         return "no"
     Path(out).mkdir(parents=True)
@@ -179,13 +185,23 @@ def _furniture_sweep(folder: Path, partial=None, workers=1) -> tuple[list, list]
     return rows, runs
 
 
-def test_a_resumed_furniture_bench_gives_the_rows_and_database_of_a_whole_one(tmp_path, calls, monkeypatch):
-    """make_task runs again (its tasks are temporary), the saved runs of its tasks are reused."""
+def _fake_furniture_bench(monkeypatch):
     monkeypatch.setattr(bench_furniture_bench, "_make", _made)
     monkeypatch.setattr(bench_furniture_bench, "run_one", fake_pipeline)
     monkeypatch.setattr(bench_furniture_bench, "plot", lambda rows, scale: None)
+
+
+def _ran(calls: Path) -> list[list]:
+    return sorted(c[:2] for c in map(json.loads, calls.read_text().splitlines())) if calls.exists() else []
+
+
+def test_a_resumed_furniture_bench_gives_the_rows_and_database_of_a_whole_one(tmp_path, calls, monkeypatch):
+    """The tasks made are saved with the runs: a resumed sweep makes none of them again (minutes
+    a model) and runs only the runs not saved, with a whole sweep's rows and database."""
+    _fake_furniture_bench(monkeypatch)
     (tmp_path / "whole").mkdir(), (tmp_path / "stopped").mkdir()
     whole = _furniture_sweep(tmp_path / "whole")
+    assert [c for c in _ran(calls) if c[0] == "make"] == [["make", m] for m in sorted(MODELS)]
     log = tmp_path / "stopped" / "fb.partial.jsonl"
     STOP["at"] = ["desk", 2]  # the desk's runs first (sorted models), the stool's after
     with PartialLog.open(log, ARGS, resume=False)[0] as stopped, pytest.raises(KeyboardInterrupt):
@@ -194,10 +210,27 @@ def test_a_resumed_furniture_bench_gives_the_rows_and_database_of_a_whole_one(tm
     calls.unlink()
     with PartialLog.open(log, ARGS, resume=True)[0] as resumed:
         assert _same(_furniture_sweep(tmp_path / "stopped", resumed, workers=2), whole)
-    ran = sorted(c[:2] for c in map(json.loads, calls.read_text().splitlines()))
-    assert ran == [["desk", 2], ["stool", 0], ["stool", 1], ["stool", 2]]
+        assert resumed.reused_runs == len(MODELS) + 2  # every make_task, the desk's first runs
+    assert _ran(calls) == [["desk", 2], ["stool", 0], ["stool", 1], ["stool", 2]]  # no make_task
     desk = next(r for r in whole[0] if r["model"] == "desk")
     assert len(whole[1]) == 6 and (desk["assembled"], desk["runs"]) == (2, 3)
+
+
+def test_a_furniture_bench_stopped_in_make_task_makes_only_the_tasks_left(tmp_path, calls, monkeypatch):
+    _fake_furniture_bench(monkeypatch)
+    (tmp_path / "whole").mkdir(), (tmp_path / "stopped").mkdir()
+    whole = _furniture_sweep(tmp_path / "whole")
+    log = tmp_path / "stopped" / "fb.partial.jsonl"
+    STOP["at"] = ["make", "stool"]  # the last model: the others' make_task is saved
+    with PartialLog.open(log, ARGS, resume=False)[0] as stopped, pytest.raises(KeyboardInterrupt):
+        _furniture_sweep(tmp_path / "stopped", stopped)
+    STOP["at"] = None
+    calls.unlink()
+    with PartialLog.open(log, ARGS, resume=True)[0] as resumed:
+        assert _same(_furniture_sweep(tmp_path / "stopped", resumed), whole)
+    assert _ran(calls) == [["desk", s] for s in range(3)] + [["make", "stool"]] + [
+        ["stool", s] for s in range(3)
+    ]
 
 
 def test_the_bench_command_resumes_refuses_other_arguments_and_cleans_up(

@@ -43,40 +43,53 @@ def _reason(message: str) -> str:
     return f"{kind} (busy cores)" if "(busy cores:" in message else kind
 
 
-def make_one(job: tuple) -> tuple[str, object]:
-    """One model's make_task: ``(model, scale, out folder, ship)`` -> (its one-line error, ""
-    when made; the task folder, packed as a :class:`sweep.TaskBundle` when ``ship``: the
-    folder was written on the worker, which may be another machine)."""
-    model, scale, out, ship = job
-    error = _make(model, scale, Path(out))
-    return error, (sweep.bundle(Path(out)) if ship and not error else out)
+def make_one(job: tuple) -> tuple[str, sweep.TaskBundle | None]:
+    """One model's make_task, ``(model, scale)`` -> (its one-line error, "" when made; the task
+    folder's files as a :class:`sweep.TaskBundle`, None when not made). The folder is written in
+    a temporary folder of the process that runs this (maybe another machine) and comes back
+    packed, so the result holds the whole task: the sweep's partial log saves it, and a resumed
+    sweep reuses it instead of making the task again (minutes a model). The job names only what
+    make_task computes from, so it keys the same on ``--resume``."""
+    model, scale = job
+    with tempfile.TemporaryDirectory(prefix="furniture_bench_make_") as folder:
+        out = Path(folder) / model
+        error = _make(model, scale, out)
+        return error, (None if error else sweep.bundle(out))
+
+
+def make_tasks(scale: float, options: sweep.Options) -> tuple[dict[str, str], dict[str, sweep.TaskBundle]]:
+    """make_task of every model at ``scale`` through :func:`sweep.run_sweep` (saved in
+    ``options.partial``, so a resumed sweep makes only the tasks it had not made):
+    ``({model: make_task's error, "" when made}, {model: its task, packed})``."""
+    from pr2_assembly.authoring import FURNITURE_BENCH_MODELS as MODELS
+
+    written = sweep.run_sweep(
+        make_one,
+        [(model, scale) for model in MODELS],
+        **options.engine(),
+        desc=f"furniture-bench make_task (scale {scale:g})",
+        describe=lambda job: job[0],
+    )
+    errors = {model: error for model, (error, _task) in zip(MODELS, written)}
+    return errors, {model: task for model, (error, task) in zip(MODELS, written) if not error}
 
 
 def run(seeds, scale: float = 1.0, options: sweep.Options | None = None) -> tuple[list[dict], str]:
-    """Rows (one a model) and the summary line. make_task of every model, then every run of
-    every task made, go through :func:`sweep.run_sweep` (``options``: workers or a Dask
-    scheduler). The runs also go to ``bench/data/furniture_bench.db`` (OMPL's format), from
-    which the rows of the models whose task was made are drawn; a model without a task keeps
-    make_task's error."""
-    from pr2_assembly.authoring import FURNITURE_BENCH_MODELS as MODELS
-
+    """Rows (one a model) and the summary line. make_task of every model (:func:`make_tasks`),
+    then every run of every task made, go through :func:`sweep.run_sweep` (``options``: workers
+    or a Dask scheduler, and the partial log). The runs also go to
+    ``bench/data/furniture_bench.db`` (OMPL's format), from which the rows of the models whose
+    task was made are drawn; a model without a task keeps make_task's error."""
     options = options or sweep.Options(workers=1)
-    ship = bool(options.scheduler)
+    errors, tasks = make_tasks(scale, options)
     with tempfile.TemporaryDirectory(prefix="furniture_bench_") as folder:
-        written = sweep.run_sweep(
-            make_one,
-            [(model, scale, str(Path(folder) / model), ship) for model in MODELS],
-            # not saved: a task lives in this temporary folder, gone on --resume; made again,
-            # a task of the same bytes keys its saved runs (run_keys.job_key), so they are reused
-            **{**options.engine(), "partial": None},
-            desc=f"furniture-bench make_task (scale {scale:g})",
-            describe=lambda job: job[0],
-        )
-        errors = {model: error for model, (error, _task) in zip(MODELS, written)}
-        jobs = [
-            (task, seed, "verified", "RRTConnect") for (error, task) in written if not error for seed in seeds
-        ]
-        model_of = {sweep.folder_name(task): m for m, (error, task) in zip(MODELS, written) if not error}
+        # a cluster's workers get the packed task with each job; local runs read it unpacked
+        # here, whose files, hence the runs' keys (run_keys.job_key), are the bundle's
+        task_of = {
+            m: t if options.scheduler else str(sweep.unpack(t, Path(folder))) for m, t in tasks.items()
+        }
+        jobs = [(task_of[m], seed, "verified", "RRTConnect") for m in tasks for seed in seeds]
+        model_of = {t.name: m for m, t in tasks.items()}
         runs = sweep.run_sweep(
             run_one, jobs, **options.engine(), desc="furniture-bench runs", describe=_describe
         )
