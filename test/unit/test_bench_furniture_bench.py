@@ -64,7 +64,7 @@ def _fake_sweep(monkeypatch):
         bench_furniture_bench, "_make", lambda m, _s, _o: "" if m in ("stool", "desk") else "no"
     )
     monkeypatch.setattr(bench_furniture_bench, "run_one", fake_run)
-    monkeypatch.setattr(bench_furniture_bench, "plot", lambda rows, scale: None)
+    monkeypatch.setattr(bench_furniture_bench, "plot", lambda rows, scale, path: None)
 
 
 @pytest.mark.parametrize("workers", [1, 2])

@@ -102,7 +102,7 @@ def test_a_bench_links_only_its_own_figures():
 
     from pr2_assembly.cli import bench as cli
 
-    fixed = SimpleNamespace(which="recover", worlds="table,chair")
+    fixed = SimpleNamespace(which="recover", worlds="table,chair", variant="")
     assert cli._its_own("recover-chair-table", fixed)
     assert not cli._its_own("recover-kit_chair-kit_stool", fixed)
-    assert cli._its_own("recover", SimpleNamespace(which="recover", worlds=""))
+    assert cli._its_own("recover", SimpleNamespace(which="recover", worlds="", variant=""))

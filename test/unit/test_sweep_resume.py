@@ -188,7 +188,7 @@ def _furniture_sweep(folder: Path, partial=None, workers=1) -> tuple[list, list]
 def _fake_furniture_bench(monkeypatch):
     monkeypatch.setattr(bench_furniture_bench, "_make", _made)
     monkeypatch.setattr(bench_furniture_bench, "run_one", fake_pipeline)
-    monkeypatch.setattr(bench_furniture_bench, "plot", lambda rows, scale: None)
+    monkeypatch.setattr(bench_furniture_bench, "plot", lambda rows, scale, path: None)
 
 
 def _ran(calls: Path) -> list[list]:

@@ -215,7 +215,7 @@ def run(
     )
     wall_s, load = time.perf_counter() - began, (load_before, os.getloadavg()[0])
     # a run on some worlds keeps its own file: the every-world runs behind the plots stay
-    data = label if names is None else "-".join([label, *(w.name for w in worlds)])
+    data = options.named(label if names is None else "-".join([label, *(w.name for w in worlds)]))
     out_dir = options.out_dir or OUT_DIR / data
     runs = [save_plan(r, out_dir) for r in runs]
     saved = {"seeds": len(list(seeds)), "compare_seeds": compare_seeds, "runs": runs}

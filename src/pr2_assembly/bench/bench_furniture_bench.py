@@ -17,7 +17,8 @@ from pr2_assembly.bench.bench_all import run_one
 from pr2_assembly.model import PACKAGE_ROOT
 from pr2_assembly.model.errors import AssemblyError
 
-PLOT = PACKAGE_ROOT / "bench" / "plots" / "furniture_bench.png"
+PLOTS_DIR = PACKAGE_ROOT / "bench" / "plots"
+NAME = "furniture_bench"  # of its data, database and figure (options.named: with its variant)
 
 
 def scene_for(scale: float) -> Path:
@@ -96,8 +97,8 @@ def run(seeds, scale: float = 1.0, options: sweep.Options | None = None) -> tupl
         runs = [{**r, "model": model_of[sweep.folder_name(job[0])]} for r, job in zip(runs, jobs)]
     rows = _rows(errors, runs, options)
     saved = {"scale": scale, "seeds": list(seeds), "rows": rows, "runs": [_without_plan(r) for r in runs]}
-    bench_data.save("furniture_bench", saved, options.data_dir)
-    plot(rows, scale)
+    bench_data.save(options.named(NAME), saved, options.data_dir)
+    plot(rows, scale, PLOTS_DIR / f"{options.named(NAME)}.png")
     made = sum(r["task"] == "made" for r in rows)
     ok = sum(r["assembled"] for r in rows)
     line = f"furniture_bench: models={len(rows)} tasks={made} assembled_runs={ok}/{len(runs)} scale={scale:g}"
@@ -115,7 +116,7 @@ def _rows(errors: dict, runs: list[dict], options: sweep.Options) -> list[dict]:
         return [_row(model, error, []) for model, error in errors.items()]
     database = ompl_db.to_database(
         [_without_plan(r) for r in runs],
-        "furniture_bench",
+        options.named(NAME),
         options,
         description="make_task, then the pipeline",
     )
@@ -141,7 +142,7 @@ def _row(model: str, error: str, runs: list[dict]) -> dict:
     }
 
 
-def plot(rows: list[dict], scale: float, path: Path = PLOT) -> Path:
+def plot(rows: list[dict], scale: float, path: Path = PLOTS_DIR / f"{NAME}.png") -> Path:
     """Bar chart: runs assembled per model (a missing task drawn as an empty bar, labelled)."""
     from pr2_assembly.bench.bench_plots import _pyplot, _save
 

@@ -172,16 +172,17 @@ def summary_rows(result: dict) -> list[dict]:
     ]
 
 
-def write_times(result: dict, folder: Path) -> list[Path]:
-    """Per-solve times as ``{solver: [ms, ...]}``: ``ik_times.json`` (CPU), ``ik_times_wall.json``.
+def write_times(result: dict, folder: Path, variant: str = "") -> list[Path]:
+    """Per-solve times as ``{solver: [ms, ...]}``: ``ik_times.json`` (CPU), ``ik_times_wall.json``
+    (``ik_times-<variant>.json`` ... for a sweep of other arguments: :meth:`.sweep.Options.named`).
 
     Values are rounded to 0.1 us; the order is the targets' order for every solver.
     """
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    for key, name in (("cpu_ms", "ik_times.json"), ("wall_ms", "ik_times_wall.json")):
+    for key, name in (("cpu_ms", "ik_times"), ("wall_ms", "ik_times_wall")):
         data = {s: np.round(found[key], 4).tolist() for s, found in result["solvers"].items()}
-        path = folder / name
+        path = folder / f"{name}{'-' + variant if variant else ''}.json"
         path.write_text(json.dumps(data, separators=(",", ":")) + "\n")
         paths.append(path)
     return paths
@@ -214,7 +215,12 @@ def write_database(result: dict, options) -> Path:
     ``options``: a :class:`sweep.Options`)."""
     runs = ompl_runs(result)
     return ompl_db.to_database(
-        runs, "ik", options, OMPL_PROPERTIES, description="one IK solve a run", time_limit_s=TIME_CAP_S
+        runs,
+        options.named("ik"),
+        options,
+        OMPL_PROPERTIES,
+        description="one IK solve a run",
+        time_limit_s=TIME_CAP_S,
     )
 
 

@@ -171,7 +171,12 @@ def run(
             raw += _raw(names[-1], seeds, results[k * len(seeds) : (k + 1) * len(seeds)])
     description = "free-flying MSL problem, whole object plan"
     database = ompl_db.to_database(
-        raw, "msl", options, OMPL_PROPERTIES, description=description, time_limit_s=time_budget_s
+        raw,
+        options.named("msl"),
+        options,
+        OMPL_PROPERTIES,
+        description=description,
+        time_limit_s=time_budget_s,
     )
     runs = ompl_db.load_runs(database, OMPL_PROPERTIES)  # the table comes from the database
     rows = [_problem_row(name, time_budget_s, runs) for name in names]

@@ -219,7 +219,7 @@ def run(
         for j, planner in enumerate(planners):
             mine = plans[(k * len(planners) + j) * len(seeds) :][: len(seeds)]
             raw += [_raw(world, planner, s, parts, plan) for s, plan in zip(seeds, mine)]
-    bench_data.save("object", {"time_budget_s": time_budget_s, "plans": raw}, options.data_dir)
+    bench_data.save(options.named("object"), {"time_budget_s": time_budget_s, "plans": raw}, options.data_dir)
     rows = _rows(ompl_db.load_runs(_to_database(raw, options, time_budget_s), OMPL_PROPERTIES))
     return rows, summary_line(rows)
 
@@ -260,7 +260,7 @@ def _to_database(raw: list[dict], options: sweep.Options, budget: float) -> Path
     """The plans as OMPL benchmark logs (``out/bench/object/ompl_logs``) -> ``object.db``."""
     description = "whole-world object planning (every part, in order)"
     return ompl_db.to_database(
-        raw, "object", options, OMPL_PROPERTIES, description=description, time_limit_s=budget
+        raw, options.named("object"), options, OMPL_PROPERTIES, description=description, time_limit_s=budget
     )
 
 

@@ -139,16 +139,18 @@ def _describe(job: tuple) -> str:
 
 
 def run(
-    worlds_dir: Path, seeds=range(5), names=None, workers: int | None = 1, partial=None
+    worlds_dir: Path, seeds=range(5), names=None, workers: int | None = 1, partial=None, variant: str = ""
 ) -> tuple[list[dict], str]:
     """Rows (one a fault kind, then all) and the last line (see the module docstring); every
     fixed-base world (:func:`fixed_base`) unless ``names`` are given; the runs on ``workers``
     processes (:func:`.sweep.run_sweep`; None: one a core), seed by seed, so that a sweep
     stopped early has every world at its first seeds in ``partial`` (a
-    :class:`.partial.PartialLog`: ``--resume`` runs only the others)."""
+    :class:`.partial.PartialLog`: ``--resume`` runs only the others); ``variant``: what tells
+    the sweep from the default one, in its files' names (:meth:`.sweep.Options.named`)."""
     worlds = sorted(p for p in Path(worlds_dir).iterdir() if (p / "task.yaml").is_file())
     worlds = [w for w in worlds if w.name in names] if names is not None else list(filter(fixed_base, worlds))
     label = "recover" if names is None else "-".join(["recover", *(w.name for w in worlds)])
+    label = sweep.Options(variant=variant).named(label)
     jobs = [(str(world), seed, kind) for seed in seeds for world in worlds for kind in KINDS]
     runs = sweep.run_sweep(_job, jobs, workers=workers, partial=partial, desc="recover", describe=_describe)
     runs = sorted(runs, key=lambda r: (r["world"], r["seed"], KINDS.index(r["kind"])))

@@ -200,7 +200,7 @@ def run(
     parts = lambda job: ASSEMBLIES[job[0]][1](job[1])  # noqa: E731 (the largest first: shortest sweep)
     engine = {**options.engine(), "desc": "bench scale", "describe": describe, "cost": parts}
     runs = sweep.run_sweep(run_size, jobs, **engine)
-    bench_data.save("scale", {"seed": seed, "runs": runs}, options.data_dir)
+    bench_data.save(options.named("scale"), {"seed": seed, "runs": runs}, options.data_dir)
     runs = from_database(to_database(runs, options), jobs)
     return [_row(r) for r in runs], "scale: " + "; ".join(_line(kind, runs) for kind in kinds)
 
@@ -221,7 +221,9 @@ def to_database(runs: list[dict], options: sweep.Options) -> Path:
         for run in runs
     ]
     description = "make_task of a generated assembled model, then planning up to the arm stage"
-    return ompl_db.to_database(ompl_runs, "scale", options, OMPL_PROPERTIES, description=description)
+    return ompl_db.to_database(
+        ompl_runs, options.named("scale"), options, OMPL_PROPERTIES, description=description
+    )
 
 
 def _seconds(run: dict) -> list[float]:

@@ -175,10 +175,11 @@ def _config(source: str) -> str:
 def _through_database(rows: list[dict], options) -> list[dict]:
     """The rows as OMPL runs into ``sim.db``, and the table's rows read back from it."""
     runs = [row | {"world": row["scene"], "planner": _config(row["source"]), "seed": 0} for row in rows]
+    options = options or sweep.Options(workers=1)
     database = ompl_db.to_database(
         runs,
-        "sim",
-        options or sweep.Options(workers=1),
+        options.named("sim"),
+        options,
         OMPL_PROPERTIES,
         description="execute the motions in ODE, one source a run",
     )

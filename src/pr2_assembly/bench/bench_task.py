@@ -147,4 +147,6 @@ def _rows(runs: list[dict], keys: list[tuple]) -> list[dict]:
 
 def _to_database(rows: list[dict], options: sweep.Options) -> Path:
     description = "task planning (order of moves) of the whole task, one call a run"
-    return ompl_db.to_database(_ompl_runs(rows), "task", options, OMPL_PROPERTIES, description=description)
+    return ompl_db.to_database(
+        _ompl_runs(rows), options.named("task"), options, OMPL_PROPERTIES, description=description
+    )

@@ -146,7 +146,8 @@ class Options:
     Dask ``scheduler`` (an address or a ``distributed.Client``); ``out_dir`` for the runs'
     output folders (None: ``out/bench/<data>``), ``data_dir`` for the saved data; ``command``
     and ``machine`` describe the sweep in its OMPL logs; ``partial`` saves each finished run
-    (and gives back those saved before: ``--resume``)."""
+    (and gives back those saved before: ``--resume``); ``variant`` tells the sweep from its
+    bench's default one (:meth:`named`)."""
 
     workers: int | None = None
     scheduler: object = ""
@@ -155,6 +156,14 @@ class Options:
     command: str = ""
     machine: str = ""
     partial: PartialLog | None = None
+    variant: str = ""
+
+    def named(self, name: str) -> str:
+        """The name of a file of this sweep (its data, database, OMPL logs' folder, figure):
+        ``<name>-<variant>`` when the bench ran with other arguments than its defaults
+        (``furniture_bench-scale4``), so two sweeps of one bench that compute other runs never
+        write the same file; ``name`` itself for the default sweep."""
+        return f"{name}-{self.variant}" if self.variant else name
 
     def engine(self) -> dict:
         """The keyword arguments of :func:`run_sweep` that choose where the runs go and where

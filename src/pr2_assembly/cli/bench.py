@@ -70,11 +70,16 @@ def drawn_since(since: float, plots_dir: Path | None = None) -> list[Path]:
 
 
 def _its_own(stem: str, args) -> bool:
-    """A figure named for this bench and its worlds (``recover-<worlds sorted>``): another bench
-    running at the same time draws its own."""
-    if not args.worlds:
-        return stem == args.which or stem.startswith(f"{args.which}_")
-    return stem == "-".join([args.which, *sorted(args.worlds.split(","))])
+    """A figure named for this bench (``furniture_bench``, ``all_success_and_stages``), its
+    worlds (``recover-<worlds sorted>``) and its variant (``furniture_bench-scale4``): another
+    bench running at the same time draws its own, and a sweep of other arguments than the
+    defaults links only the figures of its own data (the others are the default sweeps')."""
+    own = args.which.replace("-", "_")
+    if args.worlds:
+        own = "-".join([args.which, *sorted(args.worlds.split(","))])
+    if args.variant:
+        return stem == f"{own}-{args.variant}"
+    return stem == own or (not args.worlds and stem.startswith(f"{own}_"))
 
 
 def write_section(name: str, body: str, path: Path = RESULTS) -> None:
@@ -109,7 +114,7 @@ def _run_ik(args):
 
     result = bench_ik.run_ik_benchmark(n=args.ik_samples, seed=0)
     if not args.no_write:  # raw per-solve times for plots: bench/data/ik_times*.json, ik.db
-        bench_ik.write_times(result, DATA)
+        bench_ik.write_times(result, DATA, args.variant)
         bench_ik.write_database(result, _options(args))
     return bench_ik.summary_rows(result), bench_ik.format_ik_line(result)
 
@@ -132,7 +137,9 @@ def _options(args):
 
     command = "rosrun pr2_assembly bench " + " ".join(args.argv)
     out_dir = Path(args.out) if args.out else None
-    return sweep.Options(args.workers, args.scheduler, out_dir, DATA, command, _machine(), args.partial)
+    return sweep.Options(
+        args.workers, args.scheduler, out_dir, DATA, command, _machine(), args.partial, args.variant
+    )
 
 
 def _run_all(args):
@@ -186,7 +193,9 @@ def _run_recover(args):
 
     names = args.worlds.split(",") if args.worlds else None
     seeds = range(args.seeds)
-    return bench_recover.run(WORLDS, seeds=seeds, names=names, workers=args.workers, partial=args.partial)
+    return bench_recover.run(
+        WORLDS, seeds=seeds, names=names, workers=args.workers, partial=args.partial, variant=args.variant
+    )
 
 
 def _run_furniture_bench(args):
@@ -213,7 +222,19 @@ SWEEPS = set(BENCHES) - {"ik", "sim", "plots"}  # the benches whose runs go thro
 # the options that choose how and where the runs go, not what they compute: a sweep resumed
 # with other workers or a cluster reuses the runs saved (--out also chooses where the partial
 # log is, so a resume gives the same --out)
-NOT_KEYED = {"resume", "fresh", "no_write", "workers", "scheduler", "out", "argv", "partial"}
+NOT_KEYED = {"resume", "fresh", "no_write", "workers", "scheduler", "out", "argv", "partial", "variant"}
+# the arguments each bench reads besides --worlds (already in its names), and their short names
+# in the names of its files (variant)
+VARIANT_ARGUMENTS = {
+    "all": (("seeds", "seeds"), ("compare_seeds", "compare")),
+    "kit": (("seeds", "seeds"),),
+    "object": (("seeds", "seeds"),),
+    "recover": (("seeds", "seeds"),),
+    "furniture-bench": (("seeds", "seeds"), ("scale", "scale")),
+    "msl": (("msl_seeds", "seeds"), ("msl_budget", "budget")),
+    "scale": (("sizes", "sizes"),),
+    "ik": (("ik_samples", "samples"),),
+}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -257,9 +278,32 @@ def parser() -> argparse.ArgumentParser:
     return parser
 
 
+def default_seeds(which: str) -> int:
+    """``--seeds`` when not given: a recover seed is 4 runs a world (one a fault kind)."""
+    return 5 if which == "recover" else 20
+
+
+def variant(args) -> str:
+    """What tells this sweep from its bench's default one, for the names of its files
+    (:meth:`.sweep.Options.named`), its partial log and its RESULTS.md section: ``<short
+    name><value>`` of each argument the bench reads (:data:`VARIANT_ARGUMENTS`) that is not at
+    its default, joined by ``-`` (``furniture-bench --scale 4`` -> ``scale4``, ``all --seeds 2
+    --compare-seeds 0`` -> ``seeds2-compare0``); "" at the defaults, whose files keep their names."""
+    parts = []
+    for name, short in VARIANT_ARGUMENTS.get(args.which, ()):
+        value = getattr(args, name)
+        default = default_seeds(args.which) if name == "seeds" else parser().get_default(name)
+        if value != default:
+            text = f"{value:g}" if isinstance(value, float) else str(value)
+            parts.append(short + re.sub(r"[^A-Za-z0-9.]+", "_", text))  # sizes 2,4,8: sizes2_4_8
+    return "-".join(parts)
+
+
 def _section(args) -> str:
-    """The bench's name with its worlds: its RESULTS.md section and its partial log."""
-    return args.which if not args.worlds else f"{args.which}-{args.worlds.replace(',', '-')}"
+    """The bench's name with its worlds and its variant: its RESULTS.md section and its
+    partial log."""
+    name = args.which if not args.worlds else f"{args.which}-{args.worlds.replace(',', '-')}"
+    return f"{name}-{args.variant}" if args.variant else name
 
 
 def partial_path(args) -> Path:
@@ -279,11 +323,11 @@ def _open_partial(args):
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parser().parse_args(argv)
-    if args.seeds is None:  # a recover seed is 4 runs a world (one a fault kind)
-        args.seeds = 5 if args.which == "recover" else 20
+    if args.seeds is None:
+        args.seeds = default_seeds(args.which)
     if args.workers is not None and args.workers < 1:
         parser().error(f"--workers: expected at least 1, got {args.workers}")  # one line, exit 2
-    args.argv, args.partial = argv, None
+    args.argv, args.partial, args.variant = argv, None, variant(args)
     doing = "hashing the code and opening the partial log"
     try:
         args.partial, note = _open_partial(args)
@@ -329,7 +373,8 @@ def _report(args, rows: list[dict], last_line: str, elapsed: float, load_before:
     if args.no_write:
         return
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    title = args.which if not args.worlds else f"{args.which} ({args.worlds})"
+    title = ", ".join(filter(None, (args.worlds, args.variant)))
+    title = f"{args.which} ({title})" if title else args.which
     body = (
         f"## {title}\n\n{stamp}; {_machine()}; `rosrun pr2_assembly bench {' '.join(args.argv)}` "
         f"took {elapsed:.0f} s{_resumed(args.partial)}; {_load(load_before)}.\n\n{table}\n\n```\n"
