@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import math
-import sqlite3
 
 import pytest
+from ompl_runs import experiment_runs
 
 from pr2_assembly.bench import bench_furniture_bench, sweep
 from pr2_assembly.bench.bench_furniture_bench import _row, plot, scene_for
@@ -73,12 +73,7 @@ def test_the_rows_of_made_tasks_come_from_the_database(tmp_path, monkeypatch, wo
     _fake_sweep(monkeypatch)
     options = sweep.Options(workers=workers, out_dir=tmp_path / "out", data_dir=tmp_path)
     rows, line = bench_furniture_bench.run(range(2), options=options)
-    with sqlite3.connect(tmp_path / "furniture_bench.db") as db:
-        runs = db.execute(
-            "SELECT experiments.name, runs.seed, runs.solved, runs.max_position_error FROM runs"
-            " JOIN experiments ON runs.experimentid = experiments.id ORDER BY 1, 2"
-        ).fetchall()
-    assert runs == [
+    assert experiment_runs(tmp_path / "furniture_bench.db") == [
         ("fb_desk", 0, 1, 0.002),
         ("fb_desk", 1, 0, 0.003),
         ("fb_stool", 0, 1, 0.002),

@@ -12,13 +12,13 @@ import json
 import math
 import os
 import signal
-import sqlite3
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
+from ompl_runs import COLUMNS, experiment_runs
 
 from pr2_assembly.authoring import FURNITURE_BENCH_MODELS as MODELS
 from pr2_assembly.bench import bench_furniture_bench, stopping, sweep
@@ -177,12 +177,7 @@ def fake_pipeline(job):
 def _furniture_sweep(folder: Path, partial=None, workers=1) -> tuple[list, list]:
     options = sweep.Options(workers=workers, out_dir=folder / "out", data_dir=folder, partial=partial)
     rows, _line = bench_furniture_bench.run(range(3), options=options)
-    with sqlite3.connect(folder / "furniture_bench.db") as db:
-        runs = db.execute(
-            "SELECT experiments.name, runs.seed, runs.solved, runs.max_position_error, runs.message"
-            " FROM runs JOIN experiments ON runs.experimentid = experiments.id ORDER BY 1, 2"
-        ).fetchall()
-    return rows, runs
+    return rows, experiment_runs(folder / "furniture_bench.db", (*COLUMNS, "message"))
 
 
 def _fake_furniture_bench(monkeypatch):
