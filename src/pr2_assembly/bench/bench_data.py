@@ -15,6 +15,10 @@ to the runs behind it and redrawn without re-running anything. Files written her
   (this package), ``kdl`` and ``ikfast``; CPU and wall time of each solve in milliseconds
   (``bench ik``, :func:`bench_ik.write_times`); :func:`load` reads the CPU times from ``ik.db``
   when it exists.
+
+A sweep of other arguments than its bench's defaults names its files ``<name>-<variant>``
+(``furniture_bench-scale4.json``, :meth:`.sweep.Options.named`); the figures are drawn from the
+default sweeps' files.
 """
 
 from __future__ import annotations

@@ -3,7 +3,10 @@
 Each model is imported (:mod:`pr2_assembly.authoring.furniture_bench`) at ``scale`` and given to
 make_task on ``worlds/table`` (scale 1, the kit's real size) or ``worlds/island_table`` (larger
 scales, a base that walks round the table); every task made is assembled on each seed. The raw
-runs go to ``bench/data/furniture_bench.json``; :func:`plot` draws the per-model success.
+runs go to ``bench/data/furniture_bench.json`` (``furniture_bench-<variant>.json`` for other
+arguments than the defaults: :meth:`.sweep.Options.named`); :func:`plot` draws the per-model
+success. The tasks made are saved in the sweep's partial log with its runs, so ``--resume``
+makes only the tasks it had not made (:func:`make_one`).
 """
 
 from __future__ import annotations
