@@ -133,6 +133,7 @@ class StepReach:
         self._near: dict = {}  # station -> near(station): a step's passes ask the same candidates
         self._may: tuple | None = None  # (stations, may_pass(stations)) of the last list asked
         self._last_hit: int | None = None  # the pose where the arm last hit (_collision_free)
+        self._stood: tuple | None = None  # (task, poses' bytes, parts at poses): stood_parts
 
     def may_pass(self, stations: list[RobotSetup]) -> np.ndarray:
         """(M,) bool: False where :meth:`match` surely finds no carrier, its reach filter
@@ -216,8 +217,19 @@ class StepReach:
         """The arm planner's scene of ``task`` (parts at :attr:`poses`) with ``robot`` standing
         there: one of :attr:`scenes`, re-stood at each candidate station (the BVHs of every
         part and obstacle were built again for every candidate: N parts, N steps, N^2)."""
-        parts = tuple(replace(p, initial=self.poses.get(p.name, p.initial)) for p in task.parts)
-        return self.scenes.scene(task, replace(task, robot=robot, parts=parts))
+        return self.scenes.scene(task, replace(task, robot=robot, parts=self.stood_parts(task)))
+
+    def stood_parts(self, task: Task) -> tuple:
+        """``task``'s parts, each at :attr:`poses` (else where it starts), remembered while the
+        task and the poses are as they were: built at every candidate, they were a copy of every
+        part a candidate (1,601 candidates of 57 parts in the 32-board shelf's failing carries).
+        The poses are compared by value (the dict is the caller's and may change)."""
+        at = self.poses.get
+        found = tuple(np.asarray(at(p.name, p.initial), dtype=float).tobytes() for p in task.parts)
+        if self._stood is None or self._stood[0] is not task or self._stood[1] != found:
+            parts = tuple(replace(p, initial=self.poses.get(p.name, p.initial)) for p in task.parts)
+            self._stood = (task, found, parts)  # the task kept: its id stays its own
+        return self._stood[2]
 
     def _arms_clear(self, task: Task, robot: RobotSetup, carrier: Carrier, lift, insert, held=False) -> bool:
         """The arm clear along both lines, with its approach and retreat; ``held``: the part is
