@@ -157,7 +157,7 @@ def _path(
 def drive_clearance(world, trajectory, torso_height: float, held=None) -> float:
     """Smallest distance (m) of the unpadded robot (holding ``held``) to ``world`` over the drive."""
     body = RobotBody(torso_height) if held is None else held.body(torso_height)
-    return body.least_clearance(world, trajectory.positions)
+    return min(body.set_pose(planar_pose(*p)).clearance(world) for p in trajectory.positions)
 
 
 def _move(task, k, step, world, current, target, seed, budget_s, limits) -> BaseMove | None:

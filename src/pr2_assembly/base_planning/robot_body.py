@@ -11,7 +11,6 @@ smallest distance to any of them. Poses are 4x4 world arrays; units m.
 
 from __future__ import annotations
 
-import itertools
 import math
 from functools import lru_cache
 
@@ -127,43 +126,7 @@ class RobotBody:
         c_callback_call(world.manager.distance, self.manager, data, fcl.defaultDistanceCallback)
         return float(data.result.min_distance)
 
-    def least_clearance(self, world: CollisionWorld, positions) -> float:
-        """Smallest :meth:`clearance` over the planar poses ``positions`` (M, 3: x, y, yaw; m,
-        rad, the yaw continuous), each measured only if it can be the smallest.
 
-        A planar move by ``(dx, dy, dyaw)`` moves no point of the body farther than ``hypot(dx,
-        dy) + reach_m * |dyaw|`` (:class:`PlanarValidity`'s bound), so a pose that far from a
-        measured one is at least that much less clear. Every :data:`CLEARANCE_STRIDE`-th pose
-        (and the last) is measured first; a pose between two of them is skipped when either
-        bound (from the last pose measured before it, or the measured pose after it) keeps it
-        more than :data:`TRUSTED_DISTANCE_M` (FCL's error, and far more) above the smallest so
-        far, so it cannot be the smallest: the result is the every-pose minimum. A timed drive
-        has a sample every 10 ms, a few mm apart, and its length grows with the layout (the
-        16-board shelf: 9,172 samples measured, 5 of its 85 CPU s profiled)."""
-        poses = np.asarray(positions, dtype=float)
-        coarse = sorted({*range(0, len(poses), CLEARANCE_STRIDE), len(poses) - 1} - {-1})
-        measured = {k: self._clearance_at(world, poses[k]) for k in coarse}
-        best = min(measured.values(), default=math.inf)
-        for a, b in itertools.pairwise(coarse):
-            last = a
-            for k in range(a + 1, b):
-                bound = max(measured[i] - self._moved(poses[i], poses[k]) for i in (last, b))
-                if bound > best + TRUSTED_DISTANCE_M:
-                    continue
-                measured[k] = self._clearance_at(world, poses[k])
-                best, last = min(best, measured[k]), k
-        return best
-
-    def _clearance_at(self, world: CollisionWorld, pose) -> float:
-        return self.set_pose(base.planar_pose(*pose)).clearance(world)
-
-    def _moved(self, a, b) -> float:
-        """Bound (m) on any point's motion between planar poses ``a`` and ``b`` (yaw continuous)."""
-        return math.hypot(b[0] - a[0], b[1] - a[1]) + self.reach_m * abs(b[2] - a[2])
-
-
-CLEARANCE_STRIDE = 8
-"""Every this many timed samples of a drive are measured first (:meth:`RobotBody.least_clearance`)."""
 TRUSTED_DISTANCE_M = 1e-3
 """A measured clearance above this (m) proves a pose free (FCL's distances are exact to far less);
 at or below it the collision query decides, as it always did."""
