@@ -270,8 +270,7 @@ def _next_station(task, steps, k, j, current, poses, seed, budget_s, limits, unr
 def _split(task, step, j, current, poses, seed, budget_s, limits, unreached) -> list | tuple:
     """Pick, drive, place: the two halves of ``step`` with their moves, or ``(reason, code)``."""
     world = placement.base_world(task, poses)
-    held_world = placement.base_world(task, poses)
-    held_world.remove(step.part)
+    held_world = placement.base_world(task, poses, without=step.part)
 
     def drive(held, a, b):
         return held_drive(task, held_world, held, a, b, seed * 1009 + j + 1, budget_s, limits)
@@ -320,8 +319,7 @@ def replan_held(
 
 def _replan_held(task, plan: BasePlan, k: int, held, poses: dict, seed: int, budget_s: float, limits):
     move = plan.move_before(k)
-    world = placement.base_world(task, poses)
-    world.remove(held.part)
+    world = placement.base_world(task, poses, without=held.part)
     start = RobotSetup(planar_pose(*move.start), move.torso_start_m)
     place, at_place, depart = plan.stations[k], plan.steps[k].start, plan.steps[k].depart
     if held.label == move.held.label:

@@ -348,9 +348,7 @@ def place_for(
 
 def place_world(task: Task, step: Step, poses: dict):
     """What a place station must clear: :func:`placement.base_world` without the held part."""
-    world = placement.base_world(task, poses)
-    world.remove(step.part)
-    return world
+    return placement.base_world(task, poses, without=step.part)
 
 
 def place_stations(task: Task, step: Step, held: HeldPart, pick: RobotSetup, poses: dict, world=None):

@@ -73,8 +73,7 @@ def carry_pose(task: Task, poses: dict, step: Step) -> np.ndarray:
     """
     part = task.part(step.part)
     radius = max(horizontal_radius(part.mesh, step.start), horizontal_radius(part.mesh, step.target))
-    world = placement.base_world(task, poses)
-    world.remove(step.part)
+    world = placement.base_world(task, poses, without=step.part)
     bottom = float((step.start[:3, :3] @ part.mesh.vertices.T)[2].min())  # lowest point below the origin
     floor = max(top_near(world, step.target[:2, 3], radius + NEAR_M), step.start[2, 3] + bottom)
     pose = step.start.copy()
@@ -105,8 +104,7 @@ def lower_carry_poses(
     of the step when already found (computed otherwise).
     """
     part = task.part(step.part)
-    world = placement.base_world(task, poses)
-    world.remove(step.part)
+    world = placement.base_world(task, poses, without=step.part)
     bottom = float((step.start[:3, :3] @ part.mesh.vertices.T)[2].min())
     start = step.start[2, 3] + bottom
     at_target = (step.target[:3, :3] @ part.mesh.vertices.T).T + step.target[:3, 3]
@@ -155,8 +153,7 @@ def swept_carry_pose(
     """
     part = task.part(step.part)
     radius = max(horizontal_radius(part.mesh, step.start), horizontal_radius(part.mesh, step.target))
-    world = placement.base_world(task, poses)
-    world.remove(step.part)
+    world = placement.base_world(task, poses, without=step.part)
     ends = np.array([step.start[:2, 3], step.target[:2, 3]])
     lower, upper = ends.min(axis=0) - radius - NEAR_M, ends.max(axis=0) + radius + NEAR_M
     bottom = float((step.start[:3, :3] @ part.mesh.vertices.T)[2].min())

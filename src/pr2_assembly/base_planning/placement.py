@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from pr2_assembly.base_planning.robot_body import RobotBody
-from pr2_assembly.base_planning.step_reach import StepReach, station_key
+from pr2_assembly.base_planning.step_reach import StepReach, plan_worlds, station_key
 from pr2_assembly.model import RobotSetup, Task
 from pr2_assembly.model.collision import CollisionWorld
 from pr2_assembly.model.plan_types import Step
@@ -59,16 +59,57 @@ TORSO_COST_M = 1.0
 """Metres of travel one metre of torso motion is worth (0.013 m/s: slow)."""
 
 
-def base_world(task: Task, poses: dict) -> CollisionWorld:
-    """Obstacles that stand above the floor, plus every part at ``poses`` (name -> (4, 4))."""
-    world = CollisionWorld()
+def base_world(task: Task, poses: dict, without: str | None = None) -> CollisionWorld:
+    """Obstacles that stand above the floor, plus every part at ``poses`` (name -> (4, 4)) but
+    ``without`` (a part's name: the one in hand).
+
+    Inside a base plan (:func:`step_reach.plan_scenes`) the world of one task, poses and part
+    left out is built once and shared, read only (:class:`SharedWorld`): a split step's searches
+    built it 8 times, every part each time (the 32-board shelf: 428 worlds of 57 parts)."""
+    running = plan_worlds()
+    return _built(task, poses, without) if running is None else running.world(task, poses, without, _shared)
+
+
+def _built(task: Task, poses: dict, without, world=None) -> CollisionWorld:
+    world = CollisionWorld() if world is None else world
     for obstacle in task.obstacles:
         top = (obstacle.pose[:3, :3] @ obstacle.mesh.vertices.T)[2].max() + obstacle.pose[2, 3]
         if top > 1e-3:  # the floor carries the base: it is not an obstacle of it
             world.add(obstacle.name, obstacle.mesh, obstacle.pose)
     for part in task.parts:
         world.add(part.name, part.mesh, poses.get(part.name, part.initial))
+    if without is not None:  # added, then removed: the same bodies in the same order as before
+        world.remove(without)
     return world
+
+
+def _shared(task: Task, poses: dict, without) -> SharedWorld:
+    world = _built(task, poses, without, SharedWorld())
+    world.sealed = True
+    return world
+
+
+class SharedWorld(CollisionWorld):
+    """A base world that a plan's searches share (:func:`base_world`): once built, changing it
+    raises (a search that moved or removed a body would change the others' answers)."""
+
+    sealed = False
+
+    def add(self, *args, **kw):
+        self._refuse()
+        return super().add(*args, **kw)
+
+    def remove(self, name: str) -> None:
+        self._refuse()
+        super().remove(name)
+
+    def set_pose(self, name: str, pose) -> None:
+        self._refuse()
+        super().set_pose(name, pose)
+
+    def _refuse(self) -> None:
+        if self.sealed:
+            raise RuntimeError("a base world shared by a plan's searches is read only")
 
 
 def candidates(task: Task, step: Step, current: RobotSetup, laterals=SQUARE_LATERALS_M) -> list[RobotSetup]:

@@ -36,6 +36,9 @@ SCENE_CACHE = 4
 """Arm scenes an :class:`ArmScenes` keeps, one a scene (obstacles and parts): a base plan's
 searches share one."""
 
+WORLD_CACHE = 4
+"""Base worlds an :class:`ArmScenes` keeps (a step's: with every part, and without the held one)."""
+
 PROPOSAL_CACHE = 32
 """Grasp proposal sets kept (a base plan asks for each part's several times; equal legs share one)."""
 
@@ -284,6 +287,7 @@ class ArmScenes:
 
     def __init__(self):
         self._scenes: OrderedDict = OrderedDict()  # key -> (task, ArmScene)
+        self._worlds: OrderedDict = OrderedDict()  # key -> (task, base world): see world
 
     def __len__(self) -> int:
         return len(self._scenes)
@@ -305,6 +309,23 @@ class ArmScenes:
         self._scenes.move_to_end(key)
         return self._scenes[key][1]
 
+    def world(self, task: Task, poses: dict, without, build):
+        """``build(task, poses, without)`` (a base world: :func:`placement.base_world`), built
+        once for the task, the parts' poses (by value: the dict is the caller's) and the part
+        left out; the last :data:`WORLD_CACHE` kept (a step's searches ask the same ones)."""
+        at = poses.get
+        key = (
+            id(task),
+            without,
+            tuple(np.asarray(at(p.name, p.initial), dtype=float).tobytes() for p in task.parts),
+        )
+        if key not in self._worlds:
+            self._worlds[key] = (task, build(task, poses, without))  # the task kept: its id stays
+            while len(self._worlds) > WORLD_CACHE:
+                self._worlds.popitem(last=False)
+        self._worlds.move_to_end(key)
+        return self._worlds[key][1]
+
 
 _PLAN_SCENES: ContextVar[ArmScenes | None] = ContextVar("plan_scenes", default=None)
 """The running base plan's scenes: a thread starts with none (each its own context)."""
@@ -321,6 +342,11 @@ def plan_scenes() -> Iterator[ArmScenes]:
         yield _PLAN_SCENES.get()
     finally:
         _PLAN_SCENES.reset(token)
+
+
+def plan_worlds() -> ArmScenes | None:
+    """The running base plan's :class:`ArmScenes` (its base worlds too), None outside a plan."""
+    return _PLAN_SCENES.get()
 
 
 def _plan_or_own(scenes: ArmScenes | None) -> ArmScenes:
