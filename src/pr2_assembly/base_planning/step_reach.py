@@ -36,6 +36,9 @@ SCENE_CACHE = 4
 """Arm scenes an :class:`ArmScenes` keeps, one a scene (obstacles and parts): a base plan's
 searches share one."""
 
+WORLD_CACHE = 4
+"""Base worlds an :class:`ArmScenes` keeps (a step's: with every part, and without the held one)."""
+
 PROPOSAL_CACHE = 32
 """Grasp proposal sets kept (a base plan asks for each part's several times; equal legs share one)."""
 
@@ -133,6 +136,7 @@ class StepReach:
         self._near: dict = {}  # station -> near(station): a step's passes ask the same candidates
         self._may: tuple | None = None  # (stations, may_pass(stations)) of the last list asked
         self._last_hit: int | None = None  # the pose where the arm last hit (_collision_free)
+        self._stood: tuple | None = None  # (task, poses' bytes, parts at poses): stood_parts
 
     def may_pass(self, stations: list[RobotSetup]) -> np.ndarray:
         """(M,) bool: False where :meth:`match` surely finds no carrier, its reach filter
@@ -216,8 +220,19 @@ class StepReach:
         """The arm planner's scene of ``task`` (parts at :attr:`poses`) with ``robot`` standing
         there: one of :attr:`scenes`, re-stood at each candidate station (the BVHs of every
         part and obstacle were built again for every candidate: N parts, N steps, N^2)."""
-        parts = tuple(replace(p, initial=self.poses.get(p.name, p.initial)) for p in task.parts)
-        return self.scenes.scene(task, replace(task, robot=robot, parts=parts))
+        return self.scenes.scene(task, replace(task, robot=robot, parts=self.stood_parts(task)))
+
+    def stood_parts(self, task: Task) -> tuple:
+        """``task``'s parts, each at :attr:`poses` (else where it starts), remembered while the
+        task and the poses are as they were: built at every candidate, they were a copy of every
+        part a candidate (1,601 candidates of 57 parts in the 32-board shelf's failing carries).
+        The poses are compared by value (the dict is the caller's and may change)."""
+        at = self.poses.get
+        found = tuple(np.asarray(at(p.name, p.initial), dtype=float).tobytes() for p in task.parts)
+        if self._stood is None or self._stood[0] is not task or self._stood[1] != found:
+            parts = tuple(replace(p, initial=self.poses.get(p.name, p.initial)) for p in task.parts)
+            self._stood = (task, found, parts)  # the task kept: its id stays its own
+        return self._stood[2]
 
     def _arms_clear(self, task: Task, robot: RobotSetup, carrier: Carrier, lift, insert, held=False) -> bool:
         """The arm clear along both lines, with its approach and retreat; ``held``: the part is
@@ -272,6 +287,7 @@ class ArmScenes:
 
     def __init__(self):
         self._scenes: OrderedDict = OrderedDict()  # key -> (task, ArmScene)
+        self._worlds: OrderedDict = OrderedDict()  # key -> (task, base world): see world
 
     def __len__(self) -> int:
         return len(self._scenes)
@@ -293,6 +309,23 @@ class ArmScenes:
         self._scenes.move_to_end(key)
         return self._scenes[key][1]
 
+    def world(self, task: Task, poses: dict, without, build):
+        """``build(task, poses, without)`` (a base world: :func:`placement.base_world`), built
+        once for the task, the parts' poses (by value: the dict is the caller's) and the part
+        left out; the last :data:`WORLD_CACHE` kept (a step's searches ask the same ones)."""
+        at = poses.get
+        key = (
+            id(task),
+            without,
+            tuple(np.asarray(at(p.name, p.initial), dtype=float).tobytes() for p in task.parts),
+        )
+        if key not in self._worlds:
+            self._worlds[key] = (task, build(task, poses, without))  # the task kept: its id stays
+            while len(self._worlds) > WORLD_CACHE:
+                self._worlds.popitem(last=False)
+        self._worlds.move_to_end(key)
+        return self._worlds[key][1]
+
 
 _PLAN_SCENES: ContextVar[ArmScenes | None] = ContextVar("plan_scenes", default=None)
 """The running base plan's scenes: a thread starts with none (each its own context)."""
@@ -309,6 +342,11 @@ def plan_scenes() -> Iterator[ArmScenes]:
         yield _PLAN_SCENES.get()
     finally:
         _PLAN_SCENES.reset(token)
+
+
+def plan_worlds() -> ArmScenes | None:
+    """The running base plan's :class:`ArmScenes` (its base worlds too), None outside a plan."""
+    return _PLAN_SCENES.get()
 
 
 def _plan_or_own(scenes: ArmScenes | None) -> ArmScenes:
