@@ -61,7 +61,7 @@ def _fake_sweep(monkeypatch):
     """make_task and the pipeline faked: stool and desk made, every other model not; desk's
     seed 1 fails."""
     monkeypatch.setattr(
-        bench_furniture_bench, "_make", lambda m, _s, _o: "" if m in ("stool", "desk") else "no"
+        bench_furniture_bench, "_make", lambda m, _s, _o, _scene: "" if m in ("stool", "desk") else "no"
     )
     monkeypatch.setattr(bench_furniture_bench, "run_one", fake_run)
     monkeypatch.setattr(bench_furniture_bench, "plot", lambda rows, scale, path: None)
@@ -93,8 +93,9 @@ def test_a_task_made_comes_back_as_a_bundle_and_its_folder_is_gone(tmp_path, mon
     model without a task ships nothing."""
     written = []
 
-    def fake_make(model, _scale, out):
+    def fake_make(model, _scale, out, scene):
         written.append(out)
+        assert (scene / "task.yaml").read_bytes() == (scene_for(1.0) / "task.yaml").read_bytes()
         if model == "stool":
             out.mkdir(parents=True)
             (out / "task.yaml").write_text("name: fb_stool\n")
@@ -102,8 +103,9 @@ def test_a_task_made_comes_back_as_a_bundle_and_its_folder_is_gone(tmp_path, mon
         return "no assembly order"
 
     monkeypatch.setattr(bench_furniture_bench, "_make", fake_make)
-    error, task = bench_furniture_bench.make_one(("stool", 1.0))
+    inputs = (sweep.bundle(scene_for(1.0)), {"furniture_bench": "0123"})  # the scene, shipped
+    error, task = bench_furniture_bench.make_one(("stool", 1.0, *inputs))
     assert error == "" and isinstance(task, sweep.TaskBundle) and task.name == "stool"
     assert (sweep.unpack(task, tmp_path / "unpacked") / "task.yaml").read_text() == "name: fb_stool\n"
-    assert bench_furniture_bench.make_one(("desk", 1.0)) == ("no assembly order", None)
+    assert bench_furniture_bench.make_one(("desk", 1.0, *inputs)) == ("no assembly order", None)
     assert [out.name for out in written] == ["stool", "desk"] and not written[0].parent.exists()

@@ -22,7 +22,7 @@ from pr2_assembly.cli import bench as bench_cli
 STOP = {"at": None, "calls": None}
 
 
-def _made(model: str, scale: float, out: Path) -> str:
+def _made(model: str, scale: float, out: Path, _scene: Path) -> str:
     if model != "stool":
         return "no"
     out.mkdir(parents=True)

@@ -147,7 +147,7 @@ def test_a_task_folder_keys_by_its_content_not_its_path(tmp_path):
     assert job_key((str(world), 0)) != job_key((str(PACKAGE_ROOT / "worlds" / "table"), 0))
 
 
-def _made(model: str, _scale: float, out: Path) -> str:
+def _made(model: str, _scale: float, out: Path, _scene: Path) -> str:
     """make_task faked: a task folder of the same bytes each time, for the stool and the desk;
     each call is recorded (``["make", model]``), and ``STOP["at"] == ["make", model]`` stops it."""
     if ["make", model] == STOP["at"]:

@@ -6,16 +6,18 @@ scales, a base that walks round the table); every task made is assembled on each
 runs go to ``bench/data/furniture_bench.json`` (``furniture_bench-<variant>.json`` for other
 arguments than the defaults: :meth:`.sweep.Options.named`); :func:`plot` draws the per-model
 success. The tasks made are saved in the sweep's partial log with its runs, so ``--resume``
-makes only the tasks it had not made (:func:`make_one`).
+makes only the tasks it had not made, from the same code, scene and FurnitureBench files
+(:func:`make_one`).
 """
 
 from __future__ import annotations
 
+import functools
 import tempfile
 from collections import Counter
 from pathlib import Path
 
-from pr2_assembly.bench import bench_data, ompl_db, sweep
+from pr2_assembly.bench import bench_data, ompl_db, run_keys, sweep
 from pr2_assembly.bench.bench_all import run_one
 from pr2_assembly.model import PACKAGE_ROOT
 from pr2_assembly.model.errors import AssemblyError
@@ -29,12 +31,12 @@ def scene_for(scale: float) -> Path:
     return PACKAGE_ROOT / "worlds" / ("table" if scale <= 1.0 else "island_table")
 
 
-def _make(model: str, scale: float, out: Path) -> str:
+def _make(model: str, scale: float, out: Path, scene: Path) -> str:
     """'' when make_task wrote the task, else its one-line error."""
     from pr2_assembly.authoring import furniture_bench_source, make_task
 
     try:
-        make_task(furniture_bench_source(model, scale), out, scene=scene_for(scale))
+        make_task(furniture_bench_source(model, scale), out, scene=scene)
     except AssemblyError as error:
         return str(error)
     return ""
@@ -47,18 +49,36 @@ def _reason(message: str) -> str:
     return f"{kind} (busy cores)" if "(busy cores:" in message else kind
 
 
-def make_one(job: tuple) -> tuple[str, sweep.TaskBundle | None]:
-    """One model's make_task, ``(model, scale)`` -> (its one-line error, "" when made; the task
-    folder's files as a :class:`sweep.TaskBundle`, None when not made). The folder is written in
-    a temporary folder of the process that runs this (maybe another machine) and comes back
-    packed, so the result holds the whole task: the sweep's partial log saves it, and a resumed
-    sweep reuses it instead of making the task again (minutes a model). The job names only what
-    make_task computes from, so it keys the same on ``--resume``."""
-    model, scale = job
-    with tempfile.TemporaryDirectory(prefix="furniture_bench_make_") as folder:
+def make_one(job: tuple, root: Path | None = None) -> tuple[str, sweep.TaskBundle | None]:
+    """One model's make_task, ``(model, scale, scene, files)`` -> (its one-line error, "" when
+    made; the task folder's files as a :class:`sweep.TaskBundle`, None when not made). The job
+    names every input of make_task besides the code (:func:`make_inputs`: the scene, shipped,
+    and the digest of FurnitureBench's files, which make_task reads where it runs), so a
+    resumed sweep reuses a task only
+    when it would make the same one. The task is written in a temporary folder (under ``root``:
+    the sweep's own, which removes what a killed worker left) of the process that runs this
+    (maybe another machine) and comes back packed: the partial log saves the whole task and a
+    resumed sweep reuses it instead of making it again (minutes a model)."""
+    model, scale, scene, _files = job  # make_task reads the files itself; their digest keys it
+    with tempfile.TemporaryDirectory(prefix="furniture_bench_make_", dir=root) as folder:
         out = Path(folder) / model
-        error = _make(model, scale, out)
+        error = _make(model, scale, out, sweep.unpack(scene, Path(folder) / "scene"))
         return error, (None if error else sweep.bundle(out))
+
+
+def make_inputs(scale: float) -> tuple[sweep.TaskBundle, dict[str, str]]:
+    """What make_task reads besides the code and the job's model and scale: the scene
+    (:func:`scene_for`, packed: a cluster's worker needs no worlds) and the digest of
+    FurnitureBench's files (:func:`.furniture_bench.files_root`); read once a sweep."""
+    from pr2_assembly.authoring.furniture_bench import files_root
+
+    return sweep.bundle(scene_for(scale)), {"furniture_bench": run_keys.folder_digest(files_root())}
+
+
+def _worth_keeping(result: tuple) -> bool:
+    """A make_task whose budget was spent on busy cores (:mod:`pr2_assembly.model.busy_cores`)
+    is not saved: it failed for the machine's load of the moment, and a resume makes it again."""
+    return "(busy cores:" not in result[0]
 
 
 def make_tasks(scale: float, options: sweep.Options) -> tuple[dict[str, str], dict[str, sweep.TaskBundle]]:
@@ -67,13 +87,18 @@ def make_tasks(scale: float, options: sweep.Options) -> tuple[dict[str, str], di
     ``({model: make_task's error, "" when made}, {model: its task, packed})``."""
     from pr2_assembly.authoring import FURNITURE_BENCH_MODELS as MODELS
 
-    written = sweep.run_sweep(
-        make_one,
-        [(model, scale) for model in MODELS],
-        **options.engine(),
-        desc=f"furniture-bench make_task (scale {scale:g})",
-        describe=lambda job: job[0],
-    )
+    inputs = make_inputs(scale)
+    with tempfile.TemporaryDirectory(prefix="furniture_bench_make_") as parent:
+        # local workers write under this process's folder (a cluster's, in their own)
+        make = make_one if options.scheduler else functools.partial(make_one, root=Path(parent))
+        written = sweep.run_sweep(
+            make,
+            [(model, scale, *inputs) for model in MODELS],
+            **options.engine(),
+            desc=f"furniture-bench make_task (scale {scale:g})",
+            describe=lambda job: job[0],
+            keep=_worth_keeping,
+        )
     errors = {model: error for model, (error, _task) in zip(MODELS, written)}
     return errors, {model: task for model, (error, task) in zip(MODELS, written) if not error}
 

@@ -27,13 +27,17 @@ process whichever process ran it, so a sweep stopped (Ctrl-C, SIGTERM, SIGKILL) 
 finished runs, and ``--resume`` runs only the others.
 
 On a cluster a run's task folder travels with the job as a :class:`TaskBundle` (the folder's
-files, tar.gz), unpacked once per worker machine into a content-addressed folder, so workers
-need ``pr2_assembly`` installed but no copy of the worlds.
+files, tar.gz), unpacked once per worker machine into a content-addressed folder, so a run needs
+``pr2_assembly`` installed on the workers but no copy of the worlds. furniture-bench's make_task
+gets its scene that way too, but reads FurnitureBench's files on the worker: each worker needs
+them (``make setup``, or ``PR2_ASSEMBLY_FURNITURE_BENCH``), the same as the sweep's machine
+(their digest is in the job's key: a worker's other copy makes other tasks, not reused ones).
 """
 
 from __future__ import annotations
 
 import ctypes
+import gzip
 import hashlib
 import importlib
 import io
@@ -76,17 +80,29 @@ class TaskBundle:
 
 
 def bundle(folder: Path) -> TaskBundle:
-    """Pack ``folder`` (a task folder) into a :class:`TaskBundle`; the digest ignores file times."""
+    """Pack ``folder`` (a task folder) into a :class:`TaskBundle`; the digest, and the bytes,
+    depend on the files' names and contents only (not their times or owners), so one folder
+    packed twice, or on two machines, gives the same bundle."""
     folder = Path(folder)
     files = sorted(p for p in folder.rglob("*") if p.is_file())
     digest = hashlib.sha256()
     buffer = io.BytesIO()
-    with tarfile.open(fileobj=buffer, mode="w:gz") as tar:
+    # gzip's own header holds a time too: mtime=0 keeps it out
+    with (
+        gzip.GzipFile(fileobj=buffer, mode="wb", mtime=0) as packed,
+        tarfile.open(fileobj=packed, mode="w") as tar,
+    ):
         for path in files:
             relative = path.relative_to(folder).as_posix()
             digest.update(relative.encode() + b"\0" + path.read_bytes())
-            tar.add(path, arcname=relative)
+            tar.add(path, arcname=relative, filter=_anonymous)
     return TaskBundle(folder.name, digest.hexdigest()[:16], buffer.getvalue())
+
+
+def _anonymous(member: tarfile.TarInfo) -> tarfile.TarInfo:
+    """A bundle's member without its time and owner (a file's mode stays)."""
+    member.mtime, member.uid, member.gid, member.uname, member.gname = 0, 0, 0, "", ""
+    return member
 
 
 def unpack(task: TaskBundle, root: Path | None = None) -> Path:
@@ -186,6 +202,7 @@ def run_sweep(
     desc: str = "bench",
     describe: Callable = str,
     cost: Callable | None = None,
+    keep: Callable | None = None,
 ) -> list:
     """``[fn(job) for job in jobs]``, run on ``workers`` local processes or on ``scheduler``.
 
@@ -197,7 +214,8 @@ def run_sweep(
     ``partial``: every finished run is appended to it at once (:mod:`.partial`), and the runs
     of ``desc`` it saved before (``--resume``) are taken from it instead of run again. Ctrl-C
     or SIGTERM ends the workers and raises :exc:`.stopping.Stopped`, whose one line says how
-    many runs are saved (the command prints it).
+    many runs are saved (the command prints it). ``keep(result)`` False: that result is not
+    saved, so a resumed sweep runs its job again (a failure of the moment, not of the job).
     """
     keys = job_keys(jobs) if partial is not None else []
     reused = partial.reused(desc, keys) if partial is not None else {}
@@ -214,7 +232,7 @@ def run_sweep(
                     if stop.requested:  # asked during this run, which may have caught it: not saved
                         raise KeyboardInterrupt("stop asked")
                     results[k] = result
-                    if partial is not None:
+                    if partial is not None and (keep is None or keep(result)):
                         partial.append(desc, keys[k], result)
                     ran += 1
                     bar.set_postfix_str(describe(jobs[k]))
