@@ -18,6 +18,7 @@ from ompl_runs import experiment_runs
 from pr2_assembly.bench import bench_furniture_bench, ompl_db
 from pr2_assembly.bench.partial import read_records
 from pr2_assembly.cli import bench as bench_cli
+from pr2_assembly.cli import bench_names
 
 STOP = {"at": None, "calls": None}
 
@@ -42,37 +43,38 @@ def _run(job):
 
 
 def _args(argv: list[str]):
-    args = bench_cli.parser().parse_args(argv)
-    args.seeds = bench_cli.default_seeds(args.which) if args.seeds is None else args.seeds
-    args.argv, args.partial, args.variant = argv, None, bench_cli.variant(args)
+    parser = bench_cli.parser()
+    args = parser.parse_args(argv)
+    args.seeds = bench_names.default_seeds(args.which) if args.seeds is None else args.seeds
+    args.argv, args.partial, args.variant = argv, None, bench_names.variant(args, parser)
     return args
 
 
 def test_the_default_sweep_of_every_bench_keeps_its_names():
     for which in bench_cli.BENCHES:
         args = _args([which])
-        assert (args.variant, bench_cli._section(args)) == ("", which)
+        assert (args.variant, bench_names.section(args)) == ("", which)
     assert _args(["recover", "--seeds", "5"]).variant == ""  # recover's own default
     assert _args(["furniture-bench", "--scale", "1.0", "--seeds", "20"]).variant == ""
 
 
 def test_a_sweep_of_other_arguments_is_named_by_them():
     scaled = _args(["furniture-bench", "--scale", "4", "--workers", "2"])
-    assert scaled.variant == "scale4" and bench_cli._section(scaled) == "furniture-bench-scale4"
-    assert bench_cli.partial_path(scaled).name == "furniture-bench-scale4.partial.jsonl"
+    assert scaled.variant == "scale4" and bench_names.section(scaled) == "furniture-bench-scale4"
+    assert bench_names.partial_path(scaled, bench_cli.DATA).name == "furniture-bench-scale4.partial.jsonl"
     assert bench_cli._options(scaled).named("furniture_bench") == "furniture_bench-scale4"
     some = _args(["all", "--worlds", "table,chair", "--seeds", "2", "--compare-seeds", "0"])
-    assert bench_cli._section(some) == "all-table-chair-seeds2-compare0"
+    assert bench_names.section(some) == "all-chair-table-seeds2-compare0"  # the worlds sorted
     assert _args(["scale", "--sizes", "2,4,8"]).variant == "sizes2_4_8"
     assert _args(["msl", "--msl-budget", "2.5"]).variant == "budget2.5"
     assert _args(["recover", "--seeds", "20"]).variant == "seeds20"
     assert _args(["task", "--seeds", "3"]).variant == ""  # task reads no seeds
     # only its own figures: the default sweeps' are redrawn by every bench, not this one's
-    assert bench_cli._its_own("furniture_bench-scale4", scaled)
-    assert not bench_cli._its_own("furniture_bench", scaled)
-    assert bench_cli._its_own("furniture_bench", _args(["furniture-bench"]))
-    assert bench_cli._its_own("all_success_and_stages", _args(["all"]))
-    assert not bench_cli._its_own("all_success_and_stages", _args(["all", "--seeds", "2"]))
+    assert bench_names.its_own("furniture_bench-scale4", scaled)
+    assert not bench_names.its_own("furniture_bench", scaled)
+    assert bench_names.its_own("furniture_bench", _args(["furniture-bench"]))
+    assert bench_names.its_own("all_success_and_stages", _args(["all"]))
+    assert not bench_names.its_own("all_success_and_stages", _args(["all", "--seeds", "2"]))
 
 
 @pytest.fixture

@@ -100,9 +100,9 @@ def test_a_bench_links_only_its_own_figures():
     """Two benches at once: each section links the figure named for its bench and worlds."""
     from types import SimpleNamespace
 
-    from pr2_assembly.cli import bench as cli
+    from pr2_assembly.cli import bench_names as cli
 
     fixed = SimpleNamespace(which="recover", worlds="table,chair", variant="")
-    assert cli._its_own("recover-chair-table", fixed)
-    assert not cli._its_own("recover-kit_chair-kit_stool", fixed)
-    assert cli._its_own("recover", SimpleNamespace(which="recover", worlds="", variant=""))
+    assert cli.its_own("recover-chair-table", fixed)
+    assert not cli.its_own("recover-kit_chair-kit_stool", fixed)
+    assert cli.its_own("recover", SimpleNamespace(which="recover", worlds="", variant=""))

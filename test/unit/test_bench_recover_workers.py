@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from pr2_assembly.bench import bench_recover
+from pr2_assembly.bench import bench_recover, sweep
 
 
 def _fake_run(folder: Path, seed: int, kind: str) -> dict:
@@ -36,12 +36,16 @@ def test_runs_on_workers_come_back_in_job_order(tmp_path, monkeypatch, workers):
         (tmp_path / name / "task.yaml").write_text("name: x\n")
     saved = {}
     monkeypatch.setattr(bench_recover, "run_one", _fake_run)
-    monkeypatch.setattr(bench_recover.bench_data, "save", lambda label, data: saved.update({label: data}))
+    monkeypatch.setattr(
+        bench_recover.bench_data, "save", lambda label, data, _dir: saved.update({label: data})
+    )
     monkeypatch.setattr(bench_recover, "plot", lambda rows, path: path)
     monkeypatch.setattr(bench_recover.bench_data, "DATA_DIR", tmp_path)
     databases = {}  # the OMPL database is tested in test_bench_recover_db; none in the repo here
-    monkeypatch.setattr(bench_recover, "to_database", lambda runs, label: databases.update({label: runs}))
-    rows, line = bench_recover.run(tmp_path, seeds=range(2), names=["w_a", "w_b"], workers=workers)
+    monkeypatch.setattr(bench_recover, "to_database", lambda runs, label, _o: databases.update({label: runs}))
+    rows, line = bench_recover.run(
+        tmp_path, seeds=range(2), names=["w_a", "w_b"], options=sweep.Options(workers)
+    )
     assert not list(tmp_path.glob("*.partial.jsonl"))  # a finished sweep leaves no partial log
     (data,) = saved.values()
     order = [(r["world"], r["seed"], r["kind"]) for r in data["runs"]]
@@ -67,7 +71,9 @@ def test_each_finished_run_is_logged_at_once_so_a_stopped_sweep_still_counts(tmp
     monkeypatch.setattr(bench_recover, "run_one", _stopping_run)
     partial, _ = PartialLog.open(tmp_path / "recover-w_a-w_b.partial.jsonl", {"seeds": 2}, resume=False)
     with pytest.raises(KeyboardInterrupt):
-        bench_recover.run(tmp_path, seeds=range(2), names=["w_a", "w_b"], workers=1, partial=partial)
+        bench_recover.run(
+            tmp_path, seeds=range(2), names=["w_a", "w_b"], options=sweep.Options(1, partial=partial)
+        )
     records, _ = read_records(partial.path)
     lines = [r["result"] for r in records[1:]]  # seed by seed: every world at seed 0
     assert [(r["world"], r["seed"], r["kind"]) for r in lines] == [

@@ -238,19 +238,19 @@ def test_the_bench_command_resumes_refuses_other_arguments_and_cleans_up(
         return [{"runs": len(results)}], f"fake: runs={len(results)}"
 
     monkeypatch.setattr(bench_cli, "DATA", tmp_path)
-    monkeypatch.setitem(bench_cli.BENCHES, "task", fake_bench)
-    log = tmp_path / "task.partial.jsonl"
+    monkeypatch.setitem(bench_cli.BENCHES, "object", fake_bench)
+    log = tmp_path / "object-seeds5.partial.jsonl"
     STOP["at"] = list(JOBS[2])
     # one worker: on two, a third run may finish before the sweep sees the stopped one
-    assert bench_cli.main(["task", "--seeds", "5", "--no-write", "--workers", "1"]) == 130
+    assert bench_cli.main(["object", "--seeds", "5", "--no-write", "--workers", "1"]) == 130
     assert "fake: 2 of 5 runs saved in" in capsys.readouterr().err and len(read_records(log)[0]) == 3
     STOP["at"] = None
-    assert bench_cli.main(["task", "--seeds", "4", "--no-write", "--resume"]) == 2
-    assert "holds 2 runs of another sweep (seeds=5 there, 4 here)" in capsys.readouterr().err
-    assert bench_cli.main(["task", "--seeds", "5", "--no-write"]) == 2  # neither --resume nor --fresh
+    assert bench_cli.main(["object", "--seeds", "5", "--no-write"]) == 2  # neither --resume nor --fresh
     assert "holds 2 saved runs of this sweep: the same command with --resume" in capsys.readouterr().err
     calls.unlink()
-    assert bench_cli.main(["task", "--seeds", "5", "--no-write", "--resume", "--workers", "2"]) == 0
+    # --scale: an argument object does not read, so the same sweep (issue 28 review, SHOULD 5)
+    resumed = ["object", "--seeds", "5", "--scale", "4", "--no-write", "--resume", "--workers", "2"]
+    assert bench_cli.main(resumed) == 0
     assert sorted(_calls(calls)) == sorted(list(j) for j in JOBS[2:5])  # two workers: any order
     assert "fake: runs=5" in capsys.readouterr().out
     assert not log.exists()  # a finished bench has its runs in its own data

@@ -7,7 +7,9 @@ A figure whose data file is missing is skipped (and said so), never drawn from m
 from __future__ import annotations
 
 import logging
+import os
 import statistics
+import tempfile
 from collections import defaultdict
 from pathlib import Path
 
@@ -34,9 +36,21 @@ def _pyplot():
 
 
 def _save(fig, path: Path) -> Path:
+    """Write the figure to ``path`` atomically: a bench drawing it while another bench links or
+    redraws it never leaves a half-written PNG."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    _pyplot().close(fig)
+    # not *.png: a bench listing the figures (cli.bench.drawn_since) never sees one half-drawn
+    handle, staging = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        os.fchmod(handle, 0o644)  # mkstemp's 0600 would stay on the figure
+        with os.fdopen(handle, "wb") as out:
+            fig.savefig(out, format="png", dpi=110, bbox_inches="tight")
+        os.replace(staging, path)
+    except BaseException:
+        Path(staging).unlink(missing_ok=True)
+        raise
+    finally:
+        _pyplot().close(fig)
     return path
 
 

@@ -138,24 +138,23 @@ def _describe(job: tuple) -> str:
     return f"{Path(job[0]).name} {job[1]} {job[2]}"
 
 
-def run(
-    worlds_dir: Path, seeds=range(5), names=None, workers: int | None = 1, partial=None, variant: str = ""
-) -> tuple[list[dict], str]:
+def run(worlds_dir: Path, seeds=range(5), names=None, options=None) -> tuple[list[dict], str]:
     """Rows (one a fault kind, then all) and the last line (see the module docstring); every
-    fixed-base world (:func:`fixed_base`) unless ``names`` are given; the runs on ``workers``
-    processes (:func:`.sweep.run_sweep`; None: one a core), seed by seed, so that a sweep
-    stopped early has every world at its first seeds in ``partial`` (a
-    :class:`.partial.PartialLog`: ``--resume`` runs only the others); ``variant``: what tells
-    the sweep from the default one, in its files' names (:meth:`.sweep.Options.named`)."""
+    fixed-base world (:func:`fixed_base`) unless ``names`` are given; the runs go where
+    ``options`` says (:class:`.sweep.Options`, the command's: workers, partial log, variant in
+    its files' names, data folder, the command in its OMPL logs; default one worker), seed by
+    seed, so that a sweep stopped early has every world at its first seeds in its partial log
+    (``--resume`` runs only the others)."""
+    options = options or sweep.Options(workers=1)
     worlds = sorted(p for p in Path(worlds_dir).iterdir() if (p / "task.yaml").is_file())
     worlds = [w for w in worlds if w.name in names] if names is not None else list(filter(fixed_base, worlds))
     label = "recover" if names is None else "-".join(["recover", *(w.name for w in worlds)])
-    label = sweep.Options(variant=variant).named(label)
+    label = options.named(label)
     jobs = [(str(world), seed, kind) for seed in seeds for world in worlds for kind in KINDS]
-    runs = sweep.run_sweep(_job, jobs, workers=workers, partial=partial, desc="recover", describe=_describe)
+    runs = sweep.run_sweep(_job, jobs, **options.engine(), desc="recover", describe=_describe)
     runs = sorted(runs, key=lambda r: (r["world"], r["seed"], KINDS.index(r["kind"])))
-    bench_data.save(label, {"seeds": len(list(seeds)), "runs": runs})
-    to_database(runs, label)
+    bench_data.save(label, {"seeds": len(list(seeds)), "runs": runs}, options.data_dir)
+    to_database(runs, label, options)
     rows = [_row(kind, runs) for kind in (*KINDS, "all")]
     plot(rows, bench_plots.PLOTS_DIR / f"{label}.png")
     total = rows[-1]

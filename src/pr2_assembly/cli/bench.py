@@ -3,15 +3,17 @@ run a benchmark, print its table and its last line, and rewrite that benchmark's
 ``bench/RESULTS.md`` (atomically).
 Benches save their raw data under ``bench/data/``; ``plots`` (and every bench after its run)
 redraws the figures in ``bench/plots/`` from it and rewrites the plots section that links them.
-A sweep saves each finished run at once to ``bench/data/<bench>.partial.jsonl`` (under
-``--out`` when given; removed when the bench ends); ``--resume`` reuses the runs saved there by
-a stopped sweep of the same arguments, code and libraries, and runs only the others; ``--fresh``
-drops them. A file holding runs is used only with one of the two."""
+A sweep saves each finished run at once to
+``bench/data/<bench>[-<worlds>][-<variant>].partial.jsonl`` (:mod:`.bench_names`; under ``--out``
+when given; removed when the bench ends); ``--resume`` reuses the runs saved there by a stopped
+sweep of the same arguments, code and libraries, and runs only the others; ``--fresh`` drops
+them. A file holding runs is used only with one of the two."""
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import fcntl
 import os
 import platform
 import re
@@ -22,6 +24,8 @@ from pathlib import Path
 
 from pr2_assembly.bench import stopping
 from pr2_assembly.bench.partial import PartialLog, PartialLogError
+from pr2_assembly.cli import bench_names
+from pr2_assembly.cli.bench_names import default_seeds, its_own, variant
 from pr2_assembly.model import PACKAGE_ROOT
 from pr2_assembly.pipeline import write_text_atomic
 
@@ -69,32 +73,29 @@ def drawn_since(since: float, plots_dir: Path | None = None) -> list[Path]:
     return sorted(p for p in plots_dir.glob("*.png") if p.stat().st_mtime >= since)
 
 
-def _its_own(stem: str, args) -> bool:
-    """A figure named for this bench (``furniture_bench``, ``all_success_and_stages``), its
-    worlds (``recover-<worlds sorted>``) and its variant (``furniture_bench-scale4``): another
-    bench running at the same time draws its own, and a sweep of other arguments than the
-    defaults links only the figures of its own data (the others are the default sweeps')."""
-    own = args.which.replace("-", "_")
-    if args.worlds:
-        own = "-".join([args.which, *sorted(args.worlds.split(","))])
-    if args.variant:
-        return stem == f"{own}-{args.variant}"
-    return stem == own or (not args.worlds and stem.startswith(f"{own}_"))
-
-
 def write_section(name: str, body: str, path: Path = RESULTS) -> None:
-    """Replace (or append) the ``<!-- bench:name -->`` section of RESULTS.md, atomically."""
-    text = (
-        path.read_text()
-        if path.exists()
-        else "# Benchmark results\n\nWritten by `rosrun pr2_assembly bench`.\n"
-    )
+    """Replace (or append) the ``<!-- bench:name -->`` section of RESULTS.md, atomically, under
+    ``RESULTS.md.lock``: two benches ending at once would each write the file read before the
+    other's section, and one section would be lost."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_name(path.name + ".lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        text = (
+            path.read_text()
+            if path.exists()
+            else "# Benchmark results\n\nWritten by `rosrun pr2_assembly bench`.\n"
+        )
+        write_text_atomic(path, _with_section(text, name, body))
+
+
+def _with_section(text: str, name: str, body: str) -> str:
+    """``text`` with its ``name`` section replaced by ``body``, or ``body`` appended."""
     block = f"<!-- bench:{name} -->\n{body.strip()}\n<!-- /bench:{name} -->"
-    pattern = re.compile(rf"<!-- bench:{name} -->.*?<!-- /bench:{name} -->", re.S)
-    text = (
-        pattern.sub(lambda _: block, text) if pattern.search(text) else text.rstrip() + "\n\n" + block + "\n"
-    )
-    write_text_atomic(path, text)
+    tag = re.escape(name)  # a name is a regex's text: a variant's "." would match any character
+    pattern = re.compile(rf"<!-- bench:{tag} -->.*?<!-- /bench:{tag} -->", re.S)
+    if pattern.search(text):
+        return pattern.sub(lambda _: block, text)
+    return text.rstrip() + "\n\n" + block + "\n"
 
 
 def _run_task(args):
@@ -192,10 +193,7 @@ def _run_recover(args):
     from pr2_assembly.bench import bench_recover
 
     names = args.worlds.split(",") if args.worlds else None
-    seeds = range(args.seeds)
-    return bench_recover.run(
-        WORLDS, seeds=seeds, names=names, workers=args.workers, partial=args.partial, variant=args.variant
-    )
+    return bench_recover.run(WORLDS, seeds=range(args.seeds), names=names, options=_options(args))
 
 
 def _run_furniture_bench(args):
@@ -219,22 +217,6 @@ BENCHES = {
     "recover": _run_recover,
 }
 SWEEPS = set(BENCHES) - {"ik", "sim", "plots"}  # the benches whose runs go through run_sweep
-# the options that choose how and where the runs go, not what they compute: a sweep resumed
-# with other workers or a cluster reuses the runs saved (--out also chooses where the partial
-# log is, so a resume gives the same --out)
-NOT_KEYED = {"resume", "fresh", "no_write", "workers", "scheduler", "out", "argv", "partial", "variant"}
-# the arguments each bench reads besides --worlds (already in its names), and their short names
-# in the names of its files (variant)
-VARIANT_ARGUMENTS = {
-    "all": (("seeds", "seeds"), ("compare_seeds", "compare")),
-    "kit": (("seeds", "seeds"),),
-    "object": (("seeds", "seeds"),),
-    "recover": (("seeds", "seeds"),),
-    "furniture-bench": (("seeds", "seeds"), ("scale", "scale")),
-    "msl": (("msl_seeds", "seeds"), ("msl_budget", "budget")),
-    "scale": (("sizes", "sizes"),),
-    "ik": (("ik_samples", "samples"),),
-}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -270,7 +252,7 @@ def parser() -> argparse.ArgumentParser:
         "--resume",
         action="store_true",
         help="reuse the runs a stopped sweep of the same arguments, code and libraries saved in "
-        "bench/data/<bench>.partial.jsonl (or under --out) and run only the others",
+        "bench/data/<bench>[-<worlds>][-<variant>].partial.jsonl (or under --out) and run only the others",
     )
     saved.add_argument(
         "--fresh", action="store_true", help="drop the runs saved there by a stopped sweep and run every run"
@@ -278,56 +260,29 @@ def parser() -> argparse.ArgumentParser:
     return parser
 
 
-def default_seeds(which: str) -> int:
-    """``--seeds`` when not given: a recover seed is 4 runs a world (one a fault kind)."""
-    return 5 if which == "recover" else 20
-
-
-def variant(args) -> str:
-    """What tells this sweep from its bench's default one, for the names of its files
-    (:meth:`.sweep.Options.named`), its partial log and its RESULTS.md section: ``<short
-    name><value>`` of each argument the bench reads (:data:`VARIANT_ARGUMENTS`) that is not at
-    its default, joined by ``-`` (``furniture-bench --scale 4`` -> ``scale4``, ``all --seeds 2
-    --compare-seeds 0`` -> ``seeds2-compare0``); "" at the defaults, whose files keep their names."""
-    parts = []
-    for name, short in VARIANT_ARGUMENTS.get(args.which, ()):
-        value = getattr(args, name)
-        default = default_seeds(args.which) if name == "seeds" else parser().get_default(name)
-        if value != default:
-            text = f"{value:g}" if isinstance(value, float) else str(value)
-            parts.append(short + re.sub(r"[^A-Za-z0-9.]+", "_", text))  # sizes 2,4,8: sizes2_4_8
-    return "-".join(parts)
-
-
-def _section(args) -> str:
-    """The bench's name with its worlds and its variant: its RESULTS.md section and its
-    partial log."""
-    name = args.which if not args.worlds else f"{args.which}-{args.worlds.replace(',', '-')}"
-    return f"{name}-{args.variant}" if args.variant else name
-
-
-def partial_path(args) -> Path:
-    """The sweep's partial log: ``<bench>[-<worlds>].partial.jsonl`` in ``bench/data``, or in
-    ``--out``, so that two sweeps of one bench at once can each have their own."""
-    return (Path(args.out) if args.out else DATA) / f"{_section(args)}.partial.jsonl"
-
-
 def _open_partial(args):
     """The sweep's partial log (:mod:`pr2_assembly.bench.partial`) and its one-line note."""
     if args.which not in SWEEPS:
         return None, ""
-    arguments = {k: v for k, v in sorted(vars(args).items()) if k not in NOT_KEYED}
-    return PartialLog.open(partial_path(args), arguments, args.resume, fresh=args.fresh)
+    # only what the bench computes from: not --workers, --out or an argument it does not read,
+    # so a sweep resumed on a cluster, or with --scale given to a bench without scales, reuses
+    return PartialLog.open(
+        bench_names.partial_path(args, DATA), bench_names.keyed_arguments(args), args.resume, fresh=args.fresh
+    )
 
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = parser().parse_args(argv)
+    command_line = parser()
+    args = command_line.parse_args(argv)
     if args.seeds is None:
         args.seeds = default_seeds(args.which)
     if args.workers is not None and args.workers < 1:
-        parser().error(f"--workers: expected at least 1, got {args.workers}")  # one line, exit 2
-    args.argv, args.partial, args.variant = argv, None, variant(args)
+        command_line.error(f"--workers: expected at least 1, got {args.workers}")  # one line, exit 2
+    bad = bench_names.bad_argument(args)
+    if bad:  # before any run or file: a bench of --scale 0 would fail every run and write them
+        command_line.error(bad)
+    args.argv, args.partial, args.variant = argv, None, variant(args, command_line)
     doing = "hashing the code and opening the partial log"
     try:
         args.partial, note = _open_partial(args)
@@ -373,20 +328,20 @@ def _report(args, rows: list[dict], last_line: str, elapsed: float, load_before:
     if args.no_write:
         return
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    title = ", ".join(filter(None, (args.worlds, args.variant)))
+    title = ", ".join(filter(None, (",".join(bench_names.sorted_worlds(args)), args.variant)))
     title = f"{args.which} ({title})" if title else args.which
     body = (
         f"## {title}\n\n{stamp}; {_machine()}; `rosrun pr2_assembly bench {' '.join(args.argv)}` "
         f"took {elapsed:.0f} s{_resumed(args.partial)}; {_load(load_before)}.\n\n{table}\n\n```\n"
         f"{last_line}\n```"
     )
-    drawn = [p for p in drawn_since(since) if _its_own(p.stem, args)] if args.which != "plots" else []
+    drawn = [p for p in drawn_since(since) if its_own(p.stem, args)] if args.which != "plots" else []
     if drawn:
         from pr2_assembly.bench import bench_plots
 
         body += f"\n\n{bench_plots.markdown(drawn)}"
     if args.which != "plots":
-        write_section(_section(args), body)
+        write_section(bench_names.section(args), body)
     _redraw_plots()
 
 
