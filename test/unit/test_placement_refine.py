@@ -48,7 +48,7 @@ class _World:
         self.works, self.squeezed, self.tried = works or {}, squeezed, []
 
     def __call__(self, reach, kept, parts, goals, order, proposals, pushes=None, insertions=None,
-                 squeeze=False, pinchless=frozenset(), build=None):  # fmt: skip
+                 squeeze=False, pinchless=frozenset(), build=None, memo=None):  # fmt: skip
         xy = tuple(np.round(goals["a"][:2, 3], 4) + 0.0)
         self.tried.append((xy, squeeze))
         table = self.works if not squeeze else self.squeezed

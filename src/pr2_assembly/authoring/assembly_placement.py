@@ -20,12 +20,14 @@ from pr2_assembly.authoring.assembly_goals import goal_lows as goal_lows
 from pr2_assembly.authoring.assembly_goals import goal_obstruction as goal_obstruction
 from pr2_assembly.authoring.assembly_goals import placed_before as placed_before
 from pr2_assembly.authoring.assembly_positions import FINE_REACH_M, around, grid_positions, half_extent
-from pr2_assembly.authoring.grasp_holds import all_proposals, holds_at, single_holds
-from pr2_assembly.authoring.insert_clearance import insert_hit
+from pr2_assembly.authoring.goal_verdicts import first_working as _first_working
+from pr2_assembly.authoring.goal_verdicts import flush_verdicts
+from pr2_assembly.authoring.grasp_holds import all_proposals, holds_at
 from pr2_assembly.authoring.pinch_blocked import blocked_parts
+from pr2_assembly.authoring.placement_memo import PassMemo
 from pr2_assembly.authoring.progress import current
+from pr2_assembly.authoring.push_reach import ClearanceFirst
 from pr2_assembly.authoring.push_release import MAX_RELEASE_M, RELEASE_STEP_M, find_push, insertion
-from pr2_assembly.authoring.reach_checks import CHECK_INSERT, Verdict
 from pr2_assembly.authoring.reach_report import JAWS, Miss, best_miss, placements_tried, summary_of
 from pr2_assembly.authoring.release_support import MAX_TILT_RAD
 from pr2_assembly.authoring.squeeze_holds import squeeze_holds
@@ -60,7 +62,7 @@ class PlacementError(AssemblyError):
 
 def _reaches_goals(
     reach, kept, parts, goals, order, proposals: dict, pushes=None, insertions=None, squeeze=False,
-    pinchless=frozenset(), build=None,
+    pinchless=frozenset(), build=None, memo=None,
 ):  # fmt: skip
     """``(name, reached, verdicts)`` of the first part of ``order`` no hold reaches at its goal
     (``reached``: parts of ``order`` reached before it; ``verdicts``: the
@@ -75,8 +77,10 @@ def _reaches_goals(
     (:mod:`.pinch_blocked`), tried by their squeezes alone (no pinch, flush hold or push).
     ``build`` (:class:`_Insertions`, or None): each goal's obstruction holds the parts placed
     before it in the build order too, and a hold's held gripper must miss them there
-    (:mod:`.insert_clearance`).
+    (:mod:`.insert_clearance`). ``memo`` (:class:`.placement_memo.PassMemo`): the verdicts and
+    pushes this placement had in the other pass (the same inputs, the same answers).
     """
+    memo = memo or PassMemo()
     lows = goal_lows(parts, goals)  # once a placement, not once a part: N parts, N^2 footprints
     progress = current()
     for reached, name in enumerate(order):
@@ -90,52 +94,36 @@ def _reaches_goals(
         obstruction = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows, before=before)
         torsos = reach.torsos(goals[name])
         held = obstruction if before is not None else None  # see .insert_clearance
-        verdicts = _first_working(reach, name, proposals[name], goals[name], obstruction, torsos, held)
+        known = memo.verdicts(name, goals)
+        verdicts = _first_working(reach, name, proposals[name], goals[name], obstruction, torsos, held, known)
         if (not verdicts or not verdicts[-1].works) and name not in pinchless:
-            verdicts += _flush_verdicts(reach, parts[name], goals[name], proposals, obstruction, torsos, held)
+            verdicts += flush_verdicts(
+                reach, parts[name], goals[name], proposals, obstruction, torsos, held, known
+            )  # fmt: skip
         if not verdicts or not verdicts[-1].works:
             pushed = None
             if insertions and name not in pinchless and name in insertions and proposals[name]:
                 progress.beat(f"part {name}: a release short of the goal, pushed home")
-                before = insertions.before(name)
-                bodies = goal_bodies(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows, before)
-                ahead = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows, before=before)
                 pinches = [h for h in proposals[name] if not h.squeeze]  # a push is one gripper's
-                pushed = find_push(reach, parts[name], goals[name], insertions[name], pinches,
-                                   ahead, torsos, bodies, before)  # fmt: skip
+                find = functools.partial(
+                    _push_home, reach, kept, parts, goals, name, lows, insertions, pinches, torsos
+                )  # fmt: skip
+                pushed = memo.push(name, goals, find)  # the same pinches in both passes
             if pushed is None:
                 return name, reached, verdicts
             pushes[name] = pushed
     return None
 
 
-def _first_working(reach, name: str, holds, goal: np.ndarray, obstruction, torsos, held=None) -> list:
-    """The :class:`.grasp_reach.Verdict` of each of ``holds`` at ``goal``, up to the first that
-    works; ``held`` (an :class:`Obstruction`, or None): a hold the reach model passes must also
-    keep its held gripper clear of it at the goal (:func:`.insert_clearance.insert_hit`)."""
-    progress, verdicts = current(), []
-    for k, hold in enumerate(holds):
-        progress.beat(f"part {name}, hold {k + 1}/{len(holds)}")
-        verdicts.append(reach.verdict(hold, goal, obstruction, torsos))
-        hit = insert_hit(hold, goal, held) if held is not None and verdicts[-1].works else ""
-        if hit:
-            verdicts[-1] = Verdict(CHECK_INSERT, hit)
-        if verdicts[-1].works:
-            break
-    return verdicts
-
-
-def _flush_verdicts(reach, part, goal: np.ndarray, proposals: dict, obstruction, torsos, held=None) -> list:
-    """Verdicts of the part's flush holds (:func:`.grasp_holds.flush_proposals`: the fingertips
-    end at its far face) at a goal no usual hold reaches, up to the first that works; they are
-    added to ``proposals[part.name]`` (asked once an orientation), so the report counts them
-    (``held``: as :func:`_first_working`'s)."""
-    key = (part.name, "flush")
-    if key in proposals:  # added to the usual holds, which were just checked
-        return []
-    proposals[key] = single_holds(part, goal, None, None, flush=True)  # all: few, rarely asked
-    proposals[part.name] = [*proposals[part.name], *proposals[key]]
-    return _first_working(reach, part.name, proposals[key], goal, obstruction, torsos, held)
+def _push_home(reach, kept, parts, goals, name, lows, insertions, pinches, torsos):
+    """:func:`.push_release.find_push` of ``name`` into its goal along its insertion, the
+    obstruction and bodies those the disassembly puts in before it; the reach model checks a
+    hold's grippers before its IK (:class:`.push_reach.ClearanceFirst`: the same push)."""
+    before = insertions.before(name)
+    bodies = goal_bodies(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows, before)
+    ahead = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows, before=before)
+    part, goal, along = parts[name], goals[name], insertions[name]
+    return find_push(ClearanceFirst(reach), part, goal, along, pinches, ahead, torsos, bodies, before)
 
 
 def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=None):
@@ -149,7 +137,10 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
     A moving part without a single pinch proposal (no feature the open jaws fit round) is held
     by no pinch hold and pushed by none (a push is a pinch's) at any placement, so the pinch
     pass cannot place the model: it is skipped (:func:`unpinched`), with the same result.
+    The squeeze pass takes the pinch pass's verdicts and pushes at the placements both search
+    (:mod:`.placement_memo`: the same inputs there).
     """
+    memo = PassMemo()
     squeezable = functools.cache(
         lambda: any(squeeze_proposals(part.mesh) for name, part in parts.items() if name != base)
     )
@@ -164,7 +155,9 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
             name, where = next(iter(blocked.items()))
             raise PlacementError(f"part {name}: {BLOCKED} {where}")
         last = not squeezable()  # the squeeze pass's grid comes before any point off the grid
-        yield from _placements(sources, parts, base, turn, surface, kept, reach, removals, refine=last)
+        yield from _placements(
+            sources, parts, base, turn, surface, kept, reach, removals, refine=last, memo=memo
+        )  # fmt: skip
     except PlacementError as pinched:
         if not squeezable():
             raise
@@ -173,7 +166,7 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
             pinchless = frozenset(blocked)
             yield from _placements(
                 sources, parts, base, turn, surface, kept, reach, removals, squeeze=True, pinchless=pinchless,
-                refine=True,
+                refine=True, memo=memo,
             )  # fmt: skip
         except PlacementError as squeezed:  # the pinch holds' account first, as without squeezes
             raise PlacementError(f"{pinched}; with two-handed squeezes too: {squeezed}") from None
@@ -206,7 +199,7 @@ def unpinched(parts: dict, base: str) -> str | None:
 
 def _placements(
     sources, parts, base, turn, surface, kept, reach, removals=None, squeeze=False, pinchless=frozenset(),
-    refine=True,
+    refine=True, memo=None,
 ):  # fmt: skip
     """Goals (:class:`PlacedGoals`) of each placement (yaw x position, nearest the middle of
     reach first) where an arm, or two, reaches every part's goal, or its release short of the
@@ -220,7 +213,8 @@ def _placements(
     model that assembles without pushes is built as before), and only when there is none are
     the first :data:`MAX_PUSHED_PLACEMENTS` that push yielded (the push search stops once it
     has them). When no grid point works and ``refine``, the points round the best one
-    (:func:`.assembly_positions.around`, at its yaw) are searched by the same rule.
+    (:func:`.assembly_positions.around`, at its yaw) are searched by the same rule. ``memo``
+    (:class:`.placement_memo.PassMemo`): what another pass found at the same placements.
 
     Raises
     ------
@@ -229,7 +223,8 @@ def _placements(
         which check failed for each of its holds.
     """
     order = [n for n in parts if n != base]  # the part missed last is tried first (fail first)
-    search = _Search(sources, parts, turn, surface, kept, reach, removals, squeeze, pinchless, order)
+    memo = memo or PassMemo()
+    search = _Search(sources, parts, turn, surface, kept, reach, removals, squeeze, pinchless, order, memo)
     middle = (0.6, 0.0) if reach.fixed_base else (surface.lower + surface.upper) / 2
     grid: dict[str, int] = {}  # part -> grid points where it was missed first
     if (yield from search.placements(_grid_points(search, middle, grid), grid)):
@@ -245,7 +240,8 @@ def _placements(
 @dataclass
 class _Search:
     """One pass's model, and what its search learnt: ``order`` (the parts, the one missed last
-    first), ``asked`` (the removal directions, asked once) and ``best`` (:class:`.Miss`)."""
+    first), ``asked`` (the removal directions, asked once) and ``best`` (:class:`.Miss`);
+    ``memo``: the verdicts and pushes found at each placement, shared with the other pass."""
 
     sources: list
     parts: dict
@@ -257,6 +253,7 @@ class _Search:
     squeeze: bool
     pinchless: frozenset
     order: list
+    memo: PassMemo
     asked: dict = field(default_factory=dict)
     best: Miss | None = None
 
@@ -274,7 +271,7 @@ class _Search:
             held = proposals.setdefault(yaw, {})
             missing = _reaches_goals(
                 self.reach, self.kept, self.parts, goals, self.order, held, pushes, build if more else None,
-                self.squeeze, self.pinchless, build,
+                self.squeeze, self.pinchless, build, self.memo,
             )  # fmt: skip
             if missing is None and pushes:
                 pushed.append(PlacedGoals(goals, pushes, self.squeeze, build))

@@ -1,0 +1,68 @@
+"""What the placement search's two passes ask for twice with the same inputs, answered once.
+
+:func:`.assembly_placement.place_assembly` searches the same grid of placements twice for a
+model with a part wider than the jaws: with pinch holds alone, then with two-handed squeezes
+after them. At one placement a part's goal, its obstruction (the surface, the parts placed
+before it), its torsos and its pinch holds are the same in both passes: the squeeze pass checks
+the pinch holds first again (each hold's verdict the same) and, where none works, asks for the
+same push home (:func:`.push_release.find_push`, the pinch holds alone). Both are pure
+functions of those inputs, so the second pass takes the first's answers: the same verdicts and
+pushes, hence the same placements, errors and task, and no work counted twice (the cabinet's
+push searches were most of its make_task).
+
+A memo lives for one :func:`~.assembly_placement.place_assembly` call (a fresh one each
+make_task), so what it counts depends on the inputs alone, not on what the process ran before
+(:func:`pr2_assembly.model.work_clock.memo`'s rule for module caches).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def placement_key(goals: dict) -> tuple:
+    """The exact bits of every goal pose (name -> (4, 4)): one placement of the assembly (the
+    same yaw and position give the same floats; any other gives other ones)."""
+    return tuple((name, np.asarray(pose, dtype=float).tobytes()) for name, pose in goals.items())
+
+
+def hold_key(hold) -> tuple:
+    """A hold by its grasps' identities (the proposals are cached objects) and its kind."""
+    return (bool(getattr(hold, "squeeze", False)), *((side, id(grasp)) for side, grasp in hold.grasps))
+
+
+class PassMemo:
+    """Verdicts of holds at a part's goal and pushes home, by placement (:func:`placement_key`)
+    and part: shared by both passes of one :func:`~.assembly_placement.place_assembly`."""
+
+    def __init__(self):
+        self._verdicts: dict[tuple, dict] = {}  # (part, placement) -> {hold key: (hold, verdict)}
+        self._pushes: dict[tuple, object] = {}  # (part, placement) -> PushChoice or None
+
+    def verdicts(self, name: str, goals: dict) -> HoldVerdicts:
+        """The verdicts known at ``name``'s goal of this placement (filled as they are found)."""
+        return HoldVerdicts(self._verdicts.setdefault((name, placement_key(goals)), {}))
+
+    def push(self, name: str, goals: dict, find):
+        """``find()`` (a :class:`.push_release.PushChoice` or None) the first time ``name`` is
+        pushed home at this placement; its answer after."""
+        key = (name, placement_key(goals))
+        if key not in self._pushes:
+            self._pushes[key] = find()
+        return self._pushes[key]
+
+
+class HoldVerdicts:
+    """One part's hold verdicts at one goal (hold -> :class:`.reach_checks.Verdict`)."""
+
+    def __init__(self, found: dict):
+        self._found = found
+
+    def get(self, hold):
+        """The verdict found for ``hold`` (the same grasp objects), or None."""
+        entry = self._found.get(hold_key(hold))
+        return None if entry is None else entry[1]
+
+    def put(self, hold, verdict) -> None:
+        """Keep ``hold`` with its verdict: its grasps stay alive, so their ids are never reused."""
+        self._found[hold_key(hold)] = (hold, verdict)
