@@ -10,8 +10,7 @@ The task's contact rules hold in the simulator as in the planners:
   resting on a fitted piece of its partner may sink into it by up to the tolerance;
 - a pair listed under ``overlaps`` (a connector drawn solid through its partner) makes no
   contacts once seated, i.e. within its overlap depth (plus the seat tolerance) of its relative
-  goal pose, so the final insertion and the seated parts are not pushed apart (not while the
-  part is pushed home: the push's give, :func:`pushed_contacts`, holds it up to its goal);
+  goal pose, so the final insertion and the seated parts are not pushed apart;
 - a screw with a thread axis makes no contacts between its two parts inside the thread while
   the two are coaxial (:meth:`~pr2_assembly.model.connections.ThreadPair.cylinder`): none for a piece
   centred in the thread's cylinder (its radius and length, plus a margin,
@@ -35,7 +34,7 @@ import ode
 from pr2_assembly.model.connections import in_thread
 from pr2_assembly.model.fastening import SEAT_ORIENTATION_RAD, SEAT_POSITION_M, thread_pairs, touching_at_goal
 from pr2_assembly.model.geometry import invert, pose_error
-from pr2_assembly.simulation import sim_push, sim_release
+from pr2_assembly.simulation import sim_release
 from pr2_assembly.simulation.held_surfaces import HeldSurfaces
 
 PUSH_COS = 0.5  # a contact within 60 deg of a push's direction opposes it
@@ -105,8 +104,8 @@ def near(sim, g1, g2) -> None:
     if pair in sim.fixed_pairs:
         return  # fastened together (sim_fasten; not ode.areConnected: contact joints count there)
     rules = sim.contact_rules
-    if pair in rules.overlaps and not pair & set(sim.pushed) and rules.seated_overlap(sim, pair):
-        return  # pushed home, the push's give holds it up to its goal (pushed_contacts)
+    if pair in rules.overlaps and rules.seated_overlap(sim, pair):
+        return
     side1, side2 = getattr(g1, "side", None), getattr(g2, "side", None)
     if side1 or side2:  # robot link against a part: skip the arms a part ignores
         part = sim.parts.get(getattr(g2 if side1 else g1, "owner", None))
@@ -121,16 +120,15 @@ def near(sim, g1, g2) -> None:
         margin = max(margin, sim_release.margin(part, *((g1, g2) if side1 else (g2, g1))))
     found = ode.collide(g1, g2)
     pushing = fitted and pair & set(sim.pushed) and pair in rules.surfaces.mates
-    give = pushed_give(sim, pair, (g1, g2), found) if pushing else None
+    if pushing:
+        margin = max(margin, pushed_give(sim, pair, (g1, g2), found))
     if found and (side1 or side2):
         found = link_play(sim, g1 if side1 else g2, g2 if side1 else g1, found)
     if pair in rules.threads:
         found = rules.in_thread(sim, pair, g1, g2, found)
-    contacts = held_play(sim, g1, g2, found)[: s.max_contacts]
-    if pushing:
-        contacts = pushed_contacts(sim, pair, g1, contacts, margin, give)
-    else:
-        contacts = _within_margin(contacts, margin)
+    contacts = _within_margin(held_play(sim, g1, g2, found)[: s.max_contacts], margin)
+    if pushing and contacts:
+        contacts = against_push(sim, pair, contacts)
     if contacts and not (awake1 and awake2) and b1 is not None and b2 is not None:
         b1, b2 = _touch_sleeper(sim, g1, b1, awake1, g2, b2)
     for contact in contacts:
@@ -141,49 +139,16 @@ def near(sim, g1, g2) -> None:
         ode.ContactJoint(sim.world, sim.contacts, contact).attach(b1, b2)
 
 
-def pushed_contacts(sim, pair: frozenset, geom1, contacts: list, margin: float, give: tuple) -> list:
-    """``contacts`` of two pieces (``geom1`` the first), one of a part pushed home and one of a
-    part it mates with, under the push's ``give`` ((start, at goal, allowed) m,
-    :func:`pushed_give`) and :func:`against_push`; ``margin`` (m): the pair's contact margin
-    without the push.
-
-    A contact that lifts the pushed part (its push on it within 60 deg of up) and does not oppose
-    the push counts past the depth the two pieces had when the push began or have at the goal,
-    whichever is deeper: the part rests where it was let go and where it goes. With the allowed
-    depth added there too, the cabinet's door (a listed 6.1 mm overlap with its body) sank
-    6.2 mm at its release, below the fingertips planned on its rear face, which then passed
-    over it. The other contacts count past the deeper of the two plus the allowed depth (the
-    removal sweeps' rule, from either end of the push). The pair's listed overlap does not drop
-    its contacts near the goal while it is pushed (:func:`near`): within the overlap plus the
-    seat tolerance (11.1 mm for the door) none held the door, which fell 9 mm through the body
-    before its push ended."""
-    start, at_goal, allowed = give
-    pushed = next(name for name in sorted(pair) if name in sim.pushed)
-    first = getattr(geom1, "owner", None) == pushed  # ODE's normal pushes the first geom
-    direction = sim.task.part(pushed).push.direction
-    lifting, other = [], []
-    for contact in contacts:
-        normal = np.asarray(contact.getContactGeomParams()[1]) * (1.0 if first else -1.0)
-        opposes = abs(float(normal @ direction)) >= PUSH_COS
-        (lifting if normal[2] >= PUSH_COS and not opposes else other).append(contact)
-    kept = _within_margin(lifting, max(margin, start, at_goal))
-    kept += _within_margin(other, max(margin, max(start, at_goal) + allowed))
-    return against_push(sim, pair, kept) if kept else kept
-
-
-def pushed_give(sim, pair: frozenset, geoms, found: list) -> tuple[float, float, float]:
-    """The give (m) between two pieces ``geoms`` of a part pushed home and a part it mates with,
-    as (start, at goal, allowed): how deep the two pieces overlapped when the push began (their
-    deepest contact the first time they are asked about during the push), how deep they overlap
-    with the part at its goal (:func:`.sim_push.depth_at_goal`), and the pair's allowed depth.
-    The task planner's removal sweeps judge a motion the same way: blocked only where a piece's
-    depth grows past its start by more than allowed."""
+def pushed_give(sim, pair: frozenset, geoms, found: list) -> float:
+    """The give (m) between two pieces of a part pushed home and a part it mates with: how deep
+    the two pieces overlapped when the push began (their deepest contact the first time they
+    are asked about during the push), plus the pair's allowed depth. The task planner's
+    removal sweeps judge a motion the same way: blocked only where a piece's depth grows past
+    its start by more than allowed."""
     key = frozenset(map(id, geoms))
     if key not in sim.push_start_depth:
-        piece, mate_piece = geoms if getattr(geoms[0], "owner", None) in sim.pushed else geoms[::-1]
-        start = max([0.0, *(c.getContactGeomParams()[2] for c in found)])
-        sim.push_start_depth[key] = start, sim_push.depth_at_goal(sim, piece, mate_piece)
-    return (*sim.push_start_depth[key], sim.task.contacts.allowed_depth(*pair))
+        sim.push_start_depth[key] = max([0.0, *(c.getContactGeomParams()[2] for c in found)])
+    return sim.push_start_depth[key] + sim.task.contacts.allowed_depth(*pair)
 
 
 def against_push(sim, pair: frozenset, contacts: list) -> list:

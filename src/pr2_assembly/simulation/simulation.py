@@ -158,7 +158,7 @@ class Simulation:
         self.pads: dict = {}  # side -> (part, sim_squeeze.SpinFriction) of a two-handed squeeze
         self.fastened: dict[str, tuple[str, ...]] = {}  # part -> parts it is fixed to (sim_fasten)
         self.pushed: tuple[str, ...] = ()  # a part let go short of its goal, until pushed home
-        self.push_start_depth: dict = {}  # pair -> piece depths at the push's start and goal (sim_contacts)
+        self.push_start_depth: dict = {}  # pair -> piece depth when its push began (sim_contacts)
         self.fixed_joints: list = []
         self.fixed_pairs: set[frozenset] = set()  # {part, part} fixed together: no contacts
         self.slips: list[tuple[float, str, str]] = []  # (time s, part, side)
