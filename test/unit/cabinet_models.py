@@ -7,13 +7,12 @@ from functools import lru_cache
 
 import numpy as np
 import pytest
+from fb_models import fb_on_table
 
-from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.assembly_placement import assembled_goals
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.authoring.furniture_bench import files_root
 from pr2_assembly.authoring.task_layout import rotation
 from pr2_assembly.authoring.task_making import _reach_model
-from pr2_assembly.model import load_task
 
 FETCHED = (files_root() / "furniture_bench" / "config.py").is_file()
 FETCHED_ONLY = pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
@@ -26,11 +25,9 @@ def cabinet_on_table():
     """``(sources, model, turned, reach)``: the cabinet's FurnitureBench sources, its assembled
     model on worlds/table, the model's turn to yaw -90 deg (the rods' open end towards the
     robot, as make_task places it) and the table's reach model. Shared: do not modify."""
-    scene = load_task("worlds/table")
-    sources = furniture_bench_source("cabinet")
-    model = assembled_model(sources, scene, None, "auto", 1e-3)
+    model = fb_on_table("cabinet")  # the cabinet files share it with the other readers
     turned = rotation("z", -np.pi / 2) @ model.turn
-    return sources, model, turned, _reach_model(scene, model.surface)
+    return model.sources, model, turned, _reach_model(model.scene, model.surface)
 
 
 def cabinet_goals(shift=(0.0, 0.0)) -> dict:

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import trimesh
 from conftest import WORLDS
+from fb_models import fb_on_table
 
 from pr2_assembly.authoring.assembled_model import (
     SIDES,
@@ -26,7 +27,7 @@ from pr2_assembly.authoring.assembled_model import (
     ordered_model,
 )
 from pr2_assembly.authoring.assembled_source import read_source
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.authoring.furniture_bench import files_root
 from pr2_assembly.authoring.order_check import NoOrderError
 from pr2_assembly.model import load_task
 from pr2_assembly.model.errors import AssemblyError
@@ -113,7 +114,7 @@ def test_a_side_without_the_asked_base_at_the_bottom_says_so(tmp_path):
 @pytest.fixture(scope="module")
 def chair():
     """The FurnitureBench chair's assembled model on worlds/table (built once: seconds each)."""
-    return assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "auto", 1e-3)
+    return fb_on_table("chair")
 
 
 @needs_files

@@ -9,13 +9,12 @@ from __future__ import annotations
 import fcl
 import numpy as np
 import pytest
+from fb_models import fb_on_table
 
 from pr2_assembly.arm_planning import PUSHERS, push_grasp
 from pr2_assembly.arm_planning.push_motion import EDGE_PUSHERS
-from pr2_assembly.authoring.assembled_model import assembled_model
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.authoring.furniture_bench import files_root
 from pr2_assembly.authoring.reach_checks import Obstruction
-from pr2_assembly.model import load_task
 from pr2_assembly.model.contact_depth import deepest_pair, pair_depths, triangle_depth
 from pr2_assembly.robot.arm_collision import gripper_shapes_in_tool
 from pr2_assembly.task_planning.disassembly import AssemblyModel
@@ -67,8 +66,7 @@ def test_no_translation_shorter_than_the_depth_separates_random_pairs():
 
 @pytest.fixture(scope="module")
 def cabinet(tmp_path_factory):
-    scene = load_task("worlds/table")
-    assembled = assembled_model(furniture_bench_source("cabinet"), scene, None, "auto", 1e-3)
+    assembled = fb_on_table("cabinet")
     return AssemblyModel(assembled.goal_task(tmp_path_factory.mktemp("cabinet") / "task")).build()
 
 

@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fb_models import fb_on_table
 
-from pr2_assembly.authoring.assembled_model import assembled_model
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
-from pr2_assembly.model import load_task
+from pr2_assembly.authoring.furniture_bench import files_root
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.errors import ErrorCode
 from pr2_assembly.model.plan_types import Step
@@ -32,8 +31,7 @@ pytestmark = pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fe
 def door_probes(tmp_path_factory):
     """The left door's probes with the body at its goal; the top (which caps the rods' open end)
     and the right door not yet placed (lifted 1 m), as at the cabinet's first step."""
-    scene = load_task("worlds/table")
-    assembled = assembled_model(furniture_bench_source("cabinet"), scene, None, "auto", 1e-3)
+    assembled = fb_on_table("cabinet")
     task = assembled.goal_task(tmp_path_factory.mktemp("cabinet") / "task")
     poses = {part.name: part.goal.copy() for part in task.parts}
     for name in ("cabinet_top", "cabinet_door_right"):

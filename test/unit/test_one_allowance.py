@@ -10,11 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import WORLDS
+from fb_models import fb_on_table
 
-from pr2_assembly.authoring.assembled_model import assembled_model
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
-from pr2_assembly.model import load_task
+from pr2_assembly.authoring.furniture_bench import files_root
 from pr2_assembly.model.collision import CollisionBody
 from pr2_assembly.model.task_checks import penetrations, state_world
 from pr2_assembly.object_planning.object_planner import _paddings
@@ -35,8 +33,7 @@ pytestmark = pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fe
 def cabinet(tmp_path_factory):
     """The cabinet's goal task and the left door's object-planning probes with the body at its
     goal, the top and the right door lifted 1 m away (the door's first step)."""
-    scene = load_task(WORLDS / "table")
-    assembled = assembled_model(furniture_bench_source("cabinet"), scene, None, "auto", 1e-3)
+    assembled = fb_on_table("cabinet")
     task = assembled.goal_task(tmp_path_factory.mktemp("cabinet") / "task")
     poses = {part.name: part.goal.copy() for part in task.parts}
     for name in (TOP, "cabinet_door_right"):

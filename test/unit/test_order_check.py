@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 import trimesh
 from conftest import WORLD_NAMES, WORLDS
+from fb_models import fb_on_table
 
 from pr2_assembly.authoring import make_task
 from pr2_assembly.authoring import progress as progress_module
-from pr2_assembly.authoring.assembled_model import assembled_model
-from pr2_assembly.authoring.furniture_bench import MODELS, files_root, furniture_bench_source
+from pr2_assembly.authoring.furniture_bench import MODELS, files_root
 from pr2_assembly.authoring.order_check import NoOrderError, check_order
 from pr2_assembly.authoring.progress import TimeLimitError
 from pr2_assembly.model import load_task
@@ -33,9 +33,7 @@ def test_every_world_passes_the_order_check(name):
 @pytest.mark.skipif(not FETCHED, reason="FurnitureBench files not fetched (make setup)")
 @pytest.mark.parametrize("model", MODELS)
 def test_every_furniture_bench_import_orders_at_its_goal(model, tmp_path):
-    assembled = assembled_model(
-        furniture_bench_source(model), load_task(WORLDS / "table"), None, "auto", 1e-3
-    )
+    assembled = fb_on_table(model)
     # a generous budget: this asks whether an order exists, not how fast (the cabinet's 5 s of
     # CPU overran the 30 s default on a loaded machine); speed is bench furniture-bench's
     budget = 300.0

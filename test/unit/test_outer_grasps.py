@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 import trimesh
 from conftest import WORLDS
+from fb_models import fb_on_table
 
 from pr2_assembly.arm_planning.grasps import ANTIPODAL_COS, propose_grasps
 from pr2_assembly.arm_planning.outer_grasps import across_hollow
-from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.assembly_placement import assembled_goals
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.authoring.furniture_bench import files_root
 from pr2_assembly.authoring.grasp_holds import holds_at
 from pr2_assembly.authoring.grasp_reach import ReachModel
 from pr2_assembly.authoring.task_making import goal_obstruction
@@ -53,7 +53,7 @@ def test_a_solid_part_gets_no_grasp_across_a_hollow():
 def test_the_real_lamp_hood_is_held_from_outside_clear_of_its_bulb():
     """Before: all 43 proposals took the 4 mm rim and every hold's inner finger hit the bulb."""
     scene = load_task(WORLDS / "table")
-    model = assembled_model(furniture_bench_source("lamp"), scene, None, "auto", 1e-3)
+    model = fb_on_table("lamp")
     goals = assembled_goals(model.sources, model.turn, model.surface, (0.6, 0.0))
     reach = ReachModel(torso_pose(scene), float(scene.robot.torso_height))
     hood = model.parts["lamp_hood"]

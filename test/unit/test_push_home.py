@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 import trimesh
 import yaml
+from fb_models import fb_on_table
 from test_furniture_bench import pytestmark as _fetched  # noqa: F401  (the same skip rule)
 
 from pr2_assembly.arm_planning import push_grasp, push_poses
 from pr2_assembly.arm_planning.push_motion import FINGERTIP_M, PUSH_GAP_M, rear_point
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.authoring.furniture_bench import files_root
 from pr2_assembly.model import Part, load_task
 from pr2_assembly.model.errors import TaskFileError
 from pr2_assembly.model.task import Push
@@ -83,7 +84,6 @@ def drawer():
     hangs past the edge), its insertion directions, and the reach model."""
     from pathlib import Path
 
-    from pr2_assembly.authoring.assembled_model import assembled_model
     from pr2_assembly.authoring.assembly_placement import _assembly_positions, assembled_goals
     from pr2_assembly.authoring.task_layout import rotation
     from pr2_assembly.authoring.task_making import _reach_model
@@ -93,7 +93,7 @@ def drawer():
     if not (files_root() / "furniture_bench" / "config.py").is_file():
         pytest.skip("FurnitureBench files not fetched (make setup)")
     scene = load_task(resolve_task_folder("worlds/table"))
-    model = assembled_model(furniture_bench_source("drawer"), scene, None, "auto", 1e-3)
+    model = fb_on_table("drawer")
     removals = removal_directions(model.goal_task(Path("/tmp/drawer")))
     turned = rotation("z", np.pi / 2) @ model.turn
     spin = rotation("z", np.pi / 2)[:3, :3]

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import trimesh
 from conftest import WORLDS
+from fb_models import fb_on_table
 
 from pr2_assembly.arm_planning.ik_follow import first_solutions, kinematics
-from pr2_assembly.authoring.assembled_model import assembled_model
 from pr2_assembly.authoring.assembly_placement import assembled_goals
 from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.grasp_holds import holds_at
@@ -32,7 +32,7 @@ pytestmark = pytest.mark.skipif(
 @pytest.fixture(scope="module")
 def lamp():
     scene = load_task(WORLDS / "table")
-    model = assembled_model(furniture_bench_source("lamp"), scene, None, "auto", 1e-3)
+    model = fb_on_table("lamp")
     return scene, model, ReachModel(torso_pose(scene), float(scene.robot.torso_height))
 
 
@@ -108,8 +108,7 @@ def test_a_round_leg_is_offered_the_rest_it_has_at_its_goal():
     """The round table's leg: its hull is a prism of many faces, whose rolls each look a little
     different and used to fill the six rests tried, leaving out the leg on its narrow threaded
     end, the one way it stands at its goal (and the one rest a grasp from above works at both)."""
-    scene = load_task(WORLDS / "table")
-    model = assembled_model(furniture_bench_source("round_table"), scene, None, "auto", 1e-3)
+    model = fb_on_table("round_table")
     leg = model.parts["round_table_leg"]
     goal = model.turn @ next(s.assembled for s in model.sources if s.name == leg.name)
     up = goal[2, :3]  # world up in the leg's frame at its goal

@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 from conftest import WORLDS
 from scipy.spatial import Delaunay
 
@@ -30,12 +31,19 @@ def _fallen_block():
     return task, stations.station_task(task, task.robot, poses), poses["block_b"]
 
 
-def test_a_block_on_its_side_is_set_down_where_one_grasp_picks_it_and_another_carries_it_home():
+@pytest.fixture(scope="module")
+def fallen():
+    """(task, current, lying, the set-downs found for block_b, seed 0), searched once: three
+    tests read the same search (seconds each)."""
     task, current, lying = _fallen_block()
+    return task, current, lying, tp.placements(current, "block_b", lying, task.part("block_b").goal, seed=0)
+
+
+def test_a_block_on_its_side_is_set_down_where_one_grasp_picks_it_and_another_carries_it_home(fallen):
+    task, current, lying, found = fallen
     block = task.part("block_b")
     up_now, up_then = lying[:3, :3].T @ regrasp.UP, block.initial[:3, :3].T @ regrasp.UP
     assert regrasp.rotation_angle_between(up_now, up_then) > regrasp.FALLEN_TILT_RAD  # on its side
-    found = tp.placements(current, "block_b", lying, block.goal, seed=0)
     assert 0 < len(found) <= tp.MAX_PLACEMENTS
     through = found[0]
     assert through.picks and through.carries
@@ -48,10 +56,10 @@ def test_a_block_on_its_side_is_set_down_where_one_grasp_picks_it_and_another_ca
         assert not scene_clearance(world, "block_b", grasp, [("set-down", through.pose)])
 
 
-def test_the_set_down_rests_on_a_face_on_the_table_clear_of_the_parts_and_their_goals():
-    task, current, lying = _fallen_block()
+def test_the_set_down_rests_on_a_face_on_the_table_clear_of_the_parts_and_their_goals(fallen):
+    task, current, _lying, found = fallen
     block = task.part("block_b")
-    spot = tp.placements(current, "block_b", lying, block.goal, seed=0)[0].pose
+    spot = found[0].pose
     surface = parking.surface_lot(current)
     points = np.asarray(block.mesh.vertices) @ spot[:3, :3].T + spot[:3, 3]
     lowest = points[:, 2].min()
@@ -79,9 +87,9 @@ def test_resting_orientations_start_with_the_goals_and_hold_each_face_of_a_block
     assert len(downs) == 6
 
 
-def test_the_placement_grasps_replace_the_parts_picks_first():
-    task, current, lying = _fallen_block()
-    through = tp.placements(current, "block_b", lying, task.part("block_b").goal, seed=0)[0]
+def test_the_placement_grasps_replace_the_parts_picks_first(fallen):
+    _task, current, _lying, found = fallen
+    through = found[0]
     grasps = tp.with_placement(current, "block_b", through).part("block_b").grasps
     names = [g.name for g in grasps]
     assert names[: len(through.picks)] == [f"{tp.PICK_PREFIX}_{k}" for k in range(len(through.picks))]

@@ -13,9 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fb_models import fb_on_table
 from test_furniture_bench import pytestmark as _fetched  # noqa: F401  (the same skip rule)
 
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
+from pr2_assembly.authoring.furniture_bench import files_root
 
 TOP = "drawer_container_top"
 
@@ -24,7 +25,6 @@ def drawer_at_first_placement(name: str):
     """The drawer at make_task's first placement at yaw 0 (it opens along +y): (its assembled
     model, the goals, the top container's insertion, obstruction and support bodies there, the
     reach model); ``name`` names its goal task's folder."""
-    from pr2_assembly.authoring.assembled_model import assembled_model
     from pr2_assembly.authoring.assembly_placement import (
         DEFAULT_TOLERANCE_M,
         _assembly_positions,
@@ -39,7 +39,7 @@ def drawer_at_first_placement(name: str):
     if not (files_root() / "furniture_bench" / "config.py").is_file():
         pytest.skip("FurnitureBench files not fetched (make setup)")
     scene = load_task(resolve_task_folder("worlds/table"))
-    model = assembled_model(furniture_bench_source("drawer"), scene, None, "auto", 1e-3)
+    model = fb_on_table("drawer")
     insertion = -removal_directions(model.goal_task(Path("/tmp") / name))[TOP]
     reach = _reach_model(scene, model.surface)
     xy = next(iter(_assembly_positions(model.sources, model.turn, model.surface, (0.6, 0.0))))

@@ -14,11 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from conftest import WORLDS
+from fb_models import fb_on_table
 
-from pr2_assembly.authoring.assembled_model import assembled_model, on_side
-from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
-from pr2_assembly.model import load_task
+from pr2_assembly.authoring.assembled_model import on_side
+from pr2_assembly.authoring.furniture_bench import files_root
 from pr2_assembly.model.solids import solid_centre_of_mass
 from pr2_assembly.simulation.sim_parts import part_mass
 from pr2_assembly.task_planning.disassembly import AssemblyModel
@@ -83,7 +82,7 @@ def test_a_centre_just_beyond_or_on_a_line_says_how_far_beyond_it_lies():
 @pytest.fixture(scope="module")
 def chair_front(tmp_path_factory):
     """The real chair on its +y side (its front) at its goals, as an AssemblyModel."""
-    model = assembled_model(furniture_bench_source("chair"), load_task(WORLDS / "table"), None, "auto", 1e-3)
+    model = fb_on_table("chair")
     side = on_side(model, "side_+y", None)
     return AssemblyModel(side.goal_task(Path(tmp_path_factory.mktemp("chair")) / "chair")).build()
 
