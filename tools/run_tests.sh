@@ -3,9 +3,9 @@
 # Usage: run_tests.sh [all|unit|rostest|shards]. Ends with one line "suite: N passed, N failed".
 # UNIT_JOBS=N: the unit tests in N pytest processes (default 2; 1 runs them as one).
 # shards: print each unit shard's predicted CPU seconds and files (the balance), run nothing.
-# In "all" the rostest graphs run one after another beside the unit shards (they wait on their
-# nodes more than they compute: ~2.5 min of wall time, about a third of it CPU); ROSTEST_SERIAL=1
-# runs them after the unit tests instead.
+# In "all" the rostest graphs run one after another beside the unit shards (~2.5 min of wall time
+# alone, spent partly waiting on their nodes: 170 CPU s in 444 s at a load of 15), so their wall
+# time is not added to the shards'; ROSTEST_SERIAL=1 runs them after the unit tests instead.
 set -o pipefail  # no -u: the catkin setup scripts read unset variables
 repo=$(cd "$(dirname "$0")/.." && pwd)
 cd "$repo"
