@@ -118,11 +118,15 @@ def test_a_2s_budget_bounds_the_whole_call(msl_root):
     task = load_task(msl_root["slot"])
     wall = msl_problems._wall_with_hole(0.0, 2.0, 30.0, (-7.0, 7.0), (-0.5, 0.5))
     closed = replace(task, obstacles=(Obstacle("Obst", wall, "Obst", np.eye(4)),))
-    began = time.perf_counter()
-    plan = object_planner.plan(closed, task_planner.plan(closed).steps, time_budget_s=2.0, seed=0)
-    elapsed = time.perf_counter() - began
+    steps = task_planner.plan(closed).steps
+    # The budget is in work seconds (the count, not the load, ends a search): the count is
+    # asserted; wall time only guards against a hang, since it grows with the machine's load.
+    counted, began = work_clock.units(), time.perf_counter()
+    plan = object_planner.plan(closed, steps, time_budget_s=2.0, seed=0)
+    spent, elapsed = work_clock.spent_s(counted), time.perf_counter() - began
     assert not plan.success and plan.error_code == ErrorCode.TIMEOUT
-    assert elapsed < 2.5, f"a 2 s budget took {elapsed:.2f} s"
+    assert 1.5 < spent < 2.5, f"a 2 s budget counted {spent:.2f} work s"
+    assert elapsed < 60.0, f"a 2 s budget took {elapsed:.1f} s of wall time"
 
 
 def test_robot_none_world_plans_paths_in_the_parts_order(world_copy):
