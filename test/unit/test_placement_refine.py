@@ -206,3 +206,39 @@ def test_the_error_names_the_best_placements_part_not_the_most_missed(stub):
         f"part b: goal out of reach of both arms at every placement of the assembly on t ({grid} "
         f"placements tried, and 16 within 8 mm of the best; missed first: a at {grid - 4 + 16}, b at 4)"
     )
+
+
+class _Memos(_World):
+    """A :class:`_World` that records, at each call, the pass, the memo given and whether it
+    was frozen then (the memo is frozen between the passes)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.memos = []
+
+    def __call__(self, *args, **kwargs):
+        memo = args[11] if len(args) > 11 else kwargs.get("memo")
+        self.memos.append((args[8] if len(args) > 8 else False, memo, getattr(memo, "frozen", None)))
+        return super().__call__(*args, **kwargs)
+
+
+def test_both_passes_share_one_memo_the_squeeze_pass_frozen_and_each_call_a_fresh_one(stub):
+    """The pinch pass's grid fails, the squeeze pass's first point works: every placement of
+    both passes is given one memo, frozen in the squeeze pass; the next call gets another."""
+    runs = []
+    for _ in range(2):
+        world = _Memos(works={}, squeezed={FIRST: "yes"})
+        stub(world, squeezable=True)
+        assert next(_place()).squeeze
+        memos = {id(memo) for _, memo, _ in world.memos}
+        assert len(memos) == 1 and world.memos[0][1] is not None
+        assert {(squeeze, frozen) for squeeze, _, frozen in world.memos} == {(False, False), (True, True)}
+        runs.append(world.memos[0][1])
+    assert runs[0] is not runs[1]
+
+
+def test_a_model_with_no_squeeze_is_given_no_memo(stub):
+    world = _Memos(works={_off(-FINE_STEP_M): "yes"})
+    stub(world)
+    assert not next(_place()).squeeze
+    assert world.memos and all(memo is None for _, memo, _ in world.memos)

@@ -77,10 +77,9 @@ def _reaches_goals(
     (:mod:`.pinch_blocked`), tried by their squeezes alone (no pinch, flush hold or push).
     ``build`` (:class:`_Insertions`, or None): each goal's obstruction holds the parts placed
     before it in the build order too, and a hold's held gripper must miss them there
-    (:mod:`.insert_clearance`). ``memo`` (:class:`.placement_memo.PassMemo`): the verdicts and
-    pushes this placement had in the other pass (the same inputs, the same answers).
+    (:mod:`.insert_clearance`). ``memo`` (:class:`.placement_memo.PassMemo`, or None: none): the
+    verdicts and pushes this placement had in the other pass (the same inputs, the same answers).
     """
-    memo = memo or PassMemo()
     lows = goal_lows(parts, goals)  # once a placement, not once a part: N parts, N^2 footprints
     progress = current()
     for reached, name in enumerate(order):
@@ -94,7 +93,7 @@ def _reaches_goals(
         obstruction = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows, before=before)
         torsos = reach.torsos(goals[name])
         held = obstruction if before is not None else None  # see .insert_clearance
-        known = memo.verdicts(name, goals)
+        known = memo.verdicts(name, goals) if memo is not None else None
         verdicts = _first_working(reach, name, proposals[name], goals[name], obstruction, torsos, held, known)
         if (not verdicts or not verdicts[-1].works) and name not in pinchless:
             verdicts += flush_verdicts(
@@ -108,7 +107,7 @@ def _reaches_goals(
                 find = functools.partial(
                     _push_home, reach, kept, parts, goals, name, lows, insertions, pinches, torsos
                 )  # fmt: skip
-                pushed = memo.push(name, goals, find)  # the same pinches in both passes
+                pushed = memo.push(name, goals, pinches, find) if memo is not None else find()
             if pushed is None:
                 return name, reached, verdicts
             pushes[name] = pushed
@@ -140,10 +139,10 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
     The squeeze pass takes the pinch pass's verdicts and pushes at the placements both search
     (:mod:`.placement_memo`: the same inputs there).
     """
-    memo = PassMemo()
     squeezable = functools.cache(
         lambda: any(squeeze_proposals(part.mesh) for name, part in parts.items() if name != base)
     )
+    memo = None  # the passes' memo: made by the pinch pass of a squeezable model alone
     removals = functools.cache(removals) if removals else None  # the blocked check and both passes
     blocked: dict = {}  # parts no pinch reaches anywhere: the squeeze pass tries none on them
     try:
@@ -155,6 +154,7 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
             name, where = next(iter(blocked.items()))
             raise PlacementError(f"part {name}: {BLOCKED} {where}")
         last = not squeezable()  # the squeeze pass's grid comes before any point off the grid
+        memo = PassMemo() if squeezable() else None  # a second pass may read it: nothing else does
         yield from _placements(
             sources, parts, base, turn, surface, kept, reach, removals, refine=last, memo=memo
         )  # fmt: skip
@@ -164,6 +164,8 @@ def place_assembly(sources, parts, base, turn, surface, kept, reach, removals=No
         current().stage("placing the assembly again, with two-handed squeezes")
         try:
             pinchless = frozenset(blocked)
+            if memo is not None:
+                memo.frozen = True  # the last pass: what it would keep is never read
             yield from _placements(
                 sources, parts, base, turn, surface, kept, reach, removals, squeeze=True, pinchless=pinchless,
                 refine=True, memo=memo,
@@ -214,7 +216,7 @@ def _placements(
     the first :data:`MAX_PUSHED_PLACEMENTS` that push yielded (the push search stops once it
     has them). When no grid point works and ``refine``, the points round the best one
     (:func:`.assembly_positions.around`, at its yaw) are searched by the same rule. ``memo``
-    (:class:`.placement_memo.PassMemo`): what another pass found at the same placements.
+    (:class:`.placement_memo.PassMemo`, or None): what another pass found at the same placements.
 
     Raises
     ------
@@ -223,7 +225,6 @@ def _placements(
         which check failed for each of its holds.
     """
     order = [n for n in parts if n != base]  # the part missed last is tried first (fail first)
-    memo = memo or PassMemo()
     search = _Search(sources, parts, turn, surface, kept, reach, removals, squeeze, pinchless, order, memo)
     middle = (0.6, 0.0) if reach.fixed_base else (surface.lower + surface.upper) / 2
     grid: dict[str, int] = {}  # part -> grid points where it was missed first
@@ -253,7 +254,7 @@ class _Search:
     squeeze: bool
     pinchless: frozenset
     order: list
-    memo: PassMemo
+    memo: PassMemo | None
     asked: dict = field(default_factory=dict)
     best: Miss | None = None
 

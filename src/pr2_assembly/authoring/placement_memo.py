@@ -12,7 +12,8 @@ push searches were most of its make_task).
 
 A memo lives for one :func:`~.assembly_placement.place_assembly` call (a fresh one each
 make_task), so what it counts depends on the inputs alone, not on what the process ran before
-(:func:`pr2_assembly.model.work_clock.memo`'s rule for module caches).
+(:func:`pr2_assembly.model.work_clock.memo`'s rule for module caches). It is made only for a
+model a squeeze pass may follow (nothing reads it otherwise), and frozen for that pass.
 """
 
 from __future__ import annotations
@@ -33,36 +34,46 @@ def hold_key(hold) -> tuple:
 
 class PassMemo:
     """Verdicts of holds at a part's goal and pushes home, by placement (:func:`placement_key`)
-    and part: shared by both passes of one :func:`~.assembly_placement.place_assembly`."""
+    and part: shared by both passes of one :func:`~.assembly_placement.place_assembly`.
+    ``frozen``: answers what it holds but keeps nothing new (the squeeze pass, the last to
+    run: what it would keep is never read, and it is ~135 KB a placement)."""
 
-    def __init__(self):
-        self._verdicts: dict[tuple, dict] = {}  # (part, placement) -> {hold key: (hold, verdict)}
-        self._pushes: dict[tuple, object] = {}  # (part, placement) -> PushChoice or None
+    def __init__(self, frozen: bool = False):
+        self.frozen = frozen
+        self._verdicts: dict[tuple, dict] = {}  # (part, placement) -> {hold key: (grasps, verdict)}
+        self._pushes: dict[tuple, tuple] = {}  # (part, placement, pinch keys) -> (grasps, PushChoice or None)
 
     def verdicts(self, name: str, goals: dict) -> HoldVerdicts:
         """The verdicts known at ``name``'s goal of this placement (filled as they are found)."""
-        return HoldVerdicts(self._verdicts.setdefault((name, placement_key(goals)), {}))
+        return HoldVerdicts(self, (name, placement_key(goals)))
 
-    def push(self, name: str, goals: dict, find):
+    def push(self, name: str, goals: dict, pinches, find):
         """``find()`` (a :class:`.push_release.PushChoice` or None) the first time ``name`` is
-        pushed home at this placement; its answer after."""
-        key = (name, placement_key(goals))
-        if key not in self._pushes:
-            self._pushes[key] = find()
-        return self._pushes[key]
+        pushed home at this placement with these ``pinches`` (the holds it searches); its
+        answer after (kept with the pinches' grasps, so their ids are never reused)."""
+        key = (name, placement_key(goals), tuple(hold_key(h) for h in pinches))
+        if key in self._pushes:
+            return self._pushes[key][1]
+        found = find()
+        if not self.frozen:
+            self._pushes[key] = (tuple(h.grasps for h in pinches), found)
+        return found
 
 
 class HoldVerdicts:
     """One part's hold verdicts at one goal (hold -> :class:`.reach_checks.Verdict`)."""
 
-    def __init__(self, found: dict):
-        self._found = found
+    def __init__(self, memo: PassMemo, key: tuple):
+        self._memo, self._key = memo, key
 
     def get(self, hold):
         """The verdict found for ``hold`` (the same grasp objects), or None."""
-        entry = self._found.get(hold_key(hold))
+        entry = self._memo._verdicts.get(self._key, {}).get(hold_key(hold))
         return None if entry is None else entry[1]
 
     def put(self, hold, verdict) -> None:
-        """Keep ``hold`` with its verdict: its grasps stay alive, so their ids are never reused."""
-        self._found[hold_key(hold)] = (hold, verdict)
+        """Keep ``hold``'s verdict (not in a frozen memo) with its grasps: they stay alive, so
+        their ids are never reused. The goal's entry is made by its first verdict."""
+        if not self._memo.frozen:
+            found = self._memo._verdicts.setdefault(self._key, {})
+            found[hold_key(hold)] = (hold.grasps, verdict)

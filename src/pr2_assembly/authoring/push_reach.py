@@ -29,13 +29,16 @@ class ClearanceFirst:
         self._reach = reach
 
     def __getattr__(self, name: str):
+        if name == "_reach":  # not set yet (copy, pickle): looking it up here would recurse
+            raise AttributeError(name)
         return getattr(self._reach, name)
 
     def verdict(self, hold, part_pose: np.ndarray, obstruction, torsos=None) -> Verdict:
         """A failed clearance when an open gripper of ``hold`` hits ``obstruction`` at
-        ``part_pose`` (no IK solved), else the reach model's own verdict."""
+        ``part_pose`` (no IK solved: its detail says so, as the IK may fail too, so it is not
+        the first failed check of :data:`.reach_checks.CHECKS`), else the reach model's own."""
         back = approach_of(hold)
         for side, grasp in hold.grasps:
             if obstruction.hits(self._reach.gripper_at(part_pose, grasp, back)):
-                return Verdict(CHECK_CLEARANCE, f"{side} gripper hits something")
+                return Verdict(CHECK_CLEARANCE, f"{side} gripper hits something (IK not checked)")
         return self._reach.verdict(hold, part_pose, obstruction, torsos)
