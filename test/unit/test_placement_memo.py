@@ -6,6 +6,9 @@ without asking for a push home again; the push search's clearance-first reach mo
 
 from __future__ import annotations
 
+import copy
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from cabinet_models import FETCHED_ONLY, ROD_OUT, cabinet_goals, cabinet_on_table
@@ -109,3 +112,10 @@ def test_the_clearance_first_verdict_passes_the_holds_the_full_one_passes():
             hit += cheap.check == CHECK_CLEARANCE
     assert len(works) == 8 * len(holds) and any(works)
     assert hit > len(works) / 2
+
+
+def test_a_copied_clearance_first_model_is_the_reach_models_view():
+    """A copy is made before ``_reach`` is set: the lookup of the copy's hooks must not recurse."""
+    reach = SimpleNamespace(fixed_base=True)
+    copied = copy.copy(ClearanceFirst(reach))
+    assert copied.fixed_base is True and copied._reach is reach
