@@ -65,7 +65,7 @@ class BaseMove:
     torso_end_m: float
     trajectory: base_motion.BaseTrajectory | None
     torso_duration_s: float
-    min_clearance_m: float
+    min_clearance_m: float  # FCL's distance estimate (RobotBody.clearance: box pairs may read far)
     held: carry.HeldPart | None = None  # the part in hand during the drive (pick, drive, place)
 
     def as_dict(self) -> dict:
@@ -90,7 +90,8 @@ class BaseMove:
 
 @dataclass(frozen=True, eq=False)
 class BasePlan:
-    """Stations (one :class:`RobotSetup` per step), the moves between them, the least clearance."""
+    """Stations (one :class:`RobotSetup` per step), the moves between them, the least clearance
+    (FCL's distance estimates, :meth:`RobotBody.clearance`; a box pair may read too far)."""
 
     success: bool
     message: str
@@ -100,7 +101,7 @@ class BasePlan:
     min_clearance_m: float = float("inf")
     failed_part: str = ""
     planning_time_s: float = 0.0
-    start_clearance_m: float = float("inf")  # of the robot where it starts, before any move
+    start_clearance_m: float = float("inf")  # where the robot starts (an FCL estimate, as above)
     steps: tuple[Step, ...] = ()  # the steps planned, a split step as its two halves
 
     def move_before(self, k: int) -> BaseMove | None:
@@ -155,7 +156,8 @@ def _path(
 
 
 def drive_clearance(world, trajectory, torso_height: float, held=None) -> float:
-    """Smallest distance (m) of the unpadded robot (holding ``held``) to ``world`` over the drive."""
+    """Smallest distance (m) of the unpadded robot (holding ``held``) to ``world`` over the drive,
+    as FCL estimates it (:meth:`RobotBody.clearance`: a box pair may read too far, fcl#508)."""
     body = RobotBody(torso_height) if held is None else held.body(torso_height)
     return min(body.set_pose(planar_pose(*p)).clearance(world) for p in trajectory.positions)
 

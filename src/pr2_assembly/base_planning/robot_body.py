@@ -5,8 +5,8 @@ ends with them at HOME; a pick, drive, place drive holds the part with the picki
 pick left it), so the robot is one rigid body in ``base_footprint``: the base box of
 :mod:`pr2_assembly.robot.base` (bottom on the floor), the torso box of the URDF at the torso
 height, the simulator's arm primitives at their configuration, and a held part's mesh pieces.
-FCL checks it against the obstacles and the resting parts; :meth:`RobotBody.clearance` is the
-smallest distance to any of them. Poses are 4x4 world arrays; units m.
+FCL checks it against the obstacles and the resting parts; :meth:`RobotBody.clearance` is FCL's
+estimate of the smallest distance to any of them. Poses are 4x4 world arrays; units m.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from functools import lru_cache
 import fcl
 import numpy as np
 
-from pr2_assembly.model.collision import CollisionBody, CollisionWorld
+from pr2_assembly.model.collision import PRIMITIVES, CollisionBody, CollisionWorld
 from pr2_assembly.model.frames import ARMS
 from pr2_assembly.model.interrupts import c_callback_call
 from pr2_assembly.robot import base, robot_model
@@ -43,9 +43,23 @@ def _shapes(torso_height: float, padding_m: float, arms=None, held=None) -> list
         mesh, in_footprint = held
         body = CollisionBody(mesh, padding=padding_m)
         for geometry, piece in zip(body.geometries, body.pieces):
-            vertices = None if piece.kind == "box" else np.asarray(piece.mesh.vertices)
+            # a primitive's own bound: a padded or fitted one reaches past its hull's vertices
+            vertices = None if piece.kind in PRIMITIVES else np.asarray(piece.mesh.vertices)
             shapes.append((geometry, in_footprint @ piece.pose, vertices))
     return shapes
+
+
+def _grown(geometry, radius_m: float, sideways_only: bool):
+    """A primitive grown by ``radius_m`` (m) on every side (a box: only sideways if asked), so it
+    holds every point within ``radius_m`` of the original (horizontally, for a sideways box)."""
+    if isinstance(geometry, fcl.Box):
+        sx, sy, sz = geometry.side
+        return fcl.Box(sx + 2 * radius_m, sy + 2 * radius_m, sz if sideways_only else sz + 2 * radius_m)
+    if isinstance(geometry, fcl.Cylinder):
+        return fcl.Cylinder(geometry.radius + radius_m, geometry.lz + 2 * radius_m)
+    if isinstance(geometry, fcl.Sphere):
+        return fcl.Sphere(geometry.radius + radius_m)
+    raise TypeError(f"{type(geometry).__name__} does not grow")
 
 
 def _horizontal_reach(geometry, pose: np.ndarray, vertices) -> float:
@@ -96,13 +110,36 @@ class RobotBody:
     def __init__(self, torso_height: float, padding_m: float = 0.0, arms=None, held=None):
         self.torso_height = float(torso_height)
         shapes = _shapes(self.torso_height, padding_m, arms, held)
-        self._offsets = np.stack([offset for _, offset, _ in shapes])
-        self.objects = [fcl.CollisionObject(g, fcl.Transform()) for g, _, _ in shapes]
         self.reach_m = max(_horizontal_reach(*shape) for shape in shapes)
         """Bound (m) on any point's horizontal distance from base_footprint's origin."""
+        self._place([geometry for geometry, _, _ in shapes], np.stack([offset for _, offset, _ in shapes]))
+
+    def _place(self, geometries: list, offsets: np.ndarray) -> None:
+        """FCL objects and their manager for ``geometries`` at ``offsets`` (N, 4, 4) in base_footprint."""
+        self.geometries, self._offsets = geometries, offsets
+        self.objects = [fcl.CollisionObject(g, fcl.Transform()) for g in geometries]
         self.manager = fcl.DynamicAABBTreeCollisionManager()
         self.manager.registerObjects(self.objects)
         self.manager.setup()
+
+    @property
+    def grows(self) -> bool:
+        """Can :meth:`grown` grow every piece? Not a held part's triangle pieces (padding does not
+        grow them either, :mod:`pr2_assembly.model.collision`)."""
+        return not any(isinstance(g, fcl.BVHModel) for g in self.geometries)
+
+    def grown(self, radius_m: float) -> RobotBody:
+        """A copy grown by ``radius_m`` (m): it holds every point within ``radius_m`` horizontally
+        of this body (the base box grows sideways only, as its padding does: it stays off the
+        floor). Shares nothing that moves; the held part is not decomposed again. Raises
+        TypeError for a body that does not :attr:`grows`."""
+        copy = object.__new__(RobotBody)
+        copy.torso_height = self.torso_height
+        # the base box is the first piece (_shapes)
+        grown = [_grown(g, radius_m, sideways_only=k == 0) for k, g in enumerate(self.geometries)]
+        copy.reach_m = max(_horizontal_reach(g, o, None) for g, o in zip(grown, self._offsets))
+        copy._place(grown, self._offsets)
+        return copy
 
     def set_pose(self, pose: np.ndarray) -> RobotBody:
         """Place base_footprint at ``pose`` (4, 4); returns self."""
@@ -121,43 +158,54 @@ class RobotBody:
         return bool(data.result.is_collision)
 
     def clearance(self, world: CollisionWorld) -> float:
-        """Smallest distance (m) from the body to ``world`` (0 or less when touching)."""
+        """FCL's estimate of the smallest distance (m) from the body to ``world`` (0 or less when
+        touching). Not a bound: FCL's box-box distance (GJK of libccd, the solver python-fcl
+        uses) can read too far, e.g. 15.7 mm for a 5 mm gap (flexible-collision-library/fcl#508);
+        :meth:`collides` is exact."""
         data = fcl.DistanceData()
         c_callback_call(world.manager.distance, self.manager, data, fcl.defaultDistanceCallback)
         return float(data.result.min_distance)
 
 
 TRUSTED_DISTANCE_M = 1e-3
-"""A measured clearance above this (m) proves a pose free (FCL's distances are exact to far less);
-at or below it the collision query decides, as it always did."""
+"""Margin (m) kept below a measured clearance when choosing the radius to prove (see
+:class:`PlanarValidity`); at or below it the collision query decides, as it always did."""
+GROWN_RADII_M = (0.16, 0.08, 0.04, 0.02, 0.01, 0.005)
+"""Radii (m) of the grown bodies a free neighbourhood is proven with, largest first."""
 FREE_POSES = 256
-"""Measured free poses remembered (the latest ones: an edge's checks lie close together)."""
+"""Proven free poses remembered (the latest ones: an edge's checks lie close together)."""
 
 
 class PlanarValidity:
     """``valid(x, y, yaw)``: does ``body`` at that planar pose keep off ``world``? Answers as the
     collision query does, with fewer queries.
 
-    A pose measured ``d`` clear of the world stays free for every pose that moves no point of
-    the body by ``d`` or more: a planar move by ``(dx, dy, dyaw)`` moves no point farther than
-    ``hypot(dx, dy) + reach * |dyaw|`` (:attr:`RobotBody.reach_m`). Poses inside such a
-    neighbourhood of a remembered one are free without FCL; every other pose is measured (its
-    distance), and one measured within :data:`TRUSTED_DISTANCE_M` gets the collision query.
-    The edge checks of a drive (1 cm of body motion apart) mostly fall in such neighbourhoods.
+    A planar move by ``(dx, dy, dyaw)`` moves no point of the body farther (horizontally) than
+    ``hypot(dx, dy) + reach * |dyaw|`` (:attr:`RobotBody.reach_m`). So when the body grown by
+    ``r`` (:meth:`RobotBody.grown`) is free at a pose, the body is free at every pose that moves
+    it less than ``r``: such poses of a remembered one are answered without FCL. A pose outside
+    every neighbourhood is measured: its FCL clearance only picks ``r`` (the largest of
+    :data:`GROWN_RADII_M` under it by :data:`TRUSTED_DISTANCE_M`), the grown body's collision
+    query proves it; if none is proven the body's own collision query answers. The clearance
+    is no proof by itself: FCL's box-box distances can read too far (fcl#508), and a pose
+    taken as free on it alone could lie centimetres inside a box. A body with triangle pieces
+    cannot grow: every pose gets the collision query. The edge checks of a drive (1 cm of body
+    motion apart) mostly fall in proven neighbourhoods.
     """
 
     def __init__(self, body: RobotBody, world: CollisionWorld, capacity: int = FREE_POSES):
         self.body, self.world = body, world
-        self._free = np.full((capacity, 4), np.nan)  # x (m), y (m), yaw (rad), clearance (m)
+        self._free = np.full((capacity, 4), np.nan)  # x (m), y (m), yaw (rad), proven radius (m)
         self._next = 0
         self._last: tuple | None = None
+        self._grown: dict[float, RobotBody] = {}  # radius -> grown body, built when first tried
+        self.covering = body.grows  # False: every pose gets the collision query
         self.queries = self.measured = 0
 
     def _covers(self, row, x: float, y: float, yaw: float) -> bool:
-        """Does the remembered free pose ``row`` (x, y, yaw, clearance) cover this one?"""
+        """Does the remembered free pose ``row`` (x, y, yaw, proven radius) cover this one?"""
         turn = abs((row[2] - yaw + math.pi) % (2.0 * math.pi) - math.pi)
-        moved = math.hypot(row[0] - x, row[1] - y) + self.body.reach_m * turn
-        return moved < row[3] - TRUSTED_DISTANCE_M
+        return math.hypot(row[0] - x, row[1] - y) + self.body.reach_m * turn < row[3]
 
     def _remembered(self, x: float, y: float, yaw: float) -> bool:
         if self._last is not None and self._covers(self._last, x, y, yaw):
@@ -165,20 +213,32 @@ class PlanarValidity:
         free = self._free
         turn = np.abs((free[:, 2] - yaw + math.pi) % (2.0 * math.pi) - math.pi)
         moved = np.hypot(free[:, 0] - x, free[:, 1] - y) + self.body.reach_m * turn
-        hits = np.flatnonzero(moved < free[:, 3] - TRUSTED_DISTANCE_M)  # unused rows are NaN
+        hits = np.flatnonzero(moved < free[:, 3])  # unused rows are NaN
         if hits.size:
             self._last = tuple(free[hits[0]].tolist())
         return bool(hits.size)
 
+    def _proven_radius(self, pose: np.ndarray) -> float:
+        """The largest radius (m) under the measured clearance whose grown body is free at
+        ``pose`` (4, 4), or 0 when none is (``self.body`` is at ``pose``)."""
+        below = self.body.clearance(self.world) - TRUSTED_DISTANCE_M
+        for radius in (r for r in GROWN_RADII_M if r < below):
+            if radius not in self._grown:
+                self._grown[radius] = self.body.grown(radius)
+            if not self._grown[radius].set_pose(pose).collides(self.world):
+                return radius
+        return 0.0
+
     def __call__(self, x: float, y: float, yaw: float) -> bool:
         self.queries += 1
-        if self._remembered(x, y, yaw):
+        if self.covering and self._remembered(x, y, yaw):
             return True
         self.measured += 1
-        self.body.set_pose(base.planar_pose(x, y, yaw))
-        clearance = self.body.clearance(self.world)
-        if clearance <= TRUSTED_DISTANCE_M:
+        pose = base.planar_pose(x, y, yaw)
+        self.body.set_pose(pose)
+        radius = self._proven_radius(pose) if self.covering else 0.0
+        if radius == 0.0:
             return not self.body.collides(self.world)
-        self._free[self._next] = self._last = x, y, yaw, clearance
+        self._free[self._next] = self._last = x, y, yaw, radius
         self._next = (self._next + 1) % len(self._free)
         return True

@@ -87,7 +87,8 @@ def _torso_ramp(start: float, end: float, times: np.ndarray) -> np.ndarray:
 
 def track_clearance(task: Task, part_poses: dict, track: np.ndarray, torso_height: float, held=None) -> float:
     """Smallest distance (m) of the robot body (holding ``held``) to the scene over driven base
-    poses (M, 3)."""
+    poses (M, 3), as FCL estimates it (:meth:`RobotBody.clearance`: a box pair may read too far,
+    fcl#508)."""
     world = base_planning.base_world(task, part_poses)
     body = base_planning.RobotBody(torso_height)
     if held is not None:

@@ -1,0 +1,117 @@
+"""PlanarValidity answers as the collision query even where FCL's box-box distance reads too far
+(flexible-collision-library/fcl#508): a free neighbourhood is remembered only once a grown body
+is proven free there, and the grown body holds every point near the body."""
+
+from __future__ import annotations
+
+import fcl
+import numpy as np
+import pytest
+import trimesh
+
+from pr2_assembly.base_planning import base_planner
+from pr2_assembly.base_planning.robot_body import PlanarValidity, RobotBody
+from pr2_assembly.model.collision import CollisionWorld
+from pr2_assembly.robot.base import planar_pose
+
+BOARD_M = np.array([0.0149, 0.1399, 0.2979])  # a tall-shelf board (x thin, y wide, z tall)
+HELD_IN_BASE = np.array([[1.0, 0, 0, 0.75], [0, 1, 0, 0], [0, 0, 1, 0.9], [0, 0, 0, 1]])  # out in front
+
+
+def _beside(held_m, standing_m, gap_m: float) -> CollisionWorld:
+    """A box of ``standing_m`` extents gap_m beside (+y) the held box of ``held_m`` extents."""
+    pose = HELD_IN_BASE.copy()
+    pose[1, 3] = (held_m[1] + standing_m[1]) / 2 + gap_m
+    world = CollisionWorld()
+    world.add("box", trimesh.creation.box(extents=standing_m), pose)
+    return world
+
+
+def _sideways_answers(body: RobotBody, world: CollisionWorld, up_to_m: float):
+    """(PlanarValidity's, the collision query's) answers driving +y in 1 mm steps."""
+    steps = np.arange(0.0, up_to_m, 0.001)
+    truth = [not body.set_pose(planar_pose(0.0, dy, 0.0)).collides(world) for dy in steps]
+    valid = PlanarValidity(body, world)
+    return [valid(0.0, dy, 0.0) for dy in steps], truth
+
+
+def test_a_board_read_three_times_too_far_is_not_driven_into():
+    # FCL reads this 5 mm gap as 15.7 mm: the old check accepted poses up to 9 mm inside the board
+    board = trimesh.creation.box(extents=BOARD_M)
+    body, world = RobotBody(0.2, 0.0, None, (board, HELD_IN_BASE)), _beside(BOARD_M, BOARD_M, 0.005)
+    assert body.set_pose(np.eye(4)).clearance(world) > 0.015  # the wrong distance, still wrong
+    answers, truth = _sideways_answers(body, world, 0.015)
+    assert answers == truth
+    assert truth[:5] == [True] * 5 and not any(truth[6:])  # free until the 5 mm gap closes
+
+
+@pytest.mark.parametrize("padding", [base_planner.HELD_CLEARANCE_M, base_planner.DRIVE_CLEARANCE_M])
+def test_drives_at_random_boxes_answer_as_the_collision_query(padding):
+    rng = np.random.default_rng(3)
+    for k in range(12):
+        held_m = rng.uniform(0.02, 0.3, 3)
+        held_m[0] = min(held_m[0], 0.15)
+        standing_m = rng.uniform(0.02, 0.6, 3)
+        if k % 2:
+            standing_m[2] = held_m[2] + 2 * padding  # equal (padded) heights read wrong most often
+        gap = padding + rng.uniform(0.005, 0.12)  # the padded body starts free
+        mesh = trimesh.creation.box(extents=held_m)
+        body = RobotBody(0.2, padding, None, (mesh, HELD_IN_BASE))
+        answers, truth = _sideways_answers(body, _beside(held_m, standing_m, gap), gap + 0.05)
+        assert answers == truth, f"box {k}"
+        assert truth[0] and not truth[-1]  # each drive meets free and colliding poses
+
+
+def _corner_points(geometry, pose: np.ndarray) -> np.ndarray:
+    """Extreme points (N, 3) in the world of an FCL primitive at ``pose`` (4, 4)."""
+    if isinstance(geometry, fcl.Box):
+        half = np.asarray(geometry.side) / 2
+        local = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)]) * half
+    elif isinstance(geometry, fcl.Cylinder):
+        angles = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+        rim = np.c_[np.cos(angles), np.sin(angles)] * geometry.radius
+        local = np.vstack([np.c_[rim, np.full(12, z)] for z in (-geometry.lz / 2, geometry.lz / 2)])
+    else:
+        local = np.vstack([np.eye(3), -np.eye(3)]) * geometry.radius
+    return local @ pose[:3, :3].T + pose[:3, 3]
+
+
+def _inside(body: RobotBody, point: np.ndarray) -> bool:
+    """Does ``body`` (placed) hold ``point`` (3,)? A 0.1 mm sphere there touches it."""
+    probe = fcl.CollisionObject(fcl.Sphere(1e-4), fcl.Transform(point))
+    data = fcl.CollisionData(fcl.CollisionRequest(), fcl.CollisionResult())
+    body.manager.collide(probe, data, fcl.defaultCollisionCallback)
+    return bool(data.result.is_collision)
+
+
+@pytest.mark.parametrize("radius", [0.005, 0.04])
+def test_a_grown_body_holds_every_point_near_the_body(radius):
+    board = trimesh.creation.box(extents=BOARD_M)
+    arms = {"left": (np.array([0.3, 0.2, 0.5, -1.2, 0.4, -0.6, 0.2]), 0.04)}
+    body = RobotBody(0.25, 0.03, arms, (board, HELD_IN_BASE @ planar_pose(0.0, 0.0, 0.5)))
+    pose = planar_pose(0.4, -0.3, 1.1)
+    body.set_pose(pose)
+    grown = body.grown(radius).set_pose(pose)
+    directions = np.array([[np.cos(a), np.sin(a), 0.0] for a in np.linspace(0, 2 * np.pi, 8, endpoint=False)])
+    moved = 0.98 * radius * directions  # every horizontal move short of the radius
+    for geometry, offset in zip(body.geometries, body._offsets):
+        for corner in _corner_points(geometry, pose @ offset):
+            assert all(_inside(grown, corner + step) for step in moved)
+    # and no looser than asked: just past the grown base box's front face is outside it
+    front = pose @ np.array([body.geometries[0].side[0] / 2 + radius + 2e-3, 0.0, 0.1, 1.0])
+    assert not _inside(grown, front[:3]) and _inside(grown, front[:3] - 4e-3 * pose[:3, 0])
+
+
+def test_a_body_with_triangle_pieces_gets_the_collision_query_everywhere():
+    ball = trimesh.creation.icosphere(subdivisions=2, radius=0.08)  # no box or cylinder piece
+    body = RobotBody(0.2, 0.0, None, (ball, HELD_IN_BASE))
+    assert not body.grows and RobotBody(0.2, 0.03).grows
+    with pytest.raises(TypeError):
+        body.grown(0.01)
+    world = _beside(np.full(3, 0.16), BOARD_M, 0.01)
+    valid = PlanarValidity(body, world)
+    steps = np.arange(0.0, 0.03, 0.001)
+    answers = [valid(0.0, dy, 0.0) for dy in steps]
+    assert answers == [not body.set_pose(planar_pose(0.0, dy, 0.0)).collides(world) for dy in steps]
+    assert not valid.covering and valid.measured == valid.queries
+    assert answers[0] and not answers[-1]
