@@ -1,6 +1,7 @@
 """PlanarValidity answers as the collision query even where FCL's box-box distance reads too far
 (flexible-collision-library/fcl#508): a free neighbourhood is remembered only once a grown body
-is proven free there, and the grown body holds every point near the body."""
+is proven free there, and the grown body (triangle pieces by their bounding boxes) holds every
+point near the body."""
 
 from __future__ import annotations
 
@@ -62,6 +63,9 @@ def test_drives_at_random_boxes_answer_as_the_collision_query(padding):
         assert truth[0] and not truth[-1]  # each drive meets free and colliding poses
 
 
+_DIRECTIONS = np.array([[np.cos(a), np.sin(a), 0.0] for a in np.linspace(0, 2 * np.pi, 8, endpoint=False)])
+
+
 def _corner_points(geometry, pose: np.ndarray) -> np.ndarray:
     """Extreme points (N, 3) in the world of an FCL primitive at ``pose`` (4, 4)."""
     if isinstance(geometry, fcl.Box):
@@ -92,8 +96,7 @@ def test_a_grown_body_holds_every_point_near_the_body(radius):
     pose = planar_pose(0.4, -0.3, 1.1)
     body.set_pose(pose)
     grown = body.grown(radius).set_pose(pose)
-    directions = np.array([[np.cos(a), np.sin(a), 0.0] for a in np.linspace(0, 2 * np.pi, 8, endpoint=False)])
-    moved = 0.98 * radius * directions  # every horizontal move short of the radius
+    moved = 0.98 * radius * _DIRECTIONS  # horizontal moves short of the radius
     for geometry, offset in zip(body.geometries, body._offsets):
         for corner in _corner_points(geometry, pose @ offset):
             assert all(_inside(grown, corner + step) for step in moved)
@@ -102,16 +105,39 @@ def test_a_grown_body_holds_every_point_near_the_body(radius):
     assert not _inside(grown, front[:3]) and _inside(grown, front[:3] - 4e-3 * pose[:3, 0])
 
 
-def test_a_body_with_triangle_pieces_gets_the_collision_query_everywhere():
-    ball = trimesh.creation.icosphere(subdivisions=2, radius=0.08)  # no box or cylinder piece
+def _sheet() -> trimesh.Trimesh:
+    """A flat, turned 0.1 m square of two triangles (a raw triangle piece)."""
+    corners = np.array([[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0, 0.1, 0.0]])
+    sheet = trimesh.Trimesh(corners, [[0, 1, 2], [0, 2, 3]], process=False)
+    return sheet.apply_transform(trimesh.transformations.rotation_matrix(0.7, [1, 1, 0]))
+
+
+@pytest.mark.parametrize("shape", ["ball", "sheet"])
+def test_a_grown_body_holds_its_triangle_pieces_moved(shape):
+    held = trimesh.creation.icosphere(subdivisions=2, radius=0.08) if shape == "ball" else _sheet()
+    body = RobotBody(0.2, 0.0, None, (held, HELD_IN_BASE))
+    assert isinstance(body.geometries[-1], fcl.BVHModel)  # one convex or raw triangle piece
+    pose = planar_pose(0.4, -0.3, 1.1)
+    grown = body.grown(0.02).set_pose(pose)
+    in_world = pose @ HELD_IN_BASE
+    for vertex in held.vertices @ in_world[:3, :3].T + in_world[:3, 3]:
+        assert all(_inside(grown, vertex + step) for step in 0.98 * 0.02 * _DIRECTIONS)
+
+
+def test_a_body_with_triangle_pieces_answers_as_the_collision_query():
+    ball = trimesh.creation.icosphere(subdivisions=2, radius=0.08)
     body = RobotBody(0.2, 0.0, None, (ball, HELD_IN_BASE))
-    assert not body.grows and RobotBody(0.2, 0.03).grows
-    with pytest.raises(TypeError):
-        body.grown(0.01)
-    world = _beside(np.full(3, 0.16), BOARD_M, 0.01)
-    valid = PlanarValidity(body, world)
-    steps = np.arange(0.0, 0.03, 0.001)
-    answers = [valid(0.0, dy, 0.0) for dy in steps]
-    assert answers == [not body.set_pose(planar_pose(0.0, dy, 0.0)).collides(world) for dy in steps]
-    assert not valid.covering and valid.measured == valid.queries
-    assert answers[0] and not answers[-1]
+    world = _beside(np.full(3, 0.16), BOARD_M, 0.03)
+    answers, truth = _sideways_answers(body, world, 0.06)
+    assert answers == truth
+    assert truth[0] and not truth[-1]  # free, then into the board
+
+
+def test_remembered_poses_spare_queries_with_and_without_triangle_pieces():
+    ball = trimesh.creation.icosphere(subdivisions=2, radius=0.08)
+    board = trimesh.creation.box(extents=BOARD_M)
+    for held in (ball, board):
+        body = RobotBody(0.2, 0.0, None, (held, HELD_IN_BASE))
+        valid = PlanarValidity(body, _beside(np.full(3, 0.16), BOARD_M, 0.12))
+        assert all(valid(0.0, dy, 0.0) for dy in np.arange(0.0, 0.1, 0.001))
+        assert valid.measured < 0.5 * valid.queries, valid.measured  # most answered from memory

@@ -16,6 +16,7 @@ from functools import lru_cache
 
 import fcl
 import numpy as np
+import trimesh
 
 from pr2_assembly.model.collision import PRIMITIVES, CollisionBody, CollisionWorld
 from pr2_assembly.model.frames import ARMS
@@ -60,6 +61,18 @@ def _grown(geometry, radius_m: float, sideways_only: bool):
     if isinstance(geometry, fcl.Sphere):
         return fcl.Sphere(geometry.radius + radius_m)
     raise TypeError(f"{type(geometry).__name__} does not grow")
+
+
+def _bounding_box(vertices: np.ndarray) -> tuple:
+    """(FCL box, its centre frame (4, 4)) holding the points (V, 3), in their frame: the oriented
+    bounding box, or the axis-aligned one for points on a line (trimesh cannot orient those)."""
+    if np.linalg.matrix_rank(vertices - vertices.mean(axis=0), tol=1e-9) < 2:
+        low, high = vertices.min(axis=0), vertices.max(axis=0)
+        centre = np.eye(4)
+        centre[:3, 3] = (low + high) / 2
+        return fcl.Box(*(high - low)), centre
+    to_box, extents = trimesh.bounds.oriented_bounds(vertices)
+    return fcl.Box(*extents), np.linalg.inv(to_box)
 
 
 def _horizontal_reach(geometry, pose: np.ndarray, vertices) -> float:
@@ -113,6 +126,8 @@ class RobotBody:
         self.reach_m = max(_horizontal_reach(*shape) for shape in shapes)
         """Bound (m) on any point's horizontal distance from base_footprint's origin."""
         self._place([geometry for geometry, _, _ in shapes], np.stack([offset for _, offset, _ in shapes]))
+        self._vertices = [vertices for _, _, vertices in shapes]  # of triangle pieces; else None
+        self._boxed: tuple | None = None  # (geometries, offsets), triangle pieces as boxes (grown)
 
     def _place(self, geometries: list, offsets: np.ndarray) -> None:
         """FCL objects and their manager for ``geometries`` at ``offsets`` (N, 4, 4) in base_footprint."""
@@ -122,23 +137,31 @@ class RobotBody:
         self.manager.registerObjects(self.objects)
         self.manager.setup()
 
-    @property
-    def grows(self) -> bool:
-        """Can :meth:`grown` grow every piece? Not a held part's triangle pieces (padding does not
-        grow them either, :mod:`pr2_assembly.model.collision`)."""
-        return not any(isinstance(g, fcl.BVHModel) for g in self.geometries)
+    def _boxed_pieces(self) -> tuple[list, np.ndarray]:
+        """The body's geometries and offsets, each triangle piece (a held part's convex or mesh
+        piece, which padding does not grow) replaced by its oriented bounding box, which holds it."""
+        if self._boxed is None:
+            geometries, offsets = list(self.geometries), self._offsets.copy()
+            for k, vertices in enumerate(self._vertices):
+                if vertices is not None and isinstance(geometries[k], fcl.BVHModel):
+                    geometries[k], centre = _bounding_box(vertices)
+                    offsets[k] = offsets[k] @ centre
+            self._boxed = geometries, offsets
+        return self._boxed
 
     def grown(self, radius_m: float) -> RobotBody:
         """A copy grown by ``radius_m`` (m): it holds every point within ``radius_m`` horizontally
-        of this body (the base box grows sideways only, as its padding does: it stays off the
-        floor). Shares nothing that moves; the held part is not decomposed again. Raises
-        TypeError for a body that does not :attr:`grows`."""
+        of this body. Every primitive grows by the radius (the base box sideways only, as its
+        padding does: it stays off the floor), a triangle piece's bounding box too. Shares
+        nothing that moves; the held part is not decomposed again."""
+        geometries, offsets = self._boxed_pieces()
         copy = object.__new__(RobotBody)
         copy.torso_height = self.torso_height
         # the base box is the first piece (_shapes)
-        grown = [_grown(g, radius_m, sideways_only=k == 0) for k, g in enumerate(self.geometries)]
-        copy.reach_m = max(_horizontal_reach(g, o, None) for g, o in zip(grown, self._offsets))
-        copy._place(grown, self._offsets)
+        grown = [_grown(g, radius_m, sideways_only=k == 0) for k, g in enumerate(geometries)]
+        copy.reach_m = max(_horizontal_reach(g, o, None) for g, o in zip(grown, offsets))
+        copy._place(grown, offsets)
+        copy._vertices, copy._boxed = [None] * len(grown), None
         return copy
 
     def set_pose(self, pose: np.ndarray) -> RobotBody:
@@ -188,9 +211,8 @@ class PlanarValidity:
     :data:`GROWN_RADII_M` under it by :data:`TRUSTED_DISTANCE_M`), the grown body's collision
     query proves it; if none is proven the body's own collision query answers. The clearance
     is no proof by itself: FCL's box-box distances can read too far (fcl#508), and a pose
-    taken as free on it alone could lie centimetres inside a box. A body with triangle pieces
-    cannot grow: every pose gets the collision query. The edge checks of a drive (1 cm of body
-    motion apart) mostly fall in proven neighbourhoods.
+    taken as free on it alone could lie centimetres inside a box. The edge checks of a drive
+    (1 cm of body motion apart) mostly fall in proven neighbourhoods.
     """
 
     def __init__(self, body: RobotBody, world: CollisionWorld, capacity: int = FREE_POSES):
@@ -199,7 +221,6 @@ class PlanarValidity:
         self._next = 0
         self._last: tuple | None = None
         self._grown: dict[float, RobotBody] = {}  # radius -> grown body, built when first tried
-        self.covering = body.grows  # False: every pose gets the collision query
         self.queries = self.measured = 0
 
     def _covers(self, row, x: float, y: float, yaw: float) -> bool:
@@ -231,12 +252,12 @@ class PlanarValidity:
 
     def __call__(self, x: float, y: float, yaw: float) -> bool:
         self.queries += 1
-        if self.covering and self._remembered(x, y, yaw):
+        if self._remembered(x, y, yaw):
             return True
         self.measured += 1
         pose = base.planar_pose(x, y, yaw)
         self.body.set_pose(pose)
-        radius = self._proven_radius(pose) if self.covering else 0.0
+        radius = self._proven_radius(pose)
         if radius == 0.0:
             return not self.body.collides(self.world)
         self._free[self._next] = self._last = x, y, yaw, radius
