@@ -13,6 +13,7 @@ the base planner's torso heights.
 from pr2_assembly.authoring.assembled_model import TURN_CHOICES, UPSIDE_DOWN_CHOICES, build_way
 from pr2_assembly.authoring.assembled_source import SourcePart, read_source
 from pr2_assembly.authoring.furniture_bench import MODELS as FURNITURE_BENCH_MODELS
+from pr2_assembly.authoring.furniture_bench import files_root as furniture_bench_files
 from pr2_assembly.authoring.furniture_bench import furniture_bench_source
 from pr2_assembly.authoring.order_check import NoOrderError, check_order
 from pr2_assembly.authoring.progress import DEFAULT_TIME_LIMIT_S, TimeLimitError
@@ -32,6 +33,7 @@ __all__ = [
     "TimeLimitError",
     "build_way",
     "check_order",
+    "furniture_bench_files",
     "furniture_bench_source",
     "make_task",
     "make_task_summary",

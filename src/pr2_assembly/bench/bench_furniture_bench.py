@@ -69,10 +69,12 @@ def make_one(job: tuple, root: Path | None = None) -> tuple[str, sweep.TaskBundl
 def make_inputs(scale: float) -> tuple[sweep.TaskBundle, dict[str, str]]:
     """What make_task reads besides the code and the job's model and scale: the scene
     (:func:`scene_for`, packed: a cluster's worker needs no worlds) and the digest of
-    FurnitureBench's files (:func:`.furniture_bench.files_root`); read once a sweep."""
-    from pr2_assembly.authoring.furniture_bench import files_root
+    FurnitureBench's files (:func:`pr2_assembly.authoring.furniture_bench_files`); read once a
+    sweep."""
+    from pr2_assembly.authoring import furniture_bench_files
 
-    return sweep.bundle(scene_for(scale)), {"furniture_bench": run_keys.folder_digest(files_root())}
+    files = run_keys.folder_digest(furniture_bench_files())
+    return sweep.bundle(scene_for(scale)), {"furniture_bench": files}
 
 
 def _worth_keeping(result: tuple) -> bool:
