@@ -131,3 +131,19 @@ def test_one_source_of_shoulders_and_no_stations_no_pass(first_step):
     assert np.allclose(shoulders[1], [-0.188, 0.188]) and np.allclose(shoulders[3], 1.0)
     reach = placement.StepReach(task, step, False, poses)
     assert reach.may_pass([]).shape == (0,)
+
+
+def test_a_cleared_plan_builds_its_base_worlds_anew(first_step):
+    """``ArmScenes.clear`` dropped the scenes but kept the base worlds: a caller clearing for
+    fresh answers got the world built before (its bodies, its poses). Now both go."""
+    task, step, poses, _ = first_step
+    with step_reach.plan_scenes() as scenes:
+        kept = placement.base_world(task, poses, step.part)
+        assert placement.base_world(task, poses, step.part) is kept  # one world a plan asks again
+        scenes.clear()
+        anew = placement.base_world(task, poses, step.part)
+        assert anew is not kept and len(scenes) == 0
+        assert anew.names == kept.names and step.part not in anew.names
+        for name in anew.names:  # the same bodies where they were: built from the same poses
+            assert np.allclose(anew.body(name).pose, kept.body(name).pose)
+        assert placement.base_world(task, poses, step.part) is anew  # and kept again from then on

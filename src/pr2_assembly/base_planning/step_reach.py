@@ -293,7 +293,10 @@ class ArmScenes:
         return len(self._scenes)
 
     def clear(self) -> None:
+        """Drop every scene and base world: the next ask builds its own anew (a caller that
+        clears wants fresh answers; a kept world would answer for bodies built before)."""
         self._scenes.clear()
+        self._worlds.clear()
 
     def scene(self, task: Task, stood: Task) -> ArmScene:
         key = (
