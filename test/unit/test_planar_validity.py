@@ -141,3 +141,91 @@ def test_remembered_poses_spare_queries_with_and_without_triangle_pieces():
         valid = PlanarValidity(body, _beside(np.full(3, 0.16), BOARD_M, 0.12))
         assert all(valid(0.0, dy, 0.0) for dy in np.arange(0.0, 0.1, 0.001))
         assert valid.measured < 0.5 * valid.queries, valid.measured  # most answered from memory
+
+
+def _answers(body: RobotBody, world: CollisionWorld, poses: list):
+    """(PlanarValidity's answers, the collision query's, the validity) at planar ``poses``
+    ((x, y, yaw), ...), in order."""
+    truth = [not body.set_pose(planar_pose(*p)).collides(world) for p in poses]
+    valid = PlanarValidity(body, world)
+    return [valid(*p) for p in poses], truth, valid
+
+
+@pytest.mark.parametrize("padding", [base_planner.HELD_CLEARANCE_M, base_planner.DRIVE_CLEARANCE_M])
+def test_turning_drives_at_random_boxes_answer_as_the_collision_query(padding):
+    """The drives above keep yaw 0: here the base turns as it goes (up to 0.5 rad a metre, from
+    a turned start), so the neighbourhoods are proven with a yaw's share (reach x |dyaw|)."""
+    rng = np.random.default_rng(5)
+    for k in range(8):
+        held_m = rng.uniform(0.02, 0.3, 3)
+        held_m[0] = min(held_m[0], 0.15)
+        standing_m = rng.uniform(0.05, 0.6, 3)
+        standing_m[2] = held_m[2] + 2 * padding if k % 2 else standing_m[2]
+        mesh = trimesh.creation.box(extents=held_m)
+        body = RobotBody(0.2, padding, None, (mesh, HELD_IN_BASE))
+        yaw0, rate = rng.uniform(-np.pi, np.pi), rng.uniform(-0.5, 0.5)
+        world = CollisionWorld()  # a box ahead of the held one at the start, square to the drive
+        ahead = planar_pose(0.0, 0.0, yaw0) @ HELD_IN_BASE
+        ahead[:3, 3] += ahead[:3, 0] * ((held_m[0] + standing_m[0]) / 2 + padding + rng.uniform(0.01, 0.08))
+        world.add("box", trimesh.creation.box(extents=standing_m), ahead)
+        heading = planar_pose(0.0, 0.0, yaw0)[:2, 0]  # drive along the start's forward axis
+        xs = np.arange(0.0, 0.2, 0.001)
+        answers, truth, valid = _answers(
+            body, world, [(x * heading[0], x * heading[1], yaw0 + rate * x) for x in xs]
+        )
+        assert answers == truth, f"box {k}"
+        assert truth[0] and not truth[-1]  # each drive meets free and colliding poses
+        assert valid.measured < valid.queries  # some answered from a proven neighbourhood
+
+
+TABLE_M = np.array([0.6, 1.0, 0.04])
+FLAT_M = np.array([0.2, 0.3, 0.02])  # a flat board carried level
+
+
+def _table_ahead(ahead_m: float, below_m: float) -> CollisionWorld:
+    """A table whose near edge is ``ahead_m`` in front of the held flat board and whose top is
+    ``below_m`` under its bottom face."""
+    pose = np.eye(4)
+    pose[:3, 3] = HELD_IN_BASE[:3, 3] + [(FLAT_M[0] + TABLE_M[0]) / 2 + ahead_m, 0.0, 0.0]
+    pose[2, 3] -= (FLAT_M[2] + TABLE_M[2]) / 2 + below_m
+    world = CollisionWorld()
+    world.add("table", trimesh.creation.box(extents=TABLE_M), pose)
+    return world
+
+
+def test_a_board_carried_just_above_a_table_edge_proves_its_neighbourhood():
+    """Grown in z too, a body 4.5 mm above a table's top and 4.5 mm short of its edge (6.4 mm
+    clear) reached the table at the 5 mm radius and fell back to the exact query; a planar
+    move cannot lower the board, so the grown body keeps the board's bottom and is free."""
+    body = RobotBody(0.2, 0.0, None, (trimesh.creation.box(extents=FLAT_M), HELD_IN_BASE))
+    world = _table_ahead(0.0045, 0.0045)
+    pose = planar_pose(0.0, 0.0, 0.0)
+    assert not body.set_pose(pose).collides(world)
+    assert PlanarValidity(body, world)._proven_radius(pose) == 0.005
+    grown = body.grown(0.005).set_pose(pose)
+    up, ahead = np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])
+    bottom = HELD_IN_BASE[:3, 3] - FLAT_M[2] / 2 * up
+    assert _inside(grown, bottom + 1e-3 * up) and not _inside(grown, bottom - 1e-3 * up)
+    edge = HELD_IN_BASE[:3, 3] + FLAT_M[0] / 2 * ahead
+    assert _inside(grown, edge + 0.0049 * ahead)  # sideways it grows the whole radius
+    # every upright box (the base, the torso, the board) keeps its height, grows its sides
+    upright = [
+        (g.side, grown.geometries[k].side)
+        for k, g in enumerate(body.geometries)
+        if isinstance(g, fcl.Box) and np.allclose(np.abs(body._offsets[k][2, :3]), [0, 0, 1])
+    ]
+    assert len(upright) >= 3
+    sideways = np.array([0.01, 0.01, 0.0])  # twice the radius in x and y, nothing in z
+    assert all(np.allclose(new, np.asarray(old) + sideways) for old, new in upright)
+
+
+def test_a_board_driven_turning_over_a_table_answers_as_the_collision_query():
+    """The board carried 4.5 mm above the top, driven over the table's edge while turning."""
+    body = RobotBody(0.2, 0.0, None, (trimesh.creation.box(extents=FLAT_M), HELD_IN_BASE))
+    poses = [(x, 0.2 * x, 0.5 * x) for x in np.arange(0.0, 0.15, 0.001)]  # turning 0.5 rad a metre
+    answers, truth, valid = _answers(body, _table_ahead(0.05, 0.0045), poses)
+    assert answers == truth and all(truth)  # above the top all the way: free
+    assert valid.measured < valid.queries
+    low = _table_ahead(0.05, -0.005)  # the top 5 mm above the board's bottom: the edge stops it
+    answers, truth, _ = _answers(body, low, poses)
+    assert answers == truth and truth[0] and not truth[-1]

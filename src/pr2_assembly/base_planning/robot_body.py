@@ -50,14 +50,22 @@ def _shapes(torso_height: float, padding_m: float, arms=None, held=None) -> list
     return shapes
 
 
-def _grown(geometry, radius_m: float, sideways_only: bool):
-    """A primitive grown by ``radius_m`` (m) on every side (a box: only sideways if asked), so it
-    holds every point within ``radius_m`` of the original (horizontally, for a sideways box)."""
+def _grown(geometry, radius_m: float, up: np.ndarray):
+    """A primitive that holds every point within ``radius_m`` (m) *horizontally* of it: its
+    Minkowski sum with a horizontal disc of that radius. ``up`` (3,): base_footprint's z (the
+    vertical) in the piece's frame.
+
+    The disc's points reach ``radius_m * sqrt(1 - up_i**2)`` along the piece's axis i (its
+    support there), so a box grows by that on each side of each axis: an upright box (the base,
+    the torso) sideways by the radius and not at all in z (the base stays off the floor, a held
+    board over a table keeps its gap). A cylinder grows along its axis by the same rule and in
+    radius by the whole radius (a horizontal move's part across the axis is at most that long);
+    a sphere by the radius."""
+    reach = radius_m * np.sqrt(np.clip(1.0 - np.asarray(up, dtype=float) ** 2, 0.0, 1.0))
     if isinstance(geometry, fcl.Box):
-        sx, sy, sz = geometry.side
-        return fcl.Box(sx + 2 * radius_m, sy + 2 * radius_m, sz if sideways_only else sz + 2 * radius_m)
-    if isinstance(geometry, fcl.Cylinder):
-        return fcl.Cylinder(geometry.radius + radius_m, geometry.lz + 2 * radius_m)
+        return fcl.Box(*(np.asarray(geometry.side, dtype=float) + 2 * reach))
+    if isinstance(geometry, fcl.Cylinder):  # FCL's cylinder axis is its z
+        return fcl.Cylinder(geometry.radius + radius_m, geometry.lz + 2 * reach[2])
     if isinstance(geometry, fcl.Sphere):
         return fcl.Sphere(geometry.radius + radius_m)
     raise TypeError(f"{type(geometry).__name__} does not grow")
@@ -150,16 +158,28 @@ class RobotBody:
         return self._boxed
 
     def grown(self, radius_m: float) -> RobotBody:
-        """A copy grown by ``radius_m`` (m): it holds every point within ``radius_m`` horizontally
-        of this body. Every primitive grows by the radius (the base box sideways only, as its
-        padding does: it stays off the floor), a triangle piece's bounding box too. Shares
-        nothing that moves; the held part is not decomposed again."""
+        """A copy grown by ``radius_m`` (m) horizontally: it holds this body at every planar pose
+        that moves no point of it ``radius_m`` or farther (see :class:`PlanarValidity`).
+
+        Why that is enough and sound: the drive is planar (x, y and a yaw about the vertical z
+        of base_footprint), so such a pose moves every point horizontally by less than
+        ``radius_m`` and not at all in z: the body there lies inside its Minkowski sum with a
+        horizontal disc of radius ``radius_m``, the set of every such pose's body included. Each
+        piece is grown to hold its own sum (:func:`_grown`): which way a piece grows comes from
+        its kind (box, cylinder, sphere) and its orientation (its offset's rotation: where the
+        vertical lies in its frame, the same at every planar pose), not from its place in the
+        list. A triangle piece (a held part's convex or mesh piece) is first replaced by its
+        oriented bounding box, which holds it. A union of pieces each holding its piece's sum
+        holds the body's sum: the grown body is never smaller than the true swept set. Nothing
+        grows vertically more than a horizontal move needs (an upright box not at all): the
+        base box stays off the floor, and a held part carried close above a table still proves
+        a neighbourhood. Shares nothing that moves; the held part is not decomposed again."""
         assert radius_m > 0.0, radius_m  # a radius proves poses free: none is a bug
         geometries, offsets = self._boxed_pieces()
         copy = object.__new__(RobotBody)
         copy.torso_height = self.torso_height
-        # the base box is the first piece (_shapes)
-        grown = [_grown(g, radius_m, sideways_only=k == 0) for k, g in enumerate(geometries)]
+        ups = offsets[:, 2, :3]  # row 2 of each rotation: the vertical in the piece's frame
+        grown = [_grown(g, radius_m, up) for g, up in zip(geometries, ups)]
         copy.reach_m = max(_horizontal_reach(g, o, None) for g, o in zip(grown, offsets))
         copy._place(grown, offsets)
         copy._vertices, copy._boxed = [None] * len(grown), None
