@@ -167,9 +167,10 @@ class MobileBaseGraph(unittest.TestCase):
         self.assertGreater(moves[0]["drive_length_m"], 0.3)
         driven = report.steps[0].base_move
         self.assertIsNotNone(driven)
-        self.assertGreater(driven["sim_min_clearance_m"], 0.0)
+        # the exact collision query over the driven poses found no contact (the clearance is
+        # FCL's distance estimate, which can read too far for a box pair, fcl#508: only reported)
+        self.assertEqual(driven["sim_first_collision"], -1, driven["sim_min_clearance_m"])
         self.assertTrue(all(s.base_move is None for s in report.steps[1:]))
-        self.assertGreater(report.base["sim_min_clearance_m"], 0.0)
         for step in report.steps:
             self.assertTrue(step.executed, step.message)
         self._assert_at_goals()
@@ -248,7 +249,7 @@ class MobileBaseGraph(unittest.TestCase):
         self.assertGreater(moves[1]["drive_length_m"], 1.5)
         for step in report.steps:
             self.assertTrue(step.executed, step.message)
-            self.assertGreater(step.base_move["sim_min_clearance_m"], 0.0)
+            self.assertEqual(step.base_move["sim_first_collision"], -1, step.base_move["sim_min_clearance_m"])
         self.assertFalse(any(s.slipped for s in report.steps))
         self._assert_at_goals()
         self._assert_base_at(report.base_plan.stations[-1].base_pose)

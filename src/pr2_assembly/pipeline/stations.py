@@ -85,16 +85,24 @@ def _torso_ramp(start: float, end: float, times: np.ndarray) -> np.ndarray:
     return start + np.sign(end - start) * s
 
 
-def track_clearance(task: Task, part_poses: dict, track: np.ndarray, torso_height: float, held=None) -> float:
-    """Smallest distance (m) of the robot body (holding ``held``) to the scene over driven base
-    poses (M, 3), as FCL estimates it (:meth:`RobotBody.clearance`: a box pair may read too far,
-    fcl#508)."""
+def track_checks(task: Task, part_poses: dict, track: np.ndarray, torso_height: float, held=None) -> tuple:
+    """``(clearance, first hit)`` of the robot body (holding ``held``) over driven base poses
+    (M, 3): the smallest distance (m) to the scene as FCL estimates it (:meth:`RobotBody.
+    clearance`: a box pair may read too far, fcl#508, so it is a reported number only), and the
+    index of the first pose where the exact collision query (:meth:`RobotBody.collides`, the
+    planners' drive validity) finds the body touching the scene, -1 when none does."""
     world = base_planning.base_world(task, part_poses)
     body = base_planning.RobotBody(torso_height)
     if held is not None:
         world.remove(held.part)
         body = held.body(torso_height)
-    return min(body.set_pose(planar_pose(*p)).clearance(world) for p in track)
+    clearance, hit = float("inf"), -1
+    for k, pose in enumerate(track):
+        body.set_pose(planar_pose(*pose))
+        clearance = min(clearance, body.clearance(world))
+        if hit < 0 and body.collides(world):
+            hit = k
+    return clearance, hit
 
 
 def merge_object_plans(plans: list[ObjectPlan]) -> ObjectPlan:
@@ -260,8 +268,9 @@ def drive_before(backend, report, k: int, step_report, progress, timed) -> tuple
     step_report.base_move = move.as_dict()
     if not ok:
         return False, message
-    clearance = track_clearance(backend.task, poses, track, move.torso_start_m, move.held)
+    clearance, hit = track_checks(backend.task, poses, track, move.torso_start_m, move.held)
     step_report.base_move["sim_min_clearance_m"] = round(clearance, 4)
+    step_report.base_move["sim_first_collision"] = hit  # -1: the exact query found no contact
     report.base["sim_min_clearance_m"] = min(report.base["sim_min_clearance_m"], clearance)
     start, end = (np.round(p, 3).tolist() for p in (move.start, move.end))
     progress(f"base: {start} -> {end}, torso {move.torso_end_m:.3f} m, clearance {clearance:.3f} m")
