@@ -36,9 +36,11 @@ class ClearanceFirst:
     def verdict(self, hold, part_pose: np.ndarray, obstruction, torsos=None) -> Verdict:
         """A failed clearance when an open gripper of ``hold`` hits ``obstruction`` at
         ``part_pose`` (no IK solved: its detail says so, as the IK may fail too, so it is not
-        the first failed check of :data:`.reach_checks.CHECKS`), else the reach model's own."""
+        the first failed check of :data:`.reach_checks.CHECKS`), else the reach model's own.
+        The gripper is the reach model's own check (:meth:`.grasp_reach.ReachModel._clear`:
+        its FCL objects moved, not built anew for every hold and release)."""
         back = approach_of(hold)
         for side, grasp in hold.grasps:
-            if obstruction.hits(self._reach.gripper_at(part_pose, grasp, back)):
+            if not self._reach._clear(part_pose, grasp, obstruction, back):
                 return Verdict(CHECK_CLEARANCE, f"{side} gripper hits something (IK not checked)")
         return self._reach.verdict(hold, part_pose, obstruction, torsos)
