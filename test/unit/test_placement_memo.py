@@ -14,7 +14,7 @@ import pytest
 from cabinet_models import FETCHED_ONLY, ROD_OUT, cabinet_goals, cabinet_on_table
 
 from pr2_assembly.authoring import assembly_placement as placement
-from pr2_assembly.authoring import push_release
+from pr2_assembly.authoring import placement_memo, push_release
 from pr2_assembly.authoring.assembly_positions import FINE_STEP_M
 from pr2_assembly.authoring.grasp_holds import holds_at
 from pr2_assembly.authoring.placement_memo import PassMemo, placement_key
@@ -50,26 +50,31 @@ def _pushed(pushes: dict) -> dict:
 
 @pytest.fixture(scope="module")
 def passes():
-    """The pinch pass, the squeeze pass with its memo and a squeeze pass alone, and the parts
-    :func:`.push_release.find_push` was asked to push in each."""
-    asked, find_push = {}, placement.find_push
+    """The pinch pass, the squeeze pass with its memo and a squeeze pass alone, the parts
+    :func:`.push_release.find_push` was asked to push in each, and the placement keys built."""
+    asked, find_push, keyed, key_of = {}, placement.find_push, {}, placement_memo.placement_key
 
     def counted(reach, part, *args):
         asked[key].append(part.name)
         return find_push(reach, part, *args)
 
+    def counted_key(goals):
+        keyed[key] += 1
+        return key_of(goals)
+
     memo, found = PassMemo(), {}
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(placement, "find_push", counted)
+        patch.setattr(placement_memo, "placement_key", counted_key)
         runs = (("pinch", memo, False), ("again", memo, True), ("alone", PassMemo(), True))
         for key, memo_of, squeeze in runs:
-            asked[key] = []
+            asked[key], keyed[key] = [], 0
             found[key] = _search(memo_of, squeeze)
-    return found, asked, memo
+    return found, asked, memo, keyed
 
 
 def test_the_squeeze_pass_takes_the_pinch_pass_pushes_and_finds_the_same(passes):
-    found, asked, _ = passes
+    found, asked, _, _ = passes
     assert sorted(asked["pinch"]) == sorted(asked["alone"]) == sorted([TOP, *DOORS])  # each pushed once
     assert asked["again"] == []  # every push of the squeeze pass was the pinch pass's
     assert [found[k][0] for k in found] == [None, None, None]
@@ -82,14 +87,23 @@ def test_the_squeeze_pass_takes_the_pinch_pass_pushes_and_finds_the_same(passes)
 def test_a_verdict_is_remembered_by_placement_and_hold(passes):
     """The pinch holds' verdicts at the door's goal are kept (all fail: the door is pushed);
     another placement, 1 mm over, starts with none."""
-    found, _, memo = passes
+    found, _, memo, _ = passes
     holds = found["pinch"][2][DOORS[1]]
-    known = memo.verdicts(DOORS[1], cabinet_goals(BACK))
+    known = memo.at(cabinet_goals(BACK)).verdicts(DOORS[1])
     verdicts = [known.get(h) for h in holds]
     assert verdicts and all(v is not None and not v.works for v in verdicts)
     other = cabinet_goals((BACK[0] + 0.001, 0.0))
     assert placement_key(other) != placement_key(cabinet_goals(BACK))
-    assert all(memo.verdicts(DOORS[1], other).get(h) is None for h in holds)
+    assert all(memo.at(other).verdicts(DOORS[1]).get(h) is None for h in holds)
+
+
+def test_a_placement_is_keyed_once_for_all_its_parts_and_pushes(passes):
+    """One placement searched, three parts (doors and top) each asked for its verdicts and
+    pushed home: its key (the bytes of every goal pose) was built once a pass, not per part
+    and push (three verdict lists and three pushes: six a pass)."""
+    _, asked, _, keyed = passes
+    assert all(len(asked[k]) == 3 for k in ("pinch", "alone")) and asked["again"] == []
+    assert keyed == {"pinch": 1, "again": 1, "alone": 1}
 
 
 def test_the_clearance_first_verdict_passes_the_holds_the_full_one_passes():

@@ -81,6 +81,7 @@ def _reaches_goals(
     verdicts and pushes this placement had in the other pass (the same inputs, the same answers).
     """
     lows = goal_lows(parts, goals)  # once a placement, not once a part: N parts, N^2 footprints
+    here = memo.at(goals) if memo is not None else None  # its key once a placement too
     progress = current()
     for reached, name in enumerate(order):
         progress.beat(f"part {name}")
@@ -93,7 +94,7 @@ def _reaches_goals(
         obstruction = goal_obstruction(kept, parts, goals, name, DEFAULT_TOLERANCE_M, lows, before=before)
         torsos = reach.torsos(goals[name])
         held = obstruction if before is not None else None  # see .insert_clearance
-        known = memo.verdicts(name, goals) if memo is not None else None
+        known = here.verdicts(name) if here is not None else None
         verdicts = _first_working(reach, name, proposals[name], goals[name], obstruction, torsos, held, known)
         if (not verdicts or not verdicts[-1].works) and name not in pinchless:
             verdicts += flush_verdicts(
@@ -107,7 +108,7 @@ def _reaches_goals(
                 find = functools.partial(
                     _push_home, reach, kept, parts, goals, name, lows, insertions, pinches, torsos
                 )  # fmt: skip
-                pushed = memo.push(name, goals, pinches, find) if memo is not None else find()
+                pushed = here.push(name, pinches, find) if here is not None else find()
             if pushed is None:
                 return name, reached, verdicts
             pushes[name] = pushed

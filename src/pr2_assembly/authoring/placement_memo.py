@@ -43,20 +43,34 @@ class PassMemo:
         self._verdicts: dict[tuple, dict] = {}  # (part, placement) -> {hold key: (grasps, verdict)}
         self._pushes: dict[tuple, tuple] = {}  # (part, placement, pinch keys) -> (grasps, PushChoice or None)
 
-    def verdicts(self, name: str, goals: dict) -> HoldVerdicts:
-        """The verdicts known at ``name``'s goal of this placement (filled as they are found)."""
-        return HoldVerdicts(self, (name, placement_key(goals)))
+    def at(self, goals: dict) -> PlacementMemo:
+        """This memo at one placement (``goals``: name -> (4, 4)), its key computed here once:
+        a placement's every part and push asks by it (it was the bytes of every goal pose,
+        built again for each part's verdicts and each push)."""
+        return PlacementMemo(self, placement_key(goals))
 
-    def push(self, name: str, goals: dict, pinches, find):
+
+class PlacementMemo:
+    """A :class:`PassMemo` at one placement (``key``: :func:`placement_key`)."""
+
+    def __init__(self, memo: PassMemo, key: tuple):
+        self._memo, self._key = memo, key
+
+    def verdicts(self, name: str) -> HoldVerdicts:
+        """The verdicts known at ``name``'s goal of this placement (filled as they are found)."""
+        return HoldVerdicts(self._memo, (name, self._key))
+
+    def push(self, name: str, pinches, find):
         """``find()`` (a :class:`.push_release.PushChoice` or None) the first time ``name`` is
         pushed home at this placement with these ``pinches`` (the holds it searches); its
         answer after (kept with the pinches' grasps, so their ids are never reused)."""
-        key = (name, placement_key(goals), tuple(hold_key(h) for h in pinches))
-        if key in self._pushes:
-            return self._pushes[key][1]
+        memo = self._memo
+        key = (name, self._key, tuple(hold_key(h) for h in pinches))
+        if key in memo._pushes:
+            return memo._pushes[key][1]
         found = find()
-        if not self.frozen:
-            self._pushes[key] = (tuple(h.grasps for h in pinches), found)
+        if not memo.frozen:
+            memo._pushes[key] = (tuple(h.grasps for h in pinches), found)
         return found
 
 
