@@ -273,5 +273,6 @@ def drive_before(backend, report, k: int, step_report, progress, timed) -> tuple
     step_report.base_move["sim_first_collision"] = hit  # -1: the exact query found no contact
     report.base["sim_min_clearance_m"] = min(report.base["sim_min_clearance_m"], clearance)
     start, end = (np.round(p, 3).tolist() for p in (move.start, move.end))
-    progress(f"base: {start} -> {end}, torso {move.torso_end_m:.3f} m, clearance {clearance:.3f} m")
+    touched = f", touches the scene at driven pose {hit} of {len(track)}" if hit >= 0 else ""
+    progress(f"base: {start} -> {end}, torso {move.torso_end_m:.3f} m, clearance {clearance:.3f} m{touched}")
     return True, ""
