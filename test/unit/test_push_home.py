@@ -180,7 +180,9 @@ def bottom_push(drawer):
 def test_the_pushed_drawer_seats_in_the_simulator(bottom_push):
     """The arm planner's push (IK per centimetre, joint limits) played in ODE: the closed
     fingertips push the real bottom container from its release into the box, within the
-    assembly's tolerance of its goal, the box left in place."""
+    assembly's tolerance of its goal, the box left in place (the gripper, tilted 30 deg, presses
+    the container down into it: near its goal the contacts that hold it must not drag the box,
+    which moved 1.2 mm under a rule that kept them at their depth, branch doorpush)."""
     from pr2_assembly.arm_planning import StepMotion
     from pr2_assembly.arm_planning.arm_types import GripperCommand, gripper_segment
     from pr2_assembly.model.geometry import pose_error
@@ -208,7 +210,7 @@ def test_the_pushed_drawer_seats_in_the_simulator(bottom_push):
     position, rotation = pose_error(backend.part_poses()[name], part.goal)
     assert position < 0.01 and rotation < np.radians(3.0)  # the assembly's tolerance (assemble)
     box = pose_error(backend.part_poses()["drawer_box"], task.part("drawer_box").goal)
-    assert box[0] < 0.005 and box[1] < 0.05
+    assert box[0] < 5e-4 and box[1] < 2e-3  # left in place: 0.1 mm (1.2 mm / 0.22 deg, doorpush)
     assert PUSH_GAP_M + part.push.distance_m > position
 
 
