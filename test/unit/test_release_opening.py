@@ -56,7 +56,7 @@ def release():
 def test_the_reach_models_open_gripper_misses_what_the_planners_model_hits(release):
     scene, model, _, obstruction, pose = release
     reach = _reach_model(scene, model.surface)
-    assert reach._clear(pose, GRASP, obstruction, 0.0)  # primitives only: clear
+    assert reach.gripper_clear(pose, GRASP, obstruction, 0.0)  # primitives only: clear
     assert not lets_go(obstruction, pose @ GRASP.tool_in_part, GRASP)  # with the meshes: not
     backed = offset_along_approach(pose @ GRASP.tool_in_part, 0.01)
     assert lets_go(obstruction, backed, GRASP)  # 1 cm back along the approach it is clear

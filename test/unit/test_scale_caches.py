@@ -97,7 +97,7 @@ def test_a_reposed_gripper_hits_what_a_fresh_one_hits():
         for hold in holds:
             (_, grasp), *_ = hold.grasps
             fresh = not obstruction.hits(reach.gripper_at(pose, grasp))
-            assert reach._clear(pose, grasp, obstruction) == fresh
+            assert reach.gripper_clear(pose, grasp, obstruction) == fresh
             old = any(all(reach._ik(t, s, pose, g) for s, g in hold.grasps) for t in reach.torsos(pose))
             old = old and all(not obstruction.hits(reach.gripper_at(pose, g)) for _, g in hold.grasps)
             assert reach.holds(hold, pose, obstruction) == old
@@ -142,7 +142,7 @@ def test_a_layered_obstruction_answers_as_the_whole_and_remembers_its_fixed_laye
         for pose in poses:
             for hold in holds:
                 ((_, grasp),) = hold.grasps
-                answers.append(reach._clear(pose, grasp, layered))
+                answers.append(reach.gripper_clear(pose, grasp, layered))
                 assert answers[-1] == (not whole.hits(reach.gripper_at(pose, grasp)))
     assert 0 < sum(answers) < len(answers)
     assert len(fixed.verdicts) == len(poses) * len({id(h.grasps[0][1]) for h in holds})

@@ -91,7 +91,9 @@ class ReachModel:
     def _gripper_objects(self, tool: np.ndarray, width: float) -> list:
         return [fcl.CollisionObject(g, _transform(tool @ offset)) for g, offset in self.gripper_shapes(width)]
 
-    def _clear(self, part_pose: np.ndarray, grasp: Grasp, obstruction: Obstruction, pre=PRE_GRASP_M) -> bool:
+    def gripper_clear(
+        self, part_pose: np.ndarray, grasp: Grasp, obstruction: Obstruction, pre=PRE_GRASP_M
+    ) -> bool:
         """The open gripper (its approach ``pre`` m back) misses ``obstruction``; a layered one's
         fixed layer answers from memory for a pose and grasp it was asked about (identical parts
         laid one after another)."""
@@ -195,7 +197,7 @@ class ReachModel:
         for _, grasp in hold.grasps:
             key = (id(grasp), back)
             if key not in cleared:
-                cleared[key] = self._clear(part_pose, grasp, obstruction, back)
+                cleared[key] = self.gripper_clear(part_pose, grasp, obstruction, back)
             if not cleared[key]:
                 return False
         return True

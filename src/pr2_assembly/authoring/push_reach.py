@@ -37,10 +37,10 @@ class ClearanceFirst:
         """A failed clearance when an open gripper of ``hold`` hits ``obstruction`` at
         ``part_pose`` (no IK solved: its detail says so, as the IK may fail too, so it is not
         the first failed check of :data:`.reach_checks.CHECKS`), else the reach model's own.
-        The gripper is the reach model's own check (:meth:`.grasp_reach.ReachModel._clear`:
+        The gripper is the reach model's own check (:meth:`.grasp_reach.ReachModel.gripper_clear`:
         its FCL objects moved, not built anew for every hold and release)."""
         back = approach_of(hold)
         for side, grasp in hold.grasps:
-            if not self._reach._clear(part_pose, grasp, obstruction, back):
+            if not self._reach.gripper_clear(part_pose, grasp, obstruction, back):
                 return Verdict(CHECK_CLEARANCE, f"{side} gripper hits something (IK not checked)")
         return self._reach.verdict(hold, part_pose, obstruction, torsos)

@@ -55,7 +55,7 @@ class Obstruction:
         self.owner = {id(o): name for body, name in zip(bodies, names) for o in body.objects}
         self._manager = None
         self.layers: tuple[Obstruction, Obstruction] | tuple = ()  # see layered
-        self.verdicts: dict[tuple, bool] = {}  # a fixed layer's gripper verdicts (ReachModel._clear)
+        self.verdicts: dict[tuple, bool] = {}  # a fixed layer's gripper verdicts (ReachModel.gripper_clear)
 
     @classmethod
     def of(cls, meshes_and_poses, names=()) -> Obstruction:
