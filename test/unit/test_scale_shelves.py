@@ -55,10 +55,28 @@ def test_a_row_stands_side_by_side_no_taller_than_one_bookcase(tmp_path):
 
 def test_the_scene_grows_with_the_row_and_its_room(tmp_path):
     row = scale_shelves.case_pitch() + 2.0 * scale_shelves.ROW_ROOM_M  # one bookcase, room each end
-    assert scale_shelves.table_length(4) >= row + scale_shelves.TABLE_M_PER_PART * scale_shelves.parts(4)
+    assert scale_shelves.table_length(4) >= row
     assert scale_shelves.table_length(2) >= mobile.ISLAND_SIZE_M[1]
     scene = load_task(scale_shelves.write_scene(32, tmp_path))
-    (surface,) = scene.surfaces
-    length = surface.upper[1] - surface.lower[1]
-    assert length == pytest.approx(scale_shelves.table_length(32)) and length > 8 * scale_shelves.case_pitch()
-    assert scene.workspace[0][1] < surface.lower[1] - 1.0 and scene.workspace[1][1] > surface.upper[1] + 1.0
+    island, parts_table = scene.surfaces
+    for surface in (island, parts_table):  # both as long as the row and its room
+        length = surface.upper[1] - surface.lower[1]
+        assert (
+            length == pytest.approx(scale_shelves.table_length(32))
+            and length > 8 * scale_shelves.case_pitch()
+        )
+        assert (
+            scene.workspace[0][1] < surface.lower[1] - 1.0 and scene.workspace[1][1] > surface.upper[1] + 1.0
+        )
+    assert island.lower[0] - parts_table.upper[0] == pytest.approx(scale_shelves.AISLE_M)
+    assert scene.workspace[0][0] < parts_table.lower[0] - 1.0  # floor behind the parts table too
+    depths = [s.upper[0] - s.lower[0] for s in (island, parts_table)]
+    assert depths[0] > depths[1]  # the island is the widest top: the row stands there
+
+
+def test_the_robot_starts_in_the_aisle_clear_of_both_tables(tmp_path):
+    from pr2_assembly.base_planning import RobotBody, base_world
+
+    scene = load_task(scale_shelves.write_scene(8, tmp_path))
+    body = RobotBody(scene.robot.torso_height, 0.05).set_pose(scene.robot.base_pose)
+    assert not body.collides(base_world(scene, {}))  # 5 cm clear of the floor's tables

@@ -18,6 +18,7 @@ from trimesh.transformations import rotation_matrix
 
 from pr2_assembly.authoring.assembled_contacts import pair_contacts
 from pr2_assembly.authoring.assembly_placement import assembled_goals
+from pr2_assembly.authoring.layout_surfaces import overlaps
 from pr2_assembly.authoring.order_check import NoOrderError, check_order, order_task
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.task_layout import Surface, footprint, rotation
@@ -29,6 +30,7 @@ from pr2_assembly.model.solids import solid_volume
 from pr2_assembly.model.task import DEFAULT_DENSITY
 
 UPSIDE_DOWN_CHOICES = ("auto", "yes", "no")
+SURFACE_Z_TOLERANCE_M = 0.01  # a declared surface this close to an obstacle's top lies on it
 
 
 def _quarter(axis: str, quarters: int) -> np.ndarray:
@@ -80,6 +82,33 @@ def work_surface(scene: Task) -> tuple[Surface, list]:
     kept = [o for o in scene.obstacles if o.mesh.copy().apply_transform(o.pose).bounds[1][2] <= z + 1e-9]
     scene_kept = replace(scene, obstacles=tuple(kept), parts=())  # what a part laid out rests on
     return Surface(name, float(z), np.asarray(lower), np.asarray(upper), scene_kept), kept
+
+
+def parts_surfaces(scene: Task, surface: Surface, kept: list) -> tuple[Surface, ...]:
+    """The further surfaces a robot that drives lays parts on (:mod:`.layout_surfaces`): in a
+    scene with ``surfaces:`` (where the base planner's stations face a top), each obstacle that
+    stays (``kept``: its top no higher than the work surface's, so the written task keeps it)
+    with a top between 0.2 and 1.2 m over which a declared surface lies (its centre on the top,
+    its z within :data:`SURFACE_Z_TOLERANCE_M`), the work surface itself and a top that overlaps
+    one already taken left out, in the scene's order. Empty for a fixed base (no ``surfaces:``).
+    Drop tests use the work surface's scene (the obstacles that stay), verdicts their own."""
+    found = [surface]
+    for obstacle in kept if scene.surfaces else ():
+        lo, hi = obstacle.mesh.copy().apply_transform(obstacle.pose).bounds
+        top = Surface(obstacle.name, float(hi[2]), np.asarray(lo[:2]), np.asarray(hi[:2]), surface.scene)
+        if 0.2 <= top.z <= 1.2 and _declared(scene, top) and not any(overlaps(top, f) for f in found):
+            found.append(top)
+    return tuple(found[1:])
+
+
+def _declared(scene: Task, top: Surface) -> bool:
+    """Whether one of the scene's ``surfaces:`` lies on ``top`` (centre on it, z within
+    :data:`SURFACE_Z_TOLERANCE_M`)."""
+    for declared in scene.surfaces:
+        centre = (np.asarray(declared.lower) + np.asarray(declared.upper)) / 2
+        if abs(declared.z - top.z) <= SURFACE_Z_TOLERANCE_M and top.holds(centre, centre, 0.0):
+            return True
+    return False
 
 
 def _as_part(source) -> Part:

@@ -52,13 +52,20 @@ class StationReach(ReachModel):
     obstacles : CollisionWorld, optional
         The scene's obstacles that stand above the floor (the base planner's
         :func:`pr2_assembly.base_planning.base_world` of the scene without its parts).
+    others : sequence of ((2,), (2,))
+        The (x, y) corners of further surfaces parts are laid on (:mod:`.layout_surfaces`): a
+        part over one of them is reached from stations facing its edges, any other from the
+        work surface's.
     """
 
     fixed_base = False
 
-    def __init__(self, torso: np.ndarray, lower, upper, workspace, obstacles: CollisionWorld | None = None):
+    def __init__(
+        self, torso: np.ndarray, lower, upper, workspace, obstacles: CollisionWorld | None = None, others=()
+    ):
         super().__init__(torso)
         self.lower, self.upper = np.asarray(lower, float), np.asarray(upper, float)
+        self.others = [tuple(np.asarray(c, float) for c in corners) for corners in others]
         self.room = (np.asarray(workspace[0][:2]) + BASE_HALF_M, np.asarray(workspace[1][:2]) - BASE_HALF_M)
         self._lifts = [torso_in_footprint(h) for h in STATION_TORSO_M]
         self.obstacles = obstacles
@@ -86,11 +93,12 @@ class StationReach(ReachModel):
 
     def _tiers_at(self, x: float, y: float) -> list[list[np.ndarray]]:
         """:meth:`tiers` of a part at (x, y) (m), built."""
+        lower, upper = self._under(x, y)
         edges = [  # (distance to the edge, the edge's point level with the part, yaw facing the table)
-            (x - self.lower[0], (self.lower[0], y), 0.0),
-            (self.upper[0] - x, (self.upper[0], y), np.pi),
-            (y - self.lower[1], (x, self.lower[1]), np.pi / 2),
-            (self.upper[1] - y, (x, self.upper[1]), -np.pi / 2),
+            (x - lower[0], (lower[0], y), 0.0),
+            (upper[0] - x, (upper[0], y), np.pi),
+            (y - lower[1], (x, lower[1]), np.pi / 2),
+            (upper[1] - y, (x, upper[1]), -np.pi / 2),
         ]
         usual, nearer = [], []
         for distance, edge, yaw in sorted(edges, key=lambda e: quantised(e[0])):
@@ -100,6 +108,14 @@ class StationReach(ReachModel):
                 if distance <= STATION_EDGE_REACH_M + STATION_STANDOFF_M - standoff:
                     (usual if standoff == STATION_STANDOFF_M else nearer).append(torso_inv)
         return [usual, nearer]
+
+    def _under(self, x: float, y: float) -> tuple[np.ndarray, np.ndarray]:
+        """The corners of the surface under (x, y): the first of ``others`` that holds it, else
+        the work surface's."""
+        for lower, upper in self.others:
+            if lower[0] <= x <= upper[0] and lower[1] <= y <= upper[1]:
+                return lower, upper
+        return self.lower, self.upper
 
     def _edge_stations(self, edge, yaw: float) -> list[tuple[float, np.ndarray]]:
         """``(standoff, inverse torso frame)`` of every station facing ``edge`` (the edge's

@@ -25,6 +25,7 @@ from pr2_assembly.authoring.carry_sweep import hold_sweep
 from pr2_assembly.authoring.grasp_holds import MAX_GRASPS, pair_holds, single_holds
 from pr2_assembly.authoring.grasp_reach import ReachModel
 from pr2_assembly.authoring.grid_prune import SurfaceTop, doomed
+from pr2_assembly.authoring.layout_surfaces import inside_any, nearest_positions
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.authoring.rest_poses import footprint, rotation, stable_rotations
@@ -75,7 +76,9 @@ class Placement:
 
 @dataclass
 class Layout:
-    """Footprints taken on the surface (each ``(lo, hi)`` in x, y) and what lies there."""
+    """Footprints taken on the surface (each ``(lo, hi)`` in x, y) and what lies there.
+    ``others``: the further surfaces a robot that drives lays parts on (:mod:`.layout_surfaces`;
+    the assembly stands on ``surface``)."""
 
     surface: Surface
     taken: list = field(default_factory=list)
@@ -83,6 +86,12 @@ class Layout:
     sweeps: list = field(default_factory=list)  # FCL objects where the laid-out parts' arms pass
     # (a fixed base: the carries; a robot that drives: the picks' approaches, approach_room)
     _fixed: tuple = ()  # (count, Obstruction): see obstruction
+    others: tuple = ()  # Surface, none overlapping another (assembled_model.parts_surfaces)
+
+    @property
+    def surfaces(self) -> tuple:
+        """The surfaces parts are laid on: ``surface`` first, then ``others``."""
+        return (self.surface, *self.others)
 
     def obstruction(self) -> Obstruction:
         """What the open gripper must miss at a pick: everything resting, layered
@@ -96,7 +105,7 @@ class Layout:
 
     def free(self, lo: np.ndarray, hi: np.ndarray) -> bool:
         """True if the rectangle is on the surface and ``GRIPPER_ROOM_M`` from every taken one."""
-        if not self.surface.holds(lo, hi):
+        if not any(s.holds(lo, hi) for s in self.surfaces):
             return False
         room = GRIPPER_ROOM_M
         return all(np.any(lo > t_hi + room) or np.any(hi < t_lo - room) for t_lo, t_hi in self.taken)
@@ -106,10 +115,7 @@ class Layout:
         the same comparisons in one array operation (a Python loop over the taken rectangles
         at every grid point was a third of a long layout)."""
         lows, highs = lo + positions, hi + positions
-        margin = EDGE_MARGIN_M
-        found = np.all(lows >= self.surface.lower + margin, axis=1) & np.all(
-            highs <= self.surface.upper - margin, axis=1
-        )
+        found = inside_any(self.surfaces, lows, highs, EDGE_MARGIN_M)
         if self.taken:
             t_lo, t_hi = (np.array([t[k] for t in self.taken]) for k in (0, 1))
             apart = np.any(lows[:, None] > t_hi[None] + GRIPPER_ROOM_M, axis=2)
@@ -137,6 +143,17 @@ def candidate_positions(surface: Surface, rng: np.random.Generator, toward_y: fl
     bands = [banded(abs(y - toward_y), 0.1) for y in ys]  # 10 cm bands
     ys = ys[np.argsort(bands, kind="stable")]
     return np.concatenate([np.column_stack([np.full(ys.size, x), ys]) for x in xs])
+
+
+def layout_positions(layout: Layout, rng: np.random.Generator, goal: np.ndarray):
+    """``(positions (P, 2), owners (P,))``: the grid points a part is tried at, in order, and
+    the index in ``layout.surfaces`` of each one's surface. One surface: its
+    :func:`candidate_positions` (the front row first); several (a robot that drives): every
+    surface's points nearest the goal first (:func:`.layout_surfaces.nearest_positions`)."""
+    if not layout.others:
+        positions = candidate_positions(layout.surface, rng, float(goal[1, 3]))
+        return positions, np.zeros(len(positions), dtype=int)
+    return nearest_positions(layout.surfaces, rng, goal[:2, 3], EDGE_MARGIN_M, GRID_M)
 
 
 def pick_options(
@@ -264,7 +281,8 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
     body = CollisionBody(decompose(part.mesh))  # one body, moved: a BVH build per pose is slow
     budget = MAX_SWEPT_PICKS
     progress = current()  # make_task's time limit and heartbeat, inside a long part
-    positions = candidate_positions(layout.surface, rng, float(goal[1, 3]))
+    positions, owners = layout_positions(layout, rng, goal)
+    owners = owners.tolist()  # ints: read once a position
     top = SurfaceTop.of(layout.resting, layout.surface.z)  # holds whose gripper hits it: skipped
     known_failing = doomed(reach, options, top, positions)
     tried = [  # per option: (P,) worth a check (free: taken does not change during the walk)
@@ -275,14 +293,17 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
     rests = [rest_key(part, option[0]) for option in options]  # the drop tests' verdicts' keys
     for i, xy in enumerate(positions):
         progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
+        surface = layout.surfaces[owners[i]]
         for j, (pose, _, _, holds, probability) in enumerate(options):
-            if not tried[j][i] or layout.surface.rests.get(rests[j]) is False:  # rolled off before
+            if not tried[j][i] or surface.rests.get(rests[j]) is False:  # rolled off before
                 continue
             failing = known_failing[j]
             if some_fail[j][i]:  # the same working holds: these fail the clearance here
                 holds = [hold for hold, fails in zip(holds, failing[:, i]) if not fails]
             pick = pose.copy()
             pick[:2, 3] += xy
+            if owners[i]:  # the options lie on the first surface's top
+                pick[2, 3] += surface.z - layout.surface.z
             if sweeps.objects:
                 body.set_pose(pick)
                 if sweeps.hits(body.objects):
@@ -290,14 +311,14 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
             working = reach.working(pick, holds, obstruction)
             if not reach.fixed_base:  # no carry sweep: the picks' approaches kept clear instead
                 working, sweep = driven_holds(reach, body, pick, working, obstruction, approaches)
-                if working and stays(part, pick, layout.surface):
+                if working and stays(part, pick, surface):
                     return Placement(pick, working, probability, sweep)
                 continue
             if not swept and working and working[0].is_pair and reach.fixed_base:  # coupled arms
                 working = [h for h in working if hold_sweep(reach, h, pick, goal) is not None]
             if not working:
                 continue
-            if not stays(part, pick, layout.surface):
+            if not stays(part, pick, surface):
                 continue
             if not swept:
                 return Placement(pick, working, probability)

@@ -28,6 +28,7 @@ from pr2_assembly.authoring.assembled_model import (
     assembled_model,
     build_way,
     ordered_model,
+    parts_surfaces,
 )
 from pr2_assembly.authoring.assembled_source import read_source
 from pr2_assembly.authoring.assembly_placement import (
@@ -83,18 +84,19 @@ class Design:
     orientation: str = ""  # built upright, upside down, on its +y side, ... ("": from upside_down)
 
 
-def lay_out(design_parts, base, goals, surface, kept, reach, rng, room_m: float = 0.0) -> dict:
+def lay_out(design_parts, base, goals, surface, kept, reach, rng, room_m: float = 0.0, others=()) -> dict:
     """Initial poses and working holds of the moving parts, largest footprint first; a part
     pushed home (``goals.pushes``, :class:`.assembly_placement.PlacedGoals`) is carried to its
     release pose, and its holds work there. ``room_m``: free surface (m) kept round the
-    assembly's footprint, no part laid nearer (see :func:`make_task`).
+    assembly's footprint, no part laid nearer (see :func:`make_task`). ``others``: further
+    surfaces the parts may be laid on (:func:`.assembled_model.parts_surfaces`).
 
     Raises
     ------
     PlacementError
         Naming the first part that has no resting place in reach.
     """
-    layout = Layout(surface, resting=[(o.mesh, o.pose) for o in kept])
+    layout = Layout(surface, resting=[(o.mesh, o.pose) for o in kept], others=tuple(others))
     lo, hi = _assembly_footprint(design_parts, goals)
     layout.taken.append((lo - room_m, hi + room_m))
     layout.resting.append((design_parts[base].mesh, goals[base]))
@@ -113,8 +115,9 @@ def lay_out(design_parts, base, goals, surface, kept, reach, rng, room_m: float 
         placement, options = _lay_part(part, goals, at_goal, layout, reach, rng, inserting)
         if placement is None:
             names = [o.name for o in kept] + [base, *placed]  # as layout.resting lists them
+            on = " or ".join(s.name for s in layout.surfaces)
             raise PlacementError(
-                f"part {name}: no free resting place on {surface.name} where an arm takes it and also "
+                f"part {name}: no free resting place on {on} where an arm takes it and also "
                 f"reaches its goal (after {len(placed)} of {len(design_parts) - 1} parts were laid out); "
                 + pick_account(options, layout, reach, names)
             )
@@ -185,28 +188,34 @@ def _held_anywhere(part, targets, surface, at_goal, reach, squeeze, limit) -> bo
     return any(pick_options(part, t, surface, at_goal, reach, squeeze, limit) for t in targets)
 
 
-def _reach_model(scene: Task, surface: Surface) -> ReachModel:
+def _reach_model(scene: Task, surface: Surface, others=()) -> ReachModel:
     """The fixed base's reach, or for a scene the base drives in (``surfaces:``) the reach from
-    stations round the work surface (:class:`.station_reach.StationReach`)."""
+    stations round the work surface and the ``others`` parts are laid on
+    (:class:`.station_reach.StationReach`)."""
     if not scene.surfaces:
         return ReachModel(torso_pose(scene), float(scene.robot.torso_height))
     obstacles = base_world(replace(scene, parts=()), {})  # where the base planner's body stands
-    return StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace, obstacles)
+    tops = [(o.lower, o.upper) for o in others]
+    return StationReach(torso_pose(scene), surface.lower, surface.upper, scene.workspace, obstacles, tops)
 
 
-def _goals_and_layout(sources, parts, base, turn, surface, kept, reach, seed: int, removals=None, room_m=0.0):
+def _goals_and_layout(
+    sources, parts, base, turn, surfaces, kept, reach, seed: int, removals=None, room_m=0.0
+):
     """The first of :data:`MAX_LAYOUT_TRIES` assembly placements whose parts can all be laid out.
 
     A goal one arm reaches only from a slant (a board's front edge at the near end of reach) may
     have no resting pose that the same grasp also takes; the next placement, farther out, can.
-    The error is the first placement's when every try fails.
+    The error is the first placement's when every try fails. ``surfaces``: the work surface
+    (the assembly's), then the further ones the parts may be laid on.
     """
     first_error = None
+    surface, others = surfaces[0], surfaces[1:]
     placements = place_assembly(sources, parts, base, turn, surface, kept, reach, removals)
     for _, goals in zip(range(MAX_LAYOUT_TRIES), placements):
         try:
             rng = np.random.default_rng(seed)
-            return goals, lay_out(parts, base, goals, surface, kept, reach, rng, room_m)
+            return goals, lay_out(parts, base, goals, surface, kept, reach, rng, room_m, others)
         except PlacementError as error:
             first_error = first_error or error
     raise first_error
@@ -361,12 +370,22 @@ def _make_task(source, out, scene, base, way, seed, tolerance, time_limit_s, ass
         )
         progress.stage("task planning the goal assembly")  # fail fast, before the slow layout
         model = ordered_model(model, way, Path(out), base)
-        reach = _reach_model(scene_task, model.surface)
         m = model
+        others = parts_surfaces(scene_task, m.surface, m.kept)  # a robot that drives: every table
+        reach = _reach_model(scene_task, m.surface, others)
         goal_task = model.goal_task(Path(out))  # its removals are asked for at the first goal checked
         removals = partial(goal_removals, goal_task, m.base, progress)
         goals, placed = _goals_and_layout(
-            sources, m.parts, m.base, m.turn, m.surface, m.kept, reach, seed, removals, float(assembly_room_m)
+            sources,
+            m.parts,
+            m.base,
+            m.turn,
+            (m.surface, *others),
+            m.kept,
+            reach,
+            seed,
+            removals,
+            float(assembly_room_m),
         )
         densities = {s.name: s.density for s in sources if s.density is not None}
         design = Design(

@@ -8,12 +8,14 @@ assembled model: a YAML of ``{name, mesh, pose}`` with every part at its assembl
 task folder make_task writes is then planned by the pipeline up to the arm stage (one attempt,
 no simulation). make_task lays the tables out on ``worlds/island_table`` (floor on every side,
 the scene of the kit's full-size furniture) and the shelves on that island table grown to hold
-the row and its parts. Per size: make_task, task, base, object and arm planning seconds, each
-divided by the number of parts, saved to ``bench/data/scale.json`` and drawn on a log-log plot
-(:func:`bench_plots.plot_scale`). The sizes run through :func:`sweep.run_sweep`. Every run is
-also an OMPL benchmark run (experiment ``<kind>_n<N>``, configuration ``verified_RRTConnect``,
-the pipeline's defaults) in ``out/bench/scale/ompl_logs/``, converted into
-``bench/data/scale.db``; the table and the line are drawn from that database.
+the row, with a parts table as long across an aisle where make_task lays each part across from
+its slot (:func:`pr2_assembly.scenes.bookcase_row.write_scene`). Per size: make_task, task,
+base, object and arm planning seconds, each divided by the number of parts, saved to
+``bench/data/scale.json`` and drawn on a log-log plot (:func:`bench_plots.plot_scale`). The
+sizes run through :func:`sweep.run_sweep`. Every run is also an OMPL benchmark run (experiment
+``<kind>_n<N>``, configuration ``verified_RRTConnect``, the pipeline's defaults) in
+``out/bench/scale/ompl_logs/``, converted into ``bench/data/scale.db``; the table and the line
+are drawn from that database.
 """
 
 from __future__ import annotations

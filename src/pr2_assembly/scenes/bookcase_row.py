@@ -12,7 +12,10 @@ with 32 boards to shelve builds a row of bookcases, as a furniture maker would: 
 second bottom lying flat is a 3 cm board no gripper takes off the table). One bookcase (N up to
 4) is the bookshelf itself, its part names kept.
 The scene is ``worlds/island_table``'s free-standing table (floor on every side, a robot that
-walks round it) grown along y to hold the row and its parts laid out (:func:`write_scene`).
+walks round it) grown along y to hold the row and its room, and a parts table as long beside it
+across an aisle (a workshop's bench beside its assembly table, :func:`write_scene`): make_task
+lays each part at the free place nearest its slot (:mod:`pr2_assembly.authoring.layout_surfaces`),
+across the aisle from it, so that no part is carried along the row.
 """
 
 from __future__ import annotations
@@ -23,17 +26,22 @@ from pathlib import Path
 import yaml
 
 from pr2_assembly.scenes import mobile
-from pr2_assembly.scenes.builders import SceneBuilder, ShelfDims, _slotted_board, bookshelf
+from pr2_assembly.scenes.builders import TABLE_TOP_Z, SceneBuilder, ShelfDims, _slotted_board, bookshelf, pose
 
 BOARDS_PER_CASE = 4
 """Inner boards of one bookcase: its top board 1.2 m above the floor, within a top-down reach."""
 CASE_GAP_M = 0.1
 """Free floor between neighbouring bookcases of a row (m): room for the fingers at their sides."""
 BOTTOM_H_M = 0.03  # the bookshelf's bottom board
-TABLE_M_PER_PART = 0.09
-"""Island table length (m along y) a part of the row needs laid out on its 0.9 m depth: the
-parts' resting footprints (a board 0.3 x 0.14 m, a side 0.58 x 0.16 m, a top 0.34 x 0.16 m;
-0.066 m^2 on average) and the gaps between them."""
+AISLE_M = 1.8
+"""Free floor (m) between the island table and the parts table: the PR2 turns there holding a
+part it picked (a bookcase's side, 0.58 m tall, held about 0.6 m in front of the base: 0.9 m
+from the base's centre, below the tables' tops). At 1.2 m the 8-board shelf's fourth held drive
+(side_left_1) found no collision-free turn in 12 tries; at 1.6 and 1.8 m every drive did."""
+PARTS_TABLE_DEPTH_M = 0.8
+"""Depth (m, along x) of the parts table: within the arms' reach from the aisle (0.55 m from
+the edge, 0.85 m with the base under the top, :mod:`pr2_assembly.authoring.station_reach`),
+and narrower than the island, so that the island is the widest top, where the row stands."""
 ROW_ROOM_M = 0.4
 """Free table (m) make_task keeps round the row (its ``assembly_room_m``): a board slides into
 its bookcase from the side, and the arm that holds it reaches in over whatever lies in front
@@ -109,14 +117,39 @@ def _plinth(shifts) -> list:
 
 
 def table_length(n: int) -> float:
-    """Length (m) of the island table for the row of ``n`` boards: the island's 1.4 m, or the
-    row's width, its room (:data:`ROW_ROOM_M` at each end) and :data:`TABLE_M_PER_PART` a part,
-    whichever is longer (to 0.1 m)."""
+    """Length (m) of the island table and of the parts table for the row of ``n`` boards: the
+    island's 1.4 m, or the row's width and its room (:data:`ROW_ROOM_M` at each end), whichever
+    is longer (to 0.1 m)."""
     row = len(cases(n)) * case_pitch() + 2.0 * ROW_ROOM_M
-    return max(mobile.ISLAND_SIZE_M[1], math.ceil((row + TABLE_M_PER_PART * parts(n)) * 10) / 10)
+    return max(mobile.ISLAND_SIZE_M[1], math.ceil(row * 10) / 10)
 
 
 def write_scene(n: int, folder: Path) -> Path:
-    """``worlds/island_table`` with its table :func:`table_length` long, as ``folder/scene_n<n>``."""
-    scene = mobile.island_table(length=table_length(n), name=f"island_table_n{n}")
+    """:func:`island_and_parts_table` :func:`table_length` long, as ``folder/scene_n<n>``."""
+    scene = island_and_parts_table(table_length(n), f"island_table_n{n}")
     return scene.write(Path(folder) / f"scene_n{n}")
+
+
+def island_and_parts_table(length: float, name: str) -> SceneBuilder:
+    """``worlds/island_table`` with its table ``length`` m long and a parts table as long
+    :data:`AISLE_M` in front of it (the robot's start between them, facing the island; the
+    floor and the workspace grown to reach as far behind it as in front of the island)."""
+    scene = mobile.island_table(length=length, name=name)
+    edge = mobile.ISLAND_CENTRE_X_M - mobile.ISLAND_SIZE_M[0] / 2 - AISLE_M  # its edge on the aisle
+    centre = round(edge - PARTS_TABLE_DEPTH_M / 2, 6)
+    scene.obstacle("parts_table", mobile.free_table(PARTS_TABLE_DEPTH_M, length), (centre, 0.0, 0.0))
+    lower, upper = [round(edge - PARTS_TABLE_DEPTH_M, 6), -length / 2], [round(edge, 6), length / 2]
+    scene.surfaces.append({"name": "parts_table", "lower": lower, "upper": upper, "z": TABLE_TOP_Z})
+    behind = scene.workspace["lower"][0] - (mobile.ISLAND_CENTRE_X_M - mobile.ISLAND_SIZE_M[0] / 2)
+    scene.workspace["lower"][0] = round(lower[0] + behind, 6)  # as far behind it as the island's
+    _grow_floor(scene)
+    return scene
+
+
+def _grow_floor(scene: SceneBuilder) -> None:
+    """The scene's floor re-made to span its workspace in x (its length in y kept)."""
+    floor = next(o for o in scene.obstacles if o["name"] == "floor")
+    (lo_x, _, _), (hi_x, _, _) = scene.workspace["lower"], scene.workspace["upper"]
+    length = float(scene.meshes["floor"].extents[1])
+    scene.mesh("floor", [((hi_x - lo_x, length, 0.02), (0.0, 0.0, -0.01))])
+    floor["pose"] = pose(((lo_x + hi_x) / 2, 0.0, 0.0))

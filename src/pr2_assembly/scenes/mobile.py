@@ -94,6 +94,19 @@ ISLAND_CENTRE_X_M = 0.8
 ISLAND_SIZE_M = (0.9, 1.4)  # x (depth, from the robot) by y (length)
 
 
+def free_table(depth: float, length: float) -> list:
+    """Boxes of a table ``depth`` (x) by ``length`` (y) m, its top at :data:`TABLE_TOP_Z`, a leg
+    5 cm inside each corner (centred at the origin)."""
+    top, leg_h = 0.04, TABLE_TOP_Z - 0.04
+    boxes = [((depth, length, top), (0.0, 0.0, TABLE_TOP_Z - top / 2))]
+    boxes += [
+        ((0.04, 0.04, leg_h), (sx * (depth / 2 - 0.05), sy * (length / 2 - 0.05), leg_h / 2))
+        for sx in (-1, 1)
+        for sy in (-1, 1)
+    ]
+    return boxes
+
+
 def island_table(length: float = ISLAND_SIZE_M[1], name: str = "island_table") -> SceneBuilder:
     """A bare 0.9 x 1.4 m table (``length`` m along y) free-standing in a room, floor on every
     side: a scene for make_task where the robot walks around the work (no parts of its own but a
@@ -102,14 +115,7 @@ def island_table(length: float = ISLAND_SIZE_M[1], name: str = "island_table") -
     floor = max(5.0, length + 3.6)  # 1.8 m of floor past the table's ends, as at 1.4 m
     scene.obstacle("floor", [((5.0, floor, 0.02), (0.0, 0.0, -0.01))], (ISLAND_CENTRE_X_M, 0.0, 0.0))
     depth = ISLAND_SIZE_M[0]
-    top, leg_h = 0.04, TABLE_TOP_Z - 0.04
-    boxes = [((depth, length, top), (0.0, 0.0, TABLE_TOP_Z - top / 2))]
-    boxes += [
-        ((0.04, 0.04, leg_h), (sx * (depth / 2 - 0.05), sy * (length / 2 - 0.05), leg_h / 2))
-        for sx in (-1, 1)
-        for sy in (-1, 1)
-    ]
-    scene.obstacle("work_table", boxes, (ISLAND_CENTRE_X_M, 0.0, 0.0))
+    scene.obstacle("work_table", free_table(depth, length), (ISLAND_CENTRE_X_M, 0.0, 0.0))
     size = 0.05
     start = (ISLAND_CENTRE_X_M - depth / 2 + 0.13, -0.1, TABLE_TOP_Z + size / 2)
     goal = (ISLAND_CENTRE_X_M - depth / 2 + 0.13, 0.1, TABLE_TOP_Z + size / 2)

@@ -1,0 +1,107 @@
+"""make_task on several work surfaces (issue 28 item 4): a robot that drives lays each part at the
+free place of any surface nearest its goal (:mod:`pr2_assembly.authoring.layout_surfaces`); the
+assembly stays on the widest top, and a fixed base's layout (one surface) is the one it was."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import WORLDS
+
+from pr2_assembly.authoring import make_task
+from pr2_assembly.authoring.assembled_model import parts_surfaces, work_surface
+from pr2_assembly.authoring.layout_surfaces import DISTANCE_BAND_M, nearest_positions
+from pr2_assembly.authoring.task_layout import (
+    EDGE_MARGIN_M,
+    GRID_M,
+    Layout,
+    candidate_positions,
+    footprint,
+    layout_positions,
+)
+from pr2_assembly.bench.bench_scale import write_table
+from pr2_assembly.model import load_task
+from pr2_assembly.model.ordering import banded
+from pr2_assembly.scenes.bookcase_row import island_and_parts_table
+
+
+def test_a_fixed_base_has_one_surface_walked_front_row_first():
+    scene = load_task(WORLDS / "table")
+    surface, kept = work_surface(scene)
+    assert parts_surfaces(scene, surface, kept) == ()
+    goal = np.eye(4)
+    goal[:2, 3] = (0.6, 0.25)
+    positions, owners = layout_positions(Layout(surface), np.random.default_rng(5), goal)
+    expected = candidate_positions(surface, np.random.default_rng(5), 0.25)
+    assert np.array_equal(positions, expected) and not owners.any()  # the same points, same order
+
+
+def test_the_further_surfaces_are_the_declared_tops_that_stay():
+    two = load_task(WORLDS / "two_tables")
+    surface, kept = work_surface(two)
+    (side,) = parts_surfaces(two, surface, kept)  # the board rack stands on it, higher: not kept
+    assert (surface.name, side.name) == ("work_table", "side_table")
+    assert side.z == pytest.approx(surface.z) and side.scene is surface.scene
+    assert np.allclose(side.lower, (0.35, -2.6), atol=1e-3) and np.allclose(
+        side.upper, (1.05, -1.4), atol=1e-3
+    )
+    island = load_task(WORLDS / "island_table")
+    assert parts_surfaces(island, *work_surface(island)) == ()  # one table: the layout as it was
+
+
+def test_points_of_every_surface_come_nearest_the_goal_first():
+    two = load_task(WORLDS / "two_tables")
+    surface, kept = work_surface(two)
+    surfaces = (surface, *parts_surfaces(two, surface, kept))
+    toward = np.array([0.7, -1.2])  # between the tables, nearer the side table
+    positions, owners = nearest_positions(surfaces, np.random.default_rng(0), toward, EDGE_MARGIN_M, GRID_M)
+    bands = [banded(d, DISTANCE_BAND_M) for d in np.linalg.norm(positions - toward, axis=1)]
+    assert bands == sorted(bands) and owners[0] == 1  # the side table's nearest points first
+    for k, s in enumerate(surfaces):  # every grid point once, each on its own surface
+        mine = positions[owners == k]
+        assert len(mine) == len(candidate_positions(s, np.random.default_rng(0)))
+        assert np.all(mine >= s.lower) and np.all(mine <= s.upper)
+    again, _ = nearest_positions(surfaces, np.random.default_rng(0), toward, EDGE_MARGIN_M, GRID_M)
+    other, _ = nearest_positions(surfaces, np.random.default_rng(1), toward, EDGE_MARGIN_M, GRID_M)
+    assert np.array_equal(again, positions) and not np.array_equal(other, positions)  # seeded ties
+
+
+def _made(tmp_path, length: float, room: float):
+    """The bench's three-part table (a top, the base, and two legs) made with ``room`` m round
+    it on bench scale's shelf scene: an island table ``length`` m long and a parts table as
+    long across the aisle in front of it."""
+    folder = island_and_parts_table(length, "two_surfaces").write(tmp_path / "scene")
+    task, _ = make_task(
+        write_table(3, tmp_path), tmp_path / "task", scene=folder, seed=0, assembly_room_m=room
+    )
+    return task, load_task(folder)
+
+
+def _legs(task):
+    return [p for p in task.parts if p.name.startswith("leg_")]
+
+
+def _aisle_edge(scene) -> float:
+    return next(s for s in scene.surfaces if s.name == "parts_table").upper[0]
+
+
+def test_a_part_is_laid_on_the_island_when_its_free_end_is_nearer(tmp_path):
+    task, scene = _made(tmp_path, 1.4, 0.3)  # 0.2 m strips free at the island's ends
+    assert task.surfaces == scene.surfaces  # the base planner's stations face both tops
+    for leg in _legs(task):
+        assert task.surface_at(leg.initial[:3, 3]) == "work_table"
+        _, _, z_min = footprint(leg.mesh, leg.initial)
+        assert z_min == pytest.approx(0.6, abs=1e-4)  # on the top (the builder shrinks boxes 0.05 mm)
+        across = leg.goal[0, 3] - _aisle_edge(scene)  # the nearest the parts table comes
+        assert np.linalg.norm(leg.initial[:2, 3] - leg.goal[:2, 3]) < across
+
+
+def test_a_part_is_laid_across_the_aisle_nearest_its_goal_when_the_island_is_full(tmp_path):
+    task, scene = _made(tmp_path, 1.4, 0.45)  # the room covers the island: no leg fits on it
+    assert task.surface_at(task.part("top").initial[:3, 3]) == "work_table"  # the base stays
+    for leg in _legs(task):
+        assert task.surface_at(leg.initial[:3, 3]) == "parts_table"
+        _, _, z_min = footprint(leg.mesh, leg.initial)
+        assert z_min == pytest.approx(0.6, abs=1e-4)
+        assert leg.initial[0, 3] > _aisle_edge(scene) - 0.15  # at its edge on the aisle
+        assert abs(leg.initial[1, 3] - leg.goal[1, 3]) < 0.2  # across the aisle from its goal
