@@ -10,7 +10,12 @@ from conftest import WORLDS
 
 from pr2_assembly.authoring import make_task
 from pr2_assembly.authoring.assembled_model import parts_surfaces, work_surface
-from pr2_assembly.authoring.layout_surfaces import DISTANCE_BAND_M, nearest_positions
+from pr2_assembly.authoring.layout_surfaces import (
+    DISTANCE_BAND_M,
+    facing_yaw,
+    nearest_positions,
+    station_turn,
+)
 from pr2_assembly.authoring.task_layout import (
     EDGE_MARGIN_M,
     GRID_M,
@@ -18,10 +23,13 @@ from pr2_assembly.authoring.task_layout import (
     candidate_positions,
     footprint,
     layout_positions,
+    rotation,
 )
 from pr2_assembly.bench.bench_scale import write_table
 from pr2_assembly.model import load_task
+from pr2_assembly.model.geometry import rotation_angle
 from pr2_assembly.model.ordering import banded
+from pr2_assembly.scenes import write_bookcase_row_scene
 from pr2_assembly.scenes.bookcase_row import island_and_parts_table
 
 
@@ -105,3 +113,17 @@ def test_a_part_is_laid_across_the_aisle_nearest_its_goal_when_the_island_is_ful
         assert z_min == pytest.approx(0.6, abs=1e-4)
         assert leg.initial[0, 3] > _aisle_edge(scene) - 0.15  # at its edge on the aisle
         assert abs(leg.initial[1, 3] - leg.goal[1, 3]) < 0.2  # across the aisle from its goal
+        # laid turned half round from its goal's orientation: picked facing the parts table and
+        # placed facing the island, the robot turns that much, and the part is held alike
+        turned = rotation("z", np.pi)[:3, :3] @ leg.goal[:3, :3]
+        assert rotation_angle(leg.initial[:3, :3], turned) < np.pi / 8
+
+
+def test_the_robot_turns_half_round_between_the_parts_table_and_the_island(tmp_path):
+    scene = load_task(write_bookcase_row_scene(8, tmp_path))
+    surface, kept = work_surface(scene)
+    (parts_table,) = parts_surfaces(scene, surface, kept)
+    goal = (surface.lower + surface.upper) / 2
+    assert facing_yaw(parts_table, goal) == pytest.approx(np.pi)  # it picks facing -x
+    assert facing_yaw(surface, (parts_table.lower + parts_table.upper) / 2) == 0.0  # places facing +x
+    assert station_turn(surface, parts_table, goal) == pytest.approx(np.pi)

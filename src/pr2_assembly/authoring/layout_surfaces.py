@@ -8,14 +8,18 @@ room round it (a row of bookcases, :mod:`pr2_assembly.scenes.bookcase_row`), the
 points nearest the front edge were at the table's two ends, and a part for the middle of an
 N-bookcase row was carried past N/4 bookcases: drives that sum to ~N^2. Laid at the point of
 any surface nearest its goal (a parts table across an aisle, as in a workshop), each part
-starts a fixed distance from its slot. Units m; (x, y) world.
+starts a fixed distance from its slot. Such a part is picked facing one table and placed
+facing the other, so the robot turns between the two (:func:`station_turn`): laid turned by that
+yaw from its goal's orientation, it is held in the base at the pick as at its goal, and the
+place station that keeps it so faces the work table from the aisle (laid as at its goal, that
+station stood behind the work table, a held drive round its end). Units m, rad; (x, y) world.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pr2_assembly.model.ordering import QUANTUM
+from pr2_assembly.model.ordering import QUANTUM, quantised
 
 DISTANCE_BAND_M = 0.01
 """Grid points whose distance to the goal lies in the same band are equally good; a seeded
@@ -76,3 +80,26 @@ def inside_any(surfaces, lows: np.ndarray, highs: np.ndarray, margin: float) -> 
 def overlaps(a, b) -> bool:
     """Whether the (x, y) rectangles of surfaces ``a`` and ``b`` overlap (touching: no)."""
     return bool(np.all(np.asarray(a.lower) < b.upper) and np.all(np.asarray(b.lower) < a.upper))
+
+
+EDGE_YAWS = (0.0, np.pi, np.pi / 2, -np.pi / 2)
+"""Yaw (rad) of a station square to a surface's low-x, high-x, low-y and high-y edge, facing the
+surface (those of :class:`.station_reach.StationReach`)."""
+
+
+def facing_yaw(surface, toward) -> float:
+    """Yaw (rad) of a station square to the edge of ``surface`` on the side of ``toward`` (x, y):
+    the edge it lies farthest outside of (the first of equals)."""
+    x, y = float(toward[0]), float(toward[1])
+    outside = (surface.lower[0] - x, x - surface.upper[0], surface.lower[1] - y, y - surface.upper[1])
+    side = max(range(4), key=lambda k: quantised(outside[k]))
+    return EDGE_YAWS[side]
+
+
+def station_turn(work, surface, goal_xy) -> float:
+    """Yaw (rad) the robot turns from a station square to ``surface``'s edge toward the goal
+    ``goal_xy`` (where it picks a part laid there) to one square to the ``work`` surface's edge
+    toward ``surface`` (where it places it): a part laid turned by it about world z from its
+    goal's orientation is held in the base at the pick as at its goal."""
+    centre = (np.asarray(surface.lower, float) + np.asarray(surface.upper, float)) / 2
+    return facing_yaw(surface, goal_xy) - facing_yaw(work, centre)

@@ -25,7 +25,7 @@ from pr2_assembly.authoring.carry_sweep import hold_sweep
 from pr2_assembly.authoring.grasp_holds import MAX_GRASPS, pair_holds, single_holds
 from pr2_assembly.authoring.grasp_reach import ReachModel
 from pr2_assembly.authoring.grid_prune import SurfaceTop, doomed
-from pr2_assembly.authoring.layout_surfaces import inside_any, nearest_positions
+from pr2_assembly.authoring.layout_surfaces import inside_any, nearest_positions, station_turn
 from pr2_assembly.authoring.progress import current
 from pr2_assembly.authoring.reach_checks import Obstruction
 from pr2_assembly.authoring.rest_poses import footprint, rotation, stable_rotations
@@ -248,7 +248,8 @@ def place_part(
     (a pushed part's release distances) with a clear carry before any without.
     """
     order_seed = int(rng.integers(2**32))  # every pass tries the positions in the same order
-    tiers = _tiers(options, goal)
+    turns = [0.0, *(station_turn(layout.surface, s, goal[:2, 3]) for s in layout.others)]
+    tiers = _tiers(options, goal, turns)
     for swept in passes if reach.fixed_base else (False,):  # a driving robot's arm: no sweep
         for tier in tiers:
             placement = _first_place(
@@ -261,20 +262,36 @@ def place_part(
     return None
 
 
-def _tiers(options, goal: np.ndarray) -> list[list]:
+def _tiers(options, goal: np.ndarray, turns=(0.0,)) -> list[list]:
     """``options`` grouped by the downward quality of their best hold (0.1 steps, best first),
     then by how far the carry turns the part (:data:`TURN_TIER_RAD` steps, least first); each
-    group keeps the options' order."""
-    tiers: dict[tuple, list] = {}
-    for option in options:
+    group keeps the options' order. ``turns[k]``: the yaw the robot turns between a pick on
+    surface ``k`` of the layout and the goal (:func:`.layout_surfaces.station_turn`; 0 on the
+    first), by which the goal's orientation is turned before the carry's turn is measured.
+
+    Returns
+    -------
+    list of list of (option, surfaces)
+        ``surfaces``: the indices of the layout's surfaces where the option is tried in that
+        tier (None: every one; always so for one surface).
+    """
+    tiers: dict[tuple, dict] = {}
+    for j, option in enumerate(options):
         pose, _, _, holds, _ = option
-        turn = rotation_angle(pose[:3, :3], goal[:3, :3])
-        key = (-banded(_downward(holds[0], pose, goal), 0.1), banded(turn, TURN_TIER_RAD))
-        tiers.setdefault(key, []).append(option)
-    return [tiers[key] for key in sorted(tiers)]
+        down = -banded(_downward(holds[0], pose, goal), 0.1)
+        for k, yaw in enumerate(turns):
+            turned = goal[:3, :3] if yaw == 0.0 else rotation("z", yaw)[:3, :3] @ goal[:3, :3]
+            turn = rotation_angle(pose[:3, :3], turned)
+            tiers.setdefault((down, banded(turn, TURN_TIER_RAD)), {}).setdefault(j, set()).add(k)
+    whole = set(range(len(turns)))
+    return [
+        [(options[j], None if on == whole else frozenset(on)) for j, on in tiers[key].items()]
+        for key in sorted(tiers)
+    ]
 
 
-def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, swept: bool):
+def _first_place(part, goal, entries, layout: Layout, reach: ReachModel, rng, swept: bool):
+    options = [option for option, _ in entries]
     obstruction = layout.obstruction()
     sweeps = Obstruction.of_objects(layout.sweeps if swept else ())
     approaches = Obstruction.of_objects(() if reach.fixed_base else layout.sweeps)  # approach_room
@@ -282,15 +299,15 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
     budget = MAX_SWEPT_PICKS
     progress = current()  # make_task's time limit and heartbeat, inside a long part
     positions, owners = layout_positions(layout, rng, goal)
-    owners = owners.tolist()  # ints: read once a position
     top = SurfaceTop.of(layout.resting, layout.surface.z)  # holds whose gripper hits it: skipped
     known_failing = doomed(reach, options, top, positions)
     tried = [  # per option: (P,) worth a check (free: taken does not change during the walk)
-        (layout.free_at(lo, hi, positions) & ~failing.all(axis=0)).tolist()
-        for (_, lo, hi, _, _), failing in zip(options, known_failing)
+        (layout.free_at(lo, hi, positions) & ~failing.all(axis=0) & _on(owners, surfaces)).tolist()
+        for ((_, lo, hi, _, _), surfaces), failing in zip(entries, known_failing)
     ]
     some_fail = [failing.any(axis=0).tolist() for failing in known_failing]
     rests = [rest_key(part, option[0]) for option in options]  # the drop tests' verdicts' keys
+    owners = owners.tolist()  # ints: read once a position
     for i, xy in enumerate(positions):
         progress.tick(f"at x {xy[0]:.2f} y {xy[1]:.2f} m")
         surface = layout.surfaces[owners[i]]
@@ -332,6 +349,12 @@ def _first_place(part, goal, options, layout: Layout, reach: ReachModel, rng, sw
             if budget <= 0:
                 return None
     return None
+
+
+def _on(owners: np.ndarray, surfaces) -> np.ndarray:
+    """``(P,)`` bool: the positions whose surface index (``owners``) is one of ``surfaces``
+    (None: every position)."""
+    return np.ones(len(owners), dtype=bool) if surfaces is None else np.isin(owners, sorted(surfaces))
 
 
 def take(layout: Layout, part: Part, pose: np.ndarray, sweep=()) -> None:
