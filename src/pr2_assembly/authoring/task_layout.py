@@ -233,8 +233,9 @@ def _downward(hold, pick: np.ndarray, goal: np.ndarray) -> float:
 def place_part(
     part: Part, goal: np.ndarray, options, layout: Layout, reach: ReachModel, rng, passes=(True, False)
 ):
-    """The first free position (nearest the robot first, a seeded shuffle within each row) where
-    one of the ``options`` (:func:`pick_options`) keeps an (arm, grasp) that works at the pick.
+    """The first free position (nearest the robot first, a seeded shuffle within each row; on a
+    layout of several surfaces, nearest the goal first: :func:`layout_positions`) where one of
+    the ``options`` (:func:`pick_options`) keeps an (arm, grasp) that works at the pick.
 
     The options are tried in tiers (:func:`_tiers`: how straight down their best hold
     approaches, then how far the carry turns the part), the best tier at every position before
