@@ -127,3 +127,22 @@ def test_the_robot_turns_half_round_between_the_parts_table_and_the_island(tmp_p
     assert facing_yaw(parts_table, goal) == pytest.approx(np.pi)  # it picks facing -x
     assert facing_yaw(surface, (parts_table.lower + parts_table.upper) / 2) == 0.0  # places facing +x
     assert station_turn(surface, parts_table, goal) == pytest.approx(np.pi)
+
+
+def test_a_part_is_laid_only_where_a_surface_is_declared(tmp_path):
+    scene = island_and_parts_table(1.4, "half")
+    far = scene.surfaces[-1]  # declare the parts table's far half only
+    far["upper"] = [round(far["lower"][0] + 0.4, 6), far["upper"][1]]
+    folder = scene.write(tmp_path / "scene")
+    task, _ = make_task(
+        write_table(3, tmp_path), tmp_path / "task", scene=folder, seed=0, assembly_room_m=0.45
+    )
+    loaded = load_task(folder)
+    (cut,) = parts_surfaces(loaded, *work_surface(loaded))
+    assert cut.upper[0] == pytest.approx(far["upper"][0])  # the obstacle's top cut to the declared
+    declared = {s.name for s in loaded.surfaces}
+    for part in task.parts:
+        assert task.surface_at(part.initial[:3, 3]) in declared
+    for leg in _legs(task):  # the island is full: on the declared half, inside its edge
+        lo, hi, _ = footprint(leg.mesh, leg.initial)
+        assert lo[0] >= far["lower"][0] and hi[0] <= far["upper"][0]

@@ -88,27 +88,35 @@ def parts_surfaces(scene: Task, surface: Surface, kept: list) -> tuple[Surface, 
     """The further surfaces a robot that drives lays parts on (:mod:`.layout_surfaces`): in a
     scene with ``surfaces:`` (where the base planner's stations face a top), each obstacle that
     stays (``kept``: its top no higher than the work surface's, so the written task keeps it)
-    with a top between 0.2 and 1.2 m over which a declared surface lies (its centre on the top,
-    its z within :data:`SURFACE_Z_TOLERANCE_M`), the work surface itself and a top that overlaps
-    one already taken left out, in the scene's order. Empty for a fixed base (no ``surfaces:``).
-    Drop tests use the work surface's scene (the obstacles that stay), verdicts their own."""
+    with a top between 0.2 and 1.2 m over which a declared surface lies (:func:`declared_over`),
+    cut to the declared rectangle (the stations and :meth:`.Task.surface_at` know only it: laid
+    on the obstacle's whole top, a part lay where no surface is declared), the work surface
+    itself and a top that overlaps one already taken left out, in the scene's order. Empty for a
+    fixed base (no ``surfaces:``). Drop tests use the work surface's scene (the obstacles that
+    stay), verdicts their own."""
     found = [surface]
     for obstacle in kept if scene.surfaces else ():
         lo, hi = obstacle.mesh.copy().apply_transform(obstacle.pose).bounds
         top = Surface(obstacle.name, float(hi[2]), np.asarray(lo[:2]), np.asarray(hi[:2]), surface.scene)
-        if 0.2 <= top.z <= 1.2 and _declared(scene, top) and not any(overlaps(top, f) for f in found):
-            found.append(top)
+        declared = declared_over(scene, top) if 0.2 <= top.z <= 1.2 else None
+        if declared is None:
+            continue
+        lower = np.maximum(top.lower, np.asarray(declared.lower, float)[:2])
+        upper = np.minimum(top.upper, np.asarray(declared.upper, float)[:2])
+        cut = Surface(obstacle.name, top.z, lower, upper, surface.scene)
+        if not any(overlaps(cut, f) for f in found):
+            found.append(cut)
     return tuple(found[1:])
 
 
-def _declared(scene: Task, top: Surface) -> bool:
-    """Whether one of the scene's ``surfaces:`` lies on ``top`` (centre on it, z within
-    :data:`SURFACE_Z_TOLERANCE_M`)."""
+def declared_over(scene: Task, top: Surface):
+    """The first of the scene's ``surfaces:`` that lies on ``top`` (its centre on it, its z
+    within :data:`SURFACE_Z_TOLERANCE_M`), or None."""
     for declared in scene.surfaces:
         centre = (np.asarray(declared.lower) + np.asarray(declared.upper)) / 2
         if abs(declared.z - top.z) <= SURFACE_Z_TOLERANCE_M and top.holds(centre, centre, 0.0):
-            return True
-    return False
+            return declared
+    return None
 
 
 def _as_part(source) -> Part:
