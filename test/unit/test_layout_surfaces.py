@@ -16,6 +16,7 @@ from pr2_assembly.authoring.layout_surfaces import (
     nearest_positions,
     station_turn,
 )
+from pr2_assembly.authoring.reach_report import free_picks, pick_account
 from pr2_assembly.authoring.task_layout import (
     EDGE_MARGIN_M,
     GRID_M,
@@ -146,3 +147,22 @@ def test_a_part_is_laid_only_where_a_surface_is_declared(tmp_path):
     for leg in _legs(task):  # the island is full: on the declared half, inside its edge
         lo, hi, _ = footprint(leg.mesh, leg.initial)
         assert lo[0] >= far["lower"][0] and hi[0] <= far["upper"][0]
+
+
+def test_a_layout_error_accounts_for_the_places_on_every_surface():
+    two = load_task(WORLDS / "two_tables")
+    surface, kept = work_surface(two)
+    layout = Layout(surface, others=parts_surfaces(two, surface, kept))
+    layout.taken.append((surface.lower - 0.1, surface.upper + 0.1))  # the work surface full
+    rest = np.eye(4)
+    rest[2, 3] = surface.z + 0.02
+    option = (rest, np.array([-0.05, -0.05]), np.array([0.05, 0.05]), ["a hold"], 1.0)
+    picks = free_picks([option], layout, 5)
+    assert len(picks) == 5  # not "no free place": the side table has room
+    for pick, holds in picks:
+        assert two.surface_at(pick[:3, 3]) == "side_table" and holds == ["a hold"]
+        assert pick[2, 3] == pytest.approx(layout.others[0].z + 0.02)
+    layout.taken.append((layout.others[0].lower - 0.1, layout.others[0].upper + 0.1))
+    assert free_picks([option], layout, 5) == []
+    account = pick_account([option], layout, None, [])
+    assert account == "no free place on work_table or side_table fits any of its resting poses"

@@ -111,29 +111,46 @@ def summary_of(miss: Miss, reach, obstruction, proposals: int | None = None) -> 
 def pick_account(options, layout, reach, names) -> str:
     """Why the first :data:`PICKS_COUNTED` free places of the part's rests (``options`` of
     :func:`.task_layout.pick_options`, front row first) take no hold: the failed checks counted,
-    and the best hold's failure (``names``: of ``layout.resting``, for what a gripper hits)."""
+    and the best hold's failure (``names``: of ``layout.resting``, for what a gripper hits).
+    Every surface of the layout is walked (:func:`free_picks`): with the work surface full, the
+    places on another one are the account, not "no free place"."""
     obstruction = Obstruction.of(layout.resting, names)
     counts: Counter = Counter()
     best, tried = None, 0
-    for xy in candidate_positions(layout.surface, np.random.default_rng(0)):
-        for pose, lo, hi, holds, _ in options:
-            if tried == PICKS_COUNTED or not layout.free(lo + xy, hi + xy):
-                continue
-            tried += 1
-            pick = pose.copy()
-            pick[:2, 3] += xy
-            for hold in holds:
-                verdict = reach.verdict(hold, pick, obstruction)
-                counts[verdict.check or "works at the pick but not along the carry"] += 1
-                if best is None or verdict.depth > best[0].depth:
-                    best = (verdict, hold)
+    for pick, holds in free_picks(options, layout, PICKS_COUNTED):
+        tried += 1
+        for hold in holds:
+            verdict = reach.verdict(hold, pick, obstruction)
+            counts[verdict.check or "works at the pick but not along the carry"] += 1
+            if best is None or verdict.depth > best[0].depth:
+                best = (verdict, hold)
     if not tried:
-        return "no free place on the surface fits any of its resting poses"
+        on = " or ".join(s.name for s in layout.surfaces)
+        return f"no free place on {on} fits any of its resting poses"
     failed = ", ".join(f"{check} {n}" for check, n in sorted(counts.items(), key=lambda c: -c[1]))
     return (
         f"at the first {tried} free places of its resting poses, {sum(counts.values())} grasp/arm "
         f"choices: {failed} (best {hold_label(best[1])}: {best[0] or 'works at the pick'})"
     )
+
+
+def free_picks(options, layout, count: int) -> list:
+    """``(pick (4, 4), holds)`` of the first ``count`` free places of ``options``' rests, each
+    surface of the layout in turn (front row first: :func:`.task_layout.candidate_positions`),
+    a rest on a further surface raised or lowered to its top (the options lie on the first)."""
+    found = []
+    for surface in layout.surfaces:
+        for xy in candidate_positions(surface, np.random.default_rng(0)):
+            for pose, lo, hi, holds, _ in options:
+                if len(found) == count:
+                    return found
+                if not layout.free(lo + xy, hi + xy):
+                    continue
+                pick = pose.copy()
+                pick[:2, 3] += xy
+                pick[2, 3] += surface.z - layout.surface.z
+                found.append((pick, holds))
+    return found
 
 
 def placements_tried(grid: dict, fine: dict, around_m: float) -> str:
