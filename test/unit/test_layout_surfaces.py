@@ -4,6 +4,8 @@ assembly stays on the widest top, and a fixed base's layout (one surface) is the
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from conftest import WORLDS
@@ -166,3 +168,37 @@ def test_a_layout_error_accounts_for_the_places_on_every_surface():
     assert free_picks([option], layout, 5) == []
     account = pick_account([option], layout, None, [])
     assert account == "no free place on work_table or side_table fits any of its resting poses"
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_the_robot_turns_a_quarter_between_tables_at_right_angles(side):
+    work = SimpleNamespace(lower=np.array([-0.5, -0.5]), upper=np.array([0.5, 0.5]))
+    # a parts table east of the island and beyond its north (side 1) or south (-1) end
+    ys = sorted((side * 1.5, side * 2.5))
+    parts_table = SimpleNamespace(lower=np.array([1.0, ys[0]]), upper=np.array([2.0, ys[1]]))
+    goal = np.array([-0.4, side * 0.4])  # west of the parts table more than off its end
+    pick_yaw = facing_yaw(parts_table, goal)
+    place_yaw = facing_yaw(work, (parts_table.lower + parts_table.upper) / 2)
+    assert (pick_yaw, place_yaw) == pytest.approx((0.0, -side * np.pi / 2))  # +x, then the end
+    turn = station_turn(work, parts_table, goal)
+    assert turn == pytest.approx(side * np.pi / 2)
+    # laid turned by it, the part is held in the base at the pick as at its goal
+    goal_pose = rotation("z", 0.3)
+    held_at_pick = rotation("z", -pick_yaw) @ rotation("z", turn) @ goal_pose
+    held_at_goal = rotation("z", -place_yaw) @ goal_pose
+    assert np.allclose(held_at_pick, held_at_goal, atol=1e-9)
+
+
+RECORDED_ON_TABLE = {  # make_task's laid poses on worlds/table at main 3caecfb (before shelffix)
+    "top": [[0, 1, 0, 0.59005], [1, 0, 0, 0.0], [0, 0, -1, 0.61245]],
+    "leg_1": [[0, 1, 0, 0.38505], [1, 0, 0, -0.39495], [0, 0, -1, 0.72495]],
+    "leg_2": [[0, 1, 0, 0.38505], [1, 0, 0, 0.38505], [0, 0, -1, 0.72495]],
+}
+
+
+def test_a_fixed_base_lays_the_table_out_as_before_several_surfaces(tmp_path):
+    task, _ = make_task(write_table(3, tmp_path), tmp_path / "task", scene=WORLDS / "table", seed=0)
+    laid = {p.name: p.initial[:3] for p in task.parts}
+    assert sorted(laid) == sorted(RECORDED_ON_TABLE)
+    for name, rows in RECORDED_ON_TABLE.items():
+        assert np.allclose(laid[name], rows, atol=1e-6), name
