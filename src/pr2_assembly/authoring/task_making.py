@@ -237,7 +237,7 @@ def write_checked(design: Design, out: Path) -> tuple[Task, Design]:
     also decomposes its meshes once, for the pipeline), then move it to ``out``; on failure
     nothing is left behind and ``out`` is untouched. Returns the task and the design as written
     (a copy with the deeper contacts: ``design`` itself is never changed)."""
-    from pr2_assembly.authoring.task_writer import goal_depths, write_task
+    from pr2_assembly.authoring.task_writer import goal_depths, swap_in, write_task
 
     staging = out.parent / f".{out.name}.writing"
     shutil.rmtree(staging, ignore_errors=True)
@@ -254,29 +254,8 @@ def write_checked(design: Design, out: Path) -> tuple[Task, Design]:
     if not out.is_dir():
         staging.rename(out)
         return load_task(out), design
-    _swap_in(staging, out)
+    swap_in(staging, out)
     return load_task(out), design
-
-
-def _swap_in(staging: Path, out: Path) -> None:
-    """Replace only what the writer owns in ``out`` (its meshes and task.yaml) by ``staging``'s.
-    The old meshes are set aside, not deleted, until the new task.yaml is in place, and put back
-    if it cannot be: an error leaves the old task whole, never a task.yaml whose meshes are gone."""
-    old = out / ".meshes.old"
-    shutil.rmtree(old, ignore_errors=True)
-    if (out / "meshes").exists():
-        (out / "meshes").rename(old)
-    try:
-        (staging / "meshes").rename(out / "meshes")
-        (staging / "task.yaml").replace(out / "task.yaml")  # atomic on one file system
-    except BaseException:
-        if (out / "meshes").exists() and old.exists():
-            (out / "meshes").rename(staging / "meshes")
-        if old.exists():
-            old.rename(out / "meshes")
-        raise
-    shutil.rmtree(old, ignore_errors=True)
-    staging.rmdir()
 
 
 _ONE_AT_A_TIME = threading.Lock()

@@ -197,3 +197,25 @@ def summary(design) -> str:
         pitch, radius = screw.thread.pitch_m * 1000, screw.thread.radius_m * 1000
         lines.append(f"  screw {'-'.join(screw.parts)}: pitch {pitch:.2f} mm, radius {radius:.1f} mm")
     return "\n".join(lines)
+
+
+def swap_in(staging: Path, out: Path) -> None:
+    """Replace only what the writer owns in ``out`` (its meshes and task.yaml) by ``staging``'s
+    (a checked task: :func:`.task_making.write_checked`). The old meshes are set aside, not
+    deleted, until the new task.yaml is in place, and put back if it cannot be: an error leaves
+    the old task whole, never a task.yaml whose meshes are gone."""
+    old = out / ".meshes.old"
+    shutil.rmtree(old, ignore_errors=True)
+    if (out / "meshes").exists():
+        (out / "meshes").rename(old)
+    try:
+        (staging / "meshes").rename(out / "meshes")
+        (staging / "task.yaml").replace(out / "task.yaml")  # atomic on one file system
+    except BaseException:
+        if (out / "meshes").exists() and old.exists():
+            (out / "meshes").rename(staging / "meshes")
+        if old.exists():
+            old.rename(out / "meshes")
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+    staging.rmdir()
