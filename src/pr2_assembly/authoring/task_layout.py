@@ -76,9 +76,9 @@ class Placement:
 
 @dataclass
 class Layout:
-    """Footprints taken on the surface (each ``(lo, hi)`` in x, y) and what lies there.
-    ``others``: the further surfaces a robot that drives lays parts on (:mod:`.layout_surfaces`;
-    the assembly stands on ``surface``)."""
+    """Footprints taken on the layout's surfaces (each ``(lo, hi)`` in x, y) and what lies
+    there. ``surface``: the work surface, where the assembly stands; ``others``: the further
+    surfaces a robot that drives lays parts on (:mod:`.layout_surfaces`)."""
 
     surface: Surface
     taken: list = field(default_factory=list)
@@ -104,7 +104,8 @@ class Layout:
         return Obstruction.layered(fixed, Obstruction.of(self.resting[count:]))
 
     def free(self, lo: np.ndarray, hi: np.ndarray) -> bool:
-        """True if the rectangle is on the surface and ``GRIPPER_ROOM_M`` from every taken one."""
+        """True if the rectangle is on one of the layout's surfaces (:attr:`surfaces`) and
+        ``GRIPPER_ROOM_M`` from every taken one."""
         if not any(s.holds(lo, hi) for s in self.surfaces):
             return False
         room = GRIPPER_ROOM_M
