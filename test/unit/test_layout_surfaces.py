@@ -4,6 +4,8 @@ assembly stays on the widest top, and a fixed base's layout (one surface) is the
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from conftest import WORLDS
@@ -16,6 +18,7 @@ from pr2_assembly.authoring.layout_surfaces import (
     nearest_positions,
     station_turn,
 )
+from pr2_assembly.authoring.reach_report import free_picks, pick_account
 from pr2_assembly.authoring.task_layout import (
     EDGE_MARGIN_M,
     GRID_M,
@@ -127,3 +130,75 @@ def test_the_robot_turns_half_round_between_the_parts_table_and_the_island(tmp_p
     assert facing_yaw(parts_table, goal) == pytest.approx(np.pi)  # it picks facing -x
     assert facing_yaw(surface, (parts_table.lower + parts_table.upper) / 2) == 0.0  # places facing +x
     assert station_turn(surface, parts_table, goal) == pytest.approx(np.pi)
+
+
+def test_a_part_is_laid_only_where_a_surface_is_declared(tmp_path):
+    scene = island_and_parts_table(1.4, "half")
+    far = scene.surfaces[-1]  # declare the parts table's far half only
+    far["upper"] = [round(far["lower"][0] + 0.4, 6), far["upper"][1]]
+    folder = scene.write(tmp_path / "scene")
+    task, _ = make_task(
+        write_table(3, tmp_path), tmp_path / "task", scene=folder, seed=0, assembly_room_m=0.45
+    )
+    loaded = load_task(folder)
+    (cut,) = parts_surfaces(loaded, *work_surface(loaded))
+    assert cut.upper[0] == pytest.approx(far["upper"][0])  # the obstacle's top cut to the declared
+    declared = {s.name for s in loaded.surfaces}
+    for part in task.parts:
+        assert task.surface_at(part.initial[:3, 3]) in declared
+    for leg in _legs(task):  # the island is full: on the declared half, inside its edge
+        lo, hi, _ = footprint(leg.mesh, leg.initial)
+        assert lo[0] >= far["lower"][0] and hi[0] <= far["upper"][0]
+
+
+def test_a_layout_error_accounts_for_the_places_on_every_surface():
+    two = load_task(WORLDS / "two_tables")
+    surface, kept = work_surface(two)
+    layout = Layout(surface, others=parts_surfaces(two, surface, kept))
+    layout.taken.append((surface.lower - 0.1, surface.upper + 0.1))  # the work surface full
+    rest = np.eye(4)
+    rest[2, 3] = surface.z + 0.02
+    option = (rest, np.array([-0.05, -0.05]), np.array([0.05, 0.05]), ["a hold"], 1.0)
+    picks = free_picks([option], layout, 5)
+    assert len(picks) == 5  # not "no free place": the side table has room
+    for pick, holds in picks:
+        assert two.surface_at(pick[:3, 3]) == "side_table" and holds == ["a hold"]
+        assert pick[2, 3] == pytest.approx(layout.others[0].z + 0.02)
+    layout.taken.append((layout.others[0].lower - 0.1, layout.others[0].upper + 0.1))
+    assert free_picks([option], layout, 5) == []
+    account = pick_account([option], layout, None, [])
+    assert account == "no free place on work_table or side_table fits any of its resting poses"
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_the_robot_turns_a_quarter_between_tables_at_right_angles(side):
+    work = SimpleNamespace(lower=np.array([-0.5, -0.5]), upper=np.array([0.5, 0.5]))
+    # a parts table east of the island and beyond its north (side 1) or south (-1) end
+    ys = sorted((side * 1.5, side * 2.5))
+    parts_table = SimpleNamespace(lower=np.array([1.0, ys[0]]), upper=np.array([2.0, ys[1]]))
+    goal = np.array([-0.4, side * 0.4])  # west of the parts table more than off its end
+    pick_yaw = facing_yaw(parts_table, goal)
+    place_yaw = facing_yaw(work, (parts_table.lower + parts_table.upper) / 2)
+    assert (pick_yaw, place_yaw) == pytest.approx((0.0, -side * np.pi / 2))  # +x, then the end
+    turn = station_turn(work, parts_table, goal)
+    assert turn == pytest.approx(side * np.pi / 2)
+    # laid turned by it, the part is held in the base at the pick as at its goal
+    goal_pose = rotation("z", 0.3)
+    held_at_pick = rotation("z", -pick_yaw) @ rotation("z", turn) @ goal_pose
+    held_at_goal = rotation("z", -place_yaw) @ goal_pose
+    assert np.allclose(held_at_pick, held_at_goal, atol=1e-9)
+
+
+RECORDED_ON_TABLE = {  # make_task's laid poses on worlds/table at main 3caecfb (before shelffix)
+    "top": [[0, 1, 0, 0.59005], [1, 0, 0, 0.0], [0, 0, -1, 0.61245]],
+    "leg_1": [[0, 1, 0, 0.38505], [1, 0, 0, -0.39495], [0, 0, -1, 0.72495]],
+    "leg_2": [[0, 1, 0, 0.38505], [1, 0, 0, 0.38505], [0, 0, -1, 0.72495]],
+}
+
+
+def test_a_fixed_base_lays_the_table_out_as_before_several_surfaces(tmp_path):
+    task, _ = make_task(write_table(3, tmp_path), tmp_path / "task", scene=WORLDS / "table", seed=0)
+    laid = {p.name: p.initial[:3] for p in task.parts}
+    assert sorted(laid) == sorted(RECORDED_ON_TABLE)
+    for name, rows in RECORDED_ON_TABLE.items():
+        assert np.allclose(laid[name], rows, atol=1e-6), name
