@@ -84,7 +84,8 @@ def overlaps(a, b) -> bool:
 
 EDGE_YAWS = (0.0, np.pi, np.pi / 2, -np.pi / 2)
 """Yaw (rad) of a station square to a surface's low-x, high-x, low-y and high-y edge, facing the
-surface (those of :class:`.station_reach.StationReach`)."""
+surface: :class:`.station_reach.StationReach` stands its stations so, and :func:`station_turn`
+judges the robot's turn by them."""
 
 
 def facing_yaw(surface, toward) -> float:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from pr2_assembly.authoring.grasp_reach import STATION_TORSO_M, ReachModel
+from pr2_assembly.authoring.layout_surfaces import EDGE_YAWS
 from pr2_assembly.base_planning import STAND_CLEARANCE_M, RobotBody
 from pr2_assembly.model.collision import CollisionWorld
 from pr2_assembly.model.geometry import invert
@@ -94,12 +95,10 @@ class StationReach(ReachModel):
     def _tiers_at(self, x: float, y: float) -> list[list[np.ndarray]]:
         """:meth:`tiers` of a part at (x, y) (m), built."""
         lower, upper = self._under(x, y)
-        edges = [  # (distance to the edge, the edge's point level with the part, yaw facing the table)
-            (x - lower[0], (lower[0], y), 0.0),
-            (upper[0] - x, (upper[0], y), np.pi),
-            (y - lower[1], (x, lower[1]), np.pi / 2),
-            (upper[1] - y, (x, upper[1]), -np.pi / 2),
-        ]
+        distances = (x - lower[0], upper[0] - x, y - lower[1], upper[1] - y)
+        points = ((lower[0], y), (upper[0], y), (x, lower[1]), (x, upper[1]))
+        # (distance to the edge, the edge's point level with the part, yaw facing the table)
+        edges = list(zip(distances, points, EDGE_YAWS))
         usual, nearer = [], []
         for distance, edge, yaw in sorted(edges, key=lambda e: quantised(e[0])):
             if distance > STATION_EDGE_REACH_M + STATION_STANDOFF_M - STATION_CLOSER_M[-1]:
