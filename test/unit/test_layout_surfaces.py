@@ -12,6 +12,7 @@ from conftest import WORLDS
 
 from pr2_assembly.authoring import make_task
 from pr2_assembly.authoring.assembled_model import parts_surfaces, work_surface
+from pr2_assembly.authoring.furniture_bench import files_root, furniture_bench_source
 from pr2_assembly.authoring.layout_surfaces import (
     DISTANCE_BAND_M,
     facing_yaw,
@@ -202,3 +203,35 @@ def test_a_fixed_base_lays_the_table_out_as_before_several_surfaces(tmp_path):
     assert sorted(laid) == sorted(RECORDED_ON_TABLE)
     for name, rows in RECORDED_ON_TABLE.items():
         assert np.allclose(laid[name], rows, atol=1e-6), name
+
+
+@pytest.mark.skipif(
+    not (files_root() / "furniture_bench" / "config.py").is_file(),
+    reason="FurnitureBench files not fetched (make setup)",
+)
+def test_real_furniture_bench_legs_go_to_the_side_table_when_the_work_table_is_full(tmp_path):
+    """FurnitureBench's square table (its meshes, written by others) on worlds/two_tables, the
+    assembly's room covering the work table: the top stays on it, every threaded leg is laid on
+    the side table, at its top, on the edge nearest its goal, and turned by the robot's turn
+    between the two tables, and the task written is one task planning orders (make_task
+    checks it before writing)."""
+    scene = load_task(WORLDS / "two_tables")
+    surface, kept = work_surface(scene)
+    (side,) = parts_surfaces(scene, surface, kept)
+    task, _ = make_task(
+        furniture_bench_source("square_table"),
+        tmp_path / "sq",
+        scene=WORLDS / "two_tables",
+        assembly_room_m=0.6,
+    )
+    assert task.surface_at(task.part("square_table_top").initial[:3, 3]) == "work_table"
+    legs = [p for p in task.parts if p.name != "square_table_top"]
+    assert len(legs) == 4
+    for leg in legs:
+        assert task.surface_at(leg.initial[:3, 3]) == side.name == "side_table"
+        _, _, z_min = footprint(leg.mesh, leg.initial)
+        assert z_min == pytest.approx(side.z, abs=1e-4)
+        assert leg.initial[1, 3] > side.upper[1] - 0.15  # on the edge toward the work table
+        turn = station_turn(surface, side, leg.goal[:2, 3])
+        turned = rotation("z", turn)[:3, :3] @ leg.goal[:3, :3]
+        assert rotation_angle(leg.initial[:3, :3], turned) < np.pi / 8
